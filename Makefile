@@ -1,0 +1,32 @@
+# Everything bootstraps its own virtual environment in .venv from a machine that has only
+# Python 3.11+, pip and make.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+FMUDIR := build/fmus
+
+.PHONY: venv fmus test demo bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+fmus: $(STAMP)
+	$(BIN)/pneumaroll build-fmus --out $(FMUDIR)
+
+test: fmus
+	$(BIN)/python -m pytest -q
+
+demo: fmus
+	$(BIN)/pneumaroll demo --out results
+
+bench: fmus
+	$(BIN)/pneumaroll bench
+
+clean:
+	rm -rf $(VENV) build results

@@ -1,0 +1,30 @@
+"""pneumaroll: heavy-truck drive-axle air suspension (OE and balanced plumbing) coupled with a
+9-DOF truck model, after "Pneumatically Balanced Heavy Truck Air Suspensions for Improved Roll
+Stability" (SAE 2015).
+
+This package is the physics only (no FMI code).  The FMUs (``fmus/``) and the co-simulation
+master (``orchestrator/``) call it, so every equation exists once.
+"""
+from .airspring import Airspring
+from .constants import G, P_ATM, R_AIR, SPEED_OF_SOUND, T_REF
+from .hose import HoseGeometry, hose_flow, pressure_drop
+from .layout import BALANCED, CLOSED, CORNERS, LAYOUTS, OE, Hose, Layout, LayoutError, Node, Valve, get_layout
+from .network import PneumaticNetwork
+from .orifice import flow_function, orifice_flow
+from .parameters import ParameterError, PneumaticParams, TruckParams
+from .reference import CoupledSystem, simulate_reference
+from .results import SimulationResult
+from .stepper import PhysicsError, PneumaticStepper
+from .truck import ALL_CORNERS, TruckModel
+from .valve import LevelingValveModel
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Airspring", "G", "P_ATM", "R_AIR", "SPEED_OF_SOUND", "T_REF", "HoseGeometry", "hose_flow",
+    "pressure_drop", "BALANCED", "CLOSED", "CORNERS", "LAYOUTS", "OE", "Hose", "Layout",
+    "LayoutError", "Node", "Valve", "get_layout", "PneumaticNetwork", "flow_function",
+    "orifice_flow", "ParameterError", "PneumaticParams", "TruckParams", "CoupledSystem",
+    "simulate_reference", "SimulationResult", "PhysicsError", "PneumaticStepper", "ALL_CORNERS",
+    "TruckModel", "LevelingValveModel", "__version__",
+]

@@ -1,0 +1,133 @@
+"""Rolling-lobe airspring (paper eqs 1-6, MODEL.md 2.1).
+
+The state is the air mass ``m``.  Pressure then follows algebraically from the polytropic law,
+so air-mass conservation is exact and the paper's eq (4) (with the sign its text demands:
+inflow raises pressure) is implied rather than integrated:
+``dp/dt = (n R T / V) mdot - (n p / V) dV/dt``.
+
+Compression ``x`` (jounce) is positive.  All functions take plain floats: they sit in the
+integrators' inner loop.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .constants import R_AIR
+
+
+@dataclass(frozen=True)
+class Airspring:
+    """Geometry and reference state of one airspring.
+
+    Parameters
+    ----------
+    A0 : float
+        Effective area at design height [m2].
+    k_area : float
+        Area gradient [1/m]: ``A(x) = A0 (1 + k x)``.
+    V0 : float
+        Volume at design height [m3].
+    p0 : float
+        Reference (static) absolute pressure [Pa] at mass ``m0`` and volume ``V0 + dead_volume``.
+    n : float
+        Polytropic exponent.
+    T0 : float
+        Reference temperature [K].
+    p_atm : float
+        Atmospheric pressure [Pa]; the force acts on the gauge pressure.
+    dead_volume : float
+        Extra constant volume connected to the spring (half-hose volumes) [m3].
+    radial_compliance : float
+        Optional elastic volume change per unit gauge pressure [m3/Pa] (paper eq 5); 0 = off.
+    """
+
+    A0: float
+    k_area: float
+    V0: float
+    p0: float
+    n: float
+    T0: float
+    p_atm: float
+    dead_volume: float = 0.0
+    radial_compliance: float = 0.0
+
+    @classmethod
+    def from_params(cls, params, dead_volume=0.0):
+        """The airspring described by a :class:`~pneumaroll.parameters.PneumaticParams`."""
+        return cls(A0=params.A0, k_area=params.k_area, V0=params.V0, p0=params.p0, n=params.n,
+                   T0=params.T0, p_atm=params.p_atm, dead_volume=dead_volume,
+                   radial_compliance=params.radial_compliance)
+
+    @property
+    def rho0(self):
+        """Reference density p0 / (R T0) [kg/m3]."""
+        return self.p0 / (R_AIR * self.T0)
+
+    @property
+    def m0(self):
+        """Static air mass at design height and static pressure [kg]."""
+        return self.rho0 * (self.V0 + self.dead_volume)
+
+    def area(self, x):
+        """Effective area at compression ``x`` [m2]."""
+        return self.A0 * (1.0 + self.k_area * x)
+
+    def volume(self, x):
+        """Gas volume (spring plus dead volume) at compression ``x`` [m3].
+
+        ``V0 - A0 (x + k x^2 / 2)`` is the integral of ``-A(x) dx``, which makes the spring
+        conservative (its force is the gradient of its stored energy).
+        """
+        return self.V0 + self.dead_volume - self.A0 * (x + 0.5 * self.k_area * x * x)
+
+    def pressure(self, m, x):
+        """Absolute pressure of air mass ``m`` at compression ``x`` (polytropic law, eq 2)."""
+        V = self.volume(x)
+        if self.radial_compliance == 0.0:
+            return self.p0 * (m / (self.rho0 * V)) ** self.n
+        return self._pressure_with_compliance(m, V)
+
+    def _pressure_with_compliance(self, m, V_geometric):
+        # The bag bulges with gauge pressure: V = V_geo + C (p - p0).  Solve p = f(V(p)) by a
+        # few fixed-point steps (the correction is small: C p0 / V0 << 1 for real bags).
+        p = self.p0 * (m / (self.rho0 * V_geometric)) ** self.n
+        for _ in range(50):
+            V = V_geometric + self.radial_compliance * (p - self.p0)
+            p_new = self.p0 * (m / (self.rho0 * V)) ** self.n
+            if abs(p_new - p) <= 1e-12 * p:
+                return p_new
+            p = p_new
+        return p
+
+    def temperature(self, p):
+        """Air temperature at pressure ``p`` along the polytropic (eq 3) [K]."""
+        return self.T0 * (p / self.p0) ** ((self.n - 1.0) / self.n)
+
+    def force(self, m, x):
+        """Force on body (up) and axle (down), ``(p - p_a) A(x)`` (eq 6) [N]."""
+        return (self.pressure(m, x) - self.p_atm) * self.area(x)
+
+    def small_signal_rate(self):
+        """Linearised closed-spring rate ``n p0 A0^2 / V + (p0 - p_a) k A0`` [N/m]."""
+        return (self.n * self.p0 * self.A0**2 / (self.V0 + self.dead_volume)
+                + (self.p0 - self.p_atm) * self.k_area * self.A0)
+
+    def stored_energy(self, m, x):
+        """Work done on a closed spring (mass ``m``) from design height to ``x``, minus the
+        static load's work: the spring's potential energy about static equilibrium [J]."""
+        V0 = self.volume(0.0)
+        V = self.volume(x)
+        p_ref = self.pressure(m, 0.0)
+        n = self.n
+        if abs(n - 1.0) < 1e-12:
+            work_gas = p_ref * V0 * math.log(V0 / V)
+        else:
+            work_gas = p_ref * V0**n * (V ** (1.0 - n) - V0 ** (1.0 - n)) / (n - 1.0)
+        work_atm = self.p_atm * (V - V0)
+        static = (p_ref - self.p_atm) * self.A0 * x
+        return work_gas + work_atm - static
+
+    def stroke_ok(self, x):
+        """True while area and volume stay positive at compression ``x``."""
+        return self.area(x) > 0.0 and self.volume(x) > 0.0

@@ -1,0 +1,200 @@
+"""Plumbing topologies as data (MODEL.md section 3).
+
+A :class:`Layout` lists nodes (airsprings, extra volumes, algebraic junctions), hoses and
+leveling valves by name.  The OE and balanced layouts of the paper are two such descriptions
+(:data:`LAYOUTS`); a user writes a third the same way, in Python or as a TOML/dict document
+read by :meth:`Layout.from_dict`.
+
+Two source nodes always exist: ``"tank"`` (ideal pressure source) and ``"atmosphere"``
+(ideal sink).  The four airsprings must be named after their corners, ``ml, mr, rl, rr``:
+that is the coupling interface every pneumatic model shares.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+CORNERS = ("ml", "mr", "rl", "rr")
+"""Drive-axle airspring corners, in the order used by every coupling vector."""
+
+SOURCES = ("tank", "atmosphere")
+NODE_KINDS = ("airspring", "volume", "junction")
+
+
+class LayoutError(ValueError):
+    """A layout description is inconsistent; the message names the offending item."""
+
+
+@dataclass(frozen=True)
+class Node:
+    """A pneumatic node.
+
+    ``kind`` is ``"airspring"`` (name must be a corner), ``"volume"`` (a fixed capacitive
+    volume [m3], e.g. an auxiliary reservoir, starting at the airsprings' static pressure) or
+    ``"junction"`` (no volume: its pressure is algebraic, flows in balance; it may not connect
+    to another junction).
+    """
+
+    name: str
+    kind: str
+    volume: float = 0.0
+
+
+@dataclass(frozen=True)
+class Hose:
+    """A hose between nodes ``a`` and ``b``; ``diameter`` None means the parameter
+    ``hose_diameter``."""
+
+    name: str
+    a: str
+    b: str
+    length: float
+    diameter: float | None = None
+
+
+@dataclass(frozen=True)
+class Valve:
+    """A leveling valve: port A on node ``port``, arm sensing the compression of airspring
+    ``sensor``, supplied from the tank through a check valve, exhausting to atmosphere."""
+
+    name: str
+    port: str
+    sensor: str
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A complete plumbing description; validated on construction."""
+
+    name: str
+    nodes: tuple
+    hoses: tuple
+    valves: tuple = ()
+    description: str = ""
+    defaults: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "nodes", tuple(self.nodes))
+        object.__setattr__(self, "hoses", tuple(self.hoses))
+        object.__setattr__(self, "valves", tuple(self.valves))
+        self.validate()
+
+    def validate(self):
+        names = [n.name for n in self.nodes]
+        if len(set(names)) != len(names):
+            raise LayoutError(f"layout {self.name!r}: duplicate node names")
+        kinds = {n.name: n.kind for n in self.nodes}
+        for n in self.nodes:
+            if n.kind not in NODE_KINDS:
+                raise LayoutError(f"node {n.name!r}: unknown kind {n.kind!r} (one of {NODE_KINDS})")
+            if n.name in SOURCES:
+                raise LayoutError(f"node {n.name!r}: the name is reserved for a source")
+            if n.kind == "airspring" and n.name not in CORNERS:
+                raise LayoutError(f"airspring {n.name!r}: airsprings are named {CORNERS}")
+            if n.kind == "volume" and not n.volume > 0:
+                raise LayoutError(f"volume node {n.name!r}: volume must be > 0")
+        missing = [c for c in CORNERS if kinds.get(c) != "airspring"]
+        if missing:
+            raise LayoutError(f"layout {self.name!r}: missing airsprings {missing}")
+        known = set(names) | set(SOURCES)
+        for h in self.hoses:
+            for end in (h.a, h.b):
+                if end not in known:
+                    raise LayoutError(f"hose {h.name!r}: unknown node {end!r}")
+            if h.a == h.b:
+                raise LayoutError(f"hose {h.name!r}: both ends on {h.a!r}")
+            if not h.length > 0:
+                raise LayoutError(f"hose {h.name!r}: length must be > 0")
+            if h.diameter is not None and not h.diameter > 0:
+                raise LayoutError(f"hose {h.name!r}: diameter must be > 0")
+            if kinds.get(h.a) == "junction" and kinds.get(h.b) == "junction":
+                raise LayoutError(f"hose {h.name!r}: junctions may not connect to each other "
+                                  "(give one of them a volume)")
+        for v in self.valves:
+            if v.port not in kinds:
+                raise LayoutError(f"valve {v.name!r}: unknown port node {v.port!r}")
+            if kinds.get(v.sensor) != "airspring":
+                raise LayoutError(f"valve {v.name!r}: sensor {v.sensor!r} is not an airspring")
+        for n in self.nodes:
+            if n.kind == "junction":
+                degree = sum(n.name in (h.a, h.b) for h in self.hoses) + sum(
+                    v.port == n.name for v in self.valves)
+                if degree == 0:
+                    raise LayoutError(f"junction {n.name!r} connects to nothing")
+
+    @classmethod
+    def from_dict(cls, doc):
+        """Build a layout from a plain document (as parsed from TOML or JSON)::
+
+            name = "my-layout"
+            [[nodes]]   name = "ml"  kind = "airspring"   # ... all four corners
+            [[hoses]]   name = "ml-rl"  a = "ml"  b = "rl"  length = 1.4
+            [[valves]]  name = "valve"  port = "ml"  sensor = "ml"
+        """
+        try:
+            return cls(
+                name=str(doc["name"]),
+                description=str(doc.get("description", "")),
+                nodes=[Node(**n) for n in doc.get("nodes", [])],
+                hoses=[Hose(**h) for h in doc.get("hoses", [])],
+                valves=[Valve(**v) for v in doc.get("valves", [])],
+                defaults=dict(doc.get("defaults", {})),
+            )
+        except (KeyError, TypeError) as exc:
+            raise LayoutError(f"malformed layout document: {exc}") from None
+
+    def to_dict(self):
+        def strip(obj):
+            return {k: v for k, v in obj.__dict__.items() if v is not None}
+        return {"name": self.name, "description": self.description,
+                "nodes": [strip(n) for n in self.nodes], "hoses": [strip(h) for h in self.hoses],
+                "valves": [strip(v) for v in self.valves], "defaults": dict(self.defaults)}
+
+
+def _airsprings():
+    return [Node(c, "airspring") for c in CORNERS]
+
+
+OE = Layout(
+    name="oe",
+    description="Original equipment: one leveling valve on the middle-left airspring feeding "
+                "all four airsprings in series (ml-rl, ml-mr crossover, mr-rr); 6 mm hoses.",
+    nodes=_airsprings() + [Node("valve.A", "junction")],
+    hoses=[Hose("valve-ml", "valve.A", "ml", 0.5), Hose("ml-rl", "ml", "rl", 1.4),
+           Hose("ml-mr", "ml", "mr", 2.0), Hose("mr-rr", "mr", "rr", 1.4)],
+    valves=[Valve("valve", "valve.A", "ml")],
+    defaults={"dead_band": 0.008, "hose_diameter": 0.006},
+)
+
+BALANCED = Layout(
+    name="balanced",
+    description="Balanced: two leveling valves, each feeding its own side's two airsprings "
+                "through equal 1.5 m hoses; no left-right connection; 10.16 mm hoses.",
+    nodes=_airsprings() + [Node("valve_left.A", "junction"), Node("valve_right.A", "junction")],
+    hoses=[Hose("valve_left-ml", "valve_left.A", "ml", 1.5),
+           Hose("valve_left-rl", "valve_left.A", "rl", 1.5),
+           Hose("valve_right-mr", "valve_right.A", "mr", 1.5),
+           Hose("valve_right-rr", "valve_right.A", "rr", 1.5)],
+    valves=[Valve("valve_left", "valve_left.A", "ml"), Valve("valve_right", "valve_right.A", "mr")],
+    defaults={"dead_band": 0.004, "hose_diameter": 0.01016},
+)
+
+CLOSED = Layout(
+    name="closed",
+    description="Four closed airsprings, no hoses and no valves (constant air mass): the "
+                "reference case for the truck's linear checks.",
+    nodes=_airsprings(), hoses=[], valves=[],
+)
+
+LAYOUTS = {layout.name: layout for layout in (OE, BALANCED, CLOSED)}
+"""The built-in layouts by name."""
+
+
+def get_layout(name):
+    """A built-in layout by name; an unknown name raises :class:`LayoutError` with a hint."""
+    try:
+        return LAYOUTS[name]
+    except KeyError:
+        import difflib
+        close = difflib.get_close_matches(name, list(LAYOUTS), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise LayoutError(f"unknown layout {name!r} (known: {', '.join(LAYOUTS)}){hint}") from None

@@ -1,0 +1,207 @@
+"""Typed, validated parameter sets (MODEL.md section 7).
+
+Values are the SI column of MODEL.md section 7 (the paper's Table 1 and 2 SI values).
+
+Every parameter is a dataclass field carrying its SI unit, a description and whether the paper
+gives it or it is **assumed**.  One table (:meth:`ParameterSet.table`) drives validation, the
+FMU parameter lists and the CLI's ``--set NAME=VALUE``, so names and units are defined once.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+
+from . import constants
+
+_CHECKS = {
+    "positive": (lambda v: v > 0, "must be > 0"),
+    "nonnegative": (lambda v: v >= 0, "must be >= 0"),
+    "open_unit": (lambda v: 0 < v < 1, "must lie in (0, 1)"),
+    "any": (lambda v: True, ""),
+}
+
+
+def parameter(default, unit, description, *, check="positive", assumed=False):
+    """Declare one parameter: its default, SI unit, description and validity check.
+
+    Parameters
+    ----------
+    default : float or bool
+        Default value in SI units.
+    unit : str
+        SI unit (``"Pa"``, ``"m"``, ``"1"`` for dimensionless, ``""`` for flags).
+    description : str
+        One line that says what the parameter is.
+    check : {"positive", "nonnegative", "open_unit", "any"}
+        Validity rule applied on construction.
+    assumed : bool
+        True where the paper gives no value and this is a documented default.
+    """
+    return field(default=default, metadata={
+        "unit": unit, "description": description, "check": check, "assumed": assumed})
+
+
+class ParameterError(ValueError):
+    """A parameter value or name is invalid; the message names the parameter."""
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """Base of the parameter sets: validation on construction and a metadata table."""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(f.default, bool):
+                if not isinstance(value, (bool, int)) or value not in (0, 1, True, False):
+                    raise ParameterError(f"{f.name} must be a boolean, got {value!r}")
+                object.__setattr__(self, f.name, bool(value))
+                continue
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ParameterError(f"{f.name} must be a number, got {value!r}") from None
+            if not math.isfinite(value):
+                raise ParameterError(f"{f.name} must be finite, got {value!r}")
+            ok, rule = _CHECKS[f.metadata["check"]]
+            if not ok(value):
+                raise ParameterError(f"{f.name} {rule}, got {value!r}")
+            object.__setattr__(self, f.name, value)
+        self._check_consistency()
+
+    def _check_consistency(self):
+        """Cross-parameter checks; subclasses override."""
+
+    @classmethod
+    def table(cls):
+        """Rows ``(name, default, unit, description, assumed)`` for every parameter."""
+        return [(f.name, f.default, f.metadata["unit"], f.metadata["description"],
+                 f.metadata["assumed"]) for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def names(cls):
+        return [f.name for f in dataclasses.fields(cls)]
+
+    def replace(self, **changes):
+        """A copy with some parameters changed; an unknown name raises :class:`ParameterError`
+        that suggests the closest valid name."""
+        for name in changes:
+            check_name(name, self.names(), kind=type(self).__name__)
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self):
+        return dataclasses.asdict(self)
+
+
+def check_name(name, valid, kind="parameter"):
+    """Raise :class:`ParameterError` for a name not in ``valid``, suggesting the closest one."""
+    if name in valid:
+        return
+    close = difflib.get_close_matches(name, valid, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    raise ParameterError(f"unknown {kind} name {name!r}{hint}")
+
+
+@dataclass(frozen=True)
+class PneumaticParams(ParameterSet):
+    """Parameters of the drive-axle pneumatic suspension (paper Table 1, MODEL.md 2 and 7).
+
+    Layout-specific defaults (dead band, hose diameter) come from :meth:`for_layout`.
+    All pressures named ``*_gauge`` are gauge; everything else is absolute.
+    """
+
+    p0_gauge: float = parameter(482633.0, "Pa", "Airspring static pressure at design height (gauge); 70 psi")
+    A0: float = parameter(0.048387, "m2", "Airspring effective area at design height; 75 in2 (Table 1's 0.1936 m2 is four springs)")
+    h0: float = parameter(0.254, "m", "Airspring design height; 10 in")
+    k_area: float = parameter(0.7874, "1/m", "Effective-area gradient per unit compression, A = A0 (1 + k x); 0.02 /in")
+    V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 750 in3; range 0.008-0.016)", assumed=True)
+    n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True)
+    radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True)
+    tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi")
+    T0: float = parameter(constants.T_REF, "K", "Initial air temperature; 68 F")
+    p_atm: float = parameter(constants.P_ATM, "Pa", "Atmospheric pressure (absolute)")
+    dead_band: float = parameter(0.008, "m", "Leveling-valve dead band, +- (OE 0.32 in, balanced 0.16 in)", check="nonnegative")
+    x_ramp: float = parameter(0.0127, "m", "Arm travel beyond the dead band to full valve opening (assumed 0.5 in)", assumed=True)
+    valve_area_supply: float = parameter(5e-6, "m2", "Leveling-valve maximum effective area, supply P->A (assumed)", check="nonnegative", assumed=True)
+    valve_area_exhaust: float = parameter(4e-6, "m2", "Leveling-valve maximum effective area, exhaust A->T (assumed)", check="nonnegative", assumed=True)
+    critical_ratio: float = parameter(0.528, "1", "Orifice critical pressure ratio b (assumed ideal-nozzle value)", check="open_unit", assumed=True)
+    laminar_ratio: float = parameter(0.999, "1", "Pressure ratio above which orifice flow is blended to a linear law (regularisation)", check="open_unit", assumed=True)
+    tau_valve: float = parameter(0.0, "s", "First-order lag of the valve spool behind the arm (0 = none, as in the paper)", check="nonnegative", assumed=True)
+    hose_diameter: float = parameter(0.006, "m", "Hose inner diameter (OE 0.236 in, balanced 0.4 in)")
+    hose_roughness: float = parameter(1.2e-7, "m", "Hose absolute roughness (hydraulically smooth: Blasius applies)", check="nonnegative")
+    transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed-step integrator only)", check="any")
+    lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
+    max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True)
+
+    LAYOUT_DEFAULTS = {
+        "oe": {"dead_band": 0.008, "hose_diameter": 0.006},
+        "balanced": {"dead_band": 0.004, "hose_diameter": 0.01016},
+    }
+
+    @classmethod
+    def for_layout(cls, layout_name, **overrides):
+        """Defaults of the named layout (``"oe"`` or ``"balanced"``) with optional overrides."""
+        base = dict(cls.LAYOUT_DEFAULTS.get(layout_name, {}))
+        for name in overrides:
+            check_name(name, cls.names(), kind="pneumatics parameter")
+        base.update(overrides)
+        return cls(**base)
+
+    def _check_consistency(self):
+        if self.V0 <= 0:
+            raise ParameterError(f"V0 must be > 0, got {self.V0!r}")
+        if self.tank_pressure_gauge + self.p_atm <= 0:
+            raise ParameterError("tank_pressure_gauge gives a non-positive absolute pressure")
+        if self.p0_gauge + self.p_atm <= 0:
+            raise ParameterError("p0_gauge gives a non-positive absolute pressure")
+        if self.laminar_ratio <= self.critical_ratio:
+            raise ParameterError(
+                f"laminar_ratio ({self.laminar_ratio}) must exceed critical_ratio ({self.critical_ratio})")
+
+    @property
+    def p0(self):
+        """Airspring static pressure, absolute [Pa]."""
+        return self.p0_gauge + self.p_atm
+
+    @property
+    def tank_pressure(self):
+        """Tank pressure, absolute [Pa]."""
+        return self.tank_pressure_gauge + self.p_atm
+
+    @property
+    def F0(self):
+        """Static airspring force (p0 - p_a) A0 [N]; 23353 N (5250 lbf) by default."""
+        return self.p0_gauge * self.A0
+
+
+@dataclass(frozen=True)
+class TruckParams(ParameterSet):
+    """Parameters of the 9-DOF tri-axle tractor model (paper Table 2, MODEL.md 4 and 7)."""
+
+    m: float = parameter(126141.885 / constants.G, "kg", "Sprung mass (loaded); 28357.8 lbf weight")
+    I_r: float = parameter(17855.7, "kg.m2", "Sprung-mass roll moment of inertia")
+    I_p: float = parameter(71422.8, "kg.m2", "Sprung-mass pitch moment of inertia")
+    k_f: float = parameter(121306.0, "N/m", "Front leaf-spring stiffness, per side")
+    c_f: float = parameter(17049.3, "N.s/m", "Front damper, per side", check="nonnegative")
+    c_r: float = parameter(28845.6, "N.s/m", "Drive-axle damper, per corner", check="nonnegative")
+    m_uf: float = parameter(3114.97 / constants.G, "kg", "Front unsprung mass, per side (700 lbf)")
+    m_ur: float = parameter(4450.0 / constants.G, "kg", "Drive-axle unsprung mass, per corner (1000 lbf)")
+    k_tf: float = parameter(919370.0, "N/m", "Front tire stiffness, per side")
+    k_tr: float = parameter(1838740.0, "N/m", "Drive-axle tire stiffness, per corner")
+    a: float = parameter(4.1402, "m", "CG to front axle")
+    b1: float = parameter(0.762, "m", "CG to middle (first drive) axle")
+    b2: float = parameter(2.1336, "m", "CG to rear drive axle")
+    c: float = parameter(2.032, "m", "Front track")
+    d: float = parameter(1.9304, "m", "Drive-axle track")
+    r_phi: float = parameter(1.0, "m", "Roll arm: CG height above the roll axis (assumed; range 0.75-1.3)", check="nonnegative", assumed=True)
+    r_theta: float = parameter(1.0, "m", "Pitch arm: CG height above the pitch axis (assumed)", check="nonnegative", assumed=True)
+    k_aux_roll: float = parameter(0.0, "N.m/rad", "Auxiliary roll stiffness of each drive axle, body to axle (assumed 0 as in the paper)", check="nonnegative", assumed=True)
+    F0: float = parameter(482633.0 * 0.048387, "N", "Static load of each drive airspring, (p0 - p_a) A0; must match the pneumatics")
+    body_fixed: bool = parameter(False, "", "Hold the sprung mass still (the paper's Figure 9 bench)", check="any")
+
+    @property
+    def front_static_load(self):
+        """Static front suspension load per side from pitch equilibrium, F0 (b1 + b2) / a [N]."""
+        return self.F0 * (self.b1 + self.b2) / self.a

@@ -1,0 +1,146 @@
+"""Monolithic reference: truck and pneumatic network integrated as one ODE with scipy.
+
+This is the ground truth that co-simulation results are measured against: one state vector
+``[truck (18), pneumatics (network.n_state)]``, tight tolerances and a stiff-capable implicit
+method (Radau by default).  Hose transport delays make the system a delay equation, which
+``solve_ivp`` cannot integrate; the reference therefore refuses ``transport_delay=True`` (the
+fixed-step integrator of :mod:`pneumaroll.stepper` supports it).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .layout import Layout, get_layout
+from .network import PneumaticNetwork, output_names, outputs
+from .parameters import PneumaticParams, TruckParams
+from .results import SimulationResult
+from .signals import Constant
+from .truck import ALL_CORNERS, N_DOF, N_STATE, OUTPUT_NAMES, TruckModel, truck_outputs
+
+
+class CoupledSystem:
+    """The truck and one pneumatic network as a single ODE ``dY/dt = f(t, Y)``.
+
+    Parameters
+    ----------
+    layout : Layout or str
+    pneumatics : PneumaticParams, optional
+        Defaults to the layout's defaults.
+    truck : TruckParams, optional
+        Its ``F0`` must equal the pneumatics' static force (checked).
+    a_y : callable, optional
+        Lateral acceleration ``a_y(t)`` [m/s2] (ISO: towards the turn centre).
+    road : dict, optional
+        Road height callables by corner name (``"fl"`` ... ``"rr"``) [m].
+    """
+
+    def __init__(self, layout, pneumatics=None, truck=None, a_y=None, road=None):
+        layout = get_layout(layout) if not isinstance(layout, Layout) else layout
+        if pneumatics is None:
+            pneumatics = PneumaticParams(**layout.defaults)
+        if truck is None:
+            truck = TruckParams(F0=pneumatics.F0)
+        if abs(truck.F0 - pneumatics.F0) > 1e-9 * pneumatics.F0:
+            raise ValueError(f"truck static airspring load F0 = {truck.F0!r} N does not match the "
+                             f"pneumatics' (p0 - p_a) A0 = {pneumatics.F0!r} N")
+        if pneumatics.transport_delay:
+            raise ValueError("transport_delay=True makes the model a delay equation; the "
+                             "monolithic reference does not support it")
+        self.network = PneumaticNetwork(layout, pneumatics)
+        self.truck = TruckModel(truck)
+        self.a_y = a_y or Constant(0.0)
+        road = road or {}
+        unknown = set(road) - set(ALL_CORNERS)
+        if unknown:
+            raise ValueError(f"unknown road corners {sorted(unknown)}; use {ALL_CORNERS}")
+        self.road = [road.get(c, Constant(0.0)) for c in ALL_CORNERS]
+        self.n_state = N_STATE + self.network.n_state
+        self._A = self.truck.A
+        self._B = self.truck.B
+        self._T_drive = self.truck.T[2:6]
+        self._F0 = truck.F0
+
+    def initial_state(self):
+        return np.concatenate([self.truck.initial_state(), self.network.initial_state()])
+
+    def inputs(self, t, forces):
+        u = np.empty(11)
+        u[0:4] = np.asarray(forces) - self._F0
+        u[4] = self.a_y(t)
+        u[5:] = [r(t) for r in self.road]
+        return u
+
+    def rhs(self, t, Y):
+        s = Y[:N_STATE]
+        yp = Y[N_STATE:].tolist()
+        x = (self._T_drive @ s[:N_DOF]).tolist()
+        dyp, _ = self.network.derivatives(yp, x)
+        forces = self.network.forces(yp, x)
+        ds = self._A @ s + self._B @ self.inputs(t, forces)
+        return np.concatenate([ds, dyp])
+
+    def signals(self, t, Y):
+        """Truck and pneumatic output values at one instant, as ``{dotted_name: value}``."""
+        s = Y[:N_STATE]
+        yp = Y[N_STATE:].tolist()
+        x = (self._T_drive @ s[:N_DOF]).tolist()
+        z_r = [r(t) for r in self.road]
+        out = {f"truck.{n}": v for n, v in zip(OUTPUT_NAMES, truck_outputs(self.truck, s, z_r))}
+        out.update({f"pneumatics.{n}": v for n, v in zip(
+            output_names(self.network), outputs(self.network, yp, x))})
+        out["input.a_y"] = self.a_y(t)
+        return out
+
+    def atol(self, scale=1e-9):
+        """Absolute tolerances scaled per state kind: metres and radians, velocities, masses."""
+        atol = np.full(self.n_state, scale)
+        atol[N_DOF:N_STATE] = scale * 10.0
+        atol[N_STATE:] = scale * self.network.springs[0].m0
+        return atol
+
+
+def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None, *,
+                       stop_time=15.0, output_interval=0.01, method="Radau", rtol=1e-9,
+                       atol_scale=1e-9, max_step=0.05, initial_state=None):
+    """Integrate the coupled model monolithically.
+
+    Parameters
+    ----------
+    layout, pneumatics, truck, a_y, road
+        As for :class:`CoupledSystem`.
+    stop_time : float
+        End of the run [s].
+    output_interval : float
+        Spacing of the recorded samples [s] (the grid ``k * output_interval``).
+    method : str
+        A ``solve_ivp`` method; an implicit one (``Radau``, ``BDF``, ``LSODA``) by default.
+    rtol, atol_scale : float
+        Relative tolerance; absolute tolerance per unit of each state's scale.
+    max_step : float
+        Largest step; keeps the integrator from stepping over short input events.
+
+    Returns
+    -------
+    SimulationResult
+        ``success``/``message`` come from ``solve_ivp``; ``metadata["state"]`` holds the final
+        state vector.
+    """
+    system = CoupledSystem(layout, pneumatics, truck, a_y, road)
+    n_out = int(round(stop_time / output_interval))
+    t_eval = np.arange(n_out + 1) * output_interval
+    t_eval[-1] = min(t_eval[-1], stop_time)
+    Y0 = system.initial_state() if initial_state is None else np.asarray(initial_state, float)
+    sol = solve_ivp(system.rhs, (0.0, stop_time), Y0, method=method, t_eval=t_eval, rtol=rtol,
+                    atol=system.atol(atol_scale), max_step=max_step)
+    columns = {}
+    for k in range(sol.y.shape[1]):
+        for name, value in system.signals(sol.t[k], sol.y[:, k]).items():
+            columns.setdefault(name, []).append(value)
+    meta = {"algorithm": "monolithic", "method": method, "rtol": rtol,
+            "layout": system.network.layout.name, "nfev": sol.nfev,
+            "pneumatics": system.network.params.as_dict(), "truck": system.truck.params.as_dict(),
+            "state": sol.y[:, -1].copy() if sol.y.size else Y0,
+            "p_atm": system.network.params.p_atm}
+    return SimulationResult.from_columns(sol.t, columns, success=sol.success,
+                                         message=sol.message, metadata=meta)

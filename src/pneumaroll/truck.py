@@ -1,0 +1,185 @@
+"""9-DOF tri-axle tractor (paper eqs 12-14, Figure 4; MODEL.md section 4).
+
+Degrees of freedom, all measured from static equilibrium (small angles, ISO 8855 axes):
+``q = [z, theta, phi, z_u_fl, z_u_fr, z_u_ml, z_u_mr, z_u_rl, z_u_rr]``; the state is
+``[q, dq/dt]``.  Roll ``phi > 0`` raises the left side, pitch ``theta > 0`` lowers the front.
+
+Given the airspring forces the model is linear, so it is written once as matrices
+``ds/dt = A s + B u`` with inputs ``u = [F_air - F0 (ml, mr, rl, rr), a_y, z_r (fl..rr)]``;
+the fixed-step use (:meth:`TruckModel.discretise`) is the exact zero-order-hold map, cached per
+step size.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import expm
+
+from .constants import G
+from .parameters import TruckParams
+
+ALL_CORNERS = ("fl", "fr", "ml", "mr", "rl", "rr")
+DRIVE = (2, 3, 4, 5)  # indices of ml, mr, rl, rr in ALL_CORNERS
+DOF_NAMES = ("z", "theta", "phi") + tuple(f"z_u_{c}" for c in ALL_CORNERS)
+N_DOF = 9
+N_STATE = 18
+N_INPUT = 11  # 4 airspring force deviations, a_y, 6 road heights
+INPUT_NAMES = ("dF_ml", "dF_mr", "dF_rl", "dF_rr", "a_y") + tuple(f"z_r_{c}" for c in ALL_CORNERS)
+
+
+class TruckModel:
+    """The truck's matrices for one parameter set.
+
+    Attributes
+    ----------
+    A, B : ndarray
+        ``ds/dt = A s + B u`` (18 x 18, 18 x 11).
+    T : ndarray
+        Compressions ``x = T q`` (6 x 9).
+    """
+
+    def __init__(self, params=None):
+        self.params = p = params if params is not None else TruckParams()
+        self.s = np.array([-p.a, -p.a, p.b1, p.b1, p.b2, p.b2])
+        self.y = np.array([p.c / 2, -p.c / 2, p.d / 2, -p.d / 2, p.d / 2, -p.d / 2])
+        T = np.zeros((6, N_DOF))
+        T[:, 0] = -1.0
+        T[:, 1] = -self.s
+        T[:, 2] = -self.y
+        T[:, 3:] = np.eye(6)
+        self.T = T
+
+        K_s = np.diag([p.k_f, p.k_f, 0.0, 0.0, 0.0, 0.0])
+        if p.k_aux_roll:
+            # Roll stiffness between body and each drive axle: energy k (x_l - x_r)^2 / (2 d^2).
+            k = p.k_aux_roll / p.d**2
+            for left, right in ((2, 3), (4, 5)):
+                K_s[left, left] += k
+                K_s[right, right] += k
+                K_s[left, right] -= k
+                K_s[right, left] -= k
+        self.K_s = K_s
+        self.C_s = np.diag([p.c_f, p.c_f, p.c_r, p.c_r, p.c_r, p.c_r])
+        E = np.zeros((6, 4))
+        E[list(DRIVE), range(4)] = 1.0
+        self.k_t = np.array([p.k_tf, p.k_tf, p.k_tr, p.k_tr, p.k_tr, p.k_tr])
+
+        M = np.diag([p.m, p.I_p, p.I_r, p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
+        K_t = np.zeros((N_DOF, N_DOF))
+        K_t[3:, 3:] = np.diag(self.k_t)
+        K_g = np.zeros((N_DOF, N_DOF))  # destabilising gravity moments of the raised CG
+        K_g[1, 1] = p.m * G * p.r_theta
+        K_g[2, 2] = p.m * G * p.r_phi
+        K = T.T @ K_s @ T + K_t - K_g
+        C = T.T @ self.C_s @ T
+        Bq = np.zeros((N_DOF, N_INPUT))
+        Bq[:, 0:4] = -T.T @ E          # the airspring pushes body up and axle down
+        Bq[2, 4] = p.m * p.r_phi        # lateral load transfer: +m a_y r_phi (ISO a_y)
+        Bq[3:, 5:] = np.diag(self.k_t)  # road through the tires
+        if p.body_fixed:
+            K[:3, :] = 0.0
+            C[:3, :] = 0.0
+            Bq[:3, :] = 0.0
+            M[:3, :3] = np.eye(3)
+        self.M, self.K, self.C = M, K, C
+        Minv = np.diag(1.0 / np.diag(M))
+        self.A = np.block([[np.zeros((N_DOF, N_DOF)), np.eye(N_DOF)], [-Minv @ K, -Minv @ C]])
+        self.B = np.vstack([np.zeros((N_DOF, N_INPUT)), Minv @ Bq])
+        self.static_tire_loads = np.array(
+            [p.front_static_load + p.m_uf * G] * 2 + [p.F0 + p.m_ur * G] * 4)
+
+    # --------------------------------------------------------------------- evaluation
+    @staticmethod
+    def initial_state():
+        return np.zeros(N_STATE)
+
+    def inputs(self, F_air, a_y=0.0, z_r=None):
+        """Input vector from absolute airspring forces (ml, mr, rl, rr), ``a_y`` and road."""
+        u = np.zeros(N_INPUT)
+        u[0:4] = np.asarray(F_air, dtype=float) - self.params.F0
+        u[4] = a_y
+        if z_r is not None:
+            u[5:] = z_r
+        return u
+
+    def derivatives(self, state, u):
+        return self.A @ state + self.B @ u
+
+    def compressions(self, state):
+        """Suspension compressions of all six corners (fl..rr) [m]."""
+        return self.T @ state[:N_DOF]
+
+    def compression_rates(self, state):
+        return self.T @ state[N_DOF:]
+
+    def suspension_forces(self, state, u):
+        """Deviation of each corner's suspension force on the body from its static value [N]."""
+        x = self.compressions(state)
+        v = self.compression_rates(state)
+        F = self.K_s @ x + self.C_s @ v
+        F[list(DRIVE)] += u[0:4]
+        return F
+
+    def tire_forces(self, state, z_r=None):
+        """Tire normal loads (static plus dynamic, compression positive) fl..rr [N]."""
+        zu = state[3:N_DOF]
+        zr = np.zeros(6) if z_r is None else np.asarray(z_r)
+        return self.static_tire_loads + self.k_t * (zr - zu)
+
+    def energy(self, state, airspring_energy=0.0):
+        """Mechanical energy about static equilibrium [J]: kinetic, leaf and tire springs,
+        auxiliary roll springs and the (negative) gravity term of the raised CG; add the
+        airsprings' stored energy separately (it depends on the pneumatic model)."""
+        q, qd = state[:N_DOF], state[N_DOF:]
+        return 0.5 * qd @ self.M @ qd + 0.5 * q @ self.K @ q + airspring_energy
+
+    # --------------------------------------------------------------- discretisation
+    def discretise(self, h):
+        """Exact zero-order-hold map over a step ``h``: ``s+ = Phi s + Gamma u``."""
+        return _discretise(self.A.tobytes(), self.B.tobytes(), float(h))
+
+    def eigenfrequencies(self, drive_rate):
+        """Undamped natural frequencies [Hz] with each drive airspring replaced by a linear
+        spring of rate ``drive_rate``, sorted; with the mode's dominant DOF name."""
+        p = self.params
+        K_s = self.K_s.copy()
+        K_s[list(DRIVE), list(DRIVE)] += drive_rate
+        K_t = np.zeros((N_DOF, N_DOF))
+        K_t[3:, 3:] = np.diag(self.k_t)
+        K_g = np.zeros((N_DOF, N_DOF))
+        K_g[1, 1] = p.m * G * p.r_theta
+        K_g[2, 2] = p.m * G * p.r_phi
+        K = self.T.T @ K_s @ self.T + K_t - K_g
+        from scipy.linalg import eigh
+        w2, modes = eigh(K, self.M)
+        result = []
+        for lam, mode in zip(w2, modes.T):
+            energy = mode * (self.M @ mode)
+            result.append((np.sqrt(max(lam, 0.0)) / (2 * np.pi), DOF_NAMES[int(np.argmax(np.abs(energy)))]))
+        return result
+
+
+@lru_cache(maxsize=32)
+def _discretise(A_bytes, B_bytes, h):
+    A = np.frombuffer(A_bytes).reshape(N_STATE, N_STATE)
+    B = np.frombuffer(B_bytes).reshape(N_STATE, N_INPUT)
+    aug = np.zeros((N_STATE + N_INPUT, N_STATE + N_INPUT))
+    aug[:N_STATE, :N_STATE] = A * h
+    aug[:N_STATE, N_STATE:] = B * h
+    E = expm(aug)
+    return E[:N_STATE, :N_STATE].copy(), E[:N_STATE, N_STATE:].copy()
+
+
+OUTPUT_NAMES = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in ALL_CORNERS)
+                + tuple(f"v_{c}" for c in ALL_CORNERS) + tuple(f"F_tire_{c}" for c in ALL_CORNERS))
+"""The truck's outputs: body angles [rad] and heave [m], compressions [m] and rates [m/s] of
+all six corners, tire normal loads [N]."""
+
+
+def truck_outputs(model, state, z_r=None):
+    """Output values in :data:`OUTPUT_NAMES` order."""
+    x = model.compressions(state)
+    v = model.compression_rates(state)
+    tire = model.tire_forces(state, z_r)
+    return [state[2], state[1], state[0]] + list(x) + list(v) + list(tire)
