@@ -12,13 +12,21 @@ from .layout import BALANCED, CLOSED, CORNERS, LAYOUTS, OE, Hose, Layout, Layout
 from .network import PneumaticNetwork
 from .orifice import flow_function, orifice_flow
 from .parameters import ParameterError, PneumaticParams, TruckParams
-from .reference import CoupledSystem, simulate_reference
 from .results import SimulationResult
 from .stepper import PhysicsError, PneumaticStepper
 from .truck import ALL_CORNERS, TruckModel
 from .valve import LevelingValveModel
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # The reference needs scipy; import it only when asked so that the FMUs, which carry this
+    # package, need nothing but numpy.
+    if name in ("CoupledSystem", "simulate_reference"):
+        from . import reference
+        return getattr(reference, name)
+    raise AttributeError(f"module 'pneumaroll' has no attribute {name!r}")
 
 __all__ = [
     "Airspring", "G", "P_ATM", "R_AIR", "SPEED_OF_SOUND", "T_REF", "HoseGeometry", "hose_flow",

@@ -14,7 +14,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import expm
+from .linalg import expm
 
 from .constants import G
 from .parameters import TruckParams

@@ -1,0 +1,1 @@
+"""pythonfmu slave definitions of the three FMUs and their build (see :mod:`.build`)."""
