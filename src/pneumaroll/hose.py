@@ -25,11 +25,13 @@ def hose_flow(p1, p2, length, diameter, T=293.15, mu=MU_AIR):
         return 0.0
     adp = abs(dp)
     rho = 0.5 * (p1 + p2) / (R_AIR * T)
+    area = 0.25 * math.pi * diameter * diameter
     u = adp * diameter * diameter / (32.0 * mu * length)
+    q = rho * area * u
     if rho * u * diameter / mu > RE_CRITICAL:
         u_turbulent = (adp * diameter**1.25 / (0.158 * length * rho**0.75 * mu**0.25)) ** (1.0 / 1.75)
-        u = max(u_turbulent, RE_CRITICAL * mu / (rho * diameter))
-    q = rho * 0.25 * math.pi * diameter * diameter * u
+        # Mass flow at Re = 2300 is area * Re * mu / D whatever the density: the plateau.
+        q = max(rho * area * u_turbulent, area * RE_CRITICAL * mu / diameter)
     return q if dp > 0.0 else -q
 
 

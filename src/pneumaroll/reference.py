@@ -131,8 +131,11 @@ def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None,
     t_eval = np.arange(n_out + 1) * output_interval
     t_eval[-1] = min(t_eval[-1], stop_time)
     Y0 = system.initial_state() if initial_state is None else np.asarray(initial_state, float)
-    sol = solve_ivp(system.rhs, (0.0, stop_time), Y0, method=method, t_eval=t_eval, rtol=rtol,
-                    atol=system.atol(atol_scale), max_step=max_step)
+    # The tank/vent bookkeeping states never feed back, so their Jacobian columns are zero and
+    # scipy's finite-difference step factor grows until it overflows (harmlessly): silence it.
+    with np.errstate(over="ignore"):
+        sol = solve_ivp(system.rhs, (0.0, stop_time), Y0, method=method, t_eval=t_eval,
+                        rtol=rtol, atol=system.atol(atol_scale), max_step=max_step)
     columns = {}
     for k in range(sol.y.shape[1]):
         for name, value in system.signals(sol.t[k], sol.y[:, k]).items():

@@ -139,24 +139,23 @@ class TruckModel:
         """Exact zero-order-hold map over a step ``h``: ``s+ = Phi s + Gamma u``."""
         return _discretise(self.A.tobytes(), self.B.tobytes(), float(h))
 
-    def eigenfrequencies(self, drive_rate):
-        """Undamped natural frequencies [Hz] with each drive airspring replaced by a linear
-        spring of rate ``drive_rate``, sorted; with the mode's dominant DOF name."""
-        p = self.params
+    def modes(self, drive_rate):
+        """Undamped normal modes with each drive airspring replaced by a linear spring of rate
+        ``drive_rate`` [N/m]: a list of ``(frequency_hz, dominant_dof_name, shape)``, sorted
+        by frequency; ``shape`` is the 9-vector of the mode's displacements."""
         K_s = self.K_s.copy()
-        K_s[list(DRIVE), list(DRIVE)] += drive_rate
-        K_t = np.zeros((N_DOF, N_DOF))
-        K_t[3:, 3:] = np.diag(self.k_t)
-        K_g = np.zeros((N_DOF, N_DOF))
-        K_g[1, 1] = p.m * G * p.r_theta
-        K_g[2, 2] = p.m * G * p.r_phi
-        K = self.T.T @ K_s @ self.T + K_t - K_g
-        from scipy.linalg import eigh
-        w2, modes = eigh(K, self.M)
+        drive = list(DRIVE)
+        K_s[drive, drive] += drive_rate
+        K = self.K + self.T.T @ (K_s - self.K_s) @ self.T
+        # Generalised symmetric eigenproblem K v = w^2 M v through M^-1/2 K M^-1/2 (M diagonal).
+        m_half = 1.0 / np.sqrt(np.diag(self.M))
+        w2, vecs = np.linalg.eigh(m_half[:, None] * K * m_half[None, :])
         result = []
-        for lam, mode in zip(w2, modes.T):
-            energy = mode * (self.M @ mode)
-            result.append((np.sqrt(max(lam, 0.0)) / (2 * np.pi), DOF_NAMES[int(np.argmax(np.abs(energy)))]))
+        for lam, vec in zip(w2, vecs.T):
+            shape = m_half * vec
+            energy = shape * (self.M @ shape)
+            result.append((float(np.sqrt(max(lam, 0.0)) / (2 * np.pi)),
+                           DOF_NAMES[int(np.argmax(np.abs(energy)))], shape))
         return result
 
 
