@@ -1,0 +1,148 @@
+"""Build the three pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
+
+Each FMU carries the exact sources it was built from: the physics package (``src/pneumaroll``)
+and the FMI glue (``bundle.py``, ``slave_support.py``, ``units.py`` of this folder) are copied
+into ``resources/`` under names unique to a hash of all those sources (see :mod:`.bundle`).
+
+The build runs ``pythonfmu``'s builder in a subprocess: the builder imports the slave script,
+and doing that in the caller's process would leave the hashed modules and a temporary folder on
+its ``sys.path`` behind.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from .bundle import BUNDLE_FILE
+
+HERE = Path(__file__).resolve().parent
+PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
+GLUE_FILES = ("__init__.py", "bundle.py", "slave_support.py", "units.py")
+
+FMUS = {
+    # FMU (model) name: slave script in this folder
+    "PneumaticSuspensionOE": "pneumaroll_slave_oe.py",
+    "PneumaticSuspensionBalanced": "pneumaroll_slave_balanced.py",
+    "TruckMultibody": "pneumaroll_slave_truck.py",
+}
+
+BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
+"""Capability flags passed to pythonfmu; they agree with the slaves' own ``to_xml``."""
+
+
+def physics_sources():
+    """The physics package's source files, sorted (``__pycache__`` excluded)."""
+    return sorted(p for p in PHYSICS_DIR.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def source_files():
+    """Every file whose content goes into an FMU: physics, FMI glue and the slave scripts."""
+    return physics_sources() + [HERE / f for f in GLUE_FILES] + [HERE / s for s in FMUS.values()]
+
+
+def source_hash():
+    """First 12 hex digits of the SHA-256 over the relative names and contents of
+    :func:`source_files`; it names the bundled modules."""
+    digest = hashlib.sha256()
+    root = HERE.parent
+    for path in source_files():
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(path.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()[:12]
+
+
+def manifest(h):
+    """The bundle manifest written as ``resources/pneumaroll_bundle.json``."""
+    return {"hash": h, "physics": f"pneumaroll_physics_{h}", "support": f"pneumaroll_fmi_{h}"}
+
+
+def _stage(stage, script, h):
+    """Lay out the FMU's future resources folder; returns (staged script, project files)."""
+    m = manifest(h)
+    physics = stage / m["physics"]
+    shutil.copytree(PHYSICS_DIR, physics, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    glue = stage / m["support"]
+    glue.mkdir()
+    for name in GLUE_FILES:
+        shutil.copy2(HERE / name, glue / name)
+    (stage / BUNDLE_FILE).write_text(json.dumps(m, indent=1))
+    staged = stage / f"{Path(script).stem}_{h}.py"
+    shutil.copy2(HERE / script, staged)
+    return staged, [physics, glue, stage / BUNDLE_FILE]
+
+
+_BUILDER = """
+import json, sys
+from pythonfmu.builder import FmuBuilder
+args = json.loads(sys.argv[1])
+print(FmuBuilder.build_FMU(args["script"], dest=args["dest"], project_files=args["files"],
+                           **args["options"]))
+"""
+
+
+def build_fmu(name, out_dir="build/fmus", h=None):
+    """Build one FMU into ``out_dir/<name>.fmu`` (written atomically); returns its path.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`FMUS`.
+    out_dir : path-like
+        Destination folder (created if missing).
+    h : str, optional
+        Source hash (computed when omitted).
+    """
+    if name not in FMUS:
+        raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
+    h = h or source_hash()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{name}.fmu"
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll_build_{name}_") as tmp:
+        stage = Path(tmp) / "stage"
+        stage.mkdir()
+        staged, files = _stage(stage, FMUS[name], h)
+        built = Path(tmp) / "out" / f"{name}.fmu"
+        built.parent.mkdir()
+        args = {"script": str(staged), "dest": str(built), "files": [str(f) for f in files],
+                "options": BUILD_OPTIONS}
+        proc = subprocess.run([sys.executable, "-c", _BUILDER, json.dumps(args)], cwd=tmp,
+                              capture_output=True, text=True)
+        if proc.returncode != 0 or not built.is_file():
+            lines = (proc.stderr or proc.stdout).strip().splitlines()
+            raise RuntimeError(f"pythonfmu failed to build {name}: "
+                               f"{lines[-1] if lines else 'no output'}\n{proc.stderr}")
+        # Same folder as the target so that os.replace is an atomic rename.
+        fd, partial = tempfile.mkstemp(prefix=f".{name}.", suffix=".fmu.part", dir=out_dir)
+        os.close(fd)
+        try:
+            shutil.copyfile(built, partial)
+            os.replace(partial, target)
+        except BaseException:
+            Path(partial).unlink(missing_ok=True)
+            raise
+    return target
+
+
+def build_all(out_dir="build/fmus"):
+    """Build the three FMUs into ``out_dir``; returns ``{name: path of the .fmu}``."""
+    h = source_hash()
+    return {name: build_fmu(name, out_dir, h) for name in FMUS}
+
+
+def is_stale(out_dir="build/fmus"):
+    """True when an FMU in ``out_dir`` is missing or older than any of its sources."""
+    newest = max(p.stat().st_mtime for p in source_files() + [Path(__file__)])
+    for name in FMUS:
+        path = Path(out_dir) / f"{name}.fmu"
+        if not path.is_file() or path.stat().st_mtime < newest:
+            return True
+    return False

@@ -1,0 +1,479 @@
+"""FMI behaviour shared by the pneumaroll FMUs (bundled into each FMU, see :mod:`.bundle`).
+
+:class:`PneumarollSlave` is a ``pythonfmu.Fmi2Slave`` that
+
+- registers every field of a physics parameter set as an FMU parameter (start value = default),
+  plus the model's inputs and outputs, all with SI units, display units and descriptions;
+- builds the physics model from the parameter values at ``exitInitializationMode`` (an invalid
+  set fails initialisation with the parameter's name in the log);
+- advances time on a ``t0 + k H`` grid and turns a ``PhysicsError`` during a step into
+  ``fmi2Discard`` with the reason logged, the state left as it was before the step;
+- recomputes outputs lazily, so outputs with direct feedthrough reflect inputs set after the
+  last ``doStep``;
+- saves and restores *all* internal state (FMU state = plain JSON-able dict);
+- writes a complete modelDescription.xml (:meth:`to_xml`): the runtime never reads it.
+
+The two concrete slaves are :class:`PneumaticSlave` and :class:`TruckSlave`; the FMU scripts
+only choose one and name it.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import uuid
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+from . import bundle, units
+
+STATE_FORMAT = 1
+"""Version of the FMU-state layout (checked on restore)."""
+
+
+class PneumarollSlave(Fmi2Slave):
+    """Common FMI behaviour; subclasses define the model (see the ``_model_*`` hooks).
+
+    Subclass hooks: :meth:`_param_class`, :meth:`_param_defaults`, :meth:`_declare_io`,
+    :meth:`_build_model`, :meth:`_step`, :meth:`_compute_outputs`, :meth:`_core_state`,
+    :meth:`_set_core_state`, :meth:`_output_dependencies`.
+    """
+
+    model_description = ""
+    log_categories = dict(Fmi2Slave.log_categories)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.manifest = bundle.read_manifest(self.resources)
+        self.phys = bundle.load_bundled(self.resources, "physics")
+        self.description = self.model_description
+        self.version = self.phys.__version__
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=15.0, step_size=1e-3)
+        self._meta = []          # per value reference: (unit, start) for the XML
+        self._initialized = False
+        self._t = 0.0            # time of the current state [s]
+        self._grid = (0.0, 0.0, 0)  # (t_origin, H, k): t = t_origin + k H while H is constant
+        self._out = []
+        self._dirty = True
+        self._params_used = None
+        self._par = {}
+        for name, default, unit, description, assumed in self._param_class().table():
+            value = self._param_defaults().get(name, default)
+            self._par[name] = value
+            note = " [assumed]" if assumed else ""
+            self._register(name, "Boolean" if isinstance(default, bool) else "Real",
+                           Fmi2Causality.parameter, Fmi2Variability.fixed, unit,
+                           description + note, getter=(lambda n=name: self._par[n]),
+                           setter=(lambda v, n=name: self._set_param(n, v)), start=value)
+        self._declare_io()
+        self._rebuild(self._current_params())
+
+    # ------------------------------------------------------------------ registration
+    def _register(self, name, kind, causality, variability, unit, description, getter,
+                  setter=None, start=None):
+        cls = Boolean if kind == "Boolean" else Real
+        initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
+        var = cls(name, causality=causality, variability=variability, initial=initial,
+                  description=description, getter=getter, setter=setter)
+        self.register_variable(var, nested=False)
+        self._meta.append((unit, start))
+
+    def _register_outputs(self, names, describe, unit_of):
+        """Outputs read lazily from :meth:`_outputs` (position ``k`` of the output list)."""
+        for k, name in enumerate(names):
+            self._register(name, "Real", Fmi2Causality.output, Fmi2Variability.continuous,
+                           unit_of(name), describe(name), getter=(lambda k=k: self._outputs()[k]))
+
+    def _register_inputs(self, names, store, describe, unit_of, starts):
+        """Real inputs written into the list ``store`` (position k); changing one marks the
+        outputs stale (they may depend on it directly)."""
+        for k, name in enumerate(names):
+            store[k] = float(starts[k])
+
+            def setter(v, k=k):
+                store[k] = float(v)
+                self._dirty = True
+            self._register(name, "Real", Fmi2Causality.input, Fmi2Variability.continuous,
+                           unit_of(name), describe(name), getter=(lambda k=k: store[k]),
+                           setter=setter, start=starts[k])
+
+    # -------------------------------------------------------------------- parameters
+    def _set_param(self, name, value):
+        if self._initialized:
+            # Parameters are 'fixed': they take effect at exitInitializationMode only.
+            self.log(f"parameter {name} cannot change after initialisation; ignored",
+                     Fmi2Status.warning)
+            return
+        self._par[name] = value
+        self._dirty = True
+
+    def _current_params(self):
+        """The parameter set of the current values; raises ``ParameterError`` if invalid."""
+        return self._param_class()(**self._par)
+
+    def _rebuild(self, params):
+        self._build_model(params)
+        self._params_used = dict(self._par)
+        self._dirty = True
+
+    # ------------------------------------------------------------------- FMI calls
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t = float(start_time)
+        self._grid = (self._t, 0.0, 0)
+
+    def exit_initialization_mode(self):
+        try:
+            params = self._current_params()
+        except self.phys.ParameterError as exc:
+            self.log(f"invalid parameter: {exc}", Fmi2Status.error)
+            raise
+        self._rebuild(params)
+        self._initialized = True
+
+    def do_step(self, current_time, step_size):
+        if abs(current_time - self._t) > 1e-9 * max(1.0, abs(self._t)):
+            self.log(f"doStep at t = {current_time!r} but the FMU is at t = {self._t!r}; "
+                     "continuing from the host's time", Fmi2Status.warning)
+            self._t = float(current_time)
+            self._grid = (self._t, 0.0, 0)
+        origin, H, k = self._grid
+        if step_size != H:
+            origin, H, k = self._t, float(step_size), 0
+        t_end = origin + (k + 1) * H
+        saved = self._snapshot()
+        try:
+            self._step(step_size, t_end)
+        except (self.phys.PhysicsError, self.phys.ParameterError) as exc:
+            self._restore(saved)
+            self.log(f"step from t = {self._t!r} by {step_size!r} s discarded: {exc}",
+                     Fmi2Status.discard)
+            return False
+        self._t = t_end
+        self._grid = (origin, H, k + 1)
+        self._dirty = True
+        return True
+
+    def _outputs(self):
+        if self._dirty:
+            if not self._initialized and self._par != self._params_used:
+                self._provisional_rebuild()
+            self._out = self._compute_outputs()
+            self._dirty = False
+        return self._out
+
+    def _provisional_rebuild(self):
+        # Outputs read during initialisation follow the parameters set so far; an invalid set
+        # is reported here as a warning and fails properly at exitInitializationMode.
+        try:
+            self._rebuild(self._current_params())
+        except self.phys.ParameterError as exc:
+            self.log(f"outputs use the previous parameters: {exc}", Fmi2Status.warning)
+            self._params_used = dict(self._par)
+
+    # ------------------------------------------------------------------- FMU state
+    def _get_fmu_state(self):
+        return {"format": STATE_FORMAT, "model": self.modelName, "hash": self.manifest["hash"],
+                "params": dict(self._par), "params_used": dict(self._params_used),
+                "initialized": self._initialized, "t": self._t, "grid": list(self._grid),
+                "inputs": self._input_values(), "core": self._core_state()}
+
+    def _set_fmu_state(self, state):
+        if state.get("format") != STATE_FORMAT or state.get("model") != self.modelName:
+            raise ValueError(f"FMU state of {state.get('model')!r} (format "
+                             f"{state.get('format')!r}) cannot be restored into {self.modelName}")
+        if state.get("hash") != self.manifest["hash"]:
+            raise ValueError(f"FMU state was saved by a build with sources {state.get('hash')}, "
+                             f"this FMU has {self.manifest['hash']}")
+        if state["params_used"] != self._params_used:
+            self._par = dict(state["params_used"])
+            self._rebuild(self._current_params())
+        self._par = dict(state["params"])
+        self._initialized = bool(state["initialized"])
+        self._t = float(state["t"])
+        origin, H, k = state["grid"]
+        self._grid = (float(origin), float(H), int(k))
+        self._set_input_values(state["inputs"])
+        self._set_core_state(state["core"])
+        self._dirty = True
+
+    # ---------------------------------------------------------------- description
+    def to_xml(self, model_options=None):
+        """The complete modelDescription.xml (units, descriptions, ModelStructure)."""
+        guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll:{self.modelName}:{self.manifest['hash']}")
+        root = Element("fmiModelDescription", {
+            "fmiVersion": "2.0", "modelName": self.modelName, "guid": f"{{{guid}}}",
+            "description": self.description, "version": self.version,
+            "generationTool": f"pneumaroll {self.version} (sources {self.manifest['hash']}) with PythonFMU",
+            "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
+        SubElement(root, "CoSimulation", {
+            "modelIdentifier": self.modelName, "needsExecutionTool": "true",
+            "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+        used = {unit for unit, _ in self._meta if unit}
+        root.append(units.unit_definitions(used, self._units_module(), self.phys.G))
+        cats = SubElement(root, "LogCategories")
+        for name, text in self.log_categories.items():
+            SubElement(cats, "Category", name=name, description=text)
+        de = self.default_experiment
+        SubElement(root, "DefaultExperiment", startTime=repr(de.start_time),
+                   stopTime=repr(de.stop_time), stepSize=repr(de.step_size))
+        variables = SubElement(root, "ModelVariables")
+        index = {}
+        for vr, var in self.vars.items():
+            index[var.name] = vr + 1
+            variables.append(self._variable_xml(vr, var))
+        structure = SubElement(root, "ModelStructure")
+        outputs = [v for v in self.vars.values() if v.causality == Fmi2Causality.output]
+        deps = self._output_dependencies()
+        node = SubElement(structure, "Outputs")
+        for var in outputs:
+            ids = sorted(index[name] for name in deps.get(var.name, ()))
+            SubElement(node, "Unknown", index=str(index[var.name]),
+                       dependencies=" ".join(map(str, ids)))
+        node = SubElement(structure, "InitialUnknowns")
+        for var in outputs:
+            # No dependency list: after initialisation an output may depend on any input or
+            # parameter (the conservative statement).
+            SubElement(node, "Unknown", index=str(index[var.name]))
+        return root
+
+    def _variable_xml(self, vr, var):
+        unit, start = self._meta[vr]
+        attrib = {"name": var.name, "valueReference": str(vr), "description": var.description,
+                  "causality": var.causality.name, "variability": var.variability.name}
+        if var.initial is not None:
+            attrib["initial"] = var.initial.name
+        element = Element("ScalarVariable", attrib)
+        if isinstance(var, Boolean):
+            SubElement(element, "Boolean", start=str(bool(start)).lower())
+            return element
+        typ = {}
+        if unit:
+            typ["unit"] = unit
+            shown = units.default_display(unit, self._units_module(), self.phys.G)
+            if shown:
+                typ["displayUnit"] = shown
+        if start is not None:
+            typ["start"] = repr(float(start))
+        SubElement(element, "Real", typ)
+        return element
+
+    def _units_module(self):
+        # The package's __init__ does not import its units module; fetch it as a submodule.
+        return importlib.import_module(f"{self.phys.__name__}.units")
+
+    # ------------------------------------------------------------------ subclass API
+    def _param_class(self):
+        raise NotImplementedError
+
+    def _param_defaults(self):
+        return {}
+
+    def _snapshot(self):
+        """What :meth:`_restore` needs to undo a failed step (default: the full core state)."""
+        return self._core_state()
+
+    def _restore(self, snapshot):
+        self._set_core_state(snapshot)
+
+
+def _corner_unit(name):
+    """SI unit of a pneumatic or truck interface variable from its name."""
+    head = name.split("_")[0]
+    return {"x": "m", "v": "m/s", "F": "N", "p": "Pa", "m": "kg", "mdot": "kg/s", "z": "m",
+            "a": "m/s2", "roll": "rad", "pitch": "rad", "heave": "m"}[head]
+
+
+class PneumaticSlave(PneumarollSlave):
+    """Drive-axle pneumatic suspension of one plumbing layout (``layout_name``)."""
+
+    layout_name = None
+
+    def _param_class(self):
+        return self.phys.PneumaticParams
+
+    def _param_defaults(self):
+        return self.phys.PneumaticParams.for_layout(self.layout_name).as_dict()
+
+    def _declare_io(self):
+        P = self.phys
+        self.layout = P.get_layout(self.layout_name)
+        self.corners = list(P.CORNERS)
+        probe = P.PneumaticNetwork(self.layout, P.PneumaticParams.for_layout(self.layout_name))
+        self.output_names = P.network.output_names(probe)
+        self._x = [0.0] * 4
+        self._v = [0.0] * 4
+        self._register_inputs([f"x_{c}" for c in self.corners], self._x, _describe_pneumatic,
+                              _corner_unit, [0.0] * 4)
+        self._register_inputs([f"v_{c}" for c in self.corners], self._v, _describe_pneumatic,
+                              _corner_unit, [0.0] * 4)
+        self._register_outputs(self.output_names, _describe_pneumatic, _corner_unit)
+
+    def _build_model(self, params):
+        P = self.phys
+        self.network = P.PneumaticNetwork(self.layout, params)
+        self.stepper = P.PneumaticStepper(self.network, t0=self._t)
+
+    def _step(self, H, t_end):
+        self.stepper.step(H, self._x, self._v)
+        # The stepper adds H to its own clock; keep it on the FMU's t0 + k H grid instead.
+        self.stepper.t = t_end
+
+    def _compute_outputs(self):
+        try:
+            self.stepper.check_inputs(self._x, self._v)
+        except self.phys.PhysicsError as exc:
+            self.log(f"outputs undefined: {exc}", Fmi2Status.error)
+            return [math.nan] * len(self.output_names)
+        return [float(v) for v in self.phys.network.outputs(
+            self.network, self.stepper.y, self._x, mass_in_transit=self.stepper.mass_in_transit())]
+
+    def _core_state(self):
+        return self.stepper.get_state()
+
+    def _set_core_state(self, state):
+        self.stepper.set_state(state)
+
+    def _input_values(self):
+        return list(self._x) + list(self._v)
+
+    def _set_input_values(self, values):
+        self._x[:] = [float(v) for v in values[:4]]
+        self._v[:] = [float(v) for v in values[4:8]]
+
+    def _output_dependencies(self):
+        """Forces and pressures follow the spring's own compression at once; a valve's net flow
+        depends on its sensed compression and the pressures of the airsprings at its port."""
+        deps = {}
+        for c in self.corners:
+            deps[f"F_{c}"] = [f"x_{c}"]
+            deps[f"p_{c}"] = [f"x_{c}"]
+        nodes = {n.name: n.kind for n in self.layout.nodes}
+        for valve in self.layout.valves:
+            corners = {valve.sensor}
+            if nodes[valve.port] == "airspring":
+                corners.add(valve.port)
+            elif nodes[valve.port] == "junction":
+                for hose in self.layout.hoses:
+                    if valve.port in (hose.a, hose.b):
+                        other = hose.b if hose.a == valve.port else hose.a
+                        if nodes.get(other) == "airspring":
+                            corners.add(other)
+            deps[f"mdot_{valve.name}"] = [f"x_{c}" for c in sorted(corners)]
+        return deps
+
+
+def _describe_pneumatic(name):
+    head, _, tail = name.partition("_")
+    texts = {
+        "x": "Compression (jounce positive) of airspring {}, from the truck",
+        "v": "Compression rate of airspring {}, from the truck",
+        "F": "Airspring force (p - p_a) A(x) of {} on body (up) and axle (down), to the truck",
+        "p": "Absolute air pressure in airspring {}",
+        "m": "Air mass in airspring {}",
+        "mdot": "Net air flow of leveling valve {} into the airsprings (supply minus exhaust)",
+    }
+    if name == "m_total":
+        return "Air in all capacitive nodes plus air in transit in the hoses"
+    if name == "m_tank_used":
+        return "Air taken from the supply tank since the start"
+    if name == "m_vented":
+        return "Air vented to atmosphere since the start"
+    return texts[head].format(tail)
+
+
+class TruckSlave(PneumarollSlave):
+    """9-DOF tri-axle tractor, exact zero-order-hold discretisation per communication step."""
+
+    def _param_class(self):
+        return self.phys.TruckParams
+
+    def _declare_io(self):
+        P = self.phys
+        corners = list(P.ALL_CORNERS)
+        F0 = P.TruckParams().F0
+        self._F = [0.0] * 4
+        self._a = [0.0]
+        self._zr = [0.0] * 6
+        drive = [c for c in corners if c[0] in "mr"]
+        self._register_inputs([f"F_{c}" for c in drive], self._F, _describe_truck, _corner_unit,
+                              [F0] * 4)
+        self._register_inputs(["a_y"], self._a, _describe_truck, _corner_unit, [0.0])
+        self._register_inputs([f"z_r_{c}" for c in corners], self._zr, _describe_truck,
+                              _corner_unit, [0.0] * 6)
+        self.output_names = list(P.truck.OUTPUT_NAMES)
+        self._register_outputs(self.output_names, _describe_truck,
+                               lambda n: "N" if n.startswith("F_tire") else _corner_unit(n))
+        self._disc = (None, None, None)
+
+    def _build_model(self, params):
+        self.model = self.phys.TruckModel(params)
+        self.state = self.model.initial_state()
+        self._disc = (None, None, None)
+
+    def _step(self, H, t_end):
+        u = self.model.inputs(self._F, self._a[0], self._zr)
+        for name, value in zip(self.phys.truck.INPUT_NAMES, u):
+            if not math.isfinite(value):
+                raise self.phys.PhysicsError(f"truck input {name} is not finite ({value!r})")
+        h, Phi, Gamma = self._disc
+        if h != H:
+            Phi, Gamma = self.model.discretise(H)
+            self._disc = (H, Phi, Gamma)
+        new = Phi @ self.state
+        new += Gamma @ u
+        self.state = new
+
+    def _compute_outputs(self):
+        return [float(v) for v in self.phys.truck.truck_outputs(self.model, self.state, self._zr)]
+
+    def _core_state(self):
+        return self.state.tolist()
+
+    def _set_core_state(self, state):
+        values = [float(v) for v in state]
+        if len(values) != len(self.state):
+            raise ValueError(f"truck state has {len(values)} values, needs {len(self.state)}")
+        self.state = self.model.initial_state()
+        self.state[:] = values
+
+    def _snapshot(self):
+        return self.state  # a step replaces the array, never writes into it
+
+    def _restore(self, snapshot):
+        self.state = snapshot
+
+    def _input_values(self):
+        return list(self._F) + list(self._a) + list(self._zr)
+
+    def _set_input_values(self, values):
+        self._F[:] = [float(v) for v in values[:4]]
+        self._a[0] = float(values[4])
+        self._zr[:] = [float(v) for v in values[5:11]]
+
+    def _output_dependencies(self):
+        """Tire loads follow the road height at once; everything else is state only."""
+        return {f"F_tire_{c}": [f"z_r_{c}"] for c in self.phys.ALL_CORNERS}
+
+
+def _describe_truck(name):
+    if name.startswith("F_tire_"):
+        return f"Tire normal load (static plus dynamic) at corner {name[7:]}"
+    if name.startswith("z_r_"):
+        return f"Road height under the {name[4:]} tire"
+    fixed = {
+        "a_y": "Vehicle lateral acceleration, ISO 8855 (towards the turn centre; right turn < 0)",
+        "roll": "Body roll angle phi (> 0 raises the left side)",
+        "pitch": "Body pitch angle theta (> 0 lowers the front)",
+        "heave": "Body heave z (up) from static equilibrium",
+    }
+    if name in fixed:
+        return fixed[name]
+    head, _, corner = name.partition("_")
+    return {"F": f"Absolute airspring force on the body at {corner} (static value F0), from the pneumatics",
+            "x": f"Suspension compression (jounce positive) at {corner}",
+            "v": f"Suspension compression rate at {corner}"}[head]
