@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import sys
 import uuid
 from xml.etree.ElementTree import Element, SubElement
 
@@ -30,6 +31,24 @@ from . import bundle, units
 
 STATE_FORMAT = 1
 """Version of the FMU-state layout (checked on restore)."""
+
+
+_GLOBALS_KEPT = []
+
+
+def _compensate_findclass_decref(cls):
+    """Give the slave script's module namespace one more reference per instantiation.
+
+    pythonfmu 0.7.0's ``findClass`` (run once per ``fmi2Instantiate``, right before this
+    class's ``__init__``) releases a *borrowed* reference to the script module's ``__dict__``.
+    Left alone, the second or third instance in one process frees that dict: the next
+    instantiation fails ("module has no attribute ''") or worse, touches freed memory.  Holding
+    one reference per call balances the count; ``fmi2Reset`` (which re-runs ``__init__`` without
+    ``findClass``) only adds a reference that is never released, which is harmless.
+    """
+    module = sys.modules.get(cls.__module__)
+    if module is not None:
+        _GLOBALS_KEPT.append(module.__dict__)
 
 
 class PneumarollSlave(Fmi2Slave):
@@ -45,6 +64,7 @@ class PneumarollSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _compensate_findclass_decref(type(self))
         self.manifest = bundle.read_manifest(self.resources)
         self.phys = bundle.load_bundled(self.resources, "physics")
         self.description = self.model_description

@@ -1,0 +1,106 @@
+"""A thin fmpy host for the FMU tests: one :class:`Instance` per FMU instance.
+
+Extraction is cached per FMU file; every instance gets its own logger that records the FMU's
+messages (``instance.messages``) so that tests can assert on logged reasons.
+"""
+from __future__ import annotations
+
+import functools
+from ctypes import byref
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, defaultCallbacks, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE)
+
+PNEU_IN = [f"{q}_{c}" for q in ("x", "v") for c in ("ml", "mr", "rl", "rr")]
+PNEU_F = [f"F_{c}" for c in ("ml", "mr", "rl", "rr")]
+TRUCK_XV = [f"{q}_{c}" for q in ("x", "v") for c in ("ml", "mr", "rl", "rr")]
+
+
+@functools.lru_cache(maxsize=None)
+def unpacked(path):
+    """(model description, unzip folder) of an FMU, extracted once per session."""
+    return read_model_description(str(path)), extract(str(path))
+
+
+class Instance:
+    """An initialised co-simulation instance.
+
+    Parameters
+    ----------
+    path : path-like
+        The .fmu file.
+    name : str
+        Instance name.
+    params : dict, optional
+        Parameter values set before initialisation (bool values go through setBoolean).
+    start : dict, optional
+        Input values set before initialisation.
+    """
+
+    def __init__(self, path, name="instance", params=None, start=None, initialise=True):
+        self.md, folder = unpacked(path)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.vr = {n: v.valueReference for n, v in self.vars.items()}
+        self.messages = []
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=folder,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.t = 0.0
+        if initialise:
+            self.initialise(params, start)
+
+    def _log(self, env, instance, status, category, message):
+        self.messages.append((status, message.decode("utf-8", "replace")))
+
+    def initialise(self, params=None, start=None):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set_values(params or {})
+        self.set(**(start or {}))
+        self.fmu.exitInitializationMode()
+        self.t = 0.0
+
+    def set_values(self, values):
+        for name, value in values.items():
+            if isinstance(value, bool):
+                self.fmu.setBoolean([self.vr[name]], [value])
+            else:
+                self.fmu.setReal([self.vr[name]], [float(value)])
+
+    def set(self, **values):
+        if values:
+            self.fmu.setReal([self.vr[n] for n in values], [float(v) for v in values.values()])
+
+    def get(self, names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def step(self, H):
+        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=H)
+        self.t += H
+
+    def free(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def coupled_run(truck, pneu, n, H, record=("roll",)):
+    """Truck and pneumatics coupled with libcosim's fixed-step ordering (Jacobi): outputs read
+    after a step become the other side's inputs for the next step; returns the recorded truck
+    outputs after each step, a list per name."""
+    out = {name: [] for name in record}
+    for _ in range(n):
+        xv = truck.get(TRUCK_XV)
+        F = pneu.get(PNEU_F)
+        pneu.set(**dict(zip(PNEU_IN, xv)))
+        truck.set(**dict(zip(PNEU_F, F)))
+        truck.step(H)
+        pneu.step(H)
+        for name, value in zip(record, truck.get(list(record))):
+            out[name].append(value)
+    return out
