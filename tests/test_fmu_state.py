@@ -1,0 +1,148 @@
+"""Instances, reset and FMU state: independence and bit-identical continuations."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+import pneumaroll as P
+
+from fmu_host import PNEU_F, Instance, coupled_run
+
+H = 1e-3
+# Outside the OE dead band (8 mm) on ml, so the valve supplies and the crossover carries flow;
+# with transport_delay=True the OE's airspring-to-airspring hoses hold air in transit, which
+# the FMU state must carry too.
+OE_PARAMS = {"transport_delay": True}
+
+
+def drive(inst, k):
+    """A deterministic input pattern (compressions in m) for step ``k``."""
+    t = k * H
+    x = 0.015 * math.sin(2 * math.pi * 1.5 * t)
+    v = 0.015 * 2 * math.pi * 1.5 * math.cos(2 * math.pi * 1.5 * t)
+    inst.set(x_ml=x, v_ml=v, x_mr=-x, v_mr=-v, x_rl=0.5 * x, v_rl=0.5 * v)
+
+
+def run(inst, k0, k1, names):
+    out = []
+    for k in range(k0, k1):
+        drive(inst, k)
+        inst.step(H)
+        out.append(inst.get(names))
+    return out
+
+
+NAMES = PNEU_F + ["m_ml", "m_total", "mdot_valve"]
+
+
+def test_rollback_and_serialised_state_continue_bit_identically(fmus):
+    a = Instance(fmus["PneumaticSuspensionOE"], "a", params=OE_PARAMS)
+    run(a, 0, 150, NAMES)
+    state = a.fmu.getFMUstate()
+    t_saved = a.t
+    first = run(a, 150, 300, NAMES)
+    assert a.get(["m_total"])[0] != a.get(["m_ml"])[0] * 4  # the springs really differ
+    a.fmu.setFMUstate(state)
+    a.t = t_saved
+    assert run(a, 150, 300, NAMES) == first
+    # Restoring twice from the same state works (the saved state is not consumed).
+    a.fmu.setFMUstate(state)
+    a.t = t_saved
+    assert run(a, 150, 300, NAMES) == first
+    blob = a.fmu.serializeFMUstate(state)
+    in_transit = json.loads(bytes(blob))["core"]["transit"]
+    assert sum(len(packets) for packets in in_transit.values()) > 0  # air in the hoses is saved
+    a.fmu.freeFMUstate(state)
+    b = Instance(fmus["PneumaticSuspensionOE"], "b")  # default parameters: state carries them
+    restored = b.fmu.deSerializeFMUstate(blob)
+    b.fmu.setFMUstate(restored)
+    b.fmu.freeFMUstate(restored)
+    b.t = t_saved
+    assert run(b, 150, 300, NAMES) == first
+    assert b.fmu.getBoolean([b.vr["transport_delay"]]) == [True]
+    a.free()
+    b.free()
+
+
+def test_truck_state_rollback_bit_identical(fmus):
+    t = Instance(fmus["TruckMultibody"], "truck", start={"a_y": -0.15 * P.G})
+    for _ in range(100):
+        t.step(H)
+    state = t.fmu.getFMUstate()
+    blob = t.fmu.serializeFMUstate(state)
+    names = ["roll", "pitch", "x_ml", "v_rr", "F_tire_fl"]
+
+    def go(inst):
+        out = []
+        for k in range(100):
+            inst.set(F_ml=P.TruckParams().F0 + 50.0 * k, z_r_rl=1e-4 * k)
+            inst.step(H)
+            out.append(inst.get(names))
+        return out
+
+    t0 = t.t
+    first = go(t)
+    assert first[-1][0] < -1e-4  # it rolls to the left in a right-hand turn
+    t.fmu.setFMUstate(state)
+    t.t = t0
+    assert go(t) == first
+    other = Instance(fmus["TruckMultibody"], "other")
+    other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(blob))
+    other.t = t0
+    assert go(other) == first
+    t.free()
+    other.free()
+
+
+def test_reset_returns_to_start(fmus):
+    a = Instance(fmus["PneumaticSuspensionBalanced"], "a", params={"dead_band": 0.002})
+    first = run(a, 0, 200, NAMES[:5] + ["mdot_valve_left"])
+    a.fmu.reset()
+    a.initialise(params={"dead_band": 0.002})
+    assert run(a, 0, 200, NAMES[:5] + ["mdot_valve_left"]) == first
+    # After a reset without the parameter the defaults apply again: a different trajectory.
+    a.fmu.reset()
+    a.initialise()
+    assert run(a, 0, 200, NAMES[:5] + ["mdot_valve_left"]) != first
+    a.free()
+
+
+def test_two_instances_and_all_three_fmus_are_independent(fmus):
+    """Interleaved instances give exactly what each gives alone."""
+    solo = Instance(fmus["PneumaticSuspensionOE"], "solo")
+    alone = run(solo, 0, 100, NAMES)
+    solo.free()
+    a = Instance(fmus["PneumaticSuspensionOE"], "a")
+    b = Instance(fmus["PneumaticSuspensionOE"], "b", params={"V0": 0.009})
+    bal = Instance(fmus["PneumaticSuspensionBalanced"], "bal")
+    truck = Instance(fmus["TruckMultibody"], "truck", start={"a_y": -1.0})
+    got_a, got_b = [], []
+    for k in range(100):
+        drive(a, k)
+        drive(b, k)
+        drive(bal, k)
+        for inst in (b, truck, bal, a):
+            inst.step(H)
+        got_a.append(a.get(NAMES))
+        got_b.append(b.get(NAMES))
+    assert got_a == alone
+    assert got_b != alone  # the other instance's parameters stayed its own
+    assert truck.get(["roll"])[0] < 0.0
+    for inst in (a, b, bal, truck):
+        inst.free()
+
+
+def test_coupled_cornering_rolls_left_and_is_deterministic(fmus):
+    """Truck + balanced pneumatics, a_y = -0.15 g from t = 0: the body rolls outward
+    (phi < 0, MODEL.md 1) and two identical coupled runs agree bit for bit."""
+    results = []
+    for _ in range(2):
+        truck = Instance(fmus["TruckMultibody"], "truck", start={"a_y": -0.15 * P.G})
+        pneu = Instance(fmus["PneumaticSuspensionBalanced"], "pneu")
+        results.append(coupled_run(truck, pneu, 300, H)["roll"])
+        truck.free()
+        pneu.free()
+    assert results[0] == results[1]
+    assert -0.1 < min(results[0]) < -0.005
