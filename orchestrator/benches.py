@@ -1,0 +1,64 @@
+"""Component benches of the paper (Figures 5-8), run on the physics library directly.
+
+``airspring-bench``: one closed airspring at 70 psig and 10 in, bottom fixed, compression
+swept slowly over +-amplitude (the sweep is quasi-static, so the result is the closed-spring
+curve: volume, pressure and force against deflection).
+
+``valve-bench``: the leveling valve alone (no check valve: that is a separate component),
+ports P and T at atmosphere, port A held at each pressure in turn, the arm swept over its
+range: mass flow through P (``P->A`` positive, so negative here) and T, and the flow areas.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from pneumaroll.airspring import Airspring
+from pneumaroll.results import SimulationResult
+from pneumaroll.valve import LevelingValveModel
+
+from .quantities import quantity
+
+
+def airspring_bench(params, amplitude=0.1016, points=401, stop_time=1.0):
+    spring = Airspring.from_params(params)
+    t = np.linspace(0.0, stop_time, int(points))
+    x = -amplitude + 2.0 * amplitude * t / stop_time  # extension to compression
+    m = spring.m0
+    columns = {
+        "bench.x": x,
+        "bench.V": np.array([spring.volume(xi) for xi in x]),
+        "bench.p": np.array([spring.pressure(m, xi) for xi in x]),
+        "bench.A": np.array([spring.area(xi) for xi in x]),
+        "bench.F": np.array([spring.force(m, xi) for xi in x]),
+    }
+    return SimulationResult.from_columns(t, columns, metadata={"bench": "airspring"})
+
+
+def valve_bench(params, port_pressures_gauge=(29 * 6894.757, 44 * 6894.757, 58 * 6894.757),
+                arm_range=0.0254, points=401, stop_time=1.0):
+    valve = LevelingValveModel.from_params(params)
+    valve = LevelingValveModel(valve.dead_band, valve.x_ramp, valve.area_supply,
+                               valve.area_exhaust, valve.b, valve.laminar_ratio, check_valve=False)
+    t = np.linspace(0.0, stop_time, int(points))
+    arm = -arm_range + 2.0 * arm_range * t / stop_time
+    p_atm, T = params.p_atm, params.T0
+    areas = np.array([valve.flow_areas(a) for a in arm])
+    columns = {"bench.arm": arm, "bench.area_P": areas[:, 0], "bench.area_T": areas[:, 1]}
+    for pg in port_pressures_gauge:
+        label = f"{pg / 6894.757293168361:.0f}psig"
+        flows = np.array([valve.port_flows(a, p_atm + pg, T, p_atm, T, p_atm, T) for a in arm])
+        columns[f"bench.mdot_P_{label}"] = flows[:, 0]
+        columns[f"bench.mdot_T_{label}"] = flows[:, 1]
+    return SimulationResult.from_columns(t, columns, metadata={
+        "bench": "valve", "port_pressures_gauge": list(port_pressures_gauge)})
+
+
+def run_bench(scenario, suspension, params):
+    b = scenario.bench
+    if scenario.kind == "airspring-bench":
+        return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude"),
+                               int(b.get("points", 401)), scenario.stop_time)
+    return valve_bench(params, [quantity(p, "bench.port_pressures_gauge") for p in
+                                b.get("port_pressures_gauge", ["29 psi", "44 psi", "58 psi"])],
+                       quantity(b.get("arm_range", 0.0254), "bench.arm_range"),
+                       int(b.get("points", 401)), scenario.stop_time)

@@ -1,0 +1,127 @@
+"""The paper's five conclusions (MODEL.md section 8), evaluated from results, never assumed.
+
+Each check compares an OE run with a balanced run of the same scenario and returns a verdict
+(``"reproduced"``, ``"partly"``, ``"not reproduced"``) with the numbers that decided it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pneumaroll.units import PSI
+
+CORNERS = ("ml", "mr", "rl", "rr")
+JOUNCE_THRESHOLD = 5e-4  # m: a corner counts as in jounce (rebound) once compressed (extended) this far
+
+STATEMENTS = {
+    1: "Under roll, balanced airsprings reach higher pressure on the jounce side and lower on "
+       "the rebound side than OE ones (except OE's sensed middle-left spring).",
+    2: "Balanced keeps a larger side-to-side pressure difference and equal front/rear pressure per side.",
+    3: "Balanced gives a larger restoring (side-to-side) force difference.",
+    4: "Balanced has less suspension travel and responds faster.",
+    5: "Balanced gives lower roll and pitch angles, peak and settling.",
+}
+
+
+def _verdict(checks):
+    passed = sum(ok for ok, _ in checks)
+    if checks and passed == len(checks):
+        return "reproduced"
+    return "partly" if passed else "not reproduced"
+
+
+def _lt(a, b):
+    """a < b with None meaning 'never settles' (infinite)."""
+    a = math.inf if a is None else a
+    b = math.inf if b is None else b
+    return a < b or (a == b == 0.0)
+
+
+def _fmt(v, unit=""):
+    return "never" if v is None else f"{v:.3g}{unit}"
+
+
+def conclusion_1(oe, bal):
+    checks = []
+    for c in CORNERS:
+        if c == "ml":
+            continue  # the paper's own exception: OE's sensed spring behaves like balanced
+        x = bal[f"truck.x_{c}"]
+        p_b = (bal[f"pneumatics.p_{c}"] - bal.metadata.get("p_atm", 101325.0)) / PSI
+        p_o = (oe[f"pneumatics.p_{c}"] - oe.metadata.get("p_atm", 101325.0)) / PSI
+        if np.max(x) > JOUNCE_THRESHOLD:
+            checks.append((np.max(p_b) > np.max(p_o),
+                           f"jounce {c}: balanced max {np.max(p_b):.2f} psig vs OE {np.max(p_o):.2f} psig"))
+        if np.min(x) < -JOUNCE_THRESHOLD:
+            checks.append((np.min(p_b) < np.min(p_o),
+                           f"rebound {c}: balanced min {np.min(p_b):.2f} psig vs OE {np.min(p_o):.2f} psig"))
+    return checks
+
+
+def conclusion_2(so, sb):
+    return [
+        (sb["peak_side_to_side_pressure_difference_psi"] > so["peak_side_to_side_pressure_difference_psi"],
+         f"side-to-side dp: balanced {sb['peak_side_to_side_pressure_difference_psi']:.2f} psi vs OE "
+         f"{so['peak_side_to_side_pressure_difference_psi']:.2f} psi"),
+        (sb["peak_front_rear_pressure_difference_psi"] < so["peak_front_rear_pressure_difference_psi"],
+         f"front-rear dp: balanced {sb['peak_front_rear_pressure_difference_psi']:.3g} psi vs OE "
+         f"{so['peak_front_rear_pressure_difference_psi']:.3g} psi"),
+    ]
+
+
+def conclusion_3(so, sb):
+    return [(sb["peak_side_to_side_force_difference_lbf"] > so["peak_side_to_side_force_difference_lbf"],
+             f"side-to-side force: balanced {sb['peak_side_to_side_force_difference_lbf']:.0f} lbf vs OE "
+             f"{so['peak_side_to_side_force_difference_lbf']:.0f} lbf")]
+
+
+def conclusion_4(so, sb):
+    return [
+        (sb["peak_deflection_in"] < so["peak_deflection_in"],
+         f"peak deflection: balanced {sb['peak_deflection_in']:.3f} in vs OE {so['peak_deflection_in']:.3f} in"),
+        (_lt(sb["deflection_settling_time_s"], so["deflection_settling_time_s"]),
+         f"deflection settling: balanced {_fmt(sb['deflection_settling_time_s'], ' s')} vs OE "
+         f"{_fmt(so['deflection_settling_time_s'], ' s')}"),
+    ]
+
+
+def conclusion_5(so, sb):
+    return [
+        (sb["peak_roll_deg"] < so["peak_roll_deg"],
+         f"peak roll: balanced {sb['peak_roll_deg']:.3f} deg vs OE {so['peak_roll_deg']:.3f} deg"),
+        (sb["peak_pitch_deg"] < so["peak_pitch_deg"],
+         f"peak pitch: balanced {sb['peak_pitch_deg']:.4f} deg vs OE {so['peak_pitch_deg']:.4f} deg"),
+        (_lt(sb["roll_settling_time_s"], so["roll_settling_time_s"]),
+         f"roll settling: balanced {_fmt(sb['roll_settling_time_s'], ' s')} vs OE {_fmt(so['roll_settling_time_s'], ' s')}"),
+    ]
+
+
+def evaluate(runs):
+    """Verdicts for the five conclusions.
+
+    Parameters
+    ----------
+    runs : dict
+        ``{scenario_name: {"oe": (result, summary), "balanced": (result, summary)}}`` for the
+        vehicle scenarios to judge (the paper used cornering and s-turn).
+
+    Returns
+    -------
+    list of dict
+        ``{"number", "statement", "verdict", "scenarios": {name: {"verdict", "evidence"}}}``.
+    """
+    out = []
+    for number in range(1, 6):
+        per_scenario = {}
+        all_checks = []
+        for name, pair in runs.items():
+            (oe, so), (bal, sb) = pair["oe"], pair["balanced"]
+            checks = conclusion_1(oe, bal) if number == 1 else globals()[f"conclusion_{number}"](so, sb)
+            checks = [(bool(ok), text) for ok, text in checks]
+            per_scenario[name] = {"verdict": _verdict(checks),
+                                  "evidence": [("holds: " if ok else "fails: ") + text for ok, text in checks]}
+            all_checks += checks
+        out.append({"number": number, "statement": STATEMENTS[number],
+                    "verdict": _verdict(all_checks), "scenarios": per_scenario})
+    return out

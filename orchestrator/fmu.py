@@ -1,0 +1,239 @@
+"""A thin typed layer over fmpy's FMI 2.0 Co-Simulation calls.
+
+:class:`FMUInstance` extracts an FMU once, resolves variable names to value references, and
+exposes vector get/set with preallocated ctypes buffers (one FMI call per direction per step),
+so that the master loop costs little more than the FMI exchange itself.  Every failing call
+raises :class:`FMUError`, which carries the FMU, the function, the FMI status, the simulation
+time and the FMU's last log message.  FMU log messages go to the ``logging`` logger
+``pneumaroll.fmu.<instance>``.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import shutil
+import tempfile
+import threading
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real,
+                       fmi2ValueReference)
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+_libc = ctypes.CDLL(None)
+_calloc = fmi2CallbackAllocateMemoryTYPE(("calloc", _libc))
+_free = fmi2CallbackFreeMemoryTYPE(("free", _libc))
+
+
+class FMUError(RuntimeError):
+    """An FMI call failed or an FMU cannot be used.
+
+    Attributes
+    ----------
+    fmu : str
+        Instance name.
+    function : str
+        The FMI function (``fmi2DoStep`` ...) or the check that failed.
+    status : str
+        FMI status name (``"error"``, ``"discard"`` ...), or ``"invalid"`` for a refused file.
+    time : float or None
+        Simulation time of the failing call.
+    reason : str
+        The FMU's last logged message, or why the file was refused.
+    """
+
+    def __init__(self, fmu, function, status, time=None, reason=""):
+        self.fmu, self.function, self.status, self.time, self.reason = fmu, function, status, time, reason
+        at = f" at t = {time:.6g} s" if time is not None else ""
+        why = f": {reason}" if reason else ""
+        super().__init__(f"FMU {fmu!r}: {function} returned {status}{at}{why}")
+
+
+def file_checksum(path):
+    """SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+_EXTRACTED = {}
+_EXTRACT_LOCK = threading.Lock()
+
+
+def extract_once(path):
+    """Extract an FMU to a temporary folder once per process and checksum; returns
+    ``(unzip_dir, model_description, checksum)``."""
+    path = Path(path)
+    checksum = file_checksum(path)
+    with _EXTRACT_LOCK:
+        if checksum not in _EXTRACTED:
+            target = tempfile.mkdtemp(prefix=f"pneumaroll-{path.stem}-")
+            extract(str(path), unzipdir=target)
+            _EXTRACTED[checksum] = (target, read_model_description(target), checksum)
+        return _EXTRACTED[checksum]
+
+
+def cleanup_extracted():
+    with _EXTRACT_LOCK:
+        for target, _, _ in _EXTRACTED.values():
+            shutil.rmtree(target, ignore_errors=True)
+        _EXTRACTED.clear()
+
+
+class RealPort:
+    """A fixed list of Real variables read or written with one FMI call."""
+
+    def __init__(self, instance, names):
+        self.instance = instance
+        self.names = list(names)
+        vrs = [instance.vr(n) for n in self.names]
+        self.n = len(vrs)
+        self.vr = (fmi2ValueReference * self.n)(*vrs)
+        self.buffer = (fmi2Real * self.n)()
+
+
+class FMUInstance:
+    """One instantiated FMI 2.0 Co-Simulation FMU.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    name : str
+        Instance name (also the signal prefix, e.g. ``"truck"``).
+    logger : logging.Logger, optional
+        Where the FMU's log messages go (default ``pneumaroll.fmu.<name>``).
+    """
+
+    def __init__(self, path, name, logger=None, debug_logging=False):
+        self.path = Path(path)
+        self.name = name
+        self.log = logger or logging.getLogger(f"pneumaroll.fmu.{name}")
+        self.unzip_dir, self.md, self.checksum = extract_once(self.path)
+        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
+            raise FMUError(name, "check", "invalid", reason=f"{self.path} is not an FMI 2.0 Co-Simulation FMU")
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.last_message = ""
+        self.time = 0.0
+        self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                instanceName=name)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = _calloc
+        self._callbacks.freeMemory = _free
+        try:
+            self._slave.instantiate(callbacks=self._callbacks, loggingOn=debug_logging)
+        except Exception:
+            raise FMUError(name, "fmi2Instantiate", "error",
+                           reason=self.last_message or "failed to instantiate (is numpy installed?)") from None
+        self._c = self._slave.component
+        # fmpy's wrappers raise a bare status exception; call the ctypes functions directly
+        # (same argtypes) and turn statuses into FMUError with the FMU's own reason.
+        self._raw = self._slave._functions
+        self._doStep = self._raw["fmi2DoStep"]
+        self._setReal = self._raw["fmi2SetReal"]
+        self._getReal = self._raw["fmi2GetReal"]
+        self._freed = False
+
+    # ------------------------------------------------------------------ logging
+    def _on_log(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.last_message = text
+        level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
+        self.log.log(level, "%s", text)
+
+    def _check(self, function, status):
+        if status > 1:
+            raise FMUError(self.name, function, STATUS[status] if status < 6 else str(status),
+                           self.time, self.last_message)
+
+    # ------------------------------------------------------------------ variables
+    def vr(self, name):
+        try:
+            return self.variables[name].valueReference
+        except KeyError:
+            import difflib
+            close = difflib.get_close_matches(name, list(self.variables), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise FMUError(self.name, "lookup", "invalid", reason=f"no variable {name!r}{hint}") from None
+
+    def port(self, names):
+        return RealPort(self, names)
+
+    def set(self, port, values):
+        buf = port.buffer
+        for i, v in enumerate(values):
+            buf[i] = v
+        self._check("fmi2SetReal", self._setReal(self._c, port.vr, port.n, buf))
+
+    def get(self, port):
+        self._check("fmi2GetReal", self._getReal(self._c, port.vr, port.n, port.buffer))
+        return port.buffer[:]
+
+    def set_parameters(self, values):
+        """Set start values by name (Real or Boolean) before initialisation."""
+        from fmpy.fmi2 import fmi2Boolean
+        for name, value in values.items():
+            var = self.variables.get(name)
+            if var is None:
+                self.vr(name)  # raises with a suggestion
+            if var.causality not in ("parameter", "input"):
+                raise FMUError(self.name, "set parameter", "invalid", reason=f"{name!r} is not a parameter")
+            vr = (fmi2ValueReference * 1)(var.valueReference)
+            if var.type == "Boolean":
+                buf = (fmi2Boolean * 1)(1 if value else 0)
+                self._check("fmi2SetBoolean", self._raw["fmi2SetBoolean"](self._c, vr, 1, buf))
+            else:
+                buf = (fmi2Real * 1)(float(value))
+                self._check("fmi2SetReal", self._setReal(self._c, vr, 1, buf))
+
+    # ------------------------------------------------------------------ life cycle
+    def setup(self, start_time=0.0, stop_time=None, parameters=None):
+        """setupExperiment, parameters, then enter initialisation mode."""
+        self.time = start_time
+        self._check("fmi2SetupExperiment", self._raw["fmi2SetupExperiment"](
+            self._c, 0, 0.0, start_time, 1 if stop_time is not None else 0, stop_time or 0.0))
+        if parameters:
+            self.set_parameters(parameters)
+        self._check("fmi2EnterInitializationMode", self._raw["fmi2EnterInitializationMode"](self._c))
+
+    def exit_initialization(self):
+        self._check("fmi2ExitInitializationMode", self._raw["fmi2ExitInitializationMode"](self._c))
+
+    def do_step(self, t, h):
+        self.time = t
+        status = self._doStep(self._c, t, h, 1)
+        if status:
+            self._check("fmi2DoStep", status)
+
+    def reset(self):
+        self._check("fmi2Reset", self._raw["fmi2Reset"](self._c))
+
+    def free(self):
+        if not self._freed:
+            self._freed = True
+            try:
+                self._raw["fmi2Terminate"](self._c)
+            finally:
+                self._raw["fmi2FreeInstance"](self._c)
+                self._slave.freeLibrary()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.free()
+
+    def describe(self):
+        """What produced this instance: path, checksum, model name, generation tool."""
+        return {"path": str(self.path.resolve()), "sha256": self.checksum,
+                "modelName": self.md.modelName, "guid": self.md.guid,
+                "generationTool": self.md.generationTool}

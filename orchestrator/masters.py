@@ -1,0 +1,233 @@
+"""Master algorithms for the fixed-step co-simulation, in a registry.
+
+``ALGORITHMS = {"jacobi": ..., "gauss-seidel": ..., "monolithic": ...}``.
+
+Subclassing contract (:class:`CoSimulationMaster`)
+-------------------------------------------------
+A master owns a :class:`~.coupling.CoupledFMUs` and advances it on the grid ``t_k = k H``.
+The base class initialises both FMUs consistently, records outputs, accounts the energy
+exchanged at each connection and runs a small status machine
+(``"created" -> "running" -> "finished" | "failed"``).  A subclass implements only
+:meth:`CoSimulationMaster.advance`, which must
+
+1. take the truck's input forces for the step from :meth:`truck_forces` (which applies the
+   input extrapolation order),
+2. step both FMUs from ``t_k`` to ``t_k + H``, and
+3. leave ``self.y_truck`` / ``self.y_pneu`` holding both FMUs' outputs at ``t_{k+1}``, with the
+   pneumatic outputs evaluated at the truck's new compressions (consistent outputs).
+
+Failures are returned as data: ``run()`` always returns a
+:class:`~pneumaroll.results.SimulationResult` whose ``success``/``message`` say how it ended.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pneumaroll.layout import CORNERS
+from pneumaroll.results import SimulationResult
+
+from .fmu import FMUError
+
+
+class MasterError(RuntimeError):
+    """The co-simulation cannot start (e.g. inconsistent initial state)."""
+
+
+class CoSimulationMaster:
+    """Base class of the fixed-step masters.
+
+    Parameters
+    ----------
+    system : CoupledFMUs
+        The instances to drive (already instantiated, not yet set up).
+    scenario : Scenario
+        Inputs, stop time and recording interval.
+    step : float
+        Communication step ``H`` [s].
+    extrapolation : {0, 1}
+        Order of the extrapolation of the truck's force inputs: 0 holds ``F(t_k)``, 1 uses the
+        step mean of the linear extrapolation through ``F(t_{k-1}), F(t_k)``.
+    truck_parameters, pneumatic_parameters : dict
+        Start values to set before initialisation (FMU variable names).
+    progress : callable, optional
+        Called as ``progress(t)`` now and then.
+    """
+
+    name = ""
+
+    def __init__(self, system, scenario, step, extrapolation=0, truck_parameters=None,
+                 pneumatic_parameters=None, stop_time=None, progress=None):
+        if extrapolation not in (0, 1):
+            raise ValueError(f"extrapolation order must be 0 or 1, got {extrapolation!r}")
+        if not (step > 0 and math.isfinite(step)):
+            raise ValueError(f"step must be positive, got {step!r}")
+        self.system = system
+        self.scenario = scenario
+        self.H = float(step)
+        self.order = extrapolation
+        self.stop_time = float(stop_time if stop_time is not None else scenario.stop_time)
+        self.n_steps = int(round(self.stop_time / self.H))
+        if abs(self.n_steps * self.H - self.stop_time) > 1e-9 * self.stop_time:
+            raise ValueError(f"stop time {self.stop_time} is not a multiple of the step {self.H}")
+        decimation = scenario.output_interval / self.H
+        self.decimation = max(1, int(round(decimation)))
+        if abs(self.decimation - decimation) > 1e-6 and decimation > 1:
+            raise ValueError(f"output interval {scenario.output_interval} is not a multiple of the step {self.H}")
+        self.truck_parameters = dict(truck_parameters or {})
+        self.pneumatic_parameters = dict(pneumatic_parameters or {})
+        self.progress = progress
+        self.status = "created"
+        self.message = ""
+        self._ext = [scenario.input_signal(n) for n in
+                     ("a_y", "z_r_fl", "z_r_fr", "z_r_ml", "z_r_mr", "z_r_rl", "z_r_rr")]
+
+    # ------------------------------------------------------------------ helpers
+    def external_inputs(self, t):
+        """``a_y`` and road heights for the step starting at ``t`` (at the step's middle when
+        extrapolating to first order: the step mean of a smooth input, to second order)."""
+        s = t + 0.5 * self.H if self.order else t
+        return [sig(s) for sig in self._ext]
+
+    def truck_forces(self):
+        """The forces the truck holds over the coming step."""
+        F = self.F_now
+        if self.order == 1 and self.F_prev is not None:
+            return [f + 0.5 * (f - fp) for f, fp in zip(F, self.F_prev)]
+        return list(F)
+
+    def _read_truck(self):
+        self.y_truck = self.system.truck.get(self.system.truck_out)
+        return [self.y_truck[i] for i in self.system.idx_xv]
+
+    def _read_pneumatics(self, xv):
+        """Set the pneumatic inputs (x, v) and read its outputs: consistent at this instant."""
+        s = self.system
+        s.pneumatics.set(s.pneu_in, xv)
+        self.y_pneu = s.pneumatics.get(s.pneu_out)
+        return [self.y_pneu[i] for i in s.idx_F]
+
+    # ------------------------------------------------------------------ the run
+    def initialise(self):
+        s = self.system
+        t0 = 0.0
+        s.truck.setup(t0, self.stop_time, self.truck_parameters)
+        s.pneumatics.setup(t0, self.stop_time, self.pneumatic_parameters)
+        F0 = self.truck_parameters.get("F0")
+        s.truck.set(s.truck_in, [F0 if F0 is not None else 0.0] * 4 + self.external_inputs(t0))
+        s.truck.exit_initialization()
+        s.pneumatics.exit_initialization()
+        self.xv = self._read_truck()
+        self.F_now = self._read_pneumatics(self.xv)
+        self.F_prev = None
+        if F0 is not None:
+            for corner, F in zip(CORNERS, self.F_now):
+                if abs(F - F0) > 1e-6 * abs(F0):
+                    raise MasterError(
+                        f"inconsistent initial state: pneumatics F_{corner} = {F:.6g} N at t = 0 "
+                        f"but truck F0 = {F0:.6g} N")
+
+    def advance(self, k, t):
+        """Advance both FMUs over ``[t, t + H]``; see the subclassing contract."""
+        raise NotImplementedError
+
+    def run(self):
+        """Run to the stop time; returns a :class:`SimulationResult` (failures as data)."""
+        s = self.system
+        n_rec = self.n_steps // self.decimation + 1
+        names = (["time"] + [f"truck.{n}" for n in s.truck_out_names]
+                 + [f"pneumatics.{n}" for n in s.pneumatic_out_names] + ["input.a_y"]
+                 + [f"master.power_truck_{c}" for c in CORNERS]
+                 + [f"master.power_pneumatics_{c}" for c in CORNERS] + ["master.energy_residual"])
+        rows = np.full((n_rec, len(names)), np.nan)
+        n_rows = 0
+        residual = 0.0
+        F_held = None
+        self.status = "running"
+        t = 0.0
+        try:
+            self.initialise()
+            for k in range(self.n_steps + 1):
+                t = k * self.H
+                if k % self.decimation == 0:
+                    held = F_held if F_held is not None else self.F_now
+                    v = self.xv[4:]
+                    rows[n_rows] = ([t] + self.y_truck + self.y_pneu + [self._ext[0](t)]
+                                    + [f * vi for f, vi in zip(held, v)]
+                                    + [f * vi for f, vi in zip(self.F_now, v)] + [residual])
+                    n_rows += 1
+                    if self.progress is not None:
+                        self.progress(t)
+                if k == self.n_steps:
+                    break
+                F_held = self.truck_forces()
+                x_before, F_before = self.xv[:4], self.F_now
+                self.advance(k, t)
+                # Energy handed to the airsprings over the step as each side sees it: the
+                # truck pushed with the held force, the pneumatics answered with forces that
+                # moved from F(t_k) to F(t_k+1) (trapezoid).
+                dW = 0.0
+                for i in range(4):
+                    dx = self.xv[i] - x_before[i]
+                    dW += (0.5 * (F_before[i] + self.F_now[i]) - F_held[i]) * dx
+                residual += abs(dW)
+            self.status = "finished"
+            self.message = "reached the stop time"
+        except FMUError as exc:
+            self.status = "failed"
+            self.message = str(exc)
+        except MasterError as exc:
+            self.status = "failed"
+            self.message = str(exc)
+        data = np.zeros(n_rows, dtype=[(n, np.float64) for n in names])
+        for j, n in enumerate(names):
+            data[n] = rows[:n_rows, j]
+        return SimulationResult(data, success=self.status == "finished", message=self.message,
+                                metadata={"algorithm": self.name, "step": self.H,
+                                          "extrapolation": self.order, "energy_residual_J": residual,
+                                          "failed_at": None if self.status == "finished" else t})
+
+    # The common step-end bookkeeping for subclasses.
+    def _finish_step(self):
+        self.F_prev = self.F_now
+        self.xv = self._read_truck()
+        self.F_now = self._read_pneumatics(self.xv)
+
+
+class JacobiMaster(CoSimulationMaster):
+    """Both FMUs step in parallel from the outputs at ``t_k``: the truck holds (or
+    extrapolates) the forces, the pneumatics move the springs along ``x_k + v_k (t - t_k)``."""
+
+    name = "jacobi"
+
+    def advance(self, k, t):
+        s = self.system
+        s.truck.set(s.truck_in, self.truck_forces() + self.external_inputs(t))
+        s.truck.do_step(t, self.H)
+        s.pneumatics.do_step(t, self.H)  # its inputs (x_k, v_k) were set when reading F(t_k)
+        self._finish_step()
+
+
+class GaussSeidelMaster(CoSimulationMaster):
+    """The truck steps first; the pneumatics then follow the truck's actual motion over the
+    step (compression interpolated linearly between ``x_k`` and ``x_{k+1}``)."""
+
+    name = "gauss-seidel"
+
+    def advance(self, k, t):
+        s = self.system
+        s.truck.set(s.truck_in, self.truck_forces() + self.external_inputs(t))
+        s.truck.do_step(t, self.H)
+        x_before = self.xv[:4]
+        xv_new = self._read_truck()
+        secant = [(xn - xb) / self.H for xn, xb in zip(xv_new[:4], x_before)]
+        s.pneumatics.set(s.pneu_in, x_before + secant)
+        s.pneumatics.do_step(t, self.H)
+        self.F_prev = self.F_now
+        self.xv = xv_new
+        self.F_now = self._read_pneumatics(xv_new)
+
+
+ALGORITHMS = {"jacobi": JacobiMaster, "gauss-seidel": GaussSeidelMaster, "monolithic": None}
+"""Master algorithms by name; ``monolithic`` runs the physics library's reference (no FMUs)."""

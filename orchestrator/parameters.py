@@ -1,0 +1,67 @@
+"""Parameter overrides by dotted name: ``truck.r_phi``, ``pneumatics.V0``.
+
+Names are checked against the physics' parameter tables (for our own FMUs) with the closest
+valid name suggested.  The truck's static airspring load ``F0`` follows the pneumatics'
+``p0_gauge * A0`` unless set explicitly, so that a changed airspring pressure or area still
+starts from a consistent static state.
+"""
+from __future__ import annotations
+
+import difflib
+
+from pneumaroll.parameters import ParameterError, PneumaticParams, TruckParams
+
+from .quantities import quantity
+
+PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams}
+
+
+def _value(name, value, cls):
+    default = next(f[1] for f in cls.table() if f[0] == name)
+    if isinstance(default, bool):
+        if isinstance(value, str):
+            low = value.strip().lower()
+            if low in ("true", "1", "yes", "on"):
+                return True
+            if low in ("false", "0", "no", "off"):
+                return False
+            raise ParameterError(f"{name}: expected true or false, got {value!r}")
+        return bool(value)
+    return quantity(value, name)
+
+
+def split_overrides(overrides, check=True):
+    """``{"truck.r_phi": 1.1, ...}`` -> ``({"r_phi": 1.1}, {...pneumatics...})`` in SI."""
+    truck, pneu = {}, {}
+    for dotted, value in overrides.items():
+        prefix, _, name = str(dotted).partition(".")
+        if prefix not in PREFIXES or not name:
+            close = difflib.get_close_matches(prefix, list(PREFIXES), n=1)
+            hint = f"; did you mean '{close[0]}.{name}'?" if close and name else ""
+            raise ParameterError(f"parameter {dotted!r} must start with 'truck.' or 'pneumatics.'{hint}")
+        cls = PREFIXES[prefix]
+        if check and name not in cls.names():
+            close = difflib.get_close_matches(name, cls.names(), n=1)
+            hint = f"; did you mean '{prefix}.{close[0]}'?" if close else ""
+            raise ParameterError(f"unknown parameter {dotted!r}{hint}")
+        target = truck if prefix == "truck" else pneu
+        target[name] = _value(name, value, cls) if name in cls.names() else value
+    return truck, pneu
+
+
+def resolve(layout_name, overrides):
+    """Validated parameter objects and the FMU start values for one run.
+
+    Returns
+    -------
+    truck_params : TruckParams
+    pneumatic_params : PneumaticParams
+    truck_start, pneumatic_start : dict
+        What to set in the FMUs: the overrides, plus the derived ``F0``.
+    """
+    truck, pneu = split_overrides(overrides)
+    pneumatic_params = PneumaticParams.for_layout(layout_name, **pneu)
+    truck_start = dict(truck)
+    truck_start.setdefault("F0", pneumatic_params.F0)
+    truck_params = TruckParams(**truck_start)
+    return truck_params, pneumatic_params, truck_start, dict(pneu)

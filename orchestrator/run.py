@@ -1,0 +1,124 @@
+"""Run one scenario for one suspension layout: the pythonic layer over the masters.
+
+>>> from pneumaroll.orchestrator.run import run
+>>> result = run("cornering", "balanced")          # doctest: +SKIP
+>>> result["truck.roll"].min()                      # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+from pneumaroll import __version__ as physics_version
+from pneumaroll.layout import get_layout
+from pneumaroll.results import SimulationResult
+
+from . import benches
+from .coupling import CoupledFMUs
+from .masters import ALGORITHMS
+from .parameters import resolve
+from .scenarios import Scenario, load
+
+FMU_NAMES = {"truck": "TruckMultibody", "oe": "PneumaticSuspensionOE",
+             "balanced": "PneumaticSuspensionBalanced"}
+SUSPENSIONS = ("oe", "balanced")
+
+
+class RunError(ValueError):
+    """A run cannot be set up (bad argument, missing FMU ...); one line, names the problem."""
+
+
+def default_fmu_dir():
+    return Path(os.environ.get("PNEUMAROLL_FMU_DIR", "build/fmus"))
+
+
+def fmu_path(kind, fmu_dir=None, build_missing=True):
+    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"``; built on first use."""
+    folder = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
+    path = folder / f"{FMU_NAMES[kind]}.fmu"
+    if not path.is_file() and build_missing:
+        from pneumaroll.fmus.build import build_all
+        build_all(folder)
+    if not path.is_file():
+        raise RunError(f"FMU {str(path)!r} not found (run 'make fmus' or 'pneumaroll build-fmus')")
+    return path
+
+
+def versions():
+    import fmpy
+    import numpy
+    out = {"pneumaroll": physics_version, "fmpy": fmpy.__version__, "numpy": numpy.__version__,
+           "python": platform.python_version()}
+    try:
+        import pythonfmu
+        out["pythonfmu"] = pythonfmu.__version__
+    except ImportError:
+        pass
+    return out
+
+
+def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
+        overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
+        progress=None, debug_logging=False):
+    """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A built-in name, a scenario file path, or a loaded scenario.
+    suspension : {"oe", "balanced"}
+    algorithm : {"jacobi", "gauss-seidel", "monolithic"}
+    step, stop_time : float, optional
+        Override the scenario's communication step and stop time [s].
+    overrides : dict, optional
+        Parameters by dotted name (``{"truck.r_phi": 1.2}``), merged over the scenario's.
+    extrapolation : {0, 1}
+        Input extrapolation order of the co-simulation masters.
+    truck_fmu, pneumatics_fmu : path, optional
+        Use these FMUs instead of the built ones (checked for the coupling interface).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load(scenario)
+    if suspension not in SUSPENSIONS:
+        raise RunError(f"unknown suspension {suspension!r} (one of {', '.join(SUSPENSIONS)})")
+    if algorithm not in ALGORITHMS:
+        import difflib
+        close = difflib.get_close_matches(algorithm, list(ALGORITHMS), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
+    if step is not None or stop_time is not None:
+        scenario = scenario.replace(step=step or scenario.step,
+                                    stop_time=stop_time or scenario.stop_time)
+    merged = dict(scenario.parameters)
+    merged.update(overrides or {})
+    truck_params, pneu_params, truck_start, pneu_start = resolve(suspension, merged)
+    meta = {"scenario": scenario.name, "scenario_source": scenario.source,
+            "suspension": suspension, "algorithm": algorithm, "step": scenario.step,
+            "stop_time": scenario.stop_time, "extrapolation": extrapolation,
+            "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
+            "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}
+
+    if scenario.kind != "vehicle":
+        result = benches.run_bench(scenario, suspension, pneu_params)
+    elif algorithm == "monolithic":
+        from pneumaroll.reference import simulate_reference
+        road = {n[4:]: scenario.inputs[n] for n in scenario.inputs if n.startswith("z_r_")}
+        result = simulate_reference(get_layout(suspension), pneu_params, truck_params,
+                                    a_y=scenario.input_signal("a_y"), road=road,
+                                    stop_time=scenario.stop_time,
+                                    output_interval=scenario.output_interval)
+        result.metadata.pop("state", None)
+    else:
+        truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
+        pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
+        system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
+        try:
+            master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
+                                           truck_start, pneu_start, progress=progress)
+            result = master.run()
+            meta["fmus"] = system.describe()
+        finally:
+            system.free()
+    result.metadata.update(meta)
+    return result

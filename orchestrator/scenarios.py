@@ -1,0 +1,214 @@
+"""Scenarios as TOML files (MODEL.md section 6), built-in or written by a user.
+
+A vehicle scenario names its inputs as signals and may override parameters::
+
+    name = "cornering"
+    description = "right-hand turn, 0.15 g"
+    stop_time = 15.0
+    step = 0.001                  # communication step H [s]
+    output_interval = 0.01        # recorded samples [s]
+    settle_from = 7.2             # key figures: settling is measured after this time
+    [inputs.a_y]                  # truck inputs: a_y, z_r_fl ... z_r_rr
+    type = "trapezoid"            # constant, trapezoid, sine, half-sine, table, sum
+    amplitude = "-0.15 g"         # numbers are SI, or strings with a unit
+    t_on = 2.0
+    t_off = 7.0
+    ramp = 0.2
+    [parameters]                  # overrides by dotted name
+    "truck.r_phi" = 1.0
+
+Bench scenarios (``kind = "airspring-bench"`` / ``"valve-bench"``) test one component of the
+physics directly.  A ``table`` signal takes ``time`` and ``value`` arrays, or ``file`` (a CSV
+path, relative to the scenario file) with ``column``.
+"""
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pneumaroll import signals
+from pneumaroll.truck import ALL_CORNERS
+
+from .quantities import QuantityError, quantity
+
+BUILTIN_DIR = Path(__file__).parent / "scenarios"
+TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
+KINDS = ("vehicle", "airspring-bench", "valve-bench")
+
+
+class ScenarioError(ValueError):
+    """A scenario is unknown or malformed; the message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved scenario: signals are callables, numbers are SI."""
+
+    name: str
+    kind: str = "vehicle"
+    description: str = ""
+    paper: str = ""
+    stop_time: float = 10.0
+    step: float = 1e-3
+    output_interval: float = 0.01
+    settle_from: float = 0.0
+    inputs: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+    suspensions: tuple = ("oe", "balanced")
+    bench: dict = field(default_factory=dict)
+    source: str = ""
+
+    def input_signal(self, name):
+        return self.inputs.get(name, signals.Constant(0.0))
+
+    def replace(self, **changes):
+        import dataclasses
+        return dataclasses.replace(self, **changes)
+
+
+def builtin_names():
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def load(name_or_path):
+    """A built-in scenario by name, or a scenario file by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        return load_file(path)
+    builtin = BUILTIN_DIR / f"{name_or_path}.toml"
+    if not builtin.is_file():
+        close = difflib.get_close_matches(str(name_or_path), builtin_names(), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ScenarioError(f"unknown scenario {str(name_or_path)!r} (built-in: "
+                            f"{', '.join(builtin_names())}){hint}")
+    return load_file(builtin)
+
+
+def load_file(path):
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+    try:
+        return from_dict(doc, base_dir=path.parent, source=str(path))
+    except (ScenarioError, QuantityError, ValueError, TypeError) as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+_TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
+             "settle_from", "inputs", "parameters", "suspensions", "bench"}
+
+
+def from_dict(doc, base_dir=Path("."), source=""):
+    unknown = set(doc) - _TOP_KEYS
+    if unknown:
+        key = sorted(unknown)[0]
+        close = difflib.get_close_matches(key, sorted(_TOP_KEYS), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ScenarioError(f"unknown key {key!r}{hint}")
+    kind = doc.get("kind", "vehicle")
+    if kind not in KINDS:
+        raise ScenarioError(f"kind {kind!r} is not one of {KINDS}")
+    inputs = {}
+    for name, spec in doc.get("inputs", {}).items():
+        if name not in TRUCK_INPUTS:
+            close = difflib.get_close_matches(name, TRUCK_INPUTS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ScenarioError(f"unknown input {name!r}{hint}")
+        inputs[name] = build_signal(spec, f"inputs.{name}", base_dir)
+    stop_time = quantity(doc.get("stop_time", 10.0), "stop_time")
+    step = quantity(doc.get("step", 1e-3), "step")
+    output_interval = quantity(doc.get("output_interval", 0.01), "output_interval")
+    if not stop_time > 0:
+        raise ScenarioError("stop_time must be > 0")
+    if not 0 < step <= stop_time:
+        raise ScenarioError("step must be > 0 and not beyond stop_time")
+    if not output_interval > 0:
+        raise ScenarioError("output_interval must be > 0")
+    suspensions = tuple(doc.get("suspensions", ("oe", "balanced")))
+    return Scenario(
+        name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
+        description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
+        stop_time=stop_time, step=step, output_interval=output_interval,
+        settle_from=quantity(doc.get("settle_from", 0.0), "settle_from"), inputs=inputs,
+        parameters=dict(doc.get("parameters", {})), suspensions=suspensions,
+        bench=dict(doc.get("bench", {})), source=source)
+
+
+_SIGNAL_FIELDS = {
+    "constant": (signals.Constant, {"value"}),
+    "trapezoid": (signals.Trapezoid, {"amplitude", "t_on", "t_off", "ramp"}),
+    "sine": (signals.Sine, {"amplitude", "frequency", "t_start", "periods"}),
+    "half-sine": (signals.HalfSineBump, {"height", "t_start", "duration"}),
+}
+
+
+def build_signal(spec, where, base_dir=Path(".")):
+    """A signal callable from its TOML description."""
+    if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
+        return signals.Constant(quantity(spec, where))
+    if not isinstance(spec, dict) or "type" not in spec:
+        raise ScenarioError(f"{where}: a signal needs a 'type' ({', '.join(list(_SIGNAL_FIELDS) + ['table', 'sum'])})")
+    kind = spec["type"]
+    fields = {k: v for k, v in spec.items() if k != "type"}
+    if kind == "sum":
+        return signals.Sum(tuple(build_signal(t, f"{where}.terms[{i}]", base_dir)
+                                 for i, t in enumerate(fields.get("terms", []))))
+    if kind == "table":
+        return _table(fields, where, base_dir)
+    if kind not in _SIGNAL_FIELDS:
+        close = difflib.get_close_matches(str(kind), list(_SIGNAL_FIELDS) + ["table", "sum"], n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ScenarioError(f"{where}: unknown signal type {kind!r}{hint}")
+    cls, allowed = _SIGNAL_FIELDS[kind]
+    extra = set(fields) - allowed
+    if extra:
+        raise ScenarioError(f"{where}: unknown field {sorted(extra)[0]!r} for {kind} (fields: {', '.join(sorted(allowed))})")
+    try:
+        return cls(**{k: quantity(v, f"{where}.{k}") for k, v in fields.items()})
+    except TypeError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+def _table(fields, where, base_dir):
+    if "file" in fields:
+        from fmpy.util import read_csv
+        path = (Path(base_dir) / fields["file"]).resolve()
+        try:
+            data = read_csv(str(path))
+        except (OSError, ValueError) as exc:
+            raise ScenarioError(f"{where}: cannot read table {str(path)!r}: {exc}") from None
+        column = fields.get("column")
+        names = data.dtype.names
+        if column not in names:
+            raise ScenarioError(f"{where}: table {path.name} has no column {column!r} (has {', '.join(names[1:])})")
+        return signals.Table(tuple(data[names[0]]), tuple(data[column] * quantity(fields.get("scale", 1.0))))
+    try:
+        time = [quantity(t, f"{where}.time") for t in fields["time"]]
+        value = [quantity(v, f"{where}.value") for v in fields["value"]]
+    except KeyError as exc:
+        raise ScenarioError(f"{where}: a table needs {exc.args[0]!r} (or 'file' and 'column')") from None
+    return signals.Table(tuple(time), tuple(value))
+
+
+def input_end_time(scenario, grid=None):
+    """The last time any input changes (samples on the output grid); 0 if constant."""
+    t = np.arange(0.0, scenario.stop_time + 1e-12, scenario.output_interval if grid is None else grid)
+    last = 0.0
+    for sig in scenario.inputs.values():
+        v = np.array([sig(ti) for ti in t])
+        changing = np.nonzero(np.abs(np.diff(v)) > 0)[0]
+        if len(changing):
+            last = max(last, t[changing[-1] + 1])
+    return float(last)
