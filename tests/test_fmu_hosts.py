@@ -1,0 +1,193 @@
+"""The FMUs under other hosts: libcosim (libcosimpy), Ecos (ecospy), and a fresh virtual
+environment with nothing but fmpy and numpy."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+import pneumaroll as P
+
+from fmu_host import PNEU_F, TRUCK_XV, Instance, coupled_run
+
+H = 1e-3
+N = 1000
+A_Y = -0.15 * P.G  # right-hand turn as a constant step from t = 0 (an initial value)
+
+
+@pytest.fixture(scope="module")
+def fmpy_roll(fmus):
+    """Roll of truck + balanced pneumatics coupled by the fmpy loop in libcosim's order."""
+    truck = Instance(fmus["TruckMultibody"], "truck", start={"a_y": A_Y})
+    pneu = Instance(fmus["PneumaticSuspensionBalanced"], "pneu")
+    roll = coupled_run(truck, pneu, N, H)["roll"]
+    truck.free()
+    pneu.free()
+    return roll
+
+
+def test_libcosim_matches_fmpy(fmus, fmpy_roll):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_step_size(int(round(H * 1e9)))  # nanoseconds
+    ti = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["TruckMultibody"]),
+                                            instance_name="truck"))
+    pi = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["PneumaticSuspensionBalanced"]),
+                                            instance_name="pneu"))
+    tv = {v.name.decode(): v.reference for v in ex.slave_variables(ti)}
+    pv = {v.name.decode(): v.reference for v in ex.slave_variables(pi)}
+    for name in TRUCK_XV:
+        assert ex.connect_real_variables(ti, tv[name], pi, pv[name]) == 0
+    for name in PNEU_F:
+        assert ex.connect_real_variables(pi, pv[name], ti, tv[name]) == 0
+    assert ex.real_initial_value(ti, tv["a_y"], A_Y)
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    roll = []
+    for _ in range(N):
+        assert ex.step()
+        roll.append(observer.last_real_values(ti, [tv["roll"]])[0])
+    assert min(roll) < -0.01  # it really rolls (outward, to the left)
+    assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
+
+
+ECOS_SCRIPT = """
+import json, sys
+from ecospy import EcosSimulation, EcosSimulationStructure
+fmus, H, N, a_y = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+with EcosSimulationStructure() as ss:
+    ss.add_model("truck", f"{fmus}/TruckMultibody.fmu")
+    ss.add_model("pneu", f"{fmus}/PneumaticSuspensionBalanced.fmu")
+    for c in ("ml", "mr", "rl", "rr"):
+        for q in "xv":
+            ss.make_real_connection(f"truck::{q}_{c}", f"pneu::{q}_{c}")
+        ss.make_real_connection(f"pneu::F_{c}", f"truck::F_{c}")
+    ss.add_parameter_set("cornering", {"truck::a_y": a_y})
+    with EcosSimulation(structure=ss, step_size=H) as sim:
+        sim.init(parameter_set="cornering")
+        roll = []
+        for _ in range(N):
+            sim.step()
+            roll.append(sim.get_real("truck::roll"))
+        sim.terminate()
+print(json.dumps(roll))
+"""
+
+
+def _tbb_lib_dir():
+    """The folder holding libtbb.so.12 from the ``tbb`` wheel, or None."""
+    for folder in (Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"):
+        if list(folder.glob("libtbb.so.12*")):
+            return folder
+    return None
+
+
+def test_ecos_matches_fmpy(fmus, fmpy_roll, tmp_path):
+    # Not imported here: without libtbb on the loader's path the import itself fails.
+    if importlib.util.find_spec("ecospy") is None:
+        pytest.skip("ecospy not installed (pip install ecospy tbb)")
+    lib = _tbb_lib_dir()
+    if lib is None:
+        pytest.skip("ecospy needs libtbb.so.12 from the 'tbb' wheel (pip install tbb)")
+    folder = Path(fmus["TruckMultibody"]).parent
+    script = tmp_path / "ecos_run.py"
+    script.write_text(ECOS_SCRIPT)
+    # The dynamic loader reads LD_LIBRARY_PATH at process start: a subprocess is needed.
+    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
+    proc = subprocess.run([sys.executable, str(script), str(folder), repr(H), str(N), repr(A_Y)],
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    roll = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(roll) == N
+    assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
+
+
+FRESH_SCRIPT = """
+# Coupled truck + balanced pneumatics with nothing but fmpy (and numpy for the FMUs).
+import importlib.util, json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+def open_fmu(path, name):
+    md = read_model_description(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+# Where a pneumaroll is installed (the dev environment), import it first: the FMUs must still
+# run their bundled copy.
+if importlib.util.find_spec("pneumaroll") is not None:
+    import pneumaroll  # noqa: F401
+
+folder, H, N, a_y = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+truck, tv = open_fmu(folder + "/TruckMultibody.fmu", "truck")
+pneu, pv = open_fmu(folder + "/PneumaticSuspensionBalanced.fmu", "pneu")
+truck.setReal([tv["a_y"]], [a_y])
+truck.exitInitializationMode()
+pneu.exitInitializationMode()
+C = ("ml", "mr", "rl", "rr")
+XV = [q + "_" + c for q in "xv" for c in C]
+F = ["F_" + c for c in C]
+roll, force = [], []
+for k in range(N):
+    xv = truck.getReal([tv[n] for n in XV])
+    f = pneu.getReal([pv[n] for n in F])
+    pneu.setReal([pv[n] for n in XV], xv)
+    truck.setReal([tv[n] for n in F], f)
+    truck.doStep(k * H, H)
+    pneu.doStep(k * H, H)
+    roll.append(truck.getReal([tv["roll"]])[0])
+    force.append(f[0])
+print(json.dumps({"roll": roll, "F_ml": force,
+                  "physics": sorted(m for m in sys.modules
+                                  if m.startswith("pneumaroll_physics_") and "." not in m),
+                  "host_pneumaroll": importlib.util.find_spec("pneumaroll") is not None,
+                  "scipy_loaded": "scipy" in sys.modules}))
+"""
+
+
+@pytest.mark.slow
+def test_fresh_venv_with_only_fmpy_and_numpy(fmus, tmp_path):
+    """A fresh virtual environment (pip install fmpy numpy) runs the coupled FMUs and gives
+    exactly the dev environment's numbers; the dev run uses the bundled physics, not the
+    installed ``pneumaroll``."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    py = venv / "bin" / "python"
+    pip = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "fmpy", "numpy"],
+                         capture_output=True, text=True, timeout=600)
+    if pip.returncode != 0:
+        pytest.skip(f"cannot install fmpy and numpy from PyPI: {pip.stderr.strip()[-300:]}")
+    script = tmp_path / "fresh_run.py"
+    script.write_text(textwrap.dedent(FRESH_SCRIPT))
+    folder = str(Path(fmus["TruckMultibody"]).parent)
+    args = [str(script), folder, repr(H), "500", repr(A_Y)]
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    runs = {}
+    for label, exe in (("fresh", str(py)), ("dev", sys.executable)):
+        proc = subprocess.run([exe] + args, capture_output=True, text=True, timeout=300,
+                              cwd=tmp_path, env=env)
+        assert proc.returncode == 0, f"{label}: {proc.stderr[-2000:]}"
+        runs[label] = json.loads(proc.stdout.strip().splitlines()[-1])
+    fresh, dev = runs["fresh"], runs["dev"]
+    assert not fresh["host_pneumaroll"] and dev["host_pneumaroll"]
+    assert not fresh["scipy_loaded"] and not dev["scipy_loaded"]
+    assert fresh["physics"] == dev["physics"] and len(fresh["physics"]) == 1
+    assert fresh["roll"] == dev["roll"]  # bit-identical
+    assert fresh["F_ml"] == dev["F_ml"]
+    assert min(fresh["roll"]) < -0.01
+    shutil.rmtree(venv, ignore_errors=True)
