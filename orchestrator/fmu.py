@@ -16,6 +16,7 @@ import os
 import shutil
 import tempfile
 import threading
+import zipfile
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -71,12 +72,23 @@ def extract_once(path):
     """Extract an FMU to a temporary folder once per process and checksum; returns
     ``(unzip_dir, model_description, checksum)``."""
     path = Path(path)
-    checksum = file_checksum(path)
+    if not path.is_file():
+        raise FMUError(path.stem, "open", "invalid", reason=f"FMU file {str(path)!r} not found")
+    try:
+        checksum = file_checksum(path)
+    except OSError as exc:
+        raise FMUError(path.stem, "open", "invalid", reason=f"cannot read {str(path)!r}: {exc.strerror}") from None
     with _EXTRACT_LOCK:
         if checksum not in _EXTRACTED:
             target = tempfile.mkdtemp(prefix=f"pneumaroll-{path.stem}-")
-            extract(str(path), unzipdir=target)
-            _EXTRACTED[checksum] = (target, read_model_description(target), checksum)
+            try:
+                extract(str(path), unzipdir=target)
+                md = read_model_description(target)
+            except (zipfile.BadZipFile, OSError, ValueError, KeyError) as exc:
+                shutil.rmtree(target, ignore_errors=True)
+                raise FMUError(path.stem, "open", "invalid",
+                               reason=f"{str(path)!r} is not a readable FMU ({exc})") from None
+            _EXTRACTED[checksum] = (target, md, checksum)
         return _EXTRACTED[checksum]
 
 
@@ -115,12 +127,14 @@ class FMUInstance:
     def __init__(self, path, name, logger=None, debug_logging=False):
         self.path = Path(path)
         self.name = name
+        self.debug_logging = debug_logging
         self.log = logger or logging.getLogger(f"pneumaroll.fmu.{name}")
         self.unzip_dir, self.md, self.checksum = extract_once(self.path)
         if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
             raise FMUError(name, "check", "invalid", reason=f"{self.path} is not an FMI 2.0 Co-Simulation FMU")
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.last_message = ""
+        self._reason = ""  # first discard/error/fatal message since the last checked call
         self.time = 0.0
         self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
                                 modelIdentifier=self.md.coSimulation.modelIdentifier,
@@ -130,8 +144,10 @@ class FMUInstance:
         self._callbacks.allocateMemory = _calloc
         self._callbacks.freeMemory = _free
         try:
-            self._slave.instantiate(callbacks=self._callbacks, loggingOn=debug_logging)
-        except Exception:
+            # Logging stays on so that an FMU's reasons for an error reach the user; routine
+            # (status ok) messages only show at DEBUG level unless debug_logging is set.
+            self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
             raise FMUError(name, "fmi2Instantiate", "error",
                            reason=self.last_message or "failed to instantiate (is numpy installed?)") from None
         self._c = self._slave.component
@@ -147,13 +163,17 @@ class FMUInstance:
     def _on_log(self, env, instance, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
         self.last_message = text
+        if status >= 2 and not self._reason:
+            self._reason = text.strip().splitlines()[0] if text.strip() else ""
         level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
-        self.log.log(level, "%s", text)
+        if level > logging.DEBUG or self.debug_logging:
+            self.log.log(level, "%s", text)
 
     def _check(self, function, status):
         if status > 1:
+            reason, self._reason = self._reason or self.last_message, ""
             raise FMUError(self.name, function, STATUS[status] if status < 6 else str(status),
-                           self.time, self.last_message)
+                           self.time, reason)
 
     # ------------------------------------------------------------------ variables
     def vr(self, name):

@@ -70,11 +70,12 @@ class CoSimulationMaster:
         self.stop_time = float(stop_time if stop_time is not None else scenario.stop_time)
         self.n_steps = int(round(self.stop_time / self.H))
         if abs(self.n_steps * self.H - self.stop_time) > 1e-9 * self.stop_time:
-            raise ValueError(f"stop time {self.stop_time} is not a multiple of the step {self.H}")
+            raise MasterError(f"stop time {self.stop_time} s is not a multiple of the step {self.H} s")
         decimation = scenario.output_interval / self.H
         self.decimation = max(1, int(round(decimation)))
         if abs(self.decimation - decimation) > 1e-6 and decimation > 1:
-            raise ValueError(f"output interval {scenario.output_interval} is not a multiple of the step {self.H}")
+            raise MasterError(f"output interval {scenario.output_interval} s is not a multiple of the step {self.H} s "
+                              "(choose a step that divides it, or set --output-interval)")
         self.truck_parameters = dict(truck_parameters or {})
         self.pneumatic_parameters = dict(pneumatic_parameters or {})
         self.progress = progress

@@ -6,8 +6,10 @@ Definitions
 peak_roll_deg, peak_pitch_deg
     Largest ``|roll|``, ``|pitch|``.
 roll_settling_time_s
-    Time from ``settle_from`` (the end of the manoeuvre, from the scenario) until ``|roll|``
-    stays below 5 % of its peak for the rest of the run; ``None`` if it never does.
+    Time from ``settle_from`` (the end of the manoeuvre, from the scenario) until roll stays
+    within 5 % of its peak of its final value for the rest of the run (the usual definition:
+    a leveling valve with a dead band may leave the body at a small angle); ``None`` if it is
+    still outside the band at the end.
 peak_side_to_side_pressure_difference_psi
     Largest ``|p_ml - p_mr|`` or ``|p_rl - p_rr|``.
 peak_front_rear_pressure_difference_psi
@@ -36,12 +38,13 @@ SETTLING_BAND = 0.05
 
 
 def settling_time(t, signal, start, band=SETTLING_BAND):
-    """Time after ``start`` until ``|signal|`` stays within ``band * max|signal|``."""
-    a = np.abs(np.asarray(signal))
-    peak = a.max() if len(a) else 0.0
+    """Time after ``start`` until ``signal`` stays within ``band * max|signal|`` of its final
+    value."""
+    signal = np.asarray(signal)
+    peak = np.max(np.abs(signal)) if len(signal) else 0.0
     if peak == 0.0:
         return 0.0
-    outside = np.nonzero((a > band * peak) & (t >= start))[0]
+    outside = np.nonzero((np.abs(signal - signal[-1]) > band * peak) & (t >= start))[0]
     if len(outside) == 0:
         return 0.0
     last = outside[-1]
