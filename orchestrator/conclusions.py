@@ -12,7 +12,6 @@ import numpy as np
 from pneumaroll.units import PSI
 
 CORNERS = ("ml", "mr", "rl", "rr")
-JOUNCE_THRESHOLD = 5e-4  # m: a corner counts as in jounce (rebound) once compressed (extended) this far
 
 STATEMENTS = {
     1: "Under roll, balanced airsprings reach higher pressure on the jounce side and lower on "
@@ -42,20 +41,33 @@ def _fmt(v, unit=""):
     return "never" if v is None else f"{v:.3g}{unit}"
 
 
+ROLLED = 0.5  # "during body roll": samples where |roll| is at least half its peak
+LEFT = ("ml", "rl")
+
+
+def _during_roll(result, corner, p_atm):
+    """Gauge pressures [psig] of ``corner`` while its side is down (jounce) and while it is up
+    (rebound), over the samples where the body is rolled (roll > 0 raises the left side)."""
+    roll = result["truck.roll"]
+    rolled = np.abs(roll) >= ROLLED * np.max(np.abs(roll))
+    side_down = (roll < 0) if corner in LEFT else (roll > 0)
+    p = (result[f"pneumatics.p_{corner}"] - p_atm) / PSI
+    return p[rolled & side_down], p[rolled & ~side_down]
+
+
 def conclusion_1(oe, bal):
     checks = []
     for c in CORNERS:
         if c == "ml":
             continue  # the paper's own exception: OE's sensed spring behaves like balanced
-        x = bal[f"truck.x_{c}"]
-        p_b = (bal[f"pneumatics.p_{c}"] - bal.metadata.get("p_atm", 101325.0)) / PSI
-        p_o = (oe[f"pneumatics.p_{c}"] - oe.metadata.get("p_atm", 101325.0)) / PSI
-        if np.max(x) > JOUNCE_THRESHOLD:
-            checks.append((np.max(p_b) > np.max(p_o),
-                           f"jounce {c}: balanced max {np.max(p_b):.2f} psig vs OE {np.max(p_o):.2f} psig"))
-        if np.min(x) < -JOUNCE_THRESHOLD:
-            checks.append((np.min(p_b) < np.min(p_o),
-                           f"rebound {c}: balanced min {np.min(p_b):.2f} psig vs OE {np.min(p_o):.2f} psig"))
+        j_b, r_b = _during_roll(bal, c, bal.metadata.get("p_atm", 101325.0))
+        j_o, r_o = _during_roll(oe, c, oe.metadata.get("p_atm", 101325.0))
+        if len(j_b) and len(j_o):
+            checks.append((j_b.max() > j_o.max(),
+                           f"jounce {c}: balanced max {j_b.max():.2f} psig vs OE {j_o.max():.2f} psig"))
+        if len(r_b) and len(r_o):
+            checks.append((r_b.min() < r_o.min(),
+                           f"rebound {c}: balanced min {r_b.min():.2f} psig vs OE {r_o.min():.2f} psig"))
     return checks
 
 
