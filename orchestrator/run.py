@@ -60,7 +60,7 @@ def versions():
 
 def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
         overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False):
+        progress=None, debug_logging=False, system=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -77,6 +77,10 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
         Input extrapolation order of the co-simulation masters.
     truck_fmu, pneumatics_fmu : path, optional
         Use these FMUs instead of the built ones (checked for the coupling interface).
+    system : CoupledFMUs, optional
+        Reuse this already instantiated FMU pair (freshly built or ``reset()`` by the caller)
+        instead of instantiating one; it is left alive for the caller to reuse or free.  The
+        FMU paths are then taken from it.
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
@@ -110,15 +114,18 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
                                     output_interval=scenario.output_interval)
         result.metadata.pop("state", None)
     else:
-        truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
-        pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
-        system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
+        owned = system is None
+        if owned:
+            truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
+            pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
+            system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
         try:
             master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
                                            truck_start, pneu_start, progress=progress)
             result = master.run()
             meta["fmus"] = system.describe()
         finally:
-            system.free()
+            if owned:
+                system.free()
     result.metadata.update(meta)
     return result
