@@ -23,7 +23,7 @@ test: fmus
 	$(BIN)/python -m pytest -q
 
 demo: fmus
-	$(BIN)/pneumaroll demo --out results
+	$(BIN)/pneumaroll compare cornering s-turn bump airspring-bench valve-bench --out results
 
 bench: fmus
 	$(BIN)/pneumaroll bench

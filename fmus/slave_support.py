@@ -437,15 +437,15 @@ class TruckSlave(PneumarollSlave):
 
     def _step(self, H, t_end):
         u = self.model.inputs(self._F, self._a[0], self._zr)
-        for name, value in zip(self.phys.truck.INPUT_NAMES, u):
-            if not math.isfinite(value):
-                raise self.phys.PhysicsError(f"truck input {name} is not finite ({value!r})")
+        self.model.check_inputs(u)
         h, Phi, Gamma = self._disc
         if h != H:
             Phi, Gamma = self.model.discretise(H)
             self._disc = (H, Phi, Gamma)
         new = Phi @ self.state
         new += Gamma @ u
+        if not all(math.isfinite(v) for v in new):
+            raise self.phys.PhysicsError("truck state is no longer finite")
         self.state = new
 
     def _compute_outputs(self):

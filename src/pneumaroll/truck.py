@@ -103,6 +103,26 @@ class TruckModel:
             u[5:] = z_r
         return u
 
+    # The linear small-angle model means nothing far outside these bounds; an input beyond
+    # them is a caller's error, not a state to integrate (MODEL.md 4: small angles, deviations
+    # from static equilibrium).
+    INPUT_LIMITS = {"dF": 1e7, "a_y": 10 * G, "z_r": 1.0}
+
+    def check_inputs(self, u):
+        """Raise :class:`~pneumaroll.stepper.PhysicsError` naming the first input that is not
+        finite or lies outside the model's domain (|F - F0| <= 1e7 N, |a_y| <= 10 g,
+        |z_r| <= 1 m)."""
+        from .stepper import PhysicsError
+        for name, value in zip(INPUT_NAMES, u):
+            if not np.isfinite(value):
+                raise PhysicsError(f"truck input {name[1:] if name.startswith('dF') else name} is not finite ({value!r})")
+            kind = "dF" if name.startswith("dF") else "z_r" if name.startswith("z_r") else "a_y"
+            if abs(value) > self.INPUT_LIMITS[kind]:
+                label = name[1:] if kind == "dF" else name
+                shown = value + self.params.F0 if kind == "dF" else value
+                raise PhysicsError(f"truck input {label} = {shown!r} is outside the model's domain "
+                                   f"(|{'F - F0' if kind == 'dF' else kind}| <= {self.INPUT_LIMITS[kind]:g})")
+
     def derivatives(self, state, u):
         return self.A @ state + self.B @ u
 
