@@ -51,6 +51,17 @@ def _compensate_findclass_decref(cls):
         _GLOBALS_KEPT.append(module.__dict__)
 
 
+def _survive_fatal(slave):
+    """Keep alive what pythonfmu 0.7.0 releases twice after a Python exception.
+
+    Its ``handle_py_exception`` decrements the class, the instance and the log queue when it
+    reports ``fmi2Fatal``, and ``fmi2FreeInstance`` decrements them again: without an extra
+    reference each, a host that frees the failed instance (as FMI allows) corrupts memory.
+    Called right before an exception is allowed to reach pythonfmu.
+    """
+    _GLOBALS_KEPT.extend((type(slave), slave, slave.log_queue))
+
+
 class PneumarollSlave(Fmi2Slave):
     """Common FMI behaviour; subclasses define the model (see the ``_model_*`` hooks).
 
@@ -147,6 +158,7 @@ class PneumarollSlave(Fmi2Slave):
             params = self._current_params()
         except self.phys.ParameterError as exc:
             self.log(f"invalid parameter: {exc}", Fmi2Status.error)
+            _survive_fatal(self)
             raise
         self._rebuild(params)
         self._initialized = True
@@ -164,7 +176,9 @@ class PneumarollSlave(Fmi2Slave):
         saved = self._snapshot()
         try:
             self._step(step_size, t_end)
-        except (self.phys.PhysicsError, self.phys.ParameterError) as exc:
+        except (ValueError, ArithmeticError) as exc:
+            # PhysicsError and ParameterError are ValueErrors; a math domain or overflow error
+            # from a state gone wild is answered the same way: the step is refused, the state kept.
             self._restore(saved)
             self.log(f"step from t = {self._t!r} by {step_size!r} s discarded: {exc}",
                      Fmi2Status.discard)

@@ -67,10 +67,41 @@ def file_checksum(path):
 _EXTRACTED = {}
 _EXTRACT_LOCK = threading.Lock()
 
+MAX_UNPACKED_BYTES = 1 << 30
+"""An FMU that would unpack to more than this (1 GiB) is refused (a zip bomb guard)."""
+MAX_ENTRIES = 20000
 
-def extract_once(path):
+
+def check_archive(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
+    """Refuse an FMU archive that is not a zip, has unsafe entry names (absolute paths, ``..``,
+    drive letters, symbolic links) or unpacks to more than ``max_unpacked_bytes``."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            infos = archive.infolist()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise FMUError(path.stem, "open", "invalid", reason=f"{str(path)!r} is not a zip archive ({exc})") from None
+    if len(infos) > MAX_ENTRIES:
+        raise FMUError(path.stem, "open", "invalid", reason=f"{path.name} has {len(infos)} entries (limit {MAX_ENTRIES})")
+    total = 0
+    for info in infos:
+        name = info.filename
+        parts = name.replace("\\", "/").split("/")
+        if (name.startswith(("/", "\\")) or ".." in parts or (len(name) > 1 and name[1] == ":")
+                or (info.external_attr >> 16) & 0o170000 == 0o120000):
+            raise FMUError(path.stem, "open", "invalid", reason=f"{path.name} has an unsafe entry name {name!r}")
+        total += info.file_size
+    if total > max_unpacked_bytes:
+        raise FMUError(path.stem, "open", "invalid",
+                       reason=f"{path.name} unpacks to {total} bytes, more than the limit of {max_unpacked_bytes}")
+    if "modelDescription.xml" not in {i.filename for i in infos}:
+        raise FMUError(path.stem, "open", "invalid", reason=f"{path.name} has no modelDescription.xml")
+
+
+def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     """Extract an FMU to a temporary folder once per process and checksum; returns
-    ``(unzip_dir, model_description, checksum)``."""
+    ``(unzip_dir, model_description, checksum)``.  The archive is checked first
+    (:func:`check_archive`)."""
     path = Path(path)
     if not path.is_file():
         raise FMUError(path.stem, "open", "invalid", reason=f"FMU file {str(path)!r} not found")
@@ -80,6 +111,7 @@ def extract_once(path):
         raise FMUError(path.stem, "open", "invalid", reason=f"cannot read {str(path)!r}: {exc.strerror}") from None
     with _EXTRACT_LOCK:
         if checksum not in _EXTRACTED:
+            check_archive(path, max_unpacked_bytes)
             target = tempfile.mkdtemp(prefix=f"pneumaroll-{path.stem}-")
             try:
                 extract(str(path), unzipdir=target)
@@ -158,19 +190,22 @@ class FMUInstance:
         self._setReal = self._raw["fmi2SetReal"]
         self._getReal = self._raw["fmi2GetReal"]
         self._freed = False
+        self._fatal = False
 
     # ------------------------------------------------------------------ logging
     def _on_log(self, env, instance, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
         self.last_message = text
-        if status >= 2 and not self._reason:
-            self._reason = text.strip().splitlines()[0] if text.strip() else ""
+        if status >= 2 and not self._reason and text.strip():
+            # A Python traceback (pythonfmu logs one for an exception) ends with the exception.
+            self._reason = text.strip().splitlines()[-1].strip()
         level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
         if level > logging.DEBUG or self.debug_logging:
             self.log.log(level, "%s", text)
 
     def _check(self, function, status):
         if status > 1:
+            self._fatal = self._fatal or status == 4
             reason, self._reason = self._reason or self.last_message, ""
             raise FMUError(self.name, function, STATUS[status] if status < 6 else str(status),
                            self.time, reason)
@@ -241,10 +276,18 @@ class FMUInstance:
         if not self._freed:
             self._freed = True
             try:
-                self._raw["fmi2Terminate"](self._c)
+                if not self._fatal:  # after fmi2Fatal only fmi2FreeInstance is allowed
+                    self._raw["fmi2Terminate"](self._c)
             finally:
-                self._raw["fmi2FreeInstance"](self._c)
-                self._slave.freeLibrary()
+                # pythonfmu 0.7.0 already released its Python objects when it reported the
+                # fatal error and releases them again in fmi2FreeInstance (a double decref that
+                # corrupts this interpreter's memory): after a fatal status the instance is
+                # left allocated instead (a small, bounded leak).
+                if not self._fatal:
+                    self._raw["fmi2FreeInstance"](self._c)
+                # The shared library stays loaded: a Python FMU leaves objects in this
+                # interpreter whose code lives in it (seen: a segfault at the next garbage
+                # collection after an FMU raised, when the library had been unloaded).
 
     def __enter__(self):
         return self
