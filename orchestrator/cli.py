@@ -189,8 +189,13 @@ def _user_errors():
     from .run import RunError
     from .scenarios import ScenarioError
     from .masters import MasterError
+    try:
+        from .sweep import SweepError
+        extra = (SweepError,)
+    except ImportError:
+        extra = ()
     return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError)
+            FMUError, MasterError) + extra
 
 
 def main(argv=None):

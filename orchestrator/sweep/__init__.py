@@ -1,0 +1,24 @@
+"""Parameter sweeps on Dask: ``pneumaroll sweep SPEC.toml``.
+
+Modules: :mod:`.spec` (TOML specs, cases), :mod:`.worker` (FMU plugin, one case on a worker),
+:mod:`.runner` (client: cluster, submission, resume, progress), :mod:`.store` (files),
+:mod:`.plots` (figures against parameters), :mod:`.bench` (the speed-up figure),
+:mod:`.command` (the CLI sub-command).
+"""
+from .command import register
+from .spec import SweepError, SweepSpec, load_spec
+
+
+def run_sweep(*args, **kwargs):
+    """See :func:`.runner.run_sweep` (imported lazily: it pulls in distributed)."""
+    from .runner import run_sweep as _run
+    return _run(*args, **kwargs)
+
+
+def bench_speedup(*args, **kwargs):
+    """See :func:`.bench.bench_speedup`."""
+    from .bench import bench_speedup as _bench
+    return _bench(*args, **kwargs)
+
+
+__all__ = ["SweepError", "SweepSpec", "bench_speedup", "load_spec", "register", "run_sweep"]

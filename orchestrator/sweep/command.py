@@ -1,0 +1,58 @@
+"""The ``pneumaroll sweep`` sub-command (registered by :func:`register` from the CLI)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def _count(text):
+    import argparse
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return n
+
+
+def register(sub):
+    """Add ``sweep`` to the CLI's sub-parsers."""
+    p = sub.add_parser("sweep", help="parameter sweep on Dask (resumable)",
+                       description="Run every case of a sweep spec on a Dask cluster; running the "
+                                   "same command again runs only the missing or failed cases.")
+    p.add_argument("spec", help="sweep spec (.toml)")
+    p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=_count, help="worker processes of the local cluster (default: CPUs)")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args):
+    import logging
+    # distributed logs every scheduler and worker event at INFO; the bar says enough.
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
+                 "distributed.http.proxy"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    from .runner import run_sweep
+    from .spec import SweepError, load_spec
+    spec = load_spec(args.spec)
+    if args.scheduler and args.workers:
+        raise SweepError("--workers applies to the local cluster only; with --scheduler the "
+                         "cluster's workers are used")
+    out = Path(args.out or f"results/sweep-{Path(args.spec).stem}")
+    outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                        fmu_dir=args.fmu_dir, progress=not args.quiet, plots=not args.no_plots,
+                        log_fn=lambda m: print(m, file=sys.stderr))
+    totals = outcome["totals"]
+    print(f"sweep {Path(args.spec).name}: {len(spec.cases)} cases "
+          f"({', '.join(f'{v} {k}' for k, v in sorted(totals.items()))}); "
+          f"{len(outcome['submitted'])} run now, {len(outcome['skipped'])} already finished")
+    print(f"  table: {outcome['table']}")
+    for path in outcome["plots"]:
+        print(f"  plot:  {path}")
+    return 0 if totals.get("finished", 0) == len(spec.cases) else 1

@@ -1,0 +1,267 @@
+"""The client side of a sweep: cluster, submission, recording, resume, progress and plots.
+
+Without a scheduler address a :class:`distributed.LocalCluster` of worker *processes* with
+one thread each is started (Python FMUs hold the GIL: threads would not run cases in
+parallel).  With an address the same code runs on that cluster.  Cases are submitted as
+futures and collected with :func:`distributed.as_completed`; the client alone writes files.
+
+Time limits are enforced twice: inside the case (the master stops at the next recorded sample
+past the limit, see :func:`.worker.run_case`) and, for a case stuck inside one FMU step, by a
+watchdog on the client that cancels the future and restarts the worker once the case has
+been processing for the limit plus a grace period.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+import os
+import threading
+import time
+import uuid
+from pathlib import Path
+
+from . import store
+from .spec import SweepError, key_figure_names
+from .worker import FMUFiles, read_fmus, run_case
+
+log = logging.getLogger("pneumaroll.sweep")
+
+TABLE_EVERY_S = 10.0  # rewrite the summary table at most this often while running
+WATCHDOG_GRACE_S = 30.0
+
+
+def _now():
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def client_versions():
+    import dask
+    import distributed
+    import pandas
+
+    from ..run import versions
+    out = versions()
+    out.update({"dask": dask.__version__, "distributed": distributed.__version__,
+                "pandas": pandas.__version__})
+    return out
+
+
+def resolve_fmus(spec, fmu_dir=None):
+    """``{"truck": path, "oe": path, ...}`` of the FMUs the spec's layouts need."""
+    from ..run import fmu_path
+    return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.suspensions)}
+
+
+def start_client(scheduler=None, workers=None, n_cases=None):
+    """A connected :class:`distributed.Client` and the LocalCluster it owns (or None).
+
+    Raises
+    ------
+    SweepError
+        The scheduler cannot be reached.
+    """
+    from distributed import Client, LocalCluster
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    if n_cases:
+        n = max(1, min(n, n_cases))
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def check_workers(client):
+    """Per-worker pneumaroll version; refuses a cluster whose workers lack pneumaroll."""
+    import importlib.metadata
+    try:
+        found = client.run(importlib.metadata.version, "pneumaroll", on_error="return")
+    except Exception as exc:  # noqa: BLE001 - any failure here means the workers are unusable
+        raise SweepError(f"cannot query the Dask workers: {exc}") from None
+    if not found:
+        raise SweepError("the Dask cluster has no workers")
+    bad = {w: v for w, v in found.items() if not isinstance(v, str)}
+    if bad:
+        worker, exc = next(iter(bad.items()))
+        raise SweepError(f"worker {worker} cannot run pneumaroll ({type(exc).__name__}: {exc}); "
+                         "install it there with 'pip install pneumaroll'")
+    return found
+
+
+class _Watchdog(threading.Thread):
+    """Cancels futures processing longer than the time limit plus a grace period and
+    restarts their worker (the only way to stop a Python FMU stuck inside a step)."""
+
+    def __init__(self, client, futures, limit, poll=2.0):
+        super().__init__(daemon=True, name="pneumaroll-sweep-watchdog")
+        self.client, self.futures, self.limit, self.poll = client, futures, limit, poll
+        self.seen = {}
+        self.expired = set()
+        self.stop = threading.Event()
+
+    def run(self):
+        budget = self.limit + max(WATCHDOG_GRACE_S, 0.2 * self.limit)
+        while not self.stop.wait(self.poll):
+            try:
+                processing = self.client.processing()
+            except Exception:  # noqa: BLE001 - the client is closing
+                return
+            now = time.monotonic()
+            for worker, keys in processing.items():
+                for key in keys:
+                    first = self.seen.setdefault(key, now)
+                    future = self.futures.get(key)
+                    if future is not None and now - first > budget and key not in self.expired:
+                        self.expired.add(key)
+                        log.warning("case %s stuck for %.0f s: restarting %s", key, now - first, worker)
+                        future.cancel()
+                        try:
+                            self.client.restart_workers([worker], raise_for_error=False)
+                        except Exception as exc:  # noqa: BLE001
+                            log.warning("could not restart %s: %s", worker, exc)
+
+
+def _progress_bar(total, enabled):
+    from tqdm import tqdm
+    return tqdm(total=total, unit="case", desc="sweep", disable=not enabled, smoothing=0.1,
+                bar_format="{desc}: {n}/{total} |{bar}| {elapsed}<{remaining}, {rate_fmt}{postfix}")
+
+
+def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progress=True,
+              client=None, plots=True, log_fn=None):
+    """Run (or resume) a sweep; returns a dict describing what happened.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    out_dir : path
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); default: a LocalCluster.
+    workers : int, optional
+        Worker processes of the LocalCluster (default: CPU count, at most one per case).
+    client : distributed.Client, optional
+        Use this client (tests); neither ``scheduler`` nor ``workers`` then apply.
+    progress : bool
+        Show the tqdm bar (cases done, failed, rate).
+
+    Returns
+    -------
+    dict
+        ``table`` (path), ``plots`` (paths), ``submitted`` (case ids run now), ``skipped``
+        (already finished), ``counts`` (status -> number), ``invocation`` (its index).
+    """
+    say = log_fn or (lambda m: None)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fmu_files = resolve_fmus(spec, fmu_dir) if spec.algorithm != "monolithic" else {}
+    payload = read_fmus(fmu_files.values())
+    sha = {kind: next(s for s, (name, _) in payload.items() if name == Path(p).name)
+           for kind, p in fmu_files.items()}
+    figures_all = key_figure_names()
+
+    todo, skipped = [], []
+    for case in spec.cases:
+        used = {"truck": sha.get("truck"), "pneumatics": sha.get(case.suspension)} if sha else {}
+        (skipped if store.is_done(store.read_case(out_dir, case.id), used) else todo).append(case)
+
+    manifest = store.read_manifest(out_dir) or {"invocations": []}
+    manifest.setdefault("versions", {})["client"] = client_versions()
+    manifest.update({"spec": spec.describe(),
+                     "fmus": {k: {"file": str(p), "sha256": sha[k]} for k, p in fmu_files.items()},
+                     "case_ids": [c.id for c in spec.cases],
+                     "table": store.table_path(out_dir).name})
+    invocation = {"index": len(manifest["invocations"]), "started": _now(), "scheduler": scheduler,
+                  "submitted": [c.id for c in todo], "skipped": len(skipped), "state": "running"}
+    manifest["invocations"].append(invocation)
+    store.write_manifest(out_dir, manifest)
+    say(f"sweep: {len(spec.cases)} cases, {len(skipped)} already finished, {len(todo)} to run")
+
+    counts = {}
+    own_client = client is None
+    cluster = None
+    try:
+        if todo:
+            if own_client:
+                client, cluster = start_client(scheduler, workers, len(todo))
+            manifest["versions"]["workers"] = check_workers(client)
+            invocation["scheduler"] = client.scheduler.address
+            invocation["n_workers"] = len(client.scheduler_info().get("workers", {}))
+            say(f"sweep: {invocation['n_workers']} workers at {invocation['scheduler']}")
+            client.register_plugin(FMUFiles(payload), name=FMUFiles.name)
+            counts = _collect(client, spec, todo, sha, out_dir, invocation["index"], progress,
+                              figures_all)
+        invocation["state"] = "finished"
+    except KeyboardInterrupt:
+        invocation["state"] = "interrupted"
+        raise
+    finally:
+        invocation["finished"] = _now()
+        invocation["counts"] = counts
+        store.write_manifest(out_dir, manifest)
+        table, df = store.write_table(spec, out_dir, figures_all)
+        if own_client and client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    paths = []
+    if plots:
+        from .plots import sweep_figures
+        paths = sweep_figures(df, list(spec.swept), spec.figures, out_dir / "plots",
+                              title=f"{spec.scenario.name}: {Path(spec.source).name}")
+    totals = df["status"].value_counts().to_dict()
+    return {"table": table, "plots": paths, "submitted": [c.id for c in todo],
+            "skipped": [c.id for c in skipped], "counts": counts, "totals": totals,
+            "invocation": invocation["index"], "frame": df}
+
+
+def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all):
+    """Submit the cases and record each as it completes; returns status counts."""
+    from distributed import as_completed
+    settings = {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
+                "extrapolation": spec.extrapolation, "time_limit": spec.time_limit}
+    # The scenario travels with each task (a few hundred bytes): scattered data would be lost
+    # with the workers holding it, and workers need no scenario files.
+    scenario = spec.scenario
+    token = uuid.uuid4().hex[:8]  # keys unique per invocation on a long-lived scheduler
+    futures, by_key = {}, {}
+    for case in todo:
+        fmus = {"truck": sha.get("truck"), "pneumatics": sha.get(case.suspension)}
+        # pure=False: a failed case must be able to run again in a later invocation.
+        f = client.submit(run_case, case, scenario, settings, fmus, key=f"case-{case.id}-{token}",
+                          pure=False, retries=0)
+        futures[f] = case
+        by_key[f.key] = f
+    watchdog = _Watchdog(client, by_key, spec.time_limit)
+    watchdog.start()
+    counts = {}
+    bar = _progress_bar(len(todo), progress)
+    last_table = time.monotonic()
+    try:
+        for future in as_completed(list(futures)):
+            case = futures.pop(future)
+            if future.status == "finished":
+                outcome = future.result()
+            elif future.cancelled() or future.key in watchdog.expired:
+                outcome = {"status": "timeout", "message": "exceeded the time limit inside one "
+                           "FMU step; the worker was restarted"}
+            else:  # e.g. KilledWorker after repeated worker deaths on this case
+                exc = future.exception()
+                outcome = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0]}
+            future.release()
+            store.write_case(out_dir, case, outcome, spec.scenario.settle_from, invocation, _now())
+            counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1
+            bar.set_postfix_str(f"failed {sum(v for k, v in counts.items() if k != 'finished')}",
+                                refresh=False)
+            bar.update(1)
+            if time.monotonic() - last_table > TABLE_EVERY_S:
+                store.write_table(spec, out_dir, figures_all)
+                last_table = time.monotonic()
+    finally:
+        watchdog.stop.set()
+        bar.close()
+        for f in futures:  # interrupted: do not leave work queued on a shared cluster
+            f.cancel()
+    return counts

@@ -1,0 +1,379 @@
+"""Sweep specifications (TOML) and their expansion into cases.
+
+A spec names a scenario, the layouts and the parameters to vary by dotted name::
+
+    scenario = "cornering"              # built-in name or scenario file
+    suspensions = ["oe", "balanced"]    # default: both
+    algorithm = "jacobi"                # default jacobi
+    step = 0.001                        # default: the scenario's
+    stop_time = 15.0                    # default: the scenario's
+    time_limit = 600                    # per case, wall seconds (default 1800)
+    figures = ["peak_roll_deg", "roll_settling_time_s"]   # plotted against each parameter
+
+    [fixed]                             # applied to every case
+    "truck.k_aux_roll" = 0.0
+
+    [parameters]                        # a grid: every combination
+    "pneumatics.hose_diameter" = [0.006, 0.008, 0.01016]
+    "pneumatics.dead_band" = {start = 0.004, stop = 0.008, num = 4}   # linspace (log = true: geomspace)
+
+    [[cases]]                           # explicit cases, each a table of values
+    "pneumatics.V0" = 0.008
+    "truck.r_phi" = 1.3
+
+    [random]                            # random sampling, reproducible by seed
+    n = 20
+    seed = 1
+    [random.parameters]
+    "pneumatics.V0" = {min = 0.008, max = 0.016}          # uniform (log = true: log-uniform)
+    "pneumatics.dead_band" = [0.004, 0.008]              # a choice
+
+The cases are the union of the grid, the explicit cases and the random samples (each crossed
+with every suspension; duplicates count once).  Values are SI numbers or strings with a unit
+(``"6 mm"``).  Besides ``truck.*`` and ``pneumatics.*`` parameters, a scenario input's field can
+be varied by ``scenario.<input>.<field>`` (manoeuvre severity: ``"scenario.a_y.amplitude"``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import itertools
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pneumaroll.parameters import ParameterError
+
+from ..masters import ALGORITHMS
+from ..parameters import resolve, split_overrides
+from ..quantities import QuantityError, quantity
+from ..run import SUSPENSIONS
+from ..scenarios import Scenario, ScenarioError, load
+
+
+class SweepError(ValueError):
+    """A sweep spec is malformed or a sweep cannot start; one line naming the file and key."""
+
+
+TOP_KEYS = ("scenario", "suspensions", "algorithm", "step", "stop_time", "extrapolation",
+            "time_limit", "figures", "fixed", "parameters", "cases", "random", "description")
+DEFAULT_FIGURES = ("peak_roll_deg", "roll_settling_time_s")
+DEFAULT_TIME_LIMIT = 1800.0
+
+
+def key_figure_names():
+    """Every key figure ``summary.json`` has, in its order (taken from the code that makes
+    them, so that the list cannot drift)."""
+    from pneumaroll.results import SimulationResult
+
+    from ..summary import key_figures
+    t = np.array([0.0, 1.0])
+    return list(key_figures(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)})))
+
+
+@dataclass
+class Case:
+    """One run of a sweep: a layout and its parameter values.
+
+    Attributes
+    ----------
+    id : str
+        Stable identity (layout and a hash of everything that determines the result), also
+        the folder name under ``cases/``.
+    parameters : dict
+        Dotted name -> SI value, as given (swept plus fixed).
+    values : dict
+        Every swept name -> the value in effect (the layout default where a case leaves it).
+    """
+
+    id: str
+    suspension: str
+    parameters: dict
+    values: dict
+
+    def overrides(self):
+        """The ``truck.*``/``pneumatics.*`` overrides for :func:`~..run.run`."""
+        return {k: v for k, v in self.parameters.items() if not k.startswith("scenario.")}
+
+    def scenario_changes(self):
+        return {k: v for k, v in self.parameters.items() if k.startswith("scenario.")}
+
+
+@dataclass
+class SweepSpec:
+    """A loaded, validated sweep spec (see the module docstring)."""
+
+    source: str
+    text: str
+    raw: dict
+    scenario: Scenario
+    suspensions: tuple
+    algorithm: str
+    step: float
+    stop_time: float
+    extrapolation: int
+    time_limit: float
+    figures: tuple
+    swept: tuple
+    cases: list = field(default_factory=list)
+
+    def describe(self):
+        """A JSON-able record for the manifest."""
+        return {"source": self.source, "text": self.text, "parsed": self.raw,
+                "scenario": self.scenario.name, "suspensions": list(self.suspensions),
+                "algorithm": self.algorithm, "step": self.step, "stop_time": self.stop_time,
+                "extrapolation": self.extrapolation, "time_limit_s": self.time_limit,
+                "figures": list(self.figures), "swept": list(self.swept), "n_cases": len(self.cases)}
+
+
+def _err(where, message):
+    return SweepError(f"{where}: {message}")
+
+
+def _suggest(key, valid):
+    close = difflib.get_close_matches(str(key), list(valid), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def apply_scenario_changes(scenario, changes):
+    """A copy of ``scenario`` with ``{"scenario.<input>.<field>": value}`` applied."""
+    if not changes:
+        return scenario
+    inputs = dict(scenario.inputs)
+    for dotted, value in changes.items():
+        _, name, fld = dotted.split(".", 2)
+        inputs[name] = dataclasses.replace(inputs[name], **{fld: value})
+    return scenario.replace(inputs=inputs)
+
+
+def _check_name(dotted, scenario, where):
+    """Validate a dotted name; scenario names are checked against the scenario's signals."""
+    if str(dotted).startswith("scenario."):
+        parts = dotted.split(".")
+        if len(parts) != 3:
+            raise _err(where, f"{dotted!r}: expected 'scenario.<input>.<field>'")
+        _, name, fld = parts
+        if name not in scenario.inputs:
+            raise _err(where, f"{dotted!r}: scenario {scenario.name!r} has no input {name!r}"
+                       f"{_suggest(name, scenario.inputs)}")
+        signal = scenario.inputs[name]
+        fields = [f.name for f in dataclasses.fields(signal)] if dataclasses.is_dataclass(signal) else []
+        if fld not in fields:
+            raise _err(where, f"{dotted!r}: input {name!r} has no field {fld!r}{_suggest(fld, fields)}")
+        return
+    try:
+        split_overrides({dotted: 0.0})  # names only; the values are checked per case
+    except ParameterError as exc:
+        raise _err(where, str(exc)) from None
+
+
+def _value(dotted, value, where):
+    """A value in SI: numbers pass, ``"6 mm"`` converts, booleans stay booleans."""
+    if isinstance(value, bool):
+        return value
+    try:
+        return quantity(value, dotted)
+    except QuantityError as exc:
+        raise _err(where, str(exc)) from None
+
+
+def _grid_values(dotted, spec, where):
+    if isinstance(spec, list):
+        if not spec:
+            raise _err(where, f"{dotted!r} has no values")
+        return [_value(dotted, v, where) for v in spec]
+    if isinstance(spec, dict):
+        extra = set(spec) - {"start", "stop", "num", "log"}
+        if extra or not {"start", "stop", "num"} <= set(spec):
+            raise _err(where, f"{dotted!r}: a range needs start, stop, num (and optional log)")
+        start, stop = _value(dotted, spec["start"], where), _value(dotted, spec["stop"], where)
+        num = spec["num"]
+        if not isinstance(num, int) or num < 1:
+            raise _err(where, f"{dotted!r}: num must be a positive integer")
+        fn = np.geomspace if spec.get("log", False) else np.linspace
+        return [float(v) for v in fn(start, stop, num)]
+    return [_value(dotted, spec, where)]  # a single value: a one-point axis
+
+
+def _random_cases(doc, scenario, where):
+    unknown = set(doc) - {"n", "seed", "parameters"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _err(f"{where}.{key}", f"unknown key{_suggest(key, ['n', 'seed', 'parameters'])}")
+    n, seed = doc.get("n"), doc.get("seed")
+    if not isinstance(n, int) or n < 1:
+        raise _err(f"{where}.n", "must be a positive integer")
+    if not isinstance(seed, int):
+        raise _err(f"{where}.seed", "an integer seed is required (sweeps must be reproducible)")
+    params = doc.get("parameters", {})
+    if not params:
+        raise _err(f"{where}.parameters", "nothing to sample")
+    rng = np.random.default_rng(seed)
+    draws = {}
+    for dotted, spec in params.items():
+        w = f"{where}.parameters.{dotted}"
+        _check_name(dotted, scenario, w)
+        if isinstance(spec, list):
+            choices = [_value(dotted, v, w) for v in spec]
+            draws[dotted] = [choices[i] for i in rng.integers(0, len(choices), n)]
+        elif isinstance(spec, dict) and {"min", "max"} <= set(spec) and set(spec) <= {"min", "max", "log"}:
+            lo, hi = _value(dotted, spec["min"], w), _value(dotted, spec["max"], w)
+            if not lo < hi:
+                raise _err(w, "min must be below max")
+            if spec.get("log", False):
+                if lo <= 0:
+                    raise _err(w, "log sampling needs min > 0")
+                draws[dotted] = list(np.exp(rng.uniform(np.log(lo), np.log(hi), n)))
+            else:
+                draws[dotted] = list(rng.uniform(lo, hi, n))
+        else:
+            raise _err(w, "expected a list of choices or {min, max, log}")
+    return [{k: float(v[i]) if not isinstance(v[i], bool) else v[i] for k, v in draws.items()}
+            for i in range(n)]
+
+
+def case_id(suspension, scenario, settings, parameters):
+    """A stable id from everything that determines a case's result."""
+    identity = {"scenario": repr(scenario.replace(source="")), "suspension": suspension,
+                "settings": settings, "parameters": sorted(parameters.items())}
+    digest = hashlib.sha256(json.dumps(identity, sort_keys=True, default=repr).encode()).hexdigest()
+    return f"{suspension}-{digest[:12]}"
+
+
+def _effective(case_params, suspension, scenario, swept, where):
+    """Value in effect of every swept name for one case (validates the values too)."""
+    overrides = dict(scenario.parameters)
+    overrides.update({k: v for k, v in case_params.items() if not k.startswith("scenario.")})
+    try:
+        truck, pneu, _, _ = resolve(suspension, overrides)
+    except ParameterError as exc:
+        raise _err(where, f"{suspension} case {case_params}: {exc}") from None
+    values = {}
+    for dotted in swept:
+        prefix, rest = dotted.split(".", 1)
+        if prefix == "scenario":
+            if dotted in case_params:
+                values[dotted] = case_params[dotted]
+            else:
+                name, fld = rest.split(".")
+                values[dotted] = getattr(scenario.inputs[name], fld)
+        else:
+            values[dotted] = getattr(truck if prefix == "truck" else pneu, rest)
+    return values
+
+
+def load_spec(path):
+    """Read and validate a sweep spec file; returns a :class:`SweepSpec` with its cases.
+
+    Raises
+    ------
+    SweepError
+        One line naming the file and the key at fault.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot read sweep spec ({exc.strerror})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{path}: {exc}") from None
+    return from_dict(doc, source=str(path), text=text, base_dir=path.parent)
+
+
+def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
+    """Validate a parsed spec (see :func:`load_spec`)."""
+    where = source
+    unknown = set(doc) - set(TOP_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _err(f"{where}: {key}", f"unknown key{_suggest(key, TOP_KEYS)}")
+    if "scenario" not in doc:
+        raise _err(where, "'scenario' is required")
+    name = str(doc["scenario"])
+    candidate = Path(base_dir) / name
+    try:
+        scenario = load(candidate if name.endswith(".toml") and candidate.is_file() else name)
+    except ScenarioError as exc:
+        raise _err(f"{where}: scenario", str(exc)) from None
+
+    suspensions = doc.get("suspensions", list(SUSPENSIONS))
+    if isinstance(suspensions, str):
+        suspensions = [suspensions]
+    for s in suspensions:
+        if s not in SUSPENSIONS:
+            raise _err(f"{where}: suspensions", f"unknown suspension {s!r}{_suggest(s, SUSPENSIONS)}")
+    algorithm = doc.get("algorithm", "jacobi")
+    if algorithm not in ALGORITHMS:
+        raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
+    try:
+        step = quantity(doc.get("step", scenario.step), "step")
+        stop_time = quantity(doc.get("stop_time", scenario.stop_time), "stop_time")
+        time_limit = quantity(doc.get("time_limit", DEFAULT_TIME_LIMIT), "time_limit")
+    except QuantityError as exc:
+        raise _err(where, str(exc)) from None
+    if not (0 < step <= stop_time):
+        raise _err(f"{where}: step", "must be > 0 and not beyond stop_time")
+    if not time_limit > 0:
+        raise _err(f"{where}: time_limit", "must be > 0")
+    extrapolation = doc.get("extrapolation", 0)
+    if extrapolation not in (0, 1):
+        raise _err(f"{where}: extrapolation", "must be 0 or 1")
+    figures = tuple(doc.get("figures", DEFAULT_FIGURES))
+    known = key_figure_names()
+    for f in figures:
+        if f not in known:
+            raise _err(f"{where}: figures", f"unknown key figure {f!r}{_suggest(f, known)}")
+
+    fixed = {}
+    for dotted, value in doc.get("fixed", {}).items():
+        _check_name(dotted, scenario, f"{where}: fixed.{dotted}")
+        fixed[dotted] = _value(dotted, value, f"{where}: fixed.{dotted}")
+
+    grid = {}
+    for dotted, spec in doc.get("parameters", {}).items():
+        w = f"{where}: parameters.{dotted}"
+        _check_name(dotted, scenario, w)
+        grid[dotted] = _grid_values(dotted, spec, w)
+    points = []
+    if grid:
+        names = list(grid)
+        points += [dict(zip(names, combo)) for combo in itertools.product(*grid.values())]
+    explicit = doc.get("cases", [])
+    if not isinstance(explicit, list):
+        raise _err(f"{where}: cases", "expected an array of tables ([[cases]])")
+    for i, table in enumerate(explicit):
+        if not isinstance(table, dict) or not table:
+            raise _err(f"{where}: cases[{i}]", "expected a table of parameter values")
+        point = {}
+        for dotted, value in table.items():
+            _check_name(dotted, scenario, f"{where}: cases[{i}].{dotted}")
+            point[dotted] = _value(dotted, value, f"{where}: cases[{i}].{dotted}")
+        points.append(point)
+    if "random" in doc:
+        points += _random_cases(doc["random"], scenario, f"{where}: random")
+    if not points:
+        points = [{}]  # nothing varied: one case per layout
+
+    swept = tuple(dict.fromkeys(k for p in points for k in p))
+    settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
+                "extrapolation": extrapolation}
+    cases, seen = [], set()
+    for point in points:
+        params = {**fixed, **point}
+        for s in suspensions:
+            cid = case_id(s, scenario, settings, params)
+            if cid in seen:
+                continue
+            seen.add(cid)
+            values = _effective(params, s, scenario, swept, where)
+            cases.append(Case(cid, s, params, values))
+    return SweepSpec(source=source, text=text, raw=doc, scenario=scenario,
+                     suspensions=tuple(suspensions), algorithm=algorithm, step=step,
+                     stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
+                     figures=figures, swept=swept, cases=cases)

@@ -1,0 +1,133 @@
+"""A sweep's folder: per-case files, the summary table and the manifest.
+
+Layout::
+
+    DIR/manifest.json              spec, versions, FMU checksums, every invocation
+    DIR/summary.parquet            one row per case (summary.csv when pyarrow is absent)
+    DIR/cases/<id>/summary.json    the case's key figures, settings, status (written last)
+    DIR/cases/<id>/result.csv      its time series (result.partial.csv if it failed)
+    DIR/plots/<figure>.png         key figures against each swept parameter
+
+Only the client writes, every file atomically (:mod:`..storage`).  A case's ``summary.json``
+is written after its result file, so its presence marks the case as recorded; the summary
+table is derived from those files and can always be rebuilt from them, which is what makes a
+sweep resumable after any interruption.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+from .. import storage
+from ..output import summarise
+
+ROW_FIRST = ("case_id", "suspension")
+ROW_LAST = ("status", "message", "wall_time_s", "worker", "invocation", "finished_at")
+
+
+def parquet_available():
+    """Whether pandas can write parquet here (pyarrow or fastparquet installed)."""
+    return any(importlib.util.find_spec(m) is not None for m in ("pyarrow", "fastparquet"))
+
+
+def table_path(out_dir):
+    out_dir = Path(out_dir)
+    return out_dir / ("summary.parquet" if parquet_available() else "summary.csv")
+
+
+def case_dir(out_dir, case_id):
+    return Path(out_dir) / "cases" / case_id
+
+
+def read_case(out_dir, case_id):
+    """The recorded ``summary.json`` of a case, or None."""
+    path = case_dir(out_dir, case_id) / "summary.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # missing, or unreadable: treat as not run
+
+
+def is_done(summary, fmu_checksums):
+    """A recorded case counts as done if it finished with the same FMUs (a rebuilt FMU makes
+    earlier results stale)."""
+    if not summary or summary.get("status") != "finished" or "case" not in summary:
+        return False
+    used = {k: v.get("sha256") for k, v in summary.get("fmus", {}).items()}
+    return not fmu_checksums or not used or used == fmu_checksums
+
+
+def write_case(out_dir, case, outcome, settle_from, invocation, finished_at):
+    """Write a case's result and summary; returns the summary document."""
+    folder = case_dir(out_dir, case.id)
+    folder.mkdir(parents=True, exist_ok=True)
+    result = outcome.get("result")
+    complete, partial = folder / "result.csv", folder / "result.partial.csv"
+    if result is not None:
+        summary = summarise(result, settle_from)
+        if len(result):
+            storage.write_csv(complete if result.success else partial, result)
+        (partial if result.success else complete).unlink(missing_ok=True)
+    else:
+        summary = {"settings": {}}
+        complete.unlink(missing_ok=True)
+    summary["status"] = outcome["status"]
+    summary["message"] = outcome.get("message", "")
+    summary["case"] = {"id": case.id, "suspension": case.suspension,
+                       "parameters": case.parameters, "values": case.values}
+    summary["wall_time_s"] = outcome.get("wall_time_s")
+    summary["worker"] = outcome.get("worker")
+    summary["invocation"] = invocation
+    summary["finished_at"] = finished_at
+    storage.write_json(folder / "summary.json", summary)  # last: marks the case recorded
+    return summary
+
+
+def rows(spec, out_dir, figures):
+    """One row per case of the spec, from the recorded summaries (``pending`` if none)."""
+    out = []
+    for case in spec.cases:
+        summary = read_case(out_dir, case.id) or {}
+        row = {"case_id": case.id, "suspension": case.suspension}
+        row.update(case.values)
+        for name in figures:
+            row[name] = summary.get(name)
+        for name in ROW_LAST:
+            row[name] = summary.get(name)
+        row["status"] = summary.get("status", "pending")
+        row["message"] = summary.get("message", "")
+        out.append(row)
+    return out
+
+
+def write_table(spec, out_dir, figures):
+    """Rebuild the summary table atomically; returns ``(path, DataFrame)``."""
+    import pandas as pd
+    df = pd.DataFrame(rows(spec, out_dir, figures))
+    for name in figures:  # None (e.g. "never settled") -> NaN, so the column stays numeric
+        df[name] = pd.to_numeric(df[name], errors="coerce")
+    path = table_path(out_dir)
+    with storage.atomic_path(path) as tmp:
+        if path.suffix == ".parquet":
+            df.to_parquet(tmp, index=False)
+        else:
+            df.to_csv(tmp, index=False)
+    return path, df
+
+
+def read_table(path):
+    import pandas as pd
+    path = Path(path)
+    return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+
+
+def read_manifest(out_dir):
+    try:
+        return json.loads((Path(out_dir) / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def write_manifest(out_dir, manifest):
+    storage.write_json(Path(out_dir) / "manifest.json", manifest)
