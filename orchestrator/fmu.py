@@ -199,9 +199,11 @@ class FMUInstance:
         if status >= 2 and not self._reason and text.strip():
             # A Python traceback (pythonfmu logs one for an exception) ends with the exception.
             self._reason = text.strip().splitlines()[-1].strip()
-        level = logging.DEBUG if status == 0 else logging.WARNING if status == 1 else logging.ERROR
+        # Warnings reach the user as they come; an error's message travels in the FMUError
+        # raised for the failing call (one line for the user), in full only with --debug.
+        level = logging.WARNING if status == 1 else logging.DEBUG
         if level > logging.DEBUG or self.debug_logging:
-            self.log.log(level, "%s", text)
+            self.log.log(logging.ERROR if status > 1 else level, "%s", text)
 
     def _check(self, function, status):
         if status > 1:
