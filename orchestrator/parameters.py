@@ -31,7 +31,10 @@ def _value(name, value, cls):
 
 
 def split_overrides(overrides, check=True):
-    """``{"truck.r_phi": 1.1, ...}`` -> ``({"r_phi": 1.1}, {...pneumatics...})`` in SI."""
+    """``{"truck.r_phi": 1.1, ...}`` -> ``({"r_phi": 1.1}, {...pneumatics...})`` in SI.
+
+    ``check`` is True (check both sides' names against the physics' tables), False, or a set
+    of the prefixes to check (a swapped-in FMU's names are checked by the FMU instead)."""
     truck, pneu = {}, {}
     for dotted, value in overrides.items():
         prefix, _, name = str(dotted).partition(".")
@@ -40,16 +43,20 @@ def split_overrides(overrides, check=True):
             hint = f"; did you mean '{close[0]}.{name}'?" if close and name else ""
             raise ParameterError(f"parameter {dotted!r} must start with 'truck.' or 'pneumatics.'{hint}")
         cls = PREFIXES[prefix]
-        if check and name not in cls.names():
+        checked = check if isinstance(check, bool) else prefix in check
+        if checked and name not in cls.names():
             close = difflib.get_close_matches(name, cls.names(), n=1)
             hint = f"; did you mean '{prefix}.{close[0]}'?" if close else ""
             raise ParameterError(f"unknown parameter {dotted!r}{hint}")
         target = truck if prefix == "truck" else pneu
-        target[name] = _value(name, value, cls) if name in cls.names() else value
+        if name in cls.names():
+            target[name] = _value(name, value, cls)
+        else:  # a parameter of a swapped-in FMU: numbers (with units) or booleans as given
+            target[name] = value if isinstance(value, bool) else quantity(value, str(dotted))
     return truck, pneu
 
 
-def resolve(layout_name, overrides):
+def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
     """Validated parameter objects and the FMU start values for one run.
 
     Returns
@@ -59,9 +66,11 @@ def resolve(layout_name, overrides):
     truck_start, pneumatic_start : dict
         What to set in the FMUs: the overrides, plus the derived ``F0``.
     """
-    truck, pneu = split_overrides(overrides)
-    pneumatic_params = PneumaticParams.for_layout(layout_name, **pneu)
+    checked = {p for p, own in (("truck", own_truck), ("pneumatics", own_pneumatics)) if own}
+    truck, pneu = split_overrides(overrides, check=checked)
+    pneumatic_params = PneumaticParams.for_layout(
+        layout_name, **({k: v for k, v in pneu.items() if k in PneumaticParams.names()}))
     truck_start = dict(truck)
     truck_start.setdefault("F0", pneumatic_params.F0)
-    truck_params = TruckParams(**truck_start)
+    truck_params = TruckParams(**{k: v for k, v in truck_start.items() if k in TruckParams.names()})
     return truck_params, pneumatic_params, truck_start, dict(pneu)

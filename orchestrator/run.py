@@ -6,6 +6,7 @@
 """
 from __future__ import annotations
 
+import logging
 import os
 import platform
 from pathlib import Path
@@ -43,6 +44,17 @@ def fmu_path(kind, fmu_dir=None, build_missing=True):
     if not path.is_file():
         raise RunError(f"FMU {str(path)!r} not found (run 'make fmus' or 'pneumaroll build-fmus')")
     return path
+
+
+def _check_parameters(prefix, instance, start):
+    """Every start value must name a parameter of that FMU (a swapped-in FMU has its own)."""
+    import difflib
+    params = [v.name for v in instance.md.modelVariables if v.causality == "parameter"]
+    for name in start:
+        if name not in params:
+            close = difflib.get_close_matches(name, params, n=1)
+            hint = f"; did you mean '{prefix}.{close[0]}'?" if close else ""
+            raise RunError(f"{instance.path.name} has no parameter {name!r}{hint}")
 
 
 def versions():
@@ -96,7 +108,8 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
                                     stop_time=stop_time or scenario.stop_time)
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
-    truck_params, pneu_params, truck_start, pneu_start = resolve(suspension, merged)
+    truck_params, pneu_params, truck_start, pneu_start = resolve(
+        suspension, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
     meta = {"scenario": scenario.name, "scenario_source": scenario.source,
             "suspension": suspension, "algorithm": algorithm, "step": scenario.step,
             "stop_time": scenario.stop_time, "extrapolation": extrapolation,
@@ -119,7 +132,17 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
             truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
             pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
             system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
+        if "F0" not in system.truck.variables and "truck.F0" not in merged:
+            # A swapped-in truck without our F0 parameter: its static load is its own business;
+            # the start-up consistency check then has no number to compare with.
+            truck_start.pop("F0", None)
+            logging.getLogger("pneumaroll.run").warning(
+                "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
+                "against its static load", system.truck.path.name)
         try:
+            for prefix, instance, start in (("truck", system.truck, truck_start),
+                                            ("pneumatics", system.pneumatics, pneu_start)):
+                _check_parameters(prefix, instance, start)
             master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
                                            truck_start, pneu_start, progress=progress)
             result = master.run()

@@ -253,3 +253,11 @@ def test_sigkill_mid_write_leaves_no_complete_looking_result(tmp_path):
         for p in leftovers:
             p.unlink()
     assert not target.exists(), "the writer was expected to be killed before finishing"
+
+
+def test_parameters_of_a_swapped_in_fmu_are_checked_by_that_fmu(failing_fmu, fmus, tmp_path):
+    proc = pneumaroll("run", "static", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
+                      "--set", "pneumatics.V0=0.01", "--fmu-dir", str(fmus["TruckMultibody"].parent),
+                      "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2
+    assert "PneumarollTestFailingPneumatics.fmu has no parameter 'V0'" in proc.stderr
