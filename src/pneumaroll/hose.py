@@ -6,7 +6,10 @@ explicitly given ``dp``, so no iteration is needed.  Between the two laws (the l
 would have ``Re > 2300`` but the Blasius one ``Re < 2300``) the friction factor jumps; there
 the flow is held at ``Re = 2300``, which keeps the flow a continuous, non-decreasing function
 of ``dp`` (the junction solver and the integrators need that).  Density is taken at the mean
-of the end pressures and the reference temperature.
+of the end pressures and the reference temperature, so that ``rho dp`` is ``(p1^2 - p2^2) /
+(2 R T)`` and both laws are functions of ``s = p1^2 - p2^2`` alone (:func:`hose_flow_s`, the
+one kernel that the network's inner loop and :func:`hose_flow` share; it also gives the slope
+the junction solver's Newton iteration needs).
 """
 from __future__ import annotations
 
@@ -18,21 +21,54 @@ from .constants import MU_AIR, R_AIR, SPEED_OF_SOUND
 RE_CRITICAL = 2300.0
 
 
+def hose_coefficients(length, diameter, T=293.15, mu=MU_AIR):
+    """Constants of the hose law written in ``s = p1**2 - p2**2`` (see :func:`hose_flow_s`).
+
+    With the density at the mean pressure, ``rho dp = s / (2 R T)``; both friction laws then
+    depend on ``s`` alone: laminar ``q = k_lam s``, Blasius ``q = k_turb |s|**(4/7)``.
+
+    Returns
+    -------
+    tuple of float
+        ``(k_lam, q_crit, k_turb)``: laminar coefficient [kg/(s Pa^2)], mass
+        flow at ``Re = 2300`` [kg/s] and turbulent coefficient.
+    """
+    area = 0.25 * math.pi * diameter * diameter
+    half_rho = 0.5 / (R_AIR * T)  # rho per unit of (p1 + p2)
+    k_lam = half_rho * area * diameter * diameter / (32.0 * mu * length)
+    # Mass flow at Re = 2300 is area * Re * mu / D whatever the density: the plateau.
+    q_crit = area * RE_CRITICAL * mu / diameter
+    c_turb = diameter**1.25 / (0.158 * length * mu**0.25)
+    k_turb = area * (half_rho * c_turb) ** (4.0 / 7.0)
+    return k_lam, q_crit, k_turb
+
+
+def hose_flow_s(s, k_lam, q_crit, k_turb):
+    """Mass flow from end 1 to end 2 for ``s = (p1 + p2) (p1 - p2)`` and the constants of
+    :func:`hose_coefficients`, with its slope ``dq/ds``: ``(q, dq_ds)``.
+
+    The laminar solution applies while its Reynolds number stays below 2300, i.e. while
+    ``k_lam |s| <= q_crit``; beyond, Blasius, held at the ``Re = 2300`` plateau where its
+    solution would fall below it (continuous and non-decreasing in ``s``).
+    """
+    a = s if s > 0.0 else -s
+    q = k_lam * a
+    if q <= q_crit:
+        slope = k_lam
+    else:
+        q = k_turb * a ** (4.0 / 7.0)
+        if q > q_crit:
+            slope = (4.0 / 7.0) * q / a
+        else:
+            q, slope = q_crit, 0.0
+    return (q, slope) if s >= 0.0 else (-q, slope)
+
+
 def hose_flow(p1, p2, length, diameter, T=293.15, mu=MU_AIR):
     """Mass flow from end 1 to end 2 of a hose driven by ``p1 - p2`` [kg/s]."""
-    dp = p1 - p2
-    if dp == 0.0:
+    if p1 == p2:
         return 0.0
-    adp = abs(dp)
-    rho = 0.5 * (p1 + p2) / (R_AIR * T)
-    area = 0.25 * math.pi * diameter * diameter
-    u = adp * diameter * diameter / (32.0 * mu * length)
-    q = rho * area * u
-    if rho * u * diameter / mu > RE_CRITICAL:
-        u_turbulent = (adp * diameter**1.25 / (0.158 * length * rho**0.75 * mu**0.25)) ** (1.0 / 1.75)
-        # Mass flow at Re = 2300 is area * Re * mu / D whatever the density: the plateau.
-        q = max(rho * area * u_turbulent, area * RE_CRITICAL * mu / diameter)
-    return q if dp > 0.0 else -q
+    return hose_flow_s((p1 + p2) * (p1 - p2), *hose_coefficients(length, diameter, T, mu))[0]
 
 
 def pressure_drop(mdot, p_mean, length, diameter, T=293.15, mu=MU_AIR):
@@ -60,6 +96,10 @@ class HoseGeometry:
     def delay(self):
         """Transport delay of the outlet flow behind the inlet, ``L / c`` (eq 9) [s]."""
         return self.length / SPEED_OF_SOUND
+
+    def coefficients(self, T=293.15):
+        """``(k_lam, q_crit, k_turb)`` of :func:`hose_coefficients` for this hose."""
+        return hose_coefficients(self.length, self.diameter, T)
 
     def flow(self, p1, p2, T=293.15):
         return hose_flow(p1, p2, self.length, self.diameter, T)

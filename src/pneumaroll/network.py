@@ -12,22 +12,38 @@ State vector ``y`` (see :attr:`PneumaticNetwork.state_names`)::
 
 Air mass is conserved by construction: every link flow is subtracted from one node and added
 to another (or booked to the tank / the vent).  Junctions (zero volume) get their pressure from
-the flow balance, solved per junction by a bracketed root search; the small remaining residual
-is put onto the junction's largest flow, so the balance is exact to round-off.
+the flow balance, solved per junction by a safeguarded Newton iteration with analytic slopes
+(hose law in ``p1^2 - p2^2``, orifice law in the pressure ratio) inside the bracket spanned by
+the pressures around it; the small remaining residual is put onto the junction's largest flow,
+so the balance is exact to round-off.
+
+Speed (issue 7): everything the inner loop needs is compiled at construction into tuples of
+plain floats; :meth:`PneumaticNetwork.rates` writes into caller-owned lists and allocates
+nothing but a few floats.  The junction solve can start from a caller's guess (the fixed-step
+integrator passes the previous stage's solution, so one or two Newton evaluations suffice);
+without one it starts from the closed-valve laminar balance.  The result does not depend on
+the guess beyond the solver tolerance (``JUNCTION_RTOL``).
 """
 from __future__ import annotations
 
 import math
 
 from .airspring import Airspring
-from .hose import HoseGeometry, hose_flow
+from .hose import HoseGeometry, hose_flow_s
 from .layout import CORNERS, SOURCES
-from .orifice import orifice_flow
+from .orifice import FLOW_CONSTANT, flow_function_and_slope
 from .parameters import PneumaticParams
 from .valve import LevelingValveModel
 
 _CAP, _JUNCTION, _SOURCE = 0, 1, 2
 _TANK, _ATM = 0, 1
+
+JUNCTION_RTOL = 1e-4
+"""A junction's Newton iteration stops once its next step would change the junction's flows
+by less than this fraction of their magnitude; the flows are then moved to the Newton point
+along their slopes, which leaves a relative flow error of order ``JUNCTION_RTOL**2``
+(about 1e-8)."""
+JUNCTION_MAX_ITER = 100
 
 
 class PneumaticNetwork:
@@ -109,6 +125,52 @@ class PneumaticNetwork:
         self.n_state = self.i_vent + 1
         self.source_pressure = (params.tank_pressure, params.p_atm)
         self.T0 = params.T0
+        self._compile()
+
+    def _compile(self):
+        """Flatten the tables into tuples of floats for :meth:`rates` (no attribute lookups,
+        no per-call allocation in the inner loop)."""
+        T0 = self.T0
+        # Springs: the same expressions as Airspring.volume / Airspring.pressure, so that the
+        # fast path gives the same bits; a radial compliance needs the spring's own iteration.
+        self._spring_fast = all(s.radial_compliance == 0.0 for s in self.springs)
+        self._spring_consts = tuple((s.V0 + s.dead_volume, s.A0, 0.5 * s.k_area, s.p0, s.rho0, s.n,
+                                     s.k_area) for s in self.springs)
+        s0 = self.springs[0]
+        self._volume_consts = tuple((s0.p0, s0.rho0 * V, s0.n) for V in self._volumes)
+        coef = [h.coefficients(T0) for h in self.hoses]
+        self._hose_coef = coef
+        ends = self._hose_ends
+        # Links between capacitive nodes and sources (no junction): explicit flows.
+        self._plain_hoses = tuple(
+            (k, ea[0], ea[1], eb[0], eb[1]) + tuple(coef[k])
+            for k, (ea, eb) in enumerate(ends) if ea[0] != _JUNCTION and eb[0] != _JUNCTION)
+        # Junction plans: hoses (index, other end kind, other end index, sign, k_lam, q_crit,
+        # k_turb) and valve indices.
+        self._junction_plan = tuple(
+            (tuple((k, other[0], other[1], sign) + tuple(coef[k])
+                   for k, other, sign in self._junction_hoses[j]),
+             tuple(self._junction_valves[j]))
+            for j in range(len(self.junction_names)))
+        self._cap_valves = tuple(i for i, (kind, _) in enumerate(self._valve_port) if kind == _CAP)
+        vm = self.valve_model
+        self._valve_consts = (vm.dead_band, vm.x_ramp, vm.area_supply, vm.area_exhaust)
+        self._orifice_k = FLOW_CONSTANT / math.sqrt(T0)  # C / sqrt(T) of air at T0
+        self._delayed = tuple(self._is_delayed)
+        n_h = len(self.hoses)
+        # Work buffers of the last rates() call (read right after by evaluate/the stepper).
+        self._p = [0.0] * self.n_cap
+        self._pj = [0.0] * len(self.junction_names)
+        self._hq = [0.0] * n_h
+        self._sup = [0.0] * self.n_valves
+        self._exh = [0.0] * self.n_valves
+        self._S_in = [0.0] * self.n_valves
+        self._S_out = [0.0] * self.n_valves
+        self._sensed = [0.0] * self.n_valves
+        self._dep = [[0.0, 0.0] for _ in range(n_h)]
+        self._tq = [0.0] * (max((len(h) for h, _ in self._junction_plan), default=0)
+                            + 2 * self.n_valves)
+        self._ts = list(self._tq)
 
     # ----------------------------------------------------------------------------- state
     @property
@@ -157,7 +219,114 @@ class PneumaticNetwork:
         return [x[s] for s in self._valve_sensor]
 
     # ----------------------------------------------------------------------------- flows
-    def evaluate(self, y, x, arrivals=None):
+    def rates(self, y, x, dy, arrivals=None, guess=None):
+        """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`): the inner loop.
+
+        Parameters
+        ----------
+        y : sequence of float
+            State.
+        x : sequence of float
+            Compressions ml, mr, rl, rr [m].
+        dy : list of float
+            Output, overwritten.
+        arrivals : list of float, optional
+            Extra inflow to each capacitive node [kg/s] (delayed hose outflows, supplied by
+            the fixed-step integrator).  When given, delayed hoses contribute only their
+            departures, left in ``self._dep[k] = [from_a, from_b]``.
+        guess : sequence of float, optional
+            Start of each junction's pressure iteration [Pa].
+
+        The pressures, link flows and junction pressures of this call stay in the network's
+        work buffers until the next call (:meth:`evaluate` copies them out).
+        """
+        n_cap = self.n_cap
+        p = self._p
+        if self._spring_fast:
+            i = 0
+            for Vt, A0, hk, p0, rho0, n, _ in self._spring_consts:
+                xi = x[i]
+                p[i] = p0 * (y[i] / (rho0 * (Vt - A0 * (xi + hk * xi * xi)))) ** n
+                i += 1
+        else:
+            for i in range(4):
+                p[i] = self.springs[i].pressure(y[i], x[i])
+        i = 4
+        for p0, rho0V, n in self._volume_consts:
+            p[i] = p0 * (y[i] / rho0V) ** n
+            i += 1
+
+        # Valve openings (MODEL.md 2.2): the same law as LevelingValveModel.openings.
+        n_v = self.n_valves
+        S_in, S_out, sensed = self._S_in, self._S_out, self._sensed
+        if n_v:
+            db, xr, a_in, a_out = self._valve_consts
+            lag = self.i_lag if self.has_lag else -1
+            for i in range(n_v):
+                xs = y[lag + i] if lag >= 0 else x[self._valve_sensor[i]]
+                sensed[i] = xs
+                if xs > db:
+                    S_in[i], S_out[i] = min((xs - db) / xr, 1.0) * a_in, 0.0
+                elif xs < -db:
+                    S_in[i], S_out[i] = 0.0, min((-xs - db) / xr, 1.0) * a_out
+                else:
+                    S_in[i] = S_out[i] = 0.0
+
+        hq, sup, exh = self._hq, self._sup, self._exh
+        p_src = self.source_pressure
+        for j, plan in enumerate(self._junction_plan):
+            self._pj[j] = self._solve_junction(plan, p, None if guess is None else guess[j])
+        for i in self._cap_valves:
+            sup[i], exh[i] = self._cap_valve_flows(i, p)
+
+        for i in range(n_cap):
+            dy[i] = 0.0
+        tank = vent = 0.0
+        for i in range(n_v):
+            tank += sup[i]
+            vent += exh[i]
+        for i in self._cap_valves:
+            idx = self._valve_port[i][1]
+            dy[idx] += sup[i] - exh[i]
+        for k, ka, ia, kb, ib, kl, qc, kt in self._plain_hoses:
+            pa = p[ia] if ka == _CAP else p_src[ia]
+            pb = p[ib] if kb == _CAP else p_src[ib]
+            hq[k] = hose_flow_s((pa + pb) * (pa - pb), kl, qc, kt)[0] if pa != pb else 0.0
+        delayed = self._delayed if arrivals is not None else ()
+        for k, ((ka, ia), (kb, ib)) in enumerate(self._hose_ends):
+            q = hq[k]
+            if delayed and delayed[k]:
+                dep = self._dep[k]
+                from_a, from_b = (q, 0.0) if q > 0.0 else (0.0, -q)
+                dep[0], dep[1] = from_a, from_b
+                dy[ia] -= from_a
+                dy[ib] -= from_b
+                continue
+            if ka == _CAP:
+                dy[ia] -= q
+            elif ka == _SOURCE:
+                if ia == _TANK:
+                    tank += q
+                else:
+                    vent -= q
+            if kb == _CAP:
+                dy[ib] += q
+            elif kb == _SOURCE:
+                if ib == _TANK:
+                    tank -= q
+                else:
+                    vent += q
+        if arrivals is not None:
+            for i in range(n_cap):
+                dy[i] += arrivals[i]
+        if self.has_lag:
+            tau = self.params.tau_valve
+            for i, s in enumerate(self._valve_sensor):
+                dy[self.i_lag + i] = (x[s] - y[self.i_lag + i]) / tau
+        dy[self.i_tank] = tank
+        dy[self.i_vent] = vent
+
+    def evaluate(self, y, x, arrivals=None, guess=None):
         """All flows at state ``y`` and compressions ``x``.
 
         Parameters
@@ -166,6 +335,8 @@ class PneumaticNetwork:
             Extra inflow to each capacitive node [kg/s] (delayed hose outflows, supplied by
             the fixed-step integrator).  When given, delayed hoses contribute only their
             departures.
+        guess : sequence of float, optional
+            Start of each junction's pressure iteration [Pa] (see :meth:`rates`).
 
         Returns
         -------
@@ -174,76 +345,15 @@ class PneumaticNetwork:
             flows (a to b), ``supply`` and ``exhaust`` flows per valve, pressures ``p_cap``
             and ``p_junction``, and ``departures`` (per delayed hose: ``(from_a, from_b)``).
         """
-        p_cap = self.cap_pressures(y, x)
-        T_cap = self.cap_temperatures(p_cap)
-        sensed = self.sensed(y, x)
-        n_h = len(self.hoses)
-        dm = [0.0] * self.n_cap
-        hose_q = [0.0] * n_h
-        supply = [0.0] * self.n_valves
-        exhaust = [0.0] * self.n_valves
-        source = [0.0, 0.0]  # net outflow from tank, net outflow from atmosphere
-        T0 = self.T0
-        p_src = self.source_pressure
-        p_junction = []
-        valve_areas = [self.valve_model.flow_areas(s) for s in sensed]
-
-        def pressure_of(ref):
-            kind, idx = ref
-            if kind == _CAP:
-                return p_cap[idx], T_cap[idx]
-            if kind == _SOURCE:
-                return p_src[idx], T0
-            return p_junction[idx], T0
-
-        for j in range(len(self.junction_names)):
-            p_junction.append(self._solve_junction(j, p_cap, T_cap, valve_areas, pressure_of))
-
-        for j in range(len(self.junction_names)):
-            self._junction_flows(j, p_junction[j], valve_areas, pressure_of,
-                                 hose_q, supply, exhaust)
-
-        vm = self.valve_model
-        for i, (kind, idx) in enumerate(self._valve_port):
-            if kind == _CAP:
-                S_in, S_out = valve_areas[i]
-                q_in, q_out = vm.port_flows(sensed[i], p_cap[idx], T_cap[idx], p_src[_TANK], T0,
-                                            p_src[_ATM], T0) if (S_in or S_out) else (0.0, 0.0)
-                supply[i], exhaust[i] = q_in, q_out
-                dm[idx] += q_in - q_out
-        for i in range(self.n_valves):
-            source[_TANK] += supply[i]
-            source[_ATM] -= exhaust[i]
-
+        dy = [0.0] * self.n_state
+        self.rates(y, x, dy, arrivals, guess)
         departures = {}
-        for k, ((ka, ia), (kb, ib)) in enumerate(self._hose_ends):
-            if ka == _JUNCTION or kb == _JUNCTION:
-                q = hose_q[k]  # solved with the junction
-            else:
-                pa, _ = pressure_of((ka, ia))
-                pb, _ = pressure_of((kb, ib))
-                q = self.hoses[k].flow(pa, pb, T0)
-                hose_q[k] = q
-            if arrivals is not None and self._is_delayed[k]:
-                from_a, from_b = (q, 0.0) if q > 0.0 else (0.0, -q)
-                departures[k] = (from_a, from_b)
-                dm[ia] -= from_a
-                dm[ib] -= from_b
-                continue
-            if ka == _CAP:
-                dm[ia] -= q
-            elif ka == _SOURCE:
-                source[ia] += q
-            if kb == _CAP:
-                dm[ib] += q
-            elif kb == _SOURCE:
-                source[ib] -= q
         if arrivals is not None:
-            for i, a in enumerate(arrivals):
-                dm[i] += a
-        return {"dm": dm, "tank": source[_TANK], "vent": -source[_ATM], "hose": hose_q,
-                "supply": supply, "exhaust": exhaust, "p_cap": p_cap, "p_junction": p_junction,
-                "departures": departures, "sensed": sensed}
+            departures = {k: tuple(self._dep[k]) for k in self.delayed_hoses}
+        return {"dm": dy[:self.n_cap], "tank": dy[self.i_tank], "vent": dy[self.i_vent],
+                "hose": list(self._hq), "supply": list(self._sup), "exhaust": list(self._exh),
+                "p_cap": list(self._p), "p_junction": list(self._pj),
+                "departures": departures, "sensed": list(self._sensed), "dy": dy}
 
     def derivatives(self, y, x, arrivals=None):
         """``dy/dt`` at state ``y`` and compressions ``x`` (a list in :attr:`state_names` order).
@@ -251,116 +361,195 @@ class PneumaticNetwork:
         Also returns the evaluation dict (for delayed-hose departures and outputs).
         """
         ev = self.evaluate(y, x, arrivals)
-        dy = ev["dm"] + [0.0] * (self.n_state - self.n_cap)
-        if self.has_lag:
-            tau = self.params.tau_valve
-            for i, s in enumerate(self._valve_sensor):
-                dy[self.i_lag + i] = (x[s] - y[self.i_lag + i]) / tau
-        dy[self.i_tank] = ev["tank"]
-        dy[self.i_vent] = ev["vent"]
-        return dy, ev
+        return ev.pop("dy"), ev
+
+    def valve_net_flows(self, y, x, guess=None):
+        """Net flow of each valve into the airsprings, supply minus exhaust [kg/s]."""
+        if not self.n_valves:
+            return []
+        dy = [0.0] * self.n_state
+        self.rates(y, x, dy, None, guess)
+        return [s - e for s, e in zip(self._sup, self._exh)]
 
     # ------------------------------------------------------------------------- junctions
-    def _junction_inflow(self, j, p, valve_areas, pressure_of):
-        """Net inflow to junction ``j`` if it were at pressure ``p`` [kg/s] (decreasing in p)."""
+    def _cap_valve_flows(self, i, p):
+        """Supply and exhaust of a valve whose port is a capacitive node (air at the node's
+        polytropic temperature)."""
+        idx = self._valve_port[i][1]
+        s = self.springs[0]
+        T = s.T0 * (p[idx] / s.p0) ** ((s.n - 1.0) / s.n)
         T0 = self.T0
-        total = 0.0
-        for k, other, _ in self._junction_hoses[j]:
-            total += self.hoses[k].flow(pressure_of(other)[0], p, T0)
-        for i in self._junction_valves[j]:
-            S_in, S_out = valve_areas[i]
-            if S_in or S_out:
-                q_in, q_out = _valve_flows(self.valve_model, S_in, S_out, p, T0,
-                                           self.source_pressure)
-                total += q_in - q_out
-        return total
+        return self.valve_model.port_flows(self._sensed[i], p[idx], T,
+                                           self.source_pressure[_TANK], T0,
+                                           self.source_pressure[_ATM], T0)
 
-    def _solve_junction(self, j, p_cap, T_cap, valve_areas, pressure_of):
-        candidates = [pressure_of(other)[0] for _, other, _ in self._junction_hoses[j]]
-        for i in self._junction_valves[j]:
-            S_in, S_out = valve_areas[i]
-            if S_in:
-                candidates.append(self.source_pressure[_TANK])
-            if S_out:
-                candidates.append(self.source_pressure[_ATM])
-        if not candidates:
-            return self.source_pressure[_ATM]
-        lo, hi = min(candidates), max(candidates)
-        if hi - lo <= 1e-13 * hi:
-            return lo
-        f = lambda p: self._junction_inflow(j, p, valve_areas, pressure_of)  # noqa: E731
-        return _illinois(f, lo, hi, f(lo), f(hi))
-
-    def _junction_flows(self, j, p, valve_areas, pressure_of, hose_q, supply, exhaust):
-        """Record the link flows of junction ``j`` at its solved pressure, with the residual
-        moved onto the largest flow so that the junction stores exactly nothing."""
-        terms = []  # (magnitude, kind, index)
-        T0 = self.T0
-        residual = 0.0
-        for k, other, sign in self._junction_hoses[j]:
-            po, _ = pressure_of(other)
-            q_in = self.hoses[k].flow(po, p, T0)
-            hose_q[k] = q_in * sign  # sign +1: junction is end b, so a->b flow is the inflow
-            residual += q_in
-            terms.append((abs(q_in), "hose", k, sign))
+    def _junction_terms(self, hoses, valves, p, pc):
+        """Net inflow ``f`` of a junction at pressure ``p``, its slope ``df/dp`` and the sum
+        of the flows' magnitudes; the individual inflows and slopes go to ``self._tq`` /
+        ``self._ts`` (hoses, then supply and exhaust of each valve, exhaust counted as an
+        inflow of ``-q``)."""
+        tq, ts = self._tq, self._ts
+        f = df = size = 0.0
+        i = 0
         p_src = self.source_pressure
-        for i in self._junction_valves[j]:
-            S_in, S_out = valve_areas[i]
-            q_in, q_out = _valve_flows(self.valve_model, S_in, S_out, p, T0, p_src)
-            supply[i], exhaust[i] = q_in, q_out
-            residual += q_in - q_out
-            if q_in:
-                terms.append((abs(q_in), "supply", i, 1.0))
-            if q_out:
-                terms.append((abs(q_out), "exhaust", i, -1.0))
-        if not terms or residual == 0.0:
-            return
-        _, kind, idx, sign = max(terms, key=lambda t: t[0])
-        if kind == "hose":
-            hose_q[idx] -= residual * sign
-        elif kind == "supply":
-            supply[idx] -= residual
-        else:
-            exhaust[idx] += residual
+        for _, kind, idx, _, kl, qc, kt in hoses:
+            po = pc[idx] if kind == _CAP else p_src[idx]
+            if po != p:
+                q, g = hose_flow_s((po + p) * (po - p), kl, qc, kt)
+                g *= -2.0 * p  # ds/dp of s = po^2 - p^2
+            else:
+                q, g = 0.0, -2.0 * p * kl
+            tq[i] = q
+            ts[i] = g
+            f += q
+            df += g
+            size += q if q > 0.0 else -q
+            i += 1
+        if valves:
+            vm = self.valve_model
+            b, lr = vm.b, vm.laminar_ratio
+            ck = self._orifice_k
+            p_tank, p_atm = p_src
+            for v in valves:
+                S = self._S_in[v]
+                q = g = 0.0
+                if S:
+                    if p < p_tank:  # tank -> junction
+                        psi, dpsi = flow_function_and_slope(p / p_tank, b, lr)
+                        q, g = S * ck * p_tank * psi, S * ck * dpsi
+                    elif p > p_tank and not vm.check_valve:
+                        psi, dpsi = flow_function_and_slope(p_tank / p, b, lr)
+                        q = -S * ck * p * psi
+                        g = -S * ck * (psi - (p_tank / p) * dpsi)
+                tq[i] = q
+                ts[i] = g
+                f += q
+                df += g
+                size += q if q > 0.0 else -q
+                S = self._S_out[v]
+                q = g = 0.0
+                if S:
+                    if p > p_atm:  # junction -> atmosphere
+                        r = p_atm / p
+                        psi, dpsi = flow_function_and_slope(r, b, lr)
+                        q, g = S * ck * p * psi, S * ck * (psi - r * dpsi)
+                    elif p < p_atm:
+                        psi, dpsi = flow_function_and_slope(p / p_atm, b, lr)
+                        q, g = -S * ck * p_atm * psi, -S * ck * dpsi
+                tq[i + 1] = -q
+                ts[i + 1] = -g
+                f -= q
+                df -= g
+                size += q if q > 0.0 else -q
+                i += 2
+        return f, df, size
 
+    def _solve_junction(self, plan, pc, guess):
+        """Pressure of one junction from its flow balance; records its link flows.
 
-def _valve_flows(vm, S_in, S_out, p, T, p_src):
-    """Supply (tank->port, check valve) and exhaust (port->atmosphere) flows for given areas."""
-    q_in = orifice_flow(S_in, p_src[_TANK], T, p, T, vm.b, vm.laminar_ratio) if S_in else 0.0
-    if vm.check_valve and q_in < 0.0:
-        q_in = 0.0
-    q_out = orifice_flow(S_out, p, T, p_src[_ATM], T, vm.b, vm.laminar_ratio) if S_out else 0.0
-    return q_in, q_out
-
-
-def _illinois(f, lo, hi, f_lo, f_hi, rtol=1e-13, max_iter=100):
-    """Root of a decreasing function on ``[lo, hi]`` with ``f(lo) >= 0 >= f(hi)``
-    (Illinois variant of regula falsi: bracketing, superlinear)."""
-    if f_lo <= 0.0:
-        return lo
-    if f_hi >= 0.0:
-        return hi
-    side = 0
-    for _ in range(max_iter):
-        p = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        if not lo < p < hi:
-            p = 0.5 * (lo + hi)
-        fp = f(p)
-        if fp == 0.0:
+        Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest pressure the
+        junction connects to) shrinks with the sign of every evaluation; a step that leaves it,
+        or a flat spot (choked valve and hoses on the Re = 2300 plateau), bisects instead.
+        Once the next step is below :data:`JUNCTION_RTOL`, the flows are moved to the Newton
+        point along their slopes and whatever residual remains goes onto the largest flow, so
+        that the junction stores exactly nothing.
+        """
+        hoses, valves = plan
+        p_src = self.source_pressure
+        ends = [pc[idx] if kind == _CAP else p_src[idx] for _, kind, idx, _, _, _, _ in hoses]
+        for v in valves:
+            if self._S_in[v]:
+                ends.append(p_src[_TANK])
+            if self._S_out[v]:
+                ends.append(p_src[_ATM])
+        if not ends:
+            p = p_src[_ATM]
+            self._junction_terms(hoses, valves, p, pc)
+            self._record_junction(hoses, valves, 0.0)
             return p
-        if fp > 0.0:
-            lo, f_lo = p, fp
-            if side == 1:
-                f_hi *= 0.5
-            side = 1
+        lo, hi = min(ends), max(ends)
+        if hi - lo <= 1e-13 * hi:
+            f = self._junction_terms(hoses, valves, lo, pc)[0]
+            self._record_junction(hoses, valves, f)
+            return lo
+        if guess is not None and lo < guess < hi:
+            p = guess
         else:
-            hi, f_hi = p, fp
-            if side == -1:
-                f_lo *= 0.5
-            side = -1
-        if hi - lo <= rtol * hi:
-            break
-    return 0.5 * (lo + hi)
+            # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
+            num = den = 0.0
+            for (_, _, _, _, kl, _, _), po in zip(hoses, ends):
+                num += kl * po * po
+                den += kl
+            p = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)
+            if not lo < p < hi:
+                p = 0.5 * (lo + hi)
+        # Bracket a <= root <= b with f(a) >= 0 >= f(b); f_a / f_b stay None until evaluated.
+        a, b, f_a, f_b = lo, hi, None, None
+        f, side = 0.0, 0
+        for _ in range(JUNCTION_MAX_ITER):
+            f, df, size = self._junction_terms(hoses, valves, p, pc)
+            if f > 0.0:
+                a, f_a = p, f
+                if side > 0 and f_b is not None:
+                    f_b *= 0.5  # Illinois: the other end has stayed twice, weaken it
+                side = 1
+            elif f < 0.0:
+                b, f_b = p, f
+                if side < 0 and f_a is not None:
+                    f_a *= 0.5
+                side = -1
+            else:
+                break
+            if df < 0.0:
+                step = -f / df
+                if abs(f) <= JUNCTION_RTOL * size:
+                    # Move every flow to the Newton point along its slope (error ~ step^2).
+                    tq, ts = self._tq, self._ts
+                    f = 0.0
+                    for i in range(len(hoses) + 2 * len(valves)):
+                        tq[i] += ts[i] * step
+                        f += tq[i]
+                    p += step
+                    break
+                if a < p + step < b:
+                    p += step
+                    continue
+            # Newton unusable (a flat spot: choked valve, hoses on the Re = 2300 plateau, or a
+            # step out of the bracket): regula falsi on the bracket, Illinois-weighted; an end
+            # not evaluated yet is evaluated first.
+            if b - a <= 1e-13 * b:
+                break
+            if f_a is None:
+                p = a
+            elif f_b is None:
+                p = b
+            else:
+                p = (a * f_b - b * f_a) / (f_b - f_a)
+                if not a < p < b:
+                    p = 0.5 * (a + b)
+        self._record_junction(hoses, valves, f)
+        return p
+
+    def _record_junction(self, hoses, valves, residual):
+        """Store the junction's link flows from ``self._tq``, the residual moved onto the
+        largest of them (first one on ties)."""
+        tq = self._tq
+        n_h = len(hoses)
+        big, where = -1.0, -1
+        for i in range(n_h + 2 * len(valves)):
+            a = abs(tq[i])
+            if a > big and (i < n_h or tq[i] != 0.0):
+                big, where = a, i
+        if residual != 0.0 and where >= 0:
+            tq[where] -= residual
+        hq = self._hq
+        for i, (k, _, _, sign, _, _, _) in enumerate(hoses):
+            hq[k] = tq[i] * sign  # sign +1: junction is end b, so a->b flow is the inflow
+        i = n_h
+        for v in valves:
+            self._sup[v] = tq[i]
+            self._exh[v] = -tq[i + 1]
+            i += 2
 
 
 def output_names(network):

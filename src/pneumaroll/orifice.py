@@ -20,13 +20,21 @@ FLOW_CONSTANT = math.sqrt(GAMMA / R_AIR) * (2.0 / (GAMMA + 1.0)) ** (
 
 def flow_function(r, b=0.528, laminar_ratio=0.999):
     """Dimensionless flow ``psi(r)`` for pressure ratio ``0 <= r <= 1``."""
+    return flow_function_and_slope(r, b, laminar_ratio)[0]
+
+
+def flow_function_and_slope(r, b=0.528, laminar_ratio=0.999):
+    """``(psi(r), dpsi/dr)`` for ``0 <= r <= 1`` (the slope feeds the junction solver's
+    Newton iteration; it is 0 when choked and finite on the laminar segment)."""
     if r <= b:
-        return 1.0
+        return 1.0, 0.0
     if r <= laminar_ratio:
         s = (r - b) / (1.0 - b)
-        return math.sqrt(1.0 - s * s)
+        psi = math.sqrt(1.0 - s * s)
+        return psi, -s / ((1.0 - b) * psi)
     s = (laminar_ratio - b) / (1.0 - b)
-    return math.sqrt(1.0 - s * s) * (1.0 - r) / (1.0 - laminar_ratio)
+    slope = -math.sqrt(1.0 - s * s) / (1.0 - laminar_ratio)
+    return -slope * (1.0 - r), slope
 
 
 def orifice_flow(area, p1, T1, p2, T2, b=0.528, laminar_ratio=0.999):

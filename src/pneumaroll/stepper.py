@@ -22,6 +22,20 @@ from collections import deque
 from .layout import CORNERS
 
 
+def _safe_stroke(spring):
+    """``(-r, r)``: compressions where area and volume of ``spring`` are certainly positive.
+
+    For ``|x| <= r <= 1`` with ``r (1 + |k|) <= V / (2 A0)`` and ``|k| r <= 1/2`` the volume
+    stays above half of its design value and the area above half of ``A0``, far from the
+    boundary where round-off could matter; outside, :meth:`Airspring.stroke_ok` decides.
+    """
+    k = abs(spring.k_area)
+    r = min(1.0, 0.5 * (spring.V0 + spring.dead_volume) / (spring.A0 * (1.0 + k)))
+    if k > 0.0:
+        r = min(r, 0.5 / k)
+    return (-r, r) if r > 0.0 else (0.0, 0.0)
+
+
 class PhysicsError(ValueError):
     """A state or input left the model's domain; the message names the variable and value."""
 
@@ -37,44 +51,71 @@ class PneumaticStepper:
         Network state (see ``network.state_names``).
     transit : dict
         For each delayed hose index, a deque of ``[arrival_time, mass_to_b, mass_to_a]``.
+    p_junction, dp_junction : list of float
+        Junction pressures at the start of the last sub-step and their change over it [Pa]
+        (0 before the first step): the junction solves of the next sub-step start from their
+        linear extrapolation.  Part of the state (:meth:`get_state`) so that a restored run
+        continues bit for bit; the guess changes results only within the solver's tolerance
+        (``pneumaroll.network.JUNCTION_RTOL``).
     """
 
     def __init__(self, network, t0=0.0):
         self.network = network
         self.max_substep = network.params.max_substep
+        n = network.n_state
+        # Work lists reused by every sub-step (RK4 slopes, stage state, stage compressions).
+        self._k = [[0.0] * n for _ in range(4)]
+        self._ys = [0.0] * n
+        self._xs = [0.0] * 4
+        # Compressions strictly inside every spring's stroke: inputs there skip the exact
+        # (slower) per-spring check; anything else gets it (see check_inputs).
+        self._safe_stroke = [_safe_stroke(s) for s in network.springs]
         self.reset(t0)
 
     def reset(self, t0=0.0):
         self.t = float(t0)
         self.y = self.network.initial_state()
         self.transit = {k: deque() for k in self.network.delayed_hoses}
+        self.p_junction = [0.0] * len(self.network.junction_names)  # 0: no guess yet
+        self.dp_junction = [0.0] * len(self.network.junction_names)
+        self._guess = [0.0] * len(self.network.junction_names)
 
     # -------------------------------------------------------------------- checks
     def check_inputs(self, x, v):
         """Raise :class:`PhysicsError` for a non-finite input or a compression outside the
         airspring's stroke (area or volume not positive)."""
-        for name, values in (("x", x), ("v", v)):
-            for corner, value in zip(CORNERS, values):
-                if not math.isfinite(value):
-                    raise PhysicsError(f"{name}_{corner} is not finite ({value!r})")
+        # One C-level sum: finite inputs (of physical size) give a finite sum; anything else
+        # is looked at value by value.
+        if not math.isfinite(sum(x) + sum(v)):
+            for name, values in (("x", x), ("v", v)):
+                for corner, value in zip(CORNERS, values):
+                    if not math.isfinite(value):
+                        raise PhysicsError(f"{name}_{corner} is not finite ({value!r})")
         for i, corner in enumerate(CORNERS):
+            lo, hi = self._safe_stroke[i]
+            if lo < x[i] < hi:
+                continue
             spring = self.network.springs[i]
             if not spring.stroke_ok(x[i]):
                 raise PhysicsError(f"x_{corner} = {x[i]!r} m is outside the airspring's stroke "
                                    f"(area {spring.area(x[i]):.4g} m2, volume {spring.volume(x[i]):.4g} m3)")
 
     def check_state(self):
-        for name, value in zip(self.network.state_names, self.y):
-            if not math.isfinite(value):
-                raise PhysicsError(f"state {name} is not finite ({value!r})")
-        for name, value in zip(self.network.cap_names, self.y):
-            if value <= 0.0:
-                raise PhysicsError(f"air mass m_{name} = {value!r} kg: pressure not positive")
+        y = self.y
+        if not math.isfinite(sum(y)):
+            for name, value in zip(self.network.state_names, y):
+                if not math.isfinite(value):
+                    raise PhysicsError(f"state {name} is not finite ({value!r})")
+        for i in range(self.network.n_cap):
+            if not y[i] > 0.0:
+                raise PhysicsError(f"air mass m_{self.network.cap_names[i]} = {y[i]!r} kg: "
+                                   "pressure not positive")
 
     # ---------------------------------------------------------------------- step
     def step(self, H, x, v):
         """Advance the state by ``H`` with compressions ``x`` and rates ``v`` (ml, mr, rl, rr)
-        given at the step's start.  Raises :class:`PhysicsError` on a bad input or state."""
+        given at the step's start.  Raises :class:`PhysicsError` on a bad input or state (the
+        state is then left as it was before the step)."""
         if not (H > 0.0 and math.isfinite(H)):
             raise PhysicsError(f"step size {H!r} must be positive and finite")
         x_end = [xi + vi * H for xi, vi in zip(x, v)]
@@ -83,32 +124,71 @@ class PneumaticStepper:
         n = max(1, math.ceil(H / self.max_substep - 1e-9))
         h = H / n
         t0 = self.t
+        before = self.y, list(self.p_junction), list(self.dp_junction)
         for i in range(n):
             self._substep(t0 + i * h, h, x, v, i * h)
+        try:
+            self.check_state()
+        except PhysicsError:
+            # Without transport delay this undoes the step completely; with it the caller's
+            # snapshot (the FMU keeps one) also restores the packets in transit.
+            self.y, self.p_junction, self.dp_junction = before
+            raise
         self.t = t0 + H
-        self.check_state()
 
     def _substep(self, t, h, x0, v, s0):
+        """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step; the
+        compressions move along ``x0 + v s`` (4 network evaluations into reused lists; only
+        the new state is a new list)."""
         net = self.network
+        rates = net.rates
         y = self.y
+        n = len(y)
         arrivals = self._pop_arrivals(t, h) if self.transit else None
-
-        def at(s):
-            return [xi + vi * s for xi, vi in zip(x0, v)]
-
-        k1, e1 = net.derivatives(y, at(s0), arrivals)
-        y2 = [a + 0.5 * h * b for a, b in zip(y, k1)]
-        k2, e2 = net.derivatives(y2, at(s0 + 0.5 * h), arrivals)
-        y3 = [a + 0.5 * h * b for a, b in zip(y, k2)]
-        k3, e3 = net.derivatives(y3, at(s0 + 0.5 * h), arrivals)
-        y4 = [a + h * b for a, b in zip(y, k3)]
-        k4, e4 = net.derivatives(y4, at(s0 + h), arrivals)
+        k1, k2, k3, k4 = self._k
+        ys, xs, g = self._ys, self._xs, self._guess
+        pj, dpj, solved = self.p_junction, self.dp_junction, net._pj
+        nj = len(pj)
+        delayed = self.transit.keys() if arrivals is not None else ()
+        deps = []
+        hh = 0.5 * h
+        for stage, (kj, c, base, s) in enumerate(((k1, 0.0, None, s0), (k2, hh, k1, s0 + hh),
+                                                  (k3, hh, k2, s0 + hh), (k4, h, k3, s0 + h))):
+            # Junction guesses, linear in time: stage 1 from the last two sub-step starts,
+            # stage 2 and 4 half a sub-step on from stages 1 and 3, stage 3 (same time as 2)
+            # from stage 2.
+            if stage == 0:
+                for j in range(nj):
+                    g[j] = pj[j] + dpj[j]
+            elif stage == 1:
+                for j in range(nj):
+                    if pj[j] > 0.0:
+                        dpj[j] = solved[j] - pj[j]
+                    pj[j] = solved[j]
+                    g[j] = solved[j] + 0.5 * dpj[j]
+            elif stage == 2:
+                g[:] = solved
+            else:
+                for j in range(nj):
+                    g[j] = solved[j] + 0.5 * dpj[j]
+            for i in range(4):
+                xs[i] = x0[i] + v[i] * s
+            if base is None:
+                stage_y = y
+            else:
+                for i in range(n):
+                    ys[i] = y[i] + c * base[i]
+                stage_y = ys
+            rates(stage_y, xs, kj, arrivals, g)
+            if delayed:
+                deps.append({k: tuple(net._dep[k]) for k in delayed})
         w = h / 6.0
         self.y = [a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                   for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
-        for k, queue in self.transit.items():
+        for k in delayed:
+            queue = self.transit[k]
             # The same RK4 weights as the node masses, so what left equals what is in transit.
-            da = [e["departures"][k] for e in (e1, e2, e3, e4)]
+            da = [d[k] for d in deps]
             from_a = w * (da[0][0] + 2.0 * da[1][0] + 2.0 * da[2][0] + da[3][0])
             from_b = w * (da[0][1] + 2.0 * da[1][1] + 2.0 * da[2][1] + da[3][1])
             if from_a or from_b:
@@ -138,7 +218,8 @@ class PneumaticStepper:
     # ---------------------------------------------------------------------- state
     def get_state(self):
         """A plain, JSON-serialisable snapshot of everything that evolves."""
-        return {"t": self.t, "y": list(self.y),
+        return {"t": self.t, "y": list(self.y), "p_junction": list(self.p_junction),
+                "dp_junction": list(self.dp_junction),
                 "transit": {str(k): [list(p) for p in q] for k, q in self.transit.items()}}
 
     def set_state(self, state):
@@ -147,5 +228,12 @@ class PneumaticStepper:
         if len(y) != self.network.n_state:
             raise PhysicsError(f"state has {len(y)} values, the network needs {self.network.n_state}")
         self.y = y
+        nj = len(self.network.junction_names)
+        # States saved without junction guesses (older builds) start the solves afresh.
+        self.p_junction = [float(v) for v in state.get("p_junction", [0.0] * nj)]
+        self.dp_junction = [float(v) for v in state.get("dp_junction", [0.0] * nj)]
+        if len(self.p_junction) != nj or len(self.dp_junction) != nj:
+            raise PhysicsError(f"state has {len(self.p_junction)} junction pressures, the "
+                               f"network has {nj} junctions")
         self.transit = {k: deque([list(p) for p in state["transit"].get(str(k), [])])
                         for k in self.network.delayed_hoses}
