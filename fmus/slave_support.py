@@ -10,6 +10,9 @@
   ``fmi2Discard`` with the reason logged, the state left as it was before the step;
 - recomputes outputs lazily, so outputs with direct feedthrough reflect inputs set after the
   last ``doStep``;
+- answers ``fmi2GetReal`` / ``fmi2SetReal`` for inputs and outputs straight from its lists, one
+  Python call per FMI call (pythonfmu's default calls one getter/setter closure per variable),
+  with the value-reference plan cached per request;
 - saves and restores *all* internal state (FMU state = plain JSON-able dict);
 - writes a complete modelDescription.xml (:meth:`to_xml`): the runtime never reads it.
 
@@ -22,6 +25,8 @@ import importlib
 import math
 import sys
 import uuid
+
+import numpy as np
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
@@ -87,6 +92,10 @@ class PneumarollSlave(Fmi2Slave):
         self._grid = (0.0, 0.0, 0)  # (t_origin, H, k): t = t_origin + k H while H is constant
         self._out = []
         self._dirty = True
+        self._out_vr = {}        # output value reference -> position in the output list
+        self._in_vr = {}         # input value reference -> (store, position)
+        self._get_plans = {}     # tuple of vrs -> (positions, level) or None
+        self._set_plans = {}     # tuple of vrs -> [(store, position)] or None
         self._params_used = None
         self._par = {}
         for name, default, unit, description, assumed in self._param_class().table():
@@ -113,6 +122,7 @@ class PneumarollSlave(Fmi2Slave):
     def _register_outputs(self, names, describe, unit_of):
         """Outputs read lazily from :meth:`_outputs` (position ``k`` of the output list)."""
         for k, name in enumerate(names):
+            self._out_vr[len(self._meta)] = k
             self._register(name, "Real", Fmi2Causality.output, Fmi2Variability.continuous,
                            unit_of(name), describe(name), getter=(lambda k=k: self._outputs()[k]))
 
@@ -125,6 +135,7 @@ class PneumarollSlave(Fmi2Slave):
             def setter(v, k=k):
                 store[k] = float(v)
                 self._dirty = True
+            self._in_vr[len(self._meta)] = (store, k)
             self._register(name, "Real", Fmi2Causality.input, Fmi2Variability.continuous,
                            unit_of(name), describe(name), getter=(lambda k=k: store[k]),
                            setter=setter, start=starts[k])
@@ -188,13 +199,64 @@ class PneumarollSlave(Fmi2Slave):
         self._dirty = True
         return True
 
-    def _outputs(self):
-        if self._dirty:
+    def _outputs(self, level=2):
+        """The output list, recomputed if stale.  ``level`` 1 asks only for the outputs a
+        subclass can give cheaply (the first :meth:`_cheap_output_count`); 2 for all."""
+        if self._dirty or self._level < level:
             if not self._initialized and self._par != self._params_used:
                 self._provisional_rebuild()
-            self._out = self._compute_outputs()
+            if level < 2 and self._cheap_output_count():
+                self._out = self._compute_outputs(full=False)
+                self._level = 1
+            else:
+                self._out = self._compute_outputs()
+                self._level = 2
             self._dirty = False
         return self._out
+
+    _level = 0  # how much of self._out is valid: 0 nothing, 1 the cheap outputs, 2 all
+
+    def _cheap_output_count(self):
+        """How many leading outputs :meth:`_compute_outputs` gives with ``full=False`` (the
+        rest are then NaN placeholders); 0 means it always computes all."""
+        return 0
+
+    # --------------------------------------------------------------- fast exchange
+    def get_real(self, vrs):
+        """``fmi2GetReal``: outputs straight from the output list (one recomputation at
+        most); anything else (parameters, inputs) through pythonfmu's getters."""
+        key = tuple(vrs)
+        plan = self._get_plans.get(key, False)
+        if plan is False:
+            plan = self._get_plans[key] = self._plan_get(key)
+        if plan is None:
+            return super().get_real(vrs)
+        positions, level = plan
+        out = self._outputs(level)
+        return [out[k] for k in positions]
+
+    def _plan_get(self, vrs):
+        index = self._out_vr
+        if not vrs or not all(vr in index for vr in vrs):
+            return None
+        positions = [index[vr] for vr in vrs]
+        cheap = self._cheap_output_count()
+        return positions, (1 if cheap and max(positions) < cheap else 2)
+
+    def set_real(self, vrs, values):
+        """``fmi2SetReal``: inputs written straight into their lists; anything else
+        (parameters) through pythonfmu's setters."""
+        key = tuple(vrs)
+        plan = self._set_plans.get(key, False)
+        if plan is False:
+            index = self._in_vr
+            plan = [index[vr] for vr in key] if key and all(vr in index for vr in key) else None
+            self._set_plans[key] = plan
+        if plan is None:
+            return super().set_real(vrs, values)
+        for (store, k), value in zip(plan, values):
+            store[k] = float(value)
+        self._dirty = True
 
     def _provisional_rebuild(self):
         # Outputs read during initialisation follow the parameters set so far; an invalid set
@@ -357,14 +419,36 @@ class PneumaticSlave(PneumarollSlave):
         # The stepper adds H to its own clock; keep it on the FMU's t0 + k H grid instead.
         self.stepper.t = t_end
 
-    def _compute_outputs(self):
+    def _cheap_output_count(self):
+        return 12  # forces, pressures and masses need no junction solve
+
+    def _compute_outputs(self, full=True):
+        st = self.stepper
         try:
-            self.stepper.check_inputs(self._x, self._v)
+            st.check_inputs(self._x, self._v)
         except self.phys.PhysicsError as exc:
             self.log(f"outputs undefined: {exc}", Fmi2Status.error)
             return [math.nan] * len(self.output_names)
-        return [float(v) for v in self.phys.network.outputs(
-            self.network, self.stepper.y, self._x, mass_in_transit=self.stepper.mass_in_transit())]
+        # No junction guess: the outputs are the physics library's outputs() of the FMU state
+        # and inputs, bit for bit, whoever reads them how often (the valve flows are read at
+        # the recording steps only, so the cold start costs little).
+        return self.phys.network.outputs(self.network, st.y, self._x, full=full,
+                                         mass_in_transit=st.mass_in_transit() if st.transit else 0.0)
+
+    def _snapshot(self):
+        # The stepper replaces its state lists on a step and undoes a failed one itself;
+        # only air in transit (transport delay) is mutated in place and needs a copy.
+        st = self.stepper
+        if st.transit:
+            return st.get_state()
+        return (st.t, st.y, list(st.p_junction), list(st.dp_junction))
+
+    def _restore(self, snapshot):
+        if isinstance(snapshot, dict):
+            self.stepper.set_state(snapshot)
+            return
+        st = self.stepper
+        st.t, st.y, st.p_junction[:], st.dp_junction[:] = snapshot
 
     def _core_state(self):
         return self.stepper.get_state()
@@ -448,22 +532,46 @@ class TruckSlave(PneumarollSlave):
         self.model = self.phys.TruckModel(params)
         self.state = self.model.initial_state()
         self._disc = (None, None, None)
+        self._F0 = self.model.params.F0
+        limits = self.model.INPUT_LIMITS
+        self._limits = (limits["dF"], limits["a_y"], limits["z_r"])
+        # [state, inputs] in one preallocated vector, so that a step is a single matrix-vector
+        # product [Phi Gamma] @ su, and the outputs another one, C @ [state, z_r] + c0.
+        self._su = np.zeros(self.phys.truck.N_STATE + self.phys.truck.N_INPUT)
+        self._out_map = self.phys.truck.output_map(self.model)
+        self._sz = np.zeros(self.phys.truck.N_STATE + 6)  # [state, z_r] for the outputs
 
     def _step(self, H, t_end):
-        u = self.model.inputs(self._F, self._a[0], self._zr)
-        self.model.check_inputs(u)
-        h, Phi, Gamma = self._disc
+        F, a, zr = self._F, self._a[0], self._zr
+        F0 = self._F0
+        lim_F, lim_a, lim_z = self._limits
+        # Fast domain test (a NaN fails every comparison); the model's own check names the
+        # offending input whenever this one does not pass.
+        if not (max(abs(f - F0) for f in F) <= lim_F and abs(a) <= lim_a
+                and max(abs(z) for z in zr) <= lim_z):
+            self.model.check_inputs(self.model.inputs(F, a, zr))
+        h, PhiGamma, _ = self._disc
         if h != H:
-            Phi, Gamma = self.model.discretise(H)
-            self._disc = (H, Phi, Gamma)
-        new = Phi @ self.state
-        new += Gamma @ u
-        if not all(math.isfinite(v) for v in new):
+            PhiGamma = np.hstack(self.model.discretise(H))  # cached per step size
+            self._disc = (H, PhiGamma, None)
+        n = self.phys.truck.N_STATE
+        su = self._su
+        su[:n] = self.state
+        su[n:n + 4] = [f - F0 for f in F]
+        su[n + 4] = a
+        su[n + 5:] = zr
+        new = PhiGamma @ su  # a new array: a snapshot of the old state stays valid
+        if not math.isfinite(new.sum()) and not np.isfinite(new).all():
             raise self.phys.PhysicsError("truck state is no longer finite")
         self.state = new
 
-    def _compute_outputs(self):
-        return [float(v) for v in self.phys.truck.truck_outputs(self.model, self.state, self._zr)]
+    def _compute_outputs(self, full=True):
+        C, c0 = self._out_map
+        n = self.phys.truck.N_STATE
+        sz = self._sz
+        sz[:n] = self.state
+        sz[n:] = self._zr
+        return (C @ sz + c0).tolist()
 
     def _core_state(self):
         return self.state.tolist()

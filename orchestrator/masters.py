@@ -13,8 +13,16 @@ exchanged at each connection and runs a small status machine
 1. take the truck's input forces for the step from :meth:`truck_forces` (which applies the
    input extrapolation order),
 2. step both FMUs from ``t_k`` to ``t_k + H``, and
-3. leave ``self.y_truck`` / ``self.y_pneu`` holding both FMUs' outputs at ``t_{k+1}``, with the
-   pneumatic outputs evaluated at the truck's new compressions (consistent outputs).
+3. leave ``self.xv`` / ``self.F_now`` holding the coupling signals at ``t_{k+1}``, with the
+   pneumatic outputs evaluated at the truck's new compressions (consistent outputs), by
+   reading through :meth:`_read_truck` and :meth:`_read_pneumatics` (or :meth:`_finish_step`).
+
+Speed: each FMU gets one ``fmi2SetReal`` and one ``fmi2GetReal`` per step through preallocated
+ports.  Between recording instants only the coupling signals are read (truck ``x, v``: 8
+values; pneumatics ``F``: 4), which lets the pneumatic FMU skip its valve-flow evaluation; at a
+recording instant (``self.recording``) the full output vectors are read into ``self.y_truck``
+/ ``self.y_pneu``.  The results do not depend on what is read when: the FMUs' outputs are
+functions of their state and inputs.
 
 Failures are returned as data: ``run()`` always returns a
 :class:`~pneumaroll.results.SimulationResult` whose ``success``/``message`` say how it ended.
@@ -27,7 +35,9 @@ import numpy as np
 
 from pneumaroll.layout import CORNERS
 from pneumaroll.results import SimulationResult
+from pneumaroll.signals import Constant
 
+from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .fmu import FMUError
 
 
@@ -83,13 +93,21 @@ class CoSimulationMaster:
         self.message = ""
         self._ext = [scenario.input_signal(n) for n in
                      ("a_y", "z_r_fl", "z_r_fr", "z_r_ml", "z_r_mr", "z_r_rl", "z_r_rr")]
+        # Constant inputs (a smooth road, usually) are evaluated once, not once per step.
+        self._ext_varying = [(i, sig) for i, sig in enumerate(self._ext)
+                             if not isinstance(sig, Constant)]
+        self._ext_values = [sig.value if isinstance(sig, Constant) else 0.0 for sig in self._ext]
+        self.recording = True  # read the full output vectors at the coming instant
 
     # ------------------------------------------------------------------ helpers
     def external_inputs(self, t):
         """``a_y`` and road heights for the step starting at ``t`` (at the step's middle when
         extrapolating to first order: the step mean of a smooth input, to second order)."""
         s = t + 0.5 * self.H if self.order else t
-        return [sig(s) for sig in self._ext]
+        values = self._ext_values
+        for i, sig in self._ext_varying:
+            values[i] = sig(s)
+        return list(values)
 
     def truck_forces(self):
         """The forces the truck holds over the coming step."""
@@ -99,13 +117,19 @@ class CoSimulationMaster:
         return list(F)
 
     def _read_truck(self):
-        self.y_truck = self.system.truck.get(self.system.truck_out)
-        return [self.y_truck[i] for i in self.system.idx_xv]
+        """The truck's ``x, v`` of the drive corners (all outputs too when recording)."""
+        s = self.system
+        if not self.recording:
+            return s.truck.get(self._truck_xv)
+        self.y_truck = s.truck.get(s.truck_out)
+        return [self.y_truck[i] for i in s.idx_xv]
 
     def _read_pneumatics(self, xv):
         """Set the pneumatic inputs (x, v) and read its outputs: consistent at this instant."""
         s = self.system
         s.pneumatics.set(s.pneu_in, xv)
+        if not self.recording:
+            return s.pneumatics.get(self._pneu_F)
         self.y_pneu = s.pneumatics.get(s.pneu_out)
         return [self.y_pneu[i] for i in s.idx_F]
 
@@ -113,6 +137,9 @@ class CoSimulationMaster:
     def initialise(self):
         s = self.system
         t0 = 0.0
+        self._truck_xv = s.truck.port(TRUCK_COUPLING_OUTPUTS)
+        self._pneu_F = s.pneumatics.port(PNEUMATIC_COUPLING_OUTPUTS)
+        self.recording = True
         s.truck.setup(t0, self.stop_time, self.truck_parameters)
         s.pneumatics.setup(t0, self.stop_time, self.pneumatic_parameters)
         F0 = self.truck_parameters.get("F0")
@@ -164,6 +191,7 @@ class CoSimulationMaster:
                     break
                 F_held = self.truck_forces()
                 x_before, F_before = self.xv[:4], self.F_now
+                self.recording = (k + 1) % self.decimation == 0
                 self.advance(k, t)
                 # Energy handed to the airsprings over the step as each side sees it: the
                 # truck pushed with the held force, the pneumatics answered with forces that

@@ -197,10 +197,24 @@ class PneumaticNetwork:
     # ------------------------------------------------------------------------- pressures
     def cap_pressures(self, y, x):
         """Absolute pressures of the capacitive nodes; ``x`` are compressions ml, mr, rl, rr."""
-        p = [self.springs[i].pressure(y[i], x[i]) for i in range(4)]
-        if self.n_cap > 4:
-            s = self.springs[0]
-            p += [s.p0 * (y[4 + k] / (s.rho0 * V)) ** s.n for k, V in enumerate(self._volumes)]
+        return list(self._pressures(y, x))
+
+    def _pressures(self, y, x):
+        """Capacitive-node pressures into the work list ``self._p`` (returned)."""
+        p = self._p
+        if self._spring_fast:
+            i = 0
+            for Vt, A0, hk, p0, rho0, n, _ in self._spring_consts:
+                xi = x[i]
+                p[i] = p0 * (y[i] / (rho0 * (Vt - A0 * (xi + hk * xi * xi)))) ** n
+                i += 1
+        else:
+            for i in range(4):
+                p[i] = self.springs[i].pressure(y[i], x[i])
+        i = 4
+        for p0, rho0V, n in self._volume_consts:
+            p[i] = p0 * (y[i] / rho0V) ** n
+            i += 1
         return p
 
     def cap_temperatures(self, p):
@@ -241,20 +255,7 @@ class PneumaticNetwork:
         work buffers until the next call (:meth:`evaluate` copies them out).
         """
         n_cap = self.n_cap
-        p = self._p
-        if self._spring_fast:
-            i = 0
-            for Vt, A0, hk, p0, rho0, n, _ in self._spring_consts:
-                xi = x[i]
-                p[i] = p0 * (y[i] / (rho0 * (Vt - A0 * (xi + hk * xi * xi)))) ** n
-                i += 1
-        else:
-            for i in range(4):
-                p[i] = self.springs[i].pressure(y[i], x[i])
-        i = 4
-        for p0, rho0V, n in self._volume_consts:
-            p[i] = p0 * (y[i] / rho0V) ** n
-            i += 1
+        p = self._pressures(y, x)
 
         # Valve openings (MODEL.md 2.2): the same law as LevelingValveModel.openings.
         n_v = self.n_valves
@@ -559,15 +560,30 @@ def output_names(network):
     return names + ["m_total", "m_tank_used", "m_vented"]
 
 
-def outputs(network, y, x, evaluation=None, mass_in_transit=0.0):
+def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):
     """The pneumatic outputs at state ``y`` and compressions ``x`` as a list (see
     :func:`output_names`): forces [N], absolute pressures [Pa], air masses [kg], net valve flow
     into the airsprings (supply minus exhaust) [kg/s], total air mass (nodes plus air in
-    transit), air taken from the tank and vented [kg]."""
-    ev = evaluation if evaluation is not None else network.evaluate(y, x)
-    p = ev["p_cap"]
-    out = [(p[i] - network.params.p_atm) * network.springs[i].area(x[i]) for i in range(4)]
-    out += p[:4] + list(y[:4])
-    out += [s - e for s, e in zip(ev["supply"], ev["exhaust"])]
+    transit), air taken from the tank and vented [kg].
+
+    ``guess`` starts the junction solves (see :meth:`PneumaticNetwork.rates`).  With
+    ``full=False`` only forces, pressures and masses are computed (no junction solve) and the
+    valve flows are NaN placeholders.
+    """
+    p_atm = network.params.p_atm
+    if evaluation is not None:
+        p, net_flows = evaluation["p_cap"], [s - e for s, e in zip(evaluation["supply"],
+                                                                     evaluation["exhaust"])]
+    elif full and network.n_valves:
+        net_flows = network.valve_net_flows(y, x, guess)
+        p = network._p  # the pressures of that evaluation
+    else:
+        p = network._pressures(y, x)
+        net_flows = [math.nan if not full else 0.0] * network.n_valves
+    out = [(p[i] - p_atm) * (c[1] * (1.0 + c[6] * x[i]))
+           for i, c in enumerate(network._spring_consts)]
+    out += p[:4]
+    out += y[:4]
+    out += net_flows
     out += [network.total_air_mass(y) + mass_in_transit, y[network.i_tank], y[network.i_vent]]
     return out

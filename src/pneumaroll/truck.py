@@ -196,9 +196,30 @@ OUTPUT_NAMES = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in ALL_CORNERS
 all six corners, tire normal loads [N]."""
 
 
+def output_map(model):
+    """``(C, c0)`` with the outputs (:data:`OUTPUT_NAMES` order) ``= C @ [state, z_r] + c0``:
+    body angles and heave, compressions ``T q``, rates ``T dq/dt`` and tire loads
+    ``static + k_t (z_r - z_u)`` as one matrix (cached on the model)."""
+    cached = getattr(model, "_output_map", None)
+    if cached is not None:
+        return cached
+    C = np.zeros((len(OUTPUT_NAMES), N_STATE + 6))
+    C[0, 2] = C[1, 1] = C[2, 0] = 1.0
+    C[3:9, :N_DOF] = model.T
+    C[9:15, N_DOF:N_STATE] = model.T
+    C[15:21, 3:N_DOF] = -np.diag(model.k_t)
+    C[15:21, N_STATE:] = np.diag(model.k_t)
+    c0 = np.zeros(len(OUTPUT_NAMES))
+    c0[15:21] = model.static_tire_loads
+    model._output_map = (C, c0)
+    return model._output_map
+
+
 def truck_outputs(model, state, z_r=None):
-    """Output values in :data:`OUTPUT_NAMES` order."""
-    x = model.compressions(state)
-    v = model.compression_rates(state)
-    tire = model.tire_forces(state, z_r)
-    return [state[2], state[1], state[0]] + list(x) + list(v) + list(tire)
+    """Output values in :data:`OUTPUT_NAMES` order (plain floats)."""
+    C, c0 = output_map(model)
+    sz = np.zeros(N_STATE + 6)
+    sz[:N_STATE] = state
+    if z_r is not None:
+        sz[N_STATE:] = z_r
+    return (C @ sz + c0).tolist()

@@ -1,0 +1,267 @@
+"""``pneumaroll bench``: what a coupled run costs, against the cost of the FMI exchange alone.
+
+In one process, back to back on the same machine:
+
+1. *load*: fresh extraction of the three FMUs, then instantiation, ``setupExperiment`` and
+   initialisation of each (``load_s`` is the sum);
+2. per layout, the co-simulation (Jacobi, the scenario's inputs, ``H`` = 1 ms by default):
+   wall time of the master's run (initialisation, every coupled step, recording);
+3. per layout, the *floor*: the same master loop over two trivial pythonfmu FMUs with the same
+   Real inputs and outputs that do no arithmetic (:mod:`.floor`, built by the bench itself);
+4. per layout, the monolithic reference (scipy Radau) on the same scenario;
+5. peak resident memory of the process.
+
+Ratios are only meaningful within one run: the floor is measured on the same machine, in the
+same process, minutes apart from the co-simulation.
+
+JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
+
+    {
+      "scenario": "cornering", "algorithm": "jacobi", "step_s": 0.001,
+      "simulated_s": 15.0, "steps": 15000, "repeat": 1,
+      "layouts": {
+        "oe":       {"cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
+                     "us_per_step", "floor_us_per_step", "monolithic_wall_s",
+                     "roll_error_rel"},
+        "balanced": {... same keys ...}
+      },
+      # worst case over the layouts:
+      "cosim_wall_s": max, "floor_wall_s": min, "floor_ratio": max,
+      "realtime_factor": min, "monolithic_wall_s": max,
+      "load_s": float, "load": {"extract_s", "instantiate_init_s", "per_fmu": {name: s}},
+      "peak_rss_mb": float,
+      "cpu": {"model": str, "cores": int, "machine": str},
+      "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
+    }
+
+All times are wall-clock seconds (``time.perf_counter``); with ``repeat > 1`` each wall time is
+the fastest of the repeats.  ``roll_error_rel`` is the largest roll difference between the
+co-simulation and the monolithic reference over the peak reference roll (the accuracy the
+speed was bought with).
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .coupling import CoupledFMUs
+from .floor import build_floor_fmu
+from .fmu import FMUInstance, extract_once
+from .masters import JacobiMaster
+from .parameters import resolve
+from .run import FMU_NAMES, SUSPENSIONS, fmu_path, run, versions
+from .scenarios import load
+
+LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor", "us_per_step",
+               "floor_us_per_step", "monolithic_wall_s", "roll_error_rel")
+"""Keys of each per-layout entry of the result."""
+
+TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
+            "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts")
+"""Top-level keys every result has (see the module docstring for the rest)."""
+
+
+def cpu_info():
+    """CPU model name, core count and machine architecture of this host."""
+    model = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"model": model or "unknown", "cores": os.cpu_count() or 1,
+            "machine": platform.machine()}
+
+
+def peak_rss_mb():
+    """Peak resident set size of this process [MB] (Linux reports kB, macOS bytes)."""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1024.0 * 1024.0) if platform.system() == "Darwin" else peak / 1024.0
+
+
+def measure_load(paths):
+    """Extraction, instantiation and initialisation time of each FMU.
+
+    Extraction is timed on a fresh copy (fmpy.extract into a temporary folder) so that a
+    process that has used the FMUs before still measures it; instantiation and
+    initialisation use the pneumaroll FMU layer, as a run does.
+    """
+    from fmpy import extract
+    per_fmu, extract_s, init_s = {}, 0.0, 0.0
+    for name, path in paths.items():
+        tmp = tempfile.mkdtemp(prefix="pneumaroll-bench-")
+        try:
+            t0 = time.perf_counter()
+            extract(str(path), unzipdir=tmp)
+            t_extract = time.perf_counter() - t0
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        extract_once(path)  # the run's own cached extraction, outside the timing
+        t0 = time.perf_counter()
+        inst = FMUInstance(path, f"bench-{name}")
+        try:
+            inst.setup(0.0, 1.0)
+            inst.exit_initialization()
+            t_init = time.perf_counter() - t0
+        finally:
+            inst.free()
+        per_fmu[name] = t_extract + t_init
+        extract_s += t_extract
+        init_s += t_init
+    return {"extract_s": extract_s, "instantiate_init_s": init_s, "per_fmu": per_fmu}
+
+
+def _timed_master(truck_path, pneu_path, scenario, step, truck_start=None, pneu_start=None):
+    """Wall time of one Jacobi master run over a pair of FMUs, and its result."""
+    system = CoupledFMUs(truck_path, pneu_path)
+    try:
+        master = JacobiMaster(system, scenario, step, 0, truck_start, pneu_start)
+        t0 = time.perf_counter()
+        result = master.run()
+        wall = time.perf_counter() - t0
+    finally:
+        system.free()
+    if not result.success:
+        raise RuntimeError(f"bench run failed: {result.message}")
+    return wall, result
+
+
+def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIONS,
+              fmu_dir=None, work_dir=None, repeat=1, log=None):
+    """Measure the co-simulation, its floor, the reference, loading and memory.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A vehicle scenario (default the 15 s cornering manoeuvre).
+    step : float
+        Communication step H [s].
+    stop_time : float, optional
+        Shorter (or longer) run than the scenario's [s].
+    layouts : sequence of str
+        Pneumatic layouts to time.
+    fmu_dir : path-like, optional
+        Folder of the built FMUs (default ``build/fmus``; built when missing).
+    work_dir : path-like, optional
+        Where the floor FMUs are built (default ``build/bench``).
+    repeat : int
+        Repeat each timed run and keep the fastest.
+    log : callable, optional
+        Called with one line of progress per measurement.
+
+    Returns
+    -------
+    dict
+        See the module docstring.
+    """
+    say = log or (lambda message: None)
+    sc = load(scenario) if isinstance(scenario, str) else scenario
+    sc = sc.replace(step=step, stop_time=stop_time or sc.stop_time)
+    n_steps = int(round(sc.stop_time / step))
+    work = Path(work_dir) if work_dir is not None else Path("build/bench")
+    paths = {"truck": fmu_path("truck", fmu_dir)}
+    paths.update({lay: fmu_path(lay, fmu_dir) for lay in layouts})
+
+    say("loading the FMUs")
+    load_info = measure_load({FMU_NAMES[k]: p for k, p in paths.items()})
+    say("building the floor FMUs")
+    floor = {"truck": build_floor_fmu("truck", paths["truck"], work)}
+    floor.update({lay: build_floor_fmu(lay, paths[lay], work) for lay in layouts})
+
+    entries = {}
+    for lay in layouts:
+        _, _, truck_start, pneu_start = resolve(lay, dict(sc.parameters))
+        cosim = floor_s = mono = None
+        for _ in range(max(1, int(repeat))):
+            say(f"{lay}: co-simulation")
+            wall, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
+                                         pneu_start)
+            cosim = wall if cosim is None else min(cosim, wall)
+            say(f"{lay}: floor")
+            wall, _ = _timed_master(floor["truck"], floor[lay], sc, step)
+            floor_s = wall if floor_s is None else min(floor_s, wall)
+            say(f"{lay}: monolithic reference")
+            t0 = time.perf_counter()
+            ref = run(sc, lay, algorithm="monolithic")
+            wall = time.perf_counter() - t0
+            mono = wall if mono is None else min(mono, wall)
+        peak = float(np.max(np.abs(ref["truck.roll"])))
+        err = float(np.max(np.abs(result["truck.roll"] - ref["truck.roll"])))
+        entries[lay] = {
+            "cosim_wall_s": cosim, "floor_wall_s": floor_s, "floor_ratio": cosim / floor_s,
+            "realtime_factor": sc.stop_time / cosim, "us_per_step": 1e6 * cosim / n_steps,
+            "floor_us_per_step": 1e6 * floor_s / n_steps, "monolithic_wall_s": mono,
+            "roll_error_rel": err / peak if peak > 0 else err}
+    values = entries.values()
+    return {
+        "scenario": sc.name, "algorithm": "jacobi", "step_s": step, "simulated_s": sc.stop_time,
+        "steps": n_steps, "repeat": max(1, int(repeat)), "layouts": entries,
+        "cosim_wall_s": max(e["cosim_wall_s"] for e in values),
+        "floor_wall_s": min(e["floor_wall_s"] for e in values),
+        "floor_ratio": max(e["floor_ratio"] for e in values),
+        "realtime_factor": min(e["realtime_factor"] for e in values),
+        "monolithic_wall_s": max(e["monolithic_wall_s"] for e in values),
+        "load_s": load_info["extract_s"] + load_info["instantiate_init_s"], "load": load_info,
+        "peak_rss_mb": peak_rss_mb(), "cpu": cpu_info(), "versions": versions()}
+
+
+def format_table(res):
+    """The bench result as the plain-text table ``pneumaroll bench`` prints."""
+    cpu = res["cpu"]
+    lines = [f"pneumaroll bench: {res['scenario']}, {res['simulated_s']:g} s at H = "
+             f"{res['step_s'] * 1e3:g} ms, {res['algorithm']} ({res['steps']} coupled steps)",
+             f"machine: {cpu['model']}, {cpu['cores']} cores ({cpu['machine']})", "",
+             f"{'layout':10s} {'cosim [s]':>10s} {'floor [s]':>10s} {'ratio':>6s} "
+             f"{'realtime':>9s} {'us/step':>8s} {'floor us':>9s} {'monolithic [s]':>15s} "
+             f"{'roll err':>9s}"]
+    for lay, e in res["layouts"].items():
+        lines.append(f"{lay:10s} {e['cosim_wall_s']:10.3f} {e['floor_wall_s']:10.3f} "
+                     f"{e['floor_ratio']:6.2f} {e['realtime_factor']:8.1f}x "
+                     f"{e['us_per_step']:8.1f} {e['floor_us_per_step']:9.1f} "
+                     f"{e['monolithic_wall_s']:15.3f} {e['roll_error_rel']:9.2e}")
+    load_info = res["load"]
+    lines += ["", f"worst case: floor_ratio {res['floor_ratio']:.2f}, realtime_factor "
+                  f"{res['realtime_factor']:.1f}x, cosim {res['cosim_wall_s']:.3f} s",
+              f"load + init of {len(load_info['per_fmu'])} FMUs: {res['load_s']:.3f} s "
+              f"(extract {load_info['extract_s']:.3f} s, instantiate + init "
+              f"{load_info['instantiate_init_s']:.3f} s)",
+              f"peak resident memory: {res['peak_rss_mb']:.0f} MB",
+              "versions: " + ", ".join(f"{k} {v}" for k, v in res["versions"].items())]
+    return "\n".join(lines)
+
+
+def cmd_bench(args):
+    import sys
+    log = None if args.json else (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True))
+    res = run_bench(args.scenario, step=args.step, stop_time=args.stop_time,
+                    fmu_dir=args.fmu_dir, work_dir=args.work_dir, repeat=args.repeat, log=log)
+    if args.json:
+        print(json.dumps(res, indent=1))
+    else:
+        print(format_table(res))
+    return 0
+
+
+def register(subparsers):
+    """Add the ``bench`` subcommand to the ``pneumaroll`` command line."""
+    from .cli import _positive
+    p = subparsers.add_parser("bench", help="time a coupled run against the FMI-exchange floor")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--scenario", default="cornering", help="vehicle scenario (default cornering)")
+    p.add_argument("--step", type=_positive, default=1e-3, help="communication step H [s] (default 1e-3)")
+    p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
+    p.add_argument("--repeat", type=int, default=1, help="repeat each timing, keep the fastest")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--work-dir", default="build/bench", help="where the floor FMUs are built")
+    p.set_defaults(func=cmd_bench)
