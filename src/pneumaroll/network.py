@@ -141,10 +141,6 @@ class PneumaticNetwork:
         coef = [h.coefficients(T0) for h in self.hoses]
         self._hose_coef = coef
         ends = self._hose_ends
-        # Links between capacitive nodes and sources (no junction): explicit flows.
-        self._plain_hoses = tuple(
-            (k, ea[0], ea[1], eb[0], eb[1]) + tuple(coef[k])
-            for k, (ea, eb) in enumerate(ends) if ea[0] != _JUNCTION and eb[0] != _JUNCTION)
         # Junction plans: hoses (index, other end kind, other end index, sign, k_lam, q_crit,
         # k_turb) and valve indices.
         self._junction_plan = tuple(
@@ -152,6 +148,19 @@ class PneumaticNetwork:
                    for k, other, sign in self._junction_hoses[j]),
              tuple(self._junction_valves[j]))
             for j in range(len(self.junction_names)))
+        self._cap_hoses = tuple((k, ea[1], eb[1]) + tuple(coef[k])
+                                for k, (ea, eb) in enumerate(ends)
+                                if ea[0] == _CAP and eb[0] == _CAP)
+        self._source_hoses = tuple((k, ea[0], ea[1], eb[0], eb[1]) + tuple(coef[k])
+                                   for k, (ea, eb) in enumerate(ends)
+                                   if _SOURCE in (ea[0], eb[0]))
+        # (hose, capacitive node, sign) for a hose between a junction and a capacitive node:
+        # the node loses the a->b flow if it is end a, gains it if it is end b.
+        self._junction_cap_ends = tuple(
+            (k, end[1], sign)
+            for k, (ea, eb) in enumerate(ends) if _JUNCTION in (ea[0], eb[0])
+            for end, sign in ((ea, -1.0), (eb, 1.0)) if end[0] == _CAP)
+        self._zero_cap = [0.0] * self.n_cap
         self._cap_valves = tuple(i for i, (kind, _) in enumerate(self._valve_port) if kind == _CAP)
         vm = self.valve_model
         self._valve_consts = (vm.dead_band, vm.x_ramp, vm.area_supply, vm.area_exhaust)
@@ -275,34 +284,46 @@ class PneumaticNetwork:
 
         hq, sup, exh = self._hq, self._sup, self._exh
         p_src = self.source_pressure
-        for j, plan in enumerate(self._junction_plan):
-            self._pj[j] = self._solve_junction(plan, p, None if guess is None else guess[j])
+        pj = self._pj
+        j = 0
+        for plan in self._junction_plan:
+            pj[j] = self._solve_junction(plan, p, None if guess is None else guess[j])
+            j += 1
         for i in self._cap_valves:
             sup[i], exh[i] = self._cap_valve_flows(i, p)
 
-        for i in range(n_cap):
-            dy[i] = 0.0
-        tank = vent = 0.0
-        for i in range(n_v):
-            tank += sup[i]
-            vent += exh[i]
+        dy[:n_cap] = self._zero_cap
+        tank = sum(sup)
+        vent = sum(exh)
         for i in self._cap_valves:
             idx = self._valve_port[i][1]
             dy[idx] += sup[i] - exh[i]
-        for k, ka, ia, kb, ib, kl, qc, kt in self._plain_hoses:
-            pa = p[ia] if ka == _CAP else p_src[ia]
-            pb = p[ib] if kb == _CAP else p_src[ib]
-            hq[k] = hose_flow_s((pa + pb) * (pa - pb), kl, qc, kt)[0] if pa != pb else 0.0
+        # Airspring-to-airspring (and volume) hoses: the flow leaves a and arrives at b, or,
+        # delayed, leaves now and arrives later (departures booked for the integrator).
         delayed = self._delayed if arrivals is not None else ()
-        for k, ((ka, ia), (kb, ib)) in enumerate(self._hose_ends):
-            q = hq[k]
+        for k, ia, ib, kl, qc, kt in self._cap_hoses:
+            pa, pb = p[ia], p[ib]
+            q = hose_flow_s((pa + pb) * (pa - pb), kl, qc, kt)[0] if pa != pb else 0.0
+            hq[k] = q
             if delayed and delayed[k]:
                 dep = self._dep[k]
                 from_a, from_b = (q, 0.0) if q > 0.0 else (0.0, -q)
                 dep[0], dep[1] = from_a, from_b
                 dy[ia] -= from_a
                 dy[ib] -= from_b
-                continue
+            else:
+                dy[ia] -= q
+                dy[ib] += q
+        # Junction hoses (flows solved with their junction): only the capacitive end books.
+        for k, i, sign in self._junction_cap_ends:
+            dy[i] += sign * hq[k]
+        # Hoses touching the tank or the atmosphere (none in the built-in layouts).
+        for k, ka, ia, kb, ib, kl, qc, kt in self._source_hoses:
+            if ka != _JUNCTION and kb != _JUNCTION:
+                pa = p[ia] if ka == _CAP else p_src[ia]
+                pb = p[ib] if kb == _CAP else p_src[ib]
+                hq[k] = hose_flow_s((pa + pb) * (pa - pb), kl, qc, kt)[0] if pa != pb else 0.0
+            q = hq[k]
             if ka == _CAP:
                 dy[ia] -= q
             elif ka == _SOURCE:
@@ -443,6 +464,7 @@ class PneumaticNetwork:
                 df -= g
                 size += q if q > 0.0 else -q
                 i += 2
+        self._n_terms = i
         return f, df, size
 
     def _solve_junction(self, plan, pc, guess):
@@ -456,6 +478,15 @@ class PneumaticNetwork:
         that the junction stores exactly nothing.
         """
         hoses, valves = plan
+        first = None
+        if guess is not None and guess > 0.0:
+            # Fast path, taken by most solves: the guess (the previous stage's solution carried
+            # forward) already balances the flows to the tolerance after one Newton correction.
+            first = self._junction_terms(hoses, valves, guess, pc)
+            f, df, size = first
+            if df < 0.0 and abs(f) <= JUNCTION_RTOL * size:
+                self._record_junction(hoses, valves, self._newton_correct(f / -df))
+                return guess - f / df
         p_src = self.source_pressure
         ends = [pc[idx] if kind == _CAP else p_src[idx] for _, kind, idx, _, _, _, _ in hoses]
         for v in valves:
@@ -476,6 +507,7 @@ class PneumaticNetwork:
         if guess is not None and lo < guess < hi:
             p = guess
         else:
+            first = None
             # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
             num = den = 0.0
             for (_, _, _, _, kl, _, _), po in zip(hoses, ends):
@@ -488,7 +520,11 @@ class PneumaticNetwork:
         a, b, f_a, f_b = lo, hi, None, None
         f, side = 0.0, 0
         for _ in range(JUNCTION_MAX_ITER):
-            f, df, size = self._junction_terms(hoses, valves, p, pc)
+            if first is None:
+                f, df, size = self._junction_terms(hoses, valves, p, pc)
+            else:
+                f, df, size = first  # the fast path's evaluation at the guess
+                first = None
             if f > 0.0:
                 a, f_a = p, f
                 if side > 0 and f_b is not None:
@@ -504,12 +540,7 @@ class PneumaticNetwork:
             if df < 0.0:
                 step = -f / df
                 if abs(f) <= JUNCTION_RTOL * size:
-                    # Move every flow to the Newton point along its slope (error ~ step^2).
-                    tq, ts = self._tq, self._ts
-                    f = 0.0
-                    for i in range(len(hoses) + 2 * len(valves)):
-                        tq[i] += ts[i] * step
-                        f += tq[i]
+                    f = self._newton_correct(step)
                     p += step
                     break
                 if a < p + step < b:
@@ -530,6 +561,16 @@ class PneumaticNetwork:
                     p = 0.5 * (a + b)
         self._record_junction(hoses, valves, f)
         return p
+
+    def _newton_correct(self, step):
+        """Move every junction flow in ``self._tq`` to the Newton point along its slope
+        (error ~ step^2); returns the remaining residual (round-off)."""
+        tq, ts = self._tq, self._ts
+        f = 0.0
+        for i in range(self._n_terms):
+            tq[i] += ts[i] * step
+            f += tq[i]
+        return f
 
     def _record_junction(self, hoses, valves, residual):
         """Store the junction's link flows from ``self._tq``, the residual moved onto the
