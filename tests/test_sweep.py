@@ -264,3 +264,48 @@ def test_interrupt_then_resume_runs_each_case_once(tmp_path, fmu_dir):
         assert final[cid]["invocation"] == 0 and final[cid]["finished_at"] == summary["finished_at"]
     assert {s["invocation"] for cid, s in final.items() if cid not in first} == {1}
     assert set(read_table(next(out.glob("summary.*")))["status"]) == {"finished"}
+
+
+def test_bench_spec_is_16_cases_half_each_layout():
+    from pneumaroll.orchestrator.sweep.bench import bench_spec
+    spec = bench_spec(16)
+    assert len(spec.cases) == 16
+    assert sorted(c.suspension for c in spec.cases).count("oe") == 8
+
+
+def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
+    """'dask scheduler' + 'dask worker' started elsewhere, with no FMU files in reach: the
+    plugin ships them."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).with_name("dask"))
+    env = {k: v for k, v in os.environ.items() if k != "PNEUMAROLL_FMU_DIR"}
+    elsewhere = tmp_path / "worker-cwd"
+    elsewhere.mkdir()
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], cwd=elsewhere, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(1.5)
+        procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                       "--no-dashboard", "--local-directory", str(elsewhere)],
+                                      cwd=elsewhere, env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+        spec = write_spec(tmp_path, '[parameters]\n"pneumatics.dead_band" = [0.004, 0.008]\n', stop=1.0)
+        proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "sweep", str(spec),
+                               "--out", str(tmp_path / "out"), "--scheduler", address,
+                               "--fmu-dir", fmu_dir, "--quiet", "--no-plots"],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+        assert manifest["invocations"][0]["scheduler"] == address
+        assert len(manifest["versions"]["workers"]) == 2
+        assert set(read_table(next((tmp_path / "out").glob("summary.*")))["status"]) == {"finished"}
+        assert list(elsewhere.rglob("pneumaroll-fmus/*/TruckMultibody.fmu"))  # shipped, not shared
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            p.wait(timeout=30)

@@ -40,8 +40,9 @@ def time_sweep(spec, n_workers, fmu_dir=None):
     return elapsed
 
 
-def bench_speedup(n_cases=16, stop_time=4.0, fmu_dir=None):
-    """Time ``n_cases`` cornering cases on 1 and 2 workers.
+def bench_speedup(n_cases=16, stop_time=4.0, fmu_dir=None, repeat=2):
+    """Time ``n_cases`` cornering cases on 1 and 2 workers (the best of ``repeat`` runs each:
+    the 2-core VMs this runs on have noisy neighbours, and the minimum is the least disturbed).
 
     Returns
     -------
@@ -49,7 +50,7 @@ def bench_speedup(n_cases=16, stop_time=4.0, fmu_dir=None):
         ``sweep_cases``, ``sweep_1_worker_s``, ``sweep_2_workers_s``, ``sweep_speedup``.
     """
     spec = bench_spec(n_cases, stop_time)
-    one = time_sweep(spec, 1, fmu_dir)
-    two = time_sweep(spec, 2, fmu_dir)
+    one = min(time_sweep(spec, 1, fmu_dir) for _ in range(repeat))
+    two = min(time_sweep(spec, 2, fmu_dir) for _ in range(repeat))
     return {"sweep_cases": len(spec.cases), "sweep_1_worker_s": one, "sweep_2_workers_s": two,
             "sweep_speedup": one / two}
