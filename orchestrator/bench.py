@@ -249,10 +249,19 @@ def cmd_bench(args):
     log = None if args.json else (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True))
     res = run_bench(args.scenario, step=args.step, stop_time=args.stop_time,
                     fmu_dir=args.fmu_dir, work_dir=args.work_dir, repeat=args.repeat, log=log)
+    if not args.no_sweep:  # the sweep figure: 16 cornering cases on 1 and 2 Dask workers
+        from .sweep import bench_speedup
+        if log:
+            log("sweep: 16 cases on 1 and on 2 workers")
+        res["sweep"] = bench_speedup(16, stop_time=min(args.stop_time or 4.0, 4.0), fmu_dir=args.fmu_dir)
     if args.json:
         print(json.dumps(res, indent=1))
     else:
         print(format_table(res))
+        if "sweep" in res:
+            sw = res["sweep"]
+            print(f"sweep of {sw['sweep_cases']} cases: 1 worker {sw['sweep_1_worker_s']:.2f} s, "
+                  f"2 workers {sw['sweep_2_workers_s']:.2f} s, speed-up {sw['sweep_speedup']:.2f}")
     return 0
 
 
@@ -267,4 +276,5 @@ def register(subparsers):
     p.add_argument("--repeat", type=int, default=1, help="repeat each timing, keep the fastest")
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
     p.add_argument("--work-dir", default="build/bench", help="where the floor FMUs are built")
+    p.add_argument("--no-sweep", action="store_true", help="skip the Dask sweep speed-up figure")
     p.set_defaults(func=cmd_bench)
