@@ -545,10 +545,11 @@ class TruckSlave(PneumarollSlave):
         F, a, zr = self._F, self._a[0], self._zr
         F0 = self._F0
         lim_F, lim_a, lim_z = self._limits
-        # Fast domain test (a NaN fails every comparison); the model's own check names the
-        # offending input whenever this one does not pass.
-        if not (max(abs(f - F0) for f in F) <= lim_F and abs(a) <= lim_a
-                and max(abs(z) for z in zr) <= lim_z):
+        # Fast domain test: one C-level sum catches NaN and inf (max() alone would skip a NaN
+        # that is not first), then the limits; the model's own check names the offending
+        # input whenever this one does not pass.
+        if not (math.isfinite(sum(F) + a + sum(zr)) and max(abs(f - F0) for f in F) <= lim_F
+                and abs(a) <= lim_a and max(abs(z) for z in zr) <= lim_z):
             self.model.check_inputs(self.model.inputs(F, a, zr))
         h, PhiGamma, _ = self._disc
         if h != H:
@@ -571,7 +572,10 @@ class TruckSlave(PneumarollSlave):
         sz = self._sz
         sz[:n] = self.state
         sz[n:] = self._zr
-        return (C @ sz + c0).tolist()
+        if math.isfinite(sum(self._zr)):
+            return (C @ sz + c0).tolist()
+        with np.errstate(invalid="ignore", over="ignore"):  # 0 * inf in the product: NaN out
+            return (C @ sz + c0).tolist()
 
     def _core_state(self):
         return self.state.tolist()
