@@ -309,3 +309,17 @@ def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
         for p in reversed(procs):
             p.terminate()
             p.wait(timeout=30)
+
+
+def test_fast_result_writer_is_byte_identical_to_fmpy(tmp_path):
+    import numpy as np
+
+    from pneumaroll.orchestrator import storage
+    from pneumaroll.orchestrator.sweep.store import write_result_csv
+    from pneumaroll.results import SimulationResult
+    t = np.linspace(0.0, 1.0, 11)
+    odd = np.array([0.1, np.nan, -0.0, 1e-5, 1e17, np.inf, -np.inf, 1 / 3, 5e-324, 123456.789, 0.0])
+    result = SimulationResult.from_columns(t, {"truck.roll": odd, "pneumatics.p_ml": t * 7e5})
+    storage.write_csv(tmp_path / "ref.csv", result)
+    write_result_csv(tmp_path / "fast.csv", result)
+    assert (tmp_path / "fast.csv").read_bytes() == (tmp_path / "ref.csv").read_bytes()

@@ -33,11 +33,6 @@ def register(sub):
 
 
 def cmd_sweep(args):
-    import logging
-    # distributed logs every scheduler and worker event at INFO; the bar says enough.
-    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
-                 "distributed.http.proxy"):
-        logging.getLogger(name).setLevel(logging.WARNING)
     from .runner import run_sweep
     from .spec import SweepError, load_spec
     spec = load_spec(args.spec)

@@ -52,6 +52,14 @@ def resolve_fmus(spec, fmu_dir=None):
     return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.suspensions)}
 
 
+def quiet_distributed_logs():
+    """distributed logs every scheduler and worker event at INFO; the progress bar says
+    enough.  Warnings and errors still show."""
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
+                 "distributed.http.proxy", "distributed.worker"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+
 def start_client(scheduler=None, workers=None, n_cases=None):
     """A connected :class:`distributed.Client` and the LocalCluster it owns (or None).
 
@@ -61,6 +69,7 @@ def start_client(scheduler=None, workers=None, n_cases=None):
         The scheduler cannot be reached.
     """
     from distributed import Client, LocalCluster
+    quiet_distributed_logs()
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None

@@ -19,6 +19,8 @@ import importlib.util
 import json
 from pathlib import Path
 
+import numpy as np
+
 from .. import storage
 from ..output import summarise
 
@@ -58,6 +60,22 @@ def is_done(summary, fmu_checksums):
     return not fmu_checksums or not used or used == fmu_checksums
 
 
+def write_result_csv(path, result):
+    """``result.csv`` byte-identical to fmpy's ``write_csv`` (which ``pneumaroll run`` uses),
+    about ten times faster: fmpy formats value by value in Python, which on the client of a
+    sweep (the only writer) took CPU from the workers of the same machine."""
+    data = result.data
+    names = data.dtype.names
+    if any(data.dtype[n] != np.float64 or data.dtype[n].shape for n in names):
+        storage.write_csv(path, result)  # anything unusual: the reference writer
+        return
+    table = np.column_stack([data[n] for n in names]).tolist() if len(data) else []
+    header = ",".join(f'"{n}"' for n in names)
+    # repr of a Python float is the shortest round-trip form, as str() of a numpy float64
+    lines = [header] + [",".join(map(repr, row)) for row in table]
+    storage.write_text(path, "\n".join(lines) + "\n")
+
+
 def write_case(out_dir, case, outcome, settle_from, invocation, finished_at):
     """Write a case's result and summary; returns the summary document."""
     folder = case_dir(out_dir, case.id)
@@ -67,7 +85,7 @@ def write_case(out_dir, case, outcome, settle_from, invocation, finished_at):
     if result is not None:
         summary = summarise(result, settle_from)
         if len(result):
-            storage.write_csv(complete if result.success else partial, result)
+            write_result_csv(complete if result.success else partial, result)
         (partial if result.success else complete).unlink(missing_ok=True)
     else:
         summary = {"settings": {}}
