@@ -143,10 +143,12 @@ class PneumaticNetwork:
         ends = self._hose_ends
         # Junction plans: hoses (index, other end kind, other end index, sign, k_lam, q_crit,
         # k_turb) and valve indices.
+        n_cap = self.n_cap
         self._junction_plan = tuple(
-            (tuple((k, other[0], other[1], sign) + tuple(coef[k])
-                   for k, other, sign in self._junction_hoses[j]),
-             tuple(self._junction_valves[j]))
+            (tuple((k, other[0], other[1] if other[0] == _CAP else n_cap + other[1], sign)
+                   + tuple(coef[k]) for k, other, sign in self._junction_hoses[j]),
+             tuple(self._junction_valves[j]),
+             tuple((k, sign) for k, _, sign in self._junction_hoses[j]))
             for j in range(len(self.junction_names)))
         self._cap_hoses = tuple((k, ea[1], eb[1]) + tuple(coef[k])
                                 for k, (ea, eb) in enumerate(ends)
@@ -168,7 +170,8 @@ class PneumaticNetwork:
         self._delayed = tuple(self._is_delayed)
         n_h = len(self.hoses)
         # Work buffers of the last rates() call (read right after by evaluate/the stepper).
-        self._p = [0.0] * self.n_cap
+        # Capacitive pressures, then tank and atmosphere: one list indexed by every link end.
+        self._p = [0.0] * self.n_cap + list(self.source_pressure)
         self._pj = [0.0] * len(self.junction_names)
         self._hq = [0.0] * n_h
         self._sup = [0.0] * self.n_valves
@@ -177,7 +180,7 @@ class PneumaticNetwork:
         self._S_out = [0.0] * self.n_valves
         self._sensed = [0.0] * self.n_valves
         self._dep = [[0.0, 0.0] for _ in range(n_h)]
-        self._tq = [0.0] * (max((len(h) for h, _ in self._junction_plan), default=0)
+        self._tq = [0.0] * (max((len(plan[0]) for plan in self._junction_plan), default=0)
                             + 2 * self.n_valves)
         self._ts = list(self._tq)
 
@@ -206,7 +209,7 @@ class PneumaticNetwork:
     # ------------------------------------------------------------------------- pressures
     def cap_pressures(self, y, x):
         """Absolute pressures of the capacitive nodes; ``x`` are compressions ml, mr, rl, rr."""
-        return list(self._pressures(y, x))
+        return self._pressures(y, x)[:self.n_cap]
 
     def _pressures(self, y, x):
         """Capacitive-node pressures into the work list ``self._p`` (returned)."""
@@ -374,7 +377,7 @@ class PneumaticNetwork:
             departures = {k: tuple(self._dep[k]) for k in self.delayed_hoses}
         return {"dm": dy[:self.n_cap], "tank": dy[self.i_tank], "vent": dy[self.i_vent],
                 "hose": list(self._hq), "supply": list(self._sup), "exhaust": list(self._exh),
-                "p_cap": list(self._p), "p_junction": list(self._pj),
+                "p_cap": self._p[:self.n_cap], "p_junction": list(self._pj),
                 "departures": departures, "sensed": list(self._sensed), "dy": dy}
 
     def derivatives(self, y, x, arrivals=None):
@@ -414,8 +417,8 @@ class PneumaticNetwork:
         f = df = size = 0.0
         i = 0
         p_src = self.source_pressure
-        for _, kind, idx, _, kl, qc, kt in hoses:
-            po = pc[idx] if kind == _CAP else p_src[idx]
+        for _, _, idx, _, kl, qc, kt in hoses:
+            po = pc[idx]
             if po != p:
                 q, g = hose_flow_s((po + p) * (po - p), kl, qc, kt)
                 g *= -2.0 * p  # ds/dp of s = po^2 - p^2
@@ -477,7 +480,7 @@ class PneumaticNetwork:
         point along their slopes and whatever residual remains goes onto the largest flow, so
         that the junction stores exactly nothing.
         """
-        hoses, valves = plan
+        hoses, valves, slots = plan
         first = None
         if guess is not None and guess > 0.0:
             # Fast path, taken by most solves: the guess (the previous stage's solution carried
@@ -485,10 +488,10 @@ class PneumaticNetwork:
             first = self._junction_terms(hoses, valves, guess, pc)
             f, df, size = first
             if df < 0.0 and abs(f) <= JUNCTION_RTOL * size:
-                self._record_junction(hoses, valves, self._newton_correct(f / -df))
+                self._finish_junction(slots, valves, len(hoses), f / -df)
                 return guess - f / df
         p_src = self.source_pressure
-        ends = [pc[idx] if kind == _CAP else p_src[idx] for _, kind, idx, _, _, _, _ in hoses]
+        ends = [pc[hose[2]] for hose in hoses]
         for v in valves:
             if self._S_in[v]:
                 ends.append(p_src[_TANK])
@@ -497,12 +500,12 @@ class PneumaticNetwork:
         if not ends:
             p = p_src[_ATM]
             self._junction_terms(hoses, valves, p, pc)
-            self._record_junction(hoses, valves, 0.0)
+            self._finish_junction(slots, valves, len(hoses), 0.0)
             return p
         lo, hi = min(ends), max(ends)
         if hi - lo <= 1e-13 * hi:
-            f = self._junction_terms(hoses, valves, lo, pc)[0]
-            self._record_junction(hoses, valves, f)
+            self._junction_terms(hoses, valves, lo, pc)
+            self._finish_junction(slots, valves, len(hoses), 0.0)
             return lo
         if guess is not None and lo < guess < hi:
             p = guess
@@ -518,7 +521,7 @@ class PneumaticNetwork:
                 p = 0.5 * (lo + hi)
         # Bracket a <= root <= b with f(a) >= 0 >= f(b); f_a / f_b stay None until evaluated.
         a, b, f_a, f_b = lo, hi, None, None
-        f, side = 0.0, 0
+        f, side, step = 0.0, 0, 0.0
         for _ in range(JUNCTION_MAX_ITER):
             if first is None:
                 f, df, size = self._junction_terms(hoses, valves, p, pc)
@@ -540,12 +543,13 @@ class PneumaticNetwork:
             if df < 0.0:
                 step = -f / df
                 if abs(f) <= JUNCTION_RTOL * size:
-                    f = self._newton_correct(step)
                     p += step
                     break
                 if a < p + step < b:
                     p += step
+                    step = 0.0
                     continue
+                step = 0.0
             # Newton unusable (a flat spot: choked valve, hoses on the Re = 2300 plateau, or a
             # step out of the bracket): regula falsi on the bracket, Illinois-weighted; an end
             # not evaluated yet is evaluated first.
@@ -559,35 +563,31 @@ class PneumaticNetwork:
                 p = (a * f_b - b * f_a) / (f_b - f_a)
                 if not a < p < b:
                     p = 0.5 * (a + b)
-        self._record_junction(hoses, valves, f)
+        self._finish_junction(slots, valves, len(hoses), step)
         return p
 
-    def _newton_correct(self, step):
-        """Move every junction flow in ``self._tq`` to the Newton point along its slope
-        (error ~ step^2); returns the remaining residual (round-off)."""
+    def _finish_junction(self, slots, valves, n_hoses, step):
+        """Store a junction's link flows from ``self._tq``: each moved by ``step`` along its
+        slope (the accepted Newton correction, error ~ step^2; 0 for none), then the residual
+        (round-off after a correction) moved onto the largest flow (first one on ties), so
+        that the junction stores exactly nothing."""
         tq, ts = self._tq, self._ts
         f = 0.0
-        for i in range(self._n_terms):
-            tq[i] += ts[i] * step
-            f += tq[i]
-        return f
-
-    def _record_junction(self, hoses, valves, residual):
-        """Store the junction's link flows from ``self._tq``, the residual moved onto the
-        largest of them (first one on ties)."""
-        tq = self._tq
-        n_h = len(hoses)
         big, where = -1.0, -1
-        for i in range(n_h + 2 * len(valves)):
-            a = abs(tq[i])
-            if a > big and (i < n_h or tq[i] != 0.0):
+        for i in range(self._n_terms):
+            q = tq[i] + ts[i] * step if step else tq[i]
+            tq[i] = q
+            f += q
+            a = q if q >= 0.0 else -q
+            if a > big and (i < n_hoses or q != 0.0):
                 big, where = a, i
-        if residual != 0.0 and where >= 0:
-            tq[where] -= residual
+        if f != 0.0 and where >= 0:
+            tq[where] -= f
         hq = self._hq
-        for i, (k, _, _, sign, _, _, _) in enumerate(hoses):
+        i = 0
+        for k, sign in slots:
             hq[k] = tq[i] * sign  # sign +1: junction is end b, so a->b flow is the inflow
-        i = n_h
+            i += 1
         for v in valves:
             self._sup[v] = tq[i]
             self._exh[v] = -tq[i + 1]
