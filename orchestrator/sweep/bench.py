@@ -42,8 +42,9 @@ def time_sweep(spec, n_workers, fmu_dir=None):
 
 
 def bench_speedup(n_cases=16, stop_time=4.0, fmu_dir=None, repeat=2):
-    """Time ``n_cases`` cornering cases on 1 and 2 workers (the best of ``repeat`` runs each:
-    the 2-core VMs this runs on have noisy neighbours, and the minimum is the least disturbed).
+    """Time ``n_cases`` cornering cases on 1 and 2 workers (the best of ``repeat`` alternated
+    runs each: the 2-core VMs this runs on have noisy neighbours, and the minimum is the least
+    disturbed).
 
     Returns
     -------
@@ -51,7 +52,9 @@ def bench_speedup(n_cases=16, stop_time=4.0, fmu_dir=None, repeat=2):
         ``sweep_cases``, ``sweep_1_worker_s``, ``sweep_2_workers_s``, ``sweep_speedup``.
     """
     spec = bench_spec(n_cases, stop_time)
-    one = min(time_sweep(spec, 1, fmu_dir) for _ in range(repeat))
-    two = min(time_sweep(spec, 2, fmu_dir) for _ in range(repeat))
+    one = two = float("inf")
+    for _ in range(max(1, repeat)):  # alternated, so that a change of load hits both alike
+        one = min(one, time_sweep(spec, 1, fmu_dir))
+        two = min(two, time_sweep(spec, 2, fmu_dir))
     return {"sweep_cases": len(spec.cases), "sweep_1_worker_s": one, "sweep_2_workers_s": two,
             "sweep_speedup": one / two}

@@ -58,6 +58,9 @@ def quiet_distributed_logs():
     for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
                  "distributed.http.proxy", "distributed.worker"):
         logging.getLogger(name).setLevel(logging.WARNING)
+    import warnings
+    # The scheduler's HTTP endpoint moves to a free port when 8787 is taken; nothing to act on.
+    warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
 
 
 def start_client(scheduler=None, workers=None, n_cases=None):
