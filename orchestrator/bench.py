@@ -46,6 +46,7 @@ import os
 import platform
 import resource
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -245,7 +246,6 @@ def format_table(res):
 
 
 def cmd_bench(args):
-    import sys
     log = None if args.json else (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True))
     res = run_bench(args.scenario, step=args.step, stop_time=args.stop_time,
                     fmu_dir=args.fmu_dir, work_dir=args.work_dir, repeat=args.repeat, log=log)
@@ -262,7 +262,14 @@ def cmd_bench(args):
             sw = res["sweep"]
             print(f"sweep of {sw['sweep_cases']} cases: 1 worker {sw['sweep_1_worker_s']:.2f} s, "
                   f"2 workers {sw['sweep_2_workers_s']:.2f} s, speed-up {sw['sweep_speedup']:.2f}")
-    return 0
+    # After the bench has loaded, run and unloaded a dozen pythonfmu libraries in this process,
+    # the interpreter teardown aborts now and then ("corrupted double-linked list": measured in
+    # 1 of 4 runs, always after the results were printed; plain runs exit cleanly), like the
+    # exit-time aborts the README traces to pythonfmu's embedded-interpreter finalisation.
+    # Everything is written: flush and leave without the teardown.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def register(subparsers):

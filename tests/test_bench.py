@@ -18,7 +18,7 @@ def result(fmus, tmp_path_factory):
     work = tmp_path_factory.mktemp("bench")
     proc = subprocess.run(
         [sys.executable, "-m", "pneumaroll.orchestrator.cli", "bench", "--json", "--stop-time", "0.5",
-         "--fmu-dir", str(fmu_dir), "--work-dir", str(work)],
+         "--fmu-dir", str(fmu_dir), "--work-dir", str(work), "--no-sweep"],
         capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(proc.stdout), work
