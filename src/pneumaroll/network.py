@@ -43,6 +43,10 @@ JUNCTION_RTOL = 1e-4
 by less than this fraction of their magnitude; the flows are then moved to the Newton point
 along their slopes, which leaves a relative flow error of order ``JUNCTION_RTOL**2``
 (about 1e-8)."""
+JUNCTION_ATOL = 1e-3
+"""... or once that step is below this many pascals: the flows' error after the slope
+correction is then of order ``k_lam * step^2``, below 1e-15 kg/s (the relative test alone would
+ask for a far smaller step where the hose pressure drops are tiny)."""
 JUNCTION_MAX_ITER = 100
 
 
@@ -487,7 +491,7 @@ class PneumaticNetwork:
             # forward) already balances the flows to the tolerance after one Newton correction.
             first = self._junction_terms(hoses, valves, guess, pc)
             f, df, size = first
-            if df < 0.0 and abs(f) <= JUNCTION_RTOL * size:
+            if df < 0.0 and (abs(f) <= JUNCTION_RTOL * size or abs(f) <= -JUNCTION_ATOL * df):
                 self._finish_junction(slots, valves, len(hoses), f / -df)
                 return guess - f / df
         p_src = self.source_pressure
@@ -542,7 +546,7 @@ class PneumaticNetwork:
                 break
             if df < 0.0:
                 step = -f / df
-                if abs(f) <= JUNCTION_RTOL * size:
+                if abs(f) <= JUNCTION_RTOL * size or abs(step) <= JUNCTION_ATOL:
                     p += step
                     break
                 if a < p + step < b:
