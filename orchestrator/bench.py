@@ -22,7 +22,7 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "layouts": {
         "oe":       {"cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
                      "us_per_step", "floor_us_per_step", "monolithic_wall_s",
-                     "roll_error_rel"},
+                     "roll_error_rel", "cosim_cpu_s", "floor_cpu_s"},
         "balanced": {... same keys ...}
       },
       # worst case over the layouts:
@@ -31,6 +31,7 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "load_s": float, "load": {"extract_s", "instantiate_init_s", "per_fmu": {name: s}},
       "peak_rss_mb": float,
       "cpu": {"model": str, "cores": int, "machine": str},
+      "load_average": [[1, 5, 15 min] before, [...] after],
       "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
     }
 
@@ -62,7 +63,8 @@ from .run import FMU_NAMES, SUSPENSIONS, fmu_path, run, versions
 from .scenarios import load
 
 LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor", "us_per_step",
-               "floor_us_per_step", "monolithic_wall_s", "roll_error_rel")
+               "floor_us_per_step", "monolithic_wall_s", "roll_error_rel", "cosim_cpu_s",
+               "floor_cpu_s")
 """Keys of each per-layout entry of the result."""
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
@@ -128,14 +130,14 @@ def _timed_master(truck_path, pneu_path, scenario, step, truck_start=None, pneu_
     system = CoupledFMUs(truck_path, pneu_path)
     try:
         master = JacobiMaster(system, scenario, step, 0, truck_start, pneu_start)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         result = master.run()
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         system.free()
     if not result.success:
         raise RuntimeError(f"bench run failed: {result.message}")
-    return wall, result
+    return wall, cpu, result
 
 
 def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIONS,
@@ -177,6 +179,7 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
     if is_stale(paths["truck"].parent):
         say("warning: the FMUs are older than their sources (run 'make fmus')")
 
+    load_before = list(os.getloadavg())  # other work on the machine shows in the wall times
     say("loading the FMUs")
     load_info = measure_load({FMU_NAMES[k]: p for k, p in paths.items()})
     say("building the floor FMUs")
@@ -186,15 +189,17 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
     entries = {}
     for lay in layouts:
         _, _, truck_start, pneu_start = resolve(lay, dict(sc.parameters))
-        cosim = floor_s = mono = None
+        cosim = floor_s = mono = cosim_cpu = floor_cpu = None
         for _ in range(max(1, int(repeat))):
             say(f"{lay}: co-simulation")
-            wall, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
-                                         pneu_start)
+            wall, cpu, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
+                                              pneu_start)
             cosim = wall if cosim is None else min(cosim, wall)
+            cosim_cpu = cpu if cosim_cpu is None else min(cosim_cpu, cpu)
             say(f"{lay}: floor")
-            wall, _ = _timed_master(floor["truck"], floor[lay], sc, step)
+            wall, cpu, _ = _timed_master(floor["truck"], floor[lay], sc, step)
             floor_s = wall if floor_s is None else min(floor_s, wall)
+            floor_cpu = cpu if floor_cpu is None else min(floor_cpu, cpu)
             say(f"{lay}: monolithic reference")
             t0 = time.perf_counter()
             ref = run(sc, lay, algorithm="monolithic")
@@ -206,7 +211,8 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
             "cosim_wall_s": cosim, "floor_wall_s": floor_s, "floor_ratio": cosim / floor_s,
             "realtime_factor": sc.stop_time / cosim, "us_per_step": 1e6 * cosim / n_steps,
             "floor_us_per_step": 1e6 * floor_s / n_steps, "monolithic_wall_s": mono,
-            "roll_error_rel": err / peak if peak > 0 else err}
+            "roll_error_rel": err / peak if peak > 0 else err,
+            "cosim_cpu_s": cosim_cpu, "floor_cpu_s": floor_cpu}
     values = entries.values()
     return {
         "scenario": sc.name, "algorithm": "jacobi", "step_s": step, "simulated_s": sc.stop_time,
@@ -217,7 +223,8 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
         "realtime_factor": min(e["realtime_factor"] for e in values),
         "monolithic_wall_s": max(e["monolithic_wall_s"] for e in values),
         "load_s": load_info["extract_s"] + load_info["instantiate_init_s"], "load": load_info,
-        "peak_rss_mb": peak_rss_mb(), "cpu": cpu_info(), "versions": versions()}
+        "peak_rss_mb": peak_rss_mb(), "cpu": cpu_info(), "versions": versions(),
+        "load_average": [load_before, list(os.getloadavg())]}
 
 
 def format_table(res):
@@ -241,6 +248,11 @@ def format_table(res):
               f"(extract {load_info['extract_s']:.3f} s, instantiate + init "
               f"{load_info['instantiate_init_s']:.3f} s)",
               f"peak resident memory: {res['peak_rss_mb']:.0f} MB",
+              "CPU time (this process) cosim / floor [s]: " + ", ".join(
+                  f"{lay} {e['cosim_cpu_s']:.3f} / {e['floor_cpu_s']:.3f}"
+                  for lay, e in res["layouts"].items()),
+              "load average before / after: " + " / ".join(
+                  " ".join(f"{v:.2f}" for v in la) for la in res["load_average"]),
               "versions: " + ", ".join(f"{k} {v}" for k, v in res["versions"].items())]
     return "\n".join(lines)
 
