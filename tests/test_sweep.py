@@ -190,7 +190,7 @@ def test_a_killed_worker_does_not_lose_cases(tmp_path, client):
     spec = load_spec(write_spec(tmp_path, """
 [parameters]
 "pneumatics.hose_diameter" = [0.006, 0.008, 0.01016, 0.0127]
-"""))
+""", stop=4.0))
     assert len(spec.cases) == 8
     outcome, error = {}, []
 
@@ -202,26 +202,33 @@ def test_a_killed_worker_does_not_lose_cases(tmp_path, client):
 
     thread = threading.Thread(target=target)
     thread.start()
-    killed = None
+    killed = victim = None
+    seen = set()
+    cases = tmp_path / "sweep" / "cases"
     deadline = time.monotonic() + 60
     while killed is None and time.monotonic() < deadline:
-        busy = {w: keys for w, keys in client.processing().items()
-                if any(str(k).startswith("case-") for k in keys)}
-        done = list((tmp_path / "sweep" / "cases").glob("*/summary.json")) if (tmp_path / "sweep" / "cases").exists() else []
-        if busy and done:  # mid-sweep, with a case running on that worker
-            worker = next(iter(busy))
-            pid = client.run(os.getpid, workers=[worker])[worker]
-            os.kill(pid, signal.SIGKILL)
-            killed = pid
-        time.sleep(0.05)
+        under_way = cases.exists() and any(cases.glob("*/summary.json"))  # some case recorded
+        for worker, keys in client.processing().items():
+            fresh = [k for k in keys if str(k).startswith("pneumaroll-case-") and k not in seen]
+            seen.update(keys)
+            # Kill a worker just after it was given a new case (so that the case cannot
+            # finish first), once the sweep is under way.
+            if fresh and under_way and len(seen) > len(fresh):
+                pid = client.run(os.getpid, workers=[worker])[worker]
+                os.kill(pid, signal.SIGKILL)
+                killed, victim = pid, str(fresh[0])
+                break
+        time.sleep(0.01)
     thread.join(timeout=120)
     assert not error, error
-    assert killed is not None, "never caught a worker mid-case"
+    assert killed is not None, "never caught a worker starting a case"
     df = read_table(outcome["table"])
     assert len(df) == 8 and set(df["status"]) == {"finished"}
-    # No case was recorded from the killed process: its case ran again elsewhere.
-    assert all(not w.endswith(f":{killed}") for w in df["worker"])
-    assert len(list((tmp_path / "sweep" / "cases").iterdir())) == 8
+    # The case the killed process was running was run again by another process.
+    victim_id = next(cid for cid in df["case_id"] if victim.endswith(f"-{cid}"))
+    rerun_by = df.set_index("case_id").loc[victim_id, "worker"]
+    assert not rerun_by.endswith(f":{killed}")
+    assert len(list(cases.iterdir())) == 8
     client.wait_for_workers(2, timeout=60)  # the nanny restarted it for the next tests
 
 

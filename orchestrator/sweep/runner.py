@@ -242,8 +242,12 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
     for case in todo:
         fmus = {"truck": sha.get("truck"), "pneumatics": sha.get(case.suspension)}
         # pure=False: a failed case must be able to run again in a later invocation.
-        f = client.submit(run_case, case, scenario, settings, fmus, key=f"case-{case.id}-{token}",
-                          pure=False, retries=0)
+        # One key prefix for every case (the hex token ends it): Dask then treats the cases
+        # as one task group and queues them on the scheduler, handing each to the next free
+        # worker.  Prefixes per layout made it pin all OE cases to one worker and all
+        # balanced ones to the other, and a worker death cost all its pre-assigned cases.
+        f = client.submit(run_case, case, scenario, settings, fmus,
+                          key=f"pneumaroll-case-{token}-{case.id}", pure=False, retries=0)
         futures[f] = case
         by_key[f.key] = f
     watchdog = _Watchdog(client, by_key, spec.time_limit)
