@@ -230,7 +230,7 @@ WRITER = """
 import sys, numpy as np
 from pneumaroll.orchestrator import storage
 from pneumaroll.results import SimulationResult
-t = np.arange(200001) * 1e-3
+t = np.arange(400001) * 1e-3
 r = SimulationResult.from_columns(t, {f"s{i}": np.sin(t + i) for i in range(4)})
 print("start", flush=True)
 storage.write_csv(sys.argv[1], r)
@@ -238,8 +238,12 @@ storage.write_csv(sys.argv[1], r)
 
 
 def test_sigkill_mid_write_leaves_no_complete_looking_result(tmp_path):
+    """Kill writers at several moments; whenever a result.csv exists it is complete, and at
+    least one kill landed mid-write (the temporary file was there)."""
     target = tmp_path / "result.csv"
-    for delay in (0.3, 0.8, 1.5):
+    killed_mid_write = 0
+    for delay in (0.05, 0.2, 0.5, 1.0):
+        target.unlink(missing_ok=True)
         proc = subprocess.Popen([sys.executable, "-c", WRITER, str(target)], stdout=subprocess.PIPE, text=True)
         assert proc.stdout.readline().strip() == "start"
         time.sleep(delay)
@@ -247,12 +251,13 @@ def test_sigkill_mid_write_leaves_no_complete_looking_result(tmp_path):
         proc.wait()
         if target.exists():  # the rename happened: then the file is complete
             lines = target.read_text().splitlines()
-            assert len(lines) == 200002 and lines[-1].startswith("200")
+            assert len(lines) == 400002 and lines[-1].startswith("400")
         leftovers = [p for p in tmp_path.iterdir() if p.name != "result.csv"]
         assert all(p.name.startswith(".result.csv.") for p in leftovers)  # only hidden temp files
+        killed_mid_write += bool(leftovers) and not target.exists()
         for p in leftovers:
             p.unlink()
-    assert not target.exists(), "the writer was expected to be killed before finishing"
+    assert killed_mid_write >= 1
 
 
 def test_parameters_of_a_swapped_in_fmu_are_checked_by_that_fmu(failing_fmu, fmus, tmp_path):
