@@ -51,6 +51,11 @@ def _axis(ax, df, param, figure, others):
     if unit == "m" and df[param].abs().max() < 0.1:  # hoses and dead bands read in mm
         ax.xaxis.set_major_formatter(lambda v, _pos: f"{v * 1e3:g}")
         unit = "mm"
+    elif unit == "m3":  # airspring volumes read in litres
+        ax.xaxis.set_major_formatter(lambda v, _pos: f"{v * 1e3:g}")
+        unit = "L"
+    elif df[param].abs().max() >= 1e4:  # stiffnesses: 1e5, not 100000 (labels collide)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
     ax.set_xlabel(f"{param} [{unit}]" if unit else param)
     ax.set_ylabel(FIGURE_LABELS.get(figure, figure))
     ax.grid(True, alpha=0.3)
