@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import shutil
+import string
 import subprocess
 import sys
 import tempfile
@@ -25,12 +26,35 @@ HERE = Path(__file__).resolve().parent
 PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
 GLUE_FILES = ("__init__.py", "bundle.py", "slave_support.py", "units.py")
 
+SCRIPT_TEMPLATE = HERE / "slave_script.template"
+
 FMUS = {
-    # FMU (model) name: slave script in this folder
-    "PneumaticSuspensionOE": "pneumaroll_slave_oe.py",
-    "PneumaticSuspensionBalanced": "pneumaroll_slave_balanced.py",
-    "TruckMultibody": "pneumaroll_slave_truck.py",
+    # FMU (model) name: (script kind, slave base class in slave_support, class attributes)
+    "PneumaticSuspensionOE": ("oe", "PneumaticSlave", {
+        "layout_name": "oe",
+        "model_description": "Drive-axle air suspension, original-equipment plumbing: one leveling "
+                             "valve on the middle-left airspring feeding all four airsprings in "
+                             "series (6 mm hoses, +-8 mm dead band)"}),
+    "PneumaticSuspensionBalanced": ("balanced", "PneumaticSlave", {
+        "layout_name": "balanced",
+        "model_description": "Drive-axle air suspension, pneumatically balanced plumbing: one "
+                             "leveling valve per side feeding its own two airsprings (10.16 mm "
+                             "hoses, +-4 mm dead band)"}),
+    "TruckMultibody": ("truck", "TruckSlave", {
+        "model_description": "9-DOF tri-axle tractor (heave, pitch, roll, six unsprung masses) "
+                             "with exact zero-order-hold discretisation per communication step"}),
 }
+"""The three FMUs; each slave script is rendered from :data:`SCRIPT_TEMPLATE`, so the loader
+stub exists once."""
+
+
+def slave_script(name):
+    """``(file stem, source)`` of the slave script of FMU ``name``."""
+    kind, base, attributes = FMUS[name]
+    body = "".join(f"    {key} = {value!r}\n" for key, value in attributes.items())
+    source = string.Template(SCRIPT_TEMPLATE.read_text()).substitute(
+        name=name, kind=kind, base=base, attributes=body)
+    return f"pneumaroll_slave_{kind}", source
 
 BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 """Capability flags passed to pythonfmu; they agree with the slaves' own ``to_xml``."""
@@ -43,7 +67,7 @@ def physics_sources():
 
 def source_files():
     """Every file whose content goes into an FMU: physics, FMI glue and the slave scripts."""
-    return physics_sources() + [HERE / f for f in GLUE_FILES] + [HERE / s for s in FMUS.values()]
+    return physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, Path(__file__)]
 
 
 def source_hash():
@@ -64,18 +88,19 @@ def manifest(h):
     return {"hash": h, "physics": f"pneumaroll_physics_{h}", "support": f"pneumaroll_fmi_{h}"}
 
 
-def _stage(stage, script, h):
+def _stage(stage, name, h):
     """Lay out the FMU's future resources folder; returns (staged script, project files)."""
     m = manifest(h)
     physics = stage / m["physics"]
     shutil.copytree(PHYSICS_DIR, physics, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     glue = stage / m["support"]
     glue.mkdir()
-    for name in GLUE_FILES:
-        shutil.copy2(HERE / name, glue / name)
+    for glue_file in GLUE_FILES:
+        shutil.copy2(HERE / glue_file, glue / glue_file)
     (stage / BUNDLE_FILE).write_text(json.dumps(m, indent=1))
-    staged = stage / f"{Path(script).stem}_{h}.py"
-    shutil.copy2(HERE / script, staged)
+    stem, source = slave_script(name)
+    staged = stage / f"{stem}_{h}.py"
+    staged.write_text(source)
     return staged, [physics, glue, stage / BUNDLE_FILE]
 
 
@@ -109,7 +134,7 @@ def build_fmu(name, out_dir="build/fmus", h=None):
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll_build_{name}_") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
-        staged, files = _stage(stage, FMUS[name], h)
+        staged, files = _stage(stage, name, h)
         built = Path(tmp) / "out" / f"{name}.fmu"
         built.parent.mkdir()
         args = {"script": str(staged), "dest": str(built), "files": [str(f) for f in files],
@@ -140,7 +165,7 @@ def build_all(out_dir="build/fmus"):
 
 def is_stale(out_dir="build/fmus"):
     """True when an FMU in ``out_dir`` is missing or older than any of its sources."""
-    newest = max(p.stat().st_mtime for p in source_files() + [Path(__file__)])
+    newest = max(p.stat().st_mtime for p in source_files())
     for name in FMUS:
         path = Path(out_dir) / f"{name}.fmu"
         if not path.is_file() or path.stat().st_mtime < newest:
