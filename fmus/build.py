@@ -113,6 +113,38 @@ print(FmuBuilder.build_FMU(args["script"], dest=args["dest"], project_files=args
 """
 
 
+def pythonfmu_build(script, target, files=(), options=None):
+    """Build ``script`` with pythonfmu and move the FMU to ``target`` atomically.
+
+    The builder imports the script, so it runs in a subprocess: this process never imports the
+    slave module under the name the FMU will use (TOOLCHAIN: same-named modules collide).
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="pneumaroll_build_") as tmp:
+        out = Path(tmp) / "out"
+        out.mkdir()
+        args = {"script": str(script), "dest": str(out), "files": [str(f) for f in files],
+                "options": dict(options or {})}
+        proc = subprocess.run([sys.executable, "-c", _BUILDER, json.dumps(args)], cwd=tmp,
+                              capture_output=True, text=True)
+        built = next(out.glob("*.fmu"), None)  # pythonfmu names it after the class
+        if proc.returncode != 0 or built is None:
+            lines = (proc.stderr or proc.stdout).strip().splitlines()
+            raise RuntimeError(f"pythonfmu failed to build {target.stem}: "
+                               f"{lines[-1] if lines else 'no output'}\n{proc.stderr}")
+        # Same folder as the target so that os.replace is an atomic rename.
+        fd, partial = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".fmu.part", dir=target.parent)
+        os.close(fd)
+        try:
+            shutil.copyfile(built, partial)
+            os.replace(partial, target)
+        except BaseException:
+            Path(partial).unlink(missing_ok=True)
+            raise
+    return target
+
+
 def build_fmu(name, out_dir="build/fmus", h=None):
     """Build one FMU into ``out_dir/<name>.fmu`` (written atomically); returns its path.
 
@@ -128,33 +160,11 @@ def build_fmu(name, out_dir="build/fmus", h=None):
     if name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
     h = h or source_hash()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{name}.fmu"
-    with tempfile.TemporaryDirectory(prefix=f"pneumaroll_build_{name}_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll_stage_{name}_") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
         staged, files = _stage(stage, name, h)
-        built = Path(tmp) / "out" / f"{name}.fmu"
-        built.parent.mkdir()
-        args = {"script": str(staged), "dest": str(built), "files": [str(f) for f in files],
-                "options": BUILD_OPTIONS}
-        proc = subprocess.run([sys.executable, "-c", _BUILDER, json.dumps(args)], cwd=tmp,
-                              capture_output=True, text=True)
-        if proc.returncode != 0 or not built.is_file():
-            lines = (proc.stderr or proc.stdout).strip().splitlines()
-            raise RuntimeError(f"pythonfmu failed to build {name}: "
-                               f"{lines[-1] if lines else 'no output'}\n{proc.stderr}")
-        # Same folder as the target so that os.replace is an atomic rename.
-        fd, partial = tempfile.mkstemp(prefix=f".{name}.", suffix=".fmu.part", dir=out_dir)
-        os.close(fd)
-        try:
-            shutil.copyfile(built, partial)
-            os.replace(partial, target)
-        except BaseException:
-            Path(partial).unlink(missing_ok=True)
-            raise
-    return target
+        return pythonfmu_build(staged, Path(out_dir) / f"{name}.fmu", files, BUILD_OPTIONS)
 
 
 def build_all(out_dir="build/fmus"):

@@ -16,11 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import shutil
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
 _TEMPLATE = '''"""Floor FMU for the pneumaroll bench: the interface of {model}, no arithmetic."""
@@ -53,14 +48,6 @@ class {cls}(Fmi2Slave):
     def do_step(self, current_time, step_size):
         return True
 '''
-
-_BUILDER = """
-import json, sys
-from pythonfmu.builder import FmuBuilder
-args = json.loads(sys.argv[1])
-print(FmuBuilder.build_FMU(args["script"], dest=args["dest"]))
-"""
-
 
 def interface(fmu_path):
     """``(inputs, outputs)``: names of the Real inputs and outputs of an FMU, in
@@ -105,23 +92,6 @@ def build_floor_fmu(kind, fmu_path, out_dir):
     if target.is_file() and script.is_file() and script.read_text() == source:
         return target
     script.write_text(source)
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_floor_") as tmp:
-        # The builder imports the script: do it in a subprocess so that this process never
-        # imports the module under the name the FMU will use.
-        args = {"script": str(script), "dest": tmp}
-        proc = subprocess.run([sys.executable, "-c", _BUILDER, json.dumps(args)], cwd=tmp,
-                              capture_output=True, text=True)
-        built = next(Path(tmp).glob("*.fmu"), None)  # pythonfmu names it after the class
-        if proc.returncode != 0 or built is None:
-            lines = (proc.stderr or proc.stdout).strip().splitlines()
-            raise RuntimeError(f"pythonfmu failed to build the floor FMU {module}: "
-                               f"{lines[-1] if lines else 'no output'}")
-        fd, partial = tempfile.mkstemp(prefix=f".{module}.", suffix=".fmu.part", dir=out_dir)
-        os.close(fd)
-        try:
-            shutil.copyfile(built, partial)
-            os.replace(partial, target)
-        except BaseException:
-            Path(partial).unlink(missing_ok=True)
-            raise
+    from pneumaroll.fmus.build import pythonfmu_build
+    pythonfmu_build(script, target)
     return target
