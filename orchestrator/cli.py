@@ -180,9 +180,6 @@ def build_parser():
     return parser
 
 
-USER_ERRORS = ()
-
-
 def _user_errors():
     from .fmu import FMUError
     from .quantities import QuantityError

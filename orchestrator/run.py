@@ -13,7 +13,6 @@ from pathlib import Path
 
 from pneumaroll import __version__ as physics_version
 from pneumaroll.layout import get_layout
-from pneumaroll.results import SimulationResult
 
 from . import benches
 from .coupling import CoupledFMUs

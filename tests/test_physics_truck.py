@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from pneumaroll import (CLOSED, G, Airspring, PneumaticNetwork, PneumaticParams, TruckModel,
-                        TruckParams, simulate_reference)
+from pneumaroll import (CLOSED, G, Airspring, PneumaticParams, TruckModel, TruckParams,
+                        simulate_reference)
 from pneumaroll.reference import CoupledSystem
 from pneumaroll.signals import Constant, Trapezoid
 

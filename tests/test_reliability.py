@@ -2,7 +2,6 @@
 import json
 import math
 import random
-import shutil
 import signal
 import subprocess
 import sys
@@ -12,9 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from pneumaroll.orchestrator import storage
 from pneumaroll.orchestrator.fmu import FMUError, FMUInstance, check_archive
-from pneumaroll.results import SimulationResult
 
 CORNERS = ("ml", "mr", "rl", "rr")
 H = 1e-3
