@@ -23,6 +23,10 @@ nothing but a few floats.  The junction solve can start from a caller's guess (t
 integrator passes the previous stage's solution, so one or two Newton evaluations suffice);
 without one it starts from the closed-valve laminar balance.  The result does not depend on
 the guess beyond the solver tolerance (``JUNCTION_RTOL``).
+
+The interpreted code here is the reference: :meth:`PneumaticNetwork.rates` and
+:attr:`PneumaticNetwork.substep` are generated from it per layout (:mod:`pneumaroll.kernel`,
+same statements, same bits, about half the time of a sub-step).
 """
 from __future__ import annotations
 
@@ -30,6 +34,7 @@ import math
 
 from .airspring import Airspring
 from .hose import HoseGeometry, hose_flow_s
+from .kernel import build_kernels
 from .layout import CORNERS, SOURCES
 from .orifice import FLOW_CONSTANT, flow_function_and_slope
 from .parameters import PneumaticParams
@@ -187,6 +192,26 @@ class PneumaticNetwork:
         self._tq = [0.0] * (max((len(plan[0]) for plan in self._junction_plan), default=0)
                             + 2 * self.n_valves)
         self._ts = list(self._tq)
+        self._n_terms = 0
+        # The inner loop: straight-line code generated for this layout (same statements, same
+        # bits as rates_reference, several times fewer interpreter instructions).
+        self.rates, self.substep = build_kernels(self)
+
+    def rates(self, y, x, dy, arrivals=None, guess=None):  # replaced per instance in _compile
+        """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`): the inner loop,
+        generated per layout by :func:`pneumaroll.kernel.build_kernels` (see
+        :meth:`rates_reference` for the parameters and the interpreted equivalent)."""
+        return self.rates_reference(y, x, dy, arrivals, guess)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("rates", None)  # generated code does not pickle; rebuilt on load
+        state.pop("substep", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.rates, self.substep = build_kernels(self)
 
     # ----------------------------------------------------------------------------- state
     @property
@@ -249,8 +274,11 @@ class PneumaticNetwork:
         return [x[s] for s in self._valve_sensor]
 
     # ----------------------------------------------------------------------------- flows
-    def rates(self, y, x, dy, arrivals=None, guess=None):
-        """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`): the inner loop.
+    def rates_reference(self, y, x, dy, arrivals=None, guess=None):
+        """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`), interpreted.
+
+        This is the reference the generated kernel (:mod:`pneumaroll.kernel`) is built from
+        and tested against; :meth:`rates` is that kernel.
 
         Parameters
         ----------

@@ -137,9 +137,22 @@ class PneumaticStepper:
         self.t = t0 + H
 
     def _substep(self, t, h, x0, v, s0):
+        """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step, by the
+        network's generated kernel (:mod:`pneumaroll.kernel`): the statements of
+        :meth:`_substep_reference`, with the four stages in local variables."""
+        net = self.network
+        arrivals = self._pop_arrivals(t, h) if self.transit else None
+        self.y, departures = net.substep(self.y, x0, v, s0, h, arrivals,
+                                         self.p_junction, self.dp_junction)
+        if departures is not None:
+            for k, (from_a, from_b) in zip(net.delayed_hoses, departures):
+                if from_a or from_b:
+                    self.transit[k].append([t + 0.5 * h + net.hoses[k].delay, from_a, from_b])
+
+    def _substep_reference(self, t, h, x0, v, s0):
         """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step; the
         compressions move along ``x0 + v s`` (4 network evaluations into reused lists; only
-        the new state is a new list)."""
+        the new state is a new list).  The interpreted reference of :meth:`_substep`."""
         net = self.network
         rates = net.rates
         y = self.y
