@@ -155,7 +155,7 @@ def _emit_finish(w, plan, terms, step, buffers):
         t += 2
 
 
-def _emit_junction(w, net, j, plan, pressure, buffers):
+def _emit_junction(w, net, j, plan, pressure, buffers, store):
     """Junction ``j``'s pressure into ``pjv{j}`` and its flows into ``h{k}``, ``s{v}``,
     ``e{v}``: the statements _solve_junction executes when it ends within two Newton
     evaluations from the guess in ``g{j}``; anything else calls it."""
@@ -236,6 +236,10 @@ def _emit_junction(w, net, j, plan, pressure, buffers):
         w("done = True")
         w.indent(-8)
     w("if not done:")
+    if store is not None:  # the interpreted solver reads the pressures and openings
+        w.indent()
+        store()
+        w.indent(-1)
     w(f"    pjv{j} = solve(plans[{j}], P, g)")
     for k, _ in slots:
         w(f"    h{k} = HQ[{k}]")
@@ -274,15 +278,21 @@ def _emit_rates(w, net, yv, xv, out, buffers):
     for k, (p0, rho0V, n) in enumerate(net._volume_consts):
         i = 4 + k
         w(f"p{i} = {_lit(p0)} * ({yv(i)} / {_lit(rho0V)}) ** {_lit(n)}")
-    for i in range(n_cap):
-        w(f"P[{i}] = p{i}")
+
+    def store():
+        """The pressures, arm positions and openings into the network's work lists."""
+        for i in range(n_cap):
+            w(f"P[{i}] = p{i}")
+        for i in range(net.n_valves):
+            w(f"SENSED[{i}] = xs{i}")
+            w(f"SIN[{i}] = si{i}")
+            w(f"SOUT[{i}] = so{i}")
 
     # Valve openings.
     if net.n_valves:
         db, xr, a_in, a_out = (_lit(c) for c in net._valve_consts)
         for i in range(net.n_valves):
-            w(f"xs = {yv(net.i_lag + i) if net.has_lag else xv(net._valve_sensor[i])}")
-            w(f"SENSED[{i}] = xs")
+            w(f"xs{i} = xs = {yv(net.i_lag + i) if net.has_lag else xv(net._valve_sensor[i])}")
             w(f"if xs > {db}:")
             w(f"    si{i} = min((xs - {db}) / {xr}, 1.0) * {a_in}")
             w(f"    so{i} = 0.0")
@@ -291,13 +301,17 @@ def _emit_rates(w, net, yv, xv, out, buffers):
             w(f"    so{i} = min((-xs - {db}) / {xr}, 1.0) * {a_out}")
             w("else:")
             w(f"    si{i} = so{i} = 0.0")
-            w(f"SIN[{i}] = si{i}")
-            w(f"SOUT[{i}] = so{i}")
 
     # Junctions: PneumaticNetwork._solve_junction's first two Newton iterations from the
     # guess (nearly every solve ends there), otherwise the interpreted solve.
+    # With buffers (rates: evaluate() reads them) or a valve on a capacitive node (its
+    # interpreted flow reads them) the work lists are written now; otherwise only before the
+    # rare call of the interpreted junction solver.
+    lazy = not buffers and not net._cap_valves
+    if not lazy:
+        store()
     for j, plan in enumerate(net._junction_plan):
-        _emit_junction(w, net, j, plan, pressure, buffers)
+        _emit_junction(w, net, j, plan, pressure, buffers, store if lazy else None)
     for i in net._cap_valves:
         w(f"s{i}, e{i} = cap_valve_flows({i}, P)")
         w(f"SUP[{i}] = s{i}")
