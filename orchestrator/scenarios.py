@@ -24,7 +24,6 @@ path, relative to the scenario file) with ``column``.
 from __future__ import annotations
 
 import difflib
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from pneumaroll import signals
 from pneumaroll.truck import ALL_CORNERS
 
 from .quantities import QuantityError, quantity
+from .tomlfile import read_toml
 
 BUILTIN_DIR = Path(__file__).parent / "scenarios"
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
@@ -92,14 +92,7 @@ def load(name_or_path):
 
 def load_file(path):
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
+    doc, _ = read_toml(path, ScenarioError, "scenario")
     try:
         return from_dict(doc, base_dir=path.parent, source=str(path))
     except (ScenarioError, QuantityError, ValueError, TypeError) as exc:

@@ -40,7 +40,6 @@ import difflib
 import hashlib
 import itertools
 import json
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,6 +52,7 @@ from ..parameters import resolve, split_overrides
 from ..quantities import QuantityError, quantity
 from ..run import SUSPENSIONS
 from ..scenarios import Scenario, ScenarioError, load
+from ..tomlfile import read_toml
 
 
 class SweepError(ValueError):
@@ -275,14 +275,7 @@ def load_spec(path):
         One line naming the file and the key at fault.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SweepError(f"{path}: cannot read sweep spec ({exc.strerror})") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{path}: {exc}") from None
+    doc, text = read_toml(path, SweepError, "sweep spec")
     return from_dict(doc, source=str(path), text=text, base_dir=path.parent)
 
 
