@@ -45,6 +45,14 @@ def _expand(result, names):
     return out
 
 
+def _finish(fig, title, path):
+    """Title, layout, atomic save, and release of the figure's memory."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    write_figure(path, fig)
+    plt.close(fig)
+
+
 def overlay(results, panels, title, path):
     """One figure, one panel per entry, every layout's signals overlaid; saved atomically."""
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 3.2 * len(panels)), squeeze=False)
@@ -59,10 +67,7 @@ def overlay(results, panels, title, path):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, ncol=2)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    write_figure(path, fig)
-    plt.close(fig)
+    _finish(fig, title, path)
 
 
 def airspring_bench_figure(results, path):
@@ -78,10 +83,7 @@ def airspring_bench_figure(results, path):
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.legend()
-    fig.suptitle("Airspring bench (paper Fig 6): closed spring, 70 psig at 10 in")
-    fig.tight_layout()
-    write_figure(path, fig)
-    plt.close(fig)
+    _finish(fig, "Airspring bench (paper Fig 6): closed spring, 70 psig at 10 in", path)
 
 
 def valve_bench_figure(results, path):
@@ -102,10 +104,7 @@ def valve_bench_figure(results, path):
         ax.set_xlabel("arm position (sensed compression) [in]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Leveling-valve bench (paper Fig 8): P and T at atmosphere")
-    fig.tight_layout()
-    write_figure(path, fig)
-    plt.close(fig)
+    _finish(fig, "Leveling-valve bench (paper Fig 8): P and T at atmosphere", path)
 
 
 def run_figures(result, out_dir):
