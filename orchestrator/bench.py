@@ -56,7 +56,7 @@ import numpy as np
 
 from .coupling import CoupledFMUs
 from .floor import build_floor_fmu
-from .fmu import FMUInstance, extract_once
+from .fmu import FMUInstance, cleanup_extracted, extract_once
 from .masters import JacobiMaster
 from .parameters import resolve
 from .run import FMU_NAMES, SUSPENSIONS, fmu_path, run, versions
@@ -281,6 +281,7 @@ def cmd_bench(args):
     # Everything is written: flush and leave without the teardown.
     sys.stdout.flush()
     sys.stderr.flush()
+    cleanup_extracted()  # os._exit skips the atexit hook that would do it
     os._exit(0)
 
 

@@ -9,6 +9,7 @@ time and the FMU's last log message.  FMU log messages go to the ``logging`` log
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
 import logging
@@ -119,6 +120,9 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
                 shutil.rmtree(target, ignore_errors=True)
                 raise FMUError(path.stem, "open", "invalid",
                                reason=f"{str(path)!r} is not a readable FMU ({exc})") from None
+            if not _EXTRACTED:
+                # Extracted FMUs live in /tmp; without this every process left its copies.
+                atexit.register(cleanup_extracted)
             _EXTRACTED[checksum] = (target, md, checksum)
         return _EXTRACTED[checksum]
 
