@@ -24,6 +24,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real,
                        fmi2ValueReference)
 
+from pneumaroll.naming import did_you_mean
+
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 _libc = ctypes.CDLL(None)
@@ -220,9 +222,7 @@ class FMUInstance:
         try:
             return self.variables[name].valueReference
         except KeyError:
-            import difflib
-            close = difflib.get_close_matches(name, list(self.variables), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(name, list(self.variables))
             raise FMUError(self.name, "lookup", "invalid", reason=f"no variable {name!r}{hint}") from None
 
     def port(self, names):

@@ -7,8 +7,8 @@ starts from a consistent static state.
 """
 from __future__ import annotations
 
-import difflib
 
+from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError, PneumaticParams, TruckParams
 
 from .quantities import quantity
@@ -39,14 +39,12 @@ def split_overrides(overrides, check=True):
     for dotted, value in overrides.items():
         prefix, _, name = str(dotted).partition(".")
         if prefix not in PREFIXES or not name:
-            close = difflib.get_close_matches(prefix, list(PREFIXES), n=1)
-            hint = f"; did you mean '{close[0]}.{name}'?" if close and name else ""
+            hint = did_you_mean(prefix, PREFIXES, f"'{{}}.{name}'") if name else ""
             raise ParameterError(f"parameter {dotted!r} must start with 'truck.' or 'pneumatics.'{hint}")
         cls = PREFIXES[prefix]
         checked = check if isinstance(check, bool) else prefix in check
         if checked and name not in cls.names():
-            close = difflib.get_close_matches(name, cls.names(), n=1)
-            hint = f"; did you mean '{prefix}.{close[0]}'?" if close else ""
+            hint = did_you_mean(name, cls.names(), f"'{prefix}.{{}}'")
             raise ParameterError(f"unknown parameter {dotted!r}{hint}")
         target = truck if prefix == "truck" else pneu
         if name in cls.names():

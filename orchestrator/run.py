@@ -13,6 +13,7 @@ from pathlib import Path
 
 from pneumaroll import __version__ as physics_version
 from pneumaroll.layout import get_layout
+from pneumaroll.naming import did_you_mean
 
 from . import benches
 from .coupling import CoupledFMUs
@@ -47,12 +48,10 @@ def fmu_path(kind, fmu_dir=None, build_missing=True):
 
 def _check_parameters(prefix, instance, start):
     """Every start value must name a parameter of that FMU (a swapped-in FMU has its own)."""
-    import difflib
     params = [v.name for v in instance.md.modelVariables if v.causality == "parameter"]
     for name in start:
         if name not in params:
-            close = difflib.get_close_matches(name, params, n=1)
-            hint = f"; did you mean '{prefix}.{close[0]}'?" if close else ""
+            hint = did_you_mean(name, params, f"'{prefix}.{{}}'")
             raise RunError(f"{instance.path.name} has no parameter {name!r}{hint}")
 
 
@@ -98,9 +97,7 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     if suspension not in SUSPENSIONS:
         raise RunError(f"unknown suspension {suspension!r} (one of {', '.join(SUSPENSIONS)})")
     if algorithm not in ALGORITHMS:
-        import difflib
-        close = difflib.get_close_matches(algorithm, list(ALGORITHMS), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
     if step is not None or stop_time is not None:
         scenario = scenario.replace(step=step or scenario.step,

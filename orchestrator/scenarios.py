@@ -23,13 +23,13 @@ path, relative to the scenario file) with ``column``.
 """
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from pneumaroll import signals
+from pneumaroll.naming import did_you_mean
 from pneumaroll.truck import ALL_CORNERS
 
 from .quantities import QuantityError, quantity
@@ -83,8 +83,7 @@ def load(name_or_path):
         return load_file(path)
     builtin = BUILTIN_DIR / f"{name_or_path}.toml"
     if not builtin.is_file():
-        close = difflib.get_close_matches(str(name_or_path), builtin_names(), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(str(name_or_path), builtin_names())
         raise ScenarioError(f"unknown scenario {str(name_or_path)!r} (built-in: "
                             f"{', '.join(builtin_names())}){hint}")
     return load_file(builtin)
@@ -107,8 +106,7 @@ def from_dict(doc, base_dir=Path("."), source=""):
     unknown = set(doc) - _TOP_KEYS
     if unknown:
         key = sorted(unknown)[0]
-        close = difflib.get_close_matches(key, sorted(_TOP_KEYS), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(key, sorted(_TOP_KEYS))
         raise ScenarioError(f"unknown key {key!r}{hint}")
     kind = doc.get("kind", "vehicle")
     if kind not in KINDS:
@@ -116,8 +114,7 @@ def from_dict(doc, base_dir=Path("."), source=""):
     inputs = {}
     for name, spec in doc.get("inputs", {}).items():
         if name not in TRUCK_INPUTS:
-            close = difflib.get_close_matches(name, TRUCK_INPUTS, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(name, TRUCK_INPUTS)
             raise ScenarioError(f"unknown input {name!r}{hint}")
         inputs[name] = build_signal(spec, f"inputs.{name}", base_dir)
     stop_time = quantity(doc.get("stop_time", 10.0), "stop_time")
@@ -161,8 +158,7 @@ def build_signal(spec, where, base_dir=Path(".")):
     if kind == "table":
         return _table(fields, where, base_dir)
     if kind not in _SIGNAL_FIELDS:
-        close = difflib.get_close_matches(str(kind), list(_SIGNAL_FIELDS) + ["table", "sum"], n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(str(kind), list(_SIGNAL_FIELDS) + ["table", "sum"])
         raise ScenarioError(f"{where}: unknown signal type {kind!r}{hint}")
     cls, allowed = _SIGNAL_FIELDS[kind]
     extra = set(fields) - allowed

@@ -36,7 +36,6 @@ be varied by ``scenario.<input>.<field>`` (manoeuvre severity: ``"scenario.a_y.a
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import itertools
 import json
@@ -45,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 
 from ..masters import ALGORITHMS
@@ -135,8 +135,7 @@ def _err(where, message):
 
 
 def _suggest(key, valid):
-    close = difflib.get_close_matches(str(key), list(valid), n=1)
-    return f"; did you mean {close[0]!r}?" if close else ""
+    return did_you_mean(key, valid)
 
 
 def apply_scenario_changes(scenario, changes):

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .naming import did_you_mean
+
 CORNERS = ("ml", "mr", "rl", "rr")
 """Drive-axle airspring corners, in the order used by every coupling vector."""
 
@@ -194,7 +196,5 @@ def get_layout(name):
     try:
         return LAYOUTS[name]
     except KeyError:
-        import difflib
-        close = difflib.get_close_matches(name, list(LAYOUTS), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(name, list(LAYOUTS))
         raise LayoutError(f"unknown layout {name!r} (known: {', '.join(LAYOUTS)}){hint}") from None

@@ -9,11 +9,11 @@ FMU parameter lists and the CLI's ``--set NAME=VALUE``, so names and units are d
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, field
 
 from . import constants
+from .naming import did_you_mean
 
 _CHECKS = {
     "positive": (lambda v: v > 0, "must be > 0"),
@@ -99,8 +99,7 @@ def check_name(name, valid, kind="parameter"):
     """Raise :class:`ParameterError` for a name not in ``valid``, suggesting the closest one."""
     if name in valid:
         return
-    close = difflib.get_close_matches(name, valid, n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
+    hint = did_you_mean(name, valid)
     raise ParameterError(f"unknown {kind} name {name!r}{hint}")
 
 

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .naming import did_you_mean
+
 DISPLAY = {
     # variable prefix -> (SI unit, display unit, factor SI per display unit, offset)
     "roll": ("rad", "deg", np.pi / 180), "pitch": ("rad", "deg", np.pi / 180),
@@ -70,9 +72,7 @@ class SimulationResult:
         try:
             return self.data[name]
         except (ValueError, KeyError):
-            import difflib
-            close = difflib.get_close_matches(name, self.names, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            hint = did_you_mean(name, self.names)
             raise KeyError(f"no signal {name!r} in the result{hint}") from None
 
     def __contains__(self, name):
