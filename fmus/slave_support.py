@@ -94,7 +94,7 @@ class PneumarollSlave(Fmi2Slave):
         self._dirty = True
         self._out_vr = {}        # output value reference -> position in the output list
         self._in_vr = {}         # input value reference -> (store, position)
-        self._get_plans = {}     # tuple of vrs -> (positions, level) or None
+        self._get_plans = {}     # tuple of vrs -> (positions, outputs to compute) or None
         self._set_plans = {}     # tuple of vrs -> [(store, position)] or None
         self._params_used = None
         self._par = {}
@@ -175,7 +175,7 @@ class PneumarollSlave(Fmi2Slave):
         self._initialized = True
 
     def do_step(self, current_time, step_size):
-        if abs(current_time - self._t) > 1e-9 * max(1.0, abs(self._t)):
+        if current_time != self._t and abs(current_time - self._t) > 1e-9 * max(1.0, abs(self._t)):
             self.log(f"doStep at t = {current_time!r} but the FMU is at t = {self._t!r}; "
                      "continuing from the host's time", Fmi2Status.warning)
             self._t = float(current_time)
@@ -185,6 +185,7 @@ class PneumarollSlave(Fmi2Slave):
             origin, H, k = self._t, float(step_size), 0
         t_end = origin + (k + 1) * H
         saved = self._snapshot()
+        self._dirty = True  # a subclass's _step may leave fresh outputs and clear it
         try:
             self._step(step_size, t_end)
         except (ValueError, ArithmeticError) as exc:
@@ -196,30 +197,27 @@ class PneumarollSlave(Fmi2Slave):
             return False
         self._t = t_end
         self._grid = (origin, H, k + 1)
-        self._dirty = True
         return True
 
-    def _outputs(self, level=2):
-        """The output list, recomputed if stale.  ``level`` 1 asks only for the outputs a
-        subclass can give cheaply (the first :meth:`_cheap_output_count`); 2 for all."""
-        if self._dirty or self._level < level:
+    def _outputs(self, count=None):
+        """The output list, recomputed if stale, with at least its first ``count`` entries
+        valid (``None``: all).  A subclass may compute a leading part more cheaply than all
+        (:meth:`_output_levels`); ``count`` is then one of those parts' sizes."""
+        count = count or len(self._out_vr)
+        if self._dirty or self._valid < count:
             if not self._initialized and self._par != self._params_used:
                 self._provisional_rebuild()
-            if level < 2 and self._cheap_output_count():
-                self._out = self._compute_outputs(full=False)
-                self._level = 1
-            else:
-                self._out = self._compute_outputs()
-                self._level = 2
+            self._out = self._compute_outputs(count)
+            self._valid = count
             self._dirty = False
         return self._out
 
-    _level = 0  # how much of self._out is valid: 0 nothing, 1 the cheap outputs, 2 all
+    _valid = 0  # how many leading entries of self._out are valid
 
-    def _cheap_output_count(self):
-        """How many leading outputs :meth:`_compute_outputs` gives with ``full=False`` (the
-        rest are then NaN placeholders); 0 means it always computes all."""
-        return 0
+    def _output_levels(self):
+        """Counts of leading outputs (ascending) that :meth:`_compute_outputs` gives more
+        cheaply than all of them; entries beyond the count asked for may be NaN or missing."""
+        return ()
 
     # --------------------------------------------------------------- fast exchange
     def get_real(self, vrs):
@@ -231,8 +229,8 @@ class PneumarollSlave(Fmi2Slave):
             plan = self._get_plans[key] = self._plan_get(key)
         if plan is None:
             return super().get_real(vrs)
-        positions, level = plan
-        out = self._outputs(level)
+        positions, count = plan
+        out = self._outputs(count)
         return [out[k] for k in positions]
 
     def _plan_get(self, vrs):
@@ -240,8 +238,9 @@ class PneumarollSlave(Fmi2Slave):
         if not vrs or not all(vr in index for vr in vrs):
             return None
         positions = [index[vr] for vr in vrs]
-        cheap = self._cheap_output_count()
-        return positions, (1 if cheap and max(positions) < cheap else 2)
+        need = max(positions) + 1
+        # The cheapest leading part of the outputs that holds every position asked for.
+        return positions, next((c for c in self._output_levels() if c >= need), len(index))
 
     def set_real(self, vrs, values):
         """``fmi2SetReal``: inputs written straight into their lists; anything else
@@ -419,36 +418,37 @@ class PneumaticSlave(PneumarollSlave):
         # The stepper adds H to its own clock; keep it on the FMU's t0 + k H grid instead.
         self.stepper.t = t_end
 
-    def _cheap_output_count(self):
-        return 12  # forces, pressures and masses need no junction solve
+    def _output_levels(self):
+        return (4, 12)  # the forces need four pressures; pressures and masses no junction solve
 
-    def _compute_outputs(self, full=True):
+    def _compute_outputs(self, count):
         st = self.stepper
         try:
             st.check_inputs(self._x, self._v)
         except self.phys.PhysicsError as exc:
             self.log(f"outputs undefined: {exc}", Fmi2Status.error)
             return [math.nan] * len(self.output_names)
-        # No junction guess: the outputs are the physics library's outputs() of the FMU state
-        # and inputs, bit for bit, whoever reads them how often (the valve flows are read at
-        # the recording steps only, so the cold start costs little).
-        return self.phys.network.outputs(self.network, st.y, self._x, full=full,
-                                         mass_in_transit=st.mass_in_transit() if st.transit else 0.0)
+        network = self.phys.network
+        if count <= 4:
+            return network.airspring_forces(self.network, st.y, self._x)
+        full = count > 12
+        # The outputs are the physics library's outputs() of the FMU state and inputs, bit for
+        # bit, whoever reads them how often: the junction solves of the valve flows start from
+        # the stepper's extrapolated junction pressures, which are part of that state (a cold
+        # start costs the balanced layout about five times as much).
+        return network.outputs(self.network, st.y, self._x, full=full,
+                               guess=st.junction_guess() if full else None,
+                               mass_in_transit=st.mass_in_transit() if st.transit else 0.0)
 
     def _snapshot(self):
-        # The stepper replaces its state lists on a step and undoes a failed one itself;
-        # only air in transit (transport delay) is mutated in place and needs a copy.
+        # The stepper undoes a failed step itself (PneumaticStepper.step); only air in transit
+        # (transport delay) is mutated in place and needs a copy.
         st = self.stepper
-        if st.transit:
-            return st.get_state()
-        return (st.t, st.y, list(st.p_junction), list(st.dp_junction))
+        return st.get_state() if st.transit else None
 
     def _restore(self, snapshot):
-        if isinstance(snapshot, dict):
+        if snapshot is not None:
             self.stepper.set_state(snapshot)
-            return
-        st = self.stepper
-        st.t, st.y, st.p_junction[:], st.dp_junction[:] = snapshot
 
     def _core_state(self):
         return self.stepper.get_state()
@@ -526,56 +526,73 @@ class TruckSlave(PneumarollSlave):
         self.output_names = list(P.truck.OUTPUT_NAMES)
         self._register_outputs(self.output_names, _describe_truck,
                                lambda n: "N" if n.startswith("F_tire") else _corner_unit(n))
-        self._disc = (None, None, None)
 
     def _build_model(self, params):
-        self.model = self.phys.TruckModel(params)
+        truck = self.phys.truck
+        self.model = truck.TruckModel(params)
         self.state = self.model.initial_state()
-        self._disc = (None, None, None)
+        self._step_matrix = (None, None)  # (H, M): truck.augmented_step_matrix, cached per H
+        self._C = truck.augmented_output_matrix(self.model)
         self._F0 = self.model.params.F0
         limits = self.model.INPUT_LIMITS
         self._limits = (limits["dF"], limits["a_y"], limits["z_r"])
-        # [state, inputs] in one preallocated vector, so that a step is a single matrix-vector
-        # product [Phi Gamma] @ su, and the outputs another one, C @ [state, z_r] + c0.
-        self._su = np.zeros(self.phys.truck.N_STATE + self.phys.truck.N_INPUT)
-        self._out_map = self.phys.truck.output_map(self.model)
-        self._sz = np.zeros(self.phys.truck.N_STATE + 6)  # [state, z_r] for the outputs
+        # w = [state, F - F0, a_y, z_r, 1], preallocated: a step is the one product M @ w and
+        # the outputs the one product C @ w.  w[:n] always equals self.state (every path that
+        # replaces the state writes it there too).
+        self._n = truck.N_STATE
+        self._w = np.zeros(truck.N_AUGMENTED)
+        self._w[-1] = 1.0
+
+    def _step_matrix_for(self, H):
+        h, M = self._step_matrix
+        if h != H:
+            M = self.phys.truck.augmented_step_matrix(self.model, H)
+            self._step_matrix = (H, M)
+        return M
+
+    def _load_inputs(self):
+        """Write the current inputs into ``w`` (one conversion of one list)."""
+        F, F0 = self._F, self._F0
+        self._w[self._n:-1] = [F[0] - F0, F[1] - F0, F[2] - F0, F[3] - F0, self._a[0], *self._zr]
 
     def _step(self, H, t_end):
         F, a, zr = self._F, self._a[0], self._zr
         F0 = self._F0
         lim_F, lim_a, lim_z = self._limits
-        # Fast domain test: one C-level sum catches NaN and inf (max() alone would skip a NaN
-        # that is not first), then the limits; the model's own check names the offending
-        # input whenever this one does not pass.
-        if not (math.isfinite(sum(F) + a + sum(zr)) and max(abs(f - F0) for f in F) <= lim_F
-                and abs(a) <= lim_a and max(abs(z) for z in zr) <= lim_z):
+        # Fast domain test: one C-level sum catches NaN and inf (min/max alone could skip a
+        # NaN), then the limits; the model's own check names the offending input whenever
+        # this one does not pass.
+        if not (math.isfinite(sum(F) + a + sum(zr)) and max(F) - F0 <= lim_F
+                and F0 - min(F) <= lim_F and abs(a) <= lim_a and max(zr) <= lim_z
+                and min(zr) >= -lim_z):
             self.model.check_inputs(self.model.inputs(F, a, zr))
-        h, PhiGamma, _ = self._disc
-        if h != H:
-            PhiGamma = np.hstack(self.model.discretise(H))  # cached per step size
-            self._disc = (H, PhiGamma, None)
-        n = self.phys.truck.N_STATE
-        su = self._su
-        su[:n] = self.state
-        su[n:n + 4] = [f - F0 for f in F]
-        su[n + 4] = a
-        su[n + 5:] = zr
-        new = PhiGamma @ su  # a new array: a snapshot of the old state stays valid
-        if not math.isfinite(new.sum()) and not np.isfinite(new).all():
+        M, C = self._step_matrix_for(H), self._C
+        w = self._w
+        self._load_inputs()
+        new = M.dot(w)  # a new array, so a snapshot of the old state stays valid; .dot is
+        # about twice as fast as @ on arrays this small (no ufunc machinery)
+        w[:self._n] = new
+        out = C.dot(w).tolist()
+        # Every state component enters some output with a non-zero weight, so a state that
+        # is no longer finite shows in their sum.
+        if not math.isfinite(sum(out)):
+            w[:self._n] = self.state
             raise self.phys.PhysicsError("truck state is no longer finite")
         self.state = new
+        # The outputs at the new state and the present inputs, ready for the next getReal.
+        self._out, self._valid, self._dirty = out, len(out), False
 
-    def _compute_outputs(self, full=True):
-        C, c0 = self._out_map
-        n = self.phys.truck.N_STATE
-        sz = self._sz
-        sz[:n] = self.state
-        sz[n:] = self._zr
+    def _compute_outputs(self, count):
+        C, w, n = self._C, self._w, self._n
+        w[:n] = self.state
+        # Only the road heights reach the outputs.  The force and a_y slots keep the values of
+        # the last accepted step (always finite; their columns of C are zero): a force set to
+        # inf since then must not turn the outputs into 0 * inf = NaN.
+        w[n + 5:-1] = self._zr
         if math.isfinite(sum(self._zr)):
-            return (C @ sz + c0).tolist()
+            return C.dot(w).tolist()
         with np.errstate(invalid="ignore", over="ignore"):  # 0 * inf in the product: NaN out
-            return (C @ sz + c0).tolist()
+            return C.dot(w).tolist()
 
     def _core_state(self):
         return self.state.tolist()
@@ -586,12 +603,14 @@ class TruckSlave(PneumarollSlave):
             raise ValueError(f"truck state has {len(values)} values, needs {len(self.state)}")
         self.state = self.model.initial_state()
         self.state[:] = values
+        self._w[:self._n] = self.state
 
     def _snapshot(self):
         return self.state  # a step replaces the array, never writes into it
 
     def _restore(self, snapshot):
         self.state = snapshot
+        self._w[:self._n] = snapshot
 
     def _input_values(self):
         return list(self._F) + list(self._a) + list(self._zr)

@@ -141,7 +141,8 @@ def test_valve_flow_follows_physics_when_body_is_low(fmus):
     for _ in range(100):
         inst.step(1e-3)
         stepper.step(1e-3, x, [0.0] * 4)
-    expected = P.network.outputs(net, stepper.y, x)
+    # The FMU warm-starts the junction solves from its stepper state, as the library does.
+    expected = P.network.outputs(net, stepper.y, x, guess=stepper.junction_guess())
     got = inst.get(output_names(net))
     assert got == expected  # same code, same arithmetic: bit-identical
     assert got[output_names(net).index("mdot_valve_left")] > 0.0

@@ -242,6 +242,15 @@ class PneumaticNetwork:
 
     def _pressures(self, y, x):
         """Capacitive-node pressures into the work list ``self._p`` (returned)."""
+        p = self._spring_pressures(y, x)
+        i = 4
+        for p0, rho0V, n in self._volume_consts:
+            p[i] = p0 * (y[i] / rho0V) ** n
+            i += 1
+        return p
+
+    def _spring_pressures(self, y, x):
+        """The airspring pressures alone into ``self._p[:4]`` (the list is returned)."""
         p = self._p
         if self._spring_fast:
             i = 0
@@ -252,10 +261,6 @@ class PneumaticNetwork:
         else:
             for i in range(4):
                 p[i] = self.springs[i].pressure(y[i], x[i])
-        i = 4
-        for p0, rho0V, n in self._volume_consts:
-            p[i] = p0 * (y[i] / rho0V) ** n
-            i += 1
         return p
 
     def cap_temperatures(self, p):
@@ -633,6 +638,19 @@ def output_names(network):
     return names + ["m_total", "m_tank_used", "m_vented"]
 
 
+def _forces(network, p, x):
+    """Airspring forces ``(p - p_a) A(x)`` from the spring pressures ``p[:4]``."""
+    p_atm = network.params.p_atm
+    return [(p[i] - p_atm) * (c[1] * (1.0 + c[6] * x[i]))
+            for i, c in enumerate(network._spring_consts)]
+
+
+def airspring_forces(network, y, x):
+    """The first four outputs of :func:`outputs` (the forces, bit for bit) and nothing else:
+    what a co-simulation master reads at most steps, for the price of four pressures."""
+    return _forces(network, network._spring_pressures(y, x), x)
+
+
 def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):
     """The pneumatic outputs at state ``y`` and compressions ``x`` as a list (see
     :func:`output_names`): forces [N], absolute pressures [Pa], air masses [kg], net valve flow
@@ -643,7 +661,6 @@ def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, ful
     ``full=False`` only forces, pressures and masses are computed (no junction solve) and the
     valve flows are NaN placeholders.
     """
-    p_atm = network.params.p_atm
     if evaluation is not None:
         p, net_flows = evaluation["p_cap"], [s - e for s, e in zip(evaluation["supply"],
                                                                      evaluation["exhaust"])]
@@ -651,10 +668,9 @@ def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, ful
         net_flows = network.valve_net_flows(y, x, guess)
         p = network._p  # the pressures of that evaluation
     else:
-        p = network._pressures(y, x)
+        p = network._spring_pressures(y, x)  # only the airsprings' pressures are outputs
         net_flows = [math.nan if not full else 0.0] * network.n_valves
-    out = [(p[i] - p_atm) * (c[1] * (1.0 + c[6] * x[i]))
-           for i, c in enumerate(network._spring_consts)]
+    out = _forces(network, p, x)
     out += p[:4]
     out += y[:4]
     out += net_flows

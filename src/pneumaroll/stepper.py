@@ -70,6 +70,8 @@ class PneumaticStepper:
         # Compressions strictly inside every spring's stroke: inputs there skip the exact
         # (slower) per-spring check; anything else gets it (see check_inputs).
         self._safe_stroke = [_safe_stroke(s) for s in network.springs]
+        self._common_stroke = (max(lo for lo, _ in self._safe_stroke),
+                               min(hi for _, hi in self._safe_stroke))
         self.reset(t0)
 
     def reset(self, t0=0.0):
@@ -84,8 +86,11 @@ class PneumaticStepper:
     def check_inputs(self, x, v):
         """Raise :class:`PhysicsError` for a non-finite input or a compression outside the
         airspring's stroke (area or volume not positive)."""
-        # One C-level sum: finite inputs (of physical size) give a finite sum; anything else
-        # is looked at value by value.
+        # Fast path, a few C-level calls: finite inputs (of physical size) give a finite sum,
+        # and compressions inside every spring's safe stroke need no per-spring test.
+        lo, hi = self._common_stroke
+        if math.isfinite(sum(x) + sum(v)) and lo < min(x) and max(x) < hi:
+            return
         if not math.isfinite(sum(x) + sum(v)):
             for name, values in (("x", x), ("v", v)):
                 for corner, value in zip(CORNERS, values):
@@ -102,11 +107,14 @@ class PneumaticStepper:
 
     def check_state(self):
         y = self.y
+        n_cap = self.network.n_cap
+        if math.isfinite(sum(y)) and min(y[:n_cap]) > 0.0:
+            return  # the usual case, in two C-level calls
         if not math.isfinite(sum(y)):
             for name, value in zip(self.network.state_names, y):
                 if not math.isfinite(value):
                     raise PhysicsError(f"state {name} is not finite ({value!r})")
-        for i in range(self.network.n_cap):
+        for i in range(n_cap):
             if not y[i] > 0.0:
                 raise PhysicsError(f"air mass m_{self.network.cap_names[i]} = {y[i]!r} kg: "
                                    "pressure not positive")
@@ -115,21 +123,21 @@ class PneumaticStepper:
     def step(self, H, x, v):
         """Advance the state by ``H`` with compressions ``x`` and rates ``v`` (ml, mr, rl, rr)
         given at the step's start.  Raises :class:`PhysicsError` on a bad input or state (the
-        state is then left as it was before the step)."""
+        state is then left as it was before the step; so it is after a math error of a state
+        gone wild, which is re-raised)."""
         if not (H > 0.0 and math.isfinite(H)):
             raise PhysicsError(f"step size {H!r} must be positive and finite")
-        x_end = [xi + vi * H for xi, vi in zip(x, v)]
         self.check_inputs(x, v)
-        self.check_inputs(x_end, v)
+        self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
         n = max(1, math.ceil(H / self.max_substep - 1e-9))
         h = H / n
         t0 = self.t
         before = self.y, list(self.p_junction), list(self.dp_junction)
-        for i in range(n):
-            self._substep(t0 + i * h, h, x, v, i * h)
         try:
+            for i in range(n):
+                self._substep(t0 + i * h, h, x, v, i * h)
             self.check_state()
-        except PhysicsError:
+        except (ValueError, ArithmeticError):
             # Without transport delay this undoes the step completely; with it the caller's
             # snapshot (the FMU keeps one) also restores the packets in transit.
             self.y, self.p_junction, self.dp_junction = before
@@ -221,6 +229,14 @@ class PneumaticStepper:
         return arrivals
 
     # ------------------------------------------------------------------- outputs
+    def junction_guess(self):
+        """The junction pressures extrapolated to the present (the start of the next sub-step's
+        solves), or ``None`` before the first step: a warm start for evaluating the outputs at
+        this state, a function of the state alone (see :meth:`get_state`)."""
+        if not self.p_junction or min(self.p_junction) <= 0.0:
+            return None
+        return [p + dp for p, dp in zip(self.p_junction, self.dp_junction)]
+
     def mass_in_transit(self):
         return math.fsum(p[1] + p[2] for q in self.transit.values() for p in q)
 

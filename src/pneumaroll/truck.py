@@ -215,6 +215,35 @@ def output_map(model):
     return model._output_map
 
 
+N_AUGMENTED = N_STATE + N_INPUT + 1
+"""Length of the augmented vector ``w = [state, u, 1]`` (:func:`augmented_step_matrix`)."""
+
+
+def augmented_step_matrix(model, h):
+    """``M`` with ``s(t + h) = M @ w`` over the augmented vector ``w = [s, u, 1]``: the exact
+    zero-order-hold map ``Phi s + Gamma u`` of :meth:`TruckModel.discretise` (the trailing 1
+    meets a zero column).  With :func:`augmented_output_matrix` a fixed-step user pays one
+    matrix-vector product per step and one per output evaluation instead of a handful of
+    small-array operations."""
+    Phi, Gamma = model.discretise(h)
+    M = np.zeros((N_STATE, N_AUGMENTED))
+    M[:, :N_STATE] = Phi
+    M[:, N_STATE:N_STATE + N_INPUT] = Gamma
+    return M
+
+
+def augmented_output_matrix(model):
+    """``C`` with the outputs (:data:`OUTPUT_NAMES` order) ``= C @ w``, ``w = [s, u, 1]``: the
+    columns of ``F - F0`` and ``a_y`` are zero, the road columns carry the tire stiffness and
+    the last one the static loads (:func:`output_map` rearranged)."""
+    C_sz, c0 = output_map(model)
+    C = np.zeros((len(OUTPUT_NAMES), N_AUGMENTED))
+    C[:, :N_STATE] = C_sz[:, :N_STATE]
+    C[:, N_STATE + 5:N_STATE + N_INPUT] = C_sz[:, N_STATE:]
+    C[:, -1] = c0
+    return C
+
+
 def truck_outputs(model, state, z_r=None):
     """Output values in :data:`OUTPUT_NAMES` order (plain floats)."""
     C, c0 = output_map(model)
