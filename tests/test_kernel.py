@@ -161,3 +161,48 @@ def test_kernel_source_is_cached_and_literal():
     a, b = PneumaticNetwork(OE), PneumaticNetwork(OE)
     assert rates_source(a) == rates_source(b)
     assert "self." not in rates_source(a)  # no attribute lookups in the hot path
+
+
+def _inlined(law, args, results, returned):
+    from pneumaroll.inline import GLOBALS
+
+    lines = []
+    law.inline(lines.append, args, results, prefix="_x_")
+    source = "def f(u, w):\n" + "".join(f"    {ln}\n" for ln in lines) + f"    return {returned}\n"
+    namespace = dict(GLOBALS)
+    exec(source, namespace)
+    return namespace["f"]
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_inlined_hose_law_gives_the_bits_of_its_function(sign):
+    """The hose law inlined with literal constants (a negative one must bind as a variable
+    would), an expression argument and renamed results computes exactly what its compiled
+    function computes: laminar, plateau, Blasius, reversed, zero."""
+    from pneumaroll.hose import HOSE_LAW, hose_coefficients
+
+    k_lam, q_crit, k_turb = hose_coefficients(1.5, 0.01016)
+    k_turb *= sign
+    f = _inlined(HOSE_LAW, {"s": "(u + w) * (u - w)", "k_lam": repr(k_lam), "q_crit": repr(q_crit),
+                            "k_turb": repr(k_turb)}, {"q": "out_q", "slope": "out_t"}, "out_q, out_t")
+    rng = random.Random(7)
+    cases = [(rng.uniform(1e5, 1.2e6), rng.uniform(1e5, 1.2e6)) for _ in range(1000)]
+    cases += [(u, u + rng.uniform(-40.0, 40.0)) for u in (rng.uniform(1e5, 1.2e6) for _ in range(1000))]
+    cases += [(5e5, 5e5), (5e5 + 1e-3, 5e5), (5e5, 5e5 + 30.0)]
+    expected = [HOSE_LAW.function((u + w) * (u - w), k_lam, q_crit, k_turb) for u, w in cases]
+    assert [f(u, w) for u, w in cases] == expected
+    slopes = {t for _, t in expected}
+    assert k_lam in slopes and 0.0 in slopes and (len(slopes) > 2 or sign < 0)
+
+
+def test_inlined_flow_function_gives_the_bits_of_its_function():
+    """Choked, subsonic and laminar-segment ratios, and the boundaries between them."""
+    from pneumaroll.orifice import FLOW_FUNCTION_LAW
+
+    f = _inlined(FLOW_FUNCTION_LAW, {"r": "u / w", "b": "0.528", "laminar_ratio": "0.999"},
+                 {"psi": "a", "dpsi": "b"}, "a, b")
+    rng = random.Random(8)
+    cases = [(rng.uniform(0.0, 1.0), 1.0) for _ in range(2000)]
+    cases += [(0.528, 1.0), (0.999, 1.0), (1.0, 1.0), (0.9995, 1.0)]
+    expected = [FLOW_FUNCTION_LAW.function(u / w, 0.528, 0.999) for u, w in cases]
+    assert [f(u, w) for u, w in cases] == expected

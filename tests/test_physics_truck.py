@@ -155,3 +155,23 @@ def test_cornering_reference_accounts_for_all_air(layout):
     booked = result["pneumatics.m_tank_used"] - result["pneumatics.m_vented"]
     assert np.max(np.abs((m - m[0]) - booked)) < 1e-8 * m[0]
     assert np.min(result["truck.roll"]) < 0  # right-hand turn: body rolls left (phi < 0)
+
+
+def test_augmented_matrices_are_the_zoh_map_and_the_outputs():
+    """One product M @ [s, u, 1] is Phi s + Gamma u, one product C @ [s, u, 1] the outputs of
+    truck_outputs (the FMU's fast path uses these two)."""
+    from pneumaroll.truck import (N_STATE, augmented_output_matrix, augmented_step_matrix,
+                                  truck_outputs)
+
+    model = TruckModel(TruckParams(k_aux_roll=2e5))
+    rng = np.random.default_rng(3)
+    Phi, Gamma = model.discretise(1e-3)
+    M, C = augmented_step_matrix(model, 1e-3), augmented_output_matrix(model)
+    for _ in range(20):
+        s = rng.normal(scale=1e-2, size=N_STATE)
+        u = np.concatenate([rng.normal(scale=1e3, size=4), [rng.normal()], rng.normal(scale=1e-2, size=6)])
+        w = np.concatenate([s, u, [1.0]])
+        expected = Phi @ s + Gamma @ u
+        assert np.max(np.abs(M @ w - expected)) <= 1e-13 * np.max(np.abs(expected))
+        outputs = np.array(truck_outputs(model, s, u[5:]))
+        assert np.max(np.abs(C @ w - outputs) / np.maximum(np.abs(outputs), 1e-3)) < 1e-13

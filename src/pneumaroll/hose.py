@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from .constants import MU_AIR, R_AIR, SPEED_OF_SOUND
+from .inline import Law
 
 RE_CRITICAL = 2300.0
 
@@ -43,14 +44,7 @@ def hose_coefficients(length, diameter, T=293.15, mu=MU_AIR):
     return k_lam, q_crit, k_turb
 
 
-def hose_flow_s(s, k_lam, q_crit, k_turb):
-    """Mass flow from end 1 to end 2 for ``s = (p1 + p2) (p1 - p2)`` and the constants of
-    :func:`hose_coefficients`, with its slope ``dq/ds``: ``(q, dq_ds)``.
-
-    The laminar solution applies while its Reynolds number stays below 2300, i.e. while
-    ``k_lam |s| <= q_crit``; beyond, Blasius, held at the ``Re = 2300`` plateau where its
-    solution would fall below it (continuous and non-decreasing in ``s``).
-    """
+HOSE_LAW = Law("hose_flow_s", ("s", "k_lam", "q_crit", "k_turb"), ("q", "slope"), """
     a = s if s > 0.0 else -s
     q = k_lam * a
     if q <= q_crit:
@@ -60,8 +54,21 @@ def hose_flow_s(s, k_lam, q_crit, k_turb):
         if q > q_crit:
             slope = (4.0 / 7.0) * q / a
         else:
-            q, slope = q_crit, 0.0
-    return (q, slope) if s >= 0.0 else (-q, slope)
+            q = q_crit
+            slope = 0.0
+    if s < 0.0:
+        q = -q
+    """, doc="""Mass flow from end 1 to end 2 for ``s = (p1 + p2) (p1 - p2)`` and the constants of
+    :func:`hose_coefficients`, with its slope ``dq/ds``: ``(q, dq_ds)``.
+
+    The laminar solution applies while its Reynolds number stays below 2300, i.e. while
+    ``k_lam |s| <= q_crit``; beyond, Blasius, held at the ``Re = 2300`` plateau where its
+    solution would fall below it (continuous and non-decreasing in ``s``).
+    """)
+"""The hose law written once (:class:`pneumaroll.inline.Law`): :func:`hose_flow_s` is its
+function, the generated network kernels inline its statements."""
+
+hose_flow_s = HOSE_LAW.function
 
 
 def hose_flow(p1, p2, length, diameter, T=293.15, mu=MU_AIR):

@@ -10,8 +10,10 @@ How: :func:`rates_source` writes Python source for one layout and parameter set,
 constant inlined as a literal (``repr`` round-trips floats exactly), nodes, hoses and valves
 unrolled, and intermediates held in local variables.  The statements are the interpreted
 path's statements in the interpreted path's order, so the kernels give the same bits (tested).
-The flow laws are not duplicated: the kernels call :func:`pneumaroll.hose.hose_flow_s` and
-:func:`pneumaroll.orifice.flow_function_and_slope`, the one implementation of each.  Of the
+The flow laws are not duplicated: the hose law and the orifice flow function are each written
+once as a :class:`pneumaroll.inline.Law`, whose statements the kernels inline (a call with its
+argument and result tuples cost about what the law's arithmetic does) and whose compiled
+function the interpreted path calls.  Of the
 junction solve, the generated code holds the guess's evaluation and one more Newton
 evaluation inside the bracket (where nearly every solve ends); anything else (no usable guess,
 a flat spot, a third iteration) calls the interpreted ``PneumaticNetwork._solve_junction``.
@@ -32,8 +34,9 @@ from __future__ import annotations
 
 import math
 
-from .hose import hose_flow_s
-from .orifice import flow_function_and_slope
+from .hose import HOSE_LAW
+from .inline import GLOBALS as INLINE_GLOBALS
+from .orifice import FLOW_FUNCTION_LAW
 
 _CAP, _JUNCTION, _SOURCE = 0, 1, 2
 _TANK = 0
@@ -68,6 +71,31 @@ class _Writer:
         return "\n".join(self.lines) + "\n"
 
 
+def _hose(w, s, kl, qc, kt, q, slope, depth=0):
+    """``q, slope = hose_flow_s(s, kl, qc, kt)``, inlined (:data:`pneumaroll.hose.HOSE_LAW`)."""
+    w.indent(depth)
+    HOSE_LAW.inline(w, {"s": s, "k_lam": _lit(kl), "q_crit": _lit(qc), "k_turb": _lit(kt)},
+                    {"q": q, "slope": slope}, prefix="_hl_")
+    w.indent(-depth)
+
+
+def _hose_between(w, k, kl, qc, kt):
+    """Flow ``h{k}`` of hose ``k`` between the pressures in locals ``pa`` and ``pb``."""
+    w("if pa != pb:")
+    _hose(w, "(pa + pb) * (pa - pb)", kl, qc, kt, f"h{k}", "_hl_unused", depth=1)
+    w("else:")
+    w(f"    h{k} = 0.0")
+
+
+def _flow_function(w, r, b, lr, depth=0):
+    """``psi, dpsi = flow_function_and_slope(r, b, lr)``, inlined
+    (:data:`pneumaroll.orifice.FLOW_FUNCTION_LAW`)."""
+    w.indent(depth)
+    FLOW_FUNCTION_LAW.inline(w, {"r": r, "b": b, "laminar_ratio": lr},
+                             {"psi": "psi", "dpsi": "dpsi"}, prefix="_ff_")
+    w.indent(-depth)
+
+
 def _emit_terms(w, net, plan, pv, n, pressure):
     """PneumaticNetwork._junction_terms of junction ``plan`` at the pressure in local ``pv``:
     flows ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their sums ``f{n}, df{n}, size{n}``.
@@ -81,8 +109,7 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         q, s = f"q{n}_{t}", f"t{n}_{t}"
         w(f"po = {pressure(idx)}")
         w(f"if po != {pv}:")
-        w(f"    {q}, {s} = hose_flow_s((po + {pv}) * (po - {pv}), {_lit(kl)}, {_lit(qc)}, "
-          f"{_lit(kt)})")
+        _hose(w, f"(po + {pv}) * (po - {pv})", kl, qc, kt, q, s, depth=1)
         w(f"    {s} *= -2.0 * {pv}")
         w("else:")
         w(f"    {q} = 0.0")
@@ -94,11 +121,11 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         w(f"{q} = {s} = 0.0")
         w(f"if si{v}:")
         w(f"    if {pv} < {PT}:")
-        w(f"        psi, dpsi = ff({pv} / {PT}, {b}, {lr})")
+        _flow_function(w, f"{pv} / {PT}", b, lr, depth=2)
         w(f"        {q}, {s} = si{v} * {ck} * {PT} * psi, si{v} * {ck} * dpsi")
         if not vm.check_valve:
             w(f"    elif {pv} > {PT}:")
-            w(f"        psi, dpsi = ff({PT} / {pv}, {b}, {lr})")
+            _flow_function(w, f"{PT} / {pv}", b, lr, depth=2)
             w(f"        {q} = -si{v} * {ck} * {pv} * psi")
             w(f"        {s} = -si{v} * {ck} * (psi - ({PT} / {pv}) * dpsi)")
         terms.append((q, s))
@@ -107,10 +134,10 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         w(f"if so{v}:")
         w(f"    if {pv} > {PA}:")
         w(f"        r = {PA} / {pv}")
-        w(f"        psi, dpsi = ff(r, {b}, {lr})")
+        _flow_function(w, "r", b, lr, depth=2)
         w(f"        {q}, {s} = so{v} * {ck} * {pv} * psi, so{v} * {ck} * (psi - r * dpsi)")
         w(f"    elif {pv} < {PA}:")
-        w(f"        psi, dpsi = ff({pv} / {PA}, {b}, {lr})")
+        _flow_function(w, f"{pv} / {PA}", b, lr, depth=2)
         w(f"        {q}, {s} = -so{v} * {ck} * {PA} * psi, -so{v} * {ck} * dpsi")
         w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
         w(f"{s} = -{s}")
@@ -331,8 +358,7 @@ def _emit_rates(w, net, yv, xv, out, buffers):
     for k, ia, ib, kl, qc, kt in net._cap_hoses:
         w(f"pa = p{ia}")
         w(f"pb = p{ib}")
-        w(f"h{k} = hose_flow_s((pa + pb) * (pa - pb), {_lit(kl)}, {_lit(qc)}, {_lit(kt)})[0] "
-          "if pa != pb else 0.0")
+        _hose_between(w, k, kl, qc, kt)
         if buffers:
             w(f"HQ[{k}] = h{k}")
         if k in delayed:
@@ -356,8 +382,7 @@ def _emit_rates(w, net, yv, xv, out, buffers):
         if ka != _JUNCTION and kb != _JUNCTION:
             w(f"pa = {f'p{ia}' if ka == _CAP else _lit(p_src[ia])}")
             w(f"pb = {f'p{ib}' if kb == _CAP else _lit(p_src[ib])}")
-            w(f"h{k} = hose_flow_s((pa + pb) * (pa - pb), {_lit(kl)}, {_lit(qc)}, {_lit(kt)})[0] "
-              "if pa != pb else 0.0")
+            _hose_between(w, k, kl, qc, kt)
             if buffers:
                 w(f"HQ[{k}] = h{k}")
         if ka == _CAP:
@@ -387,7 +412,7 @@ def rates_source(net):
     n, nj = net.n_state, len(net.junction_names)
     w = _Writer()
     w("def make(P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, solve, plans, cap_valve_flows,")
-    w("         springs, hose_flow_s, ff):")
+    w("         springs):")
     w.indent()
     for k in net.delayed_hoses:
         w(f"dep{k} = DEP[{k}]")
@@ -471,9 +496,8 @@ def build_kernels(net):
     code = _CACHE.get(source)
     if code is None:
         code = _CACHE[source] = compile(source, f"<pneumaroll kernel {net.layout.name}>", "exec")
-    namespace = {}
+    namespace = dict(INLINE_GLOBALS)  # what inlined laws may use (math)
     exec(code, namespace)
     return namespace["make"](
         net._p, net._pj, net._hq, net._sup, net._exh, net._S_in, net._S_out, net._sensed,
-        net._dep, net._solve_junction, net._junction_plan, net._cap_valve_flows, net.springs,
-        hose_flow_s, flow_function_and_slope)
+        net._dep, net._solve_junction, net._junction_plan, net._cap_valve_flows, net.springs)

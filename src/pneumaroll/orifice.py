@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from .constants import GAMMA, R_AIR
+from .inline import Law
 
 FLOW_CONSTANT = math.sqrt(GAMMA / R_AIR) * (2.0 / (GAMMA + 1.0)) ** (
     (GAMMA + 1.0) / (2.0 * (GAMMA - 1.0)))
@@ -23,18 +24,25 @@ def flow_function(r, b=0.528, laminar_ratio=0.999):
     return flow_function_and_slope(r, b, laminar_ratio)[0]
 
 
-def flow_function_and_slope(r, b=0.528, laminar_ratio=0.999):
-    """``(psi(r), dpsi/dr)`` for ``0 <= r <= 1`` (the slope feeds the junction solver's
-    Newton iteration; it is 0 when choked and finite on the laminar segment)."""
+FLOW_FUNCTION_LAW = Law("flow_function_and_slope", ("r", "b", "laminar_ratio"), ("psi", "dpsi"), """
     if r <= b:
-        return 1.0, 0.0
-    if r <= laminar_ratio:
+        psi = 1.0
+        dpsi = 0.0
+    elif r <= laminar_ratio:
         s = (r - b) / (1.0 - b)
         psi = math.sqrt(1.0 - s * s)
-        return psi, -s / ((1.0 - b) * psi)
-    s = (laminar_ratio - b) / (1.0 - b)
-    slope = -math.sqrt(1.0 - s * s) / (1.0 - laminar_ratio)
-    return -slope * (1.0 - r), slope
+        dpsi = -s / ((1.0 - b) * psi)
+    else:
+        s = (laminar_ratio - b) / (1.0 - b)
+        dpsi = -math.sqrt(1.0 - s * s) / (1.0 - laminar_ratio)
+        psi = -dpsi * (1.0 - r)
+    """, doc="""``(psi(r), dpsi/dr)`` for ``0 <= r <= 1`` (the slope feeds the junction solver's
+    Newton iteration; it is 0 when choked and finite on the laminar segment).""",
+    defaults={"b": 0.528, "laminar_ratio": 0.999})
+"""The flow function written once (:class:`pneumaroll.inline.Law`):
+:func:`flow_function_and_slope` is its function, the generated network kernels inline it."""
+
+flow_function_and_slope = FLOW_FUNCTION_LAW.function
 
 
 def orifice_flow(area, p1, T1, p2, T2, b=0.528, laminar_ratio=0.999):
