@@ -18,7 +18,7 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
 
     {
       "scenario": "cornering", "algorithm": "jacobi", "step_s": 0.001,
-      "simulated_s": 15.0, "steps": 15000, "repeat": 1,
+      "simulated_s": 15.0, "steps": 15000, "repeat": 3,
       "layouts": {
         "oe":       {"cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
                      "us_per_step", "floor_us_per_step", "monolithic_wall_s",
@@ -35,8 +35,9 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
     }
 
-All times are wall-clock seconds (``time.perf_counter``); with ``repeat > 1`` each wall time is
-the fastest of the repeats.  ``roll_error_rel`` is the largest roll difference between the
+All times are wall-clock seconds (``time.perf_counter``); each is the fastest of ``repeat``
+runs (default 3), the co-simulation, floor and reference runs interleaved so that a slow spell
+of a shared machine hits all of them alike (single runs on the 2-core VM vary by about 30 %).  ``roll_error_rel`` is the largest roll difference between the
 co-simulation and the monolithic reference over the peak reference roll (the accuracy the
 speed was bought with).
 """
@@ -141,7 +142,7 @@ def _timed_master(truck_path, pneu_path, scenario, step, truck_start=None, pneu_
 
 
 def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIONS,
-              fmu_dir=None, work_dir=None, repeat=1, log=None):
+              fmu_dir=None, work_dir=None, repeat=3, log=None):
     """Measure the co-simulation, its floor, the reference, loading and memory.
 
     Parameters
@@ -159,7 +160,7 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
     work_dir : path-like, optional
         Where the floor FMUs are built (default ``build/bench``).
     repeat : int
-        Repeat each timed run and keep the fastest.
+        Repeat each timed run (interleaved) and keep the fastest; default 3.
     log : callable, optional
         Called with one line of progress per measurement.
 
@@ -293,7 +294,9 @@ def register(subparsers):
     p.add_argument("--scenario", default="cornering", help="vehicle scenario (default cornering)")
     p.add_argument("--step", type=_positive, default=1e-3, help="communication step H [s] (default 1e-3)")
     p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
-    p.add_argument("--repeat", type=int, default=1, help="repeat each timing, keep the fastest")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="repeat each timing, interleaved, keep the fastest (default 3: on a shared "
+                        "machine single runs vary by 30 %%)")
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
     p.add_argument("--work-dir", default="build/bench", help="where the floor FMUs are built")
     p.add_argument("--no-sweep", action="store_true", help="skip the Dask sweep speed-up figure")

@@ -41,7 +41,7 @@ def _network(layout, overrides, check_valve=True):
     net = PneumaticNetwork(layout, params)
     if not check_valve:  # reversed flow through the supply side
         net.valve_model = dataclasses.replace(net.valve_model, check_valve=False)
-        net.rates, net.substep = build_kernels(net)
+        net.rates, net.substep, net.forces = build_kernels(net)
     return net
 
 
@@ -96,6 +96,7 @@ def test_kernel_equals_interpreted_path(case, check_valve):
     rng = random.Random(7)
     nj = len(net.junction_names)
     for y, x, arrivals in _states(net, rng, 400):
+        assert net.forces(y, x) == net.forces_reference(y, x)  # the generated forces: same bits
         # Cold solve for the true junction pressures, then guesses of every quality.
         dy = [0.0] * net.n_state
         net.rates_reference(y, x, dy, arrivals, None)

@@ -407,8 +407,8 @@ def _emit_rates(w, net, yv, xv, out, buffers):
 
 def rates_source(net):
     """Source of ``make(...)``, which returns the kernels of network ``net``:
-    ``rates(y, x, dy, arrivals, guess)`` and ``substep(y, x0, v, off, h, arrivals, pj, dpj)``
-    (see :func:`build_kernels`)."""
+    ``rates(y, x, dy, arrivals, guess)``, ``substep(y, x0, v, off, h, arrivals, pj, dpj)`` and
+    ``forces(y, x)`` (see :func:`build_kernels`)."""
     n, nj = net.n_state, len(net.junction_names)
     w = _Writer()
     w("def make(P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, solve, plans, cap_valve_flows,")
@@ -480,17 +480,34 @@ def rates_source(net):
     else:
         w("return new, None")
     w.indent(-1)
-    w("return rates, substep")
+
+    # forces: the airspring forces alone, (p - p_a) A(x) (PneumaticNetwork._spring_pressures
+    # and network._forces), what a master reads at most steps.
+    w("def forces(y, x):")
+    w.indent()
+    p_atm = _lit(net.params.p_atm)
+    for i, (Vt, A0, hk, p0, rho0, n_poly, k_area) in enumerate(net._spring_consts):
+        w(f"x{i} = x[{i}]")
+        if net._spring_fast:
+            w(f"p{i} = {_lit(p0)} * (y[{i}] / ({_lit(rho0)} * ({_lit(Vt)} - {_lit(A0)} * "
+              f"(x{i} + {_lit(hk)} * x{i} * x{i})))) ** {_lit(n_poly)}")
+        else:
+            w(f"p{i} = springs[{i}].pressure(y[{i}], x{i})")
+    w("return [" + ", ".join(f"(p{i} - {p_atm}) * ({_lit(c[1])} * (1.0 + {_lit(c[6])} * x{i}))"
+                             for i, c in enumerate(net._spring_consts)) + "]")
+    w.indent(-1)
+    w("return rates, substep, forces")
     return w.text()
 
 
 def build_kernels(net):
-    """The generated kernels of network ``net``: ``(rates, substep)``.
+    """The generated kernels of network ``net``: ``(rates, substep, forces)``.
 
     ``rates(y, x, dy, arrivals=None, guess=None)`` has the signature, results and work
     buffers of ``net.rates_reference``; ``substep(y, x0, v, off, h, arrivals, pj, dpj)`` does
     what ``PneumaticStepper._substep_reference`` does with ``rates_reference`` (updating the
-    junction guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``.
+    junction guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``;
+    ``forces(y, x)`` is ``net.forces_reference(y, x)``, bit for bit.
     """
     source = rates_source(net)
     code = _CACHE.get(source)

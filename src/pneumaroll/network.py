@@ -195,7 +195,7 @@ class PneumaticNetwork:
         self._n_terms = 0
         # The inner loop: straight-line code generated for this layout (same statements, same
         # bits as rates_reference, several times fewer interpreter instructions).
-        self.rates, self.substep = build_kernels(self)
+        self.rates, self.substep, self.forces = build_kernels(self)
 
     def rates(self, y, x, dy, arrivals=None, guess=None):  # replaced per instance in _compile
         """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`): the inner loop,
@@ -207,11 +207,12 @@ class PneumaticNetwork:
         state = dict(self.__dict__)
         state.pop("rates", None)  # generated code does not pickle; rebuilt on load
         state.pop("substep", None)
+        state.pop("forces", None)
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        self.rates, self.substep = build_kernels(self)
+        self.rates, self.substep, self.forces = build_kernels(self)
 
     # ----------------------------------------------------------------------------- state
     @property
@@ -268,8 +269,14 @@ class PneumaticNetwork:
         expo = (s.n - 1.0) / s.n
         return [s.T0 * (pi / s.p0) ** expo for pi in p]
 
-    def forces(self, y, x):
-        """Airspring forces ``(p - p_a) A(x)`` on the body for ml, mr, rl, rr [N]."""
+    def forces(self, y, x):  # replaced per instance in _compile
+        """Airspring forces ``(p - p_a) A(x)`` on the body for ml, mr, rl, rr [N]: generated
+        per layout (:func:`pneumaroll.kernel.build_kernels`), the bits of
+        :meth:`forces_reference`."""
+        return self.forces_reference(y, x)
+
+    def forces_reference(self, y, x):
+        """The interpreted airspring forces, one :meth:`Airspring.force` per spring."""
         return [self.springs[i].force(y[i], x[i]) for i in range(4)]
 
     def sensed(self, y, x):
@@ -647,8 +654,9 @@ def _forces(network, p, x):
 
 def airspring_forces(network, y, x):
     """The first four outputs of :func:`outputs` (the forces, bit for bit) and nothing else:
-    what a co-simulation master reads at most steps, for the price of four pressures."""
-    return _forces(network, network._spring_pressures(y, x), x)
+    what a co-simulation master reads at most steps, for the price of four pressures (the
+    generated :meth:`PneumaticNetwork.forces`)."""
+    return network.forces(y, x)
 
 
 def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):

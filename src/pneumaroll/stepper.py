@@ -127,15 +127,24 @@ class PneumaticStepper:
         gone wild, which is re-raised)."""
         if not (H > 0.0 and math.isfinite(H)):
             raise PhysicsError(f"step size {H!r} must be positive and finite")
-        self.check_inputs(x, v)
-        self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
+        # The compressions move from x to x + v H: bounds of both ends inside every spring's
+        # safe stroke settle it in a few C-level calls; otherwise each end is checked exactly.
+        lo, hi = self._common_stroke
+        if not (math.isfinite(sum(x) + sum(v)) and lo < min(x) and max(x) < hi
+                and lo < min(x) + H * min(v) and max(x) + H * max(v) < hi):
+            self.check_inputs(x, v)
+            self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
         n = max(1, math.ceil(H / self.max_substep - 1e-9))
-        h = H / n
         t0 = self.t
         before = self.y, list(self.p_junction), list(self.dp_junction)
         try:
-            for i in range(n):
-                self._substep(t0 + i * h, h, x, v, i * h)
+            if n == 1 and not self.transit:  # the usual case: one sub-step, no air in transit
+                self.y = self.network.substep(self.y, x, v, 0.0, H, None, self.p_junction,
+                                              self.dp_junction)[0]
+            else:
+                h = H / n
+                for i in range(n):
+                    self._substep(t0 + i * h, h, x, v, i * h)
             self.check_state()
         except (ValueError, ArithmeticError):
             # Without transport delay this undoes the step completely; with it the caller's
