@@ -95,7 +95,7 @@ class PneumarollSlave(Fmi2Slave):
         self._out_vr = {}        # output value reference -> position in the output list
         self._in_vr = {}         # input value reference -> (store, position)
         self._get_plans = {}     # tuple of vrs -> (positions, outputs to compute) or None
-        self._set_plans = {}     # tuple of vrs -> [(store, position)] or None
+        self._set_plans = {}     # tuple of vrs -> [(store, slice of it, slice of values)] or None
         self._params_used = None
         self._par = {}
         for name, default, unit, description, assumed in self._param_class().table():
@@ -171,7 +171,13 @@ class PneumarollSlave(Fmi2Slave):
             self.log(f"invalid parameter: {exc}", Fmi2Status.error)
             _survive_fatal(self)
             raise
-        self._rebuild(params)
+        if self._par != self._params_used:
+            self._rebuild(params)
+        else:
+            # The model built for these parameters has not moved (no step before this call):
+            # only its clock needs the experiment's start time.  Building it again would
+            # regenerate the pneumatic kernels, most of an FMU's load time.
+            self._start_at(self._t)
         self._initialized = True
 
     def do_step(self, current_time, step_size):
@@ -248,14 +254,30 @@ class PneumarollSlave(Fmi2Slave):
         key = tuple(vrs)
         plan = self._set_plans.get(key, False)
         if plan is False:
-            index = self._in_vr
-            plan = [index[vr] for vr in key] if key and all(vr in index for vr in key) else None
-            self._set_plans[key] = plan
+            plan = self._set_plans[key] = self._plan_set(key)
         if plan is None:
             return super().set_real(vrs, values)
-        for (store, k), value in zip(plan, values):
-            store[k] = float(value)
+        # Values arrive as Python floats (pythonfmu converts each fmi2Real).
+        for store, start, stop, first, last in plan:
+            store[start:stop] = values[first:last]
         self._dirty = True
+
+    def _plan_set(self, vrs):
+        """Slice assignments ``(store, start, stop, first, last)`` that write ``values`` for
+        the input value references ``vrs``: runs of consecutive positions of one store become
+        one slice (the truck's 15 inputs from the master are three)."""
+        index = self._in_vr
+        if not vrs or not all(vr in index for vr in vrs):
+            return None
+        plan = []
+        for i, vr in enumerate(vrs):
+            store, k = index[vr]
+            if plan and plan[-1][0] is store and plan[-1][2] == k and plan[-1][4] == i:
+                plan[-1][2] += 1
+                plan[-1][4] += 1
+            else:
+                plan.append([store, k, k + 1, i, i + 1])
+        return [tuple(p) for p in plan]
 
     def _provisional_rebuild(self):
         # Outputs read during initialisation follow the parameters set so far; an invalid set
@@ -368,6 +390,9 @@ class PneumarollSlave(Fmi2Slave):
     def _param_defaults(self):
         return {}
 
+    def _start_at(self, t):
+        """Put the freshly built model's clock at ``t`` (default: the model keeps no clock)."""
+
     def _snapshot(self):
         """What :meth:`_restore` needs to undo a failed step (default: the full core state)."""
         return self._core_state()
@@ -398,8 +423,7 @@ class PneumaticSlave(PneumarollSlave):
         P = self.phys
         self.layout = P.get_layout(self.layout_name)
         self.corners = list(P.CORNERS)
-        probe = P.PneumaticNetwork(self.layout, P.PneumaticParams.for_layout(self.layout_name))
-        self.output_names = P.network.output_names(probe)
+        self.output_names = P.network.layout_output_names(self.layout)
         self._x = [0.0] * 4
         self._v = [0.0] * 4
         self._register_inputs([f"x_{c}" for c in self.corners], self._x, _describe_pneumatic,
@@ -412,6 +436,9 @@ class PneumaticSlave(PneumarollSlave):
         P = self.phys
         self.network = P.PneumaticNetwork(self.layout, params)
         self.stepper = P.PneumaticStepper(self.network, t0=self._t)
+
+    def _start_at(self, t):
+        self.stepper.t = float(t)
 
     def _step(self, H, t_end):
         self.stepper.step(H, self._x, self._v)

@@ -71,11 +71,15 @@ class _Writer:
         return "\n".join(self.lines) + "\n"
 
 
-def _hose(w, s, kl, qc, kt, q, slope, depth=0):
-    """``q, slope = hose_flow_s(s, kl, qc, kt)``, inlined (:data:`pneumaroll.hose.HOSE_LAW`)."""
+def _hose(w, s, kl, qc, kt, q, slope, depth=0, inline=True):
+    """``q, slope = hose_flow_s(s, kl, qc, kt)``, inlined (:data:`pneumaroll.hose.HOSE_LAW`)
+    on the hot paths, called on the rare ones (less code to compile at instantiation)."""
     w.indent(depth)
-    HOSE_LAW.inline(w, {"s": s, "k_lam": _lit(kl), "q_crit": _lit(qc), "k_turb": _lit(kt)},
-                    {"q": q, "slope": slope}, prefix="_hl_")
+    if inline:
+        HOSE_LAW.inline(w, {"s": s, "k_lam": _lit(kl), "q_crit": _lit(qc), "k_turb": _lit(kt)},
+                        {"q": q, "slope": slope}, prefix="_hl_")
+    else:
+        w(f"{q}, {slope} = hose_flow_s({s}, {_lit(kl)}, {_lit(qc)}, {_lit(kt)})")
     w.indent(-depth)
 
 
@@ -87,19 +91,24 @@ def _hose_between(w, k, kl, qc, kt):
     w(f"    h{k} = 0.0")
 
 
-def _flow_function(w, r, b, lr, depth=0):
+def _flow_function(w, r, b, lr, depth=0, inline=True):
     """``psi, dpsi = flow_function_and_slope(r, b, lr)``, inlined
-    (:data:`pneumaroll.orifice.FLOW_FUNCTION_LAW`)."""
+    (:data:`pneumaroll.orifice.FLOW_FUNCTION_LAW`) or, off the hot paths, called."""
     w.indent(depth)
-    FLOW_FUNCTION_LAW.inline(w, {"r": r, "b": b, "laminar_ratio": lr},
-                             {"psi": "psi", "dpsi": "dpsi"}, prefix="_ff_")
+    if inline:
+        FLOW_FUNCTION_LAW.inline(w, {"r": r, "b": b, "laminar_ratio": lr},
+                                 {"psi": "psi", "dpsi": "dpsi"}, prefix="_ff_")
+    else:
+        w(f"psi, dpsi = ff({r}, {b}, {lr})")
     w.indent(-depth)
 
 
 def _emit_terms(w, net, plan, pv, n, pressure):
     """PneumaticNetwork._junction_terms of junction ``plan`` at the pressure in local ``pv``:
     flows ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their sums ``f{n}, df{n}, size{n}``.
-    Returns the list of (flow, slope) names."""
+    Returns the list of (flow, slope) names.  The laws are inlined in the evaluation at the
+    guess (``n == 1``, nearly every solve); the rarer ones call them."""
+    inline = n == 1
     hoses, valves, _ = plan
     vm = net.valve_model
     b, lr, ck = _lit(vm.b), _lit(vm.laminar_ratio), _lit(net._orifice_k)
@@ -109,7 +118,7 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         q, s = f"q{n}_{t}", f"t{n}_{t}"
         w(f"po = {pressure(idx)}")
         w(f"if po != {pv}:")
-        _hose(w, f"(po + {pv}) * (po - {pv})", kl, qc, kt, q, s, depth=1)
+        _hose(w, f"(po + {pv}) * (po - {pv})", kl, qc, kt, q, s, depth=1, inline=inline)
         w(f"    {s} *= -2.0 * {pv}")
         w("else:")
         w(f"    {q} = 0.0")
@@ -121,11 +130,11 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         w(f"{q} = {s} = 0.0")
         w(f"if si{v}:")
         w(f"    if {pv} < {PT}:")
-        _flow_function(w, f"{pv} / {PT}", b, lr, depth=2)
+        _flow_function(w, f"{pv} / {PT}", b, lr, depth=2, inline=inline)
         w(f"        {q}, {s} = si{v} * {ck} * {PT} * psi, si{v} * {ck} * dpsi")
         if not vm.check_valve:
             w(f"    elif {pv} > {PT}:")
-            _flow_function(w, f"{PT} / {pv}", b, lr, depth=2)
+            _flow_function(w, f"{PT} / {pv}", b, lr, depth=2, inline=inline)
             w(f"        {q} = -si{v} * {ck} * {pv} * psi")
             w(f"        {s} = -si{v} * {ck} * (psi - ({PT} / {pv}) * dpsi)")
         terms.append((q, s))
@@ -134,10 +143,10 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         w(f"if so{v}:")
         w(f"    if {pv} > {PA}:")
         w(f"        r = {PA} / {pv}")
-        _flow_function(w, "r", b, lr, depth=2)
+        _flow_function(w, "r", b, lr, depth=2, inline=inline)
         w(f"        {q}, {s} = so{v} * {ck} * {pv} * psi, so{v} * {ck} * (psi - r * dpsi)")
         w(f"    elif {pv} < {PA}:")
-        _flow_function(w, f"{pv} / {PA}", b, lr, depth=2)
+        _flow_function(w, f"{pv} / {PA}", b, lr, depth=2, inline=inline)
         w(f"        {q}, {s} = -so{v} * {ck} * {PA} * psi, -so{v} * {ck} * dpsi")
         w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
         w(f"{s} = -{s}")
@@ -513,7 +522,8 @@ def build_kernels(net):
     code = _CACHE.get(source)
     if code is None:
         code = _CACHE[source] = compile(source, f"<pneumaroll kernel {net.layout.name}>", "exec")
-    namespace = dict(INLINE_GLOBALS)  # what inlined laws may use (math)
+    # What inlined laws may use (math), and the laws themselves for the rare paths.
+    namespace = dict(INLINE_GLOBALS, hose_flow_s=HOSE_LAW.function, ff=FLOW_FUNCTION_LAW.function)
     exec(code, namespace)
     return namespace["make"](
         net._p, net._pj, net._hq, net._sup, net._exh, net._S_in, net._S_out, net._sensed,

@@ -640,8 +640,13 @@ class PneumaticNetwork:
 
 def output_names(network):
     """Names of the pneumatic model's outputs, in the order :func:`outputs` returns them."""
+    return layout_output_names(network.layout)
+
+
+def layout_output_names(layout):
+    """:func:`output_names` of any network of ``layout`` (no network needs to be built)."""
     names = [f"F_{c}" for c in CORNERS] + [f"p_{c}" for c in CORNERS] + [f"m_{c}" for c in CORNERS]
-    names += [f"mdot_{v}" for v in network.valve_names]
+    names += [f"mdot_{v.name}" for v in layout.valves]
     return names + ["m_total", "m_tank_used", "m_vented"]
 
 
