@@ -68,11 +68,16 @@ def _survive_fatal(slave):
 
 
 class PneumarollSlave(Fmi2Slave):
-    """Common FMI behaviour; subclasses define the model (see the ``_model_*`` hooks).
+    """Common FMI behaviour; subclasses define the model through hooks.
 
-    Subclass hooks: :meth:`_param_class`, :meth:`_param_defaults`, :meth:`_declare_io`,
-    :meth:`_build_model`, :meth:`_step`, :meth:`_compute_outputs`, :meth:`_core_state`,
-    :meth:`_set_core_state`, :meth:`_output_dependencies`.
+    Required hooks: :meth:`_param_class`, :meth:`_declare_io`, :meth:`_build_model`,
+    :meth:`_step`, :meth:`_compute_outputs` (``count``: how many leading outputs must be
+    valid), :meth:`_core_state`, :meth:`_set_core_state`, :meth:`_input_values`,
+    :meth:`_set_input_values`, :meth:`_output_dependencies`.  Optional: :meth:`_param_defaults`,
+    :meth:`_output_levels` (cheaper leading parts of the outputs), :meth:`_start_at` (the
+    model's clock at initialisation), :meth:`_snapshot` / :meth:`_restore` (what undoes a
+    failed step).  A ``_step`` may leave fresh outputs in ``_out`` (with ``_valid`` and
+    ``_dirty = False``); otherwise they are recomputed when read.
     """
 
     model_description = ""
