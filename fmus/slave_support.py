@@ -601,8 +601,9 @@ class TruckSlave(PneumarollSlave):
         M, C = self._step_matrix_for(H), self._C
         w = self._w
         self._load_inputs()
-        new = M.dot(w)  # a new array, so a snapshot of the old state stays valid; .dot is
-        # about twice as fast as @ on arrays this small (no ufunc machinery)
+        # ndarray.dot is about twice as fast as @ on arrays this small (no ufunc machinery);
+        # it returns a new array, so a snapshot of the old state stays valid.
+        new = M.dot(w)
         w[:self._n] = new
         out = C.dot(w).tolist()
         # Every state component enters some output with a non-zero weight, so a state that
@@ -615,8 +616,7 @@ class TruckSlave(PneumarollSlave):
         self._out, self._valid, self._dirty = out, len(out), False
 
     def _compute_outputs(self, count):
-        C, w, n = self._C, self._w, self._n
-        w[:n] = self.state
+        C, w, n = self._C, self._w, self._n  # w[:n] is the state already
         # Only the road heights reach the outputs.  The force and a_y slots keep the values of
         # the last accepted step (always finite; their columns of C are zero): a force set to
         # inf since then must not turn the outputs into 0 * inf = NaN.
