@@ -286,6 +286,18 @@ def _emit_junction(w, net, j, plan, pressure, buffers, store):
         w(f"PJ[{j}] = pjv{j}")
 
 
+def _emit_spring_pressures(w, net, yv, xv):
+    """Locals ``x{i}`` (compression) and ``p{i}`` (pressure) of the four airsprings:
+    PneumaticNetwork._spring_pressures."""
+    for i, (Vt, A0, hk, p0, rho0, n, _) in enumerate(net._spring_consts):
+        w(f"x{i} = {xv(i)}")
+        if net._spring_fast:
+            w(f"p{i} = {_lit(p0)} * ({yv(i)} / ({_lit(rho0)} * ({_lit(Vt)} - {_lit(A0)} * "
+              f"(x{i} + {_lit(hk)} * x{i} * x{i})))) ** {_lit(n)}")
+        else:
+            w(f"p{i} = springs[{i}].pressure({yv(i)}, x{i})")
+
+
 def _emit_rates(w, net, yv, xv, out, buffers):
     """Write the statements of one ``rates`` evaluation.
 
@@ -304,13 +316,7 @@ def _emit_rates(w, net, yv, xv, out, buffers):
         return f"p{idx}" if idx < n_cap else _lit(p_src[idx - n_cap])
 
     # Capacitive pressures (PneumaticNetwork._pressures).
-    for i, (Vt, A0, hk, p0, rho0, n, _) in enumerate(net._spring_consts):
-        if net._spring_fast:
-            w(f"x{i} = {xv(i)}")
-            w(f"p{i} = {_lit(p0)} * ({yv(i)} / ({_lit(rho0)} * ({_lit(Vt)} - {_lit(A0)} * "
-              f"(x{i} + {_lit(hk)} * x{i} * x{i})))) ** {_lit(n)}")
-        else:
-            w(f"p{i} = springs[{i}].pressure({yv(i)}, {xv(i)})")
+    _emit_spring_pressures(w, net, yv, xv)
     for k, (p0, rho0V, n) in enumerate(net._volume_consts):
         i = 4 + k
         w(f"p{i} = {_lit(p0)} * ({yv(i)} / {_lit(rho0V)}) ** {_lit(n)}")
@@ -495,13 +501,7 @@ def rates_source(net):
     w("def forces(y, x):")
     w.indent()
     p_atm = _lit(net.params.p_atm)
-    for i, (Vt, A0, hk, p0, rho0, n_poly, k_area) in enumerate(net._spring_consts):
-        w(f"x{i} = x[{i}]")
-        if net._spring_fast:
-            w(f"p{i} = {_lit(p0)} * (y[{i}] / ({_lit(rho0)} * ({_lit(Vt)} - {_lit(A0)} * "
-              f"(x{i} + {_lit(hk)} * x{i} * x{i})))) ** {_lit(n_poly)}")
-        else:
-            w(f"p{i} = springs[{i}].pressure(y[{i}], x{i})")
+    _emit_spring_pressures(w, net, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
     w("return [" + ", ".join(f"(p{i} - {p_atm}) * ({_lit(c[1])} * (1.0 + {_lit(c[6])} * x{i}))"
                              for i, c in enumerate(net._spring_consts)) + "]")
     w.indent(-1)
