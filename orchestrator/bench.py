@@ -37,9 +37,9 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
 
 All times are wall-clock seconds (``time.perf_counter``); each is the fastest of ``repeat``
 runs (default 3), the co-simulation, floor and reference runs interleaved so that a slow spell
-of a shared machine hits all of them alike (single runs on the 2-core VM vary by about 30 %).  ``roll_error_rel`` is the largest roll difference between the
-co-simulation and the monolithic reference over the peak reference roll (the accuracy the
-speed was bought with).
+of a shared machine hits all of them alike (single runs on the 2-core VM vary by about 30 %).
+``roll_error_rel`` is the largest roll difference between the co-simulation and the monolithic
+reference over the peak reference roll (the accuracy the speed was bought with).
 """
 from __future__ import annotations
 
