@@ -53,18 +53,26 @@ def test_slopes_are_the_derivatives_of_the_laws():
         assert dpsi == pytest.approx(fd, rel=1e-5, abs=1e-9)
 
 
-def test_cheap_reads_equal_full_reads(fmus):
-    """Reading only the forces (no junction solve) gives the same bits as reading all."""
-    inst = Instance(fmus["PneumaticSuspensionBalanced"])
+@pytest.mark.parametrize("layout", ["PneumaticSuspensionOE", "PneumaticSuspensionBalanced"])
+def test_partial_reads_equal_full_reads(fmus, layout):
+    """Reading only the forces, only one output, or outputs out of order (each computed only
+    as far as needed: forces, then pressures and masses, then the valve flows with their
+    junction solves) gives the same bits as reading all, before or after the full read."""
+    inst = Instance(fmus[layout])
     names = [n for n, v in inst.vars.items() if v.causality == "output"]
     forces = [n for n in names if n.startswith("F_")]
+    rng = random.Random(5)
     for k in range(60):
         x = 0.02 * math.sin(0.1 * k)
         inst.set(x_ml=x, x_mr=-x, v_ml=0.2 * math.cos(0.1 * k))
         inst.step(1e-3)
-        only = inst.get(forces)
+        one = rng.choice(names)
+        shuffled = rng.sample(names, len(names))
+        only, single = inst.get(forces), inst.get([one])  # partial reads first
         full = inst.get(names)
         assert only == [full[names.index(n)] for n in forces]
+        assert single == [full[names.index(one)]]
+        assert inst.get(shuffled) == [full[names.index(n)] for n in shuffled]
     assert not any(math.isnan(v) for v in full)
     inst.free()
 
