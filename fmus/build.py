@@ -21,6 +21,7 @@ import tempfile
 from pathlib import Path
 
 from .bundle import BUNDLE_FILE
+from .bytecode import add_bytecode
 
 HERE = Path(__file__).resolve().parent
 PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
@@ -113,11 +114,12 @@ print(FmuBuilder.build_FMU(args["script"], dest=args["dest"], project_files=args
 """
 
 
-def pythonfmu_build(script, target, files=(), options=None):
+def pythonfmu_build(script, target, files=(), options=None, finish=None):
     """Build ``script`` with pythonfmu and move the FMU to ``target`` atomically.
 
     The builder imports the script, so it runs in a subprocess: this process never imports the
     slave module under the name the FMU will use (TOOLCHAIN: same-named modules collide).
+    ``finish(path)``, if given, may amend the built archive before it is moved into place.
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -133,6 +135,8 @@ def pythonfmu_build(script, target, files=(), options=None):
             lines = (proc.stderr or proc.stdout).strip().splitlines()
             raise RuntimeError(f"pythonfmu failed to build {target.stem}: "
                                f"{lines[-1] if lines else 'no output'}\n{proc.stderr}")
+        if finish is not None:
+            finish(built)
         # Same folder as the target so that os.replace is an atomic rename.
         fd, partial = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".fmu.part", dir=target.parent)
         os.close(fd)
@@ -164,7 +168,8 @@ def build_fmu(name, out_dir="build/fmus", h=None):
         stage = Path(tmp) / "stage"
         stage.mkdir()
         staged, files = _stage(stage, name, h)
-        return pythonfmu_build(staged, Path(out_dir) / f"{name}.fmu", files, BUILD_OPTIONS)
+        return pythonfmu_build(staged, Path(out_dir) / f"{name}.fmu", files, BUILD_OPTIONS,
+                               finish=add_bytecode)
 
 
 def build_all(out_dir="build/fmus"):

@@ -169,3 +169,25 @@ def test_step_outside_stroke_is_discarded_and_state_kept(fmus):
     inst.step(1e-3)  # the instance is still usable
     assert inst.get(["m_total"])[0] == pytest.approx(before[1], rel=1e-12)
     inst.free()
+
+
+@pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced"])
+def test_bundled_bytecode_is_checked_against_its_source(fmus, name):
+    """Every Python file in resources/ has this interpreter's bytecode beside it, in checked-hash
+    form (PEP 552: flags 0b11) with the hash of exactly that source, so an importer can never
+    run bytecode that differs from the source it sits next to."""
+    import importlib.util
+    import zipfile
+    from pathlib import PurePosixPath
+
+    with zipfile.ZipFile(fmus[name]) as archive:
+        names = set(archive.namelist())
+        sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
+        assert len(sources) > 20  # physics, glue, pythonfmu's helpers and the slave script
+        for source in sources:
+            cached = PurePosixPath(importlib.util.cache_from_source(source)).as_posix()
+            assert cached in names, source
+            pyc = archive.read(cached)
+            assert pyc[:4] == importlib.util.MAGIC_NUMBER
+            assert int.from_bytes(pyc[4:8], "little") == 0b11  # hash-based, checked
+            assert pyc[8:16] == importlib.util.source_hash(archive.read(source)), source

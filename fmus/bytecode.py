@@ -1,0 +1,45 @@
+"""Precompiled bytecode for the Python code an FMU carries (build time).
+
+Why: an FMU is extracted into a fresh folder, so its bundled modules (about 6,000 lines of
+physics and glue) were compiled from source at every first instantiation in a process, about a
+third of the load time.  pythonfmu's builder leaves ``__pycache__`` folders out of the archive;
+:func:`add_bytecode` adds, for every ``resources/**/*.py`` of a built FMU, the ``.pyc`` the
+building interpreter would write, in *checked-hash* form (PEP 552): the interpreter that
+imports it compares the hash of the source beside it and recompiles if they differ, so an
+edited source is never shadowed by stale bytecode.  Another Python version looks for another
+cache tag, finds none, and compiles from source as before.
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+import py_compile
+import tempfile
+import zipfile
+from pathlib import Path, PurePosixPath
+
+
+def add_bytecode(fmu_file):
+    """Append checked-hash bytecode for the archive's ``resources/**/*.py`` files; returns the
+    number of modules compiled.  A source that does not compile is left without bytecode (the
+    importing interpreter then reports the error, as it would have)."""
+    fmu_file = Path(fmu_file)
+    with zipfile.ZipFile(fmu_file) as archive:
+        sources = {name: archive.read(name) for name in archive.namelist()
+                   if name.startswith("resources/") and name.endswith(".py")}
+    added = 0
+    with tempfile.TemporaryDirectory(prefix="pneumaroll_pyc_") as tmp, \
+            zipfile.ZipFile(fmu_file, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, source in sources.items():
+            path = Path(tmp, *PurePosixPath(name).parts)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(source)
+            cached = Path(importlib.util.cache_from_source(str(path)))
+            try:
+                py_compile.compile(str(path), cfile=str(cached), dfile=name, doraise=True,
+                                   invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+            except py_compile.PyCompileError:
+                continue
+            archive.write(cached, arcname=PurePosixPath(os.path.relpath(cached, tmp)).as_posix())
+            added += 1
+    return added
