@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import string
 import subprocess
@@ -137,15 +136,9 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
                                f"{lines[-1] if lines else 'no output'}\n{proc.stderr}")
         if finish is not None:
             finish(built)
-        # Same folder as the target so that os.replace is an atomic rename.
-        fd, partial = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".fmu.part", dir=target.parent)
-        os.close(fd)
-        try:
+        from pneumaroll.orchestrator.storage import atomic_path
+        with atomic_path(target) as partial:
             shutil.copyfile(built, partial)
-            os.replace(partial, target)
-        except BaseException:
-            Path(partial).unlink(missing_ok=True)
-            raise
     return target
 
 

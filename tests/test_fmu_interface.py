@@ -191,3 +191,15 @@ def test_bundled_bytecode_is_checked_against_its_source(fmus, name):
             assert pyc[:4] == importlib.util.MAGIC_NUMBER
             assert int.from_bytes(pyc[4:8], "little") == 0b11  # hash-based, checked
             assert pyc[8:16] == importlib.util.source_hash(archive.read(source)), source
+
+
+def test_built_fmus_are_readable_like_any_new_file(fmus):
+    """The atomic write goes through a private temporary file; the FMU itself gets the mode an
+    ordinary new file gets (0666 less the umask), so other users and tools can read it."""
+    import os
+    import stat
+
+    mask = os.umask(0)
+    os.umask(mask)
+    for path in fmus.values():
+        assert stat.S_IMODE(os.stat(path).st_mode) == 0o666 & ~mask, path

@@ -1,6 +1,7 @@
 """Reliability: bad input, failing FMUs and untrusted files (issue: reliability)."""
 import json
 import math
+import os
 import random
 import signal
 import subprocess
@@ -255,6 +256,23 @@ def test_sigkill_mid_write_leaves_no_complete_looking_result(tmp_path):
         for p in leftovers:
             p.unlink()
     assert killed_mid_write >= 1
+
+
+def test_atomic_writes_give_the_mode_of_an_ordinary_new_file(tmp_path):
+    """The temporary file is private (mkstemp: 0600); the result it becomes is not."""
+    import stat
+
+    from pneumaroll.orchestrator import storage
+
+    mask = os.umask(0o022)
+    try:
+        storage.write_text(tmp_path / "summary.txt", "x\n")
+        os.umask(0o077)
+        storage.write_text(tmp_path / "private.txt", "x\n")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(os.stat(tmp_path / "summary.txt").st_mode) == 0o644
+    assert stat.S_IMODE(os.stat(tmp_path / "private.txt").st_mode) == 0o600
 
 
 def test_parameters_of_a_swapped_in_fmu_are_checked_by_that_fmu(failing_fmu, fmus, tmp_path):
