@@ -83,13 +83,19 @@ class PneumaticStepper:
         self._guess = [0.0] * len(self.network.junction_names)
 
     # -------------------------------------------------------------------- checks
+    def _surely_valid(self, x, v, H=0.0):
+        """True when ``x`` and ``x + v H`` are finite and inside every spring's safe stroke, in
+        a few C-level calls (finite inputs of physical size give a finite sum; the bounds of
+        the end compressions follow from min and max, rounding being monotonic)."""
+        lo, hi = self._common_stroke
+        x_lo, x_hi = min(x), max(x)
+        return (math.isfinite(sum(x) + sum(v)) and lo < x_lo and x_hi < hi
+                and lo < x_lo + H * min(v) and x_hi + H * max(v) < hi)
+
     def check_inputs(self, x, v):
         """Raise :class:`PhysicsError` for a non-finite input or a compression outside the
         airspring's stroke (area or volume not positive)."""
-        # Fast path, a few C-level calls: finite inputs (of physical size) give a finite sum,
-        # and compressions inside every spring's safe stroke need no per-spring test.
-        lo, hi = self._common_stroke
-        if math.isfinite(sum(x) + sum(v)) and lo < min(x) and max(x) < hi:
+        if self._surely_valid(x, v):
             return
         if not math.isfinite(sum(x) + sum(v)):
             for name, values in (("x", x), ("v", v)):
@@ -127,11 +133,9 @@ class PneumaticStepper:
         gone wild, which is re-raised)."""
         if not (H > 0.0 and math.isfinite(H)):
             raise PhysicsError(f"step size {H!r} must be positive and finite")
-        # The compressions move from x to x + v H: bounds of both ends inside every spring's
-        # safe stroke settle it in a few C-level calls; otherwise each end is checked exactly.
-        lo, hi = self._common_stroke
-        if not (math.isfinite(sum(x) + sum(v)) and lo < min(x) and max(x) < hi
-                and lo < min(x) + H * min(v) and max(x) + H * max(v) < hi):
+        # The compressions move from x to x + v H; unless both ends are surely valid, each end
+        # is checked exactly.
+        if not self._surely_valid(x, v, H):
             self.check_inputs(x, v)
             self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
         n = max(1, math.ceil(H / self.max_substep - 1e-9))
