@@ -12,7 +12,6 @@ cache tag, finds none, and compiles from source as before.
 from __future__ import annotations
 
 import importlib.util
-import os
 import py_compile
 import tempfile
 import zipfile
@@ -40,6 +39,6 @@ def add_bytecode(fmu_file):
                                    invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
             except py_compile.PyCompileError:
                 continue
-            archive.write(cached, arcname=PurePosixPath(os.path.relpath(cached, tmp)).as_posix())
+            archive.write(cached, arcname=cached.relative_to(tmp).as_posix())
             added += 1
     return added
