@@ -460,17 +460,17 @@ class PneumaticSlave(PneumarollSlave):
         except self.phys.PhysicsError as exc:
             self.log(f"outputs undefined: {exc}", Fmi2Status.error)
             return [math.nan] * len(self.output_names)
-        network = self.phys.network
         if count <= 4:
-            return network.airspring_forces(self.network, st.y, self._x)
+            # The generated forces: the first four outputs of outputs(), bit for bit.
+            return self.network.forces(st.y, self._x)
         full = count > 12
         # The outputs are the physics library's outputs() of the FMU state and inputs, bit for
         # bit, whoever reads them how often: the junction solves of the valve flows start from
         # the stepper's extrapolated junction pressures, which are part of that state (a cold
         # start costs the balanced layout about five times as much).
-        return network.outputs(self.network, st.y, self._x, full=full,
-                               guess=st.junction_guess() if full else None,
-                               mass_in_transit=st.mass_in_transit() if st.transit else 0.0)
+        return self.phys.network.outputs(self.network, st.y, self._x, full=full,
+                                         guess=st.junction_guess() if full else None,
+                                         mass_in_transit=st.mass_in_transit() if st.transit else 0.0)
 
     def _snapshot(self):
         # The stepper undoes a failed step itself (PneumaticStepper.step); only air in transit

@@ -657,13 +657,6 @@ def _forces(network, p, x):
             for i, c in enumerate(network._spring_consts)]
 
 
-def airspring_forces(network, y, x):
-    """The first four outputs of :func:`outputs` (the forces, bit for bit) and nothing else:
-    what a co-simulation master reads at most steps, for the price of four pressures (the
-    generated :meth:`PneumaticNetwork.forces`)."""
-    return network.forces(y, x)
-
-
 def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):
     """The pneumatic outputs at state ``y`` and compressions ``x`` as a list (see
     :func:`output_names`): forces [N], absolute pressures [Pa], air masses [kg], net valve flow

@@ -142,13 +142,9 @@ class PneumaticStepper:
         t0 = self.t
         before = self.y, list(self.p_junction), list(self.dp_junction)
         try:
-            if n == 1 and not self.transit:  # the usual case: one sub-step, no air in transit
-                self.y = self.network.substep(self.y, x, v, 0.0, H, None, self.p_junction,
-                                              self.dp_junction)[0]
-            else:
-                h = H / n
-                for i in range(n):
-                    self._substep(t0 + i * h, h, x, v, i * h)
+            h = H / n
+            for i in range(n):
+                self._substep(t0 + i * h, h, x, v, i * h)
             self.check_state()
         except (ValueError, ArithmeticError):
             # Without transport delay this undoes the step completely; with it the caller's
