@@ -12,12 +12,13 @@ from pathlib import Path
 
 from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
+from pneumaroll.errors import UserError
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
 
 
-class CLIError(Exception):
+class CLIError(UserError):
     """A user-facing error: printed as one line, exit code 2."""
 
 

@@ -25,6 +25,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2ValueReference)
 
 from pneumaroll.naming import did_you_mean
+from pneumaroll.errors import PneumarollError
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -33,7 +34,7 @@ _calloc = fmi2CallbackAllocateMemoryTYPE(("calloc", _libc))
 _free = fmi2CallbackFreeMemoryTYPE(("free", _libc))
 
 
-class FMUError(RuntimeError):
+class FMUError(PneumarollError, RuntimeError):
     """An FMI call failed or an FMU cannot be used.
 
     Attributes

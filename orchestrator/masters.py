@@ -39,9 +39,10 @@ from pneumaroll.signals import Constant
 
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .fmu import FMUError
+from pneumaroll.errors import PneumarollError
 
 
-class MasterError(RuntimeError):
+class MasterError(PneumarollError, RuntimeError):
     """The co-simulation cannot start (e.g. inconsistent initial state)."""
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pneumaroll.units import DEG, INCH, LBF, PSI
+from pneumaroll.errors import UserError
 
 UNITS = {
     "": 1.0, "m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": INCH, "s": 1.0, "ms": 1e-3,
@@ -11,7 +12,7 @@ UNITS = {
 }
 
 
-class QuantityError(ValueError):
+class QuantityError(UserError):
     """A value with an unknown unit or that is not a number."""
 
 

@@ -20,13 +20,14 @@ from .coupling import CoupledFMUs
 from .masters import ALGORITHMS
 from .parameters import resolve
 from .scenarios import Scenario, load
+from pneumaroll.errors import UserError
 
 FMU_NAMES = {"truck": "TruckMultibody", "oe": "PneumaticSuspensionOE",
              "balanced": "PneumaticSuspensionBalanced"}
 SUSPENSIONS = ("oe", "balanced")
 
 
-class RunError(ValueError):
+class RunError(UserError):
     """A run cannot be set up (bad argument, missing FMU ...); one line, names the problem."""
 
 

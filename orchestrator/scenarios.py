@@ -34,13 +34,14 @@ from pneumaroll.truck import ALL_CORNERS
 
 from .quantities import QuantityError, quantity
 from .tomlfile import read_toml
+from pneumaroll.errors import UserError
 
 BUILTIN_DIR = Path(__file__).parent / "scenarios"
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
 KINDS = ("vehicle", "airspring-bench", "valve-bench")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError):
     """A scenario is unknown or malformed; the message names the file and the problem."""
 
 

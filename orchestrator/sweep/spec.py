@@ -53,9 +53,10 @@ from ..quantities import QuantityError, quantity
 from ..run import SUSPENSIONS
 from ..scenarios import Scenario, ScenarioError, load
 from ..tomlfile import read_toml
+from pneumaroll.errors import UserError
 
 
-class SweepError(ValueError):
+class SweepError(UserError):
     """A sweep spec is malformed or a sweep cannot start; one line naming the file and key."""
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .naming import did_you_mean
+from .errors import UserError
 
 CORNERS = ("ml", "mr", "rl", "rr")
 """Drive-axle airspring corners, in the order used by every coupling vector."""
@@ -22,7 +23,7 @@ SOURCES = ("tank", "atmosphere")
 NODE_KINDS = ("airspring", "volume", "junction")
 
 
-class LayoutError(ValueError):
+class LayoutError(UserError):
     """A layout description is inconsistent; the message names the offending item."""
 
 

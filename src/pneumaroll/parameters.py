@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from . import constants
 from .naming import did_you_mean
+from .errors import UserError
 
 _CHECKS = {
     "positive": (lambda v: v > 0, "must be > 0"),
@@ -43,7 +44,7 @@ def parameter(default, unit, description, *, check="positive", assumed=False):
         "unit": unit, "description": description, "check": check, "assumed": assumed})
 
 
-class ParameterError(ValueError):
+class ParameterError(UserError):
     """A parameter value or name is invalid; the message names the parameter."""
 
 

@@ -20,6 +20,7 @@ import math
 from collections import deque
 
 from .layout import CORNERS
+from .errors import PneumarollError
 
 
 def _safe_stroke(spring):
@@ -36,7 +37,7 @@ def _safe_stroke(spring):
     return (-r, r) if r > 0.0 else (0.0, 0.0)
 
 
-class PhysicsError(ValueError):
+class PhysicsError(PneumarollError, ValueError):
     """A state or input left the model's domain; the message names the variable and value."""
 
 
