@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 FMUDIR := build/fmus
 
-.PHONY: venv fmus test demo bench clean
+.PHONY: venv fmus test wheel-check demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,11 @@ fmus: $(STAMP)
 
 test: fmus
 	$(BIN)/python -m pytest -q
+
+# The wheel in a fresh virtual environment, run from outside the checkout (.ci/wheel-check);
+# its FMUs are compared with those of build/fmus.
+wheel-check: fmus
+	PYTHON=$(PYTHON) .ci/wheel-check
 
 demo: fmus
 	$(BIN)/pneumaroll compare cornering s-turn bump airspring-bench valve-bench --out results

@@ -1,7 +1,7 @@
 """Build the three pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
 
-Each FMU carries the exact sources it was built from: the physics package (``src/pneumaroll``)
-and the FMI glue (``bundle.py``, ``slave_support.py``, ``units.py`` of this folder) are copied
+Each FMU carries the exact sources it was built from: the installed physics package
+(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (``bundle.py``, ``slave_support.py``, ``units.py`` of this folder) are copied
 into ``resources/`` under names unique to a hash of all those sources (see :mod:`.bundle`).
 
 The build runs ``pythonfmu``'s builder in a subprocess: the builder imports the slave script,
@@ -17,13 +17,31 @@ import string
 import subprocess
 import sys
 import tempfile
+from importlib import resources
 from pathlib import Path
 
+from .archive import normalize_archive
+from .atomic import atomic_path
 from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
 
-HERE = Path(__file__).resolve().parent
-PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
+
+def package_folder(package):
+    """The folder an installed ``package`` is imported from (:mod:`importlib.resources`): the
+    source tree of an editable install or ``site-packages`` of a wheel alike."""
+    folder = resources.files(package)
+    if not isinstance(folder, Path):  # a zip import: a build copies real files
+        raise ImportError(f"{package} is not installed as a folder ({folder}); an FMU build "
+                          f"needs its source files")
+    return folder
+
+
+HERE = package_folder(__package__)
+PHYSICS_DIR = package_folder("pneumaroll")
+"""The physics the FMUs bundle: the installed ``pneumaroll`` package itself."""
+FMI_LAYERS = ("fmus", "orchestrator")
+"""Subpackages of ``pneumaroll`` that are not physics; installed from a wheel they sit inside
+:data:`PHYSICS_DIR`, and are never bundled."""
 GLUE_FILES = ("__init__.py", "bundle.py", "slave_support.py", "units.py")
 
 SCRIPT_TEMPLATE = HERE / "slave_script.template"
@@ -60,27 +78,44 @@ BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 """Capability flags passed to pythonfmu; they agree with the slaves' own ``to_xml``."""
 
 
+def _not_bundled(folder, names):
+    """``shutil.copytree`` filter of the physics copy: bytecode and the FMI layers."""
+    top = Path(folder) == PHYSICS_DIR
+    return {n for n in names
+            if n == "__pycache__" or n.endswith(".pyc") or (top and n in FMI_LAYERS)}
+
+
 def physics_sources():
-    """The physics package's source files, sorted (``__pycache__`` excluded)."""
-    return sorted(p for p in PHYSICS_DIR.rglob("*.py") if "__pycache__" not in p.parts)
+    """The physics package's source files, sorted (``__pycache__`` and FMI layers excluded)."""
+    return sorted(p for p in PHYSICS_DIR.rglob("*.py")
+                  if "__pycache__" not in p.parts
+                  and p.relative_to(PHYSICS_DIR).parts[0] not in FMI_LAYERS)
 
 
 def source_files():
     """Every file whose content goes into an FMU: physics, FMI glue and the slave scripts."""
-    return physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, Path(__file__)]
+    return physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, HERE / "build.py"]
 
 
 def source_hash():
     """First 12 hex digits of the SHA-256 over the relative names and contents of
     :func:`source_files`; it names the bundled modules."""
     digest = hashlib.sha256()
-    root = HERE.parent
     for path in source_files():
-        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(import_path(path).encode())
         digest.update(b"\0")
         digest.update(path.read_bytes())
         digest.update(b"\0")
     return digest.hexdigest()[:12]
+
+
+def import_path(path):
+    """The name of a source file by import path (``pneumaroll/fmus/build.py``), the same for
+    an editable install and a wheel, so that both give the same hash."""
+    for package, folder in (("pneumaroll/fmus", HERE), ("pneumaroll", PHYSICS_DIR)):
+        if path.is_relative_to(folder):  # the FMU layer first: a wheel nests it in pneumaroll
+            return f"{package}/{path.relative_to(folder).as_posix()}"
+    raise ValueError(f"{path} is not a source of the FMUs")
 
 
 def manifest(h):
@@ -92,7 +127,7 @@ def _stage(stage, name, h):
     """Lay out the FMU's future resources folder; returns (staged script, project files)."""
     m = manifest(h)
     physics = stage / m["physics"]
-    shutil.copytree(PHYSICS_DIR, physics, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    shutil.copytree(PHYSICS_DIR, physics, ignore=_not_bundled)
     glue = stage / m["support"]
     glue.mkdir()
     for glue_file in GLUE_FILES:
@@ -136,7 +171,7 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
                                f"{lines[-1] if lines else 'no output'}\n{proc.stderr}")
         if finish is not None:
             finish(built)
-        from pneumaroll.orchestrator.storage import atomic_path
+        normalize_archive(built)  # same sources, same bytes: a sweep's resume survives a rebuild
         with atomic_path(target) as partial:
             shutil.copyfile(built, partial)
     return target

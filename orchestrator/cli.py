@@ -14,6 +14,8 @@ from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
 from pneumaroll.errors import UserError
 
+from .argtypes import positive
+
 EXIT_USAGE = 2
 EXIT_FAILED = 1
 
@@ -55,16 +57,6 @@ def _parse_sets(items):
         except ValueError:
             out[name.strip()] = value
     return out
-
-
-def _positive(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
 
 
 # ---------------------------------------------------------------------------- commands
@@ -148,7 +140,7 @@ def build_parser():
 
     def common(p):
         p.add_argument("--algorithm", default="jacobi", choices=list(ALGORITHMS))
-        p.add_argument("--step", type=_positive, help="communication step H [s] (default: the scenario's)")
+        p.add_argument("--step", type=positive, help="communication step H [s] (default: the scenario's)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
@@ -157,7 +149,7 @@ def build_parser():
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
     p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
-    p.add_argument("--stop-time", type=_positive)
+    p.add_argument("--stop-time", type=positive)
     p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1),
                    help="input extrapolation order of the master (0 hold, 1 linear)")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
@@ -172,12 +164,10 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_compare)
 
-    for name, module in (("sweep", "sweep"), ("bench", "bench")):
-        try:
-            mod = __import__(f"pneumaroll.orchestrator.{module}", fromlist=["register"])
-        except ImportError:
-            continue
-        mod.register(sub)
+    from .bench import register as register_bench
+    from .sweep import register as register_sweep
+    for register in (register_sweep, register_bench):  # sub-commands defined in their modules
+        register(sub)
     return parser
 
 
@@ -187,13 +177,9 @@ def _user_errors():
     from .run import RunError
     from .scenarios import ScenarioError
     from .masters import MasterError
-    try:
-        from .sweep import SweepError
-        extra = (SweepError,)
-    except ImportError:
-        extra = ()
+    from .sweep import SweepError
     return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError) + extra
+            FMUError, MasterError, SweepError)
 
 
 def main(argv=None):

@@ -24,6 +24,7 @@ path, relative to the scenario file) with ``column``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,7 @@ from .quantities import QuantityError, quantity
 from .tomlfile import read_toml
 from pneumaroll.errors import UserError
 
-BUILTIN_DIR = Path(__file__).parent / "scenarios"
+BUILTIN_DIR = resources.files(__package__) / "scenarios"  # package data, wherever installed
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
 KINDS = ("vehicle", "airspring-bench", "valve-bench")
 

@@ -1,4 +1,4 @@
-"""Writing results atomically: a temporary file in the target folder, then ``os.replace``.
+"""Writing results (text, JSON, CSV, figures) atomically, with :func:`~pneumaroll.fmus.atomic.atomic_path`.
 
 A reader therefore sees either the previous complete file or the new complete file, never a
 half-written one, even if the writer is killed mid-write.
@@ -7,38 +7,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-
-def _umask():
-    mask = os.umask(0)  # reading the umask means setting it; put it straight back
-    os.umask(mask)
-    return mask
-
-
-@contextmanager
-def atomic_path(path):
-    """Yield a temporary path next to ``path``; on success it is renamed onto ``path``.
-
-    The file ends up with the mode an ordinary new file gets (0666 less the umask), not the
-    private 0600 of the temporary file: results and FMUs are read by other users and tools.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+from pneumaroll.fmus.atomic import atomic_path
 
 
 def write_text(path, text):
