@@ -56,9 +56,9 @@ def valve_bench(params, port_pressures_gauge=(29 * 6894.757, 44 * 6894.757, 58 *
 def run_bench(scenario, suspension, params):
     b = scenario.bench
     if scenario.kind == "airspring-bench":
-        return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude"),
+        return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude", "m"),
                                int(b.get("points", 401)), scenario.stop_time)
-    return valve_bench(params, [quantity(p, "bench.port_pressures_gauge") for p in
+    return valve_bench(params, [quantity(p, "bench.port_pressures_gauge", "Pa") for p in
                                 b.get("port_pressures_gauge", ["29 psi", "44 psi", "58 psi"])],
-                       quantity(b.get("arm_range", 0.0254), "bench.arm_range"),
+                       quantity(b.get("arm_range", 0.0254), "bench.arm_range", "m"),
                        int(b.get("points", 401)), scenario.stop_time)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -102,7 +103,8 @@ def cmd_run(args):
     bar = factory(f"{scenario.name} {args.suspension}", args.stop_time or scenario.stop_time) if factory else None
     try:
         result = run(scenario, args.suspension, algorithm=args.algorithm, step=args.step,
-                     stop_time=args.stop_time, overrides=_parse_sets(args.set),
+                     stop_time=args.stop_time, output_interval=args.output_interval,
+                     overrides=_parse_sets(args.set),
                      extrapolation=args.extrapolation, fmu_dir=args.fmu_dir,
                      truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
                      progress=bar.update_to if bar else None, debug_logging=args.debug)
@@ -122,6 +124,7 @@ def cmd_run(args):
 def cmd_compare(args):
     from .compare import compare
     out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
+                  output_interval=args.output_interval,
                   overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
                   progress_factory=_progress_factory(args.quiet),
                   log=lambda m: print(m, file=sys.stderr))
@@ -148,7 +151,10 @@ def build_parser():
 
     def common(p):
         p.add_argument("--algorithm", default="jacobi", choices=list(ALGORITHMS))
-        p.add_argument("--step", type=_positive, help="communication step H [s] (default: the scenario's)")
+        p.add_argument("--step", type=_positive, help="communication step H [s] (default: the scenario's); must divide the stop time")
+        p.add_argument("--output-interval", type=_positive,
+                       help="recorded sample spacing [s], a whole number of steps (default: the "
+                            "scenario's, or the nearest finer one the step divides)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
@@ -172,12 +178,16 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_compare)
 
-    for name, module in (("sweep", "sweep"), ("bench", "bench")):
+    for name, module in (("sweep", "sweep"), ("bench", "bench"), ("params", "params_listing")):
         try:
             mod = __import__(f"pneumaroll.orchestrator.{module}", fromlist=["register"])
         except ImportError:
             continue
         mod.register(sub)
+    for command in sub.choices.values():
+        # Global options work after the subcommand too; SUPPRESS keeps the value given before it.
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show tracebacks and FMU debug logs")
     return parser
 
 
@@ -192,7 +202,7 @@ def _user_errors():
         extra = (SweepError,)
     except ImportError:
         extra = ()
-    return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
+    return (UserError, CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
             FMUError, MasterError) + extra
 
 
@@ -213,6 +223,12 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("pneumaroll: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader (``| head``) went away: stop quietly, and keep Python's final flush of
+        # stdout from raising again at exit.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

@@ -53,7 +53,7 @@ def report(verdicts, summaries, settings):
 
 
 def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, fmu_dir=None,
-            progress_factory=None, log=print):
+            progress_factory=None, log=print, output_interval=None):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
 
     Returns
@@ -71,7 +71,7 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
             progress = progress_factory(f"{scenario.name} {layout}", scenario.stop_time) if progress_factory else None
             try:
                 result = run(scenario, layout, algorithm=algorithm, step=step, overrides=overrides,
-                             fmu_dir=fmu_dir, progress=progress.update_to if progress else None)
+                             fmu_dir=fmu_dir, output_interval=output_interval, progress=progress.update_to if progress else None)
             finally:
                 if progress:
                     progress.close()

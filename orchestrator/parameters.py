@@ -16,8 +16,8 @@ from .quantities import quantity
 PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams}
 
 
-def _value(name, value, cls):
-    default = next(f[1] for f in cls.table() if f[0] == name)
+def _value(name, value, cls, dotted=None):
+    default, unit = next((f[1], f[2]) for f in cls.table() if f[0] == name)
     if isinstance(default, bool):
         if isinstance(value, str):
             low = value.strip().lower()
@@ -27,7 +27,17 @@ def _value(name, value, cls):
                 return False
             raise ParameterError(f"{name}: expected true or false, got {value!r}")
         return bool(value)
-    return quantity(value, name)
+    return quantity(value, dotted or name, unit, default)
+
+
+def unit_of(dotted):
+    """``(SI unit, default)`` of a parameter by dotted name; ``(None, None)`` if unknown."""
+    prefix, _, name = str(dotted).partition(".")
+    cls = PREFIXES.get(prefix)
+    for row in (cls.table() if cls else []):
+        if row[0] == name:
+            return row[2], row[1]
+    return None, None
 
 
 def split_overrides(overrides, check=True):
@@ -48,7 +58,7 @@ def split_overrides(overrides, check=True):
             raise ParameterError(f"unknown parameter {dotted!r}{hint}")
         target = truck if prefix == "truck" else pneu
         if name in cls.names():
-            target[name] = _value(name, value, cls)
+            target[name] = _value(name, value, cls, str(dotted))
         else:  # a parameter of a swapped-in FMU: numbers (with units) or booleans as given
             target[name] = value if isinstance(value, bool) else quantity(value, str(dotted))
     return truck, pneu

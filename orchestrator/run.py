@@ -17,6 +17,7 @@ from pneumaroll.naming import did_you_mean
 
 from . import benches
 from .coupling import CoupledFMUs
+from .grid import check_step, output_interval_for
 from .masters import ALGORITHMS
 from .parameters import resolve
 from .scenarios import Scenario, load
@@ -69,9 +70,32 @@ def versions():
     return out
 
 
+def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation):
+    """The scenario with the run's step, stop time and output interval, checked together;
+    options the algorithm cannot honour are refused rather than recorded as used."""
+    if algorithm == "monolithic" and scenario.kind == "vehicle":
+        if step is not None:
+            raise RunError("--step does not apply to --algorithm monolithic (an adaptive "
+                           "integrator with its own step control); leave it out")
+        if extrapolation:
+            raise RunError("--extrapolation does not apply to --algorithm monolithic (there is "
+                           "no coupling to extrapolate); leave it out")
+    if scenario.kind != "vehicle":
+        return scenario.replace(stop_time=stop_time or scenario.stop_time)
+    stop_time = stop_time or scenario.stop_time
+    step = step or scenario.step
+    if algorithm == "monolithic":
+        interval = output_interval or scenario.output_interval
+        check_step(interval, stop_time, "output interval")
+    else:
+        interval = output_interval_for(step, stop_time, output_interval or scenario.output_interval,
+                                       explicit=output_interval is not None)
+    return scenario.replace(step=step, stop_time=stop_time, output_interval=interval)
+
+
 def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
         overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False, system=None):
+        progress=None, debug_logging=False, system=None, output_interval=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -88,6 +112,9 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
         Input extrapolation order of the co-simulation masters.
     truck_fmu, pneumatics_fmu : path, optional
         Use these FMUs instead of the built ones (checked for the coupling interface).
+    output_interval : float, optional
+        Record every this many seconds; must be a whole number of steps dividing the run
+        (without it, the scenario's interval, or the nearest finer one the step divides).
     system : CoupledFMUs, optional
         Reuse this already instantiated FMU pair (freshly built or ``reset()`` by the caller)
         instead of instantiating one; it is left alive for the caller to reuse or free.  The
@@ -100,15 +127,15 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
-    if step is not None or stop_time is not None:
-        scenario = scenario.replace(step=step or scenario.step,
-                                    stop_time=stop_time or scenario.stop_time)
+    scenario = _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation)
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
     truck_params, pneu_params, truck_start, pneu_start = resolve(
         suspension, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
     meta = {"scenario": scenario.name, "scenario_source": scenario.source,
-            "suspension": suspension, "algorithm": algorithm, "step": scenario.step,
+            "suspension": suspension, "algorithm": algorithm,
+            "step": None if algorithm == "monolithic" else scenario.step,
+            "output_interval": scenario.output_interval,
             "stop_time": scenario.stop_time, "extrapolation": extrapolation,
             "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
             "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}

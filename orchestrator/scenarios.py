@@ -39,6 +39,17 @@ from pneumaroll.errors import UserError
 BUILTIN_DIR = Path(__file__).parent / "scenarios"
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
 KINDS = ("vehicle", "airspring-bench", "valve-bench")
+INPUT_UNITS = {"a_y": "m/s2", **{f"z_r_{c}": "m" for c in ALL_CORNERS}}
+"""SI unit of each truck input: lateral acceleration and road heights."""
+FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration": "s",
+               "frequency": "Hz", "periods": "1", "time": "s"}
+"""SI unit of the signal fields that are not in the unit of the input itself."""
+TIME_KEYS = ("stop_time", "step", "output_interval", "settle_from")
+
+
+def field_unit(input_name, field_name):
+    """The SI unit of field ``field_name`` of a signal driving ``input_name`` (``"s"``, ``"m"``)."""
+    return FIELD_UNITS.get(field_name, INPUT_UNITS.get(input_name))
 
 
 class ScenarioError(UserError):
@@ -117,10 +128,10 @@ def from_dict(doc, base_dir=Path("."), source=""):
         if name not in TRUCK_INPUTS:
             hint = did_you_mean(name, TRUCK_INPUTS)
             raise ScenarioError(f"unknown input {name!r}{hint}")
-        inputs[name] = build_signal(spec, f"inputs.{name}", base_dir)
-    stop_time = quantity(doc.get("stop_time", 10.0), "stop_time")
-    step = quantity(doc.get("step", 1e-3), "step")
-    output_interval = quantity(doc.get("output_interval", 0.01), "output_interval")
+        inputs[name] = build_signal(spec, f"inputs.{name}", base_dir, INPUT_UNITS[name])
+    stop_time = quantity(doc.get("stop_time", 10.0), "stop_time", "s")
+    step = quantity(doc.get("step", 1e-3), "step", "s")
+    output_interval = quantity(doc.get("output_interval", 0.01), "output_interval", "s")
     if not stop_time > 0:
         raise ScenarioError("stop_time must be > 0")
     if not 0 < step <= stop_time:
@@ -132,7 +143,7 @@ def from_dict(doc, base_dir=Path("."), source=""):
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
         stop_time=stop_time, step=step, output_interval=output_interval,
-        settle_from=quantity(doc.get("settle_from", 0.0), "settle_from"), inputs=inputs,
+        settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"), inputs=inputs,
         parameters=dict(doc.get("parameters", {})), suspensions=suspensions,
         bench=dict(doc.get("bench", {})), source=source)
 
@@ -143,35 +154,70 @@ _SIGNAL_FIELDS = {
     "sine": (signals.Sine, {"amplitude", "frequency", "t_start", "periods"}),
     "half-sine": (signals.HalfSineBump, {"height", "t_start", "duration"}),
 }
+SIGNAL_TYPES = tuple(_SIGNAL_FIELDS) + ("table", "sum")
 
 
-def build_signal(spec, where, base_dir=Path(".")):
-    """A signal callable from its TOML description."""
+def _required(cls):
+    import dataclasses
+    return {f.name for f in dataclasses.fields(cls)
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
+
+
+def _unit(input_unit, field_name):
+    return FIELD_UNITS.get(field_name, input_unit)
+
+
+def build_signal(spec, where, base_dir=Path("."), unit=None):
+    """A signal callable from its TOML description; ``unit`` is the SI unit of the input it
+    drives (values with units are converted to it and refused in another dimension)."""
     if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
-        return signals.Constant(quantity(spec, where))
+        return signals.Constant(quantity(spec, where, unit))
     if not isinstance(spec, dict) or "type" not in spec:
-        raise ScenarioError(f"{where}: a signal needs a 'type' ({', '.join(list(_SIGNAL_FIELDS) + ['table', 'sum'])})")
+        raise ScenarioError(f"{where}: a signal needs a 'type' (one of {', '.join(SIGNAL_TYPES)})")
     kind = spec["type"]
     fields = {k: v for k, v in spec.items() if k != "type"}
     if kind == "sum":
-        return signals.Sum(tuple(build_signal(t, f"{where}.terms[{i}]", base_dir)
-                                 for i, t in enumerate(fields.get("terms", []))))
+        terms = fields.get("terms")
+        if not isinstance(terms, list) or not terms:
+            raise ScenarioError(f"{where}: a sum needs 'terms', a list of signals")
+        return signals.Sum(tuple(build_signal(t, f"{where}.terms[{i}]", base_dir, unit)
+                                 for i, t in enumerate(terms)))
     if kind == "table":
-        return _table(fields, where, base_dir)
+        return _table(fields, where, base_dir, unit)
     if kind not in _SIGNAL_FIELDS:
-        hint = did_you_mean(str(kind), list(_SIGNAL_FIELDS) + ["table", "sum"])
-        raise ScenarioError(f"{where}: unknown signal type {kind!r}{hint}")
+        hint = did_you_mean(str(kind), SIGNAL_TYPES)
+        raise ScenarioError(f"{where}: unknown signal type {kind!r} (valid types: "
+                            f"{', '.join(SIGNAL_TYPES)}){hint}")
     cls, allowed = _SIGNAL_FIELDS[kind]
     extra = set(fields) - allowed
     if extra:
         raise ScenarioError(f"{where}: unknown field {sorted(extra)[0]!r} for {kind} (fields: {', '.join(sorted(allowed))})")
-    try:
-        return cls(**{k: quantity(v, f"{where}.{k}") for k, v in fields.items()})
-    except TypeError as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
+    missing = _required(cls) - set(fields)
+    if missing:
+        raise ScenarioError(f"{where}: a {kind} signal needs {', '.join(repr(m) for m in sorted(missing))} "
+                            f"(fields: {', '.join(sorted(allowed))})")
+    values = {k: quantity(v, f"{where}.{k}", _unit(unit, k)) for k, v in fields.items()}
+    problem = _signal_problem(kind, values)
+    if problem:
+        raise ScenarioError(f"{where}: {problem}")
+    return cls(**values)
 
 
-def _table(fields, where, base_dir):
+def _signal_problem(kind, v):
+    """What makes a signal's fields unusable, or ``""``."""
+    if kind == "trapezoid":
+        if v.get("ramp", 0.2) < 0:
+            return "ramp must be >= 0"
+        if v["t_off"] < v["t_on"]:
+            return f"t_off ({v['t_off']} s) must not be before t_on ({v['t_on']} s)"
+    if kind == "sine" and not (v["frequency"] > 0 and v.get("periods", 1.0) > 0):
+        return "frequency and periods must be > 0"
+    if kind == "half-sine" and not v["duration"] > 0:
+        return "duration must be > 0"
+    return ""
+
+
+def _table(fields, where, base_dir, unit=None):
     if "file" in fields:
         from fmpy.util import read_csv
         path = (Path(base_dir) / fields["file"]).resolve()
@@ -183,12 +229,19 @@ def _table(fields, where, base_dir):
         names = data.dtype.names
         if column not in names:
             raise ScenarioError(f"{where}: table {path.name} has no column {column!r} (has {', '.join(names[1:])})")
-        return signals.Table(tuple(data[names[0]]), tuple(data[column] * quantity(fields.get("scale", 1.0))))
+        return signals.Table(tuple(data[names[0]]),
+                             tuple(data[column] * quantity(fields.get("scale", 1.0), f"{where}.scale", unit)))
+    if not all(isinstance(fields.get(k, []), list) for k in ("time", "value")):
+        raise ScenarioError(f"{where}: a table's 'time' and 'value' are lists of numbers")
     try:
-        time = [quantity(t, f"{where}.time") for t in fields["time"]]
-        value = [quantity(v, f"{where}.value") for v in fields["value"]]
+        time = [quantity(t, f"{where}.time", "s") for t in fields["time"]]
+        value = [quantity(v, f"{where}.value", unit) for v in fields["value"]]
     except KeyError as exc:
         raise ScenarioError(f"{where}: a table needs {exc.args[0]!r} (or 'file' and 'column')") from None
+    if len(time) != len(value) or len(time) < 1:
+        raise ScenarioError(f"{where}: a table needs as many 'time' as 'value' entries (at least one)")
+    if any(b < a for a, b in zip(time, time[1:])):
+        raise ScenarioError(f"{where}: table times must not decrease")
     return signals.Table(tuple(time), tuple(value))
 
 

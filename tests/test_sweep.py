@@ -90,7 +90,7 @@ def test_grid_cases_and_random_expand_and_dedupe(tmp_path):
     ('[parameters]\n"pneumatics.hose_diameterr" = [0.006]\n', "did you mean 'pneumatics.hose_diameter'"),
     ('[parameters]\n"truck.rphi" = [1.0]\n', "did you mean 'truck.r_phi'"),
     ('[parameter]\n"truck.r_phi" = [1.0]\n', "did you mean 'parameters'"),
-    ('[parameters]\n"pneumatics.dead_band" = ["4 furlongs"]\n', "unknown unit"),
+    ('[parameters]\n"pneumatics.dead_band" = ["4 blorps"]\n', "unknown unit"),
     ('[parameters]\n"pneumatics.dead_band" = [-0.004]\n', "dead_band"),
     ('[parameters]\n"scenario.a_y.amplitud" = [-1.0]\n', "did you mean 'amplitude'"),
     ('figures = ["peak_rol_deg"]\n', "did you mean 'peak_roll_deg'"),

@@ -47,11 +47,12 @@ import numpy as np
 from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 
+from ..grid import GridError, check_step
 from ..masters import ALGORITHMS
-from ..parameters import resolve, split_overrides
+from ..parameters import resolve, split_overrides, unit_of
 from ..quantities import QuantityError, quantity
 from ..run import SUSPENSIONS
-from ..scenarios import Scenario, ScenarioError, load
+from ..scenarios import Scenario, ScenarioError, field_unit, load
 from ..tomlfile import read_toml
 from pneumaroll.errors import UserError
 
@@ -175,8 +176,13 @@ def _value(dotted, value, where):
     """A value in SI: numbers pass, ``"6 mm"`` converts, booleans stay booleans."""
     if isinstance(value, bool):
         return value
+    if str(dotted).startswith("scenario."):
+        parts = str(dotted).split(".")
+        unit, default = (field_unit(parts[1], parts[2]) if len(parts) == 3 else None), None
+    else:
+        unit, default = unit_of(dotted)
     try:
-        return quantity(value, dotted)
+        return quantity(value, dotted, unit, default)
     except QuantityError as exc:
         raise _err(where, str(exc)) from None
 
@@ -305,9 +311,9 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     if algorithm not in ALGORITHMS:
         raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
     try:
-        step = quantity(doc.get("step", scenario.step), "step")
-        stop_time = quantity(doc.get("stop_time", scenario.stop_time), "stop_time")
-        time_limit = quantity(doc.get("time_limit", DEFAULT_TIME_LIMIT), "time_limit")
+        step = quantity(doc.get("step", scenario.step), "step", "s")
+        stop_time = quantity(doc.get("stop_time", scenario.stop_time), "stop_time", "s")
+        time_limit = quantity(doc.get("time_limit", DEFAULT_TIME_LIMIT), "time_limit", "s")
     except QuantityError as exc:
         raise _err(where, str(exc)) from None
     if not (0 < step <= stop_time):
@@ -317,6 +323,15 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     extrapolation = doc.get("extrapolation", 0)
     if extrapolation not in (0, 1):
         raise _err(f"{where}: extrapolation", "must be 0 or 1")
+    if algorithm == "monolithic":
+        for key, unused in (("step", "step" in doc), ("extrapolation", extrapolation != 0)):
+            if unused:
+                raise _err(f"{where}: {key}", "does not apply to algorithm 'monolithic'; leave it out")
+    else:
+        try:  # every case has this grid: refuse it before any case runs
+            check_step(step, stop_time, "step")
+        except GridError as exc:
+            raise _err(where, str(exc)) from None
     figures = tuple(doc.get("figures", DEFAULT_FIGURES))
     known = key_figure_names()
     for f in figures:

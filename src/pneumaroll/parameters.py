@@ -24,7 +24,7 @@ _CHECKS = {
 }
 
 
-def parameter(default, unit, description, *, check="positive", assumed=False):
+def parameter(default, unit, description, *, check="positive", assumed=False, limits=None):
     """Declare one parameter: its default, SI unit, description and validity check.
 
     Parameters
@@ -39,9 +39,23 @@ def parameter(default, unit, description, *, check="positive", assumed=False):
         Validity rule applied on construction.
     assumed : bool
         True where the paper gives no value and this is a documented default.
+    limits : tuple of float, optional
+        ``(lowest, highest)`` valid value (inclusive, SI), beyond ``check``: where a value is
+        legal in sign but outside what the model is meant for (or would never finish).
     """
     return field(default=default, metadata={
-        "unit": unit, "description": description, "check": check, "assumed": assumed})
+        "unit": unit, "description": description, "check": check, "assumed": assumed,
+        "limits": limits})
+
+
+def valid_range(metadata, default=None):
+    """The valid range of a parameter as text: ``"> 0"``, ``"[1e-05, 0.01]"``, ``"true/false"``."""
+    if isinstance(default, bool):
+        return "true/false"
+    if metadata.get("limits"):
+        lo, hi = metadata["limits"]
+        return f"[{lo:g}, {hi:g}]"
+    return {"positive": "> 0", "nonnegative": ">= 0", "open_unit": "(0, 1)", "any": "any"}[metadata["check"]]
 
 
 class ParameterError(UserError):
@@ -69,6 +83,10 @@ class ParameterSet:
             ok, rule = _CHECKS[f.metadata["check"]]
             if not ok(value):
                 raise ParameterError(f"{f.name} {rule}, got {value!r}")
+            limits = f.metadata.get("limits")
+            if limits and not limits[0] <= value <= limits[1]:
+                raise ParameterError(f"{f.name} must lie in {valid_range(f.metadata)} "
+                                     f"{f.metadata['unit']}, got {value!r}")
             object.__setattr__(self, f.name, value)
         self._check_consistency()
 
@@ -80,6 +98,11 @@ class ParameterSet:
         """Rows ``(name, default, unit, description, assumed)`` for every parameter."""
         return [(f.name, f.default, f.metadata["unit"], f.metadata["description"],
                  f.metadata["assumed"]) for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def ranges(cls):
+        """``{name: valid range as text}`` for every parameter."""
+        return {f.name: valid_range(f.metadata, f.default) for f in dataclasses.fields(cls)}
 
     @classmethod
     def names(cls):
@@ -117,7 +140,7 @@ class PneumaticParams(ParameterSet):
     h0: float = parameter(0.254, "m", "Airspring design height; 10 in")
     k_area: float = parameter(0.7874, "1/m", "Effective-area gradient per unit compression, A = A0 (1 + k x); 0.02 /in")
     V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 750 in3; range 0.008-0.016)", assumed=True)
-    n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True)
+    n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True, limits=(1.0, 1.67))
     radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True)
     tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi")
     T0: float = parameter(constants.T_REF, "K", "Initial air temperature; 68 F")
@@ -133,7 +156,9 @@ class PneumaticParams(ParameterSet):
     hose_roughness: float = parameter(1.2e-7, "m", "Hose absolute roughness (hydraulically smooth: Blasius applies)", check="nonnegative")
     transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed-step integrator only)", check="any")
     lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
-    max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True)
+    max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True, limits=(1e-6, 1e-2))
+    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in; checked after a run, no end-stop force)", assumed=True)
+    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in; checked after a run, no end-stop force)", assumed=True)
 
     LAYOUT_DEFAULTS = {
         "oe": {"dead_band": 0.008, "hose_diameter": 0.006},

@@ -1,0 +1,76 @@
+"""``pneumaroll params``: every parameter of the truck and pneumatic FMUs, from the physics'
+parameter tables (the same tables that define the FMUs' parameters and check ``--set``)."""
+from __future__ import annotations
+
+import json
+
+from pneumaroll.parameters import PneumaticParams, TruckParams
+from pneumaroll.units import DISPLAY_UNITS
+
+LAYOUTS = ("oe", "balanced")
+
+
+def _display(value, unit):
+    """``(value in the paper's display unit, that unit)``; SI where the paper has none."""
+    if isinstance(value, bool) or unit not in DISPLAY_UNITS:
+        return value, unit
+    name, factor = DISPLAY_UNITS[unit]
+    return value / factor, name
+
+
+def rows(suspension=None):
+    """One dict per parameter: ``name`` (dotted), ``si_unit``, ``display_unit``, ``default``
+    (SI; per layout for the pneumatics when ``suspension`` is None), ``default_display``,
+    ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI)."""
+    layouts = (suspension,) if suspension else LAYOUTS
+    out = []
+    for prefix, cls in (("truck", TruckParams), ("pneumatics", PneumaticParams)):
+        ranges = cls.ranges()
+        for name, default, unit, description, assumed in cls.table():
+            if prefix == "pneumatics":
+                per_layout = {lay: getattr(cls.for_layout(lay), name) for lay in layouts}
+            else:
+                per_layout = {lay: default for lay in layouts}
+            values = list(per_layout.values())
+            value = values[0] if all(v == values[0] for v in values) else per_layout
+            shown = ({k: _display(v, unit)[0] for k, v in value.items()}
+                     if isinstance(value, dict) else _display(value, unit)[0])
+            out.append({"name": f"{prefix}.{name}", "si_unit": unit or "-",
+                        "display_unit": _display(1.0, unit)[1] or "-", "default": value,
+                        "default_display": shown, "source": "assumed" if assumed else "paper",
+                        "description": description, "valid_range": ranges[name]})
+    return out
+
+
+def _text(value):
+    if isinstance(value, dict):
+        return " / ".join(f"{k} {_text(v)}" for k, v in value.items())
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return f"{value:.6g}"
+
+
+def render(table):
+    """A plain-text table: one line per parameter and its description on the next."""
+    lines = [f"{'parameter':32s} {'default (SI)':>26s} {'SI':>8s} {'display':>26s} {'unit':>9s} "
+             f"{'source':8s} valid range"]
+    for r in table:
+        lines.append(f"{r['name']:32s} {_text(r['default']):>26s} {r['si_unit']:>8s} "
+                     f"{_text(r['default_display']):>26s} {r['display_unit']:>9s} "
+                     f"{r['source']:8s} {r['valid_range']}")
+        lines.append(f"    {r['description']}")
+    return "\n".join(lines)
+
+
+def cmd_params(args):
+    table = rows(args.suspension)
+    print(json.dumps(table, indent=1) if args.json else render(table))
+    return 0
+
+
+def register(sub):
+    """Add the ``params`` subcommand to the CLI's subparsers."""
+    p = sub.add_parser("params", help="list every parameter: units, defaults, source, valid range")
+    p.add_argument("--suspension", choices=LAYOUTS, help="pneumatic defaults of this layout only")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_params)
