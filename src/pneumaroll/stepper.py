@@ -152,6 +152,17 @@ class PneumaticStepper:
             # snapshot (the FMU keeps one) also restores the packets in transit.
             self.y, self.p_junction, self.dp_junction = before
             raise
+        except TypeError as exc:
+            # A negative base to the polytropic power gives a complex number, not an error;
+            # the first comparison with it raises this.  Guarded here, off the hot path.
+            if "complex" not in str(exc):
+                raise
+            self.y, self.p_junction, self.dp_junction = before
+            raise PhysicsError(
+                f"a sub-step of {H / n:.3g} s drove an air mass or volume negative (the "
+                "polytropic pressure became complex): the state left the model's domain within "
+                "the step (a network too stiff for the sub-step, or a spring at the end of its "
+                "volume); check the parameters or lower pneumatics.max_substep") from None
         self.t = t0 + H
 
     def _substep(self, t, h, x0, v, s0):
