@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -94,7 +95,8 @@ def cmd_run(args):
     bar = factory(f"{scenario.name} {args.suspension}", args.stop_time or scenario.stop_time) if factory else None
     try:
         result = run(scenario, args.suspension, algorithm=args.algorithm, step=args.step,
-                     stop_time=args.stop_time, overrides=_parse_sets(args.set),
+                     stop_time=args.stop_time, output_interval=args.output_interval,
+                     overrides=_parse_sets(args.set),
                      extrapolation=args.extrapolation, fmu_dir=args.fmu_dir,
                      truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
                      progress=bar.update_to if bar else None, debug_logging=args.debug)
@@ -114,6 +116,7 @@ def cmd_run(args):
 def cmd_compare(args):
     from .compare import compare
     out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
+                  output_interval=args.output_interval,
                   overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
                   progress_factory=_progress_factory(args.quiet),
                   log=lambda m: print(m, file=sys.stderr))
@@ -140,7 +143,10 @@ def build_parser():
 
     def common(p):
         p.add_argument("--algorithm", default="jacobi", choices=list(ALGORITHMS))
-        p.add_argument("--step", type=positive, help="communication step H [s] (default: the scenario's)")
+        p.add_argument("--step", type=positive, help="communication step H [s] (default: the scenario's); must divide the stop time")
+        p.add_argument("--output-interval", type=positive,
+                       help="recorded sample spacing [s], a whole number of steps (default: the "
+                            "scenario's, or the nearest finer one the step divides)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
@@ -165,9 +171,14 @@ def build_parser():
     p.set_defaults(func=cmd_compare)
 
     from .bench import register as register_bench
+    from .params_listing import register as register_params
     from .sweep import register as register_sweep
-    for register in (register_sweep, register_bench):  # sub-commands defined in their modules
+    for register in (register_sweep, register_bench, register_params):  # sub-commands defined in their modules
         register(sub)
+    for command in sub.choices.values():
+        # Global options work after the subcommand too; SUPPRESS keeps the value given before it.
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show tracebacks and FMU debug logs")
     return parser
 
 
@@ -178,7 +189,7 @@ def _user_errors():
     from .scenarios import ScenarioError
     from .masters import MasterError
     from .sweep import SweepError
-    return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
+    return (UserError, CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
             FMUError, MasterError, SweepError)
 
 
@@ -199,6 +210,12 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("pneumaroll: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader (``| head``) went away: stop quietly, and keep Python's final flush of
+        # stdout from raising again at exit.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":
