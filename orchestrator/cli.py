@@ -94,29 +94,25 @@ def _print_summary(summary):
 
 
 def cmd_run(args):
-    from .output import write_run
-    from .run import run
+    from .recording import record_run
     from .scenarios import load
     scenario = load(args.scenario)
     factory = _progress_factory(args.quiet)
     bar = factory(f"{scenario.name} {args.suspension}", args.stop_time or scenario.stop_time) if factory else None
     try:
-        result = run(scenario, args.suspension, algorithm=args.algorithm, step=args.step,
-                     stop_time=args.stop_time, overrides=_parse_sets(args.set),
-                     extrapolation=args.extrapolation, fmu_dir=args.fmu_dir,
-                     truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
-                     progress=bar.update_to if bar else None, debug_logging=args.debug)
+        code, summary = record_run(scenario, args.out, dict(
+            suspension=args.suspension, algorithm=args.algorithm, step=args.step,
+            stop_time=args.stop_time, overrides=_parse_sets(args.set),
+            extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
+            pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
+            debug_logging=args.debug), time_limit=args.time_limit)
     finally:
         if bar:
             bar.close()
-    summary = write_run(result, args.out, scenario.settle_from)
-    if not result.success:
-        print(f"pneumaroll run: {result.message}", file=sys.stderr)
-        print(f"partial result: {Path(args.out) / 'result.partial.csv'}", file=sys.stderr)
-        return EXIT_FAILED
-    print(f"{scenario.name} / {args.suspension} / {args.algorithm}: results in {args.out}/")
-    _print_summary(summary)
-    return 0
+    if code == 0:
+        print(f"{scenario.name} / {args.suspension} / {args.algorithm}: results in {args.out}/")
+        _print_summary(summary)
+    return code
 
 
 def cmd_compare(args):
@@ -153,6 +149,8 @@ def build_parser():
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--time-limit", type=_positive, metavar="SECONDS",
+                       help="wall-clock limit; the run then ends with status timeout, exit 2")
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
@@ -187,13 +185,14 @@ def _user_errors():
     from .run import RunError
     from .scenarios import ScenarioError
     from .masters import MasterError
+    from .outdir import OutputError
     try:
         from .sweep import SweepError
         extra = (SweepError,)
     except ImportError:
         extra = ()
     return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError) + extra
+            FMUError, MasterError, OutputError) + extra
 
 
 def main(argv=None):

@@ -14,7 +14,6 @@ import ctypes
 import hashlib
 import logging
 import shutil
-import tempfile
 import threading
 import zipfile
 from pathlib import Path
@@ -101,10 +100,58 @@ def check_archive(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
         raise FMUError(path.stem, "open", "invalid", reason=f"{path.name} has no modelDescription.xml")
 
 
+def _problem(exc):
+    """The first line of an fmpy/lxml complaint, for a one-line message."""
+    text = str(exc).strip()
+    lines = [ln.strip(" -") for ln in text.splitlines() if ln.strip(" -")]
+    if len(lines) > 1 and lines[0].endswith(":"):
+        return f"{lines[0]} {lines[1]}"
+    return lines[0] if lines else type(exc).__name__
+
+
+def describe_problem(target):
+    """Why an extracted FMU cannot be run as an FMI 2.0 Co-Simulation FMU here, or None.
+
+    Checked in the order a user can act on: well-formed XML, FMI version, Co-Simulation
+    support, a binary for this platform; the schema validation by fmpy comes after.
+    """
+    import xml.etree.ElementTree as ET
+
+    from fmpy import platform, sharedLibraryExtension
+    try:
+        root = ET.parse(Path(target) / "modelDescription.xml").getroot()
+    except ET.ParseError as exc:
+        return f"its modelDescription.xml is not well-formed XML ({exc})"
+    version = root.get("fmiVersion")
+    if version != "2.0":
+        return (f"it is an FMI {version or '(no version)'} FMU; pneumaroll runs FMI 2.0 "
+                "Co-Simulation FMUs")
+    cs = root.find("CoSimulation")
+    if cs is None:
+        other = "a Model Exchange interface only" if root.find("ModelExchange") is not None else "no interface"
+        return f"it has {other}; pneumaroll needs Co-Simulation"
+    identifier = cs.get("modelIdentifier", "")
+    binary = Path(target) / "binaries" / platform / f"{identifier}{sharedLibraryExtension}"
+    if not binary.is_file():
+        have = sorted(p.name for p in (Path(target) / "binaries").glob("*") if p.is_dir())
+        return (f"it has no binary for this platform ({platform}/{identifier}{sharedLibraryExtension}; "
+                f"it has {', '.join(have) or 'none'})")
+    return None
+
+
 def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     """Extract an FMU to a temporary folder once per process and checksum; returns
-    ``(unzip_dir, model_description, checksum)``.  The archive is checked first
-    (:func:`check_archive`)."""
+    ``(unzip_dir, model_description, checksum)``.
+
+    The archive is checked first (:func:`check_archive`), the extracted model description
+    next (:func:`describe_problem`, then fmpy's schema validation): a file that fails raises
+    :class:`FMUError` naming the file and the problem, and its folder is removed at once.
+    The folder is named ``pneumaroll-<stem>-<pid>-*`` so that a later process can remove it
+    should this one be killed (:mod:`.leftovers`).
+    """
+    from fmpy.model_description import ValidationError
+
+    from .leftovers import make_temp_dir
     path = Path(path)
     if not path.is_file():
         raise FMUError(path.stem, "open", "invalid", reason=f"FMU file {str(path)!r} not found")
@@ -115,14 +162,21 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     with _EXTRACT_LOCK:
         if checksum not in _EXTRACTED:
             check_archive(path, max_unpacked_bytes)
-            target = tempfile.mkdtemp(prefix=f"pneumaroll-{path.stem}-")
+            target = str(make_temp_dir(path.stem))
             try:
                 extract(str(path), unzipdir=target)
-                md = read_model_description(target)
-            except (zipfile.BadZipFile, OSError, ValueError, KeyError) as exc:
+                problem = describe_problem(target)
+                if problem is None:
+                    md = read_model_description(target)
+            except (zipfile.BadZipFile, OSError, ValueError, KeyError, SyntaxError,
+                    ValidationError) as exc:
+                problem = f"it is not a readable FMU ({_problem(exc)})"
+            except BaseException:
                 shutil.rmtree(target, ignore_errors=True)
-                raise FMUError(path.stem, "open", "invalid",
-                               reason=f"{str(path)!r} is not a readable FMU ({exc})") from None
+                raise
+            if problem is not None:
+                shutil.rmtree(target, ignore_errors=True)
+                raise FMUError(path.stem, "open", "invalid", reason=f"{str(path)!r}: {problem}")
             if not _EXTRACTED:
                 # Extracted FMUs live in /tmp; without this every process left its copies.
                 atexit.register(cleanup_extracted)
@@ -174,9 +228,13 @@ class FMUInstance:
         self.last_message = ""
         self._reason = ""  # first discard/error/fatal message since the last checked call
         self.time = 0.0
-        self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                                modelIdentifier=self.md.coSimulation.modelIdentifier,
-                                instanceName=name)
+        try:
+            self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                                    modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                    instanceName=name)
+        except Exception as exc:  # fmpy raises a bare Exception for a binary it cannot load
+            raise FMUError(name, "load", "invalid",
+                           reason=f"{str(self.path)!r}: its binary cannot be loaded ({_problem(exc)})") from None
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = _calloc

@@ -46,6 +46,15 @@ class MasterError(PneumarollError, RuntimeError):
     """The co-simulation cannot start (e.g. inconsistent initial state)."""
 
 
+class RunStopped(MasterError):
+    """Raised by a progress callback to end a run early: the master returns the samples
+    recorded so far with ``status`` (``"interrupted"``, ``"timeout"``) instead of ``failed``."""
+
+    def __init__(self, status, message):
+        super().__init__(message)
+        self.status = status
+
+
 class CoSimulationMaster:
     """Base class of the fixed-step masters.
 
@@ -170,6 +179,9 @@ class CoSimulationMaster:
                  + [f"master.power_truck_{c}" for c in CORNERS]
                  + [f"master.power_pneumatics_{c}" for c in CORNERS] + ["master.energy_residual"])
         rows = np.full((n_rec, len(names)), np.nan)
+        # Kept on the instance so that a watchdog can save what was recorded should a step
+        # never return (see partial_result).
+        self._names, self._rows, self.n_rows = names, rows, 0
         n_rows = 0
         residual = 0.0
         F_held = None
@@ -186,6 +198,7 @@ class CoSimulationMaster:
                                     + [f * vi for f, vi in zip(held, v)]
                                     + [f * vi for f, vi in zip(self.F_now, v)] + [residual])
                     n_rows += 1
+                    self.n_rows, self.t_recorded, self.residual = n_rows, t, residual
                     if self.progress is not None:
                         self.progress(t)
                 if k == self.n_steps:
@@ -208,14 +221,24 @@ class CoSimulationMaster:
             self.status = "failed"
             self.message = str(exc)
         except MasterError as exc:
-            self.status = "failed"
+            self.status = getattr(exc, "status", "failed")
             self.message = str(exc)
+        return self.partial_result(n_rows, t, residual)
+
+    def partial_result(self, n_rows=None, t=None, residual=None):
+        """The samples recorded so far as a :class:`SimulationResult` with the current status
+        (callable from another thread while a step hangs: it reads only finished rows)."""
+        n_rows = self.n_rows if n_rows is None else n_rows
+        t = getattr(self, "t_recorded", 0.0) if t is None else t
+        residual = getattr(self, "residual", 0.0) if residual is None else residual
+        names = self._names
         data = np.zeros(n_rows, dtype=[(n, np.float64) for n in names])
         for j, n in enumerate(names):
-            data[n] = rows[:n_rows, j]
+            data[n] = self._rows[:n_rows, j]
         return SimulationResult(data, success=self.status == "finished", message=self.message,
                                 metadata={"algorithm": self.name, "step": self.H,
                                           "extrapolation": self.order, "energy_residual_J": residual,
+                                          "status": self.status,
                                           "failed_at": None if self.status == "finished" else t})
 
     # The common step-end bookkeeping for subclasses.

@@ -1,5 +1,10 @@
-"""What a run leaves on disk: ``result.csv`` (or ``result.partial.csv`` when it failed),
-``summary.json`` with the key figures and everything that produced them, and plots."""
+"""What a run leaves on disk: ``result.csv`` (or ``result.partial.csv`` when it did not reach
+its stop time), ``summary.json`` with the status, the key figures and everything that
+produced them, and plots.
+
+``status`` is ``finished``, ``failed`` (an FMU or the master refused to go on), ``interrupted``
+(Ctrl-C) or ``timeout`` (the wall-clock limit); every status but ``finished`` comes with
+``failed_at_s``, the simulated time of the last recorded sample."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,7 +17,8 @@ from .summary import key_figures
 def summarise(result, settle_from=0.0):
     """The ``summary.json`` document of a result."""
     meta = dict(result.metadata)
-    summary = {"status": "finished" if result.success else "failed", "message": result.message}
+    status = "finished" if result.success else (meta.get("status") or "failed")
+    summary = {"status": status, "message": result.message}
     summary.update(key_figures(result, settle_from) if "truck.roll" in result else {})
     summary["settings"] = {k: meta.get(k) for k in (
         "scenario", "scenario_source", "suspension", "algorithm", "step", "stop_time",
@@ -26,8 +32,20 @@ def summarise(result, settle_from=0.0):
     return summary
 
 
+def empty_result(status, message):
+    """A result without samples (a run stopped before its first recorded sample)."""
+    import numpy as np
+
+    from pneumaroll.results import SimulationResult
+    return SimulationResult.from_columns(np.array([]), {}, success=False, message=message,
+                                         metadata={"status": status, "failed_at": None})
+
+
 def write_run(result, out_dir, settle_from=0.0, plots=True):
-    """Write a run's files into ``out_dir`` atomically; returns the summary."""
+    """Write a run's files into ``out_dir`` (each file atomically); returns the summary.
+
+    ``pneumaroll run`` and ``compare`` give a fresh staging folder
+    (:class:`~.outdir.OutputFolder`), so the folder ends up with this run's files only."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     complete, partial = out_dir / "result.csv", out_dir / "result.partial.csv"

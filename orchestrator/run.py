@@ -6,6 +6,7 @@
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import platform
@@ -71,7 +72,7 @@ def versions():
 
 def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
         overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False, system=None):
+        progress=None, debug_logging=False, system=None, guard=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -92,6 +93,9 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
         Reuse this already instantiated FMU pair (freshly built or ``reset()`` by the caller)
         instead of instantiating one; it is left alive for the caller to reuse or free.  The
         FMU paths are then taken from it.
+    guard : RunGuard, optional
+        Ends the co-simulation on Ctrl-C or at its time limit with the samples so far
+        (status ``interrupted`` / ``timeout``); see :mod:`.guard`.
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
@@ -118,34 +122,41 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     elif algorithm == "monolithic":
         from pneumaroll.reference import simulate_reference
         road = {n[4:]: scenario.inputs[n] for n in scenario.inputs if n.startswith("z_r_")}
-        result = simulate_reference(get_layout(suspension), pneu_params, truck_params,
-                                    a_y=scenario.input_signal("a_y"), road=road,
-                                    stop_time=scenario.stop_time,
-                                    output_interval=scenario.output_interval)
+        with guard.interruptible() if guard is not None else contextlib.nullcontext():
+            result = simulate_reference(get_layout(suspension), pneu_params, truck_params,
+                                        a_y=scenario.input_signal("a_y"), road=road,
+                                        stop_time=scenario.stop_time,
+                                        output_interval=scenario.output_interval)
         result.metadata.pop("state", None)
     else:
-        owned = system is None
-        if owned:
-            truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
-            pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
-            system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
-        if "F0" not in system.truck.variables and "truck.F0" not in merged:
-            # A swapped-in truck without our F0 parameter: its static load is its own business;
-            # the start-up consistency check then has no number to compare with.
-            truck_start.pop("F0", None)
-            logging.getLogger("pneumaroll.run").warning(
-                "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
-                "against its static load", system.truck.path.name)
-        try:
-            for prefix, instance, start in (("truck", system.truck, truck_start),
-                                            ("pneumatics", system.pneumatics, pneu_start)):
-                _check_parameters(prefix, instance, start)
-            master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
-                                           truck_start, pneu_start, progress=progress)
-            result = master.run()
-            meta["fmus"] = system.describe()
-        finally:
+        # FMU code runs in this interpreter: Ctrl-C must not raise inside it (see guard).
+        with guard.inside_fmus() if guard is not None else contextlib.nullcontext():
+            owned = system is None
             if owned:
-                system.free()
+                truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
+                pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
+                system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
+            if "F0" not in system.truck.variables and "truck.F0" not in merged:
+                # A swapped-in truck without our F0 parameter: its static load is its own business;
+                # the start-up consistency check then has no number to compare with.
+                truck_start.pop("F0", None)
+                logging.getLogger("pneumaroll.run").warning(
+                    "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
+                    "against its static load", system.truck.path.name)
+            try:
+                for prefix, instance, start in (("truck", system.truck, truck_start),
+                                                ("pneumatics", system.pneumatics, pneu_start)):
+                    _check_parameters(prefix, instance, start)
+                if guard is not None:
+                    progress = guard.progress(progress)
+                master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
+                                               truck_start, pneu_start, progress=progress)
+                if guard is not None:
+                    guard.watch(master)
+                result = master.run()
+                meta["fmus"] = system.describe()
+            finally:
+                if owned:
+                    system.free()
     result.metadata.update(meta)
     return result

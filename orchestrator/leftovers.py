@@ -1,0 +1,63 @@
+"""Temporary folders of pneumaroll processes that died before they could remove them.
+
+Every temporary folder pneumaroll makes (FMU extraction, FMU build staging) is named
+``pneumaroll-<what>-<pid>-<random>`` in the system's temporary directory, so a later process
+can tell its own kind from anything else there and remove those whose process is gone
+(:func:`clean_dead`).  Folders of living processes, and names of any other form, are left alone.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+_OWN = re.compile(r"^pneumaroll-(?P<what>[A-Za-z0-9_]+)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+
+
+def pid_alive(pid):
+    """Whether a process with this pid exists (on this machine)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # exists, belongs to someone else
+    return True
+
+
+def make_temp_dir(what):
+    """A new temporary folder ``pneumaroll-<what>-<pid>-<random>`` (``what`` reduced to word
+    characters, so that the name parses back)."""
+    what = re.sub(r"[^A-Za-z0-9_]", "_", str(what)) or "tmp"
+    return Path(tempfile.mkdtemp(prefix=f"pneumaroll-{what}-{os.getpid()}-"))
+
+
+def clean_dead(folder=None):
+    """Remove ``pneumaroll-<what>-<pid>-*`` folders of processes that no longer run.
+
+    Returns
+    -------
+    list of Path
+        The folders removed.
+    """
+    folder = Path(folder or tempfile.gettempdir())
+    removed = []
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return removed
+    for path in entries:
+        match = _OWN.match(path.name)
+        if not match or int(match["pid"]) == os.getpid() or pid_alive(int(match["pid"])):
+            continue
+        try:
+            if path.is_dir() and not path.is_symlink() and path.stat().st_uid == os.getuid():
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append(path)
+        except OSError:
+            continue
+    return removed
