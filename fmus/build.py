@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import string
 import subprocess
@@ -122,7 +123,8 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_build_") as tmp:
+    # Named pneumaroll-<what>-<pid>-*: a later run removes it should this process be killed.
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-build-{os.getpid()}-") as tmp:
         out = Path(tmp) / "out"
         out.mkdir()
         args = {"script": str(script), "dest": str(out), "files": [str(f) for f in files],
@@ -157,7 +159,7 @@ def build_fmu(name, out_dir="build/fmus", h=None):
     if name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
     h = h or source_hash()
-    with tempfile.TemporaryDirectory(prefix=f"pneumaroll_stage_{name}_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-stage_{name}-{os.getpid()}-") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
         staged, files = _stage(stage, name, h)

@@ -297,7 +297,7 @@ def register(subparsers):
     p.add_argument("--repeat", type=int, default=3,
                    help="repeat each timing, interleaved, keep the fastest (default 3: on a shared "
                         "machine single runs vary by 30 %%)")
-    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache)")
     p.add_argument("--work-dir", default="build/bench", help="where the floor FMUs are built")
     p.add_argument("--no-sweep", action="store_true", help="skip the Dask sweep speed-up figure")
     p.set_defaults(func=cmd_bench)

@@ -70,7 +70,8 @@ def _positive(text):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    for name, path in build_all(args.out).items():
+    from .run import fmu_cache_dir
+    for name, path in build_all(args.out or fmu_cache_dir()).items():
         print(f"{name}: {path}")
     return 0
 
@@ -116,16 +117,17 @@ def cmd_run(args):
 
 
 def cmd_compare(args):
-    from .compare import compare
-    out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
-                  overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
-                  progress_factory=_progress_factory(args.quiet),
-                  log=lambda m: print(m, file=sys.stderr))
+    from .recording import record_compare
+    code, out = record_compare(args.scenarios, args.out, dict(
+        algorithm=args.algorithm, step=args.step, overrides=_parse_sets(args.set),
+        fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet)),
+        time_limit=args.time_limit)
     print(f"report: {out['report']}")
+    for note in out["notes"]:
+        print(f"  {note}")
     for v in out["verdicts"]:
         print(f"  conclusion {v['number']}: {v['verdict']}")
-    failed = [f"{s}/{l}" for s, d in out["summaries"].items() for l, v in d.items() if v["status"] != "finished"]
-    return EXIT_FAILED if failed else 0
+    return code
 
 
 def build_parser():
@@ -136,7 +138,7 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("build-fmus", help="build the three FMUs")
-    p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    p.add_argument("--out", help="output folder (default: the per-user cache that runs use)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -147,7 +149,8 @@ def build_parser():
         p.add_argument("--step", type=_positive, help="communication step H [s] (default: the scenario's)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
-        p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+        p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "
+                       "built on first use)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--time-limit", type=_positive, metavar="SECONDS",
                        help="wall-clock limit; the run then ends with status timeout, exit 2")

@@ -37,11 +37,15 @@ def table(summaries):
     return "\n".join(lines) + "\n"
 
 
-def report(verdicts, summaries, settings):
-    lines = ["# pneumaroll: the paper's conclusions, checked", "",
+def report(verdicts, summaries, settings, notes=()):
+    """``report.md``: the verdicts, what could not be judged (``notes``), the key figures."""
+    title = ("# pneumaroll: the paper's conclusions, checked" if verdicts
+             else "# pneumaroll: comparison (no paper conclusion checked)")
+    lines = [title, "",
              f"Settings: algorithm `{settings['algorithm']}`, step {settings['step']}, "
              f"parameter overrides {settings['overrides'] or 'none'}. Verdicts are computed "
              "from the runs below by `pneumaroll.orchestrator.conclusions`.", ""]
+    lines += [f"**{note}**\n" for note in notes]
     for v in verdicts:
         lines += [f"## {v['number']}. {v['statement']}", "", f"**Verdict: {v['verdict']}**", ""]
         for name, s in v["scenarios"].items():
@@ -52,45 +56,105 @@ def report(verdicts, summaries, settings):
     return "\n".join(lines)
 
 
+class Comparison:
+    """Both layouts on each scenario, written into ``out_dir`` as they come.
+
+    :meth:`run_all` runs and records; :meth:`write_report` writes figures-independent
+    outputs (table, verdicts, report) from whatever has been recorded, so that a comparison
+    that is interrupted, times out or hangs still leaves a report saying what is missing.
+    """
+
+    def __init__(self, scenarios, out_dir, algorithm="jacobi", step=None, overrides=None,
+                 fmu_dir=None, progress_factory=None, log=print, guard=None):
+        self.names = list(scenarios)
+        self.scenarios = [load(name) for name in self.names]  # bad names refused before any run
+        self.out_dir = Path(out_dir)
+        self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
+        self.progress_factory, self.log, self.guard = progress_factory, log, guard
+        self.summaries, self.judged = {}, {}
+        self.stopped = None  # (status, message) once a run was interrupted or timed out
+        self.current = None  # (scenario, layout) of the run in progress
+
+    def record(self, scenario, layout, result):
+        summary = write_run(result, self.out_dir / scenario.name / layout, scenario.settle_from,
+                            plots=False)
+        self.summaries.setdefault(scenario.name, {})[layout] = summary
+        if summary["status"] in ("interrupted", "timeout"):
+            self.stopped = (summary["status"], f"{scenario.name} {layout}: {summary['message']}")
+        elif not result.success:
+            self.log(f"{scenario.name} {layout}: failed: {result.message}")
+        return summary
+
+    def run_all(self):
+        from .guard import StopRequested
+        from .output import empty_result
+        for scenario in self.scenarios:
+            results = {}
+            for layout in ("oe", "balanced"):
+                self.current = (scenario, layout)
+                progress = (self.progress_factory(f"{scenario.name} {layout}", scenario.stop_time)
+                            if self.progress_factory else None)
+                try:
+                    result = run(scenario, layout, algorithm=self.algorithm, step=self.step,
+                                 overrides=self.overrides, fmu_dir=self.fmu_dir, guard=self.guard,
+                                 progress=progress.update_to if progress else None)
+                except StopRequested as exc:
+                    result = empty_result(exc.status, str(exc))
+                finally:
+                    if progress:
+                        progress.close()
+                self.record(scenario, layout, result)
+                results[layout] = result
+                if self.stopped:
+                    return self.write_report()
+            _figures(scenario, results, self.out_dir / scenario.name)
+            if scenario.name in JUDGED and all(r.success for r in results.values()):
+                self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])
+                                              for lay in results}
+        return self.write_report()
+
+    def notes(self):
+        out = []
+        if self.stopped:
+            missing = [f"{s} {lay}" for s in self.names for lay in ("oe", "balanced")
+                       if lay not in self.summaries.get(load(s).name, {})]
+            out.append(f"Incomplete ({self.stopped[0]}): {self.stopped[1]}."
+                       + (f" Not run: {', '.join(missing)}." if missing else ""))
+        unjudged = [s.name for s in self.scenarios if s.name not in JUDGED]
+        if not self.judged:
+            out.append("No paper conclusion was checked: the conclusions are judged on "
+                       f"{' and '.join(JUDGED)} (both layouts finished)"
+                       + (f"; {', '.join(unjudged)} carry none." if unjudged else "."))
+        return out
+
+    def write_report(self):
+        verdicts = evaluate(self.judged) if self.judged else []
+        vehicle = {s: v for s, v in self.summaries.items() if "peak_roll_deg" in v.get("oe", {})}
+        settings = {"algorithm": self.algorithm, "step": self.step or "scenario default",
+                    "overrides": self.overrides}
+        notes = self.notes()
+        storage.write_text(self.out_dir / "key_figures.md", table(vehicle) if vehicle else "")
+        storage.write_json(self.out_dir / "verdicts.json", verdicts)
+        report_path = self.out_dir / "report.md"
+        storage.write_text(report_path, report(verdicts, vehicle, settings, notes))
+        status = self.stopped[0] if self.stopped else "finished"
+        return {"summaries": self.summaries, "verdicts": verdicts, "report": report_path,
+                "notes": notes, "status": status}
+
+
 def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, fmu_dir=None,
-            progress_factory=None, log=print):
+            progress_factory=None, log=print, guard=None):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
 
     Returns
     -------
     dict
-        ``{"summaries": ..., "verdicts": ..., "report": path}``.
+        ``summaries``, ``verdicts``, ``report`` (path), ``notes`` (what the report says could
+        not be judged or was not run) and ``status`` (``finished``, or ``interrupted`` /
+        ``timeout`` when the comparison was cut short).
     """
-    out_dir = Path(out_dir)
-    summaries, judged = {}, {}
-    for name in scenarios:
-        scenario = load(name)
-        results = {}
-        summaries[scenario.name] = {}
-        for layout in ("oe", "balanced"):
-            progress = progress_factory(f"{scenario.name} {layout}", scenario.stop_time) if progress_factory else None
-            try:
-                result = run(scenario, layout, algorithm=algorithm, step=step, overrides=overrides,
-                             fmu_dir=fmu_dir, progress=progress.update_to if progress else None)
-            finally:
-                if progress:
-                    progress.close()
-            summary = write_run(result, out_dir / scenario.name / layout, scenario.settle_from, plots=False)
-            if not result.success:
-                log(f"{scenario.name} {layout}: failed: {result.message}")
-            results[layout] = result
-            summaries[scenario.name][layout] = summary
-        _figures(scenario, results, out_dir / scenario.name)
-        if scenario.name in JUDGED and all(r.success for r in results.values()):
-            judged[scenario.name] = {lay: (results[lay], summaries[scenario.name][lay]) for lay in results}
-    vehicle = {s: v for s, v in summaries.items() if "peak_roll_deg" in v.get("oe", {})}
-    verdicts = evaluate(judged) if judged else []
-    settings = {"algorithm": algorithm, "step": step or "scenario default", "overrides": overrides}
-    storage.write_text(out_dir / "key_figures.md", table(vehicle) if vehicle else "")
-    storage.write_json(out_dir / "verdicts.json", verdicts)
-    report_path = out_dir / "report.md"
-    storage.write_text(report_path, report(verdicts, vehicle, settings))
-    return {"summaries": summaries, "verdicts": verdicts, "report": report_path}
+    return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
+                      log, guard).run_all()
 
 
 def _figures(scenario, results, folder):

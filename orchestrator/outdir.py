@@ -73,72 +73,28 @@ def _is_replaceable(folder):
     return not entries or MARKER in entries or bool(entries & set(_KNOWN_OUTPUTS))
 
 
-class OutputFolder:
-    """The ``--out`` folder of one run or comparison.
+class FolderLock:
+    """An exclusive ``flock`` on ``.<name>.pneumaroll-lock`` beside a folder.
 
-    Use as a context manager: entering locks the folder, cleans what dead runs left beside it
-    and creates the staging folder (so an unwritable location is refused before any
-    simulation); :attr:`staging` is where the files go; :meth:`commit` swaps them into place;
-    leaving without a commit discards them and leaves the previous run untouched.
-
-    Parameters
-    ----------
-    target : path-like
-        The folder the user asked for.
-    kind : str
-        What is written (``"run"``, ``"compare"``), recorded in the marker file.
+    The lock file holds the holder's pid, for the message a refused process prints; the kernel
+    releases the lock when the holder dies, and the holder removes the file when it is done.
     """
 
-    def __init__(self, target, kind="run"):
+    def __init__(self, target):
         self.target = Path(os.path.abspath(target))
-        self.kind = kind
-        self.staging = None
-        self._lock_fd = None
-        self.committed = False
+        self.path = self.target.parent / f".{self.target.name}.pneumaroll-lock"
+        self._fd = None
 
-    # ------------------------------------------------------------------ names
-    def _sibling(self, what):
-        return self.target.parent / f".{self.target.name}.pneumaroll-{what}"
-
-    @property
-    def lock_path(self):
-        return self._sibling("lock")
-
-    # ------------------------------------------------------------------ set-up
     def __enter__(self):
-        self.open()
+        self.acquire()
         return self
 
     def __exit__(self, *exc):
-        self.close()
+        self.release()
 
-    def open(self):
-        """Check, lock and stage; raises :class:`OutputError` with one line."""
-        target = self.target
-        if target.exists() and not target.is_dir():
-            raise OutputError(f"output folder {str(target)!r} is an existing file")
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create output folder {str(target)!r}: {_reason(exc)}") from None
-        if target.is_dir() and not _is_replaceable(target):
-            raise OutputError(f"output folder {str(target)!r} holds files that are not a pneumaroll "
-                              "result; choose a new or empty folder")
-        self._lock()
-        try:
-            self._recover()
-            self.staging = self._sibling(f"staging-{os.getpid()}-{uuid.uuid4().hex[:8]}")
-            self.staging.mkdir()
-            # A probe write: a full disk or a quota shows now, not after the simulation.
-            probe = self.staging / MARKER
-            probe.write_text(f"{self.kind} written by pneumaroll, pid {os.getpid()}\n")
-        except OSError as exc:
-            self.close()
-            raise OutputError(f"cannot write to output folder {str(target)!r}: {_reason(exc)}") from None
-        return self
-
-    def _lock(self):
-        path = self.lock_path
+    def acquire(self):
+        """Take the lock or raise :class:`OutputBusyError` naming the holder."""
+        path = self.path
         while True:
             try:
                 fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
@@ -164,7 +120,77 @@ class OutputFolder:
             os.close(fd)
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
-        self._lock_fd = fd
+        self._fd = fd
+
+    def release(self):
+        if self._fd is not None:
+            try:
+                os.unlink(self.path)  # still holding the lock: see acquire for the race
+            except OSError:
+                pass
+            os.close(self._fd)
+            self._fd = None
+
+
+class OutputFolder:
+    """The ``--out`` folder of one run or comparison.
+
+    Use as a context manager: entering locks the folder, cleans what dead runs left beside it
+    and creates the staging folder (so an unwritable location is refused before any
+    simulation); :attr:`staging` is where the files go; :meth:`commit` swaps them into place;
+    leaving without a commit discards them and leaves the previous run untouched.
+
+    Parameters
+    ----------
+    target : path-like
+        The folder the user asked for.
+    kind : str
+        What is written (``"run"``, ``"compare"``), recorded in the marker file.
+    """
+
+    def __init__(self, target, kind="run"):
+        self.target = Path(os.path.abspath(target))
+        self.kind = kind
+        self.staging = None
+        self.lock = FolderLock(self.target)
+        self.committed = False
+
+    # ------------------------------------------------------------------ names
+    def _sibling(self, what):
+        return self.target.parent / f".{self.target.name}.pneumaroll-{what}"
+
+    # ------------------------------------------------------------------ set-up
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def open(self):
+        """Check, lock and stage; raises :class:`OutputError` with one line."""
+        target = self.target
+        if target.exists() and not target.is_dir():
+            raise OutputError(f"output folder {str(target)!r} is an existing file")
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create output folder {str(target)!r}: {_reason(exc)}") from None
+        if target.is_dir() and not _is_replaceable(target):
+            raise OutputError(f"output folder {str(target)!r} holds files that are not a pneumaroll "
+                              "result; choose a new or empty folder")
+        self.lock.acquire()
+        try:
+            self._recover()
+            self.staging = self._sibling(f"staging-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+            self.staging.mkdir()
+            # A probe write: a full disk or a quota shows now, not after the simulation.
+            probe = self.staging / MARKER
+            probe.write_text(f"{self.kind} written by pneumaroll, pid {os.getpid()}\n")
+        except OSError as exc:
+            self.close()
+            raise OutputError(f"cannot write to output folder {str(target)!r}: {_reason(exc)}") from None
+        return self
 
     def _recover(self):
         """Clean what killed runs left beside the target; restore a previous run that a
@@ -207,10 +233,4 @@ class OutputFolder:
     def close(self):
         """Discard an uncommitted staging folder and release the lock."""
         self.discard()
-        if self._lock_fd is not None:
-            try:
-                os.unlink(self.lock_path)  # still holding the lock: see _lock for the race
-            except OSError:
-                pass
-            os.close(self._lock_fd)
-            self._lock_fd = None
+        self.lock.release()

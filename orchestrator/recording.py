@@ -106,3 +106,49 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
         for line in outcome_lines(prog, summary, folder.target):
             say(line)
     return EXIT_CODES[summary["status"]], summary
+
+
+def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
+    """``pneumaroll compare`` into ``out``, recorded as one folder; returns ``(exit code,
+    outcome)`` with ``outcome`` as :func:`~.compare.compare` returns it (``report`` is the
+    path in ``out``).  The exit code is that of the worst run (:data:`EXIT_CODES`)."""
+    from .compare import Comparison
+    say = say or (lambda line: print(line, file=sys.stderr))
+    clean_dead()
+    with OutputFolder(out, "compare") as folder:
+        comparison = Comparison(scenarios, folder.staging, log=say, **compare_kwargs)
+
+        def finish(outcome):
+            try:
+                outcome = outcome or comparison.write_report()
+                folder.commit()
+            except OSError as exc:
+                raise write_failure(folder, exc) from None
+            outcome["report"] = folder.target / outcome["report"].name
+            return outcome
+
+        def on_abandon(result, status, message):
+            try:
+                scenario, layout = comparison.current
+                comparison.record(scenario, layout, result if result is not None
+                                  else empty_result(status, message))
+                outcome = finish(None)
+            except OutputError as exc:
+                say(str(exc))
+                return 2
+            finally:
+                folder.close()
+            say(f"pneumaroll compare: {comparison.stopped[1]}")
+            say(f"report: {outcome['report']}")
+            return EXIT_CODES[status]
+
+        with RunGuard(time_limit, on_abandon) as guard:
+            comparison.guard = guard
+            outcome = comparison.run_all()
+            if not guard.finish():
+                _park()
+        outcome = finish(outcome)
+    statuses = [v["status"] for d in outcome["summaries"].values() for v in d.values()]
+    if outcome["status"] != "finished":
+        say(f"pneumaroll compare: {comparison.stopped[1]}")
+    return EXIT_CODES[worst(statuses + [outcome["status"]])], outcome

@@ -26,7 +26,7 @@ def register(sub):
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     p.add_argument("--workers", type=_count, help="worker processes of the local cluster (default: CPUs)")
-    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
@@ -40,9 +40,12 @@ def cmd_sweep(args):
         raise SweepError("--workers applies to the local cluster only; with --scheduler the "
                          "cluster's workers are used")
     out = Path(args.out or f"results/sweep-{Path(args.spec).stem}")
-    outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                        fmu_dir=args.fmu_dir, progress=not args.quiet, plots=not args.no_plots,
-                        log_fn=lambda m: print(m, file=sys.stderr))
+    try:
+        outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
+                            fmu_dir=args.fmu_dir, progress=not args.quiet, plots=not args.no_plots,
+                            log_fn=lambda m: print(m, file=sys.stderr))
+    except OSError as exc:  # e.g. a full disk while recording: every file written is complete
+        raise SweepError(f"cannot write to sweep folder {str(out)!r}: {exc.strerror or exc}") from None
     totals = outcome["totals"]
     print(f"sweep {Path(args.spec).name}: {len(spec.cases)} cases "
           f"({', '.join(f'{v} {k}' for k, v in sorted(totals.items()))}); "

@@ -165,10 +165,24 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
         ``table`` (path), ``plots`` (paths), ``submitted`` (case ids run now), ``skipped``
         (already finished), ``counts`` (status -> number), ``invocation`` (its index).
     """
-    say = log_fn or (lambda m: None)
+    from ..outdir import FolderLock
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create sweep folder {str(out_dir)!r}: {exc.strerror}") from None
+    with FolderLock(out_dir):  # a second sweep into the same folder is refused
+        return _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plots,
+                          log_fn or (lambda m: None))
+
+
+def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plots, say):
+    from ..fmu import extract_once
+    from ..leftovers import clean_dead
+    clean_dead()
     fmu_files = resolve_fmus(spec, fmu_dir) if spec.algorithm != "monolithic" else {}
+    for path in fmu_files.values():
+        extract_once(path)  # a broken FMU file is refused here, not once per case on a worker
     payload = read_fmus(fmu_files.values())
     sha = {kind: next(s for s, (name, _) in payload.items() if name == Path(p).name)
            for kind, p in fmu_files.items()}
@@ -187,14 +201,13 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
                      "table": store.table_path(out_dir).name})
     invocation = {"index": len(manifest["invocations"]), "started": _now(), "scheduler": scheduler,
                   "submitted": [c.id for c in todo], "skipped": len(skipped), "state": "running"}
-    manifest["invocations"].append(invocation)
-    store.write_manifest(out_dir, manifest)
-    say(f"sweep: {len(spec.cases)} cases, {len(skipped)} already finished, {len(todo)} to run")
-
     counts = {}
     own_client = client is None
     cluster = None
+    manifest["invocations"].append(invocation)
     try:
+        store.write_manifest(out_dir, manifest)
+        say(f"sweep: {len(spec.cases)} cases, {len(skipped)} already finished, {len(todo)} to run")
         if todo:
             if own_client:
                 client, cluster = start_client(scheduler, workers, len(todo))
@@ -203,21 +216,31 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
             invocation["n_workers"] = len(client.scheduler_info().get("workers", {}))
             say(f"sweep: {invocation['n_workers']} workers at {invocation['scheduler']}")
             client.register_plugin(FMUFiles(payload), name=FMUFiles.name)
-            counts = _collect(client, spec, todo, sha, out_dir, invocation["index"], progress,
-                              figures_all)
+            _collect(client, spec, todo, sha, out_dir, invocation["index"], progress,
+                     figures_all, counts)
         invocation["state"] = "finished"
     except KeyboardInterrupt:
         invocation["state"] = "interrupted"
         raise
+    except BaseException as exc:
+        invocation["state"] = "failed"
+        invocation["message"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        raise
     finally:
-        invocation["finished"] = _now()
-        invocation["counts"] = counts
-        store.write_manifest(out_dir, manifest)
-        table, df = store.write_table(spec, out_dir, figures_all)
-        if own_client and client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        # A second Ctrl-C must not cut the record short: the manifest would keep this
+        # invocation as "running".
+        previous = _ignore_sigint()
+        try:
+            invocation["finished"] = _now()
+            invocation["counts"] = counts  # filled as cases completed, also when interrupted
+            store.write_manifest(out_dir, manifest)
+            table, df = store.write_table(spec, out_dir, figures_all)
+            if own_client and client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
+        finally:
+            _restore_sigint(previous)
     paths = []
     if plots:
         from .plots import sweep_figures
@@ -229,8 +252,21 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
             "invocation": invocation["index"], "frame": df}
 
 
-def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all):
-    """Submit the cases and record each as it completes; returns status counts."""
+def _ignore_sigint():
+    import signal
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _restore_sigint(previous):
+    import signal
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all, counts):
+    """Submit the cases and record each as it completes, counting statuses into ``counts``."""
     from distributed import as_completed
     settings = {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
                 "extrapolation": spec.extrapolation, "time_limit": spec.time_limit}
@@ -252,7 +288,6 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
         by_key[f.key] = f
     watchdog = _Watchdog(client, by_key, spec.time_limit)
     watchdog.start()
-    counts = {}
     bar = _progress_bar(len(todo), progress)
     last_table = time.monotonic()
     try:
@@ -280,4 +315,3 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
         bar.close()
         for f in futures:  # interrupted: do not leave work queued on a shared cluster
             f.cancel()
-    return counts
