@@ -63,7 +63,8 @@ def _parse_sets(items):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    for name, path in build_all(args.out).items():
+    from .run import fmu_cache_dir
+    for name, path in build_all(args.out or fmu_cache_dir()).items():
         print(f"{name}: {path}")
     return 0
 
@@ -87,44 +88,41 @@ def _print_summary(summary):
 
 
 def cmd_run(args):
-    from .output import write_run
-    from .run import run
+    from .recording import record_run
     from .scenarios import load
     scenario = load(args.scenario)
     factory = _progress_factory(args.quiet)
     bar = factory(f"{scenario.name} {args.suspension}", args.stop_time or scenario.stop_time) if factory else None
     try:
-        result = run(scenario, args.suspension, algorithm=args.algorithm, step=args.step,
-                     stop_time=args.stop_time, output_interval=args.output_interval,
-                     overrides=_parse_sets(args.set),
-                     extrapolation=args.extrapolation, fmu_dir=args.fmu_dir,
-                     truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
-                     progress=bar.update_to if bar else None, debug_logging=args.debug)
+        code, summary = record_run(scenario, args.out, dict(
+            suspension=args.suspension, algorithm=args.algorithm, step=args.step,
+            stop_time=args.stop_time, output_interval=args.output_interval,
+            overrides=_parse_sets(args.set),
+            extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
+            pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
+            debug_logging=args.debug), time_limit=args.time_limit)
     finally:
         if bar:
             bar.close()
-    summary = write_run(result, args.out, scenario.settle_from)
-    if not result.success:
-        print(f"pneumaroll run: {result.message}", file=sys.stderr)
-        print(f"partial result: {Path(args.out) / 'result.partial.csv'}", file=sys.stderr)
-        return EXIT_FAILED
-    print(f"{scenario.name} / {args.suspension} / {args.algorithm}: results in {args.out}/")
-    _print_summary(summary)
-    return 0
+    if code == 0:
+        print(f"{scenario.name} / {args.suspension} / {args.algorithm}: results in {args.out}/")
+        _print_summary(summary)
+    return code
 
 
 def cmd_compare(args):
-    from .compare import compare
-    out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
-                  output_interval=args.output_interval,
-                  overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
-                  progress_factory=_progress_factory(args.quiet),
-                  log=lambda m: print(m, file=sys.stderr))
+    from .recording import record_compare
+    code, out = record_compare(args.scenarios, args.out, dict(
+        algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
+        overrides=_parse_sets(args.set),
+        fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet)),
+        time_limit=args.time_limit)
     print(f"report: {out['report']}")
+    for note in out["notes"]:
+        print(f"  {note}")
     for v in out["verdicts"]:
         print(f"  conclusion {v['number']}: {v['verdict']}")
-    failed = [f"{s}/{l}" for s, d in out["summaries"].items() for l, v in d.items() if v["status"] != "finished"]
-    return EXIT_FAILED if failed else 0
+    return code
 
 
 def build_parser():
@@ -135,7 +133,7 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("build-fmus", help="build the three FMUs")
-    p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    p.add_argument("--out", help="output folder (default: the per-user cache that runs use)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -149,8 +147,11 @@ def build_parser():
                             "scenario's, or the nearest finer one the step divides)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
-        p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+        p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "
+                       "built on first use)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--time-limit", type=positive, metavar="SECONDS",
+                       help="wall-clock limit; the run then ends with status timeout, exit 2")
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
@@ -188,9 +189,10 @@ def _user_errors():
     from .run import RunError
     from .scenarios import ScenarioError
     from .masters import MasterError
+    from .outdir import OutputError
     from .sweep import SweepError
     return (UserError, CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError, SweepError)
+            FMUError, MasterError, OutputError, SweepError)
 
 
 def main(argv=None):

@@ -6,6 +6,7 @@
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import platform
@@ -32,19 +33,51 @@ class RunError(UserError):
     """A run cannot be set up (bad argument, missing FMU ...); one line, names the problem."""
 
 
+def fmu_cache_dir():
+    """The per-user FMU cache of these sources:
+    ``$XDG_CACHE_HOME/pneumaroll/fmus/<source hash>`` (``~/.cache`` without XDG_CACHE_HOME);
+    the hash is the one :func:`pneumaroll.fmus.build.source_hash` names the bundled modules by,
+    so editing a source selects (and builds) a new set."""
+    from pneumaroll.fmus.build import source_hash
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "pneumaroll" / "fmus" / source_hash()
+
+
 def default_fmu_dir():
-    return Path(os.environ.get("PNEUMAROLL_FMU_DIR", "build/fmus"))
+    """``$PNEUMAROLL_FMU_DIR`` if set (then it must hold the FMUs), else the per-user cache."""
+    explicit = os.environ.get("PNEUMAROLL_FMU_DIR")
+    return Path(explicit) if explicit else fmu_cache_dir()
 
 
 def fmu_path(kind, fmu_dir=None, build_missing=True):
-    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"``; built on first use."""
-    folder = Path(fmu_dir) if fmu_dir is not None else default_fmu_dir()
-    path = folder / f"{FMU_NAMES[kind]}.fmu"
+    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"``.
+
+    An explicit folder (``fmu_dir``, ``--fmu-dir`` or ``$PNEUMAROLL_FMU_DIR``) must hold the
+    FMU: it is never created or built into.  Without one, the FMUs come from the per-user
+    cache (:func:`fmu_cache_dir`) and are built there on first use, with one line on stderr.
+    """
+    explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
+    name = f"{FMU_NAMES[kind]}.fmu"
+    if explicit:
+        path = Path(explicit) / name
+        if not path.is_file():
+            where = "does not exist" if not Path(explicit).is_dir() else f"has no {name}"
+            raise RunError(f"FMU folder {str(explicit)!r} {where} (build the FMUs there with "
+                           f"'pneumaroll build-fmus --out {explicit}', or leave out --fmu-dir "
+                           "to use the per-user cache)")
+        return path
+    folder = fmu_cache_dir()
+    path = folder / name
     if not path.is_file() and build_missing:
         from pneumaroll.fmus.build import build_all
-        build_all(folder)
+        logging.getLogger("pneumaroll.run").warning(
+            "building the FMUs into the per-user cache %s (once for these sources)", folder)
+        try:
+            build_all(folder)
+        except OSError as exc:
+            raise RunError(f"cannot build the FMUs into {str(folder)!r}: {exc.strerror or exc}") from None
     if not path.is_file():
-        raise RunError(f"FMU {str(path)!r} not found (run 'make fmus' or 'pneumaroll build-fmus')")
+        raise RunError(f"FMU {str(path)!r} not found (run 'pneumaroll build-fmus')")
     return path
 
 
@@ -95,7 +128,7 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
 
 def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
         overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False, system=None, output_interval=None):
+        progress=None, debug_logging=False, system=None, output_interval=None, guard=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -119,6 +152,9 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
         Reuse this already instantiated FMU pair (freshly built or ``reset()`` by the caller)
         instead of instantiating one; it is left alive for the caller to reuse or free.  The
         FMU paths are then taken from it.
+    guard : RunGuard, optional
+        Ends the co-simulation on Ctrl-C or at its time limit with the samples so far
+        (status ``interrupted`` / ``timeout``); see :mod:`.guard`.
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
@@ -145,34 +181,41 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     elif algorithm == "monolithic":
         from pneumaroll.reference import simulate_reference
         road = {n[4:]: scenario.inputs[n] for n in scenario.inputs if n.startswith("z_r_")}
-        result = simulate_reference(get_layout(suspension), pneu_params, truck_params,
-                                    a_y=scenario.input_signal("a_y"), road=road,
-                                    stop_time=scenario.stop_time,
-                                    output_interval=scenario.output_interval)
+        with guard.interruptible() if guard is not None else contextlib.nullcontext():
+            result = simulate_reference(get_layout(suspension), pneu_params, truck_params,
+                                        a_y=scenario.input_signal("a_y"), road=road,
+                                        stop_time=scenario.stop_time,
+                                        output_interval=scenario.output_interval)
         result.metadata.pop("state", None)
     else:
-        owned = system is None
-        if owned:
-            truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
-            pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
-            system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
-        if "F0" not in system.truck.variables and "truck.F0" not in merged:
-            # A swapped-in truck without our F0 parameter: its static load is its own business;
-            # the start-up consistency check then has no number to compare with.
-            truck_start.pop("F0", None)
-            logging.getLogger("pneumaroll.run").warning(
-                "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
-                "against its static load", system.truck.path.name)
-        try:
-            for prefix, instance, start in (("truck", system.truck, truck_start),
-                                            ("pneumatics", system.pneumatics, pneu_start)):
-                _check_parameters(prefix, instance, start)
-            master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
-                                           truck_start, pneu_start, progress=progress)
-            result = master.run()
-            meta["fmus"] = system.describe()
-        finally:
+        # FMU code runs in this interpreter: Ctrl-C must not raise inside it (see guard).
+        with guard.inside_fmus() if guard is not None else contextlib.nullcontext():
+            owned = system is None
             if owned:
-                system.free()
+                truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
+                pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
+                system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
+            if "F0" not in system.truck.variables and "truck.F0" not in merged:
+                # A swapped-in truck without our F0 parameter: its static load is its own business;
+                # the start-up consistency check then has no number to compare with.
+                truck_start.pop("F0", None)
+                logging.getLogger("pneumaroll.run").warning(
+                    "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
+                    "against its static load", system.truck.path.name)
+            try:
+                for prefix, instance, start in (("truck", system.truck, truck_start),
+                                                ("pneumatics", system.pneumatics, pneu_start)):
+                    _check_parameters(prefix, instance, start)
+                if guard is not None:
+                    progress = guard.progress(progress)
+                master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
+                                               truck_start, pneu_start, progress=progress)
+                if guard is not None:
+                    guard.watch(master)
+                result = master.run()
+                meta["fmus"] = system.describe()
+            finally:
+                if owned:
+                    system.free()
     result.metadata.update(meta)
     return result
