@@ -1,0 +1,301 @@
+"""The package's structure: what a wheel holds, how the modules import each other, and that
+the FMU build is reproducible.
+
+The module list and the import graph are read from the source folders themselves (with
+:mod:`ast`), so that a new module is checked without being listed anywhere.
+"""
+from __future__ import annotations
+
+import ast
+import fnmatch
+import os
+import runpy
+import shutil
+import subprocess
+import sys
+import tomllib
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+SETUP = runpy.run_path(str(REPO / "setup.py"), run_name="pneumaroll_setup")
+ROOTS = SETUP["ROOTS"]
+PHYSICS, FMU_LAYER, ORCHESTRATOR = "pneumaroll", "pneumaroll.fmus", "pneumaroll.orchestrator"
+
+KNOWN_CYCLES = [{"pneumaroll.network", "pneumaroll.kernel"}]
+"""Cycles that exist and are being removed elsewhere (``network`` imports ``kernel``, whose
+junction tolerances come from ``network``); remove an entry once its cycle is gone."""
+
+
+def _source_files(folder):
+    return sorted(p for p in (REPO / folder).rglob("*") if p.is_file()
+                  and "__pycache__" not in p.parts and not p.name.endswith(".pyc"))
+
+
+def _modules():
+    """``{module name: (path, is_package)}`` of every Python file in the source folders."""
+    out = {}
+    for package, folder in ROOTS.items():
+        for path in _source_files(folder):
+            if path.suffix != ".py":
+                continue
+            parts = list(path.relative_to(REPO / folder).with_suffix("").parts)
+            is_package = parts[-1] == "__init__"
+            if is_package:
+                parts.pop()
+            out[".".join([package, *parts])] = (path, is_package)
+    return out
+
+
+MODULES = _modules()
+
+
+def _imported(name, path, is_package):
+    """Names of the project modules that module ``name`` imports, anywhere in its body (a
+    function-level import is a dependency all the same)."""
+    package = name if is_package else name.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module
+            for alias in node.names:  # "from . import x": x may be a module
+                full = f"{target}.{alias.name}"
+                yield full if full in MODULES else target
+
+
+def _graph():
+    return {name: {t for t in _imported(name, *info) if t in MODULES and t != name}
+            for name, info in MODULES.items()}
+
+
+def _cycles(graph):
+    """The strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(node):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for nxt in graph[node]:
+            if nxt not in index:
+                visit(nxt)
+                low[node] = min(low[node], low[nxt])
+            elif nxt in on_stack:
+                low[node] = min(low[node], index[nxt])
+        if low[node] == index[node]:
+            component = set()
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.add(member)
+                if member == node:
+                    break
+            if len(component) > 1:
+                found.append(component)
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return found
+
+
+def _layer(module):
+    for layer in (ORCHESTRATOR, FMU_LAYER):
+        if module == layer or module.startswith(layer + "."):
+            return layer
+    return PHYSICS
+
+
+# ----------------------------------------------------------------------------- packaging
+def test_every_folder_with_python_files_is_a_packaged_package():
+    """setup.py's discovery finds every folder below the source roots that holds a module, and
+    pyproject.toml lists no packages by hand (they would drift)."""
+    packages = set(SETUP["discover"](base=str(REPO)))
+    needed = {name if info[1] else name.rpartition(".")[0] for name, info in MODULES.items()}
+    assert needed <= packages, sorted(needed - packages)
+    assert {ORCHESTRATOR + ".sweep", ORCHESTRATOR + ".scenarios"} <= packages
+    tool = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "packages" not in tool and "package-dir" not in tool
+
+
+def test_every_data_file_in_the_source_folders_is_declared_package_data():
+    """A non-Python file below a source root either matches a ``package-data`` pattern of its
+    package (so a wheel has it) or is documentation that no code reads."""
+    declared = tomllib.loads((REPO / "pyproject.toml").read_text())[
+        "tool"]["setuptools"]["package-data"]
+    documentation = {"fmus/README.md", "fmus/examples/c_host.c"}
+    undeclared = []
+    for package, folder in ROOTS.items():
+        for path in _source_files(folder):
+            relative = path.relative_to(REPO / folder)
+            if path.suffix == ".py" or f"{folder}/{relative.as_posix()}" in documentation:
+                continue
+            owner = ".".join([package, *relative.parent.parts])
+            if not any(fnmatch.fnmatch(path.name, pattern) for pattern in declared.get(owner, ())):
+                undeclared.append(f"{folder}/{relative.as_posix()}")
+    assert not undeclared, undeclared
+    # and the files the code reads are among them
+    assert (REPO / "fmus" / "slave_script.template").is_file()
+    assert len(list((REPO / "orchestrator" / "scenarios").glob("*.toml"))) >= 5
+
+
+# ------------------------------------------------------------------------------ imports
+def test_every_module_imports_in_a_fresh_interpreter():
+    """Each module on its own, in its own interpreter: no module relies on another having been
+    imported first, and no import fails (a failing import must fail loudly, here)."""
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+
+    def try_import(name):
+        proc = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True,
+                              text=True, cwd=REPO.parent, env=env, timeout=300)
+        return name, proc.returncode, proc.stderr.strip().splitlines()[-1:] or [""]
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        failed = [(name, err[0]) for name, code, err in pool.map(try_import, sorted(MODULES))
+                  if code != 0]
+    assert not failed, failed
+
+
+def test_the_module_import_graph_has_no_cycle():
+    cycles = [c for c in _cycles(_graph()) if c not in KNOWN_CYCLES]
+    assert not cycles, [sorted(c) for c in cycles]
+
+
+def test_cycle_detection_finds_a_cycle_through_a_function_level_import(tmp_path):
+    """The checker itself: a relative import inside a function is an edge all the same, and
+    a cycle of three modules is found as one component."""
+    source = tmp_path / "bench.py"
+    source.write_text("def register(sub):\n    from .cli import positive\n")
+    assert set(_imported(ORCHESTRATOR + ".bench", source, False)) == {ORCHESTRATOR + ".cli"}
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _cycles(graph) == [{"a", "b", "c"}]
+
+
+def test_layers_import_only_downwards():
+    """physics <- FMU layer <- orchestrator: the physics (bundled into every FMU) imports
+    neither of the others, and the FMU build imports nothing of the orchestrator."""
+    rank = {PHYSICS: 0, FMU_LAYER: 1, ORCHESTRATOR: 2}
+    upward = sorted(f"{src} -> {dst}" for src, targets in _graph().items() for dst in targets
+                    if rank[_layer(dst)] > rank[_layer(src)])
+    assert not upward, upward
+
+
+def test_the_cli_registers_every_subcommand():
+    """No sub-command hidden by a failed import: sweep and bench are on the parser."""
+    from pneumaroll.orchestrator.cli import build_parser
+    parser = build_parser()
+    choices = next(a.choices for a in parser._actions if hasattr(a, "choices") and a.choices)
+    assert {"build-fmus", "run", "compare", "sweep", "bench", "scenarios"} <= set(choices)
+
+
+# ------------------------------------------------------------------------- the FMU build
+def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypatch):
+    """Installed from a wheel, ``fmus`` and ``orchestrator`` sit inside the ``pneumaroll``
+    folder: the build still bundles the physics alone and computes the same source hash, so
+    a wheel and a checkout build the same FMUs."""
+    from pneumaroll.fmus import build
+
+    checkout_hash, checkout_files = build.source_hash(), build.physics_sources()
+    installed = tmp_path / "site-packages" / "pneumaroll"
+    shutil.copytree(REPO / "src" / "pneumaroll", installed,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "fmus", installed / "fmus", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(REPO / "orchestrator", installed / "orchestrator",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(build, "PHYSICS_DIR", installed)
+    monkeypatch.setattr(build, "HERE", installed / "fmus")
+    monkeypatch.setattr(build, "SCRIPT_TEMPLATE", installed / "fmus" / "slave_script.template")
+    assert [p.relative_to(installed) for p in build.physics_sources()] == \
+        [p.relative_to(REPO / "src" / "pneumaroll") for p in checkout_files]
+    assert build.source_hash() == checkout_hash
+    stage = tmp_path / "stage"
+    stage.mkdir()
+    _, (physics, _, _) = build._stage(stage, "TruckMultibody", checkout_hash)
+    assert not {"fmus", "orchestrator"} & {p.name for p in physics.iterdir()}
+
+
+def _entries(fmu):
+    with zipfile.ZipFile(fmu) as archive:
+        return {info.filename: archive.read(info) for info in archive.infolist()}
+
+
+def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
+    """One build in this process, one by the CLI in another (other hash seed, other imported
+    modules): the same bytes, bytecode included; so an FMU's SHA-256, which a sweep records to
+    resume, survives a rebuild."""
+    from pneumaroll.fmus.build import FMUS, build_all
+
+    here = build_all(tmp_path / "a")
+    proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "build-fmus",
+                           "--out", str(tmp_path / "b")], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONHASHSEED": "12345"}, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    for name in FMUS:
+        first, second = here[name].read_bytes(), (tmp_path / "b" / f"{name}.fmu").read_bytes()
+        assert first == second, name
+    entries = _entries(here["PneumaticSuspensionOE"])
+    assert any(n.endswith(".pyc") for n in entries)  # the bytecode is part of what is compared
+
+
+def test_normalize_archive_gives_the_same_bytes_for_the_same_files(tmp_path):
+    """Two archives of the same files, written in another order, at other times and with other
+    modes, are byte-identical once normalized, and their contents are unchanged."""
+    from pneumaroll.fmus.archive import normalize_archive
+
+    files = {"resources/b.py": b"x = 1\n", "binaries/linux64/m.so": b"\x7fELF...",
+             "modelDescription.xml": b"<fmiModelDescription/>"}
+    paths = []
+    for k, (order, when, mode) in enumerate(((sorted(files), (2020, 5, 1, 12, 0, 0), 0o600),
+                                             (sorted(files, reverse=True),
+                                              (2026, 1, 2, 3, 4, 6), 0o664))):
+        path = tmp_path / f"{k}.fmu"
+        with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as archive:
+            for name in order:
+                info = zipfile.ZipInfo(name, date_time=when)
+                info.external_attr = mode << 16
+                archive.writestr(info, files[name])
+        paths.append(normalize_archive(path))
+    first, second = (p.read_bytes() for p in paths)
+    assert first == second
+    assert _entries(paths[0]) == files
+    with zipfile.ZipFile(paths[0]) as archive:
+        assert [i.filename for i in archive.infolist()] == sorted(files)
+
+
+def test_normalize_archive_keeps_the_executable_bit(tmp_path):
+    from pneumaroll.fmus.archive import normalize_archive
+
+    path = tmp_path / "x.zip"
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, mode in (("run.sh", 0o775), ("data.txt", 0o600)):
+            info = zipfile.ZipInfo(name)
+            info.external_attr = mode << 16
+            archive.writestr(info, b"")
+    normalize_archive(path)
+    with zipfile.ZipFile(path) as archive:
+        modes = {i.filename: (i.external_attr >> 16) & 0o777 for i in archive.infolist()}
+    assert modes == {"data.txt": 0o644, "run.sh": 0o755}
+
+
+def test_normalize_archive_refuses_a_name_held_twice(tmp_path):
+    import warnings
+
+    from pneumaroll.fmus.archive import normalize_archive
+
+    path = tmp_path / "twice.zip"
+    with warnings.catch_warnings(), zipfile.ZipFile(path, "w") as archive:
+        warnings.simplefilter("ignore")  # zipfile warns about the duplicate name
+        archive.writestr("a.txt", b"1")
+        archive.writestr("a.txt", b"2")
+    before = path.read_bytes()
+    with pytest.raises(ValueError, match="same name twice"):
+        normalize_archive(path)
+    assert path.read_bytes() == before and list(tmp_path.iterdir()) == [path]
