@@ -152,7 +152,8 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
     """Build ``script`` with pythonfmu and move the FMU to ``target`` atomically.
 
     The builder imports the script, so it runs in a subprocess: this process never imports the
-    slave module under the name the FMU will use (TOOLCHAIN: same-named modules collide).
+    slave module under the name the FMU will use (two modules of one name collide in a
+    process: the FMU would then get this process's module).
     ``finish(path)``, if given, may amend the built archive before it is moved into place.
     """
     target = Path(target)

@@ -1,6 +1,6 @@
 """Trivial pythonfmu FMUs for the bench's *floor*: the cost of the FMI exchange alone.
 
-:func:`build_floor_fmus` writes, for each real FMU, a pythonfmu script with exactly the same
+:func:`build_floor_fmu` writes, for one real FMU, a pythonfmu script with exactly the same
 Real inputs and outputs (names taken from the real FMU's modelDescription.xml) whose
 ``do_step`` does nothing, and builds it with pythonfmu into a work folder.  The master loop
 run over such a pair costs what any pythonfmu FMU pair with this interface must cost: the
@@ -9,7 +9,8 @@ FMI calls, pythonfmu's per-variable getters and setters, and the master's own bo
 The floor FMUs use pythonfmu exactly as documented (attributes registered as variables, the
 default ``get_real``/``set_real``); they are never faster than a plain pythonfmu FMU can be.
 Each script has a module name unique to its interface (``pneumaroll_floor_<kind>_<hash>``):
-two FMUs that share a module name collide in one host process (/work/shared/TOOLCHAIN.md).
+two FMUs whose scripts share a module name collide in one host process (pythonfmu imports the
+script by that name, so the second FMU would get the first one's module and fail to instantiate).
 Built FMUs are reused while their script is unchanged.
 """
 from __future__ import annotations

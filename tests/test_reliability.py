@@ -1,4 +1,4 @@
-"""Reliability: bad input, failing FMUs and untrusted files (issue: reliability)."""
+"""Reliability: bad input, failing FMUs and untrusted files."""
 import json
 import math
 import os
