@@ -62,7 +62,9 @@ def _parse_sets(items):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    for name, path in build_all(args.out).items():
+
+    from .run import default_fmu_dir
+    for name, path in build_all(args.out or default_fmu_dir()).items():
         print(f"{name}: {path}")
     return 0
 
@@ -132,7 +134,7 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("build-fmus", help="build the three FMUs")
-    p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    p.add_argument("--out", help="output folder (default $PNEUMAROLL_FMU_DIR or build/fmus)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")

@@ -229,14 +229,16 @@ def _entries(fmu):
 
 def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
     """One build in this process, one by the CLI in another (other hash seed, other imported
-    modules): the same bytes, bytecode included; so an FMU's SHA-256, which a sweep records to
+    modules, other working directory): the same bytes, bytecode included; so an FMU's SHA-256, which a sweep records to
     resume, survives a rebuild."""
     from pneumaroll.fmus.build import FMUS, build_all
 
     here = build_all(tmp_path / "a")
-    proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "build-fmus",
-                           "--out", str(tmp_path / "b")], capture_output=True, text=True,
-                          env={**os.environ, "PYTHONHASHSEED": "12345"}, timeout=600)
+    # the CLI's default folder is $PNEUMAROLL_FMU_DIR, as for the commands that use the FMUs
+    proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "build-fmus"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=600,
+                          env={**os.environ, "PYTHONHASHSEED": "12345",
+                               "PNEUMAROLL_FMU_DIR": str(tmp_path / "b")})
     assert proc.returncode == 0, proc.stderr
     for name in FMUS:
         first, second = here[name].read_bytes(), (tmp_path / "b" / f"{name}.fmu").read_bytes()
