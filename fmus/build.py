@@ -93,8 +93,10 @@ def physics_sources():
 
 
 def source_files():
-    """Every file whose content goes into an FMU: physics, FMI glue and the slave scripts."""
-    return physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, HERE / "build.py"]
+    """Every file that decides what an FMU holds: the physics, and the modules and slave
+    template of this folder (the FMI glue it bundles, and the build, bytecode and archive code
+    that make the FMU)."""
+    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE]
 
 
 def source_hash():
