@@ -2,8 +2,8 @@
 
 The import packages live in three top-level folders, each mapped to its import name
 (:data:`ROOTS`).  Every folder below a root is discovered as a package, never listed by hand,
-so a new subpackage cannot be left out of a wheel; ``tests/test_structure.py`` checks that every folder
-holding Python files is one of them.
+so a new subpackage cannot be left out of a wheel; ``tests/test_structure.py`` checks that
+every folder holding Python files is one of them.
 """
 from setuptools import find_namespace_packages, setup
 

@@ -1,8 +1,9 @@
 """Build the three pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
 
 Each FMU carries the exact sources it was built from: the installed physics package
-(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (``bundle.py``, ``slave_support.py``, ``units.py`` of this folder) are copied
-into ``resources/`` under names unique to a hash of all those sources (see :mod:`.bundle`).
+(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (``bundle.py``,
+``slave_support.py``, ``units.py`` of this folder) are copied into ``resources/`` under names
+unique to a hash of all those sources (see :mod:`.bundle`).
 
 The build runs ``pythonfmu``'s builder in a subprocess: the builder imports the slave script,
 and doing that in the caller's process would leave the hashed modules and a temporary folder on

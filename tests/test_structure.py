@@ -229,8 +229,8 @@ def _entries(fmu):
 
 def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
     """One build in this process, one by the CLI in another (other hash seed, other imported
-    modules, other working directory): the same bytes, bytecode included; so an FMU's SHA-256, which a sweep records to
-    resume, survives a rebuild."""
+    modules, other working directory): the same bytes, bytecode included; so an FMU's SHA-256,
+    which a sweep records to resume, survives a rebuild."""
     from pneumaroll.fmus.build import FMUS, build_all
 
     here = build_all(tmp_path / "a")
