@@ -16,7 +16,7 @@ import sys
 import tomllib
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import pytest
 
@@ -126,9 +126,21 @@ def test_every_folder_with_python_files_is_a_packaged_package():
     assert "packages" not in tool and "package-dir" not in tool
 
 
+def _declared(relative, patterns):
+    """Whether a file at ``relative`` (a PurePath below its package's folder) matches one of
+    setuptools' ``package-data`` glob patterns (``*`` does not cross a ``/``)."""
+    parts = relative.parts
+    for pattern in patterns:
+        pieces = pattern.split("/")
+        if len(pieces) == len(parts) and all(map(fnmatch.fnmatchcase, parts, pieces)):
+            return True
+    return False
+
+
 def test_every_data_file_in_the_source_folders_is_declared_package_data():
     """A non-Python file below a source root either matches a ``package-data`` pattern of its
-    package (so a wheel has it) or is documentation that no code reads."""
+    package or of a package above it (so a wheel has it), or is documentation that no code
+    reads."""
     declared = tomllib.loads((REPO / "pyproject.toml").read_text())[
         "tool"]["setuptools"]["package-data"]
     documentation = {"fmus/README.md", "fmus/examples/c_host.c"}
@@ -138,13 +150,23 @@ def test_every_data_file_in_the_source_folders_is_declared_package_data():
             relative = path.relative_to(REPO / folder)
             if path.suffix == ".py" or f"{folder}/{relative.as_posix()}" in documentation:
                 continue
-            owner = ".".join([package, *relative.parent.parts])
-            if not any(fnmatch.fnmatch(path.name, pattern) for pattern in declared.get(owner, ())):
+            owners = [(".".join([package, *relative.parts[:depth]]),
+                       PurePosixPath(*relative.parts[depth:]))
+                      for depth in range(len(relative.parts))]
+            if not any(_declared(rel, declared.get(owner, ())) for owner, rel in owners):
                 undeclared.append(f"{folder}/{relative.as_posix()}")
     assert not undeclared, undeclared
     # and the files the code reads are among them
     assert (REPO / "fmus" / "slave_script.template").is_file()
     assert len(list((REPO / "orchestrator" / "scenarios").glob("*.toml"))) >= 5
+
+
+def test_package_data_patterns_match_as_setuptools_globs():
+    """The checker itself: ``*`` stays within one folder, a folder in the pattern must match."""
+    assert _declared(PurePosixPath("scenarios/cornering.toml"), ["scenarios/*.toml"])
+    assert not _declared(PurePosixPath("scenarios/cornering.toml"), ["*.toml"])
+    assert _declared(PurePosixPath("slave_script.template"), ["*.template"])
+    assert not _declared(PurePosixPath("native/loader.c"), ["native/*.h", "*.c"])
 
 
 # ------------------------------------------------------------------------------ imports
