@@ -1,8 +1,9 @@
 """Build the three pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
 
 Each FMU carries the exact sources it was built from: the installed physics package
-(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (``bundle.py``, ``slave_support.py``, ``units.py`` of this folder) are copied
-into ``resources/`` under names unique to a hash of all those sources (see :mod:`.bundle`).
+(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (``bundle.py``,
+``slave_support.py``, ``units.py`` of this folder) are copied into ``resources/`` under names
+unique to a hash of all those sources (see :mod:`.bundle`).
 
 The build runs ``pythonfmu``'s builder in a subprocess: the builder imports the slave script,
 and doing that in the caller's process would leave the hashed modules and a temporary folder on
@@ -94,8 +95,10 @@ def physics_sources():
 
 
 def source_files():
-    """Every file whose content goes into an FMU: physics, FMI glue and the slave scripts."""
-    return physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, HERE / "build.py"]
+    """Every file that decides what an FMU holds: the physics, and the modules and slave
+    template of this folder (the FMI glue it bundles, and the build, bytecode and archive code
+    that make the FMU)."""
+    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE]
 
 
 def source_hash():
@@ -153,7 +156,8 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
     """Build ``script`` with pythonfmu and move the FMU to ``target`` atomically.
 
     The builder imports the script, so it runs in a subprocess: this process never imports the
-    slave module under the name the FMU will use (TOOLCHAIN: same-named modules collide).
+    slave module under the name the FMU will use (two modules of one name collide in a
+    process: the FMU would then get this process's module).
     ``finish(path)``, if given, may amend the built archive before it is moved into place.
     """
     target = Path(target)
