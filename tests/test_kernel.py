@@ -5,9 +5,9 @@ import random
 
 import pytest
 
-from pneumaroll import (BALANCED, OE, Hose, Layout, Node, PneumaticNetwork, PneumaticParams,
-                        PneumaticStepper, Valve)
-from pneumaroll.kernel import build_kernels, rates_source
+from pneumaroll import (BALANCED, OE, Hose, Layout, LevelingValveModel, Node, PneumaticNetwork,
+                        PneumaticParams, PneumaticStepper, Valve)
+from pneumaroll.kernel import kernel_source
 from pneumaroll.layout import CLOSED, CORNERS
 
 _SPRINGS = [Node(c, "airspring") for c in CORNERS]
@@ -38,17 +38,16 @@ CASES = [
 
 def _network(layout, overrides, check_valve=True):
     params = PneumaticParams(**{**layout.defaults, **overrides})
-    net = PneumaticNetwork(layout, params)
+    valve_model = None
     if not check_valve:  # reversed flow through the supply side
-        net.valve_model = dataclasses.replace(net.valve_model, check_valve=False)
-        net.rates, net.substep, net.forces = build_kernels(net)
-    return net
+        valve_model = dataclasses.replace(LevelingValveModel.from_params(params), check_valve=False)
+    return PneumaticNetwork(layout, params, valve_model)
 
 
 def _snapshot(net, dy):
-    return (list(dy), list(net._p), list(net._pj), list(net._hq), list(net._sup),
-            list(net._exh), list(net._S_in), list(net._S_out), list(net._sensed),
-            [list(d) for d in net._dep])
+    w = net.work
+    return (list(dy), list(w.p), list(w.pj), list(w.hq), list(w.sup), list(w.exh),
+            list(w.s_in), list(w.s_out), list(w.sensed), [list(d) for d in w.dep])
 
 
 def _close(a, b):
@@ -76,12 +75,9 @@ def _states(net, rng, count):
             source = net.source_pressure[rng.random() < 0.5]
             for i in range(net.n_cap):
                 target = source * (1.0 + rng.uniform(-2e-3, 2e-3))
-                if i < 4:
-                    Vt, A0, hk, p0, rho0, n, _ = net._spring_consts[i]
-                    y[i] = rho0 * (Vt - A0 * (x[i] + hk * x[i] * x[i])) * (target / p0) ** (1 / n)
-                else:
-                    p0, rho0V, n = net._volume_consts[i - 4]
-                    y[i] = rho0V * (target / p0) ** (1 / n)
+                s = net.springs[min(i, 3)]
+                V = s.volume(x[i]) if i < 4 else net.volumes[i - 4]
+                y[i] = s.rho0 * V * (target / s.p0) ** (1 / s.n)
         arrivals = None
         if net.delayed_hoses and rng.random() < 0.7:
             arrivals = [rng.uniform(-1e-3, 1e-3) for _ in range(net.n_cap)]
@@ -100,7 +96,7 @@ def test_kernel_equals_interpreted_path(case, check_valve):
         # Cold solve for the true junction pressures, then guesses of every quality.
         dy = [0.0] * net.n_state
         net.rates_reference(y, x, dy, arrivals, None)
-        exact = list(net._pj)
+        exact = list(net.work.pj)
         for guess in (None, exact, [p * (1.0 + rng.uniform(-1e-6, 1e-6)) for p in exact],
                       [p * rng.uniform(0.5, 1.5) for p in exact], [0.0] * nj,
                       [rng.uniform(0.5e5, 12e5) for _ in range(nj)]):
@@ -125,8 +121,9 @@ def test_kernel_covers_every_regime():
     ratios = []
     for y, x, _ in _states(net, rng, 400):
         net.rates_reference(y, x, [0.0] * net.n_state)
-        ratios += [pj / net.source_pressure[0] for pj, s in zip(net._pj, net._S_in) if s]
-        ratios += [net.source_pressure[1] / pj for pj, s in zip(net._pj, net._S_out) if s]
+        w = net.work
+        ratios += [pj / net.source_pressure[0] for pj, s in zip(w.pj, w.s_in) if s]
+        ratios += [net.source_pressure[1] / pj for pj, s in zip(w.pj, w.s_out) if s]
     b, lr = net.valve_model.b, net.valve_model.laminar_ratio
     assert any(r <= b for r in ratios)            # choked
     assert any(b < r <= lr for r in ratios)       # subsonic
@@ -158,10 +155,18 @@ def test_fused_substep_equals_interpreted_stepper(case):
         assert all(map(_close, fast[key], ref[key])), key
 
 
-def test_kernel_source_is_cached_and_literal():
-    a, b = PneumaticNetwork(OE), PneumaticNetwork(OE)
-    assert rates_source(a) == rates_source(b)
-    assert "self." not in rates_source(a)  # no attribute lookups in the hot path
+def test_one_kernel_serves_every_parameter_set_of_a_plan():
+    """The source depends on the plan alone: no parameter value is written into it, and
+    networks of different parameters share one compiled factory."""
+    a = PneumaticNetwork(OE)
+    b = PneumaticNetwork(OE, PneumaticParams.for_layout("oe", dead_band=0.003, hose_diameter=0.008))
+    assert a.plan == b.plan
+    assert kernel_source(a.plan) == kernel_source(b.plan)
+    assert a.rates.__code__ is b.rates.__code__
+    source = kernel_source(a.plan)
+    for value in (a.params.dead_band, a.hose_coefficients[0][0], a.source_pressure[0]):
+        assert repr(value) not in source
+    assert "self." not in source  # no attribute lookups in the hot path
 
 
 def _inlined(law, args, results, returned):

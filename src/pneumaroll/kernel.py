@@ -1,52 +1,53 @@
-"""Per-layout generated kernels: ``rates`` and the RK4 sub-step (issue 7, round 2).
+"""Generated kernels of a network plan: ``rates``, the RK4 sub-step and the airspring outputs.
 
-Why: the interpreted :meth:`PneumaticNetwork.rates_reference` walks tables of tuples in every
-call, unpacks them, looks up attributes and stores every intermediate in lists, and the
-stepper's RK4 stage loop copies states and guesses between lists.  At a few dozen floats per
-evaluation that bookkeeping, not the arithmetic, was most of the pneumatic FMU's step.  The
-layout is data, fixed at construction, so the loops can be unrolled once.
+Why: an interpreted evaluation walks tables, unpacks them, looks up attributes and stores
+every intermediate in lists; at a few dozen floats per evaluation that bookkeeping, not the
+arithmetic, was most of the pneumatic FMU's step.  The structure of a network is data fixed
+before any parameter is known (:class:`~pneumaroll.plan.NetworkPlan`), so its loops can be
+unrolled once per plan.
 
-How: :func:`rates_source` writes Python source for one layout and parameter set, with every
-constant inlined as a literal (``repr`` round-trips floats exactly), nodes, hoses and valves
-unrolled, and intermediates held in local variables.  The statements are the interpreted
-path's statements in the interpreted path's order, so the kernels give the same bits (tested).
-The flow laws are not duplicated: the hose law and the orifice flow function are each written
-once as a :class:`pneumaroll.inline.Law`, whose statements the kernels inline (a call with its
-argument and result tuples cost about what the law's arithmetic does) and whose compiled
-function the interpreted path calls.  Of the
-junction solve, the generated code holds the guess's evaluation and one more Newton
-evaluation inside the bracket (where nearly every solve ends); anything else (no usable guess,
-a flat spot, a third iteration) calls the interpreted ``PneumaticNetwork._solve_junction``.
+How: :func:`kernel_source` writes readable Python source for one plan: nodes, hoses and valves
+unrolled, intermediates in local variables, the hose law and the orifice flow function inlined
+from their one definition (:class:`pneumaroll.inline.Law`).  Parameter values are not in the
+source: the module's ``make(K, ...)`` receives them as a mapping and each kernel starts by
+unpacking the ones it uses into fast locals (as fast as literals, measured), so one compiled
+module serves every parameter set of a plan.  The statements are the interpreted path's
+statements in its order (:class:`~pneumaroll.network.PneumaticNetwork`), so the kernels give
+its bits (``tests/test_kernel.py``).  Of the junction solve the generated code holds the
+guess's evaluation and one more Newton evaluation inside the bracket (where nearly every solve
+ends); anything else calls the network's interpreted :meth:`solve_junction`.
 
-Two functions come out: ``rates(y, x, dy, arrivals, guess)``, a drop-in for
-``rates_reference`` that also fills the network's work buffers (``_p``, ``_pj``, ``_hq``,
-``_sup``, ``_exh``, ``_S_in``, ``_S_out``, ``_sensed``, ``_dep``), and
-``substep(y, x0, v, off, h, arrivals, pj, dpj)``, the four RK4 stages of
-``PneumaticStepper._substep_reference`` in one function with everything in local variables.
-
-Compiled code objects are cached by source text, so networks of the same layout and
-parameters compile once per process (about 25 ms for the balanced layout, a
-further network then takes about 3 ms to build).  ``tests/test_kernel.py`` checks both
-kernels against the interpreted path.  numpy is not used: on vectors of four to eight floats
-plain float arithmetic is faster.
+Where the code comes from: an FMU carries the modules of its layout's plans, written at build
+time (:func:`write_modules`, imported from the bundled ``generated`` package, with bytecode);
+anywhere else a plan's source is generated and compiled on first use, at most
+:data:`CACHE_SIZE` plans per process.  ``pneumaroll kernel oe`` prints a layout's source.
+numpy is not used: on vectors of four to eight floats plain float arithmetic is faster.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib
 import math
+from dataclasses import dataclass
+from importlib import resources
 
 from .hose import HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
+from .junction import JUNCTION_ATOL, JUNCTION_RTOL
 from .orifice import FLOW_FUNCTION_LAW
+from .plan import NodeKind, Source
 
-_CAP, _JUNCTION, _SOURCE = 0, 1, 2
-_TANK = 0
+CACHE_SIZE = 32
+"""Plans whose compiled kernels one process keeps (each is a few hundred kB of code)."""
 
-_CACHE = {}
+GENERATED_PACKAGE = "generated"
+"""Subpackage of the physics package that holds kernels written at build time (FMUs only)."""
 
 
 def _lit(value):
-    """Exact Python literal of a float (parenthesised when negative, so that ``**`` and unary
-    minus bind as they would on a variable)."""
+    """Exact Python literal of a structural number (a sign, a tolerance), parenthesised when
+    negative so that ``**`` and unary minus bind as they would on a variable."""
     value = float(value)
     if not math.isfinite(value):
         raise ValueError(f"cannot inline {value!r}")
@@ -55,11 +56,12 @@ def _lit(value):
 
 
 class _Writer:
-    """Indented source lines."""
+    """Indented source lines, and the parameter names (``K_...``) they use."""
 
-    def __init__(self):
+    def __init__(self, depth=0):
         self.lines = []
-        self.depth = 0
+        self.depth = depth
+        self.used = set()
 
     def __call__(self, line):
         self.lines.append("    " * self.depth + line)
@@ -67,34 +69,64 @@ class _Writer:
     def indent(self, n=1):
         self.depth += n
 
-    def text(self):
-        return "\n".join(self.lines) + "\n"
+    def k(self, name):
+        """The local that holds parameter ``name`` (see :func:`constant_names`)."""
+        self.used.add(name)
+        return f"K_{name}"
 
 
-def _hose(w, s, kl, qc, kt, q, slope, depth=0, inline=True):
-    """``q, slope = hose_flow_s(s, kl, qc, kt)``, inlined (:data:`pneumaroll.hose.HOSE_LAW`)
-    on the hot paths, called on the rare ones (less code to compile at instantiation)."""
+def constant_names(plan):
+    """Every parameter name a plan's kernels may read, with its meaning: what
+    :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` provides."""
+    names = {}
+    for i in range(4):
+        names.update({f"Vt{i}": "airspring volume plus dead volume at design height [m3]",
+                      f"A0{i}": "airspring effective area at design height [m2]",
+                      f"hk{i}": "half the area gradient [1/m]", f"ka{i}": "area gradient [1/m]",
+                      f"p0{i}": "reference pressure [Pa]", f"rho0{i}": "reference density",
+                      f"n{i}": "polytropic exponent"})
+    for i in range(4, plan.n_cap):
+        names.update({f"vp0{i}": "volume reference pressure [Pa]",
+                      f"vrho{i}": "volume reference air mass [kg]", f"vn{i}": "polytropic exponent"})
+    for h in plan.hoses:
+        k = h.index
+        names.update({f"kl{k}": "laminar hose coefficient", f"qc{k}": "hose plateau flow [kg/s]",
+                      f"kt{k}": "turbulent hose coefficient"})
+    names.update({"db": "valve dead band [m]", "xr": "valve ramp [m]",
+                  "a_in": "supply area [m2]", "a_out": "exhaust area [m2]",
+                  "b": "orifice critical ratio", "lr": "orifice laminar ratio",
+                  "ck": "orifice constant C / sqrt(T0)", "PT": "tank pressure [Pa]",
+                  "PA": "atmospheric pressure [Pa]", "tau": "valve spool lag [s]"})
+    return names
+
+
+# ------------------------------------------------------------------------ flow laws
+def _hose(w, s, k, q, slope, depth=0, inline=True):
+    """``q, slope = hose_flow_s(s, kl, qc, kt)`` of hose ``k``, inlined
+    (:data:`pneumaroll.hose.HOSE_LAW`) on the hot paths, called on the rare ones (less code)."""
     w.indent(depth)
+    kl, qc, kt = w.k(f"kl{k}"), w.k(f"qc{k}"), w.k(f"kt{k}")
     if inline:
-        HOSE_LAW.inline(w, {"s": s, "k_lam": _lit(kl), "q_crit": _lit(qc), "k_turb": _lit(kt)},
+        HOSE_LAW.inline(w, {"s": s, "k_lam": kl, "q_crit": qc, "k_turb": kt},
                         {"q": q, "slope": slope}, prefix="_hl_")
     else:
-        w(f"{q}, {slope} = hose_flow_s({s}, {_lit(kl)}, {_lit(qc)}, {_lit(kt)})")
+        w(f"{q}, {slope} = hose_flow_s({s}, {kl}, {qc}, {kt})")
     w.indent(-depth)
 
 
-def _hose_between(w, k, kl, qc, kt):
+def _hose_between(w, k):
     """Flow ``h{k}`` of hose ``k`` between the pressures in locals ``pa`` and ``pb``."""
     w("if pa != pb:")
-    _hose(w, "(pa + pb) * (pa - pb)", kl, qc, kt, f"h{k}", "_hl_unused", depth=1)
+    _hose(w, "(pa + pb) * (pa - pb)", k, f"h{k}", "_hl_unused", depth=1)
     w("else:")
     w(f"    h{k} = 0.0")
 
 
-def _flow_function(w, r, b, lr, depth=0, inline=True):
+def _flow_function(w, r, depth=0, inline=True):
     """``psi, dpsi = flow_function_and_slope(r, b, lr)``, inlined
     (:data:`pneumaroll.orifice.FLOW_FUNCTION_LAW`) or, off the hot paths, called."""
     w.indent(depth)
+    b, lr = w.k("b"), w.k("lr")
     if inline:
         FLOW_FUNCTION_LAW.inline(w, {"r": r, "b": b, "laminar_ratio": lr},
                                  {"psi": "psi", "dpsi": "dpsi"}, prefix="_ff_")
@@ -103,38 +135,37 @@ def _flow_function(w, r, b, lr, depth=0, inline=True):
     w.indent(-depth)
 
 
-def _emit_terms(w, net, plan, pv, n, pressure):
-    """PneumaticNetwork._junction_terms of junction ``plan`` at the pressure in local ``pv``:
-    flows ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their sums ``f{n}, df{n}, size{n}``.
-    Returns the list of (flow, slope) names.  The laws are inlined in the evaluation at the
-    guess (``n == 1``, nearly every solve); the rarer ones call them."""
+# ------------------------------------------------------------------------ junctions
+def _emit_terms(w, plan, junction, pv, n, pressure):
+    """The junction's flows at the pressure in local ``pv`` (as the interpreted
+    ``PneumaticNetwork.junction_terms``): ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their
+    sums ``f{n}, df{n}, size{n}``.  Returns the list of (flow, slope) names.  The laws are
+    inlined in the evaluation at the guess (``n == 1``, nearly every solve); the rarer ones
+    call them."""
     inline = n == 1
-    hoses, valves, _ = plan
-    vm = net.valve_model
-    b, lr, ck = _lit(vm.b), _lit(vm.laminar_ratio), _lit(net._orifice_k)
-    PT, PA = _lit(net.source_pressure[0]), _lit(net.source_pressure[1])
+    ck, PT, PA = w.k("ck"), w.k("PT"), w.k("PA")
     terms = []
-    for t, (_, _, idx, _, kl, qc, kt) in enumerate(hoses):
+    for t, jh in enumerate(junction.hoses):
         q, s = f"q{n}_{t}", f"t{n}_{t}"
-        w(f"po = {pressure(idx)}")
+        w(f"po = {pressure(plan.pressure_slot(jh.other))}")
         w(f"if po != {pv}:")
-        _hose(w, f"(po + {pv}) * (po - {pv})", kl, qc, kt, q, s, depth=1, inline=inline)
+        _hose(w, f"(po + {pv}) * (po - {pv})", jh.hose, q, s, depth=1, inline=inline)
         w(f"    {s} *= -2.0 * {pv}")
         w("else:")
         w(f"    {q} = 0.0")
-        w(f"    {s} = -2.0 * {pv} * {_lit(kl)}")
+        w(f"    {s} = -2.0 * {pv} * {w.k(f'kl{jh.hose}')}")
         terms.append((q, s))
-    for v in valves:
+    for v in junction.valves:
         t = len(terms)
         q, s = f"q{n}_{t}", f"t{n}_{t}"
         w(f"{q} = {s} = 0.0")
         w(f"if si{v}:")
         w(f"    if {pv} < {PT}:")
-        _flow_function(w, f"{pv} / {PT}", b, lr, depth=2, inline=inline)
+        _flow_function(w, f"{pv} / {PT}", depth=2, inline=inline)
         w(f"        {q}, {s} = si{v} * {ck} * {PT} * psi, si{v} * {ck} * dpsi")
-        if not vm.check_valve:
+        if not plan.check_valve:
             w(f"    elif {pv} > {PT}:")
-            _flow_function(w, f"{PT} / {pv}", b, lr, depth=2, inline=inline)
+            _flow_function(w, f"{PT} / {pv}", depth=2, inline=inline)
             w(f"        {q} = -si{v} * {ck} * {pv} * psi")
             w(f"        {s} = -si{v} * {ck} * (psi - ({PT} / {pv}) * dpsi)")
         terms.append((q, s))
@@ -143,10 +174,10 @@ def _emit_terms(w, net, plan, pv, n, pressure):
         w(f"if so{v}:")
         w(f"    if {pv} > {PA}:")
         w(f"        r = {PA} / {pv}")
-        _flow_function(w, "r", b, lr, depth=2, inline=inline)
+        _flow_function(w, "r", depth=2, inline=inline)
         w(f"        {q}, {s} = so{v} * {ck} * {pv} * psi, so{v} * {ck} * (psi - r * dpsi)")
         w(f"    elif {pv} < {PA}:")
-        _flow_function(w, f"{pv} / {PA}", b, lr, depth=2, inline=inline)
+        _flow_function(w, f"{pv} / {PA}", depth=2, inline=inline)
         w(f"        {q}, {s} = -so{v} * {ck} * {PA} * psi, -so{v} * {ck} * dpsi")
         w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
         w(f"{s} = -{s}")
@@ -157,11 +188,11 @@ def _emit_terms(w, net, plan, pv, n, pressure):
     return terms
 
 
-def _emit_finish(w, plan, terms, step, buffers):
-    """PneumaticNetwork._finish_junction: the flows moved by the local ``step`` along their
-    slopes, the residual put onto the largest, stored as hose flows ``h{k}`` and valve supply
-    and exhaust ``s{v}`` / ``e{v}``."""
-    hoses, valves, slots = plan
+def _emit_finish(w, junction, terms, step, buffers):
+    """As the interpreted ``finish_junction``: the flows moved by the local ``step`` along
+    their slopes, the residual put onto the largest, stored as hose flows ``h{k}`` and valve
+    supply and exhaust ``s{v}`` / ``e{v}``."""
+    n_hoses = len(junction.hoses)
     w(f"if {step}:")
     for q, s in terms:
         w(f"    {q} = {q} + {s} * {step}")
@@ -170,19 +201,20 @@ def _emit_finish(w, plan, terms, step, buffers):
     w("where = -1")
     for t, (q, _) in enumerate(terms):
         w(f"a = {q} if {q} >= 0.0 else -{q}")
-        w("if a > big:" if t < len(hoses) else f"if a > big and {q} != 0.0:")
+        w("if a > big:" if t < n_hoses else f"if a > big and {q} != 0.0:")
         w("    big = a")
         w(f"    where = {t}")
     w("if res != 0.0 and where >= 0:")
     for t, (q, _) in enumerate(terms):
         w(f"    {'if' if t == 0 else 'elif'} where == {t}:")
         w(f"        {q} -= res")
-    for t, (k, sign) in enumerate(slots):
-        w(f"h{k} = {terms[t][0]} * {_lit(sign)}")
+    for t, jh in enumerate(junction.hoses):
+        k = jh.hose
+        w(f"h{k} = {terms[t][0]} * {_lit(jh.sign)}")
         if buffers:
             w(f"HQ[{k}] = h{k}")
-    t = len(slots)
-    for v in valves:
+    t = n_hoses
+    for v in junction.valves:
         w(f"s{v} = {terms[t][0]}")
         w(f"e{v} = -{terms[t + 1][0]}")
         if buffers:
@@ -191,41 +223,37 @@ def _emit_finish(w, plan, terms, step, buffers):
         t += 2
 
 
-def _emit_junction(w, net, j, plan, pressure, buffers, store):
+def _emit_junction(w, plan, junction, pressure, buffers, store):
     """Junction ``j``'s pressure into ``pjv{j}`` and its flows into ``h{k}``, ``s{v}``,
-    ``e{v}``: the statements _solve_junction executes when it ends within two Newton
+    ``e{v}``: the statements the interpreted solve executes when it ends within two Newton
     evaluations from the guess in ``g{j}``; anything else calls it."""
-    from .network import JUNCTION_ATOL, JUNCTION_RTOL
-
-    hoses, valves, slots = plan
+    j = junction.index
     rtol, atol, natol = _lit(JUNCTION_RTOL), _lit(JUNCTION_ATOL), _lit(-JUNCTION_ATOL)
     w(f"g = g{j}")
     w("done = False")
-    if hoses or valves:
+    if junction.hoses or junction.valves:
         w("if g is not None and g > 0.0:")
         w.indent()
-        terms = _emit_terms(w, net, plan, "g", 1, pressure)
+        terms = _emit_terms(w, plan, junction, "g", 1, pressure)
         w(f"if df1 < 0.0 and (abs(f1) <= {rtol} * size1 or abs(f1) <= {natol} * df1):")
         w.indent()  # the fast path
         w("st = f1 / -df1")
-        _emit_finish(w, plan, terms, "st", buffers)
+        _emit_finish(w, junction, terms, "st", buffers)
         w(f"pjv{j} = g - f1 / df1")
         w("done = True")
         w.indent(-1)
         # The loop's first two iterations, when the guess is inside the bracket.
-        ends = [pressure(hose[2]) for hose in hoses]
+        ends = [pressure(plan.pressure_slot(jh.other)) for jh in junction.hoses]
         w("else:")
         w.indent()
-        # The same min / max as _solve_junction's over its list of ends (order irrelevant for
-        # min and max of floats without NaN).
-        ends_v = []
-        for v in valves:
-            ends_v += [(f"si{v}", _lit(net.source_pressure[0])),
-                       (f"so{v}", _lit(net.source_pressure[1]))]
+        # The same min / max as the interpreted solve's over its list of ends (order
+        # irrelevant for min and max of floats without NaN).
         w("ends = [" + ", ".join(ends) + "]" if ends else "ends = []")
-        for cond, value in ends_v:
-            w(f"if {cond}:")
-            w(f"    ends.append({value})")
+        for v in junction.valves:
+            w(f"if si{v}:")
+            w(f"    ends.append({w.k('PT')})")
+            w(f"if so{v}:")
+            w(f"    ends.append({w.k('PA')})")
         w("if ends:")
         w.indent()
         w("lo = min(ends)")
@@ -233,9 +261,9 @@ def _emit_junction(w, net, j, plan, pressure, buffers, store):
         w("if hi - lo <= 1e-13 * hi:")
         w.indent()  # every end at one pressure (a closed valve and one hose): the junction too
         w("pd = lo")
-        terms3 = _emit_terms(w, net, plan, "pd", 3, pressure)
+        terms3 = _emit_terms(w, plan, junction, "pd", 3, pressure)
         w("st = 0.0")
-        _emit_finish(w, plan, terms3, "st", buffers)
+        _emit_finish(w, junction, terms3, "st", buffers)
         w(f"pjv{j} = pd")
         w("done = True")
         w.indent(-1)
@@ -244,7 +272,7 @@ def _emit_junction(w, net, j, plan, pressure, buffers, store):
         w("step = -f1 / df1")
         w(f"if abs(f1) <= {rtol} * size1 or abs(step) <= {atol}:")
         w.indent()
-        _emit_finish(w, plan, terms, "step", buffers)
+        _emit_finish(w, junction, terms, "step", buffers)
         w(f"pjv{j} = g + step")
         w("done = True")
         w.indent(-1)
@@ -254,11 +282,11 @@ def _emit_junction(w, net, j, plan, pressure, buffers, store):
         w("pn = g + step")
         w("if a_br < pn < b_br:")
         w.indent()
-        terms2 = _emit_terms(w, net, plan, "pn", 2, pressure)
+        terms2 = _emit_terms(w, plan, junction, "pn", 2, pressure)
         w("if f2 == 0.0:")
         w.indent()
         w("st = 0.0")
-        _emit_finish(w, plan, terms2, "st", buffers)
+        _emit_finish(w, junction, terms2, "st", buffers)
         w(f"pjv{j} = pn")
         w("done = True")
         w.indent(-1)
@@ -267,7 +295,7 @@ def _emit_junction(w, net, j, plan, pressure, buffers, store):
         w("step = -f2 / df2")
         w(f"if abs(f2) <= {rtol} * size2 or abs(step) <= {atol}:")
         w.indent()
-        _emit_finish(w, plan, terms2, "step", buffers)
+        _emit_finish(w, junction, terms2, "step", buffers)
         w(f"pjv{j} = pn + step")
         w("done = True")
         w.indent(-8)
@@ -276,65 +304,68 @@ def _emit_junction(w, net, j, plan, pressure, buffers, store):
         w.indent()
         store()
         w.indent(-1)
-    w(f"    pjv{j} = solve(plans[{j}], P, g)")
-    for k, _ in slots:
-        w(f"    h{k} = HQ[{k}]")
-    for v in valves:
+    w(f"    pjv{j} = solve({j}, P, g)")
+    for jh in junction.hoses:
+        w(f"    h{jh.hose} = HQ[{jh.hose}]")
+    for v in junction.valves:
         w(f"    s{v} = SUP[{v}]")
         w(f"    e{v} = EXH[{v}]")
     if buffers:
         w(f"PJ[{j}] = pjv{j}")
 
 
-def _emit_spring_pressures(w, net, yv, xv):
-    """Locals ``x{i}`` (compression) and ``p{i}`` (pressure) of the four airsprings:
-    PneumaticNetwork._spring_pressures."""
-    for i, (Vt, A0, hk, p0, rho0, n, _) in enumerate(net._spring_consts):
+# ------------------------------------------------------------------------ one evaluation
+def _emit_spring_pressures(w, plan, yv, xv):
+    """Locals ``x{i}`` (compression) and ``p{i}`` (pressure) of the four airsprings (the
+    expressions of :meth:`pneumaroll.airspring.Airspring.pressure`)."""
+    for i in range(4):
         w(f"x{i} = {xv(i)}")
-        if net._spring_fast:
-            w(f"p{i} = {_lit(p0)} * ({yv(i)} / ({_lit(rho0)} * ({_lit(Vt)} - {_lit(A0)} * "
-              f"(x{i} + {_lit(hk)} * x{i} * x{i})))) ** {_lit(n)}")
-        else:
+        if plan.compliant_springs:
             w(f"p{i} = springs[{i}].pressure({yv(i)}, x{i})")
+        else:
+            k = lambda name: w.k(f"{name}{i}")  # noqa: E731
+            w(f"p{i} = {k('p0')} * ({yv(i)} / ({k('rho0')} * ({k('Vt')} - {k('A0')} * "
+              f"(x{i} + {k('hk')} * x{i} * x{i})))) ** {k('n')}")
 
 
-def _emit_rates(w, net, yv, xv, out, buffers):
+def _emit_rates(w, plan, yv, xv, out, buffers):
     """Write the statements of one ``rates`` evaluation.
 
     ``yv(i)`` / ``xv(i)`` give the expressions of state ``i`` and compression ``i``; the junction
     guesses are in the locals ``g0, g1, ...`` (``None`` or a float).  The derivatives end up in
     the locals ``{out}0, {out}1, ...`` (state order), junction pressures in ``pjv0, ...`` and,
     per delayed hose ``k``, the departures in ``fa{k}{out}`` / ``fb{k}{out}``.  With
-    ``buffers`` the flows are also stored into the network's work lists (for ``evaluate``);
-    the pressures and valve openings always are (the interpreted junction solve reads them).
+    ``buffers`` the flows are also stored into the work lists (for ``evaluate``); the
+    pressures and valve openings always are (the interpreted junction solve reads them).
     """
-    n_cap = net.n_cap
-    p_src = net.source_pressure
+    n_cap = plan.n_cap
 
-    def pressure(idx):
-        """Expression for entry ``idx`` of the interpreted ``pc`` list (nodes, then sources)."""
-        return f"p{idx}" if idx < n_cap else _lit(p_src[idx - n_cap])
+    def pressure(slot):
+        """Expression of entry ``slot`` of the pressure list (nodes, then sources)."""
+        if slot < n_cap:
+            return f"p{slot}"
+        return w.k("PT") if slot - n_cap == Source.TANK else w.k("PA")
 
-    # Capacitive pressures (PneumaticNetwork._pressures).
-    _emit_spring_pressures(w, net, yv, xv)
-    for k, (p0, rho0V, n) in enumerate(net._volume_consts):
-        i = 4 + k
-        w(f"p{i} = {_lit(p0)} * ({yv(i)} / {_lit(rho0V)}) ** {_lit(n)}")
+    _emit_spring_pressures(w, plan, yv, xv)
+    for i in range(4, n_cap):
+        w(f"p{i} = {w.k(f'vp0{i}')} * ({yv(i)} / {w.k(f'vrho{i}')}) ** {w.k(f'vn{i}')}")
 
     def store():
-        """The pressures, arm positions and openings into the network's work lists."""
+        """The pressures, arm positions and openings into the work lists."""
         for i in range(n_cap):
             w(f"P[{i}] = p{i}")
-        for i in range(net.n_valves):
+        for i in range(plan.n_valves):
             w(f"SENSED[{i}] = xs{i}")
             w(f"SIN[{i}] = si{i}")
             w(f"SOUT[{i}] = so{i}")
 
-    # Valve openings.
-    if net.n_valves:
-        db, xr, a_in, a_out = (_lit(c) for c in net._valve_consts)
-        for i in range(net.n_valves):
-            w(f"xs{i} = xs = {yv(net.i_lag + i) if net.has_lag else xv(net._valve_sensor[i])}")
+    # Valve openings (LevelingValveModel.openings times the areas).
+    if plan.n_valves:
+        db, xr, a_in, a_out = w.k("db"), w.k("xr"), w.k("a_in"), w.k("a_out")
+        for valve in plan.valves:
+            i = valve.index
+            sensed = yv(plan.i_lag + i) if plan.has_lag else xv(valve.sensor)
+            w(f"xs{i} = xs = {sensed}")
             w(f"if xs > {db}:")
             w(f"    si{i} = min((xs - {db}) / {xr}, 1.0) * {a_in}")
             w(f"    so{i} = 0.0")
@@ -344,39 +375,38 @@ def _emit_rates(w, net, yv, xv, out, buffers):
             w("else:")
             w(f"    si{i} = so{i} = 0.0")
 
-    # Junctions: PneumaticNetwork._solve_junction's first two Newton iterations from the
-    # guess (nearly every solve ends there), otherwise the interpreted solve.
-    # With buffers (rates: evaluate() reads them) or a valve on a capacitive node (its
-    # interpreted flow reads them) the work lists are written now; otherwise only before the
-    # rare call of the interpreted junction solver.
-    lazy = not buffers and not net._cap_valves
+    # Junctions: the solve's first two Newton iterations from the guess (nearly every solve
+    # ends there), otherwise the interpreted solve.  With buffers (rates: evaluate() reads
+    # them) or a valve on a capacitive node (its interpreted flow reads them) the work lists
+    # are written now; otherwise only before the rare call of the interpreted solver.
+    lazy = not buffers and not plan.cap_valves
     if not lazy:
         store()
-    for j, plan in enumerate(net._junction_plan):
-        _emit_junction(w, net, j, plan, pressure, buffers, store if lazy else None)
-    for i in net._cap_valves:
+    for junction in plan.junctions:
+        _emit_junction(w, plan, junction, pressure, buffers, store if lazy else None)
+    for i in plan.cap_valves:
         w(f"s{i}, e{i} = cap_valve_flows({i}, P)")
         w(f"SUP[{i}] = s{i}")
         w(f"EXH[{i}] = e{i}")
 
     # Node balances, in the interpreted path's order of additions.  sum() of a float list is
     # ((0.0 + a) + b) + ..., and the integer 0 for no valves.
-    n_v = net.n_valves
+    n_v = plan.n_valves
     w("tank = " + ("0.0 + " + " + ".join(f"s{v}" for v in range(n_v)) if n_v else "0"))
     w("vent = " + ("0.0 + " + " + ".join(f"e{v}" for v in range(n_v)) if n_v else "0"))
-    d = [f"{out}{i}" for i in range(net.n_state)]
+    d = [f"{out}{i}" for i in range(plan.n_state)]
     for i in range(n_cap):
         w(f"{d[i]} = 0.0")
-    for i in net._cap_valves:
-        w(f"{d[net._valve_port[i][1]]} += s{i} - e{i}")
-    delayed = set(net.delayed_hoses)
-    for k, ia, ib, kl, qc, kt in net._cap_hoses:
+    for i in plan.cap_valves:
+        w(f"{d[plan.valves[i].port.index]} += s{i} - e{i}")
+    for hose in plan.cap_hoses:
+        k, ia, ib = hose.index, hose.a.index, hose.b.index
         w(f"pa = p{ia}")
         w(f"pb = p{ib}")
-        _hose_between(w, k, kl, qc, kt)
+        _hose_between(w, k)
         if buffers:
             w(f"HQ[{k}] = h{k}")
-        if k in delayed:
+        if hose.delayed:
             fa, fb = f"fa{k}{out}", f"fb{k}{out}"
             w("if arrivals is not None:")
             w(f"    {fa}, {fb} = (h{k}, 0.0) if h{k} > 0.0 else (0.0, -h{k})")
@@ -391,140 +421,269 @@ def _emit_rates(w, net, yv, xv, out, buffers):
         else:
             w(f"{d[ia]} -= h{k}")
             w(f"{d[ib]} += h{k}")
-    for k, i, sign in net._junction_cap_ends:
+    for k, i, sign in plan.junction_cap_ends:
         w(f"{d[i]} += {_lit(sign)} * h{k}")
-    for k, ka, ia, kb, ib, kl, qc, kt in net._source_hoses:
-        if ka != _JUNCTION and kb != _JUNCTION:
-            w(f"pa = {f'p{ia}' if ka == _CAP else _lit(p_src[ia])}")
-            w(f"pb = {f'p{ib}' if kb == _CAP else _lit(p_src[ib])}")
-            _hose_between(w, k, kl, qc, kt)
+    cap, junction, source = NodeKind.CAPACITIVE, NodeKind.JUNCTION, NodeKind.SOURCE
+    for hose in plan.source_hoses:
+        k, a, b = hose.index, hose.a, hose.b
+        if a.kind != junction and b.kind != junction:
+            w(f"pa = {pressure(plan.pressure_slot(a))}")
+            w(f"pb = {pressure(plan.pressure_slot(b))}")
+            _hose_between(w, k)
             if buffers:
                 w(f"HQ[{k}] = h{k}")
-        if ka == _CAP:
-            w(f"{d[ia]} -= h{k}")
-        elif ka == _SOURCE:
-            w(f"tank += h{k}" if ia == _TANK else f"vent -= h{k}")
-        if kb == _CAP:
-            w(f"{d[ib]} += h{k}")
-        elif kb == _SOURCE:
-            w(f"tank -= h{k}" if ib == _TANK else f"vent += h{k}")
+        if a.kind == cap:
+            w(f"{d[a.index]} -= h{k}")
+        elif a.kind == source:
+            w(f"tank += h{k}" if a.index == Source.TANK else f"vent -= h{k}")
+        if b.kind == cap:
+            w(f"{d[b.index]} += h{k}")
+        elif b.kind == source:
+            w(f"tank -= h{k}" if b.index == Source.TANK else f"vent += h{k}")
     if n_cap:
         w("if arrivals is not None:")
         for i in range(n_cap):
             w(f"    {d[i]} += arrivals[{i}]")
-    if net.has_lag:
-        tau = _lit(net.params.tau_valve)
-        for i, s in enumerate(net._valve_sensor):
-            w(f"{d[net.i_lag + i]} = ({xv(s)} - {yv(net.i_lag + i)}) / {tau}")
-    w(f"{d[net.i_tank]} = tank")
-    w(f"{d[net.i_vent]} = vent")
+    if plan.has_lag:
+        for valve in plan.valves:
+            i = plan.i_lag + valve.index
+            w(f"{d[i]} = ({xv(valve.sensor)} - {yv(i)}) / {w.k('tau')}")
+    w(f"{d[plan.i_tank]} = tank")
+    w(f"{d[plan.i_vent]} = vent")
 
 
-def rates_source(net):
-    """Source of ``make(...)``, which returns the kernels of network ``net``:
-    ``rates(y, x, dy, arrivals, guess)``, ``substep(y, x0, v, off, h, arrivals, pj, dpj)`` and
-    ``forces(y, x)`` (see :func:`build_kernels`)."""
-    n, nj = net.n_state, len(net.junction_names)
-    w = _Writer()
-    w("def make(P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, solve, plans, cap_valve_flows,")
-    w("         springs):")
-    w.indent()
-    for k in net.delayed_hoses:
-        w(f"dep{k} = DEP[{k}]")
+# ------------------------------------------------------------------------ the module
+def _function(out, signature, emit):
+    """Write ``def signature:`` into ``out``: the unpacking of the parameters the body uses
+    into fast locals, then the body that ``emit(writer)`` writes."""
+    body = _Writer(depth=2)
+    emit(body)
+    name = signature.split("(", 1)[0]
+    used = sorted(body.used)
+    if used:
+        out(f"    k_{name} = (" + "".join(f"K[{n!r}], " for n in used) + ")")
+    out(f"    def {signature}:")
+    if used:
+        out("        " + ", ".join(f"K_{n}" for n in used) + f", = k_{name}")
+    out.lines.extend(body.lines)
 
-    # rates: one evaluation, list in, list out.
-    w("def rates(y, x, dy, arrivals=None, guess=None):")
-    w.indent()
-    for j in range(nj):
-        w(f"g{j} = None if guess is None else guess[{j}]")
-    _emit_rates(w, net, lambda i: f"y[{i}]", lambda i: f"x[{i}]", "d", buffers=True)
-    for i in range(n):
-        w(f"dy[{i}] = d{i}")
-    w.indent(-1)
 
-    # substep: PneumaticStepper._substep_reference's four RK4 stages with everything in local
-    # variables; returns the new state and, per delayed hose, the air that left each end.
-    # (Argument names must not clash with the evaluation's locals: s0 is valve 0's supply.)
-    w("def substep(y, x0, v, off, h, arrivals, pj, dpj):")
-    w.indent()
-    for i in range(n):
-        w(f"y{i} = y[{i}]")
-    for i in range(4):
-        w(f"a{i} = x0[{i}]")
-        w(f"v{i} = v[{i}]")
-    w("hh = 0.5 * h")
-    w("s_mid = off + hh")
-    w("s_end = off + h")
-    stages = (("off", None, None), ("s_mid", "hh", 1), ("s_mid", "hh", 2), ("s_end", "h", 3))
-    for stage, (s, c, base) in enumerate(stages, start=1):
-        # Junction guesses, linear in time (as in _substep_reference).
-        for j in range(nj):
-            if stage == 1:
-                w(f"g{j} = pj[{j}] + dpj[{j}]")
-            elif stage == 2:
-                w(f"if pj[{j}] > 0.0:")
-                w(f"    dpj[{j}] = pjv{j} - pj[{j}]")
-                w(f"pj[{j}] = pjv{j}")
-                w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
-            elif stage == 3:
-                w(f"g{j} = pjv{j}")
-            else:
-                w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
+def _rates_body(plan):
+    def emit(w):
+        for j in range(len(plan.junctions)):
+            w(f"g{j} = None if guess is None else guess[{j}]")
+        _emit_rates(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]", "d", buffers=True)
+        for i in range(plan.n_state):
+            w(f"dy[{i}] = d{i}")
+    return emit
+
+
+def _substep_body(plan):
+    """The four classical RK4 stages of one sub-step with everything in local variables
+    (the stepper's interpreted sub-step, statement for statement); returns the new state and,
+    per delayed hose, the air that left each end.  Argument names must not clash with the
+    evaluation's locals (``s0`` is valve 0's supply)."""
+    n, nj = plan.n_state, len(plan.junctions)
+
+    def emit(w):
+        for i in range(n):
+            w(f"y{i} = y[{i}]")
         for i in range(4):
-            w(f"c{i} = a{i} + v{i} * {s}")
-        if base is None:
-            yv = lambda i: f"y{i}"  # noqa: E731
+            w(f"a{i} = x0[{i}]")
+            w(f"v{i} = v[{i}]")
+        w("hh = 0.5 * h")
+        w("s_mid = off + hh")
+        w("s_end = off + h")
+        stages = (("off", None, None), ("s_mid", "hh", 1), ("s_mid", "hh", 2), ("s_end", "h", 3))
+        for stage, (s, c, base) in enumerate(stages, start=1):
+            # Junction guesses, linear in time.
+            for j in range(nj):
+                if stage == 1:
+                    w(f"g{j} = pj[{j}] + dpj[{j}]")
+                elif stage == 2:
+                    w(f"if pj[{j}] > 0.0:")
+                    w(f"    dpj[{j}] = pjv{j} - pj[{j}]")
+                    w(f"pj[{j}] = pjv{j}")
+                    w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
+                elif stage == 3:
+                    w(f"g{j} = pjv{j}")
+                else:
+                    w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
+            for i in range(4):
+                w(f"c{i} = a{i} + v{i} * {s}")
+            if base is None:
+                yv = lambda i: f"y{i}"  # noqa: E731
+            else:
+                for i in range(n):
+                    w(f"z{i} = y{i} + {c} * k{base}_{i}")
+                yv = lambda i: f"z{i}"  # noqa: E731
+            _emit_rates(w, plan, yv, lambda i: f"c{i}", f"k{stage}_", buffers=False)
+        w("w = h / 6.0")
+        w("new = [" + ", ".join(f"y{i} + w * (k1_{i} + 2.0 * k2_{i} + 2.0 * k3_{i} + k4_{i})"
+                                for i in range(n)) + "]")
+        if plan.delayed_hoses:
+            w("if arrivals is None:")
+            w("    return new, None")
+            pairs = []
+            for k in plan.delayed_hoses:
+                a, b = (f"w * ({side}{k}k1_ + 2.0 * {side}{k}k2_ + 2.0 * {side}{k}k3_ + "
+                        f"{side}{k}k4_)" for side in ("fa", "fb"))
+                pairs.append(f"({a}, {b})")
+            w(f"return new, ({', '.join(pairs)},)")
         else:
-            for i in range(n):
-                w(f"z{i} = y{i} + {c} * k{base}_{i}")
-            yv = lambda i: f"z{i}"  # noqa: E731
-        _emit_rates(w, net, yv, lambda i: f"c{i}", f"k{stage}_", buffers=False)
-    w("w = h / 6.0")
-    w("new = [" + ", ".join(f"y{i} + w * (k1_{i} + 2.0 * k2_{i} + 2.0 * k3_{i} + k4_{i})"
-                            for i in range(n)) + "]")
-    if net.delayed_hoses:
-        w("if arrivals is None:")
-        w("    return new, None")
-        deps = []
-        for k in net.delayed_hoses:
-            for side in ("fa", "fb"):
-                deps.append(f"w * ({side}{k}k1_ + 2.0 * {side}{k}k2_ + 2.0 * {side}{k}k3_ + "
-                            f"{side}{k}k4_)")
-        pairs = [f"({deps[2 * m]}, {deps[2 * m + 1]})" for m in range(len(net.delayed_hoses))]
-        w(f"return new, ({', '.join(pairs)},)")
-    else:
-        w("return new, None")
-    w.indent(-1)
-
-    # forces: the airspring forces alone, (p - p_a) A(x) (PneumaticNetwork._spring_pressures
-    # and network._forces), what a master reads at most steps.
-    w("def forces(y, x):")
-    w.indent()
-    p_atm = _lit(net.params.p_atm)
-    _emit_spring_pressures(w, net, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
-    w("return [" + ", ".join(f"(p{i} - {p_atm}) * ({_lit(c[1])} * (1.0 + {_lit(c[6])} * x{i}))"
-                             for i, c in enumerate(net._spring_consts)) + "]")
-    w.indent(-1)
-    w("return rates, substep, forces")
-    return w.text()
+            w("return new, None")
+    return emit
 
 
-def build_kernels(net):
-    """The generated kernels of network ``net``: ``(rates, substep, forces)``.
+def _airsprings_body(plan, with_pressures):
+    """The airspring forces ``(p - p_a) A(x)`` (and the four pressures): what a master reads
+    at most steps, without a junction solve."""
+    def emit(w):
+        _emit_spring_pressures(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
+        forces = [f"(p{i} - {w.k('PA')}) * ({w.k(f'A0{i}')} * (1.0 + {w.k(f'ka{i}')} * x{i}))"
+                  for i in range(4)]
+        if with_pressures:
+            forces += [f"p{i}" for i in range(4)]
+        w("return [" + ", ".join(forces) + "]")
+    return emit
 
-    ``rates(y, x, dy, arrivals=None, guess=None)`` has the signature, results and work
-    buffers of ``net.rates_reference``; ``substep(y, x0, v, off, h, arrivals, pj, dpj)`` does
-    what ``PneumaticStepper._substep_reference`` does with ``rates_reference`` (updating the
-    junction guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``;
-    ``forces(y, x)`` is ``net.forces_reference(y, x)``, bit for bit.
-    """
-    source = rates_source(net)
-    code = _CACHE.get(source)
-    if code is None:
-        code = _CACHE[source] = compile(source, f"<pneumaroll kernel {net.layout.name}>", "exec")
-    # What inlined laws may use (math), and the laws themselves for the rare paths.
+
+def kernel_source(plan):
+    """Python source of the kernel module of ``plan``: a function ``make(K, P, PJ, HQ, SUP,
+    EXH, SIN, SOUT, SENSED, DEP, solve, cap_valve_flows, springs)`` that returns the kernels
+    bound to the parameter values ``K`` and the work lists (see :func:`build_kernels`)."""
+    out = _Writer()
+    out(f'"""Generated kernels of the pneumatic layout {plan.layout!r} '
+        f'(pneumaroll.kernel.kernel_source; do not edit)."""')
+    out(f"PLAN = {plan!r}")
+    out("")
+    out("")
+    out("def make(K, P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, solve, cap_valve_flows,")
+    out("         springs):")
+    for k in plan.delayed_hoses:
+        out(f"    dep{k} = DEP[{k}]")
+    _function(out, "rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan))
+    _function(out, "substep(y, x0, v, off, h, arrivals, pj, dpj)", _substep_body(plan))
+    _function(out, "forces(y, x)", _airsprings_body(plan, False))
+    _function(out, "airsprings(y, x)", _airsprings_body(plan, True))
+    out("    return rates, substep, forces, airsprings")
+    return "\n".join(out.lines) + "\n"
+
+
+def _globals():
+    """What the generated module's code may use: the names inlined laws use (``math``) and
+    the laws themselves for the rare paths."""
     namespace = dict(INLINE_GLOBALS, hose_flow_s=HOSE_LAW.function, ff=FLOW_FUNCTION_LAW.function)
+    namespace["NodeKind"], namespace["Source"] = NodeKind, Source  # for PLAN's repr
+    for cls in _plan_classes():
+        namespace[cls.__name__] = cls
+    return namespace
+
+
+def _plan_classes():
+    from . import plan as plan_module
+    return (plan_module.NetworkPlan, plan_module.HoseLink, plan_module.JunctionHose,
+            plan_module.JunctionPlan, plan_module.ValvePort, plan_module.End)
+
+
+def module_name(plan):
+    """File stem of the written kernel module of ``plan``: the layout and a digest of the
+    plan (a module is used only for the plan it was written for)."""
+    digest = hashlib.sha256(repr(plan).encode()).hexdigest()[:12]
+    safe = "".join(c if c.isalnum() else "_" for c in plan.layout)
+    return f"kernel_{safe}_{digest}"
+
+
+def module_text(plan):
+    """The written module of ``plan``: its source with the imports the source needs."""
+    imports = ("import math\n\n"
+               "from ..hose import hose_flow_s\n"
+               "from ..orifice import flow_function_and_slope as ff\n"
+               "from ..plan import End, HoseLink, JunctionHose, JunctionPlan, NetworkPlan, "
+               "NodeKind, Source, ValvePort\n\n")
+    source = kernel_source(plan)
+    doc, rest = source.split("\n", 1)
+    return f"{doc}\n{imports}{rest}"
+
+
+def write_modules(plans, folder):
+    """Write the kernel modules of ``plans`` as the package ``folder`` (an FMU build puts it
+    into the bundled physics package as :data:`GENERATED_PACKAGE`); returns the file paths."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "__init__.py").write_text('"""Kernel modules written at build time (see '
+                                        'pneumaroll.kernel)."""\n')
+    paths = []
+    for plan in plans:
+        path = folder / f"{module_name(plan)}.py"
+        path.write_text(module_text(plan))
+        paths.append(path)
+    return paths
+
+
+@functools.lru_cache(maxsize=CACHE_SIZE)
+def kernel_factory(plan):
+    """The ``make`` function of ``plan``'s kernel module: the module written at build time
+    when this package carries one for the plan, else the source generated and compiled now
+    (kept for the :data:`CACHE_SIZE` most recent plans)."""
+    shipped = _shipped_module(plan)
+    if shipped is not None:
+        return shipped.make
+    code = compile(kernel_source(plan), f"<pneumaroll kernel {plan.layout}>", "exec")
+    namespace = _globals()
     exec(code, namespace)
-    return namespace["make"](
-        net._p, net._pj, net._hq, net._sup, net._exh, net._S_in, net._S_out, net._sensed,
-        net._dep, net._solve_junction, net._junction_plan, net._cap_valve_flows, net.springs)
+    return namespace["make"]
+
+
+def _shipped_module(plan):
+    package = __package__
+    name = module_name(plan)
+    try:
+        folder = resources.files(package) / GENERATED_PACKAGE
+        if not (folder / f"{name}.py").is_file():
+            return None
+    except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):
+        return None
+    module = importlib.import_module(f"{package}.{GENERATED_PACKAGE}.{name}")
+    return module if module.PLAN == plan else None
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """The generated functions of one network.
+
+    ``rates(y, x, dy, arrivals=None, guess=None)`` writes ``dy/dt`` and fills the work lists;
+    ``substep(y, x0, v, off, h, arrivals, pj, dpj)`` is one RK4 sub-step (updating the junction
+    guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``; ``forces(y, x)`` the
+    four airspring forces and ``airsprings(y, x)`` those forces followed by the four pressures.
+    """
+
+    rates: object
+    substep: object
+    forces: object
+    airsprings: object
+
+
+def build_kernels(plan, constants, work, solve, cap_valve_flows, springs):
+    """The kernels of ``plan`` bound to parameter values and work lists.
+
+    Parameters
+    ----------
+    plan : NetworkPlan
+    constants : mapping
+        Parameter values by the names of :func:`constant_names`.
+    work : Workspace-like
+        The lists an evaluation fills: ``p, pj, hq, sup, exh, s_in, s_out, sensed, dep``.
+    solve : callable
+        ``solve(j, pressures, guess)``: the full solve of junction ``j`` (its pressure; it
+        stores the junction's flows into ``work``), for the rare cases the kernels leave to it.
+    cap_valve_flows : callable
+        ``cap_valve_flows(i, pressures)``: supply and exhaust of a valve on a capacitive node.
+    springs : sequence of Airspring
+        For the pressure of compliant springs.
+    """
+    make = kernel_factory(plan)
+    return Kernels(*make(constants, work.p, work.pj, work.hq, work.sup, work.exh, work.s_in,
+                         work.s_out, work.sensed, work.dep, solve, cap_valve_flows, springs))

@@ -1,8 +1,9 @@
 """A plumbing layout compiled into one state-derivative function (MODEL.md sections 2-3).
 
 :class:`PneumaticNetwork` turns a :class:`~pneumaroll.layout.Layout` and a
-:class:`~pneumaroll.parameters.PneumaticParams` into index tables, then evaluates flows with
-plain floats (this is the inner loop of every integrator).
+:class:`~pneumaroll.parameters.PneumaticParams` into a :class:`~pneumaroll.plan.NetworkPlan`
+(the structure) and the parameter values the kernels read (:meth:`kernel_constants`), then
+evaluates flows with plain floats (this is the inner loop of every integrator).
 
 State vector ``y`` (see :attr:`PneumaticNetwork.state_names`)::
 
@@ -15,18 +16,15 @@ to another (or booked to the tank / the vent).  Junctions (zero volume) get thei
 the flow balance, solved per junction by a safeguarded Newton iteration with analytic slopes
 (hose law in ``p1^2 - p2^2``, orifice law in the pressure ratio) inside the bracket spanned by
 the pressures around it; the small remaining residual is put onto the junction's largest flow,
-so the balance is exact to round-off.
+so the balance is exact to round-off.  The solve can start from a caller's guess (the
+fixed-step integrator passes the previous stage's solution, so one or two Newton evaluations
+suffice); without one it starts from the closed-valve laminar balance.  The result does not
+depend on the guess beyond the solver tolerance (``JUNCTION_RTOL``).
 
-Speed (issue 7): everything the inner loop needs is compiled at construction into tuples of
-plain floats; :meth:`PneumaticNetwork.rates` writes into caller-owned lists and allocates
-nothing but a few floats.  The junction solve can start from a caller's guess (the fixed-step
-integrator passes the previous stage's solution, so one or two Newton evaluations suffice);
-without one it starts from the closed-valve laminar balance.  The result does not depend on
-the guess beyond the solver tolerance (``JUNCTION_RTOL``).
-
-The interpreted code here is the reference: :meth:`PneumaticNetwork.rates` and
-:attr:`PneumaticNetwork.substep` are generated from it per layout (:mod:`pneumaroll.kernel`,
-same statements, same bits, about half the time of a sub-step).
+:meth:`PneumaticNetwork.rates`, :meth:`~PneumaticNetwork.substep` and
+:meth:`~PneumaticNetwork.forces` are generated per plan (:mod:`pneumaroll.kernel`); the
+interpreted :meth:`PneumaticNetwork.rates_reference` executes the same statements (same bits)
+and the junction solves the kernels leave to it (:meth:`PneumaticNetwork.solve_junction`).
 """
 from __future__ import annotations
 
@@ -34,25 +32,41 @@ import math
 
 from .airspring import Airspring
 from .hose import HoseGeometry, hose_flow_s
+from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
-from .layout import CORNERS, SOURCES
+from .layout import CORNERS
 from .orifice import FLOW_CONSTANT, flow_function_and_slope
 from .parameters import PneumaticParams
+from .plan import NetworkPlan, NodeKind, Source
 from .valve import LevelingValveModel
 
-_CAP, _JUNCTION, _SOURCE = 0, 1, 2
-_TANK, _ATM = 0, 1
+__all__ = ["JUNCTION_ATOL", "JUNCTION_MAX_ITER", "JUNCTION_RTOL", "PneumaticNetwork",
+           "Workspace", "layout_output_names", "output_names", "outputs"]
 
-JUNCTION_RTOL = 1e-4
-"""A junction's Newton iteration stops once its next step would change the junction's flows
-by less than this fraction of their magnitude; the flows are then moved to the Newton point
-along their slopes, which leaves a relative flow error of order ``JUNCTION_RTOL**2``
-(about 1e-8)."""
-JUNCTION_ATOL = 1e-3
-"""... or once that step is below this many pascals: the flows' error after the slope
-correction is then of order ``k_lam * step^2``, below 1e-15 kg/s (the relative test alone would
-ask for a far smaller step where the hose pressure drops are tiny)."""
-JUNCTION_MAX_ITER = 100
+
+class Workspace:
+    """The lists one evaluation fills (read right after by :meth:`PneumaticNetwork.evaluate`
+    and the stepper): capacitive pressures followed by the tank and atmosphere pressures
+    (``p``, one list indexed by every link end), junction pressures, hose flows (a to b),
+    valve supply and exhaust flows, valve areas and sensed positions, and per hose the air
+    leaving each end (``dep``, delayed hoses only)."""
+
+    def __init__(self, plan, source_pressure):
+        n_h, n_v = len(plan.hoses), plan.n_valves
+        self.p = [0.0] * plan.n_cap + list(source_pressure)
+        self.pj = [0.0] * len(plan.junctions)
+        self.hq = [0.0] * n_h
+        self.sup = [0.0] * n_v
+        self.exh = [0.0] * n_v
+        self.s_in = [0.0] * n_v
+        self.s_out = [0.0] * n_v
+        self.sensed = [0.0] * n_v
+        self.dep = [[0.0, 0.0] for _ in range(n_h)]
+        # The flows and slopes of the junction being solved (hoses, then supply and exhaust
+        # of each valve), and how many are in use.
+        self.tq = [0.0] * plan.max_junction_terms
+        self.ts = list(self.tq)
+        self.n_terms = 0
 
 
 class PneumaticNetwork:
@@ -64,163 +78,99 @@ class PneumaticNetwork:
         The plumbing description.
     params : PneumaticParams, optional
         Defaults to the layout's own defaults (dead band and hose diameter).
+    valve_model : LevelingValveModel, optional
+        Defaults to the one the parameters describe (with a check valve).
     """
 
-    def __init__(self, layout, params=None):
+    def __init__(self, layout, params=None, valve_model=None):
         if params is None:
             params = PneumaticParams(**layout.defaults)
         self.layout = layout
         self.params = params
-        self.valve_model = LevelingValveModel.from_params(params)
+        self.valve_model = valve_model or LevelingValveModel.from_params(params)
         self.has_lag = params.tau_valve > 0.0
+        plan = self.plan = NetworkPlan.from_layout(
+            layout, has_lag=self.has_lag, transport_delay=params.transport_delay,
+            compliant_springs=params.radial_compliance != 0.0,
+            check_valve=self.valve_model.check_valve)
+        self.cap_names = list(plan.cap_names)
+        self.junction_names = list(plan.junction_names)
+        self.hose_names = list(plan.hose_names)
+        self.valve_names = list(plan.valve_names)
+        self.n_cap = plan.n_cap
+        self.n_valves = plan.n_valves
+        self.i_lag, self.i_tank, self.i_vent = plan.i_lag, plan.i_tank, plan.i_vent
+        self.n_state = plan.n_state
+        self.delayed_hoses = list(plan.delayed_hoses)
+        self.source_pressure = (params.tank_pressure, params.p_atm)
+        self.T0 = params.T0
 
-        cap_nodes = [n for n in layout.nodes if n.kind == "airspring"]
-        cap_nodes.sort(key=lambda n: CORNERS.index(n.name))
-        cap_nodes += [n for n in layout.nodes if n.kind == "volume"]
-        junctions = [n for n in layout.nodes if n.kind == "junction"]
-        self.cap_names = [n.name for n in cap_nodes]
-        self.junction_names = [n.name for n in junctions]
-        ref = {name: (_CAP, i) for i, name in enumerate(self.cap_names)}
-        ref.update({name: (_JUNCTION, j) for j, name in enumerate(self.junction_names)})
-        ref.update({name: (_SOURCE, s) for s, name in enumerate(SOURCES)})
-        self._ref = ref
-
-        self.hose_names = [h.name for h in layout.hoses]
         self.hoses = [HoseGeometry(h.length, h.diameter or params.hose_diameter)
                       for h in layout.hoses]
-        self._hose_ends = [(ref[h.a], ref[h.b]) for h in layout.hoses]
-
+        self.hose_coefficients = [h.coefficients(self.T0) for h in self.hoses]
         # Half of each hose's volume goes to each capacitive end (MODEL.md 2.3: a lumped pipe
         # volume represents the compressibility that the paper's eq 10 attenuation stands for).
-        dead = [0.0] * len(cap_nodes)
+        dead = [0.0] * self.n_cap
         if params.lump_hose_volume:
-            for geom, ends in zip(self.hoses, self._hose_ends):
-                for kind, idx in ends:
-                    if kind == _CAP:
-                        dead[idx] += 0.5 * geom.volume
+            for geom, link in zip(self.hoses, plan.hoses):
+                for end in (link.a, link.b):
+                    if end.kind == NodeKind.CAPACITIVE:
+                        dead[end.index] += 0.5 * geom.volume
         self.dead_volumes = dead
         self.springs = [Airspring.from_params(params, dead_volume=dead[i]) for i in range(4)]
         # Extra volumes use the airspring law with a fixed volume and the static pressure.
-        self._volumes = [n.volume + dead[4 + k] for k, n in enumerate(cap_nodes[4:])]
-        self.n_cap = len(cap_nodes)
+        volume_of = {n.name: n.volume for n in layout.nodes if n.kind == "volume"}
+        self.volumes = [volume_of[name] + dead[i] for i, name in enumerate(plan.cap_names)
+                        if i >= 4]
+        self.orifice_k = FLOW_CONSTANT / math.sqrt(self.T0)  # C / sqrt(T) of air at T0
+        self.work = Workspace(plan, self.source_pressure)
+        self._bind_kernels()
 
-        self.valve_names = [v.name for v in layout.valves]
-        self._valve_port = [ref[v.port] for v in layout.valves]
-        self._valve_sensor = [CORNERS.index(v.sensor) for v in layout.valves]
-        self.n_valves = len(layout.valves)
+    def _bind_kernels(self):
+        kernels = build_kernels(self.plan, self.kernel_constants(), self.work,
+                                self.solve_junction, self.cap_valve_flows, self.springs)
+        self.rates, self.substep = kernels.rates, kernels.substep
+        self.forces, self.airsprings = kernels.forces, kernels.airsprings
 
-        # Which hoses carry a transport delay: only those between two capacitive nodes (an
-        # algebraic junction has no storage to absorb a delayed arrival).
-        self.delayed_hoses = [
-            k for k, (ea, eb) in enumerate(self._hose_ends)
-            if params.transport_delay and ea[0] == _CAP and eb[0] == _CAP]
-        self._is_delayed = [k in self.delayed_hoses for k in range(len(self.hoses))]
-
-        # Per-junction connection lists: hoses (index, other end) and valves on it.
-        self._junction_hoses = [[] for _ in junctions]
-        self._junction_valves = [[] for _ in junctions]
-        for k, (ea, eb) in enumerate(self._hose_ends):
-            if ea[0] == _JUNCTION:
-                self._junction_hoses[ea[1]].append((k, eb, -1.0))
-            if eb[0] == _JUNCTION:
-                self._junction_hoses[eb[1]].append((k, ea, +1.0))
-        for i, (kind, idx) in enumerate(self._valve_port):
-            if kind == _JUNCTION:
-                self._junction_valves[idx].append(i)
-
-        self.i_lag = self.n_cap
-        self.i_tank = self.n_cap + (self.n_valves if self.has_lag else 0)
-        self.i_vent = self.i_tank + 1
-        self.n_state = self.i_vent + 1
-        self.source_pressure = (params.tank_pressure, params.p_atm)
-        self.T0 = params.T0
-        self._compile()
-
-    def _compile(self):
-        """Flatten the tables into tuples of floats for :meth:`rates` (no attribute lookups,
-        no per-call allocation in the inner loop)."""
-        T0 = self.T0
-        # Springs: the same expressions as Airspring.volume / Airspring.pressure, so that the
-        # fast path gives the same bits; a radial compliance needs the spring's own iteration.
-        self._spring_fast = all(s.radial_compliance == 0.0 for s in self.springs)
-        self._spring_consts = tuple((s.V0 + s.dead_volume, s.A0, 0.5 * s.k_area, s.p0, s.rho0, s.n,
-                                     s.k_area) for s in self.springs)
+    def kernel_constants(self):
+        """The parameter values the generated kernels read, by the names of
+        :func:`pneumaroll.kernel.constant_names`."""
+        K = {}
+        for i, s in enumerate(self.springs):
+            K.update({f"Vt{i}": s.V0 + s.dead_volume, f"A0{i}": s.A0, f"hk{i}": 0.5 * s.k_area,
+                      f"ka{i}": s.k_area, f"p0{i}": s.p0, f"rho0{i}": s.rho0, f"n{i}": s.n})
         s0 = self.springs[0]
-        self._volume_consts = tuple((s0.p0, s0.rho0 * V, s0.n) for V in self._volumes)
-        coef = [h.coefficients(T0) for h in self.hoses]
-        self._hose_coef = coef
-        ends = self._hose_ends
-        # Junction plans: hoses (index, other end kind, other end index, sign, k_lam, q_crit,
-        # k_turb) and valve indices.
-        n_cap = self.n_cap
-        self._junction_plan = tuple(
-            (tuple((k, other[0], other[1] if other[0] == _CAP else n_cap + other[1], sign)
-                   + tuple(coef[k]) for k, other, sign in self._junction_hoses[j]),
-             tuple(self._junction_valves[j]),
-             tuple((k, sign) for k, _, sign in self._junction_hoses[j]))
-            for j in range(len(self.junction_names)))
-        self._cap_hoses = tuple((k, ea[1], eb[1]) + tuple(coef[k])
-                                for k, (ea, eb) in enumerate(ends)
-                                if ea[0] == _CAP and eb[0] == _CAP)
-        self._source_hoses = tuple((k, ea[0], ea[1], eb[0], eb[1]) + tuple(coef[k])
-                                   for k, (ea, eb) in enumerate(ends)
-                                   if _SOURCE in (ea[0], eb[0]))
-        # (hose, capacitive node, sign) for a hose between a junction and a capacitive node:
-        # the node loses the a->b flow if it is end a, gains it if it is end b.
-        self._junction_cap_ends = tuple(
-            (k, end[1], sign)
-            for k, (ea, eb) in enumerate(ends) if _JUNCTION in (ea[0], eb[0])
-            for end, sign in ((ea, -1.0), (eb, 1.0)) if end[0] == _CAP)
-        self._zero_cap = [0.0] * self.n_cap
-        self._cap_valves = tuple(i for i, (kind, _) in enumerate(self._valve_port) if kind == _CAP)
+        for k, V in enumerate(self.volumes):
+            K.update({f"vp0{4 + k}": s0.p0, f"vrho{4 + k}": s0.rho0 * V, f"vn{4 + k}": s0.n})
+        for k, (kl, qc, kt) in enumerate(self.hose_coefficients):
+            K.update({f"kl{k}": kl, f"qc{k}": qc, f"kt{k}": kt})
         vm = self.valve_model
-        self._valve_consts = (vm.dead_band, vm.x_ramp, vm.area_supply, vm.area_exhaust)
-        self._orifice_k = FLOW_CONSTANT / math.sqrt(T0)  # C / sqrt(T) of air at T0
-        self._delayed = tuple(self._is_delayed)
-        n_h = len(self.hoses)
-        # Work buffers of the last rates() call (read right after by evaluate/the stepper).
-        # Capacitive pressures, then tank and atmosphere: one list indexed by every link end.
-        self._p = [0.0] * self.n_cap + list(self.source_pressure)
-        self._pj = [0.0] * len(self.junction_names)
-        self._hq = [0.0] * n_h
-        self._sup = [0.0] * self.n_valves
-        self._exh = [0.0] * self.n_valves
-        self._S_in = [0.0] * self.n_valves
-        self._S_out = [0.0] * self.n_valves
-        self._sensed = [0.0] * self.n_valves
-        self._dep = [[0.0, 0.0] for _ in range(n_h)]
-        self._tq = [0.0] * (max((len(plan[0]) for plan in self._junction_plan), default=0)
-                            + 2 * self.n_valves)
-        self._ts = list(self._tq)
-        self._n_terms = 0
-        # The inner loop: straight-line code generated for this layout (same statements, same
-        # bits as rates_reference, several times fewer interpreter instructions).
-        self.rates, self.substep, self.forces = build_kernels(self)
+        K.update({"db": vm.dead_band, "xr": vm.x_ramp, "a_in": vm.area_supply,
+                  "a_out": vm.area_exhaust, "b": vm.b, "lr": vm.laminar_ratio,
+                  "ck": self.orifice_k, "PT": self.source_pressure[Source.TANK],
+                  "PA": self.source_pressure[Source.ATMOSPHERE], "tau": self.params.tau_valve})
+        return K
 
-    def rates(self, y, x, dy, arrivals=None, guess=None):  # replaced per instance in _compile
+    def rates(self, y, x, dy, arrivals=None, guess=None):  # bound per instance to the kernel
         """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`): the inner loop,
-        generated per layout by :func:`pneumaroll.kernel.build_kernels` (see
-        :meth:`rates_reference` for the parameters and the interpreted equivalent)."""
+        generated per plan (see :meth:`rates_reference` for the parameters and the
+        interpreted equivalent)."""
         return self.rates_reference(y, x, dy, arrivals, guess)
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state.pop("rates", None)  # generated code does not pickle; rebuilt on load
-        state.pop("substep", None)
-        state.pop("forces", None)
+        for name in ("rates", "substep", "forces", "airsprings"):
+            state.pop(name, None)  # generated code does not pickle; bound again on load
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        self.rates, self.substep, self.forces = build_kernels(self)
+        self._bind_kernels()
 
     # ----------------------------------------------------------------------------- state
     @property
     def state_names(self):
-        names = [f"m_{n}" for n in self.cap_names]
-        if self.has_lag:
-            names += [f"spool_{v}" for v in self.valve_names]
-        return names + ["m_tank_used", "m_vented"]
+        return self.plan.state_names
 
     def initial_state(self):
         """Static state: every capacitive node at the static pressure, valves centred."""
@@ -228,7 +178,7 @@ class PneumaticNetwork:
         for i in range(4):
             y[i] = self.springs[i].m0
         rho0 = self.springs[0].rho0
-        for k, V in enumerate(self._volumes):
+        for k, V in enumerate(self.volumes):
             y[4 + k] = rho0 * V
         return y
 
@@ -242,55 +192,30 @@ class PneumaticNetwork:
         return self._pressures(y, x)[:self.n_cap]
 
     def _pressures(self, y, x):
-        """Capacitive-node pressures into the work list ``self._p`` (returned)."""
-        p = self._spring_pressures(y, x)
-        i = 4
-        for p0, rho0V, n in self._volume_consts:
-            p[i] = p0 * (y[i] / rho0V) ** n
-            i += 1
+        """Capacitive-node pressures into the work list ``work.p`` (returned)."""
+        p = self.work.p
+        for i in range(4):
+            p[i] = self.springs[i].pressure(y[i], x[i])
+        s0 = self.springs[0]
+        for k, V in enumerate(self.volumes):
+            i = 4 + k
+            p[i] = s0.p0 * (y[i] / (s0.rho0 * V)) ** s0.n
         return p
 
-    def _spring_pressures(self, y, x):
-        """The airspring pressures alone into ``self._p[:4]`` (the list is returned)."""
-        p = self._p
-        if self._spring_fast:
-            i = 0
-            for Vt, A0, hk, p0, rho0, n, _ in self._spring_consts:
-                xi = x[i]
-                p[i] = p0 * (y[i] / (rho0 * (Vt - A0 * (xi + hk * xi * xi)))) ** n
-                i += 1
-        else:
-            for i in range(4):
-                p[i] = self.springs[i].pressure(y[i], x[i])
-        return p
-
-    def cap_temperatures(self, p):
-        s = self.springs[0]
-        expo = (s.n - 1.0) / s.n
-        return [s.T0 * (pi / s.p0) ** expo for pi in p]
-
-    def forces(self, y, x):  # replaced per instance in _compile
+    def forces(self, y, x):  # bound per instance to the kernel
         """Airspring forces ``(p - p_a) A(x)`` on the body for ml, mr, rl, rr [N]: generated
-        per layout (:func:`pneumaroll.kernel.build_kernels`), the bits of
-        :meth:`forces_reference`."""
+        per plan, the bits of :meth:`forces_reference`."""
         return self.forces_reference(y, x)
 
     def forces_reference(self, y, x):
         """The interpreted airspring forces, one :meth:`Airspring.force` per spring."""
         return [self.springs[i].force(y[i], x[i]) for i in range(4)]
 
-    def sensed(self, y, x):
-        """Arm position of each valve: the spool state with a lag, else the sensed compression."""
-        if self.has_lag:
-            return [y[self.i_lag + i] for i in range(self.n_valves)]
-        return [x[s] for s in self._valve_sensor]
-
     # ----------------------------------------------------------------------------- flows
     def rates_reference(self, y, x, dy, arrivals=None, guess=None):
         """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`), interpreted.
 
-        This is the reference the generated kernel (:mod:`pneumaroll.kernel`) is built from
-        and tested against; :meth:`rates` is that kernel.
+        The generated :meth:`rates` executes these statements; it is tested against them.
 
         Parameters
         ----------
@@ -303,57 +228,49 @@ class PneumaticNetwork:
         arrivals : list of float, optional
             Extra inflow to each capacitive node [kg/s] (delayed hose outflows, supplied by
             the fixed-step integrator).  When given, delayed hoses contribute only their
-            departures, left in ``self._dep[k] = [from_a, from_b]``.
+            departures, left in ``work.dep[k] = [from_a, from_b]``.
         guess : sequence of float, optional
             Start of each junction's pressure iteration [Pa].
 
-        The pressures, link flows and junction pressures of this call stay in the network's
-        work buffers until the next call (:meth:`evaluate` copies them out).
+        The pressures, link flows and junction pressures of this call stay in :attr:`work`
+        until the next call (:meth:`evaluate` copies them out).
         """
+        plan, work = self.plan, self.work
         n_cap = self.n_cap
         p = self._pressures(y, x)
 
-        # Valve openings (MODEL.md 2.2): the same law as LevelingValveModel.openings.
-        n_v = self.n_valves
-        S_in, S_out, sensed = self._S_in, self._S_out, self._sensed
-        if n_v:
-            db, xr, a_in, a_out = self._valve_consts
-            lag = self.i_lag if self.has_lag else -1
-            for i in range(n_v):
-                xs = y[lag + i] if lag >= 0 else x[self._valve_sensor[i]]
-                sensed[i] = xs
-                if xs > db:
-                    S_in[i], S_out[i] = min((xs - db) / xr, 1.0) * a_in, 0.0
-                elif xs < -db:
-                    S_in[i], S_out[i] = 0.0, min((-xs - db) / xr, 1.0) * a_out
-                else:
-                    S_in[i] = S_out[i] = 0.0
+        # Valve openings (MODEL.md 2.2): LevelingValveModel.flow_areas.
+        vm = self.valve_model
+        for valve in plan.valves:
+            i = valve.index
+            xs = y[plan.i_lag + i] if plan.has_lag else x[valve.sensor]
+            work.sensed[i] = xs
+            work.s_in[i], work.s_out[i] = vm.flow_areas(xs)
 
-        hq, sup, exh = self._hq, self._sup, self._exh
-        p_src = self.source_pressure
-        pj = self._pj
-        j = 0
-        for plan in self._junction_plan:
-            pj[j] = self._solve_junction(plan, p, None if guess is None else guess[j])
-            j += 1
-        for i in self._cap_valves:
-            sup[i], exh[i] = self._cap_valve_flows(i, p)
+        for junction in plan.junctions:
+            j = junction.index
+            work.pj[j] = self.solve_junction(j, p, None if guess is None else guess[j])
+        sup, exh, hq = work.sup, work.exh, work.hq
+        for i in plan.cap_valves:
+            sup[i], exh[i] = self.cap_valve_flows(i, p)
 
-        dy[:n_cap] = self._zero_cap
+        for i in range(n_cap):
+            dy[i] = 0.0
         tank = sum(sup)
         vent = sum(exh)
-        for i in self._cap_valves:
-            idx = self._valve_port[i][1]
+        for i in plan.cap_valves:
+            idx = plan.valves[i].port.index
             dy[idx] += sup[i] - exh[i]
         # Airspring-to-airspring (and volume) hoses: the flow leaves a and arrives at b, or,
         # delayed, leaves now and arrives later (departures booked for the integrator).
-        delayed = self._delayed if arrivals is not None else ()
-        for k, ia, ib, kl, qc, kt in self._cap_hoses:
+        for hose in plan.cap_hoses:
+            k, ia, ib = hose.index, hose.a.index, hose.b.index
             pa, pb = p[ia], p[ib]
-            q = hose_flow_s((pa + pb) * (pa - pb), kl, qc, kt)[0] if pa != pb else 0.0
+            q = hose_flow_s((pa + pb) * (pa - pb), *self.hose_coefficients[k])[0] \
+                if pa != pb else 0.0
             hq[k] = q
-            if delayed and delayed[k]:
-                dep = self._dep[k]
+            if hose.delayed and arrivals is not None:
+                dep = work.dep[k]
                 from_a, from_b = (q, 0.0) if q > 0.0 else (0.0, -q)
                 dep[0], dep[1] = from_a, from_b
                 dy[ia] -= from_a
@@ -362,38 +279,40 @@ class PneumaticNetwork:
                 dy[ia] -= q
                 dy[ib] += q
         # Junction hoses (flows solved with their junction): only the capacitive end books.
-        for k, i, sign in self._junction_cap_ends:
+        for k, i, sign in plan.junction_cap_ends:
             dy[i] += sign * hq[k]
         # Hoses touching the tank or the atmosphere (none in the built-in layouts).
-        for k, ka, ia, kb, ib, kl, qc, kt in self._source_hoses:
-            if ka != _JUNCTION and kb != _JUNCTION:
-                pa = p[ia] if ka == _CAP else p_src[ia]
-                pb = p[ib] if kb == _CAP else p_src[ib]
-                hq[k] = hose_flow_s((pa + pb) * (pa - pb), kl, qc, kt)[0] if pa != pb else 0.0
+        for hose in plan.source_hoses:
+            k, a, b = hose.index, hose.a, hose.b
+            if NodeKind.JUNCTION not in (a.kind, b.kind):
+                pa, pb = p[plan.pressure_slot(a)], p[plan.pressure_slot(b)]
+                hq[k] = hose_flow_s((pa + pb) * (pa - pb), *self.hose_coefficients[k])[0] \
+                    if pa != pb else 0.0
             q = hq[k]
-            if ka == _CAP:
-                dy[ia] -= q
-            elif ka == _SOURCE:
-                if ia == _TANK:
+            if a.kind == NodeKind.CAPACITIVE:
+                dy[a.index] -= q
+            elif a.kind == NodeKind.SOURCE:
+                if a.index == Source.TANK:
                     tank += q
                 else:
                     vent -= q
-            if kb == _CAP:
-                dy[ib] += q
-            elif kb == _SOURCE:
-                if ib == _TANK:
+            if b.kind == NodeKind.CAPACITIVE:
+                dy[b.index] += q
+            elif b.kind == NodeKind.SOURCE:
+                if b.index == Source.TANK:
                     tank -= q
                 else:
                     vent += q
         if arrivals is not None:
             for i in range(n_cap):
                 dy[i] += arrivals[i]
-        if self.has_lag:
+        if plan.has_lag:
             tau = self.params.tau_valve
-            for i, s in enumerate(self._valve_sensor):
-                dy[self.i_lag + i] = (x[s] - y[self.i_lag + i]) / tau
-        dy[self.i_tank] = tank
-        dy[self.i_vent] = vent
+            for valve in plan.valves:
+                i = plan.i_lag + valve.index
+                dy[i] = (x[valve.sensor] - y[i]) / tau
+        dy[plan.i_tank] = tank
+        dy[plan.i_vent] = vent
 
     def evaluate(self, y, x, arrivals=None, guess=None):
         """All flows at state ``y`` and compressions ``x``.
@@ -416,13 +335,14 @@ class PneumaticNetwork:
         """
         dy = [0.0] * self.n_state
         self.rates(y, x, dy, arrivals, guess)
+        work = self.work
         departures = {}
         if arrivals is not None:
-            departures = {k: tuple(self._dep[k]) for k in self.delayed_hoses}
+            departures = {k: tuple(work.dep[k]) for k in self.delayed_hoses}
         return {"dm": dy[:self.n_cap], "tank": dy[self.i_tank], "vent": dy[self.i_vent],
-                "hose": list(self._hq), "supply": list(self._sup), "exhaust": list(self._exh),
-                "p_cap": self._p[:self.n_cap], "p_junction": list(self._pj),
-                "departures": departures, "sensed": list(self._sensed), "dy": dy}
+                "hose": list(work.hq), "supply": list(work.sup), "exhaust": list(work.exh),
+                "p_cap": work.p[:self.n_cap], "p_junction": list(work.pj),
+                "departures": departures, "sensed": list(work.sensed), "dy": dy}
 
     def derivatives(self, y, x, arrivals=None):
         """``dy/dt`` at state ``y`` and compressions ``x`` (a list in :attr:`state_names` order).
@@ -438,31 +358,31 @@ class PneumaticNetwork:
             return []
         dy = [0.0] * self.n_state
         self.rates(y, x, dy, None, guess)
-        return [s - e for s, e in zip(self._sup, self._exh)]
+        return [s - e for s, e in zip(self.work.sup, self.work.exh)]
 
     # ------------------------------------------------------------------------- junctions
-    def _cap_valve_flows(self, i, p):
-        """Supply and exhaust of a valve whose port is a capacitive node (air at the node's
-        polytropic temperature)."""
-        idx = self._valve_port[i][1]
-        s = self.springs[0]
-        T = s.T0 * (p[idx] / s.p0) ** ((s.n - 1.0) / s.n)
+    def cap_valve_flows(self, i, p):
+        """Supply and exhaust of valve ``i`` whose port is a capacitive node (air at the
+        node's polytropic temperature), with the pressures ``p`` of :attr:`Workspace.p`."""
+        idx = self.plan.valves[i].port.index
+        T = self.springs[0].temperature(p[idx])
         T0 = self.T0
-        return self.valve_model.port_flows(self._sensed[i], p[idx], T,
-                                           self.source_pressure[_TANK], T0,
-                                           self.source_pressure[_ATM], T0)
+        return self.valve_model.port_flows(self.work.sensed[i], p[idx], T,
+                                           self.source_pressure[Source.TANK], T0,
+                                           self.source_pressure[Source.ATMOSPHERE], T0)
 
-    def _junction_terms(self, hoses, valves, p, pc):
-        """Net inflow ``f`` of a junction at pressure ``p``, its slope ``df/dp`` and the sum
-        of the flows' magnitudes; the individual inflows and slopes go to ``self._tq`` /
-        ``self._ts`` (hoses, then supply and exhaust of each valve, exhaust counted as an
+    def junction_terms(self, junction, p, pc):
+        """Net inflow ``f`` of ``junction`` at pressure ``p``, its slope ``df/dp`` and the sum
+        of the flows' magnitudes; the individual inflows and slopes go to ``work.tq`` /
+        ``work.ts`` (hoses, then supply and exhaust of each valve, exhaust counted as an
         inflow of ``-q``)."""
-        tq, ts = self._tq, self._ts
+        work = self.work
+        tq, ts = work.tq, work.ts
         f = df = size = 0.0
         i = 0
-        p_src = self.source_pressure
-        for _, _, idx, _, kl, qc, kt in hoses:
-            po = pc[idx]
+        for jh in junction.hoses:
+            po = pc[self.plan.pressure_slot(jh.other)]
+            kl, qc, kt = self.hose_coefficients[jh.hose]
             if po != p:
                 q, g = hose_flow_s((po + p) * (po - p), kl, qc, kt)
                 g *= -2.0 * p  # ds/dp of s = po^2 - p^2
@@ -474,13 +394,13 @@ class PneumaticNetwork:
             df += g
             size += q if q > 0.0 else -q
             i += 1
-        if valves:
+        if junction.valves:
             vm = self.valve_model
             b, lr = vm.b, vm.laminar_ratio
-            ck = self._orifice_k
-            p_tank, p_atm = p_src
-            for v in valves:
-                S = self._S_in[v]
+            ck = self.orifice_k
+            p_tank, p_atm = self.source_pressure
+            for v in junction.valves:
+                S = work.s_in[v]
                 q = g = 0.0
                 if S:
                     if p < p_tank:  # tank -> junction
@@ -495,7 +415,7 @@ class PneumaticNetwork:
                 f += q
                 df += g
                 size += q if q > 0.0 else -q
-                S = self._S_out[v]
+                S = work.s_out[v]
                 q = g = 0.0
                 if S:
                     if p > p_atm:  # junction -> atmosphere
@@ -511,11 +431,12 @@ class PneumaticNetwork:
                 df -= g
                 size += q if q > 0.0 else -q
                 i += 2
-        self._n_terms = i
+        work.n_terms = i
         return f, df, size
 
-    def _solve_junction(self, plan, pc, guess):
-        """Pressure of one junction from its flow balance; records its link flows.
+    def solve_junction(self, j, pc, guess):
+        """Pressure of junction ``j`` from its flow balance, given the pressures ``pc`` of
+        :attr:`Workspace.p` and a starting guess (or None); stores the junction's flows.
 
         Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest pressure the
         junction connects to) shrinks with the sign of every evaluation; a step that leaves it,
@@ -524,32 +445,33 @@ class PneumaticNetwork:
         point along their slopes and whatever residual remains goes onto the largest flow, so
         that the junction stores exactly nothing.
         """
-        hoses, valves, slots = plan
+        junction = self.plan.junctions[j]
+        work = self.work
         first = None
         if guess is not None and guess > 0.0:
             # Fast path, taken by most solves: the guess (the previous stage's solution carried
             # forward) already balances the flows to the tolerance after one Newton correction.
-            first = self._junction_terms(hoses, valves, guess, pc)
+            first = self.junction_terms(junction, guess, pc)
             f, df, size = first
             if df < 0.0 and (abs(f) <= JUNCTION_RTOL * size or abs(f) <= -JUNCTION_ATOL * df):
-                self._finish_junction(slots, valves, len(hoses), f / -df)
+                self.finish_junction(junction, f / -df)
                 return guess - f / df
         p_src = self.source_pressure
-        ends = [pc[hose[2]] for hose in hoses]
-        for v in valves:
-            if self._S_in[v]:
-                ends.append(p_src[_TANK])
-            if self._S_out[v]:
-                ends.append(p_src[_ATM])
+        ends = [pc[self.plan.pressure_slot(jh.other)] for jh in junction.hoses]
+        for v in junction.valves:
+            if work.s_in[v]:
+                ends.append(p_src[Source.TANK])
+            if work.s_out[v]:
+                ends.append(p_src[Source.ATMOSPHERE])
         if not ends:
-            p = p_src[_ATM]
-            self._junction_terms(hoses, valves, p, pc)
-            self._finish_junction(slots, valves, len(hoses), 0.0)
+            p = p_src[Source.ATMOSPHERE]
+            self.junction_terms(junction, p, pc)
+            self.finish_junction(junction, 0.0)
             return p
         lo, hi = min(ends), max(ends)
         if hi - lo <= 1e-13 * hi:
-            self._junction_terms(hoses, valves, lo, pc)
-            self._finish_junction(slots, valves, len(hoses), 0.0)
+            self.junction_terms(junction, lo, pc)
+            self.finish_junction(junction, 0.0)
             return lo
         if guess is not None and lo < guess < hi:
             p = guess
@@ -557,7 +479,8 @@ class PneumaticNetwork:
             first = None
             # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
             num = den = 0.0
-            for (_, _, _, _, kl, _, _), po in zip(hoses, ends):
+            for jh, po in zip(junction.hoses, ends):
+                kl = self.hose_coefficients[jh.hose][0]
                 num += kl * po * po
                 den += kl
             p = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)
@@ -568,7 +491,7 @@ class PneumaticNetwork:
         f, side, step = 0.0, 0, 0.0
         for _ in range(JUNCTION_MAX_ITER):
             if first is None:
-                f, df, size = self._junction_terms(hoses, valves, p, pc)
+                f, df, size = self.junction_terms(junction, p, pc)
             else:
                 f, df, size = first  # the fast path's evaluation at the guess
                 first = None
@@ -607,18 +530,20 @@ class PneumaticNetwork:
                 p = (a * f_b - b * f_a) / (f_b - f_a)
                 if not a < p < b:
                     p = 0.5 * (a + b)
-        self._finish_junction(slots, valves, len(hoses), step)
+        self.finish_junction(junction, step)
         return p
 
-    def _finish_junction(self, slots, valves, n_hoses, step):
-        """Store a junction's link flows from ``self._tq``: each moved by ``step`` along its
+    def finish_junction(self, junction, step):
+        """Store a junction's link flows from ``work.tq``: each moved by ``step`` along its
         slope (the accepted Newton correction, error ~ step^2; 0 for none), then the residual
         (round-off after a correction) moved onto the largest flow (first one on ties), so
         that the junction stores exactly nothing."""
-        tq, ts = self._tq, self._ts
+        work = self.work
+        tq, ts = work.tq, work.ts
+        n_hoses = len(junction.hoses)
         f = 0.0
         big, where = -1.0, -1
-        for i in range(self._n_terms):
+        for i in range(work.n_terms):
             q = tq[i] + ts[i] * step if step else tq[i]
             tq[i] = q
             f += q
@@ -627,14 +552,13 @@ class PneumaticNetwork:
                 big, where = a, i
         if f != 0.0 and where >= 0:
             tq[where] -= f
-        hq = self._hq
         i = 0
-        for k, sign in slots:
-            hq[k] = tq[i] * sign  # sign +1: junction is end b, so a->b flow is the inflow
+        for jh in junction.hoses:
+            work.hq[jh.hose] = tq[i] * jh.sign  # sign +1: junction is end b, a->b is inflow
             i += 1
-        for v in valves:
-            self._sup[v] = tq[i]
-            self._exh[v] = -tq[i + 1]
+        for v in junction.valves:
+            work.sup[v] = tq[i]
+            work.exh[v] = -tq[i + 1]
             i += 2
 
 
@@ -650,13 +574,6 @@ def layout_output_names(layout):
     return names + ["m_total", "m_tank_used", "m_vented"]
 
 
-def _forces(network, p, x):
-    """Airspring forces ``(p - p_a) A(x)`` from the spring pressures ``p[:4]``."""
-    p_atm = network.params.p_atm
-    return [(p[i] - p_atm) * (c[1] * (1.0 + c[6] * x[i]))
-            for i, c in enumerate(network._spring_consts)]
-
-
 def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):
     """The pneumatic outputs at state ``y`` and compressions ``x`` as a list (see
     :func:`output_names`): forces [N], absolute pressures [Pa], air masses [kg], net valve flow
@@ -667,17 +584,19 @@ def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, ful
     ``full=False`` only forces, pressures and masses are computed (no junction solve) and the
     valve flows are NaN placeholders.
     """
-    if evaluation is not None:
-        p, net_flows = evaluation["p_cap"], [s - e for s, e in zip(evaluation["supply"],
-                                                                     evaluation["exhaust"])]
-    elif full and network.n_valves:
-        net_flows = network.valve_net_flows(y, x, guess)
-        p = network._p  # the pressures of that evaluation
+    if evaluation is not None or (full and network.n_valves):
+        if evaluation is not None:
+            p = evaluation["p_cap"]
+            net_flows = [s - e for s, e in zip(evaluation["supply"], evaluation["exhaust"])]
+        else:
+            net_flows = network.valve_net_flows(y, x, guess)
+            p = network.work.p  # the pressures of that evaluation
+        p_atm = network.params.p_atm
+        out = [(p[i] - p_atm) * network.springs[i].area(x[i]) for i in range(4)]
+        out += p[:4]
     else:
-        p = network._spring_pressures(y, x)  # only the airsprings' pressures are outputs
+        out = network.airsprings(y, x)  # forces and pressures, no junction solve
         net_flows = [math.nan if not full else 0.0] * network.n_valves
-    out = _forces(network, p, x)
-    out += p[:4]
     out += y[:4]
     out += net_flows
     out += [network.total_air_mass(y) + mass_in_transit, y[network.i_tank], y[network.i_vent]]

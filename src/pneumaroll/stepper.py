@@ -178,7 +178,7 @@ class PneumaticStepper:
         arrivals = self._pop_arrivals(t, h) if self.transit else None
         k1, k2, k3, k4 = self._k
         ys, xs, g = self._ys, self._xs, self._guess
-        pj, dpj, solved = self.p_junction, self.dp_junction, net._pj
+        pj, dpj, solved = self.p_junction, self.dp_junction, net.work.pj
         nj = len(pj)
         delayed = self.transit.keys() if arrivals is not None else ()
         deps = []
@@ -212,7 +212,7 @@ class PneumaticStepper:
                 stage_y = ys
             rates(stage_y, xs, kj, arrivals, g)
             if delayed:
-                deps.append({k: tuple(net._dep[k]) for k in delayed})
+                deps.append({k: tuple(net.work.dep[k]) for k in delayed})
         w = h / 6.0
         self.y = [a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                   for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
@@ -231,7 +231,8 @@ class PneumaticStepper:
         arrivals = [0.0] * net.n_cap
         horizon = t + h * (1.0 - 1e-9)
         for k, queue in self.transit.items():
-            (_, ia), (_, ib) = net._hose_ends[k]
+            hose = net.plan.hoses[k]
+            ia, ib = hose.a.index, hose.b.index
             while queue and queue[0][0] < horizon:
                 _, to_b, to_a = queue.popleft()
                 arrivals[ib] += to_b / h

@@ -1,0 +1,20 @@
+"""Tolerances of the junction pressure solve (MODEL.md section 3).
+
+A junction holds no air, so its pressure is the root of its flow balance.  The solve (a
+safeguarded Newton iteration, see :meth:`pneumaroll.network.PneumaticNetwork.solve_junction`
+and the generated kernels of :mod:`pneumaroll.kernel`) stops by these numbers.
+"""
+
+JUNCTION_RTOL = 1e-4
+"""A junction's Newton iteration stops once its next step would change the junction's flows
+by less than this fraction of their magnitude; the flows are then moved to the Newton point
+along their slopes, which leaves a relative flow error of order ``JUNCTION_RTOL**2``
+(about 1e-8)."""
+
+JUNCTION_ATOL = 1e-3
+"""... or once that step is below this many pascals: the flows' error after the slope
+correction is then of order ``k_lam * step^2``, below 1e-15 kg/s (the relative test alone would
+ask for a far smaller step where the hose pressure drops are tiny)."""
+
+JUNCTION_MAX_ITER = 100
+"""Iterations at most (bisection steps included); never reached in practice."""
