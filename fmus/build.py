@@ -93,6 +93,7 @@ def _stage(stage, name, h):
     m = manifest(h)
     physics = stage / m["physics"]
     shutil.copytree(PHYSICS_DIR, physics, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    _write_kernels(physics, FMUS[name][2].get("layout_name"))
     glue = stage / m["support"]
     glue.mkdir()
     for glue_file in GLUE_FILES:
@@ -102,6 +103,19 @@ def _stage(stage, name, h):
     staged = stage / f"{stem}_{h}.py"
     staged.write_text(source)
     return staged, [physics, glue, stage / BUNDLE_FILE]
+
+
+def _write_kernels(physics, layout_name):
+    """The generated kernels of a pneumatic FMU's layout, as readable modules in the bundled
+    physics package (:func:`pneumaroll.kernel.write_modules`): instances load them with
+    their bytecode instead of generating and compiling them."""
+    if layout_name is None:
+        return
+    from pneumaroll import kernel
+    from pneumaroll.layout import get_layout
+
+    plans = kernel.shipped_plans(get_layout(layout_name))
+    kernel.write_modules(plans, physics / kernel.GENERATED_PACKAGE)
 
 
 _BUILDER = """

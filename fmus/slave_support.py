@@ -25,6 +25,7 @@ import importlib
 import math
 import sys
 import uuid
+from pathlib import Path
 
 import numpy as np
 from xml.etree.ElementTree import Element, SubElement
@@ -426,6 +427,10 @@ class PneumaticSlave(PneumarollSlave):
 
     def _declare_io(self):
         P = self.phys
+        # This FMU's own generated kernels (another FMU of the same build may have loaded
+        # the shared physics package from its folder, which holds only its layout's).
+        P.kernel.add_module_folder(Path(self.resources) / self.manifest["physics"]
+                                   / P.kernel.GENERATED_PACKAGE)
         self.layout = P.get_layout(self.layout_name)
         self.corners = list(P.CORNERS)
         self.output_names = P.network.layout_output_names(self.layout)

@@ -172,7 +172,7 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_compare)
 
-    for name, module in (("sweep", "sweep"), ("bench", "bench")):
+    for name, module in (("sweep", "sweep"), ("bench", "bench"), ("kernel", "kernel_cmd")):
         try:
             mod = __import__(f"pneumaroll.orchestrator.{module}", fromlist=["register"])
         except ImportError:

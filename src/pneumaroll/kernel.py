@@ -27,16 +27,18 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib
+import importlib.util
 import math
+import sys
 from dataclasses import dataclass
 from importlib import resources
+from pathlib import Path
 
 from .hose import HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
 from .junction import JUNCTION_ATOL, JUNCTION_RTOL
 from .orifice import FLOW_FUNCTION_LAW
-from .plan import NodeKind, Source
+from .plan import NetworkPlan, NodeKind, Source
 
 CACHE_SIZE = 32
 """Plans whose compiled kernels one process keeps (each is a few hundred kB of code)."""
@@ -606,11 +608,17 @@ def module_text(plan):
     return f"{doc}\n{imports}{rest}"
 
 
+def shipped_plans(layout):
+    """The plans an FMU of ``layout`` carries kernels for: with and without a valve lag and a
+    transport delay (plain airsprings, check valve).  Other plans (a radial compliance) are
+    generated on first use."""
+    return [NetworkPlan.from_layout(layout, has_lag=lag, transport_delay=delay)
+            for lag in (False, True) for delay in (False, True)]
+
+
 def write_modules(plans, folder):
     """Write the kernel modules of ``plans`` as the package ``folder`` (an FMU build puts it
     into the bundled physics package as :data:`GENERATED_PACKAGE`); returns the file paths."""
-    from pathlib import Path
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "__init__.py").write_text('"""Kernel modules written at build time (see '
@@ -637,17 +645,43 @@ def kernel_factory(plan):
     return namespace["make"]
 
 
+_MODULE_FOLDERS = []
+"""Folders of written kernel modules besides this package's own (see :func:`add_module_folder`)."""
+
+
+def add_module_folder(folder):
+    """Look for written kernel modules in ``folder`` too (an FMU registers its own: FMUs of
+    one build share this package, each carries the kernels of its own layout)."""
+    folder = Path(folder)
+    if folder.is_dir() and folder not in _MODULE_FOLDERS:
+        _MODULE_FOLDERS.append(folder)
+
+
+def _module_folders():
+    own = resources.files(__package__) / GENERATED_PACKAGE
+    folders = [Path(str(own))] if own.is_dir() else []
+    return folders + _MODULE_FOLDERS
+
+
 def _shipped_module(plan):
-    package = __package__
+    """The written module of ``plan`` (loaded by file location, with its bytecode), or None."""
     name = module_name(plan)
-    try:
-        folder = resources.files(package) / GENERATED_PACKAGE
-        if not (folder / f"{name}.py").is_file():
-            return None
-    except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):
-        return None
-    module = importlib.import_module(f"{package}.{GENERATED_PACKAGE}.{name}")
-    return module if module.PLAN == plan else None
+    for folder in _module_folders():
+        path = folder / f"{name}.py"
+        if not path.is_file():
+            continue
+        # Named as a submodule of this package, so that its relative imports find the
+        # physics it was written for.
+        full_name = f"{__package__}.{GENERATED_PACKAGE}.{name}"
+        module = sys.modules.get(full_name)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(full_name, path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            sys.modules[full_name] = module
+        if module.PLAN == plan:
+            return module
+    return None
 
 
 @dataclass(frozen=True)
