@@ -14,6 +14,20 @@ import math
 from dataclasses import dataclass
 
 from .constants import R_AIR
+from .inline import Law
+
+AIRSPRING_VOLUME_LAW = Law("airspring_volume", ("x", "V_design", "A0", "half_k"), ("V",), """
+    V = V_design - A0 * (x + half_k * x * x)
+    """, doc="""Gas volume at compression ``x`` of a spring of volume ``V_design`` at design
+    height, area ``A0 (1 + 2 half_k x)``: ``V_design - A0 (x + half_k x^2)``, the integral of
+    ``-A(x) dx`` (which makes the spring conservative).""")
+"""The airspring volume written once (:meth:`Airspring.volume`; inlined by the kernels)."""
+
+POLYTROPIC_PRESSURE_LAW = Law("polytropic_pressure", ("m", "V", "p0", "rho0", "n"), ("p",), """
+    p = p0 * (m / (rho0 * V)) ** n
+    """, doc="""Absolute pressure of air mass ``m`` in volume ``V`` on the polytropic through
+    ``(p0, rho0)`` with exponent ``n`` (eq 2).""")
+"""The polytropic law written once (airsprings and volumes; inlined by the kernels)."""
 
 
 @dataclass(frozen=True)
@@ -79,22 +93,24 @@ class Airspring:
         ``V0 - A0 (x + k x^2 / 2)`` is the integral of ``-A(x) dx``, which makes the spring
         conservative (its force is the gradient of its stored energy).
         """
-        return self.V0 + self.dead_volume - self.A0 * (x + 0.5 * self.k_area * x * x)
+        return AIRSPRING_VOLUME_LAW.function(x, self.V0 + self.dead_volume, self.A0,
+                                             0.5 * self.k_area)
 
     def pressure(self, m, x):
         """Absolute pressure of air mass ``m`` at compression ``x`` (polytropic law, eq 2)."""
         V = self.volume(x)
         if self.radial_compliance == 0.0:
-            return self.p0 * (m / (self.rho0 * V)) ** self.n
+            return POLYTROPIC_PRESSURE_LAW.function(m, V, self.p0, self.rho0, self.n)
         return self._pressure_with_compliance(m, V)
 
     def _pressure_with_compliance(self, m, V_geometric):
         # The bag bulges with gauge pressure: V = V_geo + C (p - p0).  Solve p = f(V(p)) by a
         # few fixed-point steps (the correction is small: C p0 / V0 << 1 for real bags).
-        p = self.p0 * (m / (self.rho0 * V_geometric)) ** self.n
+        pressure = POLYTROPIC_PRESSURE_LAW.function
+        p = pressure(m, V_geometric, self.p0, self.rho0, self.n)
         for _ in range(50):
             V = V_geometric + self.radial_compliance * (p - self.p0)
-            p_new = self.p0 * (m / (self.rho0 * V)) ** self.n
+            p_new = pressure(m, V, self.p0, self.rho0, self.n)
             if abs(p_new - p) <= 1e-12 * p:
                 return p_new
             p = p_new

@@ -70,12 +70,19 @@ function, the generated network kernels inline its statements."""
 
 hose_flow_s = HOSE_LAW.function
 
+HOSE_BETWEEN_LAW = Law("hose_flow_between", ("p_a", "p_b", "k_lam", "q_crit", "k_turb"), ("q",), """
+    if p_a != p_b:
+        q, slope = hose_flow_s((p_a + p_b) * (p_a - p_b), k_lam, q_crit, k_turb)
+    else:
+        q = 0.0
+    """, uses=(HOSE_LAW,), doc="""Mass flow from end a at ``p_a`` to end b at ``p_b`` of a hose
+    with the constants of :func:`hose_coefficients` [kg/s].""")
+"""A hose between two known pressures, written once (interpreter and kernels)."""
+
 
 def hose_flow(p1, p2, length, diameter, T=293.15, mu=MU_AIR):
     """Mass flow from end 1 to end 2 of a hose driven by ``p1 - p2`` [kg/s]."""
-    if p1 == p2:
-        return 0.0
-    return hose_flow_s((p1 + p2) * (p1 - p2), *hose_coefficients(length, diameter, T, mu))[0]
+    return HOSE_BETWEEN_LAW.function(p1, p2, *hose_coefficients(length, diameter, T, mu))
 
 
 def pressure_drop(mdot, p_mean, length, diameter, T=293.15, mu=MU_AIR):
@@ -107,6 +114,3 @@ class HoseGeometry:
     def coefficients(self, T=293.15):
         """``(k_lam, q_crit, k_turb)`` of :func:`hose_coefficients` for this hose."""
         return hose_coefficients(self.length, self.diameter, T)
-
-    def flow(self, p1, p2, T=293.15):
-        return hose_flow(p1, p2, self.length, self.diameter, T)

@@ -1,28 +1,64 @@
-"""Small laws written once as statements: callable as functions and inlined by generated code.
+"""Laws written once as statements: callable as functions and inlined into generated code.
 
-Why: the generated network kernels (:mod:`pneumaroll.kernel`) evaluate the hose law and the
-orifice flow function some two dozen times per communication step.  In CPython a call with
-its argument tuple and its result tuple costs about as much as the law's arithmetic, so the
-kernels inline them; writing the law twice (a function here, text in the generator there)
-would give two implementations of one equation.  A :class:`Law` holds the statements once.
-:attr:`Law.function` is compiled from them (what the interpreted reference calls) and
-:meth:`Law.inline` writes the same statements, names renamed, into generated source, so that
+Why: the generated network kernels (:mod:`pneumaroll.kernel`) evaluate the hose law, the
+orifice flow function, the valve opening and the airspring pressure some dozens of times per
+communication step.  In CPython a call with its argument tuple and its result tuple costs about
+as much as such a law's arithmetic, so the kernels inline them; writing a law twice (a function
+here, text in the generator there) would give two implementations of one equation.  A
+:class:`Law` holds the statements once.  :attr:`Law.function` is compiled from them (what the
+interpreted path and the component classes call) and :meth:`Law.inline` writes the same
+statements into generated source, transformed on their syntax tree (an
+:class:`ast.NodeTransformer` renames the law's names and substitutes its arguments), so that
 both perform the same floating-point operations in the same order: the same bits
-(``tests/test_kernel.py`` checks the kernels against the interpreted path).
+(``tests/test_kernel.py``).
 
-The statements may use their parameters, their results, local temporaries, the keywords and
-the names in :data:`GLOBALS`; they must assign every result on every path and not return.
+The statements may use their parameters, their results, local temporaries, the keywords, the
+builtins and the names in :data:`GLOBALS`; they must assign every result on every path and not
+return.  A statement ``a, b = other(...)`` that calls a law named in ``uses`` is itself
+expanded in place when the law is inlined.
 """
 from __future__ import annotations
 
-import io
-import keyword
+import ast
+import builtins
+import copy
 import math
 import textwrap
-import tokenize
 
 GLOBALS = {"math": math}
-"""Names a law's statements may use besides its own (passed to the compiled function)."""
+"""Names a law's statements may use besides its own and the builtins."""
+
+
+class _Rename(ast.NodeTransformer):
+    """Rename a law's names: each parameter to its argument's expression, each result to its
+    target, every other local to ``prefix + name``; globals and builtins stay."""
+
+    def __init__(self, substitute, prefix, keep=()):
+        self.substitute = substitute  # name -> ast.expr (arguments) or str (results)
+        self.prefix = prefix
+        self.keep = keep              # names of the laws called (expanded afterwards)
+
+    def visit_Name(self, node):
+        name = node.id
+        if name in GLOBALS or name in self.keep or hasattr(builtins, name):
+            return node
+        new = self.substitute.get(name)
+        if isinstance(new, ast.expr):
+            if not isinstance(node.ctx, ast.Load):
+                raise ValueError(f"a law may not assign its parameter {name!r}")
+            return ast.copy_location(copy.deepcopy(new), node)
+        return ast.copy_location(ast.Name(new or self.prefix + name, node.ctx), node)
+
+
+def _is_simple(node):
+    """A name, a (signed) number or an item ``name[number]`` (no law assigns to one):
+    substituted as it is, not evaluated into a temporary."""
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        node = node.operand
+    if isinstance(node, ast.Subscript):
+        return isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
+    return isinstance(node, ast.Name) or (isinstance(node, ast.Constant)
+                                          and isinstance(node.value, (int, float, bool)))
 
 
 class Law:
@@ -40,78 +76,83 @@ class Law:
         Docstring of the compiled function.
     defaults : dict, optional
         Default values of trailing parameters of the compiled function.
+    uses : tuple of Law, optional
+        Laws the statements call (expanded in place when this law is inlined).
     """
 
-    def __init__(self, name, params, results, body, doc, defaults=None):
+    def __init__(self, name, params, results, body, doc, defaults=None, uses=()):
         self.name = name
         self.params = tuple(params)
         self.results = tuple(results)
         self.body = textwrap.dedent(body).strip("\n") + "\n"
+        self.uses = {law.name: law for law in uses}
+        if len({name[:2] for name in self.uses}) != len(self.uses):
+            raise ValueError(f"law {name}: the laws it uses need distinct first two letters")
+        self._tree = ast.parse(self.body).body
         ret = ", ".join(self.results)
         defaults = defaults or {}
         signature = ", ".join(f"{p}={defaults[p]!r}" if p in defaults else p for p in self.params)
         source = (f"def {name}({signature}):\n"
                   + textwrap.indent(self.body, "    ") + f"    return {ret}\n")
         namespace = dict(GLOBALS)
+        namespace.update({law.name: law.function for law in uses})
         exec(compile(source, f"<law {name}>", "exec"), namespace)
         self.function = namespace[name]
         self.function.__doc__ = doc
         self.function.__module__ = __name__
-        self._lines = _lines(self.body)
+
+    def statements(self, args, results, prefix):
+        """The law's statements as syntax trees, renamed: ``args`` maps each parameter to an
+        expression tree, ``results`` each result to the name that receives it, every other
+        name becomes ``prefix + name``.  An argument that is not a name or a number is
+        evaluated once, into a temporary, first."""
+        out, substitute = [], {}
+        for param in self.params:
+            expr = args[param]
+            if _is_simple(expr):
+                substitute[param] = expr
+            else:
+                temp = prefix + param
+                out.append(ast.Assign([ast.Name(temp, ast.Store())], expr))
+                substitute[param] = ast.Name(temp, ast.Load())
+        for result in self.results:
+            substitute[result] = results[result]
+        rename = _Rename(substitute, prefix, keep=self.uses)
+        body = [rename.visit(copy.deepcopy(stmt)) for stmt in self._tree]
+        return out + self._expand(body, prefix)
+
+    def _expand(self, stmts, prefix):
+        """Replace each ``targets = used_law(args)`` by that law's statements."""
+        out = []
+        for stmt in stmts:
+            law = self._called_law(stmt)
+            if law is not None:
+                targets = stmt.targets[0]
+                names = targets.elts if isinstance(targets, ast.Tuple) else [targets]
+                args = dict(zip(law.params, stmt.value.args))
+                out += law.statements(args, {r: n.id for r, n in zip(law.results, names)},
+                                      prefix=f"{prefix}{law.name[:2]}_")
+                continue
+            for field in ("body", "orelse"):
+                if hasattr(stmt, field):
+                    setattr(stmt, field, self._expand(getattr(stmt, field), prefix))
+            out.append(stmt)
+        return out
+
+    def _called_law(self, stmt):
+        if (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1
+                and isinstance(stmt.value, ast.Call) and isinstance(stmt.value.func, ast.Name)
+                and not stmt.value.keywords):
+            return self.uses.get(stmt.value.func.id)
+        return None
 
     def inline(self, write, args, results, prefix):
         """Write the statements into generated code through ``write(line)``.
 
-        ``args`` maps each parameter to an expression (evaluated once, into a temporary, unless
-        it is a plain name or number), ``results`` each result to the name that receives it;
-        every other name of the body becomes ``prefix + name``.
+        ``args`` maps each parameter to an expression (source text), ``results`` each result
+        to the name that receives it; every other name of the body becomes ``prefix + name``.
         """
-        rename = {}
-        for param in self.params:
-            expr = str(args[param])
-            if expr.isidentifier() or _is_number(expr):
-                rename[param] = expr
-            else:
-                rename[param] = prefix + param
-                write(f"{prefix}{param} = {expr}")
-        for result in self.results:
-            rename[result] = results[result]
-        for depth, words in self._lines:
-            text = []
-            for word, is_name in words:
-                if is_name:
-                    word = rename.get(word, prefix + word)
-                    if word.startswith("-"):  # a negative number for a name
-                        word = f"({word})"
-                text.append(word)
-            write("    " * depth + " ".join(text))
-
-
-def _is_number(text):
-    try:
-        float(text.strip("()"))
-    except ValueError:
-        return False
-    return True
-
-
-def _lines(body):
-    """The body as ``[(depth, [(word, is_name), ...]), ...]``: its logical lines, their
-    indentation depth and their tokens, each flagged if it is a name to rename (not a keyword,
-    not one of :data:`GLOBALS`, not an attribute after a dot)."""
-    lines, words, depth = [], [], 0
-    for tok in tokenize.generate_tokens(io.StringIO(body).readline):
-        if tok.type == tokenize.INDENT:
-            depth += 1
-        elif tok.type == tokenize.DEDENT:
-            depth -= 1
-        elif tok.type in (tokenize.NEWLINE, tokenize.NL):
-            if words:
-                lines.append((depth, words))
-            words = []
-        elif tok.type not in (tokenize.COMMENT, tokenize.ENDMARKER):
-            after_dot = bool(words) and words[-1][0] == "."
-            is_name = (tok.type == tokenize.NAME and not keyword.iskeyword(tok.string)
-                       and tok.string not in GLOBALS and not after_dot)
-            words.append((tok.string, is_name))
-    return lines
+        trees = {p: ast.parse(str(args[p]), mode="eval").body for p in self.params}
+        for stmt in self.statements(trees, results, prefix):
+            for line in ast.unparse(ast.fix_missing_locations(stmt)).split("\n"):
+                write(line)

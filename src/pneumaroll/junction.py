@@ -4,6 +4,20 @@ A junction holds no air, so its pressure is the root of its flow balance.  The s
 safeguarded Newton iteration, see :meth:`pneumaroll.network.PneumaticNetwork.solve_junction`
 and the generated kernels of :mod:`pneumaroll.kernel`) stops by these numbers.
 """
+from .hose import HOSE_LAW
+from .inline import Law
+
+JUNCTION_HOSE_LAW = Law("junction_hose_flow", ("p", "p_other", "k_lam", "q_crit", "k_turb"),
+                        ("q", "slope"), """
+    if p_other != p:
+        q, slope = hose_flow_s((p_other + p) * (p_other - p), k_lam, q_crit, k_turb)
+        slope *= -2.0 * p
+    else:
+        q = 0.0
+        slope = -2.0 * p * k_lam
+    """, uses=(HOSE_LAW,), doc="""Inflow into a junction at pressure ``p`` through a hose from
+    ``p_other`` [kg/s] and its slope ``dq/dp`` (the laminar one where the ends are equal).""")
+"""A junction's hose term written once (interpreted solve and kernels)."""
 
 JUNCTION_RTOL = 1e-4
 """A junction's Newton iteration stops once its next step would change the junction's flows

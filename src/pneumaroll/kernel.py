@@ -34,10 +34,12 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from .hose import HOSE_LAW
+from .airspring import AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
+from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
-from .junction import JUNCTION_ATOL, JUNCTION_RTOL
+from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_RTOL
 from .orifice import FLOW_FUNCTION_LAW
+from .valve import EXHAUST_FLOW_LAW, SUPPLY_FLOW_LAW, VALVE_AREAS_LAW
 from .plan import NetworkPlan, NodeKind, Source
 
 CACHE_SIZE = 32
@@ -88,8 +90,7 @@ def constant_names(plan):
                       f"p0{i}": "reference pressure [Pa]", f"rho0{i}": "reference density",
                       f"n{i}": "polytropic exponent"})
     for i in range(4, plan.n_cap):
-        names.update({f"vp0{i}": "volume reference pressure [Pa]",
-                      f"vrho{i}": "volume reference air mass [kg]", f"vn{i}": "polytropic exponent"})
+        names[f"vV{i}"] = "extra volume plus dead volume [m3] (at the airsprings' polytropic)"
     for h in plan.hoses:
         k = h.index
         names.update({f"kl{k}": "laminar hose coefficient", f"qc{k}": "hose plateau flow [kg/s]",
@@ -102,39 +103,29 @@ def constant_names(plan):
     return names
 
 
-# ------------------------------------------------------------------------ flow laws
-def _hose(w, s, k, q, slope, depth=0, inline=True):
-    """``q, slope = hose_flow_s(s, kl, qc, kt)`` of hose ``k``, inlined
-    (:data:`pneumaroll.hose.HOSE_LAW`) on the hot paths, called on the rare ones (less code)."""
-    w.indent(depth)
-    kl, qc, kt = w.k(f"kl{k}"), w.k(f"qc{k}"), w.k(f"kt{k}")
+# ------------------------------------------------------------------------ laws
+LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
+        SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW)
+"""The laws the kernels inline (and, on their rare paths, call by name)."""
+
+
+def law_namespace():
+    """The globals a kernel module needs: ``math`` and each law's function by its name."""
+    return dict(INLINE_GLOBALS, **{law.name: law.function for law in LAWS})
+
+
+def _law(w, law, args, results, inline=True):
+    """``results = law(args)``: the law's statements inlined, or (off the hot paths, less code
+    to compile) a call of its function."""
     if inline:
-        HOSE_LAW.inline(w, {"s": s, "k_lam": kl, "q_crit": qc, "k_turb": kt},
-                        {"q": q, "slope": slope}, prefix="_hl_")
+        law.inline(w, args, results, prefix=f"_{law.name[:2]}_")
     else:
-        w(f"{q}, {slope} = hose_flow_s({s}, {kl}, {qc}, {kt})")
-    w.indent(-depth)
+        w(f"{', '.join(results[r] for r in law.results)} = "
+          f"{law.name}({', '.join(str(args[p]) for p in law.params)})")
 
 
-def _hose_between(w, k):
-    """Flow ``h{k}`` of hose ``k`` between the pressures in locals ``pa`` and ``pb``."""
-    w("if pa != pb:")
-    _hose(w, "(pa + pb) * (pa - pb)", k, f"h{k}", "_hl_unused", depth=1)
-    w("else:")
-    w(f"    h{k} = 0.0")
-
-
-def _flow_function(w, r, depth=0, inline=True):
-    """``psi, dpsi = flow_function_and_slope(r, b, lr)``, inlined
-    (:data:`pneumaroll.orifice.FLOW_FUNCTION_LAW`) or, off the hot paths, called."""
-    w.indent(depth)
-    b, lr = w.k("b"), w.k("lr")
-    if inline:
-        FLOW_FUNCTION_LAW.inline(w, {"r": r, "b": b, "laminar_ratio": lr},
-                                 {"psi": "psi", "dpsi": "dpsi"}, prefix="_ff_")
-    else:
-        w(f"psi, dpsi = ff({r}, {b}, {lr})")
-    w.indent(-depth)
+def _hose_args(w, k):
+    return {"k_lam": w.k(f"kl{k}"), "q_crit": w.k(f"qc{k}"), "k_turb": w.k(f"kt{k}")}
 
 
 # ------------------------------------------------------------------------ junctions
@@ -146,41 +137,23 @@ def _emit_terms(w, plan, junction, pv, n, pressure):
     call them."""
     inline = n == 1
     ck, PT, PA = w.k("ck"), w.k("PT"), w.k("PA")
+    orifice = {"ck": ck, "b": w.k("b"), "laminar_ratio": w.k("lr")}
     terms = []
     for t, jh in enumerate(junction.hoses):
         q, s = f"q{n}_{t}", f"t{n}_{t}"
-        w(f"po = {pressure(plan.pressure_slot(jh.other))}")
-        w(f"if po != {pv}:")
-        _hose(w, f"(po + {pv}) * (po - {pv})", jh.hose, q, s, depth=1, inline=inline)
-        w(f"    {s} *= -2.0 * {pv}")
-        w("else:")
-        w(f"    {q} = 0.0")
-        w(f"    {s} = -2.0 * {pv} * {w.k(f'kl{jh.hose}')}")
+        _law(w, JUNCTION_HOSE_LAW, {"p": pv, "p_other": pressure(plan.pressure_slot(jh.other)),
+                                    **_hose_args(w, jh.hose)}, {"q": q, "slope": s}, inline)
         terms.append((q, s))
     for v in junction.valves:
         t = len(terms)
         q, s = f"q{n}_{t}", f"t{n}_{t}"
-        w(f"{q} = {s} = 0.0")
-        w(f"if si{v}:")
-        w(f"    if {pv} < {PT}:")
-        _flow_function(w, f"{pv} / {PT}", depth=2, inline=inline)
-        w(f"        {q}, {s} = si{v} * {ck} * {PT} * psi, si{v} * {ck} * dpsi")
-        if not plan.check_valve:
-            w(f"    elif {pv} > {PT}:")
-            _flow_function(w, f"{PT} / {pv}", depth=2, inline=inline)
-            w(f"        {q} = -si{v} * {ck} * {pv} * psi")
-            w(f"        {s} = -si{v} * {ck} * (psi - ({PT} / {pv}) * dpsi)")
+        _law(w, SUPPLY_FLOW_LAW, {"p": pv, "area": f"si{v}", "p_supply": PT,
+                                  "check_valve": repr(plan.check_valve), **orifice},
+             {"q": q, "slope": s}, inline)
         terms.append((q, s))
         q, s = f"q{n}_{t + 1}", f"t{n}_{t + 1}"
-        w(f"{q} = {s} = 0.0")
-        w(f"if so{v}:")
-        w(f"    if {pv} > {PA}:")
-        w(f"        r = {PA} / {pv}")
-        _flow_function(w, "r", depth=2, inline=inline)
-        w(f"        {q}, {s} = so{v} * {ck} * {pv} * psi, so{v} * {ck} * (psi - r * dpsi)")
-        w(f"    elif {pv} < {PA}:")
-        _flow_function(w, f"{pv} / {PA}", depth=2, inline=inline)
-        w(f"        {q}, {s} = -so{v} * {ck} * {PA} * psi, -so{v} * {ck} * dpsi")
+        _law(w, EXHAUST_FLOW_LAW, {"p": pv, "area": f"so{v}", "p_exhaust": PA, **orifice},
+             {"q": q, "slope": s}, inline)
         w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
         w(f"{s} = -{s}")
         terms.append((q, s))
@@ -324,10 +297,13 @@ def _emit_spring_pressures(w, plan, yv, xv):
         w(f"x{i} = {xv(i)}")
         if plan.compliant_springs:
             w(f"p{i} = springs[{i}].pressure({yv(i)}, x{i})")
-        else:
-            k = lambda name: w.k(f"{name}{i}")  # noqa: E731
-            w(f"p{i} = {k('p0')} * ({yv(i)} / ({k('rho0')} * ({k('Vt')} - {k('A0')} * "
-              f"(x{i} + {k('hk')} * x{i} * x{i})))) ** {k('n')}")
+            continue
+        _law(w, AIRSPRING_VOLUME_LAW, {"x": f"x{i}", "V_design": w.k(f"Vt{i}"),
+                                       "A0": w.k(f"A0{i}"), "half_k": w.k(f"hk{i}")},
+             {"V": f"V{i}"})
+        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "p0": w.k(f"p0{i}"),
+                                          "rho0": w.k(f"rho0{i}"), "n": w.k(f"n{i}")},
+             {"p": f"p{i}"})
 
 
 def _emit_rates(w, plan, yv, xv, out, buffers):
@@ -350,7 +326,8 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
 
     _emit_spring_pressures(w, plan, yv, xv)
     for i in range(4, n_cap):
-        w(f"p{i} = {w.k(f'vp0{i}')} * ({yv(i)} / {w.k(f'vrho{i}')}) ** {w.k(f'vn{i}')}")
+        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": w.k(f"vV{i}"), "p0": w.k("p00"),
+                                          "rho0": w.k("rho00"), "n": w.k("n0")}, {"p": f"p{i}"})
 
     def store():
         """The pressures, arm positions and openings into the work lists."""
@@ -367,15 +344,10 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
         for valve in plan.valves:
             i = valve.index
             sensed = yv(plan.i_lag + i) if plan.has_lag else xv(valve.sensor)
-            w(f"xs{i} = xs = {sensed}")
-            w(f"if xs > {db}:")
-            w(f"    si{i} = min((xs - {db}) / {xr}, 1.0) * {a_in}")
-            w(f"    so{i} = 0.0")
-            w(f"elif xs < -{db}:")
-            w(f"    si{i} = 0.0")
-            w(f"    so{i} = min((-xs - {db}) / {xr}, 1.0) * {a_out}")
-            w("else:")
-            w(f"    si{i} = so{i} = 0.0")
+            w(f"xs{i} = {sensed}")
+            _law(w, VALVE_AREAS_LAW, {"x_s": f"xs{i}", "dead_band": db, "x_ramp": xr,
+                                      "area_supply": a_in, "area_exhaust": a_out},
+                 {"s_in": f"si{i}", "s_out": f"so{i}"})
 
     # Junctions: the solve's first two Newton iterations from the guess (nearly every solve
     # ends there), otherwise the interpreted solve.  With buffers (rates: evaluate() reads
@@ -403,9 +375,8 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
         w(f"{d[plan.valves[i].port.index]} += s{i} - e{i}")
     for hose in plan.cap_hoses:
         k, ia, ib = hose.index, hose.a.index, hose.b.index
-        w(f"pa = p{ia}")
-        w(f"pb = p{ib}")
-        _hose_between(w, k)
+        _law(w, HOSE_BETWEEN_LAW, {"p_a": f"p{ia}", "p_b": f"p{ib}", **_hose_args(w, k)},
+             {"q": f"h{k}"})
         if buffers:
             w(f"HQ[{k}] = h{k}")
         if hose.delayed:
@@ -429,9 +400,9 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
     for hose in plan.source_hoses:
         k, a, b = hose.index, hose.a, hose.b
         if a.kind != junction and b.kind != junction:
-            w(f"pa = {pressure(plan.pressure_slot(a))}")
-            w(f"pb = {pressure(plan.pressure_slot(b))}")
-            _hose_between(w, k)
+            _law(w, HOSE_BETWEEN_LAW, {"p_a": pressure(plan.pressure_slot(a)),
+                                       "p_b": pressure(plan.pressure_slot(b)),
+                                       **_hose_args(w, k)}, {"q": f"h{k}"})
             if buffers:
                 w(f"HQ[{k}] = h{k}")
         if a.kind == cap:
@@ -573,19 +544,17 @@ def kernel_source(plan):
 
 
 def _globals():
-    """What the generated module's code may use: the names inlined laws use (``math``) and
-    the laws themselves for the rare paths."""
-    namespace = dict(INLINE_GLOBALS, hose_flow_s=HOSE_LAW.function, ff=FLOW_FUNCTION_LAW.function)
-    namespace["NodeKind"], namespace["Source"] = NodeKind, Source  # for PLAN's repr
-    for cls in _plan_classes():
-        namespace[cls.__name__] = cls
+    """What a kernel module's code may use: :func:`law_namespace` and, for its ``PLAN``, the
+    plan classes."""
+    from . import plan as plan_module
+
+    namespace = law_namespace()
+    namespace.update({name: getattr(plan_module, name) for name in _PLAN_NAMES})
     return namespace
 
 
-def _plan_classes():
-    from . import plan as plan_module
-    return (plan_module.NetworkPlan, plan_module.HoseLink, plan_module.JunctionHose,
-            plan_module.JunctionPlan, plan_module.ValvePort, plan_module.End)
+_PLAN_NAMES = ("End", "HoseLink", "JunctionHose", "JunctionPlan", "NetworkPlan", "NodeKind",
+               "Source", "ValvePort")
 
 
 def module_name(plan):
@@ -598,11 +567,9 @@ def module_name(plan):
 
 def module_text(plan):
     """The written module of ``plan``: its source with the imports the source needs."""
-    imports = ("import math\n\n"
-               "from ..hose import hose_flow_s\n"
-               "from ..orifice import flow_function_and_slope as ff\n"
-               "from ..plan import End, HoseLink, JunctionHose, JunctionPlan, NetworkPlan, "
-               "NodeKind, Source, ValvePort\n\n")
+    imports = ("from ..kernel import law_namespace\n"
+               f"from ..plan import {', '.join(_PLAN_NAMES)}\n\n"
+               "globals().update(law_namespace())  # math and the laws called on rare paths\n")
     source = kernel_source(plan)
     doc, rest = source.split("\n", 1)
     return f"{doc}\n{imports}{rest}"

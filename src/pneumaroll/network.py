@@ -30,15 +30,21 @@ from __future__ import annotations
 
 import math
 
-from .airspring import Airspring
-from .hose import HoseGeometry, hose_flow_s
-from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
+from .airspring import POLYTROPIC_PRESSURE_LAW, Airspring
+from .hose import HOSE_BETWEEN_LAW, HoseGeometry
+from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
 from .layout import CORNERS
-from .orifice import FLOW_CONSTANT, flow_function_and_slope
+from .orifice import FLOW_CONSTANT
 from .parameters import PneumaticParams
 from .plan import NetworkPlan, NodeKind, Source
-from .valve import LevelingValveModel
+from .valve import EXHAUST_FLOW_LAW, SUPPLY_FLOW_LAW, LevelingValveModel
+
+hose_flow_between = HOSE_BETWEEN_LAW.function
+junction_hose_flow = JUNCTION_HOSE_LAW.function
+polytropic_pressure = POLYTROPIC_PRESSURE_LAW.function
+supply_flow = SUPPLY_FLOW_LAW.function
+exhaust_flow = EXHAUST_FLOW_LAW.function
 
 __all__ = ["JUNCTION_ATOL", "JUNCTION_MAX_ITER", "JUNCTION_RTOL", "PneumaticNetwork",
            "Workspace", "layout_output_names", "output_names", "outputs"]
@@ -139,9 +145,8 @@ class PneumaticNetwork:
         for i, s in enumerate(self.springs):
             K.update({f"Vt{i}": s.V0 + s.dead_volume, f"A0{i}": s.A0, f"hk{i}": 0.5 * s.k_area,
                       f"ka{i}": s.k_area, f"p0{i}": s.p0, f"rho0{i}": s.rho0, f"n{i}": s.n})
-        s0 = self.springs[0]
         for k, V in enumerate(self.volumes):
-            K.update({f"vp0{4 + k}": s0.p0, f"vrho{4 + k}": s0.rho0 * V, f"vn{4 + k}": s0.n})
+            K[f"vV{4 + k}"] = V
         for k, (kl, qc, kt) in enumerate(self.hose_coefficients):
             K.update({f"kl{k}": kl, f"qc{k}": qc, f"kt{k}": kt})
         vm = self.valve_model
@@ -199,7 +204,7 @@ class PneumaticNetwork:
         s0 = self.springs[0]
         for k, V in enumerate(self.volumes):
             i = 4 + k
-            p[i] = s0.p0 * (y[i] / (s0.rho0 * V)) ** s0.n
+            p[i] = polytropic_pressure(y[i], V, s0.p0, s0.rho0, s0.n)
         return p
 
     def forces(self, y, x):  # bound per instance to the kernel
@@ -265,10 +270,7 @@ class PneumaticNetwork:
         # delayed, leaves now and arrives later (departures booked for the integrator).
         for hose in plan.cap_hoses:
             k, ia, ib = hose.index, hose.a.index, hose.b.index
-            pa, pb = p[ia], p[ib]
-            q = hose_flow_s((pa + pb) * (pa - pb), *self.hose_coefficients[k])[0] \
-                if pa != pb else 0.0
-            hq[k] = q
+            q = hq[k] = hose_flow_between(p[ia], p[ib], *self.hose_coefficients[k])
             if hose.delayed and arrivals is not None:
                 dep = work.dep[k]
                 from_a, from_b = (q, 0.0) if q > 0.0 else (0.0, -q)
@@ -285,9 +287,8 @@ class PneumaticNetwork:
         for hose in plan.source_hoses:
             k, a, b = hose.index, hose.a, hose.b
             if NodeKind.JUNCTION not in (a.kind, b.kind):
-                pa, pb = p[plan.pressure_slot(a)], p[plan.pressure_slot(b)]
-                hq[k] = hose_flow_s((pa + pb) * (pa - pb), *self.hose_coefficients[k])[0] \
-                    if pa != pb else 0.0
+                hq[k] = hose_flow_between(p[plan.pressure_slot(a)], p[plan.pressure_slot(b)],
+                                          *self.hose_coefficients[k])
             q = hq[k]
             if a.kind == NodeKind.CAPACITIVE:
                 dy[a.index] -= q
@@ -381,13 +382,8 @@ class PneumaticNetwork:
         f = df = size = 0.0
         i = 0
         for jh in junction.hoses:
-            po = pc[self.plan.pressure_slot(jh.other)]
-            kl, qc, kt = self.hose_coefficients[jh.hose]
-            if po != p:
-                q, g = hose_flow_s((po + p) * (po - p), kl, qc, kt)
-                g *= -2.0 * p  # ds/dp of s = po^2 - p^2
-            else:
-                q, g = 0.0, -2.0 * p * kl
+            q, g = junction_hose_flow(p, pc[self.plan.pressure_slot(jh.other)],
+                                      *self.hose_coefficients[jh.hose])
             tq[i] = q
             ts[i] = g
             f += q
@@ -396,35 +392,17 @@ class PneumaticNetwork:
             i += 1
         if junction.valves:
             vm = self.valve_model
-            b, lr = vm.b, vm.laminar_ratio
+            b, lr, check = vm.b, vm.laminar_ratio, vm.check_valve
             ck = self.orifice_k
             p_tank, p_atm = self.source_pressure
             for v in junction.valves:
-                S = work.s_in[v]
-                q = g = 0.0
-                if S:
-                    if p < p_tank:  # tank -> junction
-                        psi, dpsi = flow_function_and_slope(p / p_tank, b, lr)
-                        q, g = S * ck * p_tank * psi, S * ck * dpsi
-                    elif p > p_tank and not vm.check_valve:
-                        psi, dpsi = flow_function_and_slope(p_tank / p, b, lr)
-                        q = -S * ck * p * psi
-                        g = -S * ck * (psi - (p_tank / p) * dpsi)
+                q, g = supply_flow(p, work.s_in[v], ck, p_tank, b, lr, check)
                 tq[i] = q
                 ts[i] = g
                 f += q
                 df += g
                 size += q if q > 0.0 else -q
-                S = work.s_out[v]
-                q = g = 0.0
-                if S:
-                    if p > p_atm:  # junction -> atmosphere
-                        r = p_atm / p
-                        psi, dpsi = flow_function_and_slope(r, b, lr)
-                        q, g = S * ck * p * psi, S * ck * (psi - r * dpsi)
-                    elif p < p_atm:
-                        psi, dpsi = flow_function_and_slope(p / p_atm, b, lr)
-                        q, g = -S * ck * p_atm * psi, -S * ck * dpsi
+                q, g = exhaust_flow(p, work.s_out[v], ck, p_atm, b, lr)
                 tq[i + 1] = -q
                 ts[i + 1] = -g
                 f -= q
