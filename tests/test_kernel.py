@@ -1,14 +1,17 @@
-"""The generated rates kernel (pneumaroll.kernel) against the interpreted reference path."""
+"""The generated kernels (pneumaroll.kernel) against a slow, independent reference."""
 import dataclasses
 import math
 import random
 
 import pytest
+from scipy.optimize import brentq
 
 from pneumaroll import (BALANCED, OE, Hose, Layout, LevelingValveModel, Node, PneumaticNetwork,
                         PneumaticParams, PneumaticStepper, Valve)
 from pneumaroll.kernel import kernel_source
+from pneumaroll.hose import hose_flow
 from pneumaroll.layout import CLOSED, CORNERS
+from pneumaroll.plan import NodeKind
 
 _SPRINGS = [Node(c, "airspring") for c in CORNERS]
 
@@ -42,12 +45,6 @@ def _network(layout, overrides, check_valve=True):
     if not check_valve:  # reversed flow through the supply side
         valve_model = dataclasses.replace(LevelingValveModel.from_params(params), check_valve=False)
     return PneumaticNetwork(layout, params, valve_model)
-
-
-def _snapshot(net, dy):
-    w = net.work
-    return (list(dy), list(w.p), list(w.pj), list(w.hq), list(w.sup), list(w.exh),
-            list(w.s_in), list(w.s_out), list(w.sensed), [list(d) for d in w.dep])
 
 
 def _close(a, b):
@@ -84,34 +81,116 @@ def _states(net, rng, count):
         yield y, x, arrivals
 
 
+def _reference(net, y, x, arrivals=None):
+    """The slow reference: each junction's pressure a bracketed root (``scipy.optimize.brentq``)
+    of its flow balance, every flow from the component classes (``Airspring``, ``hose_flow``,
+    ``LevelingValveModel.port_flows`` with their own orifice law), the node balances assembled
+    from the layout.  Returns ``(dy, junction pressures, hose flows)``."""
+    plan, src, T0 = net.plan, net.source_pressure, net.T0
+    vm = net.valve_model
+    p = [net.springs[i].pressure(y[i], x[i]) for i in range(4)]
+    s0 = net.springs[0]
+    p += [s0.p0 * (y[i] / (s0.rho0 * V)) ** s0.n for i, V in zip(range(4, net.n_cap), net.volumes)]
+    sensed = [y[plan.i_lag + v.index] if plan.has_lag else x[v.sensor] for v in plan.valves]
+
+    def valve(i, p_port, T_port):
+        return vm.port_flows(sensed[i], p_port, T_port, src[0], T0, src[1], T0)
+
+    def pressure(end, pj):
+        return {NodeKind.CAPACITIVE: p, NodeKind.SOURCE: src, NodeKind.JUNCTION: pj}[end.kind][end.index]
+
+    def hose(k, pa, pb):
+        geom = net.hoses[k]
+        return hose_flow(pa, pb, geom.length, geom.diameter, T0)
+
+    def balance(junction, pj_value):
+        f = 0.0
+        for jh in junction.hoses:
+            q = hose(jh.hose, pressure(jh.other, None), pj_value)  # other end -> junction
+            f += q
+        for v in junction.valves:
+            supply, exhaust = valve(v, pj_value, T0)
+            f += supply - exhaust
+        return f
+
+    pj = []
+    for junction in plan.junctions:
+        ends = [pressure(jh.other, None) for jh in junction.hoses]
+        ends += [src[0] for v in junction.valves if vm.flow_areas(sensed[v])[0]]
+        ends += [src[1] for v in junction.valves if vm.flow_areas(sensed[v])[1]]
+        lo, hi = min(ends), max(ends)
+        f_lo, f_hi = balance(junction, lo), balance(junction, hi)
+        if hi - lo <= 1e-13 * hi or f_lo <= 0.0:
+            pj.append(lo)
+        elif f_hi >= 0.0:
+            pj.append(hi)
+        else:
+            pj.append(brentq(lambda q: balance(junction, q), lo, hi, xtol=1e-9, rtol=1e-15))
+    dy = [0.0] * net.n_state
+    hq = []
+    for link in plan.hoses:
+        q = hose(link.index, pressure(link.a, pj), pressure(link.b, pj))
+        hq.append(q)
+        leaves_a, arrives_b = q, q
+        if link.delayed and arrivals is not None:
+            leaves_a, arrives_b = max(q, 0.0), -max(-q, 0.0)
+        for end, change in ((link.a, -leaves_a), (link.b, arrives_b)):
+            if end.kind == NodeKind.CAPACITIVE:
+                dy[end.index] += change
+            elif end.kind == NodeKind.SOURCE and end.index == 0:
+                dy[plan.i_tank] -= change  # air into the tank is air not taken from it
+            elif end.kind == NodeKind.SOURCE:
+                dy[plan.i_vent] += change
+    for v in plan.valves:
+        p_port = pressure(v.port, pj)
+        T_port = net.springs[0].temperature(p_port) if v.port.kind == NodeKind.CAPACITIVE else T0
+        supply, exhaust = valve(v.index, p_port, T_port)
+        dy[plan.i_tank] += supply
+        dy[plan.i_vent] += exhaust
+        if v.port.kind == NodeKind.CAPACITIVE:
+            dy[v.port.index] += supply - exhaust
+        if plan.has_lag:
+            dy[plan.i_lag + v.index] = (x[v.sensor] - y[plan.i_lag + v.index]) / net.params.tau_valve
+    if arrivals is not None:
+        for i in range(net.n_cap):
+            dy[i] += arrivals[i]
+    return dy, pj, hq
+
+
 @pytest.mark.parametrize("check_valve", [True, False])
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
-def test_kernel_equals_interpreted_path(case, check_valve):
+def test_kernel_agrees_with_bracketed_reference(case, check_valve):
+    """Derivatives, junction pressures and hose flows of the generated kernel against the slow
+    reference, from guesses of every quality.  The junction solve stops at a relative flow
+    error of order JUNCTION_RTOL**2 = 1e-8 of the junction's flows; the comparison allows
+    1e-7 of the largest flow in the network (1e-6 in relative junction pressure)."""
     layout, overrides = case
     net = _network(layout, overrides, check_valve)
     rng = random.Random(7)
     nj = len(net.junction_names)
-    for y, x, arrivals in _states(net, rng, 400):
-        assert net.forces(y, x) == net.forces_reference(y, x)  # the generated forces: same bits
-        # Cold solve for the true junction pressures, then guesses of every quality.
-        dy = [0.0] * net.n_state
-        net.rates_reference(y, x, dy, arrivals, None)
-        exact = list(net.work.pj)
-        for guess in (None, exact, [p * (1.0 + rng.uniform(-1e-6, 1e-6)) for p in exact],
-                      [p * rng.uniform(0.5, 1.5) for p in exact], [0.0] * nj,
+    for y, x, arrivals in _states(net, rng, 150):
+        assert net.forces(y, x) == [s.force(y[i], x[i]) for i, s in enumerate(net.springs)]
+        ref_dy, ref_pj, ref_hq = _reference(net, y, x, arrivals)
+        flow_scale = max([abs(q) for q in ref_hq] + [abs(d) for d in ref_dy[:net.n_cap]]
+                         + [1e-9])
+        for guess in (None, ref_pj, [p * (1.0 + rng.uniform(-1e-6, 1e-6)) for p in ref_pj],
+                      [p * rng.uniform(0.5, 1.5) for p in ref_pj], [0.0] * nj,
                       [rng.uniform(0.5e5, 12e5) for _ in range(nj)]):
-            ref_dy = [math.nan] * net.n_state
-            net.rates_reference(y, x, ref_dy, arrivals, guess)
-            ref = _snapshot(net, ref_dy)
-            new_dy = [math.nan] * net.n_state
-            net.rates(y, x, new_dy, arrivals, guess)
-            new = _snapshot(net, new_dy)
-            for a_list, b_list in zip(ref, new):
-                a_flat = [v for v in a_list] if not a_list or not isinstance(a_list[0], list) \
-                    else [v for d in a_list for v in d]
-                b_flat = [v for v in b_list] if not b_list or not isinstance(b_list[0], list) \
-                    else [v for d in b_list for v in d]
-                assert all(map(_close, a_flat, b_flat)), (y, x, guess, a_flat, b_flat)
+            dy = [math.nan] * net.n_state
+            net.rates(y, x, dy, arrivals, guess)
+            n_mass = net.i_lag
+            assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(dy[:n_mass], ref_dy[:n_mass]))
+            assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(dy[net.i_tank:], ref_dy[net.i_tank:]))
+            assert dy[n_mass:net.i_tank] == pytest.approx(ref_dy[n_mass:net.i_tank], rel=1e-14)
+            assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(net.work.hq, ref_hq))
+            # Pressure follows the flows through the balance's slope, flat where a valve is
+            # choked or on its laminar segment near the atmosphere.
+            assert net.work.pj == pytest.approx(ref_pj, rel=1e-6)
+            # The balance of each junction is exact to round-off (the residual fix-up).
+            for junction in net.plan.junctions:
+                inflow = sum(net.work.hq[jh.hose] * jh.sign for jh in junction.hoses)
+                inflow += sum(net.work.sup[v] - net.work.exh[v] for v in junction.valves)
+                assert abs(inflow) <= 1e-12 * flow_scale
 
 
 def test_kernel_covers_every_regime():
@@ -120,7 +199,7 @@ def test_kernel_covers_every_regime():
     rng = random.Random(7)
     ratios = []
     for y, x, _ in _states(net, rng, 400):
-        net.rates_reference(y, x, [0.0] * net.n_state)
+        net.rates(y, x, [0.0] * net.n_state)
         w = net.work
         ratios += [pj / net.source_pressure[0] for pj, s in zip(w.pj, w.s_in) if s]
         ratios += [net.source_pressure[1] / pj for pj, s in zip(w.pj, w.s_out) if s]
@@ -131,28 +210,40 @@ def test_kernel_covers_every_regime():
     assert any(r > 1.0 for r in ratios)           # reversed
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
-def test_fused_substep_equals_interpreted_stepper(case):
-    """The generated RK4 sub-step gives the interpreted stepper's trajectory (state, junction
-    guesses, air in transit) over a drive that opens and closes the valves."""
+@pytest.mark.parametrize("case", [c for c in CASES if not c[1].get("transport_delay")],
+                         ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
+def test_fused_substep_agrees_with_plain_rk4(case):
+    """The generated RK4 sub-step (junction solves warm-started from extrapolated guesses)
+    against a plain RK4 written here on cold-started evaluations, over a drive that opens and
+    closes the valves: the junction tolerance (flows to ~1e-8) is all that separates them."""
     layout, overrides = case
-    results = []
-    for interpreted in (False, True):
-        net = _network(layout, overrides)
-        stepper = PneumaticStepper(net)
-        if interpreted:
-            net.rates = net.rates_reference
-            stepper._substep = stepper._substep_reference
-        for k in range(300):
-            t = k * 2e-3
-            x = [0.05 * math.sin(7.0 * t + i) for i in range(4)]
-            v = [0.35 * math.cos(7.0 * t + i) for i in range(4)]
-            stepper.step(2e-3, x, v)  # two sub-steps per step
-        results.append(stepper.get_state())
-    fast, ref = results
-    assert fast["transit"] == ref["transit"]
-    for key in ("y", "p_junction", "dp_junction"):
-        assert all(map(_close, fast[key], ref[key])), key
+    net = _network(layout, overrides)
+    stepper = PneumaticStepper(net)
+    y = net.initial_state()
+    h = 1e-3
+    m_scale = max(y[:net.n_cap])
+
+    def f(y, x):
+        dy = [0.0] * net.n_state
+        net.rates(y, x, dy)
+        return dy
+
+    for k in range(300):
+        t = k * 2e-3
+        x0 = [0.05 * math.sin(7.0 * t + i) for i in range(4)]
+        v = [0.35 * math.cos(7.0 * t + i) for i in range(4)]
+        stepper.step(2e-3, x0, v)  # two sub-steps per step
+        for s0 in (0.0, h):
+            xs = lambda s: [a + b * s for a, b in zip(x0, v)]  # noqa: E731
+            k1 = f(y, xs(s0))
+            k2 = f([a + 0.5 * h * b for a, b in zip(y, k1)], xs(s0 + 0.5 * h))
+            k3 = f([a + 0.5 * h * b for a, b in zip(y, k2)], xs(s0 + 0.5 * h))
+            k4 = f([a + h * b for a, b in zip(y, k3)], xs(s0 + h))
+            y = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                 for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+    assert stepper.y[net.i_vent] > 0.0 or not net.n_valves  # the valves did work
+    for a, b in zip(stepper.y, y):
+        assert abs(a - b) <= 1e-8 * m_scale + 1e-12 * abs(b)
 
 
 def test_one_kernel_serves_every_parameter_set_of_a_plan():

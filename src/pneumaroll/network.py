@@ -21,10 +21,11 @@ fixed-step integrator passes the previous stage's solution, so one or two Newton
 suffice); without one it starts from the closed-valve laminar balance.  The result does not
 depend on the guess beyond the solver tolerance (``JUNCTION_RTOL``).
 
-:meth:`PneumaticNetwork.rates`, :meth:`~PneumaticNetwork.substep` and
-:meth:`~PneumaticNetwork.forces` are generated per plan (:mod:`pneumaroll.kernel`); the
-interpreted :meth:`PneumaticNetwork.rates_reference` executes the same statements (same bits)
-and the junction solves the kernels leave to it (:meth:`PneumaticNetwork.solve_junction`).
+The evaluation itself is generated per plan (:mod:`pneumaroll.kernel`) and bound to each
+network's parameters and work lists: :attr:`PneumaticNetwork.rates`,
+:attr:`~PneumaticNetwork.substep`, :attr:`~PneumaticNetwork.forces`,
+:attr:`~PneumaticNetwork.airsprings`.  The network keeps the full junction solve for the rare
+cases the kernels leave to it (:meth:`PneumaticNetwork.solve_junction`).
 """
 from __future__ import annotations
 
@@ -86,6 +87,27 @@ class PneumaticNetwork:
         Defaults to the layout's own defaults (dead band and hose diameter).
     valve_model : LevelingValveModel, optional
         Defaults to the one the parameters describe (with a check valve).
+
+    Attributes
+    ----------
+    plan : NetworkPlan
+        The structure.
+    work : Workspace
+        What the last evaluation left: pressures, flows, junction pressures.
+    rates : callable
+        ``rates(y, x, dy, arrivals=None, guess=None)`` writes ``dy/dt`` into the list ``dy``
+        (length :attr:`n_state`) and fills :attr:`work`.  ``x`` are the compressions ml, mr,
+        rl, rr [m]; ``arrivals`` an extra inflow per capacitive node [kg/s] (delayed hose
+        outflows, from the fixed-step integrator: delayed hoses then contribute only their
+        departures, left in ``work.dep[k] = [from_a, from_b]``); ``guess`` a start for each
+        junction's pressure iteration [Pa].
+    substep : callable
+        ``substep(y, x0, v, off, h, arrivals, pj, dpj)``: one classical RK4 sub-step of length
+        ``h`` starting ``off`` into a step along the compressions ``x0 + v s``, the junction
+        guesses ``pj``, ``dpj`` updated in place; returns ``(new_y, departures)``.
+    forces, airsprings : callable
+        ``forces(y, x)``: the airspring forces ``(p - p_a) A(x)`` [N]; ``airsprings(y, x)``:
+        those followed by the four absolute pressures [Pa].
     """
 
     def __init__(self, layout, params=None, valve_model=None):
@@ -156,12 +178,6 @@ class PneumaticNetwork:
                   "PA": self.source_pressure[Source.ATMOSPHERE], "tau": self.params.tau_valve})
         return K
 
-    def rates(self, y, x, dy, arrivals=None, guess=None):  # bound per instance to the kernel
-        """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`): the inner loop,
-        generated per plan (see :meth:`rates_reference` for the parameters and the
-        interpreted equivalent)."""
-        return self.rates_reference(y, x, dy, arrivals, guess)
-
     def __getstate__(self):
         state = dict(self.__dict__)
         for name in ("rates", "substep", "forces", "airsprings"):
@@ -190,130 +206,6 @@ class PneumaticNetwork:
     def total_air_mass(self, y):
         """Air in the capacitive nodes [kg] (junctions hold none)."""
         return math.fsum(y[:self.n_cap])
-
-    # ------------------------------------------------------------------------- pressures
-    def cap_pressures(self, y, x):
-        """Absolute pressures of the capacitive nodes; ``x`` are compressions ml, mr, rl, rr."""
-        return self._pressures(y, x)[:self.n_cap]
-
-    def _pressures(self, y, x):
-        """Capacitive-node pressures into the work list ``work.p`` (returned)."""
-        p = self.work.p
-        for i in range(4):
-            p[i] = self.springs[i].pressure(y[i], x[i])
-        s0 = self.springs[0]
-        for k, V in enumerate(self.volumes):
-            i = 4 + k
-            p[i] = polytropic_pressure(y[i], V, s0.p0, s0.rho0, s0.n)
-        return p
-
-    def forces(self, y, x):  # bound per instance to the kernel
-        """Airspring forces ``(p - p_a) A(x)`` on the body for ml, mr, rl, rr [N]: generated
-        per plan, the bits of :meth:`forces_reference`."""
-        return self.forces_reference(y, x)
-
-    def forces_reference(self, y, x):
-        """The interpreted airspring forces, one :meth:`Airspring.force` per spring."""
-        return [self.springs[i].force(y[i], x[i]) for i in range(4)]
-
-    # ----------------------------------------------------------------------------- flows
-    def rates_reference(self, y, x, dy, arrivals=None, guess=None):
-        """``dy/dt`` written into the list ``dy`` (length :attr:`n_state`), interpreted.
-
-        The generated :meth:`rates` executes these statements; it is tested against them.
-
-        Parameters
-        ----------
-        y : sequence of float
-            State.
-        x : sequence of float
-            Compressions ml, mr, rl, rr [m].
-        dy : list of float
-            Output, overwritten.
-        arrivals : list of float, optional
-            Extra inflow to each capacitive node [kg/s] (delayed hose outflows, supplied by
-            the fixed-step integrator).  When given, delayed hoses contribute only their
-            departures, left in ``work.dep[k] = [from_a, from_b]``.
-        guess : sequence of float, optional
-            Start of each junction's pressure iteration [Pa].
-
-        The pressures, link flows and junction pressures of this call stay in :attr:`work`
-        until the next call (:meth:`evaluate` copies them out).
-        """
-        plan, work = self.plan, self.work
-        n_cap = self.n_cap
-        p = self._pressures(y, x)
-
-        # Valve openings (MODEL.md 2.2): LevelingValveModel.flow_areas.
-        vm = self.valve_model
-        for valve in plan.valves:
-            i = valve.index
-            xs = y[plan.i_lag + i] if plan.has_lag else x[valve.sensor]
-            work.sensed[i] = xs
-            work.s_in[i], work.s_out[i] = vm.flow_areas(xs)
-
-        for junction in plan.junctions:
-            j = junction.index
-            work.pj[j] = self.solve_junction(j, p, None if guess is None else guess[j])
-        sup, exh, hq = work.sup, work.exh, work.hq
-        for i in plan.cap_valves:
-            sup[i], exh[i] = self.cap_valve_flows(i, p)
-
-        for i in range(n_cap):
-            dy[i] = 0.0
-        tank = sum(sup)
-        vent = sum(exh)
-        for i in plan.cap_valves:
-            idx = plan.valves[i].port.index
-            dy[idx] += sup[i] - exh[i]
-        # Airspring-to-airspring (and volume) hoses: the flow leaves a and arrives at b, or,
-        # delayed, leaves now and arrives later (departures booked for the integrator).
-        for hose in plan.cap_hoses:
-            k, ia, ib = hose.index, hose.a.index, hose.b.index
-            q = hq[k] = hose_flow_between(p[ia], p[ib], *self.hose_coefficients[k])
-            if hose.delayed and arrivals is not None:
-                dep = work.dep[k]
-                from_a, from_b = (q, 0.0) if q > 0.0 else (0.0, -q)
-                dep[0], dep[1] = from_a, from_b
-                dy[ia] -= from_a
-                dy[ib] -= from_b
-            else:
-                dy[ia] -= q
-                dy[ib] += q
-        # Junction hoses (flows solved with their junction): only the capacitive end books.
-        for k, i, sign in plan.junction_cap_ends:
-            dy[i] += sign * hq[k]
-        # Hoses touching the tank or the atmosphere (none in the built-in layouts).
-        for hose in plan.source_hoses:
-            k, a, b = hose.index, hose.a, hose.b
-            if NodeKind.JUNCTION not in (a.kind, b.kind):
-                hq[k] = hose_flow_between(p[plan.pressure_slot(a)], p[plan.pressure_slot(b)],
-                                          *self.hose_coefficients[k])
-            q = hq[k]
-            if a.kind == NodeKind.CAPACITIVE:
-                dy[a.index] -= q
-            elif a.kind == NodeKind.SOURCE:
-                if a.index == Source.TANK:
-                    tank += q
-                else:
-                    vent -= q
-            if b.kind == NodeKind.CAPACITIVE:
-                dy[b.index] += q
-            elif b.kind == NodeKind.SOURCE:
-                if b.index == Source.TANK:
-                    tank -= q
-                else:
-                    vent += q
-        if arrivals is not None:
-            for i in range(n_cap):
-                dy[i] += arrivals[i]
-        if plan.has_lag:
-            tau = self.params.tau_valve
-            for valve in plan.valves:
-                i = plan.i_lag + valve.index
-                dy[i] = (x[valve.sensor] - y[i]) / tau
-        dy[plan.i_tank] = tank
-        dy[plan.i_vent] = vent
 
     def evaluate(self, y, x, arrivals=None, guess=None):
         """All flows at state ``y`` and compressions ``x``.

@@ -63,11 +63,6 @@ class PneumaticStepper:
     def __init__(self, network, t0=0.0):
         self.network = network
         self.max_substep = network.params.max_substep
-        n = network.n_state
-        # Work lists reused by every sub-step (RK4 slopes, stage state, stage compressions).
-        self._k = [[0.0] * n for _ in range(4)]
-        self._ys = [0.0] * n
-        self._xs = [0.0] * 4
         # Compressions strictly inside every spring's stroke: inputs there skip the exact
         # (slower) per-spring check; anything else gets it (see check_inputs).
         self._safe_stroke = [_safe_stroke(s) for s in network.springs]
@@ -81,7 +76,6 @@ class PneumaticStepper:
         self.transit = {k: deque() for k in self.network.delayed_hoses}
         self.p_junction = [0.0] * len(self.network.junction_names)  # 0: no guess yet
         self.dp_junction = [0.0] * len(self.network.junction_names)
-        self._guess = [0.0] * len(self.network.junction_names)
 
     # -------------------------------------------------------------------- checks
     def _surely_valid(self, x, v, H=0.0):
@@ -156,8 +150,8 @@ class PneumaticStepper:
 
     def _substep(self, t, h, x0, v, s0):
         """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step, by the
-        network's generated kernel (:mod:`pneumaroll.kernel`): the statements of
-        :meth:`_substep_reference`, with the four stages in local variables."""
+        network's generated kernel (:attr:`PneumaticNetwork.substep`); the packets of air that
+        left a delayed hose join its transit queue."""
         net = self.network
         arrivals = self._pop_arrivals(t, h) if self.transit else None
         self.y, departures = net.substep(self.y, x0, v, s0, h, arrivals,
@@ -166,64 +160,6 @@ class PneumaticStepper:
             for k, (from_a, from_b) in zip(net.delayed_hoses, departures):
                 if from_a or from_b:
                     self.transit[k].append([t + 0.5 * h + net.hoses[k].delay, from_a, from_b])
-
-    def _substep_reference(self, t, h, x0, v, s0):
-        """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step; the
-        compressions move along ``x0 + v s`` (4 network evaluations into reused lists; only
-        the new state is a new list).  The interpreted reference of :meth:`_substep`."""
-        net = self.network
-        rates = net.rates
-        y = self.y
-        n = len(y)
-        arrivals = self._pop_arrivals(t, h) if self.transit else None
-        k1, k2, k3, k4 = self._k
-        ys, xs, g = self._ys, self._xs, self._guess
-        pj, dpj, solved = self.p_junction, self.dp_junction, net.work.pj
-        nj = len(pj)
-        delayed = self.transit.keys() if arrivals is not None else ()
-        deps = []
-        hh = 0.5 * h
-        for stage, (kj, c, base, s) in enumerate(((k1, 0.0, None, s0), (k2, hh, k1, s0 + hh),
-                                                  (k3, hh, k2, s0 + hh), (k4, h, k3, s0 + h))):
-            # Junction guesses, linear in time: stage 1 from the last two sub-step starts,
-            # stage 2 and 4 half a sub-step on from stages 1 and 3, stage 3 (same time as 2)
-            # from stage 2.
-            if stage == 0:
-                for j in range(nj):
-                    g[j] = pj[j] + dpj[j]
-            elif stage == 1:
-                for j in range(nj):
-                    if pj[j] > 0.0:
-                        dpj[j] = solved[j] - pj[j]
-                    pj[j] = solved[j]
-                    g[j] = solved[j] + 0.5 * dpj[j]
-            elif stage == 2:
-                g[:] = solved
-            else:
-                for j in range(nj):
-                    g[j] = solved[j] + 0.5 * dpj[j]
-            for i in range(4):
-                xs[i] = x0[i] + v[i] * s
-            if base is None:
-                stage_y = y
-            else:
-                for i in range(n):
-                    ys[i] = y[i] + c * base[i]
-                stage_y = ys
-            rates(stage_y, xs, kj, arrivals, g)
-            if delayed:
-                deps.append({k: tuple(net.work.dep[k]) for k in delayed})
-        w = h / 6.0
-        self.y = [a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                  for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
-        for k in delayed:
-            queue = self.transit[k]
-            # The same RK4 weights as the node masses, so what left equals what is in transit.
-            da = [d[k] for d in deps]
-            from_a = w * (da[0][0] + 2.0 * da[1][0] + 2.0 * da[2][0] + da[3][0])
-            from_b = w * (da[0][1] + 2.0 * da[1][1] + 2.0 * da[2][1] + da[3][1])
-            if from_a or from_b:
-                queue.append([t + 0.5 * h + net.hoses[k].delay, from_a, from_b])
 
     def _pop_arrivals(self, t, h):
         """Inflow per capacitive node over the sub-step ``[t, t+h)`` from packets due then."""
