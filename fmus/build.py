@@ -24,7 +24,8 @@ from .bytecode import add_bytecode
 
 HERE = Path(__file__).resolve().parent
 PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
-GLUE_FILES = ("__init__.py", "bundle.py", "slave_support.py", "units.py")
+GLUE_FILES = ("__init__.py", "bundle.py", "model_description.py", "pythonfmu_fixes.py",
+              "slave_support.py", "units.py")
 
 SCRIPT_TEMPLATE = HERE / "slave_script.template"
 

@@ -7,13 +7,16 @@ reference ports the master exchanges through, one FMI call per direction.
 """
 from __future__ import annotations
 
-from pneumaroll.layout import CORNERS
-from pneumaroll.truck import ALL_CORNERS
+from pneumaroll.interface import pneumatic_interface, truck_interface
+from pneumaroll.layout import CLOSED, CORNERS
 
 from .fmu import FMUError, FMUInstance
 
-TRUCK_INPUTS = [f"F_{c}" for c in CORNERS] + ["a_y"] + [f"z_r_{c}" for c in ALL_CORNERS]
-PNEUMATIC_INPUTS = [f"x_{c}" for c in CORNERS] + [f"v_{c}" for c in CORNERS]
+_TRUCK = truck_interface()
+_PNEUMATICS = pneumatic_interface(CLOSED)  # the rows every layout shares
+
+TRUCK_INPUTS = _TRUCK.input_names
+PNEUMATIC_INPUTS = _PNEUMATICS.input_names
 PNEUMATIC_COUPLING_OUTPUTS = [f"F_{c}" for c in CORNERS]
 TRUCK_COUPLING_OUTPUTS = [f"x_{c}" for c in CORNERS] + [f"v_{c}" for c in CORNERS]
 
@@ -22,14 +25,18 @@ CONNECTIONS = ([(f"truck.x_{c}", f"pneumatics.x_{c}") for c in CORNERS]
                + [(f"pneumatics.F_{c}", f"truck.F_{c}") for c in CORNERS])
 """Signal paths of every connection, source first."""
 
+
+def _required(interface, outputs):
+    """``(name, causality, unit)`` of every input and of the ``outputs`` named, from the
+    model's interface table."""
+    rows = list(interface.inputs) + [interface[name] for name in outputs]
+    return [(v.name, v.causality.value, v.unit) for v in rows]
+
+
 # What a swapped-in FMU must offer: (name, causality, unit).
 REQUIRED = {
-    "truck": [(n, "input", "N") for n in TRUCK_INPUTS[:4]] + [("a_y", "input", "m/s2")]
-             + [(n, "input", "m") for n in TRUCK_INPUTS[5:]]
-             + [(f"x_{c}", "output", "m") for c in CORNERS] + [(f"v_{c}", "output", "m/s") for c in CORNERS]
-             + [("roll", "output", "rad"), ("pitch", "output", "rad")],
-    "pneumatics": [(f"x_{c}", "input", "m") for c in CORNERS] + [(f"v_{c}", "input", "m/s") for c in CORNERS]
-                  + [(f"F_{c}", "output", "N") for c in CORNERS],
+    "truck": _required(_TRUCK, TRUCK_COUPLING_OUTPUTS + ["roll", "pitch"]),
+    "pneumatics": _required(_PNEUMATICS, PNEUMATIC_COUPLING_OUTPUTS),
 }
 
 

@@ -175,3 +175,29 @@ def test_augmented_matrices_are_the_zoh_map_and_the_outputs():
         assert np.max(np.abs(M @ w - expected)) <= 1e-13 * np.max(np.abs(expected))
         outputs = np.array(truck_outputs(model, s, u[5:]))
         assert np.max(np.abs(C @ w - outputs) / np.maximum(np.abs(outputs), 1e-3)) < 1e-13
+
+
+def test_truck_stepper_is_the_exact_zero_order_hold_map():
+    """TruckStepper (what the truck FMU runs) against Phi s + Gamma u of the model's own
+    discretisation and truck_outputs, over a held input; a non-finite input is refused with
+    the state kept."""
+    import numpy as np
+
+    from pneumaroll import PhysicsError, TruckModel, TruckParams, TruckStepper
+    from pneumaroll.truck import truck_outputs
+
+    params = TruckParams()
+    stepper, model = TruckStepper(params), TruckModel(params)
+    F0, H = params.F0, 2e-3
+    u = [F0 + 1000.0, F0 - 500.0, F0 + 200.0, F0, 1.5, 0.01, 0.0, 0.0, 0.02, 0.0, -0.01]
+    Phi, Gamma = model.discretise(H)
+    s = model.initial_state()
+    for _ in range(50):
+        out = stepper.advance(H, u)
+        s = Phi @ s + Gamma @ model.inputs(u[:4], u[4], u[5:])
+    np.testing.assert_allclose(stepper.state, s, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(out, truck_outputs(model, s, u[5:]), rtol=1e-12, atol=1e-9)
+    before = stepper.state.copy()
+    with pytest.raises(PhysicsError, match="a_y"):
+        stepper.advance(H, u[:4] + [float("nan")] + u[5:])
+    assert (stepper.state == before).all()

@@ -14,7 +14,9 @@ from .orifice import flow_function, orifice_flow
 from .parameters import ParameterError, PneumaticParams, TruckParams
 from .results import SimulationResult
 from .stepper import PhysicsError, PneumaticStepper
+from .stepping import Stepper
 from .truck import ALL_CORNERS, TruckModel
+from .truck_stepper import TruckStepper
 from .valve import LevelingValveModel
 
 __version__ = "0.1.0"
@@ -34,5 +36,5 @@ __all__ = [
     "LayoutError", "Node", "Valve", "get_layout", "PneumaticNetwork", "flow_function",
     "orifice_flow", "ParameterError", "PneumaticParams", "TruckParams", "CoupledSystem",
     "simulate_reference", "SimulationResult", "PhysicsError", "PneumaticStepper", "ALL_CORNERS",
-    "TruckModel", "LevelingValveModel", "__version__",
+    "TruckModel", "LevelingValveModel", "Stepper", "TruckStepper", "__version__",
 ]

@@ -16,13 +16,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .constants import MU_AIR, R_AIR, SPEED_OF_SOUND
+from .constants import MU_AIR, R_AIR, SPEED_OF_SOUND, T_REF
 from .inline import Law
 
 RE_CRITICAL = 2300.0
 
 
-def hose_coefficients(length, diameter, T=293.15, mu=MU_AIR):
+def hose_coefficients(length, diameter, T=T_REF, mu=MU_AIR):
     """Constants of the hose law written in ``s = p1**2 - p2**2`` (see :func:`hose_flow_s`).
 
     With the density at the mean pressure, ``rho dp = s / (2 R T)``; both friction laws then
@@ -80,12 +80,12 @@ HOSE_BETWEEN_LAW = Law("hose_flow_between", ("p_a", "p_b", "k_lam", "q_crit", "k
 """A hose between two known pressures, written once (interpreter and kernels)."""
 
 
-def hose_flow(p1, p2, length, diameter, T=293.15, mu=MU_AIR):
+def hose_flow(p1, p2, length, diameter, T=T_REF, mu=MU_AIR):
     """Mass flow from end 1 to end 2 of a hose driven by ``p1 - p2`` [kg/s]."""
     return HOSE_BETWEEN_LAW.function(p1, p2, *hose_coefficients(length, diameter, T, mu))
 
 
-def pressure_drop(mdot, p_mean, length, diameter, T=293.15, mu=MU_AIR):
+def pressure_drop(mdot, p_mean, length, diameter, T=T_REF, mu=MU_AIR):
     """Darcy-Weisbach pressure drop for a mass flow (the inverse law, for checks) [Pa]."""
     rho = p_mean / (R_AIR * T)
     u = abs(mdot) / (rho * 0.25 * math.pi * diameter**2)
@@ -111,6 +111,6 @@ class HoseGeometry:
         """Transport delay of the outlet flow behind the inlet, ``L / c`` (eq 9) [s]."""
         return self.length / SPEED_OF_SOUND
 
-    def coefficients(self, T=293.15):
+    def coefficients(self, T=T_REF):
         """``(k_lam, q_crit, k_turb)`` of :func:`hose_coefficients` for this hose."""
         return hose_coefficients(self.length, self.diameter, T)

@@ -35,7 +35,7 @@ from .airspring import POLYTROPIC_PRESSURE_LAW, Airspring
 from .hose import HOSE_BETWEEN_LAW, HoseGeometry
 from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
-from .layout import CORNERS
+from .interface import pneumatic_interface
 from .orifice import FLOW_CONSTANT
 from .parameters import PneumaticParams
 from .plan import NetworkPlan, NodeKind, Source
@@ -438,10 +438,9 @@ def output_names(network):
 
 
 def layout_output_names(layout):
-    """:func:`output_names` of any network of ``layout`` (no network needs to be built)."""
-    names = [f"F_{c}" for c in CORNERS] + [f"p_{c}" for c in CORNERS] + [f"m_{c}" for c in CORNERS]
-    names += [f"mdot_{v.name}" for v in layout.valves]
-    return names + ["m_total", "m_tank_used", "m_vented"]
+    """:func:`output_names` of any network of ``layout`` (no network needs to be built): its
+    interface table's outputs (:func:`pneumaroll.interface.pneumatic_interface`)."""
+    return pneumatic_interface(layout).output_names
 
 
 def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):

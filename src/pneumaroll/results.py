@@ -7,14 +7,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from .constants import G
 from .naming import did_you_mean
+from .units import DEG, INCH, LBF, PSI
 
 DISPLAY = {
     # variable prefix -> (SI unit, display unit, factor SI per display unit, offset)
-    "roll": ("rad", "deg", np.pi / 180), "pitch": ("rad", "deg", np.pi / 180),
-    "heave": ("m", "in", 0.0254), "x_": ("m", "in", 0.0254), "v_": ("m/s", "in/s", 0.0254),
-    "F_": ("N", "lbf", 4.4482216152605), "p_": ("Pa", "psi", 6894.757293168361),
-    "m_": ("kg", "kg", 1.0), "mdot_": ("kg/s", "kg/s", 1.0), "a_y": ("m/s2", "g", 9.80665),
+    "roll": ("rad", "deg", DEG), "pitch": ("rad", "deg", DEG),
+    "heave": ("m", "in", INCH), "x_": ("m", "in", INCH), "v_": ("m/s", "in/s", INCH),
+    "F_": ("N", "lbf", LBF), "p_": ("Pa", "psi", PSI),
+    "m_": ("kg", "kg", 1.0), "mdot_": ("kg/s", "kg/s", 1.0), "a_y": ("m/s2", "g", G),
 }
 
 

@@ -19,8 +19,9 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .layout import CORNERS
 from .errors import PneumarollError
+from .layout import CORNERS
+from .network import outputs
 
 
 def _safe_stroke(spring):
@@ -147,6 +148,38 @@ class PneumaticStepper:
             self.y, self.p_junction, self.dp_junction = before
             raise
         self.t = t0 + H
+
+    # ------------------------------------------------------------ Stepper protocol
+    output_levels = (4, 12)
+    """The forces need four pressures; pressures and masses no junction solve."""
+
+    def advance(self, H, u):
+        """:meth:`step` with the input vector ``u = [x_ml..x_rr, v_ml..v_rr]``."""
+        self.step(H, u[0:4], u[4:8])
+
+    def outputs(self, u, count=None):
+        """The outputs of :func:`pneumaroll.network.outputs` at the current state and the
+        inputs ``u``, bit for bit, whoever reads them how often: the junction solves of the
+        valve flows start from the extrapolated junction pressures, which are part of the
+        state (a cold start costs the balanced layout about five times as much).  ``count``
+        <= 4 gives the forces alone, <= 12 no valve flows (NaN)."""
+        x, v = u[0:4], u[4:8]
+        self.check_inputs(x, v)
+        if count is not None and count <= 4:
+            return self.network.forces(self.y, x)
+        full = count is None or count > 12
+        return outputs(self.network, self.y, x, full=full,
+                       guess=self.junction_guess() if full else None,
+                       mass_in_transit=self.mass_in_transit() if self.transit else 0.0)
+
+    def snapshot(self):
+        # step() undoes a failed step itself; only air in transit (transport delay) is
+        # mutated in place and needs a copy.
+        return self.get_state() if self.transit else None
+
+    def restore(self, snapshot):
+        if snapshot is not None:
+            self.set_state(snapshot)
 
     def _substep(self, t, h, x0, v, s0):
         """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step, by the

@@ -17,9 +17,8 @@ import numpy as np
 from .linalg import expm
 
 from .constants import G
+from .interface import ALL_CORNERS, TRUCK_OUTPUTS
 from .parameters import TruckParams
-
-ALL_CORNERS = ("fl", "fr", "ml", "mr", "rl", "rr")
 DRIVE = (2, 3, 4, 5)  # indices of ml, mr, rl, rr in ALL_CORNERS
 DOF_NAMES = ("z", "theta", "phi") + tuple(f"z_u_{c}" for c in ALL_CORNERS)
 N_DOF = 9
@@ -190,9 +189,8 @@ def _discretise(A_bytes, B_bytes, h):
     return E[:N_STATE, :N_STATE].copy(), E[:N_STATE, N_STATE:].copy()
 
 
-OUTPUT_NAMES = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in ALL_CORNERS)
-                + tuple(f"v_{c}" for c in ALL_CORNERS) + tuple(f"F_tire_{c}" for c in ALL_CORNERS))
-"""The truck's outputs: body angles [rad] and heave [m], compressions [m] and rates [m/s] of
+OUTPUT_NAMES = TRUCK_OUTPUTS
+"""The truck's outputs (:func:`pneumaroll.interface.truck_interface`): body angles [rad] and heave [m], compressions [m] and rates [m/s] of
 all six corners, tire normal loads [N]."""
 
 

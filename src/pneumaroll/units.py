@@ -32,9 +32,3 @@ DISPLAY_UNITS = {
     "N.s/m": ("lbf.s/in", LBF / INCH),
 }
 """The paper's display unit for each SI unit used by the model."""
-
-
-def to_display(value, si_unit):
-    """Convert an SI value to the paper's display unit; returns ``(value, unit_name)``."""
-    name, factor = DISPLAY_UNITS[si_unit]
-    return value / factor, name

@@ -1,0 +1,88 @@
+"""The modelDescription.xml of a pneumaroll slave (written by the slave itself at build time).
+
+pythonfmu asks the slave for its description (``Fmi2Slave.to_xml``); this writes a complete
+one: units and display units, descriptions, start values, capability flags that agree with the
+build options, and a ModelStructure whose output dependencies are the direct feedthrough of
+the model's interface table.  The runtime never reads it.
+"""
+from __future__ import annotations
+
+import importlib
+import uuid
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality
+
+from . import units
+
+
+def model_description(slave):
+    """The ``fmiModelDescription`` element of ``slave`` (a ``PneumarollSlave``)."""
+    guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll:{slave.modelName}:{slave.manifest['hash']}")
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": slave.modelName, "guid": f"{{{guid}}}",
+        "description": slave.description, "version": slave.version,
+        "generationTool": f"pneumaroll {slave.version} (sources {slave.manifest['hash']}) with PythonFMU",
+        "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": slave.modelName, "needsExecutionTool": "true",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
+    units_module = _units_module(slave)
+    used = {unit for unit, _ in slave._meta if unit}
+    root.append(units.unit_definitions(used, units_module, slave.phys.G))
+    cats = SubElement(root, "LogCategories")
+    for name, text in slave.log_categories.items():
+        SubElement(cats, "Category", name=name, description=text)
+    de = slave.default_experiment
+    SubElement(root, "DefaultExperiment", startTime=repr(de.start_time),
+               stopTime=repr(de.stop_time), stepSize=repr(de.step_size))
+    variables = SubElement(root, "ModelVariables")
+    index = {}
+    for vr, var in slave.vars.items():
+        index[var.name] = vr + 1
+        unit, start = slave._meta[vr]
+        variables.append(_variable_xml(vr, var, unit, start, units_module, slave.phys.G))
+    structure = SubElement(root, "ModelStructure")
+    outputs = [v for v in slave.vars.values() if v.causality == Fmi2Causality.output]
+    deps = slave._output_dependencies()
+    node = SubElement(structure, "Outputs")
+    for var in outputs:
+        ids = sorted(index[name] for name in deps.get(var.name, ()))
+        SubElement(node, "Unknown", index=str(index[var.name]),
+                   dependencies=" ".join(map(str, ids)))
+    node = SubElement(structure, "InitialUnknowns")
+    for var in outputs:
+        # No dependency list: after initialisation an output may depend on any input or
+        # parameter (the conservative statement).
+        SubElement(node, "Unknown", index=str(index[var.name]))
+    return root
+
+
+def _variable_xml(vr, var, unit, start, units_module, g):
+    attrib = {"name": var.name, "valueReference": str(vr), "description": var.description,
+              "causality": var.causality.name, "variability": var.variability.name}
+    if var.initial is not None:
+        attrib["initial"] = var.initial.name
+    element = Element("ScalarVariable", attrib)
+    if isinstance(var, Boolean):
+        SubElement(element, "Boolean", start=str(bool(start)).lower())
+        return element
+    typ = {}
+    if unit:
+        typ["unit"] = unit
+        shown = units.default_display(unit, units_module, g)
+        if shown:
+            typ["displayUnit"] = shown
+    if start is not None:
+        typ["start"] = repr(float(start))
+    SubElement(element, "Real", typ)
+    return element
+
+
+def _units_module(slave):
+    # The physics package's __init__ does not import its units module; fetch it as a submodule.
+    return importlib.import_module(f"{slave.phys.__name__}.units")

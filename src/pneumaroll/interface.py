@@ -1,0 +1,136 @@
+"""The coupling interface of each model kind, as one table of variables (MODEL.md section 5).
+
+Every place that needs to know a model's inputs and outputs reads these tables: the FMUs
+register their variables from them (names, SI units, descriptions, start values) and write
+their ModelStructure from the direct feedthrough listed here; the co-simulation's coupling
+check and the tests read the same rows.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from .layout import CORNERS
+
+ALL_CORNERS = ("fl", "fr") + CORNERS
+"""Every wheel corner of the tractor: front left and right, then the drive-axle corners."""
+
+
+class Causality(enum.Enum):
+    INPUT = "input"
+    OUTPUT = "output"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One interface variable.
+
+    ``feedthrough`` names the inputs an output depends on directly (within the same
+    communication point); ``start`` is an input's start value.
+    """
+
+    name: str
+    unit: str
+    causality: Causality
+    description: str
+    feedthrough: tuple[str, ...] = ()
+    start: float = 0.0
+
+
+@dataclass(frozen=True)
+class Interface:
+    """The variables of one model kind, inputs and outputs each in their vector order."""
+
+    kind: str
+    variables: tuple[Variable, ...]
+
+    @property
+    def inputs(self):
+        return tuple(v for v in self.variables if v.causality == Causality.INPUT)
+
+    @property
+    def outputs(self):
+        return tuple(v for v in self.variables if v.causality == Causality.OUTPUT)
+
+    @property
+    def input_names(self):
+        return [v.name for v in self.inputs]
+
+    @property
+    def output_names(self):
+        return [v.name for v in self.outputs]
+
+    def __getitem__(self, name):
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+
+def _var(name, unit, causality, description, feedthrough=(), start=0.0):
+    return Variable(name, unit, causality, description, tuple(feedthrough), float(start))
+
+
+def pneumatic_interface(layout):
+    """Inputs compressions and rates of the four airsprings; outputs forces, pressures, air
+    masses, each valve's net flow and the air totals, for plumbing ``layout``."""
+    IN, OUT = Causality.INPUT, Causality.OUTPUT
+    rows = [_var(f"x_{c}", "m", IN, f"Compression (jounce positive) of airspring {c}, from the "
+                 "truck") for c in CORNERS]
+    rows += [_var(f"v_{c}", "m/s", IN, f"Compression rate of airspring {c}, from the truck")
+             for c in CORNERS]
+    rows += [_var(f"F_{c}", "N", OUT, f"Airspring force (p - p_a) A(x) of {c} on body (up) and "
+                  "axle (down), to the truck", [f"x_{c}"]) for c in CORNERS]
+    rows += [_var(f"p_{c}", "Pa", OUT, f"Absolute air pressure in airspring {c}", [f"x_{c}"])
+             for c in CORNERS]
+    rows += [_var(f"m_{c}", "kg", OUT, f"Air mass in airspring {c}") for c in CORNERS]
+    rows += [_var(f"mdot_{v.name}", "kg/s", OUT, f"Net air flow of leveling valve {v.name} into "
+                  "the airsprings (supply minus exhaust)", _valve_feedthrough(layout, v))
+             for v in layout.valves]
+    rows += [_var("m_total", "kg", OUT, "Air in all capacitive nodes plus air in transit in the "
+                  "hoses"),
+             _var("m_tank_used", "kg", OUT, "Air taken from the supply tank since the start"),
+             _var("m_vented", "kg", OUT, "Air vented to atmosphere since the start")]
+    return Interface("pneumatics", tuple(rows))
+
+
+def _valve_feedthrough(layout, valve):
+    """A valve's net flow depends on its sensed compression and on the compressions of the
+    airsprings at its port (directly, or through the hoses of the junction it feeds)."""
+    kinds = {n.name: n.kind for n in layout.nodes}
+    corners = {valve.sensor}
+    if kinds[valve.port] == "airspring":
+        corners.add(valve.port)
+    elif kinds[valve.port] == "junction":
+        for hose in layout.hoses:
+            if valve.port in (hose.a, hose.b):
+                other = hose.b if hose.a == valve.port else hose.a
+                if kinds.get(other) == "airspring":
+                    corners.add(other)
+    return [f"x_{c}" for c in sorted(corners)]
+
+
+TRUCK_OUTPUTS = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in ALL_CORNERS)
+                 + tuple(f"v_{c}" for c in ALL_CORNERS)
+                 + tuple(f"F_tire_{c}" for c in ALL_CORNERS))
+"""The truck's outputs in vector order."""
+
+
+def truck_interface(F0=0.0):
+    """Inputs drive-axle airspring forces (start ``F0``), lateral acceleration and road
+    heights; outputs body angles and heave, compressions, rates and tire loads."""
+    IN, OUT = Causality.INPUT, Causality.OUTPUT
+    rows = [_var(f"F_{c}", "N", IN, f"Absolute airspring force on the body at {c} (static value "
+                 "F0), from the pneumatics", start=F0) for c in CORNERS]
+    rows.append(_var("a_y", "m/s2", IN, "Vehicle lateral acceleration, ISO 8855 (towards the turn "
+                     "centre; right turn < 0)"))
+    rows += [_var(f"z_r_{c}", "m", IN, f"Road height under the {c} tire") for c in ALL_CORNERS]
+    rows += [_var("roll", "rad", OUT, "Body roll angle phi (> 0 raises the left side)"),
+             _var("pitch", "rad", OUT, "Body pitch angle theta (> 0 lowers the front)"),
+             _var("heave", "m", OUT, "Body heave z (up) from static equilibrium")]
+    rows += [_var(f"x_{c}", "m", OUT, f"Suspension compression (jounce positive) at {c}")
+             for c in ALL_CORNERS]
+    rows += [_var(f"v_{c}", "m/s", OUT, f"Suspension compression rate at {c}") for c in ALL_CORNERS]
+    rows += [_var(f"F_tire_{c}", "N", OUT, f"Tire normal load (static plus dynamic) at corner {c}",
+                  [f"z_r_{c}"]) for c in ALL_CORNERS]
+    return Interface("truck", tuple(rows))
