@@ -16,8 +16,12 @@ from pythonfmu import Boolean, Fmi2Causality
 from . import units
 
 
-def model_description(slave):
-    """The ``fmiModelDescription`` element of ``slave`` (a ``PneumarollSlave``)."""
+def model_description(slave, meta, dependencies):
+    """The ``fmiModelDescription`` element of ``slave`` (a ``PneumarollSlave``).
+
+    ``meta[vr]`` is ``(unit, start)`` of value reference ``vr``; ``dependencies`` maps each
+    output to the inputs it depends on directly.
+    """
     guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll:{slave.modelName}:{slave.manifest['hash']}")
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": slave.modelName, "guid": f"{{{guid}}}",
@@ -32,7 +36,7 @@ def model_description(slave):
         "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
     units_module = _units_module(slave)
-    used = {unit for unit, _ in slave._meta if unit}
+    used = {unit for unit, _ in meta if unit}
     root.append(units.unit_definitions(used, units_module, slave.phys.G))
     cats = SubElement(root, "LogCategories")
     for name, text in slave.log_categories.items():
@@ -44,11 +48,11 @@ def model_description(slave):
     index = {}
     for vr, var in slave.vars.items():
         index[var.name] = vr + 1
-        unit, start = slave._meta[vr]
+        unit, start = meta[vr]
         variables.append(_variable_xml(vr, var, unit, start, units_module, slave.phys.G))
     structure = SubElement(root, "ModelStructure")
     outputs = [v for v in slave.vars.values() if v.causality == Fmi2Causality.output]
-    deps = slave._output_dependencies()
+    deps = dependencies
     node = SubElement(structure, "Outputs")
     for var in outputs:
         ids = sorted(index[name] for name in deps.get(var.name, ()))

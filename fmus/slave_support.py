@@ -292,7 +292,8 @@ class PneumarollSlave(Fmi2Slave):
     # ---------------------------------------------------------------- description
     def to_xml(self, model_options=None):
         """The complete modelDescription.xml (see :mod:`.model_description`)."""
-        return model_description.model_description(self)
+        return model_description.model_description(self, self._meta,
+                                                   self._output_dependencies())
 
     # ------------------------------------------------------------------ subclass API
     def _param_class(self):

@@ -9,9 +9,8 @@ import math
 
 import numpy as np
 
+from pneumaroll.layout import CORNERS
 from pneumaroll.units import PSI
-
-CORNERS = ("ml", "mr", "rl", "rr")
 
 STATEMENTS = {
     1: "Under roll, balanced airsprings reach higher pressure on the jounce side and lower on "

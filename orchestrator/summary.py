@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
 SETTLING_BAND = 0.05
@@ -61,9 +62,9 @@ def key_figures(result, settle_from=0.0):
     def col(name):
         return result[name] if name in result else np.full(len(t), np.nan)
     roll, pitch = col("truck.roll"), col("truck.pitch")
-    p = {c: col(f"pneumatics.p_{c}") for c in ("ml", "mr", "rl", "rr")}
-    F = {c: col(f"pneumatics.F_{c}") for c in ("ml", "mr", "rl", "rr")}
-    x = np.vstack([col(f"truck.x_{c}") for c in ("ml", "mr", "rl", "rr")])
+    p = {c: col(f"pneumatics.p_{c}") for c in CORNERS}
+    F = {c: col(f"pneumatics.F_{c}") for c in CORNERS}
+    x = np.vstack([col(f"truck.x_{c}") for c in CORNERS])
     side = np.maximum(np.abs(p["ml"] - p["mr"]), np.abs(p["rl"] - p["rr"]))
     front_rear = np.maximum(np.abs(p["ml"] - p["rl"]), np.abs(p["mr"] - p["rr"]))
     force_pair = np.abs((F["ml"] + F["rl"]) - (F["mr"] + F["rr"]))

@@ -12,9 +12,12 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, defaultCallbacks, fmi2CallbackFunctions,
                        fmi2CallbackLoggerTYPE)
 
-PNEU_IN = [f"{q}_{c}" for q in ("x", "v") for c in ("ml", "mr", "rl", "rr")]
-PNEU_F = [f"F_{c}" for c in ("ml", "mr", "rl", "rr")]
-TRUCK_XV = [f"{q}_{c}" for q in ("x", "v") for c in ("ml", "mr", "rl", "rr")]
+from pneumaroll.interface import pneumatic_interface
+from pneumaroll.layout import CLOSED, CORNERS
+
+PNEU_IN = pneumatic_interface(CLOSED).input_names
+PNEU_F = [f"F_{c}" for c in CORNERS]
+TRUCK_XV = [f"{q}_{c}" for q in ("x", "v") for c in CORNERS]
 
 
 @functools.lru_cache(maxsize=None)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
+from pneumaroll.layout import CORNERS
 from pneumaroll.orchestrator.conclusions import evaluate
 from pneumaroll.orchestrator.summary import key_figures
 from pneumaroll.results import SimulationResult
@@ -51,7 +52,7 @@ def test_summary_agrees_with_values_recomputed_from_csv(cornering_run):
     side = np.maximum(np.abs(data["pneumatics.p_ml"] - data["pneumatics.p_mr"]),
                       np.abs(data["pneumatics.p_rl"] - data["pneumatics.p_rr"]))
     assert summary["peak_side_to_side_pressure_difference_psi"] == pytest.approx(side.max() / PSI, rel=1e-12)
-    x = np.max(np.abs([data[f"truck.x_{c}"] for c in ("ml", "mr", "rl", "rr")]))
+    x = np.max(np.abs([data[f"truck.x_{c}"] for c in CORNERS]))
     assert summary["peak_deflection_in"] == pytest.approx(x / INCH, rel=1e-12)
     assert summary["air_used_kg"] == pytest.approx(data["pneumatics.m_tank_used"][-1], rel=1e-12)
     assert summary["energy_residual_J"] == pytest.approx(data["master.energy_residual"][-1], rel=1e-3)
@@ -133,7 +134,7 @@ def _synthetic(roll_peak, dp_side, dp_front_rear, x_peak, p_swing):
             "pneumatics.p_ml": p0 + p_swing * shape, "pneumatics.p_rl": p0 + (p_swing - dp_front_rear) * shape,
             "pneumatics.p_mr": p0 - (dp_side - p_swing) * shape, "pneumatics.p_rr": p0 - (dp_side - p_swing) * shape,
             "pneumatics.m_tank_used": 0 * t}
-    for c in ("ml", "mr", "rl", "rr"):
+    for c in CORNERS:
         cols[f"pneumatics.F_{c}"] = (cols[f"pneumatics.p_{c}"] - 101325) * 0.048387
     return SimulationResult.from_columns(t, cols, metadata={"p_atm": 101325.0})
 

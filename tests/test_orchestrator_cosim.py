@@ -1,4 +1,4 @@
-"""Co-simulation masters against the monolithic reference (issue: orchestrator)."""
+"""Co-simulation masters against the monolithic reference."""
 import math
 
 import numpy as np

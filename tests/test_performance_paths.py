@@ -1,4 +1,4 @@
-"""The fast paths of issue 7 give the physics' answers: junction solves independent of their
+"""The fast paths give the physics' answers: junction solves independent of their
 start, cheap FMU reads equal to full ones, and a master that reads less records the same."""
 from __future__ import annotations
 

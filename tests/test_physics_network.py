@@ -4,7 +4,7 @@ import random
 
 import pytest
 
-from pneumaroll import (BALANCED, OE, Hose, Layout, LayoutError, Node, PneumaticNetwork,
+from pneumaroll import (BALANCED, CORNERS, OE, Hose, Layout, LayoutError, Node, PneumaticNetwork,
                         PneumaticParams, PneumaticStepper, Valve)
 
 LAYOUTS = [OE, BALANCED]
@@ -106,7 +106,7 @@ def test_transport_delay_changes_forces_by_less_than_bound():
 
 
 def test_user_layout_from_document():
-    doc = {"name": "cross-linked", "nodes": [{"name": c, "kind": "airspring"} for c in ("ml", "mr", "rl", "rr")]
+    doc = {"name": "cross-linked", "nodes": [{"name": c, "kind": "airspring"} for c in CORNERS]
            + [{"name": "reservoir", "kind": "volume", "volume": 0.02}],
            "hoses": [{"name": "ml-res", "a": "ml", "b": "reservoir", "length": 1.0},
                      {"name": "rl-res", "a": "rl", "b": "reservoir", "length": 1.0},
@@ -127,11 +127,11 @@ def test_user_layout_from_document():
     (dict(hoses=[Hose("h", "ml", "nowhere", 1.0)]), "unknown node 'nowhere'"),
     (dict(hoses=[Hose("h", "ml", "rl", -1.0)]), "length must be > 0"),
     (dict(valves=[Valve("v", "ml", "fl")]), "sensor 'fl'"),
-    (dict(nodes=[Node(c, "airspring") for c in ("ml", "mr", "rl", "rr")] + [Node("j1", "junction"), Node("j2", "junction")],
+    (dict(nodes=[Node(c, "airspring") for c in CORNERS] + [Node("j1", "junction"), Node("j2", "junction")],
           hoses=[Hose("h", "j1", "j2", 1.0)]), "junctions may not connect"),
 ])
 def test_layout_errors_name_the_problem(broken, message):
-    base = dict(name="x", nodes=[Node(c, "airspring") for c in ("ml", "mr", "rl", "rr")], hoses=[], valves=[])
+    base = dict(name="x", nodes=[Node(c, "airspring") for c in CORNERS], hoses=[], valves=[])
     base.update(broken)
     with pytest.raises(LayoutError, match=message):
         Layout(**base)

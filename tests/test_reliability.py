@@ -1,4 +1,4 @@
-"""Reliability: bad input, failing FMUs and untrusted files (issue: reliability)."""
+"""Reliability: bad input, failing FMUs and untrusted files."""
 import json
 import math
 import os
@@ -12,9 +12,10 @@ import zipfile
 import numpy as np
 import pytest
 
+from pneumaroll.interface import ALL_CORNERS
+from pneumaroll.layout import CORNERS
 from pneumaroll.orchestrator.fmu import FMUError, FMUInstance, check_archive
 
-CORNERS = ("ml", "mr", "rl", "rr")
 H = 1e-3
 
 
@@ -58,7 +59,7 @@ def _bad_truck_inputs(rng):
 
 
 PNEUMATIC_INPUTS = [f"x_{c}" for c in CORNERS] + [f"v_{c}" for c in CORNERS]
-TRUCK_INPUTS = [f"F_{c}" for c in CORNERS] + ["a_y"] + [f"z_r_{c}" for c in ("fl", "fr", "ml", "mr", "rl", "rr")]
+TRUCK_INPUTS = [f"F_{c}" for c in CORNERS] + ["a_y"] + [f"z_r_{c}" for c in ALL_CORNERS]
 
 BAD_PNEUMATIC_PARAMS = {
     "V0": [-0.01, 0.0, math.nan, math.inf], "dead_band": [-1e-3, -1.0, math.nan],

@@ -29,7 +29,9 @@ import functools
 import hashlib
 import importlib.util
 import math
+import pprint
 import sys
+import textwrap
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -434,10 +436,16 @@ def _function(out, signature, emit):
     name = signature.split("(", 1)[0]
     used = sorted(body.used)
     if used:
-        out(f"    k_{name} = (" + "".join(f"K[{n!r}], " for n in used) + ")")
+        out(f"    k_{name} = (")
+        for line in textwrap.wrap(" ".join(f"K[{n!r}]," for n in used), 88):
+            out(f"        {line}")
+        out("    )")
     out(f"    def {signature}:")
     if used:
-        out("        " + ", ".join(f"K_{n}" for n in used) + f", = k_{name}")
+        out("        (")
+        for line in textwrap.wrap(" ".join(f"K_{n}," for n in used), 84):
+            out(f"            {line}")
+        out(f"        ) = k_{name}")
     out.lines.extend(body.lines)
 
 
@@ -528,7 +536,7 @@ def kernel_source(plan):
     out = _Writer()
     out(f'"""Generated kernels of the pneumatic layout {plan.layout!r} '
         f'(pneumaroll.kernel.kernel_source; do not edit)."""')
-    out(f"PLAN = {plan!r}")
+    out("PLAN = " + pprint.pformat(plan, width=95).replace("\n", "\n       "))
     out("")
     out("")
     out("def make(K, P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, solve, cap_valve_flows,")
