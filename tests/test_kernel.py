@@ -303,3 +303,70 @@ def test_inlined_flow_function_gives_the_bits_of_its_function():
     cases += [(0.528, 1.0), (0.999, 1.0), (1.0, 1.0), (0.9995, 1.0)]
     expected = [FLOW_FUNCTION_LAW.function(u / w, 0.528, 0.999) for u, w in cases]
     assert [f(u, w) for u, w in cases] == expected
+
+
+def _law_cases(law, rng):
+    """Arguments over each law's regimes (both signs, equal ends, choked to laminar ratios)."""
+    from pneumaroll.hose import hose_coefficients
+
+    kl, qc, kt = hose_coefficients(1.5, 0.01016)
+    p = lambda: rng.choice([rng.uniform(0.3e5, 12e5), 101325.0, 9.28e5])  # noqa: E731
+    near = lambda q: q * (1.0 + rng.choice([0.0, rng.uniform(-1e-4, 1e-4), rng.uniform(-0.5, 0.5)]))  # noqa: E731
+    area = lambda: rng.choice([0.0, rng.uniform(0.0, 5e-6)])  # noqa: E731
+    hose = {"k_lam": kl, "q_crit": qc, "k_turb": kt}
+    orifice = {"ck": 0.0404 / math.sqrt(293.15), "b": 0.528, "laminar_ratio": 0.999}
+    draw = {
+        "hose_flow_s": lambda: {"s": rng.uniform(-1e11, 1e11) * rng.choice([1.0, 1e-6]), **hose},
+        "flow_function_and_slope": lambda: {"r": rng.uniform(0.0, 1.0), "b": 0.528,
+                                            "laminar_ratio": 0.999},
+        "hose_flow_between": lambda: (lambda a: {"p_a": a, "p_b": near(a), **hose})(p()),
+        "junction_hose_flow": lambda: (lambda a: {"p": a, "p_other": near(a), **hose})(p()),
+        "valve_flow_areas": lambda: {"x_s": rng.uniform(-0.03, 0.03), "dead_band": 0.004,
+                                     "x_ramp": 0.0127, "area_supply": 5e-6, "area_exhaust": 4e-6},
+        "supply_flow_and_slope": lambda: {"p": near(9.28e5), "area": area(), "p_supply": 9.28e5,
+                                          "check_valve": rng.random() < 0.5, **orifice},
+        "exhaust_flow_and_slope": lambda: {"p": near(101325.0), "area": area(),
+                                           "p_exhaust": 101325.0, **orifice},
+        "airspring_volume": lambda: {"x": rng.uniform(-0.1, 0.1), "V_design": 0.02,
+                                     "A0": 0.0484, "half_k": 0.39},
+        "polytropic_pressure": lambda: {"m": rng.uniform(0.05, 0.3), "V": rng.uniform(0.01, 0.03),
+                                        "p0": 5.8e5, "rho0": 6.9, "n": 1.4},
+    }[law.name]
+    return [draw() for _ in range(3000)]
+
+
+def test_every_inlined_law_gives_the_bits_of_its_function():
+    """Each law the kernels inline (nested laws expanded by the AST transformation) computes
+    exactly what its compiled function computes, over all of its regimes."""
+    from pneumaroll.inline import GLOBALS
+    from pneumaroll.kernel import LAWS, law_namespace
+
+    rng = random.Random(11)
+    for law in LAWS:
+        lines = []
+        law.inline(lines.append, {p: f"a_{p}" for p in law.params},
+                   {r: f"r_{r}" for r in law.results}, prefix="_t_")
+        source = (f"def f({', '.join(f'a_{p}' for p in law.params)}):\n"
+                  + "".join(f"    {line}\n" for line in lines)
+                  + f"    return {', '.join(f'r_{r}' for r in law.results)}\n")
+        text = "\n".join(lines)
+        assert not any(f"{name}(" in text for name in law.uses), "a nested law was not expanded"
+        namespace = dict(GLOBALS, **law_namespace())
+        exec(source, namespace)
+        inlined = namespace["f"]
+        for args in _law_cases(law, rng):
+            values = [args[p] for p in law.params]
+            assert inlined(*values) == law.function(*values), (law.name, args)
+
+
+def test_network_pickles_with_its_kernels_bound_again():
+    """A network sent to a sweep worker (pickled) evaluates as the original does."""
+    import pickle
+
+    net = PneumaticNetwork(BALANCED, PneumaticParams.for_layout("balanced", dead_band=0.002))
+    copy = pickle.loads(pickle.dumps(net))
+    y, x = net.initial_state(), [0.01, -0.02, 0.005, 0.0]
+    a, b = [0.0] * net.n_state, [0.0] * net.n_state
+    net.rates(y, x, a)
+    copy.rates(y, x, b)
+    assert a == b and copy.work is not net.work
