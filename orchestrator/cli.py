@@ -173,10 +173,11 @@ def build_parser():
     p.set_defaults(func=cmd_compare)
 
     from .bench import register as register_bench
+    from .kernel_cmd import register as register_kernel
     from .params_listing import register as register_params
     from .sweep import register as register_sweep
-    for register in (register_sweep, register_bench, register_params):  # sub-commands defined in their modules
-        register(sub)
+    for register in (register_sweep, register_bench, register_params, register_kernel):
+        register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,

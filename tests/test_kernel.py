@@ -1,14 +1,17 @@
-"""The generated rates kernel (pneumaroll.kernel) against the interpreted reference path."""
+"""The generated kernels (pneumaroll.kernel) against a slow, independent reference."""
 import dataclasses
 import math
 import random
 
 import pytest
+from scipy.optimize import brentq
 
-from pneumaroll import (BALANCED, OE, Hose, Layout, Node, PneumaticNetwork, PneumaticParams,
-                        PneumaticStepper, Valve)
-from pneumaroll.kernel import build_kernels, rates_source
+from pneumaroll import (BALANCED, OE, Hose, Layout, LevelingValveModel, Node, PneumaticNetwork,
+                        PneumaticParams, PneumaticStepper, Valve)
+from pneumaroll.kernel import kernel_source
+from pneumaroll.hose import hose_flow
 from pneumaroll.layout import CLOSED, CORNERS
+from pneumaroll.plan import NodeKind
 
 _SPRINGS = [Node(c, "airspring") for c in CORNERS]
 
@@ -38,17 +41,10 @@ CASES = [
 
 def _network(layout, overrides, check_valve=True):
     params = PneumaticParams(**{**layout.defaults, **overrides})
-    net = PneumaticNetwork(layout, params)
+    valve_model = None
     if not check_valve:  # reversed flow through the supply side
-        net.valve_model = dataclasses.replace(net.valve_model, check_valve=False)
-        net.rates, net.substep, net.forces = build_kernels(net)
-    return net
-
-
-def _snapshot(net, dy):
-    return (list(dy), list(net._p), list(net._pj), list(net._hq), list(net._sup),
-            list(net._exh), list(net._S_in), list(net._S_out), list(net._sensed),
-            [list(d) for d in net._dep])
+        valve_model = dataclasses.replace(LevelingValveModel.from_params(params), check_valve=False)
+    return PneumaticNetwork(layout, params, valve_model)
 
 
 def _close(a, b):
@@ -76,46 +72,125 @@ def _states(net, rng, count):
             source = net.source_pressure[rng.random() < 0.5]
             for i in range(net.n_cap):
                 target = source * (1.0 + rng.uniform(-2e-3, 2e-3))
-                if i < 4:
-                    Vt, A0, hk, p0, rho0, n, _ = net._spring_consts[i]
-                    y[i] = rho0 * (Vt - A0 * (x[i] + hk * x[i] * x[i])) * (target / p0) ** (1 / n)
-                else:
-                    p0, rho0V, n = net._volume_consts[i - 4]
-                    y[i] = rho0V * (target / p0) ** (1 / n)
+                s = net.springs[min(i, 3)]
+                V = s.volume(x[i]) if i < 4 else net.volumes[i - 4]
+                y[i] = s.rho0 * V * (target / s.p0) ** (1 / s.n)
         arrivals = None
         if net.delayed_hoses and rng.random() < 0.7:
             arrivals = [rng.uniform(-1e-3, 1e-3) for _ in range(net.n_cap)]
         yield y, x, arrivals
 
 
+def _reference(net, y, x, arrivals=None):
+    """The slow reference: each junction's pressure a bracketed root (``scipy.optimize.brentq``)
+    of its flow balance, every flow from the component classes (``Airspring``, ``hose_flow``,
+    ``LevelingValveModel.port_flows`` with their own orifice law), the node balances assembled
+    from the layout.  Returns ``(dy, junction pressures, hose flows)``."""
+    plan, src, T0 = net.plan, net.source_pressure, net.T0
+    vm = net.valve_model
+    p = [net.springs[i].pressure(y[i], x[i]) for i in range(4)]
+    s0 = net.springs[0]
+    p += [s0.p0 * (y[i] / (s0.rho0 * V)) ** s0.n for i, V in zip(range(4, net.n_cap), net.volumes)]
+    sensed = [y[plan.i_lag + v.index] if plan.has_lag else x[v.sensor] for v in plan.valves]
+
+    def valve(i, p_port, T_port):
+        return vm.port_flows(sensed[i], p_port, T_port, src[0], T0, src[1], T0)
+
+    def pressure(end, pj):
+        return {NodeKind.CAPACITIVE: p, NodeKind.SOURCE: src, NodeKind.JUNCTION: pj}[end.kind][end.index]
+
+    def hose(k, pa, pb):
+        geom = net.hoses[k]
+        return hose_flow(pa, pb, geom.length, geom.diameter, T0)
+
+    def balance(junction, pj_value):
+        f = 0.0
+        for jh in junction.hoses:
+            q = hose(jh.hose, pressure(jh.other, None), pj_value)  # other end -> junction
+            f += q
+        for v in junction.valves:
+            supply, exhaust = valve(v, pj_value, T0)
+            f += supply - exhaust
+        return f
+
+    pj = []
+    for junction in plan.junctions:
+        ends = [pressure(jh.other, None) for jh in junction.hoses]
+        ends += [src[0] for v in junction.valves if vm.flow_areas(sensed[v])[0]]
+        ends += [src[1] for v in junction.valves if vm.flow_areas(sensed[v])[1]]
+        lo, hi = min(ends), max(ends)
+        f_lo, f_hi = balance(junction, lo), balance(junction, hi)
+        if hi - lo <= 1e-13 * hi or f_lo <= 0.0:
+            pj.append(lo)
+        elif f_hi >= 0.0:
+            pj.append(hi)
+        else:
+            pj.append(brentq(lambda q: balance(junction, q), lo, hi, xtol=1e-9, rtol=1e-15))
+    dy = [0.0] * net.n_state
+    hq = []
+    for link in plan.hoses:
+        q = hose(link.index, pressure(link.a, pj), pressure(link.b, pj))
+        hq.append(q)
+        leaves_a, arrives_b = q, q
+        if link.delayed and arrivals is not None:
+            leaves_a, arrives_b = max(q, 0.0), -max(-q, 0.0)
+        for end, change in ((link.a, -leaves_a), (link.b, arrives_b)):
+            if end.kind == NodeKind.CAPACITIVE:
+                dy[end.index] += change
+            elif end.kind == NodeKind.SOURCE and end.index == 0:
+                dy[plan.i_tank] -= change  # air into the tank is air not taken from it
+            elif end.kind == NodeKind.SOURCE:
+                dy[plan.i_vent] += change
+    for v in plan.valves:
+        p_port = pressure(v.port, pj)
+        T_port = net.springs[0].temperature(p_port) if v.port.kind == NodeKind.CAPACITIVE else T0
+        supply, exhaust = valve(v.index, p_port, T_port)
+        dy[plan.i_tank] += supply
+        dy[plan.i_vent] += exhaust
+        if v.port.kind == NodeKind.CAPACITIVE:
+            dy[v.port.index] += supply - exhaust
+        if plan.has_lag:
+            dy[plan.i_lag + v.index] = (x[v.sensor] - y[plan.i_lag + v.index]) / net.params.tau_valve
+    if arrivals is not None:
+        for i in range(net.n_cap):
+            dy[i] += arrivals[i]
+    return dy, pj, hq
+
+
 @pytest.mark.parametrize("check_valve", [True, False])
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
-def test_kernel_equals_interpreted_path(case, check_valve):
+def test_kernel_agrees_with_bracketed_reference(case, check_valve):
+    """Derivatives, junction pressures and hose flows of the generated kernel against the slow
+    reference, from guesses of every quality.  The junction solve stops at a relative flow
+    error of order JUNCTION_RTOL**2 = 1e-8 of the junction's flows; the comparison allows
+    1e-7 of the largest flow in the network (1e-6 in relative junction pressure)."""
     layout, overrides = case
     net = _network(layout, overrides, check_valve)
     rng = random.Random(7)
     nj = len(net.junction_names)
-    for y, x, arrivals in _states(net, rng, 400):
-        assert net.forces(y, x) == net.forces_reference(y, x)  # the generated forces: same bits
-        # Cold solve for the true junction pressures, then guesses of every quality.
-        dy = [0.0] * net.n_state
-        net.rates_reference(y, x, dy, arrivals, None)
-        exact = list(net._pj)
-        for guess in (None, exact, [p * (1.0 + rng.uniform(-1e-6, 1e-6)) for p in exact],
-                      [p * rng.uniform(0.5, 1.5) for p in exact], [0.0] * nj,
+    for y, x, arrivals in _states(net, rng, 150):
+        assert net.forces(y, x) == [s.force(y[i], x[i]) for i, s in enumerate(net.springs)]
+        ref_dy, ref_pj, ref_hq = _reference(net, y, x, arrivals)
+        flow_scale = max([abs(q) for q in ref_hq] + [abs(d) for d in ref_dy[:net.n_cap]]
+                         + [1e-9])
+        for guess in (None, ref_pj, [p * (1.0 + rng.uniform(-1e-6, 1e-6)) for p in ref_pj],
+                      [p * rng.uniform(0.5, 1.5) for p in ref_pj], [0.0] * nj,
                       [rng.uniform(0.5e5, 12e5) for _ in range(nj)]):
-            ref_dy = [math.nan] * net.n_state
-            net.rates_reference(y, x, ref_dy, arrivals, guess)
-            ref = _snapshot(net, ref_dy)
-            new_dy = [math.nan] * net.n_state
-            net.rates(y, x, new_dy, arrivals, guess)
-            new = _snapshot(net, new_dy)
-            for a_list, b_list in zip(ref, new):
-                a_flat = [v for v in a_list] if not a_list or not isinstance(a_list[0], list) \
-                    else [v for d in a_list for v in d]
-                b_flat = [v for v in b_list] if not b_list or not isinstance(b_list[0], list) \
-                    else [v for d in b_list for v in d]
-                assert all(map(_close, a_flat, b_flat)), (y, x, guess, a_flat, b_flat)
+            dy = [math.nan] * net.n_state
+            net.rates(y, x, dy, arrivals, guess)
+            n_mass = net.i_lag
+            assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(dy[:n_mass], ref_dy[:n_mass]))
+            assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(dy[net.i_tank:], ref_dy[net.i_tank:]))
+            assert dy[n_mass:net.i_tank] == pytest.approx(ref_dy[n_mass:net.i_tank], rel=1e-14)
+            assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(net.work.hq, ref_hq))
+            # Pressure follows the flows through the balance's slope, flat where a valve is
+            # choked or on its laminar segment near the atmosphere.
+            assert net.work.pj == pytest.approx(ref_pj, rel=1e-6)
+            # The balance of each junction is exact to round-off (the residual fix-up).
+            for junction in net.plan.junctions:
+                inflow = sum(net.work.hq[jh.hose] * jh.sign for jh in junction.hoses)
+                inflow += sum(net.work.sup[v] - net.work.exh[v] for v in junction.valves)
+                assert abs(inflow) <= 1e-12 * flow_scale
 
 
 def test_kernel_covers_every_regime():
@@ -124,9 +199,10 @@ def test_kernel_covers_every_regime():
     rng = random.Random(7)
     ratios = []
     for y, x, _ in _states(net, rng, 400):
-        net.rates_reference(y, x, [0.0] * net.n_state)
-        ratios += [pj / net.source_pressure[0] for pj, s in zip(net._pj, net._S_in) if s]
-        ratios += [net.source_pressure[1] / pj for pj, s in zip(net._pj, net._S_out) if s]
+        net.rates(y, x, [0.0] * net.n_state)
+        w = net.work
+        ratios += [pj / net.source_pressure[0] for pj, s in zip(w.pj, w.s_in) if s]
+        ratios += [net.source_pressure[1] / pj for pj, s in zip(w.pj, w.s_out) if s]
     b, lr = net.valve_model.b, net.valve_model.laminar_ratio
     assert any(r <= b for r in ratios)            # choked
     assert any(b < r <= lr for r in ratios)       # subsonic
@@ -134,34 +210,54 @@ def test_kernel_covers_every_regime():
     assert any(r > 1.0 for r in ratios)           # reversed
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
-def test_fused_substep_equals_interpreted_stepper(case):
-    """The generated RK4 sub-step gives the interpreted stepper's trajectory (state, junction
-    guesses, air in transit) over a drive that opens and closes the valves."""
+@pytest.mark.parametrize("case", [c for c in CASES if not c[1].get("transport_delay")],
+                         ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
+def test_fused_substep_agrees_with_plain_rk4(case):
+    """The generated RK4 sub-step (junction solves warm-started from extrapolated guesses)
+    against a plain RK4 written here on cold-started evaluations, over a drive that opens and
+    closes the valves: the junction tolerance (flows to ~1e-8) is all that separates them."""
     layout, overrides = case
-    results = []
-    for interpreted in (False, True):
-        net = _network(layout, overrides)
-        stepper = PneumaticStepper(net)
-        if interpreted:
-            net.rates = net.rates_reference
-            stepper._substep = stepper._substep_reference
-        for k in range(300):
-            t = k * 2e-3
-            x = [0.05 * math.sin(7.0 * t + i) for i in range(4)]
-            v = [0.35 * math.cos(7.0 * t + i) for i in range(4)]
-            stepper.step(2e-3, x, v)  # two sub-steps per step
-        results.append(stepper.get_state())
-    fast, ref = results
-    assert fast["transit"] == ref["transit"]
-    for key in ("y", "p_junction", "dp_junction"):
-        assert all(map(_close, fast[key], ref[key])), key
+    net = _network(layout, overrides)
+    stepper = PneumaticStepper(net)
+    y = net.initial_state()
+    h = 1e-3
+    m_scale = max(y[:net.n_cap])
+
+    def f(y, x):
+        dy = [0.0] * net.n_state
+        net.rates(y, x, dy)
+        return dy
+
+    for k in range(300):
+        t = k * 2e-3
+        x0 = [0.05 * math.sin(7.0 * t + i) for i in range(4)]
+        v = [0.35 * math.cos(7.0 * t + i) for i in range(4)]
+        stepper.step(2e-3, x0, v)  # two sub-steps per step
+        for s0 in (0.0, h):
+            xs = lambda s: [a + b * s for a, b in zip(x0, v)]  # noqa: E731
+            k1 = f(y, xs(s0))
+            k2 = f([a + 0.5 * h * b for a, b in zip(y, k1)], xs(s0 + 0.5 * h))
+            k3 = f([a + 0.5 * h * b for a, b in zip(y, k2)], xs(s0 + 0.5 * h))
+            k4 = f([a + h * b for a, b in zip(y, k3)], xs(s0 + h))
+            y = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                 for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+    assert stepper.y[net.i_vent] > 0.0 or not net.n_valves  # the valves did work
+    for a, b in zip(stepper.y, y):
+        assert abs(a - b) <= 1e-8 * m_scale + 1e-12 * abs(b)
 
 
-def test_kernel_source_is_cached_and_literal():
-    a, b = PneumaticNetwork(OE), PneumaticNetwork(OE)
-    assert rates_source(a) == rates_source(b)
-    assert "self." not in rates_source(a)  # no attribute lookups in the hot path
+def test_one_kernel_serves_every_parameter_set_of_a_plan():
+    """The source depends on the plan alone: no parameter value is written into it, and
+    networks of different parameters share one compiled factory."""
+    a = PneumaticNetwork(OE)
+    b = PneumaticNetwork(OE, PneumaticParams.for_layout("oe", dead_band=0.003, hose_diameter=0.008))
+    assert a.plan == b.plan
+    assert kernel_source(a.plan) == kernel_source(b.plan)
+    assert a.rates.__code__ is b.rates.__code__
+    source = kernel_source(a.plan)
+    for value in (a.params.dead_band, a.hose_coefficients[0][0], a.source_pressure[0]):
+        assert repr(value) not in source
+    assert "self." not in source  # no attribute lookups in the hot path
 
 
 def _inlined(law, args, results, returned):
@@ -207,3 +303,70 @@ def test_inlined_flow_function_gives_the_bits_of_its_function():
     cases += [(0.528, 1.0), (0.999, 1.0), (1.0, 1.0), (0.9995, 1.0)]
     expected = [FLOW_FUNCTION_LAW.function(u / w, 0.528, 0.999) for u, w in cases]
     assert [f(u, w) for u, w in cases] == expected
+
+
+def _law_cases(law, rng):
+    """Arguments over each law's regimes (both signs, equal ends, choked to laminar ratios)."""
+    from pneumaroll.hose import hose_coefficients
+
+    kl, qc, kt = hose_coefficients(1.5, 0.01016)
+    p = lambda: rng.choice([rng.uniform(0.3e5, 12e5), 101325.0, 9.28e5])  # noqa: E731
+    near = lambda q: q * (1.0 + rng.choice([0.0, rng.uniform(-1e-4, 1e-4), rng.uniform(-0.5, 0.5)]))  # noqa: E731
+    area = lambda: rng.choice([0.0, rng.uniform(0.0, 5e-6)])  # noqa: E731
+    hose = {"k_lam": kl, "q_crit": qc, "k_turb": kt}
+    orifice = {"ck": 0.0404 / math.sqrt(293.15), "b": 0.528, "laminar_ratio": 0.999}
+    draw = {
+        "hose_flow_s": lambda: {"s": rng.uniform(-1e11, 1e11) * rng.choice([1.0, 1e-6]), **hose},
+        "flow_function_and_slope": lambda: {"r": rng.uniform(0.0, 1.0), "b": 0.528,
+                                            "laminar_ratio": 0.999},
+        "hose_flow_between": lambda: (lambda a: {"p_a": a, "p_b": near(a), **hose})(p()),
+        "junction_hose_flow": lambda: (lambda a: {"p": a, "p_other": near(a), **hose})(p()),
+        "valve_flow_areas": lambda: {"x_s": rng.uniform(-0.03, 0.03), "dead_band": 0.004,
+                                     "x_ramp": 0.0127, "area_supply": 5e-6, "area_exhaust": 4e-6},
+        "supply_flow_and_slope": lambda: {"p": near(9.28e5), "area": area(), "p_supply": 9.28e5,
+                                          "check_valve": rng.random() < 0.5, **orifice},
+        "exhaust_flow_and_slope": lambda: {"p": near(101325.0), "area": area(),
+                                           "p_exhaust": 101325.0, **orifice},
+        "airspring_volume": lambda: {"x": rng.uniform(-0.1, 0.1), "V_design": 0.02,
+                                     "A0": 0.0484, "half_k": 0.39},
+        "polytropic_pressure": lambda: {"m": rng.uniform(0.05, 0.3), "V": rng.uniform(0.01, 0.03),
+                                        "p0": 5.8e5, "rho0": 6.9, "n": 1.4},
+    }[law.name]
+    return [draw() for _ in range(3000)]
+
+
+def test_every_inlined_law_gives_the_bits_of_its_function():
+    """Each law the kernels inline (nested laws expanded by the AST transformation) computes
+    exactly what its compiled function computes, over all of its regimes."""
+    from pneumaroll.inline import GLOBALS
+    from pneumaroll.kernel import LAWS, law_namespace
+
+    rng = random.Random(11)
+    for law in LAWS:
+        lines = []
+        law.inline(lines.append, {p: f"a_{p}" for p in law.params},
+                   {r: f"r_{r}" for r in law.results}, prefix="_t_")
+        source = (f"def f({', '.join(f'a_{p}' for p in law.params)}):\n"
+                  + "".join(f"    {line}\n" for line in lines)
+                  + f"    return {', '.join(f'r_{r}' for r in law.results)}\n")
+        text = "\n".join(lines)
+        assert not any(f"{name}(" in text for name in law.uses), "a nested law was not expanded"
+        namespace = dict(GLOBALS, **law_namespace())
+        exec(source, namespace)
+        inlined = namespace["f"]
+        for args in _law_cases(law, rng):
+            values = [args[p] for p in law.params]
+            assert inlined(*values) == law.function(*values), (law.name, args)
+
+
+def test_network_pickles_with_its_kernels_bound_again():
+    """A network sent to a sweep worker (pickled) evaluates as the original does."""
+    import pickle
+
+    net = PneumaticNetwork(BALANCED, PneumaticParams.for_layout("balanced", dead_band=0.002))
+    copy = pickle.loads(pickle.dumps(net))
+    y, x = net.initial_state(), [0.01, -0.02, 0.005, 0.0]
+    a, b = [0.0] * net.n_state, [0.0] * net.n_state
+    net.rates(y, x, a)
+    copy.rates(y, x, b)
+    assert a == b and copy.work is not net.work
