@@ -133,8 +133,8 @@ def cmd_compare(args):
 
 
 def build_parser():
-    from .masters import ALGORITHMS
     from .run import SUSPENSIONS
+    from .runners import ALGORITHMS
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -158,8 +158,8 @@ def build_parser():
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
     p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
     p.add_argument("--stop-time", type=_positive)
-    p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1),
-                   help="input extrapolation order of the master (0 hold, 1 linear)")
+    p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1, 2),
+                   help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic)")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
@@ -172,7 +172,7 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_compare)
 
-    for name, module in (("sweep", "sweep"), ("bench", "bench")):
+    for name, module in (("sweep", "sweep"), ("bench", "bench"), ("convergence", "convergence")):
         try:
             mod = __import__(f"pneumaroll.orchestrator.{module}", fromlist=["register"])
         except ImportError:

@@ -94,12 +94,4 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
 
 
 def _figures(scenario, results, folder):
-    if scenario.kind == "airspring-bench":
-        plots.airspring_bench_figure(results, folder / "fig06_airspring_bench.png")
-    elif scenario.kind == "valve-bench":
-        plots.valve_bench_figure(results, folder / "fig08_valve_bench.png")
-    else:
-        figures = plots.BUMP_FIGURES if scenario.name == "bump" else plots.VEHICLE_FIGURES
-        for stem, paper, panels in figures:
-            plots.overlay(results, panels, f"{scenario.name}: {paper}, OE against balanced",
-                          folder / f"{stem}.png")
+    plots.COMPARISON_FIGURES[scenario.kind](scenario, results, folder)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2FMUstate, fmi2Real,
                        fmi2ValueReference)
 
 from pneumaroll.naming import did_you_mean
@@ -277,6 +277,22 @@ class FMUInstance:
 
     def reset(self):
         self._check("fmi2Reset", self._raw["fmi2Reset"](self._c))
+
+    # ------------------------------------------------------------------ FMU state
+    def get_state(self, state=None):
+        """Save the FMU's state (``fmi2GetFMUstate``); pass a state from an earlier call to
+        overwrite it in place instead of allocating a new one."""
+        state = fmi2FMUstate() if state is None else state
+        self._check("fmi2GetFMUstate", self._raw["fmi2GetFMUstate"](self._c, ctypes.byref(state)))
+        return state
+
+    def set_state(self, state, time):
+        """Restore a state saved by :meth:`get_state`, taken at simulation time ``time``."""
+        self._check("fmi2SetFMUstate", self._raw["fmi2SetFMUstate"](self._c, state))
+        self.time = time
+
+    def free_state(self, state):
+        self._check("fmi2FreeFMUstate", self._raw["fmi2FreeFMUstate"](self._c, ctypes.byref(state)))
 
     def free(self):
         if not self._freed:

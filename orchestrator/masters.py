@@ -1,6 +1,7 @@
-"""Master algorithms for the fixed-step co-simulation, in a registry.
+"""Master algorithms for the fixed-step co-simulation.
 
-``ALGORITHMS = {"jacobi": ..., "gauss-seidel": ..., "monolithic": ...}``.
+They are registered by name, beside the monolithic reference and the component benches, in
+:data:`.runners.ALGORITHMS`.
 
 Subclassing contract (:class:`CoSimulationMaster`)
 -------------------------------------------------
@@ -38,6 +39,7 @@ from pneumaroll.results import SimulationResult
 from pneumaroll.signals import Constant
 
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
+from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
 from .fmu import FMUError
 from pneumaroll.errors import PneumarollError
 
@@ -57,9 +59,10 @@ class CoSimulationMaster:
         Inputs, stop time and recording interval.
     step : float
         Communication step ``H`` [s].
-    extrapolation : {0, 1}
+    extrapolation : {0, 1, 2}
         Order of the extrapolation of the truck's force inputs: 0 holds ``F(t_k)``, 1 uses the
-        step mean of the linear extrapolation through ``F(t_{k-1}), F(t_k)``.
+        step mean of the linear extrapolation through ``F(t_{k-1}), F(t_k)``, 2 the step mean
+        of the quadratic one through ``F(t_{k-2}) ... F(t_k)`` (:mod:`.extrapolation`).
     truck_parameters, pneumatic_parameters : dict
         Start values to set before initialisation (FMU variable names).
     progress : callable, optional
@@ -70,8 +73,9 @@ class CoSimulationMaster:
 
     def __init__(self, system, scenario, step, extrapolation=0, truck_parameters=None,
                  pneumatic_parameters=None, stop_time=None, progress=None):
-        if extrapolation not in (0, 1):
-            raise ValueError(f"extrapolation order must be 0 or 1, got {extrapolation!r}")
+        if extrapolation not in EXTRAPOLATION_ORDERS:
+            raise ValueError(f"extrapolation order must be one of {EXTRAPOLATION_ORDERS}, "
+                             f"got {extrapolation!r}")
         if not (step > 0 and math.isfinite(step)):
             raise ValueError(f"step must be positive, got {step!r}")
         self.system = system
@@ -102,20 +106,16 @@ class CoSimulationMaster:
 
     # ------------------------------------------------------------------ helpers
     def external_inputs(self, t):
-        """``a_y`` and road heights for the step starting at ``t`` (at the step's middle when
-        extrapolating to first order: the step mean of a smooth input, to second order)."""
-        s = t + 0.5 * self.H if self.order else t
+        """``a_y`` and road heights for the step starting at ``t``: at its start when holding,
+        else their step mean to the order of the force extrapolation (midpoint or Simpson)."""
         values = self._ext_values
         for i, sig in self._ext_varying:
-            values[i] = sig(s)
+            values[i] = input_step_mean(sig, t, self.H, self.order)
         return list(values)
 
     def truck_forces(self):
         """The forces the truck holds over the coming step."""
-        F = self.F_now
-        if self.order == 1 and self.F_prev is not None:
-            return [f + 0.5 * (f - fp) for f, fp in zip(F, self.F_prev)]
-        return list(F)
+        return force_step_mean(self.F_now, self.F_prev, self.F_prev2, self.order)
 
     def _read_truck(self):
         """The truck's ``x, v`` of the drive corners (all outputs too when recording)."""
@@ -149,7 +149,7 @@ class CoSimulationMaster:
         s.pneumatics.exit_initialization()
         self.xv = self._read_truck()
         self.F_now = self._read_pneumatics(self.xv)
-        self.F_prev = None
+        self.F_prev = self.F_prev2 = None
         if F0 is not None:
             for corner, F in zip(CORNERS, self.F_now):
                 if abs(F - F0) > 1e-6 * abs(F0):
@@ -163,13 +163,7 @@ class CoSimulationMaster:
 
     def run(self):
         """Run to the stop time; returns a :class:`SimulationResult` (failures as data)."""
-        s = self.system
-        n_rec = self.n_steps // self.decimation + 1
-        names = (["time"] + [f"truck.{n}" for n in s.truck_out_names]
-                 + [f"pneumatics.{n}" for n in s.pneumatic_out_names] + ["input.a_y"]
-                 + [f"master.power_truck_{c}" for c in CORNERS]
-                 + [f"master.power_pneumatics_{c}" for c in CORNERS] + ["master.energy_residual"])
-        rows = np.full((n_rec, len(names)), np.nan)
+        rows = self._new_rows(self.n_steps // self.decimation + 1)
         n_rows = 0
         residual = 0.0
         F_held = None
@@ -180,47 +174,69 @@ class CoSimulationMaster:
             for k in range(self.n_steps + 1):
                 t = k * self.H
                 if k % self.decimation == 0:
-                    held = F_held if F_held is not None else self.F_now
-                    v = self.xv[4:]
-                    rows[n_rows] = ([t] + self.y_truck + self.y_pneu + [self._ext[0](t)]
-                                    + [f * vi for f, vi in zip(held, v)]
-                                    + [f * vi for f, vi in zip(self.F_now, v)] + [residual])
+                    self._record(rows, n_rows, t, F_held, residual)
                     n_rows += 1
-                    if self.progress is not None:
-                        self.progress(t)
                 if k == self.n_steps:
                     break
                 F_held = self.truck_forces()
                 x_before, F_before = self.xv[:4], self.F_now
                 self.recording = (k + 1) % self.decimation == 0
                 self.advance(k, t)
-                # Energy handed to the airsprings over the step as each side sees it: the
-                # truck pushed with the held force, the pneumatics answered with forces that
-                # moved from F(t_k) to F(t_k+1) (trapezoid).
-                dW = 0.0
-                for i in range(4):
-                    dx = self.xv[i] - x_before[i]
-                    dW += (0.5 * (F_before[i] + self.F_now[i]) - F_held[i]) * dx
-                residual += abs(dW)
+                residual += abs(self._energy_defect(x_before, F_before, F_held))
             self.status = "finished"
             self.message = "reached the stop time"
-        except FMUError as exc:
+        except (FMUError, MasterError) as exc:
             self.status = "failed"
             self.message = str(exc)
-        except MasterError as exc:
-            self.status = "failed"
-            self.message = str(exc)
+        return self._result(rows, n_rows, t, residual)
+
+    # ------------------------------------------------------------------ recording
+    def _names(self):
+        s = self.system
+        return (["time"] + [f"truck.{n}" for n in s.truck_out_names]
+                + [f"pneumatics.{n}" for n in s.pneumatic_out_names] + ["input.a_y"]
+                + [f"master.power_truck_{c}" for c in CORNERS]
+                + [f"master.power_pneumatics_{c}" for c in CORNERS] + ["master.energy_residual"])
+
+    def _new_rows(self, n_rec):
+        return np.full((n_rec, len(self._names())), np.nan)
+
+    def _record(self, rows, i, t, F_held, residual):
+        """Row ``i``: the full outputs at ``t`` (read when ``self.recording`` was set), the
+        power each side sees at each connection and the energy residual so far."""
+        held = F_held if F_held is not None else self.F_now
+        v = self.xv[4:]
+        rows[i] = ([t] + self.y_truck + self.y_pneu + [self._ext[0](t)]
+                   + [f * vi for f, vi in zip(held, v)]
+                   + [f * vi for f, vi in zip(self.F_now, v)] + [residual])
+        if self.progress is not None:
+            self.progress(t)
+
+    def _energy_defect(self, x_before, F_before, F_held):
+        """Energy handed to the airsprings over the step as the two sides disagree on it: the
+        truck pushed with the held force, the pneumatics answered with forces that moved from
+        ``F(t_k)`` to ``F(t_k+1)`` (trapezoid)."""
+        dW = 0.0
+        for i in range(4):
+            dx = self.xv[i] - x_before[i]
+            dW += (0.5 * (F_before[i] + self.F_now[i]) - F_held[i]) * dx
+        return dW
+
+    def _result(self, rows, n_rows, t, residual, **metadata):
+        names = self._names()
         data = np.zeros(n_rows, dtype=[(n, np.float64) for n in names])
         for j, n in enumerate(names):
             data[n] = rows[:n_rows, j]
+        meta = {"algorithm": self.name, "step": self.H, "extrapolation": self.order,
+                "energy_residual_J": residual,
+                "failed_at": None if self.status == "finished" else t}
+        meta.update(metadata)
         return SimulationResult(data, success=self.status == "finished", message=self.message,
-                                metadata={"algorithm": self.name, "step": self.H,
-                                          "extrapolation": self.order, "energy_residual_J": residual,
-                                          "failed_at": None if self.status == "finished" else t})
+                                metadata=meta)
 
     # The common step-end bookkeeping for subclasses.
     def _finish_step(self):
-        self.F_prev = self.F_now
+        self.F_prev2, self.F_prev = self.F_prev, self.F_now
         self.xv = self._read_truck()
         self.F_now = self._read_pneumatics(self.xv)
 
@@ -254,10 +270,7 @@ class GaussSeidelMaster(CoSimulationMaster):
         secant = [(xn - xb) / self.H for xn, xb in zip(xv_new[:4], x_before)]
         s.pneumatics.set(s.pneu_in, x_before + secant)
         s.pneumatics.do_step(t, self.H)
-        self.F_prev = self.F_now
+        self.F_prev2, self.F_prev = self.F_prev, self.F_now
         self.xv = xv_new
         self.F_now = self._read_pneumatics(xv_new)
 
-
-ALGORITHMS = {"jacobi": JacobiMaster, "gauss-seidel": GaussSeidelMaster, "monolithic": None}
-"""Master algorithms by name; ``monolithic`` runs the physics library's reference (no FMUs)."""

@@ -122,3 +122,21 @@ def run_figures(result, out_dir):
     for stem, paper, panels in (BUMP_FIGURES if kind == "bump" else VEHICLE_FIGURES):
         overlay({layout: result}, panels, f"{result.metadata.get('scenario', '')}: {paper}",
                 out_dir / f"{stem}.png")
+
+
+def vehicle_comparison_figures(scenario, results, folder):
+    """The paper's figures of a vehicle scenario, OE against balanced."""
+    figures = BUMP_FIGURES if scenario.name == "bump" else VEHICLE_FIGURES
+    for stem, paper, panels in figures:
+        overlay(results, panels, f"{scenario.name}: {paper}, OE against balanced",
+                folder / f"{stem}.png")
+
+
+COMPARISON_FIGURES = {
+    "vehicle": vehicle_comparison_figures,
+    "airspring-bench": lambda scenario, results, folder: airspring_bench_figure(
+        results, folder / "fig06_airspring_bench.png"),
+    "valve-bench": lambda scenario, results, folder: valve_bench_figure(
+        results, folder / "fig08_valve_bench.png"),
+}
+"""The figures ``pneumaroll compare`` draws, by scenario kind."""

@@ -12,13 +12,10 @@ import platform
 from pathlib import Path
 
 from pneumaroll import __version__ as physics_version
-from pneumaroll.layout import get_layout
 from pneumaroll.naming import did_you_mean
 
-from . import benches
-from .coupling import CoupledFMUs
-from .masters import ALGORITHMS
 from .parameters import resolve
+from .runners import ALGORITHMS, SCENARIO_KINDS, RunRequest
 from .scenarios import Scenario, load
 from pneumaroll.errors import UserError
 
@@ -47,7 +44,7 @@ def fmu_path(kind, fmu_dir=None, build_missing=True):
     return path
 
 
-def _check_parameters(prefix, instance, start):
+def check_parameters(prefix, instance, start):
     """Every start value must name a parameter of that FMU (a swapped-in FMU has its own)."""
     params = [v.name for v in instance.md.modelVariables if v.causality == "parameter"]
     for name in start:
@@ -71,7 +68,7 @@ def versions():
 
 def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
         overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False, system=None):
+        progress=None, debug_logging=False, system=None, master_options=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -79,12 +76,14 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     scenario : str or Scenario
         A built-in name, a scenario file path, or a loaded scenario.
     suspension : {"oe", "balanced"}
-    algorithm : {"jacobi", "gauss-seidel", "monolithic"}
+    algorithm : str
+        A key of :data:`.runners.ALGORITHMS`: ``"jacobi"``, ``"gauss-seidel"``, ``"adaptive"``
+        or ``"monolithic"``.
     step, stop_time : float, optional
         Override the scenario's communication step and stop time [s].
     overrides : dict, optional
         Parameters by dotted name (``{"truck.r_phi": 1.2}``), merged over the scenario's.
-    extrapolation : {0, 1}
+    extrapolation : {0, 1, 2}
         Input extrapolation order of the co-simulation masters.
     truck_fmu, pneumatics_fmu : path, optional
         Use these FMUs instead of the built ones (checked for the coupling interface).
@@ -92,6 +91,8 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
         Reuse this already instantiated FMU pair (freshly built or ``reset()`` by the caller)
         instead of instantiating one; it is left alive for the caller to reuse or free.  The
         FMU paths are then taken from it.
+    master_options : dict, optional
+        Further keyword arguments of the master (``{"tolerance": 1e-5}`` for ``adaptive``).
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
@@ -113,39 +114,9 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
             "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
             "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}
 
-    if scenario.kind != "vehicle":
-        result = benches.run_bench(scenario, suspension, pneu_params)
-    elif algorithm == "monolithic":
-        from pneumaroll.reference import simulate_reference
-        road = {n[4:]: scenario.inputs[n] for n in scenario.inputs if n.startswith("z_r_")}
-        result = simulate_reference(get_layout(suspension), pneu_params, truck_params,
-                                    a_y=scenario.input_signal("a_y"), road=road,
-                                    stop_time=scenario.stop_time,
-                                    output_interval=scenario.output_interval)
-        result.metadata.pop("state", None)
-    else:
-        owned = system is None
-        if owned:
-            truck_path = Path(truck_fmu) if truck_fmu else fmu_path("truck", fmu_dir)
-            pneu_path = Path(pneumatics_fmu) if pneumatics_fmu else fmu_path(suspension, fmu_dir)
-            system = CoupledFMUs(truck_path, pneu_path, debug_logging=debug_logging)
-        if "F0" not in system.truck.variables and "truck.F0" not in merged:
-            # A swapped-in truck without our F0 parameter: its static load is its own business;
-            # the start-up consistency check then has no number to compare with.
-            truck_start.pop("F0", None)
-            logging.getLogger("pneumaroll.run").warning(
-                "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
-                "against its static load", system.truck.path.name)
-        try:
-            for prefix, instance, start in (("truck", system.truck, truck_start),
-                                            ("pneumatics", system.pneumatics, pneu_start)):
-                _check_parameters(prefix, instance, start)
-            master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
-                                           truck_start, pneu_start, progress=progress)
-            result = master.run()
-            meta["fmus"] = system.describe()
-        finally:
-            if owned:
-                system.free()
+    request = RunRequest(scenario, suspension, algorithm, truck_params, pneu_params, truck_start,
+                         pneu_start, merged, extrapolation, dict(master_options or {}),
+                         truck_fmu, pneumatics_fmu, fmu_dir, progress, debug_logging, system)
+    result = SCENARIO_KINDS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

@@ -274,7 +274,7 @@ def test_interrupt_then_resume_runs_each_case_once(tmp_path, fmu_dir):
 
 
 def test_bench_spec_is_16_cases_half_each_layout():
-    from pneumaroll.orchestrator.sweep.bench import bench_spec
+    from pneumaroll.orchestrator.sweep.speedup import bench_spec
     spec = bench_spec(16)
     assert len(spec.cases) == 16
     assert sorted(c.suspension for c in spec.cases).count("oe") == 8

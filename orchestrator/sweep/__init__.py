@@ -2,7 +2,7 @@
 
 Modules: :mod:`.spec` (TOML specs, cases), :mod:`.worker` (FMU plugin, one case on a worker),
 :mod:`.runner` (client: cluster, submission, resume, progress), :mod:`.store` (files),
-:mod:`.plots` (figures against parameters), :mod:`.bench` (the speed-up figure),
+:mod:`.plots` (figures against parameters), :mod:`.speedup` (the speed-up figure of ``pneumaroll bench``),
 :mod:`.command` (the CLI sub-command).
 """
 from .command import register
@@ -16,8 +16,8 @@ def run_sweep(*args, **kwargs):
 
 
 def bench_speedup(*args, **kwargs):
-    """See :func:`.bench.bench_speedup`."""
-    from .bench import bench_speedup as _bench
+    """See :func:`.speedup.bench_speedup`."""
+    from .speedup import bench_speedup as _bench
     return _bench(*args, **kwargs)
 
 

@@ -20,6 +20,7 @@ import time
 import uuid
 from pathlib import Path
 
+from ..runners import ALGORITHMS
 from . import store
 from .spec import SweepError, key_figure_names
 from .worker import FMUFiles, read_fmus, run_case
@@ -168,7 +169,7 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
     say = log_fn or (lambda m: None)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    fmu_files = resolve_fmus(spec, fmu_dir) if spec.algorithm != "monolithic" else {}
+    fmu_files = resolve_fmus(spec, fmu_dir) if ALGORITHMS[spec.algorithm].uses_fmus else {}
     payload = read_fmus(fmu_files.values())
     sha = {kind: next(s for s, (name, _) in payload.items() if name == Path(p).name)
            for kind, p in fmu_files.items()}

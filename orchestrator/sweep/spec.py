@@ -47,7 +47,7 @@ import numpy as np
 from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 
-from ..masters import ALGORITHMS
+from ..runners import ALGORITHMS
 from ..parameters import resolve, split_overrides
 from ..quantities import QuantityError, quantity
 from ..run import SUSPENSIONS

@@ -25,6 +25,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..coupling import CoupledFMUs
 from ..fmu import FMUError, extract_once, file_checksum
+from ..runners import uses_fmus
 from ..masters import MasterError
 from ..storage import atomic_path
 
@@ -169,7 +170,7 @@ def run_case(case, scenario, settings, fmus):
     system = None
     try:
         with _LOCK:  # one case per process at a time owns the cached pair
-            if settings["algorithm"] != "monolithic" and scenario.kind == "vehicle":
+            if uses_fmus(scenario, settings["algorithm"]):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.suspension,
                          algorithm=settings["algorithm"], step=settings["step"],

@@ -14,6 +14,7 @@ import numpy as np
 
 from pneumaroll.airspring import Airspring
 from pneumaroll.results import SimulationResult
+from pneumaroll.units import PSI
 from pneumaroll.valve import LevelingValveModel
 
 from .quantities import quantity
@@ -34,7 +35,7 @@ def airspring_bench(params, amplitude=0.1016, points=401, stop_time=1.0):
     return SimulationResult.from_columns(t, columns, metadata={"bench": "airspring"})
 
 
-def valve_bench(params, port_pressures_gauge=(29 * 6894.757, 44 * 6894.757, 58 * 6894.757),
+def valve_bench(params, port_pressures_gauge=(29 * PSI, 44 * PSI, 58 * PSI),
                 arm_range=0.0254, points=401, stop_time=1.0):
     valve = LevelingValveModel.from_params(params)
     valve = LevelingValveModel(valve.dead_band, valve.x_ramp, valve.area_supply,
@@ -45,7 +46,7 @@ def valve_bench(params, port_pressures_gauge=(29 * 6894.757, 44 * 6894.757, 58 *
     areas = np.array([valve.flow_areas(a) for a in arm])
     columns = {"bench.arm": arm, "bench.area_P": areas[:, 0], "bench.area_T": areas[:, 1]}
     for pg in port_pressures_gauge:
-        label = f"{pg / 6894.757293168361:.0f}psig"
+        label = f"{pg / PSI:.0f}psig"
         flows = np.array([valve.port_flows(a, p_atm + pg, T, p_atm, T, p_atm, T) for a in arm])
         columns[f"bench.mdot_P_{label}"] = flows[:, 0]
         columns[f"bench.mdot_T_{label}"] = flows[:, 1]
@@ -53,11 +54,16 @@ def valve_bench(params, port_pressures_gauge=(29 * 6894.757, 44 * 6894.757, 58 *
         "bench": "valve", "port_pressures_gauge": list(port_pressures_gauge)})
 
 
-def run_bench(scenario, suspension, params):
+def airspring_bench_scenario(scenario, params):
+    """:func:`airspring_bench` with the settings of an ``airspring-bench`` scenario."""
     b = scenario.bench
-    if scenario.kind == "airspring-bench":
-        return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude"),
-                               int(b.get("points", 401)), scenario.stop_time)
+    return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude"),
+                           int(b.get("points", 401)), scenario.stop_time)
+
+
+def valve_bench_scenario(scenario, params):
+    """:func:`valve_bench` with the settings of a ``valve-bench`` scenario."""
+    b = scenario.bench
     return valve_bench(params, [quantity(p, "bench.port_pressures_gauge") for p in
                                 b.get("port_pressures_gauge", ["29 psi", "44 psi", "58 psi"])],
                        quantity(b.get("arm_range", 0.0254), "bench.arm_range"),

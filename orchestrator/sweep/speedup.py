@@ -1,4 +1,4 @@
-"""The sweep figure of ``pneumaroll bench``: the same cases on 1 and on 2 worker processes.
+"""The sweep speed-up of ``pneumaroll bench``: the same cases on 1 and on 2 worker processes.
 
 Each measurement starts its LocalCluster first and times only the sweep itself (plugin
 registration, FMU install and instantiation on the workers, every case, the client's file

@@ -1,0 +1,205 @@
+"""An error-controlled co-simulation master: variable communication step with rollback.
+
+The master couples the FMUs as :class:`~.masters.JacobiMaster` does, but chooses each
+communication step from the estimated coupling error, in the spirit of libcosim's ECCO and of
+OMSimulator's variable-step masters:
+
+*Estimate.*  After a step the master knows what each side was given and what the other side
+actually did.  Per force connection, the *extrapolation defect* is the difference between the
+force the truck held over the step (the step mean of the extrapolated force) and the step mean
+the pneumatics actually produced (trapezoid of ``F(t_k)``, ``F(t_k+1)``); per compression
+connection it is the distance between where the pneumatics moved the spring
+(``x_k + v_k H``) and where the truck actually took it (``x_{k+1}``).  Each defect is weighed by
+a scale (the static airspring load ``F0``; the rated stroke of 0.1 m) and the tolerance; the
+estimate is the largest weighted defect, ``err <= 1`` accepts the step.
+
+*Controller.*  A PI controller (Soederlind; ECCO's defaults ``k_P = 0.2``, ``k_I = 0.15``, safety
+0.9) proposes ``H_next = H err^-(k_I + k_P) err_prev^k_P``.  The step is then rounded *down* to
+one of the sizes ``H_max / 2^j`` (``j = 0 ... levels``) whose grid the current time lies on:
+the truck FMU computes its exact zero-order-hold matrices once per step size (and caches a
+few), so a small set of sizes keeps that cheap, and every output instant (a multiple of
+``H_max``) is met exactly.  The step grows by at most one level (doubling) per step.
+
+*Rejection.*  A step with ``err > 1`` is undone: both FMUs return to the state saved before it
+(``fmi2GetFMUstate`` / ``fmi2SetFMUstate``) and the master to its own saved signals, and the
+step is retried at the level the controller proposes (at least one level finer).  On the
+finest level a step is accepted whatever its estimate (counted in ``forced_steps``).
+
+The force extrapolation uses the polynomial through the last one or two accepted points at
+their actual, unequal spacing (:func:`.extrapolation.force_step_mean_nonuniform`).
+"""
+from __future__ import annotations
+
+import math
+
+from .extrapolation import force_step_mean_nonuniform
+from .fmu import FMUError
+from .masters import CoSimulationMaster, MasterError
+
+STROKE_SCALE = 0.1
+"""Scale of the compression defect [m] (the order of the airsprings' stroke)."""
+
+
+class ErrorControlledMaster(CoSimulationMaster):
+    """Variable-step Jacobi master with a PI step controller and rollback.
+
+    Parameters
+    ----------
+    system, scenario, extrapolation, truck_parameters, pneumatic_parameters, stop_time, progress
+        As for :class:`~.masters.CoSimulationMaster` (extrapolation 2 is the useful choice).
+    step : float
+        Largest communication step ``H_max`` [s]; it must divide the output interval.
+    tolerance : float
+        Accepted weighted defect per step (see the module docstring); default 1e-4.
+    levels : int
+        Number of halvings of ``H_max`` the controller may use (default 6: down to
+        ``H_max / 64``).
+    """
+
+    name = "adaptive"
+    controls_step = True
+    K_P, K_I, SAFETY = 0.2, 0.15, 0.9
+    GROW_MAX, SHRINK_MIN = 2.0, 0.2
+
+    def __init__(self, system, scenario, step, extrapolation=2, truck_parameters=None,
+                 pneumatic_parameters=None, stop_time=None, progress=None, tolerance=1e-4,
+                 levels=6):
+        super().__init__(system, scenario, step, extrapolation, truck_parameters,
+                         pneumatic_parameters, stop_time, progress)
+        if not (tolerance > 0 and math.isfinite(tolerance)):
+            raise ValueError(f"tolerance must be positive, got {tolerance!r}")
+        if int(levels) != levels or not 0 <= levels <= 12:
+            raise ValueError(f"levels must be an integer from 0 to 12, got {levels!r}")
+        ratio = scenario.output_interval / step
+        if step > scenario.output_interval * (1 + 1e-9) or abs(ratio - round(ratio)) > 1e-6:
+            raise MasterError(f"the largest step {step:g} s must divide the output interval "
+                              f"{scenario.output_interval:g} s")
+        self.H_max = self.H
+        self.tolerance = float(tolerance)
+        self.levels = int(levels)
+        self.ticks_per_max = 1 << self.levels  # time is counted in ticks of H_max / 2^levels
+        self.tick = self.H_max / self.ticks_per_max
+        self.F_scale = None
+        self._states = None
+        self.accepted = self.rejected = self.forced = 0
+
+    # ------------------------------------------------------------------ one attempt
+    def _save(self):
+        s = self.system
+        truck, pneumatics = self._states or (None, None)  # overwritten in place once allocated
+        self._states = (s.truck.get_state(truck), s.pneumatics.get_state(pneumatics))
+        self._saved = (self.F_now, self.F_prev, self.F_prev2, self._times, self.xv,
+                       self.y_truck, self.y_pneu)
+
+    def _restore(self, t):
+        s = self.system
+        s.truck.set_state(self._states[0], t)
+        s.pneumatics.set_state(self._states[1], t)
+        (self.F_now, self.F_prev, self.F_prev2, self._times, self.xv,
+         self.y_truck, self.y_pneu) = self._saved
+
+    def truck_forces(self):
+        return force_step_mean_nonuniform(self._times, (self.F_now, self.F_prev, self.F_prev2),
+                                          self.H, self.order)
+
+    def attempt(self, t, H):
+        """Step both FMUs over ``[t, t + H]`` (Jacobi); returns ``(err, F_held, x_before,
+        F_before)`` with the weighted defect ``err`` (see the module docstring)."""
+        s = self.system
+        self.H = H
+        F_held = self.truck_forces()
+        x_before, v_before, F_before = self.xv[:4], self.xv[4:], self.F_now
+        s.truck.set(s.truck_in, F_held + self.external_inputs(t))
+        s.truck.do_step(t, H)
+        s.pneumatics.do_step(t, H)
+        self.F_prev2, self.F_prev = self.F_prev, self.F_now
+        self._times = (t + H,) + self._times[:2]
+        self.xv = self._read_truck()
+        self.F_now = self._read_pneumatics(self.xv)
+        err_F = max(abs(0.5 * (fb + fn) - fh) for fb, fn, fh in zip(F_before, self.F_now, F_held))
+        err_x = max(abs(xn - (xb + vb * H)) for xn, xb, vb in zip(self.xv[:4], x_before, v_before))
+        err = max(err_F / self.F_scale, err_x / STROKE_SCALE) / self.tolerance
+        return err, F_held, x_before, F_before
+
+    def _level_for(self, H, position, level_now):
+        """The coarsest level whose step does not exceed ``H``, at most one coarser than
+        ``level_now``, and whose grid the time ``position`` (in ticks) lies on."""
+        level = 0 if H >= self.H_max else min(self.levels,
+                                               math.ceil(math.log2(self.H_max / H) - 1e-9))
+        level = max(level, level_now - 1)
+        while position % (self.ticks_per_max >> level):  # a step of 1 tick always fits
+            level += 1
+        return level
+
+    # ------------------------------------------------------------------ the run
+    def initialise(self):
+        super().initialise()
+        self._times = (0.0,)
+        self.F_scale = max(max(abs(f) for f in self.F_now), 1.0)
+
+    def run(self):
+        """Run to the stop time with controlled steps; failures are returned as data."""
+        n_out = self.n_steps // self.decimation  # output intervals (n_steps counts H_max steps)
+        rows = self._new_rows(n_out + 1)
+        n_rows = 0
+        residual = 0.0
+        err_prev = 1.0
+        level = self.levels // 2
+        ticks_per_output = self.decimation * self.ticks_per_max
+        end = self.n_steps * self.ticks_per_max
+        position = 0
+        F_held = None
+        self.status = "running"
+        t = 0.0
+        try:
+            self.initialise()
+            self._record(rows, n_rows, 0.0, None, 0.0)
+            n_rows += 1
+            while position < end:
+                t = position * self.tick
+                size = self.ticks_per_max >> level
+                self.recording = (position + size) % ticks_per_output == 0
+                self._save()
+                err, F_held, x_before, F_before = self.attempt(t, size * self.tick)
+                if err > 1.0 and level < self.levels:
+                    self.rejected += 1
+                    self._restore(t)
+                    proposal = size * self.tick * max(self.SHRINK_MIN, self.SAFETY * err ** -0.5)
+                    level = max(level + 1, self._level_for(proposal, position, level))
+                    continue
+                self.forced += err > 1.0
+                self.accepted += 1
+                residual += abs(self._energy_defect(x_before, F_before, F_held))
+                position += size
+                if position % ticks_per_output == 0:
+                    self._record(rows, n_rows, position * self.tick, F_held, residual)
+                    n_rows += 1
+                e = max(err, 1e-10)
+                factor = self.SAFETY * e ** -(self.K_I + self.K_P) * err_prev ** self.K_P
+                factor = min(self.GROW_MAX, max(self.SHRINK_MIN, factor))
+                err_prev = e
+                level = self._level_for(size * self.tick * factor, position, level)
+            t = position * self.tick
+            self.status = "finished"
+            self.message = "reached the stop time"
+        except (FMUError, MasterError) as exc:
+            self.status = "failed"
+            self.message = str(exc)
+        finally:
+            self._free_states()
+            self.H = self.H_max
+        return self._result(rows, n_rows, t, residual, tolerance=self.tolerance,
+                            communication_steps=self.accepted, rejected_steps=self.rejected,
+                            forced_steps=self.forced, smallest_step=self.tick)
+
+    def _free_states(self):
+        states = self._states
+        if states is None:
+            return
+        self._states = None
+        for inst, state in zip((self.system.truck, self.system.pneumatics), states):
+            if state is not None:
+                try:
+                    inst.free_state(state)
+                except FMUError:
+                    pass  # a failed instance is freed as a whole by its owner

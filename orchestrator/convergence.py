@@ -1,0 +1,353 @@
+"""``pneumaroll convergence``: error against cost of each master, the work-precision diagram.
+
+For one vehicle scenario and one layout, in one process, back to back:
+
+1. the monolithic reference (scipy Radau, tight tolerances) once;
+2. every *master configuration* (an algorithm and its force-extrapolation order, written
+   ``ALGORITHM:ORDER``, e.g. ``jacobi:2``) at every communication step ``H`` of ``--steps``
+   (for an error-controlled master, every tolerance of ``--tolerances`` instead), and at every
+   internal sub-step of the pneumatic FMU of ``--max-substeps``;
+3. for each point, the *error* (largest roll deviation from the reference over the peak
+   reference roll, on the common output grid) and the *wall time* of the run: the master's
+   initialisation, every coupled step and the recording, on an FMU pair instantiated once
+   and reset between runs (instantiation is a fixed cost a sweep pays once per worker).
+
+The result is printed as a table, written as ``convergence.json`` (atomically) and drawn as
+``work_precision.png``: error against wall time on log-log axes, one line per configuration.
+
+JSON shape (:func:`run_convergence`)::
+
+    {"scenario", "layout", "stop_time_s", "repeat",
+     "reference": {"wall_s", "peak_roll_rad"},
+     "points": [{"configuration", "algorithm", "extrapolation", "step_s", "tolerance",
+                 "max_substep_s", "wall_s", "error", "success", "message",
+                 "communication_steps", "rejected_steps"}, ...],
+     "best": {"<tolerance>": point or null, ...},
+     "cpu", "load_average", "versions"}
+
+``best`` names, for each error target, the cheapest point that met it.  Wall times on a
+shared machine are noisy: ``--repeat`` keeps the fastest of several runs of each point, and
+ratios between points of one study are more trustworthy than absolute times.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pneumaroll.errors import UserError
+from pneumaroll.naming import did_you_mean
+
+from .extrapolation import EXTRAPOLATION_ORDERS
+
+ERROR_TARGETS = (1e-4, 1e-6)
+"""Error levels for which the cheapest configuration is reported."""
+
+DEFAULT_CONFIGURATIONS = ("jacobi:0", "jacobi:1", "jacobi:2", "gauss-seidel:1", "gauss-seidel:2")
+DEFAULT_STEPS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3)
+DEFAULT_TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6)
+ORDER_NAMES = {0: "hold", 1: "linear", 2: "quadratic"}
+
+
+class ConvergenceError(UserError):
+    """A convergence study is asked for something it cannot do (one line, names it)."""
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """A master and its input-extrapolation order."""
+
+    algorithm: str
+    extrapolation: int
+
+    @classmethod
+    def parse(cls, text):
+        """``"jacobi:2"`` -> ``Configuration("jacobi", 2)``; the order defaults to 0."""
+        from .runners import ALGORITHMS, co_simulation_algorithms
+        name, _, order = text.strip().partition(":")
+        masters = co_simulation_algorithms()
+        if name not in masters:
+            hint = did_you_mean(name, masters)
+            other = " (the monolithic reference is what the error is measured against)" \
+                if name in ALGORITHMS else ""
+            raise ConvergenceError(f"unknown master {name!r} in {text!r} (one of "
+                                   f"{', '.join(masters)}){other}{hint}")
+        try:
+            order = int(order) if order else 0
+        except ValueError:
+            order = None
+        if order not in EXTRAPOLATION_ORDERS:
+            raise ConvergenceError(f"extrapolation order in {text!r} must be one of "
+                                   f"{', '.join(map(str, EXTRAPOLATION_ORDERS))}")
+        return cls(name, order)
+
+    @property
+    def label(self):
+        return f"{self.algorithm}:{self.extrapolation}"
+
+    @property
+    def controls_step(self):
+        from .runners import ALGORITHMS
+        return ALGORITHMS[self.algorithm].controls_step
+
+
+def roll_error(result, reference):
+    """Largest roll deviation from the reference over the peak reference roll (same grid)."""
+    ref = np.asarray(reference["truck.roll"])
+    got = np.asarray(result["truck.roll"])
+    if got.shape != ref.shape:
+        return float("nan")
+    peak = float(np.max(np.abs(ref)))
+    err = float(np.max(np.abs(got - ref)))
+    return err / peak if peak > 0 else err
+
+
+def _points(configurations, steps, tolerances, max_substeps):
+    for config in configurations:
+        for max_substep in max_substeps:
+            if config.controls_step:
+                for tol in tolerances:
+                    yield config, max(steps), tol, max_substep
+            else:
+                for H in steps:
+                    yield config, H, None, max_substep
+
+
+def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CONFIGURATIONS,
+                    steps=DEFAULT_STEPS, tolerances=DEFAULT_TOLERANCES, max_substeps=(None,),
+                    stop_time=None, fmu_dir=None, repeat=1, log=None):
+    """Run the convergence study; see the module docstring for the result.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A vehicle scenario.
+    layout : {"oe", "balanced"}
+    configurations : sequence of str or Configuration
+        ``ALGORITHM:ORDER`` of each master configuration.
+    steps : sequence of float
+        Communication steps H [s] of the fixed-step masters (the largest is the step limit
+        of an error-controlled master).
+    tolerances : sequence of float
+        Tolerances of an error-controlled master.
+    max_substeps : sequence of float or None
+        Values of the pneumatic FMU's ``max_substep`` [s]; ``None`` keeps the scenario's.
+    stop_time : float, optional
+        Shorter run than the scenario's [s].
+    fmu_dir : path-like, optional
+    repeat : int
+        Keep the fastest of ``repeat`` runs of each point.
+    log : callable, optional
+        Called with one line per run.
+    """
+    from .bench import cpu_info
+    from .coupling import CoupledFMUs
+    from .run import SUSPENSIONS, fmu_path, run, versions
+    from .scenarios import Scenario, load
+
+    say = log or (lambda message: None)
+    sc = scenario if isinstance(scenario, Scenario) else load(scenario)
+    if sc.kind != "vehicle":
+        raise ConvergenceError(f"scenario {sc.name!r} is a {sc.kind}: a convergence study needs "
+                               "a vehicle scenario")
+    if layout not in SUSPENSIONS:
+        raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(SUSPENSIONS)})")
+    if stop_time is not None:
+        sc = sc.replace(stop_time=stop_time)
+    configs = [c if isinstance(c, Configuration) else Configuration.parse(c) for c in configurations]
+    steps = sorted(float(H) for H in steps)
+    if not steps or not configs:
+        raise ConvergenceError("a convergence study needs at least one master and one step")
+    for H in steps:
+        ratio = sc.output_interval / H
+        if abs(ratio - round(ratio)) > 1e-6 * ratio and H < sc.output_interval:
+            raise ConvergenceError(f"step {H:g} s does not divide the output interval "
+                                   f"{sc.output_interval:g} s of {sc.name!r}")
+        if H > sc.output_interval:
+            raise ConvergenceError(f"step {H:g} s is longer than the output interval "
+                                   f"{sc.output_interval:g} s of {sc.name!r}: the error is "
+                                   "measured on that grid")
+
+    load_before = list(os.getloadavg())
+    say(f"{sc.name} {layout}: monolithic reference")
+    t0 = time.perf_counter()
+    reference = run(sc, layout, algorithm="monolithic")
+    ref_wall = time.perf_counter() - t0
+    if not reference.success:
+        raise ConvergenceError(f"the monolithic reference failed: {reference.message}")
+    peak = float(np.max(np.abs(reference["truck.roll"])))
+
+    system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
+    points = []
+    try:
+        for config, H, tol, max_substep in _points(configs, steps, tolerances, max_substeps):
+            overrides = {} if max_substep is None else {"pneumatics.max_substep": max_substep}
+            options = {} if tol is None else {"tolerance": tol}
+            best = None
+            for _ in range(max(1, int(repeat))):
+                system.truck.reset()
+                system.pneumatics.reset()
+                t0 = time.perf_counter()
+                result = run(sc, layout, algorithm=config.algorithm, step=H,
+                             extrapolation=config.extrapolation, overrides=overrides,
+                             master_options=options, system=system)
+                wall = time.perf_counter() - t0
+                best = wall if best is None else min(best, wall)
+            meta = result.metadata
+            point = {"configuration": config.label, "algorithm": config.algorithm,
+                     "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
+                     "max_substep_s": max_substep if max_substep is not None else
+                     meta["parameters"]["pneumatics"].get("max_substep"),
+                     "wall_s": best, "error": roll_error(result, reference) if result.success
+                     else None, "success": result.success, "message": result.message,
+                     "communication_steps": meta.get("communication_steps",
+                                                     int(round(sc.stop_time / H))),
+                     "rejected_steps": meta.get("rejected_steps", 0)}
+            points.append(point)
+            say(format_point(point))
+    finally:
+        system.free()
+    return {"scenario": sc.name, "layout": layout, "stop_time_s": sc.stop_time,
+            "repeat": max(1, int(repeat)), "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
+            "points": points, "best": {f"{e:g}": cheapest(points, e) for e in ERROR_TARGETS},
+            "cpu": cpu_info(), "load_average": [load_before, list(os.getloadavg())],
+            "versions": versions()}
+
+
+def cheapest(points, target):
+    """The point of least wall time whose error is at most ``target`` (None if none is)."""
+    ok = [p for p in points if p["success"] and p["error"] is not None and p["error"] <= target]
+    return min(ok, key=lambda p: p["wall_s"]) if ok else None
+
+
+def _setting(point):
+    if point["tolerance"] is not None:
+        return f"tol {point['tolerance']:.0e}"
+    return f"H {point['step_s'] * 1e3:g} ms"
+
+
+def format_point(point):
+    error = f"{point['error']:.2e}" if point["error"] is not None else "failed"
+    return (f"{point['configuration']:16s} {_setting(point):>12s} "
+            f"{point['max_substep_s'] * 1e3:8.3g} {point['communication_steps']:7d} "
+            f"{point['wall_s']:8.3f} {error:>9s}")
+
+
+def format_table(res):
+    """The study as the plain-text table ``pneumaroll convergence`` prints."""
+    lines = [f"pneumaroll convergence: {res['scenario']} / {res['layout']}, "
+             f"{res['stop_time_s']:g} s; error = max |roll - reference| / peak reference roll",
+             f"monolithic reference: {res['reference']['wall_s']:.3f} s wall", "",
+             f"{'configuration':16s} {'setting':>12s} {'sub [ms]':>8s} {'steps':>7s} "
+             f"{'wall [s]':>8s} {'error':>9s}"]
+    lines += [format_point(p) for p in res["points"]]
+    lines.append("")
+    for target, p in res["best"].items():
+        lines.append(f"cheapest with error <= {target}: " + (
+            "none" if p is None else f"{p['configuration']} {_setting(p)}, max_substep "
+            f"{p['max_substep_s'] * 1e3:g} ms: {p['wall_s']:.3f} s, error {p['error']:.2e}"))
+    lines.append("load average before / after: " + " / ".join(
+        " ".join(f"{v:.2f}" for v in la) for la in res["load_average"]))
+    return "\n".join(lines)
+
+
+# Okabe-Ito colours (distinguishable with the common colour-vision deficiencies), and a
+# marker and dash pattern per configuration so that the lines differ without colour too.
+COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+DASHES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)))
+
+
+def work_precision_figure(res, path):
+    """Error against wall time on log-log axes, one line per configuration and sub-step."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .storage import write_figure
+
+    lines = {}
+    for p in res["points"]:
+        if p["success"] and p["error"]:
+            key = (p["configuration"], p["max_substep_s"])
+            lines.setdefault(key, []).append(p)
+    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    for i, ((config, sub), pts) in enumerate(lines.items()):
+        pts = sorted(pts, key=lambda p: p["wall_s"])
+        label = f"{config} ({ORDER_NAMES.get(pts[0]['extrapolation'], '')})"
+        if len({k[1] for k in lines}) > 1:
+            label += f", sub-step {sub * 1e3:g} ms"
+        ax.loglog([p["wall_s"] for p in pts], [p["error"] for p in pts], label=label,
+                  color=COLOURS[i % len(COLOURS)], marker=MARKERS[i % len(MARKERS)],
+                  linestyle=DASHES[i % len(DASHES)], markersize=5)
+        for p in pts:
+            ax.annotate(_setting(p).split(" ", 1)[1], (p["wall_s"], p["error"]), fontsize=6,
+                        xytext=(3, 3), textcoords="offset points")
+    for target in ERROR_TARGETS:
+        ax.axhline(target, color="0.6", linewidth=0.8, linestyle=":")
+    ax.set_xlabel("wall time of the run [s]")
+    ax.set_ylabel("roll error / peak roll [-]")
+    ax.set_title(f"work-precision: {res['scenario']}, {res['layout']} ({res['stop_time_s']:g} s "
+                 f"simulated; reference {res['reference']['wall_s']:.2f} s)", fontsize=9)
+    ax.grid(True, which="both", linewidth=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    write_figure(path, fig)
+    plt.close(fig)
+    return path
+
+
+def _float_list(text):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConvergenceError(f"expected a comma-separated list of numbers, got {text!r}") from None
+    if not values or not all(v > 0 for v in values):
+        raise ConvergenceError(f"expected positive numbers, got {text!r}")
+    return values
+
+
+def cmd_convergence(args):
+    from . import storage
+    log = (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True)) if not args.quiet else None
+    res = run_convergence(
+        args.scenario, args.suspension,
+        configurations=[c for c in args.masters.split(",") if c.strip()],
+        steps=_float_list(args.steps), tolerances=_float_list(args.tolerances),
+        max_substeps=_float_list(args.max_substeps) if args.max_substeps else (None,),
+        stop_time=args.stop_time, fmu_dir=args.fmu_dir, repeat=args.repeat, log=log)
+    out = Path(args.out)
+    storage.write_json(out / "convergence.json", res)
+    work_precision_figure(res, out / "work_precision.png")
+    print(format_table(res))
+    print(f"results in {out}/ (convergence.json, work_precision.png)")
+    return 0
+
+
+def register(subparsers):
+    """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
+    from .cli import _positive
+    from .run import SUSPENSIONS
+    p = subparsers.add_parser("convergence", help="error against wall time of each master "
+                                                  "(work-precision diagram)")
+    p.add_argument("scenario", help="vehicle scenario (built-in name or .toml file)")
+    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    p.add_argument("--masters", default=",".join(DEFAULT_CONFIGURATIONS),
+                   help="comma-separated ALGORITHM:ORDER configurations "
+                        f"(default {','.join(DEFAULT_CONFIGURATIONS)})")
+    p.add_argument("--steps", default=",".join(f"{H:g}" for H in DEFAULT_STEPS),
+                   help="comma-separated communication steps H [s]")
+    p.add_argument("--tolerances", default=",".join(f"{t:g}" for t in DEFAULT_TOLERANCES),
+                   help="tolerances of the error-controlled masters")
+    p.add_argument("--max-substeps", help="comma-separated values of the pneumatic FMU's "
+                                          "max_substep [s] (default: the scenario's)")
+    p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
+    p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--out", default="results/convergence", help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_convergence)

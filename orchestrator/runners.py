@@ -1,0 +1,166 @@
+"""Every way of producing a result, behind one contract: the runner registries.
+
+A *runner* turns a resolved :class:`RunRequest` into a
+:class:`~pneumaroll.results.SimulationResult` (failures as data: ``success``/``message``) and
+says whether it drives FMUs (``uses_fmus``: a sweep worker then checks out an FMU pair for it).
+
+* :data:`ALGORITHMS`: the runners of a vehicle scenario by algorithm name: the co-simulation
+  masters (``jacobi``, ``gauss-seidel``, the error-controlled ``adaptive``) and the
+  ``monolithic`` scipy reference.
+* :data:`SCENARIO_KINDS`: the runner of each scenario kind: ``vehicle`` (which then picks the
+  algorithm's runner) and the component benches ``airspring-bench`` and ``valve-bench``.
+
+A new master is a :class:`~.masters.CoSimulationMaster` subclass registered here as
+``CoSimulationRunner(TheMaster)``; a new scenario kind is a runner added to
+:data:`SCENARIO_KINDS` (and its name to :data:`.scenarios.KINDS`).
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+from pneumaroll.layout import get_layout
+
+from . import component_benches
+from .adaptive import ErrorControlledMaster
+from .coupling import CoupledFMUs
+from .masters import GaussSeidelMaster, JacobiMaster
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """One resolved run: the scenario (with its step and stop time applied), the layout, the
+    parameter objects and FMU start values, and how to reach the FMUs."""
+
+    scenario: Any
+    layout: str
+    algorithm: str
+    truck_params: Any
+    pneumatic_params: Any
+    truck_start: dict
+    pneumatic_start: dict
+    overrides: dict = field(default_factory=dict)
+    extrapolation: int = 0
+    master_options: dict = field(default_factory=dict)
+    truck_fmu: Optional[Path] = None
+    pneumatics_fmu: Optional[Path] = None
+    fmu_dir: Optional[Path] = None
+    progress: Optional[Callable] = None
+    debug_logging: bool = False
+    system: Any = None
+
+
+class CoSimulationRunner:
+    """Runs a co-simulation master over the truck and pneumatic FMUs."""
+
+    uses_fmus = True
+
+    def __init__(self, master_class):
+        self.master_class = master_class
+
+    @property
+    def controls_step(self):
+        """Whether the master chooses its own steps (its ``step`` is then the largest)."""
+        return getattr(self.master_class, "controls_step", False)
+
+    def run(self, request):
+        from .run import check_parameters, fmu_path
+        system = request.system
+        owned = system is None
+        if owned:
+            truck_path = Path(request.truck_fmu or fmu_path("truck", request.fmu_dir))
+            pneu_path = Path(request.pneumatics_fmu or fmu_path(request.layout, request.fmu_dir))
+            system = CoupledFMUs(truck_path, pneu_path, debug_logging=request.debug_logging)
+        truck_start = dict(request.truck_start)
+        if "F0" not in system.truck.variables and "truck.F0" not in request.overrides:
+            # A swapped-in truck without our F0 parameter: its static load is its own business;
+            # the start-up consistency check then has no number to compare with.
+            truck_start.pop("F0", None)
+            logging.getLogger("pneumaroll.run").warning(
+                "truck FMU %s has no parameter F0: the initial airspring forces are not checked "
+                "against its static load", system.truck.path.name)
+        try:
+            for prefix, instance, start in (("truck", system.truck, truck_start),
+                                            ("pneumatics", system.pneumatics,
+                                             request.pneumatic_start)):
+                check_parameters(prefix, instance, start)
+            master = self.master_class(system, request.scenario, request.scenario.step,
+                                       request.extrapolation, truck_start,
+                                       request.pneumatic_start, progress=request.progress,
+                                       **request.master_options)
+            result = master.run()
+            result.metadata["fmus"] = system.describe()
+        finally:
+            if owned:
+                system.free()
+        return result
+
+
+class MonolithicRunner:
+    """The physics library's scipy reference: truck and network as one ODE, no FMUs."""
+
+    uses_fmus = False
+    controls_step = True  # the integrator chooses its own steps
+
+    def run(self, request):
+        from pneumaroll.reference import simulate_reference
+        sc = request.scenario
+        road = {n[4:]: sc.inputs[n] for n in sc.inputs if n.startswith("z_r_")}
+        result = simulate_reference(get_layout(request.layout), request.pneumatic_params,
+                                    request.truck_params, a_y=sc.input_signal("a_y"), road=road,
+                                    stop_time=sc.stop_time, output_interval=sc.output_interval)
+        result.metadata.pop("state", None)
+        return result
+
+
+class VehicleRunner:
+    """A vehicle scenario: run by the runner of the requested algorithm."""
+
+    def uses_fmus_for(self, algorithm):
+        return ALGORITHMS[algorithm].uses_fmus
+
+    def run(self, request):
+        return ALGORITHMS[request.algorithm].run(request)
+
+
+class ComponentBenchRunner:
+    """A component bench of the physics library (no FMUs, no master)."""
+
+    uses_fmus = False
+
+    def __init__(self, function):
+        self.function = function
+
+    def uses_fmus_for(self, algorithm):
+        return False
+
+    def run(self, request):
+        return self.function(request.scenario, request.pneumatic_params)
+
+
+ALGORITHMS = {
+    "jacobi": CoSimulationRunner(JacobiMaster),
+    "gauss-seidel": CoSimulationRunner(GaussSeidelMaster),
+    "adaptive": CoSimulationRunner(ErrorControlledMaster),
+    "monolithic": MonolithicRunner(),
+}
+"""Runners of a vehicle scenario by algorithm name."""
+
+SCENARIO_KINDS = {
+    "vehicle": VehicleRunner(),
+    "airspring-bench": ComponentBenchRunner(component_benches.airspring_bench_scenario),
+    "valve-bench": ComponentBenchRunner(component_benches.valve_bench_scenario),
+}
+"""Runners by scenario kind."""
+
+
+def co_simulation_algorithms():
+    """Names of the algorithms that are FMU co-simulation masters."""
+    return [name for name, runner in ALGORITHMS.items() if isinstance(runner, CoSimulationRunner)]
+
+
+def uses_fmus(scenario, algorithm):
+    """Whether running ``scenario`` with ``algorithm`` needs the FMUs."""
+    return SCENARIO_KINDS[scenario.kind].uses_fmus_for(algorithm)
