@@ -192,8 +192,8 @@ def _user_errors():
         extra = (SweepError,)
     except ImportError:
         extra = ()
-    return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError) + extra
+    return (UserError, CLIError, ScenarioError, ParameterError, LayoutError, QuantityError,
+            RunError, FMUError, MasterError) + extra
 
 
 def main(argv=None):

@@ -1,0 +1,223 @@
+"""Accuracy per cost: the quadratic extrapolation, the error-controlled master with rollback,
+and the convergence study."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pneumaroll.orchestrator.adaptive import ErrorControlledMaster
+from pneumaroll.orchestrator.cli import main
+from pneumaroll.orchestrator.coupling import CoupledFMUs
+from pneumaroll.orchestrator.extrapolation import (force_step_mean, force_step_mean_nonuniform,
+                                                   input_step_mean)
+from pneumaroll.orchestrator.parameters import resolve
+from pneumaroll.orchestrator.run import fmu_path, run
+from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_KINDS
+from pneumaroll.orchestrator.scenarios import KINDS, from_dict, load
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus):
+    return next(iter(fmus.values())).parent
+
+
+# ---------------------------------------------------------------------------- formulas
+def _quadratic(t):
+    return 3.0 - 2.0 * t + 5.0 * t * t
+
+
+def _mean_quadratic(a, b):
+    """Exact mean of :func:`_quadratic` over [a, b]."""
+    def primitive(t):
+        return 3.0 * t - t * t + 5.0 * t ** 3 / 3.0
+    return (primitive(b) - primitive(a)) / (b - a)
+
+
+def test_quadratic_step_mean_is_exact_for_a_parabola():
+    H = 0.01
+    t = 0.3
+    F = [[_quadratic(t - j * H)] for j in range(3)]
+    got = force_step_mean(F[0], F[1], F[2], 2)[0]
+    assert got == pytest.approx(_mean_quadratic(t, t + H), rel=1e-13)
+    # The linear one is exact only for a line: for the parabola it misses by 5/12 of the
+    # second difference (10 H^2 here).
+    linear = force_step_mean(F[0], F[1], None, 1)[0]
+    assert linear - got == pytest.approx(-5.0 / 12.0 * 10.0 * H * H, rel=1e-9)
+
+
+def test_nonuniform_step_mean_is_exact_for_a_parabola_and_equals_the_uniform_one():
+    times = (1.0, 0.996, 0.99)  # spacings 4 ms and 6 ms, next step 2 ms
+    F = tuple([_quadratic(t)] for t in times)
+    got = force_step_mean_nonuniform(times, F, 0.002, 2)[0]
+    assert got == pytest.approx(_mean_quadratic(1.0, 1.002), rel=1e-12)
+    H = 0.005
+    uniform = tuple([_quadratic(1.0 - j * H), 2.0 * j] for j in range(3))
+    assert force_step_mean_nonuniform((1.0, 1.0 - H, 1.0 - 2 * H), uniform, H, 2) == \
+        pytest.approx(force_step_mean(*uniform, 2), rel=1e-13)
+    # Too short a history lowers the order: hold, then linear.
+    assert force_step_mean_nonuniform((1.0,), ([4.0], None, None), H, 2) == [4.0]
+
+
+def test_simpson_input_mean_is_exact_for_a_cubic():
+    def cubic(t):
+        return t ** 3 - t
+    assert input_step_mean(cubic, 0.5, 0.2, 2) == pytest.approx(
+        ((0.7 ** 4 - 0.5 ** 4) / 4 - (0.7 ** 2 - 0.5 ** 2) / 2) / 0.2, rel=1e-13)
+    assert input_step_mean(cubic, 0.5, 0.2, 0) == cubic(0.5)
+
+
+# ---------------------------------------------------------------------------- registry
+def test_every_scenario_kind_and_algorithm_has_a_runner():
+    assert set(SCENARIO_KINDS) == set(KINDS)
+    assert {"jacobi", "gauss-seidel", "adaptive", "monolithic"} <= set(ALGORITHMS)
+    for kind, runner in SCENARIO_KINDS.items():
+        for name in ALGORITHMS:
+            # Only vehicle scenarios with a co-simulation master load FMUs.
+            assert runner.uses_fmus_for(name) == (kind == "vehicle" and name != "monolithic")
+
+
+# ---------------------------------------------------------------------------- order
+SMOOTH = {"name": "smooth", "stop_time": 4.0, "output_interval": 0.04,
+          "inputs": {"a_y": {"type": "sine", "amplitude": "-0.15 g", "frequency": 0.5,
+                             "t_start": 0.0, "periods": 10}}}
+
+
+@pytest.fixture(scope="module")
+def smooth_errors(fmu_dir):
+    """Roll errors of Jacobi with linear and quadratic extrapolation over H = 8, 4, 2 ms on a
+    smooth input (a sine from t = 0), against the monolithic reference."""
+    sc = from_dict(SMOOTH)
+    ref = run(sc, "oe", algorithm="monolithic")["truck.roll"]
+    peak = np.max(np.abs(ref))
+    out = {}
+    for order in (1, 2):
+        out[order] = []
+        for H in (8e-3, 4e-3, 2e-3):
+            r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=order, fmu_dir=fmu_dir)
+            assert r.success, r.message
+            out[order].append(np.max(np.abs(r["truck.roll"] - ref)) / peak)
+    return out
+
+
+def test_quadratic_extrapolation_is_second_order_and_more_accurate_than_linear(smooth_errors):
+    quad, lin = smooth_errors[2], smooth_errors[1]
+    orders = [math.log2(quad[i] / quad[i + 1]) for i in range(len(quad) - 1)]
+    # Order 2, not 3: the truck FMU holds its inputs over a step (zero-order hold), and the
+    # pneumatic FMU moves the springs along a straight line; both interfaces bound the
+    # coupling at second order whatever the force extrapolation (see docs/performance.md).
+    for order in orders:
+        assert order == pytest.approx(2.0, abs=0.2)
+    for q, l in zip(quad, lin):
+        assert q < 0.7 * l
+
+
+# ---------------------------------------------------------------------------- adaptive
+@pytest.mark.parametrize("layout", ["oe", "balanced"])
+def test_error_controlled_master_meets_its_tolerance_on_cornering(layout, fmu_dir):
+    sc = load("cornering")
+    reference = run(sc, layout, algorithm="monolithic")
+    ref, run_time = reference["truck.roll"], reference.time
+    peak = np.max(np.abs(ref))
+    results = {}
+    for tol in (1e-3, 1e-4):
+        r = run(sc, layout, algorithm="adaptive", step=0.01, extrapolation=2, fmu_dir=fmu_dir,
+                master_options={"tolerance": tol})
+        assert r.success, r.message
+        assert np.array_equal(r.time, run_time)
+        error = np.max(np.abs(r["truck.roll"] - ref)) / peak
+        assert error <= tol
+        results[tol] = r.metadata
+    # A tighter tolerance costs more steps; the controller really varied the step.
+    assert results[1e-4]["communication_steps"] > results[1e-3]["communication_steps"]
+    assert results[1e-4]["communication_steps"] > 15.0 / 0.01
+
+
+def _master(fmu_dir, layout="oe"):
+    sc = load("cornering")
+    system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
+    _, _, truck_start, pneu_start = resolve(layout, dict(sc.parameters))
+    master = ErrorControlledMaster(system, sc, 0.01, 2, truck_start, pneu_start, tolerance=1e-4)
+    master.recording = True
+    master.initialise()
+    return master
+
+
+def _advance(master, t, steps, H):
+    for _ in range(steps):
+        master.attempt(t, H)
+        t += H
+    return t
+
+
+def test_rejected_step_leaves_no_trace(fmu_dir):
+    """A step tried, rejected and rolled back, then the accepted one, gives bit for bit what
+    taking the accepted step directly gives (FMU states and the master's own signals)."""
+    outputs = {}
+    for variant in ("direct", "rollback", "fmus only"):
+        master = _master(fmu_dir)
+        try:
+            t = _advance(master, 0.0, 250, 0.01)  # into the ramp of a_y at 2 s
+            master._save()
+            if variant != "direct":
+                signals = master._saved
+                master.attempt(t, 0.01)
+                master._restore(t)
+                if variant == "fmus only":  # undo the master's part of the rollback
+                    master._saved = signals
+                    master.F_now, master.F_prev = master.F_prev, master.F_now
+            _advance(master, t, 8, 0.0025)
+            outputs[variant] = (master.y_truck, master.y_pneu, master.F_now, master.F_prev,
+                                master.F_prev2, master._times)
+        finally:
+            master._free_states()
+            master.system.free()
+    assert outputs["rollback"] == outputs["direct"]
+    # The check can fail: a rollback that left the master's signals wrong shows.
+    assert outputs["fmus only"] != outputs["direct"]
+
+
+def test_adaptive_master_refuses_a_largest_step_beyond_the_output_interval(
+        fmu_dir, tmp_path, capsys):
+    assert main(["run", "cornering", "--suspension", "oe", "--algorithm", "adaptive", "--step",
+                 "0.02", "--fmu-dir", str(fmu_dir), "--quiet", "--out", str(tmp_path)]) == 2
+    assert "must divide the output interval" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- the study
+def test_convergence_command_writes_table_json_and_figure(tmp_path, fmu_dir, capsys):
+    out = tmp_path / "conv"
+    code = main(["convergence", "cornering", "--suspension", "oe", "--masters", "jacobi:1",
+                 "--steps", "0.0025,0.005", "--stop-time", "3", "--fmu-dir", str(fmu_dir),
+                 "--out", str(out), "--quiet"])
+    assert code == 0
+    res = json.loads((out / "convergence.json").read_text())
+    assert (out / "work_precision.png").stat().st_size > 10000
+    pts = {p["step_s"]: p for p in res["points"]}
+    assert set(pts) == {0.0025, 0.005}
+    # Second order: halving H quarters the error (to within the order tolerance).
+    assert math.log2(pts[0.005]["error"] / pts[0.0025]["error"]) == pytest.approx(2.0, abs=0.3)
+    # The error is the one a plain run gives against the reference.
+    sc = load("cornering").replace(stop_time=3.0)
+    ref = run(sc, "oe", algorithm="monolithic")["truck.roll"]
+    r = run(sc, "oe", algorithm="jacobi", step=0.0025, extrapolation=1, fmu_dir=fmu_dir)
+    assert pts[0.0025]["error"] == pytest.approx(np.max(np.abs(r["truck.roll"] - ref))
+                                                / np.max(np.abs(ref)), rel=1e-12)
+    assert pts[0.0025]["wall_s"] > 0 and pts[0.0025]["communication_steps"] == 1200
+    assert "jacobi:1" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["cornering", "--suspension", "oe", "--masters", "jacobbi:1"], "unknown master 'jacobbi'"),
+    (["cornering", "--suspension", "oe", "--masters", "monolithic"], "measured against"),
+    (["cornering", "--suspension", "oe", "--masters", "jacobi:3"], "extrapolation order"),
+    (["cornering", "--suspension", "oe", "--steps", "0.003"], "does not divide"),
+    (["cornering", "--suspension", "oe", "--steps", "0.02"], "longer than the output interval"),
+    (["cornering", "--suspension", "oe", "--steps", "a,b"], "comma-separated list"),
+    (["valve-bench", "--suspension", "oe"], "needs a vehicle scenario"),
+])
+def test_convergence_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, capsys):
+    assert main(["convergence"] + argv + ["--out", str(tmp_path / "x"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x").exists()
