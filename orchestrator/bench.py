@@ -9,7 +9,10 @@ In one process, back to back on the same machine:
 3. per layout, the *floor*: the same master loop over two trivial pythonfmu FMUs with the same
    Real inputs and outputs that do no arithmetic (:mod:`.floor`, built by the bench itself);
 4. per layout, the monolithic reference (scipy Radau) on the same scenario;
-5. peak resident memory of the process.
+5. per layout, the accuracy-per-cost figures (:mod:`.accuracy_goals`): the default master
+   configuration and the error-controlled master at tolerance 1e-6, each with its error
+   against the reference, its wall time and its speed-up over the 1 ms Jacobi run;
+6. peak resident memory of the process.
 
 Ratios are only meaningful within one run: the floor is measured on the same machine, in the
 same process, minutes apart from the co-simulation.
@@ -25,6 +28,10 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
                      "roll_error_rel", "cosim_cpu_s", "floor_cpu_s"},
         "balanced": {... same keys ...}
       },
+        "accuracy": {"oe": {"default": {...}, "tight": {...}}, "balanced": {...}},
+        # per layout and goal (:mod:`.accuracy_goals`): "configuration", "wall_s", "cpu_s",
+        # "roll_error_rel", "goal_error", "goal_wall_s", "error_met", "wall_met",
+        # "realtime_factor", "speedup_vs_1ms", "speedup_vs_monolithic"
       # worst case over the layouts:
       "cosim_wall_s": max, "floor_wall_s": min, "floor_ratio": max,
       "realtime_factor": min, "monolithic_wall_s": max,
@@ -55,6 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
 from .coupling import CoupledFMUs
 from .floor import build_floor_fmu
 from .fmu import FMUInstance, cleanup_extracted, extract_once
@@ -69,7 +77,8 @@ LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
 """Keys of each per-layout entry of the result."""
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
-            "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts")
+            "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts",
+            "accuracy")
 """Top-level keys every result has (see the module docstring for the rest)."""
 
 
@@ -170,8 +179,9 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
         See the module docstring.
     """
     say = log or (lambda message: None)
-    sc = load(scenario) if isinstance(scenario, str) else scenario
-    sc = sc.replace(step=step, stop_time=stop_time or sc.stop_time)
+    base = load(scenario) if isinstance(scenario, str) else scenario
+    base = base.replace(stop_time=stop_time or base.stop_time)  # the goals use its own step
+    sc = base.replace(step=step)
     n_steps = int(round(sc.stop_time / step))
     work = Path(work_dir) if work_dir is not None else Path("build/bench")
     paths = {"truck": fmu_path("truck", fmu_dir)}
@@ -187,25 +197,38 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
     floor = {"truck": build_floor_fmu("truck", paths["truck"], work)}
     floor.update({lay: build_floor_fmu(lay, paths[lay], work) for lay in layouts})
 
-    entries = {}
+    entries, accuracy = {}, {}
     for lay in layouts:
         _, _, truck_start, pneu_start = resolve(lay, dict(sc.parameters))
         cosim = floor_s = mono = cosim_cpu = floor_cpu = None
-        for _ in range(max(1, int(repeat))):
-            say(f"{lay}: co-simulation")
-            wall, cpu, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
-                                              pneu_start)
-            cosim = wall if cosim is None else min(cosim, wall)
-            cosim_cpu = cpu if cosim_cpu is None else min(cosim_cpu, cpu)
-            say(f"{lay}: floor")
-            wall, cpu, _ = _timed_master(floor["truck"], floor[lay], sc, step)
-            floor_s = wall if floor_s is None else min(floor_s, wall)
-            floor_cpu = cpu if floor_cpu is None else min(floor_cpu, cpu)
-            say(f"{lay}: monolithic reference")
-            t0 = time.perf_counter()
-            ref = run(sc, lay, algorithm="monolithic")
-            wall = time.perf_counter() - t0
-            mono = wall if mono is None else min(mono, wall)
+        goal_runs = {}
+        goal_system = CoupledFMUs(paths["truck"], paths[lay])
+        try:
+            for _ in range(max(1, int(repeat))):
+                for goal in GOALS:
+                    say(f"{lay}: {goal.name} configuration ({goal.label})")
+                    wall, cpu, goal_result = time_goal(goal, base, lay, goal_system)
+                    best = goal_runs.get(goal.name)
+                    goal_runs[goal.name] = (min(wall, best[0]) if best else wall,
+                                            min(cpu, best[1]) if best else cpu, goal_result)
+                say(f"{lay}: co-simulation")
+                wall, cpu, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
+                                                  pneu_start)
+                cosim = wall if cosim is None else min(cosim, wall)
+                cosim_cpu = cpu if cosim_cpu is None else min(cosim_cpu, cpu)
+                say(f"{lay}: floor")
+                wall, cpu, _ = _timed_master(floor["truck"], floor[lay], sc, step)
+                floor_s = wall if floor_s is None else min(floor_s, wall)
+                floor_cpu = cpu if floor_cpu is None else min(floor_cpu, cpu)
+                say(f"{lay}: monolithic reference")
+                t0 = time.perf_counter()
+                ref = run(sc, lay, algorithm="monolithic")
+                wall = time.perf_counter() - t0
+                mono = wall if mono is None else min(mono, wall)
+        finally:
+            goal_system.free()
+        accuracy[lay] = {goal.name: goal_entry(goal, *goal_runs[goal.name], ref, sc.stop_time,
+                                               cosim, mono) for goal in GOALS}
         peak = float(np.max(np.abs(ref["truck.roll"])))
         err = float(np.max(np.abs(result["truck.roll"] - ref["truck.roll"])))
         entries[lay] = {
@@ -218,6 +241,7 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIO
     return {
         "scenario": sc.name, "algorithm": "jacobi", "step_s": step, "simulated_s": sc.stop_time,
         "steps": n_steps, "repeat": max(1, int(repeat)), "layouts": entries,
+        "accuracy": accuracy,
         "cosim_wall_s": max(e["cosim_wall_s"] for e in values),
         "floor_wall_s": min(e["floor_wall_s"] for e in values),
         "floor_ratio": max(e["floor_ratio"] for e in values),
@@ -255,6 +279,7 @@ def format_table(res):
               "load average before / after: " + " / ".join(
                   " ".join(f"{v:.2f}" for v in la) for la in res["load_average"]),
               "versions: " + ", ".join(f"{k} {v}" for k, v in res["versions"].items())]
+    lines += format_goals(res["accuracy"])
     return "\n".join(lines)
 
 

@@ -134,7 +134,7 @@ def cmd_compare(args):
 
 def build_parser():
     from .run import SUSPENSIONS
-    from .runners import ALGORITHMS
+    from .runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -147,7 +147,8 @@ def build_parser():
     p.set_defaults(func=cmd_scenarios)
 
     def common(p):
-        p.add_argument("--algorithm", default="jacobi", choices=list(ALGORITHMS))
+        p.add_argument("--algorithm", default=DEFAULT_ALGORITHM, choices=list(ALGORITHMS),
+                       help=f"master or reference (default {DEFAULT_ALGORITHM})")
         p.add_argument("--step", type=_positive, help="communication step H [s] (default: the scenario's)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
@@ -158,8 +159,9 @@ def build_parser():
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
     p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
     p.add_argument("--stop-time", type=_positive)
-    p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1, 2),
-                   help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic)")
+    p.add_argument("--extrapolation", type=int, default=DEFAULT_EXTRAPOLATION, choices=(0, 1, 2),
+                   help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
+                        f"default {DEFAULT_EXTRAPOLATION})")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")

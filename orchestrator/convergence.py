@@ -20,14 +20,16 @@ JSON shape (:func:`run_convergence`)::
     {"scenario", "layout", "stop_time_s", "repeat",
      "reference": {"wall_s", "peak_roll_rad"},
      "points": [{"configuration", "algorithm", "extrapolation", "step_s", "tolerance",
-                 "max_substep_s", "wall_s", "error", "success", "message",
+                 "max_substep_s", "wall_s", "cpu_s", "error", "success", "message",
                  "communication_steps", "rejected_steps"}, ...],
      "best": {"<tolerance>": point or null, ...},
      "cpu", "load_average", "versions"}
 
-``best`` names, for each error target, the cheapest point that met it.  Wall times on a
-shared machine are noisy: ``--repeat`` keeps the fastest of several runs of each point, and
-ratios between points of one study are more trustworthy than absolute times.
+``best`` names, for each error target, the cheapest point (least wall time) that met it.
+Wall times on a shared machine are noisy: ``--repeat`` keeps the fastest of several runs of
+each point, ratios between points of one study are more trustworthy than absolute times, and
+``cpu_s`` (the process's CPU time over the run: the FMUs run in this process) is less
+disturbed by other processes than the wall time.
 """
 from __future__ import annotations
 
@@ -187,22 +189,23 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
         for config, H, tol, max_substep in _points(configs, steps, tolerances, max_substeps):
             overrides = {} if max_substep is None else {"pneumatics.max_substep": max_substep}
             options = {} if tol is None else {"tolerance": tol}
-            best = None
+            best = best_cpu = None
             for _ in range(max(1, int(repeat))):
                 system.truck.reset()
                 system.pneumatics.reset()
-                t0 = time.perf_counter()
+                c0, t0 = time.process_time(), time.perf_counter()
                 result = run(sc, layout, algorithm=config.algorithm, step=H,
                              extrapolation=config.extrapolation, overrides=overrides,
                              master_options=options, system=system)
-                wall = time.perf_counter() - t0
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 best = wall if best is None else min(best, wall)
+                best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
             meta = result.metadata
             point = {"configuration": config.label, "algorithm": config.algorithm,
                      "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
                      "max_substep_s": max_substep if max_substep is not None else
                      meta["parameters"]["pneumatics"].get("max_substep"),
-                     "wall_s": best, "error": roll_error(result, reference) if result.success
+                     "wall_s": best, "cpu_s": best_cpu, "error": roll_error(result, reference) if result.success
                      else None, "success": result.success, "message": result.message,
                      "communication_steps": meta.get("communication_steps",
                                                      int(round(sc.stop_time / H))),
@@ -234,7 +237,7 @@ def format_point(point):
     error = f"{point['error']:.2e}" if point["error"] is not None else "failed"
     return (f"{point['configuration']:16s} {_setting(point):>12s} "
             f"{point['max_substep_s'] * 1e3:8.3g} {point['communication_steps']:7d} "
-            f"{point['wall_s']:8.3f} {error:>9s}")
+            f"{point['wall_s']:8.3f} {point['cpu_s']:8.3f} {error:>9s}")
 
 
 def format_table(res):
@@ -243,7 +246,7 @@ def format_table(res):
              f"{res['stop_time_s']:g} s; error = max |roll - reference| / peak reference roll",
              f"monolithic reference: {res['reference']['wall_s']:.3f} s wall", "",
              f"{'configuration':16s} {'setting':>12s} {'sub [ms]':>8s} {'steps':>7s} "
-             f"{'wall [s]':>8s} {'error':>9s}"]
+             f"{'wall [s]':>8s} {'cpu [s]':>8s} {'error':>9s}"]
     lines += [format_point(p) for p in res["points"]]
     lines.append("")
     for target, p in res["best"].items():

@@ -15,7 +15,8 @@ from pneumaroll import __version__ as physics_version
 from pneumaroll.naming import did_you_mean
 
 from .parameters import resolve
-from .runners import ALGORITHMS, SCENARIO_KINDS, RunRequest
+from .runners import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_KINDS,
+                      RunRequest)
 from .scenarios import Scenario, load
 from pneumaroll.errors import UserError
 
@@ -66,8 +67,8 @@ def versions():
     return out
 
 
-def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
-        overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
+def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
+        overrides=None, extrapolation=DEFAULT_EXTRAPOLATION, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
@@ -84,7 +85,8 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     overrides : dict, optional
         Parameters by dotted name (``{"truck.r_phi": 1.2}``), merged over the scenario's.
     extrapolation : {0, 1, 2}
-        Input extrapolation order of the co-simulation masters.
+        Input extrapolation order of the co-simulation masters (0 hold, 1 linear, 2
+        quadratic).
     truck_fmu, pneumatics_fmu : path, optional
         Use these FMUs instead of the built ones (checked for the coupling interface).
     system : CoupledFMUs, optional

@@ -156,6 +156,13 @@ SCENARIO_KINDS = {
 """Runners by scenario kind."""
 
 
+DEFAULT_ALGORITHM = "jacobi"
+DEFAULT_EXTRAPOLATION = 2
+"""The default master configuration of ``run()``, the CLI and sweeps: the cheapest found by
+``pneumaroll convergence`` to keep the roll error within 1e-4 of the peak on cornering and
+s-turn for both layouts, with the built-in scenarios' steps (docs/performance.md)."""
+
+
 def co_simulation_algorithms():
     """Names of the algorithms that are FMU co-simulation masters."""
     return [name for name, runner in ALGORITHMS.items() if isinstance(runner, CoSimulationRunner)]

@@ -71,3 +71,18 @@ def test_floor_fmus_copy_the_interface_under_unique_names(result, fmus):
             "balanced": "PneumaticSuspensionBalanced"}
     for kind, path in by_kind.items():
         assert interface(path) == interface(fmus[real[kind]])
+
+
+def test_accuracy_per_cost_figures(result):
+    from pneumaroll.orchestrator.accuracy_goals import GOAL_KEYS, GOALS
+    res, _ = result
+    assert set(res["accuracy"]) == {"oe", "balanced"}
+    for layout, goals in res["accuracy"].items():
+        assert set(goals) == {g.name for g in GOALS}
+        cosim = res["layouts"][layout]["cosim_wall_s"]
+        for name, entry in goals.items():
+            assert set(entry) == set(GOAL_KEYS)
+            assert _positive(entry["wall_s"]) and entry["roll_error_rel"] >= 0.0
+            assert entry["error_met"] == (entry["roll_error_rel"] <= entry["goal_error"])
+            assert entry["wall_met"] == (entry["wall_s"] <= entry["goal_wall_s"])
+            assert entry["speedup_vs_1ms"] == pytest.approx(cosim / entry["wall_s"])

@@ -23,7 +23,7 @@ def references():
 @pytest.mark.parametrize("layout", ["oe", "balanced"])
 def test_jacobi_hold_at_1ms_matches_reference(layout, references, fmu_dir):
     ref = references[layout]
-    co = run("cornering", layout, algorithm="jacobi", step=1e-3, fmu_dir=fmu_dir)
+    co = run("cornering", layout, algorithm="jacobi", step=1e-3, extrapolation=0, fmu_dir=fmu_dir)
     assert co.success, co.message
     assert np.array_equal(co.time, ref.time)
     peak = np.max(np.abs(ref["truck.roll"]))

@@ -4,7 +4,7 @@ A spec names a scenario, the layouts and the parameters to vary by dotted name::
 
     scenario = "cornering"              # built-in name or scenario file
     suspensions = ["oe", "balanced"]    # default: both
-    algorithm = "jacobi"                # default jacobi
+    algorithm = "jacobi"                # default: runners.DEFAULT_ALGORITHM
     step = 0.001                        # default: the scenario's
     stop_time = 15.0                    # default: the scenario's
     time_limit = 600                    # per case, wall seconds (default 1800)
@@ -47,7 +47,8 @@ import numpy as np
 from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 
-from ..runners import ALGORITHMS
+from ..extrapolation import EXTRAPOLATION_ORDERS
+from ..runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
 from ..parameters import resolve, split_overrides
 from ..quantities import QuantityError, quantity
 from ..run import SUSPENSIONS
@@ -301,7 +302,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     for s in suspensions:
         if s not in SUSPENSIONS:
             raise _err(f"{where}: suspensions", f"unknown suspension {s!r}{_suggest(s, SUSPENSIONS)}")
-    algorithm = doc.get("algorithm", "jacobi")
+    algorithm = doc.get("algorithm", DEFAULT_ALGORITHM)
     if algorithm not in ALGORITHMS:
         raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
     try:
@@ -314,9 +315,10 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         raise _err(f"{where}: step", "must be > 0 and not beyond stop_time")
     if not time_limit > 0:
         raise _err(f"{where}: time_limit", "must be > 0")
-    extrapolation = doc.get("extrapolation", 0)
-    if extrapolation not in (0, 1):
-        raise _err(f"{where}: extrapolation", "must be 0 or 1")
+    extrapolation = doc.get("extrapolation", DEFAULT_EXTRAPOLATION)
+    if extrapolation not in EXTRAPOLATION_ORDERS:
+        raise _err(f"{where}: extrapolation",
+                   f"must be one of {', '.join(map(str, EXTRAPOLATION_ORDERS))}")
     figures = tuple(doc.get("figures", DEFAULT_FIGURES))
     known = key_figure_names()
     for f in figures:
