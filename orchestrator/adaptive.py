@@ -39,6 +39,11 @@ from .masters import CoSimulationMaster, MasterError
 STROKE_SCALE = 0.1
 """Scale of the compression defect [m] (the order of the airsprings' stroke)."""
 
+DEFAULT_TOLERANCE = 3e-4
+"""Default tolerance: measured with ``pneumaroll convergence`` (docs/performance.md), it keeps
+the roll error of cornering and s-turn at 1.5e-5 to 3.5e-5 of the peak roll for both layouts,
+a factor of 3 inside the 1e-4 that the default configuration must meet."""
+
 
 class ErrorControlledMaster(CoSimulationMaster):
     """Variable-step Jacobi master with a PI step controller and rollback.
@@ -50,7 +55,8 @@ class ErrorControlledMaster(CoSimulationMaster):
     step : float
         Largest communication step ``H_max`` [s]; it must divide the output interval.
     tolerance : float
-        Accepted weighted defect per step (see the module docstring); default 1e-4.
+        Accepted weighted defect per step (see the module docstring); default
+        :data:`DEFAULT_TOLERANCE`.
     levels : int
         Number of halvings of ``H_max`` the controller may use (default 6: down to
         ``H_max / 64``).
@@ -62,7 +68,8 @@ class ErrorControlledMaster(CoSimulationMaster):
     GROW_MAX, SHRINK_MIN = 2.0, 0.2
 
     def __init__(self, system, scenario, step, extrapolation=2, truck_parameters=None,
-                 pneumatic_parameters=None, stop_time=None, progress=None, tolerance=1e-4,
+                 pneumatic_parameters=None, stop_time=None, progress=None,
+                 tolerance=DEFAULT_TOLERANCE,
                  levels=6):
         super().__init__(system, scenario, step, extrapolation, truck_parameters,
                          pneumatic_parameters, stop_time, progress)
@@ -198,7 +205,8 @@ class ErrorControlledMaster(CoSimulationMaster):
             return
         self._states = None
         for inst, state in zip((self.system.truck, self.system.pneumatics), states):
-            if state is not None:
+            # After fmi2Fatal only fmi2FreeInstance is allowed (the instance's owner calls it).
+            if state is not None and not inst._fatal:
                 try:
                     inst.free_state(state)
                 except FMUError:

@@ -67,6 +67,10 @@ def _positive(text):
     return value
 
 
+def _master_options(args):
+    return {} if args.tolerance is None else {"tolerance": args.tolerance}
+
+
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
@@ -105,7 +109,8 @@ def cmd_run(args):
                      stop_time=args.stop_time, overrides=_parse_sets(args.set),
                      extrapolation=args.extrapolation, fmu_dir=args.fmu_dir,
                      truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
-                     progress=bar.update_to if bar else None, debug_logging=args.debug)
+                     progress=bar.update_to if bar else None, debug_logging=args.debug,
+                     master_options=_master_options(args))
     finally:
         if bar:
             bar.close()
@@ -122,6 +127,7 @@ def cmd_run(args):
 def cmd_compare(args):
     from .compare import compare
     out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
+                  master_options=_master_options(args),
                   overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
                   progress_factory=_progress_factory(args.quiet),
                   log=lambda m: print(m, file=sys.stderr))
@@ -134,6 +140,7 @@ def cmd_compare(args):
 
 def build_parser():
     from .run import SUSPENSIONS
+    from .adaptive import DEFAULT_TOLERANCE
     from .runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
@@ -149,7 +156,11 @@ def build_parser():
     def common(p):
         p.add_argument("--algorithm", default=DEFAULT_ALGORITHM, choices=list(ALGORITHMS),
                        help=f"master or reference (default {DEFAULT_ALGORITHM})")
-        p.add_argument("--step", type=_positive, help="communication step H [s] (default: the scenario's)")
+        p.add_argument("--step", type=_positive, help="communication step H [s], the largest one "
+                       "for the adaptive master (default: the scenario's)")
+        p.add_argument("--tolerance", type=_positive,
+                       help="tolerance of the adaptive master (default "
+                            f"{DEFAULT_TOLERANCE:g}; see docs/performance.md)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")

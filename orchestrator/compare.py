@@ -8,6 +8,7 @@ from . import plots, storage
 from .conclusions import evaluate
 from .output import write_run
 from .run import run
+from .runners import DEFAULT_ALGORITHM
 from .scenarios import load
 
 TABLE_FIGURES = [
@@ -52,9 +53,12 @@ def report(verdicts, summaries, settings):
     return "\n".join(lines)
 
 
-def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, fmu_dir=None,
-            progress_factory=None, log=print):
+def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
+            fmu_dir=None, progress_factory=None, log=print, master_options=None):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
+
+    ``algorithm``, ``step``, ``overrides`` and ``master_options`` are passed to
+    :func:`.run.run` for every run.
 
     Returns
     -------
@@ -71,7 +75,8 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
             progress = progress_factory(f"{scenario.name} {layout}", scenario.stop_time) if progress_factory else None
             try:
                 result = run(scenario, layout, algorithm=algorithm, step=step, overrides=overrides,
-                             fmu_dir=fmu_dir, progress=progress.update_to if progress else None)
+                             fmu_dir=fmu_dir, progress=progress.update_to if progress else None,
+                             master_options=master_options)
             finally:
                 if progress:
                     progress.close()

@@ -17,7 +17,7 @@ The result is printed as a table, written as ``convergence.json`` (atomically) a
 
 JSON shape (:func:`run_convergence`)::
 
-    {"scenario", "layout", "stop_time_s", "repeat",
+    {"scenario", "layout", "stop_time_s", "repeat", "clock",
      "reference": {"wall_s", "peak_roll_rad"},
      "points": [{"configuration", "algorithm", "extrapolation", "step_s", "tolerance",
                  "max_substep_s", "wall_s", "cpu_s", "error", "success", "message",
@@ -121,7 +121,7 @@ def _points(configurations, steps, tolerances, max_substeps):
 
 def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CONFIGURATIONS,
                     steps=DEFAULT_STEPS, tolerances=DEFAULT_TOLERANCES, max_substeps=(None,),
-                    stop_time=None, fmu_dir=None, repeat=1, log=None):
+                    stop_time=None, fmu_dir=None, repeat=1, clock="wall", log=None):
     """Run the convergence study; see the module docstring for the result.
 
     Parameters
@@ -143,6 +143,9 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     fmu_dir : path-like, optional
     repeat : int
         Keep the fastest of ``repeat`` runs of each point.
+    clock : {"wall", "cpu"}
+        The cost by which ``best`` picks (and the figure plots): wall time, or the CPU time
+        of this process (less disturbed by other processes on a shared machine).
     log : callable, optional
         Called with one line per run.
     """
@@ -215,16 +218,21 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     finally:
         system.free()
     return {"scenario": sc.name, "layout": layout, "stop_time_s": sc.stop_time,
-            "repeat": max(1, int(repeat)), "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
-            "points": points, "best": {f"{e:g}": cheapest(points, e) for e in ERROR_TARGETS},
+            "repeat": max(1, int(repeat)), "clock": clock, "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
+            "points": points,
+            "best": {f"{e:g}": cheapest(points, e, clock) for e in ERROR_TARGETS},
             "cpu": cpu_info(), "load_average": [load_before, list(os.getloadavg())],
             "versions": versions()}
 
 
-def cheapest(points, target):
-    """The point of least wall time whose error is at most ``target`` (None if none is)."""
+CLOCKS = {"wall": "wall_s", "cpu": "cpu_s"}
+"""What "cost" means: wall time of the run, or this process's CPU time over it."""
+
+
+def cheapest(points, target, clock="wall"):
+    """The point of least cost whose error is at most ``target`` (None if none is)."""
     ok = [p for p in points if p["success"] and p["error"] is not None and p["error"] <= target]
-    return min(ok, key=lambda p: p["wall_s"]) if ok else None
+    return min(ok, key=lambda p: p[CLOCKS[clock]]) if ok else None
 
 
 def _setting(point):
@@ -252,7 +260,8 @@ def format_table(res):
     for target, p in res["best"].items():
         lines.append(f"cheapest with error <= {target}: " + (
             "none" if p is None else f"{p['configuration']} {_setting(p)}, max_substep "
-            f"{p['max_substep_s'] * 1e3:g} ms: {p['wall_s']:.3f} s, error {p['error']:.2e}"))
+            f"{p['max_substep_s'] * 1e3:g} ms: {p['wall_s']:.3f} s wall, {p['cpu_s']:.3f} s CPU, "
+            f"error {p['error']:.2e}"))
     lines.append("load average before / after: " + " / ".join(
         " ".join(f"{v:.2f}" for v in la) for la in res["load_average"]))
     return "\n".join(lines)
@@ -278,21 +287,23 @@ def work_precision_figure(res, path):
         if p["success"] and p["error"]:
             key = (p["configuration"], p["max_substep_s"])
             lines.setdefault(key, []).append(p)
+    cost = CLOCKS[res.get("clock", "wall")]
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
     for i, ((config, sub), pts) in enumerate(lines.items()):
-        pts = sorted(pts, key=lambda p: p["wall_s"])
+        pts = sorted(pts, key=lambda p: p[cost])
         label = f"{config} ({ORDER_NAMES.get(pts[0]['extrapolation'], '')})"
         if len({k[1] for k in lines}) > 1:
             label += f", sub-step {sub * 1e3:g} ms"
-        ax.loglog([p["wall_s"] for p in pts], [p["error"] for p in pts], label=label,
+        ax.loglog([p[cost] for p in pts], [p["error"] for p in pts], label=label,
                   color=COLOURS[i % len(COLOURS)], marker=MARKERS[i % len(MARKERS)],
                   linestyle=DASHES[i % len(DASHES)], markersize=5)
         for p in pts:
-            ax.annotate(_setting(p).split(" ", 1)[1], (p["wall_s"], p["error"]), fontsize=6,
+            ax.annotate(_setting(p).split(" ", 1)[1], (p[cost], p["error"]), fontsize=6,
                         xytext=(3, 3), textcoords="offset points")
     for target in ERROR_TARGETS:
         ax.axhline(target, color="0.6", linewidth=0.8, linestyle=":")
-    ax.set_xlabel("wall time of the run [s]")
+    ax.set_xlabel("wall time of the run [s]" if cost == "wall_s"
+                  else "CPU time of the run [s] (the FMUs run in the master's process)")
     ax.set_ylabel("roll error / peak roll [-]")
     ax.set_title(f"work-precision: {res['scenario']}, {res['layout']} ({res['stop_time_s']:g} s "
                  f"simulated; reference {res['reference']['wall_s']:.2f} s)", fontsize=9)
@@ -322,7 +333,8 @@ def cmd_convergence(args):
         configurations=[c for c in args.masters.split(",") if c.strip()],
         steps=_float_list(args.steps), tolerances=_float_list(args.tolerances),
         max_substeps=_float_list(args.max_substeps) if args.max_substeps else (None,),
-        stop_time=args.stop_time, fmu_dir=args.fmu_dir, repeat=args.repeat, log=log)
+        stop_time=args.stop_time, fmu_dir=args.fmu_dir, repeat=args.repeat, clock=args.clock,
+        log=log)
     out = Path(args.out)
     storage.write_json(out / "convergence.json", res)
     work_precision_figure(res, out / "work_precision.png")
@@ -350,6 +362,9 @@ def register(subparsers):
                                           "max_substep [s] (default: the scenario's)")
     p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
     p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
+    p.add_argument("--clock", choices=list(CLOCKS), default="wall",
+                   help="cost measure of the diagram and of the cheapest configurations: wall "
+                        "time (default) or CPU time of this process (steadier on a busy machine)")
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
     p.add_argument("--out", default="results/convergence", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -16,17 +16,20 @@ A new master is a :class:`~.masters.CoSimulationMaster` subclass registered here
 """
 from __future__ import annotations
 
+import inspect
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+from pneumaroll.errors import UserError
 from pneumaroll.layout import get_layout
+from pneumaroll.naming import did_you_mean
 
 from . import component_benches
 from .adaptive import ErrorControlledMaster
 from .coupling import CoupledFMUs
-from .masters import GaussSeidelMaster, JacobiMaster
+from .masters import CoSimulationMaster, GaussSeidelMaster, JacobiMaster
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,10 @@ class RunRequest:
     system: Any = None
 
 
+class MasterOptionError(UserError):
+    """A master option the chosen master does not have (one line, names it)."""
+
+
 class CoSimulationRunner:
     """Runs a co-simulation master over the truck and pneumatic FMUs."""
 
@@ -59,6 +66,18 @@ class CoSimulationRunner:
 
     def __init__(self, master_class):
         self.master_class = master_class
+        base = set(inspect.signature(CoSimulationMaster.__init__).parameters)
+        self.options = [name for name in inspect.signature(master_class.__init__).parameters
+                        if name not in base]
+        """Keyword arguments of this master beyond the common ones (``tolerance`` ...)."""
+
+    def check_options(self, options):
+        for name in options:
+            if name not in self.options:
+                have = f"its options: {', '.join(self.options)}" if self.options else "it has none"
+                hint = did_you_mean(name, self.options)
+                raise MasterOptionError(f"the {self.master_class.name} master has no option "
+                                        f"{name!r} ({have}){hint}")
 
     @property
     def controls_step(self):
@@ -67,6 +86,7 @@ class CoSimulationRunner:
 
     def run(self, request):
         from .run import check_parameters, fmu_path
+        self.check_options(request.master_options)
         system = request.system
         owned = system is None
         if owned:
@@ -106,6 +126,9 @@ class MonolithicRunner:
 
     def run(self, request):
         from pneumaroll.reference import simulate_reference
+        if request.master_options:
+            raise MasterOptionError(f"the monolithic reference has no option "
+                                    f"{next(iter(request.master_options))!r}")
         sc = request.scenario
         road = {n[4:]: sc.inputs[n] for n in sc.inputs if n.startswith("z_r_")}
         result = simulate_reference(get_layout(request.layout), request.pneumatic_params,
@@ -156,11 +179,12 @@ SCENARIO_KINDS = {
 """Runners by scenario kind."""
 
 
-DEFAULT_ALGORITHM = "jacobi"
+DEFAULT_ALGORITHM = "adaptive"
 DEFAULT_EXTRAPOLATION = 2
 """The default master configuration of ``run()``, the CLI and sweeps: the cheapest found by
 ``pneumaroll convergence`` to keep the roll error within 1e-4 of the peak on cornering and
-s-turn for both layouts, with the built-in scenarios' steps (docs/performance.md)."""
+s-turn for both layouts (the error-controlled master at its default tolerance, quadratic
+extrapolation, the scenario's step as the largest step; docs/performance.md)."""
 
 
 def co_simulation_algorithms():

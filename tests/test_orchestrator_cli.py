@@ -8,6 +8,7 @@ import pytest
 from fmpy.util import read_csv
 
 from pneumaroll.orchestrator.conclusions import evaluate
+from pneumaroll.orchestrator.runners import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
 from pneumaroll.orchestrator.summary import key_figures
 from pneumaroll.results import SimulationResult
 from pneumaroll.units import DEG, INCH, PSI
@@ -61,10 +62,12 @@ def test_summary_agrees_with_values_recomputed_from_csv(cornering_run):
         after = data["time"] >= t_s
         band = 0.05 * np.max(np.abs(data["truck.roll"]))
         assert np.all(np.abs(data["truck.roll"][after] - data["truck.roll"][-1]) <= band)
-    # Provenance.
+    # Provenance: the run used the default configuration (the adaptive master, quadratic
+    # extrapolation, the scenario's step as its largest step).
     settings = summary["settings"]
-    assert (settings["scenario"], settings["suspension"], settings["algorithm"], settings["step"]) == \
-        ("cornering", "oe", "jacobi", 0.001)
+    assert (settings["scenario"], settings["suspension"], settings["algorithm"], settings["step"],
+            settings["extrapolation"]) == ("cornering", "oe", "adaptive", 0.01, 2)
+    assert (DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION) == ("adaptive", 2)
     assert len(summary["fmus"]["truck"]["sha256"]) == 64
     assert {"pneumaroll", "fmpy", "numpy"} <= set(summary["versions"])
 
