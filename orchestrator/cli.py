@@ -9,7 +9,6 @@ import argparse
 import logging
 import os
 import sys
-from pathlib import Path
 
 from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
@@ -60,6 +59,10 @@ def _parse_sets(items):
     return out
 
 
+def _master_options(args):
+    return {} if args.tolerance is None else {"tolerance": args.tolerance}
+
+
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
@@ -100,7 +103,8 @@ def cmd_run(args):
             overrides=_parse_sets(args.set),
             extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
             pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
-            debug_logging=args.debug), time_limit=args.time_limit)
+            debug_logging=args.debug, master_options=_master_options(args)),
+            time_limit=args.time_limit)
     finally:
         if bar:
             bar.close()
@@ -114,7 +118,7 @@ def cmd_compare(args):
     from .recording import record_compare
     code, out = record_compare(args.scenarios, args.out, dict(
         algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
-        overrides=_parse_sets(args.set),
+        overrides=_parse_sets(args.set), master_options=_master_options(args),
         fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet)),
         time_limit=args.time_limit)
     print(f"report: {out['report']}")
@@ -126,8 +130,9 @@ def cmd_compare(args):
 
 
 def build_parser():
-    from .masters import ALGORITHMS
     from .run import SUSPENSIONS
+    from .adaptive import DEFAULT_TOLERANCE
+    from .runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -141,11 +146,16 @@ def build_parser():
     p.set_defaults(func=cmd_scenarios)
 
     def common(p):
-        p.add_argument("--algorithm", default="jacobi", choices=list(ALGORITHMS))
-        p.add_argument("--step", type=positive, help="communication step H [s] (default: the scenario's); must divide the stop time")
+        p.add_argument("--algorithm", default=DEFAULT_ALGORITHM, choices=list(ALGORITHMS),
+                       help=f"master or reference (default {DEFAULT_ALGORITHM})")
+        p.add_argument("--step", type=positive, help="communication step H [s], the largest one "
+                       "for the adaptive master (default: the scenario's); must divide the stop time")
         p.add_argument("--output-interval", type=positive,
                        help="recorded sample spacing [s], a whole number of steps (default: the "
                             "scenario's, or the nearest finer one the step divides)")
+        p.add_argument("--tolerance", type=positive,
+                       help="tolerance of the adaptive master (default "
+                            f"{DEFAULT_TOLERANCE:g}; see docs/performance.md)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "
@@ -158,8 +168,9 @@ def build_parser():
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
     p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
     p.add_argument("--stop-time", type=positive)
-    p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1),
-                   help="input extrapolation order of the master (0 hold, 1 linear)")
+    p.add_argument("--extrapolation", type=int, default=None, choices=(0, 1, 2),
+                   help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
+                        f"default {DEFAULT_EXTRAPOLATION})")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
@@ -173,10 +184,12 @@ def build_parser():
     p.set_defaults(func=cmd_compare)
 
     from .bench import register as register_bench
+    from .convergence import register as register_convergence
     from .kernel_cmd import register as register_kernel
     from .params_listing import register as register_params
     from .sweep import register as register_sweep
-    for register in (register_sweep, register_bench, register_params, register_kernel):
+    for register in (register_sweep, register_bench, register_convergence, register_params,
+                     register_kernel):
         register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.

@@ -8,6 +8,7 @@ from . import plots, storage
 from .conclusions import evaluate
 from .output import write_run
 from .run import run
+from .runners import DEFAULT_ALGORITHM
 from .scenarios import load
 
 TABLE_FIGURES = [
@@ -64,13 +65,14 @@ class Comparison:
     that is interrupted, times out or hangs still leaves a report saying what is missing.
     """
 
-    def __init__(self, scenarios, out_dir, algorithm="jacobi", step=None, overrides=None,
-                 fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None):
+    def __init__(self, scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
+                 fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
+                 master_options=None):
         self.names = list(scenarios)
         self.scenarios = [load(name) for name in self.names]  # bad names refused before any run
         self.out_dir = Path(out_dir)
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
-        self.output_interval = output_interval
+        self.output_interval, self.master_options = output_interval, master_options
         self.progress_factory, self.log, self.guard = progress_factory, log, guard
         self.summaries, self.judged = {}, {}
         self.stopped = None  # (status, message) once a run was interrupted or timed out
@@ -99,6 +101,7 @@ class Comparison:
                     result = run(scenario, layout, algorithm=self.algorithm, step=self.step,
                                  overrides=self.overrides, fmu_dir=self.fmu_dir, guard=self.guard,
                                  output_interval=self.output_interval,
+                                 master_options=self.master_options,
                                  progress=progress.update_to if progress else None)
                 except StopRequested as exc:
                     result = empty_result(exc.status, str(exc))
@@ -144,9 +147,13 @@ class Comparison:
                 "notes": notes, "status": status}
 
 
-def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, fmu_dir=None,
-            progress_factory=None, log=print, guard=None, output_interval=None):
+def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
+            fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
+            master_options=None):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
+
+    ``algorithm``, ``step``, ``overrides`` and ``master_options`` are passed to
+    :func:`.run.run` for every run.
 
     Returns
     -------
@@ -156,16 +163,8 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
         ``timeout`` when the comparison was cut short).
     """
     return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
-                      log, guard, output_interval).run_all()
+                      log, guard, output_interval, master_options).run_all()
 
 
 def _figures(scenario, results, folder):
-    if scenario.kind == "airspring-bench":
-        plots.airspring_bench_figure(results, folder / "fig06_airspring_bench.png")
-    elif scenario.kind == "valve-bench":
-        plots.valve_bench_figure(results, folder / "fig08_valve_bench.png")
-    else:
-        figures = plots.BUMP_FIGURES if scenario.name == "bump" else plots.VEHICLE_FIGURES
-        for stem, paper, panels in figures:
-            plots.overlay(results, panels, f"{scenario.name}: {paper}, OE against balanced",
-                          folder / f"{stem}.png")
+    plots.COMPARISON_FIGURES[scenario.kind](scenario, results, folder)

@@ -176,7 +176,7 @@ class RunGuard:
         master = self.master
         result = None
         message = f"{'interrupted' if self.stop_status == 'interrupted' else 'exceeded the time limit'} before any sample was recorded"
-        if master is not None and getattr(master, "_names", None) is not None:
+        if master is not None and getattr(master, "_rows", None) is not None:
             t = getattr(master, "t_recorded", 0.0)
             master.status, master.message = self.stop_status, (
                 self.message(t) + " (inside an FMU step that did not return)")

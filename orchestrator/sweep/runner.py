@@ -20,6 +20,7 @@ import time
 import uuid
 from pathlib import Path
 
+from ..runners import ALGORITHMS
 from . import store
 from .spec import SweepError, key_figure_names
 from .worker import FMUFiles, read_fmus, run_case
@@ -180,7 +181,7 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
     from ..fmu import extract_once
     from ..leftovers import clean_dead
     clean_dead()
-    fmu_files = resolve_fmus(spec, fmu_dir) if spec.algorithm != "monolithic" else {}
+    fmu_files = resolve_fmus(spec, fmu_dir) if ALGORITHMS[spec.algorithm].uses_fmus else {}
     for path in fmu_files.values():
         extract_once(path)  # a broken FMU file is refused here, not once per case on a worker
     payload = read_fmus(fmu_files.values())

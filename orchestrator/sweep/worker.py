@@ -25,6 +25,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..coupling import CoupledFMUs
 from ..fmu import FMUError, extract_once, file_checksum
+from ..runners import uses_fmus
 from ..masters import MasterError
 from ..storage import atomic_path
 
@@ -169,13 +170,15 @@ def run_case(case, scenario, settings, fmus):
     system = None
     try:
         with _LOCK:  # one case per process at a time owns the cached pair
-            if settings["algorithm"] != "monolithic" and scenario.kind == "vehicle":
+            if uses_fmus(scenario, settings["algorithm"]):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.suspension,
                          algorithm=settings["algorithm"],
                          step=None if settings["algorithm"] == "monolithic" else settings["step"],
                          stop_time=settings["stop_time"], overrides=case.overrides(),
-                         extrapolation=settings["extrapolation"], progress=progress, system=system)
+                         extrapolation=(None if settings["algorithm"] == "monolithic"
+                                        else settings["extrapolation"]),
+                         progress=progress, system=system)
             if system is not None:
                 checkin(fmus["truck"], fmus["pneumatics"], system)
                 system = None

@@ -54,11 +54,16 @@ def valve_bench(params, port_pressures_gauge=(29 * PSI, 44 * PSI, 58 * PSI),
         "bench": "valve", "port_pressures_gauge": list(port_pressures_gauge)})
 
 
-def run_bench(scenario, suspension, params):
+def airspring_bench_scenario(scenario, params):
+    """:func:`airspring_bench` with the settings of an ``airspring-bench`` scenario."""
     b = scenario.bench
-    if scenario.kind == "airspring-bench":
-        return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude", "m"),
-                               int(b.get("points", 401)), scenario.stop_time)
+    return airspring_bench(params, quantity(b.get("amplitude", 0.1016), "bench.amplitude", "m"),
+                           int(b.get("points", 401)), scenario.stop_time)
+
+
+def valve_bench_scenario(scenario, params):
+    """:func:`valve_bench` with the settings of a ``valve-bench`` scenario."""
+    b = scenario.bench
     return valve_bench(params, [quantity(p, "bench.port_pressures_gauge", "Pa") for p in
                                 b.get("port_pressures_gauge", ["29 psi", "44 psi", "58 psi"])],
                        quantity(b.get("arm_range", INCH), "bench.arm_range", "m"),
