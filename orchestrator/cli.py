@@ -105,7 +105,8 @@ def cmd_run(args):
                      stop_time=args.stop_time, overrides=_parse_sets(args.set),
                      extrapolation=args.extrapolation, fmu_dir=args.fmu_dir,
                      truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
-                     progress=bar.update_to if bar else None, debug_logging=args.debug)
+                     progress=bar.update_to if bar else None, debug_logging=args.debug,
+                     exchange=args.exchange)
     finally:
         if bar:
             bar.close()
@@ -133,7 +134,7 @@ def cmd_compare(args):
 
 
 def build_parser():
-    from .masters import ALGORITHMS
+    from .masters import ALGORITHMS, EXCHANGE_ORDERS
     from .run import SUSPENSIONS
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
@@ -160,6 +161,10 @@ def build_parser():
     p.add_argument("--stop-time", type=_positive)
     p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1),
                    help="input extrapolation order of the master (0 hold, 1 linear)")
+    p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
+                   help="read the pneumatic forces after setting the new compressions "
+                        "(consistent, default) or right after the step as generic masters do "
+                        "(standard)")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")

@@ -42,6 +42,15 @@ from .fmu import FMUError
 from pneumaroll.errors import PneumarollError
 
 
+EXCHANGE_ORDERS = {
+    "consistent": "set the truck's new x, v on the pneumatics, then read F (F depends on x "
+                  "directly, so F and x belong to the same instant)",
+    "standard": "read F right after the step, then set the new x, v: what generic masters "
+                "(libcosim, Ecos, fmpy.ssp) do; first-order in H less accurate",
+}
+"""The two orders of the pneumatic exchange at a step's end."""
+
+
 class MasterError(PneumarollError, RuntimeError):
     """The co-simulation cannot start (e.g. inconsistent initial state)."""
 
@@ -64,14 +73,21 @@ class CoSimulationMaster:
         Start values to set before initialisation (FMU variable names).
     progress : callable, optional
         Called as ``progress(t)`` now and then.
+    exchange : {"consistent", "standard"}
+        When the pneumatic forces are read at a step's end (see :data:`EXCHANGE_ORDERS`).
     """
 
     name = ""
 
     def __init__(self, system, scenario, step, extrapolation=0, truck_parameters=None,
-                 pneumatic_parameters=None, stop_time=None, progress=None):
+                 pneumatic_parameters=None, stop_time=None, progress=None,
+                 exchange="consistent"):
         if extrapolation not in (0, 1):
             raise ValueError(f"extrapolation order must be 0 or 1, got {extrapolation!r}")
+        if exchange not in EXCHANGE_ORDERS:
+            raise ValueError(f"exchange order must be one of {', '.join(EXCHANGE_ORDERS)}, "
+                             f"got {exchange!r}")
+        self.read_first = exchange == "standard"
         if not (step > 0 and math.isfinite(step)):
             raise ValueError(f"step must be positive, got {step!r}")
         self.system = system
@@ -126,13 +142,19 @@ class CoSimulationMaster:
         return [self.y_truck[i] for i in s.idx_xv]
 
     def _read_pneumatics(self, xv):
-        """Set the pneumatic inputs (x, v) and read its outputs: consistent at this instant."""
+        """Set the pneumatic inputs (x, v) and read its outputs: consistent at this instant.
+        With the standard exchange order the outputs are read first, at the previous inputs."""
         s = self.system
-        s.pneumatics.set(s.pneu_in, xv)
+        if not self.read_first:
+            s.pneumatics.set(s.pneu_in, xv)
         if not self.recording:
-            return s.pneumatics.get(self._pneu_F)
-        self.y_pneu = s.pneumatics.get(s.pneu_out)
-        return [self.y_pneu[i] for i in s.idx_F]
+            F = s.pneumatics.get(self._pneu_F)
+        else:
+            self.y_pneu = s.pneumatics.get(s.pneu_out)
+            F = [self.y_pneu[i] for i in s.idx_F]
+        if self.read_first:
+            s.pneumatics.set(s.pneu_in, xv)
+        return F
 
     # ------------------------------------------------------------------ the run
     def initialise(self):

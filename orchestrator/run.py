@@ -17,7 +17,7 @@ from pneumaroll.naming import did_you_mean
 
 from . import benches
 from .coupling import CoupledFMUs
-from .masters import ALGORITHMS
+from .masters import ALGORITHMS, EXCHANGE_ORDERS
 from .parameters import resolve
 from .scenarios import Scenario, load
 from pneumaroll.errors import UserError
@@ -71,7 +71,7 @@ def versions():
 
 def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_time=None,
         overrides=None, extrapolation=0, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False, system=None):
+        progress=None, debug_logging=False, system=None, exchange="consistent"):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -86,6 +86,8 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
         Parameters by dotted name (``{"truck.r_phi": 1.2}``), merged over the scenario's.
     extrapolation : {0, 1}
         Input extrapolation order of the co-simulation masters.
+    exchange : {"consistent", "standard"}
+        Exchange order of the masters (:data:`~.masters.EXCHANGE_ORDERS`).
     truck_fmu, pneumatics_fmu : path, optional
         Use these FMUs instead of the built ones (checked for the coupling interface).
     system : CoupledFMUs, optional
@@ -100,6 +102,8 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
+    if exchange not in EXCHANGE_ORDERS:
+        raise RunError(f"unknown exchange order {exchange!r} (one of {', '.join(EXCHANGE_ORDERS)})")
     if step is not None or stop_time is not None:
         scenario = scenario.replace(step=step or scenario.step,
                                     stop_time=stop_time or scenario.stop_time)
@@ -110,7 +114,7 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
     meta = {"scenario": scenario.name, "scenario_source": scenario.source,
             "suspension": suspension, "algorithm": algorithm, "step": scenario.step,
             "stop_time": scenario.stop_time, "extrapolation": extrapolation,
-            "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
+            "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
             "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}
 
     if scenario.kind != "vehicle":
@@ -141,7 +145,8 @@ def run(scenario, suspension="balanced", algorithm="jacobi", step=None, stop_tim
                                             ("pneumatics", system.pneumatics, pneu_start)):
                 _check_parameters(prefix, instance, start)
             master = ALGORITHMS[algorithm](system, scenario, scenario.step, extrapolation,
-                                           truck_start, pneu_start, progress=progress)
+                                           truck_start, pneu_start, progress=progress,
+                                           exchange=exchange)
             result = master.run()
             meta["fmus"] = system.describe()
         finally:
