@@ -1,4 +1,4 @@
-"""Build the three pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
+"""Build the pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
 
 Each FMU carries the exact sources it was built from: the physics package (``src/pneumaroll``)
 and the FMI glue (``bundle.py``, ``slave_support.py``, ``units.py`` of this folder) are copied
@@ -24,7 +24,7 @@ from .bytecode import add_bytecode
 
 HERE = Path(__file__).resolve().parent
 PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
-GLUE_FILES = ("__init__.py", "bundle.py", "slave_support.py", "units.py")
+GLUE_FILES = ("__init__.py", "bundle.py", "slave_support.py", "scenario_slave.py", "units.py")
 
 SCRIPT_TEMPLATE = HERE / "slave_script.template"
 
@@ -43,17 +43,23 @@ FMUS = {
     "TruckMultibody": ("truck", "TruckSlave", {
         "model_description": "9-DOF tri-axle tractor (heave, pitch, roll, six unsprung masses) "
                              "with exact zero-order-hold discretisation per communication step"}),
+    "ScenarioPlayer": ("scenario", "scenario_slave.ScenarioSlave", {
+        "model_description": "Truck inputs of a pneumaroll scenario (a_y, road heights) as "
+                             "functions of time"}),
 }
-"""The three FMUs; each slave script is rendered from :data:`SCRIPT_TEMPLATE`, so the loader
-stub exists once."""
+"""The FMUs; each slave script is rendered from :data:`SCRIPT_TEMPLATE`, so the loader stub
+exists once.  The base class is ``Class`` of ``slave_support`` or ``module.Class`` of another
+glue module.  ``ScenarioPlayer`` plays the scenario in its resources (built without one, it
+plays no input: all outputs 0; ``pneumaroll export-ssp`` builds one per scenario)."""
 
 
 def slave_script(name):
     """``(file stem, source)`` of the slave script of FMU ``name``."""
     kind, base, attributes = FMUS[name]
+    module, _, base = base.rpartition(".")
     body = "".join(f"    {key} = {value!r}\n" for key, value in attributes.items())
     source = string.Template(SCRIPT_TEMPLATE.read_text()).substitute(
-        name=name, kind=kind, base=base, attributes=body)
+        name=name, kind=kind, base=base, module=module or "slave_support", attributes=body)
     return f"pneumaroll_slave_{kind}", source
 
 BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
@@ -88,8 +94,9 @@ def manifest(h):
     return {"hash": h, "physics": f"pneumaroll_physics_{h}", "support": f"pneumaroll_fmi_{h}"}
 
 
-def _stage(stage, name, h):
-    """Lay out the FMU's future resources folder; returns (staged script, project files)."""
+def _stage(stage, name, h, resources=None):
+    """Lay out the FMU's future resources folder; returns (staged script, project files).
+    ``resources`` maps extra file names to their bytes (the scenario FMU's data)."""
     m = manifest(h)
     physics = stage / m["physics"]
     shutil.copytree(PHYSICS_DIR, physics, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
@@ -101,7 +108,11 @@ def _stage(stage, name, h):
     stem, source = slave_script(name)
     staged = stage / f"{stem}_{h}.py"
     staged.write_text(source)
-    return staged, [physics, glue, stage / BUNDLE_FILE]
+    extra = []
+    for file_name, content in sorted((resources or {}).items()):
+        (stage / file_name).write_bytes(content)
+        extra.append(stage / file_name)
+    return staged, [physics, glue, stage / BUNDLE_FILE] + extra
 
 
 _BUILDER = """
@@ -142,7 +153,7 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
     return target
 
 
-def build_fmu(name, out_dir="build/fmus", h=None):
+def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None):
     """Build one FMU into ``out_dir/<name>.fmu`` (written atomically); returns its path.
 
     Parameters
@@ -153,6 +164,10 @@ def build_fmu(name, out_dir="build/fmus", h=None):
         Destination folder (created if missing).
     h : str, optional
         Source hash (computed when omitted).
+    resources : dict, optional
+        Extra files for ``resources/`` (name -> bytes), e.g. the scenario FMU's scenario.
+    target : path-like, optional
+        Write the FMU here instead of ``out_dir/<name>.fmu``.
     """
     if name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
@@ -160,13 +175,13 @@ def build_fmu(name, out_dir="build/fmus", h=None):
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll_stage_{name}_") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
-        staged, files = _stage(stage, name, h)
-        return pythonfmu_build(staged, Path(out_dir) / f"{name}.fmu", files, BUILD_OPTIONS,
-                               finish=add_bytecode)
+        staged, files = _stage(stage, name, h, resources)
+        target = Path(target) if target is not None else Path(out_dir) / f"{name}.fmu"
+        return pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=add_bytecode)
 
 
 def build_all(out_dir="build/fmus"):
-    """Build the three FMUs into ``out_dir``; returns ``{name: path of the .fmu}``."""
+    """Build every FMU of :data:`FMUS` into ``out_dir``; returns ``{name: path of the .fmu}``."""
     h = source_hash()
     return {name: build_fmu(name, out_dir, h) for name in FMUS}
 

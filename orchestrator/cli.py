@@ -140,7 +140,7 @@ def build_parser():
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser("build-fmus", help="build the three FMUs")
+    p = sub.add_parser("build-fmus", help="build the FMUs (truck, both pneumatic layouts, scenario player)")
     p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
     p.set_defaults(func=cmd_build_fmus)
 

@@ -1,0 +1,111 @@
+"""The scenario FMU: plays a scenario's truck inputs ``a_y`` and ``z_r_fl ... z_r_rr``.
+
+The scenario is data in the FMU's own resources (:data:`SCENARIO_FILE`, written by the build),
+so the FMU needs no parameter to be set: every importer, whatever it does with parameter
+bindings, plays the same manoeuvre.  The file holds::
+
+    {"format": 1, "name": "cornering", "description": "...",
+     "stop_time": 15.0, "step": 0.001,
+     "inputs": {"a_y": {"type": "trapezoid", "amplitude": -1.471, ...}}}
+
+with signals in the SI data form of the physics package's ``signal_data`` module; an input
+not listed is 0.  The outputs at time ``t`` are the signals' values at ``t``, so a master that
+hands them on after each step gives the truck the input at the start of its next step, as the
+pneumaroll master does.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import uuid
+from pathlib import Path
+
+from .slave_support import PneumarollSlave, _corner_unit
+
+SCENARIO_FILE = "pneumaroll_scenario.json"
+SCENARIO_FORMAT = 1
+OUTPUTS = ("a_y", "z_r_fl", "z_r_fr", "z_r_ml", "z_r_mr", "z_r_rl", "z_r_rr")
+
+
+class _NoParameters:
+    """The scenario FMU has no parameters: its scenario is resource data."""
+
+    @staticmethod
+    def table():
+        return []
+
+    def __init__(self, **values):
+        pass
+
+
+class ScenarioSlave(PneumarollSlave):
+    """Outputs the scenario's truck inputs as functions of time (no state, no inputs)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        de = self.default_experiment
+        de.stop_time = float(self.scenario.get("stop_time", de.stop_time))
+        de.step_size = float(self.scenario.get("step", de.step_size))
+        if self.scenario.get("description"):
+            self.description = f"{self.model_description}: {self.scenario['description']}"
+
+    def _param_class(self):
+        return _NoParameters
+
+    def _declare_io(self):
+        path = Path(self.resources) / SCENARIO_FILE
+        self.scenario_text = path.read_text() if path.is_file() else "{}"
+        self.scenario = json.loads(self.scenario_text)
+        fmt = self.scenario.get("format", SCENARIO_FORMAT)
+        if fmt != SCENARIO_FORMAT:
+            raise ValueError(f"{SCENARIO_FILE} has format {fmt!r}, this FMU reads {SCENARIO_FORMAT}")
+        self._register_outputs(list(OUTPUTS), _describe_scenario, _corner_unit)
+
+    def _build_model(self, params):
+        data = importlib.import_module(f"{self.phys.__name__}.signal_data")
+        inputs = self.scenario.get("inputs", {})
+        unknown = sorted(set(inputs) - set(OUTPUTS))
+        if unknown:
+            raise ValueError(f"{SCENARIO_FILE}: unknown input {unknown[0]!r}")
+        zero = data.signals.Constant(0.0)
+        self.signals = [data.from_data(inputs[n], f"inputs.{n}") if n in inputs else zero
+                        for n in OUTPUTS]
+
+    def _step(self, H, t_end):
+        pass  # nothing to integrate: the outputs are the signals at the new time
+
+    def _compute_outputs(self, count):
+        t = self._t
+        return [float(signal(t)) for signal in self.signals]
+
+    def _core_state(self):
+        return []
+
+    def _set_core_state(self, state):
+        pass
+
+    def _input_values(self):
+        return []
+
+    def _set_input_values(self, values):
+        pass
+
+    def _output_dependencies(self):
+        return {name: [] for name in OUTPUTS}
+
+    def to_xml(self, model_options=None):
+        """modelDescription.xml with a GUID that also depends on the scenario played."""
+        root = super().to_xml(model_options)
+        digest = hashlib.sha256(self.scenario_text.encode()).hexdigest()[:16]
+        guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll:{self.modelName}:"
+                                              f"{self.manifest['hash']}:{digest}")
+        root.set("guid", f"{{{guid}}}")
+        return root
+
+
+def _describe_scenario(name):
+    if name == "a_y":
+        return ("Vehicle lateral acceleration of the scenario, ISO 8855 (towards the turn "
+                "centre; right turn < 0), to the truck")
+    return f"Road height under the {name[4:]} tire, to the truck"
