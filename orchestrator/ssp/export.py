@@ -1,0 +1,191 @@
+"""``pneumaroll export-ssp``: the coupled system of one scenario and layout as an SSP package.
+
+The package holds the truck FMU, the pneumatic FMU of the layout and a scenario FMU built for
+the scenario (it plays ``a_y`` and the road heights), the twelve connections of the coupling
+interface plus the seven scenario signals, the parameter overrides as the parameter set
+:data:`~.profile.PARAMETER_SET` (one ``.ssv`` per component) and the scenario's stop time and
+step as the default experiment.  The archive is deterministic: the same scenario, layout,
+overrides and FMU sources give the same bytes.
+"""
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+from lxml import etree
+
+from pneumaroll import __version__
+from pneumaroll.signal_data import to_data
+
+from ..coupling import CONNECTIONS, TRUCK_INPUTS
+from ..parameters import resolve
+from ..scenarios import Scenario, load
+from ..storage import atomic_path
+from . import SspError
+from .archive import normalised_zip, zip_bytes
+from .profile import (FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET, SSD_FILE, SSV_TYPE,
+                      VERSION, q)
+
+SCENARIO_FMU = "ScenarioPlayer"
+SCENARIO_FILE = "pneumaroll_scenario.json"  # the scenario FMU's resource (fmus/scenario_slave.py)
+SCENARIO_FORMAT = 1
+SCENARIO_SIGNALS = TRUCK_INPUTS[4:]  # a_y and the six road heights
+
+
+def scenario_document(scenario):
+    """The scenario FMU's resource: the scenario's signals and times as JSON-able data."""
+    return {"format": SCENARIO_FORMAT, "name": scenario.name,
+            "description": scenario.description, "paper": scenario.paper,
+            "stop_time": scenario.stop_time, "step": scenario.step,
+            "output_interval": scenario.output_interval, "settle_from": scenario.settle_from,
+            "inputs": {name: to_data(scenario.inputs[name])
+                       for name in SCENARIO_SIGNALS if name in scenario.inputs}}
+
+
+def build_scenario_fmu(scenario, target):
+    """Build the scenario FMU playing ``scenario`` into ``target``; returns the path."""
+    from pneumaroll.fmus.build import build_fmu
+    text = json.dumps(scenario_document(scenario), indent=1, sort_keys=True) + "\n"
+    return build_fmu(SCENARIO_FMU, resources={SCENARIO_FILE: text.encode()}, target=target)
+
+
+def _xml(root):
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def _number(value):
+    return repr(float(value))
+
+
+def parameter_set_xml(values, name=PARAMETER_SET):
+    """An ``.ssv`` document of ``values`` (FMU variable names -> SI number or bool)."""
+    root = etree.Element(q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
+                         version=VERSION, name=name)
+    parameters = etree.SubElement(root, q("ssv", "Parameters"))
+    for variable, value in sorted(values.items()):
+        p = etree.SubElement(parameters, q("ssv", "Parameter"), name=variable)
+        if isinstance(value, bool):
+            etree.SubElement(p, q("ssv", "Boolean"), value=str(value).lower())
+        else:
+            etree.SubElement(p, q("ssv", "Real"), value=_number(value))
+    return _xml(root)
+
+
+def system_structure_xml(name, description, components, connections, stop_time, step):
+    """The ``SystemStructure.ssd`` document.
+
+    Parameters
+    ----------
+    components : list of dict
+        ``{"name", "source", "connectors": [(name, kind)], "parameters": ssv path or None}``.
+    connections : list of tuple
+        ``(start element, start connector, end element, end connector)``.
+    """
+    nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS}
+    root = etree.Element(q("ssd", "SystemStructureDescription"), nsmap=nsmap, version=VERSION,
+                         name=name, generationTool=f"pneumaroll {__version__}")
+    system = etree.SubElement(root, q("ssd", "System"), name=name, description=description)
+    elements = etree.SubElement(system, q("ssd", "Elements"))
+    for component in components:
+        c = etree.SubElement(elements, q("ssd", "Component"), name=component["name"],
+                             type=FMU_TYPE, source=component["source"])
+        connectors = etree.SubElement(c, q("ssd", "Connectors"))
+        for connector, kind in component["connectors"]:
+            e = etree.SubElement(connectors, q("ssd", "Connector"), name=connector, kind=kind)
+            etree.SubElement(e, q("ssc", "Real"))
+        if component.get("parameters"):
+            bindings = etree.SubElement(c, q("ssd", "ParameterBindings"))
+            etree.SubElement(bindings, q("ssd", "ParameterBinding"), type=SSV_TYPE,
+                             source=component["parameters"])
+    links = etree.SubElement(system, q("ssd", "Connections"))
+    for start, start_connector, end, end_connector in connections:
+        etree.SubElement(links, q("ssd", "Connection"), startElement=start,
+                         startConnector=start_connector, endElement=end,
+                         endConnector=end_connector)
+    experiment = etree.SubElement(root, q("ssd", "DefaultExperiment"), startTime="0.0",
+                                  stopTime=_number(stop_time))
+    annotations = etree.SubElement(experiment, q("ssd", "Annotations"))
+    annotation = etree.SubElement(annotations, q("ssc", "Annotation"), type=OSP_ANNOTATION)
+    algorithm = etree.SubElement(annotation, q("osp", "Algorithm"))
+    etree.SubElement(algorithm, q("osp", "FixedStepAlgorithm"), baseStepSize=_number(step))
+    return _xml(root)
+
+
+def _coupling_connections():
+    """The connections of the coupling interface as SSD tuples (component names = roles)."""
+    out = []
+    for source, target in CONNECTIONS:
+        (a, ac), (b, bc) = source.split("."), target.split(".")
+        out.append((a, ac, b, bc))
+    return out
+
+
+def package_members(scenario, suspension, truck_start, pneu_start, fmus):
+    """``[(archive name, bytes)]`` of the package; ``fmus`` maps role -> FMU path."""
+    coupling = _coupling_connections()
+    signals = [("scenario", n, "truck", n) for n in SCENARIO_SIGNALS]
+    connections = coupling + signals
+    kinds = {}
+    for start, sc, end, ec in connections:
+        kinds.setdefault(start, []).append((sc, "output"))
+        kinds.setdefault(end, []).append((ec, "input"))
+    files = {role: f"resources/{Path(path).name}" for role, path in fmus.items()}
+    parameters = {"truck": truck_start, "pneumatics": pneu_start}
+    components, members = [], []
+    for role in ("truck", "pneumatics", "scenario"):
+        ssv = f"resources/{role}.ssv" if parameters.get(role) else None
+        components.append({"name": role, "source": files[role],
+                           "connectors": sorted(set(kinds[role]), key=kinds[role].index),
+                           "parameters": ssv})
+        if ssv:
+            members.append((ssv, parameter_set_xml(parameters[role])))
+    description = (f"pneumaroll scenario {scenario.name!r} with the {suspension} pneumatic "
+                   f"layout: {scenario.description}").strip()
+    ssd = system_structure_xml(f"{scenario.name}-{suspension}", description, components,
+                               connections, scenario.stop_time, scenario.step)
+    members += [(files[role], normalised_zip(fmus[role])) for role in ("truck", "pneumatics", "scenario")]
+    return [(SSD_FILE, ssd)] + sorted(members)
+
+
+def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None):
+    """Write the SSP package of ``scenario`` with the ``suspension`` layout to ``out``.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A built-in name, a scenario file, or a loaded (vehicle) scenario.
+    suspension : {"oe", "balanced"}
+    out : path-like
+        The ``.ssp`` file to write (atomically).
+    overrides : dict, optional
+        Parameters by dotted name, merged over the scenario's; they become the package's
+        parameter set (with the truck's ``F0`` derived from the pneumatics as for a run).
+    fmu_dir : path-like, optional
+        Folder of the built truck and pneumatic FMUs (built when missing).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from ..run import SUSPENSIONS, fmu_path
+    if not isinstance(scenario, Scenario):
+        scenario = load(scenario)
+    if scenario.kind != "vehicle":
+        raise SspError(f"scenario {scenario.name!r} is a {scenario.kind} (one component alone); "
+                       "only vehicle scenarios couple the FMUs into a system")
+    if suspension not in SUSPENSIONS:
+        raise SspError(f"unknown suspension {suspension!r} (one of {', '.join(SUSPENSIONS)})")
+    out = Path(out)
+    if out.suffix != ".ssp":
+        raise SspError(f"the package file must end in .ssp, got {str(out)!r}")
+    merged = dict(scenario.parameters)
+    merged.update(overrides or {})
+    _, _, truck_start, pneu_start = resolve(suspension, merged)
+    fmus = {"truck": fmu_path("truck", fmu_dir), "pneumatics": fmu_path(suspension, fmu_dir)}
+    with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
+        fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu")
+        data = zip_bytes(package_members(scenario, suspension, truck_start, pneu_start, fmus))
+    with atomic_path(out) as partial:
+        Path(partial).write_bytes(data)
+    return out
