@@ -31,6 +31,8 @@ SCENARIO_FMU = "ScenarioPlayer"
 SCENARIO_FILE = "pneumaroll_scenario.json"  # the scenario FMU's resource (fmus/scenario_slave.py)
 SCENARIO_FORMAT = 1
 SCENARIO_SIGNALS = TRUCK_INPUTS[4:]  # a_y and the six road heights
+OBSERVED = ("roll", "pitch", "heave")
+"""Truck outputs declared as (unconnected) connectors: fmpy.ssp records connectors only."""
 
 
 def scenario_document(scenario):
@@ -130,6 +132,7 @@ def package_members(scenario, suspension, truck_start, pneu_start, fmus):
     for start, sc, end, ec in connections:
         kinds.setdefault(start, []).append((sc, "output"))
         kinds.setdefault(end, []).append((ec, "input"))
+    kinds["truck"] += [(name, "output") for name in OBSERVED]
     files = {role: f"resources/{Path(path).name}" for role, path in fmus.items()}
     parameters = {"truck": truck_start, "pneumatics": pneu_start}
     components, members = [], []
