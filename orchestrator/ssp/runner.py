@@ -1,0 +1,90 @@
+"""Run an SSP package with the pneumaroll master (``pneumaroll run FILE.ssp``).
+
+The truck and pneumatic FMUs are taken from the package and driven by the project's master;
+the scenario FMU's signals are evaluated by the master itself (the FMU carries them as data
+and computes them with the same code, so the truck receives the same values).  Parameter
+bindings become start values; the default experiment gives stop time and step unless the
+caller overrides them.
+"""
+from __future__ import annotations
+
+import tempfile
+import zipfile
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from pneumaroll.signals import Constant
+
+from ..scenarios import Scenario
+from . import SspError
+from .export import SCENARIO_SIGNALS
+from .package import coupling_roles, extract_fmu, read_package, scenario_signals
+
+LAYOUT_OF_MODEL = {"PneumaticSuspensionOE": "oe", "PneumaticSuspensionBalanced": "balanced"}
+"""Pneumatic FMUs pneumaroll builds, by model name; another pneumatic FMU counts as
+``balanced`` for the parameter defaults the master derives (the truck's static load F0, when
+the package does not set it)."""
+
+
+def package_scenario(system, step=None, stop_time=None):
+    """The :class:`Scenario` the package describes (signals, stop time, step)."""
+    package = system.package
+    doc, inputs = ({}, {})
+    if system.scenario is not None:
+        doc, inputs = scenario_signals(package, system.scenario)
+    truck_values = dict(system.truck.parameters)
+    connected = {ec for _, _, end, ec in package.connections if end == system.truck.name}
+    for name in SCENARIO_SIGNALS:
+        if name not in connected and name in truck_values:
+            # An unconnected input with a start value in the package holds that value.
+            inputs[name] = Constant(float(truck_values.pop(name)))
+    if package.start_time != 0.0:
+        raise SspError(f"{package.path.name}: the default experiment starts at "
+                       f"{package.start_time} s; the pneumaroll master starts at 0")
+    step = step or package.step or doc.get("step") or 1e-3
+    stop_time = stop_time or package.stop_time or doc.get("stop_time")
+    if not stop_time:
+        raise SspError(f"{package.path.name}: no stop time (the default experiment has none); "
+                       "give --stop-time")
+    interval = max(float(doc.get("output_interval", 0.01)), step)
+    scenario = Scenario(name=doc.get("name", package.name or package.path.stem),
+                        description=doc.get("description", ""), paper=doc.get("paper", ""),
+                        stop_time=float(stop_time), step=float(step), output_interval=interval,
+                        settle_from=float(doc.get("settle_from", 0.0)), inputs=inputs,
+                        source=str(package.path))
+    return scenario, truck_values
+
+
+def _model_name(path):
+    return read_model_description(str(path), validate=False).modelName
+
+
+def run_package(path, exchange="consistent", algorithm="jacobi", step=None, stop_time=None,
+                overrides=None, extrapolation=0, progress=None, debug_logging=False):
+    """Run the package at ``path``; returns the :class:`~pneumaroll.results.SimulationResult`.
+
+    ``overrides`` (dotted names, ``truck.r_phi``) go over the package's parameter sets.
+    """
+    from ..run import run
+    if algorithm == "monolithic":
+        raise SspError("a package runs its FMUs: choose a co-simulation algorithm, not monolithic")
+    system = coupling_roles(read_package(path))
+    scenario, truck_values = package_scenario(system, step, stop_time)
+    merged = {f"truck.{k}": v for k, v in truck_values.items()}
+    merged.update({f"pneumatics.{k}": v for k, v in system.pneumatics.parameters.items()})
+    merged.update(overrides or {})
+    with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_run_") as tmp:
+        try:
+            truck = extract_fmu(system.package, system.truck, tmp)
+            pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
+            suspension = LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
+        except (zipfile.BadZipFile, KeyError, OSError, ValueError) as exc:
+            raise SspError(f"{Path(path).name}: cannot read a component FMU: {exc}") from None
+        result = run(scenario, suspension, algorithm=algorithm, overrides=merged,
+                     extrapolation=extrapolation, truck_fmu=truck, pneumatics_fmu=pneumatics,
+                     progress=progress, debug_logging=debug_logging, exchange=exchange)
+    result.metadata["package"] = {"file": str(path), "truck": system.truck.name,
+                                  "pneumatics": system.pneumatics.name,
+                                  "scenario": system.scenario.name if system.scenario else None}
+    return result
