@@ -94,6 +94,11 @@ def _print_summary(summary):
 
 
 def cmd_run(args):
+    if args.scenario.endswith(".ssp"):
+        return cmd_run_package(args)
+    if args.suspension is None:
+        raise CLIError("pneumaroll run: --suspension is required (oe or balanced) unless the "
+                       "scenario is an SSP package")
     from .output import write_run
     from .run import run
     from .scenarios import load
@@ -117,6 +122,36 @@ def cmd_run(args):
         return EXIT_FAILED
     print(f"{scenario.name} / {args.suspension} / {args.algorithm}: results in {args.out}/")
     _print_summary(summary)
+    return 0
+
+
+def cmd_run_package(args):
+    from .output import write_run
+    from .ssp.runner import run_package
+    for option in ("suspension", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
+        if getattr(args, option):
+            raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
+                           "package (its components are the FMUs)")
+    result = run_package(args.scenario, exchange=args.exchange, algorithm=args.algorithm,
+                         step=args.step, stop_time=args.stop_time,
+                         overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
+                         debug_logging=args.debug)
+    summary = write_run(result, args.out, result.metadata.get("settle_from", 0.0))
+    if not result.success:
+        print(f"pneumaroll run: {result.message}", file=sys.stderr)
+        print(f"partial result: {Path(args.out) / 'result.partial.csv'}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"{args.scenario} ({result.metadata['scenario']} / {result.metadata['suspension']} / "
+          f"{args.algorithm}, exchange {args.exchange}): results in {args.out}/")
+    _print_summary(summary)
+    return 0
+
+
+def cmd_export_ssp(args):
+    from .ssp.export import export_ssp
+    out = export_ssp(args.scenario, args.suspension, args.out, overrides=_parse_sets(args.set),
+                     fmu_dir=args.fmu_dir)
+    print(f"{out}: {args.scenario} with the {args.suspension} layout as an SSP 1.0 package")
     return 0
 
 
@@ -156,8 +191,10 @@ def build_parser():
         p.add_argument("--quiet", action="store_true", help="no progress bar")
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
-    p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
-    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    p.add_argument("scenario", help="built-in scenario name, scenario file (.toml) or SSP "
+                                    "package (.ssp)")
+    p.add_argument("--suspension", choices=list(SUSPENSIONS),
+                   help="pneumatic layout (required unless the scenario is an .ssp package)")
     p.add_argument("--stop-time", type=_positive)
     p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1),
                    help="input extrapolation order of the master (0 hold, 1 linear)")
@@ -170,6 +207,17 @@ def build_parser():
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
     common(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("export-ssp", help="one scenario and layout as an SSP 1.0 package "
+                                          "for other FMI tools")
+    p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
+    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="parameter override by dotted name, written into the package's "
+                        "parameter set (repeatable)")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--out", required=True, help="the .ssp file to write")
+    p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("compare", help="both layouts, the paper's figures and conclusions")
     p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"])
@@ -192,13 +240,14 @@ def _user_errors():
     from .run import RunError
     from .scenarios import ScenarioError
     from .masters import MasterError
+    from .ssp import SspError
     try:
         from .sweep import SweepError
         extra = (SweepError,)
     except ImportError:
         extra = ()
     return (CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError) + extra
+            FMUError, MasterError, SspError) + extra
 
 
 def main(argv=None):

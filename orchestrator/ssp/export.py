@@ -175,7 +175,7 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None):
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     if scenario.kind != "vehicle":
-        raise SspError(f"scenario {scenario.name!r} is a {scenario.kind} (one component alone); "
+        raise SspError(f"scenario {scenario.name!r} is a bench ({scenario.kind}: one component alone); "
                        "only vehicle scenarios couple the FMUs into a system")
     if suspension not in SUSPENSIONS:
         raise SspError(f"unknown suspension {suspension!r} (one of {', '.join(SUSPENSIONS)})")

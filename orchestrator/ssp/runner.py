@@ -84,6 +84,7 @@ def run_package(path, exchange="consistent", algorithm="jacobi", step=None, stop
         result = run(scenario, suspension, algorithm=algorithm, overrides=merged,
                      extrapolation=extrapolation, truck_fmu=truck, pneumatics_fmu=pneumatics,
                      progress=progress, debug_logging=debug_logging, exchange=exchange)
+    result.metadata["settle_from"] = scenario.settle_from
     result.metadata["package"] = {"file": str(path), "truck": system.truck.name,
                                   "pneumatics": system.pneumatics.name,
                                   "scenario": system.scenario.name if system.scenario else None}
