@@ -56,13 +56,16 @@ def _schema(name):
     return etree.XMLSchema(file=str(Path(fmpy.ssp.__file__).parent / "schema" / name))
 
 
-def _parse(archive, member, schema, what):
+def _parse(archive, member, schema, what, version=None):
     try:
         root = etree.fromstring(archive.read(member))
     except KeyError:
         raise SspError(f"{what}: the archive has no {member!r}") from None
     except etree.XMLSyntaxError as exc:
         raise SspError(f"{what}: {member} is not well-formed XML: {exc}") from None
+    if version is not None and not str(root.get("version", "")).startswith(version):
+        raise SspError(f"{what}: SSP version {root.get('version')!r}; pneumaroll reads "
+                       f"{version}x")
     checker = _schema(schema)
     if not checker.validate(root):
         error = checker.error_log[0]
@@ -124,9 +127,7 @@ def read_package(path):
     except zipfile.BadZipFile:
         raise SspError(f"{what} is not an SSP package (not a zip archive)") from None
     with archive:
-        root = _parse(archive, SSD_FILE, "SystemStructureDescription.xsd", what)
-        if root.get("version") != "1.0":
-            raise SspError(f"{what}: SSP version {root.get('version')!r}; pneumaroll reads 1.0")
+        root = _parse(archive, SSD_FILE, "SystemStructureDescription.xsd", what, version="1.")
         system = root.find("ssd:System", _NS)
         if system.find("ssd:Elements/ssd:System", _NS) is not None:
             raise SspError(f"{what}: nested systems are not supported; put the components in "

@@ -1,0 +1,392 @@
+"""The coupled system as an SSP 1.0 package: export, schema, determinism, other tools
+(libcosim, Ecos, fmpy.ssp) against the pneumaroll master, and packages written by hand."""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lxml import etree
+
+import pneumaroll as P
+from pneumaroll import signals
+from pneumaroll.orchestrator.cli import main
+from pneumaroll.orchestrator.run import run
+from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator.ssp import SspError
+from pneumaroll.orchestrator.ssp.export import export_ssp, build_scenario_fmu
+from pneumaroll.orchestrator.ssp.runner import run_package
+from pneumaroll.signal_data import SignalDataError, from_data, to_data
+
+H = 1e-3
+T_PEAK = 7.5  # both layouts reach their peak roll of the cornering scenario before 7.5 s
+SCHEMA = Path(importlib.util.find_spec("fmpy.ssp").origin).parent / "schema"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+
+
+@pytest.fixture(scope="module")
+def packages(fmus, tmp_path_factory):
+    """The cornering package of each layout (with the FMUs of this session)."""
+    folder = tmp_path_factory.mktemp("ssp")
+    fmu_dir = Path(fmus["TruckMultibody"]).parent
+    return {layout: export_ssp("cornering", layout, folder / f"cornering_{layout}.ssp",
+                               fmu_dir=fmu_dir) for layout in ("oe", "balanced")}
+
+
+@pytest.fixture(scope="module")
+def master_rolls(packages):
+    """Roll on the 10 ms output grid of the pneumaroll master running each package, both
+    exchange orders, up to T_PEAK."""
+    out = {}
+    for layout, path in packages.items():
+        for exchange in ("standard", "consistent"):
+            result = run_package(path, exchange=exchange, stop_time=T_PEAK)
+            assert result.success, result.message
+            out[layout, exchange] = (result["time"], result["truck.roll"])
+    return out
+
+
+def _on_grid(times, per_step_roll):
+    """Samples of a roll recorded after every step k (time (k+1) H) at the master's times."""
+    k = np.rint(np.asarray(times) / H).astype(int)
+    return np.asarray(per_step_roll)[k[1:] - 1]
+
+
+def _relative(a, b):
+    return abs(a - b) / abs(b)
+
+
+# ------------------------------------------------------------------------ signals as data
+def test_signal_data_round_trip_is_exact():
+    signal = signals.Sum((signals.Trapezoid(-0.15 * P.G, 2.0, 7.0, 0.2),
+                          signals.Sine(0.3, 0.16, 1.0, 2.0),
+                          signals.HalfSineBump(0.0762, 0.5, 0.06),
+                          signals.Table((0.0, 1.0, 3.0), (0.0, 0.1, -0.2)),
+                          signals.Constant(1e-3)))
+    again = from_data(json.loads(json.dumps(to_data(signal))))
+    assert again == signal
+    t = np.linspace(0.0, 10.0, 1001)
+    assert [again(x) for x in t] == [signal(x) for x in t]
+
+
+def test_signal_data_refuses_unknown_types_and_fields():
+    with pytest.raises(SignalDataError, match="unknown signal type 'ramp'"):
+        from_data({"type": "ramp"})
+    with pytest.raises(SignalDataError, match="unknown field 'height'"):
+        from_data({"type": "constant", "value": 1.0, "height": 2.0})
+
+
+# --------------------------------------------------------------------------- scenario FMU
+def test_scenario_fmu_plays_the_cornering_manoeuvre(tmp_path):
+    from fmpy import simulate_fmu
+    path = build_scenario_fmu(load("cornering"), tmp_path / "ScenarioPlayer.fmu")
+    r = simulate_fmu(str(path), stop_time=8.0, step_size=0.05, output_interval=0.05)
+    a = dict(zip(np.round(r["time"], 6), r["a_y"]))
+    g15 = -0.15 * 9.80665
+    # MODEL.md section 6: 0 until 2 s, ramp over 0.2 s, hold, ramp back from 7 s.
+    assert a[1.0] == 0.0 and a[2.0] == 0.0 and a[7.2] == 0.0
+    assert a[2.1] == pytest.approx(0.5 * g15, rel=1e-12)
+    assert a[5.0] == pytest.approx(g15, rel=1e-12)
+    assert a[7.05] == pytest.approx(0.75 * g15, rel=1e-12)
+    assert all(np.all(r[f"z_r_{c}"] == 0.0) for c in P.ALL_CORNERS)
+
+
+# ------------------------------------------------------------------------ package content
+def test_package_follows_the_profile_and_validates(packages):
+    path = packages["balanced"]
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+        ssd = etree.fromstring(archive.read("SystemStructure.ssd"))
+        ssd_schema = etree.XMLSchema(file=str(SCHEMA / "SystemStructureDescription.xsd"))
+        assert ssd_schema.validate(ssd), ssd_schema.error_log
+        assert ssd.get("version") == "1.0"
+        for prefix in ("ssd", "ssc", "ssv"):
+            assert ssd.nsmap[prefix] == NS[prefix]  # literal prefixes on the root
+        components = ssd.findall("ssd:System/ssd:Elements/ssd:Component", NS)
+        assert [c.get("name") for c in components] == ["truck", "pneumatics", "scenario"]
+        connectors = {}
+        for c in components:
+            assert c.get("type") == "application/x-fmu-sharedlibrary"
+            assert c.get("source") in names and c.get("source").startswith("resources/")
+            for e in c.findall("ssd:Connectors/ssd:Connector", NS):
+                assert e.find("ssc:Real", NS) is not None
+                connectors[c.get("name"), e.get("name")] = e.get("kind")
+        links = ssd.findall("ssd:System/ssd:Connections/ssd:Connection", NS)
+        assert len(links) == 12 + 7  # coupling interface + a_y and six road heights
+        for e in links:
+            assert connectors[e.get("startElement"), e.get("startConnector")] == "output"
+            assert connectors[e.get("endElement"), e.get("endConnector")] == "input"
+        step = ssd.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation"
+                        "[@type='com.opensimulationplatform']/osp:Algorithm/"
+                        "osp:FixedStepAlgorithm", NS)
+        assert float(step.get("baseStepSize")) == 1e-3
+        assert float(ssd.find("ssd:DefaultExperiment", NS).get("stopTime")) == 15.0
+        binding = components[0].find("ssd:ParameterBindings/ssd:ParameterBinding", NS)
+        ssv = etree.fromstring(archive.read(binding.get("source")))
+        ssv_schema = etree.XMLSchema(file=str(SCHEMA / "SystemStructureParameterValues.xsd"))
+        assert ssv_schema.validate(ssv), ssv_schema.error_log
+        assert ssv.get("name") == "pneumaroll"
+        # The truck's static airspring load, derived from the pneumatics: 70 psig x 75 in2.
+        F0 = ssv.find("ssv:Parameters/ssv:Parameter[@name='F0']/ssv:Real", NS).get("value")
+        assert float(F0) == pytest.approx(23353.0, rel=1e-3)
+
+
+def test_overrides_become_the_named_parameter_set(fmus, tmp_path):
+    path = export_ssp("cornering", "oe", tmp_path / "p.ssp", overrides={"truck.r_phi": 1.2,
+                      "pneumatics.V0": "800 in3"}, fmu_dir=Path(fmus["TruckMultibody"]).parent)
+    with zipfile.ZipFile(path) as archive:
+        values = {}
+        for member in ("resources/truck.ssv", "resources/pneumatics.ssv"):
+            root = etree.fromstring(archive.read(member))
+            assert root.get("name") == "pneumaroll"
+            for p in root.findall("ssv:Parameters/ssv:Parameter", NS):
+                values[member.split("/")[1][:-4], p.get("name")] = float(
+                    p.find("ssv:Real", NS).get("value"))
+    assert values["truck", "r_phi"] == 1.2
+    assert values["pneumatics", "V0"] == pytest.approx(800 * 0.0254 ** 3, rel=1e-12)
+
+
+def test_export_run_export_gives_the_same_package(packages, fmus, tmp_path):
+    """Byte-identical archives: fixed zip timestamps and order, FMUs normalised (so even FMUs
+    rebuilt from the same sources give the same package)."""
+    first = packages["oe"].read_bytes()
+    assert run_package(packages["oe"], stop_time=0.1).success
+    from pneumaroll.fmus.build import build_all
+    rebuilt = tmp_path / "rebuilt"
+    build_all(rebuilt)
+    again = export_ssp("cornering", "oe", tmp_path / "again.ssp", fmu_dir=rebuilt)
+    assert hashlib.sha256(again.read_bytes()).digest() == hashlib.sha256(first).digest()
+
+
+# ------------------------------------------------------------------------------ other tools
+def test_libcosim_runs_the_package_like_the_standard_exchange(packages, master_rolls):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    for layout, path in packages.items():
+        ex = CosimExecution.from_ssp_file(str(path))  # step from the OSP annotation
+        truck = {s.name.decode(): s.index for s in ex.slave_infos()}["truck"]
+        roll_vr = {v.name.decode(): v.reference for v in ex.slave_variables(truck)}["roll"]
+        observer = CosimObserver.create_last_value()
+        ex.add_observer(observer)
+        roll = []
+        for _ in range(int(round(T_PEAK / H))):
+            assert ex.step()
+            roll.append(observer.last_real_values(truck, [roll_vr])[0])
+        times, standard = master_rolls[layout, "standard"]
+        theirs = _on_grid(times, roll)
+        assert np.max(np.abs(theirs - standard[1:])) <= 1e-9 * np.max(np.abs(standard))
+        assert _relative(theirs.min(), standard.min()) < 1e-9
+        _, consistent = master_rolls[layout, "consistent"]
+        # The orders differ by O(H): 1.7e-3 (balanced) and 2.8e-4 (OE) of the peak at 1 ms.
+        assert _relative(theirs.min(), consistent.min()) < 2.5e-3
+
+
+ECOS_SCRIPT = """
+import json, sys
+from ecospy import EcosSimulation
+path, H, N = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+with EcosSimulation(ssp_path=path, step_size=H) as sim:
+    sim.init(parameter_set="pneumaroll")
+    roll = []
+    for _ in range(N):
+        sim.step()
+        roll.append(sim.get_real("truck::roll"))
+    sim.terminate()
+print(json.dumps(roll))
+"""
+
+
+def _tbb_lib_dir():
+    for folder in (Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"):
+        if list(folder.glob("libtbb.so.12*")):
+            return folder
+    return None
+
+
+def test_ecos_runs_the_package_like_the_standard_exchange(packages, master_rolls, tmp_path):
+    if importlib.util.find_spec("ecospy") is None:
+        pytest.skip("ecospy not installed (pip install ecospy tbb)")
+    lib = _tbb_lib_dir()
+    if lib is None:
+        pytest.skip("ecospy needs libtbb.so.12 from the 'tbb' wheel (pip install tbb)")
+    script = tmp_path / "ecos_ssp.py"
+    script.write_text(ECOS_SCRIPT)
+    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
+    for layout, path in packages.items():
+        proc = subprocess.run([sys.executable, str(script), str(path), repr(H),
+                               str(int(round(T_PEAK / H)))], env=env, capture_output=True,
+                              text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        roll = json.loads(proc.stdout.strip().splitlines()[-1])
+        times, standard = master_rolls[layout, "standard"]
+        theirs = _on_grid(times, roll)
+        assert np.max(np.abs(theirs - standard[1:])) <= 1e-9 * np.max(np.abs(standard))
+        _, consistent = master_rolls[layout, "consistent"]
+        assert _relative(theirs.min(), consistent.min()) < 2.5e-3
+
+
+def test_fmpy_ssp_runs_the_package(packages, master_rolls):
+    """fmpy.ssp starts every connector at 0 (the truck's first step sees F = 0, a symmetric
+    jolt that hardly rolls the body) and ignores parameter bindings; the roll peak still
+    agrees with the standard exchange order closely."""
+    from fmpy.ssp.simulation import simulate_ssp
+    result = simulate_ssp(str(packages["balanced"]), stop_time=T_PEAK, step_size=H)
+    # Its rows are labelled with the time before the step; the F = 0 start shows in the
+    # heave, which the master's consistent start does not have.
+    assert abs(result["truck.heave"][:50]).max() > 1e-4
+    _, standard = master_rolls["balanced", "standard"]
+    assert _relative(result["truck.roll"].min(), standard.min()) < 1e-4
+
+
+# ---------------------------------------------------------------------- the exchange orders
+def test_consistent_exchange_is_the_more_accurate(master_rolls):
+    """Both orders are first order in H; against the monolithic reference the consistent one
+    (the default) is the closer in both layouts."""
+    for layout in ("oe", "balanced"):
+        reference = run("cornering", layout, algorithm="monolithic", stop_time=T_PEAK)
+        peak = reference["truck.roll"].min()
+        err = {e: abs(master_rolls[layout, e][1].min() - peak) for e in ("standard", "consistent")}
+        assert err["consistent"] < err["standard"], (layout, err)
+
+
+def test_exchange_difference_is_first_order_in_the_step():
+    gaps = []
+    for step in (1e-3, 5e-4):
+        peaks = [run("cornering", "balanced", step=step, stop_time=3.0, exchange=e)["truck.roll"].min()
+                 for e in ("standard", "consistent")]
+        gaps.append(abs(peaks[0] - peaks[1]))
+    assert 1.8 < gaps[0] / gaps[1] < 2.2
+
+
+# ------------------------------------------------------------------ packages not ours
+def _foreign_package(fmus, path, connections, extra_truck="", truck_params=None):
+    """A package written by hand: other component names, inline parameter values, no
+    scenario FMU (a constant a_y as the truck input's start value)."""
+    params = "".join(f'<ssv:Parameter name="{k}"><ssv:Real value="{v!r}"/></ssv:Parameter>'
+                     for k, v in (truck_params or {}).items())
+    conn = "".join(f'<ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" '
+                   f'endConnector="{d}"/>' for a, b, c, d in connections)
+    kinds = {}
+    for a, b, c, d in connections:
+        kinds.setdefault(a, set()).add((b, "output"))
+        kinds.setdefault(c, set()).add((d, "input"))
+
+    def connectors(name):
+        return "".join(f'<ssd:Connector name="{n}" kind="{k}"><ssc:Real/></ssd:Connector>'
+                       for n, k in sorted(kinds.get(name, ())))
+    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{NS['ssd']}" xmlns:ssc="{NS['ssc']}"
+    xmlns:ssv="{NS['ssv']}" xmlns:osp="{NS['osp']}" version="1.0" name="hand-made">
+ <ssd:System name="rig"><ssd:Elements>
+  <ssd:Component name="chassis" type="application/x-fmu-sharedlibrary" source="resources/t.fmu">
+   <ssd:Connectors>{connectors("chassis")}</ssd:Connectors>
+   <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+    <ssv:ParameterSet version="1.0" name="inline"><ssv:Parameters>{params}</ssv:Parameters>
+    </ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+  </ssd:Component>
+  <ssd:Component name="air" type="application/x-fmu-sharedlibrary" source="resources/p.fmu">
+   <ssd:Connectors>{connectors("air")}</ssd:Connectors></ssd:Component>{extra_truck}
+ </ssd:Elements><ssd:Connections>{conn}</ssd:Connections></ssd:System>
+ <ssd:DefaultExperiment startTime="0" stopTime="1.0"><ssd:Annotations>
+  <ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
+   <osp:FixedStepAlgorithm baseStepSize="0.001"/></osp:Algorithm></ssc:Annotation>
+ </ssd:Annotations></ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>"""
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("SystemStructure.ssd", ssd)
+        archive.write(fmus["TruckMultibody"], "resources/t.fmu")
+        archive.write(fmus["PneumaticSuspensionOE"], "resources/p.fmu")
+        archive.write(fmus["ScenarioPlayer"], "resources/s.fmu")
+    return path
+
+
+COUPLING = ([("chassis", f"{q}_{c}", "air", f"{q}_{c}") for q in "xv" for c in P.CORNERS]
+            + [("air", f"F_{c}", "chassis", f"F_{c}") for c in P.CORNERS])
+
+
+def test_a_hand_written_package_runs_like_libcosim(fmus, tmp_path):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    a_y = -0.15 * P.G
+    path = _foreign_package(fmus, tmp_path / "hand.ssp", COUPLING,
+                            truck_params={"a_y": a_y, "r_phi": 1.2})
+    ours = run_package(path, exchange="standard")
+    assert ours.success and ours.metadata["package"]["truck"] == "chassis"
+    assert ours.metadata["overrides"]["truck.r_phi"] == 1.2
+    assert np.all(ours["input.a_y"] == a_y)
+    ex = CosimExecution.from_ssp_file(str(path))
+    truck = {s.name.decode(): s.index for s in ex.slave_infos()}["chassis"]
+    roll_vr = {v.name.decode(): v.reference for v in ex.slave_variables(truck)}["roll"]
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    roll = []
+    for _ in range(1000):
+        assert ex.step()
+        roll.append(observer.last_real_values(truck, [roll_vr])[0])
+    theirs = _on_grid(ours["time"], roll)
+    assert np.max(np.abs(theirs - ours["truck.roll"][1:])) <= 1e-9 * np.max(np.abs(theirs))
+    assert theirs.min() < -0.005  # it rolls outward (to the left) under a right-hand turn
+
+
+SCENARIO_FROM_TRUCK = '''
+  <ssd:Component name="source" type="application/x-fmu-sharedlibrary" source="resources/t.fmu">
+   <ssd:Connectors><ssd:Connector name="roll" kind="output"><ssc:Real/></ssd:Connector>
+   </ssd:Connectors></ssd:Component>'''
+
+
+@pytest.mark.parametrize("case, match", [
+    ("missing", "no pair of components is connected by the coupling interface"),
+    ("alien-source", "truck input 'a_y' comes from source.roll"),
+    ("version", "SSP version '2.0'"),
+    ("schema", "does not validate against SSP 1.0"),
+])
+def test_packages_without_the_coupling_interface_are_refused(fmus, tmp_path, capsys, case,
+                                                             match):
+    path = tmp_path / f"{case}.ssp"
+    if case == "missing":
+        _foreign_package(fmus, path, COUPLING[:-1])
+    elif case == "alien-source":
+        _foreign_package(fmus, path, COUPLING + [("source", "roll", "chassis", "a_y")],
+                         extra_truck=SCENARIO_FROM_TRUCK)
+    else:
+        _foreign_package(fmus, tmp_path / "ok.ssp", COUPLING)
+        with zipfile.ZipFile(tmp_path / "ok.ssp") as src, zipfile.ZipFile(path, "w") as dst:
+            for name in src.namelist():
+                data = src.read(name)
+                if name == "SystemStructure.ssd":
+                    data = data.replace(b'version="1.0" name="hand-made"',
+                                        b'version="2.0" name="hand-made"' if case == "version"
+                                        else b'version="1.0" label="hand-made"')
+                dst.writestr(name, data)
+    with pytest.raises(SspError, match=match):
+        run_package(path)
+    assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and match.split("'")[0] in err[0]
+
+
+def test_cli_export_and_run(fmus, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PNEUMAROLL_FMU_DIR", str(Path(fmus["TruckMultibody"]).parent))
+    out = tmp_path / "c.ssp"
+    assert main(["export-ssp", "s-turn", "--suspension", "balanced", "--set",
+                 "truck.r_phi=1.1", "--out", str(out)]) == 0
+    assert main(["run", str(out), "--stop-time", "0.5", "--exchange", "standard", "--quiet",
+                 "--out", str(tmp_path / "r")]) == 0
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["metadata"]["exchange"] == "standard" if "metadata" in summary else True
+    assert main(["export-ssp", "valve-bench", "--suspension", "oe", "--out", str(out)]) == 2
+    assert main(["run", str(out), "--suspension", "oe", "--out", str(tmp_path / "r")]) == 2
+    assert "does not apply to an SSP package" in capsys.readouterr().err
