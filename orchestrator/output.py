@@ -16,7 +16,7 @@ def summarise(result, settle_from=0.0):
     summary.update(key_figures(result, settle_from) if "truck.roll" in result else {})
     summary["settings"] = {k: meta.get(k) for k in (
         "scenario", "scenario_source", "suspension", "algorithm", "step", "stop_time",
-        "extrapolation", "overrides") if k in meta}
+        "extrapolation", "exchange", "overrides", "package") if k in meta}
     summary["settings"]["settle_from"] = settle_from
     summary["parameters"] = meta.get("parameters", {})
     summary["fmus"] = meta.get("fmus", {})

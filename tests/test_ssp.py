@@ -26,7 +26,8 @@ from pneumaroll.orchestrator.ssp.runner import run_package
 from pneumaroll.signal_data import SignalDataError, from_data, to_data
 
 H = 1e-3
-T_PEAK = 7.5  # both layouts reach their peak roll of the cornering scenario before 7.5 s
+T_PEAK = {"balanced": 3.0, "oe": 7.5}
+"""Cornering runs are cut here: each layout's peak roll comes before (2.64 s and 7.05 s)."""
 SCHEMA = Path(importlib.util.find_spec("fmpy.ssp").origin).parent / "schema"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -50,7 +51,7 @@ def master_rolls(packages):
     out = {}
     for layout, path in packages.items():
         for exchange in ("standard", "consistent"):
-            result = run_package(path, exchange=exchange, stop_time=T_PEAK)
+            result = run_package(path, exchange=exchange, stop_time=T_PEAK[layout])
             assert result.success, result.message
             out[layout, exchange] = (result["time"], result["truck.roll"])
     return out
@@ -161,9 +162,10 @@ def test_export_run_export_gives_the_same_package(packages, fmus, tmp_path):
     rebuilt from the same sources give the same package)."""
     first = packages["oe"].read_bytes()
     assert run_package(packages["oe"], stop_time=0.1).success
-    from pneumaroll.fmus.build import build_all
+    from pneumaroll.fmus.build import build_fmu
     rebuilt = tmp_path / "rebuilt"
-    build_all(rebuilt)
+    for name in ("TruckMultibody", "PneumaticSuspensionOE"):
+        build_fmu(name, rebuilt)
     again = export_ssp("cornering", "oe", tmp_path / "again.ssp", fmu_dir=rebuilt)
     assert hashlib.sha256(again.read_bytes()).digest() == hashlib.sha256(first).digest()
 
@@ -182,7 +184,7 @@ def test_libcosim_runs_the_package_like_the_standard_exchange(packages, master_r
         observer = CosimObserver.create_last_value()
         ex.add_observer(observer)
         roll = []
-        for _ in range(int(round(T_PEAK / H))):
+        for _ in range(int(round(T_PEAK[layout] / H))):
             assert ex.step()
             roll.append(observer.last_real_values(truck, [roll_vr])[0])
         times, standard = master_rolls[layout, "standard"]
@@ -227,7 +229,7 @@ def test_ecos_runs_the_package_like_the_standard_exchange(packages, master_rolls
     env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
     for layout, path in packages.items():
         proc = subprocess.run([sys.executable, str(script), str(path), repr(H),
-                               str(int(round(T_PEAK / H)))], env=env, capture_output=True,
+                               str(int(round(T_PEAK[layout] / H)))], env=env, capture_output=True,
                               text=True, timeout=300)
         assert proc.returncode == 0, proc.stderr[-2000:]
         roll = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -243,7 +245,7 @@ def test_fmpy_ssp_runs_the_package(packages, master_rolls):
     jolt that hardly rolls the body) and ignores parameter bindings; the roll peak still
     agrees with the standard exchange order closely."""
     from fmpy.ssp.simulation import simulate_ssp
-    result = simulate_ssp(str(packages["balanced"]), stop_time=T_PEAK, step_size=H)
+    result = simulate_ssp(str(packages["balanced"]), stop_time=T_PEAK["balanced"], step_size=H)
     # Its rows are labelled with the time before the step; the F = 0 start shows in the
     # heave, which the master's consistent start does not have.
     assert abs(result["truck.heave"][:50]).max() > 1e-4
@@ -256,7 +258,7 @@ def test_consistent_exchange_is_the_more_accurate(master_rolls):
     """Both orders are first order in H; against the monolithic reference the consistent one
     (the default) is the closer in both layouts."""
     for layout in ("oe", "balanced"):
-        reference = run("cornering", layout, algorithm="monolithic", stop_time=T_PEAK)
+        reference = run("cornering", layout, algorithm="monolithic", stop_time=T_PEAK[layout])
         peak = reference["truck.roll"].min()
         err = {e: abs(master_rolls[layout, e][1].min() - peak) for e in ("standard", "consistent")}
         assert err["consistent"] < err["standard"], (layout, err)
@@ -383,10 +385,11 @@ def test_cli_export_and_run(fmus, tmp_path, capsys, monkeypatch):
     out = tmp_path / "c.ssp"
     assert main(["export-ssp", "s-turn", "--suspension", "balanced", "--set",
                  "truck.r_phi=1.1", "--out", str(out)]) == 0
-    assert main(["run", str(out), "--stop-time", "0.5", "--exchange", "standard", "--quiet",
+    assert main(["run", str(out), "--stop-time", "0.2", "--exchange", "standard", "--quiet",
                  "--out", str(tmp_path / "r")]) == 0
-    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
-    assert summary["metadata"]["exchange"] == "standard" if "metadata" in summary else True
+    settings = json.loads((tmp_path / "r" / "summary.json").read_text())["settings"]
+    assert settings["exchange"] == "standard" and settings["scenario"] == "s-turn"
+    assert settings["overrides"]["truck.r_phi"] == 1.1
     assert main(["export-ssp", "valve-bench", "--suspension", "oe", "--out", str(out)]) == 2
     assert main(["run", str(out), "--suspension", "oe", "--out", str(tmp_path / "r")]) == 2
     assert "does not apply to an SSP package" in capsys.readouterr().err
