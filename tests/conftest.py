@@ -1,4 +1,4 @@
-"""Shared fixtures: the three FMUs, built once per session when missing or stale."""
+"""Shared fixtures: the FMUs, built once per session when missing or stale."""
 from __future__ import annotations
 
 import os
@@ -11,7 +11,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="session")
 def fmus():
-    """``{name: path}`` of the three FMUs in ``build/fmus`` (rebuilt if older than the
+    """``{name: path}`` of the FMUs in ``build/fmus`` (rebuilt if older than the
     sources); set ``PNEUMAROLL_FMU_DIR`` to use another folder."""
     from pneumaroll.fmus.build import FMUS, build_all, is_stale
 
