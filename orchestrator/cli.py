@@ -160,7 +160,7 @@ def cmd_compare(args):
     out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
                   overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
                   progress_factory=_progress_factory(args.quiet),
-                  log=lambda m: print(m, file=sys.stderr))
+                  log=lambda m: print(m, file=sys.stderr), exchange=args.exchange)
     print(f"report: {out['report']}")
     for v in out["verdicts"]:
         print(f"  conclusion {v['number']}: {v['verdict']}")
@@ -189,6 +189,10 @@ def build_parser():
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
+                       help="read the pneumatic forces after setting the new compressions "
+                            "(consistent, default) or right after the step as generic masters "
+                            "do (standard)")
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name, scenario file (.toml) or SSP "
@@ -198,10 +202,6 @@ def build_parser():
     p.add_argument("--stop-time", type=_positive)
     p.add_argument("--extrapolation", type=int, default=0, choices=(0, 1),
                    help="input extrapolation order of the master (0 hold, 1 linear)")
-    p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
-                   help="read the pneumatic forces after setting the new compressions "
-                        "(consistent, default) or right after the step as generic masters do "
-                        "(standard)")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
@@ -220,7 +220,8 @@ def build_parser():
     p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("compare", help="both layouts, the paper's figures and conclusions")
-    p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"])
+    p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"],
+                   help="scenario names or files, or SSP packages (.ssp: one per layout)")
     p.add_argument("--out", default="results/compare", help="output folder (default results/compare)")
     common(p)
     p.set_defaults(func=cmd_compare)

@@ -52,9 +52,39 @@ def report(verdicts, summaries, settings):
     return "\n".join(lines)
 
 
+def _sources(names):
+    """``[(scenario, {layout: package path or None})]``: built-in or file scenarios run both
+    layouts from the built FMUs; SSP packages (``.ssp``) are grouped by their scenario and
+    must come as a pair, one per layout."""
+    from .ssp import SspError
+    from .ssp.runner import describe_package
+    out, packages = [], {}
+    for name in names:
+        if str(name).endswith(".ssp"):
+            scenario, layout = describe_package(name)
+            entry = packages.get(scenario.name)
+            if entry is None:
+                entry = packages[scenario.name] = (scenario, {})
+                out.append(entry)
+            if layout in entry[1]:
+                raise SspError(f"two packages of {scenario.name!r} with the {layout} layout: "
+                               f"{entry[1][layout]} and {name}")
+            entry[1][layout] = name
+        else:
+            out.append((load(name), {"oe": None, "balanced": None}))
+    for scenario, layouts in out:
+        if set(layouts) != {"oe", "balanced"}:
+            raise SspError(f"compare needs both layouts of {scenario.name!r}: give its oe and "
+                           "its balanced package")
+    return out
+
+
 def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, fmu_dir=None,
-            progress_factory=None, log=print):
+            progress_factory=None, log=print, exchange="consistent"):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
+
+    ``scenarios`` are names, scenario files, or SSP packages (``.ssp``, a pair per scenario:
+    one per layout); ``exchange`` is the masters' exchange order.
 
     Returns
     -------
@@ -63,15 +93,21 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
     """
     out_dir = Path(out_dir)
     summaries, judged = {}, {}
-    for name in scenarios:
-        scenario = load(name)
+    for scenario, packages in _sources(scenarios):
         results = {}
         summaries[scenario.name] = {}
         for layout in ("oe", "balanced"):
             progress = progress_factory(f"{scenario.name} {layout}", scenario.stop_time) if progress_factory else None
             try:
-                result = run(scenario, layout, algorithm=algorithm, step=step, overrides=overrides,
-                             fmu_dir=fmu_dir, progress=progress.update_to if progress else None)
+                update = progress.update_to if progress else None
+                if packages[layout] is not None:
+                    from .ssp.runner import run_package
+                    result = run_package(packages[layout], exchange=exchange, algorithm=algorithm,
+                                         step=step, overrides=overrides, progress=update)
+                else:
+                    result = run(scenario, layout, algorithm=algorithm, step=step,
+                                 overrides=overrides, fmu_dir=fmu_dir, progress=update,
+                                 exchange=exchange)
             finally:
                 if progress:
                     progress.close()
@@ -85,7 +121,8 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
             judged[scenario.name] = {lay: (results[lay], summaries[scenario.name][lay]) for lay in results}
     vehicle = {s: v for s, v in summaries.items() if "peak_roll_deg" in v.get("oe", {})}
     verdicts = evaluate(judged) if judged else []
-    settings = {"algorithm": algorithm, "step": step or "scenario default", "overrides": overrides}
+    settings = {"algorithm": algorithm, "step": step or "scenario default", "overrides": overrides,
+                "exchange": exchange}
     storage.write_text(out_dir / "key_figures.md", table(vehicle) if vehicle else "")
     storage.write_json(out_dir / "verdicts.json", verdicts)
     report_path = out_dir / "report.md"

@@ -393,3 +393,20 @@ def test_cli_export_and_run(fmus, tmp_path, capsys, monkeypatch):
     assert main(["export-ssp", "valve-bench", "--suspension", "oe", "--out", str(out)]) == 2
     assert main(["run", str(out), "--suspension", "oe", "--out", str(tmp_path / "r")]) == 2
     assert "does not apply to an SSP package" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_compare_runs_a_pair_of_packages_like_the_scenario(packages, fmus, tmp_path):
+    """``compare`` on the two cornering packages gives the key figures and verdicts of
+    ``compare cornering`` (same FMUs, same parameters, same signals)."""
+    from pneumaroll.orchestrator.compare import compare
+    fmu_dir = Path(fmus["TruckMultibody"]).parent
+    from_packages = compare([str(packages["oe"]), str(packages["balanced"])], tmp_path / "a",
+                            log=lambda m: None)
+    from_scenario = compare(["cornering"], tmp_path / "b", fmu_dir=fmu_dir, log=lambda m: None)
+    assert (tmp_path / "a" / "key_figures.md").read_text() == \
+        (tmp_path / "b" / "key_figures.md").read_text()
+    assert [v["verdict"] for v in from_packages["verdicts"]] == \
+        [v["verdict"] for v in from_scenario["verdicts"]]
+    with pytest.raises(SspError, match="needs both layouts"):
+        compare([str(packages["oe"])], tmp_path / "c", log=lambda m: None)

@@ -60,6 +60,15 @@ def _model_name(path):
     return read_model_description(str(path), validate=False).modelName
 
 
+def describe_package(path):
+    """``(scenario, layout)`` of the package at ``path`` without running it."""
+    system = coupling_roles(read_package(path))
+    scenario, _ = package_scenario(system)
+    with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
+        pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
+        return scenario, LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
+
+
 def run_package(path, exchange="consistent", algorithm="jacobi", step=None, stop_time=None,
                 overrides=None, extrapolation=0, progress=None, debug_logging=False):
     """Run the package at ``path``; returns the :class:`~pneumaroll.results.SimulationResult`.
