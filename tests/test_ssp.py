@@ -155,6 +155,17 @@ def test_overrides_become_the_named_parameter_set(fmus, tmp_path):
                     p.find("ssv:Real", NS).get("value"))
     assert values["truck", "r_phi"] == 1.2
     assert values["pneumatics", "V0"] == pytest.approx(800 * 0.0254 ** 3, rel=1e-12)
+    # libcosim applies the bound sets without being asked.
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    ex = CosimExecution.from_ssp_file(str(path))
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    assert ex.step()
+    for role, name in (("truck", "r_phi"), ("pneumatics", "V0")):
+        vr = {v.name.decode(): v.reference for v in ex.slave_variables(index[role])}[name]
+        assert observer.last_real_values(index[role], [vr])[0] == values[role, name]
 
 
 def test_export_run_export_gives_the_same_package(packages, fmus, tmp_path):
