@@ -251,6 +251,34 @@ def test_ecos_runs_the_package_like_the_standard_exchange(packages, master_rolls
         assert _relative(theirs.min(), consistent.min()) < 2.5e-3
 
 
+ECOS_PARAMETERS = """
+import json, sys
+from ecospy import EcosSimulation
+with EcosSimulation(ssp_path=sys.argv[1], step_size=1e-3) as sim:
+    sim.init(parameter_set=sys.argv[2] or None)
+    sim.step()
+    print(json.dumps(sim.get_real("truck::r_phi")))
+    sim.terminate()
+"""
+
+
+def test_ecos_applies_the_parameter_set_only_when_named(fmus, tmp_path):
+    if importlib.util.find_spec("ecospy") is None or _tbb_lib_dir() is None:
+        pytest.skip("ecospy with libtbb (pip install ecospy tbb) is needed")
+    path = export_ssp("cornering", "oe", tmp_path / "p.ssp", overrides={"truck.r_phi": 1.2},
+                      fmu_dir=Path(fmus["TruckMultibody"]).parent)
+    script = tmp_path / "ecos_parameters.py"
+    script.write_text(ECOS_PARAMETERS)
+    env = dict(os.environ, LD_LIBRARY_PATH=f"{_tbb_lib_dir()}:{os.environ.get('LD_LIBRARY_PATH', '')}")
+    seen = {}
+    for name in ("pneumaroll", ""):
+        proc = subprocess.run([sys.executable, str(script), str(path), name], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        seen[name] = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert seen == {"pneumaroll": 1.2, "": P.TruckParams().r_phi}
+
+
 def test_fmpy_ssp_runs_the_package(packages, master_rolls):
     """fmpy.ssp starts every connector at 0 (the truck's first step sees F = 0, a symmetric
     jolt that hardly rolls the body) and ignores parameter bindings; the roll peak still
