@@ -132,10 +132,20 @@ def cmd_run_package(args):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
                            "package (its components are the FMUs)")
-    result = run_package(args.scenario, exchange=args.exchange, algorithm=args.algorithm,
-                         step=args.step, stop_time=args.stop_time,
-                         overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
-                         debug_logging=args.debug)
+    factory = _progress_factory(args.quiet)
+    bar = None
+    if factory:
+        from .ssp.runner import describe_package
+        scenario, layout = describe_package(args.scenario)
+        bar = factory(f"{scenario.name} {layout}", args.stop_time or scenario.stop_time)
+    try:
+        result = run_package(args.scenario, exchange=args.exchange, algorithm=args.algorithm,
+                             step=args.step, stop_time=args.stop_time,
+                             overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
+                             progress=bar.update_to if bar else None, debug_logging=args.debug)
+    finally:
+        if bar:
+            bar.close()
     summary = write_run(result, args.out, result.metadata.get("settle_from", 0.0))
     if not result.success:
         print(f"pneumaroll run: {result.message}", file=sys.stderr)
