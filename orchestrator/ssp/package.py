@@ -8,6 +8,11 @@ four drive corners ``c``, with the same connector name on both ends.  The truck'
 played by the master, computed by the same code) or left unconnected (they keep their start
 values).  Parameter bindings (``.ssv`` files in the archive, or inline values) become start
 values; the default experiment gives the stop time and, through the OSP annotation, the step.
+
+The schema is fmpy's own (``fmpy/ssp/schema``, no network).  fmpy's reader
+(``fmpy.ssp.ssd.read_ssd``) is not used for the rest: it reports a failed validation as one
+bare ``Exception`` carrying the whole schema log, and keeps neither connector types nor the
+OSP step; this reader turns the first problem into one line that names it.
 """
 from __future__ import annotations
 
