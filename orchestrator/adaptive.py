@@ -69,10 +69,9 @@ class ErrorControlledMaster(CoSimulationMaster):
 
     def __init__(self, system, scenario, step, extrapolation=2, truck_parameters=None,
                  pneumatic_parameters=None, stop_time=None, progress=None,
-                 tolerance=DEFAULT_TOLERANCE,
-                 levels=6):
+                 exchange="consistent", tolerance=DEFAULT_TOLERANCE, levels=6):
         super().__init__(system, scenario, step, extrapolation, truck_parameters,
-                         pneumatic_parameters, stop_time, progress)
+                         pneumatic_parameters, stop_time, progress, exchange)
         if not (tolerance > 0 and math.isfinite(tolerance)):
             raise ValueError(f"tolerance must be positive, got {tolerance!r}")
         if int(levels) != levels or not 0 <= levels <= 12:

@@ -91,6 +91,11 @@ def _print_summary(summary):
 
 
 def cmd_run(args):
+    if args.scenario.endswith(".ssp"):
+        return cmd_run_package(args)
+    if args.suspension is None:
+        raise CLIError("pneumaroll run: --suspension is required (oe or balanced) unless the "
+                       "scenario is an SSP package")
     from .recording import record_run
     from .scenarios import load
     scenario = load(args.scenario)
@@ -103,8 +108,8 @@ def cmd_run(args):
             overrides=_parse_sets(args.set),
             extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
             pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
-            debug_logging=args.debug, master_options=_master_options(args)),
-            time_limit=args.time_limit)
+            debug_logging=args.debug, master_options=_master_options(args),
+            exchange=args.exchange), time_limit=args.time_limit)
     finally:
         if bar:
             bar.close()
@@ -114,13 +119,49 @@ def cmd_run(args):
     return code
 
 
+def cmd_run_package(args):
+    from .recording import record_run
+    from .ssp.runner import describe_package, run_package
+    for option in ("suspension", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
+        if getattr(args, option):
+            raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
+                           "package (its components are the FMUs)")
+    scenario, layout = describe_package(args.scenario)
+    factory = _progress_factory(args.quiet)
+    bar = factory(f"{scenario.name} {layout}", args.stop_time or scenario.stop_time) if factory else None
+    try:
+        code, summary = record_run(scenario, args.out, dict(
+            exchange=args.exchange, algorithm=args.algorithm, step=args.step,
+            stop_time=args.stop_time, output_interval=args.output_interval,
+            overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
+            master_options=_master_options(args), progress=bar.update_to if bar else None,
+            debug_logging=args.debug), time_limit=args.time_limit,
+            runner=lambda _scenario, **kwargs: run_package(args.scenario, **kwargs))
+    finally:
+        if bar:
+            bar.close()
+    if code == 0:
+        print(f"{args.scenario} ({scenario.name} / {layout} / {args.algorithm}, exchange "
+              f"{args.exchange}): results in {args.out}/")
+        _print_summary(summary)
+    return code
+
+
+def cmd_export_ssp(args):
+    from .ssp.export import export_ssp
+    out = export_ssp(args.scenario, args.suspension, args.out, overrides=_parse_sets(args.set),
+                     fmu_dir=args.fmu_dir)
+    print(f"{out}: {args.scenario} with the {args.suspension} layout as an SSP 1.0 package")
+    return 0
+
+
 def cmd_compare(args):
     from .recording import record_compare
     code, out = record_compare(args.scenarios, args.out, dict(
         algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
         overrides=_parse_sets(args.set), master_options=_master_options(args),
-        fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet)),
-        time_limit=args.time_limit)
+        fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet),
+        exchange=args.exchange), time_limit=args.time_limit)
     print(f"report: {out['report']}")
     for note in out["notes"]:
         print(f"  {note}")
@@ -130,6 +171,7 @@ def cmd_compare(args):
 
 
 def build_parser():
+    from .masters import EXCHANGE_ORDERS
     from .run import SUSPENSIONS
     from .adaptive import DEFAULT_TOLERANCE
     from .runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
@@ -137,7 +179,7 @@ def build_parser():
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser("build-fmus", help="build the three FMUs")
+    p = sub.add_parser("build-fmus", help="build the FMUs (truck, both pneumatic layouts, scenario player)")
     p.add_argument("--out", help="output folder (default: $PNEUMAROLL_FMU_DIR, else the per-user "
                    "cache that runs use)")
     p.set_defaults(func=cmd_build_fmus)
@@ -163,10 +205,16 @@ def build_parser():
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--time-limit", type=positive, metavar="SECONDS",
                        help="wall-clock limit; the run then ends with status timeout, exit 2")
+        p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
+                       help="read the pneumatic forces after setting the new compressions "
+                            "(consistent, default) or right after the step as generic masters "
+                            "do (standard)")
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
-    p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
-    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    p.add_argument("scenario", help="built-in scenario name, scenario file (.toml) or SSP "
+                                    "package (.ssp)")
+    p.add_argument("--suspension", choices=list(SUSPENSIONS),
+                   help="pneumatic layout (required unless the scenario is an .ssp package)")
     p.add_argument("--stop-time", type=positive)
     p.add_argument("--extrapolation", type=int, default=None, choices=(0, 1, 2),
                    help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
@@ -177,8 +225,20 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("export-ssp", help="one scenario and layout as an SSP 1.0 package "
+                                          "for other FMI tools")
+    p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
+    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="parameter override by dotted name, written into the package's "
+                        "parameter set (repeatable)")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--out", required=True, help="the .ssp file to write")
+    p.set_defaults(func=cmd_export_ssp)
+
     p = sub.add_parser("compare", help="both layouts, the paper's figures and conclusions")
-    p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"])
+    p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"],
+                   help="scenario names or files, or SSP packages (.ssp: one per layout)")
     p.add_argument("--out", default="results/compare", help="output folder (default results/compare)")
     common(p)
     p.set_defaults(func=cmd_compare)
@@ -205,9 +265,10 @@ def _user_errors():
     from .scenarios import ScenarioError
     from .masters import MasterError
     from .outdir import OutputError
+    from .ssp import SspError
     from .sweep import SweepError
     return (UserError, CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
-            FMUError, MasterError, OutputError, SweepError)
+            FMUError, MasterError, OutputError, SspError, SweepError)
 
 
 def main(argv=None):

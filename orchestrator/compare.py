@@ -57,6 +57,33 @@ def report(verdicts, summaries, settings, notes=()):
     return "\n".join(lines)
 
 
+def _sources(names):
+    """``[(scenario, {layout: package path or None})]``: built-in or file scenarios run both
+    layouts from the built FMUs; SSP packages (``.ssp``) are grouped by their scenario and
+    must come as a pair, one per layout."""
+    from .ssp import SspError
+    from .ssp.runner import describe_package
+    out, packages = [], {}
+    for name in names:
+        if str(name).endswith(".ssp"):
+            scenario, layout = describe_package(name)
+            entry = packages.get(scenario.name)
+            if entry is None:
+                entry = packages[scenario.name] = (scenario, {})
+                out.append(entry)
+            if layout in entry[1]:
+                raise SspError(f"two packages of {scenario.name!r} with the {layout} layout: "
+                               f"{entry[1][layout]} and {name}")
+            entry[1][layout] = name
+        else:
+            out.append((load(name), {"oe": None, "balanced": None}))
+    for scenario, layouts in out:
+        if set(layouts) != {"oe", "balanced"}:
+            raise SspError(f"compare needs both layouts of {scenario.name!r}: give its oe and "
+                           "its balanced package")
+    return out
+
+
 class Comparison:
     """Both layouts on each scenario, written into ``out_dir`` as they come.
 
@@ -67,12 +94,14 @@ class Comparison:
 
     def __init__(self, scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
                  fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-                 master_options=None):
+                 master_options=None, exchange="consistent"):
         self.names = list(scenarios)
-        self.scenarios = [load(name) for name in self.names]  # bad names refused before any run
+        self.sources = _sources(self.names)  # bad names refused before any run
+        self.scenarios = [scenario for scenario, _ in self.sources]
         self.out_dir = Path(out_dir)
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
         self.output_interval, self.master_options = output_interval, master_options
+        self.exchange = exchange
         self.progress_factory, self.log, self.guard = progress_factory, log, guard
         self.summaries, self.judged = {}, {}
         self.stopped = None  # (status, message) once a run was interrupted or timed out
@@ -91,18 +120,25 @@ class Comparison:
     def run_all(self):
         from .guard import StopRequested
         from .output import empty_result
-        for scenario in self.scenarios:
+        for scenario, packages in self.sources:
             results = {}
             for layout in ("oe", "balanced"):
                 self.current = (scenario, layout)
                 progress = (self.progress_factory(f"{scenario.name} {layout}", scenario.stop_time)
                             if self.progress_factory else None)
+                update = progress.update_to if progress else None
                 try:
-                    result = run(scenario, layout, algorithm=self.algorithm, step=self.step,
-                                 overrides=self.overrides, fmu_dir=self.fmu_dir, guard=self.guard,
-                                 output_interval=self.output_interval,
-                                 master_options=self.master_options,
-                                 progress=progress.update_to if progress else None)
+                    if packages[layout] is not None:
+                        from .ssp.runner import run_package
+                        result = run_package(packages[layout], exchange=self.exchange,
+                                             algorithm=self.algorithm, step=self.step,
+                                             overrides=self.overrides, progress=update)
+                    else:
+                        result = run(scenario, layout, algorithm=self.algorithm, step=self.step,
+                                     overrides=self.overrides, fmu_dir=self.fmu_dir,
+                                     guard=self.guard, output_interval=self.output_interval,
+                                     master_options=self.master_options, exchange=self.exchange,
+                                     progress=update)
                 except StopRequested as exc:
                     result = empty_result(exc.status, str(exc))
                 finally:
@@ -121,8 +157,8 @@ class Comparison:
     def notes(self):
         out = []
         if self.stopped:
-            missing = [f"{s} {lay}" for s in self.names for lay in ("oe", "balanced")
-                       if lay not in self.summaries.get(load(s).name, {})]
+            missing = [f"{s.name} {lay}" for s in self.scenarios for lay in ("oe", "balanced")
+                       if lay not in self.summaries.get(s.name, {})]
             out.append(f"Incomplete ({self.stopped[0]}): {self.stopped[1]}."
                        + (f" Not run: {', '.join(missing)}." if missing else ""))
         unjudged = [s.name for s in self.scenarios if s.name not in JUDGED]
@@ -136,7 +172,7 @@ class Comparison:
         verdicts = evaluate(self.judged) if self.judged else []
         vehicle = {s: v for s, v in self.summaries.items() if "peak_roll_deg" in v.get("oe", {})}
         settings = {"algorithm": self.algorithm, "step": self.step or "scenario default",
-                    "overrides": self.overrides}
+                    "overrides": self.overrides, "exchange": self.exchange}
         notes = self.notes()
         storage.write_text(self.out_dir / "key_figures.md", table(vehicle) if vehicle else "")
         storage.write_json(self.out_dir / "verdicts.json", verdicts)
@@ -149,8 +185,11 @@ class Comparison:
 
 def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
             fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-            master_options=None):
+            master_options=None, exchange="consistent"):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
+
+    ``scenarios`` are names, scenario files, or SSP packages (``.ssp``, a pair per scenario:
+    one per layout); ``exchange`` is the masters' exchange order.
 
     ``algorithm``, ``step``, ``overrides`` and ``master_options`` are passed to
     :func:`.run.run` for every run.
@@ -163,7 +202,7 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
         ``timeout`` when the comparison was cut short).
     """
     return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
-                      log, guard, output_interval, master_options).run_all()
+                      log, guard, output_interval, master_options, exchange).run_all()
 
 
 def _figures(scenario, results, folder):

@@ -60,7 +60,8 @@ def run_guarded(guard, call):
     return result
 
 
-def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run", say=None):
+def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run", say=None,
+               runner=None):
     """Run ``scenario`` and record it in ``out``; returns ``(exit code, summary)``.
 
     Parameters
@@ -74,8 +75,12 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
         Wall-clock limit [s].
     say : callable, optional
         Prints a line to the terminal (stderr); default ``print(..., file=sys.stderr)``.
+    runner : callable, optional
+        ``runner(scenario, guard=..., **run_kwargs)`` makes the result; default
+        :func:`~.run.run` (an SSP package passes :func:`~.ssp.runner.run_package`).
     """
     from .run import run
+    runner = runner or run
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
     with OutputFolder(out, "run") as folder:
@@ -100,7 +105,7 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
             return EXIT_CODES[summary["status"]]
 
         with RunGuard(time_limit, on_abandon) as guard:
-            result = run_guarded(guard, lambda: run(scenario, guard=guard, **run_kwargs))
+            result = run_guarded(guard, lambda: runner(scenario, guard=guard, **run_kwargs))
         summary = save(result)
     if summary["status"] != "finished":
         for line in outcome_lines(prog, summary, folder.target):

@@ -15,6 +15,7 @@ from pneumaroll import __version__ as physics_version
 from pneumaroll.naming import did_you_mean
 
 from .grid import check_step, output_interval_for
+from .masters import EXCHANGE_ORDERS
 from .parameters import resolve
 from .runners import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_KINDS,
                       RunRequest)
@@ -126,7 +127,7 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
 def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,
-        output_interval=None, guard=None):
+        output_interval=None, guard=None, exchange="consistent"):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -144,6 +145,8 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
     extrapolation : {0, 1, 2}, optional
         Input extrapolation order of the co-simulation masters (0 hold, 1 linear, 2
         quadratic; default :data:`~.runners.DEFAULT_EXTRAPOLATION`).
+    exchange : {"consistent", "standard"}
+        Exchange order of the masters (:data:`~.masters.EXCHANGE_ORDERS`).
     truck_fmu, pneumatics_fmu : path, optional
         Use these FMUs instead of the built ones (checked for the coupling interface).
     output_interval : float, optional
@@ -166,6 +169,8 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
+    if exchange not in EXCHANGE_ORDERS:
+        raise RunError(f"unknown exchange order {exchange!r} (one of {', '.join(EXCHANGE_ORDERS)})")
     scenario = _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation)
     if extrapolation is None:
         extrapolation = 0 if algorithm == "monolithic" else DEFAULT_EXTRAPOLATION
@@ -178,13 +183,13 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
             "step": None if algorithm == "monolithic" else scenario.step,
             "output_interval": scenario.output_interval,
             "stop_time": scenario.stop_time, "extrapolation": extrapolation,
-            "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
+            "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
             "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}
 
     request = RunRequest(scenario, suspension, algorithm, truck_params, pneu_params, truck_start,
                          pneu_start, merged, extrapolation, dict(master_options or {}),
                          truck_fmu, pneumatics_fmu, fmu_dir, progress, debug_logging, system,
-                         guard)
+                         guard, exchange)
     result = SCENARIO_KINDS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

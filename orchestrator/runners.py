@@ -56,6 +56,8 @@ class RunRequest:
     system: Any = None
     guard: Any = None
     """A :class:`~.guard.RunGuard` that ends the run on Ctrl-C or at its time limit."""
+    exchange: str = "consistent"
+    """The masters' exchange order (:data:`~.masters.EXCHANGE_ORDERS`)."""
 
     def guarded(self, context):
         """``guard.<context>()`` (``inside_fmus`` or ``interruptible``), or no context."""
@@ -124,7 +126,7 @@ class CoSimulationRunner:
             master = self.master_class(system, request.scenario, request.scenario.step,
                                        request.extrapolation, truck_start,
                                        request.pneumatic_start, progress=progress,
-                                       **request.master_options)
+                                       exchange=request.exchange, **request.master_options)
             if request.guard is not None:
                 request.guard.watch(master)
             result = master.run()
