@@ -69,7 +69,8 @@ from .floor import build_floor_fmu
 from .fmu import FMUInstance, cleanup_extracted, extract_once
 from .masters import JacobiMaster
 from .parameters import resolve
-from .run import FMU_NAMES, SUSPENSIONS, fmu_path, run, versions
+from .fmu_files import FMU_NAMES, fmu_path
+from .run import SUSPENSIONS, run, versions
 from .scenarios import load
 
 LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor", "us_per_step",

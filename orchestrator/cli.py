@@ -66,7 +66,7 @@ def _master_options(args):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    from .run import default_fmu_dir
+    from .fmu_files import default_fmu_dir
     for name, path in build_all(args.out or default_fmu_dir()).items():
         print(f"{name}: {path}")
     return 0
@@ -261,7 +261,7 @@ def build_parser():
 def _user_errors():
     from .fmu import FMUError
     from .quantities import QuantityError
-    from .run import RunError
+    from .fmu_files import RunError
     from .scenarios import ScenarioError
     from .masters import MasterError
     from .outdir import OutputError

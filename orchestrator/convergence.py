@@ -151,7 +151,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     """
     from .bench import cpu_info
     from .coupling import CoupledFMUs
-    from .run import SUSPENSIONS, fmu_path, run, versions
+    from .fmu_files import fmu_path
+    from .run import SUSPENSIONS, run, versions
     from .scenarios import Scenario, load
 
     say = log or (lambda message: None)

@@ -30,6 +30,7 @@ from pneumaroll.naming import did_you_mean
 from . import component_benches
 from .adaptive import ErrorControlledMaster
 from .coupling import CoupledFMUs
+from .fmu_files import check_parameters, fmu_path
 from .masters import CoSimulationMaster, GaussSeidelMaster, JacobiMaster
 
 
@@ -99,7 +100,6 @@ class CoSimulationRunner:
             return self._run(request)
 
     def _run(self, request):
-        from .run import check_parameters, fmu_path
         self.check_options(request.master_options)
         system = request.system
         owned = system is None

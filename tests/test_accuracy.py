@@ -12,7 +12,8 @@ from pneumaroll.orchestrator.coupling import CoupledFMUs
 from pneumaroll.orchestrator.extrapolation import (force_step_mean, force_step_mean_nonuniform,
                                                    input_step_mean)
 from pneumaroll.orchestrator.parameters import resolve
-from pneumaroll.orchestrator.run import fmu_path, run
+from pneumaroll.orchestrator.fmu_files import fmu_path
+from pneumaroll.orchestrator.run import run
 from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_KINDS
 from pneumaroll.orchestrator.scenarios import KINDS, from_dict, load
 

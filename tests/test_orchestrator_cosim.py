@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from pneumaroll.orchestrator.fmu import FMUError, FMUInstance
-from pneumaroll.orchestrator.run import RunError, run
+from pneumaroll.orchestrator.fmu_files import RunError
+from pneumaroll.orchestrator.run import run
 from pneumaroll.orchestrator.scenarios import load
 
 

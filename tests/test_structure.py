@@ -25,9 +25,8 @@ SETUP = runpy.run_path(str(REPO / "setup.py"), run_name="pneumaroll_setup")
 ROOTS = SETUP["ROOTS"]
 PHYSICS, FMU_LAYER, ORCHESTRATOR = "pneumaroll", "pneumaroll.fmus", "pneumaroll.orchestrator"
 
-KNOWN_CYCLES = [{"pneumaroll.network", "pneumaroll.kernel"}]
-"""Cycles that exist and are being removed elsewhere (``network`` imports ``kernel``, whose
-junction tolerances come from ``network``); remove an entry once its cycle is gone."""
+KNOWN_CYCLES = []
+"""Cycles that are known and accepted (none); a new cycle fails the test."""
 
 
 def _source_files(folder):

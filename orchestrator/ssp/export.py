@@ -171,7 +171,8 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None):
     -------
     pathlib.Path
     """
-    from ..run import SUSPENSIONS, fmu_path
+    from ..fmu_files import fmu_path
+    from ..run import SUSPENSIONS
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     if scenario.kind != "vehicle":

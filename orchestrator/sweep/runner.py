@@ -49,7 +49,7 @@ def client_versions():
 
 def resolve_fmus(spec, fmu_dir=None):
     """``{"truck": path, "oe": path, ...}`` of the FMUs the spec's layouts need."""
-    from ..run import fmu_path
+    from ..fmu_files import fmu_path
     return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.suspensions)}
 
 

@@ -1,0 +1,74 @@
+"""Where a run's FMUs come from: the per-user cache, an explicit folder, and the check that
+the start values a run sets name parameters of the FMU it sets them in."""
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+from pneumaroll.errors import UserError
+from pneumaroll.naming import did_you_mean
+
+FMU_NAMES = {"truck": "TruckMultibody", "oe": "PneumaticSuspensionOE",
+             "balanced": "PneumaticSuspensionBalanced"}
+
+
+class RunError(UserError):
+    """A run cannot be set up (bad argument, missing FMU ...); one line, names the problem."""
+
+
+def fmu_cache_dir():
+    """The per-user FMU cache of these sources:
+    ``$XDG_CACHE_HOME/pneumaroll/fmus/<source hash>`` (``~/.cache`` without XDG_CACHE_HOME);
+    the hash is the one :func:`pneumaroll.fmus.build.source_hash` names the bundled modules by,
+    so editing a source selects (and builds) a new set."""
+    from pneumaroll.fmus.build import source_hash
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "pneumaroll" / "fmus" / source_hash()
+
+
+def default_fmu_dir():
+    """``$PNEUMAROLL_FMU_DIR`` if set (then it must hold the FMUs), else the per-user cache."""
+    explicit = os.environ.get("PNEUMAROLL_FMU_DIR")
+    return Path(explicit) if explicit else fmu_cache_dir()
+
+
+def fmu_path(kind, fmu_dir=None, build_missing=True):
+    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"``.
+
+    An explicit folder (``fmu_dir``, ``--fmu-dir`` or ``$PNEUMAROLL_FMU_DIR``) must hold the
+    FMU: it is never created or built into.  Without one, the FMUs come from the per-user
+    cache (:func:`fmu_cache_dir`) and are built there on first use, with one line on stderr.
+    """
+    explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
+    name = f"{FMU_NAMES[kind]}.fmu"
+    if explicit:
+        path = Path(explicit) / name
+        if not path.is_file():
+            where = "does not exist" if not Path(explicit).is_dir() else f"has no {name}"
+            raise RunError(f"FMU folder {str(explicit)!r} {where} (build the FMUs there with "
+                           f"'pneumaroll build-fmus --out {explicit}', or leave out --fmu-dir "
+                           "to use the per-user cache)")
+        return path
+    folder = fmu_cache_dir()
+    path = folder / name
+    if not path.is_file() and build_missing:
+        from pneumaroll.fmus.build import build_all
+        logging.getLogger("pneumaroll.run").warning(
+            "building the FMUs into the per-user cache %s (once for these sources)", folder)
+        try:
+            build_all(folder)
+        except OSError as exc:
+            raise RunError(f"cannot build the FMUs into {str(folder)!r}: {exc.strerror or exc}") from None
+    if not path.is_file():
+        raise RunError(f"FMU {str(path)!r} not found (run 'pneumaroll build-fmus')")
+    return path
+
+
+def check_parameters(prefix, instance, start):
+    """Every start value must name a parameter of that FMU (a swapped-in FMU has its own)."""
+    params = [v.name for v in instance.md.modelVariables if v.causality == "parameter"]
+    for name in start:
+        if name not in params:
+            hint = did_you_mean(name, params, f"'{prefix}.{{}}'")
+            raise RunError(f"{instance.path.name} has no parameter {name!r}{hint}")
