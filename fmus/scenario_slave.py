@@ -21,7 +21,7 @@ import json
 import uuid
 from pathlib import Path
 
-from .slave_support import PneumarollSlave, _corner_unit
+from .slave_support import PneumarollSlave
 
 SCENARIO_FILE = "pneumaroll_scenario.json"
 SCENARIO_FORMAT = 1
@@ -60,7 +60,9 @@ class ScenarioSlave(PneumarollSlave):
         fmt = self.scenario.get("format", SCENARIO_FORMAT)
         if fmt != SCENARIO_FORMAT:
             raise ValueError(f"{SCENARIO_FILE} has format {fmt!r}, this FMU reads {SCENARIO_FORMAT}")
-        self._register_outputs(list(OUTPUTS), _describe_scenario, _corner_unit)
+        # The units are those of the truck inputs the outputs feed (the interface table).
+        units = {v.name: v.unit for v in self.phys.interface.truck_interface().inputs}
+        self._register_outputs(list(OUTPUTS), _describe_scenario, units.__getitem__)
 
     def _build_model(self, params):
         data = importlib.import_module(f"{self.phys.__name__}.signal_data")
