@@ -67,6 +67,21 @@ def _positive(text):
     return value
 
 
+def add_figure_options(p):
+    """``--format``, ``--dpi`` and ``--no-plots`` (shared by run, compare and sweep)."""
+    from .figure_style import DEFAULT_DPI, FORMATS
+    p.add_argument("--format", default="png", choices=FORMATS, help="figure file format (default png)")
+    p.add_argument("--dpi", type=_positive, default=DEFAULT_DPI,
+                   help=f"figure resolution in dots per inch (default {DEFAULT_DPI:g})")
+    p.add_argument("--no-plots", action="store_true", help="write no figures")
+
+
+def figure_options(args):
+    """The :class:`~.figure_style.FigureOptions` the arguments ask for, or ``False``."""
+    from .figure_style import FigureOptions
+    return False if args.no_plots else FigureOptions(args.format, args.dpi)
+
+
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
@@ -109,7 +124,8 @@ def cmd_run(args):
     finally:
         if bar:
             bar.close()
-    summary = write_run(result, args.out, scenario.settle_from)
+    summary = write_run(result, args.out, scenario.settle_from, plots=figure_options(args),
+                        scenario=scenario)
     if not result.success:
         print(f"pneumaroll run: {result.message}", file=sys.stderr)
         print(f"partial result: {Path(args.out) / 'result.partial.csv'}", file=sys.stderr)
@@ -124,7 +140,7 @@ def cmd_compare(args):
     out = compare(args.scenarios, args.out, algorithm=args.algorithm, step=args.step,
                   overrides=_parse_sets(args.set), fmu_dir=args.fmu_dir,
                   progress_factory=_progress_factory(args.quiet),
-                  log=lambda m: print(m, file=sys.stderr))
+                  log=lambda m: print(m, file=sys.stderr), plots=figure_options(args))
     print(f"report: {out['report']}")
     for v in out["verdicts"]:
         print(f"  conclusion {v['number']}: {v['verdict']}")
@@ -153,6 +169,7 @@ def build_parser():
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
         p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
+        add_figure_options(p)
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")

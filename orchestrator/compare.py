@@ -6,6 +6,7 @@ from pathlib import Path
 
 from . import plots, storage
 from .conclusions import evaluate
+from .figure_style import options_from
 from .output import write_run
 from .run import run
 from .scenarios import load
@@ -53,8 +54,10 @@ def report(verdicts, summaries, settings):
 
 
 def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, fmu_dir=None,
-            progress_factory=None, log=print):
+            progress_factory=None, log=print, plots=True):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
+
+    ``plots`` is a bool or a :class:`~.figure_style.FigureOptions` (format, dpi).
 
     Returns
     -------
@@ -62,6 +65,7 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
         ``{"summaries": ..., "verdicts": ..., "report": path}``.
     """
     out_dir = Path(out_dir)
+    options = options_from(plots)
     summaries, judged = {}, {}
     for name in scenarios:
         scenario = load(name)
@@ -80,7 +84,9 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
                 log(f"{scenario.name} {layout}: failed: {result.message}")
             results[layout] = result
             summaries[scenario.name][layout] = summary
-        _figures(scenario, results, out_dir / scenario.name)
+        drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
+        if options and drawn:
+            _figures(scenario, drawn, out_dir / scenario.name, options)
         if scenario.name in JUDGED and all(r.success for r in results.values()):
             judged[scenario.name] = {lay: (results[lay], summaries[scenario.name][lay]) for lay in results}
     vehicle = {s: v for s, v in summaries.items() if "peak_roll_deg" in v.get("oe", {})}
@@ -93,13 +99,13 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
     return {"summaries": summaries, "verdicts": verdicts, "report": report_path}
 
 
-def _figures(scenario, results, folder):
-    if scenario.kind == "airspring-bench":
-        plots.airspring_bench_figure(results, folder / "fig06_airspring_bench.png")
-    elif scenario.kind == "valve-bench":
-        plots.valve_bench_figure(results, folder / "fig08_valve_bench.png")
+BENCH_FIGURES = {"airspring-bench": ("fig06_airspring_bench", plots.airspring_bench_figure),
+                 "valve-bench": ("fig08_valve_bench", plots.valve_bench_figure)}
+
+
+def _figures(scenario, results, folder, options):
+    if scenario.kind in BENCH_FIGURES:
+        stem, draw = BENCH_FIGURES[scenario.kind]
+        draw(results, options.path(folder, stem), options)
     else:
-        figures = plots.BUMP_FIGURES if scenario.name == "bump" else plots.VEHICLE_FIGURES
-        for stem, paper, panels in figures:
-            plots.overlay(results, panels, f"{scenario.name}: {paper}, OE against balanced",
-                          folder / f"{stem}.png")
+        plots.time_figures(results, folder, options, scenario)

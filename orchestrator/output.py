@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import storage
+from .figure_style import options_from
 from .plots import run_figures
 from .summary import key_figures
 
@@ -26,8 +27,11 @@ def summarise(result, settle_from=0.0):
     return summary
 
 
-def write_run(result, out_dir, settle_from=0.0, plots=True):
-    """Write a run's files into ``out_dir`` atomically; returns the summary."""
+def write_run(result, out_dir, settle_from=0.0, plots=True, scenario=None):
+    """Write a run's files into ``out_dir`` atomically; returns the summary.
+
+    ``plots`` is a bool or a :class:`~.figure_style.FigureOptions` (format, dpi); ``scenario``
+    (optional) gives the inputs that the figures' manoeuvre window is derived from."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     complete, partial = out_dir / "result.csv", out_dir / "result.partial.csv"
@@ -38,7 +42,8 @@ def write_run(result, out_dir, settle_from=0.0, plots=True):
         storage.write_csv(partial, result)
         complete.unlink(missing_ok=True)  # a stale complete result must not survive a failure
     summary = summarise(result, settle_from)
-    if plots and result.success and len(result):
-        run_figures(result, out_dir)
+    options = options_from(plots)
+    if options and result.success and len(result):
+        run_figures(result, out_dir, options, scenario)
     storage.write_json(out_dir / "summary.json", summary)
     return summary

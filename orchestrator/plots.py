@@ -1,38 +1,79 @@
-"""Figures mirroring the paper's (OE against balanced), in the paper's units."""
+"""Figures mirroring the paper's (OE against balanced), in the paper's units.
+
+The look (colours, line styles, words, units, legends, titles) is :mod:`.figure_style`'s; this
+module says which signals go into which figure.  Figures are drawn on a bare
+:class:`matplotlib.figure.Figure` (no pyplot state), saved atomically and then dropped.
+"""
 from __future__ import annotations
 
-import matplotlib
+from dataclasses import dataclass
+from pathlib import Path
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np
 
-from pneumaroll.units import INCH, LBF, PSI  # noqa: E402
+from pneumaroll.units import IN2, IN3, INCH, LBF, PSI
 
-from .storage import write_figure  # noqa: E402
+from . import figure_style as style
+from .storage import write_figure
 
-STYLE = {"oe": dict(color="tab:red", label="OE"), "balanced": dict(color="tab:blue", label="balanced")}
-LINES = ["-", "--", ":", "-."]
+PANEL_HEIGHT = 2.6   # in, per time panel
+WIDTH = 9.5          # in: axes plus the legend column on the right
 
-# Figure sets per scenario kind: (file stem, paper figure, [(panel title, [signals])]).
-VEHICLE_FIGURES = [
-    ("fig15_16_pressures", "Fig 15/16 (a, b)", [
-        ("Airspring pressure, left side", ["pneumatics.p_ml", "pneumatics.p_rl"]),
-        ("Airspring pressure, right side", ["pneumatics.p_mr", "pneumatics.p_rr"])]),
-    ("fig15_16_forces", "Fig 15/16 (c, d)", [
-        ("Airspring force, left side", ["pneumatics.F_ml", "pneumatics.F_rl"]),
-        ("Airspring force, right side", ["pneumatics.F_mr", "pneumatics.F_rr"])]),
-    ("fig17_deflections", "Fig 17", [
-        ("Suspension deflection (compression), left side", ["truck.x_ml", "truck.x_rl"]),
-        ("Suspension deflection (compression), right side", ["truck.x_mr", "truck.x_rr"])]),
-    ("fig18_valve_flows", "Fig 18", [("Net mass flow at the leveling valves", ["pneumatics.mdot_*"])]),
-    ("fig19_roll_pitch", "Fig 19", [("Roll angle", ["truck.roll"]), ("Pitch angle", ["truck.pitch"])]),
-]
-BUMP_FIGURES = [
-    ("fig10_deflections", "Fig 10", [("Deflection, middle axle", ["truck.x_ml", "truck.x_mr"]),
-                                     ("Deflection, rear axle", ["truck.x_rl", "truck.x_rr"])]),
-    ("fig11_pressures", "Fig 11", [("Airspring pressure", ["pneumatics.p_ml", "pneumatics.p_rl"])]),
-    ("fig12_valve_flows", "Fig 12", [("Net mass flow at the leveling valves", ["pneumatics.mdot_*"])]),
-]
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes of a time figure: its title, the quantity on the y axis in words, and the
+    signals drawn (a trailing ``*`` takes every signal with that prefix)."""
+
+    title: str
+    quantity: str
+    signals: tuple
+
+
+@dataclass(frozen=True)
+class TimeFigure:
+    """A figure against time: file stem, what it shows (first title line), its panels."""
+
+    stem: str
+    what: str
+    panels: tuple
+
+
+_LEFT, _RIGHT = ("pneumatics.p_ml", "pneumatics.p_rl"), ("pneumatics.p_mr", "pneumatics.p_rr")
+VEHICLE_FIGURES = (
+    TimeFigure("fig15_16_pressures", "airspring pressures (paper Fig 15/16 a, b)", (
+        Panel("left side", "airspring pressure", _LEFT),
+        Panel("right side", "airspring pressure", _RIGHT))),
+    TimeFigure("fig15_16_forces", "airspring forces (paper Fig 15/16 c, d)", (
+        Panel("left side", "airspring force", ("pneumatics.F_ml", "pneumatics.F_rl")),
+        Panel("right side", "airspring force", ("pneumatics.F_mr", "pneumatics.F_rr")))),
+    TimeFigure("fig17_deflections", "suspension deflections (paper Fig 17)", (
+        Panel("left side", "deflection (compression)", ("truck.x_ml", "truck.x_rl")),
+        Panel("right side", "deflection (compression)", ("truck.x_mr", "truck.x_rr")))),
+    TimeFigure("fig18_valve_flows", "leveling-valve mass flows (paper Fig 18)", (
+        Panel("net flow of each leveling valve (supply minus exhaust)", "flow into the airsprings",
+              ("pneumatics.mdot_*",)),)),
+    TimeFigure("fig19_roll_pitch", "roll and pitch angles (paper Fig 19)", (
+        Panel("roll (positive: left side up)", "roll angle", ("truck.roll",)),
+        Panel("pitch (positive: nose down)", "pitch angle", ("truck.pitch",)))),
+)
+BUMP_FIGURES = (
+    TimeFigure("fig10_deflections", "suspension deflections over the bump (paper Fig 10)", (
+        Panel("middle axle", "deflection (compression)", ("truck.x_ml", "truck.x_mr")),
+        Panel("rear axle", "deflection (compression)", ("truck.x_rl", "truck.x_rr")))),
+    TimeFigure("fig11_pressures", "airspring pressures over the bump (paper Fig 11)", (
+        Panel("left side", "airspring pressure", _LEFT),)),
+    TimeFigure("fig12_valve_flows", "leveling-valve mass flows over the bump (paper Fig 12)", (
+        Panel("net flow of each leveling valve (supply minus exhaust)", "flow into the airsprings",
+              ("pneumatics.mdot_*",)),)),
+)
+FIGURE_SETS = {"bump": BUMP_FIGURES}
+"""Time figures per scenario name; every other vehicle scenario gets :data:`VEHICLE_FIGURES`."""
+
+
+def _new_figure(width, height):
+    from matplotlib.figure import Figure
+    return Figure(figsize=(width, height), layout="constrained")
 
 
 def _expand(result, names):
@@ -45,80 +86,142 @@ def _expand(result, names):
     return out
 
 
-def _finish(fig, title, path):
-    """Title, layout, atomic save, and release of the figure's memory."""
-    fig.suptitle(title)
-    fig.tight_layout()
-    write_figure(path, fig)
-    plt.close(fig)
+def _save(fig, title, path, options):
+    fig.suptitle(title, fontsize=10)
+    write_figure(path, fig, dpi=options.dpi)
 
 
-def overlay(results, panels, title, path):
-    """One figure, one panel per entry, every layout's signals overlaid; saved atomically."""
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 3.2 * len(panels)), squeeze=False)
-    for ax, (panel_title, names) in zip(axes[:, 0], panels):
-        for layout, result in results.items():
-            for i, name in enumerate(_expand(result, names)):
-                values, unit = result.in_display_units(name)
-                ax.plot(result.time, values, LINES[i % len(LINES)], color=STYLE[layout]["color"],
-                        label=f"{STYLE[layout]['label']} {name.split('.')[-1]}", lw=1.4)
-                ax.set_ylabel(unit)
-        ax.set_title(panel_title)
+def input_signals(result, scenario=None):
+    """The scenario's inputs sampled on the result's time grid (recorded ``input.*`` columns
+    when no scenario is given): what the manoeuvre window is derived from."""
+    if scenario is not None and scenario.inputs:
+        t = result.time
+        return [np.array([sig(ti) for ti in t]) for sig in scenario.inputs.values()]
+    return [result[n] for n in result.names if n.startswith("input.")]
+
+
+def _scenario_of(result):
+    """The scenario a result came from, reloaded from its metadata (``None`` if it cannot be)."""
+    from .scenarios import ScenarioError, load
+    source = result.metadata.get("scenario_source") or result.metadata.get("scenario")
+    try:
+        return load(source) if source else None
+    except (ScenarioError, OSError):
+        return None
+
+
+def time_figure(results, figure, path, options, scenario=None, prefix=""):
+    """Draw ``figure`` (a :class:`TimeFigure`) for every layout in ``results`` and save it."""
+    panels = figure.panels
+    fig = _new_figure(WIDTH, PANEL_HEIGHT * len(panels) + 0.8)
+    axes = fig.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
+    first = next(iter(results.values()))
+    spans = style.windows(first.time, input_signals(first, scenario))
+    for ax, panel in zip(axes, panels):
+        style.shade_windows(ax, spans)
+        unit = ""
+        for k, (layout, result) in enumerate(results.items()):
+            names = _expand(result, panel.signals)
+            for i, name in enumerate(names):
+                values, unit = style.display(result, name)
+                label = style.layout_style(layout)["label"]
+                if len(names) > 1 or len(panel.signals) > 1 or panel.signals[0].endswith("*"):
+                    label = f"{label}, {style.words(name)}"
+                ax.plot(result.time, values, label=label,
+                        **style.line_style(layout, i, len(names), len(result), k, len(results)))
+        ax.set_ylabel(style.axis_label(panel.quantity, unit))
+        ax.set_title(panel.title, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, ncol=2)
-    axes[-1, 0].set_xlabel("time [s]")
-    _finish(fig, title, path)
+        style.legend_outside(ax)
+    axes[-1].set_xlabel(style.axis_label("time", "s"))
+    _save(fig, style.title(f"{prefix}{figure.what}", results), path, options)
+    return path
 
 
-def airspring_bench_figure(results, path):
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+def _prefix(results, scenario_name):
+    """First words of a title: the scenario, and whether this is the monolithic reference."""
+    algorithm = next(iter(results.values())).metadata.get("algorithm")
+    return f"{scenario_name}, monolithic reference: " if algorithm == "monolithic" else f"{scenario_name}: "
+
+
+def time_figures(results, folder, options, scenario=None):
+    """Every time figure of a vehicle scenario; returns the paths written."""
+    first = next(iter(results.values()))
+    name = scenario.name if scenario is not None else first.metadata.get("scenario", "")
+    head = _prefix(results, name)
+    return [time_figure(results, figure, options.path(folder, figure.stem), options, scenario, head)
+            for figure in FIGURE_SETS.get(name, VEHICLE_FIGURES)]
+
+
+def airspring_bench_figure(results, path, options=None):
+    """Paper Fig 6: volume, gauge pressure and force of a closed airspring against deflection."""
+    options = options or style.FigureOptions()
+    fig = _new_figure(13.0, 3.8)
+    axes = fig.subplots(1, 3)
+    quantities = (("volume", lambda r: (r["bench.V"] / IN3, "in3")),
+                  ("pressure", lambda r: ((r["bench.p"] - r.metadata.get("p_atm", 101325.0)) / PSI,
+                                          "psig")),
+                  ("force", lambda r: (r["bench.F"] / LBF, "lbf")))
     for layout, r in results.items():
         x = r["bench.x"] / INCH
-        kw = dict(color=STYLE[layout]["color"], label=STYLE[layout]["label"])
-        axes[0].plot(x, r["bench.V"] / INCH**3, **kw)
-        axes[1].plot(x, (r["bench.p"] - r.metadata.get("p_atm", 101325.0)) / PSI, **kw)
-        axes[2].plot(x, r["bench.F"] / LBF, **kw)
-    for ax, label in zip(axes, ("volume [in3]", "pressure [psig]", "force [lbf]")):
-        ax.set_xlabel("deflection (compression) [in]")
-        ax.set_ylabel(label)
+        kw = style.line_style(layout, 0, 1, len(r))
+        for ax, (_, get) in zip(axes, quantities):
+            ax.plot(x, get(r)[0], label=style.layout_style(layout)["label"], **kw)
+    any_result = next(iter(results.values()))
+    for ax, (quantity, get) in zip(axes, quantities):
+        ax.set_xlabel(style.axis_label("deflection (compression)", "in"))
+        ax.set_ylabel(style.axis_label(f"airspring {quantity}", get(any_result)[1]))
         ax.grid(True, alpha=0.3)
-        ax.legend()
-    _finish(fig, "Airspring bench (paper Fig 6): closed spring, 70 psig at 10 in", path)
+    style.legend_outside(axes[-1])
+    _save(fig, style.title("Airspring bench (paper Fig 6): closed spring, 70 psig at 10 in", results),
+          path, options)
+    return path
 
 
-def valve_bench_figure(results, path):
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-    for layout, r in results.items():
+def valve_bench_figure(results, path, options=None):
+    """Paper Fig 8: mass flow through the supply and exhaust ports, and the flow areas,
+    against the arm position; port A at each bench pressure in turn."""
+    options = options or style.FigureOptions()
+    fig = _new_figure(WIDTH, 3 * PANEL_HEIGHT + 0.8)
+    axes = fig.subplots(3, 1, sharex=True)
+    for k, (layout, r) in enumerate(results.items()):
         arm = r["bench.arm"] / INCH
-        color = STYLE[layout]["color"]
-        for i, name in enumerate(n for n in r.names if n.startswith("bench.mdot_T_")):
-            label = name.rsplit("_", 1)[-1]
-            axes[0].plot(arm, r[name] * 1e3, LINES[i], color=color, label=f"{STYLE[layout]['label']} T, A at {label}")
-            axes[0].plot(arm, r[name.replace("_T_", "_P_")] * 1e3, LINES[i], color=color, alpha=0.5,
-                         label=f"{STYLE[layout]['label']} P, A at {label}")
-        axes[1].plot(arm, r["bench.area_P"] * 1e6, "-", color=color, label=f"{STYLE[layout]['label']} P->A")
-        axes[1].plot(arm, r["bench.area_T"] * 1e6, "--", color=color, label=f"{STYLE[layout]['label']} A->T")
-    axes[0].set_ylabel("mass flow [g/s] (P: P->A positive)")
-    axes[1].set_ylabel("flow area [mm2]")
-    for ax in axes:
-        ax.set_xlabel("arm position (sensed compression) [in]")
+        name = style.layout_style(layout)["label"]
+        for ax, port in zip(axes[:2], ("P", "T")):
+            flows = [n for n in r.names if n.startswith(f"bench.mdot_{port}_")]
+            for i, n in enumerate(flows):
+                ax.plot(arm, style.display(r, n)[0], label=f"{name}, A at {n.rsplit('_', 1)[-1][:-4]} psig",
+                        **style.line_style(layout, i, len(flows), len(r), k, len(results)))
+        for i, (n, port) in enumerate((("bench.area_P", "supply P\u2192A"), ("bench.area_T", "exhaust A\u2192T"))):
+            axes[2].plot(arm, r[n] / IN2, label=f"{name}, {port}",
+                         **style.line_style(layout, i, 2, len(r), k, len(results)))
+    axes[0].set_title("supply port P (flow P\u2192A positive; P at atmosphere, so A\u2192P here)",
+                      fontsize=9, loc="left")
+    axes[1].set_title("exhaust port T (flow A\u2192T positive)", fontsize=9, loc="left")
+    axes[2].set_title("flow areas", fontsize=9, loc="left")
+    for ax, quantity, unit in zip(axes, ("mass flow", "mass flow", "flow area"), ("g/s", "g/s", "in2")):
+        ax.set_ylabel(style.axis_label(quantity, unit))
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-    _finish(fig, "Leveling-valve bench (paper Fig 8): P and T at atmosphere", path)
+        style.legend_outside(ax)
+    axes[-1].set_xlabel(style.axis_label("arm position (sensed compression)", "in"))
+    _save(fig, style.title("Leveling-valve bench (paper Fig 8): ports P and T at atmosphere", results),
+          path, options)
+    return path
 
 
-def run_figures(result, out_dir):
-    """The plots of a single run (``pneumaroll run``)."""
-    from pathlib import Path
+BENCH_FIGURES = {"bench.V": ("airspring_bench", airspring_bench_figure),
+                 "bench.arm": ("valve_bench", valve_bench_figure)}
+"""Bench figures of ``pneumaroll run``, keyed by the signal that identifies the bench."""
+
+
+def run_figures(result, out_dir, options=None, scenario=None):
+    """The figures of a single run (``pneumaroll run``); returns the paths written."""
+    options = options or style.FigureOptions()
     out_dir = Path(out_dir)
     layout = result.metadata.get("suspension", "balanced")
-    kind = "bump" if result.metadata.get("scenario") == "bump" else "vehicle"
     if "truck.roll" not in result:
-        if "bench.V" in result:
-            airspring_bench_figure({layout: result}, out_dir / "airspring_bench.png")
-        elif "bench.arm" in result:
-            valve_bench_figure({layout: result}, out_dir / "valve_bench.png")
-        return
-    for stem, paper, panels in (BUMP_FIGURES if kind == "bump" else VEHICLE_FIGURES):
-        overlay({layout: result}, panels, f"{result.metadata.get('scenario', '')}: {paper}",
-                out_dir / f"{stem}.png")
+        for signal, (stem, draw) in BENCH_FIGURES.items():
+            if signal in result:
+                return [draw({layout: result}, options.path(out_dir, stem), options)]
+        return []
+    return time_figures({layout: result}, out_dir, options, scenario or _scenario_of(result))

@@ -73,6 +73,7 @@ def write_csv(path, result):
         fmpy_write_csv(str(tmp), result.data)
 
 
-def write_figure(path, fig):
+def write_figure(path, fig, dpi=200):
+    """Save a matplotlib figure; the format follows the suffix (png, svg, pdf)."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png", dpi=110)
+        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi)

@@ -27,12 +27,14 @@ def register(sub):
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     p.add_argument("--workers", type=_count, help="worker processes of the local cluster (default: CPUs)")
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
-    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    from ..cli import add_figure_options
+    add_figure_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args):
+    from ..cli import figure_options
     from .runner import run_sweep
     from .spec import SweepError, load_spec
     spec = load_spec(args.spec)
@@ -41,7 +43,7 @@ def cmd_sweep(args):
                          "cluster's workers are used")
     out = Path(args.out or f"results/sweep-{Path(args.spec).stem}")
     outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                        fmu_dir=args.fmu_dir, progress=not args.quiet, plots=not args.no_plots,
+                        fmu_dir=args.fmu_dir, progress=not args.quiet, plots=figure_options(args),
                         log_fn=lambda m: print(m, file=sys.stderr))
     totals = outcome["totals"]
     print(f"sweep {Path(args.spec).name}: {len(spec.cases)} cases "

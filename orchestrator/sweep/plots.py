@@ -1,88 +1,160 @@
-"""Plots of a sweep: chosen key figures against each swept parameter, one line per layout.
+"""Plots of a sweep: chosen key figures against each swept parameter, one style per layout.
 
 With more than one swept parameter, the bold line of a layout is the mean over the other
-parameters and the thin lines of the same colour are the individual slices (each
-combination of the other parameters), so that the spread the mean hides stays visible.  A
-parameter with many distinct values (random sampling) is drawn as points with binned means.
+parameters and the thin lines of the same colour and style are the individual slices (each
+combination of the other parameters), so that the spread the mean hides stays visible; the
+legend says so.  A parameter with many distinct values (random sampling) is drawn as points
+with binned means.  Parameters are named in words and shown in the paper's display units
+(in, in3, psi, lbf/in) on the lower axis, with the SI value the spec file uses (mm, L, kPa,
+kN/m) on the upper axis.
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
+from .. import figure_style as style
 from .. import storage
+from ..figure_style import FigureOptions
+from pneumaroll.units import IN2, IN3, INCH, LBF, PSI
 
-COLOURS = {"oe": "tab:red", "balanced": "tab:blue"}
-LABELS = {"oe": "OE", "balanced": "balanced"}
-FIGURE_LABELS = {"peak_roll_deg": "peak roll [deg]", "roll_settling_time_s": "roll settling time [s]",
-                 "peak_deflection_in": "peak deflection [in]", "air_used_kg": "air used [kg]",
-                 "final_roll_deg": "final roll [deg]", "peak_pitch_deg": "peak pitch [deg]"}
+FIGURE_LABELS = {"peak_roll_deg": ("peak roll angle", "deg"),
+                 "roll_settling_time_s": ("roll settling time after the manoeuvre", "s"),
+                 "peak_deflection_in": ("peak suspension deflection", "in"),
+                 "air_used_kg": ("air used from the tank", "kg"),
+                 "final_roll_deg": ("roll angle at the end of the run", "deg"),
+                 "peak_pitch_deg": ("peak pitch angle", "deg")}
 MANY = 12
+PANEL_WIDTH, HEIGHT = 4.4, 4.2
+
+# SI unit -> (display unit, SI per display unit, (upper-axis unit, SI per upper-axis unit)).
+X_UNITS = {"m": ("in", INCH, ("mm", 1e-3)), "m3": ("in3", IN3, ("L", 1e-3)),
+           "m2": ("in2", IN2, ("mm2", 1e-6)), "Pa": ("psi", PSI, ("kPa", 1e3)),
+           "N/m": ("lbf/in", LBF / INCH, ("kN/m", 1e3)),
+           "N.s/m": ("lbf.s/in", LBF / INCH, ("kN.s/m", 1e3))}
 
 
-def _unit(dotted):
+def _parameter_row(dotted):
     from pneumaroll.parameters import PneumaticParams, TruckParams
     prefix, _, name = dotted.partition(".")
     cls = {"truck": TruckParams, "pneumatics": PneumaticParams}.get(prefix)
-    if cls is None:
-        return ""
-    return next((row[2] for row in cls.table() if row[0] == name), "")
+    row = next((r for r in cls.table() if r[0] == name), None) if cls else None
+    return row
+
+
+def parameter_words(dotted):
+    """A parameter in words, from its description: ``"pneumatics.hose_diameter"`` ->
+    ``"hose inner diameter"`` (the description up to its first comma, semicolon or bracket)."""
+    row = _parameter_row(dotted)
+    if row is None or not row[3]:
+        return dotted
+    text = row[3]
+    for stop in ("(", ";", ","):
+        text = text.split(stop, 1)[0]
+    text = text.strip().rstrip(":")
+    return text[:1].lower() + text[1:] if text[1:2].islower() else text
+
+
+def parameter_unit(dotted):
+    """The SI unit of a parameter ('' when dimensionless or unknown)."""
+    row = _parameter_row(dotted)
+    return row[2] if row else ""
+
+
+def figure_label(figure):
+    words, unit = FIGURE_LABELS.get(figure, (figure.replace("_", " "), ""))
+    return style.axis_label(words, unit) if unit else words
+
+
+def _x_axis(ax, param):
+    """Name the x axis in words and units; returns the factor SI -> plotted value."""
+    si_unit = parameter_unit(param)
+    if si_unit in X_UNITS:
+        unit, factor, (upper, upper_factor) = X_UNITS[si_unit]
+        top = ax.secondary_xaxis("top", functions=(lambda v: v * factor / upper_factor,
+                                                   lambda v: v * upper_factor / factor))
+        top.set_xlabel(f"[{upper}]", fontsize=8)
+        top.tick_params(labelsize=8)
+    else:
+        unit, factor = (si_unit or "-"), 1.0
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
+    ax.set_xlabel(textwrap.fill(style.axis_label(parameter_words(param), unit), 40))
+    return 1.0 / factor
 
 
 def _axis(ax, df, param, figure, others):
-    for layout, group in df.groupby("suspension", sort=False):
-        colour = COLOURS.get(layout)
-        xs = np.sort(group[param].dropna().unique())
-        if len(xs) > MANY:
-            ax.plot(group[param], group[figure], ".", color=colour, alpha=0.5)
-            edges = np.quantile(group[param], np.linspace(0, 1, 9))
-            idx = np.clip(np.digitize(group[param], edges[1:-1]), 0, 7)
-            means = group.groupby(idx)[[param, figure]].mean()
-            ax.plot(means[param], means[figure], "-", color=colour, lw=2, label=LABELS.get(layout, layout))
+    scale = _x_axis(ax, param)
+    for k, (layout, group) in enumerate(df.groupby("suspension", sort=False)):
+        kw = style.line_style(layout, 0, 1, 1)
+        name = style.layout_style(layout)["label"]
+        x = group[param] * scale
+        if len(np.unique(x.dropna())) > MANY:
+            ax.plot(x, group[figure], linestyle="none", marker=".", color=kw["color"], alpha=0.5,
+                    label=f"{name}: one case")
+            edges = np.quantile(x, np.linspace(0, 1, 9))
+            idx = np.clip(np.digitize(x, edges[1:-1]), 0, 7)
+            means = group.assign(_x=x).groupby(idx)[["_x", figure]].mean()
+            ax.plot(means["_x"], means[figure], label=f"{name}: mean in eighths of the range", **kw)
             continue
         if others:
-            for _, sl in group.groupby(others):
+            thin = dict(kw, linewidth=0.8, alpha=0.45, zorder=1)
+            for i, (_, sl) in enumerate(group.groupby(others)):
                 sl = sl.sort_values(param)
-                ax.plot(sl[param], sl[figure], "-", color=colour, lw=0.8, alpha=0.35)
+                ax.plot(sl[param] * scale, sl[figure],
+                        label=f"{name}: one combination of the other parameters" if i == 0 else None,
+                        **thin)
         mean = group.groupby(param)[figure].mean()
-        ax.plot(mean.index, mean.values, "o-", color=colour, lw=2, label=LABELS.get(layout, layout))
-    unit = _unit(param)
-    if unit == "m" and df[param].abs().max() < 0.1:  # hoses and dead bands read in mm
-        ax.xaxis.set_major_formatter(lambda v, _pos: f"{v * 1e3:g}")
-        unit = "mm"
-    elif unit == "m3":  # airspring volumes read in litres
-        ax.xaxis.set_major_formatter(lambda v, _pos: f"{v * 1e3:g}")
-        unit = "L"
-    elif df[param].abs().max() >= 1e4:  # stiffnesses: 1e5, not 100000 (labels collide)
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
-    ax.set_xlabel(f"{param} [{unit}]" if unit else param)
-    ax.set_ylabel(FIGURE_LABELS.get(figure, figure))
+        label = f"{name}: mean over the other parameters" if others else name
+        ax.plot(mean.index * scale, mean.values, marker="o", markersize=4, label=label, **kw)
+    ax.set_ylabel(figure_label(figure))
     ax.grid(True, alpha=0.3)
 
 
-def sweep_figures(df, swept, figures, out_dir, title=""):
-    """Write one PNG per key figure into ``out_dir`` (a panel per swept parameter); returns
-    the paths.  Only finished cases are drawn."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def settings_text(spec):
+    """What every case of the sweep shares: layouts, algorithm, step and fixed parameters."""
+    layouts = " and ".join(style.layout_style(s)["label"] for s in spec.suspensions)
+    parts = [f"{Path(spec.source).name}", layouts,
+             style.ALGORITHMS.get(spec.algorithm, spec.algorithm)]
+    if spec.algorithm != "monolithic":
+        parts.append(f"H = {spec.step * 1e3:g} ms")
+    fixed = spec.raw.get("fixed", {}) if isinstance(spec.raw, dict) else {}
+    parts.append("fixed: " + ", ".join(f"{k} = {v}" for k, v in fixed.items()) if fixed
+                 else "other parameters: each layout's defaults")
+    return " \u00b7 ".join(parts)
 
+
+def sweep_figures(df, swept, figures, out_dir, title="", options=None, settings=""):
+    """Write one figure per key figure into ``out_dir`` (a panel per swept parameter);
+    returns the paths.  Only finished cases are drawn.
+
+    Parameters
+    ----------
+    options : FigureOptions, optional
+        File format and resolution (default png at 200 dpi).
+    settings : str
+        Second title line: what every case shares (see :func:`settings_text`).
+    """
+    from matplotlib.figure import Figure
+
+    options = options or FigureOptions()
     done = df[df["status"] == "finished"]
     paths = []
     if done.empty or not swept:
         return paths
     for figure in figures:
-        fig, axes = plt.subplots(1, len(swept), figsize=(4.6 * len(swept), 3.8), squeeze=False)
-        for ax, param in zip(axes[0], swept):
+        fig = Figure(figsize=(max(PANEL_WIDTH * len(swept), 7.0), HEIGHT), layout="constrained")
+        axes = fig.subplots(1, len(swept), squeeze=False)[0]
+        for ax, param in zip(axes, swept):
             others = [p for p in swept if p != param and done[p].nunique() > 1]
             _axis(ax, done, param, figure, others)
-        axes[0][0].legend()
-        if title:
-            fig.suptitle(title)
-        fig.tight_layout()
-        path = Path(out_dir) / f"{figure}.png"
-        storage.write_figure(path, fig)
-        plt.close(fig)
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+        heading = f"{title}: {FIGURE_LABELS.get(figure, (figure,))[0]}" if title else figure
+        lines = [heading] + ([settings] if settings else [])
+        fig.suptitle("\n".join(textwrap.fill(line, 140) for line in lines), fontsize=10)
+        path = options.path(out_dir, figure)
+        storage.write_figure(path, fig, dpi=options.dpi)
         paths.append(path)
     return paths

@@ -158,6 +158,8 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
         Use this client (tests); neither ``scheduler`` nor ``workers`` then apply.
     progress : bool
         Show the tqdm bar (cases done, failed, rate).
+    plots : bool or FigureOptions
+        Draw the figures (in this format and resolution).
 
     Returns
     -------
@@ -220,9 +222,10 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
             cluster.close()
     paths = []
     if plots:
-        from .plots import sweep_figures
+        from .plots import settings_text, sweep_figures
         paths = sweep_figures(df, list(spec.swept), spec.figures, out_dir / "plots",
-                              title=f"{spec.scenario.name}: {Path(spec.source).name}")
+                              title=spec.scenario.name, settings=settings_text(spec),
+                              options=plots if not isinstance(plots, bool) else None)
     totals = df["status"].value_counts().to_dict()
     return {"table": table, "plots": paths, "submitted": [c.id for c in todo],
             "skipped": [c.id for c in skipped], "counts": counts, "totals": totals,

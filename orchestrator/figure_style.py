@@ -1,0 +1,213 @@
+"""How every figure of pneumaroll looks: the conventions in one place.
+
+- Each layout has a colour *and* a line style (Okabe-Ito colours, safe for colour-blind readers
+  and legible in greyscale): balanced wide and solid underneath, OE narrower and dashed on top,
+  so that where the two layouts coincide both stay visible (blue on either side of the orange
+  dashes and in their gaps).
+- Several signals of one layout in one panel are told apart by markers every few points.
+- Signals are named in words ("middle-left airspring"), never by variable name.
+- Values are in the paper's display units: psig, in, lbf, deg, and g/s for every mass flow.
+- Legends sit outside the axes (to the right); the figure is made wide enough for them.
+- Time plots shade the manoeuvre window: where a scenario input is non-zero.
+- Titles say what was run: scenario, layout(s), algorithm, step and parameter overrides.
+"""
+from __future__ import annotations
+
+import textwrap
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+FORMATS = ("png", "svg", "pdf")
+DEFAULT_DPI = 200.0
+
+# Okabe & Ito (2008), "Color Universal Design".
+OKABE_ITO = {"orange": "#E69F00", "sky blue": "#56B4E9", "bluish green": "#009E73",
+             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00",
+             "reddish purple": "#CC79A7", "black": "#000000"}
+
+LAYOUT_STYLES = {
+    "oe": dict(label="OE", color=OKABE_ITO["vermillion"], linestyle=(0, (4, 2)), linewidth=1.8,
+               zorder=3),
+    "balanced": dict(label="balanced", color=OKABE_ITO["blue"], linestyle="-", linewidth=2.6,
+                     zorder=2),
+}
+"""Line properties per suspension layout (matplotlib ``plot`` keywords)."""
+
+SIGNAL_MARKERS = ("o", "s", "^", "D", "v", "P")
+"""Markers telling apart several signals of one layout in one panel."""
+MARKERS_PER_LINE = 10
+
+WINDOW_STYLE = dict(color="0.6", alpha=0.2, linewidth=0, zorder=0)
+WINDOW_GID = "manoeuvre-window"
+"""The gid of every shaded manoeuvre span (figure tests look for it)."""
+
+CORNERS = {"fl": "front-left", "fr": "front-right", "ml": "middle-left", "mr": "middle-right",
+           "rl": "rear-left", "rr": "rear-right"}
+VALVES = {"valve": "leveling valve", "valve_left": "left-side leveling valve",
+          "valve_right": "right-side leveling valve"}
+ALGORITHMS = {"jacobi": "co-simulation, Jacobi", "gauss-seidel": "co-simulation, Gauss-Seidel",
+              "monolithic": "monolithic reference (scipy, not co-simulation)"}
+
+
+@dataclass(frozen=True)
+class FigureOptions:
+    """File format and resolution of written figures.
+
+    Parameters
+    ----------
+    format : {"png", "svg", "pdf"}
+    dpi : float
+        Resolution of raster output (and of raster parts of vector output).
+    """
+
+    format: str = "png"
+    dpi: float = DEFAULT_DPI
+
+    def __post_init__(self):
+        if self.format not in FORMATS:
+            raise ValueError(f"unknown figure format {self.format!r} (one of {', '.join(FORMATS)})")
+        if not self.dpi > 0:
+            raise ValueError(f"figure dpi must be > 0, got {self.dpi!r}")
+
+    def path(self, folder, stem):
+        return Path(folder) / f"{stem}.{self.format}"
+
+
+def options_from(plots):
+    """``None`` when no figures are wanted, else the :class:`FigureOptions` to use
+    (``plots`` is a bool or a :class:`FigureOptions`)."""
+    if isinstance(plots, FigureOptions):
+        return plots
+    return FigureOptions() if plots else None
+
+
+def corner_words(corner):
+    return CORNERS.get(corner, corner)
+
+
+def _bench_flow_words(var):
+    port, pressure = var[len("mdot_"):].split("_", 1)
+    path = "supply P\u2192A" if port == "P" else "exhaust A\u2192T"
+    return f"{path}, A at {pressure.replace('psig', ' psig')}"
+
+
+# Variable name (after the dot) -> words; first match wins.
+_WORDS = (
+    (lambda v: v == "roll", lambda v: "roll angle"),
+    (lambda v: v == "pitch", lambda v: "pitch angle"),
+    (lambda v: v == "heave", lambda v: "heave"),
+    (lambda v: v == "a_y", lambda v: "lateral acceleration"),
+    (lambda v: v.startswith("mdot_P_") or v.startswith("mdot_T_"), _bench_flow_words),
+    (lambda v: v.startswith("mdot_"), lambda v: VALVES.get(v[5:], v[5:].replace("_", " "))),
+    (lambda v: v[:2] in ("p_", "F_") and v[2:] in CORNERS, lambda v: f"{CORNERS[v[2:]]} airspring"),
+    (lambda v: v[:2] in ("x_", "v_") and v[2:] in CORNERS, lambda v: f"{CORNERS[v[2:]]} corner"),
+    (lambda v: v.startswith("z_r_"), lambda v: f"road under the {CORNERS.get(v[4:], v[4:])} wheel"),
+)
+
+
+def words(name):
+    """A signal named in words: ``"pneumatics.p_ml"`` -> ``"middle-left airspring"``."""
+    var = name.rsplit(".", 1)[-1]
+    for matches, say in _WORDS:
+        if matches(var):
+            return say(var)
+    return var.replace("_", " ")
+
+
+def display(result, name):
+    """A signal of ``result`` in the figures' units (the results library's display units:
+    psig, in, lbf, deg, g/s): ``(values, unit)``."""
+    return result.in_display_units(name)
+
+
+def axis_label(quantity, unit):
+    """``"airspring pressure [psig]"``: every axis names its quantity in words and its unit."""
+    return f"{quantity} [{unit}]"
+
+
+def layout_style(layout):
+    return LAYOUT_STYLES.get(layout, dict(label=layout, color=OKABE_ITO["black"], linestyle=":",
+                                          linewidth=1.5, zorder=1))
+
+
+def line_style(layout, signal_index, n_signals, n_points, layout_index=0, n_layouts=2):
+    """``plot`` keywords for signal ``signal_index`` of ``n_signals`` of one layout: the
+    layout's colour and line style, plus a marker when the panel holds several signals per
+    layout.  Every line's markers start at their own offset, so that markers of signals that
+    coincide (the balanced layout's front and rear airsprings) do not hide one another."""
+    kw = dict(layout_style(layout))
+    kw.pop("label")
+    if n_signals > 1:
+        every = max(1, n_points // MARKERS_PER_LINE)
+        slot = layout_index * n_signals + signal_index
+        offset = (slot * every) // max(1, n_layouts * n_signals)
+        kw.update(marker=SIGNAL_MARKERS[signal_index % len(SIGNAL_MARKERS)], markersize=5,
+                  markevery=(offset, every))
+    return kw
+
+
+def legend_outside(ax, **kwargs):
+    """A legend to the right of the axes, clear of the data; ``None`` when nothing is labelled."""
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return None
+    return ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                     borderaxespad=0.0, fontsize=8, frameon=False, **kwargs)
+
+
+def windows(time, signals):
+    """Manoeuvre windows ``[(t_start, t_end), ...]``: for each input signal, from the first to
+    the last sample where it differs from zero (a sine's zero crossings do not split it)."""
+    time = np.asarray(time, dtype=float)
+    spans = []
+    for values in signals:
+        values = np.asarray(values, dtype=float)
+        scale = np.max(np.abs(values)) if len(values) else 0.0
+        if not scale > 0:
+            continue
+        active = np.nonzero(np.abs(values) > 1e-6 * scale)[0]
+        first, last = active[0], active[-1]
+        spans.append((float(time[max(first - 1, 0)]), float(time[min(last + 1, len(time) - 1)])))
+    return sorted(set(spans))
+
+
+def shade_windows(ax, spans, label="manoeuvre (input non-zero)"):
+    """Shade each span behind the data; the first one carries the legend label."""
+    for i, (t0, t1) in enumerate(spans):
+        span = ax.axvspan(t0, t1, label=label if i == 0 else None, **WINDOW_STYLE)
+        span.set_gid(WINDOW_GID)
+
+
+def _format_value(value):
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def overrides_text(overrides):
+    if not overrides:
+        return "default parameters"
+    return "parameters set: " + ", ".join(f"{k} = {_format_value(v)}" for k, v in overrides.items())
+
+
+def settings_line(results):
+    """Second title line: layouts, algorithm, step, overrides (from the results' metadata)."""
+    metas = [r.metadata for r in results.values()]
+    layouts = " and ".join(layout_style(lay)["label"] for lay in results)
+    algorithm = metas[0].get("algorithm", "")
+    parts = [layouts]
+    if metas[0].get("bench") is None:
+        parts.append(ALGORITHMS.get(algorithm, algorithm))
+        step = metas[0].get("step")
+        if step and algorithm != "monolithic":
+            parts.append(f"H = {step * 1e3:g} ms")
+    overrides = {}
+    for meta in metas:
+        overrides.update(meta.get("overrides") or {})
+    parts.append(overrides_text(overrides))
+    return textwrap.fill(" \u00b7 ".join(parts), width=110)
+
+
+def title(what, results):
+    """The full title of a figure: what it shows, then what was run."""
+    return f"{what}\n{settings_line(results)}"

@@ -1,0 +1,315 @@
+"""What can be checked of the figures without looking at them.
+
+Every axis names a quantity in words with a unit in brackets; a legend is present and lies
+clear of every axes' data area; each layout has one (colour, line style), distinct from the
+other layout's; time figures shade the manoeuvre window where the scenario input is non-zero;
+titles name scenario, layouts, algorithm, step and overrides; values are in the display units
+(psig, in, lbf, deg, g/s); the file format and resolution follow the options.
+
+The time figures are drawn from short synthetic results with known values (no FMUs), the bench
+figures from the component benches (physics only), the sweep figures from a small table.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+from pneumaroll.orchestrator import cli, figure_style, plots, storage
+from pneumaroll.orchestrator.figure_style import FigureOptions
+from pneumaroll.orchestrator.run import run
+from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator.sweep import plots as sweep_plots
+from pneumaroll.orchestrator.sweep.spec import from_dict
+from pneumaroll.results import SimulationResult
+from pneumaroll.units import INCH, LBF, PSI
+
+P_ATM = 101325.0
+UNIT_LABEL = re.compile(r"^[a-z][^\[\]]*\S \[[^\[\]]+\]$")      # "airspring pressure [psig]"
+RAW_NAME = re.compile(r"\b(?:[pFxv]|mdot)_[a-z]{2}\b|\b\w+\.\w+_\w+")  # p_ml, truck.x_rr
+
+
+def _capturing(monkeypatch):
+    written = []
+    real = storage.write_figure
+
+    def capture(path, fig, dpi=200):
+        written.append((path, fig))
+        real(path, fig, dpi=dpi)
+
+    monkeypatch.setattr(plots, "write_figure", capture)
+    monkeypatch.setattr(storage, "write_figure", capture)
+    return written
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """Every figure written, as ``[(path, figure)]``, the files still written for real."""
+    return _capturing(monkeypatch)
+
+
+def synthetic(layout, scenario="cornering", algorithm="jacobi", overrides=None, stop=15.0, dt=0.05):
+    """A result of the shape a run gives, with signals whose display values are known: the
+    pressures sit at 70 psig, the flows at 10 g/s, roll follows the lateral input."""
+    t = np.arange(0.0, stop + dt / 2, dt)
+    a_y = np.array([load(scenario).input_signal("a_y")(ti) for ti in t])
+    cols = {"truck.roll": 0.1 * a_y, "truck.pitch": 0.01 * a_y, "input.a_y": a_y}
+    for c in ("ml", "mr", "rl", "rr"):
+        cols[f"pneumatics.p_{c}"] = np.full_like(t, P_ATM + 70 * PSI)
+        cols[f"pneumatics.F_{c}"] = np.full_like(t, 5000 * LBF)
+        cols[f"truck.x_{c}"] = np.full_like(t, 0.5 * INCH)
+    valves = ["valve"] if layout == "oe" else ["valve_left", "valve_right"]
+    for v in valves:
+        cols[f"pneumatics.mdot_{v}"] = np.full_like(t, 0.010)
+    meta = {"scenario": scenario, "suspension": layout, "algorithm": algorithm, "step": 0.001,
+            "overrides": overrides or {}, "p_atm": P_ATM}
+    return SimulationResult.from_columns(t, cols, metadata=meta)
+
+
+def _drawn(fig):
+    FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    return fig.canvas.get_renderer()
+
+
+def _legends(fig):
+    return list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+
+
+def check_figure(fig):
+    """The checks every figure passes; returns ``{layout: (colour, linestyle)}``."""
+    renderer = _drawn(fig)
+    for ax in fig.axes:
+        assert UNIT_LABEL.match(ax.get_ylabel()), ax.get_ylabel()
+        if ax.get_xlabel():
+            assert UNIT_LABEL.match(ax.get_xlabel().replace("\n", " ")), ax.get_xlabel()
+    assert UNIT_LABEL.match(fig.axes[-1].get_xlabel().replace("\n", " "))
+    legends = _legends(fig)
+    assert legends, "no legend"
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        for ax in fig.axes:
+            assert not box.overlaps(ax.get_window_extent(renderer)), \
+                f"legend {[t.get_text() for t in legend.get_texts()]} overlaps {ax.get_ylabel()!r}"
+        for text in legend.get_texts():
+            assert not RAW_NAME.search(text.get_text()), text.get_text()
+    styles = {}
+    for ax in fig.axes:
+        for line in ax.get_lines():
+            label = line.get_label()
+            if label.startswith("_"):
+                continue
+            layout = re.split(r"[,:]", label)[0]
+            styles.setdefault(layout, set()).add((line.get_color(), line.get_linestyle()))
+    for layout, seen in styles.items():
+        assert len(seen) == 1, f"{layout}: several styles {seen}"
+    pairs = [next(iter(s)) for s in styles.values()]  # told apart by colour *and* line style
+    assert len({c for c, _ in pairs}) == len({ls for _, ls in pairs}) == len(pairs), styles
+    return {layout: next(iter(s)) for layout, s in styles.items()}
+
+
+def _title(fig):
+    return fig._suptitle.get_text()
+
+
+def _windows(ax):
+    return sorted((round(p.get_x(), 6), round(p.get_x() + p.get_width(), 6)) for p in ax.patches
+                  if p.get_gid() == figure_style.WINDOW_GID)
+
+
+def _draw(tmp_path_factory, algorithm):
+    results = {lay: synthetic(lay, algorithm=algorithm, overrides={"truck.r_phi": 1.2})
+               for lay in ("oe", "balanced")}
+    with pytest.MonkeyPatch.context() as mp:
+        written = _capturing(mp)
+        paths = plots.time_figures(results, tmp_path_factory.mktemp(algorithm), FigureOptions(dpi=30),
+                                   load("cornering"))
+    assert [p.name for p in paths] == [f"{f.stem}.png" for f in plots.VEHICLE_FIGURES]
+    return {path.stem: fig for path, fig in written}
+
+
+@pytest.fixture(scope="module")
+def cornering(tmp_path_factory):
+    """The cornering figures of both layouts (co-simulation), by file stem."""
+    return _draw(tmp_path_factory, "jacobi")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The same figures from results marked as the monolithic reference."""
+    return _draw(tmp_path_factory, "monolithic")
+
+
+def test_time_figures_of_both_layouts(cornering):
+    assert len(cornering) == len(plots.VEHICLE_FIGURES)
+    for path, fig in cornering.items():
+        styles = check_figure(fig)
+        assert set(styles) == {"OE", "balanced"}
+        title = _title(fig)
+        for words in ("cornering", "OE and balanced", "co-simulation, Jacobi", "H = 1 ms",
+                      "truck.r_phi = 1.2"):
+            assert words in title, (path, title)
+        for ax in fig.axes:  # the trapezoid is non-zero from 2 s to the end of its ramp at 7.2 s
+            assert _windows(ax) == [(2.0, 7.2)], (path, ax.get_ylabel())
+
+
+def test_values_are_in_display_units(cornering):
+    expected = {"fig15_16_pressures": (70.0, "[psig]"), "fig15_16_forces": (5000.0, "[lbf]"),
+                "fig17_deflections": (0.5, "[in]"), "fig18_valve_flows": (10.0, "[g/s]")}
+    for stem, fig in cornering.items():
+        if stem in expected:
+            value, unit = expected[stem]
+            for ax in fig.axes:
+                assert ax.get_ylabel().endswith(unit)
+                for line in ax.get_lines():
+                    np.testing.assert_allclose(line.get_ydata(), value, rtol=1e-12)
+    roll = cornering["fig19_roll_pitch"].axes[0]
+    oe = next(line for line in roll.get_lines() if line.get_label() == "OE")
+    np.testing.assert_allclose(oe.get_ydata().min(), np.degrees(0.1 * -0.15 * 9.80665), rtol=1e-9)
+
+
+def test_legend_names_signals_in_words(cornering):
+    fig = cornering["fig15_16_pressures"]
+    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert texts == ["manoeuvre (input non-zero)", "OE, middle-left airspring",
+                     "OE, rear-left airspring", "balanced, middle-left airspring",
+                     "balanced, rear-left airspring"]
+    flows = cornering["fig18_valve_flows"]
+    texts = [t.get_text() for t in flows.axes[0].get_legend().get_texts()]
+    assert "OE, leveling valve" in texts and "balanced, right-side leveling valve" in texts
+
+
+def test_coinciding_signals_keep_distinct_markers(cornering):
+    """The front and rear airsprings coincide here: their markers sit at different points."""
+    lines = cornering["fig15_16_pressures"].axes[0].get_lines()
+    assert len({line.get_marker() for line in lines}) == 2
+    assert len({line.get_markevery()[0] for line in lines}) == len(lines) == 4
+
+
+def test_window_from_recorded_input_without_scenario(tmp_path, captured):
+    plots.time_figure({"oe": synthetic("oe")}, plots.VEHICLE_FIGURES[-1], tmp_path / "roll.png",
+                      FigureOptions(dpi=30))
+    (_, fig), = captured
+    assert [_windows(ax) for ax in fig.axes] == [[(2.0, 7.2)]] * 2
+
+
+def test_bump_windows_are_the_two_road_bumps(tmp_path, captured):
+    results = {lay: synthetic(lay, scenario="bump", stop=3.0, dt=0.01) for lay in ("oe", "balanced")}
+    plots.time_figures(results, tmp_path, FigureOptions(dpi=30), load("bump"))
+    assert [p.stem for p, _ in captured] == [f.stem for f in plots.BUMP_FIGURES]
+    for _, fig in captured:
+        check_figure(fig)
+        for ax in fig.axes:  # half-sines at 0.5 s and 0.82 s, 0.06 s long
+            assert _windows(ax) == [(0.5, 0.56), (0.82, 0.88)]
+
+
+def test_reference_titled_as_reference(cornering, reference):
+    for stem, c in cornering.items():
+        r = reference[stem]
+        assert "monolithic reference" in _title(r) and "co-simulation" not in _title(r).replace(
+            "not co-simulation", "")
+        assert "monolithic" not in _title(c)
+        assert "H = " not in _title(r)
+        assert _title(c) != _title(r)
+
+
+@pytest.mark.parametrize("scenario, stem", [("airspring-bench", "fig06_airspring_bench"),
+                                            ("valve-bench", "fig08_valve_bench")])
+def test_bench_figures(tmp_path, captured, scenario, stem):
+    from pneumaroll.orchestrator.compare import BENCH_FIGURES
+    results = {lay: run(scenario, lay) for lay in ("oe", "balanced")}
+    name, draw = BENCH_FIGURES[scenario]
+    assert name == stem
+    draw(results, tmp_path / f"{stem}.png", FigureOptions(dpi=30))
+    (_, fig), = captured
+    styles = check_figure(fig)
+    assert set(styles) == {"OE", "balanced"}
+    assert "paper Fig" in _title(fig) and "OE and balanced" in _title(fig)
+
+
+def test_airspring_bench_is_at_70_psig_at_design_height(tmp_path, captured):
+    plots.airspring_bench_figure({"oe": run("airspring-bench", "oe")}, tmp_path / "a.png",
+                                 FigureOptions(dpi=30))
+    (_, fig), = captured
+    pressure = fig.axes[1].get_lines()[0]
+    assert fig.axes[1].get_ylabel() == "airspring pressure [psig]"
+    np.testing.assert_allclose(np.interp(0.0, pressure.get_xdata(), pressure.get_ydata()), 70.0,
+                               rtol=1e-3)
+
+
+@pytest.mark.parametrize("fmt, magic", [("png", b"\x89PNG"), ("svg", b"<?xml"), ("pdf", b"%PDF")])
+def test_file_format_follows_the_option(tmp_path, fmt, magic):
+    figure = plots.VEHICLE_FIGURES[-1]
+    path = plots.time_figure({"oe": synthetic("oe")}, figure, FigureOptions(fmt).path(tmp_path, "roll"),
+                             FigureOptions(fmt, dpi=40), load("cornering"))
+    assert path.suffix == f".{fmt}" and path.read_bytes().startswith(magic)
+
+
+def test_dpi_sets_the_png_size(tmp_path):
+    from PIL import Image
+    path, = plots.run_figures(run("airspring-bench", "oe"), tmp_path, FigureOptions(dpi=50))
+    with Image.open(path) as image:
+        assert image.size == (13.0 * 50, 3.8 * 50)
+
+
+def test_cli_format_dpi_and_no_plots(tmp_path, capsys):
+    out = tmp_path / "pdf"
+    assert cli.main(["run", "airspring-bench", "--suspension", "oe", "--out", str(out), "--quiet",
+                     "--format", "pdf", "--dpi", "72"]) == 0
+    assert (out / "airspring_bench.pdf").read_bytes().startswith(b"%PDF")
+    assert not list(out.glob("*.png"))
+    bare = tmp_path / "bare"
+    assert cli.main(["compare", "valve-bench", "--out", str(bare), "--quiet", "--no-plots"]) == 0
+    assert not [p for p in bare.rglob("*") if p.suffix in (".png", ".svg", ".pdf")]
+    assert (bare / "valve-bench" / "oe" / "summary.json").is_file()
+    assert cli.main(["compare", "valve-bench", "--out", str(bare), "--quiet", "--format", "svg"]) == 0
+    assert (bare / "valve-bench" / "fig08_valve_bench.svg").is_file()
+    capsys.readouterr()
+    assert cli.main(["run", "airspring-bench", "--suspension", "oe", "--format", "jpg"]) == 2
+    assert "invalid choice: 'jpg'" in capsys.readouterr().err
+    assert cli.main(["run", "airspring-bench", "--suspension", "oe", "--dpi", "0"]) == 2
+
+
+def test_figure_options_reject_bad_values():
+    with pytest.raises(ValueError, match="unknown figure format 'gif'"):
+        FigureOptions("gif")
+    with pytest.raises(ValueError, match="dpi must be > 0"):
+        FigureOptions("png", 0)
+
+
+def _sweep_frame():
+    rows = []
+    for lay, base in (("oe", 4.0), ("balanced", 1.7)):
+        for d in (0.004, 0.006, 0.008):
+            for band in (0.002, 0.004):
+                rows.append({"suspension": lay, "pneumatics.hose_diameter": d,
+                             "pneumatics.dead_band": band, "status": "finished",
+                             "peak_roll_deg": base + 100 * d + 10 * band})
+    return pd.DataFrame(rows)
+
+
+def test_sweep_figures(tmp_path, captured):
+    spec = from_dict({"scenario": "cornering", "fixed": {"truck.r_phi": 1.2},
+                      "parameters": {"pneumatics.hose_diameter": [0.004, 0.006, 0.008],
+                                     "pneumatics.dead_band": [0.002, 0.004]}}, source="hoses.toml")
+    paths = sweep_plots.sweep_figures(_sweep_frame(), list(spec.swept), ["peak_roll_deg"], tmp_path,
+                                      title="cornering", options=FigureOptions("svg", 40),
+                                      settings=sweep_plots.settings_text(spec))
+    assert [p.name for p in paths] == ["peak_roll_deg.svg"]
+    (_, fig), = captured
+    check_figure(fig)
+    axes = [ax for ax in fig.axes if ax.get_ylabel()]
+    assert [ax.get_xlabel() for ax in axes] == ["hose inner diameter [in]", "leveling-valve dead band [in]"]
+    assert axes[0].get_ylabel() == "peak roll angle [deg]"
+    # the x axis is in inches: 4 mm hoses at 0.157 in
+    mean = next(line for line in axes[0].get_lines() if line.get_label() == "OE: mean over the other parameters")
+    np.testing.assert_allclose(mean.get_xdata(), np.array([4, 6, 8]) / 25.4)
+    np.testing.assert_allclose(mean.get_ydata(), 4.0 + 100 * np.array([0.004, 0.006, 0.008]) + 0.03)
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "OE: one combination of the other parameters" in texts
+    assert "balanced: mean over the other parameters" in texts
+    title = _title(fig)
+    assert "hoses.toml" in title and "truck.r_phi = 1.2" in title and "H = 1 ms" in title
