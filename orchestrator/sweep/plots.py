@@ -68,11 +68,13 @@ def figure_label(figure):
     return style.axis_label(words, unit) if unit else words
 
 
-def _x_axis(ax, param):
+def _x_axis(ax, param, values):
     """Name the x axis in words and units; returns the factor SI -> plotted value."""
     si_unit = parameter_unit(param)
     if si_unit in X_UNITS:
         unit, factor, (upper, upper_factor) = X_UNITS[si_unit]
+        if si_unit == "m" and np.nanmax(np.abs(values)) >= 0.1:  # lever arms read in m, not mm
+            upper, upper_factor = "m", 1.0
         top = ax.secondary_xaxis("top", functions=(lambda v: v * factor / upper_factor,
                                                    lambda v: v * upper_factor / factor))
         top.set_xlabel(f"[{upper}]", fontsize=8)
@@ -85,7 +87,7 @@ def _x_axis(ax, param):
 
 
 def _axis(ax, df, param, figure, others):
-    scale = _x_axis(ax, param)
+    scale = _x_axis(ax, param, df[param].to_numpy(dtype=float))
     for k, (layout, group) in enumerate(df.groupby("suspension", sort=False)):
         kw = style.line_style(layout, 0, 1, 1)
         name = style.layout_style(layout)["label"]
@@ -151,7 +153,8 @@ def sweep_figures(df, swept, figures, out_dir, title="", options=None, settings=
             _axis(ax, done, param, figure, others)
         handles, labels = axes[0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
-        heading = f"{title}: {FIGURE_LABELS.get(figure, (figure,))[0]}" if title else figure
+        words = FIGURE_LABELS.get(figure, (figure.replace("_", " "),))[0]
+        heading = f"{title} sweep: {words} against each swept parameter" if title else words
         lines = [heading] + ([settings] if settings else [])
         fig.suptitle("\n".join(textwrap.fill(line, 140) for line in lines), fontsize=10)
         path = options.path(out_dir, figure)
