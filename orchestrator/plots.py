@@ -2,7 +2,8 @@
 
 The look (colours, line styles, words, units, legends, titles) is :mod:`.figure_style`'s; this
 module says which signals go into which figure.  Figures are drawn on a bare
-:class:`matplotlib.figure.Figure` (no pyplot state), saved atomically and then dropped.
+:class:`matplotlib.figure.Figure` (no pyplot state: nothing to close, nothing kept), saved
+atomically and then dropped.
 """
 from __future__ import annotations
 
@@ -18,6 +19,9 @@ from .storage import write_figure
 
 PANEL_HEIGHT = 2.6   # in, per time panel
 WIDTH = 9.5          # in: axes plus the legend column on the right
+AXES_WIDTH = 6.5     # in: the least width the data of a time figure gets
+LEFT, BOTTOM, GAP = 0.95, 0.55, 0.55   # in: y labels, x label, a panel title between panels
+TITLE_LINE, TITLE_PAD = 0.2, 0.4       # in: per 10 pt title line; above and below the title
 
 
 @dataclass(frozen=True)
@@ -76,6 +80,24 @@ def _new_figure(width, height):
     return Figure(figsize=(width, height), layout="constrained")
 
 
+def _fit(fig, axes, legends, title):
+    """Place the axes of a time figure by hand: a fixed margin on the left for the y labels,
+    the widest legend on the right (the figure is widened when it needs more room), the title's
+    lines on top.  Constrained layout gives the same picture at about a third more drawing
+    time, since it lays out every tick label twice before the real draw."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    legend_width = max((leg.get_window_extent(renderer).width / fig.dpi for leg in legends if leg),
+                       default=0.0)
+    width = max(WIDTH, LEFT + AXES_WIDTH + legend_width + 0.3)
+    height = fig.get_figheight()
+    fig.set_figwidth(width)
+    top = TITLE_PAD + TITLE_LINE * (title.count("\n") + 1)
+    panel = (height - top - BOTTOM - GAP * (len(axes) - 1)) / len(axes)
+    fig.subplots_adjust(left=LEFT / width, right=1 - (legend_width + 0.3) / width,
+                        bottom=BOTTOM / height, top=1 - top / height, hspace=GAP / panel)
+
+
 def _expand(result, names):
     out = []
     for n in names:
@@ -112,9 +134,11 @@ def _scenario_of(result):
 
 def time_figure(results, figure, path, options, scenario=None, prefix=""):
     """Draw ``figure`` (a :class:`TimeFigure`) for every layout in ``results`` and save it."""
+    from matplotlib.figure import Figure
     panels = figure.panels
-    fig = _new_figure(WIDTH, PANEL_HEIGHT * len(panels) + 0.8)
+    fig = Figure(figsize=(WIDTH, PANEL_HEIGHT * len(panels) + 0.8))
     axes = fig.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
+    legends = []
     first = next(iter(results.values()))
     spans = style.windows(first.time, input_signals(first, scenario))
     for ax, panel in zip(axes, panels):
@@ -132,9 +156,12 @@ def time_figure(results, figure, path, options, scenario=None, prefix=""):
         ax.set_ylabel(style.axis_label(panel.quantity, unit))
         ax.set_title(panel.title, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
-        style.legend_outside(ax)
+        legends.append(style.legend_outside(ax))
     axes[-1].set_xlabel(style.axis_label("time", "s"))
-    _save(fig, style.title(f"{prefix}{figure.what}", results), path, options)
+    title = style.title(f"{prefix}{figure.what}", results)
+    fig.suptitle(title, fontsize=10)
+    _fit(fig, axes, legends, title)
+    write_figure(path, fig, dpi=options.dpi)
     return path
 
 

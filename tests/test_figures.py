@@ -87,10 +87,22 @@ def check_figure(fig):
         if ax.get_xlabel():
             assert UNIT_LABEL.match(ax.get_xlabel().replace("\n", " ")), ax.get_xlabel()
     assert UNIT_LABEL.match(fig.axes[-1].get_xlabel().replace("\n", " "))
+    page = fig.bbox
+    texts = [fig._suptitle] + [t for ax in fig.axes for t in (ax.title, ax.xaxis.label, ax.yaxis.label)]
+    for text in texts:  # nothing cut off at the edge of the page
+        if text is not None and text.get_text():
+            box = text.get_window_extent(renderer)
+            assert page.x0 - 1 <= box.x0 and box.x1 <= page.x1 + 1 and box.y1 <= page.y1 + 1, text
+    if fig._suptitle is not None:  # the title clear of the panels and their titles
+        box = fig._suptitle.get_window_extent(renderer)
+        for ax in fig.axes:
+            assert not box.overlaps(ax.get_window_extent(renderer))
+            assert not box.overlaps(ax.title.get_window_extent(renderer))
     legends = _legends(fig)
     assert legends, "no legend"
     for legend in legends:
         box = legend.get_window_extent(renderer)
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 + 1 and page.y0 <= box.y0, "legend cut off"
         for ax in fig.axes:
             assert not box.overlaps(ax.get_window_extent(renderer)), \
                 f"legend {[t.get_text() for t in legend.get_texts()]} overlaps {ax.get_ylabel()!r}"
