@@ -35,6 +35,9 @@ LAYOUT_STYLES = {
 }
 """Line properties per suspension layout (matplotlib ``plot`` keywords)."""
 
+POINT_MARKERS = {"oe": "x", "balanced": "o"}
+"""Markers per layout where cases are drawn as points (random samples in a sweep)."""
+
 SIGNAL_MARKERS = ("o", "s", "^", "D", "v", "P")
 """Markers telling apart several signals of one layout in one panel."""
 MARKERS_PER_LINE = 10

@@ -108,18 +108,22 @@ def check_figure(fig):
                 f"legend {[t.get_text() for t in legend.get_texts()]} overlaps {ax.get_ylabel()!r}"
         for text in legend.get_texts():
             assert not RAW_NAME.search(text.get_text()), text.get_text()
-    styles = {}
+    styles, points = {}, {}
     for ax in fig.axes:
         for line in ax.get_lines():
             label = line.get_label()
             if label.startswith("_"):
                 continue
             layout = re.split(r"[,:]", label)[0]
-            styles.setdefault(layout, set()).add((line.get_color(), line.get_linestyle()))
-    for layout, seen in styles.items():
-        assert len(seen) == 1, f"{layout}: several styles {seen}"
-    pairs = [next(iter(s)) for s in styles.values()]  # told apart by colour *and* line style
-    assert len({c for c, _ in pairs}) == len({ls for _, ls in pairs}) == len(pairs), styles
+            if line.get_linestyle() == "None":  # points only: told apart by colour and marker
+                points.setdefault(layout, set()).add((line.get_color(), line.get_marker()))
+            else:
+                styles.setdefault(layout, set()).add((line.get_color(), line.get_linestyle()))
+    for kinds in (styles, points):
+        for layout, seen in kinds.items():
+            assert len(seen) == 1, f"{layout}: several styles {seen}"
+        pairs = [next(iter(s)) for s in kinds.values()]  # told apart by colour *and* style
+        assert len({c for c, _ in pairs}) == len({ls for _, ls in pairs}) == len(pairs), kinds
     return {layout: next(iter(s)) for layout, s in styles.items()}
 
 
@@ -325,3 +329,23 @@ def test_sweep_figures(tmp_path, captured):
     assert "balanced: mean over the other parameters" in texts
     title = _title(fig)
     assert "hoses.toml" in title and "truck.r_phi = 1.2" in title and "H = 1 ms" in title
+
+
+def test_sweep_figure_of_random_samples(tmp_path, captured):
+    """Many distinct values: one point per case, and the binned means (V0 plotted in in3)."""
+    rng = np.random.default_rng(1)
+    v0 = rng.uniform(0.008, 0.016, 40)
+    df = pd.DataFrame({"suspension": ["oe", "balanced"] * 20, "pneumatics.V0": v0,
+                       "status": "finished", "peak_roll_deg": 100 * v0})
+    sweep_plots.sweep_figures(df, ["pneumatics.V0"], ["peak_roll_deg"], tmp_path, title="cornering",
+                              options=FigureOptions(dpi=30))
+    (_, fig), = captured
+    check_figure(fig)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "airspring volume at design height [in3]"
+    points = next(line for line in ax.get_lines() if line.get_label() == "OE: one case")
+    np.testing.assert_allclose(points.get_xdata(), v0[::2] / 0.0254**3)
+    means = next(line for line in ax.get_lines()
+                 if line.get_label() == "OE: mean over 8 bins of equal case counts")
+    assert len(means.get_xdata()) == 8
+    np.testing.assert_allclose(means.get_ydata(), 100 * means.get_xdata() * 0.0254**3)

@@ -93,12 +93,13 @@ def _axis(ax, df, param, figure, others):
         name = style.layout_style(layout)["label"]
         x = group[param] * scale
         if len(np.unique(x.dropna())) > MANY:
-            ax.plot(x, group[figure], linestyle="none", marker=".", color=kw["color"], alpha=0.5,
-                    label=f"{name}: one case")
+            ax.plot(x, group[figure], linestyle="none", marker=style.POINT_MARKERS.get(layout, "."),
+                    markersize=4, color=kw["color"], alpha=0.6, label=f"{name}: one case")
             edges = np.quantile(x, np.linspace(0, 1, 9))
             idx = np.clip(np.digitize(x, edges[1:-1]), 0, 7)
             means = group.assign(_x=x).groupby(idx)[["_x", figure]].mean()
-            ax.plot(means["_x"], means[figure], label=f"{name}: mean in eighths of the range", **kw)
+            ax.plot(means["_x"], means[figure], **kw,
+                    label=f"{name}: mean over 8 bins of equal case counts")
             continue
         if others:
             thin = dict(kw, linewidth=0.8, alpha=0.45, zorder=1)
