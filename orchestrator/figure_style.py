@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pneumaroll.errors import UserError
+
 FORMATS = ("png", "svg", "pdf")
 DEFAULT_DPI = 200.0
 
@@ -54,6 +56,10 @@ ALGORITHMS = {"jacobi": "co-simulation, Jacobi", "gauss-seidel": "co-simulation,
               "monolithic": "monolithic reference (scipy, not co-simulation)"}
 
 
+class FigureOptionsError(UserError):
+    """A figure format or resolution that cannot be used."""
+
+
 @dataclass(frozen=True)
 class FigureOptions:
     """File format and resolution of written figures.
@@ -70,9 +76,9 @@ class FigureOptions:
 
     def __post_init__(self):
         if self.format not in FORMATS:
-            raise ValueError(f"unknown figure format {self.format!r} (one of {', '.join(FORMATS)})")
+            raise FigureOptionsError(f"unknown figure format {self.format!r} (one of {', '.join(FORMATS)})")
         if not self.dpi > 0:
-            raise ValueError(f"figure dpi must be > 0, got {self.dpi!r}")
+            raise FigureOptionsError(f"figure dpi must be > 0, got {self.dpi!r}")
 
     def path(self, folder, stem):
         return Path(folder) / f"{stem}.{self.format}"

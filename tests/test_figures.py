@@ -290,9 +290,10 @@ def test_cli_format_dpi_and_no_plots(tmp_path, capsys):
 
 
 def test_figure_options_reject_bad_values():
-    with pytest.raises(ValueError, match="unknown figure format 'gif'"):
+    from pneumaroll.errors import UserError
+    with pytest.raises(UserError, match="unknown figure format 'gif'"):
         FigureOptions("gif")
-    with pytest.raises(ValueError, match="dpi must be > 0"):
+    with pytest.raises(UserError, match="dpi must be > 0"):
         FigureOptions("png", 0)
 
 

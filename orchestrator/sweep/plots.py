@@ -116,13 +116,15 @@ def _axis(ax, df, param, figure, others):
 
 
 def settings_text(spec):
-    """What every case of the sweep shares: layouts, algorithm, step and fixed parameters."""
+    """What every case of the sweep shares: layouts, algorithm, step and the parameters fixed
+    by the scenario and by the spec's ``[fixed]`` table."""
     layouts = " and ".join(style.layout_style(s)["label"] for s in spec.suspensions)
     parts = [f"{Path(spec.source).name}", layouts,
              style.ALGORITHMS.get(spec.algorithm, spec.algorithm)]
     if spec.algorithm != "monolithic":
         parts.append(f"H = {spec.step * 1e3:g} ms")
-    fixed = spec.raw.get("fixed", {}) if isinstance(spec.raw, dict) else {}
+    fixed = dict(spec.scenario.parameters)  # the scenario's own settings, then the spec's
+    fixed.update(spec.raw.get("fixed", {}) if isinstance(spec.raw, dict) else {})
     parts.append("fixed: " + ", ".join(f"{k} = {v}" for k, v in fixed.items()) if fixed
                  else "other parameters: each layout's defaults")
     return " \u00b7 ".join(parts)
