@@ -1,4 +1,4 @@
-"""Argument types shared by the ``pneumaroll`` sub-commands (``type=`` of argparse options).
+"""Argument types and option groups shared by the ``pneumaroll`` sub-commands.
 
 They live apart from :mod:`.cli` so that a module registering a sub-command needs nothing from
 the command line that registers it (no import cycle).
@@ -17,3 +17,18 @@ def positive(text):
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
     return value
+
+
+def add_figure_options(p):
+    """``--format``, ``--dpi`` and ``--no-plots`` (shared by run, compare and sweep)."""
+    from .figure_style import DEFAULT_DPI, FORMATS
+    p.add_argument("--format", default="png", choices=FORMATS, help="figure file format (default png)")
+    p.add_argument("--dpi", type=positive, default=DEFAULT_DPI,
+                   help=f"figure resolution in dots per inch (default {DEFAULT_DPI:g})")
+    p.add_argument("--no-plots", action="store_true", help="write no figures")
+
+
+def figure_options(args):
+    """The :class:`~.figure_style.FigureOptions` the arguments ask for, or ``False``."""
+    from .figure_style import FigureOptions
+    return False if args.no_plots else FigureOptions(args.format, args.dpi)

@@ -14,7 +14,7 @@ from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
 from pneumaroll.errors import UserError
 
-from .argtypes import positive
+from .argtypes import add_figure_options, figure_options, positive
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -109,7 +109,7 @@ def cmd_run(args):
             extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
             pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
             debug_logging=args.debug, master_options=_master_options(args),
-            exchange=args.exchange), time_limit=args.time_limit)
+            exchange=args.exchange), time_limit=args.time_limit, plots=figure_options(args))
     finally:
         if bar:
             bar.close()
@@ -136,7 +136,8 @@ def cmd_run_package(args):
             overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
             master_options=_master_options(args), progress=bar.update_to if bar else None,
             debug_logging=args.debug), time_limit=args.time_limit,
-            runner=lambda _scenario, **kwargs: run_package(args.scenario, **kwargs))
+            runner=lambda _scenario, **kwargs: run_package(args.scenario, **kwargs),
+            plots=figure_options(args))
     finally:
         if bar:
             bar.close()
@@ -161,7 +162,7 @@ def cmd_compare(args):
         algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
         overrides=_parse_sets(args.set), master_options=_master_options(args),
         fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet),
-        exchange=args.exchange), time_limit=args.time_limit)
+        exchange=args.exchange, plots=figure_options(args)), time_limit=args.time_limit)
     print(f"report: {out['report']}")
     for note in out["notes"]:
         print(f"  {note}")
@@ -209,6 +210,7 @@ def build_parser():
                        help="read the pneumatic forces after setting the new compressions "
                             "(consistent, default) or right after the step as generic masters "
                             "do (standard)")
+        add_figure_options(p)
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name, scenario file (.toml) or SSP "

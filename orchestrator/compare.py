@@ -6,6 +6,7 @@ from pathlib import Path
 
 from . import plots, storage
 from .conclusions import evaluate
+from .figure_style import options_from
 from .output import write_run
 from .run import run
 from .runners import DEFAULT_ALGORITHM
@@ -94,14 +95,14 @@ class Comparison:
 
     def __init__(self, scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
                  fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-                 master_options=None, exchange="consistent"):
+                 master_options=None, exchange="consistent", plots=True):
         self.names = list(scenarios)
         self.sources = _sources(self.names)  # bad names refused before any run
         self.scenarios = [scenario for scenario, _ in self.sources]
         self.out_dir = Path(out_dir)
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
         self.output_interval, self.master_options = output_interval, master_options
-        self.exchange = exchange
+        self.exchange, self.options = exchange, options_from(plots)
         self.progress_factory, self.log, self.guard = progress_factory, log, guard
         self.summaries, self.judged = {}, {}
         self.stopped = None  # (status, message) once a run was interrupted or timed out
@@ -148,7 +149,9 @@ class Comparison:
                 results[layout] = result
                 if self.stopped:
                     return self.write_report()
-            _figures(scenario, results, self.out_dir / scenario.name)
+            drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
+            if self.options and drawn:
+                _figures(scenario, drawn, self.out_dir / scenario.name, self.options)
             if scenario.name in JUDGED and all(r.success for r in results.values()):
                 self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])
                                               for lay in results}
@@ -185,14 +188,15 @@ class Comparison:
 
 def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
             fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-            master_options=None, exchange="consistent"):
+            master_options=None, exchange="consistent", plots=True):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
 
     ``scenarios`` are names, scenario files, or SSP packages (``.ssp``, a pair per scenario:
     one per layout); ``exchange`` is the masters' exchange order.
 
     ``algorithm``, ``step``, ``overrides`` and ``master_options`` are passed to
-    :func:`.run.run` for every run.
+    :func:`.run.run` for every run; ``plots`` is a bool or a
+    :class:`~.figure_style.FigureOptions` (format, dpi).
 
     Returns
     -------
@@ -202,8 +206,16 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
         ``timeout`` when the comparison was cut short).
     """
     return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
-                      log, guard, output_interval, master_options, exchange).run_all()
+                      log, guard, output_interval, master_options, exchange, plots).run_all()
 
 
-def _figures(scenario, results, folder):
-    plots.COMPARISON_FIGURES[scenario.kind](scenario, results, folder)
+BENCH_FIGURES = {"airspring-bench": ("fig06_airspring_bench", plots.airspring_bench_figure),
+                 "valve-bench": ("fig08_valve_bench", plots.valve_bench_figure)}
+
+
+def _figures(scenario, results, folder, options):
+    if scenario.kind in BENCH_FIGURES:
+        stem, draw = BENCH_FIGURES[scenario.kind]
+        draw(results, options.path(folder, stem), options)
+    else:
+        plots.time_figures(results, folder, options, scenario)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import storage
+from .figure_style import options_from
 from .plots import run_figures
 from .summary import key_figures
 
@@ -41,11 +42,13 @@ def empty_result(status, message):
                                          metadata={"status": status, "failed_at": None})
 
 
-def write_run(result, out_dir, settle_from=0.0, plots=True):
+def write_run(result, out_dir, settle_from=0.0, plots=True, scenario=None):
     """Write a run's files into ``out_dir`` (each file atomically); returns the summary.
 
     ``pneumaroll run`` and ``compare`` give a fresh staging folder
-    (:class:`~.outdir.OutputFolder`), so the folder ends up with this run's files only."""
+    (:class:`~.outdir.OutputFolder`), so the folder ends up with this run's files only.
+    ``plots`` is a bool or a :class:`~.figure_style.FigureOptions` (format, dpi); ``scenario``
+    (optional) gives the inputs that the figures' manoeuvre window is derived from."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     complete, partial = out_dir / "result.csv", out_dir / "result.partial.csv"
@@ -56,7 +59,8 @@ def write_run(result, out_dir, settle_from=0.0, plots=True):
         storage.write_csv(partial, result)
         complete.unlink(missing_ok=True)  # a stale complete result must not survive a failure
     summary = summarise(result, settle_from)
-    if plots and result.success and len(result):
-        run_figures(result, out_dir)
+    options = options_from(plots)
+    if options and result.success and len(result):
+        run_figures(result, out_dir, options, scenario)
     storage.write_json(out_dir / "summary.json", summary)
     return summary

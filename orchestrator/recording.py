@@ -61,7 +61,7 @@ def run_guarded(guard, call):
 
 
 def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run", say=None,
-               runner=None):
+               runner=None, plots=True):
     """Run ``scenario`` and record it in ``out``; returns ``(exit code, summary)``.
 
     Parameters
@@ -78,6 +78,8 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     runner : callable, optional
         ``runner(scenario, guard=..., **run_kwargs)`` makes the result; default
         :func:`~.run.run` (an SSP package passes :func:`~.ssp.runner.run_package`).
+    plots : bool or FigureOptions
+        The figures to draw (:func:`~.output.write_run`).
     """
     from .run import run
     runner = runner or run
@@ -86,7 +88,8 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     with OutputFolder(out, "run") as folder:
         def save(result):
             try:
-                summary = write_run(result, folder.staging, scenario.settle_from)
+                summary = write_run(result, folder.staging, scenario.settle_from, plots=plots,
+                                    scenario=scenario)
                 folder.commit()
             except OSError as exc:
                 raise write_failure(folder, exc) from None

@@ -27,12 +27,14 @@ def register(sub):
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     p.add_argument("--workers", type=_count, help="worker processes of the local cluster (default: CPUs)")
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache)")
-    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    from ..argtypes import add_figure_options
+    add_figure_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args):
+    from ..argtypes import figure_options
     from .runner import run_sweep
     from .spec import SweepError, load_spec
     spec = load_spec(args.spec)
@@ -42,8 +44,8 @@ def cmd_sweep(args):
     out = Path(args.out or f"results/sweep-{Path(args.spec).stem}")
     try:
         outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
-                            fmu_dir=args.fmu_dir, progress=not args.quiet, plots=not args.no_plots,
-                            log_fn=lambda m: print(m, file=sys.stderr))
+                            fmu_dir=args.fmu_dir, progress=not args.quiet,
+                            plots=figure_options(args), log_fn=lambda m: print(m, file=sys.stderr))
     except OSError as exc:  # e.g. a full disk while recording: every file written is complete
         raise SweepError(f"cannot write to sweep folder {str(out)!r}: {exc.strerror or exc}") from None
     totals = outcome["totals"]

@@ -16,7 +16,7 @@ DISPLAY = {
     "roll": ("rad", "deg", DEG), "pitch": ("rad", "deg", DEG),
     "heave": ("m", "in", INCH), "x_": ("m", "in", INCH), "v_": ("m/s", "in/s", INCH),
     "F_": ("N", "lbf", LBF), "p_": ("Pa", "psi", PSI),
-    "m_": ("kg", "kg", 1.0), "mdot_": ("kg/s", "kg/s", 1.0), "a_y": ("m/s2", "g", G),
+    "m_": ("kg", "kg", 1.0), "mdot_": ("kg/s", "g/s", 1e-3), "a_y": ("m/s2", "g", G),
 }
 
 
