@@ -172,6 +172,9 @@ class OutputFolder:
         target = self.target
         if target.exists() and not target.is_dir():
             raise OutputError(f"output folder {str(target)!r} is an existing file")
+        if os.path.ismount(target):
+            raise OutputError(f"output folder {str(target)!r} is a mount point, which cannot be "
+                              "replaced as a whole; choose a folder inside it")
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
