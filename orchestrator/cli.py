@@ -106,7 +106,8 @@ def cmd_run(args):
             stop_time=args.stop_time, overrides=_parse_sets(args.set),
             extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
             pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
-            debug_logging=args.debug), time_limit=args.time_limit)
+            debug_logging=args.debug), time_limit=args.time_limit,
+            say=lambda line: (bar and bar.close(), print(line, file=sys.stderr)))
     finally:
         if bar:
             bar.close()

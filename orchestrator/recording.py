@@ -129,9 +129,12 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
 
         def on_abandon(result, status, message):
             try:
-                scenario, layout = comparison.current
-                comparison.record(scenario, layout, result if result is not None
-                                  else empty_result(status, message))
+                if comparison.current is not None:
+                    scenario, layout = comparison.current
+                    comparison.record(scenario, layout, result if result is not None
+                                      else empty_result(status, message))
+                else:
+                    comparison.stopped = (status, message)
                 outcome = finish(None)
             except OutputError as exc:
                 say(str(exc))

@@ -263,6 +263,8 @@ def test_interrupt_then_resume_runs_each_case_once(tmp_path, fmu_dir):
     manifest = json.loads((out / "manifest.json").read_text())
     first_run, second_run = manifest["invocations"]
     assert first_run["state"] == "interrupted" and second_run["state"] == "finished"
+    # The interrupted invocation keeps the count of what it recorded before the interrupt.
+    assert first_run["counts"] == {"finished": len(first)} and first_run.get("finished")
     # The second run submitted exactly the cases the first did not finish.
     assert sorted(second_run["submitted"]) == sorted(set(manifest["case_ids"]) - set(first))
     final = {p.parent.name: json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")}
