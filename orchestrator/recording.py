@@ -147,7 +147,11 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
 
         with RunGuard(time_limit, on_abandon) as guard:
             comparison.guard = guard
-            outcome = comparison.run_all()
+            try:
+                outcome = comparison.run_all()  # writes each run as it ends
+            except OSError as exc:
+                guard.finish()
+                raise write_failure(folder, exc) from None
             if not guard.finish():
                 _park()
         outcome = finish(outcome)

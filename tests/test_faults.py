@@ -284,6 +284,32 @@ def test_ctrl_c_during_compare_leaves_a_report_of_what_ran(tmp_path, fmu_dir):
     assert "Incomplete (interrupted)" in report and "Not run: " in report and "s-turn balanced" in report
 
 
+def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir):
+    """SIGINT to the whole process group, as a terminal sends it: workers included.  The sweep
+    ends with 130 and no traceback; its manifest records the invocation as interrupted with
+    the counts of the cases it recorded, and those cases finished (not killed mid-case)."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "cornering"\nstop_time = 2.5\nstep = 0.002\n[parameters]\n'
+                    '"pneumatics.hose_diameter" = [0.006, 0.008, 0.01016]\n'
+                    '"pneumatics.dead_band" = [0.004, 0.008]\n')
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2",
+                             "--fmu-dir", fmu_dir, "--quiet", "--no-plots"], start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env_with(tmp_path))
+    deadline = time.monotonic() + 120
+    while len(list(out.glob("cases/*/summary.json"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    recorded = [json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")]
+    invocation = json.loads((out / "manifest.json").read_text())["invocations"][0]
+    assert invocation["state"] == "interrupted"
+    assert sum(invocation["counts"].values()) == len(recorded) < 12
+    assert {r["status"] for r in recorded} == {"finished"}
+
+
 # -------------------------------------------------------------------------- time limit
 def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, hanging_fmu):
     out = tmp_path / "run"
@@ -420,6 +446,21 @@ def test_disk_full_while_writing_is_one_line_and_keeps_the_earlier_run(tmp_path,
     assert len(lines) == 1 and "No space left on device" in lines[0] and "unchanged" in lines[0]
     assert folder_state(out) == earlier_run
     assert leftovers(tmp_path, "run") == []
+
+
+def test_disk_full_during_compare_keeps_the_earlier_comparison(tmp_path, fmu_dir):
+    out = tmp_path / "cmp"
+    first = cli("compare", "static", "--fmu-dir", fmu_dir, "--out", str(out), "--quiet",
+                env=env_with(tmp_path))
+    assert first.returncode == 0, first.stderr
+    before = folder_state(out)
+    proc = patched("disk-full", "compare", "static", "--fmu-dir", fmu_dir, "--out", str(out),
+                   "--quiet", env=env_with(tmp_path))
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "No space left on device" in lines[0] and "unchanged" in lines[0]
+    assert folder_state(out) == before and leftovers(tmp_path, "cmp") == []
 
 
 # ------------------------------------------------------------------------ broken FMUs

@@ -81,8 +81,15 @@ def start_client(scheduler=None, workers=None, n_cases=None):
     n = workers or os.cpu_count() or 1
     if n_cases:
         n = max(1, min(n, n_cases))
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # Ctrl-C in a terminal reaches the whole process group: the workers would die of it
+    # mid-case (with tracebacks) while the client records the interrupt.  Started with SIGINT
+    # ignored, they inherit that (Python keeps an inherited SIG_IGN); the client stops them.
+    previous = _ignore_sigint()
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    finally:
+        _restore_sigint(previous)
     return Client(cluster), cluster
 
 
