@@ -91,6 +91,10 @@ class Comparison:
         for scenario in self.scenarios:
             results = {}
             for layout in ("oe", "balanced"):
+                if self.guard is not None and self.guard.stop_status is not None:
+                    # Stopped between two runs (e.g. the time limit passed while writing).
+                    self.stopped = (self.guard.stop_status, self.guard.message(None))
+                    return self.write_report()
                 self.current = (scenario, layout)
                 progress = (self.progress_factory(f"{scenario.name} {layout}", scenario.stop_time)
                             if self.progress_factory else None)

@@ -128,6 +128,8 @@ class RunGuard:
 
     @contextlib.contextmanager
     def _phase(self, phase):
+        if self._requested_at is not None:
+            self._requested_at = time.monotonic()  # the grace counts from here
         self.phase, self.master = phase, None
         try:
             yield self
@@ -175,7 +177,8 @@ class RunGuard:
         from .fmu import cleanup_extracted
         master = self.master
         result = None
-        message = f"{'interrupted' if self.stop_status == 'interrupted' else 'exceeded the time limit'} before any sample was recorded"
+        what = "interrupted" if self.stop_status == "interrupted" else "exceeded the time limit"
+        message = f"{what} before any sample was recorded"
         if master is not None and getattr(master, "_names", None) is not None:
             t = getattr(master, "t_recorded", 0.0)
             master.status, master.message = self.stop_status, (

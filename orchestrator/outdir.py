@@ -81,7 +81,7 @@ class FolderLock:
     """
 
     def __init__(self, target):
-        self.target = Path(os.path.abspath(target))
+        self.target = Path(os.path.realpath(target))
         self.path = self.target.parent / f".{self.target.name}.pneumaroll-lock"
         self._fd = None
 
@@ -149,7 +149,8 @@ class OutputFolder:
     """
 
     def __init__(self, target, kind="run"):
-        self.target = Path(os.path.abspath(target))
+        # Through symbolic links: a link named as --out keeps pointing at the new run.
+        self.target = Path(os.path.realpath(target))
         self.kind = kind
         self.staging = None
         self.lock = FolderLock(self.target)
