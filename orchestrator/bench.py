@@ -49,7 +49,6 @@ import platform
 import resource
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -58,6 +57,7 @@ import numpy as np
 from .coupling import CoupledFMUs
 from .floor import build_floor_fmu
 from .fmu import FMUInstance, cleanup_extracted, extract_once
+from .leftovers import make_temp_dir
 from .masters import JacobiMaster
 from .parameters import resolve
 from .run import FMU_NAMES, SUSPENSIONS, fmu_path, run, versions
@@ -104,7 +104,7 @@ def measure_load(paths):
     from fmpy import extract
     per_fmu, extract_s, init_s = {}, 0.0, 0.0
     for name, path in paths.items():
-        tmp = tempfile.mkdtemp(prefix="pneumaroll-bench-")
+        tmp = str(make_temp_dir("bench"))  # pid in the name: removed later if we are killed
         try:
             t0 = time.perf_counter()
             extract(str(path), unzipdir=tmp)

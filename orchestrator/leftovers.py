@@ -3,7 +3,8 @@
 Every temporary folder pneumaroll makes (FMU extraction, FMU build staging) is named
 ``pneumaroll-<what>-<pid>-<random>`` in the system's temporary directory, so a later process
 can tell its own kind from anything else there and remove those whose process is gone
-(:func:`clean_dead`).  Folders of living processes, and names of any other form, are left alone.
+(:func:`clean_dead`).  Folders of living processes, and names of any other form, are left alone;
+folders named as earlier versions named them (no pid) go once they are a week old.
 """
 from __future__ import annotations
 
@@ -11,9 +12,15 @@ import os
 import re
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 _OWN = re.compile(r"^pneumaroll-(?P<what>[A-Za-z0-9_]+)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+# Names without a pid, from versions before the pid was added: removed once they are old.
+_LEGACY = re.compile(r"^(pneumaroll-(TruckMultibody|PneumaticSuspensionOE|PneumaticSuspensionBalanced"
+                     r"|bench)-[a-z0-9_]{8}|pneumaroll_build_[a-z0-9_]{8}"
+                     r"|pneumaroll_stage_[A-Za-z]+_[a-z0-9_]{8})$")
+LEGACY_AGE_S = 7 * 24 * 3600.0
 
 
 def pid_alive(pid):
@@ -50,9 +57,18 @@ def clean_dead(folder=None):
         entries = list(folder.iterdir())
     except OSError:
         return removed
+    now = time.time()
     for path in entries:
         match = _OWN.match(path.name)
-        if not match or int(match["pid"]) == os.getpid() or pid_alive(int(match["pid"])):
+        if match is None:
+            if not _LEGACY.match(path.name):
+                continue
+            try:
+                if now - path.stat().st_mtime < LEGACY_AGE_S:
+                    continue
+            except OSError:
+                continue
+        elif int(match["pid"]) == os.getpid() or pid_alive(int(match["pid"])):
             continue
         try:
             if path.is_dir() and not path.is_symlink() and path.stat().st_uid == os.getuid():

@@ -537,11 +537,16 @@ def test_clean_dead_removes_only_own_folders_of_dead_processes(tmp_path):
              f"pneumaroll-build-{dead}-x_y": False,                  # build staging, dead
              f"pneumaroll-stage_TruckMultibody-{dead}-q1": False,    # build stage, dead
              f"pneumaroll-TruckMultibody-{os.getppid()}-abc": True,  # a living process
-             "pneumaroll-TruckMultibody-abcdefgh": True,             # not our naming
+             "pneumaroll-TruckMultibody-abcdefgh": True,             # earlier naming, new
+             "pneumaroll-TruckMultibody-old_xyz8": False,            # earlier naming, 8 days old
+             "pneumaroll_build_k3j2h1g0": False,                     # earlier build staging, old
              f"someone-else-{dead}-abc": True}
     for name in names:
         (tmp_path / name).mkdir()
         (tmp_path / name / "file").write_text("x")
+    week_ago = time.time() - 8 * 24 * 3600
+    for name in ("pneumaroll-TruckMultibody-old_xyz8", "pneumaroll_build_k3j2h1g0"):
+        os.utime(tmp_path / name, (week_ago, week_ago))
     removed = {p.name for p in clean_dead(tmp_path)}
     assert removed == {n for n, kept in names.items() if not kept}
     assert {p.name for p in tmp_path.iterdir()} == {n for n, kept in names.items() if kept}
