@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from pathlib import Path
 
 from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
