@@ -610,3 +610,25 @@ def test_compare_without_a_judged_scenario_says_so(tmp_path, fmu_dir):
     assert report.startswith("# pneumaroll: comparison (no paper conclusion checked)")
     assert "No paper conclusion was checked" in report and "## 1." not in report
     assert json.loads((out / "verdicts.json").read_text()) == []
+
+
+def test_a_commit_cut_between_two_renames_is_undone_by_the_next_run(tmp_path, monkeypatch):
+    """Where the atomic exchange is missing, the previous run is moved aside first; a process
+    killed right then (simulated: the folder as it would leave it, with a dead pid) has its
+    previous run put back by the next one, and a completed fallback commit swaps the runs."""
+    from pneumaroll.orchestrator import outdir
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    target = tmp_path / "run"
+    aside = tmp_path / f".run.pneumaroll-previous-{dead}"
+    aside.mkdir()
+    (aside / "summary.json").write_text('{"status": "finished"}')
+    (tmp_path / f".run.pneumaroll-staging-{dead}-abcd1234").mkdir()  # its new run, unfinished
+    monkeypatch.setattr(outdir, "_exchange", lambda a, b: False)
+    with outdir.OutputFolder(target) as folder:
+        assert (target / "summary.json").read_text() == '{"status": "finished"}'
+        assert leftovers(tmp_path, "run") == sorted([folder.staging.name, ".run.pneumaroll-lock"])
+        (folder.staging / "result.csv").write_text("new")
+        folder.commit()
+    assert sorted(os.listdir(target)) == [".pneumaroll-output", "result.csv"]
+    assert leftovers(tmp_path, "run") == []
