@@ -117,7 +117,13 @@ def write_csv(path, result):
         open(str(path) + ".piece", "w").write("half a result")  # as a real full disk would
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
     original_csv(path, result)
-storage.write_json, storage.write_csv = write_json, write_csv
+original_text = storage.write_text
+def write_text(path, text):
+    if kind == "disk-full-text" and path.name == "result.csv":
+        import errno, os
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    original_text(path, text)
+storage.write_json, storage.write_csv, storage.write_text = write_json, write_csv, write_text
 sys.exit(main(sys.argv[2:]))
 """
 
@@ -461,6 +467,21 @@ def test_disk_full_during_compare_keeps_the_earlier_comparison(tmp_path, fmu_dir
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "No space left on device" in lines[0] and "unchanged" in lines[0]
     assert folder_state(out) == before and leftovers(tmp_path, "cmp") == []
+
+
+def test_disk_full_during_a_sweep_is_one_line_and_records_no_case(tmp_path, fmu_dir):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC)
+    out = tmp_path / "sweep"
+    proc = patched("disk-full-text", "sweep", str(spec), "--out", str(out), "--workers", "1",
+                   "--fmu-dir", fmu_dir, "--quiet", "--no-plots", env=env_with(tmp_path))
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 2 and "Traceback" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"cannot write to sweep folder {str(out)!r}") and "No space left" in last
+    assert not list(out.glob("cases/*/summary.json"))  # nothing recorded as done
+    invocation = json.loads((out / "manifest.json").read_text())["invocations"][0]
+    assert invocation["state"] == "failed" and "No space left" in invocation["message"]
 
 
 # ------------------------------------------------------------------------ broken FMUs
