@@ -56,8 +56,9 @@ def env_with(tmp_path, **extra):
     return env
 
 
-def cli(*args, env=None, timeout=600):
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, env=env, timeout=timeout)
+def cli(*args, env=None, timeout=600, cwd=None):
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, env=env, timeout=timeout,
+                          cwd=cwd)
 
 
 def one_line(proc):
@@ -594,17 +595,18 @@ def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     from pneumaroll.fmus.build import source_hash
     env = env_with(tmp_path, XDG_CACHE_HOME=str(tmp_path / "cache"))
     first = cli("run", "static", "--suspension", "oe", "--stop-time", "1", "--out", str(tmp_path / "a"),
-                "--quiet", env=env)
+                "--quiet", env=env, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     cache = tmp_path / "cache" / "pneumaroll" / "fmus" / source_hash()
     assert str(cache) in one_line(first) and "building the FMUs" in first.stderr
     assert sorted(p.name for p in cache.glob("*.fmu")) == [
         "PneumaticSuspensionBalanced.fmu", "PneumaticSuspensionOE.fmu", "TruckMultibody.fmu"]
     second = cli("run", "static", "--suspension", "balanced", "--stop-time", "1",
-                 "--out", str(tmp_path / "b"), "--quiet", env=env)
+                 "--out", str(tmp_path / "b"), "--quiet", env=env, cwd=tmp_path)
     assert second.returncode == 0 and second.stderr == ""
     used = json.loads((tmp_path / "b" / "summary.json").read_text())["fmus"]["truck"]["path"]
     assert Path(used).parent == cache
+    # Nothing was built into the directory the user stands in, nothing left in the temp dir.
     assert not (tmp_path / "build").exists() and own_temp_folders(tmp_path) == []
 
 
