@@ -109,7 +109,8 @@ def cmd_run(args):
             extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
             pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
             debug_logging=args.debug, master_options=_master_options(args),
-            exchange=args.exchange), time_limit=args.time_limit, plots=figure_options(args))
+            exchange=args.exchange), time_limit=args.time_limit, plots=figure_options(args),
+            say=lambda line: (bar and bar.close(), print(line, file=sys.stderr)))
     finally:
         if bar:
             bar.close()

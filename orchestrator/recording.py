@@ -137,9 +137,12 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
 
         def on_abandon(result, status, message):
             try:
-                scenario, layout = comparison.current
-                comparison.record(scenario, layout, result if result is not None
-                                  else empty_result(status, message))
+                if comparison.current is not None:
+                    scenario, layout = comparison.current
+                    comparison.record(scenario, layout, result if result is not None
+                                      else empty_result(status, message))
+                else:
+                    comparison.stopped = (status, message)
                 outcome = finish(None)
             except OutputError as exc:
                 say(str(exc))
@@ -152,7 +155,11 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
 
         with RunGuard(time_limit, on_abandon) as guard:
             comparison.guard = guard
-            outcome = comparison.run_all()
+            try:
+                outcome = comparison.run_all()  # writes each run as it ends
+            except OSError as exc:
+                guard.finish()
+                raise write_failure(folder, exc) from None
             if not guard.finish():
                 _park()
         outcome = finish(outcome)
