@@ -88,10 +88,17 @@ def _print_summary(summary):
     keys = ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg",
             "peak_side_to_side_pressure_difference_psi", "peak_front_rear_pressure_difference_psi",
             "peak_deflection_in", "air_used_kg", "energy_residual_J")
+    undetermined = summary.get("undetermined", {})
     for key in keys:
         if key in summary:
             value = summary[key]
-            print(f"  {key:45s} {'never' if value is None else format(value, '.4g')}")
+            reason = undetermined.get(key, "")
+            shown = (format(value, ".4g") if value is not None else
+                     f"n/a ({reason[len('not applicable: '):]})" if reason.startswith("not applicable")
+                     else f"undetermined: {reason}")
+            print(f"  {key:45s} {shown}")
+    for warning in summary.get("warnings", []):
+        print(f"warning: {warning['message']}", file=sys.stderr)
 
 
 def cmd_run(args):

@@ -16,25 +16,52 @@ TABLE_FIGURES = [
     ("peak_side_to_side_pressure_difference_psi", "peak side-to-side dp [psi]", ".2f"),
     ("peak_front_rear_pressure_difference_psi", "peak front-rear dp [psi]", ".3f"),
     ("peak_side_to_side_force_difference_lbf", "peak side-to-side force [lbf]", ".0f"),
-    ("peak_deflection_in", "peak deflection [in]", ".3f"), ("air_used_kg", "air used [kg]", ".4f"),
+    ("peak_deflection_in", "peak deflection [in]", ".3f"),
+    ("deflection_settling_time_s", "deflection settling [s]", ".2f"), ("air_used_kg", "air used [kg]", ".4f"),
     ("energy_residual_J", "energy residual [J]", ".3g"),
 ]
 JUDGED = ("cornering", "s-turn")
 
 
-def _cell(value, fmt):
-    return "never" if value is None else format(value, fmt)
+def _cell(summary, key, fmt):
+    value = summary.get(key)
+    if value is not None:
+        return format(value, fmt)
+    reason = summary.get("undetermined", {}).get(key, "")
+    return "n/a" if reason.startswith("not applicable") else "undetermined"
+
+
+def _label(scenario, layout):
+    return f"{scenario} {'OE' if layout == 'oe' else 'balanced'}"
 
 
 def table(summaries):
-    """Markdown table of key figures: rows are figures, columns scenario x layout."""
+    """Markdown table of key figures: rows are figures, columns scenario x layout; below it,
+    why a figure is undetermined or not applicable."""
     cols = [(s, lay) for s in summaries for lay in ("oe", "balanced") if lay in summaries[s]]
-    head = "| key figure | " + " | ".join(f"{s} {'OE' if l == 'oe' else 'balanced'}" for s, l in cols) + " |"
+    head = "| key figure | " + " | ".join(_label(s, l) for s, l in cols) + " |"
     lines = [head, "|" + "---|" * (len(cols) + 1)]
     for key, label, fmt in TABLE_FIGURES:
-        cells = [_cell(summaries[s][l].get(key), fmt) for s, l in cols]
+        cells = [_cell(summaries[s][l], key, fmt) for s, l in cols]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    notes = [f"- {_label(s, l)}, {label}: {summaries[s][l]['undetermined'][key]}"
+             for s, l in cols for key, label, _ in TABLE_FIGURES
+             if key in summaries[s][l].get("undetermined", {})]
+    if notes:
+        lines += ["", "Figures without a value:", ""] + notes
     return "\n".join(lines) + "\n"
+
+
+def warnings_section(summaries):
+    """Markdown list of every run's validity warnings (:mod:`.validity`)."""
+    lines = ["## Validity warnings", ""]
+    found = [(s, l, w) for s in summaries for l in ("oe", "balanced") if l in summaries[s]
+             for w in summaries[s][l].get("warnings", [])]
+    if not found:
+        return lines + ["No run left the model's validity (stroke, tire load, pressures, volume).", ""]
+    lines += ["States the model cannot represent; results after them are not physical.", ""]
+    lines += [f"- {_label(s, l)}: {w['message']}" for s, l, w in found]
+    return lines + [""]
 
 
 def report(verdicts, summaries, settings):
@@ -48,6 +75,7 @@ def report(verdicts, summaries, settings):
             lines.append(f"- {name}: {s['verdict']}")
             lines += [f"  - {e}" for e in s["evidence"]]
         lines.append("")
+    lines += warnings_section(summaries)
     lines += ["## Key figures", "", table(summaries)]
     return "\n".join(lines)
 
@@ -78,6 +106,8 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
             summary = write_run(result, out_dir / scenario.name / layout, scenario.settle_from, plots=False)
             if not result.success:
                 log(f"{scenario.name} {layout}: failed: {result.message}")
+            for warning in summary.get("warnings", []):
+                log(f"{scenario.name} {layout}: warning: {warning['message']}")
             results[layout] = result
             summaries[scenario.name][layout] = summary
         _figures(scenario, results, out_dir / scenario.name)

@@ -1,7 +1,10 @@
 """The paper's five conclusions (MODEL.md section 8), evaluated from results, never assumed.
 
 Each check compares an OE run with a balanced run of the same scenario and returns a verdict
-(``"reproduced"``, ``"partly"``, ``"not reproduced"``) with the numbers that decided it.
+(``"reproduced"``, ``"partly"``, ``"not reproduced"``) with the numbers that decided it.  A
+check that needs a figure the runs leave undetermined (a settling time of a run too short to
+show it, see :mod:`.settling`) is itself undetermined, and so is the verdict of its conclusion:
+``"undetermined"``, with the reason in the evidence, never a guess.
 """
 from __future__ import annotations
 
@@ -24,6 +27,8 @@ STATEMENTS = {
 
 
 def _verdict(checks):
+    if any(ok is None for ok, _ in checks):
+        return "undetermined"
     passed = sum(ok for ok, _ in checks)
     if checks and passed == len(checks):
         return "reproduced"
@@ -31,14 +36,17 @@ def _verdict(checks):
 
 
 def _lt(a, b):
-    """a < b with None meaning 'never settles' (infinite)."""
-    a = math.inf if a is None else a
-    b = math.inf if b is None else b
+    """``a < b``; ``None`` (undetermined) when either is ``None``."""
+    if a is None or b is None:
+        return None
     return a < b or (a == b == 0.0)
 
 
-def _fmt(v, unit=""):
-    return "never" if v is None else f"{v:.3g}{unit}"
+def _fmt(summary, key, unit=""):
+    value = summary.get(key)
+    if value is None:
+        return f"undetermined ({summary.get('undetermined', {}).get(key, 'not computed')})"
+    return f"{value:.3g}{unit}"
 
 
 ROLLED = 0.5  # "during body roll": samples where |roll| is at least half its peak
@@ -93,20 +101,23 @@ def conclusion_4(so, sb):
         (sb["peak_deflection_in"] < so["peak_deflection_in"],
          f"peak deflection: balanced {sb['peak_deflection_in']:.3f} in vs OE {so['peak_deflection_in']:.3f} in"),
         (_lt(sb["deflection_settling_time_s"], so["deflection_settling_time_s"]),
-         f"deflection settling: balanced {_fmt(sb['deflection_settling_time_s'], ' s')} vs OE "
-         f"{_fmt(so['deflection_settling_time_s'], ' s')}"),
+         f"deflection settling: balanced {_fmt(sb, 'deflection_settling_time_s', ' s')} vs OE "
+         f"{_fmt(so, 'deflection_settling_time_s', ' s')}"),
     ]
 
 
 def conclusion_5(so, sb):
     return [
-        (sb["peak_roll_deg"] < so["peak_roll_deg"],
-         f"peak roll: balanced {sb['peak_roll_deg']:.3f} deg vs OE {so['peak_roll_deg']:.3f} deg"),
-        (sb["peak_pitch_deg"] < so["peak_pitch_deg"],
-         f"peak pitch: balanced {sb['peak_pitch_deg']:.4f} deg vs OE {so['peak_pitch_deg']:.4f} deg"),
+        (_lt(sb["peak_roll_deg"], so["peak_roll_deg"]),
+         f"peak roll: balanced {_fmt(sb, 'peak_roll_deg', ' deg')} vs OE {_fmt(so, 'peak_roll_deg', ' deg')}"),
+        (_lt(sb["peak_pitch_deg"], so["peak_pitch_deg"]),
+         f"peak pitch: balanced {_fmt(sb, 'peak_pitch_deg', ' deg')} vs OE {_fmt(so, 'peak_pitch_deg', ' deg')}"),
         (_lt(sb["roll_settling_time_s"], so["roll_settling_time_s"]),
-         f"roll settling: balanced {_fmt(sb['roll_settling_time_s'], ' s')} vs OE {_fmt(so['roll_settling_time_s'], ' s')}"),
+         f"roll settling: balanced {_fmt(sb, 'roll_settling_time_s', ' s')} vs OE {_fmt(so, 'roll_settling_time_s', ' s')}"),
     ]
+
+
+_EVIDENCE = {True: "holds: ", False: "fails: ", None: "undetermined: "}
 
 
 def evaluate(runs):
@@ -130,9 +141,9 @@ def evaluate(runs):
         for name, pair in runs.items():
             (oe, so), (bal, sb) = pair["oe"], pair["balanced"]
             checks = conclusion_1(oe, bal) if number == 1 else globals()[f"conclusion_{number}"](so, sb)
-            checks = [(bool(ok), text) for ok, text in checks]
+            checks = [(None if ok is None else bool(ok), text) for ok, text in checks]
             per_scenario[name] = {"verdict": _verdict(checks),
-                                  "evidence": [("holds: " if ok else "fails: ") + text for ok, text in checks]}
+                                  "evidence": [_EVIDENCE[ok] + text for ok, text in checks]}
             all_checks += checks
         out.append({"number": number, "statement": STATEMENTS[number],
                     "verdict": _verdict(all_checks), "scenarios": per_scenario})

@@ -6,17 +6,22 @@ from pathlib import Path
 
 from . import storage
 from .plots import run_figures
-from .summary import key_figures
+from .summary import evaluate
+from .validity import validity_warnings
 
 
 def summarise(result, settle_from=0.0):
     """The ``summary.json`` document of a result."""
     meta = dict(result.metadata)
     summary = {"status": "finished" if result.success else "failed", "message": result.message}
-    summary.update(key_figures(result, settle_from) if "truck.roll" in result else {})
+    if "truck.roll" in result:
+        figures, undetermined = evaluate(result, settle_from)
+        summary.update(figures)
+        summary["undetermined"] = undetermined
+        summary["warnings"] = validity_warnings(result)
     summary["settings"] = {k: meta.get(k) for k in (
         "scenario", "scenario_source", "suspension", "algorithm", "step", "stop_time",
-        "extrapolation", "overrides") if k in meta}
+        "output_interval", "extrapolation", "overrides") if k in meta}
     summary["settings"]["settle_from"] = settle_from
     summary["parameters"] = meta.get("parameters", {})
     summary["fmus"] = meta.get("fmus", {})

@@ -6,10 +6,10 @@ Definitions
 peak_roll_deg, peak_pitch_deg
     Largest ``|roll|``, ``|pitch|``.
 roll_settling_time_s
-    Time from ``settle_from`` (the end of the manoeuvre, from the scenario) until roll stays
-    within 5 % of its peak of its final value for the rest of the run (the usual definition:
-    a leveling valve with a dead band may leave the body at a small angle); ``None`` if it is
-    still outside the band at the end.
+    Time after ``settle_from`` (the end of the manoeuvre, from the scenario) from which roll
+    stays within 5 % of its peak of its steady state after the manoeuvre, with that steady
+    state judged from the run (:mod:`.settling`); ``None`` with the reason when the run does
+    not show it, or when the body is held fixed (not applicable).
 peak_side_to_side_pressure_difference_psi
     Largest ``|p_ml - p_mr|`` or ``|p_rl - p_rr|``.
 peak_front_rear_pressure_difference_psi
@@ -21,10 +21,18 @@ peak_deflection_in
 deflection_settling_time_s
     As the roll settling time, for the largest drive-axle deflection.
 air_used_kg
-    Air taken from the tank over the run (``m_tank_used`` at the end).
+    Air taken from the tank for the manoeuvre (``m_tank_used`` at the end); ``None`` when the
+    valves are still drawing air over the last part of the run (the tail window of
+    :mod:`.settling`).
 energy_residual_J
     Sum over steps of the mismatch between the work the truck and the pneumatics see at the
     connections (coupling-error estimate; 0 for the monolithic reference).
+final_roll_deg
+    The roll angle the body settles to after the manoeuvre (the reference of the roll settling
+    time); ``None`` when that is undetermined.
+
+A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
+``summary.json`` under ``undetermined``).
 """
 from __future__ import annotations
 
@@ -34,30 +42,40 @@ import numpy as np
 
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-SETTLING_BAND = 0.05
+from . import settling
+
+SETTLING_BAND = settling.BAND
+AIR_STILL_DRAWN = 1e-3
+"""Air use is undetermined when the tank gave more than this fraction of it over the tail."""
 
 
 def settling_time(t, signal, start, band=SETTLING_BAND):
-    """Time after ``start`` until ``signal`` stays within ``band * max|signal|`` of its final
-    value."""
-    signal = np.asarray(signal)
-    peak = np.max(np.abs(signal)) if len(signal) else 0.0
-    if peak == 0.0:
-        return 0.0
-    outside = np.nonzero((np.abs(signal - signal[-1]) > band * peak) & (t >= start))[0]
-    if len(outside) == 0:
-        return 0.0
-    last = outside[-1]
-    if last == len(t) - 1:
-        return None
-    return float(t[last + 1] - start)
+    """Settling time after ``start`` (:func:`.settling.settling`); ``None`` when undetermined."""
+    return settling.settling(t, signal, start)[0]
+
+
+def _body_fixed(result):
+    return bool(result.metadata.get("parameters", {}).get("truck", {}).get("body_fixed", False))
 
 
 def key_figures(result, settle_from=0.0):
     """The summary numbers of a vehicle run (see the module docstring)."""
+    return evaluate(result, settle_from)[0]
+
+
+def evaluate(result, settle_from=0.0):
+    """The key figures of a vehicle run and why any of them is ``None``.
+
+    Returns
+    -------
+    figures : dict
+        Name -> value (``None`` when undetermined or not applicable).
+    undetermined : dict
+        Name -> one-line reason, for every figure that is ``None``.
+    """
     t = result.time
     if "truck.roll" not in result:
-        return {}
+        return {}, {}
     def col(name):
         return result[name] if name in result else np.full(len(t), np.nan)
     roll, pitch = col("truck.roll"), col("truck.pitch")
@@ -74,16 +92,50 @@ def key_figures(result, settle_from=0.0):
         v = np.nanmax(np.abs(values)) if len(values) and not np.all(np.isnan(values)) else math.nan
         return float(v / unit)
 
-    return {
+    reasons = {}
+    roll_settle, roll_ref, why = settling.settling(t, roll, settle_from)
+    if why:
+        reasons["roll_settling_time_s"] = why
+    x_settle, _, why = settling.settling(t, x_max, settle_from)
+    if why:
+        reasons["deflection_settling_time_s"] = why
+    figures = {
         "peak_roll_deg": peak(roll, DEG),
-        "roll_settling_time_s": settling_time(t, roll, settle_from),
+        "roll_settling_time_s": roll_settle,
         "peak_pitch_deg": peak(pitch, DEG),
         "peak_side_to_side_pressure_difference_psi": peak(side, PSI),
         "peak_front_rear_pressure_difference_psi": peak(front_rear, PSI),
         "peak_side_to_side_force_difference_lbf": peak(force_pair, LBF),
         "peak_deflection_in": peak(x_max, INCH),
-        "deflection_settling_time_s": settling_time(t, x_max, settle_from),
-        "air_used_kg": float(used[-1]) if len(used) else math.nan,
+        "deflection_settling_time_s": x_settle,
+        "air_used_kg": _air_used(t, used, settle_from, reasons),
         "energy_residual_J": float(result.metadata.get("energy_residual_J", 0.0)),
-        "final_roll_deg": float(roll[-1] / DEG) if len(roll) else math.nan,
+        "final_roll_deg": None if roll_ref is None else float(roll_ref / DEG),
     }
+    if roll_ref is None:
+        reasons["final_roll_deg"] = reasons["roll_settling_time_s"]
+    if _body_fixed(result):
+        for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
+            figures[name] = None
+            reasons[name] = "not applicable: the body is held fixed (truck.body_fixed)"
+    return figures, reasons
+
+
+def _air_used(t, used, settle_from, reasons):
+    """Air taken from the tank, or ``None`` (reason in ``reasons``) while the valves still draw."""
+    if not len(used) or not np.all(np.isfinite(used)):
+        return math.nan
+    total = float(used[-1])
+    T = float(t[-1])
+    window = max(settling.TAIL_MIN, settling.TAIL_FRACTION * (T - settle_from))
+    if T - settle_from < window:
+        reasons["air_used_kg"] = (f"the run ends {T - settle_from:g} s after the manoeuvre: run "
+                                  f"at least {settling.suggest_stop_time(T, settle_from):g} s")
+        return None
+    recent = total - float(np.interp(T - window, t, used))
+    if recent > AIR_STILL_DRAWN * max(total, 1e-12):
+        reasons["air_used_kg"] = (f"the valves still draw air at the end of the run "
+                                  f"({recent:.3g} kg in the last {window:g} s): run at least "
+                                  f"{settling.suggest_stop_time(T, settle_from):g} s")
+        return None
+    return total

@@ -27,7 +27,7 @@ def fmu_dir(fmus):
 def cornering_run(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("run")
     proc = pneumaroll("run", "cornering", "--suspension", "oe", "--out", str(out), "--quiet",
-                      "--fmu-dir", fmu_dir)
+                      "--fmu-dir", fmu_dir, "--stop-time", "15")
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -55,12 +55,9 @@ def test_summary_agrees_with_values_recomputed_from_csv(cornering_run):
     assert summary["peak_deflection_in"] == pytest.approx(x / INCH, rel=1e-12)
     assert summary["air_used_kg"] == pytest.approx(data["pneumatics.m_tank_used"][-1], rel=1e-12)
     assert summary["energy_residual_J"] == pytest.approx(data["master.energy_residual"][-1], rel=1e-3)
-    # Settling: after the reported time the roll stays within 5 % of the peak of its final value.
-    if summary["roll_settling_time_s"] is not None:
-        t_s = 7.2 + summary["roll_settling_time_s"]
-        after = data["time"] >= t_s
-        band = 0.05 * np.max(np.abs(data["truck.roll"]))
-        assert np.all(np.abs(data["truck.roll"][after] - data["truck.roll"][-1]) <= band)
+    # Settling: OE roll is still creeping at 15 s, so the figure is undetermined, with a reason.
+    assert summary["roll_settling_time_s"] is None
+    assert "run at least" in summary["undetermined"]["roll_settling_time_s"]
     # Provenance.
     settings = summary["settings"]
     assert (settings["scenario"], settings["suspension"], settings["algorithm"], settings["step"]) == \

@@ -111,6 +111,10 @@ def rows(spec, out_dir, figures):
         row.update(case.values)
         for name in figures:
             row[name] = summary.get(name)
+        # Validity warnings (:mod:`..validity`): how many, and what and where, in one cell.
+        found = summary.get("warnings", [])
+        row["n_warnings"] = len(found) if summary else None
+        row["warnings"] = "; ".join(f"{w['where']}: {w['what']}" for w in found)
         for name in ROW_LAST:
             row[name] = summary.get(name)
         row["status"] = summary.get("status", "pending")
