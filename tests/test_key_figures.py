@@ -1,0 +1,150 @@
+"""Key figures are properties of the response, not of the stop time; undetermined ones say why."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pneumaroll.orchestrator.conclusions import conclusion_4, conclusion_5, evaluate as judge
+from pneumaroll.orchestrator.run import run
+from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator.settling import settling
+from pneumaroll.orchestrator.summary import evaluate
+from pneumaroll.results import SimulationResult
+
+DT = 0.01
+
+
+def decay(T, tau=2.0, t0=5.0, offset=0.0, period=None):
+    """1 during the manoeuvre, then ``offset + (1 - offset) e^{-(t - t0)/tau}`` (optionally
+    oscillating): settles into the 5 % band (0.05 of the response size 1) at an analytic time."""
+    t = np.round(np.arange(0.0, T + DT / 2, DT), 10)
+    s = np.ones_like(t)
+    after = t > t0
+    wave = np.cos(2 * np.pi * (t[after] - t0) / period) if period else 1.0
+    s[after] = offset + (1 - offset) * np.exp(-(t[after] - t0) / tau) * wave
+    s[0] = 0.0  # the initial equilibrium: the response size is max |s - s(0)| = 1
+    return t, s
+
+
+def test_settling_of_an_exponential_is_tau_ln20_whatever_the_stop_time():
+    expected = 2.0 * math.log(20.0)  # e^{-t/tau} = 0.05
+    for T in (30.0, 40.0, 80.0):
+        time, ref, why = settling(*decay(T), 5.0)
+        assert why == "" and ref == pytest.approx(0.0, abs=1e-5)
+        assert abs(time - expected) <= DT
+    # A run that stops before the response has settled reports no number, but the reason.
+    time, ref, why = settling(*decay(9.0), 5.0)
+    assert time is None and ref is None and "still moving at the end of the run: run at least" in why
+
+
+def test_settles_to_the_steady_state_after_the_manoeuvre_not_to_the_start():
+    # A dead band leaves an offset of 0.3: the band is around 0.3, reached when 0.7 e^{-t/2} = 0.05.
+    time, ref, why = settling(*decay(60.0, offset=0.3), 5.0)
+    assert ref == pytest.approx(0.3, abs=1e-6)
+    assert abs(time - 2.0 * math.log(0.7 / 0.05)) <= DT
+
+
+def test_a_decaying_swing_settles_at_its_last_band_exit():
+    t, s = decay(60.0, tau=3.0, period=2.0)
+    time, _, why = settling(t, s, 5.0)
+    outside = np.nonzero((np.abs(s) > 0.05) & (t >= 5.0))[0]
+    assert why == "" and time == pytest.approx(t[outside[-1] + 1] - 5.0)
+
+
+def test_undetermined_before_the_manoeuvre_ends_and_for_a_constant_signal():
+    t, s = decay(4.0)
+    assert "before the manoeuvre ends at 5 s" in settling(t, s, 5.0)[2]
+    assert settling(t, np.zeros_like(t), 0.0)[2].startswith("not applicable")
+
+
+def test_a_steady_drift_is_never_taken_as_settled():
+    t = np.arange(0.0, 40.0 + DT / 2, DT)
+    # Inside the band around its last value over the whole tail, but creeping at a steady rate:
+    # where it settles is not known, so neither is when.
+    s = np.where(t < 5, 1.0, 0.04 - 0.002 * (t - 5))
+    s[0] = 0.0
+    time, _, why = settling(t, s, 5.0)
+    assert time is None and "still moving" in why
+    # The same creep slowing down exponentially (tau 3 s) is judged settled.
+    s = np.where(t < 5, 1.0, 0.2 * np.exp(-(t - 5) / 3.0))
+    s[0] = 0.0
+    assert abs(settling(t, s, 5.0)[0] - 3.0 * math.log(0.2 / 0.05)) <= DT
+
+
+@pytest.fixture(scope="module")
+def long_runs(fmus):
+    fmu_dir = next(iter(fmus.values())).parent
+    out = {}
+    for name in ("cornering", "s-turn"):
+        for layout in ("oe", "balanced"):
+            out[name, layout] = run(name, layout, stop_time=40.0, fmu_dir=fmu_dir)
+    return out
+
+
+def truncated(result, stop_time):
+    keep = result.time <= stop_time + 1e-9
+    return SimulationResult(result.data[keep], success=True, message="",
+                            metadata=dict(result.metadata))
+
+
+@pytest.mark.parametrize("name", ["cornering", "s-turn"])
+@pytest.mark.parametrize("layout", ["oe", "balanced"])
+def test_settling_from_15_s_equals_40_s_or_is_null(long_runs, name, layout):
+    result = long_runs[name, layout]
+    assert result.success
+    settle_from = load(name).settle_from
+    short, why = evaluate(truncated(result, 15.0), settle_from)
+    full, _ = evaluate(result, settle_from)
+    for key in ("roll_settling_time_s", "deflection_settling_time_s"):
+        if short[key] is None:
+            assert "run at least" in why[key]
+        else:
+            assert full[key] is not None and abs(short[key] - full[key]) <= DT + 1e-9, (key, short, full)
+    # The built-in scenarios are long enough for their own settling figures (lengthened so).
+    builtin, reasons = evaluate(truncated(result, load(name).stop_time), settle_from)
+    if load(name).stop_time <= 40.0:
+        assert builtin["roll_settling_time_s"] is not None, reasons
+
+
+def test_truncating_a_run_is_running_it_shorter(long_runs, fmus):
+    fmu_dir = next(iter(fmus.values())).parent
+    short = run("cornering", "balanced", stop_time=15.0, fmu_dir=fmu_dir)
+    cut = truncated(long_runs["cornering", "balanced"], 15.0)
+    assert np.array_equal(short["truck.roll"], cut["truck.roll"])
+
+
+def test_body_fixed_figures_are_not_applicable(fmus):
+    result = run("bump", "oe", fmu_dir=next(iter(fmus.values())).parent)
+    figures, why = evaluate(result, load("bump").settle_from)
+    for key in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
+        assert figures[key] is None and why[key].startswith("not applicable: the body is held fixed")
+    assert figures["peak_deflection_in"] > 0
+
+
+def _summary(**figures):
+    base = {"peak_roll_deg": 2.0, "peak_pitch_deg": 0.1, "roll_settling_time_s": 3.0,
+            "peak_deflection_in": 1.0, "deflection_settling_time_s": 4.0, "undetermined": {}}
+    base.update(figures)
+    return base
+
+
+def test_a_conclusion_on_an_undetermined_figure_is_undetermined_and_says_why():
+    oe = _summary(peak_roll_deg=4.0, peak_deflection_in=4.0, roll_settling_time_s=None,
+                  undetermined={"roll_settling_time_s": "still moving at the end of the run: run at least 30 s"})
+    bal = _summary(deflection_settling_time_s=3.0)
+    checks = conclusion_5(oe, bal)
+    assert [ok for ok, _ in checks] == [True, False, None]
+    assert "run at least 30 s" in checks[2][1]
+    assert [ok for ok, _ in conclusion_4(oe, bal)] == [True, True]
+    from pneumaroll.orchestrator import conclusions
+    verdict = conclusions._verdict([(None if ok is None else bool(ok), t) for ok, t in checks])
+    assert verdict == "undetermined"
+
+
+def test_stop_time_inside_the_manoeuvre_gives_no_settling(long_runs):
+    figures, why = evaluate(truncated(long_runs["cornering", "oe"], 5.0), 7.2)
+    assert figures["roll_settling_time_s"] is None
+    assert "before the manoeuvre ends at 7.2 s" in why["roll_settling_time_s"]
+    assert figures["air_used_kg"] is None and "air_used_kg" in why
