@@ -141,6 +141,8 @@ def test_sweep_rows_match_single_runs(tmp_path, client, fmu_dir):
                 assert values[name] != values[name]  # NaN in the table
             else:
                 assert values[name] == pytest.approx(ref[name], rel=1e-12, abs=1e-15), name
+        # The validity warnings column: as many as the single run reports (none here).
+        assert values["n_warnings"] == len(ref["warnings"]) == 0
     # The layouts differ where the physics says they must: OE rolls more with wide hoses.
     wide = df[df["pneumatics.hose_diameter"] > 0.01]
     assert wide[wide.suspension == "oe"]["peak_roll_deg"].min() > wide[wide.suspension == "balanced"]["peak_roll_deg"].max()
