@@ -13,6 +13,8 @@ import math
 from pneumaroll.errors import UserError
 
 _TOLERANCE = 1e-9
+MAX_STEPS = 100_000_000
+"""More communication steps than this is refused: hours of computing, never what was meant."""
 
 
 class GridError(UserError):
@@ -43,6 +45,9 @@ def check_step(step, stop_time, what="--step"):
         raise GridError(f"{what} must be > 0, got {step!r}")
     if step > stop_time:
         raise GridError(f"{what} {step:g} s is longer than the stop time {stop_time:g} s")
+    if stop_time / step > MAX_STEPS:
+        raise GridError(f"{what} {step:g} s with the stop time {stop_time:g} s makes "
+                        f"{stop_time / step:.3g} steps (at most {MAX_STEPS:.0e})")
     n = _whole(stop_time / step)
     if n is None:
         hint = ", ".join(f"{h:g}" for h in _dividing_steps(stop_time, step))

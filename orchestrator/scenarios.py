@@ -138,7 +138,12 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError("step must be > 0 and not beyond stop_time")
     if not output_interval > 0:
         raise ScenarioError("output_interval must be > 0")
-    suspensions = tuple(doc.get("suspensions", ("oe", "balanced")))
+    suspensions = doc.get("suspensions", ("oe", "balanced"))
+    if isinstance(suspensions, str):
+        suspensions = (suspensions,)
+    if not isinstance(suspensions, (list, tuple)) or not all(s in ("oe", "balanced") for s in suspensions):
+        raise ScenarioError(f"suspensions must be a list of 'oe' and 'balanced', got {suspensions!r}")
+    suspensions = tuple(suspensions)
     return Scenario(
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
