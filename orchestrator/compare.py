@@ -98,8 +98,10 @@ def compare(scenarios, out_dir, algorithm="jacobi", step=None, overrides=None, f
         for layout in ("oe", "balanced"):
             progress = progress_factory(f"{scenario.name} {layout}", scenario.stop_time) if progress_factory else None
             try:
-                result = run(scenario, layout, algorithm=algorithm, step=step, overrides=overrides,
-                             fmu_dir=fmu_dir, output_interval=output_interval, progress=progress.update_to if progress else None)
+                vehicle = scenario.kind == "vehicle"  # a bench has no step or output grid
+                result = run(scenario, layout, algorithm=algorithm, step=step if vehicle else None,
+                             overrides=overrides, fmu_dir=fmu_dir,
+                             output_interval=output_interval if vehicle else None, progress=progress.update_to if progress else None)
             finally:
                 if progress:
                     progress.close()

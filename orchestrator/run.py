@@ -81,6 +81,11 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
             raise RunError("--extrapolation does not apply to --algorithm monolithic (there is "
                            "no coupling to extrapolate); leave it out")
     if scenario.kind != "vehicle":
+        for option, given in (("--step", step is not None), ("--output-interval", output_interval is not None),
+                              ("--extrapolation", bool(extrapolation))):
+            if given:
+                raise RunError(f"{option} does not apply to the {scenario.kind} scenario "
+                               f"{scenario.name!r} (no co-simulation); leave it out")
         return scenario.replace(stop_time=stop_time or scenario.stop_time)
     stop_time = stop_time or scenario.stop_time
     step = step or scenario.step

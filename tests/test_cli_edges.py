@@ -135,3 +135,8 @@ def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir):
     assert "discard" in result.message and "air mass or volume negative" in result.message
     assert "TypeError" not in result.message and "complex'" not in result.message
     assert 2.0 < result.metadata["failed_at"] < 3.0
+
+
+def test_a_bench_refuses_coupling_options(capsys):
+    line = one_line_error(capsys, ["run", "airspring-bench", "--suspension", "oe", "--step", "0.01"])
+    assert "--step does not apply to the airspring-bench scenario" in line

@@ -327,7 +327,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         for key, unused in (("step", "step" in doc), ("extrapolation", extrapolation != 0)):
             if unused:
                 raise _err(f"{where}: {key}", "does not apply to algorithm 'monolithic'; leave it out")
-    else:
+    elif scenario.kind == "vehicle":
         try:  # every case has this grid: refuse it before any case runs
             check_step(step, stop_time, "step")
         except GridError as exc:

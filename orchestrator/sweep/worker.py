@@ -173,7 +173,8 @@ def run_case(case, scenario, settings, fmus):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.suspension,
                          algorithm=settings["algorithm"],
-                         step=None if settings["algorithm"] == "monolithic" else settings["step"],
+                         step=settings["step"] if settings["algorithm"] != "monolithic"
+                         and scenario.kind == "vehicle" else None,
                          stop_time=settings["stop_time"], overrides=case.overrides(),
                          extrapolation=settings["extrapolation"], progress=progress, system=system)
             if system is not None:
