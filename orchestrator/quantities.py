@@ -186,7 +186,7 @@ def quantity(value, what="value", unit=None, default=None):
     name = what.rsplit(".", 1)[-1]
     gauge = None
     if unit is not None and _units(unit).dimensionality == _units("Pa").dimensionality:
-        gauge = name.endswith("_gauge") or name.endswith("_gauge[]")
+        gauge = name.endswith("_gauge")
     given = _reference_unit(given, what, gauge)
     if given == "g" and (unit is None or _units(unit).dimensionality == _units("m/s2").dimensionality):
         given = "standard_gravity"  # not the gram

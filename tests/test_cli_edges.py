@@ -11,7 +11,7 @@ from fmpy.util import read_csv
 from pneumaroll.orchestrator.cli import main
 from pneumaroll.orchestrator.grid import GridError, check_step, output_interval_for
 from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import ScenarioError, from_dict
+from pneumaroll.orchestrator.scenarios import ScenarioError, from_dict, load
 
 
 @pytest.fixture(scope="module")
@@ -126,11 +126,17 @@ def test_scenario_file_error_is_one_cli_line(tmp_path, capsys):
     assert "needs 't_off'" in line and str(path) in line
 
 
-def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir):
-    # A 0.5 m hose with a 3 m roll arm: the explicit sub-steps drive air masses negative and the
-    # polytropic law's power gives complex numbers; the step must be refused with a reason.
-    result = run("cornering", "oe", stop_time=3.0, fmu_dir=fmu_dir,
-                 overrides={"pneumatics.hose_diameter": 0.5, "truck.r_phi": 3.0})
+@pytest.mark.parametrize("overrides, a_y", [
+    ({"pneumatics.hose_diameter": 0.5, "truck.r_phi": 3.0}, -0.15),
+    ({"pneumatics.V0": 1e-4}, -0.9),
+])
+def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir, overrides, a_y):
+    # A 0.5 m hose with a 3 m roll arm, or a tiny spring volume at 0.9 g: the explicit sub-steps
+    # drive air masses or volumes negative and the polytropic law's power gives complex
+    # numbers; the step must be refused with a reason.
+    from pneumaroll.orchestrator.sweep.spec import apply_scenario_changes
+    scenario = apply_scenario_changes(load("cornering"), {"scenario.a_y.amplitude": a_y * 9.80665})
+    result = run(scenario, "oe", stop_time=3.0, fmu_dir=fmu_dir, overrides=overrides)
     assert not result.success
     assert "discard" in result.message and "air mass or volume negative" in result.message
     assert "TypeError" not in result.message and "complex'" not in result.message
