@@ -129,8 +129,10 @@ def _air_used(t, used, settle_from, reasons):
     T = float(t[-1])
     window = max(settling.TAIL_MIN, settling.TAIL_FRACTION * (T - settle_from))
     if T - settle_from < window:
-        reasons["air_used_kg"] = (f"the run ends {T - settle_from:g} s after the manoeuvre: run "
-                                  f"at least {settling.suggest_stop_time(T, settle_from):g} s")
+        ends = (f"at {T:g} s, before the manoeuvre ends at {settle_from:g} s" if T <= settle_from
+                else f"{T - settle_from:g} s after the manoeuvre")
+        reasons["air_used_kg"] = (f"the run ends {ends}: run at least "
+                                  f"{settling.suggest_stop_time(T, settle_from):g} s")
         return None
     recent = total - float(np.interp(T - window, t, used))
     if recent > AIR_STILL_DRAWN * max(total, 1e-12):

@@ -147,4 +147,4 @@ def test_stop_time_inside_the_manoeuvre_gives_no_settling(long_runs):
     figures, why = evaluate(truncated(long_runs["cornering", "oe"], 5.0), 7.2)
     assert figures["roll_settling_time_s"] is None
     assert "before the manoeuvre ends at 7.2 s" in why["roll_settling_time_s"]
-    assert figures["air_used_kg"] is None and "air_used_kg" in why
+    assert figures["air_used_kg"] is None and "before the manoeuvre ends at 7.2 s" in why["air_used_kg"]
