@@ -21,6 +21,7 @@ from pathlib import Path
 
 from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
+from .native_build import install_native, native_sources
 
 HERE = Path(__file__).resolve().parent
 PHYSICS_DIR = HERE.parent / "src" / "pneumaroll"
@@ -67,7 +68,8 @@ def physics_sources():
 
 def source_files():
     """Every file whose content goes into an FMU: physics, FMI glue and the slave scripts."""
-    return physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, Path(__file__)]
+    return (physics_sources() + [HERE / f for f in GLUE_FILES] + [SCRIPT_TEMPLATE, Path(__file__)]
+            + native_sources())
 
 
 def source_hash():
@@ -162,7 +164,14 @@ def build_fmu(name, out_dir="build/fmus", h=None):
         stage.mkdir()
         staged, files = _stage(stage, name, h)
         return pythonfmu_build(staged, Path(out_dir) / f"{name}.fmu", files, BUILD_OPTIONS,
-                               finish=add_bytecode)
+                               finish=_finish)
+
+
+def _finish(fmu_file):
+    # The project's own FMI binary (and its Python bridge) first, then bytecode for every
+    # Python file of resources/, the bridge included.
+    install_native(fmu_file)
+    add_bytecode(fmu_file)
 
 
 def build_all(out_dir="build/fmus"):

@@ -1,0 +1,983 @@
+/* FMI 2.0 Co-Simulation functions of the pneumaroll FMUs: each call checks the state machine
+ * and its arguments in C, then takes the GIL and calls the pythonfmu slave object.
+ *
+ * Call errors (a call not allowed in the current state, an unknown value reference, a value of
+ * the wrong type, setting an output, a non-finite or negative step) return fmi2Error with one
+ * logged line naming the call and the variable, and change nothing.  An exception raised by
+ * the slave's Python code returns fmi2Error with its traceback logged and puts the instance in
+ * the error state (fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance still work).  fmi2Fatal is
+ * reserved for an instance whose Python side is gone.  Freeing is safe after any of them. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "python_api.h"
+#include "state_machine.h"
+
+#define INSTANCE_MAGIC 0x504E524Cu /* "PNRL" */
+#define STATE_MAGIC 0x504E5253u    /* "PNRS" */
+#define BRIDGE_FILE "pneumaroll_fmi2_bridge.py"
+
+enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN, TYPE_STRING, TYPE_COUNT };
+static const char *TYPE_NAMES[TYPE_COUNT] = {"Real", "Integer", "Boolean", "String"};
+enum { CAUSALITY_PARAMETER, CAUSALITY_CALCULATED, CAUSALITY_INPUT, CAUSALITY_OUTPUT,
+       CAUSALITY_LOCAL, CAUSALITY_INDEPENDENT };
+static const char *CAUSALITY_NAMES[] = {"parameter", "calculatedParameter", "input", "output",
+                                        "local", "independent"};
+enum { VARIABILITY_CONSTANT, VARIABILITY_FIXED, VARIABILITY_TUNABLE };
+
+typedef struct {
+    int present, type, causality, variability;
+    char *name;
+} Variable;
+
+typedef struct {
+    unsigned magic;
+    char *name, *resources;
+    int visible, logging_on;
+    fmi2CallbackFunctions callbacks;
+    FmuState state;
+    double time; /* end of the last successful step */
+    PyObject *cls, *slave, *queue, *do_step;
+    PyObject *get[TYPE_COUNT], *set[TYPE_COUNT];
+    Variable *vars;
+    size_t n_vars;
+    char **strings; /* copies handed out by the last fmi2GetString */
+    size_t n_strings;
+} Instance;
+
+typedef struct {
+    unsigned magic;
+    FmuState state;
+    double time;
+    PyObject *object;     /* what the slave's _get_fmu_state returned */
+    PyObject *serialized; /* its bytes, made by fmi2SerializedFMUstateSize */
+} SavedState;
+
+
+static const char *TYPE_METHODS[2][TYPE_COUNT] = {
+    {"get_real", "get_integer", "get_boolean", "get_string"},
+    {"set_real", "set_integer", "set_boolean", "set_string"},
+};
+
+/* ------------------------------------------------------------------------ logging */
+
+static const char *category_of(fmi2Status status)
+{
+    static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard",
+                                  "logStatusError", "logStatusFatal"};
+    return status <= fmi2Fatal ? names[status] : "logAll";
+}
+
+/* Hand one message to the host; '%' is doubled because the FMI logger takes a format. */
+static void emit(Instance *inst, fmi2Status status, const char *category, const char *text)
+{
+    if (!inst->callbacks.logger || (status == fmi2OK && !inst->logging_on)) return;
+    size_t n = strlen(text), percents = 0;
+    for (size_t i = 0; i < n; i++) percents += text[i] == '%';
+    char *escaped = malloc(n + percents + 1);
+    if (!escaped) return;
+    char *out = escaped;
+    for (size_t i = 0; i < n; i++) {
+        *out++ = text[i];
+        if (text[i] == '%') *out++ = '%';
+    }
+    *out = 0;
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status,
+                           category && category[0] ? category : category_of(status), escaped);
+    free(escaped);
+}
+
+static void say(Instance *inst, fmi2Status status, const char *format, ...)
+{
+    char text[2048];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    emit(inst, status, NULL, text);
+}
+
+/* ------------------------------------------------------------------ Python helpers */
+
+static void release(PyObject **object)
+{
+    if (*object) py.Py_DecRef(*object);
+    *object = NULL;
+}
+
+static PyObject *bridge; /* namespace of fmi2_bridge.py; created once, under the GIL */
+
+static PyObject *bridge_call(const char *function, PyObject *args)
+{
+    PyObject *f = bridge ? py.PyDict_GetItemString(bridge, function) : NULL; /* borrowed */
+    PyObject *result = f && args ? py.PyObject_CallObject(f, args) : NULL;
+    if (args) py.Py_DecRef(args);
+    return result;
+}
+
+/* A tuple of new references (NULL entries make the whole tuple NULL). */
+static PyObject *tuple(int n, ...)
+{
+    va_list args;
+    va_start(args, n);
+    PyObject *t = py.PyTuple_New(n);
+    for (int i = 0; i < n; i++) {
+        PyObject *item = va_arg(args, PyObject *);
+        if (!item || !t) { if (item) py.Py_DecRef(item); if (t) py.Py_DecRef(t); t = NULL; continue; }
+        py.PyTuple_SetItem(t, i, item);
+    }
+    va_end(args);
+    return t;
+}
+
+/* Forward the slave's queued log messages to the host. */
+static void drain_log(Instance *inst)
+{
+    if (!inst->queue || py.PyList_Size(inst->queue) <= 0) return;
+    py.Py_IncRef(inst->queue);
+    PyObject *messages = bridge_call("drain", tuple(1, inst->queue));
+    if (!messages) { py.PyErr_Clear(); return; }
+    Py_ssize_t n = py.PyList_Size(messages);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *m = py.PyList_GetItem(messages, i);
+        long status = py.PyLong_AsLong(py.PyTuple_GetItem(m, 0));
+        const char *category = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 1), NULL);
+        const char *text = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 2), NULL);
+        if (text) emit(inst, status >= 0 && status <= fmi2Fatal ? (fmi2Status)status : fmi2OK, category, text);
+    }
+    py.PyErr_Clear();
+    py.Py_DecRef(messages);
+}
+
+/* The slave raised: log its messages and the traceback.  `breaks` puts the instance in the
+ * error state (the exception may have left the slave half-updated). */
+static fmi2Status python_failed(Instance *inst, const char *call, int breaks)
+{
+    PyObject *kind = NULL, *value = NULL, *tb = NULL;
+    py.PyErr_Fetch(&kind, &value, &tb);
+    py.PyErr_NormalizeException(&kind, &value, &tb);
+    drain_log(inst);
+    PyObject *text = NULL;
+    if (kind && value) /* the references pass to the tuple */
+        text = bridge_call("describe_exception", tb ? tuple(3, kind, value, tb) : tuple(2, kind, value));
+    else {
+        if (kind) py.Py_DecRef(kind);
+        if (value) py.Py_DecRef(value);
+        if (tb) py.Py_DecRef(tb);
+    }
+    const char *message = text ? py.PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
+    say(inst, fmi2Error, "%s failed in the slave's Python code: %s", call,
+        message ? message : "(no exception description)");
+    if (text) py.Py_DecRef(text);
+    py.PyErr_Clear();
+    if (breaks) inst->state = STATE_ERROR;
+    return fmi2Error;
+}
+
+/* Call a method object with a tuple of arguments (stolen); NULL on an exception. */
+static PyObject *call(PyObject *method, PyObject *args)
+{
+    PyObject *result = method && args ? py.PyObject_CallObject(method, args) : NULL;
+    if (args) py.Py_DecRef(args);
+    return result;
+}
+
+static char *read_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = size >= 0 ? malloc((size_t)size + 1) : NULL;
+    if (text) {
+        size_t got = fread(text, 1, (size_t)size, f);
+        text[got] = 0;
+    }
+    fclose(f);
+    return text;
+}
+
+/* Run fmi2_bridge.py once per process (the GIL is held). */
+static int load_bridge(Instance *inst)
+{
+    if (bridge) return 0;
+    char path[4200];
+    snprintf(path, sizeof path, "%s/%s", inst->resources, BRIDGE_FILE);
+    char *source = read_file(path);
+    if (!source) { say(inst, fmi2Error, "fmi2Instantiate: cannot read %s", path); return -1; }
+    PyObject *namespace = py.PyDict_New();
+    PyObject *builtins = py.PyImport_ImportModule("builtins");
+    PyObject *exec = builtins ? py.PyObject_GetAttrString(builtins, "exec") : NULL;
+    PyObject *name = py.PyUnicode_FromString("pneumaroll_fmi2_bridge");
+    int ok = namespace && exec && name && py.PyDict_SetItemString(namespace, "__name__", name) == 0;
+    if (ok) {
+        py.Py_IncRef(namespace);
+        PyObject *done = call(exec, tuple(2, py.PyUnicode_FromString(source), namespace));
+        ok = done != NULL;
+        if (done) py.Py_DecRef(done);
+    }
+    free(source);
+    release(&name);
+    release(&exec);
+    release(&builtins);
+    if (!ok) {
+        bridge = namespace;
+        python_failed(inst, "fmi2Instantiate (loading " BRIDGE_FILE ")", 0);
+        bridge = NULL;
+        release(&namespace);
+        return -1;
+    }
+    bridge = namespace;
+    const char *paths = python_extra_paths();
+    if (paths) { /* the interpreter started here: give it the site-packages of its executable */
+        PyObject *list = py.PyList_New(0);
+        PyObject *append = list ? py.PyObject_GetAttrString(list, "append") : NULL;
+        for (const char *p = paths; append && *p;) {
+            const char *end = strchr(p, '\n');
+            size_t n = end ? (size_t)(end - p) : strlen(p);
+            char entry[4096];
+            snprintf(entry, sizeof entry, "%.*s", (int)n, p);
+            PyObject *r = call(append, tuple(1, py.PyUnicode_FromString(entry)));
+            if (r) py.Py_DecRef(r);
+            p += n + (end != NULL);
+        }
+        release(&append);
+        PyObject *r = list ? bridge_call("configure", tuple(1, list)) : NULL;
+        if (!r) py.PyErr_Clear(); else py.Py_DecRef(r);
+    }
+    return 0;
+}
+
+/* ---------------------------------------------------------------- instance helpers */
+
+static void unbind(Instance *inst)
+{
+    for (int t = 0; t < TYPE_COUNT; t++) { release(&inst->get[t]); release(&inst->set[t]); }
+    release(&inst->do_step);
+    release(&inst->queue);
+    release(&inst->slave);
+}
+
+/* A new slave object for the instance, its bound methods and its log queue. */
+static int bind(Instance *inst)
+{
+    PyObject *name = py.PyUnicode_FromString(inst->name);
+    PyObject *resources = py.PyUnicode_FromString(inst->resources);
+    py.Py_IncRef(inst->cls);
+    PyObject *slave = bridge_call("create", tuple(4, inst->cls, name, resources, py.PyBool_FromLong(inst->visible)));
+    if (!slave) return -1;
+    unbind(inst);
+    inst->slave = slave;
+    inst->queue = py.PyObject_GetAttrString(slave, "log_queue");
+    inst->do_step = py.PyObject_GetAttrString(slave, "do_step");
+    for (int t = 0; t < TYPE_COUNT; t++) {
+        inst->get[t] = py.PyObject_GetAttrString(slave, TYPE_METHODS[0][t]);
+        inst->set[t] = py.PyObject_GetAttrString(slave, TYPE_METHODS[1][t]);
+        if (!inst->get[t] || !inst->set[t]) return -1;
+    }
+    return inst->queue && inst->do_step ? 0 : -1;
+}
+
+static int read_variables(Instance *inst)
+{
+    PyObject *table = bridge_call("variables", tuple(1, (py.Py_IncRef(inst->slave), inst->slave)));
+    if (!table) return -1;
+    Py_ssize_t n = py.PyList_Size(table);
+    long max_vr = -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        long vr = py.PyLong_AsLong(py.PyTuple_GetItem(py.PyList_GetItem(table, i), 0));
+        if (vr > max_vr) max_vr = vr;
+    }
+    inst->n_vars = (size_t)(max_vr + 1);
+    inst->vars = calloc(inst->n_vars ? inst->n_vars : 1, sizeof(Variable));
+    for (Py_ssize_t i = 0; inst->vars && i < n; i++) {
+        PyObject *row = py.PyList_GetItem(table, i);
+        long vr = py.PyLong_AsLong(py.PyTuple_GetItem(row, 0));
+        if (vr < 0) continue;
+        Variable *v = &inst->vars[vr];
+        v->present = 1;
+        v->type = (int)py.PyLong_AsLong(py.PyTuple_GetItem(row, 1));
+        v->causality = (int)py.PyLong_AsLong(py.PyTuple_GetItem(row, 2));
+        v->variability = (int)py.PyLong_AsLong(py.PyTuple_GetItem(row, 3));
+        const char *name = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(row, 4), NULL);
+        v->name = strdup(name ? name : "?");
+    }
+    py.Py_DecRef(table);
+    return inst->vars ? 0 : -1;
+}
+
+static void free_strings(Instance *inst)
+{
+    for (size_t i = 0; i < inst->n_strings; i++) free(inst->strings[i]);
+    free(inst->strings);
+    inst->strings = NULL;
+    inst->n_strings = 0;
+}
+
+static void destroy(Instance *inst)
+{
+    if (inst->cls || inst->slave) {
+        PyGILState_STATE gil = py.PyGILState_Ensure();
+        unbind(inst);
+        release(&inst->cls);
+        py.PyGILState_Release(gil);
+    }
+    for (size_t i = 0; inst->vars && i < inst->n_vars; i++) free(inst->vars[i].name);
+    free(inst->vars);
+    free_strings(inst);
+    free(inst->name);
+    free(inst->resources);
+    inst->magic = 0;
+    free(inst);
+}
+
+/* The instance behind c if `what` is allowed in its state; else NULL (reason logged). */
+static Instance *checked(fmi2Component c, const char *function, FmiCall what)
+{
+    Instance *inst = (Instance *)c;
+    if (!inst || inst->magic != INSTANCE_MAGIC) return NULL;
+    if (!state_allows(inst->state, what)) {
+        char allowed[200];
+        say(inst, fmi2Error, "%s: not allowed in state %s (allowed in: %s); nothing changed",
+            function, state_name(inst->state), allowed_states(what, allowed, sizeof allowed));
+        return NULL;
+    }
+    return inst;
+}
+
+/* fmuResourceLocation (a file URI) as a local path, without a trailing separator. */
+static char *uri_to_path(const char *uri)
+{
+    if (!uri) return NULL;
+    const char *p = uri;
+    if (strncmp(p, "file:", 5) == 0) {
+        p += 5;
+        if (strncmp(p, "///", 3) == 0) p += 2;
+        else if (strncmp(p, "//localhost/", 12) == 0) p += 11;
+        else if (strncmp(p, "//", 2) == 0) return NULL; /* a remote host */
+    }
+#ifdef _WIN32
+    if (p[0] == '/' && p[1] && p[2] == ':') p++; /* /C:/... */
+#endif
+    char *path = malloc(strlen(p) + 1), *out = path;
+    if (!path) return NULL;
+    for (; *p; p++) {
+        unsigned hex;
+        if (*p == '%' && p[1] && p[2] && sscanf(p + 1, "%2x", &hex) == 1) { *out++ = (char)hex; p += 2; }
+        else *out++ = *p;
+    }
+    *out = 0;
+    while (out > path + 1 && (out[-1] == '/' || out[-1] == '\\')) *--out = 0;
+    return path;
+}
+
+/* ---------------------------------------------------------------- common functions */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[])
+{
+    (void)n; (void)categories;
+    Instance *inst = checked(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING);
+    if (!inst) return fmi2Error;
+    inst->logging_on = on != fmi2False;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resource_uri,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on)
+{
+    Instance *inst = calloc(1, sizeof *inst);
+    if (!inst) return NULL;
+    inst->magic = INSTANCE_MAGIC;
+    inst->name = strdup(name ? name : "");
+    if (functions) inst->callbacks = *functions;
+    inst->visible = visible != fmi2False;
+    inst->logging_on = logging_on != fmi2False;
+    inst->state = STATE_INSTANTIATED;
+    inst->resources = uri_to_path(resource_uri);
+    char why[2048];
+    if (type != fmi2CoSimulation) {
+        say(inst, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only");
+    } else if (!inst->resources) {
+        say(inst, fmi2Error, "fmi2Instantiate: fmuResourceLocation %s is not a local file URI",
+            resource_uri ? resource_uri : "(null)");
+    } else if (python_load(inst->resources, why, sizeof why) != 0) {
+        say(inst, fmi2Error, "fmi2Instantiate: %s", why);
+    } else {
+        PyGILState_STATE gil = py.PyGILState_Ensure();
+        int ok = load_bridge(inst) == 0;
+        if (ok) {
+            PyObject *expected = bridge_call("model_guid", tuple(1, py.PyUnicode_FromString(inst->resources)));
+            const char *text = expected ? py.PyUnicode_AsUTF8AndSize(expected, NULL) : NULL;
+            if (text && text[0] && guid && strcmp(text, guid) != 0) {
+                say(inst, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s", guid, text);
+                ok = 0;
+            }
+            if (expected) py.Py_DecRef(expected);
+            py.PyErr_Clear();
+        }
+        if (ok) {
+            inst->cls = bridge_call("slave_class", tuple(1, py.PyUnicode_FromString(inst->resources)));
+            ok = inst->cls && bind(inst) == 0 && read_variables(inst) == 0;
+            if (!ok) python_failed(inst, "fmi2Instantiate", 1);
+            else drain_log(inst);
+        }
+        py.PyGILState_Release(gil);
+        if (ok) return inst;
+    }
+    destroy(inst);
+    return NULL;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Instance *inst = (Instance *)c;
+    if (inst && inst->magic == INSTANCE_MAGIC) destroy(inst);
+}
+
+/* Call a method of the slave that takes no argument or the given ones and returns nothing. */
+static fmi2Status run(Instance *inst, const char *function, const char *method, PyObject *args)
+{
+    PyObject *m = py.PyObject_GetAttrString(inst->slave, method);
+    PyObject *result = m ? call(m, args ? args : py.PyTuple_New(0)) : NULL;
+    if (m) py.Py_DecRef(m); else if (args) py.Py_DecRef(args);
+    if (!result) return python_failed(inst, function, 1);
+    py.Py_DecRef(result);
+    drain_log(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, fmi2Real tolerance,
+                               fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop)
+{
+    (void)tolerance_defined; (void)tolerance;
+    Instance *inst = checked(c, "fmi2SetupExperiment", CALL_SETUP_EXPERIMENT);
+    if (!inst) return fmi2Error;
+    if (!isfinite(start) || (stop_defined && !(isfinite(stop) && stop >= start))) {
+        say(inst, fmi2Error, "fmi2SetupExperiment: startTime %g and stopTime %g must be finite with "
+            "stopTime >= startTime; nothing changed", start, stop_defined ? stop : start);
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = run(inst, "fmi2SetupExperiment", "setup_experiment", tuple(1, py.PyFloat_FromDouble(start)));
+    py.PyGILState_Release(gil);
+    if (status == fmi2OK) inst->time = start;
+    return status;
+}
+
+static fmi2Status transition(fmi2Component c, const char *function, FmiCall what, const char *method, FmuState next)
+{
+    Instance *inst = checked(c, function, what);
+    if (!inst) return fmi2Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = run(inst, function, method, NULL);
+    py.PyGILState_Release(gil);
+    if (status == fmi2OK) inst->state = next;
+    return status;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    return transition(c, "fmi2EnterInitializationMode", CALL_ENTER_INITIALIZATION,
+                      "enter_initialization_mode", STATE_INITIALIZATION_MODE);
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    return transition(c, "fmi2ExitInitializationMode", CALL_EXIT_INITIALIZATION,
+                      "exit_initialization_mode", STATE_STEP_COMPLETE);
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    return transition(c, "fmi2Terminate", CALL_TERMINATE, "terminate", STATE_TERMINATED);
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    Instance *inst = checked(c, "fmi2Reset", CALL_RESET);
+    if (!inst) return fmi2Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = fmi2OK;
+    if (bind(inst) != 0) {
+        python_failed(inst, "fmi2Reset", 1);
+        inst->state = STATE_FATAL; /* no slave object any more */
+        status = fmi2Fatal;
+    } else {
+        drain_log(inst);
+        inst->state = STATE_INSTANTIATED;
+        inst->time = 0.0;
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+/* ------------------------------------------------------------ getting and setting */
+
+/* Call error in the value references of a get or set of `type`; 0 when all are fine. */
+static int bad_references(Instance *inst, const char *function, const fmi2ValueReference vr[], size_t n,
+                          const void *values, int type, int setting)
+{
+    if (n > 0 && (!vr || !values)) {
+        say(inst, fmi2Error, "%s: NULL value reference or value array for %zu variables", function, n);
+        return 1;
+    }
+    for (size_t i = 0; i < n; i++) {
+        const Variable *v = vr[i] < inst->n_vars ? &inst->vars[vr[i]] : NULL;
+        if (!v || !v->present) {
+            say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr[i]);
+            return 1;
+        }
+        if (v->type != type) {
+            say(inst, fmi2Error, "%s: variable %s (value reference %u) is a %s, not a %s; nothing changed",
+                function, v->name, vr[i], v->type >= 0 && v->type < TYPE_COUNT ? TYPE_NAMES[v->type] : "?",
+                TYPE_NAMES[type]);
+            return 1;
+        }
+        if (!setting) continue;
+        int settable = v->causality == CAUSALITY_INPUT || v->causality == CAUSALITY_PARAMETER;
+        if (!settable || v->variability == VARIABILITY_CONSTANT) {
+            say(inst, fmi2Error, "%s: variable %s (value reference %u) is %s %s; only inputs and "
+                "parameters can be set; nothing changed", function, v->name, vr[i],
+                v->variability == VARIABILITY_CONSTANT ? "a constant" : "an",
+                v->variability == VARIABILITY_CONSTANT ? "" :
+                (v->causality >= 0 && v->causality <= CAUSALITY_INDEPENDENT ? CAUSALITY_NAMES[v->causality] : "?"));
+            return 1;
+        }
+        if (inst->state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
+            v->variability != VARIABILITY_TUNABLE) {
+            say(inst, fmi2Error, "%s: parameter %s (value reference %u) is fixed: it can only be set "
+                "before fmi2ExitInitializationMode; nothing changed", function, v->name, vr[i]);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static PyObject *reference_list(const fmi2ValueReference vr[], size_t n)
+{
+    PyObject *list = py.PyList_New((Py_ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong((long)vr[i]));
+    return list;
+}
+
+static PyObject *value_object(int type, const void *values, size_t i)
+{
+    switch (type) {
+    case TYPE_REAL: return py.PyFloat_FromDouble(((const fmi2Real *)values)[i]);
+    case TYPE_INTEGER: return py.PyLong_FromLong(((const fmi2Integer *)values)[i]);
+    case TYPE_BOOLEAN: return py.PyBool_FromLong(((const fmi2Boolean *)values)[i] != fmi2False);
+    default: {
+        const char *s = ((const fmi2String *)values)[i];
+        return py.PyUnicode_FromString(s ? s : "");
+    }
+    }
+}
+
+/* Store item (borrowed) as values[i]; -1 on a conversion error (Python error set). */
+static int store_value(Instance *inst, int type, void *values, size_t i, PyObject *item)
+{
+    switch (type) {
+    case TYPE_REAL: ((fmi2Real *)values)[i] = py.PyFloat_AsDouble(item); break;
+    case TYPE_INTEGER: ((fmi2Integer *)values)[i] = (fmi2Integer)py.PyLong_AsLong(item); break;
+    case TYPE_BOOLEAN: {
+        int truth = py.PyObject_IsTrue(item);
+        ((fmi2Boolean *)values)[i] = truth > 0 ? fmi2True : fmi2False;
+        return truth < 0 ? -1 : 0;
+    }
+    default: {
+        const char *s = py.PyUnicode_AsUTF8AndSize(item, NULL);
+        if (!s) return -1;
+        inst->strings[i] = strdup(s);
+        ((fmi2String *)values)[i] = inst->strings[i];
+        inst->n_strings = i + 1;
+        return 0;
+    }
+    }
+    return py.PyErr_Occurred() ? -1 : 0;
+}
+
+static fmi2Status get_values(fmi2Component c, const char *function, int type,
+                             const fmi2ValueReference vr[], size_t n, void *values)
+{
+    Instance *inst = checked(c, function, CALL_GET);
+    if (!inst) return fmi2Error;
+    if (bad_references(inst, function, vr, n, values, type, 0)) return fmi2Error;
+    if (n == 0) return fmi2OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = fmi2OK;
+    if (type == TYPE_STRING) {
+        free_strings(inst);
+        inst->strings = calloc(n, sizeof(char *));
+    }
+    PyObject *result = call(inst->get[type], tuple(1, reference_list(vr, n)));
+    if (!result) {
+        status = python_failed(inst, function, 1);
+    } else if (py.PyList_Size(result) < (Py_ssize_t)n) {
+        py.PyErr_Clear();
+        say(inst, fmi2Error, "%s: the slave returned fewer values than the %zu asked for", function, n);
+        status = fmi2Error;
+    } else {
+        for (size_t i = 0; i < n && status == fmi2OK; i++) {
+            if (store_value(inst, type, values, i, py.PyList_GetItem(result, (Py_ssize_t)i)) != 0) {
+                char what[300];
+                snprintf(what, sizeof what, "%s (converting %s)", function, inst->vars[vr[i]].name);
+                status = python_failed(inst, what, 0);
+            }
+        }
+    }
+    if (result) py.Py_DecRef(result);
+    if (status == fmi2OK) drain_log(inst);
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+static fmi2Status set_values(fmi2Component c, const char *function, int type,
+                             const fmi2ValueReference vr[], size_t n, const void *values)
+{
+    Instance *inst = checked(c, function, CALL_SET);
+    if (!inst) return fmi2Error;
+    if (bad_references(inst, function, vr, n, values, type, 1)) return fmi2Error;
+    if (type == TYPE_STRING) {
+        for (size_t i = 0; i < n; i++) {
+            if (!((const fmi2String *)values)[i]) {
+                say(inst, fmi2Error, "%s: NULL string for %s; nothing changed", function, inst->vars[vr[i]].name);
+                return fmi2Error;
+            }
+        }
+    }
+    if (n == 0) return fmi2OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *list = py.PyList_New((Py_ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, value_object(type, values, i));
+    PyObject *result = call(inst->set[type], tuple(2, reference_list(vr, n), list));
+    fmi2Status status = fmi2OK;
+    if (!result) status = python_failed(inst, function, 1);
+    else { py.Py_DecRef(result); drain_log(inst); }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+{ return get_values(c, "fmi2GetReal", TYPE_REAL, vr, n, v); }
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[])
+{ return get_values(c, "fmi2GetInteger", TYPE_INTEGER, vr, n, v); }
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[])
+{ return get_values(c, "fmi2GetBoolean", TYPE_BOOLEAN, vr, n, v); }
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[])
+{ return get_values(c, "fmi2GetString", TYPE_STRING, vr, n, (void *)v); }
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
+{ return set_values(c, "fmi2SetReal", TYPE_REAL, vr, n, v); }
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[])
+{ return set_values(c, "fmi2SetInteger", TYPE_INTEGER, vr, n, v); }
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[])
+{ return set_values(c, "fmi2SetBoolean", TYPE_BOOLEAN, vr, n, v); }
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[])
+{ return set_values(c, "fmi2SetString", TYPE_STRING, vr, n, (const void *)v); }
+
+/* --------------------------------------------------------------------- stepping */
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior)
+{
+    (void)no_set_prior;
+    Instance *inst = checked(c, "fmi2DoStep", CALL_DO_STEP);
+    if (!inst) return fmi2Error;
+    if (!isfinite(t) || !isfinite(h) || h <= 0.0) {
+        say(inst, fmi2Error, "fmi2DoStep: currentCommunicationPoint (%g) must be finite and "
+            "communicationStepSize (%g) finite and > 0; nothing changed", t, h);
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status;
+    PyObject *result = call(inst->do_step, tuple(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
+    if (!result) {
+        status = python_failed(inst, "fmi2DoStep", 1);
+    } else {
+        int accepted = py.PyObject_IsTrue(result);
+        py.Py_DecRef(result);
+        drain_log(inst);
+        status = accepted > 0 ? fmi2OK : fmi2Discard; /* discarded: the slave kept its state */
+        if (accepted > 0) inst->time = t + h;
+        py.PyErr_Clear();
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    return checked(c, "fmi2CancelStep", CALL_CANCEL_STEP) ? fmi2OK : fmi2Error;
+}
+
+static fmi2Status not_supported(fmi2Component c, const char *function, const char *why)
+{
+    Instance *inst = (Instance *)c;
+    if (inst && inst->magic == INSTANCE_MAGIC) say(inst, fmi2Error, "%s: not supported (%s)", function, why);
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)n; (void)order; (void)value;
+    return not_supported(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)n; (void)order; (void)value;
+    return not_supported(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknown[], size_t n_unknown,
+                                        const fmi2ValueReference known[], size_t n_known,
+                                        const fmi2Real dv_known[], fmi2Real dv_unknown[])
+{
+    (void)unknown; (void)n_unknown; (void)known; (void)n_known; (void)dv_known; (void)dv_unknown;
+    return not_supported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+}
+
+/* ----------------------------------------------------------------------- status */
+
+/* The instance for a status query of kind s; *status says what to return when NULL. */
+static Instance *status_instance(fmi2Component c, const char *function, fmi2StatusKind s,
+                                 fmi2StatusKind provided, const void *value, fmi2Status *status)
+{
+    Instance *inst = checked(c, function, CALL_GET_STATUS);
+    *status = fmi2Error;
+    if (inst && !value) {
+        say(inst, fmi2Error, "%s: NULL value pointer", function);
+        return NULL;
+    }
+    if (inst && s != provided) {
+        say(inst, fmi2Discard, "%s: status kind %d is not provided", function, (int)s);
+        *status = fmi2Discard;
+        return NULL;
+    }
+    return inst;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)value;
+    Instance *inst = checked(c, "fmi2GetStatus", CALL_GET_STATUS);
+    if (!inst) return fmi2Error;
+    say(inst, fmi2Discard, "fmi2GetStatus: status kind %d is not provided (steps never run asynchronously)", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    fmi2Status status;
+    Instance *inst = status_instance(c, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value, &status);
+    if (!inst) return status;
+    *value = inst->time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)value;
+    Instance *inst = checked(c, "fmi2GetIntegerStatus", CALL_GET_STATUS);
+    if (!inst) return fmi2Error;
+    say(inst, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not provided", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    fmi2Status status;
+    Instance *inst = status_instance(c, "fmi2GetBooleanStatus", s, fmi2Terminated, value, &status);
+    if (!inst) return status;
+    *value = fmi2False; /* the slave never asks to end the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)value;
+    Instance *inst = checked(c, "fmi2GetStringStatus", CALL_GET_STATUS);
+    if (!inst) return fmi2Error;
+    say(inst, fmi2Discard, "fmi2GetStringStatus: status kind %d is not provided", (int)s);
+    return fmi2Discard;
+}
+
+/* -------------------------------------------------------------------- FMU state */
+
+static SavedState *saved_state(Instance *inst, const char *function, fmi2FMUstate s)
+{
+    SavedState *saved = (SavedState *)s;
+    if (!saved || saved->magic != STATE_MAGIC) {
+        say(inst, fmi2Error, "%s: not an FMU state of this FMU (NULL or freed)", function);
+        return NULL;
+    }
+    return saved;
+}
+
+static void drop_state(SavedState *saved)
+{
+    release(&saved->object);
+    release(&saved->serialized);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    Instance *inst = checked(c, "fmi2GetFMUstate", CALL_GET_FMU_STATE);
+    if (!inst) return fmi2Error;
+    if (!s) { say(inst, fmi2Error, "fmi2GetFMUstate: NULL FMUstate pointer"); return fmi2Error; }
+    SavedState *saved = *s && ((SavedState *)*s)->magic == STATE_MAGIC ? (SavedState *)*s : NULL;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *m = py.PyObject_GetAttrString(inst->slave, "_get_fmu_state");
+    PyObject *object = m ? call(m, py.PyTuple_New(0)) : NULL;
+    if (m) py.Py_DecRef(m);
+    fmi2Status status = fmi2OK;
+    if (!object) {
+        status = python_failed(inst, "fmi2GetFMUstate", 0);
+    } else {
+        if (saved) drop_state(saved);
+        else saved = calloc(1, sizeof *saved);
+        if (!saved) { py.Py_DecRef(object); status = fmi2Error; }
+        else {
+            saved->magic = STATE_MAGIC;
+            saved->state = inst->state;
+            saved->time = inst->time;
+            saved->object = object;
+            *s = saved;
+            drain_log(inst);
+        }
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    Instance *inst = checked(c, "fmi2SetFMUstate", CALL_SET_FMU_STATE);
+    if (!inst) return fmi2Error;
+    SavedState *saved = saved_state(inst, "fmi2SetFMUstate", s);
+    if (!saved) return fmi2Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = fmi2OK;
+    py.Py_IncRef(saved->object);
+    PyObject *ok = bridge_call("check_state", tuple(1, saved->object));
+    if (!ok) {
+        status = python_failed(inst, "fmi2SetFMUstate (state refused, nothing changed)", 0);
+    } else {
+        py.Py_DecRef(ok);
+        py.Py_IncRef(saved->object);
+        status = run(inst, "fmi2SetFMUstate", "_set_fmu_state", tuple(1, saved->object));
+        if (status == fmi2OK) { inst->state = saved->state; inst->time = saved->time; }
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    Instance *inst = checked(c, "fmi2FreeFMUstate", CALL_FREE_FMU_STATE);
+    if (!inst) return fmi2Error;
+    if (!s || !*s) return fmi2OK;
+    SavedState *saved = saved_state(inst, "fmi2FreeFMUstate", *s);
+    if (!saved) return fmi2Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    drop_state(saved);
+    py.PyGILState_Release(gil);
+    saved->magic = 0;
+    free(saved);
+    *s = NULL;
+    return fmi2OK;
+}
+
+static PyObject *serialized(Instance *inst, const char *function, SavedState *saved)
+{
+    if (!saved->serialized) {
+        py.Py_IncRef(inst->slave);
+        py.Py_IncRef(saved->object);
+        saved->serialized = bridge_call("state_to_bytes", tuple(4, inst->slave, saved->object,
+                                        py.PyLong_FromLong((long)saved->state), py.PyFloat_FromDouble(saved->time)));
+        if (!saved->serialized) python_failed(inst, function, 0);
+    }
+    return saved->serialized;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
+{
+    Instance *inst = checked(c, "fmi2SerializedFMUstateSize", CALL_SERIALIZE);
+    if (!inst) return fmi2Error;
+    SavedState *saved = saved_state(inst, "fmi2SerializedFMUstateSize", s);
+    if (!saved || !size) return fmi2Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *bytes = serialized(inst, "fmi2SerializedFMUstateSize", saved);
+    char *data;
+    Py_ssize_t n = 0;
+    fmi2Status status = bytes && py.PyBytes_AsStringAndSize(bytes, &data, &n) == 0 ? fmi2OK : fmi2Error;
+    if (status == fmi2OK) *size = (size_t)n;
+    py.PyErr_Clear();
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
+{
+    Instance *inst = checked(c, "fmi2SerializeFMUstate", CALL_SERIALIZE);
+    if (!inst) return fmi2Error;
+    SavedState *saved = saved_state(inst, "fmi2SerializeFMUstate", s);
+    if (!saved || !out) return fmi2Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *bytes = serialized(inst, "fmi2SerializeFMUstate", saved);
+    char *data;
+    Py_ssize_t n = 0;
+    fmi2Status status = bytes && py.PyBytes_AsStringAndSize(bytes, &data, &n) == 0 ? fmi2OK : fmi2Error;
+    if (status == fmi2OK && size < (size_t)n) {
+        say(inst, fmi2Error, "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed", size, (size_t)n);
+        status = fmi2Error;
+    }
+    if (status == fmi2OK) memcpy(out, data, (size_t)n);
+    py.PyErr_Clear();
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *s)
+{
+    Instance *inst = checked(c, "fmi2DeSerializeFMUstate", CALL_DESERIALIZE);
+    if (!inst) return fmi2Error;
+    if (!s || (!in && size)) {
+        say(inst, fmi2Error, "fmi2DeSerializeFMUstate: NULL bytes or FMUstate pointer");
+        return fmi2Error;
+    }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    py.Py_IncRef(inst->slave);
+    PyObject *result = bridge_call("state_from_bytes", tuple(2, inst->slave,
+                                   py.PyBytes_FromStringAndSize((const char *)in, (Py_ssize_t)size)));
+    fmi2Status status = fmi2OK;
+    SavedState *saved = NULL;
+    if (!result) {
+        status = python_failed(inst, "fmi2DeSerializeFMUstate (not a state of this FMU)", 0);
+    } else if (!(saved = calloc(1, sizeof *saved))) {
+        status = fmi2Error;
+    } else {
+        long machine = py.PyLong_AsLong(py.PyTuple_GetItem(result, 1));
+        const unsigned restorable = STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE |
+                                    STATE_TERMINATED;
+        saved->magic = STATE_MAGIC;
+        /* A state serialised elsewhere without the wrapper's part counts as after a step. */
+        saved->state = machine > 0 && ((unsigned)machine & restorable) ? (FmuState)machine : STATE_STEP_COMPLETE;
+        saved->time = py.PyFloat_AsDouble(py.PyTuple_GetItem(result, 2));
+        saved->object = py.PyTuple_GetItem(result, 0);
+        py.Py_IncRef(saved->object);
+        *s = saved;
+        py.PyErr_Clear();
+    }
+    if (result) py.Py_DecRef(result);
+    py.PyGILState_Release(gil);
+    return status;
+}

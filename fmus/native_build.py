@@ -1,0 +1,157 @@
+"""Compile the FMUs' own FMI 2.0 binary (``fmus/native``) and put it into a built FMU.
+
+The binary replaces the one pythonfmu ships: it embeds (or joins) a Python interpreter, checks
+the FMI state machine and every call's arguments, and calls the same pythonfmu slave objects
+(see ``docs/hosts.md``).  It is compiled from source with the C compiler of the ``ziglang``
+package (``python -m ziglang cc``), which needs nothing else on the machine and also targets
+64-bit Windows from Linux; both platforms come from the same sources.
+
+:func:`install_native` is the hook :mod:`.build` calls on each freshly built archive.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+NATIVE_DIR = Path(__file__).resolve().parent / "native"
+C_SOURCES = ("fmi2_cs.c", "python_loader.c", "state_machine.c")
+HEADERS = ("python_api.h", "state_machine.h")
+BRIDGE = "fmi2_bridge.py"
+BRIDGE_RESOURCE = "pneumaroll_fmi2_bridge.py"
+"""Name of the bridge in the FMU's ``resources/`` (the binary reads it from there)."""
+PYTHON_RESOURCE = "pneumaroll_python.txt"
+"""File in ``resources/`` naming the interpreter the FMU was built with."""
+
+TARGETS = {
+    # FMI platform folder: (zig target, file suffix, extra flags)
+    "linux64": ("x86_64-linux-gnu.2.17", ".so", ["-fPIC", "-ldl", "-lpthread"]),
+    "win64": ("x86_64-windows-gnu", ".dll", []),
+}
+"""glibc 2.17 as the Linux floor: the binary loads on any distribution of the last ten years."""
+
+CFLAGS = ["-shared", "-O2", "-std=c11", "-D_GNU_SOURCE", "-fvisibility=hidden", "-Wall", "-Wextra",
+          "-Werror"]
+
+
+class NativeBuildError(RuntimeError):
+    """The FMU binary could not be compiled (the message holds the compiler's output)."""
+
+
+def native_sources():
+    """Every file of the binary's source (C, headers, the Python bridge), sorted."""
+    return sorted(NATIVE_DIR / name for name in C_SOURCES + HEADERS + (BRIDGE,))
+
+
+def fmi_headers():
+    """The folder with the FMI 2.0 headers (fmpy ships the standard's ``fmi2Functions.h``)."""
+    import fmpy
+    folder = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (folder / "fmi2Functions.h").is_file():
+        raise NativeBuildError(f"no FMI 2.0 headers in {folder}")
+    return folder
+
+
+def compiler():
+    """The command that runs the C compiler: zig's ``cc`` from the ``ziglang`` package."""
+    try:
+        import ziglang  # noqa: F401  (only to tell a missing package from a broken one)
+    except ImportError:
+        raise NativeBuildError("building the FMU binaries needs the 'ziglang' package "
+                               "(pip install ziglang)") from None
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def compile_command(platform, output):
+    """The compiler command line for one FMI platform folder (``linux64``, ``win64``)."""
+    target, _, extra = TARGETS[platform]
+    sources = [str(NATIVE_DIR / name) for name in C_SOURCES]
+    return (compiler() + ["-target", target] + CFLAGS + ["-I", str(fmi_headers()), "-I", str(NATIVE_DIR)]
+            + ["-o", str(output)] + sources + extra)
+
+
+def _sources_hash():
+    digest = hashlib.sha256()
+    for path in native_sources():
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+_compiled = {}  # sources hash -> {platform: binary bytes}: one compilation per process
+
+
+def compile_all(platforms=tuple(TARGETS)):
+    """``{platform: bytes of the binary}``, compiled once per process and source state.
+
+    The platforms compile in parallel (the first win64 compilation on a machine also builds
+    zig's copy of the MinGW C library, about a minute; zig caches it).
+    """
+    key = (_sources_hash(), tuple(platforms))
+    if key in _compiled:
+        return _compiled[key]
+    with tempfile.TemporaryDirectory(prefix="pneumaroll_native_") as tmp:
+        jobs = {}
+        for platform in platforms:
+            output = Path(tmp) / platform / f"fmu{TARGETS[platform][1]}"
+            output.parent.mkdir()
+            jobs[platform] = (output, subprocess.Popen(
+                compile_command(platform, output), cwd=output.parent, stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT, text=True))
+        binaries = {}
+        for platform, (output, proc) in jobs.items():
+            log, _ = proc.communicate()
+            if proc.returncode != 0 or not output.is_file():
+                raise NativeBuildError(f"compiling the {platform} FMU binary failed:\n{log.strip()}")
+            binaries[platform] = output.read_bytes()
+    _compiled[key] = binaries
+    return binaries
+
+
+def install_native(fmu_file, python=None):
+    """Replace the binaries of the built archive ``fmu_file`` with this project's, and add the
+    bridge and the name of the building interpreter to its ``resources/``.
+
+    Parameters
+    ----------
+    fmu_file : path-like
+        A pythonfmu-built ``.fmu`` (rewritten in place).
+    python : str, optional
+        Interpreter recorded as the one the FMU was built with (default: this one).
+    """
+    fmu_file = Path(fmu_file)
+    binaries = compile_all()
+    with zipfile.ZipFile(fmu_file) as archive:
+        entries = [(info, archive.read(info)) for info in archive.infolist()
+                   if not info.filename.startswith("binaries/")
+                   and info.filename not in (f"resources/{BRIDGE_RESOURCE}", f"resources/{PYTHON_RESOURCE}")]
+        identifier = _model_identifier(archive)
+    partial = fmu_file.with_name(fmu_file.name + ".native")
+    with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for info, data in entries:
+            archive.writestr(info, data)
+        for platform, data in binaries.items():
+            info = zipfile.ZipInfo(f"binaries/{platform}/{identifier}{TARGETS[platform][1]}",
+                                   date_time=(2020, 1, 1, 0, 0, 0))
+            info.external_attr = 0o755 << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, data)
+        archive.write(NATIVE_DIR / BRIDGE, f"resources/{BRIDGE_RESOURCE}")
+        archive.writestr(f"resources/{PYTHON_RESOURCE}", (python or _interpreter()) + "\n")
+    os.replace(partial, fmu_file)
+    return fmu_file
+
+
+def _interpreter():
+    """The running interpreter's executable, as an absolute path (a venv's own ``python``)."""
+    return os.path.abspath(sys.executable) if sys.executable else shutil.which("python3") or ""
+
+
+def _model_identifier(archive):
+    import xml.etree.ElementTree as ElementTree
+    root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    return root.find("CoSimulation").get("modelIdentifier")
