@@ -411,6 +411,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     } else if (python_load(inst->resources, why, sizeof why) != 0) {
         say(inst, fmi2Error, "fmi2Instantiate: %s", why);
     } else {
+        python_creation_lock(1);
         PyGILState_STATE gil = py.PyGILState_Ensure();
         int ok = load_bridge(inst) == 0;
         if (ok) {
@@ -430,6 +431,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
             else drain_log(inst);
         }
         py.PyGILState_Release(gil);
+        python_creation_lock(0);
         if (ok) return inst;
     }
     destroy(inst);
@@ -504,6 +506,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 {
     Instance *inst = checked(c, "fmi2Reset", CALL_RESET);
     if (!inst) return fmi2Error;
+    python_creation_lock(1);
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = fmi2OK;
     if (bind(inst) != 0) {
@@ -516,6 +519,7 @@ fmi2Status fmi2Reset(fmi2Component c)
         inst->time = 0.0;
     }
     py.PyGILState_Release(gil);
+    python_creation_lock(0);
     return status;
 }
 

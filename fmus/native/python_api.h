@@ -69,4 +69,9 @@ int python_load(const char *resources, char *why, size_t why_size);
  * had Python already (then its own sys.path stands).  Lines separated by '\n'. */
 const char *python_extra_paths(void);
 
+/* Take (1) or release (0) the lock that lets one thread at a time create a slave object:
+ * slave scripts import their modules by hand, which is not safe from two threads at once.
+ * Taken before the GIL (never while holding it), so it cannot deadlock with it. */
+void python_creation_lock(int take);
+
 #endif

@@ -25,9 +25,13 @@
 #define popen _popen
 #define pclose _pclose
 typedef HMODULE Library;
-static SRWLOCK load_lock = SRWLOCK_INIT;
+static SRWLOCK load_lock = SRWLOCK_INIT, create_lock = SRWLOCK_INIT;
 static void lock(void) { AcquireSRWLockExclusive(&load_lock); }
 static void unlock(void) { ReleaseSRWLockExclusive(&load_lock); }
+void python_creation_lock(int take)
+{
+    if (take) AcquireSRWLockExclusive(&create_lock); else ReleaseSRWLockExclusive(&create_lock);
+}
 static Library open_library(const char *path) { return LoadLibraryA(path); }
 static void *find_symbol(Library lib, const char *name) { return (void *)GetProcAddress(lib, name); }
 static int file_exists(const char *path) { return GetFileAttributesA(path) != INVALID_FILE_ATTRIBUTES; }
@@ -49,9 +53,13 @@ static Library loaded_python(void)
 #include <pthread.h>
 #include <unistd.h>
 typedef void *Library;
-static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER, create_lock = PTHREAD_MUTEX_INITIALIZER;
 static void lock(void) { pthread_mutex_lock(&load_lock); }
 static void unlock(void) { pthread_mutex_unlock(&load_lock); }
+void python_creation_lock(int take)
+{
+    if (take) pthread_mutex_lock(&create_lock); else pthread_mutex_unlock(&create_lock);
+}
 static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_GLOBAL); }
 static void *find_symbol(Library lib, const char *name) { return dlsym(lib, name); }
 static int file_exists(const char *path) { return access(path, F_OK) == 0; }
@@ -91,11 +99,15 @@ static int version_ok(const char *version)
 
 /* What one candidate interpreter says about itself. */
 typedef struct {
-    char version[32], library[1024], prefix[1024], exec_prefix[1024];
+    char version[32], library[1024], prefix[1024], exec_prefix[1024], missing[256];
     char *paths; /* its sys.path, one entry a line (malloc'd) */
 } Interpreter;
 
+/* Modules the FMUs' Python code needs besides the standard library. */
+#define REQUIRED_MODULES "('numpy',)"
+
 static const char QUERY[] =
+    "REQUIRED=" REQUIRED_MODULES ";"
     "import os,sys,sysconfig as s;c=s.get_config_var;v=sys.version_info;"
     "n=[x for x in (c('INSTSONAME'),c('LDLIBRARY')) if x and '.so' in x];"
     "d=[x for x in (c('LIBDIR'),c('LIBPL'),os.path.join(c('LIBDIR') or '',c('MULTIARCH') or ''),"
@@ -103,7 +115,9 @@ static const char QUERY[] =
     "n,d=(['python%d%d.dll'%v[:2]],[sys.base_prefix]) if os.name=='nt' else (n,d);"
     "L=[os.path.join(a,b) for a in d for b in n if os.path.isfile(os.path.join(a,b))];"
     "print('PNEUMAROLL-PYTHON');print('%d.%d'%v[:2]);print(L[0] if L else '');"
-    "print(sys.base_prefix);print(sys.base_exec_prefix);[print(p) for p in sys.path if p]";
+    "print(sys.base_prefix);print(sys.base_exec_prefix);"
+    "import importlib.util as u;print(' '.join(m for m in REQUIRED if not u.find_spec(m)) or '-');"
+    "[print(p) for p in sys.path if p]";
 
 static void chomp(char *line) { line[strcspn(line, "\r\n")] = 0; }
 
@@ -117,14 +131,16 @@ static int query(const char *exe, Interpreter *out, char *why, size_t n)
              exe, QUERY);
     FILE *pipe = popen(command, "r");
     if (!pipe) { snprintf(why, n, "%s: cannot be run", exe); return -1; }
-    char *fields[] = {out->version, out->library, out->prefix, out->exec_prefix};
-    size_t sizes[] = {sizeof out->version, sizeof out->library, sizeof out->prefix, sizeof out->exec_prefix};
+    char *fields[] = {out->version, out->library, out->prefix, out->exec_prefix, out->missing};
+    size_t sizes[] = {sizeof out->version, sizeof out->library, sizeof out->prefix, sizeof out->exec_prefix,
+                      sizeof out->missing};
+    const int n_fields = (int)(sizeof sizes / sizeof sizes[0]);
     int k = -1;
     size_t used = 0, capacity = 0;
     while (fgets(line, sizeof line, pipe)) {
         chomp(line);
         if (k < 0) { if (strcmp(line, "PNEUMAROLL-PYTHON") == 0) k = 0; continue; }
-        if (k < 4) { snprintf(fields[k], sizes[k], "%s", line); k++; continue; }
+        if (k < n_fields) { snprintf(fields[k], sizes[k], "%s", line); k++; continue; }
         size_t len = strlen(line);
         if (used + len + 2 > capacity) {
             capacity = 2 * (used + len + 2);
@@ -138,14 +154,17 @@ static int query(const char *exe, Interpreter *out, char *why, size_t n)
         out->paths[used] = 0;
     }
     pclose(pipe);
-    if (k < 4) { snprintf(why, n, "%s: not a working Python interpreter", exe); return -1; }
-    if (!version_ok(out->version)) { snprintf(why, n, "%s: Python %s, 3.10+ needed", exe, out->version); return -1; }
-    if (!out->library[0]) {
+    if (k < n_fields) { snprintf(why, n, "%s: not a working Python interpreter", exe); free(out->paths); return -1; }
+    if (!version_ok(out->version)) snprintf(why, n, "%s: Python %s, 3.10+ needed", exe, out->version);
+    else if (!out->library[0])
         snprintf(why, n, "%s: Python %s has no shared libpython (a static build; install the "
                  "libpython%s package or use another interpreter)", exe, out->version, out->version);
-        return -1;
-    }
-    return 0;
+    else if (strcmp(out->missing, "-") != 0)
+        snprintf(why, n, "%s: Python %s lacks %s (pip install %s)", exe, out->version, out->missing, out->missing);
+    else return 0;
+    free(out->paths);
+    out->paths = NULL;
+    return -1;
 }
 
 static int start(const Interpreter *it, char *why, size_t n)
@@ -207,6 +226,7 @@ static int load_once(const char *resources, char *why, size_t n)
         if (query(candidates[i], &it, reason, sizeof reason) == 0) {
             if (start(&it, reason, sizeof reason) == 0) return 0;
             free(it.paths);
+            if (py.Py_IsInitialized && py.Py_IsInitialized()) return -1; /* started, then failed */
         }
         size_t used = strlen(tried);
         snprintf(tried + used, sizeof tried - used, "%s%s", used ? "; " : "", reason);
