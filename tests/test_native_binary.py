@@ -1,0 +1,313 @@
+"""The FMUs' own FMI 2.0 binary (fmus/native): no host crash, call errors, the state machine,
+a C host without Python, threads, and the win64 DLL's exports."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from fmu_host import Instance, unpacked
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+ALL = ["TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced"]
+FMI2_CS_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate
+    fmi2FreeInstance fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode
+    fmi2Terminate fmi2Reset fmi2GetReal fmi2GetInteger fmi2GetBoolean fmi2GetString fmi2SetReal
+    fmi2SetInteger fmi2SetBoolean fmi2SetString fmi2GetFMUstate fmi2SetFMUstate fmi2FreeFMUstate
+    fmi2SerializedFMUstateSize fmi2SerializeFMUstate fmi2DeSerializeFMUstate
+    fmi2GetDirectionalDerivative fmi2SetRealInputDerivatives fmi2GetRealOutputDerivatives
+    fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus
+    fmi2GetBooleanStatus fmi2GetStringStatus""".split()
+"""The functions FMI 2.0 requires of a Co-Simulation FMU."""
+
+EXIT_RUNS = int(os.environ.get("PNEUMAROLL_EXIT_RUNS", "4"))
+"""Runs of the plain script per FMU (set PNEUMAROLL_EXIT_RUNS=100 for the full measurement)."""
+
+
+def status(call, *args, **kwargs):
+    """The FMI status name of an fmpy call ("ok" when it did not raise)."""
+    try:
+        call(*args, **kwargs)
+    except FMICallException as exc:
+        return str(exc).rsplit("(", 1)[1].rstrip(").")
+    return "ok"
+
+
+def errors(inst):
+    """Messages the instance logged with status error, emptied."""
+    found = [msg for level, msg in inst.messages if level == 3]
+    inst.messages.clear()
+    return found
+
+
+# ------------------------------------------------------------------ no crash at exit
+
+@pytest.mark.parametrize("name", ALL)
+def test_plain_fmpy_script_never_aborts(fmus, name):
+    """pythonfmu 0.7.0's binary aborted at exit in 23 of 32 runs of this script."""
+    def one(_):
+        return subprocess.run([sys.executable, str(HERE / "native_probe.py"), str(fmus[name])],
+                              capture_output=True, text=True, timeout=120)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = list(pool.map(one, range(EXIT_RUNS)))
+    failed = [(p.returncode, p.stderr[-300:]) for p in runs if p.returncode != 0]
+    assert not failed, f"{len(failed)} of {EXIT_RUNS} runs failed: {failed[0]}"
+    assert len({p.stdout for p in runs}) == 1  # and all gave the same outputs
+
+
+# ------------------------------------------------------------------------ call errors
+
+def test_call_errors_return_error_with_reason_and_free_cleanly(fmus):
+    inst = Instance(fmus["PneumaticSuspensionOE"], "calls")
+    vr = inst.vr
+    inst.step(1e-3)
+    before = inst.get(["F_ml", "m_total"])
+    cases = [
+        (lambda: inst.fmu.setReal([vr["F_ml"]], [1.0]), ["fmi2SetReal", "F_ml", "output"]),
+        (lambda: inst.fmu.getReal([99999]), ["fmi2GetReal", "99999"]),
+        (lambda: inst.fmu.getReal([vr["transport_delay"]]), ["fmi2GetReal", "transport_delay", "Boolean"]),
+        (lambda: inst.fmu.getBoolean([vr["V0"]]), ["fmi2GetBoolean", "V0", "Real"]),
+        (lambda: inst.fmu.setReal([vr["V0"]], [0.02]), ["fmi2SetReal", "V0", "fixed"]),
+        (lambda: inst.fmu.getInteger([vr["x_ml"]]), ["fmi2GetInteger", "x_ml"]),
+    ]
+    for call, words in cases:
+        assert status(call) == "error"
+        logged = errors(inst)
+        assert len(logged) == 1 and all(w in logged[0] for w in words), logged
+    # Nothing changed: the instance steps on exactly like an untouched one.
+    reference = Instance(fmus["PneumaticSuspensionOE"], "reference")
+    reference.step(1e-3)
+    assert reference.get(["F_ml", "m_total"]) == before
+    for k in range(5):
+        inst.step(1e-3)
+        reference.step(1e-3)
+    assert inst.get(["F_ml", "m_total"]) == reference.get(["F_ml", "m_total"])
+    inst.free()
+    reference.free()
+
+
+def test_python_exception_is_an_error_not_fatal_and_free_is_safe(fmus):
+    inst = Instance(fmus["PneumaticSuspensionOE"], "raising", initialise=False)
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    inst.fmu.setReal([inst.vr["V0"]], [-1.0])
+    assert status(inst.fmu.exitInitializationMode) == "error"
+    logged = errors(inst)
+    assert "V0 must be > 0" in logged[0]  # the slave's own reason comes first
+    assert any("fmi2ExitInitializationMode failed" in m and "Traceback" in m for m in logged)
+    # In the error state only reset, FMU-state restore and free are allowed.
+    assert status(inst.fmu.doStep, currentCommunicationPoint=0.0, communicationStepSize=1e-3) == "error"
+    assert "state error" in errors(inst)[0]
+    inst.fmu.reset()  # back to instantiated with the default parameters
+    inst.initialise()
+    inst.step(1e-3)
+    inst.free()
+    broken = Instance(fmus["TruckMultibody"], "freed-after-error", initialise=False)
+    broken.fmu.setupExperiment(startTime=0.0)
+    broken.fmu.enterInitializationMode()
+    broken.fmu.setReal([broken.vr["m"]], [-1.0])
+    assert status(broken.fmu.exitInitializationMode) == "error"
+    broken.fmu.freeInstance()  # freeing right after the error: no crash
+
+
+# ---------------------------------------------------------------------- state machine
+
+def _fresh(fmus, name="machine"):
+    inst = Instance(fmus["TruckMultibody"], name, initialise=False)
+    return inst, [inst.vr["a_y"]], [inst.vr["roll"], inst.vr["x_ml"]]
+
+
+def _steps(inst, n, a_y, t0=0.0):
+    for k in range(n):
+        inst.fmu.setReal([inst.vr["a_y"]], [a_y])
+        inst.fmu.doStep(currentCommunicationPoint=t0 + k * 1e-3, communicationStepSize=1e-3)
+
+
+def test_calls_out_of_state_are_refused_and_change_nothing(fmus):
+    inst, ay, out = _fresh(fmus)
+    do_step = dict(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+    assert status(inst.fmu.doStep, **do_step) == "error"  # before initialisation
+    assert "fmi2DoStep: not allowed in state instantiated" in errors(inst)[0]
+    assert status(inst.fmu.getReal, out) == "error"
+    assert "state instantiated" in errors(inst)[0]
+    assert status(inst.fmu.exitInitializationMode) == "error"
+    assert "fmi2ExitInitializationMode: not allowed in state instantiated" in errors(inst)[0]
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    assert status(inst.fmu.doStep, **do_step) == "error"  # in initialisation mode
+    assert "state initializationMode" in errors(inst)[0]
+    assert status(inst.fmu.setupExperiment, startTime=0.0) == "error"
+    assert status(inst.fmu.terminate) == "error"
+    errors(inst)
+    inst.fmu.exitInitializationMode()
+    _steps(inst, 50, -1.5)
+    got = inst.fmu.getReal(out)
+    inst.fmu.terminate()
+    assert status(inst.fmu.doStep, currentCommunicationPoint=0.05, communicationStepSize=1e-3) == "error"
+    assert "state terminated" in errors(inst)[0]
+    assert status(inst.fmu.setReal, ay, [0.0]) == "error"
+    assert inst.fmu.getReal(out) == got  # outputs may still be read after fmi2Terminate
+    inst.fmu.freeInstance()
+    reference, _, _ = _fresh(fmus, "reference")
+    reference.initialise()
+    _steps(reference, 50, -1.5)
+    assert reference.fmu.getReal(out) == got  # the refused calls left no trace
+    reference.free()
+
+
+@pytest.mark.parametrize("t, h", [(0.0, -1e-3), (0.0, 0.0), (0.0, math.nan), (0.0, math.inf),
+                                  (math.nan, 1e-3), (math.inf, 1e-3), (-math.inf, 1e-3)])
+def test_bad_step_or_communication_point_is_refused(fmus, t, h):
+    inst, _, out = _fresh(fmus)
+    inst.initialise()
+    _steps(inst, 10, -1.5)
+    before = inst.fmu.getReal(out)
+    assert status(inst.fmu.doStep, currentCommunicationPoint=t, communicationStepSize=h) == "error"
+    assert "fmi2DoStep" in errors(inst)[0]
+    assert inst.fmu.getReal(out) == before
+    assert inst.fmu.getRealStatus(2) == pytest.approx(0.01)  # fmi2LastSuccessfulTime
+    _steps(inst, 1, -1.5, t0=0.01)  # still usable
+    inst.free()
+
+
+@pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionOE"])
+def test_fmu_state_with_nan_inside_is_refused(fmus, name):
+    inst = Instance(fmus[name], "nan-state")
+    inst.step(1e-3)
+    state = inst.fmu.getFMUstate()
+    blob = json.loads(bytes(inst.fmu.serializeFMUstate(state)))
+    core = blob["core"]
+    if isinstance(core, list):
+        core[0] = math.nan
+    else:
+        first = next(k for k, v in core.items() if isinstance(v, list) and v and isinstance(v[0], float))
+        core[first][0] = math.nan
+    poisoned = inst.fmu.deSerializeFMUstate(json.dumps(blob).encode())
+    outputs = [v.name for v in inst.md.modelVariables if v.causality == "output"][:4]
+    before = inst.get(outputs)
+    assert status(inst.fmu.setFMUstate, poisoned) == "error"
+    assert "non-finite" in " ".join(errors(inst))
+    assert inst.get(outputs) == before
+    inst.step(1e-3)  # unchanged and still running
+    inst.fmu.setFMUstate(state)  # a good state still restores
+    inst.fmu.freeFMUstate(state)
+    inst.fmu.freeFMUstate(poisoned)
+    inst.free()
+
+
+# --------------------------------------------------------------------------- C host
+
+def _compile_c_host(tmp_path):
+    from pneumaroll.fmus.native_build import compiler, fmi_headers
+    exe = tmp_path / "c_host"
+    proc = subprocess.run(compiler() + ["-O1", "-I", str(fmi_headers()), "-o", str(exe),
+                                        str(REPO / "fmus" / "examples" / "c_host.c"), "-ldl", "-lpthread"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return exe
+
+
+def _fmpy_roll(path, a_y):
+    inst = Instance(path, "fmpy-truck", start={"a_y": a_y})
+    for _ in range(1000):
+        inst.step(1e-3)
+    roll = inst.get(["roll"])[0]
+    inst.free()
+    return roll
+
+
+def test_c_host_without_python_in_its_environment(fmus, tmp_path):
+    """A C program with an empty environment (no LD_PRELOAD, no PYTHONPATH, no PATH) loads the
+    FMU, from its main thread, from a second thread, and as two instances on two threads; the
+    roll equals fmpy's to the bit."""
+    exe = _compile_c_host(tmp_path)
+    md, _ = unpacked(fmus["TruckMultibody"])
+    folder = tmp_path / "truck"
+    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+        archive.extractall(folder)
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    a_y = -1.5
+    args = [str(exe), str(folder / "binaries" / "linux64" / "TruckMultibody.so"),
+            (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), repr(a_y)]
+    expected = _fmpy_roll(fmus["TruckMultibody"], a_y)
+    for mode, n in (("main", 1), ("thread", 1), ("two", 2)):
+        proc = subprocess.run(args + [mode], capture_output=True, text=True, timeout=300, env={})
+        assert proc.returncode == 0, (mode, proc.stdout[-2000:], proc.stderr[-2000:])
+        rolls = [float(line.split("=")[1].split()[0]) for line in proc.stdout.splitlines() if "roll(1 s)" in line]
+        assert rolls == [expected] * n, (mode, proc.stdout)
+    # No interpreter anywhere: a logged, readable reason and a clean failure, not a crash.
+    (folder / "resources" / "pneumaroll_python.txt").write_text("/nonexistent/python3\n")
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300,
+                          env={"PNEUMAROLL_PYTHON": str(tmp_path / "none"), "PATH": str(tmp_path)})
+    assert proc.returncode == 1
+    assert "no usable Python 3.10+ interpreter found" in proc.stdout and "instantiate failed" in proc.stdout
+    # PNEUMAROLL_PYTHON names the interpreter explicitly.
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300,
+                          env={"PNEUMAROLL_PYTHON": sys.executable})
+    assert proc.returncode == 0 and f"{expected!r}"[:12] in proc.stdout, proc.stdout
+
+
+def test_two_instances_in_two_python_threads(fmus):
+    """In a Python host the binary takes the GIL per call: two instances stepped from two
+    threads at once give the same results as one after the other."""
+    def run(name):
+        return _fmpy_roll(fmus["TruckMultibody"], -1.5 if name else -1.0)
+    sequential = [run(0), run(1)]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        assert list(pool.map(run, [0, 1])) == sequential
+
+
+# ------------------------------------------------------------------------- binaries
+
+def test_win64_dll_links_and_exports_the_fmi_functions(fmus):
+    pefile = pytest.importorskip("pefile")
+    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+        data = archive.read("binaries/win64/TruckMultibody.dll")
+    pe = pefile.PE(data=data)
+    assert pe.FILE_HEADER.Machine == pefile.MACHINE_TYPE["IMAGE_FILE_MACHINE_AMD64"]
+    assert pe.is_dll()
+    exported = {e.name.decode() for e in pe.DIRECTORY_ENTRY_EXPORT.symbols if e.name}
+    assert set(FMI2_CS_FUNCTIONS) <= exported
+    assert all(name.startswith("fmi2") for name in exported)  # nothing else leaks out
+    imported = {entry.dll.decode().lower() for entry in pe.DIRECTORY_ENTRY_IMPORT}
+    assert not any(dll.startswith("python") for dll in imported)  # Python is loaded at run time
+
+
+def test_linux_binary_exports_exactly_the_fmi_functions_and_needs_no_libpython(fmus, tmp_path):
+    import ctypes
+    with zipfile.ZipFile(fmus["PneumaticSuspensionOE"]) as archive:
+        data = archive.read("binaries/linux64/PneumaticSuspensionOE.so")
+    assert b"libpython" not in data.split(b"fmi2GetTypesPlatform")[0]  # no DT_NEEDED on it
+    lib = ctypes.CDLL(str(_write(tmp_path / "fmu.so", data)))
+    for name in FMI2_CS_FUNCTIONS:
+        getattr(lib, name)  # resolves
+    lib.fmi2GetVersion.restype = ctypes.c_char_p
+    assert lib.fmi2GetVersion() == b"2.0"
+
+
+def _write(path, data):
+    path.write_bytes(data)
+    return path
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_fmutool_check_reports_no_problem(fmus, name):
+    fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
+    if fmutool is None:
+        pytest.skip("fmu-manipulation-toolbox is not installed")
+    proc = subprocess.run([fmutool, "-input", str(fmus[name]), "-check"], capture_output=True,
+                          text=True, timeout=300)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text
+    assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
+    assert "ERROR" not in text and "WARNING" not in text, text
