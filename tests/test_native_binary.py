@@ -300,14 +300,60 @@ def _write(path, data):
     return path
 
 
-@pytest.mark.parametrize("name", ALL)
-def test_fmutool_check_reports_no_problem(fmus, name):
+def test_fmutool_check_reports_no_problem(fmus):
     fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
     if fmutool is None:
         pytest.skip("fmu-manipulation-toolbox is not installed")
-    proc = subprocess.run([fmutool, "-input", str(fmus[name]), "-check"], capture_output=True,
-                          text=True, timeout=300)
-    text = proc.stdout + proc.stderr
-    assert proc.returncode == 0, text
-    assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
-    assert "ERROR" not in text and "WARNING" not in text, text
+
+    def check(name):
+        return subprocess.run([fmutool, "-input", str(fmus[name]), "-check"], capture_output=True,
+                              text=True, timeout=300)
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        for proc in pool.map(check, ALL):
+            text = proc.stdout + proc.stderr
+            assert proc.returncode == 0, text
+            assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
+            assert "ERROR" not in text and "WARNING" not in text, text
+
+
+def _ecos_cli(tmp_path):
+    """Ecos's command-line tool (a C++ program, no Python in it) from the ecospy wheel."""
+    try:
+        import importlib.util
+        spec = importlib.util.find_spec("ecospy")
+    except ImportError:
+        spec = None
+    if spec is None or spec.origin is None:
+        pytest.skip("ecospy is not installed")
+    shipped = Path(spec.origin).parent / "binaries" / "ecos"
+    tbb = next((p.parent for p in Path(sys.prefix).glob("lib/libtbb.so.12*")), None)
+    if not shipped.is_file() or tbb is None:
+        pytest.skip("ecospy's ecos tool or libtbb.so.12 (pip install tbb) is missing")
+    exe = tmp_path / "ecos"
+    shutil.copy(shipped, exe)
+    exe.chmod(0o755)  # the wheel installs it without the execute bit
+    return exe, {"LD_LIBRARY_PATH": str(tbb)}
+
+
+@pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionBalanced"])
+def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
+    """A non-Python FMI host (the issue saw it segfault) with only the library path of its own
+    dependency set: 100 steps, and its last row equals fmpy's outputs to the printed digits."""
+    exe, env = _ecos_cli(tmp_path)
+    proc = subprocess.run([str(exe), "simulate", "--path", str(fmus[name]), "--stopTime", "0.1",
+                           "--stepSize", "0.001"], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path, env=env)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    lines = (tmp_path / f"{name}.csv").read_text().strip().splitlines()
+    header = [h.strip() for h in lines[0].split(",")]
+    last = [float(x) for x in lines[-1].split(",")]
+    steps = round(last[1] / 1e-3)
+    assert steps >= 99 and len(lines) == steps + 2  # header, t = 0, one row per step
+    inst = Instance(fmus[name], "fmpy")
+    for _ in range(steps):
+        inst.step(1e-3)
+    for column, value in zip(header[2:], last[2:]):
+        variable = column.split("::")[1].split("[")[0]
+        if inst.vars[variable].type == "Real":
+            assert value == pytest.approx(inst.get([variable])[0], rel=1e-6, abs=1e-6), variable
+    inst.free()
