@@ -96,6 +96,21 @@ def test_call_errors_return_error_with_reason_and_free_cleanly(fmus):
     reference.free()
 
 
+def test_wrong_guid_or_resource_location_fails_instantiation_with_reason(fmus):
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+    md, folder = unpacked(fmus["TruckMultibody"])
+    messages = []
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, st, cat, msg: messages.append(msg.decode()))
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    fmu = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=folder,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="wrong")
+    with pytest.raises(Exception, match="instantiate"):
+        fmu.instantiate(callbacks=callbacks)
+    assert any("GUID" in m and md.guid in m for m in messages), messages
+
+
 def test_python_exception_is_an_error_not_fatal_and_free_is_safe(fmus):
     inst = Instance(fmus["PneumaticSuspensionOE"], "raising", initialise=False)
     inst.fmu.setupExperiment(startTime=0.0)
@@ -245,8 +260,15 @@ def test_c_host_without_python_in_its_environment(fmus, tmp_path):
         assert proc.returncode == 0, (mode, proc.stdout[-2000:], proc.stderr[-2000:])
         rolls = [float(line.split("=")[1].split()[0]) for line in proc.stdout.splitlines() if "roll(1 s)" in line]
         assert rolls == [expected] * n, (mode, proc.stdout)
-    # No interpreter anywhere: a logged, readable reason and a clean failure, not a crash.
+    # Third in the search order: python3 on the PATH.
     (folder / "resources" / "pneumaroll_python.txt").write_text("/nonexistent/python3\n")
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "python3").write_text(f'#!/bin/sh\nexec "{sys.executable}" "$@"\n')
+    (bin_dir / "python3").chmod(0o755)
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300, env={"PATH": str(bin_dir)})
+    assert proc.returncode == 0 and f"{expected!r}"[:12] in proc.stdout, proc.stdout
+    # No interpreter anywhere: a logged, readable reason and a clean failure, not a crash.
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300,
                           env={"PNEUMAROLL_PYTHON": str(tmp_path / "none"), "PATH": str(tmp_path)})
     assert proc.returncode == 1
