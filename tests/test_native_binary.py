@@ -379,3 +379,29 @@ def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
         if inst.vars[variable].type == "Real":
             assert value == pytest.approx(inst.get([variable])[0], rel=1e-6, abs=1e-6), variable
     inst.free()
+
+
+def test_win64_dll_loads_under_wine(fmus, tmp_path):
+    """Where Wine is installed (not on CI): the DLL loads, answers fmi2GetVersion and, with no
+    Windows Python on the machine, fails fmi2Instantiate with the readable reason."""
+    wine = shutil.which("wine64") or next((p for p in ("/usr/lib/wine/wine64",) if Path(p).is_file()), None)
+    if wine is None:
+        pytest.skip("wine64 is not installed")
+    from pneumaroll.fmus.native_build import compiler, fmi_headers
+    exe = tmp_path / "win_host.exe"
+    proc = subprocess.run(compiler() + ["-target", "x86_64-windows-gnu", "-I", str(fmi_headers()),
+                                        "-o", str(exe), str(HERE / "data" / "win_host.c")],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    md, _ = unpacked(fmus["TruckMultibody"])
+    folder = tmp_path / "truck"
+    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+        archive.extractall(folder)
+    dos = "Z:" + str(folder).replace("/", "\\")
+    proc = subprocess.run([wine, str(exe), dos + r"\binaries\win64\TruckMultibody.dll",
+                           "file:///Z:" + (folder / "resources").as_posix(), md.guid],
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, WINEDEBUG="-all"))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "fmi2GetVersion: 2.0" in proc.stdout
+    assert "no usable Python 3.10+ interpreter found" in proc.stdout and "instance: none" in proc.stdout

@@ -127,7 +127,7 @@ static int query(const char *exe, Interpreter *out, char *why, size_t n)
     char command[4096], line[4096];
     memset(out, 0, sizeof *out);
     if (strchr(exe, '"')) { snprintf(why, n, "%s: quotes in the path are not supported", exe); return -1; }
-    snprintf(command, sizeof command, QUOTE_COMMAND ? "\"\"%s\" -c \"%s\"\"" : "\"%s\" -c \"%s\" 2>/dev/null",
+    snprintf(command, sizeof command, QUOTE_COMMAND ? "\"\"%s\" -c \"%s\" 2>NUL\"" : "\"%s\" -c \"%s\" 2>/dev/null",
              exe, QUERY);
     FILE *pipe = popen(command, "r");
     if (!pipe) { snprintf(why, n, "%s: cannot be run", exe); return -1; }
