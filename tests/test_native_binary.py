@@ -54,7 +54,8 @@ def errors(inst):
 
 @pytest.mark.parametrize("name", ALL)
 def test_plain_fmpy_script_never_aborts(fmus, name):
-    """pythonfmu 0.7.0's binary aborted at exit in 23 of 32 runs of this script."""
+    """The sequence after which pythonfmu 0.7.0's binary was seen to abort at process exit
+    (a use-after-free in its interpreter finalisation): every run exits with status 0."""
     def one(_):
         return subprocess.run([sys.executable, str(HERE / "native_probe.py"), str(fmus[name])],
                               capture_output=True, text=True, timeout=120)
