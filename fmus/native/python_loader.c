@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <wchar.h>
 
 #ifdef _WIN32
 #include <windows.h>
@@ -182,7 +183,15 @@ static int start(const Interpreter *it, char *why, size_t n)
 #else
             snprintf(home, sizeof home, "%s:%s", it->prefix, it->exec_prefix);
 #endif
-        set_home(home);
+        /* The interpreter's prefix, told through its own API where it still has one (so that
+         * the host's environment is left alone), else through PYTHONHOME. */
+        typedef wchar_t *(*DecodeLocale)(const char *, size_t *);
+        typedef void (*SetPythonHome)(const wchar_t *);
+        DecodeLocale decode = (DecodeLocale)find_symbol(lib, "Py_DecodeLocale");
+        SetPythonHome set_python_home = (SetPythonHome)find_symbol(lib, "Py_SetPythonHome");
+        wchar_t *wide_home = decode && set_python_home ? decode(home, NULL) : NULL;
+        if (wide_home) set_python_home(wide_home); /* kept for the process's lifetime */
+        else set_home(home);
         py.Py_InitializeEx(0);
         py.PyEval_SaveThread(); /* release the GIL: each FMI call takes it */
         extra_paths = it->paths;
