@@ -406,3 +406,36 @@ def test_win64_dll_loads_under_wine(fmus, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "fmi2GetVersion: 2.0" in proc.stdout
     assert "no usable Python 3.10+ interpreter found" in proc.stdout and "instance: none" in proc.stdout
+
+
+def test_fmu_container_runs_the_pair_on_threads_like_on_one(fmus, tmp_path):
+    """fmu-manipulation-toolbox's container (a C runtime) steps the truck and the balanced
+    pneumatics, in multi-threaded mode on two threads: the roll history equals the
+    single-threaded container's to the bit."""
+    fmucontainer = shutil.which("fmucontainer", path=str(Path(sys.executable).parent))
+    if fmucontainer is None:
+        pytest.skip("fmu-manipulation-toolbox is not installed")
+    from fmpy import simulate_fmu
+    rows = ["rule;from_fmu;from_port;to_fmu;to_port", "FMU;TruckMultibody.fmu;;;",
+            "FMU;PneumaticSuspensionBalanced.fmu;;;", "INPUT;;a_y;TruckMultibody.fmu;a_y",
+            "OUTPUT;TruckMultibody.fmu;roll;;roll"]
+    for c in ("ml", "mr", "rl", "rr"):
+        rows += [f"LINK;TruckMultibody.fmu;{q}_{c};PneumaticSuspensionBalanced.fmu;{q}_{c}" for q in "xv"]
+        rows.append(f"LINK;PneumaticSuspensionBalanced.fmu;F_{c};TruckMultibody.fmu;F_{c}")
+    rolls = {}
+    for mode, flags in (("mono", []), ("mt", ["-mt"])):
+        folder = tmp_path / mode
+        folder.mkdir()
+        for name in ("TruckMultibody", "PneumaticSuspensionBalanced"):
+            shutil.copy(fmus[name], folder)
+        (folder / "pair.csv").write_text("\n".join(rows) + "\n")
+        proc = subprocess.run([fmucontainer, "-container", "pair.csv:0.001", "-no-auto-input",
+                               "-no-auto-output"] + flags, cwd=folder, capture_output=True,
+                              text=True, timeout=300)
+        assert proc.returncode == 0 and (folder / "pair.fmu").is_file(), proc.stdout + proc.stderr
+        result = simulate_fmu(str(folder / "pair.fmu"), stop_time=0.5, step_size=1e-3,
+                              start_values={"a_y": -1.5}, output=["roll"])
+        rolls[mode] = list(result["roll"])
+    assert rolls["mt"] == rolls["mono"]
+    assert len(rolls["mt"]) == 501 and all(math.isfinite(r) for r in rolls["mt"])
+    assert min(rolls["mt"]) < -1e-3  # the body rolls: the coupling works
