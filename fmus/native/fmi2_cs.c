@@ -615,12 +615,15 @@ static fmi2Status get_values(fmi2Component c, const char *function, int type,
     if (!inst) return fmi2Error;
     if (bad_references(inst, function, vr, n, values, type, 0)) return fmi2Error;
     if (n == 0) return fmi2OK;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = fmi2OK;
     if (type == TYPE_STRING) {
         free_strings(inst);
-        inst->strings = calloc(n, sizeof(char *));
+        if (!(inst->strings = calloc(n, sizeof(char *)))) {
+            say(inst, fmi2Error, "%s: out of memory for %zu strings", function, n);
+            return fmi2Error;
+        }
     }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi2Status status = fmi2OK;
     PyObject *result = call(inst->get[type], tuple(1, reference_list(vr, n)));
     if (!result) {
         status = python_failed(inst, function, 1);
