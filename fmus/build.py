@@ -26,6 +26,7 @@ from .archive import normalize_archive
 from .atomic import atomic_path
 from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
+from .native_build import install_native, native_sources
 
 
 def package_folder(package):
@@ -104,8 +105,8 @@ def physics_sources():
 def source_files():
     """Every file that decides what an FMU holds: the physics, and the modules and slave
     template of this folder (the FMI glue it bundles, and the build, bytecode and archive code
-    that make the FMU)."""
-    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE]
+    that make the FMU), and the sources of the native binary."""
+    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE] + native_sources()
 
 
 def source_hash():
@@ -233,7 +234,14 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None):
         stage.mkdir()
         staged, files = _stage(stage, name, h, resources)
         target = Path(target) if target is not None else Path(out_dir) / f"{name}.fmu"
-        return pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=add_bytecode)
+        return pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=_finish)
+
+
+def _finish(fmu_file):
+    # The project's own FMI binary (and its Python bridge) first, then bytecode for every
+    # Python file of resources/, the bridge included.
+    install_native(fmu_file)
+    add_bytecode(fmu_file)
 
 
 def build_all(out_dir="build/fmus"):
