@@ -7,11 +7,12 @@ before any parameter is known (:class:`~pneumaroll.plan.NetworkPlan`), so its lo
 unrolled once per plan.
 
 How: :func:`kernel_source` writes readable Python source for one plan: nodes, hoses and valves
-unrolled, intermediates in local variables, the hose law and the orifice flow function inlined
-from their one definition (:class:`pneumaroll.inline.Law`).  Parameter values are not in the
-source: the module's ``make(K, ...)`` receives them as a mapping and each kernel starts by
-unpacking the ones it uses into fast locals (as fast as literals, measured), so one compiled
-module serves every parameter set of a plan.  The statements are the interpreted path's
+unrolled, intermediates in local variables, every law inlined from its one definition
+(:class:`pneumaroll.inline.Law`).  Parameter values are not in the source: the module's
+``make(K, ...)`` receives them as a mapping and each kernel starts by unpacking the ones it
+uses into fast locals, together with the expressions of parameters alone that constant
+folding computed when they were literals (:class:`_Hoist`), so one compiled module serves
+every parameter set of a plan at the speed of literals.  The statements are the interpreted path's
 statements in its order (:class:`~pneumaroll.network.PneumaticNetwork`), so the kernels give
 its bits (``tests/test_kernel.py``).  Of the junction solve the generated code holds the
 guess's evaluation and one more Newton evaluation inside the bracket (where nearly every solve
@@ -25,6 +26,7 @@ numpy is not used: on vectors of four to eight floats plain float arithmetic is 
 """
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import importlib.util
@@ -108,22 +110,19 @@ def constant_names(plan):
 # ------------------------------------------------------------------------ laws
 LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
         SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW)
-"""The laws the kernels inline (and, on their rare paths, call by name)."""
+"""The laws the kernels inline."""
 
 
 def law_namespace():
-    """The globals a kernel module needs: ``math`` and each law's function by its name."""
+    """The globals a kernel module needs: what the laws' statements use (``math``) and, for
+    reading, each law's function by its name."""
     return dict(INLINE_GLOBALS, **{law.name: law.function for law in LAWS})
 
 
-def _law(w, law, args, results, inline=True):
-    """``results = law(args)``: the law's statements inlined, or (off the hot paths, less code
-    to compile) a call of its function."""
-    if inline:
-        law.inline(w, args, results, prefix=f"_{law.name[:2]}_")
-    else:
-        w(f"{', '.join(results[r] for r in law.results)} = "
-          f"{law.name}({', '.join(str(args[p]) for p in law.params)})")
+def _law(w, law, args, results):
+    """``results = law(args)``: the law's statements inlined (a call costs about what a law
+    does; the code is compiled once per plan)."""
+    law.inline(w, args, results, prefix=f"_{law.name[:2]}_")
 
 
 def _hose_args(w, k):
@@ -135,27 +134,26 @@ def _emit_terms(w, plan, junction, pv, n, pressure):
     """The junction's flows at the pressure in local ``pv`` (as the interpreted
     ``PneumaticNetwork.junction_terms``): ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their
     sums ``f{n}, df{n}, size{n}``.  Returns the list of (flow, slope) names.  The laws are
-    inlined in the evaluation at the guess (``n == 1``, nearly every solve); the rarer ones
-    call them."""
-    inline = n == 1
+    inlined in every evaluation (the rarer ones too: the code is compiled once per plan, and a
+    call costs about what the law does)."""
     ck, PT, PA = w.k("ck"), w.k("PT"), w.k("PA")
     orifice = {"ck": ck, "b": w.k("b"), "laminar_ratio": w.k("lr")}
     terms = []
     for t, jh in enumerate(junction.hoses):
         q, s = f"q{n}_{t}", f"t{n}_{t}"
         _law(w, JUNCTION_HOSE_LAW, {"p": pv, "p_other": pressure(plan.pressure_slot(jh.other)),
-                                    **_hose_args(w, jh.hose)}, {"q": q, "slope": s}, inline)
+                                    **_hose_args(w, jh.hose)}, {"q": q, "slope": s})
         terms.append((q, s))
     for v in junction.valves:
         t = len(terms)
         q, s = f"q{n}_{t}", f"t{n}_{t}"
         _law(w, SUPPLY_FLOW_LAW, {"p": pv, "area": f"si{v}", "p_supply": PT,
                                   "check_valve": repr(plan.check_valve), **orifice},
-             {"q": q, "slope": s}, inline)
+             {"q": q, "slope": s})
         terms.append((q, s))
         q, s = f"q{n}_{t + 1}", f"t{n}_{t + 1}"
         _law(w, EXHAUST_FLOW_LAW, {"p": pv, "area": f"so{v}", "p_exhaust": PA, **orifice},
-             {"q": q, "slope": s}, inline)
+             {"q": q, "slope": s})
         w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
         w(f"{s} = -{s}")
         terms.append((q, s))
@@ -428,25 +426,78 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
 
 
 # ------------------------------------------------------------------------ the module
+class _Hoist(ast.NodeTransformer):
+    """Replace each largest arithmetic expression of parameters alone (``1.0 - K_b``,
+    ``-K_db``) by a name ``C_<n>``, computed once per network instead of once per
+    evaluation: what constant folding did when parameters were literals.  The expression is
+    evaluated with the same operations on the same values, so the bits do not change."""
+
+    def __init__(self):
+        self.hoisted = {}  # ast.dump of the expression -> (name, expression tree)
+
+    def _hoist(self, node):
+        if not (_is_parameter_expression(node) and _mentions_parameter(node)):
+            return self.generic_visit(node)
+        key = ast.dump(node)
+        if key not in self.hoisted:
+            self.hoisted[key] = (f"C_{len(self.hoisted)}", node)
+        return ast.copy_location(ast.Name(self.hoisted[key][0], ast.Load()), node)
+
+    visit_BinOp = visit_UnaryOp = _hoist
+
+
+def _is_parameter_expression(node):
+    if isinstance(node, ast.Constant):
+        return isinstance(node.value, float | int) and not isinstance(node.value, bool)
+    if isinstance(node, ast.Name):
+        return node.id.startswith("K_")
+    if isinstance(node, ast.BinOp):
+        return _is_parameter_expression(node.left) and _is_parameter_expression(node.right)
+    if isinstance(node, ast.UnaryOp):
+        return isinstance(node.op, ast.USub) and _is_parameter_expression(node.operand)
+    return False
+
+
+def _mentions_parameter(node):
+    return any(isinstance(n, ast.Name) and n.id.startswith("K_") for n in ast.walk(node))
+
+
+class _FromMapping(ast.NodeTransformer):
+    """``K_name`` -> ``K['name']``: a hoisted expression as ``make`` evaluates it."""
+
+    def visit_Name(self, node):
+        if node.id.startswith("K_"):
+            return ast.Subscript(ast.Name("K", ast.Load()), ast.Constant(node.id[2:]), ast.Load())
+        return node
+
+
 def _function(out, signature, emit):
-    """Write ``def signature:`` into ``out``: the unpacking of the parameters the body uses
-    into fast locals, then the body that ``emit(writer)`` writes."""
-    body = _Writer(depth=2)
+    """Write ``def signature:`` into ``out``: the unpacking of the parameters (and of the
+    expressions of parameters alone, see :class:`_Hoist`) the body uses into fast locals,
+    then the body that ``emit(writer)`` writes."""
+    body = _Writer()
     emit(body)
+    tree = ast.parse("\n".join(body.lines))
+    hoist = _Hoist()
+    tree = hoist.visit(tree)
+    values = {f"K_{n}": f"K[{n!r}]" for n in body.used}
+    values.update({name: ast.unparse(_FromMapping().visit(expr))
+                   for name, expr in hoist.hoisted.values()})
+    used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and n.id in values}
+    used = sorted(used, key=lambda n: (n[0], int(n[2:]) if n[0] == "C" else 0, n))
     name = signature.split("(", 1)[0]
-    used = sorted(body.used)
     if used:
         out(f"    k_{name} = (")
-        for line in textwrap.wrap(" ".join(f"K[{n!r}]," for n in used), 88):
+        for line in textwrap.wrap(" ".join(f"{values[n]}," for n in used), 88):
             out(f"        {line}")
         out("    )")
     out(f"    def {signature}:")
     if used:
         out("        (")
-        for line in textwrap.wrap(" ".join(f"K_{n}," for n in used), 84):
+        for line in textwrap.wrap(" ".join(f"{n}," for n in used), 84):
             out(f"            {line}")
         out(f"        ) = k_{name}")
-    out.lines.extend(body.lines)
+    out.lines.extend(textwrap.indent(ast.unparse(tree), " " * 8).split("\n"))
 
 
 def _rates_body(plan):
@@ -577,7 +628,7 @@ def module_text(plan):
     """The written module of ``plan``: its source with the imports the source needs."""
     imports = ("from ..kernel import law_namespace\n"
                f"from ..plan import {', '.join(_PLAN_NAMES)}\n\n"
-               "globals().update(law_namespace())  # math and the laws called on rare paths\n")
+               "globals().update(law_namespace())  # what the inlined laws use (math)\n")
     source = kernel_source(plan)
     doc, rest = source.split("\n", 1)
     return f"{doc}\n{imports}{rest}"
