@@ -72,3 +72,20 @@ def test_memory_of_200_parameter_sets_stays_flat():
                          check=True)
     growth_kb = int(out.stdout.strip())
     assert growth_kb < 20 * 1024, f"RSS grew by {growth_kb} kB"
+
+
+def test_kernel_command_prints_the_shipped_module(capsys):
+    """``pneumaroll kernel balanced --valve-lag`` prints the module an FMU of that layout
+    carries for that plan; an unknown layout is one line and exit code 2."""
+    from pneumaroll import BALANCED
+    from pneumaroll.kernel import module_text
+    from pneumaroll.orchestrator.cli import main
+    from pneumaroll.plan import NetworkPlan
+
+    assert main(["kernel", "balanced", "--valve-lag"]) == 0
+    printed = capsys.readouterr().out
+    assert printed == module_text(NetworkPlan.from_layout(BALANCED, has_lag=True))
+    compile(printed, "kernel", "exec")
+    assert main(["kernel", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nope" in err
