@@ -676,11 +676,15 @@ _MODULE_FOLDERS = []
 
 
 def add_module_folder(folder):
-    """Look for written kernel modules in ``folder`` too (an FMU registers its own: FMUs of
-    one build share this package, each carries the kernels of its own layout)."""
+    """Look for written kernel modules in ``folder`` first (an FMU registers its own: FMUs of
+    one build share this package, each carries the kernels of its own layout).  The most
+    recent :data:`CACHE_SIZE` folders that still exist are kept (a host may unzip each
+    instance into a temporary folder of its own)."""
     folder = Path(folder)
-    if folder.is_dir() and folder not in _MODULE_FOLDERS:
-        _MODULE_FOLDERS.append(folder)
+    if not folder.is_dir():
+        return
+    kept = [f for f in _MODULE_FOLDERS if f != folder and f.is_dir()]
+    _MODULE_FOLDERS[:] = [folder] + kept[:CACHE_SIZE - 1]
 
 
 def _module_folders():
