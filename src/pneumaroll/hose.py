@@ -77,7 +77,7 @@ HOSE_BETWEEN_LAW = Law("hose_flow_between", ("p_a", "p_b", "k_lam", "q_crit", "k
         q = 0.0
     """, uses=(HOSE_LAW,), doc="""Mass flow from end a at ``p_a`` to end b at ``p_b`` of a hose
     with the constants of :func:`hose_coefficients` [kg/s].""")
-"""A hose between two known pressures, written once (interpreter and kernels)."""
+"""A hose between two known pressures, written once (hose_flow and the kernels)."""
 
 
 def hose_flow(p1, p2, length, diameter, T=T_REF, mu=MU_AIR):

@@ -6,7 +6,7 @@ communication step.  In CPython a call with its argument tuple and its result tu
 as much as such a law's arithmetic, so the kernels inline them; writing a law twice (a function
 here, text in the generator there) would give two implementations of one equation.  A
 :class:`Law` holds the statements once.  :attr:`Law.function` is compiled from them (what the
-interpreted path and the component classes call) and :meth:`Law.inline` writes the same
+component classes and the tests call) and :meth:`Law.inline` writes the same
 statements into generated source, transformed on their syntax tree (an
 :class:`ast.NodeTransformer` renames the law's names and substitutes its arguments), so that
 both perform the same floating-point operations in the same order: the same bits

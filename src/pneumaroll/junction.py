@@ -1,8 +1,8 @@
 """Tolerances of the junction pressure solve (MODEL.md section 3).
 
 A junction holds no air, so its pressure is the root of its flow balance.  The solve (a
-safeguarded Newton iteration, see :meth:`pneumaroll.network.PneumaticNetwork.solve_junction`
-and the generated kernels of :mod:`pneumaroll.kernel`) stops by these numbers.
+safeguarded Newton iteration generated into the kernels, see
+:func:`pneumaroll.kernel._emit_junction`) stops by these numbers.
 """
 from .hose import HOSE_LAW
 from .inline import Law
@@ -17,7 +17,7 @@ JUNCTION_HOSE_LAW = Law("junction_hose_flow", ("p", "p_other", "k_lam", "q_crit"
         slope = -2.0 * p * k_lam
     """, uses=(HOSE_LAW,), doc="""Inflow into a junction at pressure ``p`` through a hose from
     ``p_other`` [kg/s] and its slope ``dq/dp`` (the laminar one where the ends are equal).""")
-"""A junction's hose term written once (interpreted solve and kernels)."""
+"""A junction's hose term written once (inlined by the kernels)."""
 
 JUNCTION_RTOL = 1e-4
 """A junction's Newton iteration stops once its next step would change the junction's flows

@@ -12,11 +12,10 @@ unrolled, intermediates in local variables, every law inlined from its one defin
 ``make(K, ...)`` receives them as a mapping and each kernel starts by unpacking the ones it
 uses into fast locals, together with the expressions of parameters alone that constant
 folding computed when they were literals (:class:`_Hoist`), so one compiled module serves
-every parameter set of a plan at the speed of literals.  The statements are the interpreted path's
-statements in its order (:class:`~pneumaroll.network.PneumaticNetwork`), so the kernels give
-its bits (``tests/test_kernel.py``).  Of the junction solve the generated code holds the
-guess's evaluation and one more Newton evaluation inside the bracket (where nearly every solve
-ends); anything else calls the network's interpreted :meth:`solve_junction`.
+every parameter set of a plan at the speed of literals.  The junction pressures are solved
+in the generated code too (a safeguarded Newton iteration per junction, see
+:func:`_emit_junction`).  ``tests/test_kernel.py`` checks the kernels against a slow,
+independent reference (a bracketed root per junction, the component classes' flows).
 
 Where the code comes from: an FMU carries the modules of its layout's plans, written at build
 time (:func:`write_modules`, imported from the bundled ``generated`` package, with bytecode);
@@ -41,7 +40,7 @@ from pathlib import Path
 from .airspring import AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
-from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_RTOL
+from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .orifice import FLOW_FUNCTION_LAW
 from .valve import EXHAUST_FLOW_LAW, SUPPLY_FLOW_LAW, VALVE_AREAS_LAW
 from .plan import NetworkPlan, NodeKind, Source
@@ -131,8 +130,7 @@ def _hose_args(w, k):
 
 # ------------------------------------------------------------------------ junctions
 def _emit_terms(w, plan, junction, pv, n, pressure):
-    """The junction's flows at the pressure in local ``pv`` (as the interpreted
-    ``PneumaticNetwork.junction_terms``): ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their
+    """The junction's flows at the pressure in local ``pv``: ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their
     sums ``f{n}, df{n}, size{n}``.  Returns the list of (flow, slope) names.  The laws are
     inlined in every evaluation (the rarer ones too: the code is compiled once per plan, and a
     call costs about what the law does)."""
@@ -164,7 +162,7 @@ def _emit_terms(w, plan, junction, pv, n, pressure):
 
 
 def _emit_finish(w, junction, terms, step, buffers):
-    """As the interpreted ``finish_junction``: the flows moved by the local ``step`` along
+    """A junction's flows once solved: each moved by the local ``step`` along
     their slopes, the residual put onto the largest, stored as hose flows ``h{k}`` and valve
     supply and exhaust ``s{v}`` / ``e{v}``."""
     n_hoses = len(junction.hoses)
@@ -198,93 +196,139 @@ def _emit_finish(w, junction, terms, step, buffers):
         t += 2
 
 
-def _emit_junction(w, plan, junction, pressure, buffers, store):
+def _emit_junction(w, plan, junction, pressure, buffers):
     """Junction ``j``'s pressure into ``pjv{j}`` and its flows into ``h{k}``, ``s{v}``,
-    ``e{v}``: the statements the interpreted solve executes when it ends within two Newton
-    evaluations from the guess in ``g{j}``; anything else calls it."""
+    ``e{v}``, from the guess in ``g{j}`` (None or a float).
+
+    Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest pressure the
+    junction connects to) shrinks with the sign of every evaluation; a step that leaves it,
+    or a flat spot (choked valve and hoses on the Re = 2300 plateau), is replaced by an
+    Illinois-weighted regula falsi step.  Once the next step is below ``JUNCTION_RTOL`` of
+    the flows (or ``JUNCTION_ATOL``), the flows are moved to the Newton point along their
+    slopes and the residual goes onto the largest flow, so that the junction stores exactly
+    nothing.  Nearly every solve ends at the guess (the previous stage's solution carried
+    forward), after one evaluation.
+    """
     j = junction.index
     rtol, atol, natol = _lit(JUNCTION_RTOL), _lit(JUNCTION_ATOL), _lit(-JUNCTION_ATOL)
     w(f"g = g{j}")
     w("done = False")
-    if junction.hoses or junction.valves:
-        w("if g is not None and g > 0.0:")
-        w.indent()
-        terms = _emit_terms(w, plan, junction, "g", 1, pressure)
-        w(f"if df1 < 0.0 and (abs(f1) <= {rtol} * size1 or abs(f1) <= {natol} * df1):")
-        w.indent()  # the fast path
-        w("st = f1 / -df1")
-        _emit_finish(w, junction, terms, "st", buffers)
-        w(f"pjv{j} = g - f1 / df1")
-        w("done = True")
-        w.indent(-1)
-        # The loop's first two iterations, when the guess is inside the bracket.
-        ends = [pressure(plan.pressure_slot(jh.other)) for jh in junction.hoses]
-        w("else:")
-        w.indent()
-        # The same min / max as the interpreted solve's over its list of ends (order
-        # irrelevant for min and max of floats without NaN).
-        w("ends = [" + ", ".join(ends) + "]" if ends else "ends = []")
-        for v in junction.valves:
-            w(f"if si{v}:")
-            w(f"    ends.append({w.k('PT')})")
-            w(f"if so{v}:")
-            w(f"    ends.append({w.k('PA')})")
-        w("if ends:")
-        w.indent()
-        w("lo = min(ends)")
-        w("hi = max(ends)")
-        w("if hi - lo <= 1e-13 * hi:")
-        w.indent()  # every end at one pressure (a closed valve and one hose): the junction too
-        w("pd = lo")
-        terms3 = _emit_terms(w, plan, junction, "pd", 3, pressure)
-        w("st = 0.0")
-        _emit_finish(w, junction, terms3, "st", buffers)
-        w(f"pjv{j} = pd")
-        w("done = True")
-        w.indent(-1)
-        w("elif lo < g < hi and f1 != 0.0 and df1 < 0.0:")
-        w.indent()
-        w("step = -f1 / df1")
-        w(f"if abs(f1) <= {rtol} * size1 or abs(step) <= {atol}:")
-        w.indent()
-        _emit_finish(w, junction, terms, "step", buffers)
-        w(f"pjv{j} = g + step")
-        w("done = True")
-        w.indent(-1)
-        w("else:")
-        w.indent()
-        w("a_br, b_br = (g, hi) if f1 > 0.0 else (lo, g)")
-        w("pn = g + step")
-        w("if a_br < pn < b_br:")
-        w.indent()
-        terms2 = _emit_terms(w, plan, junction, "pn", 2, pressure)
-        w("if f2 == 0.0:")
-        w.indent()
-        w("st = 0.0")
-        _emit_finish(w, junction, terms2, "st", buffers)
-        w(f"pjv{j} = pn")
-        w("done = True")
-        w.indent(-1)
-        w("elif df2 < 0.0:")
-        w.indent()
-        w("step = -f2 / df2")
-        w(f"if abs(f2) <= {rtol} * size2 or abs(step) <= {atol}:")
-        w.indent()
-        _emit_finish(w, junction, terms2, "step", buffers)
-        w(f"pjv{j} = pn + step")
-        w("done = True")
-        w.indent(-8)
+    w("fst = False")  # the evaluation at the guess is there for the loop's first iteration
+    w("if g is not None and g > 0.0:")
+    w.indent()
+    terms1 = _emit_terms(w, plan, junction, "g", 1, pressure)
+    w("fst = True")
+    w(f"if df1 < 0.0 and (abs(f1) <= {rtol} * size1 or abs(f1) <= {natol} * df1):")
+    w.indent()
+    w("st = f1 / -df1")
+    _emit_finish(w, junction, terms1, "st", buffers)
+    w(f"pjv{j} = g - f1 / df1")
+    w("done = True")
+    w.indent(-2)
     w("if not done:")
-    if store is not None:  # the interpreted solver reads the pressures and openings
-        w.indent()
-        store()
-        w.indent(-1)
-    w(f"    pjv{j} = solve({j}, P, g)")
-    for jh in junction.hoses:
-        w(f"    h{jh.hose} = HQ[{jh.hose}]")
+    w.indent()
+    ends = [pressure(plan.pressure_slot(jh.other)) for jh in junction.hoses]
+    w("ends = [" + ", ".join(ends) + "]")
     for v in junction.valves:
-        w(f"    s{v} = SUP[{v}]")
-        w(f"    e{v} = EXH[{v}]")
+        w(f"if si{v}:")
+        w(f"    ends.append({w.k('PT')})")
+        w(f"if so{v}:")
+        w(f"    ends.append({w.k('PA')})")
+    w("if not ends:")  # every valve closed and no hose
+    w.indent()
+    w(f"pd = {w.k('PA')}")
+    terms3 = _emit_terms(w, plan, junction, "pd", 3, pressure)
+    w("st = 0.0")
+    _emit_finish(w, junction, terms3, "st", buffers)
+    w(f"pjv{j} = pd")
+    w("done = True")
+    w.indent(-1)
+    w("else:")
+    w.indent()
+    w("lo = min(ends)")
+    w("hi = max(ends)")
+    w("if hi - lo <= 1e-13 * hi:")  # every end at one pressure: the junction too
+    w.indent()
+    w("pd = lo")
+    terms3 = _emit_terms(w, plan, junction, "pd", 3, pressure)
+    w("st = 0.0")
+    _emit_finish(w, junction, terms3, "st", buffers)
+    w(f"pjv{j} = pd")
+    w("done = True")
+    w.indent(-2)
+    w("if not done:")
+    w.indent()
+    w("if g is not None and lo < g < hi:")
+    w("    pv = g")
+    w("else:")
+    w.indent()
+    w("fst = False")
+    # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
+    w("num = 0.0")
+    w("den = 0.0")
+    for t, jh in enumerate(junction.hoses):
+        kl = w.k(f"kl{jh.hose}")
+        w(f"num += {kl} * ends[{t}] * ends[{t}]")
+        w(f"den += {kl}")
+    w("pv = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)")
+    w("if not lo < pv < hi:")
+    w("    pv = 0.5 * (lo + hi)")
+    w.indent(-1)
+    # Bracket a <= root <= b with f(a) >= 0 >= f(b); fa / fb stay None until evaluated.
+    w("a_br, b_br, fa_br, fb_br = lo, hi, None, None")
+    w("f2, side, step = 0.0, 0, 0.0")
+    w(f"for _it in range({JUNCTION_MAX_ITER}):")
+    w.indent()
+    w("if fst:")  # the evaluation at the guess
+    w.indent()
+    w("f2, df2, size2 = f1, df1, size1")
+    terms2 = [(f"q2_{t}", f"t2_{t}") for t in range(len(terms1))]
+    for (q1, t1), (q2, t2) in zip(terms1, terms2):
+        w(f"{q2} = {q1}")
+        w(f"{t2} = {t1}")
+    w("fst = False")
+    w.indent(-1)
+    w("else:")
+    w.indent()
+    _emit_terms(w, plan, junction, "pv", 2, pressure)
+    w.indent(-1)
+    w("if f2 > 0.0:")
+    w("    a_br, fa_br = pv, f2")
+    w("    if side > 0 and fb_br is not None:")
+    w("        fb_br *= 0.5")  # Illinois: the other end has stayed twice, weaken it
+    w("    side = 1")
+    w("elif f2 < 0.0:")
+    w("    b_br, fb_br = pv, f2")
+    w("    if side < 0 and fa_br is not None:")
+    w("        fa_br *= 0.5")
+    w("    side = -1")
+    w("else:")
+    w("    break")
+    w("if df2 < 0.0:")
+    w("    step = -f2 / df2")
+    w(f"    if abs(f2) <= {rtol} * size2 or abs(step) <= {atol}:")
+    w("        pv += step")
+    w("        break")
+    w("    if a_br < pv + step < b_br:")
+    w("        pv += step")
+    w("        step = 0.0")
+    w("        continue")
+    w("    step = 0.0")
+    # Newton unusable: regula falsi on the bracket; an end not evaluated yet goes first.
+    w("if b_br - a_br <= 1e-13 * b_br:")
+    w("    break")
+    w("if fa_br is None:")
+    w("    pv = a_br")
+    w("elif fb_br is None:")
+    w("    pv = b_br")
+    w("else:")
+    w("    pv = (a_br * fb_br - b_br * fa_br) / (fb_br - fa_br)")
+    w("    if not a_br < pv < b_br:")
+    w("        pv = 0.5 * (a_br + b_br)")
+    w.indent(-1)
+    _emit_finish(w, junction, terms2, "step", buffers)
+    w(f"pjv{j} = pv")
+    w.indent(-2)
     if buffers:
         w(f"PJ[{j}] = pjv{j}")
 
@@ -313,8 +357,8 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
     guesses are in the locals ``g0, g1, ...`` (``None`` or a float).  The derivatives end up in
     the locals ``{out}0, {out}1, ...`` (state order), junction pressures in ``pjv0, ...`` and,
     per delayed hose ``k``, the departures in ``fa{k}{out}`` / ``fb{k}{out}``.  With
-    ``buffers`` the flows are also stored into the work lists (for ``evaluate``); the
-    pressures and valve openings always are (the interpreted junction solve reads them).
+    ``buffers`` the pressures, openings and flows are also stored into the work lists (for
+    ``evaluate``).
     """
     n_cap = plan.n_cap
 
@@ -349,21 +393,18 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
                                       "area_supply": a_in, "area_exhaust": a_out},
                  {"s_in": f"si{i}", "s_out": f"so{i}"})
 
-    # Junctions: the solve's first two Newton iterations from the guess (nearly every solve
-    # ends there), otherwise the interpreted solve.  With buffers (rates: evaluate() reads
-    # them) or a valve on a capacitive node (its interpreted flow reads them) the work lists
-    # are written now; otherwise only before the rare call of the interpreted solver.
-    lazy = not buffers and not plan.cap_valves
-    if not lazy:
+    # The work lists are read by evaluate() (with buffers) and by the flow of a valve on a
+    # capacitive node.
+    if buffers or plan.cap_valves:
         store()
     for junction in plan.junctions:
-        _emit_junction(w, plan, junction, pressure, buffers, store if lazy else None)
+        _emit_junction(w, plan, junction, pressure, buffers)
     for i in plan.cap_valves:
         w(f"s{i}, e{i} = cap_valve_flows({i}, P)")
         w(f"SUP[{i}] = s{i}")
         w(f"EXH[{i}] = e{i}")
 
-    # Node balances, in the interpreted path's order of additions.  sum() of a float list is
+    # Node balances.  The valve sums are written as sum() of a float list adds,
     # ((0.0 + a) + b) + ..., and the integer 0 for no valves.
     n_v = plan.n_valves
     w("tank = " + ("0.0 + " + " + ".join(f"s{v}" for v in range(n_v)) if n_v else "0"))
@@ -512,7 +553,7 @@ def _rates_body(plan):
 
 def _substep_body(plan):
     """The four classical RK4 stages of one sub-step with everything in local variables
-    (the stepper's interpreted sub-step, statement for statement); returns the new state and,
+    (junction guesses extrapolated linearly in time); returns the new state and,
     per delayed hose, the air that left each end.  Argument names must not clash with the
     evaluation's locals (``s0`` is valve 0's supply)."""
     n, nj = plan.n_state, len(plan.junctions)
@@ -582,7 +623,7 @@ def _airsprings_body(plan, with_pressures):
 
 def kernel_source(plan):
     """Python source of the kernel module of ``plan``: a function ``make(K, P, PJ, HQ, SUP,
-    EXH, SIN, SOUT, SENSED, DEP, solve, cap_valve_flows, springs)`` that returns the kernels
+    EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs)`` that returns the kernels
     bound to the parameter values ``K`` and the work lists (see :func:`build_kernels`)."""
     out = _Writer()
     out(f'"""Generated kernels of the pneumatic layout {plan.layout!r} '
@@ -590,8 +631,7 @@ def kernel_source(plan):
     out("PLAN = " + pprint.pformat(plan, width=95).replace("\n", "\n       "))
     out("")
     out("")
-    out("def make(K, P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, solve, cap_valve_flows,")
-    out("         springs):")
+    out("def make(K, P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs):")
     for k in plan.delayed_hoses:
         out(f"    dep{k} = DEP[{k}]")
     _function(out, "rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan))
@@ -730,7 +770,7 @@ class Kernels:
     airsprings: object
 
 
-def build_kernels(plan, constants, work, solve, cap_valve_flows, springs):
+def build_kernels(plan, constants, work, cap_valve_flows, springs):
     """The kernels of ``plan`` bound to parameter values and work lists.
 
     Parameters
@@ -740,9 +780,6 @@ def build_kernels(plan, constants, work, solve, cap_valve_flows, springs):
         Parameter values by the names of :func:`constant_names`.
     work : Workspace-like
         The lists an evaluation fills: ``p, pj, hq, sup, exh, s_in, s_out, sensed, dep``.
-    solve : callable
-        ``solve(j, pressures, guess)``: the full solve of junction ``j`` (its pressure; it
-        stores the junction's flows into ``work``), for the rare cases the kernels leave to it.
     cap_valve_flows : callable
         ``cap_valve_flows(i, pressures)``: supply and exhaust of a valve on a capacitive node.
     springs : sequence of Airspring
@@ -750,4 +787,4 @@ def build_kernels(plan, constants, work, solve, cap_valve_flows, springs):
     """
     make = kernel_factory(plan)
     return Kernels(*make(constants, work.p, work.pj, work.hq, work.sup, work.exh, work.s_in,
-                         work.s_out, work.sensed, work.dep, solve, cap_valve_flows, springs))
+                         work.s_out, work.sensed, work.dep, cap_valve_flows, springs))

@@ -24,28 +24,21 @@ depend on the guess beyond the solver tolerance (``JUNCTION_RTOL``).
 The evaluation itself is generated per plan (:mod:`pneumaroll.kernel`) and bound to each
 network's parameters and work lists: :attr:`PneumaticNetwork.rates`,
 :attr:`~PneumaticNetwork.substep`, :attr:`~PneumaticNetwork.forces`,
-:attr:`~PneumaticNetwork.airsprings`.  The network keeps the full junction solve for the rare
-cases the kernels leave to it (:meth:`PneumaticNetwork.solve_junction`).
+:attr:`~PneumaticNetwork.airsprings`, junction solves included.
 """
 from __future__ import annotations
 
 import math
 
-from .airspring import POLYTROPIC_PRESSURE_LAW, Airspring
-from .hose import HOSE_BETWEEN_LAW, HoseGeometry
-from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
+from .airspring import Airspring
+from .hose import HoseGeometry
+from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
 from .interface import pneumatic_interface
 from .orifice import FLOW_CONSTANT
 from .parameters import PneumaticParams
 from .plan import NetworkPlan, NodeKind, Source
-from .valve import EXHAUST_FLOW_LAW, SUPPLY_FLOW_LAW, LevelingValveModel
-
-hose_flow_between = HOSE_BETWEEN_LAW.function
-junction_hose_flow = JUNCTION_HOSE_LAW.function
-polytropic_pressure = POLYTROPIC_PRESSURE_LAW.function
-supply_flow = SUPPLY_FLOW_LAW.function
-exhaust_flow = EXHAUST_FLOW_LAW.function
+from .valve import LevelingValveModel
 
 __all__ = ["JUNCTION_ATOL", "JUNCTION_MAX_ITER", "JUNCTION_RTOL", "PneumaticNetwork",
            "Workspace", "layout_output_names", "output_names", "outputs"]
@@ -69,11 +62,6 @@ class Workspace:
         self.s_out = [0.0] * n_v
         self.sensed = [0.0] * n_v
         self.dep = [[0.0, 0.0] for _ in range(n_h)]
-        # The flows and slopes of the junction being solved (hoses, then supply and exhaust
-        # of each valve), and how many are in use.
-        self.tq = [0.0] * plan.max_junction_terms
-        self.ts = list(self.tq)
-        self.n_terms = 0
 
 
 class PneumaticNetwork:
@@ -156,7 +144,7 @@ class PneumaticNetwork:
 
     def _bind_kernels(self):
         kernels = build_kernels(self.plan, self.kernel_constants(), self.work,
-                                self.solve_junction, self.cap_valve_flows, self.springs)
+                                self.cap_valve_flows, self.springs)
         self.rates, self.substep = kernels.rates, kernels.substep
         self.forces, self.airsprings = kernels.forces, kernels.airsprings
 
@@ -263,173 +251,6 @@ class PneumaticNetwork:
         return self.valve_model.port_flows(self.work.sensed[i], p[idx], T,
                                            self.source_pressure[Source.TANK], T0,
                                            self.source_pressure[Source.ATMOSPHERE], T0)
-
-    def junction_terms(self, junction, p, pc):
-        """Net inflow ``f`` of ``junction`` at pressure ``p``, its slope ``df/dp`` and the sum
-        of the flows' magnitudes; the individual inflows and slopes go to ``work.tq`` /
-        ``work.ts`` (hoses, then supply and exhaust of each valve, exhaust counted as an
-        inflow of ``-q``)."""
-        work = self.work
-        tq, ts = work.tq, work.ts
-        f = df = size = 0.0
-        i = 0
-        for jh in junction.hoses:
-            q, g = junction_hose_flow(p, pc[self.plan.pressure_slot(jh.other)],
-                                      *self.hose_coefficients[jh.hose])
-            tq[i] = q
-            ts[i] = g
-            f += q
-            df += g
-            size += q if q > 0.0 else -q
-            i += 1
-        if junction.valves:
-            vm = self.valve_model
-            b, lr, check = vm.b, vm.laminar_ratio, vm.check_valve
-            ck = self.orifice_k
-            p_tank, p_atm = self.source_pressure
-            for v in junction.valves:
-                q, g = supply_flow(p, work.s_in[v], ck, p_tank, b, lr, check)
-                tq[i] = q
-                ts[i] = g
-                f += q
-                df += g
-                size += q if q > 0.0 else -q
-                q, g = exhaust_flow(p, work.s_out[v], ck, p_atm, b, lr)
-                tq[i + 1] = -q
-                ts[i + 1] = -g
-                f -= q
-                df -= g
-                size += q if q > 0.0 else -q
-                i += 2
-        work.n_terms = i
-        return f, df, size
-
-    def solve_junction(self, j, pc, guess):
-        """Pressure of junction ``j`` from its flow balance, given the pressures ``pc`` of
-        :attr:`Workspace.p` and a starting guess (or None); stores the junction's flows.
-
-        Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest pressure the
-        junction connects to) shrinks with the sign of every evaluation; a step that leaves it,
-        or a flat spot (choked valve and hoses on the Re = 2300 plateau), bisects instead.
-        Once the next step is below :data:`JUNCTION_RTOL`, the flows are moved to the Newton
-        point along their slopes and whatever residual remains goes onto the largest flow, so
-        that the junction stores exactly nothing.
-        """
-        junction = self.plan.junctions[j]
-        work = self.work
-        first = None
-        if guess is not None and guess > 0.0:
-            # Fast path, taken by most solves: the guess (the previous stage's solution carried
-            # forward) already balances the flows to the tolerance after one Newton correction.
-            first = self.junction_terms(junction, guess, pc)
-            f, df, size = first
-            if df < 0.0 and (abs(f) <= JUNCTION_RTOL * size or abs(f) <= -JUNCTION_ATOL * df):
-                self.finish_junction(junction, f / -df)
-                return guess - f / df
-        p_src = self.source_pressure
-        ends = [pc[self.plan.pressure_slot(jh.other)] for jh in junction.hoses]
-        for v in junction.valves:
-            if work.s_in[v]:
-                ends.append(p_src[Source.TANK])
-            if work.s_out[v]:
-                ends.append(p_src[Source.ATMOSPHERE])
-        if not ends:
-            p = p_src[Source.ATMOSPHERE]
-            self.junction_terms(junction, p, pc)
-            self.finish_junction(junction, 0.0)
-            return p
-        lo, hi = min(ends), max(ends)
-        if hi - lo <= 1e-13 * hi:
-            self.junction_terms(junction, lo, pc)
-            self.finish_junction(junction, 0.0)
-            return lo
-        if guess is not None and lo < guess < hi:
-            p = guess
-        else:
-            first = None
-            # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
-            num = den = 0.0
-            for jh, po in zip(junction.hoses, ends):
-                kl = self.hose_coefficients[jh.hose][0]
-                num += kl * po * po
-                den += kl
-            p = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)
-            if not lo < p < hi:
-                p = 0.5 * (lo + hi)
-        # Bracket a <= root <= b with f(a) >= 0 >= f(b); f_a / f_b stay None until evaluated.
-        a, b, f_a, f_b = lo, hi, None, None
-        f, side, step = 0.0, 0, 0.0
-        for _ in range(JUNCTION_MAX_ITER):
-            if first is None:
-                f, df, size = self.junction_terms(junction, p, pc)
-            else:
-                f, df, size = first  # the fast path's evaluation at the guess
-                first = None
-            if f > 0.0:
-                a, f_a = p, f
-                if side > 0 and f_b is not None:
-                    f_b *= 0.5  # Illinois: the other end has stayed twice, weaken it
-                side = 1
-            elif f < 0.0:
-                b, f_b = p, f
-                if side < 0 and f_a is not None:
-                    f_a *= 0.5
-                side = -1
-            else:
-                break
-            if df < 0.0:
-                step = -f / df
-                if abs(f) <= JUNCTION_RTOL * size or abs(step) <= JUNCTION_ATOL:
-                    p += step
-                    break
-                if a < p + step < b:
-                    p += step
-                    step = 0.0
-                    continue
-                step = 0.0
-            # Newton unusable (a flat spot: choked valve, hoses on the Re = 2300 plateau, or a
-            # step out of the bracket): regula falsi on the bracket, Illinois-weighted; an end
-            # not evaluated yet is evaluated first.
-            if b - a <= 1e-13 * b:
-                break
-            if f_a is None:
-                p = a
-            elif f_b is None:
-                p = b
-            else:
-                p = (a * f_b - b * f_a) / (f_b - f_a)
-                if not a < p < b:
-                    p = 0.5 * (a + b)
-        self.finish_junction(junction, step)
-        return p
-
-    def finish_junction(self, junction, step):
-        """Store a junction's link flows from ``work.tq``: each moved by ``step`` along its
-        slope (the accepted Newton correction, error ~ step^2; 0 for none), then the residual
-        (round-off after a correction) moved onto the largest flow (first one on ties), so
-        that the junction stores exactly nothing."""
-        work = self.work
-        tq, ts = work.tq, work.ts
-        n_hoses = len(junction.hoses)
-        f = 0.0
-        big, where = -1.0, -1
-        for i in range(work.n_terms):
-            q = tq[i] + ts[i] * step if step else tq[i]
-            tq[i] = q
-            f += q
-            a = q if q >= 0.0 else -q
-            if a > big and (i < n_hoses or q != 0.0):
-                big, where = a, i
-        if f != 0.0 and where >= 0:
-            tq[where] -= f
-        i = 0
-        for jh in junction.hoses:
-            work.hq[jh.hose] = tq[i] * jh.sign  # sign +1: junction is end b, a->b is inflow
-            i += 1
-        for v in junction.valves:
-            work.sup[v] = tq[i]
-            work.exh[v] = -tq[i + 1]
-            i += 2
 
 
 def output_names(network):

@@ -6,8 +6,9 @@ hoses with their two ends, each junction with the hoses and valves on it, and th
 their port and sensed corner.  It holds no parameter values, only the few structural choices
 that parameters make (a valve lag adds states, a transport delay adds departures, a radial
 compliance needs the airspring's own iteration).  So one plan serves every parameter set of a
-layout: the interpreter (:class:`~pneumaroll.network.PneumaticNetwork`) and the kernel
-generator (:mod:`pneumaroll.kernel`) both read it, and it keys the cache of generated kernels.
+layout: the network (:class:`~pneumaroll.network.PneumaticNetwork`: sizes, state names, dead
+volumes, constants), the stepper, the kernel generator (:mod:`pneumaroll.kernel`) and the
+tests' reference all read it, and it keys the cache of generated kernels.
 
 Every class is frozen and hashable.
 """
@@ -213,11 +214,6 @@ class NetworkPlan:
     def cap_valves(self):
         """Valves whose port is a capacitive node."""
         return tuple(v.index for v in self.valves if v.port.kind == NodeKind.CAPACITIVE)
-
-    @property
-    def max_junction_terms(self):
-        """Most flows meeting at one junction (hoses, and supply and exhaust per valve)."""
-        return max((len(j.hoses) + 2 * len(j.valves) for j in self.junctions), default=0)
 
     def pressure_slot(self, end):
         """Index of ``end``'s pressure in a list of the capacitive pressures followed by the
