@@ -91,7 +91,8 @@ def format_goals(accuracy):
         for name, e in goals.items():
             met = ("err " if e["error_met"] else "-   ") + ("wall" if e["wall_met"] else "-")
             lines.append(f"{layout:10s} {name:8s} {e['wall_s']:9.3f} {e['cpu_s']:8.3f} "
-                         f"{e['roll_error_rel']:9.2e} {e['goal_error']:7.0e} / {e['goal_wall_s']:4.2f} s "
+                         f"{e['roll_error_rel']:9.2e} {e['goal_error']:7.0e} / "
+                         f"{e['goal_wall_s']:4.2f} s "
                          f"{met:>9s} {e['speedup_vs_1ms']:7.2f} {e['speedup_vs_monolithic']:7.2f}"
                          f"  {e['configuration']}")
     return lines

@@ -163,7 +163,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
         raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(SUSPENSIONS)})")
     if stop_time is not None:
         sc = sc.replace(stop_time=stop_time)
-    configs = [c if isinstance(c, Configuration) else Configuration.parse(c) for c in configurations]
+    configs = [c if isinstance(c, Configuration) else Configuration.parse(c)
+               for c in configurations]
     steps = sorted(float(H) for H in steps)
     if not steps or not configs:
         raise ConvergenceError("a convergence study needs at least one master and one step")
@@ -204,12 +205,13 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
                 best = wall if best is None else min(best, wall)
                 best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
             meta = result.metadata
+            if max_substep is None:
+                max_substep = meta["parameters"]["pneumatics"].get("max_substep")
             point = {"configuration": config.label, "algorithm": config.algorithm,
                      "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
-                     "max_substep_s": max_substep if max_substep is not None else
-                     meta["parameters"]["pneumatics"].get("max_substep"),
-                     "wall_s": best, "cpu_s": best_cpu, "error": roll_error(result, reference) if result.success
-                     else None, "success": result.success, "message": result.message,
+                     "max_substep_s": max_substep, "wall_s": best, "cpu_s": best_cpu,
+                     "error": roll_error(result, reference) if result.success else None,
+                     "success": result.success, "message": result.message,
                      "communication_steps": meta.get("communication_steps",
                                                      int(round(sc.stop_time / H))),
                      "rejected_steps": meta.get("rejected_steps", 0)}
@@ -218,7 +220,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     finally:
         system.free()
     return {"scenario": sc.name, "layout": layout, "stop_time_s": sc.stop_time,
-            "repeat": max(1, int(repeat)), "clock": clock, "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
+            "repeat": max(1, int(repeat)), "clock": clock,
+            "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
             "points": points,
             "best": {f"{e:g}": cheapest(points, e, clock) for e in ERROR_TARGETS},
             "cpu": cpu_info(), "load_average": [load_before, list(os.getloadavg())],
@@ -319,7 +322,8 @@ def _float_list(text):
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise ConvergenceError(f"expected a comma-separated list of numbers, got {text!r}") from None
+        raise ConvergenceError(f"expected a comma-separated list of numbers, got {text!r}") \
+            from None
     if not values or not all(v > 0 for v in values):
         raise ConvergenceError(f"expected positive numbers, got {text!r}")
     return values

@@ -6,7 +6,7 @@
 """
 from __future__ import annotations
 
-import logging
+import dataclasses
 import os
 import platform
 from pathlib import Path
@@ -67,9 +67,28 @@ def versions():
     return out
 
 
+LARGEST_SUBSTEP = 0.01
+"""Largest pneumatic sub-step the masters choose by themselves [s] (see
+:func:`substep_per_exchange`)."""
+
+
+def substep_per_exchange(step, pneumatic_params, pneumatic_start):
+    """One RK4 sub-step of the pneumatic network per communication step, up to 10 ms, unless
+    ``pneumatics.max_substep`` is set: measured with ``pneumaroll convergence`` not to change
+    the roll error (the coupling error dominates, docs/performance.md) at up to half the cost
+    of the FMU's own default of 1 ms.  Returns the parameters and start values to use."""
+    if "max_substep" in pneumatic_start:
+        return pneumatic_params, pneumatic_start
+    substep = min(float(step), LARGEST_SUBSTEP)
+    if substep == pneumatic_params.max_substep:
+        return pneumatic_params, pneumatic_start
+    return (dataclasses.replace(pneumatic_params, max_substep=substep),
+            dict(pneumatic_start, max_substep=substep))
+
+
 def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
-        overrides=None, extrapolation=DEFAULT_EXTRAPOLATION, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
-        progress=None, debug_logging=False, system=None, master_options=None):
+        overrides=None, extrapolation=DEFAULT_EXTRAPOLATION, fmu_dir=None, truck_fmu=None,
+        pneumatics_fmu=None, progress=None, debug_logging=False, system=None, master_options=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -110,6 +129,8 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
     merged.update(overrides or {})
     truck_params, pneu_params, truck_start, pneu_start = resolve(
         suspension, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
+    if pneumatics_fmu is None and ALGORITHMS[algorithm].uses_fmus:
+        pneu_params, pneu_start = substep_per_exchange(scenario.step, pneu_params, pneu_start)
     meta = {"scenario": scenario.name, "scenario_source": scenario.source,
             "suspension": suspension, "algorithm": algorithm, "step": scenario.step,
             "stop_time": scenario.stop_time, "extrapolation": extrapolation,
