@@ -42,7 +42,7 @@ STROKE_SCALE = 0.1
 DEFAULT_TOLERANCE = 3e-4
 """Default tolerance: measured with ``pneumaroll convergence`` (docs/performance.md), it keeps
 the roll error of cornering and s-turn at 1.5e-5 to 3.5e-5 of the peak roll for both layouts,
-a factor of 3 inside the 1e-4 that the default configuration must meet."""
+a factor of 3 inside 1e-4."""
 
 
 class ErrorControlledMaster(CoSimulationMaster):

@@ -179,12 +179,12 @@ SCENARIO_KINDS = {
 """Runners by scenario kind."""
 
 
-DEFAULT_ALGORITHM = "adaptive"
+DEFAULT_ALGORITHM = "jacobi"
 DEFAULT_EXTRAPOLATION = 2
-"""The default master configuration of ``run()``, the CLI and sweeps: the cheapest found by
-``pneumaroll convergence`` to keep the roll error within 1e-4 of the peak on cornering and
-s-turn for both layouts (the error-controlled master at its default tolerance, quadratic
-extrapolation, the scenario's step as the largest step; docs/performance.md)."""
+"""The default master configuration of ``run()``, the CLI and sweeps: with the built-in
+scenarios' steps (5 ms cornering, 10 ms s-turn) the cheapest found by ``pneumaroll
+convergence`` to keep the roll error within 1e-4 of the peak on cornering and s-turn for both
+layouts (docs/performance.md)."""
 
 
 def co_simulation_algorithms():

@@ -94,7 +94,10 @@ def smooth_errors(fmu_dir):
     for order in (1, 2):
         out[order] = []
         for H in (8e-3, 4e-3, 2e-3):
-            r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=order, fmu_dir=fmu_dir)
+            # The pneumatic network's own RK4 sub-step held at 1 ms: the order measured is the
+            # coupling's, not the network integrator's.
+            r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=order, fmu_dir=fmu_dir,
+                    overrides={"pneumatics.max_substep": 1e-3})
             assert r.success, r.message
             out[order].append(np.max(np.abs(r["truck.roll"] - ref)) / peak)
     return out

@@ -62,12 +62,12 @@ def test_summary_agrees_with_values_recomputed_from_csv(cornering_run):
         after = data["time"] >= t_s
         band = 0.05 * np.max(np.abs(data["truck.roll"]))
         assert np.all(np.abs(data["truck.roll"][after] - data["truck.roll"][-1]) <= band)
-    # Provenance: the run used the default configuration (the adaptive master, quadratic
-    # extrapolation, the scenario's step as its largest step).
+    # Provenance: the run used the default configuration (Jacobi, quadratic extrapolation,
+    # the scenario's step of 5 ms).
     settings = summary["settings"]
     assert (settings["scenario"], settings["suspension"], settings["algorithm"], settings["step"],
-            settings["extrapolation"]) == ("cornering", "oe", "adaptive", 0.01, 2)
-    assert (DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION) == ("adaptive", 2)
+            settings["extrapolation"]) == ("cornering", "oe", "jacobi", 0.005, 2)
+    assert (DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION) == ("jacobi", 2)
     assert len(summary["fmus"]["truck"]["sha256"]) == 64
     assert {"pneumaroll", "fmpy", "numpy"} <= set(summary["versions"])
 
