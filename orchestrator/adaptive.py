@@ -93,8 +93,10 @@ class ErrorControlledMaster(CoSimulationMaster):
     # ------------------------------------------------------------------ one attempt
     def _save(self):
         s = self.system
-        truck, pneumatics = self._states or (None, None)  # overwritten in place once allocated
-        self._states = (s.truck.get_state(truck), s.pneumatics.get_state(pneumatics))
+        # pythonfmu 0.7.0 leaks the old state (about 4 kB) when fmi2GetFMUstate overwrites
+        # one in place, as FMI allows: free the previous states and take new ones instead.
+        self._free_states()
+        self._states = (s.truck.get_state(), s.pneumatics.get_state())
         self._saved = (self.F_now, self.F_prev, self.F_prev2, self._times, self.xv,
                        self.y_truck, self.y_pneu)
 

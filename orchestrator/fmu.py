@@ -281,7 +281,8 @@ class FMUInstance:
     # ------------------------------------------------------------------ FMU state
     def get_state(self, state=None):
         """Save the FMU's state (``fmi2GetFMUstate``); pass a state from an earlier call to
-        overwrite it in place instead of allocating a new one."""
+        overwrite it in place instead of allocating a new one (pythonfmu 0.7.0 then leaks the
+        old one: free it and take a new one instead)."""
         state = fmi2FMUstate() if state is None else state
         self._check("fmi2GetFMUstate", self._raw["fmi2GetFMUstate"](self._c, ctypes.byref(state)))
         return state

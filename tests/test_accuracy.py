@@ -224,3 +224,24 @@ def test_convergence_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def _rss_mb():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * 4096 / 2 ** 20
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/proc/self/statm"), reason="Linux only")
+def test_saving_the_state_every_step_does_not_leak(fmu_dir):
+    """The master saves both FMU states before every step; 5,000 saves must not hold on to
+    5,000 states (pythonfmu leaks a state overwritten in place: 40 MB here)."""
+    master = _master(fmu_dir)
+    try:
+        master._save()
+        before = _rss_mb()
+        for _ in range(5000):
+            master._save()
+        assert _rss_mb() - before < 8.0
+    finally:
+        master._free_states()
+        master.system.free()
