@@ -245,3 +245,14 @@ def test_saving_the_state_every_step_does_not_leak(fmu_dir):
     finally:
         master._free_states()
         master.system.free()
+
+
+@pytest.mark.parametrize("scenario", ["cornering", "s-turn"])
+@pytest.mark.parametrize("layout", ["oe", "balanced"])
+def test_default_configuration_is_within_1e4_of_the_reference(scenario, layout, fmu_dir):
+    """What a plain ``pneumaroll run`` computes (no algorithm, step or extrapolation given)
+    is within 1e-4 of the peak roll of the monolithic reference (docs/performance.md)."""
+    ref = run(scenario, layout, algorithm="monolithic")["truck.roll"]
+    result = run(scenario, layout, fmu_dir=fmu_dir)
+    assert result.success, result.message
+    assert np.max(np.abs(result["truck.roll"] - ref)) <= 1e-4 * np.max(np.abs(ref))
