@@ -313,12 +313,12 @@ def cmd_bench(args):
 
 def register(subparsers):
     """Add the ``bench`` subcommand to the ``pneumaroll`` command line."""
-    from .cli import _positive
+    from .arguments import positive
     p = subparsers.add_parser("bench", help="time a coupled run against the FMI-exchange floor")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--scenario", default="cornering", help="vehicle scenario (default cornering)")
-    p.add_argument("--step", type=_positive, default=1e-3, help="communication step H [s] (default 1e-3)")
-    p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
+    p.add_argument("--step", type=positive, default=1e-3, help="communication step H [s] (default 1e-3)")
+    p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
     p.add_argument("--repeat", type=int, default=3,
                    help="repeat each timing, interleaved, keep the fastest (default 3: on a shared "
                         "machine single runs vary by 30 %%)")

@@ -14,6 +14,8 @@ from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
 from pneumaroll.errors import UserError
 
+from .arguments import positive
+
 EXIT_USAGE = 2
 EXIT_FAILED = 1
 
@@ -57,14 +59,6 @@ def _parse_sets(items):
     return out
 
 
-def _positive(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
 
 
 def _master_options(args):
@@ -156,9 +150,9 @@ def build_parser():
     def common(p):
         p.add_argument("--algorithm", default=DEFAULT_ALGORITHM, choices=list(ALGORITHMS),
                        help=f"master or reference (default {DEFAULT_ALGORITHM})")
-        p.add_argument("--step", type=_positive, help="communication step H [s], the largest one "
+        p.add_argument("--step", type=positive, help="communication step H [s], the largest one "
                        "for the adaptive master (default: the scenario's)")
-        p.add_argument("--tolerance", type=_positive,
+        p.add_argument("--tolerance", type=positive,
                        help="tolerance of the adaptive master (default "
                             f"{DEFAULT_TOLERANCE:g}; see docs/performance.md)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
@@ -169,7 +163,7 @@ def build_parser():
     p = sub.add_parser("run", help="run one scenario for one suspension")
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
     p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
-    p.add_argument("--stop-time", type=_positive)
+    p.add_argument("--stop-time", type=positive)
     p.add_argument("--extrapolation", type=int, default=DEFAULT_EXTRAPOLATION, choices=(0, 1, 2),
                    help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
                         f"default {DEFAULT_EXTRAPOLATION})")

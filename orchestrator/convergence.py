@@ -349,7 +349,7 @@ def cmd_convergence(args):
 
 def register(subparsers):
     """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
-    from .cli import _positive
+    from .arguments import positive
     from .run import SUSPENSIONS
     p = subparsers.add_parser("convergence", help="error against wall time of each master "
                                                   "(work-precision diagram)")
@@ -364,7 +364,7 @@ def register(subparsers):
                    help="tolerances of the error-controlled masters")
     p.add_argument("--max-substeps", help="comma-separated values of the pneumatic FMU's "
                                           "max_substep [s] (default: the scenario's)")
-    p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
+    p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
     p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
     p.add_argument("--clock", choices=list(CLOCKS), default="wall",
                    help="cost measure of the diagram and of the cheapest configurations: wall "
