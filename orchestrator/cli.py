@@ -59,8 +59,6 @@ def _parse_sets(items):
     return out
 
 
-
-
 def _master_options(args):
     return {} if args.tolerance is None else {"tolerance": args.tolerance}
 
