@@ -108,20 +108,27 @@ def valve_bench_figure(results, path):
 
 
 def run_figures(result, out_dir):
-    """The plots of a single run (``pneumaroll run``)."""
+    """The plots of a single run (``pneumaroll run``), by the run's scenario kind."""
     from pathlib import Path
-    out_dir = Path(out_dir)
     layout = result.metadata.get("suspension", "balanced")
-    kind = "bump" if result.metadata.get("scenario") == "bump" else "vehicle"
-    if "truck.roll" not in result:
-        if "bench.V" in result:
-            airspring_bench_figure({layout: result}, out_dir / "airspring_bench.png")
-        elif "bench.arm" in result:
-            valve_bench_figure({layout: result}, out_dir / "valve_bench.png")
-        return
-    for stem, paper, panels in (BUMP_FIGURES if kind == "bump" else VEHICLE_FIGURES):
-        overlay({layout: result}, panels, f"{result.metadata.get('scenario', '')}: {paper}",
-                out_dir / f"{stem}.png")
+    RUN_FIGURES[result.metadata.get("scenario_kind", "vehicle")]({layout: result}, Path(out_dir))
+
+
+def _vehicle_run_figures(results, out_dir):
+    result = next(iter(results.values()))
+    name = result.metadata.get("scenario", "")
+    for stem, paper, panels in (BUMP_FIGURES if name == "bump" else VEHICLE_FIGURES):
+        overlay(results, panels, f"{name}: {paper}", out_dir / f"{stem}.png")
+
+
+RUN_FIGURES = {
+    "vehicle": _vehicle_run_figures,
+    "airspring-bench": lambda results, out_dir: airspring_bench_figure(
+        results, out_dir / "airspring_bench.png"),
+    "valve-bench": lambda results, out_dir: valve_bench_figure(
+        results, out_dir / "valve_bench.png"),
+}
+"""The figures ``pneumaroll run`` draws, by scenario kind."""
 
 
 def vehicle_comparison_figures(scenario, results, folder):

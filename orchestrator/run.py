@@ -131,7 +131,8 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
         suspension, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
     if pneumatics_fmu is None and ALGORITHMS[algorithm].uses_fmus:
         pneu_params, pneu_start = substep_per_exchange(scenario.step, pneu_params, pneu_start)
-    meta = {"scenario": scenario.name, "scenario_source": scenario.source,
+    meta = {"scenario": scenario.name, "scenario_kind": scenario.kind,
+            "scenario_source": scenario.source,
             "suspension": suspension, "algorithm": algorithm, "step": scenario.step,
             "stop_time": scenario.stop_time, "extrapolation": extrapolation,
             "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},

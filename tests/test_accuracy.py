@@ -256,3 +256,8 @@ def test_default_configuration_is_within_1e4_of_the_reference(scenario, layout, 
     result = run(scenario, layout, fmu_dir=fmu_dir)
     assert result.success, result.message
     assert np.max(np.abs(result["truck.roll"] - ref)) <= 1e-4 * np.max(np.abs(ref))
+
+
+def test_every_scenario_kind_has_its_figures():
+    from pneumaroll.orchestrator.plots import COMPARISON_FIGURES, RUN_FIGURES
+    assert set(RUN_FIGURES) == set(KINDS) == set(COMPARISON_FIGURES)
