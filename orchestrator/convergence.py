@@ -282,6 +282,7 @@ def work_precision_figure(res, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     from .storage import write_figure
 
@@ -310,6 +311,10 @@ def work_precision_figure(res, path):
     ax.set_ylabel("roll error / peak roll [-]")
     ax.set_title(f"work-precision: {res['scenario']}, {res['layout']} ({res['stop_time_s']:g} s "
                  f"simulated; reference {res['reference']['wall_s']:.2f} s)", fontsize=9)
+    # Plain numbers at 1, 2 and 5 of each decade: the default minor labels overlap.
+    plain = FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "125" else "")
+    ax.xaxis.set_major_formatter(plain)
+    ax.xaxis.set_minor_formatter(plain)
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
