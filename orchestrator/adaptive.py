@@ -142,6 +142,10 @@ class ErrorControlledMaster(CoSimulationMaster):
 
     # ------------------------------------------------------------------ the run
     def initialise(self):
+        for inst in (self.system.truck, self.system.pneumatics):
+            if not inst.md.coSimulation.canGetAndSetFMUstate:
+                raise MasterError(f"the adaptive master rolls steps back, and {inst.path.name} "
+                                  "cannot get and set its state (canGetAndSetFMUstate)")
         super().initialise()
         self._times = (0.0,)
         self.F_scale = max(max(abs(f) for f in self.F_now), 1.0)
