@@ -330,3 +330,39 @@ def test_fast_result_writer_is_byte_identical_to_fmpy(tmp_path):
     storage.write_csv(tmp_path / "ref.csv", result)
     write_result_csv(tmp_path / "fast.csv", result)
     assert (tmp_path / "fast.csv").read_bytes() == (tmp_path / "ref.csv").read_bytes()
+
+
+def test_tolerance_is_an_option_of_the_adaptive_master_only(tmp_path):
+    adaptive = load_spec(write_spec(tmp_path, 'algorithm = "adaptive"\ntolerance = 1e-3\n',
+                                    name="a.toml"))
+    assert adaptive.master_options == {"tolerance": 1e-3}
+    plain = load_spec(write_spec(tmp_path, 'algorithm = "adaptive"\n', name="b.toml"))
+    assert plain.master_options == {}
+    # The tolerance determines the result, so it is part of the case identity.
+    assert {c.id for c in adaptive.cases}.isdisjoint(c.id for c in plain.cases)
+    for algorithm in ("jacobi", "monolithic"):
+        path = write_spec(tmp_path, f'algorithm = "{algorithm}"\ntolerance = 1e-3\n',
+                          name=f"{algorithm}.toml")
+        with pytest.raises(SweepError) as info:
+            load_spec(path)
+        assert f"{path}: tolerance" in str(info.value) and "adaptive" in str(info.value)
+
+
+def test_adaptive_sweep_uses_its_tolerance(tmp_path, client, fmu_dir):
+    """The tolerance reaches the workers: each case equals a single run with it, and the two
+    tolerances give different results."""
+    import numpy as np
+
+    from pneumaroll.orchestrator.run import run
+    from pneumaroll.units import DEG
+    peaks = {}
+    for tol in (1e-2, 1e-5):
+        spec = load_spec(write_spec(tmp_path, f'algorithm = "adaptive"\ntolerance = {tol}\n',
+                                    name=f"t{tol}.toml", suspensions=["oe"]))
+        df = read_table(run_sweep(spec, tmp_path / f"sweep-{tol}", client=client,
+                                  progress=False, plots=False)["table"])
+        single = run("cornering", "oe", algorithm="adaptive", step=0.002, stop_time=2.5,
+                     master_options={"tolerance": tol}, fmu_dir=fmu_dir)
+        peaks[tol] = float(df["peak_roll_deg"].iloc[0])
+        assert peaks[tol] == pytest.approx(np.max(np.abs(single["truck.roll"])) / DEG, rel=1e-12)
+    assert peaks[1e-2] != peaks[1e-5]

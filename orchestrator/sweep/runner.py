@@ -234,7 +234,8 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
     """Submit the cases and record each as it completes; returns status counts."""
     from distributed import as_completed
     settings = {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
-                "extrapolation": spec.extrapolation, "time_limit": spec.time_limit}
+                "extrapolation": spec.extrapolation, "time_limit": spec.time_limit,
+                "master_options": spec.master_options}
     # The scenario travels with each task (a few hundred bytes): scattered data would be lost
     # with the workers holding it, and workers need no scenario files.
     scenario = spec.scenario

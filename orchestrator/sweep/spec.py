@@ -5,6 +5,7 @@ A spec names a scenario, the layouts and the parameters to vary by dotted name::
     scenario = "cornering"              # built-in name or scenario file
     suspensions = ["oe", "balanced"]    # default: both
     algorithm = "jacobi"                # default: runners.DEFAULT_ALGORITHM
+    tolerance = 1e-4                    # the adaptive master's (default: its own)
     step = 0.001                        # default: the scenario's
     stop_time = 15.0                    # default: the scenario's
     time_limit = 600                    # per case, wall seconds (default 1800)
@@ -62,7 +63,7 @@ class SweepError(UserError):
 
 
 TOP_KEYS = ("scenario", "suspensions", "algorithm", "step", "stop_time", "extrapolation",
-            "time_limit", "figures", "fixed", "parameters", "cases", "random", "description")
+            "tolerance", "time_limit", "figures", "fixed", "parameters", "cases", "random", "description")
 DEFAULT_FIGURES = ("peak_roll_deg", "roll_settling_time_s")
 DEFAULT_TIME_LIMIT = 1800.0
 
@@ -122,6 +123,7 @@ class SweepSpec:
     figures: tuple
     swept: tuple
     cases: list = field(default_factory=list)
+    master_options: dict = field(default_factory=dict)
 
     def describe(self):
         """A JSON-able record for the manifest."""
@@ -129,7 +131,8 @@ class SweepSpec:
                 "scenario": self.scenario.name, "suspensions": list(self.suspensions),
                 "algorithm": self.algorithm, "step": self.step, "stop_time": self.stop_time,
                 "extrapolation": self.extrapolation, "time_limit_s": self.time_limit,
-                "figures": list(self.figures), "swept": list(self.swept), "n_cases": len(self.cases)}
+                "figures": list(self.figures), "swept": list(self.swept), "n_cases": len(self.cases),
+                "master_options": dict(self.master_options)}
 
 
 def _err(where, message):
@@ -319,6 +322,19 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     if extrapolation not in EXTRAPOLATION_ORDERS:
         raise _err(f"{where}: extrapolation",
                    f"must be one of {', '.join(map(str, EXTRAPOLATION_ORDERS))}")
+    master_options = {}
+    if "tolerance" in doc:
+        runner = ALGORITHMS[algorithm]
+        if "tolerance" not in getattr(runner, "options", ()):
+            raise _err(f"{where}: tolerance", f"the {algorithm} algorithm has no tolerance "
+                       "(the adaptive master has)")
+        try:
+            tolerance = quantity(doc["tolerance"], "tolerance")
+        except QuantityError as exc:
+            raise _err(f"{where}: tolerance", str(exc)) from None
+        if not tolerance > 0:
+            raise _err(f"{where}: tolerance", "must be > 0")
+        master_options["tolerance"] = tolerance
     figures = tuple(doc.get("figures", DEFAULT_FIGURES))
     known = key_figure_names()
     for f in figures:
@@ -358,6 +374,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     swept = tuple(dict.fromkeys(k for p in points for k in p))
     settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
                 "extrapolation": extrapolation}
+    settings.update(master_options)  # only when given: the ids of other sweeps stay as they were
     cases, seen = [], set()
     for point in points:
         params = {**fixed, **point}
@@ -371,4 +388,4 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     return SweepSpec(source=source, text=text, raw=doc, scenario=scenario,
                      suspensions=tuple(suspensions), algorithm=algorithm, step=step,
                      stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
-                     figures=figures, swept=swept, cases=cases)
+                     figures=figures, swept=swept, cases=cases, master_options=master_options)

@@ -175,7 +175,8 @@ def run_case(case, scenario, settings, fmus):
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.suspension,
                          algorithm=settings["algorithm"], step=settings["step"],
                          stop_time=settings["stop_time"], overrides=case.overrides(),
-                         extrapolation=settings["extrapolation"], progress=progress, system=system)
+                         extrapolation=settings["extrapolation"], progress=progress, system=system,
+                         master_options=settings.get("master_options"))
             if system is not None:
                 checkin(fmus["truck"], fmus["pneumatics"], system)
                 system = None
