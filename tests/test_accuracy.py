@@ -261,3 +261,16 @@ def test_default_configuration_is_within_1e4_of_the_reference(scenario, layout, 
 def test_every_scenario_kind_has_its_figures():
     from pneumaroll.orchestrator.plots import COMPARISON_FIGURES, RUN_FIGURES
     assert set(RUN_FIGURES) == set(KINDS) == set(COMPARISON_FIGURES)
+
+
+def test_adaptive_master_refuses_fmus_that_cannot_roll_back(tmp_path, fmus, fmu_dir):
+    """The bench's floor FMUs have the real interface but cannot get and set their state:
+    the adaptive master says so (failure as data), a fixed-step master runs them."""
+    from pneumaroll.orchestrator.floor import build_floor_fmu
+    truck = build_floor_fmu("truck", fmus["TruckMultibody"], tmp_path)
+    pneu = build_floor_fmu("oe", fmus["PneumaticSuspensionOE"], tmp_path)
+    kwargs = dict(stop_time=0.05, truck_fmu=truck, pneumatics_fmu=pneu)
+    refused = run("cornering", "oe", algorithm="adaptive", step=0.01, **kwargs)
+    assert not refused.success
+    assert "cannot get and set its state" in refused.message and truck.name in refused.message
+    assert run("cornering", "oe", algorithm="jacobi", **kwargs).success
