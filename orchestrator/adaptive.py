@@ -69,8 +69,7 @@ class ErrorControlledMaster(CoSimulationMaster):
 
     def __init__(self, system, scenario, step, extrapolation=2, truck_parameters=None,
                  pneumatic_parameters=None, stop_time=None, progress=None,
-                 tolerance=DEFAULT_TOLERANCE,
-                 levels=6):
+                 tolerance=DEFAULT_TOLERANCE, levels=6):
         super().__init__(system, scenario, step, extrapolation, truck_parameters,
                          pneumatic_parameters, stop_time, progress)
         if not (tolerance > 0 and math.isfinite(tolerance)):
