@@ -42,7 +42,7 @@ STROKE_SCALE = 0.1
 DEFAULT_TOLERANCE = 3e-4
 """Default tolerance: measured with ``pneumaroll convergence`` (docs/performance.md), it keeps
 the roll error of cornering and s-turn at 1.5e-5 to 3.5e-5 of the peak roll for both layouts,
-a factor of 3 inside the 1e-4 that the default configuration must meet."""
+a factor of 3 inside 1e-4."""
 
 
 class ErrorControlledMaster(CoSimulationMaster):
@@ -92,8 +92,10 @@ class ErrorControlledMaster(CoSimulationMaster):
     # ------------------------------------------------------------------ one attempt
     def _save(self):
         s = self.system
-        truck, pneumatics = self._states or (None, None)  # overwritten in place once allocated
-        self._states = (s.truck.get_state(truck), s.pneumatics.get_state(pneumatics))
+        # pythonfmu 0.7.0 leaks the old state (about 4 kB) when fmi2GetFMUstate overwrites
+        # one in place, as FMI allows: free the previous states and take new ones instead.
+        self._free_states()
+        self._states = (s.truck.get_state(), s.pneumatics.get_state())
         self._saved = (self.F_now, self.F_prev, self.F_prev2, self._times, self.xv,
                        self.y_truck, self.y_pneu)
 
@@ -139,6 +141,10 @@ class ErrorControlledMaster(CoSimulationMaster):
 
     # ------------------------------------------------------------------ the run
     def initialise(self):
+        for inst in (self.system.truck, self.system.pneumatics):
+            if not inst.md.coSimulation.canGetAndSetFMUstate:
+                raise MasterError(f"the adaptive master rolls steps back, and {inst.path.name} "
+                                  "cannot get and set its state (canGetAndSetFMUstate)")
         super().initialise()
         self._times = (0.0,)
         self.F_scale = max(max(abs(f) for f in self.F_now), 1.0)

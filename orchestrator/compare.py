@@ -246,13 +246,5 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
                       log, guard, output_interval, master_options, exchange, plots).run_all()
 
 
-BENCH_FIGURES = {"airspring-bench": ("fig06_airspring_bench", plots.airspring_bench_figure),
-                 "valve-bench": ("fig08_valve_bench", plots.valve_bench_figure)}
-
-
 def _figures(scenario, results, folder, options):
-    if scenario.kind in BENCH_FIGURES:
-        stem, draw = BENCH_FIGURES[scenario.kind]
-        draw(results, options.path(folder, stem), options)
-    else:
-        plots.time_figures(results, folder, options, scenario)
+    plots.COMPARISON_FIGURES[scenario.kind](results, folder, options, scenario)

@@ -164,7 +164,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
         raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(SUSPENSIONS)})")
     if stop_time is not None:
         sc = sc.replace(stop_time=stop_time)
-    configs = [c if isinstance(c, Configuration) else Configuration.parse(c) for c in configurations]
+    configs = [c if isinstance(c, Configuration) else Configuration.parse(c)
+               for c in configurations]
     steps = sorted(float(H) for H in steps)
     if not steps or not configs:
         raise ConvergenceError("a convergence study needs at least one master and one step")
@@ -205,12 +206,13 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
                 best = wall if best is None else min(best, wall)
                 best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
             meta = result.metadata
+            if max_substep is None:
+                max_substep = meta["parameters"]["pneumatics"].get("max_substep")
             point = {"configuration": config.label, "algorithm": config.algorithm,
                      "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
-                     "max_substep_s": max_substep if max_substep is not None else
-                     meta["parameters"]["pneumatics"].get("max_substep"),
-                     "wall_s": best, "cpu_s": best_cpu, "error": roll_error(result, reference) if result.success
-                     else None, "success": result.success, "message": result.message,
+                     "max_substep_s": max_substep, "wall_s": best, "cpu_s": best_cpu,
+                     "error": roll_error(result, reference) if result.success else None,
+                     "success": result.success, "message": result.message,
                      "communication_steps": meta.get("communication_steps",
                                                      int(round(sc.stop_time / H))),
                      "rejected_steps": meta.get("rejected_steps", 0)}
@@ -219,7 +221,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     finally:
         system.free()
     return {"scenario": sc.name, "layout": layout, "stop_time_s": sc.stop_time,
-            "repeat": max(1, int(repeat)), "clock": clock, "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
+            "repeat": max(1, int(repeat)), "clock": clock,
+            "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
             "points": points,
             "best": {f"{e:g}": cheapest(points, e, clock) for e in ERROR_TARGETS},
             "cpu": cpu_info(), "load_average": [load_before, list(os.getloadavg())],
@@ -280,6 +283,7 @@ def work_precision_figure(res, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     from .storage import write_figure
 
@@ -308,6 +312,10 @@ def work_precision_figure(res, path):
     ax.set_ylabel("roll error / peak roll [-]")
     ax.set_title(f"work-precision: {res['scenario']}, {res['layout']} ({res['stop_time_s']:g} s "
                  f"simulated; reference {res['reference']['wall_s']:.2f} s)", fontsize=9)
+    # Plain numbers at 1, 2 and 5 of each decade: the default minor labels overlap.
+    plain = FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "125" else "")
+    ax.xaxis.set_major_formatter(plain)
+    ax.xaxis.set_minor_formatter(plain)
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -320,7 +328,8 @@ def _float_list(text):
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise ConvergenceError(f"expected a comma-separated list of numbers, got {text!r}") from None
+        raise ConvergenceError(f"expected a comma-separated list of numbers, got {text!r}") \
+            from None
     if not values or not all(v > 0 for v in values):
         raise ConvergenceError(f"expected positive numbers, got {text!r}")
     return values
@@ -346,7 +355,7 @@ def cmd_convergence(args):
 
 def register(subparsers):
     """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
-    from .argtypes import positive as _positive
+    from .argtypes import positive
     from .run import SUSPENSIONS
     p = subparsers.add_parser("convergence", help="error against wall time of each master "
                                                   "(work-precision diagram)")
@@ -361,7 +370,7 @@ def register(subparsers):
                    help="tolerances of the error-controlled masters")
     p.add_argument("--max-substeps", help="comma-separated values of the pneumatic FMU's "
                                           "max_substep [s] (default: the scenario's)")
-    p.add_argument("--stop-time", type=_positive, help="run length [s] (default: the scenario's)")
+    p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
     p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
     p.add_argument("--clock", choices=list(CLOCKS), default="wall",
                    help="cost measure of the diagram and of the cheapest configurations: wall "

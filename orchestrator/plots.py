@@ -236,19 +236,33 @@ def valve_bench_figure(results, path, options=None):
     return path
 
 
-BENCH_FIGURES = {"bench.V": ("airspring_bench", airspring_bench_figure),
-                 "bench.arm": ("valve_bench", valve_bench_figure)}
-"""Bench figures of ``pneumaroll run``, keyed by the signal that identifies the bench."""
+def _bench(stem, draw):
+    """A figure set of one bench figure named ``stem``."""
+    def figures(results, folder, options, scenario=None):
+        return [draw(results, options.path(folder, stem), options)]
+    return figures
+
+
+RUN_FIGURES = {
+    "vehicle": time_figures,
+    "airspring-bench": _bench("airspring_bench", airspring_bench_figure),
+    "valve-bench": _bench("valve_bench", valve_bench_figure),
+}
+"""The figures ``pneumaroll run`` draws, by scenario kind:
+``figures(results, folder, options, scenario)`` returns the paths written."""
+
+COMPARISON_FIGURES = dict(
+    RUN_FIGURES,
+    **{"airspring-bench": _bench("fig06_airspring_bench", airspring_bench_figure),
+       "valve-bench": _bench("fig08_valve_bench", valve_bench_figure)})
+"""The figures ``pneumaroll compare`` draws (OE against balanced), by scenario kind; the
+bench figures are named after the paper's figures."""
 
 
 def run_figures(result, out_dir, options=None, scenario=None):
     """The figures of a single run (``pneumaroll run``); returns the paths written."""
     options = options or style.FigureOptions()
-    out_dir = Path(out_dir)
     layout = result.metadata.get("suspension", "balanced")
-    if "truck.roll" not in result:
-        for signal, (stem, draw) in BENCH_FIGURES.items():
-            if signal in result:
-                return [draw({layout: result}, options.path(out_dir, stem), options)]
-        return []
-    return time_figures({layout: result}, out_dir, options, scenario or _scenario_of(result))
+    scenario = scenario or _scenario_of(result)
+    kind = scenario.kind if scenario is not None else result.metadata.get("scenario_kind", "vehicle")
+    return RUN_FIGURES[kind]({layout: result}, Path(out_dir), options, scenario)

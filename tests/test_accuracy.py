@@ -95,7 +95,10 @@ def smooth_errors(fmu_dir):
     for order in (1, 2):
         out[order] = []
         for H in (8e-3, 4e-3, 2e-3):
-            r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=order, fmu_dir=fmu_dir)
+            # The pneumatic network's own RK4 sub-step held at 1 ms: the order measured is the
+            # coupling's, not the network integrator's.
+            r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=order, fmu_dir=fmu_dir,
+                    overrides={"pneumatics.max_substep": 1e-3})
             assert r.success, r.message
             out[order].append(np.max(np.abs(r["truck.roll"] - ref)) / peak)
     return out
@@ -222,3 +225,53 @@ def test_convergence_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def _rss_mb():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * 4096 / 2 ** 20
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/proc/self/statm"), reason="Linux only")
+def test_saving_the_state_every_step_does_not_leak(fmu_dir):
+    """The master saves both FMU states before every step; 5,000 saves must not hold on to
+    5,000 states (pythonfmu leaks a state overwritten in place: 40 MB here)."""
+    master = _master(fmu_dir)
+    try:
+        master._save()
+        before = _rss_mb()
+        for _ in range(5000):
+            master._save()
+        assert _rss_mb() - before < 8.0
+    finally:
+        master._free_states()
+        master.system.free()
+
+
+@pytest.mark.parametrize("scenario", ["cornering", "s-turn"])
+@pytest.mark.parametrize("layout", ["oe", "balanced"])
+def test_default_configuration_is_within_1e4_of_the_reference(scenario, layout, fmu_dir):
+    """What a plain ``pneumaroll run`` computes (no algorithm, step or extrapolation given)
+    is within 1e-4 of the peak roll of the monolithic reference (docs/performance.md)."""
+    ref = run(scenario, layout, algorithm="monolithic")["truck.roll"]
+    result = run(scenario, layout, fmu_dir=fmu_dir)
+    assert result.success, result.message
+    assert np.max(np.abs(result["truck.roll"] - ref)) <= 1e-4 * np.max(np.abs(ref))
+
+
+def test_every_scenario_kind_has_its_figures():
+    from pneumaroll.orchestrator.plots import COMPARISON_FIGURES, RUN_FIGURES
+    assert set(RUN_FIGURES) == set(KINDS) == set(COMPARISON_FIGURES)
+
+
+def test_adaptive_master_refuses_fmus_that_cannot_roll_back(tmp_path, fmus, fmu_dir):
+    """The bench's floor FMUs have the real interface but cannot get and set their state:
+    the adaptive master says so (failure as data), a fixed-step master runs them."""
+    from pneumaroll.orchestrator.floor import build_floor_fmu
+    truck = build_floor_fmu("truck", fmus["TruckMultibody"], tmp_path)
+    pneu = build_floor_fmu("oe", fmus["PneumaticSuspensionOE"], tmp_path)
+    kwargs = dict(stop_time=0.05, truck_fmu=truck, pneumatics_fmu=pneu)
+    refused = run("cornering", "oe", algorithm="adaptive", step=0.01, **kwargs)
+    assert not refused.success
+    assert "cannot get and set its state" in refused.message and truck.name in refused.message
+    assert run("cornering", "oe", algorithm="jacobi", **kwargs).success

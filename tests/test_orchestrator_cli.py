@@ -60,12 +60,12 @@ def test_summary_agrees_with_values_recomputed_from_csv(cornering_run):
     # Settling: OE roll is still creeping at 15 s, so the figure is undetermined, with a reason.
     assert summary["roll_settling_time_s"] is None
     assert "run at least" in summary["undetermined"]["roll_settling_time_s"]
-    # Provenance: the run used the default configuration (the adaptive master, quadratic
-    # extrapolation, the scenario's step as its largest step).
+    # Provenance: the run used the default configuration (Jacobi, quadratic extrapolation,
+    # the scenario's step of 5 ms).
     settings = summary["settings"]
     assert (settings["scenario"], settings["suspension"], settings["algorithm"], settings["step"],
-            settings["extrapolation"]) == ("cornering", "oe", "adaptive", 0.01, 2)
-    assert (DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION) == ("adaptive", 2)
+            settings["extrapolation"]) == ("cornering", "oe", "jacobi", 0.005, 2)
+    assert (DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION) == ("jacobi", 2)
     assert len(summary["fmus"]["truck"]["sha256"]) == 64
     assert {"pneumaroll", "fmpy", "numpy"} <= set(summary["versions"])
 

@@ -179,7 +179,8 @@ def run_case(case, scenario, settings, fmus):
                          stop_time=settings["stop_time"], overrides=case.overrides(),
                          extrapolation=(None if settings["algorithm"] == "monolithic"
                                         else settings["extrapolation"]),
-                         progress=progress, system=system)
+                         progress=progress, system=system,
+                         master_options=settings.get("master_options"))
             if system is not None:
                 checkin(fmus["truck"], fmus["pneumatics"], system)
                 system = None
