@@ -106,7 +106,8 @@ def source_files():
     """Every file that decides what an FMU holds: the physics, and the modules and slave
     template of this folder (the FMI glue it bundles, and the build, bytecode and archive code
     that make the FMU), and the sources of the native binary."""
-    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE] + native_sources()
+    native = [HERE / "native" / path.name for path in native_sources()]
+    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE] + native
 
 
 def source_hash():

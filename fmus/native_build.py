@@ -19,6 +19,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from .pe_stamp import without_timestamps
+
 NATIVE_DIR = Path(__file__).resolve().parent / "native"
 C_SOURCES = ("fmi2_cs.c", "python_loader.c", "state_machine.c")
 HEADERS = ("python_api.h", "state_machine.h")
@@ -107,7 +109,9 @@ def compile_all(platforms=tuple(TARGETS)):
             log, _ = proc.communicate()
             if proc.returncode != 0 or not output.is_file():
                 raise NativeBuildError(f"compiling the {platform} FMU binary failed:\n{log.strip()}")
-            binaries[platform] = output.read_bytes()
+            data = output.read_bytes()
+            # zig's PE linker stamps the build time into the DLL: zeroed, so builds repeat.
+            binaries[platform] = without_timestamps(data) if output.suffix == ".dll" else data
     _compiled[key] = binaries
     return binaries
 

@@ -203,7 +203,7 @@ class ErrorControlledMaster(CoSimulationMaster):
         finally:
             self._free_states()
             self.H = self.H_max
-        return self._result(rows, n_rows, t, residual, tolerance=self.tolerance,
+        return self._result(rows, self.n_rows, t, residual, tolerance=self.tolerance,
                             communication_steps=self.accepted, rejected_steps=self.rejected,
                             forced_steps=self.forced, smallest_step=self.tick)
 

@@ -159,7 +159,7 @@ def cmd_run_package(args):
 def cmd_export_ssp(args):
     from .ssp.export import export_ssp
     out = export_ssp(args.scenario, args.suspension, args.out, overrides=_parse_sets(args.set),
-                     fmu_dir=args.fmu_dir)
+                     fmu_dir=args.fmu_dir, step=args.step)
     print(f"{out}: {args.scenario} with the {args.suspension} layout as an SSP 1.0 package")
     return 0
 
@@ -170,7 +170,8 @@ def cmd_compare(args):
         algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
         overrides=_parse_sets(args.set), master_options=_master_options(args),
         fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet),
-        exchange=args.exchange, plots=figure_options(args)), time_limit=args.time_limit)
+        exchange=args.exchange, plots=figure_options(args), extrapolation=args.extrapolation),
+        time_limit=args.time_limit)
     print(f"report: {out['report']}")
     for note in out["notes"]:
         print(f"  {note}")
@@ -218,6 +219,9 @@ def build_parser():
                        help="read the pneumatic forces after setting the new compressions "
                             "(consistent, default) or right after the step as generic masters "
                             "do (standard)")
+        p.add_argument("--extrapolation", type=int, default=None, choices=(0, 1, 2),
+                       help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
+                            f"default {DEFAULT_EXTRAPOLATION})")
         add_figure_options(p)
 
     p = sub.add_parser("run", help="run one scenario for one suspension")
@@ -226,9 +230,6 @@ def build_parser():
     p.add_argument("--suspension", choices=list(SUSPENSIONS),
                    help="pneumatic layout (required unless the scenario is an .ssp package)")
     p.add_argument("--stop-time", type=positive)
-    p.add_argument("--extrapolation", type=int, default=None, choices=(0, 1, 2),
-                   help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
-                        f"default {DEFAULT_EXTRAPOLATION})")
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
@@ -242,7 +243,10 @@ def build_parser():
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter override by dotted name, written into the package's "
                         "parameter set (repeatable)")
-    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    p.add_argument("--step", type=positive, default=1e-3,
+                   help="the package's fixed communication step [s] for generic masters, which "
+                        "hold their inputs (default 0.001)")
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache)")
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.set_defaults(func=cmd_export_ssp)
 

@@ -123,7 +123,7 @@ class Comparison:
 
     def __init__(self, scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
                  fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-                 master_options=None, exchange="consistent", plots=True):
+                 master_options=None, exchange="consistent", plots=True, extrapolation=None):
         self.names = list(scenarios)
         self.sources = _sources(self.names)  # bad names refused before any run
         self.scenarios = [scenario for scenario, _ in self.sources]
@@ -131,6 +131,7 @@ class Comparison:
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
         self.output_interval, self.master_options = output_interval, master_options
         self.exchange, self.options = exchange, options_from(plots)
+        self.extrapolation = extrapolation
         self.progress_factory, self.log, self.guard = progress_factory, log, guard
         self.summaries, self.judged = {}, {}
         self.stopped = None  # (status, message) once a run was interrupted or timed out
@@ -167,6 +168,7 @@ class Comparison:
                         from .ssp.runner import run_package
                         result = run_package(packages[layout], exchange=self.exchange,
                                              algorithm=self.algorithm, step=self.step,
+                                             extrapolation=self.extrapolation,
                                              overrides=self.overrides, progress=update)
                     else:
                         vehicle = scenario.kind == "vehicle"  # a bench has no step or output grid
@@ -176,6 +178,7 @@ class Comparison:
                                      guard=self.guard,
                                      output_interval=self.output_interval if vehicle else None,
                                      master_options=self.master_options, exchange=self.exchange,
+                                     extrapolation=self.extrapolation if vehicle else None,
                                      progress=update)
                 except StopRequested as exc:
                     result = empty_result(exc.status, str(exc))
@@ -225,13 +228,13 @@ class Comparison:
 
 def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
             fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-            master_options=None, exchange="consistent", plots=True):
+            master_options=None, exchange="consistent", plots=True, extrapolation=None):
     """Run both layouts on each scenario; write figures, table and ``report.md``.
 
     ``scenarios`` are names, scenario files, or SSP packages (``.ssp``, a pair per scenario:
     one per layout); ``exchange`` is the masters' exchange order.
 
-    ``algorithm``, ``step``, ``overrides`` and ``master_options`` are passed to
+    ``algorithm``, ``step``, ``extrapolation``, ``overrides`` and ``master_options`` are passed to
     :func:`.run.run` for every run; ``plots`` is a bool or a
     :class:`~.figure_style.FigureOptions` (format, dpi).
 
@@ -243,7 +246,8 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
         ``timeout`` when the comparison was cut short).
     """
     return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
-                      log, guard, output_interval, master_options, exchange, plots).run_all()
+                      log, guard, output_interval, master_options, exchange, plots,
+                      extrapolation).run_all()
 
 
 def _figures(scenario, results, folder, options):

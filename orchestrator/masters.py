@@ -222,7 +222,9 @@ class CoSimulationMaster:
         except MasterError as exc:
             self.status = getattr(exc, "status", "failed")
             self.message = str(exc)
-        return self._result(rows, n_rows, t, residual)
+        # self.n_rows, not the loop's count: a stop raised from the progress callback of the
+        # last recorded row leaves the loop before it counts that row.
+        return self._result(rows, self.n_rows, t, residual)
 
     # ------------------------------------------------------------------ recording
     # The rows live on the instance (``_rows``, ``n_rows``, ``t_recorded``, ``residual``) so

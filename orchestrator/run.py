@@ -74,7 +74,9 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
         return scenario.replace(stop_time=stop_time or scenario.stop_time)
     stop_time = stop_time or scenario.stop_time
     step = step or scenario.step
-    if algorithm == "monolithic":
+    if ALGORITHMS[algorithm].controls_step:
+        # The monolithic reference and the adaptive master choose their own steps: the output
+        # grid is the requested one (the adaptive master checks that its largest step fits it).
         interval = output_interval or scenario.output_interval
         check_step(interval, stop_time, "output interval")
     else:

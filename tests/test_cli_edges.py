@@ -128,7 +128,9 @@ def test_scenario_file_error_is_one_cli_line(tmp_path, capsys):
 
 @pytest.mark.parametrize("overrides, a_y", [
     ({"pneumatics.hose_diameter": 0.5, "truck.r_phi": 3.0}, -0.15),
-    ({"pneumatics.V0": 1e-4}, -0.9),
+    # 1 ms sub-steps: with one sub-step per 5 ms exchange a 0.1 L spring is already unstable
+    # at rest (a discard at 0.34 s, named the same way); here the manoeuvre must break it.
+    ({"pneumatics.V0": 1e-4, "pneumatics.max_substep": 1e-3}, -0.9),
 ])
 def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir, overrides, a_y):
     # A 0.5 m hose with a 3 m roll arm, or a tiny spring volume at 0.9 g: the explicit sub-steps
@@ -140,7 +142,7 @@ def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir, overrides,
     assert not result.success
     assert "discard" in result.message and "air mass or volume negative" in result.message
     assert "TypeError" not in result.message and "complex'" not in result.message
-    assert 2.0 < result.metadata["failed_at"] < 3.0
+    assert 2.0 <= result.metadata["failed_at"] < 3.0  # during the manoeuvre (it starts at 2 s)
 
 
 def test_a_bench_refuses_coupling_options(capsys):

@@ -348,8 +348,9 @@ def test_time_limit_ends_a_slow_run_between_steps(tmp_path, fmu_dir, hanging_fmu
 
 def test_time_limit_of_compare(tmp_path, fmu_dir):
     out = tmp_path / "cmp"
+    # At a 1 ms step the 60 s cornering takes several seconds: the limit falls inside its first run.
     proc = cli("compare", "cornering", "s-turn", "--fmu-dir", fmu_dir, "--out", str(out), "--quiet",
-               "--time-limit", "1", env=env_with(tmp_path))
+               "--step", "0.001", "--time-limit", "1", env=env_with(tmp_path))
     assert proc.returncode == 2, proc.stderr
     assert "exceeded the time limit of 1 s" in proc.stderr
     assert "Incomplete (timeout)" in (out / "report.md").read_text()
@@ -599,8 +600,8 @@ def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     assert first.returncode == 0, first.stderr
     cache = tmp_path / "cache" / "pneumaroll" / "fmus" / source_hash()
     assert str(cache) in one_line(first) and "building the FMUs" in first.stderr
-    assert sorted(p.name for p in cache.glob("*.fmu")) == [
-        "PneumaticSuspensionBalanced.fmu", "PneumaticSuspensionOE.fmu", "TruckMultibody.fmu"]
+    from pneumaroll.fmus.build import FMUS
+    assert sorted(p.name for p in cache.glob("*.fmu")) == sorted(f"{name}.fmu" for name in FMUS)
     second = cli("run", "static", "--suspension", "balanced", "--stop-time", "1",
                  "--out", str(tmp_path / "b"), "--quiet", env=env, cwd=tmp_path)
     assert second.returncode == 0 and second.stderr == ""

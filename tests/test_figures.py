@@ -235,11 +235,9 @@ def test_reference_titled_as_reference(cornering, reference):
 @pytest.mark.parametrize("scenario, stem", [("airspring-bench", "fig06_airspring_bench"),
                                             ("valve-bench", "fig08_valve_bench")])
 def test_bench_figures(tmp_path, captured, scenario, stem):
-    from pneumaroll.orchestrator.compare import BENCH_FIGURES
     results = {lay: run(scenario, lay) for lay in ("oe", "balanced")}
-    name, draw = BENCH_FIGURES[scenario]
-    assert name == stem
-    draw(results, tmp_path / f"{stem}.png", FigureOptions(dpi=30))
+    paths = plots.COMPARISON_FIGURES[scenario](results, tmp_path, FigureOptions(dpi=30))
+    assert [p.name for p in paths] == [f"{stem}.png"]
     (_, fig), = captured
     styles = check_figure(fig)
     assert set(styles) == {"OE", "balanced"}
@@ -309,7 +307,7 @@ def _sweep_frame():
 
 
 def test_sweep_figures(tmp_path, captured):
-    spec = from_dict({"scenario": "cornering", "fixed": {"truck.r_phi": 1.2},
+    spec = from_dict({"scenario": "cornering", "step": 0.001, "fixed": {"truck.r_phi": 1.2},
                       "parameters": {"pneumatics.hose_diameter": [0.004, 0.006, 0.008],
                                      "pneumatics.dead_band": [0.002, 0.004]}}, source="hoses.toml")
     paths = sweep_plots.sweep_figures(_sweep_frame(), list(spec.swept), ["peak_roll_deg"], tmp_path,

@@ -131,7 +131,7 @@ def test_package_follows_the_profile_and_validates(packages):
                         "[@type='com.opensimulationplatform']/osp:Algorithm/"
                         "osp:FixedStepAlgorithm", NS)
         assert float(step.get("baseStepSize")) == 1e-3
-        assert float(ssd.find("ssd:DefaultExperiment", NS).get("stopTime")) == 15.0
+        assert float(ssd.find("ssd:DefaultExperiment", NS).get("stopTime")) == load("cornering").stop_time
         binding = components[0].find("ssd:ParameterBindings/ssd:ParameterBinding", NS)
         ssv = etree.fromstring(archive.read(binding.get("source")))
         ssv_schema = etree.XMLSchema(file=str(SCHEMA / "SystemStructureParameterValues.xsd"))
@@ -442,7 +442,9 @@ def test_compare_runs_a_pair_of_packages_like_the_scenario(packages, fmus, tmp_p
     fmu_dir = Path(fmus["TruckMultibody"]).parent
     from_packages = compare([str(packages["oe"]), str(packages["balanced"])], tmp_path / "a",
                             log=lambda m: None)
-    from_scenario = compare(["cornering"], tmp_path / "b", fmu_dir=fmu_dir, log=lambda m: None)
+    # The packages run at their 1 ms step with the inputs held, as generic masters do.
+    from_scenario = compare(["cornering"], tmp_path / "b", fmu_dir=fmu_dir, log=lambda m: None,
+                            step=0.001, extrapolation=0)
     assert (tmp_path / "a" / "key_figures.md").read_text() == \
         (tmp_path / "b" / "key_figures.md").read_text()
     assert [v["verdict"] for v in from_packages["verdicts"]] == \

@@ -27,6 +27,12 @@ from .archive import normalised_zip, zip_bytes
 from .profile import (FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET, SSD_FILE, SSV_TYPE,
                       VERSION, q)
 
+GENERIC_STEP = 1e-3
+"""Default communication step of an exported package [s]. Generic masters (libcosim, Ecos,
+fmpy.ssp) hold their inputs over a step (zero-order hold), so the package carries the step at
+which a held exchange keeps the roll error near 1e-3 of its peak (docs/performance.md), not the
+longer step that pneumaroll's own extrapolating master needs."""
+
 SCENARIO_FMU = "ScenarioPlayer"
 SCENARIO_FILE = "pneumaroll_scenario.json"  # the scenario FMU's resource (fmus/scenario_slave.py)
 SCENARIO_FORMAT = 1
@@ -151,7 +157,7 @@ def package_members(scenario, suspension, truck_start, pneu_start, fmus):
     return [(SSD_FILE, ssd)] + sorted(members)
 
 
-def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None):
+def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None, step=GENERIC_STEP):
     """Write the SSP package of ``scenario`` with the ``suspension`` layout to ``out``.
 
     Parameters
@@ -166,6 +172,9 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None):
         parameter set (with the truck's ``F0`` derived from the pneumatics as for a run).
     fmu_dir : path-like, optional
         Folder of the built truck and pneumatic FMUs (built when missing).
+    step : float
+        The default experiment's communication step [s] (:data:`GENERIC_STEP`); it must
+        divide the scenario's stop time.
 
     Returns
     -------
@@ -183,6 +192,12 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None):
     out = Path(out)
     if out.suffix != ".ssp":
         raise SspError(f"the package file must end in .ssp, got {str(out)!r}")
+    from ..grid import GridError, check_step
+    try:
+        check_step(step, scenario.stop_time, "--step")
+    except GridError as exc:
+        raise SspError(str(exc)) from None
+    scenario = scenario.replace(step=step)
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
     _, _, truck_start, pneu_start = resolve(suspension, merged)

@@ -76,11 +76,15 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
 
     ``overrides`` (dotted names, ``truck.r_phi``) go over the package's parameter sets;
     ``run_options`` (``guard``, ``output_interval``, ``master_options``) are passed to
-    :func:`~..run.run`. ``algorithm`` defaults to :data:`~..runners.DEFAULT_ALGORITHM`.
+    :func:`~..run.run`. ``algorithm`` defaults to :data:`~..runners.DEFAULT_ALGORITHM` and
+    ``extrapolation`` to 0: a package's default experiment is a fixed step with the inputs held,
+    as every generic master runs it (pass 1 or 2 for pneumaroll's extrapolating master).
     """
     from ..run import run
     from ..runners import DEFAULT_ALGORITHM
     algorithm = algorithm or DEFAULT_ALGORITHM
+    if extrapolation is None and algorithm != "monolithic":
+        extrapolation = 0
     if algorithm == "monolithic":
         raise SspError("a package runs its FMUs: choose a co-simulation algorithm, not monolithic")
     system = coupling_roles(read_package(path))

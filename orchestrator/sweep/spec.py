@@ -328,16 +328,6 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     if extrapolation not in EXTRAPOLATION_ORDERS:
         raise _err(f"{where}: extrapolation",
                    f"must be one of {', '.join(map(str, EXTRAPOLATION_ORDERS))}")
-    if algorithm == "monolithic":
-        for key in ("step", "extrapolation"):
-            if key in doc:
-                raise _err(f"{where}: {key}", "does not apply to algorithm 'monolithic'; leave it out")
-        extrapolation = 0
-    elif scenario.kind == "vehicle":
-        try:  # every case has this grid: refuse it before any case runs
-            check_step(step, stop_time, "step")
-        except GridError as exc:
-            raise _err(where, str(exc)) from None
     master_options = {}
     if "tolerance" in doc:
         runner = ALGORITHMS[algorithm]
@@ -351,6 +341,16 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         if not tolerance > 0:
             raise _err(f"{where}: tolerance", "must be > 0")
         master_options["tolerance"] = tolerance
+    if algorithm == "monolithic":
+        for key in ("step", "extrapolation"):
+            if key in doc:
+                raise _err(f"{where}: {key}", "does not apply to algorithm 'monolithic'; leave it out")
+        extrapolation = 0
+    elif scenario.kind == "vehicle":
+        try:  # every case has this grid: refuse it before any case runs
+            check_step(step, stop_time, "step")
+        except GridError as exc:
+            raise _err(where, str(exc)) from None
     figures = tuple(doc.get("figures", DEFAULT_FIGURES))
     known = key_figure_names()
     for f in figures:
