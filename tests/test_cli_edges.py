@@ -140,7 +140,10 @@ def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir, overrides,
     scenario = apply_scenario_changes(load("cornering"), {"scenario.a_y.amplitude": a_y * 9.80665})
     result = run(scenario, "oe", stop_time=3.0, fmu_dir=fmu_dir, overrides=overrides)
     assert not result.success
-    assert "discard" in result.message and "air mass or volume negative" in result.message
+    # A named reason: the state's air mass or volume went negative, or the compression left
+    # the spring's geometry (a 0.1 L spring has no volume left at 6 mm of compression).
+    assert "discard" in result.message and ("air mass or volume negative" in result.message
+                                            or "outside the airspring's stroke" in result.message)
     assert "TypeError" not in result.message and "complex'" not in result.message
     assert 2.0 <= result.metadata["failed_at"] < 3.0  # during the manoeuvre (it starts at 2 s)
 
