@@ -19,7 +19,7 @@ from .truck import ALL_CORNERS, TruckModel
 from .truck_stepper import TruckStepper
 from .valve import LevelingValveModel
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 
 def __getattr__(name):
