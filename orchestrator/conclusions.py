@@ -1,4 +1,4 @@
-"""The paper's five conclusions (MODEL.md section 8), evaluated from results, never assumed.
+"""The paper's five conclusions (docs/model.md section 8), evaluated from results, never assumed.
 
 Each check compares an OE run with a balanced run of the same scenario and returns a verdict
 (``"reproduced"``, ``"partly"``, ``"not reproduced"``) with the numbers that decided it.  A

@@ -1,4 +1,4 @@
-"""Scenarios as TOML files (MODEL.md section 6), built-in or written by a user.
+"""Scenarios as TOML files (docs/model.md section 6), built-in or written by a user.
 
 A vehicle scenario names its inputs as signals and may override parameters::
 

@@ -102,7 +102,7 @@ def test_pneumatic_reproduces_closed_airspring_bench(fmus, name):
     assert worst < 1e-12
     m = inst.get([f"m_{c}" for c in P.CORNERS])
     assert m == pytest.approx([spring.m0] * 4, rel=1e-14)
-    # Small-signal rate: 174.1 kN/m (MODEL.md 2.1).
+    # Small-signal rate: 174.1 kN/m (docs/model.md 2.1).
     d = 1e-5
     inst.set(x_ml=d)
     Fp = inst.get(["F_ml"])[0]

@@ -136,7 +136,7 @@ def test_two_instances_and_all_three_fmus_are_independent(fmus):
 
 def test_coupled_cornering_rolls_left_and_is_deterministic(fmus):
     """Truck + balanced pneumatics, a_y = -0.15 g from t = 0: the body rolls outward
-    (phi < 0, MODEL.md 1) and two identical coupled runs agree bit for bit."""
+    (phi < 0, docs/model.md 1) and two identical coupled runs agree bit for bit."""
     results = []
     for _ in range(2):
         truck = Instance(fmus["TruckMultibody"], "truck", start={"a_y": -0.15 * P.G})

@@ -1,4 +1,4 @@
-"""Component laws against closed forms (MODEL.md section 2)."""
+"""Component laws against closed forms (docs/model.md section 2)."""
 import math
 
 import pytest
@@ -23,7 +23,7 @@ def test_small_signal_rate_matches_formula():
     p0 = P.p0_gauge + P.p_atm
     expected = P.n * p0 * P.A0**2 / P.V0 + P.p0_gauge * P.k_area * P.A0
     assert rate == pytest.approx(expected, rel=0.01)
-    assert expected == pytest.approx(174.1e3, rel=1e-3)  # MODEL.md 2.1: 174.1 kN/m
+    assert expected == pytest.approx(174.1e3, rel=1e-3)  # docs/model.md 2.1: 174.1 kN/m
 
 
 def test_volume_law_is_integral_of_area():

@@ -83,7 +83,7 @@ def test_delay_packets_hold_the_air_in_transit():
 
 
 def test_transport_delay_changes_forces_by_less_than_bound():
-    """MODEL.md 2.3: the 4-6 ms hose delay is short against the manoeuvres.  Stated bound:
+    """docs/model.md 2.3: the 4-6 ms hose delay is short against the manoeuvres.  Stated bound:
     with and without the delay the OE airspring forces under a roll-like motion differ by
     less than 2 % of the force swing."""
     results = {}

@@ -1,4 +1,4 @@
-"""Truck model and monolithic reference against analytic values (MODEL.md section 4)."""
+"""Truck model and monolithic reference against analytic values (docs/model.md section 4)."""
 import math
 
 import numpy as np
@@ -90,7 +90,7 @@ def test_steady_roll_of_linearised_model_matches_closed_form():
     q = np.linalg.solve(K, model.M @ model.B[9:, 4] * a_y)
     expected = p.m * a_y * p.r_phi / (_roll_stiffness(p, K_AIR) - p.m * G * p.r_phi)
     assert q[2] == pytest.approx(expected, rel=1e-9)
-    assert math.degrees(expected) == pytest.approx(1.6, abs=0.05)  # MODEL.md 4.4
+    assert math.degrees(expected) == pytest.approx(1.6, abs=0.05)  # docs/model.md 4.4
 
 
 def test_steady_roll_with_closed_airsprings_matches_closed_form():

@@ -94,7 +94,7 @@ def test_scenario_fmu_plays_the_cornering_manoeuvre(tmp_path):
     r = simulate_fmu(str(path), stop_time=8.0, step_size=0.05, output_interval=0.05)
     a = dict(zip(np.round(r["time"], 6), r["a_y"]))
     g15 = -0.15 * 9.80665
-    # MODEL.md section 6: 0 until 2 s, ramp over 0.2 s, hold, ramp back from 7 s.
+    # docs/model.md section 6: 0 until 2 s, ramp over 0.2 s, hold, ramp back from 7 s.
     assert a[1.0] == 0.0 and a[2.0] == 0.0 and a[7.2] == 0.0
     assert a[2.1] == pytest.approx(0.5 * g15, rel=1e-12)
     assert a[5.0] == pytest.approx(g15, rel=1e-12)

@@ -1,4 +1,4 @@
-"""Rolling-lobe airspring (paper eqs 1-6, MODEL.md 2.1).
+"""Rolling-lobe airspring (paper eqs 1-6, docs/model.md 2.1).
 
 The state is the air mass ``m``.  Pressure then follows algebraically from the polytropic law,
 so air-mass conservation is exact and the paper's eq (4) (with the sign its text demands:

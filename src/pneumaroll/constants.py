@@ -1,4 +1,4 @@
-"""Physical constants of the model (MODEL.md section 2), SI units.
+"""Physical constants of the model (docs/model.md section 2), SI units.
 
 The paper mixes the molar and the specific form of the gas law; everything here uses the
 specific gas constant of dry air.

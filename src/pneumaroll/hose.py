@@ -1,4 +1,4 @@
-"""Pipes and hoses (paper eqs 9-11, MODEL.md 2.3).
+"""Pipes and hoses (paper eqs 9-11, docs/model.md 2.3).
 
 Pressure loss ``dp = f (L/D) rho u^2 / 2`` with ``f = 64/Re`` (laminar) or Blasius
 ``f = 0.316 Re^-0.25`` (turbulent, hydraulically smooth).  Both laws are solved for the flow

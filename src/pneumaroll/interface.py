@@ -1,4 +1,4 @@
-"""The coupling interface of each model kind, as one table of variables (MODEL.md section 5).
+"""The coupling interface of each model kind, as one table of variables (docs/model.md section 5).
 
 Every place that needs to know a model's inputs and outputs reads these tables: the FMUs
 register their variables from them (names, SI units, descriptions, start values) and write

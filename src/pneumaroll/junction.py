@@ -1,4 +1,4 @@
-"""Tolerances of the junction pressure solve (MODEL.md section 3).
+"""Tolerances of the junction pressure solve (docs/model.md section 3).
 
 A junction holds no air, so its pressure is the root of its flow balance.  The solve (a
 safeguarded Newton iteration generated into the kernels, see

@@ -1,4 +1,4 @@
-"""Plumbing topologies as data (MODEL.md section 3).
+"""Plumbing topologies as data (docs/model.md section 3).
 
 A :class:`Layout` lists nodes (airsprings, extra volumes, algebraic junctions), hoses and
 leveling valves by name.  The OE and balanced layouts of the paper are two such descriptions

@@ -1,4 +1,4 @@
-"""A plumbing layout compiled into one state-derivative function (MODEL.md sections 2-3).
+"""A plumbing layout compiled into one state-derivative function (docs/model.md sections 2-3).
 
 :class:`PneumaticNetwork` turns a :class:`~pneumaroll.layout.Layout` and a
 :class:`~pneumaroll.parameters.PneumaticParams` into a :class:`~pneumaroll.plan.NetworkPlan`
@@ -124,7 +124,7 @@ class PneumaticNetwork:
         self.hoses = [HoseGeometry(h.length, h.diameter or params.hose_diameter)
                       for h in layout.hoses]
         self.hose_coefficients = [h.coefficients(self.T0) for h in self.hoses]
-        # Half of each hose's volume goes to each capacitive end (MODEL.md 2.3: a lumped pipe
+        # Half of each hose's volume goes to each capacitive end (docs/model.md 2.3: a lumped pipe
         # volume represents the compressibility that the paper's eq 10 attenuation stands for).
         dead = [0.0] * self.n_cap
         if params.lump_hose_volume:

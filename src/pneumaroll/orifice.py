@@ -1,4 +1,4 @@
-"""Compressible orifice flow (paper eqs 7-8, MODEL.md 2.2).
+"""Compressible orifice flow (paper eqs 7-8, docs/model.md 2.2).
 
 ``mdot = C S p_u / sqrt(T_u) psi(r)`` with ``C = sqrt(gamma / R) (2/(gamma+1))^((gamma+1)/(2(gamma-1)))``
 and ``r = p_d / p_u``.  ``psi = 1`` when choked (``r <= b``) and

@@ -1,6 +1,6 @@
-"""Typed, validated parameter sets (MODEL.md section 7).
+"""Typed, validated parameter sets (docs/model.md section 7).
 
-Values are the SI column of MODEL.md section 7 (the paper's Table 1 and 2 SI values).
+Values are the SI column of docs/model.md section 7 (the paper's Table 1 and 2 SI values).
 
 Every parameter is a dataclass field carrying its SI unit, a description and whether the paper
 gives it or it is **assumed**.  One table (:meth:`ParameterSet.table`) drives validation, the
@@ -129,7 +129,7 @@ def check_name(name, valid, kind="parameter"):
 
 @dataclass(frozen=True)
 class PneumaticParams(ParameterSet):
-    """Parameters of the drive-axle pneumatic suspension (paper Table 1, MODEL.md 2 and 7).
+    """Parameters of the drive-axle pneumatic suspension (paper Table 1, docs/model.md 2 and 7).
 
     Layout-specific defaults (dead band, hose diameter) come from :meth:`for_layout`.
     All pressures named ``*_gauge`` are gauge; everything else is absolute.
@@ -203,7 +203,7 @@ class PneumaticParams(ParameterSet):
 
 @dataclass(frozen=True)
 class TruckParams(ParameterSet):
-    """Parameters of the 9-DOF tri-axle tractor model (paper Table 2, MODEL.md 4 and 7)."""
+    """Parameters of the 9-DOF tri-axle tractor model (paper Table 2, docs/model.md 4 and 7)."""
 
     m: float = parameter(126141.885 / constants.G, "kg", "Sprung mass (loaded); 28357.8 lbf weight")
     I_r: float = parameter(17855.7, "kg.m2", "Sprung-mass roll moment of inertia")

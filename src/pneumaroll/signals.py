@@ -1,4 +1,4 @@
-"""Input signals of the scenarios (MODEL.md section 6) as small callable objects.
+"""Input signals of the scenarios (docs/model.md section 6) as small callable objects.
 
 Each signal is a frozen dataclass with ``__call__(t) -> float``, so scenarios are data and the
 same signal drives the monolithic reference and the co-simulation master.

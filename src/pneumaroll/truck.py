@@ -1,4 +1,4 @@
-"""9-DOF tri-axle tractor (paper eqs 12-14, Figure 4; MODEL.md section 4).
+"""9-DOF tri-axle tractor (paper eqs 12-14, Figure 4; docs/model.md section 4).
 
 Degrees of freedom, all measured from static equilibrium (small angles, ISO 8855 axes):
 ``q = [z, theta, phi, z_u_fl, z_u_fr, z_u_ml, z_u_mr, z_u_rl, z_u_rr]``; the state is
@@ -103,7 +103,7 @@ class TruckModel:
         return u
 
     # The linear small-angle model means nothing far outside these bounds; an input beyond
-    # them is a caller's error, not a state to integrate (MODEL.md 4: small angles, deviations
+    # them is a caller's error, not a state to integrate (docs/model.md 4: small angles, deviations
     # from static equilibrium).
     INPUT_LIMITS = {"dF": 1e7, "a_y": 10 * G, "z_r": 1.0}
 

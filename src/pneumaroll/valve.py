@@ -1,4 +1,4 @@
-"""Leveling valve and check valve (MODEL.md 2.2).
+"""Leveling valve and check valve (docs/model.md 2.2).
 
 A three-position, three-port proportional valve: port P (supply, from the tank through a check
 valve), port A (to the airsprings), port T (exhaust to atmosphere).  Its arm senses the

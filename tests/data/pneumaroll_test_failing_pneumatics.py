@@ -1,6 +1,6 @@
 """A pneumatic-interface FMU for tests: linear airsprings that raise during doStep at t >= 3 s.
 
-It has the coupling interface of MODEL.md section 5 (x, v in; F out) and nothing else, as a
+It has the coupling interface of docs/model.md section 5 (x, v in; F out) and nothing else, as a
 third-party FMU would.
 """
 import sys
