@@ -6,7 +6,8 @@ For one vehicle scenario and one layout, in one process, back to back:
 2. every *master configuration* (an algorithm and its force-extrapolation order, written
    ``ALGORITHM:ORDER``, e.g. ``jacobi:2``) at every communication step ``H`` of ``--steps``
    (for an error-controlled master, every tolerance of ``--tolerances`` instead), and at every
-   internal sub-step of the pneumatic FMU of ``--max-substeps``;
+   internal sub-step of the pneumatic FMU of ``--max-substeps`` and every sub-step tolerance
+   of ``--substep-tolerances`` (0: fixed sub-steps);
 3. for each point, the *error* (largest roll deviation from the reference over the peak
    reference roll, on the common output grid) and the *wall time* of the run: the master's
    initialisation, every coupled step and the recording, on an FMU pair instantiated once
@@ -20,7 +21,7 @@ JSON shape (:func:`run_convergence`)::
     {"scenario", "layout", "stop_time_s", "repeat", "clock",
      "reference": {"wall_s", "peak_roll_rad"},
      "points": [{"configuration", "algorithm", "extrapolation", "step_s", "tolerance",
-                 "max_substep_s", "wall_s", "cpu_s", "error", "success", "message",
+                 "max_substep_s", "substep_tolerance", "wall_s", "cpu_s", "error", "success", "message",
                  "communication_steps", "rejected_steps"}, ...],
      "best": {"<tolerance>": point or null, ...},
      "cpu", "load_average", "versions"}
@@ -108,20 +109,28 @@ def roll_error(result, reference):
     return err / peak if peak > 0 else err
 
 
-def _points(configurations, steps, tolerances, max_substeps):
+def _points(configurations, steps, tolerances, max_substeps, substep_tolerances):
     for config in configurations:
         for max_substep in max_substeps:
-            if config.controls_step:
-                for tol in tolerances:
-                    yield config, max(steps), tol, max_substep
-            else:
-                for H in steps:
-                    yield config, H, None, max_substep
+            for sub_tol in substep_tolerances:
+                if config.controls_step:
+                    for tol in tolerances:
+                        yield config, max(steps), tol, max_substep, sub_tol
+                else:
+                    for H in steps:
+                        yield config, H, None, max_substep, sub_tol
+
+
+def _pneumatic_overrides(max_substep, substep_tolerance):
+    overrides = {} if max_substep is None else {"pneumatics.max_substep": max_substep}
+    if substep_tolerance is not None:
+        overrides["pneumatics.substep_tolerance"] = substep_tolerance
+    return overrides
 
 
 def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CONFIGURATIONS,
                     steps=DEFAULT_STEPS, tolerances=DEFAULT_TOLERANCES, max_substeps=(None,),
-                    stop_time=None, fmu_dir=None, repeat=1, clock="wall", log=None):
+                    substep_tolerances=(None,), stop_time=None, fmu_dir=None, repeat=1, clock="wall", log=None):
     """Run the convergence study; see the module docstring for the result.
 
     Parameters
@@ -138,6 +147,9 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
         Tolerances of an error-controlled master.
     max_substeps : sequence of float or None
         Values of the pneumatic FMU's ``max_substep`` [s]; ``None`` keeps the scenario's.
+    substep_tolerances : sequence of float or None
+        Values of the pneumatic FMU's ``substep_tolerance`` (0: fixed sub-steps, a positive
+        value: sub-steps by step doubling, at most ``max_substep``); ``None`` keeps the FMU's.
     stop_time : float, optional
         Shorter run than the scenario's [s].
     fmu_dir : path-like, optional
@@ -191,8 +203,9 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
     points = []
     try:
-        for config, H, tol, max_substep in _points(configs, steps, tolerances, max_substeps):
-            overrides = {} if max_substep is None else {"pneumatics.max_substep": max_substep}
+        for config, H, tol, max_substep, sub_tol in _points(configs, steps, tolerances,
+                                                            max_substeps, substep_tolerances):
+            overrides = _pneumatic_overrides(max_substep, sub_tol)
             options = {} if tol is None else {"tolerance": tol}
             best = best_cpu = None
             for _ in range(max(1, int(repeat))):
@@ -208,9 +221,12 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
             meta = result.metadata
             if max_substep is None:
                 max_substep = meta["parameters"]["pneumatics"].get("max_substep")
+            if sub_tol is None:
+                sub_tol = meta["parameters"]["pneumatics"].get("substep_tolerance", 0.0)
             point = {"configuration": config.label, "algorithm": config.algorithm,
                      "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
-                     "max_substep_s": max_substep, "wall_s": best, "cpu_s": best_cpu,
+                     "max_substep_s": max_substep, "substep_tolerance": sub_tol,
+                     "wall_s": best, "cpu_s": best_cpu,
                      "error": roll_error(result, reference) if result.success else None,
                      "success": result.success, "message": result.message,
                      "communication_steps": meta.get("communication_steps",
@@ -245,10 +261,16 @@ def _setting(point):
     return f"H {point['step_s'] * 1e3:g} ms"
 
 
+def _substep_setting(point):
+    tol = point.get("substep_tolerance") or 0.0
+    return f"{tol:.0e}" if tol else "fixed"
+
+
 def format_point(point):
     error = f"{point['error']:.2e}" if point["error"] is not None else "failed"
     return (f"{point['configuration']:16s} {_setting(point):>12s} "
-            f"{point['max_substep_s'] * 1e3:8.3g} {point['communication_steps']:7d} "
+            f"{point['max_substep_s'] * 1e3:8.3g} {_substep_setting(point):>8s} "
+            f"{point['communication_steps']:7d} "
             f"{point['wall_s']:8.3f} {point['cpu_s']:8.3f} {error:>9s}")
 
 
@@ -257,14 +279,16 @@ def format_table(res):
     lines = [f"pneumaroll convergence: {res['scenario']} / {res['layout']}, "
              f"{res['stop_time_s']:g} s; error = max |roll - reference| / peak reference roll",
              f"monolithic reference: {res['reference']['wall_s']:.3f} s wall", "",
-             f"{'configuration':16s} {'setting':>12s} {'sub [ms]':>8s} {'steps':>7s} "
+             f"{'configuration':16s} {'setting':>12s} {'sub [ms]':>8s} {'sub tol':>8s} "
+             f"{'steps':>7s} "
              f"{'wall [s]':>8s} {'cpu [s]':>8s} {'error':>9s}"]
     lines += [format_point(p) for p in res["points"]]
     lines.append("")
     for target, p in res["best"].items():
         lines.append(f"cheapest with error <= {target}: " + (
             "none" if p is None else f"{p['configuration']} {_setting(p)}, max_substep "
-            f"{p['max_substep_s'] * 1e3:g} ms: {p['wall_s']:.3f} s wall, {p['cpu_s']:.3f} s CPU, "
+            f"{p['max_substep_s'] * 1e3:g} ms, sub-steps {_substep_setting(p)}: "
+            f"{p['wall_s']:.3f} s wall, {p['cpu_s']:.3f} s CPU, "
             f"error {p['error']:.2e}"))
     lines.append("load average before / after: " + " / ".join(
         " ".join(f"{v:.2f}" for v in la) for la in res["load_average"]))
@@ -290,15 +314,17 @@ def work_precision_figure(res, path):
     lines = {}
     for p in res["points"]:
         if p["success"] and p["error"]:
-            key = (p["configuration"], p["max_substep_s"])
+            key = (p["configuration"], p["max_substep_s"], p.get("substep_tolerance") or 0.0)
             lines.setdefault(key, []).append(p)
     cost = CLOCKS[res.get("clock", "wall")]
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
-    for i, ((config, sub), pts) in enumerate(lines.items()):
+    for i, ((config, sub, sub_tol), pts) in enumerate(lines.items()):
         pts = sorted(pts, key=lambda p: p[cost])
         label = f"{config} ({ORDER_NAMES.get(pts[0]['extrapolation'], '')})"
         if len({k[1] for k in lines}) > 1:
             label += f", sub-step {sub * 1e3:g} ms"
+        if len({k[2] for k in lines}) > 1:
+            label += f", sub-steps {'tol %.0e' % sub_tol if sub_tol else 'fixed'}"
         ax.loglog([p[cost] for p in pts], [p["error"] for p in pts], label=label,
                   color=COLOURS[i % len(COLOURS)], marker=MARKERS[i % len(MARKERS)],
                   linestyle=DASHES[i % len(DASHES)], markersize=5)
@@ -324,14 +350,15 @@ def work_precision_figure(res, path):
     return path
 
 
-def _float_list(text):
+def _float_list(text, allow_zero=False):
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise ConvergenceError(f"expected a comma-separated list of numbers, got {text!r}") \
             from None
-    if not values or not all(v > 0 for v in values):
-        raise ConvergenceError(f"expected positive numbers, got {text!r}")
+    if not values or not all(v > 0 or (allow_zero and v == 0) for v in values):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ConvergenceError(f"expected {kind} numbers, got {text!r}")
     return values
 
 
@@ -343,6 +370,8 @@ def cmd_convergence(args):
         configurations=[c for c in args.masters.split(",") if c.strip()],
         steps=_float_list(args.steps), tolerances=_float_list(args.tolerances),
         max_substeps=_float_list(args.max_substeps) if args.max_substeps else (None,),
+        substep_tolerances=(_float_list(args.substep_tolerances, allow_zero=True)
+                            if args.substep_tolerances else (None,)),
         stop_time=args.stop_time, fmu_dir=args.fmu_dir, repeat=args.repeat, clock=args.clock,
         log=log)
     out = Path(args.out)
@@ -370,6 +399,9 @@ def register(subparsers):
                    help="tolerances of the error-controlled masters")
     p.add_argument("--max-substeps", help="comma-separated values of the pneumatic FMU's "
                                           "max_substep [s] (default: the scenario's)")
+    p.add_argument("--substep-tolerances",
+                   help="comma-separated values of the pneumatic FMU's substep_tolerance "
+                        "(0: fixed sub-steps; default: the FMU's)")
     p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
     p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
     p.add_argument("--clock", choices=list(CLOCKS), default="wall",

@@ -37,8 +37,10 @@ def run(inst, k0, k1, names):
 NAMES = PNEU_F + ["m_ml", "m_total", "mdot_valve"]
 
 
-def test_rollback_and_serialised_state_continue_bit_identically(fmus):
-    a = Instance(fmus["PneumaticSuspensionOE"], "a", params=OE_PARAMS)
+@pytest.mark.parametrize("substep_tolerance", [0.0, 1e-9], ids=["fixed", "controlled"])
+def test_rollback_and_serialised_state_continue_bit_identically(fmus, substep_tolerance):
+    params = dict(OE_PARAMS, substep_tolerance=substep_tolerance)
+    a = Instance(fmus["PneumaticSuspensionOE"], "a", params=params)
     run(a, 0, 150, NAMES)
     state = a.fmu.getFMUstate()
     t_saved = a.t
@@ -52,7 +54,10 @@ def test_rollback_and_serialised_state_continue_bit_identically(fmus):
     a.t = t_saved
     assert run(a, 150, 300, NAMES) == first
     blob = a.fmu.serializeFMUstate(state)
-    in_transit = json.loads(bytes(blob))["core"]["transit"]
+    core = json.loads(bytes(blob))["core"]
+    in_transit = core["transit"]
+    if substep_tolerance:  # the controller has cut the sub-step below the 1 ms step
+        assert 0.0 < core["h_next"] < H
     assert sum(len(packets) for packets in in_transit.values()) > 0  # air in the hoses is saved
     a.fmu.freeFMUstate(state)
     b = Instance(fmus["PneumaticSuspensionOE"], "b")  # default parameters: state carries them
@@ -62,6 +67,7 @@ def test_rollback_and_serialised_state_continue_bit_identically(fmus):
     b.t = t_saved
     assert run(b, 150, 300, NAMES) == first
     assert b.fmu.getBoolean([b.vr["transport_delay"]]) == [True]
+    assert b.fmu.getReal([b.vr["substep_tolerance"]]) == [substep_tolerance]
     a.free()
     b.free()
 

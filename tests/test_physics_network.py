@@ -51,8 +51,10 @@ def _drive(stepper, seconds, H=1e-3, amplitude=0.04, seed=0):
 
 @pytest.mark.parametrize("layout", LAYOUTS, ids=lambda l: l.name)
 @pytest.mark.parametrize("delay", [False, True])
-def test_closed_network_conserves_air_mass(layout, delay):
-    params = PneumaticParams.for_layout(layout.name, transport_delay=delay)
+@pytest.mark.parametrize("substep_tolerance", [0.0, 1e-8], ids=["fixed", "controlled"])
+def test_closed_network_conserves_air_mass(layout, delay, substep_tolerance):
+    params = PneumaticParams.for_layout(layout.name, transport_delay=delay,
+                                        substep_tolerance=substep_tolerance)
     stepper = PneumaticStepper(PneumaticNetwork(_closed(layout), params))
     m_start = stepper.total_air_mass()
     _drive(stepper, 3.0)
@@ -62,8 +64,10 @@ def test_closed_network_conserves_air_mass(layout, delay):
 
 @pytest.mark.parametrize("layout", LAYOUTS, ids=lambda l: l.name)
 @pytest.mark.parametrize("delay", [False, True])
-def test_open_network_changes_by_tank_minus_vent(layout, delay):
-    params = PneumaticParams.for_layout(layout.name, transport_delay=delay)
+@pytest.mark.parametrize("substep_tolerance", [0.0, 1e-8], ids=["fixed", "controlled"])
+def test_open_network_changes_by_tank_minus_vent(layout, delay, substep_tolerance):
+    params = PneumaticParams.for_layout(layout.name, transport_delay=delay,
+                                        substep_tolerance=substep_tolerance)
     stepper = PneumaticStepper(PneumaticNetwork(layout, params))
     net = stepper.network
     m_start = stepper.total_air_mass()

@@ -157,6 +157,7 @@ class PneumaticParams(ParameterSet):
     transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed-step integrator only)", check="any")
     lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
     max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True, limits=(1e-6, 1e-2))
+    substep_tolerance: float = parameter(0.0, "1", "Local error per sub-step, relative to each state's scale, that step doubling keeps the RK4 sub-steps within (0 = fixed sub-steps of max_substep)", check="nonnegative", assumed=True, limits=(0.0, 1e-2))
     stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in; checked after a run, no end-stop force)", assumed=True)
     stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in; checked after a run, no end-stop force)", assumed=True)
 

@@ -4,7 +4,8 @@ This is what the pneumatic FMU runs: deterministic, any step size, state fully i
 (for FMU get/set/serialize).  Over a step of length ``H`` the inputs are the compressions
 ``x_k`` and rates ``v_k`` at its start; inside the step the compressions move as
 ``x_k + v_k (t - t_k)`` (the rate is exactly what the truck sends for that).  The step is cut
-into ``ceil(H / max_substep)`` equal RK4 sub-steps.
+into ``ceil(H / max_substep)`` equal RK4 sub-steps, or, with ``substep_tolerance > 0``, into
+sub-steps chosen by step doubling (see :meth:`PneumaticStepper.step`).
 
 Stiffness: junction pressures are algebraic (see :mod:`pneumaroll.network`), so the only
 dynamics left are airspring masses (time constants of 20 ms and more) and the optional valve
@@ -38,6 +39,26 @@ def _safe_stroke(spring):
     return (-r, r) if r > 0.0 else (0.0, 0.0)
 
 
+MIN_SUBSTEP = 1e-6
+"""Shortest sub-step the error control takes [s] (the lower limit of ``max_substep``): a
+sub-step this short is accepted whatever its error estimate, so that a step always ends."""
+
+_SAFETY, _LEAST_FACTOR, _MOST_FACTOR = 0.9, 0.2, 5.0
+"""Step-size controller: next sub-step ``h * clip(0.9 (tol / err)^(1/5), 0.2, 5)``."""
+
+
+def _error_scales(network, y0):
+    """Per state, the magnitude its local error is measured against: a node's static air
+    mass, the total static air mass for the tank and vent counters, the valve's travel to
+    full opening for a spool position."""
+    n_cap = network.n_cap
+    total = math.fsum(y0[:n_cap])
+    travel = network.params.dead_band + network.params.x_ramp
+    scales = list(y0[:n_cap])
+    scales += [travel] * (network.n_state - n_cap - 2) + [total, total]
+    return [1.0 / s for s in scales]
+
+
 class PhysicsError(PneumarollError, ValueError):
     """A state or input left the model's domain; the message names the variable and value."""
 
@@ -53,6 +74,9 @@ class PneumaticStepper:
         Network state (see ``network.state_names``).
     transit : dict
         For each delayed hose index, a deque of ``[arrival_time, mass_to_b, mass_to_a]``.
+    h_next : float
+        Sub-step the error control tries first in the next step [s] (0: none yet; only with
+        ``substep_tolerance > 0``).  Part of the state.
     p_junction, dp_junction : list of float
         Junction pressures at the start of the last sub-step and their change over it [Pa]
         (0 before the first step): the junction solves of the next sub-step start from their
@@ -64,6 +88,10 @@ class PneumaticStepper:
     def __init__(self, network, t0=0.0):
         self.network = network
         self.max_substep = network.params.max_substep
+        self.substep_tolerance = network.params.substep_tolerance
+        self.substeps_taken = 0
+        """Sub-steps (RK4 kernel calls, trials included) since construction: a cost counter
+        for studies, not part of the state."""
         # Compressions strictly inside every spring's stroke: inputs there skip the exact
         # (slower) per-spring check; anything else gets it (see check_inputs).
         self._safe_stroke = [_safe_stroke(s) for s in network.springs]
@@ -74,6 +102,8 @@ class PneumaticStepper:
     def reset(self, t0=0.0):
         self.t = float(t0)
         self.y = self.network.initial_state()
+        self._inv_scale = _error_scales(self.network, self.y)
+        self.h_next = 0.0
         self.transit = {k: deque() for k in self.network.delayed_hoses}
         self.p_junction = [0.0] * len(self.network.junction_names)  # 0: no guess yet
         self.dp_junction = [0.0] * len(self.network.junction_names)
@@ -136,23 +166,27 @@ class PneumaticStepper:
             self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
         n = max(1, math.ceil(H / self.max_substep - 1e-9))
         t0 = self.t
-        before = self.y, list(self.p_junction), list(self.dp_junction)
+        before = self.y, list(self.p_junction), list(self.dp_junction), self.h_next
         try:
-            h = H / n
-            for i in range(n):
-                self._substep(t0 + i * h, h, x, v, i * h)
+            if self.substep_tolerance:
+                self._controlled_substeps(t0, H, x, v)
+            else:
+                h = H / n
+                for i in range(n):
+                    self._substep(t0 + i * h, h, x, v, i * h)
+                self.substeps_taken += n
             self.check_state()
         except (ValueError, ArithmeticError):
             # Without transport delay this undoes the step completely; with it the caller's
             # snapshot (the FMU keeps one) also restores the packets in transit.
-            self.y, self.p_junction, self.dp_junction = before
+            self.y, self.p_junction, self.dp_junction, self.h_next = before
             raise
         except TypeError as exc:
             # A negative base to the polytropic power gives a complex number, not an error;
             # the first comparison with it raises this.  Guarded here, off the hot path.
             if "complex" not in str(exc):
                 raise
-            self.y, self.p_junction, self.dp_junction = before
+            self.y, self.p_junction, self.dp_junction, self.h_next = before
             raise PhysicsError(
                 f"a sub-step of {H / n:.3g} s drove an air mass or volume negative (the "
                 "polytropic pressure became complex): the state left the model's domain within "
@@ -191,6 +225,60 @@ class PneumaticStepper:
     def restore(self, snapshot):
         if snapshot is not None:
             self.set_state(snapshot)
+
+    def _controlled_substeps(self, t0, H, x, v):
+        """Cover the step ``[t0, t0 + H]`` by RK4 sub-steps of at most ``max_substep`` whose
+        local error, estimated by step doubling, is within ``substep_tolerance``.
+
+        Each trial takes one sub-step of length ``h`` and two of ``h / 2`` from the same state;
+        the two half sub-steps are kept (no local extrapolation, so that the air that left a
+        delayed hose stays the air the kept solution moved) and ``|y_half - y_full| / 15``,
+        the classical estimate of their error, scaled per state (:func:`_error_scales`), is
+        compared with the tolerance.  The next ``h`` follows the usual fifth-root controller;
+        the first of the next step is :attr:`h_next`.  A trial costs three kernel calls, so
+        at equal sub-step this is three times the fixed-step cost; it pays where the
+        tolerance lets the sub-step grow beyond the fixed one."""
+        tol = self.substep_tolerance
+        h = min(self.h_next or self.max_substep, self.max_substep)
+        s = 0.0
+        while True:
+            last = h >= (H - s) * (1.0 - 1e-9)
+            h_try = H - s if last else h
+            y0, pj0, dpj0 = self.y, list(self.p_junction), list(self.dp_junction)
+            transit0 = self._copy_transit() if self.transit else None
+            self._substep(t0 + s, h_try, x, v, s)
+            y_full = self.y
+            self.y, self.p_junction, self.dp_junction = y0, list(pj0), list(dpj0)
+            if transit0 is not None:
+                self.transit = self._copy_transit(transit0)
+            half = 0.5 * h_try
+            self._substep(t0 + s, half, x, v, s)
+            self._substep(t0 + s + half, half, x, v, s + half)
+            self.substeps_taken += 3
+            err = max(abs(a - b) * w for a, b, w in zip(self.y, y_full, self._inv_scale)) / 15.0
+            factor = (_MOST_FACTOR if err == 0.0 else
+                      min(_MOST_FACTOR, max(_LEAST_FACTOR, _SAFETY * (tol / err) ** 0.2)))
+            if not math.isfinite(err):
+                raise PhysicsError(f"the sub-step of {h_try:.3g} s gave a non-finite state")
+            accepted = err <= tol or h_try <= MIN_SUBSTEP
+            h_new = min(self.max_substep, max(MIN_SUBSTEP, h_try * factor))
+            if accepted:
+                s += h_try
+                if last:
+                    # A last sub-step cut short by the step's end says little about the size
+                    # the next step can start with.
+                    self.h_next = max(h_new, min(h, self.max_substep))
+                    return
+                h = h_new
+            else:
+                self.y, self.p_junction, self.dp_junction = y0, pj0, dpj0
+                if transit0 is not None:
+                    self.transit = transit0
+                h = h_new
+
+    def _copy_transit(self, transit=None):
+        return {k: deque([list(p) for p in q])
+                for k, q in (self.transit if transit is None else transit).items()}
 
     def _substep(self, t, h, x0, v, s0):
         """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step, by the
@@ -239,7 +327,7 @@ class PneumaticStepper:
     def get_state(self):
         """A plain, JSON-serialisable snapshot of everything that evolves."""
         return {"t": self.t, "y": list(self.y), "p_junction": list(self.p_junction),
-                "dp_junction": list(self.dp_junction),
+                "dp_junction": list(self.dp_junction), "h_next": self.h_next,
                 "transit": {str(k): [list(p) for p in q] for k, q in self.transit.items()}}
 
     def set_state(self, state):
@@ -252,6 +340,7 @@ class PneumaticStepper:
         # States saved without junction guesses (older builds) start the solves afresh.
         self.p_junction = [float(v) for v in state.get("p_junction", [0.0] * nj)]
         self.dp_junction = [float(v) for v in state.get("dp_junction", [0.0] * nj)]
+        self.h_next = float(state.get("h_next", 0.0))
         if len(self.p_junction) != nj or len(self.dp_junction) != nj:
             raise PhysicsError(f"state has {len(self.p_junction)} junction pressures, the "
                                f"network has {nj} junctions")
