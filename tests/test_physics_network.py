@@ -8,6 +8,9 @@ from pneumaroll import (BALANCED, CORNERS, OE, Hose, Layout, LayoutError, Node, 
                         PneumaticParams, PneumaticStepper, Valve)
 
 LAYOUTS = [OE, BALANCED]
+# Transport delay, and fixed or error-controlled sub-steps (which exclude transport delay).
+SUBSTEP_MODES = [(False, 0.0), (True, 0.0), (False, 1e-8)]
+SUBSTEP_IDS = ["fixed", "fixed-delay", "controlled"]
 
 
 @pytest.mark.parametrize("layout", LAYOUTS, ids=lambda l: l.name)
@@ -50,8 +53,7 @@ def _drive(stepper, seconds, H=1e-3, amplitude=0.04, seed=0):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS, ids=lambda l: l.name)
-@pytest.mark.parametrize("delay", [False, True])
-@pytest.mark.parametrize("substep_tolerance", [0.0, 1e-8], ids=["fixed", "controlled"])
+@pytest.mark.parametrize("delay, substep_tolerance", SUBSTEP_MODES, ids=SUBSTEP_IDS)
 def test_closed_network_conserves_air_mass(layout, delay, substep_tolerance):
     params = PneumaticParams.for_layout(layout.name, transport_delay=delay,
                                         substep_tolerance=substep_tolerance)
@@ -63,8 +65,7 @@ def test_closed_network_conserves_air_mass(layout, delay, substep_tolerance):
 
 
 @pytest.mark.parametrize("layout", LAYOUTS, ids=lambda l: l.name)
-@pytest.mark.parametrize("delay", [False, True])
-@pytest.mark.parametrize("substep_tolerance", [0.0, 1e-8], ids=["fixed", "controlled"])
+@pytest.mark.parametrize("delay, substep_tolerance", SUBSTEP_MODES, ids=SUBSTEP_IDS)
 def test_open_network_changes_by_tank_minus_vent(layout, delay, substep_tolerance):
     params = PneumaticParams.for_layout(layout.name, transport_delay=delay,
                                         substep_tolerance=substep_tolerance)

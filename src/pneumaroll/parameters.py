@@ -62,6 +62,11 @@ class ParameterError(UserError):
     """A parameter value or name is invalid; the message names the parameter."""
 
 
+SMALLEST_SUBSTEP_TOLERANCE = 1e-12
+"""Smallest positive ``substep_tolerance``: below it the error estimate of step doubling
+measures the junction solves' round-off, and the sub-step would shrink to its floor."""
+
+
 @dataclass(frozen=True)
 class ParameterSet:
     """Base of the parameter sets: validation on construction and a metadata table."""
@@ -154,7 +159,7 @@ class PneumaticParams(ParameterSet):
     tau_valve: float = parameter(0.0, "s", "First-order lag of the valve spool behind the arm (0 = none, as in the paper)", check="nonnegative", assumed=True)
     hose_diameter: float = parameter(0.006, "m", "Hose inner diameter (OE 0.236 in, balanced 0.4 in)")
     hose_roughness: float = parameter(1.2e-7, "m", "Hose absolute roughness (hydraulically smooth: Blasius applies)", check="nonnegative")
-    transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed-step integrator only)", check="any")
+    transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed sub-steps only: substep_tolerance 0)", check="any")
     lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
     max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True, limits=(1e-6, 1e-2))
     substep_tolerance: float = parameter(0.0, "1", "Local error per sub-step, relative to each state's scale, that step doubling keeps the RK4 sub-steps within (0 = fixed sub-steps of max_substep)", check="nonnegative", assumed=True, limits=(0.0, 1e-2))
@@ -182,6 +187,14 @@ class PneumaticParams(ParameterSet):
             raise ParameterError("tank_pressure_gauge gives a non-positive absolute pressure")
         if self.p0_gauge + self.p_atm <= 0:
             raise ParameterError("p0_gauge gives a non-positive absolute pressure")
+        if 0.0 < self.substep_tolerance < SMALLEST_SUBSTEP_TOLERANCE:
+            raise ParameterError(
+                f"substep_tolerance must be 0 (fixed sub-steps) or at least "
+                f"{SMALLEST_SUBSTEP_TOLERANCE:g} (the junction solves' round-off), got "
+                f"{self.substep_tolerance!r}")
+        if self.substep_tolerance and self.transport_delay:
+            raise ParameterError("substep_tolerance > 0 needs transport_delay off: packets of "
+                                 "air in transit arrive on the grid of fixed sub-steps")
         if self.laminar_ratio <= self.critical_ratio:
             raise ParameterError(
                 f"laminar_ratio ({self.laminar_ratio}) must exceed critical_ratio ({self.critical_ratio})")
