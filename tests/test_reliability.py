@@ -67,6 +67,7 @@ BAD_PNEUMATIC_PARAMS = {
     "n": [0.0, -1.4], "A0": [0.0, -0.05], "x_ramp": [0.0, -0.01], "max_substep": [0.0, -1e-3],
     "tank_pressure_gauge": [-2e5, math.nan], "laminar_ratio": [0.3, 1.0], "T0": [0.0, -10.0],
     "valve_area_supply": [-1e-6], "hose_roughness": [-1e-7],
+    "substep_tolerance": [-1e-6, 1e-13, 0.5, math.nan],
 }
 BAD_TRUCK_PARAMS = {
     "m": [0.0, -1.0, math.nan], "I_r": [0.0, -5.0], "I_p": [-1.0], "k_f": [0.0, -1e5],

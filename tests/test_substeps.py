@@ -160,3 +160,21 @@ def test_coupled_cornering_with_controlled_substeps_matches_the_reference(layout
     assert controlled.metadata["parameters"]["pneumatics"]["substep_tolerance"] == 1e-8
     assert np.max(np.abs(controlled["truck.roll"] - ref)) <= 1e-4 * peak
     assert np.max(np.abs(controlled["truck.roll"] - fixed["truck.roll"])) <= 1e-5 * peak
+
+
+def test_fmu_refuses_controlled_substeps_with_transport_delay_and_keeps_running(fmus):
+    """An FMI error naming the parameter, then a fresh instance of the same FMU steps."""
+    from pneumaroll.orchestrator.fmu import FMUError, FMUInstance
+    path = fmus["PneumaticSuspensionOE"]
+    bad = FMUInstance(path, "bad")
+    bad.setup(0.0, 10.0, {"substep_tolerance": 1e-6, "transport_delay": True})
+    with pytest.raises(FMUError) as caught:
+        bad.exit_initialization()
+    assert caught.value.status == "error"
+    assert "substep_tolerance" in caught.value.reason and "transport_delay" in caught.value.reason
+    bad.free()
+    good = FMUInstance(path, "good")
+    good.setup(0.0, 10.0, {"substep_tolerance": 1e-6})
+    good.exit_initialization()
+    good.do_step(0.0, H)
+    good.free()
