@@ -178,3 +178,23 @@ def test_fmu_refuses_controlled_substeps_with_transport_delay_and_keeps_running(
     good.exit_initialization()
     good.do_step(0.0, H)
     good.free()
+
+
+def test_convergence_runs_each_substep_tolerance(tmp_path, fmus, capsys):
+    """``--substep-tolerances`` adds one point per value; each point's error is the one a
+    plain run with that ``pneumatics.substep_tolerance`` has against the reference."""
+    from pneumaroll.orchestrator.scenarios import load
+    fmu_dir = next(iter(fmus.values())).parent
+    out = tmp_path / "conv"
+    assert main(["convergence", "cornering", "--suspension", "balanced", "--masters", "jacobi:2",
+                 "--steps", "0.005", "--substep-tolerances", "0,1e-9", "--stop-time", "3",
+                 "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet"]) == 0
+    points = json.loads((out / "convergence.json").read_text())["points"]
+    assert [p["substep_tolerance"] for p in points] == [0.0, 1e-9]
+    sc = load("cornering").replace(stop_time=3.0)
+    ref = run(sc, "balanced", algorithm="monolithic")["truck.roll"]
+    got = run(sc, "balanced", step=0.005, fmu_dir=fmu_dir,
+              overrides={"pneumatics.substep_tolerance": 1e-9})["truck.roll"]
+    assert points[1]["error"] == pytest.approx(np.max(np.abs(got - ref)) / np.max(np.abs(ref)),
+                                               rel=1e-12)
+    assert "1e-09" in capsys.readouterr().out

@@ -74,6 +74,9 @@ class PneumaticStepper:
         Network state (see ``network.state_names``).
     transit : dict
         For each delayed hose index, a deque of ``[arrival_time, mass_to_b, mass_to_a]``.
+    substeps_taken : int
+        RK4 sub-steps (kernel calls, those of rejected trials included) since construction: a
+        cost counter for studies, not part of the state.
     h_next : float
         Sub-step the error control tries first in the next step [s] (0: none yet; only with
         ``substep_tolerance > 0``).  Part of the state.
@@ -90,8 +93,6 @@ class PneumaticStepper:
         self.max_substep = network.params.max_substep
         self.substep_tolerance = network.params.substep_tolerance
         self.substeps_taken = 0
-        """Sub-steps (RK4 kernel calls, trials included) since construction: a cost counter
-        for studies, not part of the state."""
         # Compressions strictly inside every spring's stroke: inputs there skip the exact
         # (slower) per-spring check; anything else gets it (see check_inputs).
         self._safe_stroke = [_safe_stroke(s) for s in network.springs]
