@@ -191,6 +191,10 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
                                    f"{sc.output_interval:g} s of {sc.name!r}: the error is "
                                    "measured on that grid")
 
+    from pneumaroll.parameters import PneumaticParams
+    for sub_tol in substep_tolerances:  # refused before the reference is computed
+        if sub_tol is not None:
+            PneumaticParams.for_layout(layout, substep_tolerance=sub_tol)
     load_before = list(os.getloadavg())
     say(f"{sc.name} {layout}: monolithic reference")
     t0 = time.perf_counter()

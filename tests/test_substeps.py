@@ -137,11 +137,16 @@ def test_bad_tolerance_is_refused_with_its_name(overrides, needle):
         PneumaticParams.for_layout("oe", **overrides)
 
 
-def test_convergence_refuses_a_negative_substep_tolerance(tmp_path, capsys):
+@pytest.mark.parametrize("values, needle", [
+    ("0,-1e-6", "expected non-negative numbers"),
+    ("0,0.5", "substep_tolerance must lie in [0, 0.01]"),
+])
+def test_convergence_refuses_a_bad_substep_tolerance(values, needle, tmp_path, capsys):
     assert main(["convergence", "cornering", "--suspension", "oe", "--substep-tolerances",
-                 "0,-1e-6", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+                 values, "--out", str(tmp_path / "x"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "expected non-negative numbers" in err and len(err.splitlines()) == 1
+    assert needle in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize("layout", ["oe", "balanced"])
