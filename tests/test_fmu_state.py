@@ -37,8 +37,11 @@ def run(inst, k0, k1, names):
 NAMES = PNEU_F + ["m_ml", "m_total", "mdot_valve"]
 
 
-def test_rollback_and_serialised_state_continue_bit_identically(fmus):
-    a = Instance(fmus["PneumaticSuspensionOE"], "a", params=OE_PARAMS)
+@pytest.mark.parametrize("substep_tolerance", [0.0, 1e-10], ids=["fixed", "controlled"])
+def test_rollback_and_serialised_state_continue_bit_identically(fmus, substep_tolerance):
+    # Error-controlled sub-steps exclude transport delay.
+    params = {"substep_tolerance": substep_tolerance} if substep_tolerance else OE_PARAMS
+    a = Instance(fmus["PneumaticSuspensionOE"], "a", params=params)
     run(a, 0, 150, NAMES)
     state = a.fmu.getFMUstate()
     t_saved = a.t
@@ -52,8 +55,11 @@ def test_rollback_and_serialised_state_continue_bit_identically(fmus):
     a.t = t_saved
     assert run(a, 150, 300, NAMES) == first
     blob = a.fmu.serializeFMUstate(state)
-    in_transit = json.loads(bytes(blob))["core"]["transit"]
-    assert sum(len(packets) for packets in in_transit.values()) > 0  # air in the hoses is saved
+    core = json.loads(bytes(blob))["core"]
+    if substep_tolerance:  # the controller's next sub-step is saved
+        assert 0.0 < core["h_next"] <= H
+    else:  # air in the hoses is saved
+        assert sum(len(packets) for packets in core["transit"].values()) > 0
     a.fmu.freeFMUstate(state)
     b = Instance(fmus["PneumaticSuspensionOE"], "b")  # default parameters: state carries them
     restored = b.fmu.deSerializeFMUstate(blob)
@@ -61,7 +67,8 @@ def test_rollback_and_serialised_state_continue_bit_identically(fmus):
     b.fmu.freeFMUstate(restored)
     b.t = t_saved
     assert run(b, 150, 300, NAMES) == first
-    assert b.fmu.getBoolean([b.vr["transport_delay"]]) == [True]
+    assert b.fmu.getBoolean([b.vr["transport_delay"]]) == [not substep_tolerance]
+    assert b.fmu.getReal([b.vr["substep_tolerance"]]) == [substep_tolerance]
     a.free()
     b.free()
 
