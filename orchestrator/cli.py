@@ -97,63 +97,56 @@ def _print_summary(summary):
         print(f"warning: {warning['message']}", file=sys.stderr)
 
 
+def _record(args, scenario, label, run_kwargs, heading, runner=None):
+    """Run under :func:`~.recording.record_run` with a progress bar; the options every run
+    shares come from ``args``; prints ``heading`` and the summary when the run finished."""
+    from .recording import record_run
+    factory = _progress_factory(args.quiet)
+    bar = factory(label, args.stop_time or scenario.stop_time) if factory else None
+    run_kwargs = dict(run_kwargs, algorithm=args.algorithm, step=args.step,
+                      stop_time=args.stop_time, output_interval=args.output_interval,
+                      overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
+                      master_options=_master_options(args), exchange=args.exchange,
+                      progress=bar.update_to if bar else None, debug_logging=args.debug)
+    try:
+        code, summary = record_run(
+            scenario, args.out, run_kwargs, time_limit=args.time_limit, runner=runner,
+            plots=figure_options(args),
+            say=lambda line: (bar and bar.close(), print(line, file=sys.stderr)))
+    finally:
+        if bar:
+            bar.close()
+    if code == 0:
+        print(f"{heading}: results in {args.out}/")
+        _print_summary(summary)
+    return code
+
+
 def cmd_run(args):
     if args.scenario.endswith(".ssp"):
         return cmd_run_package(args)
     if args.suspension is None:
         raise CLIError("pneumaroll run: --suspension is required (oe or balanced) unless the "
                        "scenario is an SSP package")
-    from .recording import record_run
     from .scenarios import load
     scenario = load(args.scenario)
-    factory = _progress_factory(args.quiet)
-    bar = factory(f"{scenario.name} {args.suspension}", args.stop_time or scenario.stop_time) if factory else None
-    try:
-        code, summary = record_run(scenario, args.out, dict(
-            suspension=args.suspension, algorithm=args.algorithm, step=args.step,
-            stop_time=args.stop_time, output_interval=args.output_interval,
-            overrides=_parse_sets(args.set),
-            extrapolation=args.extrapolation, fmu_dir=args.fmu_dir, truck_fmu=args.truck_fmu,
-            pneumatics_fmu=args.pneumatics_fmu, progress=bar.update_to if bar else None,
-            debug_logging=args.debug, master_options=_master_options(args),
-            exchange=args.exchange), time_limit=args.time_limit, plots=figure_options(args),
-            say=lambda line: (bar and bar.close(), print(line, file=sys.stderr)))
-    finally:
-        if bar:
-            bar.close()
-    if code == 0:
-        print(f"{scenario.name} / {args.suspension} / {args.algorithm}: results in {args.out}/")
-        _print_summary(summary)
-    return code
+    return _record(args, scenario, f"{scenario.name} {args.suspension}",
+                   dict(suspension=args.suspension, fmu_dir=args.fmu_dir,
+                        truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu),
+                   f"{scenario.name} / {args.suspension} / {args.algorithm}")
 
 
 def cmd_run_package(args):
-    from .recording import record_run
     from .ssp.runner import describe_package, run_package
     for option in ("suspension", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
                            "package (its components are the FMUs)")
     scenario, layout = describe_package(args.scenario)
-    factory = _progress_factory(args.quiet)
-    bar = factory(f"{scenario.name} {layout}", args.stop_time or scenario.stop_time) if factory else None
-    try:
-        code, summary = record_run(scenario, args.out, dict(
-            exchange=args.exchange, algorithm=args.algorithm, step=args.step,
-            stop_time=args.stop_time, output_interval=args.output_interval,
-            overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
-            master_options=_master_options(args), progress=bar.update_to if bar else None,
-            debug_logging=args.debug), time_limit=args.time_limit,
-            runner=lambda _scenario, **kwargs: run_package(args.scenario, **kwargs),
-            plots=figure_options(args))
-    finally:
-        if bar:
-            bar.close()
-    if code == 0:
-        print(f"{args.scenario} ({scenario.name} / {layout} / {args.algorithm}, exchange "
-              f"{args.exchange}): results in {args.out}/")
-        _print_summary(summary)
-    return code
+    return _record(args, scenario, f"{scenario.name} {layout}", {},
+                   f"{args.scenario} ({scenario.name} / {layout} / {args.algorithm}, exchange "
+                   f"{args.exchange})",
+                   runner=lambda _scenario, **kwargs: run_package(args.scenario, **kwargs))
 
 
 def cmd_export_ssp(args):
