@@ -73,8 +73,13 @@ def compile_command(platform, output):
     """The compiler command line for one FMI platform folder (``linux64``, ``win64``)."""
     target, _, extra = TARGETS[platform]
     sources = [str(NATIVE_DIR / name) for name in C_SOURCES]
-    return (compiler() + ["-target", target] + CFLAGS + ["-I", str(fmi_headers()), "-I", str(NATIVE_DIR)]
-            + ["-o", str(output)] + sources + extra)
+    headers = fmi_headers()
+    # The source and header folders are written into the binary (file names of its debug and
+    # assert strings): mapped to fixed names, so that a wheel's site-packages and a checkout
+    # compile the same bytes.
+    prefix_maps = [f"-ffile-prefix-map={NATIVE_DIR}=native", f"-ffile-prefix-map={headers}=fmi2"]
+    return (compiler() + ["-target", target] + CFLAGS + prefix_maps
+            + ["-I", str(headers), "-I", str(NATIVE_DIR)] + ["-o", str(output)] + sources + extra)
 
 
 def _sources_hash():
