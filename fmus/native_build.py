@@ -37,7 +37,10 @@ TARGETS = {
 }
 """glibc 2.17 as the Linux floor: the binary loads on any distribution of the last ten years."""
 
-CFLAGS = ["-shared", "-O2", "-std=c11", "-D_GNU_SOURCE", "-fvisibility=hidden", "-Wall", "-Wextra",
+# -g0 -s: no debug information and no symbol table in the binaries; zig's debug information
+# holds the paths of its own C library headers, which differ between environments (a wheel's
+# venv and a checkout's), so two builds would differ in bytes.
+CFLAGS = ["-shared", "-O2", "-g0", "-s", "-std=c11", "-D_GNU_SOURCE", "-fvisibility=hidden", "-Wall", "-Wextra",
           "-Werror"]
 
 
