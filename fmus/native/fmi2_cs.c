@@ -321,7 +321,10 @@ static void free_strings(Instance *inst)
 
 static void destroy(Instance *inst)
 {
-    if (inst->cls || inst->slave) {
+    /* A host may free its instances after its own interpreter has been finalised (a C++ host
+     * library's static destructors at process exit): taking the GIL then is undefined
+     * behaviour, so the Python objects are left to the ending process. */
+    if ((inst->cls || inst->slave) && py.Py_IsInitialized && py.Py_IsInitialized()) {
         PyGILState_STATE gil = py.PyGILState_Ensure();
         unbind(inst);
         release(&inst->cls);
