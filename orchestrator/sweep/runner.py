@@ -242,7 +242,9 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
         previous = _ignore_sigint()
         try:
             invocation["finished"] = _now()
-            invocation["counts"] = counts  # filled as cases completed, also when interrupted
+            # From what is on disk: an interrupt between a case's write and its count must
+            # not leave the record one case short.
+            invocation["counts"] = _recorded_counts(out_dir, invocation["index"])
             store.write_manifest(out_dir, manifest)
             table, df = store.write_table(spec, out_dir, figures_all)
             if own_client and client is not None:
@@ -274,6 +276,20 @@ def _restore_sigint(previous):
     import signal
     if previous is not None:
         signal.signal(signal.SIGINT, previous)
+
+
+def _recorded_counts(out_dir, invocation):
+    """``{status: number}`` of the case summaries that invocation ``invocation`` wrote."""
+    import json
+    counts = {}
+    for path in sorted(Path(out_dir).glob("cases/*/summary.json")):
+        try:
+            summary = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue  # a case being replaced right now: written atomically, read next time
+        if summary.get("invocation") == invocation:
+            counts[summary["status"]] = counts.get(summary["status"], 0) + 1
+    return counts
 
 
 def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all, counts):
