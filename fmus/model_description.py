@@ -19,7 +19,7 @@ from . import units
 def model_description(slave, meta, dependencies):
     """The ``fmiModelDescription`` element of ``slave`` (a ``PneumarollSlave``).
 
-    ``meta[vr]`` is ``(unit, start)`` of value reference ``vr``; ``dependencies`` maps each
+    ``meta[vr]`` is ``(unit, start, display unit or None)`` of value reference ``vr``; ``dependencies`` maps each
     output to the inputs it depends on directly.
     """
     guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll:{slave.modelName}:{slave.manifest['hash']}")
@@ -36,8 +36,8 @@ def model_description(slave, meta, dependencies):
         "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
     units_module = _units_module(slave)
-    used = {unit for unit, _ in meta if unit}
-    root.append(units.unit_definitions(used, units_module, slave.phys.G))
+    used = {unit for unit, _, _ in meta if unit}
+    root.append(units.unit_definitions(used, units_module))
     cats = SubElement(root, "LogCategories")
     for name, text in slave.log_categories.items():
         SubElement(cats, "Category", name=name, description=text)
@@ -48,8 +48,7 @@ def model_description(slave, meta, dependencies):
     index = {}
     for vr, var in slave.vars.items():
         index[var.name] = vr + 1
-        unit, start = meta[vr]
-        variables.append(_variable_xml(vr, var, unit, start, units_module, slave.phys.G))
+        variables.append(_variable_xml(vr, var, *meta[vr], units_module))
     structure = SubElement(root, "ModelStructure")
     outputs = [v for v in slave.vars.values() if v.causality == Fmi2Causality.output]
     deps = dependencies
@@ -66,7 +65,7 @@ def model_description(slave, meta, dependencies):
     return root
 
 
-def _variable_xml(vr, var, unit, start, units_module, g):
+def _variable_xml(vr, var, unit, start, display, units_module):
     attrib = {"name": var.name, "valueReference": str(vr), "description": var.description,
               "causality": var.causality.name, "variability": var.variability.name}
     if var.initial is not None:
@@ -78,9 +77,9 @@ def _variable_xml(vr, var, unit, start, units_module, g):
     typ = {}
     if unit:
         typ["unit"] = unit
-        shown = units.default_display(unit, units_module, g)
+        shown = units_module.display_unit(unit, display)
         if shown:
-            typ["displayUnit"] = shown
+            typ["displayUnit"] = shown.name
     if start is not None:
         typ["start"] = repr(float(start))
     SubElement(element, "Real", typ)

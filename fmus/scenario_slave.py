@@ -60,9 +60,9 @@ class ScenarioSlave(PneumarollSlave):
         fmt = self.scenario.get("format", SCENARIO_FORMAT)
         if fmt != SCENARIO_FORMAT:
             raise ValueError(f"{SCENARIO_FILE} has format {fmt!r}, this FMU reads {SCENARIO_FORMAT}")
-        # The units are those of the truck inputs the outputs feed (the interface table).
-        units = {v.name: v.unit for v in self.phys.interface.truck_interface().inputs}
-        self._register_outputs(list(OUTPUTS), _describe_scenario, units.__getitem__)
+        # Units and display units are those of the truck inputs the outputs feed.
+        feeds = {v.name: v for v in self.phys.interface.truck_interface().inputs}
+        self._register_outputs([feeds[name] for name in OUTPUTS], _describe_scenario)
 
     def _build_model(self, params):
         data = importlib.import_module(f"{self.phys.__name__}.signal_data")

@@ -61,7 +61,7 @@ class PneumarollSlave(Fmi2Slave):
         self.description = self.model_description
         self.version = self.phys.__version__
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=15.0, step_size=1e-3)
-        self._meta = []          # per value reference: (unit, start) for the XML
+        self._meta = []          # per value reference: (unit, start, display unit) for the XML
         self._initialized = False
         self._t = 0.0            # time of the current state [s]
         self._grid = (0.0, 0.0, 0)  # (t_origin, H, k): t = t_origin + k H while H is constant
@@ -86,34 +86,36 @@ class PneumarollSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ registration
     def _register(self, name, kind, causality, variability, unit, description, getter,
-                  setter=None, start=None):
+                  setter=None, start=None, display=None):
         cls = Boolean if kind == "Boolean" else Real
         initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
         var = cls(name, causality=causality, variability=variability, initial=initial,
                   description=description, getter=getter, setter=setter)
         self.register_variable(var, nested=False)
-        self._meta.append((unit, start))
+        self._meta.append((unit, start, display))
 
-    def _register_outputs(self, names, describe, unit_of):
-        """Outputs read lazily from :meth:`_outputs` (position ``k`` of the output list)."""
-        for k, name in enumerate(names):
+    def _register_outputs(self, variables, describe=None):
+        """Outputs (interface-table rows) read lazily from :meth:`_outputs` (position ``k``
+        of the output list); ``describe(name)`` may replace the table's descriptions."""
+        for k, var in enumerate(variables):
             self._out_vr[len(self._meta)] = k
-            self._register(name, "Real", Fmi2Causality.output, Fmi2Variability.continuous,
-                           unit_of(name), describe(name), getter=(lambda k=k: self._outputs()[k]))
+            self._register(var.name, "Real", Fmi2Causality.output, Fmi2Variability.continuous,
+                           var.unit, describe(var.name) if describe else var.description,
+                           getter=(lambda k=k: self._outputs()[k]), display=var.display)
 
-    def _register_inputs(self, names, store, describe, unit_of, starts):
-        """Real inputs written into the list ``store`` (position k); changing one marks the
-        outputs stale (they may depend on it directly)."""
-        for k, name in enumerate(names):
-            store[k] = float(starts[k])
+    def _register_inputs(self, variables, store):
+        """Real inputs (interface-table rows) written into the list ``store`` (position k);
+        changing one marks the outputs stale (they may depend on it directly)."""
+        for k, var in enumerate(variables):
+            store[k] = var.start
 
             def setter(v, k=k):
                 store[k] = float(v)
                 self._dirty = True
             self._in_vr[len(self._meta)] = (store, k)
-            self._register(name, "Real", Fmi2Causality.input, Fmi2Variability.continuous,
-                           unit_of(name), describe(name), getter=(lambda k=k: store[k]),
-                           setter=setter, start=starts[k])
+            self._register(var.name, "Real", Fmi2Causality.input, Fmi2Variability.continuous,
+                           var.unit, var.description, getter=(lambda k=k: store[k]),
+                           setter=setter, start=var.start, display=var.display)
 
     # -------------------------------------------------------------------- parameters
     def _set_param(self, name, value):
@@ -333,11 +335,8 @@ class StepperSlave(PneumarollSlave):
         inputs, outputs = self.interface.inputs, self.interface.outputs
         self._u = [0.0] * len(inputs)
         self.output_names = [v.name for v in outputs]
-        describe = {v.name: v.description for v in self.interface.variables}.get
-        unit_of = {v.name: v.unit for v in self.interface.variables}.get
-        self._register_inputs([v.name for v in inputs], self._u, describe, unit_of,
-                              [v.start for v in inputs])
-        self._register_outputs(self.output_names, describe, unit_of)
+        self._register_inputs(inputs, self._u)
+        self._register_outputs(outputs)
 
     def _build_model(self, params):
         self.stepper = self._make_stepper(params)

@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from pneumaroll.airspring import Airspring
+from pneumaroll.interface import VALVE_BENCH_PRESSURES, airspring_bench_interface, valve_bench_interface
 from pneumaroll.results import SimulationResult
-from pneumaroll.units import INCH, PSI
+from pneumaroll.units import INCH
 from pneumaroll.valve import LevelingValveModel
 
 from .quantities import quantity
@@ -25,18 +26,15 @@ def airspring_bench(params, amplitude=0.1016, points=401, stop_time=1.0):
     t = np.linspace(0.0, stop_time, int(points))
     x = -amplitude + 2.0 * amplitude * t / stop_time  # extension to compression
     m = spring.m0
-    columns = {
-        "bench.x": x,
-        "bench.V": np.array([spring.volume(xi) for xi in x]),
-        "bench.p": np.array([spring.pressure(m, xi) for xi in x]),
-        "bench.A": np.array([spring.area(xi) for xi in x]),
-        "bench.F": np.array([spring.force(m, xi) for xi in x]),
-    }
+    values = (x, [spring.volume(xi) for xi in x], [spring.pressure(m, xi) for xi in x],
+              [spring.area(xi) for xi in x], [spring.force(m, xi) for xi in x])
+    names = airspring_bench_interface().output_names  # x, V, p, A, F
+    columns = {f"bench.{n}": np.asarray(v) for n, v in zip(names, values)}
     return SimulationResult.from_columns(t, columns, metadata={"bench": "airspring"})
 
 
-def valve_bench(params, port_pressures_gauge=(29 * PSI, 44 * PSI, 58 * PSI),
-                arm_range=INCH, points=401, stop_time=1.0):
+def valve_bench(params, port_pressures_gauge=VALVE_BENCH_PRESSURES, arm_range=INCH, points=401,
+                stop_time=1.0):
     valve = LevelingValveModel.from_params(params)
     valve = LevelingValveModel(valve.dead_band, valve.x_ramp, valve.area_supply,
                                valve.area_exhaust, valve.b, valve.laminar_ratio, check_valve=False)
@@ -44,12 +42,13 @@ def valve_bench(params, port_pressures_gauge=(29 * PSI, 44 * PSI, 58 * PSI),
     arm = -arm_range + 2.0 * arm_range * t / stop_time
     p_atm, T = params.p_atm, params.T0
     areas = np.array([valve.flow_areas(a) for a in arm])
-    columns = {"bench.arm": arm, "bench.area_P": areas[:, 0], "bench.area_T": areas[:, 1]}
+    values = [arm, areas[:, 0], areas[:, 1]]
     for pg in port_pressures_gauge:
-        label = f"{pg / PSI:.0f}psig"
         flows = np.array([valve.port_flows(a, p_atm + pg, T, p_atm, T, p_atm, T) for a in arm])
-        columns[f"bench.mdot_P_{label}"] = flows[:, 0]
-        columns[f"bench.mdot_T_{label}"] = flows[:, 1]
+        values += [flows[:, 0], flows[:, 1]]
+    # arm, area_P, area_T, then mdot_P and mdot_T at each pressure
+    names = valve_bench_interface(tuple(port_pressures_gauge)).output_names
+    columns = {f"bench.{n}": v for n, v in zip(names, values)}
     return SimulationResult.from_columns(t, columns, metadata={
         "bench": "valve", "port_pressures_gauge": list(port_pressures_gauge)})
 

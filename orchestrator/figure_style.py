@@ -6,7 +6,8 @@
   dashes and in their gaps).
 - Several signals of one layout in one panel are told apart by markers every few points.
 - Signals are named in words ("middle-left airspring"), never by variable name.
-- Values are in the paper's display units: psig, in, lbf, deg, and g/s for every mass flow.
+- Values are in each signal's display unit from the interface tables (:mod:`pneumaroll.interface`):
+  the paper's psig, in, lbf and deg, and g/s for every mass flow.
 - Legends sit outside the axes (to the right); the figure is made wide enough for them.
 - Time plots shade the manoeuvre window: where a scenario input is non-zero.
 - Titles say what was run: scenario, layout(s), algorithm, step and parameter overrides.
@@ -126,8 +127,8 @@ def words(name):
 
 
 def display(result, name):
-    """A signal of ``result`` in the figures' units (the results library's display units:
-    psig, in, lbf, deg, g/s): ``(values, unit)``."""
+    """A signal of ``result`` in its display unit, read from the interface tables (psig, in,
+    lbf, deg, g/s ...): ``(values, unit)``."""
     return result.in_display_units(name)
 
 

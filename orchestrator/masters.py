@@ -34,6 +34,8 @@ import math
 
 import numpy as np
 
+from pneumaroll.errors import PneumarollError
+from pneumaroll.interface import master_interface
 from pneumaroll.layout import CORNERS
 from pneumaroll.results import SimulationResult
 from pneumaroll.signals import Constant
@@ -41,7 +43,9 @@ from pneumaroll.signals import Constant
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
 from .fmu import FMUError
-from pneumaroll.errors import PneumarollError
+
+MASTER_SIGNALS = tuple(master_interface().output_names)
+"""The master's own recorded signals: power each side of every airspring, energy residual."""
 
 
 EXCHANGE_ORDERS = {
@@ -234,8 +238,7 @@ class CoSimulationMaster:
         s = self.system
         return (["time"] + [f"truck.{n}" for n in s.truck_out_names]
                 + [f"pneumatics.{n}" for n in s.pneumatic_out_names] + ["input.a_y"]
-                + [f"master.power_truck_{c}" for c in CORNERS]
-                + [f"master.power_pneumatics_{c}" for c in CORNERS] + ["master.energy_residual"])
+                + [f"master.{n}" for n in MASTER_SIGNALS])
 
     def _new_rows(self, n_rec):
         self._rows = np.full((n_rec, len(self._names())), np.nan)

@@ -5,17 +5,17 @@ from __future__ import annotations
 import json
 
 from pneumaroll.parameters import PneumaticParams, TruckParams
-from pneumaroll.units import DISPLAY_UNITS
+from pneumaroll.units import display_unit
 
 LAYOUTS = ("oe", "balanced")
 
 
 def _display(value, unit):
-    """``(value in the paper's display unit, that unit)``; SI where the paper has none."""
-    if isinstance(value, bool) or unit not in DISPLAY_UNITS:
+    """``(value in the paper's display unit, that unit)``; SI where the unit has none."""
+    shown = None if isinstance(value, bool) else display_unit(unit)
+    if shown is None:
         return value, unit
-    name, factor = DISPLAY_UNITS[unit]
-    return value / factor, name
+    return shown.from_si(value), shown.name
 
 
 def rows(suspension=None):

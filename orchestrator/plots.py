@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from pneumaroll.units import IN2, IN3, INCH, LBF, PSI
 
 from . import figure_style as style
 from .storage import write_figure
@@ -185,19 +184,16 @@ def airspring_bench_figure(results, path, options=None):
     options = options or style.FigureOptions()
     fig = _new_figure(13.0, 3.8)
     axes = fig.subplots(1, 3)
-    quantities = (("volume", lambda r: (r["bench.V"] / IN3, "in3")),
-                  ("pressure", lambda r: ((r["bench.p"] - r.metadata.get("p_atm", 101325.0)) / PSI,
-                                          "psig")),
-                  ("force", lambda r: (r["bench.F"] / LBF, "lbf")))
+    quantities = (("volume", "bench.V"), ("pressure", "bench.p"), ("force", "bench.F"))
     for layout, r in results.items():
-        x = r["bench.x"] / INCH
+        x, x_unit = style.display(r, "bench.x")
         kw = style.line_style(layout, 0, 1, len(r))
-        for ax, (_, get) in zip(axes, quantities):
-            ax.plot(x, get(r)[0], label=style.layout_style(layout)["label"], **kw)
+        for ax, (_, name) in zip(axes, quantities):
+            ax.plot(x, style.display(r, name)[0], label=style.layout_style(layout)["label"], **kw)
     any_result = next(iter(results.values()))
-    for ax, (quantity, get) in zip(axes, quantities):
-        ax.set_xlabel(style.axis_label("deflection (compression)", "in"))
-        ax.set_ylabel(style.axis_label(f"airspring {quantity}", get(any_result)[1]))
+    for ax, (quantity, name) in zip(axes, quantities):
+        ax.set_xlabel(style.axis_label("deflection (compression)", x_unit))
+        ax.set_ylabel(style.axis_label(f"airspring {quantity}", style.display(any_result, name)[1]))
         ax.grid(True, alpha=0.3)
     style.legend_outside(axes[-1])
     _save(fig, style.title("Airspring bench (paper Fig 6): closed spring, 70 psig at 10 in", results),
@@ -211,26 +207,30 @@ def valve_bench_figure(results, path, options=None):
     options = options or style.FigureOptions()
     fig = _new_figure(WIDTH, 3 * PANEL_HEIGHT + 0.8)
     axes = fig.subplots(3, 1, sharex=True)
+    units = {}
     for k, (layout, r) in enumerate(results.items()):
-        arm = r["bench.arm"] / INCH
+        arm, units["arm"] = style.display(r, "bench.arm")
         name = style.layout_style(layout)["label"]
         for ax, port in zip(axes[:2], ("P", "T")):
             flows = [n for n in r.names if n.startswith(f"bench.mdot_{port}_")]
             for i, n in enumerate(flows):
-                ax.plot(arm, style.display(r, n)[0], label=f"{name}, A at {n.rsplit('_', 1)[-1][:-4]} psig",
+                values, units["flow"] = style.display(r, n)
+                ax.plot(arm, values, label=f"{name}, A at {n.rsplit('_', 1)[-1][:-4]} psig",
                         **style.line_style(layout, i, len(flows), len(r), k, len(results)))
         for i, (n, port) in enumerate((("bench.area_P", "supply P\u2192A"), ("bench.area_T", "exhaust A\u2192T"))):
-            axes[2].plot(arm, r[n] / IN2, label=f"{name}, {port}",
+            values, units["area"] = style.display(r, n)
+            axes[2].plot(arm, values, label=f"{name}, {port}",
                          **style.line_style(layout, i, 2, len(r), k, len(results)))
     axes[0].set_title("supply port P (flow P\u2192A positive; P at atmosphere, so A\u2192P here)",
                       fontsize=9, loc="left")
     axes[1].set_title("exhaust port T (flow A\u2192T positive)", fontsize=9, loc="left")
     axes[2].set_title("flow areas", fontsize=9, loc="left")
-    for ax, quantity, unit in zip(axes, ("mass flow", "mass flow", "flow area"), ("g/s", "g/s", "in2")):
+    for ax, quantity, unit in zip(axes, ("mass flow", "mass flow", "flow area"),
+                                  (units["flow"], units["flow"], units["area"])):
         ax.set_ylabel(style.axis_label(quantity, unit))
         ax.grid(True, alpha=0.3)
         style.legend_outside(ax)
-    axes[-1].set_xlabel(style.axis_label("arm position (sensed compression)", "in"))
+    axes[-1].set_xlabel(style.axis_label("arm position (sensed compression)", units["arm"]))
     _save(fig, style.title("Leveling-valve bench (paper Fig 8): ports P and T at atmosphere", results),
           path, options)
     return path

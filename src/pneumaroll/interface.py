@@ -8,8 +8,10 @@ check and the tests read the same rows.
 from __future__ import annotations
 
 import enum
+import functools
 from dataclasses import dataclass
 
+from . import units
 from .layout import CORNERS
 
 ALL_CORNERS = ("fl", "fr") + CORNERS
@@ -26,7 +28,9 @@ class Variable:
     """One interface variable.
 
     ``feedthrough`` names the inputs an output depends on directly (within the same
-    communication point); ``start`` is an input's start value.
+    communication point); ``start`` is an input's start value; ``display`` names the display
+    unit the variable is shown in (FMI ``displayUnit``, figures, summaries), None for the
+    default of its SI unit (:data:`pneumaroll.units.DISPLAY_UNITS`).
     """
 
     name: str
@@ -35,6 +39,12 @@ class Variable:
     description: str
     feedthrough: tuple[str, ...] = ()
     start: float = 0.0
+    display: str | None = None
+
+    @property
+    def display_unit(self):
+        """The :class:`~pneumaroll.units.DisplayUnit` this variable is shown in, or None."""
+        return units.display_unit(self.unit, self.display)
 
 
 @dataclass(frozen=True)
@@ -67,8 +77,8 @@ class Interface:
         raise KeyError(name)
 
 
-def _var(name, unit, causality, description, feedthrough=(), start=0.0):
-    return Variable(name, unit, causality, description, tuple(feedthrough), float(start))
+def _var(name, unit, causality, description, feedthrough=(), start=0.0, display=None):
+    return Variable(name, unit, causality, description, tuple(feedthrough), float(start), display)
 
 
 def pneumatic_interface(layout):
@@ -83,14 +93,15 @@ def pneumatic_interface(layout):
                   "axle (down), to the truck", [f"x_{c}"]) for c in CORNERS]
     rows += [_var(f"p_{c}", "Pa", OUT, f"Absolute air pressure in airspring {c}", [f"x_{c}"])
              for c in CORNERS]
-    rows += [_var(f"m_{c}", "kg", OUT, f"Air mass in airspring {c}") for c in CORNERS]
+    rows += [_var(f"m_{c}", "kg", OUT, f"Air mass in airspring {c}", display="g") for c in CORNERS]
     rows += [_var(f"mdot_{v.name}", "kg/s", OUT, f"Net air flow of leveling valve {v.name} into "
                   "the airsprings (supply minus exhaust)", _valve_feedthrough(layout, v))
              for v in layout.valves]
     rows += [_var("m_total", "kg", OUT, "Air in all capacitive nodes plus air in transit in the "
-                  "hoses"),
-             _var("m_tank_used", "kg", OUT, "Air taken from the supply tank since the start"),
-             _var("m_vented", "kg", OUT, "Air vented to atmosphere since the start")]
+                  "hoses", display="g"),
+             _var("m_tank_used", "kg", OUT, "Air taken from the supply tank since the start",
+                  display="g"),
+             _var("m_vented", "kg", OUT, "Air vented to atmosphere since the start", display="g")]
     return Interface("pneumatics", tuple(rows))
 
 
@@ -134,3 +145,85 @@ def truck_interface(F0=0.0):
     rows += [_var(f"F_tire_{c}", "N", OUT, f"Tire normal load (static plus dynamic) at corner {c}",
                   [f"z_r_{c}"]) for c in ALL_CORNERS]
     return Interface("truck", tuple(rows))
+
+
+def airspring_bench_interface():
+    """Signals of the airspring bench (paper Fig 5-6): one closed spring swept in compression."""
+    OUT = Causality.OUTPUT
+    return Interface("airspring-bench", (
+        _var("x", "m", OUT, "Compression of the airspring (jounce positive) from design height"),
+        _var("V", "m3", OUT, "Airspring volume"),
+        _var("p", "Pa", OUT, "Absolute air pressure in the airspring"),
+        _var("A", "m2", OUT, "Effective area"),
+        _var("F", "N", OUT, "Airspring force (p - p_a) A")))
+
+
+def bench_pressure_label(pressure_gauge):
+    """The name part of a valve-bench port-A pressure: ``"29psig"``."""
+    return f"{pressure_gauge / units.PSI:.0f}psig"
+
+
+VALVE_BENCH_PRESSURES = (29 * units.PSI, 44 * units.PSI, 58 * units.PSI)
+"""The paper's port-A gauge pressures of the valve bench (Fig 7-8) [Pa]."""
+
+
+def valve_bench_interface(port_pressures_gauge=VALVE_BENCH_PRESSURES):
+    """Signals of the leveling-valve bench (paper Fig 7-8): arm position, flow areas, and the
+    flows through ports P and T with port A at each gauge pressure in turn."""
+    OUT = Causality.OUTPUT
+    rows = [_var("arm", "m", OUT, "Arm position (sensed compression, jounce positive)"),
+            _var("area_P", "m2", OUT, "Effective flow area of the supply path P->A"),
+            _var("area_T", "m2", OUT, "Effective flow area of the exhaust path A->T")]
+    for pg in port_pressures_gauge:
+        label = bench_pressure_label(pg)
+        rows += [_var(f"mdot_P_{label}", "kg/s", OUT, f"Mass flow P->A with A at {label}"),
+                 _var(f"mdot_T_{label}", "kg/s", OUT, f"Mass flow A->T with A at {label}")]
+    return Interface("valve-bench", tuple(rows))
+
+
+def master_interface():
+    """The master's own signals: power each side of every coupled airspring and the energy
+    residual of the coupling (docs/validation.md)."""
+    OUT = Causality.OUTPUT
+    rows = [_var(f"power_{side}_{c}", "W", OUT, f"Power of the airspring force at {c} on the "
+                 f"{side} side") for side in ("truck", "pneumatics") for c in CORNERS]
+    rows.append(_var("energy_residual", "J", OUT, "Energy the coupling created or lost"))
+    return Interface("master", tuple(rows))
+
+
+@functools.lru_cache(maxsize=None)
+def _builtin_pneumatic_interface(layout_name):
+    from .layout import get_layout
+    return pneumatic_interface(get_layout(layout_name))
+
+
+def _candidates(model, context):
+    """The interfaces a signal of ``model`` (the part before the dot) may come from."""
+    if model in ("truck", "input"):
+        return [truck_interface()]
+    if model == "pneumatics":
+        from .layout import LAYOUTS
+        named = context.get("layout") or context.get("suspension")
+        names = ([named] if named in LAYOUTS else []) + [n for n in LAYOUTS if n != named]
+        return [_builtin_pneumatic_interface(n) for n in names]
+    if model == "bench":
+        pressures = context.get("port_pressures_gauge") or VALVE_BENCH_PRESSURES
+        return [airspring_bench_interface(), valve_bench_interface(tuple(pressures))]
+    if model == "master":
+        return [master_interface()]
+    return []
+
+
+def find(path, context=None):
+    """The :class:`Variable` behind a signal path (``"truck.roll"``, ``"pneumatics.p_ml"``,
+    ``"input.a_y"``, ``"bench.F"``), or None when no interface table has it.
+
+    ``context`` is a result's metadata: its ``layout`` picks the pneumatic interface first
+    (valve names differ between layouts), its ``port_pressures_gauge`` the valve bench's."""
+    model, _, name = path.rpartition(".")
+    for interface in _candidates(model, context or {}):
+        try:
+            return interface[name]
+        except KeyError:
+            continue
+    return None

@@ -7,27 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .constants import G
+from . import interface
+from .constants import P_ATM
 from .naming import did_you_mean
-from .units import DEG, INCH, LBF, PSI
-
-DISPLAY = {
-    # variable prefix -> (SI unit, display unit, factor SI per display unit, offset)
-    "roll": ("rad", "deg", DEG), "pitch": ("rad", "deg", DEG),
-    "heave": ("m", "in", INCH), "x_": ("m", "in", INCH), "v_": ("m/s", "in/s", INCH),
-    "F_": ("N", "lbf", LBF), "p_": ("Pa", "psi", PSI),
-    "m_": ("kg", "kg", 1.0), "mdot_": ("kg/s", "g/s", 1e-3), "a_y": ("m/s2", "g", G),
-}
-
-
-def display_unit(name):
-    """``(si_unit, display_unit, factor)`` for a signal name; ``p_*`` pressures are shown as
-    gauge psi by the plotting helpers."""
-    var = name.rsplit(".", 1)[-1]
-    for prefix, spec in DISPLAY.items():
-        if var == prefix or (prefix.endswith("_") and var.startswith(prefix)):
-            return spec
-    return ("", "", 1.0)
 
 
 class SimulationResult:
@@ -89,22 +71,29 @@ class SimulationResult:
                             index=pd.Index(self.data["time"], name="time"))
 
     def in_display_units(self, name):
-        """A signal in the paper's units (deg, in, lbf, psi gauge) and its unit name."""
-        _, unit, factor = display_unit(name)
+        """A signal in its display unit (deg, in, lbf, psi gauge, g/s ...: the interface
+        table's) and the unit's name; a signal without one stays SI."""
         values = self[name]
-        if unit == "psi":
-            return (values - self.metadata.get("p_atm", 101325.0)) / factor, "psig"
-        return values / factor, unit
+        var = interface.find(name, self.metadata)
+        shown = var.display_unit if var is not None else None
+        if shown is None:
+            return values, var.unit if var is not None else ""
+        if shown.name == "psi":  # absolute pressures are shown as gauge, like the paper's
+            return (values - self.metadata.get("p_atm", P_ATM)) / shown.factor, "psig"
+        return shown.from_si(values), shown.name
 
     def plot(self, *names, ax=None, label=None, **kwargs):
         """Plot signals against time in display units; returns the axes."""
         import matplotlib.pyplot as plt
         if ax is None:
             _, ax = plt.subplots()
+        units = []
         for name in names:
             values, unit = self.in_display_units(name)
             ax.plot(self.time, values, label=label or name, **kwargs)
-            ax.set_ylabel(unit)
+            units.append(unit)
+        shown = sorted(set(units), key=units.index)
+        ax.set_ylabel(", ".join(f"[{u}]" for u in shown if u))
         ax.set_xlabel("time [s]")
         ax.grid(True, alpha=0.3)
         ax.legend()

@@ -3,6 +3,9 @@
 Multiply a value in the named unit by the factor to get SI; divide an SI value by it to display.
 """
 import math
+from dataclasses import dataclass
+
+from .constants import G
 
 PSI = 6894.757293168361
 """One pound-force per square inch in Pa."""
@@ -19,16 +22,60 @@ DEG = math.pi / 180.0
 IN2 = INCH**2
 IN3 = INCH**3
 
+POUND = 0.45359237
+"""One pound (avoirdupois, mass) in kg, exact by definition."""
+
+
+@dataclass(frozen=True)
+class DisplayUnit:
+    """A unit values are shown in: ``display = SI / factor + offset`` (``factor`` is the SI
+    value of one display unit; only the Fahrenheit temperature has an offset)."""
+
+    name: str
+    factor: float
+    offset: float = 0.0
+
+    def from_si(self, value):
+        """``value`` (SI, float or array) in this unit."""
+        return value / self.factor + self.offset if self.offset else value / self.factor
+
+    def to_si(self, value):
+        """``value`` given in this unit, in SI."""
+        return (value - self.offset) * self.factor if self.offset else value * self.factor
+
+
 DISPLAY_UNITS = {
-    # SI unit -> (display unit name, factor such that SI = display * factor)
-    "Pa": ("psi", PSI),
-    "m": ("in", INCH),
-    "m/s": ("in/s", INCH),
-    "N": ("lbf", LBF),
-    "rad": ("deg", DEG),
-    "m2": ("in2", IN2),
-    "m3": ("in3", IN3),
-    "N/m": ("lbf/in", LBF / INCH),
-    "N.s/m": ("lbf.s/in", LBF / INCH),
+    # SI unit -> its display units, the default first. The paper shows psi, in, lbf and deg;
+    # it gives no unit for air mass and flow, shown in grams (an airspring holds about 85 g).
+    "Pa": (DisplayUnit("psi", PSI),),
+    "m": (DisplayUnit("in", INCH),),
+    "m/s": (DisplayUnit("in/s", INCH),),
+    "m/s2": (DisplayUnit("g", G),),
+    "N": (DisplayUnit("lbf", LBF),),
+    "rad": (DisplayUnit("deg", DEG),),
+    "m2": (DisplayUnit("in2", IN2),),
+    "m3": (DisplayUnit("in3", IN3),),
+    "1/m": (DisplayUnit("1/in", 1.0 / INCH),),
+    "N/m": (DisplayUnit("lbf/in", LBF / INCH),),
+    "N.s/m": (DisplayUnit("lbf.s/in", LBF / INCH),),
+    "N.m/rad": (DisplayUnit("lbf.in/deg", LBF * INCH / DEG),),
+    "kg": (DisplayUnit("lb", POUND), DisplayUnit("g", 1e-3)),
+    "kg/s": (DisplayUnit("g/s", 1e-3), DisplayUnit("lb/s", POUND)),
+    "kg.m2": (DisplayUnit("lbf.in.s2", LBF * INCH),),
+    "m3/Pa": (DisplayUnit("in3/psi", IN3 / PSI),),
+    "K": (DisplayUnit("degF", 1.0 / 1.8, -459.67),),
 }
-"""The paper's display unit for each SI unit used by the model."""
+"""The display units of every SI unit the model uses (FMI ``DisplayUnit`` rows)."""
+
+
+def display_unit(si, name=None):
+    """The display unit ``name`` of SI unit ``si`` (its default when ``name`` is None), or
+    None when ``si`` has none (dimensionless values, flags)."""
+    shown = DISPLAY_UNITS.get(si, ())
+    if name is None:
+        return shown[0] if shown else None
+    for unit in shown:
+        if unit.name == name:
+            return unit
+    raise KeyError(f"{name!r} is not a display unit of {si!r} "
+                   f"(one of {', '.join(u.name for u in shown) or 'none'})")
