@@ -171,13 +171,18 @@ class PneumarollSlave(Fmi2Slave):
         self._dirty = True  # a subclass's _step may leave fresh outputs and clear it
         try:
             self._step(step_size, t_end)
-        except (ValueError, ArithmeticError) as exc:
-            # PhysicsError and ParameterError are ValueErrors; a math domain or overflow error
-            # from a state gone wild is answered the same way: the step is refused, the state kept.
+        except self.phys.PhysicsError as exc:
+            # The state or an input left the model's domain: the step is refused, the state
+            # kept.  Any other exception is a bug: it reaches the FMI wrapper (fmi2Error with
+            # the traceback logged), with the state restored all the same.
             self._restore(saved)
             self.log(f"step from t = {self._t!r} by {step_size!r} s discarded: {exc}",
                      Fmi2Status.discard)
             return False
+        except Exception:
+            self._restore(saved)
+            pythonfmu_fixes.survive_fatal(self)
+            raise
         self._t = t_end
         self._grid = (origin, H, k + 1)
         return True
@@ -406,7 +411,31 @@ class PneumaticSlave(StepperSlave):
 
     def _make_stepper(self, params):
         self.network = self.phys.PneumaticNetwork(self.layout, params)
+        self._stroke = (-params.stroke_rebound, params.stroke_jounce)
+        self._beyond_stroke_logged = set()
         return self.phys.PneumaticStepper(self.network, t0=self._t)
+
+    def _step(self, H, t_end):
+        super()._step(H, t_end)
+        x = self._u[0:4]
+        if min(x) < self._stroke[0] or max(x) > self._stroke[1]:
+            self._log_beyond_stroke(x)
+
+    def _log_beyond_stroke(self, x):
+        """A warning, once per airspring and end, for a compression past the stroke: the
+        model has no end stops, so the results from there on are outside its validity (the
+        step itself goes on: the spring's area and volume are still defined)."""
+        lo, hi = self._stroke
+        for corner, xi in zip(self.phys.CORNERS, x):
+            end = "jounce" if xi > hi else "rebound" if xi < lo else None
+            if end is None or (corner, end) in self._beyond_stroke_logged:
+                continue
+            self._beyond_stroke_logged.add((corner, end))
+            limit = hi if end == "jounce" else -lo
+            self.log(f"x_{corner} = {xi:.4g} m at t = {self._t:.6g} s is beyond the airspring's "
+                     f"{end} stroke of {limit:.4g} m (stroke_{end}; no end stop is modelled, so "
+                     "results from here on are outside the model's validity); logged once",
+                     Fmi2Status.warning)
 
 
 class TruckSlave(StepperSlave):

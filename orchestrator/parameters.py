@@ -53,6 +53,8 @@ def split_overrides(overrides, check=True):
             raise ParameterError(f"parameter {dotted!r} must start with 'truck.' or 'pneumatics.'{hint}")
         cls = PREFIXES[prefix]
         checked = check if isinstance(check, bool) else prefix in check
+        if checked and name in cls.NOT_PARAMETERS:
+            raise ParameterError(f"{dotted!r} is not a parameter: {cls.NOT_PARAMETERS[name]}")
         if checked and name not in cls.names():
             hint = did_you_mean(name, cls.names(), f"'{prefix}.{{}}'")
             raise ParameterError(f"unknown parameter {dotted!r}{hint}")

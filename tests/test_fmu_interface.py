@@ -203,3 +203,20 @@ def test_built_fmus_are_readable_like_any_new_file(fmus):
     os.umask(mask)
     for path in fmus.values():
         assert stat.S_IMODE(os.stat(path).st_mode) == 0o666 & ~mask, path
+
+
+def test_passing_the_stroke_is_logged_once_and_the_step_goes_on(fmus):
+    inst = Instance(fmus["PneumaticSuspensionBalanced"])
+    jounce = P.PneumaticParams().stroke_jounce
+    inst.set(x_ml=jounce + 0.005, x_rr=-0.01)  # ml past its bump stop; rr well inside
+    inst.step(1e-3)
+    inst.step(1e-3)
+    warned = [msg for status, msg in inst.messages if "stroke" in msg]
+    assert len(warned) == 1, warned
+    assert all(status == 1 for status, msg in inst.messages if "stroke" in msg)  # fmi2Warning
+    assert "x_ml" in warned[0] and "jounce" in warned[0]
+    inst.set(x_ml=0.0, x_rr=-P.PneumaticParams().stroke_rebound - 0.001)
+    inst.step(1e-3)
+    warned = [msg for status, msg in inst.messages if "stroke" in msg]
+    assert len(warned) == 2 and "x_rr" in warned[1] and "rebound" in warned[1]
+    inst.free()

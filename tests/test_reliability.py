@@ -66,7 +66,7 @@ BAD_PNEUMATIC_PARAMS = {
     "critical_ratio": [0.0, 1.0, 1.5, -0.2, math.nan], "hose_diameter": [0.0, -0.006, -math.inf],
     "n": [0.0, -1.4], "A0": [0.0, -0.05], "x_ramp": [0.0, -0.01], "max_substep": [0.0, -1e-3],
     "tank_pressure_gauge": [-2e5, math.nan], "laminar_ratio": [0.3, 1.0], "T0": [0.0, -10.0],
-    "valve_area_supply": [-1e-6], "hose_roughness": [-1e-7],
+    "valve_area_supply": [-1e-6], "valve_area_exhaust": [-1e-7],
     "substep_tolerance": [-1e-6, 1e-13, 0.5, math.nan],
 }
 BAD_TRUCK_PARAMS = {

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pneumaroll import PneumaticNetwork, PneumaticParams, PneumaticStepper, get_layout
+from pneumaroll import OE, PhysicsError, PneumaticNetwork, PneumaticParams, PneumaticStepper, get_layout
 from pneumaroll.orchestrator.cli import main
 from pneumaroll.orchestrator.run import run
 from pneumaroll.parameters import ParameterError
@@ -203,3 +203,35 @@ def test_convergence_runs_each_substep_tolerance(tmp_path, fmus, capsys):
     assert points[1]["error"] == pytest.approx(np.max(np.abs(got - ref)) / np.max(np.abs(ref)),
                                                rel=1e-12)
     assert "1e-09" in capsys.readouterr().out
+
+
+def _stepper_whose_kernel_raises(exc, monkeypatch):
+    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")))
+    stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+
+    def broken(*args, **kwargs):
+        raise exc
+    monkeypatch.setattr(stepper, "_substep", broken)
+    return stepper
+
+
+def test_a_state_gone_wild_is_a_physics_error_and_the_state_is_kept(monkeypatch):
+    stepper = _stepper_whose_kernel_raises(OverflowError("math range error"), monkeypatch)
+    before = (stepper.t, list(stepper.y))
+    with pytest.raises(PhysicsError, match="overflowed"):
+        stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+    assert (stepper.t, stepper.y) == before
+
+
+def test_a_bug_inside_a_step_is_not_turned_into_a_physics_error(monkeypatch):
+    """Only domain exits become PhysicsError (an FMU discards the step for those); a bug keeps
+    its own type, so that the FMU reports fmi2Error with its traceback."""
+    stepper = _stepper_whose_kernel_raises(KeyError("no such node"), monkeypatch)
+    before = list(stepper.y)
+    with pytest.raises(KeyError):
+        stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+    assert stepper.y == before
+    stepper = _stepper_whose_kernel_raises(ValueError("a bug's own message"), monkeypatch)
+    with pytest.raises(ValueError) as caught:
+        stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+    assert not isinstance(caught.value, PhysicsError)

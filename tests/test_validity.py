@@ -34,7 +34,7 @@ def only(warnings):
 def test_defaults_fit_a_10_in_truck_airspring():
     assert 3 * INCH <= DEFAULTS.stroke_jounce <= 4 * INCH
     assert 4 * INCH <= DEFAULTS.stroke_rebound <= 5 * INCH
-    assert DEFAULTS.stroke_jounce < DEFAULTS.h0  # the bump stop before the spring's full height
+    assert DEFAULTS.stroke_jounce < 10 * INCH  # the bump stop before the spring's 10 in height
 
 
 def test_a_quiet_run_has_no_warnings():

@@ -7,13 +7,14 @@ master (``orchestrator/``) call it, so every equation exists once.
 """
 from .airspring import Airspring
 from .constants import G, P_ATM, R_AIR, SPEED_OF_SOUND, T_REF
+from .errors import PhysicsError
 from .hose import HoseGeometry, hose_flow, pressure_drop
 from .layout import BALANCED, CLOSED, CORNERS, LAYOUTS, OE, Hose, Layout, LayoutError, Node, Valve, get_layout
 from .network import PneumaticNetwork
 from .orifice import flow_function, orifice_flow
 from .parameters import ParameterError, PneumaticParams, TruckParams
 from .results import SimulationResult
-from .stepper import PhysicsError, PneumaticStepper
+from .stepper import PneumaticStepper
 from .stepping import Stepper
 from .truck import ALL_CORNERS, TruckModel
 from .truck_stepper import TruckStepper

@@ -13,3 +13,10 @@ class PneumarollError(Exception):
 
 class UserError(PneumarollError, ValueError):
     """A problem with user input; the message is one line that names what is wrong."""
+
+
+class PhysicsError(PneumarollError, ValueError):
+    """A state or input left the model's domain; the message names the variable and value.
+
+    The FMUs answer it by discarding the step (``fmi2Discard``, state kept); any other
+    exception inside a step is a bug and ends the call with ``fmi2Error``."""

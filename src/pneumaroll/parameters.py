@@ -71,6 +71,10 @@ measures the junction solves' round-off, and the sub-step would shrink to its fl
 class ParameterSet:
     """Base of the parameter sets: validation on construction and a metadata table."""
 
+    NOT_PARAMETERS = {}
+    """Names of the paper's values that no equation reads, so they are deliberately not
+    parameters (an FMU parameter that changes nothing would mislead): name -> why."""
+
     def __post_init__(self):
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -117,17 +121,21 @@ class ParameterSet:
         """A copy with some parameters changed; an unknown name raises :class:`ParameterError`
         that suggests the closest valid name."""
         for name in changes:
-            check_name(name, self.names(), kind=type(self).__name__)
+            check_name(name, self.names(), kind=f"{type(self).__name__} parameter",
+                       why_not=self.NOT_PARAMETERS)
         return dataclasses.replace(self, **changes)
 
     def as_dict(self):
         return dataclasses.asdict(self)
 
 
-def check_name(name, valid, kind="parameter"):
-    """Raise :class:`ParameterError` for a name not in ``valid``, suggesting the closest one."""
+def check_name(name, valid, kind="parameter", why_not=None):
+    """Raise :class:`ParameterError` for a name not in ``valid``, suggesting the closest one
+    or, for a name in ``why_not``, saying why it is not a parameter."""
     if name in valid:
         return
+    if why_not and name in why_not:
+        raise ParameterError(f"{name!r} is not a {kind}: {why_not[name]}")
     hint = did_you_mean(name, valid)
     raise ParameterError(f"unknown {kind} name {name!r}{hint}")
 
@@ -142,9 +150,8 @@ class PneumaticParams(ParameterSet):
 
     p0_gauge: float = parameter(482633.0, "Pa", "Airspring static pressure at design height (gauge); 70 psi")
     A0: float = parameter(0.048387, "m2", "Airspring effective area at design height; 75 in2 (Table 1's 0.1936 m2 is four springs)")
-    h0: float = parameter(0.254, "m", "Airspring design height; 10 in")
     k_area: float = parameter(0.7874, "1/m", "Effective-area gradient per unit compression, A = A0 (1 + k x); 0.02 /in")
-    V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 750 in3; range 0.008-0.016)", assumed=True)
+    V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 75 in2 x 10 in = 750 in3; range 0.008-0.016)", assumed=True)
     n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True, limits=(1.0, 1.67))
     radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True)
     tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi")
@@ -158,13 +165,20 @@ class PneumaticParams(ParameterSet):
     laminar_ratio: float = parameter(0.999, "1", "Pressure ratio above which orifice flow is blended to a linear law (regularisation)", check="open_unit", assumed=True)
     tau_valve: float = parameter(0.0, "s", "First-order lag of the valve spool behind the arm (0 = none, as in the paper)", check="nonnegative", assumed=True)
     hose_diameter: float = parameter(0.006, "m", "Hose inner diameter (OE 0.236 in, balanced 0.4 in)")
-    hose_roughness: float = parameter(1.2e-7, "m", "Hose absolute roughness (hydraulically smooth: Blasius applies)", check="nonnegative")
     transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed sub-steps only: substep_tolerance 0)", check="any")
     lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
     max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True, limits=(1e-6, 1e-2))
     substep_tolerance: float = parameter(0.0, "1", "Local error per sub-step, relative to each state's scale, that step doubling keeps the RK4 sub-steps within (0 = fixed sub-steps of max_substep)", check="nonnegative", assumed=True, limits=(0.0, 1e-2))
-    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in; checked after a run, no end-stop force)", assumed=True)
-    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in; checked after a run, no end-stop force)", assumed=True)
+    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in; passing it is logged as a warning and flagged in a run's summary; no end-stop force)", assumed=True)
+    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in; passing it is logged as a warning and flagged in a run's summary; no end-stop force)", assumed=True)
+
+    NOT_PARAMETERS = {
+        "h0": "the airspring's design height (10 in) is where compressions are measured from; "
+              "the model needs only the volume there, V0 (~A0 h0), and the area A0",
+        "hose_roughness": "the paper's hoses (1.2e-7 m) are hydraulically smooth at these "
+                          "diameters, so the hose law is Blasius's smooth-pipe friction, which "
+                          "has no roughness",
+    }
 
     LAYOUT_DEFAULTS = {
         "oe": {"dead_band": 0.008, "hose_diameter": 0.006},
@@ -176,7 +190,7 @@ class PneumaticParams(ParameterSet):
         """Defaults of the named layout (``"oe"`` or ``"balanced"``) with optional overrides."""
         base = dict(cls.LAYOUT_DEFAULTS.get(layout_name, {}))
         for name in overrides:
-            check_name(name, cls.names(), kind="pneumatics parameter")
+            check_name(name, cls.names(), kind="pneumatics parameter", why_not=cls.NOT_PARAMETERS)
         base.update(overrides)
         return cls(**base)
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .errors import PneumarollError
+from .errors import PhysicsError
 from .layout import CORNERS
 from .network import outputs
 
@@ -59,8 +59,26 @@ def _error_scales(network, y0):
     return [1.0 / s for s in scales]
 
 
-class PhysicsError(PneumarollError, ValueError):
-    """A state or input left the model's domain; the message names the variable and value."""
+def _left_domain(exc, substep):
+    """The :class:`PhysicsError` that an exception raised inside a step stands for when the
+    state left the model's domain (``exc`` itself if it is one), or None for any other
+    exception, which is a bug and is raised as it is."""
+    if isinstance(exc, PhysicsError):
+        return exc
+    if isinstance(exc, (OverflowError, ZeroDivisionError, FloatingPointError)):
+        return PhysicsError(f"a sub-step of {substep:.3g} s overflowed or divided by zero "
+                            f"({exc}): the state left the model's domain within the step; "
+                            "check the parameters or lower pneumatics.max_substep")
+    # A negative base to the polytropic power gives a complex number, not an error: the first
+    # comparison with it raises a TypeError that names it.  Told apart here, off the hot path.
+    if ((isinstance(exc, TypeError) and "complex" in str(exc))
+            or (isinstance(exc, ValueError) and str(exc) == "math domain error")):
+        return PhysicsError(
+            f"a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
+            "polytropic pressure became complex or undefined): the state left the model's "
+            "domain within the step (a network too stiff for the sub-step, or a spring at the "
+            "end of its volume); check the parameters or lower pneumatics.max_substep")
+    return None
 
 
 class PneumaticStepper:
@@ -177,22 +195,14 @@ class PneumaticStepper:
                     self._substep(t0 + i * h, h, x, v, i * h)
                 self.substeps_taken += n
             self.check_state()
-        except (ValueError, ArithmeticError):
+        except Exception as exc:
             # Without transport delay this undoes the step completely; with it the caller's
             # snapshot (the FMU keeps one) also restores the packets in transit.
             self.y, self.p_junction, self.dp_junction, self.h_next = before
-            raise
-        except TypeError as exc:
-            # A negative base to the polytropic power gives a complex number, not an error;
-            # the first comparison with it raises this.  Guarded here, off the hot path.
-            if "complex" not in str(exc):
+            left = _left_domain(exc, H / n)
+            if left is None or left is exc:
                 raise
-            self.y, self.p_junction, self.dp_junction, self.h_next = before
-            raise PhysicsError(
-                f"a sub-step of {H / n:.3g} s drove an air mass or volume negative (the "
-                "polytropic pressure became complex): the state left the model's domain within "
-                "the step (a network too stiff for the sub-step, or a spring at the end of its "
-                "volume); check the parameters or lower pneumatics.max_substep") from None
+            raise left from None
         self.t = t0 + H
 
     # ------------------------------------------------------------ Stepper protocol

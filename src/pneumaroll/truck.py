@@ -17,6 +17,7 @@ import numpy as np
 from .linalg import expm
 
 from .constants import G
+from .errors import PhysicsError
 from .interface import ALL_CORNERS, TRUCK_OUTPUTS
 from .parameters import TruckParams
 DRIVE = (2, 3, 4, 5)  # indices of ml, mr, rl, rr in ALL_CORNERS
@@ -111,7 +112,6 @@ class TruckModel:
         """Raise :class:`~pneumaroll.stepper.PhysicsError` naming the first input that is not
         finite or lies outside the model's domain (|F - F0| <= 1e7 N, |a_y| <= 10 g,
         |z_r| <= 1 m)."""
-        from .stepper import PhysicsError
         for name, value in zip(INPUT_NAMES, u):
             if not np.isfinite(value):
                 raise PhysicsError(f"truck input {name[1:] if name.startswith('dF') else name} is not finite ({value!r})")

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from . import truck
-from .stepper import PhysicsError
+from .errors import PhysicsError
 
 
 class TruckStepper:
