@@ -19,6 +19,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from pneumaroll.errors import PneumarollError
+
 from .pe_stamp import without_timestamps
 
 NATIVE_DIR = Path(__file__).resolve().parent / "native"
@@ -44,7 +46,7 @@ CFLAGS = ["-shared", "-O2", "-g0", "-s", "-std=c11", "-D_GNU_SOURCE", "-fvisibil
           "-Werror"]
 
 
-class NativeBuildError(RuntimeError):
+class NativeBuildError(PneumarollError, RuntimeError):
     """The FMU binary could not be compiled (the message holds the compiler's output)."""
 
 

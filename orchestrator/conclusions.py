@@ -8,10 +8,9 @@ show it, see :mod:`.settling`) is itself undetermined, and so is the verdict of 
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from pneumaroll.constants import P_ATM
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import PSI
 
@@ -67,8 +66,8 @@ def conclusion_1(oe, bal):
     for c in CORNERS:
         if c == "ml":
             continue  # the paper's own exception: OE's sensed spring behaves like balanced
-        j_b, r_b = _during_roll(bal, c, bal.metadata.get("p_atm", 101325.0))
-        j_o, r_o = _during_roll(oe, c, oe.metadata.get("p_atm", 101325.0))
+        j_b, r_b = _during_roll(bal, c, bal.metadata.get("p_atm", P_ATM))
+        j_o, r_o = _during_roll(oe, c, oe.metadata.get("p_atm", P_ATM))
         if len(j_b) and len(j_o):
             checks.append((j_b.max() > j_o.max(),
                            f"jounce {c}: balanced max {j_b.max():.2f} psig vs OE {j_o.max():.2f} psig"))

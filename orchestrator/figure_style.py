@@ -93,10 +93,6 @@ def options_from(plots):
     return FigureOptions() if plots else None
 
 
-def corner_words(corner):
-    return CORNERS.get(corner, corner)
-
-
 def _bench_flow_words(var):
     port, pressure = var[len("mdot_"):].split("_", 1)
     path = "supply P\u2192A" if port == "P" else "exhaust A\u2192T"

@@ -27,8 +27,6 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
-
 from pneumaroll import signals
 from pneumaroll.naming import did_you_mean
 from pneumaroll.truck import ALL_CORNERS
@@ -45,7 +43,6 @@ INPUT_UNITS = {"a_y": "m/s2", **{f"z_r_{c}": "m" for c in ALL_CORNERS}}
 FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration": "s",
                "frequency": "Hz", "periods": "1", "time": "s"}
 """SI unit of the signal fields that are not in the unit of the input itself."""
-TIME_KEYS = ("stop_time", "step", "output_interval", "settle_from")
 
 
 def field_unit(input_name, field_name):
@@ -249,15 +246,3 @@ def _table(fields, where, base_dir, unit=None):
     if any(b < a for a, b in zip(time, time[1:])):
         raise ScenarioError(f"{where}: table times must not decrease")
     return signals.Table(tuple(time), tuple(value))
-
-
-def input_end_time(scenario, grid=None):
-    """The last time any input changes (samples on the output grid); 0 if constant."""
-    t = np.arange(0.0, scenario.stop_time + 1e-12, scenario.output_interval if grid is None else grid)
-    last = 0.0
-    for sig in scenario.inputs.values():
-        v = np.array([sig(ti) for ti in t])
-        changing = np.nonzero(np.abs(np.diff(v)) > 0)[0]
-        if len(changing):
-            last = max(last, t[changing[-1] + 1])
-    return float(last)

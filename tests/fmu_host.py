@@ -6,7 +6,6 @@ messages (``instance.messages``) so that tests can assert on logged reasons.
 from __future__ import annotations
 
 import functools
-from ctypes import byref
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, defaultCallbacks, fmi2CallbackFunctions,

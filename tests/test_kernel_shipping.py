@@ -1,8 +1,6 @@
 """Kernels are made per plan: shipped in the FMU at build time, never per parameter set."""
 from __future__ import annotations
 
-import gc
-import math
 import subprocess
 import sys
 import zipfile

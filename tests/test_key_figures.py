@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from pneumaroll.orchestrator.conclusions import conclusion_4, conclusion_5, evaluate as judge
+from pneumaroll.orchestrator.conclusions import conclusion_4, conclusion_5
 from pneumaroll.orchestrator.run import run
 from pneumaroll.orchestrator.scenarios import load
 from pneumaroll.orchestrator.settling import settling

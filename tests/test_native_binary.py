@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from pneumaroll import CORNERS
+
 from fmu_host import Instance, unpacked
 
 HERE = Path(__file__).resolve().parent
@@ -419,7 +421,7 @@ def test_fmu_container_runs_the_pair_on_threads_like_on_one(fmus, tmp_path):
     rows = ["rule;from_fmu;from_port;to_fmu;to_port", "FMU;TruckMultibody.fmu;;;",
             "FMU;PneumaticSuspensionBalanced.fmu;;;", "INPUT;;a_y;TruckMultibody.fmu;a_y",
             "OUTPUT;TruckMultibody.fmu;roll;;roll"]
-    for c in ("ml", "mr", "rl", "rr"):
+    for c in CORNERS:
         rows += [f"LINK;TruckMultibody.fmu;{q}_{c};PneumaticSuspensionBalanced.fmu;{q}_{c}" for q in "xv"]
         rows.append(f"LINK;PneumaticSuspensionBalanced.fmu;F_{c};TruckMultibody.fmu;F_{c}")
     rolls = {}

@@ -19,7 +19,7 @@ import pytest
 
 from pneumaroll.orchestrator import cli
 from pneumaroll.orchestrator.sweep import SweepError, load_spec, run_sweep
-from pneumaroll.orchestrator.sweep.spec import from_dict, key_figure_names
+from pneumaroll.orchestrator.sweep.spec import key_figure_names
 from pneumaroll.orchestrator.sweep.store import read_case, read_table
 
 SHORT = """

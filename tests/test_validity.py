@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from pneumaroll import ALL_CORNERS, CORNERS
 from pneumaroll.orchestrator.cli import main
 from pneumaroll.orchestrator.compare import report, table
 from pneumaroll.orchestrator.validity import validity_warnings
@@ -18,9 +19,9 @@ DEFAULTS = PneumaticParams.for_layout("oe")
 
 def synthetic(**columns):
     t = np.linspace(0.0, 1.0, 101)
-    base = {f"truck.x_{c}": np.zeros_like(t) for c in ("ml", "mr", "rl", "rr")}
-    base.update({f"pneumatics.p_{c}": np.full_like(t, DEFAULTS.p0) for c in ("ml", "mr", "rl", "rr")})
-    base.update({f"truck.F_tire_{c}": np.full_like(t, 20000.0) for c in ("fl", "fr", "ml", "mr", "rl", "rr")})
+    base = {f"truck.x_{c}": np.zeros_like(t) for c in CORNERS}
+    base.update({f"pneumatics.p_{c}": np.full_like(t, DEFAULTS.p0) for c in CORNERS})
+    base.update({f"truck.F_tire_{c}": np.full_like(t, 20000.0) for c in ALL_CORNERS})
     base.update({k: v(t) for k, v in columns.items()})
     return SimulationResult.from_columns(t, base, metadata={
         "parameters": {"pneumatics": DEFAULTS.as_dict()}})

@@ -25,9 +25,6 @@ PARAMETER_SET = "pneumaroll"
 """Name of the parameter set of an exported package (Ecos applies a set only when it is named
 at initialisation: ``sim.init(parameter_set="pneumaroll")``)."""
 
-ROLES = ("truck", "pneumatics", "scenario")
-"""Component names of an exported package, in the order they are written."""
-
 
 def q(prefix, name):
     """Clark notation ``{namespace}name`` of an SSP element."""

@@ -132,20 +132,6 @@ class TruckModel:
     def compression_rates(self, state):
         return self.T @ state[N_DOF:]
 
-    def suspension_forces(self, state, u):
-        """Deviation of each corner's suspension force on the body from its static value [N]."""
-        x = self.compressions(state)
-        v = self.compression_rates(state)
-        F = self.K_s @ x + self.C_s @ v
-        F[list(DRIVE)] += u[0:4]
-        return F
-
-    def tire_forces(self, state, z_r=None):
-        """Tire normal loads (static plus dynamic, compression positive) fl..rr [N]."""
-        zu = state[3:N_DOF]
-        zr = np.zeros(6) if z_r is None else np.asarray(z_r)
-        return self.static_tire_loads + self.k_t * (zr - zu)
-
     def energy(self, state, airspring_energy=0.0):
         """Mechanical energy about static equilibrium [J]: kinetic, leaf and tire springs,
         auxiliary roll springs and the (negative) gravity term of the raised CG; add the
