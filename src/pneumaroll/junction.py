@@ -2,7 +2,7 @@
 
 A junction holds no air, so its pressure is the root of its flow balance.  The solve (a
 safeguarded Newton iteration generated into the kernels, see
-:func:`pneumaroll.kernel._emit_junction`) stops by these numbers.
+:func:`pneumaroll.kernel_source._emit_junction`) stops by these numbers.
 """
 from .hose import HOSE_LAW
 from .inline import Law

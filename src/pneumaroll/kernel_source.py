@@ -1,0 +1,614 @@
+"""The source of a network plan's kernels: ``rates``, the RK4 sub-step and the airspring outputs
+written out as Python for one :class:`~pneumaroll.plan.NetworkPlan`.
+
+Nodes, hoses and valves are unrolled, intermediates kept in local variables, and every law
+inlined from its one definition (:class:`pneumaroll.inline.Law`).  Parameter values are not in
+the source: the module's ``make(K, ...)`` receives them as a mapping and each kernel starts by
+unpacking the ones it uses into fast locals, together with the expressions of parameters alone
+that constant folding computed when they were literals (:class:`_Hoist`).  The junction
+pressures are solved in the generated code too (a safeguarded Newton iteration per junction,
+see :func:`_emit_junction`).  How the source becomes running code is :mod:`pneumaroll.kernel`'s.
+"""
+from __future__ import annotations
+
+import ast
+import math
+import pprint
+import textwrap
+
+from .airspring import AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
+from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
+from .inline import GLOBALS as INLINE_GLOBALS
+from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
+from .orifice import FLOW_FUNCTION_LAW
+from .plan import NodeKind, Source
+from .valve import EXHAUST_FLOW_LAW, SUPPLY_FLOW_LAW, VALVE_AREAS_LAW
+
+
+def _lit(value):
+    """Exact Python literal of a structural number (a sign, a tolerance), parenthesised when
+    negative so that ``**`` and unary minus bind as they would on a variable."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"cannot inline {value!r}")
+    text = repr(value)
+    return f"({text})" if text.startswith("-") else text
+
+
+class _Writer:
+    """Indented source lines, and the parameter names (``K_...``) they use."""
+
+    def __init__(self, depth=0):
+        self.lines = []
+        self.depth = depth
+        self.used = set()
+
+    def __call__(self, line):
+        self.lines.append("    " * self.depth + line)
+
+    def indent(self, n=1):
+        self.depth += n
+
+    def k(self, name):
+        """The local that holds parameter ``name`` (see :func:`constant_names`)."""
+        self.used.add(name)
+        return f"K_{name}"
+
+
+def constant_names(plan):
+    """Every parameter name a plan's kernels may read, with its meaning: what
+    :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` provides."""
+    names = {}
+    for i in range(4):
+        names.update({f"Vt{i}": "airspring volume plus dead volume at design height [m3]",
+                      f"A0{i}": "airspring effective area at design height [m2]",
+                      f"hk{i}": "half the area gradient [1/m]", f"ka{i}": "area gradient [1/m]",
+                      f"p0{i}": "reference pressure [Pa]", f"rho0{i}": "reference density",
+                      f"n{i}": "polytropic exponent"})
+    for i in range(4, plan.n_cap):
+        names[f"vV{i}"] = "extra volume plus dead volume [m3] (at the airsprings' polytropic)"
+    for h in plan.hoses:
+        k = h.index
+        names.update({f"kl{k}": "laminar hose coefficient", f"qc{k}": "hose plateau flow [kg/s]",
+                      f"kt{k}": "turbulent hose coefficient"})
+    names.update({"db": "valve dead band [m]", "xr": "valve ramp [m]",
+                  "a_in": "supply area [m2]", "a_out": "exhaust area [m2]",
+                  "b": "orifice critical ratio", "lr": "orifice laminar ratio",
+                  "ck": "orifice constant C / sqrt(T0)", "PT": "tank pressure [Pa]",
+                  "PA": "atmospheric pressure [Pa]", "tau": "valve spool lag [s]"})
+    return names
+
+
+# ------------------------------------------------------------------------ laws
+LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
+        SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW)
+"""The laws the kernels inline."""
+
+
+def law_namespace():
+    """The globals a kernel module needs: what the laws' statements use (``math``) and, for
+    reading, each law's function by its name."""
+    return dict(INLINE_GLOBALS, **{law.name: law.function for law in LAWS})
+
+
+def _law(w, law, args, results):
+    """``results = law(args)``: the law's statements inlined (a call costs about what a law
+    does; the code is compiled once per plan)."""
+    law.inline(w, args, results, prefix=f"_{law.name[:2]}_")
+
+
+def _hose_args(w, k):
+    return {"k_lam": w.k(f"kl{k}"), "q_crit": w.k(f"qc{k}"), "k_turb": w.k(f"kt{k}")}
+
+
+# ------------------------------------------------------------------------ junctions
+def _emit_terms(w, plan, junction, pv, n, pressure):
+    """The junction's flows at the pressure in local ``pv``: ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their
+    sums ``f{n}, df{n}, size{n}``.  Returns the list of (flow, slope) names.  The laws are
+    inlined in every evaluation (the rarer ones too: the code is compiled once per plan, and a
+    call costs about what the law does)."""
+    ck, PT, PA = w.k("ck"), w.k("PT"), w.k("PA")
+    orifice = {"ck": ck, "b": w.k("b"), "laminar_ratio": w.k("lr")}
+    terms = []
+    for t, jh in enumerate(junction.hoses):
+        q, s = f"q{n}_{t}", f"t{n}_{t}"
+        _law(w, JUNCTION_HOSE_LAW, {"p": pv, "p_other": pressure(plan.pressure_slot(jh.other)),
+                                    **_hose_args(w, jh.hose)}, {"q": q, "slope": s})
+        terms.append((q, s))
+    for v in junction.valves:
+        t = len(terms)
+        q, s = f"q{n}_{t}", f"t{n}_{t}"
+        _law(w, SUPPLY_FLOW_LAW, {"p": pv, "area": f"si{v}", "p_supply": PT,
+                                  "check_valve": repr(plan.check_valve), **orifice},
+             {"q": q, "slope": s})
+        terms.append((q, s))
+        q, s = f"q{n}_{t + 1}", f"t{n}_{t + 1}"
+        _law(w, EXHAUST_FLOW_LAW, {"p": pv, "area": f"so{v}", "p_exhaust": PA, **orifice},
+             {"q": q, "slope": s})
+        w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
+        w(f"{s} = -{s}")
+        terms.append((q, s))
+    w(f"f{n} = 0.0 + {' + '.join(q for q, _ in terms)}")
+    w(f"df{n} = 0.0 + {' + '.join(s for _, s in terms)}")
+    w(f"size{n} = 0.0 + " + " + ".join(f"({q} if {q} > 0.0 else -{q})" for q, _ in terms))
+    return terms
+
+
+def _emit_finish(w, junction, terms, step, buffers):
+    """A junction's flows once solved: each moved by the local ``step`` along
+    their slopes, the residual put onto the largest, stored as hose flows ``h{k}`` and valve
+    supply and exhaust ``s{v}`` / ``e{v}``."""
+    n_hoses = len(junction.hoses)
+    w(f"if {step}:")
+    for q, s in terms:
+        w(f"    {q} = {q} + {s} * {step}")
+    w(f"res = 0.0 + {' + '.join(q for q, _ in terms)}")  # round-off left by the correction
+    w("big = -1.0")
+    w("where = -1")
+    for t, (q, _) in enumerate(terms):
+        w(f"a = {q} if {q} >= 0.0 else -{q}")
+        w("if a > big:" if t < n_hoses else f"if a > big and {q} != 0.0:")
+        w("    big = a")
+        w(f"    where = {t}")
+    w("if res != 0.0 and where >= 0:")
+    for t, (q, _) in enumerate(terms):
+        w(f"    {'if' if t == 0 else 'elif'} where == {t}:")
+        w(f"        {q} -= res")
+    for t, jh in enumerate(junction.hoses):
+        k = jh.hose
+        w(f"h{k} = {terms[t][0]} * {_lit(jh.sign)}")
+        if buffers:
+            w(f"HQ[{k}] = h{k}")
+    t = n_hoses
+    for v in junction.valves:
+        w(f"s{v} = {terms[t][0]}")
+        w(f"e{v} = -{terms[t + 1][0]}")
+        if buffers:
+            w(f"SUP[{v}] = s{v}")
+            w(f"EXH[{v}] = e{v}")
+        t += 2
+
+
+def _emit_junction(w, plan, junction, pressure, buffers):
+    """Junction ``j``'s pressure into ``pjv{j}`` and its flows into ``h{k}``, ``s{v}``,
+    ``e{v}``, from the guess in ``g{j}`` (None or a float).
+
+    Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest pressure the
+    junction connects to) shrinks with the sign of every evaluation; a step that leaves it,
+    or a flat spot (choked valve and hoses on the Re = 2300 plateau), is replaced by an
+    Illinois-weighted regula falsi step.  Once the next step is below ``JUNCTION_RTOL`` of
+    the flows (or ``JUNCTION_ATOL``), the flows are moved to the Newton point along their
+    slopes and the residual goes onto the largest flow, so that the junction stores exactly
+    nothing.  Nearly every solve ends at the guess (the previous stage's solution carried
+    forward), after one evaluation.
+    """
+    j = junction.index
+    rtol, atol, natol = _lit(JUNCTION_RTOL), _lit(JUNCTION_ATOL), _lit(-JUNCTION_ATOL)
+    w(f"g = g{j}")
+    w("done = False")
+    w("fst = False")  # the evaluation at the guess is there for the loop's first iteration
+    w("if g is not None and g > 0.0:")
+    w.indent()
+    terms1 = _emit_terms(w, plan, junction, "g", 1, pressure)
+    w("fst = True")
+    w(f"if df1 < 0.0 and (abs(f1) <= {rtol} * size1 or abs(f1) <= {natol} * df1):")
+    w.indent()
+    w("st = f1 / -df1")
+    _emit_finish(w, junction, terms1, "st", buffers)
+    w(f"pjv{j} = g - f1 / df1")
+    w("done = True")
+    w.indent(-2)
+    w("if not done:")
+    w.indent()
+    ends = [pressure(plan.pressure_slot(jh.other)) for jh in junction.hoses]
+    w("ends = [" + ", ".join(ends) + "]")
+    for v in junction.valves:
+        w(f"if si{v}:")
+        w(f"    ends.append({w.k('PT')})")
+        w(f"if so{v}:")
+        w(f"    ends.append({w.k('PA')})")
+
+    def fixed(value):
+        """The junction at a pressure its ends fix: flows there, no iteration."""
+        w.indent()
+        w(f"pd = {value}")
+        terms = _emit_terms(w, plan, junction, "pd", 3, pressure)
+        w("st = 0.0")
+        _emit_finish(w, junction, terms, "st", buffers)
+        w(f"pjv{j} = pd")
+        w("done = True")
+        w.indent(-1)
+
+    w("if not ends:")  # every valve closed and no hose
+    fixed(w.k("PA"))
+    w("else:")
+    w.indent()
+    w("lo = min(ends)")
+    w("hi = max(ends)")
+    w("if hi - lo <= 1e-13 * hi:")  # every end at one pressure: the junction too
+    fixed("lo")
+    w.indent(-1)
+    w("if not done:")
+    w.indent()
+    w("if g is not None and lo < g < hi:")
+    w("    pv = g")
+    w("else:")
+    w.indent()
+    w("fst = False")
+    # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
+    w("num = 0.0")
+    w("den = 0.0")
+    for t, jh in enumerate(junction.hoses):
+        kl = w.k(f"kl{jh.hose}")
+        w(f"num += {kl} * ends[{t}] * ends[{t}]")
+        w(f"den += {kl}")
+    w("pv = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)")
+    w("if not lo < pv < hi:")
+    w("    pv = 0.5 * (lo + hi)")
+    w.indent(-1)
+    # Bracket a <= root <= b with f(a) >= 0 >= f(b); fa / fb stay None until evaluated.
+    w("a_br, b_br, fa_br, fb_br = lo, hi, None, None")
+    w("f2, side, step = 0.0, 0, 0.0")
+    w(f"for _it in range({JUNCTION_MAX_ITER}):")
+    w.indent()
+    w("if fst:")  # the evaluation at the guess
+    w.indent()
+    w("f2, df2, size2 = f1, df1, size1")
+    terms2 = [(f"q2_{t}", f"t2_{t}") for t in range(len(terms1))]
+    for (q1, t1), (q2, t2) in zip(terms1, terms2):
+        w(f"{q2} = {q1}")
+        w(f"{t2} = {t1}")
+    w("fst = False")
+    w.indent(-1)
+    w("else:")
+    w.indent()
+    _emit_terms(w, plan, junction, "pv", 2, pressure)
+    w.indent(-1)
+    w("if f2 > 0.0:")
+    w("    a_br, fa_br = pv, f2")
+    w("    if side > 0 and fb_br is not None:")
+    w("        fb_br *= 0.5")  # Illinois: the other end has stayed twice, weaken it
+    w("    side = 1")
+    w("elif f2 < 0.0:")
+    w("    b_br, fb_br = pv, f2")
+    w("    if side < 0 and fa_br is not None:")
+    w("        fa_br *= 0.5")
+    w("    side = -1")
+    w("else:")
+    w("    break")
+    w("if df2 < 0.0:")
+    w("    step = -f2 / df2")
+    w(f"    if abs(f2) <= {rtol} * size2 or abs(step) <= {atol}:")
+    w("        pv += step")
+    w("        break")
+    w("    if a_br < pv + step < b_br:")
+    w("        pv += step")
+    w("        step = 0.0")
+    w("        continue")
+    w("    step = 0.0")
+    # Newton unusable: regula falsi on the bracket; an end not evaluated yet goes first.
+    w("if b_br - a_br <= 1e-13 * b_br:")
+    w("    break")
+    w("if fa_br is None:")
+    w("    pv = a_br")
+    w("elif fb_br is None:")
+    w("    pv = b_br")
+    w("else:")
+    w("    pv = (a_br * fb_br - b_br * fa_br) / (fb_br - fa_br)")
+    w("    if not a_br < pv < b_br:")
+    w("        pv = 0.5 * (a_br + b_br)")
+    w.indent(-1)
+    _emit_finish(w, junction, terms2, "step", buffers)
+    w(f"pjv{j} = pv")
+    w.indent(-2)
+    if buffers:
+        w(f"PJ[{j}] = pjv{j}")
+
+
+# ------------------------------------------------------------------------ one evaluation
+def _emit_spring_pressures(w, plan, yv, xv):
+    """Locals ``x{i}`` (compression) and ``p{i}`` (pressure) of the four airsprings (the
+    expressions of :meth:`pneumaroll.airspring.Airspring.pressure`)."""
+    for i in range(4):
+        w(f"x{i} = {xv(i)}")
+        if plan.compliant_springs:
+            w(f"p{i} = springs[{i}].pressure({yv(i)}, x{i})")
+            continue
+        _law(w, AIRSPRING_VOLUME_LAW, {"x": f"x{i}", "V_design": w.k(f"Vt{i}"),
+                                       "A0": w.k(f"A0{i}"), "half_k": w.k(f"hk{i}")},
+             {"V": f"V{i}"})
+        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "p0": w.k(f"p0{i}"),
+                                          "rho0": w.k(f"rho0{i}"), "n": w.k(f"n{i}")},
+             {"p": f"p{i}"})
+
+
+def _emit_rates(w, plan, yv, xv, out, buffers):
+    """Write the statements of one ``rates`` evaluation.
+
+    ``yv(i)`` / ``xv(i)`` give the expressions of state ``i`` and compression ``i``; the junction
+    guesses are in the locals ``g0, g1, ...`` (``None`` or a float).  The derivatives end up in
+    the locals ``{out}0, {out}1, ...`` (state order), junction pressures in ``pjv0, ...`` and,
+    per delayed hose ``k``, the departures in ``fa{k}{out}`` / ``fb{k}{out}``.  With
+    ``buffers`` the pressures, openings and flows are also stored into the work lists (for
+    ``evaluate``).
+    """
+    n_cap = plan.n_cap
+
+    def pressure(slot):
+        """Expression of entry ``slot`` of the pressure list (nodes, then sources)."""
+        if slot < n_cap:
+            return f"p{slot}"
+        return w.k("PT") if slot - n_cap == Source.TANK else w.k("PA")
+
+    _emit_spring_pressures(w, plan, yv, xv)
+    for i in range(4, n_cap):
+        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": w.k(f"vV{i}"), "p0": w.k("p00"),
+                                          "rho0": w.k("rho00"), "n": w.k("n0")}, {"p": f"p{i}"})
+
+    def store():
+        """The pressures, arm positions and openings into the work lists."""
+        for i in range(n_cap):
+            w(f"P[{i}] = p{i}")
+        for i in range(plan.n_valves):
+            w(f"SENSED[{i}] = xs{i}")
+            w(f"SIN[{i}] = si{i}")
+            w(f"SOUT[{i}] = so{i}")
+
+    # Valve openings (LevelingValveModel.openings times the areas).
+    if plan.n_valves:
+        db, xr, a_in, a_out = w.k("db"), w.k("xr"), w.k("a_in"), w.k("a_out")
+        for valve in plan.valves:
+            i = valve.index
+            sensed = yv(plan.i_lag + i) if plan.has_lag else xv(valve.sensor)
+            w(f"xs{i} = {sensed}")
+            _law(w, VALVE_AREAS_LAW, {"x_s": f"xs{i}", "dead_band": db, "x_ramp": xr,
+                                      "area_supply": a_in, "area_exhaust": a_out},
+                 {"s_in": f"si{i}", "s_out": f"so{i}"})
+
+    # The work lists are read by evaluate() (with buffers) and by the flow of a valve on a
+    # capacitive node.
+    if buffers or plan.cap_valves:
+        store()
+    for junction in plan.junctions:
+        _emit_junction(w, plan, junction, pressure, buffers)
+    for i in plan.cap_valves:
+        w(f"s{i}, e{i} = cap_valve_flows({i}, P)")
+        w(f"SUP[{i}] = s{i}")
+        w(f"EXH[{i}] = e{i}")
+
+    # Node balances.  The valve sums are written as sum() of a float list adds,
+    # ((0.0 + a) + b) + ..., and the integer 0 for no valves.
+    n_v = plan.n_valves
+    w("tank = " + ("0.0 + " + " + ".join(f"s{v}" for v in range(n_v)) if n_v else "0"))
+    w("vent = " + ("0.0 + " + " + ".join(f"e{v}" for v in range(n_v)) if n_v else "0"))
+    d = [f"{out}{i}" for i in range(plan.n_state)]
+    for i in range(n_cap):
+        w(f"{d[i]} = 0.0")
+    for i in plan.cap_valves:
+        w(f"{d[plan.valves[i].port.index]} += s{i} - e{i}")
+    for hose in plan.cap_hoses:
+        k, ia, ib = hose.index, hose.a.index, hose.b.index
+        _law(w, HOSE_BETWEEN_LAW, {"p_a": f"p{ia}", "p_b": f"p{ib}", **_hose_args(w, k)},
+             {"q": f"h{k}"})
+        if buffers:
+            w(f"HQ[{k}] = h{k}")
+        if hose.delayed:
+            fa, fb = f"fa{k}{out}", f"fb{k}{out}"
+            w("if arrivals is not None:")
+            w(f"    {fa}, {fb} = (h{k}, 0.0) if h{k} > 0.0 else (0.0, -h{k})")
+            if buffers:
+                w(f"    dep{k}[0] = {fa}")
+                w(f"    dep{k}[1] = {fb}")
+            w(f"    {d[ia]} -= {fa}")
+            w(f"    {d[ib]} -= {fb}")
+            w("else:")
+            w(f"    {d[ia]} -= h{k}")
+            w(f"    {d[ib]} += h{k}")
+        else:
+            w(f"{d[ia]} -= h{k}")
+            w(f"{d[ib]} += h{k}")
+    for k, i, sign in plan.junction_cap_ends:
+        w(f"{d[i]} += {_lit(sign)} * h{k}")
+    cap, junction, source = NodeKind.CAPACITIVE, NodeKind.JUNCTION, NodeKind.SOURCE
+    for hose in plan.source_hoses:
+        k, a, b = hose.index, hose.a, hose.b
+        if a.kind != junction and b.kind != junction:
+            _law(w, HOSE_BETWEEN_LAW, {"p_a": pressure(plan.pressure_slot(a)),
+                                       "p_b": pressure(plan.pressure_slot(b)),
+                                       **_hose_args(w, k)}, {"q": f"h{k}"})
+            if buffers:
+                w(f"HQ[{k}] = h{k}")
+        if a.kind == cap:
+            w(f"{d[a.index]} -= h{k}")
+        elif a.kind == source:
+            w(f"tank += h{k}" if a.index == Source.TANK else f"vent -= h{k}")
+        if b.kind == cap:
+            w(f"{d[b.index]} += h{k}")
+        elif b.kind == source:
+            w(f"tank -= h{k}" if b.index == Source.TANK else f"vent += h{k}")
+    if n_cap:
+        w("if arrivals is not None:")
+        for i in range(n_cap):
+            w(f"    {d[i]} += arrivals[{i}]")
+    if plan.has_lag:
+        for valve in plan.valves:
+            i = plan.i_lag + valve.index
+            w(f"{d[i]} = ({xv(valve.sensor)} - {yv(i)}) / {w.k('tau')}")
+    w(f"{d[plan.i_tank]} = tank")
+    w(f"{d[plan.i_vent]} = vent")
+
+
+# ------------------------------------------------------------------------ the module
+class _Hoist(ast.NodeTransformer):
+    """Replace each largest arithmetic expression of parameters alone (``1.0 - K_b``,
+    ``-K_db``) by a name ``C_<n>``, computed once per network instead of once per
+    evaluation: what constant folding did when parameters were literals.  The expression is
+    evaluated with the same operations on the same values, so the bits do not change."""
+
+    def __init__(self):
+        self.hoisted = {}  # ast.dump of the expression -> (name, expression tree)
+
+    def _hoist(self, node):
+        if not (_is_parameter_expression(node) and _mentions_parameter(node)):
+            return self.generic_visit(node)
+        key = ast.dump(node)
+        if key not in self.hoisted:
+            self.hoisted[key] = (f"C_{len(self.hoisted)}", node)
+        return ast.copy_location(ast.Name(self.hoisted[key][0], ast.Load()), node)
+
+    visit_BinOp = visit_UnaryOp = _hoist
+
+
+def _is_parameter_expression(node):
+    if isinstance(node, ast.Constant):
+        return isinstance(node.value, float | int) and not isinstance(node.value, bool)
+    if isinstance(node, ast.Name):
+        return node.id.startswith("K_")
+    if isinstance(node, ast.BinOp):
+        return _is_parameter_expression(node.left) and _is_parameter_expression(node.right)
+    if isinstance(node, ast.UnaryOp):
+        return isinstance(node.op, ast.USub) and _is_parameter_expression(node.operand)
+    return False
+
+
+def _mentions_parameter(node):
+    return any(isinstance(n, ast.Name) and n.id.startswith("K_") for n in ast.walk(node))
+
+
+class _FromMapping(ast.NodeTransformer):
+    """``K_name`` -> ``K['name']``: a hoisted expression as ``make`` evaluates it."""
+
+    def visit_Name(self, node):
+        if node.id.startswith("K_"):
+            return ast.Subscript(ast.Name("K", ast.Load()), ast.Constant(node.id[2:]), ast.Load())
+        return node
+
+
+def _function(out, signature, emit):
+    """Write ``def signature:`` into ``out``: the unpacking of the parameters (and of the
+    expressions of parameters alone, see :class:`_Hoist`) the body uses into fast locals,
+    then the body that ``emit(writer)`` writes."""
+    body = _Writer()
+    emit(body)
+    tree = ast.parse("\n".join(body.lines))
+    hoist = _Hoist()
+    tree = hoist.visit(tree)
+    values = {f"K_{n}": f"K[{n!r}]" for n in body.used}
+    values.update({name: ast.unparse(_FromMapping().visit(expr))
+                   for name, expr in hoist.hoisted.values()})
+    used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and n.id in values}
+    used = sorted(used, key=lambda n: (n[0], int(n[2:]) if n[0] == "C" else 0, n))
+    name = signature.split("(", 1)[0]
+    if used:
+        out(f"    k_{name} = (")
+        for line in textwrap.wrap(" ".join(f"{values[n]}," for n in used), 88):
+            out(f"        {line}")
+        out("    )")
+    out(f"    def {signature}:")
+    if used:
+        out("        (")
+        for line in textwrap.wrap(" ".join(f"{n}," for n in used), 84):
+            out(f"            {line}")
+        out(f"        ) = k_{name}")
+    out.lines.extend(textwrap.indent(ast.unparse(tree), " " * 8).split("\n"))
+
+
+def _rates_body(plan):
+    def emit(w):
+        for j in range(len(plan.junctions)):
+            w(f"g{j} = None if guess is None else guess[{j}]")
+        _emit_rates(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]", "d", buffers=True)
+        for i in range(plan.n_state):
+            w(f"dy[{i}] = d{i}")
+    return emit
+
+
+def _substep_body(plan):
+    """The four classical RK4 stages of one sub-step with everything in local variables
+    (junction guesses extrapolated linearly in time); returns the new state and,
+    per delayed hose, the air that left each end.  Argument names must not clash with the
+    evaluation's locals (``s0`` is valve 0's supply)."""
+    n, nj = plan.n_state, len(plan.junctions)
+
+    def emit(w):
+        for i in range(n):
+            w(f"y{i} = y[{i}]")
+        for i in range(4):
+            w(f"a{i} = x0[{i}]")
+            w(f"v{i} = v[{i}]")
+        w("hh = 0.5 * h")
+        w("s_mid = off + hh")
+        w("s_end = off + h")
+        stages = (("off", None, None), ("s_mid", "hh", 1), ("s_mid", "hh", 2), ("s_end", "h", 3))
+        for stage, (s, c, base) in enumerate(stages, start=1):
+            # Junction guesses, linear in time.
+            for j in range(nj):
+                if stage == 1:
+                    w(f"g{j} = pj[{j}] + dpj[{j}]")
+                elif stage == 2:
+                    w(f"if pj[{j}] > 0.0:")
+                    w(f"    dpj[{j}] = pjv{j} - pj[{j}]")
+                    w(f"pj[{j}] = pjv{j}")
+                    w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
+                elif stage == 3:
+                    w(f"g{j} = pjv{j}")
+                else:
+                    w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
+            for i in range(4):
+                w(f"c{i} = a{i} + v{i} * {s}")
+            if base is None:
+                yv = lambda i: f"y{i}"  # noqa: E731
+            else:
+                for i in range(n):
+                    w(f"z{i} = y{i} + {c} * k{base}_{i}")
+                yv = lambda i: f"z{i}"  # noqa: E731
+            _emit_rates(w, plan, yv, lambda i: f"c{i}", f"k{stage}_", buffers=False)
+        w("w = h / 6.0")
+        w("new = [" + ", ".join(f"y{i} + w * (k1_{i} + 2.0 * k2_{i} + 2.0 * k3_{i} + k4_{i})"
+                                for i in range(n)) + "]")
+        if plan.delayed_hoses:
+            w("if arrivals is None:")
+            w("    return new, None")
+            pairs = []
+            for k in plan.delayed_hoses:
+                a, b = (f"w * ({side}{k}k1_ + 2.0 * {side}{k}k2_ + 2.0 * {side}{k}k3_ + "
+                        f"{side}{k}k4_)" for side in ("fa", "fb"))
+                pairs.append(f"({a}, {b})")
+            w(f"return new, ({', '.join(pairs)},)")
+        else:
+            w("return new, None")
+    return emit
+
+
+def _airsprings_body(plan, with_pressures):
+    """The airspring forces ``(p - p_a) A(x)`` (and the four pressures): what a master reads
+    at most steps, without a junction solve."""
+    def emit(w):
+        _emit_spring_pressures(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
+        forces = [f"(p{i} - {w.k('PA')}) * ({w.k(f'A0{i}')} * (1.0 + {w.k(f'ka{i}')} * x{i}))"
+                  for i in range(4)]
+        if with_pressures:
+            forces += [f"p{i}" for i in range(4)]
+        w("return [" + ", ".join(forces) + "]")
+    return emit
+
+
+def kernel_source(plan):
+    """Python source of the kernel module of ``plan``: a function ``make(K, P, PJ, HQ, SUP,
+    EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs)`` that returns the kernels
+    bound to the parameter values ``K`` and the work lists (see :func:`build_kernels`)."""
+    out = _Writer()
+    out(f'"""Generated kernels of the pneumatic layout {plan.layout!r} '
+        f'(pneumaroll.kernel_source; do not edit)."""')
+    out("PLAN = " + pprint.pformat(plan, width=95).replace("\n", "\n       "))
+    out("")
+    out("")
+    out("def make(K, P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs):")
+    for k in plan.delayed_hoses:
+        out(f"    dep{k} = DEP[{k}]")
+    _function(out, "rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan))
+    _function(out, "substep(y, x0, v, off, h, arrivals, pj, dpj)", _substep_body(plan))
+    _function(out, "forces(y, x)", _airsprings_body(plan, False))
+    _function(out, "airsprings(y, x)", _airsprings_body(plan, True))
+    out("    return rates, substep, forces, airsprings")
+    return "\n".join(out.lines) + "\n"
