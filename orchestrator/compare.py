@@ -171,7 +171,7 @@ class Comparison:
                                              extrapolation=self.extrapolation,
                                              overrides=self.overrides, progress=update)
                     else:
-                        vehicle = scenario.kind == "vehicle"  # a bench has no step or output grid
+                        vehicle = scenario.co_simulated  # a bench has no step or output grid
                         result = run(scenario, layout, algorithm=self.algorithm,
                                      step=self.step if vehicle else None,
                                      overrides=self.overrides, fmu_dir=self.fmu_dir,

@@ -68,3 +68,8 @@ def valve_bench_scenario(scenario, params):
                                 b.get("port_pressures_gauge", ["29 psi", "44 psi", "58 psi"])],
                        quantity(b.get("arm_range", INCH), "bench.arm_range", "m"),
                        int(b.get("points", 401)), scenario.stop_time)
+
+
+BENCHES = {"airspring": airspring_bench_scenario, "valve": valve_bench_scenario}
+"""The bench of each bench scenario kind (:attr:`.scenarios.ScenarioKind.bench`):
+``bench(scenario, pneumatic_params)`` returns its result."""

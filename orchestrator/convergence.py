@@ -169,7 +169,7 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
 
     say = log or (lambda message: None)
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
-    if sc.kind != "vehicle":
+    if not sc.co_simulated:
         raise ConvergenceError(f"scenario {sc.name!r} is a {sc.kind}: a convergence study needs "
                                "a vehicle scenario")
     if layout not in SUSPENSIONS:

@@ -243,20 +243,33 @@ def _bench(stem, draw):
     return figures
 
 
-RUN_FIGURES = {
-    "vehicle": time_figures,
-    "airspring-bench": _bench("airspring_bench", airspring_bench_figure),
-    "valve-bench": _bench("valve_bench", valve_bench_figure),
+BENCH_FIGURES = {
+    "airspring": (airspring_bench_figure, "airspring_bench", "fig06_airspring_bench"),
+    "valve": (valve_bench_figure, "valve_bench", "fig08_valve_bench"),
 }
+"""The figure of each component bench (:attr:`.scenarios.ScenarioKind.bench`): how it is
+drawn, its file name after ``pneumaroll run`` and after ``pneumaroll compare`` (named after
+the paper's figure)."""
+
+
+def _figures_by_kind(comparison):
+    from .scenarios import SCENARIO_KINDS
+    out = {}
+    for name, kind in SCENARIO_KINDS.items():
+        if kind.co_simulated:
+            out[name] = time_figures
+        else:
+            draw, run_stem, comparison_stem = BENCH_FIGURES[kind.bench]
+            out[name] = _bench(comparison_stem if comparison else run_stem, draw)
+    return out
+
+
+RUN_FIGURES = _figures_by_kind(comparison=False)
 """The figures ``pneumaroll run`` draws, by scenario kind:
 ``figures(results, folder, options, scenario)`` returns the paths written."""
 
-COMPARISON_FIGURES = dict(
-    RUN_FIGURES,
-    **{"airspring-bench": _bench("fig06_airspring_bench", airspring_bench_figure),
-       "valve-bench": _bench("fig08_valve_bench", valve_bench_figure)})
-"""The figures ``pneumaroll compare`` draws (OE against balanced), by scenario kind; the
-bench figures are named after the paper's figures."""
+COMPARISON_FIGURES = _figures_by_kind(comparison=True)
+"""The figures ``pneumaroll compare`` draws (OE against balanced), by scenario kind."""
 
 
 def run_figures(result, out_dir, options=None, scenario=None):

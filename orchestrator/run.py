@@ -16,7 +16,7 @@ from .grid import check_step, output_interval_for
 from .masters import EXCHANGE_ORDERS
 from .fmu_files import RunError
 from .parameters import resolve
-from .runners import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_KINDS,
+from .runners import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
 from .scenarios import Scenario, load
 
@@ -58,14 +58,14 @@ def substep_per_exchange(step, pneumatic_params, pneumatic_start):
 def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation):
     """The scenario with the run's step, stop time and output interval, checked together;
     options the algorithm cannot honour are refused rather than recorded as used."""
-    if algorithm == "monolithic" and scenario.kind == "vehicle":
+    if algorithm == "monolithic" and scenario.co_simulated:
         if step is not None:
             raise RunError("--step does not apply to --algorithm monolithic (an adaptive "
                            "integrator with its own step control); leave it out")
         if extrapolation is not None:
             raise RunError("--extrapolation does not apply to --algorithm monolithic (there is "
                            "no coupling to extrapolate); leave it out")
-    if scenario.kind != "vehicle":
+    if not scenario.co_simulated:
         for option, given in (("--step", step is not None), ("--output-interval", output_interval is not None),
                               ("--extrapolation", bool(extrapolation))):
             if given:
@@ -154,6 +154,6 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
                          pneu_start, merged, extrapolation, dict(master_options or {}),
                          truck_fmu, pneumatics_fmu, fmu_dir, progress, debug_logging, system,
                          guard, exchange)
-    result = SCENARIO_KINDS[scenario.kind].run(request)
+    result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

@@ -7,12 +7,13 @@ says whether it drives FMUs (``uses_fmus``: a sweep worker then checks out an FM
 * :data:`ALGORITHMS`: the runners of a vehicle scenario by algorithm name: the co-simulation
   masters (``jacobi``, ``gauss-seidel``, the error-controlled ``adaptive``) and the
   ``monolithic`` scipy reference.
-* :data:`SCENARIO_KINDS`: the runner of each scenario kind: ``vehicle`` (which then picks the
-  algorithm's runner) and the component benches ``airspring-bench`` and ``valve-bench``.
+* :data:`SCENARIO_RUNNERS`: the runner of each scenario kind, read from the kinds' table
+  :data:`.scenarios.SCENARIO_KINDS`: a co-simulated kind (``vehicle``) picks the algorithm's
+  runner, a bench kind runs its component bench (:data:`.component_benches.BENCHES`).
 
 A new master is a :class:`~.masters.CoSimulationMaster` subclass registered here as
-``CoSimulationRunner(TheMaster)``; a new scenario kind is a runner added to
-:data:`SCENARIO_KINDS` (and its name to :data:`.scenarios.KINDS`).
+``CoSimulationRunner(TheMaster)``; a new scenario kind is a row of
+:data:`.scenarios.SCENARIO_KINDS` (with its bench, if it is one).
 """
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ from .adaptive import ErrorControlledMaster
 from .coupling import CoupledFMUs
 from .fmu_files import check_parameters, fmu_path
 from .masters import CoSimulationMaster, GaussSeidelMaster, JacobiMaster
+from .scenarios import SCENARIO_KINDS
 
 
 @dataclass(frozen=True)
@@ -192,12 +194,11 @@ ALGORITHMS = {
 }
 """Runners of a vehicle scenario by algorithm name."""
 
-SCENARIO_KINDS = {
-    "vehicle": VehicleRunner(),
-    "airspring-bench": ComponentBenchRunner(component_benches.airspring_bench_scenario),
-    "valve-bench": ComponentBenchRunner(component_benches.valve_bench_scenario),
-}
-"""Runners by scenario kind."""
+SCENARIO_RUNNERS = {
+    name: VehicleRunner() if kind.co_simulated
+    else ComponentBenchRunner(component_benches.BENCHES[kind.bench])
+    for name, kind in SCENARIO_KINDS.items()}
+"""Runners by scenario kind name, following :data:`.scenarios.SCENARIO_KINDS`."""
 
 
 DEFAULT_ALGORITHM = "jacobi"
@@ -215,4 +216,4 @@ def co_simulation_algorithms():
 
 def uses_fmus(scenario, algorithm):
     """Whether running ``scenario`` with ``algorithm`` needs the FMUs."""
-    return SCENARIO_KINDS[scenario.kind].uses_fmus_for(algorithm)
+    return SCENARIO_RUNNERS[scenario.kind].uses_fmus_for(algorithm)

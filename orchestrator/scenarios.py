@@ -39,7 +39,6 @@ from pneumaroll.errors import UserError
 
 BUILTIN_DIR = resources.files(__package__) / "scenarios"  # package data, wherever installed
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
-KINDS = ("vehicle", "airspring-bench", "valve-bench")
 INPUT_UNITS = {"a_y": "m/s2", **{f"z_r_{c}": "m" for c in ALL_CORNERS}}
 """SI unit of each truck input: lateral acceleration and road heights."""
 FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration": "s",
@@ -55,6 +54,37 @@ def field_unit(input_name, field_name):
 
 class ScenarioError(UserError):
     """A scenario is unknown or malformed; the message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class ScenarioKind:
+    """What the code that runs, checks and draws a scenario asks of its kind.
+
+    Attributes
+    ----------
+    name : str
+        The ``kind`` of a scenario file.
+    co_simulated : bool
+        The truck and a pneumatic layout coupled by a master (or by the monolithic reference
+        in its place): the communication step, output grid, extrapolation and algorithm apply,
+        and so do convergence studies, SSP export and the FMUs.
+    bench : str
+        The component bench run instead (a key of :data:`.component_benches.BENCHES` and of
+        :data:`.plots.BENCH_FIGURES`); empty for a co-simulated kind.
+    """
+
+    name: str
+    co_simulated: bool
+    bench: str = ""
+
+
+SCENARIO_KINDS = {kind.name: kind for kind in (
+    ScenarioKind("vehicle", co_simulated=True),
+    ScenarioKind("airspring-bench", co_simulated=False, bench="airspring"),
+    ScenarioKind("valve-bench", co_simulated=False, bench="valve"),
+)}
+"""Every scenario kind by name: a new kind is a row here (and its bench and figures)."""
+KINDS = tuple(SCENARIO_KINDS)
 
 
 @dataclass(frozen=True)
@@ -74,6 +104,16 @@ class Scenario:
     suspensions: tuple = ("oe", "balanced")
     bench: dict = field(default_factory=dict)
     source: str = ""
+
+    @property
+    def kind_traits(self):
+        """This scenario's :class:`ScenarioKind`."""
+        return SCENARIO_KINDS[self.kind]
+
+    @property
+    def co_simulated(self):
+        """Whether the scenario is run by co-simulation (:attr:`ScenarioKind.co_simulated`)."""
+        return self.kind_traits.co_simulated
 
     def input_signal(self, name):
         return self.inputs.get(name, signals.Constant(0.0))

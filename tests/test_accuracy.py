@@ -14,7 +14,7 @@ from pneumaroll.orchestrator.extrapolation import (force_step_mean, force_step_m
 from pneumaroll.orchestrator.parameters import resolve
 from pneumaroll.orchestrator.fmu_files import fmu_path
 from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_KINDS
+from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_RUNNERS
 from pneumaroll.orchestrator.scenarios import KINDS, from_dict, load
 
 
@@ -70,9 +70,9 @@ def test_simpson_input_mean_is_exact_for_a_cubic():
 
 # ---------------------------------------------------------------------------- registry
 def test_every_scenario_kind_and_algorithm_has_a_runner():
-    assert set(SCENARIO_KINDS) == set(KINDS)
+    assert set(SCENARIO_RUNNERS) == set(KINDS) == {"vehicle", "airspring-bench", "valve-bench"}
     assert {"jacobi", "gauss-seidel", "adaptive", "monolithic"} <= set(ALGORITHMS)
-    for kind, runner in SCENARIO_KINDS.items():
+    for kind, runner in SCENARIO_RUNNERS.items():
         for name in ALGORITHMS:
             # Only vehicle scenarios with a co-simulation master load FMUs.
             assert runner.uses_fmus_for(name) == (kind == "vehicle" and name != "monolithic")
@@ -257,6 +257,17 @@ def test_default_configuration_is_within_1e4_of_the_reference(scenario, layout, 
     result = run(scenario, layout, fmu_dir=fmu_dir)
     assert result.success, result.message
     assert np.max(np.abs(result["truck.roll"] - ref)) <= 1e-4 * np.max(np.abs(ref))
+
+
+def test_scenario_kinds_say_what_is_co_simulated():
+    """The built-in vehicle scenarios are co-simulated, the component benches are not, and a
+    scenario's property reads its kind's row."""
+    for name in ("cornering", "s-turn", "bump", "static"):
+        assert load(name).co_simulated
+    for name in ("airspring-bench", "valve-bench"):
+        scenario = load(name)
+        assert not scenario.co_simulated
+        assert scenario.kind_traits.bench == name.removesuffix("-bench")
 
 
 def test_every_scenario_kind_has_its_figures():

@@ -184,7 +184,7 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None, step=GEN
     from ..run import SUSPENSIONS
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
-    if scenario.kind != "vehicle":
+    if not scenario.co_simulated:
         raise SspError(f"scenario {scenario.name!r} is a bench ({scenario.kind}: one component alone); "
                        "only vehicle scenarios couple the FMUs into a system")
     if suspension not in SUSPENSIONS:

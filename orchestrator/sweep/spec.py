@@ -346,7 +346,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             if key in doc:
                 raise _err(f"{where}: {key}", "does not apply to algorithm 'monolithic'; leave it out")
         extrapolation = 0
-    elif scenario.kind == "vehicle":
+    elif scenario.co_simulated:
         try:  # every case has this grid: refuse it before any case runs
             check_step(step, stop_time, "step")
         except GridError as exc:

@@ -175,7 +175,7 @@ def run_case(case, scenario, settings, fmus):
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.suspension,
                          algorithm=settings["algorithm"],
                          step=settings["step"] if settings["algorithm"] != "monolithic"
-                         and scenario.kind == "vehicle" else None,
+                         and scenario.co_simulated else None,
                          stop_time=settings["stop_time"], overrides=case.overrides(),
                          extrapolation=(None if settings["algorithm"] == "monolithic"
                                         else settings["extrapolation"]),
