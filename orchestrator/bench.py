@@ -70,7 +70,7 @@ from .leftovers import make_temp_dir
 from .masters import JacobiMaster
 from .parameters import resolve
 from .fmu_files import FMU_NAMES, fmu_path
-from .run import SUSPENSIONS, run, versions
+from .run import LAYOUTS, run, versions
 from .scenarios import load
 
 LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor", "us_per_step",
@@ -152,7 +152,7 @@ def _timed_master(truck_path, pneu_path, scenario, step, truck_start=None, pneu_
     return wall, cpu, result
 
 
-def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=SUSPENSIONS,
+def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
               fmu_dir=None, work_dir=None, repeat=3, log=None):
     """Measure the co-simulation, its floor, the reference, loading and memory.
 

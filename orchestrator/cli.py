@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import re
 import sys
 
 from pneumaroll.layout import LayoutError
@@ -26,6 +27,9 @@ class CLIError(UserError):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
+        # A required option with a hidden alias (--layout) is a required group of one name.
+        message = re.sub(r"^one of the arguments (\S+) is required$",
+                         r"the following arguments are required: \1", message)
         raise CLIError(f"{self.prog}: {message}")
 
 
@@ -125,20 +129,20 @@ def _record(args, scenario, label, run_kwargs, heading, runner=None):
 def cmd_run(args):
     if args.scenario.endswith(".ssp"):
         return cmd_run_package(args)
-    if args.suspension is None:
-        raise CLIError("pneumaroll run: --suspension is required (oe or balanced) unless the "
+    if args.layout is None:
+        raise CLIError("pneumaroll run: --layout is required (oe or balanced) unless the "
                        "scenario is an SSP package")
     from .scenarios import load
     scenario = load(args.scenario)
-    return _record(args, scenario, f"{scenario.name} {args.suspension}",
-                   dict(suspension=args.suspension, fmu_dir=args.fmu_dir,
+    return _record(args, scenario, f"{scenario.name} {args.layout}",
+                   dict(layout=args.layout, fmu_dir=args.fmu_dir,
                         truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu),
-                   f"{scenario.name} / {args.suspension} / {args.algorithm}")
+                   f"{scenario.name} / {args.layout} / {args.algorithm}")
 
 
 def cmd_run_package(args):
     from .ssp.runner import describe_package, run_package
-    for option in ("suspension", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
+    for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
                            "package (its components are the FMUs)")
@@ -151,9 +155,9 @@ def cmd_run_package(args):
 
 def cmd_export_ssp(args):
     from .ssp.export import export_ssp
-    out = export_ssp(args.scenario, args.suspension, args.out, overrides=_parse_sets(args.set),
+    out = export_ssp(args.scenario, args.layout, args.out, overrides=_parse_sets(args.set),
                      fmu_dir=args.fmu_dir, step=args.step)
-    print(f"{out}: {args.scenario} with the {args.suspension} layout as an SSP 1.0 package")
+    print(f"{out}: {args.scenario} with the {args.layout} layout as an SSP 1.0 package")
     return 0
 
 
@@ -175,7 +179,7 @@ def cmd_compare(args):
 
 def build_parser():
     from .masters import EXCHANGE_ORDERS
-    from .run import SUSPENSIONS
+    from .layout_names import add_layout_option
     from .adaptive import DEFAULT_TOLERANCE
     from .runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
@@ -217,11 +221,10 @@ def build_parser():
                             f"default {DEFAULT_EXTRAPOLATION})")
         add_figure_options(p)
 
-    p = sub.add_parser("run", help="run one scenario for one suspension")
+    p = sub.add_parser("run", help="run one scenario for one pneumatic layout")
     p.add_argument("scenario", help="built-in scenario name, scenario file (.toml) or SSP "
                                     "package (.ssp)")
-    p.add_argument("--suspension", choices=list(SUSPENSIONS),
-                   help="pneumatic layout (required unless the scenario is an .ssp package)")
+    add_layout_option(p, help="pneumatic layout (required unless the scenario is an .ssp package)")
     p.add_argument("--stop-time", type=positive)
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
@@ -232,7 +235,7 @@ def build_parser():
     p = sub.add_parser("export-ssp", help="one scenario and layout as an SSP 1.0 package "
                                           "for other FMI tools")
     p.add_argument("scenario", help="built-in scenario name or scenario file (.toml)")
-    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    add_layout_option(p, required=True)
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter override by dotted name, written into the package's "
                         "parameter set (repeatable)")

@@ -164,7 +164,7 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     from .bench import cpu_info
     from .coupling import CoupledFMUs
     from .fmu_files import fmu_path
-    from .run import SUSPENSIONS, run, versions
+    from .run import LAYOUTS, run, versions
     from .scenarios import Scenario, load
 
     say = log or (lambda message: None)
@@ -172,8 +172,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     if not sc.co_simulated:
         raise ConvergenceError(f"scenario {sc.name!r} is a {sc.kind}: a convergence study needs "
                                "a vehicle scenario")
-    if layout not in SUSPENSIONS:
-        raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(SUSPENSIONS)})")
+    if layout not in LAYOUTS:
+        raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)})")
     if stop_time is not None:
         sc = sc.replace(stop_time=stop_time)
     configs = [c if isinstance(c, Configuration) else Configuration.parse(c)
@@ -370,7 +370,7 @@ def cmd_convergence(args):
     from . import storage
     log = (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True)) if not args.quiet else None
     res = run_convergence(
-        args.scenario, args.suspension,
+        args.scenario, args.layout,
         configurations=[c for c in args.masters.split(",") if c.strip()],
         steps=_float_list(args.steps), tolerances=_float_list(args.tolerances),
         max_substeps=_float_list(args.max_substeps) if args.max_substeps else (None,),
@@ -389,11 +389,11 @@ def cmd_convergence(args):
 def register(subparsers):
     """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
     from .argtypes import positive
-    from .run import SUSPENSIONS
+    from .layout_names import add_layout_option
     p = subparsers.add_parser("convergence", help="error against wall time of each master "
                                                   "(work-precision diagram)")
     p.add_argument("scenario", help="vehicle scenario (built-in name or .toml file)")
-    p.add_argument("--suspension", required=True, choices=list(SUSPENSIONS))
+    add_layout_option(p, required=True)
     p.add_argument("--masters", default=",".join(DEFAULT_CONFIGURATIONS),
                    help="comma-separated ALGORITHM:ORDER configurations "
                         f"(default {','.join(DEFAULT_CONFIGURATIONS)})")

@@ -35,7 +35,7 @@ LAYOUT_STYLES = {
     "balanced": dict(label="balanced", color=OKABE_ITO["blue"], linestyle="-", linewidth=2.6,
                      zorder=2),
 }
-"""Line properties per suspension layout (matplotlib ``plot`` keywords)."""
+"""Line properties per pneumatic layout (matplotlib ``plot`` keywords)."""
 
 POINT_MARKERS = {"oe": "x", "balanced": "o"}
 """Markers per layout where cases are drawn as points (random samples in a sweep)."""

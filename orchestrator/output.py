@@ -27,7 +27,7 @@ def summarise(result, settle_from=0.0):
         summary["undetermined"] = undetermined
         summary["warnings"] = validity_warnings(result)
     summary["settings"] = {k: meta.get(k) for k in (
-        "scenario", "scenario_source", "suspension", "algorithm", "step", "stop_time",
+        "scenario", "scenario_source", "layout", "suspension", "algorithm", "step", "stop_time",
         "output_interval", "extrapolation", "exchange", "overrides", "package") if k in meta}
     summary["settings"]["settle_from"] = settle_from
     summary["parameters"] = meta.get("parameters", {})

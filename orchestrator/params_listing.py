@@ -7,7 +7,7 @@ import json
 from pneumaroll.parameters import PneumaticParams, TruckParams
 from pneumaroll.units import DISPLAY_UNITS
 
-LAYOUTS = ("oe", "balanced")
+from .layout_names import LAYOUTS, add_layout_option
 
 
 def _display(value, unit):
@@ -18,11 +18,11 @@ def _display(value, unit):
     return value / factor, name
 
 
-def rows(suspension=None):
+def rows(layout=None):
     """One dict per parameter: ``name`` (dotted), ``si_unit``, ``display_unit``, ``default``
-    (SI; per layout for the pneumatics when ``suspension`` is None), ``default_display``,
+    (SI; per layout for the pneumatics when ``layout`` is None), ``default_display``,
     ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI)."""
-    layouts = (suspension,) if suspension else LAYOUTS
+    layouts = (layout,) if layout else LAYOUTS
     out = []
     for prefix, cls in (("truck", TruckParams), ("pneumatics", PneumaticParams)):
         ranges = cls.ranges()
@@ -63,7 +63,7 @@ def render(table):
 
 
 def cmd_params(args):
-    table = rows(args.suspension)
+    table = rows(args.layout)
     print(json.dumps(table, indent=1) if args.json else render(table))
     return 0
 
@@ -71,6 +71,6 @@ def cmd_params(args):
 def register(sub):
     """Add the ``params`` subcommand to the CLI's subparsers."""
     p = sub.add_parser("params", help="list every parameter: units, defaults, source, valid range")
-    p.add_argument("--suspension", choices=LAYOUTS, help="pneumatic defaults of this layout only")
+    add_layout_option(p, help="pneumatic defaults of this layout only")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_params)

@@ -275,7 +275,7 @@ COMPARISON_FIGURES = _figures_by_kind(comparison=True)
 def run_figures(result, out_dir, options=None, scenario=None):
     """The figures of a single run (``pneumaroll run``); returns the paths written."""
     options = options or style.FigureOptions()
-    layout = result.metadata.get("suspension", "balanced")
+    layout = result.metadata.get("layout", result.metadata.get("suspension", "balanced"))
     scenario = scenario or _scenario_of(result)
     kind = scenario.kind if scenario is not None else result.metadata.get("scenario_kind", "vehicle")
     return RUN_FIGURES[kind]({layout: result}, Path(out_dir), options, scenario)

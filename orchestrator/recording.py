@@ -70,7 +70,7 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     out : path-like
         The output folder (``--out``).
     run_kwargs : dict
-        Passed to :func:`~.run.run` (suspension, algorithm, step ...).
+        Passed to :func:`~.run.run` (layout, algorithm, step ...).
     time_limit : float, optional
         Wall-clock limit [s].
     say : callable, optional

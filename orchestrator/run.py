@@ -1,4 +1,4 @@
-"""Run one scenario for one suspension layout: the pythonic layer over the masters.
+"""Run one scenario for one pneumatic layout: the pythonic layer over the masters.
 
 >>> from pneumaroll.orchestrator.run import run
 >>> result = run("cornering", "balanced")          # doctest: +SKIP
@@ -13,14 +13,13 @@ from pneumaroll import __version__ as physics_version
 from pneumaroll.naming import did_you_mean
 
 from .grid import check_step, output_interval_for
+from .layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
 from .masters import EXCHANGE_ORDERS
 from .fmu_files import RunError
 from .parameters import resolve
 from .runners import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
 from .scenarios import Scenario, load
-
-SUSPENSIONS = ("oe", "balanced")
 
 
 def versions():
@@ -85,17 +84,18 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
     return scenario.replace(step=step, stop_time=stop_time, output_interval=interval)
 
 
-def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
+def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,
-        output_interval=None, guard=None, exchange="consistent"):
+        output_interval=None, guard=None, exchange="consistent", suspension=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
     ----------
     scenario : str or Scenario
         A built-in name, a scenario file path, or a loaded scenario.
-    suspension : {"oe", "balanced"}
+    layout : {"oe", "balanced"}, optional
+        The pneumatic layout (default ``"balanced"``).
     algorithm : str
         A key of :data:`.runners.ALGORITHMS`: ``"jacobi"``, ``"gauss-seidel"``, ``"adaptive"``
         or ``"monolithic"``.
@@ -122,11 +122,15 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
         (status ``interrupted`` / ``timeout``); see :mod:`.guard`.
     master_options : dict, optional
         Further keyword arguments of the master (``{"tolerance": 1e-5}`` for ``adaptive``).
+    suspension : {"oe", "balanced"}, optional
+        Deprecated alias of ``layout`` (a :class:`TypeError` if both are given).
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
-    if suspension not in SUSPENSIONS:
-        raise RunError(f"unknown suspension {suspension!r} (one of {', '.join(SUSPENSIONS)})")
+    layout = layout_keyword(layout, suspension, "run()")
+    if layout not in LAYOUTS:
+        hint = did_you_mean(str(layout), list(LAYOUTS))
+        raise RunError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)}){hint}")
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
@@ -138,19 +142,19 @@ def run(scenario, suspension="balanced", algorithm=DEFAULT_ALGORITHM, step=None,
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
     truck_params, pneu_params, truck_start, pneu_start = resolve(
-        suspension, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
+        layout, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
     if pneumatics_fmu is None and ALGORITHMS[algorithm].uses_fmus:
         pneu_params, pneu_start = substep_per_exchange(scenario.step, pneu_params, pneu_start)
-    meta = {"scenario": scenario.name, "scenario_kind": scenario.kind,
-            "scenario_source": scenario.source,
-            "suspension": suspension, "algorithm": algorithm,
-            "step": None if algorithm == "monolithic" else scenario.step,
-            "output_interval": scenario.output_interval,
-            "stop_time": scenario.stop_time, "extrapolation": extrapolation,
-            "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
-            "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}
+    meta = with_alias({
+        "scenario": scenario.name, "scenario_kind": scenario.kind,
+        "scenario_source": scenario.source, "algorithm": algorithm,
+        "step": None if algorithm == "monolithic" else scenario.step,
+        "output_interval": scenario.output_interval,
+        "stop_time": scenario.stop_time, "extrapolation": extrapolation,
+        "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
+        "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
 
-    request = RunRequest(scenario, suspension, algorithm, truck_params, pneu_params, truck_start,
+    request = RunRequest(scenario, layout, algorithm, truck_params, pneu_params, truck_start,
                          pneu_start, merged, extrapolation, dict(master_options or {}),
                          truck_fmu, pneumatics_fmu, fmu_dir, progress, debug_logging, system,
                          guard, exchange)

@@ -33,6 +33,7 @@ from pneumaroll import signals
 from pneumaroll.naming import did_you_mean
 from pneumaroll.truck import ALL_CORNERS
 
+from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from .quantities import QuantityError, quantity
 from .tomlfile import read_toml
 from pneumaroll.errors import UserError
@@ -101,7 +102,7 @@ class Scenario:
     settle_from: float = 0.0
     inputs: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
-    suspensions: tuple = ("oe", "balanced")
+    layouts: tuple = LAYOUTS
     bench: dict = field(default_factory=dict)
     source: str = ""
 
@@ -152,7 +153,7 @@ def load_file(path):
 
 
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
-             "settle_from", "inputs", "parameters", "suspensions", "bench"}
+             "settle_from", "inputs", "parameters", LIST_KEY, LIST_ALIAS, "bench"}
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -179,18 +180,19 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError("step must be > 0 and not beyond stop_time")
     if not output_interval > 0:
         raise ScenarioError("output_interval must be > 0")
-    suspensions = doc.get("suspensions", ("oe", "balanced"))
-    if isinstance(suspensions, str):
-        suspensions = (suspensions,)
-    if not isinstance(suspensions, (list, tuple)) or not all(s in ("oe", "balanced") for s in suspensions):
-        raise ScenarioError(f"suspensions must be a list of 'oe' and 'balanced', got {suspensions!r}")
-    suspensions = tuple(suspensions)
+    layouts = layouts_entry(doc, ScenarioError)
+    if isinstance(layouts, str):
+        layouts = (layouts,)
+    if not isinstance(layouts, (list, tuple)) or not all(s in LAYOUTS for s in layouts):
+        key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
+        raise ScenarioError(f"{key} must be a list of 'oe' and 'balanced', got {layouts!r}")
+    layouts = tuple(layouts)
     return Scenario(
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
         stop_time=stop_time, step=step, output_interval=output_interval,
         settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"), inputs=inputs,
-        parameters=dict(doc.get("parameters", {})), suspensions=suspensions,
+        parameters=dict(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
 
 

@@ -183,7 +183,7 @@ def test_rejected_step_leaves_no_trace(fmu_dir):
 
 def test_adaptive_master_refuses_a_largest_step_beyond_the_output_interval(
         fmu_dir, tmp_path, capsys):
-    assert main(["run", "cornering", "--suspension", "oe", "--algorithm", "adaptive", "--step",
+    assert main(["run", "cornering", "--layout", "oe", "--algorithm", "adaptive", "--step",
                  "0.02", "--fmu-dir", str(fmu_dir), "--quiet", "--out", str(tmp_path)]) == 2
     assert "must divide the output interval" in capsys.readouterr().err
 
@@ -191,7 +191,7 @@ def test_adaptive_master_refuses_a_largest_step_beyond_the_output_interval(
 # ---------------------------------------------------------------------------- the study
 def test_convergence_command_writes_table_json_and_figure(tmp_path, fmu_dir, capsys):
     out = tmp_path / "conv"
-    code = main(["convergence", "cornering", "--suspension", "oe", "--masters", "jacobi:1",
+    code = main(["convergence", "cornering", "--layout", "oe", "--masters", "jacobi:1",
                  "--steps", "0.0025,0.005", "--stop-time", "3", "--fmu-dir", str(fmu_dir),
                  "--out", str(out), "--quiet"])
     assert code == 0
@@ -212,13 +212,13 @@ def test_convergence_command_writes_table_json_and_figure(tmp_path, fmu_dir, cap
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["cornering", "--suspension", "oe", "--masters", "jacobbi:1"], "unknown master 'jacobbi'"),
-    (["cornering", "--suspension", "oe", "--masters", "monolithic"], "measured against"),
-    (["cornering", "--suspension", "oe", "--masters", "jacobi:3"], "extrapolation order"),
-    (["cornering", "--suspension", "oe", "--steps", "0.003"], "does not divide"),
-    (["cornering", "--suspension", "oe", "--steps", "0.02"], "longer than the output interval"),
-    (["cornering", "--suspension", "oe", "--steps", "a,b"], "comma-separated list"),
-    (["valve-bench", "--suspension", "oe"], "needs a vehicle scenario"),
+    (["cornering", "--layout", "oe", "--masters", "jacobbi:1"], "unknown master 'jacobbi'"),
+    (["cornering", "--layout", "oe", "--masters", "monolithic"], "measured against"),
+    (["cornering", "--layout", "oe", "--masters", "jacobi:3"], "extrapolation order"),
+    (["cornering", "--layout", "oe", "--steps", "0.003"], "does not divide"),
+    (["cornering", "--layout", "oe", "--steps", "0.02"], "longer than the output interval"),
+    (["cornering", "--layout", "oe", "--steps", "a,b"], "comma-separated list"),
+    (["valve-bench", "--layout", "oe"], "needs a vehicle scenario"),
 ])
 def test_convergence_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     assert main(["convergence"] + argv + ["--out", str(tmp_path / "x"), "--quiet"]) == 2

@@ -44,7 +44,7 @@ def test_output_grid_follows_the_step():
 @pytest.mark.parametrize("step, interval, spacing", [
     ("0.004", None, 0.008), ("0.004", "0.02", 0.02), ("0.0025", None, 0.01)])
 def test_any_dividing_step_runs(tmp_path, fmu_dir, step, interval, spacing):
-    argv = ["run", "cornering", "--suspension", "oe", "--stop-time", "1", "--step", step,
+    argv = ["run", "cornering", "--layout", "oe", "--stop-time", "1", "--step", step,
             "--quiet", "--fmu-dir", fmu_dir, "--out", str(tmp_path)]
     if interval:
         argv += ["--output-interval", interval]
@@ -62,7 +62,7 @@ def test_any_dividing_step_runs(tmp_path, fmu_dir, step, interval, spacing):
     (["--stop-time", "abc"], "expected a number"),
 ])
 def test_options_that_cannot_be_honoured_are_refused(capsys, argv, message):
-    assert message in one_line_error(capsys, ["run", "cornering", "--suspension", "oe"] + argv)
+    assert message in one_line_error(capsys, ["run", "cornering", "--layout", "oe"] + argv)
 
 
 def test_monolithic_records_no_step(tmp_path):
@@ -86,7 +86,7 @@ def test_sweep_spec_grid_is_checked_before_any_case_runs(tmp_path):
 def test_debug_works_after_the_subcommand(capsys):
     assert main(["scenarios", "--debug"]) == 0
     with pytest.raises(Exception, match="does not divide"):
-        main(["run", "cornering", "--suspension", "oe", "--step", "0.0007", "--debug"])
+        main(["run", "cornering", "--layout", "oe", "--step", "0.0007", "--debug"])
 
 
 def test_a_closed_pipe_ends_quietly():
@@ -122,7 +122,7 @@ def test_signal_errors_name_the_field_and_what_is_valid(signal, message):
 def test_scenario_file_error_is_one_cli_line(tmp_path, capsys):
     path = tmp_path / "turn.toml"
     path.write_text('[inputs.a_y]\ntype = "trapezoid"\namplitude = "-0.15 g"\nt_on = 2.0\n')
-    line = one_line_error(capsys, ["run", str(path), "--suspension", "oe"])
+    line = one_line_error(capsys, ["run", str(path), "--layout", "oe"])
     assert "needs 't_off'" in line and str(path) in line
 
 
@@ -149,5 +149,5 @@ def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir, overrides,
 
 
 def test_a_bench_refuses_coupling_options(capsys):
-    line = one_line_error(capsys, ["run", "airspring-bench", "--suspension", "oe", "--step", "0.01"])
+    line = one_line_error(capsys, ["run", "airspring-bench", "--layout", "oe", "--step", "0.01"])
     assert "--step does not apply to the airspring-bench scenario" in line

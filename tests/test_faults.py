@@ -85,7 +85,7 @@ def own_temp_folders(tmp_path):
 def earlier_run(tmp_path_factory, fmu_dir):
     """A finished balanced static run (1 s), the 'previous run' the faults must not damage."""
     out = tmp_path_factory.mktemp("earlier") / "run"
-    proc = cli("run", "static", "--suspension", "balanced", "--stop-time", "1", "--fmu-dir", fmu_dir,
+    proc = cli("run", "static", "--layout", "balanced", "--stop-time", "1", "--fmu-dir", fmu_dir,
                "--out", str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr
     return folder_state(out)
@@ -129,7 +129,7 @@ sys.exit(main(sys.argv[2:]))
 """
 
 
-SPEC = 'scenario = "static"\nsuspensions = ["oe"]\nstop_time = 1.0\n[parameters]\n"pneumatics.dead_band" = [0.004]\n'
+SPEC = 'scenario = "static"\nlayouts = ["oe"]\nstop_time = 1.0\n[parameters]\n"pneumatics.dead_band" = [0.004]\n'
 
 
 def patched(kind, *args, env=None):
@@ -143,7 +143,7 @@ def test_sigkill_while_writing_keeps_the_previous_run_whole(tmp_path, fmu_dir, e
     byte for byte, and the next run cleans what the killed one staged."""
     out = tmp_path / "run"
     restore(out, earlier_run)
-    proc = patched("pause-before-summary", "run", "cornering", "--suspension", "oe", "--stop-time", "2",
+    proc = patched("pause-before-summary", "run", "cornering", "--layout", "oe", "--stop-time", "2",
                    "--fmu-dir", fmu_dir, "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert proc.stdout.readline().strip() == "writing summary"
     staged = [tmp_path / n for n in leftovers(tmp_path, "run") if "staging" in n]
@@ -151,13 +151,13 @@ def test_sigkill_while_writing_keeps_the_previous_run_whole(tmp_path, fmu_dir, e
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert folder_state(out) == earlier_run  # ... but not where a reader would take it
-    assert json.loads((out / "summary.json").read_text())["settings"]["suspension"] == "balanced"
+    assert json.loads((out / "summary.json").read_text())["settings"]["layout"] == "balanced"
 
-    again = cli("run", "cornering", "--suspension", "oe", "--stop-time", "2", "--fmu-dir", fmu_dir,
+    again = cli("run", "cornering", "--layout", "oe", "--stop-time", "2", "--fmu-dir", fmu_dir,
                 "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert again.returncode == 0, again.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["settings"]["suspension"] == "oe" and summary["settings"]["stop_time"] == 2.0
+    assert summary["settings"]["layout"] == "oe" and summary["settings"]["stop_time"] == 2.0
     assert read_csv(str(out / "result.csv"))["time"][-1] == pytest.approx(2.0)
     assert leftovers(tmp_path, "run") == []  # the killed run's staging folder is gone
     assert own_temp_folders(tmp_path) == []  # and the extraction folders of both runs
@@ -167,7 +167,7 @@ def test_a_failed_run_leaves_only_its_own_files(tmp_path, fmu_dir, failing_fmu, 
     out = tmp_path / "run"
     restore(out, earlier_run)
     assert any(n.endswith(".png") for n in earlier_run)
-    proc = cli("run", "cornering", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
+    proc = cli("run", "cornering", "--layout", "oe", "--pneumatics-fmu", str(failing_fmu),
                "--fmu-dir", fmu_dir, "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert proc.returncode == 1
     assert sorted(os.listdir(out)) == [".pneumaroll-output", "result.partial.csv", "summary.json"]
@@ -180,7 +180,7 @@ def test_a_folder_of_other_files_is_not_replaced(tmp_path, fmu_dir):
     out = tmp_path / "mine"
     out.mkdir()
     (out / "thesis.tex").write_text("precious")
-    proc = cli("run", "static", "--suspension", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
+    proc = cli("run", "static", "--layout", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
                "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert proc.returncode == 2 and "not a pneumaroll result" in one_line(proc)
     assert os.listdir(out) == ["thesis.tex"]
@@ -189,7 +189,7 @@ def test_a_folder_of_other_files_is_not_replaced(tmp_path, fmu_dir):
 # ------------------------------------------------------------------------------ the lock
 def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, hanging_fmu):
     out = tmp_path / "run"
-    first = subprocess.Popen([*CLI, "run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir,
+    first = subprocess.Popen([*CLI, "run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir,
                               "--pneumatics-fmu", str(hanging_fmu), "--set", "pneumatics.hang_at=0.5",
                               "--out", str(out), "--quiet"], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, env=env_with(tmp_path))
@@ -197,7 +197,7 @@ def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, hanging_f
         deadline = time.monotonic() + 60
         while not leftovers(tmp_path, "run") and time.monotonic() < deadline:
             time.sleep(0.05)
-        second = cli("run", "static", "--suspension", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
+        second = cli("run", "static", "--layout", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
                      "--out", str(out), "--quiet", env=env_with(tmp_path))
         assert second.returncode == 2
         assert f"in use by another pneumaroll run (pid {first.pid})" in one_line(second)
@@ -207,7 +207,7 @@ def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, hanging_f
         first.wait()
     assert not out.exists()  # killed before its commit: nothing that looks like a result
     # The kernel released the dead holder's lock; the next run cleans its staging folder.
-    third = cli("run", "static", "--suspension", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
+    third = cli("run", "static", "--layout", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
                 "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert third.returncode == 0, third.stderr
     assert leftovers(tmp_path, "run") == []
@@ -248,7 +248,7 @@ def test_ctrl_c_during_a_run_is_recorded_as_interrupted(tmp_path, fmu_dir, trial
     """SIGINT at different moments of a real run (the main thread is almost always inside the
     FMU's Python code): never an FMU failure, always the partial result."""
     out = tmp_path / "run"
-    code, err = _interrupt(["run", "cornering", "--suspension", "oe", "--stop-time", "600",
+    code, err = _interrupt(["run", "cornering", "--layout", "oe", "--stop-time", "600",
                             "--fmu-dir", fmu_dir, "--out", str(out), "--quiet"],
                            env_with(tmp_path), 0.3 + 0.37 * trial, tmp_path)
     assert code == 130, err
@@ -266,7 +266,7 @@ def test_ctrl_c_during_a_run_is_recorded_as_interrupted(tmp_path, fmu_dir, trial
 def test_ctrl_c_inside_a_step_that_never_returns(tmp_path, fmu_dir, hanging_fmu):
     out = tmp_path / "run"
     start = time.monotonic()
-    code, err = _interrupt(["run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir,
+    code, err = _interrupt(["run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir,
                             "--pneumatics-fmu", str(hanging_fmu), "--set", "pneumatics.hang_at=0.5",
                             "--out", str(out), "--quiet"], env_with(tmp_path), 3.0, tmp_path)
     assert code == 130, err
@@ -321,7 +321,7 @@ def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir):
 def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, hanging_fmu):
     out = tmp_path / "run"
     start = time.monotonic()
-    proc = cli("run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
+    proc = cli("run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
                str(hanging_fmu), "--set", "pneumatics.hang_at=0.3", "--time-limit", "2",
                "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
@@ -335,7 +335,7 @@ def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, hanging_fmu):
 
 def test_time_limit_ends_a_slow_run_between_steps(tmp_path, fmu_dir, hanging_fmu):
     out = tmp_path / "run"
-    proc = cli("run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
+    proc = cli("run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
                str(hanging_fmu), "--set", "pneumatics.step_delay=0.002", "--time-limit", "2",
                "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
@@ -388,7 +388,7 @@ def test_output_under_a_file_is_refused_before_simulating(tmp_path, fmu_dir):
     (tmp_path / "afile").write_text("x")
     for out in (tmp_path / "afile" / "run", tmp_path / "afile"):
         start = time.monotonic()
-        proc = cli("run", "cornering", "--suspension", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
+        proc = cli("run", "cornering", "--layout", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
                    "--out", str(out), "--quiet", env=env_with(tmp_path))
         _refused_before_simulating(proc, str(out))
         assert time.monotonic() - start < 60  # a 600 s run takes minutes: it never started
@@ -401,7 +401,7 @@ def test_read_only_folder_is_refused_before_simulating(tmp_path, fmu_dir):
     try:
         if os.access(parent, os.W_OK):
             pytest.skip("chmod does not bind for root")
-        proc = cli("run", "cornering", "--suspension", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
+        proc = cli("run", "cornering", "--layout", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
                    "--out", str(parent / "run"), "--quiet", env=env_with(tmp_path))
         _refused_before_simulating(proc, "Permission denied")
     finally:
@@ -410,11 +410,11 @@ def test_read_only_folder_is_refused_before_simulating(tmp_path, fmu_dir):
 
 def test_read_only_file_system_is_refused_before_simulating(tmp_path, fmu_dir, tmpfs):
     point = tmpfs("ro,size=64k")
-    proc = cli("run", "cornering", "--suspension", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
+    proc = cli("run", "cornering", "--layout", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
                "--out", str(point / "run"), "--quiet", env=env_with(tmp_path))
     _refused_before_simulating(proc, "Read-only file system")
     # The mount point itself cannot be replaced by a folder swap: refused as such.
-    proc = cli("run", "cornering", "--suspension", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
+    proc = cli("run", "cornering", "--layout", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
                "--out", str(point), "--quiet", env=env_with(tmp_path))
     _refused_before_simulating(proc, "is a mount point")
 
@@ -434,7 +434,7 @@ def test_full_file_system_keeps_the_earlier_run(tmp_path, fmu_dir, tmpfs, earlie
         pass
     os.ftruncate(fd, os.fstat(fd).st_size - 40_960)  # 40 kB: the probe fits, a result does not
     os.close(fd)
-    proc = cli("run", "cornering", "--suspension", "oe", "--stop-time", "5", "--fmu-dir", fmu_dir,
+    proc = cli("run", "cornering", "--layout", "oe", "--stop-time", "5", "--fmu-dir", fmu_dir,
                "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert proc.returncode == 2, proc.stderr
     line = one_line(proc)
@@ -446,7 +446,7 @@ def test_full_file_system_keeps_the_earlier_run(tmp_path, fmu_dir, tmpfs, earlie
 def test_disk_full_while_writing_is_one_line_and_keeps_the_earlier_run(tmp_path, fmu_dir, earlier_run):
     out = tmp_path / "run"
     restore(out, earlier_run)
-    proc = patched("disk-full", "run", "cornering", "--suspension", "oe", "--stop-time", "2",
+    proc = patched("disk-full", "run", "cornering", "--layout", "oe", "--stop-time", "2",
                    "--fmu-dir", fmu_dir, "--out", str(out), "--quiet", env=env_with(tmp_path))
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 2, err
@@ -526,7 +526,7 @@ BROKEN = {
 def test_broken_fmu_files_are_one_line_and_leave_nothing(tmp_path, fmus, fmu_dir, kind):
     change, phrase = BROKEN[kind]
     bad = _variant(fmus["PneumaticSuspensionOE"], tmp_path / f"{kind}.fmu", **change)
-    proc = cli("run", "static", "--suspension", "oe", "--pneumatics-fmu", str(bad), "--fmu-dir", fmu_dir,
+    proc = cli("run", "static", "--layout", "oe", "--pneumatics-fmu", str(bad), "--fmu-dir", fmu_dir,
                "--out", str(tmp_path / "run"), "--quiet", env=env_with(tmp_path))
     assert proc.returncode == 2
     line = one_line(proc)
@@ -595,14 +595,14 @@ def test_extraction_folders_carry_the_pid_and_go_at_exit(tmp_path, fmus):
 def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     from pneumaroll.fmus.build import source_hash
     env = env_with(tmp_path, XDG_CACHE_HOME=str(tmp_path / "cache"))
-    first = cli("run", "static", "--suspension", "oe", "--stop-time", "1", "--out", str(tmp_path / "a"),
+    first = cli("run", "static", "--layout", "oe", "--stop-time", "1", "--out", str(tmp_path / "a"),
                 "--quiet", env=env, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     cache = tmp_path / "cache" / "pneumaroll" / "fmus" / source_hash()
     assert str(cache) in one_line(first) and "building the FMUs" in first.stderr
     from pneumaroll.fmus.build import FMUS
     assert sorted(p.name for p in cache.glob("*.fmu")) == sorted(f"{name}.fmu" for name in FMUS)
-    second = cli("run", "static", "--suspension", "balanced", "--stop-time", "1",
+    second = cli("run", "static", "--layout", "balanced", "--stop-time", "1",
                  "--out", str(tmp_path / "b"), "--quiet", env=env, cwd=tmp_path)
     assert second.returncode == 0 and second.stderr == ""
     used = json.loads((tmp_path / "b" / "summary.json").read_text())["fmus"]["truck"]["path"]
@@ -616,7 +616,7 @@ def test_an_explicit_fmu_dir_without_fmus_is_an_error(tmp_path, where):
     folder = tmp_path / "nonexistent" / "x" / "y"
     if where == "empty":
         folder.mkdir(parents=True)
-    proc = cli("run", "static", "--suspension", "oe", "--fmu-dir", str(folder), "--out", str(tmp_path / "o"),
+    proc = cli("run", "static", "--layout", "oe", "--fmu-dir", str(folder), "--out", str(tmp_path / "o"),
                env=env_with(tmp_path))
     assert proc.returncode == 2
     line = one_line(proc)

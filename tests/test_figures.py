@@ -64,7 +64,7 @@ def synthetic(layout, scenario="cornering", algorithm="jacobi", overrides=None, 
     valves = ["valve"] if layout == "oe" else ["valve_left", "valve_right"]
     for v in valves:
         cols[f"pneumatics.mdot_{v}"] = np.full_like(t, 0.010)
-    meta = {"scenario": scenario, "suspension": layout, "algorithm": algorithm, "step": 0.001,
+    meta = {"scenario": scenario, "layout": layout, "algorithm": algorithm, "step": 0.001,
             "overrides": overrides or {}, "p_atm": P_ATM}
     return SimulationResult.from_columns(t, cols, metadata=meta)
 
@@ -271,7 +271,7 @@ def test_dpi_sets_the_png_size(tmp_path):
 
 def test_cli_format_dpi_and_no_plots(tmp_path, capsys):
     out = tmp_path / "pdf"
-    assert cli.main(["run", "airspring-bench", "--suspension", "oe", "--out", str(out), "--quiet",
+    assert cli.main(["run", "airspring-bench", "--layout", "oe", "--out", str(out), "--quiet",
                      "--format", "pdf", "--dpi", "72"]) == 0
     assert (out / "airspring_bench.pdf").read_bytes().startswith(b"%PDF")
     assert not list(out.glob("*.png"))
@@ -282,9 +282,9 @@ def test_cli_format_dpi_and_no_plots(tmp_path, capsys):
     assert cli.main(["compare", "valve-bench", "--out", str(bare), "--quiet", "--format", "svg"]) == 0
     assert (bare / "valve-bench" / "fig08_valve_bench.svg").is_file()
     capsys.readouterr()
-    assert cli.main(["run", "airspring-bench", "--suspension", "oe", "--format", "jpg"]) == 2
+    assert cli.main(["run", "airspring-bench", "--layout", "oe", "--format", "jpg"]) == 2
     assert "invalid choice: 'jpg'" in capsys.readouterr().err
-    assert cli.main(["run", "airspring-bench", "--suspension", "oe", "--dpi", "0"]) == 2
+    assert cli.main(["run", "airspring-bench", "--layout", "oe", "--dpi", "0"]) == 2
 
 
 def test_figure_options_reject_bad_values():
@@ -300,7 +300,7 @@ def _sweep_frame():
     for lay, base in (("oe", 4.0), ("balanced", 1.7)):
         for d in (0.004, 0.006, 0.008):
             for band in (0.002, 0.004):
-                rows.append({"suspension": lay, "pneumatics.hose_diameter": d,
+                rows.append({"layout": lay, "pneumatics.hose_diameter": d,
                              "pneumatics.dead_band": band, "status": "finished",
                              "peak_roll_deg": base + 100 * d + 10 * band})
     return pd.DataFrame(rows)
@@ -334,7 +334,7 @@ def test_sweep_figure_of_random_samples(tmp_path, captured):
     """Many distinct values: one point per case, and the binned means (V0 plotted in in3)."""
     rng = np.random.default_rng(1)
     v0 = rng.uniform(0.008, 0.016, 40)
-    df = pd.DataFrame({"suspension": ["oe", "balanced"] * 20, "pneumatics.V0": v0,
+    df = pd.DataFrame({"layout": ["oe", "balanced"] * 20, "pneumatics.V0": v0,
                        "status": "finished", "peak_roll_deg": 100 * v0})
     sweep_plots.sweep_figures(df, ["pneumatics.V0"], ["peak_roll_deg"], tmp_path, title="cornering",
                               options=FigureOptions(dpi=30))

@@ -28,7 +28,7 @@ def fmu_dir(fmus):
 @pytest.fixture(scope="module")
 def cornering_run(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("run")
-    proc = pneumaroll("run", "cornering", "--suspension", "oe", "--out", str(out), "--quiet",
+    proc = pneumaroll("run", "cornering", "--layout", "oe", "--out", str(out), "--quiet",
                       "--fmu-dir", fmu_dir, "--stop-time", "15")
     assert proc.returncode == 0, proc.stderr
     return out
@@ -63,7 +63,7 @@ def test_summary_agrees_with_values_recomputed_from_csv(cornering_run):
     # Provenance: the run used the default configuration (Jacobi, quadratic extrapolation,
     # the scenario's step of 5 ms).
     settings = summary["settings"]
-    assert (settings["scenario"], settings["suspension"], settings["algorithm"], settings["step"],
+    assert (settings["scenario"], settings["layout"], settings["algorithm"], settings["step"],
             settings["extrapolation"]) == ("cornering", "oe", "jacobi", 0.005, 2)
     assert (DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION) == ("jacobi", 2)
     assert len(summary["fmus"]["truck"]["sha256"]) == 64
@@ -75,12 +75,12 @@ def test_run_writes_plots(cornering_run):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["run", "cornerin", "--suspension", "oe"], "did you mean 'cornering'"),
-    (["run", "cornering", "--suspension", "oe", "--set", "truck.r_ph=1"], "did you mean 'truck.r_phi'"),
-    (["run", "cornering", "--suspension", "oe", "--set", "pneumatics.V0=-1"], "V0 must be > 0"),
-    (["run", "cornering", "--suspension", "middle"], "invalid choice"),
-    (["run", "cornering", "--suspension", "oe", "--step", "-1"], "must be > 0"),
-    (["run", "cornering", "--suspension", "oe", "--truck-fmu", "/nonexistent/x.fmu"], "x.fmu"),
+    (["run", "cornerin", "--layout", "oe"], "did you mean 'cornering'"),
+    (["run", "cornering", "--layout", "oe", "--set", "truck.r_ph=1"], "did you mean 'truck.r_phi'"),
+    (["run", "cornering", "--layout", "oe", "--set", "pneumatics.V0=-1"], "V0 must be > 0"),
+    (["run", "cornering", "--layout", "middle"], "invalid choice"),
+    (["run", "cornering", "--layout", "oe", "--step", "-1"], "must be > 0"),
+    (["run", "cornering", "--layout", "oe", "--truck-fmu", "/nonexistent/x.fmu"], "x.fmu"),
 ])
 def test_cli_errors_exit_2_with_one_line(args, message, fmu_dir):
     proc = pneumaroll(*args, "--fmu-dir", fmu_dir) if args[0] == "run" else pneumaroll(*args)
@@ -93,7 +93,7 @@ def test_cli_errors_exit_2_with_one_line(args, message, fmu_dir):
 def test_malformed_scenario_names_file_and_line(tmp_path, fmu_dir):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\nstop_time = 2.0\nstep = = 0.001\n')
-    proc = pneumaroll("run", str(bad), "--suspension", "oe", "--fmu-dir", fmu_dir)
+    proc = pneumaroll("run", str(bad), "--layout", "oe", "--fmu-dir", fmu_dir)
     assert proc.returncode == 2
     assert "bad.toml" in proc.stderr and "line 3" in proc.stderr
 
@@ -105,7 +105,7 @@ def test_user_scenario_with_table_from_csv(tmp_path, fmu_dir):
         '[inputs.a_y]\ntype = "table"\nfile = "ay.csv"\ncolumn = "a_y"\n'
         '[parameters]\n"truck.r_phi" = 1.2\n"pneumatics.V0" = "700 in3"\n')
     out = tmp_path / "out"
-    proc = pneumaroll("run", str(tmp_path / "mine.toml"), "--suspension", "balanced", "--out", str(out),
+    proc = pneumaroll("run", str(tmp_path / "mine.toml"), "--layout", "balanced", "--out", str(out),
                       "--quiet", "--fmu-dir", fmu_dir)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())

@@ -154,7 +154,7 @@ def failing_fmu(tmp_path_factory):
 
 def test_fmu_raising_at_3s_stops_the_run_cleanly(failing_fmu, fmus, tmp_path):
     out = tmp_path / "run"
-    proc = pneumaroll("run", "cornering", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
+    proc = pneumaroll("run", "cornering", "--layout", "oe", "--pneumatics-fmu", str(failing_fmu),
                       "--fmu-dir", str(fmus["TruckMultibody"].parent), "--out", str(out), "--quiet")
     assert proc.returncode == 1
     first = proc.stderr.strip().splitlines()[0]
@@ -188,7 +188,7 @@ def test_unsafe_archive_entries_are_refused(fmus, tmp_path, entry):
     bad = _copy_with(fmus["TruckMultibody"], tmp_path / "unsafe.fmu", extra={entry: b"x"})
     with pytest.raises(FMUError, match="unsafe entry name"):
         check_archive(bad)
-    proc = pneumaroll("run", "static", "--suspension", "oe", "--truck-fmu", str(bad), "--out", str(tmp_path / "o"),
+    proc = pneumaroll("run", "static", "--layout", "oe", "--truck-fmu", str(bad), "--out", str(tmp_path / "o"),
                       "--fmu-dir", str(fmus["TruckMultibody"].parent))
     assert proc.returncode == 2 and "unsafe entry name" in proc.stderr
     assert not (tmp_path.parent / "escaped.txt").exists()
@@ -204,14 +204,14 @@ def test_oversized_archive_is_refused(fmus, tmp_path):
             block = bytes(1 << 20)
             for _ in range(1100):  # 1.1 GiB of zeros, a few MB compressed
                 f.write(block)
-    proc = pneumaroll("run", "static", "--suspension", "oe", "--truck-fmu", str(bomb),
+    proc = pneumaroll("run", "static", "--layout", "oe", "--truck-fmu", str(bomb),
                       "--fmu-dir", str(fmus["TruckMultibody"].parent), "--out", str(tmp_path / "o"))
     assert proc.returncode == 2 and "more than the limit" in proc.stderr
 
 
 def test_fmu_missing_a_coupling_variable_is_refused_by_name(fmus, tmp_path):
     bad = _copy_with(fmus["PneumaticSuspensionOE"], tmp_path / "no_F_rr.fmu", rename=(b'name="F_rr"', b'name="F_rx"'))
-    proc = pneumaroll("run", "static", "--suspension", "oe", "--pneumatics-fmu", str(bad),
+    proc = pneumaroll("run", "static", "--layout", "oe", "--pneumatics-fmu", str(bad),
                       "--fmu-dir", str(fmus["TruckMultibody"].parent), "--out", str(tmp_path / "o"))
     assert proc.returncode == 2
     assert "F_rr" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
@@ -220,7 +220,7 @@ def test_fmu_missing_a_coupling_variable_is_refused_by_name(fmus, tmp_path):
 def test_not_an_fmu_is_refused(fmus, tmp_path):
     junk = tmp_path / "junk.fmu"
     junk.write_bytes(b"this is not a zip")
-    proc = pneumaroll("run", "static", "--suspension", "oe", "--truck-fmu", str(junk),
+    proc = pneumaroll("run", "static", "--layout", "oe", "--truck-fmu", str(junk),
                       "--fmu-dir", str(fmus["TruckMultibody"].parent))
     assert proc.returncode == 2 and "not a zip" in proc.stderr
 
@@ -278,7 +278,7 @@ def test_atomic_writes_give_the_mode_of_an_ordinary_new_file(tmp_path):
 
 
 def test_parameters_of_a_swapped_in_fmu_are_checked_by_that_fmu(failing_fmu, fmus, tmp_path):
-    proc = pneumaroll("run", "static", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
+    proc = pneumaroll("run", "static", "--layout", "oe", "--pneumatics-fmu", str(failing_fmu),
                       "--set", "pneumatics.V0=0.01", "--fmu-dir", str(fmus["TruckMultibody"].parent),
                       "--out", str(tmp_path / "o"))
     assert proc.returncode == 2

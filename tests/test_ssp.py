@@ -422,15 +422,15 @@ def test_packages_without_the_coupling_interface_are_refused(fmus, tmp_path, cap
 def test_cli_export_and_run(fmus, tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("PNEUMAROLL_FMU_DIR", str(Path(fmus["TruckMultibody"]).parent))
     out = tmp_path / "c.ssp"
-    assert main(["export-ssp", "s-turn", "--suspension", "balanced", "--set",
+    assert main(["export-ssp", "s-turn", "--layout", "balanced", "--set",
                  "truck.r_phi=1.1", "--out", str(out)]) == 0
     assert main(["run", str(out), "--stop-time", "0.2", "--exchange", "standard", "--quiet",
                  "--out", str(tmp_path / "r")]) == 0
     settings = json.loads((tmp_path / "r" / "summary.json").read_text())["settings"]
     assert settings["exchange"] == "standard" and settings["scenario"] == "s-turn"
     assert settings["overrides"]["truck.r_phi"] == 1.1
-    assert main(["export-ssp", "valve-bench", "--suspension", "oe", "--out", str(out)]) == 2
-    assert main(["run", str(out), "--suspension", "oe", "--out", str(tmp_path / "r")]) == 2
+    assert main(["export-ssp", "valve-bench", "--layout", "oe", "--out", str(out)]) == 2
+    assert main(["run", str(out), "--layout", "oe", "--out", str(tmp_path / "r")]) == 2
     assert "does not apply to an SSP package" in capsys.readouterr().err
 
 

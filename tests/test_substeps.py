@@ -142,7 +142,7 @@ def test_bad_tolerance_is_refused_with_its_name(overrides, needle):
     ("0,0.5", "substep_tolerance must lie in [0, 0.01]"),
 ])
 def test_convergence_refuses_a_bad_substep_tolerance(values, needle, tmp_path, capsys):
-    assert main(["convergence", "cornering", "--suspension", "oe", "--substep-tolerances",
+    assert main(["convergence", "cornering", "--layout", "oe", "--substep-tolerances",
                  values, "--out", str(tmp_path / "x"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1
@@ -191,7 +191,7 @@ def test_convergence_runs_each_substep_tolerance(tmp_path, fmus, capsys):
     from pneumaroll.orchestrator.scenarios import load
     fmu_dir = next(iter(fmus.values())).parent
     out = tmp_path / "conv"
-    assert main(["convergence", "cornering", "--suspension", "balanced", "--masters", "jacobi:2",
+    assert main(["convergence", "cornering", "--layout", "balanced", "--masters", "jacobi:2",
                  "--steps", "0.005", "--substep-tolerances", "0,1e-9", "--stop-time", "3",
                  "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet"]) == 0
     points = json.loads((out / "convergence.json").read_text())["points"]

@@ -24,15 +24,15 @@ from pneumaroll.orchestrator.sweep.store import read_case, read_table
 
 SHORT = """
 scenario = "cornering"
-suspensions = {suspensions}
+layouts = {layouts}
 stop_time = {stop}
 step = 0.002
 """
 
 
-def write_spec(tmp_path, body, stop=2.5, name="spec.toml", suspensions=("oe", "balanced")):
+def write_spec(tmp_path, body, stop=2.5, name="spec.toml", layouts=("oe", "balanced")):
     path = tmp_path / name
-    path.write_text(SHORT.format(stop=stop, suspensions=list(suspensions)).replace("'", '"') + body)
+    path.write_text(SHORT.format(stop=stop, layouts=list(layouts)).replace("'", '"') + body)
     return path
 
 
@@ -77,7 +77,7 @@ def test_grid_cases_and_random_expand_and_dedupe(tmp_path):
     assert sorted({c.parameters["pneumatics.hose_diameter"] for c in grid}) == pytest.approx([0.006, 0.008, 0.01])
     # The explicit case without a dead band runs each layout's own default (OE 8 mm, balanced 4 mm).
     lone = [c for c in grid if "pneumatics.dead_band" not in c.parameters]
-    assert {c.suspension: c.values["pneumatics.dead_band"] for c in lone} == {"oe": 0.008, "balanced": 0.004}
+    assert {c.layout: c.values["pneumatics.dead_band"] for c in lone} == {"oe": 0.008, "balanced": 0.004}
     # Random samples are reproducible from the seed and differ with another seed.
     again = load_spec(tmp_path / "spec.toml")
     assert [c.id for c in again.cases] == [c.id for c in spec.cases]
@@ -130,7 +130,7 @@ def test_sweep_rows_match_single_runs(tmp_path, client, fmu_dir):
     # fmi2Reset on the workers must give what fresh instances give).
     for values in df.to_dict("records"):
         single = tmp_path / f"single-{values['case_id']}"
-        assert cli.main(["run", "cornering", "--suspension", values["suspension"], "--quiet",
+        assert cli.main(["run", "cornering", "--layout", values["layout"], "--quiet",
                          "--stop-time", "2.5", "--step", "0.002", "--fmu-dir", fmu_dir,
                          "--set", f"pneumatics.hose_diameter={values['pneumatics.hose_diameter']!r}",
                          "--set", f"pneumatics.dead_band={values['pneumatics.dead_band']!r}",
@@ -145,7 +145,7 @@ def test_sweep_rows_match_single_runs(tmp_path, client, fmu_dir):
         assert values["n_warnings"] == len(ref["warnings"]) == 0
     # The layouts differ where the physics says they must: OE rolls more with wide hoses.
     wide = df[df["pneumatics.hose_diameter"] > 0.01]
-    assert wide[wide.suspension == "oe"]["peak_roll_deg"].min() > wide[wide.suspension == "balanced"]["peak_roll_deg"].max()
+    assert wide[wide.layout == "oe"]["peak_roll_deg"].min() > wide[wide.layout == "balanced"]["peak_roll_deg"].max()
     assert {p.name for p in out["plots"]} == {"peak_roll_deg.png", "roll_settling_time_s.png"}
     manifest = json.loads((tmp_path / "sweep" / "manifest.json").read_text())
     assert manifest["spec"]["text"] == spec.text
@@ -164,7 +164,7 @@ time_limit = 3.0
 "pneumatics.max_substep" = 5e-6          # 2000 sub-steps per 10 ms step: far beyond the limit
 [[cases]]
 "scenario.a_y.amplitude" = "-11 g"        # outside the truck's domain: the FMU discards
-""", suspensions=["oe"])
+""", layouts=["oe"])
     spec = load_spec(path)
     assert len(spec.cases) == 4
     t0 = time.perf_counter()
@@ -281,7 +281,7 @@ def test_bench_spec_is_16_cases_half_each_layout():
     from pneumaroll.orchestrator.sweep.speedup import bench_spec
     spec = bench_spec(16)
     assert len(spec.cases) == 16
-    assert sorted(c.suspension for c in spec.cases).count("oe") == 8
+    assert sorted(c.layout for c in spec.cases).count("oe") == 8
 
 
 def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
@@ -362,7 +362,7 @@ def test_adaptive_sweep_uses_its_tolerance(tmp_path, client, fmu_dir):
     peaks = {}
     for tol in (1e-2, 1e-5):
         spec = load_spec(write_spec(tmp_path, f'algorithm = "adaptive"\ntolerance = {tol}\n',
-                                    name=f"t{tol}.toml", suspensions=["oe"]))
+                                    name=f"t{tol}.toml", layouts=["oe"]))
         df = read_table(run_sweep(spec, tmp_path / f"sweep-{tol}", client=client,
                                   progress=False, plots=False)["table"])
         single = run("cornering", "oe", algorithm="adaptive", step=0.002, stop_time=2.5,

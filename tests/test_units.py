@@ -67,7 +67,7 @@ def test_gauge_units_only_for_gauge_parameters():
     ("pneumatics.max_substep=1e-9", "max_substep must lie in [1e-06, 0.01] s"),
 ])
 def test_cli_refuses_a_wrong_dimension_in_one_line(capsys, setting, message):
-    line = one_line_error(capsys, ["run", "cornering", "--suspension", "oe", "--set", setting])
+    line = one_line_error(capsys, ["run", "cornering", "--layout", "oe", "--set", setting])
     assert message in line
 
 
@@ -112,7 +112,7 @@ def test_params_lists_every_parameter_of_both_fmus(capsys):
     assert rows["pneumatics.max_substep"]["valid_range"] == "[1e-06, 0.01]"
     assert rows["pneumatics.p0_gauge"]["source"] == "paper"
     assert all(r["description"] for r in rows.values())
-    assert main(["params", "--suspension", "balanced", "--json"]) == 0
+    assert main(["params", "--layout", "balanced", "--json"]) == 0
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     assert rows["pneumatics.hose_diameter"]["default"] == 0.01016
     assert main(["params"]) == 0

@@ -84,7 +84,7 @@ def test_a_0_2_g_step_steer_reports_the_exceeded_stroke(tmp_path, fmu_dir, capsy
     scenario.write_text('stop_time = 8.0\nsettle_from = 2.2\n[inputs.a_y]\ntype = "trapezoid"\n'
                         'amplitude = "-0.2 g"\nt_on = 2.0\nt_off = 100.0\nramp = 0.2\n')
     out = tmp_path / "run"
-    assert main(["run", str(scenario), "--suspension", "oe", "--quiet", "--fmu-dir", fmu_dir,
+    assert main(["run", str(scenario), "--layout", "oe", "--quiet", "--fmu-dir", fmu_dir,
                  "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     stroke = [w for w in summary["warnings"] if w["where"] == "x_rr" and "rebound" in w["what"]]
@@ -110,7 +110,7 @@ def test_the_sweep_table_has_a_warnings_column(tmp_path):
     from pneumaroll.orchestrator.sweep import store
     from pneumaroll.orchestrator.sweep.spec import load_spec
     path = tmp_path / "spec.toml"
-    path.write_text('scenario = "cornering"\nstop_time = 2.0\nsuspensions = ["oe"]\n'
+    path.write_text('scenario = "cornering"\nstop_time = 2.0\nlayouts = ["oe"]\n'
                     '[parameters]\n"truck.r_phi" = [1.0, 1.2]\n')
     spec = load_spec(path)
     first, second = spec.cases

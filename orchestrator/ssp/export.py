@@ -129,7 +129,7 @@ def _coupling_connections():
     return out
 
 
-def package_members(scenario, suspension, truck_start, pneu_start, fmus):
+def package_members(scenario, layout, truck_start, pneu_start, fmus):
     """``[(archive name, bytes)]`` of the package; ``fmus`` maps role -> FMU path."""
     coupling = _coupling_connections()
     signals = [("scenario", n, "truck", n) for n in SCENARIO_SIGNALS]
@@ -149,22 +149,23 @@ def package_members(scenario, suspension, truck_start, pneu_start, fmus):
                            "parameters": ssv})
         if ssv:
             members.append((ssv, parameter_set_xml(parameters[role])))
-    description = (f"pneumaroll scenario {scenario.name!r} with the {suspension} pneumatic "
+    description = (f"pneumaroll scenario {scenario.name!r} with the {layout} pneumatic "
                    f"layout: {scenario.description}").strip()
-    ssd = system_structure_xml(f"{scenario.name}-{suspension}", description, components,
+    ssd = system_structure_xml(f"{scenario.name}-{layout}", description, components,
                                connections, scenario.stop_time, scenario.step)
     members += [(files[role], normalised_zip(fmus[role])) for role in ("truck", "pneumatics", "scenario")]
     return [(SSD_FILE, ssd)] + sorted(members)
 
 
-def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None, step=GENERIC_STEP):
-    """Write the SSP package of ``scenario`` with the ``suspension`` layout to ``out``.
+def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC_STEP):
+    """Write the SSP package of ``scenario`` with the ``layout`` to ``out``.
 
     Parameters
     ----------
     scenario : str or Scenario
         A built-in name, a scenario file, or a loaded (vehicle) scenario.
-    suspension : {"oe", "balanced"}
+    layout : {"oe", "balanced"}
+        The pneumatic layout.
     out : path-like
         The ``.ssp`` file to write (atomically).
     overrides : dict, optional
@@ -181,14 +182,14 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None, step=GEN
     pathlib.Path
     """
     from ..fmu_files import fmu_path
-    from ..run import SUSPENSIONS
+    from ..run import LAYOUTS
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     if not scenario.co_simulated:
         raise SspError(f"scenario {scenario.name!r} is a bench ({scenario.kind}: one component alone); "
                        "only vehicle scenarios couple the FMUs into a system")
-    if suspension not in SUSPENSIONS:
-        raise SspError(f"unknown suspension {suspension!r} (one of {', '.join(SUSPENSIONS)})")
+    if layout not in LAYOUTS:
+        raise SspError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)})")
     out = Path(out)
     if out.suffix != ".ssp":
         raise SspError(f"the package file must end in .ssp, got {str(out)!r}")
@@ -200,11 +201,11 @@ def export_ssp(scenario, suspension, out, overrides=None, fmu_dir=None, step=GEN
     scenario = scenario.replace(step=step)
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
-    _, _, truck_start, pneu_start = resolve(suspension, merged)
-    fmus = {"truck": fmu_path("truck", fmu_dir), "pneumatics": fmu_path(suspension, fmu_dir)}
+    _, _, truck_start, pneu_start = resolve(layout, merged)
+    fmus = {"truck": fmu_path("truck", fmu_dir), "pneumatics": fmu_path(layout, fmu_dir)}
     with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
         fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu")
-        data = zip_bytes(package_members(scenario, suspension, truck_start, pneu_start, fmus))
+        data = zip_bytes(package_members(scenario, layout, truck_start, pneu_start, fmus))
     with atomic_path(out) as partial:
         Path(partial).write_bytes(data)
     return out

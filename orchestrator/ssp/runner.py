@@ -96,10 +96,10 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
         try:
             truck = extract_fmu(system.package, system.truck, tmp)
             pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
-            suspension = LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
+            layout = LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
         except (zipfile.BadZipFile, KeyError, OSError, ValueError) as exc:
             raise SspError(f"{Path(path).name}: cannot read a component FMU: {exc}") from None
-        result = run(scenario, suspension, algorithm=algorithm, overrides=merged,
+        result = run(scenario, layout, algorithm=algorithm, overrides=merged,
                      extrapolation=extrapolation, truck_fmu=truck, pneumatics_fmu=pneumatics,
                      progress=progress, debug_logging=debug_logging, exchange=exchange,
                      **run_options)

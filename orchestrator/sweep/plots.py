@@ -88,7 +88,7 @@ def _x_axis(ax, param, values):
 
 def _axis(ax, df, param, figure, others):
     scale = _x_axis(ax, param, df[param].to_numpy(dtype=float))
-    for k, (layout, group) in enumerate(df.groupby("suspension", sort=False)):
+    for k, (layout, group) in enumerate(df.groupby("layout", sort=False)):
         kw = style.line_style(layout, 0, 1, 1)
         name = style.layout_style(layout)["label"]
         x = group[param] * scale
@@ -118,7 +118,7 @@ def _axis(ax, df, param, figure, others):
 def settings_text(spec):
     """What every case of the sweep shares: layouts, algorithm, step and the parameters fixed
     by the scenario and by the spec's ``[fixed]`` table."""
-    layouts = " and ".join(style.layout_style(s)["label"] for s in spec.suspensions)
+    layouts = " and ".join(style.layout_style(s)["label"] for s in spec.layouts)
     parts = [f"{Path(spec.source).name}", layouts,
              style.ALGORITHMS.get(spec.algorithm, spec.algorithm)]
     if spec.algorithm != "monolithic":

@@ -50,7 +50,7 @@ def client_versions():
 def resolve_fmus(spec, fmu_dir=None):
     """``{"truck": path, "oe": path, ...}`` of the FMUs the spec's layouts need."""
     from ..fmu_files import fmu_path
-    return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.suspensions)}
+    return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.layouts)}
 
 
 def quiet_distributed_logs():
@@ -200,7 +200,7 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
 
     todo, skipped = [], []
     for case in spec.cases:
-        used = {"truck": sha.get("truck"), "pneumatics": sha.get(case.suspension)} if sha else {}
+        used = {"truck": sha.get("truck"), "pneumatics": sha.get(case.layout)} if sha else {}
         (skipped if store.is_done(store.read_case(out_dir, case.id), used) else todo).append(case)
 
     manifest = store.read_manifest(out_dir) or {"invocations": []}
@@ -304,7 +304,7 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
     token = uuid.uuid4().hex[:8]  # keys unique per invocation on a long-lived scheduler
     futures, by_key = {}, {}
     for case in todo:
-        fmus = {"truck": sha.get("truck"), "pneumatics": sha.get(case.suspension)}
+        fmus = {"truck": sha.get("truck"), "pneumatics": sha.get(case.layout)}
         # pure=False: a failed case must be able to run again in a later invocation.
         # One key prefix for every case (the hex token ends it): Dask then treats the cases
         # as one task group and queues them on the scheduler, handing each to the next free

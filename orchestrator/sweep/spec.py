@@ -3,7 +3,7 @@
 A spec names a scenario, the layouts and the parameters to vary by dotted name::
 
     scenario = "cornering"              # built-in name or scenario file
-    suspensions = ["oe", "balanced"]    # default: both
+    layouts = ["oe", "balanced"]        # default: both (deprecated alias: suspensions)
     algorithm = "jacobi"                # default: runners.DEFAULT_ALGORITHM
     tolerance = 1e-4                    # the adaptive master's (default: its own)
     step = 0.001                        # default: the scenario's
@@ -30,7 +30,7 @@ A spec names a scenario, the layouts and the parameters to vary by dotted name::
     "pneumatics.dead_band" = [0.004, 0.008]              # a choice
 
 The cases are the union of the grid, the explicit cases and the random samples (each crossed
-with every suspension; duplicates count once).  Values are SI numbers or strings with a unit
+with every layout; duplicates count once).  Values are SI numbers or strings with a unit
 (``"6 mm"``).  Besides ``truck.*`` and ``pneumatics.*`` parameters, a scenario input's field can
 be varied by ``scenario.<input>.<field>`` (manoeuvre severity: ``"scenario.a_y.amplitude"``).
 """
@@ -53,7 +53,7 @@ from ..grid import GridError, check_step
 from ..runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
 from ..parameters import resolve, split_overrides, unit_of
 from ..quantities import QuantityError, quantity
-from ..run import SUSPENSIONS
+from ..layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from ..scenarios import Scenario, ScenarioError, field_unit, load
 from ..tomlfile import read_toml
 from pneumaroll.errors import UserError
@@ -63,7 +63,7 @@ class SweepError(UserError):
     """A sweep spec is malformed or a sweep cannot start; one line naming the file and key."""
 
 
-TOP_KEYS = ("scenario", "suspensions", "algorithm", "step", "stop_time", "extrapolation",
+TOP_KEYS = ("scenario", LIST_KEY, LIST_ALIAS, "algorithm", "step", "stop_time", "extrapolation",
             "tolerance", "time_limit", "figures", "fixed", "parameters", "cases", "random", "description")
 DEFAULT_FIGURES = ("peak_roll_deg", "roll_settling_time_s")
 DEFAULT_TIME_LIMIT = 1800.0
@@ -95,7 +95,7 @@ class Case:
     """
 
     id: str
-    suspension: str
+    layout: str
     parameters: dict
     values: dict
 
@@ -115,7 +115,7 @@ class SweepSpec:
     text: str
     raw: dict
     scenario: Scenario
-    suspensions: tuple
+    layouts: tuple
     algorithm: str
     step: float
     stop_time: float
@@ -129,8 +129,8 @@ class SweepSpec:
     def describe(self):
         """A JSON-able record for the manifest."""
         return {"source": self.source, "text": self.text, "parsed": self.raw,
-                "scenario": self.scenario.name, "suspensions": list(self.suspensions),
-                "algorithm": self.algorithm, "step": self.step, "stop_time": self.stop_time,
+                "scenario": self.scenario.name, LIST_KEY: list(self.layouts),
+                LIST_ALIAS: list(self.layouts), "algorithm": self.algorithm, "step": self.step, "stop_time": self.stop_time,
                 "extrapolation": self.extrapolation, "time_limit_s": self.time_limit,
                 "figures": list(self.figures), "swept": list(self.swept), "n_cases": len(self.cases),
                 "master_options": dict(self.master_options)}
@@ -246,22 +246,41 @@ def _random_cases(doc, scenario, where):
             for i in range(n)]
 
 
-def case_id(suspension, scenario, settings, parameters):
-    """A stable id from everything that determines a case's result."""
-    identity = {"scenario": repr(scenario.replace(source="")), "suspension": suspension,
+IDENTITY_FIELD_NAMES = {"layouts": "suspensions"}
+"""Scenario fields named in a case's identity by their alias: a case keeps its id (and a sweep
+resumes) whatever the field is called in the code."""
+
+
+def scenario_identity(scenario):
+    """The scenario's part of a case's identity: the text of its dataclass ``repr`` with an
+    empty ``source`` (a scenario moved elsewhere is the same), each field under its name in
+    :data:`IDENTITY_FIELD_NAMES`."""
+    fields = (f.name for f in dataclasses.fields(scenario) if f.repr)
+    values = dataclasses.replace(scenario, source="")
+    return (f"{type(scenario).__qualname__}("
+            + ", ".join(f"{IDENTITY_FIELD_NAMES.get(n, n)}={getattr(values, n)!r}" for n in fields)
+            + ")")
+
+
+def case_id(layout, scenario, settings, parameters):
+    """A stable id from everything that determines a case's result: ``<layout>-<hash>``, the
+    first 12 hex digits of the SHA-256 of the JSON (sorted keys) of ``{"scenario":
+    scenario_identity(scenario), "suspension": layout, "settings": settings, "parameters":
+    sorted parameter items}`` (the layout under its alias key ``suspension``)."""
+    identity = {"scenario": scenario_identity(scenario), "suspension": layout,
                 "settings": settings, "parameters": sorted(parameters.items())}
     digest = hashlib.sha256(json.dumps(identity, sort_keys=True, default=repr).encode()).hexdigest()
-    return f"{suspension}-{digest[:12]}"
+    return f"{layout}-{digest[:12]}"
 
 
-def _effective(case_params, suspension, scenario, swept, where):
+def _effective(case_params, layout, scenario, swept, where):
     """Value in effect of every swept name for one case (validates the values too)."""
     overrides = dict(scenario.parameters)
     overrides.update({k: v for k, v in case_params.items() if not k.startswith("scenario.")})
     try:
-        truck, pneu, _, _ = resolve(suspension, overrides)
+        truck, pneu, _, _ = resolve(layout, overrides)
     except ParameterError as exc:
-        raise _err(where, f"{suspension} case {case_params}: {exc}") from None
+        raise _err(where, f"{layout} case {case_params}: {exc}") from None
     values = {}
     for dotted in swept:
         prefix, rest = dotted.split(".", 1)
@@ -305,12 +324,15 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     except ScenarioError as exc:
         raise _err(f"{where}: scenario", str(exc)) from None
 
-    suspensions = doc.get("suspensions", list(SUSPENSIONS))
-    if isinstance(suspensions, str):
-        suspensions = [suspensions]
-    for s in suspensions:
-        if s not in SUSPENSIONS:
-            raise _err(f"{where}: suspensions", f"unknown suspension {s!r}{_suggest(s, SUSPENSIONS)}")
+    layouts = layouts_entry(doc, lambda message: _err(where, message), list(LAYOUTS))
+    key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
+    if isinstance(layouts, str):
+        layouts = [layouts]
+    if not isinstance(layouts, list):
+        raise _err(f"{where}: {key}", f"expected a list of layouts, got {layouts!r}")
+    for s in layouts:
+        if s not in LAYOUTS:
+            raise _err(f"{where}: {key}", f"unknown layout {s!r}{_suggest(str(s), LAYOUTS)}")
     algorithm = doc.get("algorithm", DEFAULT_ALGORITHM)
     if algorithm not in ALGORITHMS:
         raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
@@ -394,7 +416,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     cases, seen = [], set()
     for point in points:
         params = {**fixed, **point}
-        for s in suspensions:
+        for s in layouts:
             cid = case_id(s, scenario, settings, params)
             if cid in seen:
                 continue
@@ -402,6 +424,6 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             values = _effective(params, s, scenario, swept, where)
             cases.append(Case(cid, s, params, values))
     return SweepSpec(source=source, text=text, raw=doc, scenario=scenario,
-                     suspensions=tuple(suspensions), algorithm=algorithm, step=step,
+                     layouts=tuple(layouts), algorithm=algorithm, step=step,
                      stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
                      figures=figures, swept=swept, cases=cases, master_options=master_options)

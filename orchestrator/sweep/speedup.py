@@ -16,7 +16,7 @@ def bench_spec(n_cases=16, stop_time=4.0):
     """A cornering sweep of ``n_cases`` cases (half OE, half balanced, distinct hoses)."""
     per_layout = max(1, n_cases // 2)
     hoses = [0.006 + 0.006 * i / max(1, per_layout - 1) for i in range(per_layout)]
-    return from_dict({"scenario": "cornering", "suspensions": ["oe", "balanced"],
+    return from_dict({"scenario": "cornering", "layouts": ["oe", "balanced"],
                       "stop_time": stop_time, "parameters": {"pneumatics.hose_diameter": hoses}},
                      source="<bench>")
 

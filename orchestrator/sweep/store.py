@@ -22,9 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import storage
+from ..layout_names import with_alias
 from ..output import summarise
 
-ROW_FIRST = ("case_id", "suspension")
+ROW_FIRST = ("case_id", "layout", "suspension")
+"""The first columns of the summary table (``suspension``: the deprecated alias of ``layout``)."""
 ROW_LAST = ("status", "message", "wall_time_s", "worker", "invocation", "finished_at")
 
 
@@ -92,7 +94,7 @@ def write_case(out_dir, case, outcome, settle_from, invocation, finished_at):
         complete.unlink(missing_ok=True)
     summary["status"] = outcome["status"]
     summary["message"] = outcome.get("message", "")
-    summary["case"] = {"id": case.id, "suspension": case.suspension,
+    summary["case"] = {**with_alias({"id": case.id}, case.layout),
                        "parameters": case.parameters, "values": case.values}
     summary["wall_time_s"] = outcome.get("wall_time_s")
     summary["worker"] = outcome.get("worker")
@@ -107,7 +109,7 @@ def rows(spec, out_dir, figures):
     out = []
     for case in spec.cases:
         summary = read_case(out_dir, case.id) or {}
-        row = {"case_id": case.id, "suspension": case.suspension}
+        row = with_alias({"case_id": case.id}, case.layout)
         row.update(case.values)
         for name in figures:
             row[name] = summary.get(name)

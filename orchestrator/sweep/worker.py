@@ -172,7 +172,7 @@ def run_case(case, scenario, settings, fmus):
         with _LOCK:  # one case per process at a time owns the cached pair
             if uses_fmus(scenario, settings["algorithm"]):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
-            result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.suspension,
+            result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.layout,
                          algorithm=settings["algorithm"],
                          step=settings["step"] if settings["algorithm"] != "monolithic"
                          and scenario.co_simulated else None,
