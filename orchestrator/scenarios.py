@@ -31,13 +31,13 @@ from pneumaroll import signals
 from pneumaroll.naming import did_you_mean
 from pneumaroll.truck import ALL_CORNERS
 
+from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from .quantities import QuantityError, quantity
 from .tomlfile import read_toml
 from pneumaroll.errors import UserError
 
 BUILTIN_DIR = resources.files(__package__) / "scenarios"  # package data, wherever installed
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
-KINDS = ("vehicle", "airspring-bench", "valve-bench")
 INPUT_UNITS = {"a_y": "m/s2", **{f"z_r_{c}": "m" for c in ALL_CORNERS}}
 """SI unit of each truck input: lateral acceleration and road heights."""
 FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration": "s",
@@ -55,6 +55,37 @@ class ScenarioError(UserError):
 
 
 @dataclass(frozen=True)
+class ScenarioKind:
+    """What the code that runs, checks and draws a scenario asks of its kind.
+
+    Attributes
+    ----------
+    name : str
+        The ``kind`` of a scenario file.
+    co_simulated : bool
+        The truck and a pneumatic layout coupled by a master (or by the monolithic reference
+        in its place): the communication step, output grid, extrapolation and algorithm apply,
+        and so do convergence studies, SSP export and the FMUs.
+    bench : str
+        The component bench run instead (a key of :data:`.component_benches.BENCHES` and of
+        :data:`.plots.BENCH_FIGURES`); empty for a co-simulated kind.
+    """
+
+    name: str
+    co_simulated: bool
+    bench: str = ""
+
+
+SCENARIO_KINDS = {kind.name: kind for kind in (
+    ScenarioKind("vehicle", co_simulated=True),
+    ScenarioKind("airspring-bench", co_simulated=False, bench="airspring"),
+    ScenarioKind("valve-bench", co_simulated=False, bench="valve"),
+)}
+"""Every scenario kind by name: a new kind is a row here (and its bench and figures)."""
+KINDS = tuple(SCENARIO_KINDS)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A resolved scenario: signals are callables, numbers are SI."""
 
@@ -68,9 +99,19 @@ class Scenario:
     settle_from: float = 0.0
     inputs: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
-    suspensions: tuple = ("oe", "balanced")
+    layouts: tuple = LAYOUTS
     bench: dict = field(default_factory=dict)
     source: str = ""
+
+    @property
+    def kind_traits(self):
+        """This scenario's :class:`ScenarioKind`."""
+        return SCENARIO_KINDS[self.kind]
+
+    @property
+    def co_simulated(self):
+        """Whether the scenario is run by co-simulation (:attr:`ScenarioKind.co_simulated`)."""
+        return self.kind_traits.co_simulated
 
     def input_signal(self, name):
         return self.inputs.get(name, signals.Constant(0.0))
@@ -109,7 +150,7 @@ def load_file(path):
 
 
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
-             "settle_from", "inputs", "parameters", "suspensions", "bench"}
+             "settle_from", "inputs", "parameters", LIST_KEY, LIST_ALIAS, "bench"}
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -136,18 +177,19 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError("step must be > 0 and not beyond stop_time")
     if not output_interval > 0:
         raise ScenarioError("output_interval must be > 0")
-    suspensions = doc.get("suspensions", ("oe", "balanced"))
-    if isinstance(suspensions, str):
-        suspensions = (suspensions,)
-    if not isinstance(suspensions, (list, tuple)) or not all(s in ("oe", "balanced") for s in suspensions):
-        raise ScenarioError(f"suspensions must be a list of 'oe' and 'balanced', got {suspensions!r}")
-    suspensions = tuple(suspensions)
+    layouts = layouts_entry(doc, ScenarioError)
+    if isinstance(layouts, str):
+        layouts = (layouts,)
+    if not isinstance(layouts, (list, tuple)) or not all(s in LAYOUTS for s in layouts):
+        key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
+        raise ScenarioError(f"{key} must be a list of 'oe' and 'balanced', got {layouts!r}")
+    layouts = tuple(layouts)
     return Scenario(
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
         stop_time=stop_time, step=step, output_interval=output_interval,
         settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"), inputs=inputs,
-        parameters=dict(doc.get("parameters", {})), suspensions=suspensions,
+        parameters=dict(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
 
 

@@ -14,7 +14,7 @@ from pneumaroll.orchestrator.extrapolation import (force_step_mean, force_step_m
 from pneumaroll.orchestrator.parameters import resolve
 from pneumaroll.orchestrator.fmu_files import fmu_path
 from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_KINDS
+from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_RUNNERS
 from pneumaroll.orchestrator.scenarios import KINDS, from_dict, load
 
 
@@ -70,9 +70,9 @@ def test_simpson_input_mean_is_exact_for_a_cubic():
 
 # ---------------------------------------------------------------------------- registry
 def test_every_scenario_kind_and_algorithm_has_a_runner():
-    assert set(SCENARIO_KINDS) == set(KINDS)
+    assert set(SCENARIO_RUNNERS) == set(KINDS) == {"vehicle", "airspring-bench", "valve-bench"}
     assert {"jacobi", "gauss-seidel", "adaptive", "monolithic"} <= set(ALGORITHMS)
-    for kind, runner in SCENARIO_KINDS.items():
+    for kind, runner in SCENARIO_RUNNERS.items():
         for name in ALGORITHMS:
             # Only vehicle scenarios with a co-simulation master load FMUs.
             assert runner.uses_fmus_for(name) == (kind == "vehicle" and name != "monolithic")
@@ -183,7 +183,7 @@ def test_rejected_step_leaves_no_trace(fmu_dir):
 
 def test_adaptive_master_refuses_a_largest_step_beyond_the_output_interval(
         fmu_dir, tmp_path, capsys):
-    assert main(["run", "cornering", "--suspension", "oe", "--algorithm", "adaptive", "--step",
+    assert main(["run", "cornering", "--layout", "oe", "--algorithm", "adaptive", "--step",
                  "0.02", "--fmu-dir", str(fmu_dir), "--quiet", "--out", str(tmp_path)]) == 2
     assert "must divide the output interval" in capsys.readouterr().err
 
@@ -191,7 +191,7 @@ def test_adaptive_master_refuses_a_largest_step_beyond_the_output_interval(
 # ---------------------------------------------------------------------------- the study
 def test_convergence_command_writes_table_json_and_figure(tmp_path, fmu_dir, capsys):
     out = tmp_path / "conv"
-    code = main(["convergence", "cornering", "--suspension", "oe", "--masters", "jacobi:1",
+    code = main(["convergence", "cornering", "--layout", "oe", "--masters", "jacobi:1",
                  "--steps", "0.0025,0.005", "--stop-time", "3", "--fmu-dir", str(fmu_dir),
                  "--out", str(out), "--quiet"])
     assert code == 0
@@ -212,13 +212,13 @@ def test_convergence_command_writes_table_json_and_figure(tmp_path, fmu_dir, cap
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["cornering", "--suspension", "oe", "--masters", "jacobbi:1"], "unknown master 'jacobbi'"),
-    (["cornering", "--suspension", "oe", "--masters", "monolithic"], "measured against"),
-    (["cornering", "--suspension", "oe", "--masters", "jacobi:3"], "extrapolation order"),
-    (["cornering", "--suspension", "oe", "--steps", "0.003"], "does not divide"),
-    (["cornering", "--suspension", "oe", "--steps", "0.02"], "longer than the output interval"),
-    (["cornering", "--suspension", "oe", "--steps", "a,b"], "comma-separated list"),
-    (["valve-bench", "--suspension", "oe"], "needs a vehicle scenario"),
+    (["cornering", "--layout", "oe", "--masters", "jacobbi:1"], "unknown master 'jacobbi'"),
+    (["cornering", "--layout", "oe", "--masters", "monolithic"], "measured against"),
+    (["cornering", "--layout", "oe", "--masters", "jacobi:3"], "extrapolation order"),
+    (["cornering", "--layout", "oe", "--steps", "0.003"], "does not divide"),
+    (["cornering", "--layout", "oe", "--steps", "0.02"], "longer than the output interval"),
+    (["cornering", "--layout", "oe", "--steps", "a,b"], "comma-separated list"),
+    (["valve-bench", "--layout", "oe"], "needs a vehicle scenario"),
 ])
 def test_convergence_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, capsys):
     assert main(["convergence"] + argv + ["--out", str(tmp_path / "x"), "--quiet"]) == 2
@@ -257,6 +257,17 @@ def test_default_configuration_is_within_1e4_of_the_reference(scenario, layout, 
     result = run(scenario, layout, fmu_dir=fmu_dir)
     assert result.success, result.message
     assert np.max(np.abs(result["truck.roll"] - ref)) <= 1e-4 * np.max(np.abs(ref))
+
+
+def test_scenario_kinds_say_what_is_co_simulated():
+    """The built-in vehicle scenarios are co-simulated, the component benches are not, and a
+    scenario's property reads its kind's row."""
+    for name in ("cornering", "s-turn", "bump", "static"):
+        assert load(name).co_simulated
+    for name in ("airspring-bench", "valve-bench"):
+        scenario = load(name)
+        assert not scenario.co_simulated
+        assert scenario.kind_traits.bench == name.removesuffix("-bench")
 
 
 def test_every_scenario_kind_has_its_figures():
