@@ -77,7 +77,7 @@ def test_every_truck_parameter_changes_the_outputs():
 
 @pytest.mark.parametrize("name", sorted(PneumaticParams.NOT_PARAMETERS))
 def test_setting_a_paper_value_the_model_does_not_read_says_why(capsys, name, tmp_path):
-    code = main(["run", "cornering", "--suspension", "oe", "--set", f"pneumatics.{name}=1",
+    code = main(["run", "cornering", "--layout", "oe", "--set", f"pneumatics.{name}=1",
                  "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
