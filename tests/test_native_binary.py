@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from ecos_host import tbb_lib_dir
 from fmu_host import Instance, unpacked
 
 HERE = Path(__file__).resolve().parent
@@ -196,6 +197,71 @@ def test_bad_step_or_communication_point_is_refused(fmus, t, h):
     inst.free()
 
 
+def discards(inst):
+    """Messages the instance logged with status discard, emptied."""
+    found = [msg for level, msg in inst.messages if level == 2]
+    inst.messages.clear()
+    return found
+
+
+def test_status_queries_answer_two_kinds_and_discard_the_rest_with_reason(fmus):
+    from ctypes import byref, c_double
+    inst = Instance(fmus["TruckMultibody"], "status")
+    inst.step(1e-3)
+    inst.step(1e-3)
+    fmu = inst.fmu
+    assert fmu.getRealStatus(2) == pytest.approx(2e-3)  # fmi2LastSuccessfulTime
+    assert fmu.getBooleanStatus(3) is False  # fmi2Terminated: the slave never asks to end
+    inst.messages.clear()
+    refused = [(fmu.getStatus, 0, "fmi2GetStatus", "never run asynchronously"),
+               (fmu.getIntegerStatus, 2, "fmi2GetIntegerStatus", ""),
+               (fmu.getStringStatus, 1, "fmi2GetStringStatus", ""),
+               (fmu.getRealStatus, 3, "fmi2GetRealStatus", ""),
+               (fmu.getBooleanStatus, 2, "fmi2GetBooleanStatus", "")]
+    for call, kind, function, why in refused:
+        assert status(call, kind) == "discard", function
+        logged = discards(inst)
+        assert logged == [f"{function}: status kind {kind} is not provided"
+                          + (f" (steps {why})" if why else "")], logged
+    # A NULL value pointer is a call error, named as such; a good call still answers after it.
+    assert status(fmu.fmi2GetRealStatus, fmu.component, 2, None) == "error"
+    assert errors(inst) == ["fmi2GetRealStatus: NULL value pointer"]
+    value = c_double(0.0)
+    fmu.fmi2GetRealStatus(fmu.component, 2, byref(value))
+    assert value.value == pytest.approx(2e-3)
+    inst.free()
+
+
+def test_serializing_a_state_into_a_short_buffer_is_refused_with_reason(fmus):
+    from ctypes import byref, c_size_t, create_string_buffer
+    inst = Instance(fmus["PneumaticSuspensionOE"], "serialize")
+    inst.step(1e-3)
+    fmu = inst.fmu
+    state = fmu.getFMUstate()
+    size = c_size_t()
+    fmu.fmi2SerializedFMUstateSize(fmu.component, state, byref(size))
+    n = size.value
+    short = create_string_buffer(n - 1)
+    assert status(fmu.fmi2SerializeFMUstate, fmu.component, state, short, n - 1) == "error"
+    assert errors(inst) == [f"fmi2SerializeFMUstate: buffer of {n - 1} bytes, {n} needed"]
+    assert status(fmu.fmi2SerializedFMUstateSize, fmu.component, state, None) == "error"
+    assert status(fmu.fmi2SerializeFMUstate, fmu.component, state, None, n) == "error"
+    exact = create_string_buffer(n)
+    fmu.fmi2SerializeFMUstate(fmu.component, state, exact, n)
+    # The bytes are the state: deserialised and restored, the instance steps on identically.
+    outputs = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+    inst.step(1e-3)
+    after = inst.get(outputs)
+    restored = fmu.deSerializeFMUstate(exact.raw)
+    fmu.setFMUstate(restored)
+    inst.t = 1e-3
+    inst.step(1e-3)
+    assert inst.get(outputs) == after
+    fmu.freeFMUstate(state)
+    fmu.freeFMUstate(restored)
+    inst.free()
+
+
 @pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionOE"])
 def test_fmu_state_with_nan_inside_is_refused(fmus, name):
     inst = Instance(fmus[name], "nan-state")
@@ -349,7 +415,7 @@ def _ecos_cli(tmp_path):
     if spec is None or spec.origin is None:
         pytest.skip("ecospy is not installed")
     shipped = Path(spec.origin).parent / "binaries" / "ecos"
-    tbb = next((p.parent for p in Path(sys.prefix).glob("lib/libtbb.so.12*")), None)
+    tbb = tbb_lib_dir()
     if not shipped.is_file() or tbb is None:
         pytest.skip("ecospy's ecos tool or libtbb.so.12 (pip install tbb) is missing")
     exe = tmp_path / "ecos"

@@ -757,7 +757,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 
 /* ----------------------------------------------------------------------- status */
 
-/* The instance for a status query of kind s; *status says what to return when NULL. */
+/* The instance for a status query of kind s, which must be `provided`; NULL for a refused
+   query. *status says what to return: fmi2OK with an instance, else fmi2Error or fmi2Discard. */
 static Instance *status_instance(fmi2Component c, const char *function, fmi2StatusKind s,
                                  fmi2StatusKind provided, const void *value, fmi2Status *status)
 {
@@ -772,52 +773,53 @@ static Instance *status_instance(fmi2Component c, const char *function, fmi2Stat
         *status = fmi2Discard;
         return NULL;
     }
+    if (inst) *status = fmi2OK;
     return inst;
+}
+
+/* A status query of a type for which this FMU provides no kind: fmi2Discard, the reason logged. */
+static fmi2Status status_not_provided(fmi2Component c, const char *function, fmi2StatusKind s,
+                                      const char *why)
+{
+    Instance *inst = checked(c, function, CALL_GET_STATUS);
+    if (!inst) return fmi2Error;
+    say(inst, fmi2Discard, "%s: status kind %d is not provided%s", function, (int)s, why);
+    return fmi2Discard;
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     (void)value;
-    Instance *inst = checked(c, "fmi2GetStatus", CALL_GET_STATUS);
-    if (!inst) return fmi2Error;
-    say(inst, fmi2Discard, "fmi2GetStatus: status kind %d is not provided (steps never run asynchronously)", (int)s);
-    return fmi2Discard;
+    return status_not_provided(c, "fmi2GetStatus", s, " (steps never run asynchronously)");
 }
 
+/* The two kinds provided: the time of the last successful step, and "terminated". */
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     fmi2Status status;
     Instance *inst = status_instance(c, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value, &status);
-    if (!inst) return status;
-    *value = inst->time;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    (void)value;
-    Instance *inst = checked(c, "fmi2GetIntegerStatus", CALL_GET_STATUS);
-    if (!inst) return fmi2Error;
-    say(inst, fmi2Discard, "fmi2GetIntegerStatus: status kind %d is not provided", (int)s);
-    return fmi2Discard;
+    if (inst) *value = inst->time;
+    return status;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     fmi2Status status;
     Instance *inst = status_instance(c, "fmi2GetBooleanStatus", s, fmi2Terminated, value, &status);
-    if (!inst) return status;
-    *value = fmi2False; /* the slave never asks to end the simulation */
-    return fmi2OK;
+    if (inst) *value = fmi2False; /* the slave never asks to end the simulation */
+    return status;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)value;
+    return status_not_provided(c, "fmi2GetIntegerStatus", s, "");
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
     (void)value;
-    Instance *inst = checked(c, "fmi2GetStringStatus", CALL_GET_STATUS);
-    if (!inst) return fmi2Error;
-    say(inst, fmi2Discard, "fmi2GetStringStatus: status kind %d is not provided", (int)s);
-    return fmi2Discard;
+    return status_not_provided(c, "fmi2GetStringStatus", s, "");
 }
 
 /* -------------------------------------------------------------------- FMU state */
@@ -918,42 +920,40 @@ static PyObject *serialized(Instance *inst, const char *function, SavedState *sa
     return saved->serialized;
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
+/* The serialised state s: its size in *needed and, if `copy`, its bytes in out[0..size).
+   The size query and the serialisation differ only in that copy. */
+static fmi2Status serialize_state(fmi2Component c, const char *function, fmi2FMUstate s,
+                                  size_t *needed, int copy, fmi2Byte out[], size_t size)
 {
-    Instance *inst = checked(c, "fmi2SerializedFMUstateSize", CALL_SERIALIZE);
+    Instance *inst = checked(c, function, CALL_SERIALIZE);
     if (!inst) return fmi2Error;
-    SavedState *saved = saved_state(inst, "fmi2SerializedFMUstateSize", s);
-    if (!saved || !size) return fmi2Error;
+    SavedState *saved = saved_state(inst, function, s);
+    if (!saved || !needed || (copy && !out)) return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *bytes = serialized(inst, "fmi2SerializedFMUstateSize", saved);
+    PyObject *bytes = serialized(inst, function, saved);
     char *data;
     Py_ssize_t n = 0;
     fmi2Status status = bytes && py.PyBytes_AsStringAndSize(bytes, &data, &n) == 0 ? fmi2OK : fmi2Error;
-    if (status == fmi2OK) *size = (size_t)n;
+    if (status == fmi2OK) *needed = (size_t)n;
+    if (status == fmi2OK && copy && size < (size_t)n) {
+        say(inst, fmi2Error, "%s: buffer of %zu bytes, %zu needed", function, size, (size_t)n);
+        status = fmi2Error;
+    }
+    if (status == fmi2OK && copy) memcpy(out, data, (size_t)n);
     py.PyErr_Clear();
     py.PyGILState_Release(gil);
     return status;
 }
 
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
+{
+    return serialize_state(c, "fmi2SerializedFMUstateSize", s, size, 0, NULL, 0);
+}
+
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
 {
-    Instance *inst = checked(c, "fmi2SerializeFMUstate", CALL_SERIALIZE);
-    if (!inst) return fmi2Error;
-    SavedState *saved = saved_state(inst, "fmi2SerializeFMUstate", s);
-    if (!saved || !out) return fmi2Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *bytes = serialized(inst, "fmi2SerializeFMUstate", saved);
-    char *data;
-    Py_ssize_t n = 0;
-    fmi2Status status = bytes && py.PyBytes_AsStringAndSize(bytes, &data, &n) == 0 ? fmi2OK : fmi2Error;
-    if (status == fmi2OK && size < (size_t)n) {
-        say(inst, fmi2Error, "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed", size, (size_t)n);
-        status = fmi2Error;
-    }
-    if (status == fmi2OK) memcpy(out, data, (size_t)n);
-    py.PyErr_Clear();
-    py.PyGILState_Release(gil);
-    return status;
+    size_t needed;
+    return serialize_state(c, "fmi2SerializeFMUstate", s, &needed, 1, out, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *s)
