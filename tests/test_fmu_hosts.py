@@ -2,7 +2,6 @@
 environment with nothing but fmpy and numpy."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import shutil
@@ -15,6 +14,7 @@ import pytest
 
 import pneumaroll as P
 
+from ecos_host import ecos_values
 from fmu_host import PNEU_F, TRUCK_XV, Instance, coupled_run
 
 H = 1e-3
@@ -62,54 +62,8 @@ def test_libcosim_matches_fmpy(fmus, fmpy_roll):
     assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
 
 
-ECOS_SCRIPT = """
-import json, sys
-from ecospy import EcosSimulation, EcosSimulationStructure
-fmus, H, N, a_y = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
-with EcosSimulationStructure() as ss:
-    ss.add_model("truck", f"{fmus}/TruckMultibody.fmu")
-    ss.add_model("pneu", f"{fmus}/PneumaticSuspensionBalanced.fmu")
-    for c in ("ml", "mr", "rl", "rr"):
-        for q in "xv":
-            ss.make_real_connection(f"truck::{q}_{c}", f"pneu::{q}_{c}")
-        ss.make_real_connection(f"pneu::F_{c}", f"truck::F_{c}")
-    ss.add_parameter_set("cornering", {"truck::a_y": a_y})
-    with EcosSimulation(structure=ss, step_size=H) as sim:
-        sim.init(parameter_set="cornering")
-        roll = []
-        for _ in range(N):
-            sim.step()
-            roll.append(sim.get_real("truck::roll"))
-        sim.terminate()
-print(json.dumps(roll))
-"""
-
-
-def _tbb_lib_dir():
-    """The folder holding libtbb.so.12 from the ``tbb`` wheel, or None."""
-    for folder in (Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"):
-        if list(folder.glob("libtbb.so.12*")):
-            return folder
-    return None
-
-
-def test_ecos_matches_fmpy(fmus, fmpy_roll, tmp_path):
-    # Not imported here: without libtbb on the loader's path the import itself fails.
-    if importlib.util.find_spec("ecospy") is None:
-        pytest.skip("ecospy not installed (pip install ecospy tbb)")
-    lib = _tbb_lib_dir()
-    if lib is None:
-        pytest.skip("ecospy needs libtbb.so.12 from the 'tbb' wheel (pip install tbb)")
-    folder = Path(fmus["TruckMultibody"]).parent
-    script = tmp_path / "ecos_run.py"
-    script.write_text(ECOS_SCRIPT)
-    # The dynamic loader reads LD_LIBRARY_PATH at process start: a subprocess is needed.
-    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
-    proc = subprocess.run([sys.executable, str(script), str(folder), repr(H), str(N), repr(A_Y)],
-                          env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    roll = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert len(roll) == N
+def test_ecos_matches_fmpy(fmus, fmpy_roll):
+    roll = ecos_values(H, N, fmu_folder=Path(fmus["TruckMultibody"]).parent, a_y=A_Y)
     assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
 
 

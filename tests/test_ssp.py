@@ -5,9 +5,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import json
-import os
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -22,8 +19,11 @@ from pneumaroll.orchestrator.run import run
 from pneumaroll.orchestrator.scenarios import load
 from pneumaroll.orchestrator.ssp import SspError
 from pneumaroll.orchestrator.ssp.export import export_ssp, build_scenario_fmu
+from pneumaroll.orchestrator.ssp.profile import PARAMETER_SET
 from pneumaroll.orchestrator.ssp.runner import run_package
 from pneumaroll.signal_data import SignalDataError, from_data, to_data
+
+from ecos_host import ecos_values
 
 H = 1e-3
 T_PEAK = {"balanced": 3.0, "oe": 7.5}
@@ -207,43 +207,9 @@ def test_libcosim_runs_the_package_like_the_standard_exchange(packages, master_r
         assert _relative(theirs.min(), consistent.min()) < 2.5e-3
 
 
-ECOS_SCRIPT = """
-import json, sys
-from ecospy import EcosSimulation
-path, H, N = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
-with EcosSimulation(ssp_path=path, step_size=H) as sim:
-    sim.init(parameter_set="pneumaroll")
-    roll = []
-    for _ in range(N):
-        sim.step()
-        roll.append(sim.get_real("truck::roll"))
-    sim.terminate()
-print(json.dumps(roll))
-"""
-
-
-def _tbb_lib_dir():
-    for folder in (Path(sys.prefix) / "lib", Path(sys.base_prefix) / "lib"):
-        if list(folder.glob("libtbb.so.12*")):
-            return folder
-    return None
-
-
-def test_ecos_runs_the_package_like_the_standard_exchange(packages, master_rolls, tmp_path):
-    if importlib.util.find_spec("ecospy") is None:
-        pytest.skip("ecospy not installed (pip install ecospy tbb)")
-    lib = _tbb_lib_dir()
-    if lib is None:
-        pytest.skip("ecospy needs libtbb.so.12 from the 'tbb' wheel (pip install tbb)")
-    script = tmp_path / "ecos_ssp.py"
-    script.write_text(ECOS_SCRIPT)
-    env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
+def test_ecos_runs_the_package_like_the_standard_exchange(packages, master_rolls):
     for layout, path in packages.items():
-        proc = subprocess.run([sys.executable, str(script), str(path), repr(H),
-                               str(int(round(T_PEAK[layout] / H)))], env=env, capture_output=True,
-                              text=True, timeout=300)
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        roll = json.loads(proc.stdout.strip().splitlines()[-1])
+        roll = ecos_values(H, int(round(T_PEAK[layout] / H)), ssp=path)
         times, standard = master_rolls[layout, "standard"]
         theirs = _on_grid(times, roll)
         assert np.max(np.abs(theirs - standard[1:])) <= 1e-9 * np.max(np.abs(standard))
@@ -251,32 +217,12 @@ def test_ecos_runs_the_package_like_the_standard_exchange(packages, master_rolls
         assert _relative(theirs.min(), consistent.min()) < 2.5e-3
 
 
-ECOS_PARAMETERS = """
-import json, sys
-from ecospy import EcosSimulation
-with EcosSimulation(ssp_path=sys.argv[1], step_size=1e-3) as sim:
-    sim.init(parameter_set=sys.argv[2] or None)
-    sim.step()
-    print(json.dumps(sim.get_real("truck::r_phi")))
-    sim.terminate()
-"""
-
-
 def test_ecos_applies_the_parameter_set_only_when_named(fmus, tmp_path):
-    if importlib.util.find_spec("ecospy") is None or _tbb_lib_dir() is None:
-        pytest.skip("ecospy with libtbb (pip install ecospy tbb) is needed")
     path = export_ssp("cornering", "oe", tmp_path / "p.ssp", overrides={"truck.r_phi": 1.2},
                       fmu_dir=Path(fmus["TruckMultibody"]).parent)
-    script = tmp_path / "ecos_parameters.py"
-    script.write_text(ECOS_PARAMETERS)
-    env = dict(os.environ, LD_LIBRARY_PATH=f"{_tbb_lib_dir()}:{os.environ.get('LD_LIBRARY_PATH', '')}")
-    seen = {}
-    for name in ("pneumaroll", ""):
-        proc = subprocess.run([sys.executable, str(script), str(path), name], env=env,
-                              capture_output=True, text=True, timeout=300)
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        seen[name] = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert seen == {"pneumaroll": 1.2, "": P.TruckParams().r_phi}
+    seen = {name: ecos_values(1e-3, 1, "truck::r_phi", ssp=path, parameter_set=name)[0]
+            for name in (PARAMETER_SET, None)}
+    assert seen == {PARAMETER_SET: 1.2, None: P.TruckParams().r_phi}
 
 
 def test_fmpy_ssp_runs_the_package(packages, master_rolls):
