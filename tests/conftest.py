@@ -1,12 +1,18 @@
-"""Shared fixtures: the FMUs, built once per session when missing or stale."""
+"""Shared fixtures: the FMUs, built once per session when missing or stale, and the test FMUs
+of ``tests/data`` that stand in for third-party pneumatic FMUs."""
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
+TEST_FMU_SOURCES = Path(__file__).resolve().parent / "data"
+TEST_FMU_BASE = TEST_FMU_SOURCES / "pneumaroll_test_linear_pneumatics.py"
+"""The base every test FMU script subclasses, bundled into each test FMU."""
 
 
 @pytest.fixture(scope="session")
@@ -19,3 +25,24 @@ def fmus():
     if is_stale(out):
         return {name: Path(p) for name, p in build_all(out).items()}
     return {name: out / f"{name}.fmu" for name in FMUS}
+
+
+@pytest.fixture(scope="session")
+def third_party_fmu(tmp_path_factory):
+    """``third_party_fmu(kind)``: the path of the test FMU built from
+    ``tests/data/pneumaroll_test_<kind>_pneumatics.py`` (``"failing"``, ``"hanging"``) and its
+    base, built once per session."""
+    built = {}
+
+    def fmu(kind):
+        if kind not in built:
+            script = TEST_FMU_SOURCES / f"pneumaroll_test_{kind}_pneumatics.py"
+            out = tmp_path_factory.mktemp(script.stem)
+            proc = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script),
+                                   str(TEST_FMU_BASE), "-d", str(out)],
+                                  capture_output=True, text=True, timeout=300)
+            assert proc.returncode == 0, proc.stderr
+            built[kind] = next(out.glob("*.fmu"))
+        return built[kind]
+
+    return fmu

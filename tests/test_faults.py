@@ -19,31 +19,12 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-DATA = Path(__file__).parent / "data"
 CLI = [sys.executable, "-m", "pneumaroll.orchestrator.cli"]
 
 
 @pytest.fixture(scope="module")
 def fmu_dir(fmus):
     return str(next(iter(fmus.values())).parent)
-
-
-def _build_test_fmu(tmp_path_factory, script):
-    out = tmp_path_factory.mktemp(script)
-    proc = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / f"{script}.py"),
-                           "-d", str(out)], capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    return next(out.glob("*.fmu"))
-
-
-@pytest.fixture(scope="module")
-def hanging_fmu(tmp_path_factory):
-    return _build_test_fmu(tmp_path_factory, "pneumaroll_test_hanging_pneumatics")
-
-
-@pytest.fixture(scope="module")
-def failing_fmu(tmp_path_factory):
-    return _build_test_fmu(tmp_path_factory, "pneumaroll_test_failing_pneumatics")
 
 
 def env_with(tmp_path, **extra):
@@ -163,12 +144,13 @@ def test_sigkill_while_writing_keeps_the_previous_run_whole(tmp_path, fmu_dir, e
     assert own_temp_folders(tmp_path) == []  # and the extraction folders of both runs
 
 
-def test_a_failed_run_leaves_only_its_own_files(tmp_path, fmu_dir, failing_fmu, earlier_run):
+def test_a_failed_run_leaves_only_its_own_files(tmp_path, fmu_dir, third_party_fmu, earlier_run):
     out = tmp_path / "run"
     restore(out, earlier_run)
     assert any(n.endswith(".png") for n in earlier_run)
-    proc = cli("run", "cornering", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
-               "--fmu-dir", fmu_dir, "--out", str(out), "--quiet", env=env_with(tmp_path))
+    proc = cli("run", "cornering", "--suspension", "oe",
+               "--pneumatics-fmu", str(third_party_fmu("failing")), "--fmu-dir", fmu_dir,
+               "--out", str(out), "--quiet", env=env_with(tmp_path))
     assert proc.returncode == 1
     assert sorted(os.listdir(out)) == [".pneumaroll-output", "result.partial.csv", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
@@ -187,12 +169,12 @@ def test_a_folder_of_other_files_is_not_replaced(tmp_path, fmu_dir):
 
 
 # ------------------------------------------------------------------------------ the lock
-def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, hanging_fmu):
+def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, third_party_fmu):
     out = tmp_path / "run"
     first = subprocess.Popen([*CLI, "run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir,
-                              "--pneumatics-fmu", str(hanging_fmu), "--set", "pneumatics.hang_at=0.5",
-                              "--out", str(out), "--quiet"], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, env=env_with(tmp_path))
+                              "--pneumatics-fmu", str(third_party_fmu("hanging")),
+                              "--set", "pneumatics.hang_at=0.5", "--out", str(out), "--quiet"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env_with(tmp_path))
     try:
         deadline = time.monotonic() + 60
         while not leftovers(tmp_path, "run") and time.monotonic() < deadline:
@@ -263,12 +245,13 @@ def test_ctrl_c_during_a_run_is_recorded_as_interrupted(tmp_path, fmu_dir, trial
     assert own_temp_folders(tmp_path) == []
 
 
-def test_ctrl_c_inside_a_step_that_never_returns(tmp_path, fmu_dir, hanging_fmu):
+def test_ctrl_c_inside_a_step_that_never_returns(tmp_path, fmu_dir, third_party_fmu):
     out = tmp_path / "run"
     start = time.monotonic()
     code, err = _interrupt(["run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir,
-                            "--pneumatics-fmu", str(hanging_fmu), "--set", "pneumatics.hang_at=0.5",
-                            "--out", str(out), "--quiet"], env_with(tmp_path), 3.0, tmp_path)
+                            "--pneumatics-fmu", str(third_party_fmu("hanging")),
+                            "--set", "pneumatics.hang_at=0.5", "--out", str(out), "--quiet"],
+                           env_with(tmp_path), 3.0, tmp_path)
     assert code == 130, err
     assert time.monotonic() - start < 30  # the watchdog's grace, not the FMU's hour
     assert err.startswith("pneumaroll run: interrupted at t = 0.5 s"), err
@@ -318,12 +301,12 @@ def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir):
 
 
 # -------------------------------------------------------------------------- time limit
-def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, hanging_fmu):
+def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, third_party_fmu):
     out = tmp_path / "run"
     start = time.monotonic()
     proc = cli("run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
-               str(hanging_fmu), "--set", "pneumatics.hang_at=0.3", "--time-limit", "2",
-               "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
+               str(third_party_fmu("hanging")), "--set", "pneumatics.hang_at=0.3",
+               "--time-limit", "2", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert time.monotonic() - start < 30
     assert "exceeded the time limit of 2 s at t = 0.3 s" in proc.stderr
@@ -333,11 +316,11 @@ def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, hanging_fmu):
     assert own_temp_folders(tmp_path) == []
 
 
-def test_time_limit_ends_a_slow_run_between_steps(tmp_path, fmu_dir, hanging_fmu):
+def test_time_limit_ends_a_slow_run_between_steps(tmp_path, fmu_dir, third_party_fmu):
     out = tmp_path / "run"
     proc = cli("run", "cornering", "--suspension", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
-               str(hanging_fmu), "--set", "pneumatics.step_delay=0.002", "--time-limit", "2",
-               "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
+               str(third_party_fmu("hanging")), "--set", "pneumatics.step_delay=0.002",
+               "--time-limit", "2", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "timeout" and "did not return" not in summary["message"]

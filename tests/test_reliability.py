@@ -142,19 +142,10 @@ def test_fuzzing_bad_inputs_and_parameters(fmus, name):
 
 
 # ------------------------------------------------------------------ failing third-party FMU
-@pytest.fixture(scope="module")
-def failing_fmu(tmp_path_factory):
-    out = tmp_path_factory.mktemp("failing")
-    script = __import__("pathlib").Path(__file__).parent / "data" / "pneumaroll_test_failing_pneumatics.py"
-    proc = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    return out / "PneumarollTestFailingPneumatics.fmu"
-
-
-def test_fmu_raising_at_3s_stops_the_run_cleanly(failing_fmu, fmus, tmp_path):
+def test_fmu_raising_at_3s_stops_the_run_cleanly(third_party_fmu, fmus, tmp_path):
     out = tmp_path / "run"
-    proc = pneumaroll("run", "cornering", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
+    proc = pneumaroll("run", "cornering", "--suspension", "oe",
+                      "--pneumatics-fmu", str(third_party_fmu("failing")),
                       "--fmu-dir", str(fmus["TruckMultibody"].parent), "--out", str(out), "--quiet")
     assert proc.returncode == 1
     first = proc.stderr.strip().splitlines()[0]
@@ -277,9 +268,10 @@ def test_atomic_writes_give_the_mode_of_an_ordinary_new_file(tmp_path):
     assert stat.S_IMODE(os.stat(tmp_path / "private.txt").st_mode) == 0o600
 
 
-def test_parameters_of_a_swapped_in_fmu_are_checked_by_that_fmu(failing_fmu, fmus, tmp_path):
-    proc = pneumaroll("run", "static", "--suspension", "oe", "--pneumatics-fmu", str(failing_fmu),
-                      "--set", "pneumatics.V0=0.01", "--fmu-dir", str(fmus["TruckMultibody"].parent),
+def test_parameters_of_a_swapped_in_fmu_are_checked_by_that_fmu(third_party_fmu, fmus, tmp_path):
+    proc = pneumaroll("run", "static", "--suspension", "oe",
+                      "--pneumatics-fmu", str(third_party_fmu("failing")), "--set", "pneumatics.V0=0.01",
+                      "--fmu-dir", str(fmus["TruckMultibody"].parent),
                       "--out", str(tmp_path / "o"))
     assert proc.returncode == 2
     assert "PneumarollTestFailingPneumatics.fmu has no parameter 'V0'" in proc.stderr
