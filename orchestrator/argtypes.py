@@ -19,6 +19,22 @@ def positive(text):
     return value
 
 
+def add_fmu_dir_option(p):
+    """``--fmu-dir`` (every sub-command that runs or packages the built FMUs)."""
+    p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "
+                   "built on first use)")
+
+
+def add_stop_time_option(p):
+    """``--stop-time`` (the sub-commands that run one scenario)."""
+    p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
+
+
+def add_quiet_option(p, progress="bar"):
+    """``--quiet``: no progress output (a ``"bar"``, or ``"lines"`` where a command prints them)."""
+    p.add_argument("--quiet", action="store_true", help=f"no progress {progress}")
+
+
 def add_figure_options(p):
     """``--format``, ``--dpi`` and ``--no-plots`` (shared by run, compare and sweep)."""
     from .figure_style import DEFAULT_DPI, FORMATS

@@ -14,7 +14,8 @@ from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
 from pneumaroll.errors import UserError
 
-from .argtypes import add_figure_options, figure_options, positive
+from .argtypes import (add_figure_options, add_fmu_dir_option, add_quiet_option,
+                       add_stop_time_option, figure_options, positive)
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -203,9 +204,8 @@ def build_parser():
                             f"{DEFAULT_TOLERANCE:g}; see docs/performance.md)")
         p.add_argument("--set", action="append", metavar="NAME=VALUE",
                        help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
-        p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "
-                       "built on first use)")
-        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        add_fmu_dir_option(p)
+        add_quiet_option(p)
         p.add_argument("--time-limit", type=positive, metavar="SECONDS",
                        help="wall-clock limit; the run then ends with status timeout, exit 2")
         p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
@@ -222,7 +222,7 @@ def build_parser():
                                     "package (.ssp)")
     p.add_argument("--suspension", choices=list(SUSPENSIONS),
                    help="pneumatic layout (required unless the scenario is an .ssp package)")
-    p.add_argument("--stop-time", type=positive)
+    add_stop_time_option(p)
     p.add_argument("--truck-fmu", help="use this truck FMU instead of the built one")
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
@@ -239,7 +239,7 @@ def build_parser():
     p.add_argument("--step", type=positive, default=1e-3,
                    help="the package's fixed communication step [s] for generic masters, which "
                         "hold their inputs (default 0.001)")
-    p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache)")
+    add_fmu_dir_option(p)
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.set_defaults(func=cmd_export_ssp)
 

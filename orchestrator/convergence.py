@@ -388,7 +388,7 @@ def cmd_convergence(args):
 
 def register(subparsers):
     """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
-    from .argtypes import positive
+    from .argtypes import add_fmu_dir_option, add_quiet_option, add_stop_time_option
     from .run import SUSPENSIONS
     p = subparsers.add_parser("convergence", help="error against wall time of each master "
                                                   "(work-precision diagram)")
@@ -406,12 +406,12 @@ def register(subparsers):
     p.add_argument("--substep-tolerances",
                    help="comma-separated values of the pneumatic FMU's substep_tolerance "
                         "(0: fixed sub-steps; default: the FMU's)")
-    p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
+    add_stop_time_option(p)
     p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
     p.add_argument("--clock", choices=list(CLOCKS), default="wall",
                    help="cost measure of the diagram and of the cheapest configurations: wall "
                         "time (default) or CPU time of this process (steadier on a busy machine)")
-    p.add_argument("--fmu-dir", help="folder of the built FMUs (default build/fmus)")
+    add_fmu_dir_option(p)
     p.add_argument("--out", default="results/convergence", help="output folder")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_convergence)

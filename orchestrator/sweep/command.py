@@ -26,10 +26,10 @@ def register(sub):
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     p.add_argument("--workers", type=_count, help="worker processes of the local cluster (default: CPUs)")
-    p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache)")
-    from ..argtypes import add_figure_options
+    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option
+    add_fmu_dir_option(p)
     add_figure_options(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     p.set_defaults(func=cmd_sweep)
 
 
