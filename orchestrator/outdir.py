@@ -73,7 +73,19 @@ def _is_replaceable(folder):
     return not entries or MARKER in entries or bool(entries & set(_KNOWN_OUTPUTS))
 
 
-class FolderLock:
+class _Held:
+    """The ``with`` protocol of a resource with ``acquire`` and ``release``: entering acquires
+    it, leaving releases it, also when the block raised."""
+
+    def __enter__(self):
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+class FolderLock(_Held):
     """An exclusive ``flock`` on ``.<name>.pneumaroll-lock`` beside a folder.
 
     The lock file holds the holder's pid, for the message a refused process prints; the kernel
@@ -84,13 +96,6 @@ class FolderLock:
         self.target = Path(os.path.realpath(target))
         self.path = self.target.parent / f".{self.target.name}.pneumaroll-lock"
         self._fd = None
-
-    def __enter__(self):
-        self.acquire()
-        return self
-
-    def __exit__(self, *exc):
-        self.release()
 
     def acquire(self):
         """Take the lock or raise :class:`OutputBusyError` naming the holder."""
@@ -132,7 +137,7 @@ class FolderLock:
             self._fd = None
 
 
-class OutputFolder:
+class OutputFolder(_Held):
     """The ``--out`` folder of one run or comparison.
 
     Use as a context manager: entering locks the folder, cleans what dead runs left beside it
@@ -161,14 +166,7 @@ class OutputFolder:
         return self.target.parent / f".{self.target.name}.pneumaroll-{what}"
 
     # ------------------------------------------------------------------ set-up
-    def __enter__(self):
-        self.open()
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def open(self):
+    def acquire(self):
         """Check, lock and stage; raises :class:`OutputError` with one line."""
         target = self.target
         if target.exists() and not target.is_dir():
@@ -192,7 +190,7 @@ class OutputFolder:
             probe = self.staging / MARKER
             probe.write_text(f"{self.kind} written by pneumaroll, pid {os.getpid()}\n")
         except OSError as exc:
-            self.close()
+            self.release()
             raise OutputError(f"cannot write to output folder {str(target)!r}: {_reason(exc)}") from None
         return self
 
@@ -234,7 +232,7 @@ class OutputFolder:
             shutil.rmtree(self.staging, ignore_errors=True)
             self.staging = None
 
-    def close(self):
+    def release(self):
         """Discard an uncommitted staging folder and release the lock."""
         self.discard()
         self.lock.release()

@@ -102,7 +102,7 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
                 say(str(exc))
                 return 2
             finally:
-                folder.close()  # os._exit follows: release the lock and remove its file
+                folder.release()  # os._exit follows: release the lock and remove its file
             for line in outcome_lines(prog, summary, folder.target):
                 say(line)
             return EXIT_CODES[summary["status"]]
@@ -148,7 +148,7 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
                 say(str(exc))
                 return 2
             finally:
-                folder.close()
+                folder.release()
             say(f"pneumaroll compare: {comparison.stopped[1]}")
             say(f"report: {outcome['report']}")
             return EXIT_CODES[status]
