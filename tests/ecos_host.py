@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pneumaroll.layout import CORNERS
 from pneumaroll.orchestrator.ssp.profile import PARAMETER_SET
 
 
@@ -74,7 +75,7 @@ def _connect_pair(ss, folder, a_y):
     ports, with the truck's ``a_y`` in the parameter set."""
     ss.add_model("truck", f"{folder}/TruckMultibody.fmu")
     ss.add_model("pneu", f"{folder}/PneumaticSuspensionBalanced.fmu")
-    for c in ("ml", "mr", "rl", "rr"):
+    for c in CORNERS:
         for q in "xv":
             ss.make_real_connection(f"truck::{q}_{c}", f"pneu::{q}_{c}")
         ss.make_real_connection(f"pneu::F_{c}", f"truck::F_{c}")

@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from ecos_host import tbb_lib_dir
 from fmu_host import Instance, unpacked
 
 HERE = Path(__file__).resolve().parent
@@ -407,6 +406,7 @@ def test_fmutool_check_reports_no_problem(fmus):
 
 def _ecos_cli(tmp_path):
     """Ecos's command-line tool (a C++ program, no Python in it) from the ecospy wheel."""
+    from ecos_host import tbb_lib_dir
     try:
         import importlib.util
         spec = importlib.util.find_spec("ecospy")
