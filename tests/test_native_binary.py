@@ -507,3 +507,31 @@ def test_fmu_container_runs_the_pair_on_threads_like_on_one(fmus, tmp_path):
     assert rolls["mt"] == rolls["mono"]
     assert len(rolls["mt"]) == 501 and all(math.isfinite(r) for r in rolls["mt"])
     assert min(rolls["mt"]) < -1e-3  # the body rolls: the coupling works
+
+
+def test_a_python_host_uses_its_own_interpreter_without_asking_another(fmus, tmp_path):
+    """In a Python host the binary finds the running interpreter and never runs the search
+    for another one (a subprocess per FMU binary, about 80 ms each, and in a host of another
+    Python version the wrong libpython): every interpreter the search could try is a script
+    that leaves a mark when it runs."""
+    marks = tmp_path / "marks"
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    spy = bin_dir / "python3"
+    spy.write_text(f'#!/bin/sh\necho "$0" >> "{marks}"\nexec "{sys.executable}" "$@"\n')
+    spy.chmod(0o755)
+    script = (
+        "import sys\n"
+        "sys.path.insert(0, sys.argv[1])\n"
+        "from fmu_host import Instance\n"
+        "for path in sys.argv[2:]:\n"
+        "    inst = Instance(path, 'python-host')\n"
+        "    inst.step(1e-3)\n"
+        "    inst.free()\n"
+        "print('ok')\n")
+    env = dict(os.environ, PNEUMAROLL_PYTHON=str(spy), PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    proc = subprocess.run([sys.executable, "-c", script, str(Path(__file__).parent),
+                           *(str(p) for p in fmus.values())],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("ok"), proc.stderr[-2000:]
+    assert not marks.exists(), marks.read_text()

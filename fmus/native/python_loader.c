@@ -69,8 +69,14 @@ static void set_home(const char *home) { setenv("PYTHONHOME", home, 0); }
 #define QUOTE_COMMAND 0
 static Library loaded_python(void)
 {
-    /* The host process exports Python's symbols (python executable or a libpython it loaded). */
-    return dlsym(RTLD_DEFAULT, "Py_IsInitialized") ? RTLD_DEFAULT : NULL;
+    /* The host process exports Python's symbols (python executable or a libpython it loaded).
+     * The handle is the main program's, not RTLD_DEFAULT: glibc defines that as a null
+     * pointer, which read as "no Python here" and sent every Python host through the search
+     * for an interpreter (a subprocess per FMU binary, and possibly another libpython). */
+    Library self = dlopen(NULL, RTLD_NOW);
+    if (self && dlsym(self, "Py_IsInitialized")) return self;
+    if (self) dlclose(self);
+    return NULL;
 }
 #endif
 
