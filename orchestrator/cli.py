@@ -9,7 +9,9 @@ import argparse
 import logging
 import os
 import re
+import signal
 import sys
+import threading
 
 from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
@@ -281,8 +283,19 @@ def _user_errors():
             FMUError, MasterError, OutputError, SspError, SweepError)
 
 
+def _interruptible():
+    """Let SIGINT interrupt every subcommand, also in a process started with it ignored (a
+    non-interactive shell starts its background jobs so; Python then leaves it ignored):
+    ``pneumaroll run`` installs its own handler anyway, and a sweep, which stops on
+    KeyboardInterrupt, would otherwise run on through Ctrl-C and ``kill -INT``."""
+    if (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv=None):
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    _interruptible()
     debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     errors = _user_errors()
     try:

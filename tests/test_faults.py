@@ -274,10 +274,17 @@ def test_ctrl_c_during_compare_leaves_a_report_of_what_ran(tmp_path, fmu_dir):
     assert "Incomplete (interrupted)" in report and "Not run: " in report and "s-turn balanced" in report
 
 
-def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir):
+def _start_with_sigint_ignored():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("ignored_at_start", [False, True])
+def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir, ignored_at_start):
     """SIGINT to the whole process group, as a terminal sends it: workers included.  The sweep
     ends with 130 and no traceback; its manifest records the invocation as interrupted with
-    the counts of the cases it recorded, and those cases finished (not killed mid-case)."""
+    the counts of the cases it recorded, and those cases finished (not killed mid-case).  The
+    same when the sweep was started with SIGINT ignored, as a non-interactive shell starts a
+    background job (Python would keep it ignored, and the sweep would run on)."""
     spec = tmp_path / "spec.toml"
     spec.write_text('scenario = "cornering"\nstop_time = 2.5\nstep = 0.002\n[parameters]\n'
                     '"pneumatics.hose_diameter" = [0.006, 0.008, 0.01016]\n'
@@ -286,7 +293,8 @@ def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir):
     proc = subprocess.Popen([*CLI, "sweep", str(spec), "--out", str(out), "--workers", "2",
                              "--fmu-dir", fmu_dir, "--quiet", "--no-plots"], start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env_with(tmp_path))
+                            env=env_with(tmp_path),
+                            preexec_fn=_start_with_sigint_ignored if ignored_at_start else None)
     deadline = time.monotonic() + 120
     while len(list(out.glob("cases/*/summary.json"))) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
