@@ -19,6 +19,17 @@ def positive(text):
     return value
 
 
+def count(text):
+    """A whole number >= 1 (a repeat count); argparse reports anything else as a usage error."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return value
+
+
 def add_fmu_dir_option(p):
     """``--fmu-dir`` (every sub-command that runs or packages the built FMUs)."""
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "

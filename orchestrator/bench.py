@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 
 from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
-from .argtypes import add_fmu_dir_option, add_stop_time_option, positive
+from .argtypes import add_fmu_dir_option, add_stop_time_option, count, positive
 from .coupling import CoupledFMUs
 from .floor import build_floor_fmu
 from .fmu import FMUInstance, cleanup_extracted, extract_once
@@ -320,7 +320,7 @@ def register(subparsers):
     p.add_argument("--scenario", default="cornering", help="vehicle scenario (default cornering)")
     p.add_argument("--step", type=positive, default=1e-3, help="communication step H [s] (default 1e-3)")
     add_stop_time_option(p)
-    p.add_argument("--repeat", type=int, default=3,
+    p.add_argument("--repeat", type=count, default=3,
                    help="repeat each timing, interleaved, keep the fastest (default 3: on a shared "
                         "machine single runs vary by 30 %%)")
     add_fmu_dir_option(p)

@@ -1,5 +1,6 @@
-"""``pneumaroll compare``: both layouts on each scenario, the paper's figures overlaid, a
-table of key figures and a report on the paper's five conclusions."""
+"""``pneumaroll compare``: both layouts on each scenario (or the one a scenario file's
+``layouts`` names), the paper's figures overlaid, a table of key figures and a report on the
+paper's five conclusions."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,6 +11,7 @@ from .figure_style import options_from
 from .output import write_run
 from .run import run
 from .runners import DEFAULT_ALGORITHM
+from .layout_names import LAYOUTS
 from .scenarios import load
 
 TABLE_FIGURES = [
@@ -87,9 +89,10 @@ def report(verdicts, summaries, settings, notes=()):
 
 
 def _sources(names):
-    """``[(scenario, {layout: package path or None})]``: built-in or file scenarios run both
-    layouts from the built FMUs; SSP packages (``.ssp``) are grouped by their scenario and
-    must come as a pair, one per layout."""
+    """``[(scenario, {layout: package path or None})]``: built-in or file scenarios run their
+    layouts (both, unless the scenario file's ``layouts`` names one) from the built FMUs; SSP
+    packages (``.ssp``) are grouped by their scenario and must come as a pair, one per
+    layout."""
     from .ssp import SspError
     from .ssp.runner import describe_package
     out, packages = [], {}
@@ -105,9 +108,10 @@ def _sources(names):
                                f"{entry[1][layout]} and {name}")
             entry[1][layout] = name
         else:
-            out.append((load(name), {"oe": None, "balanced": None}))
-    for scenario, layouts in out:
-        if set(layouts) != {"oe", "balanced"}:
+            scenario = load(name)
+            out.append((scenario, {layout: None for layout in scenario.layouts}))
+    for scenario, layouts in packages.values():
+        if set(layouts) != set(LAYOUTS):
             raise SspError(f"compare needs both layouts of {scenario.name!r}: give its oe and "
                            "its balanced package")
     return out
@@ -154,7 +158,7 @@ class Comparison:
         from .output import empty_result
         for scenario, packages in self.sources:
             results = {}
-            for layout in ("oe", "balanced"):
+            for layout in [lay for lay in LAYOUTS if lay in packages]:
                 if self.guard is not None and self.guard.stop_status is not None:
                     # Stopped between two runs (e.g. the time limit passed while writing).
                     self.stopped = (self.guard.stop_status, self.guard.message(None))
@@ -192,7 +196,8 @@ class Comparison:
             drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
             if self.options and drawn:
                 _figures(scenario, drawn, self.out_dir / scenario.name, self.options)
-            if scenario.name in JUDGED and all(r.success for r in results.values()):
+            if (scenario.name in JUDGED and set(results) == set(LAYOUTS)
+                    and all(r.success for r in results.values())):
                 self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])
                                               for lay in results}
         return self.write_report()
@@ -200,7 +205,7 @@ class Comparison:
     def notes(self):
         out = []
         if self.stopped:
-            missing = [f"{s.name} {lay}" for s in self.scenarios for lay in ("oe", "balanced")
+            missing = [f"{s.name} {lay}" for s in self.scenarios for lay in s.layouts
                        if lay not in self.summaries.get(s.name, {})]
             out.append(f"Incomplete ({self.stopped[0]}): {self.stopped[1]}."
                        + (f" Not run: {', '.join(missing)}." if missing else ""))
@@ -213,7 +218,8 @@ class Comparison:
 
     def write_report(self):
         verdicts = evaluate(self.judged) if self.judged else []
-        vehicle = {s: v for s, v in self.summaries.items() if "peak_roll_deg" in v.get("oe", {})}
+        vehicle = {s: v for s, v in self.summaries.items()
+                   if any("peak_roll_deg" in summary for summary in v.values())}
         settings = {"algorithm": self.algorithm, "step": self.step or "scenario default",
                     "overrides": self.overrides, "exchange": self.exchange}
         notes = self.notes()

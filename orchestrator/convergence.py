@@ -388,7 +388,7 @@ def cmd_convergence(args):
 
 def register(subparsers):
     """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
-    from .argtypes import add_fmu_dir_option, add_quiet_option, add_stop_time_option
+    from .argtypes import add_fmu_dir_option, add_quiet_option, add_stop_time_option, count
     from .layout_names import add_layout_option
     p = subparsers.add_parser("convergence", help="error against wall time of each master "
                                                   "(work-precision diagram)")
@@ -407,7 +407,7 @@ def register(subparsers):
                    help="comma-separated values of the pneumatic FMU's substep_tolerance "
                         "(0: fixed sub-steps; default: the FMU's)")
     add_stop_time_option(p)
-    p.add_argument("--repeat", type=int, default=1, help="keep the fastest of N runs per point")
+    p.add_argument("--repeat", type=count, default=1, help="keep the fastest of N runs per point")
     p.add_argument("--clock", choices=list(CLOCKS), default="wall",
                    help="cost measure of the diagram and of the cheapest configurations: wall "
                         "time (default) or CPU time of this process (steadier on a busy machine)")

@@ -65,6 +65,16 @@ def test_options_that_cannot_be_honoured_are_refused(capsys, argv, message):
     assert message in one_line_error(capsys, ["run", "cornering", "--layout", "oe"] + argv)
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["bench", "--repeat", "0"], "--repeat: must be >= 1, got '0'"),
+    (["convergence", "cornering", "--layout", "oe", "--repeat", "-2"], "--repeat: must be >= 1"),
+    (["bench", "--repeat", "1.5"], "--repeat: expected a whole number, got '1.5'"),
+])
+def test_a_repeat_count_below_one_is_refused(capsys, argv, message):
+    """Not quietly taken as 1: the timing would not be what was asked for."""
+    assert message in one_line_error(capsys, argv)
+
+
 def test_monolithic_records_no_step(tmp_path):
     result = run("cornering", "oe", algorithm="monolithic", stop_time=0.5)
     assert result.metadata["step"] is None

@@ -174,3 +174,20 @@ def test_sweep_recorded_with_the_old_key_resumes_without_rerunning(tmp_path):
     assert list(table["layout"]) == list(table["suspension"]) == ["oe", "balanced"]
     assert table.loc["oe-717ec0620e76", "peak_roll_deg"] == 0.011
     assert set(table["status"]) == {"finished"} and set(table["invocation"]) == {0}
+
+
+def test_compare_runs_the_layouts_a_scenario_file_names(tmp_path):
+    """A scenario file with ``layouts = ["oe"]``: compare runs the OE layout only, its key
+    figures have that one column, and no conclusion is judged (they need both)."""
+    path = tmp_path / "cornering.toml"
+    path.write_text('name = "cornering"\nlayouts = ["oe"]\nstop_time = 20.0\nsettle_from = 7.2\n'
+                    '[inputs.a_y]\ntype = "trapezoid"\namplitude = "-0.15 g"\nt_on = 2.0\n'
+                    't_off = 7.0\nramp = 0.2\n')
+    out = tmp_path / "compare"
+    assert main(["compare", str(path), "--algorithm", "monolithic", "--no-plots", "--quiet",
+                 "--out", str(out)]) == 0
+    assert sorted(p.name for p in (out / "cornering").iterdir()) == ["oe"]
+    head = (out / "key_figures.md").read_text().splitlines()[0]
+    assert "cornering OE" in head and "balanced" not in head
+    assert json.loads((out / "verdicts.json").read_text()) == []
+    assert "No paper conclusion was checked" in (out / "report.md").read_text()
