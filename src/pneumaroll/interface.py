@@ -12,7 +12,7 @@ import functools
 from dataclasses import dataclass
 
 from . import units
-from .layout import CORNERS
+from .layout import CORNERS, LAYOUTS, get_layout
 
 ALL_CORNERS = ("fl", "fr") + CORNERS
 """Every wheel corner of the tractor: front left and right, then the drive-axle corners."""
@@ -193,25 +193,30 @@ def master_interface():
 
 @functools.lru_cache(maxsize=None)
 def _builtin_pneumatic_interface(layout_name):
-    from .layout import get_layout
     return pneumatic_interface(get_layout(layout_name))
 
 
-def _candidates(model, context):
-    """The interfaces a signal of ``model`` (the part before the dot) may come from."""
-    if model in ("truck", "input"):
-        return [truck_interface()]
-    if model == "pneumatics":
-        from .layout import LAYOUTS
-        named = context.get("layout") or context.get("suspension")
-        names = ([named] if named in LAYOUTS else []) + [n for n in LAYOUTS if n != named]
-        return [_builtin_pneumatic_interface(n) for n in names]
-    if model == "bench":
-        pressures = context.get("port_pressures_gauge") or VALVE_BENCH_PRESSURES
-        return [airspring_bench_interface(), valve_bench_interface(tuple(pressures))]
-    if model == "master":
-        return [master_interface()]
-    return []
+def _pneumatic_candidates(context):
+    # The result's layout first; "suspension" is the key results of earlier versions carry.
+    named = context.get("layout") or context.get("suspension")
+    names = ([named] if named in LAYOUTS else []) + [n for n in LAYOUTS if n != named]
+    return [_builtin_pneumatic_interface(n) for n in names]
+
+
+def _bench_candidates(context):
+    pressures = context.get("port_pressures_gauge") or VALVE_BENCH_PRESSURES
+    return [airspring_bench_interface(), valve_bench_interface(tuple(pressures))]
+
+
+SIGNAL_SOURCES = {
+    "truck": lambda context: [truck_interface()],
+    "input": lambda context: [truck_interface()],  # the master records the truck's inputs
+    "pneumatics": _pneumatic_candidates,
+    "bench": _bench_candidates,
+    "master": lambda context: [master_interface()],
+}
+"""For the model part of a signal path, the interface tables its variable may be in (given
+the result's metadata)."""
 
 
 def find(path, context=None):
@@ -221,7 +226,8 @@ def find(path, context=None):
     ``context`` is a result's metadata: its ``layout`` picks the pneumatic interface first
     (valve names differ between layouts), its ``port_pressures_gauge`` the valve bench's."""
     model, _, name = path.rpartition(".")
-    for interface in _candidates(model, context or {}):
+    candidates = SIGNAL_SOURCES.get(model)
+    for interface in candidates(context or {}) if candidates else ():
         try:
             return interface[name]
         except KeyError:
