@@ -1,4 +1,6 @@
-"""Conversion factors between SI (used inside) and the paper's display units.
+"""Conversion factors between SI (used inside) and the paper's display units, and the one
+table of display units (:data:`DISPLAY_UNITS`) that the interface tables, the FMUs'
+``UnitDefinitions``, results, figures and ``pneumaroll params`` read.
 
 Multiply a value in the named unit by the factor to get SI; divide an SI value by it to display.
 """
