@@ -20,7 +20,7 @@ def positive(text):
 
 
 def count(text):
-    """A whole number >= 1 (a repeat count); argparse reports anything else as a usage error."""
+    """A whole number >= 1 (a repeat or worker count); argparse reports anything else as a usage error."""
     try:
         value = int(text)
     except ValueError:

@@ -5,17 +5,6 @@ import sys
 from pathlib import Path
 
 
-def _count(text):
-    import argparse
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return n
-
-
 def register(sub):
     """Add ``sweep`` to the CLI's sub-parsers."""
     p = sub.add_parser("sweep", help="parameter sweep on Dask (resumable)",
@@ -25,8 +14,8 @@ def register(sub):
     p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
-    p.add_argument("--workers", type=_count, help="worker processes of the local cluster (default: CPUs)")
-    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option
+    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
+    p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")
     add_fmu_dir_option(p)
     add_figure_options(p)
     add_quiet_option(p)
