@@ -191,9 +191,14 @@ def master_interface():
     return Interface("master", tuple(rows))
 
 
+# Tables built once per process: find() is called for every signal a figure or summary shows.
 @functools.lru_cache(maxsize=None)
 def _builtin_pneumatic_interface(layout_name):
     return pneumatic_interface(get_layout(layout_name))
+
+
+_TRUCK_TABLE = functools.lru_cache(maxsize=None)(truck_interface)
+_MASTER_TABLE = functools.lru_cache(maxsize=None)(master_interface)
 
 
 def _pneumatic_candidates(context):
@@ -209,11 +214,11 @@ def _bench_candidates(context):
 
 
 SIGNAL_SOURCES = {
-    "truck": lambda context: [truck_interface()],
-    "input": lambda context: [truck_interface()],  # the master records the truck's inputs
+    "truck": lambda context: [_TRUCK_TABLE()],
+    "input": lambda context: [_TRUCK_TABLE()],  # the master records the truck's inputs
     "pneumatics": _pneumatic_candidates,
     "bench": _bench_candidates,
-    "master": lambda context: [master_interface()],
+    "master": lambda context: [_MASTER_TABLE()],
 }
 """For the model part of a signal path, the interface tables its variable may be in (given
 the result's metadata)."""
