@@ -6,6 +6,13 @@ The pythonic entry point is :func:`run` (``from pneumaroll.orchestrator import r
 """
 
 
-from .run import run  # noqa: E402  (binds the name over the submodule of the same name)
+import sys as _sys
+
+from .engine import single_run as _single_run
+from .engine.single_run import run
+
+# Deprecated module name: the module of run() was pneumaroll.orchestrator.run, a name the
+# function itself holds; the old module path still imports it.
+_sys.modules.setdefault(__name__ + ".run", _single_run)
 
 __all__ = ["run"]

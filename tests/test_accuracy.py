@@ -6,16 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from pneumaroll.orchestrator.adaptive import ErrorControlledMaster
+from pneumaroll.orchestrator.engine.adaptive import ErrorControlledMaster
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.coupling import CoupledFMUs
-from pneumaroll.orchestrator.extrapolation import (force_step_mean, force_step_mean_nonuniform,
+from pneumaroll.orchestrator.engine.coupling import CoupledFMUs
+from pneumaroll.orchestrator.engine.extrapolation import (force_step_mean, force_step_mean_nonuniform,
                                                    input_step_mean)
-from pneumaroll.orchestrator.parameters import resolve
-from pneumaroll.orchestrator.fmu_files import fmu_path
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.runners import ALGORITHMS, SCENARIO_RUNNERS
-from pneumaroll.orchestrator.scenarios import KINDS, from_dict, load
+from pneumaroll.orchestrator.inputs.overrides import resolve
+from pneumaroll.orchestrator.inputs.fmu_files import fmu_path
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.engine.registry import ALGORITHMS, SCENARIO_RUNNERS
+from pneumaroll.orchestrator.inputs.scenarios import KINDS, from_dict, load
 
 
 @pytest.fixture(scope="module")
@@ -271,14 +271,14 @@ def test_scenario_kinds_say_what_is_co_simulated():
 
 
 def test_every_scenario_kind_has_its_figures():
-    from pneumaroll.orchestrator.plots import COMPARISON_FIGURES, RUN_FIGURES
+    from pneumaroll.orchestrator.report.plots import COMPARISON_FIGURES, RUN_FIGURES
     assert set(RUN_FIGURES) == set(KINDS) == set(COMPARISON_FIGURES)
 
 
 def test_adaptive_master_refuses_fmus_that_cannot_roll_back(tmp_path, fmus, fmu_dir):
     """The bench's floor FMUs have the real interface but cannot get and set their state:
     the adaptive master says so (failure as data), a fixed-step master runs them."""
-    from pneumaroll.orchestrator.floor import build_floor_fmu
+    from pneumaroll.orchestrator.studies.bench_floor import build_floor_fmu
     truck = build_floor_fmu("truck", fmus["TruckMultibody"], tmp_path)
     pneu = build_floor_fmu("oe", fmus["PneumaticSuspensionOE"], tmp_path)
     kwargs = dict(stop_time=0.05, truck_fmu=truck, pneumatics_fmu=pneu)

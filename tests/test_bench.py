@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from pneumaroll.orchestrator import bench
+from pneumaroll.orchestrator.studies import bench
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,7 @@ def test_per_layout_entries_and_worst_case(result):
 
 
 def test_floor_fmus_copy_the_interface_under_unique_names(result, fmus):
-    from pneumaroll.orchestrator.floor import interface
+    from pneumaroll.orchestrator.studies.bench_floor import interface
     _, work = result
     built = sorted(work.glob("pneumaroll_floor_*.fmu"))
     assert len(built) == 3
@@ -74,7 +74,7 @@ def test_floor_fmus_copy_the_interface_under_unique_names(result, fmus):
 
 
 def test_accuracy_per_cost_figures(result):
-    from pneumaroll.orchestrator.accuracy_goals import GOAL_KEYS, GOALS
+    from pneumaroll.orchestrator.studies.accuracy_goals import GOAL_KEYS, GOALS
     res, _ = result
     assert set(res["accuracy"]) == {"oe", "balanced"}
     for layout, goals in res["accuracy"].items():

@@ -9,9 +9,9 @@ import pytest
 from fmpy.util import read_csv
 
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.grid import GridError, check_step, output_interval_for
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import ScenarioError, from_dict, load
+from pneumaroll.orchestrator.inputs.grid import GridError, check_step, output_interval_for
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, from_dict, load
 
 
 @pytest.fixture(scope="module")

@@ -125,7 +125,7 @@ def test_plot_labels_the_axis_with_the_display_unit():
 
 
 def test_params_show_masses_in_pounds_and_temperatures_in_fahrenheit():
-    from pneumaroll.orchestrator.params_listing import rows
+    from pneumaroll.orchestrator.cli.params import rows
     by_name = {r["name"]: r for r in rows("balanced")}
     m = by_name["truck.m"]
     assert m["display_unit"] == "lb"

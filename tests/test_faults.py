@@ -83,7 +83,8 @@ def restore(folder, state):
 # hook in the product.  PATCH is the body of the replacement ``write_json`` / ``write_csv``.
 PATCHED = """
 import sys
-from pneumaroll.orchestrator import storage, output
+from pneumaroll.orchestrator.records import storage
+from pneumaroll.orchestrator.report import output
 from pneumaroll.orchestrator.cli import main
 kind = sys.argv[1]
 original_json, original_csv = storage.write_json, storage.write_csv
@@ -197,7 +198,7 @@ def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, third_par
 
 
 def test_a_second_sweep_into_a_held_folder_is_refused(tmp_path, fmu_dir):
-    from pneumaroll.orchestrator.outdir import FolderLock
+    from pneumaroll.orchestrator.records.outdir import FolderLock
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC)
     out = tmp_path / "sweep"
@@ -544,7 +545,7 @@ def test_a_sweep_refuses_a_broken_fmu_before_any_case(tmp_path, fmus):
 
 # -------------------------------------------------------------------------------- leaks
 def test_clean_dead_removes_only_own_folders_of_dead_processes(tmp_path):
-    from pneumaroll.orchestrator.leftovers import clean_dead
+    from pneumaroll.orchestrator.records.temp_folders import clean_dead
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
     names = {f"pneumaroll-TruckMultibody-{dead}-abc123": False,     # extraction, dead: removed
@@ -569,7 +570,7 @@ def test_clean_dead_removes_only_own_folders_of_dead_processes(tmp_path):
 def test_extraction_folders_carry_the_pid_and_go_at_exit(tmp_path, fmus):
     code = textwrap.dedent(f"""
         import os, tempfile
-        from pneumaroll.orchestrator.fmu import extract_once
+        from pneumaroll.orchestrator.engine.fmu import extract_once
         target, _, _ = extract_once({str(fmus['TruckMultibody'])!r})
         name = os.path.basename(target)
         assert name.startswith(f"pneumaroll-TruckMultibody-{{os.getpid()}}-"), name
@@ -631,7 +632,7 @@ def test_a_commit_cut_between_two_renames_is_undone_by_the_next_run(tmp_path, mo
     """Where the atomic exchange is missing, the previous run is moved aside first; a process
     killed right then (simulated: the folder as it would leave it, with a dead pid) has its
     previous run put back by the next one, and a completed fallback commit swaps the runs."""
-    from pneumaroll.orchestrator import outdir
+    from pneumaroll.orchestrator.records import outdir
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
     target = tmp_path / "run"

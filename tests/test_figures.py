@@ -18,10 +18,12 @@ import pandas as pd
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from pneumaroll.orchestrator import cli, figure_style, plots, storage
-from pneumaroll.orchestrator.figure_style import FigureOptions
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator import cli
+from pneumaroll.orchestrator.report import figure_style, plots
+from pneumaroll.orchestrator.records import storage
+from pneumaroll.orchestrator.report.figure_style import FigureOptions
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import load
 from pneumaroll.orchestrator.sweep import plots as sweep_plots
 from pneumaroll.orchestrator.sweep.spec import from_dict
 from pneumaroll.results import SimulationResult

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from pneumaroll.orchestrator.conclusions import conclusion_4, conclusion_5
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import load
-from pneumaroll.orchestrator.settling import settling
-from pneumaroll.orchestrator.summary import evaluate
+from pneumaroll.orchestrator.report.conclusions import conclusion_4, conclusion_5
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import load
+from pneumaroll.orchestrator.report.settling import settling
+from pneumaroll.orchestrator.report.summary import evaluate
 from pneumaroll.results import SimulationResult
 
 DT = 0.01
@@ -138,7 +138,7 @@ def test_a_conclusion_on_an_undetermined_figure_is_undetermined_and_says_why():
     assert [ok for ok, _ in checks] == [True, False, None]
     assert "run at least 30 s" in checks[2][1]
     assert [ok for ok, _ in conclusion_4(oe, bal)] == [True, True]
-    from pneumaroll.orchestrator import conclusions
+    from pneumaroll.orchestrator.report import conclusions
     verdict = conclusions._verdict([(None if ok is None else bool(ok), t) for ok, t in checks])
     assert verdict == "undetermined"
 

@@ -12,8 +12,8 @@ import json
 import pytest
 
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import ScenarioError, from_dict as scenario_from_dict
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, from_dict as scenario_from_dict
 from pneumaroll.orchestrator.sweep import SweepError, run_sweep
 from pneumaroll.orchestrator.sweep.spec import case_id, from_dict as spec_from_dict
 from pneumaroll.orchestrator.sweep.store import read_table
@@ -85,7 +85,7 @@ def test_run_keyword_alias_and_both_given():
 
 
 def test_run_unknown_layout_names_the_word_layout():
-    from pneumaroll.orchestrator.fmu_files import RunError
+    from pneumaroll.orchestrator.inputs.fmu_files import RunError
     with pytest.raises(RunError, match="unknown layout 'ballanced'.*did you mean 'balanced'"):
         run("airspring-bench", layout="ballanced")
 

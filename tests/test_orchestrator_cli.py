@@ -8,9 +8,9 @@ import pytest
 from fmpy.util import read_csv
 
 from pneumaroll.layout import CORNERS
-from pneumaroll.orchestrator.conclusions import evaluate
-from pneumaroll.orchestrator.runners import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
-from pneumaroll.orchestrator.summary import key_figures
+from pneumaroll.orchestrator.report.conclusions import evaluate
+from pneumaroll.orchestrator.engine.registry import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
+from pneumaroll.orchestrator.report.summary import key_figures
 from pneumaroll.results import SimulationResult
 from pneumaroll.units import DEG, INCH, PSI
 

@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from pneumaroll.orchestrator.fmu import FMUError, FMUInstance
-from pneumaroll.orchestrator.fmu_files import RunError
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator.engine.fmu import FMUError, FMUInstance
+from pneumaroll.orchestrator.inputs.fmu_files import RunError
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import load
 
 
 @pytest.fixture(scope="module")

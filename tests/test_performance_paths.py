@@ -80,10 +80,10 @@ def test_partial_reads_equal_full_reads(fmus, layout):
 def test_master_reading_only_coupling_signals_records_the_same(fmus):
     """Recording instants read everything, the steps between only the coupling signals: the
     recorded result is bit-identical to a master that reads all outputs at every step."""
-    from pneumaroll.orchestrator.coupling import CoupledFMUs
-    from pneumaroll.orchestrator.masters import JacobiMaster
-    from pneumaroll.orchestrator.parameters import resolve
-    from pneumaroll.orchestrator.scenarios import load
+    from pneumaroll.orchestrator.engine.coupling import CoupledFMUs
+    from pneumaroll.orchestrator.engine.masters import JacobiMaster
+    from pneumaroll.orchestrator.inputs.overrides import resolve
+    from pneumaroll.orchestrator.inputs.scenarios import load
 
     class ReadAll(JacobiMaster):
         recording = property(lambda self: True, lambda self, value: None)

@@ -14,7 +14,7 @@ import pytest
 
 from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
-from pneumaroll.orchestrator.fmu import FMUError, FMUInstance, check_archive
+from pneumaroll.orchestrator.engine.fmu import FMUError, FMUInstance, check_archive
 
 H = 1e-3
 
@@ -219,7 +219,7 @@ def test_not_an_fmu_is_refused(fmus, tmp_path):
 # ------------------------------------------------------------------------- atomic writes
 WRITER = """
 import sys, numpy as np
-from pneumaroll.orchestrator import storage
+from pneumaroll.orchestrator.records import storage
 from pneumaroll.results import SimulationResult
 t = np.arange(400001) * 1e-3
 r = SimulationResult.from_columns(t, {f"s{i}": np.sin(t + i) for i in range(4)})
@@ -255,7 +255,7 @@ def test_atomic_writes_give_the_mode_of_an_ordinary_new_file(tmp_path):
     """The temporary file is private (mkstemp: 0600); the result it becomes is not."""
     import stat
 
-    from pneumaroll.orchestrator import storage
+    from pneumaroll.orchestrator.records import storage
 
     mask = os.umask(0o022)
     try:

@@ -15,12 +15,12 @@ from lxml import etree
 import pneumaroll as P
 from pneumaroll import signals
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import load
 from pneumaroll.orchestrator.ssp import SspError
 from pneumaroll.orchestrator.ssp.export import export_ssp, build_scenario_fmu
 from pneumaroll.orchestrator.ssp.profile import PARAMETER_SET
-from pneumaroll.orchestrator.ssp.runner import run_package
+from pneumaroll.orchestrator.ssp.execute import run_package
 from pneumaroll.signal_data import SignalDataError, from_data, to_data
 
 from ecos_host import ecos_values
@@ -384,7 +384,7 @@ def test_cli_export_and_run(fmus, tmp_path, capsys, monkeypatch):
 def test_compare_runs_a_pair_of_packages_like_the_scenario(packages, fmus, tmp_path):
     """``compare`` on the two cornering packages gives the key figures and verdicts of
     ``compare cornering`` (same FMUs, same parameters, same signals)."""
-    from pneumaroll.orchestrator.compare import compare
+    from pneumaroll.orchestrator.studies.compare import compare
     fmu_dir = Path(fmus["TruckMultibody"]).parent
     from_packages = compare([str(packages["oe"]), str(packages["balanced"])], tmp_path / "a",
                             log=lambda m: None)

@@ -120,7 +120,7 @@ def test_every_folder_with_python_files_is_a_packaged_package():
     packages = set(SETUP["discover"](base=str(REPO)))
     needed = {name if info[1] else name.rpartition(".")[0] for name, info in MODULES.items()}
     assert needed <= packages, sorted(needed - packages)
-    assert {ORCHESTRATOR + ".sweep", ORCHESTRATOR + ".scenarios"} <= packages
+    assert {ORCHESTRATOR + ".sweep", ORCHESTRATOR + ".inputs.builtin_scenarios"} <= packages
     tool = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert "packages" not in tool and "package-dir" not in tool
 
@@ -157,7 +157,7 @@ def test_every_data_file_in_the_source_folders_is_declared_package_data():
     assert not undeclared, undeclared
     # and the files the code reads are among them
     assert (REPO / "fmus" / "slave_script.template").is_file()
-    assert len(list((REPO / "orchestrator" / "scenarios").glob("*.toml"))) >= 5
+    assert len(list((REPO / "orchestrator" / "inputs" / "builtin_scenarios").glob("*.toml"))) >= 5
 
 
 def test_package_data_patterns_match_as_setuptools_globs():

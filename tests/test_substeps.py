@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from pneumaroll import OE, PhysicsError, PneumaticNetwork, PneumaticParams, PneumaticStepper, get_layout
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.run import run
+from pneumaroll.orchestrator import run
 from pneumaroll.parameters import ParameterError
 
 H = 0.01          # communication step [s]
@@ -169,7 +169,7 @@ def test_coupled_cornering_with_controlled_substeps_matches_the_reference(layout
 
 def test_fmu_refuses_controlled_substeps_with_transport_delay_and_keeps_running(fmus):
     """An FMI error naming the parameter, then a fresh instance of the same FMU steps."""
-    from pneumaroll.orchestrator.fmu import FMUError, FMUInstance
+    from pneumaroll.orchestrator.engine.fmu import FMUError, FMUInstance
     path = fmus["PneumaticSuspensionOE"]
     bad = FMUInstance(path, "bad")
     bad.setup(0.0, 10.0, {"substep_tolerance": 1e-6, "transport_delay": True})
@@ -188,7 +188,7 @@ def test_fmu_refuses_controlled_substeps_with_transport_delay_and_keeps_running(
 def test_convergence_runs_each_substep_tolerance(tmp_path, fmus, capsys):
     """``--substep-tolerances`` adds one point per value; each point's error is the one a
     plain run with that ``pneumatics.substep_tolerance`` has against the reference."""
-    from pneumaroll.orchestrator.scenarios import load
+    from pneumaroll.orchestrator.inputs.scenarios import load
     fmu_dir = next(iter(fmus.values())).parent
     out = tmp_path / "conv"
     assert main(["convergence", "cornering", "--layout", "balanced", "--masters", "jacobi:2",

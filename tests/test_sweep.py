@@ -325,7 +325,7 @@ def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
 def test_fast_result_writer_is_byte_identical_to_fmpy(tmp_path):
     import numpy as np
 
-    from pneumaroll.orchestrator import storage
+    from pneumaroll.orchestrator.records import storage
     from pneumaroll.orchestrator.sweep.store import write_result_csv
     from pneumaroll.results import SimulationResult
     t = np.linspace(0.0, 1.0, 11)
@@ -357,7 +357,7 @@ def test_adaptive_sweep_uses_its_tolerance(tmp_path, client, fmu_dir):
     tolerances give different results."""
     import numpy as np
 
-    from pneumaroll.orchestrator.run import run
+    from pneumaroll.orchestrator import run
     from pneumaroll.units import DEG
     peaks = {}
     for tol in (1e-2, 1e-5):

@@ -6,9 +6,9 @@ import json
 import pytest
 
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.parameters import split_overrides
-from pneumaroll.orchestrator.quantities import QuantityError, quantity
-from pneumaroll.orchestrator.scenarios import from_dict
+from pneumaroll.orchestrator.inputs.overrides import split_overrides
+from pneumaroll.orchestrator.inputs.quantities import QuantityError, quantity
+from pneumaroll.orchestrator.inputs.scenarios import from_dict
 from pneumaroll.errors import UserError
 from pneumaroll.parameters import PneumaticParams, TruckParams
 

@@ -8,8 +8,8 @@ import pytest
 
 from pneumaroll import ALL_CORNERS, CORNERS
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.compare import report, table
-from pneumaroll.orchestrator.validity import validity_warnings
+from pneumaroll.orchestrator.studies.compare import report, table
+from pneumaroll.orchestrator.report.validity import validity_warnings
 from pneumaroll.parameters import PneumaticParams
 from pneumaroll.results import SimulationResult
 
@@ -95,8 +95,8 @@ def test_a_0_2_g_step_steer_reports_the_exceeded_stroke(tmp_path, fmu_dir, capsy
 
 
 def test_the_paper_cornering_has_no_warnings_and_reports_list_them(fmu_dir, tmp_path):
-    from pneumaroll.orchestrator.output import summarise
-    from pneumaroll.orchestrator.run import run
+    from pneumaroll.orchestrator.report.output import summarise
+    from pneumaroll.orchestrator import run
     cornering = summarise(run("cornering", "oe", stop_time=10.0, fmu_dir=fmu_dir), 7.2)
     assert cornering["warnings"] == []
     bad = dict(cornering, warnings=[{"message": "x_rr: airspring stroke exceeded (rebound)"}])
@@ -107,7 +107,7 @@ def test_the_paper_cornering_has_no_warnings_and_reports_list_them(fmu_dir, tmp_
 
 
 def test_the_sweep_table_has_a_warnings_column(tmp_path):
-    from pneumaroll.orchestrator import storage
+    from pneumaroll.orchestrator.records import storage
     from pneumaroll.orchestrator.sweep import store
     from pneumaroll.orchestrator.sweep.spec import load_spec
     path = tmp_path / "spec.toml"

@@ -18,10 +18,10 @@ from lxml import etree
 from pneumaroll import __version__
 from pneumaroll.signal_data import to_data
 
-from ..coupling import CONNECTIONS, TRUCK_INPUTS
-from ..parameters import resolve
-from ..scenarios import Scenario, load
-from ..storage import atomic_path
+from ..engine.coupling import CONNECTIONS, TRUCK_INPUTS
+from ..inputs.overrides import resolve
+from ..inputs.scenarios import Scenario, load
+from ..records.storage import atomic_path
 from . import SspError
 from .archive import normalised_zip, zip_bytes
 from .profile import (FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET, SSD_FILE, SSV_TYPE,
@@ -181,8 +181,8 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     -------
     pathlib.Path
     """
-    from ..fmu_files import fmu_path
-    from ..run import LAYOUTS
+    from ..inputs.fmu_files import fmu_path
+    from ..engine.single_run import LAYOUTS
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     if not scenario.co_simulated:
@@ -193,7 +193,7 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     out = Path(out)
     if out.suffix != ".ssp":
         raise SspError(f"the package file must end in .ssp, got {str(out)!r}")
-    from ..grid import GridError, check_step
+    from ..inputs.grid import GridError, check_step
     try:
         check_step(step, scenario.stop_time, "--step")
     except GridError as exc:

@@ -26,7 +26,7 @@ from lxml import etree
 from pneumaroll.layout import CORNERS
 from pneumaroll.signal_data import SignalDataError, from_data
 
-from ..coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
+from ..engine.coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
 from . import SspError
 from .export import SCENARIO_FILE, SCENARIO_FORMAT, SCENARIO_SIGNALS
 from .profile import NS, OSP_ANNOTATION, OSP_NS, SSD_FILE

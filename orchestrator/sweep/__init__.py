@@ -5,13 +5,12 @@ Modules: :mod:`.spec` (TOML specs, cases), :mod:`.worker` (FMU plugin, one case 
 :mod:`.plots` (figures against parameters), :mod:`.speedup` (the speed-up figure of ``pneumaroll bench``),
 :mod:`.command` (the CLI sub-command).
 """
-from .command import register
 from .spec import SweepError, SweepSpec, load_spec
 
 
 def run_sweep(*args, **kwargs):
     """See :func:`.runner.run_sweep` (imported lazily: it pulls in distributed)."""
-    from .runner import run_sweep as _run
+    from .client import run_sweep as _run
     return _run(*args, **kwargs)
 
 
@@ -21,4 +20,4 @@ def bench_speedup(*args, **kwargs):
     return _bench(*args, **kwargs)
 
 
-__all__ = ["SweepError", "SweepSpec", "bench_speedup", "load_spec", "register", "run_sweep"]
+__all__ = ["SweepError", "SweepSpec", "bench_speedup", "load_spec", "run_sweep"]

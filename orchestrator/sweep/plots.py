@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import figure_style as style
-from .. import storage
-from ..figure_style import FigureOptions
+from ..report import figure_style as style
+from ..records import storage
+from ..report.figure_style import FigureOptions
 from pneumaroll.units import IN2, IN3, INCH, LBF, PSI
 
 FIGURE_LABELS = {"peak_roll_deg": ("peak roll angle", "deg"),

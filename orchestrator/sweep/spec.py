@@ -48,14 +48,14 @@ import numpy as np
 from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 
-from ..extrapolation import EXTRAPOLATION_ORDERS
-from ..grid import GridError, check_step
-from ..runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
-from ..parameters import resolve, split_overrides, unit_of
-from ..quantities import QuantityError, quantity
-from ..layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
-from ..scenarios import Scenario, ScenarioError, field_unit, load
-from ..tomlfile import read_toml
+from ..engine.extrapolation import EXTRAPOLATION_ORDERS
+from ..inputs.grid import GridError, check_step
+from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
+from ..inputs.overrides import resolve, split_overrides, unit_of
+from ..inputs.quantities import QuantityError, quantity
+from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
+from ..inputs.scenarios import Scenario, ScenarioError, field_unit, load
+from ..inputs.tomlfile import read_toml
 from pneumaroll.errors import UserError
 
 
@@ -74,7 +74,7 @@ def key_figure_names():
     them, so that the list cannot drift)."""
     from pneumaroll.results import SimulationResult
 
-    from ..summary import key_figures
+    from ..report.summary import key_figures
     t = np.array([0.0, 1.0])
     return list(key_figures(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)})))
 

@@ -27,7 +27,7 @@ def time_sweep(spec, n_workers, fmu_dir=None):
 
     from distributed import Client, LocalCluster
 
-    from .runner import quiet_distributed_logs, run_sweep
+    from .client import quiet_distributed_logs, run_sweep
     quiet_distributed_logs()
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                       dashboard_address=None, silence_logs=logging.ERROR) as cluster, \

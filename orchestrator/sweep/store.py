@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import storage
-from ..layout_names import with_alias
-from ..output import summarise
+from ..records import storage
+from ..inputs.layout_names import with_alias
+from ..report.output import summarise
 
 ROW_FIRST = ("case_id", "layout", "suspension")
 """The first columns of the summary table (``suspension``: the deprecated alias of ``layout``)."""

@@ -23,11 +23,11 @@ from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from ..coupling import CoupledFMUs
-from ..fmu import FMUError, extract_once, file_checksum
-from ..runners import uses_fmus
-from ..masters import MasterError
-from ..storage import atomic_path
+from ..engine.coupling import CoupledFMUs
+from ..engine.fmu import FMUError, extract_once, file_checksum
+from ..engine.registry import uses_fmus
+from ..engine.masters import MasterError
+from ..records.storage import atomic_path
 
 log = logging.getLogger("pneumaroll.sweep.worker")
 
@@ -152,7 +152,7 @@ def run_case(case, scenario, settings, fmus):
         ``id``, ``status`` (``finished``/``failed``/``timeout``/``error``), ``message``,
         ``wall_time_s``, ``worker`` (host:pid), ``result`` (SimulationResult or None).
     """
-    from ..run import run
+    from ..engine.single_run import run
     from .spec import apply_scenario_changes
 
     start = time.perf_counter()

@@ -16,7 +16,7 @@ from fmpy import read_model_description
 
 from pneumaroll.signals import Constant
 
-from ..scenarios import Scenario
+from ..inputs.scenarios import Scenario
 from . import SspError
 from .export import SCENARIO_SIGNALS
 from .package import coupling_roles, extract_fmu, read_package, scenario_signals
@@ -80,8 +80,8 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
     ``extrapolation`` to 0: a package's default experiment is a fixed step with the inputs held,
     as every generic master runs it (pass 1 or 2 for pneumaroll's extrapolating master).
     """
-    from ..run import run
-    from ..runners import DEFAULT_ALGORITHM
+    from ..engine.single_run import run
+    from ..engine.registry import DEFAULT_ALGORITHM
     algorithm = algorithm or DEFAULT_ALGORITHM
     if extrapolation is None and algorithm != "monolithic":
         extrapolation = 0

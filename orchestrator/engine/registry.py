@@ -31,9 +31,9 @@ from pneumaroll.naming import did_you_mean
 from . import component_benches
 from .adaptive import ErrorControlledMaster
 from .coupling import CoupledFMUs
-from .fmu_files import check_parameters, fmu_path
+from ..inputs.fmu_files import check_parameters, fmu_path
 from .masters import CoSimulationMaster, GaussSeidelMaster, JacobiMaster
-from .scenarios import SCENARIO_KINDS
+from ..inputs.scenarios import SCENARIO_KINDS
 
 
 @dataclass(frozen=True)

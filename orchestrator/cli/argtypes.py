@@ -48,7 +48,7 @@ def add_quiet_option(p, progress="bar"):
 
 def add_figure_options(p):
     """``--format``, ``--dpi`` and ``--no-plots`` (shared by run, compare and sweep)."""
-    from .figure_style import DEFAULT_DPI, FORMATS
+    from ..report.figure_style import DEFAULT_DPI, FORMATS
     p.add_argument("--format", default="png", choices=FORMATS, help="figure file format (default png)")
     p.add_argument("--dpi", type=positive, default=DEFAULT_DPI,
                    help=f"figure resolution in dots per inch (default {DEFAULT_DPI:g})")
@@ -57,5 +57,5 @@ def add_figure_options(p):
 
 def figure_options(args):
     """The :class:`~.figure_style.FigureOptions` the arguments ask for, or ``False``."""
-    from .figure_style import FigureOptions
+    from ..report.figure_style import FigureOptions
     return False if args.no_plots else FigureOptions(args.format, args.dpi)

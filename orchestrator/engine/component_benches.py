@@ -18,7 +18,7 @@ from pneumaroll.results import SimulationResult
 from pneumaroll.units import INCH
 from pneumaroll.valve import LevelingValveModel
 
-from .quantities import quantity
+from ..inputs.quantities import quantity
 
 
 def airspring_bench(params, amplitude=0.1016, points=401, stop_time=1.0):

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .runners import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
+from ..engine.registry import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ GOAL_KEYS = ("configuration", "wall_s", "cpu_s", "roll_error_rel", "goal_error",
 
 def time_goal(goal, scenario, layout, system):
     """Run ``goal``'s configuration once on ``system`` (reset first); ``(wall, cpu, result)``."""
-    from .run import run
+    from ..engine.single_run import run
     system.truck.reset()
     system.pneumatics.reset()
     c0, t0 = time.process_time(), time.perf_counter()

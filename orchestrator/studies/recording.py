@@ -13,10 +13,10 @@ from __future__ import annotations
 import sys
 import threading
 
-from .guard import RunGuard, StopRequested
-from .leftovers import clean_dead
-from .outdir import OutputError, OutputFolder
-from .output import empty_result, write_run
+from ..engine.guard import RunGuard, StopRequested
+from ..records.temp_folders import clean_dead
+from ..records.outdir import OutputError, OutputFolder
+from ..report.output import empty_result, write_run
 
 EXIT_CODES = {"finished": 0, "failed": 1, "timeout": 2, "interrupted": 130}
 """Exit code of ``pneumaroll run`` / ``compare`` by the status of the run (the worst one)."""
@@ -81,7 +81,7 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     plots : bool or FigureOptions
         The figures to draw (:func:`~.output.write_run`).
     """
-    from .run import run
+    from ..engine.single_run import run
     runner = runner or run
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import plots, storage
-from .conclusions import evaluate
-from .figure_style import options_from
-from .output import write_run
-from .run import run
-from .runners import DEFAULT_ALGORITHM
-from .layout_names import LAYOUTS
-from .scenarios import load
+from ..report import plots
+from ..records import storage
+from ..report.conclusions import evaluate
+from ..report.figure_style import options_from
+from ..report.output import write_run
+from ..engine.single_run import run
+from ..engine.registry import DEFAULT_ALGORITHM
+from ..inputs.layout_names import LAYOUTS
+from ..inputs.scenarios import load
 
 TABLE_FIGURES = [
     ("peak_roll_deg", "peak roll [deg]", ".3f"), ("roll_settling_time_s", "roll settling [s]", ".2f"),
@@ -75,7 +76,7 @@ def report(verdicts, summaries, settings, notes=()):
     lines = [title, "",
              f"Settings: algorithm `{settings['algorithm']}`, step {settings['step']}, "
              f"parameter overrides {settings['overrides'] or 'none'}. Verdicts are computed "
-             "from the runs below by `pneumaroll.orchestrator.conclusions`.", ""]
+             "from the runs below by `pneumaroll.orchestrator.report.conclusions`.", ""]
     lines += [f"**{note}**\n" for note in notes]
     for v in verdicts:
         lines += [f"## {v['number']}. {v['statement']}", "", f"**Verdict: {v['verdict']}**", ""]
@@ -93,8 +94,8 @@ def _sources(names):
     layouts (both, unless the scenario file's ``layouts`` names one) from the built FMUs; SSP
     packages (``.ssp``) are grouped by their scenario and must come as a pair, one per
     layout."""
-    from .ssp import SspError
-    from .ssp.runner import describe_package
+    from ..ssp import SspError
+    from ..ssp.execute import describe_package
     out, packages = [], {}
     for name in names:
         if str(name).endswith(".ssp"):
@@ -154,8 +155,8 @@ class Comparison:
         return summary
 
     def run_all(self):
-        from .guard import StopRequested
-        from .output import empty_result
+        from ..engine.guard import StopRequested
+        from ..report.output import empty_result
         for scenario, packages in self.sources:
             results = {}
             for layout in [lay for lay in LAYOUTS if lay in packages]:
@@ -169,7 +170,7 @@ class Comparison:
                 update = progress.update_to if progress else None
                 try:
                     if packages[layout] is not None:
-                        from .ssp.runner import run_package
+                        from ..ssp.execute import run_package
                         result = run_package(packages[layout], exchange=self.exchange,
                                              algorithm=self.algorithm, step=self.step,
                                              extrapolation=self.extrapolation,

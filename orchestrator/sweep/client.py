@@ -20,7 +20,7 @@ import time
 import uuid
 from pathlib import Path
 
-from ..runners import ALGORITHMS
+from ..engine.registry import ALGORITHMS
 from . import store
 from .spec import SweepError, key_figure_names
 from .worker import FMUFiles, read_fmus, run_case
@@ -40,7 +40,7 @@ def client_versions():
     import distributed
     import pandas
 
-    from ..run import versions
+    from ..engine.single_run import versions
     out = versions()
     out.update({"dask": dask.__version__, "distributed": distributed.__version__,
                 "pandas": pandas.__version__})
@@ -49,7 +49,7 @@ def client_versions():
 
 def resolve_fmus(spec, fmu_dir=None):
     """``{"truck": path, "oe": path, ...}`` of the FMUs the spec's layouts need."""
-    from ..fmu_files import fmu_path
+    from ..inputs.fmu_files import fmu_path
     return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.layouts)}
 
 
@@ -175,7 +175,7 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
         ``table`` (path), ``plots`` (paths), ``submitted`` (case ids run now), ``skipped``
         (already finished), ``counts`` (status -> number), ``invocation`` (its index).
     """
-    from ..outdir import FolderLock
+    from ..records.outdir import FolderLock
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -187,8 +187,8 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
 
 
 def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plots, say):
-    from ..fmu import extract_once
-    from ..leftovers import clean_dead
+    from ..engine.fmu import extract_once
+    from ..records.temp_folders import clean_dead
     clean_dead()
     fmu_files = resolve_fmus(spec, fmu_dir) if ALGORITHMS[spec.algorithm].uses_fmus else {}
     for path in fmu_files.values():

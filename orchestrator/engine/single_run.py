@@ -1,6 +1,6 @@
 """Run one scenario for one pneumatic layout: the pythonic layer over the masters.
 
->>> from pneumaroll.orchestrator.run import run
+>>> from pneumaroll.orchestrator.engine.single_run import run
 >>> result = run("cornering", "balanced")          # doctest: +SKIP
 >>> result["truck.roll"].min()                      # doctest: +SKIP
 """
@@ -12,14 +12,14 @@ import platform
 from pneumaroll import __version__ as physics_version
 from pneumaroll.naming import did_you_mean
 
-from .grid import check_step, output_interval_for
-from .layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
+from ..inputs.grid import check_step, output_interval_for
+from ..inputs.layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
 from .masters import EXCHANGE_ORDERS
-from .fmu_files import RunError
-from .parameters import resolve
-from .runners import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
+from ..inputs.fmu_files import RunError
+from ..inputs.overrides import resolve
+from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
-from .scenarios import Scenario, load
+from ..inputs.scenarios import Scenario, load
 
 
 def versions():

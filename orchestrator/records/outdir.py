@@ -26,7 +26,7 @@ from pathlib import Path
 
 from pneumaroll.errors import UserError
 
-from .leftovers import pid_alive
+from .temp_folders import pid_alive
 
 MARKER = ".pneumaroll-output"
 """A file in every folder this module commits; a folder that has it may be replaced."""

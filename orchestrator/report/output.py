@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import storage
+from ..records import storage
 from .figure_style import options_from
 from .plots import run_figures
 from .summary import evaluate

@@ -14,7 +14,7 @@ import numpy as np
 
 
 from . import figure_style as style
-from .storage import write_figure
+from ..records.storage import write_figure
 
 PANEL_HEIGHT = 2.6   # in, per time panel
 WIDTH = 9.5          # in: axes plus the legend column on the right
@@ -123,7 +123,7 @@ def input_signals(result, scenario=None):
 
 def _scenario_of(result):
     """The scenario a result came from, reloaded from its metadata (``None`` if it cannot be)."""
-    from .scenarios import ScenarioError, load
+    from ..inputs.scenarios import ScenarioError, load
     source = result.metadata.get("scenario_source") or result.metadata.get("scenario")
     try:
         return load(source) if source else None
@@ -253,7 +253,7 @@ the paper's figure)."""
 
 
 def _figures_by_kind(comparison):
-    from .scenarios import SCENARIO_KINDS
+    from ..inputs.scenarios import SCENARIO_KINDS
     out = {}
     for name, kind in SCENARIO_KINDS.items():
         if kind.co_simulated:

@@ -73,14 +73,14 @@ def _master_options(args):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    from .fmu_files import default_fmu_dir
+    from ..inputs.fmu_files import default_fmu_dir
     for name, path in build_all(args.out or default_fmu_dir()).items():
         print(f"{name}: {path}")
     return 0
 
 
 def cmd_scenarios(args):
-    from .scenarios import builtin_names, load
+    from ..inputs.scenarios import builtin_names, load
     for name in builtin_names():
         s = load(name)
         print(f"{name:16s} {s.kind:16s} {s.stop_time:5.1f} s  {s.description}")
@@ -107,7 +107,7 @@ def _print_summary(summary):
 def _record(args, scenario, label, run_kwargs, heading, runner=None):
     """Run under :func:`~.recording.record_run` with a progress bar; the options every run
     shares come from ``args``; prints ``heading`` and the summary when the run finished."""
-    from .recording import record_run
+    from ..studies.recording import record_run
     factory = _progress_factory(args.quiet)
     bar = factory(label, args.stop_time or scenario.stop_time) if factory else None
     run_kwargs = dict(run_kwargs, algorithm=args.algorithm, step=args.step,
@@ -135,7 +135,7 @@ def cmd_run(args):
     if args.layout is None:
         raise CLIError("pneumaroll run: --layout is required (oe or balanced) unless the "
                        "scenario is an SSP package")
-    from .scenarios import load
+    from ..inputs.scenarios import load
     scenario = load(args.scenario)
     return _record(args, scenario, f"{scenario.name} {args.layout}",
                    dict(layout=args.layout, fmu_dir=args.fmu_dir,
@@ -144,7 +144,7 @@ def cmd_run(args):
 
 
 def cmd_run_package(args):
-    from .ssp.runner import describe_package, run_package
+    from ..ssp.execute import describe_package, run_package
     for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
@@ -157,7 +157,7 @@ def cmd_run_package(args):
 
 
 def cmd_export_ssp(args):
-    from .ssp.export import export_ssp
+    from ..ssp.export import export_ssp
     out = export_ssp(args.scenario, args.layout, args.out, overrides=_parse_sets(args.set),
                      fmu_dir=args.fmu_dir, step=args.step)
     print(f"{out}: {args.scenario} with the {args.layout} layout as an SSP 1.0 package")
@@ -165,7 +165,7 @@ def cmd_export_ssp(args):
 
 
 def cmd_compare(args):
-    from .recording import record_compare
+    from ..studies.recording import record_compare
     code, out = record_compare(args.scenarios, args.out, dict(
         algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
         overrides=_parse_sets(args.set), master_options=_master_options(args),
@@ -181,10 +181,10 @@ def cmd_compare(args):
 
 
 def build_parser():
-    from .masters import EXCHANGE_ORDERS
-    from .layout_names import add_layout_option
-    from .adaptive import DEFAULT_TOLERANCE
-    from .runners import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
+    from ..engine.masters import EXCHANGE_ORDERS
+    from ..inputs.layout_names import add_layout_option
+    from ..engine.adaptive import DEFAULT_TOLERANCE
+    from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -255,10 +255,10 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_compare)
 
-    from .bench import register as register_bench
-    from .convergence import register as register_convergence
-    from .kernel_cmd import register as register_kernel
-    from .params_listing import register as register_params
+    from ..studies.bench import register as register_bench
+    from ..studies.convergence import register as register_convergence
+    from .kernel import register as register_kernel
+    from .params import register as register_params
     from .sweep import register as register_sweep
     for register in (register_sweep, register_bench, register_convergence, register_params,
                      register_kernel):
@@ -271,14 +271,14 @@ def build_parser():
 
 
 def _user_errors():
-    from .fmu import FMUError
-    from .quantities import QuantityError
-    from .fmu_files import RunError
-    from .scenarios import ScenarioError
-    from .masters import MasterError
-    from .outdir import OutputError
-    from .ssp import SspError
-    from .sweep import SweepError
+    from ..engine.fmu import FMUError
+    from ..inputs.quantities import QuantityError
+    from ..inputs.fmu_files import RunError
+    from ..inputs.scenarios import ScenarioError
+    from ..engine.masters import MasterError
+    from ..records.outdir import OutputError
+    from ..ssp import SspError
+    from ..sweep import SweepError
     return (UserError, CLIError, ScenarioError, ParameterError, LayoutError, QuantityError, RunError,
             FMUError, MasterError, OutputError, SspError, SweepError)
 

@@ -151,7 +151,7 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     """
     from fmpy.model_description import ValidationError
 
-    from .leftovers import make_temp_dir
+    from ..records.temp_folders import make_temp_dir
     path = Path(path)
     if not path.is_file():
         raise FMUError(path.stem, "open", "invalid", reason=f"FMU file {str(path)!r} not found")

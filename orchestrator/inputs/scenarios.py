@@ -36,7 +36,7 @@ from .quantities import QuantityError, quantity
 from .tomlfile import read_toml
 from pneumaroll.errors import UserError
 
-BUILTIN_DIR = resources.files(__package__) / "scenarios"  # package data, wherever installed
+BUILTIN_DIR = resources.files(__package__) / "builtin_scenarios"  # package data, wherever installed
 TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
 INPUT_UNITS = {"a_y": "m/s2", **{f"z_r_{c}": "m" for c in ALL_CORNERS}}
 """SI unit of each truck input: lateral acceleration and road heights."""

@@ -45,7 +45,7 @@ import numpy as np
 from pneumaroll.errors import UserError
 from pneumaroll.naming import did_you_mean
 
-from .extrapolation import EXTRAPOLATION_ORDERS
+from ..engine.extrapolation import EXTRAPOLATION_ORDERS
 
 ERROR_TARGETS = (1e-4, 1e-6)
 """Error levels for which the cheapest configuration is reported."""
@@ -70,7 +70,7 @@ class Configuration:
     @classmethod
     def parse(cls, text):
         """``"jacobi:2"`` -> ``Configuration("jacobi", 2)``; the order defaults to 0."""
-        from .runners import ALGORITHMS, co_simulation_algorithms
+        from ..engine.registry import ALGORITHMS, co_simulation_algorithms
         name, _, order = text.strip().partition(":")
         masters = co_simulation_algorithms()
         if name not in masters:
@@ -94,7 +94,7 @@ class Configuration:
 
     @property
     def controls_step(self):
-        from .runners import ALGORITHMS
+        from ..engine.registry import ALGORITHMS
         return ALGORITHMS[self.algorithm].controls_step
 
 
@@ -162,10 +162,10 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
         Called with one line per run.
     """
     from .bench import cpu_info
-    from .coupling import CoupledFMUs
-    from .fmu_files import fmu_path
-    from .run import LAYOUTS, run, versions
-    from .scenarios import Scenario, load
+    from ..engine.coupling import CoupledFMUs
+    from ..inputs.fmu_files import fmu_path
+    from ..engine.single_run import LAYOUTS, run, versions
+    from ..inputs.scenarios import Scenario, load
 
     say = log or (lambda message: None)
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
@@ -313,7 +313,7 @@ def work_precision_figure(res, path):
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FuncFormatter
 
-    from .storage import write_figure
+    from ..records.storage import write_figure
 
     lines = {}
     for p in res["points"]:
@@ -367,7 +367,7 @@ def _float_list(text, allow_zero=False):
 
 
 def cmd_convergence(args):
-    from . import storage
+    from ..records import storage
     log = (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True)) if not args.quiet else None
     res = run_convergence(
         args.scenario, args.layout,
@@ -388,8 +388,8 @@ def cmd_convergence(args):
 
 def register(subparsers):
     """Add the ``convergence`` subcommand to the ``pneumaroll`` command line."""
-    from .argtypes import add_fmu_dir_option, add_quiet_option, add_stop_time_option, count
-    from .layout_names import add_layout_option
+    from ..cli.argtypes import add_fmu_dir_option, add_quiet_option, add_stop_time_option, count
+    from ..inputs.layout_names import add_layout_option
     p = subparsers.add_parser("convergence", help="error against wall time of each master "
                                                   "(work-precision diagram)")
     p.add_argument("scenario", help="vehicle scenario (built-in name or .toml file)")

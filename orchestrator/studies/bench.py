@@ -62,16 +62,16 @@ from pathlib import Path
 import numpy as np
 
 from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
-from .argtypes import add_fmu_dir_option, add_stop_time_option, count, positive
-from .coupling import CoupledFMUs
-from .floor import build_floor_fmu
-from .fmu import FMUInstance, cleanup_extracted, extract_once
-from .leftovers import make_temp_dir
-from .masters import JacobiMaster
-from .parameters import resolve
-from .fmu_files import FMU_NAMES, fmu_path
-from .run import LAYOUTS, run, versions
-from .scenarios import load
+from ..cli.argtypes import add_fmu_dir_option, add_stop_time_option, count, positive
+from ..engine.coupling import CoupledFMUs
+from .bench_floor import build_floor_fmu
+from ..engine.fmu import FMUInstance, cleanup_extracted, extract_once
+from ..records.temp_folders import make_temp_dir
+from ..engine.masters import JacobiMaster
+from ..inputs.overrides import resolve
+from ..inputs.fmu_files import FMU_NAMES, fmu_path
+from ..engine.single_run import LAYOUTS, run, versions
+from ..inputs.scenarios import load
 
 LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor", "us_per_step",
                "floor_us_per_step", "monolithic_wall_s", "roll_error_rel", "cosim_cpu_s",
@@ -290,7 +290,7 @@ def cmd_bench(args):
     res = run_bench(args.scenario, step=args.step, stop_time=args.stop_time,
                     fmu_dir=args.fmu_dir, work_dir=args.work_dir, repeat=args.repeat, log=log)
     if not args.no_sweep:  # the sweep figure: 16 cornering cases on 1 and 2 Dask workers
-        from .sweep import bench_speedup
+        from ..sweep import bench_speedup
         if log:
             log("sweep: 16 cases on 1 and on 2 workers")
         res["sweep"] = bench_speedup(16, stop_time=min(args.stop_time or 4.0, 4.0), fmu_dir=args.fmu_dir)

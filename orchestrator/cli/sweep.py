@@ -14,7 +14,7 @@ def register(sub):
     p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
-    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
+    from .argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
     p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")
     add_fmu_dir_option(p)
     add_figure_options(p)
@@ -23,9 +23,9 @@ def register(sub):
 
 
 def cmd_sweep(args):
-    from ..argtypes import figure_options
-    from .runner import run_sweep
-    from .spec import SweepError, load_spec
+    from .argtypes import figure_options
+    from ..sweep.client import run_sweep
+    from ..sweep.spec import SweepError, load_spec
     spec = load_spec(args.spec)
     if args.scheduler and args.workers:
         raise SweepError("--workers applies to the local cluster only; with --scheduler the "
