@@ -209,6 +209,65 @@ def test_layers_import_only_downwards():
     assert not upward, upward
 
 
+ORCHESTRATOR_LAYERS = {
+    "inputs": set(),
+    "records": set(),
+    "engine": {"inputs", "records"},
+    "report": {"inputs", "records"},
+    "ssp": {"inputs", "records", "engine"},
+    "sweep": {"inputs", "records", "engine", "report"},
+    "studies": {"inputs", "records", "engine", "report", "ssp", "sweep"},
+    "cli": {"inputs", "records", "engine", "report", "ssp", "sweep", "studies"},
+}
+"""The orchestrator's sub-packages and the ones each may import (docs/architecture.md): what
+a run is asked (inputs) and the disk (records) at the bottom, the co-simulation engine and the
+reports on top of them, the SSP packages, sweeps and studies above, the command line last."""
+
+
+def _sub_package(module):
+    """The orchestrator sub-package a module belongs to (``""`` for the package itself)."""
+    return module[len(ORCHESTRATOR) + 1:].split(".")[0] if module != ORCHESTRATOR else ""
+
+
+def test_the_orchestrator_is_made_of_the_layer_packages_only():
+    """Every orchestrator module sits in one of the layer packages (a new module in the flat
+    folder has no layer: put it where it belongs)."""
+    homeless = sorted(m for m in MODULES if _layer(m) == ORCHESTRATOR and m != ORCHESTRATOR
+                      and _sub_package(m) not in ORCHESTRATOR_LAYERS)
+    assert not homeless, homeless
+
+
+def test_orchestrator_packages_import_only_the_layers_below_them():
+    """Each orchestrator sub-package imports only those :data:`ORCHESTRATOR_LAYERS` allows; the
+    package itself only binds :func:`run` (from the engine)."""
+    allowed = {**ORCHESTRATOR_LAYERS, "": {"engine"}}
+    wrong = sorted(f"{src} -> {dst}" for src, targets in _graph().items() for dst in targets
+                   if _layer(src) == ORCHESTRATOR and _layer(dst) == ORCHESTRATOR
+                   and _sub_package(src) != _sub_package(dst)
+                   and _sub_package(dst) not in allowed.get(_sub_package(src), set()))
+    assert not wrong, wrong
+
+
+def test_argparse_is_imported_only_by_the_command_line():
+    """Every study is a library call: parsing arguments belongs to ``cli/`` alone."""
+    users = sorted(name for name, (path, is_package) in MODULES.items()
+                   if _layer(name) == ORCHESTRATOR and _sub_package(name) != "cli"
+                   and any(isinstance(node, (ast.Import, ast.ImportFrom)) and "argparse" in
+                           ([a.name for a in node.names] if isinstance(node, ast.Import)
+                            else [node.module])
+                           for node in ast.walk(ast.parse(path.read_text()))))
+    assert not users, users
+
+
+def test_the_layer_check_sees_an_upward_import(tmp_path):
+    """The checker itself: a report module importing a study is found as an upward edge."""
+    source = tmp_path / "summary.py"
+    source.write_text("from ..studies.compare import compare\n")
+    name = ORCHESTRATOR + ".report.summary"
+    assert set(_imported(name, source, False)) == {ORCHESTRATOR + ".studies.compare"}
+    assert _sub_package(ORCHESTRATOR + ".studies.compare") not in ORCHESTRATOR_LAYERS["report"]
+
+
 def test_the_cli_registers_every_subcommand():
     """No sub-command hidden by a failed import: sweep and bench are on the parser."""
     from pneumaroll.orchestrator.cli import build_parser

@@ -17,8 +17,8 @@ from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
 from pneumaroll.errors import UserError
 
-from .argtypes import (add_figure_options, add_fmu_dir_option, add_quiet_option,
-                       add_stop_time_option, figure_options, positive)
+from .argtypes import (add_figure_options, add_fmu_dir_option, add_layout_option,
+                       add_quiet_option, add_stop_time_option, figure_options, positive)
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -182,7 +182,6 @@ def cmd_compare(args):
 
 def build_parser():
     from ..engine.masters import EXCHANGE_ORDERS
-    from ..inputs.layout_names import add_layout_option
     from ..engine.adaptive import DEFAULT_TOLERANCE
     from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
@@ -255,8 +254,8 @@ def build_parser():
     common(p)
     p.set_defaults(func=cmd_compare)
 
-    from ..studies.bench import register as register_bench
-    from ..studies.convergence import register as register_convergence
+    from .bench import register as register_bench
+    from .convergence import register as register_convergence
     from .kernel import register as register_kernel
     from .params import register as register_params
     from .sweep import register as register_sweep

@@ -1,11 +1,14 @@
 """Argument types and option groups shared by the ``pneumaroll`` sub-commands.
 
-They live apart from :mod:`.cli` so that a module registering a sub-command needs nothing from
-the command line that registers it (no import cycle).
+They live apart from the parser (:mod:`pneumaroll.orchestrator.cli`) so that a module
+registering a sub-command needs nothing from the command line that registers it (no import
+cycle).
 """
 from __future__ import annotations
 
 import argparse
+
+from ..inputs.layout_names import ALIAS, LAYOUTS
 
 
 def positive(text):
@@ -59,3 +62,12 @@ def figure_options(args):
     """The :class:`~.figure_style.FigureOptions` the arguments ask for, or ``False``."""
     from ..report.figure_style import FigureOptions
     return False if args.no_plots else FigureOptions(args.format, args.dpi)
+
+
+def add_layout_option(parser, required=False, help="pneumatic layout"):
+    """``--layout`` on ``parser``, with ``--suspension`` as a hidden alias of the same
+    destination (``args.layout``); giving both is a usage error."""
+    group = parser.add_mutually_exclusive_group(required=required)
+    group.add_argument("--layout", choices=list(LAYOUTS),
+                       help=f"{help} (--suspension is a deprecated alias)")
+    group.add_argument(f"--{ALIAS}", dest="layout", choices=list(LAYOUTS), help=argparse.SUPPRESS)

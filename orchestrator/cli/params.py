@@ -7,7 +7,8 @@ import json
 from pneumaroll.parameters import PneumaticParams, TruckParams
 from pneumaroll.units import display_unit
 
-from ..inputs.layout_names import LAYOUTS, add_layout_option
+from ..inputs.layout_names import LAYOUTS
+from .argtypes import add_layout_option
 
 
 def _display(value, unit):

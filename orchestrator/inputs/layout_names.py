@@ -8,8 +8,6 @@ them.
 """
 from __future__ import annotations
 
-import argparse
-
 LAYOUTS = ("oe", "balanced")
 """The pneumatic layouts a run, an SSP package or a sweep can use (each has an FMU)."""
 
@@ -59,12 +57,3 @@ def layouts_entry(doc, error, default=LAYOUTS):
 def with_alias(record, layout):
     """``record`` with ``layout`` and its alias ``suspension`` (read by other tools) set."""
     return {**record, "layout": layout, ALIAS: layout}
-
-
-def add_layout_option(parser, required=False, help="pneumatic layout"):
-    """``--layout`` on ``parser``, with ``--suspension`` as a hidden alias of the same
-    destination (``args.layout``); giving both is a usage error."""
-    group = parser.add_mutually_exclusive_group(required=required)
-    group.add_argument("--layout", choices=list(LAYOUTS),
-                       help=f"{help} (--suspension is a deprecated alias)")
-    group.add_argument(f"--{ALIAS}", dest="layout", choices=list(LAYOUTS), help=argparse.SUPPRESS)
