@@ -213,15 +213,16 @@ ORCHESTRATOR_LAYERS = {
     "inputs": set(),
     "records": set(),
     "engine": {"inputs", "records"},
-    "report": {"inputs", "records"},
+    "report": {"inputs", "records", "engine"},
     "ssp": {"inputs", "records", "engine"},
     "sweep": {"inputs", "records", "engine", "report"},
     "studies": {"inputs", "records", "engine", "report", "ssp", "sweep"},
     "cli": {"inputs", "records", "engine", "report", "ssp", "sweep", "studies"},
 }
 """The orchestrator's sub-packages and the ones each may import (docs/architecture.md): what
-a run is asked (inputs) and the disk (records) at the bottom, the co-simulation engine and the
-reports on top of them, the SSP packages, sweeps and studies above, the command line last."""
+a run is asked (inputs) and the disk (records) at the bottom, the co-simulation engine on them,
+the reports of its results next, the SSP packages, sweeps and studies above, the command line
+last."""
 
 
 def _sub_package(module):

@@ -35,6 +35,7 @@ import math
 from .extrapolation import force_step_mean_nonuniform
 from .fmu import FMUError
 from .masters import CoSimulationMaster, MasterError
+from .status import RunStatus
 
 STROKE_SCALE = 0.1
 """Scale of the compression defect [m] (the order of the airsprings' stroke)."""
@@ -161,7 +162,7 @@ class ErrorControlledMaster(CoSimulationMaster):
         end = self.n_steps * self.ticks_per_max
         position = 0
         F_held = None
-        self.status = "running"
+        self.status = RunStatus.RUNNING
         t = 0.0
         try:
             self.initialise()
@@ -192,13 +193,13 @@ class ErrorControlledMaster(CoSimulationMaster):
                 err_prev = e
                 level = self._level_for(size * self.tick * factor, position, level)
             t = position * self.tick
-            self.status = "finished"
+            self.status = RunStatus.FINISHED
             self.message = "reached the stop time"
         except FMUError as exc:
-            self.status = "failed"
+            self.status = RunStatus.FAILED
             self.message = str(exc)
         except MasterError as exc:  # an interrupt or time limit carries its own status
-            self.status = getattr(exc, "status", "failed")
+            self.status = getattr(exc, "status", RunStatus.FAILED)
             self.message = str(exc)
         finally:
             self._free_states()

@@ -25,6 +25,7 @@ import threading
 import time
 
 from .masters import RunStopped
+from .status import RunStatus
 
 HANG_GRACE_S = 2.0
 """How long the master may take to reach its next check after Ctrl-C or the time limit
@@ -60,7 +61,7 @@ class RunGuard:
         self.on_abandon = on_abandon
         self.grace = grace
         self.deadline = None
-        self.stop_status = None  # "interrupted" or "timeout" once requested
+        self.stop_status = None  # RunStatus.INTERRUPTED or TIMEOUT once requested
         self._requested_at = None
         self.master = None
         self.phase = "idle"  # "fmus": FMU code runs, SIGINT only sets the flag; "python":
@@ -89,7 +90,7 @@ class RunGuard:
             self._previous = None
 
     def _on_sigint(self, signum, frame):
-        self.request("interrupted")
+        self.request(RunStatus.INTERRUPTED)
         if self.phase != "fmus":
             raise StopRequested(self.stop_status, self.message(None))
 
@@ -103,14 +104,14 @@ class RunGuard:
     def message(self, t):
         """What stopped the run, at simulated time ``t`` (None: outside a simulation)."""
         at = f" at t = {t:.6g} s" if t is not None else ""
-        if self.stop_status == "timeout":
+        if self.stop_status == RunStatus.TIMEOUT:
             return f"exceeded the time limit of {self.time_limit:g} s{at}"
         return f"interrupted{at}"
 
     def check(self, t):
         """Raise :class:`RunStopped` when a stop was requested or the deadline passed."""
         if self.stop_status is None and self.deadline is not None and time.monotonic() > self.deadline:
-            self.request("timeout")
+            self.request(RunStatus.TIMEOUT)
         if self.stop_status is not None:
             raise RunStopped(self.stop_status, self.message(t))
 
@@ -159,12 +160,12 @@ class RunGuard:
         while not self._done.wait(0.05):
             now = time.monotonic()
             if self.stop_status is None and self.deadline is not None and now > self.deadline:
-                self.request("timeout")
+                self.request(RunStatus.TIMEOUT)
             if self._requested_at is None:
                 continue
             if self.phase == "python":
                 # The monolithic reference has no checks: stop it the way Ctrl-C does.
-                if self.stop_status == "timeout" and not self._kicked:
+                if self.stop_status == RunStatus.TIMEOUT and not self._kicked:
                     self._kicked = True
                     _thread.interrupt_main(signal.SIGINT)
             elif self.phase == "fmus" and now - self._requested_at > self.grace:
@@ -177,7 +178,7 @@ class RunGuard:
         from .fmu import cleanup_extracted
         master = self.master
         result = None
-        what = "interrupted" if self.stop_status == "interrupted" else "exceeded the time limit"
+        what = "interrupted" if self.stop_status == RunStatus.INTERRUPTED else "exceeded the time limit"
         message = f"{what} before any sample was recorded"
         if master is not None and getattr(master, "_rows", None) is not None:
             t = getattr(master, "t_recorded", 0.0)

@@ -43,6 +43,7 @@ from pneumaroll.signals import Constant
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
 from .fmu import FMUError
+from .status import RunStatus
 
 MASTER_SIGNALS = tuple(master_interface().output_names)
 """The master's own recorded signals: power each side of every airspring, energy residual."""
@@ -123,7 +124,7 @@ class CoSimulationMaster:
         self.truck_parameters = dict(truck_parameters or {})
         self.pneumatic_parameters = dict(pneumatic_parameters or {})
         self.progress = progress
-        self.status = "created"
+        self.status = RunStatus.CREATED
         self.message = ""
         self._ext = [scenario.input_signal(n) for n in
                      ("a_y", "z_r_fl", "z_r_fr", "z_r_ml", "z_r_mr", "z_r_rl", "z_r_rr")]
@@ -202,7 +203,7 @@ class CoSimulationMaster:
         n_rows = 0
         residual = 0.0
         F_held = None
-        self.status = "running"
+        self.status = RunStatus.RUNNING
         t = 0.0
         try:
             self.initialise()
@@ -218,13 +219,13 @@ class CoSimulationMaster:
                 self.recording = (k + 1) % self.decimation == 0
                 self.advance(k, t)
                 residual += abs(self._energy_defect(x_before, F_before, F_held))
-            self.status = "finished"
+            self.status = RunStatus.FINISHED
             self.message = "reached the stop time"
         except FMUError as exc:
-            self.status = "failed"
+            self.status = RunStatus.FAILED
             self.message = str(exc)
         except MasterError as exc:
-            self.status = getattr(exc, "status", "failed")
+            self.status = getattr(exc, "status", RunStatus.FAILED)
             self.message = str(exc)
         # self.n_rows, not the loop's count: a stop raised from the progress callback of the
         # last recorded row leaves the loop before it counts that row.
@@ -279,9 +280,9 @@ class CoSimulationMaster:
             data[n] = rows[:n_rows, j]
         meta = {"algorithm": self.name, "step": self.H, "extrapolation": self.order,
                 "energy_residual_J": residual, "status": self.status,
-                "failed_at": None if self.status == "finished" else t}
+                "failed_at": None if self.status == RunStatus.FINISHED else t}
         meta.update(metadata)
-        return SimulationResult(data, success=self.status == "finished", message=self.message,
+        return SimulationResult(data, success=self.status == RunStatus.FINISHED, message=self.message,
                                 metadata=meta)
 
     # The common step-end bookkeeping for subclasses.

@@ -3,6 +3,9 @@
 A *runner* turns a resolved :class:`RunRequest` into a
 :class:`~pneumaroll.results.SimulationResult` (failures as data: ``success``/``message``) and
 says whether it drives FMUs (``uses_fmus``: a sweep worker then checks out an FMU pair for it).
+An algorithm's capabilities are attributes of its runner, never tests of its name: ``coupled``
+(a communication step and an extrapolation order apply), ``controls_step`` (it chooses its own
+steps), ``options`` (keywords beyond the common ones).
 
 * :data:`ALGORITHMS`: the runners of a vehicle scenario by algorithm name: the co-simulation
   masters (``jacobi``, ``gauss-seidel``, the error-controlled ``adaptive``) and the
@@ -75,6 +78,9 @@ class CoSimulationRunner:
     """Runs a co-simulation master over the truck and pneumatic FMUs."""
 
     uses_fmus = True
+    coupled = True
+    """Capability: a coupling of FMUs with a communication step and input extrapolation (the
+    options ``step`` and ``extrapolation`` apply)."""
 
     def __init__(self, master_class):
         self.master_class = master_class
@@ -143,6 +149,7 @@ class MonolithicRunner:
     """The physics library's scipy reference: truck and network as one ODE, no FMUs."""
 
     uses_fmus = False
+    coupled = False  # one ODE: no communication step, nothing to extrapolate
     controls_step = True  # the integrator chooses its own steps
 
     def run(self, request):

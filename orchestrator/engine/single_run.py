@@ -57,7 +57,7 @@ def substep_per_exchange(step, pneumatic_params, pneumatic_start):
 def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation):
     """The scenario with the run's step, stop time and output interval, checked together;
     options the algorithm cannot honour are refused rather than recorded as used."""
-    if algorithm == "monolithic" and scenario.co_simulated:
+    if not ALGORITHMS[algorithm].coupled and scenario.co_simulated:
         if step is not None:
             raise RunError("--step does not apply to --algorithm monolithic (an adaptive "
                            "integrator with its own step control); leave it out")
@@ -138,7 +138,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         raise RunError(f"unknown exchange order {exchange!r} (one of {', '.join(EXCHANGE_ORDERS)})")
     scenario = _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation)
     if extrapolation is None:
-        extrapolation = 0 if algorithm == "monolithic" else DEFAULT_EXTRAPOLATION
+        extrapolation = DEFAULT_EXTRAPOLATION if ALGORITHMS[algorithm].coupled else 0
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
     truck_params, pneu_params, truck_start, pneu_start = resolve(
@@ -148,7 +148,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     meta = with_alias({
         "scenario": scenario.name, "scenario_kind": scenario.kind,
         "scenario_source": scenario.source, "algorithm": algorithm,
-        "step": None if algorithm == "monolithic" else scenario.step,
+        "step": scenario.step if ALGORITHMS[algorithm].coupled else None,
         "output_interval": scenario.output_interval,
         "stop_time": scenario.stop_time, "extrapolation": extrapolation,
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},

@@ -14,12 +14,13 @@ from .figure_style import options_from
 from .plots import run_figures
 from .summary import evaluate
 from .validity import validity_warnings
+from ..engine.status import RunStatus
 
 
 def summarise(result, settle_from=0.0):
     """The ``summary.json`` document of a result."""
     meta = dict(result.metadata)
-    status = "finished" if result.success else (meta.get("status") or "failed")
+    status = RunStatus.FINISHED if result.success else (meta.get("status") or RunStatus.FAILED)
     summary = {"status": status, "message": result.message}
     if "truck.roll" in result:
         figures, undetermined = evaluate(result, settle_from)

@@ -81,11 +81,12 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
     as every generic master runs it (pass 1 or 2 for pneumaroll's extrapolating master).
     """
     from ..engine.single_run import run
-    from ..engine.registry import DEFAULT_ALGORITHM
+    from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM
     algorithm = algorithm or DEFAULT_ALGORITHM
-    if extrapolation is None and algorithm != "monolithic":
+    coupled = algorithm not in ALGORITHMS or ALGORITHMS[algorithm].coupled  # unknown: run() says
+    if extrapolation is None and coupled:
         extrapolation = 0
-    if algorithm == "monolithic":
+    if not coupled:
         raise SspError("a package runs its FMUs: choose a co-simulation algorithm, not monolithic")
     system = coupling_roles(read_package(path))
     scenario, truck_values = package_scenario(system, step, stop_time)

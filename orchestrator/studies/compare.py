@@ -14,6 +14,7 @@ from ..engine.single_run import run
 from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
 from ..inputs.scenarios import load
+from ..engine.status import RunStatus
 
 TABLE_FIGURES = [
     ("peak_roll_deg", "peak roll [deg]", ".3f"), ("roll_settling_time_s", "roll settling [s]", ".2f"),
@@ -146,7 +147,7 @@ class Comparison:
         summary = write_run(result, self.out_dir / scenario.name / layout, scenario.settle_from,
                             plots=False)
         self.summaries.setdefault(scenario.name, {})[layout] = summary
-        if summary["status"] in ("interrupted", "timeout"):
+        if summary["status"] in (RunStatus.INTERRUPTED, RunStatus.TIMEOUT):
             self.stopped = (summary["status"], f"{scenario.name} {layout}: {summary['message']}")
         elif not result.success:
             self.log(f"{scenario.name} {layout}: failed: {result.message}")
@@ -228,7 +229,7 @@ class Comparison:
         storage.write_json(self.out_dir / "verdicts.json", verdicts)
         report_path = self.out_dir / "report.md"
         storage.write_text(report_path, report(verdicts, vehicle, settings, notes))
-        status = self.stopped[0] if self.stopped else "finished"
+        status = self.stopped[0] if self.stopped else RunStatus.FINISHED
         return {"summaries": self.summaries, "verdicts": verdicts, "report": report_path,
                 "notes": notes, "status": status}
 

@@ -17,15 +17,8 @@ from ..engine.guard import RunGuard, StopRequested
 from ..records.temp_folders import clean_dead
 from ..records.outdir import OutputError, OutputFolder
 from ..report.output import empty_result, write_run
+from ..engine.status import EXIT_CODES, RunStatus, worst
 
-EXIT_CODES = {"finished": 0, "failed": 1, "timeout": 2, "interrupted": 130}
-"""Exit code of ``pneumaroll run`` / ``compare`` by the status of the run (the worst one)."""
-
-
-def worst(statuses):
-    """The status whose exit code is the most severe (interrupted > timeout > failed)."""
-    order = ("finished", "failed", "timeout", "interrupted")
-    return max(statuses, key=order.index, default="finished")
 
 
 def write_failure(folder, exc):
@@ -110,7 +103,7 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
         with RunGuard(time_limit, on_abandon) as guard:
             result = run_guarded(guard, lambda: runner(scenario, guard=guard, **run_kwargs))
         summary = save(result)
-    if summary["status"] != "finished":
+    if summary["status"] != RunStatus.FINISHED:
         for line in outcome_lines(prog, summary, folder.target):
             say(line)
     return EXIT_CODES[summary["status"]], summary
@@ -164,6 +157,6 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
                 _park()
         outcome = finish(outcome)
     statuses = [v["status"] for d in outcome["summaries"].values() for v in d.values()]
-    if outcome["status"] != "finished":
+    if outcome["status"] != RunStatus.FINISHED:
         say(f"pneumaroll compare: {comparison.stopped[1]}")
     return EXIT_CODES[worst(statuses + [outcome["status"]])], outcome

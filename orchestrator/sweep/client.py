@@ -21,6 +21,7 @@ import uuid
 from pathlib import Path
 
 from ..engine.registry import ALGORITHMS
+from ..engine.status import RunStatus
 from . import store
 from .spec import SweepError, key_figure_names
 from .worker import FMUFiles, read_fmus, run_case
@@ -324,11 +325,11 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
             if future.status == "finished":
                 outcome = future.result()
             elif future.cancelled() or future.key in watchdog.expired:
-                outcome = {"status": "timeout", "message": "exceeded the time limit inside one "
+                outcome = {"status": RunStatus.TIMEOUT.value, "message": "exceeded the time limit inside one "
                            "FMU step; the worker was restarted"}
             else:  # e.g. KilledWorker after repeated worker deaths on this case
                 exc = future.exception()
-                outcome = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0]}
+                outcome = {"status": RunStatus.ERROR.value, "message": f"{type(exc).__name__}: {exc}".splitlines()[0]}
             future.release()
             store.write_case(out_dir, case, outcome, spec.scenario.settle_from, invocation, _now())
             counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1

@@ -18,6 +18,8 @@ import numpy as np
 from ..report import figure_style as style
 from ..records import storage
 from ..report.figure_style import FigureOptions
+from ..engine.registry import ALGORITHMS
+from ..engine.status import RunStatus
 from pneumaroll.units import IN2, IN3, INCH, LBF, PSI
 
 FIGURE_LABELS = {"peak_roll_deg": ("peak roll angle", "deg"),
@@ -121,7 +123,7 @@ def settings_text(spec):
     layouts = " and ".join(style.layout_style(s)["label"] for s in spec.layouts)
     parts = [f"{Path(spec.source).name}", layouts,
              style.ALGORITHMS.get(spec.algorithm, spec.algorithm)]
-    if spec.algorithm != "monolithic":
+    if ALGORITHMS[spec.algorithm].coupled:
         parts.append(f"H = {spec.step * 1e3:g} ms")
     fixed = dict(spec.scenario.parameters)  # the scenario's own settings, then the spec's
     fixed.update(spec.raw.get("fixed", {}) if isinstance(spec.raw, dict) else {})
@@ -144,7 +146,7 @@ def sweep_figures(df, swept, figures, out_dir, title="", options=None, settings=
     from matplotlib.figure import Figure
 
     options = options or FigureOptions()
-    done = df[df["status"] == "finished"]
+    done = df[df["status"] == RunStatus.FINISHED]
     paths = []
     if done.empty or not swept:
         return paths

@@ -363,7 +363,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         if not tolerance > 0:
             raise _err(f"{where}: tolerance", "must be > 0")
         master_options["tolerance"] = tolerance
-    if algorithm == "monolithic":
+    if not ALGORITHMS[algorithm].coupled:
         for key in ("step", "extrapolation"):
             if key in doc:
                 raise _err(f"{where}: {key}", "does not apply to algorithm 'monolithic'; leave it out")

@@ -24,6 +24,7 @@ import numpy as np
 from ..records import storage
 from ..inputs.layout_names import with_alias
 from ..report.output import summarise
+from ..engine.status import RunStatus
 
 ROW_FIRST = ("case_id", "layout", "suspension")
 """The first columns of the summary table (``suspension``: the deprecated alias of ``layout``)."""
@@ -56,7 +57,7 @@ def read_case(out_dir, case_id):
 def is_done(summary, fmu_checksums):
     """A recorded case counts as done if it finished with the same FMUs (a rebuilt FMU makes
     earlier results stale)."""
-    if not summary or summary.get("status") != "finished" or "case" not in summary:
+    if not summary or summary.get("status") != RunStatus.FINISHED or "case" not in summary:
         return False
     used = {k: v.get("sha256") for k, v in summary.get("fmus", {}).items()}
     return not fmu_checksums or not used or used == fmu_checksums

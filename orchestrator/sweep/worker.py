@@ -25,9 +25,10 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..engine.coupling import CoupledFMUs
 from ..engine.fmu import FMUError, extract_once, file_checksum
-from ..engine.registry import uses_fmus
+from ..engine.registry import ALGORITHMS, uses_fmus
 from ..engine.masters import MasterError
 from ..records.storage import atomic_path
+from ..engine.status import RunStatus
 
 log = logging.getLogger("pneumaroll.sweep.worker")
 
@@ -174,23 +175,25 @@ def run_case(case, scenario, settings, fmus):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.layout,
                          algorithm=settings["algorithm"],
-                         step=settings["step"] if settings["algorithm"] != "monolithic"
+                         step=settings["step"] if ALGORITHMS[settings["algorithm"]].coupled
                          and scenario.co_simulated else None,
                          stop_time=settings["stop_time"], overrides=case.overrides(),
-                         extrapolation=(None if settings["algorithm"] == "monolithic"
-                                        else settings["extrapolation"]),
+                         extrapolation=(settings["extrapolation"]
+                                        if ALGORITHMS[settings["algorithm"]].coupled else None),
                          progress=progress, system=system,
                          master_options=settings.get("master_options"))
             if system is not None:
                 checkin(fmus["truck"], fmus["pneumatics"], system)
                 system = None
         out["result"] = result
-        out["status"] = "finished" if result.success else ("timeout" if limit_hit else "failed")
+        # the plain word: the outcome travels between processes and into the case table
+        out["status"] = (RunStatus.FINISHED if result.success
+                         else RunStatus.TIMEOUT if limit_hit else RunStatus.FAILED).value
         out["message"] = result.message
     except Exception as exc:  # noqa: BLE001 - a case's failure is data, not a sweep failure
         if system is not None:
             system.free()
-        out["status"] = "error"
+        out["status"] = RunStatus.ERROR.value
         out["message"] = (f"{type(exc).__name__}: {exc}".splitlines() or [type(exc).__name__])[0]
     out["wall_time_s"] = time.perf_counter() - start
     return out
