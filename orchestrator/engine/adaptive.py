@@ -35,7 +35,6 @@ import math
 from .extrapolation import force_step_mean_nonuniform
 from .fmu import FMUError
 from .masters import CoSimulationMaster, MasterError
-from .status import RunStatus
 
 STROKE_SCALE = 0.1
 """Scale of the compression defect [m] (the order of the airsprings' stroke)."""
@@ -149,64 +148,49 @@ class ErrorControlledMaster(CoSimulationMaster):
         super().initialise()
         self._times = (0.0,)
         self.F_scale = max(max(abs(f) for f in self.F_now), 1.0)
+        self.err_prev = 1.0
+        self.level = self.levels // 2
 
-    def run(self):
-        """Run to the stop time with controlled steps; failures are returned as data."""
-        n_out = self.n_steps // self.decimation  # output intervals (n_steps counts H_max steps)
-        rows = self._new_rows(n_out + 1)
-        n_rows = 0
-        residual = 0.0
-        err_prev = 1.0
-        level = self.levels // 2
+    def grid(self):
+        """Time is counted in ticks of ``H_max / 2**levels``; a step is a power-of-two number
+        of ticks on its own level's grid."""
+        return (self.tick, self.n_steps * self.ticks_per_max,
+                self.decimation * self.ticks_per_max)
+
+    def step(self, position, t):
+        """Attempt steps from ``t`` until one is accepted (each rejected one rolled back, the
+        step halved at least); returns the accepted step in ticks."""
         ticks_per_output = self.decimation * self.ticks_per_max
-        end = self.n_steps * self.ticks_per_max
-        position = 0
-        F_held = None
-        self.status = RunStatus.RUNNING
-        t = 0.0
-        try:
-            self.initialise()
-            self._record(rows, n_rows, 0.0, None, 0.0)
-            n_rows += 1
-            while position < end:
-                t = position * self.tick
-                size = self.ticks_per_max >> level
-                self.recording = (position + size) % ticks_per_output == 0
-                self._save()
-                err, F_held, x_before, F_before = self.attempt(t, size * self.tick)
-                if err > 1.0 and level < self.levels:
-                    self.rejected += 1
-                    self._restore(t)
-                    proposal = size * self.tick * max(self.SHRINK_MIN, self.SAFETY * err ** -0.5)
-                    level = max(level + 1, self._level_for(proposal, position, level))
-                    continue
-                self.forced += err > 1.0
-                self.accepted += 1
-                residual += abs(self._energy_defect(x_before, F_before, F_held))
-                position += size
-                if position % ticks_per_output == 0:
-                    self._record(rows, n_rows, position * self.tick, F_held, residual)
-                    n_rows += 1
-                e = max(err, 1e-10)
-                factor = self.SAFETY * e ** -(self.K_I + self.K_P) * err_prev ** self.K_P
-                factor = min(self.GROW_MAX, max(self.SHRINK_MIN, factor))
-                err_prev = e
-                level = self._level_for(size * self.tick * factor, position, level)
-            t = position * self.tick
-            self.status = RunStatus.FINISHED
-            self.message = "reached the stop time"
-        except FMUError as exc:
-            self.status = RunStatus.FAILED
-            self.message = str(exc)
-        except MasterError as exc:  # an interrupt or time limit carries its own status
-            self.status = getattr(exc, "status", RunStatus.FAILED)
-            self.message = str(exc)
-        finally:
-            self._free_states()
-            self.H = self.H_max
-        return self._result(rows, self.n_rows, t, residual, tolerance=self.tolerance,
-                            communication_steps=self.accepted, rejected_steps=self.rejected,
-                            forced_steps=self.forced, smallest_step=self.tick)
+        while True:
+            size = self.ticks_per_max >> self.level
+            self.recording = (position + size) % ticks_per_output == 0
+            self._save()
+            err, F_held, x_before, F_before = self.attempt(t, size * self.tick)
+            if err > 1.0 and self.level < self.levels:
+                self.rejected += 1
+                self._restore(t)
+                proposal = size * self.tick * max(self.SHRINK_MIN, self.SAFETY * err ** -0.5)
+                self.level = max(self.level + 1, self._level_for(proposal, position, self.level))
+                continue
+            self.forced += err > 1.0
+            self.accepted += 1
+            self.residual += abs(self._energy_defect(x_before, F_before, F_held))
+            self.F_held = F_held
+            e = max(err, 1e-10)
+            factor = self.SAFETY * e ** -(self.K_I + self.K_P) * self.err_prev ** self.K_P
+            factor = min(self.GROW_MAX, max(self.SHRINK_MIN, factor))
+            self.err_prev = e
+            self.level = self._level_for(size * self.tick * factor, position + size, self.level)
+            return size
+
+    def close(self):
+        self._free_states()
+        self.H = self.H_max
+
+    def run_metadata(self):
+        return {"tolerance": self.tolerance, "communication_steps": self.accepted,
+                "rejected_steps": self.rejected, "forced_steps": self.forced,
+                "smallest_step": self.tick}
 
     def _free_states(self):
         states = self._states
@@ -215,7 +199,7 @@ class ErrorControlledMaster(CoSimulationMaster):
         self._states = None
         for inst, state in zip((self.system.truck, self.system.pneumatics), states):
             # After fmi2Fatal only fmi2FreeInstance is allowed (the instance's owner calls it).
-            if state is not None and not inst._fatal:
+            if state is not None and not inst.fatal:
                 try:
                     inst.free_state(state)
                 except FMUError:

@@ -203,6 +203,25 @@ class RealPort:
         self.buffer = (fmi2Real * self.n)()
 
 
+class RawFunctions:
+    """The FMI functions of an FMU's shared library as ctypes callables, by name.
+
+    fmpy gives them their ``argtypes`` and ``restype`` on the library's own function objects
+    (``getattr(dll, name)``, which ctypes caches per name) in every version from the lower bound
+    of ``pyproject.toml`` on; its ``_functions`` table, private, exists only from 0.3.26.  So
+    these are the very callables fmpy's wrappers use, reached through its public ``dll``.
+    """
+
+    def __init__(self, dll):
+        self.dll = dll
+
+    def __getitem__(self, name):
+        function = getattr(self.dll, name)
+        if function.argtypes is None:  # fmpy did not declare it: calling it would be unsafe
+            raise KeyError(f"{name}: fmpy did not declare its argument types")
+        return function
+
+
 class FMUInstance:
     """One instantiated FMI 2.0 Co-Simulation FMU.
 
@@ -249,12 +268,17 @@ class FMUInstance:
         self._c = self._slave.component
         # fmpy's wrappers raise a bare status exception; call the ctypes functions directly
         # (same argtypes) and turn statuses into FMUError with the FMU's own reason.
-        self._raw = self._slave._functions
+        self._raw = RawFunctions(self._slave.dll)
         self._doStep = self._raw["fmi2DoStep"]
         self._setReal = self._raw["fmi2SetReal"]
         self._getReal = self._raw["fmi2GetReal"]
         self._freed = False
         self._fatal = False
+
+    @property
+    def fatal(self):
+        """Whether the FMU reported fmi2Fatal: only fmi2FreeInstance is allowed after it."""
+        return self._fatal
 
     # ------------------------------------------------------------------ logging
     def _on_log(self, env, instance, status, category, message):
@@ -358,7 +382,12 @@ class FMUInstance:
             self._freed = True
             try:
                 if not self._fatal:  # after fmi2Fatal only fmi2FreeInstance is allowed
-                    self._raw["fmi2Terminate"](self._c)
+                    status = self._raw["fmi2Terminate"](self._c)
+                    if status > 1:  # the instance is freed all the same; say why it was odd
+                        reason = self._reason or self.last_message
+                        self.log.warning("%s: fmi2Terminate returned %s%s", self.name,
+                                         STATUS[status] if status < len(STATUS) else status,
+                                         f" ({reason})" if reason else "")
             finally:
                 # pythonfmu 0.7.0 already released its Python objects when it reported the
                 # fatal error and releases them again in fmi2FreeInstance (a double decref that

@@ -180,8 +180,9 @@ class RunGuard:
         result = None
         what = "interrupted" if self.stop_status == RunStatus.INTERRUPTED else "exceeded the time limit"
         message = f"{what} before any sample was recorded"
-        if master is not None and getattr(master, "_rows", None) is not None:
-            t = getattr(master, "t_recorded", 0.0)
+        recorder = getattr(master, "recorder", None)  # the master's observer of its samples
+        if master is not None and recorder is not None:
+            t = recorder.t_recorded
             master.status, master.message = self.stop_status, (
                 self.message(t) + " (inside an FMU step that did not return)")
             message = master.message

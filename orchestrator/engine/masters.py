@@ -6,10 +6,13 @@ They are registered by name, beside the monolithic reference and the component b
 Subclassing contract (:class:`CoSimulationMaster`)
 -------------------------------------------------
 A master owns a :class:`~.coupling.CoupledFMUs` and advances it on the grid ``t_k = k H``.
-The base class initialises both FMUs consistently, records outputs, accounts the energy
-exchanged at each connection and runs a small status machine
-(``"created" -> "running" -> "finished" | "failed"``).  A subclass implements only
-:meth:`CoSimulationMaster.advance`, which must
+The base class initialises both FMUs consistently, runs the one stepping loop of every master
+(:meth:`CoSimulationMaster.run`: it asks :meth:`~CoSimulationMaster.step` for the next step,
+which returns the step it took), has the recorder observe the output instants, accounts the
+energy exchanged at each connection and keeps the status (:class:`~.status.RunStatus`:
+``created -> running -> finished | failed``).  A fixed-step subclass implements only
+:meth:`CoSimulationMaster.advance`; a master that controls its step overrides ``step`` and
+``grid`` instead (:mod:`.adaptive`).  ``advance`` must
 
 1. take the truck's input forces for the step from :meth:`truck_forces` (which applies the
    input extrapolation order),
@@ -32,8 +35,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from pneumaroll.errors import PneumarollError
 from pneumaroll.interface import master_interface
 from pneumaroll.layout import CORNERS
@@ -43,6 +44,7 @@ from pneumaroll.signals import Constant
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
 from .fmu import FMUError
+from .observer import SampleRecorder
 from .status import RunStatus
 
 MASTER_SIGNALS = tuple(master_interface().output_names)
@@ -197,64 +199,82 @@ class CoSimulationMaster:
         """Advance both FMUs over ``[t, t + H]``; see the subclassing contract."""
         raise NotImplementedError
 
+    # ------------------------------------------------------------------ the one loop
+    def grid(self):
+        """``(tick, end, ticks_per_output)``: the time quantum of the loop [s], the stop time
+        and the output interval in ticks.  A fixed-step master's tick is its step ``H``."""
+        return self.H, self.n_steps, self.decimation
+
+    def step(self, position, t):
+        """One communication step from ``t`` (``position`` ticks from the start); returns the
+        step it took, in ticks (as libcosim's ``do_step`` and scipy's ``OdeSolver.step`` do).
+        A fixed-step master takes one step ``H`` through :meth:`advance`; a master that
+        controls its step overrides this."""
+        F_held = self.truck_forces()
+        x_before, F_before = self.xv[:4], self.F_now
+        self.recording = (position + 1) % self.decimation == 0
+        self.advance(position, t)
+        self.residual += abs(self._energy_defect(x_before, F_before, F_held))
+        self.F_held = F_held
+        return 1
+
+    def close(self):
+        """Called once the loop has ended, however it ended."""
+
+    def run_metadata(self):
+        """Entries the finished run adds to the result's metadata."""
+        return {}
+
     def run(self):
-        """Run to the stop time; returns a :class:`SimulationResult` (failures as data)."""
-        rows = self._new_rows(self.n_steps // self.decimation + 1)
-        n_rows = 0
-        residual = 0.0
-        F_held = None
+        """Run to the stop time; returns a :class:`SimulationResult` (failures as data).  The
+        one stepping loop of every master: it asks :meth:`step` for the next step and has the
+        recorder (:class:`~.observer.SampleRecorder`) sample the output instants."""
+        tick, end, per_output = self.grid()
+        self.recorder = SampleRecorder(self._names(), end // per_output + 1)
+        self.residual, self.F_held = 0.0, None
         self.status = RunStatus.RUNNING
         t = 0.0
         try:
             self.initialise()
-            for k in range(self.n_steps + 1):
-                t = k * self.H
-                if k % self.decimation == 0:
-                    self._record(rows, n_rows, t, F_held, residual)
-                    n_rows += 1
-                if k == self.n_steps:
-                    break
-                F_held = self.truck_forces()
-                x_before, F_before = self.xv[:4], self.F_now
-                self.recording = (k + 1) % self.decimation == 0
-                self.advance(k, t)
-                residual += abs(self._energy_defect(x_before, F_before, F_held))
+            self._record(t)
+            position = 0
+            while position < end:
+                t = position * tick
+                position += self.step(position, t)
+                if position % per_output == 0:
+                    t = position * tick
+                    self._record(t)
+            t = position * tick
             self.status = RunStatus.FINISHED
             self.message = "reached the stop time"
         except FMUError as exc:
             self.status = RunStatus.FAILED
             self.message = str(exc)
-        except MasterError as exc:
+        except MasterError as exc:  # an interrupt or time limit carries its own status
             self.status = getattr(exc, "status", RunStatus.FAILED)
             self.message = str(exc)
-        # self.n_rows, not the loop's count: a stop raised from the progress callback of the
-        # last recorded row leaves the loop before it counts that row.
-        return self._result(rows, self.n_rows, t, residual)
+        finally:
+            self.close()
+        # the recorder's count, not the loop's: a stop raised from the progress callback of
+        # the last recorded row leaves the loop after that row was stored.
+        return self._result(self.recorder.n_rows, t, self.residual, **self.run_metadata())
 
     # ------------------------------------------------------------------ recording
-    # The rows live on the instance (``_rows``, ``n_rows``, ``t_recorded``, ``residual``) so
-    # that a watchdog thread can save what was recorded should a step never return
-    # (:meth:`partial_result`).
     def _names(self):
         s = self.system
         return (["time"] + [f"truck.{n}" for n in s.truck_out_names]
                 + [f"pneumatics.{n}" for n in s.pneumatic_out_names] + ["input.a_y"]
                 + [f"master.{n}" for n in MASTER_SIGNALS])
 
-    def _new_rows(self, n_rec):
-        self._rows = np.full((n_rec, len(self._names())), np.nan)
-        self.n_rows, self.t_recorded, self.residual = 0, 0.0, 0.0
-        return self._rows
-
-    def _record(self, rows, i, t, F_held, residual):
-        """Row ``i``: the full outputs at ``t`` (read when ``self.recording`` was set), the
+    def _record(self, t):
+        """The sample at ``t``: the full outputs (read when ``self.recording`` was set), the
         power each side sees at each connection and the energy residual so far."""
-        held = F_held if F_held is not None else self.F_now
+        held = self.F_held if self.F_held is not None else self.F_now
         v = self.xv[4:]
-        rows[i] = ([t] + self.y_truck + self.y_pneu + [self._ext[0](t)]
-                   + [f * vi for f, vi in zip(held, v)]
-                   + [f * vi for f, vi in zip(self.F_now, v)] + [residual])
-        self.n_rows, self.t_recorded, self.residual = i + 1, t, residual
+        self.recorder.record(t, [t] + self.y_truck + self.y_pneu + [self._ext[0](t)]
+                             + [f * vi for f, vi in zip(held, v)]
+                             + [f * vi for f, vi in zip(self.F_now, v)] + [self.residual],
+                             self.residual)
         if self.progress is not None:
             self.progress(t)
 
@@ -271,18 +291,16 @@ class CoSimulationMaster:
     def partial_result(self):
         """The samples recorded so far as a :class:`SimulationResult` with the current status
         (callable from another thread while a step hangs: it reads only finished rows)."""
-        return self._result(self._rows, self.n_rows, self.t_recorded, self.residual)
+        r = self.recorder
+        return self._result(r.n_rows, r.t_recorded, r.residual)
 
-    def _result(self, rows, n_rows, t, residual, **metadata):
-        names = self._names()
-        data = np.zeros(n_rows, dtype=[(n, np.float64) for n in names])
-        for j, n in enumerate(names):
-            data[n] = rows[:n_rows, j]
+    def _result(self, n_rows, t, residual, **metadata):
         meta = {"algorithm": self.name, "step": self.H, "extrapolation": self.order,
                 "energy_residual_J": residual, "status": self.status,
                 "failed_at": None if self.status == RunStatus.FINISHED else t}
         meta.update(metadata)
-        return SimulationResult(data, success=self.status == RunStatus.FINISHED, message=self.message,
+        return SimulationResult(self.recorder.table(n_rows),
+                                success=self.status == RunStatus.FINISHED, message=self.message,
                                 metadata=meta)
 
     # The common step-end bookkeeping for subclasses.
