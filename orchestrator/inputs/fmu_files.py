@@ -7,10 +7,18 @@ import os
 from pathlib import Path
 
 from pneumaroll.errors import UserError
+from pneumaroll.fmus.build import FMUS
 from pneumaroll.naming import did_you_mean
 
-FMU_NAMES = {"truck": "TruckMultibody", "oe": "PneumaticSuspensionOE",
-             "balanced": "PneumaticSuspensionBalanced"}
+from .layout_names import LAYOUTS
+
+_MODEL_OF_KIND = {kind: name for name, (kind, _, _) in FMUS.items()}
+FMU_NAMES = {kind: _MODEL_OF_KIND[kind] for kind in ("truck", *LAYOUTS)}
+"""The FMU (model) name of the truck and of each layout's pneumatics, from the build's table
+:data:`pneumaroll.fmus.build.FMUS` (the one place the FMUs are named)."""
+
+LAYOUT_OF_MODEL = {FMU_NAMES[layout]: layout for layout in LAYOUTS}
+"""The layout of each pneumatic FMU pneumaroll builds, by model name."""
 
 
 class RunError(UserError):

@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 
 _OWN = re.compile(r"^pneumaroll-(?P<what>[A-Za-z0-9_]+)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
-# Names without a pid, from versions before the pid was added: removed once they are old.
+# Names without a pid, from versions before the pid was added: removed once they are old.  The
+# FMU names here are those of the folders those versions wrote (history, not today's table).
 _LEGACY = re.compile(r"^(pneumaroll-(TruckMultibody|PneumaticSuspensionOE|PneumaticSuspensionBalanced"
                      r"|bench)-[a-z0-9_]{8}|pneumaroll_build_[a-z0-9_]{8}"
                      r"|pneumaroll_stage_[A-Za-z]+_[a-z0-9_]{8})$")

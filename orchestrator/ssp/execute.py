@@ -16,15 +16,14 @@ from fmpy import read_model_description
 
 from pneumaroll.signals import Constant
 
+from ..inputs.fmu_files import LAYOUT_OF_MODEL
 from ..inputs.scenarios import Scenario
 from . import SspError
 from .export import SCENARIO_SIGNALS
 from .package import coupling_roles, extract_fmu, read_package, scenario_signals
 
-LAYOUT_OF_MODEL = {"PneumaticSuspensionOE": "oe", "PneumaticSuspensionBalanced": "balanced"}
-"""Pneumatic FMUs pneumaroll builds, by model name; another pneumatic FMU counts as
-``balanced`` for the parameter defaults the master derives (the truck's static load F0, when
-the package does not set it)."""
+# A pneumatic FMU pneumaroll did not build counts as ``balanced`` for the parameter defaults
+# the master derives (the truck's static load F0, when the package does not set it).
 
 
 def package_scenario(system, step=None, stop_time=None):
