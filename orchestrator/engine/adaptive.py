@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+from ..inputs.grid import whole_steps
 from .extrapolation import force_step_mean_nonuniform
 from .fmu import FMUError
 from .masters import CoSimulationMaster, MasterError
@@ -76,8 +77,7 @@ class ErrorControlledMaster(CoSimulationMaster):
             raise ValueError(f"tolerance must be positive, got {tolerance!r}")
         if int(levels) != levels or not 0 <= levels <= 12:
             raise ValueError(f"levels must be an integer from 0 to 12, got {levels!r}")
-        ratio = scenario.output_interval / step
-        if step > scenario.output_interval * (1 + 1e-9) or abs(ratio - round(ratio)) > 1e-6:
+        if whole_steps(scenario.output_interval, step) is None:
             raise MasterError(f"the largest step {step:g} s must divide the output interval "
                               f"{scenario.output_interval:g} s")
         self.H_max = self.H

@@ -41,6 +41,7 @@ from pneumaroll.layout import CORNERS
 from pneumaroll.results import SimulationResult
 from pneumaroll.signals import Constant
 
+from ..inputs.grid import whole_steps
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
 from .fmu import FMUError
@@ -115,12 +116,14 @@ class CoSimulationMaster:
         self.H = float(step)
         self.order = extrapolation
         self.stop_time = float(stop_time if stop_time is not None else scenario.stop_time)
-        self.n_steps = int(round(self.stop_time / self.H))
-        if abs(self.n_steps * self.H - self.stop_time) > 1e-9 * self.stop_time:
+        n_steps = whole_steps(self.stop_time, self.H)
+        if n_steps is None:
             raise MasterError(f"stop time {self.stop_time} s is not a multiple of the step {self.H} s")
-        decimation = scenario.output_interval / self.H
-        self.decimation = max(1, int(round(decimation)))
-        if abs(self.decimation - decimation) > 1e-6 and decimation > 1:
+        self.n_steps = n_steps
+        # An output interval shorter than the step records every step.
+        self.decimation = (whole_steps(scenario.output_interval, self.H)
+                           if scenario.output_interval > self.H else 1)
+        if self.decimation is None:
             raise MasterError(f"output interval {scenario.output_interval} s is not a multiple of the step {self.H} s "
                               "(choose a step that divides it, or set --output-interval)")
         self.truck_parameters = dict(truck_parameters or {})

@@ -13,6 +13,7 @@ import math
 from pneumaroll.errors import UserError
 
 _TOLERANCE = 1e-9
+"""The one tolerance of "a step divides an interval" (relative to the number of steps)."""
 MAX_STEPS = 100_000_000
 """More communication steps than this is refused: hours of computing, never what was meant."""
 
@@ -25,6 +26,13 @@ def _whole(ratio):
     """``round(ratio)`` if ``ratio`` is a whole number (to rounding error), else ``None``."""
     n = round(ratio)
     return n if n >= 1 and abs(ratio - n) <= _TOLERANCE * max(1.0, ratio) else None
+
+
+def whole_steps(interval, step):
+    """The number of steps ``step`` in ``interval`` when it is a whole number >= 1 (to
+    rounding error: the grid's one tolerance), else ``None``.  Every check that a step divides
+    an interval (stop time, output interval) is this one."""
+    return _whole(interval / step)
 
 
 def _dividing_steps(stop_time, near):

@@ -44,6 +44,7 @@ from pneumaroll.errors import UserError
 from pneumaroll.naming import did_you_mean
 
 from ..engine.extrapolation import EXTRAPOLATION_ORDERS
+from ..inputs.grid import whole_steps
 
 ERROR_TARGETS = (1e-4, 1e-6)
 """Error levels for which the cheapest configuration is reported."""
@@ -180,8 +181,7 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     if not steps or not configs:
         raise ConvergenceError("a convergence study needs at least one master and one step")
     for H in steps:
-        ratio = sc.output_interval / H
-        if abs(ratio - round(ratio)) > 1e-6 * ratio and H < sc.output_interval:
+        if H <= sc.output_interval and whole_steps(sc.output_interval, H) is None:
             raise ConvergenceError(f"step {H:g} s does not divide the output interval "
                                    f"{sc.output_interval:g} s of {sc.name!r}")
         if H > sc.output_interval:
