@@ -148,3 +148,13 @@ def test_stop_time_inside_the_manoeuvre_gives_no_settling(long_runs):
     assert figures["roll_settling_time_s"] is None
     assert "before the manoeuvre ends at 7.2 s" in why["roll_settling_time_s"]
     assert figures["air_used_kg"] is None and "before the manoeuvre ends at 7.2 s" in why["air_used_kg"]
+
+
+def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
+    """KEY_FIGURES (read by the comparison table, the run's printout, the sweep) and the figures
+    key_figures makes are the same names in the same order: neither can drift alone."""
+    from pneumaroll.orchestrator.report.summary import KEY_FIGURE_NAMES
+
+    t = np.array([0.0, 1.0])
+    made = evaluate(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)}))[0]
+    assert list(made) == list(KEY_FIGURE_NAMES)

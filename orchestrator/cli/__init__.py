@@ -88,9 +88,8 @@ def cmd_scenarios(args):
 
 
 def _print_summary(summary):
-    keys = ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg",
-            "peak_side_to_side_pressure_difference_psi", "peak_front_rear_pressure_difference_psi",
-            "peak_deflection_in", "deflection_settling_time_s", "air_used_kg", "energy_residual_J")
+    from ..report.summary import KEY_FIGURES
+    keys = [f.name for f in KEY_FIGURES if f.printed]
     undetermined = summary.get("undetermined", {})
     for key in keys:
         if key in summary:

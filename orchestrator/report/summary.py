@@ -37,6 +37,8 @@ A figure that is ``None`` has its reason in the second value :func:`evaluate` re
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -44,6 +46,49 @@ from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
 from . import settling
+
+
+
+@dataclass(frozen=True)
+class KeyFigure:
+    """One key figure and how each report shows it."""
+
+    name: str
+    """Its key in ``summary.json`` (SI or paper unit in the suffix)."""
+    table: Optional[str]
+    """Row label of the comparison table (``key_figures.md``); None: not in the table."""
+    fmt: str = ".4g"
+    """Format of its value in the table."""
+    words: Optional[str] = None
+    """Axis words of a sweep figure (None: the name with spaces)."""
+    unit: str = ""
+    """Display unit of the sweep figure's axis."""
+    printed: bool = True
+    """Printed by ``pneumaroll run``."""
+
+
+KEY_FIGURES = (
+    KeyFigure("peak_roll_deg", "peak roll [deg]", ".3f", "peak roll angle", "deg"),
+    KeyFigure("roll_settling_time_s", "roll settling [s]", ".2f",
+              "roll settling time after the manoeuvre", "s"),
+    KeyFigure("peak_pitch_deg", "peak pitch [deg]", ".4f", "peak pitch angle", "deg"),
+    KeyFigure("peak_side_to_side_pressure_difference_psi", "peak side-to-side dp [psi]", ".2f"),
+    KeyFigure("peak_front_rear_pressure_difference_psi", "peak front-rear dp [psi]", ".3f"),
+    KeyFigure("peak_side_to_side_force_difference_lbf", "peak side-to-side force [lbf]", ".0f",
+              printed=False),
+    KeyFigure("peak_deflection_in", "peak deflection [in]", ".3f", "peak suspension deflection",
+              "in"),
+    KeyFigure("deflection_settling_time_s", "deflection settling [s]", ".2f"),
+    KeyFigure("air_used_kg", "air used [kg]", ".4f", "air used from the tank", "kg"),
+    KeyFigure("energy_residual_J", "energy residual [J]", ".3g"),
+    KeyFigure("final_roll_deg", None, words="roll angle at the end of the run", unit="deg",
+              printed=False),
+)
+"""Every key figure, in the order of ``summary.json`` (:func:`key_figures` makes them; a test
+ties the two): the one list the comparison table, the run's printout, the sweep's figures and
+a sweep spec's ``figures`` read."""
+
+KEY_FIGURE_NAMES = tuple(f.name for f in KEY_FIGURES)
 
 SETTLING_BAND = settling.BAND
 AIR_STILL_DRAWN = 1e-3

@@ -15,17 +15,9 @@ from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
 from ..inputs.scenarios import load
 from ..engine.status import RunStatus
+from ..report.summary import KEY_FIGURES
 
-TABLE_FIGURES = [
-    ("peak_roll_deg", "peak roll [deg]", ".3f"), ("roll_settling_time_s", "roll settling [s]", ".2f"),
-    ("peak_pitch_deg", "peak pitch [deg]", ".4f"),
-    ("peak_side_to_side_pressure_difference_psi", "peak side-to-side dp [psi]", ".2f"),
-    ("peak_front_rear_pressure_difference_psi", "peak front-rear dp [psi]", ".3f"),
-    ("peak_side_to_side_force_difference_lbf", "peak side-to-side force [lbf]", ".0f"),
-    ("peak_deflection_in", "peak deflection [in]", ".3f"),
-    ("deflection_settling_time_s", "deflection settling [s]", ".2f"), ("air_used_kg", "air used [kg]", ".4f"),
-    ("energy_residual_J", "energy residual [J]", ".3g"),
-]
+TABLE_FIGURES = [(f.name, f.table, f.fmt) for f in KEY_FIGURES if f.table]
 JUDGED = ("cornering", "s-turn")
 
 

@@ -20,14 +20,10 @@ from ..records import storage
 from ..report.figure_style import FigureOptions
 from ..engine.registry import ALGORITHMS
 from ..engine.status import RunStatus
+from ..report.summary import KEY_FIGURES
 from pneumaroll.units import IN2, IN3, INCH, LBF, PSI
 
-FIGURE_LABELS = {"peak_roll_deg": ("peak roll angle", "deg"),
-                 "roll_settling_time_s": ("roll settling time after the manoeuvre", "s"),
-                 "peak_deflection_in": ("peak suspension deflection", "in"),
-                 "air_used_kg": ("air used from the tank", "kg"),
-                 "final_roll_deg": ("roll angle at the end of the run", "deg"),
-                 "peak_pitch_deg": ("peak pitch angle", "deg")}
+FIGURE_LABELS = {f.name: (f.words, f.unit) for f in KEY_FIGURES if f.words}
 MANY = 12
 PANEL_WIDTH, HEIGHT = 4.4, 4.2
 

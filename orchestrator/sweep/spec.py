@@ -70,13 +70,9 @@ DEFAULT_TIME_LIMIT = 1800.0
 
 
 def key_figure_names():
-    """Every key figure ``summary.json`` has, in its order (taken from the code that makes
-    them, so that the list cannot drift)."""
-    from pneumaroll.results import SimulationResult
-
-    from ..report.summary import key_figures
-    t = np.array([0.0, 1.0])
-    return list(key_figures(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)})))
+    """Every key figure ``summary.json`` has, in its order (:data:`.summary.KEY_FIGURES`)."""
+    from ..report.summary import KEY_FIGURE_NAMES
+    return list(KEY_FIGURE_NAMES)
 
 
 @dataclass
