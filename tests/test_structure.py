@@ -382,3 +382,14 @@ def test_normalize_archive_refuses_a_name_held_twice(tmp_path):
     with pytest.raises(ValueError, match="same name twice"):
         normalize_archive(path)
     assert path.read_bytes() == before and list(tmp_path.iterdir()) == [path]
+
+
+def test_the_truck_inputs_a_scenario_drives_are_those_the_scenario_fmu_plays():
+    """The scenario FMU's outputs (written in the FMU glue, bundled into the FMU) are the truck
+    inputs a scenario drives (from the truck's interface table), in the same order."""
+    from pneumaroll.fmus.scenario_slave import OUTPUTS
+    from pneumaroll.orchestrator.inputs.scenarios import INPUT_UNITS, TRUCK_INPUTS
+    from pneumaroll.orchestrator.ssp.export import SCENARIO_SIGNALS
+
+    assert tuple(OUTPUTS) == TRUCK_INPUTS == tuple(SCENARIO_SIGNALS)
+    assert INPUT_UNITS == {"a_y": "m/s2", **{n: "m" for n in TRUCK_INPUTS[1:]}}

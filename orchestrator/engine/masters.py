@@ -42,6 +42,7 @@ from pneumaroll.results import SimulationResult
 from pneumaroll.signals import Constant
 
 from ..inputs.grid import whole_steps
+from ..inputs.scenarios import TRUCK_INPUTS
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
 from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
 from .fmu import FMUError
@@ -131,8 +132,7 @@ class CoSimulationMaster:
         self.progress = progress
         self.status = RunStatus.CREATED
         self.message = ""
-        self._ext = [scenario.input_signal(n) for n in
-                     ("a_y", "z_r_fl", "z_r_fr", "z_r_ml", "z_r_mr", "z_r_rl", "z_r_rr")]
+        self._ext = [scenario.input_signal(n) for n in TRUCK_INPUTS]  # a_y first (recorded)
         # Constant inputs (a smooth road, usually) are evaluated once, not once per step.
         self._ext_varying = [(i, sig) for i, sig in enumerate(self._ext)
                              if not isinstance(sig, Constant)]

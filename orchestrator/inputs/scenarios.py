@@ -28,8 +28,9 @@ from importlib import resources
 from pathlib import Path
 
 from pneumaroll import signals
+from pneumaroll.interface import truck_interface
+from pneumaroll.layout import CORNERS
 from pneumaroll.naming import did_you_mean
-from pneumaroll.truck import ALL_CORNERS
 
 from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from .quantities import QuantityError, quantity
@@ -37,9 +38,12 @@ from .tomlfile import read_toml
 from pneumaroll.errors import UserError
 
 BUILTIN_DIR = resources.files(__package__) / "builtin_scenarios"  # package data, wherever installed
-TRUCK_INPUTS = ("a_y",) + tuple(f"z_r_{c}" for c in ALL_CORNERS)
-INPUT_UNITS = {"a_y": "m/s2", **{f"z_r_{c}": "m" for c in ALL_CORNERS}}
-"""SI unit of each truck input: lateral acceleration and road heights."""
+_DRIVEN = [v for v in truck_interface().inputs if v.name not in {f"F_{c}" for c in CORNERS}]
+TRUCK_INPUTS = tuple(v.name for v in _DRIVEN)
+"""The truck inputs a scenario drives, in the truck's order: every input of its interface table
+but the airspring forces the pneumatics send (lateral acceleration, road heights)."""
+INPUT_UNITS = {v.name: v.unit for v in _DRIVEN}
+"""SI unit of each truck input a scenario drives (from the same table)."""
 FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration": "s",
                "frequency": "Hz", "periods": "1", "time": "s"}
 """SI unit of the signal fields that are not in the unit of the input itself."""

@@ -18,9 +18,9 @@ from lxml import etree
 from pneumaroll import __version__
 from pneumaroll.signal_data import to_data
 
-from ..engine.coupling import CONNECTIONS, TRUCK_INPUTS
+from ..engine.coupling import CONNECTIONS
 from ..inputs.overrides import resolve
-from ..inputs.scenarios import Scenario, load
+from ..inputs.scenarios import TRUCK_INPUTS as SCENARIO_INPUTS, Scenario, load
 from ..records.storage import atomic_path
 from . import SspError
 from .archive import normalised_zip, zip_bytes
@@ -36,7 +36,7 @@ longer step that pneumaroll's own extrapolating master needs."""
 SCENARIO_FMU = "ScenarioPlayer"
 SCENARIO_FILE = "pneumaroll_scenario.json"  # the scenario FMU's resource (fmus/scenario_slave.py)
 SCENARIO_FORMAT = 1
-SCENARIO_SIGNALS = TRUCK_INPUTS[4:]  # a_y and the six road heights
+SCENARIO_SIGNALS = SCENARIO_INPUTS  # a_y and the six road heights
 OBSERVED = ("roll", "pitch", "heave")
 """Truck outputs declared as (unconnected) connectors: fmpy.ssp records connectors only."""
 
