@@ -158,3 +158,9 @@ def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
     t = np.array([0.0, 1.0])
     made = evaluate(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)}))[0]
     assert list(made) == list(KEY_FIGURE_NAMES)
+
+
+def test_every_conclusion_has_a_check_and_a_statement():
+    from pneumaroll.orchestrator.report.conclusions import CHECKS, STATEMENTS
+
+    assert list(CHECKS) == sorted(STATEMENTS) == [1, 2, 3, 4, 5]

@@ -117,6 +117,16 @@ def conclusion_5(so, sb):
 
 _EVIDENCE = {True: "holds: ", False: "fails: ", None: "undetermined: "}
 
+CHECKS = {
+    1: lambda oe, so, bal, sb: conclusion_1(oe, bal),  # reads the recorded pressures
+    2: lambda oe, so, bal, sb: conclusion_2(so, sb),   # the others read the key figures
+    3: lambda oe, so, bal, sb: conclusion_3(so, sb),
+    4: lambda oe, so, bal, sb: conclusion_4(so, sb),
+    5: lambda oe, so, bal, sb: conclusion_5(so, sb),
+}
+"""The check of each conclusion, called as ``check(oe result, oe summary, balanced result,
+balanced summary)``; its numbers are those of :data:`STATEMENTS`."""
+
 
 def evaluate(runs):
     """Verdicts for the five conclusions.
@@ -133,12 +143,12 @@ def evaluate(runs):
         ``{"number", "statement", "verdict", "scenarios": {name: {"verdict", "evidence"}}}``.
     """
     out = []
-    for number in range(1, 6):
+    for number, check in CHECKS.items():
         per_scenario = {}
         all_checks = []
         for name, pair in runs.items():
             (oe, so), (bal, sb) = pair["oe"], pair["balanced"]
-            checks = conclusion_1(oe, bal) if number == 1 else globals()[f"conclusion_{number}"](so, sb)
+            checks = check(oe, so, bal, sb)
             checks = [(None if ok is None else bool(ok), text) for ok, text in checks]
             per_scenario[name] = {"verdict": _verdict(checks),
                                   "evidence": [_EVIDENCE[ok] + text for ok, text in checks]}
