@@ -311,15 +311,50 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     if unknown:
         key = sorted(unknown)[0]
         raise _err(f"{where}: {key}", f"unknown key{_suggest(key, TOP_KEYS)}")
+    scenario = _spec_scenario(doc, where, base_dir)
+    layouts = _spec_layouts(doc, where)
+    algorithm, step, stop_time, time_limit, extrapolation, master_options = \
+        _spec_settings(doc, where, scenario)
+    figures = tuple(doc.get("figures", DEFAULT_FIGURES))
+    known = key_figure_names()
+    for f in figures:
+        if f not in known:
+            raise _err(f"{where}: figures", f"unknown key figure {f!r}{_suggest(f, known)}")
+    fixed, points = _spec_points(doc, where, scenario)
+    swept = tuple(dict.fromkeys(k for p in points for k in p))
+    settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
+                "extrapolation": extrapolation}
+    settings.update(master_options)  # only when given: the ids of other sweeps stay as they were
+    cases, seen = [], set()
+    for point in points:
+        params = {**fixed, **point}
+        for s in layouts:
+            cid = case_id(s, scenario, settings, params)
+            if cid in seen:
+                continue
+            seen.add(cid)
+            values = _effective(params, s, scenario, swept, where)
+            cases.append(Case(cid, s, params, values))
+    return SweepSpec(source=source, text=text, raw=doc, scenario=scenario,
+                     layouts=tuple(layouts), algorithm=algorithm, step=step,
+                     stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
+                     figures=figures, swept=swept, cases=cases, master_options=master_options)
+
+
+def _spec_scenario(doc, where, base_dir):
+    """The spec's scenario: a built-in name or a file beside the spec."""
     if "scenario" not in doc:
         raise _err(where, "'scenario' is required")
     name = str(doc["scenario"])
     candidate = Path(base_dir) / name
     try:
-        scenario = load(candidate if name.endswith(".toml") and candidate.is_file() else name)
+        return load(candidate if name.endswith(".toml") and candidate.is_file() else name)
     except ScenarioError as exc:
         raise _err(f"{where}: scenario", str(exc)) from None
 
+
+def _spec_layouts(doc, where):
+    """The layouts the spec runs (all by default)."""
     layouts = layouts_entry(doc, lambda message: _err(where, message), list(LAYOUTS))
     key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
     if isinstance(layouts, str):
@@ -329,6 +364,12 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     for s in layouts:
         if s not in LAYOUTS:
             raise _err(f"{where}: {key}", f"unknown layout {s!r}{_suggest(str(s), LAYOUTS)}")
+    return layouts
+
+
+def _spec_settings(doc, where, scenario):
+    """``(algorithm, step, stop_time, time_limit, extrapolation, master_options)`` every case
+    shares, checked against the algorithm's capabilities and the scenario's grid."""
     algorithm = doc.get("algorithm", DEFAULT_ALGORITHM)
     if algorithm not in ALGORITHMS:
         raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
@@ -369,12 +410,12 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             check_step(step, stop_time, "step")
         except GridError as exc:
             raise _err(where, str(exc)) from None
-    figures = tuple(doc.get("figures", DEFAULT_FIGURES))
-    known = key_figure_names()
-    for f in figures:
-        if f not in known:
-            raise _err(f"{where}: figures", f"unknown key figure {f!r}{_suggest(f, known)}")
+    return algorithm, step, stop_time, time_limit, extrapolation, master_options
 
+
+def _spec_points(doc, where, scenario):
+    """``(fixed, points)``: the values every case has (``[fixed]``) and the varied ones of
+    each point: the grid of ``[parameters]``, then ``[[cases]]``, then ``[random]``."""
     fixed = {}
     for dotted, value in doc.get("fixed", {}).items():
         _check_name(dotted, scenario, f"{where}: fixed.{dotted}")
@@ -404,22 +445,4 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         points += _random_cases(doc["random"], scenario, f"{where}: random")
     if not points:
         points = [{}]  # nothing varied: one case per layout
-
-    swept = tuple(dict.fromkeys(k for p in points for k in p))
-    settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
-                "extrapolation": extrapolation}
-    settings.update(master_options)  # only when given: the ids of other sweeps stay as they were
-    cases, seen = [], set()
-    for point in points:
-        params = {**fixed, **point}
-        for s in layouts:
-            cid = case_id(s, scenario, settings, params)
-            if cid in seen:
-                continue
-            seen.add(cid)
-            values = _effective(params, s, scenario, swept, where)
-            cases.append(Case(cid, s, params, values))
-    return SweepSpec(source=source, text=text, raw=doc, scenario=scenario,
-                     layouts=tuple(layouts), algorithm=algorithm, step=step,
-                     stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
-                     figures=figures, swept=swept, cases=cases, master_options=master_options)
+    return fixed, points
