@@ -274,6 +274,8 @@ class FMUInstance:
         self._getReal = self._raw["fmi2GetReal"]
         self._freed = False
         self._fatal = False
+        self._initialised = False  # left initialisation mode: fmi2Terminate is allowed
+        self._errored = False      # a status worse than warning since: it may not be
 
     @property
     def fatal(self):
@@ -296,6 +298,7 @@ class FMUInstance:
     def _check(self, function, status):
         if status > 1:
             self._fatal = self._fatal or status == 4
+            self._errored = True  # discard, error, fatal: terminating may be refused
             reason, self._reason = self._reason or self.last_message, ""
             raise FMUError(self.name, function, STATUS[status] if status < 6 else str(status),
                            self.time, reason)
@@ -350,6 +353,7 @@ class FMUInstance:
 
     def exit_initialization(self):
         self._check("fmi2ExitInitializationMode", self._raw["fmi2ExitInitializationMode"](self._c))
+        self._initialised = True
 
     def do_step(self, t, h):
         self.time = t
@@ -383,7 +387,9 @@ class FMUInstance:
             try:
                 if not self._fatal:  # after fmi2Fatal only fmi2FreeInstance is allowed
                     status = self._raw["fmi2Terminate"](self._c)
-                    if status > 1:  # the instance is freed all the same; say why it was odd
+                    # Called as before in every state; a refusal is news only where FMI allows
+                    # the call (after initialisation, no failed call since); freed all the same.
+                    if status > 1 and self._initialised and not self._errored:
                         reason = self._reason or self.last_message
                         self.log.warning("%s: fmi2Terminate returned %s%s", self.name,
                                          STATUS[status] if status < len(STATUS) else status,
