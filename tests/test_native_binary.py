@@ -323,8 +323,11 @@ def test_c_host_without_python_in_its_environment(fmus, tmp_path):
     args = [str(exe), str(folder / "binaries" / "linux64" / "TruckMultibody.so"),
             (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), repr(a_y)]
     expected = _fmpy_roll(fmus["TruckMultibody"], a_y)
+    # Empty but for the machine's OpenBLAS settings: without OPENBLAS_CORETYPE OpenBLAS picks
+    # another kernel for the CPU, and the roll differs from this process's in the 14th digit.
+    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
     for mode, n in (("main", 1), ("thread", 1), ("two", 2)):
-        proc = subprocess.run(args + [mode], capture_output=True, text=True, timeout=300, env={})
+        proc = subprocess.run(args + [mode], capture_output=True, text=True, timeout=300, env=blas)
         assert proc.returncode == 0, (mode, proc.stdout[-2000:], proc.stderr[-2000:])
         rolls = [float(line.split("=")[1].split()[0]) for line in proc.stdout.splitlines() if "roll(1 s)" in line]
         assert rolls == [expected] * n, (mode, proc.stdout)
