@@ -12,6 +12,7 @@ cache tag, finds none, and compiles from source as before.
 from __future__ import annotations
 
 import importlib.util
+import os
 import py_compile
 import tempfile
 import zipfile
@@ -27,7 +28,7 @@ def add_bytecode(fmu_file):
         sources = {name: archive.read(name) for name in archive.namelist()
                    if name.startswith("resources/") and name.endswith(".py")}
     added = 0
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_pyc_") as tmp, \
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-pyc-{os.getpid()}-") as tmp, \
             zipfile.ZipFile(fmu_file, "a", compression=zipfile.ZIP_DEFLATED) as archive:
         for name, source in sources.items():
             path = Path(tmp, *PurePosixPath(name).parts)

@@ -106,7 +106,7 @@ def compile_all(platforms=tuple(TARGETS)):
     key = (_sources_hash(), tuple(platforms))
     if key in _compiled:
         return _compiled[key]
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_native_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-native-{os.getpid()}-") as tmp:
         jobs = {}
         for platform in platforms:
             output = Path(tmp) / platform / f"fmu{TARGETS[platform][1]}"

@@ -12,6 +12,7 @@ from .output import write_run
 from .run import run
 from .runners import DEFAULT_ALGORITHM
 from .layout_names import LAYOUTS
+from .safe_names import folder_name  # a scenario's name is data, not a path
 from .scenarios import load
 
 TABLE_FIGURES = [
@@ -142,7 +143,7 @@ class Comparison:
         self.current = None  # (scenario, layout) of the run in progress
 
     def record(self, scenario, layout, result):
-        summary = write_run(result, self.out_dir / scenario.name / layout, scenario.settle_from,
+        summary = write_run(result, self.out_dir / folder_name(scenario.name) / layout, scenario.settle_from,
                             plots=False)
         self.summaries.setdefault(scenario.name, {})[layout] = summary
         if summary["status"] in ("interrupted", "timeout"):
@@ -195,7 +196,7 @@ class Comparison:
                     return self.write_report()
             drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
             if self.options and drawn:
-                _figures(scenario, drawn, self.out_dir / scenario.name, self.options)
+                _figures(scenario, drawn, self.out_dir / folder_name(scenario.name), self.options)
             if (scenario.name in JUDGED and set(results) == set(LAYOUTS)
                     and all(r.success for r in results.values())):
                 self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])

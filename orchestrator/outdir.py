@@ -9,6 +9,13 @@ the folder holds that run's files only.  Where an atomic exchange is not availab
 previous run is first renamed to ``.<name>.pneumaroll-previous-<pid>`` and restored by the
 next run should the process die between the two renames.
 
+Only a folder pneumaroll wrote is ever replaced: the marker file ``.pneumaroll-output`` that
+every commit puts in the folder is a manifest of what the run wrote (each file's relative path,
+size and SHA-256, each sub-folder); an existing ``--out`` is replaced when it is empty, or when
+it holds the marker and exactly what the marker lists, unchanged (:func:`foreign_entry`).  A
+file added, edited or linked in by hand, or a folder without a readable manifest, makes the
+run refuse with one line naming the first such entry, before anything is written.
+
 The folder is locked for the whole run with ``flock`` on ``.<name>.pneumaroll-lock`` beside it
 (the lock file holds the holder's pid); a second run into the same folder is refused with a
 :class:`OutputBusyError` naming that process.  The kernel drops the lock when its holder dies,
@@ -19,7 +26,10 @@ from __future__ import annotations
 import ctypes
 import errno
 import fcntl
+import hashlib
+import json
 import os
+import stat
 import shutil
 import uuid
 from pathlib import Path
@@ -29,9 +39,12 @@ from pneumaroll.errors import UserError
 from .leftovers import pid_alive
 
 MARKER = ".pneumaroll-output"
-"""A file in every folder this module commits; a folder that has it may be replaced."""
-
-_KNOWN_OUTPUTS = ("summary.json", "report.md", "result.csv", "result.partial.csv")
+"""The manifest in every folder this module commits: what the run wrote, so that only that is
+ever replaced."""
+MANIFEST_FORMAT = "pneumaroll-output-manifest/1"
+MAX_MANIFEST_BYTES = 16 << 20
+MAX_OUTPUT_ENTRIES = 100_000
+"""A folder with more entries than this is not inspected (nor replaced)."""
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
 
@@ -64,13 +77,96 @@ def _exchange(a, b):
     raise OSError(code, os.strerror(code), str(b))
 
 
-def _is_replaceable(folder):
-    """An empty folder, or one written by pneumaroll (marker, or an older run's summary)."""
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _entries(folder):
+    """``{relative posix path: entry}`` of everything under ``folder`` except the marker, an
+    entry being ``"dir"``, ``["file", size, sha256]`` or ``"other"`` (links, devices...); links
+    are never followed.  None when the folder has more than :data:`MAX_OUTPUT_ENTRIES`."""
+    out = {}
+    def fail(exc):
+        raise exc  # an unreadable sub-folder is not skipped: it might hold anything
+
+    for root, dirs, files in os.walk(folder, followlinks=False, onerror=fail):
+        rel_root = os.path.relpath(root, folder)
+        for name in dirs + files:
+            rel = name if rel_root == "." else f"{rel_root}/{name}".replace(os.sep, "/")
+            if rel == MARKER:
+                continue
+            mode = os.lstat(os.path.join(root, name)).st_mode
+            if stat.S_ISDIR(mode):
+                out[rel] = "dir"
+            elif stat.S_ISREG(mode):
+                out[rel] = ["file", os.lstat(os.path.join(root, name)).st_size, None]
+            else:
+                out[rel] = "other"
+            if len(out) > MAX_OUTPUT_ENTRIES:
+                return None
+    return out
+
+
+def manifest(folder):
+    """The manifest of ``folder``'s present contents (what :meth:`OutputFolder.commit`
+    records)."""
+    entries = _entries(folder) or {}
+    for rel, entry in entries.items():
+        if isinstance(entry, list):
+            entry[2] = _sha256(Path(folder) / rel)
+    return entries
+
+
+def write_manifest(folder, kind):
+    """Write the marker of ``folder``: the manifest of what it holds now."""
+    record = {"format": MANIFEST_FORMAT, "kind": kind, "pid": os.getpid(),
+              "entries": manifest(folder)}
+    (Path(folder) / MARKER).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+
+
+def foreign_entry(folder):
+    """Why ``folder`` may not be replaced, or None: None for an empty folder or one holding
+    exactly what its manifest lists; else a short phrase naming the first entry pneumaroll
+    did not write (or the missing or unreadable manifest)."""
+    folder = Path(folder)
     try:
-        entries = {p.name for p in folder.iterdir()}
-    except OSError:
-        return False
-    return not entries or MARKER in entries or bool(entries & set(_KNOWN_OUTPUTS))
+        present = _entries(folder)
+        has_marker = os.path.lexists(folder / MARKER)
+    except OSError as exc:
+        return f"cannot be inspected ({_reason(exc)})"
+    if present is None:
+        return f"holds more than {MAX_OUTPUT_ENTRIES} entries"
+    if not present and not has_marker:
+        return None
+    marker = folder / MARKER
+    try:
+        if not stat.S_ISREG(os.lstat(marker).st_mode) or os.lstat(marker).st_size > MAX_MANIFEST_BYTES:
+            raise ValueError
+        doc = json.loads(marker.read_bytes())
+        listed = doc["entries"] if doc.get("format") == MANIFEST_FORMAT else None
+        if not isinstance(listed, dict):
+            raise ValueError
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        first = sorted(present)[0] if present else MARKER
+        return (f"holds {first!r} and no pneumaroll manifest (a folder pneumaroll wrote has a "
+                f"{MARKER} listing its files)")
+    for rel in sorted(present):
+        entry, expected = present[rel], listed.get(rel)
+        if isinstance(entry, list) and isinstance(expected, list) and len(expected) == 3:
+            if entry[1] == expected[1]:
+                try:
+                    entry[2] = _sha256(folder / rel)
+                except OSError as exc:
+                    return f"holds {rel!r}, which cannot be read ({_reason(exc)})"
+        if entry != expected:
+            what = "was changed since pneumaroll wrote it" if expected is not None else \
+                "which pneumaroll did not write"
+            return f"holds {rel!r}, {what}"
+    return None
 
 
 class _Held:
@@ -178,9 +274,12 @@ class OutputFolder(_Held):
             target.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise OutputError(f"cannot create output folder {str(target)!r}: {_reason(exc)}") from None
-        if target.is_dir() and not _is_replaceable(target):
-            raise OutputError(f"output folder {str(target)!r} holds files that are not a pneumaroll "
-                              "result; choose a new or empty folder")
+        if target.is_dir():
+            reason = foreign_entry(target)
+            if reason is not None:
+                raise OutputError(f"output folder {str(target)!r} {reason}: not a pneumaroll result "
+                                  "it may replace; move your files or choose a new or empty "
+                                  "--out")
         self.lock.acquire()
         try:
             self._recover()
@@ -213,8 +312,15 @@ class OutputFolder(_Held):
 
     # ------------------------------------------------------------------ the end
     def commit(self):
-        """Put the staged files in place of the target, atomically; the previous run goes."""
+        """Write the manifest, then put the staged files in place of the target, atomically;
+        the previous run goes."""
         staging, target = self.staging, self.target
+        if target.exists():
+            reason = foreign_entry(target)  # files may have been added while the run ran
+            if reason is not None:
+                raise OutputError(f"output folder {str(target)!r} {reason}: not replaced; the "
+                                  "new result is discarded (move your files and run again)")
+        write_manifest(staging, self.kind)
         if not target.exists():
             os.rename(staging, target)
         elif _exchange(staging, target):

@@ -14,6 +14,13 @@ Two conventions on top of pint's units:
   pressure reference explicitly: a gauge unit is accepted only by a gauge parameter (name ending
   in ``_gauge``), an absolute one only by an absolute pressure, so that ``p_atm = "14.7 psig"``
   cannot silently mean two atmospheres.  Plain ``psi``, ``bar``, ``Pa`` are accepted by both.
+
+Every number must be finite and at most :data:`MAX_MAGNITUDE` in size (in SI units): ``nan``,
+``inf`` and ``1e300`` are refused with the target named.  A unit is checked against a small
+grammar before pint sees it (:func:`check_unit_text`): unit names, ``*``, ``.``, ``/``,
+parentheses and integer powers of at most two digits, one power per factor, at most
+:data:`MAX_UNIT_CHARS` characters; pint evaluates its unit strings as arithmetic, and
+``kg**9**9**9`` would otherwise be computed for ever.
 """
 from __future__ import annotations
 
@@ -23,6 +30,12 @@ import re
 
 from pneumaroll.errors import UserError
 
+MAX_MAGNITUDE = 1e12
+"""A value larger than this in SI units is refused as out of range (no model quantity comes
+near: the largest, a stiffness, is about 1e7)."""
+MAX_UNIT_CHARS = 64
+_UNIT_TOKEN = re.compile(r"\s*(?:(?P<name>(?:[^\W\d]|[%°])+)(?P<suffix>\d{1,2})?(?!\d)|(?P<power>\*\*|\^)"
+                         r"\s*(?P<exp>[+-]?\d{1,2})(?!\d)|(?P<op>[*/.])|(?P<paren>[()])|(?P<one>1))")
 _NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
 _GAUGE_UNITS = {"psig": "psi", "barg": "bar", "kpag": "kPa", "pag": "Pa"}
 _ABSOLUTE_UNITS = {"psia": "psi", "bara": "bar", "kpaa": "kPa"}
@@ -140,10 +153,51 @@ def _short(number):
 
 
 def _split(text, what):
+    if len(text) > 200:
+        raise QuantityError(f"{what}: {text[:40]!r}... is not a number with a unit (more than 200 "
+                            "characters)")
     match = _NUMBER.match(text)
     if not match:
         raise QuantityError(f"{what}: {text!r} is not a number with a unit (e.g. '3 in', '-0.15 g')")
-    return float(match.group(1)), match.group(2)
+    return _finite(float(match.group(1)), what, text), match.group(2)
+
+
+def _finite(number, what, shown=None):
+    """``number`` unless it is NaN, infinite or beyond :data:`MAX_MAGNITUDE`."""
+    shown = number if shown is None else shown
+    if not math.isfinite(number):
+        raise QuantityError(f"{what}: {shown!r} is not a finite number")
+    if abs(number) > MAX_MAGNITUDE:
+        raise QuantityError(f"{what}: {shown!r} is out of range (at most {MAX_MAGNITUDE:g} in SI "
+                            "units)")
+    return number
+
+
+def check_unit_text(unit, what):
+    """Refuse a unit string outside the grammar pint is given (see the module docstring)."""
+    bad = QuantityError(f"{what}: {unit!r} is not a unit pneumaroll reads (unit names with "
+                        "'*', '.', '/', parentheses and small integer powers, e.g. 'N.s/m', "
+                        "'in**3', 'm2')")
+    if len(unit) > MAX_UNIT_CHARS:
+        raise bad
+    depth, pos, last = 0, 0, None
+    while pos < len(unit.rstrip()):
+        match = _UNIT_TOKEN.match(unit, pos)
+        if not match:
+            raise bad
+        kind = match.lastgroup if match.lastgroup != "suffix" else "name"
+        if kind == "exp":
+            kind = "power"
+            if last not in ("name", "paren_close", "one"):
+                raise bad  # a power of a power (9**9**9) or of nothing
+        if kind == "paren":
+            depth += 1 if match.group("paren") == "(" else -1
+            if depth < 0 or depth > 3:
+                raise bad
+            kind = "paren_close" if match.group("paren") == ")" else "paren_open"
+        last, pos = kind, match.end()
+    if depth != 0:
+        raise bad
 
 
 def _reference_unit(unit, what, gauge):
@@ -185,12 +239,16 @@ def quantity(value, what="value", unit=None, default=None):
     if isinstance(value, bool):
         raise QuantityError(f"{what}: expected a number, got {value!r}")
     if isinstance(value, (int, float)):
-        return float(value)
+        try:
+            return _finite(float(value), what, value)
+        except OverflowError:  # an integer beyond any float
+            raise QuantityError(f"{what}: {value!r} is out of range") from None
     if not isinstance(value, str):
         raise QuantityError(f"{what}: expected a number, got {value!r}")
     number, given = _split(value, what)
     if not given:
         return number
+    check_unit_text(given, what)
     import pint
     ureg = registry()
     name = what.rsplit(".", 1)[-1]
@@ -218,7 +276,6 @@ def quantity(value, what="value", unit=None, default=None):
             f"{_article(expected)} (e.g. {examples(unit, default)})") from None
     except pint.errors.OffsetUnitCalculusError:
         raise QuantityError(f"{what}: {value!r} cannot be converted to {unit}") from None
-    if not math.isfinite(si):
-        raise QuantityError(f"{what}: {value!r} is not finite")
+    _finite(si, what, value)
     # 15 significant digits: "12.3 L" is 0.0123 m3, not pint's 0.012300000000000004.
     return float(f"{si:.15g}")

@@ -413,8 +413,7 @@ def test_read_only_file_system_is_refused_before_simulating(tmp_path, fmu_dir, t
 def test_full_file_system_keeps_the_earlier_run(tmp_path, fmu_dir, tmpfs, earlier_run):
     point = tmpfs("size=1m")
     out = point / "run"
-    restore(out, earlier_run)
-    (out / ".pneumaroll-output").write_text("run\n")
+    restore(out, earlier_run)  # with its manifest: a folder pneumaroll may replace
     before = folder_state(out)
     filler = point / "filler"
     fd = os.open(filler, os.O_WRONLY | os.O_CREAT)
@@ -638,6 +637,7 @@ def test_a_commit_cut_between_two_renames_is_undone_by_the_next_run(tmp_path, mo
     aside = tmp_path / f".run.pneumaroll-previous-{dead}"
     aside.mkdir()
     (aside / "summary.json").write_text('{"status": "finished"}')
+    outdir.write_manifest(aside, "run")  # as the killed run's commit had left it
     (tmp_path / f".run.pneumaroll-staging-{dead}-abcd1234").mkdir()  # its new run, unfinished
     monkeypatch.setattr(outdir, "_exchange", lambda a, b: False)
     with outdir.OutputFolder(target) as folder:

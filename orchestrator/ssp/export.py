@@ -10,6 +10,7 @@ overrides and FMU sources give the same bytes.
 from __future__ import annotations
 
 import json
+import os
 import tempfile
 from pathlib import Path
 
@@ -203,7 +204,7 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     merged.update(overrides or {})
     _, _, truck_start, pneu_start = resolve(layout, merged)
     fmus = {"truck": fmu_path("truck", fmu_dir), "pneumatics": fmu_path(layout, fmu_dir)}
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-ssp_export-{os.getpid()}-") as tmp:
         fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu")
         data = zip_bytes(package_members(scenario, layout, truck_start, pneu_start, fmus))
     with atomic_path(out) as partial:

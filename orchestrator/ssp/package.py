@@ -16,7 +16,10 @@ OSP step; this reader turns the first problem into one line that names it.
 """
 from __future__ import annotations
 
+import io
 import json
+import math
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,8 +30,10 @@ from pneumaroll.layout import CORNERS
 from pneumaroll.signal_data import SignalDataError, from_data
 
 from ..coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
+from ..safe_names import inside
 from . import SspError
 from .export import SCENARIO_FILE, SCENARIO_FORMAT, SCENARIO_SIGNALS
+from .members import MAX_FMU_BYTES, MAX_XML_BYTES, check_members, copy_member, read_member
 from .profile import NS, OSP_ANNOTATION, OSP_NS, SSD_FILE
 
 _NS = dict(NS, osp=OSP_NS)
@@ -61,11 +66,42 @@ def _schema(name):
     return etree.XMLSchema(file=str(Path(fmpy.ssp.__file__).parent / "schema" / name))
 
 
+MAX_NAME_CHARS = 200
+"""A component name longer than this is refused (it only ever appears in messages)."""
+MAX_SCENARIO_FMU_BYTES = 256 << 20
+"""A scenario FMU (read into memory for its signal data) larger than this is refused."""
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+_PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+
+
+def finite_number(text, where, positive=False, allow_zero=True):
+    """A finite float from an attribute's text; one line naming ``where`` otherwise."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise SspError(f"{where} is {text!r}, not a number") from None
+    if not math.isfinite(value):
+        raise SspError(f"{where} is {text!r}; it must be a finite number")
+    if positive and not (value > 0 or (allow_zero and value == 0)):
+        raise SspError(f"{where} is {text!r}; it must be {'>= 0' if allow_zero else '> 0'}")
+    return value
+
+
+def _component_name(name, what):
+    shown = repr(name[:40] + "...") if name and len(name) > 40 else repr(name)
+    if not name or len(name) > MAX_NAME_CHARS or _CONTROL.search(name):
+        raise SspError(f"{what}: component name {shown} is not usable (empty, control "
+                       f"characters or more than {MAX_NAME_CHARS} characters)")
+    if "/" in name or "\\" in name or name in (".", ".."):
+        # Harmless here (names never become paths), but never what a component is called.
+        raise SspError(f"{what}: component name {shown} looks like a path; a component name "
+                       "is a name (no '/' or '\\')")
+    return name
+
+
 def _parse(archive, member, schema, what, version=None):
     try:
-        root = etree.fromstring(archive.read(member))
-    except KeyError:
-        raise SspError(f"{what}: the archive has no {member!r}") from None
+        root = etree.fromstring(read_member(archive, member, what, MAX_XML_BYTES), _PARSER)
     except etree.XMLSyntaxError as exc:
         raise SspError(f"{what}: {member} is not well-formed XML: {exc}") from None
     if version is not None and not str(root.get("version", "")).startswith(version):
@@ -83,13 +119,13 @@ def _value(element, where):
     """A parameter value of an ``ssv:Parameter``: Real as float, Boolean as bool."""
     real = element.find("ssv:Real", _NS)
     if real is not None:
-        return float(real.get("value"))
+        return finite_number(real.get("value"), f"{where}: parameter {element.get('name')!r}")
     boolean = element.find("ssv:Boolean", _NS)
     if boolean is not None:
         return boolean.get("value") in ("true", "1")
     integer = element.find("ssv:Integer", _NS)
     if integer is not None:
-        return float(integer.get("value"))
+        return finite_number(integer.get("value"), f"{where}: parameter {element.get('name')!r}")
     raise SspError(f"{where}: parameter {element.get('name')!r} is not Real, Integer or Boolean")
 
 
@@ -115,10 +151,13 @@ def _parameter_sets(archive, element, what):
     return values, tuple(names)
 
 
-def _osp_step(root):
+def _osp_step(root, what):
     step = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation"
                      f"[@type='{OSP_ANNOTATION}']//osp:FixedStepAlgorithm", _NS)
-    return float(step.get("baseStepSize")) if step is not None else None
+    if step is None:
+        return None
+    return finite_number(step.get("baseStepSize"), f"{what}: the OSP baseStepSize", positive=True,
+                   allow_zero=False)
 
 
 def read_package(path):
@@ -129,9 +168,12 @@ def read_package(path):
         raise SspError(f"SSP package {str(path)!r} does not exist")
     try:
         archive = zipfile.ZipFile(path)
-    except zipfile.BadZipFile:
-        raise SspError(f"{what} is not an SSP package (not a zip archive)") from None
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError) as exc:
+        raise SspError(f"{what} is not an SSP package (not a readable zip archive: {exc})") from None
+    except OSError as exc:
+        raise SspError(f"cannot read SSP package {str(path)!r}: {exc.strerror or exc}") from None
     with archive:
+        check_members(archive, what)
         root = _parse(archive, SSD_FILE, "SystemStructureDescription.xsd", what, version="1.")
         system = root.find("ssd:System", _NS)
         if system.find("ssd:Elements/ssd:System", _NS) is not None:
@@ -139,7 +181,9 @@ def read_package(path):
                            "the top-level system")
         components = {}
         for c in system.findall("ssd:Elements/ssd:Component", _NS):
-            name, source = c.get("name"), c.get("source")
+            name, source = _component_name(c.get("name"), what), c.get("source")
+            if name in components:
+                raise SspError(f"{what}: two components are named {name!r}")
             kind = c.get("type", "application/x-fmu-sharedlibrary")
             if kind != "application/x-fmu-sharedlibrary":
                 raise SspError(f"{what}: component {name!r} is a {kind}, not an FMU")
@@ -163,10 +207,16 @@ def read_package(path):
                                "(system connectors are not supported)")
             connections.append((start, e.get("startConnector"), end, e.get("endConnector")))
         experiment = root.find("ssd:DefaultExperiment", _NS)
-        start_time = float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0
-        stop = experiment.get("stopTime") if experiment is not None else None
-        return Package(path, root.get("name"), components, connections, start_time,
-                       float(stop) if stop is not None else None, _osp_step(root))
+        start_time, stop = 0.0, None
+        if experiment is not None:
+            start_time = finite_number(experiment.get("startTime", 0.0),
+                                 f"{what}: the default experiment's startTime")
+            if experiment.get("stopTime") is not None:
+                stop = finite_number(experiment.get("stopTime"),
+                               f"{what}: the default experiment's stopTime", positive=True,
+                               allow_zero=False)
+        return Package(path, root.get("name"), components, connections, start_time, stop,
+                       _osp_step(root, what))
 
 
 @dataclass
@@ -227,35 +277,58 @@ def coupling_roles(package):
 def scenario_document(package, component):
     """The scenario data inside a scenario FMU of the package; refuses any other FMU."""
     what = package.path.name
-    with zipfile.ZipFile(package.path) as archive, \
-            zipfile.ZipFile(archive.open(component.source)) as fmu:
-        try:
-            doc = json.loads(fmu.read(f"resources/{SCENARIO_FILE}"))
-        except KeyError:
+    with zipfile.ZipFile(package.path) as archive:
+        data = read_member(archive, component.source, what, MAX_SCENARIO_FMU_BYTES)
+    try:
+        fmu = zipfile.ZipFile(io.BytesIO(data))
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError):
+        raise SspError(f"{what}: component {component.name!r} ({component.source}) is not an "
+                       "FMU (not a zip archive)") from None
+    member = f"resources/{SCENARIO_FILE}"
+    with fmu:
+        inner = f"{what}: {component.source}"
+        check_members(fmu, inner)
+        if member not in fmu.namelist():
             raise SspError(f"{what}: component {component.name!r} feeds the truck's scenario "
                            "inputs but is not a pneumaroll scenario FMU (no "
-                           f"resources/{SCENARIO_FILE}); pneumaroll cannot play it") from None
-        except ValueError as exc:
-            raise SspError(f"{what}: {component.name}'s {SCENARIO_FILE} is not JSON: {exc}") from None
+                           f"resources/{SCENARIO_FILE}); pneumaroll cannot play it")
+        text = read_member(fmu, member, inner, MAX_SCENARIO_FMU_BYTES)
+    try:
+        doc = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise SspError(f"{what}: {component.name}'s {SCENARIO_FILE} is not JSON: "
+                       f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if not isinstance(doc, dict):
+        raise SspError(f"{what}: {component.name}'s {SCENARIO_FILE} is not a JSON object")
     if doc.get("format") != SCENARIO_FORMAT:
         raise SspError(f"{what}: {component.name}'s scenario has format {doc.get('format')!r}, "
                        f"pneumaroll reads {SCENARIO_FORMAT}")
     return doc
 
 
-def extract_fmu(package, component, folder):
-    """Write the component's FMU into ``folder``; returns its path."""
-    target = Path(folder) / f"{component.name}_{Path(component.source).name}"
+_ROLE = re.compile(r"^[a-z]+$")
+
+
+def extract_fmu(package, component, folder, role):
+    """Copy the component's FMU into ``folder`` (a folder the caller made) as ``<role>.fmu``;
+    returns its path.  ``role`` is the project's word for the component (``"truck"``,
+    ``"pneumatics"``): the component's name and source are data and never become a path."""
+    if not _ROLE.match(role):
+        raise ValueError(f"role {role!r} is not a plain word")
+    target = inside(folder, Path(folder) / f"{role}.fmu")
     with zipfile.ZipFile(package.path) as archive:
-        target.write_bytes(archive.read(component.source))
-    return target
+        return copy_member(archive, component.source, target, package.path.name, MAX_FMU_BYTES)
 
 
 def scenario_signals(package, component):
     """``{input: signal}`` of the scenario FMU ``component``."""
     doc = scenario_document(package, component)
+    inputs = doc.get("inputs", {})
+    if not isinstance(inputs, dict):
+        raise SspError(f"{package.path.name}: {component.name}'s scenario 'inputs' is not a "
+                       "table of signals")
     try:
         return doc, {name: from_data(spec, f"{component.name}.{name}")
-                     for name, spec in doc.get("inputs", {}).items()}
+                     for name, spec in inputs.items()}
     except SignalDataError as exc:
         raise SspError(f"{package.path.name}: {exc}") from None

@@ -8,7 +8,7 @@ caller overrides them.
 """
 from __future__ import annotations
 
-import tempfile
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -16,10 +16,11 @@ from fmpy import read_model_description
 
 from pneumaroll.signals import Constant
 
+from ..leftovers import make_temp_dir
 from ..scenarios import Scenario
 from . import SspError
 from .export import SCENARIO_SIGNALS
-from .package import coupling_roles, extract_fmu, read_package, scenario_signals
+from .package import finite_number, coupling_roles, extract_fmu, read_package, scenario_signals
 
 LAYOUT_OF_MODEL = {"PneumaticSuspensionOE": "oe", "PneumaticSuspensionBalanced": "balanced"}
 """Pneumatic FMUs pneumaroll builds, by model name; another pneumatic FMU counts as
@@ -42,17 +43,26 @@ def package_scenario(system, step=None, stop_time=None):
     if package.start_time != 0.0:
         raise SspError(f"{package.path.name}: the default experiment starts at "
                        f"{package.start_time} s; the pneumaroll master starts at 0")
-    step = step or package.step or doc.get("step") or 1e-3
-    stop_time = stop_time or package.stop_time or doc.get("stop_time")
+    what = f"{package.path.name}: the scenario FMU's"
+
+    def number(key, default, allow_zero=False):
+        value = doc.get(key, default)
+        if value is None:
+            return None
+        return finite_number(value, f"{what} {key}", positive=True, allow_zero=allow_zero)
+
+    step = step or package.step or number("step", None) or 1e-3
+    stop_time = stop_time or package.stop_time or number("stop_time", None)
     if not stop_time:
         raise SspError(f"{package.path.name}: no stop time (the default experiment has none); "
                        "give --stop-time")
-    interval = max(float(doc.get("output_interval", 0.01)), step)
-    scenario = Scenario(name=doc.get("name", package.name or package.path.stem),
-                        description=doc.get("description", ""), paper=doc.get("paper", ""),
+    interval = max(number("output_interval", 0.01), step)
+    settle_from = number("settle_from", 0.0, allow_zero=True)
+    scenario = Scenario(name=str(doc.get("name", package.name or package.path.stem)),
+                        description=str(doc.get("description", "")),
+                        paper=str(doc.get("paper", "")),
                         stop_time=float(stop_time), step=float(step), output_interval=interval,
-                        settle_from=float(doc.get("settle_from", 0.0)), inputs=inputs,
-                        source=str(package.path))
+                        settle_from=settle_from, inputs=inputs, source=str(package.path))
     return scenario, truck_values
 
 
@@ -64,9 +74,16 @@ def describe_package(path):
     """``(scenario, layout)`` of the package at ``path`` without running it."""
     system = coupling_roles(read_package(path))
     scenario, _ = package_scenario(system)
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
-        pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
+    tmp = make_temp_dir("ssp")
+    try:
+        pneumatics = extract_fmu(system.package, system.pneumatics, tmp, "pneumatics")
         return scenario, LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
+    except (zipfile.BadZipFile, KeyError, OSError, ValueError) as exc:
+        if isinstance(exc, SspError):
+            raise
+        raise SspError(f"{Path(path).name}: cannot read the pneumatic FMU: {exc}") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def run_package(path, exchange="consistent", algorithm=None, step=None, stop_time=None,
@@ -92,17 +109,23 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
     merged = {f"truck.{k}": v for k, v in truck_values.items()}
     merged.update({f"pneumatics.{k}": v for k, v in system.pneumatics.parameters.items()})
     merged.update(overrides or {})
-    with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_run_") as tmp:
+    # Named pneumaroll-ssp-<pid>-*: removed by a later run should this process be killed.
+    tmp = make_temp_dir("ssp")
+    try:
         try:
-            truck = extract_fmu(system.package, system.truck, tmp)
-            pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
+            truck = extract_fmu(system.package, system.truck, tmp, "truck")
+            pneumatics = extract_fmu(system.package, system.pneumatics, tmp, "pneumatics")
             layout = LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
         except (zipfile.BadZipFile, KeyError, OSError, ValueError) as exc:
+            if isinstance(exc, SspError):
+                raise
             raise SspError(f"{Path(path).name}: cannot read a component FMU: {exc}") from None
         result = run(scenario, layout, algorithm=algorithm, overrides=merged,
                      extrapolation=extrapolation, truck_fmu=truck, pneumatics_fmu=pneumatics,
                      progress=progress, debug_logging=debug_logging, exchange=exchange,
                      **run_options)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     result.metadata["settle_from"] = scenario.settle_from
     result.metadata["package"] = {"file": str(path), "truck": system.truck.name,
                                   "pneumatics": system.pneumatics.name,

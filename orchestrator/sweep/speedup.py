@@ -6,6 +6,7 @@ writing), which is what a user waits for once a cluster is up.
 """
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 
@@ -31,7 +32,7 @@ def time_sweep(spec, n_workers, fmu_dir=None):
     quiet_distributed_logs()
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                       dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client, tempfile.TemporaryDirectory(prefix="pneumaroll-bench-") as out:
+            Client(cluster) as client, tempfile.TemporaryDirectory(prefix=f"pneumaroll-bench-{os.getpid()}-") as out:
         client.wait_for_workers(n_workers)
         t0 = time.perf_counter()
         outcome = run_sweep(spec, out, client=client, fmu_dir=fmu_dir, progress=False, plots=False)

@@ -1,0 +1,289 @@
+"""Untrusted input: SSP packages written by an adversary, and ``--out`` pointed at a user's
+own folder.  Nothing may be written outside the folders pneumaroll made, nothing of the user's
+deleted, and every refusal is one line (docs/reliability.md, docs/ssp.md)."""
+from __future__ import annotations
+
+import os
+import re
+import stat
+import tempfile
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import pneumaroll as P
+from pneumaroll.orchestrator.cli import main
+from pneumaroll.orchestrator.fmu import cleanup_extracted
+from pneumaroll.orchestrator.outdir import MARKER, OutputError, OutputFolder
+from pneumaroll.orchestrator.safe_names import folder_name
+from pneumaroll.orchestrator.ssp import SspError
+from pneumaroll.orchestrator.ssp.members import read_member
+from pneumaroll.orchestrator.ssp.runner import run_package
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+
+
+def files_under(folder):
+    return sorted(str(p.relative_to(folder)) for p in Path(folder).rglob("*"))
+
+
+def folder_state(folder):
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None)
+            for p in sorted(Path(folder).rglob("*"))}
+
+
+def _ssd(truck="chassis", air="air", truck_source="resources/t.fmu",
+         air_source="resources/p.fmu", stop="1.0", step="0.001", extra=""):
+    conns = [("T", f"{q}_{c}", "A", f"{q}_{c}") for q in "xv" for c in P.CORNERS] + \
+            [("A", f"F_{c}", "T", f"F_{c}") for c in P.CORNERS]
+    names = {"T": truck, "A": air}
+
+    def esc(text):
+        # "&#...;" is kept: a character reference survives attribute normalisation.
+        return re.sub(r"&(?!#)", "&amp;", text).replace('"', "&quot;").replace("<", "&lt;")
+
+    conn = "".join(f'<ssd:Connection startElement="{esc(names[a])}" startConnector="{b}" '
+                   f'endElement="{esc(names[c])}" endConnector="{d}"/>' for a, b, c, d in conns)
+
+    def connectors(role):
+        kinds = sorted({(b, "output") for a, b, _, _ in conns if a == role}
+                       | {(d, "input") for _, _, c, d in conns if c == role})
+        return "".join(f'<ssd:Connector name="{n}" kind="{k}"><ssc:Real/></ssd:Connector>'
+                       for n, k in kinds)
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{NS['ssd']}" xmlns:ssc="{NS['ssc']}"
+    xmlns:ssv="{NS['ssv']}" xmlns:osp="{NS['osp']}" version="1.0" name="hostile">
+ <ssd:System name="rig"><ssd:Elements>
+  <ssd:Component name="{esc(truck)}" type="application/x-fmu-sharedlibrary" source="{esc(truck_source)}">
+   <ssd:Connectors>{connectors("T")}</ssd:Connectors></ssd:Component>
+  <ssd:Component name="{esc(air)}" type="application/x-fmu-sharedlibrary" source="{esc(air_source)}">
+   <ssd:Connectors>{connectors("A")}</ssd:Connectors></ssd:Component>{extra}
+ </ssd:Elements><ssd:Connections>{conn}</ssd:Connections></ssd:System>
+ <ssd:DefaultExperiment startTime="0" stopTime="{stop}"><ssd:Annotations>
+  <ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
+   <osp:FixedStepAlgorithm baseStepSize="{step}"/></osp:Algorithm></ssc:Annotation>
+ </ssd:Annotations></ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>"""
+
+
+def _package(fmus, path, ssd=None, members=None, symlink=None, duplicate=None):
+    """A hand-made package; ``members`` ``{name: bytes or FMU name}`` replace the default FMU
+    members; ``symlink`` a member name stored as a link; ``duplicate`` a name stored twice."""
+    members = members if members is not None else {"resources/t.fmu": "TruckMultibody",
+                                                   "resources/p.fmu": "PneumaticSuspensionOE"}
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("SystemStructure.ssd", ssd if ssd is not None else _ssd())
+        for name, data in members.items():
+            if isinstance(data, str):
+                data = Path(fmus[data]).read_bytes()
+            archive.writestr(name, data)
+        if symlink:
+            info = zipfile.ZipInfo(symlink)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            archive.writestr(info, "/etc/passwd")
+        if duplicate:
+            with pytest.warns(UserWarning):
+                archive.writestr(duplicate, b"second")
+    return path
+
+
+@pytest.fixture
+def sandbox(tmp_path, monkeypatch):
+    """A private temporary directory, and a folder 'outside' that must stay empty."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _hostile(fmus, sandbox):
+    outside = sandbox / "outside"
+    truck = Path(fmus["TruckMultibody"]).read_bytes()
+    air = Path(fmus["PneumaticSuspensionOE"]).read_bytes()
+    return {
+        # The case of the report: the component name as a folder, the source's basename after.
+        "absolute": dict(ssd=_ssd(truck=str(outside / "authorized"), truck_source="resources/keys"),
+                         members={"resources/keys": truck, "resources/p.fmu": air}),
+        "absolute-pneumatics": dict(ssd=_ssd(air=str(outside / "air"))),
+        "dotdot": dict(ssd=_ssd(air="../outside/air")),
+        "dotdot-source": dict(ssd=_ssd(air_source="../outside/p.fmu"),
+                              members={"resources/t.fmu": truck, "../outside/p.fmu": air}),
+        "absolute-source": dict(ssd=_ssd(air_source=str(outside / "p.fmu")),
+                                members={"resources/t.fmu": truck, str(outside / "p.fmu"): air}),
+        "control": dict(ssd=_ssd(air="air&#9;pipe")),
+        "control-member": dict(ssd=_ssd(air_source="resources/p\x01.fmu"),
+                               members={"resources/t.fmu": truck, "resources/p\x01.fmu": air}),
+        "long": dict(ssd=_ssd(air="a" * 5000)),
+        "symlink": dict(ssd=_ssd(air_source="resources/link.fmu"),
+                        members={"resources/t.fmu": truck}, symlink="resources/link.fmu"),
+        "duplicate-member": dict(duplicate="resources/p.fmu"),
+        "duplicate-component": dict(ssd=_ssd(truck="same", air="same")),
+        "folder-source": dict(ssd=_ssd(air_source="resources/"),
+                              members={"resources/t.fmu": truck, "resources/": b""}),
+        "not-a-zip": dict(members={"resources/t.fmu": truck, "resources/p.fmu": b"not a zip"}),
+    }
+
+
+HOSTILE = ["absolute", "absolute-pneumatics", "dotdot", "dotdot-source", "absolute-source",
+           "control", "control-member", "long", "symlink", "duplicate-member",
+           "duplicate-component", "folder-source", "not-a-zip"]
+
+
+@pytest.mark.parametrize("case", HOSTILE)
+def test_a_hostile_package_is_refused_in_one_line_and_writes_nothing_outside(
+        fmus, sandbox, capsys, case):
+    path = _package(fmus, sandbox / "hostile.ssp", **_hostile(fmus, sandbox)[case])
+    before = files_under(sandbox)
+    code = main(["run", str(path), "--stop-time", "0.01", "--quiet", "--out",
+                 str(sandbox / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2, err
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert files_under(sandbox / "outside") == []
+    assert files_under(sandbox / "tmp") == []          # the extraction folder is gone
+    assert files_under(sandbox) == before               # nothing else appeared either
+    assert not (sandbox / "out").exists()
+
+
+def test_component_names_never_become_paths(fmus, sandbox):
+    """A name that is a reserved device name, or full of dots, runs: the FMUs are extracted as
+    truck.fmu and pneumatics.fmu inside pneumaroll's own folder, whatever the names are."""
+    from pneumaroll.orchestrator.ssp import package as package_module
+    seen = []
+    real = package_module.copy_member
+
+    def spy(archive, member, target, what, limit):
+        seen.append(Path(target))
+        return real(archive, member, target, what, limit)
+    package_module.copy_member = spy
+    try:
+        path = _package(fmus, sandbox / "odd.ssp", ssd=_ssd(truck="CON", air="..air.."))
+        result = run_package(path, stop_time=0.01)
+    finally:
+        package_module.copy_member = real
+    assert result.success and result.metadata["package"]["truck"] == "CON"
+    assert [p.name for p in seen] == ["truck.fmu", "pneumatics.fmu"]
+    assert all(p.parent.parent == sandbox / "tmp" and p.parent.name.startswith(
+        f"pneumaroll-ssp-{os.getpid()}-") for p in seen)
+    cleanup_extracted()  # the FMUs' own extraction folders live until the process ends
+    assert files_under(sandbox / "tmp") == [] and files_under(sandbox / "outside") == []
+
+
+def test_member_size_is_capped_on_the_bytes_inflated(tmp_path):
+    """The cap holds for the declared size and for the bytes really inflated (a header that
+    lies is caught while reading, not after a huge allocation)."""
+    path = tmp_path / "big.zip"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("big.xml", b"\0" * (2 << 20))
+    with zipfile.ZipFile(path) as archive:
+        with pytest.raises(SspError, match="unpacks to 2097152 bytes, more than the limit of 1048576"):
+            read_member(archive, "big.xml", "big.zip", limit=1 << 20)
+        archive.getinfo("big.xml").file_size = 1000  # a lying header
+        with pytest.raises(SspError, match="big.xml"):
+            read_member(archive, "big.xml", "big.zip", limit=1 << 20)
+
+
+@pytest.mark.parametrize("name, expected", [
+    ("cornering", "cornering"), ("my-run_2.b", "my-run_2.b"),
+    ("../../etc", None), ("/abs/x", None), ("CON", None), ("nul.txt", None), ("", None),
+    ("a" * 300, None), ("a\0b", None), (".hidden", None),
+])
+def test_folder_names_are_one_plain_component(name, expected):
+    got = folder_name(name)
+    if expected is not None:
+        assert got == expected
+    else:
+        assert got != name and "/" not in got and "\0" not in got and len(got) <= 64
+        assert got not in (".", "..") and not got.startswith(".")
+        assert got.split(".")[0].upper() not in {"CON", "NUL"}
+    assert folder_name(name) == got  # stable
+    assert folder_name(name + "x") != got
+
+
+def test_compare_of_a_scenario_named_as_a_path_stays_inside_out(fmus, sandbox):
+    scenario = sandbox / "evil.toml"
+    scenario.write_text('name = "../../outside/pwn"\nkind = "vehicle"\nstop_time = 0.05\n'
+                        'layouts = ["oe"]\n')
+    code = main(["compare", str(scenario), "--quiet", "--no-plots", "--fmu-dir",
+                 str(Path(fmus["TruckMultibody"]).parent), "--out", str(sandbox / "cmp")])
+    assert code in (0, 1)
+    assert files_under(sandbox / "outside") == []
+    assert any(p.endswith("summary.json") for p in files_under(sandbox / "cmp"))
+
+
+# ------------------------------------------------------------------ --out and a user's folder
+def _user_folder(folder):
+    folder.mkdir(parents=True)
+    (folder / "report.md").write_text("# my report\n")
+    (folder / "thesis.tex").write_text("\\documentclass{article}\n")
+    (folder / "data").mkdir()
+    (folder / "data" / "measurements.csv").write_text("t,x\n0,1\n")
+    return folder_state(folder)
+
+
+def test_out_never_replaces_a_users_folder(fmus, tmp_path, capsys):
+    mydocs = tmp_path / "mydocs"
+    before = _user_folder(mydocs)
+    code = main(["run", "static", "--layout", "oe", "--stop-time", "0.05", "--quiet",
+                 "--fmu-dir", str(Path(fmus["TruckMultibody"]).parent), "--out", str(mydocs)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "not a pneumaroll result" in err[0], err
+    assert "'data'" in err[0] or "'report.md'" in err[0]
+    assert folder_state(mydocs) == before
+    assert sorted(os.listdir(tmp_path)) == ["mydocs"]  # no staging or lock left beside it
+
+
+def test_out_replaces_only_what_its_manifest_lists(tmp_path):
+    out = tmp_path / "run"
+    with OutputFolder(out) as folder:
+        (folder.staging / "summary.json").write_text("{}")
+        (folder.staging / "plots").mkdir()
+        (folder.staging / "plots" / "roll.png").write_bytes(b"png")
+        folder.commit()
+    assert sorted(files_under(out)) == [MARKER, "plots", "plots/roll.png", "summary.json"]
+    with OutputFolder(out) as folder:  # unchanged: replaced
+        (folder.staging / "report.md").write_text("new")
+        folder.commit()
+    assert sorted(files_under(out)) == [MARKER, "report.md"]
+    cases = {
+        "added": lambda: (out / "thesis.tex").write_text("mine"),
+        "edited": lambda: (out / "report.md").write_text("my notes on the run"),
+        "folder": lambda: (out / "data").mkdir(),
+        "link": lambda: (out / "link").symlink_to(tmp_path),
+        "legacy marker": lambda: (out / MARKER).write_text("run written by pneumaroll\n"),
+        "no marker": lambda: (out / MARKER).unlink(),
+    }
+    pristine = folder_state(out)
+    for name, change in cases.items():
+        change()
+        state = folder_state(out)
+        with pytest.raises(OutputError, match="not a pneumaroll result") as info:
+            OutputFolder(out).acquire()
+        assert "\n" not in str(info.value), name
+        assert folder_state(out) == state, name
+        for p in sorted(out.rglob("*"), reverse=True):  # back to the run as written
+            if p.is_symlink() or p.is_file():
+                p.unlink()
+            else:
+                p.rmdir()
+        for rel, data in pristine.items():
+            (out / rel).write_bytes(data)
+    assert sorted(os.listdir(tmp_path)) == ["run"]
+
+
+def test_files_added_during_a_run_are_kept(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    with OutputFolder(out) as folder:
+        (folder.staging / "summary.json").write_text("{}")
+        (out / "notes.txt").write_text("written while the run ran")
+        with pytest.raises(OutputError, match="notes.txt"):
+            folder.commit()
+    assert os.listdir(out) == ["notes.txt"]
