@@ -27,13 +27,15 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 from pneumaroll import signals
 from pneumaroll.naming import did_you_mean
 from pneumaroll.truck import ALL_CORNERS
 
 from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
-from .quantities import QuantityError, quantity
-from .tomlfile import read_toml
+from .quantities import MAX_MAGNITUDE, QuantityError, quantity
+from .tomlfile import read_limited, read_toml
 from pneumaroll.errors import UserError
 
 BUILTIN_DIR = resources.files(__package__) / "scenarios"  # package data, wherever installed
@@ -159,6 +161,12 @@ def from_dict(doc, base_dir=Path("."), source=""):
         key = sorted(unknown)[0]
         hint = did_you_mean(key, sorted(_TOP_KEYS))
         raise ScenarioError(f"unknown key {key!r}{hint}")
+    for key in ("inputs", "parameters", "bench"):
+        if not isinstance(doc.get(key, {}), dict):
+            raise ScenarioError(f"{key} must be a table ([{key}]), got {doc[key]!r:.40}")
+    for key in ("name", "kind", "description", "paper"):
+        if key in doc and not isinstance(doc[key], str):
+            raise ScenarioError(f"{key} must be a string, got {doc[key]!r:.40}")
     kind = doc.get("kind", "vehicle")
     if kind not in KINDS:
         raise ScenarioError(f"kind {kind!r} is not one of {KINDS}")
@@ -177,6 +185,10 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError("step must be > 0 and not beyond stop_time")
     if not output_interval > 0:
         raise ScenarioError("output_interval must be > 0")
+    settle_from = quantity(doc.get("settle_from", 0.0), "settle_from", "s")
+    if not 0 <= settle_from < stop_time:
+        raise ScenarioError(f"settle_from must be >= 0 and before stop_time ({stop_time:g} s), "
+                            f"got {settle_from:g} s")
     layouts = layouts_entry(doc, ScenarioError)
     if isinstance(layouts, str):
         layouts = (layouts,)
@@ -188,10 +200,14 @@ def from_dict(doc, base_dir=Path("."), source=""):
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
         stop_time=stop_time, step=step, output_interval=output_interval,
-        settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"), inputs=inputs,
+        settle_from=settle_from, inputs=inputs,
         parameters=dict(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
 
+
+MAX_TABLE_BYTES = 64 << 20
+"""A table file (``type = "table"``, ``file = ...``) larger than this (64 MiB) is refused
+unread."""
 
 _SIGNAL_FIELDS = {
     "constant": (signals.Constant, {"value"}),
@@ -264,18 +280,19 @@ def _signal_problem(kind, v):
 
 def _table(fields, where, base_dir, unit=None):
     if "file" in fields:
-        from fmpy.util import read_csv
+        if not isinstance(fields["file"], str):
+            raise ScenarioError(f"{where}.file must be a file name, got {fields['file']!r:.40}")
         path = (Path(base_dir) / fields["file"]).resolve()
-        try:
-            data = read_csv(str(path))
-        except (OSError, ValueError) as exc:
-            raise ScenarioError(f"{where}: cannot read table {str(path)!r}: {exc}") from None
+        data = _read_table(path, where)
         column = fields.get("column")
-        names = data.dtype.names
+        names = tuple(data)
         if column not in names:
             raise ScenarioError(f"{where}: table {path.name} has no column {column!r} (has {', '.join(names[1:])})")
-        return signals.Table(tuple(data[names[0]]),
-                             tuple(data[column] * quantity(fields.get("scale", 1.0), f"{where}.scale", unit)))
+        time = np.asarray(data[names[0]], dtype=float)
+        value = np.asarray(data[column], dtype=float) * quantity(fields.get("scale", 1.0),
+                                                                f"{where}.scale", unit)
+        _check_table(time, value, where, path.name)
+        return signals.Table(tuple(time), tuple(value))
     if not all(isinstance(fields.get(k, []), list) for k in ("time", "value")):
         raise ScenarioError(f"{where}: a table's 'time' and 'value' are lists of numbers")
     try:
@@ -285,6 +302,36 @@ def _table(fields, where, base_dir, unit=None):
         raise ScenarioError(f"{where}: a table needs {exc.args[0]!r} (or 'file' and 'column')") from None
     if len(time) != len(value) or len(time) < 1:
         raise ScenarioError(f"{where}: a table needs as many 'time' as 'value' entries (at least one)")
-    if any(b < a for a, b in zip(time, time[1:])):
-        raise ScenarioError(f"{where}: table times must not decrease")
+    _check_table(np.asarray(time), np.asarray(value), where)
     return signals.Table(tuple(time), tuple(value))
+
+
+def _read_table(path, where):
+    """``{column name: array}`` of a CSV table (a header of names, then rows of numbers, the
+    first column the time), read up to :data:`MAX_TABLE_BYTES`."""
+    import io
+    raw = read_limited(path, ScenarioError, f"table ({where}.file)", MAX_TABLE_BYTES)
+    try:
+        text = raw.decode("utf-8")
+        header, _, body = text.partition("\n")
+        names = [n.strip().strip('"') for n in header.strip().split(",")]
+        rows = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{where}: cannot read table {str(path)!r}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if len(names) < 2 or rows.shape[0] < 1 or rows.shape[1] != len(names):
+        raise ScenarioError(f"{where}: table {path.name} needs a header of column names (time "
+                            "first, then values) and at least one row of as many numbers")
+    return {name: rows[:, i] for i, name in enumerate(names)}
+
+
+def _check_table(time, value, where, name=None):
+    """Finite times that do not decrease, finite values."""
+    what = f"table {name}" if name else "table"
+    for label, column in (("time", time), ("value", value)):
+        bad = np.flatnonzero(~np.isfinite(column) | (np.abs(column) > MAX_MAGNITUDE))
+        if bad.size:
+            raise ScenarioError(f"{where}: {what} {label} [{bad[0]}] is {float(column[bad[0]])!r}, not a "
+                                "finite number in range")
+    if np.any(np.diff(time) < 0):
+        raise ScenarioError(f"{where}: {what} times must not decrease")

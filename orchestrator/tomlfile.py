@@ -1,19 +1,71 @@
-"""Reading the project's TOML documents (scenarios, sweep specs) with one-line errors."""
+"""Reading the project's TOML documents (scenarios, layouts, sweep specs) with one-line errors.
+
+A document is read up to :data:`MAX_TOML_BYTES` (a larger file, or one that is not a regular
+file such as ``/dev/zero``, is refused before it is read), must be UTF-8, and may nest tables
+and arrays at most :data:`MAX_DEPTH` deep; each refusal is one line naming the file.
+"""
 from __future__ import annotations
 
+import os
+import stat
 import tomllib
 from pathlib import Path
 
+MAX_TOML_BYTES = 8 << 20
+"""A TOML file larger than this (8 MiB) is refused unread."""
+MAX_DEPTH = 32
+"""Tables and arrays nested deeper than this are refused (the documents need four)."""
 
-def read_toml(path, error, what="file"):
-    """``(document, text)`` of a TOML file; an unreadable or malformed file raises ``error``
-    (a ValueError subclass) with one line naming the file (and the line, for syntax errors)."""
+
+def read_limited(path, error, what, limit):
+    """The bytes of the regular file ``path``, refused (``error``, one line) when it is not a
+    regular file or larger than ``limit``; at most ``limit + 1`` bytes are ever read."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with open(path, "rb") as f:
+            info = os.fstat(f.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise error(f"{path}: cannot read {what} (not a regular file)")
+            if info.st_size > limit:
+                raise error(f"{path}: {what} of {info.st_size} bytes, more than the limit of "
+                            f"{limit}")
+            data = f.read(limit + 1)
     except OSError as exc:
-        raise error(f"{path}: cannot read {what} ({exc.strerror})") from None
+        raise error(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    if len(data) > limit:  # grew while we read it
+        raise error(f"{path}: {what} of more than {limit} bytes (the limit)")
+    return data
+
+
+def _depth(doc):
+    """The nesting depth of a parsed document (iterative: a deep document is what it checks)."""
+    deepest, stack = 0, [(doc, 1)]
+    while stack:
+        value, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if depth > MAX_DEPTH:
+            break
+        children = value.values() if isinstance(value, dict) else value
+        stack.extend((v, depth + 1) for v in children if isinstance(v, (dict, list)))
+    return deepest
+
+
+def read_toml(path, error, what="file"):
+    """``(document, text)`` of a TOML file; an unreadable, oversized, non-UTF-8, malformed or
+    too deeply nested file raises ``error`` (a ValueError subclass) with one line naming the
+    file (and the line, for syntax errors)."""
+    path = Path(path)
+    data = read_limited(path, error, what, MAX_TOML_BYTES)
     try:
-        return tomllib.loads(text), text
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
+    try:
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: {exc}") from None
+    except RecursionError:
+        raise error(f"{path}: {what} nests deeper than the limit of {MAX_DEPTH}") from None
+    if _depth(doc) > MAX_DEPTH:
+        raise error(f"{path}: {what} nests deeper than the limit of {MAX_DEPTH}")
+    return doc, text

@@ -287,3 +287,124 @@ def test_files_added_during_a_run_are_kept(tmp_path):
         with pytest.raises(OutputError, match="notes.txt"):
             folder.commit()
     assert os.listdir(out) == ["notes.txt"]
+
+
+# ------------------------------------------------------------------ files a careless user wrote
+SCENARIO_FILES = {
+    "t_on = nan": ('stop_time = 2\n[inputs.a_y]\ntype = "trapezoid"\namplitude = 1\n'
+                   't_on = nan\nt_off = 1\n', "inputs.a_y.t_on"),
+    "amplitude = nan": ('[inputs.a_y]\ntype = "trapezoid"\namplitude = nan\nt_on = 0\nt_off = 1\n',
+                        "inputs.a_y.amplitude"),
+    "time = [0, nan]": ('[inputs.a_y]\ntype = "table"\ntime = [0, nan]\nvalue = [0, 1]\n',
+                        "inputs.a_y.time"),
+    "value = inf": ('[inputs.a_y]\ntype = "table"\ntime = [0, 1]\nvalue = [0, inf]\n',
+                    "inputs.a_y.value"),
+    "frequency = 1e300": ('[inputs.a_y]\ntype = "sine"\namplitude = 1\nfrequency = 1e300\n',
+                          "inputs.a_y.frequency"),
+    "settle_from = nan": ("settle_from = nan\n", "settle_from"),
+    "settle_from = -5": ("settle_from = -5\n", "settle_from"),
+    "settle_from = 1e300": ("settle_from = 1e300\n", "settle_from"),
+    "inputs = 5": ("inputs = 5\n", "inputs"),
+    "parameters = 5": ("parameters = 5\n", "parameters"),
+    "bench = 'x'": ('bench = "x"\n', "bench"),
+    "name = 5": ("name = 5\n", "name"),
+    "a unit that explodes": ('[parameters]\n"truck.m" = "1 kg**9**9**9"\n', "kg**9**9**9"),
+    "a huge integer": ("stop_time = 99999999999999999999\n", "stop_time"),
+    "deep nesting": ("x = " + "[" * 5000 + "]" * 5000 + "\n", "nests deeper"),
+    "not UTF-8": (b'name = "\xff\xfe"\n', "not UTF-8"),
+    "a table file that is a device": ('[inputs.a_y]\ntype = "table"\nfile = "/dev/zero"\n'
+                                      'column = "a_y"\n', "not a regular file"),
+    "a table of nan": ('[inputs.a_y]\ntype = "table"\nfile = "t.csv"\ncolumn = "a_y"\n',
+                       "value [1]"),
+    "a table that is not CSV": ('[inputs.a_y]\ntype = "table"\nfile = "bad.csv"\ncolumn = "a_y"\n',
+                                "cannot read table"),
+}
+
+
+@pytest.mark.parametrize("case", list(SCENARIO_FILES))
+def test_a_bad_scenario_file_is_one_line_naming_the_field(tmp_path, capsys, case):
+    text, named = SCENARIO_FILES[case]
+    path = tmp_path / "s.toml"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    (tmp_path / "t.csv").write_text("time,a_y\n0,0\n1,nan\n")
+    (tmp_path / "bad.csv").write_bytes(b"\x00\x01\xff garbage\n1,2,3\n")
+    code = main(["run", str(path), "--layout", "oe", "--quiet", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert named in err[0] and "Traceback" not in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_oversized_scenario_file_is_refused_unread(tmp_path, capsys):
+    path = tmp_path / "huge.toml"
+    with open(path, "wb") as f:  # sparse: 10 GB on paper, nothing on disk
+        f.truncate(10 << 30)
+    code = main(["run", str(path), "--layout", "oe", "--quiet", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "more than the limit" in err[0], err
+
+
+@pytest.mark.parametrize("option", ["truck.m=1 kg**9**9**9", "truck.m=1 kg**99", "truck.m=nan",
+                                    "truck.m=1e999 kg", "truck.m=1 ((((kg))))"])
+def test_a_set_value_that_would_explode_is_refused(capsys, tmp_path, option):
+    code = main(["run", "static", "--layout", "oe", "--set", option, "--quiet", "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "truck.m" in err[0], err
+
+
+def test_a_parameter_out_of_range_names_parameter_and_unit(capsys, tmp_path):
+    code = main(["run", "static", "--layout", "oe", "--set", "pneumatics.T0=-500 degC",
+                 "--quiet", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "pneumatics.T0" in err and " K" in err
+
+
+@pytest.mark.parametrize("body, named", [
+    ('[parameters]\n"truck.m" = {start = 1e4, stop = 2e4, num = 1000}\n'
+     '"truck.k_f" = {start = 1e5, stop = 2e5, num = 1000}\n'
+     '"truck.c_f" = {start = 1e4, stop = 2e4, num = 1000}\n', "makes 2000000000 cases"),
+    ('[random]\nn = 1000000000\nseed = 1\n[random.parameters]\n"truck.m" = {min = 1e4, max = 2e4}\n',
+     "makes 2000000000 cases"),
+    ('[parameters]\n"truck.m" = {start = 1e4, stop = 2e4, num = 1000000000}\n', "num"),
+    ("random = 5\n", "random"),
+    ("fixed = 5\n", "fixed"),
+])
+def test_a_sweep_of_too_many_cases_is_refused_before_building_them(tmp_path, body, named):
+    from pneumaroll.orchestrator.sweep.spec import SweepError, load_spec
+    path = tmp_path / "spec.toml"
+    path.write_text('scenario = "static"\nstop_time = 0.1\n' + body)
+    with pytest.raises(SweepError, match=named) as info:
+        load_spec(path)
+    assert "\n" not in str(info.value)
+
+
+def test_the_sweep_case_cap_is_an_option(tmp_path, capsys):
+    from pneumaroll.orchestrator.sweep.spec import load_spec
+    path = tmp_path / "spec.toml"
+    path.write_text('scenario = "static"\nstop_time = 0.1\nlayouts = ["oe"]\n[parameters]\n'
+                    '"truck.m" = {start = 1e4, stop = 2e4, num = 30}\n')
+    assert len(load_spec(path, max_cases=30).cases) == 30
+    code = main(["sweep", str(path), "--max-cases", "29", "--out", str(tmp_path / "sw")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--max-cases" in err[0]
+    assert not (tmp_path / "sw").exists()
+
+
+def test_an_unknown_scheduler_is_one_line(tmp_path, capsys):
+    path = tmp_path / "spec.toml"
+    path.write_text('scenario = "static"\nstop_time = 0.1\n')
+    code = main(["sweep", str(path), "--scheduler", "junk://x", "--out", str(tmp_path / "sw")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--scheduler" in err[0]
+
+
+@pytest.mark.parametrize("stop, step, named", [
+    ("NaN", "0.001", "stopTime"), ("-1", "0.001", "stopTime"), ("INF", "0.001", "stopTime"),
+    ("1.0", "fast", "baseStepSize"), ("1.0", "0", "baseStepSize"),
+])
+def test_package_experiment_numbers_are_checked(fmus, sandbox, capsys, stop, step, named):
+    path = _package(fmus, sandbox / "p.ssp", ssd=_ssd(stop=stop, step=step))
+    code = main(["run", str(path), "--quiet", "--out", str(sandbox / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and named in err[0] and "--step" not in err[0], err

@@ -16,17 +16,39 @@ def register(sub):
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
     p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")
+    from .spec import MAX_CASES
+    p.add_argument("--max-cases", type=count, default=MAX_CASES,
+                   help=f"refuse a spec of more cases than this (default {MAX_CASES})")
     add_fmu_dir_option(p)
     add_figure_options(p)
     add_quiet_option(p)
     p.set_defaults(func=cmd_sweep)
 
 
+SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+
+
+def check_scheduler_address(address):
+    """Refuse a ``--scheduler`` that is not ``[scheme://]host:port`` of a scheme dask knows."""
+    from .spec import SweepError
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    host, _, port = rest.rpartition(":")
+    if scheme not in SCHEDULER_SCHEMES or not rest or (
+            scheme != "inproc" and (not host or not port.isdigit())):
+        raise SweepError(f"--scheduler {address!r} is not a Dask scheduler address "
+                         f"([{'|'.join(SCHEDULER_SCHEMES)}://]host:port, e.g. "
+                         "tcp://10.0.0.5:8786)")
+
+
 def cmd_sweep(args):
     from ..argtypes import figure_options
     from .runner import run_sweep
     from .spec import SweepError, load_spec
-    spec = load_spec(args.spec)
+    if args.scheduler:
+        check_scheduler_address(args.scheduler)  # before the spec's cases are validated
+    spec = load_spec(args.spec, max_cases=args.max_cases)
     if args.scheduler and args.workers:
         raise SweepError("--workers applies to the local cluster only; with --scheduler the "
                          "cluster's workers are used")

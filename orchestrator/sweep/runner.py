@@ -77,8 +77,11 @@ def start_client(scheduler=None, workers=None, n_cases=None):
     if scheduler:
         try:
             return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
-            raise SweepError(f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
+        except (OSError, TimeoutError, ValueError) as exc:
+            # ValueError: an address dask cannot parse (unknown scheme, no port).
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise SweepError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
+                             f"{reason}") from None
     n = workers or os.cpu_count() or 1
     if n_cases:
         n = max(1, min(n, n_cases))

@@ -40,6 +40,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -191,7 +192,20 @@ def _value(dotted, value, where):
         raise _err(where, str(exc)) from None
 
 
-def _grid_values(dotted, spec, where):
+MAX_CASES = 100_000
+"""A spec that makes more cases than this is refused before any case is built (``sweep
+--max-cases`` raises the cap); a million cases validate for minutes and run for days."""
+PROGRESS_FROM = 2_000
+"""A spec of at least this many cases shows a progress bar while its cases are validated."""
+
+
+def _too_many(count, where, max_cases):
+    if count > max_cases:
+        raise _err(where, f"makes {count} cases, more than the limit of {max_cases} "
+                   "(give sweep --max-cases to allow more)")
+
+
+def _grid_values(dotted, spec, where, max_cases=MAX_CASES):
     if isinstance(spec, list):
         if not spec:
             raise _err(where, f"{dotted!r} has no values")
@@ -202,24 +216,30 @@ def _grid_values(dotted, spec, where):
             raise _err(where, f"{dotted!r}: a range needs start, stop, num (and optional log)")
         start, stop = _value(dotted, spec["start"], where), _value(dotted, spec["stop"], where)
         num = spec["num"]
-        if not isinstance(num, int) or num < 1:
+        if not isinstance(num, int) or isinstance(num, bool) or num < 1:
             raise _err(where, f"{dotted!r}: num must be a positive integer")
+        _too_many(num, f"{where}: num", max_cases)
         fn = np.geomspace if spec.get("log", False) else np.linspace
         return [float(v) for v in fn(start, stop, num)]
     return [_value(dotted, spec, where)]  # a single value: a one-point axis
 
 
-def _random_cases(doc, scenario, where):
+def _random_cases(doc, scenario, where, max_cases=MAX_CASES):
+    if not isinstance(doc, dict):
+        raise _err(where, "expected a table ([random] with n, seed, parameters)")
     unknown = set(doc) - {"n", "seed", "parameters"}
     if unknown:
         key = sorted(unknown)[0]
         raise _err(f"{where}.{key}", f"unknown key{_suggest(key, ['n', 'seed', 'parameters'])}")
     n, seed = doc.get("n"), doc.get("seed")
-    if not isinstance(n, int) or n < 1:
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise _err(f"{where}.n", "must be a positive integer")
+    _too_many(n, f"{where}.n", max_cases)
     if not isinstance(seed, int):
         raise _err(f"{where}.seed", "an integer seed is required (sweeps must be reproducible)")
     params = doc.get("parameters", {})
+    if not isinstance(params, dict):
+        raise _err(f"{where}.parameters", "expected a table of parameter ranges")
     if not params:
         raise _err(f"{where}.parameters", "nothing to sample")
     rng = np.random.default_rng(seed)
@@ -295,7 +315,7 @@ def _effective(case_params, layout, scenario, swept, where):
     return values
 
 
-def load_spec(path):
+def load_spec(path, max_cases=MAX_CASES):
     """Read and validate a sweep spec file; returns a :class:`SweepSpec` with its cases.
 
     Raises
@@ -305,11 +325,19 @@ def load_spec(path):
     """
     path = Path(path)
     doc, text = read_toml(path, SweepError, "sweep spec")
-    return from_dict(doc, source=str(path), text=text, base_dir=path.parent)
+    return from_dict(doc, source=str(path), text=text, base_dir=path.parent, max_cases=max_cases)
 
 
-def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
-    """Validate a parsed spec (see :func:`load_spec`)."""
+def _table_of(doc, key, where):
+    value = doc.get(key, {})
+    if not isinstance(value, dict):
+        raise _err(f"{where}: {key}", f"expected a table, got {value!r:.40}")
+    return value
+
+
+def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_CASES):
+    """Validate a parsed spec (see :func:`load_spec`); more than ``max_cases`` cases is
+    refused before they are built."""
     where = source
     unknown = set(doc) - set(TOP_KEYS)
     if unknown:
@@ -380,22 +408,27 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             raise _err(f"{where}: figures", f"unknown key figure {f!r}{_suggest(f, known)}")
 
     fixed = {}
-    for dotted, value in doc.get("fixed", {}).items():
+    for dotted, value in _table_of(doc, "fixed", where).items():
         _check_name(dotted, scenario, f"{where}: fixed.{dotted}")
         fixed[dotted] = _value(dotted, value, f"{where}: fixed.{dotted}")
 
     grid = {}
-    for dotted, spec in doc.get("parameters", {}).items():
+    for dotted, spec in _table_of(doc, "parameters", where).items():
         w = f"{where}: parameters.{dotted}"
         _check_name(dotted, scenario, w)
-        grid[dotted] = _grid_values(dotted, spec, w)
+        grid[dotted] = _grid_values(dotted, spec, w, max_cases)
+    explicit = doc.get("cases", [])
+    if not isinstance(explicit, list):
+        raise _err(f"{where}: cases", "expected an array of tables ([[cases]])")
+    random_n = doc["random"].get("n", 0) if isinstance(doc.get("random"), dict) else 0
+    grid_count = math.prod(len(v) for v in grid.values()) if grid else 0
+    count = (grid_count + len(explicit) + (random_n if isinstance(random_n, int) else 0)) \
+        * len(layouts)
+    _too_many(count, where, max_cases)  # before the cases are built
     points = []
     if grid:
         names = list(grid)
         points += [dict(zip(names, combo)) for combo in itertools.product(*grid.values())]
-    explicit = doc.get("cases", [])
-    if not isinstance(explicit, list):
-        raise _err(f"{where}: cases", "expected an array of tables ([[cases]])")
     for i, table in enumerate(explicit):
         if not isinstance(table, dict) or not table:
             raise _err(f"{where}: cases[{i}]", "expected a table of parameter values")
@@ -405,7 +438,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             point[dotted] = _value(dotted, value, f"{where}: cases[{i}].{dotted}")
         points.append(point)
     if "random" in doc:
-        points += _random_cases(doc["random"], scenario, f"{where}: random")
+        points += _random_cases(doc["random"], scenario, f"{where}: random", max_cases)
     if not points:
         points = [{}]  # nothing varied: one case per layout
 
@@ -414,7 +447,9 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
                 "extrapolation": extrapolation}
     settings.update(master_options)  # only when given: the ids of other sweeps stay as they were
     cases, seen = [], set()
-    for point in points:
+    from tqdm import tqdm
+    for point in tqdm(points, desc=f"validating {Path(source).name}", unit="case", leave=False,
+                      disable=True if len(points) * len(layouts) < PROGRESS_FROM else None):
         params = {**fixed, **point}
         for s in layouts:
             cid = case_id(s, scenario, settings, params)

@@ -71,6 +71,9 @@ measures the junction solves' round-off, and the sub-step would shrink to its fl
 class ParameterSet:
     """Base of the parameter sets: validation on construction and a metadata table."""
 
+    PREFIX = ""
+    """The dotted prefix of the set's names in messages (``"truck."``)."""
+
     NOT_PARAMETERS = {}
     """Names of the paper's values that no equation reads, so they are deliberately not
     parameters (an FMU parameter that changes nothing would mislead): name -> why."""
@@ -91,7 +94,10 @@ class ParameterSet:
                 raise ParameterError(f"{f.name} must be finite, got {value!r}")
             ok, rule = _CHECKS[f.metadata["check"]]
             if not ok(value):
-                raise ParameterError(f"{f.name} {rule}, got {value!r}")
+                unit = f.metadata["unit"]
+                shown = f"{value!r} {unit}" if unit and unit != "1" else repr(value)
+                raise ParameterError(f"{self.PREFIX}{f.name} {rule} (in {unit or 'SI'}), got "
+                                     f"{shown}")
             limits = f.metadata.get("limits")
             if limits and not limits[0] <= value <= limits[1]:
                 raise ParameterError(f"{f.name} must lie in {valid_range(f.metadata)} "
@@ -147,6 +153,8 @@ class PneumaticParams(ParameterSet):
     Layout-specific defaults (dead band, hose diameter) come from :meth:`for_layout`.
     All pressures named ``*_gauge`` are gauge; everything else is absolute.
     """
+
+    PREFIX = "pneumatics."
 
     p0_gauge: float = parameter(482633.0, "Pa", "Airspring static pressure at design height (gauge); 70 psi")
     A0: float = parameter(0.048387, "m2", "Airspring effective area at design height; 75 in2 (Table 1's 0.1936 m2 is four springs)")
@@ -232,6 +240,8 @@ class PneumaticParams(ParameterSet):
 @dataclass(frozen=True)
 class TruckParams(ParameterSet):
     """Parameters of the 9-DOF tri-axle tractor model (paper Table 2, docs/model.md 4 and 7)."""
+
+    PREFIX = "truck."
 
     m: float = parameter(126141.885 / constants.G, "kg", "Sprung mass (loaded); 28357.8 lbf weight")
     I_r: float = parameter(17855.7, "kg.m2", "Sprung-mass roll moment of inertia")
