@@ -19,6 +19,7 @@ from pneumaroll.errors import UserError
 
 from .argtypes import (add_figure_options, add_fmu_dir_option, add_quiet_option,
                        add_stop_time_option, figure_options, positive)
+from .deadline import EXIT_SIGTERM, Terminated, handle_sigterm
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -296,6 +297,15 @@ def _interruptible():
 def main(argv=None):
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     _interruptible()
+    previous = handle_sigterm()  # SIGTERM unwinds like Ctrl-C (staging removed), exit 143
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv):
     debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     errors = _user_errors()
     try:
@@ -308,6 +318,9 @@ def main(argv=None):
             raise
         print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, file=sys.stderr)
         return EXIT_USAGE
+    except Terminated:
+        print("pneumaroll: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
     except KeyboardInterrupt:
         print("pneumaroll: interrupted", file=sys.stderr)
         return 130

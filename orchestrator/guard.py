@@ -13,6 +13,10 @@ process.  A watchdog thread therefore gives the master a grace period after the 
 deadline; when it has not stopped by then, the watchdog takes the samples the master recorded,
 hands them to the ``on_abandon`` callback (which writes them, atomically, as a partial result),
 removes the extracted FMUs and ends the process with ``os._exit`` and the callback's exit code.
+
+SIGTERM is treated as SIGINT (status ``interrupted``, message ``terminated (SIGTERM)``,
+:attr:`RunGuard.exit_signal` set so that the caller exits with 143).  The time limit counts
+from the start of the process (:func:`~.deadline.process_start`).
 """
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ import sys
 import threading
 import time
 
+from .deadline import process_start
 from .masters import RunStopped
 
 HANG_GRACE_S = 2.0
@@ -67,17 +72,19 @@ class RunGuard:
         # a run in plain Python (the monolithic reference) that the time limit interrupts
         self._kicked = False
         self._previous = None
+        self._previous_term = None
+        self.exit_signal = None  # signal.SIGINT or signal.SIGTERM once one stopped the run
         self._done = threading.Event()
         self._claim = threading.Lock()
         self._thread = None
 
     # ------------------------------------------------------------------ life cycle
     def __enter__(self):
-        start = time.monotonic()
         if self.time_limit is not None:
-            self.deadline = start + self.time_limit
+            self.deadline = process_start() + self.time_limit
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+            self._previous_term = signal.signal(signal.SIGTERM, self._on_sigint)
         self._thread = threading.Thread(target=self._watch, name="pneumaroll-run-watchdog", daemon=True)
         self._thread.start()
         return self
@@ -86,9 +93,12 @@ class RunGuard:
         self._done.set()
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+            signal.signal(signal.SIGTERM, self._previous_term or signal.SIG_DFL)
+            self._previous = self._previous_term = None
 
     def _on_sigint(self, signum, frame):
+        if self.stop_status is None:
+            self.exit_signal = signum
         self.request("interrupted")
         if self.phase != "fmus":
             raise StopRequested(self.stop_status, self.message(None))
@@ -105,6 +115,8 @@ class RunGuard:
         at = f" at t = {t:.6g} s" if t is not None else ""
         if self.stop_status == "timeout":
             return f"exceeded the time limit of {self.time_limit:g} s{at}"
+        if self.exit_signal == signal.SIGTERM:
+            return f"terminated (SIGTERM){at}"
         return f"interrupted{at}"
 
     def check(self, t):
@@ -177,7 +189,8 @@ class RunGuard:
         from .fmu import cleanup_extracted
         master = self.master
         result = None
-        what = "interrupted" if self.stop_status == "interrupted" else "exceeded the time limit"
+        what = ("exceeded the time limit" if self.stop_status != "interrupted" else
+                "terminated (SIGTERM)" if self.exit_signal == signal.SIGTERM else "interrupted")
         message = f"{what} before any sample was recorded"
         if master is not None and getattr(master, "_rows", None) is not None:
             t = getattr(master, "t_recorded", 0.0)

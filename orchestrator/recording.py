@@ -10,9 +10,13 @@ Exit codes by status: :data:`EXIT_CODES`.
 """
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 
+from . import storage
+from .deadline import EXIT_SIGTERM, interrupt_at
+from .figure_style import options_from
 from .guard import RunGuard, StopRequested
 from .leftovers import clean_dead
 from .outdir import OutputError, OutputFolder
@@ -20,6 +24,37 @@ from .output import empty_result, write_run
 
 EXIT_CODES = {"finished": 0, "failed": 1, "timeout": 2, "interrupted": 130}
 """Exit code of ``pneumaroll run`` / ``compare`` by the status of the run (the worst one)."""
+
+
+def exit_code(status, guard):
+    """The exit code of a run that ended with ``status`` under ``guard`` (SIGTERM: 143)."""
+    if status == "interrupted" and guard is not None and guard.exit_signal == signal.SIGTERM:
+        return EXIT_SIGTERM
+    return EXIT_CODES[status]
+
+
+def _figures_within(guard, result, folder, plots, scenario, summary, say):
+    """Draw a finished run's figures into the staging folder unless the time limit passes
+    first; then the figures not yet drawn are left out, the summary says so, and the exit
+    code is that of a timeout.  Returns the exit code the figures impose, or None."""
+    from .plots import run_figures
+    options = options_from(plots)
+    if not (options and result.success and len(result)):
+        return None
+    deadline = guard.deadline if guard is not None else None
+    with interrupt_at(deadline) as expired:
+        try:
+            run_figures(result, folder, options, scenario)
+            return None
+        except KeyboardInterrupt:
+            if not expired.fired:
+                raise  # a real Ctrl-C or SIGTERM while writing
+    message = (f"exceeded the time limit of {guard.time_limit:g} s while drawing the figures; "
+               "the result is complete, the figures not drawn by then are left out")
+    summary["figures_left_out"] = message
+    storage.write_json(folder / "summary.json", summary)
+    say(f"pneumaroll run: {message}")
+    return EXIT_CODES["timeout"]
 
 
 def worst(statuses):
@@ -85,11 +120,18 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     runner = runner or run
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
+    late = []  # the exit code of figures cut short by the time limit
+
     with OutputFolder(out, "run") as folder:
-        def save(result):
+        def save(result, guard=None):
             try:
-                summary = write_run(result, folder.staging, scenario.settle_from, plots=plots,
+                summary = write_run(result, folder.staging, scenario.settle_from, plots=False,
                                     scenario=scenario)
+                if guard is not None:
+                    code = _figures_within(guard, result, folder.staging, plots, scenario,
+                                           summary, say)
+                    if code is not None:
+                        late.append(code)
                 folder.commit()
             except OSError as exc:
                 raise write_failure(folder, exc) from None
@@ -105,15 +147,16 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
                 folder.release()  # os._exit follows: release the lock and remove its file
             for line in outcome_lines(prog, summary, folder.target):
                 say(line)
-            return EXIT_CODES[summary["status"]]
+            return exit_code(summary["status"], guard)
 
         with RunGuard(time_limit, on_abandon) as guard:
             result = run_guarded(guard, lambda: runner(scenario, guard=guard, **run_kwargs))
-        summary = save(result)
+        summary = save(result, guard)
     if summary["status"] != "finished":
         for line in outcome_lines(prog, summary, folder.target):
             say(line)
-    return EXIT_CODES[summary["status"]], summary
+    code = exit_code(summary["status"], guard)
+    return (late[0] if late and code == 0 else code), summary
 
 
 def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
@@ -151,7 +194,7 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
                 folder.release()
             say(f"pneumaroll compare: {comparison.stopped[1]}")
             say(f"report: {outcome['report']}")
-            return EXIT_CODES[status]
+            return exit_code(status, guard)
 
         with RunGuard(time_limit, on_abandon) as guard:
             comparison.guard = guard
@@ -166,4 +209,4 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
     statuses = [v["status"] for d in outcome["summaries"].values() for v in d.values()]
     if outcome["status"] != "finished":
         say(f"pneumaroll compare: {comparison.stopped[1]}")
-    return EXIT_CODES[worst(statuses + [outcome["status"]])], outcome
+    return exit_code(worst(statuses + [outcome["status"]]), guard), outcome

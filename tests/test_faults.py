@@ -211,16 +211,16 @@ def test_a_second_sweep_into_a_held_folder_is_refused(tmp_path, fmu_dir):
 
 
 # ------------------------------------------------------------------------------ Ctrl-C
-def _interrupt(args, env, after_s, staged_in):
+def _interrupt(args, env, after_s, staged_in, sig=signal.SIGINT):
     """Run the CLI, wait until its output folder is staged (the run has begun; a Ctrl-C during
-    the imports before has nothing to record), then ``after_s`` more, and send SIGINT."""
+    the imports before has nothing to record), then ``after_s`` more, and send ``sig``."""
     proc = subprocess.Popen([*CLI, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
     deadline = time.monotonic() + 120
     while not any("staging" in n for n in os.listdir(staged_in)) and time.monotonic() < deadline:
         time.sleep(0.01)
     time.sleep(after_s)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
     return proc.returncode, err
 
@@ -243,6 +243,24 @@ def test_ctrl_c_during_a_run_is_recorded_as_interrupted(tmp_path, fmu_dir, trial
     assert data["time"][-1] == pytest.approx(t_stop) and np.all(np.diff(data["time"]) > 0)
     assert not (out / "result.csv").exists()
     assert own_temp_folders(tmp_path) == []
+
+
+@pytest.mark.parametrize("hanging", [False, True])
+def test_sigterm_is_handled_like_ctrl_c(tmp_path, fmu_dir, third_party_fmu, hanging):
+    """SIGTERM (a service manager's stop, ``kill``) ends the run with its partial result,
+    status interrupted, exit 143, also inside a step that never returns."""
+    out = tmp_path / "run"
+    extra = (["--pneumatics-fmu", str(third_party_fmu("hanging")), "--set",
+              "pneumatics.hang_at=0.5"] if hanging else ["--stop-time", "600"])
+    code, err = _interrupt(["run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir,
+                            "--out", str(out), "--quiet", *extra], env_with(tmp_path), 1.5,
+                           tmp_path, sig=signal.SIGTERM)
+    assert code == 143, err
+    assert err.startswith("pneumaroll run: terminated (SIGTERM) at t = "), err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and "SIGTERM" in summary["message"]
+    assert (out / "result.partial.csv").exists() and not (out / "result.csv").exists()
+    assert leftovers(tmp_path, "run") == [] and own_temp_folders(tmp_path) == []
 
 
 def test_ctrl_c_inside_a_step_that_never_returns(tmp_path, fmu_dir, third_party_fmu):
@@ -314,10 +332,11 @@ def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, third_party_fmu):
     start = time.monotonic()
     proc = cli("run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
                str(third_party_fmu("hanging")), "--set", "pneumatics.hang_at=0.3",
-               "--time-limit", "2", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
+               "--time-limit", "10", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
+    # The limit counts from the process start: 10 s leave room for start-up on a loaded machine.
     assert proc.returncode == 2, proc.stderr
     assert time.monotonic() - start < 30
-    assert "exceeded the time limit of 2 s at t = 0.3 s" in proc.stderr
+    assert "exceeded the time limit of 10 s at t = 0.3 s" in proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "timeout" and summary["failed_at_s"] == pytest.approx(0.3)
     assert read_csv(str(out / "result.partial.csv"))["time"][-1] == pytest.approx(0.3)
@@ -328,12 +347,12 @@ def test_time_limit_ends_a_slow_run_between_steps(tmp_path, fmu_dir, third_party
     out = tmp_path / "run"
     proc = cli("run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
                str(third_party_fmu("hanging")), "--set", "pneumatics.step_delay=0.002",
-               "--time-limit", "2", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
+               "--time-limit", "10", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "timeout" and "did not return" not in summary["message"]
     t_stop = summary["failed_at_s"]
-    assert 0 < t_stop < 15  # 1000 steps of 2 ms cannot fit into 2 s
+    assert 0 < t_stop < 15  # 15000 steps of 2 ms cannot fit into 10 s
     assert read_csv(str(out / "result.partial.csv"))["time"][-1] == pytest.approx(t_stop)
 
 

@@ -1,0 +1,86 @@
+"""The wall-clock budget of one invocation (``--time-limit``) and SIGTERM.
+
+``--time-limit`` counts from the start of the process, not from the start of the simulation:
+:func:`process_start` is the moment the kernel started this process (``/proc/self/stat``) on
+the monotonic clock, so interpreter start-up, imports, FMU extraction and building count too.
+:func:`interrupt_at` bounds a piece of plain-Python work after the run (drawing figures) by
+the same deadline.
+
+SIGTERM is handled as SIGINT is (a service manager's stop, ``kill``, ``timeout``): during a run
+the guard stops it at the next step with its partial result; elsewhere :func:`terminate`
+raises :class:`Terminated` (a ``KeyboardInterrupt``), and the CLI exits with 143 (128 +
+SIGTERM) after the staging folder has been removed.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+import time
+
+EXIT_SIGTERM = 128 + signal.SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM outside a run: unwinds like Ctrl-C, ends with :data:`EXIT_SIGTERM`."""
+
+
+def terminate(signum, frame):
+    raise Terminated("terminated (SIGTERM)")
+
+
+def handle_sigterm():
+    """Install :func:`terminate` for SIGTERM (main thread only; elsewhere a no-op); returns
+    the previous handler (None when nothing was installed)."""
+    if threading.current_thread() is threading.main_thread():
+        return signal.signal(signal.SIGTERM, terminate)
+    return None
+
+
+def process_start():
+    """When this process started, on ``time.monotonic()``'s clock; now if unknown."""
+    now = time.monotonic()
+    try:
+        with open("/proc/self/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+        ticks = int(fields[19])  # field 22, starttime, counted after the ")" of the name
+        with open("/proc/uptime", "rb") as f:
+            uptime = float(f.read().split()[0])
+        age = uptime - ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return now
+    # CLOCK_MONOTONIC and /proc/uptime (CLOCK_BOOTTIME) differ by suspended time: never count
+    # more than the process can have lived, nor less than nothing.
+    return now - min(max(age, 0.0), 3600.0 * 24 * 365)
+
+
+class _Expired:
+    def __init__(self):
+        self.fired = False
+
+
+@contextlib.contextmanager
+def interrupt_at(deadline):
+    """Raise ``KeyboardInterrupt`` in the main thread at ``deadline`` (monotonic) unless the
+    block ended first; yields an object whose ``fired`` says which it was."""
+    state = _Expired()
+    if deadline is None or threading.current_thread() is not threading.main_thread():
+        yield state
+        return
+    done = threading.Event()
+    main = threading.main_thread().ident
+
+    def watch():
+        if not done.wait(max(0.0, deadline - time.monotonic())):
+            state.fired = True
+            # A real signal, not _thread.interrupt_main: it also wakes a blocking call.
+            signal.pthread_kill(main, signal.SIGINT)
+
+    thread = threading.Thread(target=watch, name="pneumaroll-deadline", daemon=True)
+    thread.start()
+    try:
+        yield state
+    finally:
+        done.set()
+        thread.join()

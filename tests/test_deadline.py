@@ -1,0 +1,58 @@
+"""``--time-limit`` bounds the whole invocation: it counts from the process start and cuts
+the figures drawn after the run (docs/reliability.md)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+from pneumaroll.orchestrator import recording
+from pneumaroll.orchestrator.deadline import interrupt_at, process_start
+from pneumaroll.results import SimulationResult
+
+
+def test_the_clock_starts_with_the_process():
+    code = ("import time; time.sleep(1.0); "
+            "from pneumaroll.orchestrator.deadline import process_start; "
+            "print(time.monotonic() - process_start())")
+    age = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               check=True).stdout)
+    assert age >= 1.0  # the sleep before the import counts
+    assert process_start() <= time.monotonic()
+
+
+def test_interrupt_at_leaves_a_block_that_ends_in_time_alone():
+    with interrupt_at(time.monotonic() + 30) as expired:
+        pass
+    assert not expired.fired
+    assert threading.active_count() == 1 or all(t.name != "pneumaroll-deadline"
+                                                 for t in threading.enumerate())
+
+
+class _Guard:
+    time_limit = 0.5
+
+    def __init__(self):
+        self.deadline = time.monotonic() + 0.3
+
+
+def test_figures_past_the_limit_are_left_out_and_the_exit_is_a_timeout(tmp_path, monkeypatch):
+    from pneumaroll.orchestrator import plots
+    drawn = []
+
+    def slow_figures(result, folder, options, scenario):
+        time.sleep(20)  # cut by the deadline long before
+        drawn.append(True)
+    monkeypatch.setattr(plots, "run_figures", slow_figures)
+    result = SimulationResult.from_columns(np.array([0.0, 1.0]), {"truck.roll": np.zeros(2)})
+    said = []
+    summary = {"status": "finished"}
+    code = recording._figures_within(_Guard(), result, tmp_path, True, None, summary, said.append)
+    assert code == 2 and drawn == []
+    assert "while drawing the figures" in summary["figures_left_out"]
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    assert len(said) == 1
