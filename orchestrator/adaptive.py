@@ -183,6 +183,8 @@ class ErrorControlledMaster(CoSimulationMaster):
                 self.accepted += 1
                 residual += abs(self._energy_defect(x_before, F_before, F_held))
                 position += size
+                for observer in self.observers:
+                    observer.observe(self, position * self.tick)
                 if position % ticks_per_output == 0:
                     self._record(rows, n_rows, position * self.tick, F_held, residual)
                     n_rows += 1

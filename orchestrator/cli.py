@@ -124,9 +124,12 @@ def _record(args, scenario, label, run_kwargs, heading, runner=None):
     finally:
         if bar:
             bar.close()
-    if code == 0:
+    if summary["status"] == "finished":
         print(f"{heading}: results in {args.out}/")
         _print_summary(summary)
+    else:  # a failed run's warnings say what went wrong before it failed: show them too
+        for warning in summary.get("warnings", []):
+            print(f"warning: {warning['message']}", file=sys.stderr)
     return code
 
 

@@ -132,6 +132,7 @@ class CoSimulationMaster:
                              if not isinstance(sig, Constant)]
         self._ext_values = [sig.value if isinstance(sig, Constant) else 0.0 for sig in self._ext]
         self.recording = True  # read the full output vectors at the coming instant
+        self.observers = []  # observer.observe(master, t) after every accepted step
 
     # ------------------------------------------------------------------ helpers
     def external_inputs(self, t):
@@ -218,6 +219,8 @@ class CoSimulationMaster:
                 self.recording = (k + 1) % self.decimation == 0
                 self.advance(k, t)
                 residual += abs(self._energy_defect(x_before, F_before, F_held))
+                for observer in self.observers:
+                    observer.observe(self, t + self.H)
             self.status = "finished"
             self.message = "reached the stop time"
         except FMUError as exc:

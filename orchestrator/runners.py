@@ -31,6 +31,7 @@ from pneumaroll.naming import did_you_mean
 from . import component_benches
 from .adaptive import ErrorControlledMaster
 from .coupling import CoupledFMUs
+from .extremes import StepExtremes
 from .fmu_files import check_parameters, fmu_path
 from .masters import CoSimulationMaster, GaussSeidelMaster, JacobiMaster
 from .scenarios import SCENARIO_KINDS
@@ -131,8 +132,11 @@ class CoSimulationRunner:
                                        exchange=request.exchange, **request.master_options)
             if request.guard is not None:
                 request.guard.watch(master)
+            extremes = StepExtremes()  # the validity checks see every step, not only samples
+            master.observers.append(extremes)
             result = master.run()
             result.metadata["fmus"] = system.describe()
+            result.metadata["step_extremes"] = extremes.as_metadata()
         finally:
             if owned:
                 system.free()

@@ -3,8 +3,10 @@
 The physics has no end stops, no wheel lift-off and an ideal gas in a spring of any size, so a
 hard manoeuvre "finishes" in states a truck never reaches.  Each check below compares a recorded
 output with the limit of the model's validity and reports where, when and how far it was
-exceeded.  The checks read ``result.csv``'s columns only (the FMUs' hot path is untouched), so
-they can be repeated on any stored result.
+exceeded.  The checks read ``result.csv``'s columns, and, when the run kept them, the states at
+the steps where each checked output was lowest and highest (``metadata["step_extremes"]``,
+:mod:`.extremes`): merged into the samples by time, they make a limit crossed between two
+recorded samples count too, with its worst value.
 
 Checks (a registry: name -> function of the run's columns and parameters):
 
@@ -130,10 +132,20 @@ def validity_warnings(result):
     params = result.metadata.get("parameters", {})
     pneu = {**PneumaticParams().as_dict(), **params.get("pneumatics", {})}
     truck = {**TruckParams().as_dict(), **params.get("truck", {})}
-    t = result.time
+    t = np.asarray(result.time, dtype=float)
+    extra = result.metadata.get("step_extremes") or {}
+    extra_t = np.asarray(extra.get("time", []), dtype=float)
+    order = np.argsort(np.concatenate([t, extra_t]), kind="stable")
+    t = np.concatenate([t, extra_t])[order]
 
     def col(name):
-        return np.asarray(result[name], dtype=float) if name in result else None
+        if name not in result:
+            return None
+        values = np.asarray(result[name], dtype=float)
+        more = extra.get(name)
+        if more is None or len(more) != len(extra_t):
+            more = np.full(len(extra_t), np.nan)  # NaN compares false: no episode from it
+        return np.concatenate([values, np.asarray(more, dtype=float)])[order]
 
     found = []
     for check in CHECKS.values():

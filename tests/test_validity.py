@@ -125,3 +125,42 @@ def test_the_sweep_table_has_a_warnings_column(tmp_path):
     assert rows[first.id]["n_warnings"] == 1
     assert rows[first.id]["warnings"] == "x_rr: airspring stroke exceeded (rebound, past full extension)"
     assert rows[second.id]["n_warnings"] == 0 and rows[second.id]["warnings"] == ""
+
+
+def test_a_limit_crossed_between_samples_is_reported():
+    """A lift-off that lasts less than a sample interval: the recorded samples show none, the
+    state kept at the step of the lowest tire load shows it."""
+    result = synthetic()
+    assert validity_warnings(result) == []
+    state = {name: [float(result[name][0])] for name in result.names if name != "time"}
+    state["truck.F_tire_ml"] = [-1000.0 * LBF]
+    result.metadata["step_extremes"] = {"time": [0.5051], **state}
+    w = only(validity_warnings(result))
+    assert w["where"] == "F_tire_ml" and w["worst_at_s"] == 0.5051
+    assert w["worst"] == pytest.approx(-1000.0)
+
+
+def test_validity_sees_every_step_of_a_real_run(fmu_dir, tmp_path):
+    """A 4 in bump recorded every 0.1 s gives the warnings, with the same worst values, that it
+    gives recorded every 2 ms (before, 0.1 s showed none)."""
+    from pneumaroll.orchestrator.run import run
+    from pneumaroll.orchestrator.scenarios import load
+    bump = load("bump")
+    bump = bump.replace(inputs={k: type(v)(height=4 * INCH, t_start=v.t_start, duration=v.duration)
+                                for k, v in bump.inputs.items()})
+    fine = validity_warnings(run(bump, "oe", fmu_dir=fmu_dir, output_interval=0.002))
+    coarse = validity_warnings(run(bump, "oe", fmu_dir=fmu_dir, output_interval=0.1))
+    lift = {w["where"]: w["worst"] for w in fine if "tire load" in w["what"]}
+    assert lift and min(lift.values()) < -10000  # a wheel pulled down by tons
+    assert {w["where"]: w["worst"] for w in coarse if "tire load" in w["what"]} == \
+        pytest.approx(lift, rel=1e-12)
+    assert {(w["what"], w["where"]) for w in coarse} == {(w["what"], w["where"]) for w in fine}
+
+
+def test_a_failed_run_prints_its_warnings(monkeypatch, capsys, tmp_path):
+    from pneumaroll.orchestrator import recording
+    summary = {"status": "failed", "message": "fmi2DoStep failed",
+               "warnings": [{"message": "F_tire_fl: negative tire load ..."}]}
+    monkeypatch.setattr(recording, "record_run", lambda *a, **k: (1, summary))
+    assert main(["run", "static", "--layout", "oe", "--quiet", "--out", str(tmp_path / "o")]) == 1
+    assert "warning: F_tire_fl: negative tire load" in capsys.readouterr().err
