@@ -153,3 +153,63 @@ def test_coupled_cornering_rolls_left_and_is_deterministic(fmus):
         pneu.free()
     assert results[0] == results[1]
     assert -0.1 < min(results[0]) < -0.005
+
+
+def _tampered(blob, change):
+    doc = json.loads(bytes(blob))
+    change(doc)
+    return json.dumps(doc).encode()
+
+
+def _set(doc, path, value):
+    target = doc
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+
+
+TAMPERED = {
+    "a parameter -1": (("params", "V0"), -1.0, "params differ"),
+    "both parameter sets -1": (None, None, "V0"),
+    "params and params_used differ": (("params", "dead_band"), 0.001, "params differ"),
+    "time NaN": (("t",), float("nan"), "non-finite"),
+    "time 1e300": (("t",), 1e300, "time t"),
+    "grid [0, 0, 0]": (("grid",), [0, 0, 0], "grid"),
+    "negative grid step": (("grid", 1), -1e-3, "grid"),
+    "wrapper time inf": (("__fmi2_machine__", 1), float("inf"), "wrapper"),
+    "an input NaN": (("inputs", 0), float("nan"), "non-finite"),
+    "inputs too short": (("inputs",), [0.0], "inputs"),
+    "core too short": (("core", "y"), [1.0], "core.y has 1 values"),
+    "core NaN": (("core", "y", 0), float("nan"), "non-finite"),
+    "core a string": (("core", "h_next"), "x", "core.h_next"),
+    "a parameter unknown": (("params", "warp"), 9.0, "parameters"),
+    "not initialized, as bool": (("initialized",), 3, "initialized"),
+}
+
+
+@pytest.mark.parametrize("case", list(TAMPERED))
+def test_a_tampered_state_is_refused_with_a_logged_reason(fmus, case):
+    from fmpy.fmi1 import FMICallException
+    path, value, reason = TAMPERED[case]
+    a = Instance(fmus["PneumaticSuspensionOE"], "a")
+    run(a, 0, 20, NAMES)
+    state = a.fmu.getFMUstate()
+    blob = a.fmu.serializeFMUstate(state)
+    before = run(a, 20, 30, NAMES)
+    a.fmu.setFMUstate(state)  # the honest state restores
+    a.t = 20 * H
+
+    def change(doc):
+        if path is None:
+            doc["params"]["V0"] = doc["params_used"]["V0"] = -1.0
+        else:
+            _set(doc, path, value)
+    a.messages.clear()
+    with pytest.raises(FMICallException):
+        restored = a.fmu.deSerializeFMUstate(_tampered(blob, change))
+        a.fmu.setFMUstate(restored)
+    assert any(status == 3 and reason in message for status, message in a.messages), a.messages
+    # Nothing changed: the instance continues as it would have, and reads its own parameters.
+    assert run(a, 20, 30, NAMES) == before
+    assert a.fmu.getReal([a.vr["V0"]])[0] > 0
+    a.free()

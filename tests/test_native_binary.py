@@ -275,16 +275,15 @@ def test_fmu_state_with_nan_inside_is_refused(fmus, name):
     else:
         first = next(k for k, v in core.items() if isinstance(v, list) and v and isinstance(v[0], float))
         core[first][0] = math.nan
-    poisoned = inst.fmu.deSerializeFMUstate(json.dumps(blob).encode())
     outputs = [v.name for v in inst.md.modelVariables if v.causality == "output"][:4]
     before = inst.get(outputs)
-    assert status(inst.fmu.setFMUstate, poisoned) == "error"
+    # Refused as it is deserialised (before any fmi2SetFMUstate), with the reason logged.
+    assert status(inst.fmu.deSerializeFMUstate, json.dumps(blob).encode()) == "error"
     assert "non-finite" in " ".join(errors(inst))
     assert inst.get(outputs) == before
     inst.step(1e-3)  # unchanged and still running
     inst.fmu.setFMUstate(state)  # a good state still restores
     inst.fmu.freeFMUstate(state)
-    inst.fmu.freeFMUstate(poisoned)
     inst.free()
 
 

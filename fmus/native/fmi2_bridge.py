@@ -113,6 +113,12 @@ def state_from_bytes(slave, data):
     """``(state, machine state or -1, time)`` of a serialised state."""
     state = type(slave)._fmu_state_from_bytes(bytes(data))
     machine, time = state.pop(MACHINE_KEY, (-1, 0.0)) if isinstance(state, dict) else (-1, 0.0)
+    if not (isinstance(machine, int) and isinstance(time, (int, float))
+            and not isinstance(time, bool) and math.isfinite(time)):
+        raise ValueError(f"the wrapper's part of the state ({machine!r}, {time!r}) is not a "
+                         "state-machine state and a finite time")
+    check_state(state)  # refused here, not only when it is set
+    slave._check_fmu_state(state)
     return state, int(machine), float(time)
 
 
