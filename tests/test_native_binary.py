@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -344,6 +345,44 @@ def test_c_host_without_python_in_its_environment(fmus, tmp_path):
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300,
                           env={"PNEUMAROLL_PYTHON": sys.executable})
     assert proc.returncode == 0 and f"{expected!r}"[:12] in proc.stdout, proc.stdout
+
+
+def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(fmus, tmp_path):
+    """A ``python3`` that never answers is killed after the probe's timeout, one that floods
+    its output after 1 MiB; the host neither hangs nor grows, and says why in one message."""
+    exe = _compile_c_host(tmp_path)
+    md, _ = unpacked(fmus["TruckMultibody"])
+    folder = tmp_path / "truck"
+    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+        archive.extractall(folder)
+    (folder / "resources" / "pneumaroll_python.txt").write_text("/nonexistent/python3\n")
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    args = [str(exe), str(folder / "binaries" / "linux64" / "TruckMultibody.so"),
+            (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), "-1.5"]
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    hanging, flooding = tmp_path / "hanging-python", bin_dir / "python3"
+    hanging.write_text("#!/bin/sh\nexec sleep 1000\n")
+    flooding.write_text("#!/bin/sh\nexec yes PNEUMAROLL-PYTHON\n")
+    for script in (hanging, flooding):
+        script.chmod(0o755)
+    start = time.monotonic()
+    proc = subprocess.run(["/bin/sh", "-c", 'ulimit -v 1000000; exec "$@"', "host", *args],
+                          capture_output=True, text=True, timeout=120,
+                          env={"PNEUMAROLL_PYTHON": str(hanging), "PATH": f"{bin_dir}:/bin:/usr/bin"})
+    took = time.monotonic() - start
+    assert proc.returncode == 1, proc.stdout[-2000:]
+    assert "did not answer within 20 s (killed)" in proc.stdout, proc.stdout[-2000:]
+    assert "printed more than 1048576 bytes" in proc.stdout, proc.stdout[-2000:]
+    assert took < 60  # the probe's 20 s, not the script's 1000 s
+    # After the killed probe, a working python3 on the PATH is still found and used.
+    ok_dir = tmp_path / "ok"
+    ok_dir.mkdir()
+    (ok_dir / "python3").write_text(f'#!/bin/sh\nexec "{sys.executable}" "$@"\n')
+    (ok_dir / "python3").chmod(0o755)
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=120,
+                          env={"PNEUMAROLL_PYTHON": str(hanging), "PATH": f"{ok_dir}:/bin:/usr/bin"})
+    assert proc.returncode == 0 and "roll(1 s)" in proc.stdout, proc.stdout[-2000:]
 
 
 def test_two_instances_in_two_python_threads(fmus):

@@ -9,7 +9,9 @@
  *   3. python3 (Windows: python) on the PATH.
  *
  * Each candidate is asked (one short subprocess) for its version, its shared libpython, its
- * prefixes and its sys.path; the libpython is opened with RTLD_GLOBAL (so that extension
+ * prefixes and its sys.path: it must answer within PROBE_TIMEOUT_S seconds and in at most
+ * PROBE_MAX_BYTES bytes, or it is killed and the next candidate is tried (POSIX; on Windows
+ * the answer is read up to the same size, without a time limit); the libpython is opened with RTLD_GLOBAL (so that extension
  * modules such as numpy resolve against it), the interpreter is initialised without signal
  * handlers and the GIL is released at once, so that every FMI call takes it with
  * PyGILState_Ensure from whatever thread it comes.  The interpreter is never finalised:
@@ -38,7 +40,6 @@ static void *find_symbol(Library lib, const char *name) { return (void *)GetProc
 static int file_exists(const char *path) { return GetFileAttributesA(path) != INVALID_FILE_ATTRIBUTES; }
 static void set_home(const char *home) { if (!getenv("PYTHONHOME")) _putenv_s("PYTHONHOME", home); }
 #define DEFAULT_PYTHON "python"
-#define QUOTE_COMMAND 1 /* cmd.exe strips one pair of quotes around the whole line */
 static Library loaded_python(void)
 {
     char name[32];
@@ -51,8 +52,16 @@ static Library loaded_python(void)
 }
 #else
 #include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
 #include <pthread.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
+extern char **environ;
 typedef void *Library;
 static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER, create_lock = PTHREAD_MUTEX_INITIALIZER;
 static void lock(void) { pthread_mutex_lock(&load_lock); }
@@ -66,7 +75,6 @@ static void *find_symbol(Library lib, const char *name) { return dlsym(lib, name
 static int file_exists(const char *path) { return access(path, F_OK) == 0; }
 static void set_home(const char *home) { setenv("PYTHONHOME", home, 0); }
 #define DEFAULT_PYTHON "python3"
-#define QUOTE_COMMAND 0
 static Library loaded_python(void)
 {
     /* The host process exports Python's symbols (python executable or a libpython it loaded).
@@ -128,23 +136,108 @@ static const char QUERY[] =
 
 static void chomp(char *line) { line[strcspn(line, "\r\n")] = 0; }
 
+#define PROBE_TIMEOUT_S 20
+#define PROBE_MAX_BYTES (1 << 20)
+
+/* Append `len` bytes to the growing buffer *text (NUL-terminated); -1 past PROBE_MAX_BYTES. */
+static int append(char **text, size_t *used, size_t *capacity, const char *data, size_t len)
+{
+    if (*used + len > PROBE_MAX_BYTES) return -1;
+    if (*used + len + 1 > *capacity) {
+        size_t grown_size = 2 * (*used + len + 1);
+        char *grown = realloc(*text, grown_size);
+        if (!grown) return -1;
+        *text = grown;
+        *capacity = grown_size;
+    }
+    memcpy(*text + *used, data, len);
+    *used += len;
+    (*text)[*used] = 0;
+    return 0;
+}
+
+/* The standard output of `exe -c QUERY` (malloc'd), or NULL with the reason in why. */
+static char *probe(const char *exe, char *why, size_t n)
+{
+    char *text = NULL, block[4096];
+    size_t used = 0, capacity = 0;
+    int too_much = 0;
+#ifdef _WIN32
+    char command[4096];
+    snprintf(command, sizeof command, "\"\"%s\" -c \"%s\" 2>NUL\"", exe, QUERY);
+    FILE *pipe = popen(command, "r");
+    if (!pipe) { snprintf(why, n, "%s: cannot be run", exe); return NULL; }
+    size_t got;
+    while (!too_much && (got = fread(block, 1, sizeof block, pipe)) > 0)
+        too_much = append(&text, &used, &capacity, block, got) != 0;
+    if (!too_much) pclose(pipe); /* else leave it: pclose would wait for a process still writing */
+#else
+    int fds[2];
+    if (pipe(fds) != 0) { snprintf(why, n, "%s: cannot be run (no pipe)", exe); return NULL; }
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], 1);
+    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addclose(&actions, fds[0]);
+    posix_spawn_file_actions_addclose(&actions, fds[1]);
+    char *argv[] = {(char *)exe, "-c", (char *)QUERY, NULL};
+    pid_t pid;
+    int failed = posix_spawnp(&pid, exe, &actions, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(fds[1]);
+    if (failed) { close(fds[0]); snprintf(why, n, "%s: cannot be run", exe); return NULL; }
+    struct timespec start, now;
+    clock_gettime(CLOCK_MONOTONIC, &start);
+    int timed_out = 0;
+    for (;;) {
+        clock_gettime(CLOCK_MONOTONIC, &now);
+        long left = PROBE_TIMEOUT_S * 1000L - ((now.tv_sec - start.tv_sec) * 1000L +
+                                               (now.tv_nsec - start.tv_nsec) / 1000000L);
+        if (left <= 0) { timed_out = 1; break; }
+        struct pollfd waiting = {fds[0], POLLIN, 0};
+        int ready = poll(&waiting, 1, (int)left);
+        if (ready < 0 && errno == EINTR) continue;
+        if (ready <= 0) { timed_out = ready == 0; break; }
+        ssize_t got = read(fds[0], block, sizeof block);
+        if (got < 0 && errno == EINTR) continue;
+        if (got <= 0) break; /* end of its output */
+        if (append(&text, &used, &capacity, block, (size_t)got) != 0) { too_much = 1; break; }
+    }
+    close(fds[0]);
+    if (timed_out || too_much) kill(pid, SIGKILL);
+    while (waitpid(pid, NULL, 0) < 0 && errno == EINTR) {}
+    if (timed_out) {
+        free(text);
+        snprintf(why, n, "%s: did not answer within %d s (killed)", exe, PROBE_TIMEOUT_S);
+        return NULL;
+    }
+#endif
+    if (too_much) {
+        free(text);
+        snprintf(why, n, "%s: printed more than %d bytes (not a Python interpreter)", exe, PROBE_MAX_BYTES);
+        return NULL;
+    }
+    if (!text) text = calloc(1, 1);
+    if (!text) snprintf(why, n, "%s: out of memory", exe);
+    return text;
+}
+
 /* Ask `exe` about itself; 0 when it is a usable Python 3.10+ with a shared libpython. */
 static int query(const char *exe, Interpreter *out, char *why, size_t n)
 {
-    char command[4096], line[4096];
     memset(out, 0, sizeof *out);
     if (strchr(exe, '"')) { snprintf(why, n, "%s: quotes in the path are not supported", exe); return -1; }
-    snprintf(command, sizeof command, QUOTE_COMMAND ? "\"\"%s\" -c \"%s\" 2>NUL\"" : "\"%s\" -c \"%s\" 2>/dev/null",
-             exe, QUERY);
-    FILE *pipe = popen(command, "r");
-    if (!pipe) { snprintf(why, n, "%s: cannot be run", exe); return -1; }
+    char *text = probe(exe, why, n);
+    if (!text) return -1;
     char *fields[] = {out->version, out->library, out->prefix, out->exec_prefix, out->missing};
     size_t sizes[] = {sizeof out->version, sizeof out->library, sizeof out->prefix, sizeof out->exec_prefix,
                       sizeof out->missing};
     const int n_fields = (int)(sizeof sizes / sizeof sizes[0]);
     int k = -1;
     size_t used = 0, capacity = 0;
-    while (fgets(line, sizeof line, pipe)) {
+    for (char *line = text, *next; line && *line; line = next) {
+        next = strchr(line, '\n');
+        if (next) *next++ = 0;
         chomp(line);
         if (k < 0) { if (strcmp(line, "PNEUMAROLL-PYTHON") == 0) k = 0; continue; }
         if (k < n_fields) { snprintf(fields[k], sizes[k], "%s", line); k++; continue; }
@@ -160,7 +253,7 @@ static int query(const char *exe, Interpreter *out, char *why, size_t n)
         out->paths[used++] = '\n';
         out->paths[used] = 0;
     }
-    pclose(pipe);
+    free(text);
     if (k < n_fields) { snprintf(why, n, "%s: not a working Python interpreter", exe); free(out->paths); return -1; }
     if (!version_ok(out->version)) snprintf(why, n, "%s: Python %s, 3.10+ needed", exe, out->version);
     else if (!out->library[0])
