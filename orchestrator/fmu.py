@@ -14,6 +14,7 @@ import ctypes
 import hashlib
 import logging
 import shutil
+import tempfile
 import threading
 import zipfile
 from pathlib import Path
@@ -162,13 +163,23 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     with _EXTRACT_LOCK:
         if checksum not in _EXTRACTED:
             check_archive(path, max_unpacked_bytes)
-            target = str(make_temp_dir(path.stem))
+            try:
+                target = str(make_temp_dir(path.stem))
+            except OSError as exc:
+                raise FMUError(path.stem, "open", "invalid", reason=(
+                    f"{str(path)!r} cannot be extracted: the temporary folder "
+                    f"{tempfile.gettempdir()!r} is not writable ({exc.strerror or exc})")) from None
             try:
                 extract(str(path), unzipdir=target)
                 problem = describe_problem(target)
                 if problem is None:
                     md = read_model_description(target)
-            except (zipfile.BadZipFile, OSError, ValueError, KeyError, SyntaxError,
+            except OSError as exc:
+                # A full or read-only temporary folder is not the FMU's fault: say which.
+                problem = (f"it cannot be extracted into the temporary folder {target!r} "
+                           f"({exc.strerror or exc})") if exc.errno is not None else \
+                    f"it is not a readable FMU ({_problem(exc)})"
+            except (zipfile.BadZipFile, ValueError, KeyError, SyntaxError,
                     ValidationError) as exc:
                 problem = f"it is not a readable FMU ({_problem(exc)})"
             except BaseException:

@@ -1,6 +1,7 @@
 """Temporary folders of pneumaroll processes that died before they could remove them.
 
-Every temporary folder pneumaroll makes (FMU extraction, FMU build staging) is named
+Every temporary folder pneumaroll makes (FMU extraction, FMU build staging, the FMUs of an SSP
+package) is named
 ``pneumaroll-<what>-<pid>-<random>`` in the system's temporary directory, so a later process
 can tell its own kind from anything else there and remove those whose process is gone
 (:func:`clean_dead`).  Folders of living processes, and names of any other form, are left alone;
@@ -19,7 +20,8 @@ _OWN = re.compile(r"^pneumaroll-(?P<what>[A-Za-z0-9_]+)-(?P<pid>\d+)-[A-Za-z0-9_
 # Names without a pid, from versions before the pid was added: removed once they are old.
 _LEGACY = re.compile(r"^(pneumaroll-(TruckMultibody|PneumaticSuspensionOE|PneumaticSuspensionBalanced"
                      r"|bench)-[a-z0-9_]{8}|pneumaroll_build_[a-z0-9_]{8}"
-                     r"|pneumaroll_stage_[A-Za-z]+_[a-z0-9_]{8})$")
+                     r"|pneumaroll_stage_[A-Za-z]+_[a-z0-9_]{8}"
+                     r"|pneumaroll_(ssp|ssp_run|native|pyc)_[a-z0-9_]{8})$")
 LEGACY_AGE_S = 7 * 24 * 3600.0
 
 

@@ -10,6 +10,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import pneumaroll as P
@@ -408,3 +409,68 @@ def test_package_experiment_numbers_are_checked(fmus, sandbox, capsys, stop, ste
     code = main(["run", str(path), "--quiet", "--out", str(sandbox / "out")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and named in err[0] and "--step" not in err[0], err
+
+
+# ------------------------------------------------------------------ temporary folders, tables
+def test_a_full_temporary_folder_is_named_as_such(fmus, monkeypatch, tmp_path):
+    import errno
+
+    from pneumaroll.orchestrator import fmu as fmu_module
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(fmu_module, "extract", full)
+    copy = tmp_path / "truck.fmu"
+    copy.write_bytes(Path(fmus["TruckMultibody"]).read_bytes() + b"")  # a checksum not seen yet
+    with zipfile.ZipFile(copy, "a") as archive:
+        archive.writestr("documentation/extra.txt", "makes the checksum new")
+    with pytest.raises(fmu_module.FMUError) as info:
+        fmu_module.extract_once(copy)
+    message = str(info.value)
+    assert "temporary folder" in message and "No space left on device" in message
+    assert "not a readable FMU" not in message
+
+
+def test_a_killed_package_run_leaves_a_folder_the_next_run_removes(fmus, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "PNEUMAROLL_FMU_DIR"}
+    env["TMPDIR"] = str(tmp)
+    path = _package(fmus, tmp_path / "long.ssp", ssd=_ssd(stop="600"))
+    cli = [sys.executable, "-m", "pneumaroll.orchestrator.cli"]
+    proc = subprocess.Popen([*cli, "run", str(path), "--quiet", "--out", str(tmp_path / "a")],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not list(tmp.glob("pneumaroll-ssp-*")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    left = list(tmp.glob("pneumaroll-ssp-*"))
+    assert left and all(f"-{proc.pid}-" in p.name for p in left)  # the one documented pattern
+    done = subprocess.run([*cli, "run", "static", "--layout", "oe", "--stop-time", "0.05",
+                           "--quiet", "--no-plots", "--fmu-dir",
+                           str(Path(fmus["TruckMultibody"]).parent), "--out", str(tmp_path / "b")],
+                          env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert not any(p.exists() for p in left)
+
+
+def test_a_table_signal_is_evaluated_from_arrays_built_once():
+    from pneumaroll.signals import Table
+    t = np.linspace(0.0, 10.0, 100_001)
+    table = Table(tuple(t), tuple(np.sin(t)))
+    probe = np.linspace(-1.0, 11.0, 37)
+    expected = np.interp(probe, t, np.sin(t))
+
+    class Untouchable(tuple):
+        def __iter__(self):
+            raise AssertionError("the tuple was converted again")
+        __len__ = __iter__
+    object.__setattr__(table, "time", Untouchable())
+    object.__setattr__(table, "value", Untouchable())
+    assert [table(x) for x in probe] == list(expected)
