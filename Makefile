@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 FMUDIR := build/fmus
 
-.PHONY: venv fmus test wheel-check demo bench clean
+.PHONY: venv fmus test fuzz wheel-check demo bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,13 @@ fmus: $(STAMP)
 
 test: fmus
 	$(BIN)/python -m pytest -q
+
+# The file readers fuzzed at length (tests/test_fuzz.py; make test runs 3000 cases).
+# FUZZ_SEED picks other cases: a failure names the case, and the seed reproduces it.
+FUZZ_CASES ?= 50000
+FUZZ_SEED ?= 20
+fuzz: $(STAMP)
+	FUZZ_CASES=$(FUZZ_CASES) FUZZ_SEED=$(FUZZ_SEED) $(BIN)/python -m pytest -q tests/test_fuzz.py
 
 # The wheel in a fresh virtual environment, run from outside the checkout (.ci/wheel-check);
 # its FMUs are compared with those of build/fmus.

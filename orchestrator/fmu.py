@@ -82,7 +82,8 @@ def check_archive(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     try:
         with zipfile.ZipFile(path) as archive:
             infos = archive.infolist()
-    except (zipfile.BadZipFile, OSError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError,
+            NotImplementedError) as exc:
         raise FMUError(path.stem, "open", "invalid", reason=f"{str(path)!r} is not a zip archive ({exc})") from None
     if len(infos) > MAX_ENTRIES:
         raise FMUError(path.stem, "open", "invalid", reason=f"{path.name} has {len(infos)} entries (limit {MAX_ENTRIES})")

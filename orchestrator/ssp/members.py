@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import stat
 import zipfile
+import zlib
 
 from ..fmu import MAX_ENTRIES, MAX_UNPACKED_BYTES
 from . import SspError
@@ -76,7 +77,7 @@ def _chunks(archive, info, what, limit):
                                    f"{limit} bytes")
                 yield block
     except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, NotImplementedError,
-            RuntimeError, ValueError) as exc:
+            RuntimeError, ValueError, zlib.error, OSError) as exc:
         if isinstance(exc, SspError):
             raise
         raise SspError(f"{what}: member {info.filename!r} cannot be read ({exc})") from None

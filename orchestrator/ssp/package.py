@@ -87,6 +87,11 @@ def finite_number(text, where, positive=False, allow_zero=True):
     return value
 
 
+def _one_line(text):
+    """A library's message (lxml's may span lines) as one line."""
+    return " ".join(str(text).split())
+
+
 def _component_name(name, what):
     shown = repr(name[:40] + "...") if name and len(name) > 40 else repr(name)
     if not name or len(name) > MAX_NAME_CHARS or _CONTROL.search(name):
@@ -103,7 +108,7 @@ def _parse(archive, member, schema, what, version=None):
     try:
         root = etree.fromstring(read_member(archive, member, what, MAX_XML_BYTES), _PARSER)
     except etree.XMLSyntaxError as exc:
-        raise SspError(f"{what}: {member} is not well-formed XML: {exc}") from None
+        raise SspError(f"{what}: {member} is not well-formed XML: {_one_line(exc)}") from None
     if version is not None and not str(root.get("version", "")).startswith(version):
         raise SspError(f"{what}: SSP version {root.get('version')!r}; pneumaroll reads "
                        f"{version}x")
@@ -111,7 +116,7 @@ def _parse(archive, member, schema, what, version=None):
     if not checker.validate(root):
         error = checker.error_log[0]
         raise SspError(f"{what}: {member} does not validate against SSP 1.0 (line {error.line}: "
-                       f"{error.message})")
+                       f"{_one_line(error.message)})")
     return root
 
 
@@ -168,7 +173,7 @@ def read_package(path):
         raise SspError(f"SSP package {str(path)!r} does not exist")
     try:
         archive = zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError, NotImplementedError) as exc:
         raise SspError(f"{what} is not an SSP package (not a readable zip archive: {exc})") from None
     except OSError as exc:
         raise SspError(f"cannot read SSP package {str(path)!r}: {exc.strerror or exc}") from None
@@ -281,7 +286,7 @@ def scenario_document(package, component):
         data = read_member(archive, component.source, what, MAX_SCENARIO_FMU_BYTES)
     try:
         fmu = zipfile.ZipFile(io.BytesIO(data))
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError):
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError, NotImplementedError):
         raise SspError(f"{what}: component {component.name!r} ({component.source}) is not an "
                        "FMU (not a zip archive)") from None
     member = f"resources/{SCENARIO_FILE}"

@@ -249,6 +249,8 @@ def _random_cases(doc, scenario, where, max_cases=MAX_CASES):
         _check_name(dotted, scenario, w)
         if isinstance(spec, list):
             choices = [_value(dotted, v, w) for v in spec]
+            if not choices:
+                raise _err(w, "an empty list has nothing to draw from")
             draws[dotted] = [choices[i] for i in rng.integers(0, len(choices), n)]
         elif isinstance(spec, dict) and {"min", "max"} <= set(spec) and set(spec) <= {"min", "max", "log"}:
             lo, hi = _value(dotted, spec["min"], w), _value(dotted, spec["max"], w)
@@ -362,8 +364,8 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_C
         if s not in LAYOUTS:
             raise _err(f"{where}: {key}", f"unknown layout {s!r}{_suggest(str(s), LAYOUTS)}")
     algorithm = doc.get("algorithm", DEFAULT_ALGORITHM)
-    if algorithm not in ALGORITHMS:
-        raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
+    if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
+        raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(str(algorithm), ALGORITHMS)}")
     try:
         step = quantity(doc.get("step", scenario.step), "step", "s")
         stop_time = quantity(doc.get("stop_time", scenario.stop_time), "stop_time", "s")
@@ -401,7 +403,10 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_C
             check_step(step, stop_time, "step")
         except GridError as exc:
             raise _err(where, str(exc)) from None
-    figures = tuple(doc.get("figures", DEFAULT_FIGURES))
+    figures = doc.get("figures", DEFAULT_FIGURES)
+    if not isinstance(figures, (list, tuple)) or not all(isinstance(f, str) for f in figures):
+        raise _err(f"{where}: figures", f"expected a list of key figure names, got {figures!r:.40}")
+    figures = tuple(figures)
     known = key_figure_names()
     for f in figures:
         if f not in known:
