@@ -13,6 +13,7 @@ import atexit
 import ctypes
 import hashlib
 import logging
+import re
 import shutil
 import tempfile
 import threading
@@ -133,6 +134,11 @@ def describe_problem(target):
         other = "a Model Exchange interface only" if root.find("ModelExchange") is not None else "no interface"
         return f"it has {other}; pneumaroll needs Co-Simulation"
     identifier = cs.get("modelIdentifier", "")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,199}", identifier):
+        # FMI 2.0 makes it a C identifier; here it also names the binary to load, and a name
+        # such as "../../x" would load a library from outside the FMU.
+        return (f"its modelIdentifier {identifier[:60]!r} is not a C identifier (FMI 2.0 "
+                "requires one)")
     binary = Path(target) / "binaries" / platform / f"{identifier}{sharedLibraryExtension}"
     if not binary.is_file():
         have = sorted(p.name for p in (Path(target) / "binaries").glob("*") if p.is_dir())

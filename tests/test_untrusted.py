@@ -474,3 +474,42 @@ def test_a_table_signal_is_evaluated_from_arrays_built_once():
     object.__setattr__(table, "time", Untouchable())
     object.__setattr__(table, "value", Untouchable())
     assert [table(x) for x in probe] == list(expected)
+
+
+@pytest.mark.parametrize("identifier", ["../../../tmp/evil", "/abs/lib", "a b", ""])
+def test_a_model_identifier_that_is_a_path_is_refused(fmus, tmp_path, capsys, identifier):
+    """The identifier names the binary fmpy loads: ``../../x`` would load a library from outside
+    the FMU.  It must be a C identifier, as FMI 2.0 says."""
+    bad = tmp_path / "bad.fmu"
+    with zipfile.ZipFile(fmus["PneumaticSuspensionOE"]) as src, zipfile.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                data = re.sub(rb'modelIdentifier="[^"]*"',
+                              f'modelIdentifier="{identifier}"'.encode(), data)
+            dst.writestr(info, data)
+    code = main(["run", "static", "--layout", "oe", "--pneumatics-fmu", str(bad), "--quiet",
+                 "--fmu-dir", str(Path(fmus["TruckMultibody"]).parent), "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "is not a C identifier" in err[0], err
+
+
+def test_a_scenario_component_that_is_not_a_zip_is_one_line(fmus, sandbox, capsys):
+    scenario = '''
+  <ssd:Component name="road" type="application/x-fmu-sharedlibrary" source="resources/s.fmu">
+   <ssd:Connectors><ssd:Connector name="a_y" kind="output"><ssc:Real/></ssd:Connector>
+   </ssd:Connectors></ssd:Component>'''
+    ssd = _ssd(extra=scenario).replace(
+        "</ssd:Connections>", '<ssd:Connection startElement="road" startConnector="a_y" '
+        'endElement="chassis" endConnector="a_y"/></ssd:Connections>')
+    ssd = ssd.replace('<ssd:Connector name="F_fl" kind="input">',
+                      '<ssd:Connector name="a_y" kind="input"><ssc:Real/></ssd:Connector>'
+                      '<ssd:Connector name="F_fl" kind="input">', 1)
+    path = _package(fmus, sandbox / "s.ssp", ssd=ssd,
+                    members={"resources/t.fmu": "TruckMultibody",
+                             "resources/p.fmu": "PneumaticSuspensionOE",
+                             "resources/s.fmu": b"not a zip at all"})
+    code = main(["run", str(path), "--quiet", "--out", str(sandbox / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "not an FMU (not a zip archive)" in err[0], err
