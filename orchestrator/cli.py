@@ -12,6 +12,7 @@ import re
 import signal
 import sys
 import threading
+import time
 
 from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
@@ -19,7 +20,7 @@ from pneumaroll.errors import UserError
 
 from .argtypes import (add_figure_options, add_fmu_dir_option, add_quiet_option,
                        add_stop_time_option, figure_options, positive)
-from .deadline import EXIT_SIGTERM, Terminated, handle_sigterm
+from .deadline import EXIT_SIGTERM, Terminated, handle_sigterm, invocation, process_start
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -301,8 +302,11 @@ def main(argv=None):
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     _interruptible()
     previous = handle_sigterm()  # SIGTERM unwinds like Ctrl-C (staging removed), exit 143
+    # --time-limit counts from here: the process start for the command, the call from Python.
+    start = process_start() if argv is None else time.monotonic()
     try:
-        return _main(argv)
+        with invocation(start):
+            return _main(argv)
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

@@ -3,6 +3,7 @@
 paper's five conclusions."""
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from . import plots, storage
@@ -196,7 +197,15 @@ class Comparison:
                     return self.write_report()
             drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
             if self.options and drawn:
-                _figures(scenario, drawn, self.out_dir / folder_name(scenario.name), self.options)
+                try:  # under the time limit too: the watchdog interrupts plain Python
+                    with (self.guard.interruptible() if self.guard is not None
+                          else contextlib.nullcontext()):
+                        _figures(scenario, drawn, self.out_dir / folder_name(scenario.name),
+                                 self.options)
+                except StopRequested as exc:
+                    self.stopped = (exc.status, f"{scenario.name}: {exc} while drawing the "
+                                    "figures")
+                    return self.write_report()
             if (scenario.name in JUDGED and set(results) == set(LAYOUTS)
                     and all(r.success for r in results.values())):
                 self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])

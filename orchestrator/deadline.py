@@ -1,8 +1,10 @@
 """The wall-clock budget of one invocation (``--time-limit``) and SIGTERM.
 
-``--time-limit`` counts from the start of the process, not from the start of the simulation:
-:func:`process_start` is the moment the kernel started this process (``/proc/self/stat``) on
-the monotonic clock, so interpreter start-up, imports, FMU extraction and building count too.
+``--time-limit`` counts from the start of the invocation, not from the start of the simulation:
+for the ``pneumaroll`` command that is the moment the kernel started the process
+(:func:`process_start`, from ``/proc/self/stat``, on the monotonic clock), so interpreter
+start-up, imports, FMU extraction and building count too; for ``cli.main(argv)`` called from
+Python it is the call (:func:`invocation`), and for the library functions the start of the run.
 :func:`interrupt_at` bounds a piece of plain-Python work after the run (drawing figures) by
 the same deadline.
 
@@ -53,6 +55,24 @@ def process_start():
     # CLOCK_MONOTONIC and /proc/uptime (CLOCK_BOOTTIME) differ by suspended time: never count
     # more than the process can have lived, nor less than nothing.
     return now - min(max(age, 0.0), 3600.0 * 24 * 365)
+
+
+_STARTED = []  # the start of the invocation in progress (monotonic), innermost last
+
+
+@contextlib.contextmanager
+def invocation(start):
+    """Mark ``start`` (monotonic) as the start of the invocation for the block's duration."""
+    _STARTED.append(start)
+    try:
+        yield
+    finally:
+        _STARTED.pop()
+
+
+def invocation_start(default):
+    """The start of the invocation in progress, or ``default`` outside one."""
+    return _STARTED[-1] if _STARTED else default
 
 
 class _Expired:

@@ -16,7 +16,7 @@ removes the extracted FMUs and ends the process with ``os._exit`` and the callba
 
 SIGTERM is treated as SIGINT (status ``interrupted``, message ``terminated (SIGTERM)``,
 :attr:`RunGuard.exit_signal` set so that the caller exits with 143).  The time limit counts
-from the start of the process (:func:`~.deadline.process_start`).
+from the start of the invocation (:func:`~.deadline.invocation_start`).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ import sys
 import threading
 import time
 
-from .deadline import process_start
+from .deadline import invocation_start
 from .masters import RunStopped
 
 HANG_GRACE_S = 2.0
@@ -81,7 +81,7 @@ class RunGuard:
     # ------------------------------------------------------------------ life cycle
     def __enter__(self):
         if self.time_limit is not None:
-            self.deadline = process_start() + self.time_limit
+            self.deadline = invocation_start(time.monotonic()) + self.time_limit
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._on_sigint)
             self._previous_term = signal.signal(signal.SIGTERM, self._on_sigint)

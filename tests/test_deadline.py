@@ -56,3 +56,26 @@ def test_figures_past_the_limit_are_left_out_and_the_exit_is_a_timeout(tmp_path,
     assert "while drawing the figures" in summary["figures_left_out"]
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
     assert len(said) == 1
+
+
+def test_compare_figures_past_the_limit_end_as_a_timeout(fmus, tmp_path, monkeypatch, capsys):
+    from pathlib import Path
+
+    from pneumaroll.orchestrator import compare
+    from pneumaroll.orchestrator.cli import main
+
+    def endless_figures(*args, **kwargs):
+        stop = time.monotonic() + 120  # a safety net: the limit below ends it long before
+        while time.monotonic() < stop:
+            pass
+    monkeypatch.setattr(compare, "_figures", endless_figures)
+    scenario = tmp_path / "short.toml"
+    scenario.write_text('name = "short"\nstop_time = 0.2\n')
+    out = tmp_path / "cmp"
+    start = time.monotonic()
+    code = main(["compare", str(scenario), "--quiet", "--fmu-dir",
+                 str(Path(fmus["TruckMultibody"]).parent), "--out", str(out), "--time-limit", "5"])
+    assert code == 2 and time.monotonic() - start < 60
+    assert "while drawing the figures" in capsys.readouterr().err
+    assert "Incomplete (timeout)" in (out / "report.md").read_text()
+    assert json.loads((out / "short" / "oe" / "summary.json").read_text())["status"] == "finished"
