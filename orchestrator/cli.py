@@ -218,7 +218,8 @@ def build_parser():
         add_fmu_dir_option(p)
         add_quiet_option(p)
         p.add_argument("--time-limit", type=positive, metavar="SECONDS",
-                       help="wall-clock limit; the run then ends with status timeout, exit 2")
+                       help="wall-clock limit of the whole invocation (from the process start); "
+                            "the run then ends with status timeout, exit 2")
         p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
                        help="read the pneumatic forces after setting the new compressions "
                             "(consistent, default) or right after the step as generic masters "
