@@ -133,7 +133,7 @@ class Comparison:
         self.names = list(scenarios)
         self.sources = _sources(self.names)  # bad names refused before any run
         self.scenarios = [scenario for scenario, _ in self.sources]
-        self.out_dir = Path(out_dir)
+        self.out_dir = Path(out_dir) if out_dir is not None else None  # or set before run_all
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
         self.output_interval, self.master_options = output_interval, master_options
         self.exchange, self.options = exchange, options_from(plots)

@@ -166,8 +166,10 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
     from .compare import Comparison
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
+    # The scenarios are loaded (and bad ones refused) before the output folder is touched.
+    comparison = Comparison(scenarios, None, log=say, **compare_kwargs)
     with OutputFolder(out, "compare") as folder:
-        comparison = Comparison(scenarios, folder.staging, log=say, **compare_kwargs)
+        comparison.out_dir = folder.staging
 
         def finish(outcome):
             try:
