@@ -10,14 +10,14 @@ import time
 
 import numpy as np
 
-from pneumaroll.orchestrator import recording
-from pneumaroll.orchestrator.deadline import interrupt_at, process_start
+from pneumaroll.orchestrator.studies import recording
+from pneumaroll.orchestrator.engine.deadline import interrupt_at, process_start
 from pneumaroll.results import SimulationResult
 
 
 def test_the_clock_starts_with_the_process():
     code = ("import time; time.sleep(1.0); "
-            "from pneumaroll.orchestrator.deadline import process_start; "
+            "from pneumaroll.orchestrator.engine.deadline import process_start; "
             "print(time.monotonic() - process_start())")
     age = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                check=True).stdout)
@@ -41,7 +41,7 @@ class _Guard:
 
 
 def test_figures_past_the_limit_are_left_out_and_the_exit_is_a_timeout(tmp_path, monkeypatch):
-    from pneumaroll.orchestrator import plots
+    from pneumaroll.orchestrator.report import plots
     drawn = []
 
     def slow_figures(result, folder, options, scenario):
@@ -61,7 +61,7 @@ def test_figures_past_the_limit_are_left_out_and_the_exit_is_a_timeout(tmp_path,
 def test_compare_figures_past_the_limit_end_as_a_timeout(fmus, tmp_path, monkeypatch, capsys):
     from pathlib import Path
 
-    from pneumaroll.orchestrator import compare
+    from pneumaroll.orchestrator.studies import compare
     from pneumaroll.orchestrator.cli import main
 
     def endless_figures(*args, **kwargs):

@@ -126,7 +126,7 @@ def _n(kind):
 
 # ------------------------------------------------------------------ scenario files
 def _scenario_seeds():
-    from pneumaroll.orchestrator.scenarios import BUILTIN_DIR
+    from pneumaroll.orchestrator.inputs.scenarios import BUILTIN_DIR
     seeds = [p.read_text() for p in sorted(Path(BUILTIN_DIR).glob("*.toml"))]
     seeds.append('name = "tab"\nstop_time = 2\n[inputs.a_y]\ntype = "table"\nfile = "table.csv"\n'
                  'column = "a_y"\nscale = "0.1 g"\n[inputs.z_r_ml]\ntype = "sum"\nterms = '
@@ -136,7 +136,7 @@ def _scenario_seeds():
 
 
 def test_fuzz_scenario_files(sandbox):
-    from pneumaroll.orchestrator.scenarios import load_file
+    from pneumaroll.orchestrator.inputs.scenarios import load_file
     rng = random.Random(SEED)
     seeds = _scenario_seeds()
     before = _files(sandbox)
@@ -235,7 +235,7 @@ class _nothing:
 
 def test_fuzz_ssp_packages(sandbox):
     from pneumaroll.orchestrator.ssp.package import coupling_roles, read_package
-    from pneumaroll.orchestrator.ssp.runner import package_scenario
+    from pneumaroll.orchestrator.ssp.execute import package_scenario
     rng = random.Random(SEED + 2)
     ssd = _ssd_seed()
     before = _files(sandbox)

@@ -15,12 +15,12 @@ import pytest
 
 import pneumaroll as P
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.fmu import cleanup_extracted
-from pneumaroll.orchestrator.outdir import MARKER, OutputError, OutputFolder
-from pneumaroll.orchestrator.safe_names import folder_name
+from pneumaroll.orchestrator.engine.fmu import cleanup_extracted
+from pneumaroll.orchestrator.records.outdir import MARKER, OutputError, OutputFolder
+from pneumaroll.orchestrator.records.safe_names import folder_name
 from pneumaroll.orchestrator.ssp import SspError
 from pneumaroll.orchestrator.ssp.members import read_member
-from pneumaroll.orchestrator.ssp.runner import run_package
+from pneumaroll.orchestrator.ssp.execute import run_package
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -415,7 +415,7 @@ def test_package_experiment_numbers_are_checked(fmus, sandbox, capsys, stop, ste
 def test_a_full_temporary_folder_is_named_as_such(fmus, monkeypatch, tmp_path):
     import errno
 
-    from pneumaroll.orchestrator import fmu as fmu_module
+    from pneumaroll.orchestrator.engine import fmu as fmu_module
 
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")

@@ -15,7 +15,7 @@ import stat
 import zipfile
 import zlib
 
-from ..fmu import MAX_ENTRIES, MAX_UNPACKED_BYTES
+from ..engine.fmu import MAX_ENTRIES, MAX_UNPACKED_BYTES
 from . import SspError
 
 MAX_MEMBERS = MAX_ENTRIES

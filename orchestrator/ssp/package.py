@@ -29,8 +29,8 @@ from lxml import etree
 from pneumaroll.layout import CORNERS
 from pneumaroll.signal_data import SignalDataError, from_data
 
-from ..coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
-from ..safe_names import inside
+from ..engine.coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
+from ..records.safe_names import inside
 from . import SspError
 from .export import SCENARIO_FILE, SCENARIO_FORMAT, SCENARIO_SIGNALS
 from .members import MAX_FMU_BYTES, MAX_XML_BYTES, check_members, copy_member, read_member

@@ -36,7 +36,7 @@ from pathlib import Path
 
 from pneumaroll.errors import UserError
 
-from .leftovers import pid_alive
+from .temp_folders import pid_alive
 
 MARKER = ".pneumaroll-output"
 """The manifest in every folder this module commits: what the run wrote, so that only that is

@@ -14,13 +14,13 @@ import signal
 import sys
 import threading
 
-from . import storage
-from .deadline import EXIT_SIGTERM, interrupt_at
-from .figure_style import options_from
-from .guard import RunGuard, StopRequested
-from .leftovers import clean_dead
-from .outdir import OutputError, OutputFolder
-from .output import empty_result, write_run
+from ..records import storage
+from ..engine.deadline import EXIT_SIGTERM, interrupt_at
+from ..report.figure_style import options_from
+from ..engine.guard import RunGuard, StopRequested
+from ..records.temp_folders import clean_dead
+from ..records.outdir import OutputError, OutputFolder
+from ..report.output import empty_result, write_run
 
 EXIT_CODES = {"finished": 0, "failed": 1, "timeout": 2, "interrupted": 130}
 """Exit code of ``pneumaroll run`` / ``compare`` by the status of the run (the worst one)."""
@@ -37,7 +37,7 @@ def _figures_within(guard, result, folder, plots, scenario, summary, say):
     """Draw a finished run's figures into the staging folder unless the time limit passes
     first; then the figures not yet drawn are left out, the summary says so, and the exit
     code is that of a timeout.  Returns the exit code the figures impose, or None."""
-    from .plots import run_figures
+    from ..report.plots import run_figures
     options = options_from(plots)
     if not (options and result.success and len(result)):
         return None
@@ -116,7 +116,7 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     plots : bool or FigureOptions
         The figures to draw (:func:`~.output.write_run`).
     """
-    from .run import run
+    from ..engine.single_run import run
     runner = runner or run
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()

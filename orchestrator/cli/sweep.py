@@ -14,9 +14,9 @@ def register(sub):
     p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
-    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
+    from .argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
     p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")
-    from .spec import MAX_CASES
+    from ..sweep.spec import MAX_CASES
     p.add_argument("--max-cases", type=count, default=MAX_CASES,
                    help=f"refuse a spec of more cases than this (default {MAX_CASES})")
     add_fmu_dir_option(p)
@@ -30,7 +30,7 @@ SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
 
 def check_scheduler_address(address):
     """Refuse a ``--scheduler`` that is not ``[scheme://]host:port`` of a scheme dask knows."""
-    from .spec import SweepError
+    from ..sweep.spec import SweepError
     scheme, sep, rest = address.partition("://")
     if not sep:
         scheme, rest = "tcp", address
@@ -43,9 +43,9 @@ def check_scheduler_address(address):
 
 
 def cmd_sweep(args):
-    from ..argtypes import figure_options
-    from .runner import run_sweep
-    from .spec import SweepError, load_spec
+    from .argtypes import figure_options
+    from ..sweep.client import run_sweep
+    from ..sweep.spec import SweepError, load_spec
     if args.scheduler:
         check_scheduler_address(args.scheduler)  # before the spec's cases are validated
     spec = load_spec(args.spec, max_cases=args.max_cases)
