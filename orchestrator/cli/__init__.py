@@ -12,6 +12,7 @@ import re
 import signal
 import sys
 import threading
+import time
 
 from pneumaroll.layout import LayoutError
 from pneumaroll.parameters import ParameterError
@@ -19,6 +20,7 @@ from pneumaroll.errors import UserError
 
 from .argtypes import (add_figure_options, add_fmu_dir_option, add_layout_option,
                        add_quiet_option, add_stop_time_option, figure_options, positive)
+from ..engine.deadline import EXIT_SIGTERM, Terminated, handle_sigterm, invocation, process_start
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -122,9 +124,12 @@ def _record(args, scenario, label, run_kwargs, heading, runner=None):
     finally:
         if bar:
             bar.close()
-    if code == 0:
+    if summary["status"] == "finished":
         print(f"{heading}: results in {args.out}/")
         _print_summary(summary)
+    else:  # a failed run's warnings say what went wrong before it failed: show them too
+        for warning in summary.get("warnings", []):
+            print(f"warning: {warning['message']}", file=sys.stderr)
     return code
 
 
@@ -211,7 +216,8 @@ def build_parser():
         add_fmu_dir_option(p)
         add_quiet_option(p)
         p.add_argument("--time-limit", type=positive, metavar="SECONDS",
-                       help="wall-clock limit; the run then ends with status timeout, exit 2")
+                       help="wall-clock limit of the whole invocation (from the process start); "
+                            "the run then ends with status timeout, exit 2")
         p.add_argument("--exchange", default="consistent", choices=list(EXCHANGE_ORDERS),
                        help="read the pneumatic forces after setting the new compressions "
                             "(consistent, default) or right after the step as generic masters "
@@ -294,6 +300,18 @@ def _interruptible():
 def main(argv=None):
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     _interruptible()
+    previous = handle_sigterm()  # SIGTERM unwinds like Ctrl-C (staging removed), exit 143
+    # --time-limit counts from here: the process start for the command, the call from Python.
+    start = process_start() if argv is None else time.monotonic()
+    try:
+        with invocation(start):
+            return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv):
     debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     errors = _user_errors()
     try:
@@ -306,6 +324,9 @@ def main(argv=None):
             raise
         print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, file=sys.stderr)
         return EXIT_USAGE
+    except Terminated:
+        print("pneumaroll: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
     except KeyboardInterrupt:
         print("pneumaroll: interrupted", file=sys.stderr)
         return 130

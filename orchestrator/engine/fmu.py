@@ -13,7 +13,9 @@ import atexit
 import ctypes
 import hashlib
 import logging
+import re
 import shutil
+import tempfile
 import threading
 import zipfile
 from pathlib import Path
@@ -81,7 +83,8 @@ def check_archive(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     try:
         with zipfile.ZipFile(path) as archive:
             infos = archive.infolist()
-    except (zipfile.BadZipFile, OSError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError,
+            NotImplementedError) as exc:
         raise FMUError(path.stem, "open", "invalid", reason=f"{str(path)!r} is not a zip archive ({exc})") from None
     if len(infos) > MAX_ENTRIES:
         raise FMUError(path.stem, "open", "invalid", reason=f"{path.name} has {len(infos)} entries (limit {MAX_ENTRIES})")
@@ -131,6 +134,11 @@ def describe_problem(target):
         other = "a Model Exchange interface only" if root.find("ModelExchange") is not None else "no interface"
         return f"it has {other}; pneumaroll needs Co-Simulation"
     identifier = cs.get("modelIdentifier", "")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,199}", identifier):
+        # FMI 2.0 makes it a C identifier; here it also names the binary to load, and a name
+        # such as "../../x" would load a library from outside the FMU.
+        return (f"its modelIdentifier {identifier[:60]!r} is not a C identifier (FMI 2.0 "
+                "requires one)")
     binary = Path(target) / "binaries" / platform / f"{identifier}{sharedLibraryExtension}"
     if not binary.is_file():
         have = sorted(p.name for p in (Path(target) / "binaries").glob("*") if p.is_dir())
@@ -162,13 +170,23 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     with _EXTRACT_LOCK:
         if checksum not in _EXTRACTED:
             check_archive(path, max_unpacked_bytes)
-            target = str(make_temp_dir(path.stem))
+            try:
+                target = str(make_temp_dir(path.stem))
+            except OSError as exc:
+                raise FMUError(path.stem, "open", "invalid", reason=(
+                    f"{str(path)!r} cannot be extracted: the temporary folder "
+                    f"{tempfile.gettempdir()!r} is not writable ({exc.strerror or exc})")) from None
             try:
                 extract(str(path), unzipdir=target)
                 problem = describe_problem(target)
                 if problem is None:
                     md = read_model_description(target)
-            except (zipfile.BadZipFile, OSError, ValueError, KeyError, SyntaxError,
+            except OSError as exc:
+                # A full or read-only temporary folder is not the FMU's fault: say which.
+                problem = (f"it cannot be extracted into the temporary folder {target!r} "
+                           f"({exc.strerror or exc})") if exc.errno is not None else \
+                    f"it is not a readable FMU ({_problem(exc)})"
+            except (zipfile.BadZipFile, ValueError, KeyError, SyntaxError,
                     ValidationError) as exc:
                 problem = f"it is not a readable FMU ({_problem(exc)})"
             except BaseException:

@@ -138,6 +138,7 @@ class CoSimulationMaster:
                              if not isinstance(sig, Constant)]
         self._ext_values = [sig.value if isinstance(sig, Constant) else 0.0 for sig in self._ext]
         self.recording = True  # read the full output vectors at the coming instant
+        self.observers = []  # observer.observe(master, t) after every accepted step
 
     # ------------------------------------------------------------------ helpers
     def external_inputs(self, t):
@@ -244,6 +245,8 @@ class CoSimulationMaster:
             while position < end:
                 t = position * tick
                 position += self.step(position, t)
+                for observer in self.observers:  # after every accepted step
+                    observer.observe(self, position * tick)
                 if position % per_output == 0:
                     t = position * tick
                     self._record(t)

@@ -3,6 +3,7 @@
 paper's five conclusions."""
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..report import plots
@@ -13,6 +14,7 @@ from ..report.output import write_run
 from ..engine.single_run import run
 from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
+from ..records.safe_names import folder_name  # a scenario's name is data, not a path
 from ..inputs.scenarios import load
 from ..engine.status import RunStatus
 from ..report.summary import KEY_FIGURES
@@ -125,7 +127,7 @@ class Comparison:
         self.names = list(scenarios)
         self.sources = _sources(self.names)  # bad names refused before any run
         self.scenarios = [scenario for scenario, _ in self.sources]
-        self.out_dir = Path(out_dir)
+        self.out_dir = Path(out_dir) if out_dir is not None else None  # or set before run_all
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
         self.output_interval, self.master_options = output_interval, master_options
         self.exchange, self.options = exchange, options_from(plots)
@@ -136,7 +138,7 @@ class Comparison:
         self.current = None  # (scenario, layout) of the run in progress
 
     def record(self, scenario, layout, result):
-        summary = write_run(result, self.out_dir / scenario.name / layout, scenario.settle_from,
+        summary = write_run(result, self.out_dir / folder_name(scenario.name) / layout, scenario.settle_from,
                             plots=False)
         self.summaries.setdefault(scenario.name, {})[layout] = summary
         if summary["status"] in (RunStatus.INTERRUPTED, RunStatus.TIMEOUT):
@@ -189,7 +191,15 @@ class Comparison:
                     return self.write_report()
             drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
             if self.options and drawn:
-                _figures(scenario, drawn, self.out_dir / scenario.name, self.options)
+                try:  # under the time limit too: the watchdog interrupts plain Python
+                    with (self.guard.interruptible() if self.guard is not None
+                          else contextlib.nullcontext()):
+                        _figures(scenario, drawn, self.out_dir / folder_name(scenario.name),
+                                 self.options)
+                except StopRequested as exc:
+                    self.stopped = (exc.status, f"{scenario.name}: {exc} while drawing the "
+                                    "figures")
+                    return self.write_report()
             if (scenario.name in JUDGED and set(results) == set(LAYOUTS)
                     and all(r.success for r in results.values())):
                 self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])

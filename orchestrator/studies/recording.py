@@ -10,15 +10,49 @@ Exit codes by status: :data:`EXIT_CODES`.
 """
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 
+from ..records import storage
+from ..engine.deadline import EXIT_SIGTERM, interrupt_at
+from ..report.figure_style import options_from
 from ..engine.guard import RunGuard, StopRequested
 from ..records.temp_folders import clean_dead
 from ..records.outdir import OutputError, OutputFolder
 from ..report.output import empty_result, write_run
 from ..engine.status import EXIT_CODES, RunStatus, worst
 
+
+def exit_code(status, guard):
+    """The exit code of a run that ended with ``status`` under ``guard`` (SIGTERM: 143)."""
+    if status == RunStatus.INTERRUPTED and guard is not None and guard.exit_signal == signal.SIGTERM:
+        return EXIT_SIGTERM
+    return EXIT_CODES[status]
+
+
+def _figures_within(guard, result, folder, plots, scenario, summary, say):
+    """Draw a finished run's figures into the staging folder unless the time limit passes
+    first; then the figures not yet drawn are left out, the summary says so, and the exit
+    code is that of a timeout.  Returns the exit code the figures impose, or None."""
+    from ..report.plots import run_figures
+    options = options_from(plots)
+    if not (options and result.success and len(result)):
+        return None
+    deadline = guard.deadline if guard is not None else None
+    with interrupt_at(deadline) as expired:
+        try:
+            run_figures(result, folder, options, scenario)
+            return None
+        except KeyboardInterrupt:
+            if not expired.fired:
+                raise  # a real Ctrl-C or SIGTERM while writing
+    message = (f"exceeded the time limit of {guard.time_limit:g} s while drawing the figures; "
+               "the result is complete, the figures not drawn by then are left out")
+    summary["figures_left_out"] = message
+    storage.write_json(folder / "summary.json", summary)
+    say(f"pneumaroll run: {message}")
+    return EXIT_CODES[RunStatus.TIMEOUT]
 
 
 def write_failure(folder, exc):
@@ -78,11 +112,18 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     runner = runner or run
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
+    late = []  # the exit code of figures cut short by the time limit
+
     with OutputFolder(out, "run") as folder:
-        def save(result):
+        def save(result, guard=None):
             try:
-                summary = write_run(result, folder.staging, scenario.settle_from, plots=plots,
+                summary = write_run(result, folder.staging, scenario.settle_from, plots=False,
                                     scenario=scenario)
+                if guard is not None:
+                    code = _figures_within(guard, result, folder.staging, plots, scenario,
+                                           summary, say)
+                    if code is not None:
+                        late.append(code)
                 folder.commit()
             except OSError as exc:
                 raise write_failure(folder, exc) from None
@@ -98,15 +139,16 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
                 folder.release()  # os._exit follows: release the lock and remove its file
             for line in outcome_lines(prog, summary, folder.target):
                 say(line)
-            return EXIT_CODES[summary["status"]]
+            return exit_code(summary["status"], guard)
 
         with RunGuard(time_limit, on_abandon) as guard:
             result = run_guarded(guard, lambda: runner(scenario, guard=guard, **run_kwargs))
-        summary = save(result)
+        summary = save(result, guard)
     if summary["status"] != RunStatus.FINISHED:
         for line in outcome_lines(prog, summary, folder.target):
             say(line)
-    return EXIT_CODES[summary["status"]], summary
+    code = exit_code(summary["status"], guard)
+    return (late[0] if late and code == 0 else code), summary
 
 
 def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
@@ -116,8 +158,10 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
     from .compare import Comparison
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
+    # The scenarios are loaded (and bad ones refused) before the output folder is touched.
+    comparison = Comparison(scenarios, None, log=say, **compare_kwargs)
     with OutputFolder(out, "compare") as folder:
-        comparison = Comparison(scenarios, folder.staging, log=say, **compare_kwargs)
+        comparison.out_dir = folder.staging
 
         def finish(outcome):
             try:
@@ -144,7 +188,7 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
                 folder.release()
             say(f"pneumaroll compare: {comparison.stopped[1]}")
             say(f"report: {outcome['report']}")
-            return EXIT_CODES[status]
+            return exit_code(status, guard)
 
         with RunGuard(time_limit, on_abandon) as guard:
             comparison.guard = guard
@@ -159,4 +203,4 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
     statuses = [v["status"] for d in outcome["summaries"].values() for v in d.values()]
     if outcome["status"] != RunStatus.FINISHED:
         say(f"pneumaroll compare: {comparison.stopped[1]}")
-    return EXIT_CODES[worst(statuses + [outcome["status"]])], outcome
+    return exit_code(worst(statuses + [outcome["status"]]), guard), outcome

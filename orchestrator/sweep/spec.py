@@ -40,6 +40,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -187,7 +188,20 @@ def _value(dotted, value, where):
         raise _err(where, str(exc)) from None
 
 
-def _grid_values(dotted, spec, where):
+MAX_CASES = 100_000
+"""A spec that makes more cases than this is refused before any case is built (``sweep
+--max-cases`` raises the cap); a million cases validate for minutes and run for days."""
+PROGRESS_FROM = 2_000
+"""A spec of at least this many cases shows a progress bar while its cases are validated."""
+
+
+def _too_many(count, where, max_cases):
+    if count > max_cases:
+        raise _err(where, f"makes {count} cases, more than the limit of {max_cases} "
+                   "(give sweep --max-cases to allow more)")
+
+
+def _grid_values(dotted, spec, where, max_cases=MAX_CASES):
     if isinstance(spec, list):
         if not spec:
             raise _err(where, f"{dotted!r} has no values")
@@ -198,24 +212,30 @@ def _grid_values(dotted, spec, where):
             raise _err(where, f"{dotted!r}: a range needs start, stop, num (and optional log)")
         start, stop = _value(dotted, spec["start"], where), _value(dotted, spec["stop"], where)
         num = spec["num"]
-        if not isinstance(num, int) or num < 1:
+        if not isinstance(num, int) or isinstance(num, bool) or num < 1:
             raise _err(where, f"{dotted!r}: num must be a positive integer")
+        _too_many(num, f"{where}: num", max_cases)
         fn = np.geomspace if spec.get("log", False) else np.linspace
         return [float(v) for v in fn(start, stop, num)]
     return [_value(dotted, spec, where)]  # a single value: a one-point axis
 
 
-def _random_cases(doc, scenario, where):
+def _random_cases(doc, scenario, where, max_cases=MAX_CASES):
+    if not isinstance(doc, dict):
+        raise _err(where, "expected a table ([random] with n, seed, parameters)")
     unknown = set(doc) - {"n", "seed", "parameters"}
     if unknown:
         key = sorted(unknown)[0]
         raise _err(f"{where}.{key}", f"unknown key{_suggest(key, ['n', 'seed', 'parameters'])}")
     n, seed = doc.get("n"), doc.get("seed")
-    if not isinstance(n, int) or n < 1:
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise _err(f"{where}.n", "must be a positive integer")
+    _too_many(n, f"{where}.n", max_cases)
     if not isinstance(seed, int):
         raise _err(f"{where}.seed", "an integer seed is required (sweeps must be reproducible)")
     params = doc.get("parameters", {})
+    if not isinstance(params, dict):
+        raise _err(f"{where}.parameters", "expected a table of parameter ranges")
     if not params:
         raise _err(f"{where}.parameters", "nothing to sample")
     rng = np.random.default_rng(seed)
@@ -225,6 +245,8 @@ def _random_cases(doc, scenario, where):
         _check_name(dotted, scenario, w)
         if isinstance(spec, list):
             choices = [_value(dotted, v, w) for v in spec]
+            if not choices:
+                raise _err(w, "an empty list has nothing to draw from")
             draws[dotted] = [choices[i] for i in rng.integers(0, len(choices), n)]
         elif isinstance(spec, dict) and {"min", "max"} <= set(spec) and set(spec) <= {"min", "max", "log"}:
             lo, hi = _value(dotted, spec["min"], w), _value(dotted, spec["max"], w)
@@ -291,7 +313,7 @@ def _effective(case_params, layout, scenario, swept, where):
     return values
 
 
-def load_spec(path):
+def load_spec(path, max_cases=MAX_CASES):
     """Read and validate a sweep spec file; returns a :class:`SweepSpec` with its cases.
 
     Raises
@@ -301,11 +323,19 @@ def load_spec(path):
     """
     path = Path(path)
     doc, text = read_toml(path, SweepError, "sweep spec")
-    return from_dict(doc, source=str(path), text=text, base_dir=path.parent)
+    return from_dict(doc, source=str(path), text=text, base_dir=path.parent, max_cases=max_cases)
 
 
-def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
-    """Validate a parsed spec (see :func:`load_spec`)."""
+def _table_of(doc, key, where):
+    value = doc.get(key, {})
+    if not isinstance(value, dict):
+        raise _err(f"{where}: {key}", f"expected a table, got {value!r:.40}")
+    return value
+
+
+def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_CASES):
+    """Validate a parsed spec (see :func:`load_spec`); more than ``max_cases`` cases is
+    refused before they are built."""
     where = source
     unknown = set(doc) - set(TOP_KEYS)
     if unknown:
@@ -315,18 +345,23 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     layouts = _spec_layouts(doc, where)
     algorithm, step, stop_time, time_limit, extrapolation, master_options = \
         _spec_settings(doc, where, scenario)
-    figures = tuple(doc.get("figures", DEFAULT_FIGURES))
+    figures = doc.get("figures", DEFAULT_FIGURES)
+    if not isinstance(figures, (list, tuple)) or not all(isinstance(f, str) for f in figures):
+        raise _err(f"{where}: figures", f"expected a list of key figure names, got {figures!r:.40}")
+    figures = tuple(figures)
     known = key_figure_names()
     for f in figures:
         if f not in known:
             raise _err(f"{where}: figures", f"unknown key figure {f!r}{_suggest(f, known)}")
-    fixed, points = _spec_points(doc, where, scenario)
+    fixed, points = _spec_points(doc, where, scenario, len(layouts), max_cases)
     swept = tuple(dict.fromkeys(k for p in points for k in p))
     settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
                 "extrapolation": extrapolation}
     settings.update(master_options)  # only when given: the ids of other sweeps stay as they were
     cases, seen = [], set()
-    for point in points:
+    from tqdm import tqdm
+    for point in tqdm(points, desc=f"validating {Path(source).name}", unit="case", leave=False,
+                      disable=True if len(points) * len(layouts) < PROGRESS_FROM else None):
         params = {**fixed, **point}
         for s in layouts:
             cid = case_id(s, scenario, settings, params)
@@ -371,8 +406,8 @@ def _spec_settings(doc, where, scenario):
     """``(algorithm, step, stop_time, time_limit, extrapolation, master_options)`` every case
     shares, checked against the algorithm's capabilities and the scenario's grid."""
     algorithm = doc.get("algorithm", DEFAULT_ALGORITHM)
-    if algorithm not in ALGORITHMS:
-        raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(algorithm, ALGORITHMS)}")
+    if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
+        raise _err(f"{where}: algorithm", f"unknown algorithm {algorithm!r}{_suggest(str(algorithm), ALGORITHMS)}")
     try:
         step = quantity(doc.get("step", scenario.step), "step", "s")
         stop_time = quantity(doc.get("stop_time", scenario.stop_time), "stop_time", "s")
@@ -413,26 +448,31 @@ def _spec_settings(doc, where, scenario):
     return algorithm, step, stop_time, time_limit, extrapolation, master_options
 
 
-def _spec_points(doc, where, scenario):
+def _spec_points(doc, where, scenario, n_layouts, max_cases):
     """``(fixed, points)``: the values every case has (``[fixed]``) and the varied ones of
     each point: the grid of ``[parameters]``, then ``[[cases]]``, then ``[random]``."""
     fixed = {}
-    for dotted, value in doc.get("fixed", {}).items():
+    for dotted, value in _table_of(doc, "fixed", where).items():
         _check_name(dotted, scenario, f"{where}: fixed.{dotted}")
         fixed[dotted] = _value(dotted, value, f"{where}: fixed.{dotted}")
 
     grid = {}
-    for dotted, spec in doc.get("parameters", {}).items():
+    for dotted, spec in _table_of(doc, "parameters", where).items():
         w = f"{where}: parameters.{dotted}"
         _check_name(dotted, scenario, w)
-        grid[dotted] = _grid_values(dotted, spec, w)
+        grid[dotted] = _grid_values(dotted, spec, w, max_cases)
+    explicit = doc.get("cases", [])
+    if not isinstance(explicit, list):
+        raise _err(f"{where}: cases", "expected an array of tables ([[cases]])")
+    random_n = doc["random"].get("n", 0) if isinstance(doc.get("random"), dict) else 0
+    grid_count = math.prod(len(v) for v in grid.values()) if grid else 0
+    count = (grid_count + len(explicit) + (random_n if isinstance(random_n, int) else 0)) \
+        * n_layouts
+    _too_many(count, where, max_cases)  # before the cases are built
     points = []
     if grid:
         names = list(grid)
         points += [dict(zip(names, combo)) for combo in itertools.product(*grid.values())]
-    explicit = doc.get("cases", [])
-    if not isinstance(explicit, list):
-        raise _err(f"{where}: cases", "expected an array of tables ([[cases]])")
     for i, table in enumerate(explicit):
         if not isinstance(table, dict) or not table:
             raise _err(f"{where}: cases[{i}]", "expected a table of parameter values")
@@ -442,7 +482,7 @@ def _spec_points(doc, where, scenario):
             point[dotted] = _value(dotted, value, f"{where}: cases[{i}].{dotted}")
         points.append(point)
     if "random" in doc:
-        points += _random_cases(doc["random"], scenario, f"{where}: random")
+        points += _random_cases(doc["random"], scenario, f"{where}: random", max_cases)
     if not points:
         points = [{}]  # nothing varied: one case per layout
     return fixed, points
