@@ -4,26 +4,48 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-FMUDIR := build/fmus
 
-.PHONY: venv fmus test wheel-check demo bench clean
+# One set of FMUs for everything make runs: build-fmus writes them here and the CLI (demo),
+# the tests and wheel-check read them from here (the CLI's default folder is this variable).
+export PNEUMAROLL_FMU_DIR ?= $(CURDIR)/build/fmus
 
-$(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
+# The editable install is "strict": a tree of links in build/__editable__.* on a static
+# sys.path entry, so the package is a regular package that a folder named pneumaroll in the
+# current directory cannot shadow.  A link tree holds the files that existed when it was made,
+# so the install is redone when the set of source files changes (not when a file is edited).
+SOURCE_LIST := build/source-files.txt
+$(shell mkdir -p build && find src fmus orchestrator -type f ! -path '*/__pycache__/*' \
+    ! -name '*.pyc' | LC_ALL=C sort > $(SOURCE_LIST).new \
+    && (cmp -s $(SOURCE_LIST).new $(SOURCE_LIST) || mv $(SOURCE_LIST).new $(SOURCE_LIST)); \
+    rm -f $(SOURCE_LIST).new)
+
+.PHONY: venv fmus test test-slow test-all wheel-check demo bench clean
+
+$(STAMP): pyproject.toml setup.py $(SOURCE_LIST)
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	@echo "installing pneumaroll and its dependencies into $(VENV) (a few minutes the first time)"
+	$(BIN)/python -m pip install --progress-bar on -e ".[test]" --config-settings editable_mode=strict
 	touch $(STAMP)
 
 venv: $(STAMP)
 
 fmus: $(STAMP)
-	$(BIN)/pneumaroll build-fmus --out $(FMUDIR)
+	$(BIN)/pneumaroll build-fmus
 
+# The default suite (a few minutes on two cores); the slow sets (long fuzzing, fresh
+# environments, other FMI tools' installs) are marked slow and run by test-slow / test-all.
 test: fmus
+	$(BIN)/python -m pytest -q -m "not slow"
+
+test-slow: fmus
+	$(BIN)/python -m pytest -q -m slow
+
+test-all: fmus
 	$(BIN)/python -m pytest -q
 
 # The wheel in a fresh virtual environment, run from outside the checkout (.ci/wheel-check);
-# its FMUs are compared with those of build/fmus.
+# its FMUs are compared with those of $(PNEUMAROLL_FMU_DIR).
 wheel-check: fmus
 	PYTHON=$(PYTHON) .ci/wheel-check
 

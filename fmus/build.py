@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import shutil
 import string
 import subprocess
 import sys
 import tempfile
+import time
 from importlib import resources
 from pathlib import Path
 
@@ -27,6 +29,9 @@ from .atomic import atomic_path
 from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
 from .native_build import install_native, native_sources
+
+log = logging.getLogger("pneumaroll.build")
+"""Progress of a build, one line per FMU (and per platform of a binary compiled): INFO."""
 
 
 def package_folder(package):
@@ -230,12 +235,15 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None):
     if name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
     h = h or source_hash()
+    started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll-stage_{name}-{os.getpid()}-") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
         staged, files = _stage(stage, name, h, resources)
         target = Path(target) if target is not None else Path(out_dir) / f"{name}.fmu"
-        return pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=_finish)
+        pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=_finish)
+    log.info("built %s (%.0f s)", target, time.monotonic() - started)
+    return target
 
 
 def _finish(fmu_file):
@@ -248,7 +256,12 @@ def _finish(fmu_file):
 def build_all(out_dir="build/fmus"):
     """Build every FMU of :data:`FMUS` into ``out_dir``; returns ``{name: path of the .fmu}``."""
     h = source_hash()
-    return {name: build_fmu(name, out_dir, h) for name in FMUS}
+    built = {}
+    for number, name in enumerate(FMUS, 1):
+        log.info("building %s.fmu (%d of %d; linux64 and win64) into %s", name, number,
+                 len(FMUS), out_dir)
+        built[name] = build_fmu(name, out_dir, h)
+    return built
 
 
 def is_stale(out_dir="build/fmus"):

@@ -11,6 +11,7 @@ package (``python -m ziglang cc``), which needs nothing else on the machine and 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -22,6 +23,8 @@ from pathlib import Path
 from pneumaroll.errors import PneumarollError
 
 from .pe_stamp import without_timestamps
+
+log = logging.getLogger("pneumaroll.build")
 
 NATIVE_DIR = Path(__file__).resolve().parent / "native"
 C_SOURCES = ("fmi2_cs.c", "python_loader.c", "state_machine.c")
@@ -94,36 +97,127 @@ def _sources_hash():
     return digest.hexdigest()[:16]
 
 
-_compiled = {}  # sources hash -> {platform: binary bytes}: one compilation per process
+_compiled = {}  # sources hash -> {platform: binary bytes}: one look-up per process
+
+PREBUILT_DIR = NATIVE_DIR / "prebuilt"
+"""Where a wheel carries the binaries, compiled when the wheel was built (``setup.py``):
+``prebuilt/<platform>/fmu<suffix>`` and ``prebuilt/SOURCES`` (the hash of the sources they
+were compiled from).  Installed from a wheel, nothing is compiled at first use."""
+
+
+def binary_name(platform):
+    """File name of one platform's binary in :data:`PREBUILT_DIR` and the compile cache."""
+    return f"fmu{TARGETS[platform][1]}"
+
+
+def compile_cache_dir():
+    """Where binaries compiled at run time are kept, by source hash: ``build/native/<hash>`` of
+    the checkout for an editable install, else ``$XDG_CACHE_HOME/pneumaroll/native/<hash>``."""
+    checkout = NATIVE_DIR.parent.parent
+    if (checkout / "setup.py").is_file() and (checkout / "src" / "pneumaroll").is_dir():
+        base = checkout / "build" / "native"
+    else:
+        cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        base = Path(cache) / "pneumaroll" / "native"
+    return base / _sources_hash()
+
+
+def _stored(folder, platforms, check_hash=False):
+    """The binaries stored in ``folder``, or None when one is missing (or, with ``check_hash``,
+    when ``folder/SOURCES`` names other sources)."""
+    if check_hash:
+        stamp = folder / "SOURCES"
+        if not stamp.is_file() or stamp.read_text().strip() != _sources_hash():
+            return None
+    paths = {platform: folder / platform / binary_name(platform) for platform in platforms}
+    if not all(path.is_file() for path in paths.values()):
+        return None
+    return {platform: path.read_bytes() for platform, path in paths.items()}
+
+
+def write_binaries(folder, binaries):
+    """Store ``binaries`` (``{platform: bytes}``) in ``folder`` with the ``SOURCES`` stamp, each
+    file written atomically."""
+    from .atomic import atomic_path
+    folder = Path(folder)
+    for platform, data in binaries.items():
+        target = folder / platform / binary_name(platform)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(target) as partial:
+            Path(partial).write_bytes(data)
+    with atomic_path(folder / "SOURCES") as partial:
+        Path(partial).write_text(_sources_hash() + "\n")
 
 
 def compile_all(platforms=tuple(TARGETS)):
-    """``{platform: bytes of the binary}``, compiled once per process and source state.
+    """``{platform: bytes of the binary}`` of these sources.
 
-    The platforms compile in parallel (the first win64 compilation on a machine also builds
-    zig's copy of the MinGW C library, about a minute; zig caches it).
+    Taken from the wheel (:data:`PREBUILT_DIR`) or the compile cache
+    (:func:`compile_cache_dir`) when they hold them; else compiled, once per source state, and
+    kept in the cache.  The platforms compile in parallel (the first win64 compilation on a
+    machine also builds zig's copy of the MinGW C library, a minute or more; zig caches it).
     """
     key = (_sources_hash(), tuple(platforms))
     if key in _compiled:
         return _compiled[key]
+    binaries = _stored(PREBUILT_DIR, platforms, check_hash=True)
+    if binaries is None:
+        cache = compile_cache_dir()
+        binaries = _stored(cache, platforms, check_hash=True)
+        if binaries is None:
+            binaries = compile_binaries(platforms)
+            try:
+                write_binaries(cache, binaries)
+            except OSError as exc:  # a read-only cache: compiled again next time, no harm
+                log.warning("cannot keep the compiled FMU binaries in %s: %s", cache,
+                            exc.strerror or exc)
+    _compiled[key] = binaries
+    return binaries
+
+
+def compile_binaries(platforms=tuple(TARGETS)):
+    """Compile the binary for each of ``platforms``: ``{platform: bytes}`` (progress logged on
+    ``pneumaroll.build``, one line per platform started and finished)."""
+    import time
     with tempfile.TemporaryDirectory(prefix="pneumaroll_native_") as tmp:
         jobs = {}
         for platform in platforms:
-            output = Path(tmp) / platform / f"fmu{TARGETS[platform][1]}"
+            output = Path(tmp) / platform / binary_name(platform)
             output.parent.mkdir()
-            jobs[platform] = (output, subprocess.Popen(
+            log.info("compiling the FMU binary for %s (%s; once for these sources%s)",
+                     platform, TARGETS[platform][0],
+                     "; the first win64 build on a machine also compiles the MinGW C library, "
+                     "a minute or more" if platform == "win64" else "")
+            jobs[platform] = (output, time.monotonic(), subprocess.Popen(
                 compile_command(platform, output), cwd=output.parent, stdout=subprocess.PIPE,
-                stderr=subprocess.STDOUT, text=True))
+                stderr=subprocess.STDOUT, text=True, start_new_session=True))
         binaries = {}
-        for platform, (output, proc) in jobs.items():
-            log, _ = proc.communicate()
-            if proc.returncode != 0 or not output.is_file():
-                raise NativeBuildError(f"compiling the {platform} FMU binary failed:\n{log.strip()}")
-            data = output.read_bytes()
-            # zig's PE linker stamps the build time into the DLL: zeroed, so builds repeat.
-            binaries[platform] = without_timestamps(data) if output.suffix == ".dll" else data
-    _compiled[key] = binaries
+        try:
+            for platform, (output, started, proc) in jobs.items():
+                out, _ = proc.communicate()
+                if proc.returncode != 0 or not output.is_file():
+                    raise NativeBuildError(f"compiling the {platform} FMU binary failed:\n{out.strip()}")
+                log.info("compiled the FMU binary for %s (%.0f s)", platform,
+                         time.monotonic() - started)
+                data = output.read_bytes()
+                # zig's PE linker stamps the build time into the DLL: zeroed, so builds repeat.
+                binaries[platform] = without_timestamps(data) if output.suffix == ".dll" else data
+        finally:
+            # An interrupted build (Ctrl-C, a test's time-out) leaves no compiler running:
+            # each compiler runs in its own session and is ended with its children.
+            for _, _, proc in jobs.values():
+                if proc.poll() is None:
+                    _end_group(proc)
     return binaries
+
+
+def _end_group(proc):
+    import signal
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.wait()
 
 
 def install_native(fmu_file, python=None):

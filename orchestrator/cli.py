@@ -73,7 +73,9 @@ def _master_options(args):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    from .fmu_files import default_fmu_dir
+    from .fmu_files import default_fmu_dir, show_build_progress
+    if not args.quiet:
+        show_build_progress()
     for name, path in build_all(args.out or default_fmu_dir()).items():
         print(f"{name}: {path}")
     return 0
@@ -192,6 +194,7 @@ def build_parser():
     p = sub.add_parser("build-fmus", help="build the FMUs (truck, both pneumatic layouts, scenario player)")
     p.add_argument("--out", help="output folder (default: $PNEUMAROLL_FMU_DIR, else the per-user "
                    "cache that runs use)")
+    add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")

@@ -33,6 +33,14 @@ def default_fmu_dir():
     return Path(explicit) if explicit else fmu_cache_dir()
 
 
+def show_build_progress():
+    """Let the FMU build's progress lines (logger ``pneumaroll.build``, INFO: one per FMU and
+    per compiled platform) through to stderr, unless a level was set for it already."""
+    build_log = logging.getLogger("pneumaroll.build")
+    if build_log.level == logging.NOTSET:
+        build_log.setLevel(logging.INFO)
+
+
 def fmu_path(kind, fmu_dir=None, build_missing=True):
     """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"``.
 
@@ -56,6 +64,7 @@ def fmu_path(kind, fmu_dir=None, build_missing=True):
         from pneumaroll.fmus.build import build_all
         logging.getLogger("pneumaroll.run").warning(
             "building the FMUs into the per-user cache %s (once for these sources)", folder)
+        show_build_progress()
         try:
             build_all(folder)
         except OSError as exc:
