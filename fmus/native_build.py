@@ -190,7 +190,7 @@ def compile_binaries(platforms=tuple(TARGETS)):
                      "a minute or more" if platform == "win64" else "")
             jobs[platform] = (output, time.monotonic(), subprocess.Popen(
                 compile_command(platform, output), cwd=output.parent, stdout=subprocess.PIPE,
-                stderr=subprocess.STDOUT, text=True, start_new_session=True))
+                stderr=subprocess.STDOUT, text=True))
         binaries = {}
         try:
             for platform, (output, started, proc) in jobs.items():
@@ -203,21 +203,14 @@ def compile_binaries(platforms=tuple(TARGETS)):
                 # zig's PE linker stamps the build time into the DLL: zeroed, so builds repeat.
                 binaries[platform] = without_timestamps(data) if output.suffix == ".dll" else data
         finally:
-            # An interrupted build (Ctrl-C, a test's time-out) leaves no compiler running:
-            # each compiler runs in its own session and is ended with its children.
+            # A build ended by an exception (Ctrl-C) leaves no compiler running.  The compilers
+            # stay in this process's group (``python -m ziglang`` execs zig: one process), so a
+            # signal to the group, a terminal's or a test's, reaches them too.
             for _, _, proc in jobs.values():
                 if proc.poll() is None:
-                    _end_group(proc)
+                    proc.kill()
+                    proc.wait()
     return binaries
-
-
-def _end_group(proc):
-    import signal
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    proc.wait()
 
 
 def install_native(fmu_file, python=None):

@@ -3,6 +3,7 @@ of ``tests/data`` that stand in for third-party pneumatic FMUs."""
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -46,3 +47,31 @@ def third_party_fmu(tmp_path_factory):
         return built[kind]
 
     return fmu
+
+
+@pytest.fixture(autouse=True)
+def no_process_outlives_its_test(monkeypatch):
+    """Every process a test starts (``subprocess``, directly or through the code it calls) runs
+    in a process group of its own, and that group is killed when the test ends, passed, failed
+    or timed out: a compiler, a dask worker or a CLI run never keeps running after its test.
+    A process that asked for a group or session of its own gets one still (and is ended too)."""
+    started = []
+    original = subprocess.Popen.__init__
+
+    def start(self, *args, **kwargs):
+        if not kwargs.get("start_new_session") and kwargs.get("process_group") is None:
+            kwargs["start_new_session"] = True
+        original(self, *args, **kwargs)
+        started.append(self)
+
+    monkeypatch.setattr(subprocess.Popen, "__init__", start)
+    yield
+    monkeypatch.undo()
+    for proc in started:
+        group = proc.pid  # the group of a session or group leader has its pid
+        try:
+            os.killpg(group, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        if proc.returncode is None:
+            proc.wait()

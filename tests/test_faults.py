@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
+from processes import scaled, wait_cpu, wait_for, wait_idle
+
 CLI = [sys.executable, "-m", "pneumaroll.orchestrator.cli"]
 
 
@@ -176,9 +178,7 @@ def test_a_second_run_into_a_held_folder_is_refused(tmp_path, fmu_dir, third_par
                               "--set", "pneumatics.hang_at=0.5", "--out", str(out), "--quiet"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env_with(tmp_path))
     try:
-        deadline = time.monotonic() + 60
-        while not leftovers(tmp_path, "run") and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_for(lambda: leftovers(tmp_path, "run"), first, "the first run's staging folder")
         second = cli("run", "static", "--layout", "oe", "--stop-time", "1", "--fmu-dir", fmu_dir,
                      "--out", str(out), "--quiet", env=env_with(tmp_path))
         assert second.returncode == 2
@@ -211,17 +211,24 @@ def test_a_second_sweep_into_a_held_folder_is_refused(tmp_path, fmu_dir):
 
 
 # ------------------------------------------------------------------------------ Ctrl-C
-def _interrupt(args, env, after_s, staged_in):
-    """Run the CLI, wait until its output folder is staged (the run has begun; a Ctrl-C during
-    the imports before has nothing to record), then ``after_s`` more, and send SIGINT."""
+def _interrupt(args, env, after_cpu_s, staged_in, hangs=False):
+    """Run the CLI, wait until its run is under way (its output folder staged and an FMU
+    extracted into its temporary directory: the Ctrl-C handler is in place), then until it
+    has used ``after_cpu_s`` more seconds of CPU time (``hangs``: until it sleeps inside a
+    step that never returns), and send SIGINT.  Events and CPU time,
+    not wall time: on a busy machine the same wall time may be no progress at all."""
     proc = subprocess.Popen([*CLI, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
-    deadline = time.monotonic() + 120
-    while not any("staging" in n for n in os.listdir(staged_in)) and time.monotonic() < deadline:
-        time.sleep(0.01)
-    time.sleep(after_s)
+    tmp = Path(env["TMPDIR"])
+    wait_for(lambda: any("staging" in n for n in os.listdir(staged_in))
+             and any(n.startswith("pneumaroll-") for n in os.listdir(tmp)),
+             proc, "a run under way")
+    if hangs:
+        wait_idle(proc)
+    else:
+        wait_cpu(proc, after_cpu_s)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    out, err = proc.communicate()
     return proc.returncode, err
 
 
@@ -251,9 +258,9 @@ def test_ctrl_c_inside_a_step_that_never_returns(tmp_path, fmu_dir, third_party_
     code, err = _interrupt(["run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir,
                             "--pneumatics-fmu", str(third_party_fmu("hanging")),
                             "--set", "pneumatics.hang_at=0.5", "--out", str(out), "--quiet"],
-                           env_with(tmp_path), 3.0, tmp_path)
+                           env_with(tmp_path), None, tmp_path, hangs=True)
     assert code == 130, err
-    assert time.monotonic() - start < 30  # the watchdog's grace, not the FMU's hour
+    assert time.monotonic() - start < scaled(30)  # the watchdog's grace, not the FMU's hour
     assert err.startswith("pneumaroll run: interrupted at t = 0.5 s"), err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
@@ -295,11 +302,9 @@ def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir, ignored_at_start):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env_with(tmp_path),
                             preexec_fn=_start_with_sigint_ignored if ignored_at_start else None)
-    deadline = time.monotonic() + 120
-    while len(list(out.glob("cases/*/summary.json"))) < 2 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_for(lambda: len(list(out.glob("cases/*/summary.json"))) >= 2, proc, "two cases recorded")
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate()
     assert proc.returncode == 130 and "Traceback" not in err, err
     recorded = [json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")]
     invocation = json.loads((out / "manifest.json").read_text())["invocations"][0]
@@ -316,7 +321,7 @@ def test_time_limit_ends_a_hanging_step(tmp_path, fmu_dir, third_party_fmu):
                str(third_party_fmu("hanging")), "--set", "pneumatics.hang_at=0.3",
                "--time-limit", "2", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
-    assert time.monotonic() - start < 30
+    assert time.monotonic() - start < scaled(30)  # the limit and the grace, not the FMU's hour
     assert "exceeded the time limit of 2 s at t = 0.3 s" in proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "timeout" and summary["failed_at_s"] == pytest.approx(0.3)
@@ -382,7 +387,7 @@ def test_output_under_a_file_is_refused_before_simulating(tmp_path, fmu_dir):
         proc = cli("run", "cornering", "--layout", "oe", "--stop-time", "600", "--fmu-dir", fmu_dir,
                    "--out", str(out), "--quiet", env=env_with(tmp_path))
         _refused_before_simulating(proc, str(out))
-        assert time.monotonic() - start < 60  # a 600 s run takes minutes: it never started
+        assert time.monotonic() - start < scaled(60)  # a 600 s run takes minutes: it never started
 
 
 def test_read_only_folder_is_refused_before_simulating(tmp_path, fmu_dir):
@@ -590,7 +595,12 @@ def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
                 "--quiet", env=env, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     cache = tmp_path / "cache" / "pneumaroll" / "fmus" / source_hash()
-    assert str(cache) in one_line(first) and "building the FMUs" in first.stderr
+    # One line names the cache; then one progress line as each FMU starts and one as it ends.
+    lines = first.stderr.strip().splitlines()
+    assert str(cache) in lines[0] and "building the FMUs" in lines[0], first.stderr
+    progress = [line for line in lines[1:] if line.startswith("pneumaroll.build: ")]
+    assert progress == lines[1:] and "Traceback" not in first.stderr
+    assert sum(line.startswith("pneumaroll.build: built ") for line in progress) == 4
     from pneumaroll.fmus.build import FMUS
     assert sorted(p.name for p in cache.glob("*.fmu")) == sorted(f"{name}.fmu" for name in FMUS)
     second = cli("run", "static", "--layout", "balanced", "--stop-time", "1",

@@ -11,6 +11,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from processes import wait_cpu
 
 from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
@@ -237,7 +238,7 @@ def test_sigkill_mid_write_leaves_no_complete_looking_result(tmp_path):
         target.unlink(missing_ok=True)
         proc = subprocess.Popen([sys.executable, "-c", WRITER, str(target)], stdout=subprocess.PIPE, text=True)
         assert proc.stdout.readline().strip() == "start"
-        time.sleep(delay)
+        wait_cpu(proc, delay)  # CPU time: the same amount of writing on a busy machine
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         if target.exists():  # the rename happened: then the file is complete

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import scaled, wait_for
 
 from pneumaroll.orchestrator import cli
 from pneumaroll.orchestrator.sweep import SweepError, load_spec, run_sweep
@@ -167,9 +168,7 @@ time_limit = 3.0
 """, layouts=["oe"])
     spec = load_spec(path)
     assert len(spec.cases) == 4
-    t0 = time.perf_counter()
     out = run_sweep(spec, tmp_path / "sweep", client=client, progress=False)
-    assert time.perf_counter() - t0 < 12  # the slow case was stopped, not waited for
     df = read_table(out["table"])
     status = dict(zip(df["case_id"], df["status"]))
     by_param = {next(iter(c.parameters)): c.id for c in spec.cases if len(c.parameters) == 1
@@ -181,7 +180,10 @@ time_limit = 3.0
     assert "outside the model's domain" in failed["message"]
     assert (tmp_path / "sweep" / "cases" / by_param["scenario.a_y.amplitude"] / "result.partial.csv").is_file()
     timeout = read_case(tmp_path / "sweep", by_param["pneumatics.max_substep"])
-    assert "time limit" in timeout["message"] and 3.0 <= timeout["wall_time_s"] < 6.0
+    # Stopped, not waited for: at its limit (plus a step or two, more on a busy machine) and
+    # early in its run; run through, it would take hundreds of times longer.
+    assert "time limit" in timeout["message"] and 3.0 <= timeout["wall_time_s"] < 3.0 + scaled(3.0)
+    assert timeout["failed_at_s"] < 1.0
     # Running again reruns exactly the two that did not finish.
     again = run_sweep(spec, tmp_path / "sweep", client=client, progress=False)
     assert sorted(again["submitted"]) == sorted(by_param.values())
@@ -207,7 +209,7 @@ def test_a_killed_worker_does_not_lose_cases(tmp_path, client):
     killed = victim = None
     seen = set()
     cases = tmp_path / "sweep" / "cases"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + scaled(60)
     while killed is None and time.monotonic() < deadline:
         under_way = cases.exists() and any(cases.glob("*/summary.json"))  # some case recorded
         for worker, keys in client.processing().items():
@@ -221,7 +223,7 @@ def test_a_killed_worker_does_not_lose_cases(tmp_path, client):
                 killed, victim = pid, str(fresh[0])
                 break
         time.sleep(0.01)
-    thread.join(timeout=120)
+    thread.join()
     assert not error, error
     assert killed is not None, "never caught a worker starting a case"
     df = read_table(outcome["table"])
@@ -231,7 +233,7 @@ def test_a_killed_worker_does_not_lose_cases(tmp_path, client):
     rerun_by = df.set_index("case_id").loc[victim_id, "worker"]
     assert not rerun_by.endswith(f":{killed}")
     assert len(list(cases.iterdir())) == 8
-    client.wait_for_workers(2, timeout=60)  # the nanny restarted it for the next tests
+    client.wait_for_workers(2, timeout=scaled(60))  # the nanny restarted it for the next tests
 
 
 def test_interrupt_then_resume_runs_each_case_once(tmp_path, fmu_dir):
@@ -246,13 +248,9 @@ def test_interrupt_then_resume_runs_each_case_once(tmp_path, fmu_dir):
     cmd = [sys.executable, "-m", "pneumaroll.orchestrator.cli", "sweep", str(spec_path),
            "--out", str(out), "--workers", "2", "--fmu-dir", fmu_dir, "--quiet", "--no-plots"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and proc.poll() is None:
-        if len(list(out.glob("cases/*/summary.json"))) >= 3:
-            break
-        time.sleep(0.05)
+    wait_for(lambda: len(list(out.glob("cases/*/summary.json"))) >= 3, proc, "three cases recorded")
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate()
     assert proc.returncode == 130, err
     first = {p.parent.name: json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")}
     assert 3 <= len(first) < n, "interrupt came too late to test a resume"
@@ -260,7 +258,7 @@ def test_interrupt_then_resume_runs_each_case_once(tmp_path, fmu_dir):
     table = read_table(next(out.glob("summary.*")))
     assert (table["status"] == "pending").sum() == n - len(first)
 
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     manifest = json.loads((out / "manifest.json").read_text())
     first_run, second_run = manifest["invocations"]
@@ -299,8 +297,12 @@ def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], cwd=elsewhere, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    def listening():
+        with socket.socket() as probe:
+            return probe.connect_ex(("127.0.0.1", port)) == 0
+
     try:
-        time.sleep(1.5)
+        wait_for(listening, procs[0], "the scheduler listening")
         procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
                                        "--no-dashboard", "--local-directory", str(elsewhere)],
                                       cwd=elsewhere, env=env, stdout=subprocess.DEVNULL,
@@ -309,7 +311,7 @@ def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
         proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "sweep", str(spec),
                                "--out", str(tmp_path / "out"), "--scheduler", address,
                                "--fmu-dir", fmu_dir, "--quiet", "--no-plots"],
-                              capture_output=True, text=True, timeout=120)
+                              capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
         manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
         assert manifest["invocations"][0]["scheduler"] == address
@@ -319,7 +321,7 @@ def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
     finally:
         for p in reversed(procs):
             p.terminate()
-            p.wait(timeout=30)
+            p.wait()
 
 
 def test_fast_result_writer_is_byte_identical_to_fmpy(tmp_path):
