@@ -4,12 +4,17 @@
   and legible in greyscale): balanced wide and solid underneath, OE narrower and dashed on top,
   so that where the two layouts coincide both stay visible (blue on either side of the orange
   dashes and in their gaps).
-- Several signals of one layout in one panel are told apart by markers every few points.
+- Several signals of one layout in one panel are told apart by line style (solid, dashed,
+  dotted ...), the layouts by colour, width and a marker every few points (OE crosses, balanced
+  circles), so that no signal needs colour to be found.  Where a panel holds more lines than a
+  legend can keep apart, each line is labelled at its end instead.
 - Signals are named in words ("middle-left airspring"), never by variable name.
 - Values are in each signal's display unit from the interface tables (:mod:`pneumaroll.interface`):
   the paper's psig, in, lbf and deg, and g/s for every mass flow.
 - Legends sit outside the axes (to the right); the figure is made wide enough for them.
-- Time plots shade the manoeuvre window: where a scenario input is non-zero.
+- Time plots shade the manoeuvre window (where a scenario input is non-zero), show the input
+  in a panel of their own, and are zoomed to the manoeuvre and its settling.
+- A run outside the model's validity says so in the title and hatches where.
 - Titles say what was run: scenario, layout(s), algorithm, step and parameter overrides.
 """
 from __future__ import annotations
@@ -35,14 +40,27 @@ LAYOUT_STYLES = {
                zorder=3),
     "balanced": dict(label="balanced", color=OKABE_ITO["blue"], linestyle="-", linewidth=2.6,
                      zorder=2),
+    "input": dict(label="input", color=OKABE_ITO["black"], linestyle="-", linewidth=1.2,
+                  zorder=2),
 }
 """Line properties per pneumatic layout (matplotlib ``plot`` keywords)."""
 
 POINT_MARKERS = {"oe": "x", "balanced": "o"}
 """Markers per layout where cases are drawn as points (random samples in a sweep)."""
 
-SIGNAL_MARKERS = ("o", "s", "^", "D", "v", "P")
-"""Markers telling apart several signals of one layout in one panel."""
+SIGNAL_LINESTYLES = ("-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (2, 1, 2, 4)),
+                     (0, (8, 2, 1, 2, 1, 2)))
+"""Line styles telling apart several signals of one layout in one panel."""
+LAYOUT_MARKERS = {"oe": "x", "balanced": "o", "input": "."}
+"""Markers (every few points) telling the layouts apart where their line styles are the
+signals'."""
+DIRECT_LABELS_ABOVE = 4
+"""More labelled lines than this in one panel: labels at the line ends instead of a legend."""
+DIRECT_LABEL_GID = "direct-label"
+INVALID_GID = "outside-validity"
+"""The gid of every hatched span where a run is outside the model's validity."""
+INVALID_STYLE = dict(facecolor="none", edgecolor=OKABE_ITO["vermillion"], hatch="////",
+                     linewidth=0, alpha=0.5, zorder=0)
 MARKERS_PER_LINE = 10
 
 WINDOW_STYLE = dict(color="0.6", alpha=0.2, linewidth=0, zorder=0)
@@ -140,23 +158,100 @@ def layout_style(layout):
 
 def line_style(layout, signal_index, n_signals, n_points, layout_index=0, n_layouts=2):
     """``plot`` keywords for signal ``signal_index`` of ``n_signals`` of one layout: the
-    layout's colour and line style, plus a marker when the panel holds several signals per
-    layout.  Every line's markers start at their own offset, so that markers of signals that
-    coincide (the balanced layout's front and rear airsprings) do not hide one another."""
+    layout's colour and width; with one signal the layout's line style, with several one line
+    style per signal (:data:`SIGNAL_LINESTYLES`) and the layout's marker every few points.
+    Every line's markers start at their own offset, so that markers of signals that coincide
+    (the balanced layout's front and rear airsprings) do not hide one another."""
     kw = dict(layout_style(layout))
     kw.pop("label")
     if n_signals > 1:
         every = max(1, n_points // MARKERS_PER_LINE)
         slot = layout_index * n_signals + signal_index
         offset = (slot * every) // max(1, n_layouts * n_signals)
-        kw.update(marker=SIGNAL_MARKERS[signal_index % len(SIGNAL_MARKERS)], markersize=5,
-                  markevery=(offset, every))
+        kw.update(linestyle=SIGNAL_LINESTYLES[signal_index % len(SIGNAL_LINESTYLES)],
+                  marker=LAYOUT_MARKERS.get(layout, "+"), markersize=5, markevery=(offset, every))
     return kw
 
 
-def legend_outside(ax, **kwargs):
-    """A legend to the right of the axes, clear of the data; ``None`` when nothing is labelled."""
+def direct_labels(ax, min_gap=0.08):
+    """Label every labelled line of ``ax`` at its right end, just outside the axes, the
+    labels spread so that none overlaps the next; returns the texts."""
+    x_end = ax.get_xlim()[1]
+    y0, y1 = ax.get_ylim()
+    ends = []
+    for line in ax.get_lines():
+        if line.get_label().startswith("_"):
+            continue
+        x, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+        inside = x <= x_end
+        value = y[inside][-1] if inside.any() else y[-1]
+        ends.append([(value - y0) / (y1 - y0 or 1.0), line])
+    ends.sort(key=lambda e: e[0])
+    for below, above in zip(ends, ends[1:]):  # push up what would overlap
+        above[0] = max(above[0], below[0] + min_gap)
+    shift = max(0.0, (ends[-1][0] - 1.0) if ends else 0.0)
+    texts = []
+    for position, line in ends:
+        text = ax.annotate(line.get_label(), xy=(1.0, position - shift), xycoords="axes fraction",
+                           xytext=(6, 0), textcoords="offset points", va="center", fontsize=7,
+                           color=line.get_color(), annotation_clip=False)
+        text.set_gid(DIRECT_LABEL_GID)
+        texts.append(text)
+    return texts
+
+
+def mark_invalid(ax, warnings):
+    """Hatch each stretch of time where a run is outside the model's validity."""
+    for warning in warnings:
+        span = ax.axvspan(warning["from_s"], max(warning["to_s"], warning["from_s"]),
+                          **INVALID_STYLE)
+        span.set_gid(INVALID_GID)
+
+
+def validity_line(invalid):
+    """A title line naming the runs outside the model's validity (``{label: [warnings]}``)."""
+    parts = [f"{label}: {len(found)} warning{'s' if len(found) > 1 else ''}, first: {found[0]['message']}"
+             for label, found in invalid.items() if found]
+    if not parts:
+        return ""
+    return textwrap.fill("OUTSIDE THE MODEL'S VALIDITY (hatched) \u2013 " + "; ".join(parts), width=110)
+
+
+def view_window(time, spans, signals, band=0.05, margin=0.15):
+    """The time range a time figure shows: from a little before the manoeuvre to a little after
+    the last signal has settled (within ``band`` of its largest excursion from its final
+    value); the whole run when there is no manoeuvre."""
+    time = np.asarray(time, dtype=float)
+    if not spans or len(time) < 2:
+        return float(time[0]), float(time[-1])
+    start, last = spans[0][0], spans[-1][1]
+    for values in signals:
+        values = np.asarray(values, dtype=float)
+        deviation = np.abs(values - values[-1])
+        scale = np.nanmax(deviation) if len(deviation) else 0.0
+        if scale > 0:
+            outside = np.nonzero(deviation > band * scale)[0]
+            if len(outside):
+                last = max(last, float(time[outside[-1]]))
+    pad = margin * (last - start)
+    return max(float(time[0]), start - pad), min(float(time[-1]), last + pad)
+
+
+def same_y_range(axes):
+    """Give ``axes`` (panels of one quantity, left and right) one y range, their union."""
+    lows, highs = zip(*(ax.get_ylim() for ax in axes))
+    for ax in axes:
+        ax.set_ylim(min(lows), max(highs))
+
+
+def legend_outside(ax, lines=True, **kwargs):
+    """A legend to the right of the axes, clear of the data; ``None`` when nothing is labelled.
+    ``lines=False``: the shaded spans only (the lines are labelled at their ends)."""
+    from matplotlib.lines import Line2D
     handles, labels = ax.get_legend_handles_labels()
+    if not lines:
+        kept = [(h, lab) for h, lab in zip(handles, labels) if not isinstance(h, Line2D)]
+        handles, labels = [h for h, _ in kept], [lab for _, lab in kept]
     if not handles:
         return None
     return ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0),

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 
 
+from pneumaroll.results import SimulationResult
+
 from . import figure_style as style
 from .storage import write_figure
 
@@ -54,7 +56,8 @@ VEHICLE_FIGURES = (
         Panel("left side", "deflection (compression)", ("truck.x_ml", "truck.x_rl")),
         Panel("right side", "deflection (compression)", ("truck.x_mr", "truck.x_rr")))),
     TimeFigure("fig18_valve_flows", "leveling-valve mass flows (paper Fig 18)", (
-        Panel("net flow of each leveling valve (supply minus exhaust)", "flow into the airsprings",
+        Panel("net flow of each leveling valve: supply minus exhaust (negative: it exhausts air)",
+              "flow into the airsprings",
               ("pneumatics.mdot_*",)),)),
     TimeFigure("fig19_roll_pitch", "roll and pitch angles (paper Fig 19)", (
         Panel("roll (positive: left side up)", "roll angle", ("truck.roll",)),
@@ -67,7 +70,8 @@ BUMP_FIGURES = (
     TimeFigure("fig11_pressures", "airspring pressures over the bump (paper Fig 11)", (
         Panel("left side", "airspring pressure", _LEFT),)),
     TimeFigure("fig12_valve_flows", "leveling-valve mass flows over the bump (paper Fig 12)", (
-        Panel("net flow of each leveling valve (supply minus exhaust)", "flow into the airsprings",
+        Panel("net flow of each leveling valve: supply minus exhaust (negative: it exhausts air)",
+              "flow into the airsprings",
               ("pneumatics.mdot_*",)),)),
 )
 FIGURE_SETS = {"bump": BUMP_FIGURES}
@@ -131,33 +135,98 @@ def _scenario_of(result):
         return None
 
 
-def time_figure(results, figure, path, options, scenario=None, prefix=""):
-    """Draw ``figure`` (a :class:`TimeFigure`) for every layout in ``results`` and save it."""
+INPUT_WORDS = {"a_y": "lateral acceleration", "z_r": "road height"}
+"""The input panel's quantity, by the kind of input the scenario drives."""
+
+
+def input_columns(result, scenario=None):
+    """The scenario's non-zero inputs on the result's time grid, as a result of ``input.*``
+    columns (recorded ones when no scenario is given): what the input panel shows."""
+    if scenario is not None and scenario.inputs:
+        t = result.time
+        cols = {f"input.{name}": np.array([sig(ti) for ti in t])
+                for name, sig in scenario.inputs.items()}
+    else:
+        cols = {n: np.asarray(result[n]) for n in result.names if n.startswith("input.")}
+    cols = {n: v for n, v in cols.items() if np.any(v != 0.0)}
+    # One quantity per panel: the lateral acceleration if it drives the run, else the road.
+    kind = "a_y" if "input.a_y" in cols else "z_r"
+    cols = {n: v for n, v in cols.items() if n.split(".", 1)[1].startswith(kind)}
+    return kind, SimulationResult.from_columns(result.time, cols) if cols else None
+
+
+def _input_panel(ax, inputs, kind):
+    names = [n for n in inputs.names if n.startswith("input.")]
+    for i, name in enumerate(names):
+        values, unit = style.display(inputs, name)
+        ax.plot(inputs.time, values, label=f"input, {style.words(name)}",
+                **style.line_style("input", i, len(names), len(inputs), 0, 1))
+    ax.set_ylabel(style.axis_label(INPUT_WORDS[kind], unit))
+    ax.set_title("input", fontsize=9, loc="left")
+    ax.grid(True, alpha=0.3)
+
+
+def time_figure(results, figure, path, options, scenario=None, prefix="", zoom=True):
+    """Draw ``figure`` (a :class:`TimeFigure`) for every layout in ``results`` and save it:
+    the scenario's input on top, then the figure's panels; zoomed to the manoeuvre and its
+    settling unless ``zoom`` is False (the whole run)."""
     from matplotlib.figure import Figure
-    panels = figure.panels
-    fig = Figure(figsize=(WIDTH, PANEL_HEIGHT * len(panels) + 0.8))
-    axes = fig.subplots(len(panels), 1, squeeze=False, sharex=True)[:, 0]
-    legends = []
+
+    from .validity import validity_warnings
     first = next(iter(results.values()))
+    kind, inputs = input_columns(first, scenario)
+    panels = figure.panels
+    n_axes = len(panels) + (inputs is not None)
+    fig = Figure(figsize=(WIDTH, PANEL_HEIGHT * n_axes + 0.8))
+    axes = fig.subplots(n_axes, 1, squeeze=False, sharex=True)[:, 0]
+    legends = []
     spans = style.windows(first.time, input_signals(first, scenario))
-    for ax, panel in zip(axes, panels):
+    invalid = {style.layout_style(layout)["label"]: validity_warnings(result)
+               for layout, result in results.items()}
+    if inputs is not None:
+        _input_panel(axes[0], inputs, kind)
+        style.shade_windows(axes[0], spans)
+        legends.append(style.legend_outside(axes[0]))
+    data_axes = axes[n_axes - len(panels):]
+    drawn = []
+    for ax, panel in zip(data_axes, panels):
         style.shade_windows(ax, spans)
         unit = ""
         for k, (layout, result) in enumerate(results.items()):
             names = _expand(result, panel.signals)
             for i, name in enumerate(names):
                 values, unit = style.display(result, name)
+                drawn.append(values)
                 label = style.layout_style(layout)["label"]
                 if len(names) > 1 or len(panel.signals) > 1 or panel.signals[0].endswith("*"):
                     label = f"{label}, {style.words(name)}"
                 ax.plot(result.time, values, label=label,
                         **style.line_style(layout, i, len(names), len(result), k, len(results)))
+        for found in invalid.values():
+            style.mark_invalid(ax, found)
         ax.set_ylabel(style.axis_label(panel.quantity, unit))
         ax.set_title(panel.title, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
-        legends.append(style.legend_outside(ax))
+    for quantity in {panel.quantity for panel in panels}:  # left and right: one y range
+        same = [ax for ax, panel in zip(data_axes, panels) if panel.quantity == quantity]
+        if len(same) > 1:
+            style.same_y_range(same)
+    if zoom:
+        axes[0].set_xlim(*style.view_window(first.time, spans, drawn))
+    else:
+        axes[0].set_xlim(float(first.time[0]), float(first.time[-1]))
+    for ax in data_axes:
+        labelled = [line for line in ax.get_lines() if not line.get_label().startswith("_")]
+        if len(labelled) > style.DIRECT_LABELS_ABOVE:
+            legends += style.direct_labels(ax)
+            legends.append(style.legend_outside(ax, lines=False))
+        else:
+            legends.append(style.legend_outside(ax))
     axes[-1].set_xlabel(style.axis_label("time", "s"))
-    title = style.title(f"{prefix}{figure.what}", results)
+    title = style.title(f"{prefix}{figure.what}{'' if zoom else ' (whole run)'}", results)
+    warning = style.validity_line(invalid)
+    if warning:
+        title = f"{title}\n{warning}"
     fig.suptitle(title, fontsize=10)
     _fit(fig, axes, legends, title)
     write_figure(path, fig, dpi=options.dpi)
@@ -175,8 +244,17 @@ def time_figures(results, folder, options, scenario=None):
     first = next(iter(results.values()))
     name = scenario.name if scenario is not None else first.metadata.get("scenario", "")
     head = _prefix(results, name)
-    return [time_figure(results, figure, options.path(folder, figure.stem), options, scenario, head)
-            for figure in FIGURE_SETS.get(name, VEHICLE_FIGURES)]
+    figures = FIGURE_SETS.get(name, VEHICLE_FIGURES)
+    paths = [time_figure(results, figure, options.path(folder, figure.stem), options, scenario, head)
+             for figure in figures]
+    whole = figures[-1]  # the last figure once more over the whole run
+    paths.append(time_figure(results, whole, options.path(folder, f"{whole.stem}{WHOLE_RUN}"),
+                             options, scenario, head, zoom=False))
+    return paths
+
+
+WHOLE_RUN = "_whole_run"
+"""Suffix of the one time figure drawn over the whole run (the others show the manoeuvre)."""
 
 
 def airspring_bench_figure(results, path, options=None):

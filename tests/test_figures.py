@@ -108,8 +108,22 @@ def check_figure(fig):
                 f"legend {[t.get_text() for t in legend.get_texts()]} overlaps {ax.get_ylabel()!r}"
         for text in legend.get_texts():
             assert not RAW_NAME.search(text.get_text()), text.get_text()
-    styles, points = {}, {}
+    return check_line_styles(fig)
+
+
+def _dashes(line):
+    """A line's dash pattern (``get_linestyle`` names every custom pattern ``"--"``)."""
+    offset, pattern = line._unscaled_dash_pattern
+    return line.get_linestyle(), offset, tuple(pattern or ())
+
+
+def check_line_styles(fig):
+    """Every line can be told from every other of its panel without colour: the signals of one
+    layout by line style, the layouts by width, marker or line style (and by colour too).
+    Returns ``{layout: (colour, linestyle)}`` of the lines of one signal per layout."""
+    styles, points, colours = {}, {}, {}
     for ax in fig.axes:
+        lines = {}
         for line in ax.get_lines():
             label = line.get_label()
             if label.startswith("_"):
@@ -117,14 +131,29 @@ def check_figure(fig):
             layout = re.split(r"[,:]", label)[0]
             if line.get_linestyle() == "None":  # points only: told apart by colour and marker
                 points.setdefault(layout, set()).add((line.get_color(), line.get_marker()))
-            else:
-                styles.setdefault(layout, set()).add((line.get_color(), line.get_linestyle()))
+                continue
+            lines.setdefault(layout, []).append(line)
+            colours.setdefault(layout, line.get_color())
+        for layout, own in lines.items():
+            assert len({line.get_color() for line in own}) == 1, f"{layout}: several colours"
+            assert len({(_dashes(line), line.get_linewidth()) for line in own}) == len(own), \
+                f"{layout}: signals share a line style in {ax.get_ylabel()!r}"
+            if len(own) == 1:
+                styles.setdefault(layout, set()).add((own[0].get_color(), own[0].get_linestyle()))
+        looks = {layout: {(_dashes(line), line.get_linewidth(), line.get_marker()) for line in own}
+                 for layout, own in lines.items()}
+        for a in looks:
+            for b in looks:
+                assert a == b or not looks[a] & looks[b], f"{a} and {b} alike without colour"
+        assert len({own[0].get_color() for own in lines.values()}) == len(lines)
     for kinds in (styles, points):
         for layout, seen in kinds.items():
             assert len(seen) == 1, f"{layout}: several styles {seen}"
-        pairs = [next(iter(s)) for s in kinds.values()]  # told apart by colour *and* style
+        # The layouts told apart by colour *and* style (the input has a panel of its own)
+        pairs = [next(iter(s)) for layout, s in kinds.items() if layout != "input"]
         assert len({c for c, _ in pairs}) == len({ls for _, ls in pairs}) == len(pairs), kinds
-    return {layout: next(iter(s)) for layout, s in styles.items()}
+    return {layout: next(iter(styles[layout]))[1] if layout in styles else None
+            for layout in colours}
 
 
 def _title(fig):
@@ -143,7 +172,8 @@ def _draw(tmp_path_factory, algorithm):
         written = _capturing(mp)
         paths = plots.time_figures(results, tmp_path_factory.mktemp(algorithm), FigureOptions(dpi=30),
                                    load("cornering"))
-    assert [p.name for p in paths] == [f"{f.stem}.png" for f in plots.VEHICLE_FIGURES]
+    assert [p.name for p in paths] == [f"{f.stem}.png" for f in plots.VEHICLE_FIGURES] + [
+        f"{plots.VEHICLE_FIGURES[-1].stem}{plots.WHOLE_RUN}.png"]
     return {path.stem: fig for path, fig in written}
 
 
@@ -160,10 +190,10 @@ def reference(tmp_path_factory):
 
 
 def test_time_figures_of_both_layouts(cornering):
-    assert len(cornering) == len(plots.VEHICLE_FIGURES)
+    assert len(cornering) == len(plots.VEHICLE_FIGURES) + 1
     for path, fig in cornering.items():
         styles = check_figure(fig)
-        assert set(styles) == {"OE", "balanced"}
+        assert {"OE", "balanced"} <= set(styles)
         title = _title(fig)
         for words in ("cornering", "OE and balanced", "co-simulation, Jacobi", "H = 1 ms",
                       "truck.r_phi = 1.2"):
@@ -178,29 +208,29 @@ def test_values_are_in_display_units(cornering):
     for stem, fig in cornering.items():
         if stem in expected:
             value, unit = expected[stem]
-            for ax in fig.axes:
+            for ax in fig.axes[1:]:  # below the input panel
                 assert ax.get_ylabel().endswith(unit)
                 for line in ax.get_lines():
                     np.testing.assert_allclose(line.get_ydata(), value, rtol=1e-12)
-    roll = cornering["fig19_roll_pitch"].axes[0]
+    roll = cornering["fig19_roll_pitch"].axes[1]
     oe = next(line for line in roll.get_lines() if line.get_label() == "OE")
     np.testing.assert_allclose(oe.get_ydata().min(), np.degrees(0.1 * -0.15 * 9.80665), rtol=1e-9)
 
 
 def test_legend_names_signals_in_words(cornering):
     fig = cornering["fig15_16_pressures"]
-    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    texts = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
     assert texts == ["manoeuvre (input non-zero)", "OE, middle-left airspring",
                      "OE, rear-left airspring", "balanced, middle-left airspring",
                      "balanced, rear-left airspring"]
     flows = cornering["fig18_valve_flows"]
-    texts = [t.get_text() for t in flows.axes[0].get_legend().get_texts()]
+    texts = [t.get_text() for t in flows.axes[1].get_legend().get_texts()]
     assert "OE, leveling valve" in texts and "balanced, right-side leveling valve" in texts
 
 
 def test_coinciding_signals_keep_distinct_markers(cornering):
     """The front and rear airsprings coincide here: their markers sit at different points."""
-    lines = cornering["fig15_16_pressures"].axes[0].get_lines()
+    lines = cornering["fig15_16_pressures"].axes[1].get_lines()
     assert len({line.get_marker() for line in lines}) == 2
     assert len({line.get_markevery()[0] for line in lines}) == len(lines) == 4
 
@@ -209,13 +239,14 @@ def test_window_from_recorded_input_without_scenario(tmp_path, captured):
     plots.time_figure({"oe": synthetic("oe")}, plots.VEHICLE_FIGURES[-1], tmp_path / "roll.png",
                       FigureOptions(dpi=30))
     (_, fig), = captured
-    assert [_windows(ax) for ax in fig.axes] == [[(2.0, 7.2)]] * 2
+    assert [_windows(ax) for ax in fig.axes] == [[(2.0, 7.2)]] * 3  # input, roll, pitch
 
 
 def test_bump_windows_are_the_two_road_bumps(tmp_path, captured):
     results = {lay: synthetic(lay, scenario="bump", stop=3.0, dt=0.01) for lay in ("oe", "balanced")}
     plots.time_figures(results, tmp_path, FigureOptions(dpi=30), load("bump"))
-    assert [p.stem for p, _ in captured] == [f.stem for f in plots.BUMP_FIGURES]
+    assert [p.stem for p, _ in captured] == [f.stem for f in plots.BUMP_FIGURES] + [
+        f"{plots.BUMP_FIGURES[-1].stem}{plots.WHOLE_RUN}"]
     for _, fig in captured:
         check_figure(fig)
         for ax in fig.axes:  # half-sines at 0.5 s and 0.82 s, 0.06 s long
@@ -348,3 +379,108 @@ def test_sweep_figure_of_random_samples(tmp_path, captured):
                  if line.get_label() == "OE: mean over 8 bins of equal case counts")
     assert len(means.get_xdata()) == 8
     np.testing.assert_allclose(means.get_ydata(), 100 * means.get_xdata() * 0.0254**3)
+
+
+# ------------------------------------------------------------- showing the manoeuvre
+def _settling(layout, stop=60.0, dt=0.05, tau=1.0):
+    """Cornering with a roll that follows the input and then decays with ``tau`` after 7.2 s."""
+    r = synthetic(layout, stop=stop, dt=dt)
+    t = r.time
+    roll = np.where(t < 7.2, np.asarray(r["truck.roll"]),
+                    0.1 * -0.15 * 9.80665 * np.exp(-(t - 7.2) / tau))
+    cols = {n: np.asarray(r[n]) for n in r.names if n != "time"}
+    cols["truck.roll"] = roll
+    return SimulationResult.from_columns(t, cols, metadata=r.metadata)
+
+
+def test_every_time_figure_has_the_input_on_top(cornering):
+    for stem, fig in cornering.items():
+        top = fig.axes[0]
+        assert top.get_title(loc="left") == "input" and top.get_ylabel() == "lateral acceleration [g]"
+        line, = [line for line in top.get_lines() if not line.get_label().startswith("_")]
+        assert line.get_ydata().min() == pytest.approx(-0.15)  # the 0.15 g right-hand turn
+
+
+def test_time_axis_shows_the_manoeuvre_and_its_settling(tmp_path, captured):
+    results = {lay: _settling(lay) for lay in ("oe", "balanced")}
+    plots.time_figures(results, tmp_path, FigureOptions(dpi=30), load("cornering"))
+    figs = {p.stem: fig for p, fig in captured}
+    lo, hi = figs["fig19_roll_pitch"].axes[0].get_xlim()
+    # From before the turn (2 s) to after the roll is within 5 % of its excursion (7.2 s +
+    # 3 tau): the 60 s run is not squeezed into a fifth of the width.
+    assert 0.0 < lo < 2.0 and 7.2 + 3.0 < hi < 14.0
+    assert figs[f"fig19_roll_pitch{plots.WHOLE_RUN}"].axes[0].get_xlim() == (0.0, 60.0)
+
+
+def test_left_and_right_panels_share_a_y_range(tmp_path, captured):
+    r = synthetic("oe")
+    cols = {n: np.asarray(r[n]) for n in r.names if n != "time"}
+    for c in ("mr", "rr"):
+        cols[f"pneumatics.p_{c}"] = cols[f"pneumatics.p_{c}"] + 20 * PSI
+    r = SimulationResult.from_columns(r.time, cols, metadata=r.metadata)
+    plots.time_figure({"oe": r}, plots.VEHICLE_FIGURES[0], tmp_path / "p.png", FigureOptions(dpi=30))
+    (_, fig), = captured
+    left, right = fig.axes[1], fig.axes[2]
+    assert left.get_ylim() == right.get_ylim()
+    assert left.get_ylim()[0] < 70 and left.get_ylim()[1] > 90
+
+
+def test_a_run_outside_the_validity_is_marked(tmp_path, captured):
+    from pneumaroll.parameters import PneumaticParams
+    r = synthetic("oe")
+    cols = {n: np.asarray(r[n]) for n in r.names if n != "time"}
+    beyond = (r.time >= 3.0) & (r.time <= 4.0)
+    cols["truck.x_ml"] = np.where(beyond, PneumaticParams().stroke_jounce + 0.01, 0.5 * INCH)
+    r = SimulationResult.from_columns(r.time, cols, metadata=r.metadata)
+    plots.time_figure({"oe": r}, plots.VEHICLE_FIGURES[2], tmp_path / "x.png", FigureOptions(dpi=30))
+    (_, fig), = captured
+    check_figure(fig)
+    assert "OUTSIDE THE MODEL'S VALIDITY" in _title(fig) and "x_ml" in _title(fig)
+    hatched = [(round(p.get_x(), 6), round(p.get_x() + p.get_width(), 6)) for p in fig.axes[1].patches
+               if p.get_gid() == figure_style.INVALID_GID]
+    assert hatched == [(3.0, 4.0)]
+    clean = synthetic("oe")
+    captured.clear()
+    plots.time_figure({"oe": clean}, plots.VEHICLE_FIGURES[2], tmp_path / "y.png", FigureOptions(dpi=30))
+    (_, fig), = captured
+    assert "VALIDITY" not in _title(fig)
+
+
+def test_a_crowded_panel_labels_the_lines_at_their_ends(tmp_path, captured):
+    crowded = plots.TimeFigure("all_pressures", "every airspring pressure", (
+        plots.Panel("all four airsprings", "airspring pressure", ("pneumatics.p_*",)),))
+    results = {lay: synthetic(lay) for lay in ("oe", "balanced")}
+    plots.time_figure(results, crowded, tmp_path / "all.png", FigureOptions(dpi=60))
+    (_, fig), = captured
+    renderer = _drawn(fig)
+    ax = fig.axes[1]
+    labels = [t for t in ax.texts if t.get_gid() == figure_style.DIRECT_LABEL_GID]
+    assert sorted(t.get_text() for t in labels) == sorted(
+        line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_"))
+    assert len(labels) == 8
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    assert all(box.x0 >= ax.get_window_extent(renderer).x1 for box in boxes)  # outside the data
+    legend = ax.get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == ["manoeuvre (input non-zero)"]
+    check_line_styles(fig)
+
+
+def test_a_negative_flow_says_what_it_means(cornering):
+    assert "negative: it exhausts" in cornering["fig18_valve_flows"].axes[1].get_title(loc="left")
+
+
+def test_undetermined_sweep_points_are_drawn_as_such(tmp_path, captured):
+    df = _sweep_frame()
+    gone = (df["layout"] == "oe") & (df["pneumatics.hose_diameter"] == 0.006) & (
+        df["pneumatics.dead_band"] == 0.002)
+    df.loc[gone, "peak_roll_deg"] = np.nan
+    sweep_plots.sweep_figures(df, ["pneumatics.hose_diameter", "pneumatics.dead_band"],
+                              ["peak_roll_deg"], tmp_path, options=FigureOptions(dpi=30))
+    (_, fig), = captured
+    ax = fig.axes[0]
+    marked = [line for line in ax.get_lines() if line.get_gid() == sweep_plots.UNDETERMINED_GID]
+    assert len(marked) == 1 and marked[0].get_label() == "OE: undetermined (reason in the table)"
+    np.testing.assert_allclose(marked[0].get_xdata(), [0.006 / 0.0254])
+    mean = next(line for line in ax.get_lines() if line.get_label() == "OE: mean over the other parameters")
+    assert np.isnan(mean.get_ydata()[1]) and not np.isnan(mean.get_ydata()[[0, 2]]).any()

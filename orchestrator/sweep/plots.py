@@ -4,7 +4,10 @@ With more than one swept parameter, the bold line of a layout is the mean over t
 parameters and the thin lines of the same colour and style are the individual slices (each
 combination of the other parameters), so that the spread the mean hides stays visible; the
 legend says so.  A parameter with many distinct values (random sampling) is drawn as points
-with binned means.  Parameters are named in words and shown in the paper's display units
+with binned means.  A case that finished with the key figure undetermined (a settling time the
+run cannot show, the ``undetermined`` column of the table says why) is drawn as a hollow
+marker on the lower edge of the panel, and no mean is drawn where one of its cases is
+undetermined: a mean over the cases that are left would look like one over all.  Parameters are named in words and shown in the paper's display units
 (in, in3, psi, lbf/in) on the lower axis, with the SI value the spec file uses (mm, L, kPa,
 kN/m) on the upper axis.
 """
@@ -108,11 +111,30 @@ def _axis(ax, df, param, figure, others):
                 ax.plot(sl[param] * scale, sl[figure],
                         label=f"{name}: one combination of the other parameters" if i == 0 else None,
                         **thin)
-        mean = group.groupby(param)[figure].mean()
+        # A mean only where every case is determined (NaN breaks the line there).
+        mean = group.groupby(param)[figure].agg(lambda v: v.mean() if v.notna().all() else np.nan)
         label = f"{name}: mean over the other parameters" if others else name
         ax.plot(mean.index * scale, mean.values, marker="o", markersize=4, label=label, **kw)
+        _undetermined(ax, group, param, figure, scale, name, kw["color"],
+                      style.POINT_MARKERS.get(layout, "o"))
     ax.set_ylabel(figure_label(figure))
     ax.grid(True, alpha=0.3)
+
+
+UNDETERMINED_GID = "undetermined-case"
+
+
+def _undetermined(ax, group, param, figure, scale, name, color, marker):
+    """The cases whose key figure is undetermined, as hollow markers on the panel's lower
+    edge (x in data, y in axes coordinates)."""
+    missing = group[group[figure].isna()]
+    if missing.empty:
+        return
+    x = np.unique(missing[param].to_numpy(dtype=float) * scale)
+    line, = ax.plot(x, np.full(len(x), 0.03), transform=ax.get_xaxis_transform(), linestyle="none",
+                    marker=marker, markersize=7, markerfacecolor="none", markeredgecolor=color,
+                    clip_on=False, label=f"{name}: undetermined (reason in the table)")
+    line.set_gid(UNDETERMINED_GID)
 
 
 def settings_text(spec):

@@ -117,6 +117,9 @@ def rows(spec, out_dir, figures):
         found = summary.get("warnings", [])
         row["n_warnings"] = len(found) if summary else None
         row["warnings"] = "; ".join(f"{w['where']}: {w['what']}" for w in found)
+        # Why a key figure of the table is empty (a settling time the run leaves undetermined).
+        row["undetermined"] = "; ".join(f"{name}: {why}" for name, why in
+                                        summary.get("undetermined", {}).items() if name in figures)
         for name in ROW_LAST:
             row[name] = summary.get(name)
         row["status"] = summary.get("status", "pending")
