@@ -89,10 +89,17 @@ def cmd_scenarios(args):
     return 0
 
 
+TERMINAL_FIGURES = ("peak_roll_deg", "peak_pitch_deg", "roll_settling_time_s",
+                    "peak_side_to_side_pressure_difference_psi",
+                    "peak_front_rear_pressure_difference_psi",
+                    "peak_side_to_side_force_difference_lbf", "peak_deflection_in",
+                    "deflection_settling_time_s", "air_used_kg", "energy_residual_J",
+                    "final_roll_deg")
+"""The key figures a run prints, in the order of the table in docs/cli.md (tested)."""
+
+
 def _print_summary(summary):
-    keys = ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg",
-            "peak_side_to_side_pressure_difference_psi", "peak_front_rear_pressure_difference_psi",
-            "peak_deflection_in", "deflection_settling_time_s", "air_used_kg", "energy_residual_J")
+    keys = TERMINAL_FIGURES
     undetermined = summary.get("undetermined", {})
     for key in keys:
         if key in summary:
@@ -102,8 +109,8 @@ def _print_summary(summary):
                      f"n/a ({reason[len('not applicable: '):]})" if reason.startswith("not applicable")
                      else f"undetermined: {reason}")
             print(f"  {key:45s} {shown}")
-    for warning in summary.get("warnings", []):
-        print(f"warning: {warning['message']}", file=sys.stderr)
+    for message in dict.fromkeys(w["message"] for w in summary.get("warnings", [])):
+        print(f"warning: {message}", file=sys.stderr)  # each once
 
 
 def _record(args, scenario, label, run_kwargs, heading, runner=None):

@@ -213,7 +213,8 @@ class Comparison:
         if not self.judged:
             out.append("No paper conclusion was checked: the conclusions are judged on "
                        f"{' and '.join(JUDGED)} (both layouts finished)"
-                       + (f"; {', '.join(unjudged)} carry none." if unjudged else "."))
+                       + (f"; {' and '.join(unjudged)} {'is' if len(unjudged) == 1 else 'are'} "
+                          "not judged." if unjudged else "."))
         return out
 
     def write_report(self):

@@ -22,6 +22,9 @@ The run shows the response settled when, over the **tail window** (the last
    may still move as far as it is from ``s(T)`` within the window; a drift that does not slow
    down is assumed to go on for as long again as the response has lasted (``|a2| (T - t0)``).
 
+A response no larger than :data:`NO_RESPONSE` (round-off: a static run's roll of 1e-20 rad)
+never left its band: it settled at once, the settling time is 0.
+
 Otherwise the settling time is undetermined: ``None`` with the reason, e.g. ``"still moving at
 the end of the run: run at least 30 s"`` (the suggestion doubles the time after the manoeuvre).
 """
@@ -34,6 +37,9 @@ import numpy as np
 BAND = 0.05
 TAIL_FRACTION = 0.25
 TAIL_MIN = 2.0
+NO_RESPONSE = 1e-9
+"""Largest response [SI: rad, m] taken as none at all (a nanoradian, a nanometre: far below
+what any figure shows, far above the round-off of a run at rest)."""
 
 
 def suggest_stop_time(T, t0):
@@ -90,8 +96,8 @@ def settling(t, signal, t0):
         return None, None, "no complete response recorded"
     T = float(t[-1])
     size = float(np.max(np.abs(s - s[0])))
-    if size == 0.0:
-        return None, None, "not applicable: the signal does not respond (constant over the run)"
+    if size <= NO_RESPONSE:  # no response: it never left its band
+        return 0.0, float(s[-1]), ""
     if T <= t0:
         return None, None, (f"the run ends at {T:g} s, before the manoeuvre ends at {t0:g} s: "
                             f"run at least {suggest_stop_time(T, t0):g} s")

@@ -161,3 +161,39 @@ def test_physics_failure_is_a_named_discard_not_a_type_error(fmu_dir, overrides,
 def test_a_bench_refuses_coupling_options(capsys):
     line = one_line_error(capsys, ["run", "airspring-bench", "--layout", "oe", "--step", "0.01"])
     assert "--step does not apply to the airspring-bench scenario" in line
+
+
+def test_the_terminal_prints_the_key_figures_the_docs_list(capsys):
+    """docs/cli.md's table of key figures is what a run prints, in that order."""
+    import re
+    from pathlib import Path
+
+    from pneumaroll.orchestrator import cli
+    text = (Path(__file__).resolve().parent.parent / "docs" / "cli.md").read_text()
+    table = text.split("## Key figures", 1)[1].split("###", 1)[0]
+    documented = [name for row in table.splitlines() if row.startswith("| `")
+                  for name in re.findall(r"`(\w+)`", row.split("|")[1])]
+    assert list(cli.TERMINAL_FIGURES) == documented
+    summary = {name: 1.0 for name in documented}
+    summary["warnings"] = [{"message": "x_ml: stroke exceeded"}] * 2
+    cli._print_summary(summary)
+    out, err = capsys.readouterr()
+    assert [line.split()[0] for line in out.splitlines()] == documented
+    assert err.splitlines() == ["warning: x_ml: stroke exceeded"]  # each warning once
+
+
+def test_log_messages_name_the_case_they_are_about(caplog):
+    import logging
+    import threading
+
+    from pneumaroll.orchestrator.log_context import labelled
+    log = logging.getLogger("pneumaroll.run")
+    with caplog.at_level(logging.WARNING, logger="pneumaroll"):
+        with labelled("case 3f2a (oe)"):
+            log.warning("reset failed (%s)", "x")
+            other = threading.Thread(target=lambda: log.warning("another thread"))
+            other.start()
+            other.join()
+        log.warning("after")
+    assert [r.getMessage() for r in caplog.records] == ["case 3f2a (oe): reset failed (x)",
+                                                         "another thread", "after"]

@@ -631,6 +631,7 @@ def test_compare_without_a_judged_scenario_says_so(tmp_path, fmu_dir):
                env=env_with(tmp_path))
     assert proc.returncode == 0, proc.stderr
     assert "No paper conclusion was checked" in proc.stdout
+    assert "static and valve-bench are not judged." in proc.stdout
     report = (out / "report.md").read_text()
     assert report.startswith("# pneumaroll: comparison (no paper conclusion checked)")
     assert "No paper conclusion was checked" in report and "## 1." not in report

@@ -56,7 +56,9 @@ def test_a_decaying_swing_settles_at_its_last_band_exit():
 def test_undetermined_before_the_manoeuvre_ends_and_for_a_constant_signal():
     t, s = decay(4.0)
     assert "before the manoeuvre ends at 5 s" in settling(t, s, 5.0)[2]
-    assert settling(t, np.zeros_like(t), 0.0)[2].startswith("not applicable")
+    assert settling(t, np.zeros_like(t), 0.0) == (0.0, 0.0, "")  # never left its band
+    # A static run's round-off (a roll of 5e-19 deg) is no response either, not "still moving".
+    assert settling(t, 1e-20 * np.sin(7 * t), 0.0)[::2] == (0.0, "")
 
 
 def test_a_steady_drift_is_never_taken_as_settled():

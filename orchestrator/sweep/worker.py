@@ -152,6 +152,7 @@ def run_case(case, scenario, settings, fmus):
         ``id``, ``status`` (``finished``/``failed``/``timeout``/``error``), ``message``,
         ``wall_time_s``, ``worker`` (host:pid), ``result`` (SimulationResult or None).
     """
+    from ..log_context import labelled
     from ..run import run
     from .spec import apply_scenario_changes
 
@@ -169,7 +170,8 @@ def run_case(case, scenario, settings, fmus):
     out = {"id": case.id, "worker": f"{socket.gethostname()}:{os.getpid()}", "result": None}
     system = None
     try:
-        with _LOCK:  # one case per process at a time owns the cached pair
+        # What the worker logs during the case names the case (layout and id).
+        with _LOCK, labelled(f"case {case.id} ({case.layout})"):  # one case per process at a time owns the cached pair
             if uses_fmus(scenario, settings["algorithm"]):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
             result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.layout,
