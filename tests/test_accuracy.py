@@ -104,6 +104,7 @@ def smooth_errors(fmu_dir):
     return out
 
 
+@pytest.mark.slow
 def test_quadratic_extrapolation_is_second_order_and_more_accurate_than_linear(smooth_errors):
     quad, lin = smooth_errors[2], smooth_errors[1]
     orders = [math.log2(quad[i] / quad[i + 1]) for i in range(len(quad) - 1)]

@@ -285,6 +285,7 @@ def _start_with_sigint_ignored():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ignored_at_start", [False, True])
 def test_ctrl_c_in_the_terminal_of_a_sweep(tmp_path, fmu_dir, ignored_at_start):
     """SIGINT to the whole process group, as a terminal sends it: workers included.  The sweep
@@ -452,6 +453,7 @@ def test_disk_full_while_writing_is_one_line_and_keeps_the_earlier_run(tmp_path,
     assert leftovers(tmp_path, "run") == []
 
 
+@pytest.mark.slow
 def test_disk_full_during_compare_keeps_the_earlier_comparison(tmp_path, fmu_dir):
     out = tmp_path / "cmp"
     first = cli("compare", "static", "--fmu-dir", fmu_dir, "--out", str(out), "--quiet",
@@ -467,6 +469,7 @@ def test_disk_full_during_compare_keeps_the_earlier_comparison(tmp_path, fmu_dir
     assert folder_state(out) == before and leftovers(tmp_path, "cmp") == []
 
 
+@pytest.mark.slow
 def test_disk_full_during_a_sweep_is_one_line_and_records_no_case(tmp_path, fmu_dir):
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC)
@@ -588,6 +591,7 @@ def test_extraction_folders_carry_the_pid_and_go_at_exit(tmp_path, fmus):
 
 
 # ---------------------------------------------------------------- FMU folder and cache
+@pytest.mark.slow
 def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     from pneumaroll.fmus.build import source_hash
     env = env_with(tmp_path, XDG_CACHE_HOME=str(tmp_path / "cache"))

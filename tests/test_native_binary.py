@@ -309,6 +309,7 @@ def _fmpy_roll(path, a_y):
     return roll
 
 
+@pytest.mark.slow
 def test_c_host_without_python_in_its_environment(fmus, tmp_path):
     """A C program with an empty environment (no LD_PRELOAD, no PYTHONPATH, no PATH) loads the
     FMU, from its main thread, from a second thread, and as two instances on two threads; the

@@ -48,6 +48,7 @@ def test_ring_down_frequency_matches_eigenvalue(mode_index):
     assert f_sim == pytest.approx(f_lin, rel=0.02)
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_without_damping():
     system = CoupledSystem(CLOSED, PNEU, UNDAMPED)
     Y0 = system.initial_state()

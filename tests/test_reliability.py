@@ -186,6 +186,7 @@ def test_unsafe_archive_entries_are_refused(fmus, tmp_path, entry):
     assert not (tmp_path.parent / "escaped.txt").exists()
 
 
+@pytest.mark.slow
 def test_oversized_archive_is_refused(fmus, tmp_path):
     with pytest.raises(FMUError, match="unpacks to .* more than the limit"):
         check_archive(fmus["TruckMultibody"], max_unpacked_bytes=10_000)

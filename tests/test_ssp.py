@@ -168,6 +168,7 @@ def test_overrides_become_the_named_parameter_set(fmus, tmp_path):
         assert observer.last_real_values(index[role], [vr])[0] == values[role, name]
 
 
+@pytest.mark.slow
 def test_export_run_export_gives_the_same_package(packages, fmus, tmp_path):
     """Byte-identical archives: fixed zip timestamps and order, FMUs normalised (so even FMUs
     rebuilt from the same sources give the same package)."""

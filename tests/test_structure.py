@@ -169,6 +169,7 @@ def test_package_data_patterns_match_as_setuptools_globs():
 
 
 # ------------------------------------------------------------------------------ imports
+@pytest.mark.slow
 def test_every_module_imports_in_a_fresh_interpreter():
     """Each module on its own, in its own interpreter: no module relies on another having been
     imported first, and no import fails (a failing import must fail loudly, here)."""
@@ -271,6 +272,7 @@ def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypat
     from pneumaroll.fmus import build
 
     checkout_hash, checkout_files = build.source_hash(), build.physics_sources()
+    checkout_dir = build.PHYSICS_DIR  # src/pneumaroll, or the link tree of a strict editable install
     installed = tmp_path / "site-packages" / "pneumaroll"
     shutil.copytree(REPO / "src" / "pneumaroll", installed,
                     ignore=shutil.ignore_patterns("__pycache__"))
@@ -281,7 +283,7 @@ def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypat
     monkeypatch.setattr(build, "HERE", installed / "fmus")
     monkeypatch.setattr(build, "SCRIPT_TEMPLATE", installed / "fmus" / "slave_script.template")
     assert [p.relative_to(installed) for p in build.physics_sources()] == \
-        [p.relative_to(REPO / "src" / "pneumaroll") for p in checkout_files]
+        [p.relative_to(checkout_dir) for p in checkout_files]
     assert build.source_hash() == checkout_hash
     stage = tmp_path / "stage"
     stage.mkdir()
@@ -294,6 +296,7 @@ def _entries(fmu):
         return {info.filename: archive.read(info) for info in archive.infolist()}
 
 
+@pytest.mark.slow
 def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
     """One build in this process, one by the CLI in another (other hash seed, other imported
     modules, other working directory): the same bytes, bytecode included; so an FMU's SHA-256,

@@ -113,6 +113,7 @@ def test_cli_bad_spec_exits_2_with_one_line(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ on a LocalCluster
+@pytest.mark.slow
 def test_sweep_rows_match_single_runs(tmp_path, client, fmu_dir):
     spec = load_spec(write_spec(tmp_path, """
 [parameters]
@@ -282,6 +283,7 @@ def test_bench_spec_is_16_cases_half_each_layout():
     assert sorted(c.layout for c in spec.cases).count("oe") == 8
 
 
+@pytest.mark.slow
 def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
     """'dask scheduler' + 'dask worker' started elsewhere, with no FMU files in reach: the
     plugin ships them."""
