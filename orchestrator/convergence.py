@@ -306,6 +306,14 @@ MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 DASHES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)))
 
 
+def configuration_style(i):
+    """Colour, marker and dash pattern of the ``i``-th line: no two of the first 64 share all
+    three (the colour cycles every 8 lines, the dash pattern every 64, the marker with both)."""
+    n = len(COLOURS)
+    return dict(color=COLOURS[i % n], linestyle=DASHES[(i // n) % len(DASHES)],
+                marker=MARKERS[(i + i // n) % len(MARKERS)])
+
+
 def work_precision_figure(res, path):
     """Error against wall time on log-log axes, one line per configuration and sub-step."""
     import matplotlib
@@ -321,7 +329,8 @@ def work_precision_figure(res, path):
             key = (p["configuration"], p["max_substep_s"], p.get("substep_tolerance") or 0.0)
             lines.setdefault(key, []).append(p)
     cost = CLOCKS[res.get("clock", "wall")]
-    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    # The legend sits to the right of the axes (constrained layout makes room for it).
+    fig, ax = plt.subplots(figsize=(10.5, 5.5), layout="constrained")
     for i, ((config, sub, sub_tol), pts) in enumerate(lines.items()):
         pts = sorted(pts, key=lambda p: p[cost])
         label = f"{config} ({ORDER_NAMES.get(pts[0]['extrapolation'], '')})"
@@ -330,8 +339,7 @@ def work_precision_figure(res, path):
         if len({k[2] for k in lines}) > 1:
             label += f", sub-steps {'tol %.0e' % sub_tol if sub_tol else 'fixed'}"
         ax.loglog([p[cost] for p in pts], [p["error"] for p in pts], label=label,
-                  color=COLOURS[i % len(COLOURS)], marker=MARKERS[i % len(MARKERS)],
-                  linestyle=DASHES[i % len(DASHES)], markersize=5)
+                  markersize=5, **configuration_style(i))
         for p in pts:
             ax.annotate(_setting(p).split(" ", 1)[1], (p[cost], p["error"]), fontsize=6,
                         xytext=(3, 3), textcoords="offset points")
@@ -347,8 +355,8 @@ def work_precision_figure(res, path):
     ax.xaxis.set_major_formatter(plain)
     ax.xaxis.set_minor_formatter(plain)
     ax.grid(True, which="both", linewidth=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+              frameon=False, title="one line per configuration", title_fontsize=7)
     write_figure(path, fig)
     plt.close(fig)
     return path

@@ -484,3 +484,29 @@ def test_undetermined_sweep_points_are_drawn_as_such(tmp_path, captured):
     np.testing.assert_allclose(marked[0].get_xdata(), [0.006 / 0.0254])
     mean = next(line for line in ax.get_lines() if line.get_label() == "OE: mean over the other parameters")
     assert np.isnan(mean.get_ydata()[1]) and not np.isnan(mean.get_ydata()[[0, 2]]).any()
+
+
+def test_work_precision_has_one_line_per_configuration_and_the_legend_outside(tmp_path, captured,
+                                                                             monkeypatch):
+    from pneumaroll.orchestrator import convergence
+    monkeypatch.setattr(convergence, "write_figure", lambda path, fig: captured.append((path, fig)),
+                        raising=False)
+    from pneumaroll.orchestrator import storage as st
+    monkeypatch.setattr(st, "write_figure", lambda path, fig, dpi=200: captured.append((path, fig)))
+    points = [{"configuration": f"config {c}", "max_substep_s": 0.001, "substep_tolerance": 0.0,
+               "success": True, "error": 1e-3 / (k + 1) / (c + 1), "extrapolation": c % 3,
+               "wall_s": 0.1 * (k + 1), "cpu_s": 0.1 * (k + 1), "tolerance": None,
+               "step_s": 0.01 / (k + 1)} for c in range(25) for k in range(3)]
+    res = {"points": points, "clock": "wall", "scenario": "cornering", "layout": "oe",
+           "stop_time_s": 10.0, "reference": {"wall_s": 1.0}}
+    convergence.work_precision_figure(res, tmp_path / "wp.png")
+    (_, fig), = captured
+    renderer = _drawn(fig)
+    ax = fig.axes[0]
+    lines = [line for line in ax.get_lines() if not line.get_label().startswith("_")]
+    assert len(lines) == 25 and all(len(line.get_xdata()) == 3 for line in lines)  # joined
+    looks = {(line.get_color(), line.get_marker(), _dashes(line)) for line in lines}
+    assert len(looks) == 25  # no two configurations alike
+    legend = ax.get_legend()
+    assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
+    assert legend.get_window_extent(renderer).x1 <= fig.bbox.x1 + 1
