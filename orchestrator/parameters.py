@@ -3,7 +3,8 @@
 Names are checked against the physics' parameter tables (for our own FMUs) with the closest
 valid name suggested.  The truck's static airspring load ``F0`` follows the pneumatics'
 ``p0_gauge * A0`` unless set explicitly, so that a changed airspring pressure or area still
-starts from a consistent static state.
+starts from a consistent static state; a changed sprung mass ``truck.m`` (a payload) sets
+``p0_gauge`` to the pressure that carries it at design height (:func:`relevel`).
 """
 from __future__ import annotations
 
@@ -66,6 +67,21 @@ def split_overrides(overrides, check=True):
     return truck, pneu
 
 
+def relevel(truck, pneu, own=True):
+    """The load case: a changed sprung mass ``truck.m`` (the payload) re-levels the truck.
+    The leveling valves bring it back to design height, so the static airspring pressure
+    ``pneumatics.p0_gauge`` becomes the one that carries the new load there
+    (:meth:`~pneumaroll.parameters.TruckParams.levelled_airspring_load` over ``A0``), and
+    ``F0`` follows it.  Nothing changes where ``p0_gauge`` or ``truck.F0`` is set too (then
+    the user chose the static state), or for a swapped-in FMU.  Returns the pneumatic
+    overrides to use."""
+    if not own or "m" not in truck or "p0_gauge" in pneu or "F0" in truck:
+        return pneu
+    geometry = TruckParams(**{k: v for k, v in truck.items() if k in TruckParams.names()})
+    area = pneu.get("A0", PneumaticParams().A0)
+    return dict(pneu, p0_gauge=geometry.levelled_airspring_load() / area)
+
+
 def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
     """Validated parameter objects and the FMU start values for one run.
 
@@ -78,6 +94,7 @@ def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
     """
     checked = {p for p, own in (("truck", own_truck), ("pneumatics", own_pneumatics)) if own}
     truck, pneu = split_overrides(overrides, check=checked)
+    pneu = relevel(truck, pneu, own_truck and own_pneumatics)
     pneumatic_params = PneumaticParams.for_layout(
         layout_name, **({k: v for k, v in pneu.items() if k in PneumaticParams.names()}))
     truck_start = dict(truck)

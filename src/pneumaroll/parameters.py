@@ -258,3 +258,13 @@ class TruckParams(ParameterSet):
     def front_static_load(self):
         """Static front suspension load per side from pitch equilibrium, F0 (b1 + b2) / a [N]."""
         return self.F0 * (self.b1 + self.b2) / self.a
+
+    # -- load case: the static state of a truck re-levelled at its sprung mass ----------------
+    def levelled_airspring_load(self):
+        """The static load of each drive airspring [N] once the leveling valves have brought
+        the sprung mass ``m`` back to design height: vertical equilibrium,
+        ``m g = 2 F_front + 4 F0``, with the front load from pitch equilibrium,
+        ``F_front = F0 (b1 + b2) / a`` (:attr:`front_static_load`); so
+        ``F0 = m g / (4 + 2 (b1 + b2) / a)``.  Derived, not from the paper: the paper gives one
+        load (its F0, 5250 lbf, carries the default ``m`` to within 0.1 %)."""
+        return self.m * constants.G / (4.0 + 2.0 * (self.b1 + self.b2) / self.a)
