@@ -145,3 +145,28 @@ def test_fresh_venv_with_only_fmpy_and_numpy(fmus, tmp_path):
     assert fresh["F_ml"] == dev["F_ml"]
     assert min(fresh["roll"]) < -0.01
     shutil.rmtree(venv, ignore_errors=True)
+
+
+def test_fmpy_command_line_reads_validates_and_runs_the_truck(fmus, tmp_path):
+    """The recipe of docs/hosts.md: ``fmpy info``, ``validate`` and ``simulate`` on our FMU.
+    The truck alone stands at its static state: each drive-axle tire carries the airspring's
+    static load and its unsprung weight."""
+    import csv
+
+    from pneumaroll.constants import G
+    from pneumaroll.parameters import TruckParams
+    fmpy = str(Path(sys.executable).with_name("fmpy"))
+    info = subprocess.run([fmpy, "info", str(fmus["TruckMultibody"])], capture_output=True, text=True)
+    assert info.returncode == 0 and "Co-Simulation" in info.stdout and "linux64, win64" in info.stdout
+    valid = subprocess.run([fmpy, "validate", str(fmus["TruckMultibody"])], capture_output=True, text=True)
+    assert valid.returncode == 0 and "No problems found" in valid.stdout, valid.stdout + valid.stderr
+    out = tmp_path / "truck.csv"
+    run = subprocess.run([fmpy, "simulate", str(fmus["TruckMultibody"]), "--stop-time", "1",
+                          "--output-file", str(out)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    rows = list(csv.DictReader(out.open()))
+    p = TruckParams()
+    assert float(rows[-1]["time"]) == pytest.approx(1.0)
+    for row in (rows[0], rows[-1]):
+        assert float(row["F_tire_ml"]) == pytest.approx(p.F0 + p.m_ur * G, rel=1e-9)
+        assert abs(float(row["roll"])) < 1e-12
