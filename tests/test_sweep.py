@@ -309,6 +309,9 @@ def test_runs_unchanged_on_a_separate_scheduler_and_workers(tmp_path, fmu_dir):
                                        "--no-dashboard", "--local-directory", str(elsewhere)],
                                       cwd=elsewhere, env=env, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL))
+        from distributed import Client
+        with Client(address) as probe:  # the workers registered (slow to start on a busy machine)
+            probe.wait_for_workers(2, timeout=scaled(120))
         spec = write_spec(tmp_path, '[parameters]\n"pneumatics.dead_band" = [0.004, 0.008]\n', stop=1.0)
         proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "sweep", str(spec),
                                "--out", str(tmp_path / "out"), "--scheduler", address,
