@@ -9,9 +9,9 @@ import pytest
 from fmpy.util import read_csv
 
 from pneumaroll.orchestrator.cli import main
-from pneumaroll.orchestrator.grid import GridError, check_step, output_interval_for
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import ScenarioError, from_dict, load
+from pneumaroll.orchestrator.inputs.grid import GridError, check_step, output_interval_for
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, from_dict, load
 
 
 @pytest.fixture(scope="module")
@@ -186,7 +186,7 @@ def test_log_messages_name_the_case_they_are_about(caplog):
     import logging
     import threading
 
-    from pneumaroll.orchestrator.log_context import labelled
+    from pneumaroll.orchestrator.engine.log_context import labelled
     log = logging.getLogger("pneumaroll.run")
     with caplog.at_level(logging.WARNING, logger="pneumaroll"):
         with labelled("case 3f2a (oe)"):

@@ -18,10 +18,12 @@ import pandas as pd
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from pneumaroll.orchestrator import cli, figure_style, plots, storage
-from pneumaroll.orchestrator.figure_style import FigureOptions
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import load
+from pneumaroll.orchestrator import cli
+from pneumaroll.orchestrator.report import figure_style, plots
+from pneumaroll.orchestrator.records import storage
+from pneumaroll.orchestrator.report.figure_style import FigureOptions
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import load
 from pneumaroll.orchestrator.sweep import plots as sweep_plots
 from pneumaroll.orchestrator.sweep.spec import from_dict
 from pneumaroll.results import SimulationResult
@@ -488,10 +490,10 @@ def test_undetermined_sweep_points_are_drawn_as_such(tmp_path, captured):
 
 def test_work_precision_has_one_line_per_configuration_and_the_legend_outside(tmp_path, captured,
                                                                              monkeypatch):
-    from pneumaroll.orchestrator import convergence
+    from pneumaroll.orchestrator.studies import convergence
     monkeypatch.setattr(convergence, "write_figure", lambda path, fig: captured.append((path, fig)),
                         raising=False)
-    from pneumaroll.orchestrator import storage as st
+    from pneumaroll.orchestrator.records import storage as st
     monkeypatch.setattr(st, "write_figure", lambda path, fig, dpi=200: captured.append((path, fig)))
     points = [{"configuration": f"config {c}", "max_substep_s": 0.001, "substep_tolerance": 0.0,
                "success": True, "error": 1e-3 / (k + 1) / (c + 1), "extrapolation": c % 3,

@@ -2,7 +2,7 @@
 import pytest
 
 from pneumaroll.constants import G
-from pneumaroll.orchestrator.parameters import resolve
+from pneumaroll.orchestrator.inputs.overrides import resolve
 from pneumaroll.parameters import PneumaticParams, TruckParams
 
 M0 = TruckParams().m
