@@ -11,6 +11,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from processes import wait_cpu
 
 from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
@@ -185,6 +186,7 @@ def test_unsafe_archive_entries_are_refused(fmus, tmp_path, entry):
     assert not (tmp_path.parent / "escaped.txt").exists()
 
 
+@pytest.mark.slow
 def test_oversized_archive_is_refused(fmus, tmp_path):
     with pytest.raises(FMUError, match="unpacks to .* more than the limit"):
         check_archive(fmus["TruckMultibody"], max_unpacked_bytes=10_000)
@@ -237,7 +239,7 @@ def test_sigkill_mid_write_leaves_no_complete_looking_result(tmp_path):
         target.unlink(missing_ok=True)
         proc = subprocess.Popen([sys.executable, "-c", WRITER, str(target)], stdout=subprocess.PIPE, text=True)
         assert proc.stdout.readline().strip() == "start"
-        time.sleep(delay)
+        wait_cpu(proc, delay)  # CPU time: the same amount of writing on a busy machine
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         if target.exists():  # the rename happened: then the file is complete

@@ -169,6 +169,7 @@ def test_package_data_patterns_match_as_setuptools_globs():
 
 
 # ------------------------------------------------------------------------------ imports
+@pytest.mark.slow
 def test_every_module_imports_in_a_fresh_interpreter():
     """Each module on its own, in its own interpreter: no module relies on another having been
     imported first, and no import fails (a failing import must fail loudly, here)."""
@@ -183,6 +184,52 @@ def test_every_module_imports_in_a_fresh_interpreter():
         failed = [(name, err[0]) for name, code, err in pool.map(try_import, sorted(MODULES))
                   if code != 0]
     assert not failed, failed
+
+
+def _copy_tracked_files(target):
+    """The repository's files (tracked or new, not ignored) copied to ``target``: a clone."""
+    names = subprocess.run(["git", "-C", str(REPO), "ls-files", "-z", "--cached", "--others",
+                            "--exclude-standard"], capture_output=True, check=True).stdout
+    for name in names.decode().split("\0"):
+        if name and (REPO / name).is_file():
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / name, target / name)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("install", ["editable", "wheel"])
+def test_a_clone_named_pneumaroll_does_not_shadow_the_installed_package(tmp_path, install):
+    """``git clone`` names the folder ``pneumaroll``; Python started in the folder that holds
+    it sees that folder as a namespace package.  Installed either way (the strict editable
+    install of ``make venv``, or a wheel), the package must win: the README's example works."""
+    import sysconfig
+    clone = tmp_path / "pneumaroll"
+    _copy_tracked_files(clone)
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    # The dependencies from this environment (a path line only: its .pth files stay unread).
+    Path(site, "dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    constraints = tmp_path / "constraints.txt"
+    constraints.write_text(subprocess.run([sys.executable, "-m", "pip", "freeze", "--exclude-editable"],
+                                          capture_output=True, text=True, check=True).stdout)
+    how = ["-e", str(clone), "--config-settings", "editable_mode=strict"] if install == "editable" else [str(clone)]
+    proc = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", *how],
+                          capture_output=True, text=True, cwd=tmp_path,
+                          env={**os.environ, "PIP_CONSTRAINT": str(constraints)})
+    assert proc.returncode == 0, proc.stderr
+    code = ("import pneumaroll, pneumaroll.orchestrator.cli\n"
+            "from pneumaroll import simulate_reference\n"
+            "print(pneumaroll.__file__)")
+    proc = subprocess.run([str(python), "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    found = Path(proc.stdout.strip())
+    if install == "wheel":
+        assert found.is_relative_to(site)
+    else:  # a link into the clone's own source folder
+        assert found.resolve() == (clone / "src" / "pneumaroll" / "__init__.py").resolve()
 
 
 def test_the_module_import_graph_has_no_cycle():
@@ -285,6 +332,7 @@ def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypat
     from pneumaroll.fmus import build
 
     checkout_hash, checkout_files = build.source_hash(), build.physics_sources()
+    checkout_dir = build.PHYSICS_DIR  # src/pneumaroll, or the link tree of a strict editable install
     installed = tmp_path / "site-packages" / "pneumaroll"
     shutil.copytree(REPO / "src" / "pneumaroll", installed,
                     ignore=shutil.ignore_patterns("__pycache__"))
@@ -295,7 +343,7 @@ def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypat
     monkeypatch.setattr(build, "HERE", installed / "fmus")
     monkeypatch.setattr(build, "SCRIPT_TEMPLATE", installed / "fmus" / "slave_script.template")
     assert [p.relative_to(installed) for p in build.physics_sources()] == \
-        [p.relative_to(REPO / "src" / "pneumaroll") for p in checkout_files]
+        [p.relative_to(checkout_dir) for p in checkout_files]
     assert build.source_hash() == checkout_hash
     stage = tmp_path / "stage"
     stage.mkdir()
@@ -308,6 +356,7 @@ def _entries(fmu):
         return {info.filename: archive.read(info) for info in archive.infolist()}
 
 
+@pytest.mark.slow
 def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
     """One build in this process, one by the CLI in another (other hash seed, other imported
     modules, other working directory): the same bytes, bytecode included; so an FMU's SHA-256,

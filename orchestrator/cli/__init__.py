@@ -75,7 +75,9 @@ def _master_options(args):
 # ---------------------------------------------------------------------------- commands
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
-    from ..inputs.fmu_files import default_fmu_dir
+    from ..inputs.fmu_files import default_fmu_dir, show_build_progress
+    if not args.quiet:
+        show_build_progress()
     for name, path in build_all(args.out or default_fmu_dir()).items():
         print(f"{name}: {path}")
     return 0
@@ -101,8 +103,8 @@ def _print_summary(summary):
                      f"n/a ({reason[len('not applicable: '):]})" if reason.startswith("not applicable")
                      else f"undetermined: {reason}")
             print(f"  {key:45s} {shown}")
-    for warning in summary.get("warnings", []):
-        print(f"warning: {warning['message']}", file=sys.stderr)
+    for message in dict.fromkeys(w["message"] for w in summary.get("warnings", [])):
+        print(f"warning: {message}", file=sys.stderr)  # each once
 
 
 def _record(args, scenario, label, run_kwargs, heading, runner=None):
@@ -195,6 +197,7 @@ def build_parser():
     p = sub.add_parser("build-fmus", help="build the FMUs (truck, both pneumatic layouts, scenario player)")
     p.add_argument("--out", help="output folder (default: $PNEUMAROLL_FMU_DIR, else the per-user "
                    "cache that runs use)")
+    add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")

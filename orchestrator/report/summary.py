@@ -74,15 +74,13 @@ KEY_FIGURES = (
     KeyFigure("peak_pitch_deg", "peak pitch [deg]", ".4f", "peak pitch angle", "deg"),
     KeyFigure("peak_side_to_side_pressure_difference_psi", "peak side-to-side dp [psi]", ".2f"),
     KeyFigure("peak_front_rear_pressure_difference_psi", "peak front-rear dp [psi]", ".3f"),
-    KeyFigure("peak_side_to_side_force_difference_lbf", "peak side-to-side force [lbf]", ".0f",
-              printed=False),
+    KeyFigure("peak_side_to_side_force_difference_lbf", "peak side-to-side force [lbf]", ".0f"),
     KeyFigure("peak_deflection_in", "peak deflection [in]", ".3f", "peak suspension deflection",
               "in"),
     KeyFigure("deflection_settling_time_s", "deflection settling [s]", ".2f"),
     KeyFigure("air_used_kg", "air used [kg]", ".4f", "air used from the tank", "kg"),
     KeyFigure("energy_residual_J", "energy residual [J]", ".3g"),
-    KeyFigure("final_roll_deg", None, words="roll angle at the end of the run", unit="deg",
-              printed=False),
+    KeyFigure("final_roll_deg", None, words="roll angle at the end of the run", unit="deg"),
 )
 """Every key figure, in the order of ``summary.json`` (:func:`key_figures` makes them; a test
 ties the two): the one list the comparison table, the run's printout, the sweep's figures and
