@@ -259,9 +259,10 @@ def build_parser():
     from .convergence import register as register_convergence
     from .kernel_cmd import register as register_kernel
     from .params_listing import register as register_params
+    from .design import register as register_design
     from .sweep import register as register_sweep
-    for register in (register_sweep, register_bench, register_convergence, register_params,
-                     register_kernel):
+    for register in (register_sweep, register_design, register_bench, register_convergence,
+                     register_params, register_kernel):
         register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.

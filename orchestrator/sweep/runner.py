@@ -294,42 +294,16 @@ def _recorded_counts(out_dir, invocation):
 
 def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all, counts):
     """Submit the cases and record each as it completes, counting statuses into ``counts``."""
-    from distributed import as_completed
-    settings = {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
-                "extrapolation": spec.extrapolation, "time_limit": spec.time_limit,
-                "master_options": spec.master_options}
+    settings = case_settings(spec)
     # The scenario travels with each task (a few hundred bytes): scattered data would be lost
     # with the workers holding it, and workers need no scenario files.
-    scenario = spec.scenario
-    token = uuid.uuid4().hex[:8]  # keys unique per invocation on a long-lived scheduler
-    futures, by_key = {}, {}
-    for case in todo:
-        fmus = {"truck": sha.get("truck"), "pneumatics": sha.get(case.layout)}
-        # pure=False: a failed case must be able to run again in a later invocation.
-        # One key prefix for every case (the hex token ends it): Dask then treats the cases
-        # as one task group and queues them on the scheduler, handing each to the next free
-        # worker.  Prefixes per layout made it pin all OE cases to one worker and all
-        # balanced ones to the other, and a worker death cost all its pre-assigned cases.
-        f = client.submit(run_case, case, scenario, settings, fmus,
-                          key=f"pneumaroll-case-{token}-{case.id}", pure=False, retries=0)
-        futures[f] = case
-        by_key[f.key] = f
-    watchdog = _Watchdog(client, by_key, spec.time_limit)
-    watchdog.start()
+    jobs = [(case, spec.scenario, settings, {"truck": sha.get("truck"), "pneumatics": sha.get(case.layout)})
+            for case in todo]
     bar = _progress_bar(len(todo), progress)
     last_table = time.monotonic()
+    outcomes = run_cases(client, jobs, spec.time_limit)
     try:
-        for future in as_completed(list(futures)):
-            case = futures.pop(future)
-            if future.status == "finished":
-                outcome = future.result()
-            elif future.cancelled() or future.key in watchdog.expired:
-                outcome = {"status": "timeout", "message": "exceeded the time limit inside one "
-                           "FMU step; the worker was restarted"}
-            else:  # e.g. KilledWorker after repeated worker deaths on this case
-                exc = future.exception()
-                outcome = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0]}
-            future.release()
+        for case, _, outcome in outcomes:
             store.write_case(out_dir, case, outcome, spec.scenario.settle_from, invocation, _now())
             counts[outcome["status"]] = counts.get(outcome["status"], 0) + 1
             bar.set_postfix_str(f"failed {sum(v for k, v in counts.items() if k != 'finished')}",
@@ -339,7 +313,51 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
                 store.write_table(spec, out_dir, figures_all)
                 last_table = time.monotonic()
     finally:
-        watchdog.stop.set()
+        outcomes.close()
         bar.close()
+
+
+def case_settings(spec):
+    """The run settings :func:`.worker.run_case` takes, from a spec's fields."""
+    return {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
+            "extrapolation": spec.extrapolation, "time_limit": spec.time_limit,
+            "master_options": spec.master_options}
+
+
+def run_cases(client, jobs, time_limit):
+    """Submit ``(case, scenario, settings, fmus)`` jobs and yield ``(case, scenario, outcome)``
+    as each completes (the outcome of :func:`.worker.run_case`, or a ``timeout``/``error``
+    outcome made here).  Closing the generator (an interrupt) cancels what is still queued.
+    Design studies (:mod:`..design`) submit through this too."""
+    from distributed import as_completed
+    token = uuid.uuid4().hex[:8]  # keys unique per invocation on a long-lived scheduler
+    futures, by_key = {}, {}
+    for case, scenario, settings, fmus in jobs:
+        # pure=False: a failed case must be able to run again in a later invocation.
+        # One key prefix for every case (the hex token ends it): Dask then treats the cases
+        # as one task group and queues them on the scheduler, handing each to the next free
+        # worker.  Prefixes per layout made it pin all OE cases to one worker and all
+        # balanced ones to the other, and a worker death cost all its pre-assigned cases.
+        f = client.submit(run_case, case, scenario, settings, fmus,
+                          key=f"pneumaroll-case-{token}-{case.id}", pure=False, retries=0)
+        futures[f] = (case, scenario)
+        by_key[f.key] = f
+    watchdog = _Watchdog(client, by_key, time_limit)
+    watchdog.start()
+    try:
+        for future in as_completed(list(futures)):
+            case, scenario = futures.pop(future)
+            if future.status == "finished":
+                outcome = future.result()
+            elif future.cancelled() or future.key in watchdog.expired:
+                outcome = {"status": "timeout", "message": "exceeded the time limit inside one "
+                           "FMU step; the worker was restarted"}
+            else:  # e.g. KilledWorker after repeated worker deaths on this case
+                exc = future.exception()
+                outcome = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0]}
+            future.release()
+            yield case, scenario, outcome
+    finally:
+        watchdog.stop.set()
         for f in futures:  # interrupted: do not leave work queued on a shared cluster
             f.cancel()

@@ -427,3 +427,14 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
                      layouts=tuple(layouts), algorithm=algorithm, step=step,
                      stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
                      figures=figures, swept=swept, cases=cases, master_options=master_options)
+
+
+# Public names for the design studies (:mod:`..design`), which read parameter names and values
+# exactly as sweeps do.
+check_name, parameter_value = _check_name, _value
+
+
+def case_identity_settings(spec):
+    """The settings part of a case's identity (:func:`case_id`) for the cases of ``spec``."""
+    return {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
+            "extrapolation": spec.extrapolation, **spec.master_options}

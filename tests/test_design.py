@@ -1,0 +1,377 @@
+"""Design studies: spec refusals, SALib indices of analytic functions through the study's own
+code path, the Pareto logic and figures, and with the real FMUs on Dask: the same front twice
+from spec and seed, and a study interrupted by SIGINT that resumes without re-running stored
+evaluations.
+
+The FMU tests use tiny studies (population 4, cornering to 1.5 s at H = 5 ms, a fraction of
+a second per run) on one LocalCluster of two workers.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from pneumaroll.orchestrator import cli
+from pneumaroll.orchestrator.design.evaluate import Design, Evaluation, evaluation_of
+from pneumaroll.orchestrator.design.optimize import non_dominated, run_optimize
+from pneumaroll.orchestrator.design.sensitivity import run_sensitivity
+from pneumaroll.orchestrator.design.spec import DesignError, from_dict, load_spec
+
+BASE = """
+scenarios = ["cornering"]
+layouts = ["balanced"]
+stop_time = 1.5
+step = 0.005
+seed = 3
+"""
+OPT = BASE + """
+[parameters]
+"pneumatics.hose_diameter" = {min = "4 mm", max = "16 mm"}
+"truck.r_phi" = {min = 0.75, max = 1.3}
+[[objectives]]
+figure = "peak_roll_deg"
+[[objectives]]
+figure = "peak_side_to_side_pressure_difference_psi"
+sense = "max"
+[optimize]
+population = 4
+generations = 3
+"""
+
+
+def write(tmp_path, text, name="study.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+# ------------------------------------------------------------------ refusals (no runs)
+def _replace(old, new):
+    assert old in OPT
+    return OPT.replace(old, new)
+
+
+BAD = [
+    (_replace('"truck.r_phi"', '"truck.r_phy"'), "unknown parameter 'truck.r_phy'; did you mean 'truck.r_phi'?"),
+    (_replace('min = "4 mm"', 'min = "4 kg"'), "'4 kg' is a mass; hose_diameter is a length"),
+    (_replace('max = "16 mm"', 'max = "4 mm"'), "empty range: min ('4 mm') must be below max ('4 mm')"),
+    (_replace('min = "4 mm"', 'min = "-1 mm"'), "parameters.pneumatics.hose_diameter: balanced:"),
+    (_replace('{min = 0.75, max = 1.3}', '[0.75, 1.3]'), "expected bounds {min = ..., max = ...}"),
+    (_replace('"peak_roll_deg"', '"peak_rol_deg"'), "'peak_rol_deg' is not a key figure; did you mean 'peak_roll_deg'?"),
+    (_replace('"peak_roll_deg"', '"s-turn:peak_roll_deg"'), "'s-turn' is not one of the study's scenarios"),
+    (_replace('sense = "max"', 'sense = "most"'), "must be 'min' or 'max'"),
+    (_replace("population = 4", "population = 2"), "optimize.population: must be a whole number >= 4, got 2"),
+    (_replace("generations = 3", "generations = 0"), "optimize.generations: must be a whole number >= 1"),
+    (_replace("seed = 3", ""), "an integer seed is required"),
+    (_replace("[optimize]", "[optimise]"), "unknown key; did you mean 'optimize'?"),
+    (OPT + '[sensitivity]\nsamples = 12\n', "needs a power of 2 >= 4, got 12"),
+    (OPT + '[sensitivity]\nmethod = "morris"\nlevels = 3\n', "an even number of levels, got 3"),
+    (OPT + '[sensitivity]\nmethod = "sobel"\n', "unknown method 'sobel'; did you mean 'sobol'?"),
+    (OPT + '[fixed]\n"truck.r_phi" = 1.0\n', "is also in [fixed]"),
+    (_replace("stop_time = 1.5", "stop_time = 1.5\ntime_limit = -1"), "time_limit: must be > 0"),
+]
+
+
+@pytest.mark.parametrize("body, message", BAD)
+def test_bad_specs_are_refused_naming_the_key(tmp_path, body, message):
+    with pytest.raises(DesignError) as info:
+        load_spec(write(tmp_path, body))
+    text = str(info.value)
+    assert message in text and "\n" not in text and text.startswith(str(tmp_path))
+
+
+@pytest.mark.parametrize("command, body, message", [
+    ("optimize", _replace("[[objectives]]\nfigure = \"peak_roll_deg\"\n", ""),
+     "a Pareto front needs at least two [[objectives]], got 1"),
+    ("optimize", BASE + '[parameters]\n"truck.r_phi" = {min = 0.75, max = 1.3}\n', "no [optimize] table"),
+    ("sensitivity", OPT, "no [sensitivity] table"),
+    ("optimize", _replace('"truck.r_phi"', '"truck.r_phy"'), "did you mean 'truck.r_phi'?"),
+])
+def test_cli_refuses_before_any_run_one_line_exit_2(tmp_path, capsys, command, body, message):
+    out = tmp_path / "out"
+    assert cli.main([command, str(write(tmp_path, body)), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()  # nothing started, nothing written
+
+
+def test_key_figures_are_taken_from_the_summary_at_run_time(tmp_path, monkeypatch):
+    """A key figure added to the summary is an objective without any change to the studies."""
+    from pneumaroll.orchestrator.sweep import spec as sweep_spec
+    known = sweep_spec.key_figure_names()
+    monkeypatch.setattr(sweep_spec, "key_figure_names", lambda: known + ["peak_ltr"])
+    import pneumaroll.orchestrator.design.spec as design_spec
+    monkeypatch.setattr(design_spec, "key_figure_names", sweep_spec.key_figure_names)
+    spec = load_spec(write(tmp_path, _replace('"peak_roll_deg"', '"peak_ltr"')))
+    assert spec.objectives[0].ref.figure == "peak_ltr" and spec.objectives[0].ref.unit == "-"
+
+
+# ------------------------------------------------------------------ analytic functions
+class FunctionEvaluator:
+    """Evaluates designs by a function of their parameter values (no runs): the study code
+    around it (sampling, pymoo, SALib, tables, figures, report) is the one the CLI runs."""
+
+    def __init__(self, fn, invalid=lambda p: False):
+        self.fn, self.invalid, self.calls = fn, invalid, 0
+
+    def evaluate(self, designs, desc=""):
+        out = []
+        for d in designs:
+            self.calls += 1
+            figures = {f"cornering:{k}": v for k, v in self.fn(d.layout, d.parameters).items()}
+            problems = ["cornering: stroke: made invalid by the test"] if self.invalid(d.parameters) else []
+            out.append(Evaluation(d, figures, {"cornering": "finished"}, {"cornering": "x"}, problems))
+        return out
+
+
+SOBOL = BASE + """
+[parameters]
+"truck.r_phi" = {min = 0.5, max = 1.5}
+"truck.r_theta" = {min = 0.5, max = 1.5}
+"truck.b1" = {min = 0.5, max = 1.5}
+[sensitivity]
+samples = 1024
+figures = ["peak_roll_deg"]
+"""
+
+
+def ishigami(layout, p):
+    """Ishigami's function of the three parameters mapped onto [-pi, pi]: S1 = (0.3139, 0.4424,
+    0), ST = (0.5576, 0.4424, 0.2437) (a = 7, b = 0.1; Sobol' and Levitan 1999)."""
+    x = [(-math.pi + 2 * math.pi * (p[k] - 0.5)) for k in ("truck.r_phi", "truck.r_theta", "truck.b1")]
+    y = math.sin(x[0]) + 7 * math.sin(x[1]) ** 2 + 0.1 * x[2] ** 4 * math.sin(x[0])
+    return {"peak_roll_deg": y}
+
+
+def test_sobol_indices_of_ishigami_through_the_study(tmp_path):
+    spec = load_spec(write(tmp_path, SOBOL))
+    ev = FunctionEvaluator(ishigami)
+    outcome = run_sensitivity(spec, tmp_path / "out", evaluator=ev, progress=False)
+    assert ev.calls == 1024 * (3 + 2)
+    frame = outcome["frame"].set_index("parameter")
+    exact = {"truck.r_phi": (0.3139, 0.5576), "truck.r_theta": (0.4424, 0.4424), "truck.b1": (0.0, 0.2437)}
+    for name, (s1, st) in exact.items():
+        row = frame.loc[name]
+        assert abs(row["S1"] - s1) < max(0.05, 2 * row["S1_conf"]), (name, row["S1"], s1)
+        assert abs(row["ST"] - st) < max(0.05, 2 * row["ST_conf"]), (name, row["ST"], st)
+    assert list(frame.sort_values("rank").index) == ["truck.r_phi", "truck.r_theta", "truck.b1"]
+    written = (tmp_path / "out" / "sensitivity.csv").read_text()
+    assert written.splitlines()[0].startswith("layout,figure,unit,parameter,rank,S1,S1_conf,ST,ST_conf")
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "Matters: `truck.r_phi`, `truck.r_theta`, `truck.b1`" in report
+
+
+def test_morris_mu_star_of_a_linear_function_is_slope_times_range(tmp_path):
+    spec = load_spec(write(tmp_path, SOBOL.replace("samples = 1024", 'method = "morris"\nsamples = 10')))
+    slopes = {"truck.r_phi": 3.0, "truck.r_theta": -1.0, "truck.b1": 0.0}
+    ev = FunctionEvaluator(lambda layout, p: {"peak_roll_deg": sum(slopes[k] * p[k] for k in slopes)})
+    frame = run_sensitivity(spec, tmp_path / "out", evaluator=ev, progress=False,
+                            plots=False)["frame"].set_index("parameter")
+    assert ev.calls == 10 * (3 + 1)
+    for name, slope in slopes.items():  # every elementary effect of a linear function is exact
+        assert frame.loc[name, "mu_star"] == pytest.approx(abs(slope) * 1.0, abs=1e-9)
+        assert frame.loc[name, "sigma"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_undetermined_figure_gets_no_indices_and_says_why(tmp_path):
+    spec = load_spec(write(tmp_path, SOBOL.replace("samples = 1024", "samples = 8")))
+    ev = FunctionEvaluator(lambda layout, p: {"peak_roll_deg": None if p["truck.b1"] > 1.4 else p["truck.b1"]})
+    frame = run_sensitivity(spec, tmp_path / "out", evaluator=ev, progress=False, plots=False)["frame"]
+    assert frame["S1"].isna().all() and frame["why"].str.startswith("undetermined at").all()
+
+
+TWO = BASE + """
+[parameters]
+"truck.r_phi" = {min = 0.0, max = 1.0}
+"truck.r_theta" = {min = 0.0, max = 1.0}
+[[objectives]]
+figure = "peak_roll_deg"
+[[objectives]]
+figure = "peak_pitch_deg"
+[optimize]
+population = 12
+generations = 15
+"""
+
+
+def zdt1(layout, p):
+    """ZDT1 with two variables: the front is r_theta = 0, f2 = 1 - sqrt(f1)."""
+    default = {"oe": (0.6, 0.5), "balanced": (0.4, 0.1)}[layout]  # the references: no parameters
+    x1, x2 = p.get("truck.r_phi", default[0]), p.get("truck.r_theta", default[1])
+    g = 1 + 9 * x2
+    return {"peak_roll_deg": x1, "peak_pitch_deg": g * (1 - math.sqrt(x1 / g))}
+
+
+def _optimize_analytic(tmp_path, invalid=lambda p: False, plots=True):
+    spec = load_spec(write(tmp_path, TWO))
+    ev = FunctionEvaluator(zdt1, invalid)
+    return spec, run_optimize(spec, tmp_path / "out", evaluator=ev, progress=False, plots=plots), ev
+
+
+def test_nsga2_finds_the_analytic_front_and_never_an_invalid_design(tmp_path):
+    # Designs with r_phi < 0.3 are declared invalid although they are best in peak roll.
+    spec, outcome, ev = _optimize_analytic(tmp_path, invalid=lambda p: p.get("truck.r_phi", 1.0) < 0.3)
+    assert ev.calls <= 12 * 15 + 2
+    front = outcome["document"]["front"]
+    assert len(front) >= 4
+    for d in front:
+        x1, x2 = d["parameters"]["truck.r_phi"], d["parameters"]["truck.r_theta"]
+        assert x1 >= 0.3                                     # infeasible, never on the front
+        f = d["objectives"]
+        gap = f["cornering:peak_pitch_deg"] - (1 - math.sqrt(f["cornering:peak_roll_deg"]))
+        assert 0 <= gap < 0.25, (x1, x2, gap)                # near the analytic front
+    rows = [line.split(",") for line in (tmp_path / "out" / "pareto.csv").read_text().splitlines()]
+    assert rows[0][:5] == ["label", "chosen_as", "layout", "truck.r_phi [in]", "truck.r_theta [in]"]
+    assert {r[0] for r in rows[1:]} >= {"A", "B"}
+
+
+def test_front_is_the_non_dominated_set():
+    F = np.array([[1, 5], [2, 4], [3, 4.5], [2, 2], [5, 1], [6, 1]], float)
+    assert sorted(non_dominated(F)) == [0, 3, 4]
+
+
+def test_an_evaluation_with_a_warning_or_a_failed_run_is_invalid():
+    d = Design.of("balanced", {"truck.r_phi": 1.0})
+    fine = evaluation_of(d, {"cornering": {"status": "finished", "peak_roll_deg": 1.5, "warnings": []}}, {})
+    warned = evaluation_of(d, {"cornering": {"status": "finished", "peak_roll_deg": 1.2, "warnings": [
+        {"what": "stroke", "message": "truck.x_rr: rebound beyond the stroke"}]}}, {})
+    failed = evaluation_of(d, {"cornering": {"status": "failed", "message": "FMU refused"}}, {})
+    assert fine.valid and not warned.valid and not failed.valid
+    assert warned.problems == ["cornering: truck.x_rr: rebound beyond the stroke"]
+    assert fine.value(from_dict_ref()) == 1.5 and failed.value(from_dict_ref()) is None
+
+
+def from_dict_ref():
+    from pneumaroll.orchestrator.design.spec import FigureRef
+    return FigureRef("cornering", "peak_roll_deg")
+
+
+def test_pareto_figure_shows_front_references_and_labelled_choices(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    from pneumaroll.orchestrator.design import plots as design_plots
+    captured = {}
+    original = design_plots.storage.write_figure
+
+    def keep(path, fig, dpi=200):
+        captured["fig"] = fig
+        original(path, fig, dpi)
+    design_plots.storage.write_figure = keep
+    try:
+        spec, outcome, _ = _optimize_analytic(tmp_path)
+    finally:
+        design_plots.storage.write_figure = original
+    assert outcome["plots"][0].is_file()
+    ax = captured["fig"].axes[0]
+    gids = {a.get_gid() for a in ax.get_children()}
+    assert {"front", "evaluated", "reference-oe", "reference-balanced", "chosen-A", "chosen-B"} <= gids
+    assert ax.get_xlabel() == "peak roll angle, cornering [deg]"
+    assert ax.get_ylabel() == "peak pitch angle, cornering [deg]"
+    front = next(a for a in ax.get_lines() if a.get_gid() == "front")
+    shown = sorted(zip(*front.get_data()))
+    expected = sorted((d["objectives"]["cornering:peak_roll_deg"], d["objectives"]["cornering:peak_pitch_deg"])
+                      for d in outcome["document"]["front"])
+    assert np.allclose(shown, expected)
+
+
+def test_sobol_chart_is_ranked_with_confidence_intervals(tmp_path):
+    from pneumaroll.orchestrator.design.plots import sensitivity_figure
+    spec = load_spec(write(tmp_path, SOBOL.replace("samples = 1024", "samples = 256")))
+    outcome = run_sensitivity(spec, tmp_path / "out", evaluator=FunctionEvaluator(ishigami),
+                              progress=False, plots=False)
+    import matplotlib.pyplot as plt
+    captured = {}
+    from pneumaroll.orchestrator.design import plots as design_plots
+    original = design_plots.storage.write_figure
+    design_plots.storage.write_figure = lambda path, fig, dpi=200: captured.setdefault("fig", fig)
+    try:
+        sensitivity_figure(outcome["frame"], "sobol", "cornering:peak_roll_deg", "t", tmp_path / "s.png")
+    finally:
+        design_plots.storage.write_figure = original
+    ax = captured["fig"].axes[0]
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert labels == ["truck.b1", "truck.r_theta", "truck.r_phi"]  # ascending ST from the bottom
+    frame = outcome["frame"].set_index("parameter")
+    st = [b for b in ax.patches if b.get_gid() == "ST"]
+    assert np.allclose([b.get_width() for b in st], [frame.loc[n, "ST"] for n in labels])
+    plt.close("all")
+
+
+# ------------------------------------------------------------------ real FMUs on Dask
+@pytest.fixture(scope="module")
+def fmu_dir(fmus):
+    return str(next(iter(fmus.values())).parent)
+
+
+@pytest.fixture(scope="module")
+def client(fmu_dir):
+    from distributed import Client, LocalCluster
+    os.environ["PNEUMAROLL_FMU_DIR"] = fmu_dir
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as c:
+        yield c
+
+
+def _front(out):
+    doc = json.loads((out / "pareto.json").read_text())
+    return [(d["parameters"], d["objectives"]) for d in doc["front"]]
+
+
+def test_same_front_twice_from_spec_and_seed(tmp_path, client, fmu_dir):
+    spec_path = write(tmp_path, OPT.replace("generations = 3", "generations = 2"))
+    first = run_optimize(load_spec(spec_path), tmp_path / "a", client=client, fmu_dir=fmu_dir,
+                         progress=False, plots=False)
+    assert first["ran"] == first["evaluations"] + 2 and first["served"] == 0  # + OE, balanced
+    second = run_optimize(load_spec(spec_path), tmp_path / "b", client=client, fmu_dir=fmu_dir,
+                          progress=False, plots=False)
+    assert second["ran"] == first["ran"]  # a fresh folder: everything ran again
+    assert _front(tmp_path / "a") == _front(tmp_path / "b") and _front(tmp_path / "a")
+    # Running again into the same folder serves every evaluation from the store.
+    third = run_optimize(load_spec(spec_path), tmp_path / "a", client=client, fmu_dir=fmu_dir,
+                         progress=False, plots=False)
+    assert third["ran"] == 0 and _front(tmp_path / "a") == _front(tmp_path / "b")
+    summary = json.loads(next((tmp_path / "a" / "cases").glob("*/summary.json")).read_text())
+    assert summary["status"] == "finished" and "peak_roll_deg" in summary  # a sweep case's record
+
+
+def test_interrupted_study_resumes_without_rerunning_stored_evaluations(tmp_path, client, fmu_dir):
+    spec_path = write(tmp_path, OPT.replace("generations = 3", "generations = 4"))
+    out = tmp_path / "study"
+    cmd = [sys.executable, "-m", "pneumaroll.orchestrator.cli", "optimize", str(spec_path),
+           "--out", str(out), "--workers", "2", "--fmu-dir", fmu_dir, "--quiet", "--no-plots"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(out.glob("cases/*/summary.json"))) >= 7:  # references and generation 1
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    first = {p.parent.name: json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")}
+    assert len(first) >= 7
+    done = json.loads((out / "generations.json").read_text())["completed"]
+    assert 1 <= done < 4, "interrupt came too late to test a resume"
+
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    interrupted, resumed = manifest["invocations"]
+    assert interrupted["state"] == "interrupted" and resumed["state"] == "finished"
+    final = {p.parent.name: json.loads(p.read_text()) for p in out.glob("cases/*/summary.json")}
+    for cid, summary in first.items():  # nothing stored was run again
+        assert final[cid]["invocation"] == 0 and final[cid]["finished_at"] == summary["finished_at"]
+    assert resumed["served"] >= len(first) and resumed["ran"] == len(final) - len(first)
+    assert json.loads((out / "generations.json").read_text())["completed"] == 4
+    # The resumed study ends where an uninterrupted one does.
+    whole = tmp_path / "whole"
+    run_optimize(load_spec(spec_path), whole, client=client, fmu_dir=fmu_dir, progress=False, plots=False)
+    assert _front(out) == _front(whole)
