@@ -59,3 +59,10 @@ def figure_options(args):
     """The :class:`~.figure_style.FigureOptions` the arguments ask for, or ``False``."""
     from .figure_style import FigureOptions
     return False if args.no_plots else FigureOptions(args.format, args.dpi)
+
+
+def add_cluster_options(p):
+    """``--scheduler`` and ``--workers`` (the sub-commands that run on Dask)."""
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")

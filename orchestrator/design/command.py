@@ -7,7 +7,7 @@ from pathlib import Path
 
 def register(sub):
     """Add ``optimize`` and ``sensitivity`` to the CLI's sub-parsers."""
-    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
+    from ..argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
     for name, help_, description in (
             ("optimize", "Pareto front of key figures (NSGA-II on Dask, resumable)",
              "Search the spec's design space for the Pareto front of its objectives; running the "
@@ -18,9 +18,7 @@ def register(sub):
         p = sub.add_parser(name, help=help_, description=description)
         p.add_argument("spec", help="study spec (.toml)")
         p.add_argument("--out", help=f"output folder (default results/{name}-<spec name>)")
-        p.add_argument("--scheduler", metavar="ADDRESS",
-                       help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
-        p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")
+        add_cluster_options(p)
         add_fmu_dir_option(p)
         add_figure_options(p)
         add_quiet_option(p)

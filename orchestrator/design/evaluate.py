@@ -174,7 +174,8 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
     from ..fmu_files import fmu_path
     from ..leftovers import clean_dead
     from ..outdir import FolderLock
-    from ..sweep.runner import _ignore_sigint, _restore_sigint, check_workers, client_versions, start_client
+    from ..sweep.runner import (_ignore_sigint, _restore_sigint, check_workers, client_versions,
+                                record_failure, start_client)
     from ..sweep.worker import FMUFiles, read_fmus
     say = say or (lambda m: None)
     out_dir = Path(out_dir)
@@ -218,12 +219,8 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
         try:
             yield evaluator
             invocation["state"] = "finished"
-        except KeyboardInterrupt:
-            invocation["state"] = "interrupted"
-            raise
         except BaseException as exc:
-            invocation["state"] = "failed"
-            invocation["message"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+            record_failure(invocation, exc)
             raise
         finally:
             previous = _ignore_sigint()  # a second Ctrl-C must not cut the record short
@@ -236,3 +233,17 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
                     held["cluster"].close()
             finally:
                 _restore_sigint(previous)
+
+
+def run_study(kind, body, spec, out_dir, evaluator=None, progress=True, plots=True, **cluster):
+    """``body(spec, out_dir, evaluator, progress, plots)`` in a :func:`session` (``cluster``:
+    its scheduler, workers, fmu_dir, client, say), or with the given ``evaluator`` (tests);
+    adds ``ran`` and ``served`` to the outcome."""
+    out_dir = Path(out_dir)
+    if evaluator is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        return body(spec, out_dir, evaluator, progress, plots)
+    with session(spec, out_dir, kind, progress=progress, **cluster) as ev:
+        outcome = body(spec, out_dir, ev, progress, plots)
+        outcome.update({"ran": ev.ran, "served": ev.served})
+        return outcome

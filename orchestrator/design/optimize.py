@@ -26,8 +26,8 @@ import math
 import numpy as np
 
 from .. import storage
-from .display import figure_display, parameter_column, shown_parameters
-from .evaluate import Design, references, session
+from .display import shown_parameters
+from .evaluate import Design, references, run_study
 from .spec import require_optimize
 
 PENALTY = 1e12
@@ -106,30 +106,21 @@ def non_dominated(F):
     return np.asarray(NonDominatedSorting().do(F, only_non_dominated_front=True), int)
 
 
-def run_optimize(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, client=None,
-                 progress=True, plots=True, say=None, evaluator=None):
+def run_optimize(spec, out_dir, progress=True, plots=True, evaluator=None, **cluster):
     """Run (or resume) an optimisation; returns a dict of what it wrote and found.
 
+    ``cluster``: ``scheduler``, ``workers``, ``fmu_dir``, ``client``, ``say`` (as for a sweep);
     ``evaluator`` (tests) replaces the Dask evaluation by any object with
     ``evaluate(designs, desc)`` returning :class:`~.evaluate.Evaluation` objects.
     """
     require_optimize(spec)
-    if evaluator is not None:
-        return _optimize(spec, out_dir, evaluator, progress, plots)
-    with session(spec, out_dir, "optimize", scheduler, workers, fmu_dir, client, progress, say) as ev:
-        outcome = _optimize(spec, out_dir, ev, progress, plots)
-        outcome.update({"ran": ev.ran, "served": ev.served})
-        return outcome
+    return run_study("optimize", _optimize, spec, out_dir, evaluator, progress, plots, **cluster)
 
 
 def _optimize(spec, out_dir, ev, progress, plots):
-    from pathlib import Path
-
     from pymoo.core.evaluator import Evaluator as PymooEvaluator
     from pymoo.problems.static import StaticProblem
     from tqdm import tqdm
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     problem = Problem(spec)
     refs = dict(zip(("oe", "balanced"), ev.evaluate(references(spec), desc="references")))
     algorithm, numeric = nsga2(spec, problem)
@@ -269,10 +260,3 @@ def storage_csv(path, frame):
     """A DataFrame as CSV, written atomically."""
     with storage.atomic_path(path) as tmp:
         frame.to_csv(tmp, index=False)
-
-
-def figure_scale(ref):
-    return figure_display(ref)[1]
-
-
-__all__ = ["run_optimize", "Problem", "distance_to_front", "non_dominated", "parameter_column"]

@@ -97,7 +97,7 @@ def sensitivity_report(spec, document, frame):
         if s["method"] == "sobol":
             matters = part[part["ST"] >= MATTERS]["parameter"].tolist()
             out.append(("Matters: " + ", ".join(f"`{p}`" for p in matters) if matters
-                        else "No parameter reaches ST = 0.05") + ".\n")
+                        else "No parameter reaches ST = 0.05") + ".\n\n")
             out.append(_table(part, ["parameter", "rank", "S1", "S1_conf", "ST", "ST_conf"]))
         else:
             out.append(_table(part, ["parameter", "rank", "mu_star", "mu_star_conf", "sigma"]))

@@ -15,12 +15,11 @@ a model beyond its validity).
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
 from .. import storage
-from .evaluate import Design, session
+from .evaluate import Design, run_study
 from .optimize import storage_csv
 from .spec import require_sensitivity
 
@@ -57,25 +56,19 @@ def analyse(spec, X, Y):
     return {k: np.asarray(out[k]) for k in ("mu_star", "mu_star_conf", "mu", "sigma")}
 
 
-def run_sensitivity(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, client=None,
-                    progress=True, plots=True, say=None, evaluator=None):
+def run_sensitivity(spec, out_dir, progress=True, plots=True, evaluator=None, **cluster):
     """Run (or resume) a sensitivity study; returns a dict of what it wrote.
 
-    ``evaluator`` (tests) replaces the Dask evaluation (see :func:`.optimize.run_optimize`).
+    ``cluster``: ``scheduler``, ``workers``, ``fmu_dir``, ``client``, ``say`` (as for a sweep);
+    ``evaluator`` (tests) replaces the Dask evaluation by any object with
+    ``evaluate(designs, desc)`` returning :class:`~.evaluate.Evaluation` objects.
     """
     require_sensitivity(spec)
-    if evaluator is not None:
-        return _sensitivity(spec, out_dir, evaluator, progress, plots)
-    with session(spec, out_dir, "sensitivity", scheduler, workers, fmu_dir, client, progress, say) as ev:
-        outcome = _sensitivity(spec, out_dir, ev, progress, plots)
-        outcome.update({"ran": ev.ran, "served": ev.served})
-        return outcome
+    return run_study("sensitivity", _sensitivity, spec, out_dir, evaluator, progress, plots, **cluster)
 
 
 def _sensitivity(spec, out_dir, ev, progress, plots):
     import pandas as pd
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     X = sample(spec)
     s = spec.sensitivity
     rows, summary = [], {}

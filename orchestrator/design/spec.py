@@ -161,7 +161,9 @@ class DesignSpec:
                 "objectives": [{"figure": o.ref.key, "sense": o.sense} for o in self.objectives],
                 "constraints": [{"figure": c.ref.key, "min": c.min, "max": c.max}
                                 for c in self.constraints],
-                "optimize": self.optimize, "sensitivity": self.sensitivity}
+                "optimize": self.optimize,
+                "sensitivity": {**self.sensitivity, "figures": [r.key for r in self.sensitivity.get("figures", [])]}
+                if self.sensitivity else {}}
 
 
 def _err(where, message):
@@ -294,15 +296,20 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             raise _err(w, f"{text!r}: {figure!r} is not a key figure{did_you_mean(figure, known)}")
         return FigureRef(scenario, figure)
 
+    def tables(key, allowed):
+        """``(where, table)`` of each entry of an array of tables ``[[key]]``."""
+        raw = doc.get(key, [])
+        if not isinstance(raw, list):
+            raise _err(f"{where}: {key}", f"expected an array of tables ([[{key}]])")
+        for i, table in enumerate(raw):
+            w = f"{where}: {key}[{i}]"
+            if not isinstance(table, dict):
+                raise _err(w, f"expected a table {{{', '.join(allowed)}}}")
+            _keys(table, allowed, w)
+            yield w, table
+
     objectives = []
-    raw_objectives = doc.get("objectives", [])
-    if not isinstance(raw_objectives, list):
-        raise _err(f"{where}: objectives", "expected an array of tables ([[objectives]])")
-    for i, table in enumerate(raw_objectives):
-        w = f"{where}: objectives[{i}]"
-        if not isinstance(table, dict):
-            raise _err(w, "expected a table {figure, sense}")
-        _keys(table, ("figure", "sense"), w)
+    for w, table in tables("objectives", ("figure", "sense")):
         sense = table.get("sense", "min")
         if sense not in ("min", "max"):
             raise _err(f"{w}.sense", f"must be 'min' or 'max', got {sense!r}")
@@ -311,14 +318,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         raise _err(f"{where}: objectives", "an objective is named twice")
 
     constraints = []
-    raw_constraints = doc.get("constraints", [])
-    if not isinstance(raw_constraints, list):
-        raise _err(f"{where}: constraints", "expected an array of tables ([[constraints]])")
-    for i, table in enumerate(raw_constraints):
-        w = f"{where}: constraints[{i}]"
-        if not isinstance(table, dict):
-            raise _err(w, "expected a table {figure, min, max}")
-        _keys(table, ("figure", "min", "max"), w)
+    for w, table in tables("constraints", ("figure", "min", "max")):
         lo, hi = table.get("min"), table.get("max")
         for k, v in (("min", lo), ("max", hi)):
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):

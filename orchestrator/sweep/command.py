@@ -12,10 +12,8 @@ def register(sub):
                                    "same command again runs only the missing or failed cases.")
     p.add_argument("spec", help="sweep spec (.toml)")
     p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
-    from ..argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
-    p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")
+    from ..argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
+    add_cluster_options(p)
     add_fmu_dir_option(p)
     add_figure_options(p)
     add_quiet_option(p)

@@ -229,12 +229,8 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
             _collect(client, spec, todo, sha, out_dir, invocation["index"], progress,
                      figures_all, counts)
         invocation["state"] = "finished"
-    except KeyboardInterrupt:
-        invocation["state"] = "interrupted"
-        raise
     except BaseException as exc:
-        invocation["state"] = "failed"
-        invocation["message"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        record_failure(invocation, exc)
         raise
     finally:
         # A second Ctrl-C must not cut the record short: the manifest would keep this
@@ -263,6 +259,15 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
     return {"table": table, "plots": paths, "submitted": [c.id for c in todo],
             "skipped": [c.id for c in skipped], "counts": counts, "totals": totals,
             "invocation": invocation["index"], "frame": df}
+
+
+def record_failure(invocation, exc):
+    """Mark an invocation record ``interrupted`` (Ctrl-C) or ``failed`` with a one-line message."""
+    if isinstance(exc, KeyboardInterrupt):
+        invocation["state"] = "interrupted"
+    else:
+        invocation["state"] = "failed"
+        invocation["message"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
 
 
 def _ignore_sigint():
