@@ -375,3 +375,27 @@ def test_interrupted_study_resumes_without_rerunning_stored_evaluations(tmp_path
     whole = tmp_path / "whole"
     run_optimize(load_spec(spec_path), whole, client=client, fmu_dir=fmu_dir, progress=False, plots=False)
     assert _front(out) == _front(whole)
+
+
+def test_shipped_studies_are_valid_and_sized_as_documented():
+    from pathlib import Path
+
+    from pneumaroll.orchestrator.design.sensitivity import sample
+    from pneumaroll.orchestrator.design.spec import require_optimize, require_sensitivity
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    opt = load_spec(examples / "optimize_balanced.toml")
+    require_optimize(opt)
+    assert opt.optimize["population"] * opt.optimize["generations"] == 128
+    sens = load_spec(examples / "sensitivity_assumed.toml")
+    require_sensitivity(sens)
+    assert len(sample(sens)) * len(sens.layouts) == 768 == 64 * (4 + 2) * 2
+
+
+def test_several_layouts_make_the_layout_a_design_variable(tmp_path):
+    from pneumaroll.orchestrator.design.optimize import Problem
+    spec = load_spec(write(tmp_path, _replace('layouts = ["balanced"]', 'layouts = ["oe", "balanced"]')))
+    problem = Problem(spec)
+    assert list(problem.xl[-1:]) == [-0.5] and list(problem.xu[-1:]) == [1.5]
+    assert problem.decode([0.008, 1.0, 0.49]).layout == "oe"
+    assert problem.decode([0.008, 1.0, 0.51]) == Design.of("balanced", {"pneumatics.hose_diameter": 0.008,
+                                                                         "truck.r_phi": 1.0})

@@ -29,10 +29,6 @@ def parameter_unit(dotted):
     return unit.name, unit.from_si
 
 
-def parameter_column(dotted):
-    return f"{dotted} [{parameter_unit(dotted)[0]}]"
-
-
 def shown_parameters(values):
     """``{"name [unit]": shown value}`` of ``{dotted: SI value}``."""
     out = {}

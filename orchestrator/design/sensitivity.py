@@ -129,7 +129,7 @@ def _sensitivity(spec, out_dir, ev, progress, plots):
                     continue
                 stem = f"sensitivity-{layout}-{ref.scenario}-{ref.figure}"
                 paths.append(sensitivity_figure(part, s["method"], ref.key,
-                                                f"{ref.label}, {layout}: {s['method']} indices, "
+                                                f"{ref.label}, {layout}: {'Sobol' if s['method'] == 'sobol' else 'Morris'} indices, "
                                                 f"{len(X)} runs", options.path(out_dir / "plots", stem),
                                                 options.dpi))
     from .report import sensitivity_report
