@@ -399,3 +399,14 @@ def test_several_layouts_make_the_layout_a_design_variable(tmp_path):
     assert problem.decode([0.008, 1.0, 0.49]).layout == "oe"
     assert problem.decode([0.008, 1.0, 0.51]) == Design.of("balanced", {"pneumatics.hose_diameter": 0.008,
                                                                          "truck.r_phi": 1.0})
+
+
+def test_constraints_keep_violating_designs_off_the_front(tmp_path):
+    body = TWO + '[[constraints]]\nfigure = "peak_pitch_deg"\nmax = 0.6\n'
+    spec = load_spec(write(tmp_path, body))
+    outcome = run_optimize(spec, tmp_path / "out", evaluator=FunctionEvaluator(zdt1), progress=False,
+                           plots=False)
+    front = outcome["document"]["front"]
+    assert front and all(d["objectives"]["cornering:peak_pitch_deg"] <= 0.6 for d in front)
+    # ZDT1 below f2 = 0.6 needs f1 >= 0.16: the front starts there, not at f1 = 0.
+    assert min(d["objectives"]["cornering:peak_roll_deg"] for d in front) >= 0.16 - 1e-9

@@ -52,7 +52,9 @@ class Problem:
         return Design.of(self.spec.layouts[0], values)
 
     def rows(self, evaluation):
-        """``(F, G, problems)`` of one evaluation (see the module docstring)."""
+        """``(F, G, reasons)`` of one evaluation (see the module docstring); ``reasons`` says
+        why the design is infeasible (invalid runs, undetermined figures, violated constraints),
+        empty when it is feasible."""
         problems = list(evaluation.problems)
         F = []
         for o in self.spec.objectives:
@@ -62,7 +64,7 @@ class Problem:
                 F.append(PENALTY)
             else:
                 F.append(-v if o.sense == "max" else v)
-        G = [0.0]
+        G, violated = [0.0], []
         for c in self.spec.constraints:
             v = evaluation.value(c.ref)
             if v is None:
@@ -72,8 +74,11 @@ class Problem:
             over = max((c.min - v) if c.min is not None else -math.inf,
                        (v - c.max) if c.max is not None else -math.inf)
             G.append(over)
+            if over > 0:
+                violated.append(f"{c.ref.key} = {v:.4g} outside "
+                                f"[{'' if c.min is None else f'{c.min:g}'}, {'' if c.max is None else f'{c.max:g}'}]")
         G[0] = float(len(problems))
-        return F, G, problems
+        return F, G, problems + violated
 
     def matrices(self, evaluations):
         rows = [self.rows(e) for e in evaluations]

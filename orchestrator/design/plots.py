@@ -37,11 +37,11 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
             pts = [p for p in pts if None not in p]
             return np.array(pts).reshape(len(pts), 2)
 
-        ok = [d for d in archive if not archive[d][3]]
+        ok = [d for d in archive if not archive[d][3]]  # feasible
         bad = [d for d in archive if archive[d][3]]
-        for designs, kw in ((ok, dict(color="0.65", s=14, label=f"valid designs ({len(ok)})", gid="evaluated")),
+        for designs, kw in ((ok, dict(color="0.65", s=14, label=f"feasible designs ({len(ok)})", gid="evaluated")),
                             (bad, dict(color=style.OKABE_ITO["vermillion"], marker="x", s=14, alpha=0.5,
-                                       label=f"invalid designs ({len(bad)}, infeasible)", gid="invalid"))):
+                                       label=f"infeasible designs ({len(bad)}: invalid or constrained out)", gid="invalid"))):
             pts = xy(designs)
             if len(pts):
                 ax.scatter(pts[:, 0], pts[:, 1], zorder=1, **kw)

@@ -37,7 +37,8 @@ def optimize_report(spec, document, pareto):
     out = ["# Pareto front\n", _settings(spec)]
     out.append(f"\nNSGA-II (pymoo), population {document['population']}, "
                f"{document['generations']} generations: {document['evaluations']} designs evaluated, "
-               f"{document['valid']} valid (every run finished without a validity warning); "
+               f"{document['valid']} feasible (every run finished without a validity warning, every "
+               f"figure determined, every constraint met); "
                f"{len(document['front'])} on the front.\n")
     out.append("\nObjectives: " + ", ".join(f"{o['sense']} {o['figure']} [{o['unit']}]"
                                             for o in document["objectives"]) + ".\n")
@@ -49,7 +50,7 @@ def optimize_report(spec, document, pareto):
     for name, ref in document["references"].items():
         values = ", ".join(f"{k} = {_num(v)}" for k, v in ref["objectives"].items())
         if not ref["valid"]:
-            out.append(f"- **{name}** (layout defaults): {values}; invalid ({'; '.join(ref['problems'][:2])})\n")
+            out.append(f"- **{name}** (layout defaults): {values}; infeasible ({'; '.join(ref['problems'][:2])})\n")
             continue
         d = ref["distance_to_front"]
         if d is None:
