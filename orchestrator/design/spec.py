@@ -239,7 +239,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         runs[run.scenario.name] = run
     if isinstance(stop, dict):
         for name in stop:
-            if name not in runs:
+            if name not in runs and name not in scenarios:  # a scenario's name or as written
                 raise _err(f"{where}: stop_time.{name}",
                            f"not one of the study's scenarios{did_you_mean(name, runs)}")
     first = next(iter(runs.values()))
