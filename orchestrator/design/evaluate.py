@@ -129,15 +129,14 @@ class Evaluator:
             for scenario, case in cases.items():
                 if case.id in summaries or case.id in jobs:
                     continue
-                used = {"truck": self.sha.get("truck"), "pneumatics": self.sha.get(case.layout)} if self.sha else {}
+                fmus = {"truck": self.sha.get("truck"), "pneumatics": self.sha.get(case.layout)}
                 found = store.read_case(self.out_dir, case.id)
-                if _recorded(found, used):
+                if _recorded(found, fmus if self.sha else {}):
                     summaries[case.id] = found
                     self.served += 1
                 else:
                     run = self.spec.runs[scenario]
-                    jobs[case.id] = (case, run.scenario, case_settings(run),
-                                     {"truck": self.sha.get("truck"), "pneumatics": self.sha.get(case.layout)})
+                    jobs[case.id] = (case, run.scenario, case_settings(run), fmus)
         if jobs:
             client = self._start()
             from tqdm import tqdm

@@ -28,7 +28,7 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
     import matplotlib.pyplot as plt
     objectives = spec.objectives
     pairs = list(itertools.combinations(range(len(objectives)), 2))
-    fig, axes = plt.subplots(1, len(pairs), figsize=(5.6 * len(pairs), 4.8), squeeze=False)
+    fig, axes = plt.subplots(1, len(pairs), figsize=(5.6 * len(pairs) + 2.6, 4.8), squeeze=False)
     for ax, (i, j) in zip(axes[0], pairs):
         oi, oj = objectives[i].ref, objectives[j].ref
 
@@ -41,9 +41,11 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
         bad = [d for d in archive if archive[d][3]]
         for designs, kw in ((ok, dict(color="0.65", s=14, label=f"feasible designs ({len(ok)})", gid="evaluated")),
                             (bad, dict(color=style.OKABE_ITO["vermillion"], marker="x", s=14, alpha=0.5,
-                                       label=f"infeasible designs ({len(bad)}: invalid or constrained out)", gid="invalid"))):
+                                       label=f"infeasible designs ({len(bad)})", gid="invalid"))):
             pts = xy(designs)
-            if len(pts):
+            if len(pts) < len(designs):  # an undetermined figure: say so rather than hide it
+                kw["label"] += f",\n{len(designs) - len(pts)} not drawn: a figure undetermined"
+            if len(designs):
                 ax.scatter(pts[:, 0], pts[:, 1], zorder=1, **kw)
         pts = xy(front)
         if len(pts):
@@ -66,7 +68,7 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
         ax.set_xlabel(figure_words(oi))
         ax.set_ylabel(figure_words(oj))
         ax.grid(True, alpha=0.3)
-    axes[0][0].legend(fontsize=8, loc="best")
+    style.legend_outside(axes[0][-1])
     text = "; ".join(f"{chr(ord('A') + n)}: {label}" for n, label in enumerate(chosen.values()))
     fig.suptitle(textwrap.fill(f"Pareto front of {len(archive)} designs ({', '.join(spec.layouts)}) over "
                                f"{', '.join(b.name for b in spec.bounds)}", 90), fontsize=9)
