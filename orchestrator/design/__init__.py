@@ -3,9 +3,8 @@
 
 Modules: :mod:`.spec` (TOML specs), :mod:`.evaluate` (designs as sweep cases: run, stored,
 served from the store), :mod:`.optimize`, :mod:`.sensitivity`, :mod:`.display` (display
-units), :mod:`.plots`, :mod:`.report`, :mod:`.command` (the CLI sub-commands).
+units), :mod:`.plots`, :mod:`.report`; the CLI sub-commands are in :mod:`..cli.design`.
 """
-from .command import register
 from .spec import DesignError, DesignSpec, load_spec
 
-__all__ = ["DesignError", "DesignSpec", "load_spec", "register"]
+__all__ = ["DesignError", "DesignSpec", "load_spec"]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pneumaroll.units import display_unit
 
-from ..parameters import unit_of
+from ..inputs.overrides import unit_of
 from .spec import figure_unit
 
 FIGURE_SCALES = {"kg": ("g", 1e3)}
@@ -18,7 +18,7 @@ FIGURE_SCALES = {"kg": ("g", 1e3)}
 def parameter_unit(dotted):
     """``(shown unit, function SI -> shown)`` of a design variable."""
     if dotted.startswith("scenario."):
-        from ..scenarios import field_unit
+        from ..inputs.scenarios import field_unit
         _, name, fld = dotted.split(".")
         si = field_unit(name, fld)
     else:

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from ..layout_names import LAYOUTS
-from ..runners import ALGORITHMS
+from ..inputs.layout_names import LAYOUTS
+from ..engine.registry import ALGORITHMS
 from ..sweep import store
 from ..sweep.spec import Case, case_id
 from .spec import DesignError
@@ -122,7 +122,7 @@ class Evaluator:
 
     def evaluate(self, designs, desc="evaluations"):
         """The :class:`Evaluation` of each design (in order); runs only what is not stored."""
-        from ..sweep.runner import case_settings, run_cases
+        from ..sweep.client import case_settings, run_cases
         plan = [self.cases(d) for d in designs]
         summaries, jobs = {}, {}
         for cases in plan:
@@ -169,11 +169,11 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
             progress=True, say=None):
     """An :class:`Evaluator` over a locked study folder; records the invocation in
     ``manifest.json`` (state ``finished``, ``interrupted`` or ``failed``)."""
-    from ..fmu import extract_once
-    from ..fmu_files import fmu_path
-    from ..leftovers import clean_dead
-    from ..outdir import FolderLock
-    from ..sweep.runner import (_ignore_sigint, _restore_sigint, check_workers, client_versions,
+    from ..engine.fmu import extract_once
+    from ..inputs.fmu_files import fmu_path
+    from ..records.temp_folders import clean_dead
+    from ..records.outdir import FolderLock
+    from ..sweep.client import (_ignore_sigint, _restore_sigint, check_workers, client_versions,
                                 record_failure, start_client)
     from ..sweep.worker import FMUFiles, read_fmus
     say = say or (lambda m: None)

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .. import storage
+from ..records import storage
 from .display import shown_parameters
 from .evaluate import Design, references, run_study
 from .spec import require_optimize
@@ -248,7 +248,7 @@ def write_outputs(spec, out_dir, problem, archive, refs, n_generations, plots):
     storage.write_json(out_dir / "pareto.json", document)
     paths = []
     if plots:
-        from ..figure_style import options_from
+        from ..report.figure_style import options_from
         from .plots import pareto_figure
         options = options_from(plots)
         paths.append(pareto_figure(spec, problem, archive, front, chosen, refs,

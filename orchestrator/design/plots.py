@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import figure_style as style
-from .. import storage
+from ..report import figure_style as style
+from ..records import storage
 from .display import figure_display, figure_words
 
 

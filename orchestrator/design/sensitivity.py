@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import storage
+from ..records import storage
 from .evaluate import Design, run_study
 from .optimize import storage_csv
 from .spec import require_sensitivity
@@ -119,7 +119,7 @@ def _sensitivity(spec, out_dir, ev, progress, plots):
     storage.write_json(out_dir / "sensitivity.json", document)
     paths = []
     if plots:
-        from ..figure_style import options_from
+        from ..report.figure_style import options_from
         from .plots import sensitivity_figure
         options = options_from(plots)
         for layout in spec.layouts:

@@ -52,11 +52,11 @@ from pneumaroll.errors import UserError
 from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 
-from ..layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
-from ..parameters import resolve, unit_of
+from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
+from ..inputs.overrides import resolve, unit_of
 from ..sweep.spec import (SweepError, case_identity_settings, check_name, from_dict as sweep_from_dict,
                           key_figure_names, parameter_value)
-from ..tomlfile import read_toml
+from ..inputs.tomlfile import read_toml
 
 
 class DesignError(UserError):

@@ -12,7 +12,7 @@ def register(sub):
                                    "same command again runs only the missing or failed cases.")
     p.add_argument("spec", help="sweep spec (.toml)")
     p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
-    from ..argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
+    from .argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
     add_cluster_options(p)
     add_fmu_dir_option(p)
     add_figure_options(p)
@@ -21,9 +21,9 @@ def register(sub):
 
 
 def cmd_sweep(args):
-    from ..argtypes import figure_options
-    from .runner import run_sweep
-    from .spec import SweepError, load_spec
+    from .argtypes import figure_options
+    from ..sweep.client import run_sweep
+    from ..sweep.spec import SweepError, load_spec
     spec = load_spec(args.spec)
     if args.scheduler and args.workers:
         raise SweepError("--workers applies to the local cluster only; with --scheduler the "

@@ -7,7 +7,7 @@ from pathlib import Path
 
 def register(sub):
     """Add ``optimize`` and ``sensitivity`` to the CLI's sub-parsers."""
-    from ..argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
+    from .argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
     for name, help_, description in (
             ("optimize", "Pareto front of key figures (NSGA-II on Dask, resumable)",
              "Search the spec's design space for the Pareto front of its objectives; running the "
@@ -26,8 +26,8 @@ def register(sub):
 
 
 def cmd_study(args):
-    from ..argtypes import figure_options
-    from .spec import DesignError, load_spec, require_optimize, require_sensitivity
+    from .argtypes import figure_options
+    from ..design.spec import DesignError, load_spec, require_optimize, require_sensitivity
     spec = load_spec(args.spec)
     (require_optimize if args.study == "optimize" else require_sensitivity)(spec)
     if args.scheduler and args.workers:
@@ -35,9 +35,9 @@ def cmd_study(args):
                           "cluster's workers are used")
     out = Path(args.out or f"results/{args.study}-{Path(args.spec).stem}")
     if args.study == "optimize":
-        from .optimize import run_optimize as run
+        from ..design.optimize import run_optimize as run
     else:
-        from .sensitivity import run_sensitivity as run
+        from ..design.sensitivity import run_sensitivity as run
     try:
         outcome = run(spec, out, scheduler=args.scheduler, workers=args.workers,
                       fmu_dir=args.fmu_dir, progress=not args.quiet, plots=figure_options(args),
