@@ -6,7 +6,6 @@ import random
 import signal
 import subprocess
 import sys
-import time
 import zipfile
 
 import numpy as np

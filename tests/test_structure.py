@@ -264,7 +264,8 @@ ORCHESTRATOR_LAYERS = {
     "ssp": {"inputs", "records", "engine"},
     "sweep": {"inputs", "records", "engine", "report"},
     "studies": {"inputs", "records", "engine", "report", "ssp", "sweep"},
-    "cli": {"inputs", "records", "engine", "report", "ssp", "sweep", "studies"},
+    "design": {"inputs", "records", "engine", "report", "sweep"},
+    "cli": {"inputs", "records", "engine", "report", "ssp", "sweep", "studies", "design"},
 }
 """The orchestrator's sub-packages and the ones each may import (docs/architecture.md): what
 a run is asked (inputs) and the disk (records) at the bottom, the co-simulation engine on them,

@@ -71,3 +71,10 @@ def add_layout_option(parser, required=False, help="pneumatic layout"):
     group.add_argument("--layout", choices=list(LAYOUTS),
                        help=f"{help} (--suspension is a deprecated alias)")
     group.add_argument(f"--{ALIAS}", dest="layout", choices=list(LAYOUTS), help=argparse.SUPPRESS)
+
+
+def add_cluster_options(p):
+    """``--scheduler`` and ``--workers`` (the sub-commands that run on Dask)."""
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=count, help="worker processes of the local cluster (default: CPUs)")

@@ -486,3 +486,14 @@ def _spec_points(doc, where, scenario, n_layouts, max_cases):
     if not points:
         points = [{}]  # nothing varied: one case per layout
     return fixed, points
+
+
+# Public names for the design studies (:mod:`..design`), which read parameter names and values
+# exactly as sweeps do.
+check_name, parameter_value = _check_name, _value
+
+
+def case_identity_settings(spec):
+    """The settings part of a case's identity (:func:`case_id`) for the cases of ``spec``."""
+    return {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
+            "extrapolation": spec.extrapolation, **spec.master_options}
