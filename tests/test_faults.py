@@ -354,12 +354,15 @@ def test_time_limit_ends_a_slow_run_between_steps(tmp_path, fmu_dir, third_party
     out = tmp_path / "run"
     proc = cli("run", "cornering", "--layout", "oe", "--fmu-dir", fmu_dir, "--pneumatics-fmu",
                str(third_party_fmu("hanging")), "--set", "pneumatics.step_delay=0.002",
-               "--time-limit", "10", "--out", str(out), "--quiet", env=env_with(tmp_path), timeout=120)
+               "--step", "0.005", "--time-limit", "10", "--out", str(out), "--quiet",
+               env=env_with(tmp_path), timeout=120)
     assert proc.returncode == 2, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "timeout" and "did not return" not in summary["message"]
     t_stop = summary["failed_at_s"]
-    assert 0 < t_stop < 15  # 15000 steps of 2 ms cannot fit into 10 s
+    # 2 ms of sleep per 5 ms step: at most 5000 steps (25 s) fit into the 10 s limit, which
+    # counts start-up too; the 60 s run was stopped well before its end.
+    assert 0 < t_stop <= 10 / 0.002 * 0.005
     assert read_csv(str(out / "result.partial.csv"))["time"][-1] == pytest.approx(t_stop)
 
 
