@@ -422,9 +422,9 @@ class PneumaticSlave(StepperSlave):
             self._log_beyond_stroke(x)
 
     def _log_beyond_stroke(self, x):
-        """A warning, once per airspring and end, for a compression past the stroke: the
-        model has no end stops, so the results from there on are outside its validity (the
-        step itself goes on: the spring's area and volume are still defined)."""
+        """A warning, once per airspring and end, for a compression past the stroke: the end
+        stop takes the load from there on (its force law is assumed, docs/model.md 2.1), so
+        such a run depends on the assumed stop (the step itself goes on)."""
         lo, hi = self._stroke
         for corner, xi in zip(self.phys.CORNERS, x):
             end = "jounce" if xi > hi else "rebound" if xi < lo else None
@@ -433,8 +433,8 @@ class PneumaticSlave(StepperSlave):
             self._beyond_stroke_logged.add((corner, end))
             limit = hi if end == "jounce" else -lo
             self.log(f"x_{corner} = {xi:.4g} m at t = {self._t:.6g} s is beyond the airspring's "
-                     f"{end} stroke of {limit:.4g} m (stroke_{end}; no end stop is modelled, so "
-                     "results from here on are outside the model's validity); logged once",
+                     f"{end} stroke of {limit:.4g} m (stroke_{end}): the {end} stop acts, with its "
+                     "assumed force law; logged once",
                      Fmi2Status.warning)
 
 

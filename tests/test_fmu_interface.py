@@ -11,6 +11,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 import pneumaroll as P
+from pneumaroll.end_stops import end_stop_force
 from pneumaroll.network import output_names
 from pneumaroll.truck import OUTPUT_NAMES
 
@@ -96,7 +97,7 @@ def test_pneumatic_reproduces_closed_airspring_bench(fmus, name):
         v = amp * 2 * math.pi / (n * H) * math.cos(2 * math.pi * t / (n * H))
         inst.set(**{f"{q}_{c}": val for c in P.CORNERS for q, val in (("x", x), ("v", v))})
         F = inst.get(PNEU_F)  # feedthrough: the input just set, before the step
-        expected = spring.force(spring.m0, x)
+        expected = spring.force(spring.m0, x) + end_stop_force(x, pp)
         worst = max(worst, max(abs(f - expected) for f in F) / expected)
         inst.step(H)
     assert worst < 1e-12

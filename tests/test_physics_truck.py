@@ -173,8 +173,10 @@ def test_augmented_matrices_are_the_zoh_map_and_the_outputs():
         w = np.concatenate([s, u, [1.0]])
         expected = Phi @ s + Gamma @ u
         assert np.max(np.abs(M @ w - expected)) <= 1e-13 * np.max(np.abs(expected))
-        outputs = np.array(truck_outputs(model, s, u[5:]))
-        assert np.max(np.abs(C @ w - outputs) / np.maximum(np.abs(outputs), 1e-3)) < 1e-13
+        outputs = np.array(truck_outputs(model, s, u[5:]))[:C.shape[0]]  # the linear ones
+        linear = C @ w
+        linear[15:21] = np.maximum(linear[15:21], 0.0)  # unilateral tires
+        assert np.max(np.abs(linear - outputs) / np.maximum(np.abs(outputs), 1e-3)) < 1e-13
 
 
 def test_truck_stepper_is_the_exact_zero_order_hold_map():

@@ -123,7 +123,8 @@ def _valve_feedthrough(layout, valve):
 
 TRUCK_OUTPUTS = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in ALL_CORNERS)
                  + tuple(f"v_{c}" for c in ALL_CORNERS)
-                 + tuple(f"F_tire_{c}" for c in ALL_CORNERS))
+                 + tuple(f"F_tire_{c}" for c in ALL_CORNERS)
+                 + ("ltr_front", "ltr_middle", "ltr_rear", "ltr"))
 """The truck's outputs in vector order."""
 
 
@@ -144,6 +145,14 @@ def truck_interface(F0=0.0):
     rows += [_var(f"v_{c}", "m/s", OUT, f"Suspension compression rate at {c}") for c in ALL_CORNERS]
     rows += [_var(f"F_tire_{c}", "N", OUT, f"Tire normal load (static plus dynamic) at corner {c}",
                   [f"z_r_{c}"]) for c in ALL_CORNERS]
+    road = [f"z_r_{c}" for c in ALL_CORNERS]
+    rows += [_var(f"ltr_{axle}", "1", OUT, f"Load transfer ratio of the {axle} axle, (F_right - "
+                  "F_left) / (F_right + F_left) of its tire loads (< 0: the left side carries more, "
+                  "as in a right-hand turn; -1 or +1: one wheel off the ground)", road)
+             for axle in ("front", "middle", "rear")]
+    rows.append(_var("ltr", "1", OUT, "Load transfer ratio of the vehicle, (sum of right - sum of "
+                     "left tire loads) / (sum of all); -1 or +1 when one side's wheels are all off "
+                     "the ground", road))
     return Interface("truck", tuple(rows))
 
 

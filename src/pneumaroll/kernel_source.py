@@ -17,6 +17,7 @@ import pprint
 import textwrap
 
 from .airspring import AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
+from .end_stops import END_STOP_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
 from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
@@ -75,13 +76,16 @@ def constant_names(plan):
                   "a_in": "supply area [m2]", "a_out": "exhaust area [m2]",
                   "b": "orifice critical ratio", "lr": "orifice laminar ratio",
                   "ck": "orifice constant C / sqrt(T0)", "PT": "tank pressure [Pa]",
-                  "PA": "atmospheric pressure [Pa]", "tau": "valve spool lag [s]"})
+                  "PA": "atmospheric pressure [Pa]", "tau": "valve spool lag [s]",
+                  "sj": "jounce stroke limit [m]", "sr": "rebound stroke limit [m]",
+                  "cj": "bump-stop progression [N/m2]", "cr": "rebound-limit progression [N/m2]"})
     return names
 
 
 # ------------------------------------------------------------------------ laws
 LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
-        SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW)
+        SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW,
+        END_STOP_LAW)
 """The laws the kernels inline."""
 
 
@@ -581,12 +585,16 @@ def _substep_body(plan):
 
 
 def _airsprings_body(plan, with_pressures):
-    """The airspring forces ``(p - p_a) A(x)`` (and the four pressures): what a master reads
-    at most steps, without a junction solve."""
+    """The airspring forces ``(p - p_a) A(x)`` plus the end stops' (and the four pressures):
+    what a master reads at most steps, without a junction solve."""
     def emit(w):
         _emit_spring_pressures(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
+        for i in range(4):
+            _law(w, END_STOP_LAW, {"x": f"x{i}", "x_jounce": w.k("sj"), "x_rebound": w.k("sr"),
+                                   "c_jounce": w.k("cj"), "c_rebound": w.k("cr")},
+                 {"F": f"fs{i}"})
         forces = [f"(p{i} - {w.k('PA')}) * ({w.k(f'A0{i}')} * (1.0 + {w.k(f'ka{i}')} * x{i}))"
-                  for i in range(4)]
+                  f" + fs{i}" for i in range(4)]
         if with_pressures:
             forces += [f"p{i}" for i in range(4)]
         w("return [" + ", ".join(forces) + "]")

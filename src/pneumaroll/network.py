@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 
 from .airspring import Airspring
+from .end_stops import END_STOP_LAW, stop_coefficients
 from .hose import HoseGeometry
 from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
@@ -94,7 +95,7 @@ class PneumaticNetwork:
         ``h`` starting ``off`` into a step along the compressions ``x0 + v s``, the junction
         guesses ``pj``, ``dpj`` updated in place; returns ``(new_y, departures)``.
     forces, airsprings : callable
-        ``forces(y, x)``: the airspring forces ``(p - p_a) A(x)`` [N]; ``airsprings(y, x)``:
+        ``forces(y, x)``: the airspring forces ``(p - p_a) A(x)`` plus the end stops' [N]; ``airsprings(y, x)``:
         those followed by the four absolute pressures [Pa].
     """
 
@@ -139,6 +140,7 @@ class PneumaticNetwork:
         self.volumes = [volume_of[name] + dead[i] for i, name in enumerate(plan.cap_names)
                         if i >= 4]
         self.orifice_k = FLOW_CONSTANT / math.sqrt(self.T0)  # C / sqrt(T) of air at T0
+        self.stop_coefficients = stop_coefficients(params)  # the end stops' (pneumaroll.end_stops)
         self.work = Workspace(plan, self.source_pressure)
         self._bind_kernels()
 
@@ -164,6 +166,7 @@ class PneumaticNetwork:
                   "a_out": vm.area_exhaust, "b": vm.b, "lr": vm.laminar_ratio,
                   "ck": self.orifice_k, "PT": self.source_pressure[Source.TANK],
                   "PA": self.source_pressure[Source.ATMOSPHERE], "tau": self.params.tau_valve})
+        K.update(zip(("sj", "sr", "cj", "cr"), self.stop_coefficients))
         return K
 
     def __getstate__(self):
@@ -282,7 +285,9 @@ def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, ful
             net_flows = network.valve_net_flows(y, x, guess)
             p = network.work.p  # the pressures of that evaluation
         p_atm = network.params.p_atm
-        out = [(p[i] - p_atm) * network.springs[i].area(x[i]) for i in range(4)]
+        stops = network.stop_coefficients
+        out = [(p[i] - p_atm) * network.springs[i].area(x[i])
+               + END_STOP_LAW.function(x[i], *stops) for i in range(4)]
         out += p[:4]
     else:
         out = network.airsprings(y, x)  # forces and pressures, no junction solve

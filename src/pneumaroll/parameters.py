@@ -169,8 +169,13 @@ class PneumaticParams(ParameterSet):
     lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
     max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True, limits=(1e-6, 1e-2))
     substep_tolerance: float = parameter(0.0, "1", "Local error per sub-step, relative to each state's scale, that step doubling keeps the RK4 sub-steps within (0 = fixed sub-steps of max_substep)", check="nonnegative", assumed=True, limits=(0.0, 1e-2))
-    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in; passing it is logged as a warning and flagged in a run's summary; no end-stop force)", assumed=True)
-    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in; passing it is logged as a warning and flagged in a run's summary; no end-stop force)", assumed=True)
+    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in); the bump stop acts beyond it; passing it is logged as a warning and flagged in a run's summary", assumed=True)
+    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in); the rebound limit acts beyond it; passing it is logged as a warning and flagged in a run's summary", assumed=True)
+    # End stops (pneumaroll.end_stops): progressive, F = rate d^2 / (2 depth) at a penetration d past a limit.
+    bump_stop_rate: float = parameter(1.0e6, "N/m", "Jounce bump-stop rate reached at bump_stop_depth past stroke_jounce (assumed: the internal rubber bumper takes about 12.5 kN at 1 in, 50 kN at 2 in; 0 = no stop)", check="nonnegative", assumed=True)
+    bump_stop_depth: float = parameter(0.025, "m", "Penetration past stroke_jounce at which the bump stop reaches bump_stop_rate (assumed 1 in)", assumed=True)
+    rebound_stop_rate: float = parameter(2.0e6, "N/m", "Rebound-limit rate reached at rebound_stop_depth past stroke_rebound (assumed: a strap or damper end, stiffer than the bumper; 0 = no limit)", check="nonnegative", assumed=True)
+    rebound_stop_depth: float = parameter(0.01, "m", "Penetration past stroke_rebound at which the rebound limit reaches rebound_stop_rate (assumed 0.4 in)", assumed=True)
 
     NOT_PARAMETERS = {
         "h0": "the airspring's design height (10 in) is where compressions are measured from; "

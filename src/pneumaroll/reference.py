@@ -16,7 +16,8 @@ from .network import PneumaticNetwork, output_names, outputs
 from .parameters import PneumaticParams, TruckParams
 from .results import SimulationResult
 from .signals import Constant
-from .truck import ALL_CORNERS, N_DOF, N_STATE, OUTPUT_NAMES, TruckModel, truck_outputs
+from .truck import (ALL_CORNERS, N_DOF, N_STATE, OUTPUT_NAMES, TruckModel, contact_correction,
+                    truck_outputs)
 
 
 class CoupledSystem:
@@ -77,7 +78,8 @@ class CoupledSystem:
         x = (self._T_drive @ s[:N_DOF]).tolist()
         dyp, _ = self.network.derivatives(yp, x)
         forces = self.network.forces(yp, x)
-        ds = self._A @ s + self._B @ self.inputs(t, forces)
+        u = self.inputs(t, forces)
+        ds = self._A @ s + self._B @ u + contact_correction(self.truck, s, u[5:])
         return np.concatenate([ds, dyp])
 
     def signals(self, t, Y):

@@ -176,6 +176,9 @@ def _discretise(A_bytes, B_bytes, h):
 
 
 OUTPUT_NAMES = TRUCK_OUTPUTS
+N_LINEAR_OUTPUTS = 21
+"""The outputs linear in ``[state, z_r]`` come first (angles to tire loads); the load
+transfer ratios (:data:`LTR_NAMES`) follow, computed from the tire loads."""
 """The truck's outputs (:func:`pneumaroll.interface.truck_interface`): body angles [rad] and heave [m], compressions [m] and rates [m/s] of
 all six corners, tire normal loads [N]."""
 
@@ -187,13 +190,13 @@ def output_map(model):
     cached = getattr(model, "_output_map", None)
     if cached is not None:
         return cached
-    C = np.zeros((len(OUTPUT_NAMES), N_STATE + 6))
+    C = np.zeros((N_LINEAR_OUTPUTS, N_STATE + 6))
     C[0, 2] = C[1, 1] = C[2, 0] = 1.0
     C[3:9, :N_DOF] = model.T
     C[9:15, N_DOF:N_STATE] = model.T
     C[15:21, 3:N_DOF] = -np.diag(model.k_t)
     C[15:21, N_STATE:] = np.diag(model.k_t)
-    c0 = np.zeros(len(OUTPUT_NAMES))
+    c0 = np.zeros(N_LINEAR_OUTPUTS)
     c0[15:21] = model.static_tire_loads
     model._output_map = (C, c0)
     return model._output_map
@@ -221,18 +224,123 @@ def augmented_output_matrix(model):
     columns of ``F - F0`` and ``a_y`` are zero, the road columns carry the tire stiffness and
     the last one the static loads (:func:`output_map` rearranged)."""
     C_sz, c0 = output_map(model)
-    C = np.zeros((len(OUTPUT_NAMES), N_AUGMENTED))
+    C = np.zeros((N_LINEAR_OUTPUTS, N_AUGMENTED))
     C[:, :N_STATE] = C_sz[:, :N_STATE]
     C[:, N_STATE + 5:N_STATE + N_INPUT] = C_sz[:, N_STATE:]
     C[:, -1] = c0
     return C
 
 
+# ------------------------------------------------------------------ wheel lift-off
+# A tire pushes but cannot pull: its normal load ``g = L0 + k_t (z_r - z_u)`` (static plus
+# dynamic) is the contact force while ``g >= 0``; below, the wheel is off the ground and the
+# tire carries nothing.  The model is then linear in each contact mode (which wheels are
+# airborne), so every mode has its own exact step: the tire spring of an airborne wheel is
+# gone and its unsprung mass feels the constant deviation ``-L0`` (no load instead of the
+# static one).  ``g`` itself, the would-be load, says when a wheel lands again.
+TIRE_LOADS = slice(15, 21)
+"""Where the tire loads sit in the output vector (:data:`OUTPUT_NAMES`)."""
+ALL_ON_GROUND = (False,) * 6
+"""The contact mode with every wheel on the ground: the model of docs/model.md 4.2."""
+
+
+def mode_matrices(model, airborne):
+    """``(A, B, c)`` of the contact mode ``airborne`` (six flags, fl..rr):
+    ``ds/dt = A s + B u + c``."""
+    if not any(airborne):
+        return model.A, model.B, np.zeros(N_STATE)
+    p = model.params
+    m_u = np.array([p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
+    A, B, c = model.A.copy(), model.B.copy(), np.zeros(N_STATE)
+    for i, off in enumerate(airborne):
+        if off:
+            row, dof = N_DOF + 3 + i, 3 + i
+            A[row, dof] += model.k_t[i] / m_u[i]   # the tire spring no longer acts
+            B[row, 5 + i] = 0.0                     # nor the road under it
+            c[row] = -model.static_tire_loads[i] / m_u[i]  # the static load is lost
+    return A, B, c
+
+
+def mode_step_matrix(model, h, airborne=ALL_ON_GROUND):
+    """``M`` with ``s(t + h) = M @ w``, ``w = [s, u, 1]``, in the contact mode ``airborne``:
+    the exact zero-order-hold map of that mode (its constant term in the last column).  All
+    wheels on the ground gives :func:`augmented_step_matrix`."""
+    if not any(airborne):
+        return augmented_step_matrix(model, h)
+    cache = model.__dict__.setdefault("_mode_steps", {})
+    key = (float(h), tuple(airborne))
+    M = cache.get(key)
+    if M is None:
+        A, B, c = mode_matrices(model, airborne)
+        aug = np.zeros((N_AUGMENTED, N_AUGMENTED))
+        aug[:N_STATE, :N_STATE] = A * h
+        aug[:N_STATE, N_STATE:N_STATE + N_INPUT] = B * h
+        aug[:N_STATE, -1] = c * h
+        M = expm(aug)[:N_STATE, :].copy()
+        if len(cache) > 256:  # steps of odd lengths (event location) are not kept for long
+            cache.clear()
+        cache[key] = M
+    return M
+
+
+def mode_output_matrix(model, airborne=ALL_ON_GROUND):
+    """The output matrix over ``w`` (:func:`augmented_output_matrix`) in a contact mode: an
+    airborne wheel's tire load is zero."""
+    C = augmented_output_matrix(model)
+    if not any(airborne):
+        return C
+    C = C.copy()
+    for i, off in enumerate(airborne):
+        if off:
+            C[TIRE_LOADS.start + i, :] = 0.0
+    return C
+
+
+def contact_forces(model, state, z_r=None):
+    """Tire normal loads [N] (fl..rr) of the unilateral tires at ``state``: ``max(g, 0)``."""
+    g = model.static_tire_loads + model.k_t * ((0.0 if z_r is None else np.asarray(z_r))
+                                               - np.asarray(state)[3:N_DOF])
+    return np.maximum(g, 0.0)
+
+
+def contact_correction(model, state, z_r=None):
+    """What unilateral tires add to the linear model's ``ds/dt`` at ``state``: an airborne
+    wheel's unsprung mass loses the pull ``-g`` of the linear tire (for a monolithic
+    integration of the same contact law)."""
+    g = model.static_tire_loads + model.k_t * ((0.0 if z_r is None else np.asarray(z_r))
+                                               - np.asarray(state)[3:N_DOF])
+    p = model.params
+    m_u = np.array([p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
+    out = np.zeros(N_STATE)
+    out[N_DOF + 3:] = np.maximum(-g, 0.0) / m_u
+    return out
+
+
+LTR_NAMES = ("ltr_front", "ltr_middle", "ltr_rear", "ltr")
+"""The load transfer ratios among the truck outputs: per axle and of the vehicle."""
+
+
+def load_transfer_ratios(loads):
+    """``LTR = (F_right - F_left) / (F_right + F_left)`` of the front, middle and rear axle
+    and of the vehicle (all right against all left tires) from the six tire loads (fl..rr).
+    Negative when the left side carries more (a right-hand turn); -1 or +1 when one side's
+    wheels are all off the ground."""
+    fl, fr, ml, mr, rl, rr = loads
+    out = []
+    for left, right in ((fl, fr), (ml, mr), (rl, rr), (fl + ml + rl, fr + mr + rr)):
+        total = left + right
+        out.append((right - left) / total if total > 0.0 else 0.0)
+    return out
+
+
 def truck_outputs(model, state, z_r=None):
-    """Output values in :data:`OUTPUT_NAMES` order (plain floats)."""
+    """Output values in :data:`OUTPUT_NAMES` order (plain floats), the tires unilateral."""
     C, c0 = output_map(model)
     sz = np.zeros(N_STATE + 6)
     sz[:N_STATE] = state
     if z_r is not None:
         sz[N_STATE:] = z_r
-    return (C @ sz + c0).tolist()
+    out = (C @ sz + c0).tolist()
+    loads = [max(v, 0.0) for v in out[TIRE_LOADS]]
+    out[TIRE_LOADS] = loads
+    return out + load_transfer_ratios(loads)

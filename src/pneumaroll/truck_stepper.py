@@ -8,6 +8,14 @@ and the outputs are one matrix-vector product each over the augmented vector
 ``@`` on arrays this small (no ufunc machinery).  Implements
 :class:`~pneumaroll.stepping.Stepper`; the input vector is
 ``[F_ml, F_mr, F_rl, F_rr, a_y, z_r_fl, ..., z_r_rr]`` (:func:`pneumaroll.interface.truck_interface`).
+
+Wheel lift-off: the tires cannot pull (:func:`~pneumaroll.truck.mode_matrices`).  While every
+wheel stays on the ground a step is the one product above, unchanged.  When a step would end
+with a wheel's load below zero (or an airborne wheel's would-be load above zero), the step is
+taken again as a piecewise-linear exact step: the instant the first wheel leaves (or meets) the
+ground is located by bisection on the exact map of the current contact mode, and the rest of
+the step continues in the new mode from there.  So the step stays exact in every mode and
+the contact switches within ``EVENT_TOLERANCE`` of a step of its true instant.
 """
 from __future__ import annotations
 
@@ -30,13 +38,21 @@ class TruckStepper:
     """
 
     output_levels = ()
+    EVENT_TOLERANCE = 1e-9
+    """Relative width [of the step] to which the instant of a lift-off or landing is located."""
+    MAX_EVENTS = 64
+    """Contact switches handled within one step; past them the step ends in the mode its end
+    state gives (a wheel chattering on the ground faster than this)."""
 
     def __init__(self, params, t0=0.0):
         self.model = truck.TruckModel(params)
         self.t = float(t0)
         self.state = self.model.initial_state()
         self._step_matrix = (None, None)  # (H, M): truck.augmented_step_matrix, cached per H
-        self._C = truck.augmented_output_matrix(self.model)
+        self._C_ground = truck.augmented_output_matrix(self.model)
+        self._C = self._C_ground
+        self._G = self._C_ground[truck.TIRE_LOADS]  # would-be tire loads, whatever the mode
+        self._airborne = truck.ALL_ON_GROUND
         self._F0 = self.model.params.F0
         limits = self.model.INPUT_LIMITS
         self._limits = (limits["dF"], limits["a_y"], limits["z_r"])
@@ -54,6 +70,22 @@ class TruckStepper:
             self._step_matrix = (H, M)
         return M
 
+    def _matrix(self, h, airborne):
+        if not any(airborne):
+            return self._step_matrix_for(h)
+        return truck.mode_step_matrix(self.model, h, airborne)
+
+    def _set_mode(self, airborne):
+        airborne = tuple(bool(a) for a in airborne)
+        if airborne != self._airborne:
+            self._airborne = airborne
+            self._C = truck.mode_output_matrix(self.model, airborne)
+
+    def _mode_of(self, w):
+        """The contact mode a state (in ``w``) is in: a wheel is off the ground while its
+        would-be load is negative."""
+        return tuple(g < 0.0 for g in self._G.dot(w))
+
     def advance(self, H, u):
         """One exact step of length ``H``; returns the outputs at the new state (they cost
         one more product, and a master reads them next)."""
@@ -66,13 +98,18 @@ class TruckStepper:
         if not (math.isfinite(sum(u)) and max(F) - F0 <= lim_F and F0 - min(F) <= lim_F
                 and abs(a) <= lim_a and max(zr) <= lim_z and min(zr) >= -lim_z):
             self.model.check_inputs(self.model.inputs(F, a, zr))
-        M, C = self._step_matrix_for(H), self._C
         w = self._w
         w[self._n:-1] = [F[0] - F0, F[1] - F0, F[2] - F0, F[3] - F0, a, *zr]
+        airborne = self._airborne
         # dot returns a new array, so a snapshot of the old state stays valid.
-        new = M.dot(w)
+        new = self._matrix(H, airborne).dot(w)
         w[:self._n] = new
-        out = C.dot(w).tolist()
+        out = self._C.dot(w).tolist()
+        loads = out[15:21] if not any(airborne) else self._G.dot(w).tolist()
+        if any((g < 0.0) != off for g, off in zip(loads, airborne)):
+            w[:self._n] = self.state
+            new = self._advance_with_contact_events(H)
+            out = self._C.dot(w).tolist()
         # Every state component enters some output with a non-zero weight, so a state that
         # is no longer finite shows in their sum.
         if not math.isfinite(sum(out)):
@@ -80,7 +117,45 @@ class TruckStepper:
             raise PhysicsError("truck state is no longer finite")
         self.state = new
         self.t += H
-        return out
+        return out + truck.load_transfer_ratios(out[15:21])
+
+    def _advance_with_contact_events(self, H):
+        """The step as a sequence of exact steps between contact switches (``w`` holds the
+        state at the step's start and the inputs); leaves the end state in ``w`` and the mode
+        in ``self._airborne``, returns the end state."""
+        w, n = self._w, self._n
+        done = 0.0
+        airborne = self._airborne
+        for _ in range(self.MAX_EVENTS):
+            rest = H - done
+            start = w[:n].copy()
+            new = self._matrix(rest, airborne).dot(w)
+            w[:n] = new
+            if self._mode_of(w) == airborne:
+                return new
+            # Bisect the first instant the mode differs from ``airborne`` in (0, rest].
+            lo, hi, s_hi = 0.0, rest, new
+            while hi - lo > self.EVENT_TOLERANCE * H:
+                mid = 0.5 * (lo + hi)
+                w[:n] = start
+                s_mid = truck.mode_step_matrix(self.model, mid, airborne).dot(w)
+                w[:n] = s_mid
+                if self._mode_of(w) == airborne:
+                    lo = mid
+                else:
+                    hi, s_hi = mid, s_mid
+            w[:n] = s_hi
+            done += hi
+            airborne = self._mode_of(w)
+            self._set_mode(airborne)
+            if H - done <= self.EVENT_TOLERANCE * H:
+                return s_hi
+        # Still switching: finish the step in the mode the state has now.
+        rest = H - done
+        new = self._matrix(rest, airborne).dot(w)
+        w[:n] = new
+        self._set_mode(self._mode_of(w))
+        return new
 
     def outputs(self, u, count=None):
         C, w, n = self._C, self._w, self._n  # w[:n] is the state already
@@ -90,9 +165,13 @@ class TruckStepper:
         zr = u[5:11]
         w[n + 5:-1] = zr
         if math.isfinite(sum(zr)):
-            return C.dot(w).tolist()
-        with np.errstate(invalid="ignore", over="ignore"):  # 0 * inf in the product: NaN out
-            return C.dot(w).tolist()
+            out = C.dot(w).tolist()
+        else:
+            with np.errstate(invalid="ignore", over="ignore"):  # 0 * inf in the product: NaN out
+                out = C.dot(w).tolist()
+        if count is not None and count <= truck.N_LINEAR_OUTPUTS:
+            return out
+        return out + truck.load_transfer_ratios(out[15:21])
 
     def get_state(self):
         return self.state.tolist()
@@ -104,10 +183,13 @@ class TruckStepper:
         self.state = self.model.initial_state()
         self.state[:] = values
         self._w[:self._n] = self.state
+        self._set_mode(self._mode_of(self._w))
 
     def snapshot(self):
-        return self.state  # a step replaces the array, never writes into it
+        # A step replaces the state array, never writes into it; the contact mode goes along.
+        return self.state, self._airborne
 
     def restore(self, snapshot):
-        self.state = snapshot
-        self._w[:self._n] = snapshot
+        self.state, airborne = snapshot
+        self._w[:self._n] = self.state
+        self._set_mode(airborne)
