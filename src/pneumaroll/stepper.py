@@ -21,6 +21,7 @@ import math
 from collections import deque
 
 from .errors import PhysicsError
+from .time_constants import stable_substep
 from .layout import CORNERS
 from .network import outputs
 
@@ -108,8 +109,14 @@ class PneumaticStepper:
 
     def __init__(self, network, t0=0.0):
         self.network = network
-        self.max_substep = network.params.max_substep
         self.substep_tolerance = network.params.substep_tolerance
+        # Fixed sub-steps are never longer than RK4's stability allows for this network's
+        # fastest mode (pneumaroll.time_constants), whatever max_substep says; controlled ones
+        # need no cap (a growing mode shows in their error estimate, which cuts the sub-step).
+        self.stable_substep = stable_substep(network)
+        self.max_substep = network.params.max_substep
+        if not self.substep_tolerance:
+            self.max_substep = min(self.max_substep, self.stable_substep)
         self.substeps_taken = 0
         # Compressions strictly inside every spring's stroke: inputs there skip the exact
         # (slower) per-spring check; anything else gets it (see check_inputs).

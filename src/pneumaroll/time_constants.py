@@ -1,0 +1,49 @@
+"""The pneumatic network's fastest time constant, from which the masters choose the RK4 sub-step.
+
+An explicit RK4 sub-step ``h`` is stable for a decaying mode of time constant ``tau`` while
+``h / tau < 2.785``; beyond, a round-off disturbance at rest grows until the nonlinear hose
+law stops it and leaves a spurious equilibrium.  The fastest mode is the laminar flow between
+two airsprings through their hose at rest (about 1.6 ms for two springs of one side of the
+balanced layout through 1.5 m + 1.5 m of 10.16 mm hose; tens of ms for OE's thin hoses).  It is
+found as the largest eigenvalue of the network's Jacobian at its static state (air masses
+only, compressions at design height, valves in their dead band), by central differences of
+the generated rates: so it holds for any layout and parameter set.  The stepper computes it
+once, when it is built (:class:`~pneumaroll.stepper.PneumaticStepper`), and never takes a
+longer sub-step, whatever ``max_substep`` allows.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+RK4_STABILITY = 2.785
+"""``h |lambda|`` at which classical RK4 stops being stable on the negative real axis."""
+SUBSTEP_PER_TIME_CONSTANT = 2.0
+"""The sub-step the masters choose, in fastest time constants: inside RK4's stability limit
+with a margin (the mode is damped by a factor 3 per sub-step there)."""
+
+
+def fastest_time_constant(network):
+    """The shortest time constant [s] of the network's air masses at rest (``inf`` when
+    nothing flows, as in a layout of closed springs)."""
+    y0 = network.initial_state()
+    n = network.n_cap
+    x = [0.0] * 4
+    dy = [0.0] * network.n_state
+    J = np.zeros((n, n))
+    for j in range(n):
+        h = 1e-7 * y0[j]
+        cols = []
+        for sign in (1.0, -1.0):
+            y = list(y0)
+            y[j] += sign * h
+            network.rates(y, x, dy, None, None)
+            cols.append(np.array(dy[:n]))
+        J[:, j] = (cols[0] - cols[1]) / (2 * h)
+    rate = float(np.max(np.abs(np.linalg.eigvals(J)))) if n else 0.0
+    return float("inf") if rate == 0.0 else 1.0 / rate
+
+
+def stable_substep(network):
+    """The largest RK4 sub-step [s] the stepper takes for this network:
+    :data:`SUBSTEP_PER_TIME_CONSTANT` fastest time constants."""
+    return SUBSTEP_PER_TIME_CONSTANT * fastest_time_constant(network)
