@@ -90,7 +90,9 @@ def cmd_scenarios(args):
 def _print_summary(summary):
     keys = ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg",
             "peak_side_to_side_pressure_difference_psi", "peak_front_rear_pressure_difference_psi",
-            "peak_deflection_in", "deflection_settling_time_s", "air_used_kg", "energy_residual_J")
+            "peak_deflection_in", "deflection_settling_time_s", "air_used_kg", "energy_residual_J",
+            "peak_ltr", "first_lift_off_g", "rollover_threshold_g", "steady_roll_deg",
+            "roll_gradient_deg_per_g", "final_stop_penetration_in")
     undetermined = summary.get("undetermined", {})
     for key in keys:
         if key in summary:

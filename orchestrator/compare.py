@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import plots, storage
+from . import plots, roll_stability, storage
 from .conclusions import evaluate
 from .figure_style import options_from
 from .output import write_run
@@ -23,11 +23,17 @@ TABLE_FIGURES = [
     ("peak_deflection_in", "peak deflection [in]", ".3f"),
     ("deflection_settling_time_s", "deflection settling [s]", ".2f"), ("air_used_kg", "air used [kg]", ".4f"),
     ("energy_residual_J", "energy residual [J]", ".3g"),
+    ("peak_ltr", "peak LTR (magnitude)", ".3f"), ("first_lift_off_g", "first lift-off [g]", ".4f"),
+    ("rollover_threshold_g", "rollover threshold [g]", ".4f"),
+    ("steady_roll_deg", "steady roll [deg]", ".3f"),
+    ("roll_gradient_deg_per_g", "roll gradient [deg/g]", ".2f"),
 ]
 JUDGED = ("cornering", "s-turn")
 
 
 def _cell(summary, key, fmt):
+    if key not in summary:
+        return "-"  # not a figure of this scenario
     value = summary.get(key)
     if value is not None:
         return format(value, fmt)
@@ -83,6 +89,7 @@ def report(verdicts, summaries, settings, notes=()):
             lines.append(f"- {name}: {s['verdict']}")
             lines += [f"  - {e}" for e in s["evidence"]]
         lines.append("")
+    lines += roll_stability.comparison_lines(summaries)
     lines += warnings_section(summaries)
     lines += ["## Key figures", "", table(summaries)]
     return "\n".join(lines)

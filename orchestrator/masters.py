@@ -132,6 +132,11 @@ class CoSimulationMaster:
                              if not isinstance(sig, Constant)]
         self._ext_values = [sig.value if isinstance(sig, Constant) else 0.0 for sig in self._ext]
         self.recording = True  # read the full output vectors at the coming instant
+        # A rollover (|LTR| = 1) ends the run when the scenario asks for it: past it the
+        # small-angle model diverges.
+        names = list(getattr(system, "truck_out_names", ()))
+        self._ltr_index = (names.index("ltr") if getattr(scenario, "stop_at_rollover", False)
+                           and "ltr" in names else None)
 
     # ------------------------------------------------------------------ helpers
     def external_inputs(self, t):
@@ -256,6 +261,9 @@ class CoSimulationMaster:
         self.n_rows, self.t_recorded, self.residual = i + 1, t, residual
         if self.progress is not None:
             self.progress(t)
+        if self._ltr_index is not None and abs(self.y_truck[self._ltr_index]) >= 1.0:
+            raise RunStopped("finished", f"the vehicle rolled over (|LTR| = 1: every high-side "
+                                         f"wheel off the ground) at t = {t:.6g} s; the run ends there")
 
     def _energy_defect(self, x_before, F_before, F_held):
         """Energy handed to the airsprings over the step as the two sides disagree on it: the

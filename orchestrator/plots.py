@@ -70,7 +70,14 @@ BUMP_FIGURES = (
         Panel("net flow of each leveling valve (supply minus exhaust)", "flow into the airsprings",
               ("pneumatics.mdot_*",)),)),
 )
-FIGURE_SETS = {"bump": BUMP_FIGURES}
+TIRE_LOAD_FIGURE = TimeFigure("tire_loads", "tire loads and load transfer ratio (0: a wheel off the ground)", (
+    Panel("left tires", "tire load", ("truck.F_tire_fl", "truck.F_tire_ml", "truck.F_tire_rl")),
+    Panel("right tires", "tire load", ("truck.F_tire_fr", "truck.F_tire_mr", "truck.F_tire_rr")),
+    Panel("load transfer ratio (right - left) / (right + left)", "LTR",
+          ("truck.ltr_front", "truck.ltr_middle", "truck.ltr_rear", "truck.ltr"))))
+FIGURE_SETS = {"bump": BUMP_FIGURES,
+               "rollover-threshold": VEHICLE_FIGURES + (TIRE_LOAD_FIGURE,),
+               "sustained-turn": VEHICLE_FIGURES + (TIRE_LOAD_FIGURE,)}
 """Time figures per scenario name; every other vehicle scenario gets :data:`VEHICLE_FIGURES`."""
 
 

@@ -151,6 +151,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         "step": None if algorithm == "monolithic" else scenario.step,
         "output_interval": scenario.output_interval,
         "stop_time": scenario.stop_time, "extrapolation": extrapolation,
+        "stop_at_rollover": scenario.stop_at_rollover,
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
         "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
 

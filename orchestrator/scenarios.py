@@ -8,6 +8,7 @@ A vehicle scenario names its inputs as signals and may override parameters::
     step = 0.001                  # communication step H [s]
     output_interval = 0.01        # recorded samples [s]
     settle_from = 7.2             # key figures: settling is measured after this time
+    stop_at_rollover = false      # end the run (as finished) once the vehicle's |LTR| = 1
     [inputs.a_y]                  # truck inputs: a_y, z_r_fl ... z_r_rr
     type = "trapezoid"            # constant, trapezoid, sine, half-sine, table, sum
     amplitude = "-0.15 g"         # numbers are SI, or strings with a unit
@@ -97,6 +98,7 @@ class Scenario:
     step: float = 1e-3
     output_interval: float = 0.01
     settle_from: float = 0.0
+    stop_at_rollover: bool = False
     inputs: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
     layouts: tuple = LAYOUTS
@@ -150,7 +152,8 @@ def load_file(path):
 
 
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
-             "settle_from", "inputs", "parameters", LIST_KEY, LIST_ALIAS, "bench"}
+             "settle_from", "stop_at_rollover", "inputs", "parameters", LIST_KEY, LIST_ALIAS,
+             "bench"}
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -184,11 +187,15 @@ def from_dict(doc, base_dir=Path("."), source=""):
         key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
         raise ScenarioError(f"{key} must be a list of 'oe' and 'balanced', got {layouts!r}")
     layouts = tuple(layouts)
+    stop_at_rollover = doc.get("stop_at_rollover", False)
+    if not isinstance(stop_at_rollover, bool):
+        raise ScenarioError(f"stop_at_rollover must be true or false, got {stop_at_rollover!r}")
     return Scenario(
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
         stop_time=stop_time, step=step, output_interval=output_interval,
-        settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"), inputs=inputs,
+        settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"),
+        stop_at_rollover=stop_at_rollover, inputs=inputs,
         parameters=dict(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
 

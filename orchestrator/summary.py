@@ -31,6 +31,10 @@ final_roll_deg
     The roll angle the body settles to after the manoeuvre (the reference of the roll settling
     time); ``None`` when that is undetermined.
 
+The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``,
+``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
+in :mod:`.roll_stability`.
+
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
 ``summary.json`` under ``undetermined``).
 """
@@ -43,7 +47,7 @@ import numpy as np
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import settling
+from . import roll_stability, settling
 
 SETTLING_BAND = settling.BAND
 AIR_STILL_DRAWN = 1e-3
@@ -115,6 +119,7 @@ def evaluate(result, settle_from=0.0):
     }
     if roll_ref is None:
         reasons["final_roll_deg"] = reasons["roll_settling_time_s"]
+    figures.update(roll_stability.figures(result, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
             figures[name] = None

@@ -27,36 +27,54 @@ def _ramp_thresholds(params, rate_g_per_s, H=0.005, limit_g=2.0):
     raise AssertionError("no rollover within the ramp")
 
 
-def test_rigid_vehicle_rolls_over_at_track_over_twice_cg_height():
+@pytest.mark.parametrize("h_rc", [0.0, 0.7])
+def test_rigid_vehicle_rolls_over_at_track_over_twice_cg_height(h_rc):
     """Stiff suspensions and tires, equal tracks, unsprung mass negligible: the static rollover
-    threshold is t / (2 h) (h: the CG above the roll axis at the ground, r_phi)."""
+    threshold is t / (2 h), h the CG height above the ground: the roll arm r_phi above the roll
+    centre, which is h_rc above the ground."""
     p = TruckParams(k_aux_roll=5e7, k_f=5e7, k_tf=5e8, k_tr=5e8, m_uf=1.0, m_ur=1.0, c=TRACK,
-                    c_f=5e4, c_r=5e4)
+                    c_f=5e4, c_r=5e4, h_rc=h_rc)
     _, threshold = _ramp_thresholds(p, 0.02)
-    assert threshold == pytest.approx(TRACK / (2 * p.r_phi), rel=3e-3)
+    assert threshold == pytest.approx(TRACK / (2 * (p.r_phi + h_rc)), rel=3e-3)
 
 
-def test_threshold_follows_the_roll_plane_formula_with_compliance():
+def test_rigid_vehicle_threshold_with_unsprung_masses():
+    """With the unsprung masses' weight and lateral inertia (at h_unsprung): the whole
+    vehicle's t / (2 h_cg), W t / 2 = a_y (m (r_phi + h_rc) + m_u h_unsprung)."""
+    p = TruckParams(k_aux_roll=5e7, k_f=5e7, k_tf=5e8, k_tr=5e8, c=TRACK, c_f=5e4, c_r=5e4,
+                    h_rc=0.7, h_unsprung=0.5)
+    model = truck.TruckModel(p)
+    m_u = 2 * p.m_uf + 4 * p.m_ur
+    W = model.static_tire_loads.sum()
+    expected = W * TRACK / 2 / (G * (p.m * (p.r_phi + p.h_rc) + m_u * p.h_unsprung))
+    _, threshold = _ramp_thresholds(p, 0.02)
+    assert threshold == pytest.approx(expected, rel=3e-3)
+
+
+@pytest.mark.parametrize("h_rc", [0.0, 0.5])
+def test_threshold_follows_the_roll_plane_formula_with_compliance(h_rc):
     """Suspension and tire compliance in series, each axle's roll stiffness proportional to
-    its static load (so every high-side wheel leaves together): the threshold is
-    a_y / g = (W t / 2) (K - m g h) / (m g h K), K the total roll stiffness, W the sum of
-    the static tire loads; first lift-off and rollover coincide."""
+    its static load (so every high-side wheel leaves together).  The tires carry the moment
+    M = m a_y (r + h_rc) + m g r phi, the springs m a_y r + m g r phi, so the body rolls by
+    phi = m a_y ((r + h_rc) / K_t + r / K_s) / (1 - m g r / K), 1/K = 1/K_t + 1/K_s; the
+    threshold is where |M| = W t / 2, W the sum of the static tire loads (with h_rc = 0:
+    a_y / g = (W t / 2) (K - m g r) / (m g r K)).  First lift-off and rollover coincide."""
     base = TruckParams(m_uf=1.0, m_ur=1.0, c=TRACK)
     L_front = base.front_static_load + base.m_uf * G
     L_drive = base.F0 + base.m_ur * G
     k_aux, k_tr = 1.5e6, 3e6
-    p = TruckParams(m_uf=1.0, m_ur=1.0, c=TRACK, k_aux_roll=k_aux, k_tr=k_tr,
+    p = TruckParams(m_uf=1.0, m_ur=1.0, c=TRACK, k_aux_roll=k_aux, k_tr=k_tr, h_rc=h_rc,
                     k_tf=k_tr * L_front / L_drive, k_f=2 * k_aux * (L_front / L_drive) / TRACK**2)
-
-    def series(a, b):
-        return 1.0 / (1.0 / a + 1.0 / b)
-
-    K = (2 * series(k_aux, k_tr * TRACK**2 / 2)
-         + series(p.k_f * TRACK**2 / 2, p.k_tf * TRACK**2 / 2))
+    K_s = 2 * k_aux + p.k_f * TRACK**2 / 2
+    K_t = (2 * k_tr + p.k_tf) * TRACK**2 / 2  # two tires per axle: k_t t^2 / 2 each axle
+    K = 1.0 / (1.0 / K_s + 1.0 / K_t)
     W = 2 * L_front + 4 * L_drive
-    mgh = p.m * G * p.r_phi
-    expected = W * TRACK / 2 * (K - mgh) / (mgh * K)
-    assert 1 - mgh / K < 0.97  # the compliance matters here
+    mg, r = p.m * G, p.r_phi
+    phi_per_g = mg * ((r + h_rc) / K_t + r / K_s) / (1 - mg * r / K)  # body roll per g of a_y
+    expected = W * TRACK / 2 / (mg * ((r + h_rc) + r * phi_per_g))
+    if h_rc == 0.0:
+        assert expected == pytest.approx(W * TRACK / 2 * (K - mg * r) / (mg * r * K), rel=1e-12)
+    assert 1 - mg * r / K < 0.97  # the compliance matters here
     first, threshold = _ramp_thresholds(p, 0.01)
     assert threshold == pytest.approx(expected, rel=1e-3)
     assert first == pytest.approx(expected, rel=1e-3)

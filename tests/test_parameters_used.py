@@ -18,7 +18,8 @@ STROKES = {"stroke_jounce", "stroke_rebound", "bump_stop_rate", "bump_stop_depth
 """The stroke limits and the end stops act only past the stroke, which the trace below stays
 inside; tests/test_end_stops.py shows each of them changing the force there."""
 SPECIAL = {"laminar_ratio": 0.9, "radial_compliance": 1e-9, "tau_valve": 0.05, "max_substep": 5e-4,
-           "substep_tolerance": 1e-6, "k_aux_roll": 1e5}
+           "substep_tolerance": 1e-6, "k_aux_roll": 1e5, "h_rc": 0.7,
+           "h_unsprung": 0.5}
 
 
 def _changed(params, name):

@@ -257,6 +257,9 @@ class TruckParams(ParameterSet):
     r_theta: float = parameter(1.0, "m", "Pitch arm: CG height above the pitch axis (assumed)", check="nonnegative", assumed=True)
     k_aux_roll: float = parameter(0.0, "N.m/rad", "Auxiliary roll stiffness of each drive axle, body to axle (assumed 0 as in the paper)", check="nonnegative", assumed=True)
     F0: float = parameter(482633.0 * 0.048387, "N", "Static load of each drive airspring, (p0 - p_a) A0; must match the pneumatics")
+    # Load transfer through the axles (docs/model.md 4.2); 0 is the paper's roll-plane model.
+    h_unsprung: float = parameter(0.0, "m", "Height of the unsprung masses' centre (the wheel centre) above the ground: their own m_u a_y acts there, moving tire load (assumed 0 as in the paper's model; about 0.5 m for 22.5 in wheels)", check="nonnegative", assumed=True)
+    h_rc: float = parameter(0.0, "m", "Roll-centre height above the ground: each axle's share of m a_y acts there, moving tire load directly (assumed 0 as in the paper's model; a truck's is about 0.6-0.9 m)", check="nonnegative", assumed=True)
     body_fixed: bool = parameter(False, "", "Hold the sprung mass still (the paper's Figure 9 bench)", check="any")
 
     @property

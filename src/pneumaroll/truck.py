@@ -77,6 +77,19 @@ class TruckModel:
         Bq[:, 0:4] = -T.T @ E          # the airspring pushes body up and axle down
         Bq[2, 4] = p.m * p.r_phi        # lateral load transfer: +m a_y r_phi (ISO a_y)
         Bq[3:, 5:] = np.diag(self.k_t)  # road through the tires
+        if p.h_rc or p.h_unsprung:
+            # Each axle's share of the sprung mass (by static load) is accelerated through
+            # the roll centre, h_rc above the ground, and the axle's own mass at its centre,
+            # h_unsprung up: the couple (m_s h_rc + m_axle h_unsprung) a_y on the axle is a
+            # tire load difference of that over the track (a_y < 0, a right-hand turn, loads
+            # the left tires).  Body roll is unchanged: m a_y r_phi acts above the roll centre.
+            axle_loads = np.array([p.front_static_load, p.F0, p.F0])
+            shares = p.m * axle_loads / axle_loads.sum()
+            axles = zip(((3, 4), (5, 6), (7, 8)), shares, (p.m_uf, p.m_ur, p.m_ur), (p.c, p.d, p.d))
+            for (left, right), share, m_u, track in axles:
+                couple = (share * p.h_rc + 2 * m_u * p.h_unsprung) / track
+                Bq[left, 4] = couple
+                Bq[right, 4] = -couple
         if p.body_fixed:
             K[:3, :] = 0.0
             C[:3, :] = 0.0

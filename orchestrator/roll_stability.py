@@ -1,0 +1,122 @@
+"""Roll-stability key figures in the heavy-vehicle industry's measures (docs/model.md 4.2, 6).
+
+peak_ltr
+    Largest ``|LTR|`` of the vehicle (``truck.ltr``: right minus left tire load over their sum;
+    1 means every high-side wheel is off the ground).
+first_lift_off_g
+    ``|a_y|`` [g] at the first sample where a tire carries no load; reported when a wheel
+    left the ground or the scenario looks for a rollover (``stop_at_rollover``).
+rollover_threshold_g
+    ``|a_y|`` [g] at the first sample with ``|LTR| = 1`` of the vehicle: the static rollover
+    threshold when ``a_y`` grows slowly (the ``rollover-threshold`` scenario, the dynamic
+    equivalent of an SAE J2180 / ISO 16333 tilt table).
+steady_roll_deg, roll_gradient_deg_per_g
+    Roll while ``a_y`` is held constant over the last part of the run (the
+    ``sustained-turn`` scenario, after ISO 14792) and that roll per g of ``a_y`` (positive:
+    the body rolls out of the turn); ``None`` while the roll still moves by more than
+    :data:`STEADY_TOLERANCE` of itself over the last :data:`STEADY_WINDOW` seconds.
+final_stop_penetration_in
+    Largest penetration of a drive-axle airspring past its jounce or rebound stroke, into its
+    end stop, at the end of a run with ``a_y`` held (0 inside the stroke).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from pneumaroll.constants import G
+from pneumaroll.layout import CORNERS
+from pneumaroll.truck import ALL_CORNERS
+from pneumaroll.units import DEG, INCH
+
+STEADY_WINDOW = 10.0
+"""Seconds at the end of a run over which a_y must be constant and roll steady [s]."""
+STEADY_TOLERANCE = 0.01
+"""Largest change of the roll over :data:`STEADY_WINDOW`, relative to the roll, still steady."""
+
+
+def figures(result, reasons):
+    """The roll-stability figures of a vehicle run; the reason of any ``None`` goes into
+    ``reasons``."""
+    t = result.time
+    out = {}
+    if "truck.ltr" not in result or not len(t):
+        return out
+    ltr = np.asarray(result["truck.ltr"])
+    a_g = np.abs(np.asarray(result["input.a_y"])) / G if "input.a_y" in result else None
+    out["peak_ltr"] = float(np.nanmax(np.abs(ltr)))
+    loads = np.vstack([result[f"truck.F_tire_{c}"] for c in ALL_CORNERS
+                       if f"truck.F_tire_{c}" in result])
+    lifted = np.any(loads <= 0.0, axis=0) if loads.size else np.zeros(len(t), bool)
+    rollover = bool(result.metadata.get("stop_at_rollover"))
+    if a_g is not None and (rollover or lifted.any()):
+        if lifted.any():
+            out["first_lift_off_g"] = float(a_g[np.argmax(lifted)])
+        else:
+            out["first_lift_off_g"] = None
+            reasons["first_lift_off_g"] = "no wheel left the ground"
+        over = np.abs(ltr) >= 1.0
+        if over.any():
+            out["rollover_threshold_g"] = float(a_g[np.argmax(over)])
+        else:
+            out["rollover_threshold_g"] = None
+            reasons["rollover_threshold_g"] = (f"the vehicle did not roll over (peak |LTR| = "
+                                               f"{out['peak_ltr']:.3g}, at most {np.max(a_g):.3g} g)")
+    out.update(_steady_state(result, reasons))
+    return out
+
+
+def _steady_state(result, reasons):
+    t = result.time
+    if "input.a_y" not in result or t[-1] - t[0] < 2 * STEADY_WINDOW:
+        return {}
+    a_y = np.asarray(result["input.a_y"])
+    tail = t >= t[-1] - STEADY_WINDOW
+    held = a_y[tail]
+    if not (abs(held[-1]) > 0.0 and np.ptp(held) <= 1e-9 * abs(held[-1])):
+        return {}
+    out = {}
+    roll = np.asarray(result["truck.roll"])[tail]
+    moved = float(np.ptp(roll))
+    if moved <= STEADY_TOLERANCE * abs(roll[-1]):
+        out["steady_roll_deg"] = float(roll[-1] / DEG)
+        out["roll_gradient_deg_per_g"] = float(roll[-1] / DEG / (held[-1] / G))
+    else:
+        why = (f"roll still moves by {moved / DEG:.3g} deg over the last {STEADY_WINDOW:g} s "
+               f"with a_y held: run longer")
+        out["steady_roll_deg"] = out["roll_gradient_deg_per_g"] = None
+        reasons["steady_roll_deg"] = reasons["roll_gradient_deg_per_g"] = why
+    strokes = result.metadata.get("parameters", {}).get("pneumatics", {})
+    jounce, rebound = strokes.get("stroke_jounce"), strokes.get("stroke_rebound")
+    if jounce is not None and rebound is not None:
+        x_end = [float(result[f"truck.x_{c}"][-1]) for c in CORNERS if f"truck.x_{c}" in result]
+        beyond = max([0.0] + [max(x - jounce, -rebound - x) for x in x_end])
+        out["final_stop_penetration_in"] = beyond / INCH
+    return out
+
+
+COMPARED = (("rollover_threshold_g", "rollover threshold"), ("first_lift_off_g", "first lift-off"),
+            ("peak_ltr", "peak LTR (magnitude)"), ("roll_gradient_deg_per_g", "roll gradient [deg/g]"))
+"""The figures ``compare`` sets side by side, layout against layout."""
+
+
+def comparison_lines(summaries):
+    """Markdown lines of ``compare``'s report: for each scenario with both layouts, balanced
+    against OE on each figure of :data:`COMPARED` both runs determined."""
+    lines = []
+    for scenario, by_layout in summaries.items():
+        oe, bal = by_layout.get("oe"), by_layout.get("balanced")
+        if oe is None or bal is None:
+            continue
+        for key, label in COMPARED:
+            a, b = oe.get(key), bal.get(key)
+            if a is None or b is None:
+                continue
+            diff = b - a
+            rel = f" ({diff / a * 100:+.1f} %)" if a else ""
+            lines.append(f"- {scenario}, {label}: OE {a:.4g}, balanced {b:.4g}: balanced - OE = "
+                         f"{diff:+.4g}{rel}")
+    if not lines:
+        return []
+    return ["## Roll stability", "",
+            "Load transfer ratio LTR = (F_right - F_left) / (F_right + F_left) of the tire loads; "
+            "thresholds in g of lateral acceleration (docs/model.md 4.2, 6).", ""] + lines + [""]
