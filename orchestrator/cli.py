@@ -259,11 +259,12 @@ def build_parser():
 
     from .bench import register as register_bench
     from .convergence import register as register_convergence
+    from .frequency_response import register as register_frequency_response
     from .kernel_cmd import register as register_kernel
     from .params_listing import register as register_params
     from .sweep import register as register_sweep
     for register in (register_sweep, register_bench, register_convergence, register_params,
-                     register_kernel):
+                     register_kernel, register_frequency_response):
         register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.
