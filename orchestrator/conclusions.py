@@ -19,12 +19,17 @@ STATEMENTS = {
        "the rebound side than OE ones (except OE's sensed middle-left spring).",
     2: "Balanced keeps a larger side-to-side pressure difference and equal front/rear pressure per side.",
     3: "Balanced gives a larger restoring (side-to-side) force difference.",
-    4: "Balanced has less suspension travel and responds faster.",
-    5: "Balanced gives lower roll and pitch angles, peak and settling.",
+    4: "Balanced has less suspension travel and quicker dynamic response.",
+    5: "Balanced gives lower roll and pitch angles (and, in cornering, a shorter roll settling time).",
 }
 
 
+INFO = "info"
+"""A check's outcome for a figure shown beside the judged ones but deciding nothing."""
+
+
 def _verdict(checks):
+    checks = [(ok, text) for ok, text in checks if ok is not INFO]
     if any(ok is None for ok, _ in checks):
         return "undetermined"
     passed = sum(ok for ok, _ in checks)
@@ -94,28 +99,51 @@ def conclusion_3(so, sb):
              f"{so['peak_side_to_side_force_difference_lbf']:.0f} lbf")]
 
 
+def _side_lag(summary, side):
+    values = [summary.get(f"deflection_lag_{c}_s") for c in side]
+    return None if any(v is None for v in values) else max(values)
+
+
 def conclusion_4(so, sb):
-    return [
-        (sb["peak_deflection_in"] < so["peak_deflection_in"],
-         f"peak deflection: balanced {sb['peak_deflection_in']:.3f} in vs OE {so['peak_deflection_in']:.3f} in"),
-        (_lt(sb["deflection_settling_time_s"], so["deflection_settling_time_s"]),
-         f"deflection settling: balanced {_fmt(sb, 'deflection_settling_time_s', ' s')} vs OE "
-         f"{_fmt(so, 'deflection_settling_time_s', ' s')}"),
-    ]
+    """The paper's words: "less suspension travel and quicker dynamic response" (Fig 17:
+    "faster dynamic response to the load input"): travel by the peak deflection, response by
+    the lag of each side's slower spring behind its load (:mod:`.response_lag`).  The
+    deflection settling times, in each run's own 5 % band and in the absolute 0.1 in band,
+    are shown beside them; the paper speaks of no settling time of the deflections."""
+    checks = [(sb["peak_deflection_in"] < so["peak_deflection_in"],
+               f"peak deflection: balanced {sb['peak_deflection_in']:.3f} in vs OE {so['peak_deflection_in']:.3f} in")]
+    for label, side in (("left", ("ml", "rl")), ("right", ("mr", "rr"))):
+        lo, lb = _side_lag(so, side), _side_lag(sb, side)
+        springs = ", ".join(f"{c} {sb.get(f'deflection_lag_{c}_s', float('nan')):.2f} vs "
+                            f"{so.get(f'deflection_lag_{c}_s', float('nan')):.2f} s" for c in side)
+        checks.append((_lt(lb, lo), f"response lag behind the load, {label} side (slower spring): "
+                                    f"balanced {lb if lb is None else round(lb, 3)} s vs OE "
+                                    f"{lo if lo is None else round(lo, 3)} s ({springs})"))
+    for key, band in (("deflection_settling_time_s", "5 % of each run's peak"),
+                      ("deflection_settling_time_abs_s", "absolute 0.1 in")):
+        if key in so or key in sb:
+            checks.append((INFO, f"deflection settling ({band} band, not judged): balanced "
+                                 f"{_fmt(sb, key, ' s')} vs OE {_fmt(so, key, ' s')}"))
+    return checks
 
 
-def conclusion_5(so, sb):
+def conclusion_5(so, sb, scenario=None):
+    """Peak roll and pitch; the roll settling time is judged in cornering only (the paper
+    claims it for cornering, Fig 19a: "a shorter settling time"), shown for the others."""
+    settling_check = (_lt(sb["roll_settling_time_s"], so["roll_settling_time_s"]),
+                      f"roll settling: balanced {_fmt(sb, 'roll_settling_time_s', ' s')} vs OE {_fmt(so, 'roll_settling_time_s', ' s')}")
+    if scenario not in (None, "cornering"):
+        settling_check = (INFO, settling_check[1] + " (not judged: the paper claims it for cornering)")
     return [
         (_lt(sb["peak_roll_deg"], so["peak_roll_deg"]),
          f"peak roll: balanced {_fmt(sb, 'peak_roll_deg', ' deg')} vs OE {_fmt(so, 'peak_roll_deg', ' deg')}"),
         (_lt(sb["peak_pitch_deg"], so["peak_pitch_deg"]),
          f"peak pitch: balanced {_fmt(sb, 'peak_pitch_deg', ' deg')} vs OE {_fmt(so, 'peak_pitch_deg', ' deg')}"),
-        (_lt(sb["roll_settling_time_s"], so["roll_settling_time_s"]),
-         f"roll settling: balanced {_fmt(sb, 'roll_settling_time_s', ' s')} vs OE {_fmt(so, 'roll_settling_time_s', ' s')}"),
+        settling_check,
     ]
 
 
-_EVIDENCE = {True: "holds: ", False: "fails: ", None: "undetermined: "}
+_EVIDENCE = {True: "holds: ", False: "fails: ", None: "undetermined: ", INFO: "also: "}
 
 
 def evaluate(runs):
@@ -138,8 +166,13 @@ def evaluate(runs):
         all_checks = []
         for name, pair in runs.items():
             (oe, so), (bal, sb) = pair["oe"], pair["balanced"]
-            checks = conclusion_1(oe, bal) if number == 1 else globals()[f"conclusion_{number}"](so, sb)
-            checks = [(None if ok is None else bool(ok), text) for ok, text in checks]
+            if number == 1:
+                checks = conclusion_1(oe, bal)
+            elif number == 5:
+                checks = conclusion_5(so, sb, name)
+            else:
+                checks = globals()[f"conclusion_{number}"](so, sb)
+            checks = [(ok if ok is None or ok is INFO else bool(ok), text) for ok, text in checks]
             per_scenario[name] = {"verdict": _verdict(checks),
                                   "evidence": [_EVIDENCE[ok] + text for ok, text in checks]}
             all_checks += checks

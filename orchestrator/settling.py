@@ -72,8 +72,10 @@ def _remaining_drift(t, s, response_time):
     return abs(a2) * response_time  # not slowing down: assume it goes on as long again
 
 
-def settling(t, signal, t0):
-    """Settling time of ``signal`` after ``t0`` (see the module docstring).
+def settling(t, signal, t0, absolute_band=None):
+    """Settling time of ``signal`` after ``t0`` (see the module docstring); with
+    ``absolute_band`` the band is that half-width (in the signal's unit, the same for every
+    run) instead of 5 % of the response's size.
 
     Returns
     -------
@@ -95,7 +97,7 @@ def settling(t, signal, t0):
     if T <= t0:
         return None, None, (f"the run ends at {T:g} s, before the manoeuvre ends at {t0:g} s: "
                             f"run at least {suggest_stop_time(T, t0):g} s")
-    band = BAND * size
+    band = BAND * size if absolute_band is None else float(absolute_band)
     window = max(TAIL_MIN, TAIL_FRACTION * (T - t0))
     if T - t0 < window:
         return None, None, (f"only {T - t0:g} s recorded after the manoeuvre: run at least "

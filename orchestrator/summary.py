@@ -33,7 +33,8 @@ final_roll_deg
 
 The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``,
 ``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
-in :mod:`.roll_stability`.
+in :mod:`.roll_stability`; the deflections' response lags (``deflection_lag_*_s``) and their
+settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`.
 
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
 ``summary.json`` under ``undetermined``).
@@ -47,7 +48,7 @@ import numpy as np
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import roll_stability, settling
+from . import response_lag, roll_stability, settling
 
 SETTLING_BAND = settling.BAND
 AIR_STILL_DRAWN = 1e-3
@@ -120,6 +121,7 @@ def evaluate(result, settle_from=0.0):
     if roll_ref is None:
         reasons["final_roll_deg"] = reasons["roll_settling_time_s"]
     figures.update(roll_stability.figures(result, reasons))
+    figures.update(response_lag.figures(result, settle_from, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
             figures[name] = None

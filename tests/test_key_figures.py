@@ -137,7 +137,13 @@ def test_a_conclusion_on_an_undetermined_figure_is_undetermined_and_says_why():
     checks = conclusion_5(oe, bal)
     assert [ok for ok, _ in checks] == [True, False, None]
     assert "run at least 30 s" in checks[2][1]
-    assert [ok for ok, _ in conclusion_4(oe, bal)] == [True, True]
+    # travel judged; without the response lags the response is undetermined; settling shown only
+    assert [ok for ok, _ in conclusion_4(oe, bal)] == [True, None, None, "info"]
+    lags = {f"deflection_lag_{c}_s": v for c, v in (("ml", 0.5), ("rl", 0.9), ("mr", 0.4), ("rr", 0.8))}
+    fast = {f"deflection_lag_{c}_s": -0.1 for c in ("ml", "rl", "mr", "rr")}
+    judged = conclusion_4(_summary(peak_deflection_in=4.0, **lags), _summary(**fast))
+    assert [ok for ok, _ in judged] == [True, True, True, "info"]
+    assert [ok for ok, _ in conclusion_5(oe, bal, "s-turn")][2] == "info"
     from pneumaroll.orchestrator import conclusions
     verdict = conclusions._verdict([(None if ok is None else bool(ok), t) for ok, t in checks])
     assert verdict == "undetermined"
