@@ -73,7 +73,12 @@ def lags(result):
 
 def figures(result, settle_from, reasons):
     """The figures of the module docstring for a vehicle run."""
-    out = {f"deflection_lag_{c}_s": v for c, v in lags(result).items()}
+    found = lags(result)
+    out = {}
+    for c in CORNERS:
+        out[f"deflection_lag_{c}_s"] = found.get(c)
+        if c not in found:
+            reasons[f"deflection_lag_{c}_s"] = "not applicable: no lateral load (a_y) or no deflection"
     if all(f"truck.x_{c}" in result for c in CORNERS):
         x_max = np.max(np.abs(np.vstack([result[f"truck.x_{c}"] for c in CORNERS])), axis=0)
         time, _, why = settling.settling(result.time, x_max, settle_from, ABSOLUTE_BAND)

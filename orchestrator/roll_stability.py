@@ -44,9 +44,8 @@ def figures(result, reasons):
     ltr = np.asarray(result["truck.ltr"])
     a_g = np.abs(np.asarray(result["input.a_y"])) / G if "input.a_y" in result else None
     out["peak_ltr"] = float(np.nanmax(np.abs(ltr)))
-    loads = np.vstack([result[f"truck.F_tire_{c}"] for c in ALL_CORNERS
-                       if f"truck.F_tire_{c}" in result])
-    lifted = np.any(loads <= 0.0, axis=0) if loads.size else np.zeros(len(t), bool)
+    loads = [result[f"truck.F_tire_{c}"] for c in ALL_CORNERS if f"truck.F_tire_{c}" in result]
+    lifted = np.any(np.vstack(loads) <= 0.0, axis=0) if loads else np.zeros(len(t), bool)
     rollover = bool(result.metadata.get("stop_at_rollover"))
     if a_g is not None and (rollover or lifted.any()):
         if lifted.any():

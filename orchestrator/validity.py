@@ -1,7 +1,8 @@
 """States the model cannot represent, found in a run's recorded outputs.
 
-The physics has no end stops, no wheel lift-off and an ideal gas in a spring of any size, so a
-hard manoeuvre "finishes" in states a truck never reaches.  Each check below compares a recorded
+The physics has assumed end stops, a small-angle roll plane and an ideal gas in a spring of any
+size, so a hard manoeuvre "finishes" in states that depend on assumptions or that a truck never
+reaches.  Each check below compares a recorded
 output with the limit of the model's validity and reports where, when and how far it was
 exceeded.  The checks read ``result.csv``'s columns only (the FMUs' hot path is untouched), so
 they can be repeated on any stored result.
@@ -9,11 +10,14 @@ they can be repeated on any stored result.
 Checks (a registry: name -> function of the run's columns and parameters):
 
 ``stroke``
-    Drive-axle airspring compression ``x`` beyond ``pneumatics.stroke_jounce`` (jounce, to the
-    bump stop) or below ``-pneumatics.stroke_rebound`` (rebound, to full extension).
+    Drive-axle airspring compression ``x`` beyond ``pneumatics.stroke_jounce`` (jounce, into the
+    bump stop) or below ``-pneumatics.stroke_rebound`` (rebound, into the rebound limit): the
+    stops' force laws are assumed.
 ``lift_off``
-    Tire normal load ``F_tire`` below zero: the wheel would leave the road, the model keeps
-    pulling it down.
+    Tire normal load ``F_tire`` zero (or, in a result of a model without lift-off, below
+    zero): a wheel off the ground.  The tires are unilateral, so this is modelled; it is
+    reported because the roll plane has no lateral tire forces and no wheel lift-off is what
+    the paper's results assume.
 ``pressure_vacuum``
     Airspring absolute pressure below the atmospheric pressure: the bellows would collapse.
 ``pressure_over_tank``
@@ -71,8 +75,8 @@ def _lift_off(t, col, pneu, truck):
     for c in ALL_CORNERS:
         F = col(f"truck.F_tire_{c}")
         if F is not None:
-            out.append(_episode("negative tire load (wheel lift-off, which the model does not have)",
-                                f"F_tire_{c}", t, F < 0.0, F, 0.0, "lbf", LBF))
+            out.append(_episode("wheel off the ground (tire load zero: lift-off, modelled)",
+                                f"F_tire_{c}", t, F <= 0.0, F, 0.0, "lbf", LBF))
     return out
 
 

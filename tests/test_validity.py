@@ -63,8 +63,8 @@ def test_jounce_lift_off_vacuum_over_tank_and_volume():
                                            "pneumatics.p_rl": vacuum, "pneumatics.p_mr": over}))
     by = {(w["where"], w["what"].split(" (")[0]): w for w in found}
     assert by["x_ml", "airspring stroke exceeded"]["worst"] == pytest.approx(5.0)
-    assert by["F_tire_mr", "negative tire load"]["worst"] == pytest.approx(-6761.0 / LBF)
-    assert by["F_tire_mr", "negative tire load"]["from_s"] == pytest.approx(0.21)
+    assert by["F_tire_mr", "wheel off the ground"]["worst"] == pytest.approx(-6761.0 / LBF)
+    assert by["F_tire_mr", "wheel off the ground"]["from_s"] == pytest.approx(0.21)
     assert by["p_rl", "airspring pressure below atmospheric"]["worst"] == pytest.approx(-5.0)
     tank = by["p_mr", "airspring pressure above the supply tank pressure"]
     assert tank["limit"] == pytest.approx(120.0, rel=1e-4)

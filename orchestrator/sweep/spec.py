@@ -76,7 +76,8 @@ def key_figure_names():
 
     from ..summary import key_figures
     t = np.array([0.0, 1.0])
-    return list(key_figures(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)})))
+    signals = ["truck.roll", "truck.ltr", "input.a_y"] + [f"truck.x_{c}" for c in ("ml", "mr", "rl", "rr")]
+    return list(key_figures(SimulationResult.from_columns(t, {n: np.zeros(2) for n in signals})))
 
 
 @dataclass
