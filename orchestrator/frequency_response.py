@@ -238,6 +238,21 @@ def parse_frequencies(text):
     return tuple(sorted(set(values)))
 
 
+def _overrides(items):
+    """``--set NAME=VALUE`` items as ``{name: number or text}`` (a value with a unit stays text,
+    converted where the parameter is resolved)."""
+    out = {}
+    for item in items:
+        name, sep, value = (part.strip() for part in item.partition("="))
+        if not (sep and name):
+            raise FrequencyResponseError(f"--set expects NAME=VALUE, got {item!r}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
 def register(sub):
     """Add ``frequency-response`` to the CLI's sub-parsers."""
     from .argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
@@ -264,7 +279,6 @@ def register(sub):
 
 def cmd_frequency_response(args):
     from .argtypes import figure_options
-    from .cli import _parse_sets
     from .quantities import quantity
     from .sweep.runner import start_client
     amplitude = quantity(args.amplitude, "--amplitude", "m/s2")
@@ -272,7 +286,7 @@ def cmd_frequency_response(args):
         raise FrequencyResponseError(f"--amplitude must lie in (0, 2 g], got {args.amplitude!r}")
     frequencies = parse_frequencies(args.frequencies)
     layouts = ("oe", "balanced") if args.layout == "both" else (args.layout,)
-    overrides = _parse_sets(args.set)
+    overrides = _overrides(args.set)
     out = Path(args.out or "results/frequency-response")
     say = (lambda *a: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     from .fmu_files import fmu_path
