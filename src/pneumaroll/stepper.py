@@ -21,7 +21,7 @@ import math
 from collections import deque
 
 from .errors import PhysicsError
-from .time_constants import stable_substep
+from .time_constants import SHORTEST_CAPPED_SUBSTEP, stable_substep
 from .layout import CORNERS
 from .network import outputs
 
@@ -115,7 +115,7 @@ class PneumaticStepper:
         # need no cap (a growing mode shows in their error estimate, which cuts the sub-step).
         self.stable_substep = stable_substep(network)
         self.max_substep = network.params.max_substep
-        if not self.substep_tolerance:
+        if not self.substep_tolerance and self.stable_substep >= SHORTEST_CAPPED_SUBSTEP:
             self.max_substep = min(self.max_substep, self.stable_substep)
         self.substeps_taken = 0
         # Compressions strictly inside every spring's stroke: inputs there skip the exact

@@ -43,6 +43,13 @@ def fastest_time_constant(network):
     return float("inf") if rate == 0.0 else 1.0 / rate
 
 
+SHORTEST_CAPPED_SUBSTEP = 1e-4
+"""A stable sub-step shorter than this [s] is not imposed: a network that stiff (a 0.5 m hose,
+a 0.1 L spring) would need tens of thousands of sub-steps per communication step, so it keeps
+``max_substep`` and an unstable step is refused by a named discard, as for any parameter set
+outside the explicit integration's reach (docs/model.md 2.4)."""
+
+
 def stable_substep(network):
     """The largest RK4 sub-step [s] the stepper takes for this network:
     :data:`SUBSTEP_PER_TIME_CONSTANT` fastest time constants."""
