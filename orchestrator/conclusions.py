@@ -114,8 +114,8 @@ def conclusion_4(so, sb):
                f"peak deflection: balanced {sb['peak_deflection_in']:.3f} in vs OE {so['peak_deflection_in']:.3f} in")]
     for label, side in (("left", ("ml", "rl")), ("right", ("mr", "rr"))):
         lo, lb = _side_lag(so, side), _side_lag(sb, side)
-        springs = ", ".join(f"{c} {sb.get(f'deflection_lag_{c}_s', float('nan')):.2f} vs "
-                            f"{so.get(f'deflection_lag_{c}_s', float('nan')):.2f} s" for c in side)
+        springs = ", ".join(f"{c} {_fmt(sb, f'deflection_lag_{c}_s', ' s')} vs "
+                            f"{_fmt(so, f'deflection_lag_{c}_s', ' s')}" for c in side)
         checks.append((_lt(lb, lo), f"response lag behind the load, {label} side (slower spring): "
                                     f"balanced {lb if lb is None else round(lb, 3)} s vs OE "
                                     f"{lo if lo is None else round(lo, 3)} s ({springs})"))

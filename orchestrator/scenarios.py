@@ -98,7 +98,9 @@ class Scenario:
     step: float = 1e-3
     output_interval: float = 0.01
     settle_from: float = 0.0
-    stop_at_rollover: bool = False
+    # Not in the repr (a sweep case's identity, which must not change for the scenarios that
+    # existed before the field): sweep.spec.scenario_identity adds it when it is set.
+    stop_at_rollover: bool = field(default=False, repr=False)
     inputs: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
     layouts: tuple = LAYOUTS

@@ -220,7 +220,9 @@ def test_fused_substep_agrees_with_plain_rk4(case):
     net = _network(layout, overrides)
     stepper = PneumaticStepper(net)
     y = net.initial_state()
-    h = 1e-3
+    # the stepper's sub-steps: 1 ms, or shorter where the network's fastest mode needs it
+    n_sub = math.ceil(2e-3 / stepper.max_substep - 1e-9)
+    h = 2e-3 / n_sub
     m_scale = max(y[:net.n_cap])
 
     def f(y, x):
@@ -232,8 +234,8 @@ def test_fused_substep_agrees_with_plain_rk4(case):
         t = k * 2e-3
         x0 = [0.05 * math.sin(7.0 * t + i) for i in range(4)]
         v = [0.35 * math.cos(7.0 * t + i) for i in range(4)]
-        stepper.step(2e-3, x0, v)  # two sub-steps per step
-        for s0 in (0.0, h):
+        stepper.step(2e-3, x0, v)  # n_sub sub-steps per step
+        for s0 in [j * h for j in range(n_sub)]:
             xs = lambda s: [a + b * s for a, b in zip(x0, v)]  # noqa: E731
             k1 = f(y, xs(s0))
             k2 = f([a + 0.5 * h * b for a, b in zip(y, k1)], xs(s0 + 0.5 * h))

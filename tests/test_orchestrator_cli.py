@@ -123,14 +123,17 @@ def test_scenarios_command_lists_the_six():
 
 
 # ------------------------------------------------------------------------- conclusions
-def _synthetic(roll_peak, dp_side, dp_front_rear, x_peak, p_swing):
-    """A result whose key figures are set by the arguments (body rolls left: left in jounce)."""
+def _synthetic(roll_peak, dp_side, dp_front_rear, x_peak, p_swing, lag=0.0):
+    """A result whose key figures are set by the arguments (body rolls left: left in jounce;
+    the deflections follow the load, a right-hand turn from 2 to 7 s, ``lag`` seconds late)."""
     t = np.linspace(0, 10, 1001)
     shape = np.where((t > 2) & (t < 7), 1.0, 0.0)
+    late = np.where((t > 2 + lag) & (t < 7 + lag), 1.0, 0.0)
     p0 = 101325 + 482633
     cols = {"truck.roll": -roll_peak * shape, "truck.pitch": 0.1 * roll_peak * shape,
-            "truck.x_ml": x_peak * shape, "truck.x_rl": x_peak * shape,
-            "truck.x_mr": -x_peak * shape, "truck.x_rr": -x_peak * shape,
+            "input.a_y": -1.47 * shape,
+            "truck.x_ml": x_peak * late, "truck.x_rl": x_peak * late,
+            "truck.x_mr": -x_peak * late, "truck.x_rr": -x_peak * late,
             "pneumatics.p_ml": p0 + p_swing * shape, "pneumatics.p_rl": p0 + (p_swing - dp_front_rear) * shape,
             "pneumatics.p_mr": p0 - (dp_side - p_swing) * shape, "pneumatics.p_rr": p0 - (dp_side - p_swing) * shape,
             "pneumatics.m_tank_used": 0 * t}
@@ -141,7 +144,8 @@ def _synthetic(roll_peak, dp_side, dp_front_rear, x_peak, p_swing):
 
 def test_verdicts_are_computed_from_the_data():
     good = _synthetic(roll_peak=0.01, dp_side=90e3, dp_front_rear=100.0, x_peak=0.01, p_swing=50e3)
-    poor = _synthetic(roll_peak=0.05, dp_side=30e3, dp_front_rear=5e3, x_peak=0.03, p_swing=10e3)
+    poor = _synthetic(roll_peak=0.05, dp_side=30e3, dp_front_rear=5e3, x_peak=0.03, p_swing=10e3,
+                      lag=0.3)
     pair = lambda oe, bal: {"cornering": {"oe": (oe, key_figures(oe, 7.0)), "balanced": (bal, key_figures(bal, 7.0))}}
     verdicts = [v["verdict"] for v in evaluate(pair(poor, good))]
     assert verdicts == ["reproduced"] * 5

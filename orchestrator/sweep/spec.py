@@ -258,9 +258,10 @@ def scenario_identity(scenario):
     :data:`IDENTITY_FIELD_NAMES`."""
     fields = (f.name for f in dataclasses.fields(scenario) if f.repr)
     values = dataclasses.replace(scenario, source="")
-    return (f"{type(scenario).__qualname__}("
-            + ", ".join(f"{IDENTITY_FIELD_NAMES.get(n, n)}={getattr(values, n)!r}" for n in fields)
-            + ")")
+    items = [f"{IDENTITY_FIELD_NAMES.get(n, n)}={getattr(values, n)!r}" for n in fields]
+    if getattr(scenario, "stop_at_rollover", False):  # outside the repr: see Scenario
+        items.append("stop_at_rollover=True")
+    return f"{type(scenario).__qualname__}(" + ", ".join(items) + ")"
 
 
 def case_id(layout, scenario, settings, parameters):
