@@ -63,7 +63,7 @@ def lags(result):
             peak_load = load[np.argmax(np.abs(load))]
             t_load = t[np.argmax(load / peak_load >= 0.5)]
             during = slice(i0, i1 + 1)
-            xd = x[during] - x[i0]
+            xd = x[during] - x[max(i0 - 1, 0)]  # from the value before the load starts
             peak = xd[np.argmax(np.abs(xd))]
             if peak == 0.0:
                 continue
