@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from pneumaroll.constants import G
-from pneumaroll.orchestrator import frequency_response as fr
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import from_dict
+from pneumaroll.orchestrator.studies import frequency_response as fr
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import from_dict
 
 
 def _fitted_gain(result, frequency, signal, factor):

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from pneumaroll.constants import G
-from pneumaroll.orchestrator import summary
-from pneumaroll.orchestrator.run import run
-from pneumaroll.orchestrator.scenarios import ScenarioError, from_dict
+from pneumaroll.orchestrator.report import summary
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, from_dict
 from pneumaroll.units import INCH
 
 

@@ -39,7 +39,7 @@ def test_a_static_minute_stays_at_rest(layout, tmp_path):
     """60 s of the static scenario at the defaults (the masters' sub-step choice included):
     no deflection moves by 1e-9 m (a sub-step beyond RK4's stability once left the balanced
     network at a spurious equilibrium 7e-7 m away)."""
-    from pneumaroll.orchestrator.run import run
+    from pneumaroll.orchestrator import run
 
     result = run("static", layout, stop_time=60.0)
     assert result.success, result.message

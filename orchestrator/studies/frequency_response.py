@@ -28,7 +28,7 @@ from pneumaroll.constants import G
 from pneumaroll.errors import UserError
 from pneumaroll.units import DEG, INCH
 
-from . import storage
+from ..records import storage
 
 DEFAULT_FREQUENCIES = (0.05, 0.08, 0.1, 0.16, 0.25, 0.32, 0.5, 0.64, 1.0, 1.5, 2.0)
 """Frequencies of the dwell [Hz] when none are given: the S-turn's 0.16 Hz and its octaves."""
@@ -72,7 +72,7 @@ def initial_periods(frequency):
 def dwell_scenario(frequency, amplitude, periods):
     """The sine-dwell scenario: ``a_y = -amplitude sin(2 pi f t)`` for ``periods`` periods,
     on a step that divides the period (at most :data:`LARGEST_STEP`)."""
-    from .scenarios import from_dict
+    from ..inputs.scenarios import from_dict
     period = 1.0 / frequency
     per_period = math.ceil(period / LARGEST_STEP - 1e-9)
     step = period / per_period
@@ -120,7 +120,7 @@ def response(result, frequency):
 
 def dwell(layout, frequency, amplitude=DEFAULT_AMPLITUDE, overrides=None, fmu_dir=None):
     """One frequency of one layout, run until periodic: a row of :func:`columns`."""
-    from .run import run
+    from ..engine.single_run import run
     periods = initial_periods(frequency)
     while True:
         result = run(dwell_scenario(frequency, amplitude, periods), layout,
@@ -189,7 +189,7 @@ def bode_figure(rows, path, options, amplitude):
     layouts."""
     from matplotlib.figure import Figure
 
-    from . import figure_style as style
+    from ..report import figure_style as style
     panels = (("roll", ("roll",)), ("pitch", ("pitch",)),
               ("drive-axle deflections", ("x_ml", "x_mr", "x_rl", "x_rr")))
     fig = Figure(figsize=(11, 10), layout="constrained")
@@ -255,8 +255,8 @@ def _overrides(items):
 
 def register(sub):
     """Add ``frequency-response`` to the CLI's sub-parsers."""
-    from .argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
-    from .layout_names import LAYOUTS
+    from ..cli.argtypes import add_figure_options, add_fmu_dir_option, add_quiet_option, count
+    from ..inputs.layout_names import LAYOUTS
     p = sub.add_parser("frequency-response", help="sine-dwell roll response against frequency (Dask)",
                        description="Sine-dwell frequency response of roll, pitch and the drive-axle "
                                    "deflections: each frequency run until periodic, on a Dask cluster.")
@@ -278,9 +278,9 @@ def register(sub):
 
 
 def cmd_frequency_response(args):
-    from .argtypes import figure_options
-    from .quantities import quantity
-    from .sweep.runner import start_client
+    from ..cli.argtypes import figure_options
+    from ..inputs.quantities import quantity
+    from ..sweep.client import start_client
     amplitude = quantity(args.amplitude, "--amplitude", "m/s2")
     if not (math.isfinite(amplitude) and 0 < amplitude <= 2 * G):
         raise FrequencyResponseError(f"--amplitude must lie in (0, 2 g], got {args.amplitude!r}")
@@ -289,7 +289,7 @@ def cmd_frequency_response(args):
     overrides = _overrides(args.set)
     out = Path(args.out or "results/frequency-response")
     say = (lambda *a: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
-    from .fmu_files import fmu_path
+    from ..inputs.fmu_files import fmu_path
     for kind in ("truck",) + layouts:
         fmu_path(kind, args.fmu_dir)  # built once here, not by every worker at once
     client, cluster = start_client(args.scheduler, args.workers, len(layouts) * len(frequencies))
