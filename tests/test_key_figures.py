@@ -139,7 +139,13 @@ def test_a_conclusion_on_an_undetermined_figure_is_undetermined_and_says_why():
     checks = conclusion_5(oe, bal)
     assert [ok for ok, _ in checks] == [True, False, None]
     assert "run at least 30 s" in checks[2][1]
-    assert [ok for ok, _ in conclusion_4(oe, bal)] == [True, True]
+    # travel judged; without the response lags the response is undetermined; settling shown only
+    assert [ok for ok, _ in conclusion_4(oe, bal)] == [True, None, None, "info"]
+    lags = {f"deflection_lag_{c}_s": v for c, v in (("ml", 0.5), ("rl", 0.9), ("mr", 0.4), ("rr", 0.8))}
+    fast = {f"deflection_lag_{c}_s": -0.1 for c in ("ml", "rl", "mr", "rr")}
+    judged = conclusion_4(_summary(peak_deflection_in=4.0, **lags), _summary(**fast))
+    assert [ok for ok, _ in judged] == [True, True, True, "info"]
+    assert [ok for ok, _ in conclusion_5(oe, bal, "s-turn")][2] == "info"
     from pneumaroll.orchestrator.report import conclusions
     verdict = conclusions._verdict([(None if ok is None else bool(ok), t) for ok, t in checks])
     assert verdict == "undetermined"
@@ -155,11 +161,24 @@ def test_stop_time_inside_the_manoeuvre_gives_no_settling(long_runs):
 def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
     """KEY_FIGURES (read by the comparison table, the run's printout, the sweep) and the figures
     key_figures makes are the same names in the same order: neither can drift alone."""
+    from pneumaroll.layout import CORNERS
     from pneumaroll.orchestrator.report.summary import KEY_FIGURE_NAMES
+    from pneumaroll.truck import ALL_CORNERS
 
     t = np.array([0.0, 1.0])
     made = evaluate(SimulationResult.from_columns(t, {"truck.roll": np.zeros(2)}))[0]
-    assert list(made) == list(KEY_FIGURE_NAMES)
+    order = {name: k for k, name in enumerate(KEY_FIGURE_NAMES)}
+    assert [order[n] for n in made] == sorted(order[n] for n in made)  # a subsequence, in order
+    # A run with every signal, a_y held to the end and looking for a rollover makes them all.
+    t = np.linspace(0.0, 30.0, 301)
+    columns = {"truck.roll": np.full(301, 0.01), "truck.ltr": np.linspace(0.0, -0.5, 301),
+               "input.a_y": np.full(301, -1.0),
+               **{f"truck.x_{c}": np.full(301, 0.01) for c in CORNERS},
+               **{f"truck.F_tire_{c}": np.full(301, 1e4) for c in ALL_CORNERS}}
+    full = SimulationResult.from_columns(t, columns, metadata={
+        "stop_at_rollover": True,
+        "parameters": {"pneumatics": {"stroke_jounce": 0.0889, "stroke_rebound": 0.1143}}})
+    assert list(evaluate(full)[0]) == list(KEY_FIGURE_NAMES)
 
 
 def test_every_conclusion_has_a_check_and_a_statement():

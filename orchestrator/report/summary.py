@@ -31,6 +31,11 @@ final_roll_deg
     The roll angle the body settles to after the manoeuvre (the reference of the roll settling
     time); ``None`` when that is undetermined.
 
+The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``,
+``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
+in :mod:`.roll_stability`; the deflections' response lags (``deflection_lag_*_s``) and their
+settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`.
+
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
 ``summary.json`` under ``undetermined``).
 """
@@ -45,7 +50,7 @@ import numpy as np
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import settling
+from . import response_lag, roll_stability, settling
 
 
 
@@ -81,6 +86,23 @@ KEY_FIGURES = (
     KeyFigure("air_used_kg", "air used [kg]", ".4f", "air used from the tank", "kg"),
     KeyFigure("energy_residual_J", "energy residual [J]", ".3g"),
     KeyFigure("final_roll_deg", None, words="roll angle at the end of the run", unit="deg"),
+    # roll stability (report/roll_stability.py); the thresholds only where a wheel lifted or
+    # the scenario looks for a rollover, the steady state only where a_y is held at the end
+    KeyFigure("peak_ltr", "peak LTR (magnitude)", ".3f", "peak load transfer ratio |LTR|"),
+    KeyFigure("first_lift_off_g", "first lift-off [g]", ".4f",
+              "lateral acceleration at the first wheel lift-off", "g"),
+    KeyFigure("rollover_threshold_g", "rollover threshold [g]", ".4f",
+              "static rollover threshold", "g"),
+    KeyFigure("steady_roll_deg", "steady roll [deg]", ".3f", "steady-state roll angle", "deg"),
+    KeyFigure("roll_gradient_deg_per_g", "roll gradient [deg/g]", ".2f", "roll gradient",
+              "deg/g"),
+    KeyFigure("final_stop_penetration_in", None, words="end-stop penetration at the end",
+              unit="in"),
+    # the deflections' response to the load (report/response_lag.py)
+    *(KeyFigure(f"deflection_lag_{c}_s", None, words=f"response lag of x_{c} behind the load",
+                unit="s", printed=False) for c in CORNERS),
+    KeyFigure("deflection_settling_time_abs_s", None,
+              words="deflection settling time in a 0.1 in band", unit="s"),
 )
 """Every key figure, in the order of ``summary.json`` (:func:`key_figures` makes them; a test
 ties the two): the one list the comparison table, the run's printout, the sweep's figures and
@@ -158,6 +180,8 @@ def evaluate(result, settle_from=0.0):
     }
     if roll_ref is None:
         reasons["final_roll_deg"] = reasons["roll_settling_time_s"]
+    figures.update(roll_stability.figures(result, reasons))
+    figures.update(response_lag.figures(result, settle_from, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
             figures[name] = None

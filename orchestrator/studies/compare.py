@@ -6,7 +6,7 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from ..report import plots
+from ..report import plots, roll_stability
 from ..records import storage
 from ..report.conclusions import evaluate
 from ..report.figure_style import options_from
@@ -24,6 +24,8 @@ JUDGED = ("cornering", "s-turn")
 
 
 def _cell(summary, key, fmt):
+    if key not in summary:
+        return "-"  # not a figure of this scenario
     value = summary.get(key)
     if value is not None:
         return format(value, fmt)
@@ -79,6 +81,7 @@ def report(verdicts, summaries, settings, notes=()):
             lines.append(f"- {name}: {s['verdict']}")
             lines += [f"  - {e}" for e in s["evidence"]]
         lines.append("")
+    lines += roll_stability.comparison_lines(summaries)
     lines += warnings_section(summaries)
     lines += ["## Key figures", "", table(summaries)]
     return "\n".join(lines)
