@@ -163,7 +163,7 @@ time_limit = 3.0
 [[cases]]
 "pneumatics.hose_diameter" = 0.008
 [[cases]]
-"pneumatics.max_substep" = 5e-6          # 2000 sub-steps per 10 ms step: far beyond the limit
+"pneumatics.max_substep" = 1e-6          # 2000 sub-steps per 2 ms step (2.5 million in all): far beyond the limit
 [[cases]]
 "scenario.a_y.amplitude" = "-11 g"        # outside the truck's domain: the FMU discards
 """, layouts=["oe"])

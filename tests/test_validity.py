@@ -151,7 +151,7 @@ def test_validity_sees_every_step_of_a_real_run(fmu_dir, tmp_path):
     fine = validity_warnings(run(bump, "oe", fmu_dir=fmu_dir, output_interval=0.002))
     coarse = validity_warnings(run(bump, "oe", fmu_dir=fmu_dir, output_interval=0.1))
     lift = {w["where"]: w["worst"] for w in fine if "tire load" in w["what"]}
-    assert lift and min(lift.values()) < -10000  # a wheel pulled down by tons
+    assert lift and min(lift.values()) == 0.0  # a wheel left the ground (lift-off modelled)
     assert {w["where"]: w["worst"] for w in coarse if "tire load" in w["what"]} == \
         pytest.approx(lift, rel=1e-12)
     assert {(w["what"], w["where"]) for w in coarse} == {(w["what"], w["where"]) for w in fine}
