@@ -197,11 +197,13 @@ def _copy_tracked_files(target):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("install", ["editable", "wheel"])
+@pytest.mark.parametrize("install", ["editable"])
 def test_a_clone_named_pneumaroll_does_not_shadow_the_installed_package(tmp_path, install):
     """``git clone`` names the folder ``pneumaroll``; Python started in the folder that holds
     it sees that folder as a namespace package.  Installed either way (the strict editable
-    install of ``make venv``, or a wheel), the package must win: the README's example works."""
+    install of ``make venv``, or a wheel), the package must win: the README's example works.
+    (The wheel install is checked by ``.ci/wheel-check``, which installs the wheel anyway;
+    ``"wheel"`` here builds one of its own, minutes of compiling.)"""
     import sysconfig
     clone = tmp_path / "pneumaroll"
     _copy_tracked_files(clone)
