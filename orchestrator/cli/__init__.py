@@ -107,21 +107,28 @@ def _print_summary(summary):
         print(f"warning: {message}", file=sys.stderr)  # each once
 
 
-def _record(args, scenario, label, run_kwargs, heading, runner=None):
-    """Run under :func:`~.recording.record_run` with a progress bar; the options every run
-    shares come from ``args``; prints ``heading`` and the summary when the run finished."""
+def run_settings(args, **fields):
+    """The :class:`~..engine.settings.RunSettings` the options every run shares give
+    (``run``, ``compare``), with ``fields`` (the scenario, layout, FMUs ...)."""
+    from ..engine.settings import RunSettings
+    return RunSettings(algorithm=args.algorithm, master_options=_master_options(args),
+                       step=args.step, stop_time=getattr(args, "stop_time", None),
+                       output_interval=args.output_interval, extrapolation=args.extrapolation,
+                       exchange=args.exchange, overrides=_parse_sets(args.set),
+                       fmu_dir=args.fmu_dir, time_limit=args.time_limit, out=args.out,
+                       plots=figure_options(args), **fields)
+
+
+def _record(args, settings, label, heading, runner=None):
+    """Run ``settings`` under :func:`~.recording.record_run` with a progress bar; prints
+    ``heading`` and the summary when the run finished."""
     from ..studies.recording import record_run
     factory = _progress_factory(args.quiet)
-    bar = factory(label, args.stop_time or scenario.stop_time) if factory else None
-    run_kwargs = dict(run_kwargs, algorithm=args.algorithm, step=args.step,
-                      stop_time=args.stop_time, output_interval=args.output_interval,
-                      overrides=_parse_sets(args.set), extrapolation=args.extrapolation,
-                      master_options=_master_options(args), exchange=args.exchange,
-                      progress=bar.update_to if bar else None, debug_logging=args.debug)
+    scenario = settings.scenario
+    bar = factory(label, settings.stop_time or scenario.stop_time) if factory else None
     try:
         code, summary = record_run(
-            scenario, args.out, run_kwargs, time_limit=args.time_limit, runner=runner,
-            plots=figure_options(args),
+            settings, runner=runner, progress=bar.update_to if bar else None,
             say=lambda line: (bar and bar.close(), print(line, file=sys.stderr)))
     finally:
         if bar:
@@ -143,23 +150,26 @@ def cmd_run(args):
                        "scenario is an SSP package")
     from ..inputs.scenarios import load
     scenario = load(args.scenario)
-    return _record(args, scenario, f"{scenario.name} {args.layout}",
-                   dict(layout=args.layout, fmu_dir=args.fmu_dir,
-                        truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu),
+    settings = run_settings(args, scenario=scenario, layout=args.layout,
+                            truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
+                            debug_logging=args.debug)
+    return _record(args, settings, f"{scenario.name} {args.layout}",
                    f"{scenario.name} / {args.layout} / {args.algorithm}")
 
 
 def cmd_run_package(args):
-    from ..ssp.execute import describe_package, run_package
+    from ..ssp.execute import describe_package, run_package_with
     for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
                            "package (its components are the FMUs)")
     scenario, layout = describe_package(args.scenario)
-    return _record(args, scenario, f"{scenario.name} {layout}", {},
+    return _record(args, run_settings(args, scenario=scenario, debug_logging=args.debug),
+                   f"{scenario.name} {layout}",
                    f"{args.scenario} ({scenario.name} / {layout} / {args.algorithm}, exchange "
                    f"{args.exchange})",
-                   runner=lambda _scenario, **kwargs: run_package(args.scenario, **kwargs))
+                   runner=lambda settings, **live: run_package_with(args.scenario, settings,
+                                                                    **live))
 
 
 def cmd_export_ssp(args):
@@ -172,12 +182,8 @@ def cmd_export_ssp(args):
 
 def cmd_compare(args):
     from ..studies.recording import record_compare
-    code, out = record_compare(args.scenarios, args.out, dict(
-        algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
-        overrides=_parse_sets(args.set), master_options=_master_options(args),
-        fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet),
-        exchange=args.exchange, plots=figure_options(args), extrapolation=args.extrapolation),
-        time_limit=args.time_limit)
+    code, out = record_compare(args.scenarios, run_settings(args),
+                               progress_factory=_progress_factory(args.quiet))
     print(f"report: {out['report']}")
     for note in out["notes"]:
         print(f"  {note}")

@@ -42,29 +42,34 @@ from ..inputs.scenarios import SCENARIO_KINDS
 
 @dataclass(frozen=True)
 class RunRequest:
-    """One resolved run: the scenario (with its step and stop time applied), the layout, the
-    parameter objects and FMU start values, and how to reach the FMUs."""
+    """One resolved run: its :class:`~.settings.RunSettings`, the scenario with its step, stop
+    time and output grid applied, the parameter objects and FMU start values, the merged
+    overrides and extrapolation order, and the run's live objects (progress callback, guard,
+    a reused FMU pair)."""
 
+    settings: Any
     scenario: Any
-    layout: str
-    algorithm: str
     truck_params: Any
     pneumatic_params: Any
     truck_start: dict
     pneumatic_start: dict
     overrides: dict = field(default_factory=dict)
     extrapolation: int = 0
-    master_options: dict = field(default_factory=dict)
-    truck_fmu: Optional[Path] = None
-    pneumatics_fmu: Optional[Path] = None
-    fmu_dir: Optional[Path] = None
     progress: Optional[Callable] = None
-    debug_logging: bool = False
     system: Any = None
     guard: Any = None
     """A :class:`~.guard.RunGuard` that ends the run on Ctrl-C or at its time limit."""
-    exchange: str = "consistent"
+
+    # The settings a runner reads as they were given.
+    layout = property(lambda self: self.settings.layout)
+    algorithm = property(lambda self: self.settings.algorithm)
+    master_options = property(lambda self: self.settings.master_options)
+    exchange = property(lambda self: self.settings.exchange)
     """The masters' exchange order (:data:`~.masters.EXCHANGE_ORDERS`)."""
+    truck_fmu = property(lambda self: self.settings.truck_fmu)
+    pneumatics_fmu = property(lambda self: self.settings.pneumatics_fmu)
+    fmu_dir = property(lambda self: self.settings.fmu_dir)
+    debug_logging = property(lambda self: self.settings.debug_logging)
 
     def guarded(self, context):
         """``guard.<context>()`` (``inside_fmus`` or ``interruptible``), or no context."""

@@ -20,6 +20,7 @@ from ..inputs.overrides import resolve
 from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
 from ..inputs.scenarios import Scenario, load
+from .settings import RunSettings
 
 
 def versions():
@@ -124,10 +125,27 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         Further keyword arguments of the master (``{"tolerance": 1e-5}`` for ``adaptive``).
     suspension : {"oe", "balanced"}, optional
         Deprecated alias of ``layout`` (a :class:`TypeError` if both are given).
+
+    The keywords but ``progress``, ``guard`` and ``system`` are the run's settings: this
+    builds a :class:`~.settings.RunSettings` of them and runs it with :func:`run_with`.
     """
+    settings = RunSettings(
+        scenario=scenario, layout=layout_keyword(layout, suspension, "run()"),
+        algorithm=algorithm, master_options=master_options, step=step, stop_time=stop_time,
+        output_interval=output_interval, extrapolation=extrapolation, exchange=exchange,
+        overrides=overrides, fmu_dir=fmu_dir, truck_fmu=truck_fmu,
+        pneumatics_fmu=pneumatics_fmu, debug_logging=debug_logging)
+    return run_with(settings, progress=progress, guard=guard, system=system)
+
+
+def run_with(settings, progress=None, guard=None, system=None):
+    """Run ``settings`` (a :class:`~.settings.RunSettings`); what :func:`run` does with its
+    keywords.  ``progress``, ``guard`` and ``system`` are the live objects of this run (see
+    :func:`run`)."""
+    scenario = settings.scenario
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
-    layout = layout_keyword(layout, suspension, "run()")
+    layout, algorithm, exchange = settings.layout, settings.algorithm, settings.exchange
     if layout not in LAYOUTS:
         hint = did_you_mean(str(layout), list(LAYOUTS))
         raise RunError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)}){hint}")
@@ -136,14 +154,17 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
     if exchange not in EXCHANGE_ORDERS:
         raise RunError(f"unknown exchange order {exchange!r} (one of {', '.join(EXCHANGE_ORDERS)})")
-    scenario = _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolation)
+    extrapolation = settings.extrapolation
+    scenario = _with_grid(scenario, algorithm, settings.step, settings.stop_time,
+                          settings.output_interval, extrapolation)
     if extrapolation is None:
         extrapolation = DEFAULT_EXTRAPOLATION if ALGORITHMS[algorithm].coupled else 0
     merged = dict(scenario.parameters)
-    merged.update(overrides or {})
+    merged.update(settings.overrides)
+    own_pneumatics = settings.pneumatics_fmu is None
     truck_params, pneu_params, truck_start, pneu_start = resolve(
-        layout, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
-    if pneumatics_fmu is None and ALGORITHMS[algorithm].uses_fmus:
+        layout, merged, own_truck=settings.truck_fmu is None, own_pneumatics=own_pneumatics)
+    if own_pneumatics and ALGORITHMS[algorithm].uses_fmus:
         pneu_params, pneu_start = substep_per_exchange(scenario.step, pneu_params, pneu_start)
     meta = with_alias({
         "scenario": scenario.name, "scenario_kind": scenario.kind,
@@ -154,10 +175,11 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
         "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
 
-    request = RunRequest(scenario, layout, algorithm, truck_params, pneu_params, truck_start,
-                         pneu_start, merged, extrapolation, dict(master_options or {}),
-                         truck_fmu, pneumatics_fmu, fmu_dir, progress, debug_logging, system,
-                         guard, exchange)
+    request = RunRequest(settings=settings, scenario=scenario, truck_params=truck_params,
+                         pneumatic_params=pneu_params, truck_start=truck_start,
+                         pneumatic_start=pneu_start, overrides=merged,
+                         extrapolation=extrapolation, progress=progress, system=system,
+                         guard=guard)
     result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

@@ -85,6 +85,18 @@ def describe_package(path):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def run_package_with(path, settings, progress=None, guard=None):
+    """Run the package at ``path`` with ``settings`` (a
+    :class:`~..engine.settings.RunSettings`; its scenario, layout and FMUs are the package's,
+    so those fields are not read)."""
+    return run_package(path, exchange=settings.exchange, algorithm=settings.algorithm,
+                       step=settings.step, stop_time=settings.stop_time,
+                       overrides=settings.overrides, extrapolation=settings.extrapolation,
+                       progress=progress, debug_logging=settings.debug_logging, guard=guard,
+                       output_interval=settings.output_interval,
+                       master_options=settings.master_options)
+
+
 def run_package(path, exchange="consistent", algorithm=None, step=None, stop_time=None,
                 overrides=None, extrapolation=None, progress=None, debug_logging=False,
                 **run_options):

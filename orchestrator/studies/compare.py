@@ -11,7 +11,8 @@ from ..records import storage
 from ..report.conclusions import evaluate
 from ..report.figure_style import options_from
 from ..report.output import write_run
-from ..engine.single_run import run
+from ..engine.settings import RunSettings
+from ..engine.single_run import run_with
 from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
 from ..records.safe_names import folder_name  # a scenario's name is data, not a path
@@ -121,17 +122,14 @@ class Comparison:
     that is interrupted, times out or hangs still leaves a report saying what is missing.
     """
 
-    def __init__(self, scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
-                 fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-                 master_options=None, exchange="consistent", plots=True, extrapolation=None):
+    def __init__(self, scenarios, out_dir, settings=None, progress_factory=None, log=print,
+                 guard=None):
         self.names = list(scenarios)
         self.sources = _sources(self.names)  # bad names refused before any run
         self.scenarios = [scenario for scenario, _ in self.sources]
         self.out_dir = Path(out_dir) if out_dir is not None else None  # or set before run_all
-        self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
-        self.output_interval, self.master_options = output_interval, master_options
-        self.exchange, self.options = exchange, options_from(plots)
-        self.extrapolation = extrapolation
+        self.settings = settings if settings is not None else RunSettings()
+        self.options = options_from(self.settings.plots)
         self.progress_factory, self.log, self.guard = progress_factory, log, guard
         self.summaries, self.judged = {}, {}
         self.stopped = None  # (status, message) once a run was interrupted or timed out
@@ -166,20 +164,11 @@ class Comparison:
                 try:
                     if packages[layout] is not None:
                         from ..ssp.execute import run_package
-                        result = run_package(packages[layout], exchange=self.exchange,
-                                             algorithm=self.algorithm, step=self.step,
-                                             extrapolation=self.extrapolation,
-                                             overrides=self.overrides, progress=update)
+                        result = run_package(packages[layout], progress=update,
+                                             **_package_keywords(self.settings))
                     else:
-                        vehicle = scenario.co_simulated  # a bench has no step or output grid
-                        result = run(scenario, layout, algorithm=self.algorithm,
-                                     step=self.step if vehicle else None,
-                                     overrides=self.overrides, fmu_dir=self.fmu_dir,
-                                     guard=self.guard,
-                                     output_interval=self.output_interval if vehicle else None,
-                                     master_options=self.master_options, exchange=self.exchange,
-                                     extrapolation=self.extrapolation if vehicle else None,
-                                     progress=update)
+                        result = run_with(self.settings.for_scenario(scenario).replace(
+                            layout=layout), progress=update, guard=self.guard)
                 except StopRequested as exc:
                     result = empty_result(exc.status, str(exc))
                 finally:
@@ -225,8 +214,9 @@ class Comparison:
         verdicts = evaluate(self.judged) if self.judged else []
         vehicle = {s: v for s, v in self.summaries.items()
                    if any("peak_roll_deg" in summary for summary in v.values())}
-        settings = {"algorithm": self.algorithm, "step": self.step or "scenario default",
-                    "overrides": self.overrides, "exchange": self.exchange}
+        settings = {"algorithm": self.settings.algorithm,
+                    "step": self.settings.step or "scenario default",
+                    "overrides": self.settings.overrides, "exchange": self.settings.exchange}
         notes = self.notes()
         storage.write_text(self.out_dir / "key_figures.md", table(vehicle) if vehicle else "")
         storage.write_json(self.out_dir / "verdicts.json", verdicts)
@@ -247,7 +237,9 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
 
     ``algorithm``, ``step``, ``extrapolation``, ``overrides`` and ``master_options`` are passed to
     :func:`.run.run` for every run; ``plots`` is a bool or a
-    :class:`~.figure_style.FigureOptions` (format, dpi).
+    :class:`~.figure_style.FigureOptions` (format, dpi).  The keywords but
+    ``progress_factory``, ``log`` and ``guard`` are the runs' settings
+    (:class:`~..engine.settings.RunSettings`; :class:`Comparison` takes them as one).
 
     Returns
     -------
@@ -256,9 +248,18 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
         not be judged or was not run) and ``status`` (``finished``, or ``interrupted`` /
         ``timeout`` when the comparison was cut short).
     """
-    return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
-                      log, guard, output_interval, master_options, exchange, plots,
-                      extrapolation).run_all()
+    settings = RunSettings(algorithm=algorithm, step=step, overrides=overrides, fmu_dir=fmu_dir,
+                           output_interval=output_interval, master_options=master_options,
+                           exchange=exchange, plots=plots, extrapolation=extrapolation,
+                           out=out_dir)
+    return Comparison(scenarios, out_dir, settings, progress_factory, log, guard).run_all()
+
+
+def _package_keywords(settings):
+    """The settings an SSP package's run in a comparison takes (:func:`~..ssp.execute.run_package`:
+    the package brings its own scenario, layout and FMUs)."""
+    return dict(exchange=settings.exchange, algorithm=settings.algorithm, step=settings.step,
+                extrapolation=settings.extrapolation, overrides=settings.overrides)
 
 
 def _figures(scenario, results, folder, options):

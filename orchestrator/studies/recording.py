@@ -87,34 +87,33 @@ def run_guarded(guard, call):
     return result
 
 
-def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run", say=None,
-               runner=None, plots=True):
-    """Run ``scenario`` and record it in ``out``; returns ``(exit code, summary)``.
+def record_run(settings, runner=None, progress=None, prog="pneumaroll run", say=None):
+    """Run ``settings.scenario`` and record it in ``settings.out``; returns ``(exit code,
+    summary)``.
 
     Parameters
     ----------
-    scenario : Scenario
-    out : path-like
-        The output folder (``--out``).
-    run_kwargs : dict
-        Passed to :func:`~.run.run` (layout, algorithm, step ...).
-    time_limit : float, optional
-        Wall-clock limit [s].
+    settings : RunSettings
+        The run (:class:`~..engine.settings.RunSettings`, its scenario loaded), with its
+        output folder ``out``, wall-clock ``time_limit`` [s] and the figures to draw,
+        ``plots`` (:func:`~.output.write_run`).
+    runner : callable, optional
+        ``runner(settings, progress=..., guard=...)`` makes the result; default
+        :func:`~..engine.single_run.run_with` (an SSP package passes
+        :func:`~..ssp.execute.run_package_with`).
+    progress : callable, optional
+        Called with the simulated time as the run goes.
     say : callable, optional
         Prints a line to the terminal (stderr); default ``print(..., file=sys.stderr)``.
-    runner : callable, optional
-        ``runner(scenario, guard=..., **run_kwargs)`` makes the result; default
-        :func:`~.run.run` (an SSP package passes :func:`~.ssp.runner.run_package`).
-    plots : bool or FigureOptions
-        The figures to draw (:func:`~.output.write_run`).
     """
-    from ..engine.single_run import run
-    runner = runner or run
+    from ..engine.single_run import run_with
+    runner = runner or run_with
+    scenario, plots = settings.scenario, settings.plots
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
     late = []  # the exit code of figures cut short by the time limit
 
-    with OutputFolder(out, "run") as folder:
+    with OutputFolder(settings.out, "run") as folder:
         def save(result, guard=None):
             try:
                 summary = write_run(result, folder.staging, scenario.settle_from, plots=False,
@@ -141,8 +140,8 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
                 say(line)
             return exit_code(summary["status"], guard)
 
-        with RunGuard(time_limit, on_abandon) as guard:
-            result = run_guarded(guard, lambda: runner(scenario, guard=guard, **run_kwargs))
+        with RunGuard(settings.time_limit, on_abandon) as guard:
+            result = run_guarded(guard, lambda: runner(settings, progress=progress, guard=guard))
         summary = save(result, guard)
     if summary["status"] != RunStatus.FINISHED:
         for line in outcome_lines(prog, summary, folder.target):
@@ -151,16 +150,19 @@ def record_run(scenario, out, run_kwargs, time_limit=None, prog="pneumaroll run"
     return (late[0] if late and code == 0 else code), summary
 
 
-def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
-    """``pneumaroll compare`` into ``out``, recorded as one folder; returns ``(exit code,
-    outcome)`` with ``outcome`` as :func:`~.compare.compare` returns it (``report`` is the
-    path in ``out``).  The exit code is that of the worst run (:data:`EXIT_CODES`)."""
+def record_compare(scenarios, settings, progress_factory=None, say=None):
+    """``pneumaroll compare`` of ``scenarios`` with ``settings`` (a
+    :class:`~..engine.settings.RunSettings`: every run's options, the output folder ``out``
+    and the ``time_limit``), recorded as one folder; returns ``(exit code, outcome)`` with
+    ``outcome`` as :func:`~.compare.compare` returns it (``report`` is the path in ``out``).
+    The exit code is that of the worst run (:data:`EXIT_CODES`)."""
     from .compare import Comparison
     say = say or (lambda line: print(line, file=sys.stderr))
     clean_dead()
     # The scenarios are loaded (and bad ones refused) before the output folder is touched.
-    comparison = Comparison(scenarios, None, log=say, **compare_kwargs)
-    with OutputFolder(out, "compare") as folder:
+    comparison = Comparison(scenarios, None, settings, progress_factory=progress_factory,
+                            log=say)
+    with OutputFolder(settings.out, "compare") as folder:
         comparison.out_dir = folder.staging
 
         def finish(outcome):
@@ -190,7 +192,7 @@ def record_compare(scenarios, out, compare_kwargs, time_limit=None, say=None):
             say(f"report: {outcome['report']}")
             return exit_code(status, guard)
 
-        with RunGuard(time_limit, on_abandon) as guard:
+        with RunGuard(settings.time_limit, on_abandon) as guard:
             comparison.guard = guard
             try:
                 outcome = comparison.run_all()  # writes each run as it ends
