@@ -168,7 +168,7 @@ def test_the_terminal_prints_the_key_figures_the_docs_list(capsys):
     import re
     from pathlib import Path
 
-    from pneumaroll.orchestrator import cli
+    from pneumaroll.orchestrator.cli.run import print_summary
     text = (Path(__file__).resolve().parent.parent / "docs" / "cli.md").read_text()
     table = text.split("## Key figures", 1)[1].split("###", 1)[0]
     documented = [name for row in table.splitlines() if row.startswith("| `")
@@ -177,7 +177,7 @@ def test_the_terminal_prints_the_key_figures_the_docs_list(capsys):
     assert [f.name for f in KEY_FIGURES if f.printed] == documented
     summary = {name: 1.0 for name in documented}
     summary["warnings"] = [{"message": "x_ml: stroke exceeded"}] * 2
-    cli._print_summary(summary)
+    print_summary(summary)
     out, err = capsys.readouterr()
     assert [line.split()[0] for line in out.splitlines()] == documented
     assert err.splitlines() == ["warning: x_ml: stroke exceeded"]  # each warning once

@@ -6,6 +6,7 @@ The module list and the import graph are read from the source folders themselves
 """
 from __future__ import annotations
 
+import argparse
 import ast
 import fnmatch
 import os
@@ -323,6 +324,22 @@ def test_the_cli_registers_every_subcommand():
     parser = build_parser()
     choices = next(a.choices for a in parser._actions if hasattr(a, "choices") and a.choices)
     assert {"build-fmus", "run", "compare", "sweep", "bench", "scenarios"} <= set(choices)
+
+
+def test_each_subcommand_is_its_own_cli_module():
+    """The command line's package holds the parser and the shared options; every sub-command
+    is defined (its parser and its function) in a module of ``cli/`` other than
+    ``__init__``."""
+    from pneumaroll.orchestrator.cli import build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    homes = {name: command.get_default("func").__module__ for name, command in sub.choices.items()}
+    cli = ORCHESTRATOR + ".cli"
+    assert all(home.startswith(cli + ".") and home.count(".") == cli.count(".") + 1
+               for home in homes.values()), homes
+    init = ast.parse((REPO / "orchestrator" / "cli" / "__init__.py").read_text())
+    assert not [node.name for node in ast.walk(init)
+                if isinstance(node, ast.FunctionDef) and node.name.startswith("cmd_")]
 
 
 # ------------------------------------------------------------------------- the FMU build

@@ -8,7 +8,13 @@ from __future__ import annotations
 
 import argparse
 
+from pneumaroll.errors import UserError
+
 from ..inputs.layout_names import ALIAS, LAYOUTS
+
+
+class CLIError(UserError):
+    """A user-facing error: printed as one line, exit code 2."""
 
 
 def positive(text):

@@ -1,0 +1,27 @@
+"""``pneumaroll compare``: both layouts on each scenario, through
+:func:`~..studies.recording.record_compare`; prints where the report is and the verdicts."""
+from __future__ import annotations
+
+from .run_options import add_run_options, progress_factory, run_settings
+
+
+def register(sub):
+    """Add the ``compare`` subcommand to the ``pneumaroll`` command line."""
+    p = sub.add_parser("compare", help="both layouts, the paper's figures and conclusions")
+    p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"],
+                   help="scenario names or files, or SSP packages (.ssp: one per layout)")
+    p.add_argument("--out", default="results/compare", help="output folder (default results/compare)")
+    add_run_options(p)
+    p.set_defaults(func=cmd_compare)
+
+
+def cmd_compare(args):
+    from ..studies.recording import record_compare
+    code, out = record_compare(args.scenarios, run_settings(args),
+                               progress_factory=progress_factory(args.quiet))
+    print(f"report: {out['report']}")
+    for note in out["notes"]:
+        print(f"  {note}")
+    for v in out["verdicts"]:
+        print(f"  conclusion {v['number']}: {v['verdict']}")
+    return code
