@@ -79,3 +79,28 @@ def test_compare_figures_past_the_limit_end_as_a_timeout(fmus, tmp_path, monkeyp
     assert "while drawing the figures" in capsys.readouterr().err
     assert "Incomplete (timeout)" in (out / "report.md").read_text()
     assert json.loads((out / "short" / "oe" / "summary.json").read_text())["status"] == "finished"
+
+
+def test_one_time_limit_for_the_guard_and_the_sweep_cases():
+    """The guard of a command-line run and a sweep case stop at the same kind of limit and
+    say the same thing (the case tables with 4 digits of the simulated time)."""
+    import time as _time
+
+    import pytest
+
+    from pneumaroll.orchestrator.engine.deadline import TimeLimit
+    from pneumaroll.orchestrator.engine.guard import RunGuard
+    from pneumaroll.orchestrator.engine.masters import RunStopped
+    from pneumaroll.orchestrator.engine.status import RunStatus
+
+    assert TimeLimit(5.0, start=_time.monotonic() - 6.0).passed()
+    assert not TimeLimit(5.0).passed()
+    assert TimeLimit(2.5).message(1.23456789) == "exceeded the time limit of 2.5 s at t = 1.23457 s"
+    assert TimeLimit(2.5).message(1.23456789, digits=4) == "exceeded the time limit of 2.5 s at t = 1.235 s"
+    with RunGuard(time_limit=1e-6) as guard:
+        _time.sleep(0.01)
+        with pytest.raises(RunStopped) as stopped:
+            guard.check(0.5)
+        guard.finish()
+    assert stopped.value.status == RunStatus.TIMEOUT
+    assert str(stopped.value) == TimeLimit(1e-6).message(0.5) == "exceeded the time limit of 1e-06 s at t = 0.5 s"

@@ -6,7 +6,9 @@ for the ``pneumaroll`` command that is the moment the kernel started the process
 start-up, imports, FMU extraction and building count too; for ``cli.main(argv)`` called from
 Python it is the call (:func:`invocation`), and for the library functions the start of the run.
 :func:`interrupt_at` bounds a piece of plain-Python work after the run (drawing figures) by
-the same deadline.
+the same deadline.  :class:`TimeLimit` is the one wall-clock limit of a run: the guard of a
+CLI invocation and a sweep case on a Dask worker both check it between steps and say the
+same thing when it passed.
 
 SIGTERM is handled as SIGINT is (a service manager's stop, ``kill``, ``timeout``): during a run
 the guard stops it at the next step with its partial result; elsewhere :func:`terminate`
@@ -22,6 +24,31 @@ import threading
 import time
 
 EXIT_SIGTERM = 128 + signal.SIGTERM
+
+
+class TimeLimit:
+    """A wall-clock limit of ``seconds`` from ``start`` (``time.monotonic()``; default now).
+
+    Checked between a master's steps (:meth:`passed`): by :class:`~.guard.RunGuard` for a
+    run of the command line (from the invocation's start) and by a sweep worker for each case
+    (from the case's start).
+    """
+
+    def __init__(self, seconds, start=None):
+        self.seconds = seconds
+        self.start = time.monotonic() if start is None else start
+        self.deadline = self.start + seconds
+        """When the limit passes, on ``time.monotonic()``'s clock."""
+
+    def passed(self):
+        """Whether the deadline has passed."""
+        return time.monotonic() > self.deadline
+
+    def message(self, t=None, digits=6):
+        """What is recorded when the limit stopped a run at simulated time ``t`` (None:
+        outside a simulation), ``t`` to ``digits`` significant digits."""
+        at = f" at t = {t:.{digits}g} s" if t is not None else ""
+        return f"exceeded the time limit of {self.seconds:g} s{at}"
 
 
 class Terminated(KeyboardInterrupt):

@@ -28,7 +28,7 @@ import sys
 import threading
 import time
 
-from .deadline import invocation_start
+from .deadline import TimeLimit, invocation_start
 from .masters import RunStopped
 from .status import RunStatus
 
@@ -65,6 +65,7 @@ class RunGuard:
         self.time_limit = time_limit
         self.on_abandon = on_abandon
         self.grace = grace
+        self.limit = None  # the TimeLimit, from the start of the invocation
         self.deadline = None
         self.stop_status = None  # RunStatus.INTERRUPTED or TIMEOUT once requested
         self._requested_at = None
@@ -82,7 +83,8 @@ class RunGuard:
     # ------------------------------------------------------------------ life cycle
     def __enter__(self):
         if self.time_limit is not None:
-            self.deadline = invocation_start(time.monotonic()) + self.time_limit
+            self.limit = TimeLimit(self.time_limit, invocation_start(time.monotonic()))
+            self.deadline = self.limit.deadline
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._on_sigint)
             self._previous_term = signal.signal(signal.SIGTERM, self._on_sigint)
@@ -113,16 +115,16 @@ class RunGuard:
     # ------------------------------------------------------------------ the master's side
     def message(self, t):
         """What stopped the run, at simulated time ``t`` (None: outside a simulation)."""
-        at = f" at t = {t:.6g} s" if t is not None else ""
         if self.stop_status == RunStatus.TIMEOUT:
-            return f"exceeded the time limit of {self.time_limit:g} s{at}"
+            return self.limit.message(t)
+        at = f" at t = {t:.6g} s" if t is not None else ""
         if self.exit_signal == signal.SIGTERM:
             return f"terminated (SIGTERM){at}"
         return f"interrupted{at}"
 
     def check(self, t):
         """Raise :class:`RunStopped` when a stop was requested or the deadline passed."""
-        if self.stop_status is None and self.deadline is not None and time.monotonic() > self.deadline:
+        if self.stop_status is None and self.limit is not None and self.limit.passed():
             self.request(RunStatus.TIMEOUT)
         if self.stop_status is not None:
             raise RunStopped(self.stop_status, self.message(t))
@@ -171,7 +173,7 @@ class RunGuard:
     def _watch(self):
         while not self._done.wait(0.05):
             now = time.monotonic()
-            if self.stop_status is None and self.deadline is not None and now > self.deadline:
+            if self.stop_status is None and self.limit is not None and self.limit.passed():
                 self.request(RunStatus.TIMEOUT)
             if self._requested_at is None:
                 continue

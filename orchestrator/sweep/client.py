@@ -117,7 +117,13 @@ def check_workers(client):
 
 class _Watchdog(threading.Thread):
     """Cancels futures processing longer than the time limit plus a grace period and
-    restarts their worker (the only way to stop a Python FMU stuck inside a step)."""
+    restarts their worker (the only way to stop a Python FMU stuck inside a step).
+
+    Not a second time limit: each case's :class:`~..engine.deadline.TimeLimit` is checked on
+    its worker between steps (:func:`~.worker.run_case`).  This is the sweep's counterpart of
+    the run guard's hang watchdog, which cannot serve here: the guard ends its own process
+    (``os._exit``), while a stuck case must be ended from the client, through the scheduler,
+    so that the sweep goes on with a fresh worker."""
 
     def __init__(self, client, futures, limit, poll=2.0):
         super().__init__(daemon=True, name="pneumaroll-sweep-watchdog")

@@ -24,6 +24,7 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..engine.coupling import CoupledFMUs
+from ..engine.deadline import TimeLimit
 from ..engine.fmu import FMUError, extract_once, file_checksum
 from ..engine.registry import ALGORITHMS, uses_fmus
 from ..engine.masters import MasterError
@@ -130,8 +131,11 @@ def checkin(truck_sha, pneumatics_sha, system):
 
 
 class CaseTimeout(MasterError):
-    """Raised from the master's progress callback when a case exceeds its wall-time limit;
-    the master records it as a failure and returns the partial result."""
+    """Raised from the master's progress callback when a case exceeds its wall-time limit
+    (its :class:`~..engine.deadline.TimeLimit`); the master records it as a failure and
+    returns the partial result, and the case's status is ``timeout``.  Not the guard's
+    :class:`~..engine.guard.RunGuard`: that one owns the process's signals and ends a hung
+    process, which on a Dask worker is the client's :class:`~.client._Watchdog`'s job."""
 
 
 def run_case(case, scenario, settings, fmus):
@@ -158,15 +162,16 @@ def run_case(case, scenario, settings, fmus):
     from .spec import apply_scenario_changes
 
     start = time.perf_counter()
-    deadline = start + settings["time_limit"]
+    limit = TimeLimit(settings["time_limit"])
     limit_hit = []
 
     def progress(t):
         # The master calls this at every recorded sample: the finest point at which a Python
         # FMU can be stopped (a step itself cannot be interrupted from another thread).
-        if time.perf_counter() > deadline:
+        if limit.passed():
             limit_hit.append(t)
-            raise CaseTimeout(f"exceeded the time limit of {settings['time_limit']:g} s at t = {t:.4g} s")
+            # 4 digits, as the case tables written so far say it
+            raise CaseTimeout(limit.message(t, digits=4))
 
     out = {"id": case.id, "worker": f"{socket.gethostname()}:{os.getpid()}", "result": None}
     system = None
