@@ -181,7 +181,6 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
     base = load(scenario) if isinstance(scenario, str) else scenario
     base = base.replace(stop_time=stop_time or base.stop_time)  # the goals use its own step
     sc = base.replace(step=step)
-    n_steps = int(round(sc.stop_time / step))
     work = Path(work_dir) if work_dir is not None else Path("build/bench")
     paths = {"truck": fmu_path("truck", fmu_dir)}
     paths.update({lay: fmu_path(lay, fmu_dir) for lay in layouts})
@@ -198,49 +197,64 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
 
     entries, accuracy = {}, {}
     for lay in layouts:
-        _, _, truck_start, pneu_start = resolve(lay, dict(sc.parameters))
-        cosim = floor_s = mono = cosim_cpu = floor_cpu = None
-        goal_runs = {}
-        goal_system = CoupledFMUs(paths["truck"], paths[lay])
-        try:
-            for _ in range(max(1, int(repeat))):
-                for goal in GOALS:
-                    say(f"{lay}: {goal.name} configuration ({goal.label})")
-                    wall, cpu, goal_result = time_goal(goal, base, lay, goal_system)
-                    best = goal_runs.get(goal.name)
-                    goal_runs[goal.name] = (min(wall, best[0]) if best else wall,
-                                            min(cpu, best[1]) if best else cpu, goal_result)
-                say(f"{lay}: co-simulation")
-                wall, cpu, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
-                                                  pneu_start)
-                cosim = wall if cosim is None else min(cosim, wall)
-                cosim_cpu = cpu if cosim_cpu is None else min(cosim_cpu, cpu)
-                say(f"{lay}: floor")
-                wall, cpu, _ = _timed_master(floor["truck"], floor[lay], sc, step)
-                floor_s = wall if floor_s is None else min(floor_s, wall)
-                floor_cpu = cpu if floor_cpu is None else min(floor_cpu, cpu)
-                say(f"{lay}: monolithic reference")
-                t0 = time.perf_counter()
-                ref = run(sc, lay, algorithm="monolithic")
-                wall = time.perf_counter() - t0
-                mono = wall if mono is None else min(mono, wall)
-        finally:
-            goal_system.free()
-        accuracy[lay] = {goal.name: goal_entry(goal, *goal_runs[goal.name], ref, sc.stop_time,
-                                               cosim, mono) for goal in GOALS}
-        peak = float(np.max(np.abs(ref["truck.roll"])))
-        err = float(np.max(np.abs(result["truck.roll"] - ref["truck.roll"])))
-        entries[lay] = {
-            "cosim_wall_s": cosim, "floor_wall_s": floor_s, "floor_ratio": cosim / floor_s,
-            "realtime_factor": sc.stop_time / cosim, "us_per_step": 1e6 * cosim / n_steps,
-            "floor_us_per_step": 1e6 * floor_s / n_steps, "monolithic_wall_s": mono,
-            "roll_error_rel": err / peak if peak > 0 else err,
-            "cosim_cpu_s": cosim_cpu, "floor_cpu_s": floor_cpu}
+        entries[lay], accuracy[lay] = _time_layout(lay, base, sc, step, paths, floor, repeat, say)
+    return _bench_result(sc, step, repeat, entries, accuracy, load_info, load_before)
+
+
+def _time_layout(lay, base, sc, step, paths, floor, repeat, say):
+    """The timings of one layout: the accuracy goals (on ``base``, the scenario's own step),
+    the co-simulation and its floor at ``step`` and the monolithic reference, each the
+    fastest of ``repeat`` interleaved runs; returns ``(entry, accuracy)``."""
+    n_steps = int(round(sc.stop_time / step))
+    _, _, truck_start, pneu_start = resolve(lay, dict(sc.parameters))
+    cosim = floor_s = mono = cosim_cpu = floor_cpu = None
+    goal_runs = {}
+    goal_system = CoupledFMUs(paths["truck"], paths[lay])
+    try:
+        for _ in range(max(1, int(repeat))):
+            for goal in GOALS:
+                say(f"{lay}: {goal.name} configuration ({goal.label})")
+                wall, cpu, goal_result = time_goal(goal, base, lay, goal_system)
+                best = goal_runs.get(goal.name)
+                goal_runs[goal.name] = (min(wall, best[0]) if best else wall,
+                                        min(cpu, best[1]) if best else cpu, goal_result)
+            say(f"{lay}: co-simulation")
+            wall, cpu, result = _timed_master(paths["truck"], paths[lay], sc, step, truck_start,
+                                              pneu_start)
+            cosim = wall if cosim is None else min(cosim, wall)
+            cosim_cpu = cpu if cosim_cpu is None else min(cosim_cpu, cpu)
+            say(f"{lay}: floor")
+            wall, cpu, _ = _timed_master(floor["truck"], floor[lay], sc, step)
+            floor_s = wall if floor_s is None else min(floor_s, wall)
+            floor_cpu = cpu if floor_cpu is None else min(floor_cpu, cpu)
+            say(f"{lay}: monolithic reference")
+            t0 = time.perf_counter()
+            ref = run(sc, lay, algorithm="monolithic")
+            wall = time.perf_counter() - t0
+            mono = wall if mono is None else min(mono, wall)
+    finally:
+        goal_system.free()
+    accuracy = {goal.name: goal_entry(goal, *goal_runs[goal.name], ref, sc.stop_time,
+                                      cosim, mono) for goal in GOALS}
+    peak = float(np.max(np.abs(ref["truck.roll"])))
+    err = float(np.max(np.abs(result["truck.roll"] - ref["truck.roll"])))
+    entry = {
+        "cosim_wall_s": cosim, "floor_wall_s": floor_s, "floor_ratio": cosim / floor_s,
+        "realtime_factor": sc.stop_time / cosim, "us_per_step": 1e6 * cosim / n_steps,
+        "floor_us_per_step": 1e6 * floor_s / n_steps, "monolithic_wall_s": mono,
+        "roll_error_rel": err / peak if peak > 0 else err,
+        "cosim_cpu_s": cosim_cpu, "floor_cpu_s": floor_cpu}
+    return entry, accuracy
+
+
+def _bench_result(sc, step, repeat, entries, accuracy, load_info, load_before):
+    """The bench's result (the module docstring): the layouts' entries and the worst of
+    them, the loading, memory, machine and versions."""
     values = entries.values()
     return {
         "scenario": sc.name, "algorithm": "jacobi", "step_s": step, "simulated_s": sc.stop_time,
-        "steps": n_steps, "repeat": max(1, int(repeat)), "layouts": entries,
-        "accuracy": accuracy,
+        "steps": int(round(sc.stop_time / step)), "repeat": max(1, int(repeat)),
+        "layouts": entries, "accuracy": accuracy,
         "cosim_wall_s": max(e["cosim_wall_s"] for e in values),
         "floor_wall_s": min(e["floor_wall_s"] for e in values),
         "floor_ratio": max(e["floor_ratio"] for e in values),

@@ -163,10 +163,41 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     from .bench import cpu_info
     from ..engine.coupling import CoupledFMUs
     from ..inputs.fmu_files import fmu_path
-    from ..engine.single_run import LAYOUTS, run, versions
-    from ..inputs.scenarios import Scenario, load
+    from ..engine.single_run import versions
 
     say = log or (lambda message: None)
+    sc, configs, steps = _checked_study(scenario, layout, configurations, steps, stop_time,
+                                        substep_tolerances)
+    load_before = list(os.getloadavg())
+    reference, ref_wall, peak = _reference(sc, layout, say)
+
+    system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
+    points = []
+    try:
+        for config, H, tol, max_substep, sub_tol in _points(configs, steps, tolerances,
+                                                            max_substeps, substep_tolerances):
+            point = _measure_point(system, sc, layout, config, H, tol, max_substep, sub_tol,
+                                   repeat, reference)
+            points.append(point)
+            say(format_point(point))
+    finally:
+        system.free()
+    return {"scenario": sc.name, "layout": layout, "stop_time_s": sc.stop_time,
+            "repeat": max(1, int(repeat)), "clock": clock,
+            "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
+            "points": points,
+            "best": {f"{e:g}": cheapest(points, e, clock) for e in ERROR_TARGETS},
+            "cpu": cpu_info(), "load_average": [load_before, list(os.getloadavg())],
+            "versions": versions()}
+
+
+def _checked_study(scenario, layout, configurations, steps, stop_time, substep_tolerances):
+    """The scenario (with ``stop_time``), the configurations and the sorted steps of a study,
+    everything refused that cannot be measured (before the reference is computed)."""
+    from pneumaroll.parameters import PneumaticParams
+    from ..engine.single_run import LAYOUTS
+    from ..inputs.scenarios import Scenario, load
+
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
     if not sc.co_simulated:
         raise ConvergenceError(f"scenario {sc.name!r} is a {sc.kind}: a convergence study needs "
@@ -188,63 +219,55 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
             raise ConvergenceError(f"step {H:g} s is longer than the output interval "
                                    f"{sc.output_interval:g} s of {sc.name!r}: the error is "
                                    "measured on that grid")
-
-    from pneumaroll.parameters import PneumaticParams
-    for sub_tol in substep_tolerances:  # refused before the reference is computed
+    for sub_tol in substep_tolerances:
         if sub_tol is not None:
             PneumaticParams.for_layout(layout, substep_tolerance=sub_tol)
-    load_before = list(os.getloadavg())
+    return sc, configs, steps
+
+
+def _reference(sc, layout, say):
+    """The monolithic reference run, its wall time [s] and its peak roll [rad]."""
+    from ..engine.single_run import run
     say(f"{sc.name} {layout}: monolithic reference")
     t0 = time.perf_counter()
     reference = run(sc, layout, algorithm="monolithic")
     ref_wall = time.perf_counter() - t0
     if not reference.success:
         raise ConvergenceError(f"the monolithic reference failed: {reference.message}")
-    peak = float(np.max(np.abs(reference["truck.roll"])))
+    return reference, ref_wall, float(np.max(np.abs(reference["truck.roll"])))
 
-    system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
-    points = []
-    try:
-        for config, H, tol, max_substep, sub_tol in _points(configs, steps, tolerances,
-                                                            max_substeps, substep_tolerances):
-            overrides = _pneumatic_overrides(max_substep, sub_tol)
-            options = {} if tol is None else {"tolerance": tol}
-            best = best_cpu = None
-            for _ in range(max(1, int(repeat))):
-                system.truck.reset()
-                system.pneumatics.reset()
-                c0, t0 = time.process_time(), time.perf_counter()
-                result = run(sc, layout, algorithm=config.algorithm, step=H,
-                             extrapolation=config.extrapolation, overrides=overrides,
-                             master_options=options, system=system)
-                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-                best = wall if best is None else min(best, wall)
-                best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
-            meta = result.metadata
-            if max_substep is None:
-                max_substep = meta["parameters"]["pneumatics"].get("max_substep")
-            if sub_tol is None:
-                sub_tol = meta["parameters"]["pneumatics"].get("substep_tolerance", 0.0)
-            point = {"configuration": config.label, "algorithm": config.algorithm,
-                     "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
-                     "max_substep_s": max_substep, "substep_tolerance": sub_tol,
-                     "wall_s": best, "cpu_s": best_cpu,
-                     "error": roll_error(result, reference) if result.success else None,
-                     "success": result.success, "message": result.message,
-                     "communication_steps": meta.get("communication_steps",
-                                                     int(round(sc.stop_time / H))),
-                     "rejected_steps": meta.get("rejected_steps", 0)}
-            points.append(point)
-            say(format_point(point))
-    finally:
-        system.free()
-    return {"scenario": sc.name, "layout": layout, "stop_time_s": sc.stop_time,
-            "repeat": max(1, int(repeat)), "clock": clock,
-            "reference": {"wall_s": ref_wall, "peak_roll_rad": peak},
-            "points": points,
-            "best": {f"{e:g}": cheapest(points, e, clock) for e in ERROR_TARGETS},
-            "cpu": cpu_info(), "load_average": [load_before, list(os.getloadavg())],
-            "versions": versions()}
+
+def _measure_point(system, sc, layout, config, H, tol, max_substep, sub_tol, repeat, reference):
+    """One point of the study: the fastest of ``repeat`` runs on the reused FMU pair
+    ``system``, its cost and its roll error against ``reference``."""
+    from ..engine.single_run import run
+    overrides = _pneumatic_overrides(max_substep, sub_tol)
+    options = {} if tol is None else {"tolerance": tol}
+    best = best_cpu = None
+    for _ in range(max(1, int(repeat))):
+        system.truck.reset()
+        system.pneumatics.reset()
+        c0, t0 = time.process_time(), time.perf_counter()
+        result = run(sc, layout, algorithm=config.algorithm, step=H,
+                     extrapolation=config.extrapolation, overrides=overrides,
+                     master_options=options, system=system)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        best = wall if best is None else min(best, wall)
+        best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
+    meta = result.metadata
+    if max_substep is None:
+        max_substep = meta["parameters"]["pneumatics"].get("max_substep")
+    if sub_tol is None:
+        sub_tol = meta["parameters"]["pneumatics"].get("substep_tolerance", 0.0)
+    return {"configuration": config.label, "algorithm": config.algorithm,
+            "extrapolation": config.extrapolation, "step_s": H, "tolerance": tol,
+            "max_substep_s": max_substep, "substep_tolerance": sub_tol,
+            "wall_s": best, "cpu_s": best_cpu,
+            "error": roll_error(result, reference) if result.success else None,
+            "success": result.success, "message": result.message,
+            "communication_steps": meta.get("communication_steps",
+                                            int(round(sc.stop_time / H))),
+            "rejected_steps": meta.get("rejected_steps", 0)}
 
 
 CLOCKS = {"wall": "wall_s", "cpu": "cpu_s"}
