@@ -512,3 +512,19 @@ def test_work_precision_has_one_line_per_configuration_and_the_legend_outside(tm
     legend = ax.get_legend()
     assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
     assert legend.get_window_extent(renderer).x1 <= fig.bbox.x1 + 1
+
+
+@pytest.mark.parametrize("algorithm, reference", [("monolithic", True), ("jacobi", False),
+                                                  ("adaptive", False), ("a-future-master", False)])
+def test_titles_name_the_reference_by_the_algorithms_capability(algorithm, reference):
+    """The title says "reference" and leaves the step out for an algorithm the registry says is
+    not coupled, whatever its name."""
+    from pneumaroll.orchestrator.engine.registry import ALGORITHMS
+    from pneumaroll.results import SimulationResult
+    if algorithm in ALGORITHMS:
+        assert ALGORITHMS[algorithm].coupled is not reference
+    data = np.zeros(2, dtype=[("time", float), ("truck.roll", float)])
+    result = SimulationResult(data, metadata={"algorithm": algorithm, "step": 0.002})
+    prefix = plots._prefix({"oe": result}, "cornering")
+    assert prefix == ("cornering, monolithic reference: " if reference else "cornering: ")
+    assert ("H = 2 ms" in figure_style.settings_line({"oe": result})) is not reference

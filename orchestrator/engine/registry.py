@@ -210,6 +210,14 @@ ALGORITHMS = {
 }
 """Runners of a vehicle scenario by algorithm name."""
 
+
+def is_coupled(algorithm):
+    """Whether ``algorithm`` (a name, as a result's metadata records it) couples FMUs with a
+    communication step (:attr:`CoSimulationRunner.coupled`); a name this version does not
+    know (a result written by another) counts as a co-simulation."""
+    runner = ALGORITHMS.get(algorithm)
+    return runner is None or runner.coupled
+
 SCENARIO_RUNNERS = {
     name: VehicleRunner() if kind.co_simulated
     else ComponentBenchRunner(component_benches.BENCHES[kind.bench])

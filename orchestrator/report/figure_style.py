@@ -300,7 +300,8 @@ def settings_line(results):
     if metas[0].get("bench") is None:
         parts.append(ALGORITHMS.get(algorithm, algorithm))
         step = metas[0].get("step")
-        if step and algorithm != "monolithic":
+        from ..engine.registry import is_coupled
+        if step and is_coupled(algorithm):
             parts.append(f"H = {step * 1e3:g} ms")
     overrides = {}
     for meta in metas:

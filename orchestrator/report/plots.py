@@ -234,9 +234,12 @@ def time_figure(results, figure, path, options, scenario=None, prefix="", zoom=T
 
 
 def _prefix(results, scenario_name):
-    """First words of a title: the scenario, and whether this is the monolithic reference."""
+    """First words of a title: the scenario, and whether this is the (uncoupled) reference."""
+    from ..engine.registry import is_coupled
     algorithm = next(iter(results.values())).metadata.get("algorithm")
-    return f"{scenario_name}, monolithic reference: " if algorithm == "monolithic" else f"{scenario_name}: "
+    if algorithm is None or is_coupled(algorithm):
+        return f"{scenario_name}: "
+    return f"{scenario_name}, {algorithm} reference: "
 
 
 def time_figures(results, folder, options, scenario=None):
