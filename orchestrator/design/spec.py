@@ -213,6 +213,22 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             raise _err(f"{where}: {LIST_KEY}", f"unknown layout {s!r}{did_you_mean(str(s), LAYOUTS)}")
     layouts = tuple(dict.fromkeys(layouts))
 
+    runs = _runs(doc, where, source, base_dir)
+    first = next(iter(runs.values()))
+    fixed = {k: v for k, v in (first.cases[0].parameters if first.cases else {}).items()}
+    bounds = _bounds(doc, where, runs, fixed, layouts)
+    objectives = _objectives(doc, where, runs)
+    constraints = _constraints(doc, where, runs)
+    optimize = _optimize(doc, where)
+    sensitivity = _sensitivity(doc, where, runs, objectives)
+    return DesignSpec(source=source, text=text, raw=doc, runs=runs, layouts=layouts, seed=seed,
+                      fixed=fixed, bounds=tuple(bounds), objectives=tuple(objectives),
+                      constraints=tuple(constraints), optimize=optimize, sensitivity=sensitivity)
+
+
+def _runs(doc, where, source, base_dir):
+    """``{scenario name: SweepSpec}``: each scenario of the study, read by the sweep's
+    reader (scenario, settings, fixed values, time grid), with its stop time."""
     scenarios = doc.get("scenarios")
     if isinstance(scenarios, str):
         scenarios = [scenarios]
@@ -242,9 +258,11 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             if name not in runs and name not in scenarios:  # a scenario's name or as written
                 raise _err(f"{where}: stop_time.{name}",
                            f"not one of the study's scenarios{did_you_mean(name, runs)}")
-    first = next(iter(runs.values()))
-    fixed = {k: v for k, v in (first.cases[0].parameters if first.cases else {}).items()}
+    return runs
 
+
+def _bounds(doc, where, runs, fixed, layouts):
+    """The design variables' :class:`Bound` s (names, units, ranges the physics accepts)."""
     params = _table(doc, "parameters", where)
     if not params:
         raise _err(f"{where}: parameters", "the design space is empty: give at least one "
@@ -278,47 +296,58 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
                     except ParameterError as exc:
                         raise _err(w, f"{layout}: {exc}") from None
         bounds.append(Bound(dotted, low, high))
+    return bounds
 
+
+def _figure_ref(text, w, runs):
+    """A ``'<scenario>:<key figure>'`` of the study as a :class:`FigureRef`."""
     known = key_figure_names()
+    if not isinstance(text, str) or not text:
+        raise _err(w, "expected '<scenario>:<key figure>'")
+    scenario, _, figure = text.rpartition(":")
+    if not scenario:
+        if len(runs) > 1:
+            raise _err(w, f"{text!r}: name the scenario, e.g. '{next(iter(runs))}:{text}'")
+        scenario = next(iter(runs))
+    if scenario not in runs:
+        raise _err(w, f"{text!r}: {scenario!r} is not one of the study's scenarios"
+                   f"{did_you_mean(scenario, runs)}")
+    if figure not in known:
+        raise _err(w, f"{text!r}: {figure!r} is not a key figure{did_you_mean(figure, known)}")
+    return FigureRef(scenario, figure)
 
-    def ref(text, w):
-        if not isinstance(text, str) or not text:
-            raise _err(w, "expected '<scenario>:<key figure>'")
-        scenario, _, figure = text.rpartition(":")
-        if not scenario:
-            if len(runs) > 1:
-                raise _err(w, f"{text!r}: name the scenario, e.g. '{next(iter(runs))}:{text}'")
-            scenario = next(iter(runs))
-        if scenario not in runs:
-            raise _err(w, f"{text!r}: {scenario!r} is not one of the study's scenarios"
-                       f"{did_you_mean(scenario, runs)}")
-        if figure not in known:
-            raise _err(w, f"{text!r}: {figure!r} is not a key figure{did_you_mean(figure, known)}")
-        return FigureRef(scenario, figure)
 
-    def tables(key, allowed):
-        """``(where, table)`` of each entry of an array of tables ``[[key]]``."""
-        raw = doc.get(key, [])
-        if not isinstance(raw, list):
-            raise _err(f"{where}: {key}", f"expected an array of tables ([[{key}]])")
-        for i, table in enumerate(raw):
-            w = f"{where}: {key}[{i}]"
-            if not isinstance(table, dict):
-                raise _err(w, f"expected a table {{{', '.join(allowed)}}}")
-            _keys(table, allowed, w)
-            yield w, table
+def _tables(doc, key, allowed, where):
+    """``(where, table)`` of each entry of an array of tables ``[[key]]``."""
+    raw = doc.get(key, [])
+    if not isinstance(raw, list):
+        raise _err(f"{where}: {key}", f"expected an array of tables ([[{key}]])")
+    for i, table in enumerate(raw):
+        w = f"{where}: {key}[{i}]"
+        if not isinstance(table, dict):
+            raise _err(w, f"expected a table {{{', '.join(allowed)}}}")
+        _keys(table, allowed, w)
+        yield w, table
 
+
+def _objectives(doc, where, runs):
+    """The study's :class:`Objective` s (``[[objectives]]``)."""
     objectives = []
-    for w, table in tables("objectives", ("figure", "sense")):
+    for w, table in _tables(doc, "objectives", ("figure", "sense"), where):
         sense = table.get("sense", "min")
         if sense not in ("min", "max"):
             raise _err(f"{w}.sense", f"must be 'min' or 'max', got {sense!r}")
-        objectives.append(Objective(ref(table.get("figure"), f"{w}.figure"), sense))
+        objectives.append(Objective(_figure_ref(table.get("figure"), f"{w}.figure", runs), sense))
     if len({o.ref for o in objectives}) != len(objectives):
         raise _err(f"{where}: objectives", "an objective is named twice")
 
+    return objectives
+
+
+def _constraints(doc, where, runs):
+    """The study's :class:`Constraint` s (``[[constraints]]``)."""
     constraints = []
-    for w, table in tables("constraints", ("figure", "min", "max")):
+    for w, table in _tables(doc, "constraints", ("figure", "min", "max"), where):
         lo, hi = table.get("min"), table.get("max")
         for k, v in (("min", lo), ("max", hi)):
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
@@ -327,10 +356,15 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
             raise _err(w, "give min, max or both")
         if lo is not None and hi is not None and not lo < hi:
             raise _err(w, "min must be below max")
-        constraints.append(Constraint(ref(table.get("figure"), f"{w}.figure"),
+        constraints.append(Constraint(_figure_ref(table.get("figure"), f"{w}.figure", runs),
                                       None if lo is None else float(lo),
                                       None if hi is None else float(hi)))
 
+    return constraints
+
+
+def _optimize(doc, where):
+    """The ``[optimize]`` settings (population, generations), or an empty table."""
     optimize = _table(doc, "optimize", where)
     if optimize:
         w = f"{where}: optimize"
@@ -338,6 +372,13 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         optimize = {"population": _int(optimize, "population", 12, w, 4),
                     "generations": _int(optimize, "generations", 5, w, 1)}
 
+    return optimize
+
+
+def _sensitivity(doc, where, runs, objectives):
+    """The ``[sensitivity]`` settings (method, samples, levels, resamples, figures), or an
+    empty table."""
+    known = key_figure_names()
     sensitivity = _table(doc, "sensitivity", where)
     if sensitivity or "sensitivity" in doc:
         w = f"{where}: sensitivity"
@@ -357,13 +398,11 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         else:
             if not isinstance(figures, list) or not figures:
                 raise _err(f"{w}.figures", "expected a non-empty list of '<scenario>:<key figure>'")
-            refs = [ref(f, f"{w}.figures") for f in figures]
+            refs = [_figure_ref(f, f"{w}.figures", runs) for f in figures]
         sensitivity = {"method": method, "samples": samples, "levels": levels,
                        "resamples": _int(sensitivity, "resamples", 200, w, 10),
                        "figures": list(dict.fromkeys(refs))}
-    return DesignSpec(source=source, text=text, raw=doc, runs=runs, layouts=layouts, seed=seed,
-                      fixed=fixed, bounds=tuple(bounds), objectives=tuple(objectives),
-                      constraints=tuple(constraints), optimize=optimize, sensitivity=sensitivity)
+    return sensitivity
 
 
 def require_optimize(spec):
