@@ -326,6 +326,19 @@ def test_the_cli_registers_every_subcommand():
     assert {"build-fmus", "run", "compare", "sweep", "bench", "scenarios"} <= set(choices)
 
 
+LONGEST_FUNCTION = 80
+"""Lines of the longest orchestrator function: a longer one is split into named parts."""
+
+
+def test_no_orchestrator_function_is_longer_than_the_limit():
+    long = sorted((node.end_lineno - node.lineno + 1, str(path.relative_to(REPO)), node.name)
+                  for path in (REPO / "orchestrator").rglob("*.py")
+                  for node in ast.walk(ast.parse(path.read_text()))
+                  if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                  and node.end_lineno - node.lineno + 1 > LONGEST_FUNCTION)
+    assert not long, long
+
+
 def test_each_subcommand_is_its_own_cli_module():
     """The command line's package holds the parser and the shared options; every sub-command
     is defined (its parser and its function) in a module of ``cli/`` other than
