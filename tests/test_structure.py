@@ -6,6 +6,7 @@ The module list and the import graph are read from the source folders themselves
 """
 from __future__ import annotations
 
+import argparse
 import ast
 import fnmatch
 import os
@@ -325,6 +326,35 @@ def test_the_cli_registers_every_subcommand():
     parser = build_parser()
     choices = next(a.choices for a in parser._actions if hasattr(a, "choices") and a.choices)
     assert {"build-fmus", "run", "compare", "sweep", "bench", "scenarios"} <= set(choices)
+
+
+LONGEST_FUNCTION = 80
+"""Lines of the longest orchestrator function: a longer one is split into named parts."""
+
+
+def test_no_orchestrator_function_is_longer_than_the_limit():
+    long = sorted((node.end_lineno - node.lineno + 1, str(path.relative_to(REPO)), node.name)
+                  for path in (REPO / "orchestrator").rglob("*.py")
+                  for node in ast.walk(ast.parse(path.read_text()))
+                  if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                  and node.end_lineno - node.lineno + 1 > LONGEST_FUNCTION)
+    assert not long, long
+
+
+def test_each_subcommand_is_its_own_cli_module():
+    """The command line's package holds the parser and the shared options; every sub-command
+    is defined (its parser and its function) in a module of ``cli/`` other than
+    ``__init__``."""
+    from pneumaroll.orchestrator.cli import build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    homes = {name: command.get_default("func").__module__ for name, command in sub.choices.items()}
+    cli = ORCHESTRATOR + ".cli"
+    assert all(home.startswith(cli + ".") and home.count(".") == cli.count(".") + 1
+               for home in homes.values()), homes
+    init = ast.parse((REPO / "orchestrator" / "cli" / "__init__.py").read_text())
+    assert not [node.name for node in ast.walk(init)
+                if isinstance(node, ast.FunctionDef) and node.name.startswith("cmd_")]
 
 
 # ------------------------------------------------------------------------- the FMU build
