@@ -26,6 +26,7 @@ are :mod:`.pythonfmu_fixes`.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from pathlib import Path
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
@@ -399,8 +400,47 @@ class PneumarollSlave(Fmi2Slave):
                                                    self._output_dependencies())
 
     # ------------------------------------------------------------------ subclass API
+    # The required hooks are abstract: a slave that misses one cannot be instantiated (a
+    # TypeError naming it at fmi2Instantiate), instead of failing inside a later FMI call.
+    @abstractmethod
     def _param_class(self):
-        raise NotImplementedError
+        """The parameter set's class (a :class:`pneumaroll.parameters` table)."""
+
+    @abstractmethod
+    def _declare_io(self):
+        """Register the inputs and outputs."""
+
+    @abstractmethod
+    def _build_model(self, params):
+        """Build the model from validated parameters."""
+
+    @abstractmethod
+    def _step(self, H, t_end):
+        """Advance the model by ``H`` to ``t_end``."""
+
+    @abstractmethod
+    def _compute_outputs(self, count):
+        """The output vector (at least its first ``count`` entries valid)."""
+
+    @abstractmethod
+    def _core_state(self):
+        """The model's state as JSON-able data (FMU state, undo of a failed step)."""
+
+    @abstractmethod
+    def _set_core_state(self, state):
+        """Restore :meth:`_core_state`'s data."""
+
+    @abstractmethod
+    def _input_values(self):
+        """The current inputs, in declaration order."""
+
+    @abstractmethod
+    def _set_input_values(self, values):
+        """Restore :meth:`_input_values`."""
+
+    @abstractmethod
+    def _output_dependencies(self):
+        """``{output name: [input names]}`` of direct feedthrough (ModelStructure)."""
 
     def _param_defaults(self):
         return {}
@@ -425,11 +465,13 @@ class StepperSlave(PneumarollSlave):
     (:meth:`_interface`) and how to build the stepper (:meth:`_make_stepper`).
     """
 
+    @abstractmethod
     def _interface(self):
-        raise NotImplementedError
+        """The model's interface table."""
 
+    @abstractmethod
     def _make_stepper(self, params):
-        raise NotImplementedError
+        """The physics stepper built from ``params``."""
 
     def _declare_io(self):
         self.interface = self._interface()

@@ -221,3 +221,20 @@ def test_passing_the_stroke_is_logged_once_and_the_step_goes_on(fmus):
     warned = [msg for status, msg in inst.messages if "stroke" in msg]
     assert len(warned) == 2 and "x_rr" in warned[1] and "rebound" in warned[1]
     inst.free()
+
+
+def test_a_slave_missing_a_required_hook_cannot_be_instantiated():
+    """The hooks a slave must define are abstract: one left out is a TypeError naming it when
+    the slave is made (fmi2Instantiate), not a failure deep inside a later FMI call."""
+    from pneumaroll.fmus.slave_support import StepperSlave
+    from pneumaroll.parameters import TruckParams
+
+    class HalfASlave(StepperSlave):
+        def _param_class(self):
+            return TruckParams
+
+        def _interface(self):
+            raise AssertionError("never reached")
+
+    with pytest.raises(TypeError, match="_make_stepper"):
+        HalfASlave(instance_name="half", resources=".")
