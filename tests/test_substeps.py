@@ -235,3 +235,23 @@ def test_a_bug_inside_a_step_is_not_turned_into_a_physics_error(monkeypatch):
     with pytest.raises(ValueError) as caught:
         stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
     assert not isinstance(caught.value, PhysicsError)
+
+
+def test_a_complex_pressure_is_told_apart_by_its_value_not_by_a_message(monkeypatch):
+    """A negative base to the polytropic power makes a complex pressure, and the first
+    comparison with it a TypeError: a domain exit.  A TypeError of a bug, even one whose
+    message says "complex", stays a TypeError."""
+    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")))
+    stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+
+    def negative_air(*args, **kwargs):
+        pressure = (-1.0) ** 1.4 * 101325.0  # complex, as the polytropic law gives it
+        return pressure < 0.0
+
+    monkeypatch.setattr(stepper, "_substep", negative_air)
+    with pytest.raises(PhysicsError, match="polytropic pressure became complex"):
+        stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+    stepper = _stepper_whose_kernel_raises(TypeError("a bug about complex numbers"), monkeypatch)
+    with pytest.raises(TypeError) as caught:
+        stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+    assert not isinstance(caught.value, PhysicsError)

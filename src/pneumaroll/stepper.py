@@ -60,6 +60,15 @@ def _error_scales(network, y0):
     return [1.0 / s for s in scales]
 
 
+def _holds_complex(tb):
+    """Whether a frame of traceback ``tb`` holds a complex number in a local variable."""
+    while tb is not None:
+        if any(isinstance(v, complex) for v in tb.tb_frame.f_locals.values()):
+            return True
+        tb = tb.tb_next
+    return False
+
+
 def _left_domain(exc, substep):
     """The :class:`PhysicsError` that an exception raised inside a step stands for when the
     state left the model's domain (``exc`` itself if it is one), or None for any other
@@ -71,8 +80,9 @@ def _left_domain(exc, substep):
                             f"({exc}): the state left the model's domain within the step; "
                             "check the parameters or lower pneumatics.max_substep")
     # A negative base to the polytropic power gives a complex number, not an error: the first
-    # comparison with it raises a TypeError that names it.  Told apart here, off the hot path.
-    if ((isinstance(exc, TypeError) and "complex" in str(exc))
+    # comparison with it raises a TypeError.  Told apart by the complex value in the frames the
+    # error passed through (not by the message's wording), off the hot path.
+    if ((isinstance(exc, TypeError) and _holds_complex(exc.__traceback__))
             or (isinstance(exc, ValueError) and str(exc) == "math domain error")):
         return PhysicsError(
             f"a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
