@@ -491,7 +491,8 @@ class PneumaticSlave(StepperSlave):
     layout_name = None
 
     def _param_class(self):
-        return self.phys.PneumaticParams
+        # The layout's parameter set: the pneumatic parameters and one length per hose.
+        return type(self.phys.PneumaticParams.for_layout(self.layout_name))
 
     def _param_defaults(self):
         return self.phys.PneumaticParams.for_layout(self.layout_name).as_dict()

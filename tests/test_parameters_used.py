@@ -61,14 +61,19 @@ def _truck_trace(params):
 
 def test_every_pneumatic_parameter_changes_the_outputs():
     """In one layout at least: the transport delay, for one, applies to hoses between two
-    airsprings, which only the OE layout has."""
+    airsprings, which only the OE layout has.  A layout's own parameters (the length of each
+    of its hoses) in that layout."""
     unused = {f.name for f in dataclasses.fields(PneumaticParams)} - STROKES
+    unused_own = set()
     for layout in ("oe", "balanced"):
         base = PneumaticParams.for_layout(layout)
         reference = _pneumatic_trace(base, layout)
-        unused = {name for name in unused if _pneumatic_trace(
+        own = {f.name for f in dataclasses.fields(base)} - {f.name for f in dataclasses.fields(PneumaticParams)}
+        assert len(own) == len(LAYOUTS[layout].hoses)
+        unused, unused_own = ({name for name in names if _pneumatic_trace(
             dataclasses.replace(base, **_changed(base, name)), layout) == reference}
-    assert unused == set()
+            for names in (unused, own | unused_own))
+    assert unused == set() and unused_own == set()
 
 
 def test_every_truck_parameter_changes_the_outputs():

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 
-from pneumaroll.parameters import PneumaticParams, TruckParams
+from pneumaroll.parameters import PneumaticParams
 from pneumaroll.units import display_unit
 
 from ..inputs.layout_names import LAYOUTS
+from ..inputs.overrides import parameter_classes
 from .argtypes import add_layout_option
 
 
@@ -25,15 +26,19 @@ def rows(layout=None):
     ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI)."""
     layouts = (layout,) if layout else LAYOUTS
     out = []
-    for prefix, cls in (("truck", TruckParams), ("pneumatics", PneumaticParams)):
+    # The pneumatics with every listed layout's hose lengths (a hose's length is listed for
+    # the layouts that have that hose).
+    for prefix, cls in parameter_classes(layout).items():
         ranges = cls.ranges()
         for name, default, unit, description, assumed in cls.table():
             if prefix == "pneumatics":
-                per_layout = {lay: getattr(cls.for_layout(lay), name) for lay in layouts}
+                sets = {lay: PneumaticParams.for_layout(lay) for lay in layouts}
+                per_layout = {lay: getattr(p, name) for lay, p in sets.items() if hasattr(p, name)}
             else:
                 per_layout = {lay: default for lay in layouts}
             values = list(per_layout.values())
-            value = values[0] if all(v == values[0] for v in values) else per_layout
+            value = (values[0] if len(values) == len(layouts) and all(v == values[0] for v in values)
+                     else per_layout)
             shown = ({k: _display(v, unit)[0] for k, v in value.items()}
                      if isinstance(value, dict) else _display(value, unit)[0])
             out.append({"name": f"{prefix}.{name}", "si_unit": unit or "-",

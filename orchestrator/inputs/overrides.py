@@ -9,12 +9,26 @@ starts from a consistent static state; a changed sprung mass ``truck.m`` (a payl
 from __future__ import annotations
 
 
+from pneumaroll.layout import LAYOUTS
 from pneumaroll.naming import did_you_mean
-from pneumaroll.parameters import ParameterError, PneumaticParams, TruckParams
+from pneumaroll.parameters import ParameterError, PneumaticParams, TruckParams, with_hoses
 
 from .quantities import quantity
 
 PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams}
+
+
+def parameter_classes(layout=None):
+    """``{prefix: parameter class}`` of a run of ``layout`` (a name or a
+    :class:`~pneumaroll.layout.Layout`): the pneumatics' include one ``hose_length_<hose>``
+    per hose of the layout; of every built-in layout's hoses when ``layout`` is None (a name
+    checked before the layout is known)."""
+    if layout is None:
+        pneumatics = with_hoses(tuple((h.name, h.length) for lay in LAYOUTS.values()
+                                      for h in lay.hoses))
+    else:
+        pneumatics = type(PneumaticParams.for_layout(layout))
+    return {"truck": TruckParams, "pneumatics": pneumatics}
 
 
 def _value(name, value, cls, dotted=None):
@@ -34,25 +48,27 @@ def _value(name, value, cls, dotted=None):
 def unit_of(dotted):
     """``(SI unit, default)`` of a parameter by dotted name; ``(None, None)`` if unknown."""
     prefix, _, name = str(dotted).partition(".")
-    cls = PREFIXES.get(prefix)
+    cls = parameter_classes().get(prefix)
     for row in (cls.table() if cls else []):
         if row[0] == name:
             return row[2], row[1]
     return None, None
 
 
-def split_overrides(overrides, check=True):
+def split_overrides(overrides, check=True, layout=None):
     """``{"truck.r_phi": 1.1, ...}`` -> ``({"r_phi": 1.1}, {...pneumatics...})`` in SI.
 
     ``check`` is True (check both sides' names against the physics' tables), False, or a set
-    of the prefixes to check (a swapped-in FMU's names are checked by the FMU instead)."""
+    of the prefixes to check (a swapped-in FMU's names are checked by the FMU instead).
+    ``layout`` names the hoses whose lengths are parameters (:func:`parameter_classes`)."""
+    classes = parameter_classes(layout)
     truck, pneu = {}, {}
     for dotted, value in overrides.items():
         prefix, _, name = str(dotted).partition(".")
         if prefix not in PREFIXES or not name:
             hint = did_you_mean(prefix, PREFIXES, f"'{{}}.{name}'") if name else ""
             raise ParameterError(f"parameter {dotted!r} must start with 'truck.' or 'pneumatics.'{hint}")
-        cls = PREFIXES[prefix]
+        cls = classes[prefix]
         checked = check if isinstance(check, bool) else prefix in check
         if checked and name in cls.NOT_PARAMETERS:
             raise ParameterError(f"{dotted!r} is not a parameter: {cls.NOT_PARAMETERS[name]}")
@@ -93,10 +109,11 @@ def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
         What to set in the FMUs: the overrides, plus the derived ``F0``.
     """
     checked = {p for p, own in (("truck", own_truck), ("pneumatics", own_pneumatics)) if own}
-    truck, pneu = split_overrides(overrides, check=checked)
+    truck, pneu = split_overrides(overrides, check=checked, layout=layout_name)
     pneu = relevel(truck, pneu, own_truck and own_pneumatics)
+    names = parameter_classes(layout_name)["pneumatics"].names()
     pneumatic_params = PneumaticParams.for_layout(
-        layout_name, **({k: v for k, v in pneu.items() if k in PneumaticParams.names()}))
+        layout_name, **({k: v for k, v in pneu.items() if k in names}))
     truck_start = dict(truck)
     truck_start.setdefault("F0", pneumatic_params.F0)
     truck_params = TruckParams(**{k: v for k, v in truck_start.items() if k in TruckParams.names()})

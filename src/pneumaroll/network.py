@@ -101,7 +101,7 @@ class PneumaticNetwork:
 
     def __init__(self, layout, params=None, valve_model=None):
         if params is None:
-            params = PneumaticParams(**layout.defaults)
+            params = PneumaticParams.for_layout(layout)
         self.layout = layout
         self.params = params
         self.valve_model = valve_model or LevelingValveModel.from_params(params)
@@ -122,7 +122,8 @@ class PneumaticNetwork:
         self.source_pressure = (params.tank_pressure, params.p_atm)
         self.T0 = params.T0
 
-        self.hoses = [HoseGeometry(h.length, h.diameter or params.hose_diameter)
+        # A hose's length is its parameter hose_length_<hose> where the set has one.
+        self.hoses = [HoseGeometry(params.hose_length(h), h.diameter or params.hose_diameter)
                       for h in layout.hoses]
         self.hose_coefficients = [h.coefficients(self.T0) for h in self.hoses]
         # Half of each hose's volume goes to each capacitive end (docs/model.md 2.3: a lumped pipe

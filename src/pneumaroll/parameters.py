@@ -9,7 +9,9 @@ FMU parameter lists and the CLI's ``--set NAME=VALUE``, so names and units are d
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import re
 from dataclasses import dataclass, field
 
 from . import constants
@@ -200,12 +202,27 @@ class PneumaticParams(ParameterSet):
 
     @classmethod
     def for_layout(cls, layout_name, **overrides):
-        """Defaults of the named layout (``"oe"`` or ``"balanced"``) with optional overrides."""
-        base = dict(cls.LAYOUT_DEFAULTS.get(layout_name, {}))
-        for name in overrides:
-            check_name(name, cls.names(), kind="pneumatics parameter", why_not=cls.NOT_PARAMETERS)
+        """Defaults of the named layout (``"oe"`` or ``"balanced"``) with optional overrides.
+
+        ``layout_name`` may also be a :class:`~pneumaroll.layout.Layout`.  A layout with hoses
+        adds one parameter per hose, its length ``hose_length_<hose>`` (:func:`with_hoses`),
+        defaulting to the layout's own length."""
+        from .layout import LAYOUTS, Layout  # the layouts' module imports nothing of this one
+        layout = layout_name if isinstance(layout_name, Layout) else LAYOUTS.get(layout_name)
+        name = layout.name if layout is not None else layout_name
+        base = dict(layout.defaults if layout is not None and name not in cls.LAYOUT_DEFAULTS
+                    else cls.LAYOUT_DEFAULTS.get(name, {}))
+        if layout is not None and layout.hoses:
+            cls = with_hoses(tuple((h.name, h.length) for h in layout.hoses))
+        for key in overrides:
+            check_name(key, cls.names(), kind="pneumatics parameter", why_not=cls.NOT_PARAMETERS)
         base.update(overrides)
         return cls(**base)
+
+    def hose_length(self, hose):
+        """The length of the layout's ``hose`` [m]: its ``hose_length_<hose>`` parameter where
+        this set has one (:meth:`for_layout`), else the length the layout gives."""
+        return getattr(self, hose_length_name(hose.name), hose.length)
 
     def _check_consistency(self):
         if self.V0 <= 0:
@@ -286,3 +303,39 @@ class TruckParams(ParameterSet):
         ``F0 = m g / (4 + 2 (b1 + b2) / a)``.  Derived, not from the paper: the paper gives one
         load (its F0, 5250 lbf, carries the default ``m`` to within 0.1 %)."""
         return self.m * constants.G / (4.0 + 2.0 * (self.b1 + self.b2) / self.a)
+
+
+# -- hose lengths: one parameter per hose of a layout ---------------------------------------
+def hose_length_name(hose_name):
+    """The parameter that sets the length of the hose named ``hose_name``:
+    ``hose_length_`` and the name with every character other than a letter, digit or ``_``
+    as ``_`` (``"valve_left-ml"`` -> ``hose_length_valve_left_ml``), so that it is also a
+    valid FMU variable and ``--set`` name."""
+    return "hose_length_" + re.sub(r"\W", "_", str(hose_name))
+
+
+@functools.lru_cache(maxsize=64)
+def with_hoses(hoses):
+    """The :class:`PneumaticParams` of a layout with hoses ``((name, length), ...)``: the same
+    parameters plus ``hose_length_<name>`` per hose [m], defaulting to the layout's length.
+    Built once per set of hoses; its instances pickle by value (:func:`_hose_params`)."""
+    names = [hose_length_name(name) for name, _ in hoses]
+    if len(set(names)) != len(names):
+        clash = sorted({n for n in names if names.count(n) > 1})
+        raise ParameterError(f"hoses whose names differ only in punctuation share the length "
+                             f"parameter {clash[0]!r}; rename one of them")
+    fields = [(key, float, parameter(float(length), "m",
+                                     f"Length of hose {name} (assumed {float(length):g} m "
+                                     f"by the layout; the hose law's resistance scales with it)",
+                                     assumed=True))
+              for key, (name, length) in zip(names, hoses)]
+    cls = dataclasses.make_dataclass("PneumaticParams", fields, bases=(PneumaticParams,),
+                                     frozen=True, namespace={"HOSES": hoses})
+    cls.__module__ = __name__
+    cls.__reduce__ = lambda self: (_hose_params, (self.HOSES, self.as_dict()))
+    return cls
+
+
+def _hose_params(hoses, values):
+    """Unpickle a :func:`with_hoses` parameter set."""
+    return with_hoses(hoses)(**values)
