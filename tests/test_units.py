@@ -103,7 +103,8 @@ def test_params_lists_every_parameter_of_both_fmus(capsys):
     assert main(["params", "--json"]) == 0
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     expected = ({f"truck.{n}" for n in TruckParams.names()}
-                | {f"pneumatics.{n}" for n in PneumaticParams.names()})
+                | {f"pneumatics.{n}" for lay in ("oe", "balanced")
+                   for n in PneumaticParams.for_layout(lay).names()})
     assert set(rows) == expected
     v0 = rows["pneumatics.V0"]
     assert (v0["si_unit"], v0["display_unit"], v0["source"]) == ("m3", "in3", "assumed")
