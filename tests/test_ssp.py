@@ -231,12 +231,18 @@ def test_fmpy_ssp_runs_the_package(packages, master_rolls):
     jolt that hardly rolls the body) and ignores parameter bindings; the roll peak still
     agrees with the standard exchange order closely."""
     from fmpy.ssp.simulation import simulate_ssp
-    result = simulate_ssp(str(packages["balanced"]), stop_time=T_PEAK["balanced"], step_size=H)
-    # Its rows are labelled with the time before the step; the F = 0 start shows in the
-    # heave, which the master's consistent start does not have.
-    assert abs(result["truck.heave"][:50]).max() > 1e-4
-    _, standard = master_rolls["balanced", "standard"]
-    assert _relative(result["truck.roll"].min(), standard.min()) < 1e-4
+    for layout, path in packages.items():
+        result = simulate_ssp(str(path), stop_time=T_PEAK[layout], step_size=H)
+        # Its rows are labelled with the time before the step; the F = 0 start shows in the
+        # heave, which the master's consistent start does not have.
+        assert abs(result["truck.heave"][:50]).max() > 1e-4
+        times, standard = master_rolls[layout, "standard"]
+        # On the master's grid (docs/ssp.md: measured 3.6e-9 balanced, 4.0e-8 OE of the peak;
+        # peaks 2.8e-9 and 1.0e-9).  Its every-step peak against the master's 10 ms samples
+        # differs by ~1e-5: the sampling, not the coupling.
+        theirs = _on_grid(times, result["truck.roll"])
+        assert np.max(np.abs(theirs - standard[1:])) <= 1e-6 * np.max(np.abs(standard))
+        assert _relative(theirs.min(), standard.min()) < 1e-7
 
 
 # ---------------------------------------------------------------------- the exchange orders
