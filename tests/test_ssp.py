@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import json
+import os
 import zipfile
 from pathlib import Path
 
@@ -224,6 +225,45 @@ def test_ecos_applies_the_parameter_set_only_when_named(fmus, tmp_path):
     seen = {name: ecos_values(1e-3, 1, "truck::r_phi", ssp=path, parameter_set=name)[0]
             for name in (PARAMETER_SET, None)}
     assert seen == {PARAMETER_SET: 1.2, None: P.TruckParams().r_phi}
+
+
+def test_ecos_command_line_recipe_runs_the_package_quietly(packages, master_rolls, tmp_path):
+    """docs/ssp.md's shell block for Ecos's command-line tool, run as written (it sets the
+    execute bit of the installed tool, the one-time step it documents): nothing printed at
+    its log level, and its roll is the standard exchange's."""
+    import re
+    import shutil
+    import subprocess
+    import sys
+    from ecos_host import tbb_lib_dir
+    if importlib.util.find_spec("ecospy") is None:
+        pytest.skip("ecospy is not installed (pip install ecospy tbb)")
+    if tbb_lib_dir() != Path(sys.prefix) / "lib":
+        pytest.skip("the recipe finds libtbb.so.12 in $VIRTUAL_ENV/lib (pip install tbb there)")
+    tool = Path(importlib.util.find_spec("ecospy").origin).parent / "binaries" / "ecos"
+    if not tool.is_file():
+        pytest.skip(f"this ecospy wheel has no command-line tool ({tool})")
+    if shutil.which("bash") is None:
+        pytest.skip("the recipe is a bash block")
+    docs = (Path(__file__).parents[1] / "docs" / "ssp.md").read_text()
+    block = next(b for b in re.findall(r"```sh\n(.*?)```", docs, re.S) if "ecospy" in b)
+    shutil.copy(packages["balanced"], tmp_path / "cornering_balanced.ssp")
+    env = dict(os.environ, VIRTUAL_ENV=sys.prefix,
+               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    proc = subprocess.run(["bash", "-e", "-c", block], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.stdout == "" and proc.stderr == ""
+    lines = (tmp_path / "cornering_balanced.csv").read_text().strip().splitlines()
+    header = [h.strip() for h in lines[0].split(",")]
+    table = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    k = np.rint(table[:, header.index("time")] / H).astype(int)
+    roll = dict(zip(k, table[:, header.index("truck::roll[REAL]")]))
+    times, standard = master_rolls["balanced", "standard"]
+    theirs = np.array([roll[int(round(t / H))] for t in times])
+    # Its CSV holds 6 decimals (rad, so 4-5 digits of the roll): equal to the last printed one.
+    assert np.max(np.abs(theirs - standard)) <= 0.5e-6 + 1e-12
+    assert np.max(np.abs(theirs)) > 0.02
 
 
 def test_fmpy_ssp_runs_the_package(packages, master_rolls):
