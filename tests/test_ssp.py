@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import json
+import os
 import zipfile
 from pathlib import Path
 
@@ -226,17 +227,62 @@ def test_ecos_applies_the_parameter_set_only_when_named(fmus, tmp_path):
     assert seen == {PARAMETER_SET: 1.2, None: P.TruckParams().r_phi}
 
 
+def test_ecos_command_line_recipe_runs_the_package_quietly(packages, master_rolls, tmp_path):
+    """docs/ssp.md's shell block for Ecos's command-line tool, run as written (it sets the
+    execute bit of the installed tool, the one-time step it documents): nothing printed at
+    its log level, and its roll is the standard exchange's."""
+    import re
+    import shutil
+    import subprocess
+    import sys
+    from ecos_host import tbb_lib_dir
+    if importlib.util.find_spec("ecospy") is None:
+        pytest.skip("ecospy is not installed (pip install ecospy tbb)")
+    if tbb_lib_dir() != Path(sys.prefix) / "lib":
+        pytest.skip("the recipe finds libtbb.so.12 in $VIRTUAL_ENV/lib (pip install tbb there)")
+    tool = Path(importlib.util.find_spec("ecospy").origin).parent / "binaries" / "ecos"
+    if not tool.is_file():
+        pytest.skip(f"this ecospy wheel has no command-line tool ({tool})")
+    if shutil.which("bash") is None:
+        pytest.skip("the recipe is a bash block")
+    docs = (Path(__file__).parents[1] / "docs" / "ssp.md").read_text()
+    block = next(b for b in re.findall(r"```sh\n(.*?)```", docs, re.S) if "ecospy" in b)
+    shutil.copy(packages["balanced"], tmp_path / "cornering_balanced.ssp")
+    env = dict(os.environ, VIRTUAL_ENV=sys.prefix,
+               PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    proc = subprocess.run(["bash", "-e", "-c", block], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.stdout == "" and proc.stderr == ""
+    lines = (tmp_path / "cornering_balanced.csv").read_text().strip().splitlines()
+    header = [h.strip() for h in lines[0].split(",")]
+    table = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    k = np.rint(table[:, header.index("time")] / H).astype(int)
+    roll = dict(zip(k, table[:, header.index("truck::roll[REAL]")]))
+    times, standard = master_rolls["balanced", "standard"]
+    theirs = np.array([roll[int(round(t / H))] for t in times])
+    # Its CSV holds 6 decimals (rad, so 4-5 digits of the roll): equal to the last printed one.
+    assert np.max(np.abs(theirs - standard)) <= 0.5e-6 + 1e-12
+    assert np.max(np.abs(theirs)) > 0.02
+
+
 def test_fmpy_ssp_runs_the_package(packages, master_rolls):
     """fmpy.ssp starts every connector at 0 (the truck's first step sees F = 0, a symmetric
     jolt that hardly rolls the body) and ignores parameter bindings; the roll peak still
     agrees with the standard exchange order closely."""
     from fmpy.ssp.simulation import simulate_ssp
-    result = simulate_ssp(str(packages["balanced"]), stop_time=T_PEAK["balanced"], step_size=H)
-    # Its rows are labelled with the time before the step; the F = 0 start shows in the
-    # heave, which the master's consistent start does not have.
-    assert abs(result["truck.heave"][:50]).max() > 1e-4
-    _, standard = master_rolls["balanced", "standard"]
-    assert _relative(result["truck.roll"].min(), standard.min()) < 1e-4
+    for layout, path in packages.items():
+        result = simulate_ssp(str(path), stop_time=T_PEAK[layout], step_size=H)
+        # Its rows are labelled with the time before the step; the F = 0 start shows in the
+        # heave, which the master's consistent start does not have.
+        assert abs(result["truck.heave"][:50]).max() > 1e-4
+        times, standard = master_rolls[layout, "standard"]
+        # On the master's grid (docs/ssp.md: measured 3.6e-9 balanced, 4.0e-8 OE of the peak;
+        # peaks 2.8e-9 and 1.0e-9).  Its every-step peak against the master's 10 ms samples
+        # differs by ~1e-5: the sampling, not the coupling.
+        theirs = _on_grid(times, result["truck.roll"])
+        assert np.max(np.abs(theirs - standard[1:])) <= 1e-6 * np.max(np.abs(standard))
+        assert _relative(theirs.min(), standard.min()) < 1e-7
 
 
 # ---------------------------------------------------------------------- the exchange orders
