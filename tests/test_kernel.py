@@ -374,3 +374,21 @@ def test_network_pickles_with_its_kernels_bound_again():
     net.rates(y, x, a)
     copy.rates(y, x, b)
     assert a == b and copy.work is not net.work
+
+
+@pytest.mark.parametrize("layout", ["oe", "balanced"])
+def test_the_kernels_read_only_named_constants_and_each_is_documented(layout):
+    """The parameter values handed to the kernels (``kernel_constants``) are the names that
+    ``constant_names`` documents, and every ``K_<name>`` the generated source reads is one."""
+    import re
+
+    from pneumaroll.kernel import constant_names, kernel_source
+    from pneumaroll.layout import LAYOUTS
+    from pneumaroll.network import PneumaticNetwork
+    from pneumaroll.parameters import PneumaticParams
+
+    network = PneumaticNetwork(LAYOUTS[layout], PneumaticParams.for_layout(layout))
+    given = set(network.kernel_constants())
+    assert given == set(constant_names(network.plan))
+    read = set(re.findall(r"\bK_(\w+)", kernel_source(network.plan)))
+    assert read and read <= given

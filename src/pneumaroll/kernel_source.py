@@ -61,24 +61,29 @@ def constant_names(plan):
     :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` provides."""
     names = {}
     for i in range(4):
-        names.update({f"Vt{i}": "airspring volume plus dead volume at design height [m3]",
-                      f"A0{i}": "airspring effective area at design height [m2]",
-                      f"hk{i}": "half the area gradient [1/m]", f"ka{i}": "area gradient [1/m]",
-                      f"p0{i}": "reference pressure [Pa]", f"rho0{i}": "reference density",
-                      f"n{i}": "polytropic exponent"})
+        names.update({
+            f"spring_volume{i}": "airspring volume plus dead volume at design height [m3]",
+            f"spring_area{i}": "airspring effective area at design height [m2]",
+            f"half_area_gradient{i}": "half the area gradient [1/m]",
+            f"area_gradient{i}": "area gradient [1/m]",
+            f"p_ref{i}": "reference pressure [Pa]", f"rho_ref{i}": "reference density",
+            f"polytropic_n{i}": "polytropic exponent"})
     for i in range(4, plan.n_cap):
-        names[f"vV{i}"] = "extra volume plus dead volume [m3] (at the airsprings' polytropic)"
+        names[f"volume{i}"] = "extra volume plus dead volume [m3] (at the airsprings' polytropic)"
     for h in plan.hoses:
         k = h.index
-        names.update({f"kl{k}": "laminar hose coefficient", f"qc{k}": "hose plateau flow [kg/s]",
-                      f"kt{k}": "turbulent hose coefficient"})
-    names.update({"db": "valve dead band [m]", "xr": "valve ramp [m]",
-                  "a_in": "supply area [m2]", "a_out": "exhaust area [m2]",
-                  "b": "orifice critical ratio", "lr": "orifice laminar ratio",
-                  "ck": "orifice constant C / sqrt(T0)", "PT": "tank pressure [Pa]",
-                  "PA": "atmospheric pressure [Pa]", "tau": "valve spool lag [s]",
-                  "sj": "jounce stroke limit [m]", "sr": "rebound stroke limit [m]",
-                  "cj": "bump-stop progression [N/m2]", "cr": "rebound-limit progression [N/m2]"})
+        names.update({f"hose_laminar{k}": "laminar hose coefficient",
+                      f"hose_plateau_flow{k}": "hose plateau flow [kg/s]",
+                      f"hose_turbulent{k}": "turbulent hose coefficient"})
+    names.update({
+        "dead_band": "valve dead band [m]", "x_ramp": "valve ramp [m]",
+        "area_supply": "supply area [m2]", "area_exhaust": "exhaust area [m2]",
+        "critical_ratio": "orifice critical ratio", "laminar_ratio": "orifice laminar ratio",
+        "orifice_constant": "orifice constant C / sqrt(T0)", "p_tank": "tank pressure [Pa]",
+        "p_atm": "atmospheric pressure [Pa]", "tau_valve": "valve spool lag [s]",
+        "stroke_jounce": "jounce stroke limit [m]", "stroke_rebound": "rebound stroke limit [m]",
+        "bump_stop_progression": "bump-stop progression [N/m2]",
+        "rebound_limit_progression": "rebound-limit progression [N/m2]"})
     return names
 
 
@@ -102,7 +107,8 @@ def _law(w, law, args, results):
 
 
 def _hose_args(w, k):
-    return {"k_lam": w.k(f"kl{k}"), "q_crit": w.k(f"qc{k}"), "k_turb": w.k(f"kt{k}")}
+    return {"k_lam": w.k(f"hose_laminar{k}"), "q_crit": w.k(f"hose_plateau_flow{k}"),
+            "k_turb": w.k(f"hose_turbulent{k}")}
 
 
 # ------------------------------------------------------------------------ junctions
@@ -111,8 +117,8 @@ def _emit_terms(w, plan, junction, pv, n, pressure):
     sums ``f{n}, df{n}, size{n}``.  Returns the list of (flow, slope) names.  The laws are
     inlined in every evaluation (the rarer ones too: the code is compiled once per plan, and a
     call costs about what the law does)."""
-    ck, PT, PA = w.k("ck"), w.k("PT"), w.k("PA")
-    orifice = {"ck": ck, "b": w.k("b"), "laminar_ratio": w.k("lr")}
+    ck, PT, PA = w.k("orifice_constant"), w.k("p_tank"), w.k("p_atm")
+    orifice = {"ck": ck, "b": w.k("critical_ratio"), "laminar_ratio": w.k("laminar_ratio")}
     terms = []
     for t, jh in enumerate(junction.hoses):
         q, s = f"q{n}_{t}", f"t{n}_{t}"
@@ -208,9 +214,9 @@ def _emit_junction(w, plan, junction, pressure, buffers):
     w("ends = [" + ", ".join(ends) + "]")
     for v in junction.valves:
         w(f"if si{v}:")
-        w(f"    ends.append({w.k('PT')})")
+        w(f"    ends.append({w.k('p_tank')})")
         w(f"if so{v}:")
-        w(f"    ends.append({w.k('PA')})")
+        w(f"    ends.append({w.k('p_atm')})")
 
     def fixed(value):
         """The junction at a pressure its ends fix: flows there, no iteration."""
@@ -224,7 +230,7 @@ def _emit_junction(w, plan, junction, pressure, buffers):
         w.indent(-1)
 
     w("if not ends:")  # every valve closed and no hose
-    fixed(w.k("PA"))
+    fixed(w.k("p_atm"))
     w("else:")
     w.indent()
     w("lo = min(ends)")
@@ -243,7 +249,7 @@ def _emit_junction(w, plan, junction, pressure, buffers):
     w("num = 0.0")
     w("den = 0.0")
     for t, jh in enumerate(junction.hoses):
-        kl = w.k(f"kl{jh.hose}")
+        kl = w.k(f"hose_laminar{jh.hose}")
         w(f"num += {kl} * ends[{t}] * ends[{t}]")
         w(f"den += {kl}")
     w("pv = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)")
@@ -318,11 +324,13 @@ def _emit_spring_pressures(w, plan, yv, xv):
         if plan.compliant_springs:
             w(f"p{i} = springs[{i}].pressure({yv(i)}, x{i})")
             continue
-        _law(w, AIRSPRING_VOLUME_LAW, {"x": f"x{i}", "V_design": w.k(f"Vt{i}"),
-                                       "A0": w.k(f"A0{i}"), "half_k": w.k(f"hk{i}")},
+        _law(w, AIRSPRING_VOLUME_LAW, {"x": f"x{i}", "V_design": w.k(f"spring_volume{i}"),
+                                       "A0": w.k(f"spring_area{i}"),
+                                       "half_k": w.k(f"half_area_gradient{i}")},
              {"V": f"V{i}"})
-        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "p0": w.k(f"p0{i}"),
-                                          "rho0": w.k(f"rho0{i}"), "n": w.k(f"n{i}")},
+        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "p0": w.k(f"p_ref{i}"),
+                                          "rho0": w.k(f"rho_ref{i}"),
+                                          "n": w.k(f"polytropic_n{i}")},
              {"p": f"p{i}"})
 
 
@@ -342,12 +350,13 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
         """Expression of entry ``slot`` of the pressure list (nodes, then sources)."""
         if slot < n_cap:
             return f"p{slot}"
-        return w.k("PT") if slot - n_cap == Source.TANK else w.k("PA")
+        return w.k("p_tank") if slot - n_cap == Source.TANK else w.k("p_atm")
 
     _emit_spring_pressures(w, plan, yv, xv)
     for i in range(4, n_cap):
-        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": w.k(f"vV{i}"), "p0": w.k("p00"),
-                                          "rho0": w.k("rho00"), "n": w.k("n0")}, {"p": f"p{i}"})
+        _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": w.k(f"volume{i}"), "p0": w.k("p_ref0"),
+                                          "rho0": w.k("rho_ref0"), "n": w.k("polytropic_n0")},
+             {"p": f"p{i}"})
 
     def store():
         """The pressures, arm positions and openings into the work lists."""
@@ -360,7 +369,8 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
 
     # Valve openings (LevelingValveModel.openings times the areas).
     if plan.n_valves:
-        db, xr, a_in, a_out = w.k("db"), w.k("xr"), w.k("a_in"), w.k("a_out")
+        db, xr = w.k("dead_band"), w.k("x_ramp")
+        a_in, a_out = w.k("area_supply"), w.k("area_exhaust")
         for valve in plan.valves:
             i = valve.index
             sensed = yv(plan.i_lag + i) if plan.has_lag else xv(valve.sensor)
@@ -437,7 +447,7 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
     if plan.has_lag:
         for valve in plan.valves:
             i = plan.i_lag + valve.index
-            w(f"{d[i]} = ({xv(valve.sensor)} - {yv(i)}) / {w.k('tau')}")
+            w(f"{d[i]} = ({xv(valve.sensor)} - {yv(i)}) / {w.k('tau_valve')}")
     w(f"{d[plan.i_tank]} = tank")
     w(f"{d[plan.i_vent]} = vent")
 
@@ -590,11 +600,13 @@ def _airsprings_body(plan, with_pressures):
     def emit(w):
         _emit_spring_pressures(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
         for i in range(4):
-            _law(w, END_STOP_LAW, {"x": f"x{i}", "x_jounce": w.k("sj"), "x_rebound": w.k("sr"),
-                                   "c_jounce": w.k("cj"), "c_rebound": w.k("cr")},
+            _law(w, END_STOP_LAW, {"x": f"x{i}", "x_jounce": w.k("stroke_jounce"),
+                                   "x_rebound": w.k("stroke_rebound"),
+                                   "c_jounce": w.k("bump_stop_progression"),
+                                   "c_rebound": w.k("rebound_limit_progression")},
                  {"F": f"fs{i}"})
-        forces = [f"(p{i} - {w.k('PA')}) * ({w.k(f'A0{i}')} * (1.0 + {w.k(f'ka{i}')} * x{i}))"
-                  f" + fs{i}" for i in range(4)]
+        forces = [f"(p{i} - {w.k('p_atm')}) * ({w.k(f'spring_area{i}')}"
+                  f" * (1.0 + {w.k(f'area_gradient{i}')} * x{i})) + fs{i}" for i in range(4)]
         if with_pressures:
             forces += [f"p{i}" for i in range(4)]
         w("return [" + ", ".join(forces) + "]")

@@ -153,21 +153,27 @@ class PneumaticNetwork:
 
     def kernel_constants(self):
         """The parameter values the generated kernels read, by the names of
-        :func:`pneumaroll.kernel.constant_names`."""
+        :func:`pneumaroll.kernel.constant_names` (tied by a test)."""
         K = {}
         for i, s in enumerate(self.springs):
-            K.update({f"Vt{i}": s.V0 + s.dead_volume, f"A0{i}": s.A0, f"hk{i}": 0.5 * s.k_area,
-                      f"ka{i}": s.k_area, f"p0{i}": s.p0, f"rho0{i}": s.rho0, f"n{i}": s.n})
+            K.update({f"spring_volume{i}": s.V0 + s.dead_volume, f"spring_area{i}": s.A0,
+                      f"half_area_gradient{i}": 0.5 * s.k_area, f"area_gradient{i}": s.k_area,
+                      f"p_ref{i}": s.p0, f"rho_ref{i}": s.rho0, f"polytropic_n{i}": s.n})
         for k, V in enumerate(self.volumes):
-            K[f"vV{4 + k}"] = V
+            K[f"volume{4 + k}"] = V
         for k, (kl, qc, kt) in enumerate(self.hose_coefficients):
-            K.update({f"kl{k}": kl, f"qc{k}": qc, f"kt{k}": kt})
+            K.update({f"hose_laminar{k}": kl, f"hose_plateau_flow{k}": qc,
+                      f"hose_turbulent{k}": kt})
         vm = self.valve_model
-        K.update({"db": vm.dead_band, "xr": vm.x_ramp, "a_in": vm.area_supply,
-                  "a_out": vm.area_exhaust, "b": vm.b, "lr": vm.laminar_ratio,
-                  "ck": self.orifice_k, "PT": self.source_pressure[Source.TANK],
-                  "PA": self.source_pressure[Source.ATMOSPHERE], "tau": self.params.tau_valve})
-        K.update(zip(("sj", "sr", "cj", "cr"), self.stop_coefficients))
+        K.update({"dead_band": vm.dead_band, "x_ramp": vm.x_ramp,
+                  "area_supply": vm.area_supply, "area_exhaust": vm.area_exhaust,
+                  "critical_ratio": vm.b, "laminar_ratio": vm.laminar_ratio,
+                  "orifice_constant": self.orifice_k,
+                  "p_tank": self.source_pressure[Source.TANK],
+                  "p_atm": self.source_pressure[Source.ATMOSPHERE],
+                  "tau_valve": self.params.tau_valve})
+        K.update(zip(("stroke_jounce", "stroke_rebound", "bump_stop_progression",
+                      "rebound_limit_progression"), self.stop_coefficients))
         return K
 
     def __getstate__(self):
