@@ -333,6 +333,8 @@ def _law_cases(law, rng):
                                      "A0": 0.0484, "half_k": 0.39},
         "polytropic_pressure": lambda: {"m": rng.uniform(0.05, 0.3), "V": rng.uniform(0.01, 0.03),
                                         "p0": 5.8e5, "rho0": 6.9, "n": 1.4},
+        "airspring_force": lambda: {"p": p(), "p_atm": 101325.0, "x": rng.uniform(-0.1, 0.1),
+                                    "A0": 0.0484, "k": 0.78},
         "end_stop_force": lambda: {"x": rng.uniform(-0.15, 0.15), "x_jounce": 0.0889,
                                    "x_rebound": 0.1143, "c_jounce": 4e7, "c_rebound": 2e8},
     }[law.name]

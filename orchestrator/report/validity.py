@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pneumaroll.airspring import AIRSPRING_AREA_LAW, AIRSPRING_VOLUME_LAW
 from pneumaroll.layout import CORNERS
 from pneumaroll.truck import ALL_CORNERS
 from pneumaroll.units import INCH, LBF, PSI
@@ -106,8 +107,8 @@ def _volume(t, col, pneu, truck):
         x = col(f"truck.x_{c}")
         if x is None:
             continue
-        V = V0 - A0 * (x + 0.5 * k * x * x)
-        A = A0 * (1.0 + k * x)
+        V = AIRSPRING_VOLUME_LAW.function(x, V0, A0, 0.5 * k)  # the bag alone, no dead volume
+        A = AIRSPRING_AREA_LAW.function(x, A0, k)
         out.append(_episode("airspring volume not positive", f"x_{c}", t, V <= 0.0, V / INCH**3,
                             0.0, "in3", 1.0))
         out.append(_episode("airspring effective area not positive", f"x_{c}", t, A <= 0.0,

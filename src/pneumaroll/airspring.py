@@ -29,6 +29,20 @@ POLYTROPIC_PRESSURE_LAW = Law("polytropic_pressure", ("m", "V", "p0", "rho0", "n
     ``(p0, rho0)`` with exponent ``n`` (eq 2).""")
 """The polytropic law written once (airsprings and volumes; inlined by the kernels)."""
 
+AIRSPRING_AREA_LAW = Law("airspring_area", ("x", "A0", "k"), ("A",), """
+    A = A0 * (1.0 + k * x)
+    """, doc="""Effective area at compression ``x`` of a spring of area ``A0`` at design height
+    and area gradient ``k`` (the paper's area law, linear about design height).""")
+"""The effective area written once (:meth:`Airspring.area`, the force law, the validity
+check)."""
+
+AIRSPRING_FORCE_LAW = Law("airspring_force", ("p", "p_atm", "x", "A0", "k"), ("F",), """
+    A = airspring_area(x, A0, k)
+    F = (p - p_atm) * A
+    """, doc="""Force of the air on body (up) and axle (down), ``(p - p_atm) A(x)`` (eq 6).""",
+    uses=(AIRSPRING_AREA_LAW,))
+"""The air force written once (:meth:`Airspring.force`; inlined by the force kernels)."""
+
 
 @dataclass(frozen=True)
 class Airspring:
@@ -85,7 +99,7 @@ class Airspring:
 
     def area(self, x):
         """Effective area at compression ``x`` [m2]."""
-        return self.A0 * (1.0 + self.k_area * x)
+        return AIRSPRING_AREA_LAW.function(x, self.A0, self.k_area)
 
     def volume(self, x):
         """Gas volume (spring plus dead volume) at compression ``x`` [m3].
@@ -122,7 +136,8 @@ class Airspring:
 
     def force(self, m, x):
         """Force on body (up) and axle (down), ``(p - p_a) A(x)`` (eq 6) [N]."""
-        return (self.pressure(m, x) - self.p_atm) * self.area(x)
+        return AIRSPRING_FORCE_LAW.function(self.pressure(m, x), self.p_atm, x, self.A0,
+                                            self.k_area)
 
     def small_signal_rate(self):
         """Linearised closed-spring rate ``n p0 A0^2 / V + (p0 - p_a) k A0`` [N/m]."""

@@ -16,7 +16,7 @@ import math
 import pprint
 import textwrap
 
-from .airspring import AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
+from .airspring import AIRSPRING_FORCE_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
 from .end_stops import END_STOP_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
@@ -90,7 +90,7 @@ def constant_names(plan):
 # ------------------------------------------------------------------------ laws
 LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
         SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW,
-        END_STOP_LAW)
+        AIRSPRING_FORCE_LAW, END_STOP_LAW)
 """The laws the kernels inline."""
 
 
@@ -605,8 +605,11 @@ def _airsprings_body(plan, with_pressures):
                                    "c_jounce": w.k("bump_stop_progression"),
                                    "c_rebound": w.k("rebound_limit_progression")},
                  {"F": f"fs{i}"})
-        forces = [f"(p{i} - {w.k('p_atm')}) * ({w.k(f'spring_area{i}')}"
-                  f" * (1.0 + {w.k(f'area_gradient{i}')} * x{i})) + fs{i}" for i in range(4)]
+            _law(w, AIRSPRING_FORCE_LAW, {"p": f"p{i}", "p_atm": w.k("p_atm"), "x": f"x{i}",
+                                          "A0": w.k(f"spring_area{i}"),
+                                          "k": w.k(f"area_gradient{i}")},
+                 {"F": f"fair{i}"})
+        forces = [f"fair{i} + fs{i}" for i in range(4)]
         if with_pressures:
             forces += [f"p{i}" for i in range(4)]
         w("return [" + ", ".join(forces) + "]")
