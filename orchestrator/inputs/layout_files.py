@@ -1,0 +1,274 @@
+"""Plumbing layouts as TOML files (docs/cli.md, "Layout files"), built-in or written by a user.
+
+A layout file names the extra nodes, the hoses and the leveling valves; the four airsprings
+``ml, mr, rl, rr`` always exist (the truck's coupling interface)::
+
+    name = "my_layout"                  # data, never a path: output folders are derived from it
+    description = "..."
+    [defaults]                          # pneumatics parameters of this layout, with units
+    dead_band = "4 mm"
+    hose_diameter = "10.16 mm"          # of every hose that gives no diameter of its own
+    [[junctions]]                       # algebraic tees (no volume)
+    name = "valve.A"
+    [[volumes]]                         # fixed volumes (auxiliary reservoirs)
+    name = "aux_left"
+    volume = "20 L"
+    [[hoses]]
+    name = "valve-ml"
+    a = "valve.A"
+    b = "ml"
+    length = "0.5 m"
+    diameter = "6 mm"                   # optional
+    [[valves]]
+    name = "valve"
+    port = "valve.A"                    # the node it feeds and exhausts
+    sensor = "ml"                       # the airspring whose height its arm senses
+
+The built-in ``oe`` and ``balanced`` are such files (``builtin_layouts/``), read by
+:func:`read_layout` like any other.  Every refusal is one line (:class:`LayoutFileError`, a
+``UserError``) naming the file and the element, with a "did you mean" where a name is unknown.
+"""
+from __future__ import annotations
+
+import re
+from importlib import resources
+from pathlib import Path
+
+from pneumaroll.errors import UserError
+from pneumaroll.fmus.layout_fmu import layout_digest  # noqa: F401  (a layout's content digest)
+from pneumaroll.layout import CORNERS, SOURCES, Hose, Layout, LayoutError, Node, Valve
+from pneumaroll.naming import did_you_mean
+from pneumaroll.parameters import ParameterError, PneumaticParams
+
+from .quantities import QuantityError, quantity
+from .tomlfile import read_toml
+
+BUILTIN_DIR = resources.files(__package__) / "builtin_layouts"  # package data, wherever installed
+BUILTIN_NAMES = ("oe", "balanced")
+"""The layouts pneumaroll ships as files (each has a prebuilt FMU)."""
+
+MAX_BYTES = 256 * 1024
+"""A layout file larger than this is refused before it is parsed (a real one is a few kB)."""
+MAX_ELEMENTS = 200
+"""At most this many elements (junctions, volumes, hoses, valves) in one layout."""
+
+NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
+"""An element or layout name: a letter, then letters, digits, ``_ . -`` (at most 64)."""
+
+SECTIONS = {
+    # section: (field: SI unit or None for a name, required fields)
+    "junctions": ({"name": None}, ("name",)),
+    "volumes": ({"name": None, "volume": "m3"}, ("name", "volume")),
+    "hoses": ({"name": None, "a": None, "b": None, "length": "m", "diameter": "m"},
+              ("name", "a", "b", "length")),
+    "valves": ({"name": None, "port": None, "sensor": None}, ("name", "port", "sensor")),
+}
+TOP_KEYS = ("name", "description", "defaults", *SECTIONS)
+
+
+class LayoutFileError(UserError):
+    """A layout file is unreadable or inconsistent; one line naming the file and element."""
+
+
+def is_layout_file(spec):
+    """True for a path-like or a string that names a file (``.toml`` or an existing file)."""
+    if isinstance(spec, Path):
+        return True
+    return isinstance(spec, str) and (spec.endswith(".toml") or "/" in spec or Path(spec).is_file())
+
+
+def builtin_layout(name):
+    """The built-in layout ``name``, read from its shipped file."""
+    if name not in BUILTIN_NAMES:
+        raise LayoutFileError(f"unknown layout {name!r} (built in: {', '.join(BUILTIN_NAMES)}, or "
+                              f"a layout file){did_you_mean(name, BUILTIN_NAMES)}")
+    return read_layout(BUILTIN_DIR / f"{name}.toml")
+
+
+def resolve_layout(spec):
+    """A :class:`~pneumaroll.layout.Layout` from a built-in name, a layout file or a Layout."""
+    if isinstance(spec, Layout):
+        return spec
+    if is_layout_file(spec):
+        return read_layout(spec)
+    if not isinstance(spec, str):
+        raise LayoutFileError(f"a layout is a name ({', '.join(BUILTIN_NAMES)}), a layout file "
+                              f"or a Layout, not {spec!r}")
+    return builtin_layout(spec)
+
+
+def read_layout(path):
+    """The layout of TOML file ``path``, checked (see the module docstring)."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise LayoutFileError(f"{path}: cannot read layout file ({exc.strerror})") from None
+    if size > MAX_BYTES:
+        raise LayoutFileError(f"{path}: layout file of {size} bytes (at most {MAX_BYTES})")
+    doc, _ = read_toml(path, LayoutFileError, "layout file")
+    try:
+        return layout_from_document(doc)
+    except (LayoutError, LayoutFileError, QuantityError, ParameterError) as exc:
+        raise LayoutFileError(f"{path}: {exc}") from None
+
+
+def _check_keys(keys, known, where):
+    for key in keys:
+        if key not in known:
+            raise LayoutFileError(f"{where}: unknown key {key!r} (known: {', '.join(known)})"
+                                  f"{did_you_mean(key, known)}")
+
+
+def _name(value, where):
+    if not isinstance(value, str) or not NAME.match(value):
+        raise LayoutFileError(f"{where}: name {value!r} must start with a letter and hold only "
+                              "letters, digits, '_', '.', '-' (at most 64)")
+    return value
+
+
+def _elements(doc, section):
+    """The checked entries of one array-of-tables section: dicts of SI values and names."""
+    fields, required = SECTIONS[section]
+    entries = doc.get(section, [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise LayoutFileError(f"{section!r} must be an array of tables ([[{section}]])")
+    out = []
+    for k, entry in enumerate(entries):
+        label = f"{section}[{k}]" if "name" not in entry else f"{section[:-1]} {entry['name']!r}"
+        _check_keys(entry, list(fields), label)
+        for key in required:
+            if key not in entry:
+                raise LayoutFileError(f"{label}: missing {key!r}")
+        item = {}
+        for key, value in entry.items():
+            unit = fields[key]
+            if unit is None:
+                item[key] = _name(value, f"{label}: {key}")
+            else:
+                number = quantity(value, f"{label}: {key}", unit)
+                if not number > 0:
+                    raise LayoutFileError(f"{label}: {key} must be > 0, got {value!r}")
+                item[key] = number
+        out.append(item)
+    return out
+
+
+def _defaults(doc):
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise LayoutFileError("'defaults' must be a table of pneumatics parameters")
+    units = {name: unit for name, _, unit, _, _ in PneumaticParams.table()}
+    out = {}
+    for key, value in defaults.items():
+        if key not in units:
+            raise LayoutFileError(f"defaults: unknown pneumatics parameter {key!r}"
+                                  f"{did_you_mean(key, list(units))}")
+        out[key] = quantity(value, f"defaults: {key}", units[key] or None)
+    try:
+        PneumaticParams(**out)  # each value checked as a parameter
+    except ParameterError as exc:
+        raise LayoutFileError(f"defaults: {exc}") from None
+    return out
+
+
+def layout_from_document(doc):
+    """A checked :class:`Layout` from a parsed layout document (its values may carry units)."""
+    _check_keys(doc, TOP_KEYS, "layout")
+    if "name" not in doc:
+        raise LayoutFileError("missing 'name' (the layout's name)")
+    name = _name(doc["name"], "layout")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise LayoutFileError("'description' must be a string")
+    sections = {section: _elements(doc, section) for section in SECTIONS}
+    if sum(map(len, sections.values())) > MAX_ELEMENTS:
+        raise LayoutFileError(f"layout {name!r}: more than {MAX_ELEMENTS} elements")
+    seen = {c: "airspring" for c in CORNERS} | {s: "source" for s in SOURCES}
+    for section, items in sections.items():
+        for item in items:
+            kind = section[:-1]
+            if item["name"] in seen:
+                raise LayoutFileError(f"{kind} {item['name']!r}: the name is already taken by "
+                                      f"a {seen[item['name']]}")
+            seen[item["name"]] = kind
+    nodes = [Node(c, "airspring") for c in CORNERS]
+    nodes += [Node(v["name"], "volume", v["volume"]) for v in sections["volumes"]]
+    nodes += [Node(j["name"], "junction") for j in sections["junctions"]]
+    node_names = [n.name for n in nodes]
+    for hose in sections["hoses"]:
+        for end in ("a", "b"):
+            if hose[end] in SOURCES:
+                raise LayoutFileError(
+                    f"hose {hose['name']!r}: end {end} on the {hose[end]} ties its other end to "
+                    f"the {hose[end]}'s pressure, so node {hose['b' if end == 'a' else 'a']!r} "
+                    "has no static solution at the design load (the valves connect the tank and "
+                    "the atmosphere)")
+            if hose[end] not in node_names:
+                raise LayoutFileError(f"hose {hose['name']!r}: end {end} on unknown node "
+                                      f"{hose[end]!r}{did_you_mean(hose[end], node_names)}")
+    for valve in sections["valves"]:
+        if valve["port"] not in node_names:
+            raise LayoutFileError(f"valve {valve['name']!r}: port on unknown node "
+                                  f"{valve['port']!r}{did_you_mean(valve['port'], node_names)}")
+        if valve["sensor"] not in CORNERS:
+            raise LayoutFileError(f"valve {valve['name']!r}: senses {valve['sensor']!r}, which "
+                                  f"is not an airspring (one of {', '.join(CORNERS)})"
+                                  f"{did_you_mean(valve['sensor'], CORNERS)}")
+    layout = Layout(name=name, description=description, nodes=nodes,
+                    hoses=[Hose(h["name"], h["a"], h["b"], h["length"], h.get("diameter"))
+                           for h in sections["hoses"]],
+                    valves=[Valve(v["name"], v["port"], v["sensor"]) for v in sections["valves"]],
+                    defaults=_defaults(doc))
+    check_levelable(layout)
+    return layout
+
+
+def groups(layout):
+    """The connected groups of nodes (through hoses), each a frozenset of node names."""
+    neighbours = {n.name: set() for n in layout.nodes}
+    for hose in layout.hoses:
+        neighbours[hose.a].add(hose.b)
+        neighbours[hose.b].add(hose.a)
+    out, done = [], set()
+    for node in neighbours:
+        if node in done:
+            continue
+        group, todo = set(), [node]
+        while todo:
+            here = todo.pop()
+            if here not in group:
+                group.add(here)
+                todo.extend(neighbours[here] - group)
+        done |= group
+        out.append(frozenset(group))
+    return out
+
+
+def check_levelable(layout):
+    """A static solution at the design height exists: every airspring and volume is reached
+    through hoses from a valve port, and every valve senses an airspring it feeds (otherwise it
+    never closes).  The error names the node or valve."""
+    kinds = {n.name: n.kind for n in layout.nodes}
+    for group in groups(layout):
+        valves = [v for v in layout.valves if v.port in group]
+        if not valves:
+            for name in sorted(group, key=lambda n: (kinds[n] != "airspring", n)):
+                if kinds[name] != "junction":
+                    raise LayoutFileError(
+                        f"{kinds[name]} {name!r}: no valve can reach it (no hose path to a "
+                        "valve's port), so it has no static solution at the design height")
+        for valve in valves:
+            if valve.sensor not in group:
+                raise LayoutFileError(
+                    f"valve {valve.name!r}: senses {valve.sensor!r}, which it does not feed, so "
+                    "it never closes (no static solution at the design height)")
+    for valve in layout.valves:
+        if not any(valve.port in (h.a, h.b) for h in layout.hoses) and kinds[valve.port] == "junction":
+            raise LayoutFileError(f"valve {valve.name!r}: its port {valve.port!r} feeds nothing")
+
+
+def safe_stem(name):
+    """A folder or file stem from a layout name (data, never a path)."""
+    stem = re.sub(r"[^A-Za-z0-9_-]", "_", name).strip("._-")
+    return stem or "layout"

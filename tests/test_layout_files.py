@@ -1,0 +1,92 @@
+"""Layout files: the built-in layouts are files read like a user's, and every malformed file
+gets one line naming the element (docs/cli.md, "Layout files")."""
+from __future__ import annotations
+
+import pytest
+
+from pneumaroll.layout import BALANCED, OE
+from pneumaroll.orchestrator.inputs.layout_files import (
+    BUILTIN_DIR, LayoutFileError, MAX_BYTES, builtin_layout, layout_digest, read_layout,
+    resolve_layout, safe_stem)
+
+GOOD = BUILTIN_DIR.joinpath("balanced.toml").read_text()
+
+
+def test_the_builtin_files_are_the_physics_layouts():
+    # Equal field by field (names, order, SI values to the bit): the same plan, kernels and
+    # interface, so runs and FMUs of the built-in names do not change.
+    assert builtin_layout("oe") == OE
+    assert builtin_layout("balanced") == BALANCED
+    assert [h.length for h in builtin_layout("oe").hoses] == [h.length for h in OE.hoses]
+    assert builtin_layout("balanced").defaults == {"dead_band": 0.004, "hose_diameter": 0.01016}
+
+
+def test_a_layout_is_a_name_a_file_or_a_layout(tmp_path):
+    path = tmp_path / "copy.toml"
+    path.write_text(GOOD.replace('name = "balanced"', 'name = "copy"'))
+    layout = resolve_layout(str(path))
+    assert layout.name == "copy" and layout.hoses == BALANCED.hoses
+    assert resolve_layout(path) == layout
+    assert resolve_layout(OE) is OE
+    assert resolve_layout("oe") == OE
+    with pytest.raises(LayoutFileError, match="did you mean 'balanced'"):
+        resolve_layout("balance")
+
+
+def test_units_are_converted():
+    text = GOOD.replace('length = "1.5 m"', 'length = "59.055 in"', 1)
+    layout = _read(text)
+    assert layout.hoses[0].length == pytest.approx(1.5, rel=1e-5)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("[[junctions]]", "[[junction]]"), "unknown key 'junction'.*did you mean 'junctions'"),
+    (('sensor = "ml"', 'sensr = "ml"'), "valve 'valve_left': unknown key 'sensr'.*did you mean 'sensor'"),
+    (('b = "rl"', 'b = "rll"'), "hose 'valve_left-rl': end b on unknown node 'rll'; did you mean 'rl'"),
+    (('port = "valve_left.A"', 'port = "valve_lft.A"'), "valve 'valve_left': port on unknown node"),
+    (('sensor = "mr"', 'sensor = "valve_right.A"'), "valve 'valve_right': senses 'valve_right.A', which is not an airspring"),
+    (('length = "1.5 m"', 'length = "-1.5 m"'), "hose 'valve_left-ml': length must be > 0"),
+    (('length = "1.5 m"', 'length = "1.5 kg"'), "hose 'valve_left-ml': length"),
+    (('length = "1.5 m"', 'length = "1.5 parsnips"'), "hose 'valve_left-ml': length"),
+    (('dead_band = "4 mm"', 'dead_bnd = "4 mm"'), "unknown pneumatics parameter 'dead_bnd'; did you mean 'dead_band'"),
+    (('dead_band = "4 mm"', 'dead_band = "-4 mm"'), "dead_band"),
+    (('name = "valve_right-rr"', 'name = "valve_left-ml"'), "hose 'valve_left-ml': the name is already taken"),
+    (('name = "valve_left"\n', 'name = "ml"\n'), "valve 'ml': the name is already taken by a airspring"),
+    (('name = "balanced"', 'name = "../../etc"'), "name '../../etc' must start with a letter"),
+    (('a = "valve_right.A"\nb = "rr"', 'a = "tank"\nb = "rr"'), "node 'rr' has no static solution"),
+    # the right valve fed by a hose to the left side only: rr hangs on nothing
+    (('a = "valve_right.A"\nb = "rr"', 'a = "rl"\nb = "mr"'), "valve 'valve_right'|airspring 'rr': no valve can reach it"),
+    (('sensor = "mr"', 'sensor = "ml"'), "valve 'valve_right': senses 'ml', which it does not feed"),
+    (('name = "balanced"', 'name = 3'), "name 3 must start"),
+    (("[[hoses]]", "[hoses]"), "unknown key|must be an array|Cannot"),
+    (('length = "1.5 m"', 'length = "1.5 m'), "copy.toml"),
+])
+def test_each_malformed_file_is_one_line_naming_the_element(tmp_path, edit, message):
+    text = GOOD.replace(*edit, 1) if edit[0] != 'sensor = "mr"' else GOOD.replace(*edit)
+    with pytest.raises(LayoutFileError, match=message) as info:
+        _read(text, tmp_path)
+    assert "\n" not in str(info.value)
+    assert str(info.value).startswith(str(tmp_path))
+
+
+def test_an_oversized_file_is_refused_before_parsing(tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text(GOOD + "#" * MAX_BYTES)
+    with pytest.raises(LayoutFileError, match="at most"):
+        read_layout(path)
+
+
+def test_the_digest_follows_the_content_only():
+    assert layout_digest(OE) == layout_digest(builtin_layout("oe"))
+    assert layout_digest(OE) != layout_digest(BALANCED)
+    assert safe_stem("a/../b c") == "a____b_c"
+    assert safe_stem("..") == "layout"
+
+
+def _read(text, tmp_path=None):
+    import tempfile
+    from pathlib import Path
+    folder = Path(tmp_path or tempfile.mkdtemp())
+    path = folder / "copy.toml"
+    path.write_text(text)
+    return read_layout(path)
