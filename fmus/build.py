@@ -75,9 +75,10 @@ glue module.  ``ScenarioPlayer`` plays the scenario in its resources (built with
 plays no input: all outputs 0; ``pneumaroll export-ssp`` builds one per scenario)."""
 
 
-def slave_script(name):
-    """``(file stem, source)`` of the slave script of FMU ``name``."""
-    kind, base, attributes = FMUS[name]
+def slave_script(name, row=None):
+    """``(file stem, source)`` of the slave script of FMU ``name`` (its row of :data:`FMUS`,
+    or ``row`` for an FMU not in the table: a layout file's, see :mod:`.layout_fmu`)."""
+    kind, base, attributes = row or FMUS[name]
     module, _, base = base.rpartition(".")
     body = "".join(f"    {key} = {value!r}\n" for key, value in attributes.items())
     source = string.Template(SCRIPT_TEMPLATE.read_text()).substitute(
@@ -136,19 +137,20 @@ def manifest(h):
     return {"hash": h, "physics": f"pneumaroll_physics_{h}", "support": f"pneumaroll_fmi_{h}"}
 
 
-def _stage(stage, name, h, resources=None):
+def _stage(stage, name, h, resources=None, row=None):
     """Lay out the FMU's future resources folder; returns (staged script, project files).
-    ``resources`` maps extra file names to their bytes (the scenario FMU's data)."""
+    ``resources`` maps extra file names to their bytes (the scenario FMU's data); ``row``
+    replaces the FMU's row of :data:`FMUS`."""
     m = manifest(h)
     physics = stage / m["physics"]
     shutil.copytree(PHYSICS_DIR, physics, ignore=_not_bundled)
-    _write_kernels(physics, FMUS[name][2].get("layout_name"))
+    _write_kernels(physics, _layout_of((row or FMUS[name])[2]))
     glue = stage / m["support"]
     glue.mkdir()
     for glue_file in GLUE_FILES:
         shutil.copy2(HERE / glue_file, glue / glue_file)
     (stage / BUNDLE_FILE).write_text(json.dumps(m, indent=1))
-    stem, source = slave_script(name)
+    stem, source = slave_script(name, row)
     staged = stage / f"{stem}_{h}.py"
     staged.write_text(source)
     extra = []
@@ -158,16 +160,26 @@ def _stage(stage, name, h, resources=None):
     return staged, [physics, glue, stage / BUNDLE_FILE] + extra
 
 
-def _write_kernels(physics, layout_name):
+def _layout_of(attributes):
+    """The layout of a pneumatic FMU's row (its ``layout_document``, else its built-in
+    ``layout_name``), or None for another FMU."""
+    from pneumaroll.layout import Layout, get_layout
+
+    if attributes.get("layout_document") is not None:
+        return Layout.from_dict(attributes["layout_document"])
+    name = attributes.get("layout_name")
+    return None if name is None else get_layout(name)
+
+
+def _write_kernels(physics, layout):
     """The generated kernels of a pneumatic FMU's layout, as readable modules in the bundled
     physics package (:func:`pneumaroll.kernel.write_modules`): instances load them with
     their bytecode instead of generating and compiling them."""
-    if layout_name is None:
+    if layout is None:
         return
     from pneumaroll import kernel
-    from pneumaroll.layout import get_layout
 
-    plans = kernel.shipped_plans(get_layout(layout_name))
+    plans = kernel.shipped_plans(layout)
     kernel.write_modules(plans, physics / kernel.GENERATED_PACKAGE)
 
 
@@ -211,7 +223,7 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
     return target
 
 
-def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None):
+def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, row=None):
     """Build one FMU into ``out_dir/<name>.fmu`` (written atomically); returns its path.
 
     Parameters
@@ -226,14 +238,16 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None):
         Extra files for ``resources/`` (name -> bytes), e.g. the scenario FMU's scenario.
     target : path-like, optional
         Write the FMU here instead of ``out_dir/<name>.fmu``.
+    row : tuple, optional
+        The FMU's row when it is not one of :data:`FMUS` (:func:`.layout_fmu.build_layout_fmu`).
     """
-    if name not in FMUS:
+    if row is None and name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
     h = h or source_hash()
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll-stage_{name}-{os.getpid()}-") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
-        staged, files = _stage(stage, name, h, resources)
+        staged, files = _stage(stage, name, h, resources, row)
         target = Path(target) if target is not None else Path(out_dir) / f"{name}.fmu"
         return pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=_finish)
 

@@ -390,15 +390,24 @@ class StepperSlave(PneumarollSlave):
 
 
 class PneumaticSlave(StepperSlave):
-    """Drive-axle pneumatic suspension of one plumbing layout (``layout_name``)."""
+    """Drive-axle pneumatic suspension of one plumbing layout: the built-in ``layout_name``,
+    or the layout of ``layout_document`` (a layout file's, as ``Layout.to_dict`` writes it)."""
 
     layout_name = None
+    layout_document = None
 
     def _param_class(self):
         return self.phys.PneumaticParams
 
     def _param_defaults(self):
+        if self.layout_document is not None:
+            return self.phys.PneumaticParams(**self._layout().defaults).as_dict()
         return self.phys.PneumaticParams.for_layout(self.layout_name).as_dict()
+
+    def _layout(self):
+        if self.layout_document is not None:
+            return self.phys.Layout.from_dict(self.layout_document)
+        return self.phys.get_layout(self.layout_name)
 
     def _interface(self):
         P = self.phys
@@ -406,7 +415,7 @@ class PneumaticSlave(StepperSlave):
         # the shared physics package from its folder, which holds only its layout's).
         P.kernel.add_module_folder(Path(self.resources) / self.manifest["physics"]
                                    / P.kernel.GENERATED_PACKAGE)
-        self.layout = P.get_layout(self.layout_name)
+        self.layout = self._layout()
         return P.interface.pneumatic_interface(self.layout)
 
     def _make_stepper(self, params):

@@ -74,6 +74,14 @@ def _master_options(args):
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
     from ..inputs.fmu_files import default_fmu_dir
+    if args.layout:
+        from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
+        from ..inputs.layout_files import resolve_layout
+        layouts = [resolve_layout(spec) for spec in args.layout]  # all checked before a build
+        for layout in layouts:
+            path = build_layout_fmu(layout, args.out or default_fmu_dir())
+            print(f"{model_name(layout)}: {path}")
+        return 0
     for name, path in build_all(args.out or default_fmu_dir()).items():
         print(f"{name}: {path}")
     return 0
@@ -132,7 +140,7 @@ def cmd_run(args):
     if args.scenario.endswith(".ssp"):
         return cmd_run_package(args)
     if args.layout is None:
-        raise CLIError("pneumaroll run: --layout is required (oe or balanced) unless the "
+        raise CLIError("pneumaroll run: --layout is required (oe, balanced or a layout file) unless the "
                        "scenario is an SSP package")
     from ..inputs.scenarios import load
     scenario = load(args.scenario)
@@ -169,11 +177,18 @@ def cmd_compare(args):
         algorithm=args.algorithm, step=args.step, output_interval=args.output_interval,
         overrides=_parse_sets(args.set), master_options=_master_options(args),
         fmu_dir=args.fmu_dir, progress_factory=_progress_factory(args.quiet),
-        exchange=args.exchange, plots=figure_options(args), extrapolation=args.extrapolation),
+        exchange=args.exchange, plots=figure_options(args), extrapolation=args.extrapolation,
+        layouts=args.layouts.split(",") if args.layouts else None),
         time_limit=args.time_limit)
     print(f"report: {out['report']}")
     for note in out["notes"]:
         print(f"  {note}")
+    contrasts = out.get("contrasts") or {}
+    if set(contrasts) - {"balanced"}:
+        for k, v in enumerate(next(iter(contrasts.values()))):
+            print(f"  conclusion {v['number']}: " + "; ".join(
+                f"{lay} vs OE {verdicts[k]['verdict']}" for lay, verdicts in contrasts.items()))
+        return code
     for v in out["verdicts"]:
         print(f"  conclusion {v['number']}: {v['verdict']}")
     return code
@@ -190,6 +205,9 @@ def build_parser():
     p = sub.add_parser("build-fmus", help="build the FMUs (truck, both pneumatic layouts, scenario player)")
     p.add_argument("--out", help="output folder (default: $PNEUMAROLL_FMU_DIR, else the per-user "
                    "cache that runs use)")
+    p.add_argument("--layout", action="append", metavar="FILE",
+                   help="build only the pneumatic FMU of this layout (a layout file or a "
+                        "built-in name; repeatable)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("scenarios", help="list the built-in scenarios")
@@ -246,20 +264,24 @@ def build_parser():
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.set_defaults(func=cmd_export_ssp)
 
-    p = sub.add_parser("compare", help="both layouts, the paper's figures and conclusions")
+    p = sub.add_parser("compare", help="the layouts side by side, the paper's figures and conclusions")
     p.add_argument("scenarios", nargs="*", default=["cornering", "s-turn", "airspring-bench", "valve-bench"],
                    help="scenario names or files, or SSP packages (.ssp: one per layout)")
     p.add_argument("--out", default="results/compare", help="output folder (default results/compare)")
+    p.add_argument("--layouts", metavar="LAYOUT,...",
+                   help="comma-separated built-in names and layout files run on every scenario "
+                        "and judged against OE (default: each scenario's layouts, oe and balanced)")
     common(p)
     p.set_defaults(func=cmd_compare)
 
     from .bench import register as register_bench
     from .convergence import register as register_convergence
     from .kernel import register as register_kernel
+    from .layout import register as register_layout
     from .params import register as register_params
     from .sweep import register as register_sweep
     for register in (register_sweep, register_bench, register_convergence, register_params,
-                     register_kernel):
+                     register_kernel, register_layout):
         register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.

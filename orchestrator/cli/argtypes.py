@@ -68,6 +68,8 @@ def add_layout_option(parser, required=False, help="pneumatic layout"):
     """``--layout`` on ``parser``, with ``--suspension`` as a hidden alias of the same
     destination (``args.layout``); giving both is a usage error."""
     group = parser.add_mutually_exclusive_group(required=required)
-    group.add_argument("--layout", choices=list(LAYOUTS),
-                       help=f"{help} (--suspension is a deprecated alias)")
-    group.add_argument(f"--{ALIAS}", dest="layout", choices=list(LAYOUTS), help=argparse.SUPPRESS)
+    # A built-in name or a layout file: checked when read (one line naming the problem).
+    group.add_argument("--layout", metavar="|".join(LAYOUTS) + "|FILE",
+                       help=f"{help}: {', '.join(LAYOUTS)} or a layout file (.toml) "
+                            "(--suspension is a deprecated alias)")
+    group.add_argument(f"--{ALIAS}", dest="layout", help=argparse.SUPPRESS)

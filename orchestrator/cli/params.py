@@ -23,13 +23,15 @@ def rows(layout=None):
     """One dict per parameter: ``name`` (dotted), ``si_unit``, ``display_unit``, ``default``
     (SI; per layout for the pneumatics when ``layout`` is None), ``default_display``,
     ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI)."""
-    layouts = (layout,) if layout else LAYOUTS
+    from ..inputs.layout_files import resolve_layout
+    plumbing = {lay.name: lay for lay in map(resolve_layout, (layout,) if layout else LAYOUTS)}
+    layouts = tuple(plumbing)
     out = []
     for prefix, cls in (("truck", TruckParams), ("pneumatics", PneumaticParams)):
         ranges = cls.ranges()
         for name, default, unit, description, assumed in cls.table():
             if prefix == "pneumatics":
-                per_layout = {lay: getattr(cls.for_layout(lay), name) for lay in layouts}
+                per_layout = {lay: getattr(cls(**plumbing[lay].defaults), name) for lay in layouts}
             else:
                 per_layout = {lay: default for lay in layouts}
             values = list(per_layout.values())

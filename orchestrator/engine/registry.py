@@ -34,7 +34,7 @@ from pneumaroll.naming import did_you_mean
 from . import component_benches
 from .adaptive import ErrorControlledMaster
 from .coupling import CoupledFMUs
-from ..inputs.fmu_files import check_parameters, fmu_path
+from ..inputs.fmu_files import check_parameters, fmu_path, pneumatics_fmu_path
 from .masters import CoSimulationMaster, GaussSeidelMaster, JacobiMaster
 from ..inputs.scenarios import SCENARIO_KINDS
 
@@ -64,6 +64,13 @@ class RunRequest:
     """A :class:`~.guard.RunGuard` that ends the run on Ctrl-C or at its time limit."""
     exchange: str = "consistent"
     """The masters' exchange order (:data:`~.masters.EXCHANGE_ORDERS`)."""
+    layout_def: Any = None
+    """The :class:`~pneumaroll.layout.Layout` named ``layout`` (a built-in's, or a file's)."""
+
+    @property
+    def plumbing(self):
+        """The run's Layout (``layout_def``, else the built-in layout named ``layout``)."""
+        return self.layout_def if self.layout_def is not None else get_layout(self.layout)
 
     def guarded(self, context):
         """``guard.<context>()`` (``inside_fmus`` or ``interruptible``), or no context."""
@@ -113,7 +120,7 @@ class CoSimulationRunner:
         owned = system is None
         if owned:
             truck_path = Path(request.truck_fmu or fmu_path("truck", request.fmu_dir))
-            pneu_path = Path(request.pneumatics_fmu or fmu_path(request.layout, request.fmu_dir))
+            pneu_path = Path(request.pneumatics_fmu or pneumatics_fmu_path(request.plumbing, request.fmu_dir))
             system = CoupledFMUs(truck_path, pneu_path, debug_logging=request.debug_logging)
         truck_start = dict(request.truck_start)
         if "F0" not in system.truck.variables and "truck.F0" not in request.overrides:
@@ -160,7 +167,7 @@ class MonolithicRunner:
         sc = request.scenario
         road = {n[4:]: sc.inputs[n] for n in sc.inputs if n.startswith("z_r_")}
         with request.guarded("interruptible"):
-            result = simulate_reference(get_layout(request.layout), request.pneumatic_params,
+            result = simulate_reference(request.plumbing, request.pneumatic_params,
                                         request.truck_params, a_y=sc.input_signal("a_y"),
                                         road=road, stop_time=sc.stop_time,
                                         output_interval=sc.output_interval)

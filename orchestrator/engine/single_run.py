@@ -16,6 +16,7 @@ from ..inputs.grid import check_step, output_interval_for
 from ..inputs.layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
 from .masters import EXCHANGE_ORDERS
 from ..inputs.fmu_files import RunError
+from ..inputs.layout_files import resolve_layout
 from ..inputs.overrides import resolve
 from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
@@ -94,8 +95,9 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     ----------
     scenario : str or Scenario
         A built-in name, a scenario file path, or a loaded scenario.
-    layout : {"oe", "balanced"}, optional
-        The pneumatic layout (default ``"balanced"``).
+    layout : str, path or Layout, optional
+        The pneumatic layout: ``"oe"``, ``"balanced"`` (default), a layout file
+        (docs/cli.md, "Layout files") or a :class:`~pneumaroll.layout.Layout`.
     algorithm : str
         A key of :data:`.runners.ALGORITHMS`: ``"jacobi"``, ``"gauss-seidel"``, ``"adaptive"``
         or ``"monolithic"``.
@@ -127,10 +129,8 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
-    layout = layout_keyword(layout, suspension, "run()")
-    if layout not in LAYOUTS:
-        hint = did_you_mean(str(layout), list(LAYOUTS))
-        raise RunError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)}){hint}")
+    plumbing = resolve_layout(layout_keyword(layout, suspension, "run()"))
+    layout = plumbing.name
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
@@ -142,7 +142,8 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
     truck_params, pneu_params, truck_start, pneu_start = resolve(
-        layout, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None)
+        layout, merged, own_truck=truck_fmu is None, own_pneumatics=pneumatics_fmu is None,
+        layout=plumbing)
     if pneumatics_fmu is None and ALGORITHMS[algorithm].uses_fmus:
         pneu_params, pneu_start = substep_per_exchange(scenario.step, pneu_params, pneu_start)
     meta = with_alias({
@@ -157,7 +158,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     request = RunRequest(scenario, layout, algorithm, truck_params, pneu_params, truck_start,
                          pneu_start, merged, extrapolation, dict(master_options or {}),
                          truck_fmu, pneumatics_fmu, fmu_dir, progress, debug_logging, system,
-                         guard, exchange)
+                         guard, exchange, plumbing)
     result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

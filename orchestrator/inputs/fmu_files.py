@@ -80,3 +80,33 @@ def check_parameters(prefix, instance, start):
         if name not in params:
             hint = did_you_mean(name, params, f"'{prefix}.{{}}'")
             raise RunError(f"{instance.path.name} has no parameter {name!r}{hint}")
+
+
+def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True):
+    """The pneumatic FMU of ``layout`` (a :class:`~pneumaroll.layout.Layout`): a built-in
+    layout's as :func:`fmu_path`; another layout's is ``<model name>.fmu``
+    (:func:`pneumaroll.fmus.layout_fmu.model_name`, a digest of its content) in the explicit
+    folder, which must hold it, or in the per-user cache, built there on first use."""
+    from pneumaroll.fmus.layout_fmu import build_layout_fmu, is_builtin, model_name
+    if is_builtin(layout):
+        return fmu_path(layout.name, fmu_dir, build_missing)
+    explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
+    name = f"{model_name(layout)}.fmu"
+    folder = Path(explicit) if explicit else fmu_cache_dir()
+    path = folder / name
+    if explicit and not path.is_file():
+        raise RunError(f"FMU folder {str(explicit)!r} has no {name} (the FMU of layout "
+                       f"{layout.name!r}: build it there with 'pneumaroll build-fmus --layout "
+                       f"FILE --out {explicit}', or leave out --fmu-dir to use the per-user cache)")
+    if not path.is_file() and build_missing:
+        logging.getLogger("pneumaroll.run").warning(
+            "building the FMU of layout %r into the per-user cache %s (once for this layout "
+            "and these sources)", layout.name, folder)
+        try:
+            build_layout_fmu(layout, folder)
+        except OSError as exc:
+            raise RunError(f"cannot build the FMU of layout {layout.name!r} into "
+                           f"{str(folder)!r}: {exc.strerror or exc}") from None
+    if not path.is_file():
+        raise RunError(f"FMU {str(path)!r} not found (run 'pneumaroll build-fmus --layout FILE')")
+    return path

@@ -30,6 +30,7 @@ The built-in ``oe`` and ``balanced`` are such files (``builtin_layouts/``), read
 """
 from __future__ import annotations
 
+import functools
 import re
 from importlib import resources
 from pathlib import Path
@@ -77,6 +78,7 @@ def is_layout_file(spec):
     return isinstance(spec, str) and (spec.endswith(".toml") or "/" in spec or Path(spec).is_file())
 
 
+@functools.lru_cache(maxsize=None)
 def builtin_layout(name):
     """The built-in layout ``name``, read from its shipped file."""
     if name not in BUILTIN_NAMES:
@@ -86,15 +88,23 @@ def builtin_layout(name):
 
 
 def resolve_layout(spec):
-    """A :class:`~pneumaroll.layout.Layout` from a built-in name, a layout file or a Layout."""
+    """A :class:`~pneumaroll.layout.Layout` from a built-in name, a layout file or a Layout.
+
+    A layout named like a built-in one must be it: results and folders are named after
+    layouts, so two different ``oe`` would be confused."""
+    if isinstance(spec, str) and not is_layout_file(spec):
+        return builtin_layout(spec)
     if isinstance(spec, Layout):
-        return spec
-    if is_layout_file(spec):
-        return read_layout(spec)
-    if not isinstance(spec, str):
+        layout = spec
+    elif is_layout_file(spec):
+        layout = read_layout(spec)
+    else:
         raise LayoutFileError(f"a layout is a name ({', '.join(BUILTIN_NAMES)}), a layout file "
                               f"or a Layout, not {spec!r}")
-    return builtin_layout(spec)
+    if layout.name in BUILTIN_NAMES and layout != builtin_layout(layout.name):
+        raise LayoutFileError(f"{spec if not isinstance(spec, Layout) else 'layout'}: the name "
+                              f"{layout.name!r} is a built-in layout's; give yours another name")
+    return layout
 
 
 def read_layout(path):

@@ -66,8 +66,9 @@ def split_overrides(overrides, check=True):
     return truck, pneu
 
 
-def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
-    """Validated parameter objects and the FMU start values for one run.
+def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True, layout=None):
+    """Validated parameter objects and the FMU start values for one run (the pneumatics'
+    defaults those of ``layout``, a Layout, when given: a layout file's own ``[defaults]``).
 
     Returns
     -------
@@ -78,8 +79,11 @@ def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
     """
     checked = {p for p, own in (("truck", own_truck), ("pneumatics", own_pneumatics)) if own}
     truck, pneu = split_overrides(overrides, check=checked)
-    pneumatic_params = PneumaticParams.for_layout(
-        layout_name, **({k: v for k, v in pneu.items() if k in PneumaticParams.names()}))
+    own = {k: v for k, v in pneu.items() if k in PneumaticParams.names()}
+    if layout is not None and layout.name not in PneumaticParams.LAYOUT_DEFAULTS:
+        pneumatic_params = PneumaticParams(**{**layout.defaults, **own})
+    else:
+        pneumatic_params = PneumaticParams.for_layout(layout_name, **own)
     truck_start = dict(truck)
     truck_start.setdefault("F0", pneumatic_params.F0)
     truck_params = TruckParams(**{k: v for k, v in truck_start.items() if k in TruckParams.names()})

@@ -184,10 +184,11 @@ def from_dict(doc, base_dir=Path("."), source=""):
     layouts = layouts_entry(doc, ScenarioError)
     if isinstance(layouts, str):
         layouts = (layouts,)
-    if not isinstance(layouts, (list, tuple)) or not all(s in LAYOUTS for s in layouts):
-        key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
-        raise ScenarioError(f"{key} must be a list of 'oe' and 'balanced', got {layouts!r}")
-    layouts = tuple(layouts)
+    key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
+    if not isinstance(layouts, (list, tuple)) or not all(isinstance(s, str) for s in layouts):
+        raise ScenarioError(f"{key} must be a list of 'oe', 'balanced' and layout files, got "
+                            f"{layouts!r}")
+    layouts = tuple(_layout_entry(s, key, base_dir) for s in layouts)
     return Scenario(
         name=str(doc.get("name", Path(source).stem if source else "scenario")), kind=kind,
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
@@ -195,6 +196,23 @@ def from_dict(doc, base_dir=Path("."), source=""):
         settle_from=quantity(doc.get("settle_from", 0.0), "settle_from", "s"), inputs=inputs,
         parameters=dict(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
+
+
+def _layout_entry(entry, key, base_dir):
+    """A built-in layout name as it is, a layout file as its path (relative to the scenario
+    file), read and checked now (one line naming the problem)."""
+    from .layout_files import LayoutFileError, is_layout_file, read_layout
+    if not is_layout_file(entry):
+        if entry not in LAYOUTS:
+            raise ScenarioError(f"{key}: unknown layout {entry!r} (built in: {', '.join(LAYOUTS)}, "
+                                f"or a layout file){did_you_mean(entry, LAYOUTS)}")
+        return entry
+    path = Path(base_dir) / entry
+    try:
+        read_layout(path)
+    except LayoutFileError as exc:
+        raise ScenarioError(f"{key}: {exc}") from None
+    return str(path)
 
 
 _SIGNAL_FIELDS = {

@@ -133,9 +133,25 @@ def axis_label(quantity, unit):
     return f"{quantity} [{unit}]"
 
 
+EXTRA_LAYOUT_STYLES = (
+    dict(color=OKABE_ITO["bluish green"], linestyle="-.", linewidth=2.0),
+    dict(color=OKABE_ITO["reddish purple"], linestyle=(0, (1, 1.5)), linewidth=2.2),
+    dict(color=OKABE_ITO["orange"], linestyle=(0, (8, 2, 1, 2, 1, 2)), linewidth=1.8),
+    dict(color=OKABE_ITO["sky blue"], linestyle=(0, (6, 3)), linewidth=2.2),
+    dict(color=OKABE_ITO["black"], linestyle=":", linewidth=1.5),
+)
+"""Colours and line styles of the layouts beyond OE and balanced (layout files), given out in
+the order the layouts are first drawn in a process and kept: a layout looks the same in
+every figure of a comparison."""
+_EXTRA_ASSIGNED = {}
+
+
 def layout_style(layout):
-    return LAYOUT_STYLES.get(layout, dict(label=layout, color=OKABE_ITO["black"], linestyle=":",
-                                          linewidth=1.5, zorder=1))
+    if layout in LAYOUT_STYLES:
+        return LAYOUT_STYLES[layout]
+    if layout not in _EXTRA_ASSIGNED:
+        _EXTRA_ASSIGNED[layout] = EXTRA_LAYOUT_STYLES[len(_EXTRA_ASSIGNED) % len(EXTRA_LAYOUT_STYLES)]
+    return dict(label=layout, zorder=1, **_EXTRA_ASSIGNED[layout])
 
 
 def line_style(layout, signal_index, n_signals, n_points, layout_index=0, n_layouts=2):

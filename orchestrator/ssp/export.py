@@ -164,8 +164,8 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     ----------
     scenario : str or Scenario
         A built-in name, a scenario file, or a loaded (vehicle) scenario.
-    layout : {"oe", "balanced"}
-        The pneumatic layout.
+    layout : str, path or Layout
+        The pneumatic layout: ``"oe"``, ``"balanced"``, a layout file or a Layout.
     out : path-like
         The ``.ssp`` file to write (atomically).
     overrides : dict, optional
@@ -182,14 +182,15 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     pathlib.Path
     """
     from ..inputs.fmu_files import fmu_path
-    from ..engine.single_run import LAYOUTS
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     if not scenario.co_simulated:
         raise SspError(f"scenario {scenario.name!r} is a bench ({scenario.kind}: one component alone); "
                        "only vehicle scenarios couple the FMUs into a system")
-    if layout not in LAYOUTS:
-        raise SspError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)})")
+    from ..inputs.fmu_files import pneumatics_fmu_path
+    from ..inputs.layout_files import resolve_layout
+    plumbing = resolve_layout(layout)  # a built-in name, a layout file or a Layout
+    layout = plumbing.name
     out = Path(out)
     if out.suffix != ".ssp":
         raise SspError(f"the package file must end in .ssp, got {str(out)!r}")
@@ -201,8 +202,8 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     scenario = scenario.replace(step=step)
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
-    _, _, truck_start, pneu_start = resolve(layout, merged)
-    fmus = {"truck": fmu_path("truck", fmu_dir), "pneumatics": fmu_path(layout, fmu_dir)}
+    _, _, truck_start, pneu_start = resolve(layout, merged, layout=plumbing)
+    fmus = {"truck": fmu_path("truck", fmu_dir), "pneumatics": pneumatics_fmu_path(plumbing, fmu_dir)}
     with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
         fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu")
         data = zip_bytes(package_members(scenario, layout, truck_start, pneu_start, fmus))

@@ -1,6 +1,7 @@
-"""``pneumaroll compare``: both layouts on each scenario (or the one a scenario file's
-``layouts`` names), the paper's figures overlaid, a table of key figures and a report on the
-paper's five conclusions."""
+"""``pneumaroll compare``: the layouts on each scenario (both built-in ones, those a scenario
+file's ``layouts`` names, or any list of names and layout files given as ``layouts``), the
+paper's figures overlaid, a table of key figures and a report on the paper's five conclusions,
+judged for each layout against OE (:mod:`.contrasts`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,6 +14,8 @@ from ..report.output import write_run
 from ..engine.single_run import run
 from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
+from ..inputs.layout_files import safe_stem
+from .contrasts import contrast_verdicts, ordered, resolve_all
 from ..inputs.scenarios import load
 from ..engine.status import RunStatus
 from ..report.summary import KEY_FIGURES
@@ -30,13 +33,13 @@ def _cell(summary, key, fmt):
 
 
 def _label(scenario, layout):
-    return f"{scenario} {'OE' if layout == 'oe' else 'balanced'}"
+    return f"{scenario} {'OE' if layout == 'oe' else layout}"
 
 
 def table(summaries):
     """Markdown table of key figures: rows are figures, columns scenario x layout; below it,
     why a figure is undetermined or not applicable."""
-    cols = [(s, lay) for s in summaries for lay in ("oe", "balanced") if lay in summaries[s]]
+    cols = [(s, lay) for s in summaries for lay in ordered(summaries[s])]
     head = "| key figure | " + " | ".join(_label(s, l) for s, l in cols) + " |"
     lines = [head, "|" + "---|" * (len(cols) + 1)]
     for key, label, fmt in TABLE_FIGURES:
@@ -53,7 +56,7 @@ def table(summaries):
 def warnings_section(summaries):
     """Markdown list of every run's validity warnings (:mod:`.validity`)."""
     lines = ["## Validity warnings", ""]
-    found = [(s, l, w) for s in summaries for l in ("oe", "balanced") if l in summaries[s]
+    found = [(s, l, w) for s in summaries for l in ordered(summaries[s])
              for w in summaries[s][l].get("warnings", [])]
     if not found:
         return lines + ["No run left the model's validity (stroke, tire load, pressures, volume).", ""]
@@ -62,8 +65,12 @@ def warnings_section(summaries):
     return lines + [""]
 
 
-def report(verdicts, summaries, settings, notes=()):
-    """``report.md``: the verdicts, what could not be judged (``notes``), the key figures."""
+def report(verdicts, summaries, settings, notes=(), contrasts=None, drawings=()):
+    """``report.md``: the verdicts, what could not be judged (``notes``), the key figures.
+
+    ``contrasts`` (``{layout: verdicts}``, each layout judged against OE) replaces
+    ``verdicts`` when it holds another layout than ``balanced``; ``drawings`` are the paths
+    (relative to the report) of the compared layouts' schematics."""
     title = ("# pneumaroll: the paper's conclusions, checked" if verdicts
              else "# pneumaroll: comparison (no paper conclusion checked)")
     lines = [title, "",
@@ -71,15 +78,29 @@ def report(verdicts, summaries, settings, notes=()):
              f"parameter overrides {settings['overrides'] or 'none'}. Verdicts are computed "
              "from the runs below by `pneumaroll.orchestrator.report.conclusions`.", ""]
     lines += [f"**{note}**\n" for note in notes]
+    if contrasts and set(contrasts) != {"balanced"}:
+        from .contrasts import contrast_sections
+        lines += contrast_sections(contrasts)
+    else:
+        lines += verdict_sections(verdicts)
+    if drawings:
+        lines += ["## The layouts compared", ""]
+        lines += [f"![{name}]({path})" for name, path in drawings] + [""]
+    lines += warnings_section(summaries)
+    lines += ["## Key figures", "", table(summaries)]
+    return "\n".join(lines)
+
+
+def verdict_sections(verdicts, level="##"):
+    """Markdown lines of the verdicts of one comparison against OE."""
+    lines = []
     for v in verdicts:
-        lines += [f"## {v['number']}. {v['statement']}", "", f"**Verdict: {v['verdict']}**", ""]
+        lines += [f"{level} {v['number']}. {v['statement']}", "", f"**Verdict: {v['verdict']}**", ""]
         for name, s in v["scenarios"].items():
             lines.append(f"- {name}: {s['verdict']}")
             lines += [f"  - {e}" for e in s["evidence"]]
         lines.append("")
-    lines += warnings_section(summaries)
-    lines += ["## Key figures", "", table(summaries)]
-    return "\n".join(lines)
+    return lines
 
 
 def _sources(names):
@@ -121,9 +142,12 @@ class Comparison:
 
     def __init__(self, scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
                  fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-                 master_options=None, exchange="consistent", plots=True, extrapolation=None):
+                 master_options=None, exchange="consistent", plots=True, extrapolation=None,
+                 layouts=None):
         self.names = list(scenarios)
         self.sources = _sources(self.names)  # bad names refused before any run
+        # Layout files read and checked before any run; a run's layouts are named by their names.
+        self.plumbing, self.sources = resolve_all(self.sources, layouts)
         self.scenarios = [scenario for scenario, _ in self.sources]
         self.out_dir = Path(out_dir)
         self.algorithm, self.step, self.overrides, self.fmu_dir = algorithm, step, overrides, fmu_dir
@@ -136,7 +160,7 @@ class Comparison:
         self.current = None  # (scenario, layout) of the run in progress
 
     def record(self, scenario, layout, result):
-        summary = write_run(result, self.out_dir / scenario.name / layout, scenario.settle_from,
+        summary = write_run(result, self.out_dir / scenario.name / safe_stem(layout), scenario.settle_from,
                             plots=False)
         self.summaries.setdefault(scenario.name, {})[layout] = summary
         if summary["status"] in (RunStatus.INTERRUPTED, RunStatus.TIMEOUT):
@@ -152,7 +176,7 @@ class Comparison:
         from ..report.output import empty_result
         for scenario, packages in self.sources:
             results = {}
-            for layout in [lay for lay in LAYOUTS if lay in packages]:
+            for layout in ordered(packages):
                 if self.guard is not None and self.guard.stop_status is not None:
                     # Stopped between two runs (e.g. the time limit passed while writing).
                     self.stopped = (self.guard.stop_status, self.guard.message(None))
@@ -170,7 +194,7 @@ class Comparison:
                                              overrides=self.overrides, progress=update)
                     else:
                         vehicle = scenario.co_simulated  # a bench has no step or output grid
-                        result = run(scenario, layout, algorithm=self.algorithm,
+                        result = run(scenario, self.plumbing[layout], algorithm=self.algorithm,
                                      step=self.step if vehicle else None,
                                      overrides=self.overrides, fmu_dir=self.fmu_dir,
                                      guard=self.guard,
@@ -190,7 +214,7 @@ class Comparison:
             drawn = {lay: r for lay, r in results.items() if r.success and len(r)}
             if self.options and drawn:
                 _figures(scenario, drawn, self.out_dir / scenario.name, self.options)
-            if (scenario.name in JUDGED and set(results) == set(LAYOUTS)
+            if (scenario.name in JUDGED and "oe" in results and len(results) > 1
                     and all(r.success for r in results.values())):
                 self.judged[scenario.name] = {lay: (results[lay], self.summaries[scenario.name][lay])
                                               for lay in results}
@@ -206,12 +230,13 @@ class Comparison:
         unjudged = [s.name for s in self.scenarios if s.name not in JUDGED]
         if not self.judged:
             out.append("No paper conclusion was checked: the conclusions are judged on "
-                       f"{' and '.join(JUDGED)} (both layouts finished)"
+                       f"{' and '.join(JUDGED)} (OE and another layout finished)"
                        + (f"; {', '.join(unjudged)} carry none." if unjudged else "."))
         return out
 
     def write_report(self):
-        verdicts = evaluate(self.judged) if self.judged else []
+        contrasts = contrast_verdicts(self.judged, evaluate) if self.judged else {}
+        verdicts = contrasts.get("balanced", next(iter(contrasts.values()), []))
         vehicle = {s: v for s, v in self.summaries.items()
                    if any("peak_roll_deg" in summary for summary in v.values())}
         settings = {"algorithm": self.algorithm, "step": self.step or "scenario default",
@@ -219,17 +244,38 @@ class Comparison:
         notes = self.notes()
         storage.write_text(self.out_dir / "key_figures.md", table(vehicle) if vehicle else "")
         storage.write_json(self.out_dir / "verdicts.json", verdicts)
+        if set(contrasts) - {"balanced"}:
+            storage.write_json(self.out_dir / "verdicts_by_layout.json", contrasts)
         report_path = self.out_dir / "report.md"
-        storage.write_text(report_path, report(verdicts, vehicle, settings, notes))
+        storage.write_text(report_path, report(verdicts, vehicle, settings, notes, contrasts,
+                                               self.drawings()))
         status = self.stopped[0] if self.stopped else RunStatus.FINISHED
         return {"summaries": self.summaries, "verdicts": verdicts, "report": report_path,
-                "notes": notes, "status": status}
+                "notes": notes, "status": status, "contrasts": contrasts}
+
+    def drawings(self):
+        """``[(layout, relative path)]`` of the compared layouts' schematics, drawn into
+        ``layouts/`` (none without figures)."""
+        if not self.options:
+            return []
+        from ..report.layout_drawing import draw_layout
+        out = []
+        for name, layout in self.plumbing.items():
+            path = self.options.path(self.out_dir / "layouts", safe_stem(name))
+            draw_layout(layout, path, dpi=self.options.dpi)
+            out.append((name, path.relative_to(self.out_dir).as_posix()))
+        return out
 
 
 def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, overrides=None,
             fmu_dir=None, progress_factory=None, log=print, guard=None, output_interval=None,
-            master_options=None, exchange="consistent", plots=True, extrapolation=None):
-    """Run both layouts on each scenario; write figures, table and ``report.md``.
+            master_options=None, exchange="consistent", plots=True, extrapolation=None,
+            layouts=None):
+    """Run the layouts on each scenario; write figures, table and ``report.md``.
+
+    ``layouts`` (names, layout files or Layouts; default: each scenario's ``layouts``, both
+    built-in ones unless its file names others) are run on every scenario and judged against
+    OE.
 
     ``scenarios`` are names, scenario files, or SSP packages (``.ssp``, a pair per scenario:
     one per layout); ``exchange`` is the masters' exchange order.
@@ -247,7 +293,7 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
     """
     return Comparison(scenarios, out_dir, algorithm, step, overrides, fmu_dir, progress_factory,
                       log, guard, output_interval, master_options, exchange, plots,
-                      extrapolation).run_all()
+                      extrapolation, layouts).run_all()
 
 
 def _figures(scenario, results, folder, options):

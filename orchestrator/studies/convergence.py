@@ -136,7 +136,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     ----------
     scenario : str or Scenario
         A vehicle scenario.
-    layout : {"oe", "balanced"}
+    layout : str, path or Layout
+        ``"oe"``, ``"balanced"``, a layout file or a Layout.
     configurations : sequence of str or Configuration
         ``ALGORITHM:ORDER`` of each master configuration.
     steps : sequence of float
@@ -163,7 +164,7 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     from .bench import cpu_info
     from ..engine.coupling import CoupledFMUs
     from ..inputs.fmu_files import fmu_path
-    from ..engine.single_run import LAYOUTS, run, versions
+    from ..engine.single_run import run, versions
     from ..inputs.scenarios import Scenario, load
 
     say = log or (lambda message: None)
@@ -171,8 +172,10 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     if not sc.co_simulated:
         raise ConvergenceError(f"scenario {sc.name!r} is a {sc.kind}: a convergence study needs "
                                "a vehicle scenario")
-    if layout not in LAYOUTS:
-        raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)})")
+    from ..inputs.fmu_files import pneumatics_fmu_path
+    from ..inputs.layout_files import resolve_layout
+    plumbing = resolve_layout(layout)  # a built-in name, a layout file or a Layout
+    layout = plumbing.name
     if stop_time is not None:
         sc = sc.replace(stop_time=stop_time)
     configs = [c if isinstance(c, Configuration) else Configuration.parse(c)
@@ -192,17 +195,17 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     from pneumaroll.parameters import PneumaticParams
     for sub_tol in substep_tolerances:  # refused before the reference is computed
         if sub_tol is not None:
-            PneumaticParams.for_layout(layout, substep_tolerance=sub_tol)
+            PneumaticParams(**{**plumbing.defaults, "substep_tolerance": sub_tol})
     load_before = list(os.getloadavg())
     say(f"{sc.name} {layout}: monolithic reference")
     t0 = time.perf_counter()
-    reference = run(sc, layout, algorithm="monolithic")
+    reference = run(sc, plumbing, algorithm="monolithic")
     ref_wall = time.perf_counter() - t0
     if not reference.success:
         raise ConvergenceError(f"the monolithic reference failed: {reference.message}")
     peak = float(np.max(np.abs(reference["truck.roll"])))
 
-    system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
+    system = CoupledFMUs(fmu_path("truck", fmu_dir), pneumatics_fmu_path(plumbing, fmu_dir))
     points = []
     try:
         for config, H, tol, max_substep, sub_tol in _points(configs, steps, tolerances,
@@ -214,7 +217,7 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
                 system.truck.reset()
                 system.pneumatics.reset()
                 c0, t0 = time.process_time(), time.perf_counter()
-                result = run(sc, layout, algorithm=config.algorithm, step=H,
+                result = run(sc, plumbing, algorithm=config.algorithm, step=H,
                              extrapolation=config.extrapolation, overrides=overrides,
                              master_options=options, system=system)
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0

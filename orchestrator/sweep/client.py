@@ -50,8 +50,12 @@ def client_versions():
 
 def resolve_fmus(spec, fmu_dir=None):
     """``{"truck": path, "oe": path, ...}`` of the FMUs the spec's layouts need."""
-    from ..inputs.fmu_files import fmu_path
-    return {kind: fmu_path(kind, fmu_dir) for kind in ("truck",) + tuple(spec.layouts)}
+    from ..inputs.fmu_files import fmu_path, pneumatics_fmu_path
+    from ..inputs.layout_files import resolve_layout
+    out = {"truck": fmu_path("truck", fmu_dir)}
+    out.update({name: pneumatics_fmu_path(resolve_layout(spec.plumbing(name)), fmu_dir)
+                for name in spec.layouts})
+    return out
 
 
 def quiet_distributed_logs():
@@ -298,7 +302,7 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
     from distributed import as_completed
     settings = {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
                 "extrapolation": spec.extrapolation, "time_limit": spec.time_limit,
-                "master_options": spec.master_options}
+                "master_options": spec.master_options, "layouts": spec.layout_documents}
     # The scenario travels with each task (a few hundred bytes): scattered data would be lost
     # with the workers holding it, and workers need no scenario files.
     scenario = spec.scenario

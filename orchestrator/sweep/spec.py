@@ -54,6 +54,7 @@ from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATI
 from ..inputs.overrides import resolve, split_overrides, unit_of
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
+from pneumaroll.fmus.layout_fmu import layout_digest
 from ..inputs.scenarios import Scenario, ScenarioError, field_unit, load
 from ..inputs.tomlfile import read_toml
 from pneumaroll.errors import UserError
@@ -121,6 +122,15 @@ class SweepSpec:
     swept: tuple
     cases: list = field(default_factory=list)
     master_options: dict = field(default_factory=dict)
+    layout_documents: dict = field(default_factory=dict)
+    """The layouts read from files, by name, as plain documents (``Layout.to_dict``): they
+    travel with the cases, so that workers need no layout files."""
+
+    def plumbing(self, layout):
+        """The Layout a case of layout ``layout`` runs (a file's, or the built-in name)."""
+        from pneumaroll.layout import Layout
+        document = self.layout_documents.get(layout)
+        return layout if document is None else Layout.from_dict(document)
 
     def describe(self):
         """A JSON-able record for the manifest."""
@@ -258,23 +268,26 @@ def scenario_identity(scenario):
             + ")")
 
 
-def case_id(layout, scenario, settings, parameters):
+def case_id(layout, scenario, settings, parameters, content=None):
     """A stable id from everything that determines a case's result: ``<layout>-<hash>``, the
     first 12 hex digits of the SHA-256 of the JSON (sorted keys) of ``{"scenario":
     scenario_identity(scenario), "suspension": layout, "settings": settings, "parameters":
-    sorted parameter items}`` (the layout under its alias key ``suspension``)."""
+    sorted parameter items}`` (the layout under its alias key ``suspension``), and for a layout
+    read from a file, ``"layout_content"``: the digest of its content."""
     identity = {"scenario": scenario_identity(scenario), "suspension": layout,
                 "settings": settings, "parameters": sorted(parameters.items())}
+    if content is not None:
+        identity["layout_content"] = content
     digest = hashlib.sha256(json.dumps(identity, sort_keys=True, default=repr).encode()).hexdigest()
     return f"{layout}-{digest[:12]}"
 
 
-def _effective(case_params, layout, scenario, swept, where):
+def _effective(case_params, layout, scenario, swept, where, plumbing=None):
     """Value in effect of every swept name for one case (validates the values too)."""
     overrides = dict(scenario.parameters)
     overrides.update({k: v for k, v in case_params.items() if not k.startswith("scenario.")})
     try:
-        truck, pneu, _, _ = resolve(layout, overrides)
+        truck, pneu, _, _ = resolve(layout, overrides, layout=plumbing)
     except ParameterError as exc:
         raise _err(where, f"{layout} case {case_params}: {exc}") from None
     values = {}
@@ -312,7 +325,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
         key = sorted(unknown)[0]
         raise _err(f"{where}: {key}", f"unknown key{_suggest(key, TOP_KEYS)}")
     scenario = _spec_scenario(doc, where, base_dir)
-    layouts = _spec_layouts(doc, where)
+    layouts, files = _spec_layouts(doc, where, base_dir)
     algorithm, step, stop_time, time_limit, extrapolation, master_options = \
         _spec_settings(doc, where, scenario)
     figures = tuple(doc.get("figures", DEFAULT_FIGURES))
@@ -329,16 +342,18 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     for point in points:
         params = {**fixed, **point}
         for s in layouts:
-            cid = case_id(s, scenario, settings, params)
+            cid = case_id(s, scenario, settings, params,
+                          layout_digest(files[s]) if s in files else None)
             if cid in seen:
                 continue
             seen.add(cid)
-            values = _effective(params, s, scenario, swept, where)
+            values = _effective(params, s, scenario, swept, where, files.get(s))
             cases.append(Case(cid, s, params, values))
     return SweepSpec(source=source, text=text, raw=doc, scenario=scenario,
                      layouts=tuple(layouts), algorithm=algorithm, step=step,
                      stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
-                     figures=figures, swept=swept, cases=cases, master_options=master_options)
+                     figures=figures, swept=swept, cases=cases, master_options=master_options,
+                     layout_documents={name: lay.to_dict() for name, lay in files.items()})
 
 
 def _spec_scenario(doc, where, base_dir):
@@ -353,18 +368,32 @@ def _spec_scenario(doc, where, base_dir):
         raise _err(f"{where}: scenario", str(exc)) from None
 
 
-def _spec_layouts(doc, where):
-    """The layouts the spec runs (all by default)."""
+def _spec_layouts(doc, where, base_dir=Path(".")):
+    """``(names, {name: Layout})``: the layouts the spec runs (both built-in ones by default),
+    and those of them read from layout files (paths relative to the spec's folder)."""
+    from ..inputs.layout_files import LayoutFileError, is_layout_file, resolve_layout
     layouts = layouts_entry(doc, lambda message: _err(where, message), list(LAYOUTS))
     key = LIST_ALIAS if LIST_ALIAS in doc else LIST_KEY
     if isinstance(layouts, str):
         layouts = [layouts]
     if not isinstance(layouts, list):
         raise _err(f"{where}: {key}", f"expected a list of layouts, got {layouts!r}")
+    names, files = [], {}
     for s in layouts:
-        if s not in LAYOUTS:
+        if isinstance(s, str) and is_layout_file(s):
+            try:
+                layout = resolve_layout(Path(base_dir) / s)
+            except LayoutFileError as exc:
+                raise _err(f"{where}: {key}", str(exc)) from None
+            if layout.name in files and files[layout.name] != layout:
+                raise _err(f"{where}: {key}", f"two different layouts named {layout.name!r}")
+            files[layout.name] = layout
+            names.append(layout.name)
+        elif s not in LAYOUTS:
             raise _err(f"{where}: {key}", f"unknown layout {s!r}{_suggest(str(s), LAYOUTS)}")
-    return layouts
+        else:
+            names.append(s)
+    return names, files
 
 
 def _spec_settings(doc, where, scenario):

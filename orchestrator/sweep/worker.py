@@ -23,6 +23,8 @@ from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from pneumaroll.layout import Layout
+
 from ..engine.coupling import CoupledFMUs
 from ..engine.fmu import FMUError, extract_once, file_checksum
 from ..engine.registry import ALGORITHMS, uses_fmus
@@ -173,7 +175,10 @@ def run_case(case, scenario, settings, fmus):
         with _LOCK:  # one case per process at a time owns the cached pair
             if uses_fmus(scenario, settings["algorithm"]):
                 system = checkout(fmus["truck"], fmus["pneumatics"])
-            result = run(apply_scenario_changes(scenario, case.scenario_changes()), case.layout,
+            documents = settings.get("layouts") or {}
+            layout = (Layout.from_dict(documents[case.layout]) if case.layout in documents
+                      else case.layout)  # a layout file's travels as its document
+            result = run(apply_scenario_changes(scenario, case.scenario_changes()), layout,
                          algorithm=settings["algorithm"],
                          step=settings["step"] if ALGORITHMS[settings["algorithm"]].coupled
                          and scenario.co_simulated else None,

@@ -1,0 +1,33 @@
+"""``pneumaroll layout FILE [--out layout.svg]``: check a layout file, say what it holds, and
+draw its plumbing (:mod:`..report.layout_drawing`)."""
+from __future__ import annotations
+
+
+def register(sub):
+    p = sub.add_parser("layout", help="check a layout file and draw its plumbing")
+    p.add_argument("layout", help="a layout file (.toml) or a built-in name (oe, balanced)")
+    p.add_argument("--out", help="draw the schematic into this file (.png, .svg or .pdf)")
+    p.add_argument("--dpi", type=float, default=200.0, help="resolution of a .png (default 200)")
+    p.set_defaults(func=cmd_layout)
+
+
+def cmd_layout(args):
+    from pathlib import Path
+
+    from pneumaroll.fmus.layout_fmu import model_name
+    from ..inputs.layout_files import resolve_layout
+    from . import CLIError
+
+    layout = resolve_layout(args.layout)
+    if args.out and Path(args.out).suffix not in (".png", ".svg", ".pdf"):
+        raise CLIError(f"--out {args.out!r}: the drawing is a .png, .svg or .pdf file")
+    kinds = [n.kind for n in layout.nodes]
+    print(f"layout {layout.name!r}: {kinds.count('airspring')} airsprings, "
+          f"{kinds.count('volume')} volumes, {kinds.count('junction')} tees, "
+          f"{len(layout.hoses)} hoses, {len(layout.valves)} valves; FMU {model_name(layout)}")
+    for valve in layout.valves:
+        print(f"  valve {valve.name}: feeds {valve.port}, senses {valve.sensor}")
+    if args.out:
+        from ..report.layout_drawing import draw_layout
+        print(f"drawn: {draw_layout(layout, args.out, dpi=args.dpi)}")
+    return 0

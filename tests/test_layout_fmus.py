@@ -1,0 +1,161 @@
+"""FMUs of layout files: built like the built-in ones (kernels at build time, modelDescription
+from the interface table), named by their content, reproducible, compliant (fmpy validate,
+fmutool's FMI checks, a bare C host, fmpy's own simulate_fmu), and runnable wherever a
+layout is accepted."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+import pneumaroll as P
+from pneumaroll.fmus.build import FMUS
+from pneumaroll.fmus.layout_fmu import build_layout_fmu, layout_digest, model_name
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR, builtin_layout, read_layout
+
+from fmu_host import Instance, unpacked
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLE = REPO / "examples" / "layouts" / "balanced_aux.toml"
+
+
+@pytest.fixture(scope="module")
+def example():
+    return read_layout(EXAMPLE)
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus, example, tmp_path_factory):
+    """The built FMUs and the example layout's, in one folder (a run's ``--fmu-dir``)."""
+    folder = tmp_path_factory.mktemp("layout-fmus")
+    for path in fmus.values():
+        shutil.copyfile(path, folder / Path(path).name)
+    build_layout_fmu(example, folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def example_fmu(fmu_dir, example):
+    return fmu_dir / f"{model_name(example)}.fmu"
+
+
+def test_model_name_and_guid_follow_the_content(example, example_fmu, fmus):
+    assert model_name(example) == f"PneumaticSuspension_balanced_aux_{layout_digest(example)}"
+    md, _ = unpacked(example_fmu)
+    assert md.modelName == model_name(example)
+    other = P.Layout.from_dict({**example.to_dict(), "hoses": [
+        {**h, "length": h["length"] * 2} for h in example.to_dict()["hoses"]]})
+    assert model_name(other) != model_name(example)
+    assert md.guid != unpacked(fmus["PneumaticSuspensionBalanced"])[0].guid
+    # Its variables are those of its interface table: one net flow per valve, the totals.
+    names = {v.name for v in md.modelVariables}
+    assert {v.name for v in P.interface.pneumatic_interface(example).variables} <= names
+
+
+def test_same_file_same_bytes_and_builtin_files_give_the_builtin_fmus(example, example_fmu,
+                                                                      tmp_path, fmus):
+    again = build_layout_fmu(read_layout(EXAMPLE), tmp_path)
+    assert again.read_bytes() == example_fmu.read_bytes()
+    # The built-in layouts read from their files build exactly the FMUs of the build's table.
+    oe = build_layout_fmu(read_layout(BUILTIN_DIR / "oe.toml"), tmp_path)
+    assert oe.name == "PneumaticSuspensionOE.fmu"
+    assert oe.read_bytes() == Path(fmus["PneumaticSuspensionOE"]).read_bytes()
+
+
+def test_kernels_are_generated_at_build_time(example_fmu, fmus):
+    """As many kernel modules (with their bytecode) as the balanced FMU carries of its own."""
+    def kernels(path, layout):
+        with zipfile.ZipFile(path) as archive:
+            return [n for n in archive.namelist() if f"/generated/kernel_{layout}_" in n]
+    ours = kernels(example_fmu, "balanced_aux")
+    assert len(ours) == len(kernels(fmus["PneumaticSuspensionBalanced"], "balanced")) > 0
+    with zipfile.ZipFile(example_fmu) as archive:
+        assert sum("kernel_balanced_aux_" in n and n.endswith(".pyc") for n in archive.namelist()) == len(ours)
+
+
+def test_fmpy_validate_and_fmutool_check(example_fmu):
+    assert validate_fmu(str(example_fmu)) == []
+    fmutool = shutil.which("fmutool", path=str(Path(sys.executable).parent))
+    if fmutool is None:
+        pytest.skip("fmu-manipulation-toolbox is not installed")
+    proc = subprocess.run([fmutool, "-input", str(example_fmu), "-check"], capture_output=True,
+                          text=True, timeout=300)
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text
+    assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
+    assert "ERROR" not in text and "WARNING" not in text, text
+
+
+def test_simulate_fmu_holds_the_design_state(example_fmu, example):
+    """fmpy's own simulate_fmu, nothing of pneumaroll's master: at rest the four forces stay
+    the static load and no air enters or leaves."""
+    res = simulate_fmu(str(example_fmu), stop_time=1.0, step_size=1e-3)
+    F0 = P.PneumaticParams(**example.defaults).F0
+    for c in P.CORNERS:
+        assert np.max(np.abs(res[f"F_{c}"] - F0)) < 1e-6 * F0
+    assert res["m_tank_used"][-1] == 0.0 and res["m_vented"][-1] == 0.0
+
+
+def test_bare_c_host_matches_fmpy(example_fmu, tmp_path):
+    """The project's C host (no Python in its environment) runs the layout FMU: 1 s with the
+    middle-left spring compressed 2 cm; the force equals fmpy's to the bit."""
+    from test_native_binary import _compile_c_host
+    exe = _compile_c_host(tmp_path)
+    md, _ = unpacked(example_fmu)
+    folder = tmp_path / "unzipped"
+    with zipfile.ZipFile(example_fmu) as archive:
+        archive.extractall(folder)
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    x = 0.02
+    inst = Instance(example_fmu, "fmpy", start={"x_ml": x})
+    for _ in range(1000):
+        inst.step(1e-3)
+    expected = inst.get(["F_ml"])[0]
+    inst.free()
+    args = [str(exe), str(folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
+            (folder / "resources").as_uri(), md.guid, str(vrs["x_ml"]), str(vrs["F_ml"]), repr(x)]
+    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
+    proc = subprocess.run(args + ["main"], capture_output=True, text=True, timeout=300, env=blas)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    values = [float(line.split("=")[1].split()[0]) for line in proc.stdout.splitlines()
+              if "roll(1 s)" in line]  # the host's label; here the force F_ml [N]
+    assert values == [expected]
+    assert expected > P.PneumaticParams(**read_layout(EXAMPLE).defaults).F0  # compressed: more force
+
+
+def test_runs_from_a_file_a_layout_and_the_builtin_files_are_the_builtin_runs(fmu_dir, example):
+    kw = dict(stop_time=3.0, fmu_dir=str(fmu_dir))
+    by_name = run("cornering", layout="oe", **kw)
+    by_file = run("cornering", layout=str(BUILTIN_DIR / "oe.toml"), **kw)
+    assert by_file.metadata["layout"] == "oe"
+    assert np.array_equal(by_name.data, by_file.data)  # to the bit
+    from_file = run("cornering", layout=str(EXAMPLE), **kw)
+    from_object = run("cornering", layout=example, **kw)
+    assert from_file.metadata["layout"] == "balanced_aux"
+    assert np.array_equal(from_file.data, from_object.data)
+    balanced = run("cornering", layout="balanced", **kw)
+    # The reservoirs soften the springs under roll: the example rolls more than balanced.
+    assert from_file["truck.roll"].min() < balanced["truck.roll"].min()
+
+
+def test_monolithic_reference_of_a_layout_file_agrees_with_its_fmu(fmu_dir):
+    kw = dict(stop_time=3.0)
+    cosim = run("cornering", layout=str(EXAMPLE), fmu_dir=str(fmu_dir), **kw)
+    mono = run("cornering", layout=str(EXAMPLE), algorithm="monolithic", **kw)
+    roll_c, roll_m = cosim["truck.roll"], mono["truck.roll"]
+    assert np.max(np.abs(roll_c - roll_m)) < 0.02 * np.max(np.abs(roll_m))
+
+
+def test_builtin_fmu_rows_are_unchanged():
+    assert [FMUS[n][2]["layout_name"] for n in ("PneumaticSuspensionOE",
+                                               "PneumaticSuspensionBalanced")] == ["oe", "balanced"]
+    assert builtin_layout("oe") == P.OE
