@@ -46,3 +46,21 @@ def third_party_fmu(tmp_path_factory):
         return built[kind]
 
     return fmu
+
+
+EXAMPLE_LAYOUT = Path(__file__).resolve().parent.parent / "examples" / "layouts" / "balanced_aux.toml"
+"""The layout file shipped as an example (docs/cli.md, "Layout files")."""
+
+
+@pytest.fixture(scope="session")
+def layout_fmu_dir(fmus, tmp_path_factory):
+    """A folder with the built FMUs and the example layout file's pneumatic FMU (a run's
+    ``fmu_dir``)."""
+    import shutil
+    from pneumaroll.fmus.layout_fmu import build_layout_fmu
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    folder = tmp_path_factory.mktemp("layout-fmus")
+    for path in fmus.values():
+        shutil.copyfile(path, folder / Path(path).name)
+    build_layout_fmu(read_layout(EXAMPLE_LAYOUT), folder)
+    return folder

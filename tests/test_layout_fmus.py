@@ -25,7 +25,7 @@ from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR, builtin_lay
 from fmu_host import Instance, unpacked
 
 REPO = Path(__file__).resolve().parent.parent
-EXAMPLE = REPO / "examples" / "layouts" / "balanced_aux.toml"
+from conftest import EXAMPLE_LAYOUT as EXAMPLE
 
 
 @pytest.fixture(scope="module")
@@ -34,13 +34,8 @@ def example():
 
 
 @pytest.fixture(scope="module")
-def fmu_dir(fmus, example, tmp_path_factory):
-    """The built FMUs and the example layout's, in one folder (a run's ``--fmu-dir``)."""
-    folder = tmp_path_factory.mktemp("layout-fmus")
-    for path in fmus.values():
-        shutil.copyfile(path, folder / Path(path).name)
-    build_layout_fmu(example, folder)
-    return folder
+def fmu_dir(layout_fmu_dir):
+    return layout_fmu_dir
 
 
 @pytest.fixture(scope="module")
@@ -159,3 +154,13 @@ def test_builtin_fmu_rows_are_unchanged():
     assert [FMUS[n][2]["layout_name"] for n in ("PneumaticSuspensionOE",
                                                "PneumaticSuspensionBalanced")] == ["oe", "balanced"]
     assert builtin_layout("oe") == P.OE
+
+
+def test_export_ssp_of_a_layout_file_carries_its_fmu(fmu_dir, example, tmp_path):
+    from pneumaroll.orchestrator.ssp.export import export_ssp
+    out = export_ssp("cornering", str(EXAMPLE), tmp_path / "aux.ssp", fmu_dir=str(fmu_dir))
+    with zipfile.ZipFile(out) as archive:
+        names = archive.namelist()
+        ssd = archive.read("SystemStructure.ssd").decode()
+    assert f"resources/{model_name(example)}.fmu" in names
+    assert "balanced_aux" in ssd

@@ -56,8 +56,8 @@ def test_cli_params_alias_lists_the_same_defaults(capsys):
     (["run", "cornering"], "--layout is required"),
     (["export-ssp", "cornering", "--out", "x.ssp"], "required: --layout"),
     (["convergence", "cornering"], "required: --layout"),
-    (["params", "--layout", "middle"], "invalid choice"),
-    (["params", "--suspension", "middle"], "invalid choice"),
+    (["params", "--layout", "middle"], "unknown layout 'middle'"),
+    (["params", "--suspension", "middle"], "unknown layout 'middle'"),
 ])
 def test_cli_layout_errors_are_one_line_naming_layout(capsys, argv, message):
     assert message in one_line_error(capsys, argv)
@@ -67,7 +67,7 @@ def test_help_documents_layout_and_hides_the_alias(capsys):
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     text = capsys.readouterr().out
-    assert "--layout {oe,balanced}" in text
+    assert "--layout oe|balanced|FILE" in text
     assert "--suspension {" not in text and "deprecated alias" in text
 
 
@@ -97,7 +97,7 @@ def test_scenario_key_and_its_alias():
     assert scenario_from_dict({}).layouts == ("oe", "balanced")
     with pytest.raises(ScenarioError, match="'layouts' and its alias 'suspensions'"):
         scenario_from_dict({"layouts": ["oe"], "suspensions": ["oe"]})
-    with pytest.raises(ScenarioError, match="suspensions must be a list"):
+    with pytest.raises(ScenarioError, match="suspensions: unknown layout 'middle'"):
         scenario_from_dict({"suspensions": ["middle"]})
 
 

@@ -16,11 +16,11 @@ def cmd_layout(args):
 
     from pneumaroll.fmus.layout_fmu import model_name
     from ..inputs.layout_files import resolve_layout
-    from . import CLIError
+    from pneumaroll.errors import UserError
 
     layout = resolve_layout(args.layout)
     if args.out and Path(args.out).suffix not in (".png", ".svg", ".pdf"):
-        raise CLIError(f"--out {args.out!r}: the drawing is a .png, .svg or .pdf file")
+        raise UserError(f"--out {args.out!r}: the drawing is a .png, .svg or .pdf file")
     kinds = [n.kind for n in layout.nodes]
     print(f"layout {layout.name!r}: {kinds.count('airspring')} airsprings, "
           f"{kinds.count('volume')} volumes, {kinds.count('junction')} tees, "

@@ -16,7 +16,7 @@ from ..inputs.grid import check_step, output_interval_for
 from ..inputs.layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
 from .masters import EXCHANGE_ORDERS
 from ..inputs.fmu_files import RunError
-from ..inputs.layout_files import resolve_layout
+from ..inputs.layout_files import LayoutFileError, resolve_layout
 from ..inputs.overrides import resolve
 from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
@@ -129,7 +129,10 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
-    plumbing = resolve_layout(layout_keyword(layout, suspension, "run()"))
+    try:
+        plumbing = resolve_layout(layout_keyword(layout, suspension, "run()"))
+    except LayoutFileError as exc:
+        raise RunError(str(exc)) from None
     layout = plumbing.name
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))

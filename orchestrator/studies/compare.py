@@ -15,7 +15,7 @@ from ..engine.single_run import run
 from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
 from ..inputs.layout_files import safe_stem
-from .contrasts import contrast_verdicts, ordered, resolve_all
+from .contrasts import contrast_sections, contrast_verdicts, ordered, resolve_all, verdict_sections
 from ..inputs.scenarios import load
 from ..engine.status import RunStatus
 from ..report.summary import KEY_FIGURES
@@ -79,7 +79,6 @@ def report(verdicts, summaries, settings, notes=(), contrasts=None, drawings=())
              "from the runs below by `pneumaroll.orchestrator.report.conclusions`.", ""]
     lines += [f"**{note}**\n" for note in notes]
     if contrasts and set(contrasts) != {"balanced"}:
-        from .contrasts import contrast_sections
         lines += contrast_sections(contrasts)
     else:
         lines += verdict_sections(verdicts)
@@ -89,18 +88,6 @@ def report(verdicts, summaries, settings, notes=(), contrasts=None, drawings=())
     lines += warnings_section(summaries)
     lines += ["## Key figures", "", table(summaries)]
     return "\n".join(lines)
-
-
-def verdict_sections(verdicts, level="##"):
-    """Markdown lines of the verdicts of one comparison against OE."""
-    lines = []
-    for v in verdicts:
-        lines += [f"{level} {v['number']}. {v['statement']}", "", f"**Verdict: {v['verdict']}**", ""]
-        for name, s in v["scenarios"].items():
-            lines.append(f"- {name}: {s['verdict']}")
-            lines += [f"  - {e}" for e in s["evidence"]]
-        lines.append("")
-    return lines
 
 
 def _sources(names):

@@ -61,15 +61,26 @@ def contrast_verdicts(judged, evaluate):
 def _renamed(verdicts, layout):
     """The verdicts with ``layout`` in the balanced run's place, said so."""
     def say(text):
-        return re.sub(r"\bbalanced\b", layout, text)
+        return re.sub(r"\b[Bb]alanced\b", layout, text)
     return [{**v, "statement": say(v["statement"]),
              "scenarios": {name: {**s, "evidence": [say(e) for e in s["evidence"]]}
                            for name, s in v["scenarios"].items()}} for v in verdicts]
 
 
+def verdict_sections(verdicts, level="##"):
+    """Markdown lines of the verdicts of one comparison against OE."""
+    lines = []
+    for v in verdicts:
+        lines += [f"{level} {v['number']}. {v['statement']}", "", f"**Verdict: {v['verdict']}**", ""]
+        for name, s in v["scenarios"].items():
+            lines.append(f"- {name}: {s['verdict']}")
+            lines += [f"  - {e}" for e in s["evidence"]]
+        lines.append("")
+    return lines
+
+
 def contrast_sections(contrasts):
     """Markdown lines: one section per layout judged against OE, with a summary table."""
-    from .compare import verdict_sections
     numbers = [v["number"] for v in next(iter(contrasts.values()))]
     lines = ["## Verdicts per layout against OE", "",
              "| conclusion | " + " | ".join(f"{lay} vs OE" for lay in contrasts) + " |",
