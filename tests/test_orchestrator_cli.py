@@ -78,7 +78,7 @@ def test_run_writes_plots(cornering_run):
     (["run", "cornerin", "--layout", "oe"], "did you mean 'cornering'"),
     (["run", "cornering", "--layout", "oe", "--set", "truck.r_ph=1"], "did you mean 'truck.r_phi'"),
     (["run", "cornering", "--layout", "oe", "--set", "pneumatics.V0=-1"], "V0 must be > 0"),
-    (["run", "cornering", "--layout", "middle"], "invalid choice"),
+    (["run", "cornering", "--layout", "middle"], "unknown layout 'middle'"),
     (["run", "cornering", "--layout", "oe", "--step", "-1"], "must be > 0"),
     (["run", "cornering", "--layout", "oe", "--truck-fmu", "/nonexistent/x.fmu"], "x.fmu"),
 ])
