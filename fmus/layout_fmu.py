@@ -58,3 +58,28 @@ def build_layout_fmu(layout, out_dir="build/fmus", h=None):
     path.  The same layout and sources give the same bytes."""
     name = model_name(layout)
     return Path(build_fmu(name, out_dir, h, row=layout_row(layout)))
+
+
+def layout_document_of(fmu_file):
+    """The layout document a layout file's FMU carries (its slave script's
+    ``layout_document``), or None for another FMU.  Read as data (``ast.literal_eval``), never
+    executed."""
+    import ast
+    import zipfile
+    try:
+        with zipfile.ZipFile(fmu_file) as archive:
+            scripts = [n for n in archive.namelist()
+                       if n.startswith("resources/pneumaroll_slave_layout_") and n.endswith(".py")]
+            if len(scripts) != 1:
+                return None
+            tree = ast.parse(archive.read(scripts[0]).decode())
+    except (zipfile.BadZipFile, OSError, SyntaxError, UnicodeDecodeError):
+        return None
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Assign) and len(node.targets) == 1
+                and getattr(node.targets[0], "id", None) == "layout_document"):
+            try:
+                return ast.literal_eval(node.value)
+            except ValueError:
+                return None
+    return None

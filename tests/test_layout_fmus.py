@@ -4,6 +4,7 @@ fmutool's FMI checks, a bare C host, fmpy's own simulate_fmu), and runnable wher
 layout is accepted."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -13,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 import pneumaroll as P
@@ -90,14 +90,30 @@ def test_fmpy_validate_and_fmutool_check(example_fmu):
     assert "ERROR" not in text and "WARNING" not in text, text
 
 
+SIMULATE = """
+import json, sys
+import numpy as np
+from fmpy import simulate_fmu
+res = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=1e-3)
+print(json.dumps({name: [float(np.min(res[name])), float(np.max(res[name])), float(res[name][-1])]
+                  for name in res.dtype.names}))
+"""
+
+
 def test_simulate_fmu_holds_the_design_state(example_fmu, example):
     """fmpy's own simulate_fmu, nothing of pneumaroll's master: at rest the four forces stay
-    the static load and no air enters or leaves."""
-    res = simulate_fmu(str(example_fmu), stop_time=1.0, step_size=1e-3)
+    the static load and no air enters or leaves.  In a process of its own: simulate_fmu deletes
+    the folder it unpacked the FMU into, and an FMU of the same build instantiated later in
+    that process would find its bundled physics loaded from there."""
+    proc = subprocess.run([sys.executable, "-c", SIMULATE, str(example_fmu)], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
     F0 = P.PneumaticParams(**example.defaults).F0
     for c in P.CORNERS:
-        assert np.max(np.abs(res[f"F_{c}"] - F0)) < 1e-6 * F0
-    assert res["m_tank_used"][-1] == 0.0 and res["m_vented"][-1] == 0.0
+        lo, hi, _ = res[f"F_{c}"]
+        assert max(abs(lo - F0), abs(hi - F0)) < 1e-6 * F0
+    assert res["m_tank_used"][2] == 0.0 and res["m_vented"][2] == 0.0
 
 
 def test_bare_c_host_matches_fmpy(example_fmu, tmp_path):
@@ -164,3 +180,15 @@ def test_export_ssp_of_a_layout_file_carries_its_fmu(fmu_dir, example, tmp_path)
         ssd = archive.read("SystemStructure.ssd").decode()
     assert f"resources/{model_name(example)}.fmu" in names
     assert "balanced_aux" in ssd
+    # Run back from the package: the layout comes from the FMU it carries.  In a process of its
+    # own: a package's scenario FMU run here would stay loaded from its deleted temporary
+    # folder for the packages later tests run in this process.
+    from pneumaroll.orchestrator.ssp.execute import describe_package
+    assert describe_package(out)[1] == "balanced_aux"
+    proc = subprocess.run([sys.executable, "-m", "pneumaroll.orchestrator.cli", "run", str(out),
+                           "--stop-time", "1", "--out", str(tmp_path / "run"), "--no-plots",
+                           "--quiet"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["settings"]["layout"] == "balanced_aux"
+    assert summary["parameters"]["pneumatics"]["dead_band"] == example.defaults["dead_band"]

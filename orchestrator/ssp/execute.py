@@ -59,13 +59,29 @@ def _model_name(path):
     return read_model_description(str(path), validate=False).modelName
 
 
+def _layout_of(pneumatics):
+    """The layout of a package's pneumatic FMU: a built-in's name, the Layout a layout file's
+    FMU carries, else ``"balanced"`` (a third-party FMU: its defaults are its own)."""
+    from pneumaroll.fmus.layout_fmu import layout_document_of
+    from pneumaroll.layout import Layout, LayoutError
+    model = _model_name(pneumatics)
+    if model in LAYOUT_OF_MODEL:
+        return LAYOUT_OF_MODEL[model]
+    document = layout_document_of(pneumatics)
+    try:
+        return Layout.from_dict(document) if document is not None else "balanced"
+    except LayoutError:
+        return "balanced"
+
+
 def describe_package(path):
     """``(scenario, layout)`` of the package at ``path`` without running it."""
     system = coupling_roles(read_package(path))
     scenario, _ = package_scenario(system)
     with tempfile.TemporaryDirectory(prefix="pneumaroll_ssp_") as tmp:
         pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
-        return scenario, LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
+        layout = _layout_of(pneumatics)
+        return scenario, getattr(layout, "name", layout)
 
 
 def run_package(path, exchange="consistent", algorithm=None, step=None, stop_time=None,
@@ -96,7 +112,7 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
         try:
             truck = extract_fmu(system.package, system.truck, tmp)
             pneumatics = extract_fmu(system.package, system.pneumatics, tmp)
-            layout = LAYOUT_OF_MODEL.get(_model_name(pneumatics), "balanced")
+            layout = _layout_of(pneumatics)
         except (zipfile.BadZipFile, KeyError, OSError, ValueError) as exc:
             raise SspError(f"{Path(path).name}: cannot read a component FMU: {exc}") from None
         result = run(scenario, layout, algorithm=algorithm, overrides=merged,
