@@ -2,7 +2,6 @@
 what the hose law says a length changes, the FMU parameter, ``params`` and ``--set``."""
 from __future__ import annotations
 
-import dataclasses
 import math
 import pickle
 

@@ -24,15 +24,17 @@ def rows(layout=None):
     """One dict per parameter: ``name`` (dotted), ``si_unit``, ``display_unit``, ``default``
     (SI; per layout for the pneumatics when ``layout`` is None), ``default_display``,
     ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI)."""
-    layouts = (layout,) if layout else LAYOUTS
+    from ..inputs.layout_files import resolve_layout
+    plumbing = {lay.name: lay for lay in map(resolve_layout, (layout,) if layout else LAYOUTS)}
+    layouts = tuple(plumbing)
     out = []
     # The pneumatics with every listed layout's hose lengths (a hose's length is listed for
     # the layouts that have that hose).
-    for prefix, cls in parameter_classes(layout).items():
+    for prefix, cls in parameter_classes(plumbing[layouts[0]] if layout else None).items():
         ranges = cls.ranges()
         for name, default, unit, description, assumed in cls.table():
             if prefix == "pneumatics":
-                sets = {lay: PneumaticParams.for_layout(lay) for lay in layouts}
+                sets = {lay: PneumaticParams.for_layout(plumbing[lay]) for lay in layouts}
                 per_layout = {lay: getattr(p, name) for lay, p in sets.items() if hasattr(p, name)}
             else:
                 per_layout = {lay: default for lay in layouts}

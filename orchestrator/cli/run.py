@@ -65,7 +65,7 @@ def cmd_run(args):
     if args.scenario.endswith(".ssp"):
         return cmd_run_package(args)
     if args.layout is None:
-        raise CLIError("pneumaroll run: --layout is required (oe or balanced) unless the "
+        raise CLIError("pneumaroll run: --layout is required (oe, balanced or a layout file) unless the "
                        "scenario is an SSP package")
     from ..inputs.scenarios import load
     scenario = load(args.scenario)

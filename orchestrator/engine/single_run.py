@@ -16,6 +16,7 @@ from ..inputs.grid import check_step, output_interval_for
 from ..inputs.layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
 from .masters import EXCHANGE_ORDERS
 from ..inputs.fmu_files import RunError
+from ..inputs.layout_files import LayoutFileError, resolve_layout
 from ..inputs.overrides import resolve
 from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCENARIO_RUNNERS,
                       RunRequest)
@@ -95,8 +96,9 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     ----------
     scenario : str or Scenario
         A built-in name, a scenario file path, or a loaded scenario.
-    layout : {"oe", "balanced"}, optional
-        The pneumatic layout (default ``"balanced"``).
+    layout : str, path or Layout, optional
+        The pneumatic layout: ``"oe"``, ``"balanced"`` (default), a layout file
+        (docs/cli.md, "Layout files") or a :class:`~pneumaroll.layout.Layout`.
     algorithm : str
         A key of :data:`.runners.ALGORITHMS`: ``"jacobi"``, ``"gauss-seidel"``, ``"adaptive"``
         or ``"monolithic"``.
@@ -145,10 +147,13 @@ def run_with(settings, progress=None, guard=None, system=None):
     scenario = settings.scenario
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
-    layout, algorithm, exchange = settings.layout, settings.algorithm, settings.exchange
-    if layout not in LAYOUTS:
-        hint = did_you_mean(str(layout), list(LAYOUTS))
-        raise RunError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)}){hint}")
+    algorithm, exchange = settings.algorithm, settings.exchange
+    try:
+        plumbing = resolve_layout(settings.layout)
+    except LayoutFileError as exc:
+        raise RunError(str(exc)) from None
+    layout = plumbing.name  # runs, results and folders are named after the layout
+    settings = settings.replace(layout=layout)
     if algorithm not in ALGORITHMS:
         hint = did_you_mean(algorithm, list(ALGORITHMS))
         raise RunError(f"unknown algorithm {algorithm!r} (one of {', '.join(ALGORITHMS)}){hint}")
@@ -163,7 +168,8 @@ def run_with(settings, progress=None, guard=None, system=None):
     merged.update(settings.overrides)
     own_pneumatics = settings.pneumatics_fmu is None
     truck_params, pneu_params, truck_start, pneu_start = resolve(
-        layout, merged, own_truck=settings.truck_fmu is None, own_pneumatics=own_pneumatics)
+        layout, merged, own_truck=settings.truck_fmu is None, own_pneumatics=own_pneumatics,
+        layout=plumbing)
     if own_pneumatics and ALGORITHMS[algorithm].uses_fmus:
         pneu_params, pneu_start = substep_per_exchange(scenario.step, pneu_params, pneu_start)
     meta = with_alias({
@@ -180,7 +186,7 @@ def run_with(settings, progress=None, guard=None, system=None):
                          pneumatic_params=pneu_params, truck_start=truck_start,
                          pneumatic_start=pneu_start, overrides=merged,
                          extrapolation=extrapolation, progress=progress, system=system,
-                         guard=guard)
+                         guard=guard, layout_def=plumbing)
     result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

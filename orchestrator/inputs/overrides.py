@@ -98,8 +98,9 @@ def relevel(truck, pneu, own=True):
     return dict(pneu, p0_gauge=geometry.levelled_airspring_load() / area)
 
 
-def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
-    """Validated parameter objects and the FMU start values for one run.
+def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True, layout=None):
+    """Validated parameter objects and the FMU start values for one run (the pneumatics'
+    defaults those of ``layout``, a Layout, when given: a layout file's own ``[defaults]``).
 
     Returns
     -------
@@ -109,11 +110,12 @@ def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True):
         What to set in the FMUs: the overrides, plus the derived ``F0``.
     """
     checked = {p for p, own in (("truck", own_truck), ("pneumatics", own_pneumatics)) if own}
-    truck, pneu = split_overrides(overrides, check=checked, layout=layout_name)
+    plumbing = layout if layout is not None else layout_name
+    truck, pneu = split_overrides(overrides, check=checked, layout=plumbing)
     pneu = relevel(truck, pneu, own_truck and own_pneumatics)
-    names = parameter_classes(layout_name)["pneumatics"].names()
+    names = parameter_classes(plumbing)["pneumatics"].names()
     pneumatic_params = PneumaticParams.for_layout(
-        layout_name, **({k: v for k, v in pneu.items() if k in names}))
+        plumbing, **({k: v for k, v in pneu.items() if k in names}))
     truck_start = dict(truck)
     truck_start.setdefault("F0", pneumatic_params.F0)
     truck_params = TruckParams(**{k: v for k, v in truck_start.items() if k in TruckParams.names()})

@@ -136,7 +136,8 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     ----------
     scenario : str or Scenario
         A vehicle scenario.
-    layout : {"oe", "balanced"}
+    layout : str, path or Layout
+        ``"oe"``, ``"balanced"``, a layout file or a Layout.
     configurations : sequence of str or Configuration
         ``ALGORITHM:ORDER`` of each master configuration.
     steps : sequence of float
@@ -162,21 +163,22 @@ def run_convergence(scenario="cornering", layout="oe", configurations=DEFAULT_CO
     """
     from .bench import cpu_info
     from ..engine.coupling import CoupledFMUs
-    from ..inputs.fmu_files import fmu_path
+    from ..inputs.fmu_files import fmu_path, pneumatics_fmu_path
     from ..engine.single_run import versions
 
     say = log or (lambda message: None)
-    sc, configs, steps = _checked_study(scenario, layout, configurations, steps, stop_time,
-                                        substep_tolerances)
+    sc, configs, steps, plumbing = _checked_study(scenario, layout, configurations, steps,
+                                                  stop_time, substep_tolerances)
+    layout = plumbing.name
     load_before = list(os.getloadavg())
-    reference, ref_wall, peak = _reference(sc, layout, say)
+    reference, ref_wall, peak = _reference(sc, plumbing, say)
 
-    system = CoupledFMUs(fmu_path("truck", fmu_dir), fmu_path(layout, fmu_dir))
+    system = CoupledFMUs(fmu_path("truck", fmu_dir), pneumatics_fmu_path(plumbing, fmu_dir))
     points = []
     try:
         for config, H, tol, max_substep, sub_tol in _points(configs, steps, tolerances,
                                                             max_substeps, substep_tolerances):
-            point = _measure_point(system, sc, layout, config, H, tol, max_substep, sub_tol,
+            point = _measure_point(system, sc, plumbing, config, H, tol, max_substep, sub_tol,
                                    repeat, reference)
             points.append(point)
             say(format_point(point))
@@ -195,15 +197,15 @@ def _checked_study(scenario, layout, configurations, steps, stop_time, substep_t
     """The scenario (with ``stop_time``), the configurations and the sorted steps of a study,
     everything refused that cannot be measured (before the reference is computed)."""
     from pneumaroll.parameters import PneumaticParams
-    from ..engine.single_run import LAYOUTS
     from ..inputs.scenarios import Scenario, load
 
     sc = scenario if isinstance(scenario, Scenario) else load(scenario)
     if not sc.co_simulated:
         raise ConvergenceError(f"scenario {sc.name!r} is a {sc.kind}: a convergence study needs "
                                "a vehicle scenario")
-    if layout not in LAYOUTS:
-        raise ConvergenceError(f"unknown layout {layout!r} (one of {', '.join(LAYOUTS)})")
+    from ..inputs.layout_files import resolve_layout
+    plumbing = resolve_layout(layout)  # a built-in name, a layout file or a Layout
+    layout = plumbing.name
     if stop_time is not None:
         sc = sc.replace(stop_time=stop_time)
     configs = [c if isinstance(c, Configuration) else Configuration.parse(c)
@@ -221,23 +223,24 @@ def _checked_study(scenario, layout, configurations, steps, stop_time, substep_t
                                    "measured on that grid")
     for sub_tol in substep_tolerances:
         if sub_tol is not None:
-            PneumaticParams.for_layout(layout, substep_tolerance=sub_tol)
-    return sc, configs, steps
+            PneumaticParams.for_layout(plumbing, substep_tolerance=sub_tol)
+    return sc, configs, steps, plumbing
 
 
-def _reference(sc, layout, say):
+def _reference(sc, plumbing, say):
     """The monolithic reference run, its wall time [s] and its peak roll [rad]."""
     from ..engine.single_run import run
+    layout = plumbing.name
     say(f"{sc.name} {layout}: monolithic reference")
     t0 = time.perf_counter()
-    reference = run(sc, layout, algorithm="monolithic")
+    reference = run(sc, plumbing, algorithm="monolithic")
     ref_wall = time.perf_counter() - t0
     if not reference.success:
         raise ConvergenceError(f"the monolithic reference failed: {reference.message}")
     return reference, ref_wall, float(np.max(np.abs(reference["truck.roll"])))
 
 
-def _measure_point(system, sc, layout, config, H, tol, max_substep, sub_tol, repeat, reference):
+def _measure_point(system, sc, plumbing, config, H, tol, max_substep, sub_tol, repeat, reference):
     """One point of the study: the fastest of ``repeat`` runs on the reused FMU pair
     ``system``, its cost and its roll error against ``reference``."""
     from ..engine.single_run import run
@@ -248,7 +251,7 @@ def _measure_point(system, sc, layout, config, H, tol, max_substep, sub_tol, rep
         system.truck.reset()
         system.pneumatics.reset()
         c0, t0 = time.process_time(), time.perf_counter()
-        result = run(sc, layout, algorithm=config.algorithm, step=H,
+        result = run(sc, plumbing, algorithm=config.algorithm, step=H,
                      extrapolation=config.extrapolation, overrides=overrides,
                      master_options=options, system=system)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0

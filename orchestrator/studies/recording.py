@@ -150,7 +150,7 @@ def record_run(settings, runner=None, progress=None, prog="pneumaroll run", say=
     return (late[0] if late and code == 0 else code), summary
 
 
-def record_compare(scenarios, settings, progress_factory=None, say=None):
+def record_compare(scenarios, settings, progress_factory=None, say=None, layouts=None):
     """``pneumaroll compare`` of ``scenarios`` with ``settings`` (a
     :class:`~..engine.settings.RunSettings`: every run's options, the output folder ``out``
     and the ``time_limit``), recorded as one folder; returns ``(exit code, outcome)`` with
@@ -161,7 +161,7 @@ def record_compare(scenarios, settings, progress_factory=None, say=None):
     clean_dead()
     # The scenarios are loaded (and bad ones refused) before the output folder is touched.
     comparison = Comparison(scenarios, None, settings, progress_factory=progress_factory,
-                            log=say)
+                            log=say, layouts=layouts)
     with OutputFolder(settings.out, "compare") as folder:
         comparison.out_dir = folder.staging
 
