@@ -27,11 +27,14 @@ def _model_units():
 
 
 def test_the_layout_defaults_of_the_parameters_are_the_layouts_own():
-    """PneumaticParams.for_layout (used by the FMUs and the CLI) and Layout.defaults (used by
-    the reference and the network) give each layout the same dead band and hose diameter."""
+    """PneumaticParams.for_layout (used by the FMUs and the CLI) reads Layout.defaults (used by
+    the reference and the network): each layout's dead band and hose diameter, from one table."""
+    assert not hasattr(PneumaticParams, "LAYOUT_DEFAULTS")
     for name, layout in LAYOUTS.items():
-        assert PneumaticParams.LAYOUT_DEFAULTS.get(name, {}) == dict(layout.defaults), name
-    assert set(PneumaticParams.LAYOUT_DEFAULTS) <= set(LAYOUTS)
+        params = PneumaticParams.for_layout(name)
+        assert layout.defaults and all(getattr(params, k) == v for k, v in layout.defaults.items())
+    assert PneumaticParams.for_layout("oe").hose_diameter == 0.006
+    assert PneumaticParams.for_layout("balanced").hose_diameter == 0.01016
 
 
 def test_every_unit_of_the_models_is_in_every_unit_table():

@@ -181,8 +181,10 @@ class Comparison:
                         result = run_package(packages[layout], progress=update,
                                              **_package_keywords(self.settings))
                     else:
+                        # a built-in layout by its name, a file's by its Layout (read once)
+                        plumbing = layout if layout in LAYOUTS else self.plumbing[layout]
                         result = run_with(self.settings.for_scenario(scenario).replace(
-                            layout=self.plumbing[layout]), progress=update, guard=self.guard)
+                            layout=plumbing), progress=update, guard=self.guard)
                 except StopRequested as exc:
                     result = empty_result(exc.status, str(exc))
                 finally:

@@ -195,11 +195,6 @@ class PneumaticParams(ParameterSet):
                           "has no roughness",
     }
 
-    LAYOUT_DEFAULTS = {
-        "oe": {"dead_band": 0.008, "hose_diameter": 0.006},
-        "balanced": {"dead_band": 0.004, "hose_diameter": 0.01016},
-    }
-
     @classmethod
     def for_layout(cls, layout_name, **overrides):
         """Defaults of the named layout (``"oe"`` or ``"balanced"``) with optional overrides.
@@ -210,8 +205,9 @@ class PneumaticParams(ParameterSet):
         from .layout import LAYOUTS, Layout  # the layouts' module imports nothing of this one
         layout = layout_name if isinstance(layout_name, Layout) else LAYOUTS.get(layout_name)
         name = layout.name if layout is not None else layout_name
-        base = dict(layout.defaults if layout is not None and name not in cls.LAYOUT_DEFAULTS
-                    else cls.LAYOUT_DEFAULTS.get(name, {}))
+        # The layout's own defaults (pneumaroll.layout: OE, BALANCED), the one table of them;
+        # a name no layout has gets the plain defaults.
+        base = dict(layout.defaults) if layout is not None else {}
         if layout is not None and layout.hoses:
             cls = with_hoses(tuple((h.name, h.length) for h in layout.hoses))
         for key in overrides:
