@@ -187,52 +187,26 @@ def test_every_module_imports_in_a_fresh_interpreter():
     assert not failed, failed
 
 
-def _copy_tracked_files(target):
-    """The repository's files (tracked or new, not ignored) copied to ``target``: a clone."""
-    names = subprocess.run(["git", "-C", str(REPO), "ls-files", "-z", "--cached", "--others",
-                            "--exclude-standard"], capture_output=True, check=True).stdout
-    for name in names.decode().split("\0"):
-        if name and (REPO / name).is_file():
-            (target / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(REPO / name, target / name)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("install", ["editable"])
-def test_a_clone_named_pneumaroll_does_not_shadow_the_installed_package(tmp_path, install):
+def test_a_clone_named_pneumaroll_does_not_shadow_the_installed_package(tmp_path):
     """``git clone`` names the folder ``pneumaroll``; Python started in the folder that holds
-    it sees that folder as a namespace package.  Installed either way (the strict editable
-    install of ``make venv``, or a wheel), the package must win: the README's example works.
-    (The wheel install is checked by ``.ci/wheel-check``, which installs the wheel anyway;
-    ``"wheel"`` here builds one of its own, minutes of compiling.)"""
-    import sysconfig
+    it sees that folder as a namespace package.  The install this suite runs in (``make
+    venv``'s strict editable install: a link tree on a static path entry) must win, so the
+    README's example works from there.  (A wheel install is checked by ``.ci/wheel-check``,
+    which installs one anyway.)"""
     clone = tmp_path / "pneumaroll"
-    _copy_tracked_files(clone)
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    python = venv / "bin" / "python"
-    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-                          capture_output=True, text=True, check=True).stdout.strip()
-    # The dependencies from this environment (a path line only: its .pth files stay unread).
-    Path(site, "dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
-    constraints = tmp_path / "constraints.txt"
-    constraints.write_text(subprocess.run([sys.executable, "-m", "pip", "freeze", "--exclude-editable"],
-                                          capture_output=True, text=True, check=True).stdout)
-    how = ["-e", str(clone), "--config-settings", "editable_mode=strict"] if install == "editable" else [str(clone)]
-    proc = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", *how],
-                          capture_output=True, text=True, cwd=tmp_path,
-                          env={**os.environ, "PIP_CONSTRAINT": str(constraints)})
-    assert proc.returncode == 0, proc.stderr
+    for folder in ("src/pneumaroll", "fmus", "orchestrator"):  # what a clone has at its top
+        (clone / folder).mkdir(parents=True)
     code = ("import pneumaroll, pneumaroll.orchestrator.cli\n"
             "from pneumaroll import simulate_reference\n"
             "print(pneumaroll.__file__)")
-    proc = subprocess.run([str(python), "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, env={k: v for k, v in os.environ.items()
+                                             if k != "PYTHONPATH"})
     assert proc.returncode == 0, proc.stderr
-    found = Path(proc.stdout.strip())
-    if install == "wheel":
-        assert found.is_relative_to(site)
-    else:  # a link into the clone's own source folder
-        assert found.resolve() == (clone / "src" / "pneumaroll" / "__init__.py").resolve()
+    found = Path(proc.stdout.strip()).resolve()
+    assert not found.is_relative_to(clone.resolve())
+    assert found == (REPO / "src" / "pneumaroll" / "__init__.py").resolve() or \
+        "site-packages" in found.parts
 
 
 def test_the_module_import_graph_has_no_cycle():

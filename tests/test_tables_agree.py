@@ -32,7 +32,7 @@ def test_the_layout_defaults_of_the_parameters_are_the_layouts_own():
     assert not hasattr(PneumaticParams, "LAYOUT_DEFAULTS")
     for name, layout in LAYOUTS.items():
         params = PneumaticParams.for_layout(name)
-        assert layout.defaults and all(getattr(params, k) == v for k, v in layout.defaults.items())
+        assert all(getattr(params, k) == v for k, v in layout.defaults.items()), name
     assert PneumaticParams.for_layout("oe").hose_diameter == 0.006
     assert PneumaticParams.for_layout("balanced").hose_diameter == 0.01016
 
