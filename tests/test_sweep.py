@@ -139,7 +139,8 @@ def test_sweep_rows_match_single_runs(tmp_path, client, fmu_dir):
                          "--out", str(single)]) == 0
         ref = json.loads((single / "summary.json").read_text())
         for name in key_figure_names():
-            if ref[name] is None:
+            # None, or not made for this run (the thresholds need a lift-off): NaN in the table
+            if ref.get(name) is None:
                 assert values[name] != values[name]  # NaN in the table
             else:
                 assert values[name] == pytest.approx(ref[name], rel=1e-12, abs=1e-15), name
