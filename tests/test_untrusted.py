@@ -513,3 +513,15 @@ def test_a_scenario_component_that_is_not_a_zip_is_one_line(fmus, sandbox, capsy
     code = main(["run", str(path), "--quiet", "--out", str(sandbox / "out")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "not an FMU (not a zip archive)" in err[0], err
+
+
+def test_a_name_too_long_for_the_file_system_is_refused_as_a_name():
+    """A scenario or layout name longer than a file name may be (found by the fuzz test of
+    sweep specs) is an unknown name in one line, not an OSError (ENAMETOOLONG)."""
+    from pneumaroll.orchestrator.inputs.layout_files import is_layout_file
+    from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, load
+    long_name = "a" * 5000
+    with pytest.raises(ScenarioError, match="unknown scenario") as caught:
+        load(long_name)
+    assert "\n" not in str(caught.value)
+    assert not is_layout_file(long_name)

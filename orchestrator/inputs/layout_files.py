@@ -42,7 +42,7 @@ from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError, PneumaticParams
 
 from .quantities import QuantityError, quantity
-from .tomlfile import read_toml
+from .tomlfile import names_a_file, read_toml
 
 BUILTIN_DIR = resources.files(__package__) / "builtin_layouts"  # package data, wherever installed
 BUILTIN_NAMES = ("oe", "balanced")
@@ -75,7 +75,7 @@ def is_layout_file(spec):
     """True for a path-like or a string that names a file (``.toml`` or an existing file)."""
     if isinstance(spec, Path):
         return True
-    return isinstance(spec, str) and (spec.endswith(".toml") or "/" in spec or Path(spec).is_file())
+    return isinstance(spec, str) and (spec.endswith(".toml") or "/" in spec or names_a_file(spec))
 
 
 @functools.lru_cache(maxsize=None)

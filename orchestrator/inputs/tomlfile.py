@@ -69,3 +69,13 @@ def read_toml(path, error, what="file"):
     if _depth(doc) > MAX_DEPTH:
         raise error(f"{path}: {what} nests deeper than the limit of {MAX_DEPTH}")
     return doc, text
+
+
+def names_a_file(path, exists=False):
+    """Whether ``path`` is a file (``exists``: anything) on disk.  A name the file system cannot
+    hold (too long, say) names none: the caller then treats it as a name, and refuses it as one
+    in one line, instead of an ``OSError``."""
+    try:
+        return Path(path).exists() if exists else Path(path).is_file()
+    except (OSError, ValueError):  # ENAMETOOLONG; a NUL byte in the name
+        return False
