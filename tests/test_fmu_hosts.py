@@ -170,3 +170,25 @@ def test_fmpy_command_line_reads_validates_and_runs_the_truck(fmus, tmp_path):
     for row in (rows[0], rows[-1]):
         assert float(row["F_tire_ml"]) == pytest.approx(p.F0 + p.m_ur * G, rel=1e-9)
         assert abs(float(row["roll"])) < 1e-12
+
+
+SIMULATE_IN_TURN = """
+import sys, fmpy
+for path in sys.argv[1:]:
+    result = fmpy.simulate_fmu(path, stop_time=0.05, step_size=1e-3)
+    print(len(result))
+"""
+
+
+def test_fmus_of_one_build_run_one_after_another_in_fmpy_simulate(fmus):
+    """fmpy's ``simulate_fmu`` deletes its unzip folder after each run.  The glue that one FMU
+    loaded stays imported from the deleted folder; the next FMU of the same build, whose slave
+    module that first one never imported, must still instantiate (it used to fail with
+    ``ModuleNotFoundError`` for the scenario player after a pneumatic FMU)."""
+    order = ["PneumaticSuspensionOE", "TruckMultibody", "ScenarioPlayer",
+             "PneumaticSuspensionBalanced"]
+    proc = subprocess.run([sys.executable, "-c", SIMULATE_IN_TURN]
+                          + [str(fmus[name]) for name in order],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == ["51"] * len(order)
