@@ -410,3 +410,70 @@ def test_constraints_keep_violating_designs_off_the_front(tmp_path):
     assert front and all(d["objectives"]["cornering:peak_pitch_deg"] <= 0.6 for d in front)
     # ZDT1 below f2 = 0.6 needs f1 >= 0.16: the front starts there, not at f1 = 0.
     assert min(d["objectives"]["cornering:peak_roll_deg"] for d in front) >= 0.16 - 1e-9
+
+
+# ------------------------------------------------------------------ layouts from files
+def _aux_spec(tmp_path, text=None, name="aux.toml", stop_time=1.5):
+    import shutil
+
+    from conftest import EXAMPLE_LAYOUT
+    if text is None:
+        shutil.copyfile(EXAMPLE_LAYOUT, tmp_path / name)
+    else:
+        (tmp_path / name).write_text(text)
+    body = _replace('layouts = ["balanced"]', f'layouts = ["balanced", "{name}"]')
+    return load_spec(write(tmp_path, body.replace("stop_time = 1.5", f"stop_time = {stop_time}")))
+
+
+def test_a_layout_file_is_a_study_layout_and_its_content_is_in_the_case_ids(tmp_path):
+    from conftest import EXAMPLE_LAYOUT
+    from pneumaroll.orchestrator.design.evaluate import Evaluator
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    spec = _aux_spec(tmp_path)
+    assert spec.layouts == ("balanced", "balanced_aux")
+    assert spec.layout_files == {"balanced_aux": read_layout(EXAMPLE_LAYOUT)}
+    design = Design.of("balanced_aux", {"pneumatics.hose_diameter": 0.008, "truck.r_phi": 1.0})
+
+    def case(spec):
+        return Evaluator(spec, tmp_path, {}, None, 0).cases(design)["cornering"]
+    first = case(spec)
+    assert first.layout == "balanced_aux" and first.id.startswith("balanced_aux-")
+    # The same content under another file name is the same case; other content is another
+    # case (a stored run of the old file must not serve the new one).
+    other = tmp_path / "other"
+    other.mkdir()
+    assert case(_aux_spec(other, EXAMPLE_LAYOUT.read_text(), "copy.toml")).id == first.id
+    longer = EXAMPLE_LAYOUT.read_text().replace('length = "0.5 m"', 'length = "0.7 m"')
+    assert case(_aux_spec(other, longer, "longer.toml")).id != first.id
+
+
+@pytest.mark.parametrize("entry, message", [
+    ("missing.toml", "missing.toml"),
+    ("balanced_au", "unknown layout 'balanced_au'"),
+])
+def test_a_study_layout_that_is_not_there_is_refused_in_one_line(tmp_path, entry, message):
+    path = write(tmp_path, _replace('layouts = ["balanced"]', f'layouts = ["{entry}"]'))
+    with pytest.raises(DesignError) as info:
+        load_spec(path)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_layout_files_design_runs_as_a_run_of_that_file(tmp_path, client, layout_fmu_dir):
+    """A study's evaluation of a layout file at its defaults is the run of that file (to 3 s:
+    into the turn, which starts at 2 s)."""
+    from conftest import EXAMPLE_LAYOUT
+    from pneumaroll.orchestrator import run
+    from pneumaroll.orchestrator.design.evaluate import session
+    from pneumaroll.orchestrator.report.summary import key_figures
+    spec = _aux_spec(tmp_path, stop_time=3.0)
+    with session(spec, tmp_path / "study", "optimize", client=client,
+                 fmu_dir=str(layout_fmu_dir), progress=False) as ev:
+        evaluation, balanced = ev.evaluate([Design.of("balanced_aux", {}),
+                                            Design.of("balanced", {})])
+    assert evaluation.valid, evaluation.problems
+    assert (abs(evaluation.figures["cornering:peak_roll_deg"]
+                - balanced.figures["cornering:peak_roll_deg"]) > 1e-3)  # its own plumbing ran
+    single = run("cornering", layout=str(EXAMPLE_LAYOUT), stop_time=3.0, step=0.005,
+                 fmu_dir=str(layout_fmu_dir))
+    assert evaluation.figures["cornering:peak_roll_deg"] == pytest.approx(
+        key_figures(single)["peak_roll_deg"], rel=1e-12)

@@ -117,7 +117,8 @@ class Evaluator:
         params = {**self.spec.fixed, **design.parameters}
         out = {}
         for name, run in self.spec.runs.items():
-            cid = case_id(design.layout, run.scenario, self.spec.settings_of(name), params)
+            cid = case_id(design.layout, run.scenario, self.spec.settings_of(name), params,
+                          self.spec.layout_content(design.layout))
             out[name] = Case(cid, design.layout, params, design.parameters)
         return out
 
@@ -171,7 +172,7 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
     """An :class:`Evaluator` over a locked study folder; records the invocation in
     ``manifest.json`` (state ``finished``, ``interrupted`` or ``failed``)."""
     from ..engine.fmu import extract_once
-    from ..inputs.fmu_files import fmu_path
+    from ..inputs.fmu_files import fmu_path, pneumatics_fmu_path
     from ..records.temp_folders import clean_dead
     from ..records.outdir import FolderLock
     from ..sweep.client import (_ignore_sigint, _restore_sigint, check_workers, client_versions,
@@ -186,8 +187,11 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
     with FolderLock(out_dir):
         clean_dead()
         algorithm = next(iter(spec.runs.values())).algorithm
-        files = ({k: fmu_path(k, fmu_dir) for k in ("truck",) + LAYOUTS}
-                 if ALGORITHMS[algorithm].uses_fmus else {})
+        files = {}
+        if ALGORITHMS[algorithm].uses_fmus:
+            files = {k: fmu_path(k, fmu_dir) for k in ("truck",) + LAYOUTS}
+            files.update({name: pneumatics_fmu_path(layout, fmu_dir)
+                          for name, layout in spec.layout_files.items()})
         for path in files.values():
             extract_once(path)  # a broken FMU file is refused here, not once per run on a worker
         payload = read_fmus(files.values()) if files else {}

@@ -5,7 +5,8 @@ A spec is read by both ``pneumaroll optimize`` (which needs ``[[objectives]]`` a
 
     description = "..."
     scenarios = ["cornering", "s-turn"]     # built-in names or scenario files; every evaluation runs all
-    layouts = ["balanced"]                  # one or more; with several, the layout is a design variable
+    layouts = ["balanced"]                  # one or more (names or layout files); with several,
+                                            # the layout is a design variable
     algorithm = "jacobi"                    # as in sweeps: algorithm, step, extrapolation, tolerance
     stop_time = 20.0                        # all scenarios, or a table {cornering = 20.0, "s-turn" = 25.0}
     time_limit = 600                        # per run, wall seconds
@@ -54,8 +55,9 @@ from pneumaroll.parameters import ParameterError
 
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from ..inputs.overrides import resolve, unit_of
+from ..inputs.layout_files import is_layout_file
 from ..sweep.spec import (SweepError, case_identity_settings, check_name, from_dict as sweep_from_dict,
-                          key_figure_names, parameter_value)
+                          key_figure_names, parameter_value, spec_layouts)
 from ..inputs.tomlfile import read_toml
 
 
@@ -145,10 +147,18 @@ class DesignSpec:
     constraints: tuple = ()
     optimize: dict = field(default_factory=dict)
     sensitivity: dict = field(default_factory=dict)
+    layout_files: dict = field(default_factory=dict)
+    """The layouts read from files, by name (``Layout`` s); the others are built in."""
 
     @property
     def names(self):
         return [b.name for b in self.bounds]
+
+    def layout_content(self, layout):
+        """The digest of a file layout's content (part of its case ids), None if built in."""
+        from pneumaroll.fmus.layout_fmu import layout_digest
+        plumbing = self.layout_files.get(layout)
+        return None if plumbing is None else layout_digest(plumbing)
 
     def settings_of(self, scenario):
         """Identity settings of a scenario's runs (:func:`..sweep.spec.case_identity_settings`)."""
@@ -204,29 +214,38 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     seed = doc.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise _err(f"{where}: seed", "an integer seed is required (a study must be reproducible)")
-    layouts = layouts_entry(doc, lambda m: _err(where, m), ["balanced"])
-    layouts = [layouts] if isinstance(layouts, str) else layouts
-    if not isinstance(layouts, list) or not layouts:
-        raise _err(f"{where}: {LIST_KEY}", "expected a non-empty list of layouts")
-    for s in layouts:
-        if s not in LAYOUTS:
-            raise _err(f"{where}: {LIST_KEY}", f"unknown layout {s!r}{did_you_mean(str(s), LAYOUTS)}")
-    layouts = tuple(dict.fromkeys(layouts))
-
-    runs = _runs(doc, where, source, base_dir)
+    layouts, files, written = _layouts(doc, where, base_dir)
+    runs = _runs(doc, where, source, base_dir, written)
     first = next(iter(runs.values()))
     fixed = {k: v for k, v in (first.cases[0].parameters if first.cases else {}).items()}
-    bounds = _bounds(doc, where, runs, fixed, layouts)
+    bounds = _bounds(doc, where, runs, fixed, layouts, files)
     objectives = _objectives(doc, where, runs)
     constraints = _constraints(doc, where, runs)
     optimize = _optimize(doc, where)
     sensitivity = _sensitivity(doc, where, runs, objectives)
     return DesignSpec(source=source, text=text, raw=doc, runs=runs, layouts=layouts, seed=seed,
                       fixed=fixed, bounds=tuple(bounds), objectives=tuple(objectives),
-                      constraints=tuple(constraints), optimize=optimize, sensitivity=sensitivity)
+                      constraints=tuple(constraints), optimize=optimize, sensitivity=sensitivity,
+                      layout_files=files)
 
 
-def _runs(doc, where, source, base_dir):
+def _layouts(doc, where, base_dir):
+    """``(names, {name: Layout}, file entries as written)``: the study's layouts (balanced by
+    default), read by the sweep's reader, so that a layout file means the same in a sweep and
+    in a study (paths relative to the spec's folder)."""
+    entries = layouts_entry(doc, lambda m: _err(where, m), ["balanced"])
+    entries = [entries] if isinstance(entries, str) else entries
+    if not isinstance(entries, list) or not entries:
+        raise _err(f"{where}: {LIST_KEY}", "expected a non-empty list of layouts")
+    try:
+        names, files = spec_layouts({LIST_KEY: entries}, where, base_dir)
+    except SweepError as exc:
+        raise DesignError(str(exc)) from None
+    written = [s for s in entries if isinstance(s, str) and is_layout_file(s)]
+    return tuple(dict.fromkeys(names)), files, written
+
+
+def _runs(doc, where, source, base_dir, layout_files=()):
     """``{scenario name: SweepSpec}``: each scenario of the study, read by the sweep's
     reader (scenario, settings, fixed values, time grid), with its stop time."""
     scenarios = doc.get("scenarios")
@@ -238,7 +257,9 @@ def _runs(doc, where, source, base_dir):
     runs = {}
     for name in scenarios:
         sub = {k: doc[k] for k in SCENARIO_SETTINGS if k in doc}
-        sub.update({"scenario": name, LIST_KEY: list(LAYOUTS), "fixed": dict(doc.get("fixed", {}))})
+        # Every run may hold the references (OE and balanced) and the study's layout files.
+        sub.update({"scenario": name, LIST_KEY: list(LAYOUTS) + list(layout_files),
+                    "fixed": dict(doc.get("fixed", {}))})
         if sub.get("time_limit") is None:
             sub["time_limit"] = DEFAULT_TIME_LIMIT
         if isinstance(stop, dict):
@@ -261,7 +282,7 @@ def _runs(doc, where, source, base_dir):
     return runs
 
 
-def _bounds(doc, where, runs, fixed, layouts):
+def _bounds(doc, where, runs, fixed, layouts, files):
     """The design variables' :class:`Bound` s (names, units, ranges the physics accepts)."""
     params = _table(doc, "parameters", where)
     if not params:
@@ -292,7 +313,8 @@ def _bounds(doc, where, runs, fixed, layouts):
                 for end in (low, high):
                     try:
                         resolve(layout, {**{k: v for k, v in fixed.items()
-                                            if not k.startswith("scenario.")}, dotted: end})
+                                            if not k.startswith("scenario.")}, dotted: end},
+                                layout=files.get(layout))
                     except ParameterError as exc:
                         raise _err(w, f"{layout}: {exc}") from None
         bounds.append(Bound(dotted, low, high))

@@ -356,7 +356,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_C
         key = sorted(unknown)[0]
         raise _err(f"{where}: {key}", f"unknown key{_suggest(key, TOP_KEYS)}")
     scenario = _spec_scenario(doc, where, base_dir)
-    layouts, files = _spec_layouts(doc, where, base_dir)
+    layouts, files = spec_layouts(doc, where, base_dir)
     algorithm, step, stop_time, time_limit, extrapolation, master_options = \
         _spec_settings(doc, where, scenario)
     figures = doc.get("figures", DEFAULT_FIGURES)
@@ -404,7 +404,7 @@ def _spec_scenario(doc, where, base_dir):
         raise _err(f"{where}: scenario", str(exc)) from None
 
 
-def _spec_layouts(doc, where, base_dir=Path(".")):
+def spec_layouts(doc, where, base_dir=Path(".")):
     """``(names, {name: Layout})``: the layouts the spec runs (both built-in ones by default),
     and those of them read from layout files (paths relative to the spec's folder)."""
     from ..inputs.layout_files import LayoutFileError, is_layout_file, resolve_layout
