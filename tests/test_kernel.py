@@ -30,17 +30,34 @@ USER = Layout(
     defaults={"dead_band": 0.004, "hose_diameter": 0.01016},
 )
 
+# Each element its own values: valves with their own dead band, ramp and areas, a valve on a
+# cross-member sensing the mean of ml and mr, an airspring and a volume of their own size, hoses
+# with their own delay (computed, fixed, none).
+OWN = Layout(
+    name="own",
+    nodes=[Node("ml", "airspring", 0.010), *_SPRINGS[1:], Node("aux", "volume", 0.006),
+           Node("j", "junction"), Node("k", "junction")],
+    hoses=[Hose("j-ml", "j", "ml", 1.5), Hose("j-mr", "j", "mr", 1.5),
+           Hose("ml-rl", "ml", "rl", 1.4, delay=True), Hose("mr-rr", "mr", "rr", 1.4, delay=0.02),
+           Hose("k-aux", "k", "aux", 0.5), Hose("aux-rl", "aux", "rl", 1.0, delay=False),
+           Hose("k-rr", "k", "rr", 0.9)],
+    valves=[Valve("cross", "j", ("ml", "mr"), dead_band=0.002, x_ramp=0.02),
+            Valve("rear", "k", "rr", area_supply=7e-6, area_exhaust=3e-6)],
+    defaults={"dead_band": 0.006, "hose_diameter": 0.008},
+)
+
 CASES = [
     (OE, {}), (BALANCED, {}), (CLOSED, {}),
     (OE, {"transport_delay": True}), (BALANCED, {"tau_valve": 0.05}),
     (USER, {}), (USER, {"transport_delay": True, "tau_valve": 0.02}),
     (USER, {"radial_compliance": 1e-9, "lump_hose_volume": False}),
     (BALANCED, {"dead_band": 0.0, "laminar_ratio": 0.99, "critical_ratio": 0.4}),
+    (OWN, {}), (OWN, {"transport_delay": True, "tau_valve": 0.03}),
 ]
 
 
 def _network(layout, overrides, check_valve=True):
-    params = PneumaticParams(**{**layout.defaults, **overrides})
+    params = PneumaticParams.for_layout(layout, **overrides)
     valve_model = None
     if not check_valve:  # reversed flow through the supply side
         valve_model = dataclasses.replace(LevelingValveModel.from_params(params), check_valve=False)
@@ -81,20 +98,31 @@ def _states(net, rng, count):
         yield y, x, arrivals
 
 
-def _reference(net, y, x, arrivals=None):
+def _reference(net, y, x, arrivals=None, balances_at=None):
     """The slow reference: each junction's pressure a bracketed root (``scipy.optimize.brentq``)
     of its flow balance, every flow from the component classes (``Airspring``, ``hose_flow``,
     ``LevelingValveModel.port_flows`` with their own orifice law), the node balances assembled
-    from the layout.  Returns ``(dy, junction pressures, hose flows)``."""
+    from the layout.  Returns ``(dy, junction pressures, hose flows)``, or with
+    ``balances_at`` (junction pressures) each junction's net inflow there."""
     plan, src, T0 = net.plan, net.source_pressure, net.T0
-    vm = net.valve_model
+    layout = net.layout
+    # Each valve's model from the layout's own values, the layout's parameters for the rest.
+    vms = [dataclasses.replace(net.valve_model, **{
+        f: getattr(lv, f) for f in ("dead_band", "x_ramp", "area_supply", "area_exhaust")
+        if getattr(lv, f) is not None}) for lv in layout.valves]
     p = [net.springs[i].pressure(y[i], x[i]) for i in range(4)]
     s0 = net.springs[0]
     p += [s0.p0 * (y[i] / (s0.rho0 * V)) ** s0.n for i, V in zip(range(4, net.n_cap), net.volumes)]
-    sensed = [y[plan.i_lag + v.index] if plan.has_lag else x[v.sensor] for v in plan.valves]
+    # The arm senses its airspring, or the mean of a pair's.
+    arm = [sum(x[CORNERS.index(c)] for c in lv.sensors) / len(lv.sensors) for lv in layout.valves]
+    sensed = [y[plan.i_lag + v.index] if plan.has_lag else arm[v.index] for v in plan.valves]
+    ends_of = {n.name: n.kind for n in layout.nodes}
+    delayed = [(net.params.transport_delay if h.delay is None else h.delay is not False)
+               and ends_of.get(h.a) in ("airspring", "volume")
+               and ends_of.get(h.b) in ("airspring", "volume") for h in layout.hoses]
 
     def valve(i, p_port, T_port):
-        return vm.port_flows(sensed[i], p_port, T_port, src[0], T0, src[1], T0)
+        return vms[i].port_flows(sensed[i], p_port, T_port, src[0], T0, src[1], T0)
 
     def pressure(end, pj):
         return {NodeKind.CAPACITIVE: p, NodeKind.SOURCE: src, NodeKind.JUNCTION: pj}[end.kind][end.index]
@@ -113,11 +141,13 @@ def _reference(net, y, x, arrivals=None):
             f += supply - exhaust
         return f
 
+    if balances_at is not None:
+        return [balance(j, pv) for j, pv in zip(plan.junctions, balances_at)]
     pj = []
     for junction in plan.junctions:
         ends = [pressure(jh.other, None) for jh in junction.hoses]
-        ends += [src[0] for v in junction.valves if vm.flow_areas(sensed[v])[0]]
-        ends += [src[1] for v in junction.valves if vm.flow_areas(sensed[v])[1]]
+        ends += [src[0] for v in junction.valves if vms[v].flow_areas(sensed[v])[0]]
+        ends += [src[1] for v in junction.valves if vms[v].flow_areas(sensed[v])[1]]
         lo, hi = min(ends), max(ends)
         f_lo, f_hi = balance(junction, lo), balance(junction, hi)
         if hi - lo <= 1e-13 * hi or f_lo <= 0.0:
@@ -132,7 +162,7 @@ def _reference(net, y, x, arrivals=None):
         q = hose(link.index, pressure(link.a, pj), pressure(link.b, pj))
         hq.append(q)
         leaves_a, arrives_b = q, q
-        if link.delayed and arrivals is not None:
+        if delayed[link.index] and arrivals is not None:
             leaves_a, arrives_b = max(q, 0.0), -max(-q, 0.0)
         for end, change in ((link.a, -leaves_a), (link.b, arrives_b)):
             if end.kind == NodeKind.CAPACITIVE:
@@ -150,7 +180,7 @@ def _reference(net, y, x, arrivals=None):
         if v.port.kind == NodeKind.CAPACITIVE:
             dy[v.port.index] += supply - exhaust
         if plan.has_lag:
-            dy[plan.i_lag + v.index] = (x[v.sensor] - y[plan.i_lag + v.index]) / net.params.tau_valve
+            dy[plan.i_lag + v.index] = (arm[v.index] - y[plan.i_lag + v.index]) / net.params.tau_valve
     if arrivals is not None:
         for i in range(net.n_cap):
             dy[i] += arrivals[i]
@@ -184,8 +214,12 @@ def test_kernel_agrees_with_bracketed_reference(case, check_valve):
             assert dy[n_mass:net.i_tank] == pytest.approx(ref_dy[n_mass:net.i_tank], rel=1e-14)
             assert all(abs(a - b) <= 1e-7 * flow_scale for a, b in zip(net.work.hq, ref_hq))
             # Pressure follows the flows through the balance's slope, flat where a valve is
-            # choked or on its laminar segment near the atmosphere.
-            assert net.work.pj == pytest.approx(ref_pj, rel=1e-6)
+            # choked or on its laminar segment near the atmosphere; where every hose on a
+            # junction is on the Re = 2300 plateau the root is not unique, and the kernel's
+            # must be one of the reference's balance.
+            if net.work.pj != pytest.approx(ref_pj, rel=1e-6):
+                at = _reference(net, y, x, arrivals, balances_at=net.work.pj)
+                assert all(abs(f) <= 1e-7 * flow_scale for f in at)
             # The balance of each junction is exact to round-off (the residual fix-up).
             for junction in net.plan.junctions:
                 inflow = sum(net.work.hq[jh.hose] * jh.sign for jh in junction.hoses)
@@ -210,7 +244,15 @@ def test_kernel_covers_every_regime():
     assert any(r > 1.0 for r in ratios)           # reversed
 
 
-@pytest.mark.parametrize("case", [c for c in CASES if not c[1].get("transport_delay")],
+def _undelayed(layout):
+    """``layout`` with no hose delayed (the plain RK4 below has no air in transit)."""
+    return dataclasses.replace(layout, name=f"{layout.name}_undelayed", hoses=[
+        dataclasses.replace(h, delay=None) for h in layout.hoses])
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if not c[1].get("transport_delay")
+                                  and not any(h.delay for h in c[0].hoses)]
+                         + [(_undelayed(OWN), {"tau_valve": 0.03})],
                          ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
 def test_fused_substep_agrees_with_plain_rk4(case):
     """The generated RK4 sub-step (junction solves warm-started from extrapolated guesses)

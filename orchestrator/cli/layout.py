@@ -26,7 +26,9 @@ def cmd_layout(args):
           f"{kinds.count('volume')} volumes, {kinds.count('junction')} tees, "
           f"{len(layout.hoses)} hoses, {len(layout.valves)} valves; FMU {model_name(layout)}")
     for valve in layout.valves:
-        print(f"  valve {valve.name}: feeds {valve.port}, senses {valve.sensor}")
+        sensed = (valve.sensor if len(valve.sensors) == 1
+                  else f"the mean of {' and '.join(valve.sensors)}")
+        print(f"  valve {valve.name}: feeds {valve.port}, senses {sensed}")
     if args.out:
         from ..report.layout_drawing import draw_layout
         print(f"drawn: {draw_layout(layout, args.out, dpi=args.dpi)}")

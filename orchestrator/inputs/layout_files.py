@@ -13,16 +13,24 @@ A layout file names the extra nodes, the hoses and the leveling valves; the four
     [[volumes]]                         # fixed volumes (auxiliary reservoirs)
     name = "aux_left"
     volume = "20 L"
+    [[airsprings]]                      # optional: an airspring's own values
+    name = "ml"
+    volume = "12 L"                     # its volume at design height (else V0)
     [[hoses]]
     name = "valve-ml"
     a = "valve.A"
     b = "ml"
     length = "0.5 m"
     diameter = "6 mm"                   # optional
+    delay = "20 ms"                     # optional: true (L / c), false or a time; only
+                                        # between airsprings and volumes
     [[valves]]
     name = "valve"
     port = "valve.A"                    # the node it feeds and exhausts
-    sensor = "ml"                       # the airspring whose height its arm senses
+    sensor = "ml"                       # the airspring whose height its arm senses, or
+                                        # ["ml", "mr"]: their mean compression
+    dead_band = "3 mm"                  # optional: the valve's own (else the layout's)
+                                        # dead_band, x_ramp, area_supply, area_exhaust
 
 The built-in ``oe`` and ``balanced`` are such files (``builtin_layouts/``), read by
 :func:`read_layout` like any other.  Every refusal is one line (:class:`LayoutFileError`, a
@@ -57,14 +65,19 @@ NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
 """An element or layout name: a letter, then letters, digits, ``_ . -`` (at most 64)."""
 
 SECTIONS = {
-    # section: (field: SI unit or None for a name, required fields)
+    # section: (field: SI unit, None for a name, DELAY or SENSOR, required fields)
     "junctions": ({"name": None}, ("name",)),
     "volumes": ({"name": None, "volume": "m3"}, ("name", "volume")),
-    "hoses": ({"name": None, "a": None, "b": None, "length": "m", "diameter": "m"},
-              ("name", "a", "b", "length")),
-    "valves": ({"name": None, "port": None, "sensor": None}, ("name", "port", "sensor")),
+    "airsprings": ({"name": None, "volume": "m3"}, ("name", "volume")),
+    "hoses": ({"name": None, "a": None, "b": None, "length": "m", "diameter": "m",
+               "delay": "delay"}, ("name", "a", "b", "length")),
+    "valves": ({"name": None, "port": None, "sensor": "sensor", "dead_band": "m",
+                "x_ramp": "m", "area_supply": "m2", "area_exhaust": "m2"},
+               ("name", "port", "sensor")),
 }
 TOP_KEYS = ("name", "description", "defaults", *SECTIONS)
+MAY_BE_ZERO = {("valves", "dead_band")}
+"""Values that may be 0 (every other number must be > 0)."""
 
 
 class LayoutFileError(UserError):
@@ -155,13 +168,31 @@ def _elements(doc, section):
             unit = fields[key]
             if unit is None:
                 item[key] = _name(value, f"{label}: {key}")
+            elif unit == "sensor":
+                item[key] = _sensor(value, label)
+            elif unit == "delay" and isinstance(value, bool):
+                item[key] = value
             else:
-                number = quantity(value, f"{label}: {key}", unit)
-                if not number > 0:
-                    raise LayoutFileError(f"{label}: {key} must be > 0, got {value!r}")
+                number = quantity(value, f"{label}: {key}", "s" if unit == "delay" else unit)
+                if not (number > 0 or (number == 0 and (section, key) in MAY_BE_ZERO)):
+                    bound = ">= 0" if (section, key) in MAY_BE_ZERO else "> 0"
+                    raise LayoutFileError(f"{label}: {key} must be {bound}, got {value!r}")
                 item[key] = number
         out.append(item)
     return out
+
+
+def _sensor(value, label):
+    """A valve's sensed airspring, or the pair whose mean compression it senses."""
+    names = value if isinstance(value, list) else [value]
+    if not 1 <= len(names) <= 2 or len(set(map(str, names))) != len(names):
+        raise LayoutFileError(f"{label}: sensor is one airspring or a pair of two different "
+                              f"ones ([\"ml\", \"mr\"]: their mean compression), not {value!r}")
+    for name in names:
+        if name not in CORNERS:
+            raise LayoutFileError(f"{label}: senses {name!r}, which is not an airspring (one of "
+                                  f"{', '.join(CORNERS)}){did_you_mean(str(name), CORNERS)}")
+    return names[0] if len(names) == 1 else tuple(names)
 
 
 def _defaults(doc):
@@ -195,14 +226,24 @@ def layout_from_document(doc):
     if sum(map(len, sections.values())) > MAX_ELEMENTS:
         raise LayoutFileError(f"layout {name!r}: more than {MAX_ELEMENTS} elements")
     seen = {c: "airspring" for c in CORNERS} | {s: "source" for s in SOURCES}
+    own_volume = {}
+    for spring in sections["airsprings"]:
+        if spring["name"] not in CORNERS:
+            raise LayoutFileError(f"airspring {spring['name']!r}: airsprings are the corners "
+                                  f"{', '.join(CORNERS)}{did_you_mean(spring['name'], CORNERS)}")
+        if spring["name"] in own_volume:
+            raise LayoutFileError(f"airspring {spring['name']!r}: given twice")
+        own_volume[spring["name"]] = spring["volume"]
     for section, items in sections.items():
+        if section == "airsprings":
+            continue
         for item in items:
             kind = section[:-1]
             if item["name"] in seen:
                 raise LayoutFileError(f"{kind} {item['name']!r}: the name is already taken by "
                                       f"a {seen[item['name']]}")
             seen[item["name"]] = kind
-    nodes = [Node(c, "airspring") for c in CORNERS]
+    nodes = [Node(c, "airspring", own_volume.get(c, 0.0)) for c in CORNERS]
     nodes += [Node(v["name"], "volume", v["volume"]) for v in sections["volumes"]]
     nodes += [Node(j["name"], "junction") for j in sections["junctions"]]
     node_names = [n.name for n in nodes]
@@ -221,16 +262,13 @@ def layout_from_document(doc):
         if valve["port"] not in node_names:
             raise LayoutFileError(f"valve {valve['name']!r}: port on unknown node "
                                   f"{valve['port']!r}{did_you_mean(valve['port'], node_names)}")
-        if valve["sensor"] not in CORNERS:
-            raise LayoutFileError(f"valve {valve['name']!r}: senses {valve['sensor']!r}, which "
-                                  f"is not an airspring (one of {', '.join(CORNERS)})"
-                                  f"{did_you_mean(valve['sensor'], CORNERS)}")
     layout = Layout(name=name, description=description, nodes=nodes,
-                    hoses=[Hose(h["name"], h["a"], h["b"], h["length"], h.get("diameter"))
-                           for h in sections["hoses"]],
-                    valves=[Valve(v["name"], v["port"], v["sensor"]) for v in sections["valves"]],
+                    hoses=[Hose(h["name"], h["a"], h["b"], h["length"], h.get("diameter"),
+                                h.get("delay")) for h in sections["hoses"]],
+                    valves=[Valve(**v) for v in sections["valves"]],
                     defaults=_defaults(doc))
     check_levelable(layout)
+    PneumaticParams.for_layout(layout)  # the elements' own parameters: names, values
     return layout
 
 
@@ -269,9 +307,10 @@ def check_levelable(layout):
                         f"{kinds[name]} {name!r}: no valve can reach it (no hose path to a "
                         "valve's port), so it has no static solution at the design height")
         for valve in valves:
-            if valve.sensor not in group:
+            if not any(sensor in group for sensor in valve.sensors):
+                sensed = " and ".join(repr(s) for s in valve.sensors)
                 raise LayoutFileError(
-                    f"valve {valve.name!r}: senses {valve.sensor!r}, which it does not feed, so "
+                    f"valve {valve.name!r}: senses {sensed}, which it does not feed, so "
                     "it never closes (no static solution at the design height)")
     for valve in layout.valves:
         if not any(valve.port in (h.a, h.b) for h in layout.hoses) and kinds[valve.port] == "junction":

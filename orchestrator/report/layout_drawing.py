@@ -44,12 +44,21 @@ def layout_graph(layout):
         graph.add_node("tank", kind="tank")
     for hose in layout.hoses:
         graph.add_edge(hose.a, hose.b, kind="hose", hose=hose.name, length=hose.length,
-                       diameter=hose.diameter if hose.diameter is not None else default)
+                       diameter=hose.diameter if hose.diameter is not None else default,
+                       delay=hose.delay)
     for valve in layout.valves:
-        graph.add_node(valve.name, kind="valve", sensor=valve.sensor)
+        graph.add_node(valve.name, kind="valve", sensor=valve.sensors)
         graph.add_edge(valve.name, valve.port, kind="port")
         graph.add_edge("tank", valve.name, kind="supply")
     return graph
+
+
+def _delay_label(edge):
+    """A hose's own transport delay as a label suffix: ``, delay L/c``, ``, delay 20 ms``."""
+    delay = edge.get("delay")
+    if delay is None or delay is False:
+        return ""
+    return ", delay L/c" if delay is True else f", delay {delay * 1e3:.3g} ms"
 
 
 def positions(graph):
@@ -104,19 +113,22 @@ def draw_layout(layout, path, dpi=200.0):
     nx.draw_networkx_edge_labels(
         graph, pos, ax=ax, font_size=7, rotate=False,
         edge_labels={e: f"{graph.edges[e]['hose']}\n{graph.edges[e]['diameter'] * 1e3:.4g} mm, "
-                        f"{graph.edges[e]['length']:.3g} m" for e in hoses})
+                        f"{graph.edges[e]['length']:.3g} m{_delay_label(graph.edges[e])}"
+                     for e in hoses})
     for kind, (marker, colour, size, caption) in NODE_STYLES.items():
         nodes = [n for n, d in graph.nodes(data=True) if d["kind"] == kind]
         if nodes:
             nx.draw_networkx_nodes(graph, pos, nodelist=nodes, node_shape=marker, ax=ax,
                                    node_color=colour, node_size=size, label=caption)
-    labels = {n: (f"{n}\n{d['volume'] * 1e3:.3g} L" if d["kind"] == "volume" else n)
+    labels = {n: (f"{n}\n{d['volume'] * 1e3:.3g} L" if d.get("volume") else n)
               for n, d in graph.nodes(data=True) if d["kind"] != "junction"}
     nx.draw_networkx_labels(graph, pos, labels=labels, font_size=8, ax=ax)
-    for valve in layout.valves:  # what each valve senses: a dashed arrow to that airspring
-        ax.annotate("", xy=pos[valve.sensor], xytext=pos[valve.name],
-                    arrowprops=dict(arrowstyle="->", linestyle="--", color=OKABE_ITO["vermillion"],
-                                    shrinkA=12, shrinkB=22, lw=1.2))
+    for valve in layout.valves:  # what each valve senses: a dashed arrow to each airspring
+        for sensor in valve.sensors:  # (two: the arm senses their mean)
+            ax.annotate("", xy=pos[sensor], xytext=pos[valve.name],
+                        arrowprops=dict(arrowstyle="->", linestyle="--",
+                                        color=OKABE_ITO["vermillion"], shrinkA=12, shrinkB=22,
+                                        lw=1.2))
     ax.plot([], [], linestyle="--", color=OKABE_ITO["vermillion"], label="valve senses")
     ax.plot([], [], linestyle="-", color=OKABE_ITO["blue"], label="hose (width: diameter)")
     ax.plot([], [], linestyle="-.", color=OKABE_ITO["reddish purple"], label="supply / valve port")

@@ -81,9 +81,11 @@ class Airspring:
     radial_compliance: float = 0.0
 
     @classmethod
-    def from_params(cls, params, dead_volume=0.0):
-        """The airspring described by a :class:`~pneumaroll.parameters.PneumaticParams`."""
-        return cls(A0=params.A0, k_area=params.k_area, V0=params.V0, p0=params.p0, n=params.n,
+    def from_params(cls, params, dead_volume=0.0, V0=None):
+        """The airspring described by a :class:`~pneumaroll.parameters.PneumaticParams`
+        (``V0``: its own volume at design height instead of the parameter's)."""
+        return cls(A0=params.A0, k_area=params.k_area, V0=params.V0 if V0 is None else V0,
+                   p0=params.p0, n=params.n,
                    T0=params.T0, p_atm=params.p_atm, dead_volume=dead_volume,
                    radial_compliance=params.radial_compliance)
 

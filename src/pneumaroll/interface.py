@@ -109,7 +109,7 @@ def _valve_feedthrough(layout, valve):
     """A valve's net flow depends on its sensed compression and on the compressions of the
     airsprings at its port (directly, or through the hoses of the junction it feeds)."""
     kinds = {n.name: n.kind for n in layout.nodes}
-    corners = {valve.sensor}
+    corners = set(valve.sensors)
     if kinds[valve.port] == "airspring":
         corners.add(valve.port)
     elif kinds[valve.port] == "junction":

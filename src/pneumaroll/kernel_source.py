@@ -75,9 +75,12 @@ def constant_names(plan):
         names.update({f"hose_laminar{k}": "laminar hose coefficient",
                       f"hose_plateau_flow{k}": "hose plateau flow [kg/s]",
                       f"hose_turbulent{k}": "turbulent hose coefficient"})
+    for v in plan.valves:
+        i = v.index
+        names.update({f"dead_band{i}": "valve dead band [m]", f"x_ramp{i}": "valve ramp [m]",
+                      f"area_supply{i}": "supply area [m2]",
+                      f"area_exhaust{i}": "exhaust area [m2]"})
     names.update({
-        "dead_band": "valve dead band [m]", "x_ramp": "valve ramp [m]",
-        "area_supply": "supply area [m2]", "area_exhaust": "exhaust area [m2]",
         "critical_ratio": "orifice critical ratio", "laminar_ratio": "orifice laminar ratio",
         "orifice_constant": "orifice constant C / sqrt(T0)", "p_tank": "tank pressure [Pa]",
         "p_atm": "atmospheric pressure [Pa]", "tau_valve": "valve spool lag [s]",
@@ -316,6 +319,15 @@ def _emit_junction(w, plan, junction, pressure, buffers):
 
 
 # ------------------------------------------------------------------------ one evaluation
+def _sensed(valve, xv):
+    """The compression a valve's arm senses: its airspring's, or the mean of a pair's
+    (``0.5 * (a + b)``: exactly ``a`` when both are equal)."""
+    if len(valve.sensors) == 1:
+        return xv(valve.sensors[0])
+    a, b = valve.sensors
+    return f"0.5 * ({xv(a)} + {xv(b)})"
+
+
 def _emit_spring_pressures(w, plan, yv, xv):
     """Locals ``x{i}`` (compression) and ``p{i}`` (pressure) of the four airsprings (the
     expressions of :meth:`pneumaroll.airspring.Airspring.pressure`)."""
@@ -367,17 +379,16 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
             w(f"SIN[{i}] = si{i}")
             w(f"SOUT[{i}] = so{i}")
 
-    # Valve openings (LevelingValveModel.openings times the areas).
-    if plan.n_valves:
-        db, xr = w.k("dead_band"), w.k("x_ramp")
-        a_in, a_out = w.k("area_supply"), w.k("area_exhaust")
-        for valve in plan.valves:
-            i = valve.index
-            sensed = yv(plan.i_lag + i) if plan.has_lag else xv(valve.sensor)
-            w(f"xs{i} = {sensed}")
-            _law(w, VALVE_AREAS_LAW, {"x_s": f"xs{i}", "dead_band": db, "x_ramp": xr,
-                                      "area_supply": a_in, "area_exhaust": a_out},
-                 {"s_in": f"si{i}", "s_out": f"so{i}"})
+    # Valve openings (LevelingValveModel.openings times the areas), each valve its own.
+    for valve in plan.valves:
+        i = valve.index
+        sensed = yv(plan.i_lag + i) if plan.has_lag else _sensed(valve, xv)
+        w(f"xs{i} = {sensed}")
+        _law(w, VALVE_AREAS_LAW, {"x_s": f"xs{i}", "dead_band": w.k(f"dead_band{i}"),
+                                  "x_ramp": w.k(f"x_ramp{i}"),
+                                  "area_supply": w.k(f"area_supply{i}"),
+                                  "area_exhaust": w.k(f"area_exhaust{i}")},
+             {"s_in": f"si{i}", "s_out": f"so{i}"})
 
     # The work lists are read by evaluate() (with buffers) and by the flow of a valve on a
     # capacitive node.
@@ -447,7 +458,7 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
     if plan.has_lag:
         for valve in plan.valves:
             i = plan.i_lag + valve.index
-            w(f"{d[i]} = ({xv(valve.sensor)} - {yv(i)}) / {w.k('tau_valve')}")
+            w(f"{d[i]} = ({_sensed(valve, xv)} - {yv(i)}) / {w.k('tau_valve')}")
     w(f"{d[plan.i_tank]} = tank")
     w(f"{d[plan.i_vent]} = vent")
 

@@ -45,23 +45,61 @@ class Node:
 @dataclass(frozen=True)
 class Hose:
     """A hose between nodes ``a`` and ``b``; ``diameter`` None means the parameter
-    ``hose_diameter``."""
+    ``hose_diameter``.
+
+    ``delay``: the hose's transport delay (docs/model.md 2.3), only between two capacitive
+    nodes: None follows the parameter ``transport_delay``, True is the hose's own ``L / c``,
+    False none, a number that delay [s] (the parameter ``hose_delay_<hose>``)."""
 
     name: str
     a: str
     b: str
     length: float
     diameter: float | None = None
+    delay: bool | float | None = None
+
+    @property
+    def fixed_delay(self):
+        """The hose's own delay in seconds, or None (none, or ``L / c``)."""
+        return None if self.delay is None or isinstance(self.delay, bool) else self.delay
 
 
 @dataclass(frozen=True)
 class Valve:
     """A leveling valve: port A on node ``port``, arm sensing the compression of airspring
-    ``sensor``, supplied from the tank through a check valve, exhausting to atmosphere."""
+    ``sensor``, supplied from the tank through a check valve, exhausting to atmosphere.
+
+    ``sensor`` may also be a pair of airsprings: the arm then senses their mean compression
+    (a valve on a cross-member between them).  ``dead_band``, ``x_ramp``, ``area_supply``,
+    ``area_exhaust`` [m, m, m2, m2] are the valve's own values (the parameters
+    ``dead_band_<valve>`` ...); None means the layout's parameter (``dead_band`` ...)."""
 
     name: str
     port: str
-    sensor: str
+    sensor: str | tuple
+    dead_band: float | None = None
+    x_ramp: float | None = None
+    area_supply: float | None = None
+    area_exhaust: float | None = None
+
+    def __post_init__(self):
+        if isinstance(self.sensor, list | tuple):
+            object.__setattr__(self, "sensor", tuple(self.sensor))
+
+    @property
+    def sensors(self):
+        """The sensed airsprings: one, or the pair whose mean compression the arm senses."""
+        return self.sensor if isinstance(self.sensor, tuple) else (self.sensor,)
+
+    def own_parameters(self):
+        """``{parameter name: value}`` of the valve's own values (see the class)."""
+        return {name: getattr(self, field) for field, name in VALVE_PARAMETERS.items()
+                if getattr(self, field) is not None}
+
+
+VALVE_PARAMETERS = {"dead_band": "dead_band", "x_ramp": "x_ramp",
+                    "area_supply": "valve_area_supply", "area_exhaust": "valve_area_exhaust"}
+"""A valve's own values (:class:`Valve` fields) and the layout's parameters they replace."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +133,8 @@ class Layout:
                 raise LayoutError(f"airspring {n.name!r}: airsprings are named {CORNERS}")
             if n.kind == "volume" and not n.volume > 0:
                 raise LayoutError(f"volume node {n.name!r}: volume must be > 0")
+            if n.kind == "airspring" and not n.volume >= 0:
+                raise LayoutError(f"airspring {n.name!r}: volume must be > 0 (0: V0)")
         missing = [c for c in CORNERS if kinds.get(c) != "airspring"]
         if missing:
             raise LayoutError(f"layout {self.name!r}: missing airsprings {missing}")
@@ -112,11 +152,26 @@ class Layout:
             if kinds.get(h.a) == "junction" and kinds.get(h.b) == "junction":
                 raise LayoutError(f"hose {h.name!r}: junctions may not connect to each other "
                                   "(give one of them a volume)")
+            if h.delay is not None and not isinstance(h.delay, bool) and not h.delay > 0:
+                raise LayoutError(f"hose {h.name!r}: delay must be > 0 s (or true, false)")
+            if h.delay not in (None, False) and not all(
+                    kinds.get(end) in ("airspring", "volume") for end in (h.a, h.b)):
+                raise LayoutError(f"hose {h.name!r}: a delay needs an airspring or volume at "
+                                  "both ends (a junction or source has no storage for air in "
+                                  "transit)")
         for v in self.valves:
             if v.port not in kinds:
                 raise LayoutError(f"valve {v.name!r}: unknown port node {v.port!r}")
-            if kinds.get(v.sensor) != "airspring":
-                raise LayoutError(f"valve {v.name!r}: sensor {v.sensor!r} is not an airspring")
+            if len(v.sensors) not in (1, 2) or len(set(v.sensors)) != len(v.sensors):
+                raise LayoutError(f"valve {v.name!r}: senses one airspring or the mean of two "
+                                  f"different ones, not {v.sensor!r}")
+            for sensor in v.sensors:
+                if kinds.get(sensor) != "airspring":
+                    raise LayoutError(f"valve {v.name!r}: sensor {sensor!r} is not an airspring")
+            for field, name in VALVE_PARAMETERS.items():
+                value = getattr(v, field)
+                if value is not None and not (value > 0 or (field == "dead_band" and value == 0)):
+                    raise LayoutError(f"valve {v.name!r}: {field} must be > 0, got {value!r}")
         for n in self.nodes:
             if n.kind == "junction":
                 degree = sum(n.name in (h.a, h.b) for h in self.hoses) + sum(
@@ -147,7 +202,8 @@ class Layout:
 
     def to_dict(self):
         def strip(obj):
-            return {k: v for k, v in obj.__dict__.items() if v is not None}
+            return {k: list(v) if isinstance(v, tuple) else v for k, v in obj.__dict__.items()
+                    if v is not None}
         return {"name": self.name, "description": self.description,
                 "nodes": [strip(n) for n in self.nodes], "hoses": [strip(h) for h in self.hoses],
                 "valves": [strip(v) for v in self.valves], "defaults": dict(self.defaults)}

@@ -28,6 +28,7 @@ network's parameters and work lists: :attr:`PneumaticNetwork.rates`,
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from .airspring import Airspring
@@ -37,7 +38,8 @@ from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
 from .interface import pneumatic_interface
 from .orifice import FLOW_CONSTANT
-from .parameters import PneumaticParams
+from .layout import VALVE_PARAMETERS
+from .parameters import ParameterError, PneumaticParams, element_parameter_name
 from .plan import NetworkPlan, NodeKind, Source
 from .valve import LevelingValveModel
 
@@ -105,6 +107,12 @@ class PneumaticNetwork:
         self.layout = layout
         self.params = params
         self.valve_model = valve_model or LevelingValveModel.from_params(params)
+        # Each valve's own model: the layout's, with the valve's own values where it has them.
+        self.valve_models = [
+            dataclasses.replace(self.valve_model, **{
+                field: params.valve_parameter(v, name) for field, name in VALVE_PARAMETERS.items()
+                if hasattr(params, element_parameter_name(name, v.name))})
+            for v in layout.valves]
         self.has_lag = params.tau_valve > 0.0
         plan = self.plan = NetworkPlan.from_layout(
             layout, has_lag=self.has_lag, transport_delay=params.transport_delay,
@@ -119,6 +127,11 @@ class PneumaticNetwork:
         self.i_lag, self.i_tank, self.i_vent = plan.i_lag, plan.i_tank, plan.i_vent
         self.n_state = plan.n_state
         self.delayed_hoses = list(plan.delayed_hoses)
+        if self.delayed_hoses and params.substep_tolerance:
+            raise ParameterError("substep_tolerance > 0 needs fixed sub-steps: the hoses "
+                                 f"{', '.join(plan.hose_names[k] for k in self.delayed_hoses)} "
+                                 "have a transport delay, whose packets of air in transit "
+                                 "arrive on the grid of fixed sub-steps")
         self.source_pressure = (params.tank_pressure, params.p_atm)
         self.T0 = params.T0
 
@@ -126,6 +139,9 @@ class PneumaticNetwork:
         self.hoses = [HoseGeometry(params.hose_length(h), h.diameter or params.hose_diameter)
                       for h in layout.hoses]
         self.hose_coefficients = [h.coefficients(self.T0) for h in self.hoses]
+        # Each delayed hose's delay: its own where the layout gives one, else L / c (eq 9).
+        self.delays = {k: params.hose_delay(layout.hoses[k]) or self.hoses[k].delay
+                       for k in self.delayed_hoses}
         # Half of each hose's volume goes to each capacitive end (docs/model.md 2.3: a lumped pipe
         # volume represents the compressibility that the paper's eq 10 attenuation stands for).
         dead = [0.0] * self.n_cap
@@ -135,11 +151,14 @@ class PneumaticNetwork:
                     if end.kind == NodeKind.CAPACITIVE:
                         dead[end.index] += 0.5 * geom.volume
         self.dead_volumes = dead
-        self.springs = [Airspring.from_params(params, dead_volume=dead[i]) for i in range(4)]
+        # An airspring's own volume at design height where the layout gives one (V0_<corner>).
+        node_of = {n.name: n for n in layout.nodes}
+        self.springs = [Airspring.from_params(params, dead_volume=dead[i],
+                                              V0=params.node_volume(node_of[plan.cap_names[i]]))
+                        for i in range(4)]
         # Extra volumes use the airspring law with a fixed volume and the static pressure.
-        volume_of = {n.name: n.volume for n in layout.nodes if n.kind == "volume"}
-        self.volumes = [volume_of[name] + dead[i] for i, name in enumerate(plan.cap_names)
-                        if i >= 4]
+        self.volumes = [params.node_volume(node_of[name]) + dead[i]
+                        for i, name in enumerate(plan.cap_names) if i >= 4]
         self.orifice_k = FLOW_CONSTANT / math.sqrt(self.T0)  # C / sqrt(T) of air at T0
         self.stop_coefficients = stop_coefficients(params)  # the end stops' (pneumaroll.end_stops)
         self.work = Workspace(plan, self.source_pressure)
@@ -164,10 +183,12 @@ class PneumaticNetwork:
         for k, (kl, qc, kt) in enumerate(self.hose_coefficients):
             K.update({f"hose_laminar{k}": kl, f"hose_plateau_flow{k}": qc,
                       f"hose_turbulent{k}": kt})
+        for i, valve in enumerate(self.valve_models):
+            K.update({f"dead_band{i}": valve.dead_band, f"x_ramp{i}": valve.x_ramp,
+                      f"area_supply{i}": valve.area_supply,
+                      f"area_exhaust{i}": valve.area_exhaust})
         vm = self.valve_model
-        K.update({"dead_band": vm.dead_band, "x_ramp": vm.x_ramp,
-                  "area_supply": vm.area_supply, "area_exhaust": vm.area_exhaust,
-                  "critical_ratio": vm.b, "laminar_ratio": vm.laminar_ratio,
+        K.update({"critical_ratio": vm.b, "laminar_ratio": vm.laminar_ratio,
                   "orifice_constant": self.orifice_k,
                   "p_tank": self.source_pressure[Source.TANK],
                   "p_atm": self.source_pressure[Source.ATMOSPHERE],
@@ -258,7 +279,7 @@ class PneumaticNetwork:
         idx = self.plan.valves[i].port.index
         T = self.springs[0].temperature(p[idx])
         T0 = self.T0
-        return self.valve_model.port_flows(self.work.sensed[i], p[idx], T,
+        return self.valve_models[i].port_flows(self.work.sensed[i], p[idx], T,
                                            self.source_pressure[Source.TANK], T0,
                                            self.source_pressure[Source.ATMOSPHERE], T0)
 

@@ -201,15 +201,17 @@ class PneumaticParams(ParameterSet):
 
         ``layout_name`` may also be a :class:`~pneumaroll.layout.Layout`.  A layout with hoses
         adds one parameter per hose, its length ``hose_length_<hose>`` (:func:`with_hoses`),
-        defaulting to the layout's own length."""
+        defaulting to the layout's own length, and one per element's own value
+        (:func:`element_parameters`)."""
         from .layout import LAYOUTS, Layout  # the layouts' module imports nothing of this one
         layout = layout_name if isinstance(layout_name, Layout) else LAYOUTS.get(layout_name)
         name = layout.name if layout is not None else layout_name
         # The layout's own defaults (pneumaroll.layout: OE, BALANCED), the one table of them;
         # a name no layout has gets the plain defaults.
         base = dict(layout.defaults) if layout is not None else {}
-        if layout is not None and layout.hoses:
-            cls = with_hoses(tuple((h.name, h.length) for h in layout.hoses))
+        elements = element_parameters(layout) if layout is not None else ()
+        if layout is not None and (layout.hoses or elements):
+            cls = with_hoses(tuple((h.name, h.length) for h in layout.hoses), elements)
         for key in overrides:
             check_name(key, cls.names(), kind="pneumatics parameter", why_not=cls.NOT_PARAMETERS)
         base.update(overrides)
@@ -219,6 +221,25 @@ class PneumaticParams(ParameterSet):
         """The length of the layout's ``hose`` [m]: its ``hose_length_<hose>`` parameter where
         this set has one (:meth:`for_layout`), else the length the layout gives."""
         return getattr(self, hose_length_name(hose.name), hose.length)
+
+    def hose_delay(self, hose):
+        """The layout's ``hose``'s own transport delay [s] (its ``hose_delay_<hose>``), or
+        None: its ``L / c``."""
+        return getattr(self, element_parameter_name("hose_delay", hose.name), hose.fixed_delay)
+
+    def valve_parameter(self, valve, name):
+        """The value of parameter ``name`` (``"dead_band"``, ``"x_ramp"``,
+        ``"valve_area_supply"``, ``"valve_area_exhaust"``) for the layout's ``valve``: its own
+        (``dead_band_<valve>``, see :func:`element_parameters`) where this set has one, else
+        the layout's."""
+        return getattr(self, element_parameter_name(name, valve.name), getattr(self, name))
+
+    def node_volume(self, node):
+        """The volume [m3] of a layout's extra volume (its ``volume_<node>``), or of an
+        airspring at design height (its ``V0_<corner>`` where it has its own, else ``V0``)."""
+        if node.kind == "airspring":
+            return getattr(self, element_parameter_name("V0", node.name), self.V0)
+        return getattr(self, element_parameter_name("volume", node.name), node.volume)
 
     def _check_consistency(self):
         if self.V0 <= 0:
@@ -310,28 +331,75 @@ def hose_length_name(hose_name):
     return "hose_length_" + re.sub(r"\W", "_", str(hose_name))
 
 
+def element_parameter_name(parameter_name, element_name):
+    """The parameter of one element's own value: ``"dead_band"`` of valve ``"valve_left"`` is
+    ``dead_band_valve_left`` (the element's name as in :func:`hose_length_name`)."""
+    return f"{parameter_name}_" + re.sub(r"\W", "_", str(element_name))
+
+
+def element_parameters(layout):
+    """The parameters of ``layout``'s elements beyond the hoses' lengths, as rows ``(name,
+    default, unit, description, check)``: each volume's size ``volume_<volume>``, and where the
+    layout gives an element its own value, that value's parameter (a valve's
+    ``dead_band_<valve>``, ``x_ramp_<valve>``, ``valve_area_supply_<valve>``,
+    ``valve_area_exhaust_<valve>``, an airspring's ``V0_<corner>``, a hose's delay
+    ``hose_delay_<hose>``).  An element without its own value follows the layout's parameter
+    (``dead_band`` sets every valve that has none of its own)."""
+    rows = []
+    for node in layout.nodes:
+        if node.kind == "volume":
+            rows.append((element_parameter_name("volume", node.name), float(node.volume), "m3",
+                         f"Volume of {node.name} (assumed {float(node.volume):g} m3 by the "
+                         "layout)", "positive"))
+        elif node.kind == "airspring" and node.volume:
+            rows.append((element_parameter_name("V0", node.name), float(node.volume), "m3",
+                         f"Volume of airspring {node.name} at design height (assumed "
+                         f"{float(node.volume):g} m3 by the layout; the others' is V0)",
+                         "positive"))
+    for valve in layout.valves:
+        for name, value in valve.own_parameters().items():
+            unit = next(f.metadata["unit"] for f in dataclasses.fields(PneumaticParams)
+                        if f.name == name)
+            check = "nonnegative" if name == "dead_band" else "positive"
+            rows.append((element_parameter_name(name, valve.name), float(value), unit,
+                         f"{name} of valve {valve.name} (assumed {float(value):g} {unit} by the "
+                         f"layout; the other valves' is {name})", check))
+    for hose in layout.hoses:
+        if hose.fixed_delay is not None:
+            rows.append((element_parameter_name("hose_delay", hose.name),
+                         float(hose.fixed_delay), "s",
+                         f"Transport delay of hose {hose.name} (assumed {float(hose.fixed_delay):g}"
+                         " s by the layout, instead of its L / c)", "positive"))
+    return tuple(rows)
+
+
 @functools.lru_cache(maxsize=64)
-def with_hoses(hoses):
+def with_hoses(hoses, elements=()):
     """The :class:`PneumaticParams` of a layout with hoses ``((name, length), ...)``: the same
-    parameters plus ``hose_length_<name>`` per hose [m], defaulting to the layout's length.
-    Built once per set of hoses; its instances pickle by value (:func:`_hose_params`)."""
-    names = [hose_length_name(name) for name, _ in hoses]
-    if len(set(names)) != len(names):
-        clash = sorted({n for n in names if names.count(n) > 1})
-        raise ParameterError(f"hoses whose names differ only in punctuation share the length "
+    parameters plus ``hose_length_<name>`` per hose [m], defaulting to the layout's length,
+    and the rows ``elements`` of :func:`element_parameters`.  Built once per set of hoses and
+    elements; its instances pickle by value (:func:`_hose_params`)."""
+    names = [hose_length_name(name) for name, _ in hoses] + [row[0] for row in elements]
+    base = set(PneumaticParams.names())
+    if len(set(names)) != len(names) or base & set(names):
+        clash = sorted({n for n in names if names.count(n) > 1} | (base & set(names)))
+        raise ParameterError(f"elements whose names differ only in punctuation share the "
                              f"parameter {clash[0]!r}; rename one of them")
     fields = [(key, float, parameter(float(length), "m",
                                      f"Length of hose {name} (assumed {float(length):g} m "
                                      f"by the layout; the hose law's resistance scales with it)",
                                      assumed=True))
               for key, (name, length) in zip(names, hoses)]
+    fields += [(key, float, parameter(default, unit, description, check=check, assumed=True))
+               for key, default, unit, description, check in elements]
     cls = dataclasses.make_dataclass("PneumaticParams", fields, bases=(PneumaticParams,),
-                                     frozen=True, namespace={"HOSES": hoses})
+                                     frozen=True, namespace={"HOSES": hoses,
+                                                             "ELEMENTS": elements})
     cls.__module__ = __name__
-    cls.__reduce__ = lambda self: (_hose_params, (self.HOSES, self.as_dict()))
+    cls.__reduce__ = lambda self: (_hose_params, (self.HOSES, self.as_dict(), self.ELEMENTS))
     return cls
 
 
-def _hose_params(hoses, values):
+def _hose_params(hoses, values, elements=()):
     """Unpickle a :func:`with_hoses` parameter set."""
-    return with_hoses(hoses)(**values)
+    return with_hoses(hoses, elements)(**values)

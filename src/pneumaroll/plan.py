@@ -78,11 +78,12 @@ class JunctionHose:
 
 @dataclass(frozen=True)
 class ValvePort:
-    """Leveling valve ``index``: port A on node ``port``, arm on corner ``sensor`` (0-3)."""
+    """Leveling valve ``index``: port A on node ``port``, arm on the corners ``sensors``
+    (0-3): one, or two whose mean compression the arm senses."""
 
     index: int
     port: End
-    sensor: int
+    sensors: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -125,11 +126,13 @@ class NetworkPlan:
         ends.update({name: End(NodeKind.JUNCTION, j) for j, name in enumerate(junctions)})
         ends.update({name: End(NodeKind.SOURCE, s) for s, name in enumerate(SOURCES)})
         cap = NodeKind.CAPACITIVE
+        # A hose's own delay (Layout: True, False or seconds) before the layout-wide switch.
         hoses = tuple(
             HoseLink(k, ends[h.a], ends[h.b],
-                     delayed=transport_delay and ends[h.a].kind == cap and ends[h.b].kind == cap)
+                     delayed=bool(transport_delay if h.delay is None else h.delay is not False)
+                     and ends[h.a].kind == cap and ends[h.b].kind == cap)
             for k, h in enumerate(layout.hoses))
-        valves = tuple(ValvePort(i, ends[v.port], CORNERS.index(v.sensor))
+        valves = tuple(ValvePort(i, ends[v.port], tuple(CORNERS.index(s) for s in v.sensors))
                        for i, v in enumerate(layout.valves))
         plans = []
         for j in range(len(junctions)):

@@ -39,16 +39,16 @@ class CoupledSystem:
     def __init__(self, layout, pneumatics=None, truck=None, a_y=None, road=None):
         layout = get_layout(layout) if not isinstance(layout, Layout) else layout
         if pneumatics is None:
-            pneumatics = PneumaticParams(**layout.defaults)
+            pneumatics = PneumaticParams.for_layout(layout)
         if truck is None:
             truck = TruckParams(F0=pneumatics.F0)
         if abs(truck.F0 - pneumatics.F0) > 1e-9 * pneumatics.F0:
             raise ValueError(f"truck static airspring load F0 = {truck.F0!r} N does not match the "
                              f"pneumatics' (p0 - p_a) A0 = {pneumatics.F0!r} N")
-        if pneumatics.transport_delay:
-            raise ValueError("transport_delay=True makes the model a delay equation; the "
-                             "monolithic reference does not support it")
         self.network = PneumaticNetwork(layout, pneumatics)
+        if self.network.delayed_hoses:
+            raise ValueError("transport_delay=True (or a hose's own delay) makes the model a "
+                             "delay equation; the monolithic reference does not support it")
         self.truck = TruckModel(truck)
         self.a_y = a_y or Constant(0.0)
         road = road or {}

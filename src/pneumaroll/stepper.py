@@ -11,9 +11,10 @@ Stiffness: junction pressures are algebraic (see :mod:`pneumaroll.network`), so 
 dynamics left are airspring masses (time constants of 20 ms and more) and the optional valve
 lag; RK4 at 1 ms is well inside its stability limit for them.
 
-Transport delay (``transport_delay=True``): a delayed hose's departures leave their node at
-once and are kept as packets (air in transit) that arrive ``L / c`` later, rounded to the
-sub-step grid; the packets are part of the state.
+Transport delay (``transport_delay=True``, or a layout hose's own ``delay``): a delayed hose's
+departures leave their node at once and are kept as packets (air in transit) that arrive
+``L / c`` (or the hose's own delay) later, rounded to the sub-step grid; the packets are part
+of the state.
 """
 from __future__ import annotations
 
@@ -54,9 +55,10 @@ def _error_scales(network, y0):
     full opening for a spool position."""
     n_cap = network.n_cap
     total = math.fsum(y0[:n_cap])
-    travel = network.params.dead_band + network.params.x_ramp
     scales = list(y0[:n_cap])
-    scales += [travel] * (network.n_state - n_cap - 2) + [total, total]
+    if network.has_lag:
+        scales += [vm.dead_band + vm.x_ramp for vm in network.valve_models]
+    scales += [total, total]
     return [1.0 / s for s in scales]
 
 
@@ -319,7 +321,7 @@ class PneumaticStepper:
         if departures is not None:
             for k, (from_a, from_b) in zip(net.delayed_hoses, departures):
                 if from_a or from_b:
-                    self.transit[k].append([t + 0.5 * h + net.hoses[k].delay, from_a, from_b])
+                    self.transit[k].append([t + 0.5 * h + net.delays[k], from_a, from_b])
 
     def _pop_arrivals(self, t, h):
         """Inflow per capacitive node over the sub-step ``[t, t+h)`` from packets due then."""
