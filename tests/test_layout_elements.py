@@ -200,3 +200,23 @@ def test_a_layout_with_own_values_round_trips_as_a_document():
     again = Layout.from_dict(layout.to_dict())
     assert again == layout
     assert again.valves[0].sensors == ("ml", "mr")
+
+
+def test_the_cross_member_example_is_static_at_design_height_and_conserves_air():
+    """examples/layouts/cross_member.toml: at design height every derivative is exactly 0
+    (the sensed mean is 0, inside the dead band; every pressure is p0, whatever the volume);
+    driven in roll and heave, nodes plus air in transit change by tank minus vent."""
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    from conftest import EXAMPLE_LAYOUT
+    layout = read_layout(EXAMPLE_LAYOUT.with_name("cross_member.toml"))
+    net = PneumaticNetwork(layout)
+    y0 = net.initial_state()
+    dy, ev = net.derivatives(y0, [0.0] * 4)
+    assert max(abs(v) for v in dy) == 0.0
+    assert ev["p_cap"] == [net.params.p0] * 4
+    assert net.forces(y0, [0.0] * 4) == [pytest.approx(net.params.F0, rel=1e-15)] * 4
+    assert net.springs[2].V0 == 0.014 and net.valve_models[0].dead_band == 0.005
+    stepper, _ = _drive(layout, steps=800)
+    assert stepper.y[net.i_tank] > 0.0 and stepper.y[net.i_vent] > 0.0
+    change = stepper.total_air_mass() - net.total_air_mass(y0)
+    assert abs(change - (stepper.y[net.i_tank] - stepper.y[net.i_vent])) <= 1e-12 * sum(y0[:4])

@@ -90,3 +90,57 @@ def _read(text, tmp_path=None):
     path = folder / "copy.toml"
     path.write_text(text)
     return read_layout(path)
+
+
+# -- each element its own values (examples/layouts/cross_member.toml) -----------------------
+def _cross_member_text():
+    from conftest import EXAMPLE_LAYOUT
+    return EXAMPLE_LAYOUT.with_name("cross_member.toml").read_text()
+
+
+def test_the_cross_member_example_reads_with_its_own_values(tmp_path):
+    layout = _read(_cross_member_text(), tmp_path)
+    valve = layout.valves[0]
+    assert valve.sensors == ("ml", "mr") and valve.dead_band == 0.005
+    assert valve.x_ramp == pytest.approx(0.015) and valve.area_supply is None
+    assert [h.delay for h in layout.hoses] == [None, None, True, True]
+    assert [n.volume for n in layout.nodes if n.kind == "airspring"] == [0.0, 0.0, 0.014, 0.014]
+    text = _cross_member_text().replace("delay = true", 'delay = "20 ms"', 1)
+    assert _read(text, tmp_path).hoses[2].delay == pytest.approx(0.02)
+    text = _cross_member_text().replace("delay = true", "delay = false", 1)
+    assert _read(text, tmp_path).hoses[2].delay is False
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('sensor = ["ml", "mr"]', 'sensor = ["ml", "ml"]'), "valve 'cross': sensor is one airspring or a pair of two different"),
+    (('sensor = ["ml", "mr"]', 'sensor = ["ml", "mr", "rl"]'), "valve 'cross': sensor is one airspring or a pair"),
+    (('sensor = ["ml", "mr"]', 'sensor = []'), "valve 'cross': sensor is one airspring or a pair"),
+    (('sensor = ["ml", "mr"]', 'sensor = ["ml", "m_r"]'), "valve 'cross': senses 'm_r', which is not an airspring.*did you mean 'mr'"),
+    (('dead_band = "5 mm"', 'dead_band = "-5 mm"'), "valve 'cross': dead_band must be >= 0"),
+    (('x_ramp = "15 mm"', 'x_ramp = "15 kg"'), "valve 'cross': x_ramp"),
+    (('x_ramp = "15 mm"', 'area_suply = "5 mm2"'), "valve 'cross': unknown key 'area_suply'.*did you mean 'area_supply'"),
+    (('x_ramp = "15 mm"', 'area_exhaust = "0 mm2"'), "valve 'cross': area_exhaust must be > 0"),
+    (("delay = true", 'delay = "20 kg"'), "hose 'ml-rl': delay"),
+    (("delay = true", 'delay = "-20 ms"'), "hose 'ml-rl': delay must be > 0"),
+    (("delay = true", 'delay = "soon"'), "hose 'ml-rl': delay"),
+    (('length = "1.0 m"', 'length = "1.0 m"\ndelay = true'), "hose 'valve-ml': a delay needs an airspring or volume at both ends"),
+    (('name = "rl"', 'name = "rll"'), "airspring 'rll': airsprings are the corners.*did you mean 'rl'"),
+    (('name = "rl"', 'name = "rr"'), "airspring 'rr': given twice"),
+    (('volume = "14 L"', 'volme = "14 L"'), "airspring 'rl': unknown key 'volme'.*did you mean 'volume'"),
+    (('volume = "14 L"', 'volume = "14 m"'), "airspring 'rl': volume"),
+])
+def test_each_malformed_own_value_is_one_line_naming_the_element(tmp_path, edit, message):
+    text = _cross_member_text().replace(*edit, 1)
+    assert text != _cross_member_text()
+    with pytest.raises(LayoutFileError, match=message) as info:
+        _read(text, tmp_path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_valve_must_feed_one_of_the_pair_it_senses(tmp_path):
+    text = GOOD.replace('sensor = "mr"', 'sensor = ["ml", "rl"]')
+    with pytest.raises(LayoutFileError, match="valve 'valve_right': senses 'ml' and 'rl', which "
+                                              "it does not feed"):
+        _read(text, tmp_path)
+    layout = _read(GOOD.replace('sensor = "mr"', 'sensor = ["mr", "ml"]'), tmp_path)
+    assert layout.valves[1].sensors == ("mr", "ml")
