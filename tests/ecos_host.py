@@ -29,7 +29,8 @@ def tbb_lib_dir():
 
 
 def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0,
-                parameter_set=PARAMETER_SET, timeout=300):
+                parameter_set=PARAMETER_SET, timeout=300,
+                pneumatics="PneumaticSuspensionBalanced.fmu"):
     """The value of ``variable`` after each of the N steps of H [s] of an Ecos run.
 
     Parameters
@@ -51,6 +52,8 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
         The parameter set named at initialisation (None: none; Ecos then applies none).
     timeout : float
         Seconds the subprocess may take.
+    pneumatics : str
+        With ``fmu_folder``: the file name of the pneumatic FMU connected to the truck.
     """
     import pytest
     if importlib.util.find_spec("ecospy") is None:
@@ -60,7 +63,7 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
         pytest.skip("ecospy needs libtbb.so.12 from the 'tbb' wheel (pip install tbb)")
     run = {"H": H, "N": N, "variable": variable, "ssp": None if ssp is None else str(ssp),
            "fmu_folder": None if fmu_folder is None else str(fmu_folder), "a_y": a_y,
-           "parameter_set": parameter_set}
+           "parameter_set": parameter_set, "pneumatics": pneumatics}
     env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
     proc = subprocess.run([sys.executable, __file__, json.dumps(run)], env=env,
                           capture_output=True, text=True, timeout=timeout)
@@ -70,11 +73,11 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
     return values
 
 
-def _connect_pair(ss, folder, a_y):
-    """Truck and balanced pneumatics of ``folder`` in ``ss``, connected by their x, v and F
-    ports, with the truck's ``a_y`` in the parameter set."""
+def _connect_pair(ss, folder, a_y, pneumatics):
+    """Truck and the pneumatics ``pneumatics`` (a file name) of ``folder`` in ``ss``,
+    connected by their x, v and F ports, with the truck's ``a_y`` in the parameter set."""
     ss.add_model("truck", f"{folder}/TruckMultibody.fmu")
-    ss.add_model("pneu", f"{folder}/PneumaticSuspensionBalanced.fmu")
+    ss.add_model("pneu", f"{folder}/{pneumatics}")
     for c in CORNERS:
         for q in "xv":
             ss.make_real_connection(f"truck::{q}_{c}", f"pneu::{q}_{c}")
@@ -82,7 +85,7 @@ def _connect_pair(ss, folder, a_y):
     ss.add_parameter_set(PARAMETER_SET, {"truck::a_y": a_y})
 
 
-def _values(H, N, variable, ssp, fmu_folder, a_y, parameter_set):
+def _values(H, N, variable, ssp, fmu_folder, a_y, parameter_set, pneumatics):
     """In the subprocess: what :func:`ecos_values` returns."""
     from ecospy import EcosSimulation, EcosSimulationStructure
     with contextlib.ExitStack() as stack:
@@ -90,7 +93,7 @@ def _values(H, N, variable, ssp, fmu_folder, a_y, parameter_set):
             sim = stack.enter_context(EcosSimulation(ssp_path=ssp, step_size=H))
         else:
             ss = stack.enter_context(EcosSimulationStructure())
-            _connect_pair(ss, fmu_folder, a_y)
+            _connect_pair(ss, fmu_folder, a_y, pneumatics)
             sim = stack.enter_context(EcosSimulation(structure=ss, step_size=H))
         sim.init(parameter_set=parameter_set)
         values = []

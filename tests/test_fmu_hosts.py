@@ -15,7 +15,8 @@ import pytest
 import pneumaroll as P
 
 from ecos_host import ecos_values
-from fmu_host import PNEU_F, TRUCK_XV, Instance, coupled_run
+from fmu_host import Instance, coupled_run
+from libcosim_host import libcosim_roll
 
 H = 1e-3
 N = 1000
@@ -34,30 +35,7 @@ def fmpy_roll(fmus):
 
 
 def test_libcosim_matches_fmpy(fmus, fmpy_roll):
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    log_output_level(CosimLogLevel.WARNING)
-    ex = CosimExecution.from_step_size(int(round(H * 1e9)))  # nanoseconds
-    ti = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["TruckMultibody"]),
-                                            instance_name="truck"))
-    pi = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["PneumaticSuspensionBalanced"]),
-                                            instance_name="pneu"))
-    tv = {v.name.decode(): v.reference for v in ex.slave_variables(ti)}
-    pv = {v.name.decode(): v.reference for v in ex.slave_variables(pi)}
-    for name in TRUCK_XV:
-        assert ex.connect_real_variables(ti, tv[name], pi, pv[name]) == 0
-    for name in PNEU_F:
-        assert ex.connect_real_variables(pi, pv[name], ti, tv[name]) == 0
-    assert ex.real_initial_value(ti, tv["a_y"], A_Y)
-    observer = CosimObserver.create_last_value()
-    ex.add_observer(observer)
-    roll = []
-    for _ in range(N):
-        assert ex.step()
-        roll.append(observer.last_real_values(ti, [tv["roll"]])[0])
+    roll = libcosim_roll(fmus["TruckMultibody"], fmus["PneumaticSuspensionBalanced"], H, N, A_Y)
     assert min(roll) < -0.01  # it really rolls (outward, to the left)
     assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
 

@@ -1,0 +1,43 @@
+"""A layout file's pneumatic FMU (examples/layouts/balanced_aux.toml) under other FMI hosts:
+libcosim (libcosimpy) and Ecos (ecospy) run it coupled to the truck FMU and give fmpy's roll."""
+from __future__ import annotations
+
+import pytest
+
+import pneumaroll as P
+
+from ecos_host import ecos_values
+from fmu_host import Instance, coupled_run
+from libcosim_host import libcosim_roll
+
+H = 1e-3
+N = 600
+A_Y = -0.15 * P.G  # right-hand turn as a constant step from t = 0 (an initial value)
+
+
+@pytest.fixture(scope="module")
+def example_fmu(layout_fmu_dir):
+    """The example layout's FMU in the folder that also holds the truck's."""
+    (path,) = layout_fmu_dir.glob("PneumaticSuspension_balanced_aux_*.fmu")
+    return path
+
+
+@pytest.fixture(scope="module")
+def fmpy_roll(layout_fmu_dir, example_fmu):
+    truck = Instance(layout_fmu_dir / "TruckMultibody.fmu", "truck", start={"a_y": A_Y})
+    pneu = Instance(example_fmu, "pneu")
+    roll = coupled_run(truck, pneu, N, H)["roll"]
+    truck.free()
+    pneu.free()
+    return roll
+
+
+def test_libcosim_runs_a_layout_file_s_fmu_as_fmpy_does(layout_fmu_dir, example_fmu, fmpy_roll):
+    roll = libcosim_roll(layout_fmu_dir / "TruckMultibody.fmu", example_fmu, H, N, A_Y)
+    assert min(roll) < -0.01  # it rolls, outward (to the left)
+    assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
+
+
+def test_ecos_runs_a_layout_file_s_fmu_as_fmpy_does(layout_fmu_dir, example_fmu, fmpy_roll):
+    roll = ecos_values(H, N, fmu_folder=layout_fmu_dir, a_y=A_Y, pneumatics=example_fmu.name)
+    assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
