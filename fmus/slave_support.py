@@ -535,13 +535,16 @@ class PneumaticSlave(StepperSlave):
     layout_document = None
 
     def _param_class(self):
-        # The layout's parameter set: the pneumatic parameters and one length per hose.
-        return type(self.phys.PneumaticParams.for_layout(self.layout_name))
+        # The layout's parameter set: the pneumatic parameters, one length per hose and each
+        # element's own values (PneumaticParams.for_layout).
+        return type(self._layout_params())
 
     def _param_defaults(self):
-        if self.layout_document is not None:
-            return self.phys.PneumaticParams(**self._layout().defaults).as_dict()
-        return self.phys.PneumaticParams.for_layout(self.layout_name).as_dict()
+        return self._layout_params().as_dict()
+
+    def _layout_params(self):
+        layout = self.layout_name if self.layout_document is None else self._layout()
+        return self.phys.PneumaticParams.for_layout(layout)
 
     def _layout(self):
         if self.layout_document is not None:

@@ -41,3 +41,21 @@ def test_libcosim_runs_a_layout_file_s_fmu_as_fmpy_does(layout_fmu_dir, example_
 def test_ecos_runs_a_layout_file_s_fmu_as_fmpy_does(layout_fmu_dir, example_fmu, fmpy_roll):
     roll = ecos_values(H, N, fmu_folder=layout_fmu_dir, a_y=A_Y, pneumatics=example_fmu.name)
     assert max(abs(a - b) for a, b in zip(roll, fmpy_roll)) < 1e-9
+
+
+def test_a_layout_file_s_fmu_has_its_elements_parameters(example_fmu):
+    """The FMU's parameters are the layout's set (pneumaroll.parameters.PneumaticParams.for_layout):
+    a length per hose and a size per volume, with the file's values; a larger reservoir holds
+    rho0 dV more air at the static pressure."""
+    from pneumaroll import PneumaticNetwork
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    from conftest import EXAMPLE_LAYOUT
+    plain = Instance(example_fmu, "plain")
+    assert plain.vars["volume_aux_left"].start == "0.01"
+    assert float(plain.vars["hose_length_aux_left_line"].start) == 0.5
+    bigger = Instance(example_fmu, "bigger", params={"volume_aux_left": 0.015})
+    (m0,), (m1,) = plain.get(["m_total"]), bigger.get(["m_total"])
+    plain.free()
+    bigger.free()
+    rho0 = PneumaticNetwork(read_layout(EXAMPLE_LAYOUT)).springs[0].rho0
+    assert m1 - m0 == pytest.approx(rho0 * 0.005, rel=1e-9)
