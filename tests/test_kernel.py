@@ -45,6 +45,10 @@ OWN = Layout(
             Valve("rear", "k", "rr", area_supply=7e-6, area_exhaust=3e-6)],
     defaults={"dead_band": 0.006, "hose_diameter": 0.008},
 )
+# ... and each valve its own spool lag (the layout's tau_valve 0).
+OWN_LAG = dataclasses.replace(OWN, name="own_lag", valves=[
+    dataclasses.replace(OWN.valves[0], tau_valve=0.01),
+    dataclasses.replace(OWN.valves[1], tau_valve=0.05)])
 
 CASES = [
     (OE, {}), (BALANCED, {}), (CLOSED, {}),
@@ -52,7 +56,7 @@ CASES = [
     (USER, {}), (USER, {"transport_delay": True, "tau_valve": 0.02}),
     (USER, {"radial_compliance": 1e-9, "lump_hose_volume": False}),
     (BALANCED, {"dead_band": 0.0, "laminar_ratio": 0.99, "critical_ratio": 0.4}),
-    (OWN, {}), (OWN, {"transport_delay": True, "tau_valve": 0.03}),
+    (OWN, {}), (OWN, {"transport_delay": True, "tau_valve": 0.03}), (OWN_LAG, {}),
 ]
 
 
@@ -180,7 +184,9 @@ def _reference(net, y, x, arrivals=None, balances_at=None):
         if v.port.kind == NodeKind.CAPACITIVE:
             dy[v.port.index] += supply - exhaust
         if plan.has_lag:
-            dy[plan.i_lag + v.index] = (arm[v.index] - y[plan.i_lag + v.index]) / net.params.tau_valve
+            own = layout.valves[v.index].tau_valve
+            tau = net.params.tau_valve if own is None else own
+            dy[plan.i_lag + v.index] = (arm[v.index] - y[plan.i_lag + v.index]) / tau
     if arrivals is not None:
         for i in range(net.n_cap):
             dy[i] += arrivals[i]
@@ -252,7 +258,7 @@ def _undelayed(layout):
 
 @pytest.mark.parametrize("case", [c for c in CASES if not c[1].get("transport_delay")
                                   and not any(h.delay for h in c[0].hoses)]
-                         + [(_undelayed(OWN), {"tau_valve": 0.03})],
+                         + [(_undelayed(OWN), {"tau_valve": 0.03}), (_undelayed(OWN_LAG), {})],
                          ids=lambda c: f"{c[0].name}-{'-'.join(c[1]) or 'default'}")
 def test_fused_substep_agrees_with_plain_rk4(case):
     """The generated RK4 sub-step (junction solves warm-started from extrapolated guesses)

@@ -93,6 +93,23 @@ def test_a_valve_s_own_dead_band_is_that_valve_s_alone():
         PneumaticParams.for_layout(layout, dead_band_valve_lef=0.01)
 
 
+def test_a_valve_s_own_spool_lag():
+    """An own lag equal to the layout's is the layout's, bit for bit; every valve lags or none
+    does (a lag is a state of every valve)."""
+    own = _with_valves(BALANCED, tau_valve=0.03)
+    assert _drive(own, steps=300)[1] == _drive(BALANCED, steps=300, tau_valve=0.03)[1]
+    assert PneumaticParams.for_layout(own).tau_valve_valve_left == 0.03
+    one = dataclasses.replace(BALANCED, valves=[
+        dataclasses.replace(BALANCED.valves[0], tau_valve=0.03), BALANCED.valves[1]])
+    with pytest.raises(ParameterError, match="valve 'valve_right' has no spool lag .* while "
+                                             "valve 'valve_left' has one"):
+        PneumaticNetwork(one)
+    net = PneumaticNetwork(one, PneumaticParams.for_layout(one, tau_valve=0.01))
+    assert net.valve_lags == [0.03, 0.01] and net.has_lag
+    with pytest.raises(LayoutError, match="tau_valve must be > 0"):
+        _with_valves(BALANCED, tau_valve=0.0)
+
+
 def test_an_airspring_s_own_volume_and_a_volume_s_size_are_parameters():
     aux = Layout("aux", [*(Node(c, "airspring", 0.014 if c == "rl" else 0.0) for c in CORNERS),
                          Node("j", "junction"), Node("aux", "volume", 0.01)],

@@ -120,6 +120,8 @@ def test_the_cross_member_example_reads_with_its_own_values(tmp_path):
     (('x_ramp = "15 mm"', 'x_ramp = "15 kg"'), "valve 'cross': x_ramp"),
     (('x_ramp = "15 mm"', 'area_suply = "5 mm2"'), "valve 'cross': unknown key 'area_suply'.*did you mean 'area_supply'"),
     (('x_ramp = "15 mm"', 'area_exhaust = "0 mm2"'), "valve 'cross': area_exhaust must be > 0"),
+    (('x_ramp = "15 mm"', 'tau_valve = "0 s"'), "valve 'cross': tau_valve must be > 0"),
+    (('x_ramp = "15 mm"', 'tau_valve = "30 mm"'), "valve 'cross': tau_valve"),
     (("delay = true", 'delay = "20 kg"'), "hose 'ml-rl': delay"),
     (("delay = true", 'delay = "-20 ms"'), "hose 'ml-rl': delay must be > 0"),
     (("delay = true", 'delay = "soon"'), "hose 'ml-rl': delay"),
@@ -144,3 +146,9 @@ def test_a_valve_must_feed_one_of_the_pair_it_senses(tmp_path):
         _read(text, tmp_path)
     layout = _read(GOOD.replace('sensor = "mr"', 'sensor = ["mr", "ml"]'), tmp_path)
     assert layout.valves[1].sensors == ("mr", "ml")
+
+
+def test_docs_show_the_cross_member_example_as_shipped():
+    from conftest import EXAMPLE_LAYOUT
+    docs = EXAMPLE_LAYOUT.parents[2] / "docs" / "cli.md"
+    assert f"```toml\n{_cross_member_text()}```" in docs.read_text()

@@ -30,7 +30,8 @@ A layout file names the extra nodes, the hoses and the leveling valves; the four
     sensor = "ml"                       # the airspring whose height its arm senses, or
                                         # ["ml", "mr"]: their mean compression
     dead_band = "3 mm"                  # optional: the valve's own (else the layout's)
-                                        # dead_band, x_ramp, area_supply, area_exhaust
+                                        # dead_band, x_ramp, area_supply, area_exhaust,
+                                        # tau_valve
 
 The built-in ``oe`` and ``balanced`` are such files (``builtin_layouts/``), read by
 :func:`read_layout` like any other.  Every refusal is one line (:class:`LayoutFileError`, a
@@ -72,7 +73,7 @@ SECTIONS = {
     "hoses": ({"name": None, "a": None, "b": None, "length": "m", "diameter": "m",
                "delay": "delay"}, ("name", "a", "b", "length")),
     "valves": ({"name": None, "port": None, "sensor": "sensor", "dead_band": "m",
-                "x_ramp": "m", "area_supply": "m2", "area_exhaust": "m2"},
+                "x_ramp": "m", "area_supply": "m2", "area_exhaust": "m2", "tau_valve": "s"},
                ("name", "port", "sensor")),
 }
 TOP_KEYS = ("name", "description", "defaults", *SECTIONS)

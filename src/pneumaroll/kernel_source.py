@@ -79,11 +79,12 @@ def constant_names(plan):
         i = v.index
         names.update({f"dead_band{i}": "valve dead band [m]", f"x_ramp{i}": "valve ramp [m]",
                       f"area_supply{i}": "supply area [m2]",
-                      f"area_exhaust{i}": "exhaust area [m2]"})
+                      f"area_exhaust{i}": "exhaust area [m2]",
+                      f"tau_valve{i}": "valve spool lag [s]"})
     names.update({
         "critical_ratio": "orifice critical ratio", "laminar_ratio": "orifice laminar ratio",
         "orifice_constant": "orifice constant C / sqrt(T0)", "p_tank": "tank pressure [Pa]",
-        "p_atm": "atmospheric pressure [Pa]", "tau_valve": "valve spool lag [s]",
+        "p_atm": "atmospheric pressure [Pa]",
         "stroke_jounce": "jounce stroke limit [m]", "stroke_rebound": "rebound stroke limit [m]",
         "bump_stop_progression": "bump-stop progression [N/m2]",
         "rebound_limit_progression": "rebound-limit progression [N/m2]"})
@@ -458,7 +459,7 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
     if plan.has_lag:
         for valve in plan.valves:
             i = plan.i_lag + valve.index
-            w(f"{d[i]} = ({_sensed(valve, xv)} - {yv(i)}) / {w.k('tau_valve')}")
+            w(f"{d[i]} = ({_sensed(valve, xv)} - {yv(i)}) / {w.k(f'tau_valve{valve.index}')}")
     w(f"{d[plan.i_tank]} = tank")
     w(f"{d[plan.i_vent]} = vent")
 

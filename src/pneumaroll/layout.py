@@ -71,8 +71,9 @@ class Valve:
 
     ``sensor`` may also be a pair of airsprings: the arm then senses their mean compression
     (a valve on a cross-member between them).  ``dead_band``, ``x_ramp``, ``area_supply``,
-    ``area_exhaust`` [m, m, m2, m2] are the valve's own values (the parameters
-    ``dead_band_<valve>`` ...); None means the layout's parameter (``dead_band`` ...)."""
+    ``area_exhaust``, ``tau_valve`` [m, m, m2, m2, s] are the valve's own values (the
+    parameters ``dead_band_<valve>`` ...); None means the layout's parameter (``dead_band``
+    ...)."""
 
     name: str
     port: str
@@ -81,6 +82,7 @@ class Valve:
     x_ramp: float | None = None
     area_supply: float | None = None
     area_exhaust: float | None = None
+    tau_valve: float | None = None
 
     def __post_init__(self):
         if isinstance(self.sensor, list | tuple):
@@ -93,13 +95,17 @@ class Valve:
 
     def own_parameters(self):
         """``{parameter name: value}`` of the valve's own values (see the class)."""
-        return {name: getattr(self, field) for field, name in VALVE_PARAMETERS.items()
+        return {name: getattr(self, field) for field, name in OWN_VALVE_PARAMETERS.items()
                 if getattr(self, field) is not None}
 
 
 VALVE_PARAMETERS = {"dead_band": "dead_band", "x_ramp": "x_ramp",
                     "area_supply": "valve_area_supply", "area_exhaust": "valve_area_exhaust"}
-"""A valve's own values (:class:`Valve` fields) and the layout's parameters they replace."""
+"""A valve's own opening values (:class:`Valve` and
+:class:`~pneumaroll.valve.LevelingValveModel` fields) and the layout's parameters they
+replace."""
+OWN_VALVE_PARAMETERS = {**VALVE_PARAMETERS, "tau_valve": "tau_valve"}
+"""Every own value of a valve: the opening's and its spool lag."""
 
 
 @dataclass(frozen=True)
@@ -168,7 +174,7 @@ class Layout:
             for sensor in v.sensors:
                 if kinds.get(sensor) != "airspring":
                     raise LayoutError(f"valve {v.name!r}: sensor {sensor!r} is not an airspring")
-            for field, name in VALVE_PARAMETERS.items():
+            for field, name in OWN_VALVE_PARAMETERS.items():
                 value = getattr(v, field)
                 if value is not None and not (value > 0 or (field == "dead_band" and value == 0)):
                     raise LayoutError(f"valve {v.name!r}: {field} must be > 0, got {value!r}")

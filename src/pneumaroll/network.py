@@ -113,7 +113,17 @@ class PneumaticNetwork:
                 field: params.valve_parameter(v, name) for field, name in VALVE_PARAMETERS.items()
                 if hasattr(params, element_parameter_name(name, v.name))})
             for v in layout.valves]
-        self.has_lag = params.tau_valve > 0.0
+        # Each valve's spool lag: its own (tau_valve_<valve>) or the layout's; a lag is a state
+        # of every valve, so either every valve lags or none does.
+        self.valve_lags = [params.valve_parameter(v, "tau_valve") for v in layout.valves]
+        self.has_lag = params.tau_valve > 0.0 or any(tau > 0.0 for tau in self.valve_lags)
+        if self.has_lag and not all(tau > 0.0 for tau in self.valve_lags):
+            lagging = [v.name for v, tau in zip(layout.valves, self.valve_lags) if tau > 0.0]
+            still = [v.name for v, tau in zip(layout.valves, self.valve_lags) if not tau > 0.0]
+            raise ParameterError(f"valve {still[0]!r} has no spool lag (tau_valve 0) while "
+                                 f"valve {lagging[0]!r} has one: either every valve lags or "
+                                 "none does; give it a tau_valve of its own or set "
+                                 "pneumatics.tau_valve")
         plan = self.plan = NetworkPlan.from_layout(
             layout, has_lag=self.has_lag, transport_delay=params.transport_delay,
             compliant_springs=params.radial_compliance != 0.0,
@@ -186,13 +196,13 @@ class PneumaticNetwork:
         for i, valve in enumerate(self.valve_models):
             K.update({f"dead_band{i}": valve.dead_band, f"x_ramp{i}": valve.x_ramp,
                       f"area_supply{i}": valve.area_supply,
-                      f"area_exhaust{i}": valve.area_exhaust})
+                      f"area_exhaust{i}": valve.area_exhaust,
+                      f"tau_valve{i}": self.valve_lags[i]})
         vm = self.valve_model
         K.update({"critical_ratio": vm.b, "laminar_ratio": vm.laminar_ratio,
                   "orifice_constant": self.orifice_k,
                   "p_tank": self.source_pressure[Source.TANK],
-                  "p_atm": self.source_pressure[Source.ATMOSPHERE],
-                  "tau_valve": self.params.tau_valve})
+                  "p_atm": self.source_pressure[Source.ATMOSPHERE]})
         K.update(zip(("stroke_jounce", "stroke_rebound", "bump_stop_progression",
                       "rebound_limit_progression"), self.stop_coefficients))
         return K

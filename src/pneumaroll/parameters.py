@@ -229,7 +229,8 @@ class PneumaticParams(ParameterSet):
 
     def valve_parameter(self, valve, name):
         """The value of parameter ``name`` (``"dead_band"``, ``"x_ramp"``,
-        ``"valve_area_supply"``, ``"valve_area_exhaust"``) for the layout's ``valve``: its own
+        ``"valve_area_supply"``, ``"valve_area_exhaust"``, ``"tau_valve"``) for the layout's
+        ``valve``: its own
         (``dead_band_<valve>``, see :func:`element_parameters`) where this set has one, else
         the layout's."""
         return getattr(self, element_parameter_name(name, valve.name), getattr(self, name))
@@ -342,7 +343,7 @@ def element_parameters(layout):
     default, unit, description, check)``: each volume's size ``volume_<volume>``, and where the
     layout gives an element its own value, that value's parameter (a valve's
     ``dead_band_<valve>``, ``x_ramp_<valve>``, ``valve_area_supply_<valve>``,
-    ``valve_area_exhaust_<valve>``, an airspring's ``V0_<corner>``, a hose's delay
+    ``valve_area_exhaust_<valve>``, ``tau_valve_<valve>``, an airspring's ``V0_<corner>``, a hose's delay
     ``hose_delay_<hose>``).  An element without its own value follows the layout's parameter
     (``dead_band`` sets every valve that has none of its own)."""
     rows = []
