@@ -152,3 +152,27 @@ def test_docs_show_the_cross_member_example_as_shipped():
     from conftest import EXAMPLE_LAYOUT
     docs = EXAMPLE_LAYOUT.parents[2] / "docs" / "cli.md"
     assert f"```toml\n{_cross_member_text()}```" in docs.read_text()
+
+
+def test_an_element_s_own_values_are_set_by_name_and_swept(tmp_path):
+    """``pneumatics.dead_band_cross`` (with units) is a parameter of the cross_member layout:
+    an override, and an axis of a sweep over the file (a misspelt one gets the closest name)."""
+    from pneumaroll.orchestrator.inputs.overrides import resolve
+    from pneumaroll.orchestrator.sweep.spec import SweepError, load_spec
+    (tmp_path / "cross_member.toml").write_text(_cross_member_text())
+    layout = read_layout(tmp_path / "cross_member.toml")
+    _, pneu, _, _ = resolve("cross_member", {"pneumatics.dead_band_cross": "4 mm",
+                                             "pneumatics.dead_band": "7 mm"}, layout=layout)
+    assert pneu.dead_band_cross == pytest.approx(0.004) and pneu.dead_band == pytest.approx(0.007)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "cornering"\nlayouts = ["cross_member.toml"]\n[parameters]\n'
+                    '"pneumatics.dead_band_cross" = ["4 mm", "6 mm"]\n'
+                    '"pneumatics.V0_rl" = {start = "12 L", stop = "16 L", num = 2}\n')
+    cases = load_spec(spec).cases
+    assert [c.values["pneumatics.dead_band_cross"] for c in cases] == pytest.approx(
+        [0.004, 0.004, 0.006, 0.006])
+    assert [c.values["pneumatics.V0_rl"] for c in cases] == pytest.approx([0.012, 0.016] * 2)
+    spec.write_text(spec.read_text().replace('"pneumatics.dead_band_cross"',
+                                             '"pneumatics.dead_band_cros"'))
+    with pytest.raises(SweepError, match="did you mean 'pneumatics.dead_band_cross'"):
+        load_spec(spec)

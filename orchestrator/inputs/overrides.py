@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from pneumaroll.layout import LAYOUTS
 from pneumaroll.naming import did_you_mean
-from pneumaroll.parameters import ParameterError, PneumaticParams, TruckParams, with_hoses
+from pneumaroll.parameters import (ParameterError, PneumaticParams, TruckParams,
+                                   element_parameters, hose_length_name, with_hoses)
 
 from .quantities import quantity
 
@@ -21,14 +22,27 @@ PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams}
 def parameter_classes(layout=None):
     """``{prefix: parameter class}`` of a run of ``layout`` (a name or a
     :class:`~pneumaroll.layout.Layout`): the pneumatics' include one ``hose_length_<hose>``
-    per hose of the layout; of every built-in layout's hoses when ``layout`` is None (a name
-    checked before the layout is known)."""
-    if layout is None:
-        pneumatics = with_hoses(tuple((h.name, h.length) for lay in LAYOUTS.values()
-                                      for h in lay.hoses))
+    per hose of the layout and each element's own values (``dead_band_<valve>``, ...); of
+    every built-in layout's hoses when ``layout`` is None (a name checked before the layout is
+    known), and of those and every layout of a list when ``layout`` is a list (the names of
+    a sweep over several layouts)."""
+    if layout is None or isinstance(layout, list | tuple):
+        pneumatics = _union([*LAYOUTS.values(), *(layout or ())])
     else:
         pneumatics = type(PneumaticParams.for_layout(layout))
     return {"truck": TruckParams, "pneumatics": pneumatics}
+
+
+def _union(layouts):
+    """A parameter class with the parameters of every layout of ``layouts`` (the first
+    layout's default where two share a name): for checking names and units only."""
+    hoses, elements = {}, {}
+    for layout in layouts:
+        for hose in layout.hoses:
+            hoses.setdefault(hose_length_name(hose.name), (hose.name, hose.length))
+        for row in element_parameters(layout):
+            elements.setdefault(row[0], row)
+    return with_hoses(tuple(hoses.values()), tuple(elements.values()))
 
 
 def _value(name, value, cls, dotted=None):
@@ -45,10 +59,11 @@ def _value(name, value, cls, dotted=None):
     return quantity(value, dotted or name, unit, default)
 
 
-def unit_of(dotted):
-    """``(SI unit, default)`` of a parameter by dotted name; ``(None, None)`` if unknown."""
+def unit_of(dotted, layouts=()):
+    """``(SI unit, default)`` of a parameter by dotted name (of the built-in layouts or of
+    ``layouts``, see :func:`parameter_classes`); ``(None, None)`` if unknown."""
     prefix, _, name = str(dotted).partition(".")
-    cls = parameter_classes().get(prefix)
+    cls = parameter_classes(list(layouts)).get(prefix)
     for row in (cls.table() if cls else []):
         if row[0] == name:
             return row[2], row[1]

@@ -162,7 +162,7 @@ def apply_scenario_changes(scenario, changes):
     return scenario.replace(inputs=inputs)
 
 
-def _check_name(dotted, scenario, where):
+def _check_name(dotted, scenario, where, layouts=()):
     """Validate a dotted name; scenario names are checked against the scenario's signals."""
     if str(dotted).startswith("scenario."):
         parts = dotted.split(".")
@@ -178,12 +178,13 @@ def _check_name(dotted, scenario, where):
             raise _err(where, f"{dotted!r}: input {name!r} has no field {fld!r}{_suggest(fld, fields)}")
         return
     try:
-        split_overrides({dotted: 0.0})  # names only; the values are checked per case
+        # names only (of the built-in layouts and the spec's files); values are checked per case
+        split_overrides({dotted: 0.0}, layout=list(layouts))
     except ParameterError as exc:
         raise _err(where, str(exc)) from None
 
 
-def _value(dotted, value, where):
+def _value(dotted, value, where, layouts=()):
     """A value in SI: numbers pass, ``"6 mm"`` converts, booleans stay booleans."""
     if isinstance(value, bool):
         return value
@@ -191,7 +192,7 @@ def _value(dotted, value, where):
         parts = str(dotted).split(".")
         unit, default = (field_unit(parts[1], parts[2]) if len(parts) == 3 else None), None
     else:
-        unit, default = unit_of(dotted)
+        unit, default = unit_of(dotted, layouts)
     try:
         return quantity(value, dotted, unit, default)
     except QuantityError as exc:
@@ -211,26 +212,26 @@ def _too_many(count, where, max_cases):
                    "(give sweep --max-cases to allow more)")
 
 
-def _grid_values(dotted, spec, where, max_cases=MAX_CASES):
+def _grid_values(dotted, spec, where, max_cases=MAX_CASES, layouts=()):
     if isinstance(spec, list):
         if not spec:
             raise _err(where, f"{dotted!r} has no values")
-        return [_value(dotted, v, where) for v in spec]
+        return [_value(dotted, v, where, layouts) for v in spec]
     if isinstance(spec, dict):
         extra = set(spec) - {"start", "stop", "num", "log"}
         if extra or not {"start", "stop", "num"} <= set(spec):
             raise _err(where, f"{dotted!r}: a range needs start, stop, num (and optional log)")
-        start, stop = _value(dotted, spec["start"], where), _value(dotted, spec["stop"], where)
+        start, stop = (_value(dotted, spec[k], where, layouts) for k in ("start", "stop"))
         num = spec["num"]
         if not isinstance(num, int) or isinstance(num, bool) or num < 1:
             raise _err(where, f"{dotted!r}: num must be a positive integer")
         _too_many(num, f"{where}: num", max_cases)
         fn = np.geomspace if spec.get("log", False) else np.linspace
         return [float(v) for v in fn(start, stop, num)]
-    return [_value(dotted, spec, where)]  # a single value: a one-point axis
+    return [_value(dotted, spec, where, layouts)]  # a single value: a one-point axis
 
 
-def _random_cases(doc, scenario, where, max_cases=MAX_CASES):
+def _random_cases(doc, scenario, where, max_cases=MAX_CASES, layouts=()):
     if not isinstance(doc, dict):
         raise _err(where, "expected a table ([random] with n, seed, parameters)")
     unknown = set(doc) - {"n", "seed", "parameters"}
@@ -252,14 +253,14 @@ def _random_cases(doc, scenario, where, max_cases=MAX_CASES):
     draws = {}
     for dotted, spec in params.items():
         w = f"{where}.parameters.{dotted}"
-        _check_name(dotted, scenario, w)
+        _check_name(dotted, scenario, w, layouts)
         if isinstance(spec, list):
-            choices = [_value(dotted, v, w) for v in spec]
+            choices = [_value(dotted, v, w, layouts) for v in spec]
             if not choices:
                 raise _err(w, "an empty list has nothing to draw from")
             draws[dotted] = [choices[i] for i in rng.integers(0, len(choices), n)]
         elif isinstance(spec, dict) and {"min", "max"} <= set(spec) and set(spec) <= {"min", "max", "log"}:
-            lo, hi = _value(dotted, spec["min"], w), _value(dotted, spec["max"], w)
+            lo, hi = (_value(dotted, spec[k], w, layouts) for k in ("min", "max"))
             if not lo < hi:
                 raise _err(w, "min must be below max")
             if spec.get("log", False):
@@ -367,7 +368,8 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_C
     for f in figures:
         if f not in known:
             raise _err(f"{where}: figures", f"unknown key figure {f!r}{_suggest(f, known)}")
-    fixed, points = _spec_points(doc, where, scenario, len(layouts), max_cases)
+    fixed, points = _spec_points(doc, where, scenario, len(layouts), max_cases,
+                                 list(files.values()))
     swept = tuple(dict.fromkeys(k for p in points for k in p))
     settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
                 "extrapolation": extrapolation}
@@ -478,19 +480,20 @@ def _spec_settings(doc, where, scenario):
     return algorithm, step, stop_time, time_limit, extrapolation, master_options
 
 
-def _spec_points(doc, where, scenario, n_layouts, max_cases):
+def _spec_points(doc, where, scenario, n_layouts, max_cases, layouts=()):
     """``(fixed, points)``: the values every case has (``[fixed]``) and the varied ones of
-    each point: the grid of ``[parameters]``, then ``[[cases]]``, then ``[random]``."""
+    each point: the grid of ``[parameters]``, then ``[[cases]]``, then ``[random]``; the
+    names are those of the built-in layouts and of ``layouts`` (the spec's files)."""
     fixed = {}
     for dotted, value in _table_of(doc, "fixed", where).items():
-        _check_name(dotted, scenario, f"{where}: fixed.{dotted}")
-        fixed[dotted] = _value(dotted, value, f"{where}: fixed.{dotted}")
+        _check_name(dotted, scenario, f"{where}: fixed.{dotted}", layouts)
+        fixed[dotted] = _value(dotted, value, f"{where}: fixed.{dotted}", layouts)
 
     grid = {}
     for dotted, spec in _table_of(doc, "parameters", where).items():
         w = f"{where}: parameters.{dotted}"
-        _check_name(dotted, scenario, w)
-        grid[dotted] = _grid_values(dotted, spec, w, max_cases)
+        _check_name(dotted, scenario, w, layouts)
+        grid[dotted] = _grid_values(dotted, spec, w, max_cases, layouts)
     explicit = doc.get("cases", [])
     if not isinstance(explicit, list):
         raise _err(f"{where}: cases", "expected an array of tables ([[cases]])")
@@ -508,11 +511,11 @@ def _spec_points(doc, where, scenario, n_layouts, max_cases):
             raise _err(f"{where}: cases[{i}]", "expected a table of parameter values")
         point = {}
         for dotted, value in table.items():
-            _check_name(dotted, scenario, f"{where}: cases[{i}].{dotted}")
-            point[dotted] = _value(dotted, value, f"{where}: cases[{i}].{dotted}")
+            _check_name(dotted, scenario, f"{where}: cases[{i}].{dotted}", layouts)
+            point[dotted] = _value(dotted, value, f"{where}: cases[{i}].{dotted}", layouts)
         points.append(point)
     if "random" in doc:
-        points += _random_cases(doc["random"], scenario, f"{where}: random", max_cases)
+        points += _random_cases(doc["random"], scenario, f"{where}: random", max_cases, layouts)
     if not points:
         points = [{}]  # nothing varied: one case per layout
     return fixed, points
