@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from pneumaroll.layout import BALANCED, OE
+from pneumaroll.parameters import ParameterError, PneumaticParams
 from pneumaroll.orchestrator.inputs.layout_files import (
     BUILTIN_DIR, LayoutFileError, MAX_BYTES, builtin_layout, layout_digest, read_layout,
     resolve_layout, safe_stem)
@@ -176,3 +177,21 @@ def test_an_element_s_own_values_are_set_by_name_and_swept(tmp_path):
                                              '"pneumatics.dead_band_cros"'))
     with pytest.raises(SweepError, match="did you mean 'pneumatics.dead_band_cross'"):
         load_spec(spec)
+
+
+def test_own_values_must_make_a_network_with_the_layout_s_defaults(tmp_path):
+    """One valve with a spool lag of its own and the other without (the layout's tau_valve 0)
+    is refused when the file is read (its FMU could not be built); the layout's own
+    ``tau_valve`` makes it whole.  Error-controlled sub-steps with a delayed hose are refused
+    for a run in one line too."""
+    from pneumaroll.orchestrator.inputs.overrides import resolve
+    text = GOOD.replace('sensor = "ml"', 'sensor = "ml"\ntau_valve = "30 ms"')
+    with pytest.raises(LayoutFileError, match="valve 'valve_right' has no spool lag .* while "
+                                              "valve 'valve_left' has one"):
+        _read(text.replace('name = "balanced"', 'name = "lagged"'), tmp_path)
+    whole = _read(text.replace('name = "balanced"', 'name = "lagged"')
+                  .replace('[defaults]', '[defaults]\ntau_valve = "10 ms"'), tmp_path)
+    assert PneumaticParams.for_layout(whole).tau_valve_valve_left == pytest.approx(0.03)
+    cross = _read(_cross_member_text(), tmp_path)
+    with pytest.raises(ParameterError, match="the hoses ml-rl, mr-rr have a transport delay"):
+        resolve("cross_member", {"pneumatics.substep_tolerance": 1e-6}, layout=cross)

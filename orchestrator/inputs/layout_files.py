@@ -48,6 +48,7 @@ from pneumaroll.errors import UserError
 from pneumaroll.fmus.layout_fmu import layout_digest  # noqa: F401  (a layout's content digest)
 from pneumaroll.layout import CORNERS, SOURCES, Hose, Layout, LayoutError, Node, Valve
 from pneumaroll.naming import did_you_mean
+from pneumaroll.network import check_parameters
 from pneumaroll.parameters import ParameterError, PneumaticParams
 
 from .quantities import QuantityError, quantity
@@ -269,7 +270,8 @@ def layout_from_document(doc):
                     valves=[Valve(**v) for v in sections["valves"]],
                     defaults=_defaults(doc))
     check_levelable(layout)
-    PneumaticParams.for_layout(layout)  # the elements' own parameters: names, values
+    # The elements' own parameters (names, values), consistent with the layout's defaults.
+    check_parameters(layout, PneumaticParams.for_layout(layout))
     return layout
 
 

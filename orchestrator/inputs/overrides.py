@@ -9,7 +9,8 @@ starts from a consistent static state; a changed sprung mass ``truck.m`` (a payl
 from __future__ import annotations
 
 
-from pneumaroll.layout import LAYOUTS
+from pneumaroll.layout import LAYOUTS, Layout
+from pneumaroll.network import check_parameters
 from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import (ParameterError, PneumaticParams, TruckParams,
                                    element_parameters, hose_length_name, with_hoses)
@@ -131,6 +132,9 @@ def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True, layout=
     names = parameter_classes(plumbing)["pneumatics"].names()
     pneumatic_params = PneumaticParams.for_layout(
         plumbing, **({k: v for k, v in pneu.items() if k in names}))
+    target = plumbing if isinstance(plumbing, Layout) else LAYOUTS.get(plumbing)
+    if own_pneumatics and target is not None:  # what our FMU would refuse, in one line now
+        check_parameters(target, pneumatic_params)
     truck_start = dict(truck)
     truck_start.setdefault("F0", pneumatic_params.F0)
     truck_params = TruckParams(**{k: v for k, v in truck_start.items() if k in TruckParams.names()})

@@ -44,7 +44,31 @@ from .plan import NetworkPlan, NodeKind, Source
 from .valve import LevelingValveModel
 
 __all__ = ["JUNCTION_ATOL", "JUNCTION_MAX_ITER", "JUNCTION_RTOL", "PneumaticNetwork",
-           "Workspace", "layout_output_names", "output_names", "outputs"]
+           "Workspace", "check_parameters", "layout_output_names", "output_names", "outputs"]
+
+
+def check_parameters(layout, params):
+    """Raise :class:`~pneumaroll.parameters.ParameterError` where the parameters and the
+    layout's elements' own values do not make a network: some valves with a spool lag and
+    others without (a lag is a state of every valve), or error-controlled sub-steps with a
+    delayed hose (packets of air in transit arrive on the grid of fixed sub-steps).  The
+    message names the valve or the hoses."""
+    lags = [params.valve_parameter(v, "tau_valve") for v in layout.valves]
+    if (params.tau_valve > 0.0 or any(tau > 0.0 for tau in lags)) and not all(
+            tau > 0.0 for tau in lags):
+        lagging = [v.name for v, tau in zip(layout.valves, lags) if tau > 0.0]
+        still = [v.name for v, tau in zip(layout.valves, lags) if not tau > 0.0]
+        raise ParameterError(f"valve {still[0]!r} has no spool lag (tau_valve 0) while "
+                             f"valve {lagging[0]!r} has one: either every valve lags or none "
+                             "does; give it a tau_valve of its own or set the layout's "
+                             "(pneumatics.tau_valve; in a layout file, [defaults] tau_valve)")
+    if params.substep_tolerance:
+        plan = NetworkPlan.from_layout(layout, transport_delay=params.transport_delay)
+        if plan.delayed_hoses:
+            names = ", ".join(plan.hose_names[k] for k in plan.delayed_hoses)
+            raise ParameterError(f"substep_tolerance > 0 needs fixed sub-steps: the hoses "
+                                 f"{names} have a transport delay, whose packets of air in "
+                                 "transit arrive on the grid of fixed sub-steps")
 
 
 class Workspace:
@@ -113,17 +137,10 @@ class PneumaticNetwork:
                 field: params.valve_parameter(v, name) for field, name in VALVE_PARAMETERS.items()
                 if hasattr(params, element_parameter_name(name, v.name))})
             for v in layout.valves]
-        # Each valve's spool lag: its own (tau_valve_<valve>) or the layout's; a lag is a state
-        # of every valve, so either every valve lags or none does.
+        # Each valve's spool lag: its own (tau_valve_<valve>) or the layout's.
         self.valve_lags = [params.valve_parameter(v, "tau_valve") for v in layout.valves]
+        check_parameters(layout, params)
         self.has_lag = params.tau_valve > 0.0 or any(tau > 0.0 for tau in self.valve_lags)
-        if self.has_lag and not all(tau > 0.0 for tau in self.valve_lags):
-            lagging = [v.name for v, tau in zip(layout.valves, self.valve_lags) if tau > 0.0]
-            still = [v.name for v, tau in zip(layout.valves, self.valve_lags) if not tau > 0.0]
-            raise ParameterError(f"valve {still[0]!r} has no spool lag (tau_valve 0) while "
-                                 f"valve {lagging[0]!r} has one: either every valve lags or "
-                                 "none does; give it a tau_valve of its own or set "
-                                 "pneumatics.tau_valve")
         plan = self.plan = NetworkPlan.from_layout(
             layout, has_lag=self.has_lag, transport_delay=params.transport_delay,
             compliant_springs=params.radial_compliance != 0.0,
@@ -137,11 +154,6 @@ class PneumaticNetwork:
         self.i_lag, self.i_tank, self.i_vent = plan.i_lag, plan.i_tank, plan.i_vent
         self.n_state = plan.n_state
         self.delayed_hoses = list(plan.delayed_hoses)
-        if self.delayed_hoses and params.substep_tolerance:
-            raise ParameterError("substep_tolerance > 0 needs fixed sub-steps: the hoses "
-                                 f"{', '.join(plan.hose_names[k] for k in self.delayed_hoses)} "
-                                 "have a transport delay, whose packets of air in transit "
-                                 "arrive on the grid of fixed sub-steps")
         self.source_pressure = (params.tank_pressure, params.p_atm)
         self.T0 = params.T0
 
