@@ -59,3 +59,30 @@ def test_a_layout_file_s_fmu_has_its_elements_parameters(example_fmu):
     bigger.free()
     rho0 = PneumaticNetwork(read_layout(EXAMPLE_LAYOUT)).springs[0].rho0
     assert m1 - m0 == pytest.approx(rho0 * 0.005, rel=1e-9)
+
+
+def test_the_cross_member_fmu_is_its_python_stepper_bit_for_bit(tmp_path):
+    """The FMU of examples/layouts/cross_member.toml (a valve sensing a pair's mean with its
+    own dead band and ramp, own airspring volumes, two delayed hoses) steps exactly as the
+    physics' stepper of the same layout, with an own value set as an FMU parameter; the air in
+    transit is in its total air mass."""
+    import math
+    from pneumaroll import PneumaticNetwork, PneumaticParams, PneumaticStepper
+    from pneumaroll.fmus.layout_fmu import build_layout_fmu
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    from conftest import EXAMPLE_LAYOUT
+    layout = read_layout(EXAMPLE_LAYOUT.with_name("cross_member.toml"))
+    fmu = Instance(build_layout_fmu(layout, tmp_path), "cross", params={"dead_band_cross": 0.003})
+    stepper = PneumaticStepper(PneumaticNetwork(
+        layout, PneumaticParams.for_layout(layout, dead_band_cross=0.003)))
+    names = P.interface.pneumatic_interface(layout).output_names
+    for k in range(400):
+        t = k * 5e-3
+        u = [0.02 * math.sin(2.0 * t + i) + 0.006 for i in range(4)]
+        u += [0.04 * math.cos(2.0 * t + i) for i in range(4)]
+        fmu.set(**dict(zip([f"{q}_{c}" for q in "xv" for c in P.CORNERS], u)))
+        fmu.step(5e-3)
+        stepper.advance(5e-3, u)
+        assert fmu.get(names) == stepper.outputs(u)
+    assert stepper.mass_in_transit() > 0.0 and stepper.y[stepper.network.i_tank] > 0.0
+    fmu.free()
