@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from pneumaroll.layout import BALANCED, OE
+from pneumaroll.parameters import ParameterError, PneumaticParams
 from pneumaroll.orchestrator.inputs.layout_files import (
     BUILTIN_DIR, LayoutFileError, MAX_BYTES, builtin_layout, layout_digest, read_layout,
     resolve_layout, safe_stem)
@@ -90,3 +91,107 @@ def _read(text, tmp_path=None):
     path = folder / "copy.toml"
     path.write_text(text)
     return read_layout(path)
+
+
+# -- each element its own values (examples/layouts/cross_member.toml) -----------------------
+def _cross_member_text():
+    from conftest import EXAMPLE_LAYOUT
+    return EXAMPLE_LAYOUT.with_name("cross_member.toml").read_text()
+
+
+def test_the_cross_member_example_reads_with_its_own_values(tmp_path):
+    layout = _read(_cross_member_text(), tmp_path)
+    valve = layout.valves[0]
+    assert valve.sensors == ("ml", "mr") and valve.dead_band == 0.005
+    assert valve.x_ramp == pytest.approx(0.015) and valve.area_supply is None
+    assert [h.delay for h in layout.hoses] == [None, None, True, True]
+    assert [n.volume for n in layout.nodes if n.kind == "airspring"] == [0.0, 0.0, 0.014, 0.014]
+    text = _cross_member_text().replace("delay = true", 'delay = "20 ms"', 1)
+    assert _read(text, tmp_path).hoses[2].delay == pytest.approx(0.02)
+    text = _cross_member_text().replace("delay = true", "delay = false", 1)
+    assert _read(text, tmp_path).hoses[2].delay is False
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('sensor = ["ml", "mr"]', 'sensor = ["ml", "ml"]'), "valve 'cross': sensor is one airspring or a pair of two different"),
+    (('sensor = ["ml", "mr"]', 'sensor = ["ml", "mr", "rl"]'), "valve 'cross': sensor is one airspring or a pair"),
+    (('sensor = ["ml", "mr"]', 'sensor = []'), "valve 'cross': sensor is one airspring or a pair"),
+    (('sensor = ["ml", "mr"]', 'sensor = ["ml", "m_r"]'), "valve 'cross': senses 'm_r', which is not an airspring.*did you mean 'mr'"),
+    (('dead_band = "5 mm"', 'dead_band = "-5 mm"'), "valve 'cross': dead_band must be >= 0"),
+    (('x_ramp = "15 mm"', 'x_ramp = "15 kg"'), "valve 'cross': x_ramp"),
+    (('x_ramp = "15 mm"', 'area_suply = "5 mm2"'), "valve 'cross': unknown key 'area_suply'.*did you mean 'area_supply'"),
+    (('x_ramp = "15 mm"', 'area_exhaust = "0 mm2"'), "valve 'cross': area_exhaust must be > 0"),
+    (('x_ramp = "15 mm"', 'tau_valve = "0 s"'), "valve 'cross': tau_valve must be > 0"),
+    (('x_ramp = "15 mm"', 'tau_valve = "30 mm"'), "valve 'cross': tau_valve"),
+    (("delay = true", 'delay = "20 kg"'), "hose 'ml-rl': delay"),
+    (("delay = true", 'delay = "-20 ms"'), "hose 'ml-rl': delay must be > 0"),
+    (("delay = true", 'delay = "soon"'), "hose 'ml-rl': delay"),
+    (('length = "1.0 m"', 'length = "1.0 m"\ndelay = true'), "hose 'valve-ml': a delay needs an airspring or volume at both ends"),
+    (('name = "rl"', 'name = "rll"'), "airspring 'rll': airsprings are the corners.*did you mean 'rl'"),
+    (('name = "rl"', 'name = "rr"'), "airspring 'rr': given twice"),
+    (('volume = "14 L"', 'volme = "14 L"'), "airspring 'rl': unknown key 'volme'.*did you mean 'volume'"),
+    (('volume = "14 L"', 'volume = "14 m"'), "airspring 'rl': volume"),
+])
+def test_each_malformed_own_value_is_one_line_naming_the_element(tmp_path, edit, message):
+    text = _cross_member_text().replace(*edit, 1)
+    assert text != _cross_member_text()
+    with pytest.raises(LayoutFileError, match=message) as info:
+        _read(text, tmp_path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_valve_must_feed_one_of_the_pair_it_senses(tmp_path):
+    text = GOOD.replace('sensor = "mr"', 'sensor = ["ml", "rl"]')
+    with pytest.raises(LayoutFileError, match="valve 'valve_right': senses 'ml' and 'rl', which "
+                                              "it does not feed"):
+        _read(text, tmp_path)
+    layout = _read(GOOD.replace('sensor = "mr"', 'sensor = ["mr", "ml"]'), tmp_path)
+    assert layout.valves[1].sensors == ("mr", "ml")
+
+
+def test_docs_show_the_cross_member_example_as_shipped():
+    from conftest import EXAMPLE_LAYOUT
+    docs = EXAMPLE_LAYOUT.parents[2] / "docs" / "cli.md"
+    assert f"```toml\n{_cross_member_text()}```" in docs.read_text()
+
+
+def test_an_element_s_own_values_are_set_by_name_and_swept(tmp_path):
+    """``pneumatics.dead_band_cross`` (with units) is a parameter of the cross_member layout:
+    an override, and an axis of a sweep over the file (a misspelt one gets the closest name)."""
+    from pneumaroll.orchestrator.inputs.overrides import resolve
+    from pneumaroll.orchestrator.sweep.spec import SweepError, load_spec
+    (tmp_path / "cross_member.toml").write_text(_cross_member_text())
+    layout = read_layout(tmp_path / "cross_member.toml")
+    _, pneu, _, _ = resolve("cross_member", {"pneumatics.dead_band_cross": "4 mm",
+                                             "pneumatics.dead_band": "7 mm"}, layout=layout)
+    assert pneu.dead_band_cross == pytest.approx(0.004) and pneu.dead_band == pytest.approx(0.007)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "cornering"\nlayouts = ["cross_member.toml"]\n[parameters]\n'
+                    '"pneumatics.dead_band_cross" = ["4 mm", "6 mm"]\n'
+                    '"pneumatics.V0_rl" = {start = "12 L", stop = "16 L", num = 2}\n')
+    cases = load_spec(spec).cases
+    assert [c.values["pneumatics.dead_band_cross"] for c in cases] == pytest.approx(
+        [0.004, 0.004, 0.006, 0.006])
+    assert [c.values["pneumatics.V0_rl"] for c in cases] == pytest.approx([0.012, 0.016] * 2)
+    spec.write_text(spec.read_text().replace('"pneumatics.dead_band_cross"',
+                                             '"pneumatics.dead_band_cros"'))
+    with pytest.raises(SweepError, match="did you mean 'pneumatics.dead_band_cross'"):
+        load_spec(spec)
+
+
+def test_own_values_must_make_a_network_with_the_layout_s_defaults(tmp_path):
+    """One valve with a spool lag of its own and the other without (the layout's tau_valve 0)
+    is refused when the file is read (its FMU could not be built); the layout's own
+    ``tau_valve`` makes it whole.  Error-controlled sub-steps with a delayed hose are refused
+    for a run in one line too."""
+    from pneumaroll.orchestrator.inputs.overrides import resolve
+    text = GOOD.replace('sensor = "ml"', 'sensor = "ml"\ntau_valve = "30 ms"')
+    with pytest.raises(LayoutFileError, match="valve 'valve_right' has no spool lag .* while "
+                                              "valve 'valve_left' has one"):
+        _read(text.replace('name = "balanced"', 'name = "lagged"'), tmp_path)
+    whole = _read(text.replace('name = "balanced"', 'name = "lagged"')
+                  .replace('[defaults]', '[defaults]\ntau_valve = "10 ms"'), tmp_path)
+    assert PneumaticParams.for_layout(whole).tau_valve_valve_left == pytest.approx(0.03)
+    cross = _read(_cross_member_text(), tmp_path)
+    with pytest.raises(ParameterError, match="the hoses ml-rl, mr-rr have a transport delay"):
+        resolve("cross_member", {"pneumatics.substep_tolerance": 1e-6}, layout=cross)
