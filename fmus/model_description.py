@@ -2,7 +2,8 @@
 
 pythonfmu asks the slave for its description (``Fmi2Slave.to_xml``); this writes a complete
 one: units and display units, descriptions, start values, capability flags that agree with the
-build options, and a ModelStructure whose output dependencies are the direct feedthrough of
+build options and the model's interface table (``canInterpolateInputs``,
+``maxOutputDerivativeOrder``), and a ModelStructure whose output dependencies are the direct feedthrough of
 the model's interface table.  The runtime never reads it.
 """
 from __future__ import annotations
@@ -30,8 +31,10 @@ def model_description(slave, meta, dependencies):
         "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
     SubElement(root, "CoSimulation", {
         "modelIdentifier": slave.modelName, "needsExecutionTool": "true",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": str(bool(getattr(slave, "can_interpolate_inputs", False))).lower(),
+        "maxOutputDerivativeOrder": str(int(getattr(slave, "max_output_derivative_order", 0))),
+        "canRunAsynchronuously": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false",
         "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})

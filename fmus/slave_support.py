@@ -13,6 +13,9 @@
 - answers ``fmi2GetReal`` / ``fmi2SetReal`` for inputs and outputs straight from its lists, one
   Python call per FMI call (pythonfmu's default calls one getter/setter closure per variable),
   with the value-reference plan cached per request;
+- takes the derivatives of its inputs (``fmi2SetRealInputDerivatives``, for the next step
+  only) and gives its outputs' (``fmi2GetRealOutputDerivatives``) as far as the model's
+  interface table says it can (``canInterpolateInputs``, ``maxOutputDerivativeOrder``);
 - saves and restores *all* internal state (FMU state = plain JSON-able dict);
 - writes a complete modelDescription.xml (:meth:`to_xml`): the runtime never reads it.
 
@@ -114,6 +117,7 @@ class PneumarollSlave(Fmi2Slave):
         self._set_plans = {}     # tuple of vrs -> [(store, slice of it, slice of values)] or None
         self._params_used = None
         self._par = {}
+        self._derivatives = {}   # (input position, order) -> value, for the next step only
         for name, default, unit, description, assumed in self._param_class().table():
             value = self._param_defaults().get(name, default)
             self._par[name] = value
@@ -210,6 +214,7 @@ class PneumarollSlave(Fmi2Slave):
         t_end = origin + (k + 1) * H
         saved = self._snapshot()
         self._dirty = True  # a subclass's _step may leave fresh outputs and clear it
+        derivatives = self._derivatives
         try:
             self._step(step_size, t_end)
         except self.phys.PhysicsError as exc:
@@ -226,6 +231,10 @@ class PneumarollSlave(Fmi2Slave):
             raise
         self._t = t_end
         self._grid = (origin, H, k + 1)
+        # Input derivatives hold for the step they were set before (the inputs' values stay
+        # as set); a discarded step keeps them for the retry from the same instant.
+        if derivatives:
+            self._derivatives = {}
         return True
 
     def _outputs(self, count=None):
@@ -311,12 +320,65 @@ class PneumarollSlave(Fmi2Slave):
             self.log(f"outputs use the previous parameters: {exc}", Fmi2Status.warning)
             self._params_used = dict(self._par)
 
+    # ------------------------------------------------------------- input derivatives
+    can_interpolate_inputs = False
+    """FMI ``canInterpolateInputs`` (a :class:`StepperSlave` reads it from its interface)."""
+    max_output_derivative_order = 0
+    """FMI ``maxOutputDerivativeOrder`` (likewise)."""
+
+    def _input_derivative_orders(self):
+        """Per input position, the highest derivative order the model uses (0: none)."""
+        return {}
+
+    def set_real_input_derivatives(self, vrs, orders, values):
+        """``fmi2SetRealInputDerivatives`` (called by the FMU's binary after its own checks of
+        state, references and orders): the derivatives hold for the next step.  Returns False
+        when an order beyond what the model uses was given (ignored, with a warning logged)."""
+        used = self._input_derivative_orders()
+        ignored = []
+        for vr, order, value in zip(vrs, orders, values):
+            if vr not in self._in_vr or order < 1:
+                raise ValueError(f"value reference {vr} order {order}: not a Real input's derivative")
+            k = self._in_vr[vr][1]
+            if order > used.get(k, 0):
+                ignored.append(f"{self.vars[vr].name} (order {order}; uses up to {used.get(k, 0)})")
+                continue
+            self._derivatives[(k, int(order))] = float(value)
+        if ignored:
+            self.log("input derivatives ignored, the model does not use them: "
+                     + ", ".join(ignored), Fmi2Status.warning)
+        return not ignored
+
+    def get_real_output_derivatives(self, vrs, orders):
+        """``fmi2GetRealOutputDerivatives``: the outputs' time derivatives at the current state
+        and inputs (the binary has checked references and orders)."""
+        table = self._output_derivatives()
+        return [table[order - 1][self._out_vr[vr]] for vr, order in zip(vrs, orders)]
+
+    def _output_derivatives(self):
+        """Per order (1, 2, ...), the list of every output's time derivative."""
+        raise NotImplementedError("this FMU gives no output derivatives")
+
+    def _derivative_state(self):
+        return sorted([k, order, value] for (k, order), value in self._derivatives.items())
+
+    def _check_derivative_state(self, rows):
+        used = self._input_derivative_orders()
+        if not isinstance(rows, list) or not all(
+                isinstance(r, list) and len(r) == 3 and all(isinstance(v, int) and not isinstance(v, bool)
+                                                           for v in r[:2])
+                and 1 <= r[1] <= used.get(r[0], 0) and isinstance(r[2], (int, float))
+                and not isinstance(r[2], bool) and math.isfinite(r[2]) for r in rows):
+            raise ValueError("FMU state input_derivatives are not [input, order, finite value] "
+                             "rows of derivatives this FMU uses")
+
     # ------------------------------------------------------------------- FMU state
     def _get_fmu_state(self):
         return {"format": STATE_FORMAT, "model": self.modelName, "hash": self.manifest["hash"],
                 "params": dict(self._par), "params_used": dict(self._params_used),
                 "initialized": self._initialized, "t": self._t, "grid": list(self._grid),
-                "inputs": self._input_values(), "core": self._core_state()}
+                "inputs": self._input_values(), "input_derivatives": self._derivative_state(),
+                "core": self._core_state()}
 
     def _check_fmu_state(self, state):
         """Refuse (``ValueError`` naming the field) a state that this FMU did not save or that
@@ -369,6 +431,7 @@ class PneumarollSlave(Fmi2Slave):
         if not isinstance(inputs, list) or len(inputs) != len(self._input_values()) or not all(
                 isinstance(v, (int, float)) and math.isfinite(v) for v in inputs):
             raise ValueError(f"FMU state inputs are not {len(self._input_values())} finite numbers")
+        self._check_derivative_state(state.get("input_derivatives", []))
         _like(state["core"], self._core_state(), "FMU state core")
 
     def _set_fmu_state(self, state):
@@ -390,6 +453,8 @@ class PneumarollSlave(Fmi2Slave):
         origin, H, k = state["grid"]
         self._grid = (float(origin), float(H), int(k))
         self._set_input_values(state["inputs"])
+        self._derivatives = {(int(k), int(order)): float(value)
+                             for k, order, value in state.get("input_derivatives", [])}
         self._set_core_state(state["core"])
         self._dirty = True
 
@@ -481,6 +546,20 @@ class StepperSlave(PneumarollSlave):
         self._register_inputs(inputs, self._u)
         self._register_outputs(outputs)
 
+    @property
+    def can_interpolate_inputs(self):
+        return self.interface.interpolates_inputs
+
+    @property
+    def max_output_derivative_order(self):
+        return self.interface.output_derivative_order
+
+    def _input_derivative_orders(self):
+        return {k: v.derivative_order for k, v in enumerate(self.interface.inputs)}
+
+    def _output_derivatives(self):
+        return self.stepper.output_derivatives(self._u, self._derivatives)
+
     def _build_model(self, params):
         self.stepper = self._make_stepper(params)
         self.stepper.t = self._t
@@ -489,7 +568,10 @@ class StepperSlave(PneumarollSlave):
         self.stepper.t = float(t)
 
     def _step(self, H, t_end):
-        fresh = self.stepper.advance(H, self._u)
+        if self._derivatives:
+            fresh = self.stepper.advance(H, self._u, self._derivatives)
+        else:
+            fresh = self.stepper.advance(H, self._u)
         # The stepper adds H to its own clock; keep it on the FMU's t0 + k H grid instead.
         self.stepper.t = t_end
         if fresh is not None:  # the outputs at the new state, ready for the next getReal

@@ -42,6 +42,9 @@ typedef struct {
     FmuState state;
     double time; /* end of the last successful step */
     PyObject *cls, *slave, *queue, *do_step;
+    PyObject *set_derivatives, *get_derivatives; /* NULL: the slave has none */
+    int interpolates;          /* canInterpolateInputs, from the slave's interface table */
+    long max_output_order;     /* maxOutputDerivativeOrder, likewise */
     PyObject *get[TYPE_COUNT], *set[TYPE_COUNT];
     Variable *vars;
     size_t n_vars;
@@ -259,6 +262,8 @@ static void unbind(Instance *inst)
 {
     for (int t = 0; t < TYPE_COUNT; t++) { release(&inst->get[t]); release(&inst->set[t]); }
     release(&inst->do_step);
+    release(&inst->set_derivatives);
+    release(&inst->get_derivatives);
     release(&inst->queue);
     release(&inst->slave);
 }
@@ -275,6 +280,22 @@ static int bind(Instance *inst)
     inst->slave = slave;
     inst->queue = py.PyObject_GetAttrString(slave, "log_queue");
     inst->do_step = py.PyObject_GetAttrString(slave, "do_step");
+    /* Input and output derivatives: what the slave declares (a slave without them has none). */
+    PyObject *flag = py.PyObject_GetAttrString(slave, "can_interpolate_inputs");
+    inst->interpolates = flag ? py.PyObject_IsTrue(flag) > 0 : 0;
+    if (flag) py.Py_DecRef(flag);
+    PyObject *order = py.PyObject_GetAttrString(slave, "max_output_derivative_order");
+    inst->max_output_order = order ? py.PyLong_AsLong(order) : 0;
+    if (order) py.Py_DecRef(order);
+    if (inst->max_output_order < 0) inst->max_output_order = 0;
+    py.PyErr_Clear();
+    if (inst->interpolates)
+        inst->set_derivatives = py.PyObject_GetAttrString(slave, "set_real_input_derivatives");
+    if (inst->max_output_order > 0)
+        inst->get_derivatives = py.PyObject_GetAttrString(slave, "get_real_output_derivatives");
+    py.PyErr_Clear();
+    if (!inst->set_derivatives) inst->interpolates = 0;
+    if (!inst->get_derivatives) inst->max_output_order = 0;
     for (int t = 0; t < TYPE_COUNT; t++) {
         inst->get[t] = py.PyObject_GetAttrString(slave, TYPE_METHODS[0][t]);
         inst->set[t] = py.PyObject_GetAttrString(slave, TYPE_METHODS[1][t]);
@@ -733,18 +754,107 @@ static fmi2Status not_supported(fmi2Component c, const char *function, const cha
     return fmi2Error;
 }
 
+/* Call error in the arguments of an input- or output-derivative call: every reference a Real
+ * variable of `causality`, every order from 1 to `max_order` (0: any order >= 1); 0 when all
+ * are fine. */
+static int bad_derivative_arguments(Instance *inst, const char *function, const fmi2ValueReference vr[],
+                                    size_t n, const fmi2Integer order[], const void *values,
+                                    int causality, long max_order)
+{
+    if (n > 0 && (!vr || !order || !values)) {
+        say(inst, fmi2Error, "%s: NULL value reference, order or value array for %zu variables",
+            function, n);
+        return 1;
+    }
+    for (size_t i = 0; i < n; i++) {
+        const Variable *v = vr[i] < inst->n_vars ? &inst->vars[vr[i]] : NULL;
+        if (!v || !v->present) {
+            say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr[i]);
+            return 1;
+        }
+        if (v->type != TYPE_REAL || v->causality != causality) {
+            say(inst, fmi2Error, "%s: variable %s (value reference %u) is not a Real %s; nothing "
+                "changed", function, v->name, vr[i], CAUSALITY_NAMES[causality]);
+            return 1;
+        }
+        if (order[i] < 1 || (max_order > 0 && order[i] > max_order)) {
+            if (max_order > 0)
+                say(inst, fmi2Error, "%s: order %d of %s is outside 1 ... %ld "
+                    "(maxOutputDerivativeOrder); nothing changed", function, (int)order[i], v->name, max_order);
+            else
+                say(inst, fmi2Error, "%s: order %d of %s must be 1 or more; nothing changed",
+                    function, (int)order[i], v->name);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static PyObject *order_list(const fmi2Integer order[], size_t n)
+{
+    PyObject *list = py.PyList_New((Py_ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong((long)order[i]));
+    return list;
+}
+
+/* Derivatives of inputs at the current communication point, for the next fmi2DoStep only (the
+ * slave forgets them after a step it takes).  An order the model does not use is ignored with
+ * a logged warning (fmi2Warning); a call error changes nothing. */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
-    (void)vr; (void)n; (void)order; (void)value;
-    return not_supported(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs is false");
+    const char *function = "fmi2SetRealInputDerivatives";
+    Instance *inst = checked(c, function, CALL_SET_INPUT_DERIVATIVES);
+    if (!inst) return fmi2Error;
+    if (!inst->interpolates) return not_supported(c, function, "canInterpolateInputs is false");
+    if (bad_derivative_arguments(inst, function, vr, n, order, value, CAUSALITY_INPUT, 0)) return fmi2Error;
+    if (n == 0) return fmi2OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *values = py.PyList_New((Py_ssize_t)n);
+    for (size_t i = 0; values && i < n; i++) py.PyList_SetItem(values, (Py_ssize_t)i, py.PyFloat_FromDouble(value[i]));
+    PyObject *result = call(inst->set_derivatives, tuple(3, reference_list(vr, n), order_list(order, n), values));
+    fmi2Status status = fmi2OK;
+    if (!result) {
+        status = python_failed(inst, function, 1);
+    } else {
+        status = py.PyObject_IsTrue(result) > 0 ? fmi2OK : fmi2Warning; /* false: some ignored */
+        py.Py_DecRef(result);
+        py.PyErr_Clear();
+        drain_log(inst);
+    }
+    py.PyGILState_Release(gil);
+    return status;
 }
 
+/* Time derivatives of outputs at the current state and inputs (orders 1 ... the FMU's
+ * maxOutputDerivativeOrder). */
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                         const fmi2Integer order[], fmi2Real value[])
 {
-    (void)vr; (void)n; (void)order; (void)value;
-    return not_supported(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
+    const char *function = "fmi2GetRealOutputDerivatives";
+    Instance *inst = checked(c, function, CALL_GET_OUTPUT_DERIVATIVES);
+    if (!inst) return fmi2Error;
+    if (inst->max_output_order <= 0) return not_supported(c, function, "maxOutputDerivativeOrder is 0");
+    if (bad_derivative_arguments(inst, function, vr, n, order, value, CAUSALITY_OUTPUT,
+                                 inst->max_output_order)) return fmi2Error;
+    if (n == 0) return fmi2OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *result = call(inst->get_derivatives, tuple(2, reference_list(vr, n), order_list(order, n)));
+    fmi2Status status = fmi2OK;
+    if (!result) {
+        status = python_failed(inst, function, 1);
+    } else if (py.PyList_Size(result) < (Py_ssize_t)n) {
+        py.PyErr_Clear();
+        say(inst, fmi2Error, "%s: the slave returned fewer values than the %zu asked for", function, n);
+        status = fmi2Error;
+    } else {
+        for (size_t i = 0; i < n; i++) value[i] = py.PyFloat_AsDouble(py.PyList_GetItem(result, (Py_ssize_t)i));
+        if (py.PyErr_Occurred()) status = python_failed(inst, function, 0);
+        else drain_log(inst);
+    }
+    if (result) py.Py_DecRef(result);
+    py.PyGILState_Release(gil);
+    return status;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknown[], size_t n_unknown,

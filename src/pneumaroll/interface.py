@@ -30,7 +30,9 @@ class Variable:
     ``feedthrough`` names the inputs an output depends on directly (within the same
     communication point); ``start`` is an input's start value; ``display`` names the display
     unit the variable is shown in (FMI ``displayUnit``, figures, summaries), None for the
-    default of its SI unit (:data:`pneumaroll.units.DISPLAY_UNITS`).
+    default of its SI unit (:data:`pneumaroll.units.DISPLAY_UNITS`).  ``derivative_order`` is,
+    for an input, the highest order of its time derivative the model uses over a step when a
+    host gives it (FMI ``fmi2SetRealInputDerivatives``; 0: none, the input is held).
     """
 
     name: str
@@ -40,6 +42,7 @@ class Variable:
     feedthrough: tuple[str, ...] = ()
     start: float = 0.0
     display: str | None = None
+    derivative_order: int = 0
 
     @property
     def display_unit(self):
@@ -53,6 +56,14 @@ class Interface:
 
     kind: str
     variables: tuple[Variable, ...]
+    output_derivative_order: int = 0
+    """The order up to which the model gives its outputs' time derivatives exactly (FMI
+    ``maxOutputDerivativeOrder``)."""
+
+    @property
+    def interpolates_inputs(self):
+        """Whether the model uses input derivatives (FMI ``canInterpolateInputs``)."""
+        return any(v.derivative_order > 0 for v in self.inputs)
 
     @property
     def inputs(self):
@@ -77,18 +88,23 @@ class Interface:
         raise KeyError(name)
 
 
-def _var(name, unit, causality, description, feedthrough=(), start=0.0, display=None):
-    return Variable(name, unit, causality, description, tuple(feedthrough), float(start), display)
+def _var(name, unit, causality, description, feedthrough=(), start=0.0, display=None,
+         derivative_order=0):
+    return Variable(name, unit, causality, description, tuple(feedthrough), float(start), display,
+                    int(derivative_order))
 
 
 def pneumatic_interface(layout):
     """Inputs compressions and rates of the four airsprings; outputs forces, pressures, air
     masses, each valve's net flow and the air totals, for plumbing ``layout``."""
     IN, OUT = Causality.INPUT, Causality.OUTPUT
+    # Input derivatives (docs/model.md 5): x's first is its rate (it replaces v on the spring's
+    # path), x's second and v's first its acceleration: the spring then moves along the
+    # quadratic path x + v s + a s^2 / 2 over the step.
     rows = [_var(f"x_{c}", "m", IN, f"Compression (jounce positive) of airspring {c}, from the "
-                 "truck") for c in CORNERS]
-    rows += [_var(f"v_{c}", "m/s", IN, f"Compression rate of airspring {c}, from the truck")
-             for c in CORNERS]
+                 "truck", derivative_order=2) for c in CORNERS]
+    rows += [_var(f"v_{c}", "m/s", IN, f"Compression rate of airspring {c}, from the truck",
+                  derivative_order=1) for c in CORNERS]
     rows += [_var(f"F_{c}", "N", OUT, f"Airspring force (p - p_a) A(x) of {c} on body (up) and "
                   "axle (down), to the truck", [f"x_{c}"]) for c in CORNERS]
     rows += [_var(f"p_{c}", "Pa", OUT, f"Absolute air pressure in airspring {c}", [f"x_{c}"])
@@ -132,11 +148,14 @@ def truck_interface(F0=0.0):
     """Inputs drive-axle airspring forces (start ``F0``), lateral acceleration and road
     heights; outputs body angles and heave, compressions, rates and tire loads."""
     IN, OUT = Causality.INPUT, Causality.OUTPUT
+    # Every input may vary over a step as the polynomial of its first two derivatives, which
+    # the truck's step integrates exactly (pneumaroll.truck.input_derivative_matrix).
     rows = [_var(f"F_{c}", "N", IN, f"Absolute airspring force on the body at {c} (static value "
-                 "F0), from the pneumatics", start=F0) for c in CORNERS]
+                 "F0), from the pneumatics", start=F0, derivative_order=2) for c in CORNERS]
     rows.append(_var("a_y", "m/s2", IN, "Vehicle lateral acceleration, ISO 8855 (towards the turn "
-                     "centre; right turn < 0)"))
-    rows += [_var(f"z_r_{c}", "m", IN, f"Road height under the {c} tire") for c in ALL_CORNERS]
+                     "centre; right turn < 0)", derivative_order=2))
+    rows += [_var(f"z_r_{c}", "m", IN, f"Road height under the {c} tire", derivative_order=2)
+             for c in ALL_CORNERS]
     rows += [_var("roll", "rad", OUT, "Body roll angle phi (> 0 raises the left side)"),
              _var("pitch", "rad", OUT, "Body pitch angle theta (> 0 lowers the front)"),
              _var("heave", "m", OUT, "Body heave z (up) from static equilibrium")]
@@ -153,7 +172,10 @@ def truck_interface(F0=0.0):
     rows.append(_var("ltr", "1", OUT, "Load transfer ratio of the vehicle, (sum of right - sum of "
                      "left tire loads) / (sum of all); -1 or +1 when one side's wheels are all off "
                      "the ground", road))
-    return Interface("truck", tuple(rows))
+    # Outputs are linear in the state and the road (the load transfer ratios rational in the
+    # tire loads), the state's derivatives linear in state and inputs: exact to any order the
+    # input derivatives reach; two are given.
+    return Interface("truck", tuple(rows), output_derivative_order=2)
 
 
 def airspring_bench_interface():

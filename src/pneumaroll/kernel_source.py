@@ -550,6 +550,7 @@ def _substep_body(plan):
         for i in range(4):
             w(f"a{i} = x0[{i}]")
             w(f"v{i} = v[{i}]")
+            w(f"ja{i} = 0.5 * acc[{i}]")
         w("hh = 0.5 * h")
         w("s_mid = off + hh")
         w("s_end = off + h")
@@ -569,7 +570,7 @@ def _substep_body(plan):
                 else:
                     w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
             for i in range(4):
-                w(f"c{i} = a{i} + v{i} * {s}")
+                w(f"c{i} = a{i} + v{i} * {s} + ja{i} * {s} * {s}")
             if base is None:
                 yv = lambda i: f"y{i}"  # noqa: E731
             else:
@@ -630,7 +631,7 @@ def kernel_source(plan):
     for k in plan.delayed_hoses:
         out(f"    dep{k} = DEP[{k}]")
     _function(out, "rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan))
-    _function(out, "substep(y, x0, v, off, h, arrivals, pj, dpj)", _substep_body(plan))
+    _function(out, "substep(y, x0, v, acc, off, h, arrivals, pj, dpj)", _substep_body(plan))
     _function(out, "forces(y, x)", _airsprings_body(plan, False))
     _function(out, "airsprings(y, x)", _airsprings_body(plan, True))
     out("    return rates, substep, forces, airsprings")

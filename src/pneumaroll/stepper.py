@@ -5,7 +5,10 @@ This is what the pneumatic FMU runs: deterministic, any step size, state fully i
 ``x_k`` and rates ``v_k`` at its start; inside the step the compressions move as
 ``x_k + v_k (t - t_k)`` (the rate is exactly what the truck sends for that).  The step is cut
 into ``ceil(H / max_substep)`` equal RK4 sub-steps, or, with ``substep_tolerance > 0``, into
-sub-steps chosen by step doubling (see :meth:`PneumaticStepper.step`).
+sub-steps chosen by step doubling (see :meth:`PneumaticStepper.step`).  Given the compressions'
+second derivatives ``a_k`` too (a host's input derivatives), the springs move along the
+quadratic path ``x_k + v_k s + a_k s^2 / 2`` instead, which takes the local error of the
+straight path (``x'' H^3 / 6`` in the work done) out of the coupling.
 
 Stiffness: junction pressures are algebraic (see :mod:`pneumaroll.network`), so the only
 dynamics left are airspring masses (time constants of 20 ms and more) and the optional valve
@@ -43,6 +46,10 @@ def _safe_stroke(spring):
 MIN_SUBSTEP = 1e-6
 """Shortest sub-step the error control takes [s] (the lower limit of ``max_substep``): a
 sub-step this short is accepted whatever its error estimate, so that a step always ends."""
+
+NO_ACCELERATION = (0.0, 0.0, 0.0, 0.0)
+"""The compressions' second derivatives of a straight path (the default): the kernel then
+computes ``x + v s + 0.0`` exactly as the straight path ``x + v s``."""
 
 _SAFETY, _LEAST_FACTOR, _MOST_FACTOR = 0.9, 0.2, 5.0
 """Step-size controller: next sub-step ``h * clip(0.9 (tol / err)^(1/5), 0.2, 5)``."""
@@ -188,28 +195,34 @@ class PneumaticStepper:
                                    "pressure not positive")
 
     # ---------------------------------------------------------------------- step
-    def step(self, H, x, v):
+    def step(self, H, x, v, acc=None):
         """Advance the state by ``H`` with compressions ``x`` and rates ``v`` (ml, mr, rl, rr)
-        given at the step's start.  Raises :class:`PhysicsError` on a bad input or state (the
-        state is then left as it was before the step; so it is after a math error of a state
-        gone wild, which is re-raised)."""
+        given at the step's start, the springs moving along ``x + v s + acc s^2 / 2``
+        (``acc``: the compressions' second derivatives [m/s^2]; ``None`` or zeros: the
+        straight path, bit for bit as without it).  Raises :class:`PhysicsError` on a bad
+        input or state (the state is then left as it was before the step; so it is after a
+        math error of a state gone wild, which is re-raised)."""
         if not (H > 0.0 and math.isfinite(H)):
             raise PhysicsError(f"step size {H!r} must be positive and finite")
-        # The compressions move from x to x + v H; unless both ends are surely valid, each end
-        # is checked exactly.
-        if not self._surely_valid(x, v, H):
-            self.check_inputs(x, v)
-            self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
+        if acc is None or not any(acc):
+            acc = NO_ACCELERATION
+            # The compressions move from x to x + v H; unless both ends are surely valid, each
+            # end is checked exactly.
+            if not self._surely_valid(x, v, H):
+                self.check_inputs(x, v)
+                self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
+        else:
+            self._check_path(H, x, v, acc)
         n = max(1, math.ceil(H / self.max_substep - 1e-9))
         t0 = self.t
         before = self.y, list(self.p_junction), list(self.dp_junction), self.h_next
         try:
             if self.substep_tolerance:
-                self._controlled_substeps(t0, H, x, v)
+                self._controlled_substeps(t0, H, x, v, acc)
             else:
                 h = H / n
                 for i in range(n):
-                    self._substep(t0 + i * h, h, x, v, i * h)
+                    self._substep(t0 + i * h, h, x, v, acc, i * h)
                 self.substeps_taken += n
             self.check_state()
         except Exception as exc:
@@ -226,9 +239,22 @@ class PneumaticStepper:
     output_levels = (4, 12)
     """The forces need four pressures; pressures and masses no junction solve."""
 
-    def advance(self, H, u):
-        """:meth:`step` with the input vector ``u = [x_ml..x_rr, v_ml..v_rr]``."""
-        self.step(H, u[0:4], u[4:8])
+    def advance(self, H, u, derivatives=None):
+        """:meth:`step` with the input vector ``u = [x_ml..x_rr, v_ml..v_rr]``.
+
+        ``derivatives``: ``{(input position, order): value}`` of the inputs' time derivatives
+        at the step's start (a host's input derivatives; docs/model.md 5).  The spring's path
+        is ``x + x' s + x'' s^2 / 2``: ``x'`` is the first derivative of ``x`` where given, else
+        the rate input ``v`` (the same quantity); ``x''`` the second derivative of ``x`` where
+        given, else the first of ``v``, else 0."""
+        x, v = u[0:4], u[4:8]
+        if not derivatives:
+            self.step(H, x, v)
+            return
+        get = derivatives.get
+        slope = [get((i, 1), v[i]) for i in range(4)]
+        acc = [get((i, 2), get((4 + i, 1), 0.0)) for i in range(4)]
+        self.step(H, x, slope, acc)
 
     def outputs(self, u, count=None):
         """The outputs of :func:`pneumaroll.network.outputs` at the current state and the
@@ -254,7 +280,25 @@ class PneumaticStepper:
         if snapshot is not None:
             self.set_state(snapshot)
 
-    def _controlled_substeps(self, t0, H, x, v):
+    def _check_path(self, H, x, v, acc):
+        """Check the quadratic path ``x + v s + acc s^2 / 2`` over ``[0, H]``: finite second
+        derivatives, and every spring inside its stroke at both ends and at the path's turning
+        point where that lies inside the step (its extreme there)."""
+        for corner, a in zip(CORNERS, acc):
+            if not math.isfinite(a):
+                raise PhysicsError(f"the second derivative of x_{corner} is not finite ({a!r})")
+        self.check_inputs(x, v)
+        ends = [xi + vi * H + 0.5 * ai * H * H for xi, vi, ai in zip(x, v, acc)]
+        rates = [vi + ai * H for vi, ai in zip(v, acc)]
+        self.check_inputs(ends, rates)
+        for i, (xi, vi, ai) in enumerate(zip(x, v, acc)):
+            s = -vi / ai if ai else -1.0
+            if 0.0 < s < H:
+                turning = list(x)
+                turning[i] = xi + vi * s + 0.5 * ai * s * s
+                self.check_inputs(turning, v)
+
+    def _controlled_substeps(self, t0, H, x, v, acc=NO_ACCELERATION):
         """Cover the step ``[t0, t0 + H]`` by RK4 sub-steps of at most ``max_substep`` whose
         local error, estimated by step doubling, is within ``substep_tolerance``.
 
@@ -274,14 +318,14 @@ class PneumaticStepper:
             h_try = H - s if last else h
             y0, pj0, dpj0 = self.y, list(self.p_junction), list(self.dp_junction)
             transit0 = self._copy_transit() if self.transit else None
-            self._substep(t0 + s, h_try, x, v, s)
+            self._substep(t0 + s, h_try, x, v, acc, s)
             y_full = self.y
             self.y, self.p_junction, self.dp_junction = y0, list(pj0), list(dpj0)
             if transit0 is not None:
                 self.transit = self._copy_transit(transit0)
             half = 0.5 * h_try
-            self._substep(t0 + s, half, x, v, s)
-            self._substep(t0 + s + half, half, x, v, s + half)
+            self._substep(t0 + s, half, x, v, acc, s)
+            self._substep(t0 + s + half, half, x, v, acc, s + half)
             self.substeps_taken += 3
             err = max(abs(a - b) * w for a, b, w in zip(self.y, y_full, self._inv_scale)) / 15.0
             factor = (_MOST_FACTOR if err == 0.0 else
@@ -308,13 +352,13 @@ class PneumaticStepper:
         return {k: deque([list(p) for p in q])
                 for k, q in (self.transit if transit is None else transit).items()}
 
-    def _substep(self, t, h, x0, v, s0):
+    def _substep(self, t, h, x0, v, acc, s0):
         """One classical RK4 sub-step of length ``h`` starting ``s0`` into the step, by the
         network's generated kernel (:attr:`PneumaticNetwork.substep`); the packets of air that
         left a delayed hose join its transit queue."""
         net = self.network
         arrivals = self._pop_arrivals(t, h) if self.transit else None
-        self.y, departures = net.substep(self.y, x0, v, s0, h, arrivals,
+        self.y, departures = net.substep(self.y, x0, v, acc, s0, h, arrivals,
                                          self.p_junction, self.dp_junction)
         if departures is not None:
             for k, (from_a, from_b) in zip(net.delayed_hoses, departures):

@@ -296,6 +296,43 @@ def mode_step_matrix(model, h, airborne=ALL_ON_GROUND):
     return M
 
 
+def input_derivative_matrix(model, h, airborne=ALL_ON_GROUND):
+    """``D`` (18 x 22) with which a step of length ``h`` whose inputs move along the polynomial
+    ``u(s) = u + u' s + u'' s^2 / 2`` ends at ``M @ w + D @ [u', u'']`` (``M``, ``w`` of
+    :func:`mode_step_matrix`): a first-order (and second-order) hold of the inputs, exact for
+    inputs linear (quadratic) over the step.
+
+    From one augmented matrix exponential (the inputs and their derivatives as states with
+    ``d(u)/ds = u'`` and ``d(u')/ds = u''``): ``D = [int_0^h e^{A (h - r)} B r dr,
+    int_0^h e^{A (h - r)} B r^2 / 2 dr]``.  Cached per step size and contact mode, as the
+    zero-order-hold matrices are."""
+    cache = model.__dict__.setdefault("_derivative_steps", {})
+    key = (float(h), tuple(airborne))
+    D = cache.get(key)
+    if D is None:
+        A, B, _ = mode_matrices(model, airborne)
+        n, m = N_STATE, N_INPUT
+        aug = np.zeros((n + 3 * m, n + 3 * m))
+        aug[:n, :n] = A * h
+        aug[:n, n:n + m] = B * h
+        aug[n:n + m, n + m:n + 2 * m] = np.eye(m) * h
+        aug[n + m:n + 2 * m, n + 2 * m:] = np.eye(m) * h
+        D = expm(aug)[:n, n + m:].copy()
+        if len(cache) > 256:  # steps of odd lengths (event location) are not kept for long
+            cache.clear()
+        cache[key] = D
+    return D
+
+
+def state_derivatives(model, state, u, du=None, airborne=ALL_ON_GROUND):
+    """``(ds/dt, d2s/dt2)`` at ``state`` with inputs ``u`` (:meth:`TruckModel.inputs` form)
+    and their rate ``du`` (None: held) in the contact mode ``airborne``."""
+    A, B, c = mode_matrices(model, airborne)
+    ds = A @ state + B @ u + c
+    d2s = A @ ds + (B @ du if du is not None else 0.0)
+    return ds, d2s
+
+
 def mode_output_matrix(model, airborne=ALL_ON_GROUND):
     """The output matrix over ``w`` (:func:`augmented_output_matrix`) in a contact mode: an
     airborne wheel's tire load is zero."""

@@ -16,6 +16,14 @@ taken again as a piecewise-linear exact step: the instant the first wheel leaves
 ground is located by bisection on the exact map of the current contact mode, and the rest of
 the step continues in the new mode from there.  So the step stays exact in every mode and
 the contact switches within ``EVENT_TOLERANCE`` of a step of its true instant.
+
+Input derivatives (a host's ``fmi2SetRealInputDerivatives``): given the inputs' first and
+second time derivatives at the step's start, the inputs move over the step along
+``u + u' s + u'' s^2 / 2`` and the step adds ``D @ [u', u'']``
+(:func:`~pneumaroll.truck.input_derivative_matrix`): exact for inputs linear or quadratic over
+the step, piecewise across a lift-off or landing as above (each piece starts from the
+polynomial's value and slope at its start).  Without derivatives nothing of this runs: the
+step is the zero-order hold above, bit for bit.
 """
 from __future__ import annotations
 
@@ -86,9 +94,36 @@ class TruckStepper:
         would-be load is negative."""
         return tuple(g < 0.0 for g in self._G.dot(w))
 
-    def advance(self, H, u):
+    def _input_derivatives(self, derivatives):
+        """``(u', u'')`` (numpy, the model's input order) from ``{(input position, order):
+        value}``, or None when every derivative is zero."""
+        if not derivatives or not any(derivatives.values()):
+            return None
+        d = np.zeros(2 * truck.N_INPUT)
+        for (k, order), value in derivatives.items():
+            if 1 <= order <= 2 and 0 <= k < truck.N_INPUT:
+                d[(order - 1) * truck.N_INPUT + k] = value
+        if not np.isfinite(d).all():
+            bad = next(k for k in range(2 * truck.N_INPUT) if not np.isfinite(d[k]))
+            name = truck.INPUT_NAMES[bad % truck.N_INPUT]
+            raise PhysicsError(f"the derivative of order {bad // truck.N_INPUT + 1} of truck input "
+                               f"{name[1:] if name.startswith('dF') else name} is not finite")
+        return d
+
+    def _check_end_inputs(self, H, u, d):
+        """The model's domain check of the inputs at the step's end along their polynomial."""
+        n = truck.N_INPUT
+        end = self.model.inputs(u[0:4], u[4], u[5:11]) + d[:n] * H + d[n:] * (0.5 * H * H)
+        self.model.check_inputs(end)
+
+    def advance(self, H, u, derivatives=None):
         """One exact step of length ``H``; returns the outputs at the new state (they cost
-        one more product, and a master reads them next)."""
+        one more product, and a master reads them next).  ``derivatives``: ``{(input
+        position, order): value}`` of the inputs' time derivatives at the step's start (orders
+        1 and 2; see the module docstring)."""
+        d = self._input_derivatives(derivatives)
+        if d is not None:
+            return self._advance_polynomial(H, u, d)
         F, a, zr = u[0:4], u[4], u[5:11]
         F0 = self._F0
         lim_F, lim_a, lim_z = self._limits
@@ -119,19 +154,73 @@ class TruckStepper:
         self.t += H
         return out + truck.load_transfer_ratios(out[15:21])
 
-    def _advance_with_contact_events(self, H):
+    def _advance_polynomial(self, H, u, d):
+        """:meth:`advance` with inputs moving along their polynomial (``d = [u', u'']``)."""
+        self.model.check_inputs(self.model.inputs(u[0:4], u[4], u[5:11]))
+        self._check_end_inputs(H, u, d)
+        w = self._w
+        F0 = self._F0
+        w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+        airborne = self._airborne
+        new = self._matrix(H, airborne).dot(w) + truck.input_derivative_matrix(
+            self.model, H, airborne).dot(d)
+        w[:self._n] = new
+        if self._mode_after(H, d) != airborne:
+            w[:self._n] = self.state
+            new = self._advance_with_contact_events(H, d)
+        out = self._C.dot(w).tolist()
+        if not math.isfinite(sum(out)):
+            w[:self._n] = self.state
+            w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+            raise PhysicsError("truck state is no longer finite")
+        self.state = new
+        self.t += H
+        # The outputs at the new state see the inputs as set (their columns of C are zero but
+        # the road's): the road heights where the step started.
+        w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+        out = self._C.dot(w).tolist()
+        return out + truck.load_transfer_ratios(out[15:21])
+
+    def _piece(self, h, airborne, d):
+        """The state after ``h`` from ``w`` in mode ``airborne`` (inputs along their
+        polynomial ``d`` from ``w``'s inputs, or held for ``d`` None)."""
+        new = self._matrix(h, airborne).dot(self._w)
+        if d is not None:
+            new += truck.input_derivative_matrix(self.model, h, airborne).dot(d)
+        return new
+
+    def _mode_after(self, s, d):
+        """:meth:`_mode_of` ``w`` with its inputs moved ``s`` along their polynomial ``d``
+        (the road heights under the tires then; held inputs for ``d`` None)."""
+        if d is None:
+            return self._mode_of(self._w)
+        n, m = self._n, truck.N_INPUT
+        loads = self._G.dot(self._w) + self._G[:, n:n + m].dot(d[:m] * s + d[m:] * (0.5 * s * s))
+        return tuple(g < 0.0 for g in loads)
+
+    def _shift_inputs(self, s, d):
+        """Move ``w``'s inputs and ``d`` along the polynomial by ``s`` (a piece's start)."""
+        n, m = self._n, truck.N_INPUT
+        w = self._w
+        w[n:-1] += d[:m] * s + d[m:] * (0.5 * s * s)
+        d[:m] += d[m:] * s
+
+    def _advance_with_contact_events(self, H, d=None):
         """The step as a sequence of exact steps between contact switches (``w`` holds the
-        state at the step's start and the inputs); leaves the end state in ``w`` and the mode
-        in ``self._airborne``, returns the end state."""
+        state at the step's start and the inputs; ``d`` their derivatives, moved along with
+        each piece); leaves the end state in ``w`` and the mode in ``self._airborne``,
+        returns the end state."""
         w, n = self._w, self._n
         done = 0.0
         airborne = self._airborne
+        if d is not None:
+            d = d.copy()
         for _ in range(self.MAX_EVENTS):
             rest = H - done
             start = w[:n].copy()
-            new = self._matrix(rest, airborne).dot(w)
+            new = self._piece(rest, airborne, d)
             w[:n] = new
-            if self._mode_of(w) == airborne:
+            if self._mode_after(rest, d) == airborne:
                 return new
             # Bisect the first instant the mode differs from ``airborne`` in (0, rest].
             lo, hi, s_hi = 0.0, rest, new
@@ -139,22 +228,26 @@ class TruckStepper:
                 mid = 0.5 * (lo + hi)
                 w[:n] = start
                 s_mid = truck.mode_step_matrix(self.model, mid, airborne).dot(w)
+                if d is not None:
+                    s_mid += truck.input_derivative_matrix(self.model, mid, airborne).dot(d)
                 w[:n] = s_mid
-                if self._mode_of(w) == airborne:
+                if self._mode_after(mid, d) == airborne:
                     lo = mid
                 else:
                     hi, s_hi = mid, s_mid
             w[:n] = s_hi
             done += hi
+            if d is not None:
+                self._shift_inputs(hi, d)
             airborne = self._mode_of(w)
             self._set_mode(airborne)
             if H - done <= self.EVENT_TOLERANCE * H:
                 return s_hi
         # Still switching: finish the step in the mode the state has now.
         rest = H - done
-        new = self._matrix(rest, airborne).dot(w)
+        new = self._piece(rest, airborne, d)
         w[:n] = new
-        self._set_mode(self._mode_of(w))
+        self._set_mode(self._mode_after(rest, d))
         return new
 
     def outputs(self, u, count=None):
@@ -172,6 +265,25 @@ class TruckStepper:
         if count is not None and count <= truck.N_LINEAR_OUTPUTS:
             return out
         return out + truck.load_transfer_ratios(out[15:21])
+
+    def output_derivatives(self, u, derivatives=None):
+        """``(first, second)``: the time derivatives of every output (the :meth:`outputs`
+        order) at the current state and contact mode, the inputs ``u`` and their derivatives
+        (``{(input position, order): value}``; none: held).  Exact: the linear outputs'
+        follow from ``ds/dt = A s + B u + c`` and its derivative, the load transfer ratios'
+        from theirs by the quotient rule."""
+        n, m = self._n, truck.N_INPUT
+        d = self._input_derivatives(derivatives)
+        if d is None:
+            d = np.zeros(2 * m)
+        uv = self.model.inputs(u[0:4], u[4], u[5:11])
+        ds, d2s = truck.state_derivatives(self.model, self.state, uv, d[:m], self._airborne)
+        C = self._C
+        first = C[:, :n].dot(ds) + C[:, n:n + m].dot(d[:m])
+        second = C[:, :n].dot(d2s) + C[:, n:n + m].dot(d[m:])
+        loads = self.outputs(u, truck.N_LINEAR_OUTPUTS)[truck.TIRE_LOADS]
+        ltr1, ltr2 = _ltr_derivatives(loads, first[truck.TIRE_LOADS], second[truck.TIRE_LOADS])
+        return first.tolist() + ltr1, second.tolist() + ltr2
 
     def get_state(self):
         return self.state.tolist()
@@ -193,3 +305,24 @@ class TruckStepper:
         self.state, airborne = snapshot
         self._w[:self._n] = self.state
         self._set_mode(airborne)
+
+
+def _ltr_derivatives(loads, first, second):
+    """First and second time derivatives of :func:`~pneumaroll.truck.load_transfer_ratios`
+    from those of the tire loads: for ``q = N / D`` (right minus left over their sum)
+    ``q' = (N' - q D') / D`` and ``q'' = (N'' - 2 q' D' - q D'') / D``."""
+    def sides(v):
+        fl, fr, ml, mr, rl, rr = v
+        return ((fl, fr), (ml, mr), (rl, rr), (fl + ml + rl, fr + mr + rr))
+    d1, d2 = [], []
+    for (l0, r0), (l1, r1), (l2, r2) in zip(sides(loads), sides(first), sides(second)):
+        D = l0 + r0
+        if not D > 0.0:
+            d1.append(0.0)
+            d2.append(0.0)
+            continue
+        q = (r0 - l0) / D
+        q1 = ((r1 - l1) - q * (l1 + r1)) / D
+        d1.append(q1)
+        d2.append(((r2 - l2) - 2.0 * q1 * (l1 + r1) - q * (l2 + r2)) / D)
+    return d1, d2
