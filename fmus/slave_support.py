@@ -334,20 +334,37 @@ class PneumarollSlave(Fmi2Slave):
         """``fmi2SetRealInputDerivatives`` (called by the FMU's binary after its own checks of
         state, references and orders): the derivatives hold for the next step.  Returns False
         when an order beyond what the model uses was given (ignored, with a warning logged)."""
+        key = (tuple(vrs), tuple(orders))
+        plan = self._derivative_plans.get(key)
+        if plan is None:
+            plan = self._derivative_plans[key] = self._plan_derivatives(vrs, orders)
+        keys, ignored = plan
+        derivatives = self._derivatives
+        for where, value in zip(keys, values):
+            if where is not None:
+                derivatives[where] = value
+        if ignored:
+            self.log("input derivatives ignored, the model does not use them: "
+                     + ", ".join(ignored), Fmi2Status.warning)
+        return not ignored
+
+    _derivative_plans = {}  # (vrs, orders) -> ([(input position, order) or None], ignored)
+
+    def _plan_derivatives(self, vrs, orders):
+        if not self._derivative_plans:
+            self._derivative_plans = {}  # the instance's own
         used = self._input_derivative_orders()
-        ignored = []
-        for vr, order, value in zip(vrs, orders, values):
+        keys, ignored = [], []
+        for vr, order in zip(vrs, orders):
             if vr not in self._in_vr or order < 1:
                 raise ValueError(f"value reference {vr} order {order}: not a Real input's derivative")
             k = self._in_vr[vr][1]
             if order > used.get(k, 0):
                 ignored.append(f"{self.vars[vr].name} (order {order}; uses up to {used.get(k, 0)})")
-                continue
-            self._derivatives[(k, int(order))] = float(value)
-        if ignored:
-            self.log("input derivatives ignored, the model does not use them: "
-                     + ", ".join(ignored), Fmi2Status.warning)
-        return not ignored
+                keys.append(None)
+            else:
+                keys.append((k, int(order)))
+        return keys, ignored
 
     def get_real_output_derivatives(self, vrs, orders):
         """``fmi2GetRealOutputDerivatives``: the outputs' time derivatives at the current state
@@ -555,7 +572,11 @@ class StepperSlave(PneumarollSlave):
         return self.interface.output_derivative_order
 
     def _input_derivative_orders(self):
-        return {k: v.derivative_order for k, v in enumerate(self.interface.inputs)}
+        orders = getattr(self, "_orders_used", None)
+        if orders is None:
+            orders = self._orders_used = {k: v.derivative_order
+                                          for k, v in enumerate(self.interface.inputs)}
+        return orders
 
     def _output_derivatives(self):
         return self.stepper.output_derivatives(self._u, self._derivatives)

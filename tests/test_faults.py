@@ -524,7 +524,8 @@ def _model_exchange_only(md):
     start = md.index(b"<CoSimulation")
     end = md.index(b"/>", start)
     return md[:start] + b"<ModelExchange" + md[start + len(b"<CoSimulation"):end].replace(
-        b' canRunAsynchronuously="false"', b"").replace(b' maxOutputDerivativeOrder="0"', b"") + md[end:]
+        b' canRunAsynchronuously="false"', b"").replace(b' maxOutputDerivativeOrder="0"', b"").replace(
+        b' maxOutputDerivativeOrder="2"', b"") + md[end:]
 
 
 def _x_ml_a_parameter(md):

@@ -9,7 +9,7 @@ from .argtypes import (CLIError, add_figure_options, add_fmu_dir_option, add_qui
 def add_run_options(p):
     """The options every run shares (``run``, ``compare``): master, step, output grid,
     overrides, FMUs, progress, time limit, exchange, extrapolation, figures."""
-    from ..engine.masters import EXCHANGE_ORDERS
+    from ..engine.masters import DEFAULT_INPUT_DERIVATIVES, EXCHANGE_ORDERS
     from ..engine.adaptive import DEFAULT_TOLERANCE
     from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
     p.add_argument("--algorithm", default=DEFAULT_ALGORITHM, choices=list(ALGORITHMS),
@@ -36,6 +36,11 @@ def add_run_options(p):
     p.add_argument("--extrapolation", type=int, default=None, choices=(0, 1, 2),
                    help="input extrapolation order of the master (0 hold, 1 linear, 2 quadratic; "
                         f"default {DEFAULT_EXTRAPOLATION})")
+    p.add_argument("--input-derivatives", default=None, choices=("on", "off"),
+                   help="give FMUs that take input derivatives (canInterpolateInputs) the "
+                        "extrapolation polynomials instead of their step means: third-order "
+                        f"coupling (default {'on' if DEFAULT_INPUT_DERIVATIVES else 'off'}; "
+                        "see docs/performance.md)")
     add_figure_options(p)
 
 
@@ -47,6 +52,8 @@ def run_settings(args, **fields):
                        step=args.step, stop_time=getattr(args, "stop_time", None),
                        output_interval=args.output_interval, extrapolation=args.extrapolation,
                        exchange=args.exchange, overrides=parse_sets(args.set),
+                       input_derivatives=(None if args.input_derivatives is None
+                                          else args.input_derivatives == "on"),
                        fmu_dir=args.fmu_dir, time_limit=args.time_limit, out=args.out,
                        plots=figure_options(args), **fields)
 

@@ -34,6 +34,7 @@ import math
 
 from ..inputs.grid import whole_steps
 from .extrapolation import force_step_mean_nonuniform
+from .masters import DEFAULT_INPUT_DERIVATIVES
 from .fmu import FMUError
 from .masters import CoSimulationMaster, MasterError
 
@@ -70,9 +71,10 @@ class ErrorControlledMaster(CoSimulationMaster):
 
     def __init__(self, system, scenario, step, extrapolation=2, truck_parameters=None,
                  pneumatic_parameters=None, stop_time=None, progress=None,
-                 exchange="consistent", tolerance=DEFAULT_TOLERANCE, levels=6):
+                 exchange="consistent", tolerance=DEFAULT_TOLERANCE, levels=6,
+                 input_derivatives=DEFAULT_INPUT_DERIVATIVES):
         super().__init__(system, scenario, step, extrapolation, truck_parameters,
-                         pneumatic_parameters, stop_time, progress, exchange)
+                         pneumatic_parameters, stop_time, progress, exchange, input_derivatives)
         if not (tolerance > 0 and math.isfinite(tolerance)):
             raise ValueError(f"tolerance must be positive, got {tolerance!r}")
         if int(levels) != levels or not 0 <= levels <= 12:
@@ -97,18 +99,21 @@ class ErrorControlledMaster(CoSimulationMaster):
         self._free_states()
         self._states = (s.truck.get_state(), s.pneumatics.get_state())
         self._saved = (self.F_now, self.F_prev, self.F_prev2, self._times, self.xv,
-                       self.y_truck, self.y_pneu)
+                       self.xv_prev, self.xv_prev2, self.y_truck, self.y_pneu)
 
     def _restore(self, t):
         s = self.system
         s.truck.set_state(self._states[0], t)
         s.pneumatics.set_state(self._states[1], t)
         (self.F_now, self.F_prev, self.F_prev2, self._times, self.xv,
-         self.y_truck, self.y_pneu) = self._saved
+         self.xv_prev, self.xv_prev2, self.y_truck, self.y_pneu) = self._saved
 
     def truck_forces(self):
         return force_step_mean_nonuniform(self._times, (self.F_now, self.F_prev, self.F_prev2),
                                           self.H, self.order)
+
+    def _history_times(self, t):
+        return self._times
 
     def attempt(self, t, H):
         """Step both FMUs over ``[t, t + H]`` (Jacobi); returns ``(err, F_held, x_before,
@@ -117,15 +122,21 @@ class ErrorControlledMaster(CoSimulationMaster):
         self.H = H
         F_held = self.truck_forces()
         x_before, v_before, F_before = self.xv[:4], self.xv[4:], self.F_now
-        s.truck.set(s.truck_in, F_held + self.external_inputs(t))
+        self._set_truck_inputs(t)
         s.truck.do_step(t, H)
+        acc = self._set_pneumatic_derivatives(t)
         s.pneumatics.do_step(t, H)
         self.F_prev2, self.F_prev = self.F_prev, self.F_now
+        self.xv_prev2, self.xv_prev = self.xv_prev, self.xv
         self._times = (t + H,) + self._times[:2]
         self.xv = self._read_truck()
         self.F_now = self._read_pneumatics(self.xv)
         err_F = max(abs(0.5 * (fb + fn) - fh) for fb, fn, fh in zip(F_before, self.F_now, F_held))
-        err_x = max(abs(xn - (xb + vb * H)) for xn, xb, vb in zip(self.xv[:4], x_before, v_before))
+        # Where the pneumatics moved each spring (along the parabola when given the slope of
+        # the rates) against where the truck took it.
+        acc = acc or (0.0,) * 4
+        err_x = max(abs(xn - (xb + vb * H + 0.5 * a * H * H))
+                    for xn, xb, vb, a in zip(self.xv[:4], x_before, v_before, acc))
         err = max(err_F / self.F_scale, err_x / STROKE_SCALE) / self.tolerance
         return err, F_held, x_before, F_before
 

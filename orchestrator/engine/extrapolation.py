@@ -17,6 +17,12 @@ order  polynomial                                 step mean
 next lower order is used.  The scenario's own inputs are known functions of time, so their
 step mean is taken by a quadrature of matching accuracy: the value at the step's start (order
 0), the midpoint rule (order 1), Simpson's rule (order 2).
+
+An FMU that takes input derivatives (``canInterpolateInputs``) is given instead the
+polynomial itself: its value at ``t_k`` and its first and second derivatives there
+(:func:`polynomial_derivatives`; for the scenario's inputs :func:`input_derivatives`, the
+polynomial through the signal at the step's start, middle and end).  A truck that integrates
+the polynomial exactly then sees no hold error at all, only the extrapolation's.
 """
 from __future__ import annotations
 
@@ -88,3 +94,50 @@ def input_step_mean(signal, t, H, order):
     if order == 1:
         return signal(t + 0.5 * H)
     return (signal(t) + 4.0 * signal(t + 0.5 * H) + signal(t + H)) / 6.0
+
+
+def polynomial_derivatives(times, history, order):
+    """Value and first two derivatives at ``times[0]`` of the extrapolation polynomial.
+
+    Parameters
+    ----------
+    times : sequence of float
+        ``(t_k, t_{k-1}, t_{k-2})``, as many as are known (newest first; any spacing).
+    history : tuple of list of float or None
+        The signal at those times (newest first; ``None`` where unknown).
+    order : {0, 1, 2}
+        Polynomial degree; lowered while the history is too short.
+
+    Returns
+    -------
+    (list, list, list)
+        ``q(t_k)``, ``q'(t_k)``, ``q''(t_k)``.  The step mean of ``q`` over ``[t_k, t_k + H]``,
+        ``q + q' H / 2 + q'' H^2 / 6``, is :func:`force_step_mean_nonuniform`'s.
+    """
+    F, F1, F2 = history
+    n = min(order, len(times) - 1)
+    zeros = [0.0] * len(F)
+    if n <= 0 or F1 is None:
+        return list(F), zeros, list(zeros)
+    h1 = times[0] - times[1]
+    slopes = [(f - f1) / h1 for f, f1 in zip(F, F1)]
+    if n == 1 or F2 is None:
+        return list(F), slopes, zeros
+    # Newton form about t_k: q(s) = F + d1 s + d2 s (s + h1): q'(0) = d1 + d2 h1, q''(0) = 2 d2.
+    h2 = times[1] - times[2]
+    d2 = [(d1 - (f1 - f2) / h2) / (h1 + h2) for d1, f1, f2 in zip(slopes, F1, F2)]
+    return list(F), [d1 + c * h1 for d1, c in zip(slopes, d2)], [2.0 * c for c in d2]
+
+
+def input_derivatives(signal, t, H, order):
+    """``(value, first, second)`` derivative at ``t`` of the polynomial of degree ``order``
+    through a known signal at the step's start, middle (degree 2) and end: what an FMU that
+    takes input derivatives is given instead of :func:`input_step_mean` (the same points)."""
+    f0 = signal(t)
+    if order == 0:
+        return f0, 0.0, 0.0
+    f1 = signal(t + H)
+    if order == 1:
+        return f0, (f1 - f0) / H, 0.0
+    fm = signal(t + 0.5 * H)
+    return f0, (4.0 * fm - 3.0 * f0 - f1) / H, 4.0 * (f0 - 2.0 * fm + f1) / (H * H)

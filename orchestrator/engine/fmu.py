@@ -22,8 +22,8 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2FMUstate, fmi2Real,
-                       fmi2ValueReference)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2FMUstate, fmi2Integer,
+                       fmi2Real, fmi2ValueReference)
 
 from pneumaroll.naming import did_you_mean
 from pneumaroll.errors import PneumarollError
@@ -221,6 +221,15 @@ class RealPort:
         self.buffer = (fmi2Real * self.n)()
 
 
+class DerivativePort(RealPort):
+    """Real variables with a derivative order each, set (or read) with one FMI call of
+    ``fmi2SetRealInputDerivatives`` (``fmi2GetRealOutputDerivatives``)."""
+
+    def __init__(self, instance, names, orders):
+        super().__init__(instance, names)
+        self.order = (fmi2Integer * self.n)(*[int(k) for k in orders])
+
+
 class RawFunctions:
     """The FMI functions of an FMU's shared library as ctypes callables, by name.
 
@@ -331,6 +340,31 @@ class FMUInstance:
 
     def port(self, names):
         return RealPort(self, names)
+
+    @property
+    def can_interpolate_inputs(self):
+        """Whether the FMU takes input derivatives (``canInterpolateInputs``)."""
+        return bool(self.md.coSimulation.canInterpolateInputs)
+
+    def derivative_port(self, names, orders):
+        """A :class:`DerivativePort`: ``names[i]`` with derivative order ``orders[i]``."""
+        return DerivativePort(self, names, orders)
+
+    def set_input_derivatives(self, port, values):
+        """``fmi2SetRealInputDerivatives`` of ``port``'s inputs and orders: they hold for the
+        next :meth:`do_step` only."""
+        buf = port.buffer
+        for i, v in enumerate(values):
+            buf[i] = v
+        self._check("fmi2SetRealInputDerivatives",
+                    self._raw["fmi2SetRealInputDerivatives"](self._c, port.vr, port.n, port.order, buf))
+
+    def get_output_derivatives(self, port):
+        """``fmi2GetRealOutputDerivatives`` of ``port``'s outputs and orders."""
+        self._check("fmi2GetRealOutputDerivatives",
+                    self._raw["fmi2GetRealOutputDerivatives"](self._c, port.vr, port.n, port.order,
+                                                               port.buffer))
+        return port.buffer[:]
 
     def set(self, port, values):
         buf = port.buffer

@@ -14,8 +14,10 @@ energy exchanged at each connection and keeps the status (:class:`~.status.RunSt
 :meth:`CoSimulationMaster.advance`; a master that controls its step overrides ``step`` and
 ``grid`` instead (:mod:`.adaptive`).  ``advance`` must
 
-1. take the truck's input forces for the step from :meth:`truck_forces` (which applies the
-   input extrapolation order),
+1. set the truck's inputs for the step through :meth:`_set_truck_inputs` (the forces of
+   :meth:`truck_forces`, which applies the input extrapolation order, or with input
+   derivatives the extrapolation polynomial itself) and, before the pneumatics step, call
+   :meth:`_set_pneumatic_derivatives`,
 2. step both FMUs from ``t_k`` to ``t_k + H``, and
 3. leave ``self.xv`` / ``self.F_now`` holding the coupling signals at ``t_{k+1}``, with the
    pneumatic outputs evaluated at the truck's new compressions (consistent outputs), by
@@ -44,12 +46,19 @@ from pneumaroll.signals import Constant
 from ..inputs.grid import whole_steps
 from ..inputs.scenarios import TRUCK_INPUTS
 from .coupling import PNEUMATIC_COUPLING_OUTPUTS, TRUCK_COUPLING_OUTPUTS
-from .extrapolation import EXTRAPOLATION_ORDERS, force_step_mean, input_step_mean
+from .coupling import TRUCK_INPUTS as TRUCK_FMU_INPUTS
+from .extrapolation import (EXTRAPOLATION_ORDERS, force_step_mean, input_derivatives,
+                            input_step_mean, polynomial_derivatives)
 from .fmu import FMUError
 from .observer import SampleRecorder
 from .status import RunStatus
 
 MASTER_SIGNALS = tuple(master_interface().output_names)
+TRUCK_INPUTS_ALL = list(TRUCK_FMU_INPUTS)  # forces, then the scenario's: the truck_in port
+
+DEFAULT_INPUT_DERIVATIVES = True
+"""Whether the masters give FMUs that take them input derivatives, unless told: on, since
+at every step and for every master it measured more accurate (docs/performance.md)."""
 """The master's own recorded signals: power each side of every airspring, energy residual."""
 
 
@@ -96,13 +105,20 @@ class CoSimulationMaster:
         Called as ``progress(t)`` now and then.
     exchange : {"consistent", "standard"}
         When the pneumatic forces are read at a step's end (see :data:`EXCHANGE_ORDERS`).
+    input_derivatives : bool
+        Give an FMU that takes input derivatives (``canInterpolateInputs``) the extrapolation
+        polynomials (value and derivatives, ``fmi2SetRealInputDerivatives``) instead of their
+        step means: the truck the forces' and the scenario inputs', the pneumatics the
+        compressions' second derivative (the rates' slope), so that both integrate over a
+        step what the other side will do to third order in ``H``.  An FMU without the
+        capability gets the step means as without the option; order 0 (hold) uses none.
     """
 
     name = ""
 
     def __init__(self, system, scenario, step, extrapolation=0, truck_parameters=None,
                  pneumatic_parameters=None, stop_time=None, progress=None,
-                 exchange="consistent"):
+                 exchange="consistent", input_derivatives=DEFAULT_INPUT_DERIVATIVES):
         if extrapolation not in EXTRAPOLATION_ORDERS:
             raise ValueError(f"extrapolation order must be one of {EXTRAPOLATION_ORDERS}, "
                              f"got {extrapolation!r}")
@@ -116,6 +132,8 @@ class CoSimulationMaster:
         self.scenario = scenario
         self.H = float(step)
         self.order = extrapolation
+        self.input_derivatives = bool(input_derivatives)
+        self._truck_derivatives = self._pneu_derivatives = None  # ports, when used
         self.stop_time = float(stop_time if stop_time is not None else scenario.stop_time)
         n_steps = whole_steps(self.stop_time, self.H)
         if n_steps is None:
@@ -155,8 +173,55 @@ class CoSimulationMaster:
         return list(values)
 
     def truck_forces(self):
-        """The forces the truck holds over the coming step."""
+        """The forces the truck holds over the coming step (with input derivatives: the step
+        mean of the polynomial it is given, the same value)."""
         return force_step_mean(self.F_now, self.F_prev, self.F_prev2, self.order)
+
+    def _history_times(self, t):
+        """``(t_k, t_{k-1}, t_{k-2})`` of the coupling signals' history (newest first)."""
+        return (t, t - self.H, t - 2.0 * self.H)
+
+    def _set_truck_inputs(self, t):
+        """Set the truck's inputs for the step from ``t``: the step means of the extrapolated
+        forces and of the scenario's inputs, or, to a truck that takes input derivatives,
+        the extrapolation polynomials' values at ``t`` and their first two derivatives."""
+        s = self.system
+        if self._truck_derivatives is None:
+            s.truck.set(s.truck_in, self.truck_forces() + self.external_inputs(t))
+            return
+        F, dF, ddF = polynomial_derivatives(self._history_times(t),
+                                            (self.F_now, self.F_prev, self.F_prev2), self.order)
+        values = list(self._ext_values)
+        first, second = [0.0] * len(values), [0.0] * len(values)
+        for i, sig in self._ext_varying:
+            values[i], first[i], second[i] = input_derivatives(sig, t, self.H, self.order)
+        s.truck.set(s.truck_in, F + values)
+        s.truck.set_input_derivatives(self._truck_derivatives, dF + first + ddF + second)
+
+    def _set_pneumatic_derivatives(self, t):
+        """To pneumatics that take input derivatives: the slope of the rates ``v`` at ``t``
+        (the compressions' second derivative) from the polynomial through the truck's last
+        rates, so that each spring moves along ``x + v s + a s^2 / 2`` over the step.
+        Returns the slopes given (None: none)."""
+        if self._pneu_derivatives is None or self.xv_prev is None:
+            return None
+        history = (self.xv[4:], self.xv_prev[4:],
+                   self.xv_prev2[4:] if self.xv_prev2 is not None else None)
+        _, acc, _ = polynomial_derivatives(self._history_times(t), history, self.order)
+        self.system.pneumatics.set_input_derivatives(self._pneu_derivatives, acc)
+        return acc
+
+    def _derivative_ports(self):
+        """The ports of the input derivatives the run uses (None where it uses none)."""
+        s = self.system
+        use = self.input_derivatives and self.order > 0
+        n = len(TRUCK_INPUTS_ALL)
+        self._truck_derivatives = (
+            s.truck.derivative_port(TRUCK_INPUTS_ALL * 2, [1] * n + [2] * n)
+            if use and s.truck.can_interpolate_inputs else None)
+        self._pneu_derivatives = (
+            s.pneumatics.derivative_port([f"v_{c}" for c in CORNERS], [1] * 4)
+            if use and s.pneumatics.can_interpolate_inputs else None)
 
     def _read_truck(self):
         """The truck's ``x, v`` of the drive corners (all outputs too when recording)."""
@@ -187,6 +252,7 @@ class CoSimulationMaster:
         t0 = 0.0
         self._truck_xv = s.truck.port(TRUCK_COUPLING_OUTPUTS)
         self._pneu_F = s.pneumatics.port(PNEUMATIC_COUPLING_OUTPUTS)
+        self._derivative_ports()
         self.recording = True
         s.truck.setup(t0, self.stop_time, self.truck_parameters)
         s.pneumatics.setup(t0, self.stop_time, self.pneumatic_parameters)
@@ -197,6 +263,7 @@ class CoSimulationMaster:
         self.xv = self._read_truck()
         self.F_now = self._read_pneumatics(self.xv)
         self.F_prev = self.F_prev2 = None
+        self.xv_prev = self.xv_prev2 = None
         if F0 is not None:
             for corner, F in zip(CORNERS, self.F_now):
                 if abs(F - F0) > 1e-6 * abs(F0):
@@ -310,6 +377,9 @@ class CoSimulationMaster:
 
     def _result(self, n_rows, t, residual, **metadata):
         meta = {"algorithm": self.name, "step": self.H, "extrapolation": self.order,
+                "input_derivatives": [side for side, port in (
+                    ("truck", self._truck_derivatives), ("pneumatics", self._pneu_derivatives))
+                    if port is not None],
                 "energy_residual_J": residual, "status": self.status,
                 "failed_at": None if self.status == RunStatus.FINISHED else t}
         meta.update(metadata)
@@ -320,6 +390,7 @@ class CoSimulationMaster:
     # The common step-end bookkeeping for subclasses.
     def _finish_step(self):
         self.F_prev2, self.F_prev = self.F_prev, self.F_now
+        self.xv_prev2, self.xv_prev = self.xv_prev, self.xv
         self.xv = self._read_truck()
         self.F_now = self._read_pneumatics(self.xv)
 
@@ -332,28 +403,38 @@ class JacobiMaster(CoSimulationMaster):
 
     def advance(self, k, t):
         s = self.system
-        s.truck.set(s.truck_in, self.truck_forces() + self.external_inputs(t))
+        self._set_truck_inputs(t)
         s.truck.do_step(t, self.H)
+        self._set_pneumatic_derivatives(t)
         s.pneumatics.do_step(t, self.H)  # its inputs (x_k, v_k) were set when reading F(t_k)
         self._finish_step()
 
 
 class GaussSeidelMaster(CoSimulationMaster):
     """The truck steps first; the pneumatics then follow the truck's actual motion over the
-    step (compression interpolated linearly between ``x_k`` and ``x_{k+1}``)."""
+    step (compression interpolated linearly between ``x_k`` and ``x_{k+1}``; with input
+    derivatives along the parabola from ``x_k`` with slope ``v_k`` to ``x_{k+1}``)."""
 
     name = "gauss-seidel"
 
     def advance(self, k, t):
         s = self.system
-        s.truck.set(s.truck_in, self.truck_forces() + self.external_inputs(t))
+        self._set_truck_inputs(t)
         s.truck.do_step(t, self.H)
-        x_before = self.xv[:4]
+        x_before, v_before = self.xv[:4], self.xv[4:]
         xv_new = self._read_truck()
-        secant = [(xn - xb) / self.H for xn, xb in zip(xv_new[:4], x_before)]
-        s.pneumatics.set(s.pneu_in, x_before + secant)
-        s.pneumatics.do_step(t, self.H)
+        H = self.H
+        if self._pneu_derivatives is None:
+            secant = [(xn - xb) / H for xn, xb in zip(xv_new[:4], x_before)]
+            s.pneumatics.set(s.pneu_in, x_before + secant)
+        else:
+            s.pneumatics.set(s.pneu_in, x_before + v_before)
+            s.pneumatics.set_input_derivatives(self._pneu_derivatives, [
+                2.0 * (xn - xb - vb * H) / (H * H)
+                for xn, xb, vb in zip(xv_new[:4], x_before, v_before)])
+        s.pneumatics.do_step(t, H)
         self.F_prev2, self.F_prev = self.F_prev, self.F_now
+        self.xv_prev2, self.xv_prev = self.xv_prev, self.xv
         self.xv = xv_new
         self.F_now = self._read_pneumatics(xv_new)
 

@@ -66,6 +66,8 @@ class RunRequest:
     master_options = property(lambda self: self.settings.master_options)
     exchange = property(lambda self: self.settings.exchange)
     """The masters' exchange order (:data:`~.masters.EXCHANGE_ORDERS`)."""
+    input_derivatives = property(lambda self: self.settings.input_derivatives)
+    """Whether the masters give input derivatives (None: their default)."""
     truck_fmu = property(lambda self: self.settings.truck_fmu)
     pneumatics_fmu = property(lambda self: self.settings.pneumatics_fmu)
     fmu_dir = property(lambda self: self.settings.fmu_dir)
@@ -148,7 +150,8 @@ class CoSimulationRunner:
             master = self.master_class(system, request.scenario, request.scenario.step,
                                        request.extrapolation, truck_start,
                                        request.pneumatic_start, progress=progress,
-                                       exchange=request.exchange, **request.master_options)
+                                       exchange=request.exchange,
+                                       **_derivative_option(request), **request.master_options)
             if request.guard is not None:
                 request.guard.watch(master)
             extremes = StepExtremes()  # the validity checks see every step, not only samples
@@ -160,6 +163,12 @@ class CoSimulationRunner:
             if owned:
                 system.free()
         return result
+
+
+def _derivative_option(request):
+    """The master's ``input_derivatives`` keyword when the run names it."""
+    value = request.input_derivatives
+    return {} if value is None else {"input_derivatives": bool(value)}
 
 
 class MonolithicRunner:

@@ -38,6 +38,9 @@ class RunSettings:
         Input extrapolation order (None: the algorithm's default).
     exchange : str
         The masters' exchange order (:data:`~.masters.EXCHANGE_ORDERS`).
+    input_derivatives : bool, optional
+        Whether the masters give FMUs that take them input derivatives (None: the default,
+        :data:`~.masters.DEFAULT_INPUT_DERIVATIVES`).
     overrides : dict
         Parameters by dotted name, merged over the scenario's.
     fmu_dir, truck_fmu, pneumatics_fmu : path, optional
@@ -61,6 +64,7 @@ class RunSettings:
     output_interval: Optional[float] = None
     extrapolation: Optional[int] = None
     exchange: str = "consistent"
+    input_derivatives: Optional[bool] = None
     overrides: dict = field(default_factory=dict)
     fmu_dir: Optional[Union[str, Path]] = None
     truck_fmu: Optional[Union[str, Path]] = None

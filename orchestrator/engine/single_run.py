@@ -89,7 +89,8 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
 def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,
-        output_interval=None, guard=None, exchange="consistent", suspension=None):
+        output_interval=None, guard=None, exchange="consistent", suspension=None,
+        input_derivatives=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -127,6 +128,9 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         Further keyword arguments of the master (``{"tolerance": 1e-5}`` for ``adaptive``).
     suspension : {"oe", "balanced"}, optional
         Deprecated alias of ``layout`` (a :class:`TypeError` if both are given).
+    input_derivatives : bool, optional
+        Whether the co-simulation masters give FMUs that take them input derivatives
+        (``fmi2SetRealInputDerivatives``; None: :data:`~.masters.DEFAULT_INPUT_DERIVATIVES`).
 
     The keywords but ``progress``, ``guard`` and ``system`` are the run's settings: this
     builds a :class:`~.settings.RunSettings` of them and runs it with :func:`run_with`.
@@ -135,7 +139,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         scenario=scenario, layout=layout_keyword(layout, suspension, "run()"),
         algorithm=algorithm, master_options=master_options, step=step, stop_time=stop_time,
         output_interval=output_interval, extrapolation=extrapolation, exchange=exchange,
-        overrides=overrides, fmu_dir=fmu_dir, truck_fmu=truck_fmu,
+        input_derivatives=input_derivatives, overrides=overrides, fmu_dir=fmu_dir, truck_fmu=truck_fmu,
         pneumatics_fmu=pneumatics_fmu, debug_logging=debug_logging)
     return run_with(settings, progress=progress, guard=guard, system=system)
 

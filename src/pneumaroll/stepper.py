@@ -284,6 +284,13 @@ class PneumaticStepper:
         """Check the quadratic path ``x + v s + acc s^2 / 2`` over ``[0, H]``: finite second
         derivatives, and every spring inside its stroke at both ends and at the path's turning
         point where that lies inside the step (its extreme there)."""
+        # Fast: the path lies within the straight one's bounds widened by max |acc| H^2 / 2.
+        margin = 0.5 * H * H * max(abs(a) for a in acc)
+        lo, hi = self._common_stroke
+        x_lo, x_hi = min(x), max(x)
+        if (math.isfinite(sum(x) + sum(v) + margin) and lo < x_lo - margin and x_hi + margin < hi
+                and lo < x_lo + H * min(v) - margin and x_hi + H * max(v) + margin < hi):
+            return
         for corner, a in zip(CORNERS, acc):
             if not math.isfinite(a):
                 raise PhysicsError(f"the second derivative of x_{corner} is not finite ({a!r})")

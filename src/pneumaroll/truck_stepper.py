@@ -100,21 +100,26 @@ class TruckStepper:
         if not derivatives or not any(derivatives.values()):
             return None
         d = np.zeros(2 * truck.N_INPUT)
+        n = truck.N_INPUT
         for (k, order), value in derivatives.items():
-            if 1 <= order <= 2 and 0 <= k < truck.N_INPUT:
-                d[(order - 1) * truck.N_INPUT + k] = value
-        if not np.isfinite(d).all():
+            if 1 <= order <= 2 and 0 <= k < n:
+                d[(order - 1) * n + k] = value
+        if not math.isfinite(d.sum()):
             bad = next(k for k in range(2 * truck.N_INPUT) if not np.isfinite(d[k]))
             name = truck.INPUT_NAMES[bad % truck.N_INPUT]
             raise PhysicsError(f"the derivative of order {bad // truck.N_INPUT + 1} of truck input "
                                f"{name[1:] if name.startswith('dF') else name} is not finite")
         return d
 
-    def _check_end_inputs(self, H, u, d):
-        """The model's domain check of the inputs at the step's end along their polynomial."""
-        n = truck.N_INPUT
-        end = self.model.inputs(u[0:4], u[4], u[5:11]) + d[:n] * H + d[n:] * (0.5 * H * H)
-        self.model.check_inputs(end)
+    def _check_inputs(self, u):
+        """The domain test of :meth:`advance`: fast, the model's own check (naming the input)
+        whenever the fast one does not pass."""
+        F, a, zr = u[0:4], u[4], u[5:11]
+        F0 = self._F0
+        lim_F, lim_a, lim_z = self._limits
+        if not (math.isfinite(sum(u)) and max(F) - F0 <= lim_F and F0 - min(F) <= lim_F
+                and abs(a) <= lim_a and max(zr) <= lim_z and min(zr) >= -lim_z):
+            self.model.check_inputs(self.model.inputs(F, a, zr))
 
     def advance(self, H, u, derivatives=None):
         """One exact step of length ``H``; returns the outputs at the new state (they cost
@@ -156,8 +161,10 @@ class TruckStepper:
 
     def _advance_polynomial(self, H, u, d):
         """:meth:`advance` with inputs moving along their polynomial (``d = [u', u'']``)."""
-        self.model.check_inputs(self.model.inputs(u[0:4], u[4], u[5:11]))
-        self._check_end_inputs(H, u, d)
+        n = truck.N_INPUT
+        self._check_inputs(u)
+        self._check_inputs((np.asarray(u[:n], dtype=float) + d[:n] * H
+                            + d[n:] * (0.5 * H * H)).tolist())
         w = self._w
         F0 = self._F0
         w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
