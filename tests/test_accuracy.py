@@ -98,7 +98,7 @@ def smooth_errors(fmu_dir):
             # The pneumatic network's own RK4 sub-step held at 1 ms: the order measured is the
             # coupling's, not the network integrator's.
             r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=order, fmu_dir=fmu_dir,
-                    overrides={"pneumatics.max_substep": 1e-3})
+                    overrides={"pneumatics.max_substep": 1e-3}, input_derivatives=False)
             assert r.success, r.message
             out[order].append(np.max(np.abs(r["truck.roll"] - ref)) / peak)
     return out
@@ -108,13 +108,39 @@ def smooth_errors(fmu_dir):
 def test_quadratic_extrapolation_is_second_order_and_more_accurate_than_linear(smooth_errors):
     quad, lin = smooth_errors[2], smooth_errors[1]
     orders = [math.log2(quad[i] / quad[i + 1]) for i in range(len(quad) - 1)]
-    # Order 2, not 3: the truck FMU holds its inputs over a step (zero-order hold), and the
-    # pneumatic FMU moves the springs along a straight line; both interfaces bound the
-    # coupling at second order whatever the force extrapolation (see docs/performance.md).
+    # Order 2, not 3, without input derivatives: the truck FMU then holds its inputs over a
+    # step (zero-order hold), and the pneumatic FMU moves the springs along a straight line;
+    # both bound the coupling at second order whatever the force extrapolation (see
+    # docs/performance.md, and the third-order test below).
     for order in orders:
         assert order == pytest.approx(2.0, abs=0.2)
     for q, l in zip(quad, lin):
         assert q < 0.7 * l
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["smooth", "cornering"])
+def test_input_derivatives_make_the_coupling_third_order(scenario, fmu_dir):
+    """With input derivatives (the truck integrating the force polynomial exactly, the
+    springs on the quadratic path) Jacobi with quadratic extrapolation is third order: the
+    error falls eightfold per halving of H (H = 10, 5 ms; the network's RK4 sub-step held at
+    0.25 ms, so the order is the coupling's), where without them it falls fourfold."""
+    sc = from_dict(SMOOTH) if scenario == "smooth" else load("cornering")
+    stop = None if scenario == "smooth" else 15.0
+    ref = run(sc, "oe", algorithm="monolithic", stop_time=stop)["truck.roll"]
+    peak = np.max(np.abs(ref))
+    errors = {}
+    for flag in (False, True):
+        errors[flag] = []
+        for H in (1e-2, 5e-3):
+            r = run(sc, "oe", algorithm="jacobi", step=H, extrapolation=2, fmu_dir=fmu_dir,
+                    stop_time=stop, overrides={"pneumatics.max_substep": 2.5e-4},
+                    input_derivatives=flag)
+            assert r.success, r.message
+            errors[flag].append(np.max(np.abs(r["truck.roll"] - ref)) / peak)
+    assert math.log2(errors[False][0] / errors[False][1]) == pytest.approx(2.0, abs=0.2)
+    assert math.log2(errors[True][0] / errors[True][1]) == pytest.approx(3.0, abs=0.25)
+    assert errors[True][1] < 0.25 * errors[False][1]
 
 
 # ---------------------------------------------------------------------------- adaptive

@@ -70,6 +70,7 @@ class TruckStepper:
         self._n = truck.N_STATE
         self._w = np.zeros(truck.N_AUGMENTED)
         self._w[-1] = 1.0
+        self._wd = np.zeros(truck.N_AUGMENTED + 2 * truck.N_INPUT)  # [w, u', u''] of a polynomial step
 
     def _step_matrix_for(self, H):
         h, M = self._step_matrix
@@ -95,17 +96,17 @@ class TruckStepper:
         return tuple(g < 0.0 for g in self._G.dot(w))
 
     def _input_derivatives(self, derivatives):
-        """``(u', u'')`` (numpy, the model's input order) from ``{(input position, order):
-        value}``, or None when every derivative is zero."""
+        """``[u', u'']`` (a list of 22, the model's input order) from ``{(input position,
+        order): value}``, or None when every derivative is zero."""
         if not derivatives or not any(derivatives.values()):
             return None
-        d = np.zeros(2 * truck.N_INPUT)
         n = truck.N_INPUT
+        d = [0.0] * (2 * n)
         for (k, order), value in derivatives.items():
             if 1 <= order <= 2 and 0 <= k < n:
                 d[(order - 1) * n + k] = value
-        if not math.isfinite(d.sum()):
-            bad = next(k for k in range(2 * truck.N_INPUT) if not np.isfinite(d[k]))
+        if not math.isfinite(sum(d)):
+            bad = next(k for k in range(2 * n) if not math.isfinite(d[k]))
             name = truck.INPUT_NAMES[bad % truck.N_INPUT]
             raise PhysicsError(f"the derivative of order {bad // truck.N_INPUT + 1} of truck input "
                                f"{name[1:] if name.startswith('dF') else name} is not finite")
@@ -159,33 +160,56 @@ class TruckStepper:
         self.t += H
         return out + truck.load_transfer_ratios(out[15:21])
 
+    def _polynomial_matrix(self, H, airborne):
+        """``[M | D]`` over ``[w, u', u'']``: the polynomial step as one product (cached for
+        the last step size on the ground, as :meth:`_step_matrix_for`)."""
+        if not any(airborne):
+            h, MD = self._polynomial_step
+            if h == H:
+                return MD
+        MD = np.hstack([self._matrix(H, airborne),
+                        truck.input_derivative_matrix(self.model, H, airborne)])
+        if not any(airborne):
+            self._polynomial_step = (H, MD)
+        return MD
+
+    _polynomial_step = (None, None)
+
     def _advance_polynomial(self, H, u, d):
         """:meth:`advance` with inputs moving along their polynomial (``d = [u', u'']``)."""
-        n = truck.N_INPUT
+        n, m = self._n, truck.N_INPUT
         self._check_inputs(u)
-        self._check_inputs((np.asarray(u[:n], dtype=float) + d[:n] * H
-                            + d[n:] * (0.5 * H * H)).tolist())
-        w = self._w
+        # The inputs at the step's end along their polynomial, in the model's domain too.
+        hh = 0.5 * H * H
+        self._check_inputs([a + b * H + c * hh for a, b, c in zip(u, d[:m], d[m:])])
         F0 = self._F0
-        w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+        w = self._w
+        w[n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
         airborne = self._airborne
-        new = self._matrix(H, airborne).dot(w) + truck.input_derivative_matrix(
-            self.model, H, airborne).dot(d)
-        w[:self._n] = new
-        if self._mode_after(H, d) != airborne:
-            w[:self._n] = self.state
-            new = self._advance_with_contact_events(H, d)
+        wd = self._wd
+        wd[:n + m + 1] = w
+        wd[n + m + 1:] = d
+        new = self._polynomial_matrix(H, airborne).dot(wd)
+        w[:n] = new
+        road_moves = any(d[5:m]) or any(d[m + 5:])
         out = self._C.dot(w).tolist()
+        if road_moves:
+            events = self._mode_after(H, np.array(d)) != airborne
+        else:
+            loads = out[15:21] if not any(airborne) else self._G.dot(w).tolist()
+            events = any((g < 0.0) != off for g, off in zip(loads, airborne))
+        if events:
+            w[:n] = self.state
+            new = self._advance_with_contact_events(H, np.array(d))
+            # The outputs at the new state see the inputs as set (only the road's columns of C
+            # are not zero): the road heights where the step started.
+            w[n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+            out = self._C.dot(w).tolist()
         if not math.isfinite(sum(out)):
-            w[:self._n] = self.state
-            w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+            w[:n] = self.state
             raise PhysicsError("truck state is no longer finite")
         self.state = new
         self.t += H
-        # The outputs at the new state see the inputs as set (their columns of C are zero but
-        # the road's): the road heights where the step started.
-        w[self._n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
-        out = self._C.dot(w).tolist()
         return out + truck.load_transfer_ratios(out[15:21])
 
     def _piece(self, h, airborne, d):
@@ -280,9 +304,7 @@ class TruckStepper:
         follow from ``ds/dt = A s + B u + c`` and its derivative, the load transfer ratios'
         from theirs by the quotient rule."""
         n, m = self._n, truck.N_INPUT
-        d = self._input_derivatives(derivatives)
-        if d is None:
-            d = np.zeros(2 * m)
+        d = np.asarray(self._input_derivatives(derivatives) or [0.0] * (2 * m))
         uv = self.model.inputs(u[0:4], u[4], u[5:11])
         ds, d2s = truck.state_derivatives(self.model, self.state, uv, d[:m], self._airborne)
         C = self._C
