@@ -51,7 +51,8 @@ def register(subparsers):
     p.add_argument("scenario", help="vehicle scenario (built-in name or .toml file)")
     add_layout_option(p, required=True)
     p.add_argument("--masters", default=",".join(DEFAULT_CONFIGURATIONS),
-                   help="comma-separated ALGORITHM:ORDER configurations "
+                   help="comma-separated ALGORITHM:ORDER[:on|off] configurations (on/off: "
+                        "input derivatives; default the masters' default) "
                         f"(default {','.join(DEFAULT_CONFIGURATIONS)})")
     p.add_argument("--steps", default=",".join(f"{H:g}" for H in DEFAULT_STEPS),
                    help="comma-separated communication steps H [s]")

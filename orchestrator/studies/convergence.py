@@ -61,16 +61,23 @@ class ConvergenceError(UserError):
 
 @dataclass(frozen=True)
 class Configuration:
-    """A master and its input-extrapolation order."""
+    """A master, its input-extrapolation order and whether it gives input derivatives
+    (None: the masters' default)."""
 
     algorithm: str
     extrapolation: int
+    input_derivatives: bool = None
 
     @classmethod
     def parse(cls, text):
-        """``"jacobi:2"`` -> ``Configuration("jacobi", 2)``; the order defaults to 0."""
+        """``"jacobi:2"`` -> ``Configuration("jacobi", 2)``; the order defaults to 0; a third
+        part ``on`` / ``off`` sets the input derivatives (``"jacobi:2:off"``)."""
         from ..engine.registry import ALGORITHMS, co_simulation_algorithms
         name, _, order = text.strip().partition(":")
+        order, _, derivatives = order.partition(":")
+        if derivatives not in ("", "on", "off"):
+            raise ConvergenceError(f"input derivatives in {text!r} must be on or off")
+        flag = None if not derivatives else derivatives == "on"
         masters = co_simulation_algorithms()
         if name not in masters:
             hint = did_you_mean(name, masters)
@@ -85,11 +92,13 @@ class Configuration:
         if order not in EXTRAPOLATION_ORDERS:
             raise ConvergenceError(f"extrapolation order in {text!r} must be one of "
                                    f"{', '.join(map(str, EXTRAPOLATION_ORDERS))}")
-        return cls(name, order)
+        return cls(name, order, flag)
 
     @property
     def label(self):
-        return f"{self.algorithm}:{self.extrapolation}"
+        suffix = "" if self.input_derivatives is None else (
+            ":on" if self.input_derivatives else ":off")
+        return f"{self.algorithm}:{self.extrapolation}{suffix}"
 
     @property
     def controls_step(self):
@@ -253,7 +262,8 @@ def _measure_point(system, sc, plumbing, config, H, tol, max_substep, sub_tol, r
         c0, t0 = time.process_time(), time.perf_counter()
         result = run(sc, plumbing, algorithm=config.algorithm, step=H,
                      extrapolation=config.extrapolation, overrides=overrides,
-                     master_options=options, system=system)
+                     master_options=options, system=system,
+                     input_derivatives=config.input_derivatives)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         best = wall if best is None else min(best, wall)
         best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
