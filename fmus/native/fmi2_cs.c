@@ -549,6 +549,17 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 /* ------------------------------------------------------------ getting and setting */
 
+/* The variable of value reference `vr`, or NULL (a call error logged) when there is none. */
+static const Variable *variable(Instance *inst, const char *function, fmi2ValueReference vr)
+{
+    const Variable *v = vr < inst->n_vars ? &inst->vars[vr] : NULL;
+    if (!v || !v->present) {
+        say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr);
+        return NULL;
+    }
+    return v;
+}
+
 /* Call error in the value references of a get or set of `type`; 0 when all are fine. */
 static int bad_references(Instance *inst, const char *function, const fmi2ValueReference vr[], size_t n,
                           const void *values, int type, int setting)
@@ -558,11 +569,8 @@ static int bad_references(Instance *inst, const char *function, const fmi2ValueR
         return 1;
     }
     for (size_t i = 0; i < n; i++) {
-        const Variable *v = vr[i] < inst->n_vars ? &inst->vars[vr[i]] : NULL;
-        if (!v || !v->present) {
-            say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr[i]);
-            return 1;
-        }
+        const Variable *v = variable(inst, function, vr[i]);
+        if (!v) return 1;
         if (v->type != type) {
             say(inst, fmi2Error, "%s: variable %s (value reference %u) is a %s, not a %s; nothing changed",
                 function, v->name, vr[i], v->type >= 0 && v->type < TYPE_COUNT ? TYPE_NAMES[v->type] : "?",
@@ -589,12 +597,16 @@ static int bad_references(Instance *inst, const char *function, const fmi2ValueR
     return 0;
 }
 
-static PyObject *reference_list(const fmi2ValueReference vr[], size_t n)
+/* A list of n Python ints: value references (vr) or derivative orders (order). */
+static PyObject *integer_list(const fmi2ValueReference vr[], const fmi2Integer order[], size_t n)
 {
     PyObject *list = py.PyList_New((Py_ssize_t)n);
-    for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong((long)vr[i]));
+    for (size_t i = 0; list && i < n; i++)
+        py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong(vr ? (long)vr[i] : (long)order[i]));
     return list;
 }
+
+static PyObject *reference_list(const fmi2ValueReference vr[], size_t n) { return integer_list(vr, NULL, n); }
 
 static PyObject *value_object(int type, const void *values, size_t i)
 {
@@ -632,6 +644,16 @@ static int store_value(Instance *inst, int type, void *values, size_t i, PyObjec
     return py.PyErr_Occurred() ? -1 : 0;
 }
 
+/* fmi2OK when the slave answered a get with a list of at least n values; else the error. */
+static fmi2Status list_result(Instance *inst, const char *function, PyObject *result, size_t n)
+{
+    if (!result) return python_failed(inst, function, 1);
+    if (py.PyList_Size(result) >= (Py_ssize_t)n) return fmi2OK;
+    py.PyErr_Clear();
+    say(inst, fmi2Error, "%s: the slave returned fewer values than the %zu asked for", function, n);
+    return fmi2Error;
+}
+
 static fmi2Status get_values(fmi2Component c, const char *function, int type,
                              const fmi2ValueReference vr[], size_t n, void *values)
 {
@@ -647,15 +669,9 @@ static fmi2Status get_values(fmi2Component c, const char *function, int type,
         }
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = fmi2OK;
     PyObject *result = call(inst->get[type], tuple(1, reference_list(vr, n)));
-    if (!result) {
-        status = python_failed(inst, function, 1);
-    } else if (py.PyList_Size(result) < (Py_ssize_t)n) {
-        py.PyErr_Clear();
-        say(inst, fmi2Error, "%s: the slave returned fewer values than the %zu asked for", function, n);
-        status = fmi2Error;
-    } else {
+    fmi2Status status = list_result(inst, function, result, n);
+    if (status == fmi2OK) {
         for (size_t i = 0; i < n && status == fmi2OK; i++) {
             if (store_value(inst, type, values, i, py.PyList_GetItem(result, (Py_ssize_t)i)) != 0) {
                 char what[300];
@@ -767,11 +783,8 @@ static int bad_derivative_arguments(Instance *inst, const char *function, const 
         return 1;
     }
     for (size_t i = 0; i < n; i++) {
-        const Variable *v = vr[i] < inst->n_vars ? &inst->vars[vr[i]] : NULL;
-        if (!v || !v->present) {
-            say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr[i]);
-            return 1;
-        }
+        const Variable *v = variable(inst, function, vr[i]);
+        if (!v) return 1;
         if (v->type != TYPE_REAL || v->causality != causality) {
             say(inst, fmi2Error, "%s: variable %s (value reference %u) is not a Real %s; nothing "
                 "changed", function, v->name, vr[i], CAUSALITY_NAMES[causality]);
@@ -790,12 +803,7 @@ static int bad_derivative_arguments(Instance *inst, const char *function, const 
     return 0;
 }
 
-static PyObject *order_list(const fmi2Integer order[], size_t n)
-{
-    PyObject *list = py.PyList_New((Py_ssize_t)n);
-    for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong((long)order[i]));
-    return list;
-}
+static PyObject *order_list(const fmi2Integer order[], size_t n) { return integer_list(NULL, order, n); }
 
 /* Derivatives of inputs at the current communication point, for the next fmi2DoStep only (the
  * slave forgets them after a step it takes).  An order the model does not use is ignored with
@@ -840,14 +848,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     if (n == 0) return fmi2OK;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *result = call(inst->get_derivatives, tuple(2, reference_list(vr, n), order_list(order, n)));
-    fmi2Status status = fmi2OK;
-    if (!result) {
-        status = python_failed(inst, function, 1);
-    } else if (py.PyList_Size(result) < (Py_ssize_t)n) {
-        py.PyErr_Clear();
-        say(inst, fmi2Error, "%s: the slave returned fewer values than the %zu asked for", function, n);
-        status = fmi2Error;
-    } else {
+    fmi2Status status = list_result(inst, function, result, n);
+    if (status == fmi2OK) {
         for (size_t i = 0; i < n; i++) value[i] = py.PyFloat_AsDouble(py.PyList_GetItem(result, (Py_ssize_t)i));
         if (py.PyErr_Occurred()) status = python_failed(inst, function, 0);
         else drain_log(inst);

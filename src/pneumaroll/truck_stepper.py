@@ -113,8 +113,9 @@ class TruckStepper:
         return d
 
     def _check_inputs(self, u):
-        """The domain test of :meth:`advance`: fast, the model's own check (naming the input)
-        whenever the fast one does not pass."""
+        """The domain test of :meth:`advance`.  Fast: one C-level sum catches NaN and inf
+        (min/max alone could skip a NaN), then the limits; the model's own check names the
+        offending input whenever this one does not pass."""
         F, a, zr = u[0:4], u[4], u[5:11]
         F0 = self._F0
         lim_F, lim_a, lim_z = self._limits
@@ -132,13 +133,7 @@ class TruckStepper:
             return self._advance_polynomial(H, u, d)
         F, a, zr = u[0:4], u[4], u[5:11]
         F0 = self._F0
-        lim_F, lim_a, lim_z = self._limits
-        # Fast domain test: one C-level sum catches NaN and inf (min/max alone could skip a
-        # NaN), then the limits; the model's own check names the offending input whenever
-        # this one does not pass.
-        if not (math.isfinite(sum(u)) and max(F) - F0 <= lim_F and F0 - min(F) <= lim_F
-                and abs(a) <= lim_a and max(zr) <= lim_z and min(zr) >= -lim_z):
-            self.model.check_inputs(self.model.inputs(F, a, zr))
+        self._check_inputs(u)
         w = self._w
         w[self._n:-1] = [F[0] - F0, F[1] - F0, F[2] - F0, F[3] - F0, a, *zr]
         airborne = self._airborne
