@@ -591,6 +591,9 @@ class StepperSlave(PneumarollSlave):
     def _step(self, H, t_end):
         if self._derivatives:
             fresh = self.stepper.advance(H, self._u, self._derivatives)
+            # The inputs moved along their polynomial: at the new time they are at its end
+            # (what the outputs see until the host sets them again).
+            self._u[:] = self.stepper.inputs_after(H, self._u, self._derivatives)
         else:
             fresh = self.stepper.advance(H, self._u)
         # The stepper adds H to its own clock; keep it on the FMU's t0 + k H grid instead.

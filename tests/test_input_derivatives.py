@@ -295,8 +295,7 @@ def test_derivative_call_errors_return_error_with_a_reason(fmus):
 
 def test_fmus_given_zero_derivatives_step_as_without_bit_for_bit(fmus):
     """A host that never calls fmi2SetRealInputDerivatives and one that gives the derivatives
-    of held inputs (zero, and for a compression the rate it is given) get the same results:
-    the zero-order hold and the straight path."""
+    of held inputs (zero) get the same results: the zero-order hold and the straight path."""
     results = []
     for give in (False, True):
         tr, pn = Instance(fmus["TruckMultibody"]), Instance(fmus["PneumaticSuspensionBalanced"])
@@ -307,13 +306,12 @@ def test_fmus_given_zero_derivatives_step_as_without_bit_for_bit(fmus):
             for k in range(100):
                 t = k * 0.005
                 tr.set(F_ml=F0 + 2e3 * math.sin(6 * t), a_y=-2.0 * math.sin(2 * t))
-                rate = 0.12 * math.cos(6 * t)
-                pn.set(x_ml=0.02 * math.sin(6 * t), v_ml=rate)
+                pn.set(x_ml=0.02 * math.sin(6 * t), v_ml=0.12 * math.cos(6 * t))
                 if give:
                     _status(tr, "fmi2SetRealInputDerivatives", trv * 2, [1] * 11 + [2] * 11, [0.0] * 22)
-                    # x's first derivative is its rate: the v input's value, for a straight path.
-                    _status(pn, "fmi2SetRealInputDerivatives", pnv + pnv[:4], [1] * 8 + [2] * 4,
-                            [rate, 0.0, 0.0, 0.0] + [0.0] * 8)
+                    # Held: no acceleration (x'' and v' zero); x' is left out, as giving it
+                    # says the compression moves (to x + x' H, where the outputs then see it).
+                    _status(pn, "fmi2SetRealInputDerivatives", pnv, [2] * 4 + [1] * 4, [0.0] * 8)
                 tr.step(0.005)
                 pn.step(0.005)
                 rows.append(tr.get(["roll", "x_ml"]) + pn.get(["F_ml", "p_mr"]))
@@ -342,3 +340,24 @@ def test_masters_use_input_derivatives_only_when_asked_and_get_more_accurate(fmu
     r = run("cornering", "oe", step=0.01, stop_time=0.5, extrapolation=0, fmu_dir=fmu_dir,
             input_derivatives=True)
     assert r.metadata["input_derivatives"] == []
+
+
+def test_after_a_step_an_input_is_where_its_polynomial_took_it(fmus):
+    """The road under the front-left tire rising at 1 m/s over a 10 ms step ends 10 mm up:
+    the input reads so after the step and the tire load sees it; an input given no
+    derivative stays as set."""
+    inst = Instance(fmus["TruckMultibody"])
+    try:
+        z = inst.vr["z_r_fl"]
+        assert _status(inst, "fmi2SetRealInputDerivatives", [z], [1], [1.0])[0] == 0
+        inst.step(0.01)
+        z_now, F_ml = inst.get(["z_r_fl", "F_ml"])
+        assert z_now == pytest.approx(0.01, rel=1e-12) and F_ml == F0
+        # The tire load (static + k_t (z_r - z_u)) sees the road at 10 mm: setting it back to
+        # 0 takes k_t x 10 mm off it.
+        load = inst.get(["F_tire_fl"])[0]
+        k_t = TruckStepper(P).model.k_t[0]
+        inst.set(z_r_fl=0.0)
+        assert inst.get(["F_tire_fl"])[0] == pytest.approx(load - k_t * 0.01, rel=1e-9)
+    finally:
+        inst.free()

@@ -251,10 +251,23 @@ class PneumaticStepper:
         if not derivatives:
             self.step(H, x, v)
             return
+        self.step(H, x, *self._path(v, derivatives))
+
+    @staticmethod
+    def _path(v, derivatives):
+        """The spring path's slopes and accelerations given the rates ``v`` and the inputs'
+        derivatives (see :meth:`advance`)."""
         get = derivatives.get
         slope = [get((i, 1), v[i]) for i in range(4)]
-        acc = [get((i, 2), get((4 + i, 1), 0.0)) for i in range(4)]
-        self.step(H, x, slope, acc)
+        return slope, [get((i, 2), get((4 + i, 1), 0.0)) for i in range(4)]
+
+    def inputs_after(self, H, u, derivatives):
+        """The inputs at the end of a step of ``H``: each moved along its own derivatives
+        (``u + u' H + u'' H^2 / 2``); an input given none stays as it was set."""
+        end = list(u)
+        for (k, order), value in (derivatives or {}).items():
+            end[k] += value * (H if order == 1 else 0.5 * H * H)
+        return end
 
     def outputs(self, u, count=None):
         """The outputs of :func:`pneumaroll.network.outputs` at the current state and the

@@ -25,11 +25,16 @@ class Stepper(Protocol):
     t: float
     output_levels: tuple
 
-    def advance(self, H: float, u: Sequence[float]):
-        """Advance by ``H`` with the input vector ``u``; raise
+    def advance(self, H: float, u: Sequence[float], derivatives=None):
+        """Advance by ``H`` with the input vector ``u`` (and, optionally, the inputs' time
+        derivatives at the step's start, ``{(input position, order): value}``); raise
         :class:`~pneumaroll.stepper.PhysicsError` (state unchanged) on a bad input or state.
         Returns the outputs at the new state and ``u`` when computing them came for free,
         else None."""
+
+    def inputs_after(self, H: float, u: Sequence[float], derivatives) -> list:
+        """The inputs at the end of a step of ``H`` along the polynomial ``derivatives`` give
+        them (``u`` itself without derivatives)."""
 
     def outputs(self, u: Sequence[float], count: int) -> list:
         """The output vector at the current state and inputs ``u``, its first ``count``

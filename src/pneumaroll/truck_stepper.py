@@ -196,9 +196,11 @@ class TruckStepper:
         if events:
             w[:n] = self.state
             new = self._advance_with_contact_events(H, np.array(d))
-            # The outputs at the new state see the inputs as set (only the road's columns of C
-            # are not zero): the road heights where the step started.
-            w[n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+        # The outputs at the new state see the inputs where their polynomial took them (only
+        # the road's columns of C are not zero: the road heights at the step's end).
+        end = self.inputs_after(H, u, d)
+        w[n:-1] = [end[0] - F0, end[1] - F0, end[2] - F0, end[3] - F0, *end[4:11]]
+        if events or road_moves:
             out = self._C.dot(w).tolist()
         if not math.isfinite(sum(out)):
             w[:n] = self.state
@@ -206,6 +208,15 @@ class TruckStepper:
         self.state = new
         self.t += H
         return out + truck.load_transfer_ratios(out[15:21])
+
+    def inputs_after(self, H, u, derivatives):
+        """The inputs at the end of a step of ``H`` along their polynomial (``derivatives``:
+        the mapping :meth:`advance` takes, or the list ``[u', u'']``)."""
+        d = derivatives if isinstance(derivatives, list) else self._input_derivatives(derivatives)
+        if d is None:
+            return list(u)
+        m, hh = truck.N_INPUT, 0.5 * H * H
+        return [a + b * H + c * hh for a, b, c in zip(u, d[:m], d[m:])]
 
     def _piece(self, h, airborne, d):
         """The state after ``h`` from ``w`` in mode ``airborne`` (inputs along their
