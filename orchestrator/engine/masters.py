@@ -35,6 +35,7 @@ Failures are returned as data: ``run()`` always returns a
 """
 from __future__ import annotations
 
+import logging
 import math
 
 from pneumaroll.errors import PneumarollError
@@ -196,7 +197,27 @@ class CoSimulationMaster:
         for i, sig in self._ext_varying:
             values[i], first[i], second[i] = input_derivatives(sig, t, self.H, self.order)
         s.truck.set(s.truck_in, F + values)
-        s.truck.set_input_derivatives(self._truck_derivatives, dF + first + ddF + second)
+        if not self._give("truck", dF + first + ddF + second):
+            s.truck.set(s.truck_in, self.truck_forces() + self.external_inputs(t))
+
+    def _give(self, side, values):
+        """Set the input derivatives of ``side`` (``"truck"``, ``"pneumatics"``); False when
+        the FMU refuses them with ``fmi2Error`` although it declares ``canInterpolateInputs``
+        (an FMU built with pythonfmu's own binary answers "not supported"): it is then given
+        none for the rest of the run, with a warning, and the step means instead."""
+        port = self._truck_derivatives if side == "truck" else self._pneu_derivatives
+        instance = getattr(self.system, side)
+        try:
+            instance.set_input_derivatives(port, values)
+            return True
+        except FMUError as exc:
+            if exc.status != "error" or instance.fatal:
+                raise
+            logging.getLogger("pneumaroll.run").warning(
+                "%s refused input derivatives (%s); the run goes on with step means",
+                instance.path.name, exc.reason or exc.status)
+            setattr(self, "_truck_derivatives" if side == "truck" else "_pneu_derivatives", None)
+            return False
 
     def _set_pneumatic_derivatives(self, t):
         """To pneumatics that take input derivatives: the slope of the rates ``v`` at ``t``
@@ -208,8 +229,7 @@ class CoSimulationMaster:
         history = (self.xv[4:], self.xv_prev[4:],
                    self.xv_prev2[4:] if self.xv_prev2 is not None else None)
         _, acc, _ = polynomial_derivatives(self._history_times(t), history, self.order)
-        self.system.pneumatics.set_input_derivatives(self._pneu_derivatives, acc)
-        return acc
+        return acc if self._give("pneumatics", acc) else None
 
     def _derivative_ports(self):
         """The ports of the input derivatives the run uses (None where it uses none)."""
@@ -424,14 +444,14 @@ class GaussSeidelMaster(CoSimulationMaster):
         x_before, v_before = self.xv[:4], self.xv[4:]
         xv_new = self._read_truck()
         H = self.H
-        if self._pneu_derivatives is None:
+        parabola = self._pneu_derivatives is not None
+        if parabola:
+            s.pneumatics.set(s.pneu_in, x_before + v_before)
+            parabola = self._give("pneumatics", [2.0 * (xn - xb - vb * H) / (H * H) for xn, xb, vb
+                                                 in zip(xv_new[:4], x_before, v_before)])
+        if not parabola:
             secant = [(xn - xb) / H for xn, xb in zip(xv_new[:4], x_before)]
             s.pneumatics.set(s.pneu_in, x_before + secant)
-        else:
-            s.pneumatics.set(s.pneu_in, x_before + v_before)
-            s.pneumatics.set_input_derivatives(self._pneu_derivatives, [
-                2.0 * (xn - xb - vb * H) / (H * H)
-                for xn, xb, vb in zip(xv_new[:4], x_before, v_before)])
         s.pneumatics.do_step(t, H)
         self.F_prev2, self.F_prev = self.F_prev, self.F_now
         self.xv_prev2, self.xv_prev = self.xv_prev, self.xv
