@@ -16,6 +16,14 @@ taken again as a piecewise-linear exact step: the instant the first wheel leaves
 ground is located by bisection on the exact map of the current contact mode, and the rest of
 the step continues in the new mode from there.  So the step stays exact in every mode and
 the contact switches within ``EVENT_TOLERANCE`` of a step of its true instant.
+
+Input derivatives (a host's ``fmi2SetRealInputDerivatives``): given the inputs' first and
+second time derivatives at the step's start, the inputs move over the step along
+``u + u' s + u'' s^2 / 2`` and the step adds ``D @ [u', u'']``
+(:func:`~pneumaroll.truck.input_derivative_matrix`): exact for inputs linear or quadratic over
+the step, piecewise across a lift-off or landing as above (each piece starts from the
+polynomial's value and slope at its start).  Without derivatives nothing of this runs: the
+step is the zero-order hold above, bit for bit.
 """
 from __future__ import annotations
 
@@ -62,6 +70,7 @@ class TruckStepper:
         self._n = truck.N_STATE
         self._w = np.zeros(truck.N_AUGMENTED)
         self._w[-1] = 1.0
+        self._wd = np.zeros(truck.N_AUGMENTED + 2 * truck.N_INPUT)  # [w, u', u''] of a polynomial step
 
     def _step_matrix_for(self, H):
         h, M = self._step_matrix
@@ -86,18 +95,45 @@ class TruckStepper:
         would-be load is negative."""
         return tuple(g < 0.0 for g in self._G.dot(w))
 
-    def advance(self, H, u):
-        """One exact step of length ``H``; returns the outputs at the new state (they cost
-        one more product, and a master reads them next)."""
+    def _input_derivatives(self, derivatives):
+        """``[u', u'']`` (a list of 22, the model's input order) from ``{(input position,
+        order): value}``, or None when every derivative is zero."""
+        if not derivatives or not any(derivatives.values()):
+            return None
+        n = truck.N_INPUT
+        d = [0.0] * (2 * n)
+        for (k, order), value in derivatives.items():
+            if 1 <= order <= 2 and 0 <= k < n:
+                d[(order - 1) * n + k] = value
+        if not math.isfinite(sum(d)):
+            bad = next(k for k in range(2 * n) if not math.isfinite(d[k]))
+            name = truck.INPUT_NAMES[bad % truck.N_INPUT]
+            raise PhysicsError(f"the derivative of order {bad // truck.N_INPUT + 1} of truck input "
+                               f"{name[1:] if name.startswith('dF') else name} is not finite")
+        return d
+
+    def _check_inputs(self, u):
+        """The domain test of :meth:`advance`.  Fast: one C-level sum catches NaN and inf
+        (min/max alone could skip a NaN), then the limits; the model's own check names the
+        offending input whenever this one does not pass."""
         F, a, zr = u[0:4], u[4], u[5:11]
         F0 = self._F0
         lim_F, lim_a, lim_z = self._limits
-        # Fast domain test: one C-level sum catches NaN and inf (min/max alone could skip a
-        # NaN), then the limits; the model's own check names the offending input whenever
-        # this one does not pass.
         if not (math.isfinite(sum(u)) and max(F) - F0 <= lim_F and F0 - min(F) <= lim_F
                 and abs(a) <= lim_a and max(zr) <= lim_z and min(zr) >= -lim_z):
             self.model.check_inputs(self.model.inputs(F, a, zr))
+
+    def advance(self, H, u, derivatives=None):
+        """One exact step of length ``H``; returns the outputs at the new state (they cost
+        one more product, and a master reads them next).  ``derivatives``: ``{(input
+        position, order): value}`` of the inputs' time derivatives at the step's start (orders
+        1 and 2; see the module docstring)."""
+        d = self._input_derivatives(derivatives)
+        if d is not None:
+            return self._advance_polynomial(H, u, d)
+        F, a, zr = u[0:4], u[4], u[5:11]
+        F0 = self._F0
+        self._check_inputs(u)
         w = self._w
         w[self._n:-1] = [F[0] - F0, F[1] - F0, F[2] - F0, F[3] - F0, a, *zr]
         airborne = self._airborne
@@ -119,19 +155,109 @@ class TruckStepper:
         self.t += H
         return out + truck.load_transfer_ratios(out[15:21])
 
-    def _advance_with_contact_events(self, H):
+    def _polynomial_matrix(self, H, airborne):
+        """``[M | D]`` over ``[w, u', u'']``: the polynomial step as one product (cached for
+        the last step size on the ground, as :meth:`_step_matrix_for`)."""
+        if not any(airborne):
+            h, MD = self._polynomial_step
+            if h == H:
+                return MD
+        MD = np.hstack([self._matrix(H, airborne),
+                        truck.input_derivative_matrix(self.model, H, airborne)])
+        if not any(airborne):
+            self._polynomial_step = (H, MD)
+        return MD
+
+    _polynomial_step = (None, None)
+
+    def _advance_polynomial(self, H, u, d):
+        """:meth:`advance` with inputs moving along their polynomial (``d = [u', u'']``)."""
+        n, m = self._n, truck.N_INPUT
+        self._check_inputs(u)
+        # The inputs at the step's end along their polynomial, in the model's domain too.
+        hh = 0.5 * H * H
+        self._check_inputs([a + b * H + c * hh for a, b, c in zip(u, d[:m], d[m:])])
+        F0 = self._F0
+        w = self._w
+        w[n:-1] = [u[0] - F0, u[1] - F0, u[2] - F0, u[3] - F0, *u[4:11]]
+        airborne = self._airborne
+        wd = self._wd
+        wd[:n + m + 1] = w
+        wd[n + m + 1:] = d
+        new = self._polynomial_matrix(H, airborne).dot(wd)
+        w[:n] = new
+        road_moves = any(d[5:m]) or any(d[m + 5:])
+        out = self._C.dot(w).tolist()
+        if road_moves:
+            events = self._mode_after(H, np.array(d)) != airborne
+        else:
+            loads = out[15:21] if not any(airborne) else self._G.dot(w).tolist()
+            events = any((g < 0.0) != off for g, off in zip(loads, airborne))
+        if events:
+            w[:n] = self.state
+            new = self._advance_with_contact_events(H, np.array(d))
+        # The outputs at the new state see the inputs where their polynomial took them (only
+        # the road's columns of C are not zero: the road heights at the step's end).
+        end = self.inputs_after(H, u, d)
+        w[n:-1] = [end[0] - F0, end[1] - F0, end[2] - F0, end[3] - F0, *end[4:11]]
+        if events or road_moves:
+            out = self._C.dot(w).tolist()
+        if not math.isfinite(sum(out)):
+            w[:n] = self.state
+            raise PhysicsError("truck state is no longer finite")
+        self.state = new
+        self.t += H
+        return out + truck.load_transfer_ratios(out[15:21])
+
+    def inputs_after(self, H, u, derivatives):
+        """The inputs at the end of a step of ``H`` along their polynomial (``derivatives``:
+        the mapping :meth:`advance` takes, or the list ``[u', u'']``)."""
+        d = derivatives if isinstance(derivatives, list) else self._input_derivatives(derivatives)
+        if d is None:
+            return list(u)
+        m, hh = truck.N_INPUT, 0.5 * H * H
+        return [a + b * H + c * hh for a, b, c in zip(u, d[:m], d[m:])]
+
+    def _piece(self, h, airborne, d):
+        """The state after ``h`` from ``w`` in mode ``airborne`` (inputs along their
+        polynomial ``d`` from ``w``'s inputs, or held for ``d`` None)."""
+        new = self._matrix(h, airborne).dot(self._w)
+        if d is not None:
+            new += truck.input_derivative_matrix(self.model, h, airborne).dot(d)
+        return new
+
+    def _mode_after(self, s, d):
+        """:meth:`_mode_of` ``w`` with its inputs moved ``s`` along their polynomial ``d``
+        (the road heights under the tires then; held inputs for ``d`` None)."""
+        if d is None:
+            return self._mode_of(self._w)
+        n, m = self._n, truck.N_INPUT
+        loads = self._G.dot(self._w) + self._G[:, n:n + m].dot(d[:m] * s + d[m:] * (0.5 * s * s))
+        return tuple(g < 0.0 for g in loads)
+
+    def _shift_inputs(self, s, d):
+        """Move ``w``'s inputs and ``d`` along the polynomial by ``s`` (a piece's start)."""
+        n, m = self._n, truck.N_INPUT
+        w = self._w
+        w[n:-1] += d[:m] * s + d[m:] * (0.5 * s * s)
+        d[:m] += d[m:] * s
+
+    def _advance_with_contact_events(self, H, d=None):
         """The step as a sequence of exact steps between contact switches (``w`` holds the
-        state at the step's start and the inputs); leaves the end state in ``w`` and the mode
-        in ``self._airborne``, returns the end state."""
+        state at the step's start and the inputs; ``d`` their derivatives, moved along with
+        each piece); leaves the end state in ``w`` and the mode in ``self._airborne``,
+        returns the end state."""
         w, n = self._w, self._n
         done = 0.0
         airborne = self._airborne
+        if d is not None:
+            d = d.copy()
         for _ in range(self.MAX_EVENTS):
             rest = H - done
             start = w[:n].copy()
-            new = self._matrix(rest, airborne).dot(w)
+            new = self._piece(rest, airborne, d)
             w[:n] = new
-            if self._mode_of(w) == airborne:
+            if self._mode_after(rest, d) == airborne:
                 return new
             # Bisect the first instant the mode differs from ``airborne`` in (0, rest].
             lo, hi, s_hi = 0.0, rest, new
@@ -139,22 +265,26 @@ class TruckStepper:
                 mid = 0.5 * (lo + hi)
                 w[:n] = start
                 s_mid = truck.mode_step_matrix(self.model, mid, airborne).dot(w)
+                if d is not None:
+                    s_mid += truck.input_derivative_matrix(self.model, mid, airborne).dot(d)
                 w[:n] = s_mid
-                if self._mode_of(w) == airborne:
+                if self._mode_after(mid, d) == airborne:
                     lo = mid
                 else:
                     hi, s_hi = mid, s_mid
             w[:n] = s_hi
             done += hi
+            if d is not None:
+                self._shift_inputs(hi, d)
             airborne = self._mode_of(w)
             self._set_mode(airborne)
             if H - done <= self.EVENT_TOLERANCE * H:
                 return s_hi
         # Still switching: finish the step in the mode the state has now.
         rest = H - done
-        new = self._matrix(rest, airborne).dot(w)
+        new = self._piece(rest, airborne, d)
         w[:n] = new
-        self._set_mode(self._mode_of(w))
+        self._set_mode(self._mode_after(rest, d))
         return new
 
     def outputs(self, u, count=None):
@@ -172,6 +302,23 @@ class TruckStepper:
         if count is not None and count <= truck.N_LINEAR_OUTPUTS:
             return out
         return out + truck.load_transfer_ratios(out[15:21])
+
+    def output_derivatives(self, u, derivatives=None):
+        """``(first, second)``: the time derivatives of every output (the :meth:`outputs`
+        order) at the current state and contact mode, the inputs ``u`` and their derivatives
+        (``{(input position, order): value}``; none: held).  Exact: the linear outputs'
+        follow from ``ds/dt = A s + B u + c`` and its derivative, the load transfer ratios'
+        from theirs by the quotient rule."""
+        n, m = self._n, truck.N_INPUT
+        d = np.asarray(self._input_derivatives(derivatives) or [0.0] * (2 * m))
+        uv = self.model.inputs(u[0:4], u[4], u[5:11])
+        ds, d2s = truck.state_derivatives(self.model, self.state, uv, d[:m], self._airborne)
+        C = self._C
+        first = C[:, :n].dot(ds) + C[:, n:n + m].dot(d[:m])
+        second = C[:, :n].dot(d2s) + C[:, n:n + m].dot(d[m:])
+        loads = self.outputs(u, truck.N_LINEAR_OUTPUTS)[truck.TIRE_LOADS]
+        ltr1, ltr2 = _ltr_derivatives(loads, first[truck.TIRE_LOADS], second[truck.TIRE_LOADS])
+        return first.tolist() + ltr1, second.tolist() + ltr2
 
     def get_state(self):
         return self.state.tolist()
@@ -193,3 +340,24 @@ class TruckStepper:
         self.state, airborne = snapshot
         self._w[:self._n] = self.state
         self._set_mode(airborne)
+
+
+def _ltr_derivatives(loads, first, second):
+    """First and second time derivatives of :func:`~pneumaroll.truck.load_transfer_ratios`
+    from those of the tire loads: for ``q = N / D`` (right minus left over their sum)
+    ``q' = (N' - q D') / D`` and ``q'' = (N'' - 2 q' D' - q D'') / D``."""
+    def sides(v):
+        fl, fr, ml, mr, rl, rr = v
+        return ((fl, fr), (ml, mr), (rl, rr), (fl + ml + rl, fr + mr + rr))
+    d1, d2 = [], []
+    for (l0, r0), (l1, r1), (l2, r2) in zip(sides(loads), sides(first), sides(second)):
+        D = l0 + r0
+        if not D > 0.0:
+            d1.append(0.0)
+            d2.append(0.0)
+            continue
+        q = (r0 - l0) / D
+        q1 = ((r1 - l1) - q * (l1 + r1)) / D
+        d1.append(q1)
+        d2.append(((r2 - l2) - 2.0 * q1 * (l1 + r1) - q * (l2 + r2)) / D)
+    return d1, d2
