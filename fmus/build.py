@@ -28,7 +28,7 @@ from .archive import normalize_archive
 from .atomic import atomic_path
 from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
-from .native_build import install_native, native_sources
+from .native_build import NATIVE_DIR, install_native, native_sources
 
 log = logging.getLogger("pneumaroll.build")
 """Progress of a build, one line per FMU (and per platform of a binary compiled): INFO."""
@@ -50,8 +50,9 @@ PHYSICS_DIR = package_folder("pneumaroll")
 FMI_LAYERS = ("fmus", "orchestrator")
 """Subpackages of ``pneumaroll`` that are not physics; installed from a wheel they sit inside
 :data:`PHYSICS_DIR`, and are never bundled."""
-GLUE_FILES = ("__init__.py", "bundle.py", "model_description.py", "pythonfmu_fixes.py",
-              "scenario_slave.py", "slave_support.py", "units.py")
+GLUE_FILES = ("__init__.py", "bundle.py", "fmi3_arrays.py", "model_description.py",
+              "model_description3.py", "pythonfmu_fixes.py", "scenario_slave.py",
+              "slave_support.py", "units.py")
 
 SCRIPT_TEMPLATE = HERE / "slave_script.template"
 
@@ -112,7 +113,7 @@ def source_files():
     """Every file that decides what an FMU holds: the physics, and the modules and slave
     template of this folder (the FMI glue it bundles, and the build, bytecode and archive code
     that make the FMU), and the sources of the native binary."""
-    native = [HERE / "native" / path.name for path in native_sources()]
+    native = [HERE / "native" / path.relative_to(NATIVE_DIR) for path in native_sources()]
     return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE] + native
 
 
@@ -255,7 +256,10 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         stage.mkdir()
         staged, files = _stage(stage, name, h, resources, row)
         target = Path(target) if target is not None else Path(out_dir) / f"{name}.fmu"
-        pythonfmu_build(staged, target, files, BUILD_OPTIONS, finish=_finish)
+        # pythonfmu writes its options into the CoSimulation element in FMI 2.0 spelling; an
+        # FMI 3.0 slave's description says all of it already.
+        fmi3 = (row or FMUS[name])[2].get("fmi_version") == 3
+        pythonfmu_build(staged, target, files, {} if fmi3 else BUILD_OPTIONS, finish=_finish)
     log.info("built %s (%.0f s)", target, time.monotonic() - started)
     return target
 

@@ -32,6 +32,12 @@ HEADERS = ("python_api.h", "state_machine.h")
 BRIDGE = "fmi2_bridge.py"
 BRIDGE_RESOURCE = "pneumaroll_fmi2_bridge.py"
 """Name of the bridge in the FMU's ``resources/`` (the binary reads it from there)."""
+FMI3_C_SOURCES = ("fmi3_cs.c", "python_loader.c")
+FMI3_HEADERS = ("fmi3/fmi3Functions.h", "fmi3/fmi3FunctionTypes.h", "fmi3/fmi3PlatformTypes.h")
+"""The FMI 3.0 headers, vendored from modelica/fmi-standard v3.0.2 (BSD-2, ``fmi3/LICENSE.txt``)."""
+BRIDGE3 = "fmi3_bridge.py"
+BRIDGE3_RESOURCE = "pneumaroll_fmi3_bridge.py"
+"""The FMI 3.0 binary's bridge in ``resources/``; it runs the FMI 2.0 bridge beside it first."""
 PYTHON_RESOURCE = "pneumaroll_python.txt"
 """File in ``resources/`` naming the interpreter the FMU was built with."""
 
@@ -41,6 +47,13 @@ TARGETS = {
     "win64": ("x86_64-windows-gnu", ".dll", []),
 }
 """glibc 2.17 as the Linux floor: the binary loads on any distribution of the last ten years."""
+TARGETS3 = {
+    # FMI 3.0 platform tuple: the same compiler targets as the FMI 2.0 folders
+    "x86_64-linux": TARGETS["linux64"],
+    "x86_64-windows": TARGETS["win64"],
+}
+"""The FMI 3.0 binary (``fmi3_cs.c``), by FMI 3.0 platform folder."""
+ALL_TARGETS = {**TARGETS, **TARGETS3}
 
 # -g0 -s: no debug information and no symbol table in the binaries; zig's debug information
 # holds the paths of its own C library headers, which differ between environments (a wheel's
@@ -55,7 +68,8 @@ class NativeBuildError(PneumarollError, RuntimeError):
 
 def native_sources():
     """Every file of the binary's source (C, headers, the Python bridge), sorted."""
-    return sorted(NATIVE_DIR / name for name in C_SOURCES + HEADERS + (BRIDGE,))
+    names = set(C_SOURCES + HEADERS + FMI3_C_SOURCES + FMI3_HEADERS + (BRIDGE, BRIDGE3))
+    return sorted(NATIVE_DIR / name for name in names)
 
 
 def fmi_headers():
@@ -79,9 +93,9 @@ def compiler():
 
 def compile_command(platform, output):
     """The compiler command line for one FMI platform folder (``linux64``, ``win64``)."""
-    target, _, extra = TARGETS[platform]
-    sources = [str(NATIVE_DIR / name) for name in C_SOURCES]
-    headers = fmi_headers()
+    target, _, extra = ALL_TARGETS[platform]
+    sources = [str(NATIVE_DIR / name) for name in (FMI3_C_SOURCES if platform in TARGETS3 else C_SOURCES)]
+    headers = NATIVE_DIR / "fmi3" if platform in TARGETS3 else fmi_headers()
     # The source and header folders are written into the binary (file names of its debug and
     # assert strings): mapped to fixed names, so that a wheel's site-packages and a checkout
     # compile the same bytes.
@@ -107,7 +121,7 @@ were compiled from).  Installed from a wheel, nothing is compiled at first use."
 
 def binary_name(platform):
     """File name of one platform's binary in :data:`PREBUILT_DIR` and the compile cache."""
-    return f"fmu{TARGETS[platform][1]}"
+    return f"fmu{ALL_TARGETS[platform][1]}"
 
 
 def compile_cache_dir():
@@ -149,7 +163,7 @@ def write_binaries(folder, binaries):
         Path(partial).write_text(_sources_hash() + "\n")
 
 
-def compile_all(platforms=tuple(TARGETS)):
+def compile_all(platforms=tuple(ALL_TARGETS)):
     """``{platform: bytes of the binary}`` of these sources.
 
     Taken from the wheel (:data:`PREBUILT_DIR`) or the compile cache
@@ -175,7 +189,7 @@ def compile_all(platforms=tuple(TARGETS)):
     return binaries
 
 
-def compile_binaries(platforms=tuple(TARGETS)):
+def compile_binaries(platforms=tuple(ALL_TARGETS)):
     """Compile the binary for each of ``platforms``: ``{platform: bytes}`` (progress logged on
     ``pneumaroll.build``, one line per platform started and finished)."""
     import time
@@ -185,7 +199,7 @@ def compile_binaries(platforms=tuple(TARGETS)):
             output = Path(tmp) / platform / binary_name(platform)
             output.parent.mkdir()
             log.info("compiling the FMU binary for %s (%s; once for these sources%s)",
-                     platform, TARGETS[platform][0],
+                     platform, ALL_TARGETS[platform][0],
                      "; the first win64 build on a machine also compiles the MinGW C library, "
                      "a minute or more" if platform == "win64" else "")
             jobs[platform] = (output, time.monotonic(), subprocess.Popen(
@@ -225,23 +239,29 @@ def install_native(fmu_file, python=None):
         Interpreter recorded as the one the FMU was built with (default: this one).
     """
     fmu_file = Path(fmu_file)
-    binaries = compile_all()
     with zipfile.ZipFile(fmu_file) as archive:
         entries = [(info, archive.read(info)) for info in archive.infolist()
                    if not info.filename.startswith("binaries/")
-                   and info.filename not in (f"resources/{BRIDGE_RESOURCE}", f"resources/{PYTHON_RESOURCE}")]
-        identifier = _model_identifier(archive)
+                   and info.filename not in (f"resources/{BRIDGE_RESOURCE}", f"resources/{PYTHON_RESOURCE}",
+                                             f"resources/{BRIDGE3_RESOURCE}")]
+        identifier, version = _model_identifier(archive)
+    fmi3 = version.startswith("3.")
+    binaries = compile_all()
+    binaries = {platform: data for platform, data in binaries.items()
+                if (platform in TARGETS3) == fmi3}
     partial = fmu_file.with_name(fmu_file.name + ".native")
     with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as archive:
         for info, data in entries:
             archive.writestr(info, data)
         for platform, data in binaries.items():
-            info = zipfile.ZipInfo(f"binaries/{platform}/{identifier}{TARGETS[platform][1]}",
+            info = zipfile.ZipInfo(f"binaries/{platform}/{identifier}{ALL_TARGETS[platform][1]}",
                                    date_time=(2020, 1, 1, 0, 0, 0))
             info.external_attr = 0o755 << 16
             info.compress_type = zipfile.ZIP_DEFLATED
             archive.writestr(info, data)
         archive.write(NATIVE_DIR / BRIDGE, f"resources/{BRIDGE_RESOURCE}")
+        if fmi3:
+            archive.write(NATIVE_DIR / BRIDGE3, f"resources/{BRIDGE3_RESOURCE}")
         archive.writestr(f"resources/{PYTHON_RESOURCE}", (python or _interpreter()) + "\n")
     os.replace(partial, fmu_file)
     return fmu_file
@@ -255,4 +275,4 @@ def _interpreter():
 def _model_identifier(archive):
     import xml.etree.ElementTree as ElementTree
     root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-    return root.find("CoSimulation").get("modelIdentifier")
+    return root.find("CoSimulation").get("modelIdentifier"), root.get("fmiVersion", "")

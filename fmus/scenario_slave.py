@@ -100,9 +100,10 @@ class ScenarioSlave(PneumarollSlave):
         """modelDescription.xml with a GUID that also depends on the scenario played."""
         root = super().to_xml(model_options)
         digest = hashlib.sha256(self.scenario_text.encode()).hexdigest()[:16]
-        guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll:{self.modelName}:"
-                                              f"{self.manifest['hash']}:{digest}")
-        root.set("guid", f"{{{guid}}}")
+        fmi3 = self.fmi_version == 3
+        guid = uuid.uuid5(uuid.NAMESPACE_URL, f"pneumaroll{'-fmi3' if fmi3 else ''}:"
+                                              f"{self.modelName}:{self.manifest['hash']}:{digest}")
+        root.set("instantiationToken" if fmi3 else "guid", f"{{{guid}}}")
         return root
 
 

@@ -32,7 +32,7 @@ from pathlib import Path
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
-from . import bundle, model_description, pythonfmu_fixes
+from . import bundle, model_description, model_description3, pythonfmu_fixes
 
 STATE_FORMAT = 1
 """Version of the FMU-state layout (checked on restore)."""
@@ -92,6 +92,7 @@ class PneumarollSlave(Fmi2Slave):
     """
 
     model_description = ""
+    fmi_version = 2  # the FMI version of the modelDescription the build writes (2 or 3)
     log_categories = dict(Fmi2Slave.log_categories)
 
     def __init__(self, **kwargs):
@@ -395,9 +396,10 @@ class PneumarollSlave(Fmi2Slave):
 
     # ---------------------------------------------------------------- description
     def to_xml(self, model_options=None):
-        """The complete modelDescription.xml (see :mod:`.model_description`)."""
-        return model_description.model_description(self, self._meta,
-                                                   self._output_dependencies())
+        """The complete modelDescription.xml (see :mod:`.model_description`; FMI 3.0 when the
+        class's ``fmi_version`` is 3, :mod:`.model_description3`)."""
+        writer = model_description3 if self.fmi_version == 3 else model_description
+        return writer.model_description(self, self._meta, self._output_dependencies())
 
     # ------------------------------------------------------------------ subclass API
     # The required hooks are abstract: a slave that misses one cannot be instantiated (a

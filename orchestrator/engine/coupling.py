@@ -10,7 +10,8 @@ from __future__ import annotations
 from pneumaroll.interface import pneumatic_interface, truck_interface
 from pneumaroll.layout import CLOSED, CORNERS
 
-from .fmu import FMUError, FMUInstance
+from .fmu import FMUError
+from .fmu3 import open_fmu
 
 _TRUCK = truck_interface()
 _PNEUMATICS = pneumatic_interface(CLOSED)  # the rows every layout shares
@@ -41,7 +42,7 @@ REQUIRED = {
 
 
 def _outputs(instance):
-    return [v.name for v in instance.md.modelVariables if v.causality == "output" and v.type == "Real"]
+    return [v.name for v in instance.variables.values() if v.causality == "output" and v.type == "Real"]
 
 
 def check_interface(instance, role):
@@ -71,9 +72,9 @@ class CoupledFMUs:
     """
 
     def __init__(self, truck_path, pneumatics_path, debug_logging=False):
-        self.truck = FMUInstance(truck_path, "truck", debug_logging=debug_logging)
+        self.truck = open_fmu(truck_path, "truck", debug_logging=debug_logging)
         try:
-            self.pneumatics = FMUInstance(pneumatics_path, "pneumatics", debug_logging=debug_logging)
+            self.pneumatics = open_fmu(pneumatics_path, "pneumatics", debug_logging=debug_logging)
         except Exception:
             self.truck.free()
             raise

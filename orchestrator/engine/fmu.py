@@ -113,22 +113,24 @@ def _problem(exc):
 
 
 def describe_problem(target):
-    """Why an extracted FMU cannot be run as an FMI 2.0 Co-Simulation FMU here, or None.
+    """Why an extracted FMU cannot be run as an FMI 2.0 or 3.0 Co-Simulation FMU here, or None.
 
     Checked in the order a user can act on: well-formed XML, FMI version, Co-Simulation
     support, a binary for this platform; the schema validation by fmpy comes after.
     """
     import xml.etree.ElementTree as ET
 
-    from fmpy import platform, sharedLibraryExtension
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
     try:
         root = ET.parse(Path(target) / "modelDescription.xml").getroot()
     except ET.ParseError as exc:
         return f"its modelDescription.xml is not well-formed XML ({exc})"
     version = root.get("fmiVersion")
-    if version != "2.0":
-        return (f"it is an FMI {version or '(no version)'} FMU; pneumaroll runs FMI 2.0 "
-                "Co-Simulation FMUs")
+    if version not in ("2.0", "3.0"):
+        return (f"it is an FMI {version or '(no version)'} FMU; pneumaroll runs FMI 2.0 and "
+                "3.0 Co-Simulation FMUs")
+    if version == "3.0":
+        platform = platform_tuple  # FMI 3.0 names the binary folders x86_64-linux ...
     cs = root.find("CoSimulation")
     if cs is None:
         other = "a Model Exchange interface only" if root.find("ModelExchange") is not None else "no interface"
@@ -137,7 +139,7 @@ def describe_problem(target):
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,199}", identifier):
         # FMI 2.0 makes it a C identifier; here it also names the binary to load, and a name
         # such as "../../x" would load a library from outside the FMU.
-        return (f"its modelIdentifier {identifier[:60]!r} is not a C identifier (FMI 2.0 "
+        return (f"its modelIdentifier {identifier[:60]!r} is not a C identifier (FMI "
                 "requires one)")
     binary = Path(target) / "binaries" / platform / f"{identifier}{sharedLibraryExtension}"
     if not binary.is_file():

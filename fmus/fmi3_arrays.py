@@ -1,0 +1,92 @@
+"""How a pneumaroll slave's scalar variables become the FMI 3.0 variables of its FMU.
+
+The interface table (``pneumaroll.interface``) names a per-corner signal ``<stem>_<corner>``
+in corner order (``x_ml, x_mr, x_rl, x_rr``; the truck's ``x_fl ... x_rr``).  In FMI 3.0 such
+a run of rows is one ``Float64`` array ``<stem>`` with a ``<Dimension>`` of its length, its
+elements in the table's corner order; every other variable (parameters, ``roll``,
+``mdot_valve_left``, ``m_total``) stays a scalar.  A run is grouped only when it is complete
+(every corner of the set, consecutive, of one causality, variability and unit).
+
+An FMI 3 variable's value reference is the slave's value reference of its first element, so
+the two numberings never clash, and the FMI 3 ``time`` (the independent variable FMI 3.0
+requires) takes the first value reference after the slave's.  This module is bundled into the
+FMUs: the build writes the modelDescription from it and the binary's Python bridge maps value
+references with it, so the two cannot disagree.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+CORNER_SETS = (("fl", "fr", "ml", "mr", "rl", "rr"), ("ml", "mr", "rl", "rr"))
+"""The corner orders an array may follow, longest first (all six wheels; the drive axles)."""
+
+
+@dataclass(frozen=True)
+class Fmi3Variable:
+    """One FMI 3.0 variable: ``elements`` are the slave's value references it is made of (one
+    for a scalar), ``corners`` the corner of each element (empty for a scalar)."""
+
+    name: str
+    value_reference: int
+    elements: tuple[int, ...]
+    corners: tuple[str, ...] = ()
+
+    @property
+    def is_array(self):
+        return bool(self.corners)
+
+    def element_names(self):
+        """The FMI 2.0 (scalar) names of the elements, in order."""
+        if not self.corners:
+            return (self.name,)
+        return tuple(f"{self.name}_{c}" for c in self.corners)
+
+
+def _signature(var, unit):
+    return (type(var).__name__, var.causality.name, var.variability.name, unit)
+
+
+def _run_at(order, position, slave, units):
+    """The corner set of a complete run of per-corner signals starting at ``position`` of
+    ``order`` (the slave's value references in order), with its stem; else None."""
+    vr = order[position]
+    name = slave.vars[vr].name
+    for corners in CORNER_SETS:
+        suffix = f"_{corners[0]}"
+        if not name.endswith(suffix) or position + len(corners) > len(order):
+            continue
+        stem = name[:-len(suffix)]
+        run = order[position:position + len(corners)]
+        first = _signature(slave.vars[vr], units.get(vr))
+        if all(slave.vars[r].name == f"{stem}_{c}" and _signature(slave.vars[r], units.get(r)) == first
+               for r, c in zip(run, corners)):
+            return stem, corners
+    return None
+
+
+def fmi3_variables(slave):
+    """The FMI 3.0 variables of ``slave`` (a ``PneumarollSlave``), in value-reference order,
+    without ``time`` (see :func:`time_reference`)."""
+    order = sorted(slave.vars)
+    units = {vr: slave._meta[vr][0] for vr in order} if getattr(slave, "_meta", None) else {}
+    table, position = [], 0
+    while position < len(order):
+        vr = order[position]
+        var = slave.vars[vr]
+        run = None
+        if var.causality.name in ("input", "output"):
+            run = _run_at(order, position, slave, units)
+        if run is None:
+            table.append(Fmi3Variable(var.name, vr, (vr,)))
+            position += 1
+            continue
+        stem, corners = run
+        elements = tuple(order[position:position + len(corners)])
+        table.append(Fmi3Variable(stem, vr, elements, corners))
+        position += len(corners)
+    return table
+
+
+def time_reference(slave):
+    """The value reference of the FMI 3 ``time`` variable: the first after the slave's."""
+    return max(slave.vars, default=-1) + 1

@@ -1,0 +1,117 @@
+"""The FMI 3.0 modelDescription.xml of a pneumaroll slave (written by the slave at build time).
+
+The same table as the FMI 2.0 description (:mod:`.model_description`) drives it: the slave's
+registered variables with their units, display units, start values and the direct
+feedthrough of the interface table.  Per-corner signals become ``Float64`` arrays
+(:mod:`.fmi3_arrays`); an array's output dependencies are the union of its elements'.
+The runtime never reads it.
+"""
+from __future__ import annotations
+
+import re
+import uuid
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean
+
+from . import units
+from .fmi3_arrays import fmi3_variables, time_reference
+from .model_description import _units_module
+
+CO_SIMULATION = {
+    "needsExecutionTool": "true", "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
+    "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
+    "providesPerElementDependencies": "false", "canHandleVariableCommunicationStepSize": "true",
+    "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false",
+    "mightReturnEarlyFromDoStep": "false", "canReturnEarlyAfterIntermediateUpdate": "false",
+    "hasEventMode": "false", "providesEvaluateDiscreteStates": "false",
+}
+"""Capability attributes of the ``CoSimulation`` element; the binary (``fmi3_cs.c``) agrees."""
+
+
+def instantiation_token(slave):
+    """The FMU's instantiation token: from its model name and source hash, distinct from the
+    FMI 2.0 FMU's GUID of the same model."""
+    token = uuid.uuid5(uuid.NAMESPACE_URL,
+                       f"pneumaroll-fmi3:{slave.modelName}:{slave.manifest['hash']}")
+    return f"{{{token}}}"
+
+
+def model_description(slave, meta, dependencies):
+    """The FMI 3.0 ``fmiModelDescription`` element of ``slave`` (a ``PneumarollSlave``).
+
+    ``meta[vr]`` is ``(unit, start, display unit or None)`` of the slave's value reference
+    ``vr``; ``dependencies`` maps each output (FMI 2.0 name) to the inputs it depends on
+    directly.
+    """
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": slave.modelName,
+        "instantiationToken": instantiation_token(slave), "description": slave.description,
+        "version": slave.version,
+        "generationTool": f"pneumaroll {slave.version} (sources {slave.manifest['hash']})",
+        "variableNamingConvention": "flat"})
+    SubElement(root, "CoSimulation", {"modelIdentifier": slave.modelName, **CO_SIMULATION})
+    units_module = _units_module(slave)
+    root.append(units.unit_definitions({unit for unit, _, _ in meta if unit}, units_module))
+    cats = SubElement(root, "LogCategories")
+    for name, text in slave.log_categories.items():
+        SubElement(cats, "Category", name=name, description=text)
+    de = slave.default_experiment
+    SubElement(root, "DefaultExperiment", startTime=repr(de.start_time),
+               stopTime=repr(de.stop_time), stepSize=repr(de.step_size))
+    variables = SubElement(root, "ModelVariables")
+    SubElement(variables, "Float64", name="time", valueReference=str(time_reference(slave)),
+               causality="independent", variability="continuous",
+               description="Simulation time")
+    table = fmi3_variables(slave)
+    for var in table:
+        variables.append(_variable_xml(slave, var, meta, units_module))
+    _model_structure(root, slave, table, dependencies)
+    return root
+
+
+def _model_structure(root, slave, table, dependencies):
+    owner = {name: var for var in table for name in var.element_names()}
+    structure = SubElement(root, "ModelStructure")
+    outputs = [v for v in table if slave.vars[v.value_reference].causality.name == "output"]
+    for var in outputs:
+        inputs = {owner[i].value_reference for name in var.element_names()
+                  for i in dependencies.get(name, ())}
+        SubElement(structure, "Output", valueReference=str(var.value_reference),
+                   dependencies=" ".join(map(str, sorted(inputs))))
+    for var in outputs:
+        # No dependency list: after initialisation an output may depend on any input or
+        # parameter (the conservative statement).
+        SubElement(structure, "InitialUnknown", valueReference=str(var.value_reference))
+
+
+def _variable_xml(slave, var, meta, units_module):
+    first = slave.vars[var.value_reference]
+    description = first.description
+    if var.is_array:
+        generic = re.sub(rf"\b{var.corners[0]}\b", "<corner>", description)
+        description = f"{generic} (array over the corners {', '.join(var.corners)})"
+    attrib = {"name": var.name, "valueReference": str(var.value_reference),
+              "description": description, "causality": first.causality.name,
+              "variability": first.variability.name}
+    if first.initial is not None:
+        attrib["initial"] = first.initial.name
+    settable = first.causality.name in ("parameter", "input") or attrib.get("initial") in ("exact", "approx")
+    starts = [meta[vr][1] for vr in var.elements]
+    if isinstance(first, Boolean):
+        if settable:
+            attrib["start"] = " ".join(str(bool(s)).lower() for s in starts)
+        return Element("Boolean", attrib)
+    unit, _, display = meta[var.value_reference]
+    if unit:
+        attrib["unit"] = unit
+        shown = units_module.display_unit(unit, display)
+        if shown:
+            attrib["displayUnit"] = shown.name
+    if settable and all(s is not None for s in starts):
+        attrib["start"] = " ".join(repr(float(s)) for s in starts)
+    element = Element("Float64", attrib)
+    if var.is_array:
+        SubElement(element, "Dimension", start=str(len(var.elements)))
+    return element

@@ -1,0 +1,981 @@
+/* FMI 3.0 Co-Simulation functions of the pneumaroll FMUs: each call checks the FMI 3 state
+ * machine in C, then takes the GIL and calls the pythonfmu slave object through the adapter of
+ * fmi3_bridge.py, which maps the FMI 3 variables (Float64 arrays for the per-corner signals) to
+ * the slave's scalar value references and checks value references, types, sizes and
+ * causalities.
+ *
+ * Call errors (a call not allowed in the current state, an unknown value reference, a wrong
+ * type or number of values, setting an output, a non-finite or non-positive step) return
+ * fmi3Error with one logged line naming the call and the variable, and change nothing.  An
+ * exception raised by the slave's Python code returns fmi3Error with its traceback logged and
+ * puts the instance in the error state (fmi3SetFMUState, fmi3Reset and fmi3FreeInstance still
+ * work).  fmi3Fatal is reserved for an instance whose Python side is gone. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "python_api.h"
+
+#define INSTANCE_MAGIC 0x504E5233u /* "PNR3" */
+#define STATE_MAGIC 0x504E5333u    /* "PNS3" */
+#define BRIDGE_FILE "pneumaroll_fmi3_bridge.py"
+
+/* The FMI 3.0 Co-Simulation states these FMUs go through (no event mode, no configuration
+ * mode: hasEventMode is false and there are no structural parameters).  The bits are those of
+ * the FMI 2.0 binary's states, so a state serialised by either carries the same code. */
+typedef enum {
+    S_INSTANTIATED = 1 << 0, S_INITIALIZATION = 1 << 1, S_STEP = 1 << 2, S_TERMINATED = 1 << 3,
+    S_ERROR = 1 << 4, S_FATAL = 1 << 5
+} State;
+
+#define S_LIVE (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR)
+
+typedef enum {
+    C_ENTER_INIT, C_EXIT_INIT, C_TERMINATE, C_RESET, C_GET, C_SET, C_DO_STEP, C_GET_STATE,
+    C_SET_STATE, C_FREE_STATE, C_SERIALIZE, C_DESERIALIZE, C_DEBUG_LOGGING, C_OUTPUT_DERIVATIVES,
+    C_COUNT
+} Call;
+
+/* FMI 3.0.2, section 4.2.2 (Co-Simulation state machine), for an FMU without event mode. */
+static const unsigned ALLOWED[C_COUNT] = {
+    [C_ENTER_INIT] = S_INSTANTIATED,
+    [C_EXIT_INIT] = S_INITIALIZATION,
+    [C_TERMINATE] = S_STEP,
+    [C_RESET] = S_LIVE,
+    [C_GET] = S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR,
+    [C_SET] = S_INSTANTIATED | S_INITIALIZATION | S_STEP,
+    [C_DO_STEP] = S_STEP,
+    [C_GET_STATE] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR,
+    [C_SET_STATE] = S_LIVE,
+    [C_FREE_STATE] = S_LIVE,
+    [C_SERIALIZE] = S_LIVE,
+    [C_DESERIALIZE] = S_LIVE,
+    [C_DEBUG_LOGGING] = S_LIVE,
+    [C_OUTPUT_DERIVATIVES] = S_STEP,
+};
+
+static const struct { State state; const char *name; } STATE_NAMES[] = {
+    {S_INSTANTIATED, "Instantiated"}, {S_INITIALIZATION, "Initialization Mode"},
+    {S_STEP, "Step Mode"}, {S_TERMINATED, "Terminated"}, {S_ERROR, "error"},
+    {S_FATAL, "fatal"},
+};
+
+static const char *state_text(State state)
+{
+    for (unsigned i = 0; i < sizeof STATE_NAMES / sizeof STATE_NAMES[0]; i++)
+        if (STATE_NAMES[i].state == state) return STATE_NAMES[i].name;
+    return "unknown";
+}
+
+static const char *allowed_text(Call call, char *buffer, size_t size)
+{
+    buffer[0] = 0;
+    for (unsigned i = 0; i < sizeof STATE_NAMES / sizeof STATE_NAMES[0]; i++) {
+        if (!(ALLOWED[call] & (unsigned)STATE_NAMES[i].state)) continue;
+        size_t used = strlen(buffer);
+        snprintf(buffer + used, size - used, "%s%s", used ? ", " : "", STATE_NAMES[i].name);
+    }
+    if (!buffer[0]) snprintf(buffer, size, "none");
+    return buffer;
+}
+
+typedef struct {
+    unsigned magic;
+    char *name, *resources;
+    int visible, logging_on;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback logger;
+    State state;
+    double time; /* end of the last successful step */
+    PyObject *cls, *slave, *adapter, *queue, *do_step;
+    char **strings; /* copies handed out by the last fmi3GetString */
+    size_t n_strings;
+} Instance;
+
+typedef struct {
+    unsigned magic;
+    State state;
+    double time;
+    PyObject *object;     /* what the slave's _get_fmu_state returned */
+    PyObject *serialized; /* its bytes, made by fmi3SerializedFMUStateSize */
+} SavedState;
+
+/* ------------------------------------------------------------------------ logging */
+
+static const char *category_of(fmi3Status status)
+{
+    static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard",
+                                  "logStatusError", "logStatusFatal"};
+    return status <= fmi3Fatal ? names[status] : "logAll";
+}
+
+/* Hand one message to the host (FMI 3 loggers take the text as it is, not a format). */
+static void emit(Instance *inst, fmi3Status status, const char *category, const char *text)
+{
+    if (!inst->logger || (status == fmi3OK && !inst->logging_on)) return;
+    inst->logger(inst->environment, status, category && category[0] ? category : category_of(status), text);
+}
+
+static void say(Instance *inst, fmi3Status status, const char *format, ...)
+{
+    char text[2048];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    emit(inst, status, NULL, text);
+}
+
+/* ------------------------------------------------------------------ Python helpers */
+
+static void release(PyObject **object)
+{
+    if (*object) py.Py_DecRef(*object);
+    *object = NULL;
+}
+
+static PyObject *bridge; /* namespace of fmi3_bridge.py; created once, under the GIL */
+
+/* Call a callable with a tuple of arguments (stolen); NULL on an exception. */
+static PyObject *invoke(PyObject *f, PyObject *args)
+{
+    PyObject *result = f && args ? py.PyObject_CallObject(f, args) : NULL;
+    if (args) py.Py_DecRef(args);
+    return result;
+}
+
+static PyObject *bridge_call(const char *function, PyObject *args)
+{
+    return invoke(bridge ? py.PyDict_GetItemString(bridge, function) : NULL, args);
+}
+
+static PyObject *method_call(PyObject *object, const char *method, PyObject *args)
+{
+    PyObject *m = object ? py.PyObject_GetAttrString(object, method) : NULL;
+    PyObject *result = invoke(m, args);
+    if (m) py.Py_DecRef(m);
+    return result;
+}
+
+/* A tuple of new references (a NULL entry makes the whole tuple NULL). */
+static PyObject *pack(int n, ...)
+{
+    va_list args;
+    va_start(args, n);
+    PyObject *t = py.PyTuple_New(n);
+    for (int i = 0; i < n; i++) {
+        PyObject *item = va_arg(args, PyObject *);
+        if (!item || !t) { if (item) py.Py_DecRef(item); if (t) py.Py_DecRef(t); t = NULL; continue; }
+        py.PyTuple_SetItem(t, i, item);
+    }
+    va_end(args);
+    return t;
+}
+
+static PyObject *ref(PyObject *object) { py.Py_IncRef(object); return object; }
+
+/* Forward the slave's queued log messages to the host. */
+static void drain_log(Instance *inst)
+{
+    if (!inst->queue || py.PyList_Size(inst->queue) <= 0) return;
+    PyObject *messages = bridge_call("drain", pack(1, ref(inst->queue)));
+    if (!messages) { py.PyErr_Clear(); return; }
+    Py_ssize_t n = py.PyList_Size(messages);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *m = py.PyList_GetItem(messages, i);
+        long status = py.PyLong_AsLong(py.PyTuple_GetItem(m, 0));
+        const char *category = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 1), NULL);
+        const char *text = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 2), NULL);
+        if (text) emit(inst, status >= 0 && status <= fmi3Fatal ? (fmi3Status)status : fmi3OK, category, text);
+    }
+    py.PyErr_Clear();
+    py.Py_DecRef(messages);
+}
+
+/* The slave raised: log its messages and the traceback.  `breaks` puts the instance in the
+ * error state (the exception may have left the slave half-updated). */
+static fmi3Status python_failed(Instance *inst, const char *function, int breaks)
+{
+    PyObject *kind = NULL, *value = NULL, *tb = NULL;
+    py.PyErr_Fetch(&kind, &value, &tb);
+    py.PyErr_NormalizeException(&kind, &value, &tb);
+    drain_log(inst);
+    PyObject *text = NULL;
+    if (kind && value)
+        text = bridge_call("describe_exception", tb ? pack(3, kind, value, tb) : pack(2, kind, value));
+    else {
+        if (kind) py.Py_DecRef(kind);
+        if (value) py.Py_DecRef(value);
+        if (tb) py.Py_DecRef(tb);
+    }
+    const char *message = text ? py.PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
+    say(inst, fmi3Error, "%s failed in the slave's Python code: %s", function,
+        message ? message : "(no exception description)");
+    if (text) py.Py_DecRef(text);
+    py.PyErr_Clear();
+    if (breaks) inst->state = S_ERROR;
+    return fmi3Error;
+}
+
+/* An adapter answer ("reason", value): a call error when the reason is not empty (logged, the
+ * value reference named, nothing changed); then NULL.  Else the value (a new reference). */
+static PyObject *answer(Instance *inst, const char *function, PyObject *result)
+{
+    if (!result) { python_failed(inst, function, 1); return NULL; }
+    PyObject *reason = py.PyTuple_GetItem(result, 0);
+    if (reason && py.PyObject_IsTrue(reason) > 0) {
+        const char *text = py.PyUnicode_AsUTF8AndSize(reason, NULL);
+        say(inst, fmi3Error, "%s: %s; nothing changed", function, text ? text : "call error");
+        py.PyErr_Clear();
+        py.Py_DecRef(result);
+        return NULL;
+    }
+    PyObject *value = py.PyTuple_GetItem(result, 1);
+    if (value) py.Py_IncRef(value);
+    py.Py_DecRef(result);
+    py.PyErr_Clear();
+    return value;
+}
+
+static char *read_file(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = size >= 0 ? malloc((size_t)size + 1) : NULL;
+    if (text) text[fread(text, 1, (size_t)size, f)] = 0;
+    fclose(f);
+    return text;
+}
+
+/* Hand the interpreter this binary started the site-packages of its executable. */
+static void add_extra_paths(void)
+{
+    const char *paths = python_extra_paths();
+    if (!paths) return;
+    PyObject *list = py.PyList_New(0);
+    for (const char *p = paths; list && *p;) {
+        const char *end = strchr(p, '\n');
+        size_t n = end ? (size_t)(end - p) : strlen(p);
+        char entry[4096];
+        snprintf(entry, sizeof entry, "%.*s", (int)n, p);
+        PyObject *r = method_call(list, "append", pack(1, py.PyUnicode_FromString(entry)));
+        if (r) py.Py_DecRef(r);
+        p += n + (end != NULL);
+    }
+    PyObject *r = list ? bridge_call("configure", pack(1, list)) : NULL;
+    if (!r) py.PyErr_Clear(); else py.Py_DecRef(r);
+}
+
+/* Run fmi3_bridge.py once per process (the GIL is held). */
+static int load_bridge(Instance *inst)
+{
+    if (bridge) return 0;
+    char path[4200];
+    snprintf(path, sizeof path, "%s/%s", inst->resources, BRIDGE_FILE);
+    char *source = read_file(path);
+    if (!source) { say(inst, fmi3Error, "fmi3InstantiateCoSimulation: cannot read %s", path); return -1; }
+    PyObject *namespace = py.PyDict_New();
+    PyObject *builtins = py.PyImport_ImportModule("builtins");
+    PyObject *name = py.PyUnicode_FromString("pneumaroll_fmi3_bridge");
+    PyObject *file = py.PyUnicode_FromString(path);
+    int ok = namespace && builtins && name && file && py.PyDict_SetItemString(namespace, "__name__", name) == 0
+             && py.PyDict_SetItemString(namespace, "__file__", file) == 0;
+    if (ok) {
+        PyObject *done = method_call(builtins, "exec", pack(2, py.PyUnicode_FromString(source), ref(namespace)));
+        ok = done != NULL;
+        if (done) py.Py_DecRef(done);
+    }
+    free(source);
+    release(&name);
+    release(&file);
+    release(&builtins);
+    bridge = namespace;
+    if (!ok) {
+        python_failed(inst, "fmi3InstantiateCoSimulation (loading " BRIDGE_FILE ")", 0);
+        bridge = NULL;
+        release(&namespace);
+        return -1;
+    }
+    add_extra_paths();
+    return 0;
+}
+
+/* ---------------------------------------------------------------- instance helpers */
+
+static void unbind(Instance *inst)
+{
+    release(&inst->do_step);
+    release(&inst->queue);
+    release(&inst->adapter);
+    release(&inst->slave);
+}
+
+/* A new slave object for the instance, its adapter, its step method and its log queue. */
+static int bind(Instance *inst)
+{
+    PyObject *slave = bridge_call("create", pack(4, ref(inst->cls), py.PyUnicode_FromString(inst->name),
+                                                 py.PyUnicode_FromString(inst->resources),
+                                                 py.PyBool_FromLong(inst->visible)));
+    if (!slave) return -1;
+    PyObject *adapter = bridge_call("Adapter", pack(1, ref(slave)));
+    if (!adapter) { py.Py_DecRef(slave); return -1; }
+    unbind(inst);
+    inst->slave = slave;
+    inst->adapter = adapter;
+    inst->queue = py.PyObject_GetAttrString(slave, "log_queue");
+    inst->do_step = py.PyObject_GetAttrString(slave, "do_step");
+    return inst->queue && inst->do_step ? 0 : -1;
+}
+
+static void free_strings(Instance *inst)
+{
+    for (size_t i = 0; i < inst->n_strings; i++) free(inst->strings[i]);
+    free(inst->strings);
+    inst->strings = NULL;
+    inst->n_strings = 0;
+}
+
+static void destroy(Instance *inst)
+{
+    /* A host may free its instances after its own interpreter has been finalised: the Python
+     * objects are then left to the ending process (taking the GIL would be undefined). */
+    if ((inst->cls || inst->slave) && py.Py_IsInitialized && py.Py_IsInitialized()) {
+        PyGILState_STATE gil = py.PyGILState_Ensure();
+        unbind(inst);
+        release(&inst->cls);
+        py.PyGILState_Release(gil);
+    }
+    free_strings(inst);
+    free(inst->name);
+    free(inst->resources);
+    inst->magic = 0;
+    free(inst);
+}
+
+/* The instance behind `instance` if `what` is allowed in its state; else NULL (reason logged). */
+static Instance *checked(fmi3Instance instance, const char *function, Call what)
+{
+    Instance *inst = (Instance *)instance;
+    if (!inst || inst->magic != INSTANCE_MAGIC) return NULL;
+    if (!(ALLOWED[what] & (unsigned)inst->state)) {
+        char allowed[200];
+        say(inst, fmi3Error, "%s: not allowed in state %s (allowed in: %s); nothing changed",
+            function, state_text(inst->state), allowed_text(what, allowed, sizeof allowed));
+        return NULL;
+    }
+    return inst;
+}
+
+/* resourcePath without trailing separators (NULL when not given). */
+static char *resource_folder(const char *path)
+{
+    if (!path || !path[0]) return NULL;
+    if (strncmp(path, "file:", 5) == 0) return NULL; /* FMI 3 passes a path, not a URI */
+    char *folder = strdup(path);
+    size_t n = folder ? strlen(folder) : 0;
+    while (n > 1 && (folder[n - 1] == '/' || folder[n - 1] == '\\')) folder[--n] = 0;
+    return folder;
+}
+
+/* ---------------------------------------------------------------- common functions */
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n, const fmi3String categories[])
+{
+    (void)n; (void)categories;
+    Instance *inst = checked(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING);
+    if (!inst) return fmi3Error;
+    inst->logging_on = on;
+    return fmi3OK;
+}
+
+/* The GUID check, the slave class and the first slave object (GIL and creation lock held). */
+static int create_slave(Instance *inst, const char *token)
+{
+    if (load_bridge(inst) != 0) return 0;
+    PyObject *expected = bridge_call("model_token", pack(1, py.PyUnicode_FromString(inst->resources)));
+    const char *text = expected ? py.PyUnicode_AsUTF8AndSize(expected, NULL) : NULL;
+    int ok = 1;
+    if (text && text[0] && token && strcmp(text, token) != 0) {
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: instantiationToken %s does not match this "
+            "FMU's %s", token, text);
+        ok = 0;
+    }
+    if (expected) py.Py_DecRef(expected);
+    py.PyErr_Clear();
+    if (!ok) return 0;
+    inst->cls = bridge_call("slave_class", pack(1, py.PyUnicode_FromString(inst->resources)));
+    if (!(inst->cls && bind(inst) == 0)) {
+        python_failed(inst, "fmi3InstantiateCoSimulation", 1);
+        return 0;
+    }
+    drain_log(inst);
+    return 1;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resource_path,
+                                         fmi3Boolean visible, fmi3Boolean logging_on,
+                                         fmi3Boolean event_mode_used, fmi3Boolean early_return_allowed,
+                                         const fmi3ValueReference required[], size_t n_required,
+                                         fmi3InstanceEnvironment environment,
+                                         fmi3LogMessageCallback logger,
+                                         fmi3IntermediateUpdateCallback intermediate_update)
+{
+    (void)required; (void)early_return_allowed; (void)intermediate_update;
+    Instance *inst = calloc(1, sizeof *inst);
+    if (!inst) return NULL;
+    inst->magic = INSTANCE_MAGIC;
+    inst->name = strdup(name ? name : "");
+    inst->environment = environment;
+    inst->logger = logger;
+    inst->visible = visible;
+    inst->logging_on = logging_on;
+    inst->state = S_INSTANTIATED;
+    inst->resources = resource_folder(resource_path);
+    char why[2048];
+    if (event_mode_used) {
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no "
+            "event mode (hasEventMode=\"false\")");
+    } else if (n_required > 0) {
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %zu intermediate variables required, but this "
+            "FMU provides no intermediate update", n_required);
+    } else if (!inst->resources) {
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: resourcePath %s is not a local folder",
+            resource_path ? resource_path : "(null)");
+    } else if (python_load(inst->resources, why, sizeof why) != 0) {
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %s", why);
+    } else {
+        python_creation_lock(1);
+        PyGILState_STATE gil = py.PyGILState_Ensure();
+        int ok = create_slave(inst, token);
+        py.PyGILState_Release(gil);
+        python_creation_lock(0);
+        if (ok) return inst;
+    }
+    destroy(inst);
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resource_path,
+                                          fmi3Boolean visible, fmi3Boolean logging_on,
+                                          fmi3InstanceEnvironment environment, fmi3LogMessageCallback logger)
+{
+    (void)name; (void)token; (void)resource_path; (void)visible; (void)logging_on;
+    if (logger) logger(environment, fmi3Error, "logStatusError",
+                       "fmi3InstantiateModelExchange: this FMU supports Co-Simulation only");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resource_path,
+                                               fmi3Boolean visible, fmi3Boolean logging_on,
+                                               fmi3InstanceEnvironment environment,
+                                               fmi3LogMessageCallback logger, fmi3ClockUpdateCallback clock,
+                                               fmi3LockPreemptionCallback lock,
+                                               fmi3UnlockPreemptionCallback unlock)
+{
+    (void)name; (void)token; (void)resource_path; (void)visible; (void)logging_on; (void)clock;
+    (void)lock; (void)unlock;
+    if (logger) logger(environment, fmi3Error, "logStatusError",
+                       "fmi3InstantiateScheduledExecution: this FMU supports Co-Simulation only");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    Instance *inst = (Instance *)instance;
+    if (inst && inst->magic == INSTANCE_MAGIC) destroy(inst);
+}
+
+/* Call a method of the slave with the given arguments (or none); returns fmi3OK or the error. */
+static fmi3Status run(Instance *inst, const char *function, const char *method, PyObject *args)
+{
+    PyObject *result = method_call(inst->slave, method, args ? args : py.PyTuple_New(0));
+    if (!result) return python_failed(inst, function, 1);
+    py.Py_DecRef(result);
+    drain_log(inst);
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolerance_defined,
+                                       fmi3Float64 tolerance, fmi3Float64 start,
+                                       fmi3Boolean stop_defined, fmi3Float64 stop)
+{
+    (void)tolerance_defined; (void)tolerance;
+    Instance *inst = checked(instance, "fmi3EnterInitializationMode", C_ENTER_INIT);
+    if (!inst) return fmi3Error;
+    if (!isfinite(start) || (stop_defined && !(isfinite(stop) && stop >= start))) {
+        say(inst, fmi3Error, "fmi3EnterInitializationMode: startTime %g and stopTime %g must be finite "
+            "with stopTime >= startTime; nothing changed", start, stop_defined ? stop : start);
+        return fmi3Error;
+    }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi3Status status = run(inst, "fmi3EnterInitializationMode", "setup_experiment",
+                            pack(1, py.PyFloat_FromDouble(start)));
+    if (status == fmi3OK) status = run(inst, "fmi3EnterInitializationMode", "enter_initialization_mode", NULL);
+    py.PyGILState_Release(gil);
+    if (status == fmi3OK) { inst->time = start; inst->state = S_INITIALIZATION; }
+    return status;
+}
+
+static fmi3Status transition(fmi3Instance instance, const char *function, Call what, const char *method,
+                             State next)
+{
+    Instance *inst = checked(instance, function, what);
+    if (!inst) return fmi3Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi3Status status = run(inst, function, method, NULL);
+    py.PyGILState_Release(gil);
+    if (status == fmi3OK) inst->state = next;
+    return status;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+{
+    return transition(instance, "fmi3ExitInitializationMode", C_EXIT_INIT, "exit_initialization_mode", S_STEP);
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance)
+{
+    return transition(instance, "fmi3Terminate", C_TERMINATE, "terminate", S_TERMINATED);
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance)
+{
+    Instance *inst = checked(instance, "fmi3Reset", C_RESET);
+    if (!inst) return fmi3Error;
+    python_creation_lock(1);
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi3Status status = fmi3OK;
+    if (bind(inst) != 0) {
+        python_failed(inst, "fmi3Reset", 1);
+        inst->state = S_FATAL; /* no slave object any more */
+        status = fmi3Fatal;
+    } else {
+        drain_log(inst);
+        inst->state = S_INSTANTIATED;
+        inst->time = 0.0;
+    }
+    py.PyGILState_Release(gil);
+    python_creation_lock(0);
+    return status;
+}
+
+/* A call this FMU does not offer (its modelDescription says so): fmi3Error, reason logged. */
+static fmi3Status refuse(fmi3Instance instance, const char *function, const char *why)
+{
+    Instance *inst = (Instance *)instance;
+    if (inst && inst->magic == INSTANCE_MAGIC) say(inst, fmi3Error, "%s: not supported (%s)", function, why);
+    return fmi3Error;
+}
+
+#define NO_EVENT_MODE "hasEventMode is false"
+fmi3Status fmi3EnterEventMode(fmi3Instance instance)
+{ return refuse(instance, "fmi3EnterEventMode", NO_EVENT_MODE); }
+fmi3Status fmi3EnterStepMode(fmi3Instance instance)
+{ return refuse(instance, "fmi3EnterStepMode", NO_EVENT_MODE); }
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
+{ return refuse(instance, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates is false"); }
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c,
+                                    fmi3Boolean *d, fmi3Boolean *e, fmi3Float64 *f)
+{ (void)a; (void)b; (void)c; (void)d; (void)e; (void)f; return refuse(instance, "fmi3UpdateDiscreteStates", NO_EVENT_MODE); }
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance)
+{ return refuse(instance, "fmi3EnterConfigurationMode", "no structural parameters"); }
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance)
+{ return refuse(instance, "fmi3ExitConfigurationMode", "no structural parameters"); }
+
+/* ------------------------------------------------------------ getting and setting */
+
+static PyObject *references(const fmi3ValueReference vr[], size_t n)
+{
+    PyObject *list = py.PyList_New((Py_ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong((long)vr[i]));
+    return list;
+}
+
+enum { KIND_FLOAT64, KIND_BOOLEAN, KIND_STRING };
+static const char *KIND_NAMES[] = {"Float64", "Boolean", "String"};
+
+static fmi3Status get_values(fmi3Instance instance, const char *function, int kind,
+                             const fmi3ValueReference vr[], size_t n, void *values, size_t n_values)
+{
+    Instance *inst = checked(instance, function, C_GET);
+    if (!inst) return fmi3Error;
+    if ((n > 0 && !vr) || (n_values > 0 && !values)) {
+        say(inst, fmi3Error, "%s: NULL value reference or value array", function);
+        return fmi3Error;
+    }
+    if (n == 0) return fmi3OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *list = answer(inst, function, method_call(inst->adapter, "get", pack(3,
+        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), py.PyLong_FromLong((long)n_values))));
+    fmi3Status status = list ? fmi3OK : fmi3Error;
+    if (list && kind == KIND_STRING) free_strings(inst);
+    if (list && kind == KIND_STRING) inst->strings = calloc(n_values ? n_values : 1, sizeof(char *));
+    for (size_t i = 0; list && i < n_values; i++) {
+        PyObject *item = py.PyList_GetItem(list, (Py_ssize_t)i);
+        if (kind == KIND_FLOAT64) ((fmi3Float64 *)values)[i] = py.PyFloat_AsDouble(item);
+        else if (kind == KIND_BOOLEAN) ((fmi3Boolean *)values)[i] = py.PyObject_IsTrue(item) > 0;
+        else if (inst->strings) {
+            const char *text = py.PyUnicode_AsUTF8AndSize(item, NULL);
+            inst->strings[inst->n_strings++] = strdup(text ? text : "");
+            ((fmi3String *)values)[i] = inst->strings[inst->n_strings - 1];
+        }
+    }
+    if (list && py.PyErr_Occurred()) status = python_failed(inst, function, 0);
+    if (list) { py.Py_DecRef(list); drain_log(inst); }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+static fmi3Status set_values(fmi3Instance instance, const char *function, int kind,
+                             const fmi3ValueReference vr[], size_t n, const void *values, size_t n_values)
+{
+    Instance *inst = checked(instance, function, C_SET);
+    if (!inst) return fmi3Error;
+    if ((n > 0 && !vr) || (n_values > 0 && !values)) {
+        say(inst, fmi3Error, "%s: NULL value reference or value array", function);
+        return fmi3Error;
+    }
+    for (size_t i = 0; kind == KIND_STRING && i < n_values; i++) {
+        if (!((const fmi3String *)values)[i]) {
+            say(inst, fmi3Error, "%s: NULL string at position %zu; nothing changed", function, i);
+            return fmi3Error;
+        }
+    }
+    if (n == 0) return fmi3OK;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *list = py.PyList_New((Py_ssize_t)n_values);
+    for (size_t i = 0; list && i < n_values; i++) {
+        PyObject *item = kind == KIND_FLOAT64 ? py.PyFloat_FromDouble(((const fmi3Float64 *)values)[i])
+                       : kind == KIND_BOOLEAN ? py.PyBool_FromLong(((const fmi3Boolean *)values)[i])
+                       : py.PyUnicode_FromString(((const fmi3String *)values)[i]);
+        py.PyList_SetItem(list, (Py_ssize_t)i, item);
+    }
+    PyObject *done = answer(inst, function, method_call(inst->adapter, "set", pack(4,
+        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->state))));
+    fmi3Status status = done ? fmi3OK : fmi3Error;
+    if (done) { py.Py_DecRef(done); drain_log(inst); }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[], size_t nv)
+{ return get_values(c, "fmi3GetFloat64", KIND_FLOAT64, vr, n, v, nv); }
+fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 v[], size_t nv)
+{ return set_values(c, "fmi3SetFloat64", KIND_FLOAT64, vr, n, v, nv); }
+fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv)
+{ return get_values(c, "fmi3GetBoolean", KIND_BOOLEAN, vr, n, v, nv); }
+fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[], size_t nv)
+{ return set_values(c, "fmi3SetBoolean", KIND_BOOLEAN, vr, n, v, nv); }
+fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3String v[], size_t nv)
+{ return get_values(c, "fmi3GetString", KIND_STRING, vr, n, (void *)v, nv); }
+fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3String v[], size_t nv)
+{ return set_values(c, "fmi3SetString", KIND_STRING, vr, n, (const void *)v, nv); }
+
+/* A type this FMU has no variable of: any value reference is a call error. */
+static fmi3Status no_such_type(fmi3Instance instance, const char *function, int setting, size_t n,
+                               const fmi3ValueReference vr[])
+{
+    Instance *inst = checked(instance, function, setting ? C_SET : C_GET);
+    if (!inst) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    say(inst, fmi3Error, "%s: this FMU has no variable of this type (value reference %u); nothing changed",
+        function, vr ? vr[0] : 0u);
+    return fmi3Error;
+}
+
+#define OTHER_TYPE(T) \
+    fmi3Status fmi3Get##T(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3##T v[], size_t nv) \
+    { (void)v; (void)nv; return no_such_type(c, "fmi3Get" #T, 0, n, vr); } \
+    fmi3Status fmi3Set##T(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3##T v[], size_t nv) \
+    { (void)v; (void)nv; return no_such_type(c, "fmi3Set" #T, 1, n, vr); }
+OTHER_TYPE(Float32)
+OTHER_TYPE(Int8)
+OTHER_TYPE(UInt8)
+OTHER_TYPE(Int16)
+OTHER_TYPE(UInt16)
+OTHER_TYPE(Int32)
+OTHER_TYPE(UInt32)
+OTHER_TYPE(Int64)
+OTHER_TYPE(UInt64)
+
+fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, size_t sizes[],
+                         fmi3Binary v[], size_t nv)
+{ (void)sizes; (void)v; (void)nv; return no_such_type(c, "fmi3GetBinary", 0, n, vr); }
+fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const size_t sizes[],
+                         const fmi3Binary v[], size_t nv)
+{ (void)sizes; (void)v; (void)nv; return no_such_type(c, "fmi3SetBinary", 1, n, vr); }
+fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Clock v[])
+{ (void)v; return no_such_type(c, "fmi3GetClock", 0, n, vr); }
+fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[])
+{ (void)v; return no_such_type(c, "fmi3SetClock", 1, n, vr); }
+
+#define NO_CLOCKS "this FMU has no clocks"
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[],
+                                  fmi3IntervalQualifier q[])
+{ (void)vr; (void)n; (void)a; (void)q; return refuse(c, "fmi3GetIntervalDecimal", NO_CLOCKS); }
+fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[],
+                                   fmi3UInt64 b[], fmi3IntervalQualifier q[])
+{ (void)vr; (void)n; (void)a; (void)b; (void)q; return refuse(c, "fmi3GetIntervalFraction", NO_CLOCKS); }
+fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[])
+{ (void)vr; (void)n; (void)a; return refuse(c, "fmi3GetShiftDecimal", NO_CLOCKS); }
+fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[],
+                                fmi3UInt64 b[])
+{ (void)vr; (void)n; (void)a; (void)b; return refuse(c, "fmi3GetShiftFraction", NO_CLOCKS); }
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[])
+{ (void)vr; (void)n; (void)a; return refuse(c, "fmi3SetIntervalDecimal", NO_CLOCKS); }
+fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[],
+                                   const fmi3UInt64 b[])
+{ (void)vr; (void)n; (void)a; (void)b; return refuse(c, "fmi3SetIntervalFraction", NO_CLOCKS); }
+fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[])
+{ (void)vr; (void)n; (void)a; return refuse(c, "fmi3SetShiftDecimal", NO_CLOCKS); }
+fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[],
+                                const fmi3UInt64 b[])
+{ (void)vr; (void)n; (void)a; (void)b; return refuse(c, "fmi3SetShiftFraction", NO_CLOCKS); }
+fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t)
+{ (void)clock; (void)t; return refuse(c, "fmi3ActivateModelPartition", "Co-Simulation only"); }
+
+/* ------------------------------------------------------------ dependencies, derivatives */
+
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n)
+{ (void)vr; (void)n; return refuse(c, "fmi3GetNumberOfVariableDependencies", "the dependencies are in modelDescription.xml"); }
+fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference dependent, size_t a[],
+                                       fmi3ValueReference b[], size_t d[], fmi3DependencyKind k[], size_t n)
+{ (void)dependent; (void)a; (void)b; (void)d; (void)k; (void)n;
+  return refuse(c, "fmi3GetVariableDependencies", "the dependencies are in modelDescription.xml"); }
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
+                                        const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[],
+                                        size_t ns, fmi3Float64 out[], size_t no)
+{ (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)out; (void)no;
+  return refuse(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is false"); }
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
+                                    const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[],
+                                    size_t ns, fmi3Float64 out[], size_t no)
+{ (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)out; (void)no;
+  return refuse(c, "fmi3GetAdjointDerivative", "providesAdjointDerivatives is false"); }
+
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                    const fmi3Int32 orders[], fmi3Float64 values[], size_t nv)
+{
+    (void)vr; (void)n; (void)orders; (void)values; (void)nv;
+    if (!checked(instance, "fmi3GetOutputDerivatives", C_OUTPUT_DERIVATIVES)) return fmi3Error;
+    return refuse(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0");
+}
+
+/* Model Exchange functions: exported so that every importer can bind the library; refused. */
+#define ME_ONLY "Co-Simulation only"
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { return refuse(c, "fmi3EnterContinuousTimeMode", ME_ONLY); }
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean no_set, fmi3Boolean *a, fmi3Boolean *b)
+{ (void)no_set; (void)a; (void)b; return refuse(c, "fmi3CompletedIntegratorStep", ME_ONLY); }
+fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { (void)t; return refuse(c, "fmi3SetTime", ME_ONLY); }
+fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n)
+{ (void)x; (void)n; return refuse(c, "fmi3SetContinuousStates", ME_ONLY); }
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 x[], size_t n)
+{ (void)x; (void)n; return refuse(c, "fmi3GetContinuousStateDerivatives", ME_ONLY); }
+fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 x[], size_t n)
+{ (void)x; (void)n; return refuse(c, "fmi3GetEventIndicators", ME_ONLY); }
+fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n)
+{ (void)x; (void)n; return refuse(c, "fmi3GetContinuousStates", ME_ONLY); }
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n)
+{ (void)x; (void)n; return refuse(c, "fmi3GetNominalsOfContinuousStates", ME_ONLY); }
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n)
+{ (void)n; return refuse(c, "fmi3GetNumberOfEventIndicators", ME_ONLY); }
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n)
+{ (void)n; return refuse(c, "fmi3GetNumberOfContinuousStates", ME_ONLY); }
+
+/* --------------------------------------------------------------------- stepping */
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_prior,
+                      fmi3Boolean *event_handling_needed, fmi3Boolean *terminate, fmi3Boolean *early_return,
+                      fmi3Float64 *last_successful_time)
+{
+    (void)no_set_prior;
+    Instance *inst = checked(instance, "fmi3DoStep", C_DO_STEP);
+    if (!inst) return fmi3Error;
+    if (!isfinite(t) || !isfinite(h) || h <= 0.0) {
+        say(inst, fmi3Error, "fmi3DoStep: currentCommunicationPoint (%g) must be finite and "
+            "communicationStepSize (%g) finite and > 0; nothing changed", t, h);
+        return fmi3Error;
+    }
+    if (event_handling_needed) *event_handling_needed = fmi3False;
+    if (terminate) *terminate = fmi3False;
+    if (early_return) *early_return = fmi3False;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi3Status status;
+    PyObject *result = invoke(inst->do_step, pack(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
+    if (!result) {
+        status = python_failed(inst, "fmi3DoStep", 1);
+    } else {
+        int accepted = py.PyObject_IsTrue(result);
+        py.Py_DecRef(result);
+        drain_log(inst);
+        status = accepted > 0 ? fmi3OK : fmi3Discard; /* discarded: the slave kept its state */
+        if (accepted > 0) inst->time = t + h;
+        py.PyErr_Clear();
+    }
+    py.PyGILState_Release(gil);
+    if (last_successful_time) *last_successful_time = inst->time;
+    return status;
+}
+
+/* -------------------------------------------------------------------- FMU state */
+
+static SavedState *saved_state(Instance *inst, const char *function, fmi3FMUState s)
+{
+    SavedState *saved = (SavedState *)s;
+    if (!saved || saved->magic != STATE_MAGIC) {
+        say(inst, fmi3Error, "%s: not an FMU state of this FMU (NULL or freed)", function);
+        return NULL;
+    }
+    return saved;
+}
+
+static void drop_state(SavedState *saved)
+{
+    release(&saved->object);
+    release(&saved->serialized);
+}
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s)
+{
+    Instance *inst = checked(instance, "fmi3GetFMUState", C_GET_STATE);
+    if (!inst) return fmi3Error;
+    if (!s) { say(inst, fmi3Error, "fmi3GetFMUState: NULL FMUState pointer"); return fmi3Error; }
+    SavedState *saved = *s && ((SavedState *)*s)->magic == STATE_MAGIC ? (SavedState *)*s : NULL;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *object = method_call(inst->slave, "_get_fmu_state", py.PyTuple_New(0));
+    fmi3Status status = fmi3OK;
+    if (!object) {
+        status = python_failed(inst, "fmi3GetFMUState", 0);
+    } else {
+        if (saved) drop_state(saved);
+        else saved = calloc(1, sizeof *saved);
+        if (!saved) { py.Py_DecRef(object); status = fmi3Error; }
+        else {
+            saved->magic = STATE_MAGIC;
+            saved->state = inst->state;
+            saved->time = inst->time;
+            saved->object = object;
+            *s = saved;
+            drain_log(inst);
+        }
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s)
+{
+    Instance *inst = checked(instance, "fmi3SetFMUState", C_SET_STATE);
+    if (!inst) return fmi3Error;
+    SavedState *saved = saved_state(inst, "fmi3SetFMUState", s);
+    if (!saved) return fmi3Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fmi3Status status;
+    PyObject *ok = bridge_call("check_state", pack(1, ref(saved->object)));
+    if (!ok) {
+        status = python_failed(inst, "fmi3SetFMUState (state refused, nothing changed)", 0);
+    } else {
+        py.Py_DecRef(ok);
+        status = run(inst, "fmi3SetFMUState", "_set_fmu_state", pack(1, ref(saved->object)));
+        if (status == fmi3OK) { inst->state = saved->state; inst->time = saved->time; }
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s)
+{
+    Instance *inst = checked(instance, "fmi3FreeFMUState", C_FREE_STATE);
+    if (!inst) return fmi3Error;
+    if (!s || !*s) return fmi3OK;
+    SavedState *saved = saved_state(inst, "fmi3FreeFMUState", *s);
+    if (!saved) return fmi3Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    drop_state(saved);
+    py.PyGILState_Release(gil);
+    saved->magic = 0;
+    free(saved);
+    *s = NULL;
+    return fmi3OK;
+}
+
+/* The serialised state s: its size in *needed and, if `copy`, its bytes in out[0..size). */
+static fmi3Status serialize_state(fmi3Instance instance, const char *function, fmi3FMUState s,
+                                  size_t *needed, int copy, fmi3Byte out[], size_t size)
+{
+    Instance *inst = checked(instance, function, C_SERIALIZE);
+    if (!inst) return fmi3Error;
+    SavedState *saved = saved_state(inst, function, s);
+    if (!saved || !needed || (copy && !out)) return fmi3Error;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    if (!saved->serialized) {
+        saved->serialized = bridge_call("state_to_bytes", pack(4, ref(inst->slave), ref(saved->object),
+            py.PyLong_FromLong((long)saved->state), py.PyFloat_FromDouble(saved->time)));
+        if (!saved->serialized) python_failed(inst, function, 0);
+    }
+    char *data;
+    Py_ssize_t n = 0;
+    fmi3Status status = saved->serialized && py.PyBytes_AsStringAndSize(saved->serialized, &data, &n) == 0
+                        ? fmi3OK : fmi3Error;
+    if (status == fmi3OK) *needed = (size_t)n;
+    if (status == fmi3OK && copy && size < (size_t)n) {
+        say(inst, fmi3Error, "%s: buffer of %zu bytes, %zu needed", function, size, (size_t)n);
+        status = fmi3Error;
+    }
+    if (status == fmi3OK && copy) memcpy(out, data, (size_t)n);
+    py.PyErr_Clear();
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *size)
+{
+    return serialize_state(instance, "fmi3SerializedFMUStateSize", s, size, 0, NULL, 0);
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte out[], size_t size)
+{
+    size_t needed;
+    return serialize_state(instance, "fmi3SerializeFMUState", s, &needed, 1, out, size);
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte in[], size_t size, fmi3FMUState *s)
+{
+    Instance *inst = checked(instance, "fmi3DeserializeFMUState", C_DESERIALIZE);
+    if (!inst) return fmi3Error;
+    if (!s || (!in && size)) {
+        say(inst, fmi3Error, "fmi3DeserializeFMUState: NULL bytes or FMUState pointer");
+        return fmi3Error;
+    }
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    PyObject *result = bridge_call("state_from_bytes", pack(2, ref(inst->slave),
+                                   py.PyBytes_FromStringAndSize((const char *)in, (Py_ssize_t)size)));
+    fmi3Status status = fmi3OK;
+    SavedState *saved = NULL;
+    if (!result) {
+        status = python_failed(inst, "fmi3DeserializeFMUState (not a state of this FMU)", 0);
+    } else if (!(saved = calloc(1, sizeof *saved))) {
+        status = fmi3Error;
+    } else {
+        long machine = py.PyLong_AsLong(py.PyTuple_GetItem(result, 1));
+        const unsigned restorable = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED;
+        saved->magic = STATE_MAGIC;
+        /* A state serialised without the wrapper's part counts as after a step. */
+        saved->state = machine > 0 && ((unsigned)machine & restorable) ? (State)machine : S_STEP;
+        saved->time = py.PyFloat_AsDouble(py.PyTuple_GetItem(result, 2));
+        saved->object = ref(py.PyTuple_GetItem(result, 0));
+        *s = saved;
+        py.PyErr_Clear();
+    }
+    if (result) py.Py_DecRef(result);
+    py.PyGILState_Release(gil);
+    return status;
+}

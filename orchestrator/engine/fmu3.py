@@ -1,0 +1,285 @@
+"""A thin typed layer over fmpy's FMI 3.0 Co-Simulation calls, with :class:`.fmu.FMUInstance`'s
+interface, so that every master runs an FMI 3.0 FMU unchanged.
+
+The masters address signals by their scalar names (``x_ml``, ``F_rr``); an FMI 3.0 FMU of this
+project holds the per-corner signals as ``Float64`` arrays (``x``, ``F``; docs/fmus.md).
+:class:`FMU3Instance` therefore presents every array element as a variable of its own,
+named ``<array>_<corner>`` when the array's description lists its corners and
+``<array>[<i>]`` otherwise, and a port reads or writes the arrays it touches with one
+``fmi3GetFloat64`` / ``fmi3SetFloat64`` call.  :func:`open_fmu` picks the class from the
+file's ``fmiVersion``.
+"""
+from __future__ import annotations
+
+import ctypes
+import logging
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from .fmu import STATUS, FMUError, FMUInstance, RawFunctions, _problem, extract_once
+
+
+@dataclass(frozen=True)
+class ElementVariable:
+    """One scalar of an FMI 3.0 variable, as fmpy's FMI 2.0 ``ScalarVariable`` shows it to the
+    masters: ``valueReference`` is ``(vr of the variable, index in it)``."""
+
+    name: str
+    causality: str
+    variability: str
+    type: str
+    unit: str | None
+    valueReference: tuple
+    declaredType: object = None
+
+
+def element_names(variable):
+    """The scalar names of an FMI 3.0 variable's elements (fmpy ``ModelVariable``)."""
+    size = 1
+    for dimension in variable.dimensions:
+        size *= int(dimension.start or 0)
+    if not variable.dimensions:
+        return [variable.name]
+    corners = re.search(r"\(array over the corners ([a-z, ]+)\)", variable.description or "")
+    names = corners.group(1).split(", ") if corners else []
+    if len(names) == size:
+        return [f"{variable.name}_{c}" for c in names]
+    return [f"{variable.name}[{i}]" for i in range(size)]
+
+
+def fmi_version(path):
+    """The ``fmiVersion`` of an FMU file ("2.0", "3.0"), read from its modelDescription."""
+    _, md, _ = extract_once(path)
+    return md.fmiVersion
+
+
+def open_fmu(path, name, logger=None, debug_logging=False, fmi_version_wanted=None):
+    """An :class:`.fmu.FMUInstance` or :class:`FMU3Instance`, as the file's ``fmiVersion``
+    says; ``fmi_version_wanted`` ("2" or "3") refuses a file of the other version."""
+    version = fmi_version(path)
+    if fmi_version_wanted is not None and not version.startswith(str(fmi_version_wanted)):
+        raise FMUError(name, "check", "invalid",
+                       reason=f"{path} is an FMI {version} FMU, not FMI {fmi_version_wanted}")
+    cls = FMU3Instance if version.startswith("3.") else FMUInstance
+    return cls(path, name, logger=logger, debug_logging=debug_logging)
+
+
+class Float64Port:
+    """A fixed list of scalar names, read or written with one FMI call over the arrays they
+    belong to (an array only partly named is read first when written)."""
+
+    def __init__(self, instance, names):
+        self.instance = instance
+        self.names = list(names)
+        refs = [instance.vr(n) for n in self.names]
+        arrays = list(dict.fromkeys(vr for vr, _ in refs))
+        offsets, total = {}, 0
+        for vr in arrays:
+            offsets[vr] = total
+            total += instance.sizes[vr]
+        self.positions = [offsets[vr] + i for vr, i in refs]
+        self.partial = total != len(set(self.positions))
+        self.n = len(refs)
+        self.n_vr = len(arrays)
+        self.n_values = total
+        self.vr = (ctypes.c_uint32 * len(arrays))(*arrays)
+        self.buffer = (ctypes.c_double * total)()
+
+
+class FMU3Instance:
+    """One instantiated FMI 3.0 Co-Simulation FMU (the interface of :class:`.fmu.FMUInstance`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    name : str
+        Instance name (also the signal prefix, e.g. ``"truck"``).
+    logger : logging.Logger, optional
+        Where the FMU's log messages go (default ``pneumaroll.fmu.<name>``).
+    """
+
+    def __init__(self, path, name, logger=None, debug_logging=False):
+        from fmpy.fmi3 import FMU3Slave
+        self.path = Path(path)
+        self.name = name
+        self.debug_logging = debug_logging
+        self.log = logger or logging.getLogger(f"pneumaroll.fmu.{name}")
+        self.unzip_dir, self.md, self.checksum = extract_once(self.path)
+        if self.md.fmiVersion != "3.0" or self.md.coSimulation is None:
+            raise FMUError(name, "check", "invalid", reason=f"{self.path} is not an FMI 3.0 Co-Simulation FMU")
+        self._index_variables()
+        self.last_message = ""
+        self._reason = ""
+        self.time = 0.0
+        try:
+            self._slave = FMU3Slave(guid=self.md.instantiationToken, unzipDirectory=self.unzip_dir,
+                                    modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                    instanceName=name)
+        except Exception as exc:  # fmpy raises a bare Exception for a binary it cannot load
+            raise FMUError(name, "load", "invalid",
+                           reason=f"{str(self.path)!r}: its binary cannot be loaded ({_problem(exc)})") from None
+        try:
+            self._slave.instantiate(loggingOn=True, logMessage=self._on_log)
+        except Exception:  # fmpy raises a bare Exception when the instantiation returns NULL
+            raise FMUError(name, "fmi3InstantiateCoSimulation", "error",
+                           reason=self.last_message or "failed to instantiate (is numpy installed?)") from None
+        self._c = self._slave.component
+        self._raw = RawFunctions(self._slave.dll)
+        self._doStep = self._raw["fmi3DoStep"]
+        self._setFloat64 = self._raw["fmi3SetFloat64"]
+        self._getFloat64 = self._raw["fmi3GetFloat64"]
+        self._step_flags = [ctypes.c_bool() for _ in range(3)] + [ctypes.c_double()]
+        self._step_refs = [ctypes.byref(f) for f in self._step_flags]
+        self._freed = self._fatal = self._initialised = self._errored = False
+
+    def _index_variables(self):
+        """``variables``: every scalar element by name (:class:`ElementVariable`); ``sizes``:
+        the number of elements of each value reference; ``arrays``: the FMI 3.0 variables."""
+        self.variables, self.sizes, self.arrays = {}, {}, {}
+        for var in self.md.modelVariables:
+            if var.causality == "independent":
+                continue
+            names = element_names(var)
+            self.sizes[var.valueReference] = len(names)
+            self.arrays[var.name] = var
+            kind = "Real" if var.type == "Float64" else var.type
+            for i, element in enumerate(names):
+                self.variables[element] = ElementVariable(
+                    element, var.causality, var.variability, kind, getattr(var, "unit", None),
+                    (var.valueReference, i), var.declaredType)
+
+    @property
+    def fatal(self):
+        """Whether the FMU reported fmi3Fatal: only fmi3FreeInstance is allowed after it."""
+        return self._fatal
+
+    # ------------------------------------------------------------------ logging
+    def _on_log(self, env, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.last_message = text
+        if status >= 2 and not self._reason and text.strip():
+            self._reason = text.strip().splitlines()[-1].strip()
+        level = logging.WARNING if status == 1 else logging.DEBUG
+        if level > logging.DEBUG or self.debug_logging:
+            self.log.log(logging.ERROR if status > 1 else level, "%s", text)
+
+    def _check(self, function, status):
+        if status > 1:
+            self._fatal = self._fatal or status == 4
+            self._errored = True
+            reason, self._reason = self._reason or self.last_message, ""
+            raise FMUError(self.name, function, STATUS[status] if status < 6 else str(status),
+                           self.time, reason)
+
+    # ------------------------------------------------------------------ variables
+    def vr(self, name):
+        """``(value reference, element index)`` of a scalar name."""
+        try:
+            return self.variables[name].valueReference
+        except KeyError:
+            from pneumaroll.naming import did_you_mean
+            hint = did_you_mean(name, list(self.variables))
+            raise FMUError(self.name, "lookup", "invalid", reason=f"no variable {name!r}{hint}") from None
+
+    def port(self, names):
+        return Float64Port(self, names)
+
+    def _read(self, port):
+        self._check("fmi3GetFloat64", self._getFloat64(self._c, port.vr, port.n_vr, port.buffer, port.n_values))
+
+    def set(self, port, values):
+        if port.partial:
+            self._read(port)
+        buf = port.buffer
+        for position, v in zip(port.positions, values):
+            buf[position] = v
+        self._check("fmi3SetFloat64", self._setFloat64(self._c, port.vr, port.n_vr, buf, port.n_values))
+
+    def get(self, port):
+        self._read(port)
+        buf = port.buffer
+        return [buf[p] for p in port.positions]
+
+    def set_parameters(self, values):
+        """Set start values by name (Float64 or Boolean) before initialisation."""
+        for name, value in values.items():
+            var = self.variables.get(name)
+            if var is None:
+                self.vr(name)  # raises with a suggestion
+            if var.causality not in ("parameter", "input"):
+                raise FMUError(self.name, "set parameter", "invalid", reason=f"{name!r} is not a parameter")
+            if var.type == "Boolean":
+                vr = (ctypes.c_uint32 * 1)(var.valueReference[0])
+                buf = (ctypes.c_bool * 1)(bool(value))
+                self._check("fmi3SetBoolean", self._raw["fmi3SetBoolean"](self._c, vr, 1, buf, 1))
+            else:
+                port = self.port([name])
+                self.set(port, [float(value)])
+
+    # ------------------------------------------------------------------ life cycle
+    def setup(self, start_time=0.0, stop_time=None, parameters=None):
+        """Parameters, then enter initialisation mode (FMI 3.0 has no setupExperiment)."""
+        self.time = start_time
+        if parameters:
+            self.set_parameters(parameters)
+        self._check("fmi3EnterInitializationMode", self._raw["fmi3EnterInitializationMode"](
+            self._c, False, 0.0, start_time, stop_time is not None, stop_time or 0.0))
+
+    def exit_initialization(self):
+        self._check("fmi3ExitInitializationMode", self._raw["fmi3ExitInitializationMode"](self._c))
+        self._initialised = True
+
+    def do_step(self, t, h):
+        self.time = t
+        status = self._doStep(self._c, t, h, True, *self._step_refs)
+        if status:
+            self._check("fmi3DoStep", status)
+
+    def reset(self):
+        self._check("fmi3Reset", self._raw["fmi3Reset"](self._c))
+
+    # ------------------------------------------------------------------ FMU state
+    def get_state(self, state=None):
+        """Save the FMU's state (``fmi3GetFMUState``); a state from an earlier call is
+        overwritten in place."""
+        state = ctypes.c_void_p() if state is None else state
+        self._check("fmi3GetFMUState", self._raw["fmi3GetFMUState"](self._c, ctypes.byref(state)))
+        return state
+
+    def set_state(self, state, time):
+        self._check("fmi3SetFMUState", self._raw["fmi3SetFMUState"](self._c, state))
+        self.time = time
+
+    def free_state(self, state):
+        self._check("fmi3FreeFMUState", self._raw["fmi3FreeFMUState"](self._c, ctypes.byref(state)))
+
+    def free(self):
+        if self._freed:
+            return
+        self._freed = True
+        try:
+            if not self._fatal:
+                status = self._raw["fmi3Terminate"](self._c)
+                if status > 1 and self._initialised and not self._errored:
+                    reason = self._reason or self.last_message
+                    self.log.warning("%s: fmi3Terminate returned %s%s", self.name,
+                                     STATUS[status] if status < len(STATUS) else status,
+                                     f" ({reason})" if reason else "")
+        finally:
+            if not self._fatal:
+                self._raw["fmi3FreeInstance"](self._c)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.free()
+
+    def describe(self):
+        """What produced this instance: path, checksum, model name, generation tool."""
+        return {"path": str(self.path.resolve()), "sha256": self.checksum,
+                "modelName": self.md.modelName, "guid": self.md.instantiationToken,
+                "fmiVersion": self.md.fmiVersion, "generationTool": self.md.generationTool}
+
