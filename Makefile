@@ -31,7 +31,7 @@ $(STAMP): pyproject.toml setup.py $(SOURCE_LIST)
 venv: $(STAMP)
 
 fmus: $(STAMP)
-	$(BIN)/pneumaroll build-fmus
+	$(BIN)/pneumaroll build-fmus --fmi-version all
 
 # The default suite (a few minutes on two cores); the slow sets (long fuzzing, fresh
 # environments, other FMI tools' installs) are marked slow and run by test-slow / test-all.

@@ -39,6 +39,11 @@ def count(text):
     return value
 
 
+def add_fmi_version_option(p, help_text):
+    """``--fmi-version 2|3``: which of the two FMU sets (default 2)."""
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2, help=help_text)
+
+
 def add_fmu_dir_option(p):
     """``--fmu-dir`` (every sub-command that runs or packages the built FMUs)."""
     p.add_argument("--fmu-dir", help="folder of the built FMUs (default: the per-user cache, "

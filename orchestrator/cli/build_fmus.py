@@ -1,7 +1,11 @@
-"""``pneumaroll build-fmus``: build the FMUs (:func:`pneumaroll.fmus.build.build_all`)."""
+"""``pneumaroll build-fmus``: build the FMUs (:func:`pneumaroll.fmus.build.build_all`, and the
+FMI 3.0 ones of :mod:`pneumaroll.fmus.build3`)."""
 from __future__ import annotations
 
 from .argtypes import add_quiet_option
+
+VERSIONS = {"2": (2,), "3": (3,), "all": (2, 3)}
+"""The FMI versions each ``--fmi-version`` choice builds."""
 
 
 def register(sub):
@@ -12,23 +16,31 @@ def register(sub):
     p.add_argument("--layout", action="append", metavar="FILE",
                    help="build only the pneumatic FMU of this layout (a layout file or a "
                         "built-in name; repeatable)")
+    p.add_argument("--fmi-version", choices=list(VERSIONS), default="2",
+                   help="FMI 2.0 FMUs (2, default: <model>.fmu), FMI 3.0 FMUs (3: "
+                        "<model>_fmi3.fmu) or both (all)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
 
 
 def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
+    from pneumaroll.fmus.build3 import build_all3, build_layout_fmu3
+    from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
     from ..inputs.fmu_files import default_fmu_dir, show_build_progress
     if not args.quiet:
         show_build_progress()
+    versions = VERSIONS[args.fmi_version]
+    out = args.out or default_fmu_dir()
     if args.layout:
-        from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
         from ..inputs.layout_files import resolve_layout
         layouts = [resolve_layout(spec) for spec in args.layout]  # all checked before a build
         for layout in layouts:
-            path = build_layout_fmu(layout, args.out or default_fmu_dir())
-            print(f"{model_name(layout)}: {path}")
+            for version in versions:
+                build = build_layout_fmu3 if version == 3 else build_layout_fmu
+                print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: {build(layout, out)}")
         return 0
-    for name, path in build_all(args.out or default_fmu_dir()).items():
-        print(f"{name}: {path}")
+    for version in versions:
+        for name, path in (build_all3 if version == 3 else build_all)(out).items():
+            print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {path}")
     return 0

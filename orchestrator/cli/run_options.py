@@ -2,7 +2,7 @@
 :class:`~..engine.settings.RunSettings` they give."""
 from __future__ import annotations
 
-from .argtypes import (CLIError, add_figure_options, add_fmu_dir_option, add_quiet_option,
+from .argtypes import (CLIError, add_figure_options, add_fmi_version_option, add_fmu_dir_option, add_quiet_option,
                        figure_options, positive)
 
 
@@ -25,6 +25,8 @@ def add_run_options(p):
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter override by dotted name, e.g. truck.r_phi=1.2 (repeatable)")
     add_fmu_dir_option(p)
+    add_fmi_version_option(p, "run the FMI 2.0 FMUs (2, default) or the FMI 3.0 ones (3, "
+                           "<model>_fmi3.fmu); FMUs given by file run as their version says")
     add_quiet_option(p)
     p.add_argument("--time-limit", type=positive, metavar="SECONDS",
                    help="wall-clock limit of the whole invocation (from the process start); "
@@ -47,7 +49,8 @@ def run_settings(args, **fields):
                        step=args.step, stop_time=getattr(args, "stop_time", None),
                        output_interval=args.output_interval, extrapolation=args.extrapolation,
                        exchange=args.exchange, overrides=parse_sets(args.set),
-                       fmu_dir=args.fmu_dir, time_limit=args.time_limit, out=args.out,
+                       fmu_dir=args.fmu_dir, fmi_version=args.fmi_version,
+                       time_limit=args.time_limit, out=args.out,
                        plots=figure_options(args), **fields)
 
 

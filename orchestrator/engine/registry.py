@@ -69,6 +69,7 @@ class RunRequest:
     truck_fmu = property(lambda self: self.settings.truck_fmu)
     pneumatics_fmu = property(lambda self: self.settings.pneumatics_fmu)
     fmu_dir = property(lambda self: self.settings.fmu_dir)
+    fmi_version = property(lambda self: self.settings.fmi_version)
     debug_logging = property(lambda self: self.settings.debug_logging)
 
     layout_def: Any = None
@@ -126,8 +127,10 @@ class CoSimulationRunner:
         system = request.system
         owned = system is None
         if owned:
-            truck_path = Path(request.truck_fmu or fmu_path("truck", request.fmu_dir))
-            pneu_path = Path(request.pneumatics_fmu or pneumatics_fmu_path(request.plumbing, request.fmu_dir))
+            version = request.fmi_version
+            truck_path = Path(request.truck_fmu or fmu_path("truck", request.fmu_dir, fmi_version=version))
+            pneu_path = Path(request.pneumatics_fmu or pneumatics_fmu_path(request.plumbing, request.fmu_dir,
+                                                                           fmi_version=version))
             system = CoupledFMUs(truck_path, pneu_path, debug_logging=request.debug_logging)
         truck_start = dict(request.truck_start)
         if "F0" not in system.truck.variables and "truck.F0" not in request.overrides:

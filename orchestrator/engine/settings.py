@@ -42,6 +42,9 @@ class RunSettings:
         Parameters by dotted name, merged over the scenario's.
     fmu_dir, truck_fmu, pneumatics_fmu : path, optional
         Where the built FMUs are; FMUs to use instead of the built ones.
+    fmi_version : int
+        Which of the built FMUs a run takes: the FMI 2.0 ones (2) or the FMI 3.0 ones (3,
+        ``<model>_fmi3.fmu``).  FMUs given by file run as their modelDescription says.
     debug_logging : bool
         The FMUs' debug logging.
     time_limit : float, optional
@@ -65,6 +68,7 @@ class RunSettings:
     fmu_dir: Optional[Union[str, Path]] = None
     truck_fmu: Optional[Union[str, Path]] = None
     pneumatics_fmu: Optional[Union[str, Path]] = None
+    fmi_version: int = 2
     debug_logging: bool = False
     time_limit: Optional[float] = None
     out: Optional[Union[str, Path]] = None

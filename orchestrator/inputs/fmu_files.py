@@ -49,15 +49,30 @@ def show_build_progress():
         build_log.setLevel(logging.INFO)
 
 
-def fmu_path(kind, fmu_dir=None, build_missing=True):
-    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"``.
+def fmu_file_name(model, fmi_version=2):
+    """The file name of a built FMU of ``model``: ``<model>.fmu`` (FMI 2.0) or
+    ``<model>_fmi3.fmu`` (FMI 3.0, :mod:`pneumaroll.fmus.build3`)."""
+    return f"{model}{'_fmi3' if int(fmi_version) == 3 else ''}.fmu"
+
+
+def _build_into(folder, fmi_version):
+    if int(fmi_version) == 3:
+        from pneumaroll.fmus.build3 import build_all3
+        return build_all3(folder)
+    from pneumaroll.fmus.build import build_all
+    return build_all(folder)
+
+
+def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
+    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"`` (FMI 2.0, or 3.0 with
+    ``fmi_version=3``).
 
     An explicit folder (``fmu_dir``, ``--fmu-dir`` or ``$PNEUMAROLL_FMU_DIR``) must hold the
     FMU: it is never created or built into.  Without one, the FMUs come from the per-user
     cache (:func:`fmu_cache_dir`) and are built there on first use, with one line on stderr.
     """
     explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
-    name = f"{FMU_NAMES[kind]}.fmu"
+    name = fmu_file_name(FMU_NAMES[kind], fmi_version)
     if explicit:
         path = Path(explicit) / name
         if not path.is_file():
@@ -69,12 +84,11 @@ def fmu_path(kind, fmu_dir=None, build_missing=True):
     folder = fmu_cache_dir()
     path = folder / name
     if not path.is_file() and build_missing:
-        from pneumaroll.fmus.build import build_all
         logging.getLogger("pneumaroll.run").warning(
             "building the FMUs into the per-user cache %s (once for these sources)", folder)
         show_build_progress()
         try:
-            build_all(folder)
+            _build_into(folder, fmi_version)
         except OSError as exc:
             raise RunError(f"cannot build the FMUs into {str(folder)!r}: {exc.strerror or exc}") from None
     if not path.is_file():
@@ -91,16 +105,16 @@ def check_parameters(prefix, instance, start):
             raise RunError(f"{instance.path.name} has no parameter {name!r}{hint}")
 
 
-def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True):
+def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2):
     """The pneumatic FMU of ``layout`` (a :class:`~pneumaroll.layout.Layout`): a built-in
     layout's as :func:`fmu_path`; another layout's is ``<model name>.fmu``
     (:func:`pneumaroll.fmus.layout_fmu.model_name`, a digest of its content) in the explicit
     folder, which must hold it, or in the per-user cache, built there on first use."""
     from pneumaroll.fmus.layout_fmu import build_layout_fmu, is_builtin, model_name
     if is_builtin(layout):
-        return fmu_path(layout.name, fmu_dir, build_missing)
+        return fmu_path(layout.name, fmu_dir, build_missing, fmi_version)
     explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
-    name = f"{model_name(layout)}.fmu"
+    name = fmu_file_name(model_name(layout), fmi_version)
     folder = Path(explicit) if explicit else fmu_cache_dir()
     path = folder / name
     if explicit and not path.is_file():
@@ -112,7 +126,11 @@ def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True):
             "building the FMU of layout %r into the per-user cache %s (once for this layout "
             "and these sources)", layout.name, folder)
         try:
-            build_layout_fmu(layout, folder)
+            if int(fmi_version) == 3:
+                from pneumaroll.fmus.build3 import build_layout_fmu3
+                build_layout_fmu3(layout, folder)
+            else:
+                build_layout_fmu(layout, folder)
         except OSError as exc:
             raise RunError(f"cannot build the FMU of layout {layout.name!r} into "
                            f"{str(folder)!r}: {exc.strerror or exc}") from None
