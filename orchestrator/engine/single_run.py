@@ -89,7 +89,7 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
 def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,
-        output_interval=None, guard=None, exchange="consistent", suspension=None):
+        output_interval=None, guard=None, exchange="consistent", suspension=None, fmi_version=2):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -127,6 +127,8 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         Further keyword arguments of the master (``{"tolerance": 1e-5}`` for ``adaptive``).
     suspension : {"oe", "balanced"}, optional
         Deprecated alias of ``layout`` (a :class:`TypeError` if both are given).
+    fmi_version : {2, 3}
+        Run the built FMI 2.0 FMUs (default) or the FMI 3.0 ones (``<model>_fmi3.fmu``).
 
     The keywords but ``progress``, ``guard`` and ``system`` are the run's settings: this
     builds a :class:`~.settings.RunSettings` of them and runs it with :func:`run_with`.
@@ -136,7 +138,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         algorithm=algorithm, master_options=master_options, step=step, stop_time=stop_time,
         output_interval=output_interval, extrapolation=extrapolation, exchange=exchange,
         overrides=overrides, fmu_dir=fmu_dir, truck_fmu=truck_fmu,
-        pneumatics_fmu=pneumatics_fmu, debug_logging=debug_logging)
+        pneumatics_fmu=pneumatics_fmu, fmi_version=fmi_version, debug_logging=debug_logging)
     return run_with(settings, progress=progress, guard=guard, system=system)
 
 

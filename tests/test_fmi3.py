@@ -1,0 +1,323 @@
+"""The FMI 3.0 FMUs: schema-valid descriptions written from the same table as the FMI 2.0 ones,
+arrays, the state machine and call errors of their binary, states, a C host, and runs that
+equal the FMI 2.0 FMUs' to the bit."""
+from __future__ import annotations
+
+import ctypes
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+SCHEMA = HERE / "data" / "fmi3_schema" / "fmi3ModelDescription.xsd"
+NAMES = ["PneumaticSuspensionOE", "PneumaticSuspensionBalanced", "TruckMultibody", "ScenarioPlayer"]
+ERROR = 3
+
+
+@pytest.fixture(scope="session")
+def fmus3(fmus):
+    """``{name: path}`` of the FMI 3.0 FMUs beside the FMI 2.0 ones (built if stale)."""
+    from pneumaroll.fmus.build3 import build_all3, fmi3_file, is_stale3
+    out = Path(next(iter(fmus.values()))).parent
+    if is_stale3(out):
+        return {name: Path(p) for name, p in build_all3(out).items()}
+    return {name: fmi3_file(name, out) for name in NAMES}
+
+
+def _description(path):
+    with zipfile.ZipFile(path) as archive:
+        return archive.read("modelDescription.xml")
+
+
+class Host:
+    """An fmpy FMI 3.0 instance that records the FMU's log (``messages``: (status, text))."""
+
+    def __init__(self, path, name="host", messages=None, **instantiate):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi3 import FMU3Slave
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.messages = [] if messages is None else messages
+        self.fmu = FMU3Slave(guid=instantiate.pop("token", self.md.instantiationToken),
+                             unzipDirectory=extract(str(path)),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(loggingOn=True, logMessage=self._log, **instantiate)
+        self.raw = self.fmu.dll
+
+    def _log(self, env, status, category, message):
+        self.messages.append((status, message.decode()))
+
+    def errors(self):
+        found = [m for s, m in self.messages if s == ERROR]
+        self.messages.clear()
+        return found
+
+    def call(self, function, *args):
+        """The status of a raw FMI call (fmpy's own argument types)."""
+        return getattr(self.raw, function)(self.fmu.component, *args)
+
+    def get(self, names, n_values):
+        vrs = (ctypes.c_uint32 * len(names))(*[self.vr[n] for n in names])
+        values = (ctypes.c_double * n_values)()
+        status = self.call("fmi3GetFloat64", vrs, len(names), values, n_values)
+        return status, list(values)
+
+    def set(self, names, values):
+        vrs = (ctypes.c_uint32 * len(names))(*[self.vr[n] for n in names])
+        buf = (ctypes.c_double * len(values))(*values)
+        return self.call("fmi3SetFloat64", vrs, len(names), buf, len(values))
+
+
+# ------------------------------------------------------------------- the description
+
+@pytest.mark.parametrize("name", NAMES)
+def test_description_is_valid_against_the_fmi3_schema_and_for_fmpy(fmus3, name):
+    from lxml import etree
+    from fmpy.validation import validate_fmu
+    schema = etree.XMLSchema(etree.parse(str(SCHEMA)))
+    document = etree.fromstring(_description(fmus3[name]))
+    assert schema.validate(document), schema.error_log
+    assert validate_fmu(str(fmus3[name])) == []
+
+
+@pytest.mark.parametrize("name", ["PneumaticSuspensionOE", "TruckMultibody"])
+def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus, fmus3, name):
+    """Every FMI 2.0 input or output is an FMI 3.0 scalar or an element of an array named by
+    its stem, with the same unit, display unit and causality; an array's output dependencies
+    are its elements' dependencies, read from the FMI 2.0 description."""
+    from pneumaroll.fmus.fmi3_arrays import CORNER_SETS
+    two = ET.fromstring(_description(fmus[name]))
+    three = ET.fromstring(_description(fmus3[name]))
+    scalars = two.find("ModelVariables").findall("ScalarVariable")
+    by_name3 = {v.get("name"): v for v in three.find("ModelVariables")}
+    owner = {}
+    for v in by_name3.values():
+        dim = v.find("Dimension")
+        if dim is None:
+            owner[v.get("name")] = v
+            continue
+        size = int(dim.get("start"))
+        corners = next(c for c in CORNER_SETS if len(c) == size)
+        owner.update({f"{v.get('name')}_{c}": v for c in corners})
+    arrays = {v.get("name") for v in by_name3.values() if v.find("Dimension") is not None}
+    assert {"x", "v"} <= arrays and ({"F", "p", "m"} <= arrays if "Pneumatic" in name else "F_tire" in arrays)
+    for s in scalars:
+        v = owner[s.get("name")]
+        real = s.find("Real")
+        assert v.get("causality") == s.get("causality") and v.get("variability") == s.get("variability")
+        if real is not None:
+            assert (v.get("unit"), v.get("displayUnit")) == (real.get("unit"), real.get("displayUnit"))
+    index2 = {str(i + 1): s.get("name") for i, s in enumerate(scalars)}
+    deps2 = {}
+    for u in two.find("ModelStructure/Outputs"):
+        deps2[index2[u.get("index")]] = {index2[i] for i in u.get("dependencies", "").split()}
+    vr_name3 = {v.get("valueReference"): v.get("name") for v in by_name3.values()}
+    for out in three.find("ModelStructure").findall("Output"):
+        var = by_name3[vr_name3[out.get("valueReference")]]
+        elements = [n for n, o in owner.items() if o is var]
+        expected = {owner[i].get("name") for e in elements for i in deps2[e]}
+        assert {vr_name3[d] for d in out.get("dependencies").split()} == expected
+
+
+# ------------------------------------------------------------------- runs equal FMI 2.0
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "adaptive"])
+def test_cornering_in_our_master_equals_the_fmi2_run_to_the_bit(fmus, fmus3, algorithm):
+    from pneumaroll.orchestrator.engine.single_run import run
+    two, three = (run("cornering", layout="balanced", algorithm=algorithm, stop_time=2.0,
+                      fmu_dir=str(fmus["TruckMultibody"].parent), fmi_version=version)
+                  for version in (2, 3))
+    assert two.success and three.success
+    assert three.metadata["fmus"]["truck"]["fmiVersion"] == "3.0"
+    assert two.names == three.names and len(two["time"]) == len(three["time"]) > 100
+    for name in two.names:
+        assert np.array_equal(two[name], three[name]), name
+
+
+def test_fmpy_simulates_the_fmi3_truck_like_the_fmi2_one(fmus, fmus3):
+    """fmpy's own FMI 3.0 driver (``simulate_fmu``): the roll and the compression array equal
+    the FMI 2.0 FMU's roll and scalar compressions to the bit."""
+    from fmpy import simulate_fmu
+    from pneumaroll.interface import ALL_CORNERS
+    kwargs = dict(stop_time=0.5, output_interval=0.01, start_values={"a_y": -1.5})
+    three = simulate_fmu(str(fmus3["TruckMultibody"]), output=["roll", "x"], **kwargs)
+    two = simulate_fmu(str(fmus["TruckMultibody"]), output=["roll"] + [f"x_{c}" for c in ALL_CORNERS],
+                       **kwargs)
+    assert np.array_equal(two["roll"], three["roll"]) and abs(three["roll"][-1]) > 0.01
+    for i, c in enumerate(ALL_CORNERS):
+        assert np.array_equal(two[f"x_{c}"], three["x"][:, i]), c
+
+
+# ------------------------------------------------------------- the binary's checks
+
+def _expect_errors(host, cases):
+    for call, words in cases:
+        assert call() == ERROR, words
+        logged = host.errors()
+        assert len(logged) == 1 and all(w in logged[0] for w in words), (words, logged)
+
+
+def test_calls_out_of_state_and_bad_arguments_are_errors_with_a_reason(fmus3):
+    """Each wrong call answers fmi3Error with one logged line naming the call and the problem,
+    and changes nothing: the instance then runs exactly like an untouched one."""
+    host = Host(fmus3["PneumaticSuspensionOE"], "calls")
+    step = lambda t, h=1e-3: host.call(  # noqa: E731
+        "fmi3DoStep", t, h, True, *[ctypes.byref(ctypes.c_bool()) for _ in range(3)],
+        ctypes.byref(ctypes.c_double()))
+    cases = [
+        (lambda: step(0.0), ["fmi3DoStep", "not allowed in state Instantiated", "Step Mode"]),
+        (lambda: host.get(["F"], 4)[0], ["fmi3GetFloat64", "not allowed in state Instantiated"]),
+        (lambda: host.call("fmi3ExitInitializationMode"), ["fmi3ExitInitializationMode", "Instantiated"]),
+        (lambda: host.call("fmi3EnterEventMode"), ["fmi3EnterEventMode", "hasEventMode"]),
+    ]
+    _expect_errors(host, cases)
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.fmu.exitInitializationMode()
+    assert step(0.0) == 0
+    before = host.get(["F", "m_total"], 5)
+    cases = [
+        (lambda: host.set(["F"], [1.0] * 4), ["fmi3SetFloat64", "variable F", "output"]),
+        (lambda: host.get(["F"], 3)[0], ["fmi3GetFloat64", "4 values", "nValues = 3"]),
+        (lambda: host.set(["x"], [0.0] * 3), ["fmi3SetFloat64", "nValues = 3"]),
+        (lambda: host.set(["V0"], [0.02]), ["fmi3SetFloat64", "V0", "fixed parameter"]),
+        (lambda: host.call("fmi3GetFloat64", (ctypes.c_uint32 * 1)(99999), 1, (ctypes.c_double * 1)(), 1),
+         ["fmi3GetFloat64", "99999"]),
+        (lambda: host.call("fmi3GetBoolean", (ctypes.c_uint32 * 1)(host.vr["V0"]), 1, (ctypes.c_bool * 1)(), 1),
+         ["fmi3GetBoolean", "V0", "Float64"]),
+        (lambda: host.call("fmi3GetInt32", (ctypes.c_uint32 * 1)(host.vr["x"]), 1, (ctypes.c_int32 * 1)(), 1),
+         ["fmi3GetInt32", "no variable of this type"]),
+        (lambda: step(1e-3, float("nan")), ["fmi3DoStep", "communicationStepSize"]),
+        (lambda: step(1e-3, -1e-3), ["fmi3DoStep", "communicationStepSize"]),
+        (lambda: host.call("fmi3EnterInitializationMode", False, 0.0, 0.0, False, 0.0),
+         ["fmi3EnterInitializationMode", "Step Mode"]),
+    ]
+    _expect_errors(host, cases)
+    assert host.get(["F", "m_total"], 5) == before
+    reference = Host(fmus3["PneumaticSuspensionOE"], "reference")
+    reference.fmu.enterInitializationMode(startTime=0.0)
+    reference.fmu.exitInitializationMode()
+    reference.fmu.doStep(0.0, 1e-3)
+    for k in range(1, 6):
+        assert step(k * 1e-3) == 0
+        reference.fmu.doStep(k * 1e-3, 1e-3)
+    assert host.get(["F", "m_total"], 5) == reference.get(["F", "m_total"], 5)
+    host.fmu.terminate()
+    assert host.call("fmi3Terminate") == ERROR and "Terminated" in host.errors()[0]
+    host.fmu.freeInstance()
+    reference.fmu.terminate()
+    reference.fmu.freeInstance()
+
+
+@pytest.mark.parametrize("wrong, words", [
+    ({"token": "{00000000-0000-0000-0000-000000000000}"}, ["instantiationToken"]),
+    ({"eventModeUsed": True}, ["eventModeUsed", "hasEventMode"]),
+    ({"requiredIntermediateVariables": [1]}, ["intermediate"]),
+])
+def test_instantiation_the_fmu_cannot_serve_fails_with_a_reason(fmus3, wrong, words):
+    messages = []
+    with pytest.raises(Exception, match="instantiate"):
+        Host(fmus3["TruckMultibody"], messages=messages, **wrong)
+    assert any(all(w in m for w in words) for _, m in messages), messages
+
+
+def test_fmu_state_get_set_and_serialise_restore_the_run(fmus3):
+    """A state taken mid-run, serialised and read back, restores the run: the steps after it
+    repeat to the bit, also in a second instance."""
+    host = Host(fmus3["TruckMultibody"], "state")
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.set(["a_y"], [-2.0])
+    host.fmu.exitInitializationMode()
+    for k in range(100):
+        host.fmu.doStep(k * 1e-3, 1e-3)
+    state = host.fmu.getFMUState()
+    data = host.fmu.serializeFMUState(state)
+    for k in range(100, 200):
+        host.fmu.doStep(k * 1e-3, 1e-3)
+    after = host.get(["roll", "x"], 7)
+    host.fmu.setFMUState(host.fmu.deserializeFMUState(data))
+    for k in range(100, 200):
+        host.fmu.doStep(k * 1e-3, 1e-3)
+    assert host.get(["roll", "x"], 7) == after
+    other = Host(fmus3["TruckMultibody"], "other")
+    other.fmu.setFMUState(other.fmu.deserializeFMUState(data))
+    for k in range(100, 200):
+        other.fmu.doStep(k * 1e-3, 1e-3)
+    assert other.get(["roll", "x"], 7) == after
+    host.fmu.freeFMUState(state)
+    for h in (host, other):
+        h.fmu.terminate()
+        h.fmu.freeInstance()
+
+
+def test_the_fmi3_binary_exports_every_fmi3_function_and_needs_no_libpython(fmus3, tmp_path):
+    with zipfile.ZipFile(fmus3["TruckMultibody"]) as archive:
+        names = archive.namelist()
+        (tmp_path / "t.so").write_bytes(archive.read("binaries/x86_64-linux/TruckMultibody.so"))
+    assert "binaries/x86_64-windows/TruckMultibody.dll" in names
+    assert not any(n.startswith("binaries/linux64") for n in names)
+    header = (REPO / "fmus" / "native" / "fmi3" / "fmi3FunctionTypes.h").read_text()
+    import re
+    wanted = set(re.findall(r"\b(fmi3\w+)TYPE\b", header))
+    lib = ctypes.CDLL(str(tmp_path / "t.so"))
+    assert all(hasattr(lib, f) for f in wanted), sorted(f for f in wanted if not hasattr(lib, f))
+    needed = subprocess.run(["readelf", "-d", str(tmp_path / "t.so")], capture_output=True, text=True).stdout
+    assert "libpython" not in needed
+
+
+def test_c_host_with_an_empty_environment_runs_the_fmi3_truck(fmus3, tmp_path):
+    """A C program with no environment (no PATH, no PYTHONPATH) loads the FMI 3.0 truck, is
+    refused a step before initialisation with a logged reason, runs 1000 steps and reads the
+    compression array in one call: roll and x equal fmpy's to the bit."""
+    from pneumaroll.fmus.native_build import NATIVE_DIR, compiler
+    exe = tmp_path / "c_host3"
+    proc = subprocess.run(compiler() + ["-O1", "-I", str(NATIVE_DIR / "fmi3"), "-o", str(exe),
+                                        str(REPO / "fmus" / "examples" / "c_host3.c"), "-ldl"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    folder = tmp_path / "truck"
+    with zipfile.ZipFile(fmus3["TruckMultibody"]) as archive:
+        archive.extractall(folder)
+    host = Host(fmus3["TruckMultibody"], "expected")
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.set(["a_y"], [-1.5])
+    host.fmu.exitInitializationMode()
+    for k in range(1000):
+        host.fmu.doStep(k * 1e-3, 1e-3)
+    _, expected = host.get(["roll", "x"], 7)
+    vr = host.vr
+    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
+    proc = subprocess.run([str(exe), str(folder / "binaries" / "x86_64-linux" / "TruckMultibody.so"),
+                           str(folder / "resources") + "/", host.md.instantiationToken, str(vr["a_y"]),
+                           str(vr["roll"]), str(vr["x"]), "-1.5"],
+                          capture_output=True, text=True, timeout=300, env=blas)
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    assert "not allowed in state Instantiated" in proc.stdout
+    line = next(ln for ln in proc.stdout.splitlines() if "roll(1 s)" in ln)
+    numbers = [float(w) for w in line.replace(",", " ").split() if w[0] in "-0123456789"]
+    assert numbers[-7:] == expected  # roll, then the six compressions
+
+
+EXIT_RUNS = int(os.environ.get("PNEUMAROLL_EXIT_RUNS", "4"))
+
+
+@pytest.mark.parametrize("name", NAMES[:3])
+def test_plain_fmpy_script_never_aborts_fmi3(fmus3, name):
+    """Instantiate, free, instantiate, initialise, 200 steps, terminate, free, exit, in a fresh
+    process: every run exits 0 with the same outputs (PNEUMAROLL_EXIT_RUNS=100 for the full
+    measurement)."""
+    from concurrent.futures import ThreadPoolExecutor
+    def one(_):
+        return subprocess.run([sys.executable, str(HERE / "native_probe3.py"), str(fmus3[name])],
+                              capture_output=True, text=True, timeout=120)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = list(pool.map(one, range(EXIT_RUNS)))
+    failed = [(p.returncode, p.stderr[-300:]) for p in runs if p.returncode != 0]
+    assert not failed, f"{len(failed)} of {EXIT_RUNS} runs failed: {failed[0]}"
+    assert len({p.stdout for p in runs}) == 1
