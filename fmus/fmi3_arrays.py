@@ -1,11 +1,14 @@
 """How a pneumaroll slave's scalar variables become the FMI 3.0 variables of its FMU.
 
 The interface table (``pneumaroll.interface``) names a per-corner signal ``<stem>_<corner>``
-in corner order (``x_ml, x_mr, x_rl, x_rr``; the truck's ``x_fl ... x_rr``).  In FMI 3.0 such
-a run of rows is one ``Float64`` array ``<stem>`` with a ``<Dimension>`` of its length, its
-elements in the table's corner order; every other variable (parameters, ``roll``,
-``mdot_valve_left``, ``m_total``) stays a scalar.  A run is grouped only when it is complete
-(every corner of the set, consecutive, of one causality, variability and unit).
+in corner order (``x_ml, x_mr, x_rl, x_rr``).  In FMI 3.0 the rows of the four drive-axle
+airsprings, the corners the truck and the pneumatics are coupled at, become one ``Float64``
+array ``<stem>`` with ``<Dimension start="4"/>``, its elements in the order ml, mr, rl, rr;
+every other variable (parameters, ``roll``, the front axle's ``x_fl``, ``mdot_valve_left``,
+``m_total``) stays a scalar.  So the coupled signals connect array to array (the truck's
+``x`` [4] to the pneumatics' ``x`` [4], ``F`` [4] back), in an SSP package too, and the
+front axle, which nothing is coupled to, keeps its FMI 2.0 names.  A run is grouped only when
+it is complete (every corner, consecutive, of one causality, variability and unit).
 
 An FMI 3 variable's value reference is the slave's value reference of its first element, so
 the two numberings never clash, and the FMI 3 ``time`` (the independent variable FMI 3.0
@@ -17,8 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-CORNER_SETS = (("fl", "fr", "ml", "mr", "rl", "rr"), ("ml", "mr", "rl", "rr"))
-"""The corner orders an array may follow, longest first (all six wheels; the drive axles)."""
+CORNER_SETS = (("ml", "mr", "rl", "rr"),)
+"""The corner orders an array follows: the drive-axle airsprings (``pneumaroll.CORNERS``)."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,7 @@ def fmi3_variables(slave):
     without ``time`` (see :func:`time_reference`)."""
     order = sorted(slave.vars)
     units = {vr: slave._meta[vr][0] for vr in order} if getattr(slave, "_meta", None) else {}
+    taken = {var.name for var in slave.vars.values()}
     table, position = [], 0
     while position < len(order):
         vr = order[position]
@@ -76,6 +80,8 @@ def fmi3_variables(slave):
         run = None
         if var.causality.name in ("input", "output"):
             run = _run_at(order, position, slave, units)
+        if run is not None and run[0] in taken:  # the stem names another variable: scalars
+            run = None
         if run is None:
             table.append(Fmi3Variable(var.name, vr, (vr,)))
             position += 1

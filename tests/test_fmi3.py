@@ -107,7 +107,8 @@ def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus,
         corners = next(c for c in CORNER_SETS if len(c) == size)
         owner.update({f"{v.get('name')}_{c}": v for c in corners})
     arrays = {v.get("name") for v in by_name3.values() if v.find("Dimension") is not None}
-    assert {"x", "v"} <= arrays and ({"F", "p", "m"} <= arrays if "Pneumatic" in name else "F_tire" in arrays)
+    assert {"x", "v"} <= arrays and ({"F", "p", "m"} <= arrays if "Pneumatic" in name else
+                                     {"F", "z_r", "F_tire"} <= arrays and "x_fl" in by_name3)
     for s in scalars:
         v = owner[s.get("name")]
         real = s.find("Real")
@@ -145,13 +146,13 @@ def test_fmpy_simulates_the_fmi3_truck_like_the_fmi2_one(fmus, fmus3):
     """fmpy's own FMI 3.0 driver (``simulate_fmu``): the roll and the compression array equal
     the FMI 2.0 FMU's roll and scalar compressions to the bit."""
     from fmpy import simulate_fmu
-    from pneumaroll.interface import ALL_CORNERS
+    from pneumaroll import CORNERS
     kwargs = dict(stop_time=0.5, output_interval=0.01, start_values={"a_y": -1.5})
     three = simulate_fmu(str(fmus3["TruckMultibody"]), output=["roll", "x"], **kwargs)
-    two = simulate_fmu(str(fmus["TruckMultibody"]), output=["roll"] + [f"x_{c}" for c in ALL_CORNERS],
+    two = simulate_fmu(str(fmus["TruckMultibody"]), output=["roll"] + [f"x_{c}" for c in CORNERS],
                        **kwargs)
     assert np.array_equal(two["roll"], three["roll"]) and abs(three["roll"][-1]) > 0.01
-    for i, c in enumerate(ALL_CORNERS):
+    for i, c in enumerate(CORNERS):
         assert np.array_equal(two[f"x_{c}"], three["x"][:, i]), c
 
 
@@ -240,16 +241,16 @@ def test_fmu_state_get_set_and_serialise_restore_the_run(fmus3):
     data = host.fmu.serializeFMUState(state)
     for k in range(100, 200):
         host.fmu.doStep(k * 1e-3, 1e-3)
-    after = host.get(["roll", "x"], 7)
+    after = host.get(["roll", "x"], 5)
     host.fmu.setFMUState(host.fmu.deserializeFMUState(data))
     for k in range(100, 200):
         host.fmu.doStep(k * 1e-3, 1e-3)
-    assert host.get(["roll", "x"], 7) == after
+    assert host.get(["roll", "x"], 5) == after
     other = Host(fmus3["TruckMultibody"], "other")
     other.fmu.setFMUState(other.fmu.deserializeFMUState(data))
     for k in range(100, 200):
         other.fmu.doStep(k * 1e-3, 1e-3)
-    assert other.get(["roll", "x"], 7) == after
+    assert other.get(["roll", "x"], 5) == after
     host.fmu.freeFMUState(state)
     for h in (host, other):
         h.fmu.terminate()
@@ -274,7 +275,7 @@ def test_the_fmi3_binary_exports_every_fmi3_function_and_needs_no_libpython(fmus
 def test_c_host_with_an_empty_environment_runs_the_fmi3_truck(fmus3, tmp_path):
     """A C program with no environment (no PATH, no PYTHONPATH) loads the FMI 3.0 truck, is
     refused a step before initialisation with a logged reason, runs 1000 steps and reads the
-    compression array in one call: roll and x equal fmpy's to the bit."""
+    drive-axle compression array in one call: roll and x equal fmpy's to the bit."""
     from pneumaroll.fmus.native_build import NATIVE_DIR, compiler
     exe = tmp_path / "c_host3"
     proc = subprocess.run(compiler() + ["-O1", "-I", str(NATIVE_DIR / "fmi3"), "-o", str(exe),
@@ -290,7 +291,7 @@ def test_c_host_with_an_empty_environment_runs_the_fmi3_truck(fmus3, tmp_path):
     host.fmu.exitInitializationMode()
     for k in range(1000):
         host.fmu.doStep(k * 1e-3, 1e-3)
-    _, expected = host.get(["roll", "x"], 7)
+    _, expected = host.get(["roll", "x"], 5)
     vr = host.vr
     blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
     proc = subprocess.run([str(exe), str(folder / "binaries" / "x86_64-linux" / "TruckMultibody.so"),
@@ -301,7 +302,7 @@ def test_c_host_with_an_empty_environment_runs_the_fmi3_truck(fmus3, tmp_path):
     assert "not allowed in state Instantiated" in proc.stdout
     line = next(ln for ln in proc.stdout.splitlines() if "roll(1 s)" in ln)
     numbers = [float(w) for w in line.replace(",", " ").split() if w[0] in "-0123456789"]
-    assert numbers[-7:] == expected  # roll, then the six compressions
+    assert numbers[-5:] == expected  # roll, then the four drive-axle compressions
 
 
 EXIT_RUNS = int(os.environ.get("PNEUMAROLL_EXIT_RUNS", "4"))

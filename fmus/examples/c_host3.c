@@ -1,5 +1,5 @@
 /* Minimal non-Python FMI 3.0 co-simulation host: runs TruckMultibody_fmi3 with a_y set, prints
- * the roll and the compression array x (six corners, one fmi3GetFloat64 call).
+ * the roll and the drive-axle compression array x (ml, mr, rl, rr: one fmi3GetFloat64 call).
  *
  * Nothing needs to be set in the environment: the FMU finds a Python interpreter itself (see
  * docs/hosts.md).  Build and run (Linux):
@@ -30,7 +30,7 @@ int main(int argc, char **argv)
     if (!lib) { printf("dlopen: %s\n", dlerror()); return 1; }
     fmi3ValueReference vr_ay = (fmi3ValueReference)atoi(argv[4]), vr_roll = (fmi3ValueReference)atoi(argv[5]),
                        vr_x = (fmi3ValueReference)atoi(argv[6]);
-    fmi3Float64 a_y = atof(argv[7]), roll = 0.0, x[6] = {0};
+    fmi3Float64 a_y = atof(argv[7]), roll = 0.0, x[4] = {0};
     LOAD(fmi3InstantiateCoSimulation) LOAD(fmi3EnterInitializationMode) LOAD(fmi3ExitInitializationMode)
     LOAD(fmi3SetFloat64) LOAD(fmi3GetFloat64) LOAD(fmi3DoStep) LOAD(fmi3Terminate) LOAD(fmi3FreeInstance)
     fmi3Instance c = fmi3InstantiateCoSimulation("truck", argv[3], argv[2], fmi3False, fmi3False, fmi3False,
@@ -51,12 +51,11 @@ int main(int argc, char **argv)
         }
     }
     if (!failed) failed = fmi3GetFloat64(c, &vr_roll, 1, &roll, 1) != fmi3OK
-                       || fmi3GetFloat64(c, &vr_x, 1, x, 6) != fmi3OK;
+                       || fmi3GetFloat64(c, &vr_x, 1, x, 4) != fmi3OK;
     if (!failed) failed = fmi3Terminate(c) != fmi3OK;
     fmi3FreeInstance(c);
     if (failed) { puts("truck failed"); return 1; }
-    printf("truck roll(1 s) = %.17g rad, x = %.17g %.17g %.17g %.17g %.17g %.17g m\n", roll,
-           x[0], x[1], x[2], x[3], x[4], x[5]);
+    printf("truck roll(1 s) = %.17g rad, x = %.17g %.17g %.17g %.17g m\n", roll, x[0], x[1], x[2], x[3]);
     fflush(stdout);
     return 0;
 }

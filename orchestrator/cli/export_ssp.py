@@ -2,7 +2,7 @@
 (:func:`~..ssp.export.export_ssp`)."""
 from __future__ import annotations
 
-from .argtypes import add_fmu_dir_option, add_layout_option, positive
+from .argtypes import add_fmi_version_option, add_fmu_dir_option, add_layout_option, positive
 from .run_options import parse_sets
 
 
@@ -19,6 +19,8 @@ def register(sub):
                    help="the package's fixed communication step [s] for generic masters, which "
                         "hold their inputs (default 0.001)")
     add_fmu_dir_option(p)
+    add_fmi_version_option(p, "package the FMI 2.0 FMUs (2, default) or the FMI 3.0 ones (3; "
+                              "the drive-axle signals then connect as arrays)")
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.set_defaults(func=cmd_export_ssp)
 
@@ -26,6 +28,6 @@ def register(sub):
 def cmd_export_ssp(args):
     from ..ssp.export import export_ssp
     out = export_ssp(args.scenario, args.layout, args.out, overrides=parse_sets(args.set),
-                     fmu_dir=args.fmu_dir, step=args.step)
+                     fmu_dir=args.fmu_dir, step=args.step, fmi_version=args.fmi_version)
     print(f"{out}: {args.scenario} with the {args.layout} layout as an SSP 1.0 package")
     return 0

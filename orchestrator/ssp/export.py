@@ -25,6 +25,7 @@ from ..inputs.scenarios import TRUCK_INPUTS as SCENARIO_INPUTS, Scenario, load
 from ..records.storage import atomic_path
 from . import SspError
 from .archive import normalised_zip, zip_bytes
+from .array_connectors import array_connections
 from .profile import (FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET, SSD_FILE, SSV_TYPE,
                       VERSION, q)
 
@@ -52,11 +53,14 @@ def scenario_document(scenario):
                        for name in SCENARIO_SIGNALS if name in scenario.inputs}}
 
 
-def build_scenario_fmu(scenario, target):
-    """Build the scenario FMU playing ``scenario`` into ``target``; returns the path."""
+def build_scenario_fmu(scenario, target, fmi_version=2):
+    """Build the scenario FMU (FMI 2.0, or 3.0 with ``fmi_version=3``) playing ``scenario``
+    into ``target``; returns the path."""
     from pneumaroll.fmus.build import build_fmu
+    from pneumaroll.fmus.build3 import build_fmu3
     text = json.dumps(scenario_document(scenario), indent=1, sort_keys=True) + "\n"
-    return build_fmu(SCENARIO_FMU, resources={SCENARIO_FILE: text.encode()}, target=target)
+    build = build_fmu3 if int(fmi_version) == 3 else build_fmu
+    return build(SCENARIO_FMU, resources={SCENARIO_FILE: text.encode()}, target=target)
 
 
 def _xml(root):
@@ -134,7 +138,7 @@ def package_members(scenario, layout, truck_start, pneu_start, fmus):
     """``[(archive name, bytes)]`` of the package; ``fmus`` maps role -> FMU path."""
     coupling = _coupling_connections()
     signals = [("scenario", n, "truck", n) for n in SCENARIO_SIGNALS]
-    connections = coupling + signals
+    connections = array_connections(coupling + signals, fmus)  # FMI 3.0: x_ml ... -> x
     kinds = {}
     for start, sc, end, ec in connections:
         kinds.setdefault(start, []).append((sc, "output"))
@@ -158,7 +162,8 @@ def package_members(scenario, layout, truck_start, pneu_start, fmus):
     return [(SSD_FILE, ssd)] + sorted(members)
 
 
-def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC_STEP):
+def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC_STEP,
+               fmi_version=2):
     """Write the SSP package of ``scenario`` with the ``layout`` to ``out``.
 
     Parameters
@@ -177,6 +182,9 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     step : float
         The default experiment's communication step [s] (:data:`GENERIC_STEP`); it must
         divide the scenario's stop time.
+    fmi_version : {2, 3}
+        Package the FMI 2.0 FMUs (default) or the FMI 3.0 ones, whose drive-axle signals are
+        connected as arrays (:mod:`.array_connectors`).
 
     Returns
     -------
@@ -204,10 +212,10 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     merged = dict(scenario.parameters)
     merged.update(overrides or {})
     _, _, truck_start, pneu_start = resolve(layout, merged, layout=plumbing)
-    fmus = {"truck": fmu_path("truck", fmu_dir),
-            "pneumatics": pneumatics_fmu_path(plumbing, fmu_dir)}
+    fmus = {"truck": fmu_path("truck", fmu_dir, fmi_version=fmi_version),
+            "pneumatics": pneumatics_fmu_path(plumbing, fmu_dir, fmi_version=fmi_version)}
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll-ssp_export-{os.getpid()}-") as tmp:
-        fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu")
+        fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu", fmi_version)
         data = zip_bytes(package_members(scenario, layout, truck_start, pneu_start, fmus))
     with atomic_path(out) as partial:
         Path(partial).write_bytes(data)
