@@ -322,3 +322,24 @@ def test_plain_fmpy_script_never_aborts_fmi3(fmus3, name):
     failed = [(p.returncode, p.stderr[-300:]) for p in runs if p.returncode != 0]
     assert not failed, f"{len(failed)} of {EXIT_RUNS} runs failed: {failed[0]}"
     assert len({p.stdout for p in runs}) == 1
+
+
+def test_export_ssp_of_the_fmi3_fmus_connects_arrays_and_runs_like_the_fmi2_package(fmus, fmus3, tmp_path):
+    """The FMI 3.0 package connects truck and pneumatics array to array (x, v, F; z_r from
+    the scenario), and pneumaroll runs it to the same numbers as the FMI 2.0 package."""
+    from pneumaroll.orchestrator.ssp.execute import run_package
+    from pneumaroll.orchestrator.ssp.export import export_ssp
+    fmu_dir = str(fmus["TruckMultibody"].parent)
+    results = {}
+    for version in (2, 3):
+        out = export_ssp("cornering", "oe", tmp_path / f"c{version}.ssp", fmu_dir=fmu_dir,
+                         fmi_version=version)
+        with zipfile.ZipFile(out) as archive:
+            ssd = ET.fromstring(archive.read("SystemStructure.ssd"))
+        links = {(c.get("startElement"), c.get("startConnector"), c.get("endConnector"))
+                 for c in ssd.iter("{http://ssp-standard.org/SSP1/SystemStructureDescription}Connection")}
+        arrays = {("truck", "x", "x"), ("truck", "v", "v"), ("pneumatics", "F", "F"), ("scenario", "z_r", "z_r")}
+        assert (arrays <= links) == (version == 3) and len(links) == (7 if version == 3 else 19)
+        results[version] = run_package(out, stop_time=1.0)
+    for name in results[2].names:
+        assert np.array_equal(results[2][name], results[3][name]), name

@@ -38,3 +38,19 @@ def array_connections(connections, fmus):
         if renamed not in out:
             out.append(renamed)
     return out
+
+
+def element_connections(connection):
+    """The scalar connections of one package connection: an array connection between two
+    FMI 3.0 FMUs (``truck.x`` to ``pneumatics.x``: both connectors a stem of the drive-axle
+    signals) as its four element connections (``x_ml`` ... ``x_rr``), any other as it is."""
+    from pneumaroll import CORNERS
+    start, sc, end, ec = connection
+    if sc == ec and sc in COUPLED_ARRAYS:
+        return [(start, f"{sc}_{c}", end, f"{ec}_{c}") for c in CORNERS]
+    return [connection]
+
+
+COUPLED_ARRAYS = ("x", "v", "F", "z_r")
+"""The FMI 3.0 arrays of the signals a package connects: compressions, rates, forces, road
+heights over the drive-axle corners."""

@@ -32,6 +32,7 @@ from pneumaroll.signal_data import SignalDataError, from_data
 from ..engine.coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
 from ..records.safe_names import inside
 from . import SspError
+from .array_connectors import element_connections
 from .export import SCENARIO_FILE, SCENARIO_FORMAT, SCENARIO_SIGNALS
 from .members import MAX_FMU_BYTES, MAX_XML_BYTES, check_members, copy_member, read_member
 from .profile import NS, OSP_ANNOTATION, OSP_NS, SSD_FILE
@@ -210,7 +211,8 @@ def read_package(path):
                 raise SspError(f"{what}: connection {e.get('startConnector')} -> "
                                f"{e.get('endConnector')} must name startElement and endElement "
                                "(system connectors are not supported)")
-            connections.append((start, e.get("startConnector"), end, e.get("endConnector")))
+            # FMI 3.0 FMUs connect the drive-axle signals as arrays: read as their elements.
+            connections += element_connections((start, e.get("startConnector"), end, e.get("endConnector")))
         experiment = root.find("ssd:DefaultExperiment", _NS)
         start_time, stop = 0.0, None
         if experiment is not None:
