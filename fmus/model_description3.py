@@ -16,6 +16,7 @@ from pythonfmu import Boolean
 
 from . import units
 from .fmi3_arrays import fmi3_variables, time_reference
+from .fmi3_events import offers_early_return
 from .model_description import _units_module
 
 CO_SIMULATION = {
@@ -28,6 +29,12 @@ CO_SIMULATION = {
     "hasEventMode": "false", "providesEvaluateDiscreteStates": "false",
 }
 """Capability attributes of the ``CoSimulation`` element; the binary (``fmi3_cs.c``) agrees."""
+
+IN_STEP = {"providesIntermediateUpdate": "true", "mightReturnEarlyFromDoStep": "true",
+           "canReturnEarlyAfterIntermediateUpdate": "true"}
+"""What a pneumatic FMU adds (:mod:`.fmi3_events`): it returns early at a valve opening or
+closing, and offers the host its sub-step points to set the spring motion at (its inputs and
+outputs carry ``intermediateUpdate="true"``)."""
 
 
 def instantiation_token(slave):
@@ -51,7 +58,9 @@ def model_description(slave, meta, dependencies):
         "version": slave.version,
         "generationTool": f"pneumaroll {slave.version} (sources {slave.manifest['hash']})",
         "variableNamingConvention": "flat"})
-    SubElement(root, "CoSimulation", {"modelIdentifier": slave.modelName, **CO_SIMULATION})
+    in_step = offers_early_return(slave)
+    SubElement(root, "CoSimulation", {"modelIdentifier": slave.modelName, **CO_SIMULATION,
+                                      **(IN_STEP if in_step else {})})
     units_module = _units_module(slave)
     root.append(units.unit_definitions({unit for unit, _, _ in meta if unit}, units_module))
     cats = SubElement(root, "LogCategories")
@@ -66,7 +75,10 @@ def model_description(slave, meta, dependencies):
                description="Simulation time")
     table = fmi3_variables(slave)
     for var in table:
-        variables.append(_variable_xml(slave, var, meta, units_module))
+        element = _variable_xml(slave, var, meta, units_module)
+        if in_step and element.get("causality") in ("input", "output"):
+            element.set("intermediateUpdate", "true")
+        variables.append(element)
     _model_structure(root, slave, table, dependencies)
     return root
 

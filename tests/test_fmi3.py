@@ -343,3 +343,103 @@ def test_export_ssp_of_the_fmi3_fmus_connects_arrays_and_runs_like_the_fmi2_pack
         results[version] = run_package(out, stop_time=1.0)
     for name in results[2].names:
         assert np.array_equal(results[2][name], results[3][name]), name
+
+
+# ------------------------------------------------- early return and intermediate update
+
+def _drive(host, t, rate, x0=0.0):
+    """Set every airspring to compression ``x0 + rate t`` and rate ``rate``."""
+    host.set(["x", "v"], [x0 + rate * t] * 4 + [rate] * 4)
+
+
+def _step(host, t, h):
+    flags = [ctypes.c_bool() for _ in range(3)]
+    last = ctypes.c_double()
+    status = host.call("fmi3DoStep", t, h, True, *[ctypes.byref(f) for f in flags], ctypes.byref(last))
+    return status, flags[2].value, last.value
+
+
+def test_early_return_stops_the_step_at_the_valve_opening_and_closing(fmus3):
+    """The OE valve senses ml; its compression rises at 30 mm/s through the +8 mm dead-band
+    edge at t = 0.8/3 s, then falls back through it: with earlyReturnAllowed each step that
+    holds a crossing ends there (within 1e-12 s), the valve flow is zero at the edge and not
+    after it; without, the steps run to their ends."""
+    from pneumaroll.layout import OE
+    band, rate, H = OE.defaults["dead_band"], 0.03, 0.05
+    host = Host(fmus3["PneumaticSuspensionOE"], "early", earlyReturnAllowed=True)
+    plain = Host(fmus3["PneumaticSuspensionOE"], "plain")
+    for h in (host, plain):
+        h.fmu.enterInitializationMode(startTime=0.0)
+        _drive(h, 0.0, rate)
+        h.fmu.exitInitializationMode()
+    t, events = 0.0, []
+    while t < 0.3 - 1e-12:
+        _drive(host, t, rate)
+        status, early, last = _step(host, t, min(H, 0.3 - t))
+        assert status == 0
+        if early:
+            events.append(last)
+            assert host.get(["mdot_valve"], 1)[1] == [0.0]  # at the edge: still closed
+        t = last
+    assert events == [pytest.approx(band / rate, abs=1e-12)]
+    _drive(host, t, rate)
+    assert host.get(["mdot_valve"], 1)[1][0] > 0.0  # beyond the edge: supplying
+    # Back down from x = 9 mm at 30 mm/s: the valve closes at the edge again.
+    x_top, t_top, t = 0.009, t, t
+    while t < t_top + 0.1 - 1e-12:
+        _drive(host, t - t_top, -rate, x_top)
+        status, early, last = _step(host, t, min(H, t_top + 0.1 - t))
+        if early:
+            events.append(last)
+        t = last
+    assert events[1] == pytest.approx(t_top + (x_top - band) / rate, abs=1e-12)
+    # The host that does not allow it: whole steps, no early return.
+    t = 0.0
+    while t < 0.3 - 1e-12:
+        _drive(plain, t, rate)
+        status, early, last = _step(plain, t, H)
+        assert status == 0 and not early and last == pytest.approx(t + H, abs=1e-15)
+        t += H
+    for h in (host, plain):
+        h.fmu.terminate()
+        h.fmu.freeInstance()
+
+
+def test_intermediate_update_lets_the_host_set_the_spring_motion_inside_a_step(fmus3):
+    """With an intermediate-update callback the pneumatic FMU stops at each of its 1 ms
+    sub-steps inside a 20 ms step: a host that sets the exact sinusoidal motion there gets the
+    1 ms run's forces (to round-off), one that sets nothing gets the plain 20 ms run's; the
+    first is far closer to the 1 ms run than the second."""
+    import math
+    A, w, H, T = 0.02, 2 * math.pi * 3.0, 0.02, 0.2
+    motion = lambda t: [A * math.sin(w * t)] * 4 + [A * w * math.cos(w * t)] * 4  # noqa: E731
+
+    def run(step, update=None):
+        box = {}
+        def on_update(env, t, set_requested, get_allowed, finished, can_return, early, when):
+            box.setdefault("times", []).append(t)
+            if update == "exact" and set_requested:
+                box["host"].set(["x", "v"], motion(t))
+        host = Host(fmus3["PneumaticSuspensionOE"], "update", intermediateUpdate=on_update if update else None)
+        box["host"] = host
+        host.fmu.enterInitializationMode(startTime=0.0)
+        host.set(["x", "v"], motion(0.0))
+        host.fmu.exitInitializationMode()
+        n = round(T / step)
+        for k in range(n):
+            host.set(["x", "v"], motion(k * step))
+            assert _step(host, k * step, step)[0] == 0
+        forces = host.get(["F"], 4)[1]
+        host.fmu.terminate()
+        host.fmu.freeInstance()
+        return np.array(forces), box.get("times", [])
+
+    fine, _ = run(1e-3)
+    coarse, _ = run(H)
+    silent, times = run(H, "silent")
+    exact, _ = run(H, "exact")
+    assert times[:19] == pytest.approx([i * 1e-3 for i in range(1, 20)], abs=1e-15)
+    assert len(times) == 19 * round(T / H)
+    assert np.allclose(silent, coarse, rtol=1e-12, atol=0)
+    assert np.allclose(exact, fine, rtol=1e-11, atol=0)
+    assert np.max(np.abs(coarse - fine)) > 1e3 * np.max(np.abs(exact - fine))

@@ -28,7 +28,7 @@
  * the FMI 2.0 binary's states, so a state serialised by either carries the same code. */
 typedef enum {
     S_INSTANTIATED = 1 << 0, S_INITIALIZATION = 1 << 1, S_STEP = 1 << 2, S_TERMINATED = 1 << 3,
-    S_ERROR = 1 << 4, S_FATAL = 1 << 5
+    S_ERROR = 1 << 4, S_FATAL = 1 << 5, S_INTERMEDIATE = 1 << 6
 } State;
 
 #define S_LIVE (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR)
@@ -45,8 +45,8 @@ static const unsigned ALLOWED[C_COUNT] = {
     [C_EXIT_INIT] = S_INITIALIZATION,
     [C_TERMINATE] = S_STEP,
     [C_RESET] = S_LIVE,
-    [C_GET] = S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR,
-    [C_SET] = S_INSTANTIATED | S_INITIALIZATION | S_STEP,
+    [C_GET] = S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR | S_INTERMEDIATE,
+    [C_SET] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_INTERMEDIATE,
     [C_DO_STEP] = S_STEP,
     [C_GET_STATE] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR,
     [C_SET_STATE] = S_LIVE,
@@ -60,7 +60,7 @@ static const unsigned ALLOWED[C_COUNT] = {
 static const struct { State state; const char *name; } STATE_NAMES[] = {
     {S_INSTANTIATED, "Instantiated"}, {S_INITIALIZATION, "Initialization Mode"},
     {S_STEP, "Step Mode"}, {S_TERMINATED, "Terminated"}, {S_ERROR, "error"},
-    {S_FATAL, "fatal"},
+    {S_FATAL, "fatal"}, {S_INTERMEDIATE, "Intermediate Update Mode"},
 };
 
 static const char *state_text(State state)
@@ -88,6 +88,8 @@ typedef struct {
     int visible, logging_on;
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback logger;
+    fmi3IntermediateUpdateCallback update; /* NULL: the host offers no intermediate update */
+    int early_return_allowed;
     State state;
     double time; /* end of the last successful step */
     PyObject *cls, *slave, *adapter, *queue, *do_step;
@@ -428,13 +430,15 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3LogMessageCallback logger,
                                          fmi3IntermediateUpdateCallback intermediate_update)
 {
-    (void)required; (void)early_return_allowed; (void)intermediate_update;
+    (void)required;
     Instance *inst = calloc(1, sizeof *inst);
     if (!inst) return NULL;
     inst->magic = INSTANCE_MAGIC;
     inst->name = strdup(name ? name : "");
     inst->environment = environment;
     inst->logger = logger;
+    inst->update = intermediate_update;
+    inst->early_return_allowed = early_return_allowed;
     inst->visible = visible;
     inst->logging_on = logging_on;
     inst->state = S_INSTANTIATED;
@@ -792,6 +796,77 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n)
 
 /* --------------------------------------------------------------------- stepping */
 
+/* A number the adapter answers (NULL: it raised). */
+static int adapter_number(Instance *inst, const char *method, double h, double *out)
+{
+    PyObject *r = method_call(inst->adapter, method, pack(1, py.PyFloat_FromDouble(h)));
+    if (!r) return -1;
+    *out = py.PyFloat_AsDouble(r);
+    py.Py_DecRef(r);
+    return py.PyErr_Occurred() ? -1 : 0;
+}
+
+/* One call of the slave's do_step; 1 accepted, 0 discarded, -1 raised (state error). */
+static int slave_step(Instance *inst, double t, double h)
+{
+    PyObject *result = invoke(inst->do_step, pack(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
+    if (!result) return -1;
+    int accepted = py.PyObject_IsTrue(result);
+    py.Py_DecRef(result);
+    drain_log(inst);
+    py.PyErr_Clear();
+    return accepted > 0;
+}
+
+/* Hand the host the intermediate point t (the GIL released: the host may call back in).
+ * Returns 1 when the host asks to end the step here. */
+static int intermediate_point(Instance *inst, double t, PyGILState_STATE *gil)
+{
+    fmi3Boolean requested = fmi3False;
+    fmi3Float64 when = t;
+    inst->state = S_INTERMEDIATE;
+    py.PyGILState_Release(*gil);
+    inst->update(inst->environment, t, fmi3True, fmi3True, fmi3False,
+                 inst->early_return_allowed ? fmi3True : fmi3False, &requested, &when);
+    *gil = py.PyGILState_Ensure();
+    inst->state = S_STEP;
+    return inst->early_return_allowed && requested;
+}
+
+/* The step [t, t + h] (GIL held): cut at the first valve event when the host allows an early
+ * return, and into the slave's sub-steps when the host offers intermediate updates; at each
+ * inner point the inputs move on by their rates (the stepper's own input model), then the
+ * host may set them.  *done is the time reached; returns the status. */
+static fmi3Status run_step(Instance *inst, double t, double h, double *done, int *early,
+                           PyGILState_STATE *gil)
+{
+    double event = -1.0, pieces = 1.0;
+    if (inst->early_return_allowed && adapter_number(inst, "event_in", h, &event) != 0)
+        return python_failed(inst, "fmi3DoStep", 1);
+    if (event > 0.0 && event < h) { h = event; *early = 1; }
+    if (inst->update && adapter_number(inst, "intermediate_pieces", h, &pieces) != 0)
+        return python_failed(inst, "fmi3DoStep", 1);
+    int n = pieces >= 1.0 && pieces < 1e6 ? (int)pieces : 1;
+    fmi3Status status = fmi3OK;
+    double unused;
+    *done = t;
+    for (int i = 0; i < n; i++) {
+        double piece = h / n, t_i = t + piece * i, h_i = i + 1 < n ? piece : h - piece * i;
+        int accepted = slave_step(inst, t_i, h_i);
+        if (accepted < 0) return python_failed(inst, "fmi3DoStep", 1);
+        if (!accepted) { status = fmi3Discard; break; } /* the slave kept its state at *done */
+        *done = t_i + h_i;
+        if (i + 1 == n) break;
+        if (adapter_number(inst, "advance_inputs", h_i, &unused) != 0)
+            return python_failed(inst, "fmi3DoStep", 1);
+        if (intermediate_point(inst, *done, gil)) { *early = 1; break; }
+    }
+    /* The inputs the host set stay as it set them (the FMU moved them only for its pieces). */
+    if (n > 1 && adapter_number(inst, "end_pieces", 0.0, &unused) != 0)
+        return python_failed(inst, "fmi3DoStep", 1);
+    return status;
+}
+
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_prior,
                       fmi3Boolean *event_handling_needed, fmi3Boolean *terminate, fmi3Boolean *early_return,
                       fmi3Float64 *last_successful_time)
@@ -808,19 +883,12 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     if (terminate) *terminate = fmi3False;
     if (early_return) *early_return = fmi3False;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi3Status status;
-    PyObject *result = invoke(inst->do_step, pack(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
-    if (!result) {
-        status = python_failed(inst, "fmi3DoStep", 1);
-    } else {
-        int accepted = py.PyObject_IsTrue(result);
-        py.Py_DecRef(result);
-        drain_log(inst);
-        status = accepted > 0 ? fmi3OK : fmi3Discard; /* discarded: the slave kept its state */
-        if (accepted > 0) inst->time = t + h;
-        py.PyErr_Clear();
-    }
+    double done = t;
+    int early = 0;
+    fmi3Status status = run_step(inst, t, h, &done, &early, &gil);
     py.PyGILState_Release(gil);
+    if (status == fmi3OK || status == fmi3Discard) inst->time = done;
+    if (status == fmi3OK && early_return) *early_return = early ? fmi3True : fmi3False;
     if (last_successful_time) *last_successful_time = inst->time;
     return status;
 }
