@@ -87,8 +87,9 @@ class Float64Port:
         self.buffer = (ctypes.c_double * total)()
 
 
-class FMU3Instance:
-    """One instantiated FMI 3.0 Co-Simulation FMU (the interface of :class:`.fmu.FMUInstance`).
+class FMU3Instance(FMUInstance):
+    """One instantiated FMI 3.0 Co-Simulation FMU (the interface of :class:`.fmu.FMUInstance`,
+    whose status checks, look-ups and context manager it shares).
 
     Parameters
     ----------
@@ -121,7 +122,7 @@ class FMU3Instance:
             raise FMUError(name, "load", "invalid",
                            reason=f"{str(self.path)!r}: its binary cannot be loaded ({_problem(exc)})") from None
         try:
-            self._slave.instantiate(loggingOn=True, logMessage=self._on_log)
+            self._slave.instantiate(loggingOn=True, logMessage=self._on_log3)
         except Exception:  # fmpy raises a bare Exception when the instantiation returns NULL
             raise FMUError(name, "fmi3InstantiateCoSimulation", "error",
                            reason=self.last_message or "failed to instantiate (is numpy installed?)") from None
@@ -150,38 +151,12 @@ class FMU3Instance:
                     element, var.causality, var.variability, kind, getattr(var, "unit", None),
                     (var.valueReference, i), var.declaredType)
 
-    @property
-    def fatal(self):
-        """Whether the FMU reported fmi3Fatal: only fmi3FreeInstance is allowed after it."""
-        return self._fatal
-
-    # ------------------------------------------------------------------ logging
-    def _on_log(self, env, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
-        self.last_message = text
-        if status >= 2 and not self._reason and text.strip():
-            self._reason = text.strip().splitlines()[-1].strip()
-        level = logging.WARNING if status == 1 else logging.DEBUG
-        if level > logging.DEBUG or self.debug_logging:
-            self.log.log(logging.ERROR if status > 1 else level, "%s", text)
-
-    def _check(self, function, status):
-        if status > 1:
-            self._fatal = self._fatal or status == 4
-            self._errored = True
-            reason, self._reason = self._reason or self.last_message, ""
-            raise FMUError(self.name, function, STATUS[status] if status < 6 else str(status),
-                           self.time, reason)
+    def _on_log3(self, env, status, category, message):
+        # FMI 3.0's logger has no instance name; the rest is FMI 2.0's.
+        self._on_log(env, None, status, category, message)
 
     # ------------------------------------------------------------------ variables
-    def vr(self, name):
-        """``(value reference, element index)`` of a scalar name."""
-        try:
-            return self.variables[name].valueReference
-        except KeyError:
-            from pneumaroll.naming import did_you_mean
-            hint = did_you_mean(name, list(self.variables))
-            raise FMUError(self.name, "lookup", "invalid", reason=f"no variable {name!r}{hint}") from None
+    # vr(name) is FMUInstance's: here it gives (value reference, element index).
 
     def port(self, names):
         return Float64Port(self, names)
@@ -270,12 +245,6 @@ class FMU3Instance:
         finally:
             if not self._fatal:
                 self._raw["fmi3FreeInstance"](self._c)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.free()
 
     def describe(self):
         """What produced this instance: path, checksum, model name, generation tool."""
