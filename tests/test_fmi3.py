@@ -272,6 +272,19 @@ def test_the_fmi3_binary_exports_every_fmi3_function_and_needs_no_libpython(fmus
     assert "libpython" not in needed
 
 
+def test_the_fmi3_win64_dll_exports_every_fmi3_function_and_imports_no_python(fmus3):
+    pefile = pytest.importorskip("pefile")
+    import re
+    with zipfile.ZipFile(fmus3["PneumaticSuspensionOE"]) as archive:
+        pe = pefile.PE(data=archive.read("binaries/x86_64-windows/PneumaticSuspensionOE.dll"))
+    assert pe.FILE_HEADER.Machine == pefile.MACHINE_TYPE["IMAGE_FILE_MACHINE_AMD64"] and pe.is_dll()
+    exported = {e.name.decode() for e in pe.DIRECTORY_ENTRY_EXPORT.symbols if e.name}
+    header = (REPO / "fmus" / "native" / "fmi3" / "fmi3FunctionTypes.h").read_text()
+    assert exported == set(re.findall(r"\b(fmi3\w+)TYPE\b", header))
+    imported = {entry.dll.decode().lower() for entry in pe.DIRECTORY_ENTRY_IMPORT}
+    assert not any(dll.startswith("python") for dll in imported)
+
+
 def test_c_host_with_an_empty_environment_runs_the_fmi3_truck(fmus3, tmp_path):
     """A C program with no environment (no PATH, no PYTHONPATH) loads the FMI 3.0 truck, is
     refused a step before initialisation with a logged reason, runs 1000 steps and reads the
