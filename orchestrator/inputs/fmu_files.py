@@ -77,8 +77,9 @@ def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
         path = Path(explicit) / name
         if not path.is_file():
             where = "does not exist" if not Path(explicit).is_dir() else f"has no {name}"
+            version = " --fmi-version 3" if int(fmi_version) == 3 else ""
             raise RunError(f"FMU folder {str(explicit)!r} {where} (build the FMUs there with "
-                           f"'pneumaroll build-fmus --out {explicit}', or leave out --fmu-dir "
+                           f"'pneumaroll build-fmus{version} --out {explicit}', or leave out --fmu-dir "
                            "to use the per-user cache)")
         return path
     folder = fmu_cache_dir()
