@@ -12,7 +12,10 @@ import importlib
 import math
 from pathlib import Path
 
-_FMI2_BRIDGE = Path(__file__).with_name("pneumaroll_fmi2_bridge.py")
+# In an FMU's resources/ the FMI 2.0 bridge is pneumaroll_fmi2_bridge.py; in the source tree
+# (where this module is imported, by the tests) it is fmi2_bridge.py.
+_FMI2_BRIDGE = next(p for p in (Path(__file__).with_name("pneumaroll_fmi2_bridge.py"),
+                                Path(__file__).with_name("fmi2_bridge.py")) if p.is_file())
 exec(compile(_FMI2_BRIDGE.read_text(), str(_FMI2_BRIDGE), "exec"))  # noqa: S102 (our own file)
 
 STEP_MODE = 4
