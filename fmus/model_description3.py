@@ -16,7 +16,7 @@ from pythonfmu import Boolean
 
 from . import units
 from .fmi3_arrays import fmi3_variables, time_reference
-from .fmi3_events import offers_early_return
+from .fmi3_events import has_valves, offers_early_return
 from .model_description import _units_module
 
 CO_SIMULATION = {
@@ -30,11 +30,12 @@ CO_SIMULATION = {
 }
 """Capability attributes of the ``CoSimulation`` element; the binary (``fmi3_cs.c``) agrees."""
 
-IN_STEP = {"providesIntermediateUpdate": "true", "mightReturnEarlyFromDoStep": "true",
-           "canReturnEarlyAfterIntermediateUpdate": "true"}
-"""What a pneumatic FMU adds (:mod:`.fmi3_events`): it returns early at a valve opening or
-closing, and offers the host its sub-step points to set the spring motion at (its inputs and
-outputs carry ``intermediateUpdate="true"``)."""
+EARLY_RETURN = {"mightReturnEarlyFromDoStep": "true"}
+"""What the truck and the pneumatic FMUs add (:mod:`.fmi3_events`): a step may end at a valve
+opening or closing, or at a wheel's lift-off or landing."""
+IN_STEP = {"providesIntermediateUpdate": "true", "canReturnEarlyAfterIntermediateUpdate": "true"}
+"""What a pneumatic FMU adds: it offers the host its sub-step points to set the spring motion
+at (its inputs and outputs carry ``intermediateUpdate="true"``)."""
 
 
 def instantiation_token(slave):
@@ -58,8 +59,9 @@ def model_description(slave, meta, dependencies):
         "version": slave.version,
         "generationTool": f"pneumaroll {slave.version} (sources {slave.manifest['hash']})",
         "variableNamingConvention": "flat"})
-    in_step = offers_early_return(slave)
+    in_step = has_valves(slave)
     SubElement(root, "CoSimulation", {"modelIdentifier": slave.modelName, **CO_SIMULATION,
+                                      **(EARLY_RETURN if offers_early_return(slave) else {}),
                                       **(IN_STEP if in_step else {})})
     units_module = _units_module(slave)
     root.append(units.unit_definitions({unit for unit, _, _ in meta if unit}, units_module))

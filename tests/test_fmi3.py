@@ -456,3 +456,37 @@ def test_intermediate_update_lets_the_host_set_the_spring_motion_inside_a_step(f
     assert np.allclose(silent, coarse, rtol=1e-12, atol=0)
     assert np.allclose(exact, fine, rtol=1e-11, atol=0)
     assert np.max(np.abs(coarse - fine)) > 1e3 * np.max(np.abs(exact - fine))
+
+
+def test_early_return_stops_the_truck_step_at_a_wheel_lift_off(fmus3):
+    """The truck alone at a_y = -4 m/s2 (its airspring forces held) lifts its front right
+    wheel about 0.5 s in: the step of 0.01 s that holds the lift-off ends at it, the wheel's
+    load 0 there; a step from the same state to 1e-7 s before that instant leaves every wheel
+    on the ground, and one to 1e-7 s after it ends at the same instant again."""
+    host = Host(fmus3["TruckMultibody"], "lift", earlyReturnAllowed=True)
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.set(["a_y"], [-4.0])
+    host.fmu.exitInitializationMode()
+    t, H, event = 0.0, 0.01, None
+    while t < 1.0 and event is None:
+        state = host.fmu.getFMUState()
+        status, early, last = _step(host, t, H)
+        assert status == 0
+        if early:
+            event = (t, last, state)
+        else:
+            host.fmu.freeFMUState(state)
+        t = last
+    assert event is not None, "no lift-off"
+    start, instant, state = event
+    assert start < instant < start + H and 0.3 < instant < 0.8
+    assert min(host.get(["F_tire_fl", "F_tire_fr"], 2)[1]) == 0.0
+    host.fmu.setFMUState(state)
+    status, early, last = _step(host, start, instant - 1e-7 - start)
+    assert status == 0 and not early and min(host.get(["F_tire_fl", "F_tire_fr"], 2)[1]) > 0.0
+    host.fmu.setFMUState(state)  # a step past the instant ends at it again
+    status, early, last = _step(host, start, instant + 1e-7 - start)
+    assert status == 0 and early and abs(last - instant) < 1e-9
+    host.fmu.freeFMUState(state)
+    host.fmu.terminate()
+    host.fmu.freeInstance()

@@ -113,14 +113,14 @@ class Adapter:
     def event_in(self, h):
         """Time from now to the first event of the next ``h`` seconds (a valve opening or
         closing, :mod:`fmi3_events`), or -1.0 for none."""
-        s = self.events.valve_event(self.slave, h)
+        s = self.events.first_event(self.slave, h)
         return -1.0 if s is None else float(s)
 
     def intermediate_pieces(self, h):
         """How many pieces a step of ``h`` is cut into for intermediate updates: the
         pneumatic stepper's RK4 sub-steps (one for an FMU without them)."""
         stepper = getattr(self.slave, "stepper", None)
-        if not self.events.offers_early_return(self.slave) or stepper is None:
+        if not self.events.has_valves(self.slave) or stepper is None:
             return 1.0
         return float(max(1, math.ceil(h / stepper.max_substep - 1e-9)))
 
