@@ -68,7 +68,9 @@ def valve_event(slave, h):
             continue
         for edge in (band, -band):
             s = (edge - x) / v
-            if 0.0 < s < h and (first is None or s < first):
+            # A crossing within round-off of the step's start is the one just returned at
+            # (the host set x a few ulps short of the edge): not a new event.
+            if 1e-12 * h < s < h and (first is None or s < first):
                 first = s
     return first
 

@@ -144,8 +144,8 @@ def describe_problem(target):
     binary = Path(target) / "binaries" / platform / f"{identifier}{sharedLibraryExtension}"
     if not binary.is_file():
         have = sorted(p.name for p in (Path(target) / "binaries").glob("*") if p.is_dir())
-        return (f"it has no binary for this platform ({platform}/{identifier}{sharedLibraryExtension}; "
-                f"it has {', '.join(have) or 'none'})")
+        return (f"it has no binary for this platform (FMI {version}: {platform}/{identifier}"
+                f"{sharedLibraryExtension}; it has {', '.join(have) or 'none'})")
     return None
 
 
