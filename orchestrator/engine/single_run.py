@@ -90,7 +90,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,
         output_interval=None, guard=None, exchange="consistent", suspension=None,
-        input_derivatives=None):
+        input_derivatives=None, fmi_version=2):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -131,6 +131,8 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
     input_derivatives : bool, optional
         Whether the co-simulation masters give FMUs that take them input derivatives
         (``fmi2SetRealInputDerivatives``; None: :data:`~.masters.DEFAULT_INPUT_DERIVATIVES`).
+    fmi_version : {2, 3}
+        Run the built FMI 2.0 FMUs (default) or the FMI 3.0 ones (``<model>_fmi3.fmu``).
 
     The keywords but ``progress``, ``guard`` and ``system`` are the run's settings: this
     builds a :class:`~.settings.RunSettings` of them and runs it with :func:`run_with`.
@@ -139,8 +141,9 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         scenario=scenario, layout=layout_keyword(layout, suspension, "run()"),
         algorithm=algorithm, master_options=master_options, step=step, stop_time=stop_time,
         output_interval=output_interval, extrapolation=extrapolation, exchange=exchange,
-        input_derivatives=input_derivatives, overrides=overrides, fmu_dir=fmu_dir, truck_fmu=truck_fmu,
-        pneumatics_fmu=pneumatics_fmu, debug_logging=debug_logging)
+        input_derivatives=input_derivatives, overrides=overrides, fmu_dir=fmu_dir,
+        truck_fmu=truck_fmu, pneumatics_fmu=pneumatics_fmu, fmi_version=fmi_version,
+        debug_logging=debug_logging)
     return run_with(settings, progress=progress, guard=guard, system=system)
 
 
