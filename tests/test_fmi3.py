@@ -131,11 +131,16 @@ def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus,
 
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "adaptive"])
 def test_cornering_in_our_master_equals_the_fmi2_run_to_the_bit(fmus, fmus3, algorithm):
+    """The same master and step: FMI 3.0 has no input derivatives, so both versions get step
+    means (the FMI 2.0 run told not to give derivatives; an FMI 3.0 run gets none whatever it
+    is told)."""
     from pneumaroll.orchestrator.engine.single_run import run
-    two, three = (run("cornering", layout="balanced", algorithm=algorithm, stop_time=2.0,
-                      fmu_dir=str(fmus["TruckMultibody"].parent), fmi_version=version)
-                  for version in (2, 3))
+    two, three = (run("cornering", layout="balanced", algorithm=algorithm, stop_time=2.5,
+                      fmu_dir=str(fmus["TruckMultibody"].parent), fmi_version=version,
+                      input_derivatives=given)
+                  for version, given in ((2, False), (3, None)))
     assert two.success and three.success
+    assert abs(two["truck.roll"]).max() > 1e-3  # into the turn (from 2 s)
     assert three.metadata["fmus"]["truck"]["fmiVersion"] == "3.0"
     assert two.names == three.names and len(two["time"]) == len(three["time"]) > 100
     for name in two.names:

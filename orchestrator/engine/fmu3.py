@@ -161,6 +161,14 @@ class FMU3Instance(FMUInstance):
     def port(self, names):
         return Float64Port(self, names)
 
+    @property
+    def can_interpolate_inputs(self):
+        """False: FMI 3.0 Co-Simulation has no input derivatives (the standard dropped
+        ``fmi2SetRealInputDerivatives``; its way to inputs inside a step is intermediate
+        update), so the masters give an FMI 3.0 FMU step means, as with
+        ``input_derivatives=False``."""
+        return False
+
     def _read(self, port):
         self._check("fmi3GetFloat64", self._getFloat64(self._c, port.vr, port.n_vr, port.buffer, port.n_values))
 
