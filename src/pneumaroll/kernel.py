@@ -52,7 +52,7 @@ class Kernels:
     """The generated functions of one network.
 
     ``rates(y, x, dy, arrivals=None, guess=None)`` writes ``dy/dt`` and fills the work lists;
-    ``substep(y, x0, v, off, h, arrivals, pj, dpj)`` is one RK4 sub-step (updating the junction
+    ``substep(y, x0, v, acc, off, h, arrivals, pj, dpj)`` is one RK4 sub-step (updating the junction
     guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``; ``forces(y, x)`` the
     four airspring forces and ``airsprings(y, x)`` those forces followed by the four pressures.
     """

@@ -498,10 +498,12 @@ class _FromMapping(ast.NodeTransformer):
         return node
 
 
-def _function(out, signature, emit):
-    """Write ``def signature:`` into ``out``: the unpacking of the parameters (and of the
-    expressions of parameters alone, see :class:`_Hoist`) the body uses into fast locals,
-    then the body that ``emit(writer)`` writes."""
+def function_parts(emit):
+    """The syntax tree of the body that ``emit(writer)`` writes, with the expressions of
+    parameters alone hoisted (:class:`_Hoist`), the names of the parameters and hoisted
+    expressions it reads (in the order ``make`` unpacks them) and, by name, the expression of
+    each in the mapping ``K`` (source text).  The one tree both the Python module and the C
+    kernels (:mod:`pneumaroll.kernel_c`) are written from."""
     body = _Writer()
     emit(body)
     tree = ast.parse("\n".join(body.lines))
@@ -512,6 +514,14 @@ def _function(out, signature, emit):
                    for name, expr in hoist.hoisted.values()})
     used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and n.id in values}
     used = sorted(used, key=lambda n: (n[0], int(n[2:]) if n[0] == "C" else 0, n))
+    return tree, used, values
+
+
+def _function(out, signature, emit):
+    """Write ``def signature:`` into ``out``: the unpacking of the parameters (and of the
+    expressions of parameters alone, see :class:`_Hoist`) the body uses into fast locals,
+    then the body that ``emit(writer)`` writes."""
+    tree, used, values = function_parts(emit)
     name = signature.split("(", 1)[0]
     if used:
         out(f"    k_{name} = (")
@@ -550,6 +560,7 @@ def _substep_body(plan):
         for i in range(4):
             w(f"a{i} = x0[{i}]")
             w(f"v{i} = v[{i}]")
+            w(f"ja{i} = 0.5 * acc[{i}]")
         w("hh = 0.5 * h")
         w("s_mid = off + hh")
         w("s_end = off + h")
@@ -569,7 +580,7 @@ def _substep_body(plan):
                 else:
                     w(f"g{j} = pjv{j} + 0.5 * dpj[{j}]")
             for i in range(4):
-                w(f"c{i} = a{i} + v{i} * {s}")
+                w(f"c{i} = a{i} + v{i} * {s} + ja{i} * {s} * {s}")
             if base is None:
                 yv = lambda i: f"y{i}"  # noqa: E731
             else:
@@ -616,6 +627,14 @@ def _airsprings_body(plan, with_pressures):
     return emit
 
 
+def kernel_functions(plan):
+    """``(signature, emit)`` of each kernel of ``plan``, in the order ``make`` returns them."""
+    return (("rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan)),
+            ("substep(y, x0, v, acc, off, h, arrivals, pj, dpj)", _substep_body(plan)),
+            ("forces(y, x)", _airsprings_body(plan, False)),
+            ("airsprings(y, x)", _airsprings_body(plan, True)))
+
+
 def kernel_source(plan):
     """Python source of the kernel module of ``plan``: a function ``make(K, P, PJ, HQ, SUP,
     EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs)`` that returns the kernels
@@ -629,9 +648,7 @@ def kernel_source(plan):
     out("def make(K, P, PJ, HQ, SUP, EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs):")
     for k in plan.delayed_hoses:
         out(f"    dep{k} = DEP[{k}]")
-    _function(out, "rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan))
-    _function(out, "substep(y, x0, v, off, h, arrivals, pj, dpj)", _substep_body(plan))
-    _function(out, "forces(y, x)", _airsprings_body(plan, False))
-    _function(out, "airsprings(y, x)", _airsprings_body(plan, True))
+    for signature, emit in kernel_functions(plan):
+        _function(out, signature, emit)
     out("    return rates, substep, forces, airsprings")
     return "\n".join(out.lines) + "\n"

@@ -91,8 +91,8 @@ class PneumaticNetwork:
         departures, left in ``work.dep[k] = [from_a, from_b]``); ``guess`` a start for each
         junction's pressure iteration [Pa].
     substep : callable
-        ``substep(y, x0, v, off, h, arrivals, pj, dpj)``: one classical RK4 sub-step of length
-        ``h`` starting ``off`` into a step along the compressions ``x0 + v s``, the junction
+        ``substep(y, x0, v, acc, off, h, arrivals, pj, dpj)``: one classical RK4 sub-step of length
+        ``h`` starting ``off`` into a step along the compressions ``x0 + v s + acc s^2 / 2``, the junction
         guesses ``pj``, ``dpj`` updated in place; returns ``(new_y, departures)``.
     forces, airsprings : callable
         ``forces(y, x)``: the airspring forces ``(p - p_a) A(x)`` plus the end stops' [N]; ``airsprings(y, x)``:

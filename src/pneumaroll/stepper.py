@@ -314,7 +314,7 @@ class PneumaticStepper:
         left a delayed hose join its transit queue."""
         net = self.network
         arrivals = self._pop_arrivals(t, h) if self.transit else None
-        self.y, departures = net.substep(self.y, x0, v, s0, h, arrivals,
+        self.y, departures = net.substep(self.y, x0, v, [0.0] * 4, s0, h, arrivals,
                                          self.p_junction, self.dp_junction)
         if departures is not None:
             for k, (from_a, from_b) in zip(net.delayed_hoses, departures):

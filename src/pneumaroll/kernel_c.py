@@ -1,0 +1,646 @@
+"""C source of a network plan's sub-step kernel, translated from the generated Python.
+
+Why: a classical RK4 sub-step of the network costs 16-28 us in CPython and well under one in
+C.  The physics is not written again for C: :mod:`pneumaroll.kernel_source` writes the kernels
+as one syntax tree per function (:func:`~pneumaroll.kernel_source.function_parts`), the laws
+(:class:`pneumaroll.inline.Law`) inlined into it, and this module translates that tree into C,
+statement by statement, in the same order of floating-point operations.  A change to a law or
+an emitter reaches the C kernel by the next generation.  The translator understands the subset
+the generator writes (float and int arithmetic, ``**`` and ``math`` calls, ``abs``, ``min`` /
+``max``, conditionals, ``for ... in range(n)`` with ``break`` / ``continue``, subscripts of
+the argument lists, a list of floats with ``append``, ``None`` for a value not known yet) and
+raises :class:`KernelTranslationError` at generation time on anything else: never a silent
+fallback.
+
+What the C kernel does differently, by design: ``None`` in a float variable is a NaN (the
+generated code only ever compares such a variable with None before it reads it); a domain
+error (the square root or polytropic power of a negative number, a division by zero) gives a
+NaN or an infinity instead of a Python exception, which the stepper's state check after the
+step reports as the same :class:`~pneumaroll.errors.PhysicsError`.  It is compiled without
+floating-point contraction (no fused multiply-add), so that it rounds as the Python kernel
+does; the two agree to the last bits (``tests/test_kernel_c.py``).
+
+Entry points of the C source (``K``: the constants of :func:`constant_values`)::
+
+    int  pr_substep(const double *K, const double *y, const double *x0, const double *v,
+                    const double *acc, double off, double h, const double *arrivals,
+                    double *pj, double *dpj, double *y_new, double *departures)
+    void pr_step(const double *K, double *y, const double *x0, const double *v,
+                 const double *acc, double H, int n, double *pj, double *dpj)
+
+``pr_substep`` is the generated ``substep`` (``arrivals`` NULL for None; returns 1 when it wrote
+the departures, two per delayed hose); ``pr_step`` runs ``n`` sub-steps of ``H / n`` in place,
+as :meth:`pneumaroll.stepper.PneumaticStepper.step` does with a fixed sub-step count.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import math
+
+from .errors import PneumarollError
+from .kernel_source import function_parts, kernel_functions
+
+__all__ = ["ABI_VERSION", "KernelTranslationError", "c_source", "compilable", "constant_values",
+           "kernel_digest", "substep_constants"]
+
+ABI_VERSION = 1
+"""Version of the entry points' signatures (part of :func:`kernel_digest`)."""
+
+
+class KernelTranslationError(PneumarollError, ValueError):
+    """The generated kernel holds a construct the C translator does not know."""
+
+
+def compilable(plan):
+    """Whether ``plan``'s kernels are plain arithmetic (translatable to C): not when they call
+    back into Python, for the pressure of a radially compliant airspring (its own iteration
+    in :class:`~pneumaroll.airspring.Airspring`) or the flows of a valve on a capacitive node."""
+    return not plan.compliant_springs and not plan.cap_valves
+
+
+def _parts(plan, name):
+    for signature, emit in kernel_functions(plan):
+        if signature.split("(", 1)[0] == name:
+            return signature, function_parts(emit)
+    raise KeyError(name)
+
+
+def substep_constants(plan):
+    """``(names, expressions)``: the constants the C sub-step reads, in the order of its array
+    ``K``, and the expression of each in the mapping of
+    :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` (source text)."""
+    _, (_, used, values) = _parts(plan, "substep")
+    return tuple(used), tuple(values[n] for n in used)
+
+
+def constant_values(plan, K):
+    """The array ``K`` of the C sub-step for the parameter mapping ``K``: each hoisted
+    expression evaluated by Python, as the Python kernel module's ``make`` does (same bits)."""
+    _, expressions = substep_constants(plan)
+    code = compile("(" + "".join(f"{e}, " for e in expressions) + ")", "<constants>", "eval")
+    return [float(value) for value in eval(code, {"K": K, "__builtins__": {}})]  # noqa: S307
+
+
+def kernel_digest(plan):
+    """Digest of ``plan``'s C source (and the ABI): the name of its compiled library."""
+    text = f"{ABI_VERSION}\n{c_source(plan)}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# ------------------------------------------------------------------------ the translator
+_MATH = {"sqrt": "sqrt", "exp": "exp", "log": "log", "pow": "pow", "copysign": "copysign",
+         "fabs": "fabs", "sin": "sin", "cos": "cos", "tan": "tan", "atan": "atan",
+         "atan2": "atan2", "floor": "floor", "ceil": "ceil", "tanh": "tanh"}
+"""``math`` functions and their C names (same libm results for float arguments)."""
+
+_BINOP = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+_CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+_AUG = {ast.Add: "+=", ast.Sub: "-=", ast.Mult: "*="}
+
+# Types of values: "bool", "int", "double", "opt" (a double or None), "none", "list" (of
+# doubles), and the arguments' "array" (a double *), "nullable" (a double * or NULL).
+_NUMERIC = ("bool", "int", "double")
+
+
+def _fail(node, why):
+    where = f" (line {node.lineno})" if getattr(node, "lineno", None) else ""
+    text = ast.unparse(node) if isinstance(node, ast.AST) else str(node)
+    raise KernelTranslationError(f"C kernel: {why}{where}: {text[:120]}")
+
+
+def _double(value):
+    if not math.isfinite(value):
+        raise KernelTranslationError(f"C kernel: cannot write {value!r} as a C constant")
+    text = repr(float(value))
+    return f"({text})" if text.startswith("-") else text
+
+
+def _join(a, b):
+    if a == b:
+        return a
+    pair = {a, b}
+    if pair <= {"bool", "int"}:
+        return "int"
+    if pair <= {"bool", "int", "double"}:
+        return "double"
+    if pair <= {"double", "opt", "none", "int"}:
+        return "opt"
+    raise KernelTranslationError(f"C kernel: a variable holds both {a} and {b} values")
+
+
+class _Translator:
+    """One generated function to one C function body."""
+
+    def __init__(self, args, constants, lists_out):
+        self.args = dict(args)            # name -> "array" / "nullable" / "double"
+        self.constants = set(constants)   # K_... and C_... names: doubles
+        self.lists_out = dict(lists_out)  # list name assigned once -> C array it fills
+        self.types = {}
+        self.list_sizes = {}
+        self.lines = []
+        self.depth = 1
+
+    # ------------------------------------------------------------------ types
+    def infer(self, body):
+        """Types of every local, joined over all assignments until nothing changes."""
+        for _ in range(20):
+            before = dict(self.types)
+            for node in ast.walk(ast.Module(body=body, type_ignores=[])):
+                self._infer_node(node)
+            if self.types == before:
+                return
+        raise KernelTranslationError("C kernel: the locals' types do not settle")
+
+    def _set(self, name, kind):
+        # The generated code reuses the name of an argument list for a float once the list
+        # has been read (``x0``): a subscript reads the argument, a name the local.
+        if self.args.get(name) == "double" or name in self.constants:
+            _fail(ast.Name(name), "assignment to an argument or constant")
+        old = self.types.get(name)
+        self.types[name] = kind if old is None else _join(old, kind)
+
+    def _infer_node(self, node):
+        if isinstance(node, ast.Assign):
+            if len(node.targets) != 1:
+                _fail(node, "chained assignment")
+            self._infer_target(node.targets[0], node.value)
+        elif isinstance(node, ast.AugAssign):
+            if isinstance(node.target, ast.Name):
+                self._set(node.target.id, _join(self.types.get(node.target.id, "int"),
+                                                self._type_or(node.value, "double")))
+        elif isinstance(node, ast.For):
+            if isinstance(node.target, ast.Name):
+                self._set(node.target.id, "int")
+
+    def _infer_target(self, target, value):
+        if isinstance(target, ast.Name):
+            if isinstance(value, ast.List):
+                if target.id not in self.lists_out:
+                    self._set(target.id, "list")
+                    self.list_sizes[target.id] = max(self.list_sizes.get(target.id, 0),
+                                                     len(value.elts))
+                return
+            self._set(target.id, self._type_or(value, None))
+        elif isinstance(target, ast.Tuple):
+            for t, v in zip(target.elts, self._tuple_values(target, value)):
+                if not isinstance(t, ast.Name):
+                    _fail(target, "tuple assignment to a non-name")
+                self._set(t.id, self._type_or(v, None))
+
+    def _tuple_values(self, target, value):
+        """The value expressions of a tuple assignment, per target (both branches' of a
+        conditional tuple)."""
+        n = len(target.elts)
+        if isinstance(value, ast.Tuple) and len(value.elts) == n:
+            return value.elts
+        if (isinstance(value, ast.IfExp) and isinstance(value.body, ast.Tuple)
+                and isinstance(value.orelse, ast.Tuple)
+                and len(value.body.elts) == len(value.orelse.elts) == n):
+            return [ast.IfExp(value.test, a, b) for a, b in zip(value.body.elts, value.orelse.elts)]
+        _fail(value, "a tuple assignment needs a tuple (or a conditional of tuples)")
+
+    def _type_or(self, node, default):
+        try:
+            return self.expr(node)[1]
+        except _NotYet:
+            if default is None:
+                return "double"  # settles on a later pass
+            return default
+
+    # ------------------------------------------------------------------ expressions
+    def name_type(self, name, node, subscripted=False):
+        if name in self.constants:
+            return "double"
+        if name in self.args and (subscripted or name not in self.types):
+            return self.args[name]
+        if name in self.types:
+            return self.types[name]
+        raise _NotYet(node)
+
+    def expr(self, node):
+        """``(C text, type)`` of an expression."""
+        if isinstance(node, ast.Constant):
+            value = node.value
+            if value is None:
+                return "NAN", "none"
+            if isinstance(value, bool):
+                return ("1" if value else "0"), "bool"
+            if isinstance(value, int):
+                return str(value), "int"
+            if isinstance(value, float):
+                return _double(value), "double"
+            _fail(node, "a constant that is not a number")
+        if isinstance(node, ast.Name):
+            kind = self.name_type(node.id, node)
+            if kind in ("array", "nullable"):
+                return _arg_name(node.id), kind
+            return (_c_name(node.id) if node.id in self.types else node.id), kind
+        if isinstance(node, ast.BinOp):
+            return self._binop(node)
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                text, kind = self.expr(node.operand)
+                self._numeric(node, kind)
+                return f"(-{text})", ("int" if kind == "bool" else "double" if kind == "opt" else kind)
+            if isinstance(node.op, ast.Not):
+                return f"(!{self.test(node.operand)})", "bool"
+            if isinstance(node.op, ast.UAdd):
+                return self.expr(node.operand)
+            _fail(node, "an unknown unary operator")
+        if isinstance(node, ast.Compare):
+            return self.test(node), "bool"
+        if isinstance(node, ast.IfExp):
+            a, ta = self.expr(node.body)
+            b, tb = self.expr(node.orelse)
+            kind = _join(ta, tb)
+            if kind not in _NUMERIC:
+                _fail(node, "a conditional value that is not a number")
+            return f"({self.test(node.test)} ? {a} : {b})", kind
+        if isinstance(node, ast.Subscript):
+            return self._subscript(node)
+        if isinstance(node, ast.Call):
+            return self._call(node)
+        _fail(node, "an expression the translator does not know")
+
+    def _numeric(self, node, kind):
+        # An optional float is read only where the generated code has ruled None out.
+        if kind not in _NUMERIC + ("opt",):
+            _fail(node, f"arithmetic on a {kind} value")
+
+    def _binop(self, node):
+        a, ta = self.expr(node.left)
+        b, tb = self.expr(node.right)
+        self._numeric(node, ta)
+        self._numeric(node, tb)
+        if isinstance(node.op, ast.Pow):
+            return f"pow({a}, {b})", "double"
+        op = _BINOP.get(type(node.op))
+        if op is None:
+            _fail(node, "an operator the translator does not know")
+        if op == "/":
+            return f"((double){a} / {b})", "double"
+        kind = "int" if {ta, tb} <= {"int", "bool"} else "double"
+        return f"({a} {op} {b})", kind
+
+    def _subscript(self, node):
+        if not isinstance(node.value, ast.Name):
+            _fail(node, "a subscript of an expression")
+        index, kind = self.expr(node.slice)
+        if kind not in ("int", "bool"):
+            _fail(node, "a subscript that is not an integer")
+        name = node.value.id
+        kind = self.name_type(name, node, subscripted=True)
+        if kind not in ("array", "nullable", "list"):
+            _fail(node, f"a subscript of a {kind} value")
+        return f"{_arg_name(name) if kind != 'list' else _c_name(name)}[{index}]", "double"
+
+    def _call(self, node):
+        if node.keywords:
+            _fail(node, "a call with keywords")
+        func, args = node.func, node.args
+        if (isinstance(func, ast.Attribute) and isinstance(func.value, ast.Name)
+                and func.value.id == "math" and func.attr in _MATH):
+            texts = [self._double_arg(a) for a in args]
+            return f"{_MATH[func.attr]}({', '.join(texts)})", "double"
+        if isinstance(func, ast.Name) and func.id == "abs" and len(args) == 1:
+            text, kind = self.expr(args[0])
+            self._numeric(node, kind)
+            if kind in ("int", "bool"):
+                return f"abs({text})", "int"
+            return f"fabs({text})", "double"
+        if isinstance(func, ast.Name) and func.id in ("min", "max"):
+            return self._min_max(node, func.id, args)
+        _fail(node, "a call the translator does not know (a Python callback has no C form)")
+
+    def _double_arg(self, node):
+        text, kind = self.expr(node)
+        self._numeric(node, kind)
+        return f"(double){text}" if kind in ("int", "bool") else text
+
+    def _min_max(self, node, which, args):
+        """Python's ``min(a, b)`` is ``b if b < a else a`` (the first of equals, NaN kept
+        where it stands); of a list, the same over its items in order."""
+        cmp = "<" if which == "min" else ">"
+        if len(args) == 1:
+            name = args[0].id if isinstance(args[0], ast.Name) else None
+            if name is None or self.types.get(name) != "list":
+                _fail(node, f"{which} of something other than a list or two numbers")
+            return f"pr_{which}_list({_c_name(name)}, {_c_name(name)}_n)", "double"
+        if len(args) != 2:
+            _fail(node, f"{which} of more than two numbers")
+        (a, ta), (b, tb) = self.expr(args[0]), self.expr(args[1])
+        self._numeric(node, ta)
+        self._numeric(node, tb)
+        kind = "int" if {ta, tb} <= {"int", "bool"} else "double"
+        return f"pr_{which}_{'d' if kind == 'double' else 'i'}({a}, {b})", kind
+
+    def test(self, node):
+        """C text of ``node`` as the condition of an ``if`` (Python's truth value)."""
+        if isinstance(node, ast.BoolOp):
+            op = " && " if isinstance(node.op, ast.And) else " || "
+            return "(" + op.join(self.test(v) for v in node.values) + ")"
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+            return f"(!{self.test(node.operand)})"
+        if isinstance(node, ast.Compare):
+            return self._compare(node)
+        text, kind = self.expr(node)
+        if kind in ("bool", "int"):
+            return f"({text})"
+        if kind == "double":
+            return f"({text} != 0.0)"
+        if kind == "list":
+            return f"({text}_n != 0)"
+        if kind == "opt":
+            return f"(!isnan({text}) && {text} != 0.0)"
+        _fail(node, f"the truth of a {kind} value")
+
+    def _compare(self, node):
+        parts, left = [], node.left
+        for op, right in zip(node.ops, node.comparators):
+            if isinstance(op, (ast.Is, ast.IsNot)):
+                parts.append(self._is_none(node, left, right, isinstance(op, ast.Is)))
+            else:
+                cop = _CMP.get(type(op))
+                if cop is None:
+                    _fail(node, "a comparison the translator does not know")
+                (a, ta), (b, tb) = self.expr(left), self.expr(right)
+                self._numeric(node, ta)
+                self._numeric(node, tb)
+                parts.append(f"({a} {cop} {b})")
+            left = right
+        return parts[0] if len(parts) == 1 else "(" + " && ".join(parts) + ")"
+
+    def _is_none(self, node, left, right, positive):
+        if not (isinstance(right, ast.Constant) and right.value is None):
+            _fail(node, "'is' with something other than None")
+        text, kind = self.expr(left)
+        if kind == "nullable":
+            cond = f"({text} == NULL)"
+        elif kind in ("opt", "none"):
+            cond = f"(isnan({text}))"
+        elif kind in _NUMERIC:
+            cond = "0"  # never None
+        else:
+            _fail(node, f"'is None' of a {kind} value")
+        return cond if positive else f"(!{cond})"
+
+    # ------------------------------------------------------------------ statements
+    def w(self, line):
+        self.lines.append("    " * self.depth + line)
+
+    def block(self, body):
+        for stmt in body:
+            self.stmt(stmt)
+
+    def stmt(self, node):
+        if isinstance(node, ast.Assign):
+            self._assign(node.targets[0], node.value)
+        elif isinstance(node, ast.AugAssign):
+            op = _AUG.get(type(node.op))
+            if op is None:
+                _fail(node, "an augmented assignment the translator does not know")
+            target = self._store_target(node.target)
+            value, kind = self.expr(node.value)
+            self._numeric(node, kind)
+            self.w(f"{target} {op} {value};")
+        elif isinstance(node, ast.If):
+            self.w(f"if {self.test(node.test)} {{")
+            self._nested(node.body)
+            if node.orelse:
+                self.w("} else {")
+                self._nested(node.orelse)
+            self.w("}")
+        elif isinstance(node, ast.For):
+            self._for(node)
+        elif isinstance(node, ast.Break):
+            self.w("break;")
+        elif isinstance(node, ast.Continue):
+            self.w("continue;")
+        elif isinstance(node, ast.Pass):
+            pass
+        elif isinstance(node, ast.Expr):
+            self._append(node)
+        elif isinstance(node, ast.Return):
+            self.returns(node)
+        else:
+            _fail(node, "a statement the translator does not know")
+
+    def _nested(self, body):
+        self.depth += 1
+        self.block(body)
+        self.depth -= 1
+
+    def _for(self, node):
+        it = node.iter
+        if (node.orelse or not isinstance(node.target, ast.Name)
+                or not (isinstance(it, ast.Call) and isinstance(it.func, ast.Name)
+                        and it.func.id == "range" and len(it.args) == 1)):
+            _fail(node, "a loop other than 'for name in range(n)'")
+        count, kind = self.expr(it.args[0])
+        if kind != "int":
+            _fail(node, "a loop over a range that is not an integer")
+        var = node.target.id
+        self.w(f"for ({var} = 0; {var} < {count}; {var}++) {{")
+        self._nested(node.body)
+        self.w("}")
+
+    def _append(self, node):
+        call = node.value
+        if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)
+                and call.func.attr == "append" and isinstance(call.func.value, ast.Name)
+                and self.types.get(call.func.value.id) == "list" and len(call.args) == 1):
+            _fail(node, "an expression statement other than list.append(x)")
+        name = call.func.value.id
+        self.list_sizes[name] = self.list_sizes.get(name, 0) + 1
+        value = self._double_arg(call.args[0])
+        self.w(f"{_c_name(name)}[{_c_name(name)}_n++] = {value};")
+
+    def _store_target(self, target):
+        if isinstance(target, ast.Name):
+            if target.id not in self.types:
+                _fail(target, "assignment to an unknown name")
+            return _c_name(target.id)
+        if isinstance(target, ast.Subscript):
+            text, _ = self._subscript(target)
+            kind = self.name_type(target.value.id, target, subscripted=True)
+            if kind != "array":
+                _fail(target, "assignment into something other than an argument array")
+            return text
+        _fail(target, "an assignment target the translator does not know")
+
+    def _assign(self, target, value):
+        if isinstance(target, ast.Tuple):
+            values = self._tuple_values(target, value)
+            texts = [self.expr(v)[0] for v in values]
+            self.w("{")
+            temps = []
+            for t, text in zip(target.elts, texts):  # all values first, as Python does
+                temp = f"tmp_{len(temps)}"
+                temps.append(temp)
+                self.w(f"const int {temp} = {text};" if self.types[t.id] in ("int", "bool")
+                       else f"const double {temp} = {text};")
+            for t, temp in zip(target.elts, temps):
+                self.w(f"{_c_name(t.id)} = {temp};")
+            self.w("}")
+            return
+        if isinstance(value, ast.List):
+            if not isinstance(target, ast.Name):
+                _fail(target, "a list stored into a subscript")
+            out = self.lists_out.get(target.id)
+            for i, item in enumerate(value.elts):
+                text = self._double_arg(item)
+                self.w(f"{out or _c_name(target.id)}[{i}] = {text};")
+            if not out:
+                self.w(f"{_c_name(target.id)}_n = {len(value.elts)};")
+            return
+        text, kind = self.expr(value)
+        if kind not in _NUMERIC + ("none", "opt"):
+            _fail(value, f"assignment of a {kind} value")
+        self.w(f"{self._store_target(target)} = {text};")
+
+    def returns(self, node):
+        """``return new, None`` or ``return new, ((a, b), ...)``: the departures into
+        ``departures``, the result says whether there are any."""
+        value = node.value
+        if not (isinstance(value, ast.Tuple) and len(value.elts) == 2
+                and isinstance(value.elts[0], ast.Name)
+                and value.elts[0].id in self.lists_out):
+            _fail(node, "a return other than (new state, departures)")
+        dep = value.elts[1]
+        if isinstance(dep, ast.Constant) and dep.value is None:
+            self.w("return 0;")
+            return
+        if not isinstance(dep, ast.Tuple):
+            _fail(node, "departures that are not a tuple of pairs")
+        k = 0
+        for pair in dep.elts:
+            if not (isinstance(pair, ast.Tuple) and len(pair.elts) == 2):
+                _fail(node, "departures that are not a tuple of pairs")
+            for item in pair.elts:
+                self.w(f"departures[{k}] = {self._double_arg(item)};")
+                k += 1
+        self.w("return 1;")
+
+    def declarations(self):
+        out = []
+        for py_name in sorted(self.types):
+            kind, name = self.types[py_name], _c_name(py_name)
+            if kind == "list":
+                size = max(1, self.list_sizes.get(name, 0))
+                out.append(f"    double {name}[{size}]; int {name}_n = 0;")
+            elif kind in ("int", "bool"):
+                out.append(f"    int {name} = 0;")
+            elif kind in ("opt", "none"):
+                out.append(f"    double {name} = NAN;")
+            else:
+                out.append(f"    double {name} = 0.0;")
+        return out
+
+
+_C_RESERVED = frozenset("""
+    auto break case char const continue default do double else enum extern float for goto if
+    inline int long register restrict return short signed sizeof static struct switch typedef
+    union unsigned void volatile while y0 y1 yn j0 j1 jn abs fabs pow sqrt exp log sin cos tan
+    atan atan2 floor ceil tanh copysign isnan NAN NULL K h off H n
+    """.split())
+"""Names a generated local may not keep in C (keywords, the C library's, the arguments')."""
+
+
+def _arg_name(name):
+    """The C name of an argument list (a generated local may reuse its Python name)."""
+    return f"arg_{name}"
+
+
+def _c_name(name):
+    """The C name of a generated local: its own, or with ``_v`` when C reserves it."""
+    if name in _C_RESERVED or name.startswith("pr_") or name.startswith("tmp_"):
+        return f"{name}_v"
+    return name
+
+
+class _NotYet(Exception):
+    """A name whose type is not known yet (inference runs again)."""
+
+
+_SUBSTEP_ARGS = {"y": "array", "x0": "array", "v": "array", "acc": "array", "off": "double",
+                 "h": "double", "arrivals": "nullable", "pj": "array", "dpj": "array"}
+
+_PRELUDE = """\
+/* Generated by pneumaroll.kernel_c from the kernels of pneumaroll.kernel_source: do not edit. */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+
+#if defined(_WIN32)
+#define PR_EXPORT __declspec(dllexport)
+#else
+#define PR_EXPORT __attribute__((visibility("default")))
+#endif
+
+static inline double pr_min_d(double a, double b) { return b < a ? b : a; }
+static inline double pr_max_d(double a, double b) { return b > a ? b : a; }
+static inline int pr_min_i(int a, int b) { return b < a ? b : a; }
+static inline int pr_max_i(int a, int b) { return b > a ? b : a; }
+static inline double pr_min_list(const double *a, int n) {
+    double m = a[0]; for (int i = 1; i < n; i++) { if (a[i] < m) m = a[i]; } return m;
+}
+static inline double pr_max_list(const double *a, int n) {
+    double m = a[0]; for (int i = 1; i < n; i++) { if (a[i] > m) m = a[i]; } return m;
+}
+"""
+
+
+def _substep_c(plan):
+    """The C function ``pr_substep`` translated from the generated ``substep``."""
+    signature, (tree, used, _) = _parts(plan, "substep")
+    params = signature.split("(", 1)[1].rstrip(")").split(", ")
+    if params != list(_SUBSTEP_ARGS):
+        raise KernelTranslationError(f"C kernel: substep{tuple(params)} is not the signature "
+                                     f"the C entry point was written for")
+    tr = _Translator(_SUBSTEP_ARGS, used, {"new": "y_new"})
+    tr.infer(tree.body)
+    tr.block(tree.body)
+    if not tree.body or not isinstance(tree.body[-1], ast.Return):
+        raise KernelTranslationError("C kernel: substep does not end with a return")
+    unpack = [f"    const double {name} = K[{i}];" for i, name in enumerate(used)]
+    head = ("PR_EXPORT int pr_substep(const double *K, const double *arg_y, "
+            "const double *arg_x0, const double *arg_v, const double *arg_acc, double off, "
+            "double h, const double *arg_arrivals, double *arg_pj, double *arg_dpj, "
+            "double *y_new, double *departures)")
+    body = unpack + tr.declarations() + ["    (void)departures; (void)arg_arrivals;"] + tr.lines
+    return "\n".join([head, "{"] + body + ["}"])
+
+
+def _step_c(plan):
+    """``pr_step``: ``n`` sub-steps of ``H / n`` from ``off = i h`` without transport delay,
+    the state updated in place (the loop of the stepper's fixed sub-steps)."""
+    n_state = plan.n_state
+    return f"""\
+PR_EXPORT int pr_step(const double *K, double *y, const double *x0, const double *v,
+                      const double *acc, double H, int n, double *pj, double *dpj)
+{{
+    double y_new[{n_state}];
+    const double h = H / (double)n;
+    for (int i = 0; i < n; i++) {{
+        pr_substep(K, y, x0, v, acc, (double)i * h, h, NULL, pj, dpj, y_new, NULL);
+        for (int k = 0; k < {n_state}; k++) y[k] = y_new[k];
+    }}
+    return 0;
+}}
+
+PR_EXPORT int pr_abi_version(void) {{ return {ABI_VERSION}; }}
+PR_EXPORT int pr_state_size(void) {{ return {n_state}; }}
+PR_EXPORT int pr_constant_count(void) {{ return {len(substep_constants(plan)[0])}; }}
+"""
+
+
+def c_source(plan):
+    """The C source of ``plan``'s compiled kernel (see the module's docstring).  Raises
+    :class:`KernelTranslationError` for a plan whose kernels are not :func:`compilable` or
+    hold a construct the translator does not know."""
+    if not compilable(plan):
+        raise KernelTranslationError(
+            f"C kernel: the plan of layout {plan.layout!r} calls back into Python "
+            "(radially compliant airsprings or a valve on a capacitive node)")
+    return "\n".join([_PRELUDE, _substep_c(plan), "", _step_c(plan)])

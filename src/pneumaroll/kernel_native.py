@@ -1,0 +1,231 @@
+"""Compiled sub-step kernels (:mod:`pneumaroll.kernel_c`) as shared libraries, loaded with
+:mod:`ctypes`.
+
+A library is found, in this order: in the folders of written kernels (an FMU ships its
+layout's, compiled for linux64 and win64 at build time, in the bundled physics'
+``generated/`` next to the kernel modules, named by the plan's digest like them), in the
+per-user compile cache (by the digest of the C source), else it is compiled now with the C
+compiler of the ``ziglang`` package into that cache.  A missing compiler is a one-line
+:class:`KernelCompileError`; the Python kernel is then chosen explicitly
+(``PNEUMAROLL_KERNEL=python`` or ``PneumaticStepper(..., kernel="python")``), never silently.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import struct
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from .errors import PneumarollError, UserError
+from .kernel_c import ABI_VERSION, c_source, compilable, constant_values, kernel_digest
+from .kernel_modules import _module_folders, module_name
+
+__all__ = ["KERNELS", "KernelCompileError", "NativeKernel", "PLATFORMS", "compile_command",
+           "compile_library", "default_kernel", "host_platform", "library_name",
+           "native_kernel"]
+
+KERNELS = ("c", "python")
+"""The kernels a stepper can run: the compiled one (default) and the generated Python one
+(the reference the compiled one is checked against)."""
+
+KERNEL_ENV = "PNEUMAROLL_KERNEL"
+"""Environment variable naming the default kernel (one of :data:`KERNELS`)."""
+
+PLATFORMS = {
+    # FMI platform folder: (zig target, file suffix)
+    "linux64": ("x86_64-linux-gnu.2.17", ".so"),
+    "win64": ("x86_64-windows-gnu", ".dll"),
+}
+
+CFLAGS = ["-shared", "-O2", "-g0", "-s", "-std=c11", "-ffp-contract=off", "-fno-fast-math",
+          "-Wall", "-Wextra", "-Werror", "-Wno-unused-but-set-variable", "-Wno-unused-variable",
+          "-Wno-unused-function"]
+"""``-ffp-contract=off``: no fused multiply-add, so that the kernel rounds as Python does;
+``-g0 -s``: no debug information or symbols (the same bytes from every folder); the generated
+code keeps values it does not read, as the Python kernel does."""
+
+
+class KernelCompileError(PneumarollError, RuntimeError):
+    """A compiled kernel could not be built or loaded (the message says why, in one line)."""
+
+
+def default_kernel():
+    """The kernel named by ``PNEUMAROLL_KERNEL`` (default ``"c"``)."""
+    value = os.environ.get(KERNEL_ENV, "c").strip().lower() or "c"
+    if value not in KERNELS:
+        raise UserError(f"{KERNEL_ENV}={value!r} is not a kernel; use one of {', '.join(KERNELS)}")
+    return value
+
+
+def host_platform():
+    """The FMI platform folder of this process (``linux64``, ``win64``) or None elsewhere."""
+    if struct.calcsize("P") != 8:
+        return None
+    if sys.platform.startswith("linux"):
+        return "linux64"
+    if sys.platform == "win32":
+        return "win64"
+    return None
+
+
+def library_name(plan, platform):
+    """File name of ``plan``'s compiled kernel for ``platform`` among the written kernels."""
+    return f"{module_name(plan)}_{platform}{PLATFORMS[platform][1]}"
+
+
+def compile_command(source, output, platform=None):
+    """The compiler command line (zig's ``cc`` from the ``ziglang`` package) for one platform
+    (None: this machine's own target)."""
+    try:
+        import ziglang  # noqa: F401  (only to tell a missing package from a broken one)
+    except ImportError:
+        raise KernelCompileError("the compiled network kernel needs the 'ziglang' package "
+                                 "(pip install ziglang), or set PNEUMAROLL_KERNEL=python") from None
+    target = ["-target", PLATFORMS[platform][0]] if platform else []
+    extra = ["-fPIC"] if platform != "win64" else []
+    return ([sys.executable, "-m", "ziglang", "cc"] + target + CFLAGS + extra
+            + ["-o", str(output), str(source)] + (["-lm"] if platform != "win64" else []))
+
+
+def compile_library(plan, platform=None):
+    """The bytes of ``plan``'s compiled kernel for ``platform`` (None: this machine).  Compiled
+    in a temporary folder by relative file names, so the bytes do not depend on where."""
+    source = c_source(plan)
+    suffix = PLATFORMS[platform][1] if platform else (".dll" if sys.platform == "win32" else ".so")
+    with tempfile.TemporaryDirectory(prefix="pneumaroll-kernel-") as tmp:
+        Path(tmp, "kernel.c").write_text(source)
+        command = compile_command("kernel.c", f"kernel{suffix}", platform)
+        proc = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
+        output = Path(tmp, f"kernel{suffix}")
+        if proc.returncode != 0 or not output.is_file():
+            first = (proc.stderr or proc.stdout).strip().splitlines()[:1]
+            raise KernelCompileError(f"compiling the C kernel of layout {plan.layout!r} failed: "
+                                     f"{first[0] if first else 'no output'}")
+        return output.read_bytes()
+
+
+def cache_dir():
+    """The per-user folder of kernels compiled on first use."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "pneumaroll" / "kernels"
+
+
+def _shipped_library(plan, platform):
+    if platform is None:
+        return None
+    name = library_name(plan, platform)
+    for folder in _module_folders():
+        if (folder / name).is_file():
+            return folder / name
+    return None
+
+
+def _cached_library(plan):
+    """The library in the per-user cache, compiled into it now if it is not there (written
+    atomically: a half-written library never has the final name)."""
+    folder = cache_dir()
+    suffix = ".dll" if sys.platform == "win32" else ".so"
+    path = folder / f"kernel_{kernel_digest(plan)}{suffix}"
+    if path.is_file():
+        return path
+    data = compile_library(plan, host_platform())
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, partial = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".part")
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    os.replace(partial, path)
+    return path
+
+
+@functools.lru_cache(maxsize=32)
+def _library(plan):
+    path = _shipped_library(plan, host_platform()) or _cached_library(plan)
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise KernelCompileError(f"cannot load the compiled kernel {path.name}: {exc}") from None
+    if lib.pr_abi_version() != ABI_VERSION or lib.pr_state_size() != plan.n_state:
+        raise KernelCompileError(f"the compiled kernel {path.name} was built for another "
+                                 "interface; delete it to compile it again")
+    D, P, I = ctypes.c_double, ctypes.POINTER(ctypes.c_double), ctypes.c_int
+    lib.pr_substep.argtypes = [P, P, P, P, P, D, D, P, P, P, P, P]
+    lib.pr_substep.restype = I
+    lib.pr_step.argtypes = [P, P, P, P, P, D, I, P, P]
+    lib.pr_step.restype = I
+    return lib
+
+
+def native_kernel(plan, K):
+    """The compiled kernel of ``plan`` bound to the parameter mapping ``K``
+    (:meth:`pneumaroll.network.PneumaticNetwork.kernel_constants`).  Raises
+    :class:`KernelCompileError` when it cannot be had and :class:`~pneumaroll.kernel_c.
+    KernelTranslationError` for a plan that is not :func:`~pneumaroll.kernel_c.compilable`."""
+    if not compilable(plan):
+        from .kernel_c import KernelTranslationError
+        raise KernelTranslationError(
+            f"the kernel of layout {plan.layout!r} with radially compliant airsprings or a "
+            "valve on a capacitive node has no compiled form; use kernel='python'")
+    return NativeKernel(plan, _library(plan), constant_values(plan, K))
+
+
+class NativeKernel:
+    """A compiled kernel bound to one parameter set, with its argument arrays allocated once.
+
+    ``substep`` has the generated Python ``substep``'s signature and results;
+    ``step(y, x0, v, acc, H, n, pj, dpj)`` runs ``n`` sub-steps of ``H / n`` (no transport
+    delay) in one call, returns the new state and updates ``pj``, ``dpj`` in place.
+    """
+
+    def __init__(self, plan, lib, constants):
+        D = ctypes.c_double
+        n, nj = plan.n_state, max(1, len(plan.junctions))
+        self.plan = plan
+        self._lib = lib
+        self._K = (D * max(1, len(constants)))(*constants)
+        self._y, self._y_new = (D * n)(), (D * n)()
+        self._x0, self._v, self._acc = (D * 4)(), (D * 4)(), (D * 4)()
+        self._pj, self._dpj = (D * nj)(), (D * nj)()
+        self._arrivals = (D * max(1, plan.n_cap))()
+        self._departures = (D * max(2, 2 * len(plan.delayed_hoses)))()
+        self._n_state, self._nj = n, len(plan.junctions)
+        self._n_delayed = len(plan.delayed_hoses)
+
+    def _load(self, y, x0, v, acc, pj, dpj):
+        self._y[:] = y
+        self._x0[:] = x0
+        self._v[:] = v
+        self._acc[:] = acc
+        nj = self._nj
+        if nj:
+            self._pj[:nj] = pj
+            self._dpj[:nj] = dpj
+
+    def _store_junctions(self, pj, dpj):
+        nj = self._nj
+        if nj:
+            pj[:] = self._pj[:nj]
+            dpj[:] = self._dpj[:nj]
+
+    def step(self, y, x0, v, acc, H, n, pj, dpj):
+        self._load(y, x0, v, acc, pj, dpj)
+        self._lib.pr_step(self._K, self._y, self._x0, self._v, self._acc, H, n, self._pj,
+                          self._dpj)
+        self._store_junctions(pj, dpj)
+        return self._y[:]
+
+    def substep(self, y, x0, v, acc, off, h, arrivals, pj, dpj):
+        self._load(y, x0, v, acc, pj, dpj)
+        if arrivals is not None:
+            self._arrivals[:len(arrivals)] = arrivals
+        wrote = self._lib.pr_substep(self._K, self._y, self._x0, self._v, self._acc, off, h,
+                                     self._arrivals if arrivals is not None else None,
+                                     self._pj, self._dpj, self._y_new, self._departures)
+        self._store_junctions(pj, dpj)
+        if not wrote:
+            return self._y_new[:], None
+        d = self._departures
+        return self._y_new[:], tuple((d[2 * k], d[2 * k + 1]) for k in range(self._n_delayed))
