@@ -28,6 +28,7 @@ from .archive import normalize_archive
 from .atomic import atomic_path
 from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
+from .kernel_build import write_native_kernels
 from .native_build import install_native, native_sources
 
 log = logging.getLogger("pneumaroll.build")
@@ -178,14 +179,15 @@ def _layout_of(attributes):
 
 def _write_kernels(physics, layout):
     """The generated kernels of a pneumatic FMU's layout, as readable modules in the bundled
-    physics package (:func:`pneumaroll.kernel.write_modules`): instances load them with
-    their bytecode instead of generating and compiling them."""
+    physics package (:func:`pneumaroll.kernel.write_modules`) and compiled for every platform
+    (:mod:`.kernel_build`): instances load them instead of generating and compiling them."""
     if layout is None:
         return
     from pneumaroll import kernel
 
     plans = kernel.shipped_plans(layout)
     kernel.write_modules(plans, physics / kernel.GENERATED_PACKAGE)
+    write_native_kernels(plans, physics / kernel.GENERATED_PACKAGE)
 
 
 _BUILDER = """

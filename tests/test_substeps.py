@@ -206,7 +206,9 @@ def test_convergence_runs_each_substep_tolerance(tmp_path, fmus, capsys):
 
 
 def _stepper_whose_kernel_raises(exc, monkeypatch):
-    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")))
+    # The Python kernel's exceptions (the compiled kernel's domain exits are NaNs, below).
+    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")),
+                               kernel="python")
     stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
 
     def broken(*args, **kwargs):
@@ -241,7 +243,8 @@ def test_a_complex_pressure_is_told_apart_by_its_value_not_by_a_message(monkeypa
     """A negative base to the polytropic power makes a complex pressure, and the first
     comparison with it a TypeError: a domain exit.  A TypeError of a bug, even one whose
     message says "complex", stays a TypeError."""
-    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")))
+    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")),
+                               kernel="python")
     stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
 
     def negative_air(*args, **kwargs):
@@ -255,3 +258,18 @@ def test_a_complex_pressure_is_told_apart_by_its_value_not_by_a_message(monkeypa
     with pytest.raises(TypeError) as caught:
         stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
     assert not isinstance(caught.value, PhysicsError)
+
+
+@pytest.mark.parametrize("kernel", ["c", "python"])
+def test_negative_air_is_a_physics_error_with_either_kernel(kernel):
+    """A state with negative air in a spring: the Python kernel's complex pressure and the
+    compiled kernel's NaN both end as a PhysicsError, the state kept as it was."""
+    stepper = PneumaticStepper(PneumaticNetwork(OE, PneumaticParams.for_layout("oe")),
+                               kernel=kernel)
+    stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
+    state = stepper.get_state()
+    state["y"][0] = -state["y"][0]
+    stepper.set_state(state)
+    with pytest.raises(PhysicsError):
+        stepper.step(5e-3, [0.0] * 4, [0.0] * 4)
+    assert stepper.y == state["y"]

@@ -24,9 +24,9 @@ from .errors import PneumarollError, UserError
 from .kernel_c import ABI_VERSION, c_source, compilable, constant_values, kernel_digest
 from .kernel_modules import _module_folders, module_name
 
-__all__ = ["KERNELS", "KernelCompileError", "NativeKernel", "PLATFORMS", "compile_command",
-           "compile_library", "default_kernel", "host_platform", "library_name",
-           "native_kernel"]
+__all__ = ["KERNELS", "KernelCompileError", "NativeKernel", "PLATFORMS", "cache_dir",
+           "compile_command", "compile_library", "default_kernel", "host_platform",
+           "library_bytes", "library_name", "native_kernel"]
 
 KERNELS = ("c", "python")
 """The kernels a stepper can run: the compiled one (default) and the generated Python one
@@ -43,7 +43,7 @@ PLATFORMS = {
 
 CFLAGS = ["-shared", "-O2", "-g0", "-s", "-std=c11", "-ffp-contract=off", "-fno-fast-math",
           "-Wall", "-Wextra", "-Werror", "-Wno-unused-but-set-variable", "-Wno-unused-variable",
-          "-Wno-unused-function"]
+          "-Wno-unused-function", "-Wno-unused-parameter"]
 """``-ffp-contract=off``: no fused multiply-add, so that the kernel rounds as Python does;
 ``-g0 -s``: no debug information or symbols (the same bytes from every folder); the generated
 code keeps values it does not read, as the Python kernel does."""
@@ -124,20 +124,32 @@ def _shipped_library(plan, platform):
     return None
 
 
-def _cached_library(plan):
-    """The library in the per-user cache, compiled into it now if it is not there (written
-    atomically: a half-written library never has the final name)."""
-    folder = cache_dir()
-    suffix = ".dll" if sys.platform == "win32" else ".so"
+def library_bytes(plan, platform=None):
+    """The bytes of ``plan``'s compiled kernel for ``platform`` (None: this machine), from the
+    per-user cache (:func:`cache_dir`, by the digest of the C source) or compiled into it now
+    (written atomically: a half-written library never has the final name)."""
+    return _cached_library(plan, platform).read_bytes()
+
+
+def _cached_library(plan, platform=None):
+    if platform is None:
+        platform = host_platform()
+    suffix = PLATFORMS[platform][1] if platform else (".dll" if sys.platform == "win32" else ".so")
+    folder = cache_dir() / (platform or "host")
     path = folder / f"kernel_{kernel_digest(plan)}{suffix}"
     if path.is_file():
         return path
-    data = compile_library(plan, host_platform())
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, partial = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".part")
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-    os.replace(partial, path)
+    data = compile_library(plan, platform)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, partial = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".part")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(partial, path)
+    except OSError as exc:
+        raise KernelCompileError(f"cannot keep the compiled kernel in {folder}: "
+                                 f"{exc.strerror or exc}; set XDG_CACHE_HOME to a writable "
+                                 "folder or PNEUMAROLL_KERNEL=python") from None
     return path
 
 

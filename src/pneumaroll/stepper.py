@@ -20,7 +20,9 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .errors import PhysicsError
+from .errors import PhysicsError, UserError
+from .kernel_c import compilable
+from .kernel_native import KERNELS, default_kernel, native_kernel
 from .time_constants import SHORTEST_CAPPED_SUBSTEP, stable_substep
 from .layout import CORNERS
 from .network import outputs
@@ -38,6 +40,19 @@ def _safe_stroke(spring):
     if k > 0.0:
         r = min(r, 0.5 / k)
     return (-r, r) if r > 0.0 else (0.0, 0.0)
+
+
+_NO_ACC = (0.0, 0.0, 0.0, 0.0)
+"""The compressions' second derivatives when no input derivative is known: a linear path."""
+
+
+def _kernel_choice(kernel):
+    """``kernel`` (``"c"``, ``"python"``) checked, or the default (:func:`default_kernel`)."""
+    if kernel is None:
+        return default_kernel()
+    if kernel not in KERNELS:
+        raise UserError(f"kernel {kernel!r} is not one of {', '.join(KERNELS)}")
+    return kernel
 
 
 MIN_SUBSTEP = 1e-6
@@ -95,6 +110,19 @@ def _left_domain(exc, substep):
 class PneumaticStepper:
     """Integrator of one :class:`~pneumaroll.network.PneumaticNetwork`.
 
+    Parameters
+    ----------
+    network : PneumaticNetwork
+    t0 : float
+        Start time [s].
+    kernel : {"c", "python"}, optional
+        The sub-step kernel: ``"c"`` (the default unless ``PNEUMAROLL_KERNEL`` says
+        otherwise) runs the plan's compiled kernel, all fixed sub-steps of a step in one call
+        (:mod:`pneumaroll.kernel_native`; a plan that calls back into Python, radially
+        compliant airsprings, runs the Python one); ``"python"`` the generated Python kernel,
+        the reference the compiled one is checked against (same results to the last bits on
+        the platforms tested).
+
     Attributes
     ----------
     t : float
@@ -117,8 +145,10 @@ class PneumaticStepper:
         (``pneumaroll.network.JUNCTION_RTOL``).
     """
 
-    def __init__(self, network, t0=0.0):
+    def __init__(self, network, t0=0.0, kernel=None):
         self.network = network
+        self.kernel = _kernel_choice(kernel)
+        self._bind_kernel()
         self.substep_tolerance = network.params.substep_tolerance
         # Fixed sub-steps are never longer than RK4's stability allows for this network's
         # fastest mode (pneumaroll.time_constants), whatever max_substep says; controlled ones
@@ -134,6 +164,25 @@ class PneumaticStepper:
         self._common_stroke = (max(lo for lo, _ in self._safe_stroke),
                                min(hi for _, hi in self._safe_stroke))
         self.reset(t0)
+
+    def _bind_kernel(self):
+        """The sub-step kernel: the compiled one (:mod:`pneumaroll.kernel_native`) where the
+        plan has one and :attr:`kernel` is ``"c"``, else the generated Python one."""
+        net = self.network
+        self._native = None
+        if self.kernel == "c" and compilable(net.plan):
+            self._native = native_kernel(net.plan, net.kernel_constants())
+        self._substep_kernel = net.substep if self._native is None else self._native.substep
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_native", None)  # a loaded library does not pickle; bound again on load
+        state.pop("_substep_kernel", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_kernel()
 
     def reset(self, t0=0.0):
         self.t = float(t0)
@@ -208,8 +257,13 @@ class PneumaticStepper:
                 self._controlled_substeps(t0, H, x, v)
             else:
                 h = H / n
-                for i in range(n):
-                    self._substep(t0 + i * h, h, x, v, i * h)
+                if self._native is not None and not self.transit:
+                    # All sub-steps in one native call (packets in transit stay in Python).
+                    self.y = self._native.step(self.y, x, v, _NO_ACC, H, n, self.p_junction,
+                                               self.dp_junction)
+                else:
+                    for i in range(n):
+                        self._substep(t0 + i * h, h, x, v, i * h)
                 self.substeps_taken += n
             self.check_state()
         except Exception as exc:
@@ -314,7 +368,7 @@ class PneumaticStepper:
         left a delayed hose join its transit queue."""
         net = self.network
         arrivals = self._pop_arrivals(t, h) if self.transit else None
-        self.y, departures = net.substep(self.y, x0, v, [0.0] * 4, s0, h, arrivals,
+        self.y, departures = self._substep_kernel(self.y, x0, v, _NO_ACC, s0, h, arrivals,
                                          self.p_junction, self.dp_junction)
         if departures is not None:
             for k, (from_a, from_b) in zip(net.delayed_hoses, departures):
