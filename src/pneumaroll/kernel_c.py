@@ -35,6 +35,7 @@ as :meth:`pneumaroll.stepper.PneumaticStepper.step` does with a fixed sub-step c
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import math
 
@@ -66,6 +67,7 @@ def _parts(plan, name):
     raise KeyError(name)
 
 
+@functools.lru_cache(maxsize=32)
 def substep_constants(plan):
     """``(names, expressions)``: the constants the C sub-step reads, in the order of its array
     ``K``, and the expression of each in the mapping of
@@ -74,14 +76,20 @@ def substep_constants(plan):
     return tuple(used), tuple(values[n] for n in used)
 
 
+@functools.lru_cache(maxsize=32)
+def _constants_code(plan):
+    _, expressions = substep_constants(plan)
+    return compile("(" + "".join(f"{e}, " for e in expressions) + ")", "<constants>", "eval")
+
+
 def constant_values(plan, K):
     """The array ``K`` of the C sub-step for the parameter mapping ``K``: each hoisted
     expression evaluated by Python, as the Python kernel module's ``make`` does (same bits)."""
-    _, expressions = substep_constants(plan)
-    code = compile("(" + "".join(f"{e}, " for e in expressions) + ")", "<constants>", "eval")
-    return [float(value) for value in eval(code, {"K": K, "__builtins__": {}})]  # noqa: S307
+    return [float(value)
+            for value in eval(_constants_code(plan), {"K": K, "__builtins__": {}})]  # noqa: S307
 
 
+@functools.lru_cache(maxsize=32)
 def kernel_digest(plan):
     """Digest of ``plan``'s C source (and the ABI): the name of its compiled library."""
     text = f"{ABI_VERSION}\n{c_source(plan)}"
@@ -635,6 +643,7 @@ PR_EXPORT int pr_constant_count(void) {{ return {len(substep_constants(plan)[0])
 """
 
 
+@functools.lru_cache(maxsize=32)
 def c_source(plan):
     """The C source of ``plan``'s compiled kernel (see the module's docstring).  Raises
     :class:`KernelTranslationError` for a plan whose kernels are not :func:`compilable` or
