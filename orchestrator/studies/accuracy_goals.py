@@ -5,8 +5,11 @@ Two goals, each a master configuration chosen with ``pneumaroll convergence``
 cornering manoeuvre:
 
 * ``default``: the configuration a plain ``pneumaroll run`` uses; goal roll error <= 1e-4 of
-  the peak roll in <= 0.1 s;
-* ``tight``: the error-controlled master at tolerance 1e-6; goal error <= 1e-6 in <= 0.3 s.
+  the peak roll in <= 0.03 s;
+* ``tight``: the error-controlled master at tolerance 1e-6; goal error <= 1e-6 in <= 0.15 s.
+
+(The wall-time goals are the targets of the compiled-kernel work; docs/performance.md says
+how far the measured times are from them and what bounds them.)
 
 Each is timed like the bench's other runs (wall time of the run on an FMU pair instantiated
 beforehand, fastest of the repeats) and reported with its error against the monolithic
@@ -44,8 +47,8 @@ class AccuracyGoal:
 
 
 GOALS = (
-    AccuracyGoal("default", DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, 1e-4, 0.1),
-    AccuracyGoal("tight", "adaptive", 2, 1e-6, 0.3, step=0.01, options={"tolerance": 1e-6}),
+    AccuracyGoal("default", DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, 1e-4, 0.03),
+    AccuracyGoal("tight", "adaptive", 2, 1e-6, 0.15, step=0.01, options={"tolerance": 1e-6}),
 )
 
 GOAL_KEYS = ("configuration", "wall_s", "cpu_s", "roll_error_rel", "goal_error", "goal_wall_s",

@@ -9,10 +9,12 @@ In one process, back to back on the same machine:
 3. per layout, the *floor*: the same master loop over two trivial pythonfmu FMUs with the same
    Real inputs and outputs that do no arithmetic (:mod:`.floor`, built by the bench itself);
 4. per layout, the monolithic reference (scipy Radau) on the same scenario;
-5. per layout, the accuracy-per-cost figures (:mod:`.accuracy_goals`): the default master
+5. per layout, the time of one network sub-step with the Python kernel and the compiled one
+   (:mod:`.bench_kernels`);
+6. per layout, the accuracy-per-cost figures (:mod:`.accuracy_goals`): the default master
    configuration and the error-controlled master at tolerance 1e-6, each with its error
    against the reference, its wall time and its speed-up over the 1 ms Jacobi run;
-6. peak resident memory of the process.
+7. peak resident memory of the process.
 
 Ratios are only meaningful within one run: the floor is measured on the same machine, in the
 same process, minutes apart from the co-simulation.
@@ -25,7 +27,8 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "layouts": {
         "oe":       {"cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
                      "us_per_step", "floor_us_per_step", "monolithic_wall_s",
-                     "roll_error_rel", "cosim_cpu_s", "floor_cpu_s"},
+                     "roll_error_rel", "cosim_cpu_s", "floor_cpu_s",
+                     "substep_python_us", "substep_c_us", "substep_c_call_us"},
         "balanced": {... same keys ...}
       },
         "accuracy": {"oe": {"default": {...}, "tight": {...}}, "balanced": {...}},
@@ -62,6 +65,7 @@ import numpy as np
 from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
 from ..engine.coupling import CoupledFMUs
 from .bench_floor import build_floor_fmu
+from .bench_kernels import KEYS as SUBSTEP_KEYS, time_substeps
 from ..engine.fmu import FMUInstance, extract_once
 from ..records.temp_folders import make_temp_dir
 from ..engine.masters import JacobiMaster
@@ -72,7 +76,7 @@ from ..inputs.scenarios import load
 
 LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor", "us_per_step",
                "floor_us_per_step", "monolithic_wall_s", "roll_error_rel", "cosim_cpu_s",
-               "floor_cpu_s")
+               "floor_cpu_s") + SUBSTEP_KEYS
 """Keys of each per-layout entry of the result."""
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
@@ -244,6 +248,8 @@ def _time_layout(lay, base, sc, step, paths, floor, repeat, say):
         "floor_us_per_step": 1e6 * floor_s / n_steps, "monolithic_wall_s": mono,
         "roll_error_rel": err / peak if peak > 0 else err,
         "cosim_cpu_s": cosim_cpu, "floor_cpu_s": floor_cpu}
+    say(f"{lay}: one network sub-step, compiled and in Python")
+    entry.update(time_substeps(lay, repeat))
     return entry, accuracy
 
 
@@ -279,6 +285,9 @@ def format_table(res):
                      f"{e['floor_ratio']:6.2f} {e['realtime_factor']:8.1f}x "
                      f"{e['us_per_step']:8.1f} {e['floor_us_per_step']:9.1f} "
                      f"{e['monolithic_wall_s']:15.3f} {e['roll_error_rel']:9.2e}")
+    lines += ["", "one network sub-step [us]: " + ", ".join(
+        f"{lay} Python {e['substep_python_us']:.1f} / compiled {e['substep_c_us']:.2f} "
+        f"(one ctypes call {e['substep_c_call_us']:.1f})" for lay, e in res["layouts"].items())]
     load_info = res["load"]
     lines += ["", f"worst case: floor_ratio {res['floor_ratio']:.2f}, realtime_factor "
                   f"{res['realtime_factor']:.1f}x, cosim {res['cosim_wall_s']:.3f} s",
