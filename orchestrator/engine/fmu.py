@@ -333,10 +333,9 @@ class FMUInstance:
         return RealPort(self, names)
 
     def set(self, port, values):
-        buf = port.buffer
-        for i, v in enumerate(values):
-            buf[i] = v
-        self._check("fmi2SetReal", self._setReal(self._c, port.vr, port.n, buf))
+        # One slice assignment (a C loop; a sequence of another length is a ValueError).
+        port.buffer[:] = values
+        self._check("fmi2SetReal", self._setReal(self._c, port.vr, port.n, port.buffer))
 
     def get(self, port):
         self._check("fmi2GetReal", self._getReal(self._c, port.vr, port.n, port.buffer))
