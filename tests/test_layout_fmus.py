@@ -67,14 +67,19 @@ def test_same_file_same_bytes_and_builtin_files_give_the_builtin_fmus(example, e
 
 
 def test_kernels_are_generated_at_build_time(example_fmu, fmus):
-    """As many kernel modules (with their bytecode) as the balanced FMU carries of its own."""
-    def kernels(path, layout):
+    """As many kernel modules (with their bytecode and their compiled libraries for linux64
+    and win64) as the balanced FMU carries of its own."""
+    def kernels(path, layout, suffix):
         with zipfile.ZipFile(path) as archive:
-            return [n for n in archive.namelist() if f"/generated/kernel_{layout}_" in n]
-    ours = kernels(example_fmu, "balanced_aux")
-    assert len(ours) == len(kernels(fmus["PneumaticSuspensionBalanced"], "balanced")) > 0
+            return [n for n in archive.namelist()
+                    if f"/generated/kernel_{layout}_" in n and n.endswith(suffix)]
+    ours = kernels(example_fmu, "balanced_aux", ".py")
+    assert len(ours) == len(kernels(fmus["PneumaticSuspensionBalanced"], "balanced", ".py")) > 0
     with zipfile.ZipFile(example_fmu) as archive:
         assert sum("kernel_balanced_aux_" in n and n.endswith(".pyc") for n in archive.namelist()) == len(ours)
+    for module in ours:
+        for library in ("_linux64.so", "_win64.dll"):
+            assert module[:-3] + library in kernels(example_fmu, "balanced_aux", library)
 
 
 def test_fmpy_validate_and_fmutool_check(example_fmu):
