@@ -218,3 +218,30 @@ def test_fmus_carry_their_compiled_kernels(fmus, tmp_path, monkeypatch):
     stepper.step(5e-3, [0.01] * 4, [0.0] * 4)
     assert stepper._native is not None
     assert not (tmp_path / "cache").exists()  # nothing compiled
+
+
+@pytest.mark.parametrize("name", LAYOUTS)
+def test_compiled_derivatives_agree_with_the_python_rates(name):
+    """The compiled derivatives (the monolithic reference's) and the Python ``rates``, cold
+    junction solves, over random states and compressions, with and without a valve lag."""
+    rng = random.Random(f"rates{name}")
+    for lag in (False, True):
+        net = _network(name, rng, lag, delay=False)
+        native = kernel_native.native_kernel(net.plan, net.kernel_constants())
+        for _ in range(20):
+            y = _random_state(net, rng)
+            x = [rng.uniform(-0.04, 0.04) for _ in range(4)]
+            assert native.derivatives(y, x) == pytest.approx(net.derivatives(y, x)[0],
+                                                             rel=1e-12, abs=1e-18)
+
+
+def test_the_monolithic_reference_runs_the_compiled_derivatives():
+    """The reference with either kernel: the same roll (to round-off; on Linux the bits)."""
+    from pneumaroll.reference import simulate_reference
+    from pneumaroll.signals import Trapezoid
+    a_y = Trapezoid(amplitude=-1.4, t_on=0.1, t_off=0.6, ramp=0.1)
+    runs = {k: simulate_reference("balanced", a_y=a_y, stop_time=1.0, kernel=k)
+            for k in ("c", "python")}
+    roll = {k: runs[k]["truck.roll"] for k in runs}
+    assert max(abs(roll["python"])) > 1e-3
+    assert roll["c"] == pytest.approx(roll["python"], rel=1e-10, abs=1e-15)

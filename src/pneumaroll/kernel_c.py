@@ -25,12 +25,16 @@ Entry points of the C source (``K``: the constants of :func:`constant_values`)::
     int  pr_substep(const double *K, const double *y, const double *x0, const double *v,
                     const double *acc, double off, double h, const double *arrivals,
                     double *pj, double *dpj, double *y_new, double *departures)
-    void pr_step(const double *K, double *y, const double *x0, const double *v,
+    int  pr_step(const double *K, double *y, const double *x0, const double *v,
                  const double *acc, double H, int n, double *pj, double *dpj)
+    int  pr_derivatives(const double *K2, const double *y, const double *x, double *dy,
+                        const double *arrivals, const double *guess)
 
 ``pr_substep`` is the generated ``substep`` (``arrivals`` NULL for None; returns 1 when it wrote
 the departures, two per delayed hose); ``pr_step`` runs ``n`` sub-steps of ``H / n`` in place,
-as :meth:`pneumaroll.stepper.PneumaticStepper.step` does with a fixed sub-step count.
+as :meth:`pneumaroll.stepper.PneumaticStepper.step` does with a fixed sub-step count;
+``pr_derivatives`` is the generated ``rates`` without its work lists (``K2``: the constants
+of ``constant_values(plan, K, "derivatives")``), which the monolithic reference integrates.
 """
 from __future__ import annotations
 
@@ -40,12 +44,12 @@ import hashlib
 import math
 
 from .errors import PneumarollError
-from .kernel_source import function_parts, kernel_functions
+from .kernel_source import derivatives_function, function_parts, kernel_functions
 
 __all__ = ["ABI_VERSION", "KernelTranslationError", "c_source", "compilable", "constant_values",
            "kernel_digest", "substep_constants"]
 
-ABI_VERSION = 1
+ABI_VERSION = 2
 """Version of the entry points' signatures (part of :func:`kernel_digest`)."""
 
 
@@ -61,32 +65,35 @@ def compilable(plan):
 
 
 def _parts(plan, name):
+    if name == "derivatives":  # rates without the work lists' stores
+        signature, emit = derivatives_function(plan)
+        return signature, function_parts(emit)
     for signature, emit in kernel_functions(plan):
         if signature.split("(", 1)[0] == name:
             return signature, function_parts(emit)
     raise KeyError(name)
 
 
-@functools.lru_cache(maxsize=32)
-def substep_constants(plan):
-    """``(names, expressions)``: the constants the C sub-step reads, in the order of its array
-    ``K``, and the expression of each in the mapping of
-    :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` (source text)."""
-    _, (_, used, values) = _parts(plan, "substep")
+@functools.lru_cache(maxsize=64)
+def substep_constants(plan, kernel="substep"):
+    """``(names, expressions)``: the constants the C ``kernel`` (``"substep"`` or
+    ``"derivatives"``) reads, in the order of its array ``K``, and the expression of each in
+    the mapping of :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` (source text)."""
+    _, (_, used, values) = _parts(plan, kernel)
     return tuple(used), tuple(values[n] for n in used)
 
 
-@functools.lru_cache(maxsize=32)
-def _constants_code(plan):
-    _, expressions = substep_constants(plan)
+@functools.lru_cache(maxsize=64)
+def _constants_code(plan, kernel):
+    _, expressions = substep_constants(plan, kernel)
     return compile("(" + "".join(f"{e}, " for e in expressions) + ")", "<constants>", "eval")
 
 
-def constant_values(plan, K):
-    """The array ``K`` of the C sub-step for the parameter mapping ``K``: each hoisted
+def constant_values(plan, K, kernel="substep"):
+    """The array ``K`` of the C ``kernel`` for the parameter mapping ``K``: each hoisted
     expression evaluated by Python, as the Python kernel module's ``make`` does (same bits)."""
     return [float(value)
-            for value in eval(_constants_code(plan), {"K": K, "__builtins__": {}})]  # noqa: S307
+            for value in eval(_constants_code(plan, kernel), {"K": K, "__builtins__": {}})]  # noqa: S307
 
 
 @functools.lru_cache(maxsize=32)
@@ -262,8 +269,8 @@ class _Translator:
             a, ta = self.expr(node.body)
             b, tb = self.expr(node.orelse)
             kind = _join(ta, tb)
-            if kind not in _NUMERIC:
-                _fail(node, "a conditional value that is not a number")
+            if kind not in _NUMERIC + ("opt",):
+                _fail(node, "a conditional value that is not a number or None")
             return f"({self.test(node.test)} ? {a} : {b})", kind
         if isinstance(node, ast.Subscript):
             return self._subscript(node)
@@ -620,6 +627,26 @@ def _substep_c(plan):
     return "\n".join([head, "{"] + body + ["}"])
 
 
+_RATES_ARGS = {"y": "array", "x": "array", "dy": "array", "arrivals": "nullable",
+               "guess": "nullable"}
+
+
+def _derivatives_c(plan):
+    """``pr_derivatives``: the generated ``rates`` without the work lists (``dy`` written;
+    ``arrivals`` and ``guess`` NULL for None), translated as the sub-step is."""
+    _, (tree, used, _) = _parts(plan, "derivatives")
+    tr = _Translator(_RATES_ARGS, used, {})
+    tr.infer(tree.body)
+    tr.block(tree.body)
+    unpack = [f"    const double {name} = K[{i}];" for i, name in enumerate(used)]
+    head = ("PR_EXPORT int pr_derivatives(const double *K, const double *arg_y, "
+            "const double *arg_x, double *arg_dy, const double *arg_arrivals, "
+            "const double *arg_guess)")
+    body = (unpack + tr.declarations() + ["    (void)arg_arrivals; (void)arg_guess;"]
+            + tr.lines + ["    return 0;"])
+    return "\n".join([head, "{"] + body + ["}"])
+
+
 def _step_c(plan):
     """``pr_step``: ``n`` sub-steps of ``H / n`` from ``off = i h`` without transport delay,
     the state updated in place (the loop of the stepper's fixed sub-steps)."""
@@ -640,6 +667,7 @@ PR_EXPORT int pr_step(const double *K, double *y, const double *x0, const double
 PR_EXPORT int pr_abi_version(void) {{ return {ABI_VERSION}; }}
 PR_EXPORT int pr_state_size(void) {{ return {n_state}; }}
 PR_EXPORT int pr_constant_count(void) {{ return {len(substep_constants(plan)[0])}; }}
+PR_EXPORT int pr_derivatives_constant_count(void) {{ return {len(substep_constants(plan, "derivatives")[0])}; }}
 """
 
 
@@ -652,4 +680,4 @@ def c_source(plan):
         raise KernelTranslationError(
             f"C kernel: the plan of layout {plan.layout!r} calls back into Python "
             "(radially compliant airsprings or a valve on a capacitive node)")
-    return "\n".join([_PRELUDE, _substep_c(plan), "", _step_c(plan)])
+    return "\n".join([_PRELUDE, _substep_c(plan), "", _derivatives_c(plan), "", _step_c(plan)])

@@ -26,7 +26,7 @@ from .kernel_modules import _module_folders, module_name
 
 __all__ = ["KERNELS", "KernelCompileError", "NativeKernel", "PLATFORMS", "cache_dir",
            "compile_command", "compile_library", "default_kernel", "host_platform",
-           "library_bytes", "library_name", "native_kernel"]
+           "kernel_choice", "library_bytes", "library_name", "native_kernel"]
 
 KERNELS = ("c", "python")
 """The kernels a stepper can run: the compiled one (default) and the generated Python one
@@ -59,6 +59,15 @@ def default_kernel():
     if value not in KERNELS:
         raise UserError(f"{KERNEL_ENV}={value!r} is not a kernel; use one of {', '.join(KERNELS)}")
     return value
+
+
+def kernel_choice(kernel=None):
+    """``kernel`` (one of :data:`KERNELS`) checked, or the default (:func:`default_kernel`)."""
+    if kernel is None:
+        return default_kernel()
+    if kernel not in KERNELS:
+        raise UserError(f"kernel {kernel!r} is not one of {', '.join(KERNELS)}")
+    return kernel
 
 
 def host_platform():
@@ -168,6 +177,8 @@ def _library(plan):
     lib.pr_substep.restype = I
     lib.pr_step.argtypes = [P, P, P, P, P, D, I, P, P]
     lib.pr_step.restype = I
+    lib.pr_derivatives.argtypes = [P, P, P, P, P, P]
+    lib.pr_derivatives.restype = I
     return lib
 
 
@@ -181,23 +192,27 @@ def native_kernel(plan, K):
         raise KernelTranslationError(
             f"the kernel of layout {plan.layout!r} with radially compliant airsprings or a "
             "valve on a capacitive node has no compiled form; use kernel='python'")
-    return NativeKernel(plan, _library(plan), constant_values(plan, K))
+    return NativeKernel(plan, _library(plan), constant_values(plan, K),
+                        constant_values(plan, K, "derivatives"))
 
 
 class NativeKernel:
     """A compiled kernel bound to one parameter set, with its argument arrays allocated once.
 
-    ``substep`` has the generated Python ``substep``'s signature and results;
+    ``substep`` has the generated Python ``substep``'s signature and results, ``derivatives``
+    the derivatives of ``rates`` (the monolithic reference's right-hand side);
     ``step(y, x0, v, acc, H, n, pj, dpj)`` runs ``n`` sub-steps of ``H / n`` (no transport
     delay) in one call, returns the new state and updates ``pj``, ``dpj`` in place.
     """
 
-    def __init__(self, plan, lib, constants):
+    def __init__(self, plan, lib, constants, derivative_constants):
         D = ctypes.c_double
         n, nj = plan.n_state, max(1, len(plan.junctions))
         self.plan = plan
         self._lib = lib
         self._K = (D * max(1, len(constants)))(*constants)
+        self._K2 = (D * max(1, len(derivative_constants)))(*derivative_constants)
+        self._x, self._dy = (D * 4)(), (D * n)()
         self._y, self._y_new = (D * n)(), (D * n)()
         self._x0, self._v, self._acc = (D * 4)(), (D * 4)(), (D * 4)()
         self._pj, self._dpj = (D * nj)(), (D * nj)()
@@ -228,6 +243,14 @@ class NativeKernel:
                           self._dpj)
         self._store_junctions(pj, dpj)
         return self._y[:]
+
+    def derivatives(self, y, x):
+        """``dy/dt`` at state ``y`` and compressions ``x`` (no arrivals, cold junction
+        solves): :meth:`pneumaroll.network.PneumaticNetwork.derivatives`' first result."""
+        self._y[:] = y
+        self._x[:] = x
+        self._lib.pr_derivatives(self._K2, self._y, self._x, self._dy, None, None)
+        return self._dy[:]
 
     def substep(self, y, x0, v, acc, off, h, arrivals, pj, dpj):
         self._load(y, x0, v, acc, pj, dpj)

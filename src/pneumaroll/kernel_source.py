@@ -537,11 +537,13 @@ def _function(out, signature, emit):
     out.lines.extend(textwrap.indent(ast.unparse(tree), " " * 8).split("\n"))
 
 
-def _rates_body(plan):
+def _rates_body(plan, buffers=True):
+    """``rates``; without ``buffers`` the derivatives alone (the compiled ``pr_rates`` of
+    :mod:`pneumaroll.kernel_c`, for the monolithic reference)."""
     def emit(w):
         for j in range(len(plan.junctions)):
             w(f"g{j} = None if guess is None else guess[{j}]")
-        _emit_rates(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]", "d", buffers=True)
+        _emit_rates(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]", "d", buffers=buffers)
         for i in range(plan.n_state):
             w(f"dy[{i}] = d{i}")
     return emit
@@ -633,6 +635,12 @@ def kernel_functions(plan):
             ("substep(y, x0, v, acc, off, h, arrivals, pj, dpj)", _substep_body(plan)),
             ("forces(y, x)", _airsprings_body(plan, False)),
             ("airsprings(y, x)", _airsprings_body(plan, True)))
+
+
+def derivatives_function(plan):
+    """``(signature, emit)`` of ``rates`` without the work lists' stores: the derivatives
+    alone, what the compiled kernel offers the monolithic reference."""
+    return "derivatives(y, x, dy, arrivals, guess)", _rates_body(plan, buffers=False)
 
 
 def kernel_source(plan):

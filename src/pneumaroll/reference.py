@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .kernel_c import compilable
+from .kernel_native import kernel_choice, native_kernel
 from .layout import Layout, get_layout
 from .network import PneumaticNetwork, output_names, outputs
 from .parameters import PneumaticParams, TruckParams
@@ -34,9 +36,12 @@ class CoupledSystem:
         Lateral acceleration ``a_y(t)`` [m/s2] (ISO: towards the turn centre).
     road : dict, optional
         Road height callables by corner name (``"fl"`` ... ``"rr"``) [m].
+    kernel : {"c", "python"}, optional
+        The network's derivatives compiled (default, see :mod:`pneumaroll.kernel_native`) or
+        by the generated Python kernel; the same values.
     """
 
-    def __init__(self, layout, pneumatics=None, truck=None, a_y=None, road=None):
+    def __init__(self, layout, pneumatics=None, truck=None, a_y=None, road=None, kernel=None):
         layout = get_layout(layout) if not isinstance(layout, Layout) else layout
         if pneumatics is None:
             pneumatics = PneumaticParams(**layout.defaults)
@@ -49,6 +54,10 @@ class CoupledSystem:
             raise ValueError("transport_delay=True makes the model a delay equation; the "
                              "monolithic reference does not support it")
         self.network = PneumaticNetwork(layout, pneumatics)
+        self._derivatives = self._python_derivatives
+        if kernel_choice(kernel) == "c" and compilable(self.network.plan):
+            native = native_kernel(self.network.plan, self.network.kernel_constants())
+            self._derivatives = native.derivatives
         self.truck = TruckModel(truck)
         self.a_y = a_y or Constant(0.0)
         road = road or {}
@@ -61,6 +70,9 @@ class CoupledSystem:
         self._B = self.truck.B
         self._T_drive = self.truck.T[2:6]
         self._F0 = truck.F0
+
+    def _python_derivatives(self, y, x):
+        return self.network.derivatives(y, x)[0]
 
     def initial_state(self):
         return np.concatenate([self.truck.initial_state(), self.network.initial_state()])
@@ -76,7 +88,7 @@ class CoupledSystem:
         s = Y[:N_STATE]
         yp = Y[N_STATE:].tolist()
         x = (self._T_drive @ s[:N_DOF]).tolist()
-        dyp, _ = self.network.derivatives(yp, x)
+        dyp = self._derivatives(yp, x)
         forces = self.network.forces(yp, x)
         u = self.inputs(t, forces)
         ds = self._A @ s + self._B @ u + contact_correction(self.truck, s, u[5:])
@@ -104,7 +116,7 @@ class CoupledSystem:
 
 def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None, *,
                        stop_time=15.0, output_interval=0.01, method="Radau", rtol=1e-9,
-                       atol_scale=1e-9, max_step=0.05, initial_state=None):
+                       atol_scale=1e-9, max_step=0.05, initial_state=None, kernel=None):
     """Integrate the coupled model monolithically.
 
     Parameters
@@ -121,6 +133,8 @@ def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None,
         Relative tolerance; absolute tolerance per unit of each state's scale.
     max_step : float
         Largest step; keeps the integrator from stepping over short input events.
+    kernel : {"c", "python"}, optional
+        As for :class:`CoupledSystem`.
 
     Returns
     -------
@@ -128,7 +142,7 @@ def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None,
         ``success``/``message`` come from ``solve_ivp``; ``metadata["state"]`` holds the final
         state vector.
     """
-    system = CoupledSystem(layout, pneumatics, truck, a_y, road)
+    system = CoupledSystem(layout, pneumatics, truck, a_y, road, kernel=kernel)
     n_out = int(round(stop_time / output_interval))
     t_eval = np.arange(n_out + 1) * output_interval
     t_eval[-1] = min(t_eval[-1], stop_time)

@@ -20,9 +20,9 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .errors import PhysicsError, UserError
+from .errors import PhysicsError
 from .kernel_c import compilable
-from .kernel_native import KERNELS, default_kernel, native_kernel
+from .kernel_native import kernel_choice, native_kernel
 from .time_constants import SHORTEST_CAPPED_SUBSTEP, stable_substep
 from .layout import CORNERS
 from .network import outputs
@@ -44,15 +44,6 @@ def _safe_stroke(spring):
 
 _NO_ACC = (0.0, 0.0, 0.0, 0.0)
 """The compressions' second derivatives when no input derivative is known: a linear path."""
-
-
-def _kernel_choice(kernel):
-    """``kernel`` (``"c"``, ``"python"``) checked, or the default (:func:`default_kernel`)."""
-    if kernel is None:
-        return default_kernel()
-    if kernel not in KERNELS:
-        raise UserError(f"kernel {kernel!r} is not one of {', '.join(KERNELS)}")
-    return kernel
 
 
 MIN_SUBSTEP = 1e-6
@@ -147,7 +138,7 @@ class PneumaticStepper:
 
     def __init__(self, network, t0=0.0, kernel=None):
         self.network = network
-        self.kernel = _kernel_choice(kernel)
+        self.kernel = kernel_choice(kernel)
         self._bind_kernel()
         self.substep_tolerance = network.params.substep_tolerance
         # Fixed sub-steps are never longer than RK4's stability allows for this network's
