@@ -164,7 +164,8 @@ time_limit = 3.0
 [[cases]]
 "pneumatics.hose_diameter" = 0.008
 [[cases]]
-"pneumatics.max_substep" = 1e-6          # 2000 sub-steps per 2 ms step (2.5 million in all): far beyond the limit
+"pneumatics.max_substep" = 1e-6          # 2000 sub-steps per 2 ms step (2.5 million in all), one
+"pneumatics.transport_delay" = true       # kernel call each with the delay's packets: far beyond the limit
 [[cases]]
 "scenario.a_y.amplitude" = "-11 g"        # outside the truck's domain: the FMU discards
 """, layouts=["oe"])
@@ -173,8 +174,8 @@ time_limit = 3.0
     out = run_sweep(spec, tmp_path / "sweep", client=client, progress=False)
     df = read_table(out["table"])
     status = dict(zip(df["case_id"], df["status"]))
-    by_param = {next(iter(c.parameters)): c.id for c in spec.cases if len(c.parameters) == 1
-                and "pneumatics.hose_diameter" not in c.parameters}
+    by_param = {next(iter(c.parameters)): c.id for c in spec.cases
+                if "pneumatics.hose_diameter" not in c.parameters}
     assert status[by_param["pneumatics.max_substep"]] == "timeout"
     assert status[by_param["scenario.a_y.amplitude"]] == "failed"
     assert sorted(status.values()) == ["failed", "finished", "finished", "timeout"]

@@ -90,12 +90,15 @@ def _left_domain(exc, substep):
     # error passed through (not by the message's wording), off the hot path.
     if ((isinstance(exc, TypeError) and _holds_complex(exc.__traceback__))
             or (isinstance(exc, ValueError) and str(exc) == "math domain error")):
-        return PhysicsError(
-            f"a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
-            "polytropic pressure became complex or undefined): the state left the model's "
-            "domain within the step (a network too stiff for the sub-step, or a spring at the "
-            "end of its volume); check the parameters or lower pneumatics.max_substep")
+        return PhysicsError(_NEGATIVE_AIR.format(substep=substep))
     return None
+
+
+_NEGATIVE_AIR = (
+    "a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
+    "polytropic pressure became complex or undefined): the state left the model's "
+    "domain within the step (a network too stiff for the sub-step, or a spring at the "
+    "end of its volume); check the parameters or lower pneumatics.max_substep")
 
 
 class PneumaticStepper:
@@ -227,6 +230,15 @@ class PneumaticStepper:
                 raise PhysicsError(f"air mass m_{self.network.cap_names[i]} = {y[i]!r} kg: "
                                    "pressure not positive")
 
+    def _check_compiled_state(self, substep):
+        """:meth:`check_state` after the compiled kernel, which meets a negative air mass or
+        volume with NaN or a finite wrong value where the Python kernel raises: the same
+        domain exit is reported in the same words."""
+        try:
+            self.check_state()
+        except PhysicsError as exc:
+            raise PhysicsError(_NEGATIVE_AIR.format(substep=substep) + f" ({exc})") from None
+
     # ---------------------------------------------------------------------- step
     def step(self, H, x, v):
         """Advance the state by ``H`` with compressions ``x`` and rates ``v`` (ml, mr, rl, rr)
@@ -256,7 +268,10 @@ class PneumaticStepper:
                     for i in range(n):
                         self._substep(t0 + i * h, h, x, v, i * h)
                 self.substeps_taken += n
-            self.check_state()
+            if self._native is None:
+                self.check_state()
+            else:
+                self._check_compiled_state(H / n)
         except Exception as exc:
             # Without transport delay this undoes the step completely; with it the caller's
             # snapshot (the FMU keeps one) also restores the packets in transit.
