@@ -49,7 +49,7 @@ from .kernel_source import derivatives_function, function_parts, kernel_function
 __all__ = ["ABI_VERSION", "KernelTranslationError", "c_source", "compilable", "constant_values",
            "kernel_digest", "substep_constants"]
 
-ABI_VERSION = 2
+ABI_VERSION = 3
 """Version of the entry points' signatures (part of :func:`kernel_digest`)."""
 
 
@@ -94,6 +94,30 @@ def constant_values(plan, K, kernel="substep"):
     expression evaluated by Python, as the Python kernel module's ``make`` does (same bits)."""
     return [float(value)
             for value in eval(_constants_code(plan, kernel), {"K": K, "__builtins__": {}})]  # noqa: S307
+
+
+@functools.lru_cache(maxsize=32)
+def _constants_tuple(plan, kernel):
+    """Python source of the tuple of ``kernel``'s constants in the mapping ``K``: carried by
+    the library (``pr_constants``), so that binding it needs no code generation."""
+    _, expressions = substep_constants(plan, kernel)
+    return "(" + "".join(f"{e}, " for e in expressions) + ")"
+
+
+def _c_string(text):
+    if not text.isascii():
+        raise KernelTranslationError("C kernel: a constant's expression is not ASCII")
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def constant_values_from(text, K):
+    """The constants of a library's ``pr_constants`` text for the parameter mapping ``K``."""
+    return [float(v) for v in eval(_compiled_tuple(text), {"K": K, "__builtins__": {}})]  # noqa: S307
+
+
+@functools.lru_cache(maxsize=128)
+def _compiled_tuple(text):
+    return compile(text, "<kernel constants>", "eval")
 
 
 @functools.lru_cache(maxsize=32)
@@ -662,6 +686,12 @@ PR_EXPORT int pr_step(const double *K, double *y, const double *x0, const double
         for (int k = 0; k < {n_state}; k++) y[k] = y_new[k];
     }}
     return 0;
+}}
+
+PR_EXPORT const char *pr_constants(int kernel)
+{{
+    return kernel == 0 ? {_c_string(_constants_tuple(plan, "substep"))}
+                       : {_c_string(_constants_tuple(plan, "derivatives"))};
 }}
 
 PR_EXPORT int pr_abi_version(void) {{ return {ABI_VERSION}; }}

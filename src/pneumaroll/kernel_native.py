@@ -21,7 +21,7 @@ import tempfile
 from pathlib import Path
 
 from .errors import PneumarollError, UserError
-from .kernel_c import ABI_VERSION, c_source, compilable, constant_values, kernel_digest
+from .kernel_c import ABI_VERSION, c_source, compilable, constant_values_from, kernel_digest
 from .kernel_modules import _module_folders, module_name
 
 __all__ = ["KERNELS", "KernelCompileError", "NativeKernel", "PLATFORMS", "cache_dir",
@@ -179,6 +179,8 @@ def _library(plan):
     lib.pr_step.restype = I
     lib.pr_derivatives.argtypes = [P, P, P, P, P, P]
     lib.pr_derivatives.restype = I
+    lib.pr_constants.argtypes = [I]
+    lib.pr_constants.restype = ctypes.c_char_p
     return lib
 
 
@@ -192,8 +194,10 @@ def native_kernel(plan, K):
         raise KernelTranslationError(
             f"the kernel of layout {plan.layout!r} with radially compliant airsprings or a "
             "valve on a capacitive node has no compiled form; use kernel='python'")
-    return NativeKernel(plan, _library(plan), constant_values(plan, K),
-                        constant_values(plan, K, "derivatives"))
+    lib = _library(plan)
+    # The library names its constants itself: binding a shipped one generates no code.
+    return NativeKernel(plan, lib, constant_values_from(lib.pr_constants(0).decode(), K),
+                        constant_values_from(lib.pr_constants(1).decode(), K))
 
 
 class NativeKernel:
