@@ -25,6 +25,8 @@ import math
 from collections import deque
 
 from .errors import PhysicsError
+from .kernel_c import compilable
+from .kernel_native import kernel_choice, native_kernel
 from .time_constants import SHORTEST_CAPPED_SUBSTEP, stable_substep
 from .layout import CORNERS
 from .network import outputs
@@ -93,16 +95,32 @@ def _left_domain(exc, substep):
     # error passed through (not by the message's wording), off the hot path.
     if ((isinstance(exc, TypeError) and _holds_complex(exc.__traceback__))
             or (isinstance(exc, ValueError) and str(exc) == "math domain error")):
-        return PhysicsError(
-            f"a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
-            "polytropic pressure became complex or undefined): the state left the model's "
-            "domain within the step (a network too stiff for the sub-step, or a spring at the "
-            "end of its volume); check the parameters or lower pneumatics.max_substep")
+        return PhysicsError(_NEGATIVE_AIR.format(substep=substep))
     return None
+
+
+_NEGATIVE_AIR = (
+    "a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
+    "polytropic pressure became complex or undefined): the state left the model's "
+    "domain within the step (a network too stiff for the sub-step, or a spring at the "
+    "end of its volume); check the parameters or lower pneumatics.max_substep")
 
 
 class PneumaticStepper:
     """Integrator of one :class:`~pneumaroll.network.PneumaticNetwork`.
+
+    Parameters
+    ----------
+    network : PneumaticNetwork
+    t0 : float
+        Start time [s].
+    kernel : {"c", "python"}, optional
+        The sub-step kernel: ``"c"`` (the default unless ``PNEUMAROLL_KERNEL`` says
+        otherwise) runs the plan's compiled kernel, all fixed sub-steps of a step in one call
+        (:mod:`pneumaroll.kernel_native`; a plan that calls back into Python, radially
+        compliant airsprings, runs the Python one); ``"python"`` the generated Python kernel,
+        the reference the compiled one is checked against (same results to the last bits on
+        the platforms tested).
 
     Attributes
     ----------
@@ -126,8 +144,10 @@ class PneumaticStepper:
         (``pneumaroll.network.JUNCTION_RTOL``).
     """
 
-    def __init__(self, network, t0=0.0):
+    def __init__(self, network, t0=0.0, kernel=None):
         self.network = network
+        self.kernel = kernel_choice(kernel)
+        self._bind_kernel()
         self.substep_tolerance = network.params.substep_tolerance
         # Fixed sub-steps are never longer than RK4's stability allows for this network's
         # fastest mode (pneumaroll.time_constants), whatever max_substep says; controlled ones
@@ -143,6 +163,25 @@ class PneumaticStepper:
         self._common_stroke = (max(lo for lo, _ in self._safe_stroke),
                                min(hi for _, hi in self._safe_stroke))
         self.reset(t0)
+
+    def _bind_kernel(self):
+        """The sub-step kernel: the compiled one (:mod:`pneumaroll.kernel_native`) where the
+        plan has one and :attr:`kernel` is ``"c"``, else the generated Python one."""
+        net = self.network
+        self._native = None
+        if self.kernel == "c" and compilable(net.plan):
+            self._native = native_kernel(net.plan, net.kernel_constants())
+        self._substep_kernel = net.substep if self._native is None else self._native.substep
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_native", None)  # a loaded library does not pickle; bound again on load
+        state.pop("_substep_kernel", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_kernel()
 
     def reset(self, t0=0.0):
         self.t = float(t0)
@@ -196,6 +235,15 @@ class PneumaticStepper:
                 raise PhysicsError(f"air mass m_{self.network.cap_names[i]} = {y[i]!r} kg: "
                                    "pressure not positive")
 
+    def _check_compiled_state(self, substep):
+        """:meth:`check_state` after the compiled kernel, which meets a negative air mass or
+        volume with NaN or a finite wrong value where the Python kernel raises: the same
+        domain exit is reported in the same words."""
+        try:
+            self.check_state()
+        except PhysicsError as exc:
+            raise PhysicsError(_NEGATIVE_AIR.format(substep=substep) + f" ({exc})") from None
+
     # ---------------------------------------------------------------------- step
     def step(self, H, x, v, acc=None):
         """Advance the state by ``H`` with compressions ``x`` and rates ``v`` (ml, mr, rl, rr)
@@ -223,10 +271,18 @@ class PneumaticStepper:
                 self._controlled_substeps(t0, H, x, v, acc)
             else:
                 h = H / n
-                for i in range(n):
-                    self._substep(t0 + i * h, h, x, v, acc, i * h)
+                if self._native is not None and not self.transit:
+                    # All sub-steps in one native call (packets in transit stay in Python).
+                    self.y = self._native.step(self.y, x, v, acc, H, n, self.p_junction,
+                                               self.dp_junction)
+                else:
+                    for i in range(n):
+                        self._substep(t0 + i * h, h, x, v, acc, i * h)
                 self.substeps_taken += n
-            self.check_state()
+            if self._native is None:
+                self.check_state()
+            else:
+                self._check_compiled_state(H / n)
         except Exception as exc:
             # Without transport delay this undoes the step completely; with it the caller's
             # snapshot (the FMU keeps one) also restores the packets in transit.
@@ -380,7 +436,7 @@ class PneumaticStepper:
         left a delayed hose join its transit queue."""
         net = self.network
         arrivals = self._pop_arrivals(t, h) if self.transit else None
-        self.y, departures = net.substep(self.y, x0, v, acc, s0, h, arrivals,
+        self.y, departures = self._substep_kernel(self.y, x0, v, acc, s0, h, arrivals,
                                          self.p_junction, self.dp_junction)
         if departures is not None:
             for k, (from_a, from_b) in zip(net.delayed_hoses, departures):
