@@ -1,12 +1,15 @@
 """The accuracy-per-cost figures of ``pneumaroll bench``: how fast an answer one can trust is.
 
-Two goals, each a master configuration chosen with ``pneumaroll convergence``
-(docs/performance.md) and an (error, wall time) pair it is meant to reach on the 15 s
-cornering manoeuvre:
+Three goals, each a master configuration chosen with ``pneumaroll convergence``
+(docs/performance.md; input derivatives on, the default) and an (error, wall time) pair it is
+meant to reach on the 15 s cornering manoeuvre:
 
 * ``default``: the configuration a plain ``pneumaroll run`` uses; goal roll error <= 1e-4 of
   the peak roll in <= 0.03 s;
-* ``tight``: the error-controlled master at tolerance 1e-6; goal error <= 1e-6 in <= 0.15 s.
+* ``fast``: the same master at H = 10 ms, the longest step whose error stays below 1e-4 for
+  both layouts (7e-6 OE, 2e-5 balanced; 20 ms gives 1.8e-4 balanced); same goal;
+* ``tight``: the error-controlled master at tolerance 1e-5 with steps up to 20 ms (errors
+  3e-7 OE, 6e-7 balanced); goal error <= 1e-6 in <= 0.15 s.
 
 (The wall-time goals are the targets of the compiled-kernel work; docs/performance.md says
 how far the measured times are from them and what bounds them.)
@@ -38,6 +41,7 @@ class AccuracyGoal:
     wall_s: float
     step: float = None  # None: the scenario's own step
     options: dict = field(default_factory=dict)
+    output_interval: float = None  # None: the scenario's (a step longer than it needs one)
 
     @property
     def label(self):
@@ -48,7 +52,9 @@ class AccuracyGoal:
 
 GOALS = (
     AccuracyGoal("default", DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, 1e-4, 0.03),
-    AccuracyGoal("tight", "adaptive", 2, 1e-6, 0.15, step=0.01, options={"tolerance": 1e-6}),
+    AccuracyGoal("fast", DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, 1e-4, 0.03, step=0.01),
+    AccuracyGoal("tight", "adaptive", 2, 1e-6, 0.15, step=0.02, options={"tolerance": 1e-5},
+                 output_interval=0.02),
 )
 
 GOAL_KEYS = ("configuration", "wall_s", "cpu_s", "roll_error_rel", "goal_error", "goal_wall_s",
@@ -65,7 +71,7 @@ def time_goal(goal, scenario, layout, system):
     c0, t0 = time.process_time(), time.perf_counter()
     result = run(scenario, layout, algorithm=goal.algorithm, step=goal.step,
                  extrapolation=goal.extrapolation, master_options=dict(goal.options),
-                 system=system)
+                 output_interval=goal.output_interval, system=system)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     if not result.success:
         raise RuntimeError(f"bench run {goal.name} ({goal.label}) failed: {result.message}")
@@ -76,7 +82,12 @@ def goal_entry(goal, wall, cpu, result, reference, simulated_s, cosim_1ms_s, mon
     """The reported figures of one goal on one layout."""
     ref = np.asarray(reference["truck.roll"])
     peak = float(np.max(np.abs(ref)))
-    err = float(np.max(np.abs(np.asarray(result["truck.roll"]) - ref)))
+    # The reference at the run's own output times (a goal may record more sparsely).
+    times, own = np.asarray(reference["time"]), np.asarray(result["time"])
+    at = np.minimum(np.searchsorted(times, own - 1e-9), len(times) - 1)
+    if not np.allclose(times[at], own, rtol=0.0, atol=1e-9):
+        raise RuntimeError(f"bench goal {goal.name}: its output times are not the reference's")
+    err = float(np.max(np.abs(np.asarray(result["truck.roll"]) - ref[at])))
     error = err / peak if peak > 0 else err
     return {"configuration": goal.label, "wall_s": wall, "cpu_s": cpu, "roll_error_rel": error,
             "goal_error": goal.error, "goal_wall_s": goal.wall_s,
