@@ -30,7 +30,8 @@ def tbb_lib_dir():
 
 def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0,
                 parameter_set=PARAMETER_SET, timeout=300,
-                pneumatics="PneumaticSuspensionBalanced.fmu"):
+                pneumatics="PneumaticSuspensionBalanced.fmu", truck="TruckMultibody.fmu",
+                arrays=False):
     """The value of ``variable`` after each of the N steps of H [s] of an Ecos run.
 
     Parameters
@@ -52,8 +53,14 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
         The parameter set named at initialisation (None: none; Ecos then applies none).
     timeout : float
         Seconds the subprocess may take.
-    pneumatics : str
-        With ``fmu_folder``: the file name of the pneumatic FMU connected to the truck.
+    pneumatics : str or None
+        With ``fmu_folder``: the file name of the pneumatic FMU connected to the truck (None:
+        the truck alone).
+    truck : str
+        With ``fmu_folder``: the file name of the truck FMU.
+    arrays : bool
+        With ``fmu_folder``: connect the FMI 3.0 arrays ``x``, ``v``, ``F`` instead of the
+        scalars ``x_ml`` ... ``F_rr``.
     """
     import pytest
     if importlib.util.find_spec("ecospy") is None:
@@ -63,7 +70,8 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
         pytest.skip("ecospy needs libtbb.so.12 from the 'tbb' wheel (pip install tbb)")
     run = {"H": H, "N": N, "variable": variable, "ssp": None if ssp is None else str(ssp),
            "fmu_folder": None if fmu_folder is None else str(fmu_folder), "a_y": a_y,
-           "parameter_set": parameter_set, "pneumatics": pneumatics}
+           "parameter_set": parameter_set, "pneumatics": pneumatics, "truck": truck,
+           "arrays": arrays}
     env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
     proc = subprocess.run([sys.executable, __file__, json.dumps(run)], env=env,
                           capture_output=True, text=True, timeout=timeout)
@@ -73,19 +81,27 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
     return values
 
 
-def _connect_pair(ss, folder, a_y, pneumatics):
-    """Truck and the pneumatics ``pneumatics`` (a file name) of ``folder`` in ``ss``,
-    connected by their x, v and F ports, with the truck's ``a_y`` in the parameter set."""
-    ss.add_model("truck", f"{folder}/TruckMultibody.fmu")
+def _connect_pair(ss, folder, a_y, pneumatics, truck, arrays):
+    """Truck and the pneumatics ``pneumatics`` (file names) of ``folder`` in ``ss``,
+    connected by their x, v and F ports (the arrays or the scalars), with the truck's ``a_y``
+    in the parameter set."""
+    ss.add_model("truck", f"{folder}/{truck}")
+    ss.add_parameter_set(PARAMETER_SET, {"truck::a_y": a_y})
+    if pneumatics is None:
+        return
     ss.add_model("pneu", f"{folder}/{pneumatics}")
+    if arrays:
+        for q in "xv":
+            ss.make_real_connection(f"truck::{q}", f"pneu::{q}")
+        ss.make_real_connection("pneu::F", "truck::F")
+        return
     for c in CORNERS:
         for q in "xv":
             ss.make_real_connection(f"truck::{q}_{c}", f"pneu::{q}_{c}")
         ss.make_real_connection(f"pneu::F_{c}", f"truck::F_{c}")
-    ss.add_parameter_set(PARAMETER_SET, {"truck::a_y": a_y})
 
 
-def _values(H, N, variable, ssp, fmu_folder, a_y, parameter_set, pneumatics):
+def _values(H, N, variable, ssp, fmu_folder, a_y, parameter_set, pneumatics, truck, arrays):
     """In the subprocess: what :func:`ecos_values` returns."""
     from ecospy import EcosSimulation, EcosSimulationStructure
     with contextlib.ExitStack() as stack:
@@ -93,7 +109,7 @@ def _values(H, N, variable, ssp, fmu_folder, a_y, parameter_set, pneumatics):
             sim = stack.enter_context(EcosSimulation(ssp_path=ssp, step_size=H))
         else:
             ss = stack.enter_context(EcosSimulationStructure())
-            _connect_pair(ss, fmu_folder, a_y, pneumatics)
+            _connect_pair(ss, fmu_folder, a_y, pneumatics, truck, arrays)
             sim = stack.enter_context(EcosSimulation(structure=ss, step_size=H))
         sim.init(parameter_set=parameter_set)
         values = []

@@ -1,0 +1,100 @@
+"""The FMI 3.0 FMUs in independent FMI 3.0 hosts: Reference-FMUs' fmusim (a C host, compiled
+here when its sources are given) and Ecos (ecospy), whose FMI 3.0 import transfers scalars but
+not arrays (measured below; see docs/hosts.md)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ecos_host import ecos_values
+from fmusim_host import fmusim_binary, run_fmusim
+from test_fmi3 import fmus3  # noqa: F401  (the FMI 3.0 FMUs, a session fixture)
+
+from pneumaroll import CORNERS
+
+A_Y = -1.5  # m/s2, a right-hand turn as a constant from t = 0
+X_START = [0.02, -0.02, 0.02, -0.02]  # m: ml, rl compressed, mr, rr extended (a roll)
+RTOL = 1e-14  # fmusim writes 16 significant digits ("%.16g")
+
+
+@pytest.fixture(scope="module")
+def fmusim():
+    exe, why = fmusim_binary()
+    if exe is None:
+        pytest.skip(why)
+    return exe
+
+
+def test_fmusim_runs_the_fmi3_truck_like_fmpy_and_its_fmi2_sibling(fmusim, fmus, fmus3,
+                                                                   tmp_path):
+    """Truck alone, a_y as a start value, 1 s in 1 ms steps: fmusim's roll and compression
+    array equal fmpy's FMI 3.0 run to the 16 digits fmusim prints, and the FMI 2.0 FMU's
+    run in fmusim digit for digit."""
+    from fmpy import simulate_fmu
+    kw = dict(stop_time=1.0, output_interval=1e-3)
+    three = run_fmusim(fmusim, fmus3["TruckMultibody"], tmp_path / "t3.csv",
+                       start={"a_y": A_Y}, outputs=["roll", "x"], **kw)
+    two = run_fmusim(fmusim, fmus["TruckMultibody"], tmp_path / "t2.csv", start={"a_y": A_Y},
+                     outputs=["roll"] + [f"x_{c}" for c in CORNERS], **kw)
+    ref = simulate_fmu(str(fmus3["TruckMultibody"]), start_values={"a_y": A_Y},
+                       output=["roll", "x"], **kw)
+    assert len(three["time"]) == len(ref["time"]) == 1001
+    assert three["roll"][-1] < -0.05  # it rolls out of the turn
+    np.testing.assert_allclose(three["roll"], ref["roll"], rtol=RTOL, atol=1e-300)
+    np.testing.assert_allclose(three["x"], ref["x"], rtol=RTOL, atol=1e-300)
+    assert np.array_equal(three["roll"], two["roll"])
+    for i, c in enumerate(CORNERS):
+        assert np.array_equal(three["x"][:, i], two[f"x_{c}"]), c
+
+
+@pytest.mark.parametrize("name", ["PneumaticSuspensionOE", "PneumaticSuspensionBalanced"])
+def test_fmusim_runs_the_fmi3_pneumatics_like_fmpy_and_its_fmi2_sibling(fmusim, fmus, fmus3,
+                                                                        tmp_path, name):
+    """A pneumatic FMU alone with a rolled compression array as its start value (fmusim sets
+    an array from one space-separated value), 2 s in 1 ms steps: the force array equals fmpy's
+    FMI 3.0 run to fmusim's 16 digits and the FMI 2.0 FMU's in fmusim digit for digit; the
+    compressed springs push harder than the extended ones."""
+    from fmpy import simulate_fmu
+    kw = dict(stop_time=2.0, output_interval=1e-3)
+    three = run_fmusim(fmusim, fmus3[name], tmp_path / "p3.csv", start={"x": X_START},
+                       outputs=["F"], **kw)
+    two = run_fmusim(fmusim, fmus[name], tmp_path / "p2.csv",
+                     start={f"x_{c}": x for c, x in zip(CORNERS, X_START)},
+                     outputs=[f"F_{c}" for c in CORNERS], **kw)
+    ref = simulate_fmu(str(fmus3[name]), start_values={"x": X_START}, output=["F"], **kw)
+    np.testing.assert_allclose(three["F"], ref["F"], rtol=RTOL)
+    for i, c in enumerate(CORNERS):
+        assert np.array_equal(three["F"][:, i], two[f"F_{c}"]), c
+    end = three["F"][-1]
+    assert end[0] > end[1] + 1000 and end[2] > end[3] + 1000  # N
+
+
+def test_ecos_runs_the_fmi3_truck_alone_like_the_fmi2_one(fmus, fmus3):
+    """Ecos's FMI 3.0 import sets and reads scalars: the truck alone with a_y from a parameter
+    set rolls as the FMI 2.0 truck does in Ecos, to the bit."""
+    folder = Path(fmus3["TruckMultibody"]).parent
+    kw = dict(fmu_folder=folder, a_y=A_Y, pneumatics=None)
+    three = ecos_values(1e-3, 500, truck=Path(fmus3["TruckMultibody"]).name, **kw)
+    two = ecos_values(1e-3, 500, truck=Path(fmus["TruckMultibody"]).name, **kw)
+    assert three == two and three[-1] < -0.05
+
+
+def test_ecos_does_not_transfer_fmi3_arrays(fmus3):
+    """Ecos 0.7.2 calls fmi3GetFloat64/fmi3SetFloat64 with nValues = nValueReferences, also
+    when a value reference is an array of 4 (traced with gdb: the truck's x and v read as
+    ``nvr=2, nValues=2``). The FMU refuses such a call with fmi3Error, as FMI 3.0 requires,
+    and Ecos goes on without its values. So a pair connected by its arrays x, v, F is not
+    coupled, and a scalar read in the same call as an array is lost too: once the truck's
+    roll is read after a step, Ecos reads it together with x and v (``nvr=3, nValues=3``),
+    and it stays 0.0. The first step, read before that, equals the truck alone's. When this
+    fails, Ecos transfers arrays: update docs/hosts.md."""
+    folder = Path(fmus3["TruckMultibody"]).parent
+    truck3 = Path(fmus3["TruckMultibody"]).name
+    kw = dict(fmu_folder=folder, a_y=A_Y, truck=truck3)
+    alone = ecos_values(1e-3, 200, pneumatics=None, **kw)
+    pair3 = ecos_values(1e-3, 200, arrays=True,
+                        pneumatics=Path(fmus3["PneumaticSuspensionBalanced"]).name, **kw)
+    assert pair3[0] == alone[0] != 0.0
+    assert all(r == 0.0 for r in pair3[1:]) and all(r < 0.0 for r in alone[1:])
