@@ -1,8 +1,12 @@
 """The FMI 3.0 FMUs in independent FMI 3.0 hosts: Reference-FMUs' fmusim (a C host, compiled
-here when its sources are given) and Ecos (ecospy), whose FMI 3.0 import transfers scalars but
-not arrays (measured below; see docs/hosts.md)."""
+here when its sources are given), fmu-manipulation-toolbox's FMI 3.0 container, and Ecos
+(ecospy), whose FMI 3.0 import transfers scalars but not arrays (measured below; see
+docs/hosts.md)."""
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -98,3 +102,45 @@ def test_ecos_does_not_transfer_fmi3_arrays(fmus3):
                         pneumatics=Path(fmus3["PneumaticSuspensionBalanced"]).name, **kw)
     assert pair3[0] == alone[0] != 0.0
     assert all(r == 0.0 for r in pair3[1:]) and all(r < 0.0 for r in alone[1:])
+
+
+def _container(fmucontainer, folder, fmu_files, links, flags):
+    """``pair.fmu`` built by fmucontainer in ``folder`` from ``fmu_files`` (truck first) and
+    ``links`` (``(from_port, to_port, truck_to_pneumatics)``), a_y in and roll out."""
+    truck, pneu = (Path(p).name for p in fmu_files)
+    folder.mkdir()
+    for p in fmu_files:
+        shutil.copy(p, folder)
+    rows = ["rule;from_fmu;from_port;to_fmu;to_port", f"FMU;{truck};;;", f"FMU;{pneu};;;",
+            f"INPUT;;a_y;{truck};a_y", f"OUTPUT;{truck};roll;;roll"]
+    for port, forward in links:
+        src, dst = (truck, pneu) if forward else (pneu, truck)
+        rows.append(f"LINK;{src};{port};{dst};{port}")
+    (folder / "pair.csv").write_text("\n".join(rows) + "\n")
+    proc = subprocess.run([fmucontainer, "-container", "pair.csv:0.001", "-no-auto-input",
+                           "-no-auto-output", *flags], cwd=folder, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0 and (folder / "pair.fmu").is_file(), proc.stdout + proc.stderr
+    return folder / "pair.fmu"
+
+
+def test_fmucontainer_couples_the_fmi3_pair_by_its_arrays_like_the_fmi2_pair(fmus, fmus3,
+                                                                            tmp_path):
+    """fmu-manipulation-toolbox's FMI 3.0 container (``-fmi 3``, a C runtime) links the
+    FMI 3.0 truck and balanced pneumatics by their arrays x, v, F (3 links instead of 12):
+    run in fmpy, its roll history equals the FMI 2.0 container's of the FMI 2.0 pair to the
+    bit."""
+    fmucontainer = shutil.which("fmucontainer", path=str(Path(sys.executable).parent))
+    if fmucontainer is None:
+        pytest.skip("fmu-manipulation-toolbox is not installed")
+    from fmpy import simulate_fmu
+    names = ("TruckMultibody", "PneumaticSuspensionBalanced")
+    three = _container(fmucontainer, tmp_path / "fmi3", [fmus3[n] for n in names],
+                       [("x", True), ("v", True), ("F", False)], ["-fmi", "3"])
+    two = _container(fmucontainer, tmp_path / "fmi2", [fmus[n] for n in names],
+                     [(f"{q}_{c}", q != "F") for c in CORNERS for q in "xvF"], [])
+    kw = dict(stop_time=0.5, step_size=1e-3, start_values={"a_y": A_Y}, output=["roll"])
+    roll3 = simulate_fmu(str(three), **kw)["roll"]
+    roll2 = simulate_fmu(str(two), **kw)["roll"]
+    assert len(roll3) == 501 and roll3[-1] < -0.01  # the body rolls: the coupling works
+    assert np.array_equal(roll3, roll2)
