@@ -75,6 +75,23 @@ def test_fmusim_runs_the_fmi3_pneumatics_like_fmpy_and_its_fmi2_sibling(fmusim, 
     assert end[0] > end[1] + 1000 and end[2] > end[3] + 1000  # N
 
 
+def test_fmusim_with_early_return_gets_a_step_ending_at_the_wheel_lift_off(fmusim, fmus3,
+                                                                          tmp_path):
+    """fmusim's ``--early-return-allowed``: the truck alone at a_y = -4 m/s2 (its airspring
+    forces held) lifts its front right wheel about 0.52 s in; the 0.01 s step that holds it
+    returns early there (fmusim records that time), the wheel's load is 0 from then on and
+    positive at every grid point before; the grid goes on after it."""
+    out = run_fmusim(fmusim, fmus3["TruckMultibody"], tmp_path / "lift.csv", stop_time=0.6,
+                     output_interval=0.01, start={"a_y": -4.0}, outputs=["F_tire_fr"],
+                     extra=["--early-return-allowed"])
+    t, load = out["time"], out["F_tire_fr"]
+    off_grid = [i for i, x in enumerate(t) if abs(x * 100 - round(x * 100)) > 1e-6]
+    assert len(off_grid) == 1 and 0.5 < t[off_grid[0]] < 0.53, t[off_grid]
+    i = off_grid[0]
+    assert load[i] == 0.0 and np.all(load[:i] > 0.0) and np.all(load[i:] == 0.0)
+    assert len(t) == 62  # 61 grid points and the event
+
+
 def test_ecos_runs_the_fmi3_truck_alone_like_the_fmi2_one(fmus, fmus3):
     """Ecos's FMI 3.0 import sets and reads scalars: the truck alone with a_y from a parameter
     set rolls as the FMI 2.0 truck does in Ecos, to the bit."""
