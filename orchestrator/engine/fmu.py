@@ -264,25 +264,15 @@ class FMUInstance:
         Where the FMU's log messages go (default ``pneumaroll.fmu.<name>``).
     """
 
+    FMI_VERSION = "2.0"
+    """The ``fmiVersion`` this class runs (a subclass runs another)."""
+    PREFIX = "fmi2"
+    """The prefix of this version's FMI function names."""
+
     def __init__(self, path, name, logger=None, debug_logging=False):
-        self.path = Path(path)
-        self.name = name
-        self.debug_logging = debug_logging
-        self.log = logger or logging.getLogger(f"pneumaroll.fmu.{name}")
-        self.unzip_dir, self.md, self.checksum = extract_once(self.path)
-        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise FMUError(name, "check", "invalid", reason=f"{self.path} is not an FMI 2.0 Co-Simulation FMU")
+        self._open(path, name, logger, debug_logging)
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.last_message = ""
-        self._reason = ""  # first discard/error/fatal message since the last checked call
-        self.time = 0.0
-        try:
-            self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                                    modelIdentifier=self.md.coSimulation.modelIdentifier,
-                                    instanceName=name)
-        except Exception as exc:  # fmpy raises a bare Exception for a binary it cannot load
-            raise FMUError(name, "load", "invalid",
-                           reason=f"{str(self.path)!r}: its binary cannot be loaded ({_problem(exc)})") from None
+        self._slave = self._load(FMU2Slave, self.md.guid)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
         self._callbacks.allocateMemory = _calloc
@@ -301,10 +291,35 @@ class FMUInstance:
         self._doStep = self._raw["fmi2DoStep"]
         self._setReal = self._raw["fmi2SetReal"]
         self._getReal = self._raw["fmi2GetReal"]
+
+    def _open(self, path, name, logger, debug_logging):
+        """What every FMI version does first: the file extracted, its model description
+        checked to be this class's version, the logging and life-cycle flags."""
+        self.path = Path(path)
+        self.name = name
+        self.debug_logging = debug_logging
+        self.log = logger or logging.getLogger(f"pneumaroll.fmu.{name}")
+        self.unzip_dir, self.md, self.checksum = extract_once(self.path)
+        if self.md.fmiVersion != self.FMI_VERSION or self.md.coSimulation is None:
+            raise FMUError(name, "check", "invalid", reason=f"{self.path} is not an FMI "
+                           f"{self.FMI_VERSION} Co-Simulation FMU")
+        self.last_message = ""
+        self._reason = ""  # first discard/error/fatal message since the last checked call
+        self.time = 0.0
         self._freed = False
         self._fatal = False
-        self._initialised = False  # left initialisation mode: fmi2Terminate is allowed
+        self._initialised = False  # left initialisation mode: terminating is allowed
         self._errored = False      # a status worse than warning since: it may not be
+
+    def _load(self, slave_class, token):
+        """fmpy's slave of this FMU (its binary loaded, not yet instantiated)."""
+        try:
+            return slave_class(guid=token, unzipDirectory=self.unzip_dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=self.name)
+        except Exception as exc:  # fmpy raises a bare Exception for a binary it cannot load
+            raise FMUError(self.name, "load", "invalid",
+                           reason=f"{str(self.path)!r}: its binary cannot be loaded ({_problem(exc)})") from None
 
     @property
     def fatal(self):
@@ -438,13 +453,13 @@ class FMUInstance:
         if not self._freed:
             self._freed = True
             try:
-                if not self._fatal:  # after fmi2Fatal only fmi2FreeInstance is allowed
-                    status = self._raw["fmi2Terminate"](self._c)
+                if not self._fatal:  # after a fatal status only freeing is allowed
+                    status = self._raw[f"{self.PREFIX}Terminate"](self._c)
                     # Called as before in every state; a refusal is news only where FMI allows
                     # the call (after initialisation, no failed call since); freed all the same.
                     if status > 1 and self._initialised and not self._errored:
                         reason = self._reason or self.last_message
-                        self.log.warning("%s: fmi2Terminate returned %s%s", self.name,
+                        self.log.warning("%s: %sTerminate returned %s%s", self.name, self.PREFIX,
                                          STATUS[status] if status < len(STATUS) else status,
                                          f" ({reason})" if reason else "")
             finally:
@@ -453,7 +468,7 @@ class FMUInstance:
                 # corrupts this interpreter's memory): after a fatal status the instance is
                 # left allocated instead (a small, bounded leak).
                 if not self._fatal:
-                    self._raw["fmi2FreeInstance"](self._c)
+                    self._raw[f"{self.PREFIX}FreeInstance"](self._c)
                 # The shared library stays loaded: a Python FMU leaves objects in this
                 # interpreter whose code lives in it (seen: a segfault at the next garbage
                 # collection after an FMU raised, when the library had been unloaded).

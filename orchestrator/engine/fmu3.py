@@ -12,12 +12,10 @@ file's ``fmiVersion``.
 from __future__ import annotations
 
 import ctypes
-import logging
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
-from .fmu import STATUS, FMUError, FMUInstance, RawFunctions, _problem, extract_once
+from .fmu import FMUError, FMUInstance, RawFunctions, extract_once
 
 
 @dataclass(frozen=True)
@@ -101,26 +99,14 @@ class FMU3Instance(FMUInstance):
         Where the FMU's log messages go (default ``pneumaroll.fmu.<name>``).
     """
 
+    FMI_VERSION = "3.0"
+    PREFIX = "fmi3"
+
     def __init__(self, path, name, logger=None, debug_logging=False):
         from fmpy.fmi3 import FMU3Slave
-        self.path = Path(path)
-        self.name = name
-        self.debug_logging = debug_logging
-        self.log = logger or logging.getLogger(f"pneumaroll.fmu.{name}")
-        self.unzip_dir, self.md, self.checksum = extract_once(self.path)
-        if self.md.fmiVersion != "3.0" or self.md.coSimulation is None:
-            raise FMUError(name, "check", "invalid", reason=f"{self.path} is not an FMI 3.0 Co-Simulation FMU")
+        self._open(path, name, logger, debug_logging)
         self._index_variables()
-        self.last_message = ""
-        self._reason = ""
-        self.time = 0.0
-        try:
-            self._slave = FMU3Slave(guid=self.md.instantiationToken, unzipDirectory=self.unzip_dir,
-                                    modelIdentifier=self.md.coSimulation.modelIdentifier,
-                                    instanceName=name)
-        except Exception as exc:  # fmpy raises a bare Exception for a binary it cannot load
-            raise FMUError(name, "load", "invalid",
-                           reason=f"{str(self.path)!r}: its binary cannot be loaded ({_problem(exc)})") from None
+        self._slave = self._load(FMU3Slave, self.md.instantiationToken)
         try:
             self._slave.instantiate(loggingOn=True, logMessage=self._on_log3)
         except Exception:  # fmpy raises a bare Exception when the instantiation returns NULL
@@ -133,7 +119,6 @@ class FMU3Instance(FMUInstance):
         self._getFloat64 = self._raw["fmi3GetFloat64"]
         self._step_flags = [ctypes.c_bool() for _ in range(3)] + [ctypes.c_double()]
         self._step_refs = [ctypes.byref(f) for f in self._step_flags]
-        self._freed = self._fatal = self._initialised = self._errored = False
 
     def _index_variables(self):
         """``variables``: every scalar element by name (:class:`ElementVariable`); ``sizes``:
@@ -237,22 +222,6 @@ class FMU3Instance(FMUInstance):
 
     def free_state(self, state):
         self._check("fmi3FreeFMUState", self._raw["fmi3FreeFMUState"](self._c, ctypes.byref(state)))
-
-    def free(self):
-        if self._freed:
-            return
-        self._freed = True
-        try:
-            if not self._fatal:
-                status = self._raw["fmi3Terminate"](self._c)
-                if status > 1 and self._initialised and not self._errored:
-                    reason = self._reason or self.last_message
-                    self.log.warning("%s: fmi3Terminate returned %s%s", self.name,
-                                     STATUS[status] if status < len(STATUS) else status,
-                                     f" ({reason})" if reason else "")
-        finally:
-            if not self._fatal:
-                self._raw["fmi3FreeInstance"](self._c)
 
     def describe(self):
         """What produced this instance: path, checksum, model name, generation tool."""
