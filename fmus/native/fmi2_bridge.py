@@ -122,10 +122,11 @@ def state_from_bytes(slave, data):
     return state, int(machine), float(time)
 
 
-def model_guid(resources):
-    """The GUID in the modelDescription.xml beside ``resources`` ("" when there is none)."""
+def model_attribute(resources, attribute):
+    """An attribute of the modelDescription.xml beside ``resources`` ("" when there is none):
+    the token an instantiation must match, ``guid`` (FMI 2.0) or ``instantiationToken`` (3.0)."""
     import xml.etree.ElementTree as ElementTree
     path = Path(resources).parent / "modelDescription.xml"
     if not path.is_file():
         return ""
-    return ElementTree.parse(path).getroot().get("guid", "")
+    return ElementTree.parse(path).getroot().get(attribute, "")

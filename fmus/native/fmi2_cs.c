@@ -1,5 +1,7 @@
 /* FMI 2.0 Co-Simulation functions of the pneumaroll FMUs: each call checks the state machine
- * and its arguments in C, then takes the GIL and calls the pythonfmu slave object.
+ * and its arguments in C, then takes the GIL and calls the pythonfmu slave object.  What the
+ * FMI 3.0 binary does the same way (logging, the calls into Python, instantiation, reset, FMU
+ * states) is in fmi_common.c; this file holds the FMI 2.0 calls, types and variable checks.
  *
  * Call errors (a call not allowed in the current state, an unknown value reference, a value of
  * the wrong type, setting an output, a non-finite or negative step) return fmi2Error with one
@@ -7,19 +9,17 @@
  * the slave's Python code returns fmi2Error with its traceback logged and puts the instance in
  * the error state (fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance still work).  fmi2Fatal is
  * reserved for an instance whose Python side is gone.  Freeing is safe after any of them. */
-#include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmi_common.h"
 #include "python_api.h"
 #include "state_machine.h"
 
-#define INSTANCE_MAGIC 0x504E524Cu /* "PNRL" */
-#define STATE_MAGIC 0x504E5253u    /* "PNRS" */
-#define BRIDGE_FILE "pneumaroll_fmi2_bridge.py"
+_Static_assert(fmi2OK == FMU_OK && fmi2Warning == FMU_WARNING && fmi2Discard == FMU_DISCARD &&
+               fmi2Error == FMU_ERROR && fmi2Fatal == FMU_FATAL, "FMI 2.0 status codes");
 
 enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN, TYPE_STRING, TYPE_COUNT };
 static const char *TYPE_NAMES[TYPE_COUNT] = {"Real", "Integer", "Boolean", "String"};
@@ -34,32 +34,16 @@ typedef struct {
     char *name;
 } Variable;
 
-typedef struct {
-    unsigned magic;
-    char *name, *resources;
-    int visible, logging_on;
+struct Instance {
+    FmuCommon fmu; /* first: the part fmi_common.c works on */
     fmi2CallbackFunctions callbacks;
-    FmuState state;
-    double time; /* end of the last successful step */
-    PyObject *cls, *slave, *queue, *do_step;
     PyObject *set_derivatives, *get_derivatives; /* NULL: the slave has none */
     int interpolates;          /* canInterpolateInputs, from the slave's interface table */
     long max_output_order;     /* maxOutputDerivativeOrder, likewise */
     PyObject *get[TYPE_COUNT], *set[TYPE_COUNT];
     Variable *vars;
     size_t n_vars;
-    char **strings; /* copies handed out by the last fmi2GetString */
-    size_t n_strings;
-} Instance;
-
-typedef struct {
-    unsigned magic;
-    FmuState state;
-    double time;
-    PyObject *object;     /* what the slave's _get_fmu_state returned */
-    PyObject *serialized; /* its bytes, made by fmi2SerializedFMUstateSize */
-} SavedState;
-
+};
 
 static const char *TYPE_METHODS[2][TYPE_COUNT] = {
     {"get_real", "get_integer", "get_boolean", "get_string"},
@@ -68,17 +52,10 @@ static const char *TYPE_METHODS[2][TYPE_COUNT] = {
 
 /* ------------------------------------------------------------------------ logging */
 
-static const char *category_of(fmi2Status status)
-{
-    static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard",
-                                  "logStatusError", "logStatusFatal"};
-    return status <= fmi2Fatal ? names[status] : "logAll";
-}
-
 /* Hand one message to the host; '%' is doubled because the FMI logger takes a format. */
-static void emit(Instance *inst, fmi2Status status, const char *category, const char *text)
+static void log_message(Instance *inst, int status, const char *category, const char *text)
 {
-    if (!inst->callbacks.logger || (status == fmi2OK && !inst->logging_on)) return;
+    if (!inst->callbacks.logger) return;
     size_t n = strlen(text), percents = 0;
     for (size_t i = 0; i < n; i++) percents += text[i] == '%';
     char *escaped = malloc(n + percents + 1);
@@ -89,171 +66,9 @@ static void emit(Instance *inst, fmi2Status status, const char *category, const 
         if (text[i] == '%') *out++ = '%';
     }
     *out = 0;
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status,
-                           category && category[0] ? category : category_of(status), escaped);
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->fmu.name, (fmi2Status)status,
+                           category, escaped);
     free(escaped);
-}
-
-static void say(Instance *inst, fmi2Status status, const char *format, ...)
-{
-    char text[2048];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(text, sizeof text, format, args);
-    va_end(args);
-    emit(inst, status, NULL, text);
-}
-
-/* ------------------------------------------------------------------ Python helpers */
-
-static void release(PyObject **object)
-{
-    if (*object) py.Py_DecRef(*object);
-    *object = NULL;
-}
-
-static PyObject *bridge; /* namespace of fmi2_bridge.py; created once, under the GIL */
-
-static PyObject *bridge_call(const char *function, PyObject *args)
-{
-    PyObject *f = bridge ? py.PyDict_GetItemString(bridge, function) : NULL; /* borrowed */
-    PyObject *result = f && args ? py.PyObject_CallObject(f, args) : NULL;
-    if (args) py.Py_DecRef(args);
-    return result;
-}
-
-/* A tuple of new references (NULL entries make the whole tuple NULL). */
-static PyObject *tuple(int n, ...)
-{
-    va_list args;
-    va_start(args, n);
-    PyObject *t = py.PyTuple_New(n);
-    for (int i = 0; i < n; i++) {
-        PyObject *item = va_arg(args, PyObject *);
-        if (!item || !t) { if (item) py.Py_DecRef(item); if (t) py.Py_DecRef(t); t = NULL; continue; }
-        py.PyTuple_SetItem(t, i, item);
-    }
-    va_end(args);
-    return t;
-}
-
-/* Forward the slave's queued log messages to the host. */
-static void drain_log(Instance *inst)
-{
-    if (!inst->queue || py.PyList_Size(inst->queue) <= 0) return;
-    py.Py_IncRef(inst->queue);
-    PyObject *messages = bridge_call("drain", tuple(1, inst->queue));
-    if (!messages) { py.PyErr_Clear(); return; }
-    Py_ssize_t n = py.PyList_Size(messages);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *m = py.PyList_GetItem(messages, i);
-        long status = py.PyLong_AsLong(py.PyTuple_GetItem(m, 0));
-        const char *category = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 1), NULL);
-        const char *text = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 2), NULL);
-        if (text) emit(inst, status >= 0 && status <= fmi2Fatal ? (fmi2Status)status : fmi2OK, category, text);
-    }
-    py.PyErr_Clear();
-    py.Py_DecRef(messages);
-}
-
-/* The slave raised: log its messages and the traceback.  `breaks` puts the instance in the
- * error state (the exception may have left the slave half-updated). */
-static fmi2Status python_failed(Instance *inst, const char *call, int breaks)
-{
-    PyObject *kind = NULL, *value = NULL, *tb = NULL;
-    py.PyErr_Fetch(&kind, &value, &tb);
-    py.PyErr_NormalizeException(&kind, &value, &tb);
-    drain_log(inst);
-    PyObject *text = NULL;
-    if (kind && value) /* the references pass to the tuple */
-        text = bridge_call("describe_exception", tb ? tuple(3, kind, value, tb) : tuple(2, kind, value));
-    else {
-        if (kind) py.Py_DecRef(kind);
-        if (value) py.Py_DecRef(value);
-        if (tb) py.Py_DecRef(tb);
-    }
-    const char *message = text ? py.PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
-    say(inst, fmi2Error, "%s failed in the slave's Python code: %s", call,
-        message ? message : "(no exception description)");
-    if (text) py.Py_DecRef(text);
-    py.PyErr_Clear();
-    if (breaks) inst->state = STATE_ERROR;
-    return fmi2Error;
-}
-
-/* Call a method object with a tuple of arguments (stolen); NULL on an exception. */
-static PyObject *call(PyObject *method, PyObject *args)
-{
-    PyObject *result = method && args ? py.PyObject_CallObject(method, args) : NULL;
-    if (args) py.Py_DecRef(args);
-    return result;
-}
-
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long size = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = size >= 0 ? malloc((size_t)size + 1) : NULL;
-    if (text) {
-        size_t got = fread(text, 1, (size_t)size, f);
-        text[got] = 0;
-    }
-    fclose(f);
-    return text;
-}
-
-/* Run fmi2_bridge.py once per process (the GIL is held). */
-static int load_bridge(Instance *inst)
-{
-    if (bridge) return 0;
-    char path[4200];
-    snprintf(path, sizeof path, "%s/%s", inst->resources, BRIDGE_FILE);
-    char *source = read_file(path);
-    if (!source) { say(inst, fmi2Error, "fmi2Instantiate: cannot read %s", path); return -1; }
-    PyObject *namespace = py.PyDict_New();
-    PyObject *builtins = py.PyImport_ImportModule("builtins");
-    PyObject *exec = builtins ? py.PyObject_GetAttrString(builtins, "exec") : NULL;
-    PyObject *name = py.PyUnicode_FromString("pneumaroll_fmi2_bridge");
-    int ok = namespace && exec && name && py.PyDict_SetItemString(namespace, "__name__", name) == 0;
-    if (ok) {
-        py.Py_IncRef(namespace);
-        PyObject *done = call(exec, tuple(2, py.PyUnicode_FromString(source), namespace));
-        ok = done != NULL;
-        if (done) py.Py_DecRef(done);
-    }
-    free(source);
-    release(&name);
-    release(&exec);
-    release(&builtins);
-    if (!ok) {
-        bridge = namespace;
-        python_failed(inst, "fmi2Instantiate (loading " BRIDGE_FILE ")", 0);
-        bridge = NULL;
-        release(&namespace);
-        return -1;
-    }
-    bridge = namespace;
-    const char *paths = python_extra_paths();
-    if (paths) { /* the interpreter started here: give it the site-packages of its executable */
-        PyObject *list = py.PyList_New(0);
-        PyObject *append = list ? py.PyObject_GetAttrString(list, "append") : NULL;
-        for (const char *p = paths; append && *p;) {
-            const char *end = strchr(p, '\n');
-            size_t n = end ? (size_t)(end - p) : strlen(p);
-            char entry[4096];
-            snprintf(entry, sizeof entry, "%.*s", (int)n, p);
-            PyObject *r = call(append, tuple(1, py.PyUnicode_FromString(entry)));
-            if (r) py.Py_DecRef(r);
-            p += n + (end != NULL);
-        }
-        release(&append);
-        PyObject *r = list ? bridge_call("configure", tuple(1, list)) : NULL;
-        if (!r) py.PyErr_Clear(); else py.Py_DecRef(r);
-    }
-    return 0;
 }
 
 /* ---------------------------------------------------------------- instance helpers */
@@ -261,25 +76,20 @@ static int load_bridge(Instance *inst)
 static void unbind(Instance *inst)
 {
     for (int t = 0; t < TYPE_COUNT; t++) { release(&inst->get[t]); release(&inst->set[t]); }
-    release(&inst->do_step);
     release(&inst->set_derivatives);
     release(&inst->get_derivatives);
-    release(&inst->queue);
-    release(&inst->slave);
+    unbind_slave(inst);
 }
 
-/* A new slave object for the instance, its bound methods and its log queue. */
+static int read_variables(Instance *inst);
+
+/* A new slave object for the instance, its bound methods and its log queue; the variable table
+ * the first time (a reset makes a slave of the same class). */
 static int bind(Instance *inst)
 {
-    PyObject *name = py.PyUnicode_FromString(inst->name);
-    PyObject *resources = py.PyUnicode_FromString(inst->resources);
-    py.Py_IncRef(inst->cls);
-    PyObject *slave = bridge_call("create", tuple(4, inst->cls, name, resources, py.PyBool_FromLong(inst->visible)));
+    PyObject *slave = create_slave(inst);
     if (!slave) return -1;
-    unbind(inst);
-    inst->slave = slave;
-    inst->queue = py.PyObject_GetAttrString(slave, "log_queue");
-    inst->do_step = py.PyObject_GetAttrString(slave, "do_step");
+    if (take_slave(inst, slave) != 0) return -1;
     /* Input and output derivatives: what the slave declares (a slave without them has none). */
     PyObject *flag = py.PyObject_GetAttrString(slave, "can_interpolate_inputs");
     inst->interpolates = flag ? py.PyObject_IsTrue(flag) > 0 : 0;
@@ -301,12 +111,12 @@ static int bind(Instance *inst)
         inst->set[t] = py.PyObject_GetAttrString(slave, TYPE_METHODS[1][t]);
         if (!inst->get[t] || !inst->set[t]) return -1;
     }
-    return inst->queue && inst->do_step ? 0 : -1;
+    return inst->vars ? 0 : read_variables(inst);
 }
 
 static int read_variables(Instance *inst)
 {
-    PyObject *table = bridge_call("variables", tuple(1, (py.Py_IncRef(inst->slave), inst->slave)));
+    PyObject *table = bridge_call("variables", pack(1, ref(inst->fmu.slave)));
     if (!table) return -1;
     Py_ssize_t n = py.PyList_Size(table);
     long max_vr = -1;
@@ -332,47 +142,29 @@ static int read_variables(Instance *inst)
     return inst->vars ? 0 : -1;
 }
 
-static void free_strings(Instance *inst)
+/* The variable table (C memory) of an instance being freed. */
+static void free_variables(Instance *inst)
 {
-    for (size_t i = 0; i < inst->n_strings; i++) free(inst->strings[i]);
-    free(inst->strings);
-    inst->strings = NULL;
-    inst->n_strings = 0;
-}
-
-static void destroy(Instance *inst)
-{
-    /* A host may free its instances after its own interpreter has been finalised (a C++ host
-     * library's static destructors at process exit): taking the GIL then is undefined
-     * behaviour, so the Python objects are left to the ending process. */
-    if ((inst->cls || inst->slave) && py.Py_IsInitialized && py.Py_IsInitialized()) {
-        PyGILState_STATE gil = py.PyGILState_Ensure();
-        unbind(inst);
-        release(&inst->cls);
-        py.PyGILState_Release(gil);
-    }
     for (size_t i = 0; inst->vars && i < inst->n_vars; i++) free(inst->vars[i].name);
     free(inst->vars);
-    free_strings(inst);
-    free(inst->name);
-    free(inst->resources);
-    inst->magic = 0;
-    free(inst);
 }
 
-/* The instance behind c if `what` is allowed in its state; else NULL (reason logged). */
-static Instance *checked(fmi2Component c, const char *function, FmiCall what)
-{
-    Instance *inst = (Instance *)c;
-    if (!inst || inst->magic != INSTANCE_MAGIC) return NULL;
-    if (!state_allows(inst->state, what)) {
-        char allowed[200];
-        say(inst, fmi2Error, "%s: not allowed in state %s (allowed in: %s); nothing changed",
-            function, state_name(inst->state), allowed_states(what, allowed, sizeof allowed));
-        return NULL;
-    }
-    return inst;
-}
+const FmuVersion FMU_VERSION = {
+    .instance_magic = 0x504E524Cu, /* "PNRL" */
+    .state_magic = 0x504E5253u,    /* "PNRS" */
+    .instantiate = "fmi2Instantiate",
+    .bridge_file = "pneumaroll_fmi2_bridge.py",
+    .bridge_module = "pneumaroll_fmi2_bridge",
+    .token = "guid",
+    .token_name = "GUID",
+    .state_type = "FMUstate",
+    .allowed = FMI2_ALLOWED,
+    .state_names = FMI2_STATE_NAMES,
+    .log = log_message,
+    .bind = bind,
+    .unbind = unbind,
+    .free_own = free_variables,
+};
 
 /* fmuResourceLocation (a file URI) as a local path, without a trailing separator. */
 static char *uri_to_path(const char *uri)
@@ -408,77 +200,29 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[])
 {
     (void)n; (void)categories;
-    Instance *inst = checked(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING);
-    if (!inst) return fmi2Error;
-    inst->logging_on = on != fmi2False;
-    return fmi2OK;
+    return set_debug_logging(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING, on != fmi2False);
 }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resource_uri,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on)
 {
-    Instance *inst = calloc(1, sizeof *inst);
+    Instance *inst = new_instance(sizeof *inst, name, visible != fmi2False, logging_on != fmi2False);
     if (!inst) return NULL;
-    inst->magic = INSTANCE_MAGIC;
-    inst->name = strdup(name ? name : "");
     if (functions) inst->callbacks = *functions;
-    inst->visible = visible != fmi2False;
-    inst->logging_on = logging_on != fmi2False;
-    inst->state = STATE_INSTANTIATED;
-    inst->resources = uri_to_path(resource_uri);
-    char why[2048];
+    inst->fmu.resources = uri_to_path(resource_uri);
     if (type != fmi2CoSimulation) {
         say(inst, fmi2Error, "fmi2Instantiate: this FMU supports Co-Simulation only");
-    } else if (!inst->resources) {
+    } else if (!inst->fmu.resources) {
         say(inst, fmi2Error, "fmi2Instantiate: fmuResourceLocation %s is not a local file URI",
             resource_uri ? resource_uri : "(null)");
-    } else if (python_load(inst->resources, why, sizeof why) != 0) {
-        say(inst, fmi2Error, "fmi2Instantiate: %s", why);
-    } else {
-        python_creation_lock(1);
-        PyGILState_STATE gil = py.PyGILState_Ensure();
-        int ok = load_bridge(inst) == 0;
-        if (ok) {
-            PyObject *expected = bridge_call("model_guid", tuple(1, py.PyUnicode_FromString(inst->resources)));
-            const char *text = expected ? py.PyUnicode_AsUTF8AndSize(expected, NULL) : NULL;
-            if (text && text[0] && guid && strcmp(text, guid) != 0) {
-                say(inst, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s", guid, text);
-                ok = 0;
-            }
-            if (expected) py.Py_DecRef(expected);
-            py.PyErr_Clear();
-        }
-        if (ok) {
-            inst->cls = bridge_call("slave_class", tuple(1, py.PyUnicode_FromString(inst->resources)));
-            ok = inst->cls && bind(inst) == 0 && read_variables(inst) == 0;
-            if (!ok) python_failed(inst, "fmi2Instantiate", 1);
-            else drain_log(inst);
-        }
-        py.PyGILState_Release(gil);
-        python_creation_lock(0);
-        if (ok) return inst;
+    } else if (start_instance(inst, guid)) {
+        return inst;
     }
-    destroy(inst);
+    free_instance(inst);
     return NULL;
 }
 
-void fmi2FreeInstance(fmi2Component c)
-{
-    Instance *inst = (Instance *)c;
-    if (inst && inst->magic == INSTANCE_MAGIC) destroy(inst);
-}
-
-/* Call a method of the slave that takes no argument or the given ones and returns nothing. */
-static fmi2Status run(Instance *inst, const char *function, const char *method, PyObject *args)
-{
-    PyObject *m = py.PyObject_GetAttrString(inst->slave, method);
-    PyObject *result = m ? call(m, args ? args : py.PyTuple_New(0)) : NULL;
-    if (m) py.Py_DecRef(m); else if (args) py.Py_DecRef(args);
-    if (!result) return python_failed(inst, function, 1);
-    py.Py_DecRef(result);
-    drain_log(inst);
-    return fmi2OK;
-}
+void fmi2FreeInstance(fmi2Component c) { free_instance(c); }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, fmi2Real tolerance,
                                fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop)
@@ -486,26 +230,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, f
     (void)tolerance_defined; (void)tolerance;
     Instance *inst = checked(c, "fmi2SetupExperiment", CALL_SETUP_EXPERIMENT);
     if (!inst) return fmi2Error;
-    if (!isfinite(start) || (stop_defined && !(isfinite(stop) && stop >= start))) {
-        say(inst, fmi2Error, "fmi2SetupExperiment: startTime %g and stopTime %g must be finite with "
-            "stopTime >= startTime; nothing changed", start, stop_defined ? stop : start);
-        return fmi2Error;
-    }
+    if (bad_experiment(inst, "fmi2SetupExperiment", start, stop_defined, stop)) return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = run(inst, "fmi2SetupExperiment", "setup_experiment", tuple(1, py.PyFloat_FromDouble(start)));
+    fmi2Status status = run(inst, "fmi2SetupExperiment", "setup_experiment", pack(1, py.PyFloat_FromDouble(start)));
     py.PyGILState_Release(gil);
-    if (status == fmi2OK) inst->time = start;
-    return status;
-}
-
-static fmi2Status transition(fmi2Component c, const char *function, FmiCall what, const char *method, FmuState next)
-{
-    Instance *inst = checked(c, function, what);
-    if (!inst) return fmi2Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = run(inst, function, method, NULL);
-    py.PyGILState_Release(gil);
-    if (status == fmi2OK) inst->state = next;
+    if (status == fmi2OK) inst->fmu.time = start;
     return status;
 }
 
@@ -526,26 +255,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
     return transition(c, "fmi2Terminate", CALL_TERMINATE, "terminate", STATE_TERMINATED);
 }
 
-fmi2Status fmi2Reset(fmi2Component c)
-{
-    Instance *inst = checked(c, "fmi2Reset", CALL_RESET);
-    if (!inst) return fmi2Error;
-    python_creation_lock(1);
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = fmi2OK;
-    if (bind(inst) != 0) {
-        python_failed(inst, "fmi2Reset", 1);
-        inst->state = STATE_FATAL; /* no slave object any more */
-        status = fmi2Fatal;
-    } else {
-        drain_log(inst);
-        inst->state = STATE_INSTANTIATED;
-        inst->time = 0.0;
-    }
-    py.PyGILState_Release(gil);
-    python_creation_lock(0);
-    return status;
-}
+fmi2Status fmi2Reset(fmi2Component c) { return reset_instance(c, "fmi2Reset", CALL_RESET); }
 
 /* ------------------------------------------------------------ getting and setting */
 
@@ -587,7 +297,7 @@ static int bad_references(Instance *inst, const char *function, const fmi2ValueR
                 (v->causality >= 0 && v->causality <= CAUSALITY_INDEPENDENT ? CAUSALITY_NAMES[v->causality] : "?"));
             return 1;
         }
-        if (inst->state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
+        if (inst->fmu.state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
             v->variability != VARIABILITY_TUNABLE) {
             say(inst, fmi2Error, "%s: parameter %s (value reference %u) is fixed: it can only be set "
                 "before fmi2ExitInitializationMode; nothing changed", function, v->name, vr[i]);
@@ -635,9 +345,9 @@ static int store_value(Instance *inst, int type, void *values, size_t i, PyObjec
     default: {
         const char *s = py.PyUnicode_AsUTF8AndSize(item, NULL);
         if (!s) return -1;
-        inst->strings[i] = strdup(s);
-        ((fmi2String *)values)[i] = inst->strings[i];
-        inst->n_strings = i + 1;
+        inst->fmu.strings[i] = strdup(s);
+        ((fmi2String *)values)[i] = inst->fmu.strings[i];
+        inst->fmu.n_strings = i + 1;
         return 0;
     }
     }
@@ -663,13 +373,13 @@ static fmi2Status get_values(fmi2Component c, const char *function, int type,
     if (n == 0) return fmi2OK;
     if (type == TYPE_STRING) {
         free_strings(inst);
-        if (!(inst->strings = calloc(n, sizeof(char *)))) {
+        if (!(inst->fmu.strings = calloc(n, sizeof(char *)))) {
             say(inst, fmi2Error, "%s: out of memory for %zu strings", function, n);
             return fmi2Error;
         }
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *result = call(inst->get[type], tuple(1, reference_list(vr, n)));
+    PyObject *result = invoke(inst->get[type], pack(1, reference_list(vr, n)));
     fmi2Status status = list_result(inst, function, result, n);
     if (status == fmi2OK) {
         for (size_t i = 0; i < n && status == fmi2OK; i++) {
@@ -704,7 +414,7 @@ static fmi2Status set_values(fmi2Component c, const char *function, int type,
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *list = py.PyList_New((Py_ssize_t)n);
     for (size_t i = 0; list && i < n; i++) py.PyList_SetItem(list, (Py_ssize_t)i, value_object(type, values, i));
-    PyObject *result = call(inst->set[type], tuple(2, reference_list(vr, n), list));
+    PyObject *result = invoke(inst->set[type], pack(2, reference_list(vr, n), list));
     fmi2Status status = fmi2OK;
     if (!result) status = python_failed(inst, function, 1);
     else { py.Py_DecRef(result); drain_log(inst); }
@@ -736,14 +446,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
     (void)no_set_prior;
     Instance *inst = checked(c, "fmi2DoStep", CALL_DO_STEP);
     if (!inst) return fmi2Error;
-    if (!isfinite(t) || !isfinite(h) || h <= 0.0) {
-        say(inst, fmi2Error, "fmi2DoStep: currentCommunicationPoint (%g) must be finite and "
-            "communicationStepSize (%g) finite and > 0; nothing changed", t, h);
-        return fmi2Error;
-    }
+    if (bad_step(inst, "fmi2DoStep", t, h)) return fmi2Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status;
-    PyObject *result = call(inst->do_step, tuple(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
+    PyObject *result = invoke(inst->fmu.do_step, pack(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
     if (!result) {
         status = python_failed(inst, "fmi2DoStep", 1);
     } else {
@@ -751,7 +457,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         py.Py_DecRef(result);
         drain_log(inst);
         status = accepted > 0 ? fmi2OK : fmi2Discard; /* discarded: the slave kept its state */
-        if (accepted > 0) inst->time = t + h;
+        if (accepted > 0) inst->fmu.time = t + h;
         py.PyErr_Clear();
     }
     py.PyGILState_Release(gil);
@@ -761,13 +467,6 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
     return checked(c, "fmi2CancelStep", CALL_CANCEL_STEP) ? fmi2OK : fmi2Error;
-}
-
-static fmi2Status not_supported(fmi2Component c, const char *function, const char *why)
-{
-    Instance *inst = (Instance *)c;
-    if (inst && inst->magic == INSTANCE_MAGIC) say(inst, fmi2Error, "%s: not supported (%s)", function, why);
-    return fmi2Error;
 }
 
 /* Call error in the arguments of an input- or output-derivative call: every reference a Real
@@ -814,13 +513,13 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     const char *function = "fmi2SetRealInputDerivatives";
     Instance *inst = checked(c, function, CALL_SET_INPUT_DERIVATIVES);
     if (!inst) return fmi2Error;
-    if (!inst->interpolates) return not_supported(c, function, "canInterpolateInputs is false");
+    if (!inst->interpolates) return refuse(c, function, "canInterpolateInputs is false");
     if (bad_derivative_arguments(inst, function, vr, n, order, value, CAUSALITY_INPUT, 0)) return fmi2Error;
     if (n == 0) return fmi2OK;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *values = py.PyList_New((Py_ssize_t)n);
     for (size_t i = 0; values && i < n; i++) py.PyList_SetItem(values, (Py_ssize_t)i, py.PyFloat_FromDouble(value[i]));
-    PyObject *result = call(inst->set_derivatives, tuple(3, reference_list(vr, n), order_list(order, n), values));
+    PyObject *result = invoke(inst->set_derivatives, pack(3, reference_list(vr, n), order_list(order, n), values));
     fmi2Status status = fmi2OK;
     if (!result) {
         status = python_failed(inst, function, 1);
@@ -842,12 +541,12 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     const char *function = "fmi2GetRealOutputDerivatives";
     Instance *inst = checked(c, function, CALL_GET_OUTPUT_DERIVATIVES);
     if (!inst) return fmi2Error;
-    if (inst->max_output_order <= 0) return not_supported(c, function, "maxOutputDerivativeOrder is 0");
+    if (inst->max_output_order <= 0) return refuse(c, function, "maxOutputDerivativeOrder is 0");
     if (bad_derivative_arguments(inst, function, vr, n, order, value, CAUSALITY_OUTPUT,
                                  inst->max_output_order)) return fmi2Error;
     if (n == 0) return fmi2OK;
     PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *result = call(inst->get_derivatives, tuple(2, reference_list(vr, n), order_list(order, n)));
+    PyObject *result = invoke(inst->get_derivatives, pack(2, reference_list(vr, n), order_list(order, n)));
     fmi2Status status = list_result(inst, function, result, n);
     if (status == fmi2OK) {
         for (size_t i = 0; i < n; i++) value[i] = py.PyFloat_AsDouble(py.PyList_GetItem(result, (Py_ssize_t)i));
@@ -864,7 +563,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         const fmi2Real dv_known[], fmi2Real dv_unknown[])
 {
     (void)unknown; (void)n_unknown; (void)known; (void)n_known; (void)dv_known; (void)dv_unknown;
-    return not_supported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+    return refuse(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
 }
 
 /* ----------------------------------------------------------------------- status */
@@ -910,7 +609,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 {
     fmi2Status status;
     Instance *inst = status_instance(c, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value, &status);
-    if (inst) *value = inst->time;
+    if (inst) *value = inst->fmu.time;
     return status;
 }
 
@@ -936,170 +635,21 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 /* -------------------------------------------------------------------- FMU state */
 
-static SavedState *saved_state(Instance *inst, const char *function, fmi2FMUstate s)
-{
-    SavedState *saved = (SavedState *)s;
-    if (!saved || saved->magic != STATE_MAGIC) {
-        say(inst, fmi2Error, "%s: not an FMU state of this FMU (NULL or freed)", function);
-        return NULL;
-    }
-    return saved;
-}
-
-static void drop_state(SavedState *saved)
-{
-    release(&saved->object);
-    release(&saved->serialized);
-}
-
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
-{
-    Instance *inst = checked(c, "fmi2GetFMUstate", CALL_GET_FMU_STATE);
-    if (!inst) return fmi2Error;
-    if (!s) { say(inst, fmi2Error, "fmi2GetFMUstate: NULL FMUstate pointer"); return fmi2Error; }
-    SavedState *saved = *s && ((SavedState *)*s)->magic == STATE_MAGIC ? (SavedState *)*s : NULL;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *m = py.PyObject_GetAttrString(inst->slave, "_get_fmu_state");
-    PyObject *object = m ? call(m, py.PyTuple_New(0)) : NULL;
-    if (m) py.Py_DecRef(m);
-    fmi2Status status = fmi2OK;
-    if (!object) {
-        status = python_failed(inst, "fmi2GetFMUstate", 0);
-    } else {
-        if (saved) drop_state(saved);
-        else saved = calloc(1, sizeof *saved);
-        if (!saved) { py.Py_DecRef(object); status = fmi2Error; }
-        else {
-            saved->magic = STATE_MAGIC;
-            saved->state = inst->state;
-            saved->time = inst->time;
-            saved->object = object;
-            *s = saved;
-            drain_log(inst);
-        }
-    }
-    py.PyGILState_Release(gil);
-    return status;
-}
-
+{ return get_fmu_state(c, "fmi2GetFMUstate", CALL_GET_FMU_STATE, s); }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
-{
-    Instance *inst = checked(c, "fmi2SetFMUstate", CALL_SET_FMU_STATE);
-    if (!inst) return fmi2Error;
-    SavedState *saved = saved_state(inst, "fmi2SetFMUstate", s);
-    if (!saved) return fmi2Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi2Status status = fmi2OK;
-    py.Py_IncRef(saved->object);
-    PyObject *ok = bridge_call("check_state", tuple(1, saved->object));
-    if (!ok) {
-        status = python_failed(inst, "fmi2SetFMUstate (state refused, nothing changed)", 0);
-    } else {
-        py.Py_DecRef(ok);
-        py.Py_IncRef(saved->object);
-        status = run(inst, "fmi2SetFMUstate", "_set_fmu_state", tuple(1, saved->object));
-        if (status == fmi2OK) { inst->state = saved->state; inst->time = saved->time; }
-    }
-    py.PyGILState_Release(gil);
-    return status;
-}
-
+{ return set_fmu_state(c, "fmi2SetFMUstate", CALL_SET_FMU_STATE, s); }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{
-    Instance *inst = checked(c, "fmi2FreeFMUstate", CALL_FREE_FMU_STATE);
-    if (!inst) return fmi2Error;
-    if (!s || !*s) return fmi2OK;
-    SavedState *saved = saved_state(inst, "fmi2FreeFMUstate", *s);
-    if (!saved) return fmi2Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    drop_state(saved);
-    py.PyGILState_Release(gil);
-    saved->magic = 0;
-    free(saved);
-    *s = NULL;
-    return fmi2OK;
-}
-
-static PyObject *serialized(Instance *inst, const char *function, SavedState *saved)
-{
-    if (!saved->serialized) {
-        py.Py_IncRef(inst->slave);
-        py.Py_IncRef(saved->object);
-        saved->serialized = bridge_call("state_to_bytes", tuple(4, inst->slave, saved->object,
-                                        py.PyLong_FromLong((long)saved->state), py.PyFloat_FromDouble(saved->time)));
-        if (!saved->serialized) python_failed(inst, function, 0);
-    }
-    return saved->serialized;
-}
-
-/* The serialised state s: its size in *needed and, if `copy`, its bytes in out[0..size).
-   The size query and the serialisation differ only in that copy. */
-static fmi2Status serialize_state(fmi2Component c, const char *function, fmi2FMUstate s,
-                                  size_t *needed, int copy, fmi2Byte out[], size_t size)
-{
-    Instance *inst = checked(c, function, CALL_SERIALIZE);
-    if (!inst) return fmi2Error;
-    SavedState *saved = saved_state(inst, function, s);
-    if (!saved || !needed || (copy && !out)) return fmi2Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *bytes = serialized(inst, function, saved);
-    char *data;
-    Py_ssize_t n = 0;
-    fmi2Status status = bytes && py.PyBytes_AsStringAndSize(bytes, &data, &n) == 0 ? fmi2OK : fmi2Error;
-    if (status == fmi2OK) *needed = (size_t)n;
-    if (status == fmi2OK && copy && size < (size_t)n) {
-        say(inst, fmi2Error, "%s: buffer of %zu bytes, %zu needed", function, size, (size_t)n);
-        status = fmi2Error;
-    }
-    if (status == fmi2OK && copy) memcpy(out, data, (size_t)n);
-    py.PyErr_Clear();
-    py.PyGILState_Release(gil);
-    return status;
-}
+{ return free_fmu_state(c, "fmi2FreeFMUstate", CALL_FREE_FMU_STATE, s); }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
-{
-    return serialize_state(c, "fmi2SerializedFMUstateSize", s, size, 0, NULL, 0);
-}
+{ return serialize_fmu_state(c, "fmi2SerializedFMUstateSize", CALL_SERIALIZE, s, size, 0, NULL, 0); }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
 {
     size_t needed;
-    return serialize_state(c, "fmi2SerializeFMUstate", s, &needed, 1, out, size);
+    return serialize_fmu_state(c, "fmi2SerializeFMUstate", CALL_SERIALIZE, s, &needed, 1, out, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *s)
-{
-    Instance *inst = checked(c, "fmi2DeSerializeFMUstate", CALL_DESERIALIZE);
-    if (!inst) return fmi2Error;
-    if (!s || (!in && size)) {
-        say(inst, fmi2Error, "fmi2DeSerializeFMUstate: NULL bytes or FMUstate pointer");
-        return fmi2Error;
-    }
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    py.Py_IncRef(inst->slave);
-    PyObject *result = bridge_call("state_from_bytes", tuple(2, inst->slave,
-                                   py.PyBytes_FromStringAndSize((const char *)in, (Py_ssize_t)size)));
-    fmi2Status status = fmi2OK;
-    SavedState *saved = NULL;
-    if (!result) {
-        status = python_failed(inst, "fmi2DeSerializeFMUstate (not a state of this FMU)", 0);
-    } else if (!(saved = calloc(1, sizeof *saved))) {
-        status = fmi2Error;
-    } else {
-        long machine = py.PyLong_AsLong(py.PyTuple_GetItem(result, 1));
-        const unsigned restorable = STATE_INSTANTIATED | STATE_INITIALIZATION_MODE | STATE_STEP_COMPLETE |
-                                    STATE_TERMINATED;
-        saved->magic = STATE_MAGIC;
-        /* A state serialised elsewhere without the wrapper's part counts as after a step. */
-        saved->state = machine > 0 && ((unsigned)machine & restorable) ? (FmuState)machine : STATE_STEP_COMPLETE;
-        saved->time = py.PyFloat_AsDouble(py.PyTuple_GetItem(result, 2));
-        saved->object = py.PyTuple_GetItem(result, 0);
-        py.Py_IncRef(saved->object);
-        *s = saved;
-        py.PyErr_Clear();
-    }
-    if (result) py.Py_DecRef(result);
-    py.PyGILState_Release(gil);
-    return status;
-}
+{ return deserialize_fmu_state(c, "fmi2DeSerializeFMUstate", CALL_DESERIALIZE, in, size, s); }

@@ -2,9 +2,9 @@
 
 The binary (``fmi3_cs.c``) executes this file once per process in a namespace of its own.  It
 first runs the FMI 2.0 bridge beside it (``pneumaroll_fmi2_bridge.py``: finding the slave
-class, creating slaves, draining their logs, formatting exceptions, checking and
-(de)serialising FMU states are the same for both versions), then adds :class:`Adapter`, which
-maps the FMI 3.0 variables (``fmi3_arrays`` of the bundled FMI glue: Float64 arrays for the
+class, creating slaves, draining their logs, formatting exceptions, reading the instantiation
+token, checking and (de)serialising FMU states are the same for both versions), then adds
+:class:`Adapter`, which maps the FMI 3.0 variables (``fmi3_arrays`` of the bundled FMI glue: Float64 arrays for the
 per-corner signals) onto the slave's scalar value references and checks every get and set.
 Only the standard library is used.
 """
@@ -24,15 +24,6 @@ INTERMEDIATE_MODE = 64
 """The binary's code of Intermediate Update Mode (``S_INTERMEDIATE``)."""
 
 SLAVE_TYPES = {"Real": "Float64", "Boolean": "Boolean", "String": "String"}
-
-
-def model_token(resources):
-    """The instantiationToken in the modelDescription.xml beside ``resources`` ("" if none)."""
-    import xml.etree.ElementTree as ElementTree
-    path = Path(resources).parent / "modelDescription.xml"
-    if not path.is_file():
-        return ""
-    return ElementTree.parse(path).getroot().get("instantiationToken", "")
 
 
 class Adapter:

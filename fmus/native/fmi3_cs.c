@@ -9,26 +9,25 @@
  * fmi3Error with one logged line naming the call and the variable, and change nothing.  An
  * exception raised by the slave's Python code returns fmi3Error with its traceback logged and
  * puts the instance in the error state (fmi3SetFMUState, fmi3Reset and fmi3FreeInstance still
- * work).  fmi3Fatal is reserved for an instance whose Python side is gone. */
-#include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
+ * work).  fmi3Fatal is reserved for an instance whose Python side is gone.  What the FMI 2.0
+ * binary does the same way (logging, the calls into Python, instantiation, reset, FMU states)
+ * is in fmi_common.c. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
+#include "fmi_common.h"
 #include "python_api.h"
 
-#define INSTANCE_MAGIC 0x504E5233u /* "PNR3" */
-#define STATE_MAGIC 0x504E5333u    /* "PNS3" */
-#define BRIDGE_FILE "pneumaroll_fmi3_bridge.py"
+_Static_assert(fmi3OK == FMU_OK && fmi3Warning == FMU_WARNING && fmi3Discard == FMU_DISCARD &&
+               fmi3Error == FMU_ERROR && fmi3Fatal == FMU_FATAL, "FMI 3.0 status codes");
 
 /* The FMI 3.0 Co-Simulation states these FMUs go through (no event mode, no configuration
  * mode: hasEventMode is false and there are no structural parameters).  The bits are those of
- * the FMI 2.0 binary's states, so a state serialised by either carries the same code. */
+ * the FMI 2.0 binary's states (fmi_common.h), so a state serialised by either carries the same code. */
 typedef enum {
-    S_INSTANTIATED = 1 << 0, S_INITIALIZATION = 1 << 1, S_STEP = 1 << 2, S_TERMINATED = 1 << 3,
-    S_ERROR = 1 << 4, S_FATAL = 1 << 5, S_INTERMEDIATE = 1 << 6
+    S_INSTANTIATED = FMU_INSTANTIATED, S_INITIALIZATION = FMU_INITIALIZATION, S_STEP = FMU_STEP,
+    S_TERMINATED = FMU_TERMINATED, S_ERROR = FMU_BROKEN, S_FATAL = FMU_FATAL_STATE, S_INTERMEDIATE = 1 << 6
 } State;
 
 #define S_LIVE (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR)
@@ -57,170 +56,30 @@ static const unsigned ALLOWED[C_COUNT] = {
     [C_OUTPUT_DERIVATIVES] = S_STEP,
 };
 
-static const struct { State state; const char *name; } STATE_NAMES[] = {
+static const FmuStateName STATE_NAMES[] = {
     {S_INSTANTIATED, "Instantiated"}, {S_INITIALIZATION, "Initialization Mode"},
     {S_STEP, "Step Mode"}, {S_TERMINATED, "Terminated"}, {S_ERROR, "error"},
-    {S_FATAL, "fatal"}, {S_INTERMEDIATE, "Intermediate Update Mode"},
+    {S_FATAL, "fatal"}, {S_INTERMEDIATE, "Intermediate Update Mode"}, {0, NULL},
 };
 
-static const char *state_text(State state)
-{
-    for (unsigned i = 0; i < sizeof STATE_NAMES / sizeof STATE_NAMES[0]; i++)
-        if (STATE_NAMES[i].state == state) return STATE_NAMES[i].name;
-    return "unknown";
-}
-
-static const char *allowed_text(Call call, char *buffer, size_t size)
-{
-    buffer[0] = 0;
-    for (unsigned i = 0; i < sizeof STATE_NAMES / sizeof STATE_NAMES[0]; i++) {
-        if (!(ALLOWED[call] & (unsigned)STATE_NAMES[i].state)) continue;
-        size_t used = strlen(buffer);
-        snprintf(buffer + used, size - used, "%s%s", used ? ", " : "", STATE_NAMES[i].name);
-    }
-    if (!buffer[0]) snprintf(buffer, size, "none");
-    return buffer;
-}
-
-typedef struct {
-    unsigned magic;
-    char *name, *resources;
-    int visible, logging_on;
+struct Instance {
+    FmuCommon fmu; /* first: the part fmi_common.c works on */
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback logger;
     fmi3IntermediateUpdateCallback update; /* NULL: the host offers no intermediate update */
     int early_return_allowed;
-    State state;
-    double time; /* end of the last successful step */
-    PyObject *cls, *slave, *adapter, *queue, *do_step;
-    char **strings; /* copies handed out by the last fmi3GetString */
-    size_t n_strings;
-} Instance;
-
-typedef struct {
-    unsigned magic;
-    State state;
-    double time;
-    PyObject *object;     /* what the slave's _get_fmu_state returned */
-    PyObject *serialized; /* its bytes, made by fmi3SerializedFMUStateSize */
-} SavedState;
+    PyObject *adapter; /* fmi3_bridge.py's Adapter of the slave */
+};
 
 /* ------------------------------------------------------------------------ logging */
 
-static const char *category_of(fmi3Status status)
-{
-    static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard",
-                                  "logStatusError", "logStatusFatal"};
-    return status <= fmi3Fatal ? names[status] : "logAll";
-}
-
 /* Hand one message to the host (FMI 3 loggers take the text as it is, not a format). */
-static void emit(Instance *inst, fmi3Status status, const char *category, const char *text)
+static void log_message(Instance *inst, int status, const char *category, const char *text)
 {
-    if (!inst->logger || (status == fmi3OK && !inst->logging_on)) return;
-    inst->logger(inst->environment, status, category && category[0] ? category : category_of(status), text);
+    if (inst->logger) inst->logger(inst->environment, (fmi3Status)status, category, text);
 }
 
-static void say(Instance *inst, fmi3Status status, const char *format, ...)
-{
-    char text[2048];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(text, sizeof text, format, args);
-    va_end(args);
-    emit(inst, status, NULL, text);
-}
-
-/* ------------------------------------------------------------------ Python helpers */
-
-static void release(PyObject **object)
-{
-    if (*object) py.Py_DecRef(*object);
-    *object = NULL;
-}
-
-static PyObject *bridge; /* namespace of fmi3_bridge.py; created once, under the GIL */
-
-/* Call a callable with a tuple of arguments (stolen); NULL on an exception. */
-static PyObject *invoke(PyObject *f, PyObject *args)
-{
-    PyObject *result = f && args ? py.PyObject_CallObject(f, args) : NULL;
-    if (args) py.Py_DecRef(args);
-    return result;
-}
-
-static PyObject *bridge_call(const char *function, PyObject *args)
-{
-    return invoke(bridge ? py.PyDict_GetItemString(bridge, function) : NULL, args);
-}
-
-static PyObject *method_call(PyObject *object, const char *method, PyObject *args)
-{
-    PyObject *m = object ? py.PyObject_GetAttrString(object, method) : NULL;
-    PyObject *result = invoke(m, args);
-    if (m) py.Py_DecRef(m);
-    return result;
-}
-
-/* A tuple of new references (a NULL entry makes the whole tuple NULL). */
-static PyObject *pack(int n, ...)
-{
-    va_list args;
-    va_start(args, n);
-    PyObject *t = py.PyTuple_New(n);
-    for (int i = 0; i < n; i++) {
-        PyObject *item = va_arg(args, PyObject *);
-        if (!item || !t) { if (item) py.Py_DecRef(item); if (t) py.Py_DecRef(t); t = NULL; continue; }
-        py.PyTuple_SetItem(t, i, item);
-    }
-    va_end(args);
-    return t;
-}
-
-static PyObject *ref(PyObject *object) { py.Py_IncRef(object); return object; }
-
-/* Forward the slave's queued log messages to the host. */
-static void drain_log(Instance *inst)
-{
-    if (!inst->queue || py.PyList_Size(inst->queue) <= 0) return;
-    PyObject *messages = bridge_call("drain", pack(1, ref(inst->queue)));
-    if (!messages) { py.PyErr_Clear(); return; }
-    Py_ssize_t n = py.PyList_Size(messages);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *m = py.PyList_GetItem(messages, i);
-        long status = py.PyLong_AsLong(py.PyTuple_GetItem(m, 0));
-        const char *category = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 1), NULL);
-        const char *text = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(m, 2), NULL);
-        if (text) emit(inst, status >= 0 && status <= fmi3Fatal ? (fmi3Status)status : fmi3OK, category, text);
-    }
-    py.PyErr_Clear();
-    py.Py_DecRef(messages);
-}
-
-/* The slave raised: log its messages and the traceback.  `breaks` puts the instance in the
- * error state (the exception may have left the slave half-updated). */
-static fmi3Status python_failed(Instance *inst, const char *function, int breaks)
-{
-    PyObject *kind = NULL, *value = NULL, *tb = NULL;
-    py.PyErr_Fetch(&kind, &value, &tb);
-    py.PyErr_NormalizeException(&kind, &value, &tb);
-    drain_log(inst);
-    PyObject *text = NULL;
-    if (kind && value)
-        text = bridge_call("describe_exception", tb ? pack(3, kind, value, tb) : pack(2, kind, value));
-    else {
-        if (kind) py.Py_DecRef(kind);
-        if (value) py.Py_DecRef(value);
-        if (tb) py.Py_DecRef(tb);
-    }
-    const char *message = text ? py.PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
-    say(inst, fmi3Error, "%s failed in the slave's Python code: %s", function,
-        message ? message : "(no exception description)");
-    if (text) py.Py_DecRef(text);
-    py.PyErr_Clear();
-    if (breaks) inst->state = S_ERROR;
-    return fmi3Error;
-}
+/* ------------------------------------------------------------------ the adapter */
 
 /* An adapter answer ("reason", value): a call error when the reason is not empty (logged, the
  * value reference named, nothing changed); then NULL.  Else the value (a new reference). */
@@ -242,137 +101,42 @@ static PyObject *answer(Instance *inst, const char *function, PyObject *result)
     return value;
 }
 
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long size = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = size >= 0 ? malloc((size_t)size + 1) : NULL;
-    if (text) text[fread(text, 1, (size_t)size, f)] = 0;
-    fclose(f);
-    return text;
-}
-
-/* Hand the interpreter this binary started the site-packages of its executable. */
-static void add_extra_paths(void)
-{
-    const char *paths = python_extra_paths();
-    if (!paths) return;
-    PyObject *list = py.PyList_New(0);
-    for (const char *p = paths; list && *p;) {
-        const char *end = strchr(p, '\n');
-        size_t n = end ? (size_t)(end - p) : strlen(p);
-        char entry[4096];
-        snprintf(entry, sizeof entry, "%.*s", (int)n, p);
-        PyObject *r = method_call(list, "append", pack(1, py.PyUnicode_FromString(entry)));
-        if (r) py.Py_DecRef(r);
-        p += n + (end != NULL);
-    }
-    PyObject *r = list ? bridge_call("configure", pack(1, list)) : NULL;
-    if (!r) py.PyErr_Clear(); else py.Py_DecRef(r);
-}
-
-/* Run fmi3_bridge.py once per process (the GIL is held). */
-static int load_bridge(Instance *inst)
-{
-    if (bridge) return 0;
-    char path[4200];
-    snprintf(path, sizeof path, "%s/%s", inst->resources, BRIDGE_FILE);
-    char *source = read_file(path);
-    if (!source) { say(inst, fmi3Error, "fmi3InstantiateCoSimulation: cannot read %s", path); return -1; }
-    PyObject *namespace = py.PyDict_New();
-    PyObject *builtins = py.PyImport_ImportModule("builtins");
-    PyObject *name = py.PyUnicode_FromString("pneumaroll_fmi3_bridge");
-    PyObject *file = py.PyUnicode_FromString(path);
-    int ok = namespace && builtins && name && file && py.PyDict_SetItemString(namespace, "__name__", name) == 0
-             && py.PyDict_SetItemString(namespace, "__file__", file) == 0;
-    if (ok) {
-        PyObject *done = method_call(builtins, "exec", pack(2, py.PyUnicode_FromString(source), ref(namespace)));
-        ok = done != NULL;
-        if (done) py.Py_DecRef(done);
-    }
-    free(source);
-    release(&name);
-    release(&file);
-    release(&builtins);
-    bridge = namespace;
-    if (!ok) {
-        python_failed(inst, "fmi3InstantiateCoSimulation (loading " BRIDGE_FILE ")", 0);
-        bridge = NULL;
-        release(&namespace);
-        return -1;
-    }
-    add_extra_paths();
-    return 0;
-}
-
 /* ---------------------------------------------------------------- instance helpers */
 
 static void unbind(Instance *inst)
 {
-    release(&inst->do_step);
-    release(&inst->queue);
     release(&inst->adapter);
-    release(&inst->slave);
+    unbind_slave(inst);
 }
 
 /* A new slave object for the instance, its adapter, its step method and its log queue. */
 static int bind(Instance *inst)
 {
-    PyObject *slave = bridge_call("create", pack(4, ref(inst->cls), py.PyUnicode_FromString(inst->name),
-                                                 py.PyUnicode_FromString(inst->resources),
-                                                 py.PyBool_FromLong(inst->visible)));
+    PyObject *slave = create_slave(inst);
     if (!slave) return -1;
     PyObject *adapter = bridge_call("Adapter", pack(1, ref(slave)));
     if (!adapter) { py.Py_DecRef(slave); return -1; }
-    unbind(inst);
-    inst->slave = slave;
+    int taken = take_slave(inst, slave); /* releases the old adapter */
     inst->adapter = adapter;
-    inst->queue = py.PyObject_GetAttrString(slave, "log_queue");
-    inst->do_step = py.PyObject_GetAttrString(slave, "do_step");
-    return inst->queue && inst->do_step ? 0 : -1;
+    return taken;
 }
 
-static void free_strings(Instance *inst)
-{
-    for (size_t i = 0; i < inst->n_strings; i++) free(inst->strings[i]);
-    free(inst->strings);
-    inst->strings = NULL;
-    inst->n_strings = 0;
-}
-
-static void destroy(Instance *inst)
-{
-    /* A host may free its instances after its own interpreter has been finalised: the Python
-     * objects are then left to the ending process (taking the GIL would be undefined). */
-    if ((inst->cls || inst->slave) && py.Py_IsInitialized && py.Py_IsInitialized()) {
-        PyGILState_STATE gil = py.PyGILState_Ensure();
-        unbind(inst);
-        release(&inst->cls);
-        py.PyGILState_Release(gil);
-    }
-    free_strings(inst);
-    free(inst->name);
-    free(inst->resources);
-    inst->magic = 0;
-    free(inst);
-}
-
-/* The instance behind `instance` if `what` is allowed in its state; else NULL (reason logged). */
-static Instance *checked(fmi3Instance instance, const char *function, Call what)
-{
-    Instance *inst = (Instance *)instance;
-    if (!inst || inst->magic != INSTANCE_MAGIC) return NULL;
-    if (!(ALLOWED[what] & (unsigned)inst->state)) {
-        char allowed[200];
-        say(inst, fmi3Error, "%s: not allowed in state %s (allowed in: %s); nothing changed",
-            function, state_text(inst->state), allowed_text(what, allowed, sizeof allowed));
-        return NULL;
-    }
-    return inst;
-}
+const FmuVersion FMU_VERSION = {
+    .instance_magic = 0x504E5233u, /* "PNR3" */
+    .state_magic = 0x504E5333u,    /* "PNS3" */
+    .instantiate = "fmi3InstantiateCoSimulation",
+    .bridge_file = "pneumaroll_fmi3_bridge.py",
+    .bridge_module = "pneumaroll_fmi3_bridge",
+    .token = "instantiationToken",
+    .token_name = "instantiationToken",
+    .state_type = "FMUState",
+    .allowed = ALLOWED,
+    .state_names = STATE_NAMES,
+    .log = log_message,
+    .bind = bind,
+    .unbind = unbind,
+    .free_own = NULL,
+};
 
 /* resourcePath without trailing separators (NULL when not given). */
 static char *resource_folder(const char *path)
@@ -392,34 +156,7 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n, const fmi3String categories[])
 {
     (void)n; (void)categories;
-    Instance *inst = checked(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING);
-    if (!inst) return fmi3Error;
-    inst->logging_on = on;
-    return fmi3OK;
-}
-
-/* The GUID check, the slave class and the first slave object (GIL and creation lock held). */
-static int create_slave(Instance *inst, const char *token)
-{
-    if (load_bridge(inst) != 0) return 0;
-    PyObject *expected = bridge_call("model_token", pack(1, py.PyUnicode_FromString(inst->resources)));
-    const char *text = expected ? py.PyUnicode_AsUTF8AndSize(expected, NULL) : NULL;
-    int ok = 1;
-    if (text && text[0] && token && strcmp(text, token) != 0) {
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: instantiationToken %s does not match this "
-            "FMU's %s", token, text);
-        ok = 0;
-    }
-    if (expected) py.Py_DecRef(expected);
-    py.PyErr_Clear();
-    if (!ok) return 0;
-    inst->cls = bridge_call("slave_class", pack(1, py.PyUnicode_FromString(inst->resources)));
-    if (!(inst->cls && bind(inst) == 0)) {
-        python_failed(inst, "fmi3InstantiateCoSimulation", 1);
-        return 0;
-    }
-    drain_log(inst);
-    return 1;
+    return set_debug_logging(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING, on);
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resource_path,
@@ -431,39 +168,26 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3IntermediateUpdateCallback intermediate_update)
 {
     (void)required;
-    Instance *inst = calloc(1, sizeof *inst);
+    Instance *inst = new_instance(sizeof *inst, name, visible, logging_on);
     if (!inst) return NULL;
-    inst->magic = INSTANCE_MAGIC;
-    inst->name = strdup(name ? name : "");
     inst->environment = environment;
     inst->logger = logger;
     inst->update = intermediate_update;
     inst->early_return_allowed = early_return_allowed;
-    inst->visible = visible;
-    inst->logging_on = logging_on;
-    inst->state = S_INSTANTIATED;
-    inst->resources = resource_folder(resource_path);
-    char why[2048];
+    inst->fmu.resources = resource_folder(resource_path);
     if (event_mode_used) {
         say(inst, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no "
             "event mode (hasEventMode=\"false\")");
     } else if (n_required > 0) {
         say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %zu intermediate variables required, but this "
             "FMU provides no intermediate update", n_required);
-    } else if (!inst->resources) {
+    } else if (!inst->fmu.resources) {
         say(inst, fmi3Error, "fmi3InstantiateCoSimulation: resourcePath %s is not a local folder",
             resource_path ? resource_path : "(null)");
-    } else if (python_load(inst->resources, why, sizeof why) != 0) {
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %s", why);
-    } else {
-        python_creation_lock(1);
-        PyGILState_STATE gil = py.PyGILState_Ensure();
-        int ok = create_slave(inst, token);
-        py.PyGILState_Release(gil);
-        python_creation_lock(0);
-        if (ok) return inst;
+    } else if (start_instance(inst, token)) {
+        return inst;
     }
-    destroy(inst);
+    free_instance(inst);
     return NULL;
 }
 
@@ -491,21 +215,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance instance)
-{
-    Instance *inst = (Instance *)instance;
-    if (inst && inst->magic == INSTANCE_MAGIC) destroy(inst);
-}
-
-/* Call a method of the slave with the given arguments (or none); returns fmi3OK or the error. */
-static fmi3Status run(Instance *inst, const char *function, const char *method, PyObject *args)
-{
-    PyObject *result = method_call(inst->slave, method, args ? args : py.PyTuple_New(0));
-    if (!result) return python_failed(inst, function, 1);
-    py.Py_DecRef(result);
-    drain_log(inst);
-    return fmi3OK;
-}
+void fmi3FreeInstance(fmi3Instance instance) { free_instance(instance); }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolerance_defined,
                                        fmi3Float64 tolerance, fmi3Float64 start,
@@ -514,29 +224,13 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     (void)tolerance_defined; (void)tolerance;
     Instance *inst = checked(instance, "fmi3EnterInitializationMode", C_ENTER_INIT);
     if (!inst) return fmi3Error;
-    if (!isfinite(start) || (stop_defined && !(isfinite(stop) && stop >= start))) {
-        say(inst, fmi3Error, "fmi3EnterInitializationMode: startTime %g and stopTime %g must be finite "
-            "with stopTime >= startTime; nothing changed", start, stop_defined ? stop : start);
-        return fmi3Error;
-    }
+    if (bad_experiment(inst, "fmi3EnterInitializationMode", start, stop_defined, stop)) return fmi3Error;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi3Status status = run(inst, "fmi3EnterInitializationMode", "setup_experiment",
                             pack(1, py.PyFloat_FromDouble(start)));
     if (status == fmi3OK) status = run(inst, "fmi3EnterInitializationMode", "enter_initialization_mode", NULL);
     py.PyGILState_Release(gil);
-    if (status == fmi3OK) { inst->time = start; inst->state = S_INITIALIZATION; }
-    return status;
-}
-
-static fmi3Status transition(fmi3Instance instance, const char *function, Call what, const char *method,
-                             State next)
-{
-    Instance *inst = checked(instance, function, what);
-    if (!inst) return fmi3Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi3Status status = run(inst, function, method, NULL);
-    py.PyGILState_Release(gil);
-    if (status == fmi3OK) inst->state = next;
+    if (status == fmi3OK) { inst->fmu.time = start; inst->fmu.state = S_INITIALIZATION; }
     return status;
 }
 
@@ -550,34 +244,7 @@ fmi3Status fmi3Terminate(fmi3Instance instance)
     return transition(instance, "fmi3Terminate", C_TERMINATE, "terminate", S_TERMINATED);
 }
 
-fmi3Status fmi3Reset(fmi3Instance instance)
-{
-    Instance *inst = checked(instance, "fmi3Reset", C_RESET);
-    if (!inst) return fmi3Error;
-    python_creation_lock(1);
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi3Status status = fmi3OK;
-    if (bind(inst) != 0) {
-        python_failed(inst, "fmi3Reset", 1);
-        inst->state = S_FATAL; /* no slave object any more */
-        status = fmi3Fatal;
-    } else {
-        drain_log(inst);
-        inst->state = S_INSTANTIATED;
-        inst->time = 0.0;
-    }
-    py.PyGILState_Release(gil);
-    python_creation_lock(0);
-    return status;
-}
-
-/* A call this FMU does not offer (its modelDescription says so): fmi3Error, reason logged. */
-static fmi3Status refuse(fmi3Instance instance, const char *function, const char *why)
-{
-    Instance *inst = (Instance *)instance;
-    if (inst && inst->magic == INSTANCE_MAGIC) say(inst, fmi3Error, "%s: not supported (%s)", function, why);
-    return fmi3Error;
-}
+fmi3Status fmi3Reset(fmi3Instance instance) { return reset_instance(instance, "fmi3Reset", C_RESET); }
 
 #define NO_EVENT_MODE "hasEventMode is false"
 fmi3Status fmi3EnterEventMode(fmi3Instance instance)
@@ -621,15 +288,15 @@ static fmi3Status get_values(fmi3Instance instance, const char *function, int ki
         py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), py.PyLong_FromLong((long)n_values))));
     fmi3Status status = list ? fmi3OK : fmi3Error;
     if (list && kind == KIND_STRING) free_strings(inst);
-    if (list && kind == KIND_STRING) inst->strings = calloc(n_values ? n_values : 1, sizeof(char *));
+    if (list && kind == KIND_STRING) inst->fmu.strings = calloc(n_values ? n_values : 1, sizeof(char *));
     for (size_t i = 0; list && i < n_values; i++) {
         PyObject *item = py.PyList_GetItem(list, (Py_ssize_t)i);
         if (kind == KIND_FLOAT64) ((fmi3Float64 *)values)[i] = py.PyFloat_AsDouble(item);
         else if (kind == KIND_BOOLEAN) ((fmi3Boolean *)values)[i] = py.PyObject_IsTrue(item) > 0;
-        else if (inst->strings) {
+        else if (inst->fmu.strings) {
             const char *text = py.PyUnicode_AsUTF8AndSize(item, NULL);
-            inst->strings[inst->n_strings++] = strdup(text ? text : "");
-            ((fmi3String *)values)[i] = inst->strings[inst->n_strings - 1];
+            inst->fmu.strings[inst->fmu.n_strings++] = strdup(text ? text : "");
+            ((fmi3String *)values)[i] = inst->fmu.strings[inst->fmu.n_strings - 1];
         }
     }
     if (list && py.PyErr_Occurred()) status = python_failed(inst, function, 0);
@@ -663,7 +330,7 @@ static fmi3Status set_values(fmi3Instance instance, const char *function, int ki
         py.PyList_SetItem(list, (Py_ssize_t)i, item);
     }
     PyObject *done = answer(inst, function, method_call(inst->adapter, "set", pack(4,
-        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->state))));
+        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->fmu.state))));
     fmi3Status status = done ? fmi3OK : fmi3Error;
     if (done) { py.Py_DecRef(done); drain_log(inst); }
     py.PyGILState_Release(gil);
@@ -809,7 +476,7 @@ static int adapter_number(Instance *inst, const char *method, double h, double *
 /* One call of the slave's do_step; 1 accepted, 0 discarded, -1 raised (state error). */
 static int slave_step(Instance *inst, double t, double h)
 {
-    PyObject *result = invoke(inst->do_step, pack(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
+    PyObject *result = invoke(inst->fmu.do_step, pack(2, py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)));
     if (!result) return -1;
     int accepted = py.PyObject_IsTrue(result);
     py.Py_DecRef(result);
@@ -824,12 +491,12 @@ static int intermediate_point(Instance *inst, double t, PyGILState_STATE *gil)
 {
     fmi3Boolean requested = fmi3False;
     fmi3Float64 when = t;
-    inst->state = S_INTERMEDIATE;
+    inst->fmu.state = S_INTERMEDIATE;
     py.PyGILState_Release(*gil);
     inst->update(inst->environment, t, fmi3True, fmi3True, fmi3False,
                  inst->early_return_allowed ? fmi3True : fmi3False, &requested, &when);
     *gil = py.PyGILState_Ensure();
-    inst->state = S_STEP;
+    inst->fmu.state = S_STEP;
     return inst->early_return_allowed && requested;
 }
 
@@ -874,11 +541,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     (void)no_set_prior;
     Instance *inst = checked(instance, "fmi3DoStep", C_DO_STEP);
     if (!inst) return fmi3Error;
-    if (!isfinite(t) || !isfinite(h) || h <= 0.0) {
-        say(inst, fmi3Error, "fmi3DoStep: currentCommunicationPoint (%g) must be finite and "
-            "communicationStepSize (%g) finite and > 0; nothing changed", t, h);
-        return fmi3Error;
-    }
+    if (bad_step(inst, "fmi3DoStep", t, h)) return fmi3Error;
     if (event_handling_needed) *event_handling_needed = fmi3False;
     if (terminate) *terminate = fmi3False;
     if (early_return) *early_return = fmi3False;
@@ -887,163 +550,29 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     int early = 0;
     fmi3Status status = run_step(inst, t, h, &done, &early, &gil);
     py.PyGILState_Release(gil);
-    if (status == fmi3OK || status == fmi3Discard) inst->time = done;
+    if (status == fmi3OK || status == fmi3Discard) inst->fmu.time = done;
     if (status == fmi3OK && early_return) *early_return = early ? fmi3True : fmi3False;
-    if (last_successful_time) *last_successful_time = inst->time;
+    if (last_successful_time) *last_successful_time = inst->fmu.time;
     return status;
 }
 
 /* -------------------------------------------------------------------- FMU state */
 
-static SavedState *saved_state(Instance *inst, const char *function, fmi3FMUState s)
-{
-    SavedState *saved = (SavedState *)s;
-    if (!saved || saved->magic != STATE_MAGIC) {
-        say(inst, fmi3Error, "%s: not an FMU state of this FMU (NULL or freed)", function);
-        return NULL;
-    }
-    return saved;
-}
-
-static void drop_state(SavedState *saved)
-{
-    release(&saved->object);
-    release(&saved->serialized);
-}
-
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s)
-{
-    Instance *inst = checked(instance, "fmi3GetFMUState", C_GET_STATE);
-    if (!inst) return fmi3Error;
-    if (!s) { say(inst, fmi3Error, "fmi3GetFMUState: NULL FMUState pointer"); return fmi3Error; }
-    SavedState *saved = *s && ((SavedState *)*s)->magic == STATE_MAGIC ? (SavedState *)*s : NULL;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *object = method_call(inst->slave, "_get_fmu_state", py.PyTuple_New(0));
-    fmi3Status status = fmi3OK;
-    if (!object) {
-        status = python_failed(inst, "fmi3GetFMUState", 0);
-    } else {
-        if (saved) drop_state(saved);
-        else saved = calloc(1, sizeof *saved);
-        if (!saved) { py.Py_DecRef(object); status = fmi3Error; }
-        else {
-            saved->magic = STATE_MAGIC;
-            saved->state = inst->state;
-            saved->time = inst->time;
-            saved->object = object;
-            *s = saved;
-            drain_log(inst);
-        }
-    }
-    py.PyGILState_Release(gil);
-    return status;
-}
-
+{ return get_fmu_state(instance, "fmi3GetFMUState", C_GET_STATE, s); }
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s)
-{
-    Instance *inst = checked(instance, "fmi3SetFMUState", C_SET_STATE);
-    if (!inst) return fmi3Error;
-    SavedState *saved = saved_state(inst, "fmi3SetFMUState", s);
-    if (!saved) return fmi3Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    fmi3Status status;
-    PyObject *ok = bridge_call("check_state", pack(1, ref(saved->object)));
-    if (!ok) {
-        status = python_failed(inst, "fmi3SetFMUState (state refused, nothing changed)", 0);
-    } else {
-        py.Py_DecRef(ok);
-        status = run(inst, "fmi3SetFMUState", "_set_fmu_state", pack(1, ref(saved->object)));
-        if (status == fmi3OK) { inst->state = saved->state; inst->time = saved->time; }
-    }
-    py.PyGILState_Release(gil);
-    return status;
-}
-
+{ return set_fmu_state(instance, "fmi3SetFMUState", C_SET_STATE, s); }
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s)
-{
-    Instance *inst = checked(instance, "fmi3FreeFMUState", C_FREE_STATE);
-    if (!inst) return fmi3Error;
-    if (!s || !*s) return fmi3OK;
-    SavedState *saved = saved_state(inst, "fmi3FreeFMUState", *s);
-    if (!saved) return fmi3Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    drop_state(saved);
-    py.PyGILState_Release(gil);
-    saved->magic = 0;
-    free(saved);
-    *s = NULL;
-    return fmi3OK;
-}
-
-/* The serialised state s: its size in *needed and, if `copy`, its bytes in out[0..size). */
-static fmi3Status serialize_state(fmi3Instance instance, const char *function, fmi3FMUState s,
-                                  size_t *needed, int copy, fmi3Byte out[], size_t size)
-{
-    Instance *inst = checked(instance, function, C_SERIALIZE);
-    if (!inst) return fmi3Error;
-    SavedState *saved = saved_state(inst, function, s);
-    if (!saved || !needed || (copy && !out)) return fmi3Error;
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    if (!saved->serialized) {
-        saved->serialized = bridge_call("state_to_bytes", pack(4, ref(inst->slave), ref(saved->object),
-            py.PyLong_FromLong((long)saved->state), py.PyFloat_FromDouble(saved->time)));
-        if (!saved->serialized) python_failed(inst, function, 0);
-    }
-    char *data;
-    Py_ssize_t n = 0;
-    fmi3Status status = saved->serialized && py.PyBytes_AsStringAndSize(saved->serialized, &data, &n) == 0
-                        ? fmi3OK : fmi3Error;
-    if (status == fmi3OK) *needed = (size_t)n;
-    if (status == fmi3OK && copy && size < (size_t)n) {
-        say(inst, fmi3Error, "%s: buffer of %zu bytes, %zu needed", function, size, (size_t)n);
-        status = fmi3Error;
-    }
-    if (status == fmi3OK && copy) memcpy(out, data, (size_t)n);
-    py.PyErr_Clear();
-    py.PyGILState_Release(gil);
-    return status;
-}
+{ return free_fmu_state(instance, "fmi3FreeFMUState", C_FREE_STATE, s); }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *size)
-{
-    return serialize_state(instance, "fmi3SerializedFMUStateSize", s, size, 0, NULL, 0);
-}
+{ return serialize_fmu_state(instance, "fmi3SerializedFMUStateSize", C_SERIALIZE, s, size, 0, NULL, 0); }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte out[], size_t size)
 {
     size_t needed;
-    return serialize_state(instance, "fmi3SerializeFMUState", s, &needed, 1, out, size);
+    return serialize_fmu_state(instance, "fmi3SerializeFMUState", C_SERIALIZE, s, &needed, 1, out, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte in[], size_t size, fmi3FMUState *s)
-{
-    Instance *inst = checked(instance, "fmi3DeserializeFMUState", C_DESERIALIZE);
-    if (!inst) return fmi3Error;
-    if (!s || (!in && size)) {
-        say(inst, fmi3Error, "fmi3DeserializeFMUState: NULL bytes or FMUState pointer");
-        return fmi3Error;
-    }
-    PyGILState_STATE gil = py.PyGILState_Ensure();
-    PyObject *result = bridge_call("state_from_bytes", pack(2, ref(inst->slave),
-                                   py.PyBytes_FromStringAndSize((const char *)in, (Py_ssize_t)size)));
-    fmi3Status status = fmi3OK;
-    SavedState *saved = NULL;
-    if (!result) {
-        status = python_failed(inst, "fmi3DeserializeFMUState (not a state of this FMU)", 0);
-    } else if (!(saved = calloc(1, sizeof *saved))) {
-        status = fmi3Error;
-    } else {
-        long machine = py.PyLong_AsLong(py.PyTuple_GetItem(result, 1));
-        const unsigned restorable = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED;
-        saved->magic = STATE_MAGIC;
-        /* A state serialised without the wrapper's part counts as after a step. */
-        saved->state = machine > 0 && ((unsigned)machine & restorable) ? (State)machine : S_STEP;
-        saved->time = py.PyFloat_AsDouble(py.PyTuple_GetItem(result, 2));
-        saved->object = ref(py.PyTuple_GetItem(result, 0));
-        *s = saved;
-        py.PyErr_Clear();
-    }
-    if (result) py.Py_DecRef(result);
-    py.PyGILState_Release(gil);
-    return status;
-}
+{ return deserialize_fmu_state(instance, "fmi3DeserializeFMUState", C_DESERIALIZE, in, size, s); }

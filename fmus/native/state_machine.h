@@ -1,15 +1,18 @@
 /* The FMI 2.0 Co-Simulation state machine (FMI 2.0.4, section 4.2.4): which call is allowed in
- * which state.  A call refused here returns fmi2Error and changes nothing. */
+ * which state.  A call refused here returns fmi2Error and changes nothing (fmi_common.c's
+ * checked() reads these tables through FMU_VERSION). */
 #ifndef PNEUMAROLL_STATE_MACHINE_H
 #define PNEUMAROLL_STATE_MACHINE_H
 
+#include "fmi_common.h"
+
 typedef enum {
-    STATE_INSTANTIATED = 1 << 0,
-    STATE_INITIALIZATION_MODE = 1 << 1,
-    STATE_STEP_COMPLETE = 1 << 2,
-    STATE_TERMINATED = 1 << 3,
-    STATE_ERROR = 1 << 4,
-    STATE_FATAL = 1 << 5
+    STATE_INSTANTIATED = FMU_INSTANTIATED,
+    STATE_INITIALIZATION_MODE = FMU_INITIALIZATION,
+    STATE_STEP_COMPLETE = FMU_STEP,
+    STATE_TERMINATED = FMU_TERMINATED,
+    STATE_ERROR = FMU_BROKEN,
+    STATE_FATAL = FMU_FATAL_STATE
 } FmuState;
 
 /* A discarded step leaves these FMUs where they were before it (the slave restores its state
@@ -24,13 +27,10 @@ typedef enum {
     CALL_GET_OUTPUT_DERIVATIVES, CALL_COUNT
 } FmiCall;
 
-/* Non-zero when `call` is allowed in `state`. */
-int state_allows(FmuState state, FmiCall call);
+/* Per call: the states it is allowed in. */
+extern const unsigned FMI2_ALLOWED[CALL_COUNT];
 
-/* "instantiated", "initializationMode" ... */
-const char *state_name(FmuState state);
-
-/* The states a call is allowed in, as a readable list ("stepComplete"). */
-const char *allowed_states(FmiCall call, char *buffer, unsigned size);
+/* "instantiated", "initializationMode" ...; ends with {0, NULL}. */
+extern const FmuStateName FMI2_STATE_NAMES[];
 
 #endif
