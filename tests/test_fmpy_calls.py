@@ -9,12 +9,21 @@ SOURCE = Path(fmu_module.__file__)
 
 
 def _called_names():
-    """The names ``fmu.py`` looks up in its raw function table (``self._raw["fmi2..."]``)."""
+    """The names ``fmu.py`` looks up in its raw function table (``self._raw["fmi2..."]``, or
+    ``self._raw[f"{self.PREFIX}..."]`` in code every FMI version shares: ``fmi2...`` here)."""
     names = set()
     for node in ast.walk(ast.parse(SOURCE.read_text())):
-        if (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Attribute)
-                and node.value.attr == "_raw" and isinstance(node.slice, ast.Constant)):
-            names.add(node.slice.value)
+        if not (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Attribute)
+                and node.value.attr == "_raw"):
+            continue
+        key = node.slice
+        if isinstance(key, ast.Constant):
+            names.add(key.value)
+        elif isinstance(key, ast.JoinedStr):
+            prefix, *rest = key.values
+            assert (isinstance(prefix, ast.FormattedValue) and prefix.value.attr == "PREFIX"
+                    and all(isinstance(r, ast.Constant) for r in rest)), ast.unparse(key)
+            names.add(fmu_module.FMUInstance.PREFIX + "".join(r.value for r in rest))
     return names
 
 
@@ -25,7 +34,7 @@ def test_fmu_py_reads_no_private_attribute_of_fmpy():
 
 def test_every_function_called_directly_has_fmpys_declared_types(fmus):
     names = _called_names()
-    assert {"fmi2DoStep", "fmi2SetReal", "fmi2GetReal", "fmi2Terminate"} <= names
+    assert {"fmi2DoStep", "fmi2SetReal", "fmi2GetReal", "fmi2Terminate", "fmi2FreeInstance"} <= names
     inst = fmu_module.FMUInstance(fmus["TruckMultibody"], "truck")
     try:
         for name in names:
