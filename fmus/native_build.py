@@ -21,6 +21,7 @@ import zipfile
 from pathlib import Path
 
 from pneumaroll.errors import PneumarollError
+from pneumaroll.kernel_native import PLATFORMS as KERNEL_PLATFORMS, zig_cc
 
 from .pe_stamp import without_timestamps
 
@@ -42,9 +43,10 @@ PYTHON_RESOURCE = "pneumaroll_python.txt"
 """File in ``resources/`` naming the interpreter the FMU was built with."""
 
 TARGETS = {
-    # FMI platform folder: (zig target, file suffix, extra flags)
-    "linux64": ("x86_64-linux-gnu.2.17", ".so", ["-fPIC", "-ldl", "-lpthread"]),
-    "win64": ("x86_64-windows-gnu", ".dll", []),
+    # FMI platform folder: (zig target, file suffix, extra flags); the compiled kernels'
+    # targets and suffixes, so both binaries of an FMU are built for the same platforms.
+    "linux64": (*KERNEL_PLATFORMS["linux64"], ["-fPIC", "-ldl", "-lpthread"]),
+    "win64": (*KERNEL_PLATFORMS["win64"], []),
 }
 """glibc 2.17 as the Linux floor: the binary loads on any distribution of the last ten years."""
 TARGETS3 = {
@@ -83,12 +85,8 @@ def fmi_headers():
 
 def compiler():
     """The command that runs the C compiler: zig's ``cc`` from the ``ziglang`` package."""
-    try:
-        import ziglang  # noqa: F401  (only to tell a missing package from a broken one)
-    except ImportError:
-        raise NativeBuildError("building the FMU binaries needs the 'ziglang' package "
-                               "(pip install ziglang)") from None
-    return [sys.executable, "-m", "ziglang", "cc"]
+    return zig_cc(NativeBuildError("building the FMU binaries needs the 'ziglang' package "
+                                   "(pip install ziglang)"))
 
 
 def compile_command(platform, output):

@@ -86,17 +86,24 @@ def library_name(plan, platform):
     return f"{module_name(plan)}_{platform}{PLATFORMS[platform][1]}"
 
 
-def compile_command(source, output, platform=None):
-    """The compiler command line (zig's ``cc`` from the ``ziglang`` package) for one platform
-    (None: this machine's own target)."""
+def zig_cc(missing):
+    """The command that runs zig's ``cc`` from the ``ziglang`` package (also the FMU
+    binaries' compiler); ``missing``, an exception, is raised when the package is not there."""
     try:
         import ziglang  # noqa: F401  (only to tell a missing package from a broken one)
     except ImportError:
-        raise KernelCompileError("the compiled network kernel needs the 'ziglang' package "
-                                 "(pip install ziglang), or set PNEUMAROLL_KERNEL=python") from None
+        raise missing from None
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def compile_command(source, output, platform=None):
+    """The compiler command line (zig's ``cc`` from the ``ziglang`` package) for one platform
+    (None: this machine's own target)."""
+    cc = zig_cc(KernelCompileError("the compiled network kernel needs the 'ziglang' package "
+                                   "(pip install ziglang), or set PNEUMAROLL_KERNEL=python"))
     target = ["-target", PLATFORMS[platform][0]] if platform else []
     extra = ["-fPIC"] if platform != "win64" else []
-    return ([sys.executable, "-m", "ziglang", "cc"] + target + CFLAGS + extra
+    return (cc + target + CFLAGS + extra
             + ["-o", str(output), str(source)] + (["-lm"] if platform != "win64" else []))
 
 
