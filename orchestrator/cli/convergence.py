@@ -27,18 +27,21 @@ def _float_list(text, allow_zero=False):
 
 def cmd_convergence(args):
     log = (lambda m: print(f"  ... {m}", file=sys.stderr, flush=True)) if not args.quiet else None
-    res = run_convergence(
-        args.scenario, args.layout,
-        configurations=[c for c in args.masters.split(",") if c.strip()],
-        steps=_float_list(args.steps), tolerances=_float_list(args.tolerances),
-        max_substeps=_float_list(args.max_substeps) if args.max_substeps else (None,),
-        substep_tolerances=(_float_list(args.substep_tolerances, allow_zero=True)
-                            if args.substep_tolerances else (None,)),
-        stop_time=args.stop_time, fmu_dir=args.fmu_dir, repeat=args.repeat, clock=args.clock,
-        log=log)
-    out = Path(args.out)
-    storage.write_json(out / "convergence.json", res)
-    work_precision_figure(res, out / "work_precision.png")
+    from ..records.outdir import OutputFolder
+    with OutputFolder(args.out, "convergence") as folder:  # refused before any run
+        res = run_convergence(
+            args.scenario, args.layout,
+            configurations=[c for c in args.masters.split(",") if c.strip()],
+            steps=_float_list(args.steps), tolerances=_float_list(args.tolerances),
+            max_substeps=_float_list(args.max_substeps) if args.max_substeps else (None,),
+            substep_tolerances=(_float_list(args.substep_tolerances, allow_zero=True)
+                                if args.substep_tolerances else (None,)),
+            stop_time=args.stop_time, fmu_dir=args.fmu_dir, repeat=args.repeat, clock=args.clock,
+            log=log)
+        storage.write_json(folder.staging / "convergence.json", res)
+        work_precision_figure(res, folder.staging / "work_precision.png")
+        folder.commit()
+    out = folder.target
     print(format_table(res))
     print(f"results in {out}/ (convergence.json, work_precision.png)")
     return 0

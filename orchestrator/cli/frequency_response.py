@@ -50,23 +50,26 @@ def cmd_frequency_response(args):
     out = Path(args.out or "results/frequency-response")
     say = (lambda *a: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     from ..inputs.fmu_files import fmu_path
+    from ..records.outdir import OutputFolder
     for kind in ("truck",) + layouts:
         fmu_path(kind, args.fmu_dir)  # built once here, not by every worker at once
-    client, cluster = start_client(args.scheduler, args.workers, len(layouts) * len(frequencies))
-    try:
-        rows = study(layouts, frequencies, amplitude, overrides, args.fmu_dir, client,
-                     progress=lambda done, total: say(f"frequency-response: {done}/{total} dwells"))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    out.mkdir(parents=True, exist_ok=True)
-    csv = out / "frequency_response.csv"
-    write_csv(csv, rows)
-    print(f"frequency-response: {len(rows)} dwells; table: {csv}")
     options = figure_options(args)
-    if options:
-        print(f"  figure: {bode_figure(rows, options.path(out, 'bode'), options, amplitude)}")
+    with OutputFolder(out, "frequency-response") as folder:  # refused before any dwell
+        client, cluster = start_client(args.scheduler, args.workers, len(layouts) * len(frequencies))
+        try:
+            rows = study(layouts, frequencies, amplitude, overrides, args.fmu_dir, client,
+                         progress=lambda done, total: say(f"frequency-response: {done}/{total} dwells"))
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        write_csv(folder.staging / "frequency_response.csv", rows)
+        figure = bode_figure(rows, options.path(folder.staging, "bode"), options, amplitude) \
+            if options else None
+        folder.commit()
+    print(f"frequency-response: {len(rows)} dwells; table: {folder.target / 'frequency_response.csv'}")
+    if figure is not None:
+        print(f"  figure: {folder.target / Path(figure).name}")
     if len(layouts) == 2:
         f = crossover(rows)
         print("  roll: balanced rolls less at every frequency" if f is None else

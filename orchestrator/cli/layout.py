@@ -30,6 +30,8 @@ def cmd_layout(args):
                   else f"the mean of {' and '.join(valve.sensors)}")
         print(f"  valve {valve.name}: feeds {valve.port}, senses {sensed}")
     if args.out:
+        from ..records.outdir import file_stamp, output_file
         from ..report.layout_drawing import draw_layout
-        print(f"drawn: {draw_layout(layout, args.out, dpi=args.dpi)}")
+        with output_file(args.out) as path:  # a new file, or a drawing pneumaroll made
+            print(f"drawn: {draw_layout(layout, path, dpi=args.dpi, creator=file_stamp('layout'))}")
     return 0

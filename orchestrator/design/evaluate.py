@@ -174,17 +174,13 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
     from ..engine.fmu import extract_once
     from ..inputs.fmu_files import fmu_path, pneumatics_fmu_path
     from ..records.temp_folders import clean_dead
-    from ..records.outdir import FolderLock
+    from ..records.outdir import StoreFolder
     from ..sweep.client import (_ignore_sigint, _restore_sigint, check_workers, client_versions,
                                 record_failure, start_client)
     from ..sweep.worker import FMUFiles, read_fmus
     say = say or (lambda m: None)
     out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise DesignError(f"cannot create study folder {str(out_dir)!r}: {exc.strerror}") from None
-    with FolderLock(out_dir):
+    with StoreFolder(out_dir, kind):  # resumed only if it holds this kind's files alone
         clean_dead()
         algorithm = next(iter(spec.runs.values())).algorithm
         files = {}

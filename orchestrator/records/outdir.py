@@ -23,12 +23,15 @@ so a killed run never leaves the folder locked.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import errno
 import fcntl
 import hashlib
 import json
+import logging
 import os
+import re
 import stat
 import shutil
 import uuid
@@ -36,7 +39,13 @@ from pathlib import Path
 
 from pneumaroll.errors import UserError
 
+from glob import escape as glob_escape
+
+from pneumaroll.fmus.atomic import UnsafeFileError, open_own, watching, write_new
+
 from .temp_folders import pid_alive
+
+log = logging.getLogger("pneumaroll.output")
 
 MARKER = ".pneumaroll-output"
 """The manifest in every folder this module commits: what the run wrote, so that only that is
@@ -45,6 +54,8 @@ MANIFEST_FORMAT = "pneumaroll-output-manifest/1"
 MAX_MANIFEST_BYTES = 16 << 20
 MAX_OUTPUT_ENTRIES = 100_000
 """A folder with more entries than this is not inspected (nor replaced)."""
+_LOCK_TEXT = re.compile(rb"(\d{1,10}\n?)?")
+"""What a lock file holds: nothing (new) or the pid of its last holder."""
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
 
@@ -94,7 +105,7 @@ def _entries(folder):
         rel_root = os.path.relpath(root, folder)
         for name in dirs + files:
             rel = name if rel_root == "." else f"{rel_root}/{name}".replace(os.sep, "/")
-            if rel == MARKER:
+            if rel in (MARKER, JOURNAL):
                 continue
             mode = os.lstat(os.path.join(root, name)).st_mode
             if stat.S_ISDIR(mode):
@@ -118,17 +129,38 @@ def manifest(folder):
     return entries
 
 
-def write_manifest(folder, kind):
-    """Write the marker of ``folder``: the manifest of what it holds now."""
+def write_manifest(folder, kind, entries=None):
+    """Write the marker of ``folder``: the manifest of what it holds now (or ``entries``),
+    created afresh without following a link (:func:`~pneumaroll.fmus.atomic.write_new`)."""
     record = {"format": MANIFEST_FORMAT, "kind": kind, "pid": os.getpid(),
-              "entries": manifest(folder)}
-    (Path(folder) / MARKER).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+              "entries": manifest(folder) if entries is None else entries}
+    marker = Path(folder) / MARKER
+    partial = Path(folder) / f"{MARKER}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp"
+    write_new(partial, json.dumps(record, indent=1, sort_keys=True) + "\n")
+    os.replace(partial, marker)
 
 
-def foreign_entry(folder):
-    """Why ``folder`` may not be replaced, or None: None for an empty folder or one holding
-    exactly what its manifest lists; else a short phrase naming the first entry pneumaroll
-    did not write (or the missing or unreadable manifest)."""
+def read_marker(folder):
+    """The marker document of ``folder`` (``format``, ``kind``, ``entries``), or None when it
+    has none that is readable."""
+    marker = Path(folder) / MARKER
+    try:
+        info = os.lstat(marker)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_MANIFEST_BYTES:
+            return None
+        doc = json.loads(marker.read_bytes())
+        if doc.get("format") != MANIFEST_FORMAT or not isinstance(doc.get("entries"), dict):
+            return None
+    except (OSError, ValueError, TypeError, AttributeError):
+        return None
+    return doc
+
+
+def foreign_entry(folder, kind=None):
+    """Why ``folder`` may not be replaced (or resumed), or None: None for an empty folder or
+    one holding exactly what its manifest lists (and, given ``kind``, a manifest of that
+    kind); else a short phrase naming the first entry pneumaroll did not write (or the
+    missing or unreadable manifest, or the other kind)."""
     folder = Path(folder)
     try:
         present = _entries(folder)
@@ -139,24 +171,25 @@ def foreign_entry(folder):
         return f"holds more than {MAX_OUTPUT_ENTRIES} entries"
     if not present and not has_marker:
         return None
-    marker = folder / MARKER
-    try:
-        if not stat.S_ISREG(os.lstat(marker).st_mode) or os.lstat(marker).st_size > MAX_MANIFEST_BYTES:
-            raise ValueError
-        doc = json.loads(marker.read_bytes())
-        listed = doc["entries"] if doc.get("format") == MANIFEST_FORMAT else None
-        if not isinstance(listed, dict):
-            raise ValueError
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+    doc = read_marker(folder)
+    if doc is None:
         first = sorted(present)[0] if present else MARKER
         return (f"holds {first!r} and no pneumaroll manifest (a folder pneumaroll wrote has a "
                 f"{MARKER} listing its files)")
+    if kind is not None and doc.get("kind") != kind:
+        return (f"holds a pneumaroll {str(doc.get('kind'))!r} result, not {kind!r} (a folder is "
+                "never reused for another kind of result)")
+    return _unlisted(folder, present, doc["entries"])
+
+
+def _unlisted(folder, present, listed):
+    """The first of ``present`` that ``listed`` does not hold as it is now, as a phrase."""
     for rel in sorted(present):
         entry, expected = present[rel], listed.get(rel)
         if isinstance(entry, list) and isinstance(expected, list) and len(expected) == 3:
             if entry[1] == expected[1]:
                 try:
-                    entry[2] = _sha256(folder / rel)
+                    entry[2] = _sha256(Path(folder) / rel)
                 except OSError as exc:
                     return f"holds {rel!r}, which cannot be read ({_reason(exc)})"
         if entry != expected:
@@ -164,6 +197,36 @@ def foreign_entry(folder):
                 "which pneumaroll did not write"
             return f"holds {rel!r}, {what}"
     return None
+
+
+def remove_listed(folder):
+    """Remove ``folder`` entry by entry: only the files its manifest lists (regular files of
+    the listed size) and then the emptied sub-folders; whatever else is there (a file that
+    appeared after the last check) stays.  Returns the relative paths left, ``[]`` when
+    ``folder`` is gone."""
+    folder = Path(folder)
+    doc = read_marker(folder) or {"entries": {}}
+    listed = doc["entries"]
+    for root, dirs, files in os.walk(folder, topdown=False):
+        rel_root = os.path.relpath(root, folder)
+        for name in files:
+            rel = name if rel_root == "." else f"{rel_root}/{name}".replace(os.sep, "/")
+            expected, path = listed.get(rel), os.path.join(root, name)
+            info = os.lstat(path)
+            if isinstance(expected, list) and stat.S_ISREG(info.st_mode) and info.st_size == expected[1]:
+                os.unlink(path)
+        for name in dirs:
+            rel = name if rel_root == "." else f"{rel_root}/{name}".replace(os.sep, "/")
+            if listed.get(rel) == "dir":
+                with contextlib.suppress(OSError):
+                    os.rmdir(os.path.join(root, name))
+    left = sorted(_entries(folder) or {})
+    if not left:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(folder / MARKER)
+        with contextlib.suppress(OSError):
+            os.rmdir(folder)
+    return left if os.path.lexists(folder) else []
 
 
 class _Held:
@@ -191,14 +254,11 @@ class FolderLock(_Held):
         self._fd = None
 
     def acquire(self):
-        """Take the lock or raise :class:`OutputBusyError` naming the holder."""
+        """Take the lock or raise :class:`OutputBusyError` naming the holder; a lock path that
+        is a symbolic link, a hard link or not a lock pneumaroll wrote is refused untouched."""
         path = self.path
         while True:
-            try:
-                fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-            except OSError as exc:
-                raise OutputError(f"cannot write to output folder {str(self.target)!r}: "
-                                  f"{_reason(exc)}") from None
+            fd = self._open()
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -210,15 +270,31 @@ class FolderLock(_Held):
             # The lock file may have been removed by its previous holder between our open and
             # flock: then we hold a lock nobody else sees; take the new file instead.
             try:
-                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+                same = os.lstat(path).st_ino == os.fstat(fd).st_ino
             except FileNotFoundError:
                 same = False
             if same:
                 break
             os.close(fd)
+        if not _LOCK_TEXT.fullmatch(os.pread(fd, 64, 0)):
+            os.close(fd)
+            raise OutputError(f"lock file {str(path)!r} holds something pneumaroll did not "
+                              "write: refused, nothing changed (remove it if it is not yours)")
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         self._fd = fd
+
+    def _open(self):
+        try:
+            return open_own(self.path)
+        except UnsafeFileError as exc:
+            raise OutputError(f"lock file {str(self.path)!r} of output folder "
+                              f"{str(self.target)!r} is not a plain file pneumaroll made "
+                              f"({str(exc).rsplit(' is ', 1)[-1]}): refused, its target is "
+                              "untouched; remove it") from None
+        except OSError as exc:
+            raise OutputError(f"cannot write to output folder {str(self.target)!r}: "
+                              f"{_reason(exc)}") from None
 
     def release(self):
         if self._fd is not None:
@@ -230,8 +306,28 @@ class FolderLock(_Held):
             self._fd = None
 
 
+def _refusal(target, reason):
+    if reason.startswith("holds a pneumaroll"):
+        return OutputError(f"output folder {str(target)!r} {reason}; choose another --out")
+    return OutputError(f"output folder {str(target)!r} {reason}: not a pneumaroll result it may "
+                       "replace; move your files or choose a new or empty --out")
+
+
+def _check_location(target):
+    """Refuse a target that is a file or a mount point; create its parent."""
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"output folder {str(target)!r} is an existing file")
+    if os.path.ismount(target):
+        raise OutputError(f"output folder {str(target)!r} is a mount point, which cannot be "
+                          "replaced as a whole; choose a folder inside it")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {str(target)!r}: {_reason(exc)}") from None
+
+
 class OutputFolder(_Held):
-    """The ``--out`` folder of one run or comparison.
+    """The ``--out`` folder of one run, comparison or study that is written as a whole.
 
     Use as a context manager: entering locks the folder, cleans what dead runs left beside it
     and creates the staging folder (so an unwritable location is refused before any
@@ -243,7 +339,8 @@ class OutputFolder(_Held):
     target : path-like
         The folder the user asked for.
     kind : str
-        What is written (``"run"``, ``"compare"``), recorded in the marker file.
+        What is written (``"run"``, ``"compare"``, ...), recorded in the marker file; a folder
+        of another kind is never replaced.
     """
 
     def __init__(self, target, kind="run"):
@@ -253,6 +350,8 @@ class OutputFolder(_Held):
         self.staging = None
         self.lock = FolderLock(self.target)
         self.committed = False
+        self.kept = None
+        """Where entries that appeared in the previous run during the swap were kept."""
 
     # ------------------------------------------------------------------ names
     def _sibling(self, what):
@@ -262,29 +361,18 @@ class OutputFolder(_Held):
     def acquire(self):
         """Check, lock and stage; raises :class:`OutputError` with one line."""
         target = self.target
-        if target.exists() and not target.is_dir():
-            raise OutputError(f"output folder {str(target)!r} is an existing file")
-        if os.path.ismount(target):
-            raise OutputError(f"output folder {str(target)!r} is a mount point, which cannot be "
-                              "replaced as a whole; choose a folder inside it")
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create output folder {str(target)!r}: {_reason(exc)}") from None
+        _check_location(target)
         if target.is_dir():
-            reason = foreign_entry(target)
+            reason = foreign_entry(target, self.kind)
             if reason is not None:
-                raise OutputError(f"output folder {str(target)!r} {reason}: not a pneumaroll result "
-                                  "it may replace; move your files or choose a new or empty "
-                                  "--out")
+                raise _refusal(target, reason)
         self.lock.acquire()
         try:
             self._recover()
             self.staging = self._sibling(f"staging-{os.getpid()}-{uuid.uuid4().hex[:8]}")
             self.staging.mkdir()
             # A probe write: a full disk or a quota shows now, not after the simulation.
-            probe = self.staging / MARKER
-            probe.write_text(f"{self.kind} written by pneumaroll, pid {os.getpid()}\n")
+            write_new(self.staging / MARKER, f"{self.kind} written by pneumaroll, pid {os.getpid()}\n")
         except OSError as exc:
             self.release()
             raise OutputError(f"cannot write to output folder {str(target)!r}: {_reason(exc)}") from None
@@ -297,38 +385,69 @@ class OutputFolder(_Held):
         for path in parent.glob(f"{stem}*"):
             what = path.name[len(stem):]
             kind, _, rest = what.partition("-")
-            if kind not in ("staging", "previous"):
+            if kind not in ("staging", "previous") or path.is_symlink() or not path.is_dir():
                 continue
             pid = rest.split("-", 1)[0]
             if not pid.isdigit() or pid_alive(int(pid)):
                 continue
             if kind == "previous" and not self.target.exists():
                 os.rename(path, self.target)
+            elif kind == "previous":
+                remove_listed(path)  # what a user put there stays
             else:
                 shutil.rmtree(path, ignore_errors=True)
 
     # ------------------------------------------------------------------ the end
     def commit(self):
         """Write the manifest, then put the staged files in place of the target, atomically;
-        the previous run goes."""
+        the previous run goes, entry by entry, and only what pneumaroll wrote of it."""
         staging, target = self.staging, self.target
         if target.exists():
-            reason = foreign_entry(target)  # files may have been added while the run ran
+            reason = foreign_entry(target, self.kind)  # files may have been added meanwhile
             if reason is not None:
                 raise OutputError(f"output folder {str(target)!r} {reason}: not replaced; the "
                                   "new result is discarded (move your files and run again)")
         write_manifest(staging, self.kind)
         if not target.exists():
             os.rename(staging, target)
+            previous = None
         elif _exchange(staging, target):
-            shutil.rmtree(staging, ignore_errors=True)  # now holds the previous run
+            previous = staging  # now holds the previous run
         else:
             previous = self._sibling(f"previous-{os.getpid()}")
             os.rename(target, previous)
             os.rename(staging, target)
-            shutil.rmtree(previous, ignore_errors=True)
         self.staging = None
+        if previous is not None:
+            self._retire(previous)
         self.committed = True
+
+    def _retire(self, previous):
+        """The previous run, renamed away: checked once more (a file written into it between
+        the check and the swap), put back in place when it holds anything else, else removed
+        entry by entry."""
+        target = self.target
+        reason = foreign_entry(previous, self.kind)
+        if reason is not None:
+            if _exchange(previous, target):
+                shutil.rmtree(previous, ignore_errors=True)  # now holds the new, discarded run
+            else:
+                self._swap_back_by_rename(previous)
+            raise OutputError(f"output folder {str(target)!r} {reason} (added during the "
+                              "swap): restored as it was; the new result is discarded")
+        left = remove_listed(previous)
+        if left:
+            kept = target.parent / f"{target.name}.pneumaroll-kept-{os.getpid()}"
+            os.rename(previous, kept)
+            self.kept = kept
+            log.warning("output folder %r: %r appeared in the previous run while it was being "
+                        "replaced; kept in %r", str(target), left[0], str(kept))
+
+    def _swap_back_by_rename(self, previous):
+        new = self._sibling(f"discarded-{os.getpid()}")
+        os.rename(self.target, new)
+        os.rename(previous, self.target)
+        shutil.rmtree(new, ignore_errors=True)
 
     def discard(self):
         if self.staging is not None:
@@ -339,3 +458,190 @@ class OutputFolder(_Held):
         """Discard an uncommitted staging folder and release the lock."""
         self.discard()
         self.lock.release()
+
+
+JOURNAL = ".pneumaroll-journal"
+"""Beside the marker in a resumable folder while a run writes into it: the paths written, so
+that what a killed run wrote is still known to be the project's."""
+MAX_JOURNAL_BYTES = 64 << 20
+
+
+class StoreFolder(_Held):
+    """The ``--out`` folder of a resumable command (``sweep``, ``optimize``, ``sensitivity``),
+    written in place and resumed by the next invocation of the same kind.
+
+    Entering locks it and checks it by the same rule as :class:`OutputFolder`: a new or empty
+    folder, or one holding a marker of this ``kind`` and exactly what the marker lists
+    (:func:`foreign_entry`); anything else is refused in one line before anything is written.
+    Every file written inside it through :func:`~pneumaroll.fmus.atomic.atomic_path` is
+    recorded in :data:`JOURNAL` before it is written; leaving folds those files into the
+    marker (as does the next invocation after a kill).  A file that appeared while the command
+    ran is not folded in: it is left where it is, reported in one line, and the next
+    invocation refuses the folder until it is moved.
+    """
+
+    def __init__(self, target, kind):
+        self.given = Path(os.path.abspath(target))
+        self.target = Path(os.path.realpath(target))
+        self.kind = kind
+        self.lock = FolderLock(self.target)
+        self.entries = None
+        self.foreign = None
+        """What :meth:`release` found that the project did not write, as a phrase, or None."""
+        self._journal = None
+        self._watch = None
+
+    def acquire(self):
+        target = self.target
+        _check_location(target)
+        self.lock.acquire()
+        try:
+            target.mkdir(exist_ok=True)
+            self._fold_journal()
+            reason = foreign_entry(target, self.kind)
+            if reason is not None:
+                raise _refusal(target, reason)
+            doc = read_marker(target)
+            self.entries = doc["entries"] if doc is not None else {}
+            write_manifest(target, self.kind, self.entries)
+            self._journal = open_own(target / JOURNAL)
+            os.ftruncate(self._journal, 0)
+        except OSError as exc:
+            self.lock.release()
+            raise OutputError(f"cannot write to output folder {str(target)!r}: {_reason(exc)}") from None
+        except BaseException:
+            self.lock.release()
+            raise
+        self._watch = watching(self._record_intent)
+        self._watch.__enter__()
+        return self
+
+    def _relative(self, path):
+        path = Path(os.path.abspath(path))
+        for root in (self.target, self.given):
+            if path.is_relative_to(root) and path != root:
+                return path.relative_to(root).as_posix()
+        return None
+
+    def _record_intent(self, path):
+        rel = self._relative(path)
+        if rel is not None and "\n" not in rel and self._journal is not None:
+            os.write(self._journal, (rel + "\n").encode("utf-8", "surrogateescape"))
+
+    def _fold(self, entries, rel):
+        """Record ``rel`` as it is now in ``entries``, with its folders; remove the temporary
+        files an interrupted atomic write of it left."""
+        parts = rel.split("/")
+        if not rel or ".." in parts or rel.startswith("/") or parts[0] in (MARKER, JOURNAL):
+            return
+        path = self.target / rel
+        for depth in range(1, len(parts)):
+            folder = self.target.joinpath(*parts[:depth])
+            if folder.is_dir() and not folder.is_symlink():
+                entries["/".join(parts[:depth])] = "dir"
+        with contextlib.suppress(OSError):
+            for stale in path.parent.glob(f".{glob_escape(path.name)}.*.tmp"):
+                if stale.is_file() and not stale.is_symlink():
+                    stale.unlink()
+        try:
+            info = os.lstat(path)
+        except FileNotFoundError:
+            entries.pop(rel, None)
+            return
+        if stat.S_ISREG(info.st_mode):
+            entries[rel] = ["file", info.st_size, _sha256(path)]
+
+    def _fold_journal(self):
+        """What a killed invocation wrote (its journal) into the marker, before the check."""
+        journal = self.target / JOURNAL
+        doc = read_marker(self.target)
+        if doc is None or doc.get("kind") != self.kind or not os.path.lexists(journal):
+            return
+        fd = open_own(journal)
+        try:
+            lines = os.read(fd, MAX_JOURNAL_BYTES).decode("utf-8", "surrogateescape").splitlines()
+        finally:
+            os.close(fd)
+        entries = doc["entries"]
+        for rel in dict.fromkeys(lines):
+            self._fold(entries, rel)
+        write_manifest(self.target, self.kind, entries)
+        os.unlink(journal)
+
+    def release(self):
+        """Fold what this invocation wrote into the marker; report anything else."""
+        if self._watch is None:
+            return
+        self._watch.__exit__(None, None, None)
+        self._watch = None
+        try:
+            os.lseek(self._journal, 0, os.SEEK_SET)
+            lines = os.read(self._journal, MAX_JOURNAL_BYTES).decode("utf-8", "surrogateescape")
+            for rel in dict.fromkeys(lines.splitlines()):
+                self._fold(self.entries, rel)
+            write_manifest(self.target, self.kind, self.entries)
+            os.close(self._journal)
+            self._journal = None
+            os.unlink(self.target / JOURNAL)
+            present = _entries(self.target)
+            self.foreign = _unlisted(self.target, present, self.entries) if present else None
+            if self.foreign is not None:
+                log.warning("output folder %r %s (added while pneumaroll wrote it): left in "
+                            "place; the next run into it refuses it until it is moved",
+                            str(self.target), self.foreign)
+        finally:
+            self.lock.release()
+
+
+STAMP = "pneumaroll-output:"
+"""What every file written as a whole ``--out`` file carries (a figure's Creator, an SSP
+package's zip comment), followed by its kind: how the next run knows it may replace it."""
+_STAMP_WINDOW = 1 << 20
+
+
+def file_stamp(kind):
+    """The stamp a ``--out`` file of this kind carries."""
+    return f"{STAMP}{kind}"
+
+
+def written_by_pneumaroll(path):
+    """Whether the regular file ``path`` carries a pneumaroll stamp in its first or last MiB
+    (where PNG and SVG metadata, and PDF and zip trailers, lie); never opens anything else."""
+    try:
+        info = os.lstat(path)
+        if not stat.S_ISREG(info.st_mode):
+            return False
+        with open(path, "rb") as f:
+            head = f.read(_STAMP_WINDOW)
+            f.seek(max(0, info.st_size - _STAMP_WINDOW))
+            tail = f.read(_STAMP_WINDOW)
+    except OSError:
+        return False
+    return STAMP.encode() in head or STAMP.encode() in tail
+
+
+def _check_file(target, option):
+    if not os.path.lexists(target):
+        return
+    if os.path.isdir(target):
+        raise OutputError(f"{option} {str(target)!r} is a folder; name the file to write")
+    if not written_by_pneumaroll(target):
+        raise OutputError(f"{option} {str(target)!r} exists and is not a file pneumaroll wrote: "
+                          "not overwritten; remove it or choose another name")
+
+
+@contextlib.contextmanager
+def output_file(path, option="--out"):
+    """The one rule of an ``--out`` that is a file: a new file, or one pneumaroll wrote (it
+    carries :func:`file_stamp`), else refused in one line; locked beside it while written.
+    Yields the path to write (atomically, with the stamp)."""
+    target = Path(os.path.realpath(path))
+    _check_file(target, option)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the folder of {option} {str(target)!r}: "
+                          f"{_reason(exc)}") from None
+    with FolderLock(target):
+        _check_file(target, option)  # again, now that no other pneumaroll writes it
+        yield target

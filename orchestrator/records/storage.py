@@ -46,7 +46,9 @@ def write_csv(path, result):
         fmpy_write_csv(str(tmp), result.data)
 
 
-def write_figure(path, fig, dpi=200):
-    """Save a matplotlib figure; the format follows the suffix (png, svg, pdf)."""
+def write_figure(path, fig, dpi=200, creator=None):
+    """Save a matplotlib figure; the format follows the suffix (png, svg, pdf); ``creator``
+    goes into the file's metadata (the stamp of a ``--out`` file)."""
+    metadata = {"Creator": creator} if creator else None
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi)
+        fig.savefig(tmp, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi, metadata=metadata)

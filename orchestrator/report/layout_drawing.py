@@ -95,8 +95,9 @@ def positions(graph):
     return nx.spring_layout(graph, pos=start, fixed=list(fixed), seed=0, k=0.8, iterations=15)
 
 
-def draw_layout(layout, path, dpi=200.0):
-    """Draw ``layout``'s schematic into ``path`` (png, svg or pdf, by suffix); returns it."""
+def draw_layout(layout, path, dpi=200.0, creator=None):
+    """Draw ``layout``'s schematic into ``path`` (png, svg or pdf, by suffix); returns it
+    (``creator``: the file's metadata, see :func:`~..records.storage.write_figure`)."""
     import networkx as nx
     from matplotlib.figure import Figure
     graph = layout_graph(layout)
@@ -141,5 +142,5 @@ def draw_layout(layout, path, dpi=200.0):
     ax.margins(0.15)
     ax.set_axis_off()
     fig.tight_layout()
-    write_figure(path, fig, dpi=dpi)
+    write_figure(path, fig, dpi=dpi, creator=creator)
     return path

@@ -14,10 +14,12 @@ EPOCH = (1980, 1, 1, 0, 0, 0)
 _MODE = 0o644 << 16
 
 
-def zip_bytes(members):
-    """A zip archive (bytes) of ``members``: ``[(name, bytes), ...]`` in that order."""
+def zip_bytes(members, comment=b""):
+    """A zip archive (bytes) of ``members``: ``[(name, bytes), ...]`` in that order, with the
+    archive ``comment``."""
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
+        archive.comment = comment
         for name, data in members:
             info = zipfile.ZipInfo(name, date_time=EPOCH)
             info.compress_type = zipfile.ZIP_DEFLATED

@@ -22,6 +22,7 @@ from pneumaroll.signal_data import to_data
 from ..engine.coupling import CONNECTIONS
 from ..inputs.overrides import resolve
 from ..inputs.scenarios import TRUCK_INPUTS as SCENARIO_INPUTS, Scenario, load
+from ..records.outdir import file_stamp, output_file
 from ..records.storage import atomic_path
 from . import SspError
 from .archive import normalised_zip, zip_bytes
@@ -214,9 +215,12 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     _, _, truck_start, pneu_start = resolve(layout, merged, layout=plumbing)
     fmus = {"truck": fmu_path("truck", fmu_dir, fmi_version=fmi_version),
             "pneumatics": pneumatics_fmu_path(plumbing, fmu_dir, fmi_version=fmi_version)}
-    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-ssp_export-{os.getpid()}-") as tmp:
-        fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu", fmi_version)
-        data = zip_bytes(package_members(scenario, layout, truck_start, pneu_start, fmus))
-    with atomic_path(out) as partial:
-        Path(partial).write_bytes(data)
+    with output_file(out) as target:  # a new file, or a package pneumaroll wrote
+        with tempfile.TemporaryDirectory(prefix=f"pneumaroll-ssp_export-{os.getpid()}-") as tmp:
+            fmus["scenario"] = build_scenario_fmu(scenario, Path(tmp) / f"{SCENARIO_FMU}.fmu",
+                                                  fmi_version)
+            data = zip_bytes(package_members(scenario, layout, truck_start, pneu_start, fmus),
+                             comment=file_stamp("ssp").encode())
+        with atomic_path(target) as partial:
+            Path(partial).write_bytes(data)
     return out

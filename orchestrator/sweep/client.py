@@ -189,13 +189,11 @@ def run_sweep(spec, out_dir, scheduler=None, workers=None, fmu_dir=None, progres
         ``table`` (path), ``plots`` (paths), ``submitted`` (case ids run now), ``skipped``
         (already finished), ``counts`` (status -> number), ``invocation`` (its index).
     """
-    from ..records.outdir import FolderLock
+    from ..records.outdir import StoreFolder
     out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SweepError(f"cannot create sweep folder {str(out_dir)!r}: {exc.strerror}") from None
-    with FolderLock(out_dir):  # a second sweep into the same folder is refused
+    # Locked (a second sweep into the same folder is refused), resumed only if it holds
+    # a sweep's files and nothing else.
+    with StoreFolder(out_dir, "sweep"):
         return _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plots,
                           log_fn or (lambda m: None))
 
