@@ -47,7 +47,7 @@ from pathlib import Path
 from pneumaroll.errors import UserError
 from pneumaroll.fmus.layout_fmu import layout_digest  # noqa: F401  (a layout's content digest)
 from pneumaroll.layout import CORNERS, SOURCES, Hose, Layout, LayoutError, Node, Valve
-from pneumaroll.naming import did_you_mean
+from pneumaroll.naming import ELEMENT_NAME, did_you_mean, is_element_name
 from pneumaroll.network import check_parameters
 from pneumaroll.parameters import ParameterError, PneumaticParams
 
@@ -63,8 +63,8 @@ MAX_BYTES = 256 * 1024
 MAX_ELEMENTS = 200
 """At most this many elements (junctions, volumes, hoses, valves) in one layout."""
 
-NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
-"""An element or layout name: a letter, then letters, digits, ``_ . -`` (at most 64)."""
+NAME = ELEMENT_NAME
+"""An element or layout name (:data:`pneumaroll.naming.ELEMENT_NAME`)."""
 
 SECTIONS = {
     # section: (field: SI unit, None for a name, DELAY or SENSOR, required fields)
@@ -146,7 +146,7 @@ def _check_keys(keys, known, where):
 
 
 def _name(value, where):
-    if not isinstance(value, str) or not NAME.match(value):
+    if not is_element_name(value):
         raise LayoutFileError(f"{where}: name {value!r} must start with a letter and hold only "
                               "letters, digits, '_', '.', '-' (at most 64)")
     return value

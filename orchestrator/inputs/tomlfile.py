@@ -22,7 +22,12 @@ def read_limited(path, error, what, limit):
     regular file or larger than ``limit``; at most ``limit + 1`` bytes are ever read."""
     path = Path(path)
     try:
-        with open(path, "rb") as f:
+        special = special_file(path)
+        if special:  # refused unopened: opening a FIFO waits for a writer forever
+            raise error(f"{path}: cannot read {what} (a {special}, not a regular file)")
+        # O_NONBLOCK: should a FIFO take the file's place after the check, open() still returns
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as f:
             info = os.fstat(f.fileno())
             if not stat.S_ISREG(info.st_mode):
                 raise error(f"{path}: cannot read {what} (not a regular file)")
@@ -35,6 +40,20 @@ def read_limited(path, error, what, limit):
     if len(data) > limit:  # grew while we read it
         raise error(f"{path}: {what} of more than {limit} bytes (the limit)")
     return data
+
+
+_SPECIAL = ((stat.S_ISFIFO, "FIFO"), (stat.S_ISCHR, "character device"),
+            (stat.S_ISBLK, "block device"), (stat.S_ISSOCK, "socket"))
+
+
+def special_file(path):
+    """What ``path`` (through links) is when it is a FIFO, a device or a socket (``"FIFO"``,
+    ...), else ``""``; found with ``stat``, never by opening it."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return ""
+    return next((name for test, name in _SPECIAL if test(mode)), "")
 
 
 def _depth(doc):
@@ -72,10 +91,11 @@ def read_toml(path, error, what="file"):
 
 
 def names_a_file(path, exists=False):
-    """Whether ``path`` is a file (``exists``: anything) on disk.  A name the file system cannot
+    """Whether ``path`` is a file (a regular or special one; ``exists``: anything) on disk, so
+    that a FIFO given as a file is refused as one (:func:`read_limited`), not read as a name.  A name the file system cannot
     hold (too long, say) names none: the caller then treats it as a name, and refuses it as one
     in one line, instead of an ``OSError``."""
     try:
-        return Path(path).exists() if exists else Path(path).is_file()
+        return Path(path).exists() if exists else (Path(path).is_file() or bool(special_file(path)))
     except (OSError, ValueError):  # ENAMETOOLONG; a NUL byte in the name
         return False

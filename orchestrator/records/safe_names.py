@@ -16,14 +16,14 @@ from pathlib import Path
 
 from pneumaroll.errors import UserError
 
-_PLAIN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]{0,63}$")
+_PLAIN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]{0,63}\Z")
 _RESERVED = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(10)),
              *(f"LPT{i}" for i in range(10))}
 """Device names Windows reserves whatever the extension (``nul.txt`` is the device too)."""
 
 
 def _plain(text):
-    return bool(_PLAIN.match(text)) and text.split(".")[0].upper() not in _RESERVED
+    return bool(_PLAIN.fullmatch(text)) and text.split(".")[0].upper() not in _RESERVED
 
 
 def folder_name(name):
@@ -45,3 +45,20 @@ def inside(folder, path):
     if resolved != root and root not in resolved.parents:
         raise UserError(f"refusing to write {str(path)!r}: it is outside {str(root)!r}")
     return resolved
+
+
+def distinct_folders(names, folder_of=folder_name, what="name"):
+    """``{name: folder_of(name)}``, after refusing in one line two names that would share a
+    folder or file: the same after ``folder_of`` (``oe.`` and ``oe`` as layout stems), or
+    differing only in case or in trailing dots and spaces (one folder on a case-insensitive
+    disk, and on Windows)."""
+    seen, out = {}, {}
+    for name in names:
+        folder = folder_of(name)
+        key = folder.casefold().rstrip(". ")
+        other = seen.setdefault(key, name)
+        if other != name:
+            raise UserError(f"{what}s {other!r} and {name!r} would be written into the same "
+                            f"folder or file ({folder!r}): rename one")
+        out[name] = folder
+    return out

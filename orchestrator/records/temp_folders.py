@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-_OWN = re.compile(r"^pneumaroll-(?P<what>[A-Za-z0-9_]+)-(?P<pid>\d+)-[A-Za-z0-9_]+$")
+_OWN = re.compile(r"pneumaroll-(?P<what>[A-Za-z0-9_]+)-(?P<pid>\d+)-[A-Za-z0-9_]+\Z")
 # Names without a pid, from versions before the pid was added: removed once they are old.  The
 # FMU names here are those of the folders those versions wrote (history, not today's table).
 _LEGACY = re.compile(r"^(pneumaroll-(TruckMultibody|PneumaticSuspensionOE|PneumaticSuspensionBalanced"
@@ -62,9 +62,9 @@ def clean_dead(folder=None):
         return removed
     now = time.time()
     for path in entries:
-        match = _OWN.match(path.name)
+        match = _OWN.fullmatch(path.name)
         if match is None:
-            if not _LEGACY.match(path.name):
+            if not _LEGACY.fullmatch(path.name):
                 continue
             try:
                 if now - path.stat().st_mtime < LEGACY_AGE_S:

@@ -29,6 +29,7 @@ from lxml import etree
 from pneumaroll.layout import CORNERS
 from pneumaroll.signal_data import SignalDataError, from_data
 
+from ..inputs.tomlfile import special_file
 from ..engine.coupling import CONNECTIONS, TRUCK_COUPLING_OUTPUTS, TRUCK_INPUTS
 from ..records.safe_names import inside
 from . import SspError
@@ -170,6 +171,9 @@ def read_package(path):
     """Read and validate the package at ``path``; returns a :class:`Package`."""
     path = Path(path)
     what = path.name
+    special = special_file(path)
+    if special:  # refused unopened: opening a FIFO waits for a writer forever
+        raise SspError(f"SSP package {str(path)!r} is a {special}, not a regular file")
     if not path.is_file():
         raise SspError(f"SSP package {str(path)!r} does not exist")
     try:
@@ -313,14 +317,14 @@ def scenario_document(package, component):
     return doc
 
 
-_ROLE = re.compile(r"^[a-z]+$")
+_ROLE = re.compile(r"[a-z]+\Z")
 
 
 def extract_fmu(package, component, folder, role):
     """Copy the component's FMU into ``folder`` (a folder the caller made) as ``<role>.fmu``;
     returns its path.  ``role`` is the project's word for the component (``"truck"``,
     ``"pneumatics"``): the component's name and source are data and never become a path."""
-    if not _ROLE.match(role):
+    if not _ROLE.fullmatch(role):
         raise ValueError(f"role {role!r} is not a plain word")
     target = inside(folder, Path(folder) / f"{role}.fmu")
     with zipfile.ZipFile(package.path) as archive:

@@ -16,7 +16,7 @@ from ..engine.settings import RunSettings
 from ..engine.single_run import run_with
 from ..engine.registry import DEFAULT_ALGORITHM
 from ..inputs.layout_names import LAYOUTS
-from ..records.safe_names import folder_name  # a scenario's name is data, not a path
+from ..records.safe_names import distinct_folders, folder_name  # names are data, not paths
 from ..inputs.layout_files import safe_stem
 from .contrasts import contrast_sections, contrast_verdicts, ordered, resolve_all, verdict_sections
 from ..inputs.scenarios import load
@@ -140,6 +140,9 @@ class Comparison:
         # Layout files read and checked before any run; a run's layouts are named by their names.
         self.plumbing, self.sources = resolve_all(self.sources, layouts)
         self.scenarios = [scenario for scenario, _ in self.sources]
+        # Names that would share a folder or a drawing are refused before anything is written.
+        distinct_folders(self.plumbing, safe_stem, "layout")
+        distinct_folders([s.name for s in self.scenarios], folder_name, "scenario")
         self.out_dir = Path(out_dir) if out_dir is not None else None  # or set before run_all
         self.settings = settings if settings is not None else RunSettings()
         self.options = options_from(self.settings.plots)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .naming import did_you_mean
+from .naming import did_you_mean, is_element_name
 from .errors import UserError
 
 CORNERS = ("ml", "mr", "rl", "rr")
@@ -126,6 +126,12 @@ class Layout:
         self.validate()
 
     def validate(self):
+        for what, name in [("layout", self.name), *((n.kind, n.name) for n in self.nodes),
+                           *(("hose", h.name) for h in self.hoses),
+                           *(("valve", v.name) for v in self.valves)]:
+            if not is_element_name(name):
+                raise LayoutError(f"{what} name {name!r} must start with a letter and hold only "
+                                  "letters, digits, '_', '.', '-' (at most 64)")
         names = [n.name for n in self.nodes]
         if len(set(names)) != len(names):
             raise LayoutError(f"layout {self.name!r}: duplicate node names")
