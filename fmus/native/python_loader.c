@@ -11,7 +11,9 @@
  * Each candidate is asked (one short subprocess) for its version, its shared libpython, its
  * prefixes and its sys.path: it must answer within PROBE_TIMEOUT_S seconds and in at most
  * PROBE_MAX_BYTES bytes, or it is killed and the next candidate is tried (POSIX; on Windows
- * the answer is read up to the same size, without a time limit); the libpython is opened with RTLD_GLOBAL (so that extension
+ * the answer is read up to the same size, without a time limit); on POSIX it runs in a process
+ * group of its own, killed as a whole when the probe ends, so that nothing it started lingers;
+ * the libpython is opened with RTLD_GLOBAL (so that extension
  * modules such as numpy resolve against it), the interpreter is initialised without signal
  * handlers and the GIL is released at once, so that every FMI call takes it with
  * PyGILState_Ensure from whatever thread it comes.  The interpreter is never finalised:
@@ -181,8 +183,14 @@ static char *probe(const char *exe, char *why, size_t n)
     posix_spawn_file_actions_addclose(&actions, fds[0]);
     posix_spawn_file_actions_addclose(&actions, fds[1]);
     char *argv[] = {(char *)exe, "-c", (char *)QUERY, NULL};
+    /* In a process group of its own, so that whatever it starts ends with it (below). */
+    posix_spawnattr_t attributes;
+    posix_spawnattr_init(&attributes);
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP);
+    posix_spawnattr_setpgroup(&attributes, 0);
     pid_t pid;
-    int failed = posix_spawnp(&pid, exe, &actions, NULL, argv, environ);
+    int failed = posix_spawnp(&pid, exe, &actions, &attributes, argv, environ);
+    posix_spawnattr_destroy(&attributes);
     posix_spawn_file_actions_destroy(&actions);
     close(fds[1]);
     if (failed) { close(fds[0]); snprintf(why, n, "%s: cannot be run", exe); return NULL; }
@@ -204,7 +212,10 @@ static char *probe(const char *exe, char *why, size_t n)
         if (append(&text, &used, &capacity, block, (size_t)got) != 0) { too_much = 1; break; }
     }
     close(fds[0]);
-    if (timed_out || too_much) kill(pid, SIGKILL);
+    /* The whole group, whether it answered or not: a candidate's children (a fake interpreter's
+     * background processes) must not outlive the probe.  The candidate is not reaped yet, so
+     * its pid, the group's id, cannot have been reused. */
+    kill(-pid, SIGKILL);
     while (waitpid(pid, NULL, 0) < 0 && errno == EINTR) {}
     if (timed_out) {
         free(text);

@@ -2,6 +2,8 @@
 FMI 3.0 ones of :mod:`pneumaroll.fmus.build3`)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from .argtypes import add_quiet_option
 
 VERSIONS = {"2": (2,), "3": (3,), "all": (2, 3)}
@@ -30,11 +32,20 @@ def cmd_build_fmus(args):
     from ..inputs.fmu_files import default_fmu_dir, show_build_progress
     if not args.quiet:
         show_build_progress()
+    from pneumaroll.fmus.build import FMUS
+    from ..inputs.fmu_files import fmu_file_name
+    from ..records.outdir import check_output_file
     versions = VERSIONS[args.fmi_version]
     out = args.out or default_fmu_dir()
+    layouts = []
     if args.layout:
         from ..inputs.layout_files import resolve_layout
         layouts = [resolve_layout(spec) for spec in args.layout]  # all checked before a build
+    # Every FMU file it would replace is one pneumaroll built: refused before any build.
+    for name in [model_name(layout) for layout in layouts] or list(FMUS):
+        for version in versions:
+            check_output_file(Path(out) / fmu_file_name(name, version), "build-fmus --out")
+    if layouts:
         for layout in layouts:
             for version in versions:
                 build = build_layout_fmu3 if version == 3 else build_layout_fmu

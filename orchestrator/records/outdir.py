@@ -611,13 +611,42 @@ def written_by_pneumaroll(path):
         info = os.lstat(path)
         if not stat.S_ISREG(info.st_mode):
             return False
-        with open(path, "rb") as f:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                return False
             head = f.read(_STAMP_WINDOW)
             f.seek(max(0, info.st_size - _STAMP_WINDOW))
             tail = f.read(_STAMP_WINDOW)
     except OSError:
         return False
     return STAMP.encode() in head or STAMP.encode() in tail
+
+
+def _pneumaroll_fmu(path):
+    """Whether ``path`` is an FMU pneumaroll built: its modelDescription.xml names pneumaroll
+    as the generation tool (read from the archive, at most 16 MiB of it)."""
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as archive:
+            info = archive.getinfo("modelDescription.xml")
+            if info.file_size > MAX_MANIFEST_BYTES:
+                return False
+            return b'generationTool="pneumaroll ' in archive.read(info)
+    except Exception:  # noqa: BLE001  (anything that is not such an FMU)
+        return False
+
+
+def check_output_file(path, option="--out"):
+    """Refuse in one line to write ``path`` unless it is new or pneumaroll wrote it (a
+    :func:`file_stamp`, or a pneumaroll FMU for a ``.fmu``); a folder, a FIFO or a device is
+    refused too, all without opening anything but a regular file."""
+    target = Path(os.path.realpath(path))
+    if not os.path.lexists(target):
+        return
+    if target.suffix == ".fmu" and stat.S_ISREG(os.lstat(target).st_mode) and _pneumaroll_fmu(target):
+        return
+    _check_file(target, option)
 
 
 def _check_file(target, option):
@@ -636,12 +665,12 @@ def output_file(path, option="--out"):
     carries :func:`file_stamp`), else refused in one line; locked beside it while written.
     Yields the path to write (atomically, with the stamp)."""
     target = Path(os.path.realpath(path))
-    _check_file(target, option)
+    check_output_file(target, option)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot create the folder of {option} {str(target)!r}: "
                           f"{_reason(exc)}") from None
     with FolderLock(target):
-        _check_file(target, option)  # again, now that no other pneumaroll writes it
+        check_output_file(target, option)  # again, now that no other pneumaroll writes it
         yield target
