@@ -389,6 +389,43 @@ def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(fmus, tmp_path):
     assert proc.returncode == 0 and "roll(1 s)" in proc.stdout, proc.stdout[-2000:]
 
 
+def test_the_interpreter_probe_ends_its_candidates_whole_process_group(fmus, tmp_path):
+    """A fake ``python`` that leaves a sleeping child behind (its output elsewhere, so the probe
+    sees its answer end at once): the probe kills the candidate's whole process group, so the
+    child does not outlive it (before: it kept running after the host had given up)."""
+    exe = _compile_c_host(tmp_path)
+    md, _ = unpacked(fmus["TruckMultibody"])
+    folder = tmp_path / "truck"
+    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+        archive.extractall(folder)
+    (folder / "resources" / "pneumaroll_python.txt").write_text("/nonexistent/python3\n")
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    args = [str(exe), str(folder / "binaries" / "linux64" / "TruckMultibody.so"),
+            (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), "-1.5"]
+    pid_file = tmp_path / "grandchild.pid"
+    fake = tmp_path / "fake-python"
+    fake.write_text(f"#!/bin/sh\n{shutil.which('sleep')} 1000 >/dev/null 2>&1 &\n"
+                    f"echo $! > {pid_file}\necho 3.12\n")
+    fake.chmod(0o755)
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=120,
+                          env={"PNEUMAROLL_PYTHON": str(fake), "PATH": str(tmp_path / "none")})
+    assert proc.returncode == 1 and "no usable Python 3.10+ interpreter found" in proc.stdout
+    grandchild = int(pid_file.read_text())
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and _running(grandchild):
+        time.sleep(0.05)
+    assert not _running(grandchild), "the fake interpreter's child outlived the probe"
+
+
+def _running(pid):
+    """Whether ``pid`` runs (a zombie waiting for its parent does not count)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def test_two_instances_in_two_python_threads(fmus):
     """In a Python host the binary takes the GIL per call: two instances stepped from two
     threads at once give the same results as one after the other."""
