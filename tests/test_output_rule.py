@@ -382,3 +382,23 @@ def test_a_fifo_given_as_an_input_is_refused_unopened(case, tmp_path, capsys, mo
     timer.cancel()
     assert "FIFO" in line and what in line, line
     assert not (tmp_path / "out").exists()
+
+
+def test_a_file_that_appears_while_the_previous_run_is_removed_is_kept(tmp_path, monkeypatch,
+                                                                      caplog):
+    out = tmp_path / "run"
+    with OutputFolder(out) as folder:
+        (folder.staging / "a.txt").write_text("a")
+        folder.commit()
+    real = outdir.remove_listed
+
+    def racing(previous):
+        (Path(previous) / "late.txt").write_text("written in the last instant")
+        return real(previous)
+    monkeypatch.setattr(outdir, "remove_listed", racing)
+    with OutputFolder(out) as folder:
+        (folder.staging / "b.txt").write_text("b")
+        folder.commit()
+    assert sorted(os.listdir(out)) == [MARKER, "b.txt"]
+    assert (folder.kept / "late.txt").read_text() == "written in the last instant"
+    assert folder.kept.parent.name.startswith("run.pneumaroll-kept-") and "late.txt" in caplog.text

@@ -302,6 +302,52 @@ def test_the_cli_registers_every_subcommand():
     assert {"build-fmus", "run", "compare", "sweep", "bench", "scenarios"} <= set(choices)
 
 
+OUTPUT_RULE = {"OutputFolder", "StoreFolder", "output_file", "check_output_file"}
+"""The entry points of the one ``--out`` rule (``orchestrator/records/outdir.py``)."""
+OUTDIR = ORCHESTRATOR + ".records.outdir"
+
+
+def _calls(path, names):
+    """The names of ``names`` that the module at ``path`` calls."""
+    return {node.func.id if isinstance(node.func, ast.Name) else node.func.attr
+            for node in ast.walk(ast.parse(path.read_text()))
+            if isinstance(node, ast.Call) and isinstance(node.func, (ast.Name, ast.Attribute))
+            and (node.func.id if isinstance(node.func, ast.Name) else node.func.attr) in names}
+
+
+def test_every_out_goes_through_the_one_output_rule():
+    """Every sub-command with an ``--out`` option reaches the output rule: among the modules
+    its command module imports (transitively), one calls an entry point of the rule and
+    imports it from ``records.outdir``.  The behaviour is tried on every such command in
+    ``tests/test_output_rule.py``."""
+    from pneumaroll.orchestrator.cli import build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    graph = _graph()
+    missing = {}
+    for name, command in sub.choices.items():
+        if not any("--out" in action.option_strings for action in command._actions):
+            continue
+        seen, todo = set(), [command.get_default("func").__module__]
+        while todo:
+            module = todo.pop()
+            if module not in seen:
+                seen.add(module)
+                todo.extend(graph[module])
+        users = {m for m in seen if OUTDIR in graph[m] and _calls(MODULES[m][0], OUTPUT_RULE)}
+        if not users:
+            missing[name] = sorted(seen)
+    assert not missing, missing
+
+
+def test_only_the_output_rule_takes_an_output_lock():
+    """A lock alone is not the rule (a sweep once locked its folder and wrote into a user's
+    files): nothing outside ``records.outdir`` takes ``FolderLock`` or writes a marker."""
+    users = sorted(name for name, (path, _) in MODULES.items() if name != OUTDIR
+                   and _calls(path, {"FolderLock"}))
+    assert not users, users
+
+
 LONGEST_FUNCTION = 80
 """Lines of the longest orchestrator function: a longer one is split into named parts."""
 

@@ -437,8 +437,10 @@ class OutputFolder(_Held):
                               "swap): restored as it was; the new result is discarded")
         left = remove_listed(previous)
         if left:
-            kept = target.parent / f"{target.name}.pneumaroll-kept-{os.getpid()}"
-            os.rename(previous, kept)
+            kept = target.parent / f"{target.name}.pneumaroll-kept-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+            os.mkdir(kept)  # a new name: the rename below cannot replace anything of the user's
+            os.rename(previous, kept / target.name)
+            kept = kept / target.name
             self.kept = kept
             log.warning("output folder %r: %r appeared in the previous run while it was being "
                         "replaced; kept in %r", str(target), left[0], str(kept))
