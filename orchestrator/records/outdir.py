@@ -51,9 +51,14 @@ MARKER = ".pneumaroll-output"
 """The manifest in every folder this module commits: what the run wrote, so that only that is
 ever replaced."""
 MANIFEST_FORMAT = "pneumaroll-output-manifest/1"
-MAX_MANIFEST_BYTES = 16 << 20
-MAX_OUTPUT_ENTRIES = 100_000
-"""A folder with more entries than this is not inspected (nor replaced)."""
+MAX_OUTPUT_ENTRIES = 1_000_000
+"""A folder with more entries than this is not inspected (nor replaced): a sweep of the
+largest size (``sweep --max-cases``, 100000) holds about three entries per case."""
+MAX_MANIFEST_BYTES = 256 << 20
+"""A manifest larger than this is not read (one of :data:`MAX_OUTPUT_ENTRIES` entries is about
+120 MB)."""
+MAX_DESCRIPTION_BYTES = 16 << 20
+"""An FMU's modelDescription.xml larger than this is not read to recognise the FMU."""
 _LOCK_TEXT = re.compile(rb"(\d{1,10}\n?)?")
 """What a lock file holds: nothing (new) or the pid of its last holder."""
 _AT_FDCWD = -100
@@ -585,8 +590,10 @@ class StoreFolder(_Held):
             os.close(self._journal)
             self._journal = None
             os.unlink(self.target / JOURNAL)
-            present = _entries(self.target)
-            self.foreign = _unlisted(self.target, present, self.entries) if present else None
+            # Only what is new is looked for (an edit is found by the next invocation's check,
+            # which hashes every file; hashing twice per invocation would double its cost).
+            added = sorted(set(_entries(self.target) or {}) - set(self.entries))
+            self.foreign = f"holds {added[0]!r}, which pneumaroll did not write" if added else None
             if self.foreign is not None:
                 log.warning("output folder %r %s (added while pneumaroll wrote it): left in "
                             "place; the next run into it refuses it until it is moved",
@@ -632,7 +639,7 @@ def _pneumaroll_fmu(path):
     try:
         with zipfile.ZipFile(path) as archive:
             info = archive.getinfo("modelDescription.xml")
-            if info.file_size > MAX_MANIFEST_BYTES:
+            if info.file_size > MAX_DESCRIPTION_BYTES:
                 return False
             return b'generationTool="pneumaroll ' in archive.read(info)
     except Exception:  # noqa: BLE001  (anything that is not such an FMU)
