@@ -1,25 +1,35 @@
-"""An output folder written as a whole: locked, staged beside the target, swapped into place.
+"""The one rule of every ``--out``: a folder or file is written only where it is new, or holds
+exactly what pneumaroll wrote there.
 
-A run writes every file into a hidden staging folder next to ``--out``
-(``.<name>.pneumaroll-staging-<pid>-<random>``); :meth:`OutputFolder.commit` then puts the
-staging folder in the target's place in one ``renameat2(RENAME_EXCHANGE)`` (Linux) and
-removes the previous run.  A reader, or a process killed at any moment, therefore finds either
-the previous complete run or the new complete run under ``--out``, never a mix; after a commit
-the folder holds that run's files only.  Where an atomic exchange is not available the
-previous run is first renamed to ``.<name>.pneumaroll-previous-<pid>`` and restored by the
-next run should the process die between the two renames.
+Three forms, one rule:
 
-Only a folder pneumaroll wrote is ever replaced: the marker file ``.pneumaroll-output`` that
-every commit puts in the folder is a manifest of what the run wrote (each file's relative path,
-size and SHA-256, each sub-folder); an existing ``--out`` is replaced when it is empty, or when
-it holds the marker and exactly what the marker lists, unchanged (:func:`foreign_entry`).  A
-file added, edited or linked in by hand, or a folder without a readable manifest, makes the
-run refuse with one line naming the first such entry, before anything is written.
+- :class:`OutputFolder` (``run``, ``compare``, ``frequency-response``, ``convergence``): a
+  folder written as a whole.  Every file goes into a hidden staging folder next to ``--out``
+  (``.<name>.pneumaroll-staging-<pid>-<random>``); :meth:`OutputFolder.commit` then puts it in
+  the target's place in one ``renameat2(RENAME_EXCHANGE)`` (Linux), checks the previous run
+  once more where it now lies (anything that appeared in it puts it back in place) and removes
+  it entry by entry, only what its manifest lists.  A reader, or a process killed at any
+  moment, finds either the previous complete run or the new one, never a mix.  Where an atomic
+  exchange is not available the previous run is first renamed to
+  ``.<name>.pneumaroll-previous-<pid>`` and restored by the next run should the process die
+  between the two renames.
+- :class:`StoreFolder` (``sweep``, ``optimize``, ``sensitivity``): a resumable folder written
+  in place; what is written into it is journaled and folded into the marker.
+- :func:`output_file` / :func:`check_output_file` (``export-ssp``, ``layout --out``,
+  ``build-fmus``): a file, replaced only when pneumaroll wrote it (:func:`file_stamp`).
 
-The folder is locked for the whole run with ``flock`` on ``.<name>.pneumaroll-lock`` beside it
-(the lock file holds the holder's pid); a second run into the same folder is refused with a
-:class:`OutputBusyError` naming that process.  The kernel drops the lock when its holder dies,
-so a killed run never leaves the folder locked.
+The marker ``.pneumaroll-output`` in every folder is a manifest of what pneumaroll wrote (each
+file's relative path, size and SHA-256, each sub-folder) and the kind of result; an existing
+folder is used when it is empty, or when it holds a marker of the same kind and exactly what
+the marker lists, unchanged (:func:`foreign_entry`).  A file added, edited or linked in by
+hand, a folder without a readable manifest or of another kind, makes the command refuse with
+one line naming the first such entry, before anything is written.
+
+The target is locked for the whole command with ``flock`` on ``.<name>.pneumaroll-lock``
+beside it (the lock file holds the holder's pid); a second command into the same target is
+refused with a :class:`OutputBusyError` naming that process.  The kernel drops the lock when
+its holder dies, so a killed run never leaves it locked.  The lock, the marker and every
+temporary file are created without following links (:mod:`pneumaroll.fmus.atomic`).
 """
 from __future__ import annotations
 
@@ -584,11 +594,11 @@ class StoreFolder(_Held):
         try:
             os.lseek(self._journal, 0, os.SEEK_SET)
             lines = os.read(self._journal, MAX_JOURNAL_BYTES).decode("utf-8", "surrogateescape")
-            for rel in dict.fromkeys(lines.splitlines()):
-                self._fold(self.entries, rel)
-            write_manifest(self.target, self.kind, self.entries)
             os.close(self._journal)
             self._journal = None
+            for rel in dict.fromkeys(lines.splitlines()):
+                self._fold(self.entries, rel)
+            write_manifest(self.target, self.kind, self.entries)  # a full disk: the journal stays
             os.unlink(self.target / JOURNAL)
             # Only what is new is looked for (an edit is found by the next invocation's check,
             # which hashes every file; hashing twice per invocation would double its cost).
@@ -599,6 +609,9 @@ class StoreFolder(_Held):
                             "place; the next run into it refuses it until it is moved",
                             str(self.target), self.foreign)
         finally:
+            if self._journal is not None:
+                os.close(self._journal)
+                self._journal = None
             self.lock.release()
 
 
