@@ -285,12 +285,14 @@ def test_every_drawing_format_carries_the_stamp(tmp_path, suffix):
     assert written_by_pneumaroll(path)
 
 
-def test_an_ssp_package_carries_the_stamp():
-    from pneumaroll.orchestrator.ssp.archive import zip_bytes
-    import io
+def test_export_ssp_replaces_its_own_package_only(fmu_dir, tmp_path, capsys):
+    package = tmp_path / "bump.ssp"
+    for _ in range(2):  # the second replaces the first: it carries the stamp
+        assert main(["export-ssp", "bump", "--layout", "oe", "--fmu-dir", fmu_dir,
+                     "--out", str(package)]) == 0
     import zipfile
-    data = zip_bytes([("SystemStructure.ssd", b"<x/>")], comment=file_stamp("ssp").encode())
-    assert zipfile.ZipFile(io.BytesIO(data)).comment == b"pneumaroll-output:ssp"
+    assert zipfile.ZipFile(package).comment == file_stamp("ssp").encode()
+    assert sorted(os.listdir(tmp_path)) == ["bump.ssp"]
 
 
 # ----------------------------------------------------------- names that share a folder
