@@ -24,7 +24,6 @@ from ..engine.registry import ALGORITHMS
 from ..engine.status import RunStatus
 from ..sweep import store
 from ..sweep.spec import Case, case_id
-from .spec import DesignError
 
 DETERMINISTIC = (RunStatus.FINISHED, RunStatus.FAILED)
 """Recorded outcomes that a re-run would repeat (``timeout`` and ``error`` may not)."""
