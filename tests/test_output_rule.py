@@ -365,6 +365,8 @@ SPECIAL = {
     "sweep spec": (["sweep", "{fifo}.toml", "--quiet"], "sweep spec"),
     "study spec": (["optimize", "{fifo}.toml", "--quiet"], "study spec"),
     "SSP package": (["run", "{fifo}.ssp", "--quiet"], "SSP package"),
+    "FMU file": (["run", "static", "--layout", "oe", "--truck-fmu", "{fifo}.fmu", "--quiet"],
+                 "FMU file"),
 }
 
 
@@ -372,14 +374,14 @@ SPECIAL = {
 def test_a_fifo_given_as_an_input_is_refused_unopened(case, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv, what = SPECIAL[case]
-    fifo = tmp_path / ("table.csv" if case == "table file" else
-                       "input.ssp" if case == "SSP package" else "input.toml")
+    fifo = tmp_path / ("table.csv" if case == "table file" else "input.ssp" if case == "SSP package"
+                       else "truck.fmu" if case == "FMU file" else "input.toml")
     os.mkfifo(fifo)
     scenario = tmp_path / "scenario.toml"
     scenario.write_text(f'[inputs.a_y]\ntype = "table"\nfile = "{fifo.name}"\ncolumn = "a_y"\n')
     timer = _unblock_later(fifo)
     argv = [a.replace("{fifo}.toml", str(fifo)).replace("{fifo}.ssp", str(fifo))
-            .replace("{scenario}", str(scenario)) for a in argv]
+            .replace("{fifo}.fmu", str(fifo)).replace("{scenario}", str(scenario)) for a in argv]
     line = refused(capsys, argv + ["--out", str(tmp_path / "out")] if argv[0] != "layout" else argv)
     timer.cancel()
     assert "FIFO" in line and what in line, line

@@ -161,8 +161,12 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     """
     from fmpy.model_description import ValidationError
 
+    from ..inputs.tomlfile import special_file
     from ..records.temp_folders import make_temp_dir
     path = Path(path)
+    if special_file(path):  # refused unopened: opening a FIFO waits for a writer forever
+        raise FMUError(path.stem, "open", "invalid",
+                       reason=f"FMU file {str(path)!r} is a {special_file(path)}, not a regular file")
     if not path.is_file():
         raise FMUError(path.stem, "open", "invalid", reason=f"FMU file {str(path)!r} not found")
     try:
