@@ -307,37 +307,73 @@ OUTPUT_RULE = {"OutputFolder", "StoreFolder", "output_file", "check_output_file"
 OUTDIR = ORCHESTRATOR + ".records.outdir"
 
 
+def _called_names(node):
+    """The names a function's body calls: ``f(...)`` and ``x.f(...)`` give ``f``."""
+    return {n.func.id if isinstance(n.func, ast.Name) else n.func.attr for n in ast.walk(node)
+            if isinstance(n, ast.Call) and isinstance(n.func, (ast.Name, ast.Attribute))}
+
+
 def _calls(path, names):
     """The names of ``names`` that the module at ``path`` calls."""
-    return {node.func.id if isinstance(node.func, ast.Name) else node.func.attr
-            for node in ast.walk(ast.parse(path.read_text()))
-            if isinstance(node, ast.Call) and isinstance(node.func, (ast.Name, ast.Attribute))
-            and (node.func.id if isinstance(node.func, ast.Name) else node.func.attr) in names}
+    return _called_names(ast.parse(path.read_text())) & set(names)
+
+
+def _reaches(module, function, rule, seen=None):
+    """Whether ``function`` of ``module`` calls one of ``rule``, itself or through the project
+    functions it calls (those of its own module, and those it imports by name, at module or
+    function level): a call graph of names, read with :mod:`ast`."""
+    seen = set() if seen is None else seen
+    if (module, function) in seen or module not in MODULES:
+        return False
+    seen.add((module, function))
+    path, is_package = MODULES[module]
+    tree = ast.parse(path.read_text())
+    body = next((n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+                 and n.name == function), None)
+    if body is None:
+        return False
+    called = _called_names(body)
+    if called & set(rule):
+        return True
+    package = module if is_package else module.rpartition(".")[0]
+    imported = {}  # name as called -> (module, name there)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = package.split(".")[:len(package.split(".")) - node.level + 1] if node.level else []
+            target = ".".join(base + ([node.module] if node.module else [])) if node.level else node.module
+            for alias in node.names:
+                imported[alias.asname or alias.name] = (target, alias.name)
+    local = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    return any(_reaches(*(imported[name] if name in imported else (module, name)), rule, seen)
+               for name in called if name in imported or name in local)
 
 
 def test_every_out_goes_through_the_one_output_rule():
-    """Every sub-command with an ``--out`` option reaches the output rule: among the modules
-    its command module imports (transitively), one calls an entry point of the rule and
-    imports it from ``records.outdir``.  The behaviour is tried on every such command in
-    ``tests/test_output_rule.py``."""
+    """Every sub-command with an ``--out`` option calls the output rule: its command function
+    reaches an entry point of :data:`OUTPUT_RULE` through the calls it makes (the behaviour is
+    tried on every such command in ``tests/test_output_rule.py``)."""
     from pneumaroll.orchestrator.cli import build_parser
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    graph = _graph()
-    missing = {}
-    for name, command in sub.choices.items():
-        if not any("--out" in action.option_strings for action in command._actions):
-            continue
-        seen, todo = set(), [command.get_default("func").__module__]
-        while todo:
-            module = todo.pop()
-            if module not in seen:
-                seen.add(module)
-                todo.extend(graph[module])
-        users = {m for m in seen if OUTDIR in graph[m] and _calls(MODULES[m][0], OUTPUT_RULE)}
-        if not users:
-            missing[name] = sorted(seen)
-    assert not missing, missing
+    outside = sorted(name for name, command in sub.choices.items()
+                     if any("--out" in action.option_strings for action in command._actions)
+                     and not _reaches(command.get_default("func").__module__,
+                                      command.get_default("func").__name__, OUTPUT_RULE))
+    assert not outside, outside
+
+
+def test_the_output_rule_check_sees_a_command_that_writes_around_it(tmp_path, monkeypatch):
+    """The checker itself: a command that writes its --out with ``write_text`` is found, one
+    that goes through a helper calling ``OutputFolder`` is not."""
+    source = tmp_path / "fake.py"
+    source.write_text("from ..records.storage import write_text\n"
+                      "def cmd_bad(args):\n    write_text(args.out, 'x')\n"
+                      "def helper(out):\n    with OutputFolder(out) as f:\n        f.commit()\n"
+                      "def cmd_good(args):\n    helper(args.out)\n")
+    name = ORCHESTRATOR + ".cli.fake"
+    monkeypatch.setitem(MODULES, name, (source, False))
+    assert not _reaches(name, "cmd_bad", OUTPUT_RULE)
+    assert _reaches(name, "cmd_good", OUTPUT_RULE)
 
 
 def test_only_the_output_rule_takes_an_output_lock():
