@@ -122,11 +122,20 @@ def binary_name(platform):
     return f"fmu{ALL_TARGETS[platform][1]}"
 
 
+def checkout_root():
+    """The checkout this package runs from (an editable install: the folder with ``setup.py``
+    and ``src/pneumaroll``), else None (installed from a wheel or a source tree)."""
+    checkout = NATIVE_DIR.parent.parent
+    if (checkout / "setup.py").is_file() and (checkout / "src" / "pneumaroll").is_dir():
+        return checkout
+    return None
+
+
 def compile_cache_dir():
     """Where binaries compiled at run time are kept, by source hash: ``build/native/<hash>`` of
     the checkout for an editable install, else ``$XDG_CACHE_HOME/pneumaroll/native/<hash>``."""
-    checkout = NATIVE_DIR.parent.parent
-    if (checkout / "setup.py").is_file() and (checkout / "src" / "pneumaroll").is_dir():
+    checkout = checkout_root()
+    if checkout is not None:
         base = checkout / "build" / "native"
     else:
         cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")

@@ -614,10 +614,20 @@ def test_extraction_folders_carry_the_pid_and_go_at_exit(tmp_path, fmus):
 
 
 # ---------------------------------------------------------------- FMU folder and cache
+# The CLI of an installed package (not a checkout, whose runs use its build/fmus).
+INSTALLED_CLI = ["-c", "import sys; from pneumaroll.orchestrator.inputs import fmu_files; "
+                 "fmu_files.checkout_fmu_dir = lambda: None; "
+                 "from pneumaroll.orchestrator.cli import main; sys.exit(main(sys.argv[1:]))"]
+
+
 @pytest.mark.slow
 def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     from pneumaroll.fmus.build import source_hash
     env = env_with(tmp_path, XDG_CACHE_HOME=str(tmp_path / "cache"))
+
+    def cli(*args, **kw):
+        return subprocess.run([sys.executable, *INSTALLED_CLI, *args], capture_output=True,
+                              text=True, timeout=600, **kw)
     first = cli("run", "static", "--layout", "oe", "--stop-time", "1", "--out", str(tmp_path / "a"),
                 "--quiet", env=env, cwd=tmp_path)
     assert first.returncode == 0, first.stderr

@@ -1,9 +1,12 @@
-"""Where a run's FMUs come from: the per-user cache, an explicit folder, and the check that
-the start values a run sets name parameters of the FMU it sets them in."""
+"""Where a run's FMUs come from: a checkout's ``build/fmus``, the per-user cache, an explicit
+folder, and the check that the start values a run sets name parameters of the FMU it sets them
+in."""
 from __future__ import annotations
 
+import json
 import logging
 import os
+import zipfile
 from pathlib import Path
 
 from pneumaroll.errors import UserError
@@ -35,10 +38,44 @@ def fmu_cache_dir():
     return Path(base) / "pneumaroll" / "fmus" / source_hash()
 
 
+def checkout_fmu_dir():
+    """``build/fmus`` of the checkout this package runs from (an editable install, wherever the
+    command is run from: ``make fmus`` builds there), else None (an installed package)."""
+    from pneumaroll.fmus.native_build import checkout_root
+    root = checkout_root()
+    return None if root is None else root / "build" / "fmus"
+
+
+def implicit_fmu_dir():
+    """The FMU folder of a run given none: the checkout's ``build/fmus`` (:func:`checkout_fmu_dir`)
+    in a checkout, else the per-user cache (:func:`fmu_cache_dir`)."""
+    return checkout_fmu_dir() or fmu_cache_dir()
+
+
 def default_fmu_dir():
-    """``$PNEUMAROLL_FMU_DIR`` if set (then it must hold the FMUs), else the per-user cache."""
+    """``$PNEUMAROLL_FMU_DIR`` if set (then it must hold the FMUs), else :func:`implicit_fmu_dir`."""
     explicit = os.environ.get("PNEUMAROLL_FMU_DIR")
-    return Path(explicit) if explicit else fmu_cache_dir()
+    return Path(explicit) if explicit else implicit_fmu_dir()
+
+
+def built_from_these_sources(path):
+    """True when the FMU file ``path`` was built from the installed sources: its bundle
+    manifest (``resources/pneumaroll_bundle.json``) names their hash
+    (:func:`pneumaroll.fmus.build.source_hash`).  The per-user cache is keyed by that hash; the
+    checkout's ``build/fmus`` is not, so its FMUs are checked."""
+    from pneumaroll.fmus.build import source_hash
+    from pneumaroll.fmus.bundle import BUNDLE_FILE
+    try:
+        with zipfile.ZipFile(path) as archive:
+            built = json.loads(archive.read(f"resources/{BUNDLE_FILE}")).get("hash")
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return False
+    return built == source_hash()
+
+
+def _current(path):
+    """An FMU of the implicit folder that a run may use as it is."""
+    return path.is_file() and (path.parent != checkout_fmu_dir() or built_from_these_sources(path))
 
 
 def show_build_progress():
@@ -68,8 +105,10 @@ def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
     ``fmi_version=3``).
 
     An explicit folder (``fmu_dir``, ``--fmu-dir`` or ``$PNEUMAROLL_FMU_DIR``) must hold the
-    FMU: it is never created or built into.  Without one, the FMUs come from the per-user
-    cache (:func:`fmu_cache_dir`) and are built there on first use, with one line on stderr.
+    FMU: it is never created or built into.  Without one, the FMUs come from
+    :func:`implicit_fmu_dir` (a checkout's ``build/fmus``, else the per-user cache) and are
+    built there on first use, or when the checkout's were built from other sources, with one
+    line on stderr.
     """
     explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
     name = fmu_file_name(FMU_NAMES[kind], fmi_version)
@@ -82,11 +121,12 @@ def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
                            f"'pneumaroll build-fmus{version} --out {explicit}', or leave out --fmu-dir "
                            "to use the per-user cache)")
         return path
-    folder = fmu_cache_dir()
+    folder = implicit_fmu_dir()
     path = folder / name
-    if not path.is_file() and build_missing:
+    if not _current(path) and build_missing:
+        where = "the per-user cache" if folder == fmu_cache_dir() else "the checkout's"
         logging.getLogger("pneumaroll.run").warning(
-            "building the FMUs into the per-user cache %s (once for these sources)", folder)
+            "building the FMUs into %s %s (once for these sources)", where, folder)
         show_build_progress()
         try:
             _build_into(folder, fmi_version)
@@ -116,16 +156,16 @@ def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2)
         return fmu_path(layout.name, fmu_dir, build_missing, fmi_version)
     explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
     name = fmu_file_name(model_name(layout), fmi_version)
-    folder = Path(explicit) if explicit else fmu_cache_dir()
+    folder = Path(explicit) if explicit else implicit_fmu_dir()
     path = folder / name
     if explicit and not path.is_file():
         raise RunError(f"FMU folder {str(explicit)!r} has no {name} (the FMU of layout "
                        f"{layout.name!r}: build it there with 'pneumaroll build-fmus --layout "
                        f"FILE --out {explicit}', or leave out --fmu-dir to use the per-user cache)")
-    if not path.is_file() and build_missing:
+    if not (path.is_file() if explicit else _current(path)) and build_missing:
         logging.getLogger("pneumaroll.run").warning(
-            "building the FMU of layout %r into the per-user cache %s (once for this layout "
-            "and these sources)", layout.name, folder)
+            "building the FMU of layout %r into %s (once for this layout and these sources)",
+            layout.name, folder)
         try:
             if int(fmi_version) == 3:
                 from pneumaroll.fmus.build3 import build_layout_fmu3
