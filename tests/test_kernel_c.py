@@ -184,6 +184,29 @@ def test_a_missing_compiler_is_a_one_line_error(monkeypatch, tmp_path):
         kernel_native._library.cache_clear()
 
 
+def test_a_kernel_compilation_says_what_it_compiles_before_it_starts(monkeypatch, tmp_path, caplog):
+    """One line per compilation, logged before the compiler runs (the first win64 one on a
+    machine builds zig's MinGW C library for minutes), naming layout, platform and target;
+    none when the library is cached."""
+    import logging
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    said = []
+
+    def compile_library(plan, platform=None):
+        said.append(caplog.text)  # what was logged when the compiler started
+        return b"library"
+    monkeypatch.setattr(kernel_native, "compile_library", compile_library)
+    plan = PneumaticNetwork(get_layout("balanced"), PneumaticParams.for_layout("balanced")).plan
+    with caplog.at_level(logging.INFO, logger="pneumaroll.build"):
+        assert kernel_native.library_bytes(plan, "win64") == b"library"
+        assert kernel_native.library_bytes(plan, "win64") == b"library"  # cached: no line
+    assert len(said) == 1 and len(caplog.records) == 1
+    line = caplog.records[0].getMessage()
+    assert line in said[0]  # logged before the compiler started
+    for words in ("layout 'balanced'", "win64", "x86_64-windows-gnu", "takes minutes"):
+        assert words in line, line
+
+
 def test_a_kernel_name_is_checked(monkeypatch):
     net = PneumaticNetwork(get_layout("oe"), PneumaticParams.for_layout("oe"))
     with pytest.raises(UserError, match="'fortran' is not one of c, python"):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import logging
 import os
 import struct
 import subprocess
@@ -27,6 +28,10 @@ from .kernel_modules import _module_folders, module_name
 __all__ = ["KERNELS", "KernelCompileError", "NativeKernel", "PLATFORMS", "cache_dir",
            "compile_command", "compile_library", "default_kernel", "host_platform",
            "kernel_choice", "library_bytes", "library_name", "native_kernel"]
+
+log = logging.getLogger("pneumaroll.build.kernels")
+"""Under the FMU build's progress logger: a build (or ``pneumaroll build-fmus``) that shows its
+progress shows each kernel compilation too."""
 
 KERNELS = ("c", "python")
 """The kernels a stepper can run: the compiled one (default) and the generated Python one
@@ -155,6 +160,12 @@ def _cached_library(plan, platform=None):
     path = folder / f"kernel_{kernel_digest(plan)}{suffix}"
     if path.is_file():
         return path
+    # Said before it starts: the first compile for a target on a machine also builds zig's C
+    # library for it (win64: MinGW), minutes without a line otherwise.
+    log.info("compiling the network kernel of layout %r for %s (%s; once for this kernel, "
+             "into %s; the first compile for a target on a machine also builds zig's C library "
+             "for it, which takes minutes)", plan.layout, platform or "this machine",
+             PLATFORMS[platform][0] if platform else "native", folder)
     data = compile_library(plan, platform)
     try:
         folder.mkdir(parents=True, exist_ok=True)
