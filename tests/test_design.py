@@ -283,6 +283,7 @@ def test_pareto_figure_shows_front_references_and_labelled_choices(tmp_path):
 
 
 def test_sobol_chart_is_ranked_with_confidence_intervals(tmp_path):
+    from pneumaroll.orchestrator.design.display import parameter_label
     from pneumaroll.orchestrator.design.plots import sensitivity_figure
     spec = load_spec(write(tmp_path, SOBOL.replace("samples = 1024", "samples = 256")))
     outcome = run_sensitivity(spec, tmp_path / "out", evaluator=FunctionEvaluator(ishigami),
@@ -298,10 +299,12 @@ def test_sobol_chart_is_ranked_with_confidence_intervals(tmp_path):
         design_plots.storage.write_figure = original
     ax = captured["fig"].axes[0]
     labels = [t.get_text() for t in ax.get_yticklabels()]
-    assert labels == ["truck.b1", "truck.r_theta", "truck.r_phi"]  # ascending ST from the bottom
+    names = ["truck.b1", "truck.r_theta", "truck.r_phi"]  # ascending ST from the bottom
+    assert [l.replace("\n", " ") for l in labels] == [parameter_label(n) for n in names]  # words, unit
+    assert all("[in]" in label and "." not in label for label in labels), labels
     frame = outcome["frame"].set_index("parameter")
     st = [b for b in ax.patches if b.get_gid() == "ST"]
-    assert np.allclose([b.get_width() for b in st], [frame.loc[n, "ST"] for n in labels])
+    assert np.allclose([b.get_width() for b in st], [frame.loc[n, "ST"] for n in names])
     plt.close("all")
 
 

@@ -213,10 +213,33 @@ def test_values_are_in_display_units(cornering):
             for ax in fig.axes[1:]:  # below the input panel
                 assert ax.get_ylabel().endswith(unit)
                 for line in ax.get_lines():
-                    np.testing.assert_allclose(line.get_ydata(), value, rtol=1e-12)
+                    if not (line.get_gid() or "").startswith("limit-"):  # the stroke limits
+                        np.testing.assert_allclose(line.get_ydata(), value, rtol=1e-12)
     roll = cornering["fig19_roll_pitch"].axes[1]
     oe = next(line for line in roll.get_lines() if line.get_label() == "OE")
     np.testing.assert_allclose(oe.get_ydata().min(), np.degrees(0.1 * -0.15 * 9.80665), rtol=1e-9)
+
+
+def _limits(ax):
+    return {line.get_gid(): line.get_ydata()[0] for line in ax.get_lines()
+            if (line.get_gid() or "").startswith("limit-")}
+
+
+def test_the_deflection_panels_draw_the_stroke_limits(cornering, tmp_path, captured):
+    """Dashed lines at the bump stop (+3.5 in) and the rebound limit (-4.5 in), in inches and
+    labelled; a run's own stroke (an override, in its metadata) moves its line."""
+    for ax in cornering["fig17_deflections"].axes[1:]:
+        assert _limits(ax) == pytest.approx({"limit-stroke_jounce": 3.5, "limit-stroke_rebound": -4.5})
+        assert {line.get_linestyle() for line in ax.get_lines() if line.get_gid()} == {"--"}
+        assert {"bump stop +3.5 in", "rebound limit -4.5 in"} <= {t.get_text() for t in ax.texts}
+        lo, hi = ax.get_ylim()
+        assert lo < -4.5 and hi > 3.5
+    assert all(not _limits(ax) for ax in cornering["fig19_roll_pitch"].axes)
+    r = synthetic("oe")
+    r.metadata["parameters"] = {"pneumatics": {"stroke_jounce": 2 * INCH, "stroke_rebound": 3 * INCH}}
+    plots.time_figure({"oe": r}, plots.VEHICLE_FIGURES[2], tmp_path / "d.png", FigureOptions(dpi=30))
+    (_, fig), = captured
+    assert _limits(fig.axes[1]) == pytest.approx({"limit-stroke_jounce": 2.0, "limit-stroke_rebound": -3.0})
 
 
 def test_legend_names_signals_in_words(cornering):
@@ -528,3 +551,27 @@ def test_titles_name_the_reference_by_the_algorithms_capability(algorithm, refer
     prefix = plots._prefix({"oe": result}, "cornering")
     assert prefix == ("cornering, monolithic reference: " if reference else "cornering: ")
     assert ("H = 2 ms" in figure_style.settings_line({"oe": result})) is not reference
+
+
+def test_a_far_reference_point_is_drawn_at_the_edge_with_its_value():
+    """OE far from the designs (as in the shipped optimisation: 4.34 deg, 54 g against a front
+    within 1.5-1.75 deg) would squeeze them into 15 % of the width: the axes zoom to the
+    designs and balanced, OE sits at the edge with an arrow and its value."""
+    from matplotlib.figure import Figure
+    from pneumaroll.orchestrator.design import plots as design_plots
+    rng = np.random.default_rng(0)
+    designs = np.column_stack([rng.uniform(1.5, 1.75, 40), rng.uniform(14, 42, 40)])
+    refs = {"oe": (4.34, 54.1), "balanced": (1.68, 29.6)}
+    limits = design_plots._zoomed_limits(designs, refs)
+    (x0, x1), (y0, y1) = limits
+    assert x0 < 1.5 and 1.75 < x1 < 1.8 and y1 < 45  # the designs fill the axes
+    assert (1.75 - 1.5) / (x1 - x0) > 0.8
+    assert design_plots._inside(refs["balanced"], limits) and not design_plots._inside(refs["oe"], limits)
+    ax = Figure().add_subplot()
+    edge = design_plots._at_the_edge(ax, "oe", refs["oe"], limits, ("deg", "g"))
+    assert edge == (x1, y1)
+    note, = [t for t in ax.texts if t.get_gid() == "reference-oe-offscale"]
+    assert "OE off scale" in note.get_text() and "4.34 deg, 54.1 g" in note.get_text()
+    assert note.arrow_patch is not None
+    near = {"oe": (1.9, 45.0), "balanced": (1.68, 29.6)}  # near: the automatic limits show all
+    assert design_plots._zoomed_limits(designs, near) is None

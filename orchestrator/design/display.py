@@ -50,3 +50,11 @@ def figure_words(ref):
     words = FIGURE_LABELS.get(ref.figure, (ref.figure.replace("_", " "),))[0]
     unit = figure_display(ref)[0]
     return f"{words}, {ref.scenario}" + (f" [{unit}]" if unit != "-" else "")
+
+
+def parameter_label(dotted):
+    """A design variable on a chart: its description in words and its shown unit
+    (``"roll arm [in]"``), never the dotted name alone (that only where it has no description)."""
+    from ..sweep.plots import parameter_words
+    unit = parameter_unit(dotted)[0]
+    return parameter_words(dotted) + (f" [{unit}]" if unit != "-" else "")

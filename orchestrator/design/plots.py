@@ -13,7 +13,7 @@ import numpy as np
 
 from ..report import figure_style as style
 from ..records import storage
-from .display import figure_display, figure_words
+from .display import figure_display, figure_words, parameter_label
 
 
 def _shown(evaluation, ref):
@@ -57,21 +57,26 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
             letter = chr(ord("A") + list(chosen).index(k))
             ax.annotate(letter, (x, y), xytext=(6, 6), textcoords="offset points", fontweight="bold",
                         zorder=5, gid=f"chosen-{letter}")
-        for name, e in refs.items():
-            x, y = _shown(e, oi), _shown(e, oj)
-            if x is None or y is None:
-                continue
+        shown = {name: (_shown(e, oi), _shown(e, oj)) for name, e in refs.items()}
+        shown = {name: xy for name, xy in shown.items() if None not in xy}
+        limits = _zoomed_limits(xy(list(archive)), shown)
+        for name, (x, y) in shown.items():
             st = style.LAYOUT_STYLES[name]
+            if limits is not None and not _inside((x, y), limits):
+                x, y = _at_the_edge(ax, name, (x, y), limits, (figure_display(oi)[0], figure_display(oj)[0]))
             ax.scatter([x], [y], marker="s" if name == "oe" else "D", s=60, color=st["color"],
-                       edgecolor="black", zorder=4, gid=f"reference-{name}",
-                       label=f"{st['label']} (paper's layout, defaults)" + ("" if e.valid else ", invalid"))
+                       edgecolor="black", zorder=4, gid=f"reference-{name}", clip_on=False,
+                       label=f"{st['label']} (paper's layout, defaults)" + ("" if refs[name].valid else ", invalid"))
+        if limits is not None:
+            ax.set_xlim(*limits[0])
+            ax.set_ylim(*limits[1])
         ax.set_xlabel(figure_words(oi))
         ax.set_ylabel(figure_words(oj))
         ax.grid(True, alpha=0.3)
     style.legend_outside(axes[0][-1])
     text = "; ".join(f"{chr(ord('A') + n)}: {label}" for n, label in enumerate(chosen.values()))
     fig.suptitle(textwrap.fill(f"Pareto front of {len(archive)} designs ({', '.join(spec.layouts)}) over "
-                               f"{', '.join(b.name for b in spec.bounds)}", 90), fontsize=9)
+                               f"{', '.join(parameter_label(b.name) for b in spec.bounds)}", 90), fontsize=9)
     if text:
         fig.text(0.01, 0.01, text, fontsize=8)
     fig.tight_layout(rect=(0, 0.04, 1, 0.95))
@@ -79,6 +84,52 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
     storage.write_figure(path, fig, dpi=dpi)
     plt.close(fig)
     return Path(path)
+
+
+SQUEEZE = 1.0
+"""A reference point farther outside the designs' range than this many times the range (on
+either axis) would squeeze the designs into a sliver: it is drawn at the edge instead."""
+MARGIN = 0.08   # of the designs' range, around them
+
+
+def _zoomed_limits(points, refs):
+    """``((x0, x1), (y0, y1))`` around the designs and the references near them, or None when
+    every reference is near (the automatic limits then show everything)."""
+    if len(points) < 2:
+        return None
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = np.where(hi > lo, hi - lo, np.maximum(np.abs(hi), 1.0) * 0.1)
+
+    def far(p):
+        return np.any((np.asarray(p) - hi > SQUEEZE * span) | (lo - np.asarray(p) > SQUEEZE * span))
+    near = [p for p in refs.values() if not far(p)]
+    if len(near) == len(refs):
+        return None
+    every = np.vstack([points] + [np.asarray(near).reshape(-1, 2)])
+    lo, hi = every.min(axis=0), every.max(axis=0)
+    pad = MARGIN * np.where(hi > lo, hi - lo, span)
+    return tuple(zip(lo - pad, hi + pad))
+
+
+def _inside(point, limits):
+    return all(a <= v <= b for v, (a, b) in zip(point, limits))
+
+
+def _at_the_edge(ax, name, point, limits, units):
+    """Draw a reference point outside ``limits`` at the nearest edge, with an arrow pointing
+    towards where it lies and its value; returns where its marker goes."""
+    (x0, x1), (y0, y1) = limits
+    x, y = point
+    edge = (min(max(x, x0), x1), min(max(y, y0), y1))
+    dx, dy = np.sign(x - edge[0]), np.sign(y - edge[1])
+    label = style.LAYOUT_STYLES[name]["label"]
+    text = f"{label} off scale:\n{x:.3g} {units[0]}, {y:.3g} {units[1]}"
+    ax.annotate(text, xy=edge, xycoords="data", xytext=(-34 * dx - 4 * (dx == 0), -26 * dy - 4 * (dy == 0)),
+                textcoords="offset points", ha="right" if dx > 0 else "left",
+                va="top" if dy > 0 else "bottom", fontsize=8, gid=f"reference-{name}-offscale",
+                arrowprops=dict(arrowstyle="->", color="black", lw=1.0, shrinkA=2, shrinkB=7),
+                zorder=5, annotation_clip=False)
+    return edge
 
 
 def sensitivity_figure(frame, method, key, title, path, dpi=200):
@@ -91,7 +142,7 @@ def sensitivity_figure(frame, method, key, title, path, dpi=200):
         else (("mu_star", "mean |elementary effect| mu*"),)
     rank_by = measures[0][0]
     rows = rows.sort_values(rank_by, ascending=True, na_position="first")
-    fig, ax = plt.subplots(figsize=(6.4, 1.2 + 0.45 * len(rows)))
+    fig, ax = plt.subplots(figsize=(8.0, 1.6 + 0.5 * len(rows)), layout="constrained")
     y = np.arange(len(rows))
     height = 0.8 / len(measures)
     colors = (style.OKABE_ITO["blue"], style.OKABE_ITO["orange"])
@@ -99,14 +150,13 @@ def sensitivity_figure(frame, method, key, title, path, dpi=200):
         ax.barh(y + (n - (len(measures) - 1) / 2) * height, rows[col].fillna(0.0), height,
                 xerr=rows[f"{col}_conf"].fillna(0.0), color=colors[n], capsize=3, label=label,
                 gid=col, error_kw={"elinewidth": 1})
-    ax.set_yticks(y, rows["parameter"])
+    ax.set_yticks(y, [textwrap.fill(parameter_label(name), 32) for name in rows["parameter"]])
     ax.set_xlabel("Sobol index (bars: 95 % confidence interval)" if method == "sobol"
                   else "mu* in the figure's unit (bars: 95 % confidence interval)")
     ax.axvline(0, color="0.3", linewidth=0.8)
-    ax.set_title(title, fontsize=10)
+    fig.suptitle(textwrap.fill(title, 80), fontsize=10)
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(True, axis="x", alpha=0.3)
-    fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     storage.write_figure(path, fig, dpi=dpi)
     plt.close(fig)

@@ -120,6 +120,7 @@ def _sensitivity(spec, out_dir, ev, progress, plots):
     paths = []
     if plots:
         from ..report.figure_style import options_from
+        from .display import figure_words
         from .plots import sensitivity_figure
         options = options_from(plots)
         for layout in spec.layouts:
@@ -129,7 +130,7 @@ def _sensitivity(spec, out_dir, ev, progress, plots):
                     continue
                 stem = f"sensitivity-{layout}-{ref.scenario}-{ref.figure}"
                 paths.append(sensitivity_figure(part, s["method"], ref.key,
-                                                f"{ref.label}, {layout}: {'Sobol' if s['method'] == 'sobol' else 'Morris'} indices, "
+                                                f"{figure_words(ref)}, {layout}: {'Sobol' if s['method'] == 'sobol' else 'Morris'} indices, "
                                                 f"{len(X)} runs", options.path(out_dir / "plots", stem),
                                                 options.dpi))
     from .report import sensitivity_report

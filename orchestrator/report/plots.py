@@ -27,12 +27,22 @@ TITLE_LINE, TITLE_PAD = 0.2, 0.4       # in: per 10 pt title line; above and bel
 
 @dataclass(frozen=True)
 class Panel:
-    """One axes of a time figure: its title, the quantity on the y axis in words, and the
-    signals drawn (a trailing ``*`` takes every signal with that prefix)."""
+    """One axes of a time figure: its title, the quantity on the y axis in words, the signals
+    drawn (a trailing ``*`` takes every signal with that prefix), and the limits drawn across
+    it (rows of :data:`STROKE_LIMITS`)."""
 
     title: str
     quantity: str
     signals: tuple
+    limits: tuple = ()
+
+
+STROKE_LIMITS = (
+    # (pneumatic parameter, sign on the deflection axis (compression positive), words)
+    ("stroke_jounce", +1.0, "bump stop"),
+    ("stroke_rebound", -1.0, "rebound limit"),
+)
+"""The end stops of an airspring's travel, drawn as dashed lines on the deflection panels."""
 
 
 @dataclass(frozen=True)
@@ -53,8 +63,8 @@ VEHICLE_FIGURES = (
         Panel("left side", "airspring force", ("pneumatics.F_ml", "pneumatics.F_rl")),
         Panel("right side", "airspring force", ("pneumatics.F_mr", "pneumatics.F_rr")))),
     TimeFigure("fig17_deflections", "suspension deflections (paper Fig 17)", (
-        Panel("left side", "deflection (compression)", ("truck.x_ml", "truck.x_rl")),
-        Panel("right side", "deflection (compression)", ("truck.x_mr", "truck.x_rr")))),
+        Panel("left side", "deflection (compression)", ("truck.x_ml", "truck.x_rl"), STROKE_LIMITS),
+        Panel("right side", "deflection (compression)", ("truck.x_mr", "truck.x_rr"), STROKE_LIMITS))),
     TimeFigure("fig18_valve_flows", "leveling-valve mass flows (paper Fig 18)", (
         Panel("net flow of each leveling valve: supply minus exhaust (negative: it exhausts air)",
               "flow into the airsprings",
@@ -65,8 +75,8 @@ VEHICLE_FIGURES = (
 )
 BUMP_FIGURES = (
     TimeFigure("fig10_deflections", "suspension deflections over the bump (paper Fig 10)", (
-        Panel("middle axle", "deflection (compression)", ("truck.x_ml", "truck.x_mr")),
-        Panel("rear axle", "deflection (compression)", ("truck.x_rl", "truck.x_rr")))),
+        Panel("middle axle", "deflection (compression)", ("truck.x_ml", "truck.x_mr"), STROKE_LIMITS),
+        Panel("rear axle", "deflection (compression)", ("truck.x_rl", "truck.x_rr"), STROKE_LIMITS))),
     TimeFigure("fig11_pressures", "airspring pressures over the bump (paper Fig 11)", (
         Panel("left side", "airspring pressure", _LEFT),)),
     TimeFigure("fig12_valve_flows", "leveling-valve mass flows over the bump (paper Fig 12)", (
@@ -211,6 +221,7 @@ def time_figure(results, figure, path, options, scenario=None, prefix="", zoom=T
                         **style.line_style(layout, i, len(names), len(result), k, len(results)))
         for found in invalid.values():
             style.mark_invalid(ax, found)
+        _draw_limits(ax, panel.limits, results, unit)
         ax.set_ylabel(style.axis_label(panel.quantity, unit))
         ax.set_title(panel.title, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
@@ -238,6 +249,27 @@ def time_figure(results, figure, path, options, scenario=None, prefix="", zoom=T
     _fit(fig, axes, legends, title)
     write_figure(path, fig, dpi=options.dpi)
     return path
+
+
+def _draw_limits(ax, limits, results, unit):
+    """Each limit of ``limits`` as a dashed line across ``ax`` in the panel's display ``unit``,
+    labelled with its words and value; a limit that differs between the runs (an override)
+    once per value.  The values are the runs' own parameters (their metadata)."""
+    from pneumaroll.parameters import PneumaticParams
+    from pneumaroll.units import display_unit
+    if not limits or not unit:
+        return
+    to_display = display_unit("m", unit).from_si
+    for name, sign, words in limits:
+        values = sorted({float(r.metadata.get("parameters", {}).get("pneumatics", {}).get(
+            name, getattr(PneumaticParams(), name))) for r in results.values()})
+        for value in values:
+            y = sign * float(to_display(value))
+            ax.axhline(y, color="0.3", linestyle="--", linewidth=1.0, zorder=1.5,
+                       gid=f"limit-{name}")
+            ax.annotate(f"{words} {y:+.3g} {unit}", xy=(0.995, y),
+                        xycoords=("axes fraction", "data"), ha="right",
+                        va="bottom" if sign > 0 else "top", fontsize=7, color="0.3")
 
 
 def _prefix(results, scenario_name):
