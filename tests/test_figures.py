@@ -575,3 +575,37 @@ def test_a_far_reference_point_is_drawn_at_the_edge_with_its_value():
     assert note.arrow_patch is not None
     near = {"oe": (1.9, 45.0), "balanced": (1.68, 29.6)}  # near: the automatic limits show all
     assert design_plots._zoomed_limits(designs, near) is None
+
+
+@pytest.mark.parametrize("layout", ["oe", "balanced", "examples/layouts/balanced_aux.toml"])
+def test_hose_labels_lie_clear_of_the_node_markers(layout):
+    """Every hose has its label (name, diameter, length) on a white box drawn above the nodes,
+    and no label box overlaps an airspring's, volume's, valve's or tank's marker or another
+    label (the short hoses beside an airspring were hidden under its circle)."""
+    from pathlib import Path
+    from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
+    from pneumaroll.orchestrator.report.layout_drawing import layout_figure
+    spec = str(Path(__file__).resolve().parent.parent / layout) if layout.endswith(".toml") else layout
+    plumbing = resolve_layout(spec)
+    fig = layout_figure(plumbing)
+    ax = fig.axes[0]
+    fig.canvas.draw()  # as it is saved
+    renderer = fig.canvas.get_renderer()
+    labels = [t for t in ax.texts if (t.get_gid() or "").startswith("hose-label-")]
+    assert sorted(t.get_gid() for t in labels) == sorted(f"hose-label-{h.name}" for h in plumbing.hoses)
+    markers = []
+    for collection in ax.collections:
+        if collection.get_label() in ("airspring", "volume", "leveling valve", "tank (check valve)"):
+            half = np.sqrt(collection.get_sizes()[0]) / 2 * fig.dpi / 72
+            for x, y in ax.transData.transform(collection.get_offsets()):
+                markers.append((x - half, y - half, x + half, y + half))
+    assert len(markers) >= 6
+    boxes = [label.get_bbox_patch().get_window_extent(renderer).extents for label in labels]
+
+    def overlap(a, b):
+        return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+    for k, (label, box) in enumerate(zip(labels, boxes)):
+        assert label.get_zorder() > max(c.get_zorder() for c in ax.collections)
+        assert label.get_bbox_patch().get_facecolor()[:3] == (1.0, 1.0, 1.0)
+        assert not any(overlap(box, m) for m in markers), label.get_text()
+        assert not any(overlap(box, other) for other in boxes[k + 1:]), label.get_text()

@@ -97,11 +97,20 @@ def positions(graph):
 
 def draw_layout(layout, path, dpi=200.0):
     """Draw ``layout``'s schematic into ``path`` (png, svg or pdf, by suffix); returns it."""
+    write_figure(path, layout_figure(layout), dpi=dpi)
+    return path
+
+
+def layout_figure(layout):
+    """``layout``'s schematic as a :class:`matplotlib.figure.Figure` (hose labels with the gid
+    ``hose-label-<hose>``, placed by :func:`place_hose_labels`)."""
     import networkx as nx
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     graph = layout_graph(layout)
     pos = positions(graph)
     fig = Figure(figsize=(8.5, 6.0))
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     hoses = [(a, b) for a, b, d in graph.edges(data=True) if d["kind"] == "hose"]
     widths = [1.0 + 400 * graph.edges[e]["diameter"] for e in hoses]
@@ -110,11 +119,6 @@ def draw_layout(layout, path, dpi=200.0):
     lines = [(a, b) for a, b, d in graph.edges(data=True) if d["kind"] in ("port", "supply")]
     nx.draw_networkx_edges(graph, pos, edgelist=lines, width=1.2, style="-.", ax=ax,
                            edge_color=OKABE_ITO["reddish purple"])
-    nx.draw_networkx_edge_labels(
-        graph, pos, ax=ax, font_size=7, rotate=False,
-        edge_labels={e: f"{graph.edges[e]['hose']}\n{graph.edges[e]['diameter'] * 1e3:.4g} mm, "
-                        f"{graph.edges[e]['length']:.3g} m{_delay_label(graph.edges[e])}"
-                     for e in hoses})
     for kind, (marker, colour, size, caption) in NODE_STYLES.items():
         nodes = [n for n, d in graph.nodes(data=True) if d["kind"] == kind]
         if nodes:
@@ -122,7 +126,7 @@ def draw_layout(layout, path, dpi=200.0):
                                    node_color=colour, node_size=size, label=caption)
     labels = {n: (f"{n}\n{d['volume'] * 1e3:.3g} L" if d.get("volume") else n)
               for n, d in graph.nodes(data=True) if d["kind"] != "junction"}
-    nx.draw_networkx_labels(graph, pos, labels=labels, font_size=8, ax=ax)
+    names = nx.draw_networkx_labels(graph, pos, labels=labels, font_size=8, ax=ax)
     for valve in layout.valves:  # what each valve senses: a dashed arrow to each airspring
         for sensor in valve.sensors:  # (two: the arm senses their mean)
             ax.annotate("", xy=pos[sensor], xytext=pos[valve.name],
@@ -141,5 +145,71 @@ def draw_layout(layout, path, dpi=200.0):
     ax.margins(0.15)
     ax.set_axis_off()
     fig.tight_layout()
-    write_figure(path, fig, dpi=dpi)
-    return path
+    fig.canvas.draw()  # the final transforms, which the labels are placed in
+    place_hose_labels(ax, graph, pos, hoses, list(names.values()))
+    return fig
+
+
+def node_extents(ax, graph, pos):
+    """Each drawn node's marker as a display-coordinate box ``(x0, y0, x1, y1)`` (the marker
+    drawn ``NODE_STYLES`` size, in points squared, across)."""
+    boxes = {}
+    for node, data in graph.nodes(data=True):
+        half = NODE_STYLES[data["kind"]][2] ** 0.5 / 2 * ax.figure.dpi / 72
+        x, y = ax.transData.transform(pos[node])
+        boxes[node] = (x - half, y - half, x + half, y + half)
+    return boxes
+
+
+def _box_extent(text, renderer):
+    """The display extent of a text's box (its padding included)."""
+    text.update_bbox_position_size(renderer)
+    return tuple(text.get_bbox_patch().get_window_extent(renderer).extents)
+
+
+def _overlaps(a, b):
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+LABEL_STEPS = (0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0, 4.5, -4.5, 6.0, -6.0)
+"""Offsets tried for a hose label, across the hose, in units of the label's own height."""
+
+
+def place_hose_labels(ax, graph, pos, hoses, keep_clear=()):
+    """Label each hose with its name, diameter and length on a white box drawn above the
+    nodes: at the hose's midpoint, or moved across the hose (then with a thin leader line to
+    it) until it covers no node marker, no other label and none of ``keep_clear`` (texts)."""
+    import numpy as np
+    renderer = ax.figure.canvas.get_renderer()
+    to_data = ax.transData.inverted()
+    taken = list(node_extents(ax, graph, pos).values())
+    taken += [tuple(t.get_window_extent(renderer).extents) for t in keep_clear]
+    style = dict(ha="center", va="center", fontsize=7, zorder=5,
+                 bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.75",
+                           linewidth=0.5))
+    placed = []
+    for a, b in hoses:
+        edge = graph.edges[a, b]
+        text = (f"{edge['hose']}\n{edge['diameter'] * 1e3:.4g} mm, {edge['length']:.3g} m"
+                f"{_delay_label(edge)}")
+        ends = ax.transData.transform([pos[a], pos[b]])
+        middle = ends.mean(axis=0)
+        along = ends[1] - ends[0]
+        normal = np.array([-along[1], along[0]]) / max(float(np.hypot(*along)), 1e-9)
+        trial = ax.text(*to_data.transform(middle), text, **style)
+        height = trial.get_window_extent(renderer).height
+        for step in LABEL_STEPS:
+            trial.set_position(to_data.transform(middle + normal * step * 1.1 * height))
+            box = _box_extent(trial, renderer)
+            if not any(_overlaps(box, other) for other in taken):
+                break
+        where = trial.get_position()
+        trial.remove()
+        leader = dict(arrowprops=dict(arrowstyle="-", color="0.5", lw=0.6, shrinkA=0,
+                                      shrinkB=0)) if step else {}
+        label = ax.annotate(text, xy=tuple(to_data.transform(middle)), xytext=where,
+                            gid=f"hose-label-{edge['hose']}", annotation_clip=False,
+                            **style, **leader)
+        taken.append(box)
+        placed.append(label)
+    return placed
