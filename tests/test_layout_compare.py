@@ -4,6 +4,7 @@ and sweep specs."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -11,7 +12,7 @@ from pneumaroll.orchestrator.cli import main
 from pneumaroll.orchestrator.inputs.layout_files import LayoutFileError
 from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, load
 from pneumaroll.orchestrator.report import figure_style
-from pneumaroll.orchestrator.studies.compare import compare
+from pneumaroll.orchestrator.studies.compare import TABLE_FIGURES, compare
 from pneumaroll.orchestrator.studies.contrasts import ordered, resolve_all
 
 from conftest import EXAMPLE_LAYOUT
@@ -142,3 +143,25 @@ def test_layout_command_says_and_draws(capsys, tmp_path):
     assert "valve valve_left: feeds valve_left.A, senses ml" in out
     svg = (tmp_path / "x.svg").read_text()
     assert "aux_left" in svg and "12.7 mm" in svg
+
+
+def test_compare_prints_the_key_figures_on_the_terminal(comparison, monkeypatch, capsys):
+    """A compact table on stdout: two header lines (scenario, layout), a row per key figure in
+    words and display unit with the values of the summaries, rows no scenario has left out."""
+    out, _ = comparison
+    monkeypatch.setattr("pneumaroll.orchestrator.studies.recording.record_compare",
+                        lambda *a, **k: (0, out))
+    assert main(["compare", "cornering", "--quiet"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    start = printed.index("key figures (display units; the table in key_figures.md):")
+    head, layouts = printed[start + 1].split(), printed[start + 2].split()
+    assert head == ["cornering"] * 3 and layouts == ["OE", "balanced", "balanced_aux"]
+    rows = {cells[0]: cells[1:] for cells in (re.split(r"\s{2,}", line.strip())
+                                              for line in printed[start + 3:])
+            if not cells[0].startswith("conclusion")}
+    summaries = out["summaries"]["cornering"]
+    fmt = dict((key, f) for key, _, f in TABLE_FIGURES)["peak_roll_deg"]
+    assert rows["peak roll [deg]"] == [format(summaries[n]["peak_roll_deg"], fmt)
+                                       for n in ("oe", "balanced", "balanced_aux")]
+    assert "peak pitch [deg]" in rows and "peak deflection [in]" in rows
+    assert "first lift-off [g]" not in rows  # not a figure of cornering

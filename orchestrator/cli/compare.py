@@ -1,5 +1,6 @@
 """``pneumaroll compare``: both layouts on each scenario, through
-:func:`~..studies.recording.record_compare`; prints where the report is and the verdicts."""
+:func:`~..studies.recording.record_compare`; prints where the report is, the key figures and
+the verdicts."""
 from __future__ import annotations
 
 from .run_options import add_run_options, progress_factory, run_settings
@@ -26,6 +27,9 @@ def cmd_compare(args):
     print(f"report: {out['report']}")
     for note in out["notes"]:
         print(f"  {note}")
+    if out.get("key_figures"):
+        print("key figures (display units; the table in key_figures.md):")
+        print("".join(f"  {line}\n" for line in out["key_figures"].splitlines()), end="")
     contrasts = out.get("contrasts") or {}
     if set(contrasts) - {"balanced"}:  # several layouts, each judged against OE
         for k, v in enumerate(next(iter(contrasts.values()))):

@@ -58,6 +58,25 @@ def table(summaries):
     return "\n".join(lines) + "\n"
 
 
+def text_table(summaries):
+    """The key-figure table for a terminal: a row per figure (words and display unit) that
+    any of these scenarios has, a column per scenario and layout (two header lines: scenario,
+    layout), numbers right-aligned; the same cells as :func:`table`."""
+    cols = [(s, lay) for s in summaries for lay in ordered(summaries[s])]
+    rows = [(label, [_cell(summaries[s][l], key, fmt) for s, l in cols])
+            for key, label, fmt in TABLE_FIGURES]
+    rows = [(label, cells) for label, cells in rows if set(cells) != {"-"}]  # none of these
+    heads = [(s, "OE" if l == "oe" else l) for s, l in cols]
+    widths = [max(len(s), len(l), *(len(cells[k]) for _, cells in rows))
+              for k, (s, l) in enumerate(heads)]
+    first = max(len(label) for label, _ in rows)
+    lines = [" " * first + "".join(f"  {s:>{w}}" for (s, _), w in zip(heads, widths)),
+             " " * first + "".join(f"  {l:>{w}}" for (_, l), w in zip(heads, widths))]
+    lines += [f"{label:<{first}}" + "".join(f"  {c:>{w}}" for c, w in zip(cells, widths))
+              for label, cells in rows]
+    return "\n".join(lines) + "\n"
+
+
 def warnings_section(summaries):
     """Markdown list of every run's validity warnings (:mod:`.validity`)."""
     lines = ["## Validity warnings", ""]
@@ -244,7 +263,8 @@ class Comparison:
                                                self.drawings()))
         status = self.stopped[0] if self.stopped else RunStatus.FINISHED
         return {"summaries": self.summaries, "verdicts": verdicts, "report": report_path,
-                "notes": notes, "status": status, "contrasts": contrasts}
+                "notes": notes, "status": status, "contrasts": contrasts,
+                "key_figures": text_table(vehicle) if vehicle else ""}
 
     def drawings(self):
         """``[(layout, relative path)]`` of the compared layouts' schematics, drawn into
