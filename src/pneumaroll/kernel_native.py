@@ -162,10 +162,10 @@ def _cached_library(plan, platform=None):
         return path
     # Said before it starts: the first compile for a target on a machine also builds zig's C
     # library for it (win64: MinGW), minutes without a line otherwise.
-    log.info("compiling the network kernel of layout %r for %s (%s; once for this kernel, "
-             "into %s; the first compile for a target on a machine also builds zig's C library "
-             "for it, which takes minutes)", plan.layout, platform or "this machine",
-             PLATFORMS[platform][0] if platform else "native", folder)
+    log.info("compiling the network kernel of layout %r for %s (%s), once for this kernel; "
+             "the first compile for a target on a machine also builds zig's C library for it, "
+             "which takes minutes", plan.layout, platform or "this machine",
+             PLATFORMS[platform][0] if platform else "native")
     data = compile_library(plan, platform)
     try:
         folder.mkdir(parents=True, exist_ok=True)
