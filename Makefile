@@ -33,7 +33,7 @@ venv: $(STAMP)
 fmus: $(STAMP)
 	$(BIN)/pneumaroll build-fmus --fmi-version all
 
-# The default suite (a few minutes on two cores); the slow sets (long fuzzing, fresh
+# The default suite (about 15 min on two shared cores); the slow sets (long fuzzing, fresh
 # environments, other FMI tools' installs) are marked slow and run by test-slow / test-all.
 test: fmus
 	$(BIN)/python -m pytest -q -m "not slow"
