@@ -356,9 +356,50 @@ SHELL_NOT_RUN = {
     "cd /anywhere": "with the three lines after it: make wheel-check runs an install from "
                     "outside the checkout",
     "export PNEUMAROLL_FMU_DIR": "as 'cd /anywhere'",
-    "LD_LIBRARY_PATH=": "Ecos's own command-line tool, whose path $ECOS the reader knows; "
-                        "tests/test_ssp.py runs the package in Ecos",
+    "LD_LIBRARY_PATH=": "Ecos's command-line tool: tests/test_ssp.py runs this block as "
+                        "written (with ecospy's tool as $ECOS)",
 }
+PYTHON_NOT_RUN = {
+    "libcosimpy": "tests/test_ssp.py runs these calls on the exported package",
+    "ecospy": "tests/test_ssp.py runs these calls on the exported package",
+    "simulate_ssp": "tests/test_ssp.py runs these calls on the exported package",
+}
+"""The pages' Python blocks no test here runs, by a text each holds (the README's runs in
+test_the_readme_python_example_runs, the others in test_the_python_blocks_run)."""
+
+
+def _python_blocks():
+    for page in PAGES:
+        for language, text in _code_blocks(page):
+            if language == "python" and page.name != "README.md":
+                yield page.name, text
+
+
+def test_every_python_block_is_run_or_says_why_not():
+    blocks = list(_python_blocks())
+    assert len(blocks) >= 4
+    assert {what for what in PYTHON_NOT_RUN for _, b in blocks if what in b} == set(PYTHON_NOT_RUN)
+
+
+@pytest.mark.slow
+def test_the_python_blocks_run(docs_fmu_dir, tmp_path, monkeypatch):
+    """The pages' Python blocks not in PYTHON_NOT_RUN, as written, in a folder of their own
+    (built-in scenario names replaced by the scenario cut to 1 s): they finish and write the
+    folders they name."""
+    short = _short_scenarios(tmp_path / "short")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PNEUMAROLL_FMU_DIR", str(docs_fmu_dir))
+    ran = 0
+    for page, code in _python_blocks():
+        if any(what in code for what in PYTHON_NOT_RUN):
+            continue
+        for name, path in short.items():
+            code = code.replace(f'"{name}"', repr(str(path)))
+        exec(compile(code, page, "exec"), {})
+        for folder in re.findall(r'"(results/[^"]+)"', code):
+            assert (tmp_path / folder).is_dir(), (page, folder)
+        ran += 1
+    assert ran >= 1
 
 
 def test_every_shell_line_is_run_or_says_why_not():
