@@ -267,9 +267,10 @@ def _draw_limits(ax, limits, results, unit):
             y = sign * float(to_display(value))
             ax.axhline(y, color="0.3", linestyle="--", linewidth=1.0, zorder=1.5,
                        gid=f"limit-{name}")
-            ax.annotate(f"{words} {y:+.3g} {unit}", xy=(0.995, y),
+            ax.annotate(f"{words} {y:+.3g} {unit}", xy=(0.995, y),  # inside, beside the line
                         xycoords=("axes fraction", "data"), ha="right",
-                        va="bottom" if sign > 0 else "top", fontsize=7, color="0.3")
+                        xytext=(0, -2 * sign), textcoords="offset points",
+                        va="top" if sign > 0 else "bottom", fontsize=7, color="0.3")
 
 
 def _prefix(results, scenario_name):
