@@ -58,6 +58,7 @@ def build_layout_fmu3(layout, out_dir="build/fmus", h=None):
     """The FMI 3.0 FMU of a layout (:func:`.layout_fmu.build_layout_fmu`'s sibling)."""
     from .layout_fmu import layout_row, model_name
     name = model_name(layout)
+    log.info("building %s%s.fmu (FMI 3.0; layout %r) into %s", name, SUFFIX, layout.name, out_dir)
     return build_fmu3(name, out_dir, h, row=layout_row(layout))
 
 

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import re
 from pathlib import Path
 
 from .build import FMUS, build_fmu
+
+log = logging.getLogger("pneumaroll.build")
 
 BUILTIN_MODELS = {attributes["layout_name"]: name for name, (_, _, attributes) in FMUS.items()
                   if "layout_name" in attributes}
@@ -57,6 +60,7 @@ def build_layout_fmu(layout, out_dir="build/fmus", h=None):
     """Build the pneumatic FMU of ``layout`` into ``out_dir/<model name>.fmu``; returns its
     path.  The same layout and sources give the same bytes."""
     name = model_name(layout)
+    log.info("building %s.fmu (layout %r; linux64 and win64) into %s", name, layout.name, out_dir)
     return Path(build_fmu(name, out_dir, h, row=layout_row(layout)))
 
 
