@@ -670,31 +670,26 @@ class PneumaticSlave(StepperSlave):
 
     def _make_stepper(self, params):
         self.network = self.phys.PneumaticNetwork(self.layout, params)
-        self._stroke = (-params.stroke_rebound, params.stroke_jounce)
         self._beyond_stroke_logged = set()
         return self.phys.PneumaticStepper(self.network, t0=self._t)
 
     def _step(self, H, t_end):
         super()._step(H, t_end)
-        x = self._u[0:4]
-        if min(x) < self._stroke[0] or max(x) > self._stroke[1]:
-            self._log_beyond_stroke(x)
+        for corner, end, limit in self.stepper.beyond_stroke(self._u[0:4]):
+            self._log_beyond_stroke(corner, end, limit)
 
-    def _log_beyond_stroke(self, x):
+    def _log_beyond_stroke(self, corner, end, limit):
         """A warning, once per airspring and end, for a compression past the stroke: the end
-        stop takes the load from there on (its force law is assumed, docs/model.md 2.1), so
-        such a run depends on the assumed stop (the step itself goes on)."""
-        lo, hi = self._stroke
-        for corner, xi in zip(self.phys.CORNERS, x):
-            end = "jounce" if xi > hi else "rebound" if xi < lo else None
-            if end is None or (corner, end) in self._beyond_stroke_logged:
-                continue
-            self._beyond_stroke_logged.add((corner, end))
-            limit = hi if end == "jounce" else -lo
-            self.log(f"x_{corner} = {xi:.4g} m at t = {self._t:.6g} s is beyond the airspring's "
-                     f"{end} stroke of {limit:.4g} m (stroke_{end}): the {end} stop acts, with its "
-                     "assumed force law; logged once",
-                     Fmi2Status.warning)
+        stop takes the load from there on, so such a run depends on the assumed stop (the
+        step itself goes on)."""
+        if (corner, end) in self._beyond_stroke_logged:
+            return
+        self._beyond_stroke_logged.add((corner, end))
+        x = self._u[self.phys.CORNERS.index(corner)]
+        self.log(f"x_{corner} = {x:.4g} m at t = {self._t:.6g} s is beyond the airspring's "
+                 f"{end} stroke of {limit:.4g} m (stroke_{end}): the {end} stop acts, with its "
+                 "assumed force law; logged once",
+                 Fmi2Status.warning)
 
 
 class TruckSlave(StepperSlave):

@@ -495,3 +495,36 @@ def test_early_return_stops_the_truck_step_at_a_wheel_lift_off(fmus3):
     host.fmu.freeFMUState(state)
     host.fmu.terminate()
     host.fmu.freeInstance()
+
+
+def test_early_return_at_the_valves_own_dead_band_of_a_pair_sensing_layout(fmus3, tmp_path):
+    """examples/layouts/cross_member.toml: one valve on a cross-member senses the mean of ml
+    and mr and has a dead band of its own (5 mm; the layout's is 6 mm).  With ml rising at
+    40 mm/s and mr at 20 mm/s the mean crosses 5 mm at t = 1/6 s: the step that holds that
+    instant ends there, not at the layout's 6 mm (0.2 s)."""
+    from pneumaroll.fmus.build3 import build_layout_fmu3
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    layout = read_layout(REPO / "examples" / "layouts" / "cross_member.toml")
+    (valve,) = layout.valves
+    assert (valve.dead_band, layout.defaults["dead_band"]) == (0.005, 0.006)
+    path = build_layout_fmu3(layout, tmp_path)
+    host = Host(path, "cross", earlyReturnAllowed=True)
+    rates = [0.04, 0.02, 0.03, 0.03]
+
+    def drive(t):
+        host.set(["x", "v"], [r * t for r in rates] + rates)
+
+    host.fmu.enterInitializationMode(startTime=0.0)
+    drive(0.0)
+    host.fmu.exitInitializationMode()
+    t, events = 0.0, []
+    while t < 0.25 - 1e-12:
+        drive(t)
+        status, early, last = _step(host, t, min(0.05, 0.25 - t))
+        assert status == 0, host.errors()
+        if early:
+            events.append(last)
+        t = last
+    assert events == [pytest.approx(0.005 / 0.03, abs=1e-12)]
+    host.fmu.terminate()
+    host.fmu.freeInstance()

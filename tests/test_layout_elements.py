@@ -93,6 +93,40 @@ def test_a_valve_s_own_dead_band_is_that_valve_s_alone():
         PneumaticParams.for_layout(layout, dead_band_valve_lef=0.01)
 
 
+def test_a_valve_s_opening_instant_is_where_its_own_law_opens_it():
+    """PneumaticStepper.first_event: the first instant a valve's law opens or closes along the
+    inputs' straight path, from each valve's own dead band and sensed pair.  balanced with
+    valve_left's own 25 mm band: at 30 mm/s from 0 the first event is valve_right's 4 mm edge;
+    valve_left's own edge comes at 25/30 s; a pair-sensing valve crosses where the mean does.
+    Before each instant the law's supply is closed, just after it open."""
+    def around(net, x, v, s):
+        ev = lambda t: net.evaluate(net.initial_state(), [a + b * t for a, b in zip(x, v)])  # noqa: E731
+        return ev(s * (1 - 1e-9))["supply"], ev(s * (1 + 1e-9))["supply"]
+
+    layout = dataclasses.replace(BALANCED, valves=[
+        dataclasses.replace(BALANCED.valves[0], dead_band=0.025), BALANCED.valves[1]])
+    net = PneumaticNetwork(layout)
+    stepper = PneumaticStepper(net)
+    x, v = [0.0] * 4, [0.03] * 4
+    assert stepper.first_event(1.0, x + v) == pytest.approx(0.004 / 0.03, rel=1e-15)
+    before, after = around(net, x, v, 0.004 / 0.03)
+    assert before[1] == 0.0 and after[1] > 0.0
+    later = [0.03 * 0.5] * 4  # half a second on: valve_right is open, valve_left's edge ahead
+    s = stepper.first_event(1.0, later + v)
+    assert s == pytest.approx(0.025 / 0.03 - 0.5, rel=1e-12)
+    before, after = around(net, later, v, s)
+    assert before[0] == 0.0 and after[0] > 0.0
+    assert stepper.first_event(0.1, later + v) is None  # not within the step
+    pair = PneumaticNetwork(_with_valves(OE, sensor=("ml", "mr"), dead_band=0.005))
+    rates = [0.04, 0.02, 0.0, 0.0]
+    s = PneumaticStepper(pair).first_event(1.0, [0.0] * 4 + rates)
+    assert s == pytest.approx(0.005 / 0.03, rel=1e-15)
+    before, after = around(pair, [0.0] * 4, rates, s)
+    assert before == [0.0] and after[0] > 0.0
+    lagging = PneumaticNetwork(OE, PneumaticParams.for_layout(OE, tau_valve=0.03))
+    assert PneumaticStepper(lagging).first_event(1.0, x + v) is None
+
+
 def test_a_valve_s_own_spool_lag():
     """An own lag equal to the layout's is the layout's, bit for bit; every valve lags or none
     does (a lag is a state of every valve)."""

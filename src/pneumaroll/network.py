@@ -296,6 +296,26 @@ class PneumaticNetwork:
         return [s - e for s, e in zip(self.work.sup, self.work.exh)]
 
     # ------------------------------------------------------------------------- junctions
+    def valve_crossing(self, x, v, h):
+        """The time from now to the first valve opening or closing within ``h`` while the
+        compressions move as ``x + v s``, or None.
+
+        Each valve opens or closes where its sensed compression (one airspring's, or the mean
+        of a pair's: ``VALVE_AREAS_LAW``'s ``x_s``) crosses its own dead band's edges
+        ``+-dead_band``; along a straight path that instant is a linear function's root.  A
+        crossing within round-off of the start is the one a step just ended at (the host set
+        ``x`` a few ulps short of the edge): not a new one."""
+        first = None
+        for port, valve in zip(self.plan.valves, self.valve_models):
+            xs, vs = _sensed(port.sensors, x), _sensed(port.sensors, v)
+            if vs == 0.0 or not (math.isfinite(xs) and math.isfinite(vs)):
+                continue
+            for edge in (valve.dead_band, -valve.dead_band):
+                s = (edge - xs) / vs
+                if 1e-12 * h < s < h and (first is None or s < first):
+                    first = s
+        return first
+
     def cap_valve_flows(self, i, p):
         """Supply and exhaust of valve ``i`` whose port is a capacitive node (air at the
         node's polytropic temperature), with the pressures ``p`` of :attr:`Workspace.p`."""
@@ -305,6 +325,15 @@ class PneumaticNetwork:
         return self.valve_models[i].port_flows(self.work.sensed[i], p[idx], T,
                                            self.source_pressure[Source.TANK], T0,
                                            self.source_pressure[Source.ATMOSPHERE], T0)
+
+
+def _sensed(sensors, values):
+    """What a valve's arm senses of ``values``: its airspring's, or the mean of a pair's, as
+    the kernels compute it (``kernel_source._sensed``)."""
+    if len(sensors) == 1:
+        return values[sensors[0]]
+    a, b = sensors
+    return 0.5 * (values[a] + values[b])
 
 
 def output_names(network):

@@ -221,6 +221,30 @@ class PneumaticStepper:
                 raise PhysicsError(f"x_{corner} = {x[i]!r} m is outside the airspring's stroke "
                                    f"(area {spring.area(x[i]):.4g} m2, volume {spring.volume(x[i]):.4g} m3)")
 
+    def first_event(self, H, u):
+        """The time from the current state to the first valve opening or closing within the
+        next ``H`` along the inputs ``u`` (:meth:`PneumaticNetwork.valve_crossing`, each
+        valve's own dead band and sensed airsprings), or None; None with a valve lag (the
+        spool follows the arm through a state of its own: no instant is known beforehand)."""
+        if self.network.has_lag:
+            return None
+        return self.network.valve_crossing(u[0:4], u[4:8], H)
+
+    def beyond_stroke(self, x):
+        """``(corner, end, limit)`` of each airspring whose compression ``x`` is past its
+        stroke (``stroke_jounce`` / ``stroke_rebound``, both positive [m]), where the end stop
+        takes the load (its force law is assumed, docs/model.md 2.1)."""
+        params = self.network.params
+        if -params.stroke_rebound <= min(x) and max(x) <= params.stroke_jounce:
+            return ()  # the usual case, in two C-level calls
+        found = []
+        for corner, xi in zip(CORNERS, x):
+            if xi > params.stroke_jounce:
+                found.append((corner, "jounce", params.stroke_jounce))
+            elif xi < -params.stroke_rebound:
+                found.append((corner, "rebound", params.stroke_rebound))
+        return found
+
     def check_state(self):
         y = self.y
         n_cap = self.network.n_cap

@@ -320,6 +320,40 @@ class TruckStepper:
         ltr1, ltr2 = _ltr_derivatives(loads, first[truck.TIRE_LOADS], second[truck.TIRE_LOADS])
         return first.tolist() + ltr1, second.tolist() + ltr2
 
+    EVENT_TIME_TOLERANCE = 1e-10
+    """How closely [s] :meth:`first_event` locates a wheel's lift-off or landing."""
+
+    def first_event(self, H, u):
+        """The time from the current state to the first wheel lift-off or landing within the
+        next ``H`` with the inputs ``u`` held, or None.  Found by bisection on trial steps from
+        the current state (each undone) to :data:`EVENT_TIME_TOLERANCE`; only a step that
+        holds a switch pays for it (one trial step of the whole length tells)."""
+        now = self._airborne
+        after = self._mode_after_trial(H, u)
+        if after is None or after == now:
+            return None
+        lo, hi = 0.0, H
+        while hi - lo > self.EVENT_TIME_TOLERANCE:
+            mid = 0.5 * (lo + hi)
+            if self._mode_after_trial(mid, u) == now:
+                lo = mid
+            else:
+                hi = mid
+        return hi if hi < H else None
+
+    def _mode_after_trial(self, s, u):
+        """The contact mode after a trial step of ``s`` (undone), or None when the step leaves
+        the model's domain."""
+        saved, t = self.snapshot(), self.t
+        try:
+            self.advance(s, u)
+            return self._airborne
+        except PhysicsError:
+            return None
+        finally:
+            self.restore(saved)
+            self.t = t
+
     def get_state(self):
         return self.state.tolist()
 
