@@ -59,3 +59,13 @@ def test_the_pneumatic_force_output_is_air_plus_stop(layout):
                 continue
             changed = dataclasses.replace(base, **{name: 1.5 * getattr(base, name)})
             assert forces(changed, x)[0] != F, name
+
+
+def test_the_stepper_names_each_airspring_past_its_stroke():
+    """PneumaticStepper.beyond_stroke: the corners past stroke_jounce (compression) or
+    stroke_rebound (extension), with that end's travel; nothing at or inside either end."""
+    params = PneumaticParams.for_layout("oe", stroke_jounce=0.05, stroke_rebound=0.07)
+    stepper = PneumaticStepper(PneumaticNetwork(LAYOUTS["oe"], params))
+    assert list(stepper.beyond_stroke([0.05, -0.07, 0.0, 0.049])) == []
+    assert stepper.beyond_stroke([0.0501, -0.0701, 0.0, -0.06]) == [
+        ("ml", "jounce", 0.05), ("mr", "rebound", 0.07)]

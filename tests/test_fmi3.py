@@ -528,3 +528,19 @@ def test_early_return_at_the_valves_own_dead_band_of_a_pair_sensing_layout(fmus3
     assert events == [pytest.approx(0.005 / 0.03, abs=1e-12)]
     host.fmu.terminate()
     host.fmu.freeInstance()
+
+
+def test_a_compression_past_the_stroke_is_logged_once_per_airspring_and_end(fmus3):
+    """x = 0.1 m > stroke_jounce (0.0889 m) on ml and mr for two steps: one warning each,
+    naming the corner, the end and the travel; the steps succeed."""
+    host = Host(fmus3["PneumaticSuspensionOE"], "stroke")
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.fmu.exitInitializationMode()
+    for k in range(2):
+        host.set(["x", "v"], [0.1, 0.1, 0.0, 0.0] + [0.0] * 4)
+        assert _step(host, k * 0.01, 0.01)[0] == 0
+    warnings = [m for s, m in host.messages if "beyond the airspring" in m]
+    assert len(warnings) == 2 and all("jounce stroke of 0.0889 m" in m for m in warnings)
+    assert [m.split()[0] for m in warnings] == ["x_ml", "x_mr"]
+    host.fmu.terminate()
+    host.fmu.freeInstance()
