@@ -2,7 +2,7 @@
 
 A reader sees either the previous complete file or the new complete file, never a half-written
 one, even if the writer is killed mid-write.  The FMU build writes its archives this way, and
-the orchestrator its results (:mod:`pneumaroll.orchestrator.storage`); it lives here, in the
+the orchestrator its results (:mod:`pneumaroll.orchestrator.records.storage`); it lives here, in the
 lower of the two layers, so that the build needs nothing from the orchestrator.
 """
 from __future__ import annotations

@@ -157,7 +157,7 @@ def extract_once(path, max_unpacked_bytes=MAX_UNPACKED_BYTES):
     next (:func:`describe_problem`, then fmpy's schema validation): a file that fails raises
     :class:`FMUError` naming the file and the problem, and its folder is removed at once.
     The folder is named ``pneumaroll-<stem>-<pid>-*`` so that a later process can remove it
-    should this one be killed (:mod:`.leftovers`).
+    should this one be killed (:mod:`..records.temp_folders`).
     """
     from fmpy.model_description import ValidationError
 

@@ -1,7 +1,7 @@
 """Master algorithms for the fixed-step co-simulation.
 
 They are registered by name, beside the monolithic reference and the component benches, in
-:data:`.runners.ALGORITHMS`.
+:data:`.registry.ALGORITHMS`.
 
 Subclassing contract (:class:`CoSimulationMaster`)
 -------------------------------------------------

@@ -101,7 +101,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         The pneumatic layout: ``"oe"``, ``"balanced"`` (default), a layout file
         (docs/cli.md, "Layout files") or a :class:`~pneumaroll.layout.Layout`.
     algorithm : str
-        A key of :data:`.runners.ALGORITHMS`: ``"jacobi"``, ``"gauss-seidel"``, ``"adaptive"``
+        A key of :data:`.registry.ALGORITHMS`: ``"jacobi"``, ``"gauss-seidel"``, ``"adaptive"``
         or ``"monolithic"``.
     step, stop_time : float, optional
         Override the scenario's communication step and stop time [s].
@@ -109,7 +109,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         Parameters by dotted name (``{"truck.r_phi": 1.2}``), merged over the scenario's.
     extrapolation : {0, 1, 2}, optional
         Input extrapolation order of the co-simulation masters (0 hold, 1 linear, 2
-        quadratic; default :data:`~.runners.DEFAULT_EXTRAPOLATION`).
+        quadratic; default :data:`~.registry.DEFAULT_EXTRAPOLATION`).
     exchange : {"consistent", "standard"}
         Exchange order of the masters (:data:`~.masters.EXCHANGE_ORDERS`).
     truck_fmu, pneumatics_fmu : path, optional

@@ -1,7 +1,7 @@
 """The word for the pneumatic plumbing a run uses: ``layout`` (``"oe"`` or ``"balanced"``).
 
 ``suspension`` is its deprecated alias.  It is still accepted where users wrote it: the CLI
-option ``--suspension``, the keyword ``suspension=`` of :func:`~.run.run`, the key
+option ``--suspension``, the keyword ``suspension=`` of :func:`~.single_run.run`, the key
 ``suspensions`` of scenario files and sweep specs.  Files pneumaroll writes carry a
 ``suspension`` entry beside each ``layout`` one, with the same value, because other tools read
 them.

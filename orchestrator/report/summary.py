@@ -110,14 +110,8 @@ a sweep spec's ``figures`` read."""
 
 KEY_FIGURE_NAMES = tuple(f.name for f in KEY_FIGURES)
 
-SETTLING_BAND = settling.BAND
 AIR_STILL_DRAWN = 1e-3
 """Air use is undetermined when the tank gave more than this fraction of it over the tail."""
-
-
-def settling_time(t, signal, start, band=SETTLING_BAND):
-    """Settling time after ``start`` (:func:`.settling.settling`); ``None`` when undetermined."""
-    return settling.settling(t, signal, start)[0]
 
 
 def _body_fixed(result):

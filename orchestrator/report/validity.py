@@ -131,7 +131,7 @@ def validity_warnings(result):
     """The warnings of a vehicle run: a list of dicts with ``what``, ``where``, ``from_s``,
     ``to_s``, ``worst_at_s``, ``worst``, ``limit``, ``unit`` and a one-line ``message``.
 
-    Parameters are taken from ``result.metadata["parameters"]`` (as :func:`.run.run` records
+    Parameters are taken from ``result.metadata["parameters"]`` (as :func:`.single_run.run` records
     them); a result without them (or without the columns) is checked for what it has."""
     from pneumaroll.parameters import PneumaticParams, TruckParams
     params = result.metadata.get("parameters", {})

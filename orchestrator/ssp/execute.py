@@ -120,7 +120,7 @@ def run_package(path, exchange="consistent", algorithm=None, step=None, stop_tim
 
     ``overrides`` (dotted names, ``truck.r_phi``) go over the package's parameter sets;
     ``run_options`` (``guard``, ``output_interval``, ``master_options``) are passed to
-    :func:`~..run.run`. ``algorithm`` defaults to :data:`~..runners.DEFAULT_ALGORITHM` and
+    :func:`~..engine.single_run.run`. ``algorithm`` defaults to :data:`~..engine.registry.DEFAULT_ALGORITHM` and
     ``extrapolation`` to 0: a package's default experiment is a fixed step with the inputs held,
     as every generic master runs it (pass 1 or 2 for pneumaroll's extrapolating master).
     """

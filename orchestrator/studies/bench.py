@@ -7,7 +7,7 @@ In one process, back to back on the same machine:
 2. per layout, the co-simulation (Jacobi, the scenario's inputs, ``H`` = 1 ms by default):
    wall time of the master's run (initialisation, every coupled step, recording);
 3. per layout, the *floor*: the same master loop over two trivial pythonfmu FMUs with the same
-   Real inputs and outputs that do no arithmetic (:mod:`.floor`, built by the bench itself);
+   Real inputs and outputs that do no arithmetic (:mod:`.bench_floor`, built by the bench itself);
 4. per layout, the monolithic reference (scipy Radau) on the same scenario;
 5. per layout, the time of one network sub-step with the Python kernel and the compiled one
    (:mod:`.bench_kernels`);

@@ -274,7 +274,7 @@ def compare(scenarios, out_dir, algorithm=DEFAULT_ALGORITHM, step=None, override
     one per layout); ``exchange`` is the masters' exchange order.
 
     ``algorithm``, ``step``, ``extrapolation``, ``overrides`` and ``master_options`` are passed to
-    :func:`.run.run` for every run; ``plots`` is a bool or a
+    :func:`.single_run.run` for every run; ``plots`` is a bool or a
     :class:`~.figure_style.FigureOptions` (format, dpi).  The keywords but
     ``progress_factory``, ``log`` and ``guard`` are the runs' settings
     (:class:`~..engine.settings.RunSettings`; :class:`Comparison` takes them as one).

@@ -1,15 +1,15 @@
 """Parameter sweeps on Dask: ``pneumaroll sweep SPEC.toml``.
 
 Modules: :mod:`.spec` (TOML specs, cases), :mod:`.worker` (FMU plugin, one case on a worker),
-:mod:`.runner` (client: cluster, submission, resume, progress), :mod:`.store` (files),
+:mod:`.client` (cluster, submission, resume, progress), :mod:`.store` (files),
 :mod:`.plots` (figures against parameters), :mod:`.speedup` (the speed-up figure of ``pneumaroll bench``),
-:mod:`.command` (the CLI sub-command).
+and the CLI sub-command in :mod:`..cli.sweep`.
 """
 from .spec import SweepError, SweepSpec, load_spec
 
 
 def run_sweep(*args, **kwargs):
-    """See :func:`.runner.run_sweep` (imported lazily: it pulls in distributed)."""
+    """See :func:`.client.run_sweep` (imported lazily: it pulls in distributed)."""
     from .client import run_sweep as _run
     return _run(*args, **kwargs)
 
