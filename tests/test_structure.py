@@ -303,12 +303,12 @@ def test_the_cli_registers_every_subcommand():
 
 
 LONGEST_FUNCTION = 80
-"""Lines of the longest orchestrator function: a longer one is split into named parts."""
+"""Lines of the longest function of any layer: a longer one is split into named parts."""
 
 
-def test_no_orchestrator_function_is_longer_than_the_limit():
+def test_no_function_is_longer_than_the_limit():
     long = sorted((node.end_lineno - node.lineno + 1, str(path.relative_to(REPO)), node.name)
-                  for path in (REPO / "orchestrator").rglob("*.py")
+                  for folder in ROOTS.values() for path in (REPO / folder).rglob("*.py")
                   for node in ast.walk(ast.parse(path.read_text()))
                   if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
                   and node.end_lineno - node.lineno + 1 > LONGEST_FUNCTION)

@@ -197,7 +197,36 @@ def _emit_junction(w, plan, junction, pressure, buffers):
     forward), after one evaluation.
     """
     j = junction.index
-    rtol, atol, natol = _lit(JUNCTION_RTOL), _lit(JUNCTION_ATOL), _lit(-JUNCTION_ATOL)
+    terms1 = _emit_guess_accepted(w, plan, junction, pressure, buffers)
+    w("if not done:")
+    w.indent()
+    _emit_ends(w, plan, junction, pressure)
+    w("if not ends:")  # every valve closed and no hose
+    _emit_fixed(w, plan, junction, pressure, buffers, w.k("p_atm"))
+    w("else:")
+    w.indent()
+    w("lo = min(ends)")
+    w("hi = max(ends)")
+    w("if hi - lo <= 1e-13 * hi:")  # every end at one pressure: the junction too
+    _emit_fixed(w, plan, junction, pressure, buffers, "lo")
+    w.indent(-1)
+    w("if not done:")
+    w.indent()
+    _emit_start_point(w, junction)
+    terms2 = _emit_iteration(w, plan, junction, pressure, terms1)
+    _emit_finish(w, junction, terms2, "step", buffers)
+    w(f"pjv{j} = pv")
+    w.indent(-2)
+    if buffers:
+        w(f"PJ[{j}] = pjv{j}")
+
+
+def _emit_guess_accepted(w, plan, junction, pressure, buffers):
+    """The flows at the guess ``g{j}``, and the solve done there when the guess balances
+    them within the tolerance (``done``); ``fst`` says the evaluation is there for the
+    iteration's first pass.  Returns the evaluation's (flow, slope) names."""
+    j = junction.index
+    rtol, natol = _lit(JUNCTION_RTOL), _lit(-JUNCTION_ATOL)
     w(f"g = g{j}")
     w("done = False")
     w("fst = False")  # the evaluation at the guess is there for the loop's first iteration
@@ -212,8 +241,12 @@ def _emit_junction(w, plan, junction, pressure, buffers):
     w(f"pjv{j} = g - f1 / df1")
     w("done = True")
     w.indent(-2)
-    w("if not done:")
-    w.indent()
+    return terms1
+
+
+def _emit_ends(w, plan, junction, pressure):
+    """``ends``: the pressures the junction connects to (hoses' other ends, open valves'
+    sources), which bracket its own."""
     ends = [pressure(plan.pressure_slot(jh.other)) for jh in junction.hoses]
     w("ends = [" + ", ".join(ends) + "]")
     for v in junction.valves:
@@ -222,34 +255,27 @@ def _emit_junction(w, plan, junction, pressure, buffers):
         w(f"if so{v}:")
         w(f"    ends.append({w.k('p_atm')})")
 
-    def fixed(value):
-        """The junction at a pressure its ends fix: flows there, no iteration."""
-        w.indent()
-        w(f"pd = {value}")
-        terms = _emit_terms(w, plan, junction, "pd", 3, pressure)
-        w("st = 0.0")
-        _emit_finish(w, junction, terms, "st", buffers)
-        w(f"pjv{j} = pd")
-        w("done = True")
-        w.indent(-1)
 
-    w("if not ends:")  # every valve closed and no hose
-    fixed(w.k("p_atm"))
-    w("else:")
+def _emit_fixed(w, plan, junction, pressure, buffers, value):
+    """The junction at a pressure its ends fix: flows there, no iteration."""
     w.indent()
-    w("lo = min(ends)")
-    w("hi = max(ends)")
-    w("if hi - lo <= 1e-13 * hi:")  # every end at one pressure: the junction too
-    fixed("lo")
+    w(f"pd = {value}")
+    terms = _emit_terms(w, plan, junction, "pd", 3, pressure)
+    w("st = 0.0")
+    _emit_finish(w, junction, terms, "st", buffers)
+    w(f"pjv{junction.index} = pd")
+    w("done = True")
     w.indent(-1)
-    w("if not done:")
-    w.indent()
+
+
+def _emit_start_point(w, junction):
+    """``pv``: the guess where it lies inside the bracket, else the closed-valve laminar
+    balance ``sum k_lam (po^2 - p^2) = 0`` (the bracket's middle where that leaves it)."""
     w("if g is not None and lo < g < hi:")
     w("    pv = g")
     w("else:")
     w.indent()
     w("fst = False")
-    # Closed-valve laminar balance: sum k_lam (po^2 - p^2) = 0.
     w("num = 0.0")
     w("den = 0.0")
     for t, jh in enumerate(junction.hoses):
@@ -260,6 +286,13 @@ def _emit_junction(w, plan, junction, pressure, buffers):
     w("if not lo < pv < hi:")
     w("    pv = 0.5 * (lo + hi)")
     w.indent(-1)
+
+
+def _emit_iteration(w, plan, junction, pressure, terms1):
+    """The safeguarded Newton iteration from ``pv`` (see :func:`_emit_junction`); its first
+    pass reuses the evaluation at the guess where there is one.  Returns the last
+    evaluation's (flow, slope) names."""
+    rtol, atol = _lit(JUNCTION_RTOL), _lit(JUNCTION_ATOL)
     # Bracket a <= root <= b with f(a) >= 0 >= f(b); fa / fb stay None until evaluated.
     w("a_br, b_br, fa_br, fb_br = lo, hi, None, None")
     w("f2, side, step = 0.0, 0, 0.0")
@@ -312,11 +345,7 @@ def _emit_junction(w, plan, junction, pressure, buffers):
     w("    if not a_br < pv < b_br:")
     w("        pv = 0.5 * (a_br + b_br)")
     w.indent(-1)
-    _emit_finish(w, junction, terms2, "step", buffers)
-    w(f"pjv{j} = pv")
-    w.indent(-2)
-    if buffers:
-        w(f"PJ[{j}] = pjv{j}")
+    return terms2
 
 
 # ------------------------------------------------------------------------ one evaluation
@@ -370,17 +399,23 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
         _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": w.k(f"volume{i}"), "p0": w.k("p_ref0"),
                                           "rho0": w.k("rho_ref0"), "n": w.k("polytropic_n0")},
              {"p": f"p{i}"})
+    _emit_valve_openings(w, plan, yv, xv)
+    # The work lists are read by evaluate() (with buffers) and by the flow of a valve on a
+    # capacitive node.
+    if buffers or plan.cap_valves:
+        _emit_store(w, plan)
+    for junction in plan.junctions:
+        _emit_junction(w, plan, junction, pressure, buffers)
+    for i in plan.cap_valves:
+        w(f"s{i}, e{i} = cap_valve_flows({i}, P)")
+        w(f"SUP[{i}] = s{i}")
+        w(f"EXH[{i}] = e{i}")
+    _emit_balances(w, plan, yv, xv, out, buffers, pressure)
 
-    def store():
-        """The pressures, arm positions and openings into the work lists."""
-        for i in range(n_cap):
-            w(f"P[{i}] = p{i}")
-        for i in range(plan.n_valves):
-            w(f"SENSED[{i}] = xs{i}")
-            w(f"SIN[{i}] = si{i}")
-            w(f"SOUT[{i}] = so{i}")
 
-    # Valve openings (LevelingValveModel.openings times the areas), each valve its own.
+def _emit_valve_openings(w, plan, yv, xv):
+    """Each valve's sensed compression ``xs{i}`` and its openings ``si{i}`` / ``so{i}``
+    (LevelingValveModel.openings times the areas), each valve its own values."""
     for valve in plan.valves:
         i = valve.index
         sensed = yv(plan.i_lag + i) if plan.has_lag else _sensed(valve, xv)
@@ -391,20 +426,23 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
                                   "area_exhaust": w.k(f"area_exhaust{i}")},
              {"s_in": f"si{i}", "s_out": f"so{i}"})
 
-    # The work lists are read by evaluate() (with buffers) and by the flow of a valve on a
-    # capacitive node.
-    if buffers or plan.cap_valves:
-        store()
-    for junction in plan.junctions:
-        _emit_junction(w, plan, junction, pressure, buffers)
-    for i in plan.cap_valves:
-        w(f"s{i}, e{i} = cap_valve_flows({i}, P)")
-        w(f"SUP[{i}] = s{i}")
-        w(f"EXH[{i}] = e{i}")
 
-    # Node balances.  The valve sums are written as sum() of a float list adds,
-    # ((0.0 + a) + b) + ..., and the integer 0 for no valves.
-    n_v = plan.n_valves
+def _emit_store(w, plan):
+    """The pressures, arm positions and openings into the work lists."""
+    for i in range(plan.n_cap):
+        w(f"P[{i}] = p{i}")
+    for i in range(plan.n_valves):
+        w(f"SENSED[{i}] = xs{i}")
+        w(f"SIN[{i}] = si{i}")
+        w(f"SOUT[{i}] = so{i}")
+
+
+def _emit_balances(w, plan, yv, xv, out, buffers, pressure):
+    """The node balances into ``{out}0, ...``: valve flows, hoses between capacitive nodes,
+    hoses at junctions and sources, delayed arrivals, the spools' lag, tank and vent."""
+    # The valve sums are written as sum() of a float list adds, ((0.0 + a) + b) + ..., and
+    # the integer 0 for no valves.
+    n_cap, n_v = plan.n_cap, plan.n_valves
     w("tank = " + ("0.0 + " + " + ".join(f"s{v}" for v in range(n_v)) if n_v else "0"))
     w("vent = " + ("0.0 + " + " + ".join(f"e{v}" for v in range(n_v)) if n_v else "0"))
     d = [f"{out}{i}" for i in range(plan.n_state)]
@@ -413,45 +451,11 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
     for i in plan.cap_valves:
         w(f"{d[plan.valves[i].port.index]} += s{i} - e{i}")
     for hose in plan.cap_hoses:
-        k, ia, ib = hose.index, hose.a.index, hose.b.index
-        _law(w, HOSE_BETWEEN_LAW, {"p_a": f"p{ia}", "p_b": f"p{ib}", **_hose_args(w, k)},
-             {"q": f"h{k}"})
-        if buffers:
-            w(f"HQ[{k}] = h{k}")
-        if hose.delayed:
-            fa, fb = f"fa{k}{out}", f"fb{k}{out}"
-            w("if arrivals is not None:")
-            w(f"    {fa}, {fb} = (h{k}, 0.0) if h{k} > 0.0 else (0.0, -h{k})")
-            if buffers:
-                w(f"    dep{k}[0] = {fa}")
-                w(f"    dep{k}[1] = {fb}")
-            w(f"    {d[ia]} -= {fa}")
-            w(f"    {d[ib]} -= {fb}")
-            w("else:")
-            w(f"    {d[ia]} -= h{k}")
-            w(f"    {d[ib]} += h{k}")
-        else:
-            w(f"{d[ia]} -= h{k}")
-            w(f"{d[ib]} += h{k}")
+        _emit_cap_hose(w, hose, d, out, buffers)
     for k, i, sign in plan.junction_cap_ends:
         w(f"{d[i]} += {_lit(sign)} * h{k}")
-    cap, junction, source = NodeKind.CAPACITIVE, NodeKind.JUNCTION, NodeKind.SOURCE
     for hose in plan.source_hoses:
-        k, a, b = hose.index, hose.a, hose.b
-        if a.kind != junction and b.kind != junction:
-            _law(w, HOSE_BETWEEN_LAW, {"p_a": pressure(plan.pressure_slot(a)),
-                                       "p_b": pressure(plan.pressure_slot(b)),
-                                       **_hose_args(w, k)}, {"q": f"h{k}"})
-            if buffers:
-                w(f"HQ[{k}] = h{k}")
-        if a.kind == cap:
-            w(f"{d[a.index]} -= h{k}")
-        elif a.kind == source:
-            w(f"tank += h{k}" if a.index == Source.TANK else f"vent -= h{k}")
-        if b.kind == cap:
-            w(f"{d[b.index]} += h{k}")
-        elif b.kind == source:
-            w(f"tank -= h{k}" if b.index == Source.TANK else f"vent += h{k}")
+        _emit_source_hose(w, plan, hose, d, buffers, pressure)
     if n_cap:
         w("if arrivals is not None:")
         for i in range(n_cap):
@@ -462,6 +466,52 @@ def _emit_rates(w, plan, yv, xv, out, buffers):
             w(f"{d[i]} = ({_sensed(valve, xv)} - {yv(i)}) / {w.k(f'tau_valve{valve.index}')}")
     w(f"{d[plan.i_tank]} = tank")
     w(f"{d[plan.i_vent]} = vent")
+
+
+def _emit_cap_hose(w, hose, d, out, buffers):
+    """A hose between two capacitive nodes: its flow ``h{k}`` out of ``a`` into ``b``; a
+    delayed one's departures instead where the integrator carries the air in transit."""
+    k, ia, ib = hose.index, hose.a.index, hose.b.index
+    _law(w, HOSE_BETWEEN_LAW, {"p_a": f"p{ia}", "p_b": f"p{ib}", **_hose_args(w, k)},
+         {"q": f"h{k}"})
+    if buffers:
+        w(f"HQ[{k}] = h{k}")
+    if hose.delayed:
+        fa, fb = f"fa{k}{out}", f"fb{k}{out}"
+        w("if arrivals is not None:")
+        w(f"    {fa}, {fb} = (h{k}, 0.0) if h{k} > 0.0 else (0.0, -h{k})")
+        if buffers:
+            w(f"    dep{k}[0] = {fa}")
+            w(f"    dep{k}[1] = {fb}")
+        w(f"    {d[ia]} -= {fa}")
+        w(f"    {d[ib]} -= {fb}")
+        w("else:")
+        w(f"    {d[ia]} -= h{k}")
+        w(f"    {d[ib]} += h{k}")
+    else:
+        w(f"{d[ia]} -= h{k}")
+        w(f"{d[ib]} += h{k}")
+
+
+def _emit_source_hose(w, plan, hose, d, buffers, pressure):
+    """A hose at a source (tank or atmosphere): its flow (solved with the junction where one
+    end is a junction) into the node balances and the tank and vent totals."""
+    cap, junction, source = NodeKind.CAPACITIVE, NodeKind.JUNCTION, NodeKind.SOURCE
+    k, a, b = hose.index, hose.a, hose.b
+    if a.kind != junction and b.kind != junction:
+        _law(w, HOSE_BETWEEN_LAW, {"p_a": pressure(plan.pressure_slot(a)),
+                                   "p_b": pressure(plan.pressure_slot(b)),
+                                   **_hose_args(w, k)}, {"q": f"h{k}"})
+        if buffers:
+            w(f"HQ[{k}] = h{k}")
+    if a.kind == cap:
+        w(f"{d[a.index]} -= h{k}")
+    elif a.kind == source:
+        w(f"tank += h{k}" if a.index == Source.TANK else f"vent -= h{k}")
+    if b.kind == cap:
+        w(f"{d[b.index]} += h{k}")
+    elif b.kind == source:
+        w(f"tank -= h{k}" if b.index == Source.TANK else f"vent += h{k}")
 
 
 # ------------------------------------------------------------------------ the module
