@@ -427,18 +427,17 @@ def test_network_pickles_with_its_kernels_bound_again():
 
 
 @pytest.mark.parametrize("layout", ["oe", "balanced"])
-def test_the_kernels_read_only_named_constants_and_each_is_documented(layout):
-    """The parameter values handed to the kernels (``kernel_constants``) are the names that
-    ``constant_names`` documents, and every ``K_<name>`` the generated source reads is one."""
+def test_the_kernels_read_only_constants_of_the_table(layout):
+    """Every ``K_<name>`` the generated source reads is a row of the one table of kernel
+    constants (``pneumaroll.kernel_constants``), which the network hands over."""
     import re
 
-    from pneumaroll.kernel import constant_names, kernel_source
+    from pneumaroll.kernel import kernel_source
     from pneumaroll.layout import LAYOUTS
     from pneumaroll.network import PneumaticNetwork
     from pneumaroll.parameters import PneumaticParams
 
     network = PneumaticNetwork(LAYOUTS[layout], PneumaticParams.for_layout(layout))
     given = set(network.kernel_constants())
-    assert given == set(constant_names(network.plan))
     read = set(re.findall(r"\bK_(\w+)", kernel_source(network.plan)))
     assert read and read <= given

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 from .kernel_modules import (GENERATED_PACKAGE, add_module_folder, kernel_namespace, module_name,
                              module_text, shipped_module, shipped_plans, write_modules)
-from .kernel_source import LAWS, constant_names, kernel_source, law_namespace
+from .kernel_constants import constant_names
+from .kernel_source import LAWS, kernel_source, law_namespace
 
 __all__ = ["CACHE_SIZE", "GENERATED_PACKAGE", "Kernels", "LAWS", "add_module_folder",
            "build_kernels", "constant_names", "kernel_factory", "kernel_source", "law_namespace",

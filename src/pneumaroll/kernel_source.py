@@ -51,44 +51,9 @@ class _Writer:
         self.depth += n
 
     def k(self, name):
-        """The local that holds parameter ``name`` (see :func:`constant_names`)."""
+        """The local that holds parameter ``name`` (:mod:`pneumaroll.kernel_constants`)."""
         self.used.add(name)
         return f"K_{name}"
-
-
-def constant_names(plan):
-    """Every parameter name a plan's kernels may read, with its meaning: what
-    :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` provides."""
-    names = {}
-    for i in range(4):
-        names.update({
-            f"spring_volume{i}": "airspring volume plus dead volume at design height [m3]",
-            f"spring_area{i}": "airspring effective area at design height [m2]",
-            f"half_area_gradient{i}": "half the area gradient [1/m]",
-            f"area_gradient{i}": "area gradient [1/m]",
-            f"p_ref{i}": "reference pressure [Pa]", f"rho_ref{i}": "reference density",
-            f"polytropic_n{i}": "polytropic exponent"})
-    for i in range(4, plan.n_cap):
-        names[f"volume{i}"] = "extra volume plus dead volume [m3] (at the airsprings' polytropic)"
-    for h in plan.hoses:
-        k = h.index
-        names.update({f"hose_laminar{k}": "laminar hose coefficient",
-                      f"hose_plateau_flow{k}": "hose plateau flow [kg/s]",
-                      f"hose_turbulent{k}": "turbulent hose coefficient"})
-    for v in plan.valves:
-        i = v.index
-        names.update({f"dead_band{i}": "valve dead band [m]", f"x_ramp{i}": "valve ramp [m]",
-                      f"area_supply{i}": "supply area [m2]",
-                      f"area_exhaust{i}": "exhaust area [m2]",
-                      f"tau_valve{i}": "valve spool lag [s]"})
-    names.update({
-        "critical_ratio": "orifice critical ratio", "laminar_ratio": "orifice laminar ratio",
-        "orifice_constant": "orifice constant C / sqrt(T0)", "p_tank": "tank pressure [Pa]",
-        "p_atm": "atmospheric pressure [Pa]",
-        "stroke_jounce": "jounce stroke limit [m]", "stroke_rebound": "rebound stroke limit [m]",
-        "bump_stop_progression": "bump-stop progression [N/m2]",
-        "rebound_limit_progression": "rebound-limit progression [N/m2]"})
-    return names
 
 
 # ------------------------------------------------------------------------ laws

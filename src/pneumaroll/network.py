@@ -36,6 +36,7 @@ from .end_stops import END_STOP_LAW, stop_coefficients
 from .hose import HoseGeometry
 from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
+from .kernel_constants import kernel_constants
 from .interface import pneumatic_interface
 from .orifice import FLOW_CONSTANT
 from .layout import VALVE_PARAMETERS
@@ -194,31 +195,9 @@ class PneumaticNetwork:
         self.forces, self.airsprings = kernels.forces, kernels.airsprings
 
     def kernel_constants(self):
-        """The parameter values the generated kernels read, by the names of
-        :func:`pneumaroll.kernel.constant_names` (tied by a test)."""
-        K = {}
-        for i, s in enumerate(self.springs):
-            K.update({f"spring_volume{i}": s.V0 + s.dead_volume, f"spring_area{i}": s.A0,
-                      f"half_area_gradient{i}": 0.5 * s.k_area, f"area_gradient{i}": s.k_area,
-                      f"p_ref{i}": s.p0, f"rho_ref{i}": s.rho0, f"polytropic_n{i}": s.n})
-        for k, V in enumerate(self.volumes):
-            K[f"volume{4 + k}"] = V
-        for k, (kl, qc, kt) in enumerate(self.hose_coefficients):
-            K.update({f"hose_laminar{k}": kl, f"hose_plateau_flow{k}": qc,
-                      f"hose_turbulent{k}": kt})
-        for i, valve in enumerate(self.valve_models):
-            K.update({f"dead_band{i}": valve.dead_band, f"x_ramp{i}": valve.x_ramp,
-                      f"area_supply{i}": valve.area_supply,
-                      f"area_exhaust{i}": valve.area_exhaust,
-                      f"tau_valve{i}": self.valve_lags[i]})
-        vm = self.valve_model
-        K.update({"critical_ratio": vm.b, "laminar_ratio": vm.laminar_ratio,
-                  "orifice_constant": self.orifice_k,
-                  "p_tank": self.source_pressure[Source.TANK],
-                  "p_atm": self.source_pressure[Source.ATMOSPHERE]})
-        K.update(zip(("stroke_jounce", "stroke_rebound", "bump_stop_progression",
-                      "rebound_limit_progression"), self.stop_coefficients))
-        return K
+        """The parameter values the generated kernels read, by name
+        (:data:`pneumaroll.kernel_constants.KERNEL_CONSTANTS`)."""
+        return kernel_constants(self)
 
     def __getstate__(self):
         state = dict(self.__dict__)
