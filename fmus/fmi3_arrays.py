@@ -1,14 +1,16 @@
 """How a pneumaroll slave's scalar variables become the FMI 3.0 variables of its FMU.
 
-The interface table (``pneumaroll.interface``) names a per-corner signal ``<stem>_<corner>``
-in corner order (``x_ml, x_mr, x_rl, x_rr``).  In FMI 3.0 the rows of the four drive-axle
-airsprings, the corners the truck and the pneumatics are coupled at, become one ``Float64``
-array ``<stem>`` with ``<Dimension start="4"/>``, its elements in the order ml, mr, rl, rr;
-every other variable (parameters, ``roll``, the front axle's ``x_fl``, ``mdot_valve_left``,
-``m_total``) stays a scalar.  So the coupled signals connect array to array (the truck's
-``x`` [4] to the pneumatics' ``x`` [4], ``F`` [4] back), in an SSP package too, and the
-front axle, which nothing is coupled to, keeps its FMI 2.0 names.  A run is grouped only when
-it is complete (every corner, consecutive, of one causality, variability and unit).
+The interface table (``pneumaroll.interface``) says of each per-corner signal of the four
+drive-axle airsprings, the corners the truck and the pneumatics are coupled at, which element
+of which array it is (``Variable.element``: ``x_mr`` is element 1 of ``x`` over ml, mr, rl,
+rr).  In FMI 3.0 those rows become one ``Float64`` array with ``<Dimension start="4"/>``, and
+the element labels go into the variable's ``<Annotations>`` as data
+(:data:`ELEMENTS_ANNOTATION`), which the orchestrator reads back; every other variable
+(parameters, ``roll``, the front axle's ``x_fl``, ``mdot_valve_left``, ``m_total``) stays a
+scalar.  So the coupled signals connect array to array (the truck's ``x`` [4] to the
+pneumatics' ``x`` [4], ``F`` [4] back), in an SSP package too.  An array is made only of a
+complete run of its elements (consecutive value references in element order, one causality,
+variability and unit).
 
 An FMI 3 variable's value reference is the slave's value reference of its first element, so
 the two numberings never clash, and the FMI 3 ``time`` (the independent variable FMI 3.0
@@ -20,14 +22,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-CORNER_SETS = (("ml", "mr", "rl", "rr"),)
-"""The corner orders an array follows: the drive-axle airsprings (``pneumaroll.CORNERS``)."""
+ELEMENTS_ANNOTATION = "pneumaroll.elements"
+"""The ``type`` of the FMI 3.0 ``<Annotation>`` of an array variable whose text is its
+elements' labels in order, separated by spaces (``ml mr rl rr``)."""
 
 
 @dataclass(frozen=True)
 class Fmi3Variable:
     """One FMI 3.0 variable: ``elements`` are the slave's value references it is made of (one
-    for a scalar), ``corners`` the corner of each element (empty for a scalar)."""
+    for a scalar), ``corners`` the label of each element (empty for a scalar)."""
 
     name: str
     value_reference: int
@@ -50,20 +53,22 @@ def _signature(var, unit):
 
 
 def _run_at(order, position, slave, units):
-    """The corner set of a complete run of per-corner signals starting at ``position`` of
-    ``order`` (the slave's value references in order), with its stem; else None."""
+    """The array and its labels of a complete run of elements starting at ``position`` of
+    ``order`` (the slave's value references in order), as the interface table gives them
+    (``Variable.element``); else None."""
+    elements = getattr(slave, "_elements", ())
     vr = order[position]
-    name = slave.vars[vr].name
-    for corners in CORNER_SETS:
-        suffix = f"_{corners[0]}"
-        if not name.endswith(suffix) or position + len(corners) > len(order):
-            continue
-        stem = name[:-len(suffix)]
-        run = order[position:position + len(corners)]
-        first = _signature(slave.vars[vr], units.get(vr))
-        if all(slave.vars[r].name == f"{stem}_{c}" and _signature(slave.vars[r], units.get(r)) == first
-               for r, c in zip(run, corners)):
-            return stem, corners
+    first = elements[vr] if vr < len(elements) else None
+    if first is None or first.index != 0 or position + len(first.labels) > len(order):
+        return None
+    run = order[position:position + len(first.labels)]
+    signature = _signature(slave.vars[vr], units.get(vr))
+    if all(r < len(elements) and elements[r] is not None
+           and (elements[r].array, elements[r].labels, elements[r].index) == (first.array, first.labels, i)
+           and slave.vars[r].name == f"{first.array}_{first.labels[i]}"
+           and _signature(slave.vars[r], units.get(r)) == signature
+           for i, r in enumerate(run)):
+        return first.array, first.labels
     return None
 
 

@@ -15,7 +15,7 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Boolean
 
 from . import units
-from .fmi3_arrays import fmi3_variables, time_reference
+from .fmi3_arrays import ELEMENTS_ANNOTATION, fmi3_variables, time_reference
 from .fmi3_events import has_valves, offers_early_return
 from .model_description import _units_module
 
@@ -127,5 +127,7 @@ def _variable_xml(slave, var, meta, units_module):
         attrib["start"] = " ".join(repr(float(s)) for s in starts)
     element = Element("Float64", attrib)
     if var.is_array:
+        annotations = SubElement(element, "Annotations")
+        SubElement(annotations, "Annotation", type=ELEMENTS_ANNOTATION).text = " ".join(var.corners)
         SubElement(element, "Dimension", start=str(len(var.elements)))
     return element

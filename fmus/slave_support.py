@@ -107,6 +107,7 @@ class PneumarollSlave(Fmi2Slave):
         self.version = self.phys.__version__
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=15.0, step_size=1e-3)
         self._meta = []          # per value reference: (unit, start, display unit) for the XML
+        self._elements = []      # per value reference: its interface.ArrayElement, or None
         self._initialized = False
         self._t = 0.0            # time of the current state [s]
         self._grid = (0.0, 0.0, 0)  # (t_origin, H, k): t = t_origin + k H while H is constant
@@ -132,13 +133,14 @@ class PneumarollSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ registration
     def _register(self, name, kind, causality, variability, unit, description, getter,
-                  setter=None, start=None, display=None):
+                  setter=None, start=None, display=None, element=None):
         cls = Boolean if kind == "Boolean" else Real
         initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
         var = cls(name, causality=causality, variability=variability, initial=initial,
                   description=description, getter=getter, setter=setter)
         self.register_variable(var, nested=False)
         self._meta.append((unit, start, display))
+        self._elements.append(element)
 
     def _register_outputs(self, variables, describe=None):
         """Outputs (interface-table rows) read lazily from :meth:`_outputs` (position ``k``
@@ -147,7 +149,8 @@ class PneumarollSlave(Fmi2Slave):
             self._out_vr[len(self._meta)] = k
             self._register(var.name, "Real", Fmi2Causality.output, Fmi2Variability.continuous,
                            var.unit, describe(var.name) if describe else var.description,
-                           getter=(lambda k=k: self._outputs()[k]), display=var.display)
+                           getter=(lambda k=k: self._outputs()[k]), display=var.display,
+                           element=var.element)
 
     def _register_inputs(self, variables, store):
         """Real inputs (interface-table rows) written into the list ``store`` (position k);
@@ -161,7 +164,8 @@ class PneumarollSlave(Fmi2Slave):
             self._in_vr[len(self._meta)] = (store, k)
             self._register(var.name, "Real", Fmi2Causality.input, Fmi2Variability.continuous,
                            var.unit, var.description, getter=(lambda k=k: store[k]),
-                           setter=setter, start=var.start, display=var.display)
+                           setter=setter, start=var.start, display=var.display,
+                           element=var.element)
 
     # -------------------------------------------------------------------- parameters
     def _set_param(self, name, value):

@@ -87,12 +87,33 @@ def test_description_is_valid_against_the_fmi3_schema_and_for_fmpy(fmus3, name):
     assert validate_fmu(str(fmus3[name])) == []
 
 
+def test_the_interface_tables_say_which_scalars_are_array_elements():
+    """Each drive-axle per-corner row of the interface tables is the element of its array at
+    its corner's position (the FMI 3.0 arrays are grouped from that, never from names); the
+    front axle and everything else are scalars."""
+    from pneumaroll import CORNERS
+    from pneumaroll.interface import pneumatic_interface, truck_interface
+    from pneumaroll.layout import BALANCED
+    for table in (pneumatic_interface(BALANCED), truck_interface()):
+        arrays = {}
+        for v in table.variables:
+            if v.element is None:
+                assert not any(v.name.endswith(f"_{c}") for c in CORNERS), v.name
+                continue
+            assert v.element.labels == CORNERS
+            assert v.name == f"{v.element.array}_{CORNERS[v.element.index]}"
+            arrays.setdefault(v.element.array, []).append(v.element.index)
+        assert all(sorted(i) == [0, 1, 2, 3] for i in arrays.values()), arrays
+        assert {"x", "v", "F"} <= set(arrays)
+
+
 @pytest.mark.parametrize("name", ["PneumaticSuspensionOE", "TruckMultibody"])
 def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus, fmus3, name):
     """Every FMI 2.0 input or output is an FMI 3.0 scalar or an element of an array named by
     its stem, with the same unit, display unit and causality; an array's output dependencies
     are its elements' dependencies, read from the FMI 2.0 description."""
-    from pneumaroll.fmus.fmi3_arrays import CORNER_SETS
+    from pneumaroll import CORNERS
+    from pneumaroll.fmus.fmi3_arrays import ELEMENTS_ANNOTATION
     two = ET.fromstring(_description(fmus[name]))
     three = ET.fromstring(_description(fmus3[name]))
     scalars = two.find("ModelVariables").findall("ScalarVariable")
@@ -104,7 +125,9 @@ def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus,
             owner[v.get("name")] = v
             continue
         size = int(dim.get("start"))
-        corners = next(c for c in CORNER_SETS if len(c) == size)
+        (note,) = v.find("Annotations").findall("Annotation")
+        corners = note.text.split()
+        assert note.get("type") == ELEMENTS_ANNOTATION and tuple(corners) == CORNERS == CORNERS[:size]
         owner.update({f"{v.get('name')}_{c}": v for c in corners})
     arrays = {v.get("name") for v in by_name3.values() if v.find("Dimension") is not None}
     assert {"x", "v"} <= arrays and ({"F", "p", "m"} <= arrays if "Pneumatic" in name else

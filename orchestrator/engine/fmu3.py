@@ -4,16 +4,16 @@ interface, so that every master runs an FMI 3.0 FMU unchanged.
 The masters address signals by their scalar names (``x_ml``, ``F_rr``); an FMI 3.0 FMU of this
 project holds the per-corner signals as ``Float64`` arrays (``x``, ``F``; docs/fmus.md).
 :class:`FMU3Instance` therefore presents every array element as a variable of its own,
-named ``<array>_<corner>`` when the array's description lists its corners and
-``<array>[<i>]`` otherwise, and a port reads or writes the arrays it touches with one
+named ``<array>_<label>`` with the element labels its modelDescription gives the array (the
+``pneumaroll.elements`` annotation, :func:`array_labels`) and ``<array>[<i>]`` otherwise, and a port reads or writes the arrays it touches with one
 ``fmi3GetFloat64`` / ``fmi3SetFloat64`` call.  :func:`open_fmu` picks the class from the
 file's ``fmiVersion``.
 """
 from __future__ import annotations
 
 import ctypes
-import re
 from dataclasses import dataclass
+from pathlib import Path
 
 from .fmu import FMUError, FMUInstance, RawFunctions, extract_once
 
@@ -32,18 +32,34 @@ class ElementVariable:
     declaredType: object = None
 
 
-def element_names(variable):
-    """The scalar names of an FMI 3.0 variable's elements (fmpy ``ModelVariable``)."""
+def element_names(variable, labels=()):
+    """The scalar names of an FMI 3.0 variable's elements (fmpy ``ModelVariable``):
+    ``<array>_<label>`` with the labels its modelDescription gives it (:func:`array_labels`),
+    else ``<array>[<i>]``."""
     size = 1
     for dimension in variable.dimensions:
         size *= int(dimension.start or 0)
     if not variable.dimensions:
         return [variable.name]
-    corners = re.search(r"\(array over the corners ([a-z, ]+)\)", variable.description or "")
-    names = corners.group(1).split(", ") if corners else []
-    if len(names) == size:
-        return [f"{variable.name}_{c}" for c in names]
+    if len(labels) == size:
+        return [f"{variable.name}_{label}" for label in labels]
     return [f"{variable.name}[{i}]" for i in range(size)]
+
+
+def array_labels(unzip_dir):
+    """``{array name: element labels}`` of the arrays whose variable in the FMU's
+    modelDescription carries pneumaroll's elements annotation (``fmi3_arrays``)."""
+    import xml.etree.ElementTree as ET
+
+    from pneumaroll.fmus.fmi3_arrays import ELEMENTS_ANNOTATION
+    root = ET.parse(Path(unzip_dir) / "modelDescription.xml").getroot()
+    labels = {}
+    variables = root.find("ModelVariables")
+    for variable in variables if variables is not None else ():
+        for note in variable.iterfind("Annotations/Annotation"):
+            if note.get("type") == ELEMENTS_ANNOTATION and note.text:
+                labels[variable.get("name")] = tuple(note.text.split())
+    return labels
 
 
 def fmi_version(path):
@@ -124,10 +140,11 @@ class FMU3Instance(FMUInstance):
         """``variables``: every scalar element by name (:class:`ElementVariable`); ``sizes``:
         the number of elements of each value reference; ``arrays``: the FMI 3.0 variables."""
         self.variables, self.sizes, self.arrays = {}, {}, {}
+        labels = array_labels(self.unzip_dir)
         for var in self.md.modelVariables:
             if var.causality == "independent":
                 continue
-            names = element_names(var)
+            names = element_names(var, labels.get(var.name, ()))
             self.sizes[var.valueReference] = len(names)
             self.arrays[var.name] = var
             kind = "Real" if var.type == "Float64" else var.type

@@ -24,6 +24,24 @@ class Causality(enum.Enum):
 
 
 @dataclass(frozen=True)
+class ArrayElement:
+    """Where a scalar variable sits in an array (an FMI 3.0 FMU's ``Float64`` array with a
+    ``<Dimension>``): element ``index`` of ``array``, whose elements are labelled ``labels``
+    in order (the drive-axle corners ml, mr, rl, rr, at which the truck and the pneumatics are
+    coupled)."""
+
+    array: str
+    labels: tuple[str, ...]
+    index: int
+
+
+def corner_element(stem, corner):
+    """The element of array ``stem`` over the drive-axle corners that corner ``corner`` is,
+    or None for a corner outside them (the front axle stays scalar)."""
+    return ArrayElement(stem, CORNERS, CORNERS.index(corner)) if corner in CORNERS else None
+
+
+@dataclass(frozen=True)
 class Variable:
     """One interface variable.
 
@@ -33,6 +51,8 @@ class Variable:
     default of its SI unit (:data:`pneumaroll.units.DISPLAY_UNITS`).  ``derivative_order`` is,
     for an input, the highest order of its time derivative the model uses over a step when a
     host gives it (FMI ``fmi2SetRealInputDerivatives``; 0: none, the input is held).
+    ``element`` says which element of an array the variable is (:class:`ArrayElement`; None
+    for a scalar in every FMI version).
     """
 
     name: str
@@ -43,6 +63,7 @@ class Variable:
     start: float = 0.0
     display: str | None = None
     derivative_order: int = 0
+    element: ArrayElement | None = None
 
     @property
     def display_unit(self):
@@ -89,9 +110,9 @@ class Interface:
 
 
 def _var(name, unit, causality, description, feedthrough=(), start=0.0, display=None,
-         derivative_order=0):
+         derivative_order=0, element=None):
     return Variable(name, unit, causality, description, tuple(feedthrough), float(start), display,
-                    int(derivative_order))
+                    int(derivative_order), element)
 
 
 def pneumatic_interface(layout):
@@ -102,14 +123,16 @@ def pneumatic_interface(layout):
     # path), x's second and v's first its acceleration: the spring then moves along the
     # quadratic path x + v s + a s^2 / 2 over the step.
     rows = [_var(f"x_{c}", "m", IN, f"Compression (jounce positive) of airspring {c}, from the "
-                 "truck", derivative_order=2) for c in CORNERS]
+                 "truck", derivative_order=2, element=corner_element("x", c)) for c in CORNERS]
     rows += [_var(f"v_{c}", "m/s", IN, f"Compression rate of airspring {c}, from the truck",
-                  derivative_order=1) for c in CORNERS]
+                  derivative_order=1, element=corner_element("v", c)) for c in CORNERS]
     rows += [_var(f"F_{c}", "N", OUT, f"Airspring force (p - p_a) A(x) of {c} on body (up) and "
-                  "axle (down), to the truck", [f"x_{c}"]) for c in CORNERS]
-    rows += [_var(f"p_{c}", "Pa", OUT, f"Absolute air pressure in airspring {c}", [f"x_{c}"])
+                  "axle (down), to the truck", [f"x_{c}"], element=corner_element("F", c))
              for c in CORNERS]
-    rows += [_var(f"m_{c}", "kg", OUT, f"Air mass in airspring {c}", display="g") for c in CORNERS]
+    rows += [_var(f"p_{c}", "Pa", OUT, f"Absolute air pressure in airspring {c}", [f"x_{c}"],
+                  element=corner_element("p", c)) for c in CORNERS]
+    rows += [_var(f"m_{c}", "kg", OUT, f"Air mass in airspring {c}", display="g",
+                  element=corner_element("m", c)) for c in CORNERS]
     rows += [_var(f"mdot_{v.name}", "kg/s", OUT, f"Net air flow of leveling valve {v.name} into "
                   "the airsprings (supply minus exhaust)", _valve_feedthrough(layout, v))
              for v in layout.valves]
@@ -151,19 +174,21 @@ def truck_interface(F0=0.0):
     # Every input may vary over a step as the polynomial of its first two derivatives, which
     # the truck's step integrates exactly (pneumaroll.truck.input_derivative_matrix).
     rows = [_var(f"F_{c}", "N", IN, f"Absolute airspring force on the body at {c} (static value "
-                 "F0), from the pneumatics", start=F0, derivative_order=2) for c in CORNERS]
+                 "F0), from the pneumatics", start=F0, derivative_order=2,
+                 element=corner_element("F", c)) for c in CORNERS]
     rows.append(_var("a_y", "m/s2", IN, "Vehicle lateral acceleration, ISO 8855 (towards the turn "
                      "centre; right turn < 0)", derivative_order=2))
-    rows += [_var(f"z_r_{c}", "m", IN, f"Road height under the {c} tire", derivative_order=2)
-             for c in ALL_CORNERS]
+    rows += [_var(f"z_r_{c}", "m", IN, f"Road height under the {c} tire", derivative_order=2,
+                  element=corner_element("z_r", c)) for c in ALL_CORNERS]
     rows += [_var("roll", "rad", OUT, "Body roll angle phi (> 0 raises the left side)"),
              _var("pitch", "rad", OUT, "Body pitch angle theta (> 0 lowers the front)"),
              _var("heave", "m", OUT, "Body heave z (up) from static equilibrium")]
-    rows += [_var(f"x_{c}", "m", OUT, f"Suspension compression (jounce positive) at {c}")
-             for c in ALL_CORNERS]
-    rows += [_var(f"v_{c}", "m/s", OUT, f"Suspension compression rate at {c}") for c in ALL_CORNERS]
+    rows += [_var(f"x_{c}", "m", OUT, f"Suspension compression (jounce positive) at {c}",
+                  element=corner_element("x", c)) for c in ALL_CORNERS]
+    rows += [_var(f"v_{c}", "m/s", OUT, f"Suspension compression rate at {c}",
+                  element=corner_element("v", c)) for c in ALL_CORNERS]
     rows += [_var(f"F_tire_{c}", "N", OUT, f"Tire normal load (static plus dynamic) at corner {c}",
-                  [f"z_r_{c}"]) for c in ALL_CORNERS]
+                  [f"z_r_{c}"], element=corner_element("F_tire", c)) for c in ALL_CORNERS]
     road = [f"z_r_{c}" for c in ALL_CORNERS]
     rows += [_var(f"ltr_{axle}", "1", OUT, f"Load transfer ratio of the {axle} axle, (F_right - "
                   "F_left) / (F_right + F_left) of its tire loads (< 0: the left side carries more, "
