@@ -107,6 +107,7 @@ class PneumarollSlave(Fmi2Slave):
         self.version = self.phys.__version__
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=15.0, step_size=1e-3)
         self._meta = []          # per value reference: (unit, start, display unit) for the XML
+        self._elements = []      # per value reference: its interface.ArrayElement, or None
         self._initialized = False
         self._t = 0.0            # time of the current state [s]
         self._grid = (0.0, 0.0, 0)  # (t_origin, H, k): t = t_origin + k H while H is constant
@@ -132,13 +133,14 @@ class PneumarollSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ registration
     def _register(self, name, kind, causality, variability, unit, description, getter,
-                  setter=None, start=None, display=None):
+                  setter=None, start=None, display=None, element=None):
         cls = Boolean if kind == "Boolean" else Real
         initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
         var = cls(name, causality=causality, variability=variability, initial=initial,
                   description=description, getter=getter, setter=setter)
         self.register_variable(var, nested=False)
         self._meta.append((unit, start, display))
+        self._elements.append(element)
 
     def _register_outputs(self, variables, describe=None):
         """Outputs (interface-table rows) read lazily from :meth:`_outputs` (position ``k``
@@ -147,7 +149,8 @@ class PneumarollSlave(Fmi2Slave):
             self._out_vr[len(self._meta)] = k
             self._register(var.name, "Real", Fmi2Causality.output, Fmi2Variability.continuous,
                            var.unit, describe(var.name) if describe else var.description,
-                           getter=(lambda k=k: self._outputs()[k]), display=var.display)
+                           getter=(lambda k=k: self._outputs()[k]), display=var.display,
+                           element=var.element)
 
     def _register_inputs(self, variables, store):
         """Real inputs (interface-table rows) written into the list ``store`` (position k);
@@ -161,7 +164,8 @@ class PneumarollSlave(Fmi2Slave):
             self._in_vr[len(self._meta)] = (store, k)
             self._register(var.name, "Real", Fmi2Causality.input, Fmi2Variability.continuous,
                            var.unit, var.description, getter=(lambda k=k: store[k]),
-                           setter=setter, start=var.start, display=var.display)
+                           setter=setter, start=var.start, display=var.display,
+                           element=var.element)
 
     # -------------------------------------------------------------------- parameters
     def _set_param(self, name, value):
@@ -670,31 +674,26 @@ class PneumaticSlave(StepperSlave):
 
     def _make_stepper(self, params):
         self.network = self.phys.PneumaticNetwork(self.layout, params)
-        self._stroke = (-params.stroke_rebound, params.stroke_jounce)
         self._beyond_stroke_logged = set()
         return self.phys.PneumaticStepper(self.network, t0=self._t)
 
     def _step(self, H, t_end):
         super()._step(H, t_end)
-        x = self._u[0:4]
-        if min(x) < self._stroke[0] or max(x) > self._stroke[1]:
-            self._log_beyond_stroke(x)
+        for corner, end, limit in self.stepper.beyond_stroke(self._u[0:4]):
+            self._log_beyond_stroke(corner, end, limit)
 
-    def _log_beyond_stroke(self, x):
+    def _log_beyond_stroke(self, corner, end, limit):
         """A warning, once per airspring and end, for a compression past the stroke: the end
-        stop takes the load from there on (its force law is assumed, docs/model.md 2.1), so
-        such a run depends on the assumed stop (the step itself goes on)."""
-        lo, hi = self._stroke
-        for corner, xi in zip(self.phys.CORNERS, x):
-            end = "jounce" if xi > hi else "rebound" if xi < lo else None
-            if end is None or (corner, end) in self._beyond_stroke_logged:
-                continue
-            self._beyond_stroke_logged.add((corner, end))
-            limit = hi if end == "jounce" else -lo
-            self.log(f"x_{corner} = {xi:.4g} m at t = {self._t:.6g} s is beyond the airspring's "
-                     f"{end} stroke of {limit:.4g} m (stroke_{end}): the {end} stop acts, with its "
-                     "assumed force law; logged once",
-                     Fmi2Status.warning)
+        stop takes the load from there on, so such a run depends on the assumed stop (the
+        step itself goes on)."""
+        if (corner, end) in self._beyond_stroke_logged:
+            return
+        self._beyond_stroke_logged.add((corner, end))
+        x = self._u[self.phys.CORNERS.index(corner)]
+        self.log(f"x_{corner} = {x:.4g} m at t = {self._t:.6g} s is beyond the airspring's "
+                 f"{end} stroke of {limit:.4g} m (stroke_{end}): the {end} stop acts, with its "
+                 "assumed force law; logged once",
+                 Fmi2Status.warning)
 
 
 class TruckSlave(StepperSlave):

@@ -87,12 +87,33 @@ def test_description_is_valid_against_the_fmi3_schema_and_for_fmpy(fmus3, name):
     assert validate_fmu(str(fmus3[name])) == []
 
 
+def test_the_interface_tables_say_which_scalars_are_array_elements():
+    """Each drive-axle per-corner row of the interface tables is the element of its array at
+    its corner's position (the FMI 3.0 arrays are grouped from that, never from names); the
+    front axle and everything else are scalars."""
+    from pneumaroll import CORNERS
+    from pneumaroll.interface import pneumatic_interface, truck_interface
+    from pneumaroll.layout import BALANCED
+    for table in (pneumatic_interface(BALANCED), truck_interface()):
+        arrays = {}
+        for v in table.variables:
+            if v.element is None:
+                assert not any(v.name.endswith(f"_{c}") for c in CORNERS), v.name
+                continue
+            assert v.element.labels == CORNERS
+            assert v.name == f"{v.element.array}_{CORNERS[v.element.index]}"
+            arrays.setdefault(v.element.array, []).append(v.element.index)
+        assert all(sorted(i) == [0, 1, 2, 3] for i in arrays.values()), arrays
+        assert {"x", "v", "F"} <= set(arrays)
+
+
 @pytest.mark.parametrize("name", ["PneumaticSuspensionOE", "TruckMultibody"])
 def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus, fmus3, name):
     """Every FMI 2.0 input or output is an FMI 3.0 scalar or an element of an array named by
     its stem, with the same unit, display unit and causality; an array's output dependencies
     are its elements' dependencies, read from the FMI 2.0 description."""
-    from pneumaroll.fmus.fmi3_arrays import CORNER_SETS
+    from pneumaroll import CORNERS
+    from pneumaroll.fmus.fmi3_arrays import ELEMENTS_ANNOTATION
     two = ET.fromstring(_description(fmus[name]))
     three = ET.fromstring(_description(fmus3[name]))
     scalars = two.find("ModelVariables").findall("ScalarVariable")
@@ -104,7 +125,9 @@ def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus,
             owner[v.get("name")] = v
             continue
         size = int(dim.get("start"))
-        corners = next(c for c in CORNER_SETS if len(c) == size)
+        (note,) = v.find("Annotations").findall("Annotation")
+        corners = note.text.split()
+        assert note.get("type") == ELEMENTS_ANNOTATION and tuple(corners) == CORNERS == CORNERS[:size]
         owner.update({f"{v.get('name')}_{c}": v for c in corners})
     arrays = {v.get("name") for v in by_name3.values() if v.find("Dimension") is not None}
     assert {"x", "v"} <= arrays and ({"F", "p", "m"} <= arrays if "Pneumatic" in name else
@@ -493,5 +516,54 @@ def test_early_return_stops_the_truck_step_at_a_wheel_lift_off(fmus3):
     status, early, last = _step(host, start, instant + 1e-7 - start)
     assert status == 0 and early and abs(last - instant) < 1e-9
     host.fmu.freeFMUState(state)
+    host.fmu.terminate()
+    host.fmu.freeInstance()
+
+
+def test_early_return_at_the_valves_own_dead_band_of_a_pair_sensing_layout(fmus3, tmp_path):
+    """examples/layouts/cross_member.toml: one valve on a cross-member senses the mean of ml
+    and mr and has a dead band of its own (5 mm; the layout's is 6 mm).  With ml rising at
+    40 mm/s and mr at 20 mm/s the mean crosses 5 mm at t = 1/6 s: the step that holds that
+    instant ends there, not at the layout's 6 mm (0.2 s)."""
+    from pneumaroll.fmus.build3 import build_layout_fmu3
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    layout = read_layout(REPO / "examples" / "layouts" / "cross_member.toml")
+    (valve,) = layout.valves
+    assert (valve.dead_band, layout.defaults["dead_band"]) == (0.005, 0.006)
+    path = build_layout_fmu3(layout, tmp_path)
+    host = Host(path, "cross", earlyReturnAllowed=True)
+    rates = [0.04, 0.02, 0.03, 0.03]
+
+    def drive(t):
+        host.set(["x", "v"], [r * t for r in rates] + rates)
+
+    host.fmu.enterInitializationMode(startTime=0.0)
+    drive(0.0)
+    host.fmu.exitInitializationMode()
+    t, events = 0.0, []
+    while t < 0.25 - 1e-12:
+        drive(t)
+        status, early, last = _step(host, t, min(0.05, 0.25 - t))
+        assert status == 0, host.errors()
+        if early:
+            events.append(last)
+        t = last
+    assert events == [pytest.approx(0.005 / 0.03, abs=1e-12)]
+    host.fmu.terminate()
+    host.fmu.freeInstance()
+
+
+def test_a_compression_past_the_stroke_is_logged_once_per_airspring_and_end(fmus3):
+    """x = 0.1 m > stroke_jounce (0.0889 m) on ml and mr for two steps: one warning each,
+    naming the corner, the end and the travel; the steps succeed."""
+    host = Host(fmus3["PneumaticSuspensionOE"], "stroke")
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.fmu.exitInitializationMode()
+    for k in range(2):
+        host.set(["x", "v"], [0.1, 0.1, 0.0, 0.0] + [0.0] * 4)
+        assert _step(host, k * 0.01, 0.01)[0] == 0
+    warnings = [m for s, m in host.messages if "beyond the airspring" in m]
+    assert len(warnings) == 2 and all("jounce stroke of 0.0889 m" in m for m in warnings)
+    assert [m.split()[0] for m in warnings] == ["x_ml", "x_mr"]
     host.fmu.terminate()
     host.fmu.freeInstance()

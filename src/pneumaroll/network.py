@@ -36,6 +36,7 @@ from .end_stops import END_STOP_LAW, stop_coefficients
 from .hose import HoseGeometry
 from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
+from .kernel_constants import kernel_constants
 from .interface import pneumatic_interface
 from .orifice import FLOW_CONSTANT
 from .layout import VALVE_PARAMETERS
@@ -194,31 +195,9 @@ class PneumaticNetwork:
         self.forces, self.airsprings = kernels.forces, kernels.airsprings
 
     def kernel_constants(self):
-        """The parameter values the generated kernels read, by the names of
-        :func:`pneumaroll.kernel.constant_names` (tied by a test)."""
-        K = {}
-        for i, s in enumerate(self.springs):
-            K.update({f"spring_volume{i}": s.V0 + s.dead_volume, f"spring_area{i}": s.A0,
-                      f"half_area_gradient{i}": 0.5 * s.k_area, f"area_gradient{i}": s.k_area,
-                      f"p_ref{i}": s.p0, f"rho_ref{i}": s.rho0, f"polytropic_n{i}": s.n})
-        for k, V in enumerate(self.volumes):
-            K[f"volume{4 + k}"] = V
-        for k, (kl, qc, kt) in enumerate(self.hose_coefficients):
-            K.update({f"hose_laminar{k}": kl, f"hose_plateau_flow{k}": qc,
-                      f"hose_turbulent{k}": kt})
-        for i, valve in enumerate(self.valve_models):
-            K.update({f"dead_band{i}": valve.dead_band, f"x_ramp{i}": valve.x_ramp,
-                      f"area_supply{i}": valve.area_supply,
-                      f"area_exhaust{i}": valve.area_exhaust,
-                      f"tau_valve{i}": self.valve_lags[i]})
-        vm = self.valve_model
-        K.update({"critical_ratio": vm.b, "laminar_ratio": vm.laminar_ratio,
-                  "orifice_constant": self.orifice_k,
-                  "p_tank": self.source_pressure[Source.TANK],
-                  "p_atm": self.source_pressure[Source.ATMOSPHERE]})
-        K.update(zip(("stroke_jounce", "stroke_rebound", "bump_stop_progression",
-                      "rebound_limit_progression"), self.stop_coefficients))
-        return K
+        """The parameter values the generated kernels read, by name
+        (:data:`pneumaroll.kernel_constants.KERNEL_CONSTANTS`)."""
+        return kernel_constants(self)
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -296,6 +275,26 @@ class PneumaticNetwork:
         return [s - e for s, e in zip(self.work.sup, self.work.exh)]
 
     # ------------------------------------------------------------------------- junctions
+    def valve_crossing(self, x, v, h):
+        """The time from now to the first valve opening or closing within ``h`` while the
+        compressions move as ``x + v s``, or None.
+
+        Each valve opens or closes where its sensed compression (one airspring's, or the mean
+        of a pair's: ``VALVE_AREAS_LAW``'s ``x_s``) crosses its own dead band's edges
+        ``+-dead_band``; along a straight path that instant is a linear function's root.  A
+        crossing within round-off of the start is the one a step just ended at (the host set
+        ``x`` a few ulps short of the edge): not a new one."""
+        first = None
+        for port, valve in zip(self.plan.valves, self.valve_models):
+            xs, vs = _sensed(port.sensors, x), _sensed(port.sensors, v)
+            if vs == 0.0 or not (math.isfinite(xs) and math.isfinite(vs)):
+                continue
+            for edge in (valve.dead_band, -valve.dead_band):
+                s = (edge - xs) / vs
+                if 1e-12 * h < s < h and (first is None or s < first):
+                    first = s
+        return first
+
     def cap_valve_flows(self, i, p):
         """Supply and exhaust of valve ``i`` whose port is a capacitive node (air at the
         node's polytropic temperature), with the pressures ``p`` of :attr:`Workspace.p`."""
@@ -305,6 +304,15 @@ class PneumaticNetwork:
         return self.valve_models[i].port_flows(self.work.sensed[i], p[idx], T,
                                            self.source_pressure[Source.TANK], T0,
                                            self.source_pressure[Source.ATMOSPHERE], T0)
+
+
+def _sensed(sensors, values):
+    """What a valve's arm senses of ``values``: its airspring's, or the mean of a pair's, as
+    the kernels compute it (``kernel_source._sensed``)."""
+    if len(sensors) == 1:
+        return values[sensors[0]]
+    a, b = sensors
+    return 0.5 * (values[a] + values[b])
 
 
 def output_names(network):
