@@ -15,6 +15,7 @@ import threading
 import time
 
 from pneumaroll.layout import LayoutError
+from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError
 from pneumaroll.errors import UserError
 
@@ -31,7 +32,41 @@ class _Parser(argparse.ArgumentParser):
         # A required option with a hidden alias (--layout) is a required group of one name.
         message = re.sub(r"^one of the arguments (\S+) is required$",
                          r"the following arguments are required: \1", message)
-        raise CLIError(f"{self.prog}: {message}")
+        raise CLIError(f"{self.prog}: {message}{_choice_hint(message)}")
+
+    def parse_args(self, args=None, namespace=None):
+        """As argparse's, with the closest option suggested for an unrecognized one (Python
+        3.11's argparse has no ``suggest_on_error``): ``--layuot`` -> ``--layout``."""
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self.error(f"unrecognized arguments: {' '.join(extras)}"
+                       f"{_option_hint(extras, self._command_parser(parsed))}")
+        return parsed
+
+    def _command_parser(self, parsed):
+        """The sub-command's parser that read ``parsed`` (else this one)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                return action.choices.get(getattr(parsed, action.dest, None), self)
+        return self
+
+
+def _option_hint(extras, parser):
+    """``"; did you mean '--layout'?"`` for the first unrecognized option of ``extras``."""
+    option = next((e.split("=", 1)[0] for e in extras if e.startswith("-")), None)
+    if option is None:
+        return ""
+    names = [s for action in parser._actions for s in action.option_strings
+             if action.help is not argparse.SUPPRESS]
+    return did_you_mean(option, names)
+
+
+def _choice_hint(message):
+    """The closest choice to an invalid one in argparse's message (a mistyped sub-command)."""
+    match = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)$", message)
+    if not match:
+        return ""
+    return did_you_mean(match.group(1), re.findall(r"'([^']*)'", match.group(2)))
 
 
 def build_parser():
