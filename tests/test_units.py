@@ -10,7 +10,7 @@ from pneumaroll.orchestrator.inputs.overrides import split_overrides
 from pneumaroll.orchestrator.inputs.quantities import QuantityError, quantity
 from pneumaroll.orchestrator.inputs.scenarios import from_dict
 from pneumaroll.errors import UserError
-from pneumaroll.parameters import PneumaticParams, TruckParams
+from pneumaroll.parameters import Payload, PneumaticParams, TruckParams
 
 INCH, PSI, G = 0.0254, 6894.757293168361, 9.80665
 
@@ -104,8 +104,14 @@ def test_params_lists_every_parameter_of_both_fmus(capsys):
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     expected = ({f"truck.{n}" for n in TruckParams.names()}
                 | {f"pneumatics.{n}" for lay in ("oe", "balanced")
-                   for n in PneumaticParams.for_layout(lay).names()})
+                   for n in PneumaticParams.for_layout(lay).names()}
+                | {f"payload.{n}" for n in Payload.names()})  # folded into the truck's
     assert set(rows) == expected
+    # Every dimensioned parameter has a plausible range, with its reason.
+    assert all(r["plausible_si"] and r["plausible_why"] for r in rows.values()
+               if r["si_unit"] not in ("1", "-") and r["name"] != "pneumatics.max_substep")
+    assert rows["pneumatics.dead_band"]["plausible_range"] == "0-200 mm"
+    assert rows["pneumatics.T0"]["plausible_range"] == "-50 to 100 degC"
     v0 = rows["pneumatics.V0"]
     assert (v0["si_unit"], v0["display_unit"], v0["source"]) == ("m3", "in3", "assumed")
     assert v0["default_display"] == pytest.approx(0.01229 / INCH**3)

@@ -9,6 +9,7 @@ from pneumaroll.units import display_unit
 
 from ..inputs.layout_names import LAYOUTS
 from ..inputs.overrides import parameter_classes
+from ..inputs.plausibility import range_text
 from .argtypes import add_layout_option
 
 
@@ -23,7 +24,8 @@ def _display(value, unit):
 def rows(layout=None):
     """One dict per parameter: ``name`` (dotted), ``si_unit``, ``display_unit``, ``default``
     (SI; per layout for the pneumatics when ``layout`` is None), ``default_display``,
-    ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI)."""
+    ``source`` (``"paper"`` or ``"assumed"``), ``description``, ``valid_range`` (SI), and the
+    plausible range a given value is checked against (:func:`_plausible`)."""
     from ..inputs.layout_files import resolve_layout
     plumbing = {lay.name: lay for lay in map(resolve_layout, (layout,) if layout else LAYOUTS)}
     layouts = tuple(plumbing)
@@ -31,7 +33,7 @@ def rows(layout=None):
     # The pneumatics with every listed layout's hose lengths (a hose's length is listed for
     # the layouts that have that hose).
     for prefix, cls in parameter_classes(plumbing[layouts[0]] if layout else None).items():
-        ranges = cls.ranges()
+        ranges, plausible = cls.ranges(), cls.plausible_ranges()
         for name, default, unit, description, assumed in cls.table():
             if prefix == "pneumatics":
                 sets = {lay: PneumaticParams.for_layout(plumbing[lay]) for lay in layouts}
@@ -46,8 +48,18 @@ def rows(layout=None):
             out.append({"name": f"{prefix}.{name}", "si_unit": unit or "-",
                         "display_unit": _display(1.0, unit)[1] or "-", "default": value,
                         "default_display": shown, "source": "assumed" if assumed else "paper",
-                        "description": description, "valid_range": ranges[name]})
+                        "description": description, "valid_range": ranges[name],
+                        **_plausible(plausible.get(name), unit)})
     return out
+
+
+def _plausible(plausible, unit):
+    """``plausible_range`` (text in its own unit, ``"0-200 mm"``; ``"-"`` for none), its SI
+    ends ``plausible_si`` and why it is plausible (``plausible_why``)."""
+    if plausible is None:
+        return {"plausible_range": "-", "plausible_si": None, "plausible_why": ""}
+    return {"plausible_range": range_text(plausible, unit),
+            "plausible_si": [plausible.low, plausible.high], "plausible_why": plausible.why}
 
 
 def _text(value):
@@ -61,12 +73,13 @@ def _text(value):
 def render(table):
     """A plain-text table: one line per parameter and its description on the next."""
     lines = [f"{'parameter':32s} {'default (SI)':>26s} {'SI':>8s} {'display':>26s} {'unit':>9s} "
-             f"{'source':8s} valid range"]
+             f"{'source':8s} {'valid range':14s} plausible"]
     for r in table:
         lines.append(f"{r['name']:32s} {_text(r['default']):>26s} {r['si_unit']:>8s} "
                      f"{_text(r['default_display']):>26s} {r['display_unit']:>9s} "
-                     f"{r['source']:8s} {r['valid_range']}")
-        lines.append(f"    {r['description']}")
+                     f"{r['source']:8s} {r['valid_range']:14s} {r['plausible_range']}")
+        why = f" (plausible: {r['plausible_why']})" if r["plausible_why"] else ""
+        lines.append(f"    {r['description']}{why}")
     return "\n".join(lines)
 
 
@@ -78,7 +91,7 @@ def cmd_params(args):
 
 def register(sub):
     """Add the ``params`` subcommand to the CLI's subparsers."""
-    p = sub.add_parser("params", help="list every parameter: units, defaults, source, valid range")
+    p = sub.add_parser("params", help="list every parameter: units, defaults, source, valid and plausible range")
     add_layout_option(p, help="pneumatic defaults of this layout only")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_params)

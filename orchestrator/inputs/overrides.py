@@ -8,16 +8,19 @@ starts from a consistent static state; a changed sprung mass ``truck.m`` (a payl
 """
 from __future__ import annotations
 
+import functools
+import logging
 
 from pneumaroll.layout import LAYOUTS, Layout
 from pneumaroll.network import check_parameters
 from pneumaroll.naming import did_you_mean
-from pneumaroll.parameters import (ParameterError, PneumaticParams, TruckParams,
+from pneumaroll.parameters import (ParameterError, Payload, PneumaticParams, TruckParams,
                                    element_parameters, hose_length_name, with_hoses)
 
+from .plausibility import check_plausible
 from .quantities import quantity
 
-PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams}
+PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams, "payload": Payload}
 
 
 def parameter_classes(layout=None):
@@ -31,7 +34,7 @@ def parameter_classes(layout=None):
         pneumatics = _union([*LAYOUTS.values(), *(layout or ())])
     else:
         pneumatics = type(PneumaticParams.for_layout(layout))
-    return {"truck": TruckParams, "pneumatics": pneumatics}
+    return {"truck": TruckParams, "pneumatics": pneumatics, "payload": Payload}
 
 
 def _union(layouts):
@@ -57,7 +60,9 @@ def _value(name, value, cls, dotted=None):
                 return False
             raise ParameterError(f"{name}: expected true or false, got {value!r}")
         return bool(value)
-    return quantity(value, dotted or name, unit, default)
+    what = dotted or name
+    return check_plausible(what, quantity(value, what, unit, default), unit,
+                           cls.plausible_ranges().get(name), value, default)
 
 
 def unit_of(dotted, layouts=()):
@@ -71,32 +76,93 @@ def unit_of(dotted, layouts=()):
     return None, None
 
 
-def split_overrides(overrides, check=True, layout=None):
+def plausible_of(dotted, layouts=()):
+    """The :class:`~pneumaroll.parameters.Plausible` range of a parameter by dotted name (as
+    :func:`unit_of`), or None."""
+    prefix, _, name = str(dotted).partition(".")
+    cls = parameter_classes(list(layouts)).get(prefix)
+    return cls.plausible_ranges().get(name) if cls else None
+
+
+def split_overrides(overrides, check=True, layout=None, with_payload=False):
     """``{"truck.r_phi": 1.1, ...}`` -> ``({"r_phi": 1.1}, {...pneumatics...})`` in SI.
 
     ``check`` is True (check both sides' names against the physics' tables), False, or a set
     of the prefixes to check (a swapped-in FMU's names are checked by the FMU instead).
-    ``layout`` names the hoses whose lengths are parameters (:func:`parameter_classes`)."""
+    ``layout`` names the hoses whose lengths are parameters (:func:`parameter_classes`).
+    ``payload.*`` names are checked always; ``with_payload`` returns their values as a third
+    dict (:func:`resolve` folds them into the truck's)."""
     classes = parameter_classes(layout)
-    truck, pneu = {}, {}
+    sides = {prefix: {} for prefix in PREFIXES}
     for dotted, value in overrides.items():
-        prefix, _, name = str(dotted).partition(".")
-        if prefix not in PREFIXES or not name:
-            hint = did_you_mean(prefix, PREFIXES, f"'{{}}.{name}'") if name else ""
-            raise ParameterError(f"parameter {dotted!r} must start with 'truck.' or 'pneumatics.'{hint}")
-        cls = classes[prefix]
-        checked = check if isinstance(check, bool) else prefix in check
-        if checked and name in cls.NOT_PARAMETERS:
-            raise ParameterError(f"{dotted!r} is not a parameter: {cls.NOT_PARAMETERS[name]}")
-        if checked and name not in cls.names():
-            hint = did_you_mean(name, cls.names(), f"'{prefix}.{{}}'")
-            raise ParameterError(f"unknown parameter {dotted!r}{hint}")
-        target = truck if prefix == "truck" else pneu
+        prefix, name, cls = _checked_name(dotted, classes, check)
         if name in cls.names():
-            target[name] = _value(name, value, cls, str(dotted))
+            sides[prefix][name] = _value(name, value, cls, str(dotted))
         else:  # a parameter of a swapped-in FMU: numbers (with units) or booleans as given
-            target[name] = value if isinstance(value, bool) else quantity(value, str(dotted))
-    return truck, pneu
+            sides[prefix][name] = value if isinstance(value, bool) else quantity(value, str(dotted))
+    if with_payload:
+        return sides["truck"], sides["pneumatics"], sides["payload"]
+    return sides["truck"], sides["pneumatics"]
+
+
+def check_name(dotted, layout=None):
+    """Raise :class:`ParameterError` for a dotted name that is no parameter (the closest
+    suggested), without a value (:func:`split_overrides` checks both)."""
+    _checked_name(dotted, parameter_classes(layout), True)
+
+
+def _checked_name(dotted, classes, check):
+    """``(prefix, name, class)`` of a dotted parameter name, checked against ``classes``
+    where ``check`` says (as :func:`split_overrides`; ``payload.*`` always)."""
+    prefix, _, name = str(dotted).partition(".")
+    if prefix not in PREFIXES or not name:
+        hint = did_you_mean(prefix, PREFIXES, f"'{{}}.{name}'") if name else ""
+        raise ParameterError(f"parameter {dotted!r} must start with 'truck.', "
+                             f"'pneumatics.' or 'payload.'{hint}")
+    cls = classes[prefix]
+    checked = prefix == "payload" or (check if isinstance(check, bool) else prefix in check)
+    if checked and name in cls.NOT_PARAMETERS:
+        raise ParameterError(f"{dotted!r} is not a parameter: {cls.NOT_PARAMETERS[name]}")
+    if checked and name not in cls.names():
+        hint = did_you_mean(name, cls.names(), f"'{prefix}.{{}}'")
+        raise ParameterError(f"unknown parameter {dotted!r}{hint}")
+    return prefix, name, cls
+
+
+def add_payload(truck, payload, own=True):
+    """The truck overrides with a payload folded in (:meth:`TruckParams.with_payload`): its
+    ``m``, ``r_phi`` and ``I_r`` become the combined ones.  ``payload.mass`` needs
+    ``payload.cg_height``; a payload needs our truck FMU (its parameters are combined here).
+    Without a payload, a changed ``truck.m`` logs once what it keeps fixed."""
+    if not payload:
+        _note_what_mass_keeps(truck)
+        return truck
+    if not own:
+        raise ParameterError("payload.* needs the project's truck FMU (it is folded into "
+                             "truck.m, truck.r_phi and truck.I_r); set those instead")
+    missing = [n for n in ("mass", "cg_height") if n not in payload]
+    if missing:
+        raise ParameterError(f"a payload needs payload.{missing[0]} (payload.mass [kg] and "
+                             "payload.cg_height [m], its CG above the roll axis as truck.r_phi)")
+    body = TruckParams(**{k: v for k, v in truck.items() if k in TruckParams.names()})
+    loaded = body.with_payload(payload["mass"], payload["cg_height"], payload.get("roll_inertia"))
+    return dict(truck, m=loaded.m, r_phi=loaded.r_phi, I_r=loaded.I_r)
+
+
+@functools.lru_cache(maxsize=64)
+def _note_once(message):
+    logging.getLogger("pneumaroll.parameters").warning(message)
+
+
+def _note_what_mass_keeps(truck):
+    """One logged line (once per value) where ``truck.m`` changes alone: the roll inertia and
+    the CG height stay, which a payload would move too."""
+    if "m" not in truck or {"I_r", "r_phi"} & set(truck):
+        return
+    body = TruckParams(**{k: v for k, v in truck.items() if k in TruckParams.names()})
+    _note_once(f"truck.m = {body.m:g} kg keeps truck.I_r = {body.I_r:g} kg.m2 and truck.r_phi "
+               f"= {body.r_phi:g} m (the CG height) as they are; a payload (payload.mass, "
+               "payload.cg_height) moves them with the mass")
 
 
 def relevel(truck, pneu, own=True):
@@ -127,7 +193,9 @@ def resolve(layout_name, overrides, own_truck=True, own_pneumatics=True, layout=
     """
     checked = {p for p, own in (("truck", own_truck), ("pneumatics", own_pneumatics)) if own}
     plumbing = layout if layout is not None else layout_name
-    truck, pneu = split_overrides(overrides, check=checked, layout=plumbing)
+    truck, pneu, payload = split_overrides(overrides, check=checked, layout=plumbing,
+                                           with_payload=True)
+    truck = add_payload(truck, payload, own_truck)
     pneu = relevel(truck, pneu, own_truck and own_pneumatics)
     names = parameter_classes(plumbing)["pneumatics"].names()
     pneumatic_params = PneumaticParams.for_layout(

@@ -52,7 +52,8 @@ from pneumaroll.parameters import ParameterError
 from ..engine.extrapolation import EXTRAPOLATION_ORDERS
 from ..inputs.grid import GridError, check_step
 from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
-from ..inputs.overrides import resolve, split_overrides, unit_of
+from ..inputs.overrides import check_name as check_parameter_name, plausible_of, resolve, unit_of
+from ..inputs.plausibility import check_plausible
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from pneumaroll.fmus.layout_fmu import layout_digest
@@ -179,7 +180,7 @@ def _check_name(dotted, scenario, where, layouts=()):
         return
     try:
         # names only (of the built-in layouts and the spec's files); values are checked per case
-        split_overrides({dotted: 0.0}, layout=list(layouts))
+        check_parameter_name(dotted, layout=list(layouts))
     except ParameterError as exc:
         raise _err(where, str(exc)) from None
 
@@ -194,7 +195,10 @@ def _value(dotted, value, where, layouts=()):
     else:
         unit, default = unit_of(dotted, layouts)
     try:
-        return quantity(value, dotted, unit, default)
+        si = quantity(value, dotted, unit, default)
+        if str(dotted).startswith("scenario."):
+            return si
+        return check_plausible(dotted, si, unit, plausible_of(dotted, layouts), value, default)
     except QuantityError as exc:
         raise _err(where, str(exc)) from None
 

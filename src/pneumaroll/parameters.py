@@ -26,7 +26,25 @@ _CHECKS = {
 }
 
 
-def parameter(default, unit, description, *, check="positive", assumed=False, limits=None):
+@dataclass(frozen=True)
+class Plausible:
+    """The values a parameter can have on a real truck, generously: ``low``-``high`` [SI],
+    shown in ``unit`` (any unit of its dimension, ``"mm"``), for the reason ``why``.
+
+    Beyond validity (``check``, ``limits``: what the equations accept), a value outside it is
+    a slip, most often a number in another unit (``dead_band = 4`` meant as mm is 4 m): the
+    orchestrator refuses what a user gives outside it and suggests the unit that lands inside
+    (``orchestrator/inputs/plausibility.py``).  The parameter sets themselves do not check it,
+    so a study of the model beyond real trucks stays possible from Python."""
+
+    low: float
+    high: float
+    unit: str
+    why: str
+
+
+def parameter(default, unit, description, *, check="positive", assumed=False, limits=None,
+              plausible=None):
     """Declare one parameter: its default, SI unit, description and validity check.
 
     Parameters
@@ -44,10 +62,12 @@ def parameter(default, unit, description, *, check="positive", assumed=False, li
     limits : tuple of float, optional
         ``(lowest, highest)`` valid value (inclusive, SI), beyond ``check``: where a value is
         legal in sign but outside what the model is meant for (or would never finish).
+    plausible : tuple, optional
+        ``(low, high, unit, why)``: the :class:`Plausible` range of a dimensioned parameter.
     """
     return field(default=default, metadata={
         "unit": unit, "description": description, "check": check, "assumed": assumed,
-        "limits": limits})
+        "limits": limits, "plausible": Plausible(*plausible) if plausible else None})
 
 
 def valid_range(metadata, default=None):
@@ -122,6 +142,12 @@ class ParameterSet:
         return {f.name: valid_range(f.metadata, f.default) for f in dataclasses.fields(cls)}
 
     @classmethod
+    def plausible_ranges(cls):
+        """``{name: Plausible}`` of every parameter that has a plausible range."""
+        return {f.name: f.metadata["plausible"] for f in dataclasses.fields(cls)
+                if f.metadata.get("plausible")}
+
+    @classmethod
     def names(cls):
         return [f.name for f in dataclasses.fields(cls)]
 
@@ -158,34 +184,34 @@ class PneumaticParams(ParameterSet):
 
     PREFIX = "pneumatics."
 
-    p0_gauge: float = parameter(482633.0, "Pa", "Airspring static pressure at design height (gauge); 70 psi")
-    A0: float = parameter(0.048387, "m2", "Airspring effective area at design height; 75 in2 (Table 1's 0.1936 m2 is four springs)")
-    k_area: float = parameter(0.7874, "1/m", "Effective-area gradient per unit compression, A = A0 (1 + k x); 0.02 /in")
-    V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 75 in2 x 10 in = 750 in3; range 0.008-0.016)", assumed=True)
+    p0_gauge: float = parameter(482633.0, "Pa", "Airspring static pressure at design height (gauge); 70 psi", plausible=(10000.0, 1500000.0, 'kPa', 'truck airsprings work at about 3-200 psi'))
+    A0: float = parameter(0.048387, "m2", "Airspring effective area at design height; 75 in2 (Table 1's 0.1936 m2 is four springs)", plausible=(0.005, 0.5, 'cm2', 'bellows of 80-800 mm effective diameter'))
+    k_area: float = parameter(0.7874, "1/m", "Effective-area gradient per unit compression, A = A0 (1 + k x); 0.02 /in", plausible=(0.05, 10.0, '1/m', 'area gradients of truck airsprings, about 0.001-0.25 /in'))
+    V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 75 in2 x 10 in = 750 in3; range 0.008-0.016)", assumed=True, plausible=(0.0001, 0.1, 'L', 'a 0.1 L bellows to a 100 L spring with its reservoir'))
     n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True, limits=(1.0, 1.67))
-    radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True)
-    tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi")
-    T0: float = parameter(constants.T_REF, "K", "Initial air temperature; 68 F")
-    p_atm: float = parameter(constants.P_ATM, "Pa", "Atmospheric pressure (absolute)")
-    dead_band: float = parameter(0.008, "m", "Leveling-valve dead band, +- (OE 0.32 in, balanced 0.16 in)", check="nonnegative")
-    x_ramp: float = parameter(0.0127, "m", "Arm travel beyond the dead band to full valve opening (assumed 0.5 in)", assumed=True)
-    valve_area_supply: float = parameter(5e-6, "m2", "Leveling-valve maximum effective area, supply P->A (assumed)", check="nonnegative", assumed=True)
-    valve_area_exhaust: float = parameter(4e-6, "m2", "Leveling-valve maximum effective area, exhaust A->T (assumed)", check="nonnegative", assumed=True)
+    radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True, plausible=(0.0, 1e-07, 'L/bar', "up to 10 L of volume change per bar; the paper's springs have none"))
+    tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi", plausible=(50000.0, 2000000.0, 'kPa', 'truck air systems run at 7-150 psi; tanks are rated to about 290 psi'))
+    T0: float = parameter(constants.T_REF, "K", "Initial air temperature; 68 F", plausible=(223.15, 373.15, 'degC', 'air between -50 and 100 degC'))
+    p_atm: float = parameter(constants.P_ATM, "Pa", "Atmospheric pressure (absolute)", plausible=(50000.0, 110000.0, 'kPa', 'sea level to about 5500 m altitude'))
+    dead_band: float = parameter(0.008, "m", "Leveling-valve dead band, +- (OE 0.32 in, balanced 0.16 in)", check="nonnegative", plausible=(0.0, 0.2, 'mm', "leveling valves' bands are a few mm; 200 mm holds a valve shut whatever the motion"))
+    x_ramp: float = parameter(0.0127, "m", "Arm travel beyond the dead band to full valve opening (assumed 0.5 in)", assumed=True, plausible=(0.0001, 0.2, 'mm', "the valve arm's travel to full opening, a fraction of a mm to its whole stroke"))
+    valve_area_supply: float = parameter(5e-6, "m2", "Leveling-valve maximum effective area, supply P->A (assumed)", check="nonnegative", assumed=True, plausible=(0.0, 0.001, 'mm2', 'orifices up to 36 mm in diameter'))
+    valve_area_exhaust: float = parameter(4e-6, "m2", "Leveling-valve maximum effective area, exhaust A->T (assumed)", check="nonnegative", assumed=True, plausible=(0.0, 0.001, 'mm2', 'orifices up to 36 mm in diameter'))
     critical_ratio: float = parameter(0.528, "1", "Orifice critical pressure ratio b (assumed ideal-nozzle value)", check="open_unit", assumed=True)
     laminar_ratio: float = parameter(0.999, "1", "Pressure ratio above which orifice flow is blended to a linear law (regularisation)", check="open_unit", assumed=True)
-    tau_valve: float = parameter(0.0, "s", "First-order lag of the valve spool behind the arm (0 = none, as in the paper)", check="nonnegative", assumed=True)
-    hose_diameter: float = parameter(0.006, "m", "Hose inner diameter (OE 0.236 in, balanced 0.4 in)")
+    tau_valve: float = parameter(0.0, "s", "First-order lag of the valve spool behind the arm (0 = none, as in the paper)", check="nonnegative", assumed=True, plausible=(0.0, 1.0, 'ms', 'a spool lag up to 1 s'))
+    hose_diameter: float = parameter(0.006, "m", "Hose inner diameter (OE 0.236 in, balanced 0.4 in)", plausible=(0.001, 0.5, 'mm', 'air hoses of 1 mm bore; up to 0.5 m, a pipe as wide as a volume'))
     transport_delay: bool = parameter(False, "", "Delay hose outflow by L/c with air in transit tracked (fixed sub-steps only: substep_tolerance 0)", check="any")
     lump_hose_volume: bool = parameter(True, "", "Add half of each hose's volume to each capacitive end node", check="any")
     max_substep: float = parameter(1e-3, "s", "Largest internal integration sub-step of the fixed-step integrator", assumed=True, limits=(1e-6, 1e-2))
     substep_tolerance: float = parameter(0.0, "1", "Local error per sub-step, relative to each state's scale, that step doubling keeps the RK4 sub-steps within (0 = fixed sub-steps of max_substep)", check="nonnegative", assumed=True, limits=(0.0, 1e-2))
-    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in); the bump stop acts beyond it; passing it is logged as a warning and flagged in a run's summary", assumed=True)
-    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in); the rebound limit acts beyond it; passing it is logged as a warning and flagged in a run's summary", assumed=True)
+    stroke_jounce: float = parameter(0.0889, "m", "Airspring jounce travel from design height to the bump stop (assumed 3.5 in); the bump stop acts beyond it; passing it is logged as a warning and flagged in a run's summary", assumed=True, plausible=(0.005, 0.5, 'mm', 'airspring strokes of 5 mm to 0.5 m'))
+    stroke_rebound: float = parameter(0.1143, "m", "Airspring rebound travel from design height to full extension (assumed 4.5 in); the rebound limit acts beyond it; passing it is logged as a warning and flagged in a run's summary", assumed=True, plausible=(0.005, 0.5, 'mm', 'airspring strokes of 5 mm to 0.5 m'))
     # End stops (pneumaroll.end_stops): progressive, F = rate d^2 / (2 depth) at a penetration d past a limit.
-    bump_stop_rate: float = parameter(1.0e6, "N/m", "Jounce bump-stop rate reached at bump_stop_depth past stroke_jounce (assumed: the internal rubber bumper takes about 12.5 kN at 1 in, 50 kN at 2 in; 0 = no stop)", check="nonnegative", assumed=True)
-    bump_stop_depth: float = parameter(0.025, "m", "Penetration past stroke_jounce at which the bump stop reaches bump_stop_rate (assumed 1 in)", assumed=True)
-    rebound_stop_rate: float = parameter(2.0e6, "N/m", "Rebound-limit rate reached at rebound_stop_depth past stroke_rebound (assumed: a strap or damper end, stiffer than the bumper; 0 = no limit)", check="nonnegative", assumed=True)
-    rebound_stop_depth: float = parameter(0.01, "m", "Penetration past stroke_rebound at which the rebound limit reaches rebound_stop_rate (assumed 0.4 in)", assumed=True)
+    bump_stop_rate: float = parameter(1.0e6, "N/m", "Jounce bump-stop rate reached at bump_stop_depth past stroke_jounce (assumed: the internal rubber bumper takes about 12.5 kN at 1 in, 50 kN at 2 in; 0 = no stop)", check="nonnegative", assumed=True, plausible=(0.0, 1000000000.0, 'N/m', 'up to a rigid stop (a tire is about 1e6 N/m)'))
+    bump_stop_depth: float = parameter(0.025, "m", "Penetration past stroke_jounce at which the bump stop reaches bump_stop_rate (assumed 1 in)", assumed=True, plausible=(0.001, 0.2, 'mm', 'rubber bumpers of 1-200 mm'))
+    rebound_stop_rate: float = parameter(2.0e6, "N/m", "Rebound-limit rate reached at rebound_stop_depth past stroke_rebound (assumed: a strap or damper end, stiffer than the bumper; 0 = no limit)", check="nonnegative", assumed=True, plausible=(0.0, 1000000000.0, 'N/m', 'up to a rigid stop (a tire is about 1e6 N/m)'))
+    rebound_stop_depth: float = parameter(0.01, "m", "Penetration past stroke_rebound at which the rebound limit reaches rebound_stop_rate (assumed 0.4 in)", assumed=True, plausible=(0.001, 0.2, 'mm', 'straps and damper ends of 1-200 mm'))
 
     NOT_PARAMETERS = {
         "h0": "the airspring's design height (10 in) is where compressions are measured from; "
@@ -283,28 +309,28 @@ class TruckParams(ParameterSet):
 
     PREFIX = "truck."
 
-    m: float = parameter(126141.885 / constants.G, "kg", "Sprung mass (loaded); 28357.8 lbf weight")
-    I_r: float = parameter(17855.7, "kg.m2", "Sprung-mass roll moment of inertia")
-    I_p: float = parameter(71422.8, "kg.m2", "Sprung-mass pitch moment of inertia")
-    k_f: float = parameter(121306.0, "N/m", "Front leaf-spring stiffness, per side")
-    c_f: float = parameter(17049.3, "N.s/m", "Front damper, per side", check="nonnegative")
-    c_r: float = parameter(28845.6, "N.s/m", "Drive-axle damper, per corner", check="nonnegative")
-    m_uf: float = parameter(3114.97 / constants.G, "kg", "Front unsprung mass, per side (700 lbf)")
-    m_ur: float = parameter(4450.0 / constants.G, "kg", "Drive-axle unsprung mass, per corner (1000 lbf)")
-    k_tf: float = parameter(919370.0, "N/m", "Front tire stiffness, per side")
-    k_tr: float = parameter(1838740.0, "N/m", "Drive-axle tire stiffness, per corner")
-    a: float = parameter(4.1402, "m", "CG to front axle")
-    b1: float = parameter(0.762, "m", "CG to middle (first drive) axle")
-    b2: float = parameter(2.1336, "m", "CG to rear drive axle")
-    c: float = parameter(2.032, "m", "Front track")
-    d: float = parameter(1.9304, "m", "Drive-axle track")
-    r_phi: float = parameter(1.0, "m", "Roll arm: CG height above the roll axis (assumed; range 0.75-1.3)", check="nonnegative", assumed=True)
-    r_theta: float = parameter(1.0, "m", "Pitch arm: CG height above the pitch axis (assumed)", check="nonnegative", assumed=True)
-    k_aux_roll: float = parameter(0.0, "N.m/rad", "Auxiliary roll stiffness of each drive axle, body to axle (assumed 0 as in the paper)", check="nonnegative", assumed=True)
-    F0: float = parameter(482633.0 * 0.048387, "N", "Static load of each drive airspring, (p0 - p_a) A0; must match the pneumatics")
+    m: float = parameter(126141.885 / constants.G, "kg", "Sprung mass (loaded); 28357.8 lbf weight", plausible=(1000.0, 60000.0, 'kg', "a light truck's sprung mass to a fully loaded three-axle tractor's"))
+    I_r: float = parameter(17855.7, "kg.m2", "Sprung-mass roll moment of inertia", plausible=(1000.0, 500000.0, 'kg.m2', 'the roll inertia of such a sprung mass (about m (0.4-2 m)^2)'))
+    I_p: float = parameter(71422.8, "kg.m2", "Sprung-mass pitch moment of inertia", plausible=(5000.0, 2000000.0, 'kg.m2', 'the pitch inertia of such a sprung mass (about m (0.6-6 m)^2)'))
+    k_f: float = parameter(121306.0, "N/m", "Front leaf-spring stiffness, per side", plausible=(10000.0, 10000000.0, 'N/m', 'leaf springs of 57-57000 lbf/in'))
+    c_f: float = parameter(17049.3, "N.s/m", "Front damper, per side", check="nonnegative", plausible=(0.0, 1000000.0, 'N.s/m', 'up to 5700 lbf.s/in'))
+    c_r: float = parameter(28845.6, "N.s/m", "Drive-axle damper, per corner", check="nonnegative", plausible=(0.0, 1000000.0, 'N.s/m', 'up to 5700 lbf.s/in'))
+    m_uf: float = parameter(3114.97 / constants.G, "kg", "Front unsprung mass, per side (700 lbf)", plausible=(20.0, 3000.0, 'kg', "a wheel end to a heavy steer axle's half"))
+    m_ur: float = parameter(4450.0 / constants.G, "kg", "Drive-axle unsprung mass, per corner (1000 lbf)", plausible=(20.0, 3000.0, 'kg', "a wheel end to a heavy drive axle's half"))
+    k_tf: float = parameter(919370.0, "N/m", "Front tire stiffness, per side", plausible=(100000.0, 100000000.0, 'N/m', 'truck tires, 570-570000 lbf/in'))
+    k_tr: float = parameter(1838740.0, "N/m", "Drive-axle tire stiffness, per corner", plausible=(100000.0, 100000000.0, 'N/m', 'truck tires (twin or single), 570-570000 lbf/in'))
+    a: float = parameter(4.1402, "m", "CG to front axle", plausible=(0.5, 15.0, 'm', 'wheelbases of trucks'))
+    b1: float = parameter(0.762, "m", "CG to middle (first drive) axle", plausible=(0.0, 10.0, 'm', "the CG to an axle behind it, within a truck's length"))
+    b2: float = parameter(2.1336, "m", "CG to rear drive axle", plausible=(0.0, 12.0, 'm', "the CG to an axle behind it, within a truck's length"))
+    c: float = parameter(2.032, "m", "Front track", plausible=(1.0, 3.0, 'm', 'vehicle tracks (road vehicles are at most 2.6 m wide)'))
+    d: float = parameter(1.9304, "m", "Drive-axle track", plausible=(1.0, 3.0, 'm', 'vehicle tracks (road vehicles are at most 2.6 m wide)'))
+    r_phi: float = parameter(1.0, "m", "Roll arm: CG height above the roll axis (assumed; range 0.75-1.3)", check="nonnegative", assumed=True, plausible=(0.0, 3.0, 'm', 'a CG up to 3 m above the roll axis (a road vehicle is at most about 4 m high)'))
+    r_theta: float = parameter(1.0, "m", "Pitch arm: CG height above the pitch axis (assumed)", check="nonnegative", assumed=True, plausible=(0.0, 3.0, 'm', 'a CG up to 3 m above the pitch axis (a road vehicle is at most about 4 m high)'))
+    k_aux_roll: float = parameter(0.0, "N.m/rad", "Auxiliary roll stiffness of each drive axle, body to axle (assumed 0 as in the paper)", check="nonnegative", assumed=True, plausible=(0.0, 10000000.0, 'N.m/rad', 'anti-roll bars up to 10 MN m/rad per axle'))
+    F0: float = parameter(482633.0 * 0.048387, "N", "Static load of each drive airspring, (p0 - p_a) A0; must match the pneumatics", plausible=(1000.0, 200000.0, 'N', 'airspring loads of 225-45000 lbf'))
     # Load transfer through the axles (docs/model.md 4.2); 0 is the paper's roll-plane model.
-    h_unsprung: float = parameter(0.0, "m", "Height of the unsprung masses' centre (the wheel centre) above the ground: their own m_u a_y acts there, moving tire load (assumed 0 as in the paper's model; about 0.5 m for 22.5 in wheels)", check="nonnegative", assumed=True)
-    h_rc: float = parameter(0.0, "m", "Roll-centre height above the ground: each axle's share of m a_y acts there, moving tire load directly (assumed 0 as in the paper's model; a truck's is about 0.6-0.9 m)", check="nonnegative", assumed=True)
+    h_unsprung: float = parameter(0.0, "m", "Height of the unsprung masses' centre (the wheel centre) above the ground: their own m_u a_y acts there, moving tire load (assumed 0 as in the paper's model; about 0.5 m for 22.5 in wheels)", check="nonnegative", assumed=True, plausible=(0.0, 1.5, 'm', 'wheel centres up to 1.5 m above the ground'))
+    h_rc: float = parameter(0.0, "m", "Roll-centre height above the ground: each axle's share of m a_y acts there, moving tire load directly (assumed 0 as in the paper's model; a truck's is about 0.6-0.9 m)", check="nonnegative", assumed=True, plausible=(0.0, 2.0, 'm', 'roll centres up to 2 m above the ground'))
     body_fixed: bool = parameter(False, "", "Hold the sprung mass still (the paper's Figure 9 bench)", check="any")
 
     @property
@@ -321,6 +347,41 @@ class TruckParams(ParameterSet):
         ``F0 = m g / (4 + 2 (b1 + b2) / a)``.  Derived, not from the paper: the paper gives one
         load (its F0, 5250 lbf, carries the default ``m`` to within 0.1 %)."""
         return self.m * constants.G / (4.0 + 2.0 * (self.b1 + self.b2) / self.a)
+
+    def own_radius_of_gyration_squared(self):
+        """``k^2 = I_r / m - r_phi^2`` [m2]: the sprung mass's roll inertia about its own CG
+        per unit mass (``I_r`` is the inertia the roll equation turns about the roll axis,
+        ``r_phi`` below the CG), 0 where ``I_r < m r_phi^2``."""
+        return max(0.0, self.I_r / self.m - self.r_phi ** 2)
+
+    def with_payload(self, mass, cg_height, roll_inertia=None):
+        """This truck with a payload on its sprung mass (docs/model.md, 4.3 "Payload"): mass
+        ``mass`` [kg] with its CG ``cg_height`` [m] above the roll axis (as ``r_phi``) and
+        its own roll inertia about that CG ``roll_inertia`` [kg m2] (None: the body's own
+        radius of gyration, :meth:`own_radius_of_gyration_squared`, times ``mass``).
+
+        ``m' = m + m_p``; ``r_phi' = (m r_phi + m_p h_p) / m'``;
+        ``I_r' = I_r + I_p + m_p h_p^2`` (parallel axis, about the roll axis).  The payload
+        sits over the sprung CG lengthwise, so ``a``, ``b1``, ``b2``, ``I_p`` and ``r_theta``
+        stay as they are."""
+        if roll_inertia is None:
+            roll_inertia = mass * self.own_radius_of_gyration_squared()
+        total = self.m + mass
+        return dataclasses.replace(
+            self, m=total, r_phi=(self.m * self.r_phi + mass * cg_height) / total,
+            I_r=self.I_r + roll_inertia + mass * cg_height ** 2)
+
+
+@dataclass(frozen=True)
+class Payload(ParameterSet):
+    """A payload on the sprung mass (:meth:`TruckParams.with_payload`): not FMU parameters,
+    folded into the truck's ``m``, ``r_phi`` and ``I_r`` before a run (``--set payload.mass``)."""
+
+    PREFIX = "payload."
+
+    mass: float = parameter(0.0, "kg", "Payload mass added to the sprung mass (over its CG lengthwise); needs cg_height", check="nonnegative", plausible=(0.0, 4e4, "kg", "up to a loaded trailer's share on the drive axles"))
+    cg_height: float = parameter(0.0, "m", "Height of the payload's CG above the roll axis (as truck.r_phi)", check="any", plausible=(-1.0, 4.0, "m", "a CG within a road vehicle's 4 m height"))
+    roll_inertia: float = parameter(0.0, "kg.m2", "The payload's own roll inertia about its CG (not given: its mass times the body's own radius of gyration squared, I_r / m - r_phi^2)", check="nonnegative", assumed=True, plausible=(0.0, 5e5, "kg.m2", "as the sprung mass's"))
 
 
 # -- hose lengths: one parameter per hose of a layout ---------------------------------------
@@ -374,6 +435,25 @@ def element_parameters(layout):
     return tuple(rows)
 
 
+ELEMENT_PLAUSIBLE = {
+    "hose_length": (0.01, 100.0, "m", "hoses of 1 cm to 100 m"),
+    "volume": (1e-6, 1.0, "L", "a 1 mL chamber to a 1 m3 reservoir"),
+    "hose_delay": (0.0, 1.0, "ms", "up to 1 s, the time sound takes through 340 m of hose"),
+}
+"""The plausible ranges of the per-element parameters that have no layout-wide parameter;
+the others (``dead_band_<valve>``, ``V0_<corner>``, ...) have the range of the parameter they
+stand for."""
+
+
+def _element_plausible(key):
+    """The plausible range of element parameter ``key``: that of its parameter
+    (``dead_band_valve_left``: ``dead_band``) or of :data:`ELEMENT_PLAUSIBLE`."""
+    ranges = {**{k: tuple(dataclasses.astuple(v)) for k, v in
+                 PneumaticParams.plausible_ranges().items()}, **ELEMENT_PLAUSIBLE}
+    base = max((name for name in ranges if key.startswith(name + "_")), key=len, default=None)
+    return ranges.get(base)
+
+
 @functools.lru_cache(maxsize=64)
 def with_hoses(hoses, elements=()):
     """The :class:`PneumaticParams` of a layout with hoses ``((name, length), ...)``: the same
@@ -389,9 +469,10 @@ def with_hoses(hoses, elements=()):
     fields = [(key, float, parameter(float(length), "m",
                                      f"Length of hose {name} (assumed {float(length):g} m "
                                      f"by the layout; the hose law's resistance scales with it)",
-                                     assumed=True))
+                                     assumed=True, plausible=ELEMENT_PLAUSIBLE["hose_length"]))
               for key, (name, length) in zip(names, hoses)]
-    fields += [(key, float, parameter(default, unit, description, check=check, assumed=True))
+    fields += [(key, float, parameter(default, unit, description, check=check, assumed=True,
+                                      plausible=_element_plausible(key)))
                for key, default, unit, description, check in elements]
     cls = dataclasses.make_dataclass("PneumaticParams", fields, bases=(PneumaticParams,),
                                      frozen=True, namespace={"HOSES": hoses,
