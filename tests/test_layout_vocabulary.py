@@ -92,13 +92,13 @@ def test_run_unknown_layout_names_the_word_layout():
 
 # ------------------------------------------------------------------ files users write
 def test_scenario_key_and_its_alias():
-    assert scenario_from_dict({"layouts": ["oe"]}).layouts == ("oe",)
-    assert scenario_from_dict({"suspensions": ["balanced"]}).layouts == ("balanced",)
-    assert scenario_from_dict({}).layouts == ("oe", "balanced")
+    assert scenario_from_dict({"stop_time": 1.0, "layouts": ["oe"]}).layouts == ("oe",)
+    assert scenario_from_dict({"stop_time": 1.0, "suspensions": ["balanced"]}).layouts == ("balanced",)
+    assert scenario_from_dict({"stop_time": 1.0}).layouts == ("oe", "balanced")
     with pytest.raises(ScenarioError, match="'layouts' and its alias 'suspensions'"):
-        scenario_from_dict({"layouts": ["oe"], "suspensions": ["oe"]})
+        scenario_from_dict({"stop_time": 1.0, "layouts": ["oe"], "suspensions": ["oe"]})
     with pytest.raises(ScenarioError, match="suspensions: unknown layout 'middle'"):
-        scenario_from_dict({"suspensions": ["middle"]})
+        scenario_from_dict({"stop_time": 1.0, "suspensions": ["middle"]})
 
 
 def test_scenario_file_with_both_keys_is_one_line_exit_2(tmp_path, capsys):

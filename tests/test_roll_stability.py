@@ -52,7 +52,7 @@ def test_sustained_turn_ends_steady_inside_the_stops():
 
 def test_stop_at_rollover_must_be_a_boolean():
     with pytest.raises(ScenarioError, match="stop_at_rollover must be true or false"):
-        from_dict({"name": "x", "stop_at_rollover": "yes"})
+        from_dict({"name": "x", "stop_time": 1.0, "stop_at_rollover": "yes"})
 
 
 def test_co_simulated_rollover_of_a_stiff_vehicle_is_the_rigid_threshold():

@@ -72,14 +72,15 @@ def test_cli_refuses_a_wrong_dimension_in_one_line(capsys, setting, message):
 
 
 def test_scenario_amplitude_in_the_wrong_dimension_is_refused():
-    doc = {"inputs": {"a_y": {"type": "trapezoid", "amplitude": "-0.2 in", "t_on": 1, "t_off": 2}}}
+    doc = {"stop_time": 5.0,
+           "inputs": {"a_y": {"type": "trapezoid", "amplitude": "-0.2 in", "t_on": 1, "t_off": 2}}}
     with pytest.raises(UserError, match=r"inputs.a_y.amplitude: '-0.2 in' is a length; amplitude is an acceleration"):
         from_dict(doc)
     doc["inputs"]["a_y"]["amplitude"] = "-0.2 g"
     doc["inputs"]["a_y"]["t_on"] = "1 in"
     with pytest.raises(UserError, match="t_on: '1 in' is a length; t_on is a time"):
         from_dict(doc)
-    road = {"inputs": {"z_r_ml": {"type": "half-sine", "height": "3 in", "t_start": 0.5, "duration": "60 ms"}}}
+    road = {"stop_time": 5.0, "inputs": {"z_r_ml": {"type": "half-sine", "height": "3 in", "t_start": 0.5, "duration": "60 ms"}}}
     bump = from_dict(road).inputs["z_r_ml"]
     assert (bump.height, bump.duration) == (pytest.approx(3 * INCH), pytest.approx(0.06))
 

@@ -12,7 +12,7 @@ import platform
 from pneumaroll import __version__ as physics_version
 from pneumaroll.naming import did_you_mean
 
-from ..inputs.grid import check_step, output_interval_for
+from ..inputs.grid import GridError, check_step, output_interval_for
 from ..inputs.layout_names import LAYOUTS, layout_keyword, with_alias  # LAYOUTS: also run.LAYOUTS
 from .masters import EXCHANGE_ORDERS
 from ..inputs.fmu_files import RunError
@@ -73,6 +73,8 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
                 raise RunError(f"{option} does not apply to the {scenario.kind} scenario "
                                f"{scenario.name!r} (no co-simulation); leave it out")
         return scenario.replace(stop_time=stop_time or scenario.stop_time)
+    # The scenario's own step is named as its file writes it, not as the option.
+    step_name = "--step" if step is not None else "step"
     stop_time = stop_time or scenario.stop_time
     step = step or scenario.step
     if ALGORITHMS[algorithm].controls_step:
@@ -81,8 +83,15 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
         interval = output_interval or scenario.output_interval
         check_step(interval, stop_time, "output interval")
     else:
-        interval = output_interval_for(step, stop_time, output_interval or scenario.output_interval,
-                                       explicit=output_interval is not None)
+        try:
+            interval = output_interval_for(step, stop_time,
+                                           output_interval or scenario.output_interval,
+                                           explicit=output_interval is not None,
+                                           step_name=step_name)
+        except GridError as exc:
+            if step_name == "--step":
+                raise
+            raise GridError(f"{scenario.source or scenario.name}: {exc}") from None
     return scenario.replace(step=step, stop_time=stop_time, output_interval=interval)
 
 

@@ -64,16 +64,17 @@ def check_step(step, stop_time, what="--step"):
     return n
 
 
-def output_interval_for(step, stop_time, requested, explicit=False):
+def output_interval_for(step, stop_time, requested, explicit=False, step_name="--step"):
     """The output interval to record with: ``requested`` when it is a whole number of steps
     that divides the run, else (``explicit`` False) the longest such interval below it.
+    ``step_name`` names the step in messages (the option, or a scenario file's field).
 
     Raises
     ------
     GridError
         ``explicit`` and ``requested`` is not a whole number of steps dividing the run.
     """
-    n_steps = check_step(step, stop_time)
+    n_steps = check_step(step, stop_time, step_name)
     ratio = requested / step
     k = _whole(ratio)
     if k is not None and n_steps % k == 0:

@@ -8,8 +8,6 @@ starts from a consistent static state; a changed sprung mass ``truck.m`` (a payl
 """
 from __future__ import annotations
 
-import functools
-import logging
 
 from pneumaroll.layout import LAYOUTS, Layout
 from pneumaroll.network import check_parameters
@@ -17,7 +15,7 @@ from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import (ParameterError, Payload, PneumaticParams, TruckParams,
                                    element_parameters, hose_length_name, with_hoses)
 
-from .plausibility import check_plausible
+from .plausibility import check_plausible, note_once
 from .quantities import quantity
 
 PREFIXES = {"truck": TruckParams, "pneumatics": PneumaticParams, "payload": Payload}
@@ -61,8 +59,8 @@ def _value(name, value, cls, dotted=None):
             raise ParameterError(f"{name}: expected true or false, got {value!r}")
         return bool(value)
     what = dotted or name
-    return check_plausible(what, quantity(value, what, unit, default), unit,
-                           cls.plausible_ranges().get(name), value, default)
+    si = cls.check_one(name, quantity(value, what, unit, default))  # valid first, then plausible
+    return check_plausible(what, si, unit, cls.plausible_ranges().get(name), value, default)
 
 
 def unit_of(dotted, layouts=()):
@@ -76,12 +74,21 @@ def unit_of(dotted, layouts=()):
     return None, None
 
 
-def plausible_of(dotted, layouts=()):
-    """The :class:`~pneumaroll.parameters.Plausible` range of a parameter by dotted name (as
-    :func:`unit_of`), or None."""
+def plausible_value(dotted, si, given, default=None, layouts=()):
+    """``si`` [SI] of the parameter named ``dotted`` (of the built-in layouts or of
+    ``layouts``), checked against its plausible range (``given`` as the user wrote it: a bare
+    number gets the likely unit suggested); a value its validity check refuses is left for
+    :func:`resolve` to refuse in the usual words."""
     prefix, _, name = str(dotted).partition(".")
     cls = parameter_classes(list(layouts)).get(prefix)
-    return cls.plausible_ranges().get(name) if cls else None
+    if cls is None or name not in cls.names():
+        return si
+    try:
+        cls.check_one(name, si)
+    except ParameterError:
+        return si
+    return check_plausible(dotted, si, unit_of(dotted, layouts)[0],
+                           cls.plausible_ranges().get(name), given, default)
 
 
 def split_overrides(overrides, check=True, layout=None, with_payload=False):
@@ -149,18 +156,13 @@ def add_payload(truck, payload, own=True):
     return dict(truck, m=loaded.m, r_phi=loaded.r_phi, I_r=loaded.I_r)
 
 
-@functools.lru_cache(maxsize=64)
-def _note_once(message):
-    logging.getLogger("pneumaroll.parameters").warning(message)
-
-
 def _note_what_mass_keeps(truck):
     """One logged line (once per value) where ``truck.m`` changes alone: the roll inertia and
     the CG height stay, which a payload would move too."""
     if "m" not in truck or {"I_r", "r_phi"} & set(truck):
         return
     body = TruckParams(**{k: v for k, v in truck.items() if k in TruckParams.names()})
-    _note_once(f"truck.m = {body.m:g} kg keeps truck.I_r = {body.I_r:g} kg.m2 and truck.r_phi "
+    note_once("pneumaroll.parameters", f"truck.m = {body.m:g} kg keeps truck.I_r = {body.I_r:g} kg.m2 and truck.r_phi "
                f"= {body.r_phi:g} m (the CG height) as they are; a payload (payload.mass, "
                "payload.cg_height) moves them with the mass")
 

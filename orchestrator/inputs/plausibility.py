@@ -12,6 +12,8 @@ the default is 0.
 """
 from __future__ import annotations
 
+import functools
+import logging
 import math
 
 from .quantities import QuantityError, _NUMBER, _short, _units, dimension_name, pint_unit, quantity, registry
@@ -102,3 +104,10 @@ def check_plausible(what, si_value, si_unit, plausible, given=None, default=None
                                f"{shown_range}{hint}")
     raise ImplausibleValue(f"{name} = {given!r} ({_short(si_value)} {si_unit}) is outside "
                            f"{shown_range} ({plausible.why})")
+
+
+@functools.lru_cache(maxsize=256)
+def note_once(logger, message):
+    """Log ``message`` as a warning of ``logger``, once per process (a note about a value is
+    worth one line, not one per sweep case that reads it)."""
+    logging.getLogger(logger).warning(message)

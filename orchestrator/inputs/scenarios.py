@@ -33,9 +33,12 @@ import numpy as np
 from pneumaroll import signals
 from pneumaroll.interface import truck_interface
 from pneumaroll.layout import CORNERS
+from pneumaroll.constants import G
 from pneumaroll.naming import did_you_mean
+from pneumaroll.parameters import Plausible
 
 from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
+from .plausibility import check_plausible, is_bare, note_once
 from .quantities import MAX_MAGNITUDE, QuantityError, quantity
 from .tomlfile import names_a_file, read_limited, read_toml
 from pneumaroll.errors import UserError
@@ -184,8 +187,13 @@ def from_dict(doc, base_dir=Path("."), source=""):
         if name not in TRUCK_INPUTS:
             hint = did_you_mean(name, TRUCK_INPUTS)
             raise ScenarioError(f"unknown input {name!r}{hint}")
-        inputs[name] = build_signal(spec, f"inputs.{name}", base_dir, INPUT_UNITS[name])
-    stop_time = quantity(doc.get("stop_time", 10.0), "stop_time", "s")
+        inputs[name] = build_signal(spec, f"inputs.{name}", base_dir, INPUT_UNITS[name],
+                                    input_plausible(name))
+        _note_bare_g(name, spec, source)
+    if "stop_time" not in doc:
+        raise ScenarioError("stop_time is required: the run's length (e.g. stop_time = 20.0, "
+                            "in s, or \"20 s\")")
+    stop_time = quantity(doc["stop_time"], "stop_time", "s")
     step = quantity(doc.get("step", 1e-3), "step", "s")
     output_interval = quantity(doc.get("output_interval", 0.01), "output_interval", "s")
     if not stop_time > 0:
@@ -255,15 +263,57 @@ def _required(cls):
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
 
 
-def _unit(input_unit, field_name):
-    return FIELD_UNITS.get(field_name, input_unit)
+INPUT_PLAUSIBLE = {
+    "a_y": Plausible(-2 * G, 2 * G, "g", "no road vehicle corners beyond 2 g; tires give about 1 g"),
+    "z_r": Plausible(-0.5, 0.5, "mm", "road heights: a kerb or pothole, not a wall"),
+}
+"""The plausible range of the values of each kind of truck input a scenario drives
+(:mod:`.plausibility`): ``a_y``, and the road heights ``z_r_*``."""
 
 
-def build_signal(spec, where, base_dir=Path("."), unit=None):
+def input_plausible(name):
+    """The plausible range of truck input ``name`` (``"z_r_ml"``: the road heights')."""
+    return INPUT_PLAUSIBLE.get(name, INPUT_PLAUSIBLE.get(name.rsplit("_", 1)[0]))
+
+
+def _in_input_unit(value, where, unit, plausible):
+    """A value in the unit of the input it drives, converted and checked as plausible."""
+    return check_plausible(where, quantity(value, where, unit), unit, plausible, value)
+
+
+def _bare_values(spec):
+    """The bare numbers of a signal description in the unit of its input (a constant, an
+    amplitude, a height, a table's values; a sum's terms)."""
+    if is_bare(spec):
+        return [float(spec)]
+    if not isinstance(spec, dict):
+        return []
+    if spec.get("type") == "sum":
+        return [v for term in spec.get("terms") or () for v in _bare_values(term)]
+    values = spec.get("value") if isinstance(spec.get("value"), list) else []
+    given = [*values, *(spec.get(k) for k in ("value", "amplitude", "height")
+                        if not isinstance(spec.get(k), list))]
+    return [float(v) for v in given if is_bare(v)]
+
+
+def _note_bare_g(name, spec, source):
+    """One logged line where every value of an ``a_y`` signal is a bare number below
+    2 m/s^2: bare numbers are SI, so ``0.3`` is 0.03 g, which a number in g would be."""
+    values = _bare_values(spec) if name == "a_y" else []
+    largest = max((abs(v) for v in values), default=0.0)
+    if 0.0 < largest < 2.0:
+        note_once("pneumaroll.scenarios",
+                  f"{source or 'scenario'}: inputs.a_y is in m/s^2, not g (bare numbers are SI: "
+                  f"the largest, {largest:g} m/s^2, is {largest / G:.3g} g); write \"-0.15 g\" "
+                  "for g")
+
+
+def build_signal(spec, where, base_dir=Path("."), unit=None, plausible=None):
     """A signal callable from its TOML description; ``unit`` is the SI unit of the input it
-    drives (values with units are converted to it and refused in another dimension)."""
+    drives (values with units are converted to it and refused in another dimension), and its
+    values must lie in ``plausible`` (:data:`INPUT_PLAUSIBLE`)."""
     if isinstance(spec, (int, float, str)) and not isinstance(spec, bool):
-        return signals.Constant(quantity(spec, where, unit))
+        return signals.Constant(_in_input_unit(spec, where, unit, plausible))
     if not isinstance(spec, dict) or "type" not in spec:
         raise ScenarioError(f"{where}: a signal needs a 'type' (one of {', '.join(SIGNAL_TYPES)})")
     kind = spec["type"]
@@ -272,10 +322,10 @@ def build_signal(spec, where, base_dir=Path("."), unit=None):
         terms = fields.get("terms")
         if not isinstance(terms, list) or not terms:
             raise ScenarioError(f"{where}: a sum needs 'terms', a list of signals")
-        return signals.Sum(tuple(build_signal(t, f"{where}.terms[{i}]", base_dir, unit)
+        return signals.Sum(tuple(build_signal(t, f"{where}.terms[{i}]", base_dir, unit, plausible)
                                  for i, t in enumerate(terms)))
     if kind == "table":
-        return _table(fields, where, base_dir, unit)
+        return _table(fields, where, base_dir, unit, plausible)
     if kind not in _SIGNAL_FIELDS:
         hint = did_you_mean(str(kind), SIGNAL_TYPES)
         raise ScenarioError(f"{where}: unknown signal type {kind!r} (valid types: "
@@ -288,7 +338,9 @@ def build_signal(spec, where, base_dir=Path("."), unit=None):
     if missing:
         raise ScenarioError(f"{where}: a {kind} signal needs {', '.join(repr(m) for m in sorted(missing))} "
                             f"(fields: {', '.join(sorted(allowed))})")
-    values = {k: quantity(v, f"{where}.{k}", _unit(unit, k)) for k, v in fields.items()}
+    values = {k: (quantity(v, f"{where}.{k}", FIELD_UNITS[k]) if k in FIELD_UNITS
+                  else _in_input_unit(v, f"{where}.{k}", unit, plausible))
+              for k, v in fields.items()}
     problem = _signal_problem(kind, values)
     if problem:
         raise ScenarioError(f"{where}: {problem}")
@@ -309,7 +361,7 @@ def _signal_problem(kind, v):
     return ""
 
 
-def _table(fields, where, base_dir, unit=None):
+def _table(fields, where, base_dir, unit=None, plausible=None):
     if "file" in fields:
         if not isinstance(fields["file"], str):
             raise ScenarioError(f"{where}.file must be a file name, got {fields['file']!r:.40}")
@@ -323,12 +375,14 @@ def _table(fields, where, base_dir, unit=None):
         value = np.asarray(data[column], dtype=float) * quantity(fields.get("scale", 1.0),
                                                                 f"{where}.scale", unit)
         _check_table(time, value, where, path.name)
+        for v in value:
+            check_plausible(f"{where} (table {path.name})", float(v), unit, plausible)
         return signals.Table(tuple(time), tuple(value))
     if not all(isinstance(fields.get(k, []), list) for k in ("time", "value")):
         raise ScenarioError(f"{where}: a table's 'time' and 'value' are lists of numbers")
     try:
         time = [quantity(t, f"{where}.time", "s") for t in fields["time"]]
-        value = [quantity(v, f"{where}.value", unit) for v in fields["value"]]
+        value = [_in_input_unit(v, f"{where}.value", unit, plausible) for v in fields["value"]]
     except KeyError as exc:
         raise ScenarioError(f"{where}: a table needs {exc.args[0]!r} (or 'file' and 'column')") from None
     if len(time) != len(value) or len(time) < 1:

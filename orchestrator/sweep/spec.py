@@ -52,8 +52,7 @@ from pneumaroll.parameters import ParameterError
 from ..engine.extrapolation import EXTRAPOLATION_ORDERS
 from ..inputs.grid import GridError, check_step
 from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION
-from ..inputs.overrides import check_name as check_parameter_name, plausible_of, resolve, unit_of
-from ..inputs.plausibility import check_plausible
+from ..inputs.overrides import check_name as check_parameter_name, plausible_value, resolve, unit_of
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from pneumaroll.fmus.layout_fmu import layout_digest
@@ -198,7 +197,7 @@ def _value(dotted, value, where, layouts=()):
         si = quantity(value, dotted, unit, default)
         if str(dotted).startswith("scenario."):
             return si
-        return check_plausible(dotted, si, unit, plausible_of(dotted, layouts), value, default)
+        return plausible_value(dotted, si, value, default, layouts)
     except QuantityError as exc:
         raise _err(where, str(exc)) from None
 

@@ -102,30 +102,38 @@ class ParameterSet:
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(f.default, bool):
-                if not isinstance(value, (bool, int)) or value not in (0, 1, True, False):
-                    raise ParameterError(f"{f.name} must be a boolean, got {value!r}")
-                object.__setattr__(self, f.name, bool(value))
-                continue
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise ParameterError(f"{f.name} must be a number, got {value!r}") from None
-            if not math.isfinite(value):
-                raise ParameterError(f"{f.name} must be finite, got {value!r}")
-            ok, rule = _CHECKS[f.metadata["check"]]
-            if not ok(value):
-                unit = f.metadata["unit"]
-                shown = f"{value!r} {unit}" if unit and unit != "1" else repr(value)
-                raise ParameterError(f"{self.PREFIX}{f.name} {rule} (in {unit or 'SI'}), got "
-                                     f"{shown}")
-            limits = f.metadata.get("limits")
-            if limits and not limits[0] <= value <= limits[1]:
-                raise ParameterError(f"{f.name} must lie in {valid_range(f.metadata)} "
-                                     f"{f.metadata['unit']}, got {value!r}")
-            object.__setattr__(self, f.name, value)
+            object.__setattr__(self, f.name, self._valid(f, getattr(self, f.name)))
         self._check_consistency()
+
+    @classmethod
+    def check_one(cls, name, value):
+        """``value`` of parameter ``name`` as construction would store it, or the
+        :class:`ParameterError` construction would raise (before the set exists)."""
+        return cls._valid(next(f for f in dataclasses.fields(cls) if f.name == name), value)
+
+    @classmethod
+    def _valid(cls, f, value):
+        if isinstance(f.default, bool):
+            if not isinstance(value, (bool, int)) or value not in (0, 1, True, False):
+                raise ParameterError(f"{f.name} must be a boolean, got {value!r}")
+            return bool(value)
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{f.name} must be a number, got {value!r}") from None
+        if not math.isfinite(value):
+            raise ParameterError(f"{f.name} must be finite, got {value!r}")
+        ok, rule = _CHECKS[f.metadata["check"]]
+        if not ok(value):
+            unit = f.metadata["unit"]
+            shown = f"{value!r} {unit}" if unit and unit != "1" else repr(value)
+            raise ParameterError(f"{cls.PREFIX}{f.name} {rule} (in {unit or 'SI'}), got "
+                                 f"{shown}")
+        limits = f.metadata.get("limits")
+        if limits and not limits[0] <= value <= limits[1]:
+            raise ParameterError(f"{f.name} must lie in {valid_range(f.metadata)} "
+                                 f"{f.metadata['unit']}, got {value!r}")
+        return value
 
     def _check_consistency(self):
         """Cross-parameter checks; subclasses override."""
