@@ -49,8 +49,9 @@ from pneumaroll.fmus.layout_fmu import layout_digest  # noqa: F401  (a layout's 
 from pneumaroll.layout import CORNERS, SOURCES, Hose, Layout, LayoutError, Node, Valve
 from pneumaroll.naming import did_you_mean
 from pneumaroll.network import check_parameters
-from pneumaroll.parameters import ParameterError, PneumaticParams
+from pneumaroll.parameters import ELEMENT_PLAUSIBLE, ParameterError, Plausible, PneumaticParams
 
+from .plausibility import check_plausible
 from .quantities import QuantityError, quantity
 from .tomlfile import names_a_file, read_toml
 
@@ -175,11 +176,13 @@ def _elements(doc, section):
             elif unit == "delay" and isinstance(value, bool):
                 item[key] = value
             else:
-                number = quantity(value, f"{label}: {key}", "s" if unit == "delay" else unit)
+                si_unit = "s" if unit == "delay" else unit
+                number = quantity(value, f"{label}: {key}", si_unit)
                 if not (number > 0 or (number == 0 and (section, key) in MAY_BE_ZERO)):
                     bound = ">= 0" if (section, key) in MAY_BE_ZERO else "> 0"
                     raise LayoutFileError(f"{label}: {key} must be {bound}, got {value!r}")
-                item[key] = number
+                item[key] = check_plausible(f"{label}: {key}", number, si_unit,
+                                            _element_plausible(section, key), value)
         out.append(item)
     return out
 
@@ -197,6 +200,22 @@ def _sensor(value, label):
     return names[0] if len(names) == 1 else tuple(names)
 
 
+_ELEMENT_RANGES = {("hoses", "length"): "hose_length", ("hoses", "delay"): "hose_delay",
+                   ("volumes", "volume"): "volume"}
+"""The element values whose plausible range is one of :data:`ELEMENT_PLAUSIBLE`'s; a valve's
+own values have their parameter's (``dead_band``)."""
+
+
+def _element_plausible(section, key):
+    """The plausible range of an element's value ``key`` in ``section``, or None."""
+    if (section, key) in _ELEMENT_RANGES:
+        return Plausible(*ELEMENT_PLAUSIBLE[_ELEMENT_RANGES[section, key]])
+    own = {("airsprings", "volume"): "V0", ("hoses", "diameter"): "hose_diameter",
+           ("valves", "area_supply"): "valve_area_supply",
+           ("valves", "area_exhaust"): "valve_area_exhaust"}.get((section, key), key)
+    return PneumaticParams.plausible_ranges().get(own)
+
+
 def _defaults(doc):
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict):
@@ -207,7 +226,9 @@ def _defaults(doc):
         if key not in units:
             raise LayoutFileError(f"defaults: unknown pneumatics parameter {key!r}"
                                   f"{did_you_mean(key, list(units))}")
-        out[key] = quantity(value, f"defaults: {key}", units[key] or None)
+        out[key] = check_plausible(f"defaults: {key}",
+                                   quantity(value, f"defaults: {key}", units[key] or None),
+                                   units[key], PneumaticParams.plausible_ranges().get(key), value)
     try:
         PneumaticParams(**out)  # each value checked as a parameter
     except ParameterError as exc:

@@ -7,8 +7,8 @@ refused in one line, with or without a unit: the range is physical plausibility,
 property of bare numbers.  A bare number (taken as SI) outside it is most often a number in
 another unit, so its refusal suggests the usual unit of the same dimension that puts it inside
 (``pneumatics.dead_band = 4 m is outside 0-200 mm; did you mean 4 mm?``): of those that do,
-the one nearest the parameter's default (on a log scale), or a tenth of the range's top where
-the default is 0.
+the one nearest the parameter's default on a log scale (without a default: the range's
+middle on a log scale, or a tenth of its top for a range from 0).
 """
 from __future__ import annotations
 
@@ -71,12 +71,22 @@ def range_text(plausible, si_unit):
     return f"{joined} {plausible.unit}"
 
 
+def _typical(plausible, default=None):
+    """The value a guess is compared with: the default, else the range's middle on a log
+    scale, else (a range from 0) a tenth of its top."""
+    if default:
+        return abs(default)
+    if plausible.low > 0:
+        return math.sqrt(plausible.low * plausible.high)
+    return max(abs(plausible.low), abs(plausible.high)) / 10
+
+
 def likely_unit(number, si_unit, plausible, default=None, what="value"):
     """The unit of :data:`SUGGESTED_UNITS` in which ``number`` lands inside ``plausible``
     (nearest ``default`` on a log scale), or None."""
     if number == 0:
         return None
-    reference = abs(default) if default else max(abs(plausible.low), abs(plausible.high)) / 10
+    reference = _typical(plausible, default)
     fits = []
     for unit in SUGGESTED_UNITS.get(dimension_name(_units(si_unit)), ()):
         try:
