@@ -76,7 +76,7 @@ def test_a_payload_from_the_command_line_names_re_levels_the_truck():
 @pytest.mark.parametrize("overrides, message", [
     ({"payload.mass": 3000.0}, "a payload needs payload.cg_height"),
     ({"payload.mas": 3000.0}, "did you mean 'payload.mass'"),
-    ({"payload.mass": 3e6, "payload.cg_height": 1.8}, "payload.mass = 3e+06 kg is outside 0-40000 kg"),
+    ({"payload.mass": 3e6, "payload.cg_height": 1.8}, r"payload.mass = 3e\+06 kg is outside 0-40000 kg"),
 ])
 def test_a_payload_without_its_height_or_with_a_slip_is_refused(overrides, message):
     from pneumaroll.parameters import ParameterError
