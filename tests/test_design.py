@@ -477,3 +477,41 @@ def test_a_layout_files_design_runs_as_a_run_of_that_file(tmp_path, client, layo
                  fmu_dir=str(layout_fmu_dir))
     assert evaluation.figures["cornering:peak_roll_deg"] == pytest.approx(
         key_figures(single)["peak_roll_deg"], rel=1e-12)
+
+
+def test_sobol_report_carries_the_intervals_and_flags_noise_at_a_small_n(tmp_path, caplog):
+    """N = 8 on Ishigami's function: wide intervals, shown in report.md as "S1 ± CI"; the
+    noisy indices are flagged there and in one logged warning."""
+    from pneumaroll.orchestrator.design.sensitivity import index_problems
+    spec = load_spec(write(tmp_path, SOBOL.replace("samples = 1024", "samples = 8")))
+    with caplog.at_level("WARNING", logger="pneumaroll.sensitivity"):
+        outcome = run_sensitivity(spec, tmp_path / "out", evaluator=FunctionEvaluator(ishigami),
+                                  progress=False, plots=False)
+    report = (tmp_path / "out" / "report.md").read_text()
+    frame = outcome["frame"].set_index("parameter")
+    row = frame.loc["truck.r_phi"]
+    assert f"{row['S1']:.4g} ± {row['S1_conf']:.4g}" in report
+    assert f"{row['ST']:.4g} ± {row['ST_conf']:.4g}" in report
+    indices = {k: frame.loc[spec.names, k].to_numpy() for k in ("S1", "S1_conf", "ST", "ST_conf")}
+    problems = index_problems(spec.names, indices)
+    warnings = [r.getMessage() for r in caplog.records if r.name == "pneumaroll.sensitivity"]
+    assert problems  # seeded: N = 8 gives indices below 0 by more than the slack
+    assert "**Unreliable at N = 8: increase N.**" in report and problems[0] in report
+    assert len(warnings) == 1 and warnings[0].endswith("increase N")
+    assert problems[0] in warnings[0]
+
+
+@pytest.mark.parametrize("indices, flagged", [
+    ({"S1": [1.27, 0.1], "S1_conf": [0.3, 0.05], "ST": [0.8, 0.2], "ST_conf": [0.3, 0.05]},
+     ["S1 of a is 1.27, outside [0, 1]", "S1 of a (1.27) exceeds its ST (0.8) by more than its confidence interval (0.3)"]),
+    ({"S1": [0.5, 0.1], "S1_conf": [0.05, 0.05], "ST": [0.4, 0.2], "ST_conf": [0.05, 0.05]},
+     ["S1 of a (0.5) exceeds its ST (0.4) by more than its confidence interval (0.05)"]),
+    ({"S1": [0.45, -0.03], "S1_conf": [0.1, 0.05], "ST": [0.4, 0.01], "ST_conf": [0.05, 0.02]},
+     []),  # S1 above ST within its interval, a small negative index of a parameter that does not matter
+    ({"S1": [0.3, -0.2], "S1_conf": [0.1, 0.1], "ST": [0.4, 0.01], "ST_conf": [0.05, 0.02]},
+     ["S1 of b is -0.2, outside [0, 1]"]),
+    ({"mu_star": [1.0, 2.0], "mu_star_conf": [5.0, 5.0]}, []),  # Morris: no bounds to check
+])
+def test_noisy_sobol_indices_are_flagged(indices, flagged):
+    from pneumaroll.orchestrator.design.sensitivity import index_problems
+    assert index_problems(["a", "b"], {k: np.asarray(v) for k, v in indices.items()}) == flagged

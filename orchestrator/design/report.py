@@ -72,6 +72,15 @@ def optimize_report(spec, document, pareto):
     return "".join(out)
 
 
+def _with_intervals(part, measures):
+    """``part`` with a column ``"<measure> (95 % CI)"`` per measure: ``"0.312 ± 0.041"``."""
+    part = part.copy()
+    for m in measures:
+        part[f"{m} (95 % CI)"] = [f"{_num(v)} ± {_num(c)}" if not math.isnan(v) else _num(v)
+                                  for v, c in zip(part[m], part[f"{m}_conf"])]
+    return part
+
+
 def sensitivity_report(spec, document, frame):
     s = spec.sensitivity
     out = ["# Global sensitivity\n", _settings(spec)]
@@ -80,12 +89,15 @@ def sensitivity_report(spec, document, frame):
                    f"{document['evaluations_per_layout']} runs per layout; 95 % bootstrap "
                    f"confidence intervals from {s['resamples']} resamples). A parameter **matters** "
                    f"for a figure when its total index ST is at least {MATTERS:g} "
-                   "(it explains at least 5 % of the variance, with its interactions).\n")
+                   "(it explains at least 5 % of the variance, with its interactions). Indices "
+                   "outside [0, 1], or an S1 above its ST by more than its interval, are sampling "
+                   "noise and flagged: increase N.\n")
         rank_by = "ST"
     else:
         out.append(f"\nMorris screening (SALib, {s['samples']} trajectories, {s['levels']} levels, "
                    f"{document['evaluations_per_layout']} runs per layout). Parameters are ranked by "
-                   "mu*, the mean absolute elementary effect over the range, in the figure's unit.\n")
+                   "mu*, the mean absolute elementary effect over the range, in the figure's unit, "
+                   "with its 95 % bootstrap confidence interval.\n")
         rank_by = "mu_star"
     for (layout, figure), part in frame.groupby(["layout", "figure"], sort=False):
         out.append(f"\n## {figure}, {layout}\n\n")
@@ -95,13 +107,19 @@ def sensitivity_report(spec, document, frame):
             continue
         part = part.sort_values(rank_by, ascending=False)
         invalid = int(part["invalid_samples"].iloc[0])
+        problems = document["figures"].get(f"{layout} {figure}", {}).get("problems", [])
+        if problems:
+            out.append(f"**Unreliable at N = {s['samples']}: increase N.** "
+                       + "; ".join(problems) + ".\n\n")
         if s["method"] == "sobol":
             matters = part[part["ST"] >= MATTERS]["parameter"].tolist()
             out.append(("Matters: " + ", ".join(f"`{p}`" for p in matters) if matters
                         else "No parameter reaches ST = 0.05") + ".\n\n")
-            out.append(_table(part, ["parameter", "rank", "S1", "S1_conf", "ST", "ST_conf"]))
+            out.append(_table(_with_intervals(part, ("S1", "ST")),
+                              ["parameter", "rank", "S1 (95 % CI)", "ST (95 % CI)"]))
         else:
-            out.append(_table(part, ["parameter", "rank", "mu_star", "mu_star_conf", "sigma"]))
+            out.append(_table(_with_intervals(part, ("mu_star",)),
+                              ["parameter", "rank", "mu_star (95 % CI)", "sigma"]))
         if invalid:
             out.append(f"\n{invalid} of {int(part['samples'].iloc[0])} samples had validity "
                        "warnings (included above).\n")

@@ -11,10 +11,13 @@ evaluated through :mod:`.evaluate` (the normal run path, stored and served like 
 the estimators need a value at every sample, so a figure undetermined at any sample has no
 indices (the table says why), and the number of samples with validity warnings is reported
 beside the indices (the indices include them: they are the model's answer, but the answer of
-a model beyond its validity).
+a model beyond its validity).  Indices that sampling noise has made meaningless (outside
+[0, 1], or ``S1`` above ``ST``: :func:`index_problems`) are flagged in the report and in one
+logged warning, with the advice to increase N.
 """
 from __future__ import annotations
 
+import logging
 
 import numpy as np
 
@@ -54,6 +57,43 @@ def analyse(spec, X, Y):
     out = morris.analyze(problem, X, Y, num_resamples=s["resamples"], conf_level=0.95,
                          num_levels=s["levels"], seed=spec.seed)
     return {k: np.asarray(out[k]) for k in ("mu_star", "mu_star_conf", "mu", "sigma")}
+
+
+INDEX_SLACK = 0.05
+"""How far outside [0, 1] a Sobol index may lie before it is flagged: the estimators scatter
+indices of a parameter that does not matter slightly below 0 at any N, and below 0.05 the
+report calls a parameter one that does not matter (:data:`.report.MATTERS`)."""
+
+
+def index_problems(names, indices):
+    """Sentences about the Sobol indices of one figure that sampling noise has made
+    meaningless (an empty list when there are none, and always for Morris): an index outside
+    [0, 1] by more than :data:`INDEX_SLACK`, or a first-order index above the total one by more
+    than its own confidence interval (``S1 > ST + S1_conf``; in exact arithmetic
+    ``S1 <= ST``).  Both shrink with N, so the cure is a larger N."""
+    if "S1" not in indices:
+        return []
+    out = []
+    for n, name in enumerate(names):
+        s1, st, conf = (float(indices[k][n]) for k in ("S1", "ST", "S1_conf"))
+        for label, value in (("S1", s1), ("ST", st)):
+            if not -INDEX_SLACK <= value <= 1 + INDEX_SLACK:
+                out.append(f"{label} of {name} is {value:.3g}, outside [0, 1]")
+        if s1 > st + conf:
+            out.append(f"S1 of {name} ({s1:.3g}) exceeds its ST ({st:.3g}) by more than its "
+                       f"confidence interval ({conf:.2g})")
+    return out
+
+
+def _warn_unreliable(spec, summary):
+    """One logged warning for the whole study when any figure's indices are unreliable."""
+    flagged = {key: v["problems"] for key, v in summary.items() if v.get("problems")}
+    if flagged:
+        key, problems = next(iter(flagged.items()))
+        more = sum(map(len, flagged.values())) - 1
+        logging.getLogger("pneumaroll.sensitivity").warning(
+            f"sensitivity: indices unreliable at N = {spec.sensitivity['samples']} ({key}: "
+            f"{problems[0]}{f'; {more} more in report.md' if more else ''}); increase N")
 
 
 def run_sensitivity(spec, out_dir, progress=True, plots=True, evaluator=None, **cluster):
@@ -101,7 +141,9 @@ def _sensitivity(spec, out_dir, ev, progress, plots):
                              **{k: float(v[n]) for k, v in indices.items()}, "why": "",
                              "mean": float(Y.mean()), "std": float(Y.std())})
             summary[key] = {"mean": float(Y.mean()), "std": float(Y.std()),
-                            "ranking": [spec.names[i] for i in np.argsort(-indices[rank_by])]}
+                            "ranking": [spec.names[i] for i in np.argsort(-indices[rank_by])],
+                            "problems": index_problems(spec.names, indices)}
+    _warn_unreliable(spec, summary)
     frame = pd.DataFrame(rows)
     measures = (["S1", "S1_conf", "ST", "ST_conf"] if s["method"] == "sobol"
                 else ["mu_star", "mu_star_conf", "mu", "sigma"])
