@@ -178,3 +178,25 @@ def test_a_bare_number_in_a_layout_file_is_checked_too(tmp_path):
         read_layout(path)
     for example in (Path(__file__).resolve().parent.parent / "examples" / "layouts").glob("*.toml"):
         read_layout(example)  # the shipped ones are plausible
+
+
+# ------------------------------------------------------------------ --quiet
+@pytest.mark.slow
+def test_a_quiet_sweep_prints_no_case_log_lines(tmp_path, capfd, fmus):
+    """Two cases that pass the rebound stroke (a warning logged by each case's FMU on its
+    worker): with --quiet the terminal shows the result lines only; the warnings are in the
+    table."""
+    import csv
+    fmu_dir = str(next(iter(fmus.values())).parent)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('scenario = "cornering"\nlayouts = ["oe"]\nstop_time = 3.0\n'
+                    'figures = ["peak_roll_deg"]\n[parameters]\n'
+                    '"scenario.a_y.amplitude" = ["-0.5 g", "-0.6 g"]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--quiet", "--workers", "1",
+                 "--fmu-dir", fmu_dir, "--no-plots"]) == 0
+    captured = capfd.readouterr()
+    assert captured.err == ""
+    assert captured.out.startswith("sweep spec.toml: 2 cases (2 finished)")
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    assert all("stroke exceeded (rebound" in row["warnings"] for row in rows)

@@ -6,6 +6,7 @@ ends with one line on stderr and exit code 2; ``--debug`` shows the traceback in
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import re
@@ -112,6 +113,20 @@ def _user_errors():
             FMUError, MasterError, OutputError, SspError, SweepError)
 
 
+@contextlib.contextmanager
+def _quiet_build(quiet):
+    """``--quiet``: no progress anywhere, the FMU build's lines included (warnings stay);
+    the logger's level is restored afterwards (``main`` may be called again in-process)."""
+    build_log = logging.getLogger("pneumaroll.build")
+    previous = build_log.level
+    if quiet:
+        build_log.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        build_log.setLevel(previous)
+
+
 def _interruptible():
     """Let SIGINT interrupt every subcommand, also in a process started with it ignored (a
     non-interactive shell starts its background jobs so; Python then leaves it ignored):
@@ -143,7 +158,8 @@ def _main(argv):
         args = build_parser().parse_args(argv)
         if args.debug:
             logging.getLogger("pneumaroll").setLevel(logging.DEBUG)
-        return args.func(args)
+        with _quiet_build(getattr(args, "quiet", False) and not args.debug):
+            return args.func(args)
     except errors as exc:
         if debug:
             raise

@@ -7,6 +7,7 @@ cycle).
 from __future__ import annotations
 
 import argparse
+import sys
 
 from pneumaroll.errors import UserError
 
@@ -53,6 +54,14 @@ def add_fmu_dir_option(p):
 def add_stop_time_option(p):
     """``--stop-time`` (the sub-commands that run one scenario)."""
     p.add_argument("--stop-time", type=positive, help="run length [s] (default: the scenario's)")
+
+
+def progress_lines(quiet):
+    """The function a command prints its progress lines with (to stderr); nothing when
+    ``quiet``."""
+    if quiet:
+        return lambda *message: None
+    return lambda message: print(message, file=sys.stderr, flush=True)
 
 
 def add_quiet_option(p, progress="bar"):

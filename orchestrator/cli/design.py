@@ -1,7 +1,6 @@
 """The ``pneumaroll optimize`` and ``pneumaroll sensitivity`` sub-commands."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 
@@ -26,7 +25,7 @@ def register(sub):
 
 
 def cmd_study(args):
-    from .argtypes import figure_options
+    from .argtypes import figure_options, progress_lines
     from ..design.spec import DesignError, load_spec, require_optimize, require_sensitivity
     spec = load_spec(args.spec)
     (require_optimize if args.study == "optimize" else require_sensitivity)(spec)
@@ -41,7 +40,7 @@ def cmd_study(args):
     try:
         outcome = run(spec, out, scheduler=args.scheduler, workers=args.workers,
                       fmu_dir=args.fmu_dir, progress=not args.quiet, plots=figure_options(args),
-                      say=lambda m: print(m, file=sys.stderr))
+                      say=progress_lines(args.quiet))
     except OSError as exc:  # e.g. a full disk: every file written is complete
         raise DesignError(f"cannot write to study folder {str(out)!r}: {exc.strerror or exc}") from None
     print(f"{args.study} {Path(args.spec).name}: {outcome['evaluations']} designs, "

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 from pneumaroll.constants import G
@@ -38,9 +37,9 @@ def register(sub):
 
 
 def cmd_frequency_response(args):
-    from .argtypes import figure_options
+    from .argtypes import figure_options, progress_lines
     from ..inputs.quantities import quantity
-    from ..sweep.client import start_client
+    from ..sweep.client import quiet_workers, start_client
     amplitude = quantity(args.amplitude, "--amplitude", "m/s2")
     if not (math.isfinite(amplitude) and 0 < amplitude <= 2 * G):
         raise FrequencyResponseError(f"--amplitude must lie in (0, 2 g], got {args.amplitude!r}")
@@ -48,11 +47,13 @@ def cmd_frequency_response(args):
     layouts = ("oe", "balanced") if args.layout == "both" else (args.layout,)
     overrides = _overrides(args.set)
     out = Path(args.out or "results/frequency-response")
-    say = (lambda *a: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
+    say = progress_lines(args.quiet)
     from ..inputs.fmu_files import fmu_path
     for kind in ("truck",) + layouts:
         fmu_path(kind, args.fmu_dir)  # built once here, not by every worker at once
     client, cluster = start_client(args.scheduler, args.workers, len(layouts) * len(frequencies))
+    if args.quiet:
+        quiet_workers(client)
     try:
         rows = study(layouts, frequencies, amplitude, overrides, args.fmu_dir, client,
                      progress=lambda done, total: say(f"frequency-response: {done}/{total} dwells"))

@@ -1,7 +1,6 @@
 """The ``pneumaroll sweep`` sub-command (registered by :func:`register` from the CLI)."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 
@@ -42,7 +41,7 @@ def check_scheduler_address(address):
 
 
 def cmd_sweep(args):
-    from .argtypes import figure_options
+    from .argtypes import figure_options, progress_lines
     from ..sweep.client import run_sweep
     from ..sweep.spec import SweepError, load_spec
     if args.scheduler:
@@ -55,7 +54,7 @@ def cmd_sweep(args):
     try:
         outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers,
                             fmu_dir=args.fmu_dir, progress=not args.quiet,
-                            plots=figure_options(args), log_fn=lambda m: print(m, file=sys.stderr))
+                            plots=figure_options(args), log_fn=progress_lines(args.quiet))
     except OSError as exc:  # e.g. a full disk while recording: every file written is complete
         raise SweepError(f"cannot write to sweep folder {str(out)!r}: {exc.strerror or exc}") from None
     totals = outcome["totals"]

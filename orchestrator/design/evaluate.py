@@ -176,7 +176,7 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
     from ..records.temp_folders import clean_dead
     from ..records.outdir import FolderLock
     from ..sweep.client import (_ignore_sigint, _restore_sigint, check_workers, client_versions,
-                                record_failure, start_client)
+                                quiet_workers, record_failure, start_client)
     from ..sweep.worker import FMUFiles, read_fmus
     say = say or (lambda m: None)
     out_dir = Path(out_dir)
@@ -216,6 +216,8 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
             say(f"{kind}: {invocation['n_workers']} workers at {invocation['scheduler']}")
             if payload:
                 c.register_plugin(FMUFiles(payload), name=FMUFiles.name)
+            if not progress:
+                quiet_workers(c)
             held["ready"] = True
             return c
 

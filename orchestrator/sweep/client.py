@@ -69,6 +69,13 @@ def quiet_distributed_logs():
     warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
 
 
+def quiet_workers(client):
+    """No per-case log lines from the workers (:class:`.worker.QuietLogs`), for ``--quiet``;
+    it applies to workers that join later too (a worker restarted by the watchdog)."""
+    from .worker import QuietLogs
+    client.register_plugin(QuietLogs(), name=QuietLogs.name)
+
+
 def start_client(scheduler=None, workers=None, n_cases=None):
     """A connected :class:`distributed.Client` and the LocalCluster it owns (or None).
 
@@ -240,6 +247,8 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
             invocation["n_workers"] = len(client.scheduler_info().get("workers", {}))
             say(f"sweep: {invocation['n_workers']} workers at {invocation['scheduler']}")
             client.register_plugin(FMUFiles(payload), name=FMUFiles.name)
+            if not progress:
+                quiet_workers(client)
             _collect(client, spec, todo, sha, out_dir, invocation["index"], progress,
                      figures_all, counts)
         invocation["state"] = "finished"

@@ -93,6 +93,17 @@ class FMUFiles(WorkerPlugin):
         free_systems()
 
 
+class QuietLogs(WorkerPlugin):
+    """``--quiet`` on the workers: their pneumaroll log records below ERROR (a case's FMU
+    warnings, one line per case) are not printed; a case's warnings are in its row of the
+    table all the same (``n_warnings``, ``warnings``)."""
+
+    name = "pneumaroll-quiet-logs"
+
+    def setup(self, worker):
+        logging.getLogger("pneumaroll").setLevel(logging.ERROR)
+
+
 def free_systems():
     """Free every cached FMU pair of this process."""
     with _LOCK:
