@@ -9,15 +9,7 @@ import pytest
 from pneumaroll.naming import did_you_mean
 from pneumaroll.orchestrator.cli import main
 
-
-def one_line_error(capsys, argv):
-    code = main(argv)
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert code == 2, captured.err
-    assert len(lines) == 1, lines
-    assert "Traceback" not in captured.err
-    return lines[0]
+from test_cli_edges import one_line_error
 
 
 @pytest.mark.parametrize("name, valid, hint", [

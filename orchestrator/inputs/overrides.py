@@ -4,7 +4,10 @@ Names are checked against the physics' parameter tables (for our own FMUs) with 
 valid name suggested.  The truck's static airspring load ``F0`` follows the pneumatics'
 ``p0_gauge * A0`` unless set explicitly, so that a changed airspring pressure or area still
 starts from a consistent static state; a changed sprung mass ``truck.m`` (a payload) sets
-``p0_gauge`` to the pressure that carries it at design height (:func:`relevel`).
+``p0_gauge`` to the pressure that carries it at design height (:func:`relevel`).  A payload
+(``payload.mass``, ``payload.cg_height``, ``payload.roll_inertia``) is folded into the truck's
+``m``, ``r_phi`` and ``I_r`` first (:func:`add_payload`).  Every value is checked against its
+parameter's plausible range (:mod:`.plausibility`).
 """
 from __future__ import annotations
 

@@ -297,13 +297,14 @@ def _bare_values(spec):
 
 
 def _note_bare_g(name, spec, source):
-    """One logged line where every value of an ``a_y`` signal is a bare number below
-    2 m/s^2: bare numbers are SI, so ``0.3`` is 0.03 g, which a number in g would be."""
-    values = _bare_values(spec) if name == "a_y" else []
+    """One logged line where every value of an ``a_y`` signal of a scenario file is a bare
+    number below 2 m/s^2: bare numbers are SI, so ``0.3`` is 0.03 g, which a number in g
+    would be.  (A scenario the code builds, a sine dwell's, means its SI numbers.)"""
+    values = _bare_values(spec) if name == "a_y" and source else []
     largest = max((abs(v) for v in values), default=0.0)
     if 0.0 < largest < 2.0:
         note_once("pneumaroll.scenarios",
-                  f"{source or 'scenario'}: inputs.a_y is in m/s^2, not g (bare numbers are SI: "
+                  f"{source}: inputs.a_y is in m/s^2, not g (bare numbers are SI: "
                   f"the largest, {largest:g} m/s^2, is {largest / G:.3g} g); write \"-0.15 g\" "
                   "for g")
 
