@@ -179,6 +179,8 @@ def test_morris_mu_star_of_a_linear_function_is_slope_times_range(tmp_path):
     for name, slope in slopes.items():  # every elementary effect of a linear function is exact
         assert frame.loc[name, "mu_star"] == pytest.approx(abs(slope) * 1.0, abs=1e-9)
         assert frame.loc[name, "sigma"] == pytest.approx(0.0, abs=1e-9)
+    # report.md: mu* with its interval (exact effects: an interval of 0)
+    assert "| truck.r_phi | 1 | 3 ± 0 |" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_undetermined_figure_gets_no_indices_and_says_why(tmp_path):
