@@ -192,3 +192,10 @@ def test_a_quiet_sweep_prints_no_case_log_lines(tmp_path, capfd, fmus):
     assert captured.out.startswith("sweep spec.toml: 2 cases (2 finished)")
     rows = list(csv.DictReader((out / "summary.csv").open()))
     assert all("stroke exceeded (rebound" in row["warnings"] for row in rows)
+
+
+def test_a_bare_number_in_a_scenario_s_parameters_is_refused_naming_the_file(tmp_path, capsys):
+    path = _scenario(tmp_path, 'stop_time = 2.0\n[parameters]\n"pneumatics.dead_band" = 4\n')
+    line = one_line_error(capsys, ["run", str(path), "--layout", "oe"])
+    assert line == (f"{path}: parameters.pneumatics.dead_band = 4 m is outside 0-200 mm; "
+                    "did you mean 4 mm?")

@@ -77,11 +77,12 @@ def unit_of(dotted, layouts=()):
     return None, None
 
 
-def plausible_value(dotted, si, given, default=None, layouts=()):
+def plausible_value(dotted, si, given, default=None, layouts=(), what=None):
     """``si`` [SI] of the parameter named ``dotted`` (of the built-in layouts or of
     ``layouts``), checked against its plausible range (``given`` as the user wrote it: a bare
-    number gets the likely unit suggested); a value its validity check refuses is left for
-    :func:`resolve` to refuse in the usual words."""
+    number gets the likely unit suggested; ``what`` names it in messages, default ``dotted``);
+    a value its validity check refuses is left for :func:`resolve` to refuse in the usual
+    words."""
     prefix, _, name = str(dotted).partition(".")
     cls = parameter_classes(list(layouts)).get(prefix)
     if cls is None or name not in cls.names():
@@ -90,7 +91,7 @@ def plausible_value(dotted, si, given, default=None, layouts=()):
         cls.check_one(name, si)
     except ParameterError:
         return si
-    return check_plausible(dotted, si, unit_of(dotted, layouts)[0],
+    return check_plausible(what or dotted, si, unit_of(dotted, layouts)[0],
                            cls.plausible_ranges().get(name), given, default)
 
 

@@ -222,8 +222,22 @@ def from_dict(doc, base_dir=Path("."), source=""):
         description=str(doc.get("description", "")), paper=str(doc.get("paper", "")),
         stop_time=stop_time, step=step, output_interval=output_interval,
         settle_from=settle_from, stop_at_rollover=stop_at_rollover, inputs=inputs,
-        parameters=dict(doc.get("parameters", {})), layouts=layouts,
+        parameters=_checked_parameters(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
+
+
+def _checked_parameters(parameters):
+    """The scenario's ``[parameters]`` as written, their values checked now (dimension and
+    plausible range, so a refusal names the file) where the name is a built-in parameter's
+    with a unit; every name is checked when the run resolves them for its layout."""
+    from .overrides import plausible_value, unit_of
+    for dotted, value in parameters.items():
+        unit, default = unit_of(dotted)
+        if unit and not isinstance(value, bool):
+            where = f"parameters.{dotted}"
+            plausible_value(dotted, quantity(value, where, unit, default), value, default,
+                            what=where)
+    return dict(parameters)
 
 
 MAX_TABLE_BYTES = 64 << 20
