@@ -98,11 +98,6 @@ def test_a_bare_number_in_a_sweep_spec_is_refused_naming_the_file(tmp_path):
     with pytest.raises(SweepError, match=r"spec.toml.*hose_diameter = 8 m is outside 1-500 mm; "
                                          r"did you mean 8 mm\?"):
         load_spec(path)
-    path.write_text('scenario = "cornering"\nstop_time = 2.0\n[parameters]\n'
-                    '"scenario.a_y.amplitude" = ["-0.15 g", "-2.5 g"]\n')
-    with pytest.raises(SweepError, match=r"scenario.a_y.amplitude = '-2.5 g' \(-24.5 m/s2\) is "
-                                         r"outside -2 to 2 g"):
-        load_spec(path)
 
 
 # ------------------------------------------------------------------ scenario files

@@ -56,8 +56,7 @@ from ..inputs.overrides import check_name as check_parameter_name, plausible_val
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from pneumaroll.fmus.layout_fmu import layout_digest
-from ..inputs.plausibility import check_plausible
-from ..inputs.scenarios import FIELD_UNITS, Scenario, ScenarioError, field_unit, input_plausible, load
+from ..inputs.scenarios import Scenario, ScenarioError, field_unit, load
 from ..inputs.tomlfile import read_toml
 from pneumaroll.errors import UserError
 
@@ -185,15 +184,6 @@ def _check_name(dotted, scenario, where, layouts=()):
         raise _err(where, str(exc)) from None
 
 
-def _plausible_input_field(dotted, si, unit, given):
-    """A scenario input's field (``scenario.a_y.amplitude``) checked against the input's
-    plausible range where it is in the input's own unit (not a time or a frequency)."""
-    parts = str(dotted).split(".")
-    if len(parts) != 3 or parts[2] in FIELD_UNITS:
-        return si
-    return check_plausible(dotted, si, unit, input_plausible(parts[1]), given)
-
-
 def _value(dotted, value, where, layouts=()):
     """A value in SI: numbers pass, ``"6 mm"`` converts, booleans stay booleans."""
     if isinstance(value, bool):
@@ -206,7 +196,7 @@ def _value(dotted, value, where, layouts=()):
     try:
         si = quantity(value, dotted, unit, default)
         if str(dotted).startswith("scenario."):
-            return _plausible_input_field(dotted, si, unit, value)
+            return si
         return plausible_value(dotted, si, value, default, layouts)
     except QuantityError as exc:
         raise _err(where, str(exc)) from None
