@@ -387,8 +387,8 @@ class Payload(ParameterSet):
 
     PREFIX = "payload."
 
-    mass: float = parameter(0.0, "kg", "Payload mass added to the sprung mass (over its CG lengthwise); needs cg_height", check="nonnegative", plausible=(0.0, 4e4, "kg", "up to a loaded trailer's share on the drive axles"))
-    cg_height: float = parameter(0.0, "m", "Height of the payload's CG above the roll axis (as truck.r_phi)", check="any", plausible=(-1.0, 4.0, "m", "a CG within a road vehicle's 4 m height"))
+    mass: float = parameter(0.0, "kg", "Payload mass added to the sprung mass (over its CG lengthwise; the paper has none); needs cg_height", check="nonnegative", assumed=True, plausible=(0.0, 4e4, "kg", "up to a loaded trailer's share on the drive axles"))
+    cg_height: float = parameter(0.0, "m", "Height of the payload's CG above the roll axis (as truck.r_phi)", check="any", assumed=True, plausible=(-1.0, 4.0, "m", "a CG within a road vehicle's 4 m height"))
     roll_inertia: float = parameter(0.0, "kg.m2", "The payload's own roll inertia about its CG (not given: its mass times the body's own radius of gyration squared, I_r / m - r_phi^2)", check="nonnegative", assumed=True, plausible=(0.0, 5e5, "kg.m2", "as the sprung mass's"))
 
 
