@@ -10,7 +10,7 @@ from pneumaroll.orchestrator.inputs.overrides import split_overrides
 from pneumaroll.orchestrator.inputs.quantities import QuantityError, quantity
 from pneumaroll.orchestrator.inputs.scenarios import from_dict
 from pneumaroll.errors import UserError
-from pneumaroll.parameters import PneumaticParams, TruckParams
+from pneumaroll.parameters import Payload, PneumaticParams, TruckParams
 
 INCH, PSI, G = 0.0254, 6894.757293168361, 9.80665
 
@@ -72,14 +72,15 @@ def test_cli_refuses_a_wrong_dimension_in_one_line(capsys, setting, message):
 
 
 def test_scenario_amplitude_in_the_wrong_dimension_is_refused():
-    doc = {"inputs": {"a_y": {"type": "trapezoid", "amplitude": "-0.2 in", "t_on": 1, "t_off": 2}}}
+    doc = {"stop_time": 5.0,
+           "inputs": {"a_y": {"type": "trapezoid", "amplitude": "-0.2 in", "t_on": 1, "t_off": 2}}}
     with pytest.raises(UserError, match=r"inputs.a_y.amplitude: '-0.2 in' is a length; amplitude is an acceleration"):
         from_dict(doc)
     doc["inputs"]["a_y"]["amplitude"] = "-0.2 g"
     doc["inputs"]["a_y"]["t_on"] = "1 in"
     with pytest.raises(UserError, match="t_on: '1 in' is a length; t_on is a time"):
         from_dict(doc)
-    road = {"inputs": {"z_r_ml": {"type": "half-sine", "height": "3 in", "t_start": 0.5, "duration": "60 ms"}}}
+    road = {"stop_time": 5.0, "inputs": {"z_r_ml": {"type": "half-sine", "height": "3 in", "t_start": 0.5, "duration": "60 ms"}}}
     bump = from_dict(road).inputs["z_r_ml"]
     assert (bump.height, bump.duration) == (pytest.approx(3 * INCH), pytest.approx(0.06))
 
@@ -104,8 +105,14 @@ def test_params_lists_every_parameter_of_both_fmus(capsys):
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     expected = ({f"truck.{n}" for n in TruckParams.names()}
                 | {f"pneumatics.{n}" for lay in ("oe", "balanced")
-                   for n in PneumaticParams.for_layout(lay).names()})
+                   for n in PneumaticParams.for_layout(lay).names()}
+                | {f"payload.{n}" for n in Payload.names()})  # folded into the truck's
     assert set(rows) == expected
+    # Every dimensioned parameter has a plausible range, with its reason.
+    assert all(r["plausible_si"] and r["plausible_why"] for r in rows.values()
+               if r["si_unit"] not in ("1", "-") and r["name"] != "pneumatics.max_substep")
+    assert rows["pneumatics.dead_band"]["plausible_range"] == "0-200 mm"
+    assert rows["pneumatics.T0"]["plausible_range"] == "-50 to 100 degC"
     v0 = rows["pneumatics.V0"]
     assert (v0["si_unit"], v0["display_unit"], v0["source"]) == ("m3", "in3", "assumed")
     assert v0["default_display"] == pytest.approx(0.01229 / INCH**3)
