@@ -37,6 +37,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser():
     parser = _Parser(prog="pneumaroll", description="Truck air-suspension roll co-simulation (FMI 2.0, fmpy master).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logs")
+    parser.add_argument("--limit", action="append", default=[], metavar="NAME=VALUE",
+                        help="raise one of the bounds on sizes (docs/cli.md: the bounds table), "
+                             "e.g. --limit dpi=2400; repeatable")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     from .build_fmus import register as register_build_fmus
@@ -61,6 +64,8 @@ def build_parser():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help="show tracebacks and FMU debug logs")
+        command.add_argument("--limit", action="append", default=argparse.SUPPRESS,
+                             metavar="NAME=VALUE", help="raise a bound on sizes (docs/cli.md)")
     return parser
 
 
@@ -108,7 +113,9 @@ def _main(argv):
         args = build_parser().parse_args(argv)
         if args.debug:
             logging.getLogger("pneumaroll").setLevel(logging.DEBUG)
-        return args.func(args)
+        from ..inputs.limits import overridden, parse_override
+        with overridden(dict(parse_override(text) for text in args.limit)):
+            return args.func(args)
     except errors as exc:
         if debug:
             raise

@@ -28,6 +28,14 @@ def positive(text):
     return value
 
 
+def number(text):
+    """Any number, also nan or inf: the bound that applies checks it (one line naming it)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
 def count(text):
     """A whole number >= 1 (a repeat or worker count); argparse reports anything else as a usage error."""
     try:
@@ -64,7 +72,7 @@ def add_figure_options(p):
     """``--format``, ``--dpi`` and ``--no-plots`` (shared by run, compare and sweep)."""
     from ..report.figure_style import DEFAULT_DPI, FORMATS
     p.add_argument("--format", default="png", choices=FORMATS, help="figure file format (default png)")
-    p.add_argument("--dpi", type=positive, default=DEFAULT_DPI,
+    p.add_argument("--dpi", type=number, default=DEFAULT_DPI,
                    help=f"figure resolution in dots per inch (default {DEFAULT_DPI:g})")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
 

@@ -7,7 +7,8 @@ def register(sub):
     p = sub.add_parser("layout", help="check a layout file and draw its plumbing")
     p.add_argument("layout", help="a layout file (.toml) or a built-in name (oe, balanced)")
     p.add_argument("--out", help="draw the schematic into this file (.png, .svg or .pdf)")
-    p.add_argument("--dpi", type=float, default=200.0, help="resolution of a .png (default 200)")
+    from .argtypes import number
+    p.add_argument("--dpi", type=number, default=200.0, help="resolution of a .png (default 200)")
     p.set_defaults(func=cmd_layout)
 
 
@@ -18,6 +19,8 @@ def cmd_layout(args):
     from ..inputs.layout_files import resolve_layout
     from pneumaroll.errors import UserError
 
+    from ..report.figure_style import check_dpi
+    check_dpi(args.dpi, "--dpi")  # before the layout is read or anything drawn
     layout = resolve_layout(args.layout)
     if args.out and Path(args.out).suffix not in (".png", ".svg", ".pdf"):
         raise UserError(f"--out {args.out!r}: the drawing is a .png, .svg or .pdf file")

@@ -16,8 +16,9 @@ def register(sub):
                            add_quiet_option, count)
     add_cluster_options(p)
     from ..sweep.spec import MAX_CASES
-    p.add_argument("--max-cases", type=count, default=MAX_CASES,
-                   help=f"refuse a spec of more cases than this (default {MAX_CASES})")
+    p.add_argument("--max-cases", type=count, default=None,
+                   help=f"refuse a spec of more cases than this (default {MAX_CASES:g}; "
+                        "the same as --limit cases=N)")
     add_fmu_dir_option(p)
     add_figure_options(p)
     add_quiet_option(p)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..report import figure_style as style
-from ..records import storage
+from ..report.figure_style import save_figure
 from .display import figure_display, figure_words
 
 
@@ -76,7 +76,7 @@ def pareto_figure(spec, problem, archive, front, chosen, refs, path, dpi=200):
         fig.text(0.01, 0.01, text, fontsize=8)
     fig.tight_layout(rect=(0, 0.04, 1, 0.95))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    storage.write_figure(path, fig, dpi=dpi)
+    save_figure(path, fig, dpi=dpi)
     plt.close(fig)
     return Path(path)
 
@@ -108,6 +108,6 @@ def sensitivity_figure(frame, method, key, title, path, dpi=200):
     ax.grid(True, axis="x", alpha=0.3)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    storage.write_figure(path, fig, dpi=dpi)
+    save_figure(path, fig, dpi=dpi)
     plt.close(fig)
     return Path(path)

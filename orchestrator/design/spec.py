@@ -46,6 +46,7 @@ the case id a sweep would give it.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,6 +57,7 @@ from pneumaroll.parameters import ParameterError
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from ..inputs.overrides import resolve, unit_of
 from ..inputs.layout_files import is_layout_file
+from ..inputs.limits import LimitError, check
 from ..sweep.spec import (SweepError, case_identity_settings, check_name, from_dict as sweep_from_dict,
                           key_figure_names, parameter_value, spec_layouts)
 from ..inputs.tomlfile import read_toml
@@ -200,11 +202,13 @@ def _keys(table, allowed, where):
         raise _err(f"{where}.{unknown[0]}", f"unknown key{did_you_mean(unknown[0], allowed)}")
 
 
-def _int(table, key, default, where, minimum):
-    value = table.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _err(f"{where}.{key}", f"must be a whole number >= {minimum}, got {value!r}")
-    return value
+def _int(table, key, default, where, bound=None):
+    """A whole number within its bound in :data:`..inputs.limits.LIMITS` (``bound``, by default
+    ``key``), checked before anything of its size is built."""
+    try:
+        return check(bound or key, table.get(key, default), f"{where}.{key}")
+    except LimitError as exc:
+        raise DesignError(str(exc)) from None
 
 
 def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
@@ -214,6 +218,10 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     seed = doc.get("seed")
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise _err(f"{where}: seed", "an integer seed is required (a study must be reproducible)")
+    try:
+        check("seed", seed, f"{where}: seed")
+    except LimitError as exc:
+        raise DesignError(str(exc)) from None
     layouts, files, written = _layouts(doc, where, base_dir)
     runs = _runs(doc, where, source, base_dir, written)
     first = next(iter(runs.values()))
@@ -223,10 +231,28 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path(".")):
     constraints = _constraints(doc, where, runs)
     optimize = _optimize(doc, where)
     sensitivity = _sensitivity(doc, where, runs, objectives)
+    _check_runs(where, len(runs), optimize, sensitivity, len(bounds))
     return DesignSpec(source=source, text=text, raw=doc, runs=runs, layouts=layouts, seed=seed,
                       fixed=fixed, bounds=tuple(bounds), objectives=tuple(objectives),
                       constraints=tuple(constraints), optimize=optimize, sensitivity=sensitivity,
                       layout_files=files)
+
+
+def _check_runs(where, n_scenarios, optimize, sensitivity, n_parameters):
+    """Refuse a study of more runs than a sweep may have (the bound ``cases``), before any
+    design is drawn: optimize runs population x generations designs, sensitivity N (D + 2)
+    (Sobol) or N (D + 1) (Morris), each in every scenario."""
+    counts = {}
+    if optimize:
+        counts["optimize"] = optimize["population"] * optimize["generations"]
+    if sensitivity:
+        counts["sensitivity"] = sensitivity["samples"] * (
+            n_parameters + (2 if sensitivity["method"] == "sobol" else 1))
+    for table, designs in counts.items():
+        try:
+            check("cases", designs * n_scenarios, f"{where}: {table} (runs of the study)")
+        except LimitError as exc:
+            raise DesignError(str(exc)) from None
 
 
 def _layouts(doc, where, base_dir):
@@ -372,8 +398,9 @@ def _constraints(doc, where, runs):
     for w, table in _tables(doc, "constraints", ("figure", "min", "max"), where):
         lo, hi = table.get("min"), table.get("max")
         for k, v in (("min", lo), ("max", hi)):
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
-                raise _err(f"{w}.{k}", "expected a number in the key figure's unit")
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                                  or not math.isfinite(v)):
+                raise _err(f"{w}.{k}", f"expected a finite number in the key figure's unit, got {v!r}")
         if lo is None and hi is None:
             raise _err(w, "give min, max or both")
         if lo is not None and hi is not None and not lo < hi:
@@ -391,8 +418,8 @@ def _optimize(doc, where):
     if optimize:
         w = f"{where}: optimize"
         _keys(optimize, ("population", "generations"), w)
-        optimize = {"population": _int(optimize, "population", 12, w, 4),
-                    "generations": _int(optimize, "generations", 5, w, 1)}
+        optimize = {"population": _int(optimize, "population", 12, w),
+                    "generations": _int(optimize, "generations", 5, w)}
 
     return optimize
 
@@ -408,10 +435,10 @@ def _sensitivity(doc, where, runs, objectives):
         method = sensitivity.get("method", "sobol")
         if method not in METHODS:
             raise _err(f"{w}.method", f"unknown method {method!r}{did_you_mean(str(method), METHODS)}")
-        samples = _int(sensitivity, "samples", 16 if method == "sobol" else 8, w, 2)
+        samples = _int(sensitivity, "samples", 16 if method == "sobol" else 8, w)
         if method == "sobol" and (samples < 4 or samples & (samples - 1)):
             raise _err(f"{w}.samples", f"Saltelli/Sobol sampling needs a power of 2 >= 4, got {samples}")
-        levels = _int(sensitivity, "levels", 4, w, 2)
+        levels = _int(sensitivity, "levels", 4, w)
         if method == "morris" and levels % 2:
             raise _err(f"{w}.levels", f"Morris screening needs an even number of levels, got {levels}")
         figures = sensitivity.get("figures")
@@ -422,7 +449,7 @@ def _sensitivity(doc, where, runs, objectives):
                 raise _err(f"{w}.figures", "expected a non-empty list of '<scenario>:<key figure>'")
             refs = [_figure_ref(f, f"{w}.figures", runs) for f in figures]
         sensitivity = {"method": method, "samples": samples, "levels": levels,
-                       "resamples": _int(sensitivity, "resamples", 200, w, 10),
+                       "resamples": _int(sensitivity, "resamples", 200, w),
                        "figures": list(dict.fromkeys(refs))}
     return sensitivity
 

@@ -6,6 +6,7 @@ import logging
 import os
 from pathlib import Path
 
+from pneumaroll import verified_cache
 from pneumaroll.errors import UserError
 from pneumaroll.fmus.build import FMUS
 from pneumaroll.naming import did_you_mean
@@ -33,6 +34,18 @@ def fmu_cache_dir():
     from pneumaroll.fmus.build import source_hash
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "pneumaroll" / "fmus" / source_hash()
+
+
+def _cache_root():
+    """The per-user cache of pneumaroll (the folder above :func:`fmu_cache_dir`'s)."""
+    return fmu_cache_dir().parent.parent
+
+
+def _cached(path):
+    """True when the cached FMU ``path`` is the file this project built there
+    (:mod:`pneumaroll.verified_cache`); a missing one is built, anything else built again with
+    one warning."""
+    return verified_cache.usable(path, _cache_root(), f"FMU {path.name}")
 
 
 def default_fmu_dir():
@@ -84,12 +97,14 @@ def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
         return path
     folder = fmu_cache_dir()
     path = folder / name
-    if not path.is_file() and build_missing:
+    if not _cached(path) and build_missing:
         logging.getLogger("pneumaroll.run").warning(
             "building the FMUs into the per-user cache %s (once for these sources)", folder)
         show_build_progress()
         try:
-            _build_into(folder, fmi_version)
+            verified_cache.make_folder(folder, _cache_root())
+            for built in _build_into(folder, fmi_version).values():
+                verified_cache.record(built)
         except OSError as exc:
             raise RunError(f"cannot build the FMUs into {str(folder)!r}: {exc.strerror or exc}") from None
     if not path.is_file():
@@ -122,16 +137,17 @@ def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2)
         raise RunError(f"FMU folder {str(explicit)!r} has no {name} (the FMU of layout "
                        f"{layout.name!r}: build it there with 'pneumaroll build-fmus --layout "
                        f"FILE --out {explicit}', or leave out --fmu-dir to use the per-user cache)")
-    if not path.is_file() and build_missing:
+    if not (path.is_file() if explicit else _cached(path)) and build_missing:
         logging.getLogger("pneumaroll.run").warning(
             "building the FMU of layout %r into the per-user cache %s (once for this layout "
             "and these sources)", layout.name, folder)
         try:
+            verified_cache.make_folder(folder, _cache_root())
             if int(fmi_version) == 3:
                 from pneumaroll.fmus.build3 import build_layout_fmu3
-                build_layout_fmu3(layout, folder)
+                verified_cache.record(build_layout_fmu3(layout, folder))
             else:
-                build_layout_fmu(layout, folder)
+                verified_cache.record(build_layout_fmu(layout, folder))
         except OSError as exc:
             raise RunError(f"cannot build the FMU of layout {layout.name!r} into "
                            f"{str(folder)!r}: {exc.strerror or exc}") from None

@@ -79,6 +79,33 @@ class FigureOptionsError(UserError):
     """A figure format or resolution that cannot be used."""
 
 
+def check_dpi(dpi, where="figure dpi"):
+    """``dpi`` if it is a resolution within the bound ``dpi`` (:mod:`..inputs.limits`), else a
+    one-line :class:`FigureOptionsError`."""
+    from ..inputs.limits import LimitError, check
+    try:
+        return check("dpi", dpi, where)
+    except LimitError as exc:
+        raise FigureOptionsError(str(exc)) from None
+
+
+def save_figure(path, fig, dpi=DEFAULT_DPI):
+    """Write ``fig`` atomically (:func:`..records.storage.write_figure`) once its resolution and
+    its pixels (width x height x dpi^2: a figure grows with what it shows) are within their
+    bounds, before anything is rendered."""
+    from ..inputs.limits import LimitError, check
+    from ..records.storage import write_figure
+    check_dpi(dpi)
+    width, height = fig.get_size_inches()
+    if Path(path).suffix.lower() not in (".svg", ".pdf"):
+        try:
+            check("figure_pixels", float(width * height * dpi * dpi),
+                  f"figure {Path(path).name} ({width:.3g} x {height:.3g} in at {dpi:g} dpi)")
+        except LimitError as exc:
+            raise FigureOptionsError(str(exc)) from None
+    write_figure(path, fig, dpi=dpi)
+
+
 @dataclass(frozen=True)
 class FigureOptions:
     """File format and resolution of written figures.
@@ -96,8 +123,7 @@ class FigureOptions:
     def __post_init__(self):
         if self.format not in FORMATS:
             raise FigureOptionsError(f"unknown figure format {self.format!r} (one of {', '.join(FORMATS)})")
-        if not self.dpi > 0:
-            raise FigureOptionsError(f"figure dpi must be > 0, got {self.dpi!r}")
+        check_dpi(self.dpi)
 
     def path(self, folder, stem):
         return Path(folder) / f"{stem}.{self.format}"

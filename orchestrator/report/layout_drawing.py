@@ -11,8 +11,7 @@ from __future__ import annotations
 from pneumaroll.layout import CORNERS
 from pneumaroll.parameters import PneumaticParams
 
-from ..records.storage import write_figure
-from .figure_style import OKABE_ITO
+from .figure_style import OKABE_ITO, save_figure
 
 AXLE_SPACING = 3.0
 """Middle to rear axle in the drawing (a schematic, not to scale)."""
@@ -141,5 +140,5 @@ def draw_layout(layout, path, dpi=200.0):
     ax.margins(0.15)
     ax.set_axis_off()
     fig.tight_layout()
-    write_figure(path, fig, dpi=dpi)
+    save_figure(path, fig, dpi=dpi)
     return path

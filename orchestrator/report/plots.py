@@ -16,7 +16,6 @@ import numpy as np
 from pneumaroll.results import SimulationResult
 
 from . import figure_style as style
-from ..records.storage import write_figure
 
 PANEL_HEIGHT = 2.6   # in, per time panel
 WIDTH = 9.5          # in: axes plus the legend column on the right
@@ -120,7 +119,7 @@ def _expand(result, names):
 
 def _save(fig, title, path, options):
     fig.suptitle(title, fontsize=10)
-    write_figure(path, fig, dpi=options.dpi)
+    style.save_figure(path, fig, dpi=options.dpi)
 
 
 def input_signals(result, scenario=None):
@@ -236,7 +235,7 @@ def time_figure(results, figure, path, options, scenario=None, prefix="", zoom=T
         title = f"{title}\n{warning}"
     fig.suptitle(title, fontsize=10)
     _fit(fig, axes, legends, title)
-    write_figure(path, fig, dpi=options.dpi)
+    style.save_figure(path, fig, dpi=options.dpi)
     return path
 
 

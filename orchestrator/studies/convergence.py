@@ -355,7 +355,7 @@ def work_precision_figure(res, path):
     import matplotlib.pyplot as plt
     from matplotlib.ticker import FuncFormatter
 
-    from ..records.storage import write_figure
+    from ..report.figure_style import save_figure
 
     lines = {}
     for p in res["points"]:
@@ -391,6 +391,6 @@ def work_precision_figure(res, path):
     ax.grid(True, which="both", linewidth=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
               frameon=False, title="one line per configuration", title_fontsize=7)
-    write_figure(path, fig)
+    save_figure(path, fig)
     plt.close(fig)
     return path

@@ -27,6 +27,7 @@ from pneumaroll.errors import UserError
 from pneumaroll.units import DEG, INCH
 
 from ..records import storage
+from ..report.figure_style import save_figure
 
 DEFAULT_FREQUENCIES = (0.05, 0.08, 0.1, 0.16, 0.25, 0.32, 0.5, 0.64, 1.0, 1.5, 2.0)
 """Frequencies of the dwell [Hz] when none are given: the S-turn's 0.16 Hz and its octaves."""
@@ -217,7 +218,7 @@ def bode_figure(rows, path, options, amplitude):
         axes[0, col].legend(fontsize=7)
     fig.suptitle(f"sine-dwell frequency response, a_y amplitude {amplitude / G:g} g "
                  "(gain per g of a_y, phase of the signal against a_y)", fontsize=10)
-    storage.write_figure(path, fig, dpi=options.dpi)
+    save_figure(path, fig, dpi=options.dpi)
     return path
 
 

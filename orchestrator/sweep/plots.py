@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..report import figure_style as style
-from ..records import storage
-from ..report.figure_style import FigureOptions
+from ..report.figure_style import FigureOptions, save_figure
 from ..engine.registry import ALGORITHMS
 from ..engine.status import RunStatus
 from ..report.summary import KEY_FIGURES
@@ -181,6 +180,6 @@ def sweep_figures(df, swept, figures, out_dir, title="", options=None, settings=
         lines = [heading] + ([settings] if settings else [])
         fig.suptitle("\n".join(textwrap.fill(line, 140) for line in lines), fontsize=10)
         path = options.path(out_dir, figure)
-        storage.write_figure(path, fig, dpi=options.dpi)
+        save_figure(path, fig, dpi=options.dpi)
         paths.append(path)
     return paths

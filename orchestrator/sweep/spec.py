@@ -55,6 +55,7 @@ from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATI
 from ..inputs.overrides import resolve, split_overrides, unit_of
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
+from ..inputs.limits import LIMITS, high
 from pneumaroll.fmus.layout_fmu import layout_digest
 from ..inputs.scenarios import Scenario, ScenarioError, field_unit, load
 from ..inputs.tomlfile import read_toml
@@ -199,20 +200,22 @@ def _value(dotted, value, where, layouts=()):
         raise _err(where, str(exc)) from None
 
 
-MAX_CASES = 100_000
+MAX_CASES = LIMITS["cases"].high
 """A spec that makes more cases than this is refused before any case is built (``sweep
---max-cases`` raises the cap); a million cases validate for minutes and run for days."""
+--max-cases`` or ``--limit cases=N`` raises the cap); a million cases validate for minutes and
+run for days."""
 PROGRESS_FROM = 2_000
 """A spec of at least this many cases shows a progress bar while its cases are validated."""
 
 
 def _too_many(count, where, max_cases):
+    max_cases = high("cases") if max_cases is None else max_cases
     if count > max_cases:
         raise _err(where, f"makes {count} cases, more than the limit of {max_cases} "
                    "(give sweep --max-cases to allow more)")
 
 
-def _grid_values(dotted, spec, where, max_cases=MAX_CASES, layouts=()):
+def _grid_values(dotted, spec, where, max_cases=None, layouts=()):
     if isinstance(spec, list):
         if not spec:
             raise _err(where, f"{dotted!r} has no values")
@@ -231,7 +234,7 @@ def _grid_values(dotted, spec, where, max_cases=MAX_CASES, layouts=()):
     return [_value(dotted, spec, where, layouts)]  # a single value: a one-point axis
 
 
-def _random_cases(doc, scenario, where, max_cases=MAX_CASES, layouts=()):
+def _random_cases(doc, scenario, where, max_cases=None, layouts=()):
     if not isinstance(doc, dict):
         raise _err(where, "expected a table ([random] with n, seed, parameters)")
     unknown = set(doc) - {"n", "seed", "parameters"}
@@ -328,7 +331,7 @@ def _effective(case_params, layout, scenario, swept, where, plumbing=None):
     return values
 
 
-def load_spec(path, max_cases=MAX_CASES):
+def load_spec(path, max_cases=None):
     """Read and validate a sweep spec file; returns a :class:`SweepSpec` with its cases.
 
     Raises
@@ -348,7 +351,7 @@ def _table_of(doc, key, where):
     return value
 
 
-def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=MAX_CASES):
+def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=None):
     """Validate a parsed spec (see :func:`load_spec`); more than ``max_cases`` cases is
     refused before they are built."""
     where = source

@@ -20,6 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from . import verified_cache
 from .errors import PneumarollError, UserError
 from .kernel_c import ABI_VERSION, c_source, compilable, constant_values_from, kernel_digest
 from .kernel_modules import _module_folders, module_name
@@ -148,20 +149,19 @@ def library_bytes(plan, platform=None):
 
 
 def _cached_library(plan, platform=None):
+    """The cached library of ``plan``, used only when it is the file this project compiled
+    there (:mod:`pneumaroll.verified_cache`: its recorded content hash, a folder only the user
+    can write); anything else is compiled again, with one warning, before it is ever loaded."""
     if platform is None:
         platform = host_platform()
     suffix = PLATFORMS[platform][1] if platform else (".dll" if sys.platform == "win32" else ".so")
     folder = cache_dir() / (platform or "host")
     path = folder / f"kernel_{kernel_digest(plan)}{suffix}"
-    if path.is_file():
+    if verified_cache.usable(path, cache_dir().parent, "compiled kernel"):
         return path
     data = compile_library(plan, platform)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, partial = tempfile.mkstemp(dir=folder, prefix=path.name, suffix=".part")
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(partial, path)
+        verified_cache.write(path, data, cache_dir().parent)
     except OSError as exc:
         raise KernelCompileError(f"cannot keep the compiled kernel in {folder}: "
                                  f"{exc.strerror or exc}; set XDG_CACHE_HOME to a writable "
