@@ -77,6 +77,22 @@ BAD = [
     (OPT + '[sensitivity]\nmethod = "sobel"\n', "unknown method 'sobel'; did you mean 'sobol'?"),
     (OPT + '[fixed]\n"truck.r_phi" = 1.0\n', "is also in [fixed]"),
     (_replace("stop_time = 1.5", "stop_time = 1.5\ntime_limit = -1"), "time_limit: must be > 0"),
+    # sizes past their bounds (orchestrator/inputs/limits.py), refused before anything is drawn
+    (_replace("population = 4", "population = 1000000000"),
+     "optimize.population: 1000000000 is more than the limit of 10000 (designs per generation "
+     "of optimize; give --limit population=N to allow more)"),
+    (_replace("population = 4", "population = 1000000000000000000"), "--limit population=N"),
+    (_replace("generations = 3", "generations = 1e9"), "optimize.generations: must be a whole number, got 1000000000.0"),
+    (_replace("generations = 3", "generations = 1000000"), "--limit generations=N"),
+    (_replace("population = 4", "population = 5000").replace("generations = 3", "generations = 1000"),
+     "optimize (runs of the study): 5000000 is more than the limit of 100000 (cases"),
+    (_replace("seed = 3", "seed = -1"), "seed: must be a whole number >= 0, got -1"),
+    (_replace("seed = 3", "seed = 18446744073709551616"), "--limit seed=N"),
+    (OPT + '[sensitivity]\nsamples = 1099511627776\n', "sensitivity.samples: 1099511627776 is more than the limit of 65536"),
+    (OPT + '[sensitivity]\nresamples = 1000000000000000\n', "sensitivity.resamples: 1000000000000000 is more than the limit"),
+    (OPT + '[sensitivity]\nmethod = "morris"\nlevels = 100000\n', "--limit levels=N"),
+    (OPT + '[[constraints]]\nfigure = "peak_roll_deg"\nmax = nan\n', "constraints[0].max: expected a finite number in the key figure's unit, got nan"),
+    (OPT + '[[constraints]]\nfigure = "peak_roll_deg"\nmin = -inf\n', "constraints[0].min: expected a finite number"),
 ]
 
 
@@ -94,6 +110,8 @@ def test_bad_specs_are_refused_naming_the_key(tmp_path, body, message):
     ("optimize", BASE + '[parameters]\n"truck.r_phi" = {min = 0.75, max = 1.3}\n', "no [optimize] table"),
     ("sensitivity", OPT, "no [sensitivity] table"),
     ("optimize", _replace('"truck.r_phi"', '"truck.r_phy"'), "did you mean 'truck.r_phi'?"),
+    ("optimize", _replace("seed = 3", "seed = -1"), "seed: must be a whole number >= 0, got -1"),
+    ("optimize", _replace("population = 4", "population = 1000000000"), "--limit population=N"),
 ])
 def test_cli_refuses_before_any_run_one_line_exit_2(tmp_path, capsys, command, body, message):
     out = tmp_path / "out"
@@ -101,6 +119,23 @@ def test_cli_refuses_before_any_run_one_line_exit_2(tmp_path, capsys, command, b
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not out.exists()  # nothing started, nothing written
+
+
+def test_a_bound_is_raised_by_limit_and_checked_again(tmp_path, capsys):
+    """``--limit population=N`` moves the bound (the spec then fails only at the next bound);
+    a --limit naming no bound or a bad value is one line, exit 2."""
+    from pneumaroll.orchestrator.inputs.limits import overridden
+    spec = write(tmp_path, _replace("population = 4", "population = 20000"))
+    with overridden({"population": 20_000}):
+        assert load_spec(spec).optimize["population"] == 20_000
+    with pytest.raises(DesignError, match="limit of 10000"):
+        load_spec(spec)  # the override ends with its block
+    for limit, message in (("populaton=5", "did you mean 'population'?"),
+                           ("population=lots", "expected a whole number >= 4"),
+                           ("dpi=nan", "expected a number >= 1")):
+        assert cli.main(["--limit", limit, "optimize", str(spec), "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
 
 
 def test_key_figures_are_taken_from_the_summary_at_run_time(tmp_path, monkeypatch):
@@ -257,18 +292,19 @@ def from_dict_ref():
 def test_pareto_figure_shows_front_references_and_labelled_choices(tmp_path):
     import matplotlib
     matplotlib.use("Agg")
-    from pneumaroll.orchestrator.design import plots as design_plots
+    from pneumaroll.orchestrator.design import plots as design_plots  # noqa: F401
+    from pneumaroll.orchestrator.records import storage as design_storage
     captured = {}
-    original = design_plots.storage.write_figure
+    original = design_storage.write_figure
 
     def keep(path, fig, dpi=200):
         captured["fig"] = fig
         original(path, fig, dpi)
-    design_plots.storage.write_figure = keep
+    design_storage.write_figure = keep
     try:
         spec, outcome, _ = _optimize_analytic(tmp_path)
     finally:
-        design_plots.storage.write_figure = original
+        design_storage.write_figure = original
     assert outcome["plots"][0].is_file()
     ax = captured["fig"].axes[0]
     gids = {a.get_gid() for a in ax.get_children()}
@@ -289,13 +325,14 @@ def test_sobol_chart_is_ranked_with_confidence_intervals(tmp_path):
                               progress=False, plots=False)
     import matplotlib.pyplot as plt
     captured = {}
-    from pneumaroll.orchestrator.design import plots as design_plots
-    original = design_plots.storage.write_figure
-    design_plots.storage.write_figure = lambda path, fig, dpi=200: captured.setdefault("fig", fig)
+    from pneumaroll.orchestrator.design import plots as design_plots  # noqa: F401
+    from pneumaroll.orchestrator.records import storage as design_storage
+    original = design_storage.write_figure
+    design_storage.write_figure = lambda path, fig, dpi=200: captured.setdefault("fig", fig)
     try:
         sensitivity_figure(outcome["frame"], "sobol", "cornering:peak_roll_deg", "t", tmp_path / "s.png")
     finally:
-        design_plots.storage.write_figure = original
+        design_storage.write_figure = original
     ax = captured["fig"].axes[0]
     labels = [t.get_text() for t in ax.get_yticklabels()]
     assert labels == ["truck.b1", "truck.r_theta", "truck.r_phi"]  # ascending ST from the bottom

@@ -42,7 +42,6 @@ def _capturing(monkeypatch):
         written.append((path, fig))
         real(path, fig, dpi=dpi)
 
-    monkeypatch.setattr(plots, "write_figure", capture)
     monkeypatch.setattr(storage, "write_figure", capture)
     return written
 
@@ -324,7 +323,7 @@ def test_figure_options_reject_bad_values():
     from pneumaroll.errors import UserError
     with pytest.raises(UserError, match="unknown figure format 'gif'"):
         FigureOptions("gif")
-    with pytest.raises(UserError, match="dpi must be > 0"):
+    with pytest.raises(UserError, match="figure dpi: must be a number >= 1, got 0"):
         FigureOptions("png", 0)
 
 

@@ -73,3 +73,23 @@ def test_bad_frequencies_are_refused():
     with pytest.raises(fr.FrequencyResponseError, match="numbers"):
         fr.parse_frequencies("0.1,abc")
     assert fr.parse_frequencies("0.64, 0.16,0.16") == (0.16, 0.64)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("1e-310", "--frequencies 1e-310 Hz: must be a number >= 0.001, got 1e-310"),
+    ("0.1,20", "--frequencies 20 Hz: 20 is more than the limit of 10"),
+    (",".join(f"{0.01 * (i + 1):g}" for i in range(201)),
+     "the number of frequencies: 201 is more than the limit of 200"),
+])
+def test_frequencies_past_their_bounds_are_one_line_before_any_run(tmp_path, capsys, text, message):
+    """The count and the range of the dwell frequencies are bounded (docs/cli.md): one line,
+    exit 2, nothing started or written; --limit moves the bound."""
+    from pneumaroll.orchestrator.cli import main
+    from pneumaroll.orchestrator.inputs.limits import overridden
+    out = tmp_path / "out"
+    assert main(["frequency-response", "--frequencies", text, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
+    with overridden({"frequency": 100.0}):
+        assert fr.parse_frequencies("0.1,20") == (0.1, 20.0)

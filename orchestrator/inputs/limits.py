@@ -33,7 +33,7 @@ class Limit:
 
 
 LIMITS = {
-    "cases": Limit(1, 100_000, "cases of a sweep spec"),
+    "cases": Limit(1, 100_000, "cases of a sweep spec or runs of a study"),
     "population": Limit(4, 10_000, "designs per generation of optimize"),
     "generations": Limit(1, 10_000, "generations of optimize"),
     "samples": Limit(2, 65_536, "base samples (sobol) or trajectories (morris) of sensitivity"),
@@ -68,10 +68,12 @@ def check(name, value, where):
         raise LimitError(f"{where}: must be a finite number, got {value!r}")
     top = high(name)
     if value < limit.low:
-        raise LimitError(f"{where}: must be >= {limit.low:g}, got {value!r}")
+        kind = "a whole number" if limit.integer else "a number"
+        raise LimitError(f"{where}: must be {kind} >= {limit.low:g}, got {value!r}")
     if value > top:
-        raise LimitError(f"{where}: {value!r} is more than the limit of {top:g} {limit.what} "
-                         f"(give --limit {name}=N to allow more)")
+        shown = f"{value:g}" if isinstance(value, float) else str(value)
+        raise LimitError(f"{where}: {shown} is more than the limit of {top:g} ({limit.what}; "
+                         f"give --limit {name}=N to allow more)")
     return value
 
 

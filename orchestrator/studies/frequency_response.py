@@ -223,17 +223,26 @@ def bode_figure(rows, path, options, amplitude):
 
 
 def parse_frequencies(text):
-    """``"0.05,0.16,2"`` -> a sorted tuple of distinct positive frequencies [Hz]."""
+    """``"0.05,0.16,2"`` -> a sorted tuple of distinct positive frequencies [Hz], their number
+    and each within its bound (:data:`..inputs.limits.LIMITS`: a dwell of 1e-310 Hz would be
+    ~1e310 s long; above 10 Hz is beyond the 10 ms step and the model's roll dynamics)."""
+    from ..inputs.limits import LimitError, check
+    parts = [v for v in str(text).split(",") if v.strip()]
     try:
-        values = [float(v) for v in str(text).split(",") if v.strip()]
+        check("frequencies", len(parts), "--frequencies: the number of frequencies")
+        values = [float(v) for v in parts]
+    except LimitError as exc:  # (a ValueError too)
+        raise FrequencyResponseError(str(exc)) from None
     except ValueError:
         raise FrequencyResponseError(f"--frequencies must be numbers in Hz separated by commas, "
                                      f"got {text!r}") from None
     if not values or not all(math.isfinite(v) and v > 0 for v in values):
         raise FrequencyResponseError(f"--frequencies must be positive frequencies in Hz, got {text!r}")
-    if max(values) > 10.0:
-        raise FrequencyResponseError(f"--frequencies above 10 Hz are beyond the 10 ms step and "
-                                     f"the model's roll dynamics, got {max(values):g} Hz")
+    try:
+        for v in values:
+            check("frequency", v, f"--frequencies {v:g} Hz")
+    except LimitError as exc:
+        raise FrequencyResponseError(str(exc)) from None
     return tuple(sorted(set(values)))
 
 
