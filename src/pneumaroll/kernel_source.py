@@ -660,8 +660,10 @@ def kernel_source(plan):
     EXH, SIN, SOUT, SENSED, DEP, cap_valve_flows, springs)`` that returns the kernels
     bound to the parameter values ``K`` and the work lists (see :func:`build_kernels`)."""
     out = _Writer()
-    out(f'"""Generated kernels of the pneumatic layout {plan.layout!r} '
-        f'(pneumaroll.kernel_source; do not edit)."""')
+    # The docstring is a string literal written by repr(): a layout name reaches the code only
+    # escaped, whatever it holds (quotes, newlines, backslashes) and whichever way it came.
+    out(repr(f"Generated kernels of the pneumatic layout {plan.layout!r} "
+             "(pneumaroll.kernel_source; do not edit)."))
     out("PLAN = " + pprint.pformat(plan, width=95).replace("\n", "\n       "))
     out("")
     out("")

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from .naming import did_you_mean
 from .errors import UserError
+from .naming import xml_illegal
 
 CORNERS = ("ml", "mr", "rl", "rr")
 """Drive-axle airspring corners, in the order used by every coupling vector."""
@@ -108,6 +109,18 @@ OWN_VALVE_PARAMETERS = {**VALVE_PARAMETERS, "tau_valve": "tau_valve"}
 """Every own value of a valve: the opening's and its spool lag."""
 
 
+def _check_text(layout):
+    """Refuse a layout whose name or description holds a character XML cannot (its FMU's
+    modelDescription.xml carries both), before anything is built from it."""
+    for what, text in (("name", layout.name), ("description", layout.description)):
+        if not isinstance(text, str):
+            raise LayoutError(f"layout {what} must be text, got {type(text).__name__}")
+        bad = xml_illegal(text)
+        if bad is not None:
+            raise LayoutError(f"layout {layout.name!r}: the {what} holds the control character "
+                              f"{bad!r}, which an FMU's modelDescription.xml cannot carry")
+
+
 @dataclass(frozen=True)
 class Layout:
     """A complete plumbing description; validated on construction."""
@@ -123,6 +136,7 @@ class Layout:
         object.__setattr__(self, "nodes", tuple(self.nodes))
         object.__setattr__(self, "hoses", tuple(self.hoses))
         object.__setattr__(self, "valves", tuple(self.valves))
+        _check_text(self)
         self.validate()
 
     def validate(self):
