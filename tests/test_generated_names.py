@@ -38,7 +38,9 @@ def test_a_layout_name_that_closes_the_docstring_runs_no_code(tmp_path, which):
     assert repr(name) in ast.get_docstring(tree, clean=False)
     assert not [n for n in ast.walk(tree) if isinstance(n, ast.Call)
                 and ast.unparse(n.func) == "__import__"]
-    assert "pathlib" not in c_source(plan) and not marker.exists()
+    if which == 0:  # the C kernel holds no name (translating it takes a few seconds)
+        assert "pathlib" not in c_source(plan)
+    assert not marker.exists()
 
 
 @pytest.mark.parametrize("which", range(4))
@@ -103,3 +105,10 @@ def test_the_layout_command_refuses_a_control_character_in_one_line(tmp_path, ca
         err = capsys.readouterr().err.strip()
         assert "control character '\\x01'" in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "fmus").exists()
+
+
+def test_a_scenario_description_xml_cannot_hold_is_refused_when_read():
+    """A scenario's description reaches the SSP files (export-ssp): refused when read."""
+    from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, from_dict
+    with pytest.raises(ScenarioError, match=r"description holds the control character '\\x01'"):
+        from_dict({"name": "s", "description": "a\u0001", "stop_time": 1.0})

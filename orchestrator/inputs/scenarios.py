@@ -33,7 +33,7 @@ import numpy as np
 from pneumaroll import signals
 from pneumaroll.interface import truck_interface
 from pneumaroll.layout import CORNERS
-from pneumaroll.naming import did_you_mean
+from pneumaroll.naming import did_you_mean, xml_illegal
 
 from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from .quantities import MAX_MAGNITUDE, QuantityError, quantity
@@ -176,6 +176,9 @@ def from_dict(doc, base_dir=Path("."), source=""):
     for key in ("name", "kind", "description", "paper"):
         if key in doc and not isinstance(doc[key], str):
             raise ScenarioError(f"{key} must be a string, got {doc[key]!r:.40}")
+        if key in doc and xml_illegal(doc[key]) is not None:  # the SSP files carry them
+            raise ScenarioError(f"{key} holds the control character {xml_illegal(doc[key])!r}, "
+                                "which an SSP or FMU description cannot carry")
     kind = doc.get("kind", "vehicle")
     if kind not in KINDS:
         raise ScenarioError(f"kind {kind!r} is not one of {KINDS}")
