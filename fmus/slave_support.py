@@ -451,6 +451,11 @@ class PneumarollSlave(Fmi2Slave):
             raise ValueError(f"FMU state inputs are not {len(self._input_values())} finite numbers")
         self._check_derivative_state(state.get("input_derivatives", []))
         _like(state["core"], self._core_state(), "FMU state core")
+        self._check_core_sense(state["core"])
+
+    def _check_core_sense(self, core):
+        """Refuse (``ValueError``) a core state of the right form without physical sense; the
+        stepper slaves ask their stepper (``check_restorable``)."""
 
     def _set_fmu_state(self, state):
         self._check_fmu_state(state)
@@ -624,6 +629,12 @@ class StepperSlave(PneumarollSlave):
 
     def _set_core_state(self, state):
         self.stepper.set_state(state)
+
+    def _check_core_sense(self, core):
+        try:
+            self.stepper.check_restorable(core)
+        except self.phys.PhysicsError as exc:
+            raise ValueError(f"FMU state core: {exc}") from None
 
     def _input_values(self):
         return list(self._u)

@@ -495,3 +495,64 @@ def test_early_return_stops_the_truck_step_at_a_wheel_lift_off(fmus3):
     host.fmu.freeFMUState(state)
     host.fmu.terminate()
     host.fmu.freeInstance()
+
+
+# ------------------------------------------------- states without sense, freeing in a callback
+def _pneumatic_host(fmus3, name="sense", **instantiate):
+    host = Host(fmus3["PneumaticSuspensionOE"], name, **instantiate)
+    host.fmu.enterInitializationMode(startTime=0.0)
+    host.fmu.exitInitializationMode()
+    return host
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda doc: doc["core"]["y"].__setitem__(0, 0.0), ["air mass m_ml = 0.0 kg is not in (0,"]),
+    (lambda doc: doc["core"]["y"].__setitem__(1, 1e6), ["air mass m_mr = 1000000.0 kg"]),
+    (lambda doc: doc["__fmi2_machine__"].__setitem__(0, 12345), ["state-machine state 12345"]),
+    (lambda doc: doc["__fmi2_machine__"].__setitem__(0, 64), ["state-machine state 64"]),
+])
+def test_an_edited_state_without_sense_is_refused_and_the_instance_goes_on(fmus3, edit, words):
+    """A serialised FMI 3.0 state of the right form but without physical sense (an air mass 0
+    or 1e6 kg) or with a state-machine code no state is saved in (12345; 64, the intermediate
+    update's, outside a step) is refused when read, fmi3Error with the reason logged; the
+    instance steps on as before."""
+    import json
+    host = _pneumatic_host(fmus3)
+    for k in range(5):
+        assert _step(host, k * 1e-3, 1e-3)[0] == 0
+    state = host.fmu.getFMUState()
+    doc = json.loads(bytes(host.fmu.serializeFMUState(state)))
+    edit(doc)
+    data = json.dumps(doc).encode()
+    buffer = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
+    out = ctypes.c_void_p()
+    assert host.call("fmi3DeserializeFMUState", buffer, len(data), ctypes.byref(out)) == ERROR
+    errors = host.errors()
+    assert any(all(w in m for w in words) for m in errors), errors
+    assert _step(host, 5e-3, 1e-3)[0] == 0 and host.get(["F"], 4)[0] == 0
+    host.fmu.freeFMUState(state)
+    host.fmu.terminate()
+    host.fmu.freeInstance()
+
+
+def test_freeing_the_instance_from_the_intermediate_update_callback_is_deferred(fmus3):
+    """fmi3FreeInstance called from inside the intermediate-update callback does not free the
+    instance under the step's feet: the free waits until fmi3DoStep returns (fmi3Error, the
+    reason logged, no further callback of that step); the process goes on."""
+    calls = []
+
+    def on_update(env, t, set_requested, get_allowed, finished, can_return, early, when):
+        calls.append(t)
+        if len(calls) == 1:
+            box["host"].raw.fmi3FreeInstance(box["host"].fmu.component)
+
+    box = {}
+    box["host"] = host = _pneumatic_host(fmus3, "freed", intermediateUpdate=on_update)
+    status, _, _ = _step(host, 0.0, 0.02)
+    assert status == ERROR and len(calls) == 1
+    assert any("fmi3FreeInstance: called from the intermediate-update callback" in m
+               for m in host.errors())
+    other = _pneumatic_host(fmus3, "after")  # the process and the binary go on
+    assert _step(other, 0.0, 1e-3)[0] == 0
+    other.fmu.terminate()
+    other.fmu.freeInstance()

@@ -184,6 +184,11 @@ TAMPERED = {
     "core a string": (("core", "h_next"), "x", "core.h_next"),
     "a parameter unknown": (("params", "warp"), 9.0, "parameters"),
     "not initialized, as bool": (("initialized",), 3, "initialized"),
+    # of the right form, without physical sense
+    "air mass 0": (("core", "y", 0), 0.0, "air mass m_ml = 0.0 kg is not in (0,"),
+    "air mass 1e6 kg": (("core", "y", 0), 1e6, "air mass m_ml = 1000000.0 kg is not in (0,"),
+    "air mass negative": (("core", "y", 3), -0.01, "air mass m_rr"),
+    "junction pressure negative": (("core", "p_junction", 0), -5e5, "junction pressures"),
 }
 
 
@@ -213,3 +218,19 @@ def test_a_tampered_state_is_refused_with_a_logged_reason(fmus, case):
     assert run(a, 20, 30, NAMES) == before
     assert a.fmu.getReal([a.vr["V0"]])[0] > 0
     a.free()
+
+
+@pytest.mark.parametrize("index, value", [(0, 1e9), (2, float("inf")), (17, -5e3)])
+def test_a_truck_state_without_physical_sense_is_refused(index, value):
+    """The truck's restored displacements and rates must be finite and within
+    ``MAX_STATE_MAGNITUDE``; a refused state leaves the stepper as it was."""
+    from pneumaroll.errors import PhysicsError
+    from pneumaroll.parameters import TruckParams
+    from pneumaroll.truck_stepper import TruckStepper
+    stepper = TruckStepper(TruckParams())
+    before = stepper.get_state()
+    state = [0.0] * 18
+    state[index] = value
+    with pytest.raises(PhysicsError, match=f"truck state value {index} is"):
+        stepper.set_state(state)
+    assert stepper.get_state() == before

@@ -70,8 +70,11 @@ def drain(queue):
 
 
 def describe_exception(kind, value, tb=None):
-    """The traceback of an exception raised by the slave, as one text."""
-    return "".join(traceback.format_exception(kind, value, tb)).rstrip()
+    """An exception raised by the slave as one text: its one-line reason first (a host that
+    shows one line shows why), then the traceback."""
+    reason = str(value).splitlines()[0] if str(value) else ""
+    first = f"{kind.__name__}: {reason}" if reason else kind.__name__
+    return first + "\n" + "".join(traceback.format_exception(kind, value, tb)).rstrip()
 
 
 def _first_non_finite(value, where):

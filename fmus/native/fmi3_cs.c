@@ -68,6 +68,7 @@ struct Instance {
     fmi3LogMessageCallback logger;
     fmi3IntermediateUpdateCallback update; /* NULL: the host offers no intermediate update */
     int early_return_allowed;
+    int free_pending; /* fmi3FreeInstance came from the intermediate-update callback */
     PyObject *adapter; /* fmi3_bridge.py's Adapter of the slave */
 };
 
@@ -215,7 +216,20 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance instance) { free_instance(instance); }
+/* Freed from inside the intermediate-update callback, the instance would be written to when
+ * the callback returns into fmi3DoStep: the free is deferred until fmi3DoStep returns (the step
+ * ends at that point, with fmi3Error), and said so. */
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    Instance *inst = instance_of(instance);
+    if (inst && inst->fmu.state == S_INTERMEDIATE) {
+        say(inst, FMU_ERROR, "fmi3FreeInstance: called from the intermediate-update callback; "
+            "the instance is freed when fmi3DoStep returns (the step ends here, with fmi3Error)");
+        inst->free_pending = 1;
+        return;
+    }
+    free_instance(instance);
+}
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolerance_defined,
                                        fmi3Float64 tolerance, fmi3Float64 start,
@@ -497,6 +511,7 @@ static int intermediate_point(Instance *inst, double t, PyGILState_STATE *gil)
                  inst->early_return_allowed ? fmi3True : fmi3False, &requested, &when);
     *gil = py.PyGILState_Ensure();
     inst->fmu.state = S_STEP;
+    if (inst->free_pending) return 1;
     return inst->early_return_allowed && requested;
 }
 
@@ -550,6 +565,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     int early = 0;
     fmi3Status status = run_step(inst, t, h, &done, &early, &gil);
     py.PyGILState_Release(gil);
+    if (inst->free_pending) { /* asked for from the callback: nothing of it is touched after */
+        if (last_successful_time) *last_successful_time = done;
+        free_instance(inst);
+        return fmi3Error;
+    }
     if (status == fmi3OK || status == fmi3Discard) inst->fmu.time = done;
     if (status == fmi3OK && early_return) *early_return = early ? fmi3True : fmi3False;
     if (last_successful_time) *last_successful_time = inst->fmu.time;

@@ -542,6 +542,19 @@ int serialize_fmu_state(void *handle, const char *function, unsigned call, void 
     return status;
 }
 
+/* Whether a serialised state's state-machine code is one a state is saved in: exactly one of
+ * the states fmi2GetFMUstate / fmi3GetFMUState are allowed in, or -1 (none recorded).  Any other
+ * code (12345, or the intermediate update's, outside a step) would leave the instance in a
+ * state no call leads out of. */
+static int saved_in(long machine)
+{
+    const long codes[] = {-1, FMU_INSTANTIATED, FMU_INITIALIZATION, FMU_STEP, FMU_TERMINATED,
+                          FMU_BROKEN};
+    for (size_t i = 0; i < sizeof codes / sizeof codes[0]; i++)
+        if (machine == codes[i]) return 1;
+    return 0;
+}
+
 int deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in, size_t size,
                           void **s)
 {
@@ -556,17 +569,23 @@ int deserialize_fmu_state(void *handle, const char *function, unsigned call, con
                                    py.PyBytes_FromStringAndSize((const char *)in, (Py_ssize_t)size)));
     int status = FMU_OK;
     SavedState *saved = NULL;
+    long machine = result ? py.PyLong_AsLong(py.PyTuple_GetItem(result, 1)) : -1;
     if (!result) {
         char what[300];
         snprintf(what, sizeof what, "%s (not a state of this FMU)", function);
         status = python_failed(inst, what, 0);
+    } else if (!saved_in(machine)) {
+        say(inst, FMU_ERROR, "%s: the state's state-machine state %ld is not one an FMU state is "
+            "saved in (instantiated, initialization, step, terminated, error); nothing changed",
+            function, machine);
+        status = FMU_ERROR;
     } else if (!(saved = calloc(1, sizeof *saved))) {
         status = FMU_ERROR;
     } else {
-        long machine = py.PyLong_AsLong(py.PyTuple_GetItem(result, 1));
         const unsigned restorable = FMU_INSTANTIATED | FMU_INITIALIZATION | FMU_STEP | FMU_TERMINATED;
         saved->magic = FMU_VERSION.state_magic;
-        /* A state serialised elsewhere without the wrapper's part counts as after a step. */
+        /* A state serialised elsewhere without the wrapper's part (-1), or saved in the error
+         * state, counts as after a step. */
         saved->state = machine > 0 && ((unsigned)machine & restorable) ? (unsigned)machine : FMU_STEP;
         saved->time = py.PyFloat_AsDouble(py.PyTuple_GetItem(result, 2));
         saved->object = ref(py.PyTuple_GetItem(result, 0));

@@ -113,6 +113,8 @@ def _main(argv):
         args = build_parser().parse_args(argv)
         if args.debug:
             logging.getLogger("pneumaroll").setLevel(logging.DEBUG)
+        from pneumaroll.kernel_native import default_kernel
+        default_kernel()  # a bad PNEUMAROLL_KERNEL: one line here, not inside every FMU
         from ..inputs.limits import overridden, parse_override
         with overridden(dict(parse_override(text) for text in args.limit)):
             return args.func(args)

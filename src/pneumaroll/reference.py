@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .errors import UserError
 from .kernel_c import compilable
 from .kernel_native import kernel_choice, native_kernel
 from .layout import Layout, get_layout
@@ -52,8 +53,12 @@ class CoupledSystem:
                              f"pneumatics' (p0 - p_a) A0 = {pneumatics.F0!r} N")
         self.network = PneumaticNetwork(layout, pneumatics)
         if self.network.delayed_hoses:
-            raise ValueError("transport_delay=True (or a hose's own delay) makes the model a "
-                             "delay equation; the monolithic reference does not support it")
+            delayed = [h.name for h in layout.hoses if h.delay not in (None, False)]
+            why = (f"hose {delayed[0]!r} of layout {layout.name!r} has its own transport delay"
+                   if delayed else "transport_delay=True")
+            raise UserError(f"{why}, which makes the model a delay equation; the monolithic "
+                            "reference does not support it (run a co-simulation: --algorithm "
+                            "jacobi or gauss-seidel)")
         self._derivatives = self._python_derivatives
         if kernel_choice(kernel) == "c" and compilable(self.network.plan):
             native = native_kernel(self.network.plan, self.network.kernel_constants())

@@ -99,6 +99,10 @@ def _left_domain(exc, substep):
     return None
 
 
+MAX_MASS_RATIO = 10.0
+"""A restored node's air mass is at most this many times its static mass: the tank, the only
+source, holds about 1.6 times the static pressure, and compression changes volume, not mass."""
+
 _NEGATIVE_AIR = (
     "a sub-step of {substep:.3g} s drove an air mass or volume negative (the "
     "polytropic pressure became complex or undefined): the state left the model's "
@@ -481,10 +485,11 @@ class PneumaticStepper:
                 "transit": {str(k): [list(p) for p in q] for k, q in self.transit.items()}}
 
     def set_state(self, state):
-        self.t = float(state["t"])
         y = [float(v) for v in state["y"]]
         if len(y) != self.network.n_state:
             raise PhysicsError(f"state has {len(y)} values, the network needs {self.network.n_state}")
+        self.check_restorable(state)
+        self.t = float(state["t"])
         self.y = y
         nj = len(self.network.junction_names)
         # States saved without junction guesses (older builds) start the solves afresh.
@@ -496,3 +501,28 @@ class PneumaticStepper:
                                f"network has {nj} junctions")
         self.transit = {k: deque([list(p) for p in state["transit"].get(str(k), [])])
                         for k in self.network.delayed_hoses}
+
+    def check_restorable(self, state):
+        """Refuse (:class:`PhysicsError` naming the value) a :meth:`get_state` document without
+        physical sense, before anything of it is set: every number finite, each air mass
+        positive and at most :data:`MAX_MASS_RATIO` times its static mass (more would need a
+        pressure far above the tank's), junction pressures positive or 0 (none yet)."""
+        network = self.network
+        static = network.initial_state()
+        values = [("time t", state.get("t")), ("h_next", state.get("h_next", 0.0))]
+        values += list(zip(network.state_names, state.get("y", ())))
+        for key in ("p_junction", "dp_junction"):
+            values += [(f"{key}[{j}]", p) for j, p in enumerate(state.get(key, ()))]
+        values += [(f"transit[{k}]", v) for k, q in dict(state.get("transit", {})).items()
+                   for packet in q for v in packet]
+        for name, value in values:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise PhysicsError(f"state {name} is not a finite number ({value!r})")
+        for i, (node, mass) in enumerate(zip(network.cap_names, state.get("y", ()))):
+            most = MAX_MASS_RATIO * static[i]
+            if not 0.0 < mass <= most:
+                raise PhysicsError(f"state air mass m_{node} = {mass!r} kg is not in (0, "
+                                   f"{most:.3g}] kg (at most {MAX_MASS_RATIO:g} times its "
+                                   "static mass)")
+        if any(p < 0.0 for p in state.get("p_junction", ())):
+            raise PhysicsError(f"state junction pressures {state['p_junction']!r} are not positive")

@@ -44,7 +44,12 @@ class Stepper(Protocol):
         """A plain, JSON-serialisable snapshot of everything that evolves."""
 
     def set_state(self, state) -> None:
-        """Restore a :meth:`get_state` snapshot."""
+        """Restore a :meth:`get_state` snapshot (after :meth:`check_restorable`)."""
+
+    def check_restorable(self, state) -> None:
+        """Raise ``PhysicsError`` naming the value when a :meth:`get_state` document of the
+        right form has no physical sense (a mass not positive, a value not finite or beyond
+        what the model describes); changes nothing."""
 
     def snapshot(self):
         """What :meth:`restore` needs to undo a step that failed (cheaper than get_state)."""

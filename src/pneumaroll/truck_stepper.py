@@ -34,6 +34,11 @@ import numpy as np
 from . import truck
 from .errors import PhysicsError
 
+MAX_STATE_MAGNITUDE = 1e3
+"""A restored truck state's displacements, angles and their rates (m, rad, m/s, rad/s, from
+static equilibrium) are at most this in magnitude: far beyond any motion the model describes,
+small enough that its forces stay finite."""
+
 
 class TruckStepper:
     """Integrator of one :class:`~pneumaroll.truck.TruckModel`.
@@ -323,10 +328,21 @@ class TruckStepper:
     def get_state(self):
         return self.state.tolist()
 
+    def check_restorable(self, state):
+        """Refuse (:class:`PhysicsError`) a state whose displacements, angles or rates are not
+        finite or beyond :data:`MAX_STATE_MAGNITUDE`."""
+        for i, value in enumerate(state):
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not (math.isfinite(value) and abs(value) <= MAX_STATE_MAGNITUDE)):
+                raise PhysicsError(f"truck state value {i} is {value!r}: not a finite "
+                                   f"displacement or velocity within {MAX_STATE_MAGNITUDE:g} "
+                                   "(m, rad, m/s, rad/s)")
+
     def set_state(self, state):
         values = [float(v) for v in state]
         if len(values) != len(self.state):
             raise PhysicsError(f"truck state has {len(values)} values, needs {len(self.state)}")
+        self.check_restorable(values)
         self.state = self.model.initial_state()
         self.state[:] = values
         self._w[:self._n] = self.state
