@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -234,3 +235,23 @@ def test_a_truck_state_without_physical_sense_is_refused(index, value):
     with pytest.raises(PhysicsError, match=f"truck state value {index} is"):
         stepper.set_state(state)
     assert stepper.get_state() == before
+
+
+def test_a_bad_kernel_choice_is_a_one_line_reason_from_the_fmu_and_the_cli(fmus, monkeypatch, capsys, tmp_path):
+    """``PNEUMAROLL_KERNEL=rust``: the FMU refuses to instantiate and its logged message leads
+    with the reason (not "Traceback (most recent call last):"); the command line refuses it in
+    one line before any FMU is loaded."""
+    from pneumaroll.orchestrator.cli import main
+    monkeypatch.setenv("PNEUMAROLL_KERNEL", "rust")
+    inst = Instance.__new__(Instance)
+    with pytest.raises(Exception):
+        inst.__init__(fmus["PneumaticSuspensionOE"], "rust")
+    first_lines = [m.splitlines()[0] for _, m in inst.messages]
+    assert any("UserError: PNEUMAROLL_KERNEL='rust' is not a kernel" in line
+               for line in first_lines), first_lines
+    out = tmp_path / "out"
+    assert main(["run", "bump", "--layout", "oe", "--out", str(out), "--no-plots",
+                 "--fmu-dir", str(Path(fmus["PneumaticSuspensionOE"]).parent)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "PNEUMAROLL_KERNEL='rust' is not a kernel; use one of c, python"
+    assert not out.exists()

@@ -73,3 +73,19 @@ def test_closed_valve_stiffness_before_and_after_the_reservoir_takes_part(exampl
     F_minus, _ = _force_after(example, -d, 20.0)
     assert (F_plus - F_minus) / (2 * d) == pytest.approx(settled, rel=2e-3)
     assert settled == pytest.approx(129.1e3, rel=1e-3)  # 74 % of the closed spring alone
+
+
+def test_the_monolithic_reference_of_the_cross_member_example_is_a_one_line_refusal(tmp_path, capsys):
+    """The shipped cross-member example has hoses with their own transport delay, a delay
+    equation the monolithic reference cannot integrate: one line saying so, exit 2, nothing
+    written."""
+    from pathlib import Path
+
+    from pneumaroll.orchestrator.cli import main
+    example = Path(__file__).resolve().parent.parent / "examples" / "layouts" / "cross_member.toml"
+    out = tmp_path / "out"
+    assert main(["run", "bump", "--layout", str(example), "--algorithm", "monolithic",
+                 "--out", str(out), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "own transport delay" in err and "--algorithm jacobi" in err
+    assert not out.exists()
