@@ -306,7 +306,7 @@ def _recorded_counts(out_dir, invocation):
             summary = json.loads(path.read_text())
         except (OSError, ValueError):
             continue  # a case being replaced right now: written atomically, read next time
-        if summary.get("invocation") == invocation:
+        if isinstance(summary, dict) and summary.get("invocation") == invocation:
             counts[summary["status"]] = counts.get(summary["status"], 0) + 1
     return counts
 

@@ -25,6 +25,7 @@ from ..records import storage
 from ..inputs.layout_names import with_alias
 from ..report.output import summarise
 from ..engine.status import RunStatus
+from pneumaroll.errors import UserError
 
 ROW_FIRST = ("case_id", "layout", "suspension")
 """The first columns of the summary table (``suspension``: the deprecated alias of ``layout``)."""
@@ -45,13 +46,67 @@ def case_dir(out_dir, case_id):
     return Path(out_dir) / "cases" / case_id
 
 
-def read_case(out_dir, case_id):
-    """The recorded ``summary.json`` of a case, or None."""
-    path = case_dir(out_dir, case_id) / "summary.json"
+STORE_FORMAT = 1
+"""The version of a store's layout, recorded in its manifest; a store of another is refused."""
+
+
+class StoreError(UserError):
+    """A file of a sweep's or study's store is not what pneumaroll wrote there; one line."""
+
+
+def _refuse(path, why):
+    return StoreError(f"{path}: {why}; the store was changed since pneumaroll wrote it (move the "
+                      "folder away or give another --out)")
+
+
+def _read_json(path):
+    """The JSON document at ``path``, None if there is none; a file that is not JSON is
+    refused (every store file is written atomically: a half-written one never has its name)."""
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None  # missing, or unreadable: treat as not run
+        text = Path(path).read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise _refuse(path, f"cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise _refuse(path, "is not UTF-8 text") from None
+    try:
+        return json.loads(text, parse_constant=lambda name: float("nan"))
+    except (ValueError, RecursionError):
+        raise _refuse(path, "is not a complete JSON document") from None
+
+
+def _check_summary(path, summary, case_id):
+    """Refuse a case summary of the wrong form: the fields a resumed store reads, typed."""
+    from .spec import key_figure_names
+    if not isinstance(summary, dict):
+        raise _refuse(path, f"holds a {type(summary).__name__}, not a case summary")
+    statuses = [s.value for s in RunStatus]
+    if summary.get("status") not in statuses:
+        raise _refuse(path, f"status {summary.get('status')!r:.40} is not one of {', '.join(statuses)}")
+    case = summary.get("case")
+    if not (isinstance(case, dict) and case.get("id") == case_id):
+        raise _refuse(path, f"does not describe case {case_id!r}")
+    fmus = summary.get("fmus", {})
+    if not (isinstance(fmus, dict) and all(isinstance(v, dict) for v in fmus.values())):
+        raise _refuse(path, "fmus is not a table of FMU records")
+    if not isinstance(summary.get("warnings", []), list) or not all(
+            isinstance(w, dict) for w in summary.get("warnings", [])):
+        raise _refuse(path, "warnings is not a list of warnings")
+    for name in key_figure_names():
+        value = summary.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise _refuse(path, f"key figure {name} is {value!r:.40}, not a number")
+
+
+def read_case(out_dir, case_id):
+    """The recorded ``summary.json`` of a case, or None when there is none (not run yet);
+    :class:`StoreError` for one that is not a summary pneumaroll wrote."""
+    path = case_dir(out_dir, case_id) / "summary.json"
+    summary = _read_json(path)
+    if summary is not None:
+        _check_summary(path, summary, case_id)
+    return summary
 
 
 def is_done(summary, fmu_checksums):
@@ -151,11 +206,25 @@ def read_table(path):
 
 
 def read_manifest(out_dir):
-    try:
-        return json.loads((Path(out_dir) / "manifest.json").read_text())
-    except (OSError, ValueError):
+    """The store's manifest, or None when there is none (a new store); :class:`StoreError`
+    for one of the wrong form or of another :data:`STORE_FORMAT`."""
+    path = Path(out_dir) / "manifest.json"
+    doc = _read_json(path)
+    if doc is None:
         return None
+    if not isinstance(doc, dict):
+        raise _refuse(path, f"holds a {type(doc).__name__}, not a store manifest")
+    if doc.get("store_format", STORE_FORMAT) != STORE_FORMAT:
+        raise _refuse(path, f"is of store format {doc.get('store_format')!r:.20}, this version "
+                      f"reads format {STORE_FORMAT}")
+    invocations = doc.get("invocations", [])
+    if not (isinstance(invocations, list) and all(isinstance(i, dict) for i in invocations)):
+        raise _refuse(path, "invocations is not a list of invocation records")
+    for key in ("versions", "fmus", "spec"):
+        if not isinstance(doc.get(key, {}), dict):
+            raise _refuse(path, f"{key} is not a table")
+    return {**doc, "invocations": invocations, "versions": dict(doc.get("versions", {}))}
 
 
 def write_manifest(out_dir, manifest):
-    storage.write_json(Path(out_dir) / "manifest.json", manifest)
+    storage.write_json(Path(out_dir) / "manifest.json", {**manifest, "store_format": STORE_FORMAT})
