@@ -1,4 +1,5 @@
-"""Fuzzing the file readers: scenario files, sweep specs and SSP packages, mutated.
+"""Fuzzing the file readers: scenario files, sweep specs, study specs, layout files and SSP
+packages, mutated.
 
 Each case is a valid document changed by one or more structured mutations (a number made NaN,
 infinite, huge or negative, a value of the wrong type, a key dropped or repeated, a table
@@ -24,7 +25,7 @@ from pneumaroll.errors import UserError
 CASES = int(os.environ.get("FUZZ_CASES", "3000"))
 SEED = int(os.environ.get("FUZZ_SEED", "20"))
 CASE_DEADLINE_S = 10
-SHARES = {"scenario": 0.45, "sweep": 0.15, "ssp": 0.40}
+SHARES = {"scenario": 0.36, "sweep": 0.12, "study": 0.08, "layout": 0.12, "ssp": 0.32}
 
 NUMBERS = ["nan", "inf", "-inf", "1e300", "-1e300", "-5", "0", "1e-320",
            "99999999999999999999999", "-0.0", "3.5"]
@@ -181,6 +182,81 @@ def test_fuzz_sweep_specs(sandbox):
         path.write_bytes(_encode(text))
         _refused_in_one_line(lambda: load_spec(path, max_cases=1000), text[:400])
     assert _files(sandbox) == sorted(before + ["spec.toml"])
+
+
+# ------------------------------------------------------------------ study specs
+STUDY = '''description = "fuzzed"
+scenarios = ["static"]
+layouts = ["balanced"]
+stop_time = 0.5
+step = 0.01
+time_limit = 60
+seed = 3
+[fixed]
+"truck.k_aux_roll" = 0.0
+[parameters]
+"pneumatics.hose_diameter" = {min = "6 mm", max = "12.7 mm"}
+"truck.r_phi" = {min = 0.75, max = 1.3}
+[[objectives]]
+figure = "peak_roll_deg"
+sense = "min"
+[[objectives]]
+figure = "air_used_kg"
+[[constraints]]
+figure = "final_roll_deg"
+max = 0.5
+[optimize]
+population = 12
+generations = 6
+[sensitivity]
+method = "sobol"
+samples = 16
+resamples = 100
+figures = ["peak_roll_deg"]
+'''
+
+
+def test_fuzz_study_specs(sandbox):
+    """Study specs (optimize and sensitivity): accepted with every size within its bound, or
+    one line; never an allocation of the size a mutation asks for."""
+    from pneumaroll.orchestrator.design.spec import load_spec, require_optimize, require_sensitivity
+    rng = random.Random(SEED + 3)
+    before = _files(sandbox)
+    path = sandbox / "study.toml"
+    for i in range(_n("study")):
+        text = _mutated(rng, STUDY) if rng.random() > 0.05 else "".join(
+            chr(rng.randrange(1, 0x3000)) for _ in range(300))
+        path.write_bytes(_encode(text))
+
+        def read():
+            spec = load_spec(path)
+            require_optimize(spec)
+            require_sensitivity(spec)
+        _refused_in_one_line(read, text[:400])
+    assert _files(sandbox) == sorted(before + ["study.toml"])
+
+
+# ------------------------------------------------------------------ layout files
+def _layout_seeds():
+    from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR
+    examples = Path(__file__).resolve().parent.parent / "examples" / "layouts"
+    return [p.read_text() for p in sorted([*Path(BUILTIN_DIR).glob("*.toml"),
+                                           *examples.glob("*.toml")])]
+
+
+def test_fuzz_layout_files(sandbox):
+    """Layout files: read (and checked against their parameters) or one line."""
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    rng = random.Random(SEED + 4)
+    seeds = _layout_seeds()
+    before = _files(sandbox)
+    path = sandbox / "layout.toml"
+    for i in range(_n("layout")):
+        text = _mutated(rng, rng.choice(seeds))
+        data = _encode(text) if rng.random() > 0.05 else bytes(rng.randrange(256) for _ in range(300))
+        path.write_bytes(data)
+        _refused_in_one_line(lambda: read_layout(path), data[:400])
+    assert _files(sandbox) == sorted(before + ["layout.toml"])
 
 
 # ------------------------------------------------------------------ SSP packages
