@@ -143,3 +143,20 @@ def test_a_planted_fmu_in_the_cache_is_built_again(tmp_path, monkeypatch, caplog
     caplog.clear()
     assert fmu_files.fmu_path("truck") == path and len(built) == 1  # recorded: used as is
     assert not [r for r in caplog.records if r.name == "pneumaroll.cache"]
+
+
+def test_build_fmus_into_the_cache_records_what_it_built(tmp_path, monkeypatch):
+    """``pneumaroll build-fmus`` without ``--out`` builds into the cache: what it built is
+    recorded there (a run then uses it without a warning); elsewhere nothing is added."""
+    from pneumaroll.orchestrator.inputs import fmu_files
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    folder = fmu_files.fmu_cache_dir()
+    folder.mkdir(parents=True)
+    built = folder / "X.fmu"
+    built.write_bytes(b"fmu")
+    assert fmu_files.recorded_in_cache(built) == built
+    assert verified_cache.unverified(built, folder.parent.parent) is None
+    elsewhere = tmp_path / "X.fmu"
+    elsewhere.write_bytes(b"fmu")
+    fmu_files.recorded_in_cache(elsewhere)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["X.fmu", "cache"]

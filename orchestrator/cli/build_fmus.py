@@ -27,7 +27,7 @@ def cmd_build_fmus(args):
     from pneumaroll.fmus.build import build_all
     from pneumaroll.fmus.build3 import build_all3, build_layout_fmu3
     from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
-    from ..inputs.fmu_files import default_fmu_dir, show_build_progress
+    from ..inputs.fmu_files import default_fmu_dir, recorded_in_cache, show_build_progress
     if not args.quiet:
         show_build_progress()
     versions = VERSIONS[args.fmi_version]
@@ -38,9 +38,10 @@ def cmd_build_fmus(args):
         for layout in layouts:
             for version in versions:
                 build = build_layout_fmu3 if version == 3 else build_layout_fmu
-                print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: {build(layout, out)}")
+                print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: "
+                      f"{recorded_in_cache(build(layout, out))}")
         return 0
     for version in versions:
         for name, path in (build_all3 if version == 3 else build_all)(out).items():
-            print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {path}")
+            print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {recorded_in_cache(path)}")
     return 0

@@ -48,6 +48,15 @@ def _cached(path):
     return verified_cache.usable(path, _cache_root(), f"FMU {path.name}")
 
 
+def recorded_in_cache(path):
+    """``path``, an FMU just built; its content hash recorded when it is in the per-user cache
+    (so that runs use it, :func:`_cached`)."""
+    path = Path(path)
+    if path.parent.resolve() == fmu_cache_dir().resolve():
+        verified_cache.record(path)
+    return path
+
+
 def default_fmu_dir():
     """``$PNEUMAROLL_FMU_DIR`` if set (then it must hold the FMUs), else the per-user cache."""
     explicit = os.environ.get("PNEUMAROLL_FMU_DIR")
