@@ -68,6 +68,18 @@ def model_description(slave, meta, dependencies):
     return root
 
 
+def check_xml_text(root, illegal):
+    """Refuse (``ValueError`` naming the element and attribute) a description holding text XML
+    cannot carry (``illegal``: :func:`pneumaroll.naming.xml_illegal`); the readers refuse such
+    text already, this is the last net before the file is written."""
+    for element in root.iter():
+        for key, value in [*element.attrib.items(), ("text", element.text or "")]:
+            bad = illegal(value)
+            if bad is not None:
+                raise ValueError(f"modelDescription.xml: {element.tag} {key} holds the control "
+                                 f"character {bad!r}, which XML cannot carry")
+
+
 def _variable_xml(vr, var, unit, start, display, units_module):
     attrib = {"name": var.name, "valueReference": str(vr), "description": var.description,
               "causality": var.causality.name, "variability": var.variability.name}

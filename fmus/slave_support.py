@@ -486,7 +486,9 @@ class PneumarollSlave(Fmi2Slave):
         """The complete modelDescription.xml (see :mod:`.model_description`; FMI 3.0 when the
         class's ``fmi_version`` is 3, :mod:`.model_description3`)."""
         writer = model_description3 if self.fmi_version == 3 else model_description
-        return writer.model_description(self, self._meta, self._output_dependencies())
+        root = writer.model_description(self, self._meta, self._output_dependencies())
+        model_description.check_xml_text(root, self.phys.naming.xml_illegal)
+        return root
 
     # ------------------------------------------------------------------ subclass API
     # The required hooks are abstract: a slave that misses one cannot be instantiated (a

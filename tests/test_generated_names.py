@@ -112,3 +112,17 @@ def test_a_scenario_description_xml_cannot_hold_is_refused_when_read():
     from pneumaroll.orchestrator.inputs.scenarios import ScenarioError, from_dict
     with pytest.raises(ScenarioError, match=r"description holds the control character '\\x01'"):
         from_dict({"name": "s", "description": "a\u0001", "stop_time": 1.0})
+
+
+def test_the_model_description_writer_refuses_text_xml_cannot_hold():
+    """The last net: a description element holding a control character is refused by name
+    before the file is written (the readers refuse such text first)."""
+    from xml.etree.ElementTree import Element, SubElement
+
+    from pneumaroll.fmus.model_description import check_xml_text
+    from pneumaroll.naming import xml_illegal
+    root = Element("fmiModelDescription", description="fine\ttext")
+    check_xml_text(root, xml_illegal)
+    SubElement(root, "Category", name="x", description="bell\x07")
+    with pytest.raises(ValueError, match=r"Category description holds the control character '\\x07'"):
+        check_xml_text(root, xml_illegal)
