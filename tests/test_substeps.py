@@ -269,7 +269,9 @@ def test_negative_air_is_a_physics_error_with_either_kernel(kernel):
     stepper.step(1e-3, [0.0] * 4, [0.0] * 4)
     state = stepper.get_state()
     state["y"][0] = -state["y"][0]
-    stepper.set_state(state)
+    with pytest.raises(PhysicsError, match="air mass m_ml"):
+        stepper.set_state(state)  # a restored state is checked for sense first
+    stepper.y = list(state["y"])  # set past that check: the step meets it
     with pytest.raises(PhysicsError):
         stepper.step(5e-3, [0.0] * 4, [0.0] * 4)
     assert stepper.y == state["y"]

@@ -43,7 +43,7 @@ LIMITS = {
     "frequencies": Limit(1, 200, "dwell frequencies of frequency-response"),
     "frequency": Limit(1e-3, 10.0, "a dwell frequency [Hz]", integer=False),
     "dpi": Limit(1, 1200, "figure resolution [dots per inch]", integer=False),
-    "figure_pixels": Limit(1, 100e6, "pixels of one raster figure (width x height x dpi^2)",
+    "figure_pixels": Limit(1, 250e6, "pixels of one raster figure (width x height x dpi^2)",
                            integer=False),
 }
 """Name -> :class:`Limit`; ``--limit NAME=VALUE`` raises ``high``."""
