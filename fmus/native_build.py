@@ -21,6 +21,7 @@ import zipfile
 from pathlib import Path
 
 from pneumaroll.errors import PneumarollError
+from pneumaroll import verified_cache
 from pneumaroll.kernel_native import PLATFORMS as KERNEL_PLATFORMS, zig_cc
 
 from .pe_stamp import without_timestamps
@@ -134,15 +135,19 @@ def compile_cache_dir():
     return base / _sources_hash()
 
 
-def _stored(folder, platforms, check_hash=False):
+def _stored(folder, platforms, check_hash=False, cache=False):
     """The binaries stored in ``folder``, or None when one is missing (or, with ``check_hash``,
-    when ``folder/SOURCES`` names other sources)."""
+    when ``folder/SOURCES`` names other sources; with ``cache``, when one is not the file this
+    project compiled there, :mod:`pneumaroll.verified_cache`: they go into the FMUs built)."""
     if check_hash:
         stamp = folder / "SOURCES"
         if not stamp.is_file() or stamp.read_text().strip() != _sources_hash():
             return None
     paths = {platform: folder / platform / binary_name(platform) for platform in platforms}
     if not all(path.is_file() for path in paths.values()):
+        return None
+    if cache and not all(verified_cache.usable(path, folder.parent, "FMU binary")
+                         for path in paths.values()):
         return None
     return {platform: path.read_bytes() for platform, path in paths.items()}
 
@@ -175,11 +180,15 @@ def compile_all(platforms=tuple(ALL_TARGETS)):
     binaries = _stored(PREBUILT_DIR, platforms, check_hash=True)
     if binaries is None:
         cache = compile_cache_dir()
-        binaries = _stored(cache, platforms, check_hash=True)
+        binaries = _stored(cache, platforms, check_hash=True, cache=True)
         if binaries is None:
             binaries = compile_binaries(platforms)
             try:
+                for platform in binaries:  # the user's alone: what it holds goes into FMUs
+                    verified_cache.make_folder(cache / platform, cache.parent)
                 write_binaries(cache, binaries)
+                for platform in binaries:
+                    verified_cache.record(cache / platform / binary_name(platform))
             except OSError as exc:  # a read-only cache: compiled again next time, no harm
                 log.warning("cannot keep the compiled FMU binaries in %s: %s", cache,
                             exc.strerror or exc)

@@ -160,3 +160,28 @@ def test_build_fmus_into_the_cache_records_what_it_built(tmp_path, monkeypatch):
     elsewhere.write_bytes(b"fmu")
     fmu_files.recorded_in_cache(elsewhere)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["X.fmu", "cache"]
+
+
+def test_a_changed_fmu_binary_in_the_compile_cache_is_compiled_again(tmp_path, monkeypatch, caplog):
+    """The FMU binaries compiled at run time go into every FMU built: one changed in their
+    cache since it was compiled is compiled again (one warning), not bundled."""
+    from pneumaroll.fmus import native_build
+    monkeypatch.setattr(native_build, "compile_cache_dir", lambda: tmp_path / "native" / "h")
+    monkeypatch.setattr(native_build, "PREBUILT_DIR", tmp_path / "none")
+    compiled = []
+
+    def compile_binaries(platforms):
+        compiled.append(platforms)
+        return {p: b"binary of " + p.encode() for p in platforms}
+
+    monkeypatch.setattr(native_build, "compile_binaries", compile_binaries)
+    monkeypatch.setattr(native_build, "_compiled", {})
+    assert native_build.compile_all(("linux64",)) == {"linux64": b"binary of linux64"}
+    native_build._compiled.clear()
+    assert native_build.compile_all(("linux64",)) and len(compiled) == 1  # recorded: reused
+    native_build._compiled.clear()
+    (tmp_path / "native" / "h" / "linux64" / native_build.binary_name("linux64")).write_bytes(b"planted")
+    with caplog.at_level(logging.WARNING, logger="pneumaroll.cache"):
+        assert native_build.compile_all(("linux64",)) == {"linux64": b"binary of linux64"}
+    assert len(compiled) == 2
+    assert [r.name for r in caplog.records].count("pneumaroll.cache") == 1
