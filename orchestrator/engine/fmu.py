@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import hashlib
 import logging
 import re
 import shutil
@@ -60,12 +59,9 @@ class FMUError(PneumarollError, RuntimeError):
 
 
 def file_checksum(path):
-    """SHA-256 of a file, hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    """SHA-256 of a file, hex (the caches' own digest, :func:`pneumaroll.verified_cache.digest_of`)."""
+    from pneumaroll.verified_cache import digest_of
+    return digest_of(path)
 
 
 _EXTRACTED = {}
