@@ -190,6 +190,8 @@ TAMPERED = {
     "air mass 1e6 kg": (("core", "y", 0), 1e6, "air mass m_ml = 1000000.0 kg is not in (0,"),
     "air mass negative": (("core", "y", 3), -0.01, "air mass m_rr"),
     "junction pressure negative": (("core", "p_junction", 0), -5e5, "junction pressures"),
+    "state-machine code 12345": (("__fmi2_machine__", 0), 12345, "state-machine state 12345"),
+    "state-machine code 64": (("__fmi2_machine__", 0), 64, "state-machine state 64"),
 }
 
 
