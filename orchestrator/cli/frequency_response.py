@@ -45,7 +45,7 @@ def cmd_frequency_response(args):
     if not (math.isfinite(amplitude) and 0 < amplitude <= 2 * G):
         raise FrequencyResponseError(f"--amplitude must lie in (0, 2 g], got {args.amplitude!r}")
     frequencies = parse_frequencies(args.frequencies)
-    options = figure_options(args)  # a bad --dpi refused before any dwell runs
+    figure_options(args)  # a bad --dpi refused before any dwell runs
     layouts = ("oe", "balanced") if args.layout == "both" else (args.layout,)
     overrides = _overrides(args.set)
     out = Path(args.out or "results/frequency-response")
@@ -65,6 +65,7 @@ def cmd_frequency_response(args):
     csv = out / "frequency_response.csv"
     write_csv(csv, rows)
     print(f"frequency-response: {len(rows)} dwells; table: {csv}")
+    options = figure_options(args)
     if options:
         print(f"  figure: {bode_figure(rows, options.path(out, 'bode'), options, amplitude)}")
     if len(layouts) == 2:

@@ -89,10 +89,10 @@ def check_dpi(dpi, where="figure dpi"):
         raise FigureOptionsError(str(exc)) from None
 
 
-def save_figure(path, fig, dpi=DEFAULT_DPI):
-    """Write ``fig`` atomically (:func:`..records.storage.write_figure`) once its resolution and
-    its pixels (width x height x dpi^2: a figure grows with what it shows) are within their
-    bounds, before anything is rendered."""
+def save_figure(path, fig, dpi=DEFAULT_DPI, **options):
+    """Write ``fig`` atomically (:func:`..records.storage.write_figure`, which takes
+    ``options``) once its resolution and its pixels (width x height x dpi^2: a figure grows
+    with what it shows) are within their bounds, before anything is rendered."""
     from ..inputs.limits import LimitError, check
     from ..records.storage import write_figure
     check_dpi(dpi)
@@ -103,7 +103,7 @@ def save_figure(path, fig, dpi=DEFAULT_DPI):
                   f"figure {Path(path).name} ({width:.3g} x {height:.3g} in at {dpi:g} dpi)")
         except LimitError as exc:
             raise FigureOptionsError(str(exc)) from None
-    write_figure(path, fig, dpi=dpi)
+    write_figure(path, fig, dpi=dpi, **options)
 
 
 @dataclass(frozen=True)
