@@ -11,7 +11,8 @@ from __future__ import annotations
 from pneumaroll.layout import CORNERS
 from pneumaroll.parameters import PneumaticParams
 
-from .figure_style import OKABE_ITO, save_figure
+from ..records.storage import write_figure
+from .figure_style import OKABE_ITO, check_dpi
 
 AXLE_SPACING = 3.0
 """Middle to rear axle in the drawing (a schematic, not to scale)."""
@@ -99,6 +100,7 @@ def draw_layout(layout, path, dpi=200.0):
     import networkx as nx
     from matplotlib.figure import Figure
     graph = layout_graph(layout)
+    check_dpi(dpi)  # bounded before anything is drawn (the figure's size is fixed)
     pos = positions(graph)
     fig = Figure(figsize=(8.5, 6.0))
     ax = fig.add_subplot()
@@ -140,5 +142,5 @@ def draw_layout(layout, path, dpi=200.0):
     ax.margins(0.15)
     ax.set_axis_off()
     fig.tight_layout()
-    save_figure(path, fig, dpi=dpi)
+    write_figure(path, fig, dpi=dpi)
     return path
