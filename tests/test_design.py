@@ -91,6 +91,8 @@ BAD = [
     (OPT + '[sensitivity]\nsamples = 1099511627776\n', "sensitivity.samples: 1099511627776 is more than the limit of 65536"),
     (OPT + '[sensitivity]\nresamples = 1000000000000000\n', "sensitivity.resamples: 1000000000000000 is more than the limit"),
     (OPT + '[sensitivity]\nmethod = "morris"\nlevels = 100000\n', "--limit levels=N"),
+    (OPT + '[sensitivity]\nsamples = 65536\nresamples = 100000\n',
+     "sensitivity: samples x resamples: 6553600000 is more than the limit of 50000000"),
     (OPT + '[[constraints]]\nfigure = "peak_roll_deg"\nmax = nan\n', "constraints[0].max: expected a finite number in the key figure's unit, got nan"),
     (OPT + '[[constraints]]\nfigure = "peak_roll_deg"\nmin = -inf\n', "constraints[0].min: expected a finite number"),
 ]

@@ -448,9 +448,13 @@ def _sensitivity(doc, where, runs, objectives):
             if not isinstance(figures, list) or not figures:
                 raise _err(f"{w}.figures", "expected a non-empty list of '<scenario>:<key figure>'")
             refs = [_figure_ref(f, f"{w}.figures", runs) for f in figures]
+        resamples = _int(sensitivity, "resamples", 200, w)
+        try:
+            check("bootstrap", samples * resamples, f"{w}: samples x resamples")
+        except LimitError as exc:
+            raise DesignError(str(exc)) from None
         sensitivity = {"method": method, "samples": samples, "levels": levels,
-                       "resamples": _int(sensitivity, "resamples", 200, w),
-                       "figures": list(dict.fromkeys(refs))}
+                       "resamples": resamples, "figures": list(dict.fromkeys(refs))}
     return sensitivity
 
 

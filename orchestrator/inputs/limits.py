@@ -39,6 +39,8 @@ LIMITS = {
     "samples": Limit(2, 65_536, "base samples (sobol) or trajectories (morris) of sensitivity"),
     "resamples": Limit(10, 100_000, "bootstrap resamples of sensitivity's confidence intervals"),
     "levels": Limit(2, 1_000, "grid levels of Morris screening"),
+    "bootstrap": Limit(1, 50_000_000, "samples x resamples of sensitivity (its bootstrap draws "
+                       "one index per sample and resample)"),
     "seed": Limit(0, 2**32 - 1, "the random seed of a study"),
     "frequencies": Limit(1, 200, "dwell frequencies of frequency-response"),
     "frequency": Limit(1e-3, 10.0, "a dwell frequency [Hz]", integer=False),
@@ -72,7 +74,8 @@ def check(name, value, where):
         raise LimitError(f"{where}: must be {kind} >= {limit.low:g}, got {value!r}")
     if value > top:
         shown = f"{value:g}" if isinstance(value, float) else str(value)
-        raise LimitError(f"{where}: {shown} is more than the limit of {top:g} ({limit.what}; "
+        top = int(top) if limit.integer else f"{top:g}"
+        raise LimitError(f"{where}: {shown} is more than the limit of {top} ({limit.what}; "
                          f"give --limit {name}=N to allow more)")
     return value
 
