@@ -79,13 +79,13 @@ BAD = [
     (_replace("stop_time = 1.5", "stop_time = 1.5\ntime_limit = -1"), "time_limit: must be > 0"),
     # sizes past their bounds (orchestrator/inputs/limits.py), refused before anything is drawn
     (_replace("population = 4", "population = 1000000000"),
-     "optimize.population: 1000000000 is more than the limit of 10000 (designs per generation "
+     "optimize.population: 1000000000 is more than the limit of 2000 (designs per generation "
      "of optimize; give --limit population=N to allow more)"),
     (_replace("population = 4", "population = 1000000000000000000"), "--limit population=N"),
     (_replace("generations = 3", "generations = 1e9"), "optimize.generations: must be a whole number, got 1000000000.0"),
     (_replace("generations = 3", "generations = 1000000"), "--limit generations=N"),
-    (_replace("population = 4", "population = 5000").replace("generations = 3", "generations = 1000"),
-     "optimize (runs of the study): 5000000 is more than the limit of 100000 (cases"),
+    (_replace("population = 4", "population = 1000").replace("generations = 3", "generations = 1000"),
+     "optimize (runs of the study): 1000000 is more than the limit of 100000 (cases"),
     (_replace("seed = 3", "seed = -1"), "seed: must be a whole number >= 0, got -1"),
     (_replace("seed = 3", "seed = 18446744073709551616"), "--limit seed=N"),
     (OPT + '[sensitivity]\nsamples = 1099511627776\n', "sensitivity.samples: 1099511627776 is more than the limit of 65536"),
@@ -130,7 +130,7 @@ def test_a_bound_is_raised_by_limit_and_checked_again(tmp_path, capsys):
     spec = write(tmp_path, _replace("population = 4", "population = 20000"))
     with overridden({"population": 20_000}):
         assert load_spec(spec).optimize["population"] == 20_000
-    with pytest.raises(DesignError, match="limit of 10000"):
+    with pytest.raises(DesignError, match="limit of 2000"):
         load_spec(spec)  # the override ends with its block
     for limit, message in (("populaton=5", "did you mean 'population'?"),
                            ("population=lots", "expected a whole number >= 4"),

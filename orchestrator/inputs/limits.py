@@ -34,7 +34,7 @@ class Limit:
 
 LIMITS = {
     "cases": Limit(1, 100_000, "cases of a sweep spec or runs of a study"),
-    "population": Limit(4, 10_000, "designs per generation of optimize"),
+    "population": Limit(4, 2_000, "designs per generation of optimize"),
     "generations": Limit(1, 10_000, "generations of optimize"),
     "samples": Limit(2, 65_536, "base samples (sobol) or trajectories (morris) of sensitivity"),
     "resamples": Limit(10, 100_000, "bootstrap resamples of sensitivity's confidence intervals"),
