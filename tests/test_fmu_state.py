@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -184,6 +185,13 @@ TAMPERED = {
     "core a string": (("core", "h_next"), "x", "core.h_next"),
     "a parameter unknown": (("params", "warp"), 9.0, "parameters"),
     "not initialized, as bool": (("initialized",), 3, "initialized"),
+    # of the right form, without physical sense
+    "air mass 0": (("core", "y", 0), 0.0, "air mass m_ml = 0.0 kg is not in (0,"),
+    "air mass 1e6 kg": (("core", "y", 0), 1e6, "air mass m_ml = 1000000.0 kg is not in (0,"),
+    "air mass negative": (("core", "y", 3), -0.01, "air mass m_rr"),
+    "junction pressure negative": (("core", "p_junction", 0), -5e5, "junction pressures"),
+    "state-machine code 12345": (("__fmi2_machine__", 0), 12345, "state-machine state 12345"),
+    "state-machine code 64": (("__fmi2_machine__", 0), 64, "state-machine state 64"),
 }
 
 
@@ -213,3 +221,39 @@ def test_a_tampered_state_is_refused_with_a_logged_reason(fmus, case):
     assert run(a, 20, 30, NAMES) == before
     assert a.fmu.getReal([a.vr["V0"]])[0] > 0
     a.free()
+
+
+@pytest.mark.parametrize("index, value", [(0, 1e9), (2, float("inf")), (17, -5e3)])
+def test_a_truck_state_without_physical_sense_is_refused(index, value):
+    """The truck's restored displacements and rates must be finite and within
+    ``MAX_STATE_MAGNITUDE``; a refused state leaves the stepper as it was."""
+    from pneumaroll.errors import PhysicsError
+    from pneumaroll.parameters import TruckParams
+    from pneumaroll.truck_stepper import TruckStepper
+    stepper = TruckStepper(TruckParams())
+    before = stepper.get_state()
+    state = [0.0] * 18
+    state[index] = value
+    with pytest.raises(PhysicsError, match=f"truck state value {index} is"):
+        stepper.set_state(state)
+    assert stepper.get_state() == before
+
+
+def test_a_bad_kernel_choice_is_a_one_line_reason_from_the_fmu_and_the_cli(fmus, monkeypatch, capsys, tmp_path):
+    """``PNEUMAROLL_KERNEL=rust``: the FMU refuses to instantiate and its logged message leads
+    with the reason (not "Traceback (most recent call last):"); the command line refuses it in
+    one line before any FMU is loaded."""
+    from pneumaroll.orchestrator.cli import main
+    monkeypatch.setenv("PNEUMAROLL_KERNEL", "rust")
+    inst = Instance.__new__(Instance)
+    with pytest.raises(Exception):
+        inst.__init__(fmus["PneumaticSuspensionOE"], "rust")
+    first_lines = [m.splitlines()[0] for _, m in inst.messages]
+    assert any("UserError: PNEUMAROLL_KERNEL='rust' is not a kernel" in line
+               for line in first_lines), first_lines
+    out = tmp_path / "out"
+    assert main(["run", "bump", "--layout", "oe", "--out", str(out), "--no-plots",
+                 "--fmu-dir", str(Path(fmus["PneumaticSuspensionOE"]).parent)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "PNEUMAROLL_KERNEL='rust' is not a kernel; use one of c, python"
+    assert not out.exists()

@@ -44,6 +44,7 @@ def cmd_frequency_response(args):
     if not (math.isfinite(amplitude) and 0 < amplitude <= 2 * G):
         raise FrequencyResponseError(f"--amplitude must lie in (0, 2 g], got {args.amplitude!r}")
     frequencies = parse_frequencies(args.frequencies)
+    figure_options(args)  # a bad --dpi refused before any dwell runs
     layouts = ("oe", "balanced") if args.layout == "both" else (args.layout,)
     overrides = _overrides(args.set)
     out = Path(args.out or "results/frequency-response")

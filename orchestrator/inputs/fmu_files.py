@@ -9,6 +9,7 @@ import os
 import zipfile
 from pathlib import Path
 
+from pneumaroll import verified_cache
 from pneumaroll.errors import UserError
 from pneumaroll.fmus.build import FMUS
 from pneumaroll.naming import did_you_mean
@@ -52,6 +53,27 @@ def implicit_fmu_dir():
     return checkout_fmu_dir() or fmu_cache_dir()
 
 
+def _cache_root():
+    """The per-user cache of pneumaroll (the folder above :func:`fmu_cache_dir`'s)."""
+    return fmu_cache_dir().parent.parent
+
+
+def _cached(path):
+    """True when the cached FMU ``path`` is the file this project built there
+    (:mod:`pneumaroll.verified_cache`); a missing one is built, anything else built again with
+    one warning."""
+    return verified_cache.usable(path, _cache_root(), f"FMU {path.name}")
+
+
+def recorded_in_cache(path):
+    """``path``, an FMU just built; its content hash recorded when it is in the per-user cache
+    (so that runs use it, :func:`_cached`)."""
+    path = Path(path)
+    if path.parent.resolve() == fmu_cache_dir().resolve():
+        verified_cache.record(path)
+    return path
+
+
 def default_fmu_dir():
     """``$PNEUMAROLL_FMU_DIR`` if set (then it must hold the FMUs), else :func:`implicit_fmu_dir`."""
     explicit = os.environ.get("PNEUMAROLL_FMU_DIR")
@@ -74,8 +96,20 @@ def built_from_these_sources(path):
 
 
 def _current(path):
-    """An FMU of the implicit folder that a run may use as it is."""
-    return path.is_file() and (path.parent != checkout_fmu_dir() or built_from_these_sources(path))
+    """An FMU of the implicit folder that a run may use as it is: in a checkout's
+    ``build/fmus`` one built from these sources (:func:`built_from_these_sources`); in the
+    per-user cache the very file this project built there (:func:`_cached`)."""
+    if path.parent == checkout_fmu_dir():
+        return path.is_file() and built_from_these_sources(path)
+    return _cached(path)
+
+
+def _prepared(folder):
+    """``folder`` ready for a build: the per-user cache made a folder only the user can write
+    (:func:`pneumaroll.verified_cache.make_folder`); a checkout's ``build/fmus`` as it is."""
+    if folder != checkout_fmu_dir():
+        verified_cache.make_folder(folder, _cache_root())
+    return folder
 
 
 def show_build_progress():
@@ -129,7 +163,8 @@ def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
             "building the FMUs into %s %s (once for these sources)", where, folder)
         show_build_progress()
         try:
-            _build_into(folder, fmi_version)
+            for built in _build_into(_prepared(folder), fmi_version).values():
+                recorded_in_cache(built)
         except OSError as exc:
             raise RunError(f"cannot build the FMUs into {str(folder)!r}: {exc.strerror or exc}") from None
     if not path.is_file():
@@ -167,11 +202,13 @@ def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2)
             "building the FMU of layout %r into %s (once for this layout and these sources)",
             layout.name, folder)
         try:
+            if not explicit:
+                _prepared(folder)
             if int(fmi_version) == 3:
                 from pneumaroll.fmus.build3 import build_layout_fmu3
-                build_layout_fmu3(layout, folder)
+                recorded_in_cache(build_layout_fmu3(layout, folder))
             else:
-                build_layout_fmu(layout, folder)
+                recorded_in_cache(build_layout_fmu(layout, folder))
         except OSError as exc:
             raise RunError(f"cannot build the FMU of layout {layout.name!r} into "
                            f"{str(folder)!r}: {exc.strerror or exc}") from None

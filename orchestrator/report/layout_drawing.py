@@ -12,7 +12,7 @@ from pneumaroll.layout import CORNERS
 from pneumaroll.parameters import PneumaticParams
 
 from ..records.storage import write_figure
-from .figure_style import OKABE_ITO
+from .figure_style import OKABE_ITO, check_dpi
 
 AXLE_SPACING = 3.0
 """Middle to rear axle in the drawing (a schematic, not to scale)."""
@@ -109,6 +109,7 @@ def layout_figure(layout):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     graph = layout_graph(layout)
+    check_dpi(dpi)  # bounded before anything is drawn (the figure's size is fixed)
     pos = positions(graph)
     fig = Figure(figsize=(8.5, 6.0))
     FigureCanvasAgg(fig)

@@ -27,6 +27,7 @@ from pneumaroll.errors import UserError
 from pneumaroll.units import DEG, INCH
 
 from ..records import storage
+from ..report.figure_style import save_figure
 
 DEFAULT_FREQUENCIES = (0.05, 0.08, 0.1, 0.16, 0.25, 0.32, 0.5, 0.64, 1.0, 1.5, 2.0)
 """Frequencies of the dwell [Hz] when none are given: the S-turn's 0.16 Hz and its octaves."""
@@ -217,22 +218,31 @@ def bode_figure(rows, path, options, amplitude):
         axes[0, col].legend(fontsize=7)
     fig.suptitle(f"sine-dwell frequency response, a_y amplitude {amplitude / G:g} g "
                  "(gain per g of a_y, phase of the signal against a_y)", fontsize=10)
-    storage.write_figure(path, fig, dpi=options.dpi)
+    save_figure(path, fig, dpi=options.dpi)
     return path
 
 
 def parse_frequencies(text):
-    """``"0.05,0.16,2"`` -> a sorted tuple of distinct positive frequencies [Hz]."""
+    """``"0.05,0.16,2"`` -> a sorted tuple of distinct positive frequencies [Hz], their number
+    and each within its bound (:data:`..inputs.limits.LIMITS`: a dwell of 1e-310 Hz would be
+    ~1e310 s long; above 10 Hz is beyond the 10 ms step and the model's roll dynamics)."""
+    from ..inputs.limits import LimitError, check
+    parts = [v for v in str(text).split(",") if v.strip()]
     try:
-        values = [float(v) for v in str(text).split(",") if v.strip()]
+        check("frequencies", len(parts), "--frequencies: the number of frequencies")
+        values = [float(v) for v in parts]
+    except LimitError as exc:  # (a ValueError too)
+        raise FrequencyResponseError(str(exc)) from None
     except ValueError:
         raise FrequencyResponseError(f"--frequencies must be numbers in Hz separated by commas, "
                                      f"got {text!r}") from None
     if not values or not all(math.isfinite(v) and v > 0 for v in values):
         raise FrequencyResponseError(f"--frequencies must be positive frequencies in Hz, got {text!r}")
-    if max(values) > 10.0:
-        raise FrequencyResponseError(f"--frequencies above 10 Hz are beyond the 10 ms step and "
-                                     f"the model's roll dynamics, got {max(values):g} Hz")
+    try:
+        for v in values:
+            check("frequency", v, f"--frequencies {v:g} Hz")
+    except LimitError as exc:
+        raise FrequencyResponseError(str(exc)) from None
     return tuple(sorted(set(values)))
 
 
