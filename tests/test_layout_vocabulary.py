@@ -167,6 +167,9 @@ def test_sweep_recorded_with_the_old_key_resumes_without_rerunning(tmp_path):
                                  "values": {"pneumatics.dead_band": 0.004}},
             "wall_time_s": 1.0, "worker": "elsewhere:1", "invocation": 0,
             "finished_at": "2026-01-01T00:00:00Z"}))
+    # The folder a sweep wrote holds its marker (an older folder without one is refused).
+    from pneumaroll.orchestrator.records.outdir import write_manifest
+    write_manifest(out, "sweep")
     spec = spec_from_dict({**SWEEP, "suspensions": ["oe", "balanced"]})
     result = run_sweep(spec, out, progress=False, plots=False)
     assert result["submitted"] == [] and len(result["skipped"]) == 2
