@@ -82,6 +82,39 @@ glue module.  ``ScenarioPlayer`` plays the scenario in its resources (built with
 plays no input: all outputs 0; ``pneumaroll export-ssp`` builds one per scenario)."""
 
 
+FMI_VERSIONS = (2, 3)
+"""The FMI versions every FMU is built in, from the same slave, tables and kernels."""
+FMI3_SUFFIX = "_fmi3"
+"""What an FMI 3.0 FMU's file stem adds to its model name: ``<model>_fmi3.fmu`` beside
+``<model>.fmu``; the model name and ``modelIdentifier`` stay the same, so a master that maps
+names to models needs no change."""
+
+
+def fmu_file_name(model, fmi_version=2):
+    """The file name of the built FMU of ``model``: ``<model>.fmu`` (FMI 2.0) or
+    ``<model>_fmi3.fmu`` (FMI 3.0)."""
+    return f"{model}{FMI3_SUFFIX if int(fmi_version) == 3 else ''}.fmu"
+
+
+def build_note(fmi_version, what):
+    """The parenthesis of a build's progress line: ``what`` and the platforms (FMI 2.0:
+    ``1 of 4; linux64 and win64``) or the version (``FMI 3.0; 1 of 4``)."""
+    return f"FMI 3.0; {what}" if int(fmi_version) == 3 else f"{what}; linux64 and win64"
+
+
+def version_row(row, fmi_version=2):
+    """The :data:`FMUS` row ``row`` of the FMU of its model in ``fmi_version``: FMI 3.0 has its
+    slave class say ``fmi_version = 3`` (the slave then writes the FMI 3.0 modelDescription,
+    :mod:`.model_description3`) and a slave script of its own name
+    (``pneumaroll_slave_<kind>_fmi3_<hash>``: both versions of one model can run in one
+    process); the binary installed follows the description's ``fmiVersion``
+    (:func:`.native_build.install_native`)."""
+    if int(fmi_version) == 2:
+        return row
+    kind, base, attributes = row
+    return (f"{kind}{FMI3_SUFFIX}", base, {**attributes, "fmi_version": 3})
+
+
 def slave_script(name, row=None):
     """``(file stem, source)`` of the slave script of FMU ``name`` (its row of :data:`FMUS`,
     or ``row`` for an FMU not in the table: a layout file's, see :mod:`.layout_fmu`)."""
@@ -231,8 +264,10 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
     return target
 
 
-def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, row=None):
-    """Build one FMU into ``out_dir/<name>.fmu`` (written atomically); returns its path.
+def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, row=None,
+              fmi_version=2):
+    """Build one FMU into ``out_dir/<name>.fmu`` (``<name>_fmi3.fmu`` for FMI 3.0; written
+    atomically); returns its path.
 
     Parameters
     ----------
@@ -248,20 +283,25 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         Write the FMU here instead of ``out_dir/<name>.fmu``.
     row : tuple, optional
         The FMU's row when it is not one of :data:`FMUS` (:func:`.layout_fmu.build_layout_fmu`).
+    fmi_version : {2, 3}
+        The FMI version (:func:`version_row`).
     """
     if row is None and name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
+    if int(fmi_version) not in FMI_VERSIONS:
+        raise ValueError(f"FMI version {fmi_version!r}: the FMUs are built in FMI 2 or 3")
+    row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll-stage_{name}-{os.getpid()}-") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()
         staged, files = _stage(stage, name, h, resources, row)
-        target = Path(target) if target is not None else Path(out_dir) / f"{name}.fmu"
+        target = Path(target) if target is not None else Path(out_dir) / fmu_file_name(name, fmi_version)
         # pythonfmu writes its options into the CoSimulation element in FMI 2.0 spelling; an
         # FMI 3.0 slave's description says all of it already.
-        fmi3 = (row or FMUS[name])[2].get("fmi_version") == 3
-        pythonfmu_build(staged, target, files, {} if fmi3 else BUILD_OPTIONS, finish=_finish)
+        options = {} if int(fmi_version) == 3 else BUILD_OPTIONS
+        pythonfmu_build(staged, target, files, options, finish=_finish)
     log.info("built %s (%.0f s)", target, time.monotonic() - started)
     return target
 
@@ -273,22 +313,24 @@ def _finish(fmu_file):
     add_bytecode(fmu_file)
 
 
-def build_all(out_dir="build/fmus"):
-    """Build every FMU of :data:`FMUS` into ``out_dir``; returns ``{name: path of the .fmu}``."""
+def build_all(out_dir="build/fmus", fmi_version=2):
+    """Build every FMU of :data:`FMUS` in ``fmi_version`` into ``out_dir``; returns
+    ``{name: path of the .fmu}``."""
     h = source_hash()
     built = {}
     for number, name in enumerate(FMUS, 1):
-        log.info("building %s.fmu (%d of %d; linux64 and win64) into %s", name, number,
-                 len(FMUS), out_dir)
-        built[name] = build_fmu(name, out_dir, h)
+        log.info("building %s (%s) into %s", fmu_file_name(name, fmi_version),
+                 build_note(fmi_version, f"{number} of {len(FMUS)}"), out_dir)
+        built[name] = build_fmu(name, out_dir, h, fmi_version=fmi_version)
     return built
 
 
-def is_stale(out_dir="build/fmus"):
-    """True when an FMU in ``out_dir`` is missing or older than any of its sources."""
+def is_stale(out_dir="build/fmus", fmi_version=2):
+    """True when an FMU of ``fmi_version`` in ``out_dir`` is missing or older than any of its
+    sources."""
     newest = max(p.stat().st_mtime for p in source_files())
     for name in FMUS:
-        path = Path(out_dir) / f"{name}.fmu"
+        path = Path(out_dir) / fmu_file_name(name, fmi_version)
         if not path.is_file() or path.stat().st_mtime < newest:
             return True
     return False

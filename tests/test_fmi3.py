@@ -24,11 +24,11 @@ ERROR = 3
 @pytest.fixture(scope="session")
 def fmus3(fmus):
     """``{name: path}`` of the FMI 3.0 FMUs beside the FMI 2.0 ones (built if stale)."""
-    from pneumaroll.fmus.build3 import build_all3, fmi3_file, is_stale3
+    from pneumaroll.fmus.build import build_all, fmu_file_name, is_stale
     out = Path(next(iter(fmus.values()))).parent
-    if is_stale3(out):
-        return {name: Path(p) for name, p in build_all3(out).items()}
-    return {name: fmi3_file(name, out) for name in NAMES}
+    if is_stale(out, fmi_version=3):
+        return {name: Path(p) for name, p in build_all(out, fmi_version=3).items()}
+    return {name: out / fmu_file_name(name, 3) for name in NAMES}
 
 
 def _description(path):
@@ -525,12 +525,12 @@ def test_early_return_at_the_valves_own_dead_band_of_a_pair_sensing_layout(fmus3
     and mr and has a dead band of its own (5 mm; the layout's is 6 mm).  With ml rising at
     40 mm/s and mr at 20 mm/s the mean crosses 5 mm at t = 1/6 s: the step that holds that
     instant ends there, not at the layout's 6 mm (0.2 s)."""
-    from pneumaroll.fmus.build3 import build_layout_fmu3
+    from pneumaroll.fmus.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
     layout = read_layout(REPO / "examples" / "layouts" / "cross_member.toml")
     (valve,) = layout.valves
     assert (valve.dead_band, layout.defaults["dead_band"]) == (0.005, 0.006)
-    path = build_layout_fmu3(layout, tmp_path)
+    path = build_layout_fmu(layout, tmp_path, fmi_version=3)
     host = Host(path, "cross", earlyReturnAllowed=True)
     rates = [0.04, 0.02, 0.03, 0.03]
 

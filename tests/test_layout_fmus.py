@@ -205,16 +205,15 @@ def test_a_layout_fmu_build_says_what_it_builds_before_it_starts(example, monkey
     """One progress line naming the FMU, the layout and the folder, logged before the build
     (about 12 s, or minutes where its kernels are compiled for the first time)."""
     import logging
-    from pneumaroll.fmus import build3, layout_fmu
+    from pneumaroll.fmus import layout_fmu
     said = []
 
     def build(name, out_dir, h=None, row=None, **kw):
         said.append(caplog.text)
         return Path(out_dir) / f"{name}.fmu"
     monkeypatch.setattr(layout_fmu, "build_fmu", build)
-    monkeypatch.setattr(build3, "build_fmu3", build)
     with caplog.at_level(logging.INFO, logger="pneumaroll.build"):
-        (build3.build_layout_fmu3 if fmi_version == 3 else build_layout_fmu)(example, tmp_path)
+        build_layout_fmu(example, tmp_path, fmi_version=fmi_version)
     suffix = "_fmi3" if fmi_version == 3 else ""
     assert len(said) == 1 and f"building {model_name(example)}{suffix}.fmu" in said[0]
     assert "layout 'balanced_aux'" in said[0] and str(tmp_path) in said[0]

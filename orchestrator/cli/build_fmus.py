@@ -1,5 +1,5 @@
-"""``pneumaroll build-fmus``: build the FMUs (:func:`pneumaroll.fmus.build.build_all`, and the
-FMI 3.0 ones of :mod:`pneumaroll.fmus.build3`)."""
+"""``pneumaroll build-fmus``: build the FMUs in FMI 2.0 and 3.0
+(:func:`pneumaroll.fmus.build.build_all`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -26,14 +26,11 @@ def register(sub):
 
 
 def cmd_build_fmus(args):
-    from pneumaroll.fmus.build import build_all
-    from pneumaroll.fmus.build3 import build_all3, build_layout_fmu3
+    from pneumaroll.fmus.build import FMUS, build_all, fmu_file_name
     from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
     from ..inputs.fmu_files import default_fmu_dir, show_build_progress
     if not args.quiet:
         show_build_progress()
-    from pneumaroll.fmus.build import FMUS
-    from ..inputs.fmu_files import fmu_file_name
     from ..records.outdir import check_output_file
     versions = VERSIONS[args.fmi_version]
     out = args.out or default_fmu_dir()
@@ -48,10 +45,10 @@ def cmd_build_fmus(args):
     if layouts:
         for layout in layouts:
             for version in versions:
-                build = build_layout_fmu3 if version == 3 else build_layout_fmu
-                print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: {build(layout, out)}")
+                path = build_layout_fmu(layout, out, fmi_version=version)
+                print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: {path}")
         return 0
     for version in versions:
-        for name, path in (build_all3 if version == 3 else build_all)(out).items():
+        for name, path in build_all(out, fmi_version=version).items():
             print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {path}")
     return 0

@@ -10,7 +10,7 @@ import zipfile
 from pathlib import Path
 
 from pneumaroll.errors import UserError
-from pneumaroll.fmus.build import FMUS
+from pneumaroll.fmus.build import FMUS, fmu_file_name
 from pneumaroll.naming import did_you_mean
 
 from .layout_names import LAYOUTS
@@ -86,18 +86,9 @@ def show_build_progress():
         build_log.setLevel(logging.INFO)
 
 
-def fmu_file_name(model, fmi_version=2):
-    """The file name of a built FMU of ``model``: ``<model>.fmu`` (FMI 2.0) or
-    ``<model>_fmi3.fmu`` (FMI 3.0, :mod:`pneumaroll.fmus.build3`)."""
-    return f"{model}{'_fmi3' if int(fmi_version) == 3 else ''}.fmu"
-
-
 def _build_into(folder, fmi_version):
-    if int(fmi_version) == 3:
-        from pneumaroll.fmus.build3 import build_all3
-        return build_all3(folder)
     from pneumaroll.fmus.build import build_all
-    return build_all(folder)
+    return build_all(folder, fmi_version=fmi_version)
 
 
 def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
@@ -167,11 +158,7 @@ def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2)
             "building the FMU of layout %r into %s (once for this layout and these sources)",
             layout.name, folder)
         try:
-            if int(fmi_version) == 3:
-                from pneumaroll.fmus.build3 import build_layout_fmu3
-                build_layout_fmu3(layout, folder)
-            else:
-                build_layout_fmu(layout, folder)
+            build_layout_fmu(layout, folder, fmi_version=fmi_version)
         except OSError as exc:
             raise RunError(f"cannot build the FMU of layout {layout.name!r} into "
                            f"{str(folder)!r}: {exc.strerror or exc}") from None

@@ -58,10 +58,9 @@ def build_scenario_fmu(scenario, target, fmi_version=2):
     """Build the scenario FMU (FMI 2.0, or 3.0 with ``fmi_version=3``) playing ``scenario``
     into ``target``; returns the path."""
     from pneumaroll.fmus.build import build_fmu
-    from pneumaroll.fmus.build3 import build_fmu3
     text = json.dumps(scenario_document(scenario), indent=1, sort_keys=True) + "\n"
-    build = build_fmu3 if int(fmi_version) == 3 else build_fmu
-    return build(SCENARIO_FMU, resources={SCENARIO_FILE: text.encode()}, target=target)
+    return build_fmu(SCENARIO_FMU, resources={SCENARIO_FILE: text.encode()}, target=target,
+                     fmi_version=fmi_version)
 
 
 def _xml(root):
