@@ -10,7 +10,8 @@ SOURCE = Path(fmu_module.__file__)
 
 def _called_names():
     """The names ``fmu.py`` looks up in its raw function table (``self._raw["fmi2..."]``, or
-    ``self._raw[f"{self.PREFIX}..."]`` in code every FMI version shares: ``fmi2...`` here)."""
+    ``self._raw[f"{self.PREFIX}..."]`` in code every FMI version shares: ``fmi2...`` here, and
+    ``{self.STATE}`` its spelling of the FMU state)."""
     names = set()
     for node in ast.walk(ast.parse(SOURCE.read_text())):
         if not (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Attribute)
@@ -20,10 +21,12 @@ def _called_names():
         if isinstance(key, ast.Constant):
             names.add(key.value)
         elif isinstance(key, ast.JoinedStr):
-            prefix, *rest = key.values
-            assert (isinstance(prefix, ast.FormattedValue) and prefix.value.attr == "PREFIX"
-                    and all(isinstance(r, ast.Constant) for r in rest)), ast.unparse(key)
-            names.add(fmu_module.FMUInstance.PREFIX + "".join(r.value for r in rest))
+            # The version's words (PREFIX, STATE) as FMUInstance spells them; nothing else.
+            assert all(isinstance(part, ast.Constant) or part.value.attr in ("PREFIX", "STATE")
+                       for part in key.values), ast.unparse(key)
+            names.add("".join(part.value if isinstance(part, ast.Constant)
+                              else getattr(fmu_module.FMUInstance, part.value.attr)
+                              for part in key.values))
     return names
 
 
@@ -34,7 +37,8 @@ def test_fmu_py_reads_no_private_attribute_of_fmpy():
 
 def test_every_function_called_directly_has_fmpys_declared_types(fmus):
     names = _called_names()
-    assert {"fmi2DoStep", "fmi2SetReal", "fmi2GetReal", "fmi2Terminate", "fmi2FreeInstance"} <= names
+    assert {"fmi2DoStep", "fmi2SetReal", "fmi2GetReal", "fmi2Terminate", "fmi2FreeInstance",
+            "fmi2Reset", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"} <= names
     inst = fmu_module.FMUInstance(fmus["TruckMultibody"], "truck")
     try:
         for name in names:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2FMUstate, fmi2Integer,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Integer,
                        fmi2Real, fmi2ValueReference)
 
 from pneumaroll.naming import did_you_mean
@@ -272,6 +272,8 @@ class FMUInstance:
     """The ``fmiVersion`` this class runs (a subclass runs another)."""
     PREFIX = "fmi2"
     """The prefix of this version's FMI function names."""
+    STATE = "FMUstate"
+    """How this version spells the FMU state in its function names (``fmi2GetFMUstate``)."""
 
     def __init__(self, path, name, logger=None, debug_logging=False):
         self._open(path, name, logger, debug_logging)
@@ -397,21 +399,26 @@ class FMUInstance:
         return port.buffer[:]
 
     def set_parameters(self, values):
-        """Set start values by name (Real or Boolean) before initialisation."""
-        from fmpy.fmi2 import fmi2Boolean
+        """Set start values by name (real or Boolean) before initialisation."""
         for name, value in values.items():
             var = self.variables.get(name)
             if var is None:
                 self.vr(name)  # raises with a suggestion
             if var.causality not in ("parameter", "input"):
                 raise FMUError(self.name, "set parameter", "invalid", reason=f"{name!r} is not a parameter")
-            vr = (fmi2ValueReference * 1)(var.valueReference)
             if var.type == "Boolean":
-                buf = (fmi2Boolean * 1)(1 if value else 0)
-                self._check("fmi2SetBoolean", self._raw["fmi2SetBoolean"](self._c, vr, 1, buf))
+                self._set_boolean(var, bool(value))
             else:
-                buf = (fmi2Real * 1)(float(value))
-                self._check("fmi2SetReal", self._setReal(self._c, vr, 1, buf))
+                self._set_real(name, var, float(value))
+
+    def _set_boolean(self, var, value):
+        from fmpy.fmi2 import fmi2Boolean
+        vr = (fmi2ValueReference * 1)(var.valueReference)
+        self._check("fmi2SetBoolean", self._raw["fmi2SetBoolean"](self._c, vr, 1, (fmi2Boolean * 1)(value)))
+
+    def _set_real(self, name, var, value):
+        vr = (fmi2ValueReference * 1)(var.valueReference)
+        self._check("fmi2SetReal", self._setReal(self._c, vr, 1, (fmi2Real * 1)(value)))
 
     # ------------------------------------------------------------------ life cycle
     def setup(self, start_time=0.0, stop_time=None, parameters=None):
@@ -424,7 +431,8 @@ class FMUInstance:
         self._check("fmi2EnterInitializationMode", self._raw["fmi2EnterInitializationMode"](self._c))
 
     def exit_initialization(self):
-        self._check("fmi2ExitInitializationMode", self._raw["fmi2ExitInitializationMode"](self._c))
+        self._check(f"{self.PREFIX}ExitInitializationMode",
+                    self._raw[f"{self.PREFIX}ExitInitializationMode"](self._c))
         self._initialised = True
 
     def do_step(self, t, h):
@@ -434,24 +442,27 @@ class FMUInstance:
             self._check("fmi2DoStep", status)
 
     def reset(self):
-        self._check("fmi2Reset", self._raw["fmi2Reset"](self._c))
+        self._check(f"{self.PREFIX}Reset", self._raw[f"{self.PREFIX}Reset"](self._c))
 
     # ------------------------------------------------------------------ FMU state
     def get_state(self, state=None):
-        """Save the FMU's state (``fmi2GetFMUstate``); pass a state from an earlier call to
-        overwrite it in place instead of allocating a new one (pythonfmu 0.7.0 then leaks the
-        old one: free it and take a new one instead)."""
-        state = fmi2FMUstate() if state is None else state
-        self._check("fmi2GetFMUstate", self._raw["fmi2GetFMUstate"](self._c, ctypes.byref(state)))
+        """Save the FMU's state (``fmi2GetFMUstate``, ``fmi3GetFMUState``); pass a state from
+        an earlier call to overwrite it in place instead of allocating a new one (pythonfmu
+        0.7.0 then leaks the old one: free it and take a new one instead)."""
+        state = ctypes.c_void_p() if state is None else state
+        self._check(f"{self.PREFIX}Get{self.STATE}",
+                    self._raw[f"{self.PREFIX}Get{self.STATE}"](self._c, ctypes.byref(state)))
         return state
 
     def set_state(self, state, time):
         """Restore a state saved by :meth:`get_state`, taken at simulation time ``time``."""
-        self._check("fmi2SetFMUstate", self._raw["fmi2SetFMUstate"](self._c, state))
+        self._check(f"{self.PREFIX}Set{self.STATE}",
+                    self._raw[f"{self.PREFIX}Set{self.STATE}"](self._c, state))
         self.time = time
 
     def free_state(self, state):
-        self._check("fmi2FreeFMUstate", self._raw["fmi2FreeFMUstate"](self._c, ctypes.byref(state)))
+        self._check(f"{self.PREFIX}Free{self.STATE}",
+                    self._raw[f"{self.PREFIX}Free{self.STATE}"](self._c, ctypes.byref(state)))
 
     def free(self):
         if not self._freed:
@@ -485,6 +496,7 @@ class FMUInstance:
 
     def describe(self):
         """What produced this instance: path, checksum, model name, generation tool."""
+        token = self.md.guid if self.FMI_VERSION == "2.0" else self.md.instantiationToken
         return {"path": str(self.path.resolve()), "sha256": self.checksum,
-                "modelName": self.md.modelName, "guid": self.md.guid,
-                "generationTool": self.md.generationTool}
+                "modelName": self.md.modelName, "guid": token,
+                "fmiVersion": self.md.fmiVersion, "generationTool": self.md.generationTool}

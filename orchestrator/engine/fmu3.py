@@ -117,6 +117,7 @@ class FMU3Instance(FMUInstance):
 
     FMI_VERSION = "3.0"
     PREFIX = "fmi3"
+    STATE = "FMUState"
 
     def __init__(self, path, name, logger=None, debug_logging=False):
         from fmpy.fmi3 import FMU3Slave
@@ -187,21 +188,12 @@ class FMU3Instance(FMUInstance):
         buf = port.buffer
         return [buf[p] for p in port.positions]
 
-    def set_parameters(self, values):
-        """Set start values by name (Float64 or Boolean) before initialisation."""
-        for name, value in values.items():
-            var = self.variables.get(name)
-            if var is None:
-                self.vr(name)  # raises with a suggestion
-            if var.causality not in ("parameter", "input"):
-                raise FMUError(self.name, "set parameter", "invalid", reason=f"{name!r} is not a parameter")
-            if var.type == "Boolean":
-                vr = (ctypes.c_uint32 * 1)(var.valueReference[0])
-                buf = (ctypes.c_bool * 1)(bool(value))
-                self._check("fmi3SetBoolean", self._raw["fmi3SetBoolean"](self._c, vr, 1, buf, 1))
-            else:
-                port = self.port([name])
-                self.set(port, [float(value)])
+    def _set_boolean(self, var, value):
+        vr = (ctypes.c_uint32 * 1)(var.valueReference[0])
+        self._check("fmi3SetBoolean", self._raw["fmi3SetBoolean"](self._c, vr, 1, (ctypes.c_bool * 1)(value), 1))
+
+    def _set_real(self, name, var, value):
+        self.set(self.port([name]), [value])
 
     # ------------------------------------------------------------------ life cycle
     def setup(self, start_time=0.0, stop_time=None, parameters=None):
@@ -212,37 +204,8 @@ class FMU3Instance(FMUInstance):
         self._check("fmi3EnterInitializationMode", self._raw["fmi3EnterInitializationMode"](
             self._c, False, 0.0, start_time, stop_time is not None, stop_time or 0.0))
 
-    def exit_initialization(self):
-        self._check("fmi3ExitInitializationMode", self._raw["fmi3ExitInitializationMode"](self._c))
-        self._initialised = True
-
     def do_step(self, t, h):
         self.time = t
         status = self._doStep(self._c, t, h, True, *self._step_refs)
         if status:
             self._check("fmi3DoStep", status)
-
-    def reset(self):
-        self._check("fmi3Reset", self._raw["fmi3Reset"](self._c))
-
-    # ------------------------------------------------------------------ FMU state
-    def get_state(self, state=None):
-        """Save the FMU's state (``fmi3GetFMUState``); a state from an earlier call is
-        overwritten in place."""
-        state = ctypes.c_void_p() if state is None else state
-        self._check("fmi3GetFMUState", self._raw["fmi3GetFMUState"](self._c, ctypes.byref(state)))
-        return state
-
-    def set_state(self, state, time):
-        self._check("fmi3SetFMUState", self._raw["fmi3SetFMUState"](self._c, state))
-        self.time = time
-
-    def free_state(self, state):
-        self._check("fmi3FreeFMUState", self._raw["fmi3FreeFMUState"](self._c, ctypes.byref(state)))
-
-    def describe(self):
-        """What produced this instance: path, checksum, model name, generation tool."""
-        return {"path": str(self.path.resolve()), "sha256": self.checksum,
-                "modelName": self.md.modelName, "guid": self.md.instantiationToken,
-                "fmiVersion": self.md.fmiVersion, "generationTool": self.md.generationTool}
-
