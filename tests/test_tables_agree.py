@@ -1,15 +1,10 @@
-"""Tables that describe one concept in two places (because one cannot be derived from the
-other without changing what the FMUs bundle) agree: each pair is tied here."""
-from pneumaroll.fmus.units import BASE_EXPONENTS
+"""The model's units all come from the one unit table (``pneumaroll.units.UNITS``), and the
+layouts' defaults from the layouts themselves."""
 from pneumaroll.interface import pneumatic_interface, truck_interface
 from pneumaroll.layout import LAYOUTS, OE
-from pneumaroll.orchestrator.inputs.quantities import DIMENSIONS
 from pneumaroll.orchestrator.inputs.scenarios import FIELD_UNITS, INPUT_UNITS
 from pneumaroll.parameters import PneumaticParams, TruckParams
-from pneumaroll.units import DISPLAY_UNITS
-
-SI_OF_DIMENSION = {units[0] for _, units in DIMENSIONS}
-"""The SI unit of every dimension a user may write a value in (the first of its units)."""
+from pneumaroll.units import UNIT_OF
 
 
 def _parameter_units():
@@ -37,19 +32,14 @@ def test_the_layout_defaults_of_the_parameters_are_the_layouts_own():
     assert PneumaticParams.for_layout("balanced").hose_diameter == 0.01016
 
 
-def test_every_unit_of_the_models_is_in_every_unit_table():
-    """Every SI unit a parameter or FMU variable has can be written by a user (quantities),
-    has an FMI unit definition (the FMU build) and, but for time and pure numbers, a display
-    unit (plots, summaries, FMU DisplayUnit rows)."""
-    written = _parameter_units() | set(INPUT_UNITS.values())
-    assert written <= SI_OF_DIMENSION, sorted(written - SI_OF_DIMENSION)
+def test_every_unit_of_the_models_is_a_row_of_the_unit_table():
+    """Every SI unit a parameter or FMU variable has is a row of the unit table (so it has an
+    FMI unit definition); those a user writes have a dimension (the units a value may be given
+    in), and all but time and pure numbers a display unit (plots, summaries, FMU DisplayUnit
+    rows)."""
     units = _model_units()
-    assert units <= set(BASE_EXPONENTS), sorted(units - set(BASE_EXPONENTS))
-    assert units - {"1", "s"} <= set(DISPLAY_UNITS), sorted(units - {"1", "s"} - set(DISPLAY_UNITS))
-
-
-def test_the_unit_tables_are_keyed_by_the_same_si_units():
-    """No table names an SI unit the others do not know (a typo would make a second unit)."""
-    # angles are outputs only (roll, pitch): no parameter or input is written as one
-    assert set(DISPLAY_UNITS) <= set(BASE_EXPONENTS) <= SI_OF_DIMENSION | {"rad"}
-    assert set(INPUT_UNITS.values()) | set(FIELD_UNITS.values()) <= SI_OF_DIMENSION
+    assert units <= set(UNIT_OF), sorted(units - set(UNIT_OF))
+    written = _parameter_units() | set(INPUT_UNITS.values()) | set(FIELD_UNITS.values())
+    assert all(UNIT_OF[u].dimension for u in written), sorted(u for u in written if not UNIT_OF[u].dimension)
+    shown = {u for u in units if UNIT_OF[u].display}
+    assert units - shown <= {"1", "s"}, sorted(units - shown)

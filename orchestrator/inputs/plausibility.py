@@ -16,27 +16,13 @@ import functools
 import logging
 import math
 
+from pneumaroll.units import UNITS
+
 from .quantities import QuantityError, _NUMBER, _short, _units, dimension_name, pint_unit, quantity, registry
 
-SUGGESTED_UNITS = {
-    # The units a bare number of each dimension was most likely meant in (pint spellings).
-    "length": ("mm", "cm", "in", "ft"),
-    "area": ("mm**2", "cm**2", "in**2"),
-    "volume": ("L", "cm**3", "in**3"),
-    "pressure": ("kPa", "psi", "bar", "MPa"),
-    "time": ("ms", "min"),
-    "mass": ("t", "lb", "g"),
-    "moment of inertia": ("lbf*in*s**2", "lb*in**2"),
-    "stiffness": ("kN/m", "N/mm", "lbf/in"),
-    "damping": ("kN*s/m", "lbf*s/in"),
-    "roll stiffness": ("kN*m/rad", "N*m/deg", "lbf*in/deg"),
-    "force": ("kN", "lbf"),
-    "temperature": ("degC", "degF"),
-    "compliance": ("L/bar", "in**3/psi"),
-    "inverse length": ("1/in", "1/mm"),
-    "acceleration": ("g",),
-}
-"""Units tried, per dimension (:data:`.quantities.DIMENSIONS`' names), for a bare number."""
+SUGGESTED_UNITS = {unit.dimension: unit.likely for unit in UNITS if unit.likely}
+"""Units tried, per dimension, for a bare number (each unit's ``likely`` in the one unit table,
+:data:`pneumaroll.units.UNITS`)."""
 
 
 class ImplausibleValue(QuantityError):

@@ -29,6 +29,7 @@ import math
 import re
 
 from pneumaroll.errors import UserError
+from pneumaroll.units import UNITS
 
 MAX_MAGNITUDE = 1e12
 """A value larger than this in SI units is refused as out of range (no model quantity comes
@@ -41,38 +42,10 @@ _GAUGE_UNITS = {"psig": "psi", "barg": "bar", "kpag": "kPa", "pag": "Pa"}
 _ABSOLUTE_UNITS = {"psia": "psi", "bara": "bar", "kpaa": "kPa"}
 
 
-def _dimension_table(text):
-    """``[(name, (unit, ...)), ...]`` from the lines ``name: unit unit ...`` of ``text``."""
-    rows = []
-    for line in text.strip().splitlines():
-        name, units = line.split(":")
-        rows.append((name.strip(), tuple(units.split())))
-    return rows
-
-
-# Name and example units of each dimension the model uses (first unit: SI as written in the
-# parameter tables).  Also the order in which a given dimension is named in messages.
-DIMENSIONS = _dimension_table("""
-    length:                m mm in
-    area:                  m2 cm2 in2
-    volume:                m3 L in3
-    pressure:              Pa kPa psi
-    time:                  s ms min
-    frequency:             Hz 1/min
-    acceleration:          m/s2 g
-    velocity:              m/s km/h in/s
-    force:                 N kN lbf
-    mass:                  kg lb
-    moment of inertia:     kg.m2 lb.in2
-    stiffness:             N/m lbf/in
-    damping:               N.s/m lbf.s/in
-    roll stiffness:        N.m/rad N.m/deg
-    temperature:           K degC degF
-    compliance:            m3/Pa L/bar in3/psi
-    inverse length:        1/m 1/in
-    mass flow:             kg/s g/s
-    dimensionless number:  1 %
-""")
+DIMENSIONS = [(unit.dimension, (unit.si,) + unit.examples) for unit in UNITS if unit.dimension]
+"""Name and example units of each dimension the model uses (first unit: SI as written in the
+parameter tables), in the order in which a given dimension is named in messages: read from
+the one unit table, :data:`pneumaroll.units.UNITS`."""
 
 
 class QuantityError(UserError):

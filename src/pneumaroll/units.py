@@ -46,27 +46,67 @@ class DisplayUnit:
         return (value - self.offset) * self.factor if self.offset else value * self.factor
 
 
-DISPLAY_UNITS = {
-    # SI unit -> its display units, the default first. The paper shows psi, in, lbf and deg;
-    # it gives no unit for air mass and flow, shown in grams (an airspring holds about 85 g).
-    "Pa": (DisplayUnit("psi", PSI),),
-    "m": (DisplayUnit("in", INCH),),
-    "m/s": (DisplayUnit("in/s", INCH),),
-    "m/s2": (DisplayUnit("g", G),),
-    "N": (DisplayUnit("lbf", LBF),),
-    "rad": (DisplayUnit("deg", DEG),),
-    "m2": (DisplayUnit("in2", IN2),),
-    "m3": (DisplayUnit("in3", IN3),),
-    "1/m": (DisplayUnit("1/in", 1.0 / INCH),),
-    "N/m": (DisplayUnit("lbf/in", LBF / INCH),),
-    "N.s/m": (DisplayUnit("lbf.s/in", LBF / INCH),),
-    "N.m/rad": (DisplayUnit("lbf.in/deg", LBF * INCH / DEG),),
-    "kg": (DisplayUnit("lb", POUND), DisplayUnit("g", 1e-3)),
-    "kg/s": (DisplayUnit("g/s", 1e-3), DisplayUnit("lb/s", POUND)),
-    "kg.m2": (DisplayUnit("lbf.in.s2", LBF * INCH),),
-    "m3/Pa": (DisplayUnit("in3/psi", IN3 / PSI),),
-    "K": (DisplayUnit("degF", 1.0 / 1.8, -459.67),),
-}
+@dataclass(frozen=True)
+class Unit:
+    """One SI unit the model uses, with what every consumer needs of it.
+
+    ``si`` is the unit as the tables write it (``N.m/rad``); ``dimension`` its name in messages
+    (empty for a unit no user writes a value in: the output angle); ``base`` its exponents of
+    the SI base units (FMI ``BaseUnit``); ``display`` the units it is shown in, the default
+    first (FMI ``DisplayUnit``, figures, summaries); ``examples`` the other units a value of it
+    is shown in when a message gives examples; ``likely`` the units a bare number of it was
+    most likely meant in (pint spellings, tried for a plausible value)."""
+
+    si: str
+    dimension: str
+    base: tuple = ()
+    display: tuple = ()
+    examples: tuple = ()
+    likely: tuple = ()
+
+
+_ = DisplayUnit
+UNITS = (
+    # The paper shows psi, in, lbf and deg; it gives no unit for air mass and flow, shown in
+    # grams (an airspring holds about 85 g).  Row order is the order in which a dimension is
+    # named in messages.
+    Unit("m", "length", (("m", 1),), (_("in", INCH),), ("mm", "in"), ("mm", "cm", "in", "ft")),
+    Unit("m2", "area", (("m", 2),), (_("in2", IN2),), ("cm2", "in2"), ("mm**2", "cm**2", "in**2")),
+    Unit("m3", "volume", (("m", 3),), (_("in3", IN3),), ("L", "in3"), ("L", "cm**3", "in**3")),
+    Unit("Pa", "pressure", (("kg", 1), ("m", -1), ("s", -2)), (_("psi", PSI),), ("kPa", "psi"),
+         ("kPa", "psi", "bar", "MPa")),
+    Unit("s", "time", (("s", 1),), (), ("ms", "min"), ("ms", "min")),
+    Unit("Hz", "frequency", (("s", -1),), (), ("1/min",)),
+    Unit("m/s2", "acceleration", (("m", 1), ("s", -2)), (_("g", G),), ("g",), ("g",)),
+    Unit("m/s", "velocity", (("m", 1), ("s", -1)), (_("in/s", INCH),), ("km/h", "in/s")),
+    Unit("N", "force", (("kg", 1), ("m", 1), ("s", -2)), (_("lbf", LBF),), ("kN", "lbf"),
+         ("kN", "lbf")),
+    Unit("kg", "mass", (("kg", 1),), (_("lb", POUND), _("g", 1e-3)), ("lb",), ("t", "lb", "g")),
+    Unit("kg.m2", "moment of inertia", (("kg", 1), ("m", 2)), (_("lbf.in.s2", LBF * INCH),),
+         ("lb.in2",), ("lbf*in*s**2", "lb*in**2")),
+    Unit("N/m", "stiffness", (("kg", 1), ("s", -2)), (_("lbf/in", LBF / INCH),), ("lbf/in",),
+         ("kN/m", "N/mm", "lbf/in")),
+    Unit("N.s/m", "damping", (("kg", 1), ("s", -1)), (_("lbf.s/in", LBF / INCH),), ("lbf.s/in",),
+         ("kN*s/m", "lbf*s/in")),
+    Unit("N.m/rad", "roll stiffness", (("kg", 1), ("m", 2), ("s", -2), ("rad", -1)),
+         (_("lbf.in/deg", LBF * INCH / DEG),), ("N.m/deg",), ("kN*m/rad", "N*m/deg", "lbf*in/deg")),
+    Unit("K", "temperature", (("K", 1),), (_("degF", 1.0 / 1.8, -459.67),), ("degC", "degF"),
+         ("degC", "degF")),
+    Unit("m3/Pa", "compliance", (("kg", -1), ("m", 4), ("s", 2)), (_("in3/psi", IN3 / PSI),),
+         ("L/bar", "in3/psi"), ("L/bar", "in**3/psi")),
+    Unit("1/m", "inverse length", (("m", -1),), (_("1/in", 1.0 / INCH),), ("1/in",),
+         ("1/in", "1/mm")),
+    Unit("kg/s", "mass flow", (("kg", 1), ("s", -1)), (_("g/s", 1e-3), _("lb/s", POUND)), ("g/s",)),
+    Unit("1", "dimensionless number", (), (), ("%",)),
+    Unit("rad", "", (("rad", 1),), (_("deg", DEG),)),
+)
+"""Every SI unit the model uses: the one unit table (display units, FMI unit definitions, the
+units a user may write, the likely units of a bare number)."""
+del _
+
+UNIT_OF = {unit.si: unit for unit in UNITS}
+
+DISPLAY_UNITS = {unit.si: unit.display for unit in UNITS if unit.display}
 """The display units of every SI unit the model uses (FMI ``DisplayUnit`` rows)."""
 
 
