@@ -51,9 +51,9 @@ PHYSICS_DIR = package_folder("pneumaroll")
 FMI_LAYERS = ("fmus", "orchestrator")
 """Subpackages of ``pneumaroll`` that are not physics; installed from a wheel they sit inside
 :data:`PHYSICS_DIR`, and are never bundled."""
-GLUE_FILES = ("__init__.py", "bundle.py", "fmi3_arrays.py", "fmi3_events.py", "model_description.py",
-              "model_description3.py", "pythonfmu_fixes.py", "scenario_slave.py",
-              "slave_support.py", "units.py")
+GLUE_FILES = ("__init__.py", "bundle.py", "fast_exchange.py", "fmi3_arrays.py", "fmi3_events.py",
+              "fmu_state.py", "model_description.py", "model_description3.py",
+              "pythonfmu_fixes.py", "scenario_slave.py", "slave_support.py", "units.py")
 
 SCRIPT_TEMPLATE = HERE / "slave_script.template"
 

@@ -11,12 +11,13 @@
 - recomputes outputs lazily, so outputs with direct feedthrough reflect inputs set after the
   last ``doStep``;
 - answers ``fmi2GetReal`` / ``fmi2SetReal`` for inputs and outputs straight from its lists, one
-  Python call per FMI call (pythonfmu's default calls one getter/setter closure per variable),
-  with the value-reference plan cached per request;
+  Python call per FMI call, with the value-reference plan cached per request
+  (:mod:`.fast_exchange`);
 - takes the derivatives of its inputs (``fmi2SetRealInputDerivatives``, for the next step
   only) and gives its outputs' (``fmi2GetRealOutputDerivatives``) as far as the model's
   interface table says it can (``canInterpolateInputs``, ``maxOutputDerivativeOrder``);
-- saves and restores *all* internal state (FMU state = plain JSON-able dict);
+- saves and restores *all* internal state (FMU state = plain JSON-able dict, checked for form
+  and sense before it is restored: :mod:`.fmu_state`);
 - writes a complete modelDescription.xml (:meth:`to_xml`): the runtime never reads it.
 
 :class:`StepperSlave` adapts any physics :class:`~pneumaroll.stepping.Stepper` through those
@@ -36,52 +37,10 @@ from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fm
 from pythonfmu.enums import Fmi2Status
 
 from . import bundle, model_description, model_description3, pythonfmu_fixes
+from .fast_exchange import FastExchange
+from .fmu_state import FmuStates
 
-STATE_FORMAT = 1
-"""Version of the FMU-state layout (checked on restore)."""
-MAX_STATE_TIME = 1e9
-"""A restored state's time beyond this (about 30 years) is refused as tampered."""
-
-
-def _finite_numbers(value, where):
-    """Refuse anything but (nested lists of) finite numbers."""
-    if isinstance(value, list):
-        for i, item in enumerate(value):
-            _finite_numbers(item, f"{where}[{i}]")
-    elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{where} is {value!r:.40}, not a finite number")
-
-
-def _like(value, own, where):
-    """Refuse ``value`` unless it has the shape of ``own``, this FMU's own state of that part:
-    the same keys, lists of the same length, finite numbers where ``own`` has numbers.  A list
-    that is empty in ``own`` (packets of air in transit come and go) and the table of air in
-    transit (its hoses depend on the parameters) are checked for their numbers only."""
-    if isinstance(own, dict):
-        if not isinstance(value, dict):
-            raise ValueError(f"{where} is not a table")
-        if where.endswith(".transit"):
-            for key, item in value.items():
-                _finite_numbers(item, f"{where}.{key}")
-            return
-        if set(value) != set(own):
-            raise ValueError(f"{where} has the keys {sorted(value)[:6]}, this FMU's state has "
-                             f"{sorted(own)[:6]}")
-        for key, item in value.items():
-            _like(item, own[key], f"{where}.{key}")
-    elif isinstance(own, list) and own:
-        if not isinstance(value, list) or len(value) != len(own):
-            raise ValueError(f"{where} has {len(value) if isinstance(value, list) else 'no'} "
-                             f"values, this FMU's state has {len(own)}")
-        for i, (item, mine) in enumerate(zip(value, own)):
-            _like(item, mine, f"{where}[{i}]")
-    elif isinstance(own, (list, int, float)) and not isinstance(own, bool):
-        _finite_numbers(value, where)
-    elif value != own:
-        raise ValueError(f"{where} is {value!r:.40}, this FMU's state has {own!r:.40}")
-
-
-class PneumarollSlave(Fmi2Slave):
+class PneumarollSlave(FastExchange, FmuStates, Fmi2Slave):
     """Common FMI behaviour; subclasses define the model through hooks.
 
     Required hooks: :meth:`_param_class`, :meth:`_declare_io`, :meth:`_build_model`,
@@ -262,60 +221,6 @@ class PneumarollSlave(Fmi2Slave):
         cheaply than all of them; entries beyond the count asked for may be NaN or missing."""
         return ()
 
-    # --------------------------------------------------------------- fast exchange
-    def get_real(self, vrs):
-        """``fmi2GetReal``: outputs straight from the output list (one recomputation at
-        most); anything else (parameters, inputs) through pythonfmu's getters."""
-        key = tuple(vrs)
-        plan = self._get_plans.get(key, False)
-        if plan is False:
-            plan = self._get_plans[key] = self._plan_get(key)
-        if plan is None:
-            return super().get_real(vrs)
-        positions, count = plan
-        out = self._outputs(count)
-        return [out[k] for k in positions]
-
-    def _plan_get(self, vrs):
-        index = self._out_vr
-        if not vrs or not all(vr in index for vr in vrs):
-            return None
-        positions = [index[vr] for vr in vrs]
-        need = max(positions) + 1
-        # The cheapest leading part of the outputs that holds every position asked for.
-        return positions, next((c for c in self._output_levels() if c >= need), len(index))
-
-    def set_real(self, vrs, values):
-        """``fmi2SetReal``: inputs written straight into their lists; anything else
-        (parameters) through pythonfmu's setters."""
-        key = tuple(vrs)
-        plan = self._set_plans.get(key, False)
-        if plan is False:
-            plan = self._set_plans[key] = self._plan_set(key)
-        if plan is None:
-            return super().set_real(vrs, values)
-        # Values arrive as Python floats (pythonfmu converts each fmi2Real).
-        for store, start, stop, first, last in plan:
-            store[start:stop] = values[first:last]
-        self._dirty = True
-
-    def _plan_set(self, vrs):
-        """Slice assignments ``(store, start, stop, first, last)`` that write ``values`` for
-        the input value references ``vrs``: runs of consecutive positions of one store become
-        one slice (the truck's 15 inputs from the master are three)."""
-        index = self._in_vr
-        if not vrs or not all(vr in index for vr in vrs):
-            return None
-        plan = []
-        for i, vr in enumerate(vrs):
-            store, k = index[vr]
-            if plan and plan[-1][0] is store and plan[-1][2] == k and plan[-1][4] == i:
-                plan[-1][2] += 1
-                plan[-1][4] += 1
-            else:
-                plan.append([store, k, k + 1, i, i + 1])
-        return [tuple(p) for p in plan]
-
     def _provisional_rebuild(self):
         # Outputs read during initialisation follow the parameters set so far; an invalid set
         # is reported here as a warning and fails properly at exitInitializationMode.
@@ -335,42 +240,6 @@ class PneumarollSlave(Fmi2Slave):
         """Per input position, the highest derivative order the model uses (0: none)."""
         return {}
 
-    def set_real_input_derivatives(self, vrs, orders, values):
-        """``fmi2SetRealInputDerivatives`` (called by the FMU's binary after its own checks of
-        state, references and orders): the derivatives hold for the next step.  Returns False
-        when an order beyond what the model uses was given (ignored, with a warning logged)."""
-        key = (tuple(vrs), tuple(orders))
-        plan = self._derivative_plans.get(key)
-        if plan is None:
-            plan = self._derivative_plans[key] = self._plan_derivatives(vrs, orders)
-        keys, ignored = plan
-        derivatives = self._derivatives
-        for where, value in zip(keys, values):
-            if where is not None:
-                derivatives[where] = value
-        if ignored:
-            self.log("input derivatives ignored, the model does not use them: "
-                     + ", ".join(ignored), Fmi2Status.warning)
-        return not ignored
-
-    _derivative_plans = {}  # (vrs, orders) -> ([(input position, order) or None], ignored)
-
-    def _plan_derivatives(self, vrs, orders):
-        if not self._derivative_plans:
-            self._derivative_plans = {}  # the instance's own
-        used = self._input_derivative_orders()
-        keys, ignored = [], []
-        for vr, order in zip(vrs, orders):
-            if vr not in self._in_vr or order < 1:
-                raise ValueError(f"value reference {vr} order {order}: not a Real input's derivative")
-            k = self._in_vr[vr][1]
-            if order > used.get(k, 0):
-                ignored.append(f"{self.vars[vr].name} (order {order}; uses up to {used.get(k, 0)})")
-                keys.append(None)
-            else:
-                keys.append((k, int(order)))
-        return keys, ignored
-
     def get_real_output_derivatives(self, vrs, orders):
         """``fmi2GetRealOutputDerivatives``: the outputs' time derivatives at the current state
         and inputs (the binary has checked references and orders)."""
@@ -380,110 +249,6 @@ class PneumarollSlave(Fmi2Slave):
     def _output_derivatives(self):
         """Per order (1, 2, ...), the list of every output's time derivative."""
         raise NotImplementedError("this FMU gives no output derivatives")
-
-    def _derivative_state(self):
-        return sorted([k, order, value] for (k, order), value in self._derivatives.items())
-
-    def _check_derivative_state(self, rows):
-        used = self._input_derivative_orders()
-        if not isinstance(rows, list) or not all(
-                isinstance(r, list) and len(r) == 3 and all(isinstance(v, int) and not isinstance(v, bool)
-                                                           for v in r[:2])
-                and 1 <= r[1] <= used.get(r[0], 0) and isinstance(r[2], (int, float))
-                and not isinstance(r[2], bool) and math.isfinite(r[2]) for r in rows):
-            raise ValueError("FMU state input_derivatives are not [input, order, finite value] "
-                             "rows of derivatives this FMU uses")
-
-    # ------------------------------------------------------------------- FMU state
-    def _get_fmu_state(self):
-        return {"format": STATE_FORMAT, "model": self.modelName, "hash": self.manifest["hash"],
-                "params": dict(self._par), "params_used": dict(self._params_used),
-                "initialized": self._initialized, "t": self._t, "grid": list(self._grid),
-                "inputs": self._input_values(), "input_derivatives": self._derivative_state(),
-                "core": self._core_state()}
-
-    def _check_fmu_state(self, state):
-        """Refuse (``ValueError`` naming the field) a state that this FMU did not save or that
-        was changed since: every field is checked before anything is restored."""
-        if not isinstance(state, dict):
-            raise ValueError(f"FMU state is a {type(state).__name__}, not a state of this FMU")
-        if state.get("format") != STATE_FORMAT or state.get("model") != self.modelName:
-            raise ValueError(f"FMU state of {state.get('model')!r} (format "
-                             f"{state.get('format')!r}) cannot be restored into {self.modelName}")
-        if state.get("hash") != self.manifest["hash"]:
-            raise ValueError(f"FMU state was saved by a build with sources {state.get('hash')}, "
-                             f"this FMU has {self.manifest['hash']}")
-        missing = {"params", "params_used", "initialized", "t", "grid", "inputs", "core"} - set(state)
-        if missing:
-            raise ValueError(f"FMU state has no {sorted(missing)[0]!r}")
-        for key in ("params", "params_used"):
-            values = state[key]
-            if not isinstance(values, dict) or set(values) != set(self._par):
-                raise ValueError(f"FMU state {key} do not name this FMU's parameters")
-        # The parameters the model was built with must be a valid set; so must the current
-        # ones after initialisation, when they are the same set (they are fixed).
-        try:
-            self._param_class()(**state["params_used"])
-        except (self.phys.ParameterError, TypeError) as exc:
-            raise ValueError(f"FMU state params_used: {exc}") from None
-        if not isinstance(state["initialized"], bool):
-            raise ValueError("FMU state initialized is not true or false")
-        if state["initialized"] and state["params"] != state["params_used"]:
-            raise ValueError("FMU state params differ from the parameters the model was built "
-                             "with (params_used), after initialisation, when parameters are fixed")
-        for name, value in state["params"].items():
-            if not isinstance(value, (bool, int, float)) or not math.isfinite(value):
-                raise ValueError(f"FMU state parameter {name} is {value!r}, not a finite number")
-        t = state["t"]
-        if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t) \
-                or abs(t) > MAX_STATE_TIME:
-            raise ValueError(f"FMU state time t = {t!r} is not a finite time within "
-                             f"+-{MAX_STATE_TIME:g} s")
-        grid = state["grid"]
-        if not (isinstance(grid, (list, tuple)) and len(grid) == 3
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in grid)
-                and isinstance(grid[2], int) and all(math.isfinite(v) for v in grid[:2])):
-            raise ValueError(f"FMU state grid {grid!r} is not [origin, step, count]")
-        origin, H, k = grid
-        if H < 0 or k < 0 or (k > 0 and H == 0) or \
-                abs(origin + k * H - t) > 1e-9 * max(1.0, abs(t)):
-            raise ValueError(f"FMU state grid {grid!r} does not lead to its time t = {t!r} "
-                             "(t = origin + count x step, step > 0 after a step)")
-        inputs = state["inputs"]
-        if not isinstance(inputs, list) or len(inputs) != len(self._input_values()) or not all(
-                isinstance(v, (int, float)) and math.isfinite(v) for v in inputs):
-            raise ValueError(f"FMU state inputs are not {len(self._input_values())} finite numbers")
-        self._check_derivative_state(state.get("input_derivatives", []))
-        _like(state["core"], self._core_state(), "FMU state core")
-        self._check_core_sense(state["core"])
-
-    def _check_core_sense(self, core):
-        """Refuse (``ValueError``) a core state of the right form without physical sense; the
-        stepper slaves ask their stepper (``check_restorable``)."""
-
-    def _set_fmu_state(self, state):
-        self._check_fmu_state(state)
-        before = self._get_fmu_state()
-        try:
-            self._apply_fmu_state(state)
-        except Exception:
-            self._apply_fmu_state(before)  # the core state was refused: nothing changes
-            raise
-
-    def _apply_fmu_state(self, state):
-        if state["params_used"] != self._params_used:
-            self._par = dict(state["params_used"])
-            self._rebuild(self._current_params())
-        self._par = dict(state["params"])
-        self._initialized = bool(state["initialized"])
-        self._t = float(state["t"])
-        origin, H, k = state["grid"]
-        self._grid = (float(origin), float(H), int(k))
-        self._set_input_values(state["inputs"])
-        self._derivatives = {(int(k), int(order)): float(value)
-                             for k, order, value in state.get("input_derivatives", [])}
-        self._set_core_state(state["core"])
-        self._dirty = True
 
     # ---------------------------------------------------------------- description
     def to_xml(self, model_options=None):
