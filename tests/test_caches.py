@@ -124,6 +124,7 @@ def test_a_planted_fmu_in_the_cache_is_built_again(tmp_path, monkeypatch, caplog
     from pneumaroll.orchestrator.inputs import fmu_files
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.delenv("PNEUMAROLL_FMU_DIR", raising=False)
+    monkeypatch.setattr(fmu_files, "checkout_fmu_dir", lambda: None)  # an installed package
     folder = fmu_files.fmu_cache_dir()
     folder.mkdir(parents=True)
     name = fmu_files.fmu_file_name(fmu_files.FMU_NAMES["truck"])

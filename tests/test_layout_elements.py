@@ -221,7 +221,7 @@ def test_a_per_hose_delay_refuses_what_transport_delay_refuses():
     with pytest.raises(ParameterError, match="substep_tolerance > 0 needs fixed sub-steps: "
                                              "the hoses ml-rl, ml-mr have a transport delay"):
         PneumaticNetwork(layout, PneumaticParams.for_layout(layout, substep_tolerance=1e-6))
-    with pytest.raises(ValueError, match="a hose's own delay"):
+    with pytest.raises(ValueError, match="has its own transport delay"):
         CoupledSystem(layout)
     with pytest.raises(LayoutError, match="hose 'valve-ml': a delay needs"):
         dataclasses.replace(OE, hoses=[dataclasses.replace(OE.hoses[0], delay=True)])

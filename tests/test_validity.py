@@ -118,9 +118,9 @@ def test_the_sweep_table_has_a_warnings_column(tmp_path):
     warning = {"where": "x_rr", "what": "airspring stroke exceeded (rebound, past full extension)",
                "message": "x_rr: ..."}
     storage.write_json(store.case_dir(tmp_path, first.id) / "summary.json",
-                       {"status": "finished", "warnings": [warning]})
+                       {"status": "finished", "case": {"id": first.id}, "warnings": [warning]})
     storage.write_json(store.case_dir(tmp_path, second.id) / "summary.json",
-                       {"status": "finished", "warnings": []})
+                       {"status": "finished", "case": {"id": second.id}, "warnings": []})
     rows = {r["case_id"]: r for r in store.rows(spec, tmp_path, [])}
     assert rows[first.id]["n_warnings"] == 1
     assert rows[first.id]["warnings"] == "x_rr: airspring stroke exceeded (rebound, past full extension)"

@@ -98,6 +98,7 @@ def positions(graph):
 def draw_layout(layout, path, dpi=200.0, creator=None):
     """Draw ``layout``'s schematic into ``path`` (png, svg or pdf, by suffix); returns it
     (``creator``: the file's metadata, see :func:`~..records.storage.write_figure`)."""
+    check_dpi(dpi)  # bounded before anything is drawn (the figure's size is fixed)
     write_figure(path, layout_figure(layout), dpi=dpi, creator=creator)
     return path
 
@@ -109,7 +110,6 @@ def layout_figure(layout):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     graph = layout_graph(layout)
-    check_dpi(dpi)  # bounded before anything is drawn (the figure's size is fixed)
     pos = positions(graph)
     fig = Figure(figsize=(8.5, 6.0))
     FigureCanvasAgg(fig)

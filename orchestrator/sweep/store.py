@@ -136,8 +136,9 @@ def write_result_csv(path, result):
 
 def write_case(out_dir, case, outcome, settle_from, invocation, finished_at):
     """Write a case's result and summary; returns the summary document."""
+    # No mkdir here: the first atomic write records its path in the folder's journal before it
+    # creates the case's folder, so a kill in between leaves nothing unrecorded.
     folder = case_dir(out_dir, case.id)
-    folder.mkdir(parents=True, exist_ok=True)
     result = outcome.get("result")
     complete, partial = folder / "result.csv", folder / "result.partial.csv"
     if result is not None:
