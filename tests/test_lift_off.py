@@ -54,11 +54,12 @@ def test_rigid_vehicle_threshold_with_unsprung_masses():
 @pytest.mark.parametrize("h_rc", [0.0, 0.5])
 def test_threshold_follows_the_roll_plane_formula_with_compliance(h_rc):
     """Suspension and tire compliance in series, each axle's roll stiffness proportional to
-    its static load (so every high-side wheel leaves together).  The tires carry the moment
-    M = m a_y (r + h_rc) + m g r phi, the springs m a_y r + m g r phi, so the body rolls by
-    phi = m a_y ((r + h_rc) / K_t + r / K_s) / (1 - m g r / K), 1/K = 1/K_t + 1/K_s; the
-    threshold is where |M| = W t / 2, W the sum of the static tire loads (with h_rc = 0:
-    a_y / g = (W t / 2) (K - m g r) / (m g r K)).  First lift-off and rollover coincide."""
+    its static load (so every high-side wheel leaves together, and every axle rolls by the
+    same phi_a on its tires).  The springs carry m a_y r + m g r phi = K_s (phi - phi_a), the
+    tires M = K_t phi_a = m a_y (r + h_rc) + m g (r phi + h_rc phi_a) (the roll centre moves
+    sideways with the axle); the threshold is where |M| = W t / 2, W the sum of the static
+    tire loads (with h_rc = 0: a_y / g = (W t / 2) (K - m g r) / (m g r K), 1/K = 1/K_t +
+    1/K_s).  First lift-off and rollover coincide."""
     base = TruckParams(m_uf=1.0, m_ur=1.0, c=TRACK)
     L_front = base.front_static_load + base.m_uf * G
     L_drive = base.F0 + base.m_ur * G
@@ -70,8 +71,10 @@ def test_threshold_follows_the_roll_plane_formula_with_compliance(h_rc):
     K = 1.0 / (1.0 / K_s + 1.0 / K_t)
     W = 2 * L_front + 4 * L_drive
     mg, r = p.m * G, p.r_phi
-    phi_per_g = mg * ((r + h_rc) / K_t + r / K_s) / (1 - mg * r / K)  # body roll per g of a_y
-    expected = W * TRACK / 2 / (mg * ((r + h_rc) + r * phi_per_g))
+    # body and axle roll per g of a_y
+    _, axle_per_g = np.linalg.solve([[K_s - mg * r, -K_s], [-mg * r, K_t - mg * h_rc]],
+                                    [mg * r, mg * (r + h_rc)])
+    expected = W * TRACK / 2 / (K_t * axle_per_g)
     if h_rc == 0.0:
         assert expected == pytest.approx(W * TRACK / 2 * (K - mg * r) / (mg * r * K), rel=1e-12)
     assert 1 - mg * r / K < 0.97  # the compliance matters here

@@ -71,25 +71,14 @@ class TruckModel:
         K_g = np.zeros((N_DOF, N_DOF))  # destabilising gravity moments of the raised CG
         K_g[1, 1] = p.m * G * p.r_theta
         K_g[2, 2] = p.m * G * p.r_phi
-        K = T.T @ K_s @ T + K_t - K_g
         C = T.T @ self.C_s @ T
         Bq = np.zeros((N_DOF, N_INPUT))
         Bq[:, 0:4] = -T.T @ E          # the airspring pushes body up and axle down
         Bq[2, 4] = p.m * p.r_phi        # lateral load transfer: +m a_y r_phi (ISO a_y)
         Bq[3:, 5:] = np.diag(self.k_t)  # road through the tires
         if p.h_rc or p.h_unsprung:
-            # Each axle's share of the sprung mass (by static load) is accelerated through
-            # the roll centre, h_rc above the ground, and the axle's own mass at its centre,
-            # h_unsprung up: the couple (m_s h_rc + m_axle h_unsprung) a_y on the axle is a
-            # tire load difference of that over the track (a_y < 0, a right-hand turn, loads
-            # the left tires).  Body roll is unchanged: m a_y r_phi acts above the roll centre.
-            axle_loads = np.array([p.front_static_load, p.F0, p.F0])
-            shares = p.m * axle_loads / axle_loads.sum()
-            axles = zip(((3, 4), (5, 6), (7, 8)), shares, (p.m_uf, p.m_ur, p.m_ur), (p.c, p.d, p.d))
-            for (left, right), share, m_u, track in axles:
-                couple = (share * p.h_rc + 2 * m_u * p.h_unsprung) / track
-                Bq[left, 4] = couple
-                Bq[right, 4] = -couple
+            _add_axle_load_transfer(p, Bq, K_g)
+        K = T.T @ K_s @ T + K_t - K_g
         if p.body_fixed:
             K[:3, :] = 0.0
             C[:3, :] = 0.0
@@ -175,6 +164,33 @@ class TruckModel:
             result.append((float(np.sqrt(max(lam, 0.0)) / (2 * np.pi)),
                            DOF_NAMES[int(np.argmax(np.abs(energy)))], shape))
         return result
+
+
+def _add_axle_load_transfer(p, Bq, K_g):
+    """The load transfer through the axles (docs/model.md 4.2) into the input matrix ``Bq``
+    and the gravity stiffness ``K_g``.
+
+    Each axle's share of the sprung mass (by static load) is accelerated through the roll
+    centre, h_rc above the ground, and the axle's own mass at its centre, h_unsprung up: the
+    couple (m_s h_rc + m_axle h_unsprung) a_y on the axle is a tire load difference of that
+    over the track (a_y < 0, a right-hand turn, loads the left tires).  Body roll is
+    unchanged: m a_y r_phi acts above the roll centre.  The same masses' weight, once the axle
+    rolls by phi_axle = (z_u,l - z_u,r) / track (its tires deflect), stands sideways of the
+    axle's ground contact: the destabilising moment (m_s h_rc + m_axle h_unsprung) g phi_axle,
+    the same tire load difference with g phi_axle in place of a_y (symmetric, so an energy).
+    """
+    axle_loads = np.array([p.front_static_load, p.F0, p.F0])
+    shares = p.m * axle_loads / axle_loads.sum()
+    axles = zip(((3, 4), (5, 6), (7, 8)), shares, (p.m_uf, p.m_ur, p.m_ur), (p.c, p.d, p.d))
+    for (left, right), share, m_u, track in axles:
+        couple = (share * p.h_rc + 2 * m_u * p.h_unsprung) / track
+        Bq[left, 4] = couple
+        Bq[right, 4] = -couple
+        k_axle = couple * G / track
+        K_g[left, left] += k_axle
+        K_g[right, right] += k_axle
+        K_g[left, right] -= k_axle
+        K_g[right, left] -= k_axle
 
 
 @lru_cache(maxsize=32)
