@@ -383,8 +383,10 @@ def _law_cases(law, rng):
                                         "p0": 5.8e5, "rho0": 6.9, "n": 1.4},
         "airspring_force": lambda: {"p": p(), "p_atm": 101325.0, "x": rng.uniform(-0.1, 0.1),
                                     "A0": 0.0484, "k": 0.78},
-        "end_stop_force": lambda: {"x": rng.uniform(-0.15, 0.15), "x_jounce": 0.0889,
-                                   "x_rebound": 0.1143, "c_jounce": 4e7, "c_rebound": 2e8},
+        "end_stop_force": lambda: {"x": rng.uniform(-0.15, 0.15), "v": rng.uniform(-2.0, 2.0),
+                                   "x_jounce": 0.0889, "x_rebound": 0.1143, "c_jounce": 4e7,
+                                   "c_rebound": 2e8, "b_jounce": rng.choice([0.0, 8e5]),
+                                   "b_rebound": rng.choice([0.0, 3e6])},
     }[law.name]
     return [draw() for _ in range(3000)]
 

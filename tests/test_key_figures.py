@@ -177,7 +177,9 @@ def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
                **{f"truck.F_tire_{c}": np.full(301, 1e4) for c in ALL_CORNERS}}
     full = SimulationResult.from_columns(t, columns, metadata={
         "stop_at_rollover": True,
-        "parameters": {"pneumatics": {"stroke_jounce": 0.0889, "stroke_rebound": 0.1143}}})
+        "parameters": {"pneumatics": {"stroke_jounce": 0.0889, "stroke_rebound": 0.1143,
+                                      "bump_stop_rate": 1e6, "bump_stop_depth": 0.025,
+                                      "rebound_stop_rate": 2e6, "rebound_stop_depth": 0.01}}})
     assert list(evaluate(full)[0]) == list(KEY_FIGURE_NAMES)
 
 

@@ -14,7 +14,8 @@ from pneumaroll.orchestrator.cli import main
 # Read by the pneumatic FMU's own check of the inputs (a logged warning, tested in
 # test_fmu_interface) and the run summaries' validity warnings, not by the network's equations.
 STROKES = {"stroke_jounce", "stroke_rebound", "bump_stop_rate", "bump_stop_depth",
-           "rebound_stop_rate", "rebound_stop_depth"}
+           "rebound_stop_rate", "rebound_stop_depth", "bump_stop_damping",
+           "rebound_stop_damping"}
 """The stroke limits and the end stops act only past the stroke, which the trace below stays
 inside; tests/test_end_stops.py shows each of them changing the force there."""
 SPECIAL = {"laminar_ratio": 0.9, "radial_compliance": 1e-9, "tau_valve": 0.05, "max_substep": 5e-4,

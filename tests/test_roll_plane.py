@@ -84,3 +84,29 @@ def test_the_axles_weight_moment_is_part_of_the_energy():
     # the axle's own roll also compresses its airsprings, which the energy leaves to the air
     expected = (p.k_tr * p.d**2 / 2 - W * G) * phi**2 / 2
     assert model.energy(s) == pytest.approx(expected, rel=1e-12)
+
+
+def test_roll_inertia_about_the_cg_adds_the_parallel_axis_term():
+    """``truck.roll_inertia_about_cg``: the body rolls about the roll axis with
+    ``I_r + m r_phi^2`` (30,719 kg m2 by default), the same model as setting that inertia
+    directly; off (the default) ``I_r`` is used as it is."""
+    p = TruckParams()
+    assert TruckModel(p).M[2, 2] == p.I_r
+    about_cg = TruckModel(TruckParams(roll_inertia_about_cg=True))
+    direct = TruckModel(TruckParams(I_r=p.I_r + p.m * p.r_phi**2))
+    assert about_cg.M[2, 2] == pytest.approx(30718.6, abs=0.1)
+    assert np.array_equal(about_cg.A, direct.A) and np.array_equal(about_cg.B, direct.B)
+
+
+def test_roll_frequency_of_either_reading():
+    """With the closed airsprings' rate the roll mode is 0.99 Hz about the roll axis
+    (docs/model.md 4.4) and falls with the square root of the inertia, to 0.75 Hz, when I_r
+    is read about the CG (the wheel-hop modes, ten times faster, hardly couple)."""
+    def roll_hz(params):
+        return next(f for f, dof, _ in TruckModel(params).modes(K_AIR) if dof == "phi")
+
+    p = TruckParams()
+    axis, cg = roll_hz(p), roll_hz(TruckParams(roll_inertia_about_cg=True))
+    assert axis == pytest.approx(0.99, abs=0.005)
+    assert cg == pytest.approx(axis * np.sqrt(p.I_r / (p.I_r + p.m * p.r_phi**2)), rel=2e-3)
+    assert cg == pytest.approx(0.75, abs=0.01)

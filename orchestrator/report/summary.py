@@ -33,7 +33,8 @@ final_roll_deg
 
 The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``,
 ``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
-in :mod:`.roll_stability`; the deflections' response lags (``deflection_lag_*_s``) and their
+in :mod:`.roll_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop_force_lbf``)
+in :mod:`.stop_contact`; the deflections' response lags (``deflection_lag_*_s``) and their
 settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`.
 
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
@@ -50,7 +51,7 @@ import numpy as np
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import response_lag, roll_stability, settling
+from . import response_lag, roll_stability, settling, stop_contact
 
 
 
@@ -98,6 +99,11 @@ KEY_FIGURES = (
               "deg/g"),
     KeyFigure("final_stop_penetration_in", None, words="end-stop penetration at the end",
               unit="in"),
+    # end-stop contact (report/stop_contact.py): where a result leans on the assumed stops
+    KeyFigure("time_in_stop_s", "time in end stops [s]", ".2f",
+              "time with a drive-axle spring in its end stop", "s"),
+    KeyFigure("peak_stop_force_lbf", "peak end-stop force [lbf]", ".0f", "peak end-stop force",
+              "lbf"),
     # the deflections' response to the load (report/response_lag.py)
     *(KeyFigure(f"deflection_lag_{c}_s", None, words=f"response lag of x_{c} behind the load",
                 unit="s", printed=False) for c in CORNERS),
@@ -175,6 +181,7 @@ def evaluate(result, settle_from=0.0):
     if roll_ref is None:
         reasons["final_roll_deg"] = reasons["roll_settling_time_s"]
     figures.update(roll_stability.figures(result, reasons))
+    figures.update(stop_contact.figures(result))
     figures.update(response_lag.figures(result, settle_from, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):

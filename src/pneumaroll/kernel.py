@@ -54,8 +54,9 @@ class Kernels:
 
     ``rates(y, x, dy, arrivals=None, guess=None)`` writes ``dy/dt`` and fills the work lists;
     ``substep(y, x0, v, acc, off, h, arrivals, pj, dpj)`` is one RK4 sub-step (updating the junction
-    guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``; ``forces(y, x)`` the
-    four airspring forces and ``airsprings(y, x)`` those forces followed by the four pressures.
+    guesses ``pj``, ``dpj`` in place) and returns ``(new_y, departures)``; ``forces(y, x, v=None)``
+    the four airspring forces (the end stops' damping at the compression rates ``v``; None: at
+    rest) and ``airsprings(y, x, v=None)`` those forces followed by the four pressures.
     """
 
     rates: object

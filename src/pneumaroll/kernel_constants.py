@@ -78,6 +78,10 @@ KERNEL_CONSTANTS = (
     KernelConstant("stroke_rebound", "", "rebound stroke limit [m]", _stop(1)),
     KernelConstant("bump_stop_progression", "", "bump-stop progression [N/m2]", _stop(2)),
     KernelConstant("rebound_limit_progression", "", "rebound-limit progression [N/m2]", _stop(3)),
+    KernelConstant("bump_stop_damping_progression", "", "bump-stop damping progression [N s/m2]",
+                   _stop(4)),
+    KernelConstant("rebound_limit_damping_progression", "", "rebound-limit damping progression "
+                   "[N s/m2]", _stop(5)),
 )
 """Every value the kernels read, grouped by element kind in the order the mapping lists them."""
 

@@ -635,15 +635,19 @@ def _substep_body(plan):
 
 
 def _airsprings_body(plan, with_pressures):
-    """The airspring forces ``(p - p_a) A(x)`` plus the end stops' (and the four pressures):
-    what a master reads at most steps, without a junction solve."""
+    """The airspring forces ``(p - p_a) A(x)`` plus the end stops' at the compression rates
+    ``v`` (None: at rest; and the four pressures): what a master reads at most steps, without
+    a junction solve."""
     def emit(w):
         _emit_spring_pressures(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
         for i in range(4):
-            _law(w, END_STOP_LAW, {"x": f"x{i}", "x_jounce": w.k("stroke_jounce"),
+            w(f"vs{i} = 0.0 if v is None else v[{i}]")
+            _law(w, END_STOP_LAW, {"x": f"x{i}", "v": f"vs{i}", "x_jounce": w.k("stroke_jounce"),
                                    "x_rebound": w.k("stroke_rebound"),
                                    "c_jounce": w.k("bump_stop_progression"),
-                                   "c_rebound": w.k("rebound_limit_progression")},
+                                   "c_rebound": w.k("rebound_limit_progression"),
+                                   "b_jounce": w.k("bump_stop_damping_progression"),
+                                   "b_rebound": w.k("rebound_limit_damping_progression")},
                  {"F": f"fs{i}"})
             _law(w, AIRSPRING_FORCE_LAW, {"p": f"p{i}", "p_atm": w.k("p_atm"), "x": f"x{i}",
                                           "A0": w.k(f"spring_area{i}"),
@@ -660,8 +664,8 @@ def kernel_functions(plan):
     """``(signature, emit)`` of each kernel of ``plan``, in the order ``make`` returns them."""
     return (("rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan)),
             ("substep(y, x0, v, acc, off, h, arrivals, pj, dpj)", _substep_body(plan)),
-            ("forces(y, x)", _airsprings_body(plan, False)),
-            ("airsprings(y, x)", _airsprings_body(plan, True)))
+            ("forces(y, x, v=None)", _airsprings_body(plan, False)),
+            ("airsprings(y, x, v=None)", _airsprings_body(plan, True)))
 
 
 def derivatives_function(plan):

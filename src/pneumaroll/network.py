@@ -123,7 +123,8 @@ class PneumaticNetwork:
         ``x0 + v s + acc s^2 / 2`` (``acc``: their second time derivatives [m/s^2]), the junction
         guesses ``pj``, ``dpj`` updated in place; returns ``(new_y, departures)``.
     forces, airsprings : callable
-        ``forces(y, x)``: the airspring forces ``(p - p_a) A(x)`` plus the end stops' [N]; ``airsprings(y, x)``:
+        ``forces(y, x, v=None)``: the airspring forces ``(p - p_a) A(x)`` plus the end stops' at
+        the compression rates ``v`` (None: at rest) [N]; ``airsprings(y, x, v=None)``:
         those followed by the four absolute pressures [Pa].
     """
 
@@ -326,8 +327,9 @@ def layout_output_names(layout):
     return pneumatic_interface(layout).output_names
 
 
-def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True):
-    """The pneumatic outputs at state ``y`` and compressions ``x`` as a list (see
+def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, full=True, v=None):
+    """The pneumatic outputs at state ``y``, compressions ``x`` and compression rates ``v``
+    (None: at rest; only the end stops' damping reads them) as a list (see
     :func:`output_names`): forces [N], absolute pressures [Pa], air masses [kg], net valve flow
     into the airsprings (supply minus exhaust) [kg/s], total air mass (nodes plus air in
     transit), air taken from the tank and vented [kg].
@@ -344,12 +346,14 @@ def outputs(network, y, x, evaluation=None, mass_in_transit=0.0, guess=None, ful
             net_flows = network.valve_net_flows(y, x, guess)
             p = network.work.p  # the pressures of that evaluation
         p_atm = network.params.p_atm
-        stops = network.stop_coefficients
+        x_jounce, x_rebound, *stops = network.stop_coefficients
+        rates = v if v is not None else [0.0] * 4
         out = [(p[i] - p_atm) * network.springs[i].area(x[i])
-               + END_STOP_LAW.function(x[i], *stops) for i in range(4)]
+               + END_STOP_LAW.function(x[i], rates[i], x_jounce, x_rebound, *stops)
+               for i in range(4)]
         out += p[:4]
     else:
-        out = network.airsprings(y, x)  # forces and pressures, no junction solve
+        out = network.airsprings(y, x, v)  # forces and pressures, no junction solve
         net_flows = [math.nan if not full else 0.0] * network.n_valves
     out += y[:4]
     out += net_flows

@@ -186,6 +186,9 @@ class PneumaticParams(ParameterSet):
     bump_stop_depth: float = parameter(0.025, "m", "Penetration past stroke_jounce at which the bump stop reaches bump_stop_rate (assumed 1 in)", assumed=True)
     rebound_stop_rate: float = parameter(2.0e6, "N/m", "Rebound-limit rate reached at rebound_stop_depth past stroke_rebound (assumed: a strap or damper end, stiffer than the bumper; 0 = no limit)", check="nonnegative", assumed=True)
     rebound_stop_depth: float = parameter(0.01, "m", "Penetration past stroke_rebound at which the rebound limit reaches rebound_stop_rate (assumed 0.4 in)", assumed=True)
+    # Their damping (pneumaroll.end_stops): damping (d / depth) v inside a stop, zero at contact.
+    bump_stop_damping: float = parameter(0.0, "N.s/m", "Jounce bump-stop damping reached at bump_stop_depth, force damping (d / depth) v at a penetration d and compression rate v (assumed 0 = undamped; a rubber bumper's is about 2e4 N s/m, docs/model.md 2.1)", check="nonnegative", assumed=True)
+    rebound_stop_damping: float = parameter(0.0, "N.s/m", "Rebound-limit damping reached at rebound_stop_depth, as bump_stop_damping (assumed 0 = undamped; about 3e4 N s/m, docs/model.md 2.1)", check="nonnegative", assumed=True)
 
     NOT_PARAMETERS = {
         "h0": "the airspring's design height (10 in) is where compressions are measured from; "
@@ -306,6 +309,15 @@ class TruckParams(ParameterSet):
     h_unsprung: float = parameter(0.0, "m", "Height of the unsprung masses' centre (the wheel centre) above the ground: their own m_u a_y acts there, moving tire load (assumed 0 as in the paper's model; about 0.5 m for 22.5 in wheels)", check="nonnegative", assumed=True)
     h_rc: float = parameter(0.0, "m", "Roll-centre height above the ground: each axle's share of m a_y acts there, moving tire load directly (assumed 0 as in the paper's model; a truck's is about 0.6-0.9 m)", check="nonnegative", assumed=True)
     body_fixed: bool = parameter(False, "", "Hold the sprung mass still (the paper's Figure 9 bench)", check="any")
+    roll_inertia_about_cg: bool = parameter(False, "", "Read I_r as the roll inertia about the CG: the body rolls about the roll axis with I_r + m r_phi^2 (assumed false: I_r is about the roll axis, as eq 14 uses it; the paper does not say)", check="any", assumed=True)
+
+    @property
+    def roll_inertia(self):
+        """The sprung mass's roll inertia about the roll axis [kg m2], the one eq (14) needs:
+        ``I_r`` itself, or with :attr:`roll_inertia_about_cg` ``I_r + m r_phi^2`` (the
+        parallel axis: the model has no lateral degree of freedom, so the body rolls about
+        the roll axis, ``r_phi`` below the CG)."""
+        return self.I_r + self.m * self.r_phi**2 if self.roll_inertia_about_cg else self.I_r
 
     @property
     def front_static_load(self):

@@ -360,9 +360,9 @@ class PneumaticStepper:
         x, v = u[0:4], u[4:8]
         self.check_inputs(x, v)
         if count is not None and count <= 4:
-            return self.network.forces(self.y, x)
+            return self.network.forces(self.y, x, v)
         full = count is None or count > 12
-        return outputs(self.network, self.y, x, full=full,
+        return outputs(self.network, self.y, x, full=full, v=v,
                        guess=self.junction_guess() if full else None,
                        mass_in_transit=self.mass_in_transit() if self.transit else 0.0)
 

@@ -65,7 +65,7 @@ class TruckModel:
         E[list(DRIVE), range(4)] = 1.0
         self.k_t = np.array([p.k_tf, p.k_tf, p.k_tr, p.k_tr, p.k_tr, p.k_tr])
 
-        M = np.diag([p.m, p.I_p, p.I_r, p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
+        M = np.diag([p.m, p.I_p, p.roll_inertia, p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
         K_t = np.zeros((N_DOF, N_DOF))
         K_t[3:, 3:] = np.diag(self.k_t)
         K_g = np.zeros((N_DOF, N_DOF))  # destabilising gravity moments of the raised CG
