@@ -10,11 +10,11 @@ the damper's end) pulls them together.  The values are assumed (docs/model.md 2.
 0 removes a stop.
 
 Inside a stop its damping adds a force proportional to the penetration times the compression
-rate, ``damping (d / depth) v`` (the Hunt-Crossley form of an impact law (Hunt and Crossley 1975, J. Appl. Mech. 42): zero at first contact,
-so the force stays continuous when a stop is met however fast; the damping is ``damping`` at
-the penetration ``depth``, as the rate is ``rate`` there).  A stop pushes or pulls, never the
-other way: a bumper leaving fast does not hold the axle back.  Damping 0, the default, is the
-undamped law exactly.
+rate, ``damping (d / depth) v``: the Hunt-Crossley form of an impact law (Hunt and Crossley
+1975, J. Appl. Mech. 42), zero at first contact, so the force stays continuous when a stop is
+met however fast; the damping is ``damping`` at the penetration ``depth``, as the rate is
+``rate`` there.  A stop pushes or pulls, never the other way: a bumper leaving fast does not
+hold the axle back.  Damping 0, the default, is the undamped law exactly.
 
 The force is part of the spring: the pneumatic model adds it to the air force in its force
 output, so the coupling interface is unchanged.
