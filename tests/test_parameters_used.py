@@ -13,12 +13,13 @@ from pneumaroll.orchestrator.cli import main
 
 # Read by the pneumatic FMU's own check of the inputs (a logged warning, tested in
 # test_fmu_interface) and the run summaries' validity warnings, not by the network's equations.
-STROKES = {"stroke_jounce", "stroke_rebound", "bump_stop_rate", "bump_stop_depth",
+STROKES = {"T_wall", "stroke_jounce", "stroke_rebound", "bump_stop_rate", "bump_stop_depth",
            "rebound_stop_rate", "rebound_stop_depth", "bump_stop_damping",
            "rebound_stop_damping"}
 """The stroke limits and the end stops act only past the stroke, which the trace below stays
-inside; tests/test_end_stops.py shows each of them changing the force there."""
-SPECIAL = {"laminar_ratio": 0.9, "radial_compliance": 1e-9, "tau_valve": 0.05, "max_substep": 5e-4,
+inside; tests/test_end_stops.py shows each of them changing the force there.  The wall
+temperature acts only with the heat model on (tests/test_airspring_heat.py)."""
+SPECIAL = {"heat_transfer_coefficient": 20.0, "laminar_ratio": 0.9, "radial_compliance": 1e-9, "tau_valve": 0.05, "max_substep": 5e-4,
            "substep_tolerance": 1e-6, "k_aux_roll": 1e5, "h_rc": 0.7,
            "h_unsprung": 0.5}
 

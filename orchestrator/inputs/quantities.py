@@ -68,6 +68,7 @@ DIMENSIONS = _dimension_table("""
     damping:               N.s/m lbf.s/in
     roll stiffness:        N.m/rad N.m/deg
     temperature:           K degC degF
+    heat transfer coefficient: W/(m2.K)
     compliance:            m3/Pa L/bar in3/psi
     inverse length:        1/m 1/in
     mass flow:             kg/s g/s

@@ -29,6 +29,29 @@ POLYTROPIC_PRESSURE_LAW = Law("polytropic_pressure", ("m", "V", "p0", "rho0", "n
     ``(p0, rho0)`` with exponent ``n`` (eq 2).""")
 """The polytropic law written once (airsprings and volumes; inlined by the kernels)."""
 
+HEATED_PRESSURE_LAW = Law("heated_pressure", ("m", "V", "theta", "p0", "rho0", "T0", "n"), ("p",), """
+    p = p0 * (theta / T0) * (m / (rho0 * V)) ** n
+    """, doc="""Absolute pressure of air mass ``m`` in volume ``V`` whose potential temperature
+    (its temperature brought back to the density ``rho0`` without heat) is ``theta``:
+    ``p0 (theta / T0) (m / (rho0 V))^n``, the ideal gas with ``T = theta (rho / rho0)^(n - 1)``;
+    the polytropic law of eq (2) while ``theta = T0``.""")
+"""The airspring pressure of the heat model written once (inlined by the kernels)."""
+
+AIRSPRING_HEAT_LAW = Law("airspring_heat", ("m", "V", "p", "theta", "inflow", "T_in", "T_wall",
+                                            "conductance", "n", "R"), ("dtheta",), """
+    T = p * V / (m * R)
+    gain = (n - 1.0) * conductance * (T_wall - T)
+    if inflow > 0.0:
+        gain = gain + n * R * inflow * (T_in - T)
+    dtheta = theta * gain / (m * R * T)
+    """, doc="""Rate of the potential temperature ``theta`` of the air in a spring [K/s]: the
+    energy balance ``d(m c_v T)/dt = c_p T_in mdot_in - c_p T mdot_out - p dV/dt + Q`` with
+    ``T = theta (rho / rho0)^(n - 1)`` leaves ``m c_v (T / theta) dtheta/dt = c_p mdot_in
+    (T_in - T) + Q``: the wall's heat ``Q = conductance (T_wall - T)`` and the inflow
+    (the net ``inflow`` when positive, arriving at ``T_in``) change ``theta``; the volume
+    change and the outflow do not (``c_v = R / (n - 1)``, ``c_p = n c_v``).""")
+"""The airspring's energy balance written once (inlined by the kernels)."""
+
 AIRSPRING_AREA_LAW = Law("airspring_area", ("x", "A0", "k"), ("A",), """
     A = A0 * (1.0 + k * x)
     """, doc="""Effective area at compression ``x`` of a spring of area ``A0`` at design height
@@ -160,6 +183,12 @@ class Airspring:
         work_atm = self.p_atm * (V - V0)
         static = (p_ref - self.p_atm) * self.A0 * x
         return work_gas + work_atm - static
+
+    def wall_area(self):
+        """The air's wall area [m2] for the heat model: a cylinder of the effective area
+        ``A0`` and of the height ``V0 / A0`` that holds the design volume, both ends included,
+        ``2 A0 + 2 sqrt(pi A0) V0 / A0`` (0.295 m2 by default; assumed geometry)."""
+        return 2.0 * self.A0 + 2.0 * math.sqrt(math.pi * self.A0) * self.V0 / self.A0
 
     def stroke_ok(self, x):
         """True while area and volume stay positive at compression ``x``."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from .constants import R_AIR
 from .plan import Source
 
 
@@ -55,6 +56,8 @@ KERNEL_CONSTANTS = (
     KernelConstant("p_ref", "spring", "reference pressure [Pa]", _spring("p0")),
     KernelConstant("rho_ref", "spring", "reference density", _spring("rho0")),
     KernelConstant("polytropic_n", "spring", "polytropic exponent", _spring("n")),
+    KernelConstant("wall_conductance", "spring", "heat model: wall heat transfer coefficient "
+                   "times wall area [W/K]", lambda net, i: net.wall_conductances[i]),
     KernelConstant("volume", "volume", "extra volume plus dead volume [m3] (at the airsprings' polytropic)",
                    lambda net, i: net.volumes[i - 4]),
     KernelConstant("hose_laminar", "hose", "laminar hose coefficient", _hose(0)),
@@ -74,6 +77,12 @@ KERNEL_CONSTANTS = (
                    lambda net, _: net.source_pressure[Source.TANK]),
     KernelConstant("p_atm", "", "atmospheric pressure [Pa]",
                    lambda net, _: net.source_pressure[Source.ATMOSPHERE]),
+    KernelConstant("T_ref", "", "heat model: reference and inflow air temperature T0 [K]",
+                   lambda net, _: net.T0),
+    KernelConstant("T_wall", "", "heat model: wall temperature [K]",
+                   lambda net, _: net.params.T_wall),
+    KernelConstant("gas_constant", "", "specific gas constant of air [J/(kg K)]",
+                   lambda net, _: R_AIR),
     KernelConstant("stroke_jounce", "", "jounce stroke limit [m]", _stop(0)),
     KernelConstant("stroke_rebound", "", "rebound stroke limit [m]", _stop(1)),
     KernelConstant("bump_stop_progression", "", "bump-stop progression [N/m2]", _stop(2)),

@@ -55,10 +55,12 @@ def module_text(plan):
 
 def shipped_plans(layout):
     """The plans an FMU of ``layout`` carries kernels for: with and without a valve lag and a
-    transport delay (plain airsprings, check valve).  Other plans (a radial compliance) are
-    generated on first use."""
+    transport delay (plain airsprings, check valve), and the airsprings' heat model alone.
+    Other plans (a radial compliance, the heat model with a lag or a delay) are generated on
+    first use."""
     return [NetworkPlan.from_layout(layout, has_lag=lag, transport_delay=delay)
-            for lag in (False, True) for delay in (False, True)]
+            for lag in (False, True) for delay in (False, True)] + [
+        NetworkPlan.from_layout(layout, has_heat=True)]
 
 
 def write_modules(plans, folder):

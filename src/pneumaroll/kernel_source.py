@@ -16,7 +16,8 @@ import math
 import pprint
 import textwrap
 
-from .airspring import AIRSPRING_FORCE_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
+from .airspring import (AIRSPRING_FORCE_LAW, AIRSPRING_HEAT_LAW, AIRSPRING_VOLUME_LAW,
+                        HEATED_PRESSURE_LAW, POLYTROPIC_PRESSURE_LAW)
 from .end_stops import END_STOP_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
@@ -59,7 +60,7 @@ class _Writer:
 # ------------------------------------------------------------------------ laws
 LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
         SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW,
-        AIRSPRING_FORCE_LAW, END_STOP_LAW)
+        AIRSPRING_FORCE_LAW, END_STOP_LAW, HEATED_PRESSURE_LAW, AIRSPRING_HEAT_LAW)
 """The laws the kernels inline."""
 
 
@@ -335,6 +336,12 @@ def _emit_spring_pressures(w, plan, yv, xv):
                                        "A0": w.k(f"spring_area{i}"),
                                        "half_k": w.k(f"half_area_gradient{i}")},
              {"V": f"V{i}"})
+        if plan.has_heat:
+            _law(w, HEATED_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "theta": yv(plan.i_heat + i),
+                                          "p0": w.k(f"p_ref{i}"), "rho0": w.k(f"rho_ref{i}"),
+                                          "T0": w.k("T_ref"), "n": w.k(f"polytropic_n{i}")},
+                 {"p": f"p{i}"})
+            continue
         _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "p0": w.k(f"p_ref{i}"),
                                           "rho0": w.k(f"rho_ref{i}"),
                                           "n": w.k(f"polytropic_n{i}")},
@@ -429,6 +436,13 @@ def _emit_balances(w, plan, yv, xv, out, buffers, pressure):
         for valve in plan.valves:
             i = plan.i_lag + valve.index
             w(f"{d[i]} = ({_sensed(valve, xv)} - {yv(i)}) / {w.k(f'tau_valve{valve.index}')}")
+    if plan.has_heat:
+        for i in range(4):
+            _law(w, AIRSPRING_HEAT_LAW, {
+                "m": yv(i), "V": f"V{i}", "p": f"p{i}", "theta": yv(plan.i_heat + i),
+                "inflow": d[i], "T_in": w.k("T_ref"), "T_wall": w.k("T_wall"),
+                "conductance": w.k(f"wall_conductance{i}"), "n": w.k(f"polytropic_n{i}"),
+                "R": w.k("gas_constant")}, {"dtheta": d[plan.i_heat + i]})
     w(f"{d[plan.i_tank]} = tank")
     w(f"{d[plan.i_vent]} = vent")
 

@@ -63,6 +63,7 @@ def check_parameters(layout, params):
                              f"valve {lagging[0]!r} has one: either every valve lags or none "
                              "does; give it a tau_valve of its own or set the layout's "
                              "(pneumatics.tau_valve; in a layout file, [defaults] tau_valve)")
+    _check_heat_model(layout, params)
     if params.substep_tolerance:
         plan = NetworkPlan.from_layout(layout, transport_delay=params.transport_delay)
         if plan.delayed_hoses:
@@ -70,6 +71,25 @@ def check_parameters(layout, params):
             raise ParameterError(f"substep_tolerance > 0 needs fixed sub-steps: the hoses "
                                  f"{names} have a transport delay, whose packets of air in "
                                  "transit arrive on the grid of fixed sub-steps")
+
+
+def _check_heat_model(layout, params):
+    """What the airsprings' heat model needs: a gas exponent above 1 (its c_v is
+    R / (n - 1)), rigid bags (no radial compliance) and valves that feed junctions (a valve
+    on an airspring would exhaust air at the polytropic temperature)."""
+    if not params.heat_transfer_coefficient > 0.0:
+        return
+    if params.n <= 1.0:
+        raise ParameterError(f"heat_transfer_coefficient > 0 needs n > 1 (the heat model's "
+                             f"air has c_v = R / (n - 1)), got n = {params.n!r}")
+    if params.radial_compliance:
+        raise ParameterError("heat_transfer_coefficient > 0 needs radial_compliance 0: the "
+                             "heat model does not cover a compliant bag")
+    on_spring = [v.name for v in layout.valves if next(
+        n.kind for n in layout.nodes if n.name == v.port) == "airspring"]
+    if on_spring:
+        raise ParameterError(f"heat_transfer_coefficient > 0 needs every valve to feed a "
+                             f"junction: valve {on_spring[0]!r} feeds an airspring directly")
 
 
 class Workspace:
@@ -147,7 +167,8 @@ class PneumaticNetwork:
         plan = self.plan = NetworkPlan.from_layout(
             layout, has_lag=self.has_lag, transport_delay=params.transport_delay,
             compliant_springs=params.radial_compliance != 0.0,
-            check_valve=self.valve_model.check_valve)
+            check_valve=self.valve_model.check_valve,
+            has_heat=params.heat_transfer_coefficient > 0.0)
         self.cap_names = list(plan.cap_names)
         self.junction_names = list(plan.junction_names)
         self.hose_names = list(plan.hose_names)
@@ -184,6 +205,9 @@ class PneumaticNetwork:
         # Extra volumes use the airspring law with a fixed volume and the static pressure.
         self.volumes = [params.node_volume(node_of[name]) + dead[i]
                         for i, name in enumerate(plan.cap_names) if i >= 4]
+        # The heat model's wall conductance per airspring, h A_wall [W/K].
+        self.wall_conductances = [params.heat_transfer_coefficient * s.wall_area()
+                                  for s in self.springs]
         self.orifice_k = FLOW_CONSTANT / math.sqrt(self.T0)  # C / sqrt(T) of air at T0
         self.stop_coefficients = stop_coefficients(params)  # the end stops' (pneumaroll.end_stops)
         self.work = Workspace(plan, self.source_pressure)
@@ -223,6 +247,8 @@ class PneumaticNetwork:
         rho0 = self.springs[0].rho0
         for k, V in enumerate(self.volumes):
             y[4 + k] = rho0 * V
+        if self.plan.has_heat:  # the air at T0, at its reference density: theta = T0
+            y[self.plan.i_heat:self.plan.i_heat + 4] = [self.T0] * 4
         return y
 
     def total_air_mass(self, y):

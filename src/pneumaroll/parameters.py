@@ -164,6 +164,8 @@ class PneumaticParams(ParameterSet):
     V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 75 in2 x 10 in = 750 in3; range 0.008-0.016)", assumed=True)
     n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True, limits=(1.0, 1.67))
     radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True)
+    heat_transfer_coefficient: float = parameter(0.0, "W/(m2.K)", "Heat transfer coefficient between the airspring air and its walls; > 0 switches on the heat model, an energy balance per airspring with a temperature state (assumed 0 = off: the polytropic law of eq 2)", check="nonnegative", assumed=True)
+    T_wall: float = parameter(constants.T_REF, "K", "Airspring wall temperature of the heat model (assumed the initial air temperature, 68 F)", assumed=True)
     tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi")
     T0: float = parameter(constants.T_REF, "K", "Initial air temperature; 68 F")
     p_atm: float = parameter(constants.P_ATM, "Pa", "Atmospheric pressure (absolute)")

@@ -4,7 +4,7 @@ A :class:`NetworkPlan` is what is left of a :class:`~pneumaroll.layout.Layout` o
 resolved to indices: the capacitive nodes (the four airsprings first, then extra volumes), the
 hoses with their two ends, each junction with the hoses and valves on it, and the valves with
 their port and sensed corner.  It holds no parameter values, only the few structural choices
-that parameters make (a valve lag adds states, a transport delay adds departures, a radial
+that parameters make (a valve lag or the heat model adds states, a transport delay adds departures, a radial
 compliance needs the airspring's own iteration).  So one plan serves every parameter set of a
 layout: the network (:class:`~pneumaroll.network.PneumaticNetwork`: sizes, state names, dead
 volumes, constants), the stepper, the kernel generator (:mod:`pneumaroll.kernel`) and the
@@ -113,10 +113,13 @@ class NetworkPlan:
     """The airsprings have a radial compliance: their pressure needs their own iteration."""
     check_valve: bool = True
     """A check valve blocks flow from port A back to the tank."""
+    has_heat: bool = False
+    """The airsprings' heat model (``heat_transfer_coefficient > 0``): a potential temperature
+    per airspring, four more states."""
 
     @classmethod
     def from_layout(cls, layout, *, has_lag=False, transport_delay=False,
-                    compliant_springs=False, check_valve=True):
+                    compliant_springs=False, check_valve=True, has_heat=False):
         """The plan of ``layout`` with the given structural choices."""
         caps = sorted((n for n in layout.nodes if n.kind == "airspring"),
                       key=lambda n: CORNERS.index(n.name))
@@ -149,7 +152,8 @@ class NetworkPlan:
                    junction_names=tuple(junctions), hose_names=tuple(h.name for h in layout.hoses),
                    valve_names=tuple(v.name for v in layout.valves), hoses=hoses,
                    junctions=tuple(plans), valves=valves, has_lag=has_lag,
-                   compliant_springs=compliant_springs, check_valve=check_valve)
+                   compliant_springs=compliant_springs, check_valve=check_valve,
+                   has_heat=has_heat)
 
     # ------------------------------------------------------------------ sizes and indices
     @property
@@ -167,9 +171,14 @@ class NetworkPlan:
         return self.n_cap
 
     @property
+    def i_heat(self):
+        """State index of the first airspring's potential temperature (with the heat model)."""
+        return self.n_cap + (self.n_valves if self.has_lag else 0)
+
+    @property
     def i_tank(self):
         """State index of the air taken from the tank."""
-        return self.n_cap + (self.n_valves if self.has_lag else 0)
+        return self.i_heat + (4 if self.has_heat else 0)
 
     @property
     def i_vent(self):
@@ -185,6 +194,8 @@ class NetworkPlan:
         names = [f"m_{n}" for n in self.cap_names]
         if self.has_lag:
             names += [f"spool_{v}" for v in self.valve_names]
+        if self.has_heat:
+            names += [f"theta_{n}" for n in self.cap_names[:4]]
         return names + ["m_tank_used", "m_vented"]
 
     # ------------------------------------------------------------------ link groups

@@ -61,12 +61,15 @@ _SAFETY, _LEAST_FACTOR, _MOST_FACTOR = 0.9, 0.2, 5.0
 def _error_scales(network, y0):
     """Per state, the magnitude its local error is measured against: a node's static air
     mass, the total static air mass for the tank and vent counters, the valve's travel to
-    full opening for a spool position."""
+    full opening for a spool position, the initial temperature for a potential temperature
+    (the heat model)."""
     n_cap = network.n_cap
     total = math.fsum(y0[:n_cap])
     scales = list(y0[:n_cap])
     if network.has_lag:
         scales += [vm.dead_band + vm.x_ramp for vm in network.valve_models]
+    if network.plan.has_heat:
+        scales += [network.T0] * 4
     scales += [total, total]
     return [1.0 / s for s in scales]
 

@@ -66,6 +66,7 @@ DISPLAY_UNITS = {
     "kg.m2": (DisplayUnit("lbf.in.s2", LBF * INCH),),
     "m3/Pa": (DisplayUnit("in3/psi", IN3 / PSI),),
     "K": (DisplayUnit("degF", 1.0 / 1.8, -459.67),),
+    "W/(m2.K)": (),  # the heat model's coefficient: the paper has none, shown in SI
 }
 """The display units of every SI unit the model uses (FMI ``DisplayUnit`` rows)."""
 
