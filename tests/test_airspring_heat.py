@@ -165,3 +165,26 @@ def test_what_the_heat_model_does_not_cover_is_refused(changes, message):
     with pytest.raises(ParameterError, match=message):
         PneumaticNetwork(LAYOUTS["oe"], PneumaticParams.for_layout(
             "oe", heat_transfer_coefficient=20.0, **changes))
+
+
+def test_the_monolithic_reference_integrates_the_same_heat_model():
+    """The reference's network derivatives (compiled) are the Python kernel's, the potential
+    temperatures' included, and a closed spring's roll stiffness relaxes in it too: with a_y
+    held the body rolls further as the air tends to isothermal."""
+    from pneumaroll.constants import G
+    from pneumaroll.parameters import TruckParams
+    from pneumaroll.reference import CoupledSystem, simulate_reference
+    from pneumaroll.signals import Constant
+
+    params = PneumaticParams.for_layout("oe", heat_transfer_coefficient=200.0)
+    system = CoupledSystem(CLOSED, params, TruckParams(F0=params.F0), a_y=Constant(-0.1 * G))
+    rng = random.Random(5)
+    for _ in range(5):
+        y = [value * rng.uniform(0.95, 1.05) for value in system.network.initial_state()]
+        x = [rng.uniform(-0.03, 0.03) for _ in range(4)]
+        assert system._derivatives(y, x) == pytest.approx(
+            system.network.derivatives(y, x)[0], rel=1e-12, abs=1e-15)
+    result = simulate_reference(CLOSED, params, TruckParams(F0=params.F0),
+                                a_y=Constant(-0.1 * G), stop_time=8.0, output_interval=0.5)
+    roll = result["truck.roll"]
+    assert abs(roll[-1]) > 1.05 * abs(roll[4])  # 2 s against 8 s, tau = 1 s
