@@ -28,7 +28,9 @@ def test_fmu_runs_the_kernels_it_carries(fmus, name, tmp_path):
         assert path.is_file()
         params = phys.PneumaticParams.for_layout(layout.name, dead_band=0.0031,
                                                  tau_valve=0.02 if plan.has_lag else 0.0,
-                                                 transport_delay=bool(plan.delayed_hoses))
+                                                 transport_delay=bool(plan.delayed_hoses),
+                                                 heat_transfer_coefficient=(
+                                                     15.0 if plan.has_heat else 0.0))
         net = phys.PneumaticNetwork(layout, params)
         assert net.plan == plan
         assert net.substep.__code__.co_filename.endswith(path.name)
