@@ -188,3 +188,16 @@ def test_the_monolithic_reference_integrates_the_same_heat_model():
                                 a_y=Constant(-0.1 * G), stop_time=8.0, output_interval=0.5)
     roll = result["truck.roll"]
     assert abs(roll[-1]) > 1.05 * abs(roll[4])  # 2 s against 8 s, tau = 1 s
+
+
+def test_the_thermal_time_constant_caps_the_substep_when_it_is_the_fastest():
+    """A very large coefficient makes the air's thermal time constant the network's fastest:
+    the stepper's stable sub-step follows it (RK4 is explicit)."""
+    from pneumaroll.time_constants import fastest_time_constant
+
+    h = 1e4
+    net = _closed(h)
+    spring = net.springs[0]
+    tau = spring.m0 * R_AIR / (spring.n - 1.0) / (h * spring.wall_area())
+    assert fastest_time_constant(net) == pytest.approx(tau, rel=1e-5)
+    assert fastest_time_constant(_closed(0.0)) == math.inf

@@ -4,9 +4,11 @@ An explicit RK4 sub-step ``h`` is stable for a decaying mode of time constant ``
 ``h / tau < 2.785``; beyond, a round-off disturbance at rest grows until the nonlinear hose
 law stops it and leaves a spurious equilibrium.  The fastest mode is the laminar flow between
 two airsprings through their hose at rest (about 1.6 ms for two springs of one side of the
-balanced layout through 1.5 m + 1.5 m of 10.16 mm hose; tens of ms for OE's thin hoses).  It is
-found as the largest eigenvalue of the network's Jacobian at its static state (air masses
-only, compressions at design height, valves in their dead band), by central differences of
+balanced layout through 1.5 m + 1.5 m of 10.16 mm hose; tens of ms for OE's thin hoses), or,
+with the airsprings' heat model and a very large heat transfer coefficient, the air's thermal
+time constant.  It is found as the largest eigenvalue of the network's Jacobian at its static
+state (air masses, and temperatures with the heat model; compressions at design height, valves
+in their dead band), by central differences of
 the generated rates: so it holds for any layout and parameter set.  The stepper computes it
 once, when it is built (:class:`~pneumaroll.stepper.PneumaticStepper`), and never takes a
 longer sub-step, whatever ``max_substep`` allows.
@@ -23,22 +25,27 @@ with a margin (the mode is damped by a factor 3 per sub-step there)."""
 
 
 def fastest_time_constant(network):
-    """The shortest time constant [s] of the network's air masses at rest (``inf`` when
-    nothing flows, as in a layout of closed springs)."""
+    """The shortest time constant [s] of the network's air masses at rest, and of the
+    airsprings' temperatures with the heat model on (``inf`` when nothing moves, as in a
+    layout of closed springs without the heat model)."""
     y0 = network.initial_state()
-    n = network.n_cap
+    plan = network.plan
+    states = list(range(network.n_cap))
+    if plan.has_heat:
+        states += list(range(plan.i_heat, plan.i_heat + 4))
+    n = len(states)
     x = [0.0] * 4
     dy = [0.0] * network.n_state
     J = np.zeros((n, n))
-    for j in range(n):
+    for col, j in enumerate(states):
         h = 1e-7 * y0[j]
         cols = []
         for sign in (1.0, -1.0):
             y = list(y0)
             y[j] += sign * h
             network.rates(y, x, dy, None, None)
-            cols.append(np.array(dy[:n]))
-        J[:, j] = (cols[0] - cols[1]) / (2 * h)
+            cols.append(np.array([dy[i] for i in states]))
+        J[:, col] = (cols[0] - cols[1]) / (2 * h)
     rate = float(np.max(np.abs(np.linalg.eigvals(J)))) if n else 0.0
     return float("inf") if rate == 0.0 else 1.0 / rate
 
