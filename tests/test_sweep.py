@@ -379,3 +379,15 @@ def test_adaptive_sweep_uses_its_tolerance(tmp_path, client, fmu_dir):
         peaks[tol] = float(df["peak_roll_deg"].iloc[0])
         assert peaks[tol] == pytest.approx(np.max(np.abs(single["truck.roll"])) / DEG, rel=1e-12)
     assert peaks[1e-2] != peaks[1e-5]
+
+
+@pytest.mark.parametrize("name", ["cornering", "sustained-turn", "rollover"])
+def test_the_headline_sweeps_vary_the_axles_stiffness_and_the_inertia_reading(name):
+    """examples/headlines-*.toml (docs/results.md, "Which conclusions rest on assumptions"):
+    4 stiffnesses x 2 readings of the roll inertia x 2 layouts, each figure a key figure."""
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    spec = load_spec(examples / f"headlines-{name}.toml")
+    assert len(spec.cases) == 16
+    assert {c.parameters["truck.roll_inertia_about_cg"] for c in spec.cases} == {False, True}
+    assert {c.parameters["truck.k_aux_roll"] for c in spec.cases} == {0.0, 1e5, 3e5, 1e6}
+    assert set(spec.figures) <= set(key_figure_names())
