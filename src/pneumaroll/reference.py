@@ -100,11 +100,11 @@ class CoupledSystem:
         s = Y[:N_STATE]
         yp = Y[N_STATE:].tolist()
         x = (self._T_drive @ s[:N_DOF]).tolist()
-        v = (self._T_drive @ s[N_DOF:]).tolist()
+        rates = (self._T_drive @ s[N_DOF:]).tolist()
         z_r = [r(t) for r in self.road]
         out = {f"truck.{n}": v for n, v in zip(OUTPUT_NAMES, truck_outputs(self.truck, s, z_r))}
         out.update({f"pneumatics.{n}": v for n, v in zip(
-            output_names(self.network), outputs(self.network, yp, x, v=v))})
+            output_names(self.network), outputs(self.network, yp, x, v=rates))})
         out["input.a_y"] = self.a_y(t)
         return out
 
