@@ -16,7 +16,8 @@ import math
 import pprint
 import textwrap
 
-from .airspring import AIRSPRING_FORCE_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW
+from .airspring import (AIRSPRING_FORCE_LAW, AIRSPRING_HEAT_LAW, AIRSPRING_VOLUME_LAW,
+                        HEATED_PRESSURE_LAW, POLYTROPIC_PRESSURE_LAW)
 from .end_stops import END_STOP_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
@@ -59,7 +60,7 @@ class _Writer:
 # ------------------------------------------------------------------------ laws
 LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
         SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW,
-        AIRSPRING_FORCE_LAW, END_STOP_LAW)
+        AIRSPRING_FORCE_LAW, END_STOP_LAW, HEATED_PRESSURE_LAW, AIRSPRING_HEAT_LAW)
 """The laws the kernels inline."""
 
 
@@ -335,6 +336,12 @@ def _emit_spring_pressures(w, plan, yv, xv):
                                        "A0": w.k(f"spring_area{i}"),
                                        "half_k": w.k(f"half_area_gradient{i}")},
              {"V": f"V{i}"})
+        if plan.has_heat:
+            _law(w, HEATED_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "theta": yv(plan.i_heat + i),
+                                          "p0": w.k(f"p_ref{i}"), "rho0": w.k(f"rho_ref{i}"),
+                                          "T0": w.k("T_ref"), "n": w.k(f"polytropic_n{i}")},
+                 {"p": f"p{i}"})
+            continue
         _law(w, POLYTROPIC_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "p0": w.k(f"p_ref{i}"),
                                           "rho0": w.k(f"rho_ref{i}"),
                                           "n": w.k(f"polytropic_n{i}")},
@@ -429,6 +436,13 @@ def _emit_balances(w, plan, yv, xv, out, buffers, pressure):
         for valve in plan.valves:
             i = plan.i_lag + valve.index
             w(f"{d[i]} = ({_sensed(valve, xv)} - {yv(i)}) / {w.k(f'tau_valve{valve.index}')}")
+    if plan.has_heat:
+        for i in range(4):
+            _law(w, AIRSPRING_HEAT_LAW, {
+                "m": yv(i), "V": f"V{i}", "p": f"p{i}", "theta": yv(plan.i_heat + i),
+                "inflow": d[i], "T_in": w.k("T_ref"), "T_wall": w.k("T_wall"),
+                "conductance": w.k(f"wall_conductance{i}"), "n": w.k(f"polytropic_n{i}"),
+                "R": w.k("gas_constant")}, {"dtheta": d[plan.i_heat + i]})
     w(f"{d[plan.i_tank]} = tank")
     w(f"{d[plan.i_vent]} = vent")
 
@@ -635,15 +649,19 @@ def _substep_body(plan):
 
 
 def _airsprings_body(plan, with_pressures):
-    """The airspring forces ``(p - p_a) A(x)`` plus the end stops' (and the four pressures):
-    what a master reads at most steps, without a junction solve."""
+    """The airspring forces ``(p - p_a) A(x)`` plus the end stops' at the compression rates
+    ``v`` (None: at rest; and the four pressures): what a master reads at most steps, without
+    a junction solve."""
     def emit(w):
         _emit_spring_pressures(w, plan, lambda i: f"y[{i}]", lambda i: f"x[{i}]")
         for i in range(4):
-            _law(w, END_STOP_LAW, {"x": f"x{i}", "x_jounce": w.k("stroke_jounce"),
+            w(f"vs{i} = 0.0 if v is None else v[{i}]")
+            _law(w, END_STOP_LAW, {"x": f"x{i}", "v": f"vs{i}", "x_jounce": w.k("stroke_jounce"),
                                    "x_rebound": w.k("stroke_rebound"),
                                    "c_jounce": w.k("bump_stop_progression"),
-                                   "c_rebound": w.k("rebound_limit_progression")},
+                                   "c_rebound": w.k("rebound_limit_progression"),
+                                   "b_jounce": w.k("bump_stop_damping_progression"),
+                                   "b_rebound": w.k("rebound_limit_damping_progression")},
                  {"F": f"fs{i}"})
             _law(w, AIRSPRING_FORCE_LAW, {"p": f"p{i}", "p_atm": w.k("p_atm"), "x": f"x{i}",
                                           "A0": w.k(f"spring_area{i}"),
@@ -660,8 +678,8 @@ def kernel_functions(plan):
     """``(signature, emit)`` of each kernel of ``plan``, in the order ``make`` returns them."""
     return (("rates(y, x, dy, arrivals=None, guess=None)", _rates_body(plan)),
             ("substep(y, x0, v, acc, off, h, arrivals, pj, dpj)", _substep_body(plan)),
-            ("forces(y, x)", _airsprings_body(plan, False)),
-            ("airsprings(y, x)", _airsprings_body(plan, True)))
+            ("forces(y, x, v=None)", _airsprings_body(plan, False)),
+            ("airsprings(y, x, v=None)", _airsprings_body(plan, True)))
 
 
 def derivatives_function(plan):

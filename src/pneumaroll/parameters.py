@@ -198,6 +198,8 @@ class PneumaticParams(ParameterSet):
     V0: float = parameter(0.01229, "m3", "Airspring volume at design height (assumed, ~A0 h0 = 75 in2 x 10 in = 750 in3; range 0.008-0.016)", assumed=True, plausible=(0.0001, 0.1, 'L', 'a 0.1 L bellows to a 100 L spring with its reservoir'))
     n: float = parameter(1.4, "1", "Polytropic exponent of the airspring air (assumed; 1 isothermal, 1.4 adiabatic)", assumed=True, limits=(1.0, 1.67))
     radial_compliance: float = parameter(0.0, "m3/Pa", "Radial elastic volume change per unit gauge pressure (eq 5 option; assumed 0 = off)", check="nonnegative", assumed=True, plausible=(0.0, 1e-07, 'L/bar', "up to 10 L of volume change per bar; the paper's springs have none"))
+    heat_transfer_coefficient: float = parameter(0.0, "W/(m2.K)", "Heat transfer coefficient between the airspring air and its walls; > 0 switches on the heat model, an energy balance per airspring with a temperature state (assumed 0 = off: the polytropic law of eq 2)", check="nonnegative", assumed=True, plausible=(0.0, 10000.0, 'W/(m2.K)', 'natural to strongly forced convection of air on a wall, up to 10 kW/(m2 K)'))
+    T_wall: float = parameter(constants.T_REF, "K", "Airspring wall temperature of the heat model (assumed the initial air temperature, 68 F)", assumed=True, plausible=(223.15, 373.15, 'degC', 'walls between -50 and 100 degC'))
     tank_pressure_gauge: float = parameter(827371.0, "Pa", "Supply tank pressure (gauge), ideal source; 120 psi", plausible=(50000.0, 2000000.0, 'kPa', 'truck air systems run at 7-150 psi; tanks are rated to about 290 psi'))
     T0: float = parameter(constants.T_REF, "K", "Initial air temperature; 68 F", plausible=(223.15, 373.15, 'degC', 'air between -50 and 100 degC'))
     p_atm: float = parameter(constants.P_ATM, "Pa", "Atmospheric pressure (absolute)", plausible=(50000.0, 110000.0, 'kPa', 'sea level to about 5500 m altitude'))
@@ -220,6 +222,9 @@ class PneumaticParams(ParameterSet):
     bump_stop_depth: float = parameter(0.025, "m", "Penetration past stroke_jounce at which the bump stop reaches bump_stop_rate (assumed 1 in)", assumed=True, plausible=(0.001, 0.2, 'mm', 'rubber bumpers of 1-200 mm'))
     rebound_stop_rate: float = parameter(2.0e6, "N/m", "Rebound-limit rate reached at rebound_stop_depth past stroke_rebound (assumed: a strap or damper end, stiffer than the bumper; 0 = no limit)", check="nonnegative", assumed=True, plausible=(0.0, 1000000000.0, 'N/m', 'up to a rigid stop (a tire is about 1e6 N/m)'))
     rebound_stop_depth: float = parameter(0.01, "m", "Penetration past stroke_rebound at which the rebound limit reaches rebound_stop_rate (assumed 0.4 in)", assumed=True, plausible=(0.001, 0.2, 'mm', 'straps and damper ends of 1-200 mm'))
+    # Their damping (pneumaroll.end_stops): damping (d / depth) v inside a stop, zero at contact.
+    bump_stop_damping: float = parameter(0.0, "N.s/m", "Jounce bump-stop damping reached at bump_stop_depth, force damping (d / depth) v at a penetration d and compression rate v (assumed 0 = undamped; a rubber bumper's is about 2e4 N s/m, docs/model.md 2.1)", check="nonnegative", assumed=True, plausible=(0.0, 1000000.0, 'N.s/m', 'up to 5700 lbf.s/in, as the dampers'))
+    rebound_stop_damping: float = parameter(0.0, "N.s/m", "Rebound-limit damping reached at rebound_stop_depth, as bump_stop_damping (assumed 0 = undamped; about 3e4 N s/m, docs/model.md 2.1)", check="nonnegative", assumed=True, plausible=(0.0, 1000000.0, 'N.s/m', 'up to 5700 lbf.s/in, as the dampers'))
 
     NOT_PARAMETERS = {
         "h0": "the airspring's design height (10 in) is where compressions are measured from; "
@@ -340,6 +345,15 @@ class TruckParams(ParameterSet):
     h_unsprung: float = parameter(0.0, "m", "Height of the unsprung masses' centre (the wheel centre) above the ground: their own m_u a_y acts there, moving tire load (assumed 0 as in the paper's model; about 0.5 m for 22.5 in wheels)", check="nonnegative", assumed=True, plausible=(0.0, 1.5, 'm', 'wheel centres up to 1.5 m above the ground'))
     h_rc: float = parameter(0.0, "m", "Roll-centre height above the ground: each axle's share of m a_y acts there, moving tire load directly (assumed 0 as in the paper's model; a truck's is about 0.6-0.9 m)", check="nonnegative", assumed=True, plausible=(0.0, 2.0, 'm', 'roll centres up to 2 m above the ground'))
     body_fixed: bool = parameter(False, "", "Hold the sprung mass still (the paper's Figure 9 bench)", check="any")
+    roll_inertia_about_cg: bool = parameter(False, "", "Read I_r as the roll inertia about the CG: the body rolls about the roll axis with I_r + m r_phi^2 (assumed false: I_r is about the roll axis, as eq 14 uses it; the paper does not say)", check="any", assumed=True)
+
+    @property
+    def roll_inertia(self):
+        """The sprung mass's roll inertia about the roll axis [kg m2], the one eq (14) needs:
+        ``I_r`` itself, or with :attr:`roll_inertia_about_cg` ``I_r + m r_phi^2`` (the
+        parallel axis: the model has no lateral degree of freedom, so the body rolls about
+        the roll axis, ``r_phi`` below the CG)."""
+        return self.I_r + self.m * self.r_phi**2 if self.roll_inertia_about_cg else self.I_r
 
     @property
     def front_static_load(self):

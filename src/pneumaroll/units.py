@@ -92,6 +92,7 @@ UNITS = (
          (_("lbf.in/deg", LBF * INCH / DEG),), ("N.m/deg",), ("kN*m/rad", "N*m/deg", "lbf*in/deg")),
     Unit("K", "temperature", (("K", 1),), (_("degF", 1.0 / 1.8, -459.67),), ("degC", "degF"),
          ("degC", "degF")),
+    Unit("W/(m2.K)", "heat transfer coefficient", (("kg", 1), ("s", -3), ("K", -1))),
     Unit("m3/Pa", "compliance", (("kg", -1), ("m", 4), ("s", 2)), (_("in3/psi", IN3 / PSI),),
          ("L/bar", "in3/psi"), ("L/bar", "in**3/psi")),
     Unit("1/m", "inverse length", (("m", -1),), (_("1/in", 1.0 / INCH),), ("1/in",),
