@@ -35,11 +35,12 @@ def test_the_layout_defaults_of_the_parameters_are_the_layouts_own():
 def test_every_unit_of_the_models_is_a_row_of_the_unit_table():
     """Every SI unit a parameter or FMU variable has is a row of the unit table (so it has an
     FMI unit definition); those a user writes have a dimension (the units a value may be given
-    in), and all but time and pure numbers a display unit (plots, summaries, FMU DisplayUnit
+    in), and all but time, pure numbers and the heat transfer coefficient a display unit (plots, summaries, FMU DisplayUnit
     rows)."""
     units = _model_units()
     assert units <= set(UNIT_OF), sorted(units - set(UNIT_OF))
     written = _parameter_units() | set(INPUT_UNITS.values()) | set(FIELD_UNITS.values())
     assert all(UNIT_OF[u].dimension for u in written), sorted(u for u in written if not UNIT_OF[u].dimension)
     shown = {u for u in units if UNIT_OF[u].display}
-    assert units - shown <= {"1", "s"}, sorted(units - shown)
+    # Time, pure numbers and the heat model's coefficient (the paper has none) are shown in SI.
+    assert units - shown <= {"1", "s", "W/(m2.K)"}, sorted(units - shown)
