@@ -24,8 +24,8 @@ CHECKOUT_FMUS = REPO / "build" / "fmus"
 def checkout_fmus(fmus):
     """The checkout's build/fmus, skipped unless it holds FMUs of these sources (the suite may
     run with PNEUMAROLL_FMU_DIR elsewhere)."""
-    if not all(fmu_files.built_from_these_sources(CHECKOUT_FMUS / f"{name}.fmu")
-               for name in fmu_files.FMU_NAMES.values()):
+    if not all(fmu_files.built_from_these_sources(CHECKOUT_FMUS / fmu_files.fmu_file_name(name, v))
+               for name in fmu_files.FMU_NAMES.values() for v in (2, 3)):
         pytest.skip("build/fmus does not hold FMUs of these sources (make fmus)")
     return CHECKOUT_FMUS
 
@@ -98,3 +98,32 @@ def test_an_installed_package_keeps_the_per_user_cache(tmp_path, monkeypatch):
     with pytest.raises(fmu_files.RunError, match="not found"):  # the stand-in built nothing
         fmu_files.fmu_path("truck")
     assert built == [cache]
+
+
+def test_a_layout_files_fmu_is_built_on_first_use_whatever_the_fmu_folder_says(tmp_path, monkeypatch, caplog):
+    """PNEUMAROLL_FMU_DIR (or --fmu-dir) naming a folder without a layout file's FMU: the FMU
+    is built into the implicit folder on first use, with one line naming both, and the given
+    folder is not written into; an FMU the given folder holds is used as it is."""
+    from pneumaroll.fmus import layout_fmu
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    layout = read_layout(Path(__file__).resolve().parents[1] / "examples" / "layouts" / "cross_member.toml")
+    given, implicit = tmp_path / "given", tmp_path / "build" / "fmus"
+    given.mkdir()
+    built = []
+
+    def build(lay, where, fmi_version=2):
+        path = Path(where) / fmu_files.fmu_file_name(layout_fmu.model_name(lay), fmi_version)
+        _fake_fmu(path, source_hash())
+        built.append(path)
+        return path
+    monkeypatch.setenv("PNEUMAROLL_FMU_DIR", str(given))
+    monkeypatch.setattr(fmu_files, "checkout_fmu_dir", lambda: implicit)
+    monkeypatch.setattr(layout_fmu, "build_layout_fmu", build)
+    with caplog.at_level(logging.WARNING, logger="pneumaroll.run"):
+        path = fmu_files.pneumatics_fmu_path(layout)
+    assert built == [path] and path.parent == implicit and list(given.iterdir()) == []
+    assert f"FMU folder {str(given)!r} has no {path.name}: building" in caplog.text
+    assert fmu_files.pneumatics_fmu_path(layout) == path and len(built) == 1  # built once
+    own = given / path.name
+    _fake_fmu(own, "anything")  # the given folder's own FMU wins
+    assert fmu_files.pneumatics_fmu_path(layout) == own and len(built) == 1

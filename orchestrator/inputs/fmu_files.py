@@ -177,26 +177,26 @@ def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2)
     """The pneumatic FMU of ``layout`` (a :class:`~pneumaroll.layout.Layout`): a built-in
     layout's as :func:`fmu_path`; another layout's is ``<model name>.fmu``
     (:func:`pneumaroll.fmus.layout_fmu.model_name`, a digest of its content) in the explicit
-    folder, which must hold it, or in the per-user cache, built there on first use."""
+    folder where it holds one, else in :func:`implicit_fmu_dir` (a checkout's ``build/fmus``,
+    else the per-user cache), built there on first use.  A layout file's FMU is built on first
+    use whatever the explicit folder says, and never into it: the explicit folder is the
+    user's, only read."""
     from pneumaroll.fmus.layout_fmu import build_layout_fmu, is_builtin, model_name
     if is_builtin(layout):
         return fmu_path(layout.name, fmu_dir, build_missing, fmi_version)
     explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")
     name = fmu_file_name(model_name(layout), fmi_version)
-    folder = Path(explicit) if explicit else implicit_fmu_dir()
+    if explicit and (Path(explicit) / name).is_file():
+        return Path(explicit) / name
+    folder = implicit_fmu_dir()
     path = folder / name
-    if explicit and not path.is_file():
-        raise RunError(f"FMU folder {str(explicit)!r} has no {name} (the FMU of layout "
-                       f"{layout.name!r}: build it there with 'pneumaroll build-fmus --layout "
-                       f"FILE --out {explicit}', or leave out --fmu-dir to use the per-user cache)")
-    if not (path.is_file() if explicit else _current(path)) and build_missing:
+    if not _current(path) and build_missing:
+        where = f"FMU folder {str(explicit)!r} has no {name}: " if explicit else ""
         logging.getLogger("pneumaroll.run").warning(
-            "building the FMU of layout %r into %s (once for this layout and these sources)",
-            layout.name, folder)
+            "%sbuilding the FMU of layout %r into %s (once for this layout and these sources)",
+            where, layout.name, folder)
         try:
-            if not explicit:
-                _prepared(folder)
-            recorded_in_cache(build_layout_fmu(layout, folder, fmi_version=fmi_version))
+            recorded_in_cache(build_layout_fmu(layout, _prepared(folder), fmi_version=fmi_version))
         except OSError as exc:
             raise RunError(f"cannot build the FMU of layout {layout.name!r} into "
                            f"{str(folder)!r}: {exc.strerror or exc}") from None
