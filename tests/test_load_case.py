@@ -61,6 +61,23 @@ def test_a_payload_is_combined_by_hand_with_the_parallel_axis_theorem():
     assert body.with_payload(3000.0, 1.8).I_r == pytest.approx(17855.7 + 3000 * k2 + 9720.0, rel=1e-12)
 
 
+def test_a_payload_gives_the_same_inertia_about_the_roll_axis_in_either_reading():
+    """With truck.roll_inertia_about_cg the body's I_r is about its CG: the payload is combined
+    about the new CG (parallel axis twice), and the inertia the roll equation turns
+    (roll_inertia, about the roll axis) is the sum of both masses' about the roll axis."""
+    import dataclasses
+    axis = TruckParams()
+    cg = dataclasses.replace(axis, roll_inertia_about_cg=True,
+                             I_r=axis.I_r - axis.m * axis.r_phi ** 2)  # the same body
+    assert cg.roll_inertia == pytest.approx(axis.roll_inertia, rel=1e-12)
+    for own in (2000.0, None):
+        a, c = axis.with_payload(3000.0, 1.8, own), cg.with_payload(3000.0, 1.8, own)
+        assert (c.m, c.r_phi) == (a.m, a.r_phi)
+        assert c.roll_inertia == pytest.approx(a.roll_inertia, rel=1e-12)
+        by_hand = axis.I_r + (own if own is not None else 3000.0 * (axis.I_r / axis.m - 1.0)) + 3000.0 * 1.8 ** 2
+        assert c.roll_inertia == pytest.approx(by_hand, rel=1e-12)
+
+
 def test_a_payload_from_the_command_line_names_re_levels_the_truck():
     truck, pneu, truck_start, _ = resolve("oe", {"payload.mass": "3000 kg",
                                                  "payload.cg_height": "1.8 m",

@@ -371,9 +371,11 @@ class TruckParams(ParameterSet):
         return self.m * constants.G / (4.0 + 2.0 * (self.b1 + self.b2) / self.a)
 
     def own_radius_of_gyration_squared(self):
-        """``k^2 = I_r / m - r_phi^2`` [m2]: the sprung mass's roll inertia about its own CG
-        per unit mass (``I_r`` is the inertia the roll equation turns about the roll axis,
-        ``r_phi`` below the CG), 0 where ``I_r < m r_phi^2``."""
+        """``k^2`` [m2]: the sprung mass's roll inertia about its own CG per unit mass:
+        ``I_r / m - r_phi^2`` where ``I_r`` is about the roll axis (``r_phi`` below the CG; 0
+        where ``I_r < m r_phi^2``), ``I_r / m`` with :attr:`roll_inertia_about_cg`."""
+        if self.roll_inertia_about_cg:
+            return self.I_r / self.m
         return max(0.0, self.I_r / self.m - self.r_phi ** 2)
 
     def with_payload(self, mass, cg_height, roll_inertia=None):
@@ -382,16 +384,23 @@ class TruckParams(ParameterSet):
         its own roll inertia about that CG ``roll_inertia`` [kg m2] (None: the body's own
         radius of gyration, :meth:`own_radius_of_gyration_squared`, times ``mass``).
 
-        ``m' = m + m_p``; ``r_phi' = (m r_phi + m_p h_p) / m'``;
-        ``I_r' = I_r + I_p + m_p h_p^2`` (parallel axis, about the roll axis).  The payload
-        sits over the sprung CG lengthwise, so ``a``, ``b1``, ``b2``, ``I_p`` and ``r_theta``
-        stay as they are."""
+        ``m' = m + m_p``; ``r_phi' = (m r_phi + m_p h_p) / m'``; the roll inertia by the
+        parallel axis in the reading ``I_r`` has: about the roll axis
+        ``I_r' = I_r + I_p + m_p h_p^2``; about the CG (:attr:`roll_inertia_about_cg`)
+        ``I_r' = I_r + m (r_phi - r_phi')^2 + I_p + m_p (h_p - r_phi')^2``, which gives the
+        same inertia about the roll axis (:attr:`roll_inertia`).  The payload sits over the
+        sprung CG lengthwise, so ``a``, ``b1``, ``b2``, ``I_p`` and ``r_theta`` stay as they
+        are."""
         if roll_inertia is None:
             roll_inertia = mass * self.own_radius_of_gyration_squared()
         total = self.m + mass
-        return dataclasses.replace(
-            self, m=total, r_phi=(self.m * self.r_phi + mass * cg_height) / total,
-            I_r=self.I_r + roll_inertia + mass * cg_height ** 2)
+        r_phi = (self.m * self.r_phi + mass * cg_height) / total
+        if self.roll_inertia_about_cg:
+            I_r = (self.I_r + self.m * (self.r_phi - r_phi) ** 2 + roll_inertia
+                   + mass * (cg_height - r_phi) ** 2)
+        else:
+            I_r = self.I_r + roll_inertia + mass * cg_height ** 2
+        return dataclasses.replace(self, m=total, r_phi=r_phi, I_r=I_r)
 
 
 @dataclass(frozen=True)
