@@ -53,7 +53,7 @@ for name, folder in (("pneumaroll", lib + "/pneumaroll"), ("pneumaroll.fmus", li
     module.__path__ = [folder]
     sys.modules[name] = module
 logging.basicConfig(level=logging.INFO, format="%(message)s")
-native = importlib.import_module("pneumaroll.fmus.native_build")
+native = importlib.import_module("pneumaroll.fmus.builder.native_build")
 native.write_binaries(native.PREBUILT_DIR, native.compile_binaries())
 """
 

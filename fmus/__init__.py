@@ -1,1 +1,2 @@
-"""pythonfmu slave definitions of the three FMUs and their build (see :mod:`.build`)."""
+"""The FMU layer: what runs inside an FMU (:mod:`.runtime`), what builds FMUs
+(:mod:`.builder`) and the FMUs' own C binary (``native/``)."""

@@ -20,7 +20,7 @@ TEST_FMU_BASE = TEST_FMU_SOURCES / "pneumaroll_test_linear_pneumatics.py"
 def fmus():
     """``{name: path}`` of the FMUs in ``build/fmus`` (rebuilt if older than the
     sources); set ``PNEUMAROLL_FMU_DIR`` to use another folder."""
-    from pneumaroll.fmus.build import FMUS, build_all, is_stale
+    from pneumaroll.fmus.builder.build import FMUS, build_all, is_stale
 
     out = Path(os.environ.get("PNEUMAROLL_FMU_DIR", REPO / "build" / "fmus"))
     if is_stale(out):
@@ -86,7 +86,7 @@ def layout_fmu_dir(fmus, tmp_path_factory):
     """A folder with the built FMUs and the example layout file's pneumatic FMU (a run's
     ``fmu_dir``)."""
     import shutil
-    from pneumaroll.fmus.layout_fmu import build_layout_fmu
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
     folder = tmp_path_factory.mktemp("layout-fmus")
     for path in fmus.values():

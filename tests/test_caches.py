@@ -166,7 +166,7 @@ def test_build_fmus_into_the_cache_records_what_it_built(tmp_path, monkeypatch):
 def test_a_changed_fmu_binary_in_the_compile_cache_is_compiled_again(tmp_path, monkeypatch, caplog):
     """The FMU binaries compiled at run time go into every FMU built: one changed in their
     cache since it was compiled is compiled again (one warning), not bundled."""
-    from pneumaroll.fmus import native_build
+    from pneumaroll.fmus.builder import native_build
     monkeypatch.setattr(native_build, "compile_cache_dir", lambda: tmp_path / "native" / "h")
     monkeypatch.setattr(native_build, "PREBUILT_DIR", tmp_path / "none")
     compiled = []

@@ -290,7 +290,7 @@ def test_every_command_line_is_run_or_says_why_not():
 @pytest.fixture(scope="module")
 def docs_fmu_dir(layout_fmu_dir, fmus3):  # noqa: F811  (the fixture)
     """The FMUs (both FMI versions) and the FMUs of the example layout files the pages run."""
-    from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu, model_name
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
     for path in fmus3.values():
         shutil.copyfile(path, layout_fmu_dir / Path(path).name)

@@ -622,7 +622,7 @@ INSTALLED_CLI = ["-c", "import sys; from pneumaroll.orchestrator.inputs import f
 
 @pytest.mark.slow
 def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
-    from pneumaroll.fmus.build import source_hash
+    from pneumaroll.fmus.builder.build import source_hash
     env = env_with(tmp_path, XDG_CACHE_HOME=str(tmp_path / "cache"))
 
     def cli(*args, **kw):
@@ -644,7 +644,7 @@ def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     first_built = next(k for k, line in enumerate(progress) if line.startswith("pneumaroll.build: built "))
     assert kernels and kernels[0] < first_built and any("win64" in progress[k] for k in kernels)
     assert sum(line.startswith("pneumaroll.build: built ") for line in progress) == 4
-    from pneumaroll.fmus.build import FMUS
+    from pneumaroll.fmus.builder.build import FMUS
     assert sorted(p.name for p in cache.glob("*.fmu")) == sorted(f"{name}.fmu" for name in FMUS)
     second = cli("run", "static", "--layout", "balanced", "--stop-time", "1",
                  "--out", str(tmp_path / "b"), "--quiet", env=env, cwd=tmp_path)

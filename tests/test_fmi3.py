@@ -24,7 +24,7 @@ ERROR = 3
 @pytest.fixture(scope="session")
 def fmus3(fmus):
     """``{name: path}`` of the FMI 3.0 FMUs beside the FMI 2.0 ones (built if stale)."""
-    from pneumaroll.fmus.build import build_all, fmu_file_name, is_stale
+    from pneumaroll.fmus.builder.build import build_all, fmu_file_name, is_stale
     out = Path(next(iter(fmus.values()))).parent
     if is_stale(out, fmi_version=3):
         return {name: Path(p) for name, p in build_all(out, fmi_version=3).items()}
@@ -113,7 +113,7 @@ def test_arrays_carry_the_fmi2_elements_units_causalities_and_dependencies(fmus,
     its stem, with the same unit, display unit and causality; an array's output dependencies
     are its elements' dependencies, read from the FMI 2.0 description."""
     from pneumaroll import CORNERS
-    from pneumaroll.fmus.fmi3_arrays import ELEMENTS_ANNOTATION
+    from pneumaroll.fmus.runtime.fmi3_arrays import ELEMENTS_ANNOTATION
     two = ET.fromstring(_description(fmus[name]))
     three = ET.fromstring(_description(fmus3[name]))
     scalars = two.find("ModelVariables").findall("ScalarVariable")
@@ -317,7 +317,7 @@ def test_c_host_with_an_empty_environment_runs_the_fmi3_truck(fmus3, tmp_path):
     """A C program with no environment (no PATH, no PYTHONPATH) loads the FMI 3.0 truck, is
     refused a step before initialisation with a logged reason, runs 1000 steps and reads the
     drive-axle compression array in one call: roll and x equal fmpy's to the bit."""
-    from pneumaroll.fmus.native_build import NATIVE_DIR, compiler
+    from pneumaroll.fmus.builder.native_build import NATIVE_DIR, compiler
     exe = tmp_path / "c_host3"
     proc = subprocess.run(compiler() + ["-O1", "-I", str(NATIVE_DIR / "fmi3"), "-o", str(exe),
                                         str(REPO / "fmus" / "examples" / "c_host3.c"), "-ldl"],
@@ -525,7 +525,7 @@ def test_early_return_at_the_valves_own_dead_band_of_a_pair_sensing_layout(fmus3
     and mr and has a dead band of its own (5 mm; the layout's is 6 mm).  With ml rising at
     40 mm/s and mr at 20 mm/s the mean crosses 5 mm at t = 1/6 s: the step that holds that
     instant ends there, not at the layout's 6 mm (0.2 s)."""
-    from pneumaroll.fmus.layout_fmu import build_layout_fmu
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
     layout = read_layout(REPO / "examples" / "layouts" / "cross_member.toml")
     (valve,) = layout.valves

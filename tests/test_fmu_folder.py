@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from pneumaroll.fmus.build import source_hash
+from pneumaroll.fmus.builder.build import source_hash
 from pneumaroll.orchestrator.inputs import fmu_files
 
 REPO = Path(__file__).resolve().parent.parent

@@ -226,7 +226,7 @@ def test_passing_the_stroke_is_logged_once_and_the_step_goes_on(fmus):
 def test_a_slave_missing_a_required_hook_cannot_be_instantiated():
     """The hooks a slave must define are abstract: one left out is a TypeError naming it when
     the slave is made (fmi2Instantiate), not a failure deep inside a later FMI call."""
-    from pneumaroll.fmus.slave_support import StepperSlave
+    from pneumaroll.fmus.runtime.slave_support import StepperSlave
     from pneumaroll.parameters import TruckParams
 
     class HalfASlave(StepperSlave):

@@ -62,8 +62,8 @@ def test_a_hostile_name_from_a_dict_is_refused_or_escaped(tmp_path, which):
 def test_a_description_with_quotes_reaches_the_slave_script_as_a_literal():
     """The FMU's slave script holds the layout's description and document as Python literals
     (``repr``): quotes, triple quotes, backslashes and newlines come back as written."""
-    from pneumaroll.fmus.build import slave_script
-    from pneumaroll.fmus.layout_fmu import layout_row, model_name
+    from pneumaroll.fmus.builder.build import slave_script
+    from pneumaroll.fmus.builder.layout_fmu import layout_row, model_name
     doc = OE.to_dict()
     doc.update(name="quoted", description='say """hi"""\n\\ and \'bye\'')
     layout = Layout.from_dict(doc)
@@ -119,7 +119,7 @@ def test_the_model_description_writer_refuses_text_xml_cannot_hold():
     before the file is written (the readers refuse such text first)."""
     from xml.etree.ElementTree import Element, SubElement
 
-    from pneumaroll.fmus.model_description import check_xml_text
+    from pneumaroll.fmus.runtime.model_description import check_xml_text
     from pneumaroll.naming import xml_illegal
     root = Element("fmiModelDescription", description="fine\ttext")
     check_xml_text(root, xml_illegal)

@@ -221,7 +221,7 @@ def test_a_kernel_name_is_checked(monkeypatch):
 def test_fmus_carry_their_compiled_kernels(fmus, tmp_path, monkeypatch):
     """Each pneumatic FMU carries its shipped plans' kernels for linux64 and win64, and its
     bundled physics runs them without compiling anything."""
-    from pneumaroll.fmus import bundle
+    from pneumaroll.fmus.runtime import bundle
     name = "PneumaticSuspensionOE"
     with zipfile.ZipFile(fmus[name]) as archive:
         archive.extractall(tmp_path / "fmu")

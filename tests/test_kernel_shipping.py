@@ -7,7 +7,7 @@ import zipfile
 
 import pytest
 
-from pneumaroll.fmus import bundle
+from pneumaroll.fmus.runtime import bundle
 
 PNEUMATIC = {"PneumaticSuspensionOE": "oe", "PneumaticSuspensionBalanced": "balanced"}
 

@@ -68,7 +68,7 @@ def test_the_cross_member_fmu_is_its_python_stepper_bit_for_bit(tmp_path):
     transit is in its total air mass."""
     import math
     from pneumaroll import PneumaticNetwork, PneumaticParams, PneumaticStepper
-    from pneumaroll.fmus.layout_fmu import build_layout_fmu
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
     from conftest import EXAMPLE_LAYOUT
     layout = read_layout(EXAMPLE_LAYOUT.with_name("cross_member.toml"))

@@ -17,8 +17,8 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import pneumaroll as P
-from pneumaroll.fmus.build import FMUS
-from pneumaroll.fmus.layout_fmu import build_layout_fmu, layout_digest, model_name
+from pneumaroll.fmus.builder.build import FMUS
+from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu, layout_digest, model_name
 from pneumaroll.orchestrator import run
 from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR, builtin_layout, read_layout
 
@@ -205,7 +205,7 @@ def test_a_layout_fmu_build_says_what_it_builds_before_it_starts(example, monkey
     """One progress line naming the FMU, the layout and the folder, logged before the build
     (about 12 s, or minutes where its kernels are compiled for the first time)."""
     import logging
-    from pneumaroll.fmus import layout_fmu
+    from pneumaroll.fmus.builder import layout_fmu
     said = []
 
     def build(name, out_dir, h=None, row=None, **kw):

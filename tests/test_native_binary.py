@@ -291,7 +291,7 @@ def test_fmu_state_with_nan_inside_is_refused(fmus, name):
 # --------------------------------------------------------------------------- C host
 
 def _compile_c_host(tmp_path):
-    from pneumaroll.fmus.native_build import compiler, fmi_headers
+    from pneumaroll.fmus.builder.native_build import compiler, fmi_headers
     exe = tmp_path / "c_host"
     proc = subprocess.run(compiler() + ["-O1", "-I", str(fmi_headers()), "-o", str(exe),
                                         str(REPO / "fmus" / "examples" / "c_host.c"), "-ldl", "-lpthread"],
@@ -533,7 +533,7 @@ def test_win64_dll_loads_under_wine(fmus, tmp_path):
     wine = shutil.which("wine64") or next((p for p in ("/usr/lib/wine/wine64",) if Path(p).is_file()), None)
     if wine is None:
         pytest.skip("wine64 is not installed")
-    from pneumaroll.fmus.native_build import compiler, fmi_headers
+    from pneumaroll.fmus.builder.native_build import compiler, fmi_headers
     exe = tmp_path / "win_host.exe"
     proc = subprocess.run(compiler() + ["-target", "x86_64-windows-gnu", "-I", str(fmi_headers()),
                                         "-o", str(exe), str(HERE / "data" / "win_host.c")],

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from pneumaroll.fmus.atomic import UnsafeFileError, atomic_path, open_own
+from pneumaroll.fmus.builder.atomic import UnsafeFileError, atomic_path, open_own
 from pneumaroll.orchestrator.cli import build_parser, main
 from pneumaroll.orchestrator.records import outdir
 from pneumaroll.orchestrator.records.outdir import (MARKER, OutputError, OutputFolder, StoreFolder,

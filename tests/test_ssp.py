@@ -175,7 +175,7 @@ def test_export_run_export_gives_the_same_package(packages, fmus, tmp_path):
     rebuilt from the same sources give the same package)."""
     first = packages["oe"].read_bytes()
     assert run_package(packages["oe"], stop_time=0.1).success
-    from pneumaroll.fmus.build import build_fmu
+    from pneumaroll.fmus.builder.build import build_fmu
     rebuilt = tmp_path / "rebuilt"
     for name in ("TruckMultibody", "PneumaticSuspensionOE"):
         build_fmu(name, rebuilt)

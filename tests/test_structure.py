@@ -157,7 +157,7 @@ def test_every_data_file_in_the_source_folders_is_declared_package_data():
                 undeclared.append(f"{folder}/{relative.as_posix()}")
     assert not undeclared, undeclared
     # and the files the code reads are among them
-    assert (REPO / "fmus" / "slave_script.template").is_file()
+    assert (REPO / "fmus" / "builder" / "slave_script.template").is_file()
     assert len(list((REPO / "orchestrator" / "inputs" / "builtin_scenarios").glob("*.toml"))) >= 5
 
 
@@ -231,6 +231,24 @@ def test_layers_import_only_downwards():
     upward = sorted(f"{src} -> {dst}" for src, targets in _graph().items() for dst in targets
                     if rank[_layer(dst)] > rank[_layer(src)])
     assert not upward, upward
+
+
+RUNTIME, BUILDER, NATIVE = (FMU_LAYER + ".runtime", FMU_LAYER + ".builder",
+                            FMU_LAYER + ".native")
+
+
+def test_the_fmu_layer_is_runtime_and_builder_apart():
+    """Every module of the FMU layer is in ``runtime`` (bundled whole into every FMU, loaded
+    there under a hashed name), ``builder`` (never bundled) or ``native`` (the C binary's
+    Python halves, copied into an FMU beside the binary); the runtime imports no project
+    module outside itself (in an FMU there is none: the bundled physics is loaded by file
+    location), and nothing of the runtime imports the builder."""
+    layer = [m for m in MODULES if _layer(m) == FMU_LAYER and m != FMU_LAYER]
+    homeless = sorted(m for m in layer if not m.startswith((RUNTIME, BUILDER, NATIVE)))
+    assert not homeless, homeless
+    outside = sorted(f"{src} -> {dst}" for src, targets in _graph().items()
+                     if src.startswith(RUNTIME) for dst in targets if not dst.startswith(RUNTIME))
+    assert not outside, outside
 
 
 ORCHESTRATOR_LAYERS = {
@@ -418,7 +436,7 @@ def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypat
     """Installed from a wheel, ``fmus`` and ``orchestrator`` sit inside the ``pneumaroll``
     folder: the build still bundles the physics alone and computes the same source hash, so
     a wheel and a checkout build the same FMUs."""
-    from pneumaroll.fmus import build
+    from pneumaroll.fmus.builder import build
 
     checkout_hash, checkout_files = build.source_hash(), build.physics_sources()
     checkout_dir = build.PHYSICS_DIR  # src/pneumaroll, or the link tree of a strict editable install
@@ -429,15 +447,21 @@ def test_the_bundled_physics_is_the_same_from_a_wheel_layout(tmp_path, monkeypat
     shutil.copytree(REPO / "orchestrator", installed / "orchestrator",
                     ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(build, "PHYSICS_DIR", installed)
-    monkeypatch.setattr(build, "HERE", installed / "fmus")
-    monkeypatch.setattr(build, "SCRIPT_TEMPLATE", installed / "fmus" / "slave_script.template")
+    monkeypatch.setattr(build, "FMU_LAYER_DIR", installed / "fmus")
+    monkeypatch.setattr(build, "RUNTIME_DIR", installed / "fmus" / "runtime")
+    monkeypatch.setattr(build, "SCRIPT_TEMPLATE",
+                        installed / "fmus" / "builder" / "slave_script.template")
     assert [p.relative_to(installed) for p in build.physics_sources()] == \
         [p.relative_to(checkout_dir) for p in checkout_files]
     assert build.source_hash() == checkout_hash
     stage = tmp_path / "stage"
     stage.mkdir()
-    _, (physics, _, _) = build._stage(stage, "TruckMultibody", checkout_hash)
+    _, (physics, glue, _) = build._stage(stage, "TruckMultibody", checkout_hash)
     assert not {"fmus", "orchestrator"} & {p.name for p in physics.iterdir()}
+    # the support package is the runtime package, whole, and nothing of the builder
+    assert sorted(p.name for p in glue.glob("*.py")) == \
+        sorted(p.name for p in (REPO / "fmus" / "runtime").glob("*.py"))
+    assert not (glue / "build.py").exists()
 
 
 def _entries(fmu):
@@ -450,7 +474,7 @@ def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
     """One build in this process, one by the CLI in another (other hash seed, other imported
     modules, other working directory): the same bytes, bytecode included; so an FMU's SHA-256,
     which a sweep records to resume, survives a rebuild."""
-    from pneumaroll.fmus.build import FMUS, build_all
+    from pneumaroll.fmus.builder.build import FMUS, build_all
 
     here = build_all(tmp_path / "a")
     # the CLI's default folder is $PNEUMAROLL_FMU_DIR, as for the commands that use the FMUs
@@ -469,7 +493,7 @@ def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
 def test_normalize_archive_gives_the_same_bytes_for_the_same_files(tmp_path):
     """Two archives of the same files, written in another order, at other times and with other
     modes, are byte-identical once normalized, and their contents are unchanged."""
-    from pneumaroll.fmus.archive import normalize_archive
+    from pneumaroll.fmus.builder.archive import normalize_archive
 
     files = {"resources/b.py": b"x = 1\n", "binaries/linux64/m.so": b"\x7fELF...",
              "modelDescription.xml": b"<fmiModelDescription/>"}
@@ -492,7 +516,7 @@ def test_normalize_archive_gives_the_same_bytes_for_the_same_files(tmp_path):
 
 
 def test_normalize_archive_keeps_the_executable_bit(tmp_path):
-    from pneumaroll.fmus.archive import normalize_archive
+    from pneumaroll.fmus.builder.archive import normalize_archive
 
     path = tmp_path / "x.zip"
     with zipfile.ZipFile(path, "w") as archive:
@@ -509,7 +533,7 @@ def test_normalize_archive_keeps_the_executable_bit(tmp_path):
 def test_normalize_archive_refuses_a_name_held_twice(tmp_path):
     import warnings
 
-    from pneumaroll.fmus.archive import normalize_archive
+    from pneumaroll.fmus.builder.archive import normalize_archive
 
     path = tmp_path / "twice.zip"
     with warnings.catch_warnings(), zipfile.ZipFile(path, "w") as archive:
@@ -525,7 +549,7 @@ def test_normalize_archive_refuses_a_name_held_twice(tmp_path):
 def test_the_truck_inputs_a_scenario_drives_are_those_the_scenario_fmu_plays():
     """The scenario FMU's outputs (written in the FMU glue, bundled into the FMU) are the truck
     inputs a scenario drives (from the truck's interface table), in the same order."""
-    from pneumaroll.fmus.scenario_slave import OUTPUTS
+    from pneumaroll.fmus.runtime.scenario_slave import OUTPUTS
     from pneumaroll.orchestrator.inputs.scenarios import INPUT_UNITS, TRUCK_INPUTS
     from pneumaroll.orchestrator.ssp.export import SCENARIO_SIGNALS
 

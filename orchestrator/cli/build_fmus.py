@@ -1,5 +1,5 @@
 """``pneumaroll build-fmus``: build the FMUs in FMI 2.0 and 3.0
-(:func:`pneumaroll.fmus.build.build_all`)."""
+(:func:`pneumaroll.fmus.builder.build.build_all`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -26,8 +26,8 @@ def register(sub):
 
 
 def cmd_build_fmus(args):
-    from pneumaroll.fmus.build import FMUS, build_all, fmu_file_name
-    from pneumaroll.fmus.layout_fmu import build_layout_fmu, model_name
+    from pneumaroll.fmus.builder.build import FMUS, build_all, fmu_file_name
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu, model_name
     from ..inputs.fmu_files import default_fmu_dir, recorded_in_cache, show_build_progress
     if not args.quiet:
         show_build_progress()

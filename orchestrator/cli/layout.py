@@ -15,7 +15,7 @@ def register(sub):
 def cmd_layout(args):
     from pathlib import Path
 
-    from pneumaroll.fmus.layout_fmu import model_name
+    from pneumaroll.fmus.builder.layout_fmu import model_name
     from ..inputs.layout_files import resolve_layout
     from pneumaroll.errors import UserError
 

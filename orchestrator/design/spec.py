@@ -158,7 +158,7 @@ class DesignSpec:
 
     def layout_content(self, layout):
         """The digest of a file layout's content (part of its case ids), None if built in."""
-        from pneumaroll.fmus.layout_fmu import layout_digest
+        from pneumaroll.fmus.builder.layout_fmu import layout_digest
         plumbing = self.layout_files.get(layout)
         return None if plumbing is None else layout_digest(plumbing)
 

@@ -51,7 +51,7 @@ def array_labels(unzip_dir):
     modelDescription carries pneumaroll's elements annotation (``fmi3_arrays``)."""
     import xml.etree.ElementTree as ET
 
-    from pneumaroll.fmus.fmi3_arrays import ELEMENTS_ANNOTATION
+    from pneumaroll.fmus.runtime.fmi3_arrays import ELEMENTS_ANNOTATION
     root = ET.parse(Path(unzip_dir) / "modelDescription.xml").getroot()
     labels = {}
     variables = root.find("ModelVariables")

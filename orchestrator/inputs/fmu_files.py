@@ -11,7 +11,7 @@ from pathlib import Path
 
 from pneumaroll import verified_cache
 from pneumaroll.errors import UserError
-from pneumaroll.fmus.build import FMUS, fmu_file_name
+from pneumaroll.fmus.builder.build import FMUS, fmu_file_name
 from pneumaroll.naming import did_you_mean
 
 from .layout_names import LAYOUTS
@@ -19,7 +19,7 @@ from .layout_names import LAYOUTS
 _MODEL_OF_KIND = {kind: name for name, (kind, _, _) in FMUS.items()}
 FMU_NAMES = {kind: _MODEL_OF_KIND[kind] for kind in ("truck", *LAYOUTS)}
 """The FMU (model) name of the truck and of each layout's pneumatics, from the build's table
-:data:`pneumaroll.fmus.build.FMUS` (the one place the FMUs are named)."""
+:data:`pneumaroll.fmus.builder.build.FMUS` (the one place the FMUs are named)."""
 
 LAYOUT_OF_MODEL = {FMU_NAMES[layout]: layout for layout in LAYOUTS}
 """The layout of each pneumatic FMU pneumaroll builds, by model name."""
@@ -32,9 +32,9 @@ class RunError(UserError):
 def fmu_cache_dir():
     """The per-user FMU cache of these sources:
     ``$XDG_CACHE_HOME/pneumaroll/fmus/<source hash>`` (``~/.cache`` without XDG_CACHE_HOME);
-    the hash is the one :func:`pneumaroll.fmus.build.source_hash` names the bundled modules by,
+    the hash is the one :func:`pneumaroll.fmus.builder.build.source_hash` names the bundled modules by,
     so editing a source selects (and builds) a new set."""
-    from pneumaroll.fmus.build import source_hash
+    from pneumaroll.fmus.builder.build import source_hash
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "pneumaroll" / "fmus" / source_hash()
 
@@ -42,7 +42,7 @@ def fmu_cache_dir():
 def checkout_fmu_dir():
     """``build/fmus`` of the checkout this package runs from (an editable install, wherever the
     command is run from: ``make fmus`` builds there), else None (an installed package)."""
-    from pneumaroll.fmus.native_build import checkout_root
+    from pneumaroll.fmus.builder.native_build import checkout_root
     root = checkout_root()
     return None if root is None else root / "build" / "fmus"
 
@@ -83,10 +83,10 @@ def default_fmu_dir():
 def built_from_these_sources(path):
     """True when the FMU file ``path`` was built from the installed sources: its bundle
     manifest (``resources/pneumaroll_bundle.json``) names their hash
-    (:func:`pneumaroll.fmus.build.source_hash`).  The per-user cache is keyed by that hash; the
+    (:func:`pneumaroll.fmus.builder.build.source_hash`).  The per-user cache is keyed by that hash; the
     checkout's ``build/fmus`` is not, so its FMUs are checked."""
-    from pneumaroll.fmus.build import source_hash
-    from pneumaroll.fmus.bundle import BUNDLE_FILE
+    from pneumaroll.fmus.builder.build import source_hash
+    from pneumaroll.fmus.runtime.bundle import BUNDLE_FILE
     try:
         with zipfile.ZipFile(path) as archive:
             built = json.loads(archive.read(f"resources/{BUNDLE_FILE}")).get("hash")
@@ -121,7 +121,7 @@ def show_build_progress():
 
 
 def _build_into(folder, fmi_version):
-    from pneumaroll.fmus.build import build_all
+    from pneumaroll.fmus.builder.build import build_all
     return build_all(folder, fmi_version=fmi_version)
 
 
@@ -176,9 +176,9 @@ def check_parameters(prefix, instance, start):
 def pneumatics_fmu_path(layout, fmu_dir=None, build_missing=True, fmi_version=2):
     """The pneumatic FMU of ``layout`` (a :class:`~pneumaroll.layout.Layout`): a built-in
     layout's as :func:`fmu_path`; another layout's is ``<model name>.fmu``
-    (:func:`pneumaroll.fmus.layout_fmu.model_name`, a digest of its content) in the explicit
+    (:func:`pneumaroll.fmus.builder.layout_fmu.model_name`, a digest of its content) in the explicit
     folder, which must hold it, or in the per-user cache, built there on first use."""
-    from pneumaroll.fmus.layout_fmu import build_layout_fmu, is_builtin, model_name
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu, is_builtin, model_name
     if is_builtin(layout):
         return fmu_path(layout.name, fmu_dir, build_missing, fmi_version)
     explicit = fmu_dir if fmu_dir is not None else os.environ.get("PNEUMAROLL_FMU_DIR")

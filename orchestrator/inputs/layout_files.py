@@ -45,7 +45,7 @@ from importlib import resources
 from pathlib import Path
 
 from pneumaroll.errors import UserError
-from pneumaroll.fmus.layout_fmu import layout_digest  # noqa: F401  (a layout's content digest)
+from pneumaroll.fmus.builder.layout_fmu import layout_digest  # noqa: F401  (a layout's content digest)
 from pneumaroll.layout import CORNERS, SOURCES, Hose, Layout, LayoutError, Node, Valve
 from pneumaroll.naming import ELEMENT_NAME, did_you_mean, is_element_name
 from pneumaroll.network import check_parameters

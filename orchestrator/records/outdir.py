@@ -29,7 +29,7 @@ The target is locked for the whole command with ``flock`` on ``.<name>.pneumarol
 beside it (the lock file holds the holder's pid); a second command into the same target is
 refused with a :class:`OutputBusyError` naming that process.  The kernel drops the lock when
 its holder dies, so a killed run never leaves it locked.  The lock, the marker and every
-temporary file are created without following links (:mod:`pneumaroll.fmus.atomic`).
+temporary file are created without following links (:mod:`pneumaroll.fmus.builder.atomic`).
 """
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ from pneumaroll.errors import UserError
 
 from glob import escape as glob_escape
 
-from pneumaroll.fmus.atomic import UnsafeFileError, open_own, watching, write_new
+from pneumaroll.fmus.builder.atomic import UnsafeFileError, open_own, watching, write_new
 
 from .temp_folders import pid_alive
 
@@ -146,7 +146,7 @@ def manifest(folder):
 
 def write_manifest(folder, kind, entries=None):
     """Write the marker of ``folder``: the manifest of what it holds now (or ``entries``),
-    created afresh without following a link (:func:`~pneumaroll.fmus.atomic.write_new`)."""
+    created afresh without following a link (:func:`~pneumaroll.fmus.builder.atomic.write_new`)."""
     record = {"format": MANIFEST_FORMAT, "kind": kind, "pid": os.getpid(),
               "entries": manifest(folder) if entries is None else entries}
     marker = Path(folder) / MARKER
@@ -490,7 +490,7 @@ class StoreFolder(_Held):
     Entering locks it and checks it by the same rule as :class:`OutputFolder`: a new or empty
     folder, or one holding a marker of this ``kind`` and exactly what the marker lists
     (:func:`foreign_entry`); anything else is refused in one line before anything is written.
-    Every file written inside it through :func:`~pneumaroll.fmus.atomic.atomic_path` is
+    Every file written inside it through :func:`~pneumaroll.fmus.builder.atomic.atomic_path` is
     recorded in :data:`JOURNAL` before it is written; leaving folds those files into the
     marker (as does the next invocation after a kill).  A file that appeared while the command
     ran is not folded in: it is left where it is, reported in one line, and the next

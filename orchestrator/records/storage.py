@@ -1,4 +1,4 @@
-"""Writing results (text, JSON, CSV, figures) atomically, with :func:`~pneumaroll.fmus.atomic.atomic_path`.
+"""Writing results (text, JSON, CSV, figures) atomically, with :func:`~pneumaroll.fmus.builder.atomic.atomic_path`.
 
 A reader therefore sees either the previous complete file or the new complete file, never a
 half-written one, even if the writer is killed mid-write.
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pneumaroll.fmus.atomic import atomic_path
+from pneumaroll.fmus.builder.atomic import atomic_path
 
 
 def write_text(path, text):

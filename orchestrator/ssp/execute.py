@@ -72,7 +72,7 @@ def _model_name(path):
 def _layout_of(pneumatics):
     """The layout of a package's pneumatic FMU: a built-in's name, the Layout a layout file's
     FMU carries, else ``"balanced"`` (a third-party FMU: its defaults are its own)."""
-    from pneumaroll.fmus.layout_fmu import layout_document_of
+    from pneumaroll.fmus.builder.layout_fmu import layout_document_of
     from pneumaroll.layout import Layout, LayoutError
     model = _model_name(pneumatics)
     if model in LAYOUT_OF_MODEL:

@@ -37,7 +37,7 @@ which a held exchange keeps the roll error near 1e-3 of its peak (docs/performan
 longer step that pneumaroll's own extrapolating master needs."""
 
 SCENARIO_FMU = "ScenarioPlayer"
-SCENARIO_FILE = "pneumaroll_scenario.json"  # the scenario FMU's resource (fmus/scenario_slave.py)
+SCENARIO_FILE = "pneumaroll_scenario.json"  # the scenario FMU's resource (fmus/runtime/scenario_slave.py)
 SCENARIO_FORMAT = 1
 SCENARIO_SIGNALS = SCENARIO_INPUTS  # a_y and the six road heights
 OBSERVED = ("roll", "pitch", "heave")
@@ -57,7 +57,7 @@ def scenario_document(scenario):
 def build_scenario_fmu(scenario, target, fmi_version=2):
     """Build the scenario FMU (FMI 2.0, or 3.0 with ``fmi_version=3``) playing ``scenario``
     into ``target``; returns the path."""
-    from pneumaroll.fmus.build import build_fmu
+    from pneumaroll.fmus.builder.build import build_fmu
     text = json.dumps(scenario_document(scenario), indent=1, sort_keys=True) + "\n"
     return build_fmu(SCENARIO_FMU, resources={SCENARIO_FILE: text.encode()}, target=target,
                      fmi_version=fmi_version)

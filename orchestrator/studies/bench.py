@@ -188,7 +188,7 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
     work = Path(work_dir) if work_dir is not None else Path("build/bench")
     paths = {"truck": fmu_path("truck", fmu_dir)}
     paths.update({lay: fmu_path(lay, fmu_dir) for lay in layouts})
-    from pneumaroll.fmus.build import is_stale
+    from pneumaroll.fmus.builder.build import is_stale
     if is_stale(paths["truck"].parent):
         say("warning: the FMUs are older than their sources (run 'make fmus')")
 

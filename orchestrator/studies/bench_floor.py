@@ -37,7 +37,7 @@ class {cls}(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         # pythonfmu 0.7.0's findClass releases a borrowed reference to this module's dict on
-        # every instantiation (see pneumaroll.fmus.slave_support): hold one per instance.
+        # every instantiation (see pneumaroll.fmus.runtime.slave_support): hold one per instance.
         _KEPT.append(sys.modules[type(self).__module__].__dict__)
         for name in INPUTS:
             setattr(self, name, 0.0)
@@ -93,6 +93,6 @@ def build_floor_fmu(kind, fmu_path, out_dir):
     if target.is_file() and script.is_file() and script.read_text() == source:
         return target
     script.write_text(source)
-    from pneumaroll.fmus.build import pythonfmu_build
+    from pneumaroll.fmus.builder.build import pythonfmu_build
     pythonfmu_build(script, target)
     return target

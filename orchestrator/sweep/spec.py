@@ -56,7 +56,7 @@ from ..inputs.overrides import check_name as check_parameter_name, plausible_val
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from ..inputs.limits import LIMITS, high
-from pneumaroll.fmus.layout_fmu import layout_digest
+from pneumaroll.fmus.builder.layout_fmu import layout_digest
 from ..inputs.scenarios import Scenario, ScenarioError, field_unit, load
 from ..inputs.tomlfile import read_toml
 from pneumaroll.errors import UserError

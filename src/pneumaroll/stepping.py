@@ -1,6 +1,6 @@
 """The contract between a physics model's fixed-step integrator and whatever drives it.
 
-An FMU adapts any :class:`Stepper` (``fmus/slave_support.py``: ``StepperSlave``): the inputs
+An FMU adapts any :class:`Stepper` (``fmus/runtime/slave_support.py``: ``StepperSlave``): the inputs
 and outputs are the vectors of the model's interface table (:mod:`pneumaroll.interface`), in
 its order.  :class:`~pneumaroll.stepper.PneumaticStepper` and
 :class:`~pneumaroll.truck_stepper.TruckStepper` implement it.

@@ -1,9 +1,9 @@
 """Build the pneumaroll FMUs with pythonfmu (``pneumaroll build-fmus``, ``make fmus``).
 
 Each FMU carries the exact sources it was built from: the installed physics package
-(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (``bundle.py``,
-``slave_support.py``, ``units.py`` of this folder) are copied into ``resources/`` under names
-unique to a hash of all those sources (see :mod:`.bundle`).
+(``pneumaroll``, found with :mod:`importlib.resources`) and the FMI glue (the runtime package,
+``fmus/runtime``: everything that runs inside an FMU) are copied into ``resources/`` under names
+unique to a hash of all those sources (see :mod:`pneumaroll.fmus.runtime.bundle`).
 
 The build runs ``pythonfmu``'s builder in a subprocess: the builder imports the slave script,
 and doing that in the caller's process would leave the hashed modules and a temporary folder on
@@ -26,10 +26,10 @@ from pathlib import Path
 
 from .archive import normalize_archive
 from .atomic import atomic_path
-from .bundle import BUNDLE_FILE
 from .bytecode import add_bytecode
 from .kernel_build import write_native_kernels
 from .native_build import NATIVE_DIR, install_native, native_sources
+from ..runtime.bundle import BUNDLE_FILE
 
 log = logging.getLogger("pneumaroll.build")
 """Progress of a build, one line per FMU (and per platform of a binary compiled): INFO."""
@@ -45,20 +45,20 @@ def package_folder(package):
     return folder
 
 
-HERE = package_folder(__package__)
+FMU_LAYER_DIR = package_folder("pneumaroll.fmus")
+"""The FMU layer's folder: ``runtime/`` (bundled into every FMU), ``builder/`` (this package)
+and ``native/`` (the C binary) below it."""
+RUNTIME_DIR = FMU_LAYER_DIR / "runtime"
+"""The runtime package: bundled whole, as the FMU's support package (:func:`manifest`)."""
 PHYSICS_DIR = package_folder("pneumaroll")
 """The physics the FMUs bundle: the installed ``pneumaroll`` package itself."""
 FMI_LAYERS = ("fmus", "orchestrator")
 """Subpackages of ``pneumaroll`` that are not physics; installed from a wheel they sit inside
 :data:`PHYSICS_DIR`, and are never bundled."""
-GLUE_FILES = ("__init__.py", "bundle.py", "fast_exchange.py", "fmi3_arrays.py", "fmi3_events.py",
-              "fmu_state.py", "model_description.py", "model_description3.py",
-              "pythonfmu_fixes.py", "scenario_slave.py", "slave_support.py", "units.py")
-
-SCRIPT_TEMPLATE = HERE / "slave_script.template"
+SCRIPT_TEMPLATE = FMU_LAYER_DIR / "builder" / "slave_script.template"
 
 FMUS = {
-    # FMU (model) name: (script kind, slave base class in slave_support, class attributes)
+    # FMU (model) name: (script kind, slave base class in runtime.slave_support, class attributes)
     "PneumaticSuspensionOE": ("oe", "PneumaticSlave", {
         "layout_name": "oe",
         "model_description": "Drive-axle air suspension, original-equipment plumbing: one leveling "
@@ -130,7 +130,8 @@ BUILD_OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
 
 def _not_bundled(folder, names):
-    """``shutil.copytree`` filter of the physics copy: bytecode and the FMI layers."""
+    """``shutil.copytree`` filter of the physics and runtime copies: bytecode, and the FMI
+    layers below the physics."""
     top = Path(folder) == PHYSICS_DIR
     return {n for n in names
             if n == "__pycache__" or n.endswith(".pyc") or (top and n in FMI_LAYERS)}
@@ -144,11 +145,13 @@ def physics_sources():
 
 
 def source_files():
-    """Every file that decides what an FMU holds: the physics, and the modules and slave
-    template of this folder (the FMI glue it bundles, and the build, bytecode and archive code
-    that make the FMU), and the sources of the native binary."""
-    native = [HERE / "native" / path.relative_to(NATIVE_DIR) for path in native_sources()]
-    return physics_sources() + sorted(HERE.glob("*.py")) + [SCRIPT_TEMPLATE] + native
+    """Every file that decides what an FMU holds: the physics, the modules of the FMU layer
+    (the runtime it bundles, and the build, bytecode and archive code of this package that make
+    the FMU), the slave template, and the sources of the native binary."""
+    native = [FMU_LAYER_DIR / "native" / path.relative_to(NATIVE_DIR) for path in native_sources()]
+    layer = sorted(path for folder in (FMU_LAYER_DIR, RUNTIME_DIR, FMU_LAYER_DIR / "builder")
+                   for path in folder.glob("*.py"))
+    return physics_sources() + layer + [SCRIPT_TEMPLATE] + native
 
 
 def source_hash():
@@ -164,9 +167,9 @@ def source_hash():
 
 
 def import_path(path):
-    """The name of a source file by import path (``pneumaroll/fmus/build.py``), the same for
-    an editable install and a wheel, so that both give the same hash."""
-    for package, folder in (("pneumaroll/fmus", HERE), ("pneumaroll", PHYSICS_DIR)):
+    """The name of a source file by import path (``pneumaroll/fmus/builder/build.py``), the
+    same for an editable install and a wheel, so that both give the same hash."""
+    for package, folder in (("pneumaroll/fmus", FMU_LAYER_DIR), ("pneumaroll", PHYSICS_DIR)):
         if path.is_relative_to(folder):  # the FMU layer first: a wheel nests it in pneumaroll
             return f"{package}/{path.relative_to(folder).as_posix()}"
     raise ValueError(f"{path} is not a source of the FMUs")
@@ -186,9 +189,7 @@ def _stage(stage, name, h, resources=None, row=None):
     shutil.copytree(PHYSICS_DIR, physics, ignore=_not_bundled)
     _write_kernels(physics, _layout_of((row or FMUS[name])[2]))
     glue = stage / m["support"]
-    glue.mkdir()
-    for glue_file in GLUE_FILES:
-        shutil.copy2(HERE / glue_file, glue / glue_file)
+    shutil.copytree(RUNTIME_DIR, glue, ignore=_not_bundled)
     (stage / BUNDLE_FILE).write_text(json.dumps(m, indent=1))
     stem, source = slave_script(name, row)
     staged = stage / f"{stem}_{h}.py"

@@ -28,7 +28,7 @@ from .pe_stamp import without_timestamps
 
 log = logging.getLogger("pneumaroll.build")
 
-NATIVE_DIR = Path(__file__).resolve().parent / "native"
+NATIVE_DIR = Path(__file__).resolve().parent.parent / "native"
 C_SOURCES = ("fmi2_cs.c", "fmi_common.c", "python_loader.c", "state_machine.c")
 HEADERS = ("fmi_common.h", "python_api.h", "state_machine.h")
 BRIDGE = "fmi2_bridge.py"

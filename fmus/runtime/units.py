@@ -1,9 +1,10 @@
 """FMI ``UnitDefinitions`` for the pneumaroll FMUs: SI units with the paper's display units.
 
-This module is bundled into every FMU (under a hashed name, see :mod:`pneumaroll.fmus.build`)
-together with :mod:`slave_support`; it needs nothing but the standard library and takes the
-base-unit exponents and display units from the bundled physics package's ``units`` module
-(:data:`pneumaroll.units.UNITS`, the one unit table), so each one is defined once.
+This module is bundled into every FMU (under a hashed name, see
+:mod:`pneumaroll.fmus.builder.build`) together with :mod:`slave_support`; it needs nothing but
+the standard library and takes the base-unit exponents and display units from the bundled
+physics package's ``units`` module (:data:`pneumaroll.units.UNITS`, the one unit table), so
+each one is defined once.
 
 FMI 2.0 defines a display unit by ``value_display = factor * value_unit + offset``; the physics
 table gives the SI value of one display unit, hence ``factor = 1 / f`` here.  A pressure shown

@@ -1,6 +1,6 @@
 """Loading the code an FMU carries in its ``resources/`` folder (used at FMU run time).
 
-A build (:mod:`pneumaroll.fmus.build`) writes into ``resources/``::
+A build (:mod:`pneumaroll.fmus.builder.build`) writes into ``resources/``::
 
     pneumaroll_bundle.json            {"hash": H, "physics": "pneumaroll_physics_H",
                                        "support": "pneumaroll_fmi_H"}
