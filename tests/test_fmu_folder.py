@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from pneumaroll.fmus.build import source_hash
+from pneumaroll.fmus.builder.build import source_hash
 from pneumaroll.orchestrator.inputs import fmu_files
 
 REPO = Path(__file__).resolve().parent.parent
@@ -104,7 +104,7 @@ def test_a_layout_files_fmu_is_built_on_first_use_whatever_the_fmu_folder_says(t
     """PNEUMAROLL_FMU_DIR (or --fmu-dir) naming a folder without a layout file's FMU: the FMU
     is built into the implicit folder on first use, with one line naming both, and the given
     folder is not written into; an FMU the given folder holds is used as it is."""
-    from pneumaroll.fmus import layout_fmu
+    from pneumaroll.fmus.builder import layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
     layout = read_layout(Path(__file__).resolve().parents[1] / "examples" / "layouts" / "cross_member.toml")
     given, implicit = tmp_path / "given", tmp_path / "build" / "fmus"
