@@ -221,6 +221,8 @@ NOT_RUN = {
     "convergence ": "every master at several steps (minutes); tests/test_accuracy.py and "
                     "tests/test_cli_edges.py run short studies",
     "my-sweep.toml": "a sweep spec the reader writes",
+    "--out lk": "follows the page's 'ln -s' of a lock file (a shell line); "
+                "tests/test_output_rule.py runs that pair and checks the refusal and the target",
 }
 SHORT = "--stop-time 1"
 """Appended to the ``run`` lines that give no stop time: the runs as written, cut to a second."""
