@@ -74,8 +74,9 @@ OUT_COMMANDS = {
     "build-fmus": ("folder", ["build-fmus", "--quiet"]),
     "export-ssp": ("file", ["export-ssp", "bump", "--layout", "oe"]),
     "layout": ("file", ["layout", "oe"]),
+    "road": ("file", ["road", "--class", "C", "--length", "100 m"]),
 }
-NO_FMU_DIR = {"layout", "build-fmus"}
+NO_FMU_DIR = {"layout", "build-fmus", "road"}
 
 
 def test_every_out_option_is_listed():

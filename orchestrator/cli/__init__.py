@@ -91,10 +91,11 @@ def build_parser():
     from .params import register as register_params
     from .design import register as register_design
     from .sweep import register as register_sweep
+    from .road import register as register_road
     for register in (register_build_fmus, register_scenarios, register_run,
                      register_export_ssp, register_compare, register_sweep, register_design,
                      register_bench, register_convergence, register_params, register_kernel,
-                     register_frequency_response, register_layout):
+                     register_frequency_response, register_layout, register_road):
         register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.

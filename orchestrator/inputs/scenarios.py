@@ -18,6 +18,9 @@ A vehicle scenario names its inputs as signals and may override parameters::
     [parameters]                  # overrides by dotted name
     "truck.r_phi" = 1.0
 
+A ``road`` table (``road = { class = "C", speed = "80 km/h", seed = 1 }``, or ``file`` for a
+measured profile) sets every road height (:mod:`.roads`).
+
 Bench scenarios (``kind = "airspring-bench"`` / ``"valve-bench"``) test one component of the
 physics directly.  A ``table`` signal takes ``time`` and ``value`` arrays, or ``file`` (a CSV
 path, relative to the scenario file) with ``column``.
@@ -164,7 +167,7 @@ def load_file(path):
 
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
              "settle_from", "stop_at_rollover", "inputs", "parameters", LIST_KEY, LIST_ALIAS,
-             "bench"}
+             "bench", "road"}
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -205,6 +208,8 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError("step must be > 0 and not beyond stop_time")
     if not output_interval > 0:
         raise ScenarioError("output_interval must be > 0")
+    if "road" in doc:
+        inputs.update(_road_inputs(doc, inputs, stop_time, base_dir))
     settle_from = quantity(doc.get("settle_from", 0.0), "settle_from", "s")
     if not 0 <= settle_from < stop_time:
         raise ScenarioError(f"settle_from must be >= 0 and before stop_time ({stop_time:g} s), "
@@ -227,6 +232,18 @@ def from_dict(doc, base_dir=Path("."), source=""):
         settle_from=settle_from, stop_at_rollover=stop_at_rollover, inputs=inputs,
         parameters=_checked_parameters(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source)
+
+
+def _road_inputs(doc, inputs, stop_time, base_dir):
+    """The road heights of the scenario's ``road`` table (:mod:`.roads`); refused beside a
+    road height given as a signal."""
+    from .roads import scenario_road
+    given = sorted(name for name in inputs if name.startswith("z_r_"))
+    if given:
+        raise ScenarioError(f"road: inputs.{given[0]} is given too; a road sets every road height")
+    parameters = doc.get("parameters", {})
+    return scenario_road(doc["road"], stop_time, parameters if isinstance(parameters, dict) else {},
+                         Path(base_dir), ScenarioError)
 
 
 def _checked_parameters(parameters):
