@@ -35,7 +35,9 @@ The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_thres
 ``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
 in :mod:`.roll_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop_force_lbf``)
 in :mod:`.stop_contact`; the deflections' response lags (``deflection_lag_*_s``) and their
-settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`.
+settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`; the
+ride figures (``ride_aw_vertical``, ``ride_vdv_vertical``, ``dlc_max``, suspension travel,
+pitch and roll RMS), taken from ``settle_from`` on, in :mod:`.ride`.
 
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
 ``summary.json`` under ``undetermined``).
@@ -48,10 +50,11 @@ from typing import Optional
 
 import numpy as np
 
+from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import response_lag, roll_stability, settling, stop_contact
+from . import response_lag, ride, roll_stability, settling, stop_contact
 
 
 
@@ -109,6 +112,22 @@ KEY_FIGURES = (
                 unit="s", printed=False) for c in CORNERS),
     KeyFigure("deflection_settling_time_abs_s", None,
               words="deflection settling time in a 0.1 in band", unit="s"),
+    # ride over a road (report/ride.py): ISO 2631-1 at the driver's seat, tire loads, travel
+    KeyFigure("ride_aw_vertical", "ride a_w vertical [m/s2]", ".3f",
+              "ISO 2631-1 weighted RMS vertical acceleration at the seat", "m/s2"),
+    KeyFigure("ride_vdv_vertical", "ride VDV vertical [m/s1.75]", ".3f",
+              "ISO 2631-1 vibration dose value at the seat", "m/s1.75"),
+    KeyFigure("ride_aw_lateral", None, words="ISO 2631-1 weighted RMS lateral acceleration at "
+              "the seat", unit="m/s2"),
+    *(KeyFigure(f"dlc_{c}", None, words=f"dynamic load coefficient of tire {c}",
+                printed=False) for c in ALL_CORNERS),
+    KeyFigure("dlc_max", "dynamic load coefficient (largest)", ".3f",
+              "largest dynamic load coefficient"),
+    KeyFigure("suspension_travel_rms_in", "RMS suspension travel [in]", ".3f",
+              "largest RMS suspension travel", "in"),
+    KeyFigure("suspension_travel_peak_in", None, words="peak suspension travel", unit="in"),
+    KeyFigure("pitch_rms_deg", None, words="RMS pitch angle", unit="deg"),
+    KeyFigure("roll_rms_deg", None, words="RMS roll angle", unit="deg"),
 )
 """Every key figure, in the order of ``summary.json`` (:func:`key_figures` makes them; a test
 ties the two): the one list the comparison table, the run's printout, the sweep's figures and
@@ -183,6 +202,7 @@ def evaluate(result, settle_from=0.0):
     figures.update(roll_stability.figures(result, reasons))
     figures.update(stop_contact.figures(result))
     figures.update(response_lag.figures(result, settle_from, reasons))
+    figures.update(ride.figures(result, settle_from, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
             figures[name] = None
