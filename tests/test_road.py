@@ -121,3 +121,38 @@ def test_bad_profile_files_are_refused_in_one_line(tmp_path, text, words):
     with pytest.raises(roads.RoadFileError, match=words) as info:
         roads.read_profile(path)
     assert "\n" not in str(info.value)
+
+
+def test_a_longer_run_builds_its_road_again_a_shorter_one_keeps_it():
+    ride = scenarios.load("ride")
+    longer = ride.replace(stop_time=ride.stop_time + 30.0)
+    assert longer.inputs["z_r_rl"].time[-1] == pytest.approx(ride.stop_time + 30.0)
+    assert ride.replace(stop_time=10.0).inputs is ride.inputs
+
+
+def test_a_sweep_varies_the_road_class_speed_and_seed(tmp_path):
+    from pathlib import Path
+
+    from pneumaroll.orchestrator.sweep.spec import SweepError, apply_scenario_changes, load_spec
+    from pneumaroll.orchestrator.sweep.plots import _categories
+    example = Path(__file__).resolve().parent.parent / "examples" / "ride_sweep.toml"
+    spec = load_spec(example)
+    assert len(spec.cases) == 18  # 3 classes x 3 speeds x 2 layouts
+    assert {c.parameters["scenario.road.class"] for c in spec.cases} == {"B", "C", "D"}
+    assert {round(c.parameters["scenario.road.speed"] * 3.6) for c in spec.cases} == {60, 75, 90}
+    ride = scenarios.load("ride")
+    rougher = apply_scenario_changes(ride, {"scenario.road.class": "D"})
+    # the same seed draws the same waves: a class four times the PSD is twice the height
+    t = np.linspace(6.0, 60.0, 500)
+    heights = [np.array([s.inputs["z_r_fl"](v) for v in t]) for s in (ride, rougher)]
+    assert heights[1] == pytest.approx(2.0 * heights[0], rel=1e-9, abs=1e-12)
+    for bad, words in (('"scenario.road.width" = [1, 2]', "swept fields"),
+                       ('"scenario.road.class" = ["C", "Z"]', "not an ISO 8608 class")):
+        path = tmp_path / "bad.toml"
+        path.write_text(f'scenario = "ride"\n[parameters]\n{bad}\n')
+        with pytest.raises(SweepError, match=words):
+            load_spec(path)
+    import pandas as pd
+    frame, labels = _categories(pd.DataFrame({"scenario.road.class": ["D", "B", "C"]}),
+                                "scenario.road.class")
+    assert labels == ["B", "C", "D"] and list(frame["scenario.road.class"]) == [2.0, 0.0, 1.0]

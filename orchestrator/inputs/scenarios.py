@@ -118,6 +118,11 @@ class Scenario:
     layouts: tuple = LAYOUTS
     bench: dict = field(default_factory=dict)
     source: str = ""
+    # The scenario's road table as written, the folder its file is relative to and the stop
+    # time its inputs were built for (outside the repr: the inputs they make are in it).
+    road: dict = field(default_factory=dict, repr=False)
+    road_dir: str = field(default=".", repr=False)
+    road_until: float = field(default=0.0, repr=False)
 
     @property
     def kind_traits(self):
@@ -133,8 +138,22 @@ class Scenario:
         return self.inputs.get(name, signals.Constant(0.0))
 
     def replace(self, **changes):
+        """A copy with ``changes``; a road is built again for a longer stop time (its profile
+        would end before the run)."""
         import dataclasses
-        return dataclasses.replace(self, **changes)
+        new = dataclasses.replace(self, **changes)
+        if new.road and "inputs" not in changes and new.stop_time > new.road_until * (1 + 1e-12):
+            return new.with_road(new.road)
+        return new
+
+    def with_road(self, road):
+        """A copy on the road table ``road`` (the form of a scenario file's), its road heights
+        built for this scenario's stop time."""
+        import dataclasses
+        inputs = {k: v for k, v in self.inputs.items() if not k.startswith("z_r_")}
+        inputs.update(_road_inputs({"road": road, "parameters": self.parameters}, inputs,
+                                   self.stop_time, self.road_dir))
+        return dataclasses.replace(self, inputs=inputs, road=dict(road), road_until=self.stop_time)
 
 
 def builtin_names():
@@ -231,7 +250,8 @@ def from_dict(doc, base_dir=Path("."), source=""):
         stop_time=stop_time, step=step, output_interval=output_interval,
         settle_from=settle_from, stop_at_rollover=stop_at_rollover, inputs=inputs,
         parameters=_checked_parameters(doc.get("parameters", {})), layouts=layouts,
-        bench=dict(doc.get("bench", {})), source=source)
+        bench=dict(doc.get("bench", {})), source=source, road=dict(doc.get("road") or {}),
+        road_dir=str(base_dir), road_until=stop_time if "road" in doc else 0.0)
 
 
 def _road_inputs(doc, inputs, stop_time, base_dir):

@@ -17,6 +17,7 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from ..report import figure_style as style
 from ..report.figure_style import FigureOptions, save_figure
@@ -33,7 +34,11 @@ PANEL_WIDTH, HEIGHT = 4.4, 4.2
 X_UNITS = {"m": ("in", INCH, ("mm", 1e-3)), "m3": ("in3", IN3, ("L", 1e-3)),
            "m2": ("in2", IN2, ("mm2", 1e-6)), "Pa": ("psi", PSI, ("kPa", 1e3)),
            "N/m": ("lbf/in", LBF / INCH, ("kN/m", 1e3)),
-           "N.s/m": ("lbf.s/in", LBF / INCH, ("kN.s/m", 1e3))}
+           "N.s/m": ("lbf.s/in", LBF / INCH, ("kN.s/m", 1e3)),
+           "m/s": ("km/h", 1 / 3.6, ("m/s", 1.0))}
+ROAD_AXES = {"scenario.road.class": ("ISO 8608 road class", ""),
+             "scenario.road.speed": ("speed", "m/s"), "scenario.road.seed": ("road seed", "")}
+"""The words and SI unit of a swept road field (a scenario's, not a parameter set's)."""
 
 
 def _parameter_row(dotted):
@@ -47,6 +52,8 @@ def _parameter_row(dotted):
 def parameter_words(dotted):
     """A parameter in words, from its description: ``"pneumatics.hose_diameter"`` ->
     ``"hose inner diameter"`` (the description up to its first comma, semicolon or bracket)."""
+    if dotted in ROAD_AXES:
+        return ROAD_AXES[dotted][0]
     row = _parameter_row(dotted)
     if row is None or not row[3]:
         return dotted
@@ -59,6 +66,8 @@ def parameter_words(dotted):
 
 def parameter_unit(dotted):
     """The SI unit of a parameter ('' when dimensionless or unknown)."""
+    if dotted in ROAD_AXES:
+        return ROAD_AXES[dotted][1]
     row = _parameter_row(dotted)
     return row[2] if row else ""
 
@@ -86,8 +95,21 @@ def _x_axis(ax, param, values):
     return 1.0 / factor
 
 
+def _categories(df, param):
+    """``(df, labels)``: a column of names (a road class) as the positions 0, 1, ... of its
+    sorted values, and those values as tick labels; a numeric column as it is (no labels)."""
+    if pd.api.types.is_numeric_dtype(df[param]):
+        return df, None
+    labels = sorted(str(v) for v in df[param].dropna().unique())
+    positions = {label: float(i) for i, label in enumerate(labels)}
+    return df.assign(**{param: df[param].map(lambda v: positions.get(str(v), np.nan))}), labels
+
+
 def _axis(ax, df, param, figure, others):
+    df, labels = _categories(df, param)
     scale = _x_axis(ax, param, df[param].to_numpy(dtype=float))
+    if labels:
+        ax.set_xticks(range(len(labels)), labels)
     for k, (layout, group) in enumerate(df.groupby("layout", sort=False)):
         kw = style.line_style(layout, 0, 1, 1)
         name = style.layout_style(layout)["label"]

@@ -32,7 +32,9 @@ A spec names a scenario, the layouts and the parameters to vary by dotted name::
 The cases are the union of the grid, the explicit cases and the random samples (each crossed
 with every layout; duplicates count once).  Values are SI numbers or strings with a unit
 (``"6 mm"``).  Besides ``truck.*`` and ``pneumatics.*`` parameters, a scenario input's field can
-be varied by ``scenario.<input>.<field>`` (manoeuvre severity: ``"scenario.a_y.amplitude"``).
+be varied by ``scenario.<input>.<field>`` (manoeuvre severity: ``"scenario.a_y.amplitude"``),
+and a generated road's ``scenario.road.class``, ``scenario.road.speed`` and
+``scenario.road.seed``.
 """
 from __future__ import annotations
 
@@ -156,15 +158,59 @@ def apply_scenario_changes(scenario, changes):
     """A copy of ``scenario`` with ``{"scenario.<input>.<field>": value}`` applied."""
     if not changes:
         return scenario
+    road = {dotted.split(".", 2)[2]: value for dotted, value in changes.items()
+            if dotted.startswith(ROAD_PREFIX)}
+    if road:
+        scenario = scenario.with_road({**scenario.road, **road})
     inputs = dict(scenario.inputs)
     for dotted, value in changes.items():
+        if dotted.startswith(ROAD_PREFIX):
+            continue
         _, name, fld = dotted.split(".", 2)
         inputs[name] = dataclasses.replace(inputs[name], **{fld: value})
     return scenario.replace(inputs=inputs)
 
 
+ROAD_PREFIX = "scenario.road."
+ROAD_FIELDS = {"class": "", "speed": "m/s", "seed": ""}
+"""The fields of a scenario's road a sweep varies (``scenario.road.class``, ``.speed``,
+``.seed``) and their SI units."""
+
+
+def _road_value(dotted, value, where):
+    """A swept road field's value: an ISO 8608 class letter, a speed in m/s, a seed."""
+    from pneumaroll.road import RoadError, class_value
+    fld = dotted[len(ROAD_PREFIX):]
+    try:
+        if fld == "class":
+            class_value(value)
+            return str(value).strip().upper()
+        if fld == "seed":
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise _err(where, f"{dotted!r}: a seed is a whole number >= 0, got {value!r}")
+            return value
+        return quantity(value, dotted, "m/s")
+    except (RoadError, QuantityError) as exc:
+        raise _err(where, str(exc)) from None
+
+
+def _road_field(scenario, fld):
+    """The scenario's own value of road field ``fld`` (SI)."""
+    value = scenario.road.get(fld, 0 if fld == "seed" else None)
+    return quantity(value, f"road.{fld}", "m/s") if fld == "speed" else value
+
+
 def _check_name(dotted, scenario, where, layouts=()):
     """Validate a dotted name; scenario names are checked against the scenario's signals."""
+    if str(dotted).startswith(ROAD_PREFIX):
+        fld = dotted[len(ROAD_PREFIX):]
+        if "class" not in scenario.road:
+            raise _err(where, f"{dotted!r}: scenario {scenario.name!r} has no generated road "
+                       "(road = { class = ..., speed = ... })")
+        if fld not in ROAD_FIELDS:
+            raise _err(where, f"{dotted!r}: a road's swept fields are {', '.join(ROAD_FIELDS)}"
+                       f"{_suggest(fld, ROAD_FIELDS)}")
+        return
     if str(dotted).startswith("scenario."):
         parts = dotted.split(".")
         if len(parts) != 3:
@@ -189,6 +235,8 @@ def _value(dotted, value, where, layouts=()):
     """A value in SI: numbers pass, ``"6 mm"`` converts, booleans stay booleans."""
     if isinstance(value, bool):
         return value
+    if str(dotted).startswith(ROAD_PREFIX):
+        return _road_value(dotted, value, where)
     if str(dotted).startswith("scenario."):
         parts = str(dotted).split(".")
         unit, default = (field_unit(parts[1], parts[2]) if len(parts) == 3 else None), None
@@ -326,6 +374,8 @@ def _effective(case_params, layout, scenario, swept, where, plumbing=None):
         if prefix == "scenario":
             if dotted in case_params:
                 values[dotted] = case_params[dotted]
+            elif dotted.startswith(ROAD_PREFIX):
+                values[dotted] = _road_field(scenario, dotted[len(ROAD_PREFIX):])
             else:
                 name, fld = rest.split(".")
                 values[dotted] = getattr(scenario.inputs[name], fld)
