@@ -110,6 +110,10 @@ def test_dlc_is_rms_dynamic_load_over_static_and_a_held_body_has_no_comfort_figu
     assert figures["dlc_max"] == pytest.approx(0.1, rel=1e-3)
     assert figures["suspension_travel_peak_in"] == pytest.approx(0.01 / 0.0254, rel=1e-3)
     assert figures["ride_aw_vertical"] is None and "held fixed" in reasons["ride_aw_vertical"]
+    level = {"parameters": {"truck": p.as_dict()}, "road_driven": False}
+    reasons = {}
+    figures = ride.figures(_Result(t, columns, level), 0.0, reasons)
+    assert figures["dlc_max"] is None and "no road heights" in reasons["dlc_max"]
 
 
 @pytest.fixture(scope="module")

@@ -195,6 +195,9 @@ def run_with(settings, progress=None, guard=None, system=None):
         "output_interval": scenario.output_interval,
         "stop_time": scenario.stop_time, "extrapolation": extrapolation,
         "stop_at_rollover": scenario.stop_at_rollover,
+        # the ride figures apply to a run over a road (report/ride.py)
+        "road_driven": any(name.startswith("z_r_") for name in scenario.inputs),
+        "road": dict(scenario.road),
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
         "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
 

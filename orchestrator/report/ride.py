@@ -17,7 +17,8 @@ suspension_travel_rms_in, suspension_travel_peak_in
 pitch_rms_deg, roll_rms_deg
     RMS of the body's pitch and roll.
 
-All are taken over the samples from ``settle_from`` (the scenario's: a ride scenario's
+A run whose scenario drives no road height (``metadata["road_driven"]`` false: a manoeuvre
+on a level road) has none of them.  All are taken over the samples from ``settle_from`` (the scenario's: a ride scenario's
 lead-in is left out) to the end.  The body's accelerations are not differentiated from
 samples: they are the truck's equations of motion (``pneumaroll.truck``) evaluated at the
 recorded compressions, compression rates, airspring forces and lateral acceleration, exact at
@@ -169,7 +170,9 @@ def figures(result, settle_from, reasons):
     keep = t_all >= settle_from - 1e-12
     t = t_all[keep]
     model = truck_model(result)
-    why = _unusable(result, model, t, settle_from)
+    why = ("not applicable: the scenario drives no road heights (z_r_*)"
+           if result.metadata.get("road_driven", True) is False
+           else _unusable(result, model, t, settle_from))
     if why:
         reasons.update({name: why for name in RIDE_FIGURES})
         return out
