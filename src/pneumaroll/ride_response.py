@@ -1,5 +1,5 @@
 """The linear truck's response to a random road, from its transfer function and the road's
-PSD (docs/model.md 9.3): ``sigma^2 = integral H(f) S_u(f) H(f)^H df``.
+PSD (docs/model.md 9, "The check against the transfer function"): ``sigma^2 = integral H(f) S_u(f) H(f)^H df``.
 
 The truck (``pneumaroll.truck``) is linear while every wheel stays on the ground, given the
 airspring forces.  Here each drive airspring is held closed and linearised at design height: a
