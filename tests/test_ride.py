@@ -129,8 +129,10 @@ def test_ride_scenario_gives_the_comfort_and_road_figures(layout, fmu_dir, tmp_p
     import json
 
     from pneumaroll.orchestrator.cli import main
+    plots = ["--no-plots"] if layout == "balanced" else []  # one run draws its figures
     assert main(["run", "ride", "--layout", layout, "--stop-time", "12", "--fmu-dir", fmu_dir,
-                 "--quiet", "--no-plots", "--out", str(tmp_path / "ride")]) == 0
+                 "--quiet", *plots, "--out", str(tmp_path / "ride")]) == 0
+    assert (tmp_path / "ride" / "ride.png").exists() == (layout == "oe")
     printed = capsys.readouterr().out
     assert "ride_aw_vertical" in printed and "dlc_max" in printed
     figures = json.loads((tmp_path / "ride" / "summary.json").read_text())
@@ -142,3 +144,13 @@ def test_ride_scenario_gives_the_comfort_and_road_figures(layout, fmu_dir, tmp_p
     static = TruckModel(p).static_tire_loads
     for i, c in enumerate(ALL_CORNERS):
         assert 0.6 < figures[f"dlc_{c}"] / (expected[f"dF_tire_{c}"] / static[i]) < 1.6, c
+
+
+def test_the_ride_figures_road_psd_lies_in_its_class_band():
+    from pneumaroll.orchestrator.inputs import scenarios
+    from pneumaroll.orchestrator.report.ride_plots import road_psd
+    n, psd = road_psd(scenarios.load("ride"))
+    near = (n > 0.08) & (n < 0.125)
+    gd = road.ROAD_CLASSES["C"] * (n[near] / road.N0) ** -2
+    ratio = np.exp(np.mean(np.log(psd[near] / gd)))
+    assert 1 / road.CLASS_BAND < ratio < road.CLASS_BAND

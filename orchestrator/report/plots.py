@@ -292,6 +292,10 @@ def time_figures(results, folder, options, scenario=None):
     whole = figures[-1]  # the last figure once more over the whole run
     paths.append(time_figure(results, whole, options.path(folder, f"{whole.stem}{WHOLE_RUN}"),
                              options, scenario, head, zoom=False))
+    if scenario is not None and scenario.road:  # a run over a road: the road and the seat
+        from .ride_plots import STEM, ride_figure
+        paths.append(ride_figure(results, options.path(folder, STEM), options,
+                                 scenario, scenario.settle_from))
     return paths
 
 

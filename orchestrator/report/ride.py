@@ -200,6 +200,15 @@ def figures(result, settle_from, reasons):
 
 def _comfort(result, col, x, model, dt):
     """The ISO 2631-1 figures at the seat."""
+    vertical, lateral = _seat(result, col, x, model)
+    a_wk = weighted(vertical, dt, WK)
+    return {"ride_aw_vertical": rms(a_wk), "ride_vdv_vertical": vdv(a_wk, dt),
+            "ride_aw_lateral": rms(weighted(lateral, dt, WD))}
+
+
+def _seat(result, col, x, model):
+    """The vertical and lateral accelerations at the seat over the recorded samples ``col``
+    reads."""
     samples = x.shape[1]
 
     def col_or_zero(name, offset=0.0):
@@ -209,7 +218,20 @@ def _comfort(result, col, x, model, dt):
     v = np.vstack([col_or_zero(f"truck.v_{c}") for c in ALL_CORNERS])
     dF = np.vstack([col_or_zero(f"pneumatics.F_{ALL_CORNERS[i]}", model.params.F0) for i in DRIVE])
     a_y = col_or_zero("input.a_y")
-    vertical, lateral = seat_accelerations(model, body_accelerations(model, q_body, x, v, dF, a_y))
-    a_wk = weighted(vertical, dt, WK)
-    return {"ride_aw_vertical": rms(a_wk), "ride_vdv_vertical": vdv(a_wk, dt),
-            "ride_aw_lateral": rms(weighted(lateral, dt, WD))}
+    return seat_accelerations(model, body_accelerations(model, q_body, x, v, dF, a_y))
+
+
+def seat_vertical_acceleration(result, settle_from):
+    """``(dt, a)``: the vertical acceleration at the seat [m/s^2] sampled every ``dt`` from
+    ``settle_from`` on, or None when the run cannot give it (:func:`figures` says why)."""
+    t_all = np.asarray(result.time, dtype=float)
+    keep = t_all >= settle_from - 1e-12
+    model = truck_model(result)
+    if _unusable(result, model, t_all[keep], settle_from) or model.params.body_fixed:
+        return None
+
+    def col(name):
+        return np.asarray(result[name], dtype=float)[keep]
+
+    x = np.vstack([col(f"truck.x_{c}") for c in ALL_CORNERS])
+    return float(np.mean(np.diff(t_all[keep]))), _seat(result, col, x, model)[0]
