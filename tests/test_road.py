@@ -104,7 +104,9 @@ def test_a_scenario_road_is_six_tables_and_bad_roads_are_refused(tmp_path):
     for bad, words in ((dict(speed="60 km/h"), "either class"),
                        (dict(**{"class": "C"}), "speed is required"),
                        (dict(**{"class": "C"}, speed="60 km/h", seed=-1), "seed"),
-                       (dict(**{"class": "C"}, speed="60 km/h", width=3), "unknown key")):
+                       (dict(**{"class": "C"}, speed="60 km/h", width=3), "unknown key"),
+                       (dict(**{"class": "C"}, speed="60 km/h", lead_in=-1), "lead_in"),
+                       (dict(**{"class": "C"}, speed="0 km/h"), "speed must be > 0")):
         with pytest.raises(scenarios.ScenarioError, match=words):
             scenarios.from_dict({"stop_time": 2.0, "road": bad})
     with pytest.raises(scenarios.ScenarioError, match="given too"):

@@ -97,6 +97,8 @@ def scenario_road(spec, stop_time, parameters, base_dir, error):
         raise error(f"road.speed must be > 0 and at most 70 m/s (252 km/h), got {speed:g} m/s")
     truck = _truck_geometry(parameters)
     lead = quantity(spec.get("lead_in", LEAD_IN), "road.lead_in", "m")
+    if not (math.isfinite(lead) and 0 <= lead <= 1000):
+        raise error(f"road.lead_in must be 0 to 1000 m, got {lead:g} m")
     try:
         if "file" in spec:
             if not isinstance(spec["file"], str):
