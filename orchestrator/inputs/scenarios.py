@@ -18,6 +18,9 @@ A vehicle scenario names its inputs as signals and may override parameters::
     [parameters]                  # overrides by dotted name
     "truck.r_phi" = 1.0
 
+A ``road`` table (``road = { class = "C", speed = "80 km/h", seed = 1 }``, or ``file`` for a
+measured profile) sets every road height (:mod:`.roads`).
+
 Bench scenarios (``kind = "airspring-bench"`` / ``"valve-bench"``) test one component of the
 physics directly.  A ``table`` signal takes ``time`` and ``value`` arrays, or ``file`` (a CSV
 path, relative to the scenario file) with ``column``.
@@ -115,6 +118,11 @@ class Scenario:
     layouts: tuple = LAYOUTS
     bench: dict = field(default_factory=dict)
     source: str = ""
+    # The scenario's road table as written, the folder its file is relative to and the stop
+    # time its inputs were built for (outside the repr: the inputs they make are in it).
+    road: dict = field(default_factory=dict, repr=False)
+    road_dir: str = field(default=".", repr=False)
+    road_until: float = field(default=0.0, repr=False)
 
     @property
     def kind_traits(self):
@@ -130,8 +138,22 @@ class Scenario:
         return self.inputs.get(name, signals.Constant(0.0))
 
     def replace(self, **changes):
+        """A copy with ``changes``; a road is built again for a longer stop time (its profile
+        would end before the run)."""
         import dataclasses
-        return dataclasses.replace(self, **changes)
+        new = dataclasses.replace(self, **changes)
+        if new.road and "inputs" not in changes and new.stop_time > new.road_until * (1 + 1e-12):
+            return new.with_road(new.road)
+        return new
+
+    def with_road(self, road):
+        """A copy on the road table ``road`` (the form of a scenario file's), its road heights
+        built for this scenario's stop time."""
+        import dataclasses
+        inputs = {k: v for k, v in self.inputs.items() if not k.startswith("z_r_")}
+        inputs.update(_road_inputs({"road": road, "parameters": self.parameters}, inputs,
+                                   self.stop_time, self.road_dir))
+        return dataclasses.replace(self, inputs=inputs, road=dict(road), road_until=self.stop_time)
 
 
 def builtin_names():
@@ -164,7 +186,7 @@ def load_file(path):
 
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
              "settle_from", "stop_at_rollover", "inputs", "parameters", LIST_KEY, LIST_ALIAS,
-             "bench"}
+             "bench", "road"}
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -205,6 +227,8 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError("step must be > 0 and not beyond stop_time")
     if not output_interval > 0:
         raise ScenarioError("output_interval must be > 0")
+    if "road" in doc:
+        inputs.update(_road_inputs(doc, inputs, stop_time, base_dir))
     settle_from = quantity(doc.get("settle_from", 0.0), "settle_from", "s")
     if not 0 <= settle_from < stop_time:
         raise ScenarioError(f"settle_from must be >= 0 and before stop_time ({stop_time:g} s), "
@@ -226,7 +250,20 @@ def from_dict(doc, base_dir=Path("."), source=""):
         stop_time=stop_time, step=step, output_interval=output_interval,
         settle_from=settle_from, stop_at_rollover=stop_at_rollover, inputs=inputs,
         parameters=_checked_parameters(doc.get("parameters", {})), layouts=layouts,
-        bench=dict(doc.get("bench", {})), source=source)
+        bench=dict(doc.get("bench", {})), source=source, road=dict(doc.get("road") or {}),
+        road_dir=str(base_dir), road_until=stop_time if "road" in doc else 0.0)
+
+
+def _road_inputs(doc, inputs, stop_time, base_dir):
+    """The road heights of the scenario's ``road`` table (:mod:`.roads`); refused beside a
+    road height given as a signal."""
+    from .roads import scenario_road
+    given = sorted(name for name in inputs if name.startswith("z_r_"))
+    if given:
+        raise ScenarioError(f"road: inputs.{given[0]} is given too; a road sets every road height")
+    parameters = doc.get("parameters", {})
+    return scenario_road(doc["road"], stop_time, parameters if isinstance(parameters, dict) else {},
+                         Path(base_dir), ScenarioError)
 
 
 def _checked_parameters(parameters):
