@@ -63,3 +63,15 @@ def test_a_bound_on_a_whole_number_refuses_floats_and_flags():
         with pytest.raises(LimitError, match="must be a whole number"):
             check("population", value, "population")
     assert check("population", 4, "population") == 4
+
+
+@pytest.mark.parametrize("seed", [-5, 2**32, True])
+def test_a_sweeps_random_seed_outside_the_bound_is_one_line(seed):
+    """``[random] seed = -5`` (found by the fuzz test: numpy's ValueError) is refused in one
+    line naming the key, like a study's seed."""
+    from pneumaroll.orchestrator.sweep.spec import SweepError, from_dict as spec_from_dict
+    doc = {"scenario": "static", "layouts": ["oe"], "stop_time": 0.5,
+           "random": {"n": 2, "seed": seed, "parameters": {"truck.c_f": {"min": 1e4, "max": 2e4}}}}
+    with pytest.raises(SweepError, match=r"random\.seed") as caught:
+        spec_from_dict(doc)
+    assert "\n" not in str(caught.value)

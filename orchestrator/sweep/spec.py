@@ -57,7 +57,7 @@ from ..engine.registry import ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATI
 from ..inputs.overrides import check_name as check_parameter_name, plausible_value, resolve, unit_of
 from ..inputs.quantities import QuantityError, quantity
 from ..inputs.layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
-from ..inputs.limits import LIMITS, high
+from ..inputs.limits import LIMITS, LimitError, check, high
 from pneumaroll.fmus.builder.layout_fmu import layout_digest
 from ..inputs.scenarios import Scenario, ScenarioError, field_unit, load
 from ..inputs.tomlfile import read_toml
@@ -296,8 +296,12 @@ def _random_cases(doc, scenario, where, max_cases=None, layouts=()):
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise _err(f"{where}.n", "must be a positive integer")
     _too_many(n, f"{where}.n", max_cases)
-    if not isinstance(seed, int):
+    if isinstance(seed, bool) or not isinstance(seed, int):
         raise _err(f"{where}.seed", "an integer seed is required (sweeps must be reproducible)")
+    try:
+        check("seed", seed, f"{where}.seed")
+    except LimitError as exc:
+        raise SweepError(str(exc)) from None
     params = doc.get("parameters", {})
     if not isinstance(params, dict):
         raise _err(f"{where}.parameters", "expected a table of parameter ranges")
