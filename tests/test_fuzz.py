@@ -136,18 +136,24 @@ def _scenario_seeds():
     return seeds
 
 
+def _fuzz_file(sandbox, rng, seeds, name, count, read, garbage):
+    """``count`` cases of the file ``name`` in ``sandbox``: a mutated seed document, or (one
+    case in twenty) ``garbage`` random bytes; ``read(path)`` accepts it or refuses it in one
+    line, and nothing but the file is left in the sandbox."""
+    before = _files(sandbox)
+    path = sandbox / name
+    for _ in range(count):
+        text = _mutated(rng, rng.choice(seeds))
+        data = _encode(text) if rng.random() > 0.05 else bytes(rng.randrange(256) for _ in range(garbage))
+        path.write_bytes(data)
+        _refused_in_one_line(lambda: read(path), data[:400])
+    assert _files(sandbox) == sorted(before + [name])
+
+
 def test_fuzz_scenario_files(sandbox):
     from pneumaroll.orchestrator.inputs.scenarios import load_file
-    rng = random.Random(SEED)
-    seeds = _scenario_seeds()
-    before = _files(sandbox)
-    path = sandbox / "case.toml"
-    for i in range(_n("scenario")):
-        text = _mutated(rng, rng.choice(seeds))
-        data = _encode(text) if rng.random() > 0.05 else bytes(rng.randrange(256) for _ in range(200))
-        path.write_bytes(data)
-        _refused_in_one_line(lambda: load_file(path), data[:400])
-    assert _files(sandbox) == sorted(before + ["case.toml"])
+    _fuzz_file(sandbox, random.Random(SEED), _scenario_seeds(), "case.toml", _n("scenario"),
+               load_file, garbage=200)
 
 
 # ------------------------------------------------------------------ sweep specs
@@ -247,16 +253,8 @@ def _layout_seeds():
 def test_fuzz_layout_files(sandbox):
     """Layout files: read (and checked against their parameters) or one line."""
     from pneumaroll.orchestrator.inputs.layout_files import read_layout
-    rng = random.Random(SEED + 4)
-    seeds = _layout_seeds()
-    before = _files(sandbox)
-    path = sandbox / "layout.toml"
-    for i in range(_n("layout")):
-        text = _mutated(rng, rng.choice(seeds))
-        data = _encode(text) if rng.random() > 0.05 else bytes(rng.randrange(256) for _ in range(300))
-        path.write_bytes(data)
-        _refused_in_one_line(lambda: read_layout(path), data[:400])
-    assert _files(sandbox) == sorted(before + ["layout.toml"])
+    _fuzz_file(sandbox, random.Random(SEED + 4), _layout_seeds(), "layout.toml", _n("layout"),
+               read_layout, garbage=300)
 
 
 # ------------------------------------------------------------------ SSP packages

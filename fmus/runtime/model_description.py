@@ -38,15 +38,7 @@ def model_description(slave, meta, dependencies):
         "canBeInstantiatedOnlyOncePerProcess": "false",
         "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
-    units_module = _units_module(slave)
-    used = {unit for unit, _, _ in meta if unit}
-    root.append(units.unit_definitions(used, units_module))
-    cats = SubElement(root, "LogCategories")
-    for name, text in slave.log_categories.items():
-        SubElement(cats, "Category", name=name, description=text)
-    de = slave.default_experiment
-    SubElement(root, "DefaultExperiment", startTime=repr(de.start_time),
-               stopTime=repr(de.stop_time), stepSize=repr(de.step_size))
+    units_module = shared_elements(root, slave, meta)
     variables = SubElement(root, "ModelVariables")
     index = {}
     for vr, var in slave.vars.items():
@@ -99,6 +91,21 @@ def _variable_xml(vr, var, unit, start, display, units_module):
         typ["start"] = repr(float(start))
     SubElement(element, "Real", typ)
     return element
+
+
+def shared_elements(root, slave, meta):
+    """Append what both FMI versions' descriptions hold alike after the interface element:
+    ``UnitDefinitions`` of the units ``meta`` uses, ``LogCategories``, ``DefaultExperiment``;
+    returns the bundled physics' ``units`` module (for the variables' display units)."""
+    units_module = _units_module(slave)
+    root.append(units.unit_definitions({unit for unit, _, _ in meta if unit}, units_module))
+    cats = SubElement(root, "LogCategories")
+    for name, text in slave.log_categories.items():
+        SubElement(cats, "Category", name=name, description=text)
+    de = slave.default_experiment
+    SubElement(root, "DefaultExperiment", startTime=repr(de.start_time),
+               stopTime=repr(de.stop_time), stepSize=repr(de.step_size))
+    return units_module
 
 
 def _units_module(slave):

@@ -14,10 +14,9 @@ from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean
 
-from . import units
 from .fmi3_arrays import ELEMENTS_ANNOTATION, fmi3_variables, time_reference
 from .fmi3_events import has_valves, offers_early_return
-from .model_description import _units_module
+from .model_description import shared_elements
 
 CO_SIMULATION = {
     "needsExecutionTool": "true", "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -63,14 +62,7 @@ def model_description(slave, meta, dependencies):
     SubElement(root, "CoSimulation", {"modelIdentifier": slave.modelName, **CO_SIMULATION,
                                       **(EARLY_RETURN if offers_early_return(slave) else {}),
                                       **(IN_STEP if in_step else {})})
-    units_module = _units_module(slave)
-    root.append(units.unit_definitions({unit for unit, _, _ in meta if unit}, units_module))
-    cats = SubElement(root, "LogCategories")
-    for name, text in slave.log_categories.items():
-        SubElement(cats, "Category", name=name, description=text)
-    de = slave.default_experiment
-    SubElement(root, "DefaultExperiment", startTime=repr(de.start_time),
-               stopTime=repr(de.stop_time), stepSize=repr(de.step_size))
+    units_module = shared_elements(root, slave, meta)
     variables = SubElement(root, "ModelVariables")
     SubElement(variables, "Float64", name="time", valueReference=str(time_reference(slave)),
                causality="independent", variability="continuous",
