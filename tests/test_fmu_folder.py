@@ -77,6 +77,7 @@ def test_checkout_fmus_of_other_sources_are_rebuilt_there(tmp_path, monkeypatch,
     def build(where, fmi_version):
         built.append(Path(where))
         _fake_fmu(Path(where) / "TruckMultibody.fmu", source_hash())
+        return {"TruckMultibody": Path(where) / "TruckMultibody.fmu"}  # as build_all does
     monkeypatch.delenv("PNEUMAROLL_FMU_DIR", raising=False)
     monkeypatch.setattr(fmu_files, "checkout_fmu_dir", lambda: folder)
     monkeypatch.setattr(fmu_files, "_build_into", build)
@@ -92,7 +93,7 @@ def test_an_installed_package_keeps_the_per_user_cache(tmp_path, monkeypatch):
     monkeypatch.delenv("PNEUMAROLL_FMU_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setattr(fmu_files, "checkout_fmu_dir", lambda: None)
-    monkeypatch.setattr(fmu_files, "_build_into", lambda where, v: built.append(Path(where)))
+    monkeypatch.setattr(fmu_files, "_build_into", lambda where, v: built.append(Path(where)) or {})
     cache = tmp_path / "pneumaroll" / "fmus" / source_hash()
     assert fmu_files.default_fmu_dir() == cache
     with pytest.raises(fmu_files.RunError, match="not found"):  # the stand-in built nothing

@@ -154,8 +154,7 @@ def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
             "building the FMUs into %s %s (once for these sources)", where, folder)
         show_build_progress()
         try:
-            built = _build_into(_prepared(folder), fmi_version)
-            for fmu in (built or {}).values():
+            for fmu in _build_into(_prepared(folder), fmi_version).values():
                 recorded_in_cache(fmu)
         except OSError as exc:
             raise RunError(f"cannot build the FMUs into {str(folder)!r}: {exc.strerror or exc}") from None
