@@ -244,7 +244,7 @@ def test_fuzz_study_specs(sandbox):
 
 # ------------------------------------------------------------------ layout files
 def _layout_seeds():
-    from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR
+    from pneumaroll.layout import BUILTIN_DIR
     examples = Path(__file__).resolve().parent.parent / "examples" / "layouts"
     return [p.read_text() for p in sorted([*Path(BUILTIN_DIR).glob("*.toml"),
                                            *examples.glob("*.toml")])]

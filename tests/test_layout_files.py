@@ -4,22 +4,40 @@ from __future__ import annotations
 
 import pytest
 
-from pneumaroll.layout import BALANCED, OE
+from pneumaroll.layout import BALANCED, BUILTIN_DIR, BUILTIN_NAMES, OE, LayoutError, get_layout, \
+    layout_from_sections
 from pneumaroll.parameters import ParameterError, PneumaticParams
 from pneumaroll.orchestrator.inputs.layout_files import (
-    BUILTIN_DIR, LayoutFileError, MAX_BYTES, builtin_layout, layout_digest, read_layout,
-    resolve_layout, safe_stem)
+    LayoutFileError, MAX_BYTES, layout_digest, read_layout, resolve_layout, safe_stem)
 
 GOOD = BUILTIN_DIR.joinpath("balanced.toml").read_text()
 
 
-def test_the_builtin_files_are_the_physics_layouts():
-    # Equal field by field (names, order, SI values to the bit): the same plan, kernels and
-    # interface, so runs and FMUs of the built-in names do not change.
-    assert builtin_layout("oe") == OE
-    assert builtin_layout("balanced") == BALANCED
-    assert [h.length for h in builtin_layout("oe").hoses] == [h.length for h in OE.hoses]
-    assert builtin_layout("balanced").defaults == {"dead_band": 0.004, "hose_diameter": 0.01016}
+def test_a_builtin_file_read_as_a_users_is_the_builtin_layout():
+    """One reader: each built-in file (SI numbers) read by the unit-aware reader of a user's
+    file is the physics' layout to the last bit, and so is the same file written in units."""
+    assert BUILTIN_NAMES == ("oe", "balanced")  # the baseline first (compare, sweeps)
+    for name in BUILTIN_NAMES:
+        assert read_layout(BUILTIN_DIR / f"{name}.toml") == get_layout(name)
+    with_units = GOOD.replace("dead_band = 0.004", 'dead_band = "4 mm"').replace(
+        "hose_diameter = 0.01016", 'hose_diameter = "10.16 mm"').replace(
+        "length = 1.5", 'length = "1500 mm"')
+    assert _read(with_units) == BALANCED
+    assert BALANCED.defaults == {"dead_band": 0.004, "hose_diameter": 0.01016}
+    assert [h.length for h in OE.hoses] == [0.5, 1.4, 2.0, 1.4]
+
+
+def test_the_physics_reads_si_numbers_only():
+    """A unit in a document the physics reads itself is refused, not misread; an integer is
+    the same float (the same layout and digest)."""
+    import tomllib
+    doc = tomllib.loads(GOOD)
+    with pytest.raises(LayoutError, match="hose length: '1.5 m' is not a number in SI units"):
+        layout_from_sections({**doc, "hoses": [{**doc["hoses"][0], "length": "1.5 m"}]})
+    whole = tomllib.loads(BUILTIN_DIR.joinpath("oe.toml").read_text().replace(
+        "length = 2.0", "length = 2"))
+    assert layout_from_sections(whole) == OE
+    assert layout_digest(layout_from_sections(whole)) == layout_digest(OE)
 
 
 def test_a_layout_is_a_name_a_file_or_a_layout(tmp_path):
@@ -35,7 +53,7 @@ def test_a_layout_is_a_name_a_file_or_a_layout(tmp_path):
 
 
 def test_units_are_converted():
-    text = GOOD.replace('length = "1.5 m"', 'length = "59.055 in"', 1)
+    text = GOOD.replace('length = 1.5', 'length = "59.055 in"', 1)
     layout = _read(text)
     assert layout.hoses[0].length == pytest.approx(1.5, rel=1e-5)
 
@@ -46,11 +64,11 @@ def test_units_are_converted():
     (('b = "rl"', 'b = "rll"'), "hose 'valve_left-rl': end b on unknown node 'rll'; did you mean 'rl'"),
     (('port = "valve_left.A"', 'port = "valve_lft.A"'), "valve 'valve_left': port on unknown node"),
     (('sensor = "mr"', 'sensor = "valve_right.A"'), "valve 'valve_right': senses 'valve_right.A', which is not an airspring"),
-    (('length = "1.5 m"', 'length = "-1.5 m"'), "hose 'valve_left-ml': length must be > 0"),
-    (('length = "1.5 m"', 'length = "1.5 kg"'), "hose 'valve_left-ml': length"),
-    (('length = "1.5 m"', 'length = "1.5 parsnips"'), "hose 'valve_left-ml': length"),
-    (('dead_band = "4 mm"', 'dead_bnd = "4 mm"'), "unknown pneumatics parameter 'dead_bnd'; did you mean 'dead_band'"),
-    (('dead_band = "4 mm"', 'dead_band = "-4 mm"'), "dead_band"),
+    (('length = 1.5', 'length = "-1.5 m"'), "hose 'valve_left-ml': length must be > 0"),
+    (('length = 1.5', 'length = "1.5 kg"'), "hose 'valve_left-ml': length"),
+    (('length = 1.5', 'length = "1.5 parsnips"'), "hose 'valve_left-ml': length"),
+    (('dead_band = 0.004', 'dead_bnd = 0.004'), "unknown pneumatics parameter 'dead_bnd'; did you mean 'dead_band'"),
+    (('dead_band = 0.004', 'dead_band = -0.004'), "dead_band"),
     (('name = "valve_right-rr"', 'name = "valve_left-ml"'), "hose 'valve_left-ml': the name is already taken"),
     (('name = "valve_left"\n', 'name = "ml"\n'), "valve 'ml': the name is already taken by a airspring"),
     (('name = "balanced"', 'name = "../../etc"'), "name '../../etc' must start with a letter"),
@@ -60,7 +78,7 @@ def test_units_are_converted():
     (('sensor = "mr"', 'sensor = "ml"'), "valve 'valve_right': senses 'ml', which it does not feed"),
     (('name = "balanced"', 'name = 3'), "name 3 must start"),
     (("[[hoses]]", "[hoses]"), "unknown key|must be an array|Cannot"),
-    (('length = "1.5 m"', 'length = "1.5 m'), "copy.toml"),
+    (('length = 1.5', 'length = "1.5 m'), "copy.toml"),
 ])
 def test_each_malformed_file_is_one_line_naming_the_element(tmp_path, edit, message):
     text = GOOD.replace(*edit, 1) if edit[0] != 'sensor = "mr"' else GOOD.replace(*edit)
@@ -78,7 +96,7 @@ def test_an_oversized_file_is_refused_before_parsing(tmp_path):
 
 
 def test_the_digest_follows_the_content_only():
-    assert layout_digest(OE) == layout_digest(builtin_layout("oe"))
+    assert layout_digest(OE) == layout_digest(read_layout(BUILTIN_DIR / "oe.toml"))
     assert layout_digest(OE) != layout_digest(BALANCED)
     assert safe_stem("a/../b c") == "a____b_c"
     assert safe_stem("..") == "layout"

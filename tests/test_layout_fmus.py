@@ -20,7 +20,8 @@ import pneumaroll as P
 from pneumaroll.fmus.builder.build import FMUS
 from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu, layout_digest, model_name
 from pneumaroll.orchestrator import run
-from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR, builtin_layout, read_layout
+from pneumaroll.layout import BUILTIN_DIR
+from pneumaroll.orchestrator.inputs.layout_files import read_layout
 
 from fmu_host import Instance, unpacked
 
@@ -174,7 +175,6 @@ def test_monolithic_reference_of_a_layout_file_agrees_with_its_fmu(fmu_dir):
 def test_builtin_fmu_rows_are_unchanged():
     assert [FMUS[n][2]["layout_name"] for n in ("PneumaticSuspensionOE",
                                                "PneumaticSuspensionBalanced")] == ["oe", "balanced"]
-    assert builtin_layout("oe") == P.OE
 
 
 def test_export_ssp_of_a_layout_file_carries_its_fmu(fmu_dir, example, tmp_path):

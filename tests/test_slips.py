@@ -37,7 +37,8 @@ def test_mistyped_options_and_names_get_a_suggestion(capsys, argv, message):
 
 
 def test_a_node_in_capitals_suggests_the_layouts_own(tmp_path):
-    from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR, LayoutFileError, read_layout
+    from pneumaroll.layout import BUILTIN_DIR
+    from pneumaroll.orchestrator.inputs.layout_files import LayoutFileError, read_layout
     path = tmp_path / "mine.toml"
     text = BUILTIN_DIR.joinpath("balanced.toml").read_text().replace('name = "balanced"', 'name = "mine"')
     path.write_text(text.replace('b = "rl"', 'b = "RL"', 1))
@@ -161,10 +162,11 @@ def test_every_builtin_scenario_states_its_stop_time():
 
 
 def test_a_bare_number_in_a_layout_file_is_checked_too(tmp_path):
-    from pneumaroll.orchestrator.inputs.layout_files import BUILTIN_DIR, LayoutFileError, read_layout
+    from pneumaroll.layout import BUILTIN_DIR
+    from pneumaroll.orchestrator.inputs.layout_files import LayoutFileError, read_layout
     path = tmp_path / "mine.toml"
     text = BUILTIN_DIR.joinpath("balanced.toml").read_text().replace('name = "balanced"', 'name = "mine"')
-    path.write_text(text.replace('length = "1.5 m"', "length = 1500", 1))
+    path.write_text(text.replace('length = 1.5', "length = 1500", 1))
     with pytest.raises(LayoutFileError, match=r"mine.toml: hose '.*': length = 1500 m is outside "
                                               r"0.01-100 m; did you mean 1500 mm\?"):
         read_layout(path)

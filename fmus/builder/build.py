@@ -138,8 +138,11 @@ def _not_bundled(folder, names):
 
 
 def physics_sources():
-    """The physics package's source files, sorted (``__pycache__`` and FMI layers excluded)."""
-    return sorted(p for p in PHYSICS_DIR.rglob("*.py")
+    """The physics package's source files and the built-in layout files it reads, sorted
+    (``__pycache__`` and FMI layers excluded)."""
+    from pneumaroll.layout import BUILTIN_DIR  # its folder's name, below the bundled physics
+    layouts = (PHYSICS_DIR / BUILTIN_DIR.name).glob("*.toml")
+    return sorted(p for p in [*PHYSICS_DIR.rglob("*.py"), *layouts]
                   if "__pycache__" not in p.parts
                   and p.relative_to(PHYSICS_DIR).parts[0] not in FMI_LAYERS)
 

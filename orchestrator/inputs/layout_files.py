@@ -33,20 +33,21 @@ A layout file names the extra nodes, the hoses and the leveling valves; the four
                                         # dead_band, x_ramp, area_supply, area_exhaust,
                                         # tau_valve
 
-The built-in ``oe`` and ``balanced`` are such files (``builtin_layouts/``), read by
-:func:`read_layout` like any other.  Every refusal is one line (:class:`LayoutFileError`, a
+The built-in ``oe`` and ``balanced`` are such files, kept with the physics
+(:data:`pneumaroll.layout.BUILTIN_DIR`) and written in SI numbers, which the physics reads
+without units; a user's file goes through the same :func:`pneumaroll.layout.layout_from_sections`
+once :func:`read_layout` has converted its units.  Every refusal is one line (:class:`LayoutFileError`, a
 ``UserError``) naming the file and the element, with a "did you mean" where a name is unknown.
 """
 from __future__ import annotations
 
-import functools
 import re
-from importlib import resources
 from pathlib import Path
 
 from pneumaroll.errors import UserError
 from pneumaroll.fmus.builder.layout_fmu import layout_digest  # noqa: F401  (a layout's content digest)
-from pneumaroll.layout import CORNERS, SOURCES, Hose, Layout, LayoutError, Node, Valve
+from pneumaroll.layout import (BUILTIN_NAMES, CORNERS, SECTIONS, Layout, LayoutError, get_layout,
+                               layout_from_sections)
 from pneumaroll.naming import ELEMENT_NAME, did_you_mean, is_element_name
 from pneumaroll.network import check_parameters
 from pneumaroll.parameters import ELEMENT_PLAUSIBLE, ParameterError, Plausible, PneumaticParams
@@ -54,10 +55,6 @@ from pneumaroll.parameters import ELEMENT_PLAUSIBLE, ParameterError, Plausible, 
 from .plausibility import check_plausible
 from .quantities import QuantityError, quantity
 from .tomlfile import names_a_file, read_toml
-
-BUILTIN_DIR = resources.files(__package__) / "builtin_layouts"  # package data, wherever installed
-BUILTIN_NAMES = ("oe", "balanced")
-"""The layouts pneumaroll ships as files (each has a prebuilt FMU)."""
 
 MAX_BYTES = 256 * 1024
 """A layout file larger than this is refused before it is parsed (a real one is a few kB)."""
@@ -67,17 +64,6 @@ MAX_ELEMENTS = 200
 NAME = ELEMENT_NAME
 """An element or layout name (:data:`pneumaroll.naming.ELEMENT_NAME`)."""
 
-SECTIONS = {
-    # section: (field: SI unit, None for a name, DELAY or SENSOR, required fields)
-    "junctions": ({"name": None}, ("name",)),
-    "volumes": ({"name": None, "volume": "m3"}, ("name", "volume")),
-    "airsprings": ({"name": None, "volume": "m3"}, ("name", "volume")),
-    "hoses": ({"name": None, "a": None, "b": None, "length": "m", "diameter": "m",
-               "delay": "delay"}, ("name", "a", "b", "length")),
-    "valves": ({"name": None, "port": None, "sensor": "sensor", "dead_band": "m",
-                "x_ramp": "m", "area_supply": "m2", "area_exhaust": "m2", "tau_valve": "s"},
-               ("name", "port", "sensor")),
-}
 TOP_KEYS = ("name", "description", "defaults", *SECTIONS)
 MAY_BE_ZERO = {("valves", "dead_band")}
 """Values that may be 0 (every other number must be > 0)."""
@@ -94,13 +80,12 @@ def is_layout_file(spec):
     return isinstance(spec, str) and (spec.endswith(".toml") or "/" in spec or names_a_file(spec))
 
 
-@functools.lru_cache(maxsize=None)
 def builtin_layout(name):
-    """The built-in layout ``name``, read from its shipped file."""
+    """The built-in layout ``name`` (the physics' own, read from its shipped file)."""
     if name not in BUILTIN_NAMES:
         raise LayoutFileError(f"unknown layout {name!r} (built in: {', '.join(BUILTIN_NAMES)}, or "
                               f"a layout file){did_you_mean(name, BUILTIN_NAMES)}")
-    return read_layout(BUILTIN_DIR / f"{name}.toml")
+    return get_layout(name)
 
 
 def resolve_layout(spec):
@@ -248,48 +233,8 @@ def layout_from_document(doc):
     sections = {section: _elements(doc, section) for section in SECTIONS}
     if sum(map(len, sections.values())) > MAX_ELEMENTS:
         raise LayoutFileError(f"layout {name!r}: more than {MAX_ELEMENTS} elements")
-    seen = {c: "airspring" for c in CORNERS} | {s: "source" for s in SOURCES}
-    own_volume = {}
-    for spring in sections["airsprings"]:
-        if spring["name"] not in CORNERS:
-            raise LayoutFileError(f"airspring {spring['name']!r}: airsprings are the corners "
-                                  f"{', '.join(CORNERS)}{did_you_mean(spring['name'], CORNERS)}")
-        if spring["name"] in own_volume:
-            raise LayoutFileError(f"airspring {spring['name']!r}: given twice")
-        own_volume[spring["name"]] = spring["volume"]
-    for section, items in sections.items():
-        if section == "airsprings":
-            continue
-        for item in items:
-            kind = section[:-1]
-            if item["name"] in seen:
-                raise LayoutFileError(f"{kind} {item['name']!r}: the name is already taken by "
-                                      f"a {seen[item['name']]}")
-            seen[item["name"]] = kind
-    nodes = [Node(c, "airspring", own_volume.get(c, 0.0)) for c in CORNERS]
-    nodes += [Node(v["name"], "volume", v["volume"]) for v in sections["volumes"]]
-    nodes += [Node(j["name"], "junction") for j in sections["junctions"]]
-    node_names = [n.name for n in nodes]
-    for hose in sections["hoses"]:
-        for end in ("a", "b"):
-            if hose[end] in SOURCES:
-                raise LayoutFileError(
-                    f"hose {hose['name']!r}: end {end} on the {hose[end]} ties its other end to "
-                    f"the {hose[end]}'s pressure, so node {hose['b' if end == 'a' else 'a']!r} "
-                    "has no static solution at the design load (the valves connect the tank and "
-                    "the atmosphere)")
-            if hose[end] not in node_names:
-                raise LayoutFileError(f"hose {hose['name']!r}: end {end} on unknown node "
-                                      f"{hose[end]!r}{did_you_mean(hose[end], node_names)}")
-    for valve in sections["valves"]:
-        if valve["port"] not in node_names:
-            raise LayoutFileError(f"valve {valve['name']!r}: port on unknown node "
-                                  f"{valve['port']!r}{did_you_mean(valve['port'], node_names)}")
-    layout = Layout(name=name, description=description, nodes=nodes,
-                    hoses=[Hose(h["name"], h["a"], h["b"], h["length"], h.get("diameter"),
-                                h.get("delay")) for h in sections["hoses"]],
-                    valves=[Valve(**v) for v in sections["valves"]],
-                    defaults=_defaults(doc))
+    si = {"name": name, "description": description, "defaults": _defaults(doc), **sections}
+    layout = layout_from_sections(si)
     check_levelable(layout)
     # The elements' own parameters (names, values), consistent with the layout's defaults.
     check_parameters(layout, PneumaticParams.for_layout(layout))

@@ -8,8 +8,11 @@ them.
 """
 from __future__ import annotations
 
-LAYOUTS = ("oe", "balanced")
-"""The pneumatic layouts a run, an SSP package or a sweep can use (each has an FMU)."""
+from pneumaroll.layout import BUILTIN_NAMES
+
+LAYOUTS = BUILTIN_NAMES
+"""The pneumatic layouts a run, an SSP package or a sweep can use by name (each has an FMU):
+the built-in layout files."""
 
 DEFAULT_LAYOUT = "balanced"
 

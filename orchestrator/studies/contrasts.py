@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import re
 
-from ..inputs.layout_files import LayoutFileError, resolve_layout
+from pneumaroll.layout import BASELINE, BUILTIN_NAMES  # BASELINE: what the others are judged against
 
-BASELINE = "oe"
-"""The layout every other one is judged against (the paper's original equipment)."""
+from ..inputs.layout_files import LayoutFileError, resolve_layout
 
 
 def ordered(layouts):
     """Layout names in the order of a comparison: OE, balanced, then the others as given."""
-    first = [name for name in (BASELINE, "balanced") if name in layouts]
+    first = [name for name in BUILTIN_NAMES if name in layouts]
     return first + [name for name in layouts if name not in first]
 
 

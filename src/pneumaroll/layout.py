@@ -1,9 +1,10 @@
 """Plumbing topologies as data (docs/model.md section 3).
 
 A :class:`Layout` lists nodes (airsprings, extra volumes, algebraic junctions), hoses and
-leveling valves by name.  The OE and balanced layouts of the paper are two such descriptions
-(:data:`LAYOUTS`); a user writes a third the same way, in Python or as a TOML/dict document
-read by :meth:`Layout.from_dict`.
+leveling valves by name.  The OE and balanced layouts of the paper are two such descriptions,
+each read from its file in ``layouts/`` (:data:`BUILTIN_NAMES`, :data:`LAYOUTS`); a user writes
+a third the same way, as a layout file, in Python or as a plain document read by
+:meth:`Layout.from_dict`.
 
 Two source nodes always exist: ``"tank"`` (ideal pressure source) and ``"atmosphere"``
 (ideal sink).  The four airsprings must be named after their corners, ``ml, mr, rl, rr``:
@@ -11,7 +12,9 @@ that is the coupling interface every pneumatic model shares.
 """
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from .naming import did_you_mean, is_element_name
 from .errors import UserError
@@ -235,43 +238,141 @@ class Layout:
                 "valves": [strip(v) for v in self.valves], "defaults": dict(self.defaults)}
 
 
-def _airsprings():
-    return [Node(c, "airspring") for c in CORNERS]
+SECTIONS = {
+    # section of a layout file: ({field: SI unit, None for a name, "delay" or "sensor"},
+    # required fields)
+    "junctions": ({"name": None}, ("name",)),
+    "volumes": ({"name": None, "volume": "m3"}, ("name", "volume")),
+    "airsprings": ({"name": None, "volume": "m3"}, ("name", "volume")),
+    "hoses": ({"name": None, "a": None, "b": None, "length": "m", "diameter": "m",
+               "delay": "delay"}, ("name", "a", "b", "length")),
+    "valves": ({"name": None, "port": None, "sensor": "sensor", "dead_band": "m",
+                "x_ramp": "m", "area_supply": "m2", "area_exhaust": "m2", "tau_valve": "s"},
+               ("name", "port", "sensor")),
+}
+"""The element sections of a layout file (docs/cli.md, "Layout files"): each field's SI unit
+and the fields every entry needs.  Read by :func:`layout_from_sections` and by the
+orchestrator's unit-aware reader of a user's file."""
 
 
-OE = Layout(
-    name="oe",
-    description="Original equipment: one leveling valve on the middle-left airspring feeding "
-                "all four airsprings in series (ml-rl, ml-mr crossover, mr-rr); 6 mm hoses.",
-    nodes=_airsprings() + [Node("valve.A", "junction")],
-    hoses=[Hose("valve-ml", "valve.A", "ml", 0.5), Hose("ml-rl", "ml", "rl", 1.4),
-           Hose("ml-mr", "ml", "mr", 2.0), Hose("mr-rr", "mr", "rr", 1.4)],
-    valves=[Valve("valve", "valve.A", "ml")],
-    defaults={"dead_band": 0.008, "hose_diameter": 0.006},
-)
+def _named_elements(name, sections):
+    """Refuse an element name given twice or taken by a corner or source; an airspring entry
+    names a corner, once.  Returns the airsprings' own volumes by corner."""
+    seen = {c: "airspring" for c in CORNERS} | {s: "source" for s in SOURCES}
+    own_volume = {}
+    for spring in sections["airsprings"]:
+        if spring["name"] not in CORNERS:
+            raise LayoutError(f"airspring {spring['name']!r}: airsprings are the corners "
+                              f"{', '.join(CORNERS)}{did_you_mean(spring['name'], CORNERS)}")
+        if spring["name"] in own_volume:
+            raise LayoutError(f"airspring {spring['name']!r}: given twice")
+        own_volume[spring["name"]] = spring["volume"]
+    for section, items in sections.items():
+        if section == "airsprings":
+            continue
+        for item in items:
+            kind = section[:-1]
+            if item["name"] in seen:
+                raise LayoutError(f"{kind} {item['name']!r}: the name is already taken by "
+                                  f"a {seen[item['name']]}")
+            seen[item["name"]] = kind
+    return own_volume
 
-BALANCED = Layout(
-    name="balanced",
-    description="Balanced: two leveling valves, each feeding its own side's two airsprings "
-                "through equal 1.5 m hoses; no left-right connection; 10.16 mm hoses.",
-    nodes=_airsprings() + [Node("valve_left.A", "junction"), Node("valve_right.A", "junction")],
-    hoses=[Hose("valve_left-ml", "valve_left.A", "ml", 1.5),
-           Hose("valve_left-rl", "valve_left.A", "rl", 1.5),
-           Hose("valve_right-mr", "valve_right.A", "mr", 1.5),
-           Hose("valve_right-rr", "valve_right.A", "rr", 1.5)],
-    valves=[Valve("valve_left", "valve_left.A", "ml"), Valve("valve_right", "valve_right.A", "mr")],
-    defaults={"dead_band": 0.004, "hose_diameter": 0.01016},
-)
+
+def _check_ends(sections, node_names):
+    """Every hose end and valve port on a node of the layout (a hose on a source leaves its
+    other end without a static solution)."""
+    for hose in sections["hoses"]:
+        for end in ("a", "b"):
+            if hose[end] in SOURCES:
+                raise LayoutError(
+                    f"hose {hose['name']!r}: end {end} on the {hose[end]} ties its other end to "
+                    f"the {hose[end]}'s pressure, so node {hose['b' if end == 'a' else 'a']!r} "
+                    "has no static solution at the design load (the valves connect the tank and "
+                    "the atmosphere)")
+            if hose[end] not in node_names:
+                raise LayoutError(f"hose {hose['name']!r}: end {end} on unknown node "
+                                  f"{hose[end]!r}{did_you_mean(hose[end], node_names)}")
+    for valve in sections["valves"]:
+        if valve["port"] not in node_names:
+            raise LayoutError(f"valve {valve['name']!r}: port on unknown node "
+                              f"{valve['port']!r}{did_you_mean(valve['port'], node_names)}")
+
+
+def _si_number(section, key, value):
+    """A number of a layout file read as SI: a float (an integer written without its point is
+    the same number, so that ``2`` and ``2.0`` make the same layout and digest)."""
+    unit = SECTIONS[section][0][key]
+    if unit in (None, "sensor") or isinstance(value, bool):
+        return value
+    if not isinstance(value, int | float):
+        raise LayoutError(f"{section[:-1]} {key}: {value!r} is not a number in SI units")
+    return float(value)
+
+
+def layout_from_sections(doc):
+    """The :class:`Layout` of a layout file's document whose values are SI numbers (the
+    built-in files; the orchestrator converts a user's units first): ``name``,
+    ``description``, ``defaults`` and the :data:`SECTIONS`, the four airsprings implied."""
+    try:
+        sections = {section: [{key: _si_number(section, key, value) for key, value in
+                               entry.items()} for entry in doc.get(section, [])]
+                    for section in SECTIONS}
+        own_volume = _named_elements(doc["name"], sections)
+        nodes = [Node(c, "airspring", own_volume.get(c, 0.0)) for c in CORNERS]
+        nodes += [Node(v["name"], "volume", v["volume"]) for v in sections["volumes"]]
+        nodes += [Node(j["name"], "junction") for j in sections["junctions"]]
+        _check_ends(sections, [n.name for n in nodes])
+        return Layout(name=doc["name"], description=doc.get("description", ""), nodes=nodes,
+                      hoses=[Hose(h["name"], h["a"], h["b"], h["length"], h.get("diameter"),
+                                  h.get("delay")) for h in sections["hoses"]],
+                      valves=[Valve(**v) for v in sections["valves"]],
+                      defaults=dict(doc.get("defaults", {})))
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise LayoutError(f"malformed layout document: {exc!r}") from None
+
+
+BUILTIN_DIR = Path(__file__).with_name("layouts")
+"""The built-in layouts' files (package data): the one description of each, read here."""
+
+BASELINE = "oe"
+"""The layout every other one is judged against (the paper's original equipment): first in
+the list of the built-in layouts."""
+
+
+def _read_builtin(path):
+    """A built-in layout from its file, named as the file is."""
+    with path.open("rb") as file:
+        layout = layout_from_sections(tomllib.load(file))
+    if layout.name != path.stem:
+        raise LayoutError(f"{path}: the built-in layout is named {layout.name!r}, not after "
+                          "its file")
+    return layout
+
+
+BUILTIN_NAMES = tuple(sorted((path.stem for path in BUILTIN_DIR.glob("*.toml")),
+                             key=lambda stem: (stem != BASELINE, stem)))
+"""The layouts pneumaroll ships, one file each in :data:`BUILTIN_DIR` (each has a prebuilt
+FMU); the baseline first."""
+
+_BUILTIN = {name: _read_builtin(BUILTIN_DIR / f"{name}.toml") for name in BUILTIN_NAMES}
+
+OE = _BUILTIN["oe"]
+"""Original equipment: one leveling valve feeding all four airsprings in series."""
+
+BALANCED = _BUILTIN["balanced"]
+"""Balanced: one leveling valve per side, no left-right connection."""
 
 CLOSED = Layout(
     name="closed",
     description="Four closed airsprings, no hoses and no valves (constant air mass): the "
                 "reference case for the truck's linear checks.",
-    nodes=_airsprings(), hoses=[], valves=[],
+    nodes=[Node(c, "airspring") for c in CORNERS], hoses=[], valves=[],
 )
+"""No plumbing at all: the physics' own reference case (no values, so no file; no FMU)."""
 
-LAYOUTS = {layout.name: layout for layout in (OE, BALANCED, CLOSED)}
-"""The built-in layouts by name."""
+LAYOUTS = {**_BUILTIN, CLOSED.name: CLOSED}
+"""The built-in layouts by name: the files' and :data:`CLOSED`."""
 
 
 def get_layout(name):

@@ -245,7 +245,7 @@ class PneumaticParams(ParameterSet):
         from .layout import LAYOUTS, Layout  # the layouts' module imports nothing of this one
         layout = layout_name if isinstance(layout_name, Layout) else LAYOUTS.get(layout_name)
         name = layout.name if layout is not None else layout_name
-        # The layout's own defaults (pneumaroll.layout: OE, BALANCED), the one table of them;
+        # The layout's own defaults (a built-in one's from its file), the one table of them;
         # a name no layout has gets the plain defaults.
         base = dict(layout.defaults) if layout is not None else {}
         elements = element_parameters(layout) if layout is not None else ()
