@@ -310,6 +310,53 @@ def test_one_kernel_serves_every_parameter_set_of_a_plan():
     assert "self." not in source  # no attribute lookups in the hot path
 
 
+def _junction_pieces(ends, hoses, calls):
+    """Python pieces of the junction solve law: hoses of the junction hose law to fixed
+    pressures ``ends``; ``calls`` counts the evaluations, ``calls["settled"]`` the flows."""
+    from pneumaroll.junction import JUNCTION_HOSE_LAW
+    sets = {}
+
+    def flows(p, n):
+        calls["evaluations"] = calls.get("evaluations", 0) + 1
+        sets[n] = [JUNCTION_HOSE_LAW.function(p, po, *k) for po, k in zip(ends, hoses)]
+        return (sum(q for q, _ in sets[n]), sum(t for _, t in sets[n]),
+                sum(abs(q) for q, _ in sets[n]))
+
+    def settle(n, step):
+        calls["settled"] = [q + t * step for q, t in sets[n]]
+
+    def reuse(m, n):
+        sets[n] = sets[m]
+
+    def laminar_sums(pressures):
+        return (sum(k[0] * po * po for k, po in zip(hoses, pressures)),
+                sum(k[0] for k in hoses))
+    return flows, settle, reuse, lambda: list(ends), laminar_sums
+
+
+def test_the_junction_solve_law_as_a_function_finds_the_flow_balance():
+    """The junction solve written once, called as a function with Python pieces (three of
+    OE's hoses to fixed pressures): its pressure is the flow balance's root (brentq) within
+    JUNCTION_ATOL (measured 3e-7 Pa), the settled flows balance to round-off; from that
+    pressure as guess it takes one evaluation; with no ends the junction sits at p_empty."""
+    from pneumaroll.junction import SOLVE_JUNCTION_LAW
+    K = PneumaticNetwork(OE).kernel_constants()
+    hoses = [(K[f"hose_laminar{k}"], K[f"hose_plateau_flow{k}"], K[f"hose_turbulent{k}"])
+             for k in range(3)]
+    ends = [3.1e5, 4.4e5, 5.2e5]
+    calls = {}
+    pieces = _junction_pieces(ends, hoses, calls)
+    pj = SOLVE_JUNCTION_LAW.function(None, 1e5, *pieces)
+    root = brentq(lambda p: pieces[0](p, 0)[0], min(ends), max(ends), xtol=1e-9, rtol=1e-15)
+    assert pj == pytest.approx(root, abs=1e-3)  # JUNCTION_ATOL
+    settled = calls["settled"]
+    assert abs(sum(settled)) <= 1e-15 * sum(map(abs, settled))
+    calls.clear()
+    assert SOLVE_JUNCTION_LAW.function(pj, 1e5, *pieces) == pytest.approx(pj, abs=1e-3)
+    assert calls["evaluations"] == 1
+    assert SOLVE_JUNCTION_LAW.function(None, 1e5, *_junction_pieces([], [], {})) == 1e5
+
+
 def _inlined(law, args, results, returned):
     from pneumaroll.inline import GLOBALS
 

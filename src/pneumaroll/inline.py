@@ -16,6 +16,12 @@ The statements may use their parameters, their results, local temporaries, the k
 builtins and the names in :data:`GLOBALS`; they must assign every result on every path and not
 return.  A statement ``a, b = other(...)`` that calls a law named in ``uses`` is itself
 expanded in place when the law is inlined.
+
+A law may also be a template with *pieces*: parameters that are called as statements
+(``f, df = flows(p)``, ``settle(step)``) and stand for code that depends on the instance (the
+junction solve of :mod:`pneumaroll.junction`, whose flows are one term per hose and valve of
+the junction).  The compiled function takes a Python callable for each piece; inlining takes
+a function that returns the piece's statements for the call's arguments and targets.
 """
 from __future__ import annotations
 
@@ -61,6 +67,22 @@ def _is_simple(node):
                                           and isinstance(node.value, (int, float, bool)))
 
 
+def _call(stmt):
+    """``(call, target names)`` of a statement ``targets = name(args)`` or ``name(args)``;
+    ``(None, [])`` for any other."""
+    if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1:
+        value, target = stmt.value, stmt.targets[0]
+        names = target.elts if isinstance(target, ast.Tuple) else [target]
+    elif isinstance(stmt, ast.Expr):
+        value, names = stmt.value, []
+    else:
+        return None, []
+    if (isinstance(value, ast.Call) and isinstance(value.func, ast.Name) and not value.keywords
+            and all(isinstance(n, ast.Name) for n in names)):
+        return value, names
+    return None, []
+
+
 class Law:
     """One law: ``results = name(params)`` as plain statements.
 
@@ -78,14 +100,21 @@ class Law:
         Default values of trailing parameters of the compiled function.
     uses : tuple of Law, optional
         Laws the statements call (expanded in place when this law is inlined).
+    pieces : tuple of str, optional
+        Parameters called as statements (see the module docstring): inlined, each is given as
+        ``expand(args, targets)``, the call's argument trees and its target names to the list
+        of statements (syntax trees) that replace the call.
     """
 
-    def __init__(self, name, params, results, body, doc, defaults=None, uses=()):
+    def __init__(self, name, params, results, body, doc, defaults=None, uses=(), pieces=()):
         self.name = name
         self.params = tuple(params)
         self.results = tuple(results)
         self.body = textwrap.dedent(body).strip("\n") + "\n"
         self.uses = {law.name: law for law in uses}
+        self.pieces = tuple(pieces)
+        if not set(self.pieces) <= set(self.params):
+            raise ValueError(f"law {name}: its pieces must be parameters")
         if len({name[:2] for name in self.uses}) != len(self.uses):
             raise ValueError(f"law {name}: the laws it uses need distinct first two letters")
         self._tree = ast.parse(self.body).body
@@ -108,6 +137,8 @@ class Law:
         evaluated once, into a temporary, first."""
         out, substitute = [], {}
         for param in self.params:
+            if param in self.pieces:
+                continue
             expr = args[param]
             if _is_simple(expr):
                 substitute[param] = expr
@@ -117,42 +148,41 @@ class Law:
                 substitute[param] = ast.Name(temp, ast.Load())
         for result in self.results:
             substitute[result] = results[result]
-        rename = _Rename(substitute, prefix, keep=self.uses)
+        rename = _Rename(substitute, prefix, keep=(*self.uses, *self.pieces))
         body = [rename.visit(copy.deepcopy(stmt)) for stmt in self._tree]
-        return out + self._expand(body, prefix)
+        pieces = {name: args[name] for name in self.pieces}
+        return out + self._expand(body, prefix, pieces)
 
-    def _expand(self, stmts, prefix):
-        """Replace each ``targets = used_law(args)`` by that law's statements."""
+    def _expand(self, stmts, prefix, pieces):
+        """Replace each ``targets = used_law(args)`` by that law's statements, and each call
+        of a piece by the statements its expansion gives."""
         out = []
         for stmt in stmts:
-            law = self._called_law(stmt)
+            call, names = _call(stmt)
+            if call is not None and call.func.id in pieces:
+                out += pieces[call.func.id](call.args, [n.id for n in names])
+                continue
+            law = self.uses.get(call.func.id) if call is not None and names else None
             if law is not None:
-                targets = stmt.targets[0]
-                names = targets.elts if isinstance(targets, ast.Tuple) else [targets]
-                args = dict(zip(law.params, stmt.value.args))
+                args = dict(zip(law.params, call.args))
                 out += law.statements(args, {r: n.id for r, n in zip(law.results, names)},
                                       prefix=f"{prefix}{law.name[:2]}_")
                 continue
             for field in ("body", "orelse"):
                 if hasattr(stmt, field):
-                    setattr(stmt, field, self._expand(getattr(stmt, field), prefix))
+                    setattr(stmt, field, self._expand(getattr(stmt, field), prefix, pieces))
             out.append(stmt)
         return out
-
-    def _called_law(self, stmt):
-        if (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1
-                and isinstance(stmt.value, ast.Call) and isinstance(stmt.value.func, ast.Name)
-                and not stmt.value.keywords):
-            return self.uses.get(stmt.value.func.id)
-        return None
 
     def inline(self, write, args, results, prefix):
         """Write the statements into generated code through ``write(line)``.
 
-        ``args`` maps each parameter to an expression (source text), ``results`` each result
-        to the name that receives it; every other name of the body becomes ``prefix + name``.
+        ``args`` maps each parameter to an expression (source text), or a piece to its
+        expansion; ``results`` each result to the name that receives it; every other name of
+        the body becomes ``prefix + name``.
         """
-        trees = {p: ast.parse(str(args[p]), mode="eval").body for p in self.params}
+        trees = {p: args[p] if p in self.pieces else ast.parse(str(args[p]), mode="eval").body
+                 for p in self.params}
         for stmt in self.statements(trees, results, prefix):
             for line in ast.unparse(ast.fix_missing_locations(stmt)).split("\n"):
                 write(line)

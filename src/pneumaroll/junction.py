@@ -1,8 +1,10 @@
-"""Tolerances of the junction pressure solve (docs/model.md section 3).
+"""The junction pressure solve and its tolerances (docs/model.md section 3).
 
-A junction holds no air, so its pressure is the root of its flow balance.  The solve (a
-safeguarded Newton iteration generated into the kernels, see
-:func:`pneumaroll.kernel_source._emit_junction`) stops by these numbers.
+A junction holds no air, so its pressure is the root of its flow balance.  The solve is a law
+written once (:data:`SOLVE_JUNCTION_LAW`, a safeguarded Newton iteration) and inlined into the
+kernels like the component laws; its pieces (the junction's flows, one term per hose and valve,
+and what becomes of them) are the kernel generator's (:mod:`pneumaroll.kernel_source`).  It
+stops by the tolerances below.
 """
 from .hose import HOSE_LAW
 from .inline import Law
@@ -32,3 +34,106 @@ ask for a far smaller step where the hose pressure drops are tiny)."""
 
 JUNCTION_MAX_ITER = 100
 """Iterations at most (bisection steps included); never reached in practice."""
+
+SOLVE_JUNCTION_LAW = Law(
+    "solve_junction",
+    ("g", "p_empty", "flows", "settle", "reuse", "bracket", "laminar_sums",
+     "rtol", "atol", "max_iter"), ("pj",), """
+    done = False
+    fst = False
+    if g is not None and g > 0.0:
+        f1, df1, size1 = flows(g, 1)
+        fst = True
+        if df1 < 0.0 and (abs(f1) <= rtol * size1 or abs(f1) <= -atol * df1):
+            st = f1 / -df1
+            settle(1, st)
+            pj = g - f1 / df1
+            done = True
+    if not done:
+        ends = bracket()
+        if not ends:
+            pd = p_empty
+        else:
+            lo = min(ends)
+            hi = max(ends)
+            pd = lo
+        if not ends or hi - lo <= 1e-13 * hi:
+            f3, df3, size3 = flows(pd, 3)
+            st = 0.0
+            settle(3, st)
+            pj = pd
+            done = True
+        if not done:
+            if g is not None and lo < g < hi:
+                pv = g
+            else:
+                fst = False
+                num, den = laminar_sums(ends)
+                pv = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)
+                if not lo < pv < hi:
+                    pv = 0.5 * (lo + hi)
+            a_br, b_br, fa_br, fb_br = lo, hi, None, None
+            f2, side, step = 0.0, 0, 0.0
+            for _it in range(max_iter):
+                if fst:
+                    f2, df2, size2 = f1, df1, size1
+                    reuse(1, 2)
+                    fst = False
+                else:
+                    f2, df2, size2 = flows(pv, 2)
+                if f2 > 0.0:
+                    a_br, fa_br = pv, f2
+                    if side > 0 and fb_br is not None:
+                        fb_br *= 0.5
+                    side = 1
+                elif f2 < 0.0:
+                    b_br, fb_br = pv, f2
+                    if side < 0 and fa_br is not None:
+                        fa_br *= 0.5
+                    side = -1
+                else:
+                    break
+                if df2 < 0.0:
+                    step = -f2 / df2
+                    if abs(f2) <= rtol * size2 or abs(step) <= atol:
+                        pv += step
+                        break
+                    if a_br < pv + step < b_br:
+                        pv += step
+                        step = 0.0
+                        continue
+                    step = 0.0
+                if b_br - a_br <= 1e-13 * b_br:
+                    break
+                if fa_br is None:
+                    pv = a_br
+                elif fb_br is None:
+                    pv = b_br
+                else:
+                    pv = (a_br * fb_br - b_br * fa_br) / (fb_br - fa_br)
+                    if not a_br < pv < b_br:
+                        pv = 0.5 * (a_br + b_br)
+            settle(2, step)
+            pj = pv
+    """, pieces=("flows", "settle", "reuse", "bracket", "laminar_sums"),
+    defaults={"rtol": JUNCTION_RTOL, "atol": JUNCTION_ATOL, "max_iter": JUNCTION_MAX_ITER},
+    doc="""The pressure ``pj`` of a junction whose flows balance, from the guess ``g`` (None
+    or a pressure; the previous stage's solution carried forward, where nearly every solve
+    ends after one evaluation).
+
+    The pieces are the junction's: ``flows(p, n)`` evaluates its flows at ``p`` as set ``n``
+    and returns their sum, the sum's slope ``d/dp`` and the sum of their magnitudes;
+    ``settle(n, step)`` moves set ``n`` by ``step`` along their slopes and puts the residual
+    onto the largest flow, so that the junction stores exactly nothing (the flows it
+    delivers); ``reuse(m, n)`` makes set ``m`` set ``n``; ``bracket()`` gives the pressures
+    the junction connects to (the hoses' other ends, the open valves' sources), empty when
+    every valve is closed and there is no hose (the junction then sits at ``p_empty``);
+    ``laminar_sums(ends)`` gives ``sum k_lam po^2`` and ``sum k_lam`` over the hoses.
+
+    Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest end pressure)
+    shrinks with the sign of every evaluation; a step that leaves it, or a flat spot (a
+    choked valve and hoses on the Re = 2300 plateau), is replaced by an Illinois-weighted
+    regula falsi step.  It starts at the guess inside the bracket, else at the closed-valve
+    laminar balance ``sum k_lam (po^2 - p^2) = 0``.  Once the next step is below ``rtol`` of
+    the flows (or ``atol`` pascals) the flows are settled at the Newton point.""")
+"""The junction solve written once: inlined into the kernels with the junction's pieces."""

@@ -6,8 +6,9 @@ inlined from its one definition (:class:`pneumaroll.inline.Law`).  Parameter val
 the source: the module's ``make(K, ...)`` receives them as a mapping and each kernel starts by
 unpacking the ones it uses into fast locals, together with the expressions of parameters alone
 that constant folding computed when they were literals (:class:`_Hoist`).  The junction
-pressures are solved in the generated code too (a safeguarded Newton iteration per junction,
-see :func:`_emit_junction`).  How the source becomes running code is :mod:`pneumaroll.kernel`'s.
+pressures are solved in the generated code too (the junction solve is a law as well,
+:data:`pneumaroll.junction.SOLVE_JUNCTION_LAW`, inlined with each junction's flows).  How the
+source becomes running code is :mod:`pneumaroll.kernel`'s.
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from .airspring import (AIRSPRING_FORCE_LAW, AIRSPRING_HEAT_LAW, AIRSPRING_VOLUM
 from .end_stops import END_STOP_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
-from .junction import JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL
+from .junction import (JUNCTION_ATOL, JUNCTION_HOSE_LAW, JUNCTION_MAX_ITER, JUNCTION_RTOL,
+                       SOLVE_JUNCTION_LAW)
 from .orifice import FLOW_FUNCTION_LAW
 from .plan import NodeKind, Source
 from .valve import EXHAUST_FLOW_LAW, SUPPLY_FLOW_LAW, VALVE_AREAS_LAW
@@ -82,11 +84,11 @@ def _hose_args(w, k):
 
 
 # ------------------------------------------------------------------------ junctions
-def _emit_terms(w, plan, junction, pv, n, pressure):
-    """The junction's flows at the pressure in local ``pv``: ``q{n}_0, ...``, slopes ``t{n}_0, ...`` and their
-    sums ``f{n}, df{n}, size{n}``.  Returns the list of (flow, slope) names.  The laws are
-    inlined in every evaluation (the rarer ones too: the code is compiled once per plan, and a
-    call costs about what the law does)."""
+def _emit_terms(w, plan, junction, pv, n, pressure, sums):
+    """The junction's flows at the pressure ``pv``: ``q{n}_0, ...``, slopes ``t{n}_0, ...``
+    and into the names ``sums`` their sum, its slope and their magnitudes' sum.  Returns the
+    list of (flow, slope) names.  The laws are inlined in every evaluation (the rarer ones
+    too: the code is compiled once per plan, and a call costs about what the law does)."""
     ck, PT, PA = w.k("orifice_constant"), w.k("p_tank"), w.k("p_atm")
     orifice = {"ck": ck, "b": w.k("critical_ratio"), "laminar_ratio": w.k("laminar_ratio")}
     terms = []
@@ -108,9 +110,10 @@ def _emit_terms(w, plan, junction, pv, n, pressure):
         w(f"{q} = -{q}")  # exhaust counts as an inflow of -q
         w(f"{s} = -{s}")
         terms.append((q, s))
-    w(f"f{n} = 0.0 + {' + '.join(q for q, _ in terms)}")
-    w(f"df{n} = 0.0 + {' + '.join(s for _, s in terms)}")
-    w(f"size{n} = 0.0 + " + " + ".join(f"({q} if {q} > 0.0 else -{q})" for q, _ in terms))
+    f, df, size = sums
+    w(f"{f} = 0.0 + {' + '.join(q for q, _ in terms)}")
+    w(f"{df} = 0.0 + {' + '.join(s for _, s in terms)}")
+    w(f"{size} = 0.0 + " + " + ".join(f"({q} if {q} > 0.0 else -{q})" for q, _ in terms))
     return terms
 
 
@@ -149,169 +152,76 @@ def _emit_finish(w, junction, terms, step, buffers):
         t += 2
 
 
-def _emit_junction(w, plan, junction, pressure, buffers):
-    """Junction ``j``'s pressure into ``pjv{j}`` and its flows into ``h{k}``, ``s{v}``,
-    ``e{v}``, from the guess in ``g{j}`` (None or a float).
-
-    Safeguarded Newton: the bracket ``[lo, hi]`` (the lowest and highest pressure the
-    junction connects to) shrinks with the sign of every evaluation; a step that leaves it,
-    or a flat spot (choked valve and hoses on the Re = 2300 plateau), is replaced by an
-    Illinois-weighted regula falsi step.  Once the next step is below ``JUNCTION_RTOL`` of
-    the flows (or ``JUNCTION_ATOL``), the flows are moved to the Newton point along their
-    slopes and the residual goes onto the largest flow, so that the junction stores exactly
-    nothing.  Nearly every solve ends at the guess (the previous stage's solution carried
-    forward), after one evaluation.
-    """
-    j = junction.index
-    terms1 = _emit_guess_accepted(w, plan, junction, pressure, buffers)
-    w("if not done:")
-    w.indent()
-    _emit_ends(w, plan, junction, pressure)
-    w("if not ends:")  # every valve closed and no hose
-    _emit_fixed(w, plan, junction, pressure, buffers, w.k("p_atm"))
-    w("else:")
-    w.indent()
-    w("lo = min(ends)")
-    w("hi = max(ends)")
-    w("if hi - lo <= 1e-13 * hi:")  # every end at one pressure: the junction too
-    _emit_fixed(w, plan, junction, pressure, buffers, "lo")
-    w.indent(-1)
-    w("if not done:")
-    w.indent()
-    _emit_start_point(w, junction)
-    terms2 = _emit_iteration(w, plan, junction, pressure, terms1)
-    _emit_finish(w, junction, terms2, "step", buffers)
-    w(f"pjv{j} = pv")
-    w.indent(-2)
-    if buffers:
-        w(f"PJ[{j}] = pjv{j}")
-
-
-def _emit_guess_accepted(w, plan, junction, pressure, buffers):
-    """The flows at the guess ``g{j}``, and the solve done there when the guess balances
-    them within the tolerance (``done``); ``fst`` says the evaluation is there for the
-    iteration's first pass.  Returns the evaluation's (flow, slope) names."""
-    j = junction.index
-    rtol, natol = _lit(JUNCTION_RTOL), _lit(-JUNCTION_ATOL)
-    w(f"g = g{j}")
-    w("done = False")
-    w("fst = False")  # the evaluation at the guess is there for the loop's first iteration
-    w("if g is not None and g > 0.0:")
-    w.indent()
-    terms1 = _emit_terms(w, plan, junction, "g", 1, pressure)
-    w("fst = True")
-    w(f"if df1 < 0.0 and (abs(f1) <= {rtol} * size1 or abs(f1) <= {natol} * df1):")
-    w.indent()
-    w("st = f1 / -df1")
-    _emit_finish(w, junction, terms1, "st", buffers)
-    w(f"pjv{j} = g - f1 / df1")
-    w("done = True")
-    w.indent(-2)
-    return terms1
-
-
-def _emit_ends(w, plan, junction, pressure):
+def _emit_ends(w, plan, junction, pressure, ends):
     """``ends``: the pressures the junction connects to (hoses' other ends, open valves'
     sources), which bracket its own."""
-    ends = [pressure(plan.pressure_slot(jh.other)) for jh in junction.hoses]
-    w("ends = [" + ", ".join(ends) + "]")
+    w(f"{ends} = [" + ", ".join(pressure(plan.pressure_slot(jh.other))
+                                for jh in junction.hoses) + "]")
     for v in junction.valves:
         w(f"if si{v}:")
-        w(f"    ends.append({w.k('p_tank')})")
+        w(f"    {ends}.append({w.k('p_tank')})")
         w(f"if so{v}:")
-        w(f"    ends.append({w.k('p_atm')})")
+        w(f"    {ends}.append({w.k('p_atm')})")
 
 
-def _emit_fixed(w, plan, junction, pressure, buffers, value):
-    """The junction at a pressure its ends fix: flows there, no iteration."""
-    w.indent()
-    w(f"pd = {value}")
-    terms = _emit_terms(w, plan, junction, "pd", 3, pressure)
-    w("st = 0.0")
-    _emit_finish(w, junction, terms, "st", buffers)
-    w(f"pjv{junction.index} = pd")
-    w("done = True")
-    w.indent(-1)
-
-
-def _emit_start_point(w, junction):
-    """``pv``: the guess where it lies inside the bracket, else the closed-valve laminar
-    balance ``sum k_lam (po^2 - p^2) = 0`` (the bracket's middle where that leaves it)."""
-    w("if g is not None and lo < g < hi:")
-    w("    pv = g")
-    w("else:")
-    w.indent()
-    w("fst = False")
-    w("num = 0.0")
-    w("den = 0.0")
+def _emit_laminar_sums(w, junction, ends, sums):
+    """``num, den``: ``sum k_lam po^2`` and ``sum k_lam`` over the junction's hoses (its
+    start point where every valve is closed)."""
+    num, den = sums
+    w(f"{num} = 0.0")
+    w(f"{den} = 0.0")
     for t, jh in enumerate(junction.hoses):
         kl = w.k(f"hose_laminar{jh.hose}")
-        w(f"num += {kl} * ends[{t}] * ends[{t}]")
-        w(f"den += {kl}")
-    w("pv = math.sqrt(num / den) if den > 0.0 else 0.5 * (lo + hi)")
-    w("if not lo < pv < hi:")
-    w("    pv = 0.5 * (lo + hi)")
-    w.indent(-1)
+        w(f"{num} += {kl} * {ends}[{t}] * {ends}[{t}]")
+        w(f"{den} += {kl}")
 
 
-def _emit_iteration(w, plan, junction, pressure, terms1):
-    """The safeguarded Newton iteration from ``pv`` (see :func:`_emit_junction`); its first
-    pass reuses the evaluation at the guess where there is one.  Returns the last
-    evaluation's (flow, slope) names."""
-    rtol, atol = _lit(JUNCTION_RTOL), _lit(JUNCTION_ATOL)
-    # Bracket a <= root <= b with f(a) >= 0 >= f(b); fa / fb stay None until evaluated.
-    w("a_br, b_br, fa_br, fb_br = lo, hi, None, None")
-    w("f2, side, step = 0.0, 0, 0.0")
-    w(f"for _it in range({JUNCTION_MAX_ITER}):")
-    w.indent()
-    w("if fst:")  # the evaluation at the guess
-    w.indent()
-    w("f2, df2, size2 = f1, df1, size1")
-    terms2 = [(f"q2_{t}", f"t2_{t}") for t in range(len(terms1))]
-    for (q1, t1), (q2, t2) in zip(terms1, terms2):
-        w(f"{q2} = {q1}")
-        w(f"{t2} = {t1}")
-    w("fst = False")
-    w.indent(-1)
-    w("else:")
-    w.indent()
-    _emit_terms(w, plan, junction, "pv", 2, pressure)
-    w.indent(-1)
-    w("if f2 > 0.0:")
-    w("    a_br, fa_br = pv, f2")
-    w("    if side > 0 and fb_br is not None:")
-    w("        fb_br *= 0.5")  # Illinois: the other end has stayed twice, weaken it
-    w("    side = 1")
-    w("elif f2 < 0.0:")
-    w("    b_br, fb_br = pv, f2")
-    w("    if side < 0 and fa_br is not None:")
-    w("        fa_br *= 0.5")
-    w("    side = -1")
-    w("else:")
-    w("    break")
-    w("if df2 < 0.0:")
-    w("    step = -f2 / df2")
-    w(f"    if abs(f2) <= {rtol} * size2 or abs(step) <= {atol}:")
-    w("        pv += step")
-    w("        break")
-    w("    if a_br < pv + step < b_br:")
-    w("        pv += step")
-    w("        step = 0.0")
-    w("        continue")
-    w("    step = 0.0")
-    # Newton unusable: regula falsi on the bracket; an end not evaluated yet goes first.
-    w("if b_br - a_br <= 1e-13 * b_br:")
-    w("    break")
-    w("if fa_br is None:")
-    w("    pv = a_br")
-    w("elif fb_br is None:")
-    w("    pv = b_br")
-    w("else:")
-    w("    pv = (a_br * fb_br - b_br * fa_br) / (fb_br - fa_br)")
-    w("    if not a_br < pv < b_br:")
-    w("        pv = 0.5 * (a_br + b_br)")
-    w.indent(-1)
-    return terms2
+def _junction_pieces(w, plan, junction, pressure, buffers):
+    """The pieces of :data:`~pneumaroll.junction.SOLVE_JUNCTION_LAW` for ``junction``, each
+    writing its statements (the flows' sets of names are numbered as the law numbers them)."""
+    sets = {}
+
+    def piece(emit):
+        def expand(args, targets):
+            sub = _Writer()
+            sub.used = w.used  # the parameters the pieces read are the kernel's
+            emit(sub, [ast.unparse(arg) for arg in args], targets)
+            return ast.parse("\n".join(sub.lines)).body
+        return expand
+
+    def flows(sub, args, targets):
+        p, n = args
+        sets[n] = _emit_terms(sub, plan, junction, p, n, pressure, targets)
+
+    def settle(sub, args, targets):
+        n, step = args
+        _emit_finish(sub, junction, sets[n], step, buffers)
+
+    def reuse(sub, args, targets):
+        m, n = args
+        sets[n] = [(f"q{n}_{t}", f"t{n}_{t}") for t in range(len(sets[m]))]
+        for (q1, t1), (q2, t2) in zip(sets[m], sets[n]):
+            sub(f"{q2} = {q1}")
+            sub(f"{t2} = {t1}")
+
+    return {"flows": piece(flows), "settle": piece(settle), "reuse": piece(reuse),
+            "bracket": piece(lambda sub, args, targets: _emit_ends(
+                sub, plan, junction, pressure, targets[0])),
+            "laminar_sums": piece(lambda sub, args, targets: _emit_laminar_sums(
+                sub, junction, args[0], targets))}
+
+
+def _emit_junction(w, plan, junction, pressure, buffers):
+    """Junction ``j``'s pressure into ``pjv{j}`` and its flows into ``h{k}``, ``s{v}``,
+    ``e{v}``, from the guess in ``g{j}`` (None or a float): the solve of
+    :data:`~pneumaroll.junction.SOLVE_JUNCTION_LAW` inlined with this junction's pieces."""
+    j = junction.index
+    args = {"g": f"g{j}", "p_empty": w.k("p_atm"), "rtol": _lit(JUNCTION_RTOL),
+            "atol": _lit(JUNCTION_ATOL), "max_iter": repr(JUNCTION_MAX_ITER),
+            **_junction_pieces(w, plan, junction, pressure, buffers)}
+    _law(w, SOLVE_JUNCTION_LAW, args, {"pj": f"pjv{j}"})
+    if buffers:
+        w(f"PJ[{j}] = pjv{j}")
 
 
 # ------------------------------------------------------------------------ one evaluation
