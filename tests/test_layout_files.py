@@ -28,12 +28,14 @@ def test_a_builtin_file_read_as_a_users_is_the_builtin_layout():
 
 
 def test_the_physics_reads_si_numbers_only():
-    """A unit in a document the physics reads itself is refused, not misread; an integer is
-    the same float (the same layout and digest)."""
+    """A unit or an unknown key in a document the physics reads itself is refused, not
+    misread or dropped; an integer is the same float (the same layout and digest)."""
     import tomllib
     doc = tomllib.loads(GOOD)
-    with pytest.raises(LayoutError, match="hose length: '1.5 m' is not a number in SI units"):
+    with pytest.raises(LayoutError, match="hose 'valve_left-ml': length = '1.5 m' is not a number in SI"):
         layout_from_sections({**doc, "hoses": [{**doc["hoses"][0], "length": "1.5 m"}]})
+    with pytest.raises(LayoutError, match="valve 'valve_left': unknown key 'sensr'"):
+        layout_from_sections({**doc, "valves": [{"name": "valve_left", "sensr": "ml"}]})
     whole = tomllib.loads(BUILTIN_DIR.joinpath("oe.toml").read_text().replace(
         "length = 2.0", "length = 2"))
     assert layout_from_sections(whole) == OE

@@ -255,7 +255,7 @@ and the fields every entry needs.  Read by :func:`layout_from_sections` and by t
 orchestrator's unit-aware reader of a user's file."""
 
 
-def _named_elements(name, sections):
+def _named_elements(sections):
     """Refuse an element name given twice or taken by a corner or source; an airspring entry
     names a corner, once.  Returns the airsprings' own volumes by corner."""
     seen = {c: "airspring" for c in CORNERS} | {s: "source" for s in SOURCES}
@@ -299,15 +299,23 @@ def _check_ends(sections, node_names):
                               f"{valve['port']!r}{did_you_mean(valve['port'], node_names)}")
 
 
-def _si_number(section, key, value):
-    """A number of a layout file read as SI: a float (an integer written without its point is
-    the same number, so that ``2`` and ``2.0`` make the same layout and digest)."""
-    unit = SECTIONS[section][0][key]
-    if unit in (None, "sensor") or isinstance(value, bool):
-        return value
-    if not isinstance(value, int | float):
-        raise LayoutError(f"{section[:-1]} {key}: {value!r} is not a number in SI units")
-    return float(value)
+def _si_entry(section, entry):
+    """An entry of a layout file's section with its numbers read as SI: floats (an integer
+    written without its point is the same number, so that ``2`` and ``2.0`` make the same
+    layout and digest)."""
+    fields = SECTIONS[section][0]
+    label = f"{section[:-1]} {entry.get('name', '?')!r}"
+    out = {}
+    for key, value in entry.items():
+        if key not in fields:
+            raise LayoutError(f"{label}: unknown key {key!r} (known: {', '.join(fields)})")
+        if fields[key] in (None, "sensor") or isinstance(value, bool):
+            out[key] = value
+        elif isinstance(value, int | float):
+            out[key] = float(value)
+        else:
+            raise LayoutError(f"{label}: {key} = {value!r} is not a number in SI units")
+    return out
 
 
 def layout_from_sections(doc):
@@ -315,10 +323,9 @@ def layout_from_sections(doc):
     built-in files; the orchestrator converts a user's units first): ``name``,
     ``description``, ``defaults`` and the :data:`SECTIONS`, the four airsprings implied."""
     try:
-        sections = {section: [{key: _si_number(section, key, value) for key, value in
-                               entry.items()} for entry in doc.get(section, [])]
+        sections = {section: [_si_entry(section, entry) for entry in doc.get(section, [])]
                     for section in SECTIONS}
-        own_volume = _named_elements(doc["name"], sections)
+        own_volume = _named_elements(sections)
         nodes = [Node(c, "airspring", own_volume.get(c, 0.0)) for c in CORNERS]
         nodes += [Node(v["name"], "volume", v["volume"]) for v in sections["volumes"]]
         nodes += [Node(j["name"], "junction") for j in sections["junctions"]]
