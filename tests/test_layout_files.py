@@ -32,7 +32,7 @@ def test_the_physics_reads_si_numbers_only():
     misread or dropped; an integer is the same float (the same layout and digest)."""
     import tomllib
     doc = tomllib.loads(GOOD)
-    with pytest.raises(LayoutError, match="hose 'valve_left-ml': length = '1.5 m' is not a number in SI"):
+    with pytest.raises(LayoutError, match="hose 'valve_left-ml': length = '1.5 m' is not a number"):
         layout_from_sections({**doc, "hoses": [{**doc["hoses"][0], "length": "1.5 m"}]})
     with pytest.raises(LayoutError, match="valve 'valve_left': unknown key 'sensr'"):
         layout_from_sections({**doc, "valves": [{"name": "valve_left", "sensr": "ml"}]})

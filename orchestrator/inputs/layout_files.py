@@ -35,9 +35,10 @@ A layout file names the extra nodes, the hoses and the leveling valves; the four
 
 The built-in ``oe`` and ``balanced`` are such files, kept with the physics
 (:data:`pneumaroll.layout.BUILTIN_DIR`) and written in SI numbers, which the physics reads
-without units; a user's file goes through the same :func:`pneumaroll.layout.layout_from_sections`
-once :func:`read_layout` has converted its units.  Every refusal is one line (:class:`LayoutFileError`, a
-``UserError``) naming the file and the element, with a "did you mean" where a name is unknown.
+without units; a user's file goes through the same
+:func:`pneumaroll.layout.layout_from_sections` once :func:`read_layout` has converted its
+units.  Every refusal is one line (:class:`LayoutFileError`, a ``UserError``) naming the file
+and the element, with a "did you mean" where a name is unknown.
 """
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 
-from pneumaroll.layout import BASELINE, BUILTIN_NAMES  # BASELINE: what the others are judged against
+from pneumaroll.layout import BASELINE, BUILTIN_NAMES  # BASELINE: the others are judged against it
 
 from ..inputs.layout_files import LayoutFileError, resolve_layout
 
