@@ -357,6 +357,37 @@ def test_the_junction_solve_law_as_a_function_finds_the_flow_balance():
     assert SOLVE_JUNCTION_LAW.function(None, 1e5, *_junction_pieces([], [], {})) == 1e5
 
 
+def test_the_inlined_junction_solve_gives_the_bits_of_its_function():
+    """The junction solve inlined (its locals renamed, its pieces expanded in every branch)
+    computes what its compiled function computes, from a cold start, a guess outside the
+    bracket and one inside, and with no ends."""
+    import ast
+    from pneumaroll.inline import GLOBALS
+    from pneumaroll.junction import JUNCTION_ATOL, JUNCTION_RTOL, SOLVE_JUNCTION_LAW
+    K = PneumaticNetwork(BALANCED).kernel_constants()
+    hoses = [(K[f"hose_laminar{k}"], K[f"hose_plateau_flow{k}"], K[f"hose_turbulent{k}"])
+             for k in range(2)]
+
+    def calling(name):  # the piece as a call of a callable named otherwise: none left unexpanded
+        def expand(args, targets):
+            call = f"piece_{name}({', '.join(map(ast.unparse, args))})"
+            return ast.parse(f"{', '.join(targets)} = {call}" if targets else call).body
+        return expand
+    lines = []
+    SOLVE_JUNCTION_LAW.inline(lines.append, {
+        "g": "g", "p_empty": "1e5", "rtol": repr(JUNCTION_RTOL), "atol": repr(JUNCTION_ATOL),
+        "max_iter": "100", **{name: calling(name) for name in SOLVE_JUNCTION_LAW.pieces}},
+        {"pj": "out"}, prefix="_x_")
+    source = (f"def f(g, {', '.join('piece_' + p for p in SOLVE_JUNCTION_LAW.pieces)}):\n"
+              + "".join(f"    {ln}\n" for ln in lines) + "    return out\n")
+    namespace = dict(GLOBALS)
+    exec(source, namespace)
+    for ends in ([2.9e5, 6.1e5], []):
+        pieces = _junction_pieces(ends, hoses[:len(ends)], {})
+        for g in (None, 1.5e5, 4.0e5):
+            assert namespace["f"](g, *pieces) == SOLVE_JUNCTION_LAW.function(g, 1e5, *pieces)
+
+
 def _inlined(law, args, results, returned):
     from pneumaroll.inline import GLOBALS
 
