@@ -44,12 +44,13 @@ import hashlib
 import math
 
 from .errors import PneumarollError
+from .layout import CORNERS
 from .kernel_source import derivatives_function, function_parts, kernel_functions
 
-__all__ = ["ABI_VERSION", "KernelTranslationError", "c_source", "compilable", "constant_values",
-           "kernel_digest", "substep_constants"]
+__all__ = ["ABI_VERSION", "OUTPUT_KERNELS", "KernelTranslationError", "c_source", "compilable",
+           "constant_values", "kernel_digest", "output_order", "substep_constants"]
 
-ABI_VERSION = 3
+ABI_VERSION = 4
 """Version of the entry points' signatures (part of :func:`kernel_digest`)."""
 
 
@@ -76,9 +77,16 @@ def _parts(plan, name):
 
 @functools.lru_cache(maxsize=64)
 def substep_constants(plan, kernel="substep"):
-    """``(names, expressions)``: the constants the C ``kernel`` (``"substep"`` or
-    ``"derivatives"``) reads, in the order of its array ``K``, and the expression of each in
-    the mapping of :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` (source text)."""
+    """``(names, expressions)``: the constants the C ``kernel`` (``"substep"``,
+    ``"derivatives"``, ``"rates"``, ``"airsprings"`` or ``"outputs"``) reads, in the order of
+    its array ``K``, and the expression of each in the mapping of
+    :meth:`pneumaroll.network.PneumaticNetwork.kernel_constants` (source text).  The
+    ``"outputs"`` array is those of :data:`OUTPUT_KERNELS` one after the other (a hoisted
+    ``C_<n>`` is each kernel's own: the names may repeat, the expressions say what each is)."""
+    if kernel == "outputs":
+        parts = [substep_constants(plan, name) for name in OUTPUT_KERNELS]
+        return (tuple(n for names, _ in parts for n in names),
+                tuple(e for _, expressions in parts for e in expressions))
     _, (_, used, values) = _parts(plan, kernel)
     return tuple(used), tuple(values[n] for n in used)
 
@@ -171,10 +179,11 @@ def _join(a, b):
 class _Translator:
     """One generated function to one C function body."""
 
-    def __init__(self, args, constants, lists_out):
+    def __init__(self, args, constants, lists_out, returns_into=None):
         self.args = dict(args)            # name -> "array" / "nullable" / "double"
         self.constants = set(constants)   # K_... and C_... names: doubles
         self.lists_out = dict(lists_out)  # list name assigned once -> C array it fills
+        self.returns_into = returns_into  # C array a ``return [a, b, ...]`` fills, or None
         self.types = {}
         self.list_sizes = {}
         self.lines = []
@@ -540,8 +549,16 @@ class _Translator:
 
     def returns(self, node):
         """``return new, None`` or ``return new, ((a, b), ...)``: the departures into
-        ``departures``, the result says whether there are any."""
+        ``departures``, the result says whether there are any; with ``returns_into``,
+        ``return [a, b, ...]``: the values into that array."""
         value = node.value
+        if self.returns_into is not None:
+            if not isinstance(value, ast.List):
+                _fail(node, "a return other than a list of numbers")
+            for i, item in enumerate(value.elts):
+                self.w(f"{self.returns_into}[{i}] = {self._double_arg(item)};")
+            self.w("return 0;")
+            return
         if not (isinstance(value, ast.Tuple) and len(value.elts) == 2
                 and isinstance(value.elts[0], ast.Name)
                 and value.elts[0].id in self.lists_out):
@@ -630,25 +647,38 @@ static inline double pr_max_list(const double *a, int n) {
 """
 
 
+def _translated(tree, used, args, lists_out=(), returns_into=None):
+    """The lines of one generated function's C body: its constants unpacked from ``K``, its
+    locals declared, its statements translated."""
+    tr = _Translator(args, used, dict(lists_out), returns_into)
+    tr.infer(tree.body)
+    tr.block(tree.body)
+    unpack = [f"    const double {name} = K[{i}];" for i, name in enumerate(used)]
+    return unpack + tr.declarations(), tr.lines
+
+
+def _check_parameters(signature, expected):
+    """The generated function's parameters are those the C entry point was written for."""
+    name, rest = signature.split("(", 1)
+    params = [p.split("=", 1)[0] for p in rest.rstrip(")").split(", ")]
+    if params != list(expected):
+        raise KernelTranslationError(f"C kernel: {name}{tuple(params)} is not the signature "
+                                     f"the C entry point was written for")
+
+
 def _substep_c(plan):
     """The C function ``pr_substep`` translated from the generated ``substep``."""
     signature, (tree, used, _) = _parts(plan, "substep")
-    params = signature.split("(", 1)[1].rstrip(")").split(", ")
-    if params != list(_SUBSTEP_ARGS):
-        raise KernelTranslationError(f"C kernel: substep{tuple(params)} is not the signature "
-                                     f"the C entry point was written for")
-    tr = _Translator(_SUBSTEP_ARGS, used, {"new": "y_new"})
-    tr.infer(tree.body)
-    tr.block(tree.body)
+    _check_parameters(signature, _SUBSTEP_ARGS)
     if not tree.body or not isinstance(tree.body[-1], ast.Return):
         raise KernelTranslationError("C kernel: substep does not end with a return")
-    unpack = [f"    const double {name} = K[{i}];" for i, name in enumerate(used)]
-    head = ("PR_EXPORT int pr_substep(const double *K, const double *arg_y, "
-            "const double *arg_x0, const double *arg_v, const double *arg_acc, double off, "
-            "double h, const double *arg_arrivals, double *arg_pj, double *arg_dpj, "
-            "double *y_new, double *departures)")
-    body = unpack + tr.declarations() + ["    (void)departures; (void)arg_arrivals;"] + tr.lines
-    return "\n".join([head, "{"] + body + ["}"])
+    head, lines = _translated(tree, used, _SUBSTEP_ARGS, {"new": "y_new"})
+    signature = ("PR_EXPORT int pr_substep(const double *K, const double *arg_y, "
+                 "const double *arg_x0, const double *arg_v, const double *arg_acc, double off, "
+                 "double h, const double *arg_arrivals, double *arg_pj, double *arg_dpj, "
+                 "double *y_new, double *departures)")
+    body = head + ["    (void)departures; (void)arg_arrivals;"] + lines
+    return "\n".join([signature, "{"] + body + ["}"])
 
 
 _RATES_ARGS = {"y": "array", "x": "array", "dy": "array", "arrivals": "nullable",
@@ -659,16 +689,176 @@ def _derivatives_c(plan):
     """``pr_derivatives``: the generated ``rates`` without the work lists (``dy`` written;
     ``arrivals`` and ``guess`` NULL for None), translated as the sub-step is."""
     _, (tree, used, _) = _parts(plan, "derivatives")
-    tr = _Translator(_RATES_ARGS, used, {})
-    tr.infer(tree.body)
-    tr.block(tree.body)
-    unpack = [f"    const double {name} = K[{i}];" for i, name in enumerate(used)]
-    head = ("PR_EXPORT int pr_derivatives(const double *K, const double *arg_y, "
-            "const double *arg_x, double *arg_dy, const double *arg_arrivals, "
-            "const double *arg_guess)")
-    body = (unpack + tr.declarations() + ["    (void)arg_arrivals; (void)arg_guess;"]
-            + tr.lines + ["    return 0;"])
-    return "\n".join([head, "{"] + body + ["}"])
+    head, lines = _translated(tree, used, _RATES_ARGS)
+    signature = ("PR_EXPORT int pr_derivatives(const double *K, const double *arg_y, "
+                 "const double *arg_x, double *arg_dy, const double *arg_arrivals, "
+                 "const double *arg_guess)")
+    body = head + ["    (void)arg_arrivals; (void)arg_guess;"] + lines + ["    return 0;"]
+    return "\n".join([signature, "{"] + body + ["}"])
+
+
+_WORK_LISTS_OUT = {"P": "p", "SUP": "sup", "EXH": "exh"}
+"""The work lists of ``rates`` that ``pr_evaluate`` hands back (Python list -> C argument):
+the capacitive nodes' pressures, each valve's supply and exhaust flow."""
+
+
+def _scratch_lists(plan):
+    """The other work lists ``rates`` writes, and their lengths: C arrays of the call."""
+    n_v = plan.n_valves
+    lists = {"PJ": len(plan.junctions), "HQ": len(plan.hoses), "SIN": n_v, "SOUT": n_v,
+             "SENSED": n_v}
+    lists.update({f"dep{k}": 2 for k in plan.delayed_hoses})
+    return lists
+
+
+def _evaluate_c(plan):
+    """``pr_evaluate``: the generated ``rates`` with its work-list stores, no arrivals; the
+    pressures, supply and exhaust flows into ``p`` (one per capacitive node), ``sup`` and
+    ``exh`` (one per valve), the derivatives into ``dy``, ``guess`` NULL for None."""
+    signature, (tree, used, _) = _parts(plan, "rates")
+    _check_parameters(signature, _RATES_ARGS)
+    scratch = _scratch_lists(plan)
+    args = dict(_RATES_ARGS, **{name: "array" for name in (*_WORK_LISTS_OUT, *scratch)})
+    head, lines = _translated(tree, used, args)
+    signature = ("PR_EXPORT int pr_evaluate(const double *K, const double *arg_y, "
+                 "const double *arg_x, double *arg_dy, const double *arg_guess, double *p, "
+                 "double *sup, double *exh)")
+    lists = ["    const double *arg_arrivals = NULL;"]
+    lists += [f"    double *{_arg_name(name)} = {c};" for name, c in _WORK_LISTS_OUT.items()]
+    lists += [f"    double {_arg_name(name)}[{max(1, n)}];" for name, n in scratch.items()]
+    body = head + lists + ["    (void)arg_guess;"] + lines + ["    return 0;"]
+    return "\n".join([signature, "{"] + body + ["}"])
+
+
+_AIRSPRINGS_ARGS = {"y": "array", "x": "array", "v": "nullable"}
+
+
+def _airsprings_c(plan):
+    """``pr_airsprings``: the generated ``airsprings``, the four forces (air and end stops at
+    the compression rates ``v``, NULL: at rest) and the four pressures into ``out``."""
+    signature, (tree, used, _) = _parts(plan, "airsprings")
+    _check_parameters(signature, _AIRSPRINGS_ARGS)
+    head, lines = _translated(tree, used, _AIRSPRINGS_ARGS, returns_into="out")
+    signature = ("PR_EXPORT int pr_airsprings(const double *K, const double *arg_y, "
+                 "const double *arg_x, const double *arg_v, double *out)")
+    return "\n".join([signature, "{"] + head + lines + ["}"])
+
+
+OUTPUT_KERNELS = ("rates", "airsprings")
+"""The generated kernels ``pr_outputs`` calls, in the order their constants follow each other
+in its array ``K`` (``pr_evaluate``'s, then ``pr_airsprings``')."""
+
+_FSUM = """\
+/* Python's math.fsum (CPython's msum: exact partials, the sum correctly rounded, half-even
+ * across partials), so that the total air mass has the Python output's bits.  A NaN or an
+ * infinity among the items gives their plain IEEE sum (where Python raises for inf - inf or
+ * an intermediate overflow).  partials: room for n doubles. */
+static double pr_fsum(const double *a, int n, double *partials)
+{
+    int count = 0;
+    double special = 0.0, lo = 0.0;
+    for (int k = 0; k < n; k++) {
+        double x = a[k];
+        const double item = x;
+        int i = 0;
+        for (int j = 0; j < count; j++) {
+            double y = partials[j];
+            if (fabs(x) < fabs(y)) { const double t = x; x = y; y = t; }
+            const double hi = x + y;
+            lo = y - (hi - x);
+            if (lo != 0.0) partials[i++] = lo;
+            x = hi;
+        }
+        count = i;
+        if (x != 0.0) {
+            if (!isfinite(x)) { special += isfinite(item) ? x : item; count = 0; }
+            else partials[count++] = x;
+        }
+    }
+    if (special != 0.0) return special;  /* also NaN */
+    double hi = 0.0;
+    if (count > 0) {
+        hi = partials[--count];
+        while (count > 0) {
+            const double x = hi, y = partials[--count];
+            hi = x + y;
+            lo = y - (hi - x);
+            if (lo != 0.0) break;
+        }
+        if (count > 0 && ((lo < 0.0 && partials[count - 1] < 0.0)
+                          || (lo > 0.0 && partials[count - 1] > 0.0))) {
+            const double y = lo * 2.0, x = hi + y;
+            if (y == x - hi) hi = x;
+        }
+    }
+    return hi;
+}
+"""
+
+
+def _plan_layout(plan):
+    """The layout of ``plan`` as far as its interface table reads it (names, connections,
+    sensors); the lengths and volumes, which no interface row reads, are placeholders."""
+    from .layout import SOURCES, Hose, Layout, Node, Valve
+    from .plan import NodeKind
+    names = {NodeKind.CAPACITIVE: plan.cap_names, NodeKind.JUNCTION: plan.junction_names,
+             NodeKind.SOURCE: SOURCES}
+
+    def end(e):
+        return names[e.kind][e.index]
+    nodes = [Node(n, "airspring") if i < 4 else Node(n, "volume", 1.0)
+             for i, n in enumerate(plan.cap_names)]
+    nodes += [Node(n, "junction") for n in plan.junction_names]
+    hoses = [Hose(plan.hose_names[h.index], end(h.a), end(h.b), 1.0) for h in plan.hoses]
+    valves = [Valve(plan.valve_names[v.index], end(v.port), tuple(CORNERS[s] for s in v.sensors))
+              for v in plan.valves]
+    return Layout(plan.layout, nodes, hoses, valves)
+
+
+def output_order(plan):
+    """The names of the values ``pr_outputs`` writes, in order: the outputs of the plan's
+    pneumatic interface table (:func:`pneumaroll.network.output_names`)."""
+    from .interface import pneumatic_interface
+    return tuple(pneumatic_interface(_plan_layout(plan)).output_names)
+
+
+def _output_sources(plan):
+    """Each pneumatic output by its interface name: the C expression ``pr_outputs`` fills it
+    with, as :func:`pneumaroll.network.outputs` computes it with ``full=True``."""
+    sources = {}
+    for i, corner in enumerate(CORNERS):
+        sources[f"F_{corner}"] = f"spring[{i}]"
+        sources[f"p_{corner}"] = f"spring[{4 + i}]"
+        sources[f"m_{corner}"] = f"y[{i}]"
+    for k, name in enumerate(plan.valve_names):
+        sources[f"mdot_{name}"] = f"sup[{k}] - exh[{k}]"
+    sources["m_total"] = f"pr_fsum(y, {plan.n_cap}, partials) + mass_in_transit"
+    sources["m_tank_used"] = f"y[{plan.i_tank}]"
+    sources["m_vented"] = f"y[{plan.i_vent}]"
+    return sources
+
+
+def _outputs_c(plan):
+    """``pr_outputs``: the outputs of :func:`pneumaroll.network.outputs` (``full=True``) in
+    the order of the interface table, from ``pr_airsprings`` (forces, pressures) and, where
+    there are valves, ``pr_evaluate`` (the valves' net flows)."""
+    sources = _output_sources(plan)
+    missing = [name for name in output_order(plan) if name not in sources]
+    if missing:
+        raise KernelTranslationError(f"C kernel: the pneumatic output {missing[0]!r} of the "
+                                     "interface table has no C source")
+    n_rates = len(substep_constants(plan, OUTPUT_KERNELS[0])[0])
+    n_v, n = plan.n_valves, max(1, plan.n_valves)
+    lines = [f"    double spring[8], dy[{plan.n_state}], p[{max(1, plan.n_cap)}], sup[{n}], "
+             f"exh[{n}], partials[{max(1, plan.n_cap)}];",
+             f"    pr_airsprings(K + {n_rates}, y, x, v, spring);"]
+    if n_v:  # no valves, no flows: the forces alone, without a junction solve
+        lines.append("    pr_evaluate(K, y, x, dy, guess, p, sup, exh);")
+    lines += [f"    out[{k}] = {sources[name]};" for k, name in enumerate(output_order(plan))]
+    signature = ("PR_EXPORT int pr_outputs(const double *K, const double *y, const double *x, "
+                 "const double *v, const double *guess, double mass_in_transit, double *out)")
+    return "\n".join([signature, "{"] + lines + ["    (void)dy; (void)guess;", "    return 0;",
+                                                 "}"])
 
 
 def _step_c(plan):
@@ -691,13 +881,16 @@ PR_EXPORT int pr_step(const double *K, double *y, const double *x0, const double
 PR_EXPORT const char *pr_constants(int kernel)
 {{
     return kernel == 0 ? {_c_string(_constants_tuple(plan, "substep"))}
-                       : {_c_string(_constants_tuple(plan, "derivatives"))};
+         : kernel == 1 ? {_c_string(_constants_tuple(plan, "derivatives"))}
+                       : {_c_string(_constants_tuple(plan, "outputs"))};
 }}
 
 PR_EXPORT int pr_abi_version(void) {{ return {ABI_VERSION}; }}
 PR_EXPORT int pr_state_size(void) {{ return {n_state}; }}
 PR_EXPORT int pr_constant_count(void) {{ return {len(substep_constants(plan)[0])}; }}
 PR_EXPORT int pr_derivatives_constant_count(void) {{ return {len(substep_constants(plan, "derivatives")[0])}; }}
+PR_EXPORT int pr_outputs_constant_count(void) {{ return {len(substep_constants(plan, "outputs")[0])}; }}
+PR_EXPORT int pr_output_count(void) {{ return {len(output_order(plan))}; }}
 """
 
 
@@ -710,4 +903,6 @@ def c_source(plan):
         raise KernelTranslationError(
             f"C kernel: the plan of layout {plan.layout!r} calls back into Python "
             "(radially compliant airsprings or a valve on a capacitive node)")
-    return "\n".join([_PRELUDE, _substep_c(plan), "", _derivatives_c(plan), "", _step_c(plan)])
+    return "\n".join([_PRELUDE, _FSUM, _substep_c(plan), "", _derivatives_c(plan), "",
+                      _evaluate_c(plan), "", _airsprings_c(plan), "", _outputs_c(plan), "",
+                      _step_c(plan)])

@@ -197,6 +197,9 @@ def _library(plan):
     lib.pr_step.restype = I
     lib.pr_derivatives.argtypes = [P, P, P, P, P, P]
     lib.pr_derivatives.restype = I
+    lib.pr_outputs.argtypes = [P, P, P, P, P, D, P]
+    lib.pr_outputs.restype = I
+    lib.pr_output_count.restype = I
     lib.pr_constants.argtypes = [I]
     lib.pr_constants.restype = ctypes.c_char_p
     return lib
@@ -214,8 +217,8 @@ def native_kernel(plan, K):
             "valve on a capacitive node has no compiled form; use kernel='python'")
     lib = _library(plan)
     # The library names its constants itself: binding a shipped one generates no code.
-    return NativeKernel(plan, lib, constant_values_from(lib.pr_constants(0).decode(), K),
-                        constant_values_from(lib.pr_constants(1).decode(), K))
+    return NativeKernel(plan, lib, *(constant_values_from(lib.pr_constants(kernel).decode(), K)
+                                     for kernel in range(3)))
 
 
 class NativeKernel:
@@ -224,16 +227,20 @@ class NativeKernel:
     ``substep`` has the generated Python ``substep``'s signature and results, ``derivatives``
     the derivatives of ``rates`` (the monolithic reference's right-hand side);
     ``step(y, x0, v, acc, H, n, pj, dpj)`` runs ``n`` sub-steps of ``H / n`` (no transport
-    delay) in one call, returns the new state and updates ``pj``, ``dpj`` in place.
+    delay) in one call, returns the new state and updates ``pj``, ``dpj`` in place;
+    ``outputs`` the outputs of :func:`pneumaroll.network.outputs` (``full=True``).
     """
 
-    def __init__(self, plan, lib, constants, derivative_constants):
+    def __init__(self, plan, lib, constants, derivative_constants, output_constants):
         D = ctypes.c_double
         n, nj = plan.n_state, max(1, len(plan.junctions))
         self.plan = plan
         self._lib = lib
         self._K = (D * max(1, len(constants)))(*constants)
         self._K2 = (D * max(1, len(derivative_constants)))(*derivative_constants)
+        self._K3 = (D * max(1, len(output_constants)))(*output_constants)
+        self._out = (D * lib.pr_output_count())()
+        self._guess = (D * nj)()
         self._x, self._dy = (D * 4)(), (D * n)()
         self._y, self._y_new = (D * n)(), (D * n)()
         self._x0, self._v, self._acc = (D * 4)(), (D * 4)(), (D * 4)()
@@ -273,6 +280,22 @@ class NativeKernel:
         self._x[:] = x
         self._lib.pr_derivatives(self._K2, self._y, self._x, self._dy, None, None)
         return self._dy[:]
+
+    def outputs(self, y, x, v=None, guess=None, mass_in_transit=0.0):
+        """The pneumatic outputs at state ``y``, compressions ``x`` and compression rates
+        ``v`` (None: at rest), the junction solves started from ``guess`` (None: cold), in
+        the order of :func:`pneumaroll.network.output_names`: what
+        ``outputs(network, y, x, guess=guess, full=True, v=v, mass_in_transit=...)`` gives."""
+        self._y[:] = y
+        self._x[:] = x
+        if v is not None:
+            self._v[:] = v
+        if guess is not None:
+            self._guess[:self._nj] = guess
+        self._lib.pr_outputs(self._K3, self._y, self._x, self._v if v is not None else None,
+                             self._guess if guess is not None else None, mass_in_transit,
+                             self._out)
+        return self._out[:]
 
     def substep(self, y, x0, v, acc, off, h, arrivals, pj, dpj):
         self._load(y, x0, v, acc, pj, dpj)
