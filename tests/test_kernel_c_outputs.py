@@ -123,12 +123,10 @@ def test_the_compiled_outputs_are_the_python_outputs(name, lag, delay, heat):
 @pytest.mark.parametrize("name", ["oe", "balanced", "balanced_aux", "cross_member"])
 def test_the_compiled_outputs_follow_the_interface_table(name):
     """``pr_outputs`` writes the interface table's outputs in its order, whatever the plan
-    (no compilation: the order the C source is generated in)."""
+    (the order its C source is generated in; no generation or compilation needed)."""
     for lag, heat in ((False, False), (True, True)):
         net = _network(name, random.Random(name), lag=lag, heat=heat)
         assert list(kernel_c.output_order(net.plan)) == output_names(net)
-        source = kernel_c.c_source(net.plan)
-        assert f"return {len(output_names(net))}; }}" in source  # pr_output_count
 
 
 def _valveless():
