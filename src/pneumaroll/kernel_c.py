@@ -29,12 +29,29 @@ Entry points of the C source (``K``: the constants of :func:`constant_values`)::
                  const double *acc, double H, int n, double *pj, double *dpj)
     int  pr_derivatives(const double *K2, const double *y, const double *x, double *dy,
                         const double *arrivals, const double *guess)
+    int  pr_evaluate(const double *Kr, const double *y, const double *x, double *dy,
+                     const double *guess, double *p, double *sup, double *exh)
+    int  pr_airsprings(const double *Ka, const double *y, const double *x, const double *v,
+                       double *out)
+    int  pr_outputs(const double *K3, const double *y, const double *x, const double *v,
+                    const double *guess, double mass_in_transit, double *out)
 
 ``pr_substep`` is the generated ``substep`` (``arrivals`` NULL for None; returns 1 when it wrote
 the departures, two per delayed hose); ``pr_step`` runs ``n`` sub-steps of ``H / n`` in place,
 as :meth:`pneumaroll.stepper.PneumaticStepper.step` does with a fixed sub-step count;
 ``pr_derivatives`` is the generated ``rates`` without its work lists (``K2``: the constants
 of ``constant_values(plan, K, "derivatives")``), which the monolithic reference integrates.
+``pr_evaluate`` is ``rates`` with its work-list stores and no arrivals (``Kr``: kernel
+``"rates"``): the pressures of the capacitive nodes into ``p``, each valve's supply and exhaust
+flow into ``sup`` / ``exh`` (the other work lists stay in the call); ``pr_airsprings`` is the
+generated ``airsprings`` (``Ka``: kernel ``"airsprings"``; ``v`` NULL: at rest), the four
+forces and the four pressures.  ``pr_outputs`` (``K3``: kernel ``"outputs"``, the two arrays one
+after the other) fills what :func:`pneumaroll.network.outputs` gives with ``full=True``, in the
+order of the pneumatic interface table (:func:`output_order`): the forces and pressures of
+``pr_airsprings``, the masses, the valves' net flows from ``pr_evaluate`` (not called without
+valves, as ``outputs`` solves no junction then), the total air mass as ``math.fsum`` rounds it
+(``pr_fsum``, the one helper written in C: a summation, no physics) plus ``mass_in_transit``
+(the stepper's packets in transit), the tank's and the vent's totals.
 """
 from __future__ import annotations
 
