@@ -814,8 +814,9 @@ static double pr_fsum(const double *a, int n, double *partials)
 
 
 def _plan_layout(plan):
-    """The layout of ``plan`` as far as its interface table reads it (names, connections,
-    sensors); the lengths and volumes, which no interface row reads, are placeholders."""
+    """The layout of ``plan`` as far as its interface table reads it (the elements' names,
+    connections, sensors); its name, the lengths and the volumes, which no interface row
+    reads, are placeholders (the layout's name is data the C source never holds)."""
     from .layout import SOURCES, Hose, Layout, Node, Valve
     from .plan import NodeKind
     names = {NodeKind.CAPACITIVE: plan.cap_names, NodeKind.JUNCTION: plan.junction_names,
@@ -829,7 +830,7 @@ def _plan_layout(plan):
     hoses = [Hose(plan.hose_names[h.index], end(h.a), end(h.b), 1.0) for h in plan.hoses]
     valves = [Valve(plan.valve_names[v.index], end(v.port), tuple(CORNERS[s] for s in v.sensors))
               for v in plan.valves]
-    return Layout(plan.layout, nodes, hoses, valves)
+    return Layout("plan", nodes, hoses, valves)
 
 
 def output_order(plan):
