@@ -50,6 +50,10 @@ MIN_SUBSTEP = 1e-6
 """Shortest sub-step the error control takes [s] (the lower limit of ``max_substep``): a
 sub-step this short is accepted whatever its error estimate, so that a step always ends."""
 
+SUBSTEP_COUNT_SLACK = 1e-9
+"""A step of ``H`` takes ``ceil(H / max_substep - SUBSTEP_COUNT_SLACK)`` fixed sub-steps: a
+ratio a rounding above a whole number takes that whole number."""
+
 NO_ACCELERATION = (0.0, 0.0, 0.0, 0.0)
 """The compressions' second derivatives of a straight path (the default): the kernel then
 computes ``x + v s + 0.0`` exactly as the straight path ``x + v s``."""
@@ -294,7 +298,7 @@ class PneumaticStepper:
                 self.check_inputs([xi + vi * H for xi, vi in zip(x, v)], v)
         else:
             self._check_path(H, x, v, acc)
-        n = max(1, math.ceil(H / self.max_substep - 1e-9))
+        n = max(1, math.ceil(H / self.max_substep - SUBSTEP_COUNT_SLACK))
         t0 = self.t
         before = self.y, list(self.p_junction), list(self.dp_junction), self.h_next
         try:

@@ -22,6 +22,17 @@ RK4_STABILITY = 2.785
 SUBSTEP_PER_TIME_CONSTANT = 2.0
 """The sub-step the masters choose, in fastest time constants: inside RK4's stability limit
 with a margin (the mode is damped by a factor 3 per sub-step there)."""
+JACOBIAN_PERTURBATION = 1e-7
+"""The central differences' step, relative to each state's static value."""
+
+
+def jacobian_states(plan):
+    """The state indices of the Jacobian whose fastest mode caps the sub-step: the air masses
+    of the capacitive nodes, and the airsprings' temperatures with the heat model on."""
+    states = list(range(plan.n_cap))
+    if plan.has_heat:
+        states += list(range(plan.i_heat, plan.i_heat + 4))
+    return states
 
 
 def fastest_time_constant(network):
@@ -29,16 +40,13 @@ def fastest_time_constant(network):
     airsprings' temperatures with the heat model on (``inf`` when nothing moves, as in a
     layout of closed springs without the heat model)."""
     y0 = network.initial_state()
-    plan = network.plan
-    states = list(range(network.n_cap))
-    if plan.has_heat:
-        states += list(range(plan.i_heat, plan.i_heat + 4))
+    states = jacobian_states(network.plan)
     n = len(states)
     x = [0.0] * 4
     dy = [0.0] * network.n_state
     J = np.zeros((n, n))
     for col, j in enumerate(states):
-        h = 1e-7 * y0[j]
+        h = JACOBIAN_PERTURBATION * y0[j]
         cols = []
         for sign in (1.0, -1.0):
             y = list(y0)
