@@ -88,8 +88,9 @@ def _matrices():
 
 
 def test_spectral_radius_equals_numpy_on_random_matrices(eigen):
-    """Relative difference <= 1e-12 (measured: below 2e-14); the whole spectrum matches
-    numpy's eigenvalue for eigenvalue (a pairing of nearest neighbours)."""
+    """Relative difference <= 1e-12 (measured: at most 2.1e-13, on a badly scaled one); the
+    whole spectrum matches numpy's eigenvalue for eigenvalue (a pairing of nearest
+    neighbours) within 1e-12 of the matrix's norm (measured: 4.7e-15)."""
     complex_pairs = 0
     for a in _matrices():
         reference = np.linalg.eigvals(a)
@@ -101,7 +102,7 @@ def test_spectral_radius_equals_numpy_on_random_matrices(eigen):
         scale = np.linalg.norm(a, 1)
         for value in reference:
             nearest = np.argmin(np.abs(ours - value))
-            assert abs(ours[nearest] - value) <= 1e-6 * scale
+            assert abs(ours[nearest] - value) <= 1e-12 * scale
             ours = np.delete(ours, nearest)
     assert complex_pairs > 100
 
@@ -239,8 +240,8 @@ def _count_taken(stepper, H):
     pytest.param(layout, heat, id=f"{layout.name}-{'heat' if heat else 'polytropic'}")
     for layout, heat in _layouts()])
 def test_native_substep_equals_the_python_stepper(layout, heat, runtimes):
-    """Per parameter set: the time constant to 1e-12 (measured: equal, or one rounding of the
-    eigenvalues apart), the stable sub-step and the capped max_substep to the same relative
+    """Per parameter set: the time constant to 1e-12 (measured: at most 1.5e-15, the
+    eigenvalues' rounding; the C derivatives are the Python kernel's bits), the stable sub-step and the capped max_substep to the same relative
     bound, and the stepper's own fixed sub-step counts identical for every step size."""
     kinds = {node.name: node.kind for node in layout.nodes}
     if heat and any(kinds[valve.port] == "airspring" for valve in layout.valves):
