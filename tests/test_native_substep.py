@@ -121,6 +121,16 @@ def test_special_matrices(eigen):
     assert _radius(eigen, jordan)[1] == pytest.approx(3.0, rel=1e-7)
 
 
+@pytest.mark.parametrize("scale", [1e300, 1e-300, 1e-310])
+def test_the_whole_range_of_doubles(eigen, scale):
+    """Near the ends of the double range (the QR step's squares would overflow or underflow
+    unscaled): the same radius as numpy's to 1e-12."""
+    a = np.random.default_rng(7).standard_normal((6, 6)) * scale
+    status, radius = _radius(eigen, a)
+    assert status == 0
+    assert radius == pytest.approx(np.max(np.abs(np.linalg.eigvals(a))), rel=RADIUS_RTOL)
+
+
 def test_refusals_name_their_reason(eigen, tmp_path):
     """A NaN, an order beyond 32 and a QR iteration out of iterations (a build with no
     iterations allowed) are statuses with a one-line message, never a radius."""

@@ -37,6 +37,8 @@ static void balance(int n, Matrix a)
             }
             if (c == 0.0 || r == 0.0)
                 continue; /* an isolated eigenvalue: nothing to balance against */
+            if (!isfinite(c + r))
+                continue; /* norms beyond a double: the scaling loops would not end */
             const double s = c + r;
             double f = 1.0, g = r / radix;
             while (c < g) {
@@ -286,9 +288,26 @@ int pr_eigenvalues(int n, const double *a, double *wr, double *wi)
                 return PR_EIGEN_NOT_FINITE;
         }
     }
+    /* Scaled by a power of two to entries of at most 1, and the eigenvalues back: exact, and
+     * every step is homogeneous, so only the range changes: the squares of the QR step and
+     * the 2x2 blocks' products then neither overflow nor underflow for any finite matrix. */
+    double largest = 0.0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++)
+            largest = fmax(largest, fabs(h[i][j]));
+    int exponent = 0;
+    (void)frexp(largest, &exponent);
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++)
+            h[i][j] = ldexp(h[i][j], -exponent);
     balance(n, h);
     hessenberg(n, h);
-    return hessenberg_qr(n, h, wr, wi);
+    const int status = hessenberg_qr(n, h, wr, wi);
+    for (int i = 0; status == PR_EIGEN_OK && i < n; i++) {
+        wr[i] = ldexp(wr[i], exponent);
+        wi[i] = ldexp(wi[i], exponent);
+    }
+    return status;
 }
 
 int pr_spectral_radius(int n, const double *a, double *radius)
