@@ -275,3 +275,31 @@ def test_native_substep_equals_the_python_stepper(layout, heat, runtimes):
             continue  # error-controlled sub-steps: their count is the controller's
         for H in _steps(stepper.max_substep):
             assert native.substep_count(H, capped) == (0, _count_taken(stepper, H))
+
+
+def test_substep_refusals_name_their_reason(runtimes):
+    """A state index outside the state, more than 32 states, a derivatives function that fails
+    (a callback returning 1), a step or max_substep not positive and finite, and a count beyond
+    an int are statuses with a message, the outputs untouched; no state moves: inf, as Python's
+    empty Jacobian."""
+    network = PneumaticNetwork(get_layout("oe"), PneumaticParams.for_layout("oe"))
+    native = runtimes(network.plan)
+    n_state = network.n_state
+    assert native.time_constant(network, [0, n_state]) == (10, -1.0)
+    assert native.time_constant(network, [-1]) == (10, -1.0)
+    assert native.time_constant(network, [0] * 33) == (1, -1.0)
+    assert native.time_constant(network, []) == (0, math.inf)
+    failing = ctypes.CFUNCTYPE(I, P, P, P, P, P, P)(lambda *args: 1)
+    saved, native.derivatives = native.derivatives, ctypes.cast(failing, ctypes.c_void_p)
+    try:
+        assert native.time_constant(network) == (11, -1.0)
+    finally:
+        native.derivatives = saved
+    for H, max_substep in [(0.0, 1e-3), (-1e-3, 1e-3), (math.inf, 1e-3), (1e-3, 0.0),
+                           (1e-3, math.nan)]:
+        assert native.substep_count(H, max_substep) == (12, -1)
+    assert native.substep_count(1e300, 1e-300) == (13, -1)
+    native.lib.pr_substep_status_message.restype = ctypes.c_char_p
+    assert native.lib.pr_substep_status_message(11) == (
+        b"the network's derivatives failed at its static state")
+    assert native.lib.pr_substep_status_message(3).startswith(b"the QR iteration")
