@@ -289,8 +289,9 @@ int pr_eigenvalues(int n, const double *a, double *wr, double *wi)
         }
     }
     /* Scaled by a power of two to entries of at most 1, and the eigenvalues back: exact, and
-     * every step is homogeneous, so only the range changes: the squares of the QR step and
-     * the 2x2 blocks' products then neither overflow nor underflow for any finite matrix. */
+     * every step below is homogeneous, so only the range changes: the squares of the QR step
+     * and the 2x2 blocks' products then never overflow, and a matrix of tiny entries does not
+     * underflow. */
     double largest = 0.0;
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++)

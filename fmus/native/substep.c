@@ -9,7 +9,7 @@
 
 #include "substep_constants.h"
 
-/* dy/dt of the listed states at y0 with state j moved by delta (y0 restored before return). */
+/* dy/dt of the listed states at y with y[j] set to moved (y[j] restored before return). */
 static int listed_rates(PrDerivatives derivatives, const double *K, double *y, int j,
                         double moved, double *dy, const int *states, int n, double *out)
 {
