@@ -341,8 +341,10 @@ def _pneumaroll(argv, cwd, env):
                           env=env, capture_output=True, text=True, timeout=900)
 
 
-RECIPES = {"docs/hosts.md": ("fmus/examples/c_host.c", "fmus/examples/c_host3.c", "fmpy info")}
-"""The shell blocks run whole, as written, by the tests above (by a text each holds)."""
+RECIPES = {"docs/hosts.md": ("fmus/examples/c_host.c", "fmus/examples/c_host3.c", "fmpy info"),
+           "docs/native_runtime.md": ("write_substep_header",)}
+"""The shell blocks run whole, as written, by the tests above (by a text each holds; the
+native runtime's by tests/test_native_substep.py)."""
 SHELL_NOT_RUN = {
     "make ": "the Makefile's targets: CI (.ci/run) runs make test, make test-slow and "
              "make wheel-check; every make target runs 'make fmus' first",

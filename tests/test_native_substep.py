@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import random
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +18,7 @@ import pytest
 
 from pneumaroll import kernel_c, kernel_native
 from pneumaroll.fmus.builder.native_constants import (
-    SUBSTEP_CONSTANTS, substep_header, write_substep_header)
+    SUBSTEP_CONSTANTS, SUBSTEP_HEADER, substep_header, write_substep_header)
 from pneumaroll.layout import get_layout
 from pneumaroll.network import PneumaticNetwork
 from pneumaroll.orchestrator.inputs.layout_files import read_layout
@@ -303,3 +305,21 @@ def test_substep_refusals_name_their_reason(runtimes):
     assert native.lib.pr_substep_status_message(11) == (
         b"the network's derivatives failed at its static state")
     assert native.lib.pr_substep_status_message(3).startswith(b"the QR iteration")
+
+
+def test_the_hand_compile_recipe_runs_as_written(tmp_path):
+    """docs/native_runtime.md's recipe, run as printed from a folder laid out like the
+    checkout: both objects compiled, against a header of the Python values."""
+    from test_docs import _block
+
+    recipe = _block("docs/native_runtime.md", "write_substep_header")
+    (tmp_path / "fmus").symlink_to(NATIVE.parent, target_is_directory=True)
+    (tmp_path / "tmp").mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp_path / "tmp"),
+           "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", recipe], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (built,) = (tmp_path / "tmp").iterdir()
+    assert sorted(p.name for p in built.iterdir()) == ["eigen.o", "substep.o", SUBSTEP_HEADER]
+    assert (built / SUBSTEP_HEADER).read_text() == substep_header()
