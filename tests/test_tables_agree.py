@@ -1,16 +1,18 @@
 """The model's units all come from the one unit table (``pneumaroll.units.UNITS``), and the
 layouts' defaults from the layouts themselves."""
-from pneumaroll.interface import pneumatic_interface, truck_interface
+from pneumaroll.interface import pneumatic_interface, truck_interface, yaw_plane_interface
 from pneumaroll.layout import LAYOUTS, OE
 from pneumaroll.orchestrator.inputs.scenarios import FIELD_UNITS, INPUT_UNITS
 from pneumaroll.parameters import PneumaticParams, TruckParams
 from pneumaroll.units import UNIT_OF
+from pneumaroll.yaw_parameters import YawPlaneParams
 
 
 def _parameter_units():
     """The SI unit of every parameter (a user writes them: ``--set``, scenario files); flags
     have none."""
-    return {row[2] for cls in (PneumaticParams, TruckParams) for row in cls.table()} - {""}
+    return {row[2] for cls in (PneumaticParams, TruckParams, YawPlaneParams)
+            for row in cls.table()} - {""}
 
 
 def _model_units():
@@ -18,6 +20,7 @@ def _model_units():
     units = _parameter_units()
     units |= {v.unit for v in truck_interface().variables}
     units |= {v.unit for v in pneumatic_interface(OE).variables}
+    units |= {v.unit for v in yaw_plane_interface().variables}
     return units
 
 

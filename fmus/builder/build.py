@@ -72,6 +72,11 @@ FMUS = {
     "TruckMultibody": ("truck", "TruckSlave", {
         "model_description": "9-DOF tri-axle tractor (heave, pitch, roll, six unsprung masses) "
                              "with exact zero-order-hold discretisation per communication step"}),
+    "YawPlane": ("yaw", "YawPlaneSlave", {
+        "model_description": "Yaw plane of the tractor-semitrailer: linear single-track model "
+                             "(lateral velocity, yaw, articulation, each axle's lagged lateral "
+                             "force from its load-dependent cornering stiffness), exact "
+                             "zero-order hold per communication step"}),
     "ScenarioPlayer": ("scenario", "scenario_slave.ScenarioSlave", {
         "model_description": "Truck inputs of a pneumaroll scenario (a_y, road heights) as "
                              "functions of time"}),

@@ -485,3 +485,16 @@ class TruckSlave(StepperSlave):
 
     def _make_stepper(self, params):
         return self.phys.truck_stepper.TruckStepper(params, t0=self._t)
+
+
+class YawPlaneSlave(StepperSlave):
+    """The tractor-semitrailer's yaw plane, exact zero-order hold per communication step."""
+
+    def _param_class(self):
+        return self.phys.yaw_parameters.YawPlaneParams
+
+    def _interface(self):
+        return self.phys.interface.yaw_plane_interface()
+
+    def _make_stepper(self, params):
+        return self.phys.yaw_stepper.YawPlaneStepper(params, t0=self._t)

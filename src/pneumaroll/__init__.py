@@ -19,6 +19,8 @@ from .stepping import Stepper
 from .truck import ALL_CORNERS, TruckModel
 from .truck_stepper import TruckStepper
 from .valve import LevelingValveModel
+from .yaw_parameters import YawPlaneParams
+from .yaw_stepper import YawPlaneStepper
 
 __version__ = "0.2.0"
 
@@ -37,5 +39,6 @@ __all__ = [
     "LayoutError", "Node", "Valve", "get_layout", "PneumaticNetwork", "flow_function",
     "orifice_flow", "ParameterError", "PneumaticParams", "TruckParams", "CoupledSystem",
     "simulate_reference", "SimulationResult", "PhysicsError", "PneumaticStepper", "ALL_CORNERS",
-    "TruckModel", "LevelingValveModel", "Stepper", "TruckStepper", "__version__",
+    "TruckModel", "LevelingValveModel", "Stepper", "TruckStepper", "YawPlaneParams",
+    "YawPlaneStepper", "__version__",
 ]

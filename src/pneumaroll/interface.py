@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 from . import units
 from .layout import CORNERS, LAYOUTS, get_layout
+from .yaw_parameters import YawPlaneParams
+from .yaw_plane import AXLE_CORNERS, AXLES, LOAD_CORNERS, static_tire_loads
 
 ALL_CORNERS = ("fl", "fr") + CORNERS
 """Every wheel corner of the tractor: front left and right, then the drive-axle corners."""
@@ -203,6 +205,39 @@ def truck_interface(F0=0.0):
     return Interface("truck", tuple(rows), output_derivative_order=2)
 
 
+def yaw_plane_interface():
+    """Inputs steer angle, speed and tire loads (start: the loads at rest); outputs each unit's
+    lateral acceleration, yaw rate and side slip, the articulation, and each axle's slip angle,
+    lateral force and cornering stiffness (docs/model.md section 10)."""
+    IN, OUT = Causality.INPUT, Causality.OUTPUT
+    at_rest = dict(zip(LOAD_CORNERS, static_tire_loads(YawPlaneParams())))
+    rows = [_var("steer", "rad", IN, "Steer angle of the front wheels, ISO 8855 (> 0 turns left)"),
+            _var("speed", "m/s", IN, "Forward speed, held over a step (at least 1 m/s)",
+                 start=1.0, display="km/h")]
+    rows += [_var(f"F_tire_{c}", "N", IN, f"Tire normal load at corner {c}, from the roll plane "
+                  "(start: the load at rest)", start=at_rest[c]) for c in LOAD_CORNERS]
+    rows += [_var("a_y_tractor", "m/s2", OUT, "Tractor lateral acceleration at its CG, ISO 8855 "
+                  "(towards the turn centre; right turn < 0), to the truck", ["speed"]),
+             _var("a_y_trailer", "m/s2", OUT, "Semitrailer lateral acceleration at its CG, ISO "
+                  "8855", ["speed"]),
+             _var("yaw_rate_tractor", "rad/s", OUT, "Tractor yaw rate (> 0 turning left)"),
+             _var("yaw_rate_trailer", "rad/s", OUT, "Semitrailer yaw rate"),
+             _var("articulation", "rad", OUT, "Articulation angle, tractor yaw minus trailer yaw "
+                  "(> 0 in a left turn)"),
+             _var("side_slip_tractor", "rad", OUT, "Tractor side-slip angle at its CG, v / u",
+                  ["speed"]),
+             _var("side_slip_trailer", "rad", OUT, "Semitrailer side-slip angle at its CG",
+                  ["speed"])]
+    rows += [_var(f"alpha_{a}", "rad", OUT, f"Slip angle of the {a} axle, ISO 8855 (F_y = -C "
+                  "alpha)", ["steer", "speed"] if a == "front" else ["speed"]) for a in AXLES]
+    rows += [_var(f"F_y_{a}", "N", OUT, f"Lateral tire force of the {a} axle (> 0 to the left)")
+             for a in AXLES]
+    rows += [_var(f"C_{a}", "N/rad", OUT, f"Cornering stiffness of the {a} axle over the step, "
+                  "from its tire loads (capped at friction)",
+                  ["steer", "speed"] + [f"F_tire_{c}" for c in AXLE_CORNERS[a]]) for a in AXLES]
+    return Interface("yaw-plane", tuple(rows))
+
+
 def airspring_bench_interface():
     """Signals of the airspring bench (paper Fig 5-6): one closed spring swept in compression."""
     OUT = Causality.OUTPUT
@@ -255,6 +290,7 @@ def _builtin_pneumatic_interface(layout_name):
 
 _TRUCK_TABLE = functools.lru_cache(maxsize=None)(truck_interface)
 _MASTER_TABLE = functools.lru_cache(maxsize=None)(master_interface)
+_YAW_TABLE = functools.lru_cache(maxsize=None)(yaw_plane_interface)
 
 
 def _pneumatic_candidates(context):
@@ -275,6 +311,7 @@ SIGNAL_SOURCES = {
     "pneumatics": _pneumatic_candidates,
     "bench": _bench_candidates,
     "master": lambda context: [_MASTER_TABLE()],
+    "yaw": lambda context: [_YAW_TABLE()],
 }
 """For the model part of a signal path, the interface tables its variable may be in (given
 the result's metadata)."""

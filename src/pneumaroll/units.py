@@ -78,7 +78,8 @@ UNITS = (
     Unit("s", "time", (("s", 1),), (), ("ms", "min"), ("ms", "min")),
     Unit("Hz", "frequency", (("s", -1),), (), ("1/min",)),
     Unit("m/s2", "acceleration", (("m", 1), ("s", -2)), (_("g", G),), ("g",), ("g",)),
-    Unit("m/s", "velocity", (("m", 1), ("s", -1)), (_("in/s", INCH),), ("km/h", "in/s")),
+    Unit("m/s", "velocity", (("m", 1), ("s", -1)), (_("in/s", INCH), _("km/h", 1.0 / 3.6)),
+         ("km/h", "in/s")),
     Unit("N", "force", (("kg", 1), ("m", 1), ("s", -2)), (_("lbf", LBF),), ("kN", "lbf"),
          ("kN", "lbf")),
     Unit("kg", "mass", (("kg", 1),), (_("lb", POUND), _("g", 1e-3)), ("lb",), ("t", "lb", "g")),
@@ -100,6 +101,13 @@ UNITS = (
     Unit("kg/s", "mass flow", (("kg", 1), ("s", -1)), (_("g/s", 1e-3), _("lb/s", POUND)), ("g/s",)),
     Unit("1", "dimensionless number", (), (), ("%",)),
     Unit("rad", "", (("rad", 1),), (_("deg", DEG),)),
+    # The yaw plane (docs/model.md 10): yaw rates, cornering stiffnesses and coefficients.
+    Unit("rad/s", "angular velocity", (("rad", 1), ("s", -1)), (_("deg/s", DEG),), ("deg/s",),
+         ("deg/s",)),
+    Unit("N/rad", "cornering stiffness", (("kg", 1), ("m", 1), ("s", -2), ("rad", -1)),
+         (_("lbf/deg", LBF / DEG),), ("kN/rad", "N/deg"), ("N/deg", "lbf/deg")),
+    Unit("1/rad", "cornering coefficient", (("rad", -1),), (_("1/deg", 1.0 / DEG),), ("1/deg",),
+         ("1/deg",)),
 )
 """Every SI unit the model uses: the one unit table (display units, FMI unit definitions, the
 units a user may write, the likely units of a bare number)."""
