@@ -158,6 +158,10 @@ class CoSimulationMaster:
         self._ext_values = [sig.value if isinstance(sig, Constant) else 0.0 for sig in self._ext]
         self.recording = True  # read the full output vectors at the coming instant
         self.observers = []  # observer.observe(master, t) after every accepted step
+        # Further units stepped beside the pair (a steered vehicle's yaw plane,
+        # .yaw_coupling.YawPlaneUnit): started before the truck, recorded after the master's
+        # signals; each is an observer too.  None: the run of the pair alone.
+        self.coupled_units = []
         # A rollover (|LTR| = 1) ends the run when the scenario asks for it: past it the
         # small-angle model diverges.
         names = list(getattr(system, "truck_out_names", ()))
@@ -274,6 +278,8 @@ class CoSimulationMaster:
         self._pneu_F = s.pneumatics.port(PNEUMATIC_COUPLING_OUTPUTS)
         self._derivative_ports()
         self.recording = True
+        for unit in self.coupled_units:  # its outputs at t0 are the truck's inputs there
+            unit.start(self, t0)
         s.truck.setup(t0, self.stop_time, self.truck_parameters)
         s.pneumatics.setup(t0, self.stop_time, self.pneumatic_parameters)
         F0 = self.truck_parameters.get("F0")
@@ -362,7 +368,8 @@ class CoSimulationMaster:
         s = self.system
         return (["time"] + [f"truck.{n}" for n in s.truck_out_names]
                 + [f"pneumatics.{n}" for n in s.pneumatic_out_names] + ["input.a_y"]
-                + [f"master.{n}" for n in MASTER_SIGNALS])
+                + [f"master.{n}" for n in MASTER_SIGNALS]
+                + [name for unit in self.coupled_units for name in unit.names])
 
     def _record(self, t):
         """The sample at ``t``: the full outputs (read when ``self.recording`` was set), the
@@ -371,7 +378,8 @@ class CoSimulationMaster:
         v = self.xv[4:]
         self.recorder.record(t, [t] + self.y_truck + self.y_pneu + [self._ext[0](t)]
                              + [f * vi for f, vi in zip(held, v)]
-                             + [f * vi for f, vi in zip(self.F_now, v)] + [self.residual],
+                             + [f * vi for f, vi in zip(self.F_now, v)] + [self.residual]
+                             + [x for unit in self.coupled_units for x in unit.sample()],
                              self.residual)
         if self.progress is not None:
             self.progress(t)

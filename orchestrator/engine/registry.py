@@ -76,6 +76,8 @@ class RunRequest:
 
     layout_def: Any = None
     """The :class:`~pneumaroll.layout.Layout` named ``layout`` (a built-in's, or a file's)."""
+    vehicle: Any = None
+    """The run's :class:`~..inputs.vehicles.Vehicle` (None: the paper's tractor, a_y-driven)."""
 
     @property
     def plumbing(self):
@@ -135,6 +137,7 @@ class CoSimulationRunner:
                                                                            fmi_version=version))
             system = CoupledFMUs(truck_path, pneu_path, debug_logging=request.debug_logging)
         truck_start = dict(request.truck_start)
+        unit = None
         if "F0" not in system.truck.variables and "truck.F0" not in request.overrides:
             # A swapped-in truck without our F0 parameter: its static load is its own business;
             # the start-up consistency check then has no number to compare with.
@@ -150,11 +153,18 @@ class CoSimulationRunner:
             progress = request.progress
             if request.guard is not None:
                 progress = request.guard.progress(progress)
-            master = self.master_class(system, request.scenario, request.scenario.step,
+            scenario = request.scenario
+            if request.vehicle is not None and request.vehicle.yaw_plane:
+                unit = _yaw_plane_unit(request)
+                scenario = scenario.replace(inputs={**scenario.inputs, "a_y": unit.a_y})
+            master = self.master_class(system, scenario, request.scenario.step,
                                        request.extrapolation, truck_start,
                                        request.pneumatic_start, progress=progress,
                                        exchange=request.exchange,
                                        **_derivative_option(request), **request.master_options)
+            if unit is not None:
+                master.coupled_units.append(unit)
+                master.observers.append(unit)
             if request.guard is not None:
                 request.guard.watch(master)
             extremes = StepExtremes()  # the validity checks see every step, not only samples
@@ -162,10 +172,28 @@ class CoSimulationRunner:
             result = master.run()
             result.metadata["fmus"] = system.describe()
             result.metadata["step_extremes"] = extremes.as_metadata()
+            if unit is not None:
+                result.metadata["fmus"]["yaw"] = unit.instance.describe()
         finally:
+            if unit is not None:
+                unit.free()
             if owned:
                 system.free()
         return result
+
+
+def _yaw_plane_unit(request):
+    """The :class:`~.yaw_coupling.YawPlaneUnit` of a steered vehicle's run: its FMU beside the
+    truck's, its start values from the vehicle and the run's truck parameters."""
+    from pneumaroll.yaw_parameters import YawPlaneParams
+    from pneumaroll.yaw_plane import static_tire_loads
+    from .yaw_coupling import YawPlaneUnit
+    start = request.vehicle.yaw_start(request.truck_params)
+    path = fmu_path("yaw", request.fmu_dir, fmi_version=request.fmi_version)
+    tp = request.truck_params
+    return YawPlaneUnit(path, request.scenario, start, static_tire_loads(YawPlaneParams(**start)),
+                        wheelbase=tp.a + 0.5 * (tp.b1 + tp.b2),
+                        debug_logging=request.debug_logging)
 
 
 def _derivative_option(request):
@@ -183,6 +211,9 @@ class MonolithicRunner:
 
     def run(self, request):
         from pneumaroll.reference import simulate_reference
+        if request.vehicle is not None and request.vehicle.yaw_plane:
+            raise UserError(f"the monolithic reference has no yaw plane: run the steered "
+                            f"vehicle {request.vehicle.name!r} with a co-simulation master")
         if request.master_options:
             raise MasterOptionError(f"the monolithic reference has no option "
                                     f"{next(iter(request.master_options))!r}")

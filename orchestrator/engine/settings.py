@@ -27,6 +27,9 @@ class RunSettings:
         scenarios itself and leaves this out).
     layout : str, optional
         The pneumatic layout (``"oe"``, ``"balanced"``).
+    vehicle : str or Vehicle, optional
+        The vehicle (a built-in name, a vehicle file; None: the paper's tractor, driven by
+        the scenario's ``a_y``: :data:`~..inputs.vehicles.DEFAULT_VEHICLE`).
     algorithm : str
         A key of :data:`~.registry.ALGORITHMS`.
     master_options : dict
@@ -60,6 +63,7 @@ class RunSettings:
 
     scenario: Any = None
     layout: Optional[str] = None
+    vehicle: Any = None
     algorithm: str = DEFAULT_ALGORITHM
     master_options: dict = field(default_factory=dict)
     step: Optional[float] = None

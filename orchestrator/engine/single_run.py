@@ -22,6 +22,8 @@ from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCE
                       RunRequest)
 from ..inputs.scenarios import Scenario, load
 from .settings import RunSettings
+from ..inputs.vehicles import VehicleError, load_vehicle
+from pneumaroll.yaw_parameters import YawPlaneParams
 
 
 def versions():
@@ -95,11 +97,29 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
     return scenario.replace(step=step, stop_time=stop_time, output_interval=interval)
 
 
+def _vehicle_for(spec, scenario):
+    """The run's :class:`~..inputs.vehicles.Vehicle`, refused (one line) where it and the
+    scenario do not fit: a steered scenario needs a yaw plane, a steered vehicle a steered
+    scenario."""
+    try:
+        vehicle = load_vehicle(spec)
+    except VehicleError as exc:
+        raise RunError(str(exc)) from None
+    if scenario.steered and not vehicle.yaw_plane:
+        raise RunError(f"scenario {scenario.name!r} steers: it needs a vehicle with a yaw plane "
+                       f"(--vehicle tractor-semitrailer), not {vehicle.name!r}")
+    if vehicle.yaw_plane and not scenario.steered:
+        raise RunError(f"vehicle {vehicle.name!r} is steered (its yaw plane gives the truck its "
+                       f"a_y): run it on a steered scenario (steady-circle, lane-change), not "
+                       f"{scenario.name!r}")
+    return vehicle
+
+
 def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,
         output_interval=None, guard=None, exchange="consistent", suspension=None,
-        input_derivatives=None, fmi_version=2):
+        input_derivatives=None, fmi_version=2, vehicle=None):
     """Run a scenario and return a labelled :class:`~pneumaroll.results.SimulationResult`.
 
     Parameters
@@ -142,6 +162,10 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         (``fmi2SetRealInputDerivatives``; None: :data:`~.masters.DEFAULT_INPUT_DERIVATIVES`).
     fmi_version : {2, 3}
         Run the built FMI 2.0 FMUs (default) or the FMI 3.0 ones (``<model>_fmi3.fmu``).
+    vehicle : str, path or Vehicle, optional
+        The vehicle (docs/cli.md, "Vehicle files"): ``"tractor"`` (the default: the paper's,
+        driven by the scenario's ``a_y``), ``"tractor-semitrailer"`` (steered: its yaw plane
+        gives the truck its ``a_y``; needs a steered scenario) or a vehicle file.
 
     The keywords but ``progress``, ``guard`` and ``system`` are the run's settings: this
     builds a :class:`~.settings.RunSettings` of them and runs it with :func:`run_with`.
@@ -152,7 +176,7 @@ def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time
         output_interval=output_interval, extrapolation=extrapolation, exchange=exchange,
         input_derivatives=input_derivatives, overrides=overrides, fmu_dir=fmu_dir,
         truck_fmu=truck_fmu, pneumatics_fmu=pneumatics_fmu, fmi_version=fmi_version,
-        debug_logging=debug_logging)
+        debug_logging=debug_logging, vehicle=vehicle)
     return run_with(settings, progress=progress, guard=guard, system=system)
 
 
@@ -164,6 +188,9 @@ def run_with(settings, progress=None, guard=None, system=None):
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
     algorithm, exchange = settings.algorithm, settings.exchange
+    vehicle = _vehicle_for(settings.vehicle, scenario)
+    if settings.layout is None and vehicle.tractor.layout is not None:
+        settings = settings.replace(layout=vehicle.tractor.layout)
     try:
         plumbing = resolve_layout(settings.layout)
     except LayoutFileError as exc:
@@ -180,7 +207,8 @@ def run_with(settings, progress=None, guard=None, system=None):
                           settings.output_interval, extrapolation)
     if extrapolation is None:
         extrapolation = DEFAULT_EXTRAPOLATION if ALGORITHMS[algorithm].coupled else 0
-    merged = dict(scenario.parameters)
+    merged = vehicle.truck_overrides()  # the vehicle's below the scenario's and the run's
+    merged.update(scenario.parameters)
     merged.update(settings.overrides)
     own_pneumatics = settings.pneumatics_fmu is None
     truck_params, pneu_params, truck_start, pneu_start = resolve(
@@ -200,12 +228,17 @@ def run_with(settings, progress=None, guard=None, system=None):
         "road": dict(scenario.road),
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
         "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
+    if settings.vehicle is not None:  # a run without --vehicle records what it always did
+        meta["vehicle"] = vehicle.name
+        if vehicle.yaw_plane:
+            meta["parameters"]["yaw"] = YawPlaneParams(**vehicle.yaw_start(truck_params)).as_dict()
 
     request = RunRequest(settings=settings, scenario=scenario, truck_params=truck_params,
                          pneumatic_params=pneu_params, truck_start=truck_start,
                          pneumatic_start=pneu_start, overrides=merged,
                          extrapolation=extrapolation, progress=progress, system=system,
-                         guard=guard, layout_def=plumbing)
+                         guard=guard, layout_def=plumbing,
+                         vehicle=vehicle if vehicle.yaw_plane else None)
     result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

@@ -17,8 +17,9 @@ from pneumaroll.naming import did_you_mean
 from .layout_names import LAYOUTS
 
 _MODEL_OF_KIND = {kind: name for name, (kind, _, _) in FMUS.items()}
-FMU_NAMES = {kind: _MODEL_OF_KIND[kind] for kind in ("truck", *LAYOUTS)}
-"""The FMU (model) name of the truck and of each layout's pneumatics, from the build's table
+FMU_NAMES = {kind: _MODEL_OF_KIND[kind] for kind in ("truck", *LAYOUTS, "yaw")}
+"""The FMU (model) name of the truck, of each layout's pneumatics and of the yaw plane
+(``"yaw"``, a steered vehicle's), from the build's table
 :data:`pneumaroll.fmus.builder.build.FMUS` (the one place the FMUs are named)."""
 
 LAYOUT_OF_MODEL = {FMU_NAMES[layout]: layout for layout in LAYOUTS}
@@ -126,7 +127,7 @@ def _build_into(folder, fmi_version):
 
 
 def fmu_path(kind, fmu_dir=None, build_missing=True, fmi_version=2):
-    """The FMU file for ``"truck"``, ``"oe"`` or ``"balanced"`` (FMI 2.0, or 3.0 with
+    """The FMU file for ``"truck"``, ``"oe"``, ``"balanced"`` or ``"yaw"`` (FMI 2.0, or 3.0 with
     ``fmi_version=3``).
 
     An explicit folder (``fmu_dir``, ``--fmu-dir`` or ``$PNEUMAROLL_FMU_DIR``) must hold the

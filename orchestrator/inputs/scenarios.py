@@ -123,6 +123,17 @@ class Scenario:
     road: dict = field(default_factory=dict, repr=False)
     road_dir: str = field(default=".", repr=False)
     road_until: float = field(default=0.0, repr=False)
+    # A steered scenario's front-wheel steer angle [rad] and forward speed [m/s] (signals), or
+    # instead of the steer its path driver (STEERED_KEYS); outside the repr as the road.
+    steer: object = field(default=None, repr=False)
+    speed: object = field(default=None, repr=False)
+    driver: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def steered(self):
+        """Whether the scenario steers (a ``steer`` signal or a path ``driver``): its vehicle
+        needs a yaw plane, which gives the truck its ``a_y``."""
+        return self.steer is not None or bool(self.driver)
 
     @property
     def kind_traits(self):
@@ -184,9 +195,22 @@ def load_file(path):
         raise ScenarioError(f"{path}: {exc}") from None
 
 
+STEERED_KEYS = {"steer", "speed", "driver"}
+"""A steered scenario's tables: ``steer`` (a signal of the front wheels' angle), ``speed`` (a
+signal of the forward speed), or instead of ``steer`` a ``driver`` holding a path radius
+(``driver = { radius = "100 m" }``, :data:`DRIVER_FIELDS`)."""
+DRIVER_FIELDS = {"radius": ("m", None), "time_constant": ("s", 0.5)}
+"""The path driver's fields: the radius it holds [m] and the time constant of its curvature
+loop [s] (assumed 0.5 s: quick against a speed ramp of minutes, slow against the yaw modes)."""
+STEERED_PLAUSIBLE = {
+    "steer": Plausible(-0.6, 0.6, "deg", "a truck's front wheels turn at most about 35 deg"),
+    "speed": Plausible(1.0, 45.0, "km/h", "the model needs at least 1 m/s; trucks drive below "
+                                          "160 km/h"),
+}
+
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
              "settle_from", "stop_at_rollover", "inputs", "parameters", LIST_KEY, LIST_ALIAS,
-             "bench", "road"}
+             "bench", "road"} | STEERED_KEYS
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -241,6 +265,7 @@ def from_dict(doc, base_dir=Path("."), source=""):
         raise ScenarioError(f"{key} must be a list of 'oe', 'balanced' and layout files, got "
                             f"{layouts!r}")
     layouts = tuple(_layout_entry(s, key, base_dir) for s in layouts)
+    steering = _steering(doc, inputs, base_dir)
     stop_at_rollover = doc.get("stop_at_rollover", False)
     if not isinstance(stop_at_rollover, bool):
         raise ScenarioError(f"stop_at_rollover must be true or false, got {stop_at_rollover!r}")
@@ -251,7 +276,46 @@ def from_dict(doc, base_dir=Path("."), source=""):
         settle_from=settle_from, stop_at_rollover=stop_at_rollover, inputs=inputs,
         parameters=_checked_parameters(doc.get("parameters", {})), layouts=layouts,
         bench=dict(doc.get("bench", {})), source=source, road=dict(doc.get("road") or {}),
-        road_dir=str(base_dir), road_until=stop_time if "road" in doc else 0.0)
+        road_dir=str(base_dir), road_until=stop_time if "road" in doc else 0.0, **steering)
+
+
+def _steering(doc, inputs, base_dir):
+    """The ``steer``, ``speed`` and ``driver`` fields of a steered scenario (none of them: an
+    empty dict), checked together."""
+    given = STEERED_KEYS & set(doc)
+    if not given:
+        return {}
+    if "speed" not in doc or not ({"steer", "driver"} & given):
+        raise ScenarioError("a steered scenario needs a speed and either a steer or a driver "
+                            f"table (it has {', '.join(sorted(given))})")
+    if "steer" in doc and "driver" in doc:
+        raise ScenarioError("steer and driver both steer: give one of them")
+    if "a_y" in inputs:
+        raise ScenarioError("inputs.a_y and a steered scenario's steer/driver: the yaw plane "
+                            "gives the truck its a_y; leave inputs.a_y out")
+    out = {"speed": build_signal(doc["speed"], "speed", base_dir, "m/s",
+                                 STEERED_PLAUSIBLE["speed"])}
+    if "steer" in doc:
+        out["steer"] = build_signal(doc["steer"], "steer", base_dir, "rad",
+                                    STEERED_PLAUSIBLE["steer"])
+        return out
+    driver = doc["driver"]
+    if not isinstance(driver, dict):
+        raise ScenarioError(f"driver must be a table (driver = {{ radius = \"100 m\" }}), got "
+                            f"{driver!r:.40}")
+    unknown = sorted(set(driver) - set(DRIVER_FIELDS))
+    if unknown:
+        raise ScenarioError(f"driver: unknown field {unknown[0]!r}"
+                            f"{did_you_mean(unknown[0], sorted(DRIVER_FIELDS))}")
+    values = {}
+    for key, (unit, default) in DRIVER_FIELDS.items():
+        if key not in driver and default is None:
+            raise ScenarioError(f"driver needs {key!r} (in {unit})")
+        values[key] = quantity(driver.get(key, default), f"driver.{key}", unit)
+        if not values[key] > 0:
+            raise ScenarioError(f"driver.{key} must be > 0, got {values[key]:g} {unit}")
+    out["driver"] = values
+    return out
 
 
 def _road_inputs(doc, inputs, stop_time, base_dir):
