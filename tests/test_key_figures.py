@@ -174,7 +174,10 @@ def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
     columns = {"truck.roll": np.full(301, 0.01), "truck.ltr": np.linspace(0.0, -0.5, 301),
                "input.a_y": np.full(301, -1.0),
                **{f"truck.x_{c}": np.full(301, 0.01) for c in CORNERS},
-               **{f"truck.F_tire_{c}": np.full(301, 1e4) for c in ALL_CORNERS}}
+               **{f"truck.F_tire_{c}": np.full(301, 1e4) for c in ALL_CORNERS},
+               **{f"yaw.{n}": np.full(301, 0.1) for n in ("a_y_tractor", "a_y_trailer",
+                                                           "articulation", "yaw_rate_tractor")},
+               "input.steer": np.full(301, 0.01), "input.speed": np.full(301, 20.0)}
     full = SimulationResult.from_columns(t, columns, metadata={
         "stop_at_rollover": True,
         "parameters": {"pneumatics": {"stroke_jounce": 0.0889, "stroke_rebound": 0.1143,

@@ -33,7 +33,8 @@ final_roll_deg
 
 The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``,
 ``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
-in :mod:`.roll_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop_force_lbf``)
+in :mod:`.roll_stability`; a steered run's (``rearward_amplification``,
+``understeer_gradient``, ``peak_articulation_deg``) in :mod:`.yaw_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop_force_lbf``)
 in :mod:`.stop_contact`; the deflections' response lags (``deflection_lag_*_s``) and their
 settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`; the
 ride figures (``ride_aw_vertical``, ``ride_vdv_vertical``, ``dlc_max``, suspension travel,
@@ -54,7 +55,7 @@ from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import response_lag, ride, roll_stability, settling, stop_contact
+from . import response_lag, ride, roll_stability, settling, stop_contact, yaw_stability
 
 
 
@@ -102,6 +103,13 @@ KEY_FIGURES = (
               "deg/g"),
     KeyFigure("final_stop_penetration_in", None, words="end-stop penetration at the end",
               unit="in"),
+    # a steered run's yaw plane (report/yaw_stability.py)
+    KeyFigure("rearward_amplification", "rearward amplification", ".3f",
+              "rearward amplification (semitrailer over tractor peak a_y)"),
+    KeyFigure("understeer_gradient", "understeer gradient [deg/g]", ".3f",
+              "understeer gradient", "deg/g"),
+    KeyFigure("peak_articulation_deg", "peak articulation [deg]", ".3f",
+              "peak articulation angle", "deg"),
     # end-stop contact (report/stop_contact.py): where a result leans on the assumed stops
     KeyFigure("time_in_stop_s", "time in end stops [s]", ".2f",
               "time with a drive-axle spring in its end stop", "s"),
@@ -200,6 +208,7 @@ def evaluate(result, settle_from=0.0):
     if roll_ref is None:
         reasons["final_roll_deg"] = reasons["roll_settling_time_s"]
     figures.update(roll_stability.figures(result, reasons))
+    figures.update(yaw_stability.figures(result, reasons))
     figures.update(stop_contact.figures(result))
     figures.update(response_lag.figures(result, settle_from, reasons))
     figures.update(ride.figures(result, settle_from, reasons))
