@@ -38,6 +38,7 @@ class _Parser(argparse.ArgumentParser):
     def parse_args(self, args=None, namespace=None):
         """As argparse's, with the closest option suggested for an unrecognized one (Python
         3.11's argparse has no ``suggest_on_error``): ``--layuot`` -> ``--layout``."""
+        _refuse_vehicle_option(self, sys.argv[1:] if args is None else list(args))
         parsed, extras = self.parse_known_args(args, namespace)
         if extras:
             self.error(f"unrecognized arguments: {' '.join(extras)}"
@@ -50,6 +51,19 @@ class _Parser(argparse.ArgumentParser):
             if isinstance(action, argparse._SubParsersAction):
                 return action.choices.get(getattr(parsed, action.dest, None), self)
         return self
+
+
+def _refuse_vehicle_option(parser, args):
+    """One line for ``--vehicle`` given to a sub-command that does not take it yet, before
+    anything else of the command line is judged."""
+    from .vehicles import VEHICLE_COMMANDS
+    commands = next((a.choices for a in parser._actions
+                     if isinstance(a, argparse._SubParsersAction)), {})
+    command = next((a for a in args if a in commands), None)
+    if (command is not None and command not in VEHICLE_COMMANDS
+            and any(a.split("=", 1)[0] == "--vehicle" for a in args)):
+        raise CLIError(f"pneumaroll {command}: --vehicle is not supported by {command} in this "
+                       f"version (only by {', '.join(VEHICLE_COMMANDS)})")
 
 
 def _option_hint(extras, parser):
@@ -92,10 +106,12 @@ def build_parser():
     from .design import register as register_design
     from .sweep import register as register_sweep
     from .road import register as register_road
+    from .vehicles import register as register_vehicles
     for register in (register_build_fmus, register_scenarios, register_run,
                      register_export_ssp, register_compare, register_sweep, register_design,
                      register_bench, register_convergence, register_params, register_kernel,
-                     register_frequency_response, register_layout, register_road):
+                     register_frequency_response, register_layout, register_road,
+                     register_vehicles):
         register(sub)  # sub-commands defined in their modules
     for command in sub.choices.values():
         # Global options work after the subcommand too; SUPPRESS keeps the value given before it.

@@ -6,6 +6,7 @@ import sys
 
 from .argtypes import CLIError, add_layout_option, add_stop_time_option
 from .run_options import add_run_options, progress_factory, run_settings
+from .vehicles import add_vehicle_option
 
 
 def register(sub):
@@ -19,6 +20,7 @@ def register(sub):
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
     add_run_options(p)
+    add_vehicle_option(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -71,14 +73,14 @@ def cmd_run(args):
     scenario = load(args.scenario)
     settings = run_settings(args, scenario=scenario, layout=args.layout,
                             truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
-                            debug_logging=args.debug)
+                            debug_logging=args.debug, vehicle=args.vehicle)
     return record(args, settings, f"{scenario.name} {args.layout}",
                    f"{scenario.name} / {args.layout} / {args.algorithm}")
 
 
 def cmd_run_package(args):
     from ..ssp.execute import describe_package, run_package_with
-    for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
+    for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir", "vehicle"):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
                            "package (its components are the FMUs)")

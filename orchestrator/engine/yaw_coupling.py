@@ -111,12 +111,17 @@ class YawPlaneUnit:
         inst.setup(t0, master.stop_time, self.start_values)
         inst.exit_initialization()
         self.t = t0
+        # Steps as whole ticks of the master's grid (t_k - t_{k-1} in floating point differs
+        # from the step by an ulp, and the FMU's cached transition is kept per step length).
+        self.tick, self.position = master.grid()[0], 0
         self._exchange(t0, self.at_rest[:len(TRACTOR_LOADS)])
 
     def observe(self, master, t):
         """After the master's step to ``t``: the yaw plane's step to ``t`` from the inputs of
         the last point, then the exchange at ``t`` with the truck's new tire loads."""
-        h = t - self.t
+        position = round(t / self.tick)
+        h = (position - self.position) * self.tick
+        self.position = position
         self.instance.do_step(self.t, h)
         self.t = t
         self._exchange(t, master.system.truck.get(self._loads), h)

@@ -46,18 +46,21 @@ def figures(result, reasons):
 
 def _understeer_gradient(result, a_y, reasons):
     steer = np.asarray(result["input.steer"])
-    speed = np.asarray(result["input.speed"])
-    curvature = np.asarray(result["yaw.yaw_rate_tractor"]) / speed
+    curvature = np.asarray(result["yaw.yaw_rate_tractor"]) / np.asarray(result["input.speed"])
     a_g = np.abs(a_y) / G
+    # The fit starts where a_y last crossed into the range (the start-up transient of the
+    # steer may pass it before the ramp does).
+    below = np.flatnonzero(a_g < LINEAR_RANGE_G[0])
     window = (a_g >= LINEAR_RANGE_G[0]) & (a_g <= LINEAR_RANGE_G[1])
+    window[:below[-1] + 1 if len(below) else 0] = False
+    kappa = curvature[window]
+    if window.sum() >= 3 and np.ptp(kappa) > CONSTANT_RADIUS * np.max(np.abs(kappa)):
+        reasons["understeer_gradient"] = ("not applicable: the path radius is not held (a "
+                                          "constant-radius run measures it: steady-circle)")
+        return None
     if window.sum() < 3 or np.ptp(a_g[window]) < 0.5 * (LINEAR_RANGE_G[1] - LINEAR_RANGE_G[0]):
         reasons["understeer_gradient"] = (f"the tractor's |a_y| does not sweep "
                                           f"{LINEAR_RANGE_G[0]:g}-{LINEAR_RANGE_G[1]:g} g")
-        return None
-    kappa = curvature[window]
-    if np.ptp(kappa) > CONSTANT_RADIUS * np.max(np.abs(kappa)):
-        reasons["understeer_gradient"] = ("not applicable: the path radius is not held (a "
-                                          "constant-radius run measures it: steady-circle)")
         return None
     slope = np.polyfit(a_y[window] / G, steer[window], 1)[0]
     return float(slope / DEG)
