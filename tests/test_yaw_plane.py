@@ -209,3 +209,30 @@ def test_state_round_trip_and_restore():
     assert other.get_state() == after
     with pytest.raises(PhysicsError, match="needs 9"):
         other.set_state([0.0] * 3)
+
+
+def _understeer_and_wheelbase(params):
+    """``(L_eq, K)`` of the tractor in the linear model, from its steady curvature per steer
+    at two speeds (``delta / kappa = L_eq + K u^2``)."""
+    model = YawPlaneModel(params)
+    C = model.stiffness(static_tire_loads(params), [0.0] * len(model.axles))
+    def steer_per_curvature(u):
+        A, B = model.matrices(u, C)
+        return u / np.linalg.solve(A, -B)[1]
+    low, high = 5.0, 25.0
+    K = (steer_per_curvature(high) - steer_per_curvature(low)) / (high ** 2 - low ** 2)
+    return steer_per_curvature(low) - K * low ** 2, K
+
+
+def test_the_semitrailer_acts_on_the_tractors_understeer_as_its_kingpin_load():
+    # In a steady turn the trailer's hitch force is its kingpin share times a_y plus a term in
+    # the curvature alone (its tandem's scrub): the tractor's understeer gradient is the loaded
+    # tractor's (the kingpin share a mass at the fifth wheel, as the truck's m has it), and
+    # only the equivalent wheelbase moves.  A slip in the tractor's own mass, CG or inertia
+    # (docs/model.md 10.2) breaks the first equality.
+    L_alone, K_alone = _understeer_and_wheelbase(YawPlaneParams(trailer=False))
+    L_comb, K_comb = _understeer_and_wheelbase(YawPlaneParams())
+    assert K_comb == pytest.approx(K_alone, rel=1e-9)
+    assert K_alone == pytest.approx(_tractor_analytic(YawPlaneParams(trailer=False), 1.0)[1],
+                                    rel=1e-9)
+    assert L_comb != pytest.approx(L_alone, rel=1e-3)
