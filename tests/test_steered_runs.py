@@ -108,6 +108,22 @@ def test_the_coupling_feeds_the_truck_loads_and_holds_the_yaw_planes_a_y(fmus):
     assert INPUT_NAMES[:2] == ("steer", "speed")
 
 
+def test_fmi3_steered_run_equals_fmi2_without_input_derivatives(fmus):
+    scenario = _constant_radius("10 m/s", 1.0)
+    three = run(scenario, "oe", vehicle="tractor-semitrailer", fmi_version=3)
+    two = run(scenario, "oe", vehicle="tractor-semitrailer", input_derivatives=False)
+    for name in ("yaw.a_y_trailer", "yaw.articulation", "truck.roll", "input.a_y"):
+        assert np.array_equal(three[name], two[name]), name
+
+
+def test_a_steered_scenario_is_not_exported_as_ssp(tmp_path):
+    from pneumaroll.orchestrator.ssp import SspError
+    from pneumaroll.orchestrator.ssp.export import export_ssp
+    with pytest.raises(SspError, match="steers: a steered vehicle's yaw plane is not in an SSP"):
+        export_ssp("lane-change", "oe", tmp_path / "lc.ssp")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_the_path_driver_holds_the_radius(fmus):
     result = run(_constant_radius("12 m/s", 20.0), "balanced", vehicle="tractor-semitrailer")
     curvature = result["yaw.yaw_rate_tractor"][-1] / result["input.speed"][-1]

@@ -196,6 +196,10 @@ def export_ssp(scenario, layout, out, overrides=None, fmu_dir=None, step=GENERIC
     if not scenario.co_simulated:
         raise SspError(f"scenario {scenario.name!r} is a bench ({scenario.kind}: one component alone); "
                        "only vehicle scenarios couple the FMUs into a system")
+    if scenario.steered:
+        raise SspError(f"scenario {scenario.name!r} steers: a steered vehicle's yaw plane is not "
+                       "in an SSP package in this version (run it with pneumaroll run "
+                       "--vehicle tractor-semitrailer)")
     from ..inputs.fmu_files import pneumatics_fmu_path
     from ..inputs.layout_files import resolve_layout
     plumbing = resolve_layout(layout)  # a built-in name, a layout file or a Layout
