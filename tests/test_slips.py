@@ -73,7 +73,9 @@ def test_every_default_and_every_shipped_value_is_plausible():
     from pneumaroll.orchestrator.inputs.scenarios import builtin_names, load
     from pneumaroll.orchestrator.sweep.spec import load_spec
     from pneumaroll.orchestrator.design.spec import load_spec as load_design_spec
-    for params in (TruckParams(), *(PneumaticParams.for_layout(name) for name in LAYOUTS)):
+    from pneumaroll.yaw_parameters import YawPlaneParams
+    for params in (TruckParams(), YawPlaneParams(),
+                   *(PneumaticParams.for_layout(name) for name in LAYOUTS)):
         for name, plausible in type(params).plausible_ranges().items():
             assert plausible.low <= getattr(params, name) <= plausible.high, name
     for name in builtin_names():

@@ -40,10 +40,12 @@ def test_builtin_vehicles():
     ('yaw_plane = true\n[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n'
      '[units.parameters]\ntrailer_mas = 1000.0\n', "did you mean 'trailer_mass'"),
     ('yaw_plane = true\n[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n'
-     '[units.parameters]\nkingpin_to_cg = "20 m"\nkingpin_to_axles = "12 m"\n',
+     '[units.parameters]\nkingpin_to_cg = "13 m"\nkingpin_to_axles = "12 m"\n',
      "must be less than kingpin_to_axles"),
     ('[[units]]\nkind = "semitrailer"\n', "one tractor, first"),
     ('[[units]]\nkind = "tractor"\n[units.parameters]\nr_phi = "3 kg"\n', "is a mass"),
+    ('yaw_plane = true\n[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n'
+     '[units.parameters]\ntrailer_mass = 22.68\n', "did you mean 22.68 t?"),
 ])
 def test_a_bad_vehicle_file_is_refused_in_one_line_naming_it(tmp_path, text, message):
     path = tmp_path / "v.toml"

@@ -38,6 +38,7 @@ from pneumaroll.naming import did_you_mean
 from pneumaroll.parameters import ParameterError, TruckParams
 from pneumaroll.yaw_parameters import TRACTOR_FIELDS, YawPlaneParams
 
+from .plausibility import check_plausible
 from .quantities import QuantityError, quantity
 from .tomlfile import names_a_file, read_toml
 
@@ -146,6 +147,7 @@ def _parameters(table, cls, allowed, where):
     if not isinstance(table, dict):
         raise VehicleError(f"{where} must be a table, got {table!r:.40}")
     units = {row[0]: row[2] for row in cls.table()}
+    plausible = cls.plausible_ranges()
     out = {}
     for name, value in table.items():
         if name not in allowed:
@@ -154,7 +156,9 @@ def _parameters(table, cls, allowed, where):
         if isinstance(value, bool):
             out[name] = cls.check_one(name, value)
             continue
-        out[name] = cls.check_one(name, quantity(value, f"{where}.{name}", units[name]))
+        si = quantity(value, f"{where}.{name}", units[name])
+        check_plausible(f"{where}.{name}", si, units[name], plausible.get(name), value)
+        out[name] = cls.check_one(name, si)
     return out
 
 
@@ -188,7 +192,7 @@ def _unit(doc, index, base):
 
 
 def from_dict(doc, source="", base=Path(".")):
-    _refuse_unknown(doc, _TOP_KEYS | {"yaw_plane"}, "")
+    _refuse_unknown(doc, _TOP_KEYS, "")
     name = doc.get("name", Path(source).stem if source else "vehicle")
     if not isinstance(name, str) or not name.strip():
         raise VehicleError("name must be a non-empty string")
