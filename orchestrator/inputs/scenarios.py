@@ -43,7 +43,7 @@ from pneumaroll.parameters import Plausible
 from .layout_names import LAYOUTS, LIST_ALIAS, LIST_KEY, layouts_entry
 from .plausibility import check_plausible, is_bare, note_once
 from .quantities import MAX_MAGNITUDE, QuantityError, quantity
-from .tomlfile import names_a_file, read_limited, read_toml
+from .tomlfile import builtin_or_file, read_limited, read_toml
 from pneumaroll.errors import UserError
 
 BUILTIN_DIR = resources.files(__package__) / "builtin_scenarios"  # package data, wherever installed
@@ -173,17 +173,7 @@ def builtin_names():
 
 def load(name_or_path):
     """A built-in scenario by name, or a scenario file by path."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or names_a_file(path, exists=True):
-        if not names_a_file(path):
-            raise ScenarioError(f"scenario file {str(path)!r:.200} does not exist")
-        return load_file(path)
-    builtin = BUILTIN_DIR / f"{name_or_path}.toml"
-    if not names_a_file(builtin):
-        hint = did_you_mean(str(name_or_path), builtin_names())
-        raise ScenarioError(f"unknown scenario {str(name_or_path)!r} (built-in: "
-                            f"{', '.join(builtin_names())}){hint}")
-    return load_file(builtin)
+    return load_file(builtin_or_file(name_or_path, BUILTIN_DIR, ScenarioError, "scenario"))
 
 
 def load_file(path):

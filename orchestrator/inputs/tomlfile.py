@@ -99,3 +99,22 @@ def names_a_file(path, exists=False):
         return Path(path).exists() if exists else (Path(path).is_file() or bool(special_file(path)))
     except (OSError, ValueError):  # ENAMETOOLONG; a NUL byte in the name
         return False
+
+
+def builtin_or_file(spec, builtin_dir, error, what):
+    """The path of the document ``spec`` names: a file (``.toml``, or any that exists), else
+    the built-in ``<spec>.toml`` of ``builtin_dir``; ``error`` (one line) for a missing file or
+    an unknown name, with the built-in names and the closest one."""
+    from pneumaroll.naming import did_you_mean
+    path = Path(spec)
+    if path.suffix == ".toml" or names_a_file(path, exists=True):
+        if not names_a_file(path):
+            raise error(f"{what} file {str(path)!r:.200} does not exist")
+        return path
+    builtin = builtin_dir / f"{spec}.toml"
+    if not names_a_file(builtin):
+        names = sorted(p.stem for p in builtin_dir.glob("*.toml"))
+        raise error(f"unknown {what} {str(spec)!r} (built-in: {', '.join(names)})"
+                    f"{did_you_mean(str(spec), names)}")
+    return builtin
+

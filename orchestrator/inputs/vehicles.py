@@ -40,7 +40,7 @@ from pneumaroll.yaw_parameters import TRACTOR_FIELDS, YawPlaneParams
 
 from .plausibility import check_plausible
 from .quantities import QuantityError, quantity
-from .tomlfile import names_a_file, read_toml
+from .tomlfile import builtin_or_file, read_toml
 
 BUILTIN_DIR = resources.files(__package__) / "builtin_vehicles"
 DEFAULT_VEHICLE = "tractor"
@@ -114,16 +114,8 @@ def load_vehicle(spec):
     default, :data:`DEFAULT_VEHICLE`)."""
     if isinstance(spec, Vehicle):
         return spec
-    spec = DEFAULT_VEHICLE if spec is None else str(spec)
-    if spec.endswith(".toml") or names_a_file(spec, exists=True):
-        if not names_a_file(spec):
-            raise VehicleError(f"vehicle file {spec!r:.200} does not exist")
-        return read_vehicle(spec)
-    builtin = BUILTIN_DIR / f"{spec}.toml"
-    if not names_a_file(builtin):
-        raise VehicleError(f"unknown vehicle {spec!r} (built-in: {', '.join(builtin_names())})"
-                           f"{did_you_mean(spec, builtin_names())}")
-    return read_vehicle(builtin)
+    spec = DEFAULT_VEHICLE if spec is None else spec
+    return read_vehicle(builtin_or_file(spec, BUILTIN_DIR, VehicleError, "vehicle"))
 
 
 def read_vehicle(path):
