@@ -7,7 +7,7 @@ reference ports the master exchanges through, one FMI call per direction.
 """
 from __future__ import annotations
 
-from pneumaroll.interface import pneumatic_interface, truck_interface
+from pneumaroll.interface import ALL_CORNERS, pneumatic_interface, truck_interface
 from pneumaroll.layout import CLOSED, CORNERS
 
 from .fmu import FMUError
@@ -25,6 +25,12 @@ CONNECTIONS = ([(f"truck.x_{c}", f"pneumatics.x_{c}") for c in CORNERS]
                + [(f"truck.v_{c}", f"pneumatics.v_{c}") for c in CORNERS]
                + [(f"pneumatics.F_{c}", f"truck.F_{c}") for c in CORNERS])
 """Signal paths of every connection, source first."""
+
+YAW_PLANE_CONNECTIONS = ([("yaw.a_y_tractor", "truck.a_y")]
+                         + [(f"truck.F_tire_{c}", f"yaw.F_tire_{c}") for c in ALL_CORNERS])
+"""A steered vehicle's connections of its yaw plane beside the pair (docs/model.md 10.6,
+:mod:`.yaw_coupling`), source first: the tractor's lateral acceleration to the truck, the
+truck's tire loads back (the same names on both sides)."""
 
 
 def _required(interface, outputs):

@@ -11,14 +11,17 @@ one a run is as it always was, bit for bit.
 from __future__ import annotations
 
 from pneumaroll.interface import yaw_plane_interface
-from pneumaroll.yaw_plane import AXLE_CORNERS, TRACTOR_AXLES
 
+from .coupling import YAW_PLANE_CONNECTIONS
 from .fmu import FMUError
 from .fmu3 import open_fmu
 
 _TABLE = yaw_plane_interface()
-TRACTOR_LOADS = [f"F_tire_{c}" for axle in TRACTOR_AXLES for c in AXLE_CORNERS[axle]]
+TRACTOR_LOADS = [source.split(".", 1)[1] for source, _ in YAW_PLANE_CONNECTIONS
+                 if source.startswith("truck.")]
 """The truck's outputs the yaw plane takes, by the same names as its inputs."""
+A_Y_SOURCE = next(source.split(".", 1)[1] for source, target in YAW_PLANE_CONNECTIONS
+                  if target == "truck.a_y")
 
 
 class HeldInput:
@@ -71,7 +74,7 @@ class YawPlaneUnit:
 
     def __init__(self, path, scenario, start, loads_at_rest, wheelbase, debug_logging=False):
         self.instance = open_fmu(path, "yaw", debug_logging=debug_logging)
-        missing = [n for n in _TABLE.input_names + ["a_y_tractor", "yaw_rate_tractor"]
+        missing = [n for n in _TABLE.input_names + [A_Y_SOURCE, "yaw_rate_tractor"]
                    if n not in self.instance.variables]
         if missing:
             self.instance.free()
@@ -86,7 +89,7 @@ class YawPlaneUnit:
         self.output_names = [v.name for v in self.instance.variables.values()
                              if v.causality == "output" and v.type == "Real"]
         self.names = ([f"yaw.{n}" for n in self.output_names] + ["input.steer", "input.speed"])
-        self._a_y = self.output_names.index("a_y_tractor")
+        self._a_y = self.output_names.index(A_Y_SOURCE)
         self._r = self.output_names.index("yaw_rate_tractor")
 
     def _steer(self, t, h):
