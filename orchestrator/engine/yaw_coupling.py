@@ -38,9 +38,9 @@ class HeldInput:
 class PathDriver:
     """A driver holding a path radius (ISO 14792's constant-radius method): the steer angle
     integrates the curvature error, ``d delta / dt = (L / tau) (1 / R - r / u)``, from the
-    kinematic ``delta = L / R`` (``L``: the front axle to the drive tandem's centre), so the
-    curvature follows its target with about the time constant ``tau`` (assumed,
-    :data:`~..inputs.scenarios.DRIVER_FIELDS`)."""
+    kinematic ``delta = L / R`` (``L``: the front axle to the drive tandem's centre; ``R < 0``
+    a right turn), so the curvature follows its target with about the time constant ``tau``
+    (assumed, :data:`~..inputs.scenarios.DRIVER_FIELDS`)."""
 
     def __init__(self, radius, time_constant, wheelbase):
         self.curvature = 1.0 / radius

@@ -190,8 +190,9 @@ STEERED_KEYS = {"steer", "speed", "driver"}
 signal of the forward speed), or instead of ``steer`` a ``driver`` holding a path radius
 (``driver = { radius = "100 m" }``, :data:`DRIVER_FIELDS`)."""
 DRIVER_FIELDS = {"radius": ("m", None), "time_constant": ("s", 0.5)}
-"""The path driver's fields: the radius it holds [m] and the time constant of its curvature
-loop [s] (assumed 0.5 s: quick against a speed ramp of minutes, slow against the yaw modes)."""
+"""The path driver's fields: the radius it holds [m] (ISO 8855's sign of the curvature: > 0 a
+left turn, < 0 a right turn, as the paper's) and the time constant of its curvature loop [s]
+(assumed 0.5 s: quick against a speed ramp of minutes, slow against the yaw modes)."""
 STEERED_PLAUSIBLE = {
     "steer": Plausible(-0.6, 0.6, "deg", "a truck's front wheels turn at most about 35 deg"),
     "speed": Plausible(1.0, 45.0, "km/h", "the model needs at least 1 m/s; trucks drive below "
@@ -302,8 +303,9 @@ def _steering(doc, inputs, base_dir):
         if key not in driver and default is None:
             raise ScenarioError(f"driver needs {key!r} (in {unit})")
         values[key] = quantity(driver.get(key, default), f"driver.{key}", unit)
-        if not values[key] > 0:
-            raise ScenarioError(f"driver.{key} must be > 0, got {values[key]:g} {unit}")
+        if not (values[key] != 0 if key == "radius" else values[key] > 0):
+            rule = "not 0 (> 0 turns left, < 0 right)" if key == "radius" else "> 0"
+            raise ScenarioError(f"driver.{key} must be {rule}, got {values[key]:g} {unit}")
     out["driver"] = values
     return out
 
