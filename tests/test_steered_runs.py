@@ -161,11 +161,25 @@ def test_cli_lists_vehicles_and_refuses_vehicle_where_not_supported():
     assert listed.returncode == 0
     assert [line.split(":")[0] for line in listed.stdout.splitlines()] == [
         "tractor", "tractor-semitrailer"]
-    refused = subprocess.run(cli + ["compare", "--vehicle", "tractor-semitrailer"],
+    refused = subprocess.run(cli + ["export-ssp", "lane-change", "--vehicle", "tractor"],
                              capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2
     assert refused.stderr.strip().splitlines() == [
-        "pneumaroll compare: --vehicle is not supported by compare in this version (only by run)"]
+        "pneumaroll export-ssp: --vehicle is not supported by export-ssp in this version (only "
+        "by run, compare)"]
+
+
+def test_compare_judges_both_layouts_on_the_combination(fmus, tmp_path):
+    from pneumaroll.orchestrator.cli import main
+    scenario = tmp_path / "short-lane-change.toml"
+    scenario.write_text('name = "short-lane-change"\nstop_time = 4.0\nstep = 0.005\n'
+                        'speed = "88 km/h"\n[steer]\ntype = "sine"\namplitude = "-1.15 deg"\n'
+                        'frequency = 0.4\nt_start = 1.0\n')
+    out = tmp_path / "cmp"
+    assert main(["compare", str(scenario), "--vehicle", "tractor-semitrailer", "--quiet",
+                 "--no-plots", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "short-lane-change, rearward amplification: OE" in report
 
 
 @pytest.mark.slow

@@ -4,6 +4,7 @@ the verdicts."""
 from __future__ import annotations
 
 from .run_options import add_run_options, progress_factory, run_settings
+from .vehicles import add_vehicle_option
 
 
 def register(sub):
@@ -16,12 +17,13 @@ def register(sub):
                    help="comma-separated built-in names and layout files run on every scenario "
                         "and judged against OE (default: each scenario's layouts, oe and balanced)")
     add_run_options(p)
+    add_vehicle_option(p)
     p.set_defaults(func=cmd_compare)
 
 
 def cmd_compare(args):
     from ..studies.recording import record_compare
-    code, out = record_compare(args.scenarios, run_settings(args),
+    code, out = record_compare(args.scenarios, run_settings(args, vehicle=args.vehicle),
                                progress_factory=progress_factory(args.quiet),
                                layouts=args.layouts.split(",") if args.layouts else None)
     print(f"report: {out['report']}")

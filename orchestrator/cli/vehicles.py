@@ -2,7 +2,7 @@
 files")."""
 from __future__ import annotations
 
-VEHICLE_COMMANDS = ("run",)
+VEHICLE_COMMANDS = ("run", "compare")
 """The sub-commands that take ``--vehicle``; the others refuse it in one line."""
 
 

@@ -94,7 +94,11 @@ def _steady_state(result, reasons):
 
 
 COMPARED = (("rollover_threshold_g", "rollover threshold"), ("first_lift_off_g", "first lift-off"),
-            ("peak_ltr", "peak LTR (magnitude)"), ("roll_gradient_deg_per_g", "roll gradient [deg/g]"))
+            ("peak_ltr", "peak LTR (magnitude)"), ("roll_gradient_deg_per_g", "roll gradient [deg/g]"),
+            # a steered run's (report/yaw_stability.py)
+            ("rearward_amplification", "rearward amplification"),
+            ("understeer_gradient", "understeer gradient [deg/g]"),
+            ("peak_articulation_deg", "peak articulation [deg]"))
 """The figures ``compare`` sets side by side, layout against layout."""
 
 

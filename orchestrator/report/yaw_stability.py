@@ -53,8 +53,8 @@ def _understeer_gradient(result, a_y, reasons):
     below = np.flatnonzero(a_g < LINEAR_RANGE_G[0])
     window = (a_g >= LINEAR_RANGE_G[0]) & (a_g <= LINEAR_RANGE_G[1])
     window[:below[-1] + 1 if len(below) else 0] = False
-    kappa = curvature[window]
-    if window.sum() >= 3 and np.ptp(kappa) > CONSTANT_RADIUS * np.max(np.abs(kappa)):
+    judged = window if window.sum() >= 3 else a_g >= LINEAR_RANGE_G[0]
+    if judged.any() and _radius_changes(curvature[judged]):
         reasons["understeer_gradient"] = ("not applicable: the path radius is not held (a "
                                           "constant-radius run measures it: steady-circle)")
         return None
@@ -64,3 +64,7 @@ def _understeer_gradient(result, a_y, reasons):
         return None
     slope = np.polyfit(a_y[window] / G, steer[window], 1)[0]
     return float(slope / DEG)
+
+
+def _radius_changes(curvature):
+    return np.ptp(curvature) > CONSTANT_RADIUS * np.max(np.abs(curvature))
