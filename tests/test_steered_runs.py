@@ -169,6 +169,22 @@ def test_cli_lists_vehicles_and_refuses_vehicle_where_not_supported():
         "by run, compare)"]
 
 
+def test_a_vehicle_files_tractor_layout_serves_when_the_run_names_none(fmus, tmp_path):
+    from pneumaroll.orchestrator.cli import main
+    vehicle = tmp_path / "combo.toml"
+    vehicle.write_text('yaw_plane = true\n[[units]]\nkind = "tractor"\nlayout = "oe"\n'
+                       '[[units]]\nkind = "semitrailer"\n')
+    scenario = tmp_path / "circle.toml"
+    scenario.write_text('stop_time = 0.5\nstep = 0.005\nspeed = "10 m/s"\n'
+                        'driver = { radius = "-100 m" }\n')
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--vehicle", str(vehicle), "--quiet", "--no-plots",
+                 "--out", str(out)]) == 0
+    header = (out / "result.csv").read_text().splitlines()[0].split(",")
+    assert '"pneumatics.mdot_valve"' in header  # OE's one valve, not balanced's two
+    assert '"pneumatics.mdot_valve_left"' not in header
+
+
 def test_compare_judges_both_layouts_on_the_combination(fmus, tmp_path):
     from pneumaroll.orchestrator.cli import main
     scenario = tmp_path / "short-lane-change.toml"

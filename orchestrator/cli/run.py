@@ -66,16 +66,25 @@ def record(args, settings, label, heading, runner=None):
 def cmd_run(args):
     if args.scenario.endswith(".ssp"):
         return cmd_run_package(args)
-    if args.layout is None:
+    if args.layout is None and not _vehicle_layout(args.vehicle):
         raise CLIError("pneumaroll run: --layout is required (oe, balanced or a layout file) unless the "
-                       "scenario is an SSP package")
+                       "scenario is an SSP package or the vehicle file names its tractor's layout")
     from ..inputs.scenarios import load
     scenario = load(args.scenario)
     settings = run_settings(args, scenario=scenario, layout=args.layout,
                             truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
                             debug_logging=args.debug, vehicle=args.vehicle)
-    return record(args, settings, f"{scenario.name} {args.layout}",
-                   f"{scenario.name} / {args.layout} / {args.algorithm}")
+    layout = args.layout or _vehicle_layout(args.vehicle)
+    return record(args, settings, f"{scenario.name} {layout}",
+                   f"{scenario.name} / {layout} / {args.algorithm}")
+
+
+def _vehicle_layout(vehicle):
+    """The layout a vehicle file gives its tractor, or None."""
+    if vehicle is None:
+        return None
+    from ..inputs.vehicles import load_vehicle
+    return load_vehicle(vehicle).tractor.layout
 
 
 def cmd_run_package(args):
