@@ -205,3 +205,25 @@ def test_steady_circle_finds_the_tractors_rollover_threshold(fmus):
     figures = key_figures(result)
     assert 0.3 < figures["first_lift_off_g"] <= figures["rollover_threshold_g"] < 0.8
     assert figures["understeer_gradient"] is not None
+
+
+def test_yaw_parameters_are_set_by_dotted_name_over_the_vehicles(fmus):
+    scenario = _constant_radius("10 m/s", 0.1)
+    result = run(scenario, "oe", vehicle="tractor-semitrailer",
+                 overrides={"yaw.trailer_mass": "25 t", "yaw.friction": 0.6})
+    assert result.metadata["parameters"]["yaw"]["trailer_mass"] == 25000.0
+    assert result.metadata["parameters"]["yaw"]["friction"] == 0.6
+    with pytest.raises(RunError, match="yaw.friction must lie in"):
+        run(scenario, "oe", vehicle="tractor-semitrailer", overrides={"yaw.friction": 5.0})
+    with pytest.raises(RunError, match="it is the truck's: set truck.a"):
+        run(scenario, "oe", vehicle="tractor-semitrailer", overrides={"yaw.a": 3.0})
+    with pytest.raises(RunError, match="has no yaw plane"):
+        run("cornering", "oe", overrides={"yaw.friction": 0.6})
+
+
+def test_params_lists_the_yaw_planes_parameters_but_not_the_trucks_twice():
+    from pneumaroll.orchestrator.cli.params import rows
+    listed = {r["name"]: r for r in rows("oe")}
+    assert listed["yaw.cornering_coefficient"]["display_unit"] == "1/deg"
+    assert listed["yaw.trailer_mass"]["source"] == "assumed"
+    assert "yaw.a" not in listed and "yaw.trailer" not in listed and "truck.a" in listed

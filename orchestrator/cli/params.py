@@ -1,5 +1,6 @@
-"""``pneumaroll params``: every parameter of the truck and pneumatic FMUs, from the physics'
-parameter tables (the same tables that define the FMUs' parameters and check ``--set``)."""
+"""``pneumaroll params``: every parameter of the truck, pneumatic and yaw-plane FMUs, from the
+physics' parameter tables (the same tables that define the FMUs' parameters and check
+``--set``)."""
 from __future__ import annotations
 
 import json
@@ -43,14 +44,27 @@ def rows(layout=None):
             values = list(per_layout.values())
             value = (values[0] if len(values) == len(layouts) and all(v == values[0] for v in values)
                      else per_layout)
-            shown = ({k: _display(v, unit)[0] for k, v in value.items()}
-                     if isinstance(value, dict) else _display(value, unit)[0])
-            out.append({"name": f"{prefix}.{name}", "si_unit": unit or "-",
-                        "display_unit": _display(1.0, unit)[1] or "-", "default": value,
-                        "default_display": shown, "source": "assumed" if assumed else "paper",
-                        "description": description, "valid_range": ranges[name],
-                        **_plausible(plausible.get(name), unit)})
+            out.append(_row(prefix, name, value, unit, description, assumed, ranges, plausible))
+    # The yaw plane's, set as yaw.<name> on a steered vehicle (the tractor's geometry is the
+    # truck's rows).
+    from ..inputs.vehicles import YAW_OVERRIDE_FIELDS
+    from pneumaroll.yaw_parameters import YawPlaneParams
+    ranges, plausible = YawPlaneParams.ranges(), YawPlaneParams.plausible_ranges()
+    for name, default, unit, description, assumed in YawPlaneParams.table():
+        if name in YAW_OVERRIDE_FIELDS:
+            out.append(_row("yaw", name, default, unit, description, assumed, ranges, plausible))
     return out
+
+
+def _row(prefix, name, value, unit, description, assumed, ranges, plausible):
+    """One parameter's row (see :func:`rows`); ``value`` a default or ``{layout: default}``."""
+    shown = ({k: _display(v, unit)[0] for k, v in value.items()}
+             if isinstance(value, dict) else _display(value, unit)[0])
+    return {"name": f"{prefix}.{name}", "si_unit": unit or "-",
+            "display_unit": _display(1.0, unit)[1] or "-", "default": value,
+            "default_display": shown, "source": "assumed" if assumed else "paper",
+            "description": description, "valid_range": ranges[name],
+            **_plausible(plausible.get(name), unit)}
 
 
 def _plausible(plausible, unit):

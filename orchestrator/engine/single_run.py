@@ -22,7 +22,7 @@ from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCE
                       RunRequest)
 from ..inputs.scenarios import Scenario, load
 from .settings import RunSettings
-from ..inputs.vehicles import VehicleError, load_vehicle
+from ..inputs.vehicles import VehicleError, load_vehicle, with_yaw_overrides
 from pneumaroll.yaw_parameters import YawPlaneParams
 
 
@@ -210,6 +210,11 @@ def run_with(settings, progress=None, guard=None, system=None):
     merged = vehicle.truck_overrides()  # the vehicle's below the scenario's and the run's
     merged.update(scenario.parameters)
     merged.update(settings.overrides)
+    yaw = {k[len("yaw."):]: merged.pop(k) for k in [k for k in merged if k.startswith("yaw.")]}
+    try:
+        vehicle = with_yaw_overrides(vehicle, yaw)
+    except VehicleError as exc:
+        raise RunError(str(exc)) from None
     own_pneumatics = settings.pneumatics_fmu is None
     truck_params, pneu_params, truck_start, pneu_start = resolve(
         layout, merged, own_truck=settings.truck_fmu is None, own_pneumatics=own_pneumatics,
@@ -227,7 +232,8 @@ def run_with(settings, progress=None, guard=None, system=None):
         "road_driven": any(name.startswith("z_r_") for name in scenario.inputs),
         "road": dict(scenario.road),
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
-        "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
+        "overrides": {**merged, **{f"yaw.{k}": v for k, v in yaw.items()}},
+        "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
     if settings.vehicle is not None:  # a run without --vehicle records what it always did
         meta["vehicle"] = vehicle.name
         if vehicle.yaw_plane:

@@ -29,7 +29,7 @@ yaw plane.  A unit's name is data, never a path.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -105,6 +105,36 @@ class Vehicle:
         return start
 
 
+YAW_OVERRIDE_FIELDS = _TIRE_FIELDS + _TRAILER_FIELDS
+"""The yaw plane's parameters a run may set as ``yaw.<name>`` (``--set``, a scenario's
+``[parameters]``): the tires', the tractor's yaw inertia and the semitrailer's."""
+
+
+def with_yaw_overrides(vehicle, overrides):
+    """``vehicle`` with the yaw plane's parameters ``{name: value}`` (names without the
+    ``yaw.`` prefix; values SI or with a unit) over its own, checked as a vehicle file's are
+    (:class:`VehicleError`, one line)."""
+    if not overrides:
+        return vehicle
+    if not vehicle.yaw_plane:
+        raise VehicleError(f"yaw.{next(iter(overrides))}: the vehicle {vehicle.name!r} has no "
+                           "yaw plane (--vehicle tractor-semitrailer)")
+    values = _parameters(overrides, YawPlaneParams, YAW_OVERRIDE_FIELDS, "yaw")
+    trailer = {k: v for k, v in values.items() if k in _TRAILER_FIELDS}
+    if trailer and vehicle.trailer is None:
+        raise VehicleError(f"yaw.{next(iter(trailer))}: the vehicle {vehicle.name!r} has no "
+                           "semitrailer")
+    units = tuple(replace(u, parameters={**u.parameters, **trailer}) if u.kind == "semitrailer"
+                  else u for u in vehicle.units)
+    tires = {k: v for k, v in values.items() if k in _TIRE_FIELDS}
+    changed = replace(vehicle, units=units, yaw_parameters={**vehicle.yaw_parameters, **tires})
+    try:
+        YawPlaneParams(**changed.yaw_start(TruckParams(**changed.tractor.parameters)))
+    except ParameterError as exc:
+        raise VehicleError(f"yaw: {exc}") from None
+    return changed
+
+
 def builtin_names():
     return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
 
@@ -143,14 +173,16 @@ def _parameters(table, cls, allowed, where):
     out = {}
     for name, value in table.items():
         if name not in allowed:
-            raise VehicleError(f"{where}: {name!r} is not one of its parameters"
-                               f"{did_you_mean(name, list(allowed))}")
-        if isinstance(value, bool):
-            out[name] = cls.check_one(name, value)
-            continue
-        si = quantity(value, f"{where}.{name}", units[name])
+            why = ("; it is the truck's: set truck." + name) if (
+                cls is YawPlaneParams and name in TRACTOR_FIELDS) else did_you_mean(
+                name, list(allowed))
+            raise VehicleError(f"{where}: {name!r} is not one of its parameters{why}")
+        si = value if isinstance(value, bool) else quantity(value, f"{where}.{name}", units[name])
         check_plausible(f"{where}.{name}", si, units[name], plausible.get(name), value)
-        out[name] = cls.check_one(name, si)
+        try:
+            out[name] = cls.check_one(name, si)
+        except ParameterError as exc:
+            raise VehicleError(f"{where}.{exc}") from None
     return out
 
 
