@@ -6,6 +6,7 @@ import sys
 
 from .argtypes import CLIError, add_layout_option, add_stop_time_option
 from .run_options import add_run_options, progress_factory, run_settings
+from .vehicles import add_vehicle_option
 
 
 def register(sub):
@@ -19,6 +20,7 @@ def register(sub):
     p.add_argument("--pneumatics-fmu", help="use this pneumatic FMU instead of the built one")
     p.add_argument("--out", default="results/run", help="output folder (default results/run)")
     add_run_options(p)
+    add_vehicle_option(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -64,21 +66,30 @@ def record(args, settings, label, heading, runner=None):
 def cmd_run(args):
     if args.scenario.endswith(".ssp"):
         return cmd_run_package(args)
-    if args.layout is None:
+    if args.layout is None and not _vehicle_layout(args.vehicle):
         raise CLIError("pneumaroll run: --layout is required (oe, balanced or a layout file) unless the "
-                       "scenario is an SSP package")
+                       "scenario is an SSP package or the vehicle file names its tractor's layout")
     from ..inputs.scenarios import load
     scenario = load(args.scenario)
     settings = run_settings(args, scenario=scenario, layout=args.layout,
                             truck_fmu=args.truck_fmu, pneumatics_fmu=args.pneumatics_fmu,
-                            debug_logging=args.debug)
-    return record(args, settings, f"{scenario.name} {args.layout}",
-                   f"{scenario.name} / {args.layout} / {args.algorithm}")
+                            debug_logging=args.debug, vehicle=args.vehicle)
+    layout = args.layout or _vehicle_layout(args.vehicle)
+    return record(args, settings, f"{scenario.name} {layout}",
+                   f"{scenario.name} / {layout} / {args.algorithm}")
+
+
+def _vehicle_layout(vehicle):
+    """The layout a vehicle file gives its tractor, or None."""
+    if vehicle is None:
+        return None
+    from ..inputs.vehicles import load_vehicle
+    return load_vehicle(vehicle).tractor.layout
 
 
 def cmd_run_package(args):
     from ..ssp.execute import describe_package, run_package_with
-    for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir"):
+    for option in ("layout", "truck_fmu", "pneumatics_fmu", "fmu_dir", "vehicle"):
         if getattr(args, option):
             raise CLIError(f"pneumaroll run: --{option.replace('_', '-')} does not apply to an SSP "
                            "package (its components are the FMUs)")
