@@ -187,3 +187,27 @@ def test_every_conclusion_has_a_check_and_a_statement():
     from pneumaroll.orchestrator.report.conclusions import CHECKS, STATEMENTS
 
     assert list(CHECKS) == sorted(STATEMENTS) == [1, 2, 3, 4, 5]
+
+
+def _tank_run(used, metadata):
+    t = np.linspace(0.0, 40.0, 401)
+    return SimulationResult.from_columns(t, {"truck.roll": np.zeros(401),
+                                             "pneumatics.m_tank_used": used(t)},
+                                         metadata=metadata)
+
+
+def test_air_per_100km_is_the_tank_air_over_the_distance_driven():
+    """At 72 km/h (20 m/s) for 40 s (800 m): from t = 0 with the valves at rest at the end it is
+    air_used_kg x 100 km / 800 m; from settle_from only the air drawn after it counts."""
+    road = {"road": {"class": "C", "speed": "72 km/h", "seed": 1}}
+    rest = _tank_run(lambda t: 0.02 * (1 - np.exp(-t / 2.0)), road)
+    figures, _ = evaluate(rest)
+    assert figures["air_used_kg"] is not None
+    assert figures["air_per_100km_kg"] == pytest.approx(figures["air_used_kg"] * 100e3 / 800.0,
+                                                        rel=1e-12)
+    steady = _tank_run(lambda t: 1e-3 * t, road)  # 1 g/s: 50 g per km at 20 m/s
+    figures, why = evaluate(steady, settle_from=10.0)
+    assert figures["air_used_kg"] is None and "still draw" in why["air_used_kg"]
+    assert figures["air_per_100km_kg"] == pytest.approx(5.0, rel=1e-9)
+    figures, why = evaluate(_tank_run(lambda t: 1e-3 * t, {}))
+    assert figures["air_per_100km_kg"] is None and "road.speed" in why["air_per_100km_kg"]

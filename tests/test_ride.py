@@ -144,6 +144,11 @@ def test_ride_scenario_gives_the_comfort_and_road_figures(layout, fmu_dir, tmp_p
     static = TruckModel(p).static_tire_loads
     for i, c in enumerate(ALL_CORNERS):
         assert 0.6 < figures[f"dlc_{c}"] / (expected[f"dF_tire_{c}"] / static[i]) < 1.6, c
+    from fmpy.util import read_csv
+    data = read_csv(str(tmp_path / "ride" / "result.csv"))
+    used = data["pneumatics.m_tank_used"]
+    drawn = used[-1] - np.interp(5.0, data["time"], used)  # from the scenario's settle_from
+    assert figures["air_per_100km_kg"] == pytest.approx(drawn * 100e3 / (80 / 3.6 * 7.0), rel=1e-9)
 
 
 def test_the_ride_figures_road_psd_lies_in_its_class_band():

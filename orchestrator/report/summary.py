@@ -24,6 +24,12 @@ air_used_kg
     Air taken from the tank for the manoeuvre (``m_tank_used`` at the end); ``None`` when the
     valves are still drawing air over the last part of the run (the tail window of
     :mod:`.settling`).
+air_per_100km_kg
+    Air taken from the tank per 100 km driven [kg] on a run over a road at a speed (the
+    scenario's ``road.speed``): the tank's air drawn from ``settle_from`` to the end over the
+    distance driven meanwhile, times 100 km (so a ride scenario's lead-in is left out; from
+    t = 0 and with the valves at rest at the end it is ``air_used_kg`` x 100 km / distance).
+    A rate, so it is given while the valves still draw; ``None`` without a road speed.
 energy_residual_J
     Sum over steps of the mismatch between the work the truck and the pneumatics see at the
     connections (coupling-error estimate; 0 for the monolithic reference).
@@ -54,6 +60,7 @@ from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
+from ..inputs.quantities import quantity
 from . import response_lag, ride, roll_stability, settling, stop_contact
 
 
@@ -88,6 +95,8 @@ KEY_FIGURES = (
               "in"),
     KeyFigure("deflection_settling_time_s", "deflection settling [s]", ".2f"),
     KeyFigure("air_used_kg", "air used [kg]", ".4f", "air used from the tank", "kg"),
+    KeyFigure("air_per_100km_kg", "air per 100 km [kg]", ".3f",
+              "air used from the tank per 100 km driven", "kg"),
     KeyFigure("energy_residual_J", "energy residual [J]", ".3g"),
     KeyFigure("final_roll_deg", None, words="roll angle at the end of the run", unit="deg"),
     # roll stability (report/roll_stability.py); the thresholds only where a wheel lifted or
@@ -135,6 +144,8 @@ a sweep spec's ``figures`` read."""
 
 KEY_FIGURE_NAMES = tuple(f.name for f in KEY_FIGURES)
 
+PER_DISTANCE = 100e3
+"""The distance air use is given per [m]: 100 km."""
 AIR_STILL_DRAWN = 1e-3
 """Air use is undetermined when the tank gave more than this fraction of it over the tail."""
 
@@ -194,6 +205,7 @@ def evaluate(result, settle_from=0.0):
         "peak_deflection_in": peak(x_max, INCH),
         "deflection_settling_time_s": x_settle,
         "air_used_kg": _air_used(t, used, settle_from, reasons),
+        "air_per_100km_kg": _air_per_100km(result, t, used, settle_from, reasons),
         "energy_residual_J": float(result.metadata.get("energy_residual_J", 0.0)),
         "final_roll_deg": None if roll_ref is None else float(roll_ref / DEG),
     }
@@ -230,3 +242,29 @@ def _air_used(t, used, settle_from, reasons):
                                   f"{settling.suggest_stop_time(T, settle_from):g} s")
         return None
     return total
+
+
+def road_speed(result):
+    """The speed [m/s] a run drove its road at (its scenario's ``road.speed``), or None."""
+    speed = (result.metadata.get("road") or {}).get("speed")
+    if speed is None:
+        return None
+    return float(quantity(speed, "road.speed", "m/s"))
+
+
+def _air_per_100km(result, t, used, settle_from, reasons):
+    """Tank air per 100 km driven from ``settle_from`` on, or ``None`` (reason in ``reasons``)."""
+    speed = road_speed(result)
+    if speed is None:
+        reasons["air_per_100km_kg"] = "not applicable: the scenario drives no road at a speed (road.speed)"
+        return None
+    if not len(used) or not np.all(np.isfinite(used)):
+        reasons["air_per_100km_kg"] = "the run has no tank air (pneumatics.m_tank_used)"
+        return None
+    T = float(t[-1])
+    if T <= settle_from:
+        reasons["air_per_100km_kg"] = (f"the run ends at {T:g} s, before the measures start at "
+                                       f"{settle_from:g} s")
+        return None
+    drawn = float(used[-1]) - float(np.interp(settle_from, t, used))
+    return drawn * PER_DISTANCE / (speed * (T - settle_from))
