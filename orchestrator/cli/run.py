@@ -30,7 +30,8 @@ def print_summary(summary):
         if key in summary:
             value = summary[key]
             reason = undetermined.get(key, "")
-            shown = (format(value, ".4g") if value is not None else
+            shown = (str(value).lower() if isinstance(value, bool) else
+                     format(value, ".4g") if value is not None else
                      f"n/a ({reason[len('not applicable: '):]})" if reason.startswith("not applicable")
                      else f"undetermined: {reason}")
             print(f"  {key:45s} {shown}")

@@ -198,6 +198,8 @@ def run_with(settings, progress=None, guard=None, system=None):
         # the ride figures apply to a run over a road (report/ride.py)
         "road_driven": any(name.startswith("z_r_") for name in scenario.inputs),
         "road": dict(scenario.road),
+        # the EU 96/53 figures apply to a step of the drive axles' road (report/road_friendliness.py)
+        "drive_road_step": scenario.drive_road_step() if scenario.co_simulated else 0.0,
         "exchange": exchange, "parameters": {"truck": truck_params.as_dict(), "pneumatics": pneu_params.as_dict()},
         "overrides": merged, "versions": versions(), "p_atm": pneu_params.p_atm}, layout)
 

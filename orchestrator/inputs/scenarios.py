@@ -146,6 +146,22 @@ class Scenario:
             return new.with_road(new.road)
         return new
 
+    def drive_road_step(self):
+        """The step [m] of the drive axles' road heights before ``settle_from`` when all four
+        stay still from ``settle_from`` to the end (sampled on the output grid), else 0.0: a
+        step-down or drop test's input (the EU 96/53 figures apply)."""
+        names = [f"z_r_{c}" for c in CORNERS]
+        after = np.linspace(self.settle_from, self.stop_time,
+                            max(2, round((self.stop_time - self.settle_from) / self.output_interval) + 1))
+        steps = []
+        for name in names:
+            signal = self.input_signal(name)
+            held = np.array([signal(t) for t in after])
+            if np.ptp(held) > 1e-9:
+                return 0.0
+            steps.append(float(held[0]) - float(signal(0.0)))
+        return float(np.mean(steps)) if min(map(abs, steps)) > 1e-6 else 0.0
+
     def with_road(self, road):
         """A copy on the road table ``road`` (the form of a scenario file's), its road heights
         built for this scenario's stop time."""

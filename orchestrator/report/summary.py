@@ -43,7 +43,9 @@ in :mod:`.roll_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop
 in :mod:`.stop_contact`; the deflections' response lags (``deflection_lag_*_s``) and their
 settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`; the
 ride figures (``ride_aw_vertical``, ``ride_vdv_vertical``, ``dlc_max``, suspension travel,
-pitch and roll RMS), taken from ``settle_from`` on, in :mod:`.ride`.
+pitch and roll RMS), taken from ``settle_from`` on, in :mod:`.ride`; the EU 96/53 check of a
+drop test (``eu_natural_frequency_hz``, ``eu_damping_ratio``, ``eu_road_friendly``) in
+:mod:`.road_friendliness`.
 
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
 ``summary.json`` under ``undetermined``).
@@ -61,7 +63,7 @@ from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
 from ..inputs.quantities import quantity
-from . import response_lag, ride, roll_stability, settling, stop_contact
+from . import response_lag, ride, road_friendliness, roll_stability, settling, stop_contact
 
 
 
@@ -137,6 +139,13 @@ KEY_FIGURES = (
     KeyFigure("suspension_travel_peak_in", None, words="peak suspension travel", unit="in"),
     KeyFigure("pitch_rms_deg", None, words="RMS pitch angle", unit="deg"),
     KeyFigure("roll_rms_deg", None, words="RMS roll angle", unit="deg"),
+    # the EU 96/53 air-suspension equivalence (report/road_friendliness.py), from a drop test
+    KeyFigure("eu_natural_frequency_hz", "EU 96/53 sprung-mass frequency [Hz]", ".3f",
+              "sprung-mass frequency over the drive axles (EU 96/53)", "Hz"),
+    KeyFigure("eu_damping_ratio", "EU 96/53 damping ratio", ".3f",
+              "sprung-mass damping ratio over the drive axles (EU 96/53)"),
+    KeyFigure("eu_road_friendly", "EU 96/53 road-friendly", "", "EU 96/53 air-suspension "
+              "equivalence met"),
 )
 """Every key figure, in the order of ``summary.json`` (:func:`key_figures` makes them; a test
 ties the two): the one list the comparison table, the run's printout, the sweep's figures and
@@ -215,6 +224,7 @@ def evaluate(result, settle_from=0.0):
     figures.update(stop_contact.figures(result))
     figures.update(response_lag.figures(result, settle_from, reasons))
     figures.update(ride.figures(result, settle_from, reasons))
+    figures.update(road_friendliness.figures(result, settle_from, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
             figures[name] = None
