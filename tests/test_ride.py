@@ -89,6 +89,46 @@ def test_linear_truck_rms_on_a_random_road_matches_the_transfer_function_integra
     assert a_w == pytest.approx(expected["seat_vertical_acceleration_weighted"], rel=RESPONSE_TOLERANCE)
 
 
+TRANSMISSIBILITY_TOLERANCE = 0.15
+"""The PSD ratio of one 120 s record averaged over a 1 Hz band scatters by a few per cent
+(about 1 / sqrt(2 x segments x bins): 4 % here); 15 % leaves room for the leakage of a 4 s
+segment where the transfer function falls steeply."""
+
+
+def test_the_transmissibility_figures_estimate_is_the_transfer_functions():
+    """The seat's acceleration over the front axle's road acceleration (ride_plots.psd_ratio),
+    from the linear truck simulated on a class-C road at 80 km/h, against
+    ``sqrt(H S H^H / ((2 pi f)^4 w S w^T))`` (``w``: the mean of the front wheels' heights)."""
+    from pneumaroll.orchestrator.report.ride_plots import psd_ratio
+    p, speed, duration, dt = TruckParams(), 80 / 3.6, 120.0, 0.002
+    rate = Airspring.from_params(PneumaticParams()).small_signal_rate()
+    model = TruckModel(p)
+    A, B = ride_response.closed_spring_system(model, rate)
+    C, D, _ = ride_response.output_rows(model, A, B, ride.seat_position(p))
+    profile = road.generate("C", max(road.axle_offsets(p)) + speed * duration + 1.0, seed=3)
+    tables = road.corner_tables(profile, speed, p, duration)
+    t = np.arange(0.0, duration, dt)
+    z_r = np.column_stack([np.interp(t, *tables[c]) for c in ALL_CORNERS])
+    discrete = signal.cont2discrete((A, B, C[3:4], D[3:4]), dt, method="foh")
+    _, seat, _ = signal.dlsim(signal.dlti(*discrete[:4], dt=dt), z_r, t=t)
+    front = z_r[:, :2].mean(axis=1)
+    road_accel = np.gradient(np.gradient(front, dt), dt)
+    steady = t > 10.0
+    f, T = psd_ratio(seat[steady, 0], road_accel[steady], dt)
+    w = np.array([0.5, 0.5, 0, 0, 0, 0])
+    for centre in (1.0, 2.0, 4.0, 8.0):
+        band = np.linspace(centre - 0.5, centre + 0.5, 21)
+        H = ride_response.frequency_response(A, B, C[3:4], D[3:4], band)
+        S = ride_response.road_input_spectrum("C", speed, p, band)
+        seat_power = np.real(np.einsum("fij,fjk,fik->fi", H, S, np.conj(H)))[:, 0]
+        road_power = np.real(np.einsum("i,fij,j->f", w, S, w)) * (2 * np.pi * band) ** 4
+        expected = np.sqrt(np.mean(seat_power) / np.mean(road_power))
+        inside = np.abs(f - centre) <= 0.5
+        got = np.sqrt(np.mean(T[inside] ** 2 * np.interp(f[inside], band, road_power))
+                      / np.mean(road_power))
+        assert got == pytest.approx(expected, rel=TRANSMISSIBILITY_TOLERANCE), centre
+
+
 class _Result(dict):
     """The few attributes of a SimulationResult that the ride figures read."""
 
@@ -132,7 +172,8 @@ def test_ride_scenario_gives_the_comfort_and_road_figures(layout, fmu_dir, tmp_p
     plots = ["--no-plots"] if layout == "balanced" else []  # one run draws its figures
     assert main(["run", "ride", "--layout", layout, "--stop-time", "12", "--fmu-dir", fmu_dir,
                  "--quiet", *plots, "--out", str(tmp_path / "ride")]) == 0
-    assert (tmp_path / "ride" / "ride.png").exists() == (layout == "oe")
+    for figure in ("ride", "ride_transmissibility", "ride_dlc"):
+        assert (tmp_path / "ride" / f"{figure}.png").exists() == (layout == "oe")
     printed = capsys.readouterr().out
     assert "ride_aw_vertical" in printed and "dlc_max" in printed
     figures = json.loads((tmp_path / "ride" / "summary.json").read_text())

@@ -293,9 +293,8 @@ def time_figures(results, folder, options, scenario=None):
     paths.append(time_figure(results, whole, options.path(folder, f"{whole.stem}{WHOLE_RUN}"),
                              options, scenario, head, zoom=False))
     if scenario is not None and scenario.road:  # a run over a road: the road and the seat
-        from .ride_plots import STEM, ride_figure
-        paths.append(ride_figure(results, options.path(folder, STEM), options,
-                                 scenario, scenario.settle_from))
+        from .ride_plots import ride_figures
+        paths.extend(ride_figures(results, folder, options, scenario))
     return paths
 
 
