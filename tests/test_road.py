@@ -133,11 +133,9 @@ def test_a_longer_run_builds_its_road_again_a_shorter_one_keeps_it():
 
 
 def test_a_sweep_varies_the_road_class_speed_and_seed(tmp_path):
-    from pathlib import Path
-
     from pneumaroll.orchestrator.sweep.spec import SweepError, apply_scenario_changes, load_spec
     from pneumaroll.orchestrator.sweep.plots import _categories
-    example = Path(__file__).resolve().parent.parent / "examples" / "ride_sweep.toml"
+    example = "ride-sweep"  # the built-in sweep
     spec = load_spec(example)
     assert len(spec.cases) == 18  # 3 classes x 3 speeds x 2 layouts
     assert {c.parameters["scenario.road.class"] for c in spec.cases} == {"B", "C", "D"}

@@ -9,7 +9,9 @@ def register(sub):
     p = sub.add_parser("sweep", help="parameter sweep on Dask (resumable)",
                        description="Run every case of a sweep spec on a Dask cluster; running the "
                                    "same command again runs only the missing or failed cases.")
-    p.add_argument("spec", help="sweep spec (.toml)")
+    from ..sweep.spec import builtin_sweep_names
+    p.add_argument("spec", help="sweep spec (.toml), or a built-in sweep by name "
+                                f"({', '.join(builtin_sweep_names())})")
     p.add_argument("--out", help="output folder (default results/sweep-<spec name>)")
     from .argtypes import (add_cluster_options, add_figure_options, add_fmu_dir_option,
                            add_quiet_option, count)

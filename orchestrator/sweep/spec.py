@@ -44,6 +44,7 @@ import itertools
 import json
 import math
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -388,15 +389,34 @@ def _effective(case_params, layout, scenario, swept, where, plumbing=None):
     return values
 
 
+BUILTIN_SWEEPS = resources.files(__package__) / "builtin_sweeps"  # package data
+"""The built-in sweep specs (``ride-sweep``), run by name: ``pneumaroll sweep ride-sweep``."""
+
+
+def builtin_sweep_names():
+    return sorted(p.name.removesuffix(".toml") for p in BUILTIN_SWEEPS.iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def builtin_sweep(name):
+    """The file of the built-in sweep ``name`` when ``name`` is one and no file of that name
+    exists here, else None."""
+    name = str(name)
+    if name.endswith(".toml") or Path(name).exists() or name not in builtin_sweep_names():
+        return None
+    return Path(str(BUILTIN_SWEEPS / f"{name}.toml"))
+
+
 def load_spec(path, max_cases=None):
-    """Read and validate a sweep spec file; returns a :class:`SweepSpec` with its cases.
+    """Read and validate a sweep spec file, or a built-in sweep by name
+    (:func:`builtin_sweep_names`); returns a :class:`SweepSpec` with its cases.
 
     Raises
     ------
     SweepError
         One line naming the file and the key at fault.
     """
-    path = Path(path)
+    path = builtin_sweep(path) or Path(path)
     doc, text = read_toml(path, SweepError, "sweep spec")
     return from_dict(doc, source=str(path), text=text, base_dir=path.parent, max_cases=max_cases)
 
