@@ -559,3 +559,56 @@ def test_sobol_report_carries_the_intervals_and_flags_noise_at_a_small_n(tmp_pat
 def test_noisy_sobol_indices_are_flagged(indices, flagged):
     from pneumaroll.orchestrator.design.sensitivity import index_problems
     assert index_problems(["a", "b"], {k: np.asarray(v) for k, v in indices.items()}) == flagged
+
+
+RIDE_STUDY = """
+scenarios = ["ride-short.toml"]
+layouts = ["balanced"]
+stop_time = 6.0
+seed = 2
+[parameters]
+"pneumatics.dead_band" = {min = "3 mm", max = "9 mm"}
+[[objectives]]
+figure = "ride_aw_vertical"
+[[objectives]]
+figure = "dlc_max"
+[[objectives]]
+figure = "air_per_100km_kg"
+[optimize]
+population = 4
+generations = 1
+"""
+
+
+@pytest.mark.slow
+def test_ride_measures_as_objectives_are_those_of_single_runs(tmp_path, client, fmu_dir):
+    """A tiny optimisation of the dead band on a short ride (6 s on a class-B road, measured
+    from 2 s): each design's ride objectives are the key figures of a single run of its
+    parameter set, and they carry their units."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    from pneumaroll.orchestrator import run
+    from pneumaroll.orchestrator.inputs.scenarios import BUILTIN_DIR
+    from pneumaroll.orchestrator.report.summary import key_figures
+    text = Path(str(BUILTIN_DIR / "ride.toml")).read_text()
+    for old, new in (("stop_time = 65.0", "stop_time = 6.0"), ("settle_from = 5.0", "settle_from = 2.0"),
+                     ('name = "ride"', 'name = "ride-short"'), ('class = "C"', 'class = "B"')):
+        assert old in text
+        text = text.replace(old, new)
+    scenario = write(tmp_path, text, "ride-short.toml")
+    spec = load_spec(write(tmp_path, RIDE_STUDY))
+    assert [o.ref.unit for o in spec.objectives] == ["m/s2", "-", "kg"]
+    run_optimize(spec, tmp_path / "out", client=client, fmu_dir=fmu_dir, progress=False, plots=False)
+    table = pd.read_csv(tmp_path / "out" / "evaluations.csv")
+    assert len(table) == 4
+    names = ("ride_aw_vertical", "dlc_max", "air_per_100km_kg")
+    for _, row in table.head(2).iterrows():  # two designs run again alone
+        case = json.loads((tmp_path / "out" / "cases" / row["case_ids"] / "summary.json").read_text())
+        single = key_figures(run(str(scenario), "balanced", fmu_dir=fmu_dir,
+                                 overrides=case["case"]["parameters"]), settle_from=2.0)
+        for name in names:
+            column = next(c for c in table.columns if c.startswith(f"ride-short:{name}"))
+            assert row[column] == pytest.approx(single[name], rel=1e-9), name
+    assert table["ride-short:air_per_100km_kg [kg]"].nunique() > 1  # the dead band matters

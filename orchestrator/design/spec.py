@@ -102,9 +102,14 @@ UNIT_SUFFIXES = {"deg": "deg", "s": "s", "kg": "kg", "psi": "psi", "lbf": "lbf",
 
 
 def figure_unit(name):
-    """The unit of a key figure from its name's suffix (``peak_roll_deg`` -> ``deg``)."""
+    """The unit of a key figure from its name's suffix (``peak_roll_deg`` -> ``deg``), else
+    the unit its row of the key-figure table gives (``ride_aw_vertical`` -> ``m/s2``), else
+    ``"-"``."""
     suffix = name.rsplit("_", 1)[-1]
-    return UNIT_SUFFIXES.get(suffix, "-")
+    if suffix in UNIT_SUFFIXES:
+        return UNIT_SUFFIXES[suffix]
+    from ..report.summary import KEY_FIGURES
+    return next((f.unit for f in KEY_FIGURES if f.name == name and f.unit), "-")
 
 
 @dataclass(frozen=True)
