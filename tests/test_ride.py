@@ -200,3 +200,39 @@ def test_the_ride_figures_road_psd_lies_in_its_class_band():
     gd = road.ROAD_CLASSES["C"] * (n[near] / road.N0) ** -2
     ratio = np.exp(np.mean(np.log(psd[near] / gd)))
     assert 1 / road.CLASS_BAND < ratio < road.CLASS_BAND
+
+
+def test_compare_on_a_ride_shows_roll_and_ride_side_by_side(fmu_dir, tmp_path, capsys):
+    """``compare`` on a short ride (6 s, measured from 2 s): the table lists the roll and the
+    ride figures of both layouts in display units, the values of the runs' summaries; figures
+    that apply to neither run (the EU drop-test ones) are left out of the terminal's table."""
+    import json
+    import re
+
+    from pneumaroll.orchestrator.cli import main
+    from pneumaroll.orchestrator.inputs.scenarios import BUILTIN_DIR
+    from pneumaroll.orchestrator.report.summary import KEY_FIGURES
+    text = BUILTIN_DIR.joinpath("ride.toml").read_text()
+    text = text.replace("stop_time = 65.0", "stop_time = 6.0").replace("settle_from = 5.0",
+                                                                       "settle_from = 2.0")
+    (tmp_path / "ride.toml").write_text(text)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(tmp_path / "ride.toml"), "--quiet", "--no-plots", "--fmu-dir",
+                 fmu_dir, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    start = printed.index("key figures (display units; the table in key_figures.md):")
+    rows = {cells[0]: cells[1:] for cells in (re.split(r"\s{2,}", line.strip())
+                                              for line in printed[start + 3:]) if len(cells) == 3}
+    summaries = {layout: json.loads((out / "ride" / layout / "summary.json").read_text())
+                 for layout in ("oe", "balanced")}
+    shown = {"peak_roll_deg", "roll_rms_deg", "pitch_rms_deg", "ride_aw_vertical",
+             "ride_vdv_vertical", "ride_aw_lateral", "dlc_max", "suspension_travel_rms_in",
+             "air_per_100km_kg"}
+    for figure in KEY_FIGURES:
+        if figure.name in shown:
+            assert re.search(r"\[.+\]$", figure.table) or figure.name == "dlc_max", figure.table
+            assert rows[figure.table] == [format(summaries[l][figure.name], figure.fmt)
+                                          for l in ("oe", "balanced")], figure.name
+    assert not any(label.startswith("EU 96/53") for label in rows)
+    table = (out / "key_figures.md").read_text()
+    assert "| RMS roll [deg] |" in table and "| ride a_w vertical [m/s2] |" in table

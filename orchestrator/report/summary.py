@@ -128,17 +128,18 @@ KEY_FIGURES = (
               "ISO 2631-1 weighted RMS vertical acceleration at the seat", "m/s2"),
     KeyFigure("ride_vdv_vertical", "ride VDV vertical [m/s1.75]", ".3f",
               "ISO 2631-1 vibration dose value at the seat", "m/s1.75"),
-    KeyFigure("ride_aw_lateral", None, words="ISO 2631-1 weighted RMS lateral acceleration at "
-              "the seat", unit="m/s2"),
+    KeyFigure("ride_aw_lateral", "ride a_w lateral [m/s2]", ".3f", "ISO 2631-1 weighted RMS "
+              "lateral acceleration at the seat", "m/s2"),
     *(KeyFigure(f"dlc_{c}", None, words=f"dynamic load coefficient of tire {c}",
                 printed=False) for c in ALL_CORNERS),
     KeyFigure("dlc_max", "dynamic load coefficient (largest)", ".3f",
               "largest dynamic load coefficient"),
     KeyFigure("suspension_travel_rms_in", "RMS suspension travel [in]", ".3f",
               "largest RMS suspension travel", "in"),
-    KeyFigure("suspension_travel_peak_in", None, words="peak suspension travel", unit="in"),
-    KeyFigure("pitch_rms_deg", None, words="RMS pitch angle", unit="deg"),
-    KeyFigure("roll_rms_deg", None, words="RMS roll angle", unit="deg"),
+    KeyFigure("suspension_travel_peak_in", "peak suspension travel [in]", ".3f",
+              "peak suspension travel", "in"),
+    KeyFigure("pitch_rms_deg", "RMS pitch [deg]", ".3f", "RMS pitch angle", "deg"),
+    KeyFigure("roll_rms_deg", "RMS roll [deg]", ".3f", "RMS roll angle", "deg"),
     # the EU 96/53 air-suspension equivalence (report/road_friendliness.py), from a drop test
     KeyFigure("eu_natural_frequency_hz", "EU 96/53 sprung-mass frequency [Hz]", ".3f",
               "sprung-mass frequency over the drive axles (EU 96/53)", "Hz"),

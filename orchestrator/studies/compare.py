@@ -60,12 +60,13 @@ def table(summaries):
 
 def text_table(summaries):
     """The key-figure table for a terminal: a row per figure (words and display unit) that
-    any of these scenarios has, a column per scenario and layout (two header lines: scenario,
+    applies to any of these scenarios' runs, a column per scenario and layout (two header lines: scenario,
     layout), numbers right-aligned; the same cells as :func:`table`."""
     cols = [(s, lay) for s in summaries for lay in ordered(summaries[s])]
     rows = [(label, [_cell(summaries[s][l], key, fmt) for s, l in cols])
             for key, label, fmt in TABLE_FIGURES]
-    rows = [(label, cells) for label, cells in rows if set(cells) != {"-"}]  # none of these
+    rows = [(label, cells) for label, cells in rows  # none of these, or applies to none
+            if not set(cells) <= {"-", "n/a"}]
     heads = [(s, "OE" if l == "oe" else l) for s, l in cols]
     widths = [max(len(s), len(l), *(len(cells[k]) for _, cells in rows))
               for k, (s, l) in enumerate(heads)]
