@@ -58,6 +58,11 @@ FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration
 """SI unit of the signal fields that are not in the unit of the input itself."""
 
 
+STILL_SAMPLES = 2001
+"""At most this many samples show a road height still after ``settle_from``
+(:meth:`Scenario.drive_road_step`)."""
+
+
 def field_unit(input_name, field_name):
     """The SI unit of field ``field_name`` of a signal driving ``input_name`` (``"s"``, ``"m"``)."""
     return FIELD_UNITS.get(field_name, INPUT_UNITS.get(input_name))
@@ -151,8 +156,10 @@ class Scenario:
         stay still from ``settle_from`` to the end (sampled on the output grid), else 0.0: a
         step-down or drop test's input (the EU 96/53 figures apply)."""
         names = [f"z_r_{c}" for c in CORNERS]
-        after = np.linspace(self.settle_from, self.stop_time,
-                            max(2, round((self.stop_time - self.settle_from) / self.output_interval) + 1))
+        if not all(name in self.inputs for name in names):
+            return 0.0
+        samples = round((self.stop_time - self.settle_from) / self.output_interval) + 1
+        after = np.linspace(self.settle_from, self.stop_time, min(max(2, samples), STILL_SAMPLES))
         steps = []
         for name in names:
             signal = self.input_signal(name)
