@@ -57,12 +57,17 @@ def free_decay(t, y):
     exactly half a damped period apart and successive ones shrink by ``exp(-delta)``,
     ``delta = pi zeta / sqrt(1 - zeta^2)`` (the half-cycle logarithmic decrement), so
     ``zeta = delta / sqrt(pi^2 + delta^2)``; each extremum is refined by the parabola through
-    its sample and its neighbours.  Undetermined with fewer than two extrema (an oscillation
-    too damped to swing back) or when the oscillation has not died out over the second half of
-    the record (its course there would not be the final one)."""
+    its sample and its neighbours.  Undetermined when the oscillation has not died out over the
+    second half of the record (to :data:`SMALLEST_EXTREMUM` of its largest swing: its course
+    there would not be the final one), or with fewer than two extrema (an oscillation too
+    damped to swing back)."""
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     d = y - final_course(t, y)
+    tail = t >= t[0] + 0.5 * (t[-1] - t[0])
+    if np.max(np.abs(d[tail])) > SMALLEST_EXTREMUM * np.max(np.abs(d)):
+        return None, None, (f"the oscillation has not died out by the second half of the run: "
+                            f"run at least {2 * t[-1] - t[0]:.3g} s")
     times, sizes = [], []
     for i in _turning_points(d):
         ti, di = _parabola_peak(t[i - 1:i + 2], d[i - 1:i + 2])
@@ -76,10 +81,6 @@ def free_decay(t, y):
     if len(sizes) < 2:
         return None, None, ("the oscillation does not swing back after the step (fewer than "
                             "two extrema of its decay)")
-    tail = t >= t[0] + 0.5 * (t[-1] - t[0])
-    if np.max(np.abs(d[tail])) > SMALLEST_EXTREMUM * abs(sizes[0]):
-        return None, None, (f"the oscillation has not died out by the second half of the run: "
-                            f"run at least {2 * t[-1] - t[0]:.3g} s")
     half_periods = np.diff(times)
     decrements = np.log(np.abs(np.array(sizes[:-1]) / np.array(sizes[1:])))
     ratios = decrements / np.sqrt(math.pi**2 + decrements**2)
