@@ -86,3 +86,25 @@ def test_the_drop_test_gives_the_directives_figures(layout, fmu_dir):
     assert 1.0 < figures["eu_natural_frequency_hz"] < 1.2, why
     assert 0.5 < figures["eu_damping_ratio"] < 0.8
     assert figures["eu_road_friendly"] is True
+
+
+def test_the_drop_test_figure_marks_the_extrema_the_figures_are_read_from(monkeypatch, tmp_path):
+    """On a single-DOF decay released from rest the marked extrema sit half a damped period
+    apart from t = 0 (``k pi / w_d``), and the legend gives the figures."""
+    from pneumaroll.orchestrator.report import drop_test_plots, figure_style
+    t = np.arange(0.0, 6.0, 0.002)
+    body = {"truck.heave": single_dof(1.2, 0.3, t), "truck.pitch": 0 * t, "truck.roll": 0 * t}
+    meta = {"parameters": {"truck": TruckParams().as_dict()}, "drive_road_step": -0.08,
+            "scenario": "drop-test"}
+    result = SimulationResult.from_columns(t, body, metadata=meta)
+    drawn = {}
+    monkeypatch.setattr(figure_style, "save_figure", lambda path, fig, **kw: drawn.update(fig=fig))
+    drop_test_plots.drop_test_figure({"oe": result}, tmp_path / "eu.png",
+                                     figure_style.FigureOptions(), 0.0)
+    ax = drawn["fig"].axes[0]
+    markers = [line for line in ax.lines if line.get_marker() == "o"]
+    half_period = 1 / (2 * 1.2 * math.sqrt(1 - 0.09))
+    assert markers[0].get_xdata() == pytest.approx(half_period * np.arange(1, 4), rel=FREQUENCY_TOLERANCE)
+    frequency, damping, _ = rf.free_decay(t, single_dof(1.2, 0.3, t))
+    legend = [text.get_text() for text in ax.get_legend().get_texts()]
+    assert f"OE: {frequency:.3f} Hz, damping ratio {damping:.3f}" in legend

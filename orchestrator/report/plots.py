@@ -295,6 +295,10 @@ def time_figures(results, folder, options, scenario=None):
     if scenario is not None and scenario.road:  # a run over a road: the road and the seat
         from .ride_plots import ride_figures
         paths.extend(ride_figures(results, folder, options, scenario))
+    if scenario is not None and scenario.drive_road_step():  # a drop test: the EU 96/53 decay
+        from .drop_test_plots import STEM, drop_test_figure
+        paths.append(drop_test_figure(results, options.path(folder, STEM), options,
+                                      scenario.settle_from))
     return paths
 
 

@@ -68,6 +68,20 @@ def free_decay(t, y):
     if np.max(np.abs(d[tail])) > SMALLEST_EXTREMUM * np.max(np.abs(d)):
         return None, None, (f"the oscillation has not died out by the second half of the run: "
                             f"run at least {2 * t[-1] - t[0]:.3g} s")
+    times, sizes = decay_extrema(t, d)
+    if len(sizes) < 2:
+        return None, None, ("the oscillation does not swing back after the step (fewer than "
+                            "two extrema of its decay)")
+    half_periods = np.diff(times)
+    decrements = np.log(np.abs(np.array(sizes[:-1]) / np.array(sizes[1:])))
+    ratios = decrements / np.sqrt(math.pi**2 + decrements**2)
+    return float(1.0 / (2.0 * half_periods.mean())), float(ratios.mean()), ""
+
+
+def decay_extrema(t, d):
+    """``(times, sizes)`` of the first :data:`EXTREMA` extrema of alternating sign of the
+    oscillation ``d`` (about its final course), each refined by a parabola, stopping at one
+    smaller than :data:`SMALLEST_EXTREMUM` of the first."""
     times, sizes = [], []
     for i in _turning_points(d):
         ti, di = _parabola_peak(t[i - 1:i + 2], d[i - 1:i + 2])
@@ -78,13 +92,16 @@ def free_decay(t, y):
         sizes.append(di)
         if len(sizes) == EXTREMA:
             break
-    if len(sizes) < 2:
-        return None, None, ("the oscillation does not swing back after the step (fewer than "
-                            "two extrema of its decay)")
-    half_periods = np.diff(times)
-    decrements = np.log(np.abs(np.array(sizes[:-1]) / np.array(sizes[1:])))
-    ratios = decrements / np.sqrt(math.pi**2 + decrements**2)
-    return float(1.0 / (2.0 * half_periods.mean())), float(ratios.mean()), ""
+    return times, sizes
+
+
+def oscillation(result, settle_from):
+    """``(t, y)``: the sprung mass's displacement [m] above the drive axles from
+    ``settle_from`` on (:func:`sprung_mass_above_drive_axles`)."""
+    t = np.asarray(result.time, dtype=float)
+    keep = t >= settle_from - 1e-12
+    body = (np.asarray(result[f"truck.{n}"], dtype=float)[keep] for n in ("heave", "pitch", "roll"))
+    return t[keep], sprung_mass_above_drive_axles(ride.truck_model(result), *body)
 
 
 def final_course(t, y):
@@ -146,13 +163,7 @@ def figures(result, settle_from, reasons):
     out = dict.fromkeys(EU_FIGURES)
     why = _not_applicable(result)
     if not why:
-        t_all = np.asarray(result.time, dtype=float)
-        keep = t_all >= settle_from - 1e-12
-        model = ride.truck_model(result)
-        y = sprung_mass_above_drive_axles(
-            model, *(np.asarray(result[f"truck.{n}"], dtype=float)[keep]
-                     for n in ("heave", "pitch", "roll")))
-        frequency, damping, why = free_decay(t_all[keep], y)
+        frequency, damping, why = free_decay(*oscillation(result, settle_from))
         if not why:
             out.update(eu_natural_frequency_hz=frequency, eu_damping_ratio=damping,
                        eu_road_friendly=bool(frequency <= MAX_FREQUENCY
@@ -160,6 +171,11 @@ def figures(result, settle_from, reasons):
     if why:
         reasons.update({name: why for name in EU_FIGURES})
     return out
+
+
+def applies(result):
+    """Whether the EU figures apply to ``result`` (a drop test's run of a free body)."""
+    return not _not_applicable(result)
 
 
 def _not_applicable(result):
