@@ -15,9 +15,9 @@ eu_road_friendly
 The oscillation is the body's vertical displacement above the drive-axle group (the mean of
 ``z + s_i theta`` over the four drive corners, docs/model.md 4.2) from ``settle_from`` (the
 scenario's: the moment the drive axles' road has stepped down) to the end, about the course it
-settles along (:func:`final_course`).  The figures apply to a run whose drive-axle road heights stepped before
-``settle_from`` and stay still after it (``metadata["drive_road_step"]``); any other run has
-them ``None`` with the reason.
+settles along (:func:`final_course`).  The figures apply to a run whose drive-axle road
+heights stepped before ``settle_from`` and stay still after it
+(``metadata["drive_road_step"]``); any other run has them ``None`` with the reason.
 """
 from __future__ import annotations
 
@@ -39,7 +39,9 @@ EXTREMA = 3
 the directive's 20 % or more has decayed to a few per cent of its first swing by then."""
 SMALLEST_EXTREMUM = 0.02
 """Extrema smaller than this fraction of the first are left out (the leveling valves' slow
-creep and the axles' own oscillation would decide them, not the body's decay)."""
+creep and the axles' own oscillation would decide them, not the body's decay); an oscillation
+still swinging by more than this fraction of its largest swing over the record's second half
+has not died out."""
 SLOWEST = 4.0
 """The creep's time constant is at least a quarter of the second half of the record: a slow
 course, never a fast exponential that would follow the oscillation's last swings (and grow

@@ -267,7 +267,8 @@ def _air_per_100km(result, t, used, settle_from, reasons):
     """Tank air per 100 km driven from ``settle_from`` on, or ``None`` (reason in ``reasons``)."""
     speed = road_speed(result)
     if speed is None:
-        reasons["air_per_100km_kg"] = "not applicable: the scenario drives no road at a speed (road.speed)"
+        reasons["air_per_100km_kg"] = ("not applicable: the scenario drives no road at a speed "
+                                       "(road.speed)")
         return None
     if not len(used) or not np.all(np.isfinite(used)):
         reasons["air_per_100km_kg"] = "the run has no tank air (pneumatics.m_tank_used)"
