@@ -430,6 +430,10 @@ def test_shipped_studies_are_valid_and_sized_as_documented():
     opt = load_spec(examples / "optimize_balanced.toml")
     require_optimize(opt)
     assert opt.optimize["population"] * opt.optimize["generations"] == 128
+    roll_ride = load_spec(examples / "optimize_roll_ride.toml")
+    require_optimize(roll_ride)
+    assert roll_ride.optimize["population"] * roll_ride.optimize["generations"] == 24
+    assert [o.ref.unit for o in roll_ride.objectives] == ["deg", "m/s2", "kg"]
     sens = load_spec(examples / "sensitivity_assumed.toml")
     require_sensitivity(sens)
     assert len(sample(sens)) * len(sens.layouts) == 768 == 64 * (4 + 2) * 2
