@@ -58,6 +58,11 @@ FIELD_UNITS = {"t_on": "s", "t_off": "s", "ramp": "s", "t_start": "s", "duration
 """SI unit of the signal fields that are not in the unit of the input itself."""
 
 
+STILL_SAMPLES = 2001
+"""At most this many samples show a road height still after ``settle_from``
+(:meth:`Scenario.drive_road_step`)."""
+
+
 def field_unit(input_name, field_name):
     """The SI unit of field ``field_name`` of a signal driving ``input_name`` (``"s"``, ``"m"``)."""
     return FIELD_UNITS.get(field_name, INPUT_UNITS.get(input_name))
@@ -156,6 +161,24 @@ class Scenario:
         if new.road and "inputs" not in changes and new.stop_time > new.road_until * (1 + 1e-12):
             return new.with_road(new.road)
         return new
+
+    def drive_road_step(self):
+        """The step [m] of the drive axles' road heights before ``settle_from`` when all four
+        stay still from ``settle_from`` to the end (sampled on the output grid), else 0.0: a
+        step-down or drop test's input (the EU 96/53 figures apply)."""
+        names = [f"z_r_{c}" for c in CORNERS]
+        if not all(name in self.inputs for name in names):
+            return 0.0
+        samples = round((self.stop_time - self.settle_from) / self.output_interval) + 1
+        after = np.linspace(self.settle_from, self.stop_time, min(max(2, samples), STILL_SAMPLES))
+        steps = []
+        for name in names:
+            signal = self.input_signal(name)
+            held = np.array([signal(t) for t in after])
+            if np.ptp(held) > 1e-9:
+                return 0.0
+            steps.append(float(held[0]) - float(signal(0.0)))
+        return float(np.mean(steps)) if min(map(abs, steps)) > 1e-6 else 0.0
 
     def with_road(self, road):
         """A copy on the road table ``road`` (the form of a scenario file's), its road heights

@@ -24,6 +24,12 @@ air_used_kg
     Air taken from the tank for the manoeuvre (``m_tank_used`` at the end); ``None`` when the
     valves are still drawing air over the last part of the run (the tail window of
     :mod:`.settling`).
+air_per_100km_kg
+    Air taken from the tank per 100 km driven [kg] on a run over a road at a speed (the
+    scenario's ``road.speed``): the tank's air drawn from ``settle_from`` to the end over the
+    distance driven meanwhile, times 100 km (so a ride scenario's lead-in is left out; from
+    t = 0 and with the valves at rest at the end it is ``air_used_kg`` x 100 km / distance).
+    A rate, so it is given while the valves still draw; ``None`` without a road speed.
 energy_residual_J
     Sum over steps of the mismatch between the work the truck and the pneumatics see at the
     connections (coupling-error estimate; 0 for the monolithic reference).
@@ -38,7 +44,9 @@ in :mod:`.roll_stability`; a steered run's (``rearward_amplification``,
 in :mod:`.stop_contact`; the deflections' response lags (``deflection_lag_*_s``) and their
 settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`; the
 ride figures (``ride_aw_vertical``, ``ride_vdv_vertical``, ``dlc_max``, suspension travel,
-pitch and roll RMS), taken from ``settle_from`` on, in :mod:`.ride`.
+pitch and roll RMS), taken from ``settle_from`` on, in :mod:`.ride`; the EU 96/53 check of a
+drop test (``eu_natural_frequency_hz``, ``eu_damping_ratio``, ``eu_road_friendly``) in
+:mod:`.road_friendliness`.
 
 A figure that is ``None`` has its reason in the second value :func:`evaluate` returns (and in
 ``summary.json`` under ``undetermined``).
@@ -55,7 +63,9 @@ from pneumaroll.interface import ALL_CORNERS
 from pneumaroll.layout import CORNERS
 from pneumaroll.units import DEG, INCH, LBF, PSI
 
-from . import response_lag, ride, roll_stability, settling, stop_contact, yaw_stability
+from ..inputs.quantities import quantity
+from . import (response_lag, ride, road_friendliness, roll_stability, settling, stop_contact,
+               yaw_stability)
 
 
 
@@ -89,6 +99,8 @@ KEY_FIGURES = (
               "in"),
     KeyFigure("deflection_settling_time_s", "deflection settling [s]", ".2f"),
     KeyFigure("air_used_kg", "air used [kg]", ".4f", "air used from the tank", "kg"),
+    KeyFigure("air_per_100km_kg", "air per 100 km [kg]", ".3f",
+              "air used from the tank per 100 km driven", "kg"),
     KeyFigure("energy_residual_J", "energy residual [J]", ".3g"),
     KeyFigure("final_roll_deg", None, words="roll angle at the end of the run", unit="deg"),
     # roll stability (report/roll_stability.py); the thresholds only where a wheel lifted or
@@ -125,17 +137,25 @@ KEY_FIGURES = (
               "ISO 2631-1 weighted RMS vertical acceleration at the seat", "m/s2"),
     KeyFigure("ride_vdv_vertical", "ride VDV vertical [m/s1.75]", ".3f",
               "ISO 2631-1 vibration dose value at the seat", "m/s1.75"),
-    KeyFigure("ride_aw_lateral", None, words="ISO 2631-1 weighted RMS lateral acceleration at "
-              "the seat", unit="m/s2"),
+    KeyFigure("ride_aw_lateral", "ride a_w lateral [m/s2]", ".3f", "ISO 2631-1 weighted RMS "
+              "lateral acceleration at the seat", "m/s2"),
     *(KeyFigure(f"dlc_{c}", None, words=f"dynamic load coefficient of tire {c}",
                 printed=False) for c in ALL_CORNERS),
     KeyFigure("dlc_max", "dynamic load coefficient (largest)", ".3f",
               "largest dynamic load coefficient"),
     KeyFigure("suspension_travel_rms_in", "RMS suspension travel [in]", ".3f",
               "largest RMS suspension travel", "in"),
-    KeyFigure("suspension_travel_peak_in", None, words="peak suspension travel", unit="in"),
-    KeyFigure("pitch_rms_deg", None, words="RMS pitch angle", unit="deg"),
-    KeyFigure("roll_rms_deg", None, words="RMS roll angle", unit="deg"),
+    KeyFigure("suspension_travel_peak_in", "peak suspension travel [in]", ".3f",
+              "peak suspension travel", "in"),
+    KeyFigure("pitch_rms_deg", "RMS pitch [deg]", ".3f", "RMS pitch angle", "deg"),
+    KeyFigure("roll_rms_deg", "RMS roll [deg]", ".3f", "RMS roll angle", "deg"),
+    # the EU 96/53 air-suspension equivalence (report/road_friendliness.py), from a drop test
+    KeyFigure("eu_natural_frequency_hz", "EU 96/53 sprung-mass frequency [Hz]", ".3f",
+              "sprung-mass frequency over the drive axles (EU 96/53)", "Hz"),
+    KeyFigure("eu_damping_ratio", "EU 96/53 damping ratio", ".3f",
+              "sprung-mass damping ratio over the drive axles (EU 96/53)"),
+    KeyFigure("eu_road_friendly", "EU 96/53 road-friendly", "", "EU 96/53 air-suspension "
+              "equivalence met"),
 )
 """Every key figure, in the order of ``summary.json`` (:func:`key_figures` makes them; a test
 ties the two): the one list the comparison table, the run's printout, the sweep's figures and
@@ -143,6 +163,8 @@ a sweep spec's ``figures`` read."""
 
 KEY_FIGURE_NAMES = tuple(f.name for f in KEY_FIGURES)
 
+PER_DISTANCE = 100e3
+"""The distance air use is given per [m]: 100 km."""
 AIR_STILL_DRAWN = 1e-3
 """Air use is undetermined when the tank gave more than this fraction of it over the tail."""
 
@@ -202,6 +224,7 @@ def evaluate(result, settle_from=0.0):
         "peak_deflection_in": peak(x_max, INCH),
         "deflection_settling_time_s": x_settle,
         "air_used_kg": _air_used(t, used, settle_from, reasons),
+        "air_per_100km_kg": _air_per_100km(result, t, used, settle_from, reasons),
         "energy_residual_J": float(result.metadata.get("energy_residual_J", 0.0)),
         "final_roll_deg": None if roll_ref is None else float(roll_ref / DEG),
     }
@@ -212,6 +235,7 @@ def evaluate(result, settle_from=0.0):
     figures.update(stop_contact.figures(result))
     figures.update(response_lag.figures(result, settle_from, reasons))
     figures.update(ride.figures(result, settle_from, reasons))
+    figures.update(road_friendliness.figures(result, settle_from, reasons))
     if _body_fixed(result):
         for name in ("peak_roll_deg", "roll_settling_time_s", "peak_pitch_deg", "final_roll_deg"):
             figures[name] = None
@@ -239,3 +263,30 @@ def _air_used(t, used, settle_from, reasons):
                                   f"{settling.suggest_stop_time(T, settle_from):g} s")
         return None
     return total
+
+
+def road_speed(result):
+    """The speed [m/s] a run drove its road at (its scenario's ``road.speed``), or None."""
+    speed = (result.metadata.get("road") or {}).get("speed")
+    if speed is None:
+        return None
+    return float(quantity(speed, "road.speed", "m/s"))
+
+
+def _air_per_100km(result, t, used, settle_from, reasons):
+    """Tank air per 100 km driven from ``settle_from`` on, or ``None`` (reason in ``reasons``)."""
+    speed = road_speed(result)
+    if speed is None:
+        reasons["air_per_100km_kg"] = ("not applicable: the scenario drives no road at a speed "
+                                       "(road.speed)")
+        return None
+    if not len(used) or not np.all(np.isfinite(used)):
+        reasons["air_per_100km_kg"] = "the run has no tank air (pneumatics.m_tank_used)"
+        return None
+    T = float(t[-1])
+    if T <= settle_from:
+        reasons["air_per_100km_kg"] = (f"the run ends at {T:g} s, before the measures start at "
+                                       f"{settle_from:g} s")
+        return None
+    drawn = float(used[-1]) - float(np.interp(settle_from, t, used))
+    return drawn * PER_DISTANCE / (speed * (T - settle_from))
