@@ -711,3 +711,20 @@ def c_source(plan):
             f"C kernel: the plan of layout {plan.layout!r} calls back into Python "
             "(radially compliant airsprings or a valve on a capacitive node)")
     return "\n".join([_PRELUDE, _substep_c(plan), "", _derivatives_c(plan), "", _step_c(plan)])
+
+
+def law_c_function(law):
+    """One :class:`~pneumaroll.inline.Law` with a single result as a C function
+    ``static double <name>(double params...)``, translated as the kernels are (the same
+    operations in the same order as :attr:`Law.function`)."""
+    if len(law.results) != 1:
+        raise KernelTranslationError(f"C law {law.name}: one result is translated, not "
+                                     f"{len(law.results)}")
+    args = {f"arg_{p}": "double" for p in law.params}
+    tree = law.statements({p: ast.Name(f"arg_{p}", ast.Load()) for p in law.params},
+                          {law.results[0]: "result"}, prefix="")
+    tr = _Translator(args, (), {})
+    tr.infer(tree)
+    tr.block(tree)
+    head = f"static double {law.name}({', '.join('double arg_' + p for p in law.params)})"
+    return "\n".join([head, "{"] + tr.declarations() + tr.lines + ["    return result;", "}"])

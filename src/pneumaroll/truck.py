@@ -18,6 +18,7 @@ from .linalg import expm
 
 from .constants import G
 from .errors import PhysicsError
+from .inline import Law
 from .interface import ALL_CORNERS, TRUCK_OUTPUTS
 from .parameters import TruckParams
 DRIVE = (2, 3, 4, 5)  # indices of ml, mr, rl, rr in ALL_CORNERS
@@ -51,14 +52,15 @@ class TruckModel:
         self.T = T
 
         K_s = np.diag([p.k_f, p.k_f, 0.0, 0.0, 0.0, 0.0])
-        if p.k_aux_roll:
-            # Roll stiffness between body and each drive axle: energy k (x_l - x_r)^2 / (2 d^2).
-            k = p.k_aux_roll / p.d**2
-            for left, right in ((2, 3), (4, 5)):
-                K_s[left, left] += k
-                K_s[right, right] += k
-                K_s[left, right] -= k
-                K_s[right, left] -= k
+        # Roll stiffness between body and each drive axle: energy k (x_l - x_r)^2 / (2 d^2).
+        # Added whatever its value (zero adds nothing, exactly): the formulas then do not
+        # branch on a parameter's value, so the generated C has one path (pneumaroll.truck_c).
+        k = p.k_aux_roll / p.d**2
+        for left, right in ((2, 3), (4, 5)):
+            K_s[left, left] += k
+            K_s[right, right] += k
+            K_s[left, right] -= k
+            K_s[right, left] -= k
         self.K_s = K_s
         self.C_s = np.diag([p.c_f, p.c_f, p.c_r, p.c_r, p.c_r, p.c_r])
         E = np.zeros((6, 4))
@@ -76,8 +78,7 @@ class TruckModel:
         Bq[:, 0:4] = -T.T @ E          # the airspring pushes body up and axle down
         Bq[2, 4] = p.m * p.r_phi        # lateral load transfer: +m a_y r_phi (ISO a_y)
         Bq[3:, 5:] = np.diag(self.k_t)  # road through the tires
-        if p.h_rc or p.h_unsprung:
-            _add_axle_load_transfer(p, Bq, K_g)
+        _add_axle_load_transfer(p, Bq, K_g)  # nothing when h_rc and h_unsprung are zero
         K = T.T @ K_s @ T + K_t - K_g
         if p.body_fixed:
             K[:3, :] = 0.0
@@ -386,17 +387,21 @@ LTR_NAMES = ("ltr_front", "ltr_middle", "ltr_rear", "ltr")
 """The load transfer ratios among the truck outputs: per axle and of the vehicle."""
 
 
+LOAD_TRANSFER_LAW = Law("load_transfer_ratio", ("left", "right"), ("ratio",), """
+total = left + right
+ratio = (right - left) / total if total > 0.0 else 0.0
+""", "(right - left) / (right + left), 0 when neither side carries any load.")
+"""One axle's (or one side's) load transfer ratio; the native FMUs' C is translated from it."""
+_ratio = LOAD_TRANSFER_LAW.function
+
+
 def load_transfer_ratios(loads):
     """``LTR = (F_right - F_left) / (F_right + F_left)`` of the front, middle and rear axle
     and of the vehicle (all right against all left tires) from the six tire loads (fl..rr).
     Negative when the left side carries more (a right-hand turn); -1 or +1 when one side's
     wheels are all off the ground."""
     fl, fr, ml, mr, rl, rr = loads
-    out = []
-    for left, right in ((fl, fr), (ml, mr), (rl, rr), (fl + ml + rl, fr + mr + rr)):
-        total = left + right
-        out.append((right - left) / total if total > 0.0 else 0.0)
-    return out
+    return [_ratio(fl, fr), _ratio(ml, mr), _ratio(rl, rr), _ratio(fl + ml + rl, fr + mr + rr)]
 
 
 def truck_outputs(model, state, z_r=None):
