@@ -713,18 +713,26 @@ def c_source(plan):
     return "\n".join([_PRELUDE, _substep_c(plan), "", _derivatives_c(plan), "", _step_c(plan)])
 
 
-def law_c_function(law):
-    """One :class:`~pneumaroll.inline.Law` with a single result as a C function
-    ``static double <name>(double params...)``, translated as the kernels are (the same
-    operations in the same order as :attr:`Law.function`)."""
-    if len(law.results) != 1:
-        raise KernelTranslationError(f"C law {law.name}: one result is translated, not "
-                                     f"{len(law.results)}")
+def law_c_function(law, pointers=False):
+    """One :class:`~pneumaroll.inline.Law` as a C function, translated as the kernels are (the
+    same operations in the same order as :attr:`Law.function`): ``static double
+    <name>(double params...)`` for a law of one result, or with ``pointers`` ``static void
+    <name>(double params..., double *results...)``."""
+    if len(law.results) != 1 and not pointers:
+        raise KernelTranslationError(f"C law {law.name}: {len(law.results)} results need "
+                                     "pointers=True")
     args = {f"arg_{p}": "double" for p in law.params}
-    tree = law.statements({p: ast.Name(f"arg_{p}", ast.Load()) for p in law.params},
-                          {law.results[0]: "result"}, prefix="")
+    results = {r: f"result_{r}" for r in law.results}
+    tree = law.statements({p: ast.Name(f"arg_{p}", ast.Load()) for p in law.params}, results,
+                          prefix="")
     tr = _Translator(args, (), {})
     tr.infer(tree)
     tr.block(tree)
-    head = f"static double {law.name}({', '.join('double arg_' + p for p in law.params)})"
-    return "\n".join([head, "{"] + tr.declarations() + tr.lines + ["    return result;", "}"])
+    params = [f"double arg_{p}" for p in law.params]
+    if pointers:
+        head = f"static void {law.name}({', '.join(params + [f'double *out_{r}' for r in law.results])})"
+        tail = [f"    *out_{r} = result_{r};" for r in law.results]
+    else:
+        head = f"static double {law.name}({', '.join(params)})"
+        tail = [f"    return result_{law.results[0]};"]
+    return "\n".join([head, "{"] + tr.declarations() + tr.lines + tail + ["}"])

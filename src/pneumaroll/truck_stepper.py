@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from . import truck
+from .inline import Law
 from .errors import PhysicsError
 
 MAX_STATE_MAGNITUDE = 1e3
@@ -392,22 +393,32 @@ class TruckStepper:
         self._set_mode(airborne)
 
 
+LOAD_TRANSFER_RATES_LAW = Law("load_transfer_rates", ("l0", "r0", "l1", "r1", "l2", "r2"),
+                              ("q1", "q2"), """
+D = l0 + r0
+if D > 0.0:
+    q = (r0 - l0) / D
+    q1 = ((r1 - l1) - q * (l1 + r1)) / D
+    q2 = ((r2 - l2) - 2.0 * q1 * (l1 + r1) - q * (l2 + r2)) / D
+else:
+    q1 = 0.0
+    q2 = 0.0
+""", "First and second time derivatives of one load transfer ratio (right - left) / (right + "
+     "left) from the loads' own (left l, right r; 0, 1, 2: value, first, second).")
+"""For ``q = N / D``: ``q' = (N' - q D') / D``, ``q'' = (N'' - 2 q' D' - q D'') / D`` (the
+native FMUs' C is translated from it)."""
+_ratio_rates = LOAD_TRANSFER_RATES_LAW.function
+
+
 def _ltr_derivatives(loads, first, second):
     """First and second time derivatives of :func:`~pneumaroll.truck.load_transfer_ratios`
-    from those of the tire loads: for ``q = N / D`` (right minus left over their sum)
-    ``q' = (N' - q D') / D`` and ``q'' = (N'' - 2 q' D' - q D'') / D``."""
+    from those of the tire loads (:data:`LOAD_TRANSFER_RATES_LAW` per ratio)."""
     def sides(v):
         fl, fr, ml, mr, rl, rr = v
         return ((fl, fr), (ml, mr), (rl, rr), (fl + ml + rl, fr + mr + rr))
     d1, d2 = [], []
     for (l0, r0), (l1, r1), (l2, r2) in zip(sides(loads), sides(first), sides(second)):
-        D = l0 + r0
-        if not D > 0.0:
-            d1.append(0.0)
-            d2.append(0.0)
-            continue
-        q = (r0 - l0) / D
-        q1 = ((r1 - l1) - q * (l1 + r1)) / D
+        q1, q2 = _ratio_rates(l0, r0, l1, r1, l2, r2)
         d1.append(q1)
-        d2.append(((r2 - l2) - 2.0 * q1 * (l1 + r1) - q * (l2 + r2)) / D)
+        d2.append(q2)
     return d1, d2

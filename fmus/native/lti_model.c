@@ -1,0 +1,215 @@
+/* The native model (model.h) of a linear model with unilateral contacts: the runtime of lti.c
+ * over the numbers and tables of model_generated.h, which fmus/builder/native_truck.py writes
+ * from the Python truck (pneumaroll.truck_c: the matrices, the lift-off changes and the
+ * parameter checks, traced; the variables, from the FMU's modelDescription).
+ *
+ * values[] holds the parameters, then the inputs (the airspring forces F, absolute, then a_y
+ * and the road heights), then the outputs (the linear ones of the runtime, then the load
+ * transfer ratios).  The runtime's inputs are the forces' deviations F - F0. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "lti.h"
+#include "model.h"
+#include "model_generated.h"
+
+/* The runtime instance's memory, in doubles (lti_instance_size is checked against it). */
+#define LTI_MEMORY_DOUBLES (1 << 16)
+#define N_RATIOS 4
+
+typedef struct {
+    double numbers[TRUCK_NUMBERS];
+    LtiAssignment assignments[TRUCK_ASSIGNMENTS];
+    LtiContact contacts[6];
+    LtiModel lti;
+    LtiInstance *inst;
+    double F0;
+    double memory[LTI_MEMORY_DOUBLES];
+} Data;
+
+static void say(const ModelContext *ctx, int status, const char *text)
+{
+    if (ctx && ctx->log) ctx->log(ctx->env, status, text);
+}
+
+static void runtime_inputs(const Data *d, const double *values, double *u)
+{
+    for (int k = 0; k < TRUCK_M; k++) u[k] = values[GEN_FIRST_INPUT + k];
+    for (int k = 0; k < GEN_N_FORCES; k++) u[k] -= d->F0;
+}
+
+/* [u', u''] in the runtime's input order from the layer's derivatives[vr * order + k]. */
+static const double *runtime_derivatives(const double *derivatives, double *dd)
+{
+    if (!derivatives) return NULL;
+    int any = 0;
+    for (int k = 0; k < TRUCK_M; k++) {
+        for (int order = 1; order <= 2; order++) {
+            double v = order <= GEN_MAX_DERIVATIVE_ORDER
+                ? derivatives[(GEN_FIRST_INPUT + k) * GEN_MAX_DERIVATIVE_ORDER + order - 1] : 0.0;
+            dd[(order - 1) * TRUCK_M + k] = v;
+            any |= v != 0.0;
+        }
+    }
+    return any ? dd : NULL; /* all zero: held, bit for bit as without derivatives */
+}
+
+/* The side sums of the six tire loads (fl fr ml mr rl rr): each axle's and the vehicle's. */
+static void sides(const double *g, double left[N_RATIOS], double right[N_RATIOS])
+{
+    for (int axle = 0; axle < 3; axle++) { left[axle] = g[2 * axle]; right[axle] = g[2 * axle + 1]; }
+    left[3] = g[0] + g[2] + g[4];
+    right[3] = g[1] + g[3] + g[5];
+}
+
+static void write_outputs(const double *lin, double *values)
+{
+    double *out = values + GEN_FIRST_OUTPUT, left[N_RATIOS], right[N_RATIOS];
+    memcpy(out, lin, TRUCK_OUT * sizeof *out);
+    sides(lin + GEN_TIRE_LOADS, left, right);
+    for (int k = 0; k < N_RATIOS; k++) out[TRUCK_OUT + k] = load_transfer_ratio(left[k], right[k]);
+}
+
+static int fill_runtime(Data *d)
+{
+    const int offset = TRUCK_N * TRUCK_N + TRUCK_N * TRUCK_M + TRUCK_OUT * (TRUCK_N + TRUCK_M + 1);
+    for (int a = 0; a < TRUCK_ASSIGNMENTS; a++)
+        d->assignments[a] = (LtiAssignment){TRUCK_ASSIGNMENT[a][0], TRUCK_ASSIGNMENT[a][1],
+                                            TRUCK_ASSIGNMENT[a][2], d->numbers[offset + a]};
+    for (int k = 0; k < 6; k++)
+        d->contacts[k] = (LtiContact){TRUCK_WHEEL_FIRST[k + 1] - TRUCK_WHEEL_FIRST[k],
+                                      d->assignments + TRUCK_WHEEL_FIRST[k]};
+    d->lti = (LtiModel){TRUCK_N, TRUCK_M, TRUCK_OUT, 6, d->numbers, d->numbers + TRUCK_N * TRUCK_N,
+                        NULL, d->numbers + TRUCK_N * TRUCK_N + TRUCK_N * TRUCK_M, GEN_CONTACT_ROWS,
+                        d->contacts, GEN_MAX_STATE};
+    if (lti_instance_size(&d->lti) > sizeof d->memory) return 0;
+    d->inst = lti_init(d->memory, &d->lti);
+    return d->inst != NULL;
+}
+
+static int model_outputs(void *model, double *values, const ModelContext *ctx)
+{
+    Data *d = model;
+    double u[TRUCK_M], lin[TRUCK_OUT];
+    (void)ctx;
+    runtime_inputs(d, values, u);
+    lti_outputs(d->inst, u, lin);
+    write_outputs(lin, values);
+    return MODEL_OK;
+}
+
+static int initialize(void *model, double *values, const ModelContext *ctx)
+{
+    Data *d = model;
+    char text[512];
+    int guard = truck_numbers(values, d->numbers);
+    if (guard) {
+        snprintf(text, sizeof text, "parameters refused: %s", truck_guard_text(values, guard));
+        say(ctx, MODEL_ERROR, text);
+        return MODEL_ERROR;
+    }
+    if (!fill_runtime(d)) {
+        const char *problem = lti_model_problem(&d->lti);
+        snprintf(text, sizeof text, "the truck's model is not well formed: %s",
+                 problem ? problem : "its runtime needs more memory than the instance holds");
+        say(ctx, MODEL_ERROR, text);
+        return MODEL_ERROR;
+    }
+    d->F0 = values[GEN_F0];
+    return model_outputs(model, values, ctx);
+}
+
+static int discard(const ModelContext *ctx, double t, double h, const char *why)
+{
+    char text[640];
+    snprintf(text, sizeof text, "step from t = %.17g by %.17g s discarded: %s", t, h, why);
+    say(ctx, MODEL_DISCARD, text);
+    return MODEL_DISCARD;
+}
+
+static int step(void *model, double *values, const double *derivatives, double t, double h,
+                const ModelContext *ctx)
+{
+    Data *d = model;
+    double u[TRUCK_M], dd[2 * TRUCK_M], end[TRUCK_M], lin[TRUCK_OUT];
+    char why[512];
+    runtime_inputs(d, values, u);
+    const double *slopes = runtime_derivatives(derivatives, dd);
+    if (gen_input_problem(u, d->F0, why, sizeof why)) return discard(ctx, t, h, why);
+    if (slopes) {
+        /* The inputs at the step's end along their polynomial are in the domain too. */
+        lti_inputs_after(d->inst, u, slopes, h, end);
+        if (gen_input_problem(end, d->F0, why, sizeof why)) return discard(ctx, t, h, why);
+    }
+    int status = lti_step(d->inst, u, slopes, h);
+    if (status != LTI_OK) return status == LTI_DISCARD ? discard(ctx, t, h, lti_reason(d->inst))
+                                                       : (say(ctx, status, lti_reason(d->inst)), status);
+    if (slopes) memcpy(u, end, sizeof u);
+    lti_outputs(d->inst, u, lin);
+    write_outputs(lin, values);
+    return MODEL_OK;
+}
+
+static int output_derivative(void *model, const double *values, const double *derivatives,
+                             size_t vr, int order, double *value)
+{
+    Data *d = model;
+    double u[TRUCK_M], dd[2 * TRUCK_M], lin[TRUCK_OUT], first[TRUCK_OUT], second[TRUCK_OUT];
+    if (vr < GEN_FIRST_OUTPUT || vr >= GEN_N_VARIABLES || order < 1 || order > 2) return MODEL_ERROR;
+    runtime_inputs(d, values, u);
+    lti_output_derivatives(d->inst, u, runtime_derivatives(derivatives, dd), first, second);
+    size_t k = vr - GEN_FIRST_OUTPUT;
+    if (k < TRUCK_OUT) {
+        *value = order == 1 ? first[k] : second[k];
+        return MODEL_OK;
+    }
+    double l0[N_RATIOS], r0[N_RATIOS], l1[N_RATIOS], r1[N_RATIOS], l2[N_RATIOS], r2[N_RATIOS];
+    double q1, q2;
+    lti_outputs(d->inst, u, lin);
+    sides(lin + GEN_TIRE_LOADS, l0, r0);
+    sides(first + GEN_TIRE_LOADS, l1, r1);
+    sides(second + GEN_TIRE_LOADS, l2, r2);
+    k -= TRUCK_OUT;
+    load_transfer_rates(l0[k], r0[k], l1[k], r1[k], l2[k], r2[k], &q1, &q2);
+    *value = order == 1 ? q1 : q2;
+    return MODEL_OK;
+}
+
+static void get_state(const void *model, double *state)
+{
+    const Data *d = model;
+    lti_get_state(d->inst, state);
+    state[TRUCK_N] = (double)lti_mode(d->inst); /* the contact mode goes along */
+}
+
+static int set_state(void *model, const double *state, const ModelContext *ctx)
+{
+    Data *d = model;
+    double mode = state[TRUCK_N];
+    if (!(mode >= 0.0 && mode < 64.0 && mode == floor(mode))) {
+        say(ctx, MODEL_ERROR, "FMU state: its contact mode is not one of the six wheels' 64");
+        return MODEL_ERROR;
+    }
+    int status = lti_restore(d->inst, state, (uint32_t)mode);
+    if (status != LTI_OK) {
+        char text[512];
+        snprintf(text, sizeof text, "FMU state: %s", lti_reason(d->inst));
+        say(ctx, MODEL_ERROR, text);
+    }
+    return status;
+}
+
+static double next_event(void *model, const double *values, double h)
+{
+    Data *d = model;
+    double u[TRUCK_M];
+    runtime_inputs(d, values, u);
+    return lti_first_event(d->inst, u, h);
+}
+
+const Model MODEL = {
+    GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
+    sizeof(Data), TRUCK_N + 1, 2,
+    initialize, model_outputs, step, output_derivative, get_state, set_state, next_event,
+};
