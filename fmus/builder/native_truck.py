@@ -110,6 +110,11 @@ def _input_checks_c():
     return lines + ["    return 0;", "}"]
 
 
+def max_derivative_order():
+    """The highest input derivative the truck uses (the layer's derivatives[] stride)."""
+    return max(v.derivative_order for v in truck_interface().inputs)
+
+
 def header_source(description2, description3=None, params=None):
     """The text of ``model_generated.h`` for the FMI 2.0 FMU of ``description2``, or with
     ``description3`` for the FMI 3.0 FMU (its token and arrays; its scalars are the FMI 2.0
