@@ -21,7 +21,9 @@ Only arithmetic (``+ - * / **``, negation, ``abs``), comparisons and the functio
 """
 from __future__ import annotations
 
+import ast
 import contextlib
+import functools
 import linecache
 import math
 import sys
@@ -97,15 +99,55 @@ class Trace:
 
 
 def _caller_line():
-    """``file:line: source`` of the first frame outside this module (a structural choice)."""
+    """Why the first frame outside this module branched: the message of the error it raises
+    on the other path (``if bad: raise ParameterError("...")``), else ``file:line: source``."""
     frame = sys._getframe(1)
     while frame and frame.f_code.co_filename == __file__:
         frame = frame.f_back
     if frame is None:
         return "a branch of the traced code"
-    name = frame.f_code.co_filename.rsplit("/", 1)[-1]
-    text = linecache.getline(frame.f_code.co_filename, frame.f_lineno).strip()
-    return f"{name}:{frame.f_lineno}: {text}"
+    filename, line = frame.f_code.co_filename, frame.f_lineno
+    message = _raised_message(filename, line)
+    if message:
+        return message
+    text = linecache.getline(filename, line).strip()
+    return f"{filename.rsplit('/', 1)[-1]}:{line}: {text}"
+
+
+@functools.lru_cache(maxsize=64)
+def _branches(filename):
+    """``{line: message}`` of each ``if`` in ``filename`` whose body raises an error with a
+    message written in the code (an f-string's fields shown as ``...``)."""
+    try:
+        tree = ast.parse(linecache.getline(filename, 1) and "".join(linecache.getlines(filename)))
+    except SyntaxError:
+        return {}
+    found = {}
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.If) and node.body and isinstance(node.body[0], ast.Raise)):
+            continue
+        call = node.body[0].exc
+        if isinstance(call, ast.Call) and call.args:
+            text = _literal_text(call.args[0])
+            if text:
+                for line in range(node.test.lineno, node.test.end_lineno + 1):
+                    found[line] = text
+    return found
+
+
+def _literal_text(node):
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):
+        return node.value
+    if isinstance(node, ast.JoinedStr):
+        return "".join(v.value if isinstance(v, ast.Constant) else "..." for v in node.values)
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Add):
+        left, right = _literal_text(node.left), _literal_text(node.right)
+        return left + right if left and right else None
+    return None
+
+
+def _raised_message(filename, line):
+    return _branches(filename).get(line)
 
 
 def _operand(x):

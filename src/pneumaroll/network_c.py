@@ -1,0 +1,112 @@
+"""A pneumatic network's numbers as C, generated from :mod:`pneumaroll.network` by tracing.
+
+A native pneumatic FMU needs, for the parameters a host sets, what a
+:class:`~pneumaroll.network.PneumaticNetwork` hands its compiled kernel: the constants of the
+sub-step kernel and of the derivatives kernel (:func:`pneumaroll.kernel_c.constant_values`),
+and the static state to start from (:meth:`~pneumaroll.network.PneumaticNetwork.
+initial_state`).  This module builds the network once on traced parameters
+(:mod:`pneumaroll.tracing`) and writes the C that computes the same numbers; the parameter
+checks (each value's rule, :meth:`~pneumaroll.parameters.PneumaticParams._check_consistency`,
+:func:`~pneumaroll.network.check_parameters`) are its guards, and so are the structural
+choices that select the network's plan (a valve lag, the heat model, radial compliance): a
+parameter set that needs another plan than the traced one is refused, naming why.
+
+The numbers, in order: the sub-step constants, the derivatives constants, the static state.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+from dataclasses import dataclass
+
+from . import airspring, end_stops, hose, junction, kernel_constants, network, orifice
+from . import parameters as parameters_module, valve
+from .kernel_c import substep_constants
+from .parameters import PneumaticParams, _CHECKS
+from .tracing import Trace, c_function, tracing
+
+TRACED_MODULES = (network, parameters_module, airspring, hose, valve, orifice, end_stops,
+                  kernel_constants, junction)
+"""The modules whose ``math`` and ``np`` the trace replaces (where the network is computed)."""
+
+
+@dataclass
+class NetworkTrace:
+    """One network traced: its trace, the plan it compiled to, and the numbers (module
+    docstring) with the count of each part."""
+
+    trace: Trace
+    plan: object
+    numbers: list
+    n_substep: int
+    n_derivatives: int
+    n_state: int
+
+
+def _traced_parameters(trace, params):
+    """``params``' class with every number traced (its rule a guard) and the booleans as
+    they are (a boolean chooses the formulas: its value is part of the traced path)."""
+    cls = type(params)
+    values = {}
+    for f in dataclasses.fields(cls):
+        value = getattr(params, f.name)
+        if isinstance(value, bool) or not isinstance(value, float):
+            values[f.name] = value
+            continue
+        traced = trace.parameter(f.name, value)
+        ok, rule = _CHECKS[f.metadata["check"]]
+        with trace.reason(f"pneumatics.{f.name} {rule}"):
+            ok(traced)
+        limits = f.metadata.get("limits")
+        if limits:
+            with trace.reason(f"pneumatics.{f.name} must lie in [{limits[0]:g}, {limits[1]:g}]"):
+                limits[0] <= traced <= limits[1]
+        values[f.name] = traced
+    p = object.__new__(cls)
+    for name, value in values.items():
+        object.__setattr__(p, name, value)
+    return p
+
+
+def _evaluated(plan, K, kernel):
+    """The C kernel's constants (:func:`~pneumaroll.kernel_c.substep_constants`) from the
+    traced mapping ``K``: each expression evaluated on the traced numbers."""
+    _, expressions = substep_constants(plan, kernel)
+    return [eval(e, {"__builtins__": {}}, {"K": K}) for e in expressions]  # noqa: S307
+
+
+def trace_network(layout, params=None):
+    """Trace the network of ``layout`` for ``params`` (default: the layout's)."""
+    params = params if params is not None else PneumaticParams.for_layout(layout)
+    trace = Trace()
+    with tracing(*TRACED_MODULES):
+        p = _traced_parameters(trace, params)
+        p._check_consistency()
+        net = network.PneumaticNetwork(layout, p)
+        K = net.kernel_constants()
+        substep = _evaluated(net.plan, K, "substep")
+        derivatives = _evaluated(net.plan, K, "derivatives")
+        y0 = net.initial_state()
+    return NetworkTrace(trace, net.plan, substep + derivatives + list(y0), len(substep),
+                        len(derivatives), len(y0))
+
+
+@functools.lru_cache(maxsize=16)
+def _cached(layout, params):
+    return trace_network(layout, params)
+
+
+def c_source(layout, params=None, name="network_numbers"):
+    """The C of the network's numbers: ``static int <name>(const double *P, double *out)``
+    (0, or the 1-based guard that refuses ``P``), the guards' reasons as
+    ``<name>_guard_text[]`` and the counts as an enum."""
+    traced = trace_network(layout, params)
+    reasons = [g.reason for g in traced.trace.guards] or [""]
+    quoted = ", ".join('"' + r.replace("\\", "\\\\").replace('"', '\\"') + '"' for r in reasons)
+    return "\n".join([
+        f"enum {{ {name.upper()}_SUBSTEP = {traced.n_substep}, "
+        f"{name.upper()}_DERIVATIVES = {traced.n_derivatives}, "
+        f"{name.upper()}_STATE = {traced.n_state}, "
+        f"{name.upper()}_PARAMETERS = {len(traced.trace.parameters)} }};",
+        c_function(traced.trace, name, traced.numbers),
+        f"static const char *const {name}_guard_text[{len(reasons)}] = {{{quoted}}};", ""])
