@@ -16,7 +16,7 @@ import scipy.linalg
 
 from pneumaroll import truck
 from pneumaroll.constants import G
-from pneumaroll.kernel_native import CFLAGS, zig_cc
+from pneumaroll.kernel_native import CFLAGS, PLATFORMS, host_platform, zig_cc
 from pneumaroll.linalg import expm as numpy_expm
 from pneumaroll.parameters import TruckParams
 from pneumaroll.truck_stepper import MAX_STATE_MAGNITUDE, TruckStepper
@@ -47,8 +47,10 @@ def lib(tmp_path_factory):
     folder = tmp_path_factory.mktemp("lti")
     output = folder / "lti.so"
     sources = [NATIVE / "expm.c", NATIVE / "lti.c", SHIM]
+    # The linux64 FMUs' target (baseline x86-64, as shipped) where this is that platform.
+    target = ["-target", PLATFORMS["linux64"][0]] if host_platform() == "linux64" else []
     command = (zig_cc(RuntimeError("the runtime's test needs the 'ziglang' package"))
-               + CFLAGS + ["-fPIC", "-I", str(NATIVE), "-o", str(output)]
+               + target + CFLAGS + ["-fPIC", "-I", str(NATIVE), "-o", str(output)]
                + [str(s) for s in sources] + ["-lm"])
     proc = subprocess.run(command, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -411,3 +413,54 @@ def test_a_malformed_model_is_refused_with_its_reason(lib):
         assert not lib.shim_instance(ctypes.c_void_p(shim))
     finally:
         lib.shim_free(ctypes.c_void_p(shim))
+
+
+def test_step_sizes_beyond_the_cache_slots_take_their_own_matrices(native):
+    """Five step sizes in turn (more than the cache's four slots per kind), in the ground mode
+    and airborne: each step takes the matrices of its own size, as the Python's."""
+    params = ROLLOVER
+    python, c = TruckStepper(params), native(params)
+    inputs, sizes = _lift_off_inputs(params.F0), (0.004, 0.005, 0.003, 0.0045, 0.0035)
+    t, worst, airborne = 0.0, 0.0, 0
+    for k in range(120):
+        H = sizes[k % len(sizes)]
+        u, derivatives = inputs(t)
+        python.advance(H, u, derivatives)
+        assert c.step(H, u, derivatives) == 0
+        assert c.mode() == python._airborne
+        worst = max(worst, _normwise(c.state(), python.state))
+        airborne += any(python._airborne)
+        t += H
+    assert worst <= STEP_BOUND and airborne >= 10
+
+
+def test_a_restored_state_steps_as_it_did(native):
+    """lti_get_state and lti_mode, then lti_restore: the same step again gives the same bits."""
+    params = ROLLOVER
+    c = native(params)
+    inputs, H = _lift_off_inputs(params.F0), 0.005
+    for k in range(40):
+        c.step(H, inputs(k * H)[0])
+    saved, mode = c.state(), c.lib.lti_mode(c.inst)
+    u, derivatives = inputs(40 * H)
+    assert c.step(H, u, derivatives) == 0
+    first = c.state()
+    assert c.lib.lti_restore(c.inst, _ptr(saved), mode) == 0
+    assert c.step(H, u, derivatives) == 0
+    assert np.array_equal(c.state(), first)
+    assert c.lib.lti_restore(c.inst, _ptr(saved), 1 << 6) == 3  # a seventh wheel
+    assert c.reason() == "the contact mode names contacts the model does not have"
+
+
+def test_an_infinite_force_does_not_reach_the_outputs(native):
+    """The forces' and a_y's columns of the output matrix are zero: their values are not read
+    (TruckStepper.outputs keeps them out the same way)."""
+    params = TruckParams()
+    python, c = TruckStepper(params), native(params)
+    u = [params.F0 + 1000.0] * 4 + [-2.0] + [0.01] * 6
+    python.advance(0.005, u)
+    c.step(0.005, u)
+    bad = [math.inf] * 4 + [math.nan] + [0.01] * 6
+    got = c.outputs(bad)
+    assert np.all(np.isfinite(got))
+    assert _normwise(got, python.outputs(bad, truck.N_LINEAR_OUTPUTS)) <= STEP_BOUND
