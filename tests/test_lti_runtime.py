@@ -345,13 +345,23 @@ def test_first_event_agrees_with_the_python_stepper(native):
     assert found == 2
 
 
-def test_set_state_derives_the_contact_mode_as_the_python_stepper(native):
+def _lifted(native):
+    """Both steppers 45 steps into the lift-off pulse (wheels airborne), and the last inputs."""
     params = ROLLOVER
     python, c = TruckStepper(params), native(params)
     inputs, H = _lift_off_inputs(params.F0), 0.005
     for k in range(45):
         u, _ = inputs(k * H)
         python.advance(H, u)
+        assert c.step(H, u) == 0
+    assert any(python._airborne)
+    return python, c, u
+
+
+def test_set_state_derives_the_contact_mode_as_the_python_stepper(native):
+    python, _, _ = _lifted(native)
+    params = ROLLOVER
+    c = native(params)
     lifted = python.get_state()
     fresh = TruckStepper(params)
     fresh.set_state(lifted)
@@ -362,14 +372,7 @@ def test_set_state_derives_the_contact_mode_as_the_python_stepper(native):
 
 
 def test_output_derivatives_agree_with_the_python_stepper(native, lib):
-    params = ROLLOVER
-    python, c = TruckStepper(params), native(params)
-    inputs, H = _lift_off_inputs(params.F0), 0.005
-    for k in range(45):
-        u, derivatives = inputs(k * H)
-        python.advance(H, u)
-        c.step(H, u)
-    assert any(c.mode())
+    python, c, u = _lifted(native)
     derivatives = {(4, 1): -2.0, (4, 2): 3.0, (7, 1): 0.1, (7, 2): -5.0}
     first, second = python.output_derivatives(u, derivatives)
     got1, got2 = np.empty(truck.N_LINEAR_OUTPUTS), np.empty(truck.N_LINEAR_OUTPUTS)

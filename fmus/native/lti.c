@@ -222,30 +222,30 @@ static int exponential_rows(LtiInstance *inst, int size, int from, int cols, dou
     return 0;
 }
 
-/* M (n x N) of `mode` over h: s(t + h) = M [s, u, 1] with u held. */
-static int form_step(LtiInstance *inst, double h, uint32_t mode, double *M) {
-    const int n = inst->n, m = inst->m, N = inst->N;
+/* The exponent's first n rows, [A h, B h], of `mode` in aug (size x size, the rest zero). */
+static void exponent_rows(LtiInstance *inst, double h, uint32_t mode, int size) {
+    const int n = inst->n, m = inst->m;
     mode_matrices(inst, mode, inst->At, inst->Bt, inst->ct, NULL);
-    memset(inst->aug, 0, sizeof(double) * N * N);
+    memset(inst->aug, 0, sizeof(double) * size * size);
     for (int i = 0; i < n; i++) {
-        double *row = inst->aug + (size_t)i * N;
+        double *row = inst->aug + (size_t)i * size;
         for (int j = 0; j < n; j++) row[j] = inst->At[i * n + j] * h;
         for (int j = 0; j < m; j++) row[n + j] = inst->Bt[i * m + j] * h;
-        row[N - 1] = inst->ct[i] * h;
     }
+}
+
+/* M (n x N) of `mode` over h: s(t + h) = M [s, u, 1] with u held. */
+static int form_step(LtiInstance *inst, double h, uint32_t mode, double *M) {
+    const int N = inst->N;
+    exponent_rows(inst, h, mode, N);
+    for (int i = 0; i < inst->n; i++) inst->aug[(size_t)i * N + N - 1] = inst->ct[i] * h;
     return exponential_rows(inst, N, 0, N, M);
 }
 
 /* D (n x 2m) of `mode` over h: what inputs moving along u' t + u'' t^2 / 2 add. */
 static int form_derivative(LtiInstance *inst, double h, uint32_t mode, double *D) {
     const int n = inst->n, m = inst->m, K = inst->K;
-    mode_matrices(inst, mode, inst->At, inst->Bt, inst->ct, NULL);
-    memset(inst->aug, 0, sizeof(double) * K * K);
-    for (int i = 0; i < n; i++) {
-        double *row = inst->aug + (size_t)i * K;
-        for (int j = 0; j < n; j++) row[j] = inst->At[i * n + j] * h;
-        for (int j = 0; j < m; j++) row[n + j] = inst->Bt[i * m + j] * h;
-    }
+    exponent_rows(inst, h, mode, K);
     for (int j = 0; j < 2 * m; j++)  /* d(u)/dt = u', d(u')/dt = u'' */
         inst->aug[(size_t)(n + j) * K + n + m + j] = h;
     return exponential_rows(inst, K, n + m, 2 * m, D);
