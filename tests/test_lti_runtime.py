@@ -175,7 +175,8 @@ class NativeTruck:
         arrays = [np.ascontiguousarray(a, dtype=float) for a in
                   (self.model.A, self.model.B, truck.augmented_output_matrix(self.model))]
         self.shim = lib.shim_new(
-            N, M, truck.N_LINEAR_OUTPUTS, 6, *[_ptr(a) for a in arrays],
+            N, M, truck.N_LINEAR_OUTPUTS, 6, _ptr(arrays[0]), _ptr(arrays[1]), None,
+            _ptr(arrays[2]),
             ints(list(range(15, 21))), ints([len(e) for e in per_wheel]),
             ints([e[0] for e in flat]), ints([e[1] for e in flat]), ints([e[2] for e in flat]),
             (D * len(flat))(*[e[3] for e in flat]), D(MAX_STATE_MAGNITUDE))
@@ -409,7 +410,8 @@ def test_a_malformed_model_is_refused_with_its_reason(lib):
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
               (model.A, model.B, truck.augmented_output_matrix(model))]
     ints = lambda values: (ctypes.c_int * len(values))(*values)  # noqa: E731
-    shim = lib.shim_new(N, M, truck.N_LINEAR_OUTPUTS, 1, *[_ptr(a) for a in arrays], ints([21]),
+    shim = lib.shim_new(N, M, truck.N_LINEAR_OUTPUTS, 1, _ptr(arrays[0]), _ptr(arrays[1]), None,
+                        _ptr(arrays[2]), ints([21]),
                         ints([0]), ints([0]), ints([0]), ints([0]), (D * 1)(0.0), D(0.0))
     try:
         assert lib.shim_problem(ctypes.c_void_p(shim)) == b"a contact row is not a row of C"
@@ -467,3 +469,44 @@ def test_an_infinite_force_does_not_reach_the_outputs(native):
     got = c.outputs(bad)
     assert np.all(np.isfinite(got))
     assert _normwise(got, python.outputs(bad, truck.N_LINEAR_OUTPUTS)) <= STEP_BOUND
+
+
+def test_a_contact_chattering_past_max_events_ends_the_step_in_its_mode(lib):
+    """One state s, its own would-be load: closed, ds/dt = -1; open (s < 0), ds/dt = +1, so
+    from s = 1e-12 the contact switches at every instant it is located.  After LTI_MAX_EVENTS
+    switches (each within 1e-9 of the step) the rest of the step runs in the mode the state
+    has (closed: s falls by the rest) and the step ends in the mode its end state gives."""
+    one = np.ones((1, 1))
+    shim = lib.shim_new(1, 0, 1, 1, _ptr(np.zeros((1, 1))), None, _ptr(-one[0]),
+                        _ptr(np.array([[1.0, 0.0]])), (ctypes.c_int * 1)(0),
+                        (ctypes.c_int * 1)(1), (ctypes.c_int * 1)(2), (ctypes.c_int * 1)(0),
+                        (ctypes.c_int * 1)(0), (D * 1)(1.0), D(0.0))
+    try:
+        inst = ctypes.c_void_p(lib.shim_instance(ctypes.c_void_p(shim)))
+        assert lib.lti_restore(inst, _ptr(np.array([1e-12])), 0) == 0
+        assert lib.lti_step(inst, None, None, D(1.0)) == 0
+        s = np.empty(1)
+        lib.lti_get_state(inst, _ptr(s))
+        # Each switch is located at the first bisection point past it: 2^-30 of the rest.
+        assert s[0] + 1.0 == pytest.approx(64 * 2.0**-30, rel=1e-6)
+        assert lib.lti_mode(inst) == 1
+    finally:
+        lib.shim_free(ctypes.c_void_p(shim))
+
+
+def test_instances_in_threads_step_as_one_alone(native):
+    """No global is written: two instances stepped at once in two threads (ctypes releases the
+    GIL) end with the bits of one stepped alone."""
+    from concurrent.futures import ThreadPoolExecutor
+    params = ROLLOVER
+    inputs, H = _lift_off_inputs(params.F0), 0.005
+
+    def run(c):
+        for k in range(120):
+            u, derivatives = inputs(k * H)
+            assert c.step(H, u, derivatives) == 0
+        return c.state()
+    alone = run(native(params))
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(run, [native(params), native(params)]))
+    assert all(np.array_equal(r, alone) for r in results)

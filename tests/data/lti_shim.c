@@ -24,9 +24,9 @@ void shim_free(Shim *shim) {
     free(shim);
 }
 
-/* counts[k]: contact k's assignments, which / row / col / value one entry each, in order. */
+/* c may be NULL (zero); counts[k]: contact k's assignments, which / row / col / value one entry each, in order. */
 Shim *shim_new(int n, int m, int n_out, int nc, const double *A, const double *B,
-               const double *C, const int *rows, const int *counts, const int *which,
+               const double *c, const double *C, const int *rows, const int *counts, const int *which,
                const int *row, const int *col, const double *value, double bound) {
     Shim *shim = calloc(1, sizeof *shim);
     if (!shim || nc > LTI_MAX_CONTACTS) { free(shim); return NULL; }
@@ -39,7 +39,8 @@ Shim *shim_new(int n, int m, int n_out, int nc, const double *A, const double *B
         shim->contacts[k] = (LtiContact){counts[k], assignments + at};
     shim->model = (LtiModel){n, m, n_out, nc,
                              copy(shim, 1, A, sizeof(double) * n * n),
-                             copy(shim, 2, B, sizeof(double) * n * m), NULL,
+                             copy(shim, 2, B, sizeof(double) * n * m),
+                             c ? copy(shim, 6, c, sizeof(double) * n) : NULL,
                              copy(shim, 3, C, sizeof(double) * n_out * (n + m + 1)),
                              copy(shim, 4, rows, sizeof(int) * nc), shim->contacts, bound};
     size_t size = lti_instance_size(&shim->model);
