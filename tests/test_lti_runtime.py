@@ -182,6 +182,7 @@ class NativeTruck:
             (D * len(flat))(*[e[3] for e in flat]), D(MAX_STATE_MAGNITUDE))
         self.inst = ctypes.c_void_p(lib.shim_instance(self.shim))
         assert self.inst.value, lib.shim_problem(ctypes.c_void_p(self.shim))
+        assert lib.shim_refuses_short_memory(ctypes.c_void_p(self.shim)) == 1
 
     def close(self):
         self.lib.shim_free(ctypes.c_void_p(self.shim))

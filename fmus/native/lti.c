@@ -181,8 +181,8 @@ static void input_reach(LtiInstance *inst) {
 
 static uint32_t mode_of(const LtiInstance *inst, const double *w);
 
-LtiInstance *lti_init(void *memory, const LtiModel *model) {
-    if (!memory || lti_model_problem(model)) return NULL;
+LtiInstance *lti_init(void *memory, size_t bytes, const LtiModel *model) {
+    if (!memory || lti_model_problem(model) || bytes < lti_instance_size(model)) return NULL;
     LtiInstance *inst = memory;
     memset(inst, 0, sizeof *inst);
     layout(inst, memory, model);

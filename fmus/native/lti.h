@@ -68,10 +68,11 @@ const char *lti_model_problem(const LtiModel *model);
 /* Bytes of the instance of `model` (one block, lti_init's memory). */
 size_t lti_instance_size(const LtiModel *model);
 
-/* An instance in `memory` (lti_instance_size bytes, aligned for double, e.g. from malloc; it
- * needs no freeing of its own) at the zero state, the inputs zero, the mode those give.
- * `model` must outlive the instance.  NULL if lti_model_problem says the model is wrong. */
-LtiInstance *lti_init(void *memory, const LtiModel *model);
+/* An instance in `memory` of `bytes` (at least lti_instance_size, aligned as malloc aligns;
+ * it needs no freeing of its own) at the zero state, the inputs zero, the mode those give.
+ * `model` must outlive the instance.  NULL if lti_model_problem says the model is wrong or
+ * the memory is too small. */
+LtiInstance *lti_init(void *memory, size_t bytes, const LtiModel *model);
 
 /* One exact step of H >= 0 with the inputs u (m values) held, or moving along their
  * polynomial with d = [u' (m), u'' (m)] (NULL or all zero: held).  LTI_OK; LTI_DISCARD

@@ -46,10 +46,19 @@ Shim *shim_new(int n, int m, int n_out, int nc, const double *A, const double *B
     size_t size = lti_instance_size(&shim->model);
     if (size) {
         shim->blocks[5] = malloc(size);
-        shim->inst = lti_init(shim->blocks[5], &shim->model);
+        shim->inst = lti_init(shim->blocks[5], size, &shim->model);
     }
     return shim;
 }
 
 LtiInstance *shim_instance(Shim *shim) { return shim->inst; }
 const char *shim_problem(Shim *shim) { return lti_model_problem(&shim->model); }
+
+/* lti_init in a block one byte short of lti_instance_size: refused (NULL). */
+int shim_refuses_short_memory(Shim *shim) {
+    size_t size = lti_instance_size(&shim->model);
+    void *block = malloc(size);
+    LtiInstance *inst = lti_init(block, size - 1, &shim->model);
+    free(block);
+    return inst == NULL;
+}
