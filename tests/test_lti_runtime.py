@@ -28,8 +28,10 @@ N, M = truck.N_STATE, truck.N_INPUT
 
 EXPM_BOUND = 1e-13
 """Relative (Frobenius) difference of expm.c from scipy.linalg.expm and pneumaroll.linalg.expm
-on the truck's step matrices (steps up to 0.02 s) and on random matrices of 1-norm up to ~150:
-measured at most 4e-14; the implementations differ by their rounding only."""
+on the truck's step matrices (steps up to 0.02 s; measured at most 3.9e-14) and on random
+matrices of 1-norm up to 140 (2.4e-14): the implementations differ by their rounding only (at
+h = 0.1 s scipy's and linalg.py's differ by 3.5e-13 from each other, the matrix's
+conditioning)."""
 STEP_BOUND = 1e-11
 """Largest relative difference (normwise, per step) of the C runtime's states and outputs from
 TruckStepper's over the scenarios below (the contact modes equal at every step): measured at
