@@ -83,8 +83,7 @@ static int fill_runtime(Data *d)
     d->lti = (LtiModel){TRUCK_N, TRUCK_M, TRUCK_OUT, 6, d->numbers, d->numbers + TRUCK_N * TRUCK_N,
                         NULL, d->numbers + TRUCK_N * TRUCK_N + TRUCK_N * TRUCK_M, GEN_CONTACT_ROWS,
                         d->contacts, GEN_MAX_STATE};
-    if (lti_instance_size(&d->lti) > sizeof d->memory) return 0;
-    d->inst = lti_init(d->memory, &d->lti);
+    d->inst = lti_init(d->memory, sizeof d->memory, &d->lti);
     return d->inst != NULL;
 }
 
