@@ -153,3 +153,42 @@ def header_source(description2, description3=None, params=None):
     parts.append(truck_c.c_source(params))
     parts.append(law_c_function(truck_stepper.LOAD_TRANSFER_RATES_LAW, pointers=True))
     return "\n".join(parts) + "\n"
+
+
+RUNTIME = ("lti.c", "lti.h", "expm.c", "expm.h")
+"""The physics-free runtime files of ``fmus/native`` the native truck compiles with."""
+GLUE = "lti_model.c"
+"""The model file's hand-written half (``fmus/native``): model.h over the runtime."""
+
+
+def model_source(description2, description3=None, params=None):
+    """The native truck's one model file: the generated header followed by the glue (its
+    ``#include "model_generated.h"`` in place), so ``sources/`` holds it as one file."""
+    from .native_build import NATIVE_DIR
+    glue = (NATIVE_DIR / GLUE).read_text()
+    include = f'#include "{HEADER_NAME}"\n'
+    if include not in glue:
+        raise ValueError(f"{GLUE} does not include {HEADER_NAME}")
+    header = header_source(description2, description3, params)
+    return glue.replace(include, f"/* {HEADER_NAME}, generated: */\n{header}\n", 1)
+
+
+def model_file_name(source):
+    """``model_<digest>.c``: the model file named by its content."""
+    import hashlib
+    return f"model_{hashlib.sha256(source.encode()).hexdigest()[:16]}.c"
+
+
+def build_native_truck(python_fmu2, target, python_fmu3=None, platforms=None):
+    """Write the native truck FMU ``target`` (FMI 2.0, or FMI 3.0 when ``python_fmu3`` is
+    given) with the variables of the Python-runtime FMUs ``python_fmu2`` (and
+    ``python_fmu3``), whose modelDescriptions the slaves' tables wrote; returns its path."""
+    import zipfile
+    from .native_model_build import PLATFORMS, build_native_fmu
+    description2 = zipfile.ZipFile(python_fmu2).read("modelDescription.xml").decode()
+    description3 = (zipfile.ZipFile(python_fmu3).read("modelDescription.xml").decode()
+                    if python_fmu3 else None)
+    source = model_source(description2, description3)
+    return build_native_fmu(description3 or description2, source, target,
+                            model_file=model_file_name(source), runtime=RUNTIME,
+                            platforms=tuple(platforms or PLATFORMS))
