@@ -1,7 +1,8 @@
 /* FMI 2.0 Co-Simulation functions of the pneumaroll FMUs: each call checks the state machine
  * and its arguments in C, then takes the GIL and calls the pythonfmu slave object.  What the
- * FMI 3.0 binary does the same way (logging, the calls into Python, instantiation, reset, FMU
- * states) is in fmi_common.c; this file holds the FMI 2.0 calls, types and variable checks.
+ * FMI 3.0 binary does the same way is in fmi_common.c (the calls into Python, instantiation,
+ * reset, FMU states) and fmi_core.c (logging, the state and argument checks); this file holds
+ * the FMI 2.0 calls, types and variable checks.
  *
  * Call errors (a call not allowed in the current state, an unknown value reference, a value of
  * the wrong type, setting an output, a non-finite or negative step) return fmi2Error with one
@@ -35,7 +36,7 @@ typedef struct {
 } Variable;
 
 struct Instance {
-    FmuCommon fmu; /* first: the part fmi_common.c works on */
+    FmuCommon fmu; /* first: the part fmi_common.c and fmi_core.c work on */
     fmi2CallbackFunctions callbacks;
     PyObject *set_derivatives, *get_derivatives; /* NULL: the slave has none */
     int interpolates;          /* canInterpolateInputs, from the slave's interface table */
@@ -66,7 +67,7 @@ static void log_message(Instance *inst, int status, const char *category, const 
         if (text[i] == '%') *out++ = '%';
     }
     *out = 0;
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->fmu.name, (fmi2Status)status,
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->fmu.core.name, (fmi2Status)status,
                            category, escaped);
     free(escaped);
 }
@@ -149,18 +150,21 @@ static void free_variables(Instance *inst)
     free(inst->vars);
 }
 
-const FmuVersion FMU_VERSION = {
+const FmuRules FMU_RULES = {
     .instance_magic = 0x504E524Cu, /* "PNRL" */
     .state_magic = 0x504E5253u,    /* "PNRS" */
     .instantiate = "fmi2Instantiate",
-    .bridge_file = "pneumaroll_fmi2_bridge.py",
-    .bridge_module = "pneumaroll_fmi2_bridge",
-    .token = "guid",
-    .token_name = "GUID",
     .state_type = "FMUstate",
     .allowed = FMI2_ALLOWED,
     .state_names = FMI2_STATE_NAMES,
     .log = log_message,
+};
+
+const FmuVersion FMU_VERSION = {
+    .bridge_file = "pneumaroll_fmi2_bridge.py",
+    .bridge_module = "pneumaroll_fmi2_bridge",
+    .token = "guid",
+    .token_name = "GUID",
     .bind = bind,
     .unbind = unbind,
     .free_own = free_variables,
@@ -206,7 +210,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resource_uri,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on)
 {
-    Instance *inst = new_instance(sizeof *inst, name, visible != fmi2False, logging_on != fmi2False);
+    Instance *inst = new_core(sizeof *inst, name, visible != fmi2False, logging_on != fmi2False);
     if (!inst) return NULL;
     if (functions) inst->callbacks = *functions;
     inst->fmu.resources = uri_to_path(resource_uri);
@@ -234,7 +238,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, f
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = run(inst, "fmi2SetupExperiment", "setup_experiment", pack(1, py.PyFloat_FromDouble(start)));
     py.PyGILState_Release(gil);
-    if (status == fmi2OK) inst->fmu.time = start;
+    if (status == fmi2OK) inst->fmu.core.time = start;
     return status;
 }
 
@@ -264,7 +268,7 @@ static const Variable *variable(Instance *inst, const char *function, fmi2ValueR
 {
     const Variable *v = vr < inst->n_vars ? &inst->vars[vr] : NULL;
     if (!v || !v->present) {
-        say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr);
+        no_variable(inst, function, vr);
         return NULL;
     }
     return v;
@@ -297,12 +301,9 @@ static int bad_references(Instance *inst, const char *function, const fmi2ValueR
                 (v->causality >= 0 && v->causality <= CAUSALITY_INDEPENDENT ? CAUSALITY_NAMES[v->causality] : "?"));
             return 1;
         }
-        if (inst->fmu.state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
-            v->variability != VARIABILITY_TUNABLE) {
-            say(inst, fmi2Error, "%s: parameter %s (value reference %u) is fixed: it can only be set "
-                "before fmi2ExitInitializationMode; nothing changed", function, v->name, vr[i]);
-            return 1;
-        }
+        if (inst->fmu.core.state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
+            v->variability != VARIABILITY_TUNABLE)
+            return fixed_parameter(inst, function, v->name, vr[i], "fmi2ExitInitializationMode");
     }
     return 0;
 }
@@ -457,7 +458,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         py.Py_DecRef(result);
         drain_log(inst);
         status = accepted > 0 ? fmi2OK : fmi2Discard; /* discarded: the slave kept its state */
-        if (accepted > 0) inst->fmu.time = t + h;
+        if (accepted > 0) inst->fmu.core.time = t + h;
         py.PyErr_Clear();
     }
     py.PyGILState_Release(gil);
@@ -489,15 +490,7 @@ static int bad_derivative_arguments(Instance *inst, const char *function, const 
                 "changed", function, v->name, vr[i], CAUSALITY_NAMES[causality]);
             return 1;
         }
-        if (order[i] < 1 || (max_order > 0 && order[i] > max_order)) {
-            if (max_order > 0)
-                say(inst, fmi2Error, "%s: order %d of %s is outside 1 ... %ld "
-                    "(maxOutputDerivativeOrder); nothing changed", function, (int)order[i], v->name, max_order);
-            else
-                say(inst, fmi2Error, "%s: order %d of %s must be 1 or more; nothing changed",
-                    function, (int)order[i], v->name);
-            return 1;
-        }
+        if (bad_order(inst, function, v->name, (int)order[i], max_order)) return 1;
     }
     return 0;
 }
@@ -609,7 +602,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 {
     fmi2Status status;
     Instance *inst = status_instance(c, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value, &status);
-    if (inst) *value = inst->fmu.time;
+    if (inst) *value = inst->fmu.core.time;
     return status;
 }
 

@@ -11,59 +11,20 @@
  * puts the instance in the error state (fmi3SetFMUState, fmi3Reset and fmi3FreeInstance still
  * work).  fmi3Fatal is reserved for an instance whose Python side is gone.  What the FMI 2.0
  * binary does the same way (logging, the calls into Python, instantiation, reset, FMU states)
- * is in fmi_common.c. */
+ * is in fmi_common.c and fmi_core.c; the state table in state_machine3.c. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
 #include "fmi_common.h"
 #include "python_api.h"
+#include "state_machine3.h"
 
 _Static_assert(fmi3OK == FMU_OK && fmi3Warning == FMU_WARNING && fmi3Discard == FMU_DISCARD &&
                fmi3Error == FMU_ERROR && fmi3Fatal == FMU_FATAL, "FMI 3.0 status codes");
 
-/* The FMI 3.0 Co-Simulation states these FMUs go through (no event mode, no configuration
- * mode: hasEventMode is false and there are no structural parameters).  The bits are those of
- * the FMI 2.0 binary's states (fmi_common.h), so a state serialised by either carries the same code. */
-typedef enum {
-    S_INSTANTIATED = FMU_INSTANTIATED, S_INITIALIZATION = FMU_INITIALIZATION, S_STEP = FMU_STEP,
-    S_TERMINATED = FMU_TERMINATED, S_ERROR = FMU_BROKEN, S_FATAL = FMU_FATAL_STATE, S_INTERMEDIATE = 1 << 6
-} State;
-
-#define S_LIVE (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR)
-
-typedef enum {
-    C_ENTER_INIT, C_EXIT_INIT, C_TERMINATE, C_RESET, C_GET, C_SET, C_DO_STEP, C_GET_STATE,
-    C_SET_STATE, C_FREE_STATE, C_SERIALIZE, C_DESERIALIZE, C_DEBUG_LOGGING, C_OUTPUT_DERIVATIVES,
-    C_COUNT
-} Call;
-
-/* FMI 3.0.2, section 4.2.2 (Co-Simulation state machine), for an FMU without event mode. */
-static const unsigned ALLOWED[C_COUNT] = {
-    [C_ENTER_INIT] = S_INSTANTIATED,
-    [C_EXIT_INIT] = S_INITIALIZATION,
-    [C_TERMINATE] = S_STEP,
-    [C_RESET] = S_LIVE,
-    [C_GET] = S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR | S_INTERMEDIATE,
-    [C_SET] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_INTERMEDIATE,
-    [C_DO_STEP] = S_STEP,
-    [C_GET_STATE] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR,
-    [C_SET_STATE] = S_LIVE,
-    [C_FREE_STATE] = S_LIVE,
-    [C_SERIALIZE] = S_LIVE,
-    [C_DESERIALIZE] = S_LIVE,
-    [C_DEBUG_LOGGING] = S_LIVE,
-    [C_OUTPUT_DERIVATIVES] = S_STEP,
-};
-
-static const FmuStateName STATE_NAMES[] = {
-    {S_INSTANTIATED, "Instantiated"}, {S_INITIALIZATION, "Initialization Mode"},
-    {S_STEP, "Step Mode"}, {S_TERMINATED, "Terminated"}, {S_ERROR, "error"},
-    {S_FATAL, "fatal"}, {S_INTERMEDIATE, "Intermediate Update Mode"}, {0, NULL},
-};
-
 struct Instance {
-    FmuCommon fmu; /* first: the part fmi_common.c works on */
+    FmuCommon fmu; /* first: the part fmi_common.c and fmi_core.c work on */
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback logger;
     fmi3IntermediateUpdateCallback update; /* NULL: the host offers no intermediate update */
@@ -122,18 +83,21 @@ static int bind(Instance *inst)
     return taken;
 }
 
-const FmuVersion FMU_VERSION = {
+const FmuRules FMU_RULES = {
     .instance_magic = 0x504E5233u, /* "PNR3" */
     .state_magic = 0x504E5333u,    /* "PNS3" */
     .instantiate = "fmi3InstantiateCoSimulation",
+    .state_type = "FMUState",
+    .allowed = FMI3_ALLOWED,
+    .state_names = FMI3_STATE_NAMES,
+    .log = log_message,
+};
+
+const FmuVersion FMU_VERSION = {
     .bridge_file = "pneumaroll_fmi3_bridge.py",
     .bridge_module = "pneumaroll_fmi3_bridge",
     .token = "instantiationToken",
     .token_name = "instantiationToken",
-    .state_type = "FMUState",
-    .allowed = ALLOWED,
-    .state_names = STATE_NAMES,
-    .log = log_message,
     .bind = bind,
     .unbind = unbind,
     .free_own = NULL,
@@ -169,7 +133,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3IntermediateUpdateCallback intermediate_update)
 {
     (void)required;
-    Instance *inst = new_instance(sizeof *inst, name, visible, logging_on);
+    Instance *inst = new_core(sizeof *inst, name, visible, logging_on);
     if (!inst) return NULL;
     inst->environment = environment;
     inst->logger = logger;
@@ -222,7 +186,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
 void fmi3FreeInstance(fmi3Instance instance)
 {
     Instance *inst = instance_of(instance);
-    if (inst && inst->fmu.state == S_INTERMEDIATE) {
+    if (inst && inst->fmu.core.state == S_INTERMEDIATE) {
         say(inst, FMU_ERROR, "fmi3FreeInstance: called from the intermediate-update callback; "
             "the instance is freed when fmi3DoStep returns (the step ends here, with fmi3Error)");
         inst->free_pending = 1;
@@ -244,7 +208,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
                             pack(1, py.PyFloat_FromDouble(start)));
     if (status == fmi3OK) status = run(inst, "fmi3EnterInitializationMode", "enter_initialization_mode", NULL);
     py.PyGILState_Release(gil);
-    if (status == fmi3OK) { inst->fmu.time = start; inst->fmu.state = S_INITIALIZATION; }
+    if (status == fmi3OK) { inst->fmu.core.time = start; inst->fmu.core.state = S_INITIALIZATION; }
     return status;
 }
 
@@ -344,7 +308,7 @@ static fmi3Status set_values(fmi3Instance instance, const char *function, int ki
         py.PyList_SetItem(list, (Py_ssize_t)i, item);
     }
     PyObject *done = answer(inst, function, method_call(inst->adapter, "set", pack(4,
-        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->fmu.state))));
+        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->fmu.core.state))));
     fmi3Status status = done ? fmi3OK : fmi3Error;
     if (done) { py.Py_DecRef(done); drain_log(inst); }
     py.PyGILState_Release(gil);
@@ -505,12 +469,12 @@ static int intermediate_point(Instance *inst, double t, PyGILState_STATE *gil)
 {
     fmi3Boolean requested = fmi3False;
     fmi3Float64 when = t;
-    inst->fmu.state = S_INTERMEDIATE;
+    inst->fmu.core.state = S_INTERMEDIATE;
     py.PyGILState_Release(*gil);
     inst->update(inst->environment, t, fmi3True, fmi3True, fmi3False,
                  inst->early_return_allowed ? fmi3True : fmi3False, &requested, &when);
     *gil = py.PyGILState_Ensure();
-    inst->fmu.state = S_STEP;
+    inst->fmu.core.state = S_STEP;
     if (inst->free_pending) return 1;
     return inst->early_return_allowed && requested;
 }
@@ -570,9 +534,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
         free_instance(inst);
         return fmi3Error;
     }
-    if (status == fmi3OK || status == fmi3Discard) inst->fmu.time = done;
+    if (status == fmi3OK || status == fmi3Discard) inst->fmu.core.time = done;
     if (status == fmi3OK && early_return) *early_return = early ? fmi3True : fmi3False;
-    if (last_successful_time) *last_successful_time = inst->fmu.time;
+    if (last_successful_time) *last_successful_time = inst->fmu.core.time;
     return status;
 }
 

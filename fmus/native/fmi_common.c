@@ -1,8 +1,7 @@
-/* The logic the FMI 2.0 and FMI 3.0 binaries share (see fmi_common.h): what differs between
- * the versions comes from FMU_VERSION, defined by the version's file. */
+/* The logic the FMI 2.0 and FMI 3.0 Python binaries share (see fmi_common.h): what differs
+ * between the versions comes from FMU_RULES and FMU_VERSION, defined by the version's file. */
 #include "fmi_common.h"
 
-#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,31 +10,6 @@
 /* The common part of an instance: its first member (C11 6.7.2.1: a pointer to a structure,
  * converted, points to its first member). */
 static FmuCommon *common(Instance *inst) { return (FmuCommon *)(void *)inst; }
-
-/* ------------------------------------------------------------------------ logging */
-
-static const char *category_of(int status)
-{
-    static const char *names[] = {"logAll", "logStatusWarning", "logStatusDiscard",
-                                  "logStatusError", "logStatusFatal"};
-    return status >= FMU_OK && status <= FMU_FATAL ? names[status] : "logAll";
-}
-
-void emit(Instance *inst, int status, const char *category, const char *text)
-{
-    if (status == FMU_OK && !common(inst)->logging_on) return;
-    FMU_VERSION.log(inst, status, category && category[0] ? category : category_of(status), text);
-}
-
-void say(Instance *inst, int status, const char *format, ...)
-{
-    char text[2048];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(text, sizeof text, format, args);
-    va_end(args);
-    emit(inst, status, NULL, text);
-}
 
 /* ------------------------------------------------------------------ Python helpers */
 
@@ -120,7 +94,7 @@ int python_failed(Instance *inst, const char *function, int breaks)
         message ? message : "(no exception description)");
     if (text) py.Py_DecRef(text);
     py.PyErr_Clear();
-    if (breaks) common(inst)->state = FMU_BROKEN;
+    if (breaks) common(inst)->core.state = FMU_BROKEN;
     return FMU_ERROR;
 }
 
@@ -165,7 +139,7 @@ static int load_bridge(Instance *inst)
     char path[4200];
     snprintf(path, sizeof path, "%s/%s", common(inst)->resources, FMU_VERSION.bridge_file);
     char *source = read_file(path);
-    if (!source) { say(inst, FMU_ERROR, "%s: cannot read %s", FMU_VERSION.instantiate, path); return -1; }
+    if (!source) { say(inst, FMU_ERROR, "%s: cannot read %s", FMU_RULES.instantiate, path); return -1; }
     PyObject *namespace = py.PyDict_New();
     PyObject *builtins = py.PyImport_ImportModule("builtins");
     PyObject *name = py.PyUnicode_FromString(FMU_VERSION.bridge_module);
@@ -184,7 +158,7 @@ static int load_bridge(Instance *inst)
     bridge = namespace;
     if (!ok) {
         char what[300];
-        snprintf(what, sizeof what, "%s (loading %s)", FMU_VERSION.instantiate, FMU_VERSION.bridge_file);
+        snprintf(what, sizeof what, "%s (loading %s)", FMU_RULES.instantiate, FMU_VERSION.bridge_file);
         python_failed(inst, what, 0);
         bridge = NULL;
         release(&namespace);
@@ -196,66 +170,6 @@ static int load_bridge(Instance *inst)
 
 /* ---------------------------------------------------------------- the instance */
 
-Instance *instance_of(void *handle)
-{
-    Instance *inst = handle;
-    return inst && common(inst)->magic == FMU_VERSION.instance_magic ? inst : NULL;
-}
-
-static const char *state_name(unsigned state)
-{
-    for (const FmuStateName *s = FMU_VERSION.state_names; s->name; s++)
-        if (s->state == state) return s->name;
-    return "unknown";
-}
-
-/* The states a call is allowed in, as a readable list. */
-static const char *allowed_states(unsigned call, char *buffer, size_t size)
-{
-    buffer[0] = 0;
-    for (const FmuStateName *s = FMU_VERSION.state_names; s->name; s++) {
-        if (!(FMU_VERSION.allowed[call] & s->state)) continue;
-        size_t used = strlen(buffer);
-        snprintf(buffer + used, size - used, "%s%s", used ? ", " : "", s->name);
-    }
-    if (!buffer[0]) snprintf(buffer, size, "none");
-    return buffer;
-}
-
-Instance *checked(void *handle, const char *function, unsigned call)
-{
-    Instance *inst = instance_of(handle);
-    if (!inst) return NULL;
-    unsigned state = common(inst)->state;
-    if (!(FMU_VERSION.allowed[call] & state)) {
-        char allowed[200];
-        say(inst, FMU_ERROR, "%s: not allowed in state %s (allowed in: %s); nothing changed",
-            function, state_name(state), allowed_states(call, allowed, sizeof allowed));
-        return NULL;
-    }
-    return inst;
-}
-
-int refuse(void *handle, const char *function, const char *why)
-{
-    Instance *inst = instance_of(handle);
-    if (inst) say(inst, FMU_ERROR, "%s: not supported (%s)", function, why);
-    return FMU_ERROR;
-}
-
-Instance *new_instance(size_t size, const char *name, int visible, int logging_on)
-{
-    Instance *inst = calloc(1, size);
-    if (!inst) return NULL;
-    FmuCommon *fmu = common(inst);
-    fmu->magic = FMU_VERSION.instance_magic;
-    fmu->name = strdup(name ? name : "");
-    fmu->visible = visible;
-    fmu->logging_on = logging_on;
-    fmu->state = FMU_INSTANTIATED;
-    return inst;
-}
-
 /* The token check, the slave class and the first slave object (GIL and creation lock held). */
 static int first_slave(Instance *inst, const char *token)
 {
@@ -266,7 +180,7 @@ static int first_slave(Instance *inst, const char *token)
     const char *text = expected ? py.PyUnicode_AsUTF8AndSize(expected, NULL) : NULL;
     int ok = 1;
     if (text && text[0] && token && strcmp(text, token) != 0) {
-        say(inst, FMU_ERROR, "%s: %s %s does not match this FMU's %s", FMU_VERSION.instantiate,
+        say(inst, FMU_ERROR, "%s: %s %s does not match this FMU's %s", FMU_RULES.instantiate,
             FMU_VERSION.token_name, token, text);
         ok = 0;
     }
@@ -275,7 +189,7 @@ static int first_slave(Instance *inst, const char *token)
     if (!ok) return 0;
     fmu->cls = bridge_call("slave_class", pack(1, py.PyUnicode_FromString(fmu->resources)));
     if (!(fmu->cls && FMU_VERSION.bind(inst) == 0)) {
-        python_failed(inst, FMU_VERSION.instantiate, 1);
+        python_failed(inst, FMU_RULES.instantiate, 1);
         return 0;
     }
     drain_log(inst);
@@ -286,7 +200,7 @@ int start_instance(Instance *inst, const char *token)
 {
     char why[2048];
     if (python_load(common(inst)->resources, why, sizeof why) != 0) {
-        say(inst, FMU_ERROR, "%s: %s", FMU_VERSION.instantiate, why);
+        say(inst, FMU_ERROR, "%s: %s", FMU_RULES.instantiate, why);
         return 0;
     }
     python_creation_lock(1);
@@ -322,17 +236,15 @@ void free_instance(void *handle)
     }
     if (FMU_VERSION.free_own) FMU_VERSION.free_own(inst);
     free_strings(inst);
-    free(fmu->name);
     free(fmu->resources);
-    fmu->magic = 0;
-    free(inst);
+    free_core(inst);
 }
 
 PyObject *create_slave(Instance *inst)
 {
     FmuCommon *fmu = common(inst);
-    return bridge_call("create", pack(4, ref(fmu->cls), py.PyUnicode_FromString(fmu->name),
-                                      py.PyUnicode_FromString(fmu->resources), py.PyBool_FromLong(fmu->visible)));
+    return bridge_call("create", pack(4, ref(fmu->cls), py.PyUnicode_FromString(fmu->core.name),
+                                      py.PyUnicode_FromString(fmu->resources), py.PyBool_FromLong(fmu->core.visible)));
 }
 
 void unbind_slave(Instance *inst)
@@ -371,32 +283,8 @@ int transition(void *handle, const char *function, unsigned call, const char *me
     PyGILState_STATE gil = py.PyGILState_Ensure();
     int status = run(inst, function, method, NULL);
     py.PyGILState_Release(gil);
-    if (status == FMU_OK) common(inst)->state = next;
+    if (status == FMU_OK) common(inst)->core.state = next;
     return status;
-}
-
-int set_debug_logging(void *handle, const char *function, unsigned call, int on)
-{
-    Instance *inst = checked(handle, function, call);
-    if (!inst) return FMU_ERROR;
-    common(inst)->logging_on = on;
-    return FMU_OK;
-}
-
-int bad_experiment(Instance *inst, const char *function, double start, int stop_defined, double stop)
-{
-    if (isfinite(start) && (!stop_defined || (isfinite(stop) && stop >= start))) return 0;
-    say(inst, FMU_ERROR, "%s: startTime %g and stopTime %g must be finite with stopTime >= startTime; "
-        "nothing changed", function, start, stop_defined ? stop : start);
-    return 1;
-}
-
-int bad_step(Instance *inst, const char *function, double t, double h)
-{
-    if (isfinite(t) && isfinite(h) && h > 0.0) return 0;
-    say(inst, FMU_ERROR, "%s: currentCommunicationPoint (%g) must be finite and communicationStepSize "
-        "(%g) finite and > 0; nothing changed", function, t, h);
-    return 1;
 }
 
 int reset_instance(void *handle, const char *function, unsigned call)
@@ -409,12 +297,12 @@ int reset_instance(void *handle, const char *function, unsigned call)
     int status = FMU_OK;
     if (FMU_VERSION.bind(inst) != 0) {
         python_failed(inst, function, 1);
-        fmu->state = FMU_FATAL_STATE; /* no slave object any more */
+        fmu->core.state = FMU_FATAL_STATE; /* no slave object any more */
         status = FMU_FATAL;
     } else {
         drain_log(inst);
-        fmu->state = FMU_INSTANTIATED;
-        fmu->time = 0.0;
+        fmu->core.state = FMU_INSTANTIATED;
+        fmu->core.time = 0.0;
     }
     py.PyGILState_Release(gil);
     python_creation_lock(0);
@@ -434,7 +322,7 @@ typedef struct {
 static SavedState *saved_state(Instance *inst, const char *function, void *s)
 {
     SavedState *saved = s;
-    if (!saved || saved->magic != FMU_VERSION.state_magic) {
+    if (!saved || saved->magic != FMU_RULES.state_magic) {
         say(inst, FMU_ERROR, "%s: not an FMU state of this FMU (NULL or freed)", function);
         return NULL;
     }
@@ -452,8 +340,8 @@ int get_fmu_state(void *handle, const char *function, unsigned call, void **s)
     Instance *inst = checked(handle, function, call);
     if (!inst) return FMU_ERROR;
     FmuCommon *fmu = common(inst);
-    if (!s) { say(inst, FMU_ERROR, "%s: NULL %s pointer", function, FMU_VERSION.state_type); return FMU_ERROR; }
-    SavedState *saved = *s && ((SavedState *)*s)->magic == FMU_VERSION.state_magic ? (SavedState *)*s : NULL;
+    if (!s) { say(inst, FMU_ERROR, "%s: NULL %s pointer", function, FMU_RULES.state_type); return FMU_ERROR; }
+    SavedState *saved = *s && ((SavedState *)*s)->magic == FMU_RULES.state_magic ? (SavedState *)*s : NULL;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     PyObject *object = method_call(fmu->slave, "_get_fmu_state", py.PyTuple_New(0));
     int status = FMU_OK;
@@ -464,9 +352,9 @@ int get_fmu_state(void *handle, const char *function, unsigned call, void **s)
         else saved = calloc(1, sizeof *saved);
         if (!saved) { py.Py_DecRef(object); status = FMU_ERROR; }
         else {
-            saved->magic = FMU_VERSION.state_magic;
-            saved->state = fmu->state;
-            saved->time = fmu->time;
+            saved->magic = FMU_RULES.state_magic;
+            saved->state = fmu->core.state;
+            saved->time = fmu->core.time;
             saved->object = object;
             *s = saved;
             drain_log(inst);
@@ -492,7 +380,7 @@ int set_fmu_state(void *handle, const char *function, unsigned call, void *s)
     } else {
         py.Py_DecRef(ok);
         status = run(inst, function, "_set_fmu_state", pack(1, ref(saved->object)));
-        if (status == FMU_OK) { common(inst)->state = saved->state; common(inst)->time = saved->time; }
+        if (status == FMU_OK) { common(inst)->core.state = saved->state; common(inst)->core.time = saved->time; }
     }
     py.PyGILState_Release(gil);
     return status;
@@ -542,26 +430,13 @@ int serialize_fmu_state(void *handle, const char *function, unsigned call, void 
     return status;
 }
 
-/* Whether a serialised state's state-machine code is one a state is saved in: exactly one of
- * the states fmi2GetFMUstate / fmi3GetFMUState are allowed in, or -1 (none recorded).  Any other
- * code (12345, or the intermediate update's, outside a step) would leave the instance in a
- * state no call leads out of. */
-static int saved_in(long machine)
-{
-    const long codes[] = {-1, FMU_INSTANTIATED, FMU_INITIALIZATION, FMU_STEP, FMU_TERMINATED,
-                          FMU_BROKEN};
-    for (size_t i = 0; i < sizeof codes / sizeof codes[0]; i++)
-        if (machine == codes[i]) return 1;
-    return 0;
-}
-
 int deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in, size_t size,
                           void **s)
 {
     Instance *inst = checked(handle, function, call);
     if (!inst) return FMU_ERROR;
     if (!s || (!in && size)) {
-        say(inst, FMU_ERROR, "%s: NULL bytes or %s pointer", function, FMU_VERSION.state_type);
+        say(inst, FMU_ERROR, "%s: NULL bytes or %s pointer", function, FMU_RULES.state_type);
         return FMU_ERROR;
     }
     PyGILState_STATE gil = py.PyGILState_Ensure();
@@ -583,7 +458,7 @@ int deserialize_fmu_state(void *handle, const char *function, unsigned call, con
         status = FMU_ERROR;
     } else {
         const unsigned restorable = FMU_INSTANTIATED | FMU_INITIALIZATION | FMU_STEP | FMU_TERMINATED;
-        saved->magic = FMU_VERSION.state_magic;
+        saved->magic = FMU_RULES.state_magic;
         /* A state serialised elsewhere without the wrapper's part (-1), or saved in the error
          * state, counts as after a step. */
         saved->state = machine > 0 && ((unsigned)machine & restorable) ? (unsigned)machine : FMU_STEP;

@@ -1,10 +1,10 @@
 /* The FMI 2.0 Co-Simulation state machine (FMI 2.0.4, section 4.2.4): which call is allowed in
- * which state.  A call refused here returns fmi2Error and changes nothing (fmi_common.c's
- * checked() reads these tables through FMU_VERSION). */
+ * which state.  A call refused here returns fmi2Error and changes nothing (fmi_core.c's
+ * checked() reads these tables through FMU_RULES). */
 #ifndef PNEUMAROLL_STATE_MACHINE_H
 #define PNEUMAROLL_STATE_MACHINE_H
 
-#include "fmi_common.h"
+#include "fmi_core.h"
 
 typedef enum {
     STATE_INSTANTIATED = FMU_INSTANTIATED,
