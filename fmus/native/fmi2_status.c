@@ -1,0 +1,90 @@
+/* The FMI 2.0 calls whose answer needs nothing of the model: the platform and version, the
+ * status queries (the time of the last successful step, "not terminated"), and the calls these
+ * FMUs refuse (asynchronous steps, directional derivatives).  Shared by the Python binary
+ * (fmi2_cs.c) and the native one (fmi2_model.c); Python-free. */
+#include "fmi2Functions.h"
+#include "fmi_core.h"
+#include "state_machine.h"
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    return checked(c, "fmi2CancelStep", CALL_CANCEL_STEP) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknown[], size_t n_unknown,
+                                        const fmi2ValueReference known[], size_t n_known,
+                                        const fmi2Real dv_known[], fmi2Real dv_unknown[])
+{
+    (void)unknown; (void)n_unknown; (void)known; (void)n_known; (void)dv_known; (void)dv_unknown;
+    return refuse(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
+}
+
+/* ----------------------------------------------------------------------- status */
+
+/* The instance for a status query of kind s, which must be `provided`; NULL for a refused
+   query. *status says what to return: fmi2OK with an instance, else fmi2Error or fmi2Discard. */
+static Instance *status_instance(fmi2Component c, const char *function, fmi2StatusKind s,
+                                 fmi2StatusKind provided, const void *value, fmi2Status *status)
+{
+    Instance *inst = checked(c, function, CALL_GET_STATUS);
+    *status = fmi2Error;
+    if (inst && !value) {
+        say(inst, fmi2Error, "%s: NULL value pointer", function);
+        return NULL;
+    }
+    if (inst && s != provided) {
+        say(inst, fmi2Discard, "%s: status kind %d is not provided", function, (int)s);
+        *status = fmi2Discard;
+        return NULL;
+    }
+    if (inst) *status = fmi2OK;
+    return inst;
+}
+
+/* A status query of a type for which this FMU provides no kind: fmi2Discard, the reason logged. */
+static fmi2Status status_not_provided(fmi2Component c, const char *function, fmi2StatusKind s,
+                                      const char *why)
+{
+    Instance *inst = checked(c, function, CALL_GET_STATUS);
+    if (!inst) return fmi2Error;
+    say(inst, fmi2Discard, "%s: status kind %d is not provided%s", function, (int)s, why);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)value;
+    return status_not_provided(c, "fmi2GetStatus", s, " (steps never run asynchronously)");
+}
+
+/* The two kinds provided: the time of the last successful step, and "terminated". */
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    fmi2Status status;
+    Instance *inst = status_instance(c, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value, &status);
+    if (inst) *value = core_of(inst)->time;
+    return status;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    fmi2Status status;
+    Instance *inst = status_instance(c, "fmi2GetBooleanStatus", s, fmi2Terminated, value, &status);
+    if (inst) *value = fmi2False; /* the slave never asks to end the simulation */
+    return status;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)value;
+    return status_not_provided(c, "fmi2GetIntegerStatus", s, "");
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)value;
+    return status_not_provided(c, "fmi2GetStringStatus", s, "");
+}
