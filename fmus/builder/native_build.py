@@ -30,7 +30,7 @@ log = logging.getLogger("pneumaroll.build")
 
 NATIVE_DIR = Path(__file__).resolve().parent.parent / "native"
 C_SOURCES = ("fmi2_cs.c", "fmi2_status.c", "fmi_common.c", "fmi_core.c", "python_loader.c", "state_machine.c")
-HEADERS = ("fmi_common.h", "fmi_core.h", "python_api.h", "state_machine.h", "state_machine3.h",
+HEADERS = ("fmi_common.h", "fmi_core.h", "python_api.h", "state_machine.h", "state_machine3.h", "fmi2_status.h",
            "fmi3_unsupported.h")
 BRIDGE = "fmi2_bridge.py"
 BRIDGE_RESOURCE = "pneumaroll_fmi2_bridge.py"

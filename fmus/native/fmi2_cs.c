@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmi2_status.h"
 #include "fmi_common.h"
 #include "python_api.h"
 #include "state_machine.h"
@@ -53,23 +54,9 @@ static const char *TYPE_METHODS[2][TYPE_COUNT] = {
 
 /* ------------------------------------------------------------------------ logging */
 
-/* Hand one message to the host; '%' is doubled because the FMI logger takes a format. */
 static void log_message(Instance *inst, int status, const char *category, const char *text)
 {
-    if (!inst->callbacks.logger) return;
-    size_t n = strlen(text), percents = 0;
-    for (size_t i = 0; i < n; i++) percents += text[i] == '%';
-    char *escaped = malloc(n + percents + 1);
-    if (!escaped) return;
-    char *out = escaped;
-    for (size_t i = 0; i < n; i++) {
-        *out++ = text[i];
-        if (text[i] == '%') *out++ = '%';
-    }
-    *out = 0;
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->fmu.core.name, (fmi2Status)status,
-                           category, escaped);
-    free(escaped);
+    fmi2_log(&inst->callbacks, inst->fmu.core.name, status, category, text);
 }
 
 /* ---------------------------------------------------------------- instance helpers */

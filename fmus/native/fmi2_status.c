@@ -1,10 +1,34 @@
-/* The FMI 2.0 calls whose answer needs nothing of the model: the platform and version, the
- * status queries (the time of the last successful step, "not terminated"), and the calls these
- * FMUs refuse (asynchronous steps, directional derivatives).  Shared by the Python binary
+/* What the FMI 2.0 binaries share beyond fmi_core.c: the host's logger, and the calls whose
+ * answer needs nothing of the model: the platform and version, the status queries (the time of
+ * the last successful step, "not terminated"), and the calls these FMUs refuse (asynchronous
+ * steps, directional derivatives).  Shared by the Python binary
  * (fmi2_cs.c) and the native one (fmi2_model.c); Python-free. */
+#include <stdlib.h>
+#include <string.h>
+
 #include "fmi2Functions.h"
+#include "fmi2_status.h"
 #include "fmi_core.h"
 #include "state_machine.h"
+
+/* Hand one message to the host; '%' is doubled because the FMI logger takes a format. */
+void fmi2_log(const fmi2CallbackFunctions *callbacks, const char *name, int status, const char *category,
+              const char *text)
+{
+    if (!callbacks->logger) return;
+    size_t n = strlen(text), percents = 0;
+    for (size_t i = 0; i < n; i++) percents += text[i] == '%';
+    char *escaped = malloc(n + percents + 1);
+    if (!escaped) return;
+    char *out = escaped;
+    for (size_t i = 0; i < n; i++) {
+        *out++ = text[i];
+        if (text[i] == '%') *out++ = '%';
+    }
+    *out = 0;
+    callbacks->logger(callbacks->componentEnvironment, name, (fmi2Status)status, category, escaped);
+    free(escaped);
+}
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }

@@ -93,7 +93,9 @@ Instance *new_core(size_t size, const char *name, int visible, int logging_on)
     if (!inst) return NULL;
     FmuCore *core = core_of(inst);
     core->magic = FMU_RULES.instance_magic;
-    core->name = strdup(name ? name : "");
+    /* A copy (no strdup: plain C11, so the sources compile with any C compiler). */
+    size_t n = strlen(name ? name : "") + 1;
+    if ((core->name = malloc(n))) memcpy(core->name, name ? name : "", n);
     core->visible = visible;
     core->logging_on = logging_on;
     core->state = FMU_INSTANTIATED;

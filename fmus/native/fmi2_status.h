@@ -1,0 +1,11 @@
+/* What the FMI 2.0 binaries share beyond fmi_core.c (fmi2_status.c). */
+#ifndef PNEUMAROLL_FMI2_STATUS_H
+#define PNEUMAROLL_FMI2_STATUS_H
+
+#include "fmi2Functions.h"
+
+/* Hand one message to the host's logger (none given: nothing). */
+void fmi2_log(const fmi2CallbackFunctions *callbacks, const char *name, int status, const char *category,
+              const char *text);
+
+#endif
