@@ -25,6 +25,15 @@ def _mode(info):
     return 0o755 if executable else 0o644
 
 
+def canonical_entry(name, mode=0o644):
+    """The ``ZipInfo`` of an entry in canonical form: fixed timestamp, Unix ``mode``, deflated."""
+    canonical = zipfile.ZipInfo(name, date_time=TIMESTAMP)
+    canonical.create_system = 3  # Unix, wherever the build ran
+    canonical.external_attr = (stat.S_IFREG | mode) << 16
+    canonical.compress_type = zipfile.ZIP_DEFLATED
+    return canonical
+
+
 def normalize_archive(path):
     """Rewrite the zip archive ``path`` in canonical form (sorted entries, fixed timestamp,
     fixed modes, deflate compression); the contents are unchanged.
@@ -46,10 +55,7 @@ def normalize_archive(path):
             for info in entries:
                 if info.is_dir():
                     continue  # folders are implied by the files' names
-                canonical = zipfile.ZipInfo(info.filename, date_time=TIMESTAMP)
-                canonical.create_system = 3  # Unix, wherever the build ran
-                canonical.external_attr = (stat.S_IFREG | _mode(info)) << 16
-                canonical.compress_type = zipfile.ZIP_DEFLATED
+                canonical = canonical_entry(info.filename, _mode(info))
                 target.writestr(canonical, source.read(info), compresslevel=9)
         os.replace(tmp, path)  # both archives closed first (Windows cannot replace open files)
     except BaseException:

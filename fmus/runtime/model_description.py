@@ -111,3 +111,17 @@ def shared_elements(root, slave, meta):
 def _units_module(slave):
     # The physics package's __init__ does not import its units module; fetch it as a submodule.
     return importlib.import_module(f"{slave.phys.__name__}.units")
+
+
+def mark_native(root, source_files):
+    """Make ``root`` (an FMI 2.0 ``fmiModelDescription``) the description of a native FMU,
+    whose whole run time is its C binary: ``needsExecutionTool="false"``, and the C files the
+    FMU carries in ``sources/`` listed in ``<SourceFiles>`` (any earlier list replaced)."""
+    cosim = root.find("CoSimulation")
+    cosim.set("needsExecutionTool", "false")
+    for old in cosim.findall("SourceFiles"):
+        cosim.remove(old)
+    files = SubElement(cosim, "SourceFiles")
+    for name in source_files:
+        SubElement(files, "File", name=name)
+    return root

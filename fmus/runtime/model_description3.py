@@ -123,3 +123,26 @@ def _variable_xml(slave, var, meta, units_module):
         SubElement(annotations, "Annotation", type=ELEMENTS_ANNOTATION).text = " ".join(var.corners)
         SubElement(element, "Dimension", start=str(len(var.elements)))
     return element
+
+
+def mark_native(root):
+    """Make ``root`` (an FMI 3.0 ``fmiModelDescription``) the description of a native FMU,
+    whose whole run time is its C binary: ``needsExecutionTool="false"`` (its sources are
+    listed in ``sources/buildDescription.xml``, :func:`build_description`)."""
+    root.find("CoSimulation").set("needsExecutionTool", "false")
+    return root
+
+
+def build_description(model_identifier, source_files, language="C11"):
+    """The ``fmiBuildDescription`` element (FMI 3.0, section 2.4.8) of a native FMU: one build
+    configuration, every platform, the C files in ``sources/`` compiled together with that
+    folder as include directory, linked with the C math library."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    config = SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
+    files = SubElement(config, "SourceFileSet", language=language)
+    for name in source_files:
+        SubElement(files, "SourceFile", name=name)
+    SubElement(files, "IncludeDirectory", name=".")
+    SubElement(config, "Library", name="m", external="true",
+               description="the C math library (libm; part of the C library on Windows)")
+    return root
