@@ -132,16 +132,22 @@ static int set_state(void *model, const double *state, const ModelContext *ctx)
     return MODEL_OK;
 }
 
-/* The first upward zero crossing of x within h (bisection on the exact motion, the input
- * held), ending on its far side so that the next step does not find it again; h: none. */
+/* The first upward zero crossing of x within h, the input held: the first sample of x (eight a
+ * period) at or above zero after one below it, then bisection, ending on the far side so that
+ * the next step does not find it again; h: none. */
 static double next_event(void *model, const double *values, double h)
 {
     const Oscillator *o = model;
-    double x, v;
-    advance(o, values[U], 0.0, h, &x, &v);
-    if (!(o->x < 0.0 && x >= 0.0)) return h;
-    double lo = 0.0, hi = h;
-    for (int i = 0; i < 100 && hi - lo > 1e-15 * h; i++) {
+    double period = 2.0 * 3.14159265358979323846 / (o->omega * sqrt(1.0 - o->zeta * o->zeta));
+    double n = ceil(h / (period / 8.0)), lo = 0.0, hi = -1.0, x, v, before = o->x;
+    if (n > 1e4) n = 1e4;
+    for (double k = 1; k <= n && hi < 0.0; k++) {
+        advance(o, values[U], 0.0, h * k / n, &x, &v);
+        if (before < 0.0 && x >= 0.0) hi = h * k / n; else lo = h * k / n;
+        before = x;
+    }
+    if (hi < 0.0) return h;
+    for (int i = 0; i < 200 && hi - lo > 1e-15 * h; i++) {
         double mid = 0.5 * (lo + hi);
         advance(o, values[U], 0.0, mid, &x, &v);
         if (x >= 0.0) hi = mid; else lo = mid;
