@@ -29,14 +29,15 @@ from .pe_stamp import without_timestamps
 log = logging.getLogger("pneumaroll.build")
 
 NATIVE_DIR = Path(__file__).resolve().parent.parent / "native"
-C_SOURCES = ("fmi2_cs.c", "fmi2_status.c", "fmi_common.c", "fmi_core.c", "python_loader.c", "state_machine.c")
-HEADERS = ("fmi_common.h", "fmi_core.h", "python_api.h", "state_machine.h", "state_machine3.h", "fmi2_status.h",
-           "fmi3_unsupported.h")
+C_SOURCES = ("fmi2_cs.c", "fmi2_states.c", "fmi2_shared.c", "fmi_common.c", "fmi_core.c",
+             "python_loader.c", "state_machine.c")
+HEADERS = ("fmi_common.h", "fmi_core.h", "python_api.h", "state_machine.h", "state_machine3.h",
+           "fmi2_shared.h", "fmi3_shared.h")
 BRIDGE = "fmi2_bridge.py"
 BRIDGE_RESOURCE = "pneumaroll_fmi2_bridge.py"
 """Name of the bridge in the FMU's ``resources/`` (the binary reads it from there)."""
-FMI3_C_SOURCES = ("fmi3_cs.c", "fmi3_unsupported.c", "fmi_common.c", "fmi_core.c", "python_loader.c",
-                  "state_machine3.c")
+FMI3_C_SOURCES = ("fmi3_cs.c", "fmi3_states.c", "fmi3_shared.c", "fmi_common.c", "fmi_core.c",
+                  "python_loader.c", "state_machine3.c")
 FMI3_HEADERS = ("fmi3/fmi3Functions.h", "fmi3/fmi3FunctionTypes.h", "fmi3/fmi3PlatformTypes.h")
 """The FMI 3.0 headers, vendored from modelica/fmi-standard v3.0.2 (BSD-2, ``fmi3/LICENSE.txt``)."""
 BRIDGE3 = "fmi3_bridge.py"

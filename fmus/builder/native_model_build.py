@@ -32,12 +32,12 @@ from .pe_stamp import without_timestamps
 
 LAYER = {
     # FMI version: (C files, headers) of the FMI layer, from fmus/native
-    "2.0": (("fmi2_model.c", "fmi2_status.c", "fmi_core.c", "model_instance.c", "model_state.c",
-             "state_machine.c"),
-            ("fmi2_status.h", "fmi_core.h", "model.h", "model_instance.h", "state_machine.h")),
-    "3.0": (("fmi3_model.c", "fmi3_unsupported.c", "fmi_core.c", "model_instance.c", "model_state.c",
-             "state_machine3.c"),
-            ("fmi3_unsupported.h", "fmi_core.h", "model.h", "model_instance.h", "state_machine3.h")),
+    "2.0": (("fmi2_model.c", "fmi2_states.c", "fmi2_shared.c", "fmi_core.c", "model_instance.c",
+             "model_state.c", "state_machine.c"),
+            ("fmi2_shared.h", "fmi_core.h", "model.h", "model_instance.h", "state_machine.h")),
+    "3.0": (("fmi3_model.c", "fmi3_states.c", "fmi3_shared.c", "fmi_core.c", "model_instance.c",
+             "model_state.c", "state_machine3.c"),
+            ("fmi3_shared.h", "fmi_core.h", "model.h", "model_instance.h", "state_machine3.h")),
 }
 """What the FMI layer of each version compiles from."""
 

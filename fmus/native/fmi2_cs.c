@@ -15,7 +15,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmi2_status.h"
+#include "fmi2_shared.h"
 #include "fmi_common.h"
 #include "python_api.h"
 #include "state_machine.h"
@@ -184,12 +184,6 @@ static char *uri_to_path(const char *uri)
 }
 
 /* ---------------------------------------------------------------- common functions */
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[])
-{
-    (void)n; (void)categories;
-    return set_debug_logging(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING, on != fmi2False);
-}
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resource_uri,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on)
@@ -529,24 +523,3 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     py.PyGILState_Release(gil);
     return status;
 }
-
-/* -------------------------------------------------------------------- FMU state */
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ return get_fmu_state(c, "fmi2GetFMUstate", CALL_GET_FMU_STATE, s); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
-{ return set_fmu_state(c, "fmi2SetFMUstate", CALL_SET_FMU_STATE, s); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ return free_fmu_state(c, "fmi2FreeFMUstate", CALL_FREE_FMU_STATE, s); }
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
-{ return serialize_fmu_state(c, "fmi2SerializedFMUstateSize", CALL_SERIALIZE, s, size, 0, NULL, 0); }
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
-{
-    size_t needed;
-    return serialize_fmu_state(c, "fmi2SerializeFMUstate", CALL_SERIALIZE, s, &needed, 1, out, size);
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *s)
-{ return deserialize_fmu_state(c, "fmi2DeSerializeFMUstate", CALL_DESERIALIZE, in, size, s); }

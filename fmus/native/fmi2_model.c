@@ -1,6 +1,6 @@
 /* FMI 2.0 Co-Simulation functions of a native FMU: the model of model.h (MODEL) behind the FMI
  * 2.0 calls, with no Python anywhere.  The state checks and messages are those of the Python
- * binary (fmi_core.c, state_machine.c, fmi2_status.c); the instance over the model is
+ * binary (fmi_core.c, state_machine.c, fmi2_shared.c); the instance over the model is
  * model_instance.c, its FMU states model_state.c.
  *
  * Call errors (a call not allowed in the current state, an unknown value reference, a value of
@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmi2_status.h"
+#include "fmi2_shared.h"
 #include "fmi_core.h"
 #include "model_instance.h"
 #include "state_machine.h"
@@ -43,12 +43,6 @@ const FmuRules FMU_RULES = {
 };
 
 /* ---------------------------------------------------------------- common functions */
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[])
-{
-    (void)n; (void)categories;
-    return set_debug_logging(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING, on != fmi2False);
-}
 
 /* fmuResourceLocation is not read: a native model carries everything in its binary. */
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resource_uri,
@@ -214,24 +208,3 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     }
     return status;
 }
-
-/* -------------------------------------------------------------------- FMU state */
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ return model_get_fmu_state(c, "fmi2GetFMUstate", CALL_GET_FMU_STATE, s); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
-{ return model_set_fmu_state(c, "fmi2SetFMUstate", CALL_SET_FMU_STATE, s); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ return model_free_fmu_state(c, "fmi2FreeFMUstate", CALL_FREE_FMU_STATE, s); }
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
-{ return model_serialize_fmu_state(c, "fmi2SerializedFMUstateSize", CALL_SERIALIZE, s, size, 0, NULL, 0); }
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
-{
-    size_t needed;
-    return model_serialize_fmu_state(c, "fmi2SerializeFMUstate", CALL_SERIALIZE, s, &needed, 1, out, size);
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *s)
-{ return model_deserialize_fmu_state(c, "fmi2DeSerializeFMUstate", CALL_DESERIALIZE, in, size, s); }

@@ -18,7 +18,7 @@
 #include "fmi3Functions.h"
 #include "fmi_common.h"
 #include "python_api.h"
-#include "fmi3_unsupported.h"
+#include "fmi3_shared.h"
 #include "state_machine3.h"
 
 _Static_assert(fmi3OK == FMU_OK && fmi3Warning == FMU_WARNING && fmi3Discard == FMU_DISCARD &&
@@ -117,14 +117,6 @@ static char *resource_folder(const char *path)
 
 /* ---------------------------------------------------------------- common functions */
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n, const fmi3String categories[])
-{
-    (void)n; (void)categories;
-    return set_debug_logging(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING, on);
-}
-
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resource_path,
                                          fmi3Boolean visible, fmi3Boolean logging_on,
                                          fmi3Boolean event_mode_used, fmi3Boolean early_return_allowed,
@@ -141,12 +133,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     inst->update = intermediate_update;
     inst->early_return_allowed = early_return_allowed;
     inst->fmu.resources = resource_folder(resource_path);
-    if (event_mode_used) {
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no "
-            "event mode (hasEventMode=\"false\")");
-    } else if (n_required > 0) {
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %zu intermediate variables required, but this "
-            "FMU provides no intermediate update", n_required);
+    if (refused_instantiation(inst, event_mode_used, n_required)) {
+        /* said so */
     } else if (!inst->fmu.resources) {
         say(inst, fmi3Error, "fmi3InstantiateCoSimulation: resourcePath %s is not a local folder",
             resource_path ? resource_path : "(null)");
@@ -400,24 +388,3 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     if (last_successful_time) *last_successful_time = inst->fmu.core.time;
     return status;
 }
-
-/* -------------------------------------------------------------------- FMU state */
-
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s)
-{ return get_fmu_state(instance, "fmi3GetFMUState", C_GET_STATE, s); }
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s)
-{ return set_fmu_state(instance, "fmi3SetFMUState", C_SET_STATE, s); }
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s)
-{ return free_fmu_state(instance, "fmi3FreeFMUState", C_FREE_STATE, s); }
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *size)
-{ return serialize_fmu_state(instance, "fmi3SerializedFMUStateSize", C_SERIALIZE, s, size, 0, NULL, 0); }
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte out[], size_t size)
-{
-    size_t needed;
-    return serialize_fmu_state(instance, "fmi3SerializeFMUState", C_SERIALIZE, s, &needed, 1, out, size);
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte in[], size_t size, fmi3FMUState *s)
-{ return deserialize_fmu_state(instance, "fmi3DeserializeFMUState", C_DESERIALIZE, in, size, s); }

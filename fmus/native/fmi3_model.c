@@ -2,7 +2,7 @@
  * 3.0 calls, with no Python anywhere.  The FMI 3.0 variables are the model's ModelArray table:
  * scalars, and arrays whose elements are entries of the model's values[]; `time` is
  * MODEL.time_reference.  The state checks and messages are those of the Python binary
- * (fmi_core.c, state_machine3.c, fmi3_unsupported.c); the instance over the model is
+ * (fmi_core.c, state_machine3.c, fmi3_shared.c); the instance over the model is
  * model_instance.c, its FMU states model_state.c.
  *
  * Call errors return fmi3Error with one logged line and change nothing; a step the model cannot
@@ -13,7 +13,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "fmi3_unsupported.h"
+#include "fmi3_shared.h"
 #include "fmi_core.h"
 #include "model_instance.h"
 #include "state_machine3.h"
@@ -94,14 +94,6 @@ static long count_values(Instance *inst, const char *function, const fmi3ValueRe
 
 /* ------------------------------------------------------------ common functions */
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n, const fmi3String categories[])
-{
-    (void)n; (void)categories;
-    return set_debug_logging(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING, on);
-}
-
 /* resourcePath is not read: a native model carries everything in its binary. */
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resource_path,
                                          fmi3Boolean visible, fmi3Boolean logging_on,
@@ -117,13 +109,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     inst->environment = environment;
     inst->logger = logger;
     inst->early_return_allowed = early_return_allowed;
-    if (event_mode_used)
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no "
-            "event mode (hasEventMode=\"false\")");
-    else if (n_required > 0)
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %zu intermediate variables required, but this "
-            "FMU provides no intermediate update", n_required);
-    else if (model_start(inst, token))
+    if (!refused_instantiation(inst, event_mode_used, n_required) && model_start(inst, token))
         return inst;
     model_free(inst);
     return NULL;
@@ -263,24 +249,3 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     if (last_successful_time) *last_successful_time = inst->m.core.time;
     return (fmi3Status)status;
 }
-
-/* -------------------------------------------------------------------- FMU state */
-
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s)
-{ return model_get_fmu_state(instance, "fmi3GetFMUState", C_GET_STATE, s); }
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s)
-{ return model_set_fmu_state(instance, "fmi3SetFMUState", C_SET_STATE, s); }
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s)
-{ return model_free_fmu_state(instance, "fmi3FreeFMUState", C_FREE_STATE, s); }
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *size)
-{ return model_serialize_fmu_state(instance, "fmi3SerializedFMUStateSize", C_SERIALIZE, s, size, 0, NULL, 0); }
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte out[], size_t size)
-{
-    size_t needed;
-    return model_serialize_fmu_state(instance, "fmi3SerializeFMUState", C_SERIALIZE, s, &needed, 1, out, size);
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte in[], size_t size, fmi3FMUState *s)
-{ return model_deserialize_fmu_state(instance, "fmi3DeserializeFMUState", C_DESERIALIZE, in, size, s); }

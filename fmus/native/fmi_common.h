@@ -88,15 +88,4 @@ int transition(void *handle, const char *function, unsigned call, const char *me
 /* A new slave object, Instantiated again; FMU_FATAL (only freeing works) when none can be made. */
 int reset_instance(void *handle, const char *function, unsigned call);
 
-/* ---------------------------------------------------------------- FMU states */
-
-int get_fmu_state(void *handle, const char *function, unsigned call, void **s);
-int set_fmu_state(void *handle, const char *function, unsigned call, void *s);
-int free_fmu_state(void *handle, const char *function, unsigned call, void **s);
-/* The serialised state s: its size in *needed and, if `copy`, its bytes in out[0..size). */
-int serialize_fmu_state(void *handle, const char *function, unsigned call, void *s, size_t *needed,
-                        int copy, void *out, size_t size);
-int deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in, size_t size,
-                          void **s);
-
 #endif

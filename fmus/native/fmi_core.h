@@ -89,4 +89,17 @@ int fixed_parameter(Instance *inst, const char *function, const char *name, unsi
 /* A derivative order outside 1 ... max_order (0: any order >= 1): logged, 1; else 0. */
 int bad_order(Instance *inst, const char *function, const char *name, int order, long max_order);
 
+/* ---------------------------------------------------------------- FMU states */
+
+/* Defined by the binary's back end (fmi_common.c in the Python binaries, model_state.c in the
+ * native ones); both versions' FMI calls (fmi2_states.c, fmi3_states.c) forward to them. */
+int get_fmu_state(void *handle, const char *function, unsigned call, void **s);
+int set_fmu_state(void *handle, const char *function, unsigned call, void *s);
+int free_fmu_state(void *handle, const char *function, unsigned call, void **s);
+/* The serialised state s: its size in *needed and, if `copy`, its bytes in out[0..size). */
+int serialize_fmu_state(void *handle, const char *function, unsigned call, void *s, size_t *needed,
+                        int copy, void *out, size_t size);
+int deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in, size_t size,
+                          void **s);
+
 #endif

@@ -64,13 +64,6 @@ int model_set_input_derivative(Instance *inst, const char *function, size_t inde
 int model_output_derivative(Instance *inst, const char *function, size_t index, unsigned vr,
                             int order, double *value);
 
-/* FMU states: plain doubles with a small header (model_instance.c). */
-int model_get_fmu_state(void *handle, const char *function, unsigned call, void **s);
-int model_set_fmu_state(void *handle, const char *function, unsigned call, void *s);
-int model_free_fmu_state(void *handle, const char *function, unsigned call, void **s);
-int model_serialize_fmu_state(void *handle, const char *function, unsigned call, void *s,
-                              size_t *needed, int copy, void *out, size_t size);
-int model_deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in,
-                                size_t size, void **s);
+/* Its FMU states (model_state.c) are the get_fmu_state ... of fmi_core.h. */
 
 #endif

@@ -1,4 +1,4 @@
-/* FMU states of a native instance (model_instance.h): plain doubles (the variables' values,
+/* FMU states of a native instance (model_instance.h; the functions of fmi_core.h): plain doubles (the variables' values,
  * the input derivatives set for the next step, the model's state) after a small header.
  *
  * Serialised, the header says what the bytes are: a magic string, the blob's size, a hash of
@@ -62,7 +62,7 @@ static SavedState *new_state(const ModelInstance *m)
     return saved;
 }
 
-int model_get_fmu_state(void *handle, const char *function, unsigned call, void **s)
+int get_fmu_state(void *handle, const char *function, unsigned call, void **s)
 {
     Instance *inst = checked(handle, function, call);
     if (!inst) return FMU_ERROR;
@@ -117,7 +117,7 @@ static int restore_model(Instance *inst, const char *function, const SavedState 
     return status >= MODEL_ERROR ? FMU_ERROR : FMU_OK;
 }
 
-int model_set_fmu_state(void *handle, const char *function, unsigned call, void *s)
+int set_fmu_state(void *handle, const char *function, unsigned call, void *s)
 {
     Instance *inst = checked(handle, function, call);
     if (!inst) return FMU_ERROR;
@@ -136,7 +136,7 @@ int model_set_fmu_state(void *handle, const char *function, unsigned call, void 
     return FMU_OK;
 }
 
-int model_free_fmu_state(void *handle, const char *function, unsigned call, void **s)
+int free_fmu_state(void *handle, const char *function, unsigned call, void **s)
 {
     Instance *inst = checked(handle, function, call);
     if (!inst) return FMU_ERROR;
@@ -149,7 +149,7 @@ int model_free_fmu_state(void *handle, const char *function, unsigned call, void
     return FMU_OK;
 }
 
-int model_serialize_fmu_state(void *handle, const char *function, unsigned call, void *s,
+int serialize_fmu_state(void *handle, const char *function, unsigned call, void *s,
                               size_t *needed, int copy, void *out, size_t size)
 {
     Instance *inst = checked(handle, function, call);
@@ -201,7 +201,7 @@ static const char *values_fault(const double *values, char *why, size_t n)
     return NULL;
 }
 
-int model_deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in,
+int deserialize_fmu_state(void *handle, const char *function, unsigned call, const void *in,
                                 size_t size, void **s)
 {
     Instance *inst = checked(handle, function, call);

@@ -1,6 +1,6 @@
-/* What the FMI 2.0 binaries share beyond fmi_core.c (fmi2_status.c). */
-#ifndef PNEUMAROLL_FMI2_STATUS_H
-#define PNEUMAROLL_FMI2_STATUS_H
+/* What the FMI 2.0 binaries share beyond fmi_core.c (fmi2_shared.c). */
+#ifndef PNEUMAROLL_FMI2_SHARED_H
+#define PNEUMAROLL_FMI2_SHARED_H
 
 #include "fmi2Functions.h"
 

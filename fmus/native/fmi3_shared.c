@@ -1,10 +1,31 @@
-/* The FMI 3.0 functions the project's FMUs export but do not offer (their modelDescription
- * says so: Co-Simulation only, no event mode, no clocks, no integer or binary variables, no
- * directional derivatives): each refuses with fmi3Error and the reason logged.  Shared by the
- * Python binary (fmi3_cs.c) and the native one (fmi3_model.c); Python-free. */
+/* The FMI 3.0 calls both FMI 3.0 binaries answer alike: the version, debug logging, the checks of
+ * an instantiation's requests, and the functions the project's FMUs export but do not offer
+ * (their modelDescription says so: Co-Simulation only, no event mode, no clocks, no integer or
+ * binary variables, no directional derivatives), each refused with fmi3Error and the reason
+ * logged.  Shared by the Python binary (fmi3_cs.c) and the native one (fmi3_model.c);
+ * Python-free. */
 #include "fmi3Functions.h"
-#include "fmi3_unsupported.h"
+#include "fmi3_shared.h"
 #include "state_machine3.h"
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n, const fmi3String categories[])
+{
+    (void)n; (void)categories;
+    return set_debug_logging(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING, on);
+}
+
+int refused_instantiation(Instance *inst, int event_mode_used, size_t n_required)
+{
+    if (event_mode_used)
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no "
+            "event mode (hasEventMode=\"false\")");
+    else if (n_required > 0)
+        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %zu intermediate variables required, but this "
+            "FMU provides no intermediate update", n_required);
+    return event_mode_used || n_required > 0;
+}
 
 fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resource_path,
                                           fmi3Boolean visible, fmi3Boolean logging_on,

@@ -1,13 +1,13 @@
 /* What the FMI 2.0 binaries share beyond fmi_core.c: the host's logger, and the calls whose
- * answer needs nothing of the model: the platform and version, the status queries (the time of
- * the last successful step, "not terminated"), and the calls these FMUs refuse (asynchronous
- * steps, directional derivatives).  Shared by the Python binary
+ * answer needs nothing of the model: the platform and version, debug logging, the status
+ * queries (the time of the last successful step, "not terminated"), and the calls these FMUs
+ * refuse (asynchronous steps, directional derivatives).  Shared by the Python binary
  * (fmi2_cs.c) and the native one (fmi2_model.c); Python-free. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmi2_status.h"
+#include "fmi2_shared.h"
 #include "fmi_core.h"
 #include "state_machine.h"
 
@@ -32,6 +32,12 @@ void fmi2_log(const fmi2CallbackFunctions *callbacks, const char *name, int stat
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[])
+{
+    (void)n; (void)categories;
+    return set_debug_logging(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING, on != fmi2False);
+}
 
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
