@@ -1,7 +1,8 @@
 /* FMI 2.0 Co-Simulation functions of the pneumaroll FMUs: each call checks the state machine
  * and its arguments in C, then takes the GIL and calls the pythonfmu slave object.  What the
- * FMI 3.0 binary does the same way (logging, the calls into Python, instantiation, reset, FMU
- * states) is in fmi_common.c; this file holds the FMI 2.0 calls, types and variable checks.
+ * FMI 3.0 binary does the same way is in fmi_common.c (the calls into Python, instantiation,
+ * reset, FMU states) and fmi_core.c (logging, the state and argument checks); this file holds
+ * the FMI 2.0 calls, types and variable checks.
  *
  * Call errors (a call not allowed in the current state, an unknown value reference, a value of
  * the wrong type, setting an output, a non-finite or negative step) return fmi2Error with one
@@ -14,6 +15,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmi2_shared.h"
 #include "fmi_common.h"
 #include "python_api.h"
 #include "state_machine.h"
@@ -35,7 +37,7 @@ typedef struct {
 } Variable;
 
 struct Instance {
-    FmuCommon fmu; /* first: the part fmi_common.c works on */
+    FmuCommon fmu; /* first: the part fmi_common.c and fmi_core.c work on */
     fmi2CallbackFunctions callbacks;
     PyObject *set_derivatives, *get_derivatives; /* NULL: the slave has none */
     int interpolates;          /* canInterpolateInputs, from the slave's interface table */
@@ -52,23 +54,9 @@ static const char *TYPE_METHODS[2][TYPE_COUNT] = {
 
 /* ------------------------------------------------------------------------ logging */
 
-/* Hand one message to the host; '%' is doubled because the FMI logger takes a format. */
 static void log_message(Instance *inst, int status, const char *category, const char *text)
 {
-    if (!inst->callbacks.logger) return;
-    size_t n = strlen(text), percents = 0;
-    for (size_t i = 0; i < n; i++) percents += text[i] == '%';
-    char *escaped = malloc(n + percents + 1);
-    if (!escaped) return;
-    char *out = escaped;
-    for (size_t i = 0; i < n; i++) {
-        *out++ = text[i];
-        if (text[i] == '%') *out++ = '%';
-    }
-    *out = 0;
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->fmu.name, (fmi2Status)status,
-                           category, escaped);
-    free(escaped);
+    fmi2_log(&inst->callbacks, inst->fmu.core.name, status, category, text);
 }
 
 /* ---------------------------------------------------------------- instance helpers */
@@ -149,18 +137,21 @@ static void free_variables(Instance *inst)
     free(inst->vars);
 }
 
-const FmuVersion FMU_VERSION = {
+const FmuRules FMU_RULES = {
     .instance_magic = 0x504E524Cu, /* "PNRL" */
     .state_magic = 0x504E5253u,    /* "PNRS" */
     .instantiate = "fmi2Instantiate",
-    .bridge_file = "pneumaroll_fmi2_bridge.py",
-    .bridge_module = "pneumaroll_fmi2_bridge",
-    .token = "guid",
-    .token_name = "GUID",
     .state_type = "FMUstate",
     .allowed = FMI2_ALLOWED,
     .state_names = FMI2_STATE_NAMES,
     .log = log_message,
+};
+
+const FmuVersion FMU_VERSION = {
+    .bridge_file = "pneumaroll_fmi2_bridge.py",
+    .bridge_module = "pneumaroll_fmi2_bridge",
+    .token = "guid",
+    .token_name = "GUID",
     .bind = bind,
     .unbind = unbind,
     .free_own = free_variables,
@@ -194,19 +185,10 @@ static char *uri_to_path(const char *uri)
 
 /* ---------------------------------------------------------------- common functions */
 
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[])
-{
-    (void)n; (void)categories;
-    return set_debug_logging(c, "fmi2SetDebugLogging", CALL_SET_DEBUG_LOGGING, on != fmi2False);
-}
-
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resource_uri,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on)
 {
-    Instance *inst = new_instance(sizeof *inst, name, visible != fmi2False, logging_on != fmi2False);
+    Instance *inst = new_core(sizeof *inst, name, visible != fmi2False, logging_on != fmi2False);
     if (!inst) return NULL;
     if (functions) inst->callbacks = *functions;
     inst->fmu.resources = uri_to_path(resource_uri);
@@ -234,7 +216,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, f
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fmi2Status status = run(inst, "fmi2SetupExperiment", "setup_experiment", pack(1, py.PyFloat_FromDouble(start)));
     py.PyGILState_Release(gil);
-    if (status == fmi2OK) inst->fmu.time = start;
+    if (status == fmi2OK) inst->fmu.core.time = start;
     return status;
 }
 
@@ -264,7 +246,7 @@ static const Variable *variable(Instance *inst, const char *function, fmi2ValueR
 {
     const Variable *v = vr < inst->n_vars ? &inst->vars[vr] : NULL;
     if (!v || !v->present) {
-        say(inst, fmi2Error, "%s: no variable has value reference %u; nothing changed", function, vr);
+        no_variable(inst, function, vr);
         return NULL;
     }
     return v;
@@ -297,12 +279,9 @@ static int bad_references(Instance *inst, const char *function, const fmi2ValueR
                 (v->causality >= 0 && v->causality <= CAUSALITY_INDEPENDENT ? CAUSALITY_NAMES[v->causality] : "?"));
             return 1;
         }
-        if (inst->fmu.state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
-            v->variability != VARIABILITY_TUNABLE) {
-            say(inst, fmi2Error, "%s: parameter %s (value reference %u) is fixed: it can only be set "
-                "before fmi2ExitInitializationMode; nothing changed", function, v->name, vr[i]);
-            return 1;
-        }
+        if (inst->fmu.core.state == STATE_STEP_COMPLETE && v->causality == CAUSALITY_PARAMETER &&
+            v->variability != VARIABILITY_TUNABLE)
+            return fixed_parameter(inst, function, v->name, vr[i], "fmi2ExitInitializationMode");
     }
     return 0;
 }
@@ -457,16 +436,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         py.Py_DecRef(result);
         drain_log(inst);
         status = accepted > 0 ? fmi2OK : fmi2Discard; /* discarded: the slave kept its state */
-        if (accepted > 0) inst->fmu.time = t + h;
+        if (accepted > 0) inst->fmu.core.time = t + h;
         py.PyErr_Clear();
     }
     py.PyGILState_Release(gil);
     return status;
-}
-
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    return checked(c, "fmi2CancelStep", CALL_CANCEL_STEP) ? fmi2OK : fmi2Error;
 }
 
 /* Call error in the arguments of an input- or output-derivative call: every reference a Real
@@ -489,15 +463,7 @@ static int bad_derivative_arguments(Instance *inst, const char *function, const 
                 "changed", function, v->name, vr[i], CAUSALITY_NAMES[causality]);
             return 1;
         }
-        if (order[i] < 1 || (max_order > 0 && order[i] > max_order)) {
-            if (max_order > 0)
-                say(inst, fmi2Error, "%s: order %d of %s is outside 1 ... %ld "
-                    "(maxOutputDerivativeOrder); nothing changed", function, (int)order[i], v->name, max_order);
-            else
-                say(inst, fmi2Error, "%s: order %d of %s must be 1 or more; nothing changed",
-                    function, (int)order[i], v->name);
-            return 1;
-        }
+        if (bad_order(inst, function, v->name, (int)order[i], max_order)) return 1;
     }
     return 0;
 }
@@ -557,99 +523,3 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     py.PyGILState_Release(gil);
     return status;
 }
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference unknown[], size_t n_unknown,
-                                        const fmi2ValueReference known[], size_t n_known,
-                                        const fmi2Real dv_known[], fmi2Real dv_unknown[])
-{
-    (void)unknown; (void)n_unknown; (void)known; (void)n_known; (void)dv_known; (void)dv_unknown;
-    return refuse(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative is false");
-}
-
-/* ----------------------------------------------------------------------- status */
-
-/* The instance for a status query of kind s, which must be `provided`; NULL for a refused
-   query. *status says what to return: fmi2OK with an instance, else fmi2Error or fmi2Discard. */
-static Instance *status_instance(fmi2Component c, const char *function, fmi2StatusKind s,
-                                 fmi2StatusKind provided, const void *value, fmi2Status *status)
-{
-    Instance *inst = checked(c, function, CALL_GET_STATUS);
-    *status = fmi2Error;
-    if (inst && !value) {
-        say(inst, fmi2Error, "%s: NULL value pointer", function);
-        return NULL;
-    }
-    if (inst && s != provided) {
-        say(inst, fmi2Discard, "%s: status kind %d is not provided", function, (int)s);
-        *status = fmi2Discard;
-        return NULL;
-    }
-    if (inst) *status = fmi2OK;
-    return inst;
-}
-
-/* A status query of a type for which this FMU provides no kind: fmi2Discard, the reason logged. */
-static fmi2Status status_not_provided(fmi2Component c, const char *function, fmi2StatusKind s,
-                                      const char *why)
-{
-    Instance *inst = checked(c, function, CALL_GET_STATUS);
-    if (!inst) return fmi2Error;
-    say(inst, fmi2Discard, "%s: status kind %d is not provided%s", function, (int)s, why);
-    return fmi2Discard;
-}
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    (void)value;
-    return status_not_provided(c, "fmi2GetStatus", s, " (steps never run asynchronously)");
-}
-
-/* The two kinds provided: the time of the last successful step, and "terminated". */
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    fmi2Status status;
-    Instance *inst = status_instance(c, "fmi2GetRealStatus", s, fmi2LastSuccessfulTime, value, &status);
-    if (inst) *value = inst->fmu.time;
-    return status;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    fmi2Status status;
-    Instance *inst = status_instance(c, "fmi2GetBooleanStatus", s, fmi2Terminated, value, &status);
-    if (inst) *value = fmi2False; /* the slave never asks to end the simulation */
-    return status;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    (void)value;
-    return status_not_provided(c, "fmi2GetIntegerStatus", s, "");
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    (void)value;
-    return status_not_provided(c, "fmi2GetStringStatus", s, "");
-}
-
-/* -------------------------------------------------------------------- FMU state */
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ return get_fmu_state(c, "fmi2GetFMUstate", CALL_GET_FMU_STATE, s); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
-{ return set_fmu_state(c, "fmi2SetFMUstate", CALL_SET_FMU_STATE, s); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{ return free_fmu_state(c, "fmi2FreeFMUstate", CALL_FREE_FMU_STATE, s); }
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
-{ return serialize_fmu_state(c, "fmi2SerializedFMUstateSize", CALL_SERIALIZE, s, size, 0, NULL, 0); }
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte out[], size_t size)
-{
-    size_t needed;
-    return serialize_fmu_state(c, "fmi2SerializeFMUstate", CALL_SERIALIZE, s, &needed, 1, out, size);
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte in[], size_t size, fmi2FMUstate *s)
-{ return deserialize_fmu_state(c, "fmi2DeSerializeFMUstate", CALL_DESERIALIZE, in, size, s); }
