@@ -12,6 +12,7 @@ its ``sys.path`` behind.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import logging
 import os
@@ -82,6 +83,18 @@ glue module.  ``ScenarioPlayer`` plays the scenario in its resources (built with
 plays no input: all outputs 0; ``pneumaroll export-ssp`` builds one per scenario)."""
 
 
+NATIVE_MODELS = {
+    # FMU (model) name: the builder module whose build_native(...) writes its native FMU
+    "TruckMultibody": "native_truck",
+}
+"""The FMUs with a native model (C generated from the physics, ``docs/native.md``): built as
+native FMUs unless the Python runtime is asked for.  The others (the pneumatics, the scenario
+player) are Python-runtime FMUs whatever the choice, until they have one."""
+RUNTIMES = ("native", "python")
+"""``native``: an FMU with a native model is C throughout (needs nothing on the host);
+``python``: every FMU a pythonfmu slave in the project's binary (the reference)."""
+DEFAULT_RUNTIME = "native"
+
 FMI_VERSIONS = (2, 3)
 """The FMI versions every FMU is built in, from the same slave, tables and kernels."""
 FMI3_SUFFIX = "_fmi3"
@@ -148,7 +161,9 @@ def source_files():
     """Every file that decides what an FMU holds: the physics, the modules of the FMU layer
     (the runtime it bundles, and the build, bytecode and archive code of this package that make
     the FMU), the slave template, and the sources of the native binary."""
-    native = [FMU_LAYER_DIR / "native" / path.relative_to(NATIVE_DIR) for path in native_sources()]
+    # Every C file and header of native/ (the Python binary's and the native FMUs' alike).
+    native = [FMU_LAYER_DIR / "native" / path.relative_to(NATIVE_DIR)
+              for path in sorted(set(native_sources()) | set(NATIVE_DIR.rglob("*.[ch]")))]
     layer = sorted(path for folder in (FMU_LAYER_DIR, RUNTIME_DIR, FMU_LAYER_DIR / "builder")
                    for path in folder.glob("*.py"))
     return physics_sources() + layer + [SCRIPT_TEMPLATE] + native
@@ -266,7 +281,7 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
 
 
 def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, row=None,
-              fmi_version=2):
+              fmi_version=2, runtime=DEFAULT_RUNTIME):
     """Build one FMU into ``out_dir/<name>.fmu`` (``<name>_fmi3.fmu`` for FMI 3.0; written
     atomically); returns its path.
 
@@ -286,11 +301,17 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         The FMU's row when it is not one of :data:`FMUS` (:func:`.layout_fmu.build_layout_fmu`).
     fmi_version : {2, 3}
         The FMI version (:func:`version_row`).
+    runtime : {"native", "python"}
+        :data:`RUNTIMES`: an FMU of :data:`NATIVE_MODELS` is built native unless ``python``.
     """
     if row is None and name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
     if int(fmi_version) not in FMI_VERSIONS:
         raise ValueError(f"FMI version {fmi_version!r}: the FMUs are built in FMI 2 or 3")
+    if runtime not in RUNTIMES:
+        raise ValueError(f"runtime {runtime!r}: one of {', '.join(RUNTIMES)}")
+    if runtime == "native" and row is None and name in NATIVE_MODELS:
+        return _build_native(name, out_dir, h, target, fmi_version)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
@@ -307,6 +328,28 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
     return target
 
 
+def _build_native(name, out_dir, h, target, fmi_version):
+    """The native FMU of ``name``: its variables from the Python-runtime FMUs' descriptions
+    (built into a temporary folder: the slaves' tables write them), its C from the physics."""
+    h = h or source_hash()
+    target = Path(target) if target is not None else Path(out_dir) / fmu_file_name(name, fmi_version)
+    started = time.monotonic()
+    builder = importlib.import_module(f"{__package__}.{NATIVE_MODELS[name]}")
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-native_{name}-{os.getpid()}-") as tmp:
+        level = log.level
+        log.setLevel(logging.WARNING)  # the descriptions' builds are a step of this one
+        try:
+            python2 = build_fmu(name, tmp, h, fmi_version=2, runtime="python")
+            python3 = (build_fmu(name, tmp, h, fmi_version=3, runtime="python")
+                       if int(fmi_version) == 3 else None)
+        finally:
+            log.setLevel(level)
+        builder.build_native(python2, target, python3,
+                             resources={BUNDLE_FILE: json.dumps(manifest(h), indent=1).encode()})
+    log.info("built %s, native (%.0f s)", target, time.monotonic() - started)
+    return target
+
+
 def _finish(fmu_file):
     # The project's own FMI binary (and its Python bridge) first, then bytecode for every
     # Python file of resources/, the bridge included.
@@ -314,15 +357,15 @@ def _finish(fmu_file):
     add_bytecode(fmu_file)
 
 
-def build_all(out_dir="build/fmus", fmi_version=2):
-    """Build every FMU of :data:`FMUS` in ``fmi_version`` into ``out_dir``; returns
-    ``{name: path of the .fmu}``."""
+def build_all(out_dir="build/fmus", fmi_version=2, runtime=DEFAULT_RUNTIME):
+    """Build every FMU of :data:`FMUS` in ``fmi_version`` into ``out_dir`` (``runtime``: see
+    :func:`build_fmu`); returns ``{name: path of the .fmu}``."""
     h = source_hash()
     built = {}
     for number, name in enumerate(FMUS, 1):
         log.info("building %s (%s) into %s", fmu_file_name(name, fmi_version),
                  build_note(fmi_version, f"{number} of {len(FMUS)}"), out_dir)
-        built[name] = build_fmu(name, out_dir, h, fmi_version=fmi_version)
+        built[name] = build_fmu(name, out_dir, h, fmi_version=fmi_version, runtime=runtime)
     return built
 
 

@@ -82,6 +82,13 @@ def _checked_name(name, what):
     return name
 
 
+def _checked_name_any(name):
+    """A resource's file name given as data: a plain name, never a path."""
+    if not name or "/" in name or "\\" in name or name in (".", ".."):
+        raise NativeBuildError(f"resource name {name!r} is not a plain file name")
+    return name
+
+
 def stage_sources(folder, version, model_source, model_file="model.c", runtime=()):
     """Write into ``folder`` every file the FMU's C needs: the model, the ``runtime`` files
     named from ``fmus/native`` (e.g. ``lti.c``, ``lti.h``), the FMI layer and the standard's
@@ -149,7 +156,7 @@ def _native_description(root, version, identifier, c_files):
 
 
 def build_native_fmu(description, model_source, output, model_file="model.c", runtime=(),
-                     platforms=tuple(PLATFORMS)):
+                     platforms=tuple(PLATFORMS), resources=None):
     """Write the native FMU ``output`` (``.fmu``, atomically) and return its path.
 
     Parameters
@@ -165,6 +172,8 @@ def build_native_fmu(description, model_source, output, model_file="model.c", ru
         Further files of ``fmus/native`` the model needs (``lti.c``, ``lti.h``, ...).
     platforms : sequence of str
         ``linux64`` and/or ``win64``.
+    resources : dict, optional
+        Files for ``resources/`` (name -> bytes), e.g. the bundle manifest naming the sources.
     """
     root, version, identifier = _description(description)
     unknown = [p for p in platforms if p not in PLATFORMS]
@@ -177,12 +186,15 @@ def build_native_fmu(description, model_source, output, model_file="model.c", ru
         md, build = _native_description(root, version, identifier, c_files)
         if build:
             (sources / "buildDescription.xml").write_text(build)
-        return _write_archive(Path(output), version, identifier, md, sources, binaries)
+        return _write_archive(Path(output), version, identifier, md, sources, binaries,
+                              resources)
 
 
-def _write_archive(output, version, identifier, md, sources, binaries):
+def _write_archive(output, version, identifier, md, sources, binaries, resources=None):
     """The archive in canonical form (sorted entries, fixed time stamps and modes)."""
     entries = {"modelDescription.xml": (md.encode(), 0o644)}
+    entries.update({f"resources/{_checked_name_any(name)}": (data, 0o644)
+                    for name, data in (resources or {}).items()})
     entries.update({f"sources/{path.name}": (path.read_bytes(), 0o644) for path in sources.iterdir()})
     for platform, data in binaries.items():
         folder = PLATFORM_FOLDERS[version][platform]

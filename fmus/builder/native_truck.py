@@ -179,7 +179,7 @@ def model_file_name(source):
     return f"model_{hashlib.sha256(source.encode()).hexdigest()[:16]}.c"
 
 
-def build_native_truck(python_fmu2, target, python_fmu3=None, platforms=None):
+def build_native(python_fmu2, target, python_fmu3=None, platforms=None, resources=None):
     """Write the native truck FMU ``target`` (FMI 2.0, or FMI 3.0 when ``python_fmu3`` is
     given) with the variables of the Python-runtime FMUs ``python_fmu2`` (and
     ``python_fmu3``), whose modelDescriptions the slaves' tables wrote; returns its path."""
@@ -191,4 +191,4 @@ def build_native_truck(python_fmu2, target, python_fmu3=None, platforms=None):
     source = model_source(description2, description3)
     return build_native_fmu(description3 or description2, source, target,
                             model_file=model_file_name(source), runtime=RUNTIME,
-                            platforms=tuple(platforms or PLATFORMS))
+                            platforms=tuple(platforms or PLATFORMS), resources=resources)

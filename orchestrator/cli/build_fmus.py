@@ -21,6 +21,11 @@ def register(sub):
     p.add_argument("--fmi-version", choices=list(VERSIONS), default="2",
                    help="FMI 2.0 FMUs (2, default: <model>.fmu), FMI 3.0 FMUs (3: "
                         "<model>_fmi3.fmu) or both (all)")
+    p.add_argument("--runtime", choices=["native", "python"], default="native",
+                   help="native (default): the truck FMU in C throughout, needing nothing on "
+                        "the host; python: every FMU a pythonfmu slave (the reference); the "
+                        "pneumatic and scenario FMUs are Python-runtime FMUs either way "
+                        "(docs/native.md)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
 
@@ -49,6 +54,6 @@ def cmd_build_fmus(args):
                 print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: {path}")
         return 0
     for version in versions:
-        for name, path in build_all(out, fmi_version=version).items():
+        for name, path in build_all(out, fmi_version=version, runtime=args.runtime).items():
             print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {recorded_in_cache(path)}")
     return 0
