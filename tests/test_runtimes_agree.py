@@ -1,0 +1,80 @@
+"""The native truck FMU against the Python-runtime one, in whole co-simulations: the same
+scenario, layout, master and FMI version with either truck FMU gives every recorded signal
+equal to the documented bound (docs/native.md)."""
+import math
+
+import numpy as np
+import pytest
+
+from pneumaroll.fmus.builder.build import build_fmu, fmu_file_name
+from pneumaroll.orchestrator import run
+from pneumaroll.orchestrator.inputs.scenarios import builtin_names
+
+BOUND = 1e-9
+"""Largest difference of a signal between the two runtimes, relative to the signal's largest
+magnitude over the run (at least 1e-6 of its unit).  The arithmetic differs in the matrix
+exponential (Pade [13/13] in C, the project's numpy one in Python: about 1e-15 relative a
+matrix) and in the order numpy sums the matrix products; across a lift-off the two
+bisections land within their tolerance (1e-9 of a step) of each other.  Measured: 9e-11
+(rollover-threshold, OE, Jacobi)."""
+
+
+@pytest.fixture(scope="module")
+def python_trucks(tmp_path_factory):
+    """The Python-runtime truck FMUs, FMI 2.0 and 3.0."""
+    folder = tmp_path_factory.mktemp("python_truck")
+    return {v: build_fmu("TruckMultibody", folder, fmi_version=v, runtime="python") for v in (2, 3)}
+
+
+def _native_trucks(fmus):
+    folder = fmus["TruckMultibody"].parent
+    return {v: folder / fmu_file_name("TruckMultibody", v) for v in (2, 3)}
+
+
+def _worst(native, python):
+    assert native.names == python.names and len(native) == len(python)
+    worst, where = 0.0, None
+    for name in native.names:
+        a, b = native[name], python[name]
+        scale = max(float(np.max(np.abs(b))), 1e-6)
+        diff = float(np.max(np.abs(a - b))) / scale if len(b) else 0.0
+        if not math.isfinite(diff) or diff > worst:
+            worst, where = diff, name
+    return worst, where
+
+
+def _agree(fmus, python_trucks, scenario, layout, algorithm, version, stop_time=None):
+    natives = _native_trucks(fmus)
+    kwargs = dict(layout=layout, algorithm=algorithm, stop_time=stop_time, fmi_version=version,
+                  fmu_dir=fmus["TruckMultibody"].parent)
+    native = run(scenario, truck_fmu=natives[version], **kwargs)
+    python = run(scenario, truck_fmu=python_trucks[version], **kwargs)
+    return _worst(native, python)
+
+
+def test_the_built_truck_is_native(fmus):
+    import zipfile
+    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+        assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
+        assert not [n for n in archive.namelist() if n.endswith(".py")]
+
+
+@pytest.mark.parametrize("scenario, layout, algorithm, version, stop", [
+    ("rollover-threshold", "oe", "jacobi", 2, None),        # lift-off and the wheels' landing
+    ("bump", "balanced", "gauss-seidel", 2, None),          # the road under the tires
+    ("s-turn", "oe", "adaptive", 3, 6.0),                   # FMI 3.0, steps of several sizes
+])
+def test_both_runtimes_record_the_same_run(fmus, python_trucks, scenario, layout, algorithm,
+                                           version, stop):
+    worst, where = _agree(fmus, python_trucks, scenario, layout, algorithm, version, stop)
+    assert worst <= BOUND, f"{where}: {worst:.3g}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "adaptive"])
+@pytest.mark.parametrize("layout", ["oe", "balanced", "examples/layouts/cross_member.toml"])
+def test_every_scenario_with_both_runtimes(fmus, python_trucks, layout, algorithm, version):
+    for scenario in builtin_names():
+        worst, where = _agree(fmus, python_trucks, scenario, layout, algorithm, version)
+        assert worst <= BOUND, f"{scenario}, {where}: {worst:.3g}"
