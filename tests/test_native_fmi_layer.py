@@ -28,6 +28,10 @@ NAME = "NativeOscillator"
 OMEGA, ZETA, X0, X_LIMIT, U, X, V, A, E = range(9)
 Y, TIME = 5, 6  # FMI 3.0: the output array [x, v, a, E] and time
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
+ME_ONLY2 = {f"fmi2{f}" for f in ("EnterEventMode", "NewDiscreteStates", "EnterContinuousTimeMode",
+                                  "CompletedIntegratorStep", "SetTime", "SetContinuousStates", "GetDerivatives",
+                                  "GetEventIndicators", "GetContinuousStates", "GetNominalsOfContinuousStates")}
+"""FMI 2.0's Model Exchange functions, which a Co-Simulation FMU does not export."""
 PARAMETERS = [("omega", 2.0), ("zeta", 0.1), ("x0", 0.0), ("x_limit", 1.0)]
 
 
@@ -154,12 +158,18 @@ class Host2:
 
 
 def test_the_archive_needs_nothing_but_itself_and_lists_its_sources(native_fmus):
-    """needsExecutionTool="false"; FMI 2.0 <SourceFiles> and the FMI 3.0 buildDescription
-    (valid against the standard's schema) name exactly the C files in sources/; the linux64
-    binary needs only libc and libm, the win64 DLL no Python."""
+    """fmpy's validation finds nothing; needsExecutionTool="false"; FMI 2.0 <SourceFiles> and
+    the FMI 3.0 buildDescription (valid against the standard's schema) name exactly the C files
+    in sources/; the linux64 binary needs only libc and libm, the win64 DLL imports no Python and
+    exports every function of its FMI version."""
+    import re
+    from fmpy.validation import validate_fmu
     from lxml import etree
+    from pneumaroll.fmus.builder.native_build import NATIVE_DIR, fmi_headers
     pefile = pytest.importorskip("pefile")
+    headers = {"2.0": fmi_headers() / "fmi2FunctionTypes.h", "3.0": NATIVE_DIR / "fmi3" / "fmi3FunctionTypes.h"}
     for version, path in native_fmus.items():
+        assert validate_fmu(str(path)) == []
         with zipfile.ZipFile(path) as archive:
             names = archive.namelist()
             md = ElementTree.fromstring(archive.read("modelDescription.xml"))
@@ -179,6 +189,8 @@ def test_the_archive_needs_nothing_but_itself_and_lists_its_sources(native_fmus)
             elf = archive.read(f"{linux}{NAME}.so")
         imported = {entry.dll.decode().lower() for entry in dll.DIRECTORY_ENTRY_IMPORT}
         assert not any("python" in name for name in imported), imported
+        exported = {e.name.decode() for e in dll.DIRECTORY_ENTRY_EXPORT.symbols if e.name}
+        assert exported == set(re.findall(r"\b(fmi[23]\w+)TYPE\b", headers[version].read_text())) - ME_ONLY2
         assert b"libpython" not in elf and b"libdl" not in elf and b"libm.so.6" in elf
 
 
@@ -217,6 +229,11 @@ def test_the_fmi2_layer_refuses_call_errors_with_one_line_and_changes_nothing(na
     n = ctypes.c_int(0)
     assert host.call("fmi2GetInteger", (ctypes.c_uint * 1)(X), 1, ctypes.byref(n)) == ERROR
     assert "is a Real, not a Integer" in host.last()
+    assert host.call("fmi2SetDebugLogging", 0, 0, None) == OK  # errors are logged all the same
+    assert host.set([X], [1.0]) == ERROR and "is an output" in host.last()
+    assert host.step(0.0, 0.5) == OK and host.call("fmi2Reset") == OK
+    assert host.step(0.5, 0.5) == ERROR and "not allowed in state instantiated" in host.last()
+    assert host.start() == OK and host.get([X0, X]) == (OK, [0.0, 0.0])  # the start values again
 
 
 def test_a_discarded_step_keeps_the_state_and_a_shorter_one_is_taken(native_fmus):
