@@ -46,7 +46,9 @@ typedef struct {
     size_t n_arrays; const ModelArray *arrays; /* the FMI 3.0 variables (0, NULL: the FMI 2.0
                                                 * scalars, each its own value reference) */
     unsigned time_reference;                  /* FMI 3.0 value reference of `time` */
-    size_t instance_size;                     /* bytes of the model's own instance data */
+    size_t instance_size;                     /* bytes of the model's own instance data: plain
+                                                * data (no pointers into itself), which the layer
+                                                * zeroes, and copies to put back a refused state */
     size_t state_size;                        /* doubles in an FMU state */
     int max_output_derivative_order;          /* 0: output_derivative may be NULL */
     /* From the parameters in values[]: the model's constants and its initial state; outputs

@@ -8,7 +8,7 @@
 
 ModelInstance *model_of(Instance *inst) { return (ModelInstance *)(void *)inst; }
 
-static const char *CAUSALITY_PHRASES[] = {"a parameter", "an input", "an output"};
+static const char *const CAUSALITY_PHRASES[] = {"a parameter", "an input", "an output"};
 
 /* The model's messages go to this instance's host logger. */
 static void model_log(void *env, int status, const char *text)
