@@ -427,6 +427,17 @@ def test_the_bare_c_hosts_run_the_native_fmus_with_no_python_anywhere(native_fmu
     assert float(line.split("x = ")[1].split()[0]) == expected
 
 
+def test_instances_in_python_threads_give_the_sequential_results(native_fmus):
+    """Four instances of other inputs stepped in four threads at once (fmpy's ctypes calls
+    release the GIL, so the steps overlap) end where each ends stepped alone."""
+    from concurrent.futures import ThreadPoolExecutor
+    inputs = [-1.5, -0.5, 0.5, 1.5]
+    alone = [_fmpy_trace(native_fmus["2.0"], 2000, u) for u in inputs]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda u: _fmpy_trace(native_fmus["2.0"], 2000, u), inputs))
+    assert together == alone and len(set(alone)) == 4
+
+
 def test_the_sources_compile_with_the_machines_cc_to_the_same_results(native_fmus, tmp_path):
     """binaries/ removed, sources/*.c compiled with the machine's cc (as a user would on a
     platform that is not shipped, docs/native.md): the same x after 1 s as zig's binary."""
@@ -471,4 +482,6 @@ def test_the_builder_refuses_a_path_as_a_file_name_in_one_line(tmp_path):
         build_native_fmu(_description2(), "", tmp_path / "x.fmu", "../evil.c")
     with pytest.raises(NativeBuildError, match="not XML"):
         build_native_fmu("<fmi", "", tmp_path / "x.fmu")
+    with pytest.raises(NativeBuildError, match="no file lti_gone.c in"):
+        build_native_fmu(_description2(), "", tmp_path / "x.fmu", runtime=["lti_gone.c"])
     assert not (tmp_path / "x.fmu").exists()
