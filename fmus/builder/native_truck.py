@@ -69,10 +69,10 @@ _CAUSALITY = {"parameter": "VAR_PARAMETER", "input": "VAR_INPUT", "output": "VAR
 
 def _variables_c(rows, derivative_orders):
     lines = [f"static const ModelVariable GEN_VARIABLES[{len(rows)}] = {{"]
-    for name, causality, start, _ in rows:
+    for name, causality, start, boolean in rows:
         order = derivative_orders.get(name, 0)
         lines.append(f"    {{{_c_string(name)}, {_CAUSALITY[causality]}, {_c_double(start)}, "
-                     f"-HUGE_VAL, HUGE_VAL, {order}}},")
+                     f"-HUGE_VAL, HUGE_VAL, {order}, {int(boolean)}}},")
     return lines + ["};"]
 
 

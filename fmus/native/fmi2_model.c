@@ -37,6 +37,7 @@ const FmuRules FMU_RULES = {
     .state_magic = 0x504E5332u,    /* "PNS2" */
     .instantiate = "fmi2Instantiate",
     .state_type = "FMUstate",
+    .token_name = "GUID",
     .allowed = FMI2_ALLOWED,
     .state_names = FMI2_STATE_NAMES,
     .log = log_message,
@@ -107,25 +108,55 @@ static int bad_references(Instance *inst, const char *function, const fmi2ValueR
     return 0;
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real values[])
+/* Call error (logged; 1) when a variable is not of the call's type. */
+static int wrong_type(Instance *inst, const char *function, const fmi2ValueReference vr[], size_t n,
+                      int boolean)
 {
-    Instance *inst = checked(c, "fmi2GetReal", CALL_GET);
-    if (!inst || bad_references(inst, "fmi2GetReal", vr, n, values)) return fmi2Error;
-    int status = model_refresh(inst, "fmi2GetReal");
-    for (size_t i = 0; i < n && status < fmi2Error; i++) values[i] = inst->m.values[vr[i]];
-    return (fmi2Status)status;
+    for (size_t i = 0; i < n; i++)
+        if (model_wrong_type(inst, function, vr[i], vr[i], boolean)) return 1;
+    return 0;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real values[])
+/* The values of vr[0..n) as doubles (a Boolean's 0 or 1), or the call error. */
+static int get_values(fmi2Component c, const char *function, const fmi2ValueReference vr[], size_t n,
+                      void *values, int boolean)
 {
-    Instance *inst = checked(c, "fmi2SetReal", CALL_SET);
-    if (!inst || bad_references(inst, "fmi2SetReal", vr, n, values)) return fmi2Error;
+    Instance *inst = checked(c, function, CALL_GET);
+    if (!inst || bad_references(inst, function, vr, n, values) || wrong_type(inst, function, vr, n, boolean))
+        return fmi2Error;
+    int status = model_refresh(inst, function);
+    for (size_t i = 0; i < n && status < fmi2Error; i++) {
+        double value = inst->m.values[vr[i]];
+        if (boolean) ((fmi2Boolean *)values)[i] = value != 0.0 ? fmi2True : fmi2False;
+        else ((fmi2Real *)values)[i] = value;
+    }
+    return status;
+}
+
+static int set_values(fmi2Component c, const char *function, const fmi2ValueReference vr[], size_t n,
+                      const void *values, int boolean)
+{
+    Instance *inst = checked(c, function, CALL_SET);
+    if (!inst || bad_references(inst, function, vr, n, values) || wrong_type(inst, function, vr, n, boolean))
+        return fmi2Error;
+    for (size_t i = 0; i < n; i++) {
+        double value = boolean ? (((const fmi2Boolean *)values)[i] ? 1.0 : 0.0) : ((const fmi2Real *)values)[i];
+        if (model_bad_set(inst, function, vr[i], vr[i], value, "fmi2ExitInitializationMode")) return fmi2Error;
+    }
     for (size_t i = 0; i < n; i++)
-        if (model_bad_set(inst, "fmi2SetReal", vr[i], vr[i], values[i], "fmi2ExitInitializationMode"))
-            return fmi2Error;
-    for (size_t i = 0; i < n; i++) model_set(inst, vr[i], values[i]);
+        model_set(inst, vr[i], boolean ? (((const fmi2Boolean *)values)[i] ? 1.0 : 0.0)
+                                       : ((const fmi2Real *)values)[i]);
     return fmi2OK;
 }
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real values[])
+{ return (fmi2Status)get_values(c, "fmi2GetReal", vr, n, values, 0); }
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real values[])
+{ return (fmi2Status)set_values(c, "fmi2SetReal", vr, n, values, 0); }
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[])
+{ return (fmi2Status)get_values(c, "fmi2GetBoolean", vr, n, v, 1); }
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[])
+{ return (fmi2Status)set_values(c, "fmi2SetBoolean", vr, n, v, 1); }
 
 /* A get or set of a type the model has no variable of: every reference is a call error. */
 static fmi2Status not_real(fmi2Component c, const char *function, unsigned call, const char *type,
@@ -134,21 +165,18 @@ static fmi2Status not_real(fmi2Component c, const char *function, unsigned call,
     Instance *inst = checked(c, function, call);
     if (!inst || bad_references(inst, function, vr, n, values)) return fmi2Error;
     if (n == 0) return fmi2OK;
-    say(inst, fmi2Error, "%s: variable %s (value reference %u) is a Real, not a %s; nothing changed",
-        function, MODEL.variables[vr[0]].name, vr[0], type);
+    say(inst, fmi2Error, "%s: variable %s (value reference %u) is a %s, not a %s; nothing changed",
+        function, MODEL.variables[vr[0]].name, vr[0], MODEL.variables[vr[0]].boolean ? "Boolean" : "Real",
+        type);
     return fmi2Error;
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[])
 { return not_real(c, "fmi2GetInteger", CALL_GET, "Integer", vr, n, v); }
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[])
-{ return not_real(c, "fmi2GetBoolean", CALL_GET, "Boolean", vr, n, v); }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[])
 { return not_real(c, "fmi2GetString", CALL_GET, "String", vr, n, v); }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[])
 { return not_real(c, "fmi2SetInteger", CALL_SET, "Integer", vr, n, v); }
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[])
-{ return not_real(c, "fmi2SetBoolean", CALL_SET, "Boolean", vr, n, v); }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[])
 { return not_real(c, "fmi2SetString", CALL_SET, "String", vr, n, (const void *)v); }
 

@@ -39,6 +39,7 @@ const FmuRules FMU_RULES = {
     .state_magic = 0x504E5334u,    /* "PNS4" */
     .instantiate = "fmi3InstantiateCoSimulation",
     .state_type = "FMUState",
+    .token_name = "instantiationToken",
     .allowed = FMI3_ALLOWED,
     .state_names = FMI3_STATE_NAMES,
     .log = log_message,
@@ -90,6 +91,25 @@ static long count_values(Instance *inst, const char *function, const fmi3ValueRe
     say(inst, fmi3Error, "%s: the %zu variables hold %zu values, not nValues = %zu; nothing changed",
         function, n, total, n_values);
     return -1;
+}
+
+/* Call error (logged; 1) when a variable (any element) is not of the call's type; time is a
+ * Float64. */
+static int wrong_type(Instance *inst, const char *function, const fmi3ValueReference vr[], size_t n,
+                      int boolean)
+{
+    Variable v;
+    for (size_t i = 0; i < n; i++) {
+        variable(inst, function, vr[i], &v);
+        if (v.is_time && boolean) {
+            say(inst, fmi3Error, "%s: variable time (value reference %u) is a Float64, not a Boolean; "
+                "nothing changed", function, vr[i]);
+            return 1;
+        }
+        for (size_t j = 0; !v.is_time && j < v.n; j++)
+            if (model_wrong_type(inst, function, v.elements[j], vr[i], boolean)) return 1;
+    }
+    return 0;
 }
 
 /* ------------------------------------------------------------ common functions */
@@ -148,7 +168,8 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
 {
     const char *function = "fmi3GetFloat64";
     Instance *inst = checked(instance, function, C_GET);
-    if (!inst || count_values(inst, function, vr, n, values, n_values) < 0) return fmi3Error;
+    if (!inst || count_values(inst, function, vr, n, values, n_values) < 0
+        || wrong_type(inst, function, vr, n, 0)) return fmi3Error;
     int status = model_refresh(inst, function);
     size_t k = 0;
     Variable v;
@@ -186,7 +207,8 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
 {
     const char *function = "fmi3SetFloat64";
     Instance *inst = checked(instance, function, C_SET);
-    if (!inst || count_values(inst, function, vr, n, values, n_values) < 0) return fmi3Error;
+    if (!inst || count_values(inst, function, vr, n, values, n_values) < 0
+        || wrong_type(inst, function, vr, n, 0)) return fmi3Error;
     if (bad_set(inst, function, vr, n, values)) return fmi3Error;
     size_t k = 0;
     Variable v;
@@ -197,10 +219,46 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     return fmi3OK;
 }
 
-fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv)
-{ (void)v; (void)nv; return no_such_type(c, "fmi3GetBoolean", 0, n, vr); }
-fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[], size_t nv)
-{ (void)v; (void)nv; return no_such_type(c, "fmi3SetBoolean", 1, n, vr); }
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                          fmi3Boolean values[], size_t n_values)
+{
+    const char *function = "fmi3GetBoolean";
+    Instance *inst = checked(instance, function, C_GET);
+    if (!inst || count_values(inst, function, vr, n, values, n_values) < 0
+        || wrong_type(inst, function, vr, n, 1)) return fmi3Error;
+    int status = model_refresh(inst, function);
+    size_t k = 0;
+    Variable v;
+    for (size_t i = 0; i < n && status < fmi3Error; i++) {
+        variable(inst, function, vr[i], &v);
+        for (size_t j = 0; j < v.n; j++) values[k++] = inst->m.values[v.elements[j]] != 0.0;
+    }
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                          const fmi3Boolean values[], size_t n_values)
+{
+    const char *function = "fmi3SetBoolean";
+    Instance *inst = checked(instance, function, C_SET);
+    if (!inst || count_values(inst, function, vr, n, values, n_values) < 0
+        || wrong_type(inst, function, vr, n, 1)) return fmi3Error;
+    size_t k = 0;
+    Variable v;
+    for (size_t i = 0; i < n; i++) {
+        variable(inst, function, vr[i], &v);
+        for (size_t j = 0; j < v.n; j++, k++)
+            if (model_bad_set(inst, function, v.elements[j], vr[i], values[k] ? 1.0 : 0.0,
+                              "fmi3ExitInitializationMode"))
+                return fmi3Error;
+    }
+    k = 0;
+    for (size_t i = 0; i < n; i++) {
+        variable(inst, function, vr[i], &v);
+        for (size_t j = 0; j < v.n; j++) model_set(inst, v.elements[j], values[k++] ? 1.0 : 0.0);
+    }
+    return fmi3OK;
+}
 fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3String v[], size_t nv)
 { (void)v; (void)nv; return no_such_type(c, "fmi3GetString", 0, n, vr); }
 fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3String v[], size_t nv)

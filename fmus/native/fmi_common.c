@@ -181,7 +181,7 @@ static int first_slave(Instance *inst, const char *token)
     int ok = 1;
     if (text && text[0] && token && strcmp(text, token) != 0) {
         say(inst, FMU_ERROR, "%s: %s %s does not match this FMU's %s", FMU_RULES.instantiate,
-            FMU_VERSION.token_name, token, text);
+            FMU_RULES.token_name, token, text);
         ok = 0;
     }
     if (expected) py.Py_DecRef(expected);

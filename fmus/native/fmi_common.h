@@ -29,7 +29,6 @@ typedef struct {
     const char *bridge_file;    /* the bridge in resources/ ("pneumaroll_fmi2_bridge.py") */
     const char *bridge_module;  /* __name__ of the bridge's namespace */
     const char *token;          /* modelDescription attribute the instantiation token must match */
-    const char *token_name;     /* ... and its name in messages ("GUID") */
     /* A new slave object (fmu_create_slave, fmu_take_slave) and the version's own bound
      * objects; -1 with a Python error set. */
     int (*bind)(Instance *inst);

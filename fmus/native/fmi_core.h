@@ -41,6 +41,7 @@ typedef struct {
     unsigned instance_magic, state_magic;
     const char *instantiate;    /* the instantiation call, named in its messages */
     const char *state_type;     /* "FMUstate" (FMI 2.0), "FMUState" (FMI 3.0), in messages */
+    const char *token_name;     /* "GUID" (FMI 2.0), "instantiationToken" (FMI 3.0), likewise */
     const unsigned *allowed;    /* per call code: the states it is allowed in */
     const FmuStateName *state_names; /* every state's name, in message order; ends with {0, NULL} */
     /* Hand one message to the host's logger (none given: nothing); category is never empty. */

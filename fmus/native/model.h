@@ -21,6 +21,7 @@ typedef struct {
                             * (a value outside it, or not finite, is refused; -HUGE_VAL, HUGE_VAL:
                             * any finite value) */
     int derivative_order;  /* an input's highest time derivative the model uses (0: held) */
+    int boolean;           /* a Boolean (FMI get/set Boolean; 0 or 1 in values[]), else a Real */
 } ModelVariable;
 /* values[] of an instance is indexed by the FMI 2.0 value reference (0..n-1, the order of the
  * Python slave's registration, which the modelDescription generator also writes). */

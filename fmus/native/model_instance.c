@@ -33,7 +33,8 @@ int model_start(Instance *inst, const char *token)
 {
     ModelInstance *m = model_of(inst);
     if (!token || strcmp(token, MODEL.instantiation_token) != 0) {
-        say(inst, FMU_ERROR, "%s: instantiation token %s does not match this FMU's %s", FMU_RULES.instantiate,
+        say(inst, FMU_ERROR, "%s: %s %s does not match this FMU's %s", FMU_RULES.instantiate,
+            FMU_RULES.token_name,
             token ? token : "(null)", MODEL.instantiation_token);
         return 0;
     }
@@ -141,6 +142,15 @@ int model_bad_set(Instance *inst, const char *function, size_t index, unsigned v
     if (isfinite(value) && value >= v->min && value <= v->max) return 0;
     say(inst, FMU_ERROR, "%s: %g for %s (value reference %u) is outside its range [%g, %g] or not "
         "finite; nothing changed", function, value, v->name, vr, v->min, v->max);
+    return 1;
+}
+
+int model_wrong_type(Instance *inst, const char *function, size_t index, unsigned vr, int boolean)
+{
+    const ModelVariable *v = &MODEL.variables[index];
+    if (!v->boolean == !boolean) return 0;
+    say(inst, FMU_ERROR, "%s: variable %s (value reference %u) is a %s, not a %s; nothing changed",
+        function, v->name, vr, v->boolean ? "Boolean" : "Real", boolean ? "Boolean" : "Real");
     return 1;
 }
 

@@ -48,6 +48,8 @@ int model_bad_set(Instance *inst, const char *function, size_t index, unsigned v
                   const char *exit_call);
 /* Set a checked value (model_bad_set said nothing of it: a call sets all its values or none). */
 void model_set(Instance *inst, size_t index, double value);
+/* Call error (logged; 1) when variable `index` is not of the call's type (Boolean or Real). */
+int model_wrong_type(Instance *inst, const char *function, size_t index, unsigned vr, int boolean);
 
 /* One step of h from t: FMU_OK or FMU_WARNING (time moves on), FMU_DISCARD (nothing changed),
  * FMU_ERROR (the instance in the error state). */

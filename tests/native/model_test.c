@@ -14,15 +14,15 @@
 enum { OMEGA, ZETA, X0, X_LIMIT, U, X, V, A, E, N_VARIABLES };
 
 static const ModelVariable VARIABLES[N_VARIABLES] = {
-    [OMEGA] = {"omega", VAR_PARAMETER, 2.0, 0.1, 1000.0, 0},
-    [ZETA] = {"zeta", VAR_PARAMETER, 0.1, 0.0, 0.99, 0},
-    [X0] = {"x0", VAR_PARAMETER, 0.0, -10.0, 10.0, 0},
-    [X_LIMIT] = {"x_limit", VAR_PARAMETER, 1.0, 1e-6, 10.0, 0},
-    [U] = {"u", VAR_INPUT, 0.0, -HUGE_VAL, HUGE_VAL, 1},
-    [X] = {"x", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0},
-    [V] = {"v", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0},
-    [A] = {"a", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0},
-    [E] = {"E", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0},
+    [OMEGA] = {"omega", VAR_PARAMETER, 2.0, 0.1, 1000.0, 0, 0},
+    [ZETA] = {"zeta", VAR_PARAMETER, 0.1, 0.0, 0.99, 0, 0},
+    [X0] = {"x0", VAR_PARAMETER, 0.0, -10.0, 10.0, 0, 0},
+    [X_LIMIT] = {"x_limit", VAR_PARAMETER, 1.0, 1e-6, 10.0, 0, 0},
+    [U] = {"u", VAR_INPUT, 0.0, -HUGE_VAL, HUGE_VAL, 1, 0},
+    [X] = {"x", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0, 0},
+    [V] = {"v", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0, 0},
+    [A] = {"a", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0, 0},
+    [E] = {"E", VAR_OUTPUT, 0.0, -HUGE_VAL, HUGE_VAL, 0, 0},
 };
 
 /* FMI 3.0: the parameters and the input as scalars, the outputs as one array y = [x, v, a, E]. */
