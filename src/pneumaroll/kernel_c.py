@@ -924,3 +924,28 @@ def c_source(plan):
     return "\n".join([_PRELUDE, _FSUM, _substep_c(plan), "", _derivatives_c(plan), "",
                       _evaluate_c(plan), "", _airsprings_c(plan), "", _outputs_c(plan), "",
                       _step_c(plan)])
+
+
+def law_c_function(law, pointers=False):
+    """One :class:`~pneumaroll.inline.Law` as a C function, translated as the kernels are (the
+    same operations in the same order as :attr:`Law.function`): ``static double
+    <name>(double params...)`` for a law of one result, or with ``pointers`` ``static void
+    <name>(double params..., double *results...)``."""
+    if len(law.results) != 1 and not pointers:
+        raise KernelTranslationError(f"C law {law.name}: {len(law.results)} results need "
+                                     "pointers=True")
+    args = {f"arg_{p}": "double" for p in law.params}
+    results = {r: f"result_{r}" for r in law.results}
+    tree = law.statements({p: ast.Name(f"arg_{p}", ast.Load()) for p in law.params}, results,
+                          prefix="")
+    tr = _Translator(args, (), {})
+    tr.infer(tree)
+    tr.block(tree)
+    params = [f"double arg_{p}" for p in law.params]
+    if pointers:
+        head = f"static void {law.name}({', '.join(params + [f'double *out_{r}' for r in law.results])})"
+        tail = [f"    *out_{r} = result_{r};" for r in law.results]
+    else:
+        head = f"static double {law.name}({', '.join(params)})"
+        tail = [f"    return result_{law.results[0]};"]
+    return "\n".join([head, "{"] + tr.declarations() + tr.lines + tail + ["}"])
