@@ -84,12 +84,13 @@ plays no input: all outputs 0; ``pneumaroll export-ssp`` builds one per scenario
 
 
 NATIVE_MODELS = {
-    # FMU (model) name: the builder module whose build_native(...) writes its native FMU
-    "TruckMultibody": "native_truck",
+    # the kind of FMU: the builder module whose build_native(...) writes its native FMU
+    "truck": "native_truck",
+    "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
 }
 """The FMUs with a native model (C generated from the physics, ``docs/native.md``): built as
-native FMUs unless the Python runtime is asked for.  The others (the pneumatics, the scenario
-player) are Python-runtime FMUs whatever the choice, until they have one."""
+native FMUs unless the Python runtime is asked for.  The scenario player is a Python-runtime
+FMU whatever the choice."""
 RUNTIMES = ("native", "python")
 """``native``: an FMU with a native model is C throughout (needs nothing on the host);
 ``python``: every FMU a pythonfmu slave in the project's binary (the reference)."""
@@ -313,8 +314,8 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         raise ValueError(f"FMI version {fmi_version!r}: the FMUs are built in FMI 2 or 3")
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime {runtime!r}: one of {', '.join(RUNTIMES)}")
-    if runtime == "native" and row is None and name in NATIVE_MODELS:
-        return _build_native(name, out_dir, h, target, fmi_version)
+    if runtime == "native" and _native_kind(name, row) and not resources:
+        return _build_native(name, out_dir, h, target, fmi_version, row)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
@@ -331,23 +332,33 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
     return target
 
 
-def _build_native(name, out_dir, h, target, fmi_version):
+def _native_kind(name, row):
+    """The key of :data:`NATIVE_MODELS` of FMU ``name`` (its row ``row``), or None."""
+    attributes = (row or FMUS.get(name) or (None, None, {}))[2]
+    if _layout_of(attributes) is not None:
+        return "pneumatics"
+    return "truck" if (row or FMUS.get(name, (None,)))[0] == "truck" else None
+
+
+def _build_native(name, out_dir, h, target, fmi_version, row=None):
     """The native FMU of ``name``: its variables from the Python-runtime FMUs' descriptions
     (built into a temporary folder: the slaves' tables write them), its C from the physics."""
     h = h or source_hash()
     target = Path(target) if target is not None else Path(out_dir) / fmu_file_name(name, fmi_version)
     started = time.monotonic()
-    builder = importlib.import_module(f"{__package__}.{NATIVE_MODELS[name]}")
+    kind = _native_kind(name, row)
+    builder = importlib.import_module(f"{__package__}.{NATIVE_MODELS[kind]}")
+    extra = {"layout": _layout_of((row or FMUS[name])[2])} if kind == "pneumatics" else {}
     with tempfile.TemporaryDirectory(prefix=f"pneumaroll-native_{name}-{os.getpid()}-") as tmp:
         level = log.level
         log.setLevel(logging.WARNING)  # the descriptions' builds are a step of this one
         try:
-            python2 = build_fmu(name, tmp, h, fmi_version=2, runtime="python")
-            python3 = (build_fmu(name, tmp, h, fmi_version=3, runtime="python")
+            python2 = build_fmu(name, tmp, h, row=row, fmi_version=2, runtime="python")
+            python3 = (build_fmu(name, tmp, h, row=row, fmi_version=3, runtime="python")
                        if int(fmi_version) == 3 else None)
         finally:
             log.setLevel(level)
-        builder.build_native(python2, target, python3,
+        builder.build_native(python2, target, python3, **extra,
                              resources={BUNDLE_FILE: json.dumps(manifest(h), indent=1).encode()})
     log.info("built %s, native (%.0f s)", target, time.monotonic() - started)
     return target

@@ -89,7 +89,7 @@ def _checked_name_any(name):
     return name
 
 
-def stage_sources(folder, version, model_source, model_file="model.c", runtime=()):
+def stage_sources(folder, version, model_source, model_file="model.c", runtime=(), generated=None):
     """Write into ``folder`` every file the FMU's C needs: the model, the ``runtime`` files
     named from ``fmus/native`` (e.g. ``lti.c``, ``lti.h``), the FMI layer and the standard's
     headers.  Returns the C files' names in compile order (the model first)."""
@@ -97,6 +97,8 @@ def stage_sources(folder, version, model_source, model_file="model.c", runtime=(
     folder.mkdir(parents=True, exist_ok=True)
     c_files, headers = LAYER[version]
     (folder / _checked_name(model_file, "the model file")).write_text(model_source)
+    for name, text in (generated or {}).items():  # headers written at build time
+        (folder / _checked_name(name, "a generated file")).write_text(text)
     own = [_checked_name(name, "the runtime file") for name in runtime]
     for name in own + list(c_files) + list(headers):
         if not (NATIVE_DIR / name).is_file():
@@ -156,7 +158,7 @@ def _native_description(root, version, identifier, c_files):
 
 
 def build_native_fmu(description, model_source, output, model_file="model.c", runtime=(),
-                     platforms=tuple(PLATFORMS), resources=None):
+                     platforms=tuple(PLATFORMS), resources=None, generated=None):
     """Write the native FMU ``output`` (``.fmu``, atomically) and return its path.
 
     Parameters
@@ -174,6 +176,9 @@ def build_native_fmu(description, model_source, output, model_file="model.c", ru
         ``linux64`` and/or ``win64``.
     resources : dict, optional
         Files for ``resources/`` (name -> bytes), e.g. the bundle manifest naming the sources.
+    generated : dict, optional
+        Further files for ``sources/`` written at build time (name -> text: a header of
+        constants from the Python values, ``native_constants``).
     """
     root, version, identifier = _description(description)
     unknown = [p for p in platforms if p not in PLATFORMS]
@@ -181,7 +186,7 @@ def build_native_fmu(description, model_source, output, model_file="model.c", ru
         raise NativeBuildError(f"unknown platform {unknown[0]!r} (known: {', '.join(PLATFORMS)})")
     with tempfile.TemporaryDirectory(prefix="pneumaroll-native-fmu-") as tmp:
         sources = Path(tmp) / "sources"
-        c_files = stage_sources(sources, version, model_source, model_file, runtime)
+        c_files = stage_sources(sources, version, model_source, model_file, runtime, generated)
         binaries = compile_model(sources, c_files, platforms)
         md, build = _native_description(root, version, identifier, c_files)
         if build:

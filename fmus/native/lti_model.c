@@ -131,20 +131,29 @@ static int step(void *model, double *values, const double *derivatives, double t
                 const ModelContext *ctx)
 {
     Data *d = model;
-    double u[TRUCK_M], dd[2 * TRUCK_M], end[TRUCK_M], lin[TRUCK_OUT];
+    double u[TRUCK_M], dd[2 * TRUCK_M], end[TRUCK_M], moved[TRUCK_M], lin[TRUCK_OUT];
     char why[512];
     runtime_inputs(d, values, u);
     const double *slopes = runtime_derivatives(derivatives, dd);
     if (gen_input_problem(u, d->F0, why, sizeof why)) return discard(ctx, t, h, why);
     if (slopes) {
-        /* The inputs at the step's end along their polynomial are in the domain too. */
-        lti_inputs_after(d->inst, u, slopes, h, end);
+        /* The inputs at the step's end along their polynomial (TruckStepper.inputs_after:
+         * u + u' H + u'' H^2 / 2 on the absolute values), in the domain too. */
+        const double hh = 0.5 * h * h;
+        for (int k = 0; k < TRUCK_M; k++)
+            moved[k] = values[GEN_FIRST_INPUT + k] + slopes[k] * h + slopes[TRUCK_M + k] * hh;
+        memcpy(end, moved, sizeof end);
+        for (int k = 0; k < GEN_N_FORCES; k++) end[k] -= d->F0;
         if (gen_input_problem(end, d->F0, why, sizeof why)) return discard(ctx, t, h, why);
     }
     int status = lti_step(d->inst, u, slopes, h);
     if (status != LTI_OK) return status == LTI_DISCARD ? discard(ctx, t, h, lti_reason(d->inst))
                                                        : (say(ctx, status, lti_reason(d->inst)), status);
-    if (slopes) memcpy(u, end, sizeof u);
+    if (slopes) {
+        /* What the host reads of the inputs, and the outputs see, until it sets them again. */
+        memcpy(u, end, sizeof u);
+        memcpy(values + GEN_FIRST_INPUT, moved, sizeof moved);
+    }
     lti_outputs(d->inst, u, lin);
     write_outputs(lin, values);
     return MODEL_OK;

@@ -36,6 +36,7 @@ from .end_stops import END_STOP_LAW, stop_coefficients
 from .hose import HoseGeometry
 from .junction import JUNCTION_ATOL, JUNCTION_MAX_ITER, JUNCTION_RTOL
 from .kernel import build_kernels
+from .inline import Law
 from .kernel_constants import kernel_constants
 from .interface import pneumatic_interface
 from .orifice import FLOW_CONSTANT
@@ -314,12 +315,11 @@ class PneumaticNetwork:
         first = None
         for port, valve in zip(self.plan.valves, self.valve_models):
             xs, vs = _sensed(port.sensors, x), _sensed(port.sensors, v)
-            if vs == 0.0 or not (math.isfinite(xs) and math.isfinite(vs)):
+            if not (math.isfinite(xs) and math.isfinite(vs)):
                 continue
-            for edge in (valve.dead_band, -valve.dead_band):
-                s = (edge - xs) / vs
-                if 1e-12 * h < s < h and (first is None or s < first):
-                    first = s
+            s = VALVE_CROSSING_LAW.function(xs, vs, valve.dead_band, h)
+            if s > 0.0 and (first is None or s < first):
+                first = s
         return first
 
     def cap_valve_flows(self, i, p):
@@ -331,6 +331,22 @@ class PneumaticNetwork:
         return self.valve_models[i].port_flows(self.work.sensed[i], p[idx], T,
                                            self.source_pressure[Source.TANK], T0,
                                            self.source_pressure[Source.ATMOSPHERE], T0)
+
+
+VALVE_CROSSING_LAW = Law("valve_crossing", ("xs", "vs", "dead_band", "h"), ("s",), """
+s = -1.0
+if vs != 0.0:
+    t = (dead_band - xs) / vs
+    if 1e-12 * h < t and t < h:
+        s = t
+    t = (-dead_band - xs) / vs
+    if 1e-12 * h < t and t < h and (s < 0.0 or t < s):
+        s = t
+""", "The first time within h a valve's sensed compression xs, moving at vs, crosses an edge "
+     "of its dead band (-1: none); a crossing within round-off of the start is the one a step "
+     "just ended at, not a new one.")
+"""One valve's next opening or closing along a straight path (the native FMUs' C is translated
+from it)."""
 
 
 def _sensed(sensors, values):

@@ -11,7 +11,10 @@ checks (each value's rule, :meth:`~pneumaroll.parameters.PneumaticParams._check_
 choices that select the network's plan (a valve lag, the heat model, radial compliance): a
 parameter set that needs another plan than the traced one is refused, naming why.
 
-The numbers, in order: the sub-step constants, the derivatives constants, the static state.
+The numbers, in order: the sub-step constants, the derivatives constants, the static state,
+the outputs constants, per airspring the values its area and volume laws take (design
+volume, design area, half the area gradient, the area gradient: the stroke check), and each
+valve's dead band (its events).
 """
 from __future__ import annotations
 
@@ -41,6 +44,7 @@ class NetworkTrace:
     n_substep: int
     n_derivatives: int
     n_state: int
+    n_outputs: int
 
 
 def _traced_parameters(trace, params):
@@ -86,9 +90,22 @@ def trace_network(layout, params=None):
         K = net.kernel_constants()
         substep = _evaluated(net.plan, K, "substep")
         derivatives = _evaluated(net.plan, K, "derivatives")
+        outputs = _evaluated(net.plan, K, "outputs")
         y0 = net.initial_state()
-    return NetworkTrace(trace, net.plan, substep + derivatives + list(y0), len(substep),
-                        len(derivatives), len(y0))
+        springs = [value for i in range(4) for value in SPRING_LAW_VALUES(K, i)]
+        dead_bands = [K[f"dead_band{v.index}"] for v in net.plan.valves]
+    return NetworkTrace(trace, net.plan,
+                        substep + derivatives + list(y0) + outputs + springs + dead_bands,
+                        len(substep), len(derivatives), len(y0), len(outputs))
+
+
+def SPRING_LAW_VALUES(K, i):
+    """What airspring ``i``'s area and volume laws take besides the compression, from the
+    kernel constants (as :meth:`~pneumaroll.airspring.Airspring.area` and ``volume`` pass
+    them): design volume with the dead volume, design area, half the area gradient, the area
+    gradient."""
+    return (K[f"spring_volume{i}"], K[f"spring_area{i}"], K[f"half_area_gradient{i}"],
+            K[f"area_gradient{i}"])
 
 
 @functools.lru_cache(maxsize=16)
@@ -107,6 +124,8 @@ def c_source(layout, params=None, name="network_numbers"):
         f"enum {{ {name.upper()}_SUBSTEP = {traced.n_substep}, "
         f"{name.upper()}_DERIVATIVES = {traced.n_derivatives}, "
         f"{name.upper()}_STATE = {traced.n_state}, "
+        f"{name.upper()}_OUTPUTS = {traced.n_outputs}, "
+        f"{name.upper()}_COUNT = {len(traced.numbers)}, "
         f"{name.upper()}_PARAMETERS = {len(traced.trace.parameters)} }};",
         c_function(traced.trace, name, traced.numbers),
         f"static const char *const {name}_guard_text[{len(reasons)}] = {{{quoted}}};", ""])

@@ -1,0 +1,322 @@
+/* The native model (model.h) of a pneumatic network: the compiled kernel (pr_step, pr_outputs,
+ * pr_derivatives, translated from the generated Python kernel by pneumaroll.kernel_c) and the
+ * sub-step runtime (substep.c) over the numbers of model_generated.h, which
+ * fmus/builder/native_network.py writes (pneumaroll.network_c: the kernel's constants, the
+ * static state and the parameter checks, traced from the Python network).
+ *
+ * It steps as pneumaroll.stepper.PneumaticStepper does with fixed sub-steps and no transport
+ * delay (the plans this model is generated for): the inputs checked against each airspring's
+ * stroke, n = ceil(H / max_substep) RK4 sub-steps in one pr_step, max_substep capped by the
+ * network's fastest time constant, the state checked after the step (a discard keeps the state
+ * before it), a warning once per airspring and end for a compression past its stroke.
+ *
+ * values[] holds the FMU's variables in value-reference order: parameters, x and v of the four
+ * airsprings (ml, mr, rl, rr), then the outputs in the interface table's order. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+#include "substep.h"
+#include "model_generated.h"
+
+enum { K_SUB = 0, K_DER = NETWORK_NUMBERS_SUBSTEP, Y0 = K_DER + NETWORK_NUMBERS_DERIVATIVES,
+       K_OUT = Y0 + NETWORK_NUMBERS_STATE, SPRINGS = K_OUT + NETWORK_NUMBERS_OUTPUTS,
+       DEAD_BANDS = SPRINGS + 16 };
+
+typedef struct {
+    double numbers[NETWORK_NUMBERS_COUNT];
+    double y[GEN_N_STATE];
+    double pj[GEN_N_JUNCTIONS + 1], dpj[GEN_N_JUNCTIONS + 1]; /* junction guesses (state) */
+    double max_substep;
+    unsigned stroke_logged; /* bit 2 i + end: airspring i past its jounce (0) or rebound (1) */
+} Data;
+
+#define STATE_SIZE (GEN_N_STATE + 2 * GEN_N_JUNCTIONS)
+
+static void say(const ModelContext *ctx, int status, const char *text)
+{
+    if (ctx && ctx->log) ctx->log(ctx->env, status, text);
+}
+
+/* ----------------------------------------------------------------------- inputs */
+
+/* Whether airspring i's area and volume are positive at compression x (its laws). */
+static int stroke_ok(const Data *d, int i, double x, double *area, double *volume)
+{
+    const double *s = d->numbers + SPRINGS + 4 * i; /* V_design, A0, half_k, k */
+    *area = airspring_area(x, s[1], s[3]);
+    *volume = airspring_volume(x, s[0], s[1], s[2]);
+    return *area > 0.0 && *volume > 0.0;
+}
+
+/* The first compression or rate that is not finite or outside its airspring's stroke, in the
+ * Python stepper's words; 0 when all are fine. */
+static int input_problem(const Data *d, const double *x, const double *v, char *why, size_t size)
+{
+    for (int i = 0; i < 4; i++) {
+        if (!isfinite(x[i])) { snprintf(why, size, "x_%s is not finite (%.17g)", GEN_CORNERS[i], x[i]); return 1; }
+        if (!isfinite(v[i])) { snprintf(why, size, "v_%s is not finite (%.17g)", GEN_CORNERS[i], v[i]); return 1; }
+    }
+    for (int i = 0; i < 4; i++) {
+        double area, volume;
+        if (!stroke_ok(d, i, x[i], &area, &volume)) {
+            snprintf(why, size, "x_%s = %.17g m is outside the airspring's stroke (area %.4g m2, "
+                     "volume %.4g m3)", GEN_CORNERS[i], x[i], area, volume);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* The path's slopes and accelerations (PneumaticStepper._path): x' where the host gave one,
+ * else the rate v; x'' where given, else v', else 0. */
+static void path(const double *values, const double *derivatives, double *slope, double *acc)
+{
+    const int order = GEN_MAX_DERIVATIVE_ORDER;
+    for (int i = 0; i < 4; i++) {
+        slope[i] = values[GEN_V + i];
+        acc[i] = 0.0;
+        if (!derivatives) continue;
+        double dx = derivatives[(GEN_X + i) * order], dv = derivatives[(GEN_V + i) * order];
+        double ddx = order >= 2 ? derivatives[(GEN_X + i) * order + 1] : 0.0;
+        if (dx != 0.0) slope[i] = dx;
+        acc[i] = ddx != 0.0 ? ddx : dv;
+    }
+}
+
+/* Each input moved along its own derivatives to the step's end (PneumaticStepper.inputs_after:
+ * u + u' H, then + u'' H^2 / 2): what the host reads, and the outputs see, until it sets them. */
+static void move_inputs(double *values, const double *derivatives, double h)
+{
+    const int order = GEN_MAX_DERIVATIVE_ORDER;
+    for (int k = GEN_X; k < GEN_V + 4; k++)
+        for (int o = 1; o <= order; o++) {
+            double value = derivatives[k * order + o - 1];
+            if (value != 0.0) values[k] += value * (o == 1 ? h : 0.5 * h * h);
+        }
+}
+
+/* The inputs along the path: checked at both ends and at a turning point inside the step. */
+static int path_problem(const Data *d, const double *x, const double *slope, const double *acc,
+                        double H, char *why, size_t size)
+{
+    double end[4], rate[4];
+    if (input_problem(d, x, slope, why, size)) return 1;
+    for (int i = 0; i < 4; i++) {
+        end[i] = x[i] + slope[i] * H + 0.5 * acc[i] * H * H;
+        rate[i] = slope[i] + acc[i] * H;
+    }
+    if (input_problem(d, end, rate, why, size)) return 1;
+    for (int i = 0; i < 4; i++) {
+        double s = acc[i] != 0.0 ? -slope[i] / acc[i] : -1.0;
+        if (!(s > 0.0 && s < H)) continue;
+        double turning[4];
+        memcpy(turning, x, sizeof turning);
+        turning[i] = x[i] + slope[i] * s + 0.5 * acc[i] * s * s;
+        if (input_problem(d, turning, slope, why, size)) return 1;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------------ model */
+
+static int model_outputs(void *model, double *values, const ModelContext *ctx)
+{
+    Data *d = model;
+    double guess[GEN_N_JUNCTIONS + 1];
+    const double *x = values + GEN_X, *v = values + GEN_V;
+    char why[512];
+    if (input_problem(d, x, v, why, sizeof why)) {
+        char text[600];
+        snprintf(text, sizeof text, "outputs undefined: %s", why);
+        say(ctx, MODEL_ERROR, text);
+        for (int k = 0; k < GEN_N_OUTPUTS; k++) values[GEN_FIRST_OUTPUT + k] = NAN;
+        return MODEL_ERROR;
+    }
+    int warm = GEN_N_JUNCTIONS > 0;
+    for (int j = 0; j < GEN_N_JUNCTIONS; j++) {
+        warm = warm && d->pj[j] > 0.0;
+        guess[j] = d->pj[j] + d->dpj[j];
+    }
+    pr_outputs(d->numbers + K_OUT, d->y, x, v, warm ? guess : NULL, 0.0, values + GEN_FIRST_OUTPUT);
+    return MODEL_OK;
+}
+
+static int refuse(const ModelContext *ctx, const char *why)
+{
+    char text[600];
+    snprintf(text, sizeof text, "parameters refused: %s", why);
+    say(ctx, MODEL_ERROR, text);
+    return MODEL_ERROR;
+}
+
+static int initialize(void *model, double *values, const ModelContext *ctx)
+{
+    Data *d = model;
+    double P[NETWORK_NUMBERS_PARAMETERS > 0 ? NETWORK_NUMBERS_PARAMETERS : 1];
+    const char *structure = gen_structure_problem(values);
+    if (structure) return refuse(ctx, structure);
+    for (int k = 0; k < NETWORK_NUMBERS_PARAMETERS; k++) P[k] = values[GEN_TRACED[k]];
+    int guard = network_numbers(P, d->numbers);
+    if (guard) return refuse(ctx, network_numbers_guard_text[guard - 1]);
+    memcpy(d->y, d->numbers + Y0, sizeof d->y);
+    memset(d->pj, 0, sizeof d->pj);
+    memset(d->dpj, 0, sizeof d->dpj);
+    d->stroke_logged = 0;
+    double work[PR_TIME_CONSTANT_WORK(GEN_N_STATE)], tau;
+    int status = pr_fastest_time_constant(pr_derivatives, d->numbers + K_DER, d->numbers + Y0,
+                                          GEN_N_STATE, GEN_JACOBIAN, GEN_N_JACOBIAN, work, &tau);
+    if (status != PR_SUBSTEP_OK) return refuse(ctx, pr_substep_status_message(status));
+    d->max_substep = pr_capped_max_substep(values[GEN_MAX_SUBSTEP], pr_stable_substep(tau),
+                                           values[GEN_SUBSTEP_TOLERANCE]);
+    return model_outputs(model, values, ctx);
+}
+
+/* The state after a step is in the model's domain (PneumaticStepper.check_state, in its words
+ * after the compiled kernel); 0 when it is. */
+static int state_problem(const Data *d, double substep, char *why, size_t size)
+{
+    const char *lead = "a sub-step of %.3g s drove an air mass or volume negative (the polytropic "
+                       "pressure became complex or undefined): the state left the model's domain "
+                       "within the step (a network too stiff for the sub-step, or a spring at the "
+                       "end of its volume); check the parameters or lower pneumatics.max_substep";
+    char head[512];
+    snprintf(head, sizeof head, lead, substep);
+    for (int k = 0; k < GEN_N_STATE; k++)
+        if (!isfinite(d->y[k])) {
+            snprintf(why, size, "%s (state %s is not finite (%.17g))", head, GEN_STATE_NAMES[k], d->y[k]);
+            return 1;
+        }
+    for (int k = 0; k < GEN_N_CAP; k++)
+        if (!(d->y[k] > 0.0)) {
+            snprintf(why, size, "%s (air mass %s = %.17g kg: pressure not positive)", head,
+                     GEN_STATE_NAMES[k], d->y[k]);
+            return 1;
+        }
+    return 0;
+}
+
+static int discard(const ModelContext *ctx, double t, double h, const char *why)
+{
+    char text[1200];
+    snprintf(text, sizeof text, "step from t = %.17g by %.17g s discarded: %s", t, h, why);
+    say(ctx, MODEL_DISCARD, text);
+    return MODEL_DISCARD;
+}
+
+/* A warning, once per airspring and end, for a compression past its stroke (the end stop takes
+ * the load, with its assumed force law). */
+static void stroke_warnings(Data *d, const double *values, double t, const ModelContext *ctx)
+{
+    const double limits[2] = {values[GEN_STROKE_JOUNCE], values[GEN_STROKE_REBOUND]};
+    static const char *const ends[2] = {"jounce", "rebound"};
+    for (int i = 0; i < 4; i++) {
+        double x = values[GEN_X + i];
+        int end = x > limits[0] ? 0 : x < -limits[1] ? 1 : -1;
+        if (end < 0 || (d->stroke_logged >> (2 * i + end) & 1u)) continue;
+        d->stroke_logged |= 1u << (2 * i + end);
+        char text[400];
+        snprintf(text, sizeof text, "x_%s = %.4g m at t = %.6g s is beyond the airspring's %s "
+                 "stroke of %.4g m (stroke_%s): the %s stop acts, with its assumed force law; "
+                 "logged once", GEN_CORNERS[i], x, t, ends[end], limits[end], ends[end], ends[end]);
+        say(ctx, MODEL_WARNING, text);
+    }
+}
+
+static int step(void *model, double *values, const double *derivatives, double t, double h,
+                const ModelContext *ctx)
+{
+    Data *d = model;
+    double slope[4], acc[4], y[GEN_N_STATE], pj[GEN_N_JUNCTIONS + 1], dpj[GEN_N_JUNCTIONS + 1];
+    char why[1000];
+    path(values, derivatives, slope, acc);
+    if (path_problem(d, values + GEN_X, slope, acc, h, why, sizeof why)) return discard(ctx, t, h, why);
+    int n;
+    if (pr_substep_count(h, d->max_substep, &n) != PR_SUBSTEP_OK)
+        return discard(ctx, t, h, "the step needs more sub-steps than an int holds");
+    memcpy(y, d->y, sizeof y);
+    memcpy(pj, d->pj, sizeof pj);
+    memcpy(dpj, d->dpj, sizeof dpj);
+    pr_step(d->numbers + K_SUB, d->y, values + GEN_X, slope, acc, h, n, d->pj, d->dpj);
+    if (state_problem(d, h / n, why, sizeof why)) {
+        memcpy(d->y, y, sizeof y);
+        memcpy(d->pj, pj, sizeof pj);
+        memcpy(d->dpj, dpj, sizeof dpj);
+        return discard(ctx, t, h, why);
+    }
+    stroke_warnings(d, values, t + h, ctx);
+    if (derivatives) move_inputs(values, derivatives, h);
+    return model_outputs(model, values, ctx);
+}
+
+static void get_state(const void *model, double *state)
+{
+    const Data *d = model;
+    memcpy(state, d->y, sizeof d->y);
+    memcpy(state + GEN_N_STATE, d->pj, GEN_N_JUNCTIONS * sizeof(double));
+    memcpy(state + GEN_N_STATE + GEN_N_JUNCTIONS, d->dpj, GEN_N_JUNCTIONS * sizeof(double));
+}
+
+/* PneumaticStepper.check_restorable: every number finite, each air mass in (0, ratio x its
+ * static mass], junction pressures not negative. */
+static int set_state(void *model, const double *state, const ModelContext *ctx)
+{
+    Data *d = model;
+    char text[400];
+    for (int k = 0; k < STATE_SIZE; k++)
+        if (!isfinite(state[k])) {
+            snprintf(text, sizeof text, "FMU state: value %d is not a finite number (%.17g)", k, state[k]);
+            say(ctx, MODEL_ERROR, text);
+            return MODEL_ERROR;
+        }
+    for (int k = 0; k < GEN_N_CAP; k++) {
+        double most = GEN_MAX_MASS_RATIO * d->numbers[Y0 + k];
+        if (!(state[k] > 0.0 && state[k] <= most)) {
+            snprintf(text, sizeof text, "FMU state: air mass %s = %.17g kg is not in (0, %.3g] kg "
+                     "(at most %g times its static mass)", GEN_STATE_NAMES[k], state[k], most,
+                     GEN_MAX_MASS_RATIO);
+            say(ctx, MODEL_ERROR, text);
+            return MODEL_ERROR;
+        }
+    }
+    for (int j = 0; j < GEN_N_JUNCTIONS; j++)
+        if (state[GEN_N_STATE + j] < 0.0) {
+            say(ctx, MODEL_ERROR, "FMU state: a junction pressure is negative");
+            return MODEL_ERROR;
+        }
+    memcpy(d->y, state, sizeof d->y);
+    memcpy(d->pj, state + GEN_N_STATE, GEN_N_JUNCTIONS * sizeof(double));
+    memcpy(d->dpj, state + GEN_N_STATE + GEN_N_JUNCTIONS, GEN_N_JUNCTIONS * sizeof(double));
+    return MODEL_OK;
+}
+
+/* What a valve's arm senses of the four values: its airspring's, or the mean of a pair's. */
+static double sensed(const int *sensors, const double *values)
+{
+    return sensors[1] < 0 ? values[sensors[0]] : 0.5 * (values[sensors[0]] + values[sensors[1]]);
+}
+
+/* FMI 3.0 early return: the first valve opening or closing within h along the straight path
+ * (PneumaticNetwork.valve_crossing, each valve's own dead band); none with a valve lag (the
+ * spool follows through a state of its own). */
+static double next_event(void *model, const double *values, double h)
+{
+    const Data *d = model;
+    double first = h;
+    if (GEN_HAS_LAG) return h;
+    for (int i = 0; i < GEN_N_VALVES; i++) {
+        double xs = sensed(GEN_SENSORS[i], values + GEN_X), vs = sensed(GEN_SENSORS[i], values + GEN_V);
+        if (!(isfinite(xs) && isfinite(vs))) continue;
+        double s = valve_crossing(xs, vs, d->numbers[DEAD_BANDS + i], h);
+        if (s > 0.0 && s < first) first = s;
+    }
+    return first;
+}
+
+const Model MODEL = {
+    GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
+    sizeof(Data), STATE_SIZE, 0,
+    initialize, model_outputs, step, NULL, get_state, set_state,
+    GEN_N_VALVES > 0 ? next_event : NULL,
+};
