@@ -29,6 +29,17 @@ def fmus():
 
 
 @pytest.fixture(scope="session")
+def python_fmus(tmp_path_factory):
+    """``{name: path}`` of the Python-runtime FMUs (FMI 2.0; ``build-fmus --runtime python``):
+    for the tests of what only they hold (the bundled physics, the binary's Python bridge,
+    pythonfmu's own binary in place of ours)."""
+    from pneumaroll.fmus.builder.build import build_all
+
+    out = tmp_path_factory.mktemp("python_fmus")
+    return {name: Path(p) for name, p in build_all(out, runtime="python").items()}
+
+
+@pytest.fixture(scope="session")
 def third_party_fmu(tmp_path_factory):
     """``third_party_fmu(kind)``: the path of the test FMU built from
     ``tests/data/pneumaroll_test_<kind>_pneumatics.py`` (``"failing"``, ``"hanging"``) and its

@@ -173,7 +173,7 @@ def test_step_outside_stroke_is_discarded_and_state_kept(fmus):
 
 
 @pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced"])
-def test_bundled_bytecode_is_checked_against_its_source(fmus, name):
+def test_bundled_bytecode_is_checked_against_its_source(python_fmus, name):
     """Every Python file in resources/ has this interpreter's bytecode beside it, in checked-hash
     form (PEP 552: flags 0b11) with the hash of exactly that source, so an importer can never
     run bytecode that differs from the source it sits next to."""
@@ -181,7 +181,7 @@ def test_bundled_bytecode_is_checked_against_its_source(fmus, name):
     import zipfile
     from pathlib import PurePosixPath
 
-    with zipfile.ZipFile(fmus[name]) as archive:
+    with zipfile.ZipFile(python_fmus[name]) as archive:
         names = set(archive.namelist())
         sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")]
         assert len(sources) > 20  # physics, glue, pythonfmu's helpers and the slave script

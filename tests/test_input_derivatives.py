@@ -363,7 +363,7 @@ def test_after_a_step_an_input_is_where_its_polynomial_took_it(fmus):
         inst.free()
 
 
-def test_an_fmu_that_refuses_input_derivatives_gets_step_means(fmus, tmp_path, caplog):
+def test_an_fmu_that_refuses_input_derivatives_gets_step_means(fmus, python_fmus, tmp_path, caplog):
     """The truck FMU with pythonfmu's own binary in place of ours: it declares
     canInterpolateInputs (the modelDescription is the slave's) but its binary answers "FMI
     function not supported"; the master warns once and gives it step means from then on."""
@@ -375,12 +375,12 @@ def test_an_fmu_that_refuses_input_derivatives_gets_step_means(fmus, tmp_path, c
         "pythonfmu/resources/binaries/linux64/libpythonfmu-export.so"))
     if not lib.is_file():
         pytest.skip("pythonfmu ships no linux64 binary here")
-    src, dst = Path(fmus["TruckMultibody"]), tmp_path / "TruckMultibody.fmu"
+    src, dst = Path(python_fmus["TruckMultibody"]), tmp_path / "TruckMultibody.fmu"
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             own = item.filename == "binaries/linux64/TruckMultibody.so"
             zout.writestr(item, lib.read_bytes() if own else zin.read(item.filename))
-    fmu_dir = src.parent
+    fmu_dir = Path(fmus["TruckMultibody"]).parent
     with caplog.at_level("WARNING", logger="pneumaroll.run"):
         r = run("cornering", "oe", step=0.01, stop_time=0.5, fmu_dir=fmu_dir, truck_fmu=dst)
     assert r.success, r.message
