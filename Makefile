@@ -19,7 +19,7 @@ $(shell mkdir -p build && find src fmus orchestrator -type f ! -path '*/__pycach
     && (cmp -s $(SOURCE_LIST).new $(SOURCE_LIST) || mv $(SOURCE_LIST).new $(SOURCE_LIST)); \
     rm -f $(SOURCE_LIST).new)
 
-.PHONY: venv fmus test test-slow test-all fuzz wheel-check demo bench clean
+.PHONY: venv fmus test test-slow test-all fuzz wheel-check wine test-wine demo bench clean
 
 $(STAMP): pyproject.toml setup.py $(SOURCE_LIST)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -55,6 +55,14 @@ fuzz: $(STAMP)
 # its FMUs are compared with those of $(PNEUMAROLL_FMU_DIR).
 wheel-check: fmus
 	PYTHON=$(PYTHON) .ci/wheel-check
+
+# Wine, to run the FMUs' win64 binaries (tests/test_wine.py): Debian's wine64 when no wine is
+# on the machine (root; docs/native.md "Windows"), nothing when one is.
+wine:
+	@if command -v wine64 >/dev/null 2>&1 || command -v wine >/dev/null 2>&1 \
+	    || test -x /usr/lib/wine/wine64; then echo "wine: already installed"; else \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y -qq --no-install-recommends wine64; fi
 
 demo: fmus
 	$(BIN)/pneumaroll compare cornering s-turn bump airspring-bench valve-bench --out results

@@ -1,0 +1,135 @@
+"""The native truck's win64 binaries really run: a small FMI host (``tests/native/win_host.c``),
+compiled with zig for win64 and for linux64, steps the FMI 2.0 and FMI 3.0 truck under Wine and
+natively; every printed output, the serialised FMU state and the run continued from it are
+the same to the bit (docs/native.md "Windows"). Skipped where Wine is missing (``make wine``
+installs Debian's wine64)."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from pneumaroll.constants import G
+from test_fmi3 import fmus3  # noqa: F401  (a fixture)
+
+HOST_SOURCE = Path(__file__).resolve().parent / "native" / "win_host.c"
+STEPS, H = 1000, 1e-3  # 1 s of -0.7 g: the right wheels lift off within it
+A_Y = -0.7 * G
+OUTPUTS = ("roll", "F_tire_fl", "F_tire_fr", "F_tire", "F_tire_ml", "F_tire_mr", "F_tire_rl",
+           "F_tire_rr", "ltr_front", "ltr_middle", "ltr_rear", "ltr")
+TARGETS = {"win64": "x86_64-windows-gnu", "linux64": "x86_64-linux-gnu"}
+BINARY_FOLDERS = {2: {"win64": "win64", "linux64": "linux64"},
+                  3: {"win64": "x86_64-windows", "linux64": "x86_64-linux"}}
+
+
+def wine_command():
+    """Debian's wine64 puts its loader in /usr/lib/wine (the ``wine`` package adds the PATH
+    wrapper); any wine on the PATH does too."""
+    found = shutil.which("wine64") or shutil.which("wine")
+    return found or next((p for p in ("/usr/lib/wine/wine64",) if Path(p).is_file()), None)
+
+
+@pytest.fixture(scope="module")
+def wine(tmp_path_factory):
+    """The wine command and its environment: a prefix of the test's own, no display, quiet."""
+    command = wine_command()
+    if command is None:
+        pytest.skip("wine is not installed (make wine installs Debian's wine64)")
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env.update(WINEPREFIX=str(tmp_path_factory.mktemp("wineprefix")), WINEDEBUG="-all",
+               WINEDLLOVERRIDES="mscoree,mshtml=")  # no Mono or Gecko installer at first start
+    return command, env
+
+
+@pytest.fixture(scope="module")
+def hosts(tmp_path_factory):
+    """The host compiled for each platform with the FMUs' compiler and rounding flags."""
+    from pneumaroll.fmus.builder.native_build import compiler, fmi_headers
+    from pneumaroll.fmus.builder.native_build import NATIVE_DIR
+    folder = tmp_path_factory.mktemp("hosts")
+    built = {}
+    for platform, target in TARGETS.items():
+        exe = folder / ("host.exe" if platform == "win64" else "host")
+        proc = subprocess.run(compiler() + ["-target", target, "-O2", "-std=c11", "-Wall", "-Wextra",
+                                            "-Werror", "-ffp-contract=off", "-fno-fast-math",
+                                            "-I", str(fmi_headers()), "-I", str(NATIVE_DIR / "fmi3"),
+                                            "-o", str(exe), str(HOST_SOURCE)]
+                              + (["-ldl"] if platform == "linux64" else []),
+                              capture_output=True, text=True, timeout=600, cwd=folder)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        built[platform] = exe
+    return built
+
+
+def _host_arguments(fmu, version):
+    """The token and the host's <inputs> (the airspring forces held at their start, F0, and
+    a_y) and <outputs> lists from the FMU's modelDescription."""
+    from fmpy import read_model_description
+    md = read_model_description(str(fmu))
+    variables = {v.name: v for v in md.modelVariables}
+    size = lambda v: int(v.dimensions[0].start) if getattr(v, "dimensions", None) else 1
+    forces = [variables[n] for n in (("F",) if version == 3 else ("F_ml", "F_mr", "F_rl", "F_rr"))]
+    inputs = [f"{v.valueReference}=" + ":".join(str(v.start).split()) for v in forces]
+    inputs.append(f"{variables['a_y'].valueReference}={A_Y!r}")
+    outputs = [variables[n] for n in OUTPUTS if n in variables]
+    listed = [f"{v.valueReference}*{size(v)}" if size(v) > 1 else str(v.valueReference) for v in outputs]
+    token = md.guid if version == 2 else md.instantiationToken
+    return token, ",".join(inputs), ",".join(listed), sum(size(v) for v in outputs)
+
+
+def _run(version, platform, hosts, wine, unpacked):
+    """The host's output lines for one FMI version on one platform's binary."""
+    folder, fmu = unpacked[version]
+    binary = folder / "binaries" / BINARY_FOLDERS[version][platform] / (
+        "TruckMultibody" + (".dll" if platform == "win64" else ".so"))
+    resources = folder / "resources"
+    if platform == "win64":
+        dos = lambda path: "Z:" + str(path).replace("/", "\\")
+        prefix, env, binary = [wine[0], str(hosts[platform])], wine[1], dos(binary)
+        where = "file:///Z:" + resources.as_posix() if version == 2 else dos(resources) + "\\"
+    else:
+        prefix, env, binary = [str(hosts[platform])], None, str(binary)
+        where = resources.as_uri() if version == 2 else str(resources) + "/"
+    token, inputs, outputs, _ = _host_arguments(fmu, version)
+    proc = subprocess.run(prefix + [str(version), binary, where, token, str(STEPS), repr(H), inputs, outputs],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return proc.stdout.splitlines()
+
+
+@pytest.fixture(scope="module")
+def unpacked(fmus, fmus3, tmp_path_factory):  # noqa: F811  (the fixture)
+    """{FMI version: (unzipped folder, .fmu)} of the native truck."""
+    folders = {}
+    for version, fmu in ((2, fmus["TruckMultibody"]), (3, fmus3["TruckMultibody"])):
+        folder = tmp_path_factory.mktemp(f"truck_fmi{version}")
+        with zipfile.ZipFile(fmu) as archive:
+            archive.extractall(folder)
+        folders[version] = folder, fmu
+    return folders
+
+
+def _rows(lines, label):
+    return [line.split(":", 1)[1].split() for line in lines if line.startswith(label + " ")]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, hosts, wine, unpacked):
+    windows = _run(version, "win64", hosts, wine, unpacked)
+    linux = _run(version, "linux64", hosts, wine, unpacked)
+    assert windows == linux  # every output of every step and the state's bytes: the same bits
+    steps, replay = _rows(linux, "step"), _rows(linux, "replay")
+    _, _, _, n_outputs = _host_arguments(unpacked[version][1], version)
+    assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
+    assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
+    assert sum(line.startswith("state ") for line in linux) == 1
+    # held at -0.7 g the right wheels of the front and middle axles leave the ground: their
+    # loads are zero and those axles' load transfer ratios -1 (the columns in OUTPUTS' order)
+    columns = list(zip(*([float(x) for x in row] for row in steps)))
+    ltr_front, ltr_middle = columns[-4], columns[-3]
+    assert ltr_front[0] < 0.0 and ltr_front[-1] == ltr_middle[-1] == -1.0
+    assert columns[2][-1] == 0.0  # F_tire_fr
