@@ -19,6 +19,7 @@ from fmpy.fmi1 import FMICallException
 from pneumaroll import CORNERS
 
 from fmu_host import Instance, unpacked
+from test_wine import wine  # noqa: F401  (a fixture)
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -527,27 +528,25 @@ def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
     inst.free()
 
 
-def test_win64_dll_loads_under_wine(fmus, tmp_path):
-    """Where Wine is installed (not on CI): the DLL loads, answers fmi2GetVersion and, with no
-    Windows Python on the machine, fails fmi2Instantiate with the readable reason."""
-    wine = shutil.which("wine64") or next((p for p in ("/usr/lib/wine/wine64",) if Path(p).is_file()), None)
-    if wine is None:
-        pytest.skip("wine64 is not installed")
+def test_win64_dll_loads_under_wine(fmus, tmp_path, wine):  # noqa: F811  (the fixture)
+    """Where Wine is installed (``make wine``): a Python-runtime FMU's DLL loads, answers
+    fmi2GetVersion and, with no Windows Python on the machine, fails fmi2Instantiate with the
+    readable reason (the native truck's win64 binary steps: tests/test_wine.py)."""
     from pneumaroll.fmus.builder.native_build import compiler, fmi_headers
+    name = "PneumaticSuspensionOE"
     exe = tmp_path / "win_host.exe"
     proc = subprocess.run(compiler() + ["-target", "x86_64-windows-gnu", "-I", str(fmi_headers()),
                                         "-o", str(exe), str(HERE / "data" / "win_host.c")],
                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    md, _ = unpacked(fmus["TruckMultibody"])
-    folder = tmp_path / "truck"
-    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+    md, _ = unpacked(fmus[name])
+    folder = tmp_path / "fmu"
+    with zipfile.ZipFile(fmus[name]) as archive:
         archive.extractall(folder)
     dos = "Z:" + str(folder).replace("/", "\\")
-    proc = subprocess.run([wine, str(exe), dos + r"\binaries\win64\TruckMultibody.dll",
+    proc = subprocess.run([wine[0], str(exe), dos + rf"\binaries\win64\{name}.dll",
                            "file:///Z:" + (folder / "resources").as_posix(), md.guid],
-                          capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, WINEDEBUG="-all"))
+                          capture_output=True, text=True, timeout=300, env=wine[1])
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "fmi2GetVersion: 2.0" in proc.stdout
     assert "no usable Python 3.10+ interpreter found" in proc.stdout and "instance: none" in proc.stdout
