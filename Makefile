@@ -64,6 +64,10 @@ wine:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
 	    apt-get install -y -qq --no-install-recommends wine64; fi
 
+# The Windows check alone: the win64 binaries stepped under Wine against linux64's.
+test-wine: wine fmus
+	$(BIN)/python -m pytest -q tests/test_wine.py tests/test_native_binary.py -k wine
+
 demo: fmus
 	$(BIN)/pneumaroll compare cornering s-turn bump airspring-bench valve-bench --out results
 

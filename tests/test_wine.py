@@ -33,16 +33,22 @@ def wine_command():
     return found or next((p for p in ("/usr/lib/wine/wine64",) if Path(p).is_file()), None)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def wine(tmp_path_factory):
-    """The wine command and its environment: a prefix of the test's own, no display, quiet."""
+    """The wine command and its environment: a prefix of the session's own (made at the first
+    start, about 6 s and 0.7 GB; removed afterwards), no display, quiet."""
     command = wine_command()
     if command is None:
         pytest.skip("wine is not installed (make wine installs Debian's wine64)")
+    prefix = tmp_path_factory.mktemp("wineprefix")
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
-    env.update(WINEPREFIX=str(tmp_path_factory.mktemp("wineprefix")), WINEDEBUG="-all",
+    env.update(WINEPREFIX=str(prefix), WINEDEBUG="-all",
                WINEDLLOVERRIDES="mscoree,mshtml=")  # no Mono or Gecko installer at first start
-    return command, env
+    yield command, env
+    server = shutil.which("wineserver") or Path(command).resolve().with_name("wineserver")
+    if Path(server).is_file():
+        subprocess.run([str(server), "-k"], env=env, capture_output=True, timeout=60)
+    shutil.rmtree(prefix, ignore_errors=True)
 
 
 @pytest.fixture(scope="module")
