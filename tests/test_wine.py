@@ -124,7 +124,7 @@ def _rows(lines, label):
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, hosts, wine, unpacked):
+def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
     windows = _run(version, "win64", hosts, wine, unpacked)
     linux = _run(version, "linux64", hosts, wine, unpacked)
     assert windows == linux  # every output of every step and the state's bytes: the same bits
@@ -134,8 +134,11 @@ def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, hosts, win
     assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
     assert sum(line.startswith("state ") for line in linux) == 1
     # held at -0.7 g the right wheels of the front and middle axles leave the ground: their
-    # loads are zero and those axles' load transfer ratios -1 (the columns in OUTPUTS' order)
+    # loads are zero and those axles' load transfer ratios -1 (the columns in OUTPUTS' order).
+    # The front one lifts before the state is taken (measured: step 281), so the restored
+    # state carries a contact mode, and the middle one after it (step 919), in the replay.
     columns = list(zip(*([float(x) for x in row] for row in steps)))
-    ltr_front, ltr_middle = columns[-4], columns[-3]
+    tire_fr, tire_mr, ltr_front, ltr_middle = columns[2], columns[4], columns[-4], columns[-3]
+    assert tire_fr[0] > 0.0 and tire_fr[STEPS // 2 - 1] == 0.0 and tire_fr[-1] == 0.0
+    assert tire_mr[STEPS // 2 - 1] > 0.0 and tire_mr[-1] == 0.0
     assert ltr_front[0] < 0.0 and ltr_front[-1] == ltr_middle[-1] == -1.0
-    assert columns[2][-1] == 0.0  # F_tire_fr
