@@ -528,7 +528,7 @@ def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
     inst.free()
 
 
-def test_win64_dll_loads_under_wine(fmus, tmp_path, wine):  # noqa: F811  (the fixture)
+def test_win64_dll_loads_under_wine(python_fmus, tmp_path, wine):  # noqa: F811  (the fixture)
     """Where Wine is installed (``make wine``): a Python-runtime FMU's DLL loads, answers
     fmi2GetVersion and, with no Windows Python on the machine, fails fmi2Instantiate with the
     readable reason (the native truck's win64 binary steps: tests/test_wine.py)."""
@@ -539,9 +539,9 @@ def test_win64_dll_loads_under_wine(fmus, tmp_path, wine):  # noqa: F811  (the f
                                         "-o", str(exe), str(HERE / "data" / "win_host.c")],
                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    md, _ = unpacked(fmus[name])
+    md, _ = unpacked(python_fmus[name])
     folder = tmp_path / "fmu"
-    with zipfile.ZipFile(fmus[name]) as archive:
+    with zipfile.ZipFile(python_fmus[name]) as archive:
         archive.extractall(folder)
     dos = "Z:" + str(folder).replace("/", "\\")
     proc = subprocess.run([wine[0], str(exe), dos + rf"\binaries\win64\{name}.dll",
