@@ -266,8 +266,8 @@ def test_serializing_a_state_into_a_short_buffer_is_refused_with_reason(fmus):
 
 
 @pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionOE"])
-def test_fmu_state_with_nan_inside_is_refused(fmus, name):
-    inst = Instance(fmus[name], "nan-state")
+def test_fmu_state_with_nan_inside_is_refused(python_fmus, name):
+    inst = Instance(python_fmus[name], "nan-state")
     inst.step(1e-3)
     state = inst.fmu.getFMUstate()
     blob = json.loads(bytes(inst.fmu.serializeFMUstate(state)))

@@ -88,12 +88,19 @@ NATIVE_MODELS = {
     "truck": "native_truck",
     "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
 }
-"""The FMUs with a native model (C generated from the physics, ``docs/native.md``): built as
-native FMUs unless the Python runtime is asked for.  The scenario player is a Python-runtime
-FMU whatever the choice."""
-RUNTIMES = ("native", "python")
-"""``native``: an FMU with a native model is C throughout (needs nothing on the host);
-``python``: every FMU a pythonfmu slave in the project's binary (the reference)."""
+"""The FMUs with a native model (C generated from the physics, ``docs/native.md``).  The
+scenario player is a Python-runtime FMU whatever the choice."""
+RUNTIMES = {
+    # runtime: the kinds of NATIVE_MODELS built native
+    "native": ("truck",),
+    "native-all": ("truck", "pneumatics"),
+    "python": (),
+}
+"""``native`` (the default): the FMUs whose native model covers every parameter set they take
+(the truck) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
+too, whose native model covers fixed sub-steps without transport delay in the plan of their
+start values (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in
+the project's binary (the reference)."""
 DEFAULT_RUNTIME = "native"
 
 FMI_VERSIONS = (2, 3)
@@ -314,7 +321,7 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         raise ValueError(f"FMI version {fmi_version!r}: the FMUs are built in FMI 2 or 3")
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime {runtime!r}: one of {', '.join(RUNTIMES)}")
-    if runtime == "native" and _native_kind(name, row) and not resources:
+    if _native_kind(name, row) in RUNTIMES[runtime] and not resources:
         return _build_native(name, out_dir, h, target, fmi_version, row)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()

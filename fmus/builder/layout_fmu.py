@@ -56,14 +56,16 @@ def layout_row(layout):
             {"layout_document": layout.to_dict(), "model_description": description})
 
 
-def build_layout_fmu(layout, out_dir="build/fmus", h=None, fmi_version=2):
+def build_layout_fmu(layout, out_dir="build/fmus", h=None, fmi_version=2, runtime=None):
     """Build the pneumatic FMU of ``layout`` in ``fmi_version`` into ``out_dir/<model
     name>.fmu`` (``_fmi3.fmu``); returns its path.  The same layout and sources give the same
     bytes."""
     name = model_name(layout)
     log.info("building %s (%s) into %s", fmu_file_name(name, fmi_version),
              build_note(fmi_version, f"layout {layout.name!r}"), out_dir)
-    return Path(build_fmu(name, out_dir, h, row=layout_row(layout), fmi_version=fmi_version))
+    extra = {"runtime": runtime} if runtime else {}
+    return Path(build_fmu(name, out_dir, h, row=layout_row(layout), fmi_version=fmi_version,
+                          **extra))
 
 
 def layout_document_of(fmu_file):

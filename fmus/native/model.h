@@ -19,7 +19,7 @@ typedef struct {
     double start;
     double min, max;       /* a parameter's or an input's accepted closed range, checked on set
                             * (a value outside it, or not finite, is refused; -HUGE_VAL, HUGE_VAL:
-                            * any finite value) */
+                            * any value, NaN too: the model checks its values itself) */
     int derivative_order;  /* an input's highest time derivative the model uses (0: held) */
     int boolean;           /* a Boolean (FMI get/set Boolean; 0 or 1 in values[]), else a Real */
 } ModelVariable;

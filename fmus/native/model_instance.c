@@ -139,6 +139,10 @@ int model_bad_set(Instance *inst, const char *function, size_t index, unsigned v
     unsigned state = core_of(inst)->state;
     if (v->causality == VAR_PARAMETER && !(state & (FMU_INSTANTIATED | FMU_INITIALIZATION)))
         return fixed_parameter(inst, function, v->name, vr, exit_call);
+    /* A variable without a range (-HUGE_VAL, HUGE_VAL: the generated models') takes any value,
+     * NaN too: the model checks its values itself, at initialisation and at the step, in its
+     * own words, as the Python slaves do.  A bounded range refuses what lies outside it. */
+    if (v->min == -HUGE_VAL && v->max == HUGE_VAL) return 0;
     if (isfinite(value) && value >= v->min && value <= v->max) return 0;
     say(inst, FMU_ERROR, "%s: %g for %s (value reference %u) is outside its range [%g, %g] or not "
         "finite; nothing changed", function, value, v->name, vr, v->min, v->max);

@@ -21,11 +21,11 @@ def register(sub):
     p.add_argument("--fmi-version", choices=list(VERSIONS), default="2",
                    help="FMI 2.0 FMUs (2, default: <model>.fmu), FMI 3.0 FMUs (3: "
                         "<model>_fmi3.fmu) or both (all)")
-    p.add_argument("--runtime", choices=["native", "python"], default="native",
+    p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
                    help="native (default): the truck FMU in C throughout, needing nothing on "
-                        "the host; python: every FMU a pythonfmu slave (the reference); the "
-                        "pneumatic and scenario FMUs are Python-runtime FMUs either way "
-                        "(docs/native.md)")
+                        "the host; native-all: the pneumatic FMUs too (fixed sub-steps, no "
+                        "transport delay, the plan of their start values: docs/native.md); "
+                        "python: every FMU a pythonfmu slave (the reference)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
 
@@ -50,7 +50,8 @@ def cmd_build_fmus(args):
     if layouts:
         for layout in layouts:
             for version in versions:
-                path = recorded_in_cache(build_layout_fmu(layout, out, fmi_version=version))
+                path = recorded_in_cache(build_layout_fmu(layout, out, fmi_version=version,
+                                                          runtime=args.runtime))
                 print(f"{model_name(layout)}{' (FMI 3.0)' if version == 3 else ''}: {path}")
         return 0
     for version in versions:

@@ -19,6 +19,7 @@ valve's dead band (its events).
 from __future__ import annotations
 
 import dataclasses
+import sys
 import functools
 from dataclasses import dataclass
 
@@ -58,6 +59,8 @@ def _traced_parameters(trace, params):
             values[f.name] = value
             continue
         traced = trace.parameter(f.name, value)
+        with trace.reason(f"pneumatics.{f.name} must be finite"):
+            abs(traced) <= sys.float_info.max  # false for NaN and the infinities
         ok, rule = _CHECKS[f.metadata["check"]]
         with trace.reason(f"pneumatics.{f.name} {rule}"):
             ok(traced)

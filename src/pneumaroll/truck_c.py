@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import itertools
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,8 @@ def _checked_parameters(trace, params):
     for f in dataclasses.fields(TruckParams):
         value = trace.parameter(f.name, float(getattr(params, f.name)))
         if not isinstance(f.default, bool):
+            with trace.reason(f"truck.{f.name} must be finite"):
+                abs(value) <= sys.float_info.max  # false for NaN and the infinities
             ok, rule = _CHECKS[f.metadata["check"]]
             with trace.reason(f"truck.{f.name} {rule}"):
                 ok(value)
