@@ -353,7 +353,7 @@ def test_c_host_without_python_in_its_environment(fmus, tmp_path):
 
 
 def _probing_host(fmus, tmp_path):
-    """The C host's command line for the truck FMU unpacked with no interpreter it was built
+    """The C host's command line for the (Python-runtime) truck FMU unpacked with no interpreter it was built
     with: the probe then tries ``PNEUMAROLL_PYTHON`` and the ``PATH``."""
     exe = _compile_c_host(tmp_path)
     md, _ = unpacked(fmus["TruckMultibody"])
@@ -366,10 +366,10 @@ def _probing_host(fmus, tmp_path):
             (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), "-1.5"]
 
 
-def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(fmus, tmp_path):
+def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(python_fmus, tmp_path):
     """A ``python3`` that never answers is killed after the probe's timeout, one that floods
     its output after 1 MiB; the host neither hangs nor grows, and says why in one message."""
-    args = _probing_host(fmus, tmp_path)
+    args = _probing_host(python_fmus, tmp_path)
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     hanging, flooding = tmp_path / "hanging-python", bin_dir / "python3"
@@ -396,11 +396,11 @@ def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(fmus, tmp_path):
     assert proc.returncode == 0 and "roll(1 s)" in proc.stdout, proc.stdout[-2000:]
 
 
-def test_the_interpreter_probe_ends_its_candidates_whole_process_group(fmus, tmp_path):
+def test_the_interpreter_probe_ends_its_candidates_whole_process_group(python_fmus, tmp_path):
     """A fake ``python`` that leaves a sleeping child behind (its output elsewhere, so the probe
     sees its answer end at once): the probe kills the candidate's whole process group, so the
     child does not outlive it (before: it kept running after the host had given up)."""
-    args = _probing_host(fmus, tmp_path)
+    args = _probing_host(python_fmus, tmp_path)
     pid_file = tmp_path / "grandchild.pid"
     fake = tmp_path / "fake-python"
     fake.write_text(f"#!/bin/sh\n{shutil.which('sleep')} 1000 >/dev/null 2>&1 &\n"

@@ -2,6 +2,7 @@
 scenario, layout, master and FMI version with either truck FMU gives every recorded signal
 equal to the documented bound (docs/native.md)."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -78,3 +79,60 @@ def test_every_scenario_with_both_runtimes(fmus, python_trucks, layout, algorith
     for scenario in builtin_names():
         worst, where = _agree(fmus, python_trucks, scenario, layout, algorithm, version)
         assert worst <= BOUND, f"{scenario}, {where}: {worst:.3g}"
+
+
+# ------------------------------------------------------------------ native pneumatics
+
+def _native_pneumatics_folder(fmus, folder, layouts=("PneumaticSuspensionOE",), version=2):
+    """A copy of the built FMU set with the pneumatic FMUs of ``layouts`` built native
+    (``--runtime native-all``)."""
+    import shutil
+    for path in Path(fmus["TruckMultibody"]).parent.glob("*.fmu"):
+        shutil.copy(path, folder / path.name)
+    for name in layouts:
+        build_fmu(name, folder, fmi_version=version, runtime="native-all")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def native_oe(fmus, tmp_path_factory):
+    return _native_pneumatics_folder(fmus, tmp_path_factory.mktemp("native_oe"))
+
+
+def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(fmus, native_oe):
+    import zipfile
+    with zipfile.ZipFile(native_oe / "PneumaticSuspensionOE.fmu") as archive:
+        assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
+    python_dir = Path(fmus["TruckMultibody"]).parent
+    for scenario, stop in (("cornering", 8.0), ("bump", None)):
+        native = run(scenario, layout="oe", stop_time=stop, fmu_dir=native_oe)
+        python = run(scenario, layout="oe", stop_time=stop, fmu_dir=python_dir)
+        assert native.names == python.names
+        for name in native.names:
+            assert np.array_equal(native[name], python[name]), (scenario, name)
+
+
+@pytest.mark.parametrize("override, words", [
+    ({"pneumatics.substep_tolerance": 1e-8}, "substep_tolerance"),
+    ({"pneumatics.tau_valve": 0.05}, "tau_valve"),
+    ({"pneumatics.transport_delay": True}, "transport_delay"),
+])
+def test_what_the_native_pneumatics_do_not_cover_is_refused_naming_it(native_oe, override, words):
+    result = run("static", layout="oe", stop_time=0.1, fmu_dir=native_oe, overrides=override)
+    assert not result.success
+    assert "fmi2ExitInitializationMode" in result.message and words in result.message
+    assert "\n" not in result.message
+
+
+@pytest.mark.slow
+def test_the_native_balanced_and_fmi3_pneumatics_record_the_python_runs(fmus, tmp_path):
+    folder = _native_pneumatics_folder(fmus, tmp_path, ("PneumaticSuspensionOE",
+                                                         "PneumaticSuspensionBalanced"), 3)
+    folder = _native_pneumatics_folder(fmus, folder, ("PneumaticSuspensionBalanced",), 2)
+    python_dir = Path(fmus["TruckMultibody"]).parent
+    for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3)):
+        for scenario in ("cornering", "rollover-threshold", "bump", "s-turn"):
+            native = run(scenario, layout=layout, fmi_version=version, fmu_dir=folder)
+            python = run(scenario, layout=layout, fmi_version=version, fmu_dir=python_dir)
+            worst, where = _worst(native, python)
+            assert worst <= BOUND, f"{layout} FMI {version} {scenario}, {where}: {worst:.3g}"
