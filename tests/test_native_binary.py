@@ -19,6 +19,7 @@ from fmpy.fmi1 import FMICallException
 from pneumaroll import CORNERS
 
 from fmu_host import Instance, unpacked
+from test_wine import wine  # noqa: F401  (a fixture)
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -265,8 +266,8 @@ def test_serializing_a_state_into_a_short_buffer_is_refused_with_reason(fmus):
 
 
 @pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionOE"])
-def test_fmu_state_with_nan_inside_is_refused(fmus, name):
-    inst = Instance(fmus[name], "nan-state")
+def test_fmu_state_with_nan_inside_is_refused(python_fmus, name):
+    inst = Instance(python_fmus[name], "nan-state")
     inst.step(1e-3)
     state = inst.fmu.getFMUstate()
     blob = json.loads(bytes(inst.fmu.serializeFMUstate(state)))
@@ -352,7 +353,7 @@ def test_c_host_without_python_in_its_environment(fmus, tmp_path):
 
 
 def _probing_host(fmus, tmp_path):
-    """The C host's command line for the truck FMU unpacked with no interpreter it was built
+    """The C host's command line for the (Python-runtime) truck FMU unpacked with no interpreter it was built
     with: the probe then tries ``PNEUMAROLL_PYTHON`` and the ``PATH``."""
     exe = _compile_c_host(tmp_path)
     md, _ = unpacked(fmus["TruckMultibody"])
@@ -365,10 +366,10 @@ def _probing_host(fmus, tmp_path):
             (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), "-1.5"]
 
 
-def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(fmus, tmp_path):
+def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(python_fmus, tmp_path):
     """A ``python3`` that never answers is killed after the probe's timeout, one that floods
     its output after 1 MiB; the host neither hangs nor grows, and says why in one message."""
-    args = _probing_host(fmus, tmp_path)
+    args = _probing_host(python_fmus, tmp_path)
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     hanging, flooding = tmp_path / "hanging-python", bin_dir / "python3"
@@ -395,11 +396,11 @@ def test_the_interpreter_probe_has_a_timeout_and_an_output_cap(fmus, tmp_path):
     assert proc.returncode == 0 and "roll(1 s)" in proc.stdout, proc.stdout[-2000:]
 
 
-def test_the_interpreter_probe_ends_its_candidates_whole_process_group(fmus, tmp_path):
+def test_the_interpreter_probe_ends_its_candidates_whole_process_group(python_fmus, tmp_path):
     """A fake ``python`` that leaves a sleeping child behind (its output elsewhere, so the probe
     sees its answer end at once): the probe kills the candidate's whole process group, so the
     child does not outlive it (before: it kept running after the host had given up)."""
-    args = _probing_host(fmus, tmp_path)
+    args = _probing_host(python_fmus, tmp_path)
     pid_file = tmp_path / "grandchild.pid"
     fake = tmp_path / "fake-python"
     fake.write_text(f"#!/bin/sh\n{shutil.which('sleep')} 1000 >/dev/null 2>&1 &\n"
@@ -527,27 +528,25 @@ def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
     inst.free()
 
 
-def test_win64_dll_loads_under_wine(fmus, tmp_path):
-    """Where Wine is installed (not on CI): the DLL loads, answers fmi2GetVersion and, with no
-    Windows Python on the machine, fails fmi2Instantiate with the readable reason."""
-    wine = shutil.which("wine64") or next((p for p in ("/usr/lib/wine/wine64",) if Path(p).is_file()), None)
-    if wine is None:
-        pytest.skip("wine64 is not installed")
+def test_win64_dll_loads_under_wine(python_fmus, tmp_path, wine):  # noqa: F811  (the fixture)
+    """Where Wine is installed (``make wine``): a Python-runtime FMU's DLL loads, answers
+    fmi2GetVersion and, with no Windows Python on the machine, fails fmi2Instantiate with the
+    readable reason (the native truck's win64 binary steps: tests/test_wine.py)."""
     from pneumaroll.fmus.builder.native_build import compiler, fmi_headers
+    name = "PneumaticSuspensionOE"
     exe = tmp_path / "win_host.exe"
     proc = subprocess.run(compiler() + ["-target", "x86_64-windows-gnu", "-I", str(fmi_headers()),
                                         "-o", str(exe), str(HERE / "data" / "win_host.c")],
                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    md, _ = unpacked(fmus["TruckMultibody"])
-    folder = tmp_path / "truck"
-    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+    md, _ = unpacked(python_fmus[name])
+    folder = tmp_path / "fmu"
+    with zipfile.ZipFile(python_fmus[name]) as archive:
         archive.extractall(folder)
     dos = "Z:" + str(folder).replace("/", "\\")
-    proc = subprocess.run([wine, str(exe), dos + r"\binaries\win64\TruckMultibody.dll",
+    proc = subprocess.run([wine[0], str(exe), dos + rf"\binaries\win64\{name}.dll",
                            "file:///Z:" + (folder / "resources").as_posix(), md.guid],
-                          capture_output=True, text=True, timeout=300,
-                          env=dict(os.environ, WINEDEBUG="-all"))
+                          capture_output=True, text=True, timeout=300, env=wine[1])
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "fmi2GetVersion: 2.0" in proc.stdout
     assert "no usable Python 3.10+ interpreter found" in proc.stdout and "instance: none" in proc.stdout

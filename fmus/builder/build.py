@@ -12,6 +12,7 @@ its ``sys.path`` behind.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import logging
 import os
@@ -87,6 +88,26 @@ glue module.  ``ScenarioPlayer`` plays the scenario in its resources (built with
 plays no input: all outputs 0; ``pneumaroll export-ssp`` builds one per scenario)."""
 
 
+NATIVE_MODELS = {
+    # the kind of FMU: the builder module whose build_native(...) writes its native FMU
+    "truck": "native_truck",
+    "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
+}
+"""The FMUs with a native model (C generated from the physics, ``docs/native.md``).  The
+scenario player is a Python-runtime FMU whatever the choice."""
+RUNTIMES = {
+    # runtime: the kinds of NATIVE_MODELS built native
+    "native": ("truck",),
+    "native-all": ("truck", "pneumatics"),
+    "python": (),
+}
+"""``native`` (the default): the FMUs whose native model covers every parameter set they take
+(the truck) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
+too, whose native model covers fixed sub-steps without transport delay in the plan of their
+start values (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in
+the project's binary (the reference)."""
+DEFAULT_RUNTIME = "native"
+
 FMI_VERSIONS = (2, 3)
 """The FMI versions every FMU is built in, from the same slave, tables and kernels."""
 FMI3_SUFFIX = "_fmi3"
@@ -156,7 +177,9 @@ def source_files():
     """Every file that decides what an FMU holds: the physics, the modules of the FMU layer
     (the runtime it bundles, and the build, bytecode and archive code of this package that make
     the FMU), the slave template, and the sources of the native binary."""
-    native = [FMU_LAYER_DIR / "native" / path.relative_to(NATIVE_DIR) for path in native_sources()]
+    # Every C file and header of native/ (the Python binary's and the native FMUs' alike).
+    native = [FMU_LAYER_DIR / "native" / path.relative_to(NATIVE_DIR)
+              for path in sorted(set(native_sources()) | set(NATIVE_DIR.rglob("*.[ch]")))]
     layer = sorted(path for folder in (FMU_LAYER_DIR, RUNTIME_DIR, FMU_LAYER_DIR / "builder")
                    for path in folder.glob("*.py"))
     return physics_sources() + layer + [SCRIPT_TEMPLATE] + native
@@ -274,7 +297,7 @@ def pythonfmu_build(script, target, files=(), options=None, finish=None):
 
 
 def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, row=None,
-              fmi_version=2):
+              fmi_version=2, runtime=DEFAULT_RUNTIME):
     """Build one FMU into ``out_dir/<name>.fmu`` (``<name>_fmi3.fmu`` for FMI 3.0; written
     atomically); returns its path.
 
@@ -294,11 +317,17 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         The FMU's row when it is not one of :data:`FMUS` (:func:`.layout_fmu.build_layout_fmu`).
     fmi_version : {2, 3}
         The FMI version (:func:`version_row`).
+    runtime : {"native", "python"}
+        :data:`RUNTIMES`: an FMU of :data:`NATIVE_MODELS` is built native unless ``python``.
     """
     if row is None and name not in FMUS:
         raise ValueError(f"unknown FMU {name!r} (known: {', '.join(FMUS)})")
     if int(fmi_version) not in FMI_VERSIONS:
         raise ValueError(f"FMI version {fmi_version!r}: the FMUs are built in FMI 2 or 3")
+    if runtime not in RUNTIMES:
+        raise ValueError(f"runtime {runtime!r}: one of {', '.join(RUNTIMES)}")
+    if _native_kind(name, row) in RUNTIMES[runtime] and not resources:
+        return _build_native(name, out_dir, h, target, fmi_version, row)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
@@ -315,6 +344,38 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
     return target
 
 
+def _native_kind(name, row):
+    """The key of :data:`NATIVE_MODELS` of FMU ``name`` (its row ``row``), or None."""
+    attributes = (row or FMUS.get(name) or (None, None, {}))[2]
+    if _layout_of(attributes) is not None:
+        return "pneumatics"
+    return "truck" if (row or FMUS.get(name, (None,)))[0] == "truck" else None
+
+
+def _build_native(name, out_dir, h, target, fmi_version, row=None):
+    """The native FMU of ``name``: its variables from the Python-runtime FMUs' descriptions
+    (built into a temporary folder: the slaves' tables write them), its C from the physics."""
+    h = h or source_hash()
+    target = Path(target) if target is not None else Path(out_dir) / fmu_file_name(name, fmi_version)
+    started = time.monotonic()
+    kind = _native_kind(name, row)
+    builder = importlib.import_module(f"{__package__}.{NATIVE_MODELS[kind]}")
+    extra = {"layout": _layout_of((row or FMUS[name])[2])} if kind == "pneumatics" else {}
+    with tempfile.TemporaryDirectory(prefix=f"pneumaroll-native_{name}-{os.getpid()}-") as tmp:
+        level = log.level
+        log.setLevel(logging.WARNING)  # the descriptions' builds are a step of this one
+        try:
+            python2 = build_fmu(name, tmp, h, row=row, fmi_version=2, runtime="python")
+            python3 = (build_fmu(name, tmp, h, row=row, fmi_version=3, runtime="python")
+                       if int(fmi_version) == 3 else None)
+        finally:
+            log.setLevel(level)
+        builder.build_native(python2, target, python3, **extra,
+                             resources={BUNDLE_FILE: json.dumps(manifest(h), indent=1).encode()})
+    log.info("built %s, native (%.0f s)", target, time.monotonic() - started)
+    return target
+
+
 def _finish(fmu_file):
     # The project's own FMI binary (and its Python bridge) first, then bytecode for every
     # Python file of resources/, the bridge included.
@@ -322,15 +383,15 @@ def _finish(fmu_file):
     add_bytecode(fmu_file)
 
 
-def build_all(out_dir="build/fmus", fmi_version=2):
-    """Build every FMU of :data:`FMUS` in ``fmi_version`` into ``out_dir``; returns
-    ``{name: path of the .fmu}``."""
+def build_all(out_dir="build/fmus", fmi_version=2, runtime=DEFAULT_RUNTIME):
+    """Build every FMU of :data:`FMUS` in ``fmi_version`` into ``out_dir`` (``runtime``: see
+    :func:`build_fmu`); returns ``{name: path of the .fmu}``."""
     h = source_hash()
     built = {}
     for number, name in enumerate(FMUS, 1):
         log.info("building %s (%s) into %s", fmu_file_name(name, fmi_version),
                  build_note(fmi_version, f"{number} of {len(FMUS)}"), out_dir)
-        built[name] = build_fmu(name, out_dir, h, fmi_version=fmi_version)
+        built[name] = build_fmu(name, out_dir, h, fmi_version=fmi_version, runtime=runtime)
     return built
 
 

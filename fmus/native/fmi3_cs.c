@@ -11,59 +11,21 @@
  * puts the instance in the error state (fmi3SetFMUState, fmi3Reset and fmi3FreeInstance still
  * work).  fmi3Fatal is reserved for an instance whose Python side is gone.  What the FMI 2.0
  * binary does the same way (logging, the calls into Python, instantiation, reset, FMU states)
- * is in fmi_common.c. */
+ * is in fmi_common.c and fmi_core.c; the state table in state_machine3.c. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
 #include "fmi_common.h"
 #include "python_api.h"
+#include "fmi3_shared.h"
+#include "state_machine3.h"
 
 _Static_assert(fmi3OK == FMU_OK && fmi3Warning == FMU_WARNING && fmi3Discard == FMU_DISCARD &&
                fmi3Error == FMU_ERROR && fmi3Fatal == FMU_FATAL, "FMI 3.0 status codes");
 
-/* The FMI 3.0 Co-Simulation states these FMUs go through (no event mode, no configuration
- * mode: hasEventMode is false and there are no structural parameters).  The bits are those of
- * the FMI 2.0 binary's states (fmi_common.h), so a state serialised by either carries the same code. */
-typedef enum {
-    S_INSTANTIATED = FMU_INSTANTIATED, S_INITIALIZATION = FMU_INITIALIZATION, S_STEP = FMU_STEP,
-    S_TERMINATED = FMU_TERMINATED, S_ERROR = FMU_BROKEN, S_FATAL = FMU_FATAL_STATE, S_INTERMEDIATE = 1 << 6
-} State;
-
-#define S_LIVE (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR)
-
-typedef enum {
-    C_ENTER_INIT, C_EXIT_INIT, C_TERMINATE, C_RESET, C_GET, C_SET, C_DO_STEP, C_GET_STATE,
-    C_SET_STATE, C_FREE_STATE, C_SERIALIZE, C_DESERIALIZE, C_DEBUG_LOGGING, C_OUTPUT_DERIVATIVES,
-    C_COUNT
-} Call;
-
-/* FMI 3.0.2, section 4.2.2 (Co-Simulation state machine), for an FMU without event mode. */
-static const unsigned ALLOWED[C_COUNT] = {
-    [C_ENTER_INIT] = S_INSTANTIATED,
-    [C_EXIT_INIT] = S_INITIALIZATION,
-    [C_TERMINATE] = S_STEP,
-    [C_RESET] = S_LIVE,
-    [C_GET] = S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR | S_INTERMEDIATE,
-    [C_SET] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_INTERMEDIATE,
-    [C_DO_STEP] = S_STEP,
-    [C_GET_STATE] = S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_TERMINATED | S_ERROR,
-    [C_SET_STATE] = S_LIVE,
-    [C_FREE_STATE] = S_LIVE,
-    [C_SERIALIZE] = S_LIVE,
-    [C_DESERIALIZE] = S_LIVE,
-    [C_DEBUG_LOGGING] = S_LIVE,
-    [C_OUTPUT_DERIVATIVES] = S_STEP,
-};
-
-static const FmuStateName STATE_NAMES[] = {
-    {S_INSTANTIATED, "Instantiated"}, {S_INITIALIZATION, "Initialization Mode"},
-    {S_STEP, "Step Mode"}, {S_TERMINATED, "Terminated"}, {S_ERROR, "error"},
-    {S_FATAL, "fatal"}, {S_INTERMEDIATE, "Intermediate Update Mode"}, {0, NULL},
-};
-
 struct Instance {
-    FmuCommon fmu; /* first: the part fmi_common.c works on */
+    FmuCommon fmu; /* first: the part fmi_common.c and fmi_core.c work on */
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback logger;
     fmi3IntermediateUpdateCallback update; /* NULL: the host offers no intermediate update */
@@ -122,18 +84,21 @@ static int bind(Instance *inst)
     return taken;
 }
 
-const FmuVersion FMU_VERSION = {
+const FmuRules FMU_RULES = {
     .instance_magic = 0x504E5233u, /* "PNR3" */
     .state_magic = 0x504E5333u,    /* "PNS3" */
     .instantiate = "fmi3InstantiateCoSimulation",
+    .state_type = "FMUState",
+    .token_name = "instantiationToken",
+    .allowed = FMI3_ALLOWED,
+    .state_names = FMI3_STATE_NAMES,
+    .log = log_message,
+};
+
+const FmuVersion FMU_VERSION = {
     .bridge_file = "pneumaroll_fmi3_bridge.py",
     .bridge_module = "pneumaroll_fmi3_bridge",
     .token = "instantiationToken",
-    .token_name = "instantiationToken",
-    .state_type = "FMUState",
-    .allowed = ALLOWED,
-    .state_names = STATE_NAMES,
-    .log = log_message,
     .bind = bind,
     .unbind = unbind,
     .free_own = NULL,
@@ -152,14 +117,6 @@ static char *resource_folder(const char *path)
 
 /* ---------------------------------------------------------------- common functions */
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n, const fmi3String categories[])
-{
-    (void)n; (void)categories;
-    return set_debug_logging(instance, "fmi3SetDebugLogging", C_DEBUG_LOGGING, on);
-}
-
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resource_path,
                                          fmi3Boolean visible, fmi3Boolean logging_on,
                                          fmi3Boolean event_mode_used, fmi3Boolean early_return_allowed,
@@ -169,19 +126,15 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3IntermediateUpdateCallback intermediate_update)
 {
     (void)required;
-    Instance *inst = new_instance(sizeof *inst, name, visible, logging_on);
+    Instance *inst = new_core(sizeof *inst, name, visible, logging_on);
     if (!inst) return NULL;
     inst->environment = environment;
     inst->logger = logger;
     inst->update = intermediate_update;
     inst->early_return_allowed = early_return_allowed;
     inst->fmu.resources = resource_folder(resource_path);
-    if (event_mode_used) {
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no "
-            "event mode (hasEventMode=\"false\")");
-    } else if (n_required > 0) {
-        say(inst, fmi3Error, "fmi3InstantiateCoSimulation: %zu intermediate variables required, but this "
-            "FMU provides no intermediate update", n_required);
+    if (refused_instantiation(inst, event_mode_used, n_required)) {
+        /* said so */
     } else if (!inst->fmu.resources) {
         say(inst, fmi3Error, "fmi3InstantiateCoSimulation: resourcePath %s is not a local folder",
             resource_path ? resource_path : "(null)");
@@ -192,37 +145,13 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     return NULL;
 }
 
-fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resource_path,
-                                          fmi3Boolean visible, fmi3Boolean logging_on,
-                                          fmi3InstanceEnvironment environment, fmi3LogMessageCallback logger)
-{
-    (void)name; (void)token; (void)resource_path; (void)visible; (void)logging_on;
-    if (logger) logger(environment, fmi3Error, "logStatusError",
-                       "fmi3InstantiateModelExchange: this FMU supports Co-Simulation only");
-    return NULL;
-}
-
-fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resource_path,
-                                               fmi3Boolean visible, fmi3Boolean logging_on,
-                                               fmi3InstanceEnvironment environment,
-                                               fmi3LogMessageCallback logger, fmi3ClockUpdateCallback clock,
-                                               fmi3LockPreemptionCallback lock,
-                                               fmi3UnlockPreemptionCallback unlock)
-{
-    (void)name; (void)token; (void)resource_path; (void)visible; (void)logging_on; (void)clock;
-    (void)lock; (void)unlock;
-    if (logger) logger(environment, fmi3Error, "logStatusError",
-                       "fmi3InstantiateScheduledExecution: this FMU supports Co-Simulation only");
-    return NULL;
-}
-
 /* Freed from inside the intermediate-update callback, the instance would be written to when
  * the callback returns into fmi3DoStep: the free is deferred until fmi3DoStep returns (the step
  * ends at that point, with fmi3Error), and said so. */
 void fmi3FreeInstance(fmi3Instance instance)
 {
     Instance *inst = instance_of(instance);
-    if (inst && inst->fmu.state == S_INTERMEDIATE) {
+    if (inst && inst->fmu.core.state == S_INTERMEDIATE) {
         say(inst, FMU_ERROR, "fmi3FreeInstance: called from the intermediate-update callback; "
             "the instance is freed when fmi3DoStep returns (the step ends here, with fmi3Error)");
         inst->free_pending = 1;
@@ -244,7 +173,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
                             pack(1, py.PyFloat_FromDouble(start)));
     if (status == fmi3OK) status = run(inst, "fmi3EnterInitializationMode", "enter_initialization_mode", NULL);
     py.PyGILState_Release(gil);
-    if (status == fmi3OK) { inst->fmu.time = start; inst->fmu.state = S_INITIALIZATION; }
+    if (status == fmi3OK) { inst->fmu.core.time = start; inst->fmu.core.state = S_INITIALIZATION; }
     return status;
 }
 
@@ -259,21 +188,6 @@ fmi3Status fmi3Terminate(fmi3Instance instance)
 }
 
 fmi3Status fmi3Reset(fmi3Instance instance) { return reset_instance(instance, "fmi3Reset", C_RESET); }
-
-#define NO_EVENT_MODE "hasEventMode is false"
-fmi3Status fmi3EnterEventMode(fmi3Instance instance)
-{ return refuse(instance, "fmi3EnterEventMode", NO_EVENT_MODE); }
-fmi3Status fmi3EnterStepMode(fmi3Instance instance)
-{ return refuse(instance, "fmi3EnterStepMode", NO_EVENT_MODE); }
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
-{ return refuse(instance, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates is false"); }
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c,
-                                    fmi3Boolean *d, fmi3Boolean *e, fmi3Float64 *f)
-{ (void)a; (void)b; (void)c; (void)d; (void)e; (void)f; return refuse(instance, "fmi3UpdateDiscreteStates", NO_EVENT_MODE); }
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance)
-{ return refuse(instance, "fmi3EnterConfigurationMode", "no structural parameters"); }
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance)
-{ return refuse(instance, "fmi3ExitConfigurationMode", "no structural parameters"); }
 
 /* ------------------------------------------------------------ getting and setting */
 
@@ -344,7 +258,7 @@ static fmi3Status set_values(fmi3Instance instance, const char *function, int ki
         py.PyList_SetItem(list, (Py_ssize_t)i, item);
     }
     PyObject *done = answer(inst, function, method_call(inst->adapter, "set", pack(4,
-        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->fmu.state))));
+        py.PyUnicode_FromString(KIND_NAMES[kind]), references(vr, n), list, py.PyLong_FromLong((long)inst->fmu.core.state))));
     fmi3Status status = done ? fmi3OK : fmi3Error;
     if (done) { py.Py_DecRef(done); drain_log(inst); }
     py.PyGILState_Release(gil);
@@ -364,87 +278,7 @@ fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n
 fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3String v[], size_t nv)
 { return set_values(c, "fmi3SetString", KIND_STRING, vr, n, (const void *)v, nv); }
 
-/* A type this FMU has no variable of: any value reference is a call error. */
-static fmi3Status no_such_type(fmi3Instance instance, const char *function, int setting, size_t n,
-                               const fmi3ValueReference vr[])
-{
-    Instance *inst = checked(instance, function, setting ? C_SET : C_GET);
-    if (!inst) return fmi3Error;
-    if (n == 0) return fmi3OK;
-    say(inst, fmi3Error, "%s: this FMU has no variable of this type (value reference %u); nothing changed",
-        function, vr ? vr[0] : 0u);
-    return fmi3Error;
-}
-
-#define OTHER_TYPE(T) \
-    fmi3Status fmi3Get##T(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3##T v[], size_t nv) \
-    { (void)v; (void)nv; return no_such_type(c, "fmi3Get" #T, 0, n, vr); } \
-    fmi3Status fmi3Set##T(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3##T v[], size_t nv) \
-    { (void)v; (void)nv; return no_such_type(c, "fmi3Set" #T, 1, n, vr); }
-OTHER_TYPE(Float32)
-OTHER_TYPE(Int8)
-OTHER_TYPE(UInt8)
-OTHER_TYPE(Int16)
-OTHER_TYPE(UInt16)
-OTHER_TYPE(Int32)
-OTHER_TYPE(UInt32)
-OTHER_TYPE(Int64)
-OTHER_TYPE(UInt64)
-
-fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, size_t sizes[],
-                         fmi3Binary v[], size_t nv)
-{ (void)sizes; (void)v; (void)nv; return no_such_type(c, "fmi3GetBinary", 0, n, vr); }
-fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const size_t sizes[],
-                         const fmi3Binary v[], size_t nv)
-{ (void)sizes; (void)v; (void)nv; return no_such_type(c, "fmi3SetBinary", 1, n, vr); }
-fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Clock v[])
-{ (void)v; return no_such_type(c, "fmi3GetClock", 0, n, vr); }
-fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[])
-{ (void)v; return no_such_type(c, "fmi3SetClock", 1, n, vr); }
-
-#define NO_CLOCKS "this FMU has no clocks"
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[],
-                                  fmi3IntervalQualifier q[])
-{ (void)vr; (void)n; (void)a; (void)q; return refuse(c, "fmi3GetIntervalDecimal", NO_CLOCKS); }
-fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[],
-                                   fmi3UInt64 b[], fmi3IntervalQualifier q[])
-{ (void)vr; (void)n; (void)a; (void)b; (void)q; return refuse(c, "fmi3GetIntervalFraction", NO_CLOCKS); }
-fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[])
-{ (void)vr; (void)n; (void)a; return refuse(c, "fmi3GetShiftDecimal", NO_CLOCKS); }
-fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[],
-                                fmi3UInt64 b[])
-{ (void)vr; (void)n; (void)a; (void)b; return refuse(c, "fmi3GetShiftFraction", NO_CLOCKS); }
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[])
-{ (void)vr; (void)n; (void)a; return refuse(c, "fmi3SetIntervalDecimal", NO_CLOCKS); }
-fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[],
-                                   const fmi3UInt64 b[])
-{ (void)vr; (void)n; (void)a; (void)b; return refuse(c, "fmi3SetIntervalFraction", NO_CLOCKS); }
-fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[])
-{ (void)vr; (void)n; (void)a; return refuse(c, "fmi3SetShiftDecimal", NO_CLOCKS); }
-fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[],
-                                const fmi3UInt64 b[])
-{ (void)vr; (void)n; (void)a; (void)b; return refuse(c, "fmi3SetShiftFraction", NO_CLOCKS); }
-fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t)
-{ (void)clock; (void)t; return refuse(c, "fmi3ActivateModelPartition", "Co-Simulation only"); }
-
 /* ------------------------------------------------------------ dependencies, derivatives */
-
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n)
-{ (void)vr; (void)n; return refuse(c, "fmi3GetNumberOfVariableDependencies", "the dependencies are in modelDescription.xml"); }
-fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference dependent, size_t a[],
-                                       fmi3ValueReference b[], size_t d[], fmi3DependencyKind k[], size_t n)
-{ (void)dependent; (void)a; (void)b; (void)d; (void)k; (void)n;
-  return refuse(c, "fmi3GetVariableDependencies", "the dependencies are in modelDescription.xml"); }
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
-                                        const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[],
-                                        size_t ns, fmi3Float64 out[], size_t no)
-{ (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)out; (void)no;
-  return refuse(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is false"); }
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
-                                    const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[],
-                                    size_t ns, fmi3Float64 out[], size_t no)
-{ (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)out; (void)no;
-  return refuse(c, "fmi3GetAdjointDerivative", "providesAdjointDerivatives is false"); }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
                                     const fmi3Int32 orders[], fmi3Float64 values[], size_t nv)
@@ -453,27 +287,6 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
     if (!checked(instance, "fmi3GetOutputDerivatives", C_OUTPUT_DERIVATIVES)) return fmi3Error;
     return refuse(instance, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
-
-/* Model Exchange functions: exported so that every importer can bind the library; refused. */
-#define ME_ONLY "Co-Simulation only"
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { return refuse(c, "fmi3EnterContinuousTimeMode", ME_ONLY); }
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean no_set, fmi3Boolean *a, fmi3Boolean *b)
-{ (void)no_set; (void)a; (void)b; return refuse(c, "fmi3CompletedIntegratorStep", ME_ONLY); }
-fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { (void)t; return refuse(c, "fmi3SetTime", ME_ONLY); }
-fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; return refuse(c, "fmi3SetContinuousStates", ME_ONLY); }
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; return refuse(c, "fmi3GetContinuousStateDerivatives", ME_ONLY); }
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; return refuse(c, "fmi3GetEventIndicators", ME_ONLY); }
-fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; return refuse(c, "fmi3GetContinuousStates", ME_ONLY); }
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n)
-{ (void)x; (void)n; return refuse(c, "fmi3GetNominalsOfContinuousStates", ME_ONLY); }
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n)
-{ (void)n; return refuse(c, "fmi3GetNumberOfEventIndicators", ME_ONLY); }
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n)
-{ (void)n; return refuse(c, "fmi3GetNumberOfContinuousStates", ME_ONLY); }
 
 /* --------------------------------------------------------------------- stepping */
 
@@ -505,12 +318,12 @@ static int intermediate_point(Instance *inst, double t, PyGILState_STATE *gil)
 {
     fmi3Boolean requested = fmi3False;
     fmi3Float64 when = t;
-    inst->fmu.state = S_INTERMEDIATE;
+    inst->fmu.core.state = S_INTERMEDIATE;
     py.PyGILState_Release(*gil);
     inst->update(inst->environment, t, fmi3True, fmi3True, fmi3False,
                  inst->early_return_allowed ? fmi3True : fmi3False, &requested, &when);
     *gil = py.PyGILState_Ensure();
-    inst->fmu.state = S_STEP;
+    inst->fmu.core.state = S_STEP;
     if (inst->free_pending) return 1;
     return inst->early_return_allowed && requested;
 }
@@ -570,29 +383,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
         free_instance(inst);
         return fmi3Error;
     }
-    if (status == fmi3OK || status == fmi3Discard) inst->fmu.time = done;
+    if (status == fmi3OK || status == fmi3Discard) inst->fmu.core.time = done;
     if (status == fmi3OK && early_return) *early_return = early ? fmi3True : fmi3False;
-    if (last_successful_time) *last_successful_time = inst->fmu.time;
+    if (last_successful_time) *last_successful_time = inst->fmu.core.time;
     return status;
 }
-
-/* -------------------------------------------------------------------- FMU state */
-
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s)
-{ return get_fmu_state(instance, "fmi3GetFMUState", C_GET_STATE, s); }
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s)
-{ return set_fmu_state(instance, "fmi3SetFMUState", C_SET_STATE, s); }
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s)
-{ return free_fmu_state(instance, "fmi3FreeFMUState", C_FREE_STATE, s); }
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *size)
-{ return serialize_fmu_state(instance, "fmi3SerializedFMUStateSize", C_SERIALIZE, s, size, 0, NULL, 0); }
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte out[], size_t size)
-{
-    size_t needed;
-    return serialize_fmu_state(instance, "fmi3SerializeFMUState", C_SERIALIZE, s, &needed, 1, out, size);
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte in[], size_t size, fmi3FMUState *s)
-{ return deserialize_fmu_state(instance, "fmi3DeserializeFMUState", C_DESERIALIZE, in, size, s); }
