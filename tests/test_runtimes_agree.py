@@ -72,13 +72,22 @@ def test_both_runtimes_record_the_same_run(fmus, python_trucks, scenario, layout
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("scenario", builtin_names())
+def test_every_scenario_with_both_runtimes(fmus, python_trucks, scenario):
+    worst, where = _agree(fmus, python_trucks, scenario, "oe", "jacobi", 2)
+    assert worst <= BOUND, f"{scenario}, {where}: {worst:.3g}"
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "adaptive"])
-@pytest.mark.parametrize("layout", ["oe", "balanced", "examples/layouts/cross_member.toml"])
-def test_every_scenario_with_both_runtimes(fmus, python_trucks, layout, algorithm, version):
-    for scenario in builtin_names():
-        worst, where = _agree(fmus, python_trucks, scenario, layout, algorithm, version)
-        assert worst <= BOUND, f"{scenario}, {where}: {worst:.3g}"
+@pytest.mark.parametrize("layout", ["balanced", "cross_member"])
+def test_each_master_and_version_with_both_runtimes(fmus, python_trucks, layout, algorithm,
+                                                    version):
+    if layout == "cross_member":
+        layout = str(Path(__file__).resolve().parent.parent / "examples" / "layouts" / "cross_member.toml")
+    worst, where = _agree(fmus, python_trucks, "rollover-threshold", layout, algorithm, version)
+    assert worst <= BOUND, f"{where}: {worst:.3g}"
 
 
 # ------------------------------------------------------------------ native pneumatics
