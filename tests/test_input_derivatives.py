@@ -223,7 +223,9 @@ def test_fmus_declare_their_derivative_capabilities(fmus):
     from fmpy import read_model_description
     for name, path in fmus.items():
         cs = read_model_description(str(path)).coSimulation
-        expected = {"TruckMultibody": (True, 2), "ScenarioPlayer": (False, 0)}.get(name, (True, 0))
+        # The scenario player's and the yaw plane's inputs are held over a step.
+        expected = {"TruckMultibody": (True, 2), "ScenarioPlayer": (False, 0),
+                    "YawPlane": (False, 0)}.get(name, (True, 0))
         assert (cs.canInterpolateInputs, cs.maxOutputDerivativeOrder) == expected, name
 
 

@@ -101,12 +101,14 @@ def test_sweep_values_are_checked_for_their_dimension(tmp_path):
 
 
 def test_params_lists_every_parameter_of_both_fmus(capsys):
+    from pneumaroll.orchestrator.inputs.vehicles import YAW_OVERRIDE_FIELDS
     assert main(["params", "--json"]) == 0
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     expected = ({f"truck.{n}" for n in TruckParams.names()}
                 | {f"pneumatics.{n}" for lay in ("oe", "balanced")
                    for n in PneumaticParams.for_layout(lay).names()}
-                | {f"payload.{n}" for n in Payload.names()})  # folded into the truck's
+                | {f"payload.{n}" for n in Payload.names()}  # folded into the truck's
+                | {f"yaw.{n}" for n in YAW_OVERRIDE_FIELDS})  # a steered vehicle's yaw plane
     assert set(rows) == expected
     # Every dimensioned parameter has a plausible range, with its reason.
     assert all(r["plausible_si"] and r["plausible_why"] for r in rows.values()
