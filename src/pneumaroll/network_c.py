@@ -18,15 +18,13 @@ valve's dead band (its events).
 """
 from __future__ import annotations
 
-import dataclasses
-import sys
-import functools
 from dataclasses import dataclass
 
 from . import airspring, end_stops, hose, junction, kernel_constants, network, orifice
 from . import parameters as parameters_module, valve
 from .kernel_c import substep_constants
-from .parameters import PneumaticParams, _CHECKS
+from .parameters import PneumaticParams
+from .traced_parameters import traced_parameter_set
 from .tracing import Trace, c_function, tracing
 
 TRACED_MODULES = (network, parameters_module, airspring, hose, valve, orifice, end_stops,
@@ -48,33 +46,6 @@ class NetworkTrace:
     n_outputs: int
 
 
-def _traced_parameters(trace, params):
-    """``params``' class with every number traced (its rule a guard) and the booleans as
-    they are (a boolean chooses the formulas: its value is part of the traced path)."""
-    cls = type(params)
-    values = {}
-    for f in dataclasses.fields(cls):
-        value = getattr(params, f.name)
-        if isinstance(value, bool) or not isinstance(value, float):
-            values[f.name] = value
-            continue
-        traced = trace.parameter(f.name, value)
-        with trace.reason(f"pneumatics.{f.name} must be finite"):
-            abs(traced) <= sys.float_info.max  # false for NaN and the infinities
-        ok, rule = _CHECKS[f.metadata["check"]]
-        with trace.reason(f"pneumatics.{f.name} {rule}"):
-            ok(traced)
-        limits = f.metadata.get("limits")
-        if limits:
-            with trace.reason(f"pneumatics.{f.name} must lie in [{limits[0]:g}, {limits[1]:g}]"):
-                limits[0] <= traced <= limits[1]
-        values[f.name] = traced
-    p = object.__new__(cls)
-    for name, value in values.items():
-        object.__setattr__(p, name, value)
-    return p
-
-
 def _evaluated(plan, K, kernel):
     """The C kernel's constants (:func:`~pneumaroll.kernel_c.substep_constants`) from the
     traced mapping ``K``: each expression evaluated on the traced numbers."""
@@ -87,7 +58,7 @@ def trace_network(layout, params=None):
     params = params if params is not None else PneumaticParams.for_layout(layout)
     trace = Trace()
     with tracing(*TRACED_MODULES):
-        p = _traced_parameters(trace, params)
+        p = traced_parameter_set(trace, params, "pneumatics", trace_booleans=False)
         p._check_consistency()
         net = network.PneumaticNetwork(layout, p)
         K = net.kernel_constants()
@@ -109,11 +80,6 @@ def SPRING_LAW_VALUES(K, i):
     gradient."""
     return (K[f"spring_volume{i}"], K[f"spring_area{i}"], K[f"half_area_gradient{i}"],
             K[f"area_gradient{i}"])
-
-
-@functools.lru_cache(maxsize=16)
-def _cached(layout, params):
-    return trace_network(layout, params)
 
 
 def c_source(layout, params=None, name="network_numbers"):

@@ -21,14 +21,14 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import itertools
-import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import parameters as parameters_module
 from . import truck as truck_module
-from .parameters import TruckParams, _CHECKS
+from .parameters import TruckParams
+from .traced_parameters import traced_parameter_set
 from .tracing import Trace, Traced, c_function, tracing
 
 WHICH = ("A", "B", "c", "C")
@@ -51,25 +51,8 @@ class TruckTrace:
 
 
 def _checked_parameters(trace, params):
-    """The traced parameter set: each value's own check traced as a guard with its rule
-    (the words :class:`~pneumaroll.parameters.ParameterSet` refuses it with)."""
-    traced = {}
-    for f in dataclasses.fields(TruckParams):
-        value = trace.parameter(f.name, float(getattr(params, f.name)))
-        if not isinstance(f.default, bool):
-            with trace.reason(f"truck.{f.name} must be finite"):
-                abs(value) <= sys.float_info.max  # false for NaN and the infinities
-            ok, rule = _CHECKS[f.metadata["check"]]
-            with trace.reason(f"truck.{f.name} {rule}"):
-                ok(value)
-            limits = f.metadata.get("limits")
-            if limits:
-                with trace.reason(f"truck.{f.name} must lie in [{limits[0]:g}, {limits[1]:g}]"):
-                    limits[0] <= value <= limits[1]
-        traced[f.name] = value
-    p = object.__new__(TruckParams)
-    for name, value in traced.items():
-        object.__setattr__(p, name, value)
+    """The traced truck parameters, their checks and cross-checks guards."""
+    p = traced_parameter_set(trace, params, "truck", trace_booleans=True)
     p._check_consistency()
     return p
 
