@@ -86,3 +86,14 @@ def test_accuracy_per_cost_figures(result):
             assert entry["error_met"] == (entry["roll_error_rel"] <= entry["goal_error"])
             assert entry["wall_met"] == (entry["wall_s"] <= entry["goal_wall_s"])
             assert entry["speedup_vs_1ms"] == pytest.approx(cosim / entry["wall_s"])
+
+
+def test_the_fmi_calls_of_a_step_are_timed_per_fmu_with_its_runtime(result):
+    res, _ = result
+    calls = res["calls"]
+    assert set(calls) == {"TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced"}
+    assert calls["TruckMultibody"]["native"] is True  # the default build's truck
+    for entry in calls.values():
+        assert isinstance(entry["native"], bool)
+        for key in ("set_us", "do_step_us", "get_us"):
+            assert _positive(entry[key]), key

@@ -40,6 +40,7 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "realtime_factor": min, "monolithic_wall_s": max,
       "load_s": float, "load": {"extract_s", "instantiate_init_s", "per_fmu": {name: s}},
       "peak_rss_mb": float,
+      "calls": {FMU name: {"native", "set_us", "do_step_us", "get_us"}},  # .bench_calls
       "cpu": {"model": str, "cores": int, "machine": str},
       "load_average": [[1, 5, 15 min] before, [...] after],
       "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
@@ -64,6 +65,7 @@ import numpy as np
 
 from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
 from ..engine.coupling import CoupledFMUs
+from .bench_calls import time_calls
 from .bench_floor import build_floor_fmu
 from .bench_kernels import KEYS as SUBSTEP_KEYS, time_substeps
 from ..engine.fmu import FMUInstance, extract_once
@@ -81,7 +83,7 @@ LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
             "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts",
-            "accuracy")
+            "accuracy", "calls")
 """Top-level keys every result has (see the module docstring for the rest)."""
 
 
@@ -202,7 +204,11 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
     entries, accuracy = {}, {}
     for lay in layouts:
         entries[lay], accuracy[lay] = _time_layout(lay, base, sc, step, paths, floor, repeat, say)
-    return _bench_result(sc, step, repeat, entries, accuracy, load_info, load_before)
+    say("timing the FMI calls of a step")
+    calls = {FMU_NAMES[k]: time_calls(p, k, repeat=repeat) for k, p in paths.items()}
+    result = _bench_result(sc, step, repeat, entries, accuracy, load_info, load_before)
+    result["calls"] = calls
+    return result
 
 
 def _time_layout(lay, base, sc, step, paths, floor, repeat, say):
@@ -288,6 +294,9 @@ def format_table(res):
     lines += ["", "one network sub-step [us]: " + ", ".join(
         f"{lay} Python {e['substep_python_us']:.1f} / compiled {e['substep_c_us']:.2f} "
         f"(one ctypes call {e['substep_c_call_us']:.1f})" for lay, e in res["layouts"].items())]
+    lines += ["", "FMI calls of one step [us] (set inputs / doStep / get outputs):"] + [
+        f"  {name} ({'native' if c['native'] else 'Python runtime'}): {c['set_us']:.1f} / "
+        f"{c['do_step_us']:.1f} / {c['get_us']:.1f}" for name, c in res.get("calls", {}).items()]
     load_info = res["load"]
     lines += ["", f"worst case: floor_ratio {res['floor_ratio']:.2f}, realtime_factor "
                   f"{res['realtime_factor']:.1f}x, cosim {res['cosim_wall_s']:.3f} s",
