@@ -645,8 +645,8 @@ def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
     kernels = [k for k, line in enumerate(progress) if line.startswith("pneumaroll.build.kernels: ")]
     first_built = next(k for k, line in enumerate(progress) if line.startswith("pneumaroll.build: built "))
     assert kernels and kernels[0] < first_built and any("win64" in progress[k] for k in kernels)
-    assert sum(line.startswith("pneumaroll.build: built ") for line in progress) == 4
     from pneumaroll.fmus.builder.build import FMUS
+    assert sum(line.startswith("pneumaroll.build: built ") for line in progress) == len(FMUS)
     assert sorted(p.name for p in cache.glob("*.fmu")) == sorted(f"{name}.fmu" for name in FMUS)
     second = cli("run", "static", "--layout", "balanced", "--stop-time", "1",
                  "--out", str(tmp_path / "b"), "--quiet", env=env, cwd=tmp_path)

@@ -311,28 +311,34 @@ def _fmpy_roll(path, a_y):
 
 
 @pytest.mark.slow
-def test_c_host_without_python_in_its_environment(fmus, tmp_path):
-    """A C program with an empty environment (no LD_PRELOAD, no PYTHONPATH, no PATH) loads the
-    FMU, from its main thread, from a second thread, and as two instances on two threads; the
-    roll equals fmpy's to the bit."""
-    exe = _compile_c_host(tmp_path)
-    md, _ = unpacked(fmus["TruckMultibody"])
-    folder = tmp_path / "truck"
-    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+def _c_host_args(exe, fmu, folder, a_y):
+    md, _ = unpacked(fmu)
+    with zipfile.ZipFile(fmu) as archive:
         archive.extractall(folder)
     vrs = {v.name: v.valueReference for v in md.modelVariables}
-    a_y = -1.5
-    args = [str(exe), str(folder / "binaries" / "linux64" / "TruckMultibody.so"),
+    (folder / "resources").mkdir(exist_ok=True)  # a native FMU has none: an empty folder's URI
+    return [str(exe), str(folder / "binaries" / "linux64" / "TruckMultibody.so"),
             (folder / "resources").as_uri(), md.guid, str(vrs["a_y"]), str(vrs["roll"]), repr(a_y)]
+
+
+def test_c_host_without_python_in_its_environment(fmus, python_fmus, tmp_path):
+    """A C program with an empty environment (no LD_PRELOAD, no PYTHONPATH, no PATH) loads the
+    native truck FMU, from its main thread, from a second thread, and as two instances on two
+    threads, with no Python anywhere; the roll equals fmpy's to the bit.  The Python-runtime
+    truck in the same host finds its interpreter in the documented order, and without one
+    fails cleanly with the reason."""
+    exe = _compile_c_host(tmp_path)
+    a_y = -1.5
+    args = _c_host_args(exe, fmus["TruckMultibody"], tmp_path / "native", a_y)
     expected = _fmpy_roll(fmus["TruckMultibody"], a_y)
-    # Empty but for the machine's OpenBLAS settings: without OPENBLAS_CORETYPE OpenBLAS picks
-    # another kernel for the CPU, and the roll differs from this process's in the 14th digit.
-    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
     for mode, n in (("main", 1), ("thread", 1), ("two", 2)):
-        proc = subprocess.run(args + [mode], capture_output=True, text=True, timeout=300, env=blas)
+        proc = subprocess.run(args + [mode], capture_output=True, text=True, timeout=300, env={})
         assert proc.returncode == 0, (mode, proc.stdout[-2000:], proc.stderr[-2000:])
         rolls = [float(line.split("=")[1].split()[0]) for line in proc.stdout.splitlines() if "roll(1 s)" in line]
         assert rolls == [expected] * n, (mode, proc.stdout)
+    folder = tmp_path / "truck"
+    args = _c_host_args(exe, python_fmus["TruckMultibody"], folder, a_y)
+    expected = _fmpy_roll(python_fmus["TruckMultibody"], a_y)
     # Third in the search order: python3 on the PATH.
     (folder / "resources" / "pneumaroll_python.txt").write_text("/nonexistent/python3\n")
     bin_dir = tmp_path / "bin"

@@ -71,8 +71,14 @@ def test_both_runtimes_record_the_same_run(fmus, python_trucks, scenario, layout
     assert worst <= BOUND, f"{where}: {worst:.3g}"
 
 
+def _unsteered():
+    """The built-in scenarios a tractor alone runs (the steered ones need a yaw plane)."""
+    from pneumaroll.orchestrator.inputs.scenarios import load
+    return [name for name in builtin_names() if not load(name).steered]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("scenario", builtin_names())
+@pytest.mark.parametrize("scenario", _unsteered())
 def test_every_scenario_with_both_runtimes(fmus, python_trucks, scenario):
     worst, where = _agree(fmus, python_trucks, scenario, "oe", "jacobi", 2)
     assert worst <= BOUND, f"{scenario}, {where}: {worst:.3g}"
