@@ -16,7 +16,6 @@ airsprings) is refused by a guard naming why; such an FMU is built with ``--runt
 """
 from __future__ import annotations
 
-import dataclasses
 import xml.etree.ElementTree as ET
 
 from pneumaroll import airspring, kernel_c, network, network_c, time_constants

@@ -411,9 +411,3 @@ def c_function(trace, name, outputs, guards=True):
         lines.append(f"    out[{k}] = {_c_operand(value.id if isinstance(value, Traced) else float(value))};")
     lines += ["    return 0;", "}"]
     return "\n".join(lines)
-
-
-def guard_reasons(trace):
-    """Each guard's reason, with what a refused parameter set does instead (for the
-    generated table of messages)."""
-    return [g.reason for g in trace.guards]

@@ -19,7 +19,6 @@ The layout of the numbers (``TruckTables``): ``A`` (n x n), ``B`` (n x m), ``C``
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
 from dataclasses import dataclass
 
@@ -185,8 +184,3 @@ static const char *truck_guard_text(const double *P, int guard)
 """)
     parts.append(law_c_function(truck_module.LOAD_TRANSFER_LAW))
     return "\n".join(parts) + "\n"
-
-
-def source_digest(params=None):
-    """A short digest of :func:`c_source` (the generated model file's name)."""
-    return hashlib.sha256(c_source(params).encode()).hexdigest()[:16]
