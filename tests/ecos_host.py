@@ -75,7 +75,15 @@ def ecos_values(H, N, variable="truck::roll", ssp=None, fmu_folder=None, a_y=0.0
     env = dict(os.environ, LD_LIBRARY_PATH=f"{lib}:{os.environ.get('LD_LIBRARY_PATH', '')}")
     proc = subprocess.run([sys.executable, __file__, json.dumps(run)], env=env,
                           capture_output=True, text=True, timeout=timeout)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    if proc.returncode < 0:
+        # Killed by a signal with nothing on stderr: seen once in a CI run of the default
+        # suite and not again in 80 runs (also under load).  Said out loud and run once more;
+        # a second one fails the test.
+        import warnings
+        warnings.warn(f"the Ecos subprocess died by signal {-proc.returncode}; running it again")
+        proc = subprocess.run([sys.executable, __file__, json.dumps(run)], env=env,
+                              capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:], proc.stdout[-500:])
     values = json.loads(proc.stdout.strip().splitlines()[-1])
     assert len(values) == N
     return values
