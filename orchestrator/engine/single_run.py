@@ -100,7 +100,7 @@ def _with_grid(scenario, algorithm, step, stop_time, output_interval, extrapolat
 def _vehicle_for(spec, scenario):
     """The run's :class:`~..inputs.vehicles.Vehicle`, refused (one line) where it and the
     scenario do not fit: a steered scenario needs a yaw plane, a steered vehicle a steered
-    scenario."""
+    scenario or a tilt table (on which its roll planes stand, its yaw plane idle)."""
     try:
         vehicle = load_vehicle(spec)
     except VehicleError as exc:
@@ -108,9 +108,10 @@ def _vehicle_for(spec, scenario):
     if scenario.steered and not vehicle.yaw_plane:
         raise RunError(f"scenario {scenario.name!r} steers: it needs a vehicle with a yaw plane "
                        f"(--vehicle tractor-semitrailer), not {vehicle.name!r}")
-    if vehicle.yaw_plane and not scenario.steered:
+    if vehicle.yaw_plane and not (scenario.steered or scenario.tilted):
         raise RunError(f"vehicle {vehicle.name!r} is steered (its yaw plane gives the truck its "
-                       f"a_y): run it on a steered scenario (steady-circle, lane-change), not "
+                       f"a_y): run it on a steered scenario (steady-circle, lane-change, "
+                       f"ramp-steer, j-turn) or a tilt table (tilt-table), not "
                        f"{scenario.name!r}")
     return vehicle
 
@@ -228,6 +229,7 @@ def run_with(settings, progress=None, guard=None, system=None):
         "output_interval": scenario.output_interval,
         "stop_time": scenario.stop_time, "extrapolation": extrapolation,
         "stop_at_rollover": scenario.stop_at_rollover,
+        **({"tilt_table": True} if scenario.tilted else {}),
         # the ride figures apply to a run over a road (report/ride.py)
         "road_driven": any(name.startswith("z_r_") for name in scenario.inputs),
         "road": dict(scenario.road),
@@ -246,7 +248,7 @@ def run_with(settings, progress=None, guard=None, system=None):
                          pneumatic_start=pneu_start, overrides=merged,
                          extrapolation=extrapolation, progress=progress, system=system,
                          guard=guard, layout_def=plumbing,
-                         vehicle=vehicle if vehicle.yaw_plane else None)
+                         vehicle=vehicle if vehicle.yaw_plane and scenario.steered else None)
     result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

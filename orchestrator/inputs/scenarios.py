@@ -133,6 +133,14 @@ class Scenario:
     steer: object = field(default=None, repr=False)
     speed: object = field(default=None, repr=False)
     driver: dict = field(default_factory=dict, repr=False)
+    # A tilt table's platform angle [rad] (a signal; TILT_KEY), which sets inputs.a_y.
+    tilt: object = field(default=None, repr=False)
+
+    @property
+    def tilted(self):
+        """Whether the scenario is a tilt table: every roll plane of any vehicle stands on the
+        platform (its ``a_y`` is ``g tan`` of the angle), nothing steers."""
+        return self.tilt is not None
 
     @property
     def steered(self):
@@ -216,6 +224,11 @@ DRIVER_FIELDS = {"radius": ("m", None), "time_constant": ("s", 0.5)}
 """The path driver's fields: the radius it holds [m] (ISO 8855's sign of the curvature: > 0 a
 left turn, < 0 a right turn, as the paper's) and the time constant of its curvature loop [s]
 (assumed 0.5 s: quick against a speed ramp of minutes, slow against the yaw modes)."""
+TILT_KEY = "tilt"
+"""A tilt table's table: a signal of the platform's angle (> 0 raises the vehicle's left side,
+so the right tires carry more, as in a left turn: ``a_y = g tan(angle) > 0``;
+:class:`pneumaroll.signals.TiltLateral`)."""
+TILT_PLAUSIBLE = Plausible(-0.9, 0.9, "deg", "SAE J2180's tables tilt to 50 deg at most")
 STEERED_PLAUSIBLE = {
     "steer": Plausible(-0.6, 0.6, "deg", "a truck's front wheels turn at most about 35 deg"),
     "speed": Plausible(1.0, 45.0, "km/h", "the model needs at least 1 m/s; trucks drive below "
@@ -224,7 +237,7 @@ STEERED_PLAUSIBLE = {
 
 _TOP_KEYS = {"name", "kind", "description", "paper", "stop_time", "step", "output_interval",
              "settle_from", "stop_at_rollover", "inputs", "parameters", LIST_KEY, LIST_ALIAS,
-             "bench", "road"} | STEERED_KEYS
+             "bench", "road", TILT_KEY} | STEERED_KEYS
 
 
 def from_dict(doc, base_dir=Path("."), source=""):
@@ -280,6 +293,7 @@ def from_dict(doc, base_dir=Path("."), source=""):
                             f"{layouts!r}")
     layouts = tuple(_layout_entry(s, key, base_dir) for s in layouts)
     steering = _steering(doc, inputs, base_dir)
+    steering.update(_tilt(doc, inputs, base_dir))
     stop_at_rollover = doc.get("stop_at_rollover", False)
     if not isinstance(stop_at_rollover, bool):
         raise ScenarioError(f"stop_at_rollover must be true or false, got {stop_at_rollover!r}")
@@ -331,6 +345,23 @@ def _steering(doc, inputs, base_dir):
             raise ScenarioError(f"driver.{key} must be {rule}, got {values[key]:g} {unit}")
     out["driver"] = values
     return out
+
+
+def _tilt(doc, inputs, base_dir):
+    """A tilt table's ``tilt`` signal (``{"tilt": signal}``) and the ``a_y`` it gives the
+    roll planes (put into ``inputs``); ``{}`` without one."""
+    if TILT_KEY not in doc:
+        return {}
+    if "a_y" in inputs:
+        raise ScenarioError("inputs.a_y and tilt: the tilt table gives the truck its a_y "
+                            "(g tan of the angle); leave inputs.a_y out")
+    steered = sorted(STEERED_KEYS & set(doc))
+    if steered:
+        raise ScenarioError(f"tilt and {steered[0]}: a tilt table stands still (no speed, no "
+                            "steer); give one or the other")
+    angle = build_signal(doc[TILT_KEY], TILT_KEY, base_dir, "rad", TILT_PLAUSIBLE)
+    inputs["a_y"] = signals.TiltLateral(angle)
+    return {"tilt": angle}
 
 
 def _road_inputs(doc, inputs, stop_time, base_dir):

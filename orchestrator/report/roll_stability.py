@@ -10,6 +10,10 @@ rollover_threshold_g
     ``|a_y|`` [g] at the first sample with ``|LTR| = 1`` of the vehicle: the static rollover
     threshold when ``a_y`` grows slowly (the ``rollover-threshold`` scenario, the dynamic
     equivalent of an SAE J2180 / ISO 16333 tilt table).
+tilt_angle_deg
+    The tilt table's platform angle [deg] at ``|LTR| = 1`` (a ``tilt`` scenario, SAE J2180 /
+    ISO 16333), ``atan`` of ``rollover_threshold_g``: J2180's static rollover threshold is
+    the tangent of this angle.
 steady_roll_deg, roll_gradient_deg_per_g
     Roll while ``a_y`` is held constant over the last part of the run (the
     ``sustained-turn`` scenario, after ISO 14792) and that roll per g of ``a_y`` (positive:
@@ -60,8 +64,19 @@ def figures(result, reasons):
             out["rollover_threshold_g"] = None
             reasons["rollover_threshold_g"] = (f"the vehicle did not roll over (peak |LTR| = "
                                                f"{out['peak_ltr']:.3g}, at most {np.max(a_g):.3g} g)")
+        if result.metadata.get("tilt_table"):
+            out["tilt_angle_deg"] = _tilt_angle(out["rollover_threshold_g"], reasons)
     out.update(_steady_state(result, reasons))
     return out
+
+
+def _tilt_angle(threshold_g, reasons):
+    """The platform angle [deg] whose tangent is ``threshold_g`` (the tilt table's a_y is
+    ``g tan`` of its angle, so this is the angle it had), or None with the reason."""
+    if threshold_g is None:
+        reasons["tilt_angle_deg"] = reasons["rollover_threshold_g"]
+        return None
+    return float(np.arctan(threshold_g) / DEG)
 
 
 def _steady_state(result, reasons):

@@ -37,10 +37,10 @@ final_roll_deg
     The roll angle the body settles to after the manoeuvre (the reference of the roll settling
     time); ``None`` when that is undetermined.
 
-The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``,
+The roll-stability figures (``peak_ltr``, ``first_lift_off_g``, ``rollover_threshold_g``, ``tilt_angle_deg``,
 ``steady_roll_deg``, ``roll_gradient_deg_per_g``, ``final_stop_penetration_in``) are defined
 in :mod:`.roll_stability`; a steered run's (``rearward_amplification``,
-``understeer_gradient``, ``peak_articulation_deg``) in :mod:`.yaw_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop_force_lbf``)
+``understeer_gradient``, ``yaw_rate_gain``, ``peak_articulation_deg``) in :mod:`.yaw_stability`; the end-stop contact (``time_in_stop_s``, ``peak_stop_force_lbf``)
 in :mod:`.stop_contact`; the deflections' response lags (``deflection_lag_*_s``) and their
 settling in an absolute band (``deflection_settling_time_abs_s``) in :mod:`.response_lag`; the
 ride figures (``ride_aw_vertical``, ``ride_vdv_vertical``, ``dlc_max``, suspension travel,
@@ -110,6 +110,8 @@ KEY_FIGURES = (
               "lateral acceleration at the first wheel lift-off", "g"),
     KeyFigure("rollover_threshold_g", "rollover threshold [g]", ".4f",
               "static rollover threshold", "g"),
+    KeyFigure("tilt_angle_deg", "tilt angle at rollover [deg]", ".3f",
+              "tilt table angle at rollover", "deg"),
     KeyFigure("steady_roll_deg", "steady roll [deg]", ".3f", "steady-state roll angle", "deg"),
     KeyFigure("roll_gradient_deg_per_g", "roll gradient [deg/g]", ".2f", "roll gradient",
               "deg/g"),
@@ -120,6 +122,8 @@ KEY_FIGURES = (
               "rearward amplification (semitrailer over tractor peak a_y)"),
     KeyFigure("understeer_gradient", "understeer gradient [deg/g]", ".3f",
               "understeer gradient", "deg/g"),
+    KeyFigure("yaw_rate_gain", "yaw-rate gain [1/s]", ".4f",
+              "steady-state yaw-rate gain (yaw rate per steer angle)", "1/s"),
     KeyFigure("peak_articulation_deg", "peak articulation [deg]", ".3f",
               "peak articulation angle", "deg"),
     # end-stop contact (report/stop_contact.py): where a result leans on the assumed stops

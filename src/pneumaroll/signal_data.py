@@ -4,7 +4,8 @@ The scenario FMU carries its scenario's input signals in this form and rebuilds 
 callables of :mod:`.signals` from it, so the manoeuvre played inside another FMI tool is
 computed by the same code, bit for bit, as the one the co-simulation master evaluates.
 A signal is ``{"type": NAME, field: value, ...}`` with the type names of the scenario files
-(``constant``, ``trapezoid``, ``sine``, ``half-sine``, ``table``, ``sum``).
+(``constant``, ``trapezoid``, ``sine``, ``half-sine``, ``table``, ``sum``), and ``tilt`` (a
+tilt table's lateral load, its ``angle`` a signal).
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ SIGNAL_TYPES = {
     "half-sine": signals.HalfSineBump,
     "table": signals.Table,
     "sum": signals.Sum,
+    "tilt": signals.TiltLateral,
 }
 """Signal classes by their data type name."""
 
@@ -40,6 +42,8 @@ def to_data(signal):
         value = getattr(signal, f.name)
         if name == "sum":
             value = [to_data(term) for term in value]
+        elif name == "tilt":
+            value = to_data(value)
         elif isinstance(value, tuple):
             value = [float(v) for v in value]
         else:
@@ -64,6 +68,8 @@ def from_data(data, where="signal"):
         if cls is signals.Sum:
             return cls(tuple(from_data(t, f"{where}.terms[{i}]")
                              for i, t in enumerate(fields.get("terms", ()))))
+        if cls is signals.TiltLateral:
+            return cls(from_data(fields["angle"], f"{where}.angle"))
         if cls is signals.Table:
             return cls(tuple(fields["time"]), tuple(fields["value"]))
         return cls(**{k: float(v) for k, v in fields.items()})

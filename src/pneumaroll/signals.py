@@ -104,3 +104,17 @@ class Sum:
 
     def __call__(self, t):
         return sum(term(t) for term in self.terms)
+
+
+@dataclass(frozen=True)
+class TiltLateral:
+    """The lateral load per unit weight of a tilted platform, ``g tan(angle(t))`` [m/s2]: a
+    tilt table's (SAE J2180, ISO 16333) signal ``angle`` [rad] as the lateral acceleration a
+    level vehicle would need for the same ratio of lateral to vertical load (the ratio J2180
+    reads its static rollover threshold from, ``tan`` of the angle)."""
+
+    angle: object
+
+    def __call__(self, t):
+        from .constants import G
+        return G * math.tan(self.angle(t))
