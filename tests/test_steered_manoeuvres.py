@@ -86,7 +86,7 @@ def test_ramp_steer_yaw_rate_gain_is_the_combinations_steady_gain():
     gain = yaw_stability.figures(result, reasons)["yaw_rate_gain"]
     steer = 0.01
     expected = _combination_equilibrium(params, steer, 88 / 3.6)["yaw_rate"] / steer
-    assert gain == pytest.approx(expected, rel=2e-3)
+    assert gain == pytest.approx(expected, rel=1e-8)
 
 
 def test_yaw_rate_gain_is_not_applicable_to_a_step_or_a_speed_ramp():

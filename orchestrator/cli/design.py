@@ -7,6 +7,7 @@ from pathlib import Path
 def register(sub):
     """Add ``optimize`` and ``sensitivity`` to the CLI's sub-parsers."""
     from .argtypes import add_cluster_options, add_figure_options, add_fmu_dir_option, add_quiet_option
+    from .vehicles import add_vehicle_option
     for name, help_, description in (
             ("optimize", "Pareto front of key figures (NSGA-II on Dask, resumable)",
              "Search the spec's design space for the Pareto front of its objectives; running the "
@@ -19,6 +20,7 @@ def register(sub):
         p.add_argument("--out", help=f"output folder (default results/{name}-<spec name>)")
         add_cluster_options(p)
         add_fmu_dir_option(p)
+        add_vehicle_option(p)
         add_figure_options(p)
         add_quiet_option(p)
         p.set_defaults(func=cmd_study, study=name)
@@ -27,7 +29,8 @@ def register(sub):
 def cmd_study(args):
     from .argtypes import figure_options, progress_lines
     from ..design.spec import DesignError, load_spec, require_optimize, require_sensitivity
-    spec = load_spec(args.spec)
+    from .vehicles import vehicle_argument
+    spec = load_spec(args.spec, vehicle=vehicle_argument(args.vehicle))
     (require_optimize if args.study == "optimize" else require_sensitivity)(spec)
     if args.scheduler and args.workers:
         raise DesignError("--workers applies to the local cluster only; with --scheduler the "

@@ -21,6 +21,8 @@ def register(sub):
                    help=f"refuse a spec of more cases than this (default {MAX_CASES:g}; "
                         "the same as --limit cases=N)")
     add_fmu_dir_option(p)
+    from .vehicles import add_vehicle_option
+    add_vehicle_option(p)
     add_figure_options(p)
     add_quiet_option(p)
     p.set_defaults(func=cmd_sweep)
@@ -49,7 +51,8 @@ def cmd_sweep(args):
     from ..sweep.spec import SweepError, load_spec
     if args.scheduler:
         check_scheduler_address(args.scheduler)  # before the spec's cases are validated
-    spec = load_spec(args.spec, max_cases=args.max_cases)
+    from .vehicles import vehicle_argument
+    spec = load_spec(args.spec, max_cases=args.max_cases, vehicle=vehicle_argument(args.vehicle))
     if args.scheduler and args.workers:
         raise SweepError("--workers applies to the local cluster only; with --scheduler the "
                          "cluster's workers are used")

@@ -2,7 +2,7 @@
 files")."""
 from __future__ import annotations
 
-VEHICLE_COMMANDS = ("run", "compare")
+VEHICLE_COMMANDS = ("run", "compare", "export-ssp", "sweep", "optimize", "sensitivity")
 """The sub-commands that take ``--vehicle``; the others refuse it in one line."""
 
 
@@ -15,8 +15,16 @@ def register(sub):
 def add_vehicle_option(p):
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="the vehicle: tractor (default: the paper's, driven by the scenario's "
-                        "a_y), tractor-semitrailer (steered: steady-circle, lane-change) or a "
-                        "vehicle file (docs/cli.md, 'Vehicle files')")
+                        "a_y), tractor-semitrailer (steered: steady-circle, lane-change, "
+                        "ramp-steer, j-turn; or on tilt-table) or a vehicle file (docs/cli.md, "
+                        "'Vehicle files')")
+
+
+def vehicle_argument(value):
+    """A ``--vehicle`` as the libraries take it: a name as given, a file as an absolute path
+    (a study spec resolves its own ``vehicle`` beside itself, the command line's from here)."""
+    from pathlib import Path
+    return str(Path(value).absolute()) if value and value.endswith(".toml") else value
 
 
 def cmd_vehicles(args):

@@ -123,16 +123,16 @@ class Evaluator:
 
     def evaluate(self, designs, desc="evaluations"):
         """The :class:`Evaluation` of each design (in order); runs only what is not stored."""
-        from ..sweep.client import case_settings, run_cases
+        from ..sweep.client import case_fmus, case_settings, run_cases
         plan = [self.cases(d) for d in designs]
         summaries, jobs = {}, {}
         for cases in plan:
             for scenario, case in cases.items():
                 if case.id in summaries or case.id in jobs:
                     continue
-                fmus = {"truck": self.sha.get("truck"), "pneumatics": self.sha.get(case.layout)}
+                fmus = case_fmus(self.sha, case.layout, self.spec.runs[scenario].steered)
                 found = store.read_case(self.out_dir, case.id)
-                if _recorded(found, fmus if self.sha else {}):
+                if _recorded(found, fmus):
                     summaries[case.id] = found
                     self.served += 1
                 else:
@@ -187,6 +187,8 @@ def session(spec, out_dir, kind, scheduler=None, workers=None, fmu_dir=None, cli
             files = {k: fmu_path(k, fmu_dir) for k in ("truck",) + LAYOUTS}
             files.update({name: pneumatics_fmu_path(layout, fmu_dir)
                           for name, layout in spec.layout_files.items()})
+            if any(run.steered for run in spec.runs.values()):
+                files["yaw"] = fmu_path("yaw", fmu_dir)
         for path in files.values():
             extract_once(path)  # a broken FMU file is refused here, not once per run on a worker
         payload = read_fmus(files.values()) if files else {}

@@ -69,8 +69,8 @@ class DesignError(UserError):
 
 TOP_KEYS = ("description", "scenarios", LIST_KEY, LIST_ALIAS, "algorithm", "step", "stop_time",
             "extrapolation", "tolerance", "time_limit", "seed", "fixed", "parameters",
-            "objectives", "constraints", "optimize", "sensitivity")
-SCENARIO_SETTINGS = ("algorithm", "step", "extrapolation", "tolerance", "time_limit")
+            "objectives", "constraints", "optimize", "sensitivity", "vehicle")
+SCENARIO_SETTINGS = ("algorithm", "step", "extrapolation", "tolerance", "time_limit", "vehicle")
 DEFAULT_TIME_LIMIT = 900.0
 METHODS = ("sobol", "morris")
 
@@ -187,10 +187,13 @@ def _err(where, message):
     return DesignError(f"{where}: {message}")
 
 
-def load_spec(path):
-    """Read and validate a study spec; raises :class:`DesignError` (one line)."""
+def load_spec(path, vehicle=None):
+    """Read and validate a study spec; raises :class:`DesignError` (one line).  ``vehicle``
+    (``--vehicle``) replaces the spec's ``vehicle``."""
     path = Path(path)
     doc, text = read_toml(path, DesignError, "study spec")
+    if vehicle is not None:
+        doc = {**doc, "vehicle": vehicle}
     return from_dict(doc, source=str(path), text=text, base_dir=path.parent)
 
 

@@ -116,6 +116,10 @@ def _vehicle_for(spec, scenario):
     return vehicle
 
 
+vehicle_for = _vehicle_for
+"""The public name of the check (sweeps and design studies refuse a misfit at their spec)."""
+
+
 def run(scenario, layout=None, algorithm=DEFAULT_ALGORITHM, step=None, stop_time=None,
         overrides=None, extrapolation=None, fmu_dir=None, truck_fmu=None, pneumatics_fmu=None,
         progress=None, debug_logging=False, system=None, master_options=None,

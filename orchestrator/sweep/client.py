@@ -55,7 +55,21 @@ def resolve_fmus(spec, fmu_dir=None):
     out = {"truck": fmu_path("truck", fmu_dir)}
     out.update({name: pneumatics_fmu_path(resolve_layout(spec.plumbing(name)), fmu_dir)
                 for name in spec.layouts})
+    if spec.steered:
+        out["yaw"] = fmu_path("yaw", fmu_dir)
     return out
+
+
+def case_fmus(sha, layout, steered=False):
+    """The checksums of a case's FMUs (:func:`.worker.run_case`'s ``fmus``, and what a
+    recorded case must have used to be done): the truck, the layout's pneumatics and, for a
+    steered case, the yaw plane."""
+    if not sha:
+        return {}
+    used = {"truck": sha.get("truck"), "pneumatics": sha.get(layout)}
+    if steered:
+        used["yaw"] = sha["yaw"]
+    return used
 
 
 def quiet_distributed_logs():
@@ -219,7 +233,7 @@ def _run_sweep(spec, out_dir, scheduler, workers, fmu_dir, progress, client, plo
 
     todo, skipped = [], []
     for case in spec.cases:
-        used = {"truck": sha.get("truck"), "pneumatics": sha.get(case.layout)} if sha else {}
+        used = case_fmus(sha, case.layout, spec.steered)
         (skipped if store.is_done(store.read_case(out_dir, case.id), used) else todo).append(case)
 
     manifest = store.read_manifest(out_dir) or {"invocations": []}
@@ -323,7 +337,7 @@ def _collect(client, spec, todo, sha, out_dir, invocation, progress, figures_all
     settings = case_settings(spec)
     # The scenario travels with each task (a few hundred bytes): scattered data would be lost
     # with the workers holding it, and workers need no scenario files.
-    jobs = [(case, spec.scenario, settings, {"truck": sha.get("truck"), "pneumatics": sha.get(case.layout)})
+    jobs = [(case, spec.scenario, settings, case_fmus(sha, case.layout, spec.steered))
             for case in todo]
     bar = _progress_bar(len(todo), progress)
     last_table = time.monotonic()
@@ -347,7 +361,8 @@ def case_settings(spec):
     """The run settings :func:`.worker.run_case` takes, from a spec's fields."""
     return {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
             "extrapolation": spec.extrapolation, "time_limit": spec.time_limit,
-            "master_options": spec.master_options, "layouts": spec.layout_documents}
+            "master_options": spec.master_options, "layouts": spec.layout_documents,
+            "vehicle": spec.vehicle}
 
 
 def run_cases(client, jobs, time_limit):

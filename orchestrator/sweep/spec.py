@@ -70,7 +70,8 @@ class SweepError(UserError):
 
 
 TOP_KEYS = ("scenario", LIST_KEY, LIST_ALIAS, "algorithm", "step", "stop_time", "extrapolation",
-            "tolerance", "time_limit", "figures", "fixed", "parameters", "cases", "random", "description")
+            "tolerance", "time_limit", "figures", "fixed", "parameters", "cases", "random", "description",
+            "vehicle")
 DEFAULT_FIGURES = ("peak_roll_deg", "roll_settling_time_s")
 DEFAULT_TIME_LIMIT = 1800.0
 
@@ -130,6 +131,15 @@ class SweepSpec:
     layout_documents: dict = field(default_factory=dict)
     """The layouts read from files, by name, as plain documents (``Layout.to_dict``): they
     travel with the cases, so that workers need no layout files."""
+    vehicle: object = None
+    """The cases' :class:`~..inputs.vehicles.Vehicle` (``vehicle`` of the spec, or
+    ``--vehicle``); None: the paper's tractor, as a run without ``--vehicle``."""
+
+    @property
+    def steered(self):
+        """Whether the cases couple a yaw-plane FMU (a steered vehicle on a steered scenario)."""
+        return (self.vehicle is not None and self.vehicle.yaw_plane
+                and self.scenario.steered)
 
     def plumbing(self, layout):
         """The Layout a case of layout ``layout`` runs (a file's, or the built-in name)."""
@@ -144,7 +154,8 @@ class SweepSpec:
                 LIST_ALIAS: list(self.layouts), "algorithm": self.algorithm, "step": self.step, "stop_time": self.stop_time,
                 "extrapolation": self.extrapolation, "time_limit_s": self.time_limit,
                 "figures": list(self.figures), "swept": list(self.swept), "n_cases": len(self.cases),
-                "master_options": dict(self.master_options)}
+                "master_options": dict(self.master_options),
+                **({"vehicle": self.vehicle.name} if self.vehicle is not None else {})}
 
 
 def _err(where, message):
@@ -407,7 +418,7 @@ def builtin_sweep(name):
     return Path(str(BUILTIN_SWEEPS / f"{name}.toml"))
 
 
-def load_spec(path, max_cases=None):
+def load_spec(path, max_cases=None, vehicle=None):
     """Read and validate a sweep spec file, or a built-in sweep by name
     (:func:`builtin_sweep_names`); returns a :class:`SweepSpec` with its cases.
 
@@ -418,7 +429,8 @@ def load_spec(path, max_cases=None):
     """
     path = builtin_sweep(path) or Path(path)
     doc, text = read_toml(path, SweepError, "sweep spec")
-    return from_dict(doc, source=str(path), text=text, base_dir=path.parent, max_cases=max_cases)
+    return from_dict(doc, source=str(path), text=text, base_dir=path.parent, max_cases=max_cases,
+                     vehicle=vehicle)
 
 
 def _table_of(doc, key, where):
@@ -428,15 +440,41 @@ def _table_of(doc, key, where):
     return value
 
 
-def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=None):
+def spec_vehicle(given, scenario, where, base_dir=Path(".")):
+    """The :class:`~..inputs.vehicles.Vehicle` of a spec's ``vehicle`` (a built-in name or a
+    file beside the spec; None: none given), refused in one line where it does not fit the
+    scenario (as a run refuses it)."""
+    if given is None:
+        return None
+    from ..engine.single_run import vehicle_for
+    from ..inputs.fmu_files import RunError
+    if not isinstance(given, str):
+        raise _err(f"{where}: vehicle", f"expected a vehicle name or file, got {given!r:.40}")
+    candidate = Path(base_dir) / given
+    try:
+        return vehicle_for(candidate if given.endswith(".toml") and candidate.is_file()
+                           else given, scenario)
+    except RunError as exc:
+        raise _err(f"{where}: vehicle", str(exc)) from None
+
+
+def vehicle_identity(vehicle):
+    """A vehicle's part of a case's identity (its content, wherever its file lies); given
+    only with a vehicle, so the ids of the cases without one stay as they were."""
+    return {} if vehicle is None else {"vehicle": repr(dataclasses.replace(vehicle, source=""))}
+
+
+def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=None, vehicle=None):
     """Validate a parsed spec (see :func:`load_spec`); more than ``max_cases`` cases is
-    refused before they are built."""
+    refused before they are built.  ``vehicle`` (``--vehicle``) replaces the spec's."""
     where = source
     unknown = set(doc) - set(TOP_KEYS)
     if unknown:
         key = sorted(unknown)[0]
         raise _err(f"{where}: {key}", f"unknown key{_suggest(key, TOP_KEYS)}")
     scenario = _spec_scenario(doc, where, base_dir)
+    vehicle = spec_vehicle(vehicle if vehicle is not None else doc.get("vehicle"), scenario,
+                           where, base_dir)
     layouts, files = spec_layouts(doc, where, base_dir)
     algorithm, step, stop_time, time_limit, extrapolation, master_options = \
         _spec_settings(doc, where, scenario)
@@ -454,6 +492,7 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=None)
     settings = {"algorithm": algorithm, "step": step, "stop_time": stop_time,
                 "extrapolation": extrapolation}
     settings.update(master_options)  # only when given: the ids of other sweeps stay as they were
+    settings.update(vehicle_identity(vehicle))
     cases, seen = [], set()
     from tqdm import tqdm
     for point in tqdm(points, desc=f"validating {Path(source).name}", unit="case", leave=False,
@@ -471,7 +510,8 @@ def from_dict(doc, source="<spec>", text="", base_dir=Path("."), max_cases=None)
                      layouts=tuple(layouts), algorithm=algorithm, step=step,
                      stop_time=stop_time, extrapolation=extrapolation, time_limit=time_limit,
                      figures=figures, swept=swept, cases=cases, master_options=master_options,
-                     layout_documents={name: lay.to_dict() for name, lay in files.items()})
+                     layout_documents={name: lay.to_dict() for name, lay in files.items()},
+                     vehicle=vehicle)
 
 
 def _spec_scenario(doc, where, base_dir):
@@ -609,4 +649,5 @@ check_name, parameter_value = _check_name, _value
 def case_identity_settings(spec):
     """The settings part of a case's identity (:func:`case_id`) for the cases of ``spec``."""
     return {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
-            "extrapolation": spec.extrapolation, **spec.master_options}
+            "extrapolation": spec.extrapolation, **spec.master_options,
+            **vehicle_identity(spec.vehicle)}

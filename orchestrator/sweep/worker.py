@@ -162,7 +162,8 @@ def run_case(case, scenario, settings, fmus):
     settings : dict
         ``algorithm``, ``step``, ``stop_time``, ``extrapolation``, ``time_limit``.
     fmus : dict
-        ``{"truck": sha256, "pneumatics": sha256}`` of the FMUs to use.
+        ``{"truck": sha256, "pneumatics": sha256}`` of the FMUs to use, and ``"yaw"`` of a
+        steered case's yaw-plane FMU.
 
     Returns
     -------
@@ -204,7 +205,10 @@ def run_case(case, scenario, settings, fmus):
                          extrapolation=(settings["extrapolation"]
                                         if ALGORITHMS[settings["algorithm"]].coupled else None),
                          progress=progress, system=system,
-                         master_options=settings.get("master_options"))
+                         master_options=settings.get("master_options"),
+                         vehicle=settings.get("vehicle"),
+                         # the yaw plane's FMU, found by its name in the folder it was put in
+                         fmu_dir=_FILES[fmus["yaw"]].parent if fmus.get("yaw") else None)
             if system is not None:
                 checkin(fmus["truck"], fmus["pneumatics"], system)
                 system = None
