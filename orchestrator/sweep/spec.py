@@ -444,10 +444,14 @@ def spec_vehicle(given, scenario, where, base_dir=Path(".")):
     """The :class:`~..inputs.vehicles.Vehicle` of a spec's ``vehicle`` (a built-in name or a
     file beside the spec; None: none given), refused in one line where it does not fit the
     scenario (as a run refuses it)."""
-    if given is None:
-        return None
     from ..engine.single_run import vehicle_for
     from ..inputs.fmu_files import RunError
+    if given is None:  # the paper's tractor, which a steered scenario does not fit
+        try:
+            vehicle_for(None, scenario)
+        except RunError as exc:
+            raise _err(where, f"{exc} (give the spec a vehicle, or --vehicle)") from None
+        return None
     if not isinstance(given, str):
         raise _err(f"{where}: vehicle", f"expected a vehicle name or file, got {given!r:.40}")
     candidate = Path(base_dir) / given
