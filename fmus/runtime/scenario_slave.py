@@ -1,4 +1,5 @@
-"""The scenario FMU: plays a scenario's truck inputs ``a_y`` and ``z_r_fl ... z_r_rr``.
+"""The scenario FMU: plays a scenario's truck inputs ``a_y`` and ``z_r_fl ... z_r_rr``, or for a
+steered scenario the yaw plane's ``steer`` and ``speed`` and the road heights.
 
 The scenario is data in the FMU's own resources (:data:`SCENARIO_FILE`, written by the build),
 so the FMU needs no parameter to be set: every importer, whatever it does with parameter
@@ -26,6 +27,14 @@ from .slave_support import PneumarollSlave
 SCENARIO_FILE = "pneumaroll_scenario.json"
 SCENARIO_FORMAT = 1
 OUTPUTS = ("a_y", "z_r_fl", "z_r_fr", "z_r_ml", "z_r_mr", "z_r_rl", "z_r_rr")
+STEERED_OUTPUTS = ("steer", "speed") + OUTPUTS[1:]
+"""A steered scenario's outputs (its file's inputs hold ``steer``): the yaw plane's inputs, the
+road heights; the truck's ``a_y`` is the yaw plane's."""
+
+
+def outputs_of(scenario):
+    """The outputs of the scenario FMU playing the scenario document ``scenario``."""
+    return STEERED_OUTPUTS if "steer" in scenario.get("inputs", {}) else OUTPUTS
 
 
 class _NoParameters:
@@ -60,19 +69,22 @@ class ScenarioSlave(PneumarollSlave):
         fmt = self.scenario.get("format", SCENARIO_FORMAT)
         if fmt != SCENARIO_FORMAT:
             raise ValueError(f"{SCENARIO_FILE} has format {fmt!r}, this FMU reads {SCENARIO_FORMAT}")
-        # Units and display units are those of the truck inputs the outputs feed.
-        feeds = {v.name: v for v in self.phys.interface.truck_interface().inputs}
-        self._register_outputs([feeds[name] for name in OUTPUTS], _describe_scenario)
+        # Units and display units are those of the truck's or yaw plane's inputs they feed.
+        interface = self.phys.interface
+        feeds = {v.name: v for v in interface.yaw_plane_interface().inputs}
+        feeds.update({v.name: v for v in interface.truck_interface().inputs})
+        self.played = outputs_of(self.scenario)
+        self._register_outputs([feeds[name] for name in self.played], _describe_scenario)
 
     def _build_model(self, params):
         data = importlib.import_module(f"{self.phys.__name__}.signal_data")
         inputs = self.scenario.get("inputs", {})
-        unknown = sorted(set(inputs) - set(OUTPUTS))
+        unknown = sorted(set(inputs) - set(self.played))
         if unknown:
             raise ValueError(f"{SCENARIO_FILE}: unknown input {unknown[0]!r}")
         zero = data.signals.Constant(0.0)
         self.signals = [data.from_data(inputs[n], f"inputs.{n}") if n in inputs else zero
-                        for n in OUTPUTS]
+                        for n in self.played]
 
     def _step(self, H, t_end):
         pass  # nothing to integrate: the outputs are the signals at the new time
@@ -94,7 +106,7 @@ class ScenarioSlave(PneumarollSlave):
         pass
 
     def _output_dependencies(self):
-        return {name: [] for name in OUTPUTS}
+        return {name: [] for name in self.played}
 
     def to_xml(self, model_options=None):
         """modelDescription.xml with a GUID that also depends on the scenario played."""
@@ -108,6 +120,10 @@ class ScenarioSlave(PneumarollSlave):
 
 
 def _describe_scenario(name):
+    if name == "steer":
+        return "Front wheels' steer angle of the scenario, ISO 8855 (> 0 turns left), to the yaw plane"
+    if name == "speed":
+        return "Forward speed of the scenario, to the yaw plane"
     if name == "a_y":
         return ("Vehicle lateral acceleration of the scenario, ISO 8855 (towards the turn "
                 "centre; right turn < 0), to the truck")

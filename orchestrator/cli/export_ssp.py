@@ -22,12 +22,16 @@ def register(sub):
     add_fmi_version_option(p, "package the FMI 2.0 FMUs (2, default) or the FMI 3.0 ones (3; "
                               "the drive-axle signals then connect as arrays)")
     p.add_argument("--out", required=True, help="the .ssp file to write")
+    from .vehicles import add_vehicle_option
+    add_vehicle_option(p)
     p.set_defaults(func=cmd_export_ssp)
 
 
 def cmd_export_ssp(args):
     from ..ssp.export import export_ssp
     out = export_ssp(args.scenario, args.layout, args.out, overrides=parse_sets(args.set),
-                     fmu_dir=args.fmu_dir, step=args.step, fmi_version=args.fmi_version)
-    print(f"{out}: {args.scenario} with the {args.layout} layout as an SSP 1.0 package")
+                     fmu_dir=args.fmu_dir, step=args.step, fmi_version=args.fmi_version,
+                     vehicle=args.vehicle)
+    on = f" on the {args.vehicle} vehicle" if args.vehicle else ""
+    print(f"{out}: {args.scenario} with the {args.layout} layout{on} as an SSP 1.0 package")
     return 0

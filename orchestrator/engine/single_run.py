@@ -22,7 +22,7 @@ from .registry import (ALGORITHMS, DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, SCE
                       RunRequest)
 from ..inputs.scenarios import Scenario, load
 from .settings import RunSettings
-from ..inputs.vehicles import VehicleError, load_vehicle, with_yaw_overrides
+from ..inputs.vehicles import VehicleError, load_vehicle, split_overrides
 from pneumaroll.yaw_parameters import YawPlaneParams
 
 
@@ -212,12 +212,8 @@ def run_with(settings, progress=None, guard=None, system=None):
                           settings.output_interval, extrapolation)
     if extrapolation is None:
         extrapolation = DEFAULT_EXTRAPOLATION if ALGORITHMS[algorithm].coupled else 0
-    merged = vehicle.truck_overrides()  # the vehicle's below the scenario's and the run's
-    merged.update(scenario.parameters)
-    merged.update(settings.overrides)
-    yaw = {k[len("yaw."):]: merged.pop(k) for k in [k for k in merged if k.startswith("yaw.")]}
-    try:
-        vehicle = with_yaw_overrides(vehicle, yaw)
+    try:  # the vehicle's parameters below the scenario's and the run's
+        vehicle, merged, yaw = split_overrides(vehicle, scenario.parameters, settings.overrides)
     except VehicleError as exc:
         raise RunError(str(exc)) from None
     own_pneumatics = settings.pneumatics_fmu is None

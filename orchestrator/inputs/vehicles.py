@@ -255,3 +255,15 @@ def describe(vehicle):
     units = ", ".join(f"{u.name} ({u.kind})" for u in vehicle.units)
     how = "steered (yaw plane)" if vehicle.yaw_plane else "driven by a_y"
     return f"{vehicle.name}: {units}; {how}. {vehicle.description}".rstrip()
+
+
+def split_overrides(vehicle, *layers):
+    """``(vehicle, overrides, yaw)``: the dotted overrides of ``layers`` (each over the one
+    before; the vehicle's tractor parameters below them all) without the yaw plane's
+    ``yaw.<name>`` ones, which go into the returned vehicle (:func:`with_yaw_overrides`;
+    ``yaw``: those names and values, without the prefix)."""
+    merged = vehicle.truck_overrides()
+    for layer in layers:
+        merged.update(layer or {})
+    yaw = {k[len("yaw."):]: merged.pop(k) for k in [k for k in merged if k.startswith("yaw.")]}
+    return with_yaw_overrides(vehicle, yaw), merged, yaw
