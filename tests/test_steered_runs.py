@@ -118,11 +118,19 @@ def test_fmi3_steered_run_equals_fmi2_without_input_derivatives(fmus):
         assert np.array_equal(three[name], two[name]), name
 
 
-def test_a_steered_scenario_is_not_exported_as_ssp(tmp_path):
+@pytest.mark.parametrize("scenario, vehicle, fmi_version, message", [
+    ("lane-change", None, 2, "steers: it needs a vehicle with a yaw plane"),
+    ("steady-circle", "tractor-semitrailer", 2, "steered by a path driver"),
+    ("lane-change", "tractor-semitrailer", 3, "FMI 2.0 in this version"),
+    ("cornering", "tractor-semitrailer", 2, "is steered (its yaw plane gives the truck"),
+])
+def test_a_steered_package_that_cannot_be_is_refused_in_one_line(tmp_path, scenario, vehicle,
+                                                                 fmi_version, message):
     from pneumaroll.orchestrator.ssp import SspError
     from pneumaroll.orchestrator.ssp.export import export_ssp
-    with pytest.raises(SspError, match="steers: a steered vehicle's yaw plane is not in an SSP"):
-        export_ssp("lane-change", "oe", tmp_path / "lc.ssp")
+    with pytest.raises(SspError) as caught:
+        export_ssp(scenario, "oe", tmp_path / "lc.ssp", vehicle=vehicle, fmi_version=fmi_version)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -161,12 +169,12 @@ def test_cli_lists_vehicles_and_refuses_vehicle_where_not_supported():
     assert listed.returncode == 0
     assert [line.split(":")[0] for line in listed.stdout.splitlines()] == [
         "tractor", "tractor-semitrailer"]
-    refused = subprocess.run(cli + ["export-ssp", "lane-change", "--vehicle", "tractor"],
+    refused = subprocess.run(cli + ["convergence", "lane-change", "--vehicle", "tractor"],
                              capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2
     assert refused.stderr.strip().splitlines() == [
-        "pneumaroll export-ssp: --vehicle is not supported by export-ssp in this version (only "
-        "by run, compare)"]
+        "pneumaroll convergence: --vehicle is not supported by convergence in this version "
+        "(only by run, compare, export-ssp, sweep, optimize, sensitivity)"]
 
 
 def test_a_vehicle_files_tractor_layout_serves_when_the_run_names_none(fmus, tmp_path):
