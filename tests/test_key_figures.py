@@ -179,7 +179,7 @@ def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
                                                            "articulation", "yaw_rate_tractor")},
                "input.steer": np.full(301, 0.01), "input.speed": np.full(301, 20.0)}
     full = SimulationResult.from_columns(t, columns, metadata={
-        "stop_at_rollover": True,
+        "stop_at_rollover": True, "tilt_table": True,
         "parameters": {"pneumatics": {"stroke_jounce": 0.0889, "stroke_rebound": 0.1143,
                                       "bump_stop_rate": 1e6, "bump_stop_depth": 0.025,
                                       "rebound_stop_rate": 2e6, "rebound_stop_depth": 0.01}}})
