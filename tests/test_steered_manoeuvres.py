@@ -168,3 +168,16 @@ def test_tilt_table_angle_of_a_rigid_vehicle_is_atan_of_track_over_twice_cg_heig
 def test_the_tilt_signal_is_g_tan_of_its_angle():
     lateral = signals.TiltLateral(signals.Constant(-0.3))
     assert lateral(5.0) == pytest.approx(G * math.tan(-0.3), rel=1e-15)
+
+
+def test_j_turn_settles_on_the_combinations_steady_circle():
+    """After the step (4.5 deg over 0.25 s at 72 km/h), the yaw plane alone (rest loads)
+    settles on the steady circle of the combination's free-body equilibrium: yaw rate per
+    steer, and both units at one lateral acceleration (a steady rearward amplification of 1)."""
+    scenario = load("j-turn")
+    params = YawPlaneParams()
+    result = _yaw_run(scenario, params, H=0.01)
+    steer = scenario.steer(scenario.stop_time)
+    expected = _combination_equilibrium(params, 0.01, 20.0)["yaw_rate"] / 0.01
+    assert result["yaw.yaw_rate_tractor"][-1] / steer == pytest.approx(expected, rel=1e-4)
+    assert result["yaw.a_y_trailer"][-1] == pytest.approx(result["yaw.a_y_tractor"][-1], rel=1e-4)
