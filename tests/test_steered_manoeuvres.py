@@ -181,3 +181,20 @@ def test_j_turn_settles_on_the_combinations_steady_circle():
     expected = _combination_equilibrium(params, 0.01, 20.0)["yaw_rate"] / 0.01
     assert result["yaw.yaw_rate_tractor"][-1] / steer == pytest.approx(expected, rel=1e-4)
     assert result["yaw.a_y_trailer"][-1] == pytest.approx(result["yaw.a_y_tractor"][-1], rel=1e-4)
+
+
+def test_a_steered_vehicle_stands_on_the_tilt_table_with_its_yaw_plane_idle(fmus):
+    """The tilt table runs every roll plane of the vehicle: on the combination that is the
+    tractor's (the semitrailer has none yet), so the run is the tractor's, to the bit, and
+    records the platform's key figure."""
+    from pneumaroll.orchestrator.engine.single_run import run
+    from pneumaroll.orchestrator.report.summary import evaluate
+    fmu_dir = next(iter(fmus.values())).parent
+    alone = run("tilt-table", "balanced", stop_time=20.0, fmu_dir=fmu_dir)
+    towed = run("tilt-table", "balanced", stop_time=20.0, fmu_dir=fmu_dir,
+                vehicle="tractor-semitrailer")
+    assert "yaw.a_y_tractor" not in towed and towed.metadata["tilt_table"]
+    assert np.array_equal(towed["truck.roll"], alone["truck.roll"])
+    assert np.array_equal(towed["input.a_y"], alone["input.a_y"])
+    figures, reasons = evaluate(towed)
+    assert figures["tilt_angle_deg"] is None and "did not roll over" in reasons["tilt_angle_deg"]
