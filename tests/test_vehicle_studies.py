@@ -102,6 +102,14 @@ def test_ecos_runs_the_combination_as_the_master_does(package, master):
     assert np.max(np.abs(_on_grid(master, roll) - ours)) <= 1e-9 * np.max(np.abs(ours))
 
 
+def test_pneumaroll_refuses_to_run_a_steered_package_in_one_line(package, tmp_path, capsys):
+    from pneumaroll.orchestrator.cli import main
+    assert main(["run", str(package), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "comes from yaw.a_y_tractor" in error and "\n" not in error
+    assert not (tmp_path / "out").exists()
+
+
 def test_cli_exports_the_combination(fmu_dir, tmp_path, capsys):
     from pneumaroll.orchestrator.cli import main
     out = tmp_path / "rs.ssp"
