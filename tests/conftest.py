@@ -104,3 +104,26 @@ def layout_fmu_dir(fmus, tmp_path_factory):
         shutil.copyfile(path, folder / Path(path).name)
     build_layout_fmu(read_layout(EXAMPLE_LAYOUT), folder)
     return folder
+
+
+NATIVE_ALL = ("TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced")
+"""The FMUs ``build-fmus --runtime native-all`` makes native: the truck and the pneumatics."""
+
+
+@pytest.fixture(scope="session")
+def native_all_fmus():
+    """``{file stem: path}`` of the truck and the OE and balanced pneumatics built with
+    ``--runtime native-all``, FMI 2.0 (``PneumaticSuspensionOE``) and FMI 3.0
+    (``PneumaticSuspensionOE_fmi3``), in ``build/fmus-native-all`` (rebuilt when older than the
+    sources): the FMUs that need no Python anywhere."""
+    from pneumaroll.fmus.builder.build import build_fmu, fmu_file_name, source_files
+    out = REPO / "build" / "fmus-native-all"
+    newest = max(p.stat().st_mtime for p in source_files())
+    built = {}
+    for version in (2, 3):
+        for name in NATIVE_ALL:
+            path = out / fmu_file_name(name, version)
+            if not path.is_file() or path.stat().st_mtime < newest:
+                build_fmu(name, out, fmi_version=version, runtime="native-all")
+            built[path.stem] = path
+    return built

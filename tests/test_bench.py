@@ -97,3 +97,14 @@ def test_the_fmi_calls_of_a_step_are_timed_per_fmu_with_its_runtime(result):
         assert isinstance(entry["native"], bool)
         for key in ("set_us", "do_step_us", "get_us"):
             assert _positive(entry[key]), key
+
+
+def test_the_fmus_are_timed_on_one_and_two_threads_with_their_runtime(result):
+    res, _ = result
+    threads = res["threads"]
+    assert set(threads) == {"TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced"}
+    assert threads["TruckMultibody"]["native"] is True
+    for entry in threads.values():
+        rates = entry["steps_per_s"]
+        assert set(rates) == {"1", "2"} and all(_positive(r) for r in rates.values())
+        assert entry["scaling"] == pytest.approx(rates["2"] / rates["1"])

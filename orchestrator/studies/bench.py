@@ -41,6 +41,7 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "load_s": float, "load": {"extract_s", "instantiate_init_s", "per_fmu": {name: s}},
       "peak_rss_mb": float,
       "calls": {FMU name: {"native", "set_us", "do_step_us", "get_us"}},  # .bench_calls
+      "threads": {FMU name: {"native", "steps_per_s": {"1": rate, "2": rate}, "scaling"}},  # .bench_threads
       "cpu": {"model": str, "cores": int, "machine": str},
       "load_average": [[1, 5, 15 min] before, [...] after],
       "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
@@ -68,6 +69,7 @@ from ..engine.coupling import CoupledFMUs
 from .bench_calls import time_calls
 from .bench_floor import build_floor_fmu
 from .bench_kernels import KEYS as SUBSTEP_KEYS, time_substeps
+from .bench_threads import format_threads, time_threads
 from ..engine.fmu import FMUInstance, extract_once
 from ..records.temp_folders import make_temp_dir
 from ..engine.masters import JacobiMaster
@@ -83,7 +85,7 @@ LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
             "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts",
-            "accuracy", "calls")
+            "accuracy", "calls", "threads")
 """Top-level keys every result has (see the module docstring for the rest)."""
 
 
@@ -208,6 +210,8 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
     calls = {FMU_NAMES[k]: time_calls(p, k, repeat=repeat) for k, p in paths.items()}
     result = _bench_result(sc, step, repeat, entries, accuracy, load_info, load_before)
     result["calls"] = calls
+    say("timing the FMUs on threads")
+    result["threads"] = {FMU_NAMES[k]: time_threads(p, k, repeat=repeat) for k, p in paths.items()}
     return result
 
 
@@ -297,6 +301,7 @@ def format_table(res):
     lines += ["", "FMI calls of one step [us] (set inputs / doStep / get outputs):"] + [
         f"  {name} ({'native' if c['native'] else 'Python runtime'}): {c['set_us']:.1f} / "
         f"{c['do_step_us']:.1f} / {c['get_us']:.1f}" for name, c in res.get("calls", {}).items()]
+    lines += format_threads(res.get("threads"))
     load_info = res["load"]
     lines += ["", f"worst case: floor_ratio {res['floor_ratio']:.2f}, realtime_factor "
                   f"{res['realtime_factor']:.1f}x, cosim {res['cosim_wall_s']:.3f} s",
