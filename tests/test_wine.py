@@ -1,8 +1,9 @@
-"""The native truck's win64 binaries really run: a small FMI host (``tests/native/win_host.c``),
-compiled with zig for win64 and for linux64, steps the FMI 2.0 and FMI 3.0 truck under Wine and
-natively; every printed output, the serialised FMU state and the run continued from it are
-the same to the bit (docs/native.md "Windows"). Skipped where Wine is missing (``make wine``
-installs Debian's wine64)."""
+"""The native FMUs' win64 binaries really run: a small FMI host (``tests/native/win_host.c``),
+compiled with zig for win64 and for linux64, steps the FMI 2.0 and FMI 3.0 truck and the native
+OE and balanced pneumatics (``--runtime native-all``) under Wine and natively; every printed
+output, the serialised FMU state and the run continued from it are the same to the bit
+(docs/native.md "Windows"). Skipped where Wine is missing (``make wine`` installs Debian's
+wine64)."""
 from __future__ import annotations
 
 import os
@@ -11,6 +12,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pneumaroll.constants import G
@@ -21,6 +23,16 @@ STEPS, H = 1000, 1e-3  # 1 s of -0.7 g: the right wheels lift off within it
 A_Y = -0.7 * G
 OUTPUTS = ("roll", "F_tire_fl", "F_tire_fr", "F_tire", "F_tire_ml", "F_tire_mr", "F_tire_rl",
            "F_tire_rr", "ltr_front", "ltr_middle", "ltr_rear", "ltr")
+"""The truck's outputs printed (a pneumatic FMU prints all of its own)."""
+STROKES = (0.02, -0.02, 0.02, -0.02)
+"""The pneumatics' held airspring strokes x_ml, x_mr, x_rl, x_rr [m]: the levelling valves fill
+the compressed side and vent the extended one over the run."""
+PNEUMATICS = ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced")
+OUTPUT_ULPS = 2
+"""How far apart a pneumatic output may be on the two platforms, in units in the last place:
+the pressure law's ``pow`` of Windows' C runtime and of glibc differ in the last bit on a few
+arguments (measured: F_rr and p_rr of one step of OE's 1000, 1 ulp; balanced bit for bit); the
+state, and so every later step, stays the same to the bit."""
 TARGETS = {"win64": "x86_64-windows-gnu", "linux64": "x86_64-linux-gnu"}
 BINARY_FOLDERS = {2: {"win64": "win64", "linux64": "linux64"},
                   3: {"win64": "x86_64-windows", "linux64": "x86_64-linux"}}
@@ -72,33 +84,41 @@ def hosts(tmp_path_factory):
 
 
 def _host_arguments(fmu, version):
-    """The token and the host's <inputs> (the airspring forces held at their start, F0, and
-    a_y) and <outputs> lists from the FMU's modelDescription."""
+    """The token and the host's <inputs> (the truck: the airspring forces held at their start,
+    F0, and a_y; the pneumatics: the strokes of :data:`STROKES`) and <outputs> lists from the
+    FMU's modelDescription."""
     from fmpy import read_model_description
     md = read_model_description(str(fmu))
     variables = {v.name: v for v in md.modelVariables}
     size = lambda v: int(v.dimensions[0].start) if getattr(v, "dimensions", None) else 1
-    forces = [variables[n] for n in (("F",) if version == 3 else ("F_ml", "F_mr", "F_rl", "F_rr"))]
-    inputs = [f"{v.valueReference}=" + ":".join(str(v.start).split()) for v in forces]
-    inputs.append(f"{variables['a_y'].valueReference}={A_Y!r}")
-    outputs = [variables[n] for n in OUTPUTS if n in variables]
+    if "a_y" in variables:
+        forces = [variables[n] for n in (("F",) if version == 3 else ("F_ml", "F_mr", "F_rl", "F_rr"))]
+        inputs = [f"{v.valueReference}=" + ":".join(str(v.start).split()) for v in forces]
+        inputs.append(f"{variables['a_y'].valueReference}={A_Y!r}")
+        outputs = [variables[n] for n in OUTPUTS if n in variables]
+    else:
+        strokes = [(variables["x"], STROKES)] if version == 3 else [
+            (variables[f"x_{c}"], (x,)) for c, x in zip(("ml", "mr", "rl", "rr"), STROKES)]
+        inputs = [f"{v.valueReference}=" + ":".join(map(repr, x)) for v, x in strokes]
+        outputs = [v for v in md.modelVariables if v.causality == "output"]
     listed = [f"{v.valueReference}*{size(v)}" if size(v) > 1 else str(v.valueReference) for v in outputs]
     token = md.guid if version == 2 else md.instantiationToken
     return token, ",".join(inputs), ",".join(listed), sum(size(v) for v in outputs)
 
 
-def _run(version, platform, hosts, wine, unpacked):
-    """The host's output lines for one FMI version on one platform's binary."""
-    folder, fmu = unpacked[version]
+def _run(name, version, platform, hosts, wine, unpacked):
+    """The host's output lines for one FMU and FMI version on one platform's binary."""
+    folder, fmu = unpacked[name, version]
     binary = folder / "binaries" / BINARY_FOLDERS[version][platform] / (
-        "TruckMultibody" + (".dll" if platform == "win64" else ".so"))
+        name + (".dll" if platform == "win64" else ".so"))
     resources = folder / "resources"
+    resources.mkdir(exist_ok=True)  # a native FMU may have none: an empty folder's location
     if platform == "win64":
         dos = lambda path: "Z:" + str(path).replace("/", "\\")
         prefix, env, binary = [wine[0], str(hosts[platform])], wine[1], dos(binary)
         where = "file:///Z:" + resources.as_posix() if version == 2 else dos(resources) + "\\"
     else:
-        prefix, env, binary = [str(hosts[platform])], None, str(binary)
+        prefix, env, binary = [str(hosts[platform])], {}, str(binary)  # no Python anywhere
         where = resources.as_uri() if version == 2 else str(resources) + "/"
     token, inputs, outputs, _ = _host_arguments(fmu, version)
     proc = subprocess.run(prefix + [str(version), binary, where, token, str(STEPS), repr(H), inputs, outputs],
@@ -108,15 +128,31 @@ def _run(version, platform, hosts, wine, unpacked):
 
 
 @pytest.fixture(scope="module")
-def unpacked(fmus, fmus3, tmp_path_factory):  # noqa: F811  (the fixture)
-    """{FMI version: (unzipped folder, .fmu)} of the native truck."""
+def unpacked(fmus, fmus3, native_all_fmus, tmp_path_factory):  # noqa: F811  (the fixture)
+    """{(FMU name, FMI version): (unzipped folder, .fmu)} of the native truck (the default
+    build) and the native pneumatics (``--runtime native-all``)."""
+    from pneumaroll.fmus.builder.build import fmu_file_name
     folders = {}
-    for version, fmu in ((2, fmus["TruckMultibody"]), (3, fmus3["TruckMultibody"])):
-        folder = tmp_path_factory.mktemp(f"truck_fmi{version}")
+    chosen = [("TruckMultibody", 2, fmus["TruckMultibody"]), ("TruckMultibody", 3, fmus3["TruckMultibody"])]
+    chosen += [(name, version, native_all_fmus[Path(fmu_file_name(name, version)).stem])
+               for name in PNEUMATICS for version in (2, 3)]
+    for name, version, fmu in chosen:
+        folder = tmp_path_factory.mktemp(f"{name}_fmi{version}")
         with zipfile.ZipFile(fmu) as archive:
             archive.extractall(folder)
-        folders[version] = folder, fmu
+        folders[name, version] = folder, fmu
     return folders
+
+
+def _state_lines(lines):
+    return [line for line in lines if line.startswith("state ")]
+
+
+def _ulps_apart(rows_a, rows_b):
+    """Each value's distance between two runs' rows, in units in the last place."""
+    a, b = np.array(rows_a, dtype=float), np.array(rows_b, dtype=float)
+    assert a.shape == b.shape
+    return np.abs(a - b) / np.spacing(np.maximum(np.abs(a), np.abs(b)))
 
 
 def _rows(lines, label):
@@ -125,11 +161,11 @@ def _rows(lines, label):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
-    windows = _run(version, "win64", hosts, wine, unpacked)
-    linux = _run(version, "linux64", hosts, wine, unpacked)
+    windows = _run("TruckMultibody", version, "win64", hosts, wine, unpacked)
+    linux = _run("TruckMultibody", version, "linux64", hosts, wine, unpacked)
     assert windows == linux  # every output of every step and the state's bytes: the same bits
     steps, replay = _rows(linux, "step"), _rows(linux, "replay")
-    _, _, _, n_outputs = _host_arguments(unpacked[version][1], version)
+    _, _, _, n_outputs = _host_arguments(unpacked["TruckMultibody", version][1], version)
     assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
     assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
     assert sum(line.startswith("state ") for line in linux) == 1
@@ -142,3 +178,23 @@ def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, wine, host
     assert tire_fr[0] > 0.0 and tire_fr[STEPS // 2 - 1] == 0.0 and tire_fr[-1] == 0.0
     assert tire_mr[STEPS // 2 - 1] > 0.0 and tire_mr[-1] == 0.0
     assert ltr_front[0] < 0.0 and ltr_front[-1] == ltr_middle[-1] == -1.0
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("name", PNEUMATICS)
+def test_the_win64_pneumatics_step_under_wine_as_the_linux64_ones(name, version, wine, hosts, unpacked):
+    windows = _run(name, version, "win64", hosts, wine, unpacked)
+    linux = _run(name, version, "linux64", hosts, wine, unpacked)
+    assert _state_lines(windows) == _state_lines(linux)  # the model's state: the same bytes
+    for label in ("step", "replay"):
+        ulps = _ulps_apart(_rows(windows, label), _rows(linux, label))
+        assert ulps.max() <= OUTPUT_ULPS, (label, ulps.max())
+    steps, replay = _rows(linux, "step"), _rows(linux, "replay")
+    _, _, _, n_outputs = _host_arguments(unpacked[name, version][1], version)
+    assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
+    assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
+    # The held strokes move air: the compressed left springs push more than the extended
+    # right ones, and the run changes them (the columns: F first, in corner order).
+    first, last = ([float(x) for x in row] for row in (steps[0], steps[-1]))
+    assert first[0] > first[1] and last[0] > last[1]
+    assert first != last
