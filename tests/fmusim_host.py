@@ -92,11 +92,12 @@ def fmusim_binary():
 
 
 def run_fmusim(exe, fmu, out_csv, stop_time, output_interval, start=None, outputs=(),
-               extra=(), timeout=300):
+               extra=(), timeout=300, env=None):
     """Run ``fmu`` in fmusim (Co-Simulation) and return ``{column: values}``: the time, and for
     each output a float array (an FMI 3.0 array variable gives one row per time, fmusim writes
     its elements space-separated in one column). ``start`` maps a variable to a value or to a
-    sequence (an array's elements)."""
+    sequence (an array's elements); ``env`` is fmusim's environment (default this one's, without
+    ``PYTHONPATH``)."""
     cmd = [str(exe), "--interface-type", "cs", "--stop-time", repr(stop_time),
            "--output-interval", repr(output_interval), "--output-file", str(out_csv), *extra]
     for name, value in (start or {}).items():
@@ -105,8 +106,9 @@ def run_fmusim(exe, fmu, out_csv, stop_time, output_interval, start=None, output
     for name in outputs:
         cmd += ["--output-variable", name]
     cmd.append(str(fmu))
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                          env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
+    if env is None:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
     assert proc.returncode == 0, (proc.returncode, proc.stdout[-1500:], proc.stderr[-1500:])
     with open(out_csv, newline="") as f:
         rows = list(csv.reader(f))
