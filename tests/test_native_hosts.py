@@ -299,3 +299,47 @@ def _needed(data, path):
         pytest.skip("readelf (binutils) is not installed")
     out = subprocess.run([readelf, "-d", str(path)], capture_output=True, text=True, check=True).stdout
     return set(re.findall(r"\(NEEDED\)\s+Shared library: \[([^\]]+)\]", out))
+
+
+# ---------------------------------------------------------------------- SSP packages
+
+def test_an_ssp_package_of_the_native_fmus_runs_in_ecos_loading_python_only_for_an_fmu_that_needs_it(
+        native_all_fmus, tmp_path):
+    """``export-ssp`` from the native FMUs (cornering, balanced): the package's truck and
+    pneumatics need no execution tool, Ecos's command-line tool runs it with its own library
+    path only, its roll is the pneumaroll master's on the package to the 6 decimals of its CSV,
+    and a libpython is mapped exactly when an FMU of the package needs one (the scenario
+    player, a Python-runtime FMU)."""
+    import io
+    from pneumaroll.orchestrator.ssp.execute import run_package
+    from pneumaroll.orchestrator.ssp.export import export_ssp
+    from test_native_binary import _ecos_cli
+    stop = 3.0  # past the balanced layout's peak roll (2.64 s)
+    path = export_ssp("cornering", "balanced", tmp_path / "cornering_balanced.ssp",
+                      fmu_dir=Path(native_all_fmus["TruckMultibody"]).parent)
+    needs = {}
+    with zipfile.ZipFile(path) as package:
+        for member in package.namelist():
+            if member.endswith(".fmu"):
+                with zipfile.ZipFile(io.BytesIO(package.read(member))) as fmu:
+                    needs[Path(member).stem] = 'needsExecutionTool="true"' in fmu.read("modelDescription.xml").decode()
+    assert not needs["TruckMultibody"] and not needs["PneumaticSuspensionBalanced"]
+    exe, env = _ecos_cli(tmp_path)
+    proc = subprocess.run([str(exe), "simulate", "--path", str(path), "--stopTime", repr(stop),
+                           "--stepSize", "0.001", "--parameterSet", "pneumaroll", "--logLevel", "warn"],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                          env=_traced_env(tmp_path, **env))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    lines = (tmp_path / "cornering_balanced.csv").read_text().strip().splitlines()
+    header = [h.strip() for h in lines[0].split(",")]
+    table = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    roll = dict(zip(np.rint(table[:, header.index("time")] / 1e-3).astype(int),
+                    table[:, header.index("truck::roll[REAL]")]))
+    master = run_package(path, exchange="standard", stop_time=stop)
+    assert master.success, master.message
+    theirs = np.array([roll[int(round(t / 1e-3))] for t in master["time"]])
+    assert np.max(np.abs(theirs - master["truck.roll"])) <= 0.5e-6 + 1e-12
+    assert np.max(np.abs(theirs)) > 0.02
+    objects = _loaded_objects(tmp_path)
+    assert {"TruckMultibody.so", "PneumaticSuspensionBalanced.so"} <= {Path(o).name for o in objects}
+    assert any("python" in o.lower() for o in objects) == any(needs.values()), sorted(objects)
