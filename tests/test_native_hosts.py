@@ -343,3 +343,24 @@ def test_an_ssp_package_of_the_native_fmus_runs_in_ecos_loading_python_only_for_
     objects = _loaded_objects(tmp_path)
     assert {"TruckMultibody.so", "PneumaticSuspensionBalanced.so"} <= {Path(o).name for o in objects}
     assert any("python" in o.lower() for o in objects) == any(needs.values()), sorted(objects)
+
+
+@pytest.fixture(scope="module")
+def native_layout_fmu(tmp_path_factory):
+    """The example layout file's pneumatic FMU (FMI 2.0) built native."""
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
+    from pneumaroll.orchestrator.inputs.layout_files import read_layout
+    from conftest import EXAMPLE_LAYOUT
+    return build_layout_fmu(read_layout(EXAMPLE_LAYOUT), tmp_path_factory.mktemp("layout"),
+                            runtime="native-all")
+
+
+@pytest.mark.slow  # the layout's native FMU is built for it: about 15 s of CPU
+def test_the_bare_c_host_runs_a_layout_files_native_fmu_with_no_python(native_layout_fmu, c_host,
+                                                                       tmp_path):
+    """The example layout file (a balanced layout with an auxiliary volume) built native: the
+    C host's outputs are fmpy's to the bit, with no libpython mapped."""
+    rows, binary = _c_host_rows(c_host, native_layout_fmu, 2, tmp_path)
+    assert rows == _fmpy_rows(native_layout_fmu, _held("layout", native_layout_fmu))
+    assert 'needsExecutionTool="false"' in zipfile.ZipFile(native_layout_fmu).read("modelDescription.xml").decode()
+    _assert_python_free(tmp_path, {binary})
