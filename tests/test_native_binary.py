@@ -510,21 +510,20 @@ def _ecos_cli(tmp_path):
     return exe, {"LD_LIBRARY_PATH": str(tbb)}
 
 
-@pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionBalanced"])
-def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
-    """A non-Python FMI host (the issue saw it segfault) with only the library path of its own
-    dependency set: 100 steps, and its last row equals fmpy's outputs to the printed digits."""
-    exe, env = _ecos_cli(tmp_path)
-    proc = subprocess.run([str(exe), "simulate", "--path", str(fmus[name]), "--stopTime", "0.1",
+def ecos_matches_fmpy(exe, env, fmu, folder):
+    """Ecos's tool runs ``fmu`` alone for 100 steps in ``folder`` with environment ``env``: its
+    last row equals fmpy's outputs to the printed digits."""
+    name = Path(fmu).stem
+    proc = subprocess.run([str(exe), "simulate", "--path", str(fmu), "--stopTime", "0.1",
                            "--stepSize", "0.001"], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path, env=env)
+                          cwd=folder, env=env)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    lines = (tmp_path / f"{name}.csv").read_text().strip().splitlines()
+    lines = (folder / f"{name}.csv").read_text().strip().splitlines()
     header = [h.strip() for h in lines[0].split(",")]
     last = [float(x) for x in lines[-1].split(",")]
     steps = round(last[1] / 1e-3)
     assert steps >= 99 and len(lines) == steps + 2  # header, t = 0, one row per step
-    inst = Instance(fmus[name], "fmpy")
+    inst = Instance(fmu, "fmpy")
     for _ in range(steps):
         inst.step(1e-3)
     for column, value in zip(header[2:], last[2:]):
@@ -532,6 +531,14 @@ def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
         if inst.vars[variable].type == "Real":
             assert value == pytest.approx(inst.get([variable])[0], rel=1e-6, abs=1e-6), variable
     inst.free()
+
+
+@pytest.mark.parametrize("name", ["TruckMultibody", "PneumaticSuspensionBalanced"])
+def test_ecos_command_line_tool_runs_the_fmu(fmus, name, tmp_path):
+    """A non-Python FMI host (the issue saw it segfault) with only the library path of its own
+    dependency set: 100 steps, and its last row equals fmpy's outputs to the printed digits."""
+    exe, env = _ecos_cli(tmp_path)
+    ecos_matches_fmpy(exe, env, fmus[name], tmp_path)
 
 
 def test_win64_dll_loads_under_wine(python_fmus, tmp_path, wine):  # noqa: F811  (the fixture)
@@ -558,6 +565,18 @@ def test_win64_dll_loads_under_wine(python_fmus, tmp_path, wine):  # noqa: F811 
     assert "no usable Python 3.10+ interpreter found" in proc.stdout and "instance: none" in proc.stdout
 
 
+def container_pair_rows():
+    """fmucontainer's connection rows of the truck and the balanced pneumatics: ``a_y`` in,
+    ``roll`` out, each corner's x, v and F linked."""
+    rows = ["rule;from_fmu;from_port;to_fmu;to_port", "FMU;TruckMultibody.fmu;;;",
+            "FMU;PneumaticSuspensionBalanced.fmu;;;", "INPUT;;a_y;TruckMultibody.fmu;a_y",
+            "OUTPUT;TruckMultibody.fmu;roll;;roll"]
+    for c in CORNERS:
+        rows += [f"LINK;TruckMultibody.fmu;{q}_{c};PneumaticSuspensionBalanced.fmu;{q}_{c}" for q in "xv"]
+        rows.append(f"LINK;PneumaticSuspensionBalanced.fmu;F_{c};TruckMultibody.fmu;F_{c}")
+    return rows
+
+
 def test_fmu_container_runs_the_pair_on_threads_like_on_one(fmus, tmp_path):
     """fmu-manipulation-toolbox's container (a C runtime) steps the truck and the balanced
     pneumatics, in multi-threaded mode on two threads: the roll history equals the
@@ -566,12 +585,7 @@ def test_fmu_container_runs_the_pair_on_threads_like_on_one(fmus, tmp_path):
     if fmucontainer is None:
         pytest.skip("fmu-manipulation-toolbox is not installed")
     from fmpy import simulate_fmu
-    rows = ["rule;from_fmu;from_port;to_fmu;to_port", "FMU;TruckMultibody.fmu;;;",
-            "FMU;PneumaticSuspensionBalanced.fmu;;;", "INPUT;;a_y;TruckMultibody.fmu;a_y",
-            "OUTPUT;TruckMultibody.fmu;roll;;roll"]
-    for c in CORNERS:
-        rows += [f"LINK;TruckMultibody.fmu;{q}_{c};PneumaticSuspensionBalanced.fmu;{q}_{c}" for q in "xv"]
-        rows.append(f"LINK;PneumaticSuspensionBalanced.fmu;F_{c};TruckMultibody.fmu;F_{c}")
+    rows = container_pair_rows()
     rolls = {}
     for mode, flags in (("mono", []), ("mt", ["-mt"])):
         folder = tmp_path / mode

@@ -23,8 +23,9 @@ from fmpy import read_model_description
 from pneumaroll import CORNERS
 from pneumaroll.fmus.builder.build import fmu_file_name
 
-from fmu_host import Instance, coupled_run
+from fmu_host import Instance
 from fmusim_host import fmusim_binary, run_fmusim
+from test_native_threads import thread_host  # noqa: F401  (a fixture)
 from test_wine import HOST_SOURCE as C_HOST_SOURCE, _host_arguments, _rows, STEPS, H
 
 NAMES = ("TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced")
@@ -160,33 +161,16 @@ def test_fmusim_runs_the_native_fmus_with_no_python(native_all_fmus, tmp_path, v
 def test_ecos_command_line_tool_runs_the_native_fmus_with_no_python(native_all_fmus, name, tmp_path):
     """Ecos's ``ecos`` (a C++ program) with its own library path only: 100 steps, its last row
     fmpy's outputs to the digits it prints."""
-    from test_native_binary import _ecos_cli
+    from test_native_binary import _ecos_cli, ecos_matches_fmpy
     exe, env = _ecos_cli(tmp_path)
-    fmu = _fmu(native_all_fmus, name, 2)
-    proc = subprocess.run([str(exe), "simulate", "--path", str(fmu), "--stopTime", "0.1",
-                           "--stepSize", "0.001"], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path, env=_traced_env(tmp_path, **env))
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    lines = (tmp_path / f"{name}.csv").read_text().strip().splitlines()
-    header = [h.strip() for h in lines[0].split(",")]
-    last = [float(x) for x in lines[-1].split(",")]
-    steps = round(last[1] / 1e-3)
-    assert steps >= 99 and len(lines) == steps + 2
-    inst = Instance(fmu, "fmpy")
-    for _ in range(steps):
-        inst.step(1e-3)
-    for column, value in zip(header[2:], last[2:]):
-        variable = column.split("::")[1].split("[")[0]
-        if inst.vars[variable].type != "Real":
-            continue
-        assert value == pytest.approx(inst.get([variable])[0], rel=1e-6, abs=1e-6), variable
-    inst.free()
+    ecos_matches_fmpy(exe, _traced_env(tmp_path, **env), _fmu(native_all_fmus, name, 2), tmp_path)
     _assert_python_free(tmp_path, {f"{name}.so"})
 
 
 # ------------------------------------------------------------------- fmucontainer
 
-def test_an_fmucontainer_pair_runs_in_the_c_host_with_no_python(native_all_fmus, tmp_path):
+def test_an_fmucontainer_pair_runs_in_the_c_host_with_no_python(native_all_fmus, thread_host,  # noqa: F811
+                                                                 tmp_path):
     """fmu-manipulation-toolbox's container of the native truck and balanced pneumatics (its
     runtime is C) stepped by the pthread C host of tests/native/thread_host.c: its roll after
     0.5 s is fmpy's run of the same container to the bit, and the container's runtime and both
@@ -195,12 +179,8 @@ def test_an_fmucontainer_pair_runs_in_the_c_host_with_no_python(native_all_fmus,
     if fmucontainer is None:
         pytest.skip("fmu-manipulation-toolbox is not installed")
     from fmpy import simulate_fmu
-    rows = ["rule;from_fmu;from_port;to_fmu;to_port", "FMU;TruckMultibody.fmu;;;",
-            "FMU;PneumaticSuspensionBalanced.fmu;;;", "INPUT;;a_y;TruckMultibody.fmu;a_y",
-            "OUTPUT;TruckMultibody.fmu;roll;;roll"]
-    for c in CORNERS:
-        rows += [f"LINK;TruckMultibody.fmu;{q}_{c};PneumaticSuspensionBalanced.fmu;{q}_{c}" for q in "xv"]
-        rows.append(f"LINK;PneumaticSuspensionBalanced.fmu;F_{c};TruckMultibody.fmu;F_{c}")
+    from test_native_binary import container_pair_rows
+    rows = container_pair_rows()
     for name in ("TruckMultibody", "PneumaticSuspensionBalanced"):
         shutil.copy(native_all_fmus[name], tmp_path)
     (tmp_path / "pair.csv").write_text("\n".join(rows) + "\n")
@@ -218,24 +198,12 @@ def test_an_fmucontainer_pair_runs_in_the_c_host_with_no_python(native_all_fmus,
     jobs = tmp_path / "jobs.txt"
     jobs.write_text("\t".join([str(binary), (folder / "resources").as_uri(), md.guid,
                                f"{vrs['a_y']}=-1.5", str(vrs["roll"])]) + "\n")
-    host = _thread_host(tmp_path)
-    proc = subprocess.run([str(host), str(jobs), "500", "0.001", "sequential"], capture_output=True,
+    proc = subprocess.run([str(thread_host), str(jobs), "500", "0.001", "sequential"], capture_output=True,
                           text=True, timeout=300, env=_traced_env(tmp_path))
     assert proc.returncode == 0, proc.stdout[-2000:]
     roll = float(next(line for line in proc.stdout.splitlines() if line.startswith("instance 0:")).split()[3])
     assert roll == expected[-1] and roll < -1e-3  # the body rolls: the coupling works
     _assert_python_free(tmp_path, {binary.name, "TruckMultibody.so", "PneumaticSuspensionBalanced.so"})
-
-
-def _thread_host(tmp_path):
-    from pneumaroll.fmus.builder.native_build import compiler, fmi_headers
-    from test_native_threads import HOST_SOURCE
-    exe = tmp_path / "thread_host"
-    proc = subprocess.run(compiler() + ["-target", "x86_64-linux-gnu", "-O2", "-std=c11", "-I",
-                                        str(fmi_headers()), "-o", str(exe), str(HOST_SOURCE),
-                                        "-lpthread", "-ldl"], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    return exe
 
 
 # ------------------------------------------------------------- the Python hosts
