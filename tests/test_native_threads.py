@@ -18,8 +18,8 @@ from fmu_host import Instance
 
 HOST_SOURCE = Path(__file__).resolve().parent / "native" / "thread_host.c"
 STEPS, H = 1000, 1e-3
-# Each instance's held inputs: two trucks under other lateral accelerations (one lifts a wheel
-# within the second), the pneumatics under other held strokes of their four corners.
+# Each instance's held inputs: two trucks under other lateral accelerations (the second lifts
+# its front right wheel within the run), the pneumatics under other held strokes and rates.
 JOBS = (
     ("TruckMultibody", {"a_y": -1.5}),
     ("TruckMultibody", {"a_y": -6.9}),

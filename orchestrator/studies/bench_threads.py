@@ -8,8 +8,9 @@ initialised first, and the threads start together at a barrier.  ``steps_per_s``
 thread's steps over the wall time until the last one ends, the fastest of ``repeat`` rounds;
 ``scaling`` is the largest thread count's rate over one thread's, both measured in the same
 call.  A native FMU shares nothing between instances and fmpy's ctypes calls release the GIL,
-so its steps overlap, up to the master's own Python between the calls (which holds the GIL);
-a Python-runtime FMU runs its slave under the GIL and scales at most to 1.
+so its steps overlap, up to the host's own Python between the calls (which holds the GIL); a
+Python-runtime FMU's slave holds the GIL too, so only the C parts of its calls overlap.  On a
+machine busy with other work two threads also win a larger share of it than one.
 """
 from __future__ import annotations
 
