@@ -1,8 +1,8 @@
 """Instances of the native FMUs share nothing: the truck and the pneumatics (OE, balanced),
 several instances of each with other inputs, stepped all at once on threads of a C host
 (``tests/native/thread_host.c``, pthreads, an empty environment) and on Python threads through
-fmpy (whose ctypes calls release the GIL) end, every output of every step, where each ends
-stepped alone (docs/native.md "Threads")."""
+fmpy (whose ctypes calls release the GIL; FMI 2.0 and FMI 3.0) end, every output of every
+step, where each ends stepped alone (docs/native.md "Threads")."""
 from __future__ import annotations
 
 import math
@@ -11,6 +11,7 @@ import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fmpy import read_model_description
 
@@ -111,3 +112,31 @@ def test_instances_on_python_threads_give_the_sequential_results(native_all_fmus
     names = [v.name for v in _outputs(read_model_description(str(runs[1][0])))]
     front_right = [row[names.index("F_tire_fr")] for row in alone[1]]
     assert front_right[0] > 0.0 and front_right[-1] == 0.0  # -6.9 m/s2 lifts that wheel
+
+
+def _fmi3_run(fmu, start):
+    """fmpy's ``simulate_fmu`` of an FMI 3.0 FMU, 1 s in 1 ms steps, every output recorded."""
+    from fmpy import simulate_fmu
+    outputs = [v.name for v in _outputs(read_model_description(str(fmu)))]
+    return simulate_fmu(str(fmu), start_values=start, output=outputs, stop_time=STEPS * H,
+                        step_size=H, output_interval=H)
+
+
+def test_fmi3_instances_on_python_threads_give_the_sequential_results(native_all_fmus):
+    """The FMI 3.0 FMUs (arrays for the corners) likewise, through fmpy's ``simulate_fmu``."""
+    def strokes(x):
+        return {"x": [x, -x, x, -x]}
+    runs = [(native_all_fmus["TruckMultibody_fmi3"], {"a_y": -1.5}),
+            (native_all_fmus["TruckMultibody_fmi3"], {"a_y": -6.9}),
+            (native_all_fmus["PneumaticSuspensionOE_fmi3"], strokes(0.02)),
+            (native_all_fmus["PneumaticSuspensionOE_fmi3"], strokes(-0.01)),
+            (native_all_fmus["PneumaticSuspensionBalanced_fmi3"], strokes(0.02)),
+            (native_all_fmus["PneumaticSuspensionBalanced_fmi3"], strokes(0.03))]
+    alone = [_fmi3_run(*run) for run in runs]
+    with ThreadPoolExecutor(len(runs)) as pool:
+        together = list(pool.map(lambda run: _fmi3_run(*run), runs))
+    for a, b in zip(alone, together):
+        assert a.dtype.names == b.dtype.names and len(a) == STEPS + 1
+        assert all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
+    assert not np.array_equal(alone[0]["roll"], alone[1]["roll"])
+    assert not np.array_equal(alone[2]["F"], alone[3]["F"])
