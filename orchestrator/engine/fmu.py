@@ -212,7 +212,8 @@ def cleanup_extracted():
 
 
 class RealPort:
-    """A fixed list of Real variables read or written with one FMI call."""
+    """A fixed list of Real variables read or written with one FMI call (its arguments built
+    once: the value references, their count as a ``size_t``, the value buffer)."""
 
     def __init__(self, instance, names):
         self.instance = instance
@@ -221,6 +222,7 @@ class RealPort:
         self.n = len(vrs)
         self.vr = (fmi2ValueReference * self.n)(*vrs)
         self.buffer = (fmi2Real * self.n)()
+        self.count = ctypes.c_size_t(self.n)
 
 
 class DerivativePort(RealPort):
@@ -249,6 +251,17 @@ class RawFunctions:
         if function.argtypes is None:  # fmpy did not declare it: calling it would be unsafe
             raise KeyError(f"{name}: fmpy did not declare its argument types")
         return function
+
+
+def unconverted(function):
+    """The C function behind a ctypes callable of fmpy's, called without argument
+    conversion: each argument must already be its C type (``c_void_p``, ``c_size_t``,
+    ``c_double``, ctypes arrays).  The per-step calls of a run go through it: ctypes' checks
+    of declared argument types cost about half of such a call (0.3 of 0.55 us measured)."""
+    address = ctypes.cast(function, ctypes.c_void_p).value
+    call = ctypes.CFUNCTYPE(function.restype)(address)
+    call.argtypes = None  # any arguments, passed as the C objects they are
+    return call
 
 
 class FMUInstance:
@@ -293,6 +306,18 @@ class FMUInstance:
         self._doStep = self._raw["fmi2DoStep"]
         self._setReal = self._raw["fmi2SetReal"]
         self._getReal = self._raw["fmi2GetReal"]
+        self._bind_step_calls()
+
+    def _bind_step_calls(self):
+        """The calls of every communication step, bound once without argument conversion
+        (:func:`unconverted`), and their fixed arguments as C objects."""
+        self._handle = ctypes.c_void_p(self._c)
+        self._set_fast = unconverted(self._setReal)
+        self._get_fast = unconverted(self._getReal)
+        self._step_fast = unconverted(self._doStep)
+        self._step_h = ctypes.c_double(0.0)  # the last step size given, reused while it holds
+        self._true = ctypes.c_int(1)
+        self._derivatives_fast = None  # bound at its first use: not every FMU has it
 
     def _open(self, path, name, logger, debug_logging):
         """What every FMI version does first: the file extracted, its model description
@@ -373,10 +398,12 @@ class FMUInstance:
         """``fmi2SetRealInputDerivatives`` of ``port``'s inputs and orders: they hold for the
         next :meth:`do_step` only."""
         buf = port.buffer
-        for i, v in enumerate(values):
-            buf[i] = v
-        self._check("fmi2SetRealInputDerivatives",
-                    self._raw["fmi2SetRealInputDerivatives"](self._c, port.vr, port.n, port.order, buf))
+        buf[:] = values  # a sequence of another length is a ValueError
+        if self._derivatives_fast is None:
+            self._derivatives_fast = unconverted(self._raw["fmi2SetRealInputDerivatives"])
+        status = self._derivatives_fast(self._handle, port.vr, port.count, port.order, buf)
+        if status:
+            self._check("fmi2SetRealInputDerivatives", status)
 
     def get_output_derivatives(self, port):
         """``fmi2GetRealOutputDerivatives`` of ``port``'s outputs and orders."""
@@ -387,12 +414,18 @@ class FMUInstance:
 
     def set(self, port, values):
         # One slice assignment (a C loop; a sequence of another length is a ValueError).
-        port.buffer[:] = values
-        self._check("fmi2SetReal", self._setReal(self._c, port.vr, port.n, port.buffer))
+        buf = port.buffer
+        buf[:] = values
+        status = self._set_fast(self._handle, port.vr, port.count, buf)
+        if status:
+            self._check("fmi2SetReal", status)
 
     def get(self, port):
-        self._check("fmi2GetReal", self._getReal(self._c, port.vr, port.n, port.buffer))
-        return port.buffer[:]
+        buf = port.buffer
+        status = self._get_fast(self._handle, port.vr, port.count, buf)
+        if status:
+            self._check("fmi2GetReal", status)
+        return buf[:]
 
     def set_parameters(self, values):
         """Set start values by name (real or Boolean) before initialisation."""
@@ -433,7 +466,10 @@ class FMUInstance:
 
     def do_step(self, t, h):
         self.time = t
-        status = self._doStep(self._c, t, h, 1)
+        step_h = self._step_h
+        if step_h.value != h:
+            step_h.value = h
+        status = self._step_fast(self._handle, ctypes.c_double(t), step_h, self._true)
         if status:
             self._check("fmi2DoStep", status)
 
