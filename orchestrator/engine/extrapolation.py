@@ -116,17 +116,24 @@ def polynomial_derivatives(times, history, order):
     """
     F, F1, F2 = history
     n = min(order, len(times) - 1)
-    zeros = [0.0] * len(F)
     if n <= 0 or F1 is None:
+        zeros = [0.0] * len(F)
         return list(F), zeros, list(zeros)
     h1 = times[0] - times[1]
-    slopes = [(f - f1) / h1 for f, f1 in zip(F, F1)]
     if n == 1 or F2 is None:
-        return list(F), slopes, zeros
+        return list(F), [(f - f1) / h1 for f, f1 in zip(F, F1)], [0.0] * len(F)
     # Newton form about t_k: q(s) = F + d1 s + d2 s (s + h1): q'(0) = d1 + d2 h1, q''(0) = 2 d2.
+    # One pass over the signals (a master calls this every step); the same operations in the
+    # same order as the formula, so the same bits.
     h2 = times[1] - times[2]
-    d2 = [(d1 - (f1 - f2) / h2) / (h1 + h2) for d1, f1, f2 in zip(slopes, F1, F2)]
-    return list(F), [d1 + c * h1 for d1, c in zip(slopes, d2)], [2.0 * c for c in d2]
+    h12 = h1 + h2
+    first, second = [], []
+    for f, f1, f2 in zip(F, F1, F2):
+        d1 = (f - f1) / h1
+        d2 = (d1 - (f1 - f2) / h2) / h12
+        first.append(d1 + d2 * h1)
+        second.append(2.0 * d2)
+    return list(F), first, second
 
 
 def input_derivatives(signal, t, H, order):

@@ -15,6 +15,8 @@ keeps everything else to itself.
 """
 from __future__ import annotations
 
+from operator import gt, lt
+
 from pneumaroll.layout import CORNERS
 from pneumaroll.truck import ALL_CORNERS
 
@@ -54,6 +56,10 @@ class StepExtremes:
         for instance, port in self._ports:
             values += instance.get(port)
         low, high, changed = self._low, self._high, False
+        # Most steps move no extreme: compared in C first (map over operator), walked only
+        # when one moved.
+        if not (any(map(lt, values, low)) or any(map(gt, values, high))):
+            return
         for i, v in enumerate(values):
             if v < low[i]:
                 low[i], self._low_at[i], changed = v, t, True
