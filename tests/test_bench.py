@@ -97,3 +97,11 @@ def test_the_fmi_calls_of_a_step_are_timed_per_fmu_with_its_runtime(result):
         assert isinstance(entry["native"], bool)
         for key in ("set_us", "do_step_us", "get_us"):
             assert _positive(entry[key]), key
+
+
+def test_the_masters_own_python_per_step_is_timed_per_layout(result):
+    res, _ = result
+    assert set(res["master"]) == {"oe", "balanced"}
+    for entry in res["master"].values():
+        assert set(entry) == {"hold_us", "hold_cpu_us", "default_us", "default_cpu_us"}
+        assert all(_positive(v) for v in entry.values()), entry

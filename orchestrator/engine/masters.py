@@ -156,6 +156,7 @@ class CoSimulationMaster:
         self._ext_varying = [(i, sig) for i, sig in enumerate(self._ext)
                              if not isinstance(sig, Constant)]
         self._ext_values = [sig.value if isinstance(sig, Constant) else 0.0 for sig in self._ext]
+        self._ext_zeros = [0.0] * len(self._ext)
         self.recording = True  # read the full output vectors at the coming instant
         self.observers = []  # observer.observe(master, t) after every accepted step
         # Further units stepped beside the pair (a steered vehicle's yaw plane,
@@ -196,8 +197,7 @@ class CoSimulationMaster:
             return
         F, dF, ddF = polynomial_derivatives(self._history_times(t),
                                             (self.F_now, self.F_prev, self.F_prev2), self.order)
-        values = list(self._ext_values)
-        first, second = [0.0] * len(values), [0.0] * len(values)
+        values, first, second = list(self._ext_values), self._ext_zeros[:], self._ext_zeros[:]
         for i, sig in self._ext_varying:
             values[i], first[i], second[i] = input_derivatives(sig, t, self.H, self.order)
         s.truck.set(s.truck_in, F + values)
@@ -392,9 +392,8 @@ class CoSimulationMaster:
         truck pushed with the held force, the pneumatics answered with forces that moved from
         ``F(t_k)`` to ``F(t_k+1)`` (trapezoid)."""
         dW = 0.0
-        for i in range(4):
-            dx = self.xv[i] - x_before[i]
-            dW += (0.5 * (F_before[i] + self.F_now[i]) - F_held[i]) * dx
+        for x, xb, fb, fn, fh in zip(self.xv, x_before, F_before, self.F_now, F_held):
+            dW += (0.5 * (fb + fn) - fh) * (x - xb)
         return dW
 
     def partial_result(self):

@@ -41,6 +41,8 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "load_s": float, "load": {"extract_s", "instantiate_init_s", "per_fmu": {name: s}},
       "peak_rss_mb": float,
       "calls": {FMU name: {"native", "set_us", "do_step_us", "get_us"}},  # .bench_calls
+      "master": {layout: {"hold_us", "hold_cpu_us", "default_us", "default_cpu_us"}},
+      # the master's own Python per step over null FMUs (.bench_master)
       "cpu": {"model": str, "cores": int, "machine": str},
       "load_average": [[1, 5, 15 min] before, [...] after],
       "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
@@ -67,10 +69,12 @@ from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
 from ..engine.coupling import CoupledFMUs
 from .bench_calls import time_calls
 from .bench_floor import build_floor_fmu
+from .bench_master import master_figures
 from .bench_kernels import KEYS as SUBSTEP_KEYS, time_substeps
 from ..engine.fmu import FMUInstance, extract_once
 from ..records.temp_folders import make_temp_dir
 from ..engine.masters import JacobiMaster
+from ..engine.registry import DEFAULT_EXTRAPOLATION
 from ..inputs.overrides import resolve
 from ..inputs.fmu_files import FMU_NAMES, fmu_path
 from ..engine.single_run import LAYOUTS, run, versions
@@ -83,7 +87,7 @@ LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
             "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts",
-            "accuracy", "calls")
+            "accuracy", "calls", "master")
 """Top-level keys every result has (see the module docstring for the rest)."""
 
 
@@ -208,6 +212,9 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
     calls = {FMU_NAMES[k]: time_calls(p, k, repeat=repeat) for k, p in paths.items()}
     result = _bench_result(sc, step, repeat, entries, accuracy, load_info, load_before)
     result["calls"] = calls
+    say("timing the master's own Python per step")
+    result["master"] = {lay: master_figures(sc, lay, step, base.step, DEFAULT_EXTRAPOLATION,
+                                            repeat) for lay in layouts}
     return result
 
 
@@ -297,6 +304,9 @@ def format_table(res):
     lines += ["", "FMI calls of one step [us] (set inputs / doStep / get outputs):"] + [
         f"  {name} ({'native' if c['native'] else 'Python runtime'}): {c['set_us']:.1f} / "
         f"{c['do_step_us']:.1f} / {c['get_us']:.1f}" for name, c in res.get("calls", {}).items()]
+    lines += ["", "the master's own Python per step [us] (null FMUs; wall / CPU): " + ", ".join(
+        f"{lay} hold {m['hold_us']:.1f} / {m['hold_cpu_us']:.1f}, default {m['default_us']:.1f}"
+        f" / {m['default_cpu_us']:.1f}" for lay, m in res.get("master", {}).items())]
     load_info = res["load"]
     lines += ["", f"worst case: floor_ratio {res['floor_ratio']:.2f}, realtime_factor "
                   f"{res['realtime_factor']:.1f}x, cosim {res['cosim_wall_s']:.3f} s",
