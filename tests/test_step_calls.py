@@ -133,3 +133,30 @@ def test_the_master_bench_steps_the_default_configuration_over_null_fmus():
     assert float(abs(result["truck.roll"]).max()) == 0.0  # null FMUs: nothing moves
     wall, cpu = time_master(scenario, "oe", scenario.step, 2, repeat=1)
     assert 0.0 < cpu < 1e-3 and 0.0 < wall
+
+
+def _rewritten(source, target, old, new):
+    """``source`` copied to ``target`` with ``old`` replaced by ``new`` in its
+    modelDescription.xml (every other entry as it was)."""
+    import zipfile
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                assert old.encode() in data
+                data = data.replace(old.encode(), new.encode())
+            dst.writestr(info, data)
+
+
+def test_a_changed_fmu_file_is_extracted_again_not_served_from_the_process_cache(fmus, tmp_path):
+    """Runs of one process share one extraction per FMU (a sweep worker's runs, a bench's), keyed
+    by the file's SHA-256, not its path: a file rewritten in place is read afresh."""
+    source = fmus["TruckMultibody"]
+    path = tmp_path / "TruckMultibody.fmu"
+    _rewritten(source, path, 'description="9-DOF', 'description="first 9-DOF')
+    first_dir, first_md, first_sha = fmu_module.extract_once(path)
+    assert fmu_module.extract_once(path)[0] == first_dir  # unchanged: the same folder again
+    _rewritten(source, path, 'description="9-DOF', 'description="second 9-DOF')
+    second_dir, second_md, second_sha = fmu_module.extract_once(path)
+    assert second_sha != first_sha and second_dir != first_dir
+    assert first_md.description.startswith("first") and second_md.description.startswith("second")
