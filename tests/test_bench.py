@@ -108,3 +108,9 @@ def test_the_fmus_are_timed_on_one_and_two_threads_with_their_runtime(result):
         rates = entry["steps_per_s"]
         assert set(rates) == {"1", "2"} and all(_positive(r) for r in rates.values())
         assert entry["scaling"] == pytest.approx(rates["2"] / rates["1"])
+def test_the_masters_own_python_per_step_is_timed_per_layout(result):
+    res, _ = result
+    assert set(res["master"]) == {"oe", "balanced"}
+    for entry in res["master"].values():
+        assert set(entry) == {"hold_us", "hold_cpu_us", "default_us", "default_cpu_us"}
+        assert all(_positive(v) for v in entry.values()), entry

@@ -42,6 +42,8 @@ JSON shape (``pneumaroll bench --json``, :func:`run_bench`)::
       "peak_rss_mb": float,
       "calls": {FMU name: {"native", "set_us", "do_step_us", "get_us"}},  # .bench_calls
       "threads": {FMU name: {"native", "steps_per_s": {"1": rate, "2": rate}, "scaling"}},  # .bench_threads
+      "master": {layout: {"hold_us", "hold_cpu_us", "default_us", "default_cpu_us"}},
+      # the master's own Python per step over null FMUs (.bench_master)
       "cpu": {"model": str, "cores": int, "machine": str},
       "load_average": [[1, 5, 15 min] before, [...] after],
       "versions": {"pneumaroll", "fmpy", "numpy", "python", "pythonfmu"}
@@ -68,11 +70,13 @@ from .accuracy_goals import GOALS, format_goals, goal_entry, time_goal
 from ..engine.coupling import CoupledFMUs
 from .bench_calls import time_calls
 from .bench_floor import build_floor_fmu
+from .bench_master import master_figures
 from .bench_kernels import KEYS as SUBSTEP_KEYS, time_substeps
 from .bench_threads import format_threads, time_threads
 from ..engine.fmu import FMUInstance, extract_once
 from ..records.temp_folders import make_temp_dir
 from ..engine.masters import JacobiMaster
+from ..engine.registry import DEFAULT_EXTRAPOLATION
 from ..inputs.overrides import resolve
 from ..inputs.fmu_files import FMU_NAMES, fmu_path
 from ..engine.single_run import LAYOUTS, run, versions
@@ -85,7 +89,7 @@ LAYOUT_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
 
 TOP_KEYS = ("cosim_wall_s", "floor_wall_s", "floor_ratio", "realtime_factor",
             "monolithic_wall_s", "load_s", "peak_rss_mb", "cpu", "versions", "layouts",
-            "accuracy", "calls", "threads")
+            "accuracy", "calls", "threads", "master")
 """Top-level keys every result has (see the module docstring for the rest)."""
 
 
@@ -212,6 +216,9 @@ def run_bench(scenario="cornering", step=1e-3, stop_time=None, layouts=LAYOUTS,
     result["calls"] = calls
     say("timing the FMUs on threads")
     result["threads"] = {FMU_NAMES[k]: time_threads(p, k, repeat=repeat) for k, p in paths.items()}
+    say("timing the master's own Python per step")
+    result["master"] = {lay: master_figures(sc, lay, step, base.step, DEFAULT_EXTRAPOLATION,
+                                            repeat) for lay in layouts}
     return result
 
 
@@ -302,6 +309,9 @@ def format_table(res):
         f"  {name} ({'native' if c['native'] else 'Python runtime'}): {c['set_us']:.1f} / "
         f"{c['do_step_us']:.1f} / {c['get_us']:.1f}" for name, c in res.get("calls", {}).items()]
     lines += format_threads(res.get("threads"))
+    lines += ["", "the master's own Python per step [us] (null FMUs; wall / CPU): " + ", ".join(
+        f"{lay} hold {m['hold_us']:.1f} / {m['hold_cpu_us']:.1f}, default {m['default_us']:.1f}"
+        f" / {m['default_cpu_us']:.1f}" for lay, m in res.get("master", {}).items())]
     load_info = res["load"]
     lines += ["", f"worst case: floor_ratio {res['floor_ratio']:.2f}, realtime_factor "
                   f"{res['realtime_factor']:.1f}x, cosim {res['cosim_wall_s']:.3f} s",
