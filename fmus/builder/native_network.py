@@ -10,22 +10,33 @@ Everything of the network in it is generated from the Python physics:
   the RK4 sub-steps, the derivatives, the outputs);
 - the airspring's area and volume laws (the stroke check), translated likewise.
 
-The network's plan is the one of the FMU's start values: a parameter set that needs another
-plan (a valve lag, the heat model, a transport delay, error-controlled sub-steps, compliant
-airsprings) is refused by a guard naming why; such an FMU is built with ``--runtime python``.
+The model carries one *variant* per plan a parameter set can select (a valve lag or none, the
+heat model or none, ``lump_hose_volume`` true or false): each variant's numbers traced on its
+own, one kernel per distinct plan shared by the variants of that plan.  At initialisation the
+glue takes the first variant whose plan choice holds for the parameters
+(:func:`pneumaroll.network.plan_choices`, traced: :func:`pneumaroll.network_c.trace_plan_choice`).
+A choice no variant carries (radially compliant airsprings: their pressure is the airspring's
+own iteration, which the C kernel does not translate; a transport delay;
+error-controlled sub-steps) is refused naming why; such an FMU is built with ``--runtime python``.
 """
 from __future__ import annotations
 
+import dataclasses
+import itertools
+import re
 import xml.etree.ElementTree as ET
 
 from pneumaroll import airspring, kernel_c, network, network_c, time_constants
 from pneumaroll.interface import pneumatic_interface
 from pneumaroll.layout import CORNERS
-from pneumaroll.parameters import PneumaticParams
+from pneumaroll.parameters import ParameterError, PneumaticParams
+from pneumaroll.plan import NetworkPlan
+from pneumaroll.tracing import c_function
 
 from . import native_tables
 from .native_constants import SUBSTEP_HEADER, substep_header
 from .native_tables import arrays_c, c_string, fmi3_arrays, scalar_variables, variables_c
+
 
 GLUE = "network_model.c"
 RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h")
@@ -33,10 +44,107 @@ RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h")
 STRUCTURAL = {
     # boolean parameter: why its other value needs the Python runtime
     "transport_delay": "a transport delay's packets of air in transit",
-    "lump_hose_volume": "another set of node volumes",
 }
-"""The boolean parameters, whose values choose the network's formulas: the native model is
-generated for the FMU's start values of these."""
+"""The boolean parameters, whose values choose the network's formulas, that no variant
+changes: the native model is generated for the FMU's start values of these."""
+
+SWITCHES = {
+    # plan choice: the parameter that switches it on, a value of it to trace with, what it is
+    "has_lag": ("tau_valve", 0.05, "a valve spool lag"),
+    "has_heat": ("heat_transfer_coefficient", 10.0, "the airsprings' heat model"),
+    "compliant_springs": ("radial_compliance", 1e-9, "radially compliant airsprings"),
+}
+"""The plan choices of :func:`pneumaroll.network.plan_choices` a number switches, each with
+the parameters that switch it (a valve's own ``tau_valve_<valve>`` too) and the value a
+variant is traced at when the start values have it off: any value in the parameter's
+plausible range (only the branches the physics takes on it are recorded; the C refuses a set
+that would branch otherwise)."""
+
+
+@dataclasses.dataclass
+class Variant:
+    """One plan a parameter set can select: the parameters it is traced at, its plan choice
+    traced, and either the network traced (a variant the model carries) or why not."""
+
+    params: object
+    choice: object
+    traced: object = None
+    refused: str = ""
+
+
+def _lags(layout, params):
+    return [params.valve_parameter(v, "tau_valve") for v in layout.valves]
+
+
+def _switched(layout, params, choice, on):
+    """``params`` with plan choice ``choice`` on or off: its parameter (and each valve's own
+    ``<parameter>_<valve>``) at the traced value, or 0."""
+    name, value, _ = SWITCHES[choice]
+    if network.plan_choices(params, _lags(layout, params))[choice] == on:
+        return params
+    fields = [f.name for f in dataclasses.fields(params)
+              if f.name == name or f.name.startswith(name + "_")]
+    return dataclasses.replace(params, **{f: value if on else 0.0 for f in fields})
+
+
+def _untranslatable(layout, choices):
+    """The switches on in ``choices`` that alone make a plan the C translation does not cover
+    (:func:`pneumaroll.kernel_c.compilable`)."""
+    off = {c: False for c in SWITCHES}
+    return [c for c in SWITCHES if choices[c] and not kernel_c.compilable(
+        NetworkPlan.from_layout(layout, **{**choices, **off, c: True}))]
+
+
+def _variant(layout, params):
+    choices = network.plan_choices(params, _lags(layout, params))
+    variant = Variant(params, network_c.trace_plan_choice(layout, params))
+    if not kernel_c.compilable(NetworkPlan.from_layout(layout, **choices)):
+        why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
+               for c in _untranslatable(layout, choices)] or ["the network's plan"]
+        variant.refused = (f"{'; '.join(why)}: a kernel the C translation does not cover (it "
+                           "calls back into Python); build it with --runtime python")
+        return variant
+    try:
+        variant.traced = network_c.trace_network(layout, params)
+    except ParameterError as error:  # a choice this layout cannot take (the Python refuses it)
+        variant.refused = f"{error}"
+    return variant
+
+
+def variants(layout, params):
+    """Every plan the parameters can select, the start values' first: each switch of
+    :data:`SWITCHES` on and off, with ``lump_hose_volume`` true and false (a variant the
+    model does not carry is there once per choice, for its refusal)."""
+    start = network.plan_choices(params, _lags(layout, params))
+    found, refused = [], set()
+    sides = [(start[c], not start[c]) for c in SWITCHES] + [(params.lump_hose_volume,
+                                                           not params.lump_hose_volume)]
+    for combination in itertools.product(*sides):
+        p = dataclasses.replace(params, lump_hose_volume=combination[-1])
+        for choice, on in zip(SWITCHES, combination):
+            p = _switched(layout, p, choice, on)
+        variant = _variant(layout, p)
+        if variant.refused and combination[:-1] in refused:
+            continue  # lump_hose_volume does not change why
+        if variant.refused:
+            refused.add(combination[:-1])
+        found.append(variant)
+    if found[0].refused:
+        raise kernel_c.KernelTranslationError(f"the start values' network: {found[0].refused}")
+    return found
+
+
+_KERNEL_NAME = re.compile(r"^(?:PR_EXPORT|static(?: inline)?)\s[^(;=]*?\b(pr_\w+)\s*\(", re.M)
+
+
+def _renamed_kernel(plan, prefix):
+    """The plan's kernel C (:func:`_prelude_free_kernel`) with each function it defines
+    renamed ``<prefix>pr_...``: several kernels in one file."""
+    source = _prelude_free_kernel(plan)
+    names = sorted(set(_KERNEL_NAME.findall(source)), key=len, reverse=True)
+    if not {"pr_step", "pr_outputs", "pr_derivatives"} <= set(names):
+        raise ValueError("the kernel's C no longer defines pr_step, pr_outputs, pr_derivatives")
+    return re.sub(r"\b(" + "|".join(names) + r")\b", lambda m: prefix + m.group(1), source)
 
 
 def _prelude_free_kernel(plan):
@@ -85,10 +193,93 @@ def _traced_index_c(rows, traced):
             f"{{{', '.join(str(names.index(n)) for n in traced)}}};"]
 
 
+_QUIET = ["#pragma GCC diagnostic push", '#pragma GCC diagnostic ignored "-Wunused-parameter"']
+
+VARIANT_TYPE = """\
+typedef int (*GenNumbers)(const double *P, double *out);
+typedef struct {
+    int lump_hose_volume;             /* the value it was generated for */
+    GenNumbers choice;                /* 0: the parameters select this variant's plan */
+    GenNumbers numbers;               /* its numbers (network_c), NULL: not carried */
+    const char *const *guard_text;
+    const char *refused;              /* why not carried */
+    int k_der, y0, k_out, springs, dead_bands; /* where each part of the numbers starts */
+    int n_state, has_lag, n_jacobian;
+    const int *jacobian;
+    const char *const *state_names;
+    int (*step)(const double *K, double *y, const double *x0, const double *v,
+                const double *acc, double H, int n, double *pj, double *dpj);
+    int (*outputs)(const double *K, const double *y, const double *x, const double *v,
+                   const double *guess, double mass_in_transit, double *out);
+    PrDerivatives derivatives;
+} GenVariant;
+"""
+
+
+def _variant_row(k, variant, kernel):
+    """The C initialiser of variant ``k`` (``kernel``: the prefix of its plan's kernel)."""
+    if variant.refused:
+        return (f"    {{-1, plan_choice{k}, NULL, NULL, {c_string(variant.refused)}, "
+                "0, 0, 0, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, NULL},")
+    t, plan, n = variant.traced, variant.traced.plan, f"NETWORK_NUMBERS{k}"
+    offsets = [t.n_substep, t.n_substep + t.n_derivatives]
+    offsets += [offsets[1] + t.n_state, offsets[1] + t.n_state + t.n_outputs]
+    offsets.append(offsets[3] + 16)
+    return (f"    {{{int(variant.params.lump_hose_volume)}, plan_choice{k}, network_numbers{k}, "
+            f"network_numbers{k}_guard_text, NULL, {', '.join(map(str, offsets))}, "
+            f"{plan.n_state}, {int(plan.has_lag)}, {len(time_constants.jacobian_states(plan))}, "
+            f"GEN_JACOBIAN{k}, GEN_STATE_NAMES{k}, {kernel}pr_step, {kernel}pr_outputs, "
+            f"{kernel}pr_derivatives}},")
+
+
+def _variant_tables(k, variant):
+    plan = variant.traced.plan
+    jacobian = time_constants.jacobian_states(plan)
+    return [f"static const int GEN_JACOBIAN{k}[{max(len(jacobian), 1)}] = "
+            f"{{{', '.join(map(str, jacobian)) or '0'}}};",
+            f"static const char *const GEN_STATE_NAMES{k}[{plan.n_state}] = "
+            + "{" + ", ".join(c_string(n) for n in plan.state_names) + "};"]
+
+
+def variants_c(layout, params):
+    """The C of every variant (:func:`variants`): the parameter checks, each variant's plan
+    choice, numbers and tables, one kernel per distinct plan, and ``GEN_VARIANTS[]``; with
+    the sizes the glue allocates for (the largest state and numbers)."""
+    found = variants(layout, params)
+    carried = [v for v in found if not v.refused]
+    if any(v.traced.trace.parameters != carried[0].traced.trace.parameters for v in carried):
+        raise ValueError("the variants' traces read the parameters in different orders")
+    kernels, parts, rows = {}, [], []
+    for k, variant in enumerate(found):
+        parts += _QUIET + [c_function(variant.choice, f"plan_choice{k}", []),
+                           "#pragma GCC diagnostic pop"]
+        if variant.refused:
+            rows.append(_variant_row(k, variant, ""))
+            continue
+        plan = variant.traced.plan
+        digest = kernel_c.kernel_digest(plan)
+        if digest not in kernels:
+            kernels[digest] = f"k{len(kernels)}_"
+            parts.append(_renamed_kernel(plan, kernels[digest]))
+        parts.append(network_c.c_source(layout, name=f"network_numbers{k}",
+                                        traced=variant.traced))
+        parts += _variant_tables(k, variant)
+        rows.append(_variant_row(k, variant, kernels[digest]))
+    head = [f"#define GEN_N_STATE {max(v.traced.plan.n_state for v in carried)}",
+            f"#define GEN_MAX_NUMBERS {max(len(v.traced.numbers) for v in carried)}",
+            f"#define GEN_N_PARAMETERS {len(carried[0].traced.trace.parameters)}",
+            f"#define GEN_N_VARIANTS {len(found)}",
+            f"#define GEN_N_KERNELS {len(kernels)}", VARIANT_TYPE] + _QUIET + [
+            network_c.checks_source(carried[0].traced, "parameter_checks"),
+            "#pragma GCC diagnostic pop"]
+    return "\n".join(head + parts + ["static const GenVariant GEN_VARIANTS[GEN_N_VARIANTS] = {"]
+                     + rows + ["};", ""]), carried[0].traced
+
+
 def header_source(layout, description2, description3=None):
     """The text of ``model_generated.h`` for the pneumatic FMU of ``layout``."""
     params = _layout_params(layout)
-    traced = network_c.trace_network(layout, params)
+    variants_source, traced = variants_c(layout, params)
     plan = traced.plan
     rows = scalar_variables(description2)
     names = [r[0] for r in rows]
@@ -98,10 +289,9 @@ def header_source(layout, description2, description3=None):
     token = (ET.fromstring(description3).get("instantiationToken") if description3
              else ET.fromstring(description2).get("guid"))
     first_output = names.index(interface.outputs[0].name)
-    jacobian = time_constants.jacobian_states(plan)
     parts = [
         "/* Generated by fmus/builder/native_network.py: do not edit. */",
-        "#include <math.h>", "#include <stddef.h>", "",
+        "#include <math.h>", "#include <stddef.h>", '#include "substep.h"', "",
         f"#define GEN_TOKEN {c_string(token)}",
         f"#define GEN_N_VARIABLES {len(rows)}",
         f"#define GEN_X {names.index('x_' + CORNERS[0])}",
@@ -112,27 +302,20 @@ def header_source(layout, description2, description3=None):
         f"#define GEN_SUBSTEP_TOLERANCE {names.index('substep_tolerance')}",
         f"#define GEN_STROKE_JOUNCE {names.index('stroke_jounce')}",
         f"#define GEN_STROKE_REBOUND {names.index('stroke_rebound')}",
-        f"#define GEN_N_STATE {plan.n_state}",
+        f"#define GEN_LUMP_HOSE_VOLUME {names.index('lump_hose_volume')}",
         f"#define GEN_N_CAP {plan.n_cap}",
         f"#define GEN_N_JUNCTIONS {len(plan.junction_names)}",
         f"#define GEN_MAX_MASS_RATIO {native_tables.c_double(_max_mass_ratio())}",
         f"#define GEN_MAX_DERIVATIVE_ORDER {max(orders.values())}",
-        f"static const int GEN_JACOBIAN[{max(len(jacobian), 1)}] = "
-        f"{{{', '.join(map(str, jacobian)) or '0'}}};",
-        f"#define GEN_N_JACOBIAN {len(jacobian)}",
         f"#define GEN_N_VALVES {len(plan.valves)}",
-        f"#define GEN_HAS_LAG {int(plan.has_lag)}",
         f"static const int GEN_SENSORS[{max(len(plan.valves), 1)}][2] = "
         + "{" + (", ".join("{%d, %d}" % (tuple(v.sensors) + (-1,))[:2] for v in plan.valves) or "{0, -1}") + "};",
-        "static const char *const GEN_STATE_NAMES[GEN_N_STATE] = "
-        + "{" + ", ".join(c_string(n) for n in plan.state_names) + "};",
         "static const char *const GEN_CORNERS[4] = {"
         + ", ".join(c_string(c) for c in CORNERS) + "};", ""]
     parts += variables_c(rows, orders) + [""] + arrays_c(arrays, time_vr) + [""]
     parts += _traced_index_c(rows, traced.trace.parameters) + [""]
     parts += _booleans_c(rows, params) + [""]
-    parts.append(network_c.c_source(layout, params))
-    parts.append(_prelude_free_kernel(plan))
+    parts.append(variants_source)
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_AREA_LAW))
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_VOLUME_LAW))
     parts.append(kernel_c.law_c_function(network.VALVE_CROSSING_LAW))

@@ -20,12 +20,9 @@
 #include "substep.h"
 #include "model_generated.h"
 
-enum { K_SUB = 0, K_DER = NETWORK_NUMBERS_SUBSTEP, Y0 = K_DER + NETWORK_NUMBERS_DERIVATIVES,
-       K_OUT = Y0 + NETWORK_NUMBERS_STATE, SPRINGS = K_OUT + NETWORK_NUMBERS_OUTPUTS,
-       DEAD_BANDS = SPRINGS + 16 };
-
 typedef struct {
-    double numbers[NETWORK_NUMBERS_COUNT];
+    int variant; /* index into GEN_VARIANTS, chosen at initialisation */
+    double numbers[GEN_MAX_NUMBERS];
     double y[GEN_N_STATE];
     double pj[GEN_N_JUNCTIONS + 1], dpj[GEN_N_JUNCTIONS + 1]; /* junction guesses (state) */
     double max_substep;
@@ -33,6 +30,7 @@ typedef struct {
 } Data;
 
 #define STATE_SIZE (GEN_N_STATE + 2 * GEN_N_JUNCTIONS)
+#define VARIANT(d) (&GEN_VARIANTS[(d)->variant])
 
 static void say(const ModelContext *ctx, int status, const char *text)
 {
@@ -44,7 +42,7 @@ static void say(const ModelContext *ctx, int status, const char *text)
 /* Whether airspring i's area and volume are positive at compression x (its laws). */
 static int stroke_ok(const Data *d, int i, double x, double *area, double *volume)
 {
-    const double *s = d->numbers + SPRINGS + 4 * i; /* V_design, A0, half_k, k */
+    const double *s = d->numbers + VARIANT(d)->springs + 4 * i; /* V_design, A0, half_k, k */
     *area = airspring_area(x, s[1], s[3]);
     *volume = airspring_volume(x, s[0], s[1], s[2]);
     return *area > 0.0 && *volume > 0.0;
@@ -139,7 +137,8 @@ static int model_outputs(void *model, double *values, const ModelContext *ctx)
         warm = warm && d->pj[j] > 0.0;
         guess[j] = d->pj[j] + d->dpj[j];
     }
-    pr_outputs(d->numbers + K_OUT, d->y, x, v, warm ? guess : NULL, 0.0, values + GEN_FIRST_OUTPUT);
+    VARIANT(d)->outputs(d->numbers + VARIANT(d)->k_out, d->y, x, v, warm ? guess : NULL, 0.0,
+                        values + GEN_FIRST_OUTPUT);
     return MODEL_OK;
 }
 
@@ -151,22 +150,45 @@ static int refuse(const ModelContext *ctx, const char *why)
     return MODEL_ERROR;
 }
 
+/* The first variant whose plan the parameters P choose (its lump_hose_volume as set), or -1. */
+static int chosen_variant(const double *P, const double *values)
+{
+    int lump = values[GEN_LUMP_HOSE_VOLUME] != 0.0;
+    for (int k = 0; k < GEN_N_VARIANTS; k++) {
+        const GenVariant *v = &GEN_VARIANTS[k];
+        if ((v->lump_hose_volume < 0 || v->lump_hose_volume == lump) && v->choice(P, NULL) == 0)
+            return k;
+    }
+    return -1;
+}
+
 static int initialize(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
-    double P[NETWORK_NUMBERS_PARAMETERS > 0 ? NETWORK_NUMBERS_PARAMETERS : 1];
+    double P[GEN_N_PARAMETERS > 0 ? GEN_N_PARAMETERS : 1];
     const char *structure = gen_structure_problem(values);
     if (structure) return refuse(ctx, structure);
-    for (int k = 0; k < NETWORK_NUMBERS_PARAMETERS; k++) P[k] = values[GEN_TRACED[k]];
-    int guard = network_numbers(P, d->numbers);
-    if (guard) return refuse(ctx, network_numbers_guard_text[guard - 1]);
-    memcpy(d->y, d->numbers + Y0, sizeof d->y);
+    for (int k = 0; k < GEN_N_PARAMETERS; k++) P[k] = values[GEN_TRACED[k]];
+    int guard = parameter_checks(P, NULL);
+    if (guard) return refuse(ctx, parameter_checks_text[guard - 1]);
+    int chosen = chosen_variant(P, values);
+    if (chosen < 0)
+        return refuse(ctx, "the parameters select a network plan (pneumaroll.network.plan_choices) "
+                           "that none of this native FMU's variants carries; build it with "
+                           "--runtime python");
+    const GenVariant *v = &GEN_VARIANTS[chosen];
+    if (v->refused) return refuse(ctx, v->refused);
+    d->variant = chosen;
+    guard = v->numbers(P, d->numbers);
+    if (guard) return refuse(ctx, v->guard_text[guard - 1]);
+    memset(d->y, 0, sizeof d->y);
+    memcpy(d->y, d->numbers + v->y0, v->n_state * sizeof(double));
     memset(d->pj, 0, sizeof d->pj);
     memset(d->dpj, 0, sizeof d->dpj);
     d->stroke_logged = 0;
     double work[PR_TIME_CONSTANT_WORK(GEN_N_STATE)], tau;
-    int status = pr_fastest_time_constant(pr_derivatives, d->numbers + K_DER, d->numbers + Y0,
-                                          GEN_N_STATE, GEN_JACOBIAN, GEN_N_JACOBIAN, work, &tau);
+    int status = pr_fastest_time_constant(v->derivatives, d->numbers + v->k_der, d->numbers + v->y0,
+                                          v->n_state, v->jacobian, v->n_jacobian, work, &tau);
     if (status != PR_SUBSTEP_OK) return refuse(ctx, pr_substep_status_message(status));
     d->max_substep = pr_capped_max_substep(values[GEN_MAX_SUBSTEP], pr_stable_substep(tau),
                                            values[GEN_SUBSTEP_TOLERANCE]);
@@ -183,15 +205,16 @@ static int state_problem(const Data *d, double substep, char *why, size_t size)
                        "end of its volume); check the parameters or lower pneumatics.max_substep";
     char head[512];
     snprintf(head, sizeof head, lead, substep);
-    for (int k = 0; k < GEN_N_STATE; k++)
+    for (int k = 0; k < VARIANT(d)->n_state; k++)
         if (!isfinite(d->y[k])) {
-            snprintf(why, size, "%s (state %s is not finite (%.17g))", head, GEN_STATE_NAMES[k], d->y[k]);
+            snprintf(why, size, "%s (state %s is not finite (%.17g))", head,
+                     VARIANT(d)->state_names[k], d->y[k]);
             return 1;
         }
     for (int k = 0; k < GEN_N_CAP; k++)
         if (!(d->y[k] > 0.0)) {
             snprintf(why, size, "%s (air mass %s = %.17g kg: pressure not positive)", head,
-                     GEN_STATE_NAMES[k], d->y[k]);
+                     VARIANT(d)->state_names[k], d->y[k]);
             return 1;
         }
     return 0;
@@ -238,7 +261,7 @@ static int step(void *model, double *values, const double *derivatives, double t
     memcpy(y, d->y, sizeof y);
     memcpy(pj, d->pj, sizeof pj);
     memcpy(dpj, d->dpj, sizeof dpj);
-    pr_step(d->numbers + K_SUB, d->y, values + GEN_X, slope, acc, h, n, d->pj, d->dpj);
+    VARIANT(d)->step(d->numbers, d->y, values + GEN_X, slope, acc, h, n, d->pj, d->dpj);
     if (state_problem(d, h / n, why, sizeof why)) {
         memcpy(d->y, y, sizeof y);
         memcpy(d->pj, pj, sizeof pj);
@@ -271,10 +294,10 @@ static int set_state(void *model, const double *state, const ModelContext *ctx)
             return MODEL_ERROR;
         }
     for (int k = 0; k < GEN_N_CAP; k++) {
-        double most = GEN_MAX_MASS_RATIO * d->numbers[Y0 + k];
+        double most = GEN_MAX_MASS_RATIO * d->numbers[VARIANT(d)->y0 + k];
         if (!(state[k] > 0.0 && state[k] <= most)) {
             snprintf(text, sizeof text, "FMU state: air mass %s = %.17g kg is not in (0, %.3g] kg "
-                     "(at most %g times its static mass)", GEN_STATE_NAMES[k], state[k], most,
+                     "(at most %g times its static mass)", VARIANT(d)->state_names[k], state[k], most,
                      GEN_MAX_MASS_RATIO);
             say(ctx, MODEL_ERROR, text);
             return MODEL_ERROR;
@@ -304,11 +327,11 @@ static double next_event(void *model, const double *values, double h)
 {
     const Data *d = model;
     double first = h;
-    if (GEN_HAS_LAG) return h;
+    if (VARIANT(d)->has_lag) return h;
     for (int i = 0; i < GEN_N_VALVES; i++) {
         double xs = sensed(GEN_SENSORS[i], values + GEN_X), vs = sensed(GEN_SENSORS[i], values + GEN_V);
         if (!(isfinite(xs) && isfinite(vs))) continue;
-        double s = valve_crossing(xs, vs, d->numbers[DEAD_BANDS + i], h);
+        double s = valve_crossing(xs, vs, d->numbers[VARIANT(d)->dead_bands + i], h);
         if (s > 0.0 && s < first) first = s;
     }
     return first;

@@ -46,7 +46,8 @@ from .plan import NetworkPlan, NodeKind, Source
 from .valve import LevelingValveModel
 
 __all__ = ["JUNCTION_ATOL", "JUNCTION_MAX_ITER", "JUNCTION_RTOL", "PneumaticNetwork",
-           "Workspace", "check_parameters", "layout_output_names", "output_names", "outputs"]
+           "Workspace", "check_parameters", "layout_output_names", "output_names", "outputs",
+           "plan_choices"]
 
 
 def check_parameters(layout, params):
@@ -91,6 +92,18 @@ def _check_heat_model(layout, params):
     if on_spring:
         raise ParameterError(f"heat_transfer_coefficient > 0 needs every valve to feed a "
                              f"junction: valve {on_spring[0]!r} feeds an airspring directly")
+
+
+def plan_choices(params, valve_lags):
+    """The structural choices the parameters make (keywords of
+    :meth:`~pneumaroll.plan.NetworkPlan.from_layout`): a spool lag when any valve has one
+    (``valve_lags``: each valve's ``tau_valve``), the layout-wide transport delay, radially
+    compliant airsprings, the heat model.  One function, so that a native model can trace
+    which plan a parameter set selects (:mod:`pneumaroll.network_c`)."""
+    return {"has_lag": params.tau_valve > 0.0 or any(tau > 0.0 for tau in valve_lags),
+            "transport_delay": params.transport_delay,
+            "compliant_springs": params.radial_compliance != 0.0,
+            "has_heat": params.heat_transfer_coefficient > 0.0}
 
 
 class Workspace:
@@ -164,12 +177,10 @@ class PneumaticNetwork:
         # Each valve's spool lag: its own (tau_valve_<valve>) or the layout's.
         self.valve_lags = [params.valve_parameter(v, "tau_valve") for v in layout.valves]
         check_parameters(layout, params)
-        self.has_lag = params.tau_valve > 0.0 or any(tau > 0.0 for tau in self.valve_lags)
+        choices = plan_choices(params, self.valve_lags)
+        self.has_lag = choices["has_lag"]
         plan = self.plan = NetworkPlan.from_layout(
-            layout, has_lag=self.has_lag, transport_delay=params.transport_delay,
-            compliant_springs=params.radial_compliance != 0.0,
-            check_valve=self.valve_model.check_valve,
-            has_heat=params.heat_transfer_coefficient > 0.0)
+            layout, check_valve=self.valve_model.check_valve, **choices)
         self.cap_names = list(plan.cap_names)
         self.junction_names = list(plan.junction_names)
         self.hose_names = list(plan.hose_names)

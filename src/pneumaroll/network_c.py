@@ -44,6 +44,10 @@ class NetworkTrace:
     n_derivatives: int
     n_state: int
     n_outputs: int
+    n_checks: int = 0
+    """The first guards: the parameters' own checks (each value's rule, the cross-checks of
+    :meth:`~pneumaroll.parameters.PneumaticParams._check_consistency`), the same for every
+    plan; the network's guards follow."""
 
 
 def _evaluated(plan, K, kernel):
@@ -60,6 +64,7 @@ def trace_network(layout, params=None):
     with tracing(*TRACED_MODULES):
         p = traced_parameter_set(trace, params, "pneumatics", trace_booleans=False)
         p._check_consistency()
+        n_checks = len(trace.guards)
         net = network.PneumaticNetwork(layout, p)
         K = net.kernel_constants()
         substep = _evaluated(net.plan, K, "substep")
@@ -70,7 +75,36 @@ def trace_network(layout, params=None):
         dead_bands = [K[f"dead_band{v.index}"] for v in net.plan.valves]
     return NetworkTrace(trace, net.plan,
                         substep + derivatives + list(y0) + outputs + springs + dead_bands,
-                        len(substep), len(derivatives), len(y0), len(outputs))
+                        len(substep), len(derivatives), len(y0), len(outputs), n_checks)
+
+
+def trace_plan_choice(layout, params):
+    """The plan choice of ``params`` (:func:`pneumaroll.network.plan_choices`) traced: its
+    trace holds only the choice's guards, so that its C function (:func:`c_choice`) returns 0
+    exactly for the parameter sets that choose the same plan."""
+    trace = Trace()
+    with tracing(*TRACED_MODULES):
+        p = traced_parameter_set(trace, params, "pneumatics", trace_booleans=False)
+        first = len(trace.guards)
+        network.plan_choices(p, [p.valve_parameter(v, "tau_valve") for v in layout.valves])
+    trace.guards = trace.guards[first:]
+    return trace
+
+
+def checks_source(traced, name):
+    """``static int <name>(const double *P, double *out)``: 0, or the 1-based parameter check
+    of ``traced`` (:attr:`NetworkTrace.n_checks`) that refuses ``P``, its reasons as
+    ``<name>_text[]``."""
+    checks = Trace()
+    checks.nodes, checks.parameters = traced.trace.nodes, traced.trace.parameters
+    checks.guards = traced.trace.guards[:traced.n_checks]
+    return "\n".join([c_function(checks, name, []), _texts(f"{name}_text", checks.guards)])
+
+
+def _texts(name, guards):
+    reasons = [g.reason for g in guards] or [""]
+    quoted = ", ".join('"' + r.replace("\\", "\\\\").replace('"', '\\"') + '"' for r in reasons)
+    return f"static const char *const {name}[{len(reasons)}] = {{{quoted}}};"
 
 
 def SPRING_LAW_VALUES(K, i):
@@ -82,13 +116,12 @@ def SPRING_LAW_VALUES(K, i):
             K[f"area_gradient{i}"])
 
 
-def c_source(layout, params=None, name="network_numbers"):
+def c_source(layout, params=None, name="network_numbers", traced=None):
     """The C of the network's numbers: ``static int <name>(const double *P, double *out)``
     (0, or the 1-based guard that refuses ``P``), the guards' reasons as
-    ``<name>_guard_text[]`` and the counts as an enum."""
-    traced = trace_network(layout, params)
-    reasons = [g.reason for g in traced.trace.guards] or [""]
-    quoted = ", ".join('"' + r.replace("\\", "\\\\").replace('"', '\\"') + '"' for r in reasons)
+    ``<name>_guard_text[]`` and the counts as an enum (``traced``: the trace of
+    :func:`trace_network`, made here when not given)."""
+    traced = traced or trace_network(layout, params)
     return "\n".join([
         f"enum {{ {name.upper()}_SUBSTEP = {traced.n_substep}, "
         f"{name.upper()}_DERIVATIVES = {traced.n_derivatives}, "
@@ -97,4 +130,4 @@ def c_source(layout, params=None, name="network_numbers"):
         f"{name.upper()}_COUNT = {len(traced.numbers)}, "
         f"{name.upper()}_PARAMETERS = {len(traced.trace.parameters)} }};",
         c_function(traced.trace, name, traced.numbers),
-        f"static const char *const {name}_guard_text[{len(reasons)}] = {{{quoted}}};", ""])
+        _texts(f"{name}_guard_text", traced.trace.guards), ""])
