@@ -129,7 +129,7 @@ def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(fmus, native_o
 
 @pytest.mark.parametrize("override, words", [
     ({"pneumatics.substep_tolerance": 1e-8}, "substep_tolerance"),
-    ({"pneumatics.tau_valve": 0.05}, "tau_valve"),
+    ({"pneumatics.radial_compliance": 1e-9}, "radial_compliance"),
     ({"pneumatics.transport_delay": True}, "transport_delay"),
 ])
 def test_what_the_native_pneumatics_do_not_cover_is_refused_naming_it(native_oe, override, words):
@@ -137,6 +137,85 @@ def test_what_the_native_pneumatics_do_not_cover_is_refused_naming_it(native_oe,
     assert not result.success
     assert "fmi2ExitInitializationMode" in result.message and words in result.message
     assert "\n" not in result.message
+
+
+def test_a_variants_own_check_refuses_in_the_pythons_words(native_oe):
+    """The master checks a parameter set before it runs; a host that does not meets the
+    native model's check, in the words the Python slave says."""
+    import fmpy
+    messages = []
+    def logger(_env, _name, status, _category, message):
+        messages.append(message.decode())
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        fmpy.simulate_fmu(str(native_oe / "PneumaticSuspensionOE.fmu"), stop_time=0.01,
+                          step_size=1e-3, logger=logger,
+                          start_values={"heat_transfer_coefficient": 25.0, "n": 1.0})
+    refused = [m for m in messages if m.startswith("parameters refused")]
+    assert refused == ["parameters refused: heat_transfer_coefficient > 0 needs n > 1 (the "
+                       "heat model's air has c_v = R / (n - 1)), got n = ..."], messages
+
+
+PLAN_VARIANTS = [
+    {"pneumatics.tau_valve": 0.05},                                   # a valve lag
+    {"pneumatics.heat_transfer_coefficient": 25.0},                   # the heat model
+    {"pneumatics.heat_transfer_coefficient": 25.0, "pneumatics.tau_valve": 0.02},
+    {"pneumatics.lump_hose_volume": False},                           # other node volumes
+    {"pneumatics.lump_hose_volume": False, "pneumatics.tau_valve": 0.01},
+]
+"""Parameter sets whose network has another plan (or other node volumes) than the start
+values': each selects another variant of the native model (docs/native.md).  The values are
+not those the variants were traced at (tau_valve 0.05 is, to show it does not matter)."""
+
+
+def _same_run_bit_for_bit(native_dir, python_dir, scenario, stop, **kwargs):
+    native = run(scenario, stop_time=stop, fmu_dir=native_dir, **kwargs)
+    python = run(scenario, stop_time=stop, fmu_dir=python_dir, **kwargs)
+    assert native.success and python.success, (native.message, python.message)
+    assert native.names == python.names
+    unequal = [n for n in native.names if not np.array_equal(native[n], python[n])]
+    assert not unequal, f"{scenario} {kwargs}: {unequal[:5]}"
+    return native
+
+
+@pytest.fixture(scope="module")
+def default_oe_run(fmus):
+    return run("cornering", layout="oe", stop_time=3.0, fmu_dir=Path(fmus["TruckMultibody"]).parent)
+
+
+@pytest.mark.parametrize("override", PLAN_VARIANTS)
+def test_each_plan_variant_records_the_python_run_bit_for_bit(fmus, native_oe, default_oe_run,
+                                                             override):
+    python_dir = Path(fmus["TruckMultibody"]).parent
+    native = _same_run_bit_for_bit(native_oe, python_dir, "cornering", 3.0, layout="oe",
+                                   overrides=override)
+    # the parameters act: the run is not the default one
+    assert not np.array_equal(native["pneumatics.F_ml"], default_oe_run["pneumatics.F_ml"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("override", PLAN_VARIANTS)
+def test_each_plan_variant_of_balanced_fmi3_and_a_layout_file_bit_for_bit(fmus, native_set,
+                                                                         override):
+    python_dir = Path(fmus["TruckMultibody"]).parent
+    for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3), (str(CROSS_MEMBER), 2)):
+        _same_run_bit_for_bit(native_set, python_dir, "cornering", 3.0, layout=layout,
+                              fmi_version=version, overrides=override)
+
+
+CROSS_MEMBER = Path(__file__).resolve().parent.parent / "examples" / "layouts" / "cross_member.toml"
+
+
+@pytest.fixture(scope="module")
+def native_set(fmus, tmp_path_factory):
+    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the shipped cross_member layout file
+    (FMI 2.0) built native, with the rest of the built set."""
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
+    from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
+    folder = _native_pneumatics_folder(fmus, tmp_path_factory.mktemp("native_set"),
+                                       ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced"), 3)
+    _native_pneumatics_folder(fmus, folder, ("PneumaticSuspensionBalanced",), 2)
+    build_layout_fmu(resolve_layout(str(CROSS_MEMBER)), folder, runtime="native-all")
+    return folder
 
 
 @pytest.mark.slow
