@@ -7,8 +7,10 @@
  *
  * Call errors return fmi3Error with one logged line and change nothing; a step the model cannot
  * take returns fmi3Discard and leaves the instance where it was.  With early return allowed, a
- * step ends at the model's next event (MODEL.next_event).  No intermediate update is offered
- * (providesIntermediateUpdate="false"): a host's callback is never called. */
+ * step ends at the model's next event (MODEL.next_event).  A model with intermediate_pieces
+ * offers intermediate update as the Python binary does (fmi3_cs.c): the step is cut into its
+ * pieces, and at the end of each but the last the inputs move on (MODEL.advance_inputs) and the
+ * host's callback may read the outputs, set the inputs and end the step there. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -26,6 +28,9 @@ struct Instance {
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback logger;
     int early_return_allowed;
+    fmi3IntermediateUpdateCallback update; /* NULL: no intermediate update (host or model) */
+    int host_set;      /* the host set a variable in Intermediate Update Mode in this step */
+    int free_pending;  /* fmi3FreeInstance came from the intermediate-update callback */
 };
 
 /* FMI 3 loggers take the text as it is, not a format. */
@@ -123,19 +128,33 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3LogMessageCallback logger,
                                          fmi3IntermediateUpdateCallback intermediate_update)
 {
-    (void)resource_path; (void)required; (void)intermediate_update;
+    (void)resource_path; (void)required;
     Instance *inst = (Instance *)new_core(sizeof *inst, name, visible, logging_on);
     if (!inst) return NULL;
     inst->environment = environment;
     inst->logger = logger;
     inst->early_return_allowed = early_return_allowed;
+    inst->update = MODEL.intermediate_pieces ? intermediate_update : NULL;
     if (!refused_instantiation(inst, event_mode_used, n_required) && model_start(inst, token))
         return inst;
     model_free(inst);
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance instance) { model_free(instance); }
+/* Freed from inside the intermediate-update callback, the instance would be written to when
+ * the callback returns into fmi3DoStep: the free is deferred until fmi3DoStep returns (the step
+ * ends at that point, with fmi3Error), and said so (the Python binary's words). */
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    Instance *inst = instance_of(instance);
+    if (inst && inst->m.core.state == S_INTERMEDIATE) {
+        say(inst, FMU_ERROR, "fmi3FreeInstance: called from the intermediate-update callback; "
+            "the instance is freed when fmi3DoStep returns (the step ends here, with fmi3Error)");
+        inst->free_pending = 1;
+        return;
+    }
+    model_free(instance);
+}
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolerance_defined,
                                        fmi3Float64 tolerance, fmi3Float64 start,
@@ -216,6 +235,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         variable(inst, function, vr[i], &v);
         for (size_t j = 0; j < v.n; j++) model_set(inst, v.elements[j], values[k++]);
     }
+    if (inst->m.core.state == S_INTERMEDIATE) inst->host_set = 1;
     return fmi3OK;
 }
 
@@ -291,6 +311,53 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
 
 /* --------------------------------------------------------------------- stepping */
 
+/* Hand the host the intermediate point t; 1 when the step ends here (the host asked for it,
+ * early return allowed, or freed the instance). */
+static int intermediate_point(Instance *inst, double t)
+{
+    fmi3Boolean requested = fmi3False;
+    fmi3Float64 when = t;
+    inst->m.core.state = S_INTERMEDIATE;
+    inst->update(inst->environment, t, fmi3True, fmi3True, fmi3False,
+                 inst->early_return_allowed ? fmi3True : fmi3False, &requested, &when);
+    inst->m.core.state = S_STEP;
+    return inst->free_pending || (inst->early_return_allowed && requested);
+}
+
+/* The step [t, t + h] in the model's pieces, as the Python binary's run_step: after each piece
+ * but the last the inputs move on by their rates and the host may read and set; at the end the
+ * inputs the host set before the step are put back unless it set others.  *early: the step
+ * ended at an intermediate point. */
+static int step_in_pieces(Instance *inst, double t, double h, int *early)
+{
+    ModelInstance *m = &inst->m;
+    int n = MODEL.intermediate_pieces(m->model, h), status = FMU_OK;
+    double *held = NULL;
+    if (n < 1) n = 1;
+    for (int i = 0; i < n; i++) {
+        double piece = h / n, t_i = t + piece * i, h_i = i + 1 < n ? piece : h - piece * i;
+        int piece_status = model_step(inst, t_i, h_i);
+        if (piece_status > status) status = piece_status;
+        if (piece_status >= FMU_DISCARD || i + 1 == n) break;
+        if (!held) {
+            held = malloc(MODEL.n_variables * sizeof(double));
+            if (!held) { say(inst, FMU_ERROR, "fmi3DoStep: out of memory"); return FMU_ERROR; }
+            memcpy(held, m->values, MODEL.n_variables * sizeof(double));
+            inst->host_set = 0;
+        }
+        MODEL.advance_inputs(m->values, h_i);
+        m->outputs_stale = 1;
+        if (intermediate_point(inst, t_i + h_i)) { *early = 1; break; }
+    }
+    if (held && !inst->host_set) {
+        for (size_t k = 0; k < MODEL.n_variables; k++)
+            if (MODEL.variables[k].causality == VAR_INPUT) m->values[k] = held[k];
+        m->outputs_stale = 1;
+    }
+    free(held);
+    return status;
+}
+
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_prior,
                       fmi3Boolean *event_handling_needed, fmi3Boolean *terminate, fmi3Boolean *early_return,
                       fmi3Float64 *last_successful_time)
@@ -302,8 +369,13 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h, fmi3B
     if (terminate) *terminate = fmi3False;
     if (early_return) *early_return = fmi3False;
     double length = inst->early_return_allowed ? model_step_length(inst, h) : h;
-    int status = model_step(inst, t, length);
-    if (status < fmi3Discard && early_return) *early_return = length < h ? fmi3True : fmi3False;
+    int early = length < h;
+    int status = inst->update ? step_in_pieces(inst, t, length, &early) : model_step(inst, t, length);
+    if (status < fmi3Discard && early_return) *early_return = early ? fmi3True : fmi3False;
     if (last_successful_time) *last_successful_time = inst->m.core.time;
+    if (inst->free_pending) {
+        model_free(instance);
+        return fmi3Error;
+    }
     return (fmi3Status)status;
 }

@@ -220,4 +220,5 @@ const Model MODEL = {
     GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
     sizeof(Data), TRUCK_N + 1, 2,
     initialize, model_outputs, step, output_derivative, get_state, set_state, next_event,
+    NULL, NULL, /* no intermediate update */
 };

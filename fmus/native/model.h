@@ -74,6 +74,11 @@ typedef struct {
     /* FMI 3.0 early return: the time from now to the model's next event within h (h or more:
      * none; NULL: the model has no events). */
     double (*next_event)(void *model, const double *values, double h);
+    /* FMI 3.0 intermediate update (NULL: none offered): the number of pieces a step of h is
+     * cut into, the host's callback called at the end of each but the last; and between two
+     * pieces, the inputs moved on over a piece of h as the model's step assumes they move. */
+    int (*intermediate_pieces)(const void *model, double h);
+    void (*advance_inputs)(double *values, double h);
 } Model;
 
 extern const Model MODEL;   /* defined by the model file */

@@ -337,9 +337,26 @@ static double next_event(void *model, const double *values, double h)
     return first;
 }
 
+/* FMI 3.0 intermediate update: a step cut into its RK4 sub-steps, as the Python binary cuts it
+ * (fmus/native/fmi3_bridge.py intermediate_pieces; fmi3_cs.c takes 1 outside [1, 1e6)). */
+static int intermediate_pieces(const void *model, double h)
+{
+    const Data *d = model;
+    double pieces = ceil(h / d->max_substep - 1e-9);
+    if (pieces < 1.0) pieces = 1.0;
+    return pieces < 1e6 ? (int)pieces : 1;
+}
+
+/* Between two pieces: each compression moved on by its rate (fmi3_bridge.py advance_inputs). */
+static void advance_inputs(double *values, double h)
+{
+    for (int i = 0; i < 4; i++) values[GEN_X + i] = values[GEN_X + i] + values[GEN_V + i] * h;
+}
+
 const Model MODEL = {
     GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
     sizeof(Data), STATE_SIZE, 0,
     initialize, model_outputs, step, NULL, get_state, set_state,
     GEN_N_VALVES > 0 ? next_event : NULL,
+    GEN_N_VALVES > 0 ? intermediate_pieces : NULL, advance_inputs,
 };
