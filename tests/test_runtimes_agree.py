@@ -197,25 +197,38 @@ def test_each_plan_variant_records_the_python_run_bit_for_bit(fmus, native_oe, d
 def test_each_plan_variant_of_balanced_fmi3_and_a_layout_file_bit_for_bit(fmus, native_set,
                                                                          override):
     python_dir = Path(fmus["TruckMultibody"]).parent
-    for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3), (str(CROSS_MEMBER), 2)):
+    for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3), (str(AUX), 2)):
         _same_run_bit_for_bit(native_set, python_dir, "cornering", 3.0, layout=layout,
                               fmi_version=version, overrides=override)
 
 
-CROSS_MEMBER = Path(__file__).resolve().parent.parent / "examples" / "layouts" / "cross_member.toml"
+LAYOUT_FILES = Path(__file__).resolve().parent.parent / "examples" / "layouts"
+AUX = LAYOUT_FILES / "balanced_aux.toml"
+"""A shipped layout file the native model covers (cross_member's hoses carry a transport
+delay: refused, test below)."""
 
 
 @pytest.fixture(scope="module")
 def native_set(fmus, tmp_path_factory):
-    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the shipped cross_member layout file
+    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the shipped balanced_aux layout file
     (FMI 2.0) built native, with the rest of the built set."""
     from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
     folder = _native_pneumatics_folder(fmus, tmp_path_factory.mktemp("native_set"),
                                        ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced"), 3)
     _native_pneumatics_folder(fmus, folder, ("PneumaticSuspensionBalanced",), 2)
-    build_layout_fmu(resolve_layout(str(CROSS_MEMBER)), folder, runtime="native-all")
+    build_layout_fmu(resolve_layout(str(AUX)), folder, runtime="native-all")
     return folder
+
+
+def test_a_layout_whose_hoses_carry_a_delay_is_refused_at_the_build_naming_them():
+    from pneumaroll.kernel_c import KernelTranslationError
+    from pneumaroll.fmus.builder.native_network import variants
+    from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
+    from pneumaroll.parameters import PneumaticParams
+    cross = resolve_layout(str(LAYOUT_FILES / "cross_member.toml"))
+    with pytest.raises(KernelTranslationError, match="hoses ml-rl, mr-rr carry a transport delay"):
+        variants(cross, PneumaticParams.for_layout(cross))
 
 
 @pytest.mark.slow

@@ -108,6 +108,14 @@ def _variant(layout, params):
         variant.traced = network_c.trace_network(layout, params)
     except ParameterError as error:  # a choice this layout cannot take (the Python refuses it)
         variant.refused = f"{error}"
+        return variant
+    plan = variant.traced.plan
+    if plan.delayed_hoses:  # the kernel's C takes no arrivals: refused, never miscomputed
+        hoses = ", ".join(plan.hose_names[k] for k in plan.delayed_hoses)
+        variant.traced, variant.refused = None, (
+            f"hoses {hoses} carry a transport delay (the layout's own delay or "
+            "transport_delay): packets of air in transit, which this native model does not "
+            "step; build it with --runtime python")
     return variant
 
 
@@ -124,13 +132,13 @@ def variants(layout, params):
         for choice, on in zip(SWITCHES, combination):
             p = _switched(layout, p, choice, on)
         variant = _variant(layout, p)
+        if not found and variant.refused:
+            raise kernel_c.KernelTranslationError(f"the start values' network: {variant.refused}")
         if variant.refused and combination[:-1] in refused:
             continue  # lump_hose_volume does not change why
         if variant.refused:
             refused.add(combination[:-1])
         found.append(variant)
-    if found[0].refused:
-        raise kernel_c.KernelTranslationError(f"the start values' network: {found[0].refused}")
     return found
 
 
