@@ -9,7 +9,9 @@ initial_state`).  This module builds the network once on traced parameters
 checks (each value's rule, :meth:`~pneumaroll.parameters.PneumaticParams._check_consistency`,
 :func:`~pneumaroll.network.check_parameters`) are its guards, and so are the structural
 choices that select the network's plan (a valve lag, the heat model, radial compliance): a
-parameter set that needs another plan than the traced one is refused, naming why.
+parameter set that needs another plan than the traced one is refused, naming why.  Which plan a
+parameter set selects is traced on its own (:func:`trace_plan_choice`), so that a native model
+can carry one traced network per plan and pick the one the parameters choose.
 
 The numbers, in order: the sub-step constants, the derivatives constants, the static state,
 the outputs constants, per airspring the values its area and volume laws take (design
@@ -80,8 +82,9 @@ def trace_network(layout, params=None):
 
 def trace_plan_choice(layout, params):
     """The plan choice of ``params`` (:func:`pneumaroll.network.plan_choices`) traced: its
-    trace holds only the choice's guards, so that its C function (:func:`c_choice`) returns 0
-    exactly for the parameter sets that choose the same plan."""
+    trace holds only the choice's guards, so that its C function
+    (:func:`~pneumaroll.tracing.c_function` with no outputs) returns 0 exactly for the
+    parameter sets that choose the same plan."""
     trace = Trace()
     with tracing(*TRACED_MODULES):
         p = traced_parameter_set(trace, params, "pneumatics", trace_booleans=False)
