@@ -221,14 +221,15 @@ def native_set(fmus, tmp_path_factory):
     return folder
 
 
-def test_a_layout_whose_hoses_carry_a_delay_is_refused_at_the_build_naming_them():
-    from pneumaroll.kernel_c import KernelTranslationError
-    from pneumaroll.fmus.builder.native_network import variants
-    from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
-    from pneumaroll.parameters import PneumaticParams
-    cross = resolve_layout(str(LAYOUT_FILES / "cross_member.toml"))
-    with pytest.raises(KernelTranslationError, match="hoses ml-rl, mr-rr carry a transport delay"):
-        variants(cross, PneumaticParams.for_layout(cross))
+def test_a_layout_whose_hoses_carry_a_delay_is_refused_at_the_build_naming_them(tmp_path, capsys):
+    from pneumaroll.orchestrator.cli import main
+    out = tmp_path / "out"
+    code = main(["build-fmus", "--runtime", "native-all", "--layout",
+                 str(LAYOUT_FILES / "cross_member.toml"), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "layout 'cross_member': hoses ml-rl, mr-rr carry a transport delay" in err
+    assert not out.exists()
 
 
 @pytest.mark.slow

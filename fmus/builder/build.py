@@ -103,8 +103,8 @@ RUNTIMES = {
 }
 """``native`` (the default): the FMUs whose native model covers every parameter set they take
 (the truck) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
-too, whose native model covers fixed sub-steps without transport delay in the plan of their
-start values (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in
+too, whose native model covers fixed sub-steps without transport delay, in every plan their
+parameters select (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in
 the project's binary (the reference)."""
 DEFAULT_RUNTIME = "native"
 

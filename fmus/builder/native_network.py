@@ -95,27 +95,40 @@ def _untranslatable(layout, choices):
         NetworkPlan.from_layout(layout, **{**choices, **off, c: True}))]
 
 
+def _plan_refusal(layout, choices):
+    """Why the native model does not carry the plan of ``choices``, or "": a kernel the C
+    translation does not cover, or hoses with a transport delay (the kernel's C takes no
+    arrivals: refused, never miscomputed)."""
+    plan = NetworkPlan.from_layout(layout, **choices)
+    if not kernel_c.compilable(plan):
+        why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
+               for c in _untranslatable(layout, choices)] or ["the network's plan"]
+        return (f"{'; '.join(why)}: a kernel the C translation does not cover (it calls back "
+                "into Python); build it with --runtime python")
+    if plan.delayed_hoses:
+        hoses = ", ".join(plan.hose_names[k] for k in plan.delayed_hoses)
+        return (f"hoses {hoses} carry a transport delay (the layout's own delay or "
+                "transport_delay): packets of air in transit, which this native model does not "
+                "step; build it with --runtime python")
+    return ""
+
+
+def start_refusal(layout):
+    """Why no native pneumatic FMU of ``layout`` can be built (its start values' plan is one
+    the native model does not carry), or "": checked before a build."""
+    params = _layout_params(layout)
+    return _plan_refusal(layout, network.plan_choices(params, _lags(layout, params)))
+
+
 def _variant(layout, params):
     choices = network.plan_choices(params, _lags(layout, params))
     variant = Variant(params, network_c.trace_plan_choice(layout, params))
-    if not kernel_c.compilable(NetworkPlan.from_layout(layout, **choices)):
-        why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
-               for c in _untranslatable(layout, choices)] or ["the network's plan"]
-        variant.refused = (f"{'; '.join(why)}: a kernel the C translation does not cover (it "
-                           "calls back into Python); build it with --runtime python")
-        return variant
-    try:
-        variant.traced = network_c.trace_network(layout, params)
-    except ParameterError as error:  # a choice this layout cannot take (the Python refuses it)
-        variant.refused = f"{error}"
-        return variant
-    plan = variant.traced.plan
-    if plan.delayed_hoses:  # the kernel's C takes no arrivals: refused, never miscomputed
-        hoses = ", ".join(plan.hose_names[k] for k in plan.delayed_hoses)
-        variant.traced, variant.refused = None, (
-            f"hoses {hoses} carry a transport delay (the layout's own delay or "
-            "transport_delay): packets of air in transit, which this native model does not "
-            "step; build it with --runtime python")
+    variant.refused = _plan_refusal(layout, choices)
+    if not variant.refused:
+        try:
+            variant.traced = network_c.trace_network(layout, params)
+        except ParameterError as error:  # a choice this layout cannot take (the Python refuses it)
+            variant.refused = f"{error}"
     return variant
 
 

@@ -24,7 +24,7 @@ def register(sub):
     p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
                    help="native (default): the truck FMU in C throughout, needing nothing on "
                         "the host; native-all: the pneumatic FMUs too (fixed sub-steps, no "
-                        "transport delay, the plan of their start values: docs/native.md); "
+                        "transport delay, every plan their parameters select: docs/native.md); "
                         "python: every FMU a pythonfmu slave (the reference)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
@@ -43,6 +43,8 @@ def cmd_build_fmus(args):
     if args.layout:
         from ..inputs.layout_files import resolve_layout
         layouts = [resolve_layout(spec) for spec in args.layout]  # all checked before a build
+        if args.runtime == "native-all":
+            _check_native(layouts)
     # Every FMU file it would replace is one pneumaroll built: refused before any build.
     for name in [model_name(layout) for layout in layouts] or list(FMUS):
         for version in versions:
@@ -58,3 +60,15 @@ def cmd_build_fmus(args):
         for name, path in build_all(out, fmi_version=version, runtime=args.runtime).items():
             print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {recorded_in_cache(path)}")
     return 0
+
+
+def _check_native(layouts):
+    """A layout whose native FMU cannot be built (its network's plan is one the native model
+    does not carry): refused in one line before any build."""
+    from pneumaroll.fmus.builder.native_network import start_refusal
+    from .argtypes import CLIError
+    for layout in layouts:
+        why = start_refusal(layout)
+        if why:
+            raise CLIError(f"build-fmus --runtime native-all: layout {layout.name!r}: {why}")
+
