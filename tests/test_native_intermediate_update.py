@@ -10,7 +10,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3True
 
 from pneumaroll.fmus.builder import native_network
-from pneumaroll.fmus.builder.build import build_fmu, fmu_file_name
+from pneumaroll.fmus.builder.build import build_fmu, fmu_file_name, is_stale
 from pneumaroll.layout import OE
 
 H = 5e-3
@@ -24,7 +24,7 @@ def oe_fmi3(fmus, tmp_path_factory):
     folder = tmp_path_factory.mktemp("intermediate")
     built = fmus["PneumaticSuspensionOE"].parent
     python2, python3 = (built / fmu_file_name("PneumaticSuspensionOE", v) for v in (2, 3))
-    if not python3.exists():
+    if is_stale(built, fmi_version=3):  # only the one needed, not the whole FMI 3.0 set
         python3 = build_fmu("PneumaticSuspensionOE", folder, fmi_version=3, runtime="python")
     native = native_network.build_native(python2, folder / "native_fmi3.fmu", python3,
                                          platforms=["linux64"], layout=OE)
