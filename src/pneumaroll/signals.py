@@ -1,14 +1,55 @@
 """Input signals of the scenarios (docs/model.md section 6) as small callable objects.
 
 Each signal is a frozen dataclass with ``__call__(t) -> float``, so scenarios are data and the
-same signal drives the monolithic reference and the co-simulation master.
+same signal drives the monolithic reference and the co-simulation master.  The formulas of the
+shaped signals are laws (:class:`~pneumaroll.inline.Law`), so that the native scenario FMU's C
+is translated from the very statements Python runs (``docs/native.md``).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from .inline import Law
+
+TRAPEZOID_LAW = Law("signal_trapezoid", ("t", "amplitude", "t_on", "t_off", "ramp"), ("value",), """
+if t <= t_on:
+    value = 0.0
+elif t < t_on + ramp:
+    value = amplitude * (t - t_on) / ramp
+elif t <= t_off:
+    value = amplitude
+elif t < t_off + ramp:
+    value = amplitude * (1.0 - (t - t_off) / ramp)
+else:
+    value = 0.0
+""", "The trapezoid's value at t (:class:`Trapezoid`).")
+
+# 3.141592653589793 is math.pi: the C translator takes numbers, not math's constants.
+SINE_LAW = Law("signal_sine", ("t", "amplitude", "frequency", "t_start", "periods"), ("value",), """
+s = t - t_start
+if s <= 0.0 or s >= periods / frequency:
+    value = 0.0
+else:
+    value = amplitude * math.sin(2.0 * 3.141592653589793 * frequency * s)
+""", "The sine's value at t (:class:`Sine`).")
+
+HALF_SINE_LAW = Law("signal_half_sine", ("t", "height", "t_start", "duration"), ("value",), """
+s = t - t_start
+if s <= 0.0 or s >= duration:
+    value = 0.0
+else:
+    value = height * math.sin(3.141592653589793 * s / duration)
+""", "The half-sine bump's value at t (:class:`HalfSineBump`).")
+
+SHAPE_LAWS = {"Trapezoid": TRAPEZOID_LAW, "Sine": SINE_LAW, "HalfSineBump": HALF_SINE_LAW}
+"""The shaped signals' laws by class name; each law's parameters after ``t`` are the class's
+fields in order."""
+
+
+_trapezoid, _sine, _half_sine = (TRAPEZOID_LAW.function, SINE_LAW.function,
+                                HALF_SINE_LAW.function)
 
 
 @dataclass(frozen=True)
@@ -30,15 +71,7 @@ class Trapezoid:
     ramp: float = 0.2
 
     def __call__(self, t):
-        if t <= self.t_on:
-            return 0.0
-        if t < self.t_on + self.ramp:
-            return self.amplitude * (t - self.t_on) / self.ramp
-        if t <= self.t_off:
-            return self.amplitude
-        if t < self.t_off + self.ramp:
-            return self.amplitude * (1.0 - (t - self.t_off) / self.ramp)
-        return 0.0
+        return _trapezoid(t, self.amplitude, self.t_on, self.t_off, self.ramp)
 
 
 @dataclass(frozen=True)
@@ -51,10 +84,7 @@ class Sine:
     periods: float = 1.0
 
     def __call__(self, t):
-        s = t - self.t_start
-        if s <= 0.0 or s >= self.periods / self.frequency:
-            return 0.0
-        return self.amplitude * math.sin(2.0 * math.pi * self.frequency * s)
+        return _sine(t, self.amplitude, self.frequency, self.t_start, self.periods)
 
 
 @dataclass(frozen=True)
@@ -66,10 +96,7 @@ class HalfSineBump:
     duration: float
 
     def __call__(self, t):
-        s = t - self.t_start
-        if s <= 0.0 or s >= self.duration:
-            return 0.0
-        return self.height * math.sin(math.pi * s / self.duration)
+        return _half_sine(t, self.height, self.t_start, self.duration)
 
 
 @dataclass(frozen=True)
