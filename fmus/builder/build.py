@@ -92,17 +92,20 @@ NATIVE_MODELS = {
     # the kind of FMU: the builder module whose build_native(...) writes its native FMU
     "truck": "native_truck",
     "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
+    "scenario": "native_scenario",
 }
-"""The FMUs with a native model (C generated from the physics, ``docs/native.md``).  The
-scenario player is a Python-runtime FMU whatever the choice."""
+"""The FMUs with a native model (C generated from the physics, ``docs/native.md``)."""
+NATIVE_WITH_RESOURCES = ("scenario",)
+"""The kinds whose native build takes the FMU's resources (the scenario player's scenario,
+compiled into its C); any other FMU given resources is built with the Python runtime."""
 RUNTIMES = {
     # runtime: the kinds of NATIVE_MODELS built native
-    "native": ("truck",),
-    "native-all": ("truck", "pneumatics"),
+    "native": ("truck", "scenario"),
+    "native-all": ("truck", "pneumatics", "scenario"),
     "python": (),
 }
 """``native`` (the default): the FMUs whose native model covers every parameter set they take
-(the truck) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
+(the truck, the scenario player) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
 too, whose native model covers fixed sub-steps without transport delay in the plan of their
 start values (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in
 the project's binary (the reference)."""
@@ -326,8 +329,9 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         raise ValueError(f"FMI version {fmi_version!r}: the FMUs are built in FMI 2 or 3")
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime {runtime!r}: one of {', '.join(RUNTIMES)}")
-    if _native_kind(name, row) in RUNTIMES[runtime] and not resources:
-        return _build_native(name, out_dir, h, target, fmi_version, row)
+    kind = _native_kind(name, row)
+    if kind in RUNTIMES[runtime] and (not resources or kind in NATIVE_WITH_RESOURCES):
+        return _build_native(name, out_dir, h, target, fmi_version, row, resources)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
@@ -349,10 +353,11 @@ def _native_kind(name, row):
     attributes = (row or FMUS.get(name) or (None, None, {}))[2]
     if _layout_of(attributes) is not None:
         return "pneumatics"
-    return "truck" if (row or FMUS.get(name, (None,)))[0] == "truck" else None
+    script = (row or FMUS.get(name, (None,)))[0]
+    return script if script in NATIVE_MODELS else None
 
 
-def _build_native(name, out_dir, h, target, fmi_version, row=None):
+def _build_native(name, out_dir, h, target, fmi_version, row=None, resources=None):
     """The native FMU of ``name``: its variables from the Python-runtime FMUs' descriptions
     (built into a temporary folder: the slaves' tables write them), its C from the physics."""
     h = h or source_hash()
@@ -365,13 +370,13 @@ def _build_native(name, out_dir, h, target, fmi_version, row=None):
         level = log.level
         log.setLevel(logging.WARNING)  # the descriptions' builds are a step of this one
         try:
-            python2 = build_fmu(name, tmp, h, row=row, fmi_version=2, runtime="python")
-            python3 = (build_fmu(name, tmp, h, row=row, fmi_version=3, runtime="python")
+            python2 = build_fmu(name, tmp, h, resources, row=row, fmi_version=2, runtime="python")
+            python3 = (build_fmu(name, tmp, h, resources, row=row, fmi_version=3, runtime="python")
                        if int(fmi_version) == 3 else None)
         finally:
             log.setLevel(level)
-        builder.build_native(python2, target, python3, **extra,
-                             resources={BUNDLE_FILE: json.dumps(manifest(h), indent=1).encode()})
+        builder.build_native(python2, target, python3, **extra, resources={
+            **(resources or {}), BUNDLE_FILE: json.dumps(manifest(h), indent=1).encode()})
     log.info("built %s, native (%.0f s)", target, time.monotonic() - started)
     return target
 

@@ -39,6 +39,8 @@ typedef struct {
 typedef struct {
     void *env;
     void (*log)(void *env, int status, const char *text);   /* one message to the host */
+    const double *time;   /* the instance's time: the start time until the first step, then the
+                           * end of the last step (a model whose outputs depend on time reads it) */
 } ModelContext;
 
 typedef struct {

@@ -52,6 +52,7 @@ int model_start(Instance *inst, const char *token)
     }
     m->context.env = inst;
     m->context.log = model_log;
+    m->context.time = &core_of(inst)->time;
     model_clear(m);
     return 1;
 }

@@ -130,4 +130,9 @@ class Sum:
     terms: tuple
 
     def __call__(self, t):
-        return sum(term(t) for term in self.terms)
+        # In order from 0.0, as the native scenario FMU adds them (Python 3.12's sum() of
+        # floats compensates its rounding: another result in the last bits).
+        total = 0.0
+        for term in self.terms:
+            total += term(t)
+        return total
