@@ -22,6 +22,7 @@ import numpy as np
 
 from . import constants
 from .errors import PhysicsError
+from .inline import Law
 from .parameters import TruckParams
 
 TRACTOR_AXLES = ("front", "middle", "rear")
@@ -45,25 +46,38 @@ INPUT_LIMITS = {"speed": (1.0, 60.0), "steer": 0.6, "load": 1.0e6}
 truck), the steer angle's magnitude [rad] (small angles) and a tire load [N]."""
 
 
-def tire_cornering_stiffness(load, coefficient, peak_load):
-    """One tire's cornering stiffness [N/rad] at vertical load ``load`` [N]:
-    ``k Fz (1 - Fz / (2 Fz_peak))`` up to ``Fz_peak``, its maximum ``k Fz_peak / 2`` beyond
-    (the saturation with load: the load a tire loses to load transfer costs its axle less
-    stiffness than the other side gains, and an overloaded tire gains none); 0 off the
-    ground."""
-    if load <= 0.0:
-        return 0.0
-    if load >= peak_load:
-        return 0.5 * coefficient * peak_load
-    return coefficient * load * (1.0 - 0.5 * load / peak_load)
+TIRE_STIFFNESS_LAW = Law("tire_cornering_stiffness", ("load", "coefficient", "peak_load"), ("C",), """
+if load <= 0.0:
+    C = 0.0
+elif load >= peak_load:
+    C = 0.5 * coefficient * peak_load
+else:
+    C = coefficient * load * (1.0 - 0.5 * load / peak_load)
+""", """One tire's cornering stiffness [N/rad] at vertical load ``load`` [N]:
+``k Fz (1 - Fz / (2 Fz_peak))`` up to ``Fz_peak``, its maximum ``k Fz_peak / 2`` beyond
+(the saturation with load: the load a tire loses to load transfer costs its axle less
+stiffness than the other side gains, and an overloaded tire gains none); 0 off the
+ground.""")
+tire_cornering_stiffness = TIRE_STIFFNESS_LAW.function
 
+AXLE_STIFFNESS_LAW = Law("axle_cornering_stiffness", ("left", "right", "tires_per_side", "coefficient", "peak_load"), ("C",), """
+left_C = tire_cornering_stiffness(left / tires_per_side, coefficient, peak_load)
+right_C = tire_cornering_stiffness(right / tires_per_side, coefficient, peak_load)
+C = tires_per_side * (left_C + right_C)
+""", """An axle's cornering stiffness [N/rad] from its two sides' loads [N], each side's
+``tires_per_side`` tires sharing it equally.""", uses=(TIRE_STIFFNESS_LAW,))
+axle_cornering_stiffness = AXLE_STIFFNESS_LAW.function
 
-def axle_cornering_stiffness(left, right, tires_per_side, coefficient, peak_load):
-    """An axle's cornering stiffness [N/rad] from its two sides' loads [N], each side's
-    ``tires_per_side`` tires sharing it equally."""
-    n = tires_per_side
-    return n * (tire_cornering_stiffness(left / n, coefficient, peak_load)
-                + tire_cornering_stiffness(right / n, coefficient, peak_load))
+HELD_STIFFNESS_LAW = Law("held_cornering_stiffness", ("left", "right", "tires_per_side", "coefficient", "peak_load", "friction", "alpha"), ("C",), """
+C = axle_cornering_stiffness(left, right, tires_per_side, coefficient, peak_load)
+limit = friction * (left + right)
+if C * abs(alpha) > limit:
+    C = limit / abs(alpha)
+""", """The cornering stiffness [N/rad] an axle holds over a step: from its sides' loads
+(:data:`AXLE_STIFFNESS_LAW`), capped where ``C |alpha|`` at the step's start would exceed
+``friction`` times the axle's load (the secant through the friction limit: the force
+saturates).  The native FMU's C is translated from it.""", uses=(AXLE_STIFFNESS_LAW,))
+_held_stiffness = HELD_STIFFNESS_LAW.function
 
 
 @dataclass(frozen=True)
@@ -213,13 +227,9 @@ class YawPlaneModel:
         out = []
         for axle, alpha in zip(self.axles, slips):
             k = AXLES.index(axle)
-            left, right = loads[2 * k], loads[2 * k + 1]
-            C = axle_cornering_stiffness(left, right, self._tires[axle],
-                                         p.cornering_coefficient, p.cornering_peak_load)
-            limit = p.friction * (left + right)
-            if C * abs(alpha) > limit:
-                C = limit / abs(alpha)
-            out.append(C)
+            out.append(_held_stiffness(loads[2 * k], loads[2 * k + 1], self._tires[axle],
+                                       p.cornering_coefficient, p.cornering_peak_load,
+                                       p.friction, alpha))
         return out
 
     def accelerations(self, x, u):
