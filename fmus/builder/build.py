@@ -93,6 +93,7 @@ NATIVE_MODELS = {
     "truck": "native_truck",
     "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
     "scenario": "native_scenario",
+    "yaw": "native_yaw",
 }
 """The FMUs with a native model (C generated from the physics, ``docs/native.md``)."""
 NATIVE_WITH_RESOURCES = ("scenario",)
@@ -100,12 +101,12 @@ NATIVE_WITH_RESOURCES = ("scenario",)
 compiled into its C); any other FMU given resources is built with the Python runtime."""
 RUNTIMES = {
     # runtime: the kinds of NATIVE_MODELS built native
-    "native": ("truck", "scenario"),
-    "native-all": ("truck", "pneumatics", "scenario"),
+    "native": ("truck", "yaw", "scenario"),
+    "native-all": ("truck", "pneumatics", "yaw", "scenario"),
     "python": (),
 }
 """``native`` (the default): the FMUs whose native model covers every parameter set they take
-(the truck, the scenario player) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
+(the truck, the yaw plane, the scenario player) are C throughout and need nothing on the host; ``native-all``: the pneumatic FMUs
 too, whose native model covers fixed sub-steps without transport delay in the plan of their
 start values (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in
 the project's binary (the reference)."""

@@ -316,7 +316,34 @@ def _numpy_module():
         zeros, eye, array, lambda v, dtype=None: np.asarray(v, dtype=object), diag)
     module.sqrt = lambda x: _elementwise("sqrt", x)
     module.isfinite = lambda x: True if isinstance(x, Traced) else np.isfinite(x)
+    module.linalg = types.ModuleType("traced_linalg")
+    module.linalg.__dict__.update({k: getattr(np.linalg, k) for k in dir(np.linalg)
+                                   if not k.startswith("__")})
+    module.linalg.inv = _inverse
     return module
+
+
+def _inverse(M):
+    """``numpy.linalg.inv`` of a matrix of traced numbers: Gauss-Jordan elimination without
+    row exchanges (a pivot choice would be a branch on the numbers), so only for the
+    matrices that need none, the symmetric positive definite ones (mass matrices); a zero
+    pivot is a guard.  Its rounding is not LAPACK's (a few units of the last place)."""
+    M = np.asarray(M, dtype=object)
+    if not any(isinstance(x, Traced) for x in M.ravel()):
+        return np.linalg.inv(M.astype(float))
+    n = M.shape[0]
+    work = np.concatenate([M, np.eye(n, dtype=float).astype(object)], axis=1)
+    for k in range(n):
+        pivot = work[k, k]
+        if isinstance(pivot, Traced):
+            with pivot.trace.reason("the inverted matrix (a mass matrix) must have nonzero "
+                                    "pivots: a unit's mass or inertia is not positive"):
+                pivot != 0.0
+        work[k] = work[k] / pivot
+        for i in range(n):
+            if i != k:
+                work[i] = work[i] - work[i, k] * work[k]
+    return work[:, n:]
 
 
 def _elementwise(name, x):

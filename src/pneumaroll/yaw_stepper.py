@@ -98,23 +98,12 @@ class YawPlaneStepper:
     def outputs(self, u, count=None):
         """The outputs at the current state and inputs ``u`` (:data:`OUTPUT_NAMES`)."""
         self.check_inputs(u)
-        m, x, speed = self.model, self.state, u[1]
-        dv, dr, dr_t = m.accelerations(x, speed)
-        g = m.geometry
-        trailer = m.params.trailer
-        r, r_t = x[1], (x[3] if trailer else 0.0)
-        theta = x[2] if trailer else 0.0
-        # The trailer's lateral velocity at its CG, through the hitch (docs/model.md 10.2).
-        v_t = x[0] - g.hitch * r + speed * theta - g.kingpin_to_cg * r_t if trailer else 0.0
-        dv_t = (dv - g.hitch * dr + speed * (r - r_t) - g.kingpin_to_cg * dr_t) if trailer else 0.0
-        a_y = dv + speed * r
-        a_y_t = dv_t + speed * r_t if trailer else 0.0
+        m, x = self.model, self.state
         slips = dict(zip(m.axles, self._slips(u)))
         forces = {axle: x[m.force_index(axle)] for axle in m.axles}
         stiffness = dict(zip(m.axles, m.stiffness(u[2:], list(slips.values()))))
         per_axle = lambda values: [float(values.get(axle, 0.0)) for axle in AXLES]  # noqa: E731
-        return ([float(a_y), float(a_y_t), float(r), float(r_t), float(theta),
-                 float(x[0] / speed), float(v_t / speed)]
+        return ([float(v) for v in motion_outputs(m, x, u[1])]
                 + per_axle(slips) + per_axle(forces) + per_axle(stiffness))
 
     def get_state(self):
@@ -140,3 +129,20 @@ class YawPlaneStepper:
 
     def restore(self, snapshot):
         self.state = snapshot
+
+
+def motion_outputs(model, x, speed):
+    """The first seven outputs (:data:`~pneumaroll.yaw_plane.OUTPUT_NAMES`: the units'
+    lateral accelerations, yaw rates, the articulation and the side slips) at state ``x`` and
+    speed ``speed``; linear in ``x``, so the native FMU's C is traced from it."""
+    dv, dr, dr_t = model.accelerations(x, speed)
+    g = model.geometry
+    trailer = model.params.trailer
+    r, r_t = x[1], (x[3] if trailer else 0.0)
+    theta = x[2] if trailer else 0.0
+    # The trailer's lateral velocity at its CG, through the hitch (docs/model.md 10.2).
+    v_t = x[0] - g.hitch * r + speed * theta - g.kingpin_to_cg * r_t if trailer else 0.0
+    dv_t = (dv - g.hitch * dr + speed * (r - r_t) - g.kingpin_to_cg * dr_t) if trailer else 0.0
+    a_y = dv + speed * r
+    a_y_t = dv_t + speed * r_t if trailer else 0.0
+    return [a_y, a_y_t, r, r_t, theta, x[0] / speed, v_t / speed]

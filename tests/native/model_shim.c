@@ -18,7 +18,7 @@ static void keep(void *env, int status, const char *text)
     (void)env; (void)status;
     snprintf(last, sizeof last, "%s", text);
 }
-static const ModelContext CTX = {NULL, keep};
+static const ModelContext CTX = {NULL, keep, NULL};
 
 EXPORT const char *shim_last(void) { return last; }
 EXPORT void *shim_new(void) { return calloc(1, MODEL.instance_size); }
