@@ -106,3 +106,41 @@ def coupled_run(truck, pneu, n, H, record=("roll",)):
         for name, value in zip(record, truck.get(list(record))):
             out[name].append(value)
     return out
+
+
+def play(path, steps, inputs=None, step_sizes=(1e-3,)):
+    """``[outputs after each step]`` of the FMU ``path`` (FMI 2.0 or 3.0) from t = 0: before
+    step ``k`` the inputs (in the modelDescription's order) are set to ``inputs(t)``; the
+    step size cycles through ``step_sizes``.  Every output in the description's order (an
+    FMI 3.0 array's values flattened)."""
+    import numpy as np
+    from fmpy.fmi3 import FMU3Slave
+    md, folder = unpacked(path)
+    fmi3 = md.fmiVersion.startswith("3")
+    slave = (FMU3Slave if fmi3 else FMU2Slave)(unzipDirectory=folder, guid=md.guid,
+                                               modelIdentifier=md.coSimulation.modelIdentifier)
+    slave.instantiate()
+    size = lambda v: int(np.prod([int(d.start) for d in v.dimensions])) if v.dimensions else 1  # noqa: E731
+    ins = [v for v in md.modelVariables if v.causality == "input"]
+    outs = [v for v in md.modelVariables if v.causality == "output"]
+    vr_in, vr_out = [v.valueReference for v in ins], [v.valueReference for v in outs]
+    if fmi3:
+        n_out = sum(size(v) for v in outs)
+        put, get = (lambda u: slave.setFloat64(vr_in, u)), (lambda: slave.getFloat64(vr_out, n_out))
+        slave.enterInitializationMode(startTime=0.0)
+    else:
+        put, get = (lambda u: slave.setReal(vr_in, u)), (lambda: slave.getReal(vr_out))
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    rows, t = [], 0.0
+    for k in range(steps):
+        if inputs is not None:
+            put(list(inputs(t)))
+        h = step_sizes[k % len(step_sizes)]
+        slave.doStep(t, h)
+        t += h
+        rows.append(list(get()))
+    slave.terminate()
+    slave.freeInstance()
+    return rows

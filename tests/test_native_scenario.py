@@ -128,3 +128,25 @@ def test_a_scenario_the_c_cannot_hold_is_refused_in_one_line(fmus, document, wor
     description = zipfile.ZipFile(fmus["ScenarioPlayer"]).read("modelDescription.xml").decode()
     with pytest.raises(signal_data.SignalDataError, match=words.replace("[", r"\[").replace("]", r"\]")):
         native_scenario.header_source(description, scenario=document)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_built_scenario_fmus_of_both_runtimes_play_the_same_bits(tmp_path, version):
+    """The whole FMU (the FMI layer and its time grid), built with either runtime, through fmpy:
+    bit for bit with steps of two sizes."""
+    import json
+    from fmu_host import play
+    from pneumaroll.fmus.builder.build import build_fmu
+    from pneumaroll.fmus.runtime.scenario_slave import SCENARIO_FILE
+    resources = {SCENARIO_FILE: json.dumps(scenario_document(SIGNALS)).encode()}
+    built = {runtime: build_fmu("ScenarioPlayer", tmp_path / runtime, resources=resources,
+                                fmi_version=version, runtime=runtime)
+             for runtime in ("native", "python")}
+    with zipfile.ZipFile(built["native"]) as archive:
+        assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
+        assert archive.read(f"resources/{SCENARIO_FILE}") == resources[SCENARIO_FILE]
+        assert not [n for n in archive.namelist() if n.endswith(".py")]
+    native, python = (play(built[r], 3000, step_sizes=(1e-3, 2e-3)) for r in ("native", "python"))
+    assert sum(v != 0.0 for row in python for v in row) > 10000
+    assert native == python

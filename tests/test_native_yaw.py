@@ -169,3 +169,20 @@ def test_a_state_beyond_the_models_domain_is_refused(native):
     bad[3] = math.inf
     assert native.shim_set_state(model.model, (D * len(bad))(*bad)) == 3
     assert b"yaw-plane state value 3 is inf: not finite or beyond 1e+07" in native.shim_last()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_built_yaw_plane_fmus_of_both_runtimes_step_alike(tmp_path, version):
+    """The whole FMU through fmpy, built with either runtime, FMI 2.0 and 3.0."""
+    from fmu_host import play
+    from pneumaroll.fmus.builder.build import build_fmu
+    built = {runtime: build_fmu("YawPlane", tmp_path / runtime, fmi_version=version,
+                                runtime=runtime) for runtime in ("native", "python")}
+    with zipfile.ZipFile(built["native"]) as archive:
+        assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
+    static, H = yaw_plane.static_tire_loads(YawPlaneParams()), 5e-3
+    native, python = (np.array(play(built[r], 1600, lambda t: _inputs(t, static), (H,)))
+                      for r in ("native", "python"))
+    scale = np.maximum(np.abs(python).max(axis=0), 1e-6)
+    assert (np.abs(native - python).max(axis=0) / scale).max() <= BOUND

@@ -151,3 +151,45 @@ def test_the_native_balanced_and_fmi3_pneumatics_record_the_python_runs(fmus, tm
             python = run(scenario, layout=layout, fmi_version=version, fmu_dir=python_dir)
             worst, where = _worst(native, python)
             assert worst <= BOUND, f"{layout} FMI {version} {scenario}, {where}: {worst:.3g}"
+
+
+# ------------------------------------------------------------------ native yaw plane
+
+@pytest.fixture(scope="module")
+def python_yaw_plane(fmus, tmp_path_factory):
+    """A copy of the built FMU set (the yaw plane native) with the Python-runtime yaw plane."""
+    import shutil
+    folder = tmp_path_factory.mktemp("python_yaw")
+    for path in Path(fmus["TruckMultibody"]).parent.glob("*.fmu"):
+        shutil.copy(path, folder / path.name)
+    build_fmu("YawPlane", folder, runtime="python")
+    return folder
+
+
+YAW_BOUND = 1e-9
+"""The bound of the yaw plane's runtimes, as the truck's (BOUND).  The arithmetic differs in
+the matrix exponential, the mass matrix's inverse (Gauss-Jordan traced, LAPACK's in Python)
+and numpy's order of summing the matrix-vector products.  Measured: 4.4e-12 (lane-change, OE,
+Jacobi; the master's energy residual), 1.7e-12 (steady-circle to 20 s, balanced, FMI 3.0,
+Gauss-Seidel); the yaw plane's own outputs step for step within 3.1e-14."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario, layout, algorithm, stop", [
+    ("lane-change", "oe", "jacobi", None),
+    ("steady-circle", "balanced", "gauss-seidel", 20.0),
+])
+def test_the_steered_scenarios_with_both_yaw_plane_runtimes(fmus, python_yaw_plane, scenario,
+                                                            layout, algorithm, stop):
+    import zipfile
+    native_dir = Path(fmus["TruckMultibody"]).parent
+    with zipfile.ZipFile(native_dir / "YawPlane.fmu") as archive:
+        assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
+    kwargs = dict(layout=layout, algorithm=algorithm, stop_time=stop,
+                  vehicle="tractor-semitrailer")
+    native = run(scenario, fmu_dir=native_dir, **kwargs)
+    python = run(scenario, fmu_dir=python_yaw_plane, **kwargs)
+    assert native.success and python.success
+    assert float(np.max(np.abs(native["yaw.articulation"]))) > 1e-3  # it steered
+    worst, where = _worst(native, python)
+    assert worst <= YAW_BOUND, f"{where}: {worst:.3g}"
