@@ -1,9 +1,12 @@
 """The YawPlane FMU (FMI 2.0 and 3.0): its variables from the interface table, its steps the
-physics stepper's bit for bit, a bad input an FMI discard with the reason logged."""
+physics stepper's (bit for bit with the Python runtime, to the documented bound native), a bad
+input an FMI discard with the reason logged."""
 from __future__ import annotations
 
 import math
+import zipfile
 
+import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
@@ -17,6 +20,11 @@ from pneumaroll.yaw_stepper import YawPlaneStepper
 VERSIONS = {"2": "YawPlane", "3": "YawPlane_fmi3"}
 
 
+def _is_native(path):
+    with zipfile.ZipFile(path) as archive:
+        return 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
+
+
 def _fmu(fmus, version):
     path = fmus["YawPlane"]
     return path if version == "2" else path.with_name(f"{VERSIONS[version]}.fmu")
@@ -27,8 +35,10 @@ def test_fmi2_description_validates(fmus):
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_steps_are_the_steppers_bit_for_bit(fmus, version):
+def test_steps_are_the_steppers(fmus, version):
+    """Bit for bit with the Python runtime; the native FMU to its documented bound."""
     table = yaw_plane_interface()
+    native = _is_native(_fmu(fmus, version))
     inst = open_fmu(_fmu(fmus, version), "yaw")
     try:
         assert [n for n, v in inst.variables.items() if v.causality == "output"] == list(
@@ -41,14 +51,23 @@ def test_steps_are_the_steppers_bit_for_bit(fmus, version):
         stepper = YawPlaneStepper(YawPlaneParams(**params))
         loads = static_tire_loads(YawPlaneParams())  # the FMU's start loads: the defaults'
         H = 0.01
+        fmu, python = [], []
         for k in range(100):
             u = [0.03 * math.sin(0.5 * k * H), 20.0] + loads
             inst.set(inputs, u)
             inst.do_step(k * H, H)
             stepper.advance(H, u)
-            assert inst.get(outputs) == stepper.outputs(u)
+            fmu.append(inst.get(outputs))
+            python.append(stepper.outputs(u))
     finally:
         inst.free()
+    if not native:
+        assert fmu == python
+        return
+    # The native FMU: within the bound of docs/native.md (the matrix exponential's rounding).
+    fmu, python = np.array(fmu), np.array(python)
+    scale = np.maximum(np.abs(python).max(axis=0), 1e-6)
+    assert (np.abs(fmu - python).max(axis=0) / scale).max() <= 1e-11
 
 
 @pytest.mark.parametrize("version", VERSIONS)
@@ -63,6 +82,7 @@ def test_a_speed_below_the_domain_is_a_discard_and_the_host_survives(fmus, versi
         with pytest.raises(FMUError) as caught:
             inst.do_step(0.0, 0.01)
         assert caught.value.status == "discard"
-        assert "speed = 0.0 m/s" in caught.value.reason
+        assert "speed = 0" in caught.value.reason
+        assert "m/s is outside [1, 60] m/s" in caught.value.reason
     finally:
         inst.free()
