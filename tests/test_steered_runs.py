@@ -92,7 +92,8 @@ def _constant_radius(speed, stop_time):
 
 def test_the_coupling_feeds_the_truck_loads_and_holds_the_yaw_planes_a_y(fmus):
     """The coupled run's yaw plane is a stand-alone stepper given the truck's recorded tire
-    loads and the driver's recorded steer one communication point before; the truck's a_y over
+    loads and the driver's recorded steer one communication point before (to the native FMU's
+    bound); the truck's a_y over
     each step is the yaw plane's a_y_tractor at the step's start."""
     result = run(_constant_radius("10 m/s", 3.0), "balanced", vehicle="tractor-semitrailer")
     assert result.success
@@ -104,7 +105,10 @@ def test_the_coupling_feeds_the_truck_loads_and_holds_the_yaw_planes_a_y(fmus):
         loads = (at_rest[:n_tractor] if k == 0 else
                  [result[f"truck.F_tire_{c}"][k] for c in LOAD_CORNERS[:n_tractor]])
         u = [result["input.steer"][k], result["input.speed"][k]] + loads + at_rest[n_tractor:]
-        assert stepper.outputs(u)[0] == result["yaw.a_y_tractor"][k]
+        # The native yaw plane within its documented bound (docs/native.md): a load or a steer
+        # fed one step off would differ by far more.
+        assert stepper.outputs(u)[0] == pytest.approx(result["yaw.a_y_tractor"][k], rel=1e-11,
+                                                      abs=1e-12)
         stepper.advance(H, u)
     assert np.array_equal(result["input.a_y"], result["yaw.a_y_tractor"])
     assert INPUT_NAMES[:2] == ("steer", "speed")
