@@ -1,23 +1,15 @@
 """The native scenario player (fmus/native/scenario_model.c over the signals that
 fmus/builder/native_scenario.py writes as C data) against the Python signals: every kind of
 signal, bit for bit, on the Python slave's time grid; what it refuses to build."""
-import ctypes
 import math
-import subprocess
 import zipfile
-from pathlib import Path
 
 import pytest
+from model_shim import D, load_shim
 
 from pneumaroll import signal_data, signals
 from pneumaroll.fmus.builder import native_scenario
-from pneumaroll.fmus.builder.native_build import NATIVE_DIR
 from pneumaroll.fmus.runtime.scenario_slave import OUTPUTS
-from pneumaroll.kernel_native import zig_cc
-
-SHIM = Path(__file__).resolve().parent / "native" / "model_shim.c"
-D = ctypes.c_double
-DP = ctypes.POINTER(D)
 
 SIGNALS = {
     "a_y": signals.Sum((signals.Trapezoid(-1.471, 0.5, 1.7, 0.3),
@@ -43,25 +35,9 @@ def scenario_document(inputs):
 @pytest.fixture(scope="module")
 def player(fmus, tmp_path_factory):
     """The native model of SIGNALS compiled with the test shim (ctypes)."""
-    folder = tmp_path_factory.mktemp("native_scenario")
     description = zipfile.ZipFile(fmus["ScenarioPlayer"]).read("modelDescription.xml").decode()
     header = native_scenario.header_source(description, scenario=scenario_document(SIGNALS))
-    (folder / native_scenario.native_tables.HEADER_NAME).write_text(header)
-    command = zig_cc(RuntimeError("ziglang missing")) + [
-        "-shared", "-fPIC", "-O2", "-std=c11", "-ffp-contract=off", "-I", str(folder), "-I",
-        str(NATIVE_DIR), "-o", str(folder / "scenario.so"), str(NATIVE_DIR / "scenario_model.c"),
-        str(SHIM), "-lm"]
-    subprocess.run(command, check=True)
-    lib = ctypes.CDLL(str(folder / "scenario.so"))
-    lib.shim_new.restype = ctypes.c_void_p
-    lib.shim_last.restype = ctypes.c_char_p
-    for name, args in (("shim_initialize", [ctypes.c_void_p, DP]),
-                       ("shim_step", [ctypes.c_void_p, DP, DP, D, D]),
-                       ("shim_get_state", [ctypes.c_void_p, DP]),
-                       ("shim_set_state", [ctypes.c_void_p, DP]),
-                       ("shim_free", [ctypes.c_void_p])):
-        getattr(lib, name).argtypes = args
-    return lib
+    return load_shim(tmp_path_factory.mktemp("native_scenario"), header, ("scenario_model.c",))
 
 
 def _python_outputs(t):

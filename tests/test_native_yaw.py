@@ -1,26 +1,21 @@
 """The native yaw plane (fmus/native/yaw_model.c over expm.c, its numbers traced from the
 Python yaw plane, its held stiffness a law translated) against YawPlaneStepper, step for step:
 the same outputs to the documented bound, the same refusals in the same words."""
-import ctypes
 import dataclasses
 import math
-import subprocess
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
+from model_shim import D, load_shim
 
 from pneumaroll import yaw_plane
 from pneumaroll.errors import PhysicsError
 from pneumaroll.fmus.builder import native_yaw
-from pneumaroll.fmus.builder.native_build import NATIVE_DIR
-from pneumaroll.kernel_native import zig_cc
 from pneumaroll.parameters import ParameterError
 from pneumaroll.yaw_parameters import YawPlaneParams
 from pneumaroll.yaw_stepper import YawPlaneStepper
 
-SHIM = Path(__file__).resolve().parent / "native" / "model_shim.c"
 N_PARAMETERS = len(dataclasses.fields(YawPlaneParams))
 N_INPUTS = len(yaw_plane.INPUT_NAMES)
 BOUND = 1e-11
@@ -30,31 +25,12 @@ project's numpy one in Python), the mass matrix's inverse (Gauss-Jordan traced, 
 Python) and numpy's order of summing the matrix-vector products: each a few units of the last
 place, carried along the run.  Measured: 1e-13 (with trailer), 1e-14 (tractor)."""
 
-D = ctypes.c_double
-DP = ctypes.POINTER(D)
-
 
 @pytest.fixture(scope="module")
 def native(fmus, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("native_yaw")
     description = zipfile.ZipFile(fmus["YawPlane"]).read("modelDescription.xml").decode()
-    (folder / native_yaw.native_tables.HEADER_NAME).write_text(native_yaw.header_source(description))
-    sources = [NATIVE_DIR / "yaw_model.c", NATIVE_DIR / "expm.c", SHIM]
-    command = zig_cc(RuntimeError("ziglang missing")) + [
-        "-shared", "-fPIC", "-O2", "-std=c11", "-ffp-contract=off", "-I", str(folder), "-I",
-        str(NATIVE_DIR), "-o", str(folder / "yaw.so")] + [str(s) for s in sources] + ["-lm"]
-    subprocess.run(command, check=True)
-    lib = ctypes.CDLL(str(folder / "yaw.so"))
-    lib.shim_new.restype = ctypes.c_void_p
-    lib.shim_last.restype = ctypes.c_char_p
-    lib.shim_start.restype = D
-    for name, args in (("shim_initialize", [ctypes.c_void_p, DP]),
-                       ("shim_step", [ctypes.c_void_p, DP, DP, D, D]),
-                       ("shim_get_state", [ctypes.c_void_p, DP]),
-                       ("shim_set_state", [ctypes.c_void_p, DP]),
-                       ("shim_free", [ctypes.c_void_p])):
-        getattr(lib, name).argtypes = args
-    return lib
+    return load_shim(tmp_path_factory.mktemp("native_yaw"), native_yaw.header_source(description),
+                     ("yaw_model.c", "expm.c"))
 
 
 class Native:

@@ -25,7 +25,7 @@ from . import native_tables
 from .native_tables import arrays_c, c_double, c_string, fmi3_arrays, scalar_variables, variables_c
 
 GLUE = "scenario_model.c"
-RUNTIME = ()
+RUNTIME = ("model_messages.h",)
 
 SHAPES = tuple(signals.SHAPE_LAWS)
 """The shaped signals by class name; kind ``k`` of the C is ``SHAPES[k]``'s law."""

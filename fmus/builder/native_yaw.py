@@ -18,7 +18,7 @@ from pneumaroll import yaw_c, yaw_plane, yaw_stepper
 from . import native_tables
 from .native_tables import arrays_c, c_double, c_string, fmi3_arrays, scalar_variables, variables_c
 
-RUNTIME = ("expm.c", "expm.h")
+RUNTIME = ("expm.c", "expm.h", "model_messages.h")
 """The physics-free runtime files of ``fmus/native`` the native yaw plane compiles with."""
 GLUE = "yaw_model.c"
 """The model file's hand-written half (``fmus/native``): model.h over the runtime."""

@@ -12,17 +12,13 @@
 #include <string.h>
 
 #include "model.h"
+#include "model_messages.h"
 #include "model_generated.h"
 
 typedef struct {
     double t;                    /* the time of the current outputs */
     double origin, h, k;         /* the grid: the last step ended at origin + k h */
 } Data;
-
-static void say(const ModelContext *ctx, int status, const char *text)
-{
-    if (ctx && ctx->log) ctx->log(ctx->env, status, text);
-}
 
 /* numpy.interp of one point (numpy's arithmetic: the last time not above t, the slope of its
  * interval, held at the ends, a time equal to a table time its value). */

@@ -17,6 +17,7 @@
 
 #include "expm.h"
 #include "model.h"
+#include "model_messages.h"
 #include "model_generated.h"
 
 #define AUGMENTED (YAW_MAX_STATE + 1)
@@ -34,11 +35,6 @@ typedef struct {
     double M[AUGMENTED * AUGMENTED], E[AUGMENTED * AUGMENTED], work[WORK_DOUBLES];
     int pivots[AUGMENTED];
 } Data;
-
-static void say(const ModelContext *ctx, int status, const char *text)
-{
-    if (ctx && ctx->log) ctx->log(ctx->env, status, text);
-}
 
 static const YawVariant *variant_of(const Data *d) { return &YAW_VARIANTS[d->variant]; }
 
@@ -155,14 +151,6 @@ static int initialize(void *model, double *values, const ModelContext *ctx)
         return MODEL_ERROR;
     }
     return model_outputs(model, values, ctx);
-}
-
-static int discard(const ModelContext *ctx, double t, double h, const char *why)
-{
-    char text[640];
-    snprintf(text, sizeof text, "step from t = %.17g by %.17g s discarded: %s", t, h, why);
-    say(ctx, MODEL_DISCARD, text);
-    return MODEL_DISCARD;
 }
 
 static int step(void *model, double *values, const double *derivatives, double t, double h,
