@@ -22,8 +22,8 @@ def register(sub):
                    help="FMI 2.0 FMUs (2, default: <model>.fmu), FMI 3.0 FMUs (3: "
                         "<model>_fmi3.fmu) or both (all)")
     p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
-                   help="native (default): the truck FMU in C throughout, needing nothing on "
-                        "the host; native-all: the pneumatic FMUs too (fixed sub-steps, no "
+                   help="native (default): the truck, yaw-plane and scenario FMUs in C throughout, "
+                        "needing nothing on the host; native-all: the pneumatic FMUs too (fixed sub-steps, no "
                         "transport delay, the plan of their start values: docs/native.md); "
                         "python: every FMU a pythonfmu slave (the reference)")
     add_quiet_option(p, "lines")
