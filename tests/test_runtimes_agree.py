@@ -53,11 +53,19 @@ def _agree(fmus, python_trucks, scenario, layout, algorithm, version, stop_time=
     return _worst(native, python)
 
 
-def test_the_built_truck_is_native(fmus):
+@pytest.mark.parametrize("name", ["TruckMultibody", "YawPlane", "ScenarioPlayer"])
+def test_the_built_fmu_is_native(fmus, name, tmp_path):
+    import subprocess
     import zipfile
-    with zipfile.ZipFile(fmus["TruckMultibody"]) as archive:
+    with zipfile.ZipFile(fmus[name]) as archive:
         assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
         assert not [n for n in archive.namelist() if n.endswith(".py")]
+        assert any(n.startswith("sources/model_") for n in archive.namelist())
+        (tmp_path / "fmu.so").write_bytes(archive.read(f"binaries/linux64/{name}.so"))
+    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "fmu.so")], capture_output=True,
+                             text=True, check=True).stdout
+    needed = {line.split("[")[1].split("]")[0] for line in dynamic.splitlines() if "(NEEDED)" in line}
+    assert needed <= {"libc.so.6", "libm.so.6"}, needed
 
 
 @pytest.mark.parametrize("scenario, layout, algorithm, version, stop", [
