@@ -27,6 +27,7 @@ from . import parameters as parameters_module
 from . import yaw_plane, yaw_stepper
 from .tracing import Trace, TracingError, _needed, c_function, tracing
 from .traced_parameters import traced_parameter_set
+from .truck_c import _c_strings  # the guards' reasons as a C array, as the truck's
 from .yaw_parameters import YawPlaneParams
 
 TIRE_PARAMETERS = {"front": "tires_per_side_front", "middle": "tires_per_side_drive",
@@ -99,11 +100,6 @@ def trace_yaw(params=None, trailer=None):
 def variants(params=None):
     """The variants in the C's order: without trailer (0), with (1)."""
     return [trace_yaw(params, trailer) for trailer in (False, True)]
-
-
-def _c_strings(texts):
-    return "{" + ", ".join('"' + t.replace("\\", "\\\\").replace('"', '\\"') + '"'
-                           for t in texts) + "}"
 
 
 def _variant_c(v, t):
