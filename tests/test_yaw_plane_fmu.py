@@ -86,3 +86,23 @@ def test_a_speed_below_the_domain_is_a_discard_and_the_host_survives(fmus, versi
         assert "m/s is outside [1, 60] m/s" in caught.value.reason
     finally:
         inst.free()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_a_refused_parameter_set_fails_initialisation_with_its_rule_and_the_host_survives(
+        fmus, version):
+    inst = open_fmu(_fmu(fmus, version), "yaw")
+    try:
+        inst.setup(0.0, parameters={"friction": 3.0})
+        with pytest.raises(FMUError) as caught:
+            inst.exit_initialization()
+        assert caught.value.status == "error"
+        assert "friction must lie in [0.05, 2]" in caught.value.reason
+    finally:
+        inst.free()
+    again = open_fmu(_fmu(fmus, version), "yaw")  # the process and the FMU go on
+    try:
+        again.setup(0.0)
+        again.exit_initialization()
+    finally:
+        again.free()
