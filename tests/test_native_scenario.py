@@ -14,7 +14,8 @@ from pneumaroll.fmus.runtime.scenario_slave import OUTPUTS
 SIGNALS = {
     "a_y": signals.Sum((signals.Trapezoid(-1.471, 0.5, 1.7, 0.3),
                         signals.Sine(0.8, 0.4, 2.0, 1.5),
-                        signals.Constant(-0.25))),
+                        signals.Constant(-0.25),
+                        signals.TiltLateral(signals.Table((0.0, 4.0), (0.0, 0.3))))),
     "z_r_fl": signals.HalfSineBump(0.05, 0.4, 0.25),
     "z_r_fr": signals.Table((0.0, 0.5, 0.5, 1.0, 3.0), (0.0, 0.01, -0.02, 0.03, 0.0)),
     "z_r_ml": signals.Table((1.0,), (0.02,)),
@@ -24,7 +25,7 @@ SIGNALS = {
     # z_r_rl not given: 0, as the Python slave plays it
     "z_r_rr": signals.Trapezoid(0.02, 1.0, 1.0, 0.5),
 }
-"""One signal of each kind, nested sums, a table with a repeated time and a one-point table."""
+"""One signal of each kind (a tilt table's lateral load of a table), nested sums, a table with a repeated time and a one-point table."""
 
 
 def scenario_document(inputs):

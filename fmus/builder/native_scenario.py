@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 
 from pneumaroll import signal_data, signals
+from pneumaroll.constants import G
 from pneumaroll.kernel_c import law_c_function
 
 from ..runtime.scenario_slave import OUTPUTS, SCENARIO_FILE
@@ -30,7 +31,8 @@ RUNTIME = ("model_messages.h",)
 SHAPES = tuple(signals.SHAPE_LAWS)
 """The shaped signals by class name; kind ``k`` of the C is ``SHAPES[k]``'s law."""
 KINDS = {name: k for k, name in enumerate(SHAPES)}
-KINDS.update({"Constant": len(SHAPES), "Table": len(SHAPES) + 1, "Sum": len(SHAPES) + 2})
+KINDS.update({"Constant": len(SHAPES), "Table": len(SHAPES) + 1, "Sum": len(SHAPES) + 2,
+              "TiltLateral": len(SHAPES) + 3})
 """The C's node kinds (``scenario_model.c``'s ``SIGNAL_CONSTANT`` etc. follow the shapes)."""
 MAX_FIELDS = max(len(law.params) - 1 for law in signals.SHAPE_LAWS.values())
 
@@ -56,7 +58,11 @@ class _Nodes:
             first, count = len(self.data), len(signal.time)
             self.data += list(signal.time) + list(signal.value)
         else:
-            children = [self.add(term, f"{where}.terms[{i}]") for i, term in enumerate(signal.terms)]
+            # a sum's terms, or the one signal a tilt table's lateral load is of (its angle)
+            terms = signal.terms if kind == "Sum" else (signal.angle,)
+            if kind == "TiltLateral":
+                numbers = [G]
+            children = [self.add(term, f"{where}.terms[{i}]") for i, term in enumerate(terms)]
             first, count = len(self.terms), len(children)
             self.terms += children
         table = self.data[first:first + 2 * count] if kind == "Table" else []
@@ -83,6 +89,7 @@ class _Nodes:
 def _shapes_c():
     """The laws, and ``gen_shape``: the value of shape ``kind`` with numbers ``a`` at ``t``."""
     parts = [law_c_function(signals.SHAPE_LAWS[name]) for name in SHAPES]
+    parts.append(law_c_function(signals.TILT_LATERAL_LAW))
     lines = ["static double gen_shape(int kind, const double *a, double t)", "{",
              "    switch (kind) {"]
     for k, name in enumerate(SHAPES):
@@ -123,7 +130,7 @@ def header_source(description2, description3=None, scenario=None):
              f"#define GEN_N_VARIABLES {len(rows)}",
              f"#define GEN_MAX_FIELDS {MAX_FIELDS}",
              f"enum {{ SIGNAL_CONSTANT = {KINDS['Constant']}, SIGNAL_TABLE = {KINDS['Table']}, "
-             f"SIGNAL_SUM = {KINDS['Sum']} }};",
+             f"SIGNAL_SUM = {KINDS['Sum']}, SIGNAL_TILT = {KINDS['TiltLateral']} }};",
              "typedef struct { int kind; double a[GEN_MAX_FIELDS]; int first, count; } SignalNode;",
              ""]
     parts += variables_c(rows, {}) + [""] + arrays_c(arrays, time_vr) + [""]

@@ -56,6 +56,7 @@ static double signal_value(int node, double t)
         for (int i = 0; i < s->count; i++) total += signal_value(GEN_SUM_TERMS[s->first + i], t);
         return total;
     }
+    case SIGNAL_TILT: return signal_tilt_lateral(signal_value(GEN_SUM_TERMS[s->first], t), s->a[0]);
     default: return gen_shape(s->kind, s->a, t);
     }
 }
@@ -122,4 +123,5 @@ const Model MODEL = {
     GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
     sizeof(Data), 4, 0,
     initialize, model_outputs, step, NULL, get_state, set_state, NULL,
+    NULL, NULL, /* no intermediate update */
 };

@@ -203,4 +203,5 @@ const Model MODEL = {
     GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
     sizeof(Data), YAW_MAX_STATE, 0,
     initialize, model_outputs, step, NULL, get_state, set_state, NULL,
+    NULL, NULL, /* no intermediate update */
 };

@@ -43,6 +43,10 @@ else:
     value = height * math.sin(3.141592653589793 * s / duration)
 """, "The half-sine bump's value at t (:class:`HalfSineBump`).")
 
+TILT_LATERAL_LAW = Law("signal_tilt_lateral", ("angle", "g"), ("value",), """
+value = g * math.tan(angle)
+""", "A tilt table's lateral load per unit weight at platform angle ``angle`` (:class:`TiltLateral`).")
+
 SHAPE_LAWS = {"Trapezoid": TRAPEZOID_LAW, "Sine": SINE_LAW, "HalfSineBump": HALF_SINE_LAW}
 """The shaped signals' laws by class name; each law's parameters after ``t`` are the class's
 fields in order."""
@@ -50,6 +54,7 @@ fields in order."""
 
 _trapezoid, _sine, _half_sine = (TRAPEZOID_LAW.function, SINE_LAW.function,
                                 HALF_SINE_LAW.function)
+_tilt_lateral = TILT_LATERAL_LAW.function
 
 
 @dataclass(frozen=True)
@@ -149,4 +154,4 @@ class TiltLateral:
 
     def __call__(self, t):
         from .constants import G
-        return G * math.tan(self.angle(t))
+        return _tilt_lateral(self.angle(t), G)
