@@ -2,7 +2,8 @@
 
 Why: the native runtime must take the sub-steps the Python stepper takes, so each number it
 shares with the physics has one home, the Python module, and the C reads a header written
-from it at build time (``substep_constants.h``, included by ``substep.c``).  Each value is
+from it at build time (``substep_constants.h``, included by ``substep.c``, ``controlled.c``
+and ``transit.c``).  Each value is
 written as Python's shortest round-trip decimal, which a C compiler reads back as the same
 double.
 """
@@ -26,8 +27,18 @@ SUBSTEP_CONSTANTS = (
     ("PR_JACOBIAN_PERTURBATION", time_constants, "JACOBIAN_PERTURBATION"),
     ("PR_SHORTEST_CAPPED_SUBSTEP", time_constants, "SHORTEST_CAPPED_SUBSTEP"),
     ("PR_SUBSTEP_COUNT_SLACK", stepper, "SUBSTEP_COUNT_SLACK"),
+    # the error-controlled sub-steps (controlled.c)
+    ("PR_MIN_SUBSTEP", stepper, "MIN_SUBSTEP"),
+    ("PR_CONTROL_SAFETY", stepper, "_SAFETY"),
+    ("PR_CONTROL_LEAST_FACTOR", stepper, "_LEAST_FACTOR"),
+    ("PR_CONTROL_MOST_FACTOR", stepper, "_MOST_FACTOR"),
+    ("PR_CONTROL_EXPONENT", stepper, "_CONTROL_EXPONENT"),
+    ("PR_DOUBLING_ERROR_DIVISOR", stepper, "_DOUBLING_ERROR_DIVISOR"),
+    ("PR_LAST_SUBSTEP_SLACK", stepper, "LAST_SUBSTEP_SLACK"),
+    # the packets of a transport delay (transit.c)
+    ("PR_ARRIVAL_SLACK", stepper, "ARRIVAL_SLACK"),
 )
-"""What ``substep.c`` reads; the meaning of each is documented where its value lives."""
+"""What the runtime reads; the meaning of each is documented where its value lives."""
 
 
 def _literal(value):

@@ -11,24 +11,29 @@ Everything of the network in it is generated from the Python physics:
 - the airspring's area and volume laws (the stroke check), translated likewise.
 
 The network's plan is the one of the FMU's start values: a parameter set that needs another
-plan (a valve lag, the heat model, a transport delay, error-controlled sub-steps, compliant
-airsprings) is refused by a guard naming why; such an FMU is built with ``--runtime python``.
+plan (a valve lag, the heat model, a transport delay the plan has no delayed hose for,
+compliant airsprings) is refused by a guard naming why; such an FMU is built with
+``--runtime python``.  Fixed and error-controlled sub-steps are both the plan's: the numbers
+are traced with fixed ones, and the checks of a positive ``substep_tolerance`` come from a
+second trace (:mod:`pneumaroll.stepping_c`).
 """
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from pneumaroll import airspring, kernel_c, network, network_c, time_constants
+from pneumaroll import airspring, kernel_c, network, network_c, stepping_c, time_constants
 from pneumaroll.interface import pneumatic_interface
 from pneumaroll.layout import CORNERS
 from pneumaroll.parameters import PneumaticParams
+from pneumaroll.plan import NetworkPlan
 
 from . import native_tables
 from .native_constants import SUBSTEP_HEADER, substep_header
 from .native_tables import arrays_c, c_string, fmi3_arrays, scalar_variables, variables_c
 
 GLUE = "network_model.c"
-RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h")
+RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h", "controlled.c", "controlled.h",
+           "transit.c", "transit.h")
 
 STRUCTURAL = {
     # boolean parameter: why its other value needs the Python runtime
@@ -63,12 +68,12 @@ def _layout_params(layout):
     return PneumaticParams.for_layout(layout)
 
 
-def _booleans_c(rows, params):
+def _booleans_c(rows, params, free=()):
     """``gen_structure_problem``: a boolean parameter away from the value the model was
-    generated for."""
+    generated for (but those of ``free``, whose other value changes nothing of the model)."""
     names = [r[0] for r in rows]
     lines = ["static const char *gen_structure_problem(const double *values)", "{"]
-    for name in STRUCTURAL:
+    for name in (n for n in STRUCTURAL if n not in free):
         value = bool(getattr(params, name))
         k = names.index(name)
         lines.append(f"    if ((values[{k}] != 0.0) != {int(value)}) return "
@@ -85,10 +90,39 @@ def _traced_index_c(rows, traced):
             f"{{{', '.join(str(names.index(n)) for n in traced)}}};"]
 
 
+def _delay_changes_plan(layout, plan, params):
+    """Whether the other value of ``transport_delay`` gives the layout delayed hoses other
+    than ``plan``'s (the balanced layout's hoses all end at a junction: it has none either
+    way)."""
+    other = NetworkPlan.from_layout(layout, transport_delay=not params.transport_delay)
+    return other.delayed_hoses != plan.delayed_hoses
+
+
+def _stepping_c(layout, params, plan, traced, names):
+    """The defines and the checks the sub-stepping needs (:mod:`pneumaroll.stepping_c`)."""
+    delays = [params.transport_delay]
+    if not _delay_changes_plan(layout, plan, params):
+        delays.append(not params.transport_delay)
+    ends = [(plan.hoses[k].a.index, plan.hoses[k].b.index) for k in plan.delayed_hoses]
+    defines = [
+        f"#define GEN_P_SUBSTEP_TOLERANCE {traced.trace.parameters.index('substep_tolerance')}",
+        f"#define GEN_TRANSPORT_DELAY {names.index('transport_delay')}",
+        f"#define GEN_N_DELAYED {len(ends)}"]
+    if ends:  # read only where the plan has delayed hoses
+        defines += [
+            f"static const char *const GEN_DELAYED_NAMES[{len(ends)}] = "
+            + "{" + ", ".join(c_string(plan.hose_names[k]) for k in plan.delayed_hoses) + "};",
+            f"static const int GEN_DELAYED_ENDS[{len(ends)}][2] = "
+            + "{" + ", ".join("{%d, %d}" % e for e in ends) + "};"]
+    checks = stepping_c.controlled_checks_c(layout, params, delays, traced.trace.parameters)
+    return defines, checks, len(delays) > 1
+
+
 def header_source(layout, description2, description3=None):
     """The text of ``model_generated.h`` for the pneumatic FMU of ``layout``."""
-    params = _layout_params(layout)
+    params = stepping_c.fixed_substeps(_layout_params(layout))
     traced = network_c.trace_network(layout, params)
+    stepping_c.check_numbers_free_of_tolerance(traced)
     plan = traced.plan
     rows = scalar_variables(description2)
     names = [r[0] for r in rows]
@@ -129,10 +163,13 @@ def header_source(layout, description2, description3=None):
         "static const char *const GEN_CORNERS[4] = {"
         + ", ".join(c_string(c) for c in CORNERS) + "};", ""]
     parts += variables_c(rows, orders) + [""] + arrays_c(arrays, time_vr) + [""]
+    defines, checks, delay_free = _stepping_c(layout, params, plan, traced, names)
+    parts += defines + [""]
     parts += _traced_index_c(rows, traced.trace.parameters) + [""]
-    parts += _booleans_c(rows, params) + [""]
+    parts += _booleans_c(rows, params, ("transport_delay",) if delay_free else ()) + [""]
+    parts.append(_prelude_free_kernel(plan))  # first: the numbers' total air mass is its pr_fsum
     parts.append(network_c.c_source(layout, params))
-    parts.append(_prelude_free_kernel(plan))
+    parts.append(checks)
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_AREA_LAW))
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_VOLUME_LAW))
     parts.append(kernel_c.law_c_function(network.VALVE_CROSSING_LAW))

@@ -4,11 +4,13 @@
  * fmus/builder/native_network.py writes (pneumaroll.network_c: the kernel's constants, the
  * static state and the parameter checks, traced from the Python network).
  *
- * It steps as pneumaroll.stepper.PneumaticStepper does with fixed sub-steps and no transport
- * delay (the plans this model is generated for): the inputs checked against each airspring's
- * stroke, n = ceil(H / max_substep) RK4 sub-steps in one pr_step, max_substep capped by the
- * network's fastest time constant, the state checked after the step (a discard keeps the state
- * before it), a warning once per airspring and end for a compression past its stroke.
+ * It steps as pneumaroll.stepper.PneumaticStepper does: the inputs checked against each
+ * airspring's stroke; with fixed sub-steps n = ceil(H / max_substep) RK4 sub-steps in one
+ * pr_step, max_substep capped by the network's fastest time constant, or, where the plan has
+ * delayed hoses, sub-step by sub-step with the packets of air in transit (transit.c) on the
+ * FMU's time grid; with substep_tolerance > 0 error-controlled sub-steps (controlled.c); the
+ * state checked after the step (a discard keeps the state before it), a warning once per
+ * airspring and end for a compression past its stroke.
  *
  * values[] holds the FMU's variables in value-reference order: parameters, x and v of the four
  * airsprings (ml, mr, rl, rr), then the outputs in the interface table's order. */
@@ -18,21 +20,35 @@
 
 #include "model.h"
 #include "substep.h"
+#include "controlled.h"
+#include "transit.h"
 #include "model_generated.h"
 
 enum { K_SUB = 0, K_DER = NETWORK_NUMBERS_SUBSTEP, Y0 = K_DER + NETWORK_NUMBERS_DERIVATIVES,
        K_OUT = Y0 + NETWORK_NUMBERS_STATE, SPRINGS = K_OUT + NETWORK_NUMBERS_OUTPUTS,
-       DEAD_BANDS = SPRINGS + 16 };
+       DEAD_BANDS = SPRINGS + 16, INV_SCALES = DEAD_BANDS + GEN_N_VALVES,
+       DELAYS = INV_SCALES + GEN_N_STATE };
+
+/* The FMU's time grid, as the Python slave keeps it (do_step): t = origin + k H while H stays. */
+enum { CLOCK_STARTED, CLOCK_T, CLOCK_ORIGIN, CLOCK_H, CLOCK_K, CLOCK_SIZE };
 
 typedef struct {
     double numbers[NETWORK_NUMBERS_COUNT];
     double y[GEN_N_STATE];
     double pj[GEN_N_JUNCTIONS + 1], dpj[GEN_N_JUNCTIONS + 1]; /* junction guesses (state) */
+    double h_next; /* the first sub-step the error control tries next (state) */
     double max_substep;
     unsigned stroke_logged; /* bit 2 i + end: airspring i past its jounce (0) or rebound (1) */
+#if GEN_N_DELAYED > 0
+    double clock[CLOCK_SIZE];                   /* state */
+    PrTransitQueue transit[GEN_N_DELAYED];      /* state: the packets in transit */
+    PrTransitQueue transit_saved[GEN_N_DELAYED]; /* what a discarded step puts back */
+    double masses[GEN_N_DELAYED * PR_TRANSIT_CAPACITY], partials[GEN_N_DELAYED * PR_TRANSIT_CAPACITY];
+#endif
 } Data;
 
-#define STATE_SIZE (GEN_N_STATE + 2 * GEN_N_JUNCTIONS)
+#define TRANSIT_STATE_SIZE (GEN_N_DELAYED > 0 ? CLOCK_SIZE + GEN_N_DELAYED * PR_TRANSIT_STATE_SIZE : 0)
+#define STATE_SIZE (GEN_N_STATE + 2 * GEN_N_JUNCTIONS + 1 + TRANSIT_STATE_SIZE)
 
 static void say(const ModelContext *ctx, int status, const char *text)
 {
@@ -121,6 +137,18 @@ static int path_problem(const Data *d, const double *x, const double *slope, con
 
 /* ------------------------------------------------------------------------ model */
 
+/* The air in transit [kg] (PneumaticStepper.mass_in_transit: math.fsum of each packet's). */
+static double mass_in_transit(Data *d)
+{
+#if GEN_N_DELAYED > 0
+    const int n = pr_transit_masses(d->transit, GEN_N_DELAYED, d->masses);
+    return pr_fsum(d->masses, n, d->partials);
+#else
+    (void)d;
+    return 0.0;
+#endif
+}
+
 static int model_outputs(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
@@ -139,7 +167,8 @@ static int model_outputs(void *model, double *values, const ModelContext *ctx)
         warm = warm && d->pj[j] > 0.0;
         guess[j] = d->pj[j] + d->dpj[j];
     }
-    pr_outputs(d->numbers + K_OUT, d->y, x, v, warm ? guess : NULL, 0.0, values + GEN_FIRST_OUTPUT);
+    pr_outputs(d->numbers + K_OUT, d->y, x, v, warm ? guess : NULL, mass_in_transit(d),
+               values + GEN_FIRST_OUTPUT);
     return MODEL_OK;
 }
 
@@ -158,12 +187,26 @@ static int initialize(void *model, double *values, const ModelContext *ctx)
     const char *structure = gen_structure_problem(values);
     if (structure) return refuse(ctx, structure);
     for (int k = 0; k < NETWORK_NUMBERS_PARAMETERS; k++) P[k] = values[GEN_TRACED[k]];
+    /* The numbers are traced with fixed sub-steps and depend on no tolerance (the build checks
+     * it); a positive one passes the checks of the controlled trace instead. */
+    const double tolerance = values[GEN_SUBSTEP_TOLERANCE];
+    P[GEN_P_SUBSTEP_TOLERANCE] = 0.0;
     int guard = network_numbers(P, d->numbers);
     if (guard) return refuse(ctx, network_numbers_guard_text[guard - 1]);
+    if (tolerance != 0.0) {
+        P[GEN_P_SUBSTEP_TOLERANCE] = tolerance;
+        const char *why = network_controlled(P, values[GEN_TRANSPORT_DELAY] != 0.0);
+        if (why) return refuse(ctx, why);
+    }
     memcpy(d->y, d->numbers + Y0, sizeof d->y);
     memset(d->pj, 0, sizeof d->pj);
     memset(d->dpj, 0, sizeof d->dpj);
+    d->h_next = 0.0;
     d->stroke_logged = 0;
+#if GEN_N_DELAYED > 0
+    memset(d->clock, 0, sizeof d->clock);
+    for (int k = 0; k < GEN_N_DELAYED; k++) d->transit[k].head = d->transit[k].count = 0;
+#endif
     double work[PR_TIME_CONSTANT_WORK(GEN_N_STATE)], tau;
     int status = pr_fastest_time_constant(pr_derivatives, d->numbers + K_DER, d->numbers + Y0,
                                           GEN_N_STATE, GEN_JACOBIAN, GEN_N_JACOBIAN, work, &tau);
@@ -224,6 +267,77 @@ static void stroke_warnings(Data *d, const double *values, double t, const Model
     }
 }
 
+#if GEN_N_DELAYED > 0
+/* The step's start on the FMU's time grid, as the Python slave's do_step takes it: the host's
+ * time where it is more than a rounding away from the FMU's (logged; kept even if the step is
+ * discarded), and the grid (origin, H, k) the step would leave, into grid[]. */
+static double clock_start(Data *d, double t, double h, double *grid, const ModelContext *ctx)
+{
+    double *c = d->clock;
+    if (c[CLOCK_STARTED] == 0.0) {
+        c[CLOCK_STARTED] = 1.0;
+        c[CLOCK_T] = c[CLOCK_ORIGIN] = t;
+        c[CLOCK_H] = c[CLOCK_K] = 0.0;
+    }
+    if (t != c[CLOCK_T] && fabs(t - c[CLOCK_T]) > 1e-9 * fmax(1.0, fabs(c[CLOCK_T]))) {
+        char text[200];
+        snprintf(text, sizeof text, "doStep at t = %.17g but the FMU is at t = %.17g; continuing "
+                 "from the host's time", t, c[CLOCK_T]);
+        say(ctx, MODEL_WARNING, text);
+        c[CLOCK_T] = c[CLOCK_ORIGIN] = t;
+        c[CLOCK_H] = c[CLOCK_K] = 0.0;
+    }
+    grid[0] = c[CLOCK_ORIGIN], grid[1] = c[CLOCK_H], grid[2] = c[CLOCK_K];
+    if (h != grid[1]) grid[0] = c[CLOCK_T], grid[1] = h, grid[2] = 0.0;
+    return c[CLOCK_T];
+}
+
+/* The grid after the step: t = origin + (k + 1) H. */
+static void clock_advance(Data *d, const double *grid)
+{
+    d->clock[CLOCK_T] = grid[0] + (grid[2] + 1.0) * grid[1];
+    d->clock[CLOCK_ORIGIN] = grid[0], d->clock[CLOCK_H] = grid[1], d->clock[CLOCK_K] = grid[2] + 1.0;
+}
+#endif
+
+/* The sub-steps of one step of h from t0 (PneumaticStepper.step): error-controlled with a
+ * tolerance, else fixed, with the packets in transit where the plan has delayed hoses, else in
+ * one pr_step.  0, or 1 with the reason in why (the state partly advanced: the caller
+ * restores it). */
+static int advance(Data *d, const double *values, const double *slope, const double *acc,
+                   double t0, double h, int n, char *why, size_t size)
+{
+    const double *x = values + GEN_X, tolerance = values[GEN_SUBSTEP_TOLERANCE];
+    if (tolerance != 0.0) {
+        const PrControlledNetwork net = {pr_substep, d->numbers + K_SUB, GEN_N_STATE,
+                                         GEN_N_JUNCTIONS, d->numbers + INV_SCALES};
+        double work[PR_CONTROLLED_WORK(GEN_N_STATE, GEN_N_JUNCTIONS)], failed = 0.0;
+        long trials = 0;
+        if (pr_controlled_step(&net, d->y, d->pj, d->dpj, x, slope, acc, h, tolerance,
+                               d->max_substep, &d->h_next, work, &trials, &failed) == PR_CONTROLLED_OK)
+            return 0;
+        snprintf(why, size, "the sub-step of %.3g s gave a non-finite state", failed);
+        return 1;
+    }
+#if GEN_N_DELAYED > 0
+    const PrTransitNetwork net = {pr_substep, d->numbers + K_SUB, GEN_N_STATE, GEN_N_CAP,
+                                  GEN_N_DELAYED, GEN_DELAYED_ENDS, d->numbers + DELAYS};
+    double work[PR_TRANSIT_WORK(GEN_N_STATE, GEN_N_CAP, GEN_N_DELAYED)];
+    int full = 0;
+    if (pr_transit_step(&net, d->transit, d->y, d->pj, d->dpj, x, slope, acc, t0, h, n, work,
+                        &full) == PR_TRANSIT_OK)
+        return 0;
+    snprintf(why, size, "hose %s would hold more than %d packets of air in transit (its delay of "
+             "%.3g s in sub-steps of %.3g s): take longer steps, or build the FMU with --runtime "
+             "python", GEN_DELAYED_NAMES[full], PR_TRANSIT_CAPACITY, d->numbers[DELAYS + full], h / n);
+    return 1;
+#else
+    (void)t0;
+    pr_step(d->numbers + K_SUB, d->y, x, slope, acc, h, n, d->pj, d->dpj);
+    return 0;
+#endif
+}
+
 static int step(void *model, double *values, const double *derivatives, double t, double h,
                 const ModelContext *ctx)
 {
@@ -238,37 +352,66 @@ static int step(void *model, double *values, const double *derivatives, double t
     memcpy(y, d->y, sizeof y);
     memcpy(pj, d->pj, sizeof pj);
     memcpy(dpj, d->dpj, sizeof dpj);
-    pr_step(d->numbers + K_SUB, d->y, values + GEN_X, slope, acc, h, n, d->pj, d->dpj);
-    if (state_problem(d, h / n, why, sizeof why)) {
+    const double h_next = d->h_next;
+    double t0 = t;
+#if GEN_N_DELAYED > 0
+    double grid[3];
+    t0 = clock_start(d, t, h, grid, ctx);
+    pr_transit_save(d->transit, d->transit_saved, GEN_N_DELAYED);
+#endif
+    if (advance(d, values, slope, acc, t0, h, n, why, sizeof why)
+            || state_problem(d, h / n, why, sizeof why)) {
         memcpy(d->y, y, sizeof y);
         memcpy(d->pj, pj, sizeof pj);
         memcpy(d->dpj, dpj, sizeof dpj);
+        d->h_next = h_next;
+#if GEN_N_DELAYED > 0
+        pr_transit_restore(d->transit, d->transit_saved, GEN_N_DELAYED);
+#endif
         return discard(ctx, t, h, why);
     }
+#if GEN_N_DELAYED > 0
+    clock_advance(d, grid);
+#endif
     stroke_warnings(d, values, t + h, ctx);
     if (derivatives) move_inputs(values, derivatives, h);
     return model_outputs(model, values, ctx);
 }
 
+/* The FMU state: the network's state, the junction guesses, h_next, and with delayed hoses the
+ * time grid and each hose's packets (transit.h). */
 static void get_state(const void *model, double *state)
 {
     const Data *d = model;
     memcpy(state, d->y, sizeof d->y);
     memcpy(state + GEN_N_STATE, d->pj, GEN_N_JUNCTIONS * sizeof(double));
     memcpy(state + GEN_N_STATE + GEN_N_JUNCTIONS, d->dpj, GEN_N_JUNCTIONS * sizeof(double));
+    state += GEN_N_STATE + 2 * GEN_N_JUNCTIONS;
+    state[0] = d->h_next;
+#if GEN_N_DELAYED > 0
+    memcpy(state + 1, d->clock, sizeof d->clock);
+    for (int k = 0; k < GEN_N_DELAYED; k++)
+        pr_transit_pack(&d->transit[k], state + 1 + CLOCK_SIZE + k * PR_TRANSIT_STATE_SIZE);
+#endif
+}
+
+static int state_refused(const ModelContext *ctx, const char *text)
+{
+    say(ctx, MODEL_ERROR, text);
+    return MODEL_ERROR;
 }
 
 /* PneumaticStepper.check_restorable: every number finite, each air mass in (0, ratio x its
- * static mass], junction pressures not negative. */
+ * static mass], junction pressures not negative; a packet count a whole number the queue
+ * holds. */
 static int set_state(void *model, const double *state, const ModelContext *ctx)
 {
     Data *d = model;
     char text[400];
-    for (int k = 0; k < STATE_SIZE; k++)
+    for (int k = 0; k < GEN_N_STATE + 2 * GEN_N_JUNCTIONS + 1; k++)
         if (!isfinite(state[k])) {
             snprintf(text, sizeof text, "FMU state: value %d is not a finite number (%.17g)", k, state[k]);
-            say(ctx, MODEL_ERROR, text);
-            return MODEL_ERROR;
+            return state_refused(ctx, text);
         }
     for (int k = 0; k < GEN_N_CAP; k++) {
         double most = GEN_MAX_MASS_RATIO * d->numbers[Y0 + k];
@@ -276,18 +419,31 @@ static int set_state(void *model, const double *state, const ModelContext *ctx)
             snprintf(text, sizeof text, "FMU state: air mass %s = %.17g kg is not in (0, %.3g] kg "
                      "(at most %g times its static mass)", GEN_STATE_NAMES[k], state[k], most,
                      GEN_MAX_MASS_RATIO);
-            say(ctx, MODEL_ERROR, text);
-            return MODEL_ERROR;
+            return state_refused(ctx, text);
         }
     }
     for (int j = 0; j < GEN_N_JUNCTIONS; j++)
-        if (state[GEN_N_STATE + j] < 0.0) {
-            say(ctx, MODEL_ERROR, "FMU state: a junction pressure is negative");
-            return MODEL_ERROR;
+        if (state[GEN_N_STATE + j] < 0.0)
+            return state_refused(ctx, "FMU state: a junction pressure is negative");
+    const double *rest = state + GEN_N_STATE + 2 * GEN_N_JUNCTIONS;
+#if GEN_N_DELAYED > 0
+    PrTransitQueue *unpacked = d->transit_saved; /* scratch: checked whole before anything changes */
+    for (int k = 0; k < CLOCK_SIZE; k++)
+        if (!isfinite(rest[1 + k]))
+            return state_refused(ctx, "FMU state: the time grid is not finite");
+    for (int k = 0; k < GEN_N_DELAYED; k++)
+        if (pr_transit_unpack(&unpacked[k], rest + 1 + CLOCK_SIZE + k * PR_TRANSIT_STATE_SIZE)) {
+            snprintf(text, sizeof text, "FMU state: the packets in transit of hose %s are not a "
+                     "count of at most %d and finite numbers", GEN_DELAYED_NAMES[k], PR_TRANSIT_CAPACITY);
+            return state_refused(ctx, text);
         }
+    memcpy(d->transit, unpacked, sizeof d->transit);
+    memcpy(d->clock, rest + 1, sizeof d->clock);
+#endif
     memcpy(d->y, state, sizeof d->y);
     memcpy(d->pj, state + GEN_N_STATE, GEN_N_JUNCTIONS * sizeof(double));
     memcpy(d->dpj, state + GEN_N_STATE + GEN_N_JUNCTIONS, GEN_N_JUNCTIONS * sizeof(double));
+    d->h_next = rest[0];
     return MODEL_OK;
 }
 

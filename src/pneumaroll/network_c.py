@@ -13,22 +13,25 @@ parameter set that needs another plan than the traced one is refused, naming why
 
 The numbers, in order: the sub-step constants, the derivatives constants, the static state,
 the outputs constants, per airspring the values its area and volume laws take (design
-volume, design area, half the area gradient, the area gradient: the stroke check), and each
-valve's dead band (its events).
+volume, design area, half the area gradient, the area gradient: the stroke check), each
+valve's dead band (its events), per state the inverse of the scale its error is measured
+against with error-controlled sub-steps (:func:`pneumaroll.stepper._error_scales`), and each
+delayed hose's delay (the packets in transit).  The total air mass of the error scales is
+``math.fsum``'s: the C calls the kernel's ``pr_fsum``, so it follows the kernel.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from . import airspring, end_stops, hose, junction, kernel_constants, network, orifice
-from . import parameters as parameters_module, valve
+from . import parameters as parameters_module, stepper, valve
 from .kernel_c import substep_constants
 from .parameters import PneumaticParams
 from .traced_parameters import traced_parameter_set
 from .tracing import Trace, c_function, tracing
 
 TRACED_MODULES = (network, parameters_module, airspring, hose, valve, orifice, end_stops,
-                  kernel_constants, junction)
+                  kernel_constants, junction, stepper)
 """The modules whose ``math`` and ``np`` the trace replaces (where the network is computed)."""
 
 
@@ -68,8 +71,11 @@ def trace_network(layout, params=None):
         y0 = net.initial_state()
         springs = [value for i in range(4) for value in SPRING_LAW_VALUES(K, i)]
         dead_bands = [K[f"dead_band{v.index}"] for v in net.plan.valves]
+        inverse_scales = stepper._error_scales(net, y0)
+        delays = [net.delays[k] for k in net.delayed_hoses]
     return NetworkTrace(trace, net.plan,
-                        substep + derivatives + list(y0) + outputs + springs + dead_bands,
+                        substep + derivatives + list(y0) + outputs + springs + dead_bands
+                        + inverse_scales + delays,
                         len(substep), len(derivatives), len(y0), len(outputs))
 
 

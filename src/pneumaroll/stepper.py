@@ -61,6 +61,21 @@ computes ``x + v s + 0.0`` exactly as the straight path ``x + v s``."""
 _SAFETY, _LEAST_FACTOR, _MOST_FACTOR = 0.9, 0.2, 5.0
 """Step-size controller: next sub-step ``h * clip(0.9 (tol / err)^(1/5), 0.2, 5)``."""
 
+_CONTROL_EXPONENT = 0.2
+"""The controller's power of ``tol / err``: 1 / (RK4's order + 1)."""
+
+_DOUBLING_ERROR_DIVISOR = 15.0
+"""Step doubling's error estimate of RK4: the two half sub-steps' difference from the full
+one over ``2^4 - 1``."""
+
+LAST_SUBSTEP_SLACK = 1e-9
+"""A sub-step within this fraction of the rest of the step ends it (the last one covers
+the rest exactly)."""
+
+ARRIVAL_SLACK = 1e-9
+"""A packet in transit arrives in the sub-step ``[t, t + h)`` when due before
+``t + h (1 - ARRIVAL_SLACK)`` (its arrival time rounded to the sub-step grid)."""
+
 
 def _error_scales(network, y0):
     """Per state, the magnitude its local error is measured against: a node's static air
@@ -427,7 +442,7 @@ class PneumaticStepper:
         h = min(self.h_next or self.max_substep, self.max_substep)
         s = 0.0
         while True:
-            last = h >= (H - s) * (1.0 - 1e-9)
+            last = h >= (H - s) * (1.0 - LAST_SUBSTEP_SLACK)
             h_try = H - s if last else h
             y0, pj0, dpj0 = self.y, list(self.p_junction), list(self.dp_junction)
             transit0 = self._copy_transit() if self.transit else None
@@ -440,9 +455,10 @@ class PneumaticStepper:
             self._substep(t0 + s, half, x, v, acc, s)
             self._substep(t0 + s + half, half, x, v, acc, s + half)
             self.substeps_taken += 3
-            err = max(abs(a - b) * w for a, b, w in zip(self.y, y_full, self._inv_scale)) / 15.0
+            err = max(abs(a - b) * w for a, b, w in zip(self.y, y_full, self._inv_scale))
+            err /= _DOUBLING_ERROR_DIVISOR
             factor = (_MOST_FACTOR if err == 0.0 else
-                      min(_MOST_FACTOR, max(_LEAST_FACTOR, _SAFETY * (tol / err) ** 0.2)))
+                      min(_MOST_FACTOR, max(_LEAST_FACTOR, _SAFETY * (tol / err) ** _CONTROL_EXPONENT)))
             if not math.isfinite(err):
                 raise PhysicsError(f"the sub-step of {h_try:.3g} s gave a non-finite state")
             accepted = err <= tol or h_try <= MIN_SUBSTEP
@@ -482,7 +498,7 @@ class PneumaticStepper:
         """Inflow per capacitive node over the sub-step ``[t, t+h)`` from packets due then."""
         net = self.network
         arrivals = [0.0] * net.n_cap
-        horizon = t + h * (1.0 - 1e-9)
+        horizon = t + h * (1.0 - ARRIVAL_SLACK)
         for k, queue in self.transit.items():
             hose = net.plan.hoses[k]
             ia, ib = hose.a.index, hose.b.index

@@ -282,7 +282,20 @@ def _math_module():
             setattr(module, name, lambda x, _name=name: call(_name, x))
     module.fabs = lambda x: call("fabs", x)
     module.isfinite = lambda x: True if isinstance(x, Traced) else math.isfinite(x)
+    module.fsum = fsum
     return module
+
+
+def fsum(values):
+    """``math.fsum`` of traced or plain numbers: one node whose C is the kernel's ``pr_fsum``
+    (:mod:`pneumaroll.kernel_c`, the same correctly rounded sum), so a function that sums
+    traced numbers so is placed where that helper is in scope."""
+    values = list(values)
+    traced = next((v for v in values if isinstance(v, Traced)), None)
+    if traced is None:
+        return math.fsum(values)
+    return traced.trace._node(("fsum",) + tuple(_operand(v) for v in values),
+                              math.fsum(_value(v) for v in values))
 
 
 def _numpy_module():
@@ -365,6 +378,10 @@ def _c_expression(op):
         return f"{op[1]}({_c_operand(op[2])})"
     if kind == "pow":
         return f"pow({_c_operand(op[1])}, {_c_operand(op[2])})"
+    if kind == "fsum":
+        n = len(op) - 1
+        items = ", ".join(_c_operand(x) for x in op[1:])
+        return f"pr_fsum((const double[{n}]){{{items}}}, {n}, (double[{n}]){{0.0}})"
     return f"{_c_operand(op[1])} {kind} {_c_operand(op[2])}"
 
 
