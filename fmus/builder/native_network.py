@@ -167,8 +167,8 @@ def header_source(layout, description2, description3=None):
     parts += defines + [""]
     parts += _traced_index_c(rows, traced.trace.parameters) + [""]
     parts += _booleans_c(rows, params, ("transport_delay",) if delay_free else ()) + [""]
-    parts.append(_prelude_free_kernel(plan))  # first: the numbers' total air mass is its pr_fsum
     parts.append(network_c.c_source(layout, params))
+    parts.append(_prelude_free_kernel(plan))
     parts.append(checks)
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_AREA_LAW))
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_VOLUME_LAW))

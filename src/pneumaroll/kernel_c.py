@@ -813,6 +813,12 @@ static double pr_fsum(const double *a, int n, double *partials)
 """
 
 
+def fsum_c(name):
+    """The kernel's ``pr_fsum`` (CPython's ``math.fsum``) as a C function of another name, for
+    C that sums as Python does outside the kernel (:data:`pneumaroll.tracing.FSUM_C_NAME`)."""
+    return _FSUM.replace("static double pr_fsum(", f"static double {name}(", 1)
+
+
 def _plan_layout(plan):
     """The layout of ``plan`` as far as its interface table reads it (the elements' names,
     connections, sensors); its name, the lengths and the volumes, which no interface row

@@ -17,7 +17,7 @@ volume, design area, half the area gradient, the area gradient: the stroke check
 valve's dead band (its events), per state the inverse of the scale its error is measured
 against with error-controlled sub-steps (:func:`pneumaroll.stepper._error_scales`), and each
 delayed hose's delay (the packets in transit).  The total air mass of the error scales is
-``math.fsum``'s: the C calls the kernel's ``pr_fsum``, so it follows the kernel.
+``math.fsum``'s (the C defines the kernel's correctly rounded sum for it).
 """
 from __future__ import annotations
 
@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 from . import airspring, end_stops, hose, junction, kernel_constants, network, orifice
 from . import parameters as parameters_module, stepper, valve
-from .kernel_c import substep_constants
+from .kernel_c import fsum_c, substep_constants
 from .parameters import PneumaticParams
 from .traced_parameters import traced_parameter_set
-from .tracing import Trace, c_function, tracing
+from .tracing import FSUM_C_NAME, Trace, c_function, tracing
 
 TRACED_MODULES = (network, parameters_module, airspring, hose, valve, orifice, end_stops,
                   kernel_constants, junction, stepper)
@@ -94,8 +94,9 @@ def c_source(layout, params=None, name="network_numbers"):
     ``<name>_guard_text[]`` and the counts as an enum."""
     traced = trace_network(layout, params)
     reasons = [g.reason for g in traced.trace.guards] or [""]
+    sums = [fsum_c(FSUM_C_NAME)] if any(op[0] == "fsum" for op in traced.trace.nodes) else []
     quoted = ", ".join('"' + r.replace("\\", "\\\\").replace('"', '\\"') + '"' for r in reasons)
-    return "\n".join([
+    return "\n".join(sums + [
         f"enum {{ {name.upper()}_SUBSTEP = {traced.n_substep}, "
         f"{name.upper()}_DERIVATIVES = {traced.n_derivatives}, "
         f"{name.upper()}_STATE = {traced.n_state}, "

@@ -286,10 +286,15 @@ def _math_module():
     return module
 
 
+FSUM_C_NAME = "trace_fsum"
+"""The C function a traced ``math.fsum`` calls, ``double trace_fsum(const double *a, int n,
+double *partials)``: whoever writes the C of a trace with such a sum defines it before
+(:func:`pneumaroll.kernel_c.fsum_c`, the correctly rounded sum of CPython)."""
+
+
 def fsum(values):
-    """``math.fsum`` of traced or plain numbers: one node whose C is the kernel's ``pr_fsum``
-    (:mod:`pneumaroll.kernel_c`, the same correctly rounded sum), so a function that sums
-    traced numbers so is placed where that helper is in scope."""
+    """``math.fsum`` of traced or plain numbers: one node whose C calls
+    :data:`FSUM_C_NAME`."""
     values = list(values)
     traced = next((v for v in values if isinstance(v, Traced)), None)
     if traced is None:
@@ -381,7 +386,7 @@ def _c_expression(op):
     if kind == "fsum":
         n = len(op) - 1
         items = ", ".join(_c_operand(x) for x in op[1:])
-        return f"pr_fsum((const double[{n}]){{{items}}}, {n}, (double[{n}]){{0.0}})"
+        return f"{FSUM_C_NAME}((const double[{n}]){{{items}}}, {n}, (double[{n}]){{0.0}})"
     return f"{_c_operand(op[1])} {kind} {_c_operand(op[2])}"
 
 
