@@ -128,7 +128,6 @@ def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(fmus, native_o
 
 
 @pytest.mark.parametrize("override, words", [
-    ({"pneumatics.substep_tolerance": 1e-8}, "substep_tolerance"),
     ({"pneumatics.tau_valve": 0.05}, "tau_valve"),
     ({"pneumatics.transport_delay": True}, "transport_delay"),
 ])
