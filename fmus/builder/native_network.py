@@ -37,7 +37,7 @@ RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h", "controlled.c", "cont
 
 STRUCTURAL = {
     # boolean parameter: why its other value needs the Python runtime
-    "transport_delay": "a transport delay's packets of air in transit",
+    "transport_delay": "other delayed hoses (a kernel with their packets of air in transit)",
     "lump_hose_volume": "another set of node volumes",
 }
 """The boolean parameters, whose values choose the network's formulas: the native model is
