@@ -253,3 +253,42 @@ def test_balanced_takes_a_transport_delay_its_hoses_do_not_have(fmus, tmp_path):
     (a, _), (b, _) = _both((native, python), 80, 2e-3, params={"substep_tolerance": 1e-8},
                            state_at=40, derivatives=True)
     assert np.array_equal(a, b)
+
+
+# ------------------------------------------------------------------ the generated parts
+
+def test_a_traced_fsum_compiles_to_pythons_correctly_rounded_sum(tmp_path):
+    """math.fsum on traced numbers becomes the C of kernel_c.fsum_c: the same bits where a
+    plain sum would round (the total air mass of the error scales is one)."""
+    import ctypes
+    import subprocess
+
+    from pneumaroll import kernel_c, tracing
+    from pneumaroll.kernel_native import compile_command
+    values = [1e16, 1.0, -1e16, 3.0e-17, 0.1, 0.2, 0.3]
+    trace = tracing.Trace()
+    P = [trace.parameter(f"p{k}", v) for k, v in enumerate(values)]
+    total = tracing.fsum(P + [0.7])
+    assert total.value == math.fsum(values + [0.7]) != sum(values + [0.7])
+    source = "\n".join(["#include <math.h>", kernel_c.fsum_c(tracing.FSUM_C_NAME),
+                        tracing.c_function(trace, "f", [total]).replace("static int f", "int f")])
+    (tmp_path / "f.c").write_text(source)
+    subprocess.run(compile_command("f.c", "f.so"), cwd=tmp_path, check=True)
+    lib = ctypes.CDLL(str(tmp_path / "f.so"))
+    out = (ctypes.c_double * 1)()
+    for scale in (1.0, -3.0):
+        given = [scale * v for v in values]
+        assert lib.f((ctypes.c_double * len(given))(*given), out) == 0
+        assert out[0] == math.fsum(given + [0.7])
+
+
+def test_numbers_that_would_depend_on_the_tolerance_are_refused_at_build_time():
+    from types import SimpleNamespace
+
+    from pneumaroll import stepping_c, tracing
+    trace = tracing.Trace()
+    tol, other = trace.parameter("substep_tolerance", 0.0), trace.parameter("V0", 0.02)
+    stepping_c.check_numbers_free_of_tolerance(SimpleNamespace(trace=trace, numbers=[other * 2.0]))
+    with pytest.raises(ValueError, match="depends on substep_tolerance"):
+        stepping_c.check_numbers_free_of_tolerance(
+            SimpleNamespace(trace=trace, numbers=[other * 2.0, other + tol]))
