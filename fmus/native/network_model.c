@@ -24,24 +24,20 @@
 #include "transit.h"
 #include "model_generated.h"
 
-enum { K_SUB = 0, K_DER = NETWORK_NUMBERS_SUBSTEP, Y0 = K_DER + NETWORK_NUMBERS_DERIVATIVES,
-       K_OUT = Y0 + NETWORK_NUMBERS_STATE, SPRINGS = K_OUT + NETWORK_NUMBERS_OUTPUTS,
-       DEAD_BANDS = SPRINGS + 16, INV_SCALES = DEAD_BANDS + GEN_N_VALVES,
-       DELAYS = INV_SCALES + GEN_N_STATE };
-
 /* The FMU's time grid, as the Python slave keeps it (do_step): t = origin + k H while H stays. */
 enum { CLOCK_STARTED, CLOCK_T, CLOCK_ORIGIN, CLOCK_H, CLOCK_K, CLOCK_SIZE };
 
 typedef struct {
-    double numbers[NETWORK_NUMBERS_COUNT];
+    int variant; /* index into GEN_VARIANTS, chosen at initialisation */
+    double numbers[GEN_MAX_NUMBERS];
     double y[GEN_N_STATE];
     double pj[GEN_N_JUNCTIONS + 1], dpj[GEN_N_JUNCTIONS + 1]; /* junction guesses (state) */
     double h_next; /* the first sub-step the error control tries next (state) */
     double max_substep;
     unsigned stroke_logged; /* bit 2 i + end: airspring i past its jounce (0) or rebound (1) */
 #if GEN_N_DELAYED > 0
-    double clock[CLOCK_SIZE];                   /* state */
-    PrTransitQueue transit[GEN_N_DELAYED];      /* state: the packets in transit */
+    double clock[CLOCK_SIZE];                    /* state */
+    PrTransitQueue transit[GEN_N_DELAYED];       /* state: the packets in transit */
     PrTransitQueue transit_saved[GEN_N_DELAYED]; /* what a discarded step puts back */
     double masses[GEN_N_DELAYED * PR_TRANSIT_CAPACITY], partials[GEN_N_DELAYED * PR_TRANSIT_CAPACITY];
 #endif
@@ -49,6 +45,7 @@ typedef struct {
 
 #define TRANSIT_STATE_SIZE (GEN_N_DELAYED > 0 ? CLOCK_SIZE + GEN_N_DELAYED * PR_TRANSIT_STATE_SIZE : 0)
 #define STATE_SIZE (GEN_N_STATE + 2 * GEN_N_JUNCTIONS + 1 + TRANSIT_STATE_SIZE)
+#define VARIANT(d) (&GEN_VARIANTS[(d)->variant])
 
 static void say(const ModelContext *ctx, int status, const char *text)
 {
@@ -60,7 +57,7 @@ static void say(const ModelContext *ctx, int status, const char *text)
 /* Whether airspring i's area and volume are positive at compression x (its laws). */
 static int stroke_ok(const Data *d, int i, double x, double *area, double *volume)
 {
-    const double *s = d->numbers + SPRINGS + 4 * i; /* V_design, A0, half_k, k */
+    const double *s = d->numbers + VARIANT(d)->springs + 4 * i; /* V_design, A0, half_k, k */
     *area = airspring_area(x, s[1], s[3]);
     *volume = airspring_volume(x, s[0], s[1], s[2]);
     return *area > 0.0 && *volume > 0.0;
@@ -141,8 +138,8 @@ static int path_problem(const Data *d, const double *x, const double *slope, con
 static double mass_in_transit(Data *d)
 {
 #if GEN_N_DELAYED > 0
-    const int n = pr_transit_masses(d->transit, GEN_N_DELAYED, d->masses);
-    return pr_fsum(d->masses, n, d->partials);
+    const int n = pr_transit_masses(d->transit, VARIANT(d)->n_delayed, d->masses);
+    return trace_fsum(d->masses, n, d->partials);
 #else
     (void)d;
     return 0.0;
@@ -167,8 +164,8 @@ static int model_outputs(void *model, double *values, const ModelContext *ctx)
         warm = warm && d->pj[j] > 0.0;
         guess[j] = d->pj[j] + d->dpj[j];
     }
-    pr_outputs(d->numbers + K_OUT, d->y, x, v, warm ? guess : NULL, mass_in_transit(d),
-               values + GEN_FIRST_OUTPUT);
+    VARIANT(d)->outputs(d->numbers + VARIANT(d)->k_out, d->y, x, v, warm ? guess : NULL,
+                        mass_in_transit(d), values + GEN_FIRST_OUTPUT);
     return MODEL_OK;
 }
 
@@ -180,25 +177,47 @@ static int refuse(const ModelContext *ctx, const char *why)
     return MODEL_ERROR;
 }
 
+/* The first variant whose plan the parameters P choose (its lump_hose_volume as set), or -1. */
+static int chosen_variant(const double *P, const double *values)
+{
+    int lump = values[GEN_LUMP_HOSE_VOLUME] != 0.0, delay = values[GEN_TRANSPORT_DELAY] != 0.0;
+    for (int k = 0; k < GEN_N_VARIANTS; k++) {
+        const GenVariant *v = &GEN_VARIANTS[k];
+        if ((v->lump_hose_volume < 0 || v->lump_hose_volume == lump)
+                && (v->transport_delay < 0 || v->transport_delay == delay) && v->choice(P, NULL) == 0)
+            return k;
+    }
+    return -1;
+}
+
 static int initialize(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
-    double P[NETWORK_NUMBERS_PARAMETERS > 0 ? NETWORK_NUMBERS_PARAMETERS : 1];
-    const char *structure = gen_structure_problem(values);
-    if (structure) return refuse(ctx, structure);
-    for (int k = 0; k < NETWORK_NUMBERS_PARAMETERS; k++) P[k] = values[GEN_TRACED[k]];
+    double P[GEN_N_PARAMETERS > 0 ? GEN_N_PARAMETERS : 1];
+    for (int k = 0; k < GEN_N_PARAMETERS; k++) P[k] = values[GEN_TRACED[k]];
     /* The numbers are traced with fixed sub-steps and depend on no tolerance (the build checks
-     * it); a positive one passes the checks of the controlled trace instead. */
+     * it); a positive one passes the checks of its own trace instead (v->controlled). */
     const double tolerance = values[GEN_SUBSTEP_TOLERANCE];
     P[GEN_P_SUBSTEP_TOLERANCE] = 0.0;
-    int guard = network_numbers(P, d->numbers);
-    if (guard) return refuse(ctx, network_numbers_guard_text[guard - 1]);
+    int guard = parameter_checks(P, NULL);
+    if (guard) return refuse(ctx, parameter_checks_text[guard - 1]);
+    int chosen = chosen_variant(P, values);
+    if (chosen < 0)
+        return refuse(ctx, "the parameters select a network plan (pneumaroll.network.plan_choices) "
+                           "that none of this native FMU's variants carries; build it with "
+                           "--runtime python");
+    const GenVariant *v = &GEN_VARIANTS[chosen];
+    if (v->refused) return refuse(ctx, v->refused);
+    d->variant = chosen;
+    guard = v->numbers(P, d->numbers);
+    if (guard) return refuse(ctx, v->guard_text[guard - 1]);
     if (tolerance != 0.0) {
         P[GEN_P_SUBSTEP_TOLERANCE] = tolerance;
-        const char *why = network_controlled(P, values[GEN_TRANSPORT_DELAY] != 0.0);
+        const char *why = v->controlled(P);
         if (why) return refuse(ctx, why);
     }
-    memcpy(d->y, d->numbers + Y0, sizeof d->y);
+    memset(d->y, 0, sizeof d->y);
+    memcpy(d->y, d->numbers + v->y0, v->n_state * sizeof(double));
     memset(d->pj, 0, sizeof d->pj);
     memset(d->dpj, 0, sizeof d->dpj);
     d->h_next = 0.0;
@@ -208,8 +227,8 @@ static int initialize(void *model, double *values, const ModelContext *ctx)
     for (int k = 0; k < GEN_N_DELAYED; k++) d->transit[k].head = d->transit[k].count = 0;
 #endif
     double work[PR_TIME_CONSTANT_WORK(GEN_N_STATE)], tau;
-    int status = pr_fastest_time_constant(pr_derivatives, d->numbers + K_DER, d->numbers + Y0,
-                                          GEN_N_STATE, GEN_JACOBIAN, GEN_N_JACOBIAN, work, &tau);
+    int status = pr_fastest_time_constant(v->derivatives, d->numbers + v->k_der, d->numbers + v->y0,
+                                          v->n_state, v->jacobian, v->n_jacobian, work, &tau);
     if (status != PR_SUBSTEP_OK) return refuse(ctx, pr_substep_status_message(status));
     d->max_substep = pr_capped_max_substep(values[GEN_MAX_SUBSTEP], pr_stable_substep(tau),
                                            values[GEN_SUBSTEP_TOLERANCE]);
@@ -226,15 +245,16 @@ static int state_problem(const Data *d, double substep, char *why, size_t size)
                        "end of its volume); check the parameters or lower pneumatics.max_substep";
     char head[512];
     snprintf(head, sizeof head, lead, substep);
-    for (int k = 0; k < GEN_N_STATE; k++)
+    for (int k = 0; k < VARIANT(d)->n_state; k++)
         if (!isfinite(d->y[k])) {
-            snprintf(why, size, "%s (state %s is not finite (%.17g))", head, GEN_STATE_NAMES[k], d->y[k]);
+            snprintf(why, size, "%s (state %s is not finite (%.17g))", head,
+                     VARIANT(d)->state_names[k], d->y[k]);
             return 1;
         }
     for (int k = 0; k < GEN_N_CAP; k++)
         if (!(d->y[k] > 0.0)) {
             snprintf(why, size, "%s (air mass %s = %.17g kg: pressure not positive)", head,
-                     GEN_STATE_NAMES[k], d->y[k]);
+                     VARIANT(d)->state_names[k], d->y[k]);
             return 1;
         }
     return 0;
@@ -307,10 +327,11 @@ static void clock_advance(Data *d, const double *grid)
 static int advance(Data *d, const double *values, const double *slope, const double *acc,
                    double t0, double h, int n, char *why, size_t size)
 {
+    const GenVariant *v = VARIANT(d);
     const double *x = values + GEN_X, tolerance = values[GEN_SUBSTEP_TOLERANCE];
     if (tolerance != 0.0) {
-        const PrControlledNetwork net = {pr_substep, d->numbers + K_SUB, GEN_N_STATE,
-                                         GEN_N_JUNCTIONS, d->numbers + INV_SCALES};
+        const PrControlledNetwork net = {v->substep, d->numbers, v->n_state, GEN_N_JUNCTIONS,
+                                         d->numbers + v->inv_scales};
         double work[PR_CONTROLLED_WORK(GEN_N_STATE, GEN_N_JUNCTIONS)], failed = 0.0;
         long trials = 0;
         if (pr_controlled_step(&net, d->y, d->pj, d->dpj, x, slope, acc, h, tolerance,
@@ -320,22 +341,24 @@ static int advance(Data *d, const double *values, const double *slope, const dou
         return 1;
     }
 #if GEN_N_DELAYED > 0
-    const PrTransitNetwork net = {pr_substep, d->numbers + K_SUB, GEN_N_STATE, GEN_N_CAP,
-                                  GEN_N_DELAYED, GEN_DELAYED_ENDS, d->numbers + DELAYS};
-    double work[PR_TRANSIT_WORK(GEN_N_STATE, GEN_N_CAP, GEN_N_DELAYED)];
-    int full = 0;
-    if (pr_transit_step(&net, d->transit, d->y, d->pj, d->dpj, x, slope, acc, t0, h, n, work,
-                        &full) == PR_TRANSIT_OK)
-        return 0;
-    snprintf(why, size, "hose %s would hold more than %d packets of air in transit (its delay of "
-             "%.3g s in sub-steps of %.3g s): take longer steps, or build the FMU with --runtime "
-             "python", GEN_DELAYED_NAMES[full], PR_TRANSIT_CAPACITY, d->numbers[DELAYS + full], h / n);
-    return 1;
-#else
-    (void)t0;
-    pr_step(d->numbers + K_SUB, d->y, x, slope, acc, h, n, d->pj, d->dpj);
-    return 0;
+    if (v->n_delayed > 0) {
+        const PrTransitNetwork net = {v->substep, d->numbers, v->n_state, GEN_N_CAP,
+                                      v->n_delayed, v->delayed_ends, d->numbers + v->delays};
+        double work[PR_TRANSIT_WORK(GEN_N_STATE, GEN_N_CAP, GEN_N_DELAYED)];
+        int full = 0;
+        if (pr_transit_step(&net, d->transit, d->y, d->pj, d->dpj, x, slope, acc, t0, h, n,
+                            work, &full) == PR_TRANSIT_OK)
+            return 0;
+        snprintf(why, size, "hose %s would hold more than %d packets of air in transit (its delay "
+                 "of %.3g s in sub-steps of %.3g s): take longer steps, or build the FMU with "
+                 "--runtime python", v->delayed_names[full], PR_TRANSIT_CAPACITY,
+                 d->numbers[v->delays + full], h / n);
+        return 1;
+    }
 #endif
+    (void)t0;
+    v->step(d->numbers, d->y, x, slope, acc, h, n, d->pj, d->dpj);
+    return 0;
 }
 
 static int step(void *model, double *values, const double *derivatives, double t, double h,
@@ -356,8 +379,8 @@ static int step(void *model, double *values, const double *derivatives, double t
     double t0 = t;
 #if GEN_N_DELAYED > 0
     double grid[3];
-    t0 = clock_start(d, t, h, grid, ctx);
-    pr_transit_save(d->transit, d->transit_saved, GEN_N_DELAYED);
+    if (VARIANT(d)->n_delayed > 0) t0 = clock_start(d, t, h, grid, ctx);
+    pr_transit_save(d->transit, d->transit_saved, VARIANT(d)->n_delayed);
 #endif
     if (advance(d, values, slope, acc, t0, h, n, why, sizeof why)
             || state_problem(d, h / n, why, sizeof why)) {
@@ -366,12 +389,12 @@ static int step(void *model, double *values, const double *derivatives, double t
         memcpy(d->dpj, dpj, sizeof dpj);
         d->h_next = h_next;
 #if GEN_N_DELAYED > 0
-        pr_transit_restore(d->transit, d->transit_saved, GEN_N_DELAYED);
+        pr_transit_restore(d->transit, d->transit_saved, VARIANT(d)->n_delayed);
 #endif
         return discard(ctx, t, h, why);
     }
 #if GEN_N_DELAYED > 0
-    clock_advance(d, grid);
+    if (VARIANT(d)->n_delayed > 0) clock_advance(d, grid);
 #endif
     stroke_warnings(d, values, t + h, ctx);
     if (derivatives) move_inputs(values, derivatives, h);
@@ -414,11 +437,11 @@ static int set_state(void *model, const double *state, const ModelContext *ctx)
             return state_refused(ctx, text);
         }
     for (int k = 0; k < GEN_N_CAP; k++) {
-        double most = GEN_MAX_MASS_RATIO * d->numbers[Y0 + k];
+        double most = GEN_MAX_MASS_RATIO * d->numbers[VARIANT(d)->y0 + k];
         if (!(state[k] > 0.0 && state[k] <= most)) {
             snprintf(text, sizeof text, "FMU state: air mass %s = %.17g kg is not in (0, %.3g] kg "
-                     "(at most %g times its static mass)", GEN_STATE_NAMES[k], state[k], most,
-                     GEN_MAX_MASS_RATIO);
+                     "(at most %g times its static mass)", VARIANT(d)->state_names[k], state[k],
+                     most, GEN_MAX_MASS_RATIO);
             return state_refused(ctx, text);
         }
     }
@@ -433,8 +456,8 @@ static int set_state(void *model, const double *state, const ModelContext *ctx)
             return state_refused(ctx, "FMU state: the time grid is not finite");
     for (int k = 0; k < GEN_N_DELAYED; k++)
         if (pr_transit_unpack(&unpacked[k], rest + 1 + CLOCK_SIZE + k * PR_TRANSIT_STATE_SIZE)) {
-            snprintf(text, sizeof text, "FMU state: the packets in transit of hose %s are not a "
-                     "count of at most %d and finite numbers", GEN_DELAYED_NAMES[k], PR_TRANSIT_CAPACITY);
+            snprintf(text, sizeof text, "FMU state: the packets in transit of delayed hose %d "
+                     "are not a count of at most %d and finite numbers", k, PR_TRANSIT_CAPACITY);
             return state_refused(ctx, text);
         }
     memcpy(d->transit, unpacked, sizeof d->transit);
@@ -460,14 +483,30 @@ static double next_event(void *model, const double *values, double h)
 {
     const Data *d = model;
     double first = h;
-    if (GEN_HAS_LAG) return h;
+    if (VARIANT(d)->has_lag) return h;
     for (int i = 0; i < GEN_N_VALVES; i++) {
         double xs = sensed(GEN_SENSORS[i], values + GEN_X), vs = sensed(GEN_SENSORS[i], values + GEN_V);
         if (!(isfinite(xs) && isfinite(vs))) continue;
-        double s = valve_crossing(xs, vs, d->numbers[DEAD_BANDS + i], h);
+        double s = valve_crossing(xs, vs, d->numbers[VARIANT(d)->dead_bands + i], h);
         if (s > 0.0 && s < first) first = s;
     }
     return first;
+}
+
+/* FMI 3.0 intermediate update: a step cut into its RK4 sub-steps, as the Python binary cuts it
+ * (fmus/native/fmi3_bridge.py intermediate_pieces; fmi3_cs.c takes 1 outside [1, 1e6)). */
+static int intermediate_pieces(const void *model, double h)
+{
+    const Data *d = model;
+    double pieces = ceil(h / d->max_substep - 1e-9);
+    if (pieces < 1.0) pieces = 1.0;
+    return pieces < 1e6 ? (int)pieces : 1;
+}
+
+/* Between two pieces: each compression moved on by its rate (fmi3_bridge.py advance_inputs). */
+static void advance_inputs(double *values, double h)
+{
+    for (int i = 0; i < 4; i++) values[GEN_X + i] = values[GEN_X + i] + values[GEN_V + i] * h;
 }
 
 const Model MODEL = {
@@ -475,4 +514,5 @@ const Model MODEL = {
     sizeof(Data), STATE_SIZE, 0,
     initialize, model_outputs, step, NULL, get_state, set_state,
     GEN_N_VALVES > 0 ? next_event : NULL,
+    GEN_N_VALVES > 0 ? intermediate_pieces : NULL, advance_inputs,
 };

@@ -8,14 +8,15 @@
  * A queue is a ring of PR_TRANSIT_CAPACITY packets, plain data inside the model's instance
  * (no allocation): a step that would put more packets in transit at once than that is refused
  * (PR_TRANSIT_FULL).  One packet leaves per sub-step and hose, so a queue
- * holds about delay / sub-step packets: 1024 cover a delay of 1 s at sub-steps of 1 ms, or the
- * 4 ms of a 1.4 m hose at sub-steps of 4 us.  Reentrant: no state outside the arguments. */
+ * holds about delay / sub-step packets: 256 cover a delay of 0.25 s at sub-steps of 1 ms, or the
+ * 4.1 ms of a 1.4 m hose at sub-steps of 16 us (an FMU state holds every queue whole: the
+ * capacity is its size).  Reentrant: no state outside the arguments. */
 #ifndef PNEUMAROLL_TRANSIT_H
 #define PNEUMAROLL_TRANSIT_H
 
 #include "controlled.h"
 
-#define PR_TRANSIT_CAPACITY 1024
+#define PR_TRANSIT_CAPACITY 256
 
 typedef struct {
     double arrival; /* [s], on the FMU's clock */

@@ -7,20 +7,22 @@ Why: a native pneumatic model (``fmus/native/network_model.c``) steps with fixed
 tolerance (:func:`check_numbers_free_of_tolerance`), but the parameter checks branch on it
 (:meth:`~pneumaroll.parameters.PneumaticParams._check_consistency`,
 :func:`~pneumaroll.network.check_parameters`): traced at 0, their guards refuse every positive
-tolerance.  So the network is traced once more with a positive tolerance
-(:data:`CONTROLLED_TOLERANCE`, the smallest the checks allow: every positive tolerance they
-accept takes the same branches), and the guards of that trace are what a host's positive
-tolerance must pass, in the checks' own words.  Where the Python refuses every positive
-tolerance (a hose with a transport delay), the C refuses it with the Python's message.
+tolerance.  So the checks are traced once more, for each plan a native model carries, with a
+positive tolerance (:data:`CONTROLLED_TOLERANCE`, the smallest the checks allow: every positive
+tolerance they accept takes the same branches), and the guards of that trace that read the
+tolerance are what a host's positive tolerance must pass, in the checks' own words.  Where the
+Python refuses every positive tolerance (a hose with a transport delay, ``transport_delay``
+true), the C refuses it with the Python's message.
 """
 from __future__ import annotations
 
-from . import network_c
+from . import network, network_c
 from .parameters import SMALLEST_SUBSTEP_TOLERANCE, ParameterError
-from .tracing import _needed, _operand_ids, c_function
+from .traced_parameters import traced_parameter_set
+from .tracing import Trace, _needed, _operand_ids, c_function, tracing
 
 __all__ = ["CONTROLLED_TOLERANCE", "check_numbers_free_of_tolerance", "controlled_checks_c",
-           "fixed_substeps"]
+           "fixed_substeps", "trace_controlled_checks"]
 
 CONTROLLED_TOLERANCE = SMALLEST_SUBSTEP_TOLERANCE
 """The positive ``substep_tolerance`` the network is traced with for the checks of
@@ -47,39 +49,47 @@ def _c_text(text):
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
 
 
-def _variant_c(layout, params, transport_delay, name, parameters):
-    """``name``: the checks of a positive tolerance with ``transport_delay``, as a C function
-    of ``P`` returning NULL or the reason."""
+def _depends_on(trace, guard, index):
+    operands = [x for x in (guard.left, guard.right) if isinstance(x, int)]
+    return any(trace.nodes[n] == ("param", index) for n in _needed(trace, operands))
+
+
+def trace_controlled_checks(layout, params):
+    """The parameter checks (:meth:`~pneumaroll.parameters.PneumaticParams._check_consistency`,
+    :func:`~pneumaroll.network.check_parameters`) traced with a positive tolerance and the
+    rest of ``params``: ``(trace, None)`` with the guards that read the tolerance, or
+    ``(None, message)`` where the Python refuses every positive tolerance for them."""
     try:
-        traced = network_c.trace_network(layout, params.replace(
-            substep_tolerance=CONTROLLED_TOLERANCE, transport_delay=transport_delay))
-    except ParameterError as exc:  # every positive tolerance refused: the Python's words
-        return [f"static const char *{name}(const double *P)", "{",
-                f"    (void)P;", f"    return {_c_text(str(exc))};", "}"]
-    if traced.trace.parameters != parameters:
-        raise ValueError("the controlled trace's parameters are not the network trace's")
-    reasons = [g.reason for g in traced.trace.guards] or [""]
-    return [c_function(traced.trace, f"{name}_guards", traced.numbers[:1]),
-            f"static const char *{name}(const double *P)", "{",
-            "    double unused[1];",
-            f"    static const char *const reasons[{len(reasons)}] = "
-            f"{{{', '.join(_c_text(r) for r in reasons)}}};",
-            f"    const int guard = {name}_guards(P, unused);",
-            "    return guard ? reasons[guard - 1] : NULL;", "}"]
+        controlled = params.replace(substep_tolerance=CONTROLLED_TOLERANCE)
+        trace = Trace()
+        with tracing(*network_c.TRACED_MODULES):
+            p = traced_parameter_set(trace, controlled, "pneumatics", trace_booleans=False)
+            p._check_consistency()
+            network.check_parameters(layout, p)
+    except ParameterError as exc:
+        return None, str(exc)
+    index = trace.parameters.index("substep_tolerance")
+    trace.guards = [g for g in trace.guards if _depends_on(trace, g, index)]
+    return trace, None
 
 
-def controlled_checks_c(layout, params, transport_delays, parameters,
-                        name="network_controlled"):
-    """The C of ``static const char *<name>(const double *P, int transport_delay)``: NULL
-    when the parameters ``P`` (the order ``parameters`` of the network trace), with their
-    positive ``substep_tolerance``, pass the Python's checks of error-controlled sub-steps
-    for that ``transport_delay``, else the reason.  ``transport_delays``: the values of
-    ``transport_delay`` the model takes (one or both)."""
-    lines = []
-    for value in transport_delays:
-        lines += _variant_c(layout, params, value, f"{name}_{int(value)}", parameters)
-    lines += [f"static const char *{name}(const double *P, int transport_delay)", "{"]
-    lines += [f"    if (transport_delay == {int(value)}) return {name}_{int(value)}(P);"
-              for value in transport_delays]
-    lines += ['    return "substep_tolerance: no checks for this transport_delay";', "}"]
-    return "\n".join(lines)
+def controlled_checks_c(layout, params, name, parameters=None):
+    """The C of ``static const char *<name>(const double *P)``: NULL when the parameters
+    ``P`` (in the order of the network trace, which is the parameter set's) with their
+    positive ``substep_tolerance`` pass the Python's checks of error-controlled sub-steps for
+    the plan of ``params``, else the reason in the checks' words (``parameters``: the names
+    of ``P``, checked against the trace's)."""
+    trace, refusal = trace_controlled_checks(layout, params)
+    if trace is not None and parameters is not None and trace.parameters != list(parameters):
+        raise ValueError("the checks' trace reads the parameters in another order than P")
+    if trace is None:
+        return "\n".join([f"static const char *{name}(const double *P)", "{", "    (void)P;",
+                          f"    return {_c_text(refusal)};", "}"])
+    reasons = [g.reason for g in trace.guards] or [""]
+    return "\n".join([
+        c_function(trace, f"{name}_guards", []),
+        f"static const char *{name}(const double *P)", "{",
+        f"    static const char *const reasons[{len(reasons)}] = "
+        f"{{{', '.join(_c_text(r) for r in reasons)}}};",
+        f"    const int guard = {name}_guards(P, NULL);",
+        "    return guard ? reasons[guard - 1] : NULL;", "}"])
