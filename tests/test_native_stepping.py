@@ -205,14 +205,15 @@ def test_a_state_with_a_damaged_packet_count_is_refused_and_the_instance_unchang
 
 def test_more_packets_than_a_queue_holds_discard_the_step_naming_the_hose(cross_member):
     """Steps of 3 us under a delay of 4.1 ms (1.4 m of hose) put about 1360 packets in transit:
-    the step that would hold more than the queue's capacity is discarded, the state kept."""
+    the step that would hold more than the queue's capacity (256) is discarded, the state
+    kept."""
     slave = Slave(cross_member[0])
     H, status, k = 3e-6, 0, 0
     while status == 0 and k < 2 * CAPACITY:
         status, out = slave.step(k * H, H)
         k += 1
     assert status == 2 and CAPACITY - 2 <= k <= CAPACITY + 2
-    assert "hose ml-rl would hold more than 1024 packets of air in transit" in slave.messages[-1]
+    assert f"hose ml-rl would hold more than {CAPACITY} packets of air in transit" in slave.messages[-1]
     kept = slave.fmu.getReal(slave.outputs)
     status, again = slave.step((k - 1) * H, H)
     assert status == 2 and again == kept  # the state before the step, refused again
@@ -230,11 +231,23 @@ def test_a_cosimulation_with_a_transport_delay_is_the_pythons_bit_for_bit(fmus, 
         assert np.array_equal(native[name], python[name]), name
 
 
-def test_what_stays_refused_says_so(oe, cross_member):
-    """OE with transport_delay true needs a plan with delayed hoses (not this FMU's); the
-    delayed layout refuses a positive tolerance as the Python does."""
-    said = _refusal(oe[0], booleans={"transport_delay": True})
-    assert "pneumatics.transport_delay = true needs" in said and "--runtime python" in said
+def test_transport_delay_on_oe_is_a_variant_stepped_as_the_python_fmu(oe):
+    """OE's three hoses between airsprings are delayed with transport_delay true: another
+    plan, which the native FMU carries as a variant (with the valve lag too)."""
+    for params in ({}, {"tau_valve": 0.05}):
+        (native, blob), (python, _) = _both(oe, 120, 1e-3, params,
+                                            booleans={"transport_delay": True}, state_at=70)
+        assert np.array_equal(native, python)
+        fixed = Slave(oe[0], params).run(120, 1e-3)
+        assert not np.array_equal(native, fixed)  # the delay acted
+
+
+def test_what_the_python_refuses_stays_refused_in_its_words(oe, cross_member):
+    """A positive tolerance with a transport delay: the parameter (OE) or a layout's own
+    delayed hoses (cross_member.toml)."""
+    for path in oe:
+        said = _refusal(path, {"substep_tolerance": 1e-6}, {"transport_delay": True})
+        assert "substep_tolerance > 0 needs transport_delay off" in said, said
     words = ("substep_tolerance > 0 needs fixed sub-steps: the hoses ml-rl, mr-rr have a "
              "transport delay")
     for path in cross_member:
