@@ -309,7 +309,7 @@ def test_substep_refusals_name_their_reason(runtimes):
 
 def test_the_hand_compile_recipe_runs_as_written(tmp_path):
     """docs/native_runtime.md's recipe, run as printed from a folder laid out like the
-    checkout: both objects compiled, against a header of the Python values."""
+    checkout: every object compiled, against a header of the Python values."""
     from test_docs import _block
 
     recipe = _block("docs/native_runtime.md", "write_substep_header")
@@ -321,5 +321,6 @@ def test_the_hand_compile_recipe_runs_as_written(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     (built,) = (tmp_path / "tmp").iterdir()
-    assert sorted(p.name for p in built.iterdir()) == ["eigen.o", "substep.o", SUBSTEP_HEADER]
+    assert sorted(p.name for p in built.iterdir()) == ["controlled.o", "eigen.o", "substep.o",
+                                                       SUBSTEP_HEADER, "transit.o"]
     assert (built / SUBSTEP_HEADER).read_text() == substep_header()
