@@ -78,28 +78,27 @@ int pr_transit_step(const PrTransitNetwork *net, PrTransitQueue *queues, double 
     return PR_TRANSIT_OK;
 }
 
+/* Head, count and the live packets of a queue, into the same slots of another. */
+static void copy_live(const PrTransitQueue *from, PrTransitQueue *to)
+{
+    to->head = from->head;
+    to->count = from->count;
+    for (int i = 0; i < from->count; i++) {
+        const int slot = (from->head + i) % PR_TRANSIT_CAPACITY;
+        to->packets[slot] = from->packets[slot];
+    }
+}
+
 void pr_transit_save(const PrTransitQueue *queues, PrTransitQueue *saved, int n_delayed)
 {
-    for (int k = 0; k < n_delayed; k++) {
-        saved[k].head = queues[k].head;
-        saved[k].count = queues[k].count;
-        for (int i = 0; i < queues[k].count; i++) {
-            const int slot = (queues[k].head + i) % PR_TRANSIT_CAPACITY;
-            saved[k].packets[slot] = queues[k].packets[slot];
-        }
-    }
+    for (int k = 0; k < n_delayed; k++)
+        copy_live(&queues[k], &saved[k]);
 }
 
 void pr_transit_restore(PrTransitQueue *queues, const PrTransitQueue *saved, int n_delayed)
 {
-    for (int k = 0; k < n_delayed; k++) {
-        queues[k].head = saved[k].head;
-        queues[k].count = saved[k].count;
-        for (int i = 0; i < saved[k].count; i++) {
-            const int slot = (saved[k].head + i) % PR_TRANSIT_CAPACITY;
-            queues[k].packets[slot] = saved[k].packets[slot];
-        }
-    }
+    for (int k = 0; k < n_delayed; k++)
+        copy_live(&saved[k], &queues[k]);
 }
 
 int pr_transit_masses(const PrTransitQueue *queues, int n_delayed, double *out)
