@@ -305,3 +305,29 @@ def test_numbers_that_would_depend_on_the_tolerance_are_refused_at_build_time():
     with pytest.raises(ValueError, match="depends on substep_tolerance"):
         stepping_c.check_numbers_free_of_tolerance(
             SimpleNamespace(trace=trace, numbers=[other * 2.0, other + tol]))
+
+
+@pytest.fixture(scope="module")
+def oe3(fmus, tmp_path_factory):
+    """The native FMI 3.0 OE FMU, in a folder with the default set (linux64)."""
+    python2 = fmus["PneumaticSuspensionOE"]
+    python3 = Path(python2).parent / "PneumaticSuspensionOE_fmi3.fmu"
+    native = native_network.build_native(python2, tmp_path_factory.mktemp("oe3") / python3.name,
+                                         python3, platforms=("linux64",),
+                                         layout=_layout_of(FMUS["PneumaticSuspensionOE"][2]))
+    return _folder_of(native)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("overrides", [{"pneumatics.transport_delay": True},
+                                       {"pneumatics.substep_tolerance": 1e-7}])
+def test_fmi3_cosimulations_with_early_returns_are_the_pythons_bit_for_bit(fmus, oe3, overrides):
+    """FMI 3.0, the adaptive master (steps of several sizes, FMU states every step, early
+    returns at the valves' crossings): the time grid and the controller's next sub-step."""
+    kwargs = dict(layout="oe", fmi_version=3, algorithm="adaptive", stop_time=6.0,
+                  overrides=overrides)
+    ours = run("cornering", fmu_dir=oe3, **kwargs)
+    theirs = run("cornering", fmu_dir=Path(fmus["PneumaticSuspensionOE"]).parent, **kwargs)
+    assert ours.success and ours.names == theirs.names
+    for name in ours.names:
+        assert np.array_equal(ours[name], theirs[name]), name
