@@ -195,25 +195,46 @@ def test_each_plan_variant_records_the_python_run_bit_for_bit(fmus, native_oe, d
 def test_each_plan_variant_of_balanced_fmi3_and_a_layout_file_bit_for_bit(fmus, native_set,
                                                                          override):
     python_dir = Path(fmus["TruckMultibody"]).parent
-    for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3), (str(CROSS_MEMBER), 2)):
+    for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3), (str(AUX), 2)):
         _same_run_bit_for_bit(native_set, python_dir, "cornering", 3.0, layout=layout,
                               fmi_version=version, overrides=override)
 
 
-CROSS_MEMBER = Path(__file__).resolve().parent.parent / "examples" / "layouts" / "cross_member.toml"
+LAYOUT_FILES = Path(__file__).resolve().parent.parent / "examples" / "layouts"
+AUX = LAYOUT_FILES / "balanced_aux.toml"
+"""A shipped layout file the native model covers (cross_member's, whose hoses carry a transport
+delay, is tested in tests/test_native_stepping.py)."""
 
 
 @pytest.fixture(scope="module")
 def native_set(fmus, tmp_path_factory):
-    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the shipped cross_member layout file
+    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the shipped balanced_aux layout file
     (FMI 2.0) built native, with the rest of the built set."""
     from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
     folder = _native_pneumatics_folder(fmus, tmp_path_factory.mktemp("native_set"),
                                        ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced"), 3)
     _native_pneumatics_folder(fmus, folder, ("PneumaticSuspensionBalanced",), 2)
-    build_layout_fmu(resolve_layout(str(CROSS_MEMBER)), folder, runtime="native-all")
+    build_layout_fmu(resolve_layout(str(AUX)), folder, runtime="native-all")
     return folder
+
+
+def test_a_layout_whose_start_values_the_native_model_cannot_carry_is_refused_at_the_build(
+        tmp_path, capsys):
+    """A layout file whose defaults make its airsprings radially compliant (a kernel the C
+    translation does not cover): refused in one line before any build."""
+    from pneumaroll.orchestrator.cli import main
+    text = AUX.read_text().replace('dead_band = "4 mm"\n',
+                                   'dead_band = "4 mm"\nradial_compliance = 1e-9\n', 1)
+    assert "radial_compliance" in text
+    (tmp_path / "compliant.toml").write_text(text)
+    out = tmp_path / "out"
+    code = main(["build-fmus", "--runtime", "native-all", "--layout",
+                 str(tmp_path / "compliant.toml"), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "radial_compliance > 0 selects radially compliant airsprings" in err
+    assert not out.exists()
 
 
 @pytest.mark.slow

@@ -95,19 +95,34 @@ def _untranslatable(layout, choices):
         NetworkPlan.from_layout(layout, **{**choices, **off, c: True}))]
 
 
+def _plan_refusal(layout, choices):
+    """Why the native model does not carry the plan of ``choices``, or "": a kernel the C
+    translation does not cover."""
+    plan = NetworkPlan.from_layout(layout, **choices)
+    if not kernel_c.compilable(plan):
+        why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
+               for c in _untranslatable(layout, choices)] or ["the network's plan"]
+        return (f"{'; '.join(why)}: a kernel the C translation does not cover (it calls back "
+                "into Python); build it with --runtime python")
+    return ""
+
+
+def start_refusal(layout):
+    """Why no native pneumatic FMU of ``layout`` can be built (its start values' plan is one
+    the native model does not carry), or "": checked before a build."""
+    params = _layout_params(layout)
+    return _plan_refusal(layout, network.plan_choices(params, _lags(layout, params)))
+
+
 def _variant(layout, params):
     choices = network.plan_choices(params, _lags(layout, params))
     variant = Variant(params, network_c.trace_plan_choice(layout, params))
-    if not kernel_c.compilable(NetworkPlan.from_layout(layout, **choices)):
-        why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
-               for c in _untranslatable(layout, choices)] or ["the network's plan"]
-        variant.refused = (f"{'; '.join(why)}: a kernel the C translation does not cover (it "
-                           "calls back into Python); build it with --runtime python")
-        return variant
-    try:
-        variant.traced = network_c.trace_network(layout, params)
-    except ParameterError as error:  # a choice this layout cannot take (the Python refuses it)
-        variant.refused = f"{error}"
+    variant.refused = _plan_refusal(layout, choices)
+    if not variant.refused:
+        try:
+            variant.traced = network_c.trace_network(layout, params)
+        except ParameterError as error:  # a choice this layout cannot take (the Python refuses it)
+            variant.refused = f"{error}"
     return variant
 
 
@@ -136,13 +151,13 @@ def variants(layout, params):
             p = _switched(layout, p, choice, on)
         variant = _variant(layout, p)
         variant.delay_free = len(delays) == 1
+        if not found and variant.refused:
+            raise kernel_c.KernelTranslationError(f"the start values' network: {variant.refused}")
         if variant.refused and combination[:-2] in refused:
             continue  # lump_hose_volume and transport_delay do not change why
         if variant.refused:
             refused.add(combination[:-2])
         found.append(variant)
-    if found[0].refused:
-        raise kernel_c.KernelTranslationError(f"the start values' network: {found[0].refused}")
     return found
 
 
