@@ -136,9 +136,7 @@ def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(fmus, native_o
 
 
 @pytest.mark.parametrize("override, words", [
-    ({"pneumatics.substep_tolerance": 1e-8}, "substep_tolerance"),
     ({"pneumatics.radial_compliance": 1e-9}, "radial_compliance"),
-    ({"pneumatics.transport_delay": True}, "transport_delay"),
 ])
 def test_what_the_native_pneumatics_do_not_cover_is_refused_naming_it(native_oe, override, words):
     result = run("static", layout="oe", stop_time=0.1, fmu_dir=native_oe, overrides=override)
@@ -212,8 +210,8 @@ def test_each_plan_variant_of_balanced_fmi3_and_a_layout_file_bit_for_bit(fmus, 
 
 LAYOUT_FILES = Path(__file__).resolve().parent.parent / "examples" / "layouts"
 AUX = LAYOUT_FILES / "balanced_aux.toml"
-"""A shipped layout file the native model covers (cross_member's hoses carry a transport
-delay: refused, test below)."""
+"""A shipped layout file the native model covers (cross_member's, whose hoses carry a transport
+delay, is tested in tests/test_native_stepping.py)."""
 
 
 @pytest.fixture(scope="module")
@@ -229,14 +227,21 @@ def native_set(fmus, tmp_path_factory):
     return folder
 
 
-def test_a_layout_whose_hoses_carry_a_delay_is_refused_at_the_build_naming_them(tmp_path, capsys):
+def test_a_layout_whose_start_values_the_native_model_cannot_carry_is_refused_at_the_build(
+        tmp_path, capsys):
+    """A layout file whose defaults make its airsprings radially compliant (a kernel the C
+    translation does not cover): refused in one line before any build."""
     from pneumaroll.orchestrator.cli import main
+    text = AUX.read_text().replace('dead_band = "4 mm"\n',
+                                   'dead_band = "4 mm"\nradial_compliance = 1e-9\n', 1)
+    assert "radial_compliance" in text
+    (tmp_path / "compliant.toml").write_text(text)
     out = tmp_path / "out"
     code = main(["build-fmus", "--runtime", "native-all", "--layout",
-                 str(LAYOUT_FILES / "cross_member.toml"), "--out", str(out), "--quiet"])
+                 str(tmp_path / "compliant.toml"), "--out", str(out), "--quiet"])
     err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1
-    assert "layout 'cross_member': hoses ml-rl, mr-rr carry a transport delay" in err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "radial_compliance > 0 selects radially compliant airsprings" in err
     assert not out.exists()
 
 

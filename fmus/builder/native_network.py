@@ -15,9 +15,13 @@ heat model or none, ``lump_hose_volume`` true or false): each variant's numbers 
 own, one kernel per distinct plan shared by the variants of that plan.  At initialisation the
 glue takes the first variant whose plan choice holds for the parameters
 (:func:`pneumaroll.network.plan_choices`, traced: :func:`pneumaroll.network_c.trace_plan_choice`).
-A choice no variant carries (radially compliant airsprings: their pressure is the airspring's
-own iteration, which the C kernel does not translate; a transport delay;
-error-controlled sub-steps) is refused naming why; such an FMU is built with ``--runtime python``.
+``transport_delay`` true and false are variants too where the value changes which hoses are
+delayed (OE's three hoses between airsprings; the balanced layout's hoses all end at a
+junction).  A choice no variant carries (radially compliant airsprings: their pressure is the
+airspring's own iteration, which the C kernel does not translate) is refused naming why; such
+an FMU is built with ``--runtime python``.  Fixed and error-controlled sub-steps are both every
+variant's: its numbers are traced with fixed ones, and the checks of a positive
+``substep_tolerance`` come from a trace of its parameter checks (:mod:`pneumaroll.stepping_c`).
 """
 from __future__ import annotations
 
@@ -26,7 +30,7 @@ import itertools
 import re
 import xml.etree.ElementTree as ET
 
-from pneumaroll import airspring, kernel_c, network, network_c, time_constants
+from pneumaroll import airspring, kernel_c, network, network_c, stepping_c, time_constants
 from pneumaroll.interface import pneumatic_interface
 from pneumaroll.layout import CORNERS
 from pneumaroll.parameters import ParameterError, PneumaticParams
@@ -39,14 +43,8 @@ from .native_tables import arrays_c, c_string, fmi3_arrays, scalar_variables, va
 
 
 GLUE = "network_model.c"
-RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h")
-
-STRUCTURAL = {
-    # boolean parameter: why its other value needs the Python runtime
-    "transport_delay": "a transport delay's packets of air in transit",
-}
-"""The boolean parameters, whose values choose the network's formulas, that no variant
-changes: the native model is generated for the FMU's start values of these."""
+RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h", "controlled.c", "controlled.h",
+           "transit.c", "transit.h")
 
 SWITCHES = {
     # plan choice: the parameter that switches it on, a value of it to trace with, what it is
@@ -70,6 +68,8 @@ class Variant:
     choice: object
     traced: object = None
     refused: str = ""
+    delay_free: bool = False
+    """Whether ``transport_delay`` changes nothing of this variant (no hose it would delay)."""
 
 
 def _lags(layout, params):
@@ -97,19 +97,13 @@ def _untranslatable(layout, choices):
 
 def _plan_refusal(layout, choices):
     """Why the native model does not carry the plan of ``choices``, or "": a kernel the C
-    translation does not cover, or hoses with a transport delay (the kernel's C takes no
-    arrivals: refused, never miscomputed)."""
+    translation does not cover."""
     plan = NetworkPlan.from_layout(layout, **choices)
     if not kernel_c.compilable(plan):
         why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
                for c in _untranslatable(layout, choices)] or ["the network's plan"]
         return (f"{'; '.join(why)}: a kernel the C translation does not cover (it calls back "
                 "into Python); build it with --runtime python")
-    if plan.delayed_hoses:
-        hoses = ", ".join(plan.hose_names[k] for k in plan.delayed_hoses)
-        return (f"hoses {hoses} carry a transport delay (the layout's own delay or "
-                "transport_delay): packets of air in transit, which this native model does not "
-                "step; build it with --runtime python")
     return ""
 
 
@@ -132,25 +126,37 @@ def _variant(layout, params):
     return variant
 
 
+def _delay_changes_plan(layout, params):
+    """Whether the other value of ``transport_delay`` delays other hoses of ``layout``."""
+    delayed = [NetworkPlan.from_layout(layout, transport_delay=d).delayed_hoses
+               for d in (False, True)]
+    return delayed[0] != delayed[1]
+
+
 def variants(layout, params):
     """Every plan the parameters can select, the start values' first: each switch of
-    :data:`SWITCHES` on and off, with ``lump_hose_volume`` true and false (a variant the
-    model does not carry is there once per choice, for its refusal)."""
+    :data:`SWITCHES` on and off, with ``lump_hose_volume`` true and false and, where it
+    delays other hoses, ``transport_delay`` true and false (a variant the model does not
+    carry is there once per choice, for its refusal)."""
     start = network.plan_choices(params, _lags(layout, params))
     found, refused = [], set()
+    delays = ((params.transport_delay, not params.transport_delay)
+              if _delay_changes_plan(layout, params) else (params.transport_delay,))
     sides = [(start[c], not start[c]) for c in SWITCHES] + [(params.lump_hose_volume,
-                                                           not params.lump_hose_volume)]
+                                                           not params.lump_hose_volume), delays]
     for combination in itertools.product(*sides):
-        p = dataclasses.replace(params, lump_hose_volume=combination[-1])
+        p = dataclasses.replace(params, lump_hose_volume=combination[-2],
+                                transport_delay=combination[-1])
         for choice, on in zip(SWITCHES, combination):
             p = _switched(layout, p, choice, on)
         variant = _variant(layout, p)
+        variant.delay_free = len(delays) == 1
         if not found and variant.refused:
             raise kernel_c.KernelTranslationError(f"the start values' network: {variant.refused}")
-        if variant.refused and combination[:-1] in refused:
-            continue  # lump_hose_volume does not change why
+        if variant.refused and combination[:-2] in refused:
+            continue  # lump_hose_volume and transport_delay do not change why
         if variant.refused:
-            refused.add(combination[:-1])
+            refused.add(combination[:-2])
         found.append(variant)
     return found
 
@@ -192,19 +198,6 @@ def _layout_params(layout):
     return PneumaticParams.for_layout(layout)
 
 
-def _booleans_c(rows, params):
-    """``gen_structure_problem``: a boolean parameter away from the value the model was
-    generated for."""
-    names = [r[0] for r in rows]
-    lines = ["static const char *gen_structure_problem(const double *values)", "{"]
-    for name in STRUCTURAL:
-        value = bool(getattr(params, name))
-        k = names.index(name)
-        lines.append(f"    if ((values[{k}] != 0.0) != {int(value)}) return "
-                     f"{c_string(f'pneumatics.{name} = {str(not value).lower()} needs ' + STRUCTURAL[name] + ': this native FMU was generated for ' + str(value).lower() + '; build it with --runtime python')};")
-    return lines + ["    return NULL;", "}"]
-
-
 def _traced_index_c(rows, traced):
     names = [r[0] for r in rows]
     missing = [n for n in traced if n not in names]
@@ -218,13 +211,16 @@ _QUIET = ["#pragma GCC diagnostic push", '#pragma GCC diagnostic ignored "-Wunus
 
 VARIANT_TYPE = """\
 typedef int (*GenNumbers)(const double *P, double *out);
+typedef const char *(*GenControlled)(const double *P);
 typedef struct {
     int lump_hose_volume;             /* the value it was generated for */
+    int transport_delay;              /* the value it was generated for, -1: either */
     GenNumbers choice;                /* 0: the parameters select this variant's plan */
     GenNumbers numbers;               /* its numbers (network_c), NULL: not carried */
     const char *const *guard_text;
     const char *refused;              /* why not carried */
-    int k_der, y0, k_out, springs, dead_bands; /* where each part of the numbers starts */
+    int k_der, y0, k_out, springs, dead_bands, inv_scales, delays; /* where each part of the
+                                                                     * numbers starts */
     int n_state, has_lag, n_jacobian;
     const int *jacobian;
     const char *const *state_names;
@@ -233,6 +229,11 @@ typedef struct {
     int (*outputs)(const double *K, const double *y, const double *x, const double *v,
                    const double *guess, double mass_in_transit, double *out);
     PrDerivatives derivatives;
+    PrSubstep substep;                /* one sub-step (controlled and delayed steps) */
+    GenControlled controlled;         /* NULL, or why a positive substep_tolerance is refused */
+    int n_delayed;                    /* its delayed hoses */
+    const int (*delayed_ends)[2];
+    const char *const *delayed_names;
 } GenVariant;
 """
 
@@ -240,26 +241,46 @@ typedef struct {
 def _variant_row(k, variant, kernel):
     """The C initialiser of variant ``k`` (``kernel``: the prefix of its plan's kernel)."""
     if variant.refused:
-        return (f"    {{-1, plan_choice{k}, NULL, NULL, {c_string(variant.refused)}, "
-                "0, 0, 0, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, NULL},")
-    t, plan, n = variant.traced, variant.traced.plan, f"NETWORK_NUMBERS{k}"
+        return (f"    {{-1, -1, plan_choice{k}, NULL, NULL, {c_string(variant.refused)}, "
+                "0, 0, 0, 0, 0, 0, 0, 0, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, "
+                "NULL, NULL},")
+    t, plan = variant.traced, variant.traced.plan
     offsets = [t.n_substep, t.n_substep + t.n_derivatives]
     offsets += [offsets[1] + t.n_state, offsets[1] + t.n_state + t.n_outputs]
     offsets.append(offsets[3] + 16)
-    return (f"    {{{int(variant.params.lump_hose_volume)}, plan_choice{k}, network_numbers{k}, "
-            f"network_numbers{k}_guard_text, NULL, {', '.join(map(str, offsets))}, "
+    offsets.append(offsets[4] + plan.n_valves)   # the inverse error scales
+    offsets.append(offsets[5] + plan.n_state)    # the delays
+    if offsets[6] + len(plan.delayed_hoses) != len(t.numbers):
+        raise ValueError("the traced network's numbers are not in the order the model reads")
+    delay = -1 if variant.delay_free else int(variant.params.transport_delay)
+    delayed = (f"{len(plan.delayed_hoses)}, GEN_DELAYED_ENDS{k}, GEN_DELAYED_NAMES{k}"
+               if plan.delayed_hoses else "0, NULL, NULL")
+    return (f"    {{{int(variant.params.lump_hose_volume)}, {delay}, plan_choice{k}, "
+            f"network_numbers{k}, network_numbers{k}_guard_text, NULL, "
+            f"{', '.join(map(str, offsets))}, "
             f"{plan.n_state}, {int(plan.has_lag)}, {len(time_constants.jacobian_states(plan))}, "
             f"GEN_JACOBIAN{k}, GEN_STATE_NAMES{k}, {kernel}pr_step, {kernel}pr_outputs, "
-            f"{kernel}pr_derivatives}},")
+            f"{kernel}pr_derivatives, {kernel}pr_substep, network_controlled{k}, {delayed}}},")
 
 
-def _variant_tables(k, variant):
+def _variant_tables(k, variant, layout):
     plan = variant.traced.plan
     jacobian = time_constants.jacobian_states(plan)
-    return [f"static const int GEN_JACOBIAN{k}[{max(len(jacobian), 1)}] = "
-            f"{{{', '.join(map(str, jacobian)) or '0'}}};",
-            f"static const char *const GEN_STATE_NAMES{k}[{plan.n_state}] = "
-            + "{" + ", ".join(c_string(n) for n in plan.state_names) + "};"]
+    tables = [f"static const int GEN_JACOBIAN{k}[{max(len(jacobian), 1)}] = "
+              f"{{{', '.join(map(str, jacobian)) or '0'}}};",
+              f"static const char *const GEN_STATE_NAMES{k}[{plan.n_state}] = "
+              + "{" + ", ".join(c_string(n) for n in plan.state_names) + "};"]
+    delayed = plan.delayed_hoses
+    if delayed:  # each delayed hose's end nodes and name (transit.c)
+        tables += [f"static const int GEN_DELAYED_ENDS{k}[{len(delayed)}][2] = {{"
+                   + ", ".join("{%d, %d}" % (plan.hoses[h].a.index, plan.hoses[h].b.index)
+                               for h in delayed) + "};",
+                   f"static const char *const GEN_DELAYED_NAMES{k}[{len(delayed)}] = {{"
+                   + ", ".join(c_string(plan.hose_names[h]) for h in delayed) + "};"]
+    stepping_c.check_numbers_free_of_tolerance(variant.traced)
+    checks = stepping_c.controlled_checks_c(layout, variant.params, f"network_controlled{k}",
+                                            variant.traced.trace.parameters)
+    return tables + _QUIET + [checks, "#pragma GCC diagnostic pop"]
 
 
 def variants_c(layout, params):
@@ -284,9 +305,10 @@ def variants_c(layout, params):
             parts.append(_renamed_kernel(plan, kernels[digest]))
         parts.append(network_c.c_source(layout, name=f"network_numbers{k}",
                                         traced=variant.traced))
-        parts += _variant_tables(k, variant)
+        parts += _variant_tables(k, variant, layout)
         rows.append(_variant_row(k, variant, kernels[digest]))
     head = [f"#define GEN_N_STATE {max(v.traced.plan.n_state for v in carried)}",
+            f"#define GEN_N_DELAYED {max(len(v.traced.plan.delayed_hoses) for v in carried)}",
             f"#define GEN_MAX_NUMBERS {max(len(v.traced.numbers) for v in carried)}",
             f"#define GEN_N_PARAMETERS {len(carried[0].traced.trace.parameters)}",
             f"#define GEN_N_VARIANTS {len(found)}",
@@ -299,7 +321,7 @@ def variants_c(layout, params):
 
 def header_source(layout, description2, description3=None):
     """The text of ``model_generated.h`` for the pneumatic FMU of ``layout``."""
-    params = _layout_params(layout)
+    params = stepping_c.fixed_substeps(_layout_params(layout))
     variants_source, traced = variants_c(layout, params)
     plan = traced.plan
     rows = scalar_variables(description2)
@@ -312,7 +334,8 @@ def header_source(layout, description2, description3=None):
     first_output = names.index(interface.outputs[0].name)
     parts = [
         "/* Generated by fmus/builder/native_network.py: do not edit. */",
-        "#include <math.h>", "#include <stddef.h>", '#include "substep.h"', "",
+        "#include <math.h>", "#include <stddef.h>", '#include "substep.h"',
+        '#include "controlled.h"', "",
         f"#define GEN_TOKEN {c_string(token)}",
         f"#define GEN_N_VARIABLES {len(rows)}",
         f"#define GEN_X {names.index('x_' + CORNERS[0])}",
@@ -324,6 +347,8 @@ def header_source(layout, description2, description3=None):
         f"#define GEN_STROKE_JOUNCE {names.index('stroke_jounce')}",
         f"#define GEN_STROKE_REBOUND {names.index('stroke_rebound')}",
         f"#define GEN_LUMP_HOSE_VOLUME {names.index('lump_hose_volume')}",
+        f"#define GEN_TRANSPORT_DELAY {names.index('transport_delay')}",
+        f"#define GEN_P_SUBSTEP_TOLERANCE {traced.trace.parameters.index('substep_tolerance')}",
         f"#define GEN_N_CAP {plan.n_cap}",
         f"#define GEN_N_JUNCTIONS {len(plan.junction_names)}",
         f"#define GEN_MAX_MASS_RATIO {native_tables.c_double(_max_mass_ratio())}",
@@ -335,7 +360,6 @@ def header_source(layout, description2, description3=None):
         + ", ".join(c_string(c) for c in CORNERS) + "};", ""]
     parts += variables_c(rows, orders) + [""] + arrays_c(arrays, time_vr) + [""]
     parts += _traced_index_c(rows, traced.trace.parameters) + [""]
-    parts += _booleans_c(rows, params) + [""]
     parts.append(variants_source)
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_AREA_LAW))
     parts.append(kernel_c.law_c_function(airspring.AIRSPRING_VOLUME_LAW))

@@ -24,8 +24,8 @@ def register(sub):
     p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
                    help="native (default): the truck, yaw-plane and scenario FMUs in C "
                         "throughout, needing nothing on the host; native-all: the pneumatic FMUs "
-                        "too (fixed sub-steps, no transport delay, every plan their parameters "
-                        "select: docs/native.md); "
+                        "too (every plan their parameters select but radial compliance: "
+                        "docs/native.md); "
                         "python: every FMU a pythonfmu slave (the reference)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)

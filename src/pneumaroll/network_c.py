@@ -15,22 +15,25 @@ can carry one traced network per plan and pick the one the parameters choose.
 
 The numbers, in order: the sub-step constants, the derivatives constants, the static state,
 the outputs constants, per airspring the values its area and volume laws take (design
-volume, design area, half the area gradient, the area gradient: the stroke check), and each
-valve's dead band (its events).
+volume, design area, half the area gradient, the area gradient: the stroke check), each
+valve's dead band (its events), per state the inverse of the scale its error is measured
+against with error-controlled sub-steps (:func:`pneumaroll.stepper._error_scales`), and each
+delayed hose's delay (the packets in transit).  The total air mass of the error scales is
+``math.fsum``'s (the C defines the kernel's correctly rounded sum for it).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from . import airspring, end_stops, hose, junction, kernel_constants, network, orifice
-from . import parameters as parameters_module, valve
-from .kernel_c import substep_constants
+from . import parameters as parameters_module, stepper, valve
+from .kernel_c import fsum_c, substep_constants
 from .parameters import PneumaticParams
 from .traced_parameters import traced_parameter_set
-from .tracing import Trace, c_function, tracing
+from .tracing import FSUM_C_NAME, Trace, c_function, tracing
 
 TRACED_MODULES = (network, parameters_module, airspring, hose, valve, orifice, end_stops,
-                  kernel_constants, junction)
+                  kernel_constants, junction, stepper)
 """The modules whose ``math`` and ``np`` the trace replaces (where the network is computed)."""
 
 
@@ -75,8 +78,11 @@ def trace_network(layout, params=None):
         y0 = net.initial_state()
         springs = [value for i in range(4) for value in SPRING_LAW_VALUES(K, i)]
         dead_bands = [K[f"dead_band{v.index}"] for v in net.plan.valves]
+        inverse_scales = stepper._error_scales(net, y0)
+        delays = [net.delays[k] for k in net.delayed_hoses]
     return NetworkTrace(trace, net.plan,
-                        substep + derivatives + list(y0) + outputs + springs + dead_bands,
+                        substep + derivatives + list(y0) + outputs + springs + dead_bands
+                        + inverse_scales + delays,
                         len(substep), len(derivatives), len(y0), len(outputs), n_checks)
 
 
@@ -123,9 +129,14 @@ def c_source(layout, params=None, name="network_numbers", traced=None):
     """The C of the network's numbers: ``static int <name>(const double *P, double *out)``
     (0, or the 1-based guard that refuses ``P``), the guards' reasons as
     ``<name>_guard_text[]`` and the counts as an enum (``traced``: the trace of
-    :func:`trace_network`, made here when not given)."""
+    :func:`trace_network`, made here when not given).  The correctly rounded sum a traced
+    ``math.fsum`` calls comes first, once in a file however many numbers it holds."""
     traced = traced or trace_network(layout, params)
-    return "\n".join([
+    sums = []
+    if any(op[0] == "fsum" for op in traced.trace.nodes):
+        sums = ["#ifndef PR_TRACE_FSUM_DEFINED", "#define PR_TRACE_FSUM_DEFINED",
+                fsum_c(FSUM_C_NAME), "#endif"]
+    return "\n".join(sums + [
         f"enum {{ {name.upper()}_SUBSTEP = {traced.n_substep}, "
         f"{name.upper()}_DERIVATIVES = {traced.n_derivatives}, "
         f"{name.upper()}_STATE = {traced.n_state}, "
