@@ -11,12 +11,10 @@ step size.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
-from .linalg import expm
 
 from .constants import G
+from .contact_model import ContactModel, lift_wheels
 from .errors import PhysicsError
 from .inline import Law
 from .interface import ALL_CORNERS, TRUCK_OUTPUTS
@@ -29,8 +27,9 @@ N_INPUT = 11  # 4 airspring force deviations, a_y, 6 road heights
 INPUT_NAMES = ("dF_ml", "dF_mr", "dF_rl", "dF_rr", "a_y") + tuple(f"z_r_{c}" for c in ALL_CORNERS)
 
 
-class TruckModel:
-    """The truck's matrices for one parameter set.
+class TruckModel(ContactModel):
+    """The truck's matrices for one parameter set (a :class:`~pneumaroll.contact_model.
+    ContactModel` whose unilateral elements are its six tires).
 
     Attributes
     ----------
@@ -39,6 +38,9 @@ class TruckModel:
     T : ndarray
         Compressions ``x = T q`` (6 x 9).
     """
+
+    n_state, n_input, n_contacts = N_STATE, N_INPUT, 6
+    n_linear_outputs = 21
 
     def __init__(self, params=None):
         self.params = p = params if params is not None else TruckParams()
@@ -142,10 +144,27 @@ class TruckModel:
         q, qd = state[:N_DOF], state[N_DOF:]
         return 0.5 * qd @ self.M @ qd + 0.5 * q @ self.K @ q + airspring_energy
 
-    # --------------------------------------------------------------- discretisation
-    def discretise(self, h):
-        """Exact zero-order-hold map over a step ``h``: ``s+ = Phi s + Gamma u``."""
-        return _discretise(self.A.tobytes(), self.B.tobytes(), float(h))
+    # --------------------------------------------------------------- contact modes
+    def output_map(self):
+        return output_map(self)
+
+    def augmented_output_matrix(self):
+        return augmented_output_matrix(self)
+
+    def gap_matrix(self):
+        """The would-be tire loads (fl..rr) over ``w``: a wheel is off while its is negative."""
+        return self.augmented_output_matrix()[TIRE_LOADS]
+
+    def _disengage(self, A, B, c, off):
+        p = self.params
+        m_u = np.array([p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
+        lift_wheels(A, B, c, off, range(N_DOF + 3, N_STATE), range(3, N_DOF), range(5, N_INPUT),
+                    self.k_t, m_u, self.static_tire_loads)
+
+    def _output_rows_off(self, C, off):
+        for i, airborne in enumerate(off):
+            if airborne:
+                C[TIRE_LOADS.start + i, :] = 0.0
 
     def modes(self, drive_rate):
         """Undamped normal modes with each drive airspring replaced by a linear spring of rate
@@ -194,17 +213,6 @@ def _add_axle_load_transfer(p, Bq, K_g):
         K_g[right, left] -= k_axle
 
 
-@lru_cache(maxsize=32)
-def _discretise(A_bytes, B_bytes, h):
-    A = np.frombuffer(A_bytes).reshape(N_STATE, N_STATE)
-    B = np.frombuffer(B_bytes).reshape(N_STATE, N_INPUT)
-    aug = np.zeros((N_STATE + N_INPUT, N_STATE + N_INPUT))
-    aug[:N_STATE, :N_STATE] = A * h
-    aug[:N_STATE, N_STATE:] = B * h
-    E = expm(aug)
-    return E[:N_STATE, :N_STATE].copy(), E[:N_STATE, N_STATE:].copy()
-
-
 OUTPUT_NAMES = TRUCK_OUTPUTS
 N_LINEAR_OUTPUTS = 21
 """The outputs linear in ``[state, z_r]`` come first (angles to tire loads); the load
@@ -242,11 +250,7 @@ def augmented_step_matrix(model, h):
     meets a zero column).  With :func:`augmented_output_matrix` a fixed-step user pays one
     matrix-vector product per step and one per output evaluation instead of a handful of
     small-array operations."""
-    Phi, Gamma = model.discretise(h)
-    M = np.zeros((N_STATE, N_AUGMENTED))
-    M[:, :N_STATE] = Phi
-    M[:, N_STATE:N_STATE + N_INPUT] = Gamma
-    return M
+    return model.augmented_step_matrix(h)
 
 
 def augmented_output_matrix(model):
@@ -277,40 +281,14 @@ ALL_ON_GROUND = (False,) * 6
 def mode_matrices(model, airborne):
     """``(A, B, c)`` of the contact mode ``airborne`` (six flags, fl..rr):
     ``ds/dt = A s + B u + c``."""
-    if not any(airborne):
-        return model.A, model.B, np.zeros(N_STATE)
-    p = model.params
-    m_u = np.array([p.m_uf, p.m_uf, p.m_ur, p.m_ur, p.m_ur, p.m_ur])
-    A, B, c = model.A.copy(), model.B.copy(), np.zeros(N_STATE)
-    for i, off in enumerate(airborne):
-        if off:
-            row, dof = N_DOF + 3 + i, 3 + i
-            A[row, dof] += model.k_t[i] / m_u[i]   # the tire spring no longer acts
-            B[row, 5 + i] = 0.0                     # nor the road under it
-            c[row] = -model.static_tire_loads[i] / m_u[i]  # the static load is lost
-    return A, B, c
+    return model.mode_matrices(airborne)
 
 
 def mode_step_matrix(model, h, airborne=ALL_ON_GROUND):
     """``M`` with ``s(t + h) = M @ w``, ``w = [s, u, 1]``, in the contact mode ``airborne``:
     the exact zero-order-hold map of that mode (its constant term in the last column).  All
     wheels on the ground gives :func:`augmented_step_matrix`."""
-    if not any(airborne):
-        return augmented_step_matrix(model, h)
-    cache = model.__dict__.setdefault("_mode_steps", {})
-    key = (float(h), tuple(airborne))
-    M = cache.get(key)
-    if M is None:
-        A, B, c = mode_matrices(model, airborne)
-        aug = np.zeros((N_AUGMENTED, N_AUGMENTED))
-        aug[:N_STATE, :N_STATE] = A * h
-        aug[:N_STATE, N_STATE:N_STATE + N_INPUT] = B * h
-        aug[:N_STATE, -1] = c * h
-        M = expm(aug)[:N_STATE, :].copy()
-        if len(cache) > 256:  # steps of odd lengths (event location) are not kept for long
-            cache.clear()
-        cache[key] = M
-    return M
+    return model.mode_step_matrix(h, airborne)
 
 
 def input_derivative_matrix(model, h, airborne=ALL_ON_GROUND):
@@ -323,44 +301,19 @@ def input_derivative_matrix(model, h, airborne=ALL_ON_GROUND):
     ``d(u)/ds = u'`` and ``d(u')/ds = u''``): ``D = [int_0^h e^{A (h - r)} B r dr,
     int_0^h e^{A (h - r)} B r^2 / 2 dr]``.  Cached per step size and contact mode, as the
     zero-order-hold matrices are."""
-    cache = model.__dict__.setdefault("_derivative_steps", {})
-    key = (float(h), tuple(airborne))
-    D = cache.get(key)
-    if D is None:
-        A, B, _ = mode_matrices(model, airborne)
-        n, m = N_STATE, N_INPUT
-        aug = np.zeros((n + 3 * m, n + 3 * m))
-        aug[:n, :n] = A * h
-        aug[:n, n:n + m] = B * h
-        aug[n:n + m, n + m:n + 2 * m] = np.eye(m) * h
-        aug[n + m:n + 2 * m, n + 2 * m:] = np.eye(m) * h
-        D = expm(aug)[:n, n + m:].copy()
-        if len(cache) > 256:  # steps of odd lengths (event location) are not kept for long
-            cache.clear()
-        cache[key] = D
-    return D
+    return model.input_derivative_matrix(h, airborne)
 
 
 def state_derivatives(model, state, u, du=None, airborne=ALL_ON_GROUND):
     """``(ds/dt, d2s/dt2)`` at ``state`` with inputs ``u`` (:meth:`TruckModel.inputs` form)
     and their rate ``du`` (None: held) in the contact mode ``airborne``."""
-    A, B, c = mode_matrices(model, airborne)
-    ds = A @ state + B @ u + c
-    d2s = A @ ds + (B @ du if du is not None else 0.0)
-    return ds, d2s
+    return model.state_derivatives(state, u, du, airborne)
 
 
 def mode_output_matrix(model, airborne=ALL_ON_GROUND):
     """The output matrix over ``w`` (:func:`augmented_output_matrix`) in a contact mode: an
     airborne wheel's tire load is zero."""
-    C = augmented_output_matrix(model)
-    if not any(airborne):
-        return C
-    C = C.copy()
-    for i, off in enumerate(airborne):
-        if off:
-            C[TIRE_LOADS.start + i, :] = 0.0
-    return C
+    return model.mode_output_matrix(airborne)
 
 
 def contact_forces(model, state, z_r=None):

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import contact_model
 from . import parameters as parameters_module
 from . import truck as truck_module
 from .parameters import TruckParams
@@ -93,7 +94,7 @@ def trace_truck(params=None, booleans=None):
     if booleans:
         params = params.replace(**booleans)
     trace = Trace()
-    with tracing(truck_module, parameters_module):
+    with tracing(truck_module, contact_model, parameters_module):
         p = _checked_parameters(trace, params)
         model = truck_module.TruckModel(p)
         (A, B, C), per_wheel, _ = _ground_and_modes(model)
