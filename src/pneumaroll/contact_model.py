@@ -8,7 +8,7 @@ unilateral element is engaged (every tire on the ground).  An element is engaged
 contact mode is the tuple of the disengaged flags, and in each mode the model is linear again,
 ``ds/dt = A s + B u + c``.  This class holds what follows from that alone: the augmented step
 and output matrices per mode, the first- and second-order holds of the inputs, the state
-derivatives.  A subclass gives the matrices, the output map (:meth:`output_map`), the gap rows
+derivatives.  A subclass gives the matrices, the output matrix (:meth:`augmented_output_matrix`), the gap rows
 (:meth:`gap_matrix`) and what a disengaged element changes (:meth:`_disengage`).
 """
 from __future__ import annotations
@@ -46,12 +46,11 @@ class ContactModel:
         """The contact mode with every element engaged (no flag set)."""
         return (False,) * self.n_contacts
 
-    # ------------------------------------------------------------------ subclass hooks
-    def output_map(self):
-        """``(C, c0)`` with the linear outputs ``= C @ [state, road inputs] + c0``; a subclass
-        writes :meth:`augmented_output_matrix` from it."""
-        raise NotImplementedError
+    def initial_state(self):
+        """The static equilibrium: every coordinate and rate zero."""
+        return np.zeros(self.n_state)
 
+    # ------------------------------------------------------------------ subclass hooks
     def augmented_output_matrix(self):
         """The linear outputs over ``w``, every element engaged."""
         raise NotImplementedError

@@ -83,6 +83,9 @@ class ContactStepper:
         self._w = np.zeros(model.n_augmented)
         self._w[-1] = 1.0
         self._wd = np.zeros(model.n_augmented + 2 * model.n_input)  # [w, u', u''] of a polynomial step
+        # The mode of the state at rest (the truck's: every wheel on the ground; a lash's
+        # springs start apart).
+        self._set_mode(self._mode_of(self._w))
 
     def _step_matrix_for(self, H):
         h, M = self._step_matrix

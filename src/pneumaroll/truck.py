@@ -57,12 +57,7 @@ class TruckModel(ContactModel):
         # Roll stiffness between body and each drive axle: energy k (x_l - x_r)^2 / (2 d^2).
         # Added whatever its value (zero adds nothing, exactly): the formulas then do not
         # branch on a parameter's value, so the generated C has one path (pneumaroll.truck_c).
-        k = p.k_aux_roll / p.d**2
-        for left, right in ((2, 3), (4, 5)):
-            K_s[left, left] += k
-            K_s[right, right] += k
-            K_s[left, right] -= k
-            K_s[right, left] -= k
+        add_pair_stiffness(K_s, ((2, 3), (4, 5)), p.k_aux_roll / p.d**2)
         self.K_s = K_s
         self.C_s = np.diag([p.c_f, p.c_f, p.c_r, p.c_r, p.c_r, p.c_r])
         E = np.zeros((6, 4))
@@ -186,31 +181,46 @@ class TruckModel(ContactModel):
         return result
 
 
-def _add_axle_load_transfer(p, Bq, K_g):
-    """The load transfer through the axles (docs/model.md 4.2) into the input matrix ``Bq``
-    and the gravity stiffness ``K_g``.
+def add_pair_stiffness(K, pairs, k):
+    """A spring of rate ``k`` across each pair ``(left, right)`` of coordinates of ``K``:
+    energy ``k (q_l - q_r)^2 / 2`` (a roll stiffness ``k_roll`` across a pair ``spacing``
+    apart is ``k = k_roll / spacing^2``)."""
+    for left, right in pairs:
+        K[left, left] += k
+        K[right, right] += k
+        K[left, right] -= k
+        K[right, left] -= k
 
-    Each axle's share of the sprung mass (by static load) is accelerated through the roll
-    centre, h_rc above the ground, and the axle's own mass at its centre, h_unsprung up: the
-    couple (m_s h_rc + m_axle h_unsprung) a_y on the axle is a tire load difference of that
-    over the track (a_y < 0, a right-hand turn, loads the left tires).  Body roll is
-    unchanged: m a_y r_phi acts above the roll centre.  The same masses' weight, once the axle
-    rolls by phi_axle = (z_u,l - z_u,r) / track (its tires deflect), stands sideways of the
-    axle's ground contact: the destabilising moment (m_s h_rc + m_axle h_unsprung) g phi_axle,
-    the same tire load difference with g phi_axle in place of a_y (symmetric, so an energy).
-    """
+
+def _add_axle_load_transfer(p, Bq, K_g):
+    """The truck's load transfer through its axles (docs/model.md 4.2) into ``Bq`` and
+    ``K_g``: each axle's share of the sprung mass by its static load
+    (:func:`add_axle_load_transfer`)."""
     axle_loads = np.array([p.front_static_load, p.F0, p.F0])
     shares = p.m * axle_loads / axle_loads.sum()
     axles = zip(((3, 4), (5, 6), (7, 8)), shares, (p.m_uf, p.m_ur, p.m_ur), (p.c, p.d, p.d))
+    add_axle_load_transfer(Bq, K_g, axles, p.h_rc, p.h_unsprung, 4)
+
+
+def add_axle_load_transfer(Bq, K_g, axles, h_rc, h_unsprung, a_y_column):
+    """The load transfer through the axles (docs/model.md 4.2) into the input matrix ``Bq``
+    (its column ``a_y_column`` is ``a_y``'s) and the gravity stiffness ``K_g``; ``axles``:
+    ``((left, right), sprung share, unsprung mass per side, track)`` per axle.
+
+    Each axle's share of the sprung mass is accelerated through the roll centre, h_rc above
+    the ground, and the axle's own mass at its centre, h_unsprung up: the couple (m_s h_rc +
+    m_axle h_unsprung) a_y on the axle is a tire load difference of that over the track (a_y
+    < 0, a right-hand turn, loads the left tires).  Body roll is unchanged: m a_y r_phi acts
+    above the roll centre.  The same masses' weight, once the axle rolls by phi_axle = (z_u,l -
+    z_u,r) / track (its tires deflect), stands sideways of the axle's ground contact: the
+    destabilising moment (m_s h_rc + m_axle h_unsprung) g phi_axle, the same tire load
+    difference with g phi_axle in place of a_y (symmetric, so an energy).
+    """
     for (left, right), share, m_u, track in axles:
-        couple = (share * p.h_rc + 2 * m_u * p.h_unsprung) / track
-        Bq[left, 4] = couple
-        Bq[right, 4] = -couple
-        k_axle = couple * G / track
-        K_g[left, left] += k_axle
-        K_g[right, right] += k_axle
-        K_g[left, right] -= k_axle
-        K_g[right, left] -= k_axle
+        couple = (share * h_rc + 2 * m_u * h_unsprung) / track
+        Bq[left, a_y_column] = couple
+        Bq[right, a_y_column] = -couple
+        add_pair_stiffness(K_g, ((left, right),), couple * G / track)
 
 
 OUTPUT_NAMES = TRUCK_OUTPUTS

@@ -84,6 +84,12 @@ def _ltr_derivatives(loads, first, second):
     def sides(v):
         fl, fr, ml, mr, rl, rr = v
         return ((fl, fr), (ml, mr), (rl, rr), (fl + ml + rl, fr + mr + rr))
+    return ratio_derivatives(sides, loads, first, second)
+
+
+def ratio_derivatives(sides, loads, first, second):
+    """First and second time derivatives of load transfer ratios: ``sides(v)`` gives each
+    ratio's ``(left, right)`` sums of the loads ``v`` (value, first, second derivatives)."""
     d1, d2 = [], []
     for (l0, r0), (l1, r1), (l2, r2) in zip(sides(loads), sides(first), sides(second)):
         q1, q2 = _ratio_rates(l0, r0, l1, r1, l2, r2)
