@@ -78,6 +78,12 @@ FMUS = {
                              "(lateral velocity, yaw, articulation, each axle's lagged lateral "
                              "force from its load-dependent cornering stiffness), exact "
                              "zero-order hold per communication step"}),
+    "Semitrailer": ("semitrailer", "SemitrailerSlave", {
+        "model_description": "Semitrailer roll plane: sprung mass heave, pitch and roll on a "
+                             "tandem of two axles (tires lift off), coupled to the tractor at "
+                             "the fifth wheel (kingpin spring, roll stiffness with lash); exact "
+                             "zero-order hold per communication step, piecewise across a "
+                             "contact switch"}),
     "ScenarioPlayer": ("scenario", "scenario_slave.ScenarioSlave", {
         "model_description": "Truck inputs of a pneumaroll scenario (a_y, road heights) as "
                              "functions of time"}),

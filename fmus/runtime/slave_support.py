@@ -498,3 +498,18 @@ class YawPlaneSlave(StepperSlave):
 
     def _make_stepper(self, params):
         return self.phys.yaw_stepper.YawPlaneStepper(params, t0=self._t)
+
+
+class SemitrailerSlave(StepperSlave):
+    """The semitrailer's roll plane on its tandem, coupled at the fifth wheel; the tractor's
+    exact piecewise zero-order hold per communication step."""
+
+    def _param_class(self):
+        return self.phys.semitrailer_parameters.SemitrailerParams
+
+    def _interface(self):
+        params = self.phys.semitrailer_parameters.SemitrailerParams()
+        return self.phys.interface.semitrailer_interface(params.airspring_load)
+
+    def _make_stepper(self, params):
+        return self.phys.semitrailer_stepper.SemitrailerStepper(params, t0=self._t)

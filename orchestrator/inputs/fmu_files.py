@@ -17,9 +17,9 @@ from pneumaroll.naming import did_you_mean
 from .layout_names import LAYOUTS
 
 _MODEL_OF_KIND = {kind: name for name, (kind, _, _) in FMUS.items()}
-FMU_NAMES = {kind: _MODEL_OF_KIND[kind] for kind in ("truck", *LAYOUTS, "yaw")}
+FMU_NAMES = {kind: _MODEL_OF_KIND[kind] for kind in ("truck", *LAYOUTS, "yaw", "semitrailer")}
 """The FMU (model) name of the truck, of each layout's pneumatics and of the yaw plane
-(``"yaw"``, a steered vehicle's), from the build's table
+(``"yaw"``, a steered vehicle's; ``"semitrailer"``, its roll plane), from the build's table
 :data:`pneumaroll.fmus.builder.build.FMUS` (the one place the FMUs are named)."""
 
 LAYOUT_OF_MODEL = {FMU_NAMES[layout]: layout for layout in LAYOUTS}

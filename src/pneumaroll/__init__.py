@@ -14,6 +14,8 @@ from .network import PneumaticNetwork
 from .orifice import flow_function, orifice_flow
 from .parameters import ParameterError, PneumaticParams, TruckParams
 from .results import SimulationResult
+from .semitrailer_parameters import SemitrailerParams
+from .semitrailer_stepper import SemitrailerStepper
 from .stepper import PneumaticStepper
 from .stepping import Stepper
 from .truck import ALL_CORNERS, TruckModel
@@ -40,5 +42,5 @@ __all__ = [
     "orifice_flow", "ParameterError", "PneumaticParams", "TruckParams", "CoupledSystem",
     "simulate_reference", "SimulationResult", "PhysicsError", "PneumaticStepper", "ALL_CORNERS",
     "TruckModel", "LevelingValveModel", "Stepper", "TruckStepper", "YawPlaneParams",
-    "YawPlaneStepper", "__version__",
+    "YawPlaneStepper", "SemitrailerParams", "SemitrailerStepper", "__version__",
 ]

@@ -205,6 +205,64 @@ def truck_interface(F0=0.0):
     return Interface("truck", tuple(rows), output_derivative_order=2)
 
 
+TRAILER_CORNERS = ("t1l", "t1r", "t2l", "t2r")
+"""The semitrailer tandem's corners: first (front) and second axle, left and right; its
+airsprings are the pneumatic network's four corners (:data:`TRAILER_NETWORK_CORNERS`)."""
+TRAILER_NETWORK_CORNERS = dict(zip(TRAILER_CORNERS, CORNERS))
+"""Which of a pneumatic network's corners (ml, mr, rl, rr) each semitrailer airspring is."""
+SEMITRAILER_OUTPUTS = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in TRAILER_CORNERS)
+                       + tuple(f"v_{c}" for c in TRAILER_CORNERS)
+                       + tuple(f"F_tire_{c}" for c in TRAILER_CORNERS)
+                       + ("F_kingpin", "M_fifth_wheel", "F_y_kingpin")
+                       + ("ltr_trailer1", "ltr_trailer2", "ltr"))
+"""The semitrailer's outputs in vector order."""
+
+
+def semitrailer_interface(F0=0.0):
+    """Inputs the tandem's airspring forces (start ``F0``), the semitrailer's lateral
+    acceleration, road heights and the tractor's fifth wheel (height, rate, roll); outputs body
+    angles and heave, compressions, rates, tire loads, the kingpin's loads on the tractor and
+    the load transfer ratios (docs/model.md section 11)."""
+    IN, OUT = Causality.INPUT, Causality.OUTPUT
+    rows = [_var(f"F_{c}", "N", IN, f"Absolute airspring force on the body at {c} (static value "
+                 f"F0), from the pneumatics' corner {TRAILER_NETWORK_CORNERS[c]}", start=F0,
+                 derivative_order=2) for c in TRAILER_CORNERS]
+    rows.append(_var("a_y", "m/s2", IN, "Semitrailer lateral acceleration, ISO 8855 (towards the "
+                     "turn centre; right turn < 0), from the yaw plane", derivative_order=2))
+    rows += [_var(f"z_r_{c}", "m", IN, f"Road height under the {c} tire", derivative_order=2)
+             for c in TRAILER_CORNERS]
+    rows += [_var("z_fifth_wheel", "m", IN, "Height of the tractor's fifth wheel from its static "
+                  "position, from the truck", derivative_order=2),
+             _var("v_fifth_wheel", "m/s", IN, "Vertical velocity of the tractor's fifth wheel",
+                  derivative_order=2),
+             _var("roll_tractor", "rad", IN, "The tractor's roll angle (> 0 raises its left "
+                  "side), from the truck", derivative_order=2)]
+    rows += [_var("roll", "rad", OUT, "Sprung-mass roll angle phi (> 0 raises the left side)"),
+             _var("pitch", "rad", OUT, "Sprung-mass pitch angle theta (> 0 lowers the front)"),
+             _var("heave", "m", OUT, "Sprung-mass heave z (up) from static equilibrium")]
+    rows += [_var(f"x_{c}", "m", OUT, f"Airspring compression (jounce positive) at {c}")
+             for c in TRAILER_CORNERS]
+    rows += [_var(f"v_{c}", "m/s", OUT, f"Airspring compression rate at {c}")
+             for c in TRAILER_CORNERS]
+    rows += [_var(f"F_tire_{c}", "N", OUT, f"Tire normal load (static plus dynamic) at corner {c}",
+                  [f"z_r_{c}"]) for c in TRAILER_CORNERS]
+    rows += [_var("F_kingpin", "N", OUT, "Vertical load of the kingpin on the tractor's fifth "
+                  "wheel (static plus dynamic, > 0 down)", ["z_fifth_wheel", "v_fifth_wheel"]),
+             _var("M_fifth_wheel", "N.m", OUT, "Roll moment of the semitrailer on the tractor "
+                  "through the fifth wheel (> 0 raises the tractor's left side; 0 within the "
+                  "lash)", ["roll_tractor"]),
+             _var("F_y_kingpin", "N", OUT, "Lateral force of the kingpin on the tractor (ISO y, "
+                  "> 0 to the left): the kingpin's share of the sprung mass's inertia force",
+                  ["a_y"])]
+    road = [f"z_r_{c}" for c in TRAILER_CORNERS]
+    rows += [_var(f"ltr_trailer{k}", "1", OUT, f"Load transfer ratio of the tandem's axle {k}, "
+                  "(F_right - F_left) / (F_right + F_left) (< 0: the left side carries more; -1 "
+                  "or +1: one wheel off the ground)", road[2 * k - 2:2 * k]) for k in (1, 2)]
+    rows.append(_var("ltr", "1", OUT, "Load transfer ratio of the semitrailer, (sum of right - sum "
+                     "of left tire loads) / (sum of all)", road))
+    return Interface("semitrailer", tuple(rows), output_derivative_order=2)
+
+
 def yaw_plane_interface():
     """Inputs steer angle, speed and tire loads (start: the loads at rest); outputs each unit's
     lateral acceleration, yaw rate and side slip, the articulation, and each axle's slip angle,
@@ -291,6 +349,7 @@ def _builtin_pneumatic_interface(layout_name):
 _TRUCK_TABLE = functools.lru_cache(maxsize=None)(truck_interface)
 _MASTER_TABLE = functools.lru_cache(maxsize=None)(master_interface)
 _YAW_TABLE = functools.lru_cache(maxsize=None)(yaw_plane_interface)
+_SEMITRAILER_TABLE = functools.lru_cache(maxsize=None)(semitrailer_interface)
 
 
 def _pneumatic_candidates(context):
@@ -312,6 +371,7 @@ SIGNAL_SOURCES = {
     "bench": _bench_candidates,
     "master": lambda context: [_MASTER_TABLE()],
     "yaw": lambda context: [_YAW_TABLE()],
+    "semitrailer": lambda context: [_SEMITRAILER_TABLE()],
 }
 """For the model part of a signal path, the interface tables its variable may be in (given
 the result's metadata)."""

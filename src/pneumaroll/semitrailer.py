@@ -23,12 +23,10 @@ import numpy as np
 from .constants import G
 from .contact_model import ContactModel, lift_wheels
 from .errors import PhysicsError
+from .interface import SEMITRAILER_OUTPUTS, TRAILER_CORNERS
 from .semitrailer_parameters import SemitrailerParams
 from .truck import LOAD_TRANSFER_LAW, add_axle_load_transfer, add_pair_stiffness
 
-TRAILER_CORNERS = ("t1l", "t1r", "t2l", "t2r")
-"""The tandem's corners: first (front) and second axle, left and right; its airsprings are the
-pneumatic network's four corners ml, mr, rl, rr in this order."""
 TRAILER_AXLES = ("trailer1", "trailer2")
 N_DOF = 7
 N_STATE = 14
@@ -37,11 +35,7 @@ INPUT_NAMES = (tuple(f"F_{c}" for c in TRAILER_CORNERS) + ("a_y",)
                + tuple(f"z_r_{c}" for c in TRAILER_CORNERS)
                + ("z_fifth_wheel", "v_fifth_wheel", "roll_tractor"))
 A_Y, ROAD, FIFTH_HEIGHT, FIFTH_RATE, ROLL_TRACTOR = 4, slice(5, 9), 9, 10, 11
-OUTPUT_NAMES = (("roll", "pitch", "heave") + tuple(f"x_{c}" for c in TRAILER_CORNERS)
-                + tuple(f"v_{c}" for c in TRAILER_CORNERS)
-                + tuple(f"F_tire_{c}" for c in TRAILER_CORNERS)
-                + ("F_kingpin", "M_fifth_wheel", "F_y_kingpin")
-                + ("ltr_trailer1", "ltr_trailer2", "ltr"))
+OUTPUT_NAMES = SEMITRAILER_OUTPUTS
 N_LINEAR_OUTPUTS = 18
 TIRE_LOADS = slice(11, 15)
 KINGPIN_LOAD, FIFTH_WHEEL_MOMENT, KINGPIN_LATERAL = 15, 16, 17
@@ -123,7 +117,7 @@ class SemitrailerModel(ContactModel):
     def check_inputs(self, u):
         """Raise :class:`PhysicsError` naming the first input of the model's vector ``u``
         (forces as ``F - F0``) that is not finite or outside the model's domain."""
-        for name, value in zip(INPUT_NAMES, u):
+        for name, value in zip(INPUT_NAMES, [float(v) for v in u]):
             kind = ("dF" if name.startswith("F_") else "z_r" if name.startswith("z_r")
                     else name)
             shown = value + self.params.airspring_load if kind == "dF" else value
@@ -173,6 +167,8 @@ class SemitrailerModel(ContactModel):
         return np.vstack([self._C[TIRE_LOADS], self._lash_gaps()])
 
     def _disengage(self, A, B, c, off):
+        # The tires: the tractor's contact law; the tandem's airsprings are the pneumatic
+        # network's corners in TRAILER_CORNERS order (interface.TRAILER_NETWORK_CORNERS).
         lift_wheels(A, B, c, off[:4], range(N_DOF + 3, N_STATE), range(3, N_DOF),
                     range(ROAD.start, ROAD.stop), self.k_t, self.m_u, self.static_tire_loads)
         k, half = self.params.k_roll_fifth_wheel, self.params.lash_fifth_wheel / 2
