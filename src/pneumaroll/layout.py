@@ -381,6 +381,15 @@ CLOSED = Layout(
 LAYOUTS = {**_BUILTIN, CLOSED.name: CLOSED}
 """The built-in layouts by name: the files' and :data:`CLOSED`."""
 
+TRAILER_LAYOUT_DIR = BUILTIN_DIR / "trailer"
+"""The semitrailer tandem's shipped layouts (package data), one file each: its four airsprings
+are a network's four corners (docs/model.md 11.4).  Layout files, not built-in layouts: their
+pneumatic FMU is a layout file's (``build-fmus --layout``)."""
+
+TRAILER_LAYOUTS = {path.stem: _read_builtin(path)
+                   for path in sorted(TRAILER_LAYOUT_DIR.glob("*.toml"))}
+"""The semitrailer's shipped layouts by name: independent per side and cross-connected."""
+
 
 def get_layout(name):
     """A built-in layout by name; an unknown name raises :class:`LayoutError` with a hint."""

@@ -91,6 +91,8 @@ UNITS = (
          ("kN*s/m", "lbf*s/in")),
     Unit("N.m/rad", "roll stiffness", (("kg", 1), ("m", 2), ("s", -2), ("rad", -1)),
          (_("lbf.in/deg", LBF * INCH / DEG),), ("N.m/deg",), ("kN*m/rad", "N*m/deg", "lbf*in/deg")),
+    Unit("N.m", "moment", (("kg", 1), ("m", 2), ("s", -2)), (_("lbf.in", LBF * INCH),),
+         ("kN.m", "lbf.in"), ("kN*m", "lbf*in")),
     Unit("K", "temperature", (("K", 1),), (_("degF", 1.0 / 1.8, -459.67),), ("degC", "degF"),
          ("degC", "degF")),
     Unit("W/(m2.K)", "heat transfer coefficient", (("kg", 1), ("s", -3), ("K", -1))),
