@@ -225,7 +225,7 @@ def test_fmus_declare_their_derivative_capabilities(fmus):
         cs = read_model_description(str(path)).coSimulation
         # The scenario player's and the yaw plane's inputs are held over a step.
         expected = {"TruckMultibody": (True, 2), "ScenarioPlayer": (False, 0),
-                    "YawPlane": (False, 0)}.get(name, (True, 0))
+                    "YawPlane": (False, 0), "Semitrailer": (True, 2)}.get(name, (True, 0))
         assert (cs.canInterpolateInputs, cs.maxOutputDerivativeOrder) == expected, name
 
 

@@ -119,3 +119,27 @@ def test_a_bad_input_is_refused_by_name_and_the_state_kept():
 def test_a_parameter_set_without_sprung_load_on_the_tandem_is_refused():
     with pytest.raises(ValueError, match="h_cg .* must lie above the roll axis"):
         SemitrailerParams(h_cg=0.7)
+
+
+def test_input_derivatives_are_the_limit_of_held_sub_steps():
+    """A step whose a_y and tractor roll move linearly (their first derivatives given) ends
+    where many held sub-steps at the inputs' midpoints end (O(h^2) apart), and the outputs'
+    first derivative is their rate."""
+    p = SemitrailerParams(k_roll_fifth_wheel=2.0e6, lash_fifth_wheel=0.0)
+    slope = {(4, 1): -3.0, (11, 1): -0.05}
+    start = _inputs(p, a_y=-2.0, roll_tractor=-0.02)
+    exact, held = SemitrailerStepper(p), SemitrailerStepper(p)
+    for stepper in (exact, held):
+        stepper.advance(0.1, start)
+    step, n = 0.05, 500
+    exact.advance(step, start, slope)
+    for k in range(n):
+        mid = (k + 0.5) * step / n
+        held.advance(step / n, _inputs(p, a_y=-2.0 - 3.0 * mid, roll_tractor=-0.02 - 0.05 * mid))
+    assert np.allclose(exact.state, held.state, rtol=1e-5, atol=1e-9)  # measured 3.3e-6
+    end = exact.inputs_after(step, start, slope)
+    first, _ = exact.output_derivatives(end, slope)
+    before = exact.outputs(end)
+    exact.advance(1e-6, end, slope)
+    after = exact.outputs(exact.inputs_after(1e-6, end, slope))
+    assert first[0] == pytest.approx((after[0] - before[0]) / 1e-6, rel=1e-4)
