@@ -144,6 +144,25 @@ class ContactModel:
         d2s = A @ ds + (B @ du if du is not None else 0.0)
         return ds, d2s
 
+    def contact_correction(self, state, u):
+        """What the unilateral elements add to ``A s + B u`` at ``state`` and inputs ``u``
+        (for a monolithic integration of the same contact law): each element whose gap is
+        negative is disengaged, its change to the rates ``[A_i - A, B_i - B, c_i] @ w`` (the
+        elements' changes add: each has its own rows or adds to a shared one)."""
+        w = np.concatenate([np.asarray(state, float), np.asarray(u, float), [1.0]])
+        out = np.zeros(self.n_state)
+        changes = self.__dict__.get("_element_changes")
+        if changes is None:
+            changes = []
+            for i in range(self.n_contacts):
+                A, B, c = self.mode_matrices(tuple(k == i for k in range(self.n_contacts)))
+                changes.append(np.hstack([A - self.A, B - self.B, c[:, None]]))
+            self._element_changes = changes
+        for gap, change in zip(self.gap_matrix() @ w, changes):
+            if gap < 0.0:
+                out += change @ w
+        return out
+
     def mode_output_matrix(self, off):
         """The output matrix over ``w`` in a contact mode (:meth:`_output_rows_off`)."""
         C = self.augmented_output_matrix()

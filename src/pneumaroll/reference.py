@@ -1,4 +1,5 @@
-"""Monolithic reference: truck and pneumatic network integrated as one ODE with scipy.
+"""Monolithic reference: truck (or semitrailer) and pneumatic network integrated as one ODE
+with scipy.
 
 This is the ground truth that co-simulation results are measured against: one state vector
 ``[truck (18), pneumatics (network.n_state)]``, tight tolerances and a stiff-capable implicit
@@ -16,8 +17,12 @@ from .kernel_c import compilable
 from .kernel_native import kernel_choice, native_kernel
 from .layout import Layout, get_layout
 from .network import PneumaticNetwork, output_names, outputs
+from .interface import SEMITRAILER_OUTPUTS, TRAILER_CORNERS
 from .parameters import PneumaticParams, TruckParams
 from .results import SimulationResult
+from .semitrailer import SemitrailerModel
+from .semitrailer import load_transfer_ratios as semitrailer_ratios
+from .semitrailer_parameters import SemitrailerParams
 from .signals import Constant
 from .truck import (ALL_CORNERS, N_DOF, N_STATE, OUTPUT_NAMES, TruckModel, contact_correction,
                     truck_outputs)
@@ -51,6 +56,18 @@ class CoupledSystem:
         if abs(truck.F0 - pneumatics.F0) > 1e-9 * pneumatics.F0:
             raise ValueError(f"truck static airspring load F0 = {truck.F0!r} N does not match the "
                              f"pneumatics' (p0 - p_a) A0 = {pneumatics.F0!r} N")
+        self._bind_network(layout, pneumatics, kernel)
+        self.truck = TruckModel(truck)
+        self.a_y = a_y or Constant(0.0)
+        self.road = self._road(road, ALL_CORNERS)
+        self.n_state = N_STATE + self.network.n_state
+        self._A = self.truck.A
+        self._B = self.truck.B
+        self._T_drive = self.truck.T[2:6]
+        self._F0 = truck.F0
+
+    def _bind_network(self, layout, pneumatics, kernel):
+        """The pneumatic network and its derivatives (compiled where the plan allows)."""
         self.network = PneumaticNetwork(layout, pneumatics)
         if self.network.delayed_hoses:
             delayed = [h.name for h in layout.hoses if h.delay not in (None, False)]
@@ -63,18 +80,14 @@ class CoupledSystem:
         if kernel_choice(kernel) == "c" and compilable(self.network.plan):
             native = native_kernel(self.network.plan, self.network.kernel_constants())
             self._derivatives = native.derivatives
-        self.truck = TruckModel(truck)
-        self.a_y = a_y or Constant(0.0)
+
+    @staticmethod
+    def _road(road, corners):
         road = road or {}
-        unknown = set(road) - set(ALL_CORNERS)
+        unknown = set(road) - set(corners)
         if unknown:
-            raise ValueError(f"unknown road corners {sorted(unknown)}; use {ALL_CORNERS}")
-        self.road = [road.get(c, Constant(0.0)) for c in ALL_CORNERS]
-        self.n_state = N_STATE + self.network.n_state
-        self._A = self.truck.A
-        self._B = self.truck.B
-        self._T_drive = self.truck.T[2:6]
-        self._F0 = truck.F0
+            raise ValueError(f"unknown road corners {sorted(unknown)}; use {corners}")
+        return [road.get(c, Constant(0.0)) for c in corners]
 
     def _python_derivatives(self, y, x):
         return self.network.derivatives(y, x)[0]
@@ -121,9 +134,88 @@ class CoupledSystem:
         return atol
 
 
+class SemitrailerSystem(CoupledSystem):
+    """The semitrailer (docs/model.md 11) and its tandem's pneumatic network as one ODE, the
+    fifth wheel held at its static position and the tractor upright (the unit alone).
+
+    Parameters
+    ----------
+    layout : Layout or str
+    pneumatics : PneumaticParams, optional
+        Defaults to the layout's defaults with the semitrailer's static pressure ``F0 / A0``.
+    semitrailer : SemitrailerParams, optional
+    a_y, road, kernel
+        As for :class:`CoupledSystem` (road corners ``t1l`` ... ``t2r``).
+    """
+
+    def __init__(self, layout, pneumatics=None, semitrailer=None, a_y=None, road=None,
+                 kernel=None):
+        layout = get_layout(layout) if not isinstance(layout, Layout) else layout
+        semitrailer = semitrailer if semitrailer is not None else SemitrailerParams()
+        F0 = semitrailer.airspring_load
+        if pneumatics is None:
+            pneumatics = PneumaticParams.for_layout(layout, p0_gauge=F0 / PneumaticParams().A0)
+        if abs(F0 - pneumatics.F0) > 1e-9 * F0:
+            raise ValueError(f"semitrailer static airspring load {F0!r} N does not match the "
+                             f"pneumatics' (p0 - p_a) A0 = {pneumatics.F0!r} N")
+        self._bind_network(layout, pneumatics, kernel)
+        self.model = SemitrailerModel(semitrailer)
+        self.a_y = a_y or Constant(0.0)
+        self.road = self._road(road, TRAILER_CORNERS)
+        self.n_mech = self.model.n_state
+        self.n_state = self.n_mech + self.network.n_state
+        self._T = self.model.T
+        self._F0 = F0
+
+    def initial_state(self):
+        return np.concatenate([self.model.initial_state(), self.network.initial_state()])
+
+    def inputs(self, t, forces):
+        u = np.zeros(self.model.n_input)
+        u[0:4] = np.asarray(forces) - self._F0
+        u[4] = self.a_y(t)
+        u[5:9] = [r(t) for r in self.road]
+        return u
+
+    def _split(self, Y):
+        n, dof = self.n_mech, self.n_mech // 2
+        s, yp = Y[:n], Y[n:].tolist()
+        return s, yp, (self._T @ s[:dof]).tolist(), (self._T @ s[dof:]).tolist()
+
+    def rhs(self, t, Y):
+        s, yp, x, v = self._split(Y)
+        u = self.inputs(t, self.network.forces(yp, x, v))
+        ds = self.model.A @ s + self.model.B @ u + self.model.contact_correction(s, u)
+        return np.concatenate([ds, self._derivatives(yp, x)])
+
+    def signals(self, t, Y):
+        s, yp, x, v = self._split(Y)
+        u = self.inputs(t, self.network.forces(yp, x, v))
+        w = np.concatenate([s, u, [1.0]])
+        linear = (self.model.augmented_output_matrix() @ w).tolist()
+        loads = [max(g, 0.0) for g in linear[11:15]]
+        linear[11:15] = loads
+        # The fifth wheel's moment of the mode the state is in (its lash's springs apart or not).
+        off = tuple(g < 0.0 for g in self.model.gap_matrix() @ w)
+        linear[16] = float(self.model.mode_output_matrix(off)[16] @ w)
+        values = linear + semitrailer_ratios(loads)
+        out = {f"semitrailer.{n}": val for n, val in zip(SEMITRAILER_OUTPUTS, values)}
+        out.update({f"pneumatics.{n}": val for n, val in zip(
+            output_names(self.network), outputs(self.network, yp, x, v=v))})
+        out["input.a_y"] = self.a_y(t)
+        return out
+
+    def atol(self, scale=1e-9):
+        atol = np.full(self.n_state, scale)
+        atol[self.n_mech // 2:self.n_mech] = scale * 10.0
+        atol[self.n_mech:] = scale * self.network.springs[0].m0
+        return atol
+
+
 def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None, *,
                        stop_time=15.0, output_interval=0.01, method="Radau", rtol=1e-9,
-                       atol_scale=1e-9, max_step=0.05, initial_state=None, kernel=None):
+                       atol_scale=1e-9, max_step=0.05, initial_state=None, kernel=None,
+                       system=None):
     """Integrate the coupled model monolithically.
 
     Parameters
@@ -142,6 +234,9 @@ def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None,
         Largest step; keeps the integrator from stepping over short input events.
     kernel : {"c", "python"}, optional
         As for :class:`CoupledSystem`.
+    system : CoupledSystem, optional
+        The system to integrate instead of the truck's (:class:`SemitrailerSystem`); the
+        arguments before ``stop_time`` are then unused.
 
     Returns
     -------
@@ -149,7 +244,8 @@ def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None,
         ``success``/``message`` come from ``solve_ivp``; ``metadata["state"]`` holds the final
         state vector.
     """
-    system = CoupledSystem(layout, pneumatics, truck, a_y, road, kernel=kernel)
+    if system is None:
+        system = CoupledSystem(layout, pneumatics, truck, a_y, road, kernel=kernel)
     n_out = int(round(stop_time / output_interval))
     t_eval = np.arange(n_out + 1) * output_interval
     t_eval[-1] = min(t_eval[-1], stop_time)
@@ -165,7 +261,9 @@ def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None,
             columns.setdefault(name, []).append(value)
     meta = {"algorithm": "monolithic", "method": method, "rtol": rtol,
             "layout": system.network.layout.name, "nfev": sol.nfev,
-            "pneumatics": system.network.params.as_dict(), "truck": system.truck.params.as_dict(),
+            "pneumatics": system.network.params.as_dict(),
+            **({"truck": system.truck.params.as_dict()} if hasattr(system, "truck") else
+               {"semitrailer": system.model.params.as_dict()}),
             "state": sol.y[:, -1].copy() if sol.y.size else Y0,
             "p_atm": system.network.params.p_atm}
     return SimulationResult.from_columns(sol.t, columns, success=sol.success,
