@@ -70,6 +70,14 @@ def parameter(default, unit, description, *, check="positive", assumed=False, li
         "limits": limits, "plausible": Plausible(*plausible) if plausible else None})
 
 
+def borrowed_fields(cls, names):
+    """``make_dataclass`` field specs of the parameters ``names`` of the set ``cls``, with its
+    defaults and table rows: a set that shares another's rows describes the same thing."""
+    own = {f.name: f for f in dataclasses.fields(cls)}
+    return [(name, float, field(default=own[name].default, metadata=own[name].metadata))
+            for name in names]
+
+
 def valid_range(metadata, default=None):
     """The valid range of a parameter as text: ``"> 0"``, ``"[1e-05, 0.01]"``, ``"true/false"``."""
     if isinstance(default, bool):

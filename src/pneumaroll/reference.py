@@ -60,6 +60,7 @@ class CoupledSystem:
         self.truck = TruckModel(truck)
         self.a_y = a_y or Constant(0.0)
         self.road = self._road(road, ALL_CORNERS)
+        self.n_mech = N_STATE
         self.n_state = N_STATE + self.network.n_state
         self._A = self.truck.A
         self._B = self.truck.B
@@ -129,8 +130,8 @@ class CoupledSystem:
     def atol(self, scale=1e-9):
         """Absolute tolerances scaled per state kind: metres and radians, velocities, masses."""
         atol = np.full(self.n_state, scale)
-        atol[N_DOF:N_STATE] = scale * 10.0
-        atol[N_STATE:] = scale * self.network.springs[0].m0
+        atol[self.n_mech // 2:self.n_mech] = scale * 10.0
+        atol[self.n_mech:] = scale * self.network.springs[0].m0
         return atol
 
 
@@ -204,12 +205,6 @@ class SemitrailerSystem(CoupledSystem):
             output_names(self.network), outputs(self.network, yp, x, v=v))})
         out["input.a_y"] = self.a_y(t)
         return out
-
-    def atol(self, scale=1e-9):
-        atol = np.full(self.n_state, scale)
-        atol[self.n_mech // 2:self.n_mech] = scale * 10.0
-        atol[self.n_mech:] = scale * self.network.springs[0].m0
-        return atol
 
 
 def simulate_reference(layout, pneumatics=None, truck=None, a_y=None, road=None, *,

@@ -12,8 +12,8 @@ import dataclasses
 from dataclasses import dataclass
 
 from . import constants
-from .parameters import ParameterError, ParameterSet, TruckParams, parameter
-from .yaw_parameters import _YawPlaneOwn
+from .parameters import ParameterError, ParameterSet, TruckParams, borrowed_fields, parameter
+from .yaw_parameters import _YawPlaneOwn, check_trailer_geometry
 
 SHARED_FIELDS = ("trailer_mass", "kingpin_to_cg", "kingpin_to_axles", "trailer_axle_spread")
 """The yaw plane's semitrailer rows the roll plane reads, with their defaults and descriptions."""
@@ -45,20 +45,8 @@ class _SemitrailerOwn(ParameterSet):
     lash_fifth_wheel: float = parameter(0.035, "rad", "Roll lash of the fifth wheel, the whole free play between the units' roll (assumed 2 deg)", check="nonnegative", assumed=True, limits=(0.0, 0.5))
 
 
-def _fields():
-    shared = {f.name: f for f in dataclasses.fields(_YawPlaneOwn)}
-    return [(name, float, dataclasses.field(default=shared[name].default,
-                                            metadata=shared[name].metadata))
-            for name in SHARED_FIELDS]
-
-
 def _check(self):
-    if not self.kingpin_to_cg < self.kingpin_to_axles:
-        raise ParameterError(f"kingpin_to_cg ({self.kingpin_to_cg} m) must be less than "
-                             f"kingpin_to_axles ({self.kingpin_to_axles} m): the trailer's CG "
-                             "lies between its kingpin and its axles")
-    if not self.trailer_axle_spread < 2 * (self.kingpin_to_axles - self.kingpin_to_cg):
-        raise ParameterError("trailer_axle_spread puts a trailer axle ahead of the trailer's CG")
+    check_trailer_geometry(self)
     if self.sprung_mass <= 0.25 * self.trailer_mass:
         raise ParameterError(f"the unsprung masses (4 x m_u = {4 * self.m_u:g} kg) leave the "
                              f"semitrailer of {self.trailer_mass:g} kg too little sprung mass")
@@ -110,7 +98,7 @@ class _Derived:
 
 
 SemitrailerParams = dataclasses.make_dataclass(
-    "SemitrailerParams", _fields(), bases=(_Derived, _SemitrailerOwn), frozen=True,
+    "SemitrailerParams", borrowed_fields(_YawPlaneOwn, SHARED_FIELDS), bases=(_Derived, _SemitrailerOwn), frozen=True,
     namespace={"_check_consistency": _check,
                "__doc__": "Parameters of the semitrailer's roll plane (docs/model.md section "
                           "11)."})

@@ -12,7 +12,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from . import constants
-from .parameters import ParameterError, ParameterSet, TruckParams, parameter
+from .parameters import ParameterError, ParameterSet, TruckParams, borrowed_fields, parameter
 
 TRACTOR_FIELDS = ("a", "b1", "b2", "m", "m_uf", "m_ur")
 """The truck's parameters the yaw plane reads, with the truck's defaults and descriptions."""
@@ -49,11 +49,16 @@ class _YawPlaneOwn(ParameterSet):
     fifth_wheel_offset: float = parameter(0.3, "m", "Fifth wheel (kingpin) ahead of the drive tandem's centre (assumed 12 in)", check="any", assumed=True, plausible=(-1.0, 1.5, "m", "fifth-wheel settings"))
 
 
-def _yaw_plane_fields():
-    truck_fields = {f.name: f for f in dataclasses.fields(TruckParams)}
-    return [(name, float, dataclasses.field(default=truck_fields[name].default,
-                                            metadata=truck_fields[name].metadata))
-            for name in TRACTOR_FIELDS]
+def check_trailer_geometry(params):
+    """Refuse a semitrailer whose CG is not between its kingpin and its axles, or whose tandem
+    reaches ahead of the CG (the yaw plane's and the roll plane's one check)."""
+    if not params.kingpin_to_cg < params.kingpin_to_axles:
+        raise ParameterError(f"kingpin_to_cg ({params.kingpin_to_cg} m) must be less than "
+                             f"kingpin_to_axles ({params.kingpin_to_axles} m): the trailer's "
+                             "CG lies between its kingpin and its axles")
+    if not params.trailer_axle_spread < 2 * (params.kingpin_to_axles - params.kingpin_to_cg):
+        raise ParameterError("trailer_axle_spread puts a trailer axle ahead of the trailer's "
+                             "CG")
 
 
 def _check(self):
@@ -61,13 +66,7 @@ def _check(self):
         raise ParameterError(f"b2 ({self.b2}) must exceed b1 ({self.b1}): the rear drive axle "
                              "is behind the middle one")
     if self.trailer:
-        if not self.kingpin_to_cg < self.kingpin_to_axles:
-            raise ParameterError(f"kingpin_to_cg ({self.kingpin_to_cg} m) must be less than "
-                                 f"kingpin_to_axles ({self.kingpin_to_axles} m): the trailer's "
-                                 "CG lies between its kingpin and its axles")
-        if not self.trailer_axle_spread < 2 * (self.kingpin_to_axles - self.kingpin_to_cg):
-            raise ParameterError("trailer_axle_spread puts a trailer axle ahead of the trailer's "
-                                 "CG")
+        check_trailer_geometry(self)
         own = self.tractor_mass_total - self.kingpin_mass
         if own <= 0.1 * self.tractor_mass_total:
             raise ParameterError(
@@ -98,7 +97,7 @@ class _Derived:
 
 
 YawPlaneParams = dataclasses.make_dataclass(
-    "YawPlaneParams", _yaw_plane_fields(), bases=(_Derived, _YawPlaneOwn), frozen=True,
+    "YawPlaneParams", borrowed_fields(TruckParams, TRACTOR_FIELDS), bases=(_Derived, _YawPlaneOwn), frozen=True,
     namespace={"_check_consistency": _check,
                "__doc__": "Parameters of the yaw plane of the tractor-semitrailer "
                           "(docs/model.md section 10)."})
