@@ -143,3 +143,25 @@ def test_input_derivatives_are_the_limit_of_held_sub_steps():
     exact.advance(1e-6, end, slope)
     after = exact.outputs(exact.inputs_after(1e-6, end, slope))
     assert first[0] == pytest.approx((after[0] - before[0]) / 1e-6, rel=1e-4)
+
+
+def test_undamped_it_keeps_its_energy():
+    """Without dampers the model's stiffness is a potential (symmetric) and the exact step,
+    switching the lash's sides as the roll passes the tractor's, keeps ``q'M q'/2 + q K q/2``
+    over 2 s of free motion from a rolled, pitched, heaved state."""
+    p = SemitrailerParams(c=0.0, c_fifth_wheel=0.0, lash_fifth_wheel=0.0)
+    model = SemitrailerModel(p)
+    assert np.max(np.abs(model.K - model.K.T)) <= 1e-14 * np.max(np.abs(model.K))
+    stepper = SemitrailerStepper(p)
+    stepper.set_state([0.002, 0.0004, 0.003, 0.001, -0.001, 0.0005, -0.0005] + [0.0] * 7)
+    K = model.K.copy()
+    K[2, 2] -= p.k_roll_fifth_wheel  # without lash one side's spring acts, never both
+
+    def energy():
+        q, qd = stepper.state[:7], stepper.state[7:]
+        return 0.5 * qd @ model.M @ qd + 0.5 * q @ K @ q
+    start = energy()
+    for _ in range(400):
+        stepper.advance(H, _inputs(p))
+        assert stepper._airborne[4:] != (True, True)  # the lash (none) always engaged
+    assert energy() == pytest.approx(start, rel=1e-9)
