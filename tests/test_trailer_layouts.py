@@ -31,7 +31,8 @@ def test_both_plumbings_are_shipped_on_the_networks_four_corners():
 def _lift_off(layout, p, rate=0.01):
     """The a_y [g] of the first wheel's lift-off in a right turn growing at ``rate`` g/s, the
     semitrailer and its pneumatics exchanging every step (no roll moment at the fifth wheel)."""
-    pneumatics = PneumaticParams.for_layout(layout, p0_gauge=p.airspring_load / PneumaticParams().A0)
+    p0_gauge = p.airspring_load / PneumaticParams().A0
+    pneumatics = PneumaticParams.for_layout(layout, p0_gauge=p0_gauge)
     network = PneumaticStepper(PneumaticNetwork(layout, pneumatics))
     trailer = SemitrailerStepper(p)
     out = trailer.advance(H, [p.airspring_load] * 4 + [0.0] * 8)

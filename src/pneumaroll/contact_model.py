@@ -8,8 +8,9 @@ unilateral element is engaged (every tire on the ground).  An element is engaged
 contact mode is the tuple of the disengaged flags, and in each mode the model is linear again,
 ``ds/dt = A s + B u + c``.  This class holds what follows from that alone: the augmented step
 and output matrices per mode, the first- and second-order holds of the inputs, the state
-derivatives.  A subclass gives the matrices, the output matrix (:meth:`augmented_output_matrix`), the gap rows
-(:meth:`gap_matrix`) and what a disengaged element changes (:meth:`_disengage`).
+derivatives, the contact law for a monolithic integration.  A subclass gives the matrices, the
+output matrix (:meth:`augmented_output_matrix`), the gap rows (:meth:`gap_matrix`) and what a
+disengaged element changes (:meth:`_disengage`, :meth:`_output_rows_off`).
 """
 from __future__ import annotations
 

@@ -74,15 +74,15 @@ class ContactStepper:
         self._step_matrix = (None, None)  # (H, M): the augmented step matrix, cached per H
         self._C_ground = self.model.augmented_output_matrix()
         self._C = self._C_ground
-        self._G = model.gap_matrix()  # each element's gap (would-be tire load), whatever the mode
+        self._G = model.gap_matrix()  # each element's gap (a would-be tire load), in any mode
         self._airborne = self.model.engaged
-        # w = [state, inputs (less their offsets), 1], preallocated: a step is the one product M @ w and
-        # the outputs the one product C @ w.  w[:n] always equals self.state (every path that
-        # replaces the state writes it there too).
+        # w = [state, inputs (less their offsets), 1], preallocated: a step is the one product
+        # M @ w and the outputs the one product C @ w.  w[:n] always equals self.state (every
+        # path that replaces the state writes it there too).
         self._n = self.model.n_state
         self._w = np.zeros(model.n_augmented)
         self._w[-1] = 1.0
-        self._wd = np.zeros(model.n_augmented + 2 * model.n_input)  # [w, u', u''] of a polynomial step
+        self._wd = np.zeros(model.n_augmented + 2 * model.n_input)  # [w, u', u''] of a polynomial
         # The mode of the state at rest (the truck's: every wheel on the ground; a lash's
         # springs start apart).
         self._set_mode(self._mode_of(self._w))
@@ -106,12 +106,12 @@ class ContactStepper:
             self._C = self.model.mode_output_matrix(airborne)
 
     def _mode_of(self, w):
-        """The contact mode a state (in ``w``) is in: a wheel is off the ground while its
-        would-be load is negative."""
+        """The contact mode a state (in ``w``) is in: an element is disengaged (a wheel off the
+        ground) while its gap (its would-be load) is negative."""
         return tuple(g < 0.0 for g in self._G.dot(w))
 
     def _input_derivatives(self, derivatives):
-        """``[u', u'']`` (a list of 22, the model's input order) from ``{(input position,
+        """``[u', u'']`` (a list of twice the inputs, the model's order) from ``{(input position,
         order): value}``, or None when every derivative is zero."""
         if not derivatives or not any(derivatives.values()):
             return None
@@ -412,7 +412,8 @@ class ContactStepper:
     def set_state(self, state):
         values = [float(v) for v in state]
         if len(values) != len(self.state):
-            raise PhysicsError(f"{self.label} state has {len(values)} values, needs {len(self.state)}")
+            raise PhysicsError(f"{self.label} state has {len(values)} values, needs "
+                               f"{len(self.state)}")
         self.check_restorable(values)
         self.state = self.model.initial_state()
         self.state[:] = values
