@@ -39,7 +39,7 @@ OUTPUT_NAMES = SEMITRAILER_OUTPUTS
 N_LINEAR_OUTPUTS = 18
 TIRE_LOADS = slice(11, 15)
 KINGPIN_LOAD, FIFTH_WHEEL_MOMENT, KINGPIN_LATERAL = 15, 16, 17
-LASH_OPENING, LASH_CLOSING = 4, 5
+LASH_POSITIVE, LASH_NEGATIVE = 4, 5
 """The lash's two one-sided springs among the unilateral elements (after the four tires):
 one acts while the trailer rolls more than the tractor by over half the lash, the other while
 it rolls less by over half the lash."""
@@ -175,7 +175,7 @@ class SemitrailerModel(ContactModel):
         row, inertia = N_DOF + 2, self.roll_inertia
         # A side's spring, engaged, puts -k (phi - phi_tractor) -+ k lash / 2 on the body's
         # roll: disengaged, its stiffness, its input and its constant go.
-        for side, sign in ((LASH_OPENING, 1.0), (LASH_CLOSING, -1.0)):
+        for side, sign in ((LASH_POSITIVE, 1.0), (LASH_NEGATIVE, -1.0)):
             if off[side]:
                 A[row, 2] += k / inertia
                 B[row, ROLL_TRACTOR] -= k / inertia
@@ -186,9 +186,9 @@ class SemitrailerModel(ContactModel):
             if off[i]:
                 C[TIRE_LOADS.start + i, :] = 0.0
         gaps, k = self._lash_gaps(), self.params.k_roll_fifth_wheel
-        if off[LASH_OPENING]:
+        if off[LASH_POSITIVE]:
             C[FIFTH_WHEEL_MOMENT] -= k * gaps[0]
-        if off[LASH_CLOSING]:
+        if off[LASH_NEGATIVE]:
             C[FIFTH_WHEEL_MOMENT] += k * gaps[1]
 
 
