@@ -40,6 +40,17 @@ def python_fmus(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def python_fmus3(tmp_path_factory):
+    """``{name: path}`` of the Python-runtime FMI 3.0 FMUs (``build-fmus --runtime python
+    --fmi-version 3``), for the FMI 3.0 tests of what only they hold (the Python slave's state
+    document, its calls' words)."""
+    from pneumaroll.fmus.builder.build import build_all
+
+    out = tmp_path_factory.mktemp("python_fmus3")
+    return {name: Path(p) for name, p in build_all(out, fmi_version=3, runtime="python").items()}
+
+
+@pytest.fixture(scope="session")
 def third_party_fmu(tmp_path_factory):
     """``third_party_fmu(kind)``: the path of the test FMU built from
     ``tests/data/pneumaroll_test_<kind>_pneumatics.py`` (``"failing"``, ``"hanging"``) and its
@@ -107,23 +118,17 @@ def layout_fmu_dir(fmus, tmp_path_factory):
 
 
 NATIVE_ALL = ("TruckMultibody", "PneumaticSuspensionOE", "PneumaticSuspensionBalanced")
-"""The FMUs ``build-fmus --runtime native-all`` makes native: the truck and the pneumatics."""
+"""The FMUs whose native model the host, thread and Wine tests run: the truck and the pneumatics."""
 
 
 @pytest.fixture(scope="session")
-def native_all_fmus():
-    """``{file stem: path}`` of the truck and the OE and balanced pneumatics built with
-    ``--runtime native-all``, FMI 2.0 (``PneumaticSuspensionOE``) and FMI 3.0
-    (``PneumaticSuspensionOE_fmi3``), in ``build/fmus-native-all`` (rebuilt when older than the
-    sources): the FMUs that need no Python anywhere."""
-    from pneumaroll.fmus.builder.build import build_fmu, fmu_file_name, source_files
-    out = REPO / "build" / "fmus-native-all"
-    newest = max(p.stat().st_mtime for p in source_files())
-    built = {}
-    for version in (2, 3):
-        for name in NATIVE_ALL:
-            path = out / fmu_file_name(name, version)
-            if not path.is_file() or path.stat().st_mtime < newest:
-                build_fmu(name, out, fmi_version=version, runtime="native-all")
-            built[path.stem] = path
-    return built
+def native_all_fmus(fmus):
+    """``{file stem: path}`` of the truck and the OE and balanced pneumatics of the built set
+    (native by default), FMI 2.0 (``PneumaticSuspensionOE``) and FMI 3.0
+    (``PneumaticSuspensionOE_fmi3``): the FMUs that need no Python anywhere."""
+    from pneumaroll.fmus.builder.build import build_all, fmu_file_name, is_stale
+    folder = Path(fmus["TruckMultibody"]).parent
+    if is_stale(folder, fmi_version=3):
+        build_all(folder, fmi_version=3)
+    return {Path(fmu_file_name(name, version)).stem: folder / fmu_file_name(name, version)
+            for version in (2, 3) for name in NATIVE_ALL}

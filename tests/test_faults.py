@@ -521,11 +521,12 @@ def _variant(src, dst, edit=None, drop=None):
 
 
 def _model_exchange_only(md):
-    start = md.index(b"<CoSimulation")
-    end = md.index(b"/>", start)
-    return md[:start] + b"<ModelExchange" + md[start + len(b"<CoSimulation"):end].replace(
-        b' canRunAsynchronuously="false"', b"").replace(b' maxOutputDerivativeOrder="0"', b"").replace(
-        b' maxOutputDerivativeOrder="2"', b"") + md[end:]
+    """The CoSimulation element (self-closed, or with its SourceFiles) as a ModelExchange one
+    of the same model identifier."""
+    import re
+    element = re.search(rb"<CoSimulation\b[^>]*?(/>|>.*?</CoSimulation>)", md, re.S)
+    identifier = re.search(rb'modelIdentifier="[^"]*"', element.group(0)).group(0)
+    return md[:element.start()] + b"<ModelExchange " + identifier + b"/>" + md[element.end():]
 
 
 def _x_ml_a_parameter(md):

@@ -193,10 +193,10 @@ def _expect_errors(host, cases):
         assert len(logged) == 1 and all(w in logged[0] for w in words), (words, logged)
 
 
-def test_calls_out_of_state_and_bad_arguments_are_errors_with_a_reason(fmus3):
+def test_calls_out_of_state_and_bad_arguments_are_errors_with_a_reason(python_fmus3):
     """Each wrong call answers fmi3Error with one logged line naming the call and the problem,
     and changes nothing: the instance then runs exactly like an untouched one."""
-    host = Host(fmus3["PneumaticSuspensionOE"], "calls")
+    host = Host(python_fmus3["PneumaticSuspensionOE"], "calls")
     step = lambda t, h=1e-3: host.call(  # noqa: E731
         "fmi3DoStep", t, h, True, *[ctypes.byref(ctypes.c_bool()) for _ in range(3)],
         ctypes.byref(ctypes.c_double()))
@@ -229,7 +229,7 @@ def test_calls_out_of_state_and_bad_arguments_are_errors_with_a_reason(fmus3):
     ]
     _expect_errors(host, cases)
     assert host.get(["F", "m_total"], 5) == before
-    reference = Host(fmus3["PneumaticSuspensionOE"], "reference")
+    reference = Host(python_fmus3["PneumaticSuspensionOE"], "reference")
     reference.fmu.enterInitializationMode(startTime=0.0)
     reference.fmu.exitInitializationMode()
     reference.fmu.doStep(0.0, 1e-3)
@@ -567,13 +567,13 @@ def _pneumatic_host(fmus3, name="sense", **instantiate):
     (lambda doc: doc["__fmi2_machine__"].__setitem__(0, 12345), ["state-machine state 12345"]),
     (lambda doc: doc["__fmi2_machine__"].__setitem__(0, 64), ["state-machine state 64"]),
 ])
-def test_an_edited_state_without_sense_is_refused_and_the_instance_goes_on(fmus3, edit, words):
+def test_an_edited_state_without_sense_is_refused_and_the_instance_goes_on(python_fmus3, edit, words):
     """A serialised FMI 3.0 state of the right form but without physical sense (an air mass 0
     or 1e6 kg) or with a state-machine code no state is saved in (12345; 64, the intermediate
     update's, outside a step) is refused when read, fmi3Error with the reason logged; the
     instance steps on as before."""
     import json
-    host = _pneumatic_host(fmus3)
+    host = _pneumatic_host(python_fmus3)
     for k in range(5):
         assert _step(host, k * 1e-3, 1e-3)[0] == 0
     state = host.fmu.getFMUState()

@@ -39,10 +39,10 @@ NAMES = PNEU_F + ["m_ml", "m_total", "mdot_valve"]
 
 
 @pytest.mark.parametrize("substep_tolerance", [0.0, 1e-10], ids=["fixed", "controlled"])
-def test_rollback_and_serialised_state_continue_bit_identically(fmus, substep_tolerance):
+def test_rollback_and_serialised_state_continue_bit_identically(python_fmus, substep_tolerance):
     # Error-controlled sub-steps exclude transport delay.
     params = {"substep_tolerance": substep_tolerance} if substep_tolerance else OE_PARAMS
-    a = Instance(fmus["PneumaticSuspensionOE"], "a", params=params)
+    a = Instance(python_fmus["PneumaticSuspensionOE"], "a", params=params)
     run(a, 0, 150, NAMES)
     state = a.fmu.getFMUstate()
     t_saved = a.t
@@ -62,7 +62,7 @@ def test_rollback_and_serialised_state_continue_bit_identically(fmus, substep_to
     else:  # air in the hoses is saved
         assert sum(len(packets) for packets in core["transit"].values()) > 0
     a.fmu.freeFMUstate(state)
-    b = Instance(fmus["PneumaticSuspensionOE"], "b")  # default parameters: state carries them
+    b = Instance(python_fmus["PneumaticSuspensionOE"], "b")  # default parameters: state carries them
     restored = b.fmu.deSerializeFMUstate(blob)
     b.fmu.setFMUstate(restored)
     b.fmu.freeFMUstate(restored)
@@ -196,10 +196,10 @@ TAMPERED = {
 
 
 @pytest.mark.parametrize("case", list(TAMPERED))
-def test_a_tampered_state_is_refused_with_a_logged_reason(fmus, case):
+def test_a_tampered_state_is_refused_with_a_logged_reason(python_fmus, case):
     from fmpy.fmi1 import FMICallException
     path, value, reason = TAMPERED[case]
-    a = Instance(fmus["PneumaticSuspensionOE"], "a")
+    a = Instance(python_fmus["PneumaticSuspensionOE"], "a")
     run(a, 0, 20, NAMES)
     state = a.fmu.getFMUstate()
     blob = a.fmu.serializeFMUstate(state)
@@ -239,7 +239,7 @@ def test_a_truck_state_without_physical_sense_is_refused(index, value):
     assert stepper.get_state() == before
 
 
-def test_a_bad_kernel_choice_is_a_one_line_reason_from_the_fmu_and_the_cli(fmus, monkeypatch, capsys, tmp_path):
+def test_a_bad_kernel_choice_is_a_one_line_reason_from_the_fmu_and_the_cli(python_fmus, monkeypatch, capsys, tmp_path):
     """``PNEUMAROLL_KERNEL=rust``: the FMU refuses to instantiate and its logged message leads
     with the reason (not "Traceback (most recent call last):"); the command line refuses it in
     one line before any FMU is loaded."""
@@ -247,13 +247,13 @@ def test_a_bad_kernel_choice_is_a_one_line_reason_from_the_fmu_and_the_cli(fmus,
     monkeypatch.setenv("PNEUMAROLL_KERNEL", "rust")
     inst = Instance.__new__(Instance)
     with pytest.raises(Exception):
-        inst.__init__(fmus["PneumaticSuspensionOE"], "rust")
+        inst.__init__(python_fmus["PneumaticSuspensionOE"], "rust")
     first_lines = [m.splitlines()[0] for _, m in inst.messages]
     assert any("UserError: PNEUMAROLL_KERNEL='rust' is not a kernel" in line
                for line in first_lines), first_lines
     out = tmp_path / "out"
     assert main(["run", "bump", "--layout", "oe", "--out", str(out), "--no-plots",
-                 "--fmu-dir", str(Path(fmus["PneumaticSuspensionOE"]).parent)]) == 2
+                 "--fmu-dir", str(Path(python_fmus["PneumaticSuspensionOE"]).parent)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == "PNEUMAROLL_KERNEL='rust' is not a kernel; use one of c, python"
     assert not out.exists()

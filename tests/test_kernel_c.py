@@ -218,12 +218,12 @@ def test_a_kernel_name_is_checked(monkeypatch):
         PneumaticStepper(net)
 
 
-def test_fmus_carry_their_compiled_kernels(fmus, tmp_path, monkeypatch):
+def test_fmus_carry_their_compiled_kernels(python_fmus, tmp_path, monkeypatch):
     """Each pneumatic FMU carries its shipped plans' kernels for linux64 and win64, and its
     bundled physics runs them without compiling anything."""
     from pneumaroll.fmus.runtime import bundle
     name = "PneumaticSuspensionOE"
-    with zipfile.ZipFile(fmus[name]) as archive:
+    with zipfile.ZipFile(python_fmus[name]) as archive:
         archive.extractall(tmp_path / "fmu")
         names = archive.namelist()
     resources = tmp_path / "fmu" / "resources"

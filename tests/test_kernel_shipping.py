@@ -13,10 +13,10 @@ PNEUMATIC = {"PneumaticSuspensionOE": "oe", "PneumaticSuspensionBalanced": "bala
 
 
 @pytest.mark.parametrize("name", list(PNEUMATIC))
-def test_fmu_runs_the_kernels_it_carries(fmus, name, tmp_path):
+def test_fmu_runs_the_kernels_it_carries(python_fmus, name, tmp_path):
     """The bundled physics of an FMU finds a written kernel module for each shipped plan
     and uses it (its code comes from that file), for any parameter set."""
-    with zipfile.ZipFile(fmus[name]) as archive:
+    with zipfile.ZipFile(python_fmus[name]) as archive:
         archive.extractall(tmp_path)
     resources = tmp_path / "resources"
     phys = bundle.load_bundled(resources, "physics")

@@ -67,15 +67,17 @@ def test_same_file_same_bytes_and_builtin_files_give_the_builtin_fmus(example, e
     assert oe.read_bytes() == Path(fmus["PneumaticSuspensionOE"]).read_bytes()
 
 
-def test_kernels_are_generated_at_build_time(example_fmu, fmus):
+def test_kernels_are_generated_at_build_time(example, python_fmus, tmp_path):
     """As many kernel modules (with their bytecode and their compiled libraries for linux64
     and win64) as the balanced FMU carries of its own."""
     def kernels(path, layout, suffix):
         with zipfile.ZipFile(path) as archive:
             return [n for n in archive.namelist()
                     if f"/generated/kernel_{layout}_" in n and n.endswith(suffix)]
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
+    example_fmu = build_layout_fmu(example, tmp_path, runtime="python")  # the kernels it ships
     ours = kernels(example_fmu, "balanced_aux", ".py")
-    assert len(ours) == len(kernels(fmus["PneumaticSuspensionBalanced"], "balanced", ".py")) > 0
+    assert len(ours) == len(kernels(python_fmus["PneumaticSuspensionBalanced"], "balanced", ".py")) > 0
     with zipfile.ZipFile(example_fmu) as archive:
         assert sum("kernel_balanced_aux_" in n and n.endswith(".pyc") for n in archive.namelist()) == len(ours)
     for module in ours:

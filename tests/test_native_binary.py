@@ -116,8 +116,8 @@ def test_wrong_guid_or_resource_location_fails_instantiation_with_reason(fmus):
     assert any("GUID" in m and md.guid in m for m in messages), messages
 
 
-def test_python_exception_is_an_error_not_fatal_and_free_is_safe(fmus):
-    inst = Instance(fmus["PneumaticSuspensionOE"], "raising", initialise=False)
+def test_python_exception_is_an_error_not_fatal_and_free_is_safe(python_fmus):
+    inst = Instance(python_fmus["PneumaticSuspensionOE"], "raising", initialise=False)
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.fmu.setReal([inst.vr["V0"]], [-1.0])
@@ -132,7 +132,7 @@ def test_python_exception_is_an_error_not_fatal_and_free_is_safe(fmus):
     inst.initialise()
     inst.step(1e-3)
     inst.free()
-    broken = Instance(fmus["TruckMultibody"], "freed-after-error", initialise=False)
+    broken = Instance(python_fmus["TruckMultibody"], "freed-after-error", initialise=False)
     broken.fmu.setupExperiment(startTime=0.0)
     broken.fmu.enterInitializationMode()
     broken.fmu.setReal([broken.vr["m"]], [-1.0])

@@ -236,7 +236,8 @@ def _python_hosts_run(truck, pneumatics, tmp_path):
     return run
 
 
-def test_libcosim_and_fmpy_run_the_native_pair_and_the_binaries_need_no_python(native_all_fmus, fmus,
+def test_libcosim_and_fmpy_run_the_native_pair_and_the_binaries_need_no_python(native_all_fmus,
+                                                                              python_fmus,
                                                                               tmp_path):
     """The Python hosts: libcosim (libcosimpy) and fmpy couple the native truck and balanced
     pneumatics to the same roll (within 1e-9 rad); running them imports no module into the host's interpreter
@@ -249,7 +250,7 @@ def test_libcosim_and_fmpy_run_the_native_pair_and_the_binaries_need_no_python(n
     assert len(run["libcosim"]) == 500 and min(run["fmpy"]) < -0.01
     assert run["fmu_modules"] == []
     python_runtime = _python_hosts_run(native_all_fmus["TruckMultibody"],
-                                       fmus["PneumaticSuspensionBalanced"], tmp_path)
+                                       python_fmus["PneumaticSuspensionBalanced"], tmp_path)
     assert python_runtime["fmu_modules"] and python_runtime["fmpy"] == run["fmpy"]
     for stem, fmu in native_all_fmus.items():
         with zipfile.ZipFile(fmu) as archive:

@@ -99,7 +99,7 @@ def test_a_host_time_off_the_grid_is_said_and_followed(player):
     ({"inputs": {"z_r_fl": {"type": "sum", "terms": [
         {"type": "half-sine", "height": math.nan, "t_start": 0.0, "duration": 1.0}]}}},
      "inputs.z_r_fl.terms[0]: nan is not a finite number"),
-    ({"inputs": {"steer": {"type": "constant", "value": 1.0}}}, "unknown input 'steer'"),
+    ({"inputs": {"z_r_zz": {"type": "constant", "value": 1.0}}}, "unknown input 'z_r_zz'"),
 ])
 def test_a_scenario_the_c_cannot_hold_is_refused_in_one_line(fmus, document, words):
     description = zipfile.ZipFile(fmus["ScenarioPlayer"]).read("modelDescription.xml").decode()

@@ -106,30 +106,38 @@ def test_each_master_and_version_with_both_runtimes(fmus, python_trucks, layout,
 
 # ------------------------------------------------------------------ native pneumatics
 
-def _native_pneumatics_folder(fmus, folder, layouts=("PneumaticSuspensionOE",), version=2):
-    """A copy of the built FMU set with the pneumatic FMUs of ``layouts`` built native
-    (``--runtime native-all``)."""
+def _python_pneumatics_folder(fmus, folder, builds=(("PneumaticSuspensionOE", 2),)):
+    """A copy of the built FMU set (every FMU native) with the pneumatic FMUs of ``layouts``
+    built with the Python runtime: the reference the native pneumatics are checked against
+    (the same native truck in both runs)."""
     import shutil
     for path in Path(fmus["TruckMultibody"]).parent.glob("*.fmu"):
         shutil.copy(path, folder / path.name)
-    for name in layouts:
-        build_fmu(name, folder, fmi_version=version, runtime="native-all")
+    for name, version in builds:
+        build_fmu(name, folder, fmi_version=version, runtime="python")
     return folder
 
 
 @pytest.fixture(scope="module")
-def native_oe(fmus, tmp_path_factory):
-    return _native_pneumatics_folder(fmus, tmp_path_factory.mktemp("native_oe"))
+def native_oe(fmus):
+    """The built set: the pneumatics are native by default."""
+    return Path(fmus["PneumaticSuspensionOE"]).parent
 
 
-def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(fmus, native_oe):
+@pytest.fixture(scope="module")
+def python_oe(fmus, tmp_path_factory):
+    return _python_pneumatics_folder(fmus, tmp_path_factory.mktemp("python_oe"))
+
+
+def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(native_oe, python_oe):
     import zipfile
     with zipfile.ZipFile(native_oe / "PneumaticSuspensionOE.fmu") as archive:
         assert 'needsExecutionTool="false"' in archive.read("modelDescription.xml").decode()
-    python_dir = Path(fmus["TruckMultibody"]).parent
+    with zipfile.ZipFile(python_oe / "PneumaticSuspensionOE.fmu") as archive:
+        assert 'needsExecutionTool="true"' in archive.read("modelDescription.xml").decode()
     for scenario, stop in (("cornering", 8.0), ("bump", None)):
         native = run(scenario, layout="oe", stop_time=stop, fmu_dir=native_oe)
-        python = run(scenario, layout="oe", stop_time=stop, fmu_dir=python_dir)
+        python = run(scenario, layout="oe", stop_time=stop, fmu_dir=python_oe)
         assert native.names == python.names
         for name in native.names:
             assert np.array_equal(native[name], python[name]), (scenario, name)
@@ -184,15 +192,14 @@ def _same_run_bit_for_bit(native_dir, python_dir, scenario, stop, **kwargs):
 
 
 @pytest.fixture(scope="module")
-def default_oe_run(fmus):
-    return run("cornering", layout="oe", stop_time=3.0, fmu_dir=Path(fmus["TruckMultibody"]).parent)
+def default_oe_run(native_oe):
+    return run("cornering", layout="oe", stop_time=3.0, fmu_dir=native_oe)
 
 
 @pytest.mark.parametrize("override", PLAN_VARIANTS)
-def test_each_plan_variant_records_the_python_run_bit_for_bit(fmus, native_oe, default_oe_run,
-                                                             override):
-    python_dir = Path(fmus["TruckMultibody"]).parent
-    native = _same_run_bit_for_bit(native_oe, python_dir, "cornering", 3.0, layout="oe",
+def test_each_plan_variant_records_the_python_run_bit_for_bit(native_oe, python_oe,
+                                                             default_oe_run, override):
+    native = _same_run_bit_for_bit(native_oe, python_oe, "cornering", 3.0, layout="oe",
                                    overrides=override)
     # the parameters act: the run is not the default one
     assert not np.array_equal(native["pneumatics.F_ml"], default_oe_run["pneumatics.F_ml"])
@@ -200,9 +207,9 @@ def test_each_plan_variant_records_the_python_run_bit_for_bit(fmus, native_oe, d
 
 @pytest.mark.slow
 @pytest.mark.parametrize("override", PLAN_VARIANTS)
-def test_each_plan_variant_of_balanced_fmi3_and_a_layout_file_bit_for_bit(fmus, native_set,
+def test_each_plan_variant_of_balanced_fmi3_and_a_layout_file_bit_for_bit(native_set, python_set,
                                                                          override):
-    python_dir = Path(fmus["TruckMultibody"]).parent
+    python_dir = python_set
     for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3), (str(AUX), 2)):
         _same_run_bit_for_bit(native_set, python_dir, "cornering", 3.0, layout=layout,
                               fmi_version=version, overrides=override)
@@ -216,41 +223,55 @@ delay, is tested in tests/test_native_stepping.py)."""
 
 @pytest.fixture(scope="module")
 def native_set(fmus, tmp_path_factory):
-    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the shipped balanced_aux layout file
-    (FMI 2.0) built native, with the rest of the built set."""
+    """The built set (every FMU native) and the shipped balanced_aux layout file's FMU (FMI
+    2.0), native as every layout file's is by default."""
+    import shutil
     from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
     from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
-    folder = _native_pneumatics_folder(fmus, tmp_path_factory.mktemp("native_set"),
-                                       ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced"), 3)
-    _native_pneumatics_folder(fmus, folder, ("PneumaticSuspensionBalanced",), 2)
-    build_layout_fmu(resolve_layout(str(AUX)), folder, runtime="native-all")
+    folder = tmp_path_factory.mktemp("native_set")
+    for path in Path(fmus["TruckMultibody"]).parent.glob("*.fmu"):
+        shutil.copy(path, folder / path.name)
+    build_layout_fmu(resolve_layout(str(AUX)), folder)
     return folder
 
 
-def test_a_layout_whose_start_values_the_native_model_cannot_carry_is_refused_at_the_build(
+@pytest.fixture(scope="module")
+def python_set(fmus, tmp_path_factory):
+    """OE (FMI 3.0), balanced (FMI 2.0 and 3.0) and the balanced_aux layout file (FMI 2.0)
+    with the Python runtime, with the rest of the built set."""
+    from pneumaroll.fmus.builder.layout_fmu import build_layout_fmu
+    from pneumaroll.orchestrator.inputs.layout_files import resolve_layout
+    folder = _python_pneumatics_folder(fmus, tmp_path_factory.mktemp("python_set"), (
+        ("PneumaticSuspensionOE", 3), ("PneumaticSuspensionBalanced", 3),
+        ("PneumaticSuspensionBalanced", 2)))
+    build_layout_fmu(resolve_layout(str(AUX)), folder, runtime="python")
+    return folder
+
+
+def test_a_layout_whose_start_values_the_native_model_cannot_carry_is_built_with_python(
         tmp_path, capsys):
     """A layout file whose defaults make its airsprings radially compliant (a kernel the C
-    translation does not cover): refused in one line before any build."""
+    translation does not cover): built with the Python runtime, said in one line."""
     from pneumaroll.orchestrator.cli import main
     text = AUX.read_text().replace('dead_band = "4 mm"\n',
                                    'dead_band = "4 mm"\nradial_compliance = 1e-9\n', 1)
     assert "radial_compliance" in text
     (tmp_path / "compliant.toml").write_text(text)
     out = tmp_path / "out"
-    code = main(["build-fmus", "--runtime", "native-all", "--layout",
-                 str(tmp_path / "compliant.toml"), "--out", str(out), "--quiet"])
+    code = main(["build-fmus", "--layout", str(tmp_path / "compliant.toml"), "--out", str(out),
+                 "--quiet"])
     err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1, err
+    assert code == 0 and err.count("\n") == 1, err
+    assert "built with the Python runtime" in err
     assert "radial_compliance > 0 selects radially compliant airsprings" in err
-    assert not out.exists()
+    (fmu,) = out.glob("*.fmu")
+    description = zipfile.ZipFile(fmu).read("modelDescription.xml").decode()
+    assert 'needsExecutionTool="true"' in description
 
 
 @pytest.mark.slow
-def test_the_native_balanced_and_fmi3_pneumatics_record_the_python_runs(fmus, tmp_path):
-    folder = _native_pneumatics_folder(fmus, tmp_path, ("PneumaticSuspensionOE",
-                                                         "PneumaticSuspensionBalanced"), 3)
-    folder = _native_pneumatics_folder(fmus, folder, ("PneumaticSuspensionBalanced",), 2)
-    python_dir = Path(fmus["TruckMultibody"]).parent
+def test_the_native_balanced_and_fmi3_pneumatics_record_the_python_runs(native_oe, python_set):
+    folder, python_dir = native_oe, python_set
     for layout, version in (("balanced", 2), ("balanced", 3), ("oe", 3)):
         for scenario in ("cornering", "rollover-threshold", "bump", "s-turn"):
             native = run(scenario, layout=layout, fmi_version=version, fmu_dir=folder)

@@ -158,14 +158,15 @@ def test_sweep_rows_match_single_runs(tmp_path, client, fmu_dir):
 
 def test_failures_and_timeouts_are_recorded_and_rerun(tmp_path, client):
     path = write_spec(tmp_path, """
-time_limit = 3.0
+time_limit = 0.4
 [[cases]]
 "pneumatics.hose_diameter" = 0.006
 [[cases]]
 "pneumatics.hose_diameter" = 0.008
 [[cases]]
-"pneumatics.max_substep" = 1e-6          # 2000 sub-steps per 2 ms step (2.5 million in all), one
-"pneumatics.transport_delay" = true       # kernel call each with the delay's packets: far beyond the limit
+"pneumatics.max_substep" = 1e-6          # 2000 sub-steps per 2 ms step (2.5 million in all): about
+                                          # 0.8 s of the native kernel, twice the limit (the others
+                                          # take 0.05-0.1 s)
 [[cases]]
 "scenario.a_y.amplitude" = "-11 g"        # outside the truck's domain: the FMU discards
 """, layouts=["oe"])
@@ -185,7 +186,7 @@ time_limit = 3.0
     timeout = read_case(tmp_path / "sweep", by_param["pneumatics.max_substep"])
     # Stopped, not waited for: at its limit (plus a step or two, more on a busy machine) and
     # before the end of its run.
-    assert "time limit" in timeout["message"] and 3.0 <= timeout["wall_time_s"] < 3.0 + scaled(3.0)
+    assert "time limit" in timeout["message"] and 0.4 <= timeout["wall_time_s"] < 0.4 + scaled(3.0)
     assert timeout["failed_at_s"] < 2.5
     # Running again reruns exactly the two that did not finish.
     again = run_sweep(spec, tmp_path / "sweep", client=client, progress=False)

@@ -107,16 +107,17 @@ NATIVE_WITH_RESOURCES = ("scenario",)
 compiled into its C); any other FMU given resources is built with the Python runtime."""
 RUNTIMES = {
     # runtime: the kinds of NATIVE_MODELS built native
-    "native": ("truck", "yaw", "scenario"),
-    "native-all": ("truck", "pneumatics", "yaw", "scenario"),
+    "native": ("truck", "pneumatics", "yaw", "scenario"),
+    "native-all": ("truck", "pneumatics", "yaw", "scenario"),  # the earlier name of native
     "python": (),
 }
-"""``native`` (the default): the FMUs whose native model covers every parameter set they take
-(the truck, the yaw plane, the scenario player) are C throughout and need nothing on the host;
-``native-all``: the pneumatic FMUs too, whose native model covers fixed and error-controlled
-sub-steps and transport delays, in every plan their parameters select but radial compliance
-(docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in the
-project's binary (the reference)."""
+"""``native`` (the default): every FMU with a native model (the truck, the pneumatics of OE,
+balanced and any layout file, the yaw plane, the scenario player) is C throughout and needs
+nothing on the host; the pneumatic FMUs' native model covers fixed and error-controlled
+sub-steps and transport delays, in every plan their parameters select but radial compliance,
+which it refuses naming why (docs/native.md); ``native-all`` is the same (the name of the
+option when the pneumatics were native on request only); ``python``: every FMU a pythonfmu
+slave in the project's binary (the reference)."""
 DEFAULT_RUNTIME = "native"
 
 FMI_VERSIONS = (2, 3)
@@ -339,7 +340,10 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         raise ValueError(f"runtime {runtime!r}: one of {', '.join(RUNTIMES)}")
     kind = _native_kind(name, row)
     if kind in RUNTIMES[runtime] and (not resources or kind in NATIVE_WITH_RESOURCES):
-        return _build_native(name, out_dir, h, target, fmi_version, row, resources)
+        why = native_refusal(name, row)
+        if not why:
+            return _build_native(name, out_dir, h, target, fmi_version, row, resources)
+        log.warning("%s: built with the Python runtime: %s", name, why)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
@@ -363,6 +367,17 @@ def _native_kind(name, row):
         return "pneumatics"
     script = (row or FMUS.get(name, (None,)))[0]
     return script if script in NATIVE_MODELS else None
+
+
+def native_refusal(name, row=None):
+    """Why FMU ``name`` (its row ``row``) has no native build, or "": a layout whose start
+    values select a plan the native pneumatic model does not carry (a radially compliant
+    airspring) is built with the Python runtime, said in one line, rather than refused."""
+    layout = _layout_of((row or FMUS.get(name) or (None, None, {}))[2])
+    if layout is None:
+        return ""
+    from .native_network import start_refusal
+    return start_refusal(layout)
 
 
 def _build_native(name, out_dir, h, target, fmi_version, row=None, resources=None):

@@ -68,20 +68,30 @@ def build_layout_fmu(layout, out_dir="build/fmus", h=None, fmi_version=2, runtim
                           **extra))
 
 
+LAYOUT_DOCUMENT_FILE = "pneumaroll_layout.json"
+"""What a native layout file's FMU carries in its ``resources/``: the layout document (the
+Python-runtime FMU's is its slave script's ``layout_document``)."""
+
+
 def layout_document_of(fmu_file):
-    """The layout document a layout file's FMU carries (its slave script's
-    ``layout_document``), or None for another FMU.  Read as data (``ast.literal_eval``), never
-    executed."""
+    """The layout document a layout file's FMU carries (a native FMU's
+    ``resources/pneumaroll_layout.json``, a Python-runtime FMU's slave script's
+    ``layout_document``), or None for another FMU.  Read as data (JSON, ``ast.literal_eval``),
+    never executed."""
     import ast
+    import json
     import zipfile
     try:
         with zipfile.ZipFile(fmu_file) as archive:
+            if f"resources/{LAYOUT_DOCUMENT_FILE}" in archive.namelist():
+                document = json.loads(archive.read(f"resources/{LAYOUT_DOCUMENT_FILE}"))
+                return document if isinstance(document, dict) else None
             scripts = [n for n in archive.namelist()
                        if n.startswith("resources/pneumaroll_slave_layout_") and n.endswith(".py")]
             if len(scripts) != 1:
                 return None
             tree = ast.parse(archive.read(scripts[0]).decode())
-    except (zipfile.BadZipFile, OSError, SyntaxError, UnicodeDecodeError):
+    except (zipfile.BadZipFile, OSError, SyntaxError, UnicodeDecodeError, ValueError):
         return None
     for node in ast.walk(tree):
         if (isinstance(node, ast.Assign) and len(node.targets) == 1

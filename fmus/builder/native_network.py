@@ -383,8 +383,14 @@ def build_native(python_fmu2, target, python_fmu3=None, platforms=None, resource
     ``python_fmu3`` is given) with the variables of the Python-runtime FMUs; returns its
     path."""
     from .native_model_build import PLATFORMS, build_native_fmu
+    import json
+    from pneumaroll.layout import BUILTIN_NAMES
+    from .layout_fmu import LAYOUT_DOCUMENT_FILE
     description2, description3 = native_tables.descriptions(python_fmu2, python_fmu3)
     source = model_source(layout, description2, description3)
+    if layout is not None and layout.name not in BUILTIN_NAMES:  # a layout file's: for the SSP reader
+        resources = {**(resources or {}),
+                     LAYOUT_DOCUMENT_FILE: json.dumps(layout.to_dict(), indent=1).encode()}
     return build_native_fmu(description3 or description2, source, target,
                             model_file=native_tables.model_file_name(source), runtime=RUNTIME,
                             platforms=tuple(platforms or PLATFORMS), resources=resources,

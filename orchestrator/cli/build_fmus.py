@@ -22,10 +22,11 @@ def register(sub):
                    help="FMI 2.0 FMUs (2, default: <model>.fmu), FMI 3.0 FMUs (3: "
                         "<model>_fmi3.fmu) or both (all)")
     p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
-                   help="native (default): the truck, yaw-plane and scenario FMUs in C "
-                        "throughout, needing nothing on the host; native-all: the pneumatic FMUs "
-                        "too (every plan their parameters select but radial compliance: "
-                        "docs/native.md); "
+                   help="native (default): every FMU with a native model (the truck, the "
+                        "pneumatics, the yaw plane, the scenario player) in C throughout, "
+                        "needing nothing on the host (a layout whose defaults make an airspring "
+                        "radially compliant is built with the Python runtime, said in one line: "
+                        "docs/native.md); native-all: the same (its earlier name); "
                         "python: every FMU a pythonfmu slave (the reference)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
@@ -44,8 +45,6 @@ def cmd_build_fmus(args):
     if args.layout:
         from ..inputs.layout_files import resolve_layout
         layouts = [resolve_layout(spec) for spec in args.layout]  # all checked before a build
-        if args.runtime == "native-all":
-            _check_native(layouts)
     # Every FMU file it would replace is one pneumaroll built: refused before any build.
     for name in [model_name(layout) for layout in layouts] or list(FMUS):
         for version in versions:
@@ -62,14 +61,4 @@ def cmd_build_fmus(args):
             print(f"{name}{' (FMI 3.0)' if version == 3 else ''}: {recorded_in_cache(path)}")
     return 0
 
-
-def _check_native(layouts):
-    """A layout whose native FMU cannot be built (its network's plan is one the native model
-    does not carry): refused in one line before any build."""
-    from pneumaroll.fmus.builder.native_network import start_refusal
-    from .argtypes import CLIError
-    for layout in layouts:
-        why = start_refusal(layout)
-        if why:
-            raise CLIError(f"build-fmus --runtime native-all: layout {layout.name!r}: {why}")
 
