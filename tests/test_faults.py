@@ -290,11 +290,11 @@ def test_ctrl_c_inside_a_step_that_never_returns(tmp_path, fmu_dir, third_party_
 def test_ctrl_c_during_compare_leaves_a_report_of_what_ran(tmp_path, fmu_dir):
     out = tmp_path / "cmp"
     code, err = _interrupt(["compare", "cornering", "s-turn", "--fmu-dir", fmu_dir, "--out", str(out),
-                            "--quiet", "--step", "0.0005"], env_with(tmp_path), 2.0, tmp_path)
+                            "--quiet", "--step", "0.0001"], env_with(tmp_path), 2.0, tmp_path)
     assert code == 130, err
     statuses = {f"{p.parent.parent.name}/{p.parent.name}": json.loads(p.read_text())["status"]
                 for p in out.glob("*/*/summary.json")}
-    assert "interrupted" in statuses.values()
+    assert "interrupted" in statuses.values(), (err, sorted(str(p) for p in out.rglob("*")))
     assert set(statuses.values()) <= {"finished", "interrupted"}
     report = (out / "report.md").read_text()
     assert "Incomplete (interrupted)" in report and "Not run: " in report and "s-turn balanced" in report
