@@ -8,6 +8,7 @@ from scipy.optimize import brentq
 
 from pneumaroll import (BALANCED, OE, Hose, Layout, LevelingValveModel, Node, PneumaticNetwork,
                         PneumaticParams, PneumaticStepper, Valve)
+from pneumaroll.airspring import POLYTROPIC_PRESSURE_LAW, Airspring
 from pneumaroll.kernel import kernel_source
 from pneumaroll.hose import hose_flow
 from pneumaroll.layout import CLOSED, CORNERS
@@ -461,6 +462,10 @@ def _law_cases(law, rng):
                                         "p0": 5.8e5, "rho0": 6.9, "n": 1.4},
         "airspring_force": lambda: {"p": p(), "p_atm": 101325.0, "x": rng.uniform(-0.1, 0.1),
                                     "A0": 0.0484, "k": 0.78},
+        "compliant_pressure": lambda: {"m": rng.uniform(0.05, 0.3),
+                                       "V_geometric": rng.uniform(0.01, 0.03), "p0": 5.8e5,
+                                       "rho0": 6.9, "n": 1.4,
+                                       "C": rng.choice([1e-11, 1e-9, 3e-9])},
         "heated_pressure": lambda: {"m": rng.uniform(0.05, 0.3), "V": rng.uniform(0.01, 0.03),
                                     "theta": rng.uniform(250.0, 350.0), "p0": 5.8e5,
                                     "rho0": 6.9, "T0": 293.15, "n": 1.4},
@@ -500,6 +505,40 @@ def test_every_inlined_law_gives_the_bits_of_its_function():
         for args in _law_cases(law, rng):
             values = [args[p] for p in law.params]
             assert inlined(*values) == law.function(*values), (law.name, args)
+
+
+def _fixed_point_pressure(spring, m, V_geometric):
+    """The compliant bag's pressure as Airspring computed it before it was a law (its own
+    loop, returning from inside): the bits the law must keep."""
+    pressure = POLYTROPIC_PRESSURE_LAW.function
+    p = pressure(m, V_geometric, spring.p0, spring.rho0, spring.n)
+    for _ in range(50):
+        V = V_geometric + spring.radial_compliance * (p - spring.p0)
+        p_new = pressure(m, V, spring.p0, spring.rho0, spring.n)
+        if abs(p_new - p) <= 1e-12 * p:
+            return p_new
+        p = p_new
+    return p
+
+
+def test_the_compliant_pressure_law_keeps_the_bits_of_the_airsprings_iteration():
+    """Over random air masses, strokes and compliances where the fixed-point steps contract
+    (their gain ``n C p / V`` below 1): the same bits as before, and, where they contract
+    fast, the pressure that makes the bulged volume's polytropic consistent."""
+    rng = random.Random(34)
+    params = PneumaticParams.for_layout(OE)
+    for _ in range(3000):
+        compliance = rng.choice([1e-11, 1e-9, 3e-9])
+        spring = Airspring.from_params(params.replace(radial_compliance=compliance),
+                                       dead_volume=rng.uniform(0.0, 2e-3))
+        m, x = spring.m0 * rng.uniform(0.1, 2.5), rng.uniform(-0.1, 0.1)
+        V = spring.volume(x)
+        p = spring.pressure(m, x)
+        assert p == _fixed_point_pressure(spring, m, V)
+        bulged = V + compliance * (p - spring.p0)
+        if spring.n * compliance * p / bulged < 0.5:  # fast steps: converged, not capped
+            assert p == pytest.approx(POLYTROPIC_PRESSURE_LAW.function(
+                m, bulged, spring.p0, spring.rho0, spring.n), rel=1e-11)
 
 
 def test_network_pickles_with_its_kernels_bound_again():

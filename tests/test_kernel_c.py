@@ -132,15 +132,26 @@ def test_transport_delay_runs_the_compiled_substep_per_substep():
     assert c.mass_in_transit() > 0.0
 
 
-def test_radially_compliant_springs_run_the_python_kernel():
-    """A plan that calls back into Python has no compiled form: the stepper runs the Python
-    kernel for it (a property of the plan), and asking for its C source is an error."""
-    params = PneumaticParams.for_layout("oe", radial_compliance=1e-9)
-    net = PneumaticNetwork(get_layout("oe"), params)
-    assert not kernel_c.compilable(net.plan)
-    assert PneumaticStepper(net, kernel="c")._native is None
-    with pytest.raises(kernel_c.KernelTranslationError, match="calls back into Python"):
-        kernel_c.c_source(net.plan)
+@pytest.mark.parametrize("name,lag", [("oe", False), ("balanced", True)])
+def test_radially_compliant_springs_compile_to_the_python_kernels_bits(name, lag):
+    """Their pressure is a law (the airspring's own iteration, inlined) that the C translation
+    covers: the stepper runs the compiled kernel, the same state, junction pressures and
+    outputs as the Python kernel after every step."""
+    rng = random.Random(f"compliant{name}")
+    layout = _layout(name)
+    params = _random_params(layout, rng, lag, delay=False).replace(radial_compliance=2e-9)
+    net = PneumaticNetwork(layout, params)
+    assert kernel_c.compilable(net.plan) and net.plan.compliant_springs
+    steppers = {k: PneumaticStepper(net, kernel=k) for k in ("c", "python")}
+    assert steppers["c"]._native is not None
+    for n in range(30):
+        x = [0.04 * (rng.random() - 0.5) for _ in range(4)]
+        v = [0.3 * (rng.random() - 0.5) for _ in range(4)]
+        for stepper in steppers.values():
+            stepper.step(5e-3, x, v)
+        c, py = steppers["c"], steppers["python"]
+        assert c.y == py.y and c.p_junction == py.p_junction
+        assert c.outputs(x + v) == py.outputs(x + v)
 
 
 @pytest.mark.parametrize("snippet,why", [

@@ -1,6 +1,7 @@
-"""The native pneumatic FMUs' error-controlled sub-steps and transport delay against the
-Python-runtime FMUs (docs/native.md): step for step and in whole co-simulations, bit for bit,
-FMU states with packets of air in transit, and what stays refused, in its words."""
+"""The native pneumatic FMUs' error-controlled sub-steps, radially compliant airsprings and
+transport delay against the Python-runtime FMUs (docs/native.md): step for step and in whole
+co-simulations, bit for bit, FMU states with packets of air in transit, and what stays
+refused, in its words."""
 import math
 import re
 import shutil
@@ -171,6 +172,28 @@ def test_a_cosimulation_with_controlled_substeps_is_the_pythons_bit_for_bit(fmus
     assert native.success and native.names == python.names
     for name in native.names:
         assert np.array_equal(native[name], python[name]), name
+
+
+# ----------------------------------------------------------- radially compliant airsprings
+
+def test_radially_compliant_airsprings_step_for_step_as_the_python_fmu(oe):
+    """Their plan is a variant like the others (the airsprings' own iteration translated with
+    the kernel): with and without a valve lag and input derivatives, a state serialised
+    mid-run restored to the same bits."""
+    for params, derivatives in (({"radial_compliance": 2e-9}, False),
+                                ({"radial_compliance": 5e-9, "tau_valve": 0.03}, True)):
+        (native, _), (python, _) = _both(oe, 100, 1e-3, params, state_at=60,
+                                         derivatives=derivatives)
+        assert np.array_equal(native, python)
+        rigid = Slave(oe[0], {k: v for k, v in params.items() if k != "radial_compliance"})
+        assert not np.array_equal(native, rigid.run(100, 1e-3, derivatives=derivatives))
+        rigid.close()
+
+
+def test_the_heat_model_with_compliant_airsprings_stays_refused_in_the_pythons_words(oe):
+    for path in oe:
+        said = _refusal(path, {"radial_compliance": 1e-9, "heat_transfer_coefficient": 10.0})
+        assert "heat_transfer_coefficient > 0 needs radial_compliance 0" in said, said
 
 
 # ------------------------------------------------------------------- transport delay

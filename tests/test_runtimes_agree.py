@@ -135,14 +135,18 @@ def test_the_native_pneumatics_record_the_python_runs_bit_for_bit(fmus, native_o
             assert np.array_equal(native[name], python[name]), (scenario, name)
 
 
-@pytest.mark.parametrize("override, words", [
-    ({"pneumatics.radial_compliance": 1e-9}, "radial_compliance"),
-])
-def test_what_the_native_pneumatics_do_not_cover_is_refused_naming_it(native_oe, override, words):
-    result = run("static", layout="oe", stop_time=0.1, fmu_dir=native_oe, overrides=override)
-    assert not result.success
-    assert "fmi2ExitInitializationMode" in result.message and words in result.message
-    assert "\n" not in result.message
+def test_radially_compliant_airsprings_record_the_python_run_bit_for_bit(fmus, native_oe):
+    """A variant of the native model (its airsprings' own iteration translated with the
+    kernel): the bump with OE and compliant bags, every signal as with the Python FMU."""
+    python_dir = Path(fmus["TruckMultibody"]).parent
+    overrides = {"pneumatics.radial_compliance": 2e-9}
+    native = run("bump", layout="oe", fmu_dir=native_oe, overrides=overrides)
+    python = run("bump", layout="oe", fmu_dir=python_dir, overrides=overrides)
+    rigid = run("bump", layout="oe", fmu_dir=native_oe)
+    assert native.success and native.names == python.names
+    for name in native.names:
+        assert np.array_equal(native[name], python[name]), name
+    assert not np.array_equal(native["p_ml"], rigid["p_ml"])  # the bags bulged
 
 
 def test_a_variants_own_check_refuses_in_the_pythons_words(native_oe):
@@ -227,21 +231,20 @@ def native_set(fmus, tmp_path_factory):
     return folder
 
 
-def test_a_layout_whose_start_values_the_native_model_cannot_carry_is_refused_at_the_build(
+def test_a_layout_whose_kernel_the_native_model_cannot_carry_is_refused_at_the_build(
         tmp_path, capsys):
-    """A layout file whose defaults make its airsprings radially compliant (a kernel the C
-    translation does not cover): refused in one line before any build."""
+    """A layout file with a valve feeding a volume (its flows a kernel the C translation does
+    not cover): refused in one line before any build."""
     from pneumaroll.orchestrator.cli import main
-    text = AUX.read_text().replace('dead_band = "4 mm"\n',
-                                   'dead_band = "4 mm"\nradial_compliance = 1e-9\n', 1)
-    assert "radial_compliance" in text
-    (tmp_path / "compliant.toml").write_text(text)
+    text = AUX.read_text().replace('port = "valve_left.A"', 'port = "aux_left"', 1)
+    assert 'port = "aux_left"' in text
+    (tmp_path / "valve_on_volume.toml").write_text(text)
     out = tmp_path / "out"
     code = main(["build-fmus", "--runtime", "native-all", "--layout",
-                 str(tmp_path / "compliant.toml"), "--out", str(out), "--quiet"])
+                 str(tmp_path / "valve_on_volume.toml"), "--out", str(out), "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1, err
-    assert "radial_compliance > 0 selects radially compliant airsprings" in err
+    assert "a valve on a volume (valve_left feeds aux_left)" in err
     assert not out.exists()
 
 

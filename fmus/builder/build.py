@@ -114,8 +114,8 @@ RUNTIMES = {
 """``native`` (the default): the FMUs whose native model covers every parameter set they take
 (the truck, the yaw plane, the scenario player) are C throughout and need nothing on the host;
 ``native-all``: the pneumatic FMUs too, whose native model covers fixed and error-controlled
-sub-steps and transport delays, in every plan their parameters select but radial compliance
-(docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in the
+sub-steps and transport delays, in every plan their parameters select (docs/native.md says
+what it refuses); ``python``: every FMU a pythonfmu slave in the
 project's binary (the reference)."""
 DEFAULT_RUNTIME = "native"
 

@@ -11,15 +11,18 @@ Everything of the network in it is generated from the Python physics:
 - the airspring's area and volume laws (the stroke check), translated likewise.
 
 The model carries one *variant* per plan a parameter set can select (a valve lag or none, the
-heat model or none, ``lump_hose_volume`` true or false): each variant's numbers traced on its
-own, one kernel per distinct plan shared by the variants of that plan.  At initialisation the
-glue takes the first variant whose plan choice holds for the parameters
-(:func:`pneumaroll.network.plan_choices`, traced: :func:`pneumaroll.network_c.trace_plan_choice`).
-``transport_delay`` true and false are variants too where the value changes which hoses are
-delayed (OE's three hoses between airsprings; the balanced layout's hoses all end at a
-junction).  A choice no variant carries (radially compliant airsprings: their pressure is the
-airspring's own iteration, which the C kernel does not translate) is refused naming why; such
-an FMU is built with ``--runtime python``.  Fixed and error-controlled sub-steps are both every
+heat model or none, rigid or radially compliant airsprings, ``lump_hose_volume`` true or
+false): each variant's numbers traced on its own, one kernel per distinct plan shared by the
+variants of that plan.  At initialisation the glue takes the first variant whose plan choice
+holds for the parameters (:func:`pneumaroll.network.plan_choices`, traced:
+:func:`pneumaroll.network_c.trace_plan_choice`).  ``transport_delay`` true and false are
+variants too where the value changes which hoses are delayed (OE's three hoses between
+airsprings; the balanced layout's hoses all end at a junction).  A compliant airspring's
+pressure is a law (:data:`pneumaroll.airspring.COMPLIANT_PRESSURE_LAW`, its fixed-point
+iteration) translated with the kernel; the heat model with compliant airsprings is the one
+combination the Python refuses, and the model refuses it in its words.  A layout whose kernel
+the C does not cover (a valve on a volume) is refused at the build naming why; such an FMU is
+built with ``--runtime python``.  Fixed and error-controlled sub-steps are both every
 variant's: its numbers are traced with fixed ones, and the checks of a positive
 ``substep_tolerance`` come from a trace of its parameter checks (:mod:`pneumaroll.stepping_c`).
 """
@@ -87,23 +90,16 @@ def _switched(layout, params, choice, on):
     return dataclasses.replace(params, **{f: value if on else 0.0 for f in fields})
 
 
-def _untranslatable(layout, choices):
-    """The switches on in ``choices`` that alone make a plan the C translation does not cover
-    (:func:`pneumaroll.kernel_c.compilable`)."""
-    off = {c: False for c in SWITCHES}
-    return [c for c in SWITCHES if choices[c] and not kernel_c.compilable(
-        NetworkPlan.from_layout(layout, **{**choices, **off, c: True}))]
-
-
 def _plan_refusal(layout, choices):
     """Why the native model does not carry the plan of ``choices``, or "": a kernel the C
-    translation does not cover."""
+    translation does not cover (a valve on a capacitive node, whose flows the kernel asks of
+    Python)."""
     plan = NetworkPlan.from_layout(layout, **choices)
     if not kernel_c.compilable(plan):
-        why = [f"pneumatics.{SWITCHES[c][0]} > 0 selects {SWITCHES[c][2]}"
-               for c in _untranslatable(layout, choices)] or ["the network's plan"]
-        return (f"{'; '.join(why)}: a kernel the C translation does not cover (it calls back "
-                "into Python); build it with --runtime python")
+        valves = ", ".join(f"{layout.valves[i].name} feeds {layout.valves[i].port}"
+                           for i in plan.cap_valves)
+        return (f"a valve on a volume ({valves}): a kernel the C translation does not cover "
+                "(it calls back into Python); build it with --runtime python")
     return ""
 
 

@@ -29,6 +29,24 @@ POLYTROPIC_PRESSURE_LAW = Law("polytropic_pressure", ("m", "V", "p0", "rho0", "n
     ``(p0, rho0)`` with exponent ``n`` (eq 2).""")
 """The polytropic law written once (airsprings and volumes; inlined by the kernels)."""
 
+COMPLIANT_PRESSURE_LAW = Law("compliant_pressure", ("m", "V_geometric", "p0", "rho0", "n", "C"),
+                             ("p",), """
+    p = polytropic_pressure(m, V_geometric, p0, rho0, n)
+    for _it in range(50):
+        V = V_geometric + C * (p - p0)
+        p_new = polytropic_pressure(m, V, p0, rho0, n)
+        if abs(p_new - p) <= 1e-12 * p:
+            p = p_new
+            break
+        p = p_new
+    """, uses=(POLYTROPIC_PRESSURE_LAW,), doc="""Absolute pressure of air mass ``m`` in a bag
+    of geometric volume ``V_geometric`` that bulges with gauge pressure (paper eq 5 option):
+    ``V = V_geometric + C (p - p0)``, ``p`` on the polytropic through ``(p0, rho0)``.  Solved by
+    fixed-point steps from the rigid bag's pressure (the correction is small, ``C p0 / V0 << 1``
+    for real bags) until a step changes ``p`` by at most ``1e-12 p``, 50 steps at most.""")
+"""The compliant airspring's pressure written once (:meth:`Airspring.pressure`; inlined by
+the kernels)."""
+
 HEATED_PRESSURE_LAW = Law("heated_pressure", ("m", "V", "theta", "p0", "rho0", "T0", "n"), ("p",), """
     p = p0 * (theta / T0) * (m / (rho0 * V)) ** n
     """, doc="""Absolute pressure of air mass ``m`` in volume ``V`` whose potential temperature
@@ -140,20 +158,8 @@ class Airspring:
         V = self.volume(x)
         if self.radial_compliance == 0.0:
             return POLYTROPIC_PRESSURE_LAW.function(m, V, self.p0, self.rho0, self.n)
-        return self._pressure_with_compliance(m, V)
-
-    def _pressure_with_compliance(self, m, V_geometric):
-        # The bag bulges with gauge pressure: V = V_geo + C (p - p0).  Solve p = f(V(p)) by a
-        # few fixed-point steps (the correction is small: C p0 / V0 << 1 for real bags).
-        pressure = POLYTROPIC_PRESSURE_LAW.function
-        p = pressure(m, V_geometric, self.p0, self.rho0, self.n)
-        for _ in range(50):
-            V = V_geometric + self.radial_compliance * (p - self.p0)
-            p_new = pressure(m, V, self.p0, self.rho0, self.n)
-            if abs(p_new - p) <= 1e-12 * p:
-                return p_new
-            p = p_new
-        return p
+        return COMPLIANT_PRESSURE_LAW.function(m, V, self.p0, self.rho0, self.n,
+                                               self.radial_compliance)
 
     def temperature(self, p):
         """Air temperature at pressure ``p`` along the polytropic (eq 3) [K]."""

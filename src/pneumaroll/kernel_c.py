@@ -77,9 +77,10 @@ class KernelTranslationError(PneumarollError, ValueError):
 
 def compilable(plan):
     """Whether ``plan``'s kernels are plain arithmetic (translatable to C): not when they call
-    back into Python, for the pressure of a radially compliant airspring (its own iteration
-    in :class:`~pneumaroll.airspring.Airspring`) or the flows of a valve on a capacitive node."""
-    return not plan.compliant_springs and not plan.cap_valves
+    back into Python, for the flows of a valve on a capacitive node.  (A radially compliant
+    airspring's iteration is a law, :data:`~pneumaroll.airspring.COMPLIANT_PRESSURE_LAW`,
+    inlined and translated like the others.)"""
+    return not plan.cap_valves
 
 
 def _parts(plan, name):
@@ -926,7 +927,7 @@ def c_source(plan):
     if not compilable(plan):
         raise KernelTranslationError(
             f"C kernel: the plan of layout {plan.layout!r} calls back into Python "
-            "(radially compliant airsprings or a valve on a capacitive node)")
+            "(a valve on a capacitive node)")
     return "\n".join([_PRELUDE, _FSUM, _substep_c(plan), "", _derivatives_c(plan), "",
                       _evaluate_c(plan), "", _airsprings_c(plan), "", _outputs_c(plan), "",
                       _step_c(plan)])

@@ -56,6 +56,8 @@ KERNEL_CONSTANTS = (
     KernelConstant("p_ref", "spring", "reference pressure [Pa]", _spring("p0")),
     KernelConstant("rho_ref", "spring", "reference density", _spring("rho0")),
     KernelConstant("polytropic_n", "spring", "polytropic exponent", _spring("n")),
+    KernelConstant("radial_compliance", "spring", "radial compliance: volume change per unit "
+                   "gauge pressure [m3/Pa]", _spring("radial_compliance")),
     KernelConstant("wall_conductance", "spring", "heat model: wall heat transfer coefficient "
                    "times wall area [W/K]", lambda net, i: net.wall_conductances[i]),
     KernelConstant("volume", "volume", "extra volume plus dead volume [m3] (at the airsprings' polytropic)",

@@ -213,8 +213,8 @@ def native_kernel(plan, K):
     if not compilable(plan):
         from .kernel_c import KernelTranslationError
         raise KernelTranslationError(
-            f"the kernel of layout {plan.layout!r} with radially compliant airsprings or a "
-            "valve on a capacitive node has no compiled form; use kernel='python'")
+            f"the kernel of layout {plan.layout!r} with a valve on a capacitive node has no "
+            "compiled form; use kernel='python'")
     lib = _library(plan)
     # The library names its constants itself: binding a shipped one generates no code.
     return NativeKernel(plan, lib, *(constant_values_from(lib.pr_constants(kernel).decode(), K)

@@ -18,7 +18,7 @@ import pprint
 import textwrap
 
 from .airspring import (AIRSPRING_FORCE_LAW, AIRSPRING_HEAT_LAW, AIRSPRING_VOLUME_LAW,
-                        HEATED_PRESSURE_LAW, POLYTROPIC_PRESSURE_LAW)
+                        COMPLIANT_PRESSURE_LAW, HEATED_PRESSURE_LAW, POLYTROPIC_PRESSURE_LAW)
 from .end_stops import END_STOP_LAW
 from .hose import HOSE_BETWEEN_LAW, HOSE_LAW
 from .inline import GLOBALS as INLINE_GLOBALS
@@ -62,7 +62,8 @@ class _Writer:
 # ------------------------------------------------------------------------ laws
 LAWS = (HOSE_LAW, FLOW_FUNCTION_LAW, HOSE_BETWEEN_LAW, JUNCTION_HOSE_LAW, VALVE_AREAS_LAW,
         SUPPLY_FLOW_LAW, EXHAUST_FLOW_LAW, AIRSPRING_VOLUME_LAW, POLYTROPIC_PRESSURE_LAW,
-        AIRSPRING_FORCE_LAW, END_STOP_LAW, HEATED_PRESSURE_LAW, AIRSPRING_HEAT_LAW)
+        AIRSPRING_FORCE_LAW, END_STOP_LAW, HEATED_PRESSURE_LAW, AIRSPRING_HEAT_LAW,
+        COMPLIANT_PRESSURE_LAW)
 """The laws the kernels inline."""
 
 
@@ -239,13 +240,17 @@ def _emit_spring_pressures(w, plan, yv, xv):
     expressions of :meth:`pneumaroll.airspring.Airspring.pressure`)."""
     for i in range(4):
         w(f"x{i} = {xv(i)}")
-        if plan.compliant_springs:
-            w(f"p{i} = springs[{i}].pressure({yv(i)}, x{i})")
-            continue
         _law(w, AIRSPRING_VOLUME_LAW, {"x": f"x{i}", "V_design": w.k(f"spring_volume{i}"),
                                        "A0": w.k(f"spring_area{i}"),
                                        "half_k": w.k(f"half_area_gradient{i}")},
              {"V": f"V{i}"})
+        if plan.compliant_springs:
+            _law(w, COMPLIANT_PRESSURE_LAW, {"m": yv(i), "V_geometric": f"V{i}",
+                                             "p0": w.k(f"p_ref{i}"), "rho0": w.k(f"rho_ref{i}"),
+                                             "n": w.k(f"polytropic_n{i}"),
+                                             "C": w.k(f"radial_compliance{i}")},
+                 {"p": f"p{i}"})
+            continue
         if plan.has_heat:
             _law(w, HEATED_PRESSURE_LAW, {"m": yv(i), "V": f"V{i}", "theta": yv(plan.i_heat + i),
                                           "p0": w.k(f"p_ref{i}"), "rho0": w.k(f"rho_ref{i}"),

@@ -110,7 +110,8 @@ class NetworkPlan:
     has_lag: bool = False
     """A first-order spool lag per valve (``tau_valve > 0``): one more state each."""
     compliant_springs: bool = False
-    """The airsprings have a radial compliance: their pressure needs their own iteration."""
+    """The airsprings have a radial compliance: their pressure is their own fixed-point
+    iteration (:data:`~pneumaroll.airspring.COMPLIANT_PRESSURE_LAW`, inlined)."""
     check_valve: bool = True
     """A check valve blocks flow from port A back to the tank."""
     has_heat: bool = False
