@@ -146,7 +146,7 @@ def test_radially_compliant_airsprings_record_the_python_run_bit_for_bit(fmus, n
     assert native.success and native.names == python.names
     for name in native.names:
         assert np.array_equal(native[name], python[name]), name
-    assert not np.array_equal(native["p_ml"], rigid["p_ml"])  # the bags bulged
+    assert not np.array_equal(native["pneumatics.p_ml"], rigid["pneumatics.p_ml"])  # they bulged
 
 
 def test_a_variants_own_check_refuses_in_the_pythons_words(native_oe):
