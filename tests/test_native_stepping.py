@@ -178,16 +178,14 @@ def test_a_cosimulation_with_controlled_substeps_is_the_pythons_bit_for_bit(fmus
 
 def test_radially_compliant_airsprings_step_for_step_as_the_python_fmu(oe):
     """Their plan is a variant like the others (the airsprings' own iteration translated with
-    the kernel): with and without a valve lag and input derivatives, a state serialised
-    mid-run restored to the same bits."""
-    for params, derivatives in (({"radial_compliance": 2e-9}, False),
-                                ({"radial_compliance": 5e-9, "tau_valve": 0.03}, True)):
-        (native, _), (python, _) = _both(oe, 100, 1e-3, params, state_at=60,
-                                         derivatives=derivatives)
-        assert np.array_equal(native, python)
-        rigid = Slave(oe[0], {k: v for k, v in params.items() if k != "radial_compliance"})
-        assert not np.array_equal(native, rigid.run(100, 1e-3, derivatives=derivatives))
-        rigid.close()
+    the kernel), here with a valve lag and input derivatives (without both:
+    ``test_runtimes_agree``), a state serialised mid-run restored to the same bits."""
+    params = {"radial_compliance": 5e-9, "tau_valve": 0.03}
+    (native, _), (python, _) = _both(oe, 100, 1e-3, params, state_at=60, derivatives=True)
+    assert np.array_equal(native, python)
+    rigid = Slave(oe[0], {"tau_valve": 0.03})
+    assert not np.array_equal(native, rigid.run(100, 1e-3, derivatives=True))
+    rigid.close()
 
 
 def test_the_heat_model_with_compliant_airsprings_stays_refused_in_the_pythons_words(oe):
