@@ -87,6 +87,7 @@ def _record(path, set_inside=True, end_after=None, free_at=None, steps=60, start
     dict(set_inside=False),                  # sets nothing inside: the inputs move on their own
     dict(end_after=0.1005),                  # ends one step at an intermediate point
     dict(start={"tau_valve": 0.05}),         # another plan variant
+    dict(start={"radial_compliance": 2e-9}),  # radially compliant airsprings
 ])
 def test_the_native_intermediate_update_is_the_pythons_bit_for_bit(oe_fmi3, host):
     native, python = (_record(path, **host) for path in oe_fmi3)
