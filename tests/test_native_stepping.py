@@ -1,6 +1,7 @@
-"""The native pneumatic FMUs' error-controlled sub-steps and transport delay against the
-Python-runtime FMUs (docs/native.md): step for step and in whole co-simulations, bit for bit,
-FMU states with packets of air in transit, and what stays refused, in its words."""
+"""The native pneumatic FMUs' error-controlled sub-steps, radially compliant airsprings and
+transport delay against the Python-runtime FMUs (docs/native.md): step for step and in whole
+co-simulations, bit for bit, FMU states with packets of air in transit, and what stays
+refused, in its words."""
 import math
 import re
 import shutil
@@ -171,6 +172,26 @@ def test_a_cosimulation_with_controlled_substeps_is_the_pythons_bit_for_bit(fmus
     assert native.success and native.names == python.names
     for name in native.names:
         assert np.array_equal(native[name], python[name]), name
+
+
+# ----------------------------------------------------------- radially compliant airsprings
+
+def test_radially_compliant_airsprings_step_for_step_as_the_python_fmu(oe):
+    """Their plan is a variant like the others (the airsprings' own iteration translated with
+    the kernel), here with a valve lag and input derivatives (without both:
+    ``test_runtimes_agree``), a state serialised mid-run restored to the same bits."""
+    params = {"radial_compliance": 5e-9, "tau_valve": 0.03}
+    (native, _), (python, _) = _both(oe, 100, 1e-3, params, state_at=60, derivatives=True)
+    assert np.array_equal(native, python)
+    rigid = Slave(oe[0], {"tau_valve": 0.03})
+    assert not np.array_equal(native, rigid.run(100, 1e-3, derivatives=True))
+    rigid.close()
+
+
+def test_the_heat_model_with_compliant_airsprings_stays_refused_in_the_pythons_words(oe):
+    for path in oe:
+        said = _refusal(path, {"radial_compliance": 1e-9, "heat_transfer_coefficient": 10.0})
+        assert "heat_transfer_coefficient > 0 needs radial_compliance 0" in said, said
 
 
 # ------------------------------------------------------------------- transport delay

@@ -114,8 +114,9 @@ RUNTIMES = {
 """``native`` (the default): every FMU with a native model (the truck, the pneumatics of OE,
 balanced and any layout file, the yaw plane, the scenario player) is C throughout and needs
 nothing on the host; the pneumatic FMUs' native model covers fixed and error-controlled
-sub-steps and transport delays, in every plan their parameters select but radial compliance,
-which it refuses naming why (docs/native.md); ``native-all`` is the same (the name of the
+sub-steps and transport delays, in every plan their parameters select (a layout file whose
+kernel the C translation does not cover, a valve on a volume, is built with the Python
+runtime: docs/native.md); ``native-all`` is the same (the name of the
 option when the pneumatics were native on request only); ``python``: every FMU a pythonfmu
 slave in the project's binary (the reference)."""
 DEFAULT_RUNTIME = "native"
@@ -343,7 +344,7 @@ def build_fmu(name, out_dir="build/fmus", h=None, resources=None, target=None, r
         why = native_refusal(name, row)
         if not why:
             return _build_native(name, out_dir, h, target, fmi_version, row, resources)
-        log.warning("%s: built with the Python runtime: %s", name, why)
+        log.info("%s: built with the Python runtime: %s", name, why)
     row = version_row(row or FMUS[name], fmi_version)
     h = h or source_hash()
     started = time.monotonic()
@@ -370,9 +371,9 @@ def _native_kind(name, row):
 
 
 def native_refusal(name, row=None):
-    """Why FMU ``name`` (its row ``row``) has no native build, or "": a layout whose start
-    values select a plan the native pneumatic model does not carry (a radially compliant
-    airspring) is built with the Python runtime, said in one line, rather than refused."""
+    """Why FMU ``name`` (its row ``row``) has no native build, or "": a layout whose plan the
+    native pneumatic model does not carry (a valve on a volume) is built with the Python
+    runtime, said in one line, rather than refused."""
     layout = _layout_of((row or FMUS.get(name) or (None, None, {}))[2])
     if layout is None:
         return ""

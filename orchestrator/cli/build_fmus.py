@@ -24,9 +24,9 @@ def register(sub):
     p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
                    help="native (default): every FMU with a native model (the truck, the "
                         "pneumatics, the yaw plane, the scenario player) in C throughout, "
-                        "needing nothing on the host (a layout whose defaults make an airspring "
-                        "radially compliant is built with the Python runtime, said in one line: "
-                        "docs/native.md); native-all: the same (its earlier name); "
+                        "needing nothing on the host (a layout file with a valve on a volume is "
+                        "built with the Python runtime, said in one line: docs/native.md); "
+                        "native-all: the same (its earlier name); "
                         "python: every FMU a pythonfmu slave (the reference)")
     add_quiet_option(p, "lines")
     p.set_defaults(func=cmd_build_fmus)
@@ -51,6 +51,7 @@ def cmd_build_fmus(args):
             check_output_file(Path(out) / fmu_file_name(name, version), "build-fmus --out")
     if layouts:
         for layout in layouts:
+            _say_if_python(layout, args.runtime)
             for version in versions:
                 path = recorded_in_cache(build_layout_fmu(layout, out, fmi_version=version,
                                                           runtime=args.runtime))
@@ -62,3 +63,15 @@ def cmd_build_fmus(args):
     return 0
 
 
+def _say_if_python(layout, runtime):
+    """One line on stderr when a layout's FMU is built with the Python runtime though the
+    runtime asked is native (its plan is one the native model does not carry)."""
+    import sys
+    from pneumaroll.fmus.builder.build import RUNTIMES
+    from pneumaroll.fmus.builder.native_network import start_refusal
+    if "pneumatics" not in RUNTIMES[runtime]:
+        return
+    why = start_refusal(layout)
+    if why:
+        print(f"build-fmus: layout {layout.name!r}: built with the Python runtime: {why}",
+              file=sys.stderr)
