@@ -1,44 +1,39 @@
-"""The generated half of the native truck FMU: ``model_generated.h`` for ``native/lti_model.c``.
-
-The truck's native model is the physics-free runtime (``native/lti.c``, the exact steps of a
-linear model with unilateral contacts) over numbers generated from the Python truck
-(:mod:`pneumaroll.truck_c`).  This module writes the header that ties them to one FMU: its
-variables (read from the modelDescription the Python slave's tables produce, so names, value
-references and start values are that FMU's), which values are the model's inputs and outputs,
-the inputs' domain (:attr:`pneumaroll.truck.TruckModel.INPUT_LIMITS`, refused as the Python
-stepper refuses them) and the load transfer ratios (the law of :mod:`pneumaroll.truck`).
+"""The generated half of the native truck FMU: ``model_generated.h`` for ``native/lti_model.c``
+(:mod:`.native_contact`, over numbers generated from the Python truck by
+:mod:`pneumaroll.truck_c`): what the truck's header takes from :mod:`pneumaroll.truck`, the
+inputs' domain (:attr:`pneumaroll.truck.TruckModel.INPUT_LIMITS`, refused as the Python
+stepper refuses them) and its load transfer ratios (each axle's, the vehicle's).
 """
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-
-from pneumaroll import truck, truck_c, truck_stepper
+from pneumaroll import truck, truck_c
 from pneumaroll.interface import truck_interface
-from pneumaroll.kernel_c import law_c_function
 
-from . import native_tables
-from .native_tables import (HEADER_NAME, arrays_c, c_double, c_string, fmi3_arrays,
-                            scalar_variables, variables_c)
+from . import native_contact
+from .native_contact import GLUE, RUNTIME  # noqa: F401  (the truck's files, as before)
+from .native_tables import HEADER_NAME  # noqa: F401
 
 
-def _input_checks_c():
-    """``gen_input_problem``: the first input outside the truck's domain, in the words of
-    :meth:`pneumaroll.truck.TruckModel.check_inputs` (u: the model's inputs, F - F0 first)."""
+def _inputs():
     limits = truck.TruckModel.INPUT_LIMITS
-    lines = ["static int gen_input_problem(const double *u, double F0, char *why, size_t size)",
-             "{"]
-    for k, name in enumerate(truck.INPUT_NAMES):
+    rows = []
+    for name in truck.INPUT_NAMES:
         kind = "dF" if name.startswith("dF") else "z_r" if name.startswith("z_r") else "a_y"
-        label = name[1:] if kind == "dF" else name
-        shown = "u[%d] + F0" % k if kind == "dF" else "u[%d]" % k
-        bound = "F - F0" if kind == "dF" else kind
-        lines += [
-            f"    if (!isfinite(u[{k}])) {{ snprintf(why, size, \"truck input {label} is not "
-            f"finite (%.17g)\", {shown}); return 1; }}",
-            f"    if (fabs(u[{k}]) > {c_double(limits[kind])}) {{ snprintf(why, size, \"truck "
-            f"input {label} = %.17g is outside the model's domain (|{bound}| <= %g)\", {shown}, "
-            f"{c_double(limits[kind])}); return 1; }}"]
-    return lines + ["    return 0;", "}"]
+        rows.append((name[1:] if kind == "dF" else name, "F - F0" if kind == "dF" else kind,
+                     limits[kind]))
+    return tuple(rows)
+
+
+def _truck_fmu():
+    names = truck_c.trace_truck().trace.parameters
+    axles = tuple(((2 * k,), (2 * k + 1,)) for k in range(3))
+    return native_contact.ContactFMU(
+        label="truck", inputs=_inputs(),
+        parameters=lambda params: truck_c.trace_truck(params).trace.parameters,
+        numbers_c=truck_c.c_source, interface=truck_interface,
+        n_linear_outputs=truck.N_LINEAR_OUTPUTS, tire_loads=truck.TIRE_LOADS.start,
+        sides=axles + (((0, 2, 4), (1, 3, 5)),), force_offset_c=f"P[{names.index('F0')}]",
+        contact_modes="six wheels' 64")
 
 
 def max_derivative_order():
@@ -47,63 +42,18 @@ def max_derivative_order():
 
 
 def header_source(description2, description3=None, params=None):
-    """The text of ``model_generated.h`` for the FMI 2.0 FMU of ``description2``, or with
-    ``description3`` for the FMI 3.0 FMU (its token and arrays; its scalars are the FMI 2.0
-    description's, in that order)."""
-    rows = scalar_variables(description2)
-    names = [r[0] for r in rows]
-    inputs = [k for k, r in enumerate(rows) if r[1] == "input"]
-    outputs = [k for k, r in enumerate(rows) if r[1] == "output"]
-    n_parameters = sum(r[1] == "parameter" for r in rows)
-    if inputs != list(range(n_parameters, n_parameters + truck.N_INPUT)) or \
-            outputs != list(range(inputs[-1] + 1, len(rows))):
-        raise ValueError("the truck FMU's variables are not parameters, inputs, outputs in order")
-    orders = {v.name: v.derivative_order for v in truck_interface().inputs}
-    arrays, time_vr = fmi3_arrays(description3, names) if description3 else ([], None)
-    token = (ET.fromstring(description3).get("instantiationToken") if description3
-             else ET.fromstring(description2).get("guid"))
-    traced_names = truck_c.trace_truck(params).trace.parameters
-    if names[:n_parameters] != traced_names:
-        raise ValueError("the truck FMU's parameters are not TruckParams' in order")
-    parts = [
-        "/* Generated by fmus/builder/native_truck.py: do not edit. */",
-        "#include <math.h>", "#include <stdio.h>", "",
-        f"#define GEN_TOKEN {c_string(token)}",
-        f"#define GEN_N_VARIABLES {len(rows)}",
-        f"#define GEN_FIRST_INPUT {inputs[0]}",
-        f"#define GEN_FIRST_OUTPUT {outputs[0]}",
-        f"#define GEN_F0 {names.index('F0')}",
-        f"#define GEN_N_FORCES 4",
-        f"#define GEN_MAX_STATE {c_double(truck_stepper.MAX_STATE_MAGNITUDE)}",
-        f"#define GEN_MAX_DERIVATIVE_ORDER {max(orders.values())}",
-        f"#define GEN_TIRE_LOADS {truck.TIRE_LOADS.start}",
-        "static const int GEN_CONTACT_ROWS[6] = {"
-        + ", ".join(str(truck.TIRE_LOADS.start + k) for k in range(6)) + "};", ""]
-    parts += variables_c(rows, orders) + [""] + arrays_c(arrays, time_vr) + [""]
-    parts += _input_checks_c() + [""]
-    parts.append(truck_c.c_source(params))
-    parts.append(law_c_function(truck_stepper.LOAD_TRANSFER_RATES_LAW, pointers=True))
-    return "\n".join(parts) + "\n"
-
-
-RUNTIME = ("lti.c", "lti.h", "expm.c", "expm.h")
-"""The physics-free runtime files of ``fmus/native`` the native truck compiles with."""
-GLUE = "lti_model.c"
-"""The model file's hand-written half (``fmus/native``): model.h over the runtime."""
+    """The truck's ``model_generated.h`` (:func:`.native_contact.header_source`)."""
+    return native_contact.header_source(_truck_fmu(), description2, description3, params)
 
 
 def model_source(description2, description3=None, params=None):
     """The native truck's one model file (:func:`.native_tables.model_source`)."""
+    from . import native_tables
     return native_tables.model_source(GLUE, header_source(description2, description3, params))
 
 
 def build_native(python_fmu2, target, python_fmu3=None, platforms=None, resources=None):
     """Write the native truck FMU ``target`` (FMI 2.0, or FMI 3.0 when ``python_fmu3`` is
-    given) with the variables of the Python-runtime FMUs ``python_fmu2`` (and
-    ``python_fmu3``), whose modelDescriptions the slaves' tables wrote; returns its path."""
-    from .native_model_build import PLATFORMS, build_native_fmu
-    description2, description3 = native_tables.descriptions(python_fmu2, python_fmu3)
-    source = model_source(description2, description3)
-    return build_native_fmu(description3 or description2, source, target,
-                            model_file=native_tables.model_file_name(source), runtime=RUNTIME,
-                            platforms=tuple(platforms or PLATFORMS), resources=resources)
+    given) with the variables of the Python-runtime FMUs; returns its path."""
+    return native_contact.build_native(_truck_fmu(), python_fmu2, target, python_fmu3,
+                                       platforms, resources)

@@ -45,11 +45,17 @@ struct LtiInstance {
 
 /* ------------------------------------------------------------------ model and memory */
 
+/* The matrix an assignment targets (LTI_SET_A ... LTI_SET_C), whether it sets or adds. */
+static int target(const LtiAssignment *a) {
+    return a->which >= LTI_ADD_A ? a->which - LTI_ADD_A : a->which;
+}
+
 static const char *assignment_problem(const LtiModel *mo, const LtiAssignment *a) {
-    int rows = a->which == LTI_SET_C ? mo->n_out : mo->n;
-    int cols = a->which == LTI_SET_A ? mo->n : a->which == LTI_SET_B ? mo->m
-             : a->which == LTI_SET_c ? 1 : mo->n + mo->m + 1;
-    if (a->which < LTI_SET_A || a->which > LTI_SET_C) return "an assignment's target is unknown";
+    if (a->which < LTI_SET_A || a->which > LTI_ADD_C) return "an assignment's target is unknown";
+    int to = target(a);
+    int rows = to == LTI_SET_C ? mo->n_out : mo->n;
+    int cols = to == LTI_SET_A ? mo->n : to == LTI_SET_B ? mo->m
+             : to == LTI_SET_c ? 1 : mo->n + mo->m + 1;
     if (a->row < 0 || a->row >= rows || a->col < 0 || a->col >= cols)
         return "an assignment's entry lies outside its matrix";
     if (!isfinite(a->value)) return "an assignment's value is not finite";
@@ -144,12 +150,11 @@ static void mode_matrices(const LtiInstance *inst, uint32_t mode, double *A, dou
         const LtiContact *contact = &mo->contacts[k];
         for (int i = 0; i < contact->n_assignments; i++) {
             const LtiAssignment *a = &contact->assignments[i];
-            switch (a->which) {
-            case LTI_SET_A: A[a->row * n + a->col] = a->value; break;
-            case LTI_SET_B: B[a->row * m + a->col] = a->value; break;
-            case LTI_SET_c: c[a->row] = a->value; break;
-            default: if (C_out) C_out[a->row * N + a->col] = a->value; break;
-            }
+            double *entry = target(a) == LTI_SET_A ? &A[a->row * n + a->col]
+                          : target(a) == LTI_SET_B ? &B[a->row * m + a->col]
+                          : target(a) == LTI_SET_c ? &c[a->row]
+                          : C_out ? &C_out[a->row * N + a->col] : NULL;
+            if (entry) *entry = a->which >= LTI_ADD_A ? *entry + a->value : a->value;
         }
     }
 }
@@ -172,7 +177,7 @@ static void input_reach(LtiInstance *inst) {
         for (int k = 0; k < inst->nc; k++)
             for (int i = 0; i < mo->contacts[k].n_assignments; i++) {
                 const LtiAssignment *a = &mo->contacts[k].assignments[i];
-                outputs |= a->which == LTI_SET_C && a->col == n + j && a->value != 0.0;
+                outputs |= target(a) == LTI_SET_C && a->col == n + j && a->value != 0.0;
             }
         inst->in_loads[j] = (unsigned char)loads;
         inst->in_outputs[j] = (unsigned char)outputs;

@@ -28,13 +28,17 @@
 enum { LTI_OK = 0, LTI_WARNING = 1, LTI_DISCARD = 2, LTI_ERROR = 3 };
 
 /* What an assignment of an open contact writes (the mode's matrices are the ground mode's
- * with the assignments of every open contact applied, in contact order). */
-enum { LTI_SET_A, LTI_SET_B, LTI_SET_c, LTI_SET_C };
+ * with the assignments of every open contact applied, in contact order): a SET replaces the
+ * entry (an entry one contact alone changes), an ADD adds to it (an entry several contacts
+ * change, each its own share: a lash's two sides on one roll row). */
+enum { LTI_SET_A, LTI_SET_B, LTI_SET_c, LTI_SET_C, LTI_ADD_A, LTI_ADD_B, LTI_ADD_c, LTI_ADD_C };
 
 typedef struct {
-    int which;     /* LTI_SET_A (n x n), LTI_SET_B (n x m), LTI_SET_c (n; col 0) or LTI_SET_C */
+    int which;     /* LTI_SET_A (n x n), LTI_SET_B (n x m), LTI_SET_c (n; col 0) or LTI_SET_C;
+                    * LTI_ADD_A ... LTI_ADD_C the same matrices */
     int row, col;  /* the entry; LTI_SET_C's col runs over w = [s, u, 1] (n + m + 1) */
-    double value;  /* the entry's value while the contact is open (replaces the ground's) */
+    double value;  /* SET: the entry's value while the contact is open (replaces the ground's);
+                    * ADD: what the open contact adds to it */
 } LtiAssignment;
 
 typedef struct {

@@ -1,11 +1,13 @@
 /* The native model (model.h) of a linear model with unilateral contacts: the runtime of lti.c
  * over the numbers and tables of model_generated.h, which fmus/builder/native_truck.py writes
- * from the Python truck (pneumaroll.truck_c: the matrices, the lift-off changes and the
- * parameter checks, traced; the variables, from the FMU's modelDescription).
+ * from the Python truck and fmus/builder/native_semitrailer.py from the Python semitrailer
+ * (pneumaroll.contact_c: the matrices, each contact's changes and the parameter checks,
+ * traced; the variables, from the FMU's modelDescription).
  *
- * values[] holds the parameters, then the inputs (the airspring forces F, absolute, then a_y
- * and the road heights), then the outputs (the linear ones of the runtime, then the load
- * transfer ratios).  The runtime's inputs are the forces' deviations F - F0. */
+ * values[] holds the parameters, then the inputs (the airspring forces F, absolute, first),
+ * then the outputs (the linear ones of the runtime, then the load transfer ratios).  The
+ * runtime's inputs are the forces' deviations F - F0 (gen_force_offset); its rows past the
+ * linear outputs are gaps that are no output (the semitrailer's lash). */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -16,12 +18,12 @@
 
 /* The runtime instance's memory, in doubles (lti_instance_size is checked against it). */
 #define LTI_MEMORY_DOUBLES (1 << 16)
-#define N_RATIOS 4
+#define N_RATIOS GEN_N_RATIOS
 
 typedef struct {
-    double numbers[TRUCK_NUMBERS];
-    LtiAssignment assignments[TRUCK_ASSIGNMENTS];
-    LtiContact contacts[6];
+    double numbers[GEN_NUMBERS];
+    LtiAssignment assignments[GEN_ASSIGNMENTS];
+    LtiContact contacts[GEN_CONTACTS];
     LtiModel lti;
     LtiInstance *inst;
     double F0;
@@ -35,7 +37,7 @@ static void say(const ModelContext *ctx, int status, const char *text)
 
 static void runtime_inputs(const Data *d, const double *values, double *u)
 {
-    for (int k = 0; k < TRUCK_M; k++) u[k] = values[GEN_FIRST_INPUT + k];
+    for (int k = 0; k < GEN_M; k++) u[k] = values[GEN_FIRST_INPUT + k];
     for (int k = 0; k < GEN_N_FORCES; k++) u[k] -= d->F0;
 }
 
@@ -44,44 +46,43 @@ static const double *runtime_derivatives(const double *derivatives, double *dd)
 {
     if (!derivatives) return NULL;
     int any = 0;
-    for (int k = 0; k < TRUCK_M; k++) {
+    for (int k = 0; k < GEN_M; k++) {
         for (int order = 1; order <= 2; order++) {
             double v = order <= GEN_MAX_DERIVATIVE_ORDER
                 ? derivatives[(GEN_FIRST_INPUT + k) * GEN_MAX_DERIVATIVE_ORDER + order - 1] : 0.0;
-            dd[(order - 1) * TRUCK_M + k] = v;
+            dd[(order - 1) * GEN_M + k] = v;
             any |= v != 0.0;
         }
     }
     return any ? dd : NULL; /* all zero: held, bit for bit as without derivatives */
 }
 
-/* The side sums of the six tire loads (fl fr ml mr rl rr): each axle's and the vehicle's. */
+/* The side sums of the tire loads (gen_sides, generated): each ratio's left and right. */
 static void sides(const double *g, double left[N_RATIOS], double right[N_RATIOS])
 {
-    for (int axle = 0; axle < 3; axle++) { left[axle] = g[2 * axle]; right[axle] = g[2 * axle + 1]; }
-    left[3] = g[0] + g[2] + g[4];
-    right[3] = g[1] + g[3] + g[5];
+    gen_sides(g, left, right);
 }
 
 static void write_outputs(const double *lin, double *values)
 {
     double *out = values + GEN_FIRST_OUTPUT, left[N_RATIOS], right[N_RATIOS];
-    memcpy(out, lin, TRUCK_OUT * sizeof *out);
+    memcpy(out, lin, GEN_LINEAR_OUTPUTS * sizeof *out);
     sides(lin + GEN_TIRE_LOADS, left, right);
-    for (int k = 0; k < N_RATIOS; k++) out[TRUCK_OUT + k] = load_transfer_ratio(left[k], right[k]);
+    for (int k = 0; k < N_RATIOS; k++)
+        out[GEN_LINEAR_OUTPUTS + k] = load_transfer_ratio(left[k], right[k]);
 }
 
 static int fill_runtime(Data *d)
 {
-    const int offset = TRUCK_N * TRUCK_N + TRUCK_N * TRUCK_M + TRUCK_OUT * (TRUCK_N + TRUCK_M + 1);
-    for (int a = 0; a < TRUCK_ASSIGNMENTS; a++)
-        d->assignments[a] = (LtiAssignment){TRUCK_ASSIGNMENT[a][0], TRUCK_ASSIGNMENT[a][1],
-                                            TRUCK_ASSIGNMENT[a][2], d->numbers[offset + a]};
-    for (int k = 0; k < 6; k++)
-        d->contacts[k] = (LtiContact){TRUCK_WHEEL_FIRST[k + 1] - TRUCK_WHEEL_FIRST[k],
-                                      d->assignments + TRUCK_WHEEL_FIRST[k]};
-    d->lti = (LtiModel){TRUCK_N, TRUCK_M, TRUCK_OUT, 6, d->numbers, d->numbers + TRUCK_N * TRUCK_N,
-                        NULL, d->numbers + TRUCK_N * TRUCK_N + TRUCK_N * TRUCK_M, GEN_CONTACT_ROWS,
+    const int offset = GEN_N * GEN_N + GEN_N * GEN_M + GEN_OUT * (GEN_N + GEN_M + 1);
+    for (int a = 0; a < GEN_ASSIGNMENTS; a++)
+        d->assignments[a] = (LtiAssignment){GEN_ASSIGNMENT[a][0], GEN_ASSIGNMENT[a][1],
+                                            GEN_ASSIGNMENT[a][2], d->numbers[offset + a]};
+    for (int k = 0; k < GEN_CONTACTS; k++)
+        d->contacts[k] = (LtiContact){GEN_CONTACT_FIRST[k + 1] - GEN_CONTACT_FIRST[k],
+                                      d->assignments + GEN_CONTACT_FIRST[k]};
+    d->lti = (LtiModel){GEN_N, GEN_M, GEN_OUT, GEN_CONTACTS, d->numbers, d->numbers + GEN_N * GEN_N,
+                        NULL, d->numbers + GEN_N * GEN_N + GEN_N * GEN_M, GEN_CONTACT_ROWS,
                         d->contacts, GEN_MAX_STATE};
     d->inst = lti_init(d->memory, sizeof d->memory, &d->lti);
     return d->inst != NULL;
@@ -90,7 +91,7 @@ static int fill_runtime(Data *d)
 static int model_outputs(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
-    double u[TRUCK_M], lin[TRUCK_OUT];
+    double u[GEN_M], lin[GEN_OUT];
     (void)ctx;
     runtime_inputs(d, values, u);
     lti_outputs(d->inst, u, lin);
@@ -102,20 +103,20 @@ static int initialize(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
     char text[512];
-    int guard = truck_numbers(values, d->numbers);
+    int guard = gen_numbers(values, d->numbers);
     if (guard) {
-        snprintf(text, sizeof text, "parameters refused: %s", truck_guard_text(values, guard));
+        snprintf(text, sizeof text, "parameters refused: %s", gen_guard_text(values, guard));
         say(ctx, MODEL_ERROR, text);
         return MODEL_ERROR;
     }
     if (!fill_runtime(d)) {
         const char *problem = lti_model_problem(&d->lti);
-        snprintf(text, sizeof text, "the truck's model is not well formed: %s",
+        snprintf(text, sizeof text, "the " GEN_LABEL "'s model is not well formed: %s",
                  problem ? problem : "its runtime needs more memory than the instance holds");
         say(ctx, MODEL_ERROR, text);
         return MODEL_ERROR;
     }
-    d->F0 = values[GEN_F0];
+    d->F0 = gen_force_offset(values, d->numbers);
     return model_outputs(model, values, ctx);
 }
 
@@ -131,7 +132,7 @@ static int step(void *model, double *values, const double *derivatives, double t
                 const ModelContext *ctx)
 {
     Data *d = model;
-    double u[TRUCK_M], dd[2 * TRUCK_M], end[TRUCK_M], moved[TRUCK_M], lin[TRUCK_OUT];
+    double u[GEN_M], dd[2 * GEN_M], end[GEN_M], moved[GEN_M], lin[GEN_OUT];
     char why[512];
     runtime_inputs(d, values, u);
     const double *slopes = runtime_derivatives(derivatives, dd);
@@ -140,8 +141,8 @@ static int step(void *model, double *values, const double *derivatives, double t
         /* The inputs at the step's end along their polynomial (TruckStepper.inputs_after:
          * u + u' H + u'' H^2 / 2 on the absolute values), in the domain too. */
         const double hh = 0.5 * h * h;
-        for (int k = 0; k < TRUCK_M; k++)
-            moved[k] = values[GEN_FIRST_INPUT + k] + slopes[k] * h + slopes[TRUCK_M + k] * hh;
+        for (int k = 0; k < GEN_M; k++)
+            moved[k] = values[GEN_FIRST_INPUT + k] + slopes[k] * h + slopes[GEN_M + k] * hh;
         memcpy(end, moved, sizeof end);
         for (int k = 0; k < GEN_N_FORCES; k++) end[k] -= d->F0;
         if (gen_input_problem(end, d->F0, why, sizeof why)) return discard(ctx, t, h, why);
@@ -163,12 +164,12 @@ static int output_derivative(void *model, const double *values, const double *de
                              size_t vr, int order, double *value)
 {
     Data *d = model;
-    double u[TRUCK_M], dd[2 * TRUCK_M], lin[TRUCK_OUT], first[TRUCK_OUT], second[TRUCK_OUT];
+    double u[GEN_M], dd[2 * GEN_M], lin[GEN_OUT], first[GEN_OUT], second[GEN_OUT];
     if (vr < GEN_FIRST_OUTPUT || vr >= GEN_N_VARIABLES || order < 1 || order > 2) return MODEL_ERROR;
     runtime_inputs(d, values, u);
     lti_output_derivatives(d->inst, u, runtime_derivatives(derivatives, dd), first, second);
     size_t k = vr - GEN_FIRST_OUTPUT;
-    if (k < TRUCK_OUT) {
+    if (k < GEN_LINEAR_OUTPUTS) {
         *value = order == 1 ? first[k] : second[k];
         return MODEL_OK;
     }
@@ -178,7 +179,7 @@ static int output_derivative(void *model, const double *values, const double *de
     sides(lin + GEN_TIRE_LOADS, l0, r0);
     sides(first + GEN_TIRE_LOADS, l1, r1);
     sides(second + GEN_TIRE_LOADS, l2, r2);
-    k -= TRUCK_OUT;
+    k -= GEN_LINEAR_OUTPUTS;
     load_transfer_rates(l0[k], r0[k], l1[k], r1[k], l2[k], r2[k], &q1, &q2);
     *value = order == 1 ? q1 : q2;
     return MODEL_OK;
@@ -188,15 +189,15 @@ static void get_state(const void *model, double *state)
 {
     const Data *d = model;
     lti_get_state(d->inst, state);
-    state[TRUCK_N] = (double)lti_mode(d->inst); /* the contact mode goes along */
+    state[GEN_N] = (double)lti_mode(d->inst); /* the contact mode goes along */
 }
 
 static int set_state(void *model, const double *state, const ModelContext *ctx)
 {
     Data *d = model;
-    double mode = state[TRUCK_N];
-    if (!(mode >= 0.0 && mode < 64.0 && mode == floor(mode))) {
-        say(ctx, MODEL_ERROR, "FMU state: its contact mode is not one of the six wheels' 64");
+    double mode = state[GEN_N];
+    if (!(mode >= 0.0 && mode < (double)(1u << GEN_CONTACTS) && mode == floor(mode))) {
+        say(ctx, MODEL_ERROR, "FMU state: its contact mode is not one of the " GEN_CONTACT_MODES);
         return MODEL_ERROR;
     }
     int status = lti_restore(d->inst, state, (uint32_t)mode);
@@ -211,14 +212,14 @@ static int set_state(void *model, const double *state, const ModelContext *ctx)
 static double next_event(void *model, const double *values, double h)
 {
     Data *d = model;
-    double u[TRUCK_M];
+    double u[GEN_M];
     runtime_inputs(d, values, u);
     return lti_first_event(d->inst, u, h);
 }
 
 const Model MODEL = {
     GEN_TOKEN, GEN_N_VARIABLES, GEN_VARIABLES, GEN_N_ARRAYS, GEN_ARRAYS, GEN_TIME_VR,
-    sizeof(Data), TRUCK_N + 1, 2,
+    sizeof(Data), GEN_N + 1, 2,
     initialize, model_outputs, step, output_derivative, get_state, set_state, next_event,
     NULL, NULL, /* no intermediate update */
 };
