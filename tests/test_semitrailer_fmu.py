@@ -1,10 +1,12 @@
-"""The Semitrailer FMU (FMI 2.0 and 3.0): its variables from the interface table, its steps
-the physics stepper's bit for bit through a lift-off and the lash, a bad input an FMI
-discard with the reason logged and the host alive."""
+"""The Semitrailer FMU (FMI 2.0 and 3.0, native by default): its variables from the interface
+table, its steps the physics stepper's through a lift-off and the lash (to the native model's
+documented bound, tests/test_native_semitrailer.py), a bad input an FMI discard with the reason
+logged and the host alive."""
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
@@ -17,6 +19,8 @@ from pneumaroll.semitrailer_parameters import SemitrailerParams
 from pneumaroll.semitrailer_stepper import SemitrailerStepper
 
 VERSIONS = {"2": "Semitrailer", "3": "Semitrailer_fmi3"}
+BOUND = 1e-8
+"""The native semitrailer's bound against its stepper (tests/test_native_semitrailer.py)."""
 
 
 def _fmu(fmus, version):
@@ -29,7 +33,7 @@ def test_fmi2_description_validates(fmus):
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_steps_are_the_steppers_bit_for_bit(fmus, version):
+def test_steps_are_the_steppers(fmus, version):
     table = semitrailer_interface()
     inst = open_fmu(_fmu(fmus, version), "semitrailer")
     try:
@@ -48,7 +52,8 @@ def test_steps_are_the_steppers_bit_for_bit(fmus, version):
             inst.set(inputs, u)
             inst.do_step(k * H, H)
             stepper.advance(H, u)
-            assert inst.get(outputs) == stepper.outputs(u)
+            got, want = np.array(inst.get(outputs)), np.array(stepper.outputs(u))
+            assert np.max(np.abs(got - want) / np.maximum(np.abs(want), 1e-3)) <= BOUND
             lifted = lifted or any(stepper._airborne[:4])
         assert lifted and stepper._airborne[4:] == (True, False)  # the lash taken up
     finally:

@@ -100,6 +100,7 @@ NATIVE_MODELS = {
     "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
     "scenario": "native_scenario",
     "yaw": "native_yaw",
+    "semitrailer": "native_semitrailer",
 }
 """The FMUs with a native model (C generated from the physics, ``docs/native.md``)."""
 NATIVE_WITH_RESOURCES = ("scenario",)
@@ -107,12 +108,13 @@ NATIVE_WITH_RESOURCES = ("scenario",)
 compiled into its C); any other FMU given resources is built with the Python runtime."""
 RUNTIMES = {
     # runtime: the kinds of NATIVE_MODELS built native
-    "native": ("truck", "yaw", "scenario"),
-    "native-all": ("truck", "pneumatics", "yaw", "scenario"),
+    "native": ("truck", "yaw", "scenario", "semitrailer"),
+    "native-all": ("truck", "pneumatics", "yaw", "scenario", "semitrailer"),
     "python": (),
 }
 """``native`` (the default): the FMUs whose native model covers every parameter set they take
-(the truck, the yaw plane, the scenario player) are C throughout and need nothing on the host;
+(the truck, the yaw plane, the scenario player, the semitrailer) are C throughout and need
+nothing on the host;
 ``native-all``: the pneumatic FMUs too, whose native model covers fixed and error-controlled
 sub-steps and transport delays, in every plan their parameters select but radial compliance
 (docs/native.md says what it refuses); ``python``: every FMU a pythonfmu slave in the
