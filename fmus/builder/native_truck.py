@@ -6,8 +6,11 @@ stepper refuses them) and its load transfer ratios (each axle's, the vehicle's).
 """
 from __future__ import annotations
 
+import dataclasses
+
 from pneumaroll import truck, truck_c
 from pneumaroll.interface import truck_interface
+from pneumaroll.parameters import TruckParams
 
 from . import native_contact
 from .native_contact import GLUE, RUNTIME  # noqa: F401  (the truck's files, as before)
@@ -25,7 +28,7 @@ def _inputs():
 
 
 def _truck_fmu():
-    names = truck_c.trace_truck().trace.parameters
+    names = [f.name for f in dataclasses.fields(TruckParams)]  # the traced parameters' order
     axles = tuple(((2 * k,), (2 * k + 1,)) for k in range(3))
     return native_contact.ContactFMU(
         label="truck", inputs=_inputs(),
@@ -38,7 +41,7 @@ def _truck_fmu():
 
 def max_derivative_order():
     """The highest input derivative the truck uses (the layer's derivatives[] stride)."""
-    return max(v.derivative_order for v in truck_interface().inputs)
+    return native_contact.max_derivative_order(_truck_fmu())
 
 
 def header_source(description2, description3=None, params=None):
