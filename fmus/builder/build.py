@@ -100,6 +100,7 @@ NATIVE_MODELS = {
     "pneumatics": "native_network",  # every pneumatic FMU: OE, balanced, a layout file's
     "scenario": "native_scenario",
     "yaw": "native_yaw",
+    "semitrailer": "native_semitrailer",
 }
 """The FMUs with a native model (C generated from the physics, ``docs/native.md``)."""
 NATIVE_WITH_RESOURCES = ("scenario",)
@@ -107,12 +108,12 @@ NATIVE_WITH_RESOURCES = ("scenario",)
 compiled into its C); any other FMU given resources is built with the Python runtime."""
 RUNTIMES = {
     # runtime: the kinds of NATIVE_MODELS built native
-    "native": ("truck", "pneumatics", "yaw", "scenario"),
-    "native-all": ("truck", "pneumatics", "yaw", "scenario"),  # the earlier name of native
+    "native": ("truck", "pneumatics", "yaw", "scenario", "semitrailer"),
+    "native-all": ("truck", "pneumatics", "yaw", "scenario", "semitrailer"),  # native's earlier name
     "python": (),
 }
 """``native`` (the default): every FMU with a native model (the truck, the pneumatics of OE,
-balanced and any layout file, the yaw plane, the scenario player) is C throughout and needs
+balanced and any layout file, the yaw plane, the scenario player, the semitrailer) is C throughout and needs
 nothing on the host; the pneumatic FMUs' native model covers fixed and error-controlled
 sub-steps and transport delays, in every plan their parameters select (a layout file whose
 kernel the C translation does not cover, a valve on a volume, is built with the Python
