@@ -44,7 +44,7 @@ from .native_tables import arrays_c, c_string, fmi3_arrays, scalar_variables, va
 
 GLUE = "network_model.c"
 RUNTIME = ("eigen.c", "eigen.h", "substep.c", "substep.h", "controlled.c", "controlled.h",
-           "transit.c", "transit.h")
+           "transit.c", "transit.h", "model_messages.h")
 
 SWITCHES = {
     # plan choice: the parameter that switches it on, a value of it to trace with, what it is

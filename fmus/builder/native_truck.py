@@ -86,7 +86,7 @@ def header_source(description2, description3=None, params=None):
     return "\n".join(parts) + "\n"
 
 
-RUNTIME = ("lti.c", "lti.h", "expm.c", "expm.h")
+RUNTIME = ("lti.c", "lti.h", "expm.c", "expm.h", "model_messages.h")
 """The physics-free runtime files of ``fmus/native`` the native truck compiles with."""
 GLUE = "lti_model.c"
 """The model file's hand-written half (``fmus/native``): model.h over the runtime."""

@@ -12,6 +12,7 @@
 
 #include "lti.h"
 #include "model.h"
+#include "model_messages.h"
 #include "model_generated.h"
 
 /* The runtime instance's memory, in doubles (lti_instance_size is checked against it). */
@@ -27,11 +28,6 @@ typedef struct {
     double F0;
     double memory[LTI_MEMORY_DOUBLES];
 } Data;
-
-static void say(const ModelContext *ctx, int status, const char *text)
-{
-    if (ctx && ctx->log) ctx->log(ctx->env, status, text);
-}
 
 static void runtime_inputs(const Data *d, const double *values, double *u)
 {
@@ -101,30 +97,15 @@ static int model_outputs(void *model, double *values, const ModelContext *ctx)
 static int initialize(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
-    char text[512];
     int guard = truck_numbers(values, d->numbers);
-    if (guard) {
-        snprintf(text, sizeof text, "parameters refused: %s", truck_guard_text(values, guard));
-        say(ctx, MODEL_ERROR, text);
-        return MODEL_ERROR;
-    }
+    if (guard) return log_error(ctx, "parameters refused", truck_guard_text(values, guard));
     if (!fill_runtime(d)) {
         const char *problem = lti_model_problem(&d->lti);
-        snprintf(text, sizeof text, "the truck's model is not well formed: %s",
-                 problem ? problem : "its runtime needs more memory than the instance holds");
-        say(ctx, MODEL_ERROR, text);
-        return MODEL_ERROR;
+        return log_error(ctx, "the truck's model is not well formed",
+                         problem ? problem : "its runtime needs more memory than the instance holds");
     }
     d->F0 = values[GEN_F0];
     return model_outputs(model, values, ctx);
-}
-
-static int discard(const ModelContext *ctx, double t, double h, const char *why)
-{
-    char text[640];
-    snprintf(text, sizeof text, "step from t = %.17g by %.17g s discarded: %s", t, h, why);
-    say(ctx, MODEL_DISCARD, text);
-    return MODEL_DISCARD;
 }
 
 static int step(void *model, double *values, const double *derivatives, double t, double h,

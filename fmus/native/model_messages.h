@@ -1,5 +1,6 @@
-/* A native model's messages to the host (model.h's ModelContext.log): one line, and the
- * discard of a step in the words the Python slaves use ("step from t = ... discarded: why"). */
+/* A native model's messages to the host (model.h's ModelContext.log): one line, an error
+ * ("lead: why"), and the discard of a step in the words the Python slaves use ("step from
+ * t = ... discarded: why"). */
 #ifndef PNEUMAROLL_MODEL_MESSAGES_H
 #define PNEUMAROLL_MODEL_MESSAGES_H
 #include <stdio.h>
@@ -9,6 +10,14 @@
 static inline void say(const ModelContext *ctx, int status, const char *text)
 {
     if (ctx && ctx->log) ctx->log(ctx->env, status, text);
+}
+
+static inline int log_error(const ModelContext *ctx, const char *lead, const char *why)
+{
+    char text[1200];
+    snprintf(text, sizeof text, "%s: %s", lead, why);
+    say(ctx, MODEL_ERROR, text);
+    return MODEL_ERROR;
 }
 
 static inline int discard(const ModelContext *ctx, double t, double h, const char *why)

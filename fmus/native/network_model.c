@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "model.h"
+#include "model_messages.h"
 #include "substep.h"
 #include "controlled.h"
 #include "transit.h"
@@ -46,11 +47,6 @@ typedef struct {
 #define TRANSIT_STATE_SIZE (GEN_N_DELAYED > 0 ? CLOCK_SIZE + GEN_N_DELAYED * PR_TRANSIT_STATE_SIZE : 0)
 #define STATE_SIZE (GEN_N_STATE + 2 * GEN_N_JUNCTIONS + 1 + TRANSIT_STATE_SIZE)
 #define VARIANT(d) (&GEN_VARIANTS[(d)->variant])
-
-static void say(const ModelContext *ctx, int status, const char *text)
-{
-    if (ctx && ctx->log) ctx->log(ctx->env, status, text);
-}
 
 /* ----------------------------------------------------------------------- inputs */
 
@@ -258,14 +254,6 @@ static int state_problem(const Data *d, double substep, char *why, size_t size)
             return 1;
         }
     return 0;
-}
-
-static int discard(const ModelContext *ctx, double t, double h, const char *why)
-{
-    char text[1200];
-    snprintf(text, sizeof text, "step from t = %.17g by %.17g s discarded: %s", t, h, why);
-    say(ctx, MODEL_DISCARD, text);
-    return MODEL_DISCARD;
 }
 
 /* A warning, once per airspring and end, for a compression past its stroke (the end stop takes

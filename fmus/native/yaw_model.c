@@ -135,7 +135,6 @@ static int model_outputs(void *model, double *values, const ModelContext *ctx)
 static int initialize(void *model, double *values, const ModelContext *ctx)
 {
     Data *d = model;
-    char text[512];
     if (sizeof d->work / sizeof(double) < expm_work_doubles(AUGMENTED)) {
         say(ctx, MODEL_ERROR, "the yaw plane's matrix exponential needs more work space");
         return MODEL_ERROR;
@@ -145,11 +144,7 @@ static int initialize(void *model, double *values, const ModelContext *ctx)
     d->variant = values[YAW_TRAILER] != 0.0;
     double none[1];
     int guard = variant_of(d)->guards(d->P, none);
-    if (guard) {
-        snprintf(text, sizeof text, "parameters refused: %s", variant_of(d)->reasons[guard - 1]);
-        say(ctx, MODEL_ERROR, text);
-        return MODEL_ERROR;
-    }
+    if (guard) return log_error(ctx, "parameters refused", variant_of(d)->reasons[guard - 1]);
     return model_outputs(model, values, ctx);
 }
 
