@@ -127,3 +127,25 @@ def native_all_fmus():
                 build_fmu(name, out, fmi_version=version, runtime="native-all")
             built[path.stem] = path
     return built
+
+
+@pytest.fixture(scope="session")
+def scenario_player_fmus():
+    """``{FMI version: path}`` of the native ScenarioPlayer playing test_native_scenario's
+    scenario of every kind of signal (sine, half-sine bump, tilt table, tables, sums), in
+    ``build/fmus-scenario-player`` (rebuilt when older than the sources)."""
+    import json
+    from pneumaroll.fmus.builder.build import build_fmu, fmu_file_name, source_files
+    from pneumaroll.fmus.runtime.scenario_slave import SCENARIO_FILE
+    import test_native_scenario
+    from test_native_scenario import SIGNALS, scenario_document
+    out = REPO / "build" / "fmus-scenario-player"
+    newest = max(p.stat().st_mtime for p in [*source_files(), Path(test_native_scenario.__file__)])
+    resources = {SCENARIO_FILE: json.dumps(scenario_document(SIGNALS)).encode()}
+    built = {}
+    for version in (2, 3):
+        path = out / fmu_file_name("ScenarioPlayer", version)
+        if not path.is_file() or path.stat().st_mtime < newest:
+            build_fmu("ScenarioPlayer", out, resources=resources, fmi_version=version)
+        built[version] = path
+    return built

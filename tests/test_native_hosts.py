@@ -1,5 +1,6 @@
 """The hosts of docs/hosts.md run the native FMUs (the truck and the OE and balanced pneumatics,
-``--runtime native-all``) with no Python anywhere: each host that is not itself Python runs in
+``--runtime native-all``; the bare C hosts the yaw plane and a scenario player too) with no
+Python anywhere: each host that is not itself Python runs in
 an environment that names no interpreter and has no ``PATH`` (the bare C hosts of FMI 2.0 and
 3.0, fmusim, Ecos's command-line tool, an fmucontainer pair in the C host), and the dynamic
 loader's own record of every object it maps (``LD_DEBUG=files``) holds the FMU's binary and no
@@ -25,6 +26,7 @@ from pneumaroll.fmus.builder.build import fmu_file_name
 
 from fmu_host import Instance
 from fmusim_host import fmusim_binary, run_fmusim
+from test_fmi3 import fmus3  # noqa: F401  (a fixture)
 from test_native_threads import thread_host  # noqa: F401  (a fixture)
 from test_wine import HOST_SOURCE as C_HOST_SOURCE, _host_arguments, _rows, STEPS, H
 
@@ -94,7 +96,7 @@ def _c_host_rows(c_host, fmu, version, tmp_path):
 def _fmpy_rows(fmu, start):
     inst = Instance(fmu, "fmpy", start=start)
     names = [v.name for v in inst.md.modelVariables if v.causality == "output"]
-    if "a_y" in inst.vr:  # the C host's choice of the truck's outputs
+    if "a_y" in inst.vr and inst.vars["a_y"].causality == "input":  # the truck: the C host's choice
         from test_wine import OUTPUTS
         names = [n for n in OUTPUTS if n in inst.vr]
     rows = []
@@ -107,7 +109,11 @@ def _fmpy_rows(fmu, start):
 
 def _held(name, fmu):
     """The inputs the C host holds (test_wine's choice), as fmpy start values."""
-    from test_wine import A_Y, STROKES
+    from test_wine import A_Y, SPEED, STEER, STROKES
+    if name == "YawPlane":  # its tire loads held at their starts
+        return {"steer": STEER, "speed": SPEED}
+    if name == "ScenarioPlayer":  # no inputs
+        return {}
     if name == "TruckMultibody":
         md = read_model_description(str(fmu))
         start = {v.name: float(v.start) for v in md.modelVariables if v.name in ("F_ml", "F_mr", "F_rl", "F_rr")}
@@ -124,6 +130,24 @@ def test_the_bare_c_hosts_run_the_native_fmus_with_no_python(native_all_fmus, c_
     fmu2 = _fmu(native_all_fmus, name, 2)
     assert two == _fmpy_rows(fmu2, _held(name, fmu2))
     assert three == two
+    _assert_python_free(tmp_path, {binary})
+
+
+@pytest.mark.parametrize("name", ["YawPlane", "ScenarioPlayer"])
+def test_the_bare_c_hosts_run_the_yaw_plane_and_a_scenario_player_with_no_python(
+        fmus, fmus3, scenario_player_fmus, c_host, tmp_path, name):  # noqa: F811  (fixtures)
+    """The default build's yaw plane under a held step steer, and a scenario player of every
+    kind of signal (sine, half-sine bump, tilt table, tables): FMI 2.0 and 3.0, 1000 steps,
+    every output of every step fmpy's to the bit."""
+    if name == "ScenarioPlayer":
+        fmu = scenario_player_fmus
+    else:
+        fmu = {version: Path(fmus[name]).with_name(fmu_file_name(name, version)) for version in (2, 3)}
+    two, binary = _c_host_rows(c_host, fmu[2], 2, tmp_path)
+    three, _ = _c_host_rows(c_host, fmu[3], 3, tmp_path)
+    assert two == _fmpy_rows(fmu[2], _held(name, fmu[2]))
+    assert three == two
+    assert np.count_nonzero(np.array(two).any(axis=0)) >= 5  # the outputs move
     _assert_python_free(tmp_path, {binary})
 
 

@@ -1,8 +1,9 @@
 """The native FMUs' win64 binaries really run: a small FMI host (``tests/native/win_host.c``),
-compiled with zig for win64 and for linux64, steps the FMI 2.0 and FMI 3.0 truck and the native
-OE and balanced pneumatics (``--runtime native-all``) under Wine and natively; every printed
-output, the serialised FMU state and the run continued from it are the same to the bit
-(docs/native.md "Windows"). Skipped where Wine is missing (``make wine`` installs Debian's
+compiled with zig for win64 and for linux64, steps the FMI 2.0 and FMI 3.0 truck, yaw plane and
+scenario player (one playing a signal of every kind) and the native OE and balanced pneumatics
+(``--runtime native-all``) under Wine and natively; every printed output, the serialised FMU
+state and the run continued from it are the same to the bit, but for the measured units in the
+last place of the C runtimes' ``pow`` (docs/native.md "Windows"). Skipped where Wine is missing (``make wine`` installs Debian's
 wine64)."""
 from __future__ import annotations
 
@@ -28,6 +29,9 @@ STROKES = (0.02, -0.02, 0.02, -0.02)
 """The pneumatics' held airspring strokes x_ml, x_mr, x_rl, x_rr [m]: the levelling valves fill
 the compressed side and vent the extended one over the run."""
 PNEUMATICS = ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced")
+STEER, SPEED = 0.05, 20.0
+"""The yaw plane's held steer [rad] and speed [m/s] (its tire loads held at their starts, the
+static loads): a step steer that ends in a steady turn within the run."""
 OUTPUT_ULPS = 2
 """How far apart a pneumatic output may be on the two platforms, in units in the last place:
 the pressure law's ``pow`` of Windows' C runtime and of glibc differ in the last bit on a few
@@ -85,13 +89,21 @@ def hosts(tmp_path_factory):
 
 def _host_arguments(fmu, version):
     """The token and the host's <inputs> (the truck: the airspring forces held at their start,
-    F0, and a_y; the pneumatics: the strokes of :data:`STROKES`) and <outputs> lists from the
-    FMU's modelDescription."""
+    F0, and a_y; the pneumatics: the strokes of :data:`STROKES`; the yaw plane: :data:`STEER`,
+    :data:`SPEED`, the tire loads at their start; the scenario player: none) and <outputs>
+    lists from the FMU's modelDescription."""
     from fmpy import read_model_description
     md = read_model_description(str(fmu))
     variables = {v.name: v for v in md.modelVariables}
     size = lambda v: int(v.dimensions[0].start) if getattr(v, "dimensions", None) else 1
-    if "a_y" in variables:
+    if "steer" in variables:
+        held = [(variables["steer"], STEER), (variables["speed"], SPEED)] + [
+            (v, float(v.start)) for v in md.modelVariables if v.name.startswith("F_tire_")]
+        inputs = [f"{v.valueReference}={x!r}" for v, x in held]
+        outputs = [v for v in md.modelVariables if v.causality == "output"]
+    elif not any(v.causality == "input" for v in md.modelVariables):  # a scenario player
+        inputs, outputs = ["-"], [v for v in md.modelVariables if v.causality == "output"]
+    elif "a_y" in variables:
         forces = [variables[n] for n in (("F",) if version == 3 else ("F_ml", "F_mr", "F_rl", "F_rr"))]
         inputs = [f"{v.valueReference}=" + ":".join(str(v.start).split()) for v in forces]
         inputs.append(f"{variables['a_y'].valueReference}={A_Y!r}")
@@ -106,7 +118,7 @@ def _host_arguments(fmu, version):
     return token, ",".join(inputs), ",".join(listed), sum(size(v) for v in outputs)
 
 
-def _run(name, version, platform, hosts, wine, unpacked):
+def _run(name, version, platform, hosts, wine, unpacked, steps=STEPS):
     """The host's output lines for one FMU and FMI version on one platform's binary."""
     folder, fmu = unpacked[name, version]
     binary = folder / "binaries" / BINARY_FOLDERS[version][platform] / (
@@ -121,19 +133,23 @@ def _run(name, version, platform, hosts, wine, unpacked):
         prefix, env, binary = [str(hosts[platform])], {}, str(binary)  # no Python anywhere
         where = resources.as_uri() if version == 2 else str(resources) + "/"
     token, inputs, outputs, _ = _host_arguments(fmu, version)
-    proc = subprocess.run(prefix + [str(version), binary, where, token, str(STEPS), repr(H), inputs, outputs],
+    proc = subprocess.run(prefix + [str(version), binary, where, token, str(steps), repr(H), inputs, outputs],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     return proc.stdout.splitlines()
 
 
 @pytest.fixture(scope="module")
-def unpacked(fmus, fmus3, native_all_fmus, tmp_path_factory):  # noqa: F811  (the fixture)
-    """{(FMU name, FMI version): (unzipped folder, .fmu)} of the native truck (the default
-    build) and the native pneumatics (``--runtime native-all``)."""
+def unpacked(fmus, fmus3, native_all_fmus, scenario_player_fmus, tmp_path_factory):  # noqa: F811
+    """{(FMU name, FMI version): (unzipped folder, .fmu)} of the native truck and yaw plane (the
+    default build), the scenario player of every kind of signal and the native pneumatics
+    (``--runtime native-all``)."""
     from pneumaroll.fmus.builder.build import fmu_file_name
     folders = {}
-    chosen = [("TruckMultibody", 2, fmus["TruckMultibody"]), ("TruckMultibody", 3, fmus3["TruckMultibody"])]
+    built = Path(fmus["TruckMultibody"]).parent  # fmus3 builds the FMI 3.0 FMUs beside them
+    chosen = [(name, version, built / fmu_file_name(name, version))
+              for name in ("TruckMultibody", "YawPlane") for version in (2, 3)]
+    chosen += [("ScenarioPlayer", version, scenario_player_fmus[version]) for version in (2, 3)]
     chosen += [(name, version, native_all_fmus[Path(fmu_file_name(name, version)).stem])
                for name in PNEUMATICS for version in (2, 3)]
     for name, version, fmu in chosen:
@@ -198,3 +214,47 @@ def test_the_win64_pneumatics_step_under_wine_as_the_linux64_ones(name, version,
     first, last = ([float(x) for x in row] for row in (steps[0], steps[-1]))
     assert first[0] > first[1] and last[0] > last[1]
     assert first != last
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_win64_yaw_plane_steps_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
+    windows = _run("YawPlane", version, "win64", hosts, wine, unpacked)
+    linux = _run("YawPlane", version, "linux64", hosts, wine, unpacked)
+    assert windows == linux  # every output of every step and the state's bytes: the same bits
+    steps, replay = _rows(linux, "step"), _rows(linux, "replay")
+    _, _, _, n_outputs = _host_arguments(unpacked["YawPlane", version][1], version)
+    assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
+    assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
+    # The step steer turns the combination: the tractor's yaw rate (the third output) rises
+    # from 0 and settles, the trailer's follows it.
+    yaw_rate = [float(row[2]) for row in steps]
+    trailer = [float(row[3]) for row in steps]
+    assert yaw_rate[0] != 0.0 and abs(yaw_rate[-1]) > abs(yaw_rate[0])
+    assert trailer[-1] * yaw_rate[-1] > 0.0
+
+
+SCENARIO_STEPS = 6000
+"""6 s of the scenario player: past every signal's end (the last, a_y's sine, ends at 5.75 s)."""
+SIGNAL_ULPS = 2
+"""How far apart a played signal may be on the two platforms, in units in the last place of
+its largest magnitude over the run: the win64 binary links zig's own ``sin`` and ``tan`` (it
+imports no mathematics from the Windows C runtime, so Wine's are not the ones measured) and
+the linux64 one calls glibc's; they differ in the last bit on some arguments.  Measured over
+the 6000 steps: a_y (a sum of a sine and a tilt table's g tan) at 62 steps, by at most 2 ulp
+of its largest magnitude (8.9e-16 m/s2); z_r_fl (a half-sine bump) at 4 steps and z_r_mr (a
+sine in a sum) at 18, by 1; the tables and the time grid to the bit."""
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_win64_scenario_player_plays_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
+    windows = _run("ScenarioPlayer", version, "win64", hosts, wine, unpacked, SCENARIO_STEPS)
+    linux = _run("ScenarioPlayer", version, "linux64", hosts, wine, unpacked, SCENARIO_STEPS)
+    assert _state_lines(windows) == _state_lines(linux)  # the player's time grid: the same bytes
+    for label in ("step", "replay"):
+        a, b = (np.array(_rows(lines, label), dtype=float) for lines in (windows, linux))
+        scale = np.spacing(np.maximum(np.abs(a), np.abs(b)).max(axis=0))
+        assert a.shape == b.shape and (np.abs(a - b) / scale).max() <= SIGNAL_ULPS, label
+    steps, replay = _rows(linux, "step"), _rows(linux, "replay")
+    assert len(steps) == SCENARIO_STEPS and replay == steps[SCENARIO_STEPS // 2:]
+    values = np.array(steps, dtype=float)
+    assert np.count_nonzero(values.any(axis=0)) >= 5  # the signals play (z_r_rl is not given)

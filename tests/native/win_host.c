@@ -5,7 +5,7 @@
  *   host 2|3 <binary> <resources> <token> <steps> <h> <inputs> <outputs>
  *
  * <inputs>  comma-separated vr=value (an FMI 3.0 array: vr=value:value:...), set before
- *           initialisation and held for the whole run;
+ *           initialisation and held for the whole run; "-" for none (a scenario player);
  * <outputs> comma-separated vr, or vr*n for an FMI 3.0 array of n values.
  *
  * It prints the outputs after every step ("step k: ..."), each with %.17g. Half-way it takes
@@ -85,7 +85,7 @@ static int initialise2(const Variables *in)
     LOAD(fmi2ExitInitializationMode)
     if (fmi2SetupExperiment(c2, fmi2False, 0.0, 0.0, fmi2False, 0.0)) return failed("fmi2SetupExperiment");
     if (fmi2EnterInitializationMode(c2)) return failed("fmi2EnterInitializationMode");
-    if (fmi2SetReal(c2, in->vr, in->n, in->value)) return failed("fmi2SetReal");
+    if (in->n && fmi2SetReal(c2, in->vr, in->n, in->value)) return failed("fmi2SetReal");
     return fmi2ExitInitializationMode(c2) ? failed("fmi2ExitInitializationMode") : 0;
 }
 
@@ -154,7 +154,7 @@ static int initialise3(const Variables *in)
 {
     LOAD(fmi3EnterInitializationMode) LOAD(fmi3SetFloat64) LOAD(fmi3ExitInitializationMode)
     if (fmi3EnterInitializationMode(c3, fmi3False, 0.0, 0.0, fmi3False, 0.0)) return failed("fmi3EnterInitializationMode");
-    if (fmi3SetFloat64(c3, in->vr, in->n, in->value, in->n_values)) return failed("fmi3SetFloat64");
+    if (in->n && fmi3SetFloat64(c3, in->vr, in->n, in->value, in->n_values)) return failed("fmi3SetFloat64");
     return fmi3ExitInitializationMode(c3) ? failed("fmi3ExitInitializationMode") : 0;
 }
 
@@ -205,11 +205,12 @@ static const Host FMI3 = {instantiate3, initialise3, step3, get3, save3, restore
 
 /* ---- the run ---- */
 
-/* "vr=value[:value...],..." (with_values; FMI 3.0 arrays take one value per element) or
- * "vr[*n],...": 0 when the list parsed. */
+/* "vr=value[:value...],..." (with_values; FMI 3.0 arrays take one value per element; "-" for
+ * none) or "vr[*n],...": 0 when the list parsed. */
 static int parse_variables(char *text, int with_values, Variables *v)
 {
     memset(v, 0, sizeof *v);
+    if (with_values && strcmp(text, "-") == 0) return 0;
     for (char *item = strtok(text, ","); item; item = strtok(NULL, ",")) {
         if (v->n == MAX_VALUES) return 1;
         char *end;
@@ -277,7 +278,7 @@ int main(int argc, char **argv)
     double h = argc == 9 ? strtod(argv[6], NULL) : 0.0;
     if (argc != 9 || (strcmp(argv[1], "2") && strcmp(argv[1], "3")) || steps < 2 || !(h > 0.0)
         || parse_variables(argv[7], 1, &in) || parse_variables(argv[8], 0, &out)) {
-        puts("usage: host 2|3 <binary> <resources> <token> <steps >= 2> <h > 0> <vr=value,...> <vr[*n],...>");
+        puts("usage: host 2|3 <binary> <resources> <token> <steps >= 2> <h > 0> <vr=value,...|-> <vr[*n],...>");
         return 2;
     }
     const Host *host = argv[1][0] == '2' ? &FMI2 : &FMI3;
