@@ -31,7 +31,7 @@ the compressed side and vent the extended one over the run."""
 PNEUMATICS = ("PneumaticSuspensionOE", "PneumaticSuspensionBalanced")
 STEER, SPEED = 0.05, 20.0
 """The yaw plane's held steer [rad] and speed [m/s] (its tire loads held at their starts, the
-static loads): a step steer that ends in a steady turn within the run."""
+static loads): a step steer, the combination turning into it over the run."""
 OUTPUT_ULPS = 2
 """How far apart a pneumatic output may be on the two platforms, in units in the last place:
 the pressure law's ``pow`` of Windows' C runtime and of glibc differ in the last bit on a few
@@ -226,7 +226,8 @@ def test_the_win64_yaw_plane_steps_under_wine_as_the_linux64_one(version, wine, 
     assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
     assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
     # The step steer turns the combination: the tractor's yaw rate (the third output) rises
-    # from 0 and settles, the trailer's follows it.
+    # from 0 (measured: 1.1e-5 rad/s after the first step, 0.150 at 1 s) and the trailer's
+    # follows it (0.107 at 1 s).
     yaw_rate = [float(row[2]) for row in steps]
     trailer = [float(row[3]) for row in steps]
     assert yaw_rate[0] != 0.0 and abs(yaw_rate[-1]) > abs(yaw_rate[0])
