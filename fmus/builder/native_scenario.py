@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import xml.etree.ElementTree as ET
 import zipfile
 
 from pneumaroll import signal_data, signals
@@ -23,7 +22,8 @@ from pneumaroll.kernel_c import law_c_function
 
 from ..runtime.scenario_slave import OUTPUTS, SCENARIO_FILE
 from . import native_tables
-from .native_tables import arrays_c, c_double, c_string, fmi3_arrays, scalar_variables, variables_c
+from .native_tables import (arrays_c, c_double, c_string, fmu_arrays_and_token, scalar_variables,
+                            variables_c)
 
 GLUE = "scenario_model.c"
 RUNTIME = ("model_messages.h",)
@@ -118,9 +118,7 @@ def header_source(description2, description3=None, scenario=None):
     names = [r[0] for r in rows]
     if names != list(OUTPUTS) or any(r[1] != "output" for r in rows):
         raise ValueError("the scenario FMU's variables are not its outputs in order")
-    arrays, time_vr = fmi3_arrays(description3, names) if description3 else ([], None)
-    token = (ET.fromstring(description3).get("instantiationToken") if description3
-             else ET.fromstring(description2).get("guid"))
+    arrays, time_vr, token = fmu_arrays_and_token(description2, description3, names)
     nodes = _Nodes()
     roots = [nodes.add(signal, f"inputs.{name}")
              for name, signal in zip(OUTPUTS, scenario_signals(scenario or {}))]

@@ -62,6 +62,16 @@ def fmi3_arrays(description3, names):
     return rows, time_vr
 
 
+def fmu_arrays_and_token(description2, description3, names):
+    """The FMI 3.0 arrays and ``time``'s value reference of :func:`fmi3_arrays` (none for an
+    FMI 2.0 FMU) and the token the FMU checks at instantiation: the FMI 3.0
+    ``instantiationToken`` or the FMI 2.0 ``guid``."""
+    if description3:
+        token = ET.fromstring(description3).get("instantiationToken")
+        return (*fmi3_arrays(description3, names), token)
+    return [], None, ET.fromstring(description2).get("guid")
+
+
 _CAUSALITY = {"parameter": "VAR_PARAMETER", "input": "VAR_INPUT", "output": "VAR_OUTPUT"}
 
 

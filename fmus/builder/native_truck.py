@@ -10,14 +10,12 @@ stepper refuses them) and the load transfer ratios (the law of :mod:`pneumaroll.
 """
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-
 from pneumaroll import truck, truck_c, truck_stepper
 from pneumaroll.interface import truck_interface
 from pneumaroll.kernel_c import law_c_function
 
 from . import native_tables
-from .native_tables import (HEADER_NAME, arrays_c, c_double, c_string, fmi3_arrays,
+from .native_tables import (HEADER_NAME, arrays_c, c_double, c_string, fmu_arrays_and_token,
                             scalar_variables, variables_c)
 
 
@@ -59,9 +57,7 @@ def header_source(description2, description3=None, params=None):
             outputs != list(range(inputs[-1] + 1, len(rows))):
         raise ValueError("the truck FMU's variables are not parameters, inputs, outputs in order")
     orders = {v.name: v.derivative_order for v in truck_interface().inputs}
-    arrays, time_vr = fmi3_arrays(description3, names) if description3 else ([], None)
-    token = (ET.fromstring(description3).get("instantiationToken") if description3
-             else ET.fromstring(description2).get("guid"))
+    arrays, time_vr, token = fmu_arrays_and_token(description2, description3, names)
     traced_names = truck_c.trace_truck(params).trace.parameters
     if names[:n_parameters] != traced_names:
         raise ValueError("the truck FMU's parameters are not TruckParams' in order")
