@@ -175,16 +175,23 @@ def _rows(lines, label):
     return [line.split(":", 1)[1].split() for line in lines if line.startswith(label + " ")]
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
-    windows = _run("TruckMultibody", version, "win64", hosts, wine, unpacked)
-    linux = _run("TruckMultibody", version, "linux64", hosts, wine, unpacked)
+def _same_bits_on_both(name, version, wine, hosts, unpacked):
+    """The linux64 run's step rows, after checking that the win64 run printed the same lines
+    and that the replay from the serialised state continued the run to the bit."""
+    windows = _run(name, version, "win64", hosts, wine, unpacked)
+    linux = _run(name, version, "linux64", hosts, wine, unpacked)
     assert windows == linux  # every output of every step and the state's bytes: the same bits
     steps, replay = _rows(linux, "step"), _rows(linux, "replay")
-    _, _, _, n_outputs = _host_arguments(unpacked["TruckMultibody", version][1], version)
+    _, _, _, n_outputs = _host_arguments(unpacked[name, version][1], version)
     assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
     assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
     assert sum(line.startswith("state ") for line in linux) == 1
+    return steps
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_win64_truck_steps_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
+    steps = _same_bits_on_both("TruckMultibody", version, wine, hosts, unpacked)
     # held at -0.7 g the right wheels of the front and middle axles leave the ground: their
     # loads are zero and those axles' load transfer ratios -1 (the columns in OUTPUTS' order).
     # The front one lifts before the state is taken (measured: step 281), so the restored
@@ -218,13 +225,7 @@ def test_the_win64_pneumatics_step_under_wine_as_the_linux64_ones(name, version,
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_the_win64_yaw_plane_steps_under_wine_as_the_linux64_one(version, wine, hosts, unpacked):
-    windows = _run("YawPlane", version, "win64", hosts, wine, unpacked)
-    linux = _run("YawPlane", version, "linux64", hosts, wine, unpacked)
-    assert windows == linux  # every output of every step and the state's bytes: the same bits
-    steps, replay = _rows(linux, "step"), _rows(linux, "replay")
-    _, _, _, n_outputs = _host_arguments(unpacked["YawPlane", version][1], version)
-    assert len(steps) == STEPS and all(len(row) == n_outputs for row in steps)
-    assert replay == steps[STEPS // 2:]  # the deserialised state continues the run to the bit
+    steps = _same_bits_on_both("YawPlane", version, wine, hosts, unpacked)
     # The step steer turns the combination: the tractor's yaw rate (the third output) rises
     # from 0 (measured: 1.1e-5 rad/s after the first step, 0.150 at 1 s) and the trailer's
     # follows it (0.107 at 1 s).
