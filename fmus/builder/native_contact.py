@@ -121,7 +121,7 @@ def header_source(fmu, description2, description3=None, params=None):
     return "\n".join(parts) + "\n"
 
 
-RUNTIME = ("lti.c", "lti.h", "expm.c", "expm.h")
+RUNTIME = ("lti.c", "lti.h", "expm.c", "expm.h", "model_messages.h")
 """The physics-free runtime files of ``fmus/native`` a native contact model compiles with."""
 GLUE = "lti_model.c"
 """The model file's hand-written half (``fmus/native``): model.h over the runtime."""
