@@ -163,6 +163,7 @@ def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
     key_figures makes are the same names in the same order: neither can drift alone."""
     from pneumaroll.layout import CORNERS
     from pneumaroll.orchestrator.report.summary import KEY_FIGURE_NAMES
+    from pneumaroll.interface import TRAILER_CORNERS
     from pneumaroll.truck import ALL_CORNERS
 
     t = np.array([0.0, 1.0])
@@ -177,7 +178,10 @@ def test_the_key_figure_table_lists_what_the_summary_computes_in_its_order():
                **{f"truck.F_tire_{c}": np.full(301, 1e4) for c in ALL_CORNERS},
                **{f"yaw.{n}": np.full(301, 0.1) for n in ("a_y_tractor", "a_y_trailer",
                                                            "articulation", "yaw_rate_tractor")},
-               "input.steer": np.full(301, 0.01), "input.speed": np.full(301, 20.0)}
+               "input.steer": np.full(301, 0.01), "input.speed": np.full(301, 20.0),
+               # a semitrailer with its roll plane (docs/model.md 11.6)
+               "semitrailer.ltr": np.linspace(0.0, -0.6, 301), "input.a_y_trailer": np.full(301, -1.0),
+               **{f"semitrailer.F_tire_{c}": np.full(301, 1e4) for c in TRAILER_CORNERS}}
     full = SimulationResult.from_columns(t, columns, metadata={
         "stop_at_rollover": True, "tilt_table": True,
         "parameters": {"pneumatics": {"stroke_jounce": 0.0889, "stroke_rebound": 0.1143,

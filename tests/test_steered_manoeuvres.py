@@ -184,9 +184,9 @@ def test_j_turn_settles_on_the_combinations_steady_circle():
 
 
 def test_a_steered_vehicle_stands_on_the_tilt_table_with_its_yaw_plane_idle(fmus):
-    """The tilt table runs every roll plane of the vehicle: on the combination that is the
-    tractor's (the semitrailer has none yet), so the run is the tractor's, to the bit, and
-    records the platform's key figure."""
+    """The tilt table runs every roll plane of the vehicle: on the combination the tractor's
+    is the run of the tractor alone, to the bit (the semitrailer's is coupled one way), the
+    semitrailer's stands on the same platform, and the run records the platform's figure."""
     from pneumaroll.orchestrator.engine.single_run import run
     from pneumaroll.orchestrator.report.summary import evaluate
     fmu_dir = next(iter(fmus.values())).parent
@@ -196,5 +196,6 @@ def test_a_steered_vehicle_stands_on_the_tilt_table_with_its_yaw_plane_idle(fmus
     assert "yaw.a_y_tractor" not in towed and towed.metadata["tilt_table"]
     assert np.array_equal(towed["truck.roll"], alone["truck.roll"])
     assert np.array_equal(towed["input.a_y"], alone["input.a_y"])
+    assert np.array_equal(towed["input.a_y_trailer"], alone["input.a_y"])
     figures, reasons = evaluate(towed)
     assert figures["tilt_angle_deg"] is None and "did not roll over" in reasons["tilt_angle_deg"]

@@ -36,7 +36,7 @@ def test_builtin_vehicles():
     ('[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n',
      "a semitrailer needs the yaw plane"),
     ('yaw_plane = true\n[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n'
-     'layout = "oe"\n', "has no air suspension in this version"),
+     'layout = "oe"\n', "a semitrailer's layout is a trailer layout"),
     ('yaw_plane = true\n[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n'
      '[units.parameters]\ntrailer_mas = 1000.0\n', "did you mean 'trailer_mass'"),
     ('yaw_plane = true\n[[units]]\nkind = "tractor"\n[[units]]\nkind = "semitrailer"\n'

@@ -33,6 +33,7 @@ def print_summary(summary):
             value = summary[key]
             reason = undetermined.get(key, "")
             shown = (str(value).lower() if isinstance(value, bool) else
+                     value if isinstance(value, str) else
                      format(value, ".4g") if value is not None else
                      f"n/a ({reason[len('not applicable: '):]})" if reason.startswith("not applicable")
                      else f"undetermined: {reason}")

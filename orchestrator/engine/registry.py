@@ -77,7 +77,8 @@ class RunRequest:
     layout_def: Any = None
     """The :class:`~pneumaroll.layout.Layout` named ``layout`` (a built-in's, or a file's)."""
     vehicle: Any = None
-    """The run's :class:`~..inputs.vehicles.Vehicle` (None: the paper's tractor, a_y-driven)."""
+    """The run's :class:`~..inputs.vehicles.Vehicle` of a steered or tilted run (None: the
+    paper's tractor, a_y-driven)."""
 
     @property
     def plumbing(self):
@@ -137,7 +138,7 @@ class CoSimulationRunner:
                                                                            fmi_version=version))
             system = CoupledFMUs(truck_path, pneu_path, debug_logging=request.debug_logging)
         truck_start = dict(request.truck_start)
-        unit = None
+        unit = trailer = None
         if "F0" not in system.truck.variables and "truck.F0" not in request.overrides:
             # A swapped-in truck without our F0 parameter: its static load is its own business;
             # the start-up consistency check then has no number to compare with.
@@ -154,17 +155,21 @@ class CoSimulationRunner:
             if request.guard is not None:
                 progress = request.guard.progress(progress)
             scenario = request.scenario
-            if request.vehicle is not None and request.vehicle.yaw_plane:
+            vehicle = request.vehicle
+            if vehicle is not None and vehicle.yaw_plane and scenario.steered:
                 unit = _yaw_plane_unit(request)
                 scenario = scenario.replace(inputs={**scenario.inputs, "a_y": unit.a_y})
+            if vehicle is not None and vehicle.trailer_roll_plane:
+                trailer = _semitrailer_unit(request, unit)
             master = self.master_class(system, scenario, request.scenario.step,
                                        request.extrapolation, truck_start,
                                        request.pneumatic_start, progress=progress,
                                        exchange=request.exchange,
                                        **_derivative_option(request), **request.master_options)
-            if unit is not None:
-                master.coupled_units.append(unit)
-                master.observers.append(unit)
+            for coupled in (unit, trailer):  # the yaw plane first: the trailer reads its a_y
+                if coupled is not None:
+                    master.coupled_units.append(coupled)
+                    master.observers.append(coupled)
             if request.guard is not None:
                 request.guard.watch(master)
             extremes = StepExtremes()  # the validity checks see every step, not only samples
@@ -174,9 +179,15 @@ class CoSimulationRunner:
             result.metadata["step_extremes"] = extremes.as_metadata()
             if unit is not None:
                 result.metadata["fmus"]["yaw"] = unit.instance.describe()
+            if trailer is not None:
+                result.metadata["fmus"].update(trailer.describe())
+                result.metadata["semitrailer"] = {"layout": trailer.layout_name,
+                                                  "coupling": "one way",
+                                                  "rolled_over_at": trailer.rolled_over_at}
         finally:
-            if unit is not None:
-                unit.free()
+            for coupled in (unit, trailer):
+                if coupled is not None:
+                    coupled.free()
             if owned:
                 system.free()
         return result
@@ -196,6 +207,38 @@ def _yaw_plane_unit(request):
                         debug_logging=request.debug_logging)
 
 
+def _semitrailer_unit(request, yaw):
+    """The :class:`~.trailer_coupling.SemitrailerUnit` of a vehicle whose semitrailer names a
+    layout: its FMU and its layout's pneumatic FMU, its ``a_y`` the yaw plane's (steered) or the
+    scenario's (a tilt table)."""
+    from pneumaroll.parameters import PneumaticParams
+    from ..inputs.layout_files import LayoutFileError, resolve_trailer_layout
+    from .trailer_coupling import SemitrailerUnit
+    vehicle, version = request.vehicle, request.fmi_version
+    try:
+        layout = resolve_trailer_layout(vehicle.trailer.layout)
+    except LayoutFileError as exc:
+        raise UserError(f"vehicle {vehicle.name!r}: {exc}") from None
+    params = vehicle.semitrailer_parameters()
+    pneumatics = PneumaticParams.for_layout(layout)
+    pneumatic_start = {"p0_gauge": params.airspring_load / pneumatics.A0,
+                       "max_substep": min(float(request.scenario.step), 0.01)}
+    trailer_start = {k: v for k, v in vehicle.trailer.parameters.items()
+                     if k in params.names()}
+    from pneumaroll.yaw_parameters import YawPlaneParams
+    yaw_params = YawPlaneParams(**vehicle.yaw_start(request.truck_params))
+    tp = request.truck_params
+    behind_cg = 0.5 * (tp.b1 + tp.b2) - yaw_params.fifth_wheel_offset  # as the yaw plane's hitch
+    unit = SemitrailerUnit(
+        fmu_path("semitrailer", request.fmu_dir, fmi_version=version),
+        pneumatics_fmu_path(layout, request.fmu_dir, fmi_version=version),
+        trailer_start, pneumatic_start, params.airspring_load, behind_cg,
+        a_y=None if yaw is not None else request.scenario.input_signal("a_y"), yaw=yaw,
+        debug_logging=request.debug_logging)
+    unit.layout_name = layout.name
+    return unit
+
+
 def _derivative_option(request):
     """The master's ``input_derivatives`` keyword when the run names it."""
     value = request.input_derivatives
@@ -211,9 +254,11 @@ class MonolithicRunner:
 
     def run(self, request):
         from pneumaroll.reference import simulate_reference
-        if request.vehicle is not None and request.vehicle.yaw_plane:
-            raise UserError(f"the monolithic reference has no yaw plane: run the steered "
-                            f"vehicle {request.vehicle.name!r} with a co-simulation master")
+        vehicle = request.vehicle
+        if vehicle is not None and (request.scenario.steered or vehicle.trailer_roll_plane):
+            what = "yaw plane" if request.scenario.steered else "semitrailer roll plane"
+            raise UserError(f"the monolithic reference has no {what}: run the vehicle "
+                            f"{vehicle.name!r} with a co-simulation master")
         if request.master_options:
             raise MasterOptionError(f"the monolithic reference has no option "
                                     f"{next(iter(request.master_options))!r}")

@@ -248,7 +248,8 @@ def run_with(settings, progress=None, guard=None, system=None):
                          pneumatic_start=pneu_start, overrides=merged,
                          extrapolation=extrapolation, progress=progress, system=system,
                          guard=guard, layout_def=plumbing,
-                         vehicle=vehicle if vehicle.yaw_plane and scenario.steered else None)
+                         vehicle=vehicle if vehicle.yaw_plane and (
+                             scenario.steered or scenario.tilted) else None)
     result = SCENARIO_RUNNERS[scenario.kind].run(request)
     result.metadata.update(meta)
     return result

@@ -129,6 +129,10 @@ class YawPlaneUnit:
         self.t = t
         self._exchange(t, master.system.truck.get(self._loads), h)
 
+    def output(self, name):
+        """The FMU's output ``name`` at the last exchange."""
+        return self.y[self.output_names.index(name)]
+
     def sample(self):
         return self.y + [self.steer, self.speed]
 

@@ -109,6 +109,18 @@ def resolve_layout(spec):
     return layout
 
 
+def resolve_trailer_layout(spec):
+    """A semitrailer tandem's :class:`~pneumaroll.layout.Layout`: a shipped trailer layout by
+    name (:data:`~pneumaroll.layout.TRAILER_LAYOUTS`) or a layout file (:func:`resolve_layout`)."""
+    from pneumaroll.layout import TRAILER_LAYOUTS
+    if isinstance(spec, str) and spec in TRAILER_LAYOUTS:
+        return TRAILER_LAYOUTS[spec]
+    if isinstance(spec, str) and not is_layout_file(spec):
+        raise LayoutFileError(f"a semitrailer's layout is one of {', '.join(TRAILER_LAYOUTS)} or "
+                              f"a layout file, not {spec!r}")
+    return resolve_layout(spec)
+
+
 def read_layout(path):
     """The layout of TOML file ``path``, checked (see the module docstring)."""
     path = Path(path)

@@ -16,16 +16,21 @@ its parameters and its suspension layout.
 
     [[units]]
     name = "semitrailer"
-    kind = "semitrailer"          # its yaw plane only (its roll plane: not in this version)
-    [units.parameters]            # the yaw plane's semitrailer parameters
+    kind = "semitrailer"          # its yaw plane; with a layout its roll plane too
+    layout = "trailer_cross"      # optional: its tandem's plumbing (a trailer layout or file);
+                                  # the Semitrailer FMU and this layout's pneumatic FMU then
+                                  # join the run, coupled one way (docs/model.md 11.6)
+    [units.parameters]            # the yaw plane's and the roll plane's semitrailer parameters
     trailer_mass = "22680 kg"
+    h_cg = "2.0 m"
 
     [yaw_plane.parameters]        # the yaw plane's tire parameters
     cornering_coefficient = 9.0
 
 The built-in ``tractor`` is the paper's vehicle, driven by the scenario's ``a_y`` (every
 result of a run without ``--vehicle`` is its); ``tractor-semitrailer`` adds the semitrailer's
-yaw plane.  A unit's name is data, never a path.
+yaw plane and its roll plane on the cross-connected tandem.  A unit's name is data, never a
+path.
 """
 from __future__ import annotations
 
@@ -35,7 +40,9 @@ from pathlib import Path
 
 from pneumaroll.errors import UserError
 from pneumaroll.naming import did_you_mean
+from pneumaroll.layout import TRAILER_LAYOUTS
 from pneumaroll.parameters import ParameterError, TruckParams
+from pneumaroll.semitrailer_parameters import SHARED_FIELDS, SemitrailerParams
 from pneumaroll.yaw_parameters import TRACTOR_FIELDS, YawPlaneParams
 
 from .plausibility import check_plausible
@@ -56,6 +63,9 @@ _TRAILER_FIELDS = tuple(n for n in YawPlaneParams.names()
                         if n.startswith(("trailer_", "kingpin", "fifth_wheel")))
 """The yaw plane's parameters a semitrailer unit sets; the others (tires, tractor yaw inertia)
 are the ``[yaw_plane.parameters]``; the tractor's geometry is the truck's."""
+_ROLL_PLANE_FIELDS = tuple(n for n in SemitrailerParams.names() if n not in SHARED_FIELDS)
+"""The semitrailer's roll-plane parameters of its own (its mass and lengths are the yaw
+plane's rows, :data:`_TRAILER_FIELDS`)."""
 
 
 class VehicleError(UserError):
@@ -90,6 +100,25 @@ class Vehicle:
     def trailer(self):
         return next((u for u in self.units if u.kind == "semitrailer"), None)
 
+    @property
+    def trailer_roll_plane(self):
+        """Whether the semitrailer's roll plane and pneumatics join the run (its unit names
+        a layout)."""
+        return self.trailer is not None and self.trailer.layout is not None
+
+    def without_trailer_roll_plane(self):
+        """This vehicle with its semitrailer's yaw plane only (its unit without a layout)."""
+        units = tuple(replace(u, layout=None) if u.kind == "semitrailer" else u
+                      for u in self.units)
+        return replace(self, units=units)
+
+    def semitrailer_parameters(self):
+        """The semitrailer's roll-plane parameters (:class:`SemitrailerParams`: the unit's,
+        the yaw plane's mass and lengths among them)."""
+        names = SemitrailerParams.names()
+        return SemitrailerParams(**{k: v for k, v in self.trailer.parameters.items()
+                                    if k in names})
+
     def truck_overrides(self):
         """The tractor's parameters as dotted overrides (``{"truck.r_phi": 1.1}``)."""
         return {f"truck.{k}": v for k, v in self.tractor.parameters.items()}
@@ -101,7 +130,8 @@ class Vehicle:
         start.update(self.yaw_parameters)
         start["trailer"] = self.trailer is not None
         if self.trailer is not None:
-            start.update(self.trailer.parameters)
+            start.update({k: v for k, v in self.trailer.parameters.items()
+                          if k in _TRAILER_FIELDS})
         return start
 
 
@@ -199,20 +229,36 @@ def _unit(doc, index, base):
         raise VehicleError(f"{where}: name must be a non-empty string")
     layout = doc.get("layout")
     if layout is not None:
-        if kind != "tractor":
-            raise VehicleError(f"{where}: a {kind} has no air suspension in this version (only "
-                               "the tractor's drive axles take a layout)")
         if not isinstance(layout, str):
             raise VehicleError(f"{where}: layout must be a layout name or file, got {layout!r:.40}")
         if layout.endswith(".toml"):
             layout = str((base / layout)) if not Path(layout).is_absolute() else layout
+        elif kind == "semitrailer" and layout not in TRAILER_LAYOUTS:
+            raise VehicleError(f"{where}: a semitrailer's layout is a trailer layout "
+                               f"({', '.join(TRAILER_LAYOUTS)}) or a layout file, got "
+                               f"{layout!r:.40}{did_you_mean(layout, list(TRAILER_LAYOUTS))}")
+    table = doc.get("parameters", {})
     if kind == "tractor":
-        params = _parameters(doc.get("parameters", {}), TruckParams, TruckParams.names(),
-                             f"{where}.parameters")
+        params = _parameters(table, TruckParams, TruckParams.names(), f"{where}.parameters")
     else:
-        params = _parameters(doc.get("parameters", {}), YawPlaneParams, _TRAILER_FIELDS,
-                             f"{where}.parameters")
+        params = _trailer_parameters(table, f"{where}.parameters")
     return VehicleUnit(name.strip(), kind, layout, params)
+
+
+def _trailer_parameters(table, where):
+    """A semitrailer unit's parameters: the yaw plane's rows and the roll plane's own, each
+    checked by its table; the roll plane's set checked whole (its geometry, its loads)."""
+    if not isinstance(table, dict):
+        raise VehicleError(f"{where} must be a table, got {table!r:.40}")
+    roll = {k: v for k, v in table.items() if k in _ROLL_PLANE_FIELDS}
+    params = _parameters({k: v for k, v in table.items() if k not in roll}, YawPlaneParams,
+                         _TRAILER_FIELDS + _ROLL_PLANE_FIELDS, where)
+    params.update(_parameters(roll, SemitrailerParams, _ROLL_PLANE_FIELDS, where))
+    try:
+        SemitrailerParams(**{k: v for k, v in params.items() if k in SemitrailerParams.names()})
+    except ParameterError as exc:
+        raise VehicleError(f"{where}: {exc}") from None
+    return params
 
 
 def from_dict(doc, source="", base=Path(".")):
@@ -241,8 +287,8 @@ def from_dict(doc, source="", base=Path(".")):
     if not isinstance(yaw, bool):
         raise VehicleError(f"yaw_plane must be true, false or a table, got {yaw!r:.40}")
     if "semitrailer" in kinds and not yaw:
-        raise VehicleError("a semitrailer needs the yaw plane (yaw_plane = true): its roll plane "
-                           "is not in this version")
+        raise VehicleError("a semitrailer needs the yaw plane (yaw_plane = true): its lateral "
+                           "acceleration comes from it")
     vehicle = Vehicle(name.strip(), str(doc.get("description", "")), units, yaw, yaw_parameters,
                       source)
     if yaw:  # the whole yaw-plane set, checked together (kingpin load, axle positions)

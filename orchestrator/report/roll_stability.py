@@ -22,12 +22,21 @@ steady_roll_deg, roll_gradient_deg_per_g
 final_stop_penetration_in
     Largest penetration of a drive-axle airspring past its jounce or rebound stroke, into its
     end stop, at the end of a run with ``a_y`` held (0 inside the stroke).
+semitrailer_peak_ltr, semitrailer_first_lift_off_g, semitrailer_rollover_threshold_g
+    The same of the semitrailer's roll plane (``semitrailer.ltr``, its tires), against its own
+    lateral acceleration ``input.a_y_trailer`` (a run whose vehicle's semitrailer has a roll
+    plane, docs/model.md 11.6); the tractor's keep their names.
+first_lift_off_at, first_rollover_unit
+    Which unit and axle lifts a wheel first (``"semitrailer axle 2"``, ``"tractor rear
+    axle"``; units in the order of the vehicle where two lift at the same sample) and which
+    unit reaches ``|LTR| = 1`` first; a run with a semitrailer roll plane only.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from pneumaroll.constants import G
+from pneumaroll.interface import TRAILER_CORNERS
 from pneumaroll.layout import CORNERS
 from pneumaroll.truck import ALL_CORNERS
 from pneumaroll.units import DEG, INCH
@@ -67,6 +76,61 @@ def figures(result, reasons):
         if result.metadata.get("tilt_table"):
             out["tilt_angle_deg"] = _tilt_angle(out["rollover_threshold_g"], reasons)
     out.update(_steady_state(result, reasons))
+    if "semitrailer.ltr" in result:
+        out.update(_semitrailer(result, reasons, rollover or lifted.any()))
+    return out
+
+
+UNIT_AXLES = (
+    # (unit, column prefix, its axles by the corners of their tires)
+    ("tractor", "truck", (("front axle", ("fl", "fr")), ("middle axle", ("ml", "mr")),
+                          ("rear axle", ("rl", "rr")))),
+    ("semitrailer", "semitrailer", (("axle 1", TRAILER_CORNERS[0:2]),
+                                    ("axle 2", TRAILER_CORNERS[2:4]))),
+)
+"""The units of a combination in the vehicle's order, each with its axles' tires."""
+
+
+def _first(mask):
+    """The index of the first true sample, or None."""
+    return int(np.argmax(mask)) if mask.any() else None
+
+
+def _semitrailer(result, reasons, thresholds):
+    """The semitrailer's figures (its own a_y) and which unit and axle goes first."""
+    ltr = np.asarray(result["semitrailer.ltr"])
+    out = {"semitrailer_peak_ltr": float(np.nanmax(np.abs(ltr)))}
+    lift = {}  # (unit, axle) -> its first sample with a tire off the ground
+    for unit, prefix, axles in UNIT_AXLES:
+        for axle, corners in axles:
+            loads = np.vstack([result[f"{prefix}.F_tire_{c}"] for c in corners])
+            first = _first(np.any(loads <= 0.0, axis=0))
+            if first is not None:
+                lift[(unit, axle)] = first
+    if not thresholds or "input.a_y_trailer" not in result:
+        return out
+    a_g = np.abs(np.asarray(result["input.a_y_trailer"])) / G
+    own = min((i for (unit, _), i in lift.items() if unit == "semitrailer"), default=None)
+    out["semitrailer_first_lift_off_g"] = None if own is None else float(a_g[own])
+    if own is None:
+        reasons["semitrailer_first_lift_off_g"] = "no wheel of the semitrailer left the ground"
+    over = _first(np.abs(ltr) >= 1.0)
+    out["semitrailer_rollover_threshold_g"] = None if over is None else float(a_g[over])
+    if over is None:
+        reasons["semitrailer_rollover_threshold_g"] = (
+            f"the semitrailer did not roll over (peak |LTR| = {out['semitrailer_peak_ltr']:.3g}, "
+            f"at most {np.max(a_g):.3g} g)")
+    order = [(unit, axle) for unit, _, axles in UNIT_AXLES for axle, _ in axles]
+    first = min(lift, key=lambda k: (lift[k], order.index(k)), default=None)
+    out["first_lift_off_at"] = None if first is None else " ".join(first)
+    if first is None:
+        reasons["first_lift_off_at"] = "no wheel left the ground"
+    rolled = {unit: _first(np.abs(np.asarray(result[f"{prefix}.ltr"])) >= 1.0)
+              for unit, prefix, _ in UNIT_AXLES}
+    rolled = {unit: i for unit, i in rolled.items() if i is not None}
+    out["first_rollover_unit"] = min(rolled, key=rolled.get) if rolled else None
+    if not rolled:
+        reasons["first_rollover_unit"] = "no unit rolled over"
     return out
 
 

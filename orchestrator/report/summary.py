@@ -117,6 +117,15 @@ KEY_FIGURES = (
               "deg/g"),
     KeyFigure("final_stop_penetration_in", None, words="end-stop penetration at the end",
               unit="in"),
+    # a semitrailer's roll plane (report/roll_stability.py), against its own a_y
+    KeyFigure("semitrailer_peak_ltr", "semitrailer peak LTR", ".3f",
+              "semitrailer peak load transfer ratio |LTR|"),
+    KeyFigure("semitrailer_first_lift_off_g", "semitrailer first lift-off [g]", ".4f",
+              "semitrailer lateral acceleration at its first wheel lift-off", "g"),
+    KeyFigure("semitrailer_rollover_threshold_g", "semitrailer rollover threshold [g]", ".4f",
+              "semitrailer rollover threshold", "g"),
+    KeyFigure("first_lift_off_at", None, words="unit and axle lifting a wheel first"),
+    KeyFigure("first_rollover_unit", None, words="unit rolling over first"),
     # a steered run's yaw plane (report/yaw_stability.py)
     KeyFigure("rearward_amplification", "rearward amplification", ".3f",
               "rearward amplification (semitrailer over tractor peak a_y)"),

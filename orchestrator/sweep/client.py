@@ -362,7 +362,11 @@ def case_settings(spec):
     return {"algorithm": spec.algorithm, "step": spec.step, "stop_time": spec.stop_time,
             "extrapolation": spec.extrapolation, "time_limit": spec.time_limit,
             "master_options": spec.master_options, "layouts": spec.layout_documents,
-            "vehicle": spec.vehicle}
+            # The semitrailer's roll plane is not carried to the workers in this version (its
+            # FMUs are not among the files they get): the cases run its yaw plane, and the
+            # tractor's figures are those of the coupled run (it is coupled one way).
+            "vehicle": (spec.vehicle.without_trailer_roll_plane()
+                        if spec.vehicle is not None else None)}
 
 
 def run_cases(client, jobs, time_limit):
