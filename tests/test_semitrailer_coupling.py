@@ -99,3 +99,31 @@ def test_without_roll_moment_the_coupled_semitrailer_lifts_at_its_roll_plane_thr
     assert figures["first_lift_off_at"].startswith("semitrailer")
     moment = result["semitrailer.M_fifth_wheel"]
     assert np.all(moment[np.isfinite(moment)] == 0.0)
+    if layout == "trailer_cross":  # rolled over on its own: no longer stepped, NaN after
+        rolled = result.metadata["semitrailer"]["rolled_over_at"]
+        assert figures["semitrailer_rollover_threshold_g"] == pytest.approx(0.2903, abs=5e-4)
+        after = result.time > rolled + 0.05
+        assert after.any() and np.all(np.isnan(result["semitrailer.roll"][after]))
+        assert not np.isnan(result["semitrailer.roll"][~after]).any()
+        assert figures["first_rollover_unit"] == "semitrailer"
+
+
+def test_the_default_fifth_wheel_carries_the_roll_beyond_its_lash(fmus):
+    """With the default fifth wheel the recorded moment is the lash's law of the recorded
+    rolls, ``k (phi - roll_tractor -+ lambda / 2)`` outside the lash, 0 inside (docs/model.md
+    11.2), and it engages in the ramp-steer: the semitrailer leans on the tractor."""
+    result = run("ramp-steer", "oe", vehicle="tractor-semitrailer", stop_time=40.0)
+    p = SemitrailerParams()
+    delta = result["semitrailer.roll"] - result["truck.roll"]
+    half = p.lash_fifth_wheel / 2
+    law = p.k_roll_fifth_wheel * (np.maximum(delta - half, 0.0) + np.minimum(delta + half, 0.0))
+    assert np.allclose(result["semitrailer.M_fifth_wheel"], law, rtol=1e-9, atol=1e-6)
+    assert np.min(result["semitrailer.M_fifth_wheel"]) < -1e4  # engaged: a right-hand turn
+
+
+def test_the_monolithic_reference_refuses_the_semitrailers_roll_plane_in_one_line():
+    from pneumaroll.errors import UserError
+    with pytest.raises(UserError) as caught:
+        run("tilt-table", "oe", vehicle="tractor-semitrailer", algorithm="monolithic")
+    assert "has no semitrailer roll plane" in str(caught.value)
+    assert "\n" not in str(caught.value)

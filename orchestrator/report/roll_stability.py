@@ -174,6 +174,9 @@ def _steady_state(result, reasons):
 
 COMPARED = (("rollover_threshold_g", "rollover threshold"), ("first_lift_off_g", "first lift-off"),
             ("peak_ltr", "peak LTR (magnitude)"), ("roll_gradient_deg_per_g", "roll gradient [deg/g]"),
+            # a semitrailer's roll plane, against its own a_y
+            ("semitrailer_rollover_threshold_g", "semitrailer rollover threshold"),
+            ("semitrailer_first_lift_off_g", "semitrailer first lift-off"),
             # a steered run's (report/yaw_stability.py)
             ("rearward_amplification", "rearward amplification"),
             ("understeer_gradient", "understeer gradient [deg/g]"),
