@@ -47,7 +47,8 @@ REQUIRED = {
 }
 
 
-def _outputs(instance):
+def real_outputs(instance):
+    """Every Real output of an FMU instance, in its model description's order."""
     return [v.name for v in instance.variables.values() if v.causality == "output" and v.type == "Real"]
 
 
@@ -91,8 +92,8 @@ class CoupledFMUs:
             self.free()
             raise
         t, p = self.truck, self.pneumatics
-        self.truck_out_names = _outputs(t)
-        self.pneumatic_out_names = _outputs(p)
+        self.truck_out_names = real_outputs(t)
+        self.pneumatic_out_names = real_outputs(p)
         self.truck_in = t.port(TRUCK_INPUTS)
         self.truck_out = t.port(self.truck_out_names)
         self.pneu_in = p.port(PNEUMATIC_INPUTS)

@@ -212,6 +212,7 @@ def _semitrailer_unit(request, yaw):
     layout: its FMU and its layout's pneumatic FMU, its ``a_y`` the yaw plane's (steered) or the
     scenario's (a tilt table)."""
     from pneumaroll.parameters import PneumaticParams
+    from pneumaroll.yaw_parameters import YawPlaneParams
     from ..inputs.layout_files import LayoutFileError, resolve_trailer_layout
     from .trailer_coupling import SemitrailerUnit
     vehicle, version = request.vehicle, request.fmi_version
@@ -225,7 +226,6 @@ def _semitrailer_unit(request, yaw):
                        "max_substep": min(float(request.scenario.step), 0.01)}
     trailer_start = {k: v for k, v in vehicle.trailer.parameters.items()
                      if k in params.names()}
-    from pneumaroll.yaw_parameters import YawPlaneParams
     yaw_params = YawPlaneParams(**vehicle.yaw_start(request.truck_params))
     tp = request.truck_params
     behind_cg = 0.5 * (tp.b1 + tp.b2) - yaw_params.fifth_wheel_offset  # as the yaw plane's hitch

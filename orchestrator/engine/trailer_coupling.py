@@ -30,6 +30,7 @@ import math
 from pneumaroll.interface import TRAILER_CORNERS, TRAILER_NETWORK_CORNERS, semitrailer_interface
 from pneumaroll.layout import CORNERS
 
+from .coupling import real_outputs
 from .extrapolation import force_step_mean_nonuniform, input_step_mean
 from .fmu import FMUError
 from .fmu3 import open_fmu
@@ -94,8 +95,8 @@ class SemitrailerUnit:
         self.starts = (dict(trailer_start), dict(pneumatic_start))
         self.F0, self.behind_cg = float(airspring_load), float(fifth_wheel_behind_cg)
         self.signal, self.yaw = a_y, yaw
-        self.trailer_out = _real_outputs(self.trailer)
-        self.pneumatic_out = _real_outputs(self.pneumatics)
+        self.trailer_out = real_outputs(self.trailer)
+        self.pneumatic_out = real_outputs(self.pneumatics)
         self.names = ([f"semitrailer.{n}" for n in self.trailer_out]
                       + [f"trailer_pneumatics.{n}" for n in self.pneumatic_out]
                       + ["input.a_y_trailer"])
@@ -212,8 +213,3 @@ class SemitrailerUnit:
             if instance is not None:
                 instance.free()
         self.pneumatics = self.trailer = None
-
-
-def _real_outputs(instance):
-    return [v.name for v in instance.variables.values()
-            if v.causality == "output" and v.type == "Real"]
