@@ -297,8 +297,9 @@ def from_dict(doc, source="", base=Path(".")):
 
 
 def describe(vehicle):
-    """One line: ``name: units (steered or a_y-driven) - description``."""
-    units = ", ".join(f"{u.name} ({u.kind})" for u in vehicle.units)
+    """One line: ``name: units (kind and layout; steered or a_y-driven) - description``."""
+    units = ", ".join(f"{u.name} ({u.kind}{', ' + Path(u.layout).stem if u.layout else ''})"
+                      for u in vehicle.units)
     how = "steered (yaw plane)" if vehicle.yaw_plane else "driven by a_y"
     return f"{vehicle.name}: {units}; {how}. {vehicle.description}".rstrip()
 
