@@ -127,3 +127,17 @@ def test_the_monolithic_reference_refuses_the_semitrailers_roll_plane_in_one_lin
         run("tilt-table", "oe", vehicle="tractor-semitrailer", algorithm="monolithic")
     assert "has no semitrailer roll plane" in str(caught.value)
     assert "\n" not in str(caught.value)
+
+
+def test_no_connection_goes_back_to_the_truck_and_each_names_a_variable():
+    from pneumaroll.interface import (pneumatic_interface, semitrailer_interface,
+                                      truck_interface, yaw_plane_interface)
+    from pneumaroll.layout import CLOSED
+    from pneumaroll.orchestrator.engine.trailer_coupling import CONNECTIONS
+    tables = {"truck": truck_interface(), "semitrailer": semitrailer_interface(),
+              "yaw": yaw_plane_interface(), "trailer_pneumatics": pneumatic_interface(CLOSED)}
+    for source, target in CONNECTIONS:
+        assert not target.startswith("truck.")
+        for path in (source, target):
+            unit, name = path.split(".", 1)
+            assert name in [v.name for v in tables[unit].variables], path

@@ -44,14 +44,17 @@ PNEUMATIC_FORCES = [f"F_{TRAILER_NETWORK_CORNERS[c]}" for c in TRAILER_CORNERS]
 TRUCK_SOURCES = ("heave", "pitch", "roll")
 """The truck's outputs the fifth wheel's motion is computed from."""
 
-CONNECTIONS = ([("yaw.a_y_trailer", "semitrailer.a_y"),
-                ("truck.heave, truck.pitch", "semitrailer.z_fifth_wheel, v_fifth_wheel"),
-                ("truck.roll", "semitrailer.roll_tractor")]
+CONNECTIONS = ([("yaw.a_y_trailer", "semitrailer.a_y")]
+               + [(f"truck.{source}", f"semitrailer.{target}") for source in ("heave", "pitch")
+                  for target in ("z_fifth_wheel", "v_fifth_wheel")]
+               + [("truck.roll", "semitrailer.roll_tractor")]
                + [(f"semitrailer.{s}", f"trailer_pneumatics.{p}")
                   for s, p in zip(SPRING_OUTPUTS, PNEUMATIC_INPUTS)]
                + [(f"trailer_pneumatics.{p}", f"semitrailer.F_{c}")
                   for p, c in zip(PNEUMATIC_FORCES, TRAILER_CORNERS)])
-"""The semitrailer's connections, source first (none goes back to the truck)."""
+"""The semitrailer's connections, source first (none goes back to the truck); the fifth
+wheel's height and rate are computed from the truck's heave and pitch
+(:func:`fifth_wheel_height`)."""
 
 
 def fifth_wheel_height(heave, pitch, behind_cg):
