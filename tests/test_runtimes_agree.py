@@ -2,6 +2,7 @@
 scenario, layout, master and FMI version with either truck FMU gives every recorded signal
 equal to the documented bound (docs/native.md)."""
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
