@@ -23,7 +23,8 @@ def register(sub):
                         "<model>_fmi3.fmu) or both (all)")
     p.add_argument("--runtime", choices=["native", "native-all", "python"], default="native",
                    help="native (default): every FMU with a native model (the truck, the "
-                        "pneumatics, the yaw plane, the scenario player) in C throughout, "
+                        "pneumatics, the yaw plane, the scenario player, the semitrailer) in C "
+                        "throughout, "
                         "needing nothing on the host (a layout file with a valve on a volume is "
                         "built with the Python runtime, said in one line: docs/native.md); "
                         "native-all: the same (its earlier name); "
