@@ -68,11 +68,6 @@ def build_layout_fmu(layout, out_dir="build/fmus", h=None, fmi_version=2, runtim
                           **extra))
 
 
-LAYOUT_DOCUMENT_FILE = "pneumaroll_layout.json"
-"""What a native layout file's FMU carries in its ``resources/``: the layout document (the
-Python-runtime FMU's is its slave script's ``layout_document``)."""
-
-
 def layout_document_of(fmu_file):
     """The layout document a layout file's FMU carries (a native FMU's
     ``resources/pneumaroll_layout.json``, a Python-runtime FMU's slave script's
@@ -81,6 +76,7 @@ def layout_document_of(fmu_file):
     import ast
     import json
     import zipfile
+    from .native_network import LAYOUT_DOCUMENT_FILE
     try:
         with zipfile.ZipFile(fmu_file) as archive:
             if f"resources/{LAYOUT_DOCUMENT_FILE}" in archive.namelist():

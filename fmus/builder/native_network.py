@@ -370,6 +370,12 @@ def model_source(layout, description2, description3=None):
     return native_tables.model_source(GLUE, header_source(layout, description2, description3))
 
 
+LAYOUT_DOCUMENT_FILE = "pneumaroll_layout.json"
+"""What a native layout file's FMU carries in its ``resources/``: the layout document, read by
+``layout_fmu.layout_document_of`` (the Python-runtime FMU's is its slave script's
+``layout_document``)."""
+
+
 def build_native(python_fmu2, target, python_fmu3=None, platforms=None, resources=None,
                  layout=None):
     """Write the native pneumatic FMU of ``layout`` to ``target`` (FMI 2.0, or FMI 3.0 when
@@ -378,7 +384,6 @@ def build_native(python_fmu2, target, python_fmu3=None, platforms=None, resource
     from .native_model_build import PLATFORMS, build_native_fmu
     import json
     from pneumaroll.layout import BUILTIN_NAMES
-    from .layout_fmu import LAYOUT_DOCUMENT_FILE
     description2, description3 = native_tables.descriptions(python_fmu2, python_fmu3)
     source = model_source(layout, description2, description3)
     if layout is not None and layout.name not in BUILTIN_NAMES:  # a layout file's: for the SSP reader
