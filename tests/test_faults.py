@@ -634,18 +634,18 @@ def test_fmus_are_built_once_into_the_per_user_cache(tmp_path):
                 env=env, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     cache = tmp_path / "cache" / "pneumaroll" / "fmus" / source_hash()
-    # One line names the cache; then one progress line as each FMU starts and one as it ends,
-    # and one before each network kernel is compiled (a fresh cache compiles them; the first
-    # win64 compilation on a machine builds zig's MinGW library for minutes).
+    # One line names the cache; then one progress line as each FMU starts and one as it ends
+    # (the first win64 compilation on a machine builds zig's MinGW library for minutes).
     lines = [line for line in first.stderr.strip().splitlines() if line.strip()]
     assert str(cache) in lines[0] and "building the FMUs" in lines[0], first.stderr
     progress = [line for line in lines[1:] if line.startswith(("pneumaroll.build: ",
                                                                "pneumaroll.build.kernels: "))]
     bar = [line for line in lines[1:] if line.startswith("static oe: ")]  # the run's own
     assert len(progress) + len(bar) == len(lines) - 1 and "Traceback" not in first.stderr
-    kernels = [k for k, line in enumerate(progress) if line.startswith("pneumaroll.build.kernels: ")]
+    # The native FMUs compile no network kernels of their own; the first FMU's line names the
+    # win64 compilation before anything is built.
     first_built = next(k for k, line in enumerate(progress) if line.startswith("pneumaroll.build: built "))
-    assert kernels and kernels[0] < first_built and any("win64" in progress[k] for k in kernels)
+    assert any("win64" in line for line in progress[:first_built])
     from pneumaroll.fmus.builder.build import FMUS
     assert sum(line.startswith("pneumaroll.build: built ") for line in progress) == len(FMUS)
     assert sorted(p.name for p in cache.glob("*.fmu")) == sorted(f"{name}.fmu" for name in FMUS)

@@ -93,10 +93,10 @@ print(json.dumps({"roll": roll, "F_ml": force,
 
 
 @pytest.mark.slow
-def test_fresh_venv_with_only_fmpy_and_numpy(fmus, tmp_path):
-    """A fresh virtual environment (pip install fmpy numpy) runs the coupled FMUs and gives
-    exactly the dev environment's numbers; the dev run uses the bundled physics, not the
-    installed ``pneumaroll``."""
+def test_fresh_venv_with_only_fmpy_and_numpy(python_fmus, tmp_path):
+    """A fresh virtual environment (pip install fmpy numpy) runs the coupled Python-runtime FMUs
+    and gives exactly the dev environment's numbers; the dev run uses the bundled physics, not
+    the installed ``pneumaroll``."""
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
     py = venv / "bin" / "python"
@@ -106,7 +106,7 @@ def test_fresh_venv_with_only_fmpy_and_numpy(fmus, tmp_path):
         pytest.skip(f"cannot install fmpy and numpy from PyPI: {pip.stderr.strip()[-300:]}")
     script = tmp_path / "fresh_run.py"
     script.write_text(textwrap.dedent(FRESH_SCRIPT))
-    folder = str(Path(fmus["TruckMultibody"]).parent)
+    folder = str(Path(python_fmus["TruckMultibody"]).parent)
     args = [str(script), folder, repr(H), "500", repr(A_Y)]
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     runs = {}
