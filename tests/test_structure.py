@@ -486,8 +486,9 @@ def test_two_builds_from_the_same_sources_are_byte_identical(tmp_path):
     for name in FMUS:
         first, second = here[name].read_bytes(), (tmp_path / "b" / f"{name}.fmu").read_bytes()
         assert first == second, name
-    entries = _entries(here["PneumaticSuspensionOE"])
-    assert any(n.endswith(".pyc") for n in entries)  # the bytecode is part of what is compared
+    entries = _entries(here["PneumaticSuspensionOE"])  # native: its compiled C is compared
+    assert any(n.startswith("binaries/linux64/") and n.endswith(".so") for n in entries)
+    assert any(n.startswith("sources/model_") for n in entries)
 
 
 def test_normalize_archive_gives_the_same_bytes_for_the_same_files(tmp_path):
